@@ -1,0 +1,21 @@
+"""mac: compile robot-arm descriptions into nonlinear-feedback controllers in C.
+
+The method is the nonlinear feedback of Tarn, Bejczy and Yun: the arm dynamics are feedback
+linearized and output decoupled by ``tau = alpha(x) + beta(x) v`` and ``z = T(x)``, then each
+decoupled channel is stabilized by pole placement and corrected by an LQ optimal loop.
+
+Pipeline, one module (or sub-package) per stage:
+
+1. :mod:`mac.describe`  -- parse the system file (YAML) and its DH tables / URDFs into plain data
+2. :mod:`mac.model`     -- CasADi SX kinematics and dynamics (CRBA, Newton-Euler), outputs y = h(x)
+3. ``mac.linearize``    -- Lie derivatives, relative degrees, A(x), alpha(x), beta(x), T(x)
+4. ``mac.design``       -- pole placement, LQ error corrector, command generator, planner
+5. ``mac.emit``         -- C99 source from CasADi code generation plus the runtime in ``csrc/``
+6. ``mac.build``        -- compile the C into a Python extension / static library
+7. :mod:`mac.harness`   -- Pinocchio reference, verification, closed-loop simulation, benchmarks
+"""
+from .describe import DescribeError, System, load_system
+from .model import Model, build_model
+
+__version__ = "0.1.0"
+__all__ = ["DescribeError", "System", "load_system", "Model", "build_model", "__version__"]

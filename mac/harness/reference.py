@@ -1,0 +1,177 @@
+"""The numeric reference: the same arms built in Pinocchio.
+
+A URDF arm is Pinocchio's own parse of the URDF, reduced to the root -> tip chain; a DH arm
+is its chain of joints (placements, axes, inertias from :mod:`mac.describe`) handed to
+Pinocchio joint by joint.  Kinematics and dynamics then come from Pinocchio's algorithms
+(``crba``, ``nonLinearEffects``, ``computeGeneralizedGravity``, frame Jacobians and
+classical accelerations), independent of the CasADi recursions in :mod:`mac.model`.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from scipy.spatial.transform import Rotation
+
+from ..describe import Arm, System, urdf_chain_model
+
+__all__ = ["PinocchioArm", "PinocchioSystem", "build_pin_model", "euler_zyx_rate_matrix"]
+
+
+def build_pin_model(arm: Arm) -> tuple[pin.Model, int]:
+    """A Pinocchio model of a chain of :class:`mac.describe.Joint` and its tip frame id."""
+    model = pin.Model()
+    parent = 0
+    for jt in arm.joints:
+        axis = np.asarray(jt.axis, dtype=float)
+        if jt.kind == "revolute":
+            jm = pin.JointModelRevoluteUnaligned(axis)
+        else:
+            jm = pin.JointModelPrismaticUnaligned(axis)
+        parent = model.addJoint(parent, jm, pin.SE3(jt.placement), jt.name)
+        model.appendBodyToJoint(parent, pin.Inertia(jt.mass, np.asarray(jt.com, dtype=float),
+                                                    np.asarray(jt.inertia, dtype=float)),
+                                pin.SE3.Identity())
+    model.armature = np.array([jt.armature for jt in arm.joints], dtype=float)
+    tip = model.addFrame(pin.Frame("tip", parent, pin.SE3(arm.tip), pin.FrameType.OP_FRAME))
+    return model, tip
+
+
+def euler_zyx_rate_matrix(e: np.ndarray) -> np.ndarray:
+    """B(a, b) with world angular velocity w = B [a', b', c'] for R = Rz(a) Ry(b) Rx(c)."""
+    a, b = e[0], e[1]
+    return np.array([[0.0, -np.sin(a), np.cos(a) * np.cos(b)],
+                     [0.0, np.cos(a), np.sin(a) * np.cos(b)],
+                     [1.0, 0.0, -np.sin(b)]])
+
+
+class PinocchioArm:
+    """One arm in Pinocchio, with q in the arm's own (angle) coordinates.
+
+    Parameters
+    ----------
+    arm : Arm
+    gravity : ndarray, shape (3,)
+        World gravity, m/s^2.
+    """
+
+    def __init__(self, arm: Arm, gravity: np.ndarray) -> None:
+        self.arm = arm
+        if arm.urdf is not None:
+            def fail(key, msg):
+                return ValueError(f"{arm.urdf}: {key}: {msg}")
+            self.model, self.tip, root = urdf_chain_model(arm.urdf, arm.urdf_tip, arm.urdf_root, fail)
+            # world <- URDF universe: base * root^-1; Pinocchio's gravity lives in its universe
+            self.world = pin.SE3(arm.base) * root.inverse()
+            self.tool = pin.SE3(arm.tool)
+        else:
+            self.model, self.tip = build_pin_model(arm)
+            self.world, self.tool = pin.SE3.Identity(), pin.SE3.Identity()
+        self.model.gravity = pin.Motion(self.world.rotation.T @ np.asarray(gravity, dtype=float),
+                                        np.zeros(3))
+        f = self.model.frames[self.tip]
+        # the tool offset as a frame of its own, for Jacobians and accelerations at the tip
+        self.tool_frame = self.model.addFrame(pin.Frame(
+            "mac_tool", f.parentJoint, f.placement * self.tool, pin.FrameType.OP_FRAME))
+        self.data = self.model.createData()
+
+    def pin_q(self, q: np.ndarray) -> np.ndarray:
+        """Angles (nv,) -> Pinocchio configuration (nq,): continuous joints become (cos, sin)."""
+        out = np.empty(self.model.nq)
+        for j in range(1, self.model.njoints):
+            iq, iv = self.model.idx_qs[j], self.model.idx_vs[j]
+            if self.model.nqs[j] == 2:
+                out[iq:iq + 2] = np.cos(q[iv]), np.sin(q[iv])
+            else:
+                out[iq] = q[iv]
+        return out
+
+    def mass_matrix(self, q):
+        M = pin.crba(self.model, self.data, self.pin_q(q))
+        return np.triu(M) + np.triu(M, 1).T
+
+    def bias(self, q, qd):
+        return pin.nonLinearEffects(self.model, self.data, self.pin_q(q), np.asarray(qd, float)).copy()
+
+    def gravity(self, q):
+        return pin.computeGeneralizedGravity(self.model, self.data, self.pin_q(q)).copy()
+
+    def tip_pose(self, q) -> np.ndarray:
+        pin.framesForwardKinematics(self.model, self.data, self.pin_q(q))
+        return (self.world * self.data.oMf[self.tip] * self.tool).homogeneous
+
+    def jacobian(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
+        """World-aligned tip Jacobian (6, n) [linear; angular] and its drift (6,)."""
+        pq, v = self.pin_q(q), np.asarray(qd, dtype=float)
+        pin.forwardKinematics(self.model, self.data, pq, v, np.zeros(self.model.nv))
+        pin.computeJointJacobians(self.model, self.data, pq)
+        pin.updateFramePlacements(self.model, self.data)
+        fid = self.tool_frame
+        J = pin.getFrameJacobian(self.model, self.data, fid, pin.LOCAL_WORLD_ALIGNED)
+        a = pin.getFrameClassicalAcceleration(self.model, self.data, fid, pin.LOCAL_WORLD_ALIGNED)
+        Rw = self.world.rotation
+        rot = np.block([[Rw, np.zeros((3, 3))], [np.zeros((3, 3)), Rw]])
+        return rot @ J, rot @ a.vector
+
+    def output(self, q, orientation: str) -> np.ndarray:
+        T = self.tip_pose(q)
+        if orientation == "none":
+            return T[:3, 3].copy()
+        e = Rotation.from_matrix(T[:3, :3]).as_euler("ZYX")  # intrinsic z-y'-x'': Rz Ry Rx
+        if orientation == "planar":
+            return np.array([T[0, 3], T[1, 3], e[0]])
+        return np.concatenate([T[:3, 3], e])
+
+    def output_jacobian_and_drift(self, q, qd, orientation: str) -> tuple[np.ndarray, np.ndarray]:
+        """dy/dq and dJy/dt qd from the frame Jacobian and classical acceleration: the Euler
+        rates are B^-1 w, so their second derivative at qdd = 0 is B^-1 (w' - B' e')."""
+        J, drift = self.jacobian(q, qd)
+        if orientation == "none":
+            return J[:3], drift[:3]
+        e = Rotation.from_matrix(self.tip_pose(q)[:3, :3]).as_euler("ZYX")
+        B = euler_zyx_rate_matrix(e)
+        Jr = np.linalg.solve(B, J[3:])
+        ed = Jr @ qd
+        a, b = e[0], e[1]
+        dB = np.array([[0, -np.cos(a) * ed[0], -np.sin(a) * np.cos(b) * ed[0] - np.cos(a) * np.sin(b) * ed[1]],
+                       [0, -np.sin(a) * ed[0], np.cos(a) * np.cos(b) * ed[0] - np.sin(a) * np.sin(b) * ed[1]],
+                       [0, 0, -np.cos(b) * ed[1]]])
+        er = np.linalg.solve(B, drift[3:] - dB @ ed)
+        Jy, dy = np.vstack([J[:3], Jr]), np.concatenate([drift[:3], er])
+        if orientation == "planar":
+            return Jy[[0, 1, 3]], dy[[0, 1, 3]]
+        return Jy, dy
+
+
+class PinocchioSystem:
+    """Every arm of a system in Pinocchio, with the stacked (block-diagonal) quantities."""
+
+    def __init__(self, system: System) -> None:
+        self.system = system
+        self.arms = [PinocchioArm(a, system.gravity) for a in system.arms]
+        self.slices, start = [], 0
+        for a in system.arms:
+            self.slices.append(slice(start, start + a.nq))
+            start += a.nq
+
+    def _stack(self, fn, *vs):
+        return [fn(arm, *[v[s] for v in vs]) for arm, s in zip(self.arms, self.slices)]
+
+    def mass_matrix(self, q):
+        from scipy.linalg import block_diag
+        return block_diag(*self._stack(PinocchioArm.mass_matrix, q))
+
+    def bias(self, q, qd):
+        return np.concatenate(self._stack(PinocchioArm.bias, q, qd))
+
+    def gravity(self, q):
+        return np.concatenate(self._stack(PinocchioArm.gravity, q))
+
+    def output(self, q):
+        o = self.system.task.orientation
+        return np.concatenate(self._stack(lambda a, x: a.output(x, o), q))
+
+    def output_jacobian_and_drift(self, q, qd):
+        from scipy.linalg import block_diag
+        o = self.system.task.orientation
+        parts = self._stack(lambda a, x, xd: a.output_jacobian_and_drift(x, xd, o), q, qd)
+        return block_diag(*[p[0] for p in parts]), np.concatenate([p[1] for p in parts])

@@ -1,0 +1,101 @@
+"""`mac verify`: compare every model quantity with Pinocchio at random states."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..describe import System
+from ..model import Model
+from .reference import PinocchioSystem
+
+__all__ = ["VerifyReport", "verify_model", "random_states"]
+
+TOLERANCE = 1e-9  # relative, per the verification standard (DESIGN.md)
+
+
+def random_states(system: System, n: int, seed: int = 0, speed: float = 2.0):
+    """Yield `n` random (q, qd): q uniform within the joint limits where they are finite
+    (else +-pi rad, +-0.5 m), qd uniform in +-`speed`.  Avoids the ZYX gimbal lock
+    (|cos pitch| < 0.02), where Euler-angle rates are ill-conditioned in any implementation."""
+    rng = np.random.default_rng(seed)
+    lo, hi = [], []
+    for a in system.arms:
+        for j in a.joints:
+            span = np.pi if j.kind == "revolute" else 0.5
+            lim = j.qlim if j.qlim is not None and np.all(np.isfinite(j.qlim)) else (-span, span)
+            lo.append(max(lim[0], -span))
+            hi.append(min(lim[1], span))
+    lo, hi = np.array(lo), np.array(hi)
+    ref = PinocchioSystem(system) if system.task.orientation != "none" else None
+    made = 0
+    while made < n:
+        q = rng.uniform(lo, hi)
+        if ref is not None and any(abs(np.cos(a.output(q[s], "zyx")[4])) < 0.02
+                                   for a, s in zip(ref.arms, ref.slices)):
+            continue
+        made += 1
+        yield q, rng.uniform(-speed, speed, q.size)
+
+
+@dataclass
+class VerifyReport:
+    """Largest absolute and relative error per quantity over the sampled states."""
+    states: int
+    abs_err: dict[str, float] = field(default_factory=dict)
+    rel_err: dict[str, float] = field(default_factory=dict)
+    tolerance: float = TOLERANCE
+
+    def add(self, name: str, mine: np.ndarray, ref: np.ndarray, angles: slice | None = None) -> None:
+        d = np.asarray(mine, dtype=float) - np.asarray(ref, dtype=float)
+        if angles is not None:  # angles compare modulo 2 pi
+            d = np.array(d)
+            d[angles] = (d[angles] + np.pi) % (2 * np.pi) - np.pi
+        a = float(np.max(np.abs(d)))
+        r = a / max(float(np.max(np.abs(ref))), 1e-12)
+        self.abs_err[name] = max(self.abs_err.get(name, 0.0), a)
+        self.rel_err[name] = max(self.rel_err.get(name, 0.0), r)
+
+    @property
+    def ok(self) -> bool:
+        return all(r <= self.tolerance for r in self.rel_err.values())
+
+    def table(self) -> str:
+        lines = [f"{'quantity':<18}{'max abs error':>16}{'max rel error':>16}",
+                 "-" * 50]
+        for k in self.abs_err:
+            flag = "" if self.rel_err[k] <= self.tolerance else "   FAIL"
+            lines.append(f"{k:<18}{self.abs_err[k]:>16.3e}{self.rel_err[k]:>16.3e}{flag}")
+        lines.append(f"{self.states} random states; tolerance {self.tolerance:g} relative: "
+                     + ("ok" if self.ok else "FAILED"))
+        return "\n".join(lines)
+
+
+def verify_model(model: Model, n: int = 200, seed: int = 0) -> VerifyReport:
+    """Compare M, bias, G, tip poses, y, dy/dq, dJy/dt qd and the geometric Jacobians of
+    `model` with Pinocchio at `n` random states."""
+    system = model.system
+    ref = PinocchioSystem(system)
+    rep = VerifyReport(states=n)
+    o = system.task.orientation
+    # Euler angles (or the planar yaw) are the last entries of every arm's output
+    per_arm = {"zyx": 6, "none": 3, "planar": 3}[o]
+    ang = np.zeros(model.ny, dtype=bool)
+    if o != "none":
+        for i in range(len(system.arms)):
+            ang[i * per_arm + (3 if o == "zyx" else 2): (i + 1) * per_arm] = True
+    for q, qd in random_states(system, n, seed):
+        rep.add("mass_matrix", model.mass_matrix(q), ref.mass_matrix(q))
+        rep.add("bias", model.bias(q, qd), ref.bias(q, qd))
+        rep.add("gravity", model.gravity(q), ref.gravity(q))
+        rep.add("output", model.output(q), ref.output(q), angles=ang)
+        Jy, dJy = ref.output_jacobian_and_drift(q, qd)
+        rep.add("output_jacobian", model.output_jacobian(q), Jy)
+        rep.add("output_drift", model.output_drift(q, qd), dJy)
+        for arm, pa, s in zip(system.arms, ref.arms, ref.slices):
+            rep.add("tip_pose", model.tip_pose(q, arm.name), pa.tip_pose(q[s]))
+            J, dJ = model.jacobian(q, qd, arm.name)
+            Jr, dJr = pa.jacobian(q[s], qd[s])
+            rep.add("jacobian", J, Jr)
+            rep.add("jacobian_drift", dJ, dJr)
+    return rep
