@@ -28,11 +28,16 @@ def random_states(system: System, n: int, seed: int = 0, speed: float = 2.0):
             hi.append(min(lim[1], span))
     lo, hi = np.array(lo), np.array(hi)
     ref = PinocchioSystem(system) if system.task.orientation != "none" else None
-    made = 0
+    made = rejected = 0
     while made < n:
         q = rng.uniform(lo, hi)
         if ref is not None and any(abs(np.cos(a.output(q[s], "zyx")[4])) < 0.02
                                    for a, s in zip(ref.arms, ref.slices)):
+            rejected += 1
+            if rejected > 100 * n + 1000:
+                raise ValueError("the tip's ZYX pitch is at +-90 deg at almost every joint state "
+                                 "(gimbal lock): rotate the tool frame or use "
+                                 "task.orientation none/planar")
             continue
         made += 1
         yield q, rng.uniform(-speed, speed, q.size)
