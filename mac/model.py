@@ -200,9 +200,10 @@ def pose_output(R, p, orientation: str):
     return ca.vertcat(p, e)
 
 
-def _drift(J, q, qd):
-    """dJ/dt qd = d(J qd)/dq qd."""
-    return ca.mtimes(ca.jacobian(ca.mtimes(J, qd), q), qd)
+def _drift(Jqd, q, qd):
+    """dJ/dt qd = d(J qd)/dq qd, as a forward directional derivative (a third of the
+    instructions of forming d(J qd)/dq first)."""
+    return ca.jtimes(Jqd, q, qd)
 
 
 # ----------------------------------------------------------------------------- models
@@ -250,8 +251,10 @@ def build_arm_model(arm: Arm, gravity: np.ndarray, orientation: str) -> ArmModel
     Jy = ca.jacobian(y, q)
     J = geometric_jacobian(arm, frames)
     zero = ca.DM.zeros(n)
-    return ArmModel(arm=arm, q=q, qd=qd, pose=pose, y=y, Jy=Jy, Jy_drift=_drift(Jy, q, qd),
-                    J=J, J_drift=_drift(J, q, qd), M=crba(arm, q),
+    # y'' = Jy qdd + d/dt(Jy) qd, with Jy qd = y's directional derivative along qd
+    return ArmModel(arm=arm, q=q, qd=qd, pose=pose, y=y, Jy=Jy,
+                    Jy_drift=_drift(ca.jtimes(y, q, qd), q, qd),
+                    J=J, J_drift=_drift(ca.mtimes(J, qd), q, qd), M=crba(arm, q),
                     bias=rnea(arm, q, qd, zero, gravity), G=rnea(arm, q, zero, zero, gravity))
 
 
