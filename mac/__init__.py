@@ -14,8 +14,12 @@ Pipeline, one module (or sub-package) per stage:
 6. ``mac.build``        -- compile the C into a Python extension / static library
 7. :mod:`mac.harness`   -- Pinocchio reference, verification, closed-loop simulation, benchmarks
 """
-from .describe import DescribeError, System, load_system
-from .model import Model, build_model
-
 __version__ = "0.1.0"
-__all__ = ["DescribeError", "System", "load_system", "Model", "build_model", "__version__"]
+
+from .describe import DescribeError, System, load_system  # noqa: E402
+from .model import Model, build_model  # noqa: E402
+from .build import BuildError, Controller, load  # noqa: E402
+from .compiler import compile  # noqa: E402
+
+__all__ = ["DescribeError", "System", "load_system", "Model", "build_model", "BuildError",
+           "Controller", "compile", "load", "__version__"]

@@ -1,0 +1,251 @@
+/* mac runtime: the hand-written part of every generated controller.
+ *
+ * Included once by the generated <name>_runtime.c after <name>_config.h, which defines the
+ * MAC_* macros (sizes, symbol names) and the constant tables (gains, LQ table, limits).
+ * C99, no malloc, no recursion, no global mutable state: all scratch memory lives in the
+ * caller's work struct.  Every entry point returns a status (bit flags, 0 = ok) and never
+ * writes NaN or inf into its outputs.
+ *
+ * Per tick (seed 001, Fig. 2):
+ *   z = T(x)                                  generated: MAC_LIN (with A, b, N, d)
+ *   e = z - [y_d, y_d']                       (001, eq. 13)
+ *   v = y_d'' - k1 e - k2 e' - K_lq(t) e      pole placement + command generator + LQ
+ *                                             correction (001, eq. 9-16)
+ *   A w = v - b                               decoupling (000, eq. 11-12), w = alpha_w + beta_w v
+ *   tau = N w + d                             preliminary feedback (tau = M w + C qd + G)
+ */
+#include <math.h>
+#include <stddef.h>
+
+#define MAC_IDX(i, j, rows) ((j) * (rows) + (i)) /* CasADi matrices are column-major */
+
+static int mac_finite(const mac_real *x, int n) {
+  int i;
+  for (i = 0; i < n; ++i) {
+    if (!(x[i] - x[i] == 0)) return 0; /* NaN and +-inf fail x - x == 0 */
+  }
+  return 1;
+}
+
+static mac_real mac_abs(mac_real x) { return x < 0 ? -x : x; }
+
+static mac_real mac_wrap(mac_real a) {
+  /* angle difference into (-pi, pi] */
+  const mac_real two_pi = (mac_real)6.283185307179586476925;
+  const mac_real pi = (mac_real)3.141592653589793238462;
+  if (a > pi || a <= -pi) a -= two_pi * (mac_real)floor((double)((a + pi) / two_pi));
+  if (a <= -pi) a += two_pi;
+  return a;
+}
+
+/* LU factorization with partial pivoting of the n x n column-major matrix a (in place).
+ * Returns the ratio min |u_ii| / max |u_ii| (0 when singular): a cheap conditioning estimate. */
+static mac_real mac_lu(mac_real *a, int *piv, int n) {
+  int i, j, k;
+  mac_real umax = 0, umin = 0;
+  for (k = 0; k < n; ++k) {
+    int p = k;
+    mac_real best = mac_abs(a[MAC_IDX(k, k, n)]);
+    for (i = k + 1; i < n; ++i) {
+      mac_real v = mac_abs(a[MAC_IDX(i, k, n)]);
+      if (v > best) { best = v; p = i; }
+    }
+    piv[k] = p;
+    if (p != k) {
+      for (j = 0; j < n; ++j) {
+        mac_real t = a[MAC_IDX(k, j, n)];
+        a[MAC_IDX(k, j, n)] = a[MAC_IDX(p, j, n)];
+        a[MAC_IDX(p, j, n)] = t;
+      }
+    }
+    if (best == 0) return 0;
+    if (k == 0 || best > umax) umax = best;
+    if (k == 0 || best < umin) umin = best;
+    for (i = k + 1; i < n; ++i) {
+      mac_real l = a[MAC_IDX(i, k, n)] / a[MAC_IDX(k, k, n)];
+      a[MAC_IDX(i, k, n)] = l;
+      for (j = k + 1; j < n; ++j) a[MAC_IDX(i, j, n)] -= l * a[MAC_IDX(k, j, n)];
+    }
+  }
+  return umax > 0 ? umin / umax : 0;
+}
+
+static void mac_lu_solve(const mac_real *lu, const int *piv, int n, mac_real *x) {
+  int i, j;
+  for (i = 0; i < n; ++i) {
+    if (piv[i] != i) { mac_real t = x[i]; x[i] = x[piv[i]]; x[piv[i]] = t; }
+  }
+  for (i = 0; i < n; ++i)
+    for (j = 0; j < i; ++j) x[i] -= lu[MAC_IDX(i, j, n)] * x[j];
+  for (i = n - 1; i >= 0; --i) {
+    for (j = i + 1; j < n; ++j) x[i] -= lu[MAC_IDX(i, j, n)] * x[j];
+    x[i] /= lu[MAC_IDX(i, i, n)];
+  }
+}
+
+/* Evaluate the generated linearization at (q, qd): A, b, N, d and z = T(x). */
+static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd) {
+  const mac_real *arg[MAC_LIN_SZ_ARG];
+  mac_real *res[MAC_LIN_SZ_RES];
+  arg[0] = q;
+  arg[1] = qd;
+  res[0] = w->A;
+  res[1] = w->b;
+  res[2] = w->N;
+  res[3] = w->d;
+  res[4] = w->z;
+  return MAC_LIN(arg, res, w->ciw, w->cw, 0);
+}
+
+/* Factor the decoupling system: G = A W^-1 A' (= A when square).  Sets w->singular when the
+ * conditioning estimate falls below MAC_SINGULAR_THRESHOLD; the solve then switches to the
+ * damped least-squares inverse A' (A A' + lambda^2 I)^-1 (Wampler 1986; Nakamura 1986). */
+static void mac_factor(MAC_WORK *w) {
+  int i, j, k;
+#if MAC_NU == MAC_NY
+  for (i = 0; i < MAC_NY * MAC_NY; ++i) w->G[i] = w->A[i];
+#else
+  for (i = 0; i < MAC_NY; ++i)
+    for (j = 0; j < MAC_NY; ++j) {
+      mac_real s = 0;
+      for (k = 0; k < MAC_NU; ++k) s += w->A[MAC_IDX(i, k, MAC_NY)] * mac_winv[k] * w->A[MAC_IDX(j, k, MAC_NY)];
+      w->G[MAC_IDX(i, j, MAC_NY)] = s;
+    }
+#endif
+  w->cond = mac_lu(w->G, w->piv, MAC_NY);
+  w->singular = !(w->cond >= (mac_real)MAC_SINGULAR_THRESHOLD);
+  if (w->singular) {
+    /* damped least squares on A W^-1 A' + lambda^2 I, lambda^2 relative to its scale */
+    mac_real tr = 0;
+    for (i = 0; i < MAC_NY; ++i)
+      for (j = 0; j < MAC_NY; ++j) {
+        mac_real s = 0;
+        for (k = 0; k < MAC_NU; ++k) s += w->A[MAC_IDX(i, k, MAC_NY)] * mac_winv[k] * w->A[MAC_IDX(j, k, MAC_NY)];
+        w->G[MAC_IDX(i, j, MAC_NY)] = s;
+        if (i == j) tr += s;
+      }
+    for (i = 0; i < MAC_NY; ++i) w->G[MAC_IDX(i, i, MAC_NY)] += (mac_real)MAC_DLS_DAMPING * (tr / MAC_NY + (mac_real)1e-30);
+    w->cond = mac_lu(w->G, w->piv, MAC_NY);
+  }
+}
+
+/* x (length NY) -> acceleration command wv (length NU) = A^+ x, with the factorization above. */
+static void mac_apply_inverse(MAC_WORK *w, const mac_real *x, mac_real *wv) {
+  int i, k;
+  mac_real lam[MAC_NY];
+  for (i = 0; i < MAC_NY; ++i) lam[i] = x[i];
+  mac_lu_solve(w->G, w->piv, MAC_NY, lam);
+  if (MAC_NU == MAC_NY && !w->singular) {
+    for (i = 0; i < MAC_NU; ++i) wv[i] = lam[i];
+    return;
+  }
+  for (k = 0; k < MAC_NU; ++k) {
+    mac_real s = 0;
+    for (i = 0; i < MAC_NY; ++i) s += w->A[MAC_IDX(i, k, MAC_NY)] * lam[i];
+    wv[k] = mac_winv[k] * s;
+  }
+}
+
+/* tau = N wv + d */
+static void mac_output(const MAC_WORK *w, const mac_real *wv, mac_real *tau) {
+  int i, k;
+  for (i = 0; i < MAC_NU; ++i) {
+    mac_real s = w->d[i];
+    for (k = 0; k < MAC_NU; ++k) s += w->N[MAC_IDX(i, k, MAC_NU)] * wv[k];
+    tau[i] = s;
+  }
+}
+
+static void mac_lq_gain(mac_real t, mac_real *K) {
+  int j;
+#if MAC_LQ_N == 1
+  (void)t;
+  for (j = 0; j < 2; ++j) K[j] = mac_lq_k[j];
+#else
+  /* uniform time grid over [0, MAC_LQ_T]: linear interpolation, held past the ends */
+  mac_real s = t / (mac_real)MAC_LQ_T * (mac_real)(MAC_LQ_N - 1);
+  int i0;
+  mac_real f;
+  if (!(s > 0)) s = 0;
+  if (s > (mac_real)(MAC_LQ_N - 1)) s = (mac_real)(MAC_LQ_N - 1);
+  i0 = (int)s;
+  if (i0 > MAC_LQ_N - 2) i0 = MAC_LQ_N - 2;
+  f = s - (mac_real)i0;
+  for (j = 0; j < 2; ++j) K[j] = (1 - f) * mac_lq_k[2 * i0 + j] + f * mac_lq_k[2 * (i0 + 1) + j];
+#endif
+}
+
+void MAC_FN(init)(MAC_WORK *w) {
+  int i;
+  if (!w) return;
+  for (i = 0; i < MAC_NU; ++i) w->tau_last[i] = 0;
+  w->cond = 1;
+  w->singular = 0;
+}
+
+size_t MAC_FN(work_size)(void) { return sizeof(MAC_WORK); }
+
+int MAC_FN(step)(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *qd,
+                 const mac_real *yd, const mac_real *yd_dot, const mac_real *yd_ddot,
+                 mac_real *tau) {
+  int i, status = MAC_STATUS_OK;
+  mac_real K[2], rhs[MAC_NY], wv[MAC_NU];
+  if (!w || !q || !qd || !yd || !yd_dot || !yd_ddot || !tau) return MAC_STATUS_BAD_ARGUMENT;
+  if (!mac_finite(&t, 1) || !mac_finite(q, MAC_NQ) || !mac_finite(qd, MAC_NQ) ||
+      !mac_finite(yd, MAC_NY) || !mac_finite(yd_dot, MAC_NY) || !mac_finite(yd_ddot, MAC_NY)) {
+    for (i = 0; i < MAC_NU; ++i) tau[i] = w->tau_last[i]; /* hold the last good torque */
+    return MAC_STATUS_NONFINITE_INPUT;
+  }
+  mac_eval_lin(w, q, qd);
+  mac_lq_gain(t, K);
+  for (i = 0; i < MAC_NY; ++i) {
+    mac_real e = w->z[2 * i] - yd[i];
+    mac_real ed = w->z[2 * i + 1] - yd_dot[i];
+    if (mac_angle[i]) e = mac_wrap(e);
+    /* v = y_d'' - k1 e - k2 e' - K_lq e   (001, eq. 9-16), minus L_f^2 h for A w = v - b */
+    rhs[i] = yd_ddot[i] - mac_k[0] * e - mac_k[1] * ed - (K[0] * e + K[1] * ed) - w->b[i];
+  }
+  mac_factor(w);
+  if (w->singular) status |= MAC_STATUS_SINGULAR;
+  mac_apply_inverse(w, rhs, wv);
+  mac_output(w, wv, tau);
+  if (!mac_finite(tau, MAC_NU)) {
+    for (i = 0; i < MAC_NU; ++i) tau[i] = w->tau_last[i];
+    return status | MAC_STATUS_NONFINITE_INPUT;
+  }
+#if MAC_HAS_TORQUE_LIMITS
+  for (i = 0; i < MAC_NU; ++i) {
+    if (tau[i] > mac_tau_max[i]) { tau[i] = mac_tau_max[i]; status |= MAC_STATUS_SATURATED; }
+    if (tau[i] < -mac_tau_max[i]) { tau[i] = -mac_tau_max[i]; status |= MAC_STATUS_SATURATED; }
+  }
+#endif
+  for (i = 0; i < MAC_NU; ++i) w->tau_last[i] = tau[i];
+  return status;
+}
+
+int MAC_FN(feedback)(MAC_WORK *w, const mac_real *q, const mac_real *qd, mac_real *alpha,
+                     mac_real *beta, mac_real *z) {
+  int i, j, status = MAC_STATUS_OK;
+  mac_real x[MAC_NY], wv[MAC_NU], col[MAC_NU];
+  if (!w || !q || !qd || !alpha || !beta || !z) return MAC_STATUS_BAD_ARGUMENT;
+  if (!mac_finite(q, MAC_NQ) || !mac_finite(qd, MAC_NQ)) return MAC_STATUS_NONFINITE_INPUT;
+  mac_eval_lin(w, q, qd);
+  mac_factor(w);
+  if (w->singular) status |= MAC_STATUS_SINGULAR;
+  for (i = 0; i < MAC_NY; ++i) x[i] = -w->b[i];
+  mac_apply_inverse(w, x, wv);
+  mac_output(w, wv, alpha); /* alpha = N (-A^+ b) + d   (000, eq. 11) */
+  for (j = 0; j < MAC_NY; ++j) {
+    for (i = 0; i < MAC_NY; ++i) x[i] = (i == j);
+    mac_apply_inverse(w, x, wv);
+    for (i = 0; i < MAC_NU; ++i) {
+      int k;
+      mac_real s = 0;
+      for (k = 0; k < MAC_NU; ++k) s += w->N[MAC_IDX(i, k, MAC_NU)] * wv[k];
+      col[i] = s;
+    }
+    for (i = 0; i < MAC_NU; ++i) beta[MAC_IDX(i, j, MAC_NU)] = col[i]; /* beta = N A^+ (eq. 12) */
+  }
+  for (i = 0; i < MAC_NZ; ++i) z[i] = w->z[i];
+  return status;
+}
