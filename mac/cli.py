@@ -1,18 +1,38 @@
-"""The ``mac`` command line: ``mac verify SYSTEM.yaml`` (more subcommands per issue).
+"""The ``mac`` command line.
 
-Exit status: 0 ok, 1 a check failed, 2 bad input (the message names the file, the key path
-and what was expected).
+``mac compile SYSTEM.yaml [-o OUTDIR]``, ``mac verify SYSTEM.yaml``,
+``mac simulate SYSTEM.yaml [--table] [--plot FILE]``.  Exit status: 0 ok, 1 a check failed,
+2 bad input (the message names the file, the key path and what was expected).
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import time
+from pathlib import Path
 from typing import Sequence
 
-from .describe import DescribeError, load_system
+import numpy as np
+
+from .build import BuildError
+from .describe import DescribeError, System, load_system
 
 __all__ = ["main"]
+
+
+def _outdir(args: argparse.Namespace, system: System, suffix: str = "") -> Path:
+    return Path(args.outdir) if args.outdir else Path("build") / (system.name + suffix)
+
+
+def _compile(args: argparse.Namespace) -> int:
+    from .compiler import compile_stages
+
+    system = load_system(args.system)
+    out = _outdir(args, system)
+    res = compile_stages(system, out, log=print)
+    print(f"wrote {out}/c ({', '.join(sorted(p.name for p in (out / 'c').iterdir()))})")
+    return 0 if res else 1
 
 
 def _verify(args: argparse.Namespace) -> int:
@@ -33,21 +53,93 @@ def _verify(args: argparse.Namespace) -> int:
     return 0 if report.ok else 1
 
 
+def _simulate(args: argparse.Namespace) -> int:
+    from .compiler import compile_stages
+    from .build import Controller
+    from .harness.simulate import run_scenario
+    from .harness.paper import table1_row
+
+    system = load_system(args.system)
+    sim = system.simulation
+    if args.rate is not None:
+        rate = None if args.rate <= 0 else args.rate
+        sim = dataclasses.replace(sim, rate=rate) if sim else None
+        system = dataclasses.replace(system, simulation=sim)
+    if args.table:
+        rows = []
+        for lq_on in (True, False):
+            sys_i = system if lq_on else dataclasses.replace(
+                system, controller=dataclasses.replace(system.controller, lq=None))
+            out = _outdir(args, system, "" if lq_on else "_nolq")
+            compile_stages(sys_i, out, log=print)
+            ctrl = Controller(out)
+            for p in (sim.table if sim else (0.0,)):
+                r = run_scenario(ctrl, sys_i, perturbation=p)
+                rows.append((lq_on, p, r))
+        print("\nmax errors along the trajectory; paper = seed 001, Table 1")
+        print(f"{'error':>7} | {'position (mm)':^29} | {'velocity (mm/s)':^29}")
+        print(f"{'':>7} | {'LQ':>6} {'paper':>6} {'no LQ':>7} {'paper':>6} | "
+              f"{'LQ':>6} {'paper':>6} {'no LQ':>7} {'paper':>6}")
+        with_lq = {p: r for on, p, r in rows if on}
+        without = {p: r for on, p, r in rows if not on}
+        for p in with_lq:
+            pr = table1_row(p) or {}
+            g = lambda k: f"{pr[k]:6.3f}" if k in pr else "     -"
+            a, b = with_lq[p], without[p]
+            print(f"{p:+7.0%} | {1e3 * a.max_position_error():6.3f} {g('position_with_lq_mm')} "
+                  f"{1e3 * b.max_position_error():7.3f} {g('position_without_lq_mm')} | "
+                  f"{1e3 * a.max_velocity_error():6.3f} {g('velocity_with_lq_mm_s')} "
+                  f"{1e3 * b.max_velocity_error():7.3f} {g('velocity_without_lq_mm_s')}")
+        return 0
+    out = _outdir(args, system)
+    compile_stages(system, out, log=print)
+    ctrl = Controller(out)
+    p = args.perturbation if args.perturbation is not None else (sim.perturbation if sim else 0.0)
+    r = run_scenario(ctrl, system, perturbation=p)
+    mode = "continuous" if (sim and sim.rate is None) else f"{(sim.rate if sim else 1000):g} Hz"
+    print(f"simulated {r.t[-1]:.3f} s ({mode}, plant parameters x {1 + p:g}): "
+          f"max position error {1e3 * r.max_position_error():.4f} mm, "
+          f"max velocity error {1e3 * r.max_velocity_error():.4f} mm/s, "
+          f"final position error {1e3 * np.max(np.abs(r.e[-1][r.position_rows.ravel()])):.4f} mm, "
+          f"status bits seen {sorted(set(int(s) for s in r.status))}")
+    if args.plot:
+        from .harness.simulate import plot
+        plot(r, args.plot, title=f"{system.name}: error versus time")
+        print(f"wrote {args.plot}")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     parser = argparse.ArgumentParser(prog="mac", description="multi-arm controller compiler")
     sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("compile", help="compile a system file into C (OUTDIR/c) and a library")
+    p.add_argument("system", help="system file (YAML)")
+    p.add_argument("-o", "--outdir", help="output folder (default build/NAME)")
+    p.set_defaults(run=_compile)
     p = sub.add_parser("verify", help="compare the symbolic model with Pinocchio at random states")
     p.add_argument("system", help="system file (YAML)")
     p.add_argument("--states", type=int, default=200, help="number of random states (200)")
     p.add_argument("--seed", type=int, default=0, help="random seed (0)")
     p.set_defaults(run=_verify)
+    p = sub.add_parser("simulate", help="compile, then run the C controller on a Pinocchio plant")
+    p.add_argument("system", help="system file (YAML)")
+    p.add_argument("-o", "--outdir", help="output folder (default build/NAME)")
+    p.add_argument("--table", action="store_true",
+                   help="parameter-error table with and without the LQ loop (seed 001, Table 1)")
+    p.add_argument("--perturbation", type=float, help="plant parameter error, e.g. 0.1")
+    p.add_argument("--rate", type=float, help="control rate in Hz (0 = every integration stage)")
+    p.add_argument("--plot", help="write a plot of the errors versus time (PNG)")
+    p.set_defaults(run=_simulate)
     args = parser.parse_args(argv)
     try:
         return args.run(args)
     except DescribeError as exc:
         print(f"mac: error: {exc}", file=sys.stderr)
         return 2
+    except BuildError as exc:
+        print(f"mac: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

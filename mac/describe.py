@@ -29,7 +29,7 @@ import yaml
 
 __all__ = [
     "DescribeError", "Placement", "Joint", "Arm", "GraspedObject", "Task", "Controller",
-    "Codegen", "System", "load_system", "builtin_tables", "parse_expression", "resolve_urdf",
+    "Simulation", "Codegen", "System", "load_system", "builtin_tables", "parse_expression", "resolve_urdf",
     "urdf_chain_model",
 ]
 
@@ -282,6 +282,41 @@ class Controller:
 
 
 @dataclass(frozen=True)
+class Simulation:
+    """The ``simulate:`` block: the closed-loop run of ``mac simulate``.
+
+    Attributes
+    ----------
+    q0, qd0 : ndarray (nq,)
+        Initial joint state, rad (m) and rad/s (m/s).
+    duration, dt : float
+        Simulated time and RK4 step, s.
+    rate : float or None
+        Control rate, Hz (zero-order hold); None = controller at every integration stage.
+    offset : ndarray (ny,)
+        Initial error: the reference starts at y(q0) + offset.
+    move : ndarray (ny,)
+        Quintic straight-line move of the reference (001, eq. 36-38) over `move_time`.
+    move_time : (float, float)
+        Start and end of the move, s.
+    perturbation : float
+        Plant masses and inertias are the model's times (1 + perturbation).
+    table : tuple of float
+        Parameter errors of ``mac simulate --table``.
+    """
+    q0: np.ndarray
+    qd0: np.ndarray
+    duration: float = 2.0
+    dt: float = 1e-3
+    rate: float | None = 1000.0
+    offset: np.ndarray | None = None
+    move: np.ndarray | None = None
+    move_time: tuple[float, float] = (0.0, 1.0)
+    perturbation: float = 0.0
+    table: tuple[float, ...] = (0.0, -0.05, 0.05, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3)
+
+
+@dataclass(frozen=True)
 class Codegen:
     """Code generation options: ``real`` is 'double' or 'float'."""
     real: str = "double"
@@ -315,6 +350,7 @@ class System:
     codegen: Codegen
     path: Path | None
     digest: str
+    simulation: Simulation | None = None
 
     @property
     def nq(self) -> int:
@@ -700,7 +736,7 @@ def _urdf_joints(rd: _Reader, node: Mapping, key: str, base_dir: Path, base: np.
 
 # ----------------------------------------------------------------------------- system
 
-_TOP_KEYS = ("name", "gravity", "arms", "object", "task", "controller", "codegen")
+_TOP_KEYS = ("name", "gravity", "arms", "object", "task", "controller", "codegen", "simulate")
 _ARM_KEYS = ("name", "dh", "urdf", "tip", "root", "base", "tool", "armature")
 _CONTROLLER_KEYS = ("formulation", "poles", "lq", "load_weights", "internal_wrench",
                     "singular_threshold", "torque_limits")
@@ -769,8 +805,37 @@ def system_from_dict(doc: Any, path: Path) -> System:
     if controller.formulation == "closed_chain" and obj is None:
         raise rd.fail("object", "controller.formulation closed_chain needs an 'object' block")
     digest = _digest(name, gravity, arms, obj, task, controller, codegen)
+    nq = sum(a.nq for a in arms)
+    ny = {"zyx": 6, "none": 3, "planar": 3}[task.orientation] * len(arms)
+    sim = _simulation(rd, doc["simulate"], nq, ny) if doc.get("simulate") is not None else None
     return System(name=name, gravity=gravity, arms=tuple(arms), object=obj, task=task,
-                  controller=controller, codegen=codegen, path=path, digest=digest)
+                  controller=controller, codegen=codegen, path=path, digest=digest, simulation=sim)
+
+
+def _simulation(rd: _Reader, node: Any, nq: int, ny: int) -> Simulation:
+    k = "simulate"
+    node = rd.mapping(node, k, ("q0", "qd0", "duration", "dt", "rate", "offset", "move",
+                                "move_time", "perturbation", "table"))
+    vec = lambda key, n: rd.vector(node[key], f"{k}.{key}", (n,)) if key in node else None
+    q0 = vec("q0", nq)
+    qd0 = vec("qd0", nq)
+    rate = node.get("rate", 1000.0)
+    mt = vec("move_time", 2)
+    if mt is not None and not 0 <= mt[0] < mt[1]:
+        raise rd.fail(f"{k}.move_time", f"expected [t0, tf] with 0 <= t0 < tf; got {list(mt)}")
+    table = node.get("table")
+    if table is not None and not isinstance(table, list):
+        raise rd.fail(f"{k}.table", f"expected a list of relative parameter errors; got {_show(table)}")
+    return Simulation(
+        q0=np.zeros(nq) if q0 is None else q0, qd0=np.zeros(nq) if qd0 is None else qd0,
+        duration=rd.number(node.get("duration", 2.0), f"{k}.duration", positive=True),
+        dt=rd.number(node.get("dt", 1e-3), f"{k}.dt", positive=True),
+        rate=None if rate is None else rd.number(rate, f"{k}.rate", positive=True),
+        offset=vec("offset", ny), move=vec("move", ny),
+        move_time=(0.0, 1.0) if mt is None else (float(mt[0]), float(mt[1])),
+        perturbation=rd.number(node.get("perturbation", 0.0), f"{k}.perturbation"),
+        table=Simulation.table if table is None else
+        tuple(rd.number(v, f"{k}.table[{i}]") for i, v in enumerate(table)))
 
 
 def _arm(rd: _Reader, node: Any, key: str, base_dir: Path) -> Arm:

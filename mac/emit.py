@@ -31,7 +31,7 @@ from . import __version__
 from .describe import System
 from .design import ChannelDesign
 from .linearize import Linearization
-from .model import Model
+from .model import Model, output_layout
 
 __all__ = ["EmitResult", "emit_c", "CSRC", "banner"]
 
@@ -144,12 +144,7 @@ def emit_c(system: System, model: Model, lin: Linearization, channel: ChannelDes
     _casadi_source(model_fns, f"{name}_model", real, outdir, head)
     sz = _sizes([f_lin])
 
-    angle = np.zeros(ny, dtype=int)
-    o = system.task.orientation
-    per = {"zyx": 6, "none": 3, "planar": 3}[o]
-    if o != "none":
-        for i in range(len(system.arms)):
-            angle[i * per + (3 if o == "zyx" else 2):(i + 1) * per] = 1
+    angle = output_layout(system)[0].astype(int)
     winv = np.ones(nu) if s.weights is None else 1.0 / np.diag(s.weights)
     tau_max = [j.motor.get("tau_max") for a in system.arms for j in a.joints]
     limits = system.controller.extra.get("torque_limits", False) and all(t is not None for t in tau_max)

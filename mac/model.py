@@ -28,7 +28,7 @@ import numpy as np
 
 from .describe import Arm, Joint, System
 
-__all__ = ["ArmModel", "Model", "build_model", "euler_zyx", "pose_output"]
+__all__ = ["ArmModel", "Model", "build_model", "euler_zyx", "output_layout", "pose_output"]
 
 
 # ----------------------------------------------------------------------------- spatial algebra
@@ -198,6 +198,27 @@ def pose_output(R, p, orientation: str):
     if orientation == "planar":
         return ca.vertcat(p[0], p[1], e[0])
     return ca.vertcat(p, e)
+
+
+def output_layout(system: System) -> tuple[np.ndarray, np.ndarray]:
+    """Where the outputs of `system` sit in the stacked y.
+
+    Returns
+    -------
+    angles : ndarray of bool, shape (ny,)
+        True for an angle (ZYX Euler angle or planar yaw): its errors wrap modulo 2 pi.
+    positions : ndarray of int, shape (arms, 3) or (arms, 2)
+        Indices of every arm's tip position (x, y, z; planar: x, y).
+    """
+    o = system.task.orientation
+    per = {"zyx": 6, "none": 3, "planar": 3}[o]
+    npos = 2 if o == "planar" else 3
+    arms = len(system.arms)
+    angles = np.zeros(per * arms, dtype=bool)
+    for i in range(arms):
+        angles[i * per + npos:(i + 1) * per] = True
+    positions = np.array([[i * per + j for j in range(npos)] for i in range(arms)], dtype=int)
+    return angles, positions
 
 
 def _drift(Jqd, q, qd):

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..describe import System
-from ..model import Model
+from ..model import Model, output_layout
 from .reference import PinocchioSystem
 
 __all__ = ["VerifyReport", "verify_model", "random_states"]
@@ -82,13 +82,7 @@ def verify_model(model: Model, n: int = 200, seed: int = 0) -> VerifyReport:
     system = model.system
     ref = PinocchioSystem(system)
     rep = VerifyReport(states=n)
-    o = system.task.orientation
-    # Euler angles (or the planar yaw) are the last entries of every arm's output
-    per_arm = {"zyx": 6, "none": 3, "planar": 3}[o]
-    ang = np.zeros(model.ny, dtype=bool)
-    if o != "none":
-        for i in range(len(system.arms)):
-            ang[i * per_arm + (3 if o == "zyx" else 2): (i + 1) * per_arm] = True
+    ang = output_layout(system)[0]
     for q, qd in random_states(system, n, seed):
         rep.add("mass_matrix", model.mass_matrix(q), ref.mass_matrix(q))
         rep.add("bias", model.bias(q, qd), ref.bias(q, qd))
