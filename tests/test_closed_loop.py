@@ -1,0 +1,57 @@
+"""Closed loop on the Pinocchio plant (compiles C): exactness of the linearization and
+Table 1 of seed 001."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import mac
+from mac.harness.reference import PinocchioSystem
+from mac.harness.simulate import run_scenario, simulate
+
+from conftest import EXAMPLES
+
+CASES = [("puma560", [0.0, np.pi / 4, np.pi, 0.0, np.pi / 4, np.pi / 2]),
+         ("ur5", [0.3, -1.2, 1.5, -0.8, 1.2, 0.4])]
+
+
+@pytest.mark.parametrize("ex, q0", CASES)
+def test_error_follows_the_designed_linear_response(tmp_path, ex, q0):
+    """Exact model in the plant, LQ off, controller at every RK4 stage: the task-space error
+    from an initial offset is e(t) = e0 (1 + wn t) exp(-wn t), the solution of
+    e'' + 2 wn e' + wn^2 e = 0 (zeta = 1), for all six outputs."""
+    base = mac.load_system(EXAMPLES / f"{ex}.yaml")
+    system = dataclasses.replace(base, controller=dataclasses.replace(base.controller, lq=None))
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    q0 = np.array(q0)
+    delta = np.array([0.02, -0.015, 0.01, 0.03, -0.02, 0.025])  # m and rad
+    yd = PinocchioSystem(system).output(q0) + delta
+    zero = np.zeros(6)
+    r = simulate(ctrl, system, lambda t: (yd, zero, zero), q0, duration=1.0, dt=1e-3, rate=None)
+    wn = system.controller.omega_n
+    expected = -delta[None, :] * ((1 + wn * r.t) * np.exp(-wn * r.t))[:, None]
+    rel = np.abs(r.e - expected).max() / np.abs(expected).max()
+    assert rel < 1e-4, rel
+    per_output = np.abs(r.e - expected).max(axis=0) / np.abs(delta)
+    assert np.all(per_output < 1e-4), per_output
+    assert set(r.status.tolist()) == {0}
+
+
+@pytest.mark.slow
+def test_table1_of_seed_001(tmp_path):
+    """Exact model: max position error below 0.01 mm; with 10 % and 30 % parameter errors the
+    LQ loop at least halves the max position error; errors grow with the parameter error."""
+    system = mac.load_system(EXAMPLES / "puma560_table1.yaml")
+    no_lq = dataclasses.replace(system, controller=dataclasses.replace(system.controller, lq=None))
+    with_lq = mac.compile(system, tmp_path / "lq", log=lambda m: None)
+    without = mac.compile(no_lq, tmp_path / "nolq", log=lambda m: None)
+    pos = {}
+    for p in (0.0, 0.1, 0.3):
+        pos[p] = (run_scenario(with_lq, system, p).max_position_error(),
+                  run_scenario(without, no_lq, p).max_position_error())
+    assert pos[0.0][0] < 1e-5 and pos[0.0][1] < 1e-5
+    for p in (0.1, 0.3):
+        assert pos[p][0] <= 0.5 * pos[p][1], pos
+    assert pos[0.0][0] < pos[0.1][0] < pos[0.3][0] and pos[0.0][1] < pos[0.1][1] < pos[0.3][1]

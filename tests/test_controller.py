@@ -1,0 +1,196 @@
+"""The generated C: agreement with CasADi and Pinocchio, the C API on its own, the float build,
+byte-identical output, atomic output folders, status codes (compiles C)."""
+from __future__ import annotations
+
+import dataclasses
+import filecmp
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import mac
+from mac.build import CFLAGS, BuildError, build_shared, compiler
+from mac.design import design_channel
+from mac.harness.reference import PinocchioSystem
+
+from conftest import EXAMPLES
+
+RNG = np.random.default_rng(5)
+
+
+@pytest.fixture(scope="module")
+def compiled(tmp_path_factory):
+    out = {}
+    for ex in ("puma560", "ur5"):
+        d = tmp_path_factory.mktemp(ex) / "out"
+        out[ex] = (mac.compile(EXAMPLES / f"{ex}.yaml", d, log=lambda m: None), d)
+    return out
+
+
+def _states(n=8):
+    return [(RNG.uniform(-2.5, 2.5, 6), RNG.uniform(-1.5, 1.5, 6)) for _ in range(n)]
+
+
+@pytest.mark.parametrize("ex", ["puma560", "ur5"])
+def test_c_model_functions_equal_casadi(compiled, ex):
+    ctrl, _ = compiled[ex]
+    model = mac.build_model(mac.load_system(EXAMPLES / f"{ex}.yaml"))
+    for q, qd in _states():
+        np.testing.assert_allclose(ctrl.mass_matrix(q), model.mass_matrix(q), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(ctrl.bias(q, qd), model.bias(q, qd), rtol=0, atol=1e-13)
+        np.testing.assert_allclose(ctrl.gravity(q), model.gravity(q), rtol=0, atol=1e-13)
+        np.testing.assert_allclose(ctrl.output(q), model.output(q), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(ctrl.output_jacobian(q), model.output_jacobian(q), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(ctrl.output_drift(q, qd), model.output_drift(q, qd), rtol=0, atol=1e-13)
+        np.testing.assert_allclose(ctrl.tip_pose(q, "arm"), model.tip_pose(q, "arm"), rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("ex", ["puma560", "ur5"])
+def test_c_feedback_equals_computed_torque_from_pinocchio(compiled, ex):
+    ctrl, _ = compiled[ex]
+    system = mac.load_system(EXAMPLES / f"{ex}.yaml")
+    ref = PinocchioSystem(system)
+    ch = design_channel(2, system.controller.zeta, system.controller.omega_n, system.controller.lq)
+    for q, qd in _states():
+        J, drift = ref.output_jacobian_and_drift(q, qd)
+        if np.linalg.cond(J) > 1e6:
+            continue
+        M, b = ref.mass_matrix(q), ref.bias(q, qd)
+        alpha = b - M @ np.linalg.solve(J, drift)   # seed 001, eq. 5
+        beta = M @ np.linalg.inv(J)
+        assert np.abs(ctrl.alpha(q, qd) - alpha).max() <= 1e-11 * np.abs(alpha).max()
+        assert np.abs(ctrl.beta(q, qd) - beta).max() <= 1e-11 * np.abs(beta).max()
+        z = ctrl.transform(q, qd)
+        np.testing.assert_allclose(z[0::2], ref.output(q), atol=1e-12)
+        np.testing.assert_allclose(z[1::2], J @ qd, atol=1e-12)
+        # one step: tau = alpha + beta v, v = yd'' - k1 e - k2 e' - K_lq e  (001, eq. 9-16)
+        y = ref.output(q)
+        yd, yd_dot, yd_ddot = y + RNG.normal(0, 0.01, 6), RNG.normal(0, 0.1, 6), RNG.normal(0, 0.5, 6)
+        e, ed = y - yd, J @ qd - yd_dot
+        v = yd_ddot - ch.k[0] * e - ch.k[1] * ed - ch.lq_gain[0][0] * e - ch.lq_gain[0][1] * ed
+        tau = ctrl.step(0.0, q, qd, yd, yd_dot, yd_ddot)
+        assert ctrl.last_status == 0
+        np.testing.assert_allclose(tau, alpha + beta @ v, rtol=1e-10, atol=1e-9)
+
+
+def test_generated_c_compiles_alone_and_matches_the_extension(compiled, tmp_path):
+    ctrl, out = compiled["puma560"]
+    main = tmp_path / "main.c"
+    main.write_text(textwrap.dedent("""\
+        #include <stdio.h>
+        #include "puma560.h"
+        int main(void) {
+          puma560_work w;
+          mac_real q[6] = {0.1, 0.7, 2.9, 0.2, 0.6, 1.4}, qd[6] = {0.1, -0.2, 0.3, 0.1, 0, -0.1};
+          mac_real yd[6] = {0.55, -0.1, 0.0, 1.5, 0.1, 1.6}, z6[6] = {0};
+          mac_real tau[6];
+          int i, s;
+          puma560_init(&w);
+          s = puma560_step(&w, 0.0, q, qd, yd, z6, z6, tau);
+          printf("%d", s);
+          for (i = 0; i < 6; ++i) printf(" %.17g", tau[i]);
+          printf("\\n");
+          return 0;
+        }
+        """))
+    exe = tmp_path / "ctl"
+    sources = sorted(str(p) for p in (out / "c").glob("*.c"))
+    r = subprocess.run([compiler(), *CFLAGS, "-I", str(out / "c"), str(main), *sources, "-o", str(exe), "-lm"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert r.stderr == ""  # not a single warning
+    got = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split()
+    ctrl.reset()
+    tau = ctrl.step(0.0, [0.1, 0.7, 2.9, 0.2, 0.6, 1.4], [0.1, -0.2, 0.3, 0.1, 0, -0.1],
+                    [0.55, -0.1, 0.0, 1.5, 0.1, 1.6], np.zeros(6), np.zeros(6))
+    assert int(got[0]) == ctrl.last_status == 0
+    np.testing.assert_allclose([float(v) for v in got[1:]], tau, rtol=1e-13, atol=1e-12)
+
+
+def test_same_input_same_bytes_and_file_banner(tmp_path):
+    a = mac.compile(EXAMPLES / "puma560.yaml", tmp_path / "a", log=lambda m: None)
+    mac.compile(EXAMPLES / "puma560.yaml", tmp_path / "b", log=lambda m: None, build=False)
+    names = sorted(p.name for p in (tmp_path / "a" / "c").iterdir())
+    match, mismatch, errors = filecmp.cmpfiles(tmp_path / "a" / "c", tmp_path / "b" / "c", names, shallow=False)
+    assert mismatch == [] and errors == [] and len(match) == len(names) >= 8
+    assert (tmp_path / "a" / "controller.json").read_bytes() == (tmp_path / "b" / "controller.json").read_bytes()
+    digest = mac.load_system(EXAMPLES / "puma560.yaml").digest
+    for n in names:
+        head = (tmp_path / "a" / "c" / n).read_text().splitlines()[0]
+        assert head.startswith(f"/* Generated by mac {mac.__version__} from puma560.yaml; description sha256 {digest}")
+    assert a.name == "puma560"
+
+
+def test_failed_compile_leaves_no_output_folder(tmp_path, system_file):
+    bad = system_file({"name": "p3", "arms": [{"name": "a", "dh": "planar3"}], "task": {"orientation": "zyx"}})
+    with pytest.raises(mac.DescribeError, match="6 outputs for 3 joints"):
+        mac.compile(bad, tmp_path / "out", log=lambda m: None)
+    assert list(tmp_path.iterdir()) == [bad]
+    # an existing folder is replaced only by a complete one
+    mac.compile(EXAMPLES / "puma560.yaml", tmp_path / "out", log=lambda m: None, build=False)
+    before = sorted(p.name for p in (tmp_path / "out" / "c").iterdir())
+    with pytest.raises(mac.DescribeError):
+        mac.compile(bad, tmp_path / "out", log=lambda m: None)
+    assert sorted(p.name for p in (tmp_path / "out" / "c").iterdir()) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "system.yaml"]
+
+
+def test_build_error_carries_command_folder_and_stderr(compiled, tmp_path):
+    _, out = compiled["puma560"]
+    c = tmp_path / "c"
+    c.mkdir()
+    for p in (out / "c").iterdir():
+        (c / p.name).write_bytes(p.read_bytes())
+    (c / "puma560_runtime.c").write_text((c / "puma560_runtime.c").read_text() + "\nint unused_fn(int x) { }\n")
+    with pytest.raises(BuildError) as info:
+        build_shared(c, tmp_path / "lib", "puma560")
+    err = info.value
+    assert err.folder == c and "-Werror" in err.command and "unused_fn" in err.stderr
+
+
+def test_load_in_a_fresh_process(compiled):
+    _, out = compiled["ur5"]
+    code = ("import mac, numpy as np; c = mac.load(%r); q = np.array([0.3, -1.2, 1.5, -0.8, 1.2, 0.4]);"
+            "print(repr(c.step(0.0, q, np.zeros(6), c.output(q), np.zeros(6), np.zeros(6)).tolist()), c.last_status)" % str(out))
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=Path(__file__).parents[1])
+    assert r.returncode == 0, r.stderr
+    tau_txt, status = r.stdout.rsplit(" ", 1)
+    ctrl = compiled["ur5"][0]
+    q = np.array([0.3, -1.2, 1.5, -0.8, 1.2, 0.4])
+    np.testing.assert_allclose(eval(tau_txt), ctrl.gravity(q), rtol=1e-12)  # at rest on target: tau = G(q)
+    assert int(status) == 0
+
+
+def test_nonfinite_input_holds_last_torque(compiled):
+    ctrl, _ = compiled["puma560"]
+    q, qd = np.array([0.1, 0.7, 2.9, 0.2, 0.6, 1.4]), np.zeros(6)
+    ctrl.reset()
+    good = ctrl.step(0.0, q, qd, ctrl.output(q), np.zeros(6), np.zeros(6))
+    for bad in (np.nan, np.inf, -np.inf):
+        qb = q.copy()
+        qb[2] = bad
+        tau = ctrl.step(0.001, qb, qd, ctrl.output(q), np.zeros(6), np.zeros(6))
+        assert ctrl.last_status == ctrl.status_codes["NONFINITE_INPUT"]
+        np.testing.assert_array_equal(tau, good)
+    tau = ctrl.step(np.nan, q, qd, ctrl.output(q), np.zeros(6), np.zeros(6))
+    assert ctrl.last_status == ctrl.status_codes["NONFINITE_INPUT"] and np.all(np.isfinite(tau))
+
+
+def test_float_build_tracks_the_double_build(tmp_path):
+    system = mac.load_system(EXAMPLES / "puma560.yaml")
+    fsys = dataclasses.replace(system, codegen=dataclasses.replace(system.codegen, real="float"))
+    cf = mac.compile(fsys, tmp_path / "f", log=lambda m: None)
+    cd = mac.compile(system, tmp_path / "d", log=lambda m: None)
+    assert "typedef float mac_real" in (tmp_path / "f" / "c" / "puma560.h").read_text()
+    worst = 0.0
+    for q, qd in _states(20):
+        y = cd.output(q)
+        td = cd.step(0.0, q, qd, y + 0.01, np.zeros(6), np.zeros(6))
+        tf = cf.step(0.0, q, qd, y + 0.01, np.zeros(6), np.zeros(6))
+        if cd.last_status == 0:
+            worst = max(worst, np.abs(tf - td).max() / np.abs(td).max())
+    assert worst < 1e-3, worst
