@@ -109,6 +109,15 @@ def _simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench(args: argparse.Namespace) -> int:
+    from .harness.bench import bench
+
+    for path in args.system:
+        r = bench(load_system(path), iterations=args.iterations, anchor=not args.no_reference)
+        print(r.summary(), flush=True)
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     parser = argparse.ArgumentParser(prog="mac", description="multi-arm controller compiler")
@@ -131,6 +140,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--rate", type=float, help="control rate in Hz (0 = every integration stage)")
     p.add_argument("--plot", help="write a plot of the errors versus time (PNG)")
     p.set_defaults(run=_simulate)
+    p = sub.add_parser("bench", help="per-tick time of <name>_step in C beside the Pinocchio reference")
+    p.add_argument("system", nargs="+", help="system file(s) (YAML)")
+    p.add_argument("--iterations", type=int, default=200000, help="ticks per batch (200000)")
+    p.add_argument("--no-reference", action="store_true", help="skip shared/anchors/run.sh")
+    p.set_defaults(run=_bench)
     args = parser.parse_args(argv)
     try:
         return args.run(args)
