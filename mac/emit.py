@@ -35,9 +35,10 @@ from .model import Model, output_layout
 
 __all__ = ["EmitResult", "emit_c", "CSRC", "banner"]
 
-CSRC = Path(__file__).resolve().parent.parent / "csrc"
-if not CSRC.is_dir():  # installed wheel: the runtime ships inside the package
-    CSRC = Path(__file__).resolve().parent / "csrc"
+# installed: the runtime ships inside the package (mac/csrc); from a checkout: csrc/
+CSRC = Path(__file__).resolve().parent / "csrc"
+if not CSRC.is_dir():
+    CSRC = Path(__file__).resolve().parent.parent / "csrc"
 
 STATUS = {"OK": 0, "SINGULAR": 1, "NONFINITE_INPUT": 2, "SATURATED": 4, "BAD_ARGUMENT": 8}
 
