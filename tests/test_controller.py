@@ -194,3 +194,38 @@ def test_float_build_tracks_the_double_build(tmp_path):
         if cd.last_status == 0:
             worst = max(worst, np.abs(tf - td).max() / np.abs(td).max())
     assert worst < 1e-3, worst
+
+
+def test_finite_horizon_lq_table_in_c(tmp_path):
+    """With lq.horizon the C step interpolates the tabulated Riccati gain in t."""
+    system = mac.load_system(EXAMPLES / "puma560.yaml")
+    lq = {"q": 100.0, "r": 0.01, "horizon": 1.0}
+    fh = dataclasses.replace(system, controller=dataclasses.replace(system.controller, lq=lq))
+    ctrl = mac.compile(fh, tmp_path / "fh", log=lambda m: None)
+    ch = design_channel(2, system.controller.zeta, system.controller.omega_n, lq)
+    q, qd = np.array([0.1, 0.7, 2.9, 0.2, 0.6, 1.4]), np.array([0.1, -0.2, 0.3, 0.1, 0.0, -0.1])
+    alpha, beta, z = ctrl.alpha(q, qd), ctrl.beta(q, qd), ctrl.transform(q, qd)
+    yd = z[0::2] + 0.01
+    e, ed = z[0::2] - yd, z[1::2]
+    for t in (0.0, 0.3333, 0.8, 0.999, 1.5):
+        K = ch.gain_at(t)
+        v = -ch.k[0] * e - ch.k[1] * ed - K[0] * e - K[1] * ed
+        tau = ctrl.step(t, q, qd, yd, np.zeros(6), np.zeros(6))
+        np.testing.assert_allclose(tau, alpha + beta @ v, rtol=1e-10, atol=1e-9)
+    np.testing.assert_allclose(ch.gain_at(1.5), 0, atol=1e-9)  # P(T) = S = 0, held past T
+
+
+def test_cli_compile_and_simulate(tmp_path):
+    out = tmp_path / "o"
+    r = subprocess.run([sys.executable, "-m", "mac", "compile", str(EXAMPLES / "ur5.yaml"), "-o", str(out)],
+                       capture_output=True, text=True, cwd=Path(__file__).parents[1])
+    assert r.returncode == 0, r.stderr
+    assert "describe" in r.stdout and "build" in r.stdout and (out / "c" / "ur5.h").is_file()
+    png = tmp_path / "err.png"
+    r = subprocess.run([sys.executable, "-m", "mac", "simulate", str(EXAMPLES / "puma560_table1.yaml"),
+                        "-o", str(tmp_path / "s"), "--plot", str(png)],
+                       capture_output=True, text=True, cwd=Path(__file__).parents[1])
+    assert r.returncode == 0, r.stderr
+    assert "max position error" in r.stdout and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    err_mm = float(r.stdout.split("max position error ")[1].split(" mm")[0])
+    assert err_mm < 0.01  # exact model at 1 kHz along the quintic (seed 001, Table 1: 0.008 mm)
