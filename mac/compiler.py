@@ -17,16 +17,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+import casadi as ca
 import numpy as np
 
 from .build import BuildError, Controller, build_shared
 from .describe import DescribeError, System, load_system
 from .design import ChannelDesign, design_channel
 from .emit import emit_c
-from .linearize import Linearization, LinearizationError, linearize, mechanical_system
-from .model import Model, build_model
+from .linearize import AffineSystem, Linearization, LinearizationError, linearize, mechanical_system
+from .model import Model, build_model, closed_chain_torque, euler_rates_from_omega
 
-__all__ = ["compile", "Compiled", "sample_states", "linearize_system"]
+__all__ = ["compile", "Compiled", "ControlLaw", "control_law", "sample_states"]
 
 
 def sample_states(system: System, n: int = 24, seed: int = 0) -> list[np.ndarray]:
@@ -42,18 +43,76 @@ def sample_states(system: System, n: int = 24, seed: int = 0) -> list[np.ndarray
     return [np.concatenate([rng.uniform(lo, hi), rng.uniform(-1, 1, len(lo))]) for _ in range(n)]
 
 
-def linearize_system(system: System, model: Model, warn: Callable[[str], None] | None = None) -> Linearization:
-    """The task-space linearization of `system` (seed 001, eq. 5-6)."""
+@dataclass
+class ControlLaw:
+    """The feedback in the measured joint state (q, qd) of every arm, ready to emit.
+
+    ``A(x) w = v - b(x)`` decides the generalized acceleration w (NW), ``tau = N(x) w + d(x)``
+    the torques (NU), ``z = T(x)`` the linearizing coordinates, so that
+    ``tau = alpha(x) + beta(x) v`` (001, eq. 5-6; 000, eq. 11-12).
+
+    Attributes
+    ----------
+    q, qd : SX (nq,)
+    A, b, N, d, z : SX
+    linearization : Linearization
+        The engine's result (in its own state variables).
+    weights : ndarray (NW,) or None
+        W of a redundant A (NW > NY).
+    """
+    q: ca.SX
+    qd: ca.SX
+    A: ca.SX
+    b: ca.SX
+    N: ca.SX
+    d: ca.SX
+    z: ca.SX
+    linearization: Linearization
+    weights: np.ndarray | None = None
+
+
+def _object_samples(system: System, n: int = 16, seed: int = 0) -> list[np.ndarray]:
+    """Random object states (pose, twist) off the ZYX singularity, for the engine's checks."""
+    rng = np.random.default_rng(seed)
+    k = 3 if system.task.orientation == "planar" else 6
+    out = []
+    for _ in range(n):
+        y = rng.uniform(-1, 1, k)
+        if k == 6:
+            y[4] = rng.uniform(-1.2, 1.2)
+        out.append(np.concatenate([y, rng.uniform(-1, 1, k)]))
+    return out
+
+
+def control_law(system: System, model: Model, warn: Callable[[str], None] | None = None) -> ControlLaw:
+    """Linearize `system` with the engine and express the feedback in the joint state."""
     s = model.sym
-    if system.controller.formulation != "task_space":
-        raise DescribeError(system.path or "<memory>", "controller.formulation",
-                            f"'{system.controller.formulation}' is not compiled yet; expected task_space")
-    if model.ny > model.nq:
-        raise DescribeError(system.path or "<memory>", "task.orientation",
-                            f"{model.ny} outputs for {model.nq} joints: the outputs cannot be "
-                            "decoupled; use orientation 'none' or 'planar' for this arm")
-    aff = mechanical_system(s.q, s.qd, s.M, s.bias, s.y)
-    return linearize(aff, sample_states(system), warn=warn)
+    where = system.path or "<memory>"
+    if system.controller.formulation == "task_space":
+        if model.ny > model.nq:
+            raise DescribeError(where, "task.orientation",
+                                f"{model.ny} outputs for {model.nq} joints: the outputs cannot be "
+                                "decoupled; use orientation 'none' or 'planar' for this arm")
+        aff = mechanical_system(s.q, s.qd, s.M, s.bias, s.y)
+        lin = linearize(aff, sample_states(system), warn=warn)
+        return ControlLaw(s.q, s.qd, lin.A, lin.b, aff.N, aff.d, lin.T, lin)
+    # closed chain: outputs = object pose y, state = (y, nu) with y' = Gamma(y) nu, nu' = w
+    cc = model.closed_chain
+    k = int(cc.y.numel())
+    ys, ns = ca.SX.sym("y", k), ca.SX.sym("nu", k)
+    if k == 6:
+        ydot = ca.vertcat(ns[:3], euler_rates_from_omega(ys[3:], ns[3:]))
+    else:
+        ydot = ns
+    aff = AffineSystem(x=ca.vertcat(ys, ns), f=ca.vertcat(ydot, ca.SX.zeros(k)),
+                       g=ca.vertcat(ca.SX.zeros(k, k), ca.SX.eye(k)), h=ys)
+    lin = linearize(aff, _object_samples(system), warn=warn)
+    at_joints = ca.Function("at", [aff.x], [lin.A, lin.b, lin.T])(ca.vertcat(cc.y, cc.nu_))
+    w = ca.SX.sym("w", k)
+    tau = closed_chain_torque(cc, system, w)
+    N = ca.jacobian(tau, w)  # tau is affine in w
+    d = ca.substitute(tau, w, ca.DM.zeros(k))
+    return ControlLaw(s.q, s.qd, at_joints[0], at_joints[1], N, d, at_joints[2], lin)
 
 
 @dataclass
@@ -61,7 +120,7 @@ class Compiled:
     """Results of every stage of one compile (for reports and tests)."""
     system: System
     model: Model
-    linearization: Linearization
+    law: ControlLaw
     channel: ChannelDesign
     timings: dict[str, float] = field(default_factory=dict)
 
@@ -105,12 +164,12 @@ def compile_stages(system_or_path, outdir, *, log, build: bool = True) -> Compil
     model = build_model(system)
     lap("model")
     try:
-        lin = linearize_system(system, model, warn=lambda m: log(f"warning: {m}"))
+        law = control_law(system, model, warn=lambda m: log(f"warning: {m}"))
     except LinearizationError as exc:
         raise DescribeError(system.path or "<memory>", "task", f"the outputs cannot be linearized: {exc}") from None
-    if any(r != 2 for r in lin.r):
+    if any(r != 2 for r in law.linearization.r):
         raise DescribeError(system.path or "<memory>", "task",
-                            f"relative degrees {lin.r}: the runtime supports 2 for every output")
+                            f"relative degrees {law.linearization.r}: the runtime supports 2 for every output")
     lap("linearize")
     c = system.controller
     channel = design_channel(2, c.zeta, c.omega_n, c.lq)
@@ -120,7 +179,7 @@ def compile_stages(system_or_path, outdir, *, log, build: bool = True) -> Compil
     tmp = Path(tempfile.mkdtemp(prefix=f".{outdir.name}.", dir=outdir.parent))
     try:
         (tmp / "c").mkdir()
-        res = emit_c(system, model, lin, channel, tmp / "c",
+        res = emit_c(system, model, law, channel, tmp / "c",
                      singular_threshold=float(c.extra.get("singular_threshold", 1e-6)))
         lap("emit")
         if build:
@@ -141,4 +200,4 @@ def compile_stages(system_or_path, outdir, *, log, build: bool = True) -> Compil
         raise
     log(f"{system.name}: " + ", ".join(f"{k} {1e3 * v:.0f} ms" for k, v in timings.items())
         + f"; lin {res.meta['instructions']['lin']} SX instructions")
-    return Compiled(system, model, lin, channel, timings)
+    return Compiled(system, model, law, channel, timings)

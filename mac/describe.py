@@ -802,8 +802,10 @@ def system_from_dict(doc: Any, path: Path) -> System:
     cg = rd.mapping(doc.get("codegen", {}) or {}, "codegen", ("real",))
     codegen = Codegen(rd.choice(cg.get("real", "double"), "codegen.real", ("double", "float")))
     obj = _object(rd, doc["object"], [a.name for a in arms]) if doc.get("object") is not None else None
-    if controller.formulation == "closed_chain" and obj is None:
-        raise rd.fail("object", "controller.formulation closed_chain needs an 'object' block")
+    if controller.formulation == "closed_chain":
+        if obj is None:
+            raise rd.fail("object", "controller.formulation closed_chain needs an 'object' block")
+        controller = _closed_chain_options(rd, controller, arms, obj, task)
     digest = _digest(name, gravity, arms, obj, task, controller, codegen)
     nq = sum(a.nq for a in arms)
     ny = {"zyx": 6, "none": 3, "planar": 3}[task.orientation] * len(arms)
@@ -898,6 +900,62 @@ def _controller(rd: _Reader, node: Any) -> Controller:
               rd.number(lqn["horizon"], "controller.lq.horizon", positive=True)}
     extra = {k: node[k] for k in node if k not in ("formulation", "poles", "lq")}
     return Controller(formulation=form, zeta=zeta, omega_n=omega, lq=lq, extra=extra)
+
+
+def mobility(arms: Sequence[Arm], planar: bool) -> int:
+    """Kutzbach-Grubler count of m arms rigidly holding one object (000, eq. 1-2).
+
+    Links: the ground, every arm link and the object, n = 2 + sum n_i; joints: every arm
+    joint (one degree of freedom each) and m rigid grasps (none), j = sum n_i + m; so
+    ``M = lambda (n - 1 - j) + sum f_i = lambda (1 - m) + sum n_i`` with lambda = 6 in space
+    and 3 in the plane.  Two 6-joint arms and an object give 6 (001, "Coordinated control of
+    indistinguished arms").
+    """
+    lam = 3 if planar else 6
+    return lam * (1 - len(arms)) + sum(a.nq for a in arms)
+
+
+def _closed_chain_options(rd: _Reader, c: Controller, arms: list[Arm], obj: GraspedObject,
+                          task: Task) -> Controller:
+    """Check the chain's mobility against the outputs; read load weights and internal wrench."""
+    ny = {"zyx": 6, "none": 3, "planar": 3}[task.orientation]
+    mob = mobility(arms, task.orientation == "planar")
+    if task.orientation == "none" or mob != ny:
+        raise rd.fail("task.orientation" if task.orientation == "none" else "arms",
+                      f"the closed chain has mobility {mob} (Kutzbach-Grubler: "
+                      f"{3 if task.orientation == 'planar' else 6}(1 - {len(arms)}) + "
+                      f"{sum(a.nq for a in arms)} joints) but the object pose has "
+                      f"{ny if task.orientation != 'none' else 3} outputs; expected equal "
+                      "(6 for zyx, 3 for planar; position-only outputs leave the object's "
+                      "rotation uncontrolled)")
+    nu = sum(a.nq for a in arms)
+    extra = dict(c.extra)
+    w = extra.get("load_weights", 1.0)
+    if isinstance(w, (int, float, str)) and not isinstance(w, bool):
+        w = [w] * nu
+    weights = rd.vector(w, "controller.load_weights", (nu,))
+    if np.any(weights <= 0):
+        raise rd.fail("controller.load_weights", f"expected positive weights; got {list(weights)}")
+    extra["load_weights"] = weights
+    iw = extra.get("internal_wrench", None)
+    if iw == "free":
+        extra["internal_wrench"] = "free"
+    else:
+        iw = rd.mapping(iw or {}, "controller.internal_wrench", [a.name for a in arms])
+        wrench = {a.name: rd.vector(iw.get(a.name, [0] * 6), f"controller.internal_wrench.{a.name}", (6,))
+                  for a in arms}
+        # internal: the wrenches moved to the object origin sum to zero (object frame)
+        total = np.zeros(6)
+        for a in arms:
+            r = obj.grasps[a.name][:3, 3]
+            f, m = wrench[a.name][:3], wrench[a.name][3:]
+            total += np.r_[f, m + np.cross(r, f)]
+        if np.abs(total).max() > 1e-9 * max(1.0, max(np.abs(v).max() for v in wrench.values())):
+            raise rd.fail("controller.internal_wrench",
+                          "expected an internal wrench (the arms' wrenches on the object, moved to "
+                          f"the object origin, sum to zero); they sum to {np.round(total, 6).tolist()}")
+        extra["internal_wrench"] = wrench
+    return Controller(formulation=c.formulation, zeta=c.zeta, omega_n=c.omega_n, lq=c.lq, extra=extra)
 
 
 def _object(rd: _Reader, node: Any, arm_names: list[str]) -> GraspedObject:

@@ -30,7 +30,6 @@ import numpy as np
 from . import __version__
 from .describe import System
 from .design import ChannelDesign
-from .linearize import Linearization
 from .model import Model, output_layout
 
 __all__ = ["EmitResult", "emit_c", "CSRC", "banner"]
@@ -105,14 +104,14 @@ def _sizes(fs: Sequence[ca.Function]) -> dict[str, int]:
             "sz_w": max(1, max(int(f.sz_w()) for f in fs))}
 
 
-def emit_c(system: System, model: Model, lin: Linearization, channel: ChannelDesign,
+def emit_c(system: System, model: Model, law, channel: ChannelDesign,
            outdir: Path, *, singular_threshold: float = 1e-6, dls_damping: float = 1e-4) -> EmitResult:
     """Write the C sources of the controller into `outdir` (which must exist and be empty).
 
     Parameters
     ----------
-    system, model, lin, channel
-        The results of the earlier stages.
+    system, model, law, channel
+        The results of the earlier stages (`law`: :class:`mac.compiler.ControlLaw`).
     outdir : Path
         Folder for the ``.c``/``.h`` files.
     singular_threshold : float
@@ -124,13 +123,11 @@ def emit_c(system: System, model: Model, lin: Linearization, channel: ChannelDes
     name, real = system.name, system.codegen.real
     NAME = name.upper()
     head = banner(system)
-    s = lin.system
-    nq, ny, nu, nz = model.nq, model.ny, s.m, int(lin.T.numel())
+    nq, ny, nu, nw = model.nq, int(law.A.shape[0]), int(law.N.shape[0]), int(law.A.shape[1])
+    nz = int(law.z.numel())
     q, qd = model.sym.q, model.sym.qd
-    fx = ca.Function("tmp", [s.x], [lin.A, lin.b, s.N if s.N is not None else ca.SX.eye(nu),
-                                    s.d if s.d is not None else ca.SX.zeros(nu), lin.T])
     # dense outputs: the runtime and the binding index plain column-major arrays
-    A, b, N, d, z = [ca.densify(e) for e in fx(ca.vertcat(q, qd))]
+    A, b, N, d, z = [ca.densify(e) for e in (law.A, law.b, law.N, law.d, law.z)]
     f_lin = ca.Function(f"{name}_lin", [q, qd], [A, b, N, d, z], ["q", "qd"], ["A", "b", "N", "d", "z"])
     model_fns = []
     for k in ("mass_matrix", "bias", "gravity", "output", "output_jacobian", "output_drift"):
@@ -146,7 +143,7 @@ def emit_c(system: System, model: Model, lin: Linearization, channel: ChannelDes
     sz = _sizes([f_lin])
 
     angle = output_layout(system)[0].astype(int)
-    winv = np.ones(nu) if s.weights is None else 1.0 / np.diag(s.weights)
+    winv = np.ones(nw) if law.weights is None else 1.0 / np.asarray(law.weights, dtype=float)
     tau_max = [j.motor.get("tau_max") for a in system.arms for j in a.joints]
     limits = system.controller.extra.get("torque_limits", False) and all(t is not None for t in tau_max)
     lq_n = len(channel.lq_times)
@@ -156,13 +153,14 @@ def emit_c(system: System, model: Model, lin: Linearization, channel: ChannelDes
              f"#define {NAME}_NQ {nq}  /* joint coordinates */\n"
              f"#define {NAME}_NY {ny}  /* task outputs */\n"
              f"#define {NAME}_NU {nu}  /* joint torques */\n"
+             f"#define {NAME}_NW {nw}  /* generalized accelerations w */\n"
              f"#define {NAME}_NZ {nz}  /* linearizing coordinates z = T(x) */\n\n"
              "/* status bits returned by every entry point (0 = ok) */\n"
              + "".join(f"#define {NAME}_{k} {v}\n" for k, v in STATUS.items())
              + "\n/* caller-owned scratch memory: no malloc, no globals */\n"
              "typedef struct {\n"
              f"  mac_real cw[{sz['sz_w']}];\n  int ciw[{sz['sz_iw']}];\n"
-             f"  mac_real A[{ny * nu}], b[{ny}], N[{nu * nu}], d[{nu}], z[{nz}];\n"
+             f"  mac_real A[{ny * nw}], b[{ny}], N[{nu * nw}], d[{nu}], z[{nz}];\n"
              f"  mac_real G[{ny * ny}];\n  int piv[{ny}];\n"
              f"  mac_real tau_last[{nu}];\n"
              "  mac_real cond;   /* conditioning estimate of the last decoupling solve */\n"
@@ -183,7 +181,8 @@ def emit_c(system: System, model: Model, lin: Linearization, channel: ChannelDes
            f"#include \"{name}.h\"\n#include \"{name}_control.h\"\n\n"
            f"#define MAC_FN(x) {name}_##x\n#define MAC_WORK {name}_work\n#define MAC_LIN {name}_lin\n"
            f"#define MAC_LIN_SZ_ARG {sz['sz_arg']}\n#define MAC_LIN_SZ_RES {sz['sz_res']}\n"
-           f"#define MAC_NQ {nq}\n#define MAC_NY {ny}\n#define MAC_NU {nu}\n#define MAC_NZ {nz}\n"
+           f"#define MAC_NQ {nq}\n#define MAC_NY {ny}\n#define MAC_NU {nu}\n#define MAC_NW {nw}\n"
+           f"#define MAC_NZ {nz}\n"
            + "".join(f"#define MAC_STATUS_{k} {v}\n" for k, v in STATUS.items())
            + f"#define MAC_SINGULAR_THRESHOLD {_c_number(singular_threshold, real)}\n"
            f"#define MAC_DLS_DAMPING {_c_number(dls_damping, real)}\n"
@@ -207,7 +206,7 @@ def emit_c(system: System, model: Model, lin: Linearization, channel: ChannelDes
     meta = {
         "mac_version": __version__, "name": name, "digest": system.digest, "real": real,
         "source": system.path.name if system.path else None,
-        "nq": nq, "ny": ny, "nu": nu, "nz": nz, "relative_degree": lin.r,
+        "nq": nq, "ny": ny, "nu": nu, "nw": nw, "nz": nz, "relative_degree": law.linearization.r,
         "arms": [a.name for a in system.arms], "status": STATUS,
         "model_functions": {f.name(): {"n_in": int(f.n_in()), "n_out": int(f.n_out()),
                                        "out_shapes": [list(f.size_out(i)) for i in range(f.n_out())],

@@ -283,7 +283,8 @@ class Model:
     """The stacked model of a system's arms, with numeric methods on numpy arrays.
 
     The joint vector q is the arms' joints in file order; M is block diagonal; the output y
-    stacks every arm's output.  The symbolic parts are ``sym.q, sym.qd, sym.M, sym.bias,
+    stacks every arm's output, or is the object pose for a closed chain (``closed_chain``
+    then holds the :class:`ClosedChainModel`).  The symbolic parts are ``sym.q, sym.qd, sym.M, sym.bias,
     sym.G, sym.y, sym.Jy, sym.Jy_drift`` (SX) and ``arms`` (list of :class:`ArmModel`);
     ``functions`` holds the CasADi functions behind the numeric methods.
 
@@ -322,6 +323,15 @@ class Model:
         for a in self.arms:
             self._slices[a.arm.name] = slice(start, start + a.arm.nq)
             start += a.arm.nq
+        self.closed_chain: ClosedChainModel | None = None
+        if system.controller.formulation == "closed_chain":
+            # the output is the object pose, read through arm 0 (see ClosedChainModel)
+            cc = self.closed_chain = closed_chain_model(system, self)
+            s.y, s.Jy = cc.y, ca.jacobian(cc.y, q)
+            s.Jy_drift = _drift(ca.jtimes(cc.y, q, qd), q, qd)
+            for k, outs, ins in (("output", s.y, [q]), ("output_jacobian", s.Jy, [q]),
+                                 ("output_drift", s.Jy_drift, [q, qd])):
+                self.functions[k] = ca.Function(k, ins, [outs])
 
     @property
     def nq(self) -> int:
@@ -386,3 +396,153 @@ class Model:
 def build_model(system: System) -> Model:
     """Symbolic model of `system` with numeric methods (see :class:`Model`)."""
     return Model(system)
+
+
+# ----------------------------------------------------------------------------- closed chain
+
+def euler_rates_from_omega(e, w):
+    """ZYX Euler-angle rates from the world angular velocity w (the inverse of
+    w = a' e_z + b' Rz(a) e_y + c' Rz(a) Ry(b) e_x), closed form, singular at cos b = 0."""
+    sa, ca_, sb, cb = ca.sin(e[0]), ca.cos(e[0]), ca.sin(e[1]), ca.cos(e[1])
+    c = (ca_ * w[0] + sa * w[1]) / cb
+    return ca.vertcat(w[2] + sb * c, -sa * w[0] + ca_ * w[1], c)
+
+
+@dataclass
+class ClosedChainModel:
+    """m arms rigidly holding one object, in object coordinates (000, eq. 3-7; 002, eq. 7-8).
+
+    Generalized coordinates are the object pose y (position + ZYX angles, or planar x, y,
+    yaw); generalized velocities the object twist nu = [v_o; w] at the object origin, world
+    axes (its k = 6 or 3 in-plane components).  Read from the designated arm 0: the object
+    pose is arm 0's tip pose times its grasp inverse, and nu follows from arm 0's tip twist,
+    because in the closed chain every arm gives the same answer and arm 0 needs no solve
+    (the Pinocchio reference of shared/anchors does the same).  All quantities are SX in the
+    measured joint angles and rates of every arm.
+
+    Attributes
+    ----------
+    theta, theta_d : SX (nu,)
+    y : SX (k,)            object pose output
+    nu_ : SX (k,)          object twist
+    D : SX (k, k)          sum_i J_theta_i' M_i J_theta_i + object inertia
+    E : SX (k,)            the matching bias (Coriolis, centrifugal, gravity)
+    B : SX (k, nu)         J_theta' : joint torques -> generalized force (002, eq. 8: T = A tau)
+    J_theta : list of SX (n_i, k)   d theta_i / d nu
+    P_J : list of SX (k, n_i)       in-plane rows of each tip Jacobian
+    G : SX (k, k m)        grasp matrix: contact wrenches at the tips -> object wrench
+    Mo, bo : SX (k, k), (k,)        object inertia and bias at its origin
+    theta_dd0 : list of SX (n_i,)   joint accelerations at nu' = 0
+    M_arm, nle_arm : list of SX     each arm's M_i and C_i qd_i + G_i
+    R_o : SX (3, 3)        object rotation
+    rows : list of int     the k rows of [v; w] kept (all 6, or x, y, w_z in the plane)
+    """
+    theta: ca.SX
+    theta_d: ca.SX
+    y: ca.SX
+    nu_: ca.SX
+    D: ca.SX
+    E: ca.SX
+    B: ca.SX
+    J_theta: list
+    P_J: list
+    G: ca.SX
+    Mo: ca.SX
+    bo: ca.SX
+    theta_dd0: list
+    M_arm: list
+    nle_arm: list
+    R_o: ca.SX
+    rows: list
+
+
+def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
+    """Build the closed-chain dynamics of `system` from the arms' models (see the class)."""
+    obj = system.object
+    planar = system.task.orientation == "planar"
+    rows = [0, 1, 5] if planar else list(range(6))
+    P = ca.DM(np.eye(6)[rows])
+    theta, theta_d = model.sym.q, model.sym.qd
+    per_arm = []
+    for am in model.arms:
+        s = model.arm_slice(am.arm.name)
+        sub = lambda e: ca.substitute([e], [am.q, am.qd], [theta[s], theta_d[s]])[0]
+        per_arm.append({k: sub(getattr(am, k)) for k in ("pose", "J", "J_drift", "M", "bias")})
+    # object pose and twist from arm 0
+    G0 = obj.grasps[system.arms[0].name]
+    T0 = per_arm[0]["pose"]
+    Ginv = np.linalg.inv(G0)
+    R_o = ca.mtimes(T0[:3, :3], ca.DM(Ginv[:3, :3]))
+    p_o = T0[:3, 3] + ca.mtimes(T0[:3, :3], ca.DM(Ginv[:3, 3]))
+    y = pose_output(R_o, p_o, system.task.orientation)
+    V0 = ca.mtimes(per_arm[0]["J"], theta_d[model.arm_slice(system.arms[0].name)])
+    w = V0[3:]
+    V_o = ca.vertcat(V0[:3] + ca.cross(w, p_o - T0[:3, 3]), w)
+    nu_ = ca.mtimes(P, V_o)
+    # object spatial inertia at its origin, world axes, and its bias (Newton-Euler)
+    m = obj.mass
+    rc = ca.mtimes(R_o, ca.DM(obj.com))
+    Ic = ca.mtimes([R_o, ca.DM(obj.inertia), R_o.T])
+    S = _skew(rc)
+    Mo6 = ca.vertcat(ca.horzcat(m * ca.DM.eye(3), -m * S), ca.horzcat(m * S, Ic - m * ca.mtimes(S, S)))
+    g = ca.DM(system.gravity)
+    wwr = ca.cross(w, ca.cross(w, rc))
+    bo6 = ca.vertcat(m * wwr - m * g, ca.cross(w, ca.mtimes(Ic, w)) + m * ca.cross(rc, wwr) - m * ca.cross(rc, g))
+    Mo = ca.mtimes([P, Mo6, P.T])
+    bo = ca.mtimes(P, bo6)
+    D, E = Mo, bo
+    J_theta, P_J, Gcols, tdd0, B_cols = [], [], [], [], []
+    for a, pa in zip(system.arms, per_arm):
+        s = model.arm_slice(a.name)
+        r = pa["pose"][:3, 3] - p_o
+        X = ca.vertcat(ca.horzcat(ca.DM.eye(3), -_skew(r)), ca.horzcat(ca.DM.zeros(3, 3), ca.DM.eye(3)))
+        PX = ca.mtimes([P, X, P.T])
+        PJ = ca.mtimes(P, pa["J"])
+        # tip acceleration at nu' = 0: Xdot V = [w x (w x r); 0]; minus the arm's own drift
+        acc0 = ca.mtimes(P, ca.vertcat(ca.cross(w, ca.cross(w, r)), ca.DM.zeros(3)) - pa["J_drift"])
+        sol = ca.solve(PJ, ca.horzcat(PX, acc0))  # J_theta = (P J)^-1 P X P' (002, eq. 6)
+        Jth, dd0 = sol[:, :-1], sol[:, -1]
+        D = D + ca.mtimes([Jth.T, pa["M"], Jth])                      # (000, eq. 5)
+        E = E + ca.mtimes(Jth.T, ca.mtimes(pa["M"], dd0) + pa["bias"])
+        J_theta.append(Jth)
+        P_J.append(PJ)
+        Gcols.append(PX.T)
+        tdd0.append(dd0)
+        B_cols.append(Jth.T)
+    return ClosedChainModel(theta=theta, theta_d=theta_d, y=y, nu_=nu_, D=D, E=E,
+                            B=ca.horzcat(*B_cols), J_theta=J_theta, P_J=P_J, G=ca.horzcat(*Gcols),
+                            Mo=Mo, bo=bo, theta_dd0=tdd0, M_arm=[pa["M"] for pa in per_arm],
+                            nle_arm=[pa["bias"] for pa in per_arm], R_o=R_o, rows=rows)
+
+
+def closed_chain_torque(cc: ClosedChainModel, system: System, w: ca.SX) -> ca.SX:
+    """Joint torques (nu,) that give the object the generalized acceleration w = nu'.
+
+    The generalized force F = D w + E is distributed over the joints (000, eq. 12):
+
+    * ``internal_wrench: free``: the minimum weighted-energy distribution
+      ``tau = W^-1 B' (B W^-1 B')^-1 F`` (002, eq. 36-37);
+    * otherwise the null-space term of the same law is chosen so that the contact wrenches'
+      internal part (the null space of the grasp matrix G, taken with its Moore-Penrose
+      inverse) equals the commanded internal wrench.  The torques are then
+      ``tau_i = M_i theta_i'' + nle_i + (P J_i)' lambda_i`` with
+      ``lambda = G^+ (Mo w + bo) + lambda_cmd``; their image B tau is still F, and W drops out.
+    """
+    F = ca.mtimes(cc.D, w) + cc.E
+    extra = system.controller.extra
+    internal = extra.get("internal_wrench", {})
+    if internal == "free":
+        Winv = ca.DM(np.diag(1.0 / np.asarray(extra["load_weights"], dtype=float)))
+        BW = ca.mtimes(Winv, cc.B.T)
+        return ca.mtimes(BW, ca.solve(ca.mtimes(cc.B, BW), F))
+    k = len(cc.rows)
+    P = ca.DM(np.eye(6)[cc.rows])
+    Gp = ca.mtimes(cc.G.T, ca.solve(ca.mtimes(cc.G, cc.G.T), ca.mtimes(cc.Mo, w) + cc.bo))
+    taus = []
+    for i, a in enumerate(system.arms):
+        fcmd = np.asarray(internal.get(a.name, np.zeros(6)), dtype=float) if internal else np.zeros(6)
+        lam_cmd = ca.mtimes(P, ca.vertcat(ca.mtimes(cc.R_o, ca.DM(fcmd[:3])), ca.mtimes(cc.R_o, ca.DM(fcmd[3:]))))
+        lam = Gp[i * k:(i + 1) * k] + lam_cmd
+        tdd = ca.mtimes(cc.J_theta[i], w) + cc.theta_dd0[i]
+        taus.append(ca.mtimes(cc.M_arm[i], tdd) + cc.nle_arm[i] + ca.mtimes(cc.P_J[i].T, lam))
+    return ca.vertcat(*taus)

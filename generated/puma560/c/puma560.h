@@ -13,6 +13,7 @@ typedef double mac_real; /* codegen.real; one real type per firmware image */
 #define PUMA560_NQ 6  /* joint coordinates */
 #define PUMA560_NY 6  /* task outputs */
 #define PUMA560_NU 6  /* joint torques */
+#define PUMA560_NW 6  /* generalized accelerations w */
 #define PUMA560_NZ 12  /* linearizing coordinates z = T(x) */
 
 /* status bits returned by every entry point (0 = ok) */

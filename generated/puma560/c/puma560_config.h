@@ -13,6 +13,7 @@
 #define MAC_NQ 6
 #define MAC_NY 6
 #define MAC_NU 6
+#define MAC_NW 6
 #define MAC_NZ 12
 #define MAC_STATUS_OK 0
 #define MAC_STATUS_SINGULAR 1

@@ -14,7 +14,10 @@
  *   v = y_d'' - k1 e - k2 e' - K_lq(t) e      pole placement + command generator + LQ
  *                                             correction (001, eq. 9-16)
  *   A w = v - b                               decoupling (000, eq. 11-12), w = alpha_w + beta_w v
- *   tau = N w + d                             preliminary feedback (tau = M w + C qd + G)
+ *   tau = N w + d                             preliminary feedback: one arm tau = M w + C qd + G;
+ *                                             closed chain: the load distribution of the
+ *                                             generalized force (000, eq. 12; 002, eq. 37)
+ * Sizes: NY outputs, NW = dim w (joint or object accelerations), NU torques.
  */
 #include <math.h>
 #include <stddef.h>
@@ -104,13 +107,13 @@ static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd) {
  * damped least-squares inverse A' (A A' + lambda^2 I)^-1 (Wampler 1986; Nakamura 1986). */
 static void mac_factor(MAC_WORK *w) {
   int i, j, k;
-#if MAC_NU == MAC_NY
+#if MAC_NW == MAC_NY
   for (i = 0; i < MAC_NY * MAC_NY; ++i) w->G[i] = w->A[i];
 #else
   for (i = 0; i < MAC_NY; ++i)
     for (j = 0; j < MAC_NY; ++j) {
       mac_real s = 0;
-      for (k = 0; k < MAC_NU; ++k) s += w->A[MAC_IDX(i, k, MAC_NY)] * mac_winv[k] * w->A[MAC_IDX(j, k, MAC_NY)];
+      for (k = 0; k < MAC_NW; ++k) s += w->A[MAC_IDX(i, k, MAC_NY)] * mac_winv[k] * w->A[MAC_IDX(j, k, MAC_NY)];
       w->G[MAC_IDX(i, j, MAC_NY)] = s;
     }
 #endif
@@ -122,7 +125,7 @@ static void mac_factor(MAC_WORK *w) {
     for (i = 0; i < MAC_NY; ++i)
       for (j = 0; j < MAC_NY; ++j) {
         mac_real s = 0;
-        for (k = 0; k < MAC_NU; ++k) s += w->A[MAC_IDX(i, k, MAC_NY)] * mac_winv[k] * w->A[MAC_IDX(j, k, MAC_NY)];
+        for (k = 0; k < MAC_NW; ++k) s += w->A[MAC_IDX(i, k, MAC_NY)] * mac_winv[k] * w->A[MAC_IDX(j, k, MAC_NY)];
         w->G[MAC_IDX(i, j, MAC_NY)] = s;
         if (i == j) tr += s;
       }
@@ -131,29 +134,29 @@ static void mac_factor(MAC_WORK *w) {
   }
 }
 
-/* x (length NY) -> acceleration command wv (length NU) = A^+ x, with the factorization above. */
+/* x (length NY) -> acceleration command wv (length NW) = A^+ x, with the factorization above. */
 static void mac_apply_inverse(MAC_WORK *w, const mac_real *x, mac_real *wv) {
   int i, k;
   mac_real lam[MAC_NY];
   for (i = 0; i < MAC_NY; ++i) lam[i] = x[i];
   mac_lu_solve(w->G, w->piv, MAC_NY, lam);
-  if (MAC_NU == MAC_NY && !w->singular) {
-    for (i = 0; i < MAC_NU; ++i) wv[i] = lam[i];
+  if (MAC_NW == MAC_NY && !w->singular) {
+    for (i = 0; i < MAC_NW; ++i) wv[i] = lam[i];
     return;
   }
-  for (k = 0; k < MAC_NU; ++k) {
+  for (k = 0; k < MAC_NW; ++k) {
     mac_real s = 0;
     for (i = 0; i < MAC_NY; ++i) s += w->A[MAC_IDX(i, k, MAC_NY)] * lam[i];
     wv[k] = mac_winv[k] * s;
   }
 }
 
-/* tau = N wv + d */
+/* tau = N wv + d, N of size NU x NW */
 static void mac_output(const MAC_WORK *w, const mac_real *wv, mac_real *tau) {
   int i, k;
   for (i = 0; i < MAC_NU; ++i) {
     mac_real s = w->d[i];
-    for (k = 0; k < MAC_NU; ++k) s += w->N[MAC_IDX(i, k, MAC_NU)] * wv[k];
+    for (k = 0; k < MAC_NW; ++k) s += w->N[MAC_IDX(i, k, MAC_NU)] * wv[k];
     tau[i] = s;
   }
 }
@@ -191,7 +194,7 @@ int MAC_FN(step)(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *qd,
                  const mac_real *yd, const mac_real *yd_dot, const mac_real *yd_ddot,
                  mac_real *tau) {
   int i, status = MAC_STATUS_OK;
-  mac_real K[2], rhs[MAC_NY], wv[MAC_NU];
+  mac_real K[2], rhs[MAC_NY], wv[MAC_NW];
   if (!w || !q || !qd || !yd || !yd_dot || !yd_ddot || !tau) return MAC_STATUS_BAD_ARGUMENT;
   if (!mac_finite(&t, 1) || !mac_finite(q, MAC_NQ) || !mac_finite(qd, MAC_NQ) ||
       !mac_finite(yd, MAC_NY) || !mac_finite(yd_dot, MAC_NY) || !mac_finite(yd_ddot, MAC_NY)) {
@@ -228,7 +231,7 @@ int MAC_FN(step)(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *qd,
 int MAC_FN(feedback)(MAC_WORK *w, const mac_real *q, const mac_real *qd, mac_real *alpha,
                      mac_real *beta, mac_real *z) {
   int i, j, status = MAC_STATUS_OK;
-  mac_real x[MAC_NY], wv[MAC_NU], col[MAC_NU];
+  mac_real x[MAC_NY], wv[MAC_NW], col[MAC_NU];
   if (!w || !q || !qd || !alpha || !beta || !z) return MAC_STATUS_BAD_ARGUMENT;
   if (!mac_finite(q, MAC_NQ) || !mac_finite(qd, MAC_NQ)) return MAC_STATUS_NONFINITE_INPUT;
   mac_eval_lin(w, q, qd);
@@ -243,7 +246,7 @@ int MAC_FN(feedback)(MAC_WORK *w, const mac_real *q, const mac_real *qd, mac_rea
     for (i = 0; i < MAC_NU; ++i) {
       int k;
       mac_real s = 0;
-      for (k = 0; k < MAC_NU; ++k) s += w->N[MAC_IDX(i, k, MAC_NU)] * wv[k];
+      for (k = 0; k < MAC_NW; ++k) s += w->N[MAC_IDX(i, k, MAC_NU)] * wv[k];
       col[i] = s;
     }
     for (i = 0; i < MAC_NU; ++i) beta[MAC_IDX(i, j, MAC_NU)] = col[i]; /* beta = N A^+ (eq. 12) */

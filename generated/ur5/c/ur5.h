@@ -13,6 +13,7 @@ typedef double mac_real; /* codegen.real; one real type per firmware image */
 #define UR5_NQ 6  /* joint coordinates */
 #define UR5_NY 6  /* task outputs */
 #define UR5_NU 6  /* joint torques */
+#define UR5_NW 6  /* generalized accelerations w */
 #define UR5_NZ 12  /* linearizing coordinates z = T(x) */
 
 /* status bits returned by every entry point (0 = ok) */
