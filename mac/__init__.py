@@ -17,9 +17,9 @@ Pipeline, one module (or sub-package) per stage:
 __version__ = "0.1.0"
 
 from .describe import DescribeError, System, load_system  # noqa: E402
-from .model import Model, build_model  # noqa: E402
+from .model import Model, build_model, closure  # noqa: E402
 from .build import BuildError, Controller, load  # noqa: E402
 from .compiler import compile  # noqa: E402
 
 __all__ = ["DescribeError", "System", "load_system", "Model", "build_model", "BuildError",
-           "Controller", "compile", "load", "__version__"]
+           "Controller", "closure", "compile", "load", "__version__"]

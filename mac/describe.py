@@ -303,6 +303,8 @@ class Simulation:
         Plant masses and inertias are the model's times (1 + perturbation).
     table : tuple of float
         Parameter errors of ``mac simulate --table``.
+    object_pose : ndarray (ny,) or None
+        Closed chain: the object's initial pose; q0 is then the guess of the closure IK.
     """
     q0: np.ndarray
     qd0: np.ndarray
@@ -314,6 +316,7 @@ class Simulation:
     move_time: tuple[float, float] = (0.0, 1.0)
     perturbation: float = 0.0
     table: tuple[float, ...] = (0.0, -0.05, 0.05, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3)
+    object_pose: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -808,7 +811,8 @@ def system_from_dict(doc: Any, path: Path) -> System:
         controller = _closed_chain_options(rd, controller, arms, obj, task)
     digest = _digest(name, gravity, arms, obj, task, controller, codegen)
     nq = sum(a.nq for a in arms)
-    ny = {"zyx": 6, "none": 3, "planar": 3}[task.orientation] * len(arms)
+    ny = {"zyx": 6, "none": 3, "planar": 3}[task.orientation]
+    ny *= 1 if controller.formulation == "closed_chain" else len(arms)
     sim = _simulation(rd, doc["simulate"], nq, ny) if doc.get("simulate") is not None else None
     return System(name=name, gravity=gravity, arms=tuple(arms), object=obj, task=task,
                   controller=controller, codegen=codegen, path=path, digest=digest, simulation=sim)
@@ -816,8 +820,8 @@ def system_from_dict(doc: Any, path: Path) -> System:
 
 def _simulation(rd: _Reader, node: Any, nq: int, ny: int) -> Simulation:
     k = "simulate"
-    node = rd.mapping(node, k, ("q0", "qd0", "duration", "dt", "rate", "offset", "move",
-                                "move_time", "perturbation", "table"))
+    node = rd.mapping(node, k, ("q0", "qd0", "object_pose", "duration", "dt", "rate", "offset",
+                                "move", "move_time", "perturbation", "table"))
     vec = lambda key, n: rd.vector(node[key], f"{k}.{key}", (n,)) if key in node else None
     q0 = vec("q0", nq)
     qd0 = vec("qd0", nq)
@@ -833,7 +837,7 @@ def _simulation(rd: _Reader, node: Any, nq: int, ny: int) -> Simulation:
         duration=rd.number(node.get("duration", 2.0), f"{k}.duration", positive=True),
         dt=rd.number(node.get("dt", 1e-3), f"{k}.dt", positive=True),
         rate=None if rate is None else rd.number(rate, f"{k}.rate", positive=True),
-        offset=vec("offset", ny), move=vec("move", ny),
+        offset=vec("offset", ny), move=vec("move", ny), object_pose=vec("object_pose", ny),
         move_time=(0.0, 1.0) if mt is None else (float(mt[0]), float(mt[1])),
         perturbation=rd.number(node.get("perturbation", 0.0), f"{k}.perturbation"),
         table=Simulation.table if table is None else

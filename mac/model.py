@@ -28,7 +28,8 @@ import numpy as np
 
 from .describe import Arm, Joint, System
 
-__all__ = ["ArmModel", "Model", "build_model", "euler_zyx", "output_layout", "pose_output"]
+__all__ = ["ArmModel", "ClosedChainModel", "Model", "build_model", "closed_chain_model", "closure",
+           "euler_zyx", "output_layout", "pose_output"]
 
 
 # ----------------------------------------------------------------------------- spatial algebra
@@ -546,3 +547,64 @@ def closed_chain_torque(cc: ClosedChainModel, system: System, w: ca.SX) -> ca.SX
         tdd = ca.mtimes(cc.J_theta[i], w) + cc.theta_dd0[i]
         taus.append(ca.mtimes(cc.M_arm[i], tdd) + cc.nle_arm[i] + ca.mtimes(cc.P_J[i].T, lam))
     return ca.vertcat(*taus)
+
+
+def closure(system: System, object_pose, q0=None, *, model: "Model | None" = None,
+            tol: float = 1e-12, iterations: int = 200) -> np.ndarray:
+    """Joint angles of every arm that close the chain around an object pose (numerical IK).
+
+    Parameters
+    ----------
+    system : System
+        With an ``object`` block (its grasps).
+    object_pose : ndarray (4, 4) or (6,) or (3,)
+        Object frame in the world: a homogeneous transform, [x, y, z, yaw, pitch, roll]
+        (ZYX), or planar [x, y, yaw].
+    q0 : ndarray (nq,) or None
+        Initial guess (default: 0.3 rad on every joint); picks the IK branch.
+    model : Model or None
+        The system's model, if already built.
+
+    Returns
+    -------
+    ndarray (nq,)
+        Stacked joint angles, arm by arm.
+
+    Raises
+    ------
+    ValueError
+        When an arm does not converge (target out of reach or a singular branch).
+    """
+    from scipy.spatial.transform import Rotation
+
+    T = np.asarray(object_pose, dtype=float)
+    if T.shape != (4, 4):
+        v = np.zeros(6)
+        if T.size == 3:
+            v[[0, 1, 3]] = T
+        else:
+            v[:] = T
+        T = np.eye(4)
+        T[:3, :3] = Rotation.from_euler("ZYX", v[3:]).as_matrix()
+        T[:3, 3] = v[:3]
+    model = model or build_model(system)
+    q = np.full(system.nq, 0.3) if q0 is None else np.array(q0, dtype=float)
+    planar = system.task.orientation == "planar"
+    rows = [0, 1, 5] if planar else list(range(6))
+    for arm in system.arms:
+        s = model.arm_slice(arm.name)
+        target = T @ system.object.grasps[arm.name]
+        for _ in range(iterations):
+            P = model.tip_pose(q, arm.name)
+            err = np.concatenate([target[:3, 3] - P[:3, 3],
+                                  Rotation.from_matrix(target[:3, :3] @ P[:3, :3].T).as_rotvec()])[rows]
+            if np.abs(err).max() < tol:
+                break
+            J = model.jacobian(q, np.zeros_like(q), arm.name)[0][rows]
+            step = np.linalg.lstsq(J, err, rcond=None)[0]
+            scale = min(1.0, 0.5 / max(np.abs(step).max(), 1e-300))  # limit the step to 0.5 rad
+            q[s] += scale * step
+        else:
+            raise ValueError(f"closure: arm '{arm.name}' did not reach its grasp (residual "
+                             f"{np.abs(err).max():.3g}); try another initial guess q0")
+    return q

@@ -60,6 +60,22 @@ class Plant(PinocchioSystem):
             out[s] = pin.aba(a.model, a.data, a.pin_q(q[s]), qd[s], tau[s])
         return out
 
+    def initial(self, q0: np.ndarray, qd0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Plant configuration and velocity from the arms' joint state."""
+        return np.array(q0, dtype=float), np.array(qd0, dtype=float)
+
+    def integrate(self, x: np.ndarray, dx: np.ndarray) -> np.ndarray:
+        return x + dx
+
+    def joints(self, x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """What the controller reads: joint angles and rates of every arm."""
+        return x, v
+
+    def measure(self, x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Task output y and its rate, from Pinocchio's kinematics."""
+        Jy, _ = self.output_jacobian_and_drift(x, v)
+        return self.output(x), Jy @ v
+
 
 @dataclass
 class SimResult:
@@ -73,6 +89,10 @@ class SimResult:
         Output error y - y_d (angles wrapped) and its rate Jy qd - y_d'.
     status : (K,) int
         Controller status bits at each sample.
+    drift : (K,)
+        Closed chain: largest grasp position mismatch of any arm, m (0 for free arms).
+    internal : (K, k m)
+        Closed chain: internal part of the contact wrenches (world axes at the tips).
     """
     t: np.ndarray
     q: np.ndarray
@@ -81,6 +101,8 @@ class SimResult:
     e: np.ndarray
     ed: np.ndarray
     status: np.ndarray
+    drift: np.ndarray
+    internal: np.ndarray
     position_rows: np.ndarray  # (arms, 3|2): indices of each tip position in y
 
     def max_position_error(self) -> float:
@@ -114,11 +136,13 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
     perturbation : float
         Plant masses and inertias scaled by 1 + perturbation.
     """
-    plant = Plant(system, perturbation)
-    ref = PinocchioSystem(system)
+    closed = system.controller.formulation == "closed_chain"
+    plant = (ClosedChainPlant if closed else Plant)(system, perturbation)
     mask, positions = output_layout(system)
-    q = np.array(q0, dtype=float)
-    qd = np.zeros_like(q) if qd0 is None else np.array(qd0, dtype=float)
+    if closed:
+        mask, positions = mask[:len(mask) // len(system.arms)], positions[:1]
+    q, qd = plant.initial(np.array(q0, dtype=float),
+                          np.zeros(len(q0)) if qd0 is None else np.array(qd0, dtype=float))
     controller.reset()
     sub = 1
     if rate is not None:
@@ -129,20 +153,23 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
 
     def torque(t, q_, qd_):
         yd, ydd, yddd = reference(t)
-        return controller.step(t, q_, qd_, yd, ydd, yddd)
+        return controller.step(t, *plant.joints(q_, qd_), yd, ydd, yddd)
 
-    rows = {k: [] for k in ("t", "q", "qd", "tau", "e", "ed", "status")}
+    rows = {k: [] for k in ("t", "q", "qd", "tau", "e", "ed", "status", "drift", "internal")}
 
     def record(t, q_, qd_, tau_):
         yd, ydd, _ = reference(t)
-        Jy, _ = ref.output_jacobian_and_drift(q_, qd_)
+        y, ydot = plant.measure(q_, qd_)
+        th, thd = plant.joints(q_, qd_)
         rows["t"].append(t)
-        rows["q"].append(q_.copy())
-        rows["qd"].append(qd_.copy())
+        rows["q"].append(th.copy())
+        rows["qd"].append(thd.copy())
         rows["tau"].append(tau_.copy())
-        rows["e"].append(wrap_angles(ref.output(q_) - yd, mask))
-        rows["ed"].append(Jy @ qd_ - ydd)
+        rows["e"].append(wrap_angles(y - yd, mask))
+        rows["ed"].append(ydot - ydd)
         rows["status"].append(controller.last_status)
+        rows["drift"].append(plant.drift(q_) if closed else 0.0)
+        rows["internal"].append(plant.internal_wrench(q_, qd_, tau_) if closed else np.zeros(0))
 
     tau = torque(0.0, q, qd)
     for k in range(steps):
@@ -155,15 +182,17 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
             f = lambda tt, x, v: plant.acceleration(x, v, torque(tt, x, v))
         else:
             f = lambda tt, x, v: plant.acceleration(x, v, tau)
-        # classical RK4 on (q, qd)
+        # classical RK4 on (q, qd); configurations move by the plant's integrate (a Lie-group
+        # step for the object's free flyer)
+        ig = plant.integrate
         a1 = f(t, q, qd)
-        q2, v2 = q + 0.5 * dt * qd, qd + 0.5 * dt * a1
+        q2, v2 = ig(q, 0.5 * dt * qd), qd + 0.5 * dt * a1
         a2 = f(t + 0.5 * dt, q2, v2)
-        q3, v3 = q + 0.5 * dt * v2, qd + 0.5 * dt * a2
+        q3, v3 = ig(q, 0.5 * dt * v2), qd + 0.5 * dt * a2
         a3 = f(t + 0.5 * dt, q3, v3)
-        q4, v4 = q + dt * v3, qd + dt * a3
+        q4, v4 = ig(q, dt * v3), qd + dt * a3
         a4 = f(t + dt, q4, v4)
-        q = q + dt / 6 * (qd + 2 * v2 + 2 * v3 + v4)
+        q = ig(q, dt / 6 * (qd + 2 * v2 + 2 * v3 + v4))
         qd = qd + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
     record(steps * dt, q, qd, torque(steps * dt, q, qd) if rate is None else tau)
     return SimResult(**{k: np.array(v) for k, v in rows.items()}, position_rows=positions)
@@ -174,7 +203,10 @@ def scenario_reference(system: System, q0: np.ndarray) -> Reference:
     from ..design import QuinticMove
 
     sim = system.simulation
-    y0 = PinocchioSystem(system).output(q0)
+    if system.controller.formulation == "closed_chain":
+        y0 = np.asarray(sim.object_pose, dtype=float)
+    else:
+        y0 = PinocchioSystem(system).output(q0)
     if sim is not None and sim.offset is not None:
         y0 = y0 + sim.offset
     move = sim.move if sim is not None and sim.move is not None else np.zeros_like(y0)
@@ -188,6 +220,11 @@ def run_scenario(controller, system: System, perturbation: float | None = None) 
     nq = sum(a.nq for a in system.arms)
     q0 = sim.q0 if sim else np.zeros(nq)
     qd0 = sim.qd0 if sim else np.zeros(nq)
+    if system.controller.formulation == "closed_chain":
+        from ..model import closure
+        if sim is None or sim.object_pose is None:
+            raise ValueError("a closed-chain simulation needs simulate.object_pose")
+        q0 = closure(system, sim.object_pose, sim.q0)
     p = perturbation if perturbation is not None else (sim.perturbation if sim else 0.0)
     return simulate(controller, system, scenario_reference(system, q0), q0, qd0,
                     duration=sim.duration if sim else 2.0, dt=sim.dt if sim else 1e-3,
@@ -215,3 +252,138 @@ def plot(result: SimResult, path, title: str = "") -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+class ClosedChainPlant:
+    """All arms and the object as one Pinocchio model, closed by rigid 6-D constraints.
+
+    The object is a free-floating body; every grasp is a ``RigidConstraintModel`` (CONTACT_6D)
+    between the arm's last joint (at its tip frame) and the object (at the grasp), solved by
+    ``constraintDynamics`` with Baumgarte stabilization.  The plant is independent of the
+    controller's closed-chain model: it knows nothing of J_theta, D or E.
+
+    Parameters
+    ----------
+    system : System
+    perturbation : float
+        Masses and inertias of the arms and the object scaled by 1 + perturbation.
+    baumgarte : (float, float)
+        Position and velocity gains of the constraint stabilization.
+    """
+
+    def __init__(self, system: System, perturbation: float = 0.0,
+                 baumgarte: tuple[float, float] = (400.0, 40.0)) -> None:
+        self.system = system
+        scale = 1.0 + perturbation
+        model = pin.Model()
+        self.tips, self.slices, start = [], [], 0
+        for a in system.arms:
+            parent = 0
+            for jt in a.joints:
+                jm = (pin.JointModelRevoluteUnaligned if jt.kind == "revolute"
+                      else pin.JointModelPrismaticUnaligned)(np.asarray(jt.axis, dtype=float))
+                parent = model.addJoint(parent, jm, pin.SE3(jt.placement), f"{a.name}_{jt.name}")
+                model.appendBodyToJoint(parent, pin.Inertia(jt.mass * scale, np.asarray(jt.com, float),
+                                                            np.asarray(jt.inertia, float) * scale),
+                                        pin.SE3.Identity())
+            self.tips.append((parent, pin.SE3(a.tip)))
+            self.slices.append(slice(start, start + a.nq))
+            start += a.nq
+        self.nth = start
+        o = system.object
+        self.obj = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "object")
+        model.appendBodyToJoint(self.obj, pin.Inertia(o.mass * scale, np.asarray(o.com, float),
+                                                      np.asarray(o.inertia, float) * scale), pin.SE3.Identity())
+        model.armature = np.concatenate([[jt.armature for a in system.arms for jt in a.joints], np.zeros(6)])
+        model.gravity = pin.Motion(np.asarray(system.gravity, dtype=float), np.zeros(3))
+        self.model, self.data = model, model.createData()
+        self.cmodels = pin.StdVec_RigidConstraintModel()
+        for (j, tip), a in zip(self.tips, system.arms):
+            cm = pin.RigidConstraintModel(pin.ContactType.CONTACT_6D, model, j, tip, self.obj,
+                                          pin.SE3(o.grasps[a.name]), pin.ReferenceFrame.LOCAL)
+            cm.setBaumgarteCorrectorParameters(pin.BaumgarteCorrectorParameters(*baumgarte))
+            self.cmodels.append(cm)
+        self.cdatas = pin.StdVec_RigidConstraintData()
+        for cm in self.cmodels:
+            self.cdatas.append(cm.createData())
+        pin.initConstraintDynamics(model, self.data, self.cmodels, self.cdatas)
+        self.prox = pin.ProximalSettings(1e-12, 1e-12, 20)
+        self.planar = system.task.orientation == "planar"
+
+    def initial(self, theta: np.ndarray, theta_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Closed configuration from the arms' angles: the object pose follows from arm 0."""
+        a0 = self.system.arms[0]
+        x = np.concatenate([theta, np.zeros(7)])
+        pin.framesForwardKinematics(self.model, self.data, x)
+        j, tip = self.tips[0]
+        T_o = self.data.oMi[j] * tip * pin.SE3(self.system.object.grasps[a0.name]).inverse()
+        x[self.nth:] = pin.SE3ToXYZQUAT(T_o)
+        v = np.concatenate([theta_d, np.zeros(6)])
+        if np.any(theta_d):
+            raise ValueError("the closed-chain plant starts at rest (qd0 = 0)")
+        return x, v
+
+    def integrate(self, x: np.ndarray, dx: np.ndarray) -> np.ndarray:
+        return pin.integrate(self.model, x, dx)
+
+    def acceleration(self, x: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        full = np.concatenate([tau, np.zeros(6)])
+        return pin.constraintDynamics(self.model, self.data, x, v, full, self.cmodels, self.cdatas,
+                                      self.prox).copy()
+
+    def joints(self, x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return x[:self.nth], v[:self.nth]
+
+    def object_pose(self, x: np.ndarray) -> pin.SE3:
+        return pin.XYZQUATToSE3(x[self.nth:])
+
+    def measure(self, x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Object pose output and its rate from the free flyer (not through the arms)."""
+        from ..model import euler_zyx
+        from .reference import euler_zyx_rate_matrix
+
+        T = self.object_pose(x)
+        R = T.rotation
+        e = euler_zyx(R)
+        w = R @ v[self.nth + 3:]
+        vo = R @ v[self.nth:self.nth + 3]  # free-flyer velocity is local: origin velocity in world
+        if self.planar:
+            return np.array([T.translation[0], T.translation[1], e[0]]), np.array([vo[0], vo[1], w[2]])
+        return np.concatenate([T.translation, e]), np.concatenate([vo, np.linalg.solve(euler_zyx_rate_matrix(e), w)])
+
+    def drift(self, x: np.ndarray) -> float:
+        """Largest distance between an arm's tip and its grasp point on the object, m."""
+        pin.framesForwardKinematics(self.model, self.data, x)
+        T_o = self.object_pose(x)
+        out = 0.0
+        for (j, tip), a in zip(self.tips, self.system.arms):
+            d = (self.data.oMi[j] * tip).translation - (T_o * pin.SE3(self.system.object.grasps[a.name])).translation
+            out = max(out, float(np.linalg.norm(d)))
+        return out
+
+    def contact_wrenches(self, x: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Wrench each arm exerts on the object at its tip, world axes [f; m], stacked (6 m)."""
+        self.acceleration(x, v, tau)
+        out = []
+        for i, ((j, tip), cd) in enumerate(zip(self.tips, self.cdatas)):
+            lam = self.data.lambda_c[6 * i:6 * i + 6]  # on the arm (joint 1 side), local tip axes
+            R = (self.data.oMi[j] * tip).rotation
+            out.append(-np.concatenate([R @ lam[:3], R @ lam[3:]]))
+        return np.concatenate(out)
+
+    def internal_wrench(self, x: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Internal part of the contact wrenches: (I - G^+ G) lambda with the grasp matrix G
+        of the tips (the same projection the controller commands), kept rows only."""
+        lam = self.contact_wrenches(x, v, tau)
+        pin.framesForwardKinematics(self.model, self.data, x)
+        p_o = self.object_pose(x).translation
+        rows = [0, 1, 5] if self.planar else list(range(6))
+        cols = []
+        for (j, tip) in self.tips:
+            r = (self.data.oMi[j] * tip).translation - p_o
+            Xt = np.eye(6)
+            Xt[3:, :3] = np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+            cols.append(Xt[np.ix_(rows, rows)])
+        G = np.hstack(cols)
+        lr = np.concatenate([lam[6 * i:6 * i + 6][rows] for i in range(len(self.tips))])
+        return lr - G.T @ np.linalg.solve(G @ G.T, G @ lr)
