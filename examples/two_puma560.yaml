@@ -21,8 +21,8 @@ task:
   orientation: zyx
 controller:
   formulation: closed_chain
-  poles: {zeta: 1.0, omega_n: 10.0}
-  lq: {q: 100.0, r: 0.01, horizon: null}
+  poles: {zeta: 1.0, omega_n: 20.0}
+  lq: {q: 10000.0, r: 0.01, horizon: null}   # as in puma560_table1.yaml: LQ gain [677, 961]
   load_weights: 1.0
   internal_wrench: {left: [0, 0, 0, 0, 0, 0], right: [0, 0, 0, 0, 0, 0]}
 simulate:
@@ -33,3 +33,4 @@ simulate:
   rate: 1000
   move: [0.05, 0.05, 0.1, 0.2, 0.1, -0.1]
   move_time: [0.0, 1.5]
+  table: [0, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3]

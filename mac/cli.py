@@ -76,14 +76,15 @@ def _simulate(args: argparse.Namespace) -> int:
             for p in (sim.table if sim else (0.0,)):
                 r = run_scenario(ctrl, sys_i, perturbation=p)
                 rows.append((lq_on, p, r))
-        print("\nmax errors along the trajectory; paper = seed 001, Table 1")
+        single = len(system.arms) == 1  # the paper's Table 1 is one PUMA 560
+        print("\nmax errors along the trajectory" + ("; paper = seed 001, Table 1" if single else ""))
         print(f"{'error':>7} | {'position (mm)':^29} | {'velocity (mm/s)':^29}")
         print(f"{'':>7} | {'LQ':>6} {'paper':>6} {'no LQ':>7} {'paper':>6} | "
               f"{'LQ':>6} {'paper':>6} {'no LQ':>7} {'paper':>6}")
         with_lq = {p: r for on, p, r in rows if on}
         without = {p: r for on, p, r in rows if not on}
         for p in with_lq:
-            pr = table1_row(p) or {}
+            pr = (table1_row(p) if single else None) or {}
             g = lambda k: f"{pr[k]:6.3f}" if k in pr else "     -"
             a, b = with_lq[p], without[p]
             print(f"{p:+7.0%} | {1e3 * a.max_position_error():6.3f} {g('position_with_lq_mm')} "
@@ -102,6 +103,10 @@ def _simulate(args: argparse.Namespace) -> int:
           f"max velocity error {1e3 * r.max_velocity_error():.4f} mm/s, "
           f"final position error {1e3 * np.max(np.abs(r.e[-1][r.position_rows.ravel()])):.4f} mm, "
           f"status bits seen {sorted(set(int(s) for s in r.status))}")
+    if system.controller.formulation == "closed_chain":
+        print(f"closed chain: max constraint drift {r.drift.max():.3e} m, internal wrench "
+              f"(contact wrenches' part in the grasp matrix null space, world axes) at the end "
+              f"{np.array2string(r.internal[-1], precision=3, suppress_small=True)}")
     if args.plot:
         from .harness.simulate import plot
         plot(r, args.plot, title=f"{system.name}: error versus time")

@@ -1,0 +1,158 @@
+"""Several arms holding one object as a closed chain (seed 000, section 3; seed 002)."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import mac
+from mac.describe import DescribeError, mobility
+from mac.harness.simulate import ClosedChainPlant, run_scenario, simulate
+
+from conftest import EXAMPLES
+
+TWO = EXAMPLES / "two_puma560.yaml"
+
+
+def _no_lq(system):
+    return dataclasses.replace(system, controller=dataclasses.replace(system.controller, lq=None))
+
+
+def _with(system, **extra):
+    ex = dict(system.controller.extra, **extra)
+    return dataclasses.replace(system, controller=dataclasses.replace(system.controller, extra=ex))
+
+
+def test_mobility_by_kutzbach_gruebler():
+    two = mac.load_system(TWO)
+    assert mobility(two.arms, planar=False) == 6          # 001: two 6-link arms and an object
+    assert mobility(mac.load_system(EXAMPLES / "three_ur5.yaml").arms, planar=False) == 6
+    assert mobility(mac.load_system(EXAMPLES / "two_planar3.yaml").arms, planar=True) == 3
+
+
+def test_closed_chain_input_errors(system_file):
+    base = {"name": "cc", "arms": [{"name": "l", "dh": "puma560", "base": {"xyz": [0, 0.5, 0]}},
+                                   {"name": "r", "dh": "planar3", "base": {"xyz": [0, -0.5, 0]}}],
+            "object": {"mass": 1, "inertia": [0.1, 0.1, 0.1], "grasps": {"l": {}, "r": {}}},
+            "controller": {"formulation": "closed_chain"}}
+    with pytest.raises(DescribeError, match=r"mobility 3 \(Kutzbach-Grubler: 6\(1 - 2\) \+ 9 joints\)") as e:
+        mac.load_system(system_file(base))
+    assert e.value.key == "arms"
+    base["arms"][1]["dh"] = "puma560"
+    base["controller"]["internal_wrench"] = {"l": [0, -10, 0, 0, 0, 0], "r": [0, 9, 0, 0, 0, 0]}
+    with pytest.raises(DescribeError, match="they sum to") as e:
+        mac.load_system(system_file(base))
+    assert e.value.key == "controller.internal_wrench"
+    base["controller"]["internal_wrench"] = "free"
+    base["controller"]["load_weights"] = [1, 2, 3]
+    with pytest.raises(DescribeError, match="list of 12 numbers") as e:
+        mac.load_system(system_file(base))
+    assert e.value.key == "controller.load_weights"
+
+
+def test_closure_places_every_tip_on_its_grasp():
+    system = mac.load_system(TWO)
+    model = mac.build_model(system)
+    pose = np.array([0.5, 0.05, -0.1, 0.2, -0.1, 0.15])
+    q = mac.closure(system, pose, system.simulation.q0, model=model)
+    np.testing.assert_allclose(model.output(q), pose, atol=1e-12)  # the object pose, through arm 0
+    T_o = np.eye(4)
+    from scipy.spatial.transform import Rotation
+    T_o[:3, :3], T_o[:3, 3] = Rotation.from_euler("ZYX", pose[3:]).as_matrix(), pose[:3]
+    for a in system.arms:
+        np.testing.assert_allclose(model.tip_pose(q, a.name), T_o @ system.object.grasps[a.name], atol=1e-12)
+
+
+@pytest.mark.parametrize("example, delta", [
+    ("two_puma560.yaml", [0.02, -0.015, 0.01, 0.03, -0.02, 0.025]),
+    ("two_planar3.yaml", [0.02, -0.015, 0.03]),
+])
+def test_object_error_follows_the_designed_linear_response(tmp_path, example, delta):
+    """Exact plant (arms + free-floating object + 6-D constraints), LQ off, controller at every
+    RK4 stage: the object pose error is e0 (1 + wn t) exp(-wn t); the chain stays closed."""
+    system = _no_lq(mac.load_system(EXAMPLES / example))
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    sim = system.simulation
+    q0 = mac.closure(system, sim.object_pose, sim.q0)
+    delta = np.array(delta)
+    yd, z = sim.object_pose + delta, np.zeros(len(delta))
+    r = simulate(ctrl, system, lambda t: (yd, z, z), q0, duration=1.0, dt=1e-3, rate=None)
+    wn = system.controller.omega_n
+    expected = -delta[None, :] * ((1 + wn * r.t) * np.exp(-wn * r.t))[:, None]
+    assert np.abs(r.e - expected).max() / np.abs(expected).max() < 1e-3
+    assert r.drift.max() < 1e-6
+    assert set(r.status.tolist()) == {0}
+
+
+@pytest.mark.parametrize("squeeze", [0.0, 25.0])
+def test_internal_wrench_in_the_plant_tracks_the_command(tmp_path, squeeze):
+    """Along the quintic move (1 kHz), the internal part of the constraint forces measured in
+    the Pinocchio plant (the grasp matrix's null space) equals controller.internal_wrench."""
+    from scipy.spatial.transform import Rotation
+
+    wrench = {"left": [0, -squeeze, 0, 0, 0, 0.1 * squeeze], "right": [0, squeeze, 0, 0, 0, -0.1 * squeeze]}
+    system = _with(mac.load_system(TWO), internal_wrench={k: np.array(v, float) for k, v in wrench.items()})
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    r = run_scenario(ctrl, system)
+    model = mac.build_model(system)
+    worst = 0.0
+    for k in range(len(r.t)):
+        R = Rotation.from_euler("ZYX", model.output(r.q[k])[3:]).as_matrix()
+        expected = np.concatenate([np.r_[R @ np.array(w[:3]), R @ np.array(w[3:])] for w in wrench.values()])
+        worst = max(worst, np.abs(r.internal[k] - expected).max())
+    assert worst < 1e-6 * max(1.0, squeeze), worst
+    assert 1e3 * r.max_position_error() < 0.05
+
+
+def test_free_internal_wrench_gives_the_minimum_weighted_energy_distribution(tmp_path):
+    """internal_wrench: free -> tau = W^-1 B' (B W^-1 B')^-1 F (002, eq. 37): tau produces the
+    same generalized force as the internal-wrench law and W tau lies in range(B')."""
+    base = mac.load_system(TWO)
+    W = np.array([1, 2, 3, 1, 1, 0.5, 2, 1, 1, 3, 1, 1], float)
+    free = _with(base, internal_wrench="free", load_weights=W)
+    c_free = mac.compile(free, tmp_path / "free", log=lambda m: None)
+    c_int = mac.compile(base, tmp_path / "int", log=lambda m: None)
+    model = mac.build_model(base)
+    q = mac.closure(base, base.simulation.object_pose + [0.02, 0, 0.03, 0.1, 0, 0], base.simulation.q0, model=model)
+    rng = np.random.default_rng(3)
+    # B = J_theta' from Pinocchio-independent pieces: J_theta_i = J_i^-1 X_i (the tip Jacobians)
+    p_o = model.output(q)[:3]
+    Bs = []
+    for a in base.arms:
+        J, _ = model.jacobian(q, np.zeros(12), a.name)
+        r = model.tip_pose(q, a.name)[:3, 3] - p_o
+        X = np.eye(6)
+        X[:3, 3:] = -np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+        Bs.append(np.linalg.solve(J, X).T)
+    B = np.hstack(Bs)
+    for _ in range(3):
+        qd = np.zeros(12)
+        yd = model.output(q) + rng.normal(0, 0.01, 6)
+        t_free = c_free.step(0.0, q, qd, yd, np.zeros(6), np.zeros(6))
+        t_int = c_int.step(0.0, q, qd, yd, np.zeros(6), np.zeros(6))
+        np.testing.assert_allclose(B @ t_free, B @ t_int, rtol=1e-9, atol=1e-8)
+        # optimality of min tau' W tau s.t. B tau = F: W tau = B' mu for some mu
+        mu = np.linalg.lstsq(B.T, W * t_free, rcond=None)[0]
+        np.testing.assert_allclose(B.T @ mu, W * t_free, rtol=1e-9, atol=1e-8)
+        assert np.sum(W * t_free ** 2) <= np.sum(W * t_int ** 2) + 1e-9
+
+
+def test_three_arms_track_a_quintic(tmp_path):
+    system = mac.load_system(EXAMPLES / "three_ur5.yaml")
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    r = run_scenario(ctrl, system)
+    assert 1e3 * r.max_position_error() < 0.01     # mm, at 1 kHz along the move
+    assert np.abs(r.e[-1]).max() < 1e-5
+    assert r.drift.max() < 1e-6 and np.abs(r.internal).max() < 1e-5
+
+
+@pytest.mark.slow
+def test_lq_loop_halves_the_object_error_under_parameter_errors(tmp_path):
+    system = mac.load_system(TWO)
+    with_lq = mac.compile(system, tmp_path / "lq", log=lambda m: None)
+    without = mac.compile(_no_lq(system), tmp_path / "nolq", log=lambda m: None)
+    for p in (-0.1, 0.2, 0.3):
+        a = run_scenario(with_lq, system, p).max_position_error()
+        b = run_scenario(without, _no_lq(system), p).max_position_error()
+        assert a <= 0.5 * b, (p, a, b)
