@@ -132,16 +132,19 @@ def bench(system: System, *, iterations: int = 200000, anchor: bool = True, log=
                            system.name, 2000)
         anchor_us = None
         anchors = find_anchors() if anchor else None
-        if anchors is not None and len(system.arms) == 1:
+        closed = system.controller.formulation == "closed_chain"
+        if anchors is not None and (len(system.arms) == 1 or closed):
+            # the reference takes one arm's URDF (m identical arms for a closed chain)
             arm = system.arms[0]
             if arm.urdf is not None and arm.urdf_root is None and np.allclose(arm.tool, np.eye(4)):
                 urdf, tip = arm.urdf, arm.urdf_tip
             else:
                 urdf = tmp / "arm.urdf"
                 tip = write_urdf(arm, urdf)
-            a = subprocess.run(["bash", str(anchors / "run.sh"), str(urdf), tip, str(iterations)],
-                               capture_output=True, text=True)
-            m = re.search(r"taskspace_tick_us=([\d.]+)", a.stdout)
+            cmd = ["bash", str(anchors / "run.sh"), str(urdf), tip, str(iterations)]
+            cmd += [str(len(system.arms))] if closed else []
+            a = subprocess.run(cmd, capture_output=True, text=True)
+            m = re.search(r"(?:taskspace|closedchain)_tick_us=([\d.]+)", a.stdout)
             if m:
                 anchor_us = float(m.group(1))
             else:
