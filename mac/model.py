@@ -208,13 +208,14 @@ def output_layout(system: System) -> tuple[np.ndarray, np.ndarray]:
     -------
     angles : ndarray of bool, shape (ny,)
         True for an angle (ZYX Euler angle or planar yaw): its errors wrap modulo 2 pi.
-    positions : ndarray of int, shape (arms, 3) or (arms, 2)
-        Indices of every arm's tip position (x, y, z; planar: x, y).
+    positions : ndarray of int, shape (frames, 3) or (frames, 2)
+        Indices of every output frame's position (x, y, z; planar: x, y): one frame per arm,
+        or the object's alone for a closed chain.
     """
     o = system.task.orientation
     per = {"zyx": 6, "none": 3, "planar": 3}[o]
     npos = 2 if o == "planar" else 3
-    arms = len(system.arms)
+    arms = 1 if system.controller.formulation == "closed_chain" else len(system.arms)
     angles = np.zeros(per * arms, dtype=bool)
     for i in range(arms):
         angles[i * per + npos:(i + 1) * per] = True

@@ -156,3 +156,34 @@ def test_lq_loop_halves_the_object_error_under_parameter_errors(tmp_path):
         a = run_scenario(with_lq, system, p).max_position_error()
         b = run_scenario(without, _no_lq(system), p).max_position_error()
         assert a <= 0.5 * b, (p, a, b)
+
+
+@pytest.mark.parametrize("example", ["two_puma560.yaml", "three_ur5.yaml"])
+def test_closed_chain_dynamics_against_pinocchio_constraint_dynamics(example):
+    """D nu' + E = B tau (000, eq. 5-7) against Pinocchio's constrained forward dynamics of
+    the arms + free-floating object at closed states with consistent rates and random torques."""
+    import casadi as ca
+
+    system = mac.load_system(EXAMPLES / example)
+    model = mac.build_model(system)
+    cc = model.closed_chain
+    f = ca.Function("cc", [cc.theta, cc.theta_d], [cc.D, cc.E, cc.B, ca.vertcat(*cc.J_theta)])
+    plant = ClosedChainPlant(system, baumgarte=(0.0, 0.0))
+    rng = np.random.default_rng(2)
+    for _ in range(3):
+        pose = system.simulation.object_pose + rng.normal(0, 0.03, 6)
+        th = mac.closure(system, pose, system.simulation.q0, model=model)
+        nu = rng.normal(0, 0.5, 6)
+        Jth = np.array(f(th, np.zeros_like(th))[3])
+        thd = Jth @ nu
+        D, E, B, _ = [np.array(v) for v in f(th, thd)]
+        tau = rng.normal(0, 20, th.size)
+        model_acc = np.linalg.solve(D, B @ tau - E.ravel())
+        x, v = plant.initial(th, np.zeros_like(th))
+        R = plant.object_pose(x).rotation
+        v[:plant.nth] = thd
+        v[plant.nth:] = np.r_[R.T @ nu[:3], R.T @ nu[3:]]
+        a = plant.acceleration(x, v, tau)[plant.nth:]
+        wl, vl = v[plant.nth + 3:], v[plant.nth:plant.nth + 3]
+        pin_acc = np.r_[R @ (a[:3] + np.cross(wl, vl)), R @ a[3:]]  # classical, world axes
+        np.testing.assert_allclose(model_acc, pin_acc, rtol=1e-7, atol=1e-7 * np.abs(pin_acc).max())

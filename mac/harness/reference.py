@@ -14,7 +14,7 @@ from scipy.spatial.transform import Rotation
 
 from ..describe import Arm, System, urdf_chain_model
 
-__all__ = ["PinocchioArm", "PinocchioSystem", "build_pin_model", "euler_zyx_rate_matrix"]
+__all__ = ["PinocchioArm", "PinocchioSystem", "build_pin_model", "euler_zyx_rate_matrix", "pose_rates"]
 
 
 def build_pin_model(arm: Arm) -> tuple[pin.Model, int]:
@@ -122,24 +122,31 @@ class PinocchioArm:
         return np.concatenate([T[:3, 3], e])
 
     def output_jacobian_and_drift(self, q, qd, orientation: str) -> tuple[np.ndarray, np.ndarray]:
-        """dy/dq and dJy/dt qd from the frame Jacobian and classical acceleration: the Euler
-        rates are B^-1 w, so their second derivative at qdd = 0 is B^-1 (w' - B' e')."""
+        """dy/dq and dJy/dt qd from the frame Jacobian and classical acceleration."""
         J, drift = self.jacobian(q, qd)
-        if orientation == "none":
-            return J[:3], drift[:3]
-        e = Rotation.from_matrix(self.tip_pose(q)[:3, :3]).as_euler("ZYX")
-        B = euler_zyx_rate_matrix(e)
-        Jr = np.linalg.solve(B, J[3:])
-        ed = Jr @ qd
-        a, b = e[0], e[1]
-        dB = np.array([[0, -np.cos(a) * ed[0], -np.sin(a) * np.cos(b) * ed[0] - np.cos(a) * np.sin(b) * ed[1]],
-                       [0, -np.sin(a) * ed[0], np.cos(a) * np.cos(b) * ed[0] - np.sin(a) * np.sin(b) * ed[1]],
-                       [0, 0, -np.cos(b) * ed[1]]])
-        er = np.linalg.solve(B, drift[3:] - dB @ ed)
-        Jy, dy = np.vstack([J[:3], Jr]), np.concatenate([drift[:3], er])
-        if orientation == "planar":
-            return Jy[[0, 1, 3]], dy[[0, 1, 3]]
-        return Jy, dy
+        return pose_rates(self.tip_pose(q)[:3, :3], J, drift, qd, orientation)
+
+
+def pose_rates(R: np.ndarray, J: np.ndarray, drift: np.ndarray, qd: np.ndarray,
+               orientation: str) -> tuple[np.ndarray, np.ndarray]:
+    """Output Jacobian and drift of a frame's pose output from its world-aligned Jacobian J
+    (6, n) [linear; angular] and classical acceleration at qdd = 0 (6,): the Euler rates are
+    B^-1 w, so their second derivative at qdd = 0 is B^-1 (w' - B' e')."""
+    if orientation == "none":
+        return J[:3], drift[:3]
+    e = Rotation.from_matrix(R).as_euler("ZYX")
+    B = euler_zyx_rate_matrix(e)
+    Jr = np.linalg.solve(B, J[3:])
+    ed = Jr @ qd
+    a, b = e[0], e[1]
+    dB = np.array([[0, -np.cos(a) * ed[0], -np.sin(a) * np.cos(b) * ed[0] - np.cos(a) * np.sin(b) * ed[1]],
+                   [0, -np.sin(a) * ed[0], np.cos(a) * np.cos(b) * ed[0] - np.sin(a) * np.sin(b) * ed[1]],
+                   [0, 0, -np.cos(b) * ed[1]]])
+    er = np.linalg.solve(B, drift[3:] - dB @ ed)
+    Jy, dy = np.vstack([J[:3], Jr]), np.concatenate([drift[:3], er])
+    if orientation == "planar":
+        return Jy[[0, 1, 3]], dy[[0, 1, 3]]
+    return Jy, dy
 
 
 class PinocchioSystem:
@@ -166,12 +173,36 @@ class PinocchioSystem:
     def gravity(self, q):
         return np.concatenate(self._stack(PinocchioArm.gravity, q))
 
+    def _object(self, q):
+        """Closed chain: object frame through arm 0 (its tip pose times the inverse grasp)."""
+        a0 = self.arms[0]
+        T = a0.tip_pose(q[self.slices[0]]) @ np.linalg.inv(self.system.object.grasps[a0.arm.name])
+        return a0, T
+
     def output(self, q):
         o = self.system.task.orientation
+        if self.system.controller.formulation == "closed_chain":
+            T = self._object(q)[1]
+            e = Rotation.from_matrix(T[:3, :3]).as_euler("ZYX")
+            return np.array([T[0, 3], T[1, 3], e[0]]) if o == "planar" else np.concatenate([T[:3, 3], e])
         return np.concatenate(self._stack(lambda a, x: a.output(x, o), q))
 
     def output_jacobian_and_drift(self, q, qd):
         from scipy.linalg import block_diag
         o = self.system.task.orientation
+        if self.system.controller.formulation == "closed_chain":
+            # object origin: v_o = v_tip + w x r, a_o = a_tip + w' x r + w x (w x r), r = p_o - p_tip
+            a0, T = self._object(q)
+            s = self.slices[0]
+            J, drift = a0.jacobian(q[s], qd[s])
+            r = T[:3, 3] - a0.tip_pose(q[s])[:3, 3]
+            rx = np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+            w = J[3:] @ qd[s]
+            Jo = np.vstack([J[:3] - rx @ J[3:], J[3:]])
+            do = np.concatenate([drift[:3] - rx @ drift[3:] + np.cross(w, np.cross(w, r)), drift[3:]])
+            Jy, dy = pose_rates(T[:3, :3], Jo, do, qd[s], o)
+            full = np.zeros((Jy.shape[0], q.size))
+            full[:, s] = Jy
+            return full, dy
         parts = self._stack(lambda a, x, xd: a.output_jacobian_and_drift(x, xd, o), q, qd)
         return block_diag(*[p[0] for p in parts]), np.concatenate([p[1] for p in parts])

@@ -139,8 +139,6 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
     closed = system.controller.formulation == "closed_chain"
     plant = (ClosedChainPlant if closed else Plant)(system, perturbation)
     mask, positions = output_layout(system)
-    if closed:
-        mask, positions = mask[:len(mask) // len(system.arms)], positions[:1]
     q, qd = plant.initial(np.array(q0, dtype=float),
                           np.zeros(len(q0)) if qd0 is None else np.array(qd0, dtype=float))
     controller.reset()

@@ -31,8 +31,9 @@ def random_states(system: System, n: int, seed: int = 0, speed: float = 2.0):
     made = rejected = 0
     while made < n:
         q = rng.uniform(lo, hi)
-        if ref is not None and any(abs(np.cos(a.output(q[s], "zyx")[4])) < 0.02
-                                   for a, s in zip(ref.arms, ref.slices)):
+        frames = ([ref._object(q)[1][:3, :3]] if system.controller.formulation == "closed_chain"
+                  else [a.tip_pose(q[s])[:3, :3] for a, s in zip(ref.arms, ref.slices)]) if ref else []
+        if any(abs(np.cos(np.arcsin(np.clip(-R[2, 0], -1, 1)))) < 0.02 for R in frames):
             rejected += 1
             if rejected > 100 * n + 1000:
                 raise ValueError("the tip's ZYX pitch is at +-90 deg at almost every joint state "
