@@ -25,7 +25,7 @@ typedef double mac_real; /* codegen.real; one real type per firmware image */
 
 /* caller-owned scratch memory: no malloc, no globals */
 typedef struct {
-  mac_real cw[175];
+  mac_real cw[150];
   int ciw[1];
   mac_real A[36], b[6], N[36], d[6], z[12];
   mac_real G[36];

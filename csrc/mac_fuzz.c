@@ -1,0 +1,74 @@
+/* Fuzz driver for a generated controller (built with -fsanitize=address,undefined by the
+ * tests): drives <name>_step with random, extreme and invalid inputs and checks that
+ * it never crashes, never writes a NaN or inf torque, and returns the right status.
+ * Build: cc -DMAC_BENCH_NAME=puma560 -DMAC_BENCH_UPPER=PUMA560 -DMAC_BENCH_HEADER='"puma560.h"'
+ * Usage: fuzz N [singular q (NQ values)] -> prints counts of each status, exit 1 on a failure. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include MAC_BENCH_HEADER
+
+#define CAT2(a, b) a##b
+#define CAT(a, b) CAT2(a, b)
+#define FN(x) CAT(MAC_BENCH_NAME, CAT(_, x))
+#define WORK CAT(MAC_BENCH_NAME, _work)
+#define K(x) CAT(MAC_BENCH_UPPER, CAT(_, x))
+#define NQ_ K(NQ)
+#define NY_ K(NY)
+#define NU_ K(NU)
+
+static unsigned long long rng = 88172645463325252ULL;
+static double urand(void) { /* xorshift64, uniform in [0, 1) */
+  rng ^= rng << 13; rng ^= rng >> 7; rng ^= rng << 17;
+  return (double)(rng >> 11) / 9007199254740992.0;
+}
+static double pick_special(void) {
+  static const double v[] = {0.0, -0.0, 1e30, -1e30, 1e300, -1e300, 1e-300, 5e-324};
+  double r = urand();
+  if (r < 0.2) return NAN;
+  if (r < 0.35) return INFINITY;
+  if (r < 0.5) return -INFINITY;
+  return v[(int)(urand() * 8) % 8];
+}
+static int finite_all(const mac_real *x, int n) {
+  int i;
+  for (i = 0; i < n; ++i) if (!isfinite((double)x[i])) return 0;
+  return 1;
+}
+
+int main(int argc, char **argv) {
+  long n = argc > 1 ? atol(argv[1]) : 10000, k;
+  static WORK w;
+  mac_real q[NQ_], qd[NQ_], yd[NY_], ydd[NY_], yddd[NY_], tau[NU_];
+  mac_real *arrays[5];
+  int sizes[5] = {NQ_, NQ_, NY_, NY_, NY_};
+  long counts[16] = {0}, failures = 0;
+  int i, s;
+  arrays[0] = q; arrays[1] = qd; arrays[2] = yd; arrays[3] = ydd; arrays[4] = yddd;
+  FN(init)(&w);
+  for (k = 0; k < n; ++k) {
+    int kind = (int)(k % 4), bad = 0;
+    for (i = 0; i < NQ_; ++i) { q[i] = (mac_real)(6.3 * urand() - 3.15); qd[i] = (mac_real)(10 * urand() - 5); }
+    for (i = 0; i < NY_; ++i) { yd[i] = (mac_real)(2 * urand() - 1); ydd[i] = (mac_real)(2 * urand() - 1); yddd[i] = (mac_real)(20 * urand() - 10); }
+    if (kind == 1) { /* one invalid or extreme entry somewhere */
+      int a = (int)(urand() * 5) % 5;
+      double v = pick_special();
+      arrays[a][(int)(urand() * sizes[a]) % sizes[a]] = (mac_real)v;
+      bad = !isfinite((double)(mac_real)v);
+    } else if (kind == 2) { /* huge but finite everything */
+      for (i = 0; i < NQ_; ++i) qd[i] = (mac_real)(1e15 * (urand() - 0.5));
+    } else if (kind == 3 && argc > 1 + NQ_) { /* near a given singular configuration */
+      for (i = 0; i < NQ_; ++i) q[i] = (mac_real)(atof(argv[2 + i]) + 1e-9 * (urand() - 0.5));
+    }
+    s = FN(step)(&w, (mac_real)(k * 1e-3), q, qd, yd, ydd, yddd, tau);
+    if (s < 0 || s > 15) { printf("bad status %d at %ld\n", s, k); ++failures; continue; }
+    counts[s]++;
+    if (!finite_all(tau, NU_)) { printf("non-finite torque at %ld (status %d)\n", k, s); ++failures; }
+    if (bad && !(s & K(NONFINITE_INPUT))) { printf("missed a non-finite input at %ld\n", k); ++failures; }
+  }
+  if (FN(step)(0, 0, q, qd, yd, ydd, yddd, tau) != K(BAD_ARGUMENT)) { printf("null work accepted\n"); ++failures; }
+  if (FN(step)(&w, 0, 0, qd, yd, ydd, yddd, tau) != K(BAD_ARGUMENT)) { printf("null q accepted\n"); ++failures; }
+  for (i = 0; i < 16; ++i) if (counts[i]) printf("status %d: %ld\n", i, counts[i]);
+  printf("failures %ld\n", failures);
+  return failures ? 1 : 0;
+}
