@@ -202,3 +202,60 @@ class Controller:
 def load(outdir: str | os.PathLike) -> Controller:
     """Load a compiled controller folder (builds its library if it is missing)."""
     return Controller(outdir)
+
+
+# ----------------------------------------------------------------------------- Cortex-M
+
+TARGETS = {
+    "cortex-m4f": ["-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16"],
+}
+CROSS_CC = "arm-none-eabi-gcc"
+
+
+def cross_compile(outdir: str | os.PathLike, target: str = "cortex-m4f", opt: str = "-O2") -> dict:
+    """Compile ``OUTDIR/c/`` for a microcontroller and measure the controller's footprint.
+
+    Objects go to ``OUTDIR/<target>/``.  The controller is ``<name>_control.o`` and
+    ``<name>_runtime.o``; ``<name>_model.o`` (model functions for checks) is reported apart.
+
+    Returns
+    -------
+    dict
+        ``flash`` (.text + .rodata, bytes), ``ram`` (.data + .bss + the work struct), ``work``
+        (sizeof the work struct), ``model_flash``, per-object section sizes and the flags.
+    """
+    import re as _re
+
+    outdir = Path(outdir)
+    meta = json.loads((outdir / "controller.json").read_text())
+    name = meta["name"]
+    flags = [*TARGETS[target], "-std=c99", opt, "-Wall", "-Wextra", "-Wpedantic", "-Werror",
+             "-ffunction-sections", "-fdata-sections"]
+    if shutil.which(CROSS_CC) is None:
+        raise BuildError([CROSS_CC], outdir, f"{CROSS_CC} not found: apt-get install gcc-arm-none-eabi "
+                                             "libnewlib-arm-none-eabi")
+    obj_dir = outdir / target
+    obj_dir.mkdir(exist_ok=True)
+    cdir = outdir / "c"
+    sizes = {}
+    for src in sorted(cdir.glob("*.c")):
+        obj = obj_dir / (src.stem + ".o")
+        run_compiler([CROSS_CC, *flags, "-c", src.resolve(), "-o", obj.resolve()], cdir)
+        out = subprocess.run(["arm-none-eabi-size", "-A", str(obj)], capture_output=True, text=True, check=True).stdout
+        sec = {"text": 0, "rodata": 0, "data": 0, "bss": 0}
+        for line in out.splitlines():
+            m = _re.match(r"^\.(text|rodata|data|bss)\S*\s+(\d+)", line)
+            if m:
+                sec[m.group(1)] += int(m.group(2))
+        sizes[src.stem] = sec
+    probe = obj_dir / "work_size.c"
+    probe.write_text(f'#include "{name}.h"\nchar mac_work_bytes[sizeof({name}_work)];\n')
+    run_compiler([CROSS_CC, *flags, "-I", cdir.resolve(), "-c", probe.resolve(), "-o", (obj_dir / "work_size.o").resolve()], cdir)
+    nm = subprocess.run(["arm-none-eabi-nm", "-S", str(obj_dir / "work_size.o")], capture_output=True, text=True, check=True).stdout
+    work = int(nm.split()[1], 16)
+    ctrl = [sizes[f"{name}_control"], sizes[f"{name}_runtime"]]
+    return {"target": target, "flags": flags, "work": work,
+            "flash": sum(s["text"] + s["rodata"] for s in ctrl),
+            "ram": sum(s["data"] + s["bss"] for s in ctrl) + work,
+            "model_flash": sizes[f"{name}_model"]["text"] + sizes[f"{name}_model"]["rodata"],
+            "objects": sizes}

@@ -81,6 +81,24 @@ _SIGNATURE = re.compile(r"^(CASADI_SYMBOL_EXPORT int \w+\(const casadi_real\*\* 
                         r"casadi_int\* iw, casadi_real\* w, int mem\)\{)$", re.M)
 
 
+_MATH = re.compile(r"\b(sin|cos|tan|asin|acos|atan|atan2|sqrt|exp|log|pow|fabs|floor|ceil|fmin|fmax|"
+                   r"sinh|cosh|tanh|fmod|copysign)\(")
+_LITERAL = re.compile(r"(?<![\w.])(\d+\.\d*(?:[eE][-+]?\d+)?|\d+[eE][-+]?\d+)(?![\w.])")
+
+
+def _single_precision(code: str) -> str:
+    """Float builds: call the float math functions and write float literals, so that a
+    Cortex-M4F never falls back to software double precision (CasADi writes sin(), 0.5)."""
+    out = []
+    for line in code.splitlines(keepends=True):
+        if line.lstrip().startswith(("#", "/*", "*")) or "casadi_real_size" in line:
+            out.append(line)
+            continue
+        line = _MATH.sub(lambda m: m.group(1) + "f(", line)
+        out.append(_LITERAL.sub(lambda m: m.group(1) + "f", line))
+    return "".join(out)
+
+
 def _casadi_source(functions: list[ca.Function], stem: str, real: str, outdir: Path, head: str) -> None:
     """CasADi C code for `functions` as ``stem.c``/``stem.h``, made warning-free under
     -Wall -Wextra -Wpedantic: CasADi leaves the work arguments of small functions unused."""
@@ -93,6 +111,8 @@ def _casadi_source(functions: list[ca.Function], stem: str, real: str, outdir: P
     c = _UNUSED_FN.sub(r"\1\n  (void)arg; (void)res; (void)iw; (void)w; (void)mem;", c)
     c = _RELEASE.sub(r"\1\n  (void)mem;", c)
     c = _SIGNATURE.sub(r"\1\n  (void)iw; (void)w; (void)mem;", c)
+    if real == "float":
+        c = _single_precision(c)
     (outdir / f"{stem}.c").write_text(head + c)
     h = (outdir / f"{stem}.h").read_text()
     (outdir / f"{stem}.h").write_text(head + h)
@@ -183,7 +203,7 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
            f"#define MAC_FN(x) {name}_##x\n#define MAC_WORK {name}_work\n#define MAC_LIN {name}_lin\n"
            f"#define MAC_LIN_SZ_ARG {sz['sz_arg']}\n#define MAC_LIN_SZ_RES {sz['sz_res']}\n"
            f"#define MAC_NQ {nq}\n#define MAC_NY {ny}\n#define MAC_NU {nu}\n#define MAC_NW {nw}\n"
-           f"#define MAC_NZ {nz}\n"
+           f"#define MAC_NZ {nz}\n#define MAC_REAL_IS_FLOAT {1 if real == 'float' else 0}\n"
            + "".join(f"#define MAC_STATUS_{k} {v}\n" for k, v in STATUS.items())
            + f"#define MAC_SINGULAR_THRESHOLD {_c_number(singular_threshold, real)}\n"
            f"#define MAC_DLS_DAMPING {_c_number(dls_damping, real)}\n"

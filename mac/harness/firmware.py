@@ -1,0 +1,61 @@
+"""A minimal firmware image of a controller, run on an emulated Cortex-M4F (QEMU MPS2-AN386).
+
+The image is the controller (``<name>_control.c``, ``<name>_runtime.c``), the startup and
+linker script of ``csrc/firmware/``, and a main that feeds stored states to ``<name>_step``
+and prints the torques through semihosting.  Used by the tests to compare the chip's
+torques with the host build's.
+"""
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from ..build import CROSS_CC, TARGETS, run_compiler
+from ..emit import CSRC
+
+__all__ = ["build_image", "run_image", "write_states"]
+
+QEMU = ["qemu-system-arm", "-M", "mps2-an386", "-nographic", "-semihosting-config",
+        "enable=on,target=native", "-kernel"]
+
+
+def write_states(path: Path, real: str, t, q, qd, yd, ydd, yddd) -> None:
+    """``states.h``: the stored inputs of the firmware main, one row per tick."""
+    def arr(name, rows):
+        rows = np.atleast_2d(np.asarray(rows, dtype=float))
+        lit = (lambda v: f"{v:.9e}f") if real == "float" else (lambda v: f"{v:.17e}")
+        body = ",\n".join("  {" + ", ".join(lit(v) for v in r) + "}" for r in rows)
+        return f"static const mac_real {name}[{rows.shape[0]}][{rows.shape[1]}] = {{\n{body}\n}};\n"
+    tt = ", ".join(f"{v:.17g}" for v in np.asarray(t, dtype=float))
+    path.write_text(f"#define MAC_STATES {len(t)}\nstatic const mac_real mac_t[{len(t)}] = {{{tt}}};\n"
+                    + arr("mac_q", q) + arr("mac_qd", qd) + arr("mac_yd", yd) + arr("mac_ydd", ydd)
+                    + arr("mac_yddd", yddd))
+
+
+def build_image(outdir: Path, work: Path, target: str = "cortex-m4f") -> Path:
+    """Link the firmware image ``work/firmware.elf`` (states.h must be in `work`)."""
+    outdir, work = Path(outdir), Path(work)
+    name = json.loads((outdir / "controller.json").read_text())["name"]
+    fw = CSRC / "firmware"
+    cdir = (outdir / "c").resolve()
+    srcs = [fw / "startup.c", fw / "main.c", cdir / f"{name}_control.c", cdir / f"{name}_runtime.c"]
+    elf = work / "firmware.elf"
+    run_compiler([CROSS_CC, *TARGETS[target], "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror",
+                  f"-DMAC_BENCH_NAME={name}", f"-DMAC_BENCH_UPPER={name.upper()}",
+                  f'-DMAC_BENCH_HEADER="{name}.h"', "-I", cdir, "-I", work.resolve(),
+                  "--specs=rdimon.specs", "-nostartfiles", "-T", fw / "mps2.ld",
+                  "-Wl,--gc-sections", *srcs, "-o", elf.resolve(), "-lm"], work)
+    return elf
+
+
+def run_image(elf: Path, timeout: float = 120.0) -> list[tuple[int, np.ndarray]]:
+    """Run the image under QEMU; returns (status, torques) per stored tick."""
+    r = subprocess.run([*QEMU, str(elf)], capture_output=True, text=True, timeout=timeout)
+    lines = r.stdout.strip().splitlines()
+    if not lines or lines[-1] != "done":
+        raise RuntimeError(f"firmware did not finish: {r.stdout[-500:]}{r.stderr[-500:]}")
+    return [(int(l.split()[0]), np.array([float(v) for v in l.split()[1:]])) for l in lines[:-1]]
