@@ -32,6 +32,15 @@ def _compile(args: argparse.Namespace) -> int:
     out = _outdir(args, system)
     res = compile_stages(system, out, log=print)
     print(f"wrote {out}/c ({', '.join(sorted(p.name for p in (out / 'c').iterdir()))})")
+    if args.target:
+        from .build import cross_compile
+
+        t0 = time.perf_counter()
+        r = cross_compile(out, args.target)
+        print(f"{args.target} ({' '.join(r['flags'][:4])}, {time.perf_counter() - t0:.1f} s): "
+              f"controller flash {r['flash']} B (.text + .rodata of {system.name}_control.o and "
+              f"{system.name}_runtime.o), RAM {r['ram']} B (.data + .bss + the {r['work']} B work "
+              f"struct); {system.name}_model.o (checks only) {r['model_flash']} B; objects in {out}/{args.target}")
     return 0 if res else 1
 
 
@@ -50,6 +59,12 @@ def _verify(args: argparse.Namespace) -> int:
     print("SX instructions: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
     report = verify_model(model, n=args.states, seed=args.seed)
     print(f"against Pinocchio:\n{report.table()}")
+    if system.codegen.real == "float":
+        from .harness.verify import float_torque_error
+
+        err, n = float_torque_error(system, states=min(args.states, 100), seed=args.seed)
+        print(f"float build against the double build: max torque error {err:.3e} relative "
+              f"(largest |tau| difference / largest |tau|, {n} states, step with an offset reference)")
     return 0 if report.ok else 1
 
 
@@ -130,6 +145,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = sub.add_parser("compile", help="compile a system file into C (OUTDIR/c) and a library")
     p.add_argument("system", help="system file (YAML)")
     p.add_argument("-o", "--outdir", help="output folder (default build/NAME)")
+    p.add_argument("--target", choices=["cortex-m4f"],
+                   help="also cross-compile OUTDIR/c and report flash and RAM (needs arm-none-eabi-gcc)")
     p.set_defaults(run=_compile)
     p = sub.add_parser("verify", help="compare the symbolic model with Pinocchio at random states")
     p.add_argument("system", help="system file (YAML)")

@@ -805,6 +805,7 @@ def system_from_dict(doc: Any, path: Path) -> System:
     cg = rd.mapping(doc.get("codegen", {}) or {}, "codegen", ("real",))
     codegen = Codegen(rd.choice(cg.get("real", "double"), "codegen.real", ("double", "float")))
     obj = _object(rd, doc["object"], [a.name for a in arms]) if doc.get("object") is not None else None
+    controller = _torque_limits(rd, controller, arms)
     if controller.formulation == "closed_chain":
         if obj is None:
             raise rd.fail("object", "controller.formulation closed_chain needs an 'object' block")
@@ -903,6 +904,12 @@ def _controller(rd: _Reader, node: Any) -> Controller:
               "horizon": None if lqn.get("horizon") is None else
               rd.number(lqn["horizon"], "controller.lq.horizon", positive=True)}
     extra = {k: node[k] for k in node if k not in ("formulation", "poles", "lq")}
+    if "singular_threshold" in extra:
+        th = rd.number(extra["singular_threshold"], "controller.singular_threshold", positive=True)
+        if th >= 1:
+            raise rd.fail("controller.singular_threshold", "expected a conditioning threshold in (0, 1) "
+                          f"(min/max |pivot| of the decoupling matrix); got {th:g}")
+        extra["singular_threshold"] = th
     return Controller(formulation=form, zeta=zeta, omega_n=omega, lq=lq, extra=extra)
 
 
@@ -917,6 +924,30 @@ def mobility(arms: Sequence[Arm], planar: bool) -> int:
     """
     lam = 3 if planar else 6
     return lam * (1 - len(arms)) + sum(a.nq for a in arms)
+
+
+def _torque_limits(rd: _Reader, c: Controller, arms: list[Arm]) -> Controller:
+    """controller.torque_limits: true (the arms' data: tau_max of DH rows, URDF effort limits)
+    or a list of limits per joint (N m / N); saturates the output with a status bit."""
+    tl = c.extra.get("torque_limits", False)
+    if tl is False or tl is None:
+        return c
+    nq = sum(a.nq for a in arms)
+    if tl is True:
+        vals = [j.motor.get("tau_max") for a in arms for j in a.joints]
+        missing = [f"{a.name}.{j.name}" for a in arms for j in a.joints
+                   if not j.motor.get("tau_max") or not np.isfinite(j.motor["tau_max"])]
+        if missing:
+            raise rd.fail("controller.torque_limits", "true needs a torque limit for every joint "
+                          f"(DH 'tau_max' or URDF effort); missing for {', '.join(missing)}; "
+                          "or give a list of limits")
+        lim = np.array(vals, dtype=float)
+    else:
+        lim = rd.vector(tl, "controller.torque_limits", (nq,))
+    if np.any(lim <= 0):
+        raise rd.fail("controller.torque_limits", f"expected positive limits; got {lim.tolist()}")
+    return Controller(formulation=c.formulation, zeta=c.zeta, omega_n=c.omega_n, lq=c.lq,
+                      extra={**c.extra, "torque_limits": lim})
 
 
 def _closed_chain_options(rd: _Reader, c: Controller, arms: list[Arm], obj: GraspedObject,

@@ -165,8 +165,8 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
 
     angle = output_layout(system)[0].astype(int)
     winv = np.ones(nw) if law.weights is None else 1.0 / np.asarray(law.weights, dtype=float)
-    tau_max = [j.motor.get("tau_max") for a in system.arms for j in a.joints]
-    limits = system.controller.extra.get("torque_limits", False) and all(t is not None for t in tau_max)
+    tau_max = system.controller.extra.get("torque_limits")
+    limits = isinstance(tau_max, np.ndarray)
     lq_n = len(channel.lq_times)
     upper = (f"#ifndef {NAME}_H\n#define {NAME}_H\n\n#include <stddef.h>\n\n"
              "#ifndef MAC_REAL_DEFINED\n#define MAC_REAL_DEFINED\n"

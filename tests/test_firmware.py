@@ -45,3 +45,91 @@ def test_fuzz_under_sanitizers(tmp_path, example, singular):
     assert sum(v for s, v in counts.items() if s & 2) >= 500     # every non-finite input flagged
     if singular:
         assert sum(v for s, v in counts.items() if s & 1) > 0    # the stretched wrist is reported
+
+
+needs_arm = pytest.mark.skipif(__import__("shutil").which("arm-none-eabi-gcc") is None
+                               or __import__("shutil").which("qemu-system-arm") is None,
+                               reason="apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm "
+                                      "(.ci/run does)")
+
+
+@needs_arm
+def test_cortex_m4f_footprint_and_emulated_run(tmp_path):
+    """The float PUMA controller cross-compiles warning-free, fits 64 KiB flash / 8 KiB RAM,
+    and on the emulated chip gives the host float build's torques."""
+    import numpy as np
+
+    from mac.build import cross_compile
+    from mac.harness.firmware import build_image, run_image, write_states
+
+    out = tmp_path / "out"
+    ctrl = mac.compile(EXAMPLES / "puma560_float.yaml", out, log=lambda m: None)
+    r = cross_compile(out, "cortex-m4f")
+    assert r["flash"] < 64 * 1024 and r["ram"] < 8 * 1024, r
+    rng = np.random.default_rng(0)
+    n = 25
+    q, qd = rng.uniform(-2, 2, (n, 6)), rng.uniform(-1, 1, (n, 6))
+    q[-1] = [0.1, 0.7, 2.9, 0.2, 0.0, 1.4]  # a stretched wrist: singular status on the chip too
+    yd = np.array([ctrl.output(x) + 0.01 for x in q])
+    ydd, yddd = rng.normal(0, 0.1, (n, 6)), rng.normal(0, 1, (n, 6))
+    t = np.arange(n) * 1e-3
+    work = tmp_path / "fw"
+    work.mkdir()
+    write_states(work / "states.h", "float", t, q, qd, yd, ydd, yddd)
+    res = run_image(build_image(out, work), timeout=120)
+    assert len(res) == n
+    ctrl.reset()
+    for k, (status, tau) in enumerate(res):
+        host = ctrl.step(t[k], q[k], qd[k], yd[k], ydd[k], yddd[k])
+        assert status == ctrl.last_status
+        # float tolerance: two single-precision evaluations (x86 SSE vs the M4F's FPU and
+        # newlib's sinf/atan2f) differ by a few ulps amplified by the conditioning of A(x)
+        assert np.abs(tau - host).max() <= 2e-3 * max(1.0, np.abs(host).max()), (k, tau, host)
+    assert res[-1][0] & ctrl.status_codes["SINGULAR"]
+
+
+def test_torque_limits_saturate_with_a_status(tmp_path, system_file):
+    import numpy as np
+
+    doc = {"name": "ur5l", "arms": [{"name": "arm", "tip": "tool0",
+                                     "urdf": "package://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf"}],
+           "controller": {"torque_limits": True}}
+    system = mac.load_system(system_file(doc))
+    lim = system.controller.extra["torque_limits"]
+    np.testing.assert_allclose(lim, [150, 150, 150, 28, 28, 28])  # the URDF's effort limits
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    q = np.array([0.3, -1.2, 1.5, -0.8, 1.2, 0.4])
+    tau = ctrl.step(0.0, q, np.zeros(6), ctrl.output(q), np.zeros(6), np.zeros(6))
+    assert ctrl.last_status == 0 and np.all(np.abs(tau) < lim)
+    tau = ctrl.step(0.0, q, np.zeros(6), ctrl.output(q) + 0.5, np.zeros(6), np.zeros(6))
+    assert ctrl.last_status == ctrl.status_codes["SATURATED"]
+    assert np.all(np.abs(tau) <= lim) and np.any(np.abs(tau) == lim)
+    doc = {"name": "p", "arms": [{"name": "arm", "dh": "puma560"}], "controller": {"torque_limits": True}}
+    with pytest.raises(mac.DescribeError, match="missing for arm.joint1"):
+        mac.load_system(system_file(doc, "p.yaml"))
+
+
+def test_singular_decoupling_matrix_falls_back_to_damped_least_squares(tmp_path, system_file):
+    """Below the conditioning threshold the runtime solves w = A' (A A' + l^2 I)^-1 (v - b),
+    l^2 = 1e-4 trace(A A') / n, and says so in the status."""
+    import numpy as np
+
+    from mac.design import design_channel
+
+    doc = {"name": "pu", "arms": [{"name": "arm", "dh": "puma560"}], "controller": {"singular_threshold": 0.9}}
+    system = mac.load_system(system_file(doc))
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    model = mac.build_model(system)
+    q, qd = np.array([0.1, 0.7, 2.9, 0.2, 0.6, 1.4]), np.array([0.1, -0.2, 0.3, 0.1, 0.0, -0.1])
+    yd = ctrl.output(q) + 0.01
+    tau = ctrl.step(0.0, q, qd, yd, np.zeros(6), np.zeros(6))
+    assert ctrl.last_status == ctrl.status_codes["SINGULAR"]
+    A, b = model.output_jacobian(q), model.output_drift(q, qd)
+    ch = design_channel(2, 1.0, 10.0, system.controller.lq)
+    e, ed = model.output(q) - yd, A @ qd
+    v = -(ch.k[0] + ch.lq_gain[0][0]) * e - (ch.k[1] + ch.lq_gain[0][1]) * ed
+    AAt = A @ A.T
+    w = A.T @ np.linalg.solve(AAt + 1e-4 * np.trace(AAt) / 6 * np.eye(6), v - b)
+    np.testing.assert_allclose(tau, model.mass_matrix(q) @ w + model.bias(q, qd), rtol=1e-9, atol=1e-9)
+    with pytest.raises(mac.DescribeError, match="threshold in"):
+        mac.load_system(system_file({**doc, "controller": {"singular_threshold": 2}}, "bad.yaml"))

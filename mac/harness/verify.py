@@ -99,3 +99,34 @@ def verify_model(model: Model, n: int = 200, seed: int = 0) -> VerifyReport:
             rep.add("jacobian", J, Jr)
             rep.add("jacobian_drift", dJ, dJr)
     return rep
+
+
+def float_torque_error(system: System, states: int = 100, seed: int = 0) -> tuple[float, int]:
+    """Largest relative torque difference of the float build against the double build.
+
+    Both are compiled into temporary folders and stepped at the same random states with
+    the reference 1 cm / 10 mrad off the current output.  Returns (error, states used): states
+    where the double build reports a singular A(x) are skipped (the float build is then
+    conditioned differently on purpose).
+    """
+    import dataclasses
+    import tempfile
+    from pathlib import Path
+
+    from ..compiler import compile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        mk = lambda real: dataclasses.replace(system, codegen=dataclasses.replace(system.codegen, real=real))
+        cf = compile(mk("float"), Path(tmp) / "f", log=lambda m: None)
+        cd = compile(mk("double"), Path(tmp) / "d", log=lambda m: None)
+        worst, used = 0.0, 0
+        for q, qd in random_states(system, states, seed, speed=1.0):
+            yd = cd.output(q) + 0.01
+            zero = np.zeros(cd.ny)
+            td = cd.step(0.0, q, qd, yd, zero, zero)
+            if cd.last_status != 0:
+                continue
+            tf = cf.step(0.0, q, qd, yd, zero, zero)
+            worst = max(worst, float(np.abs(tf - td).max() / max(np.abs(td).max(), 1e-12)))
+            used += 1
+    return worst, used

@@ -23,6 +23,11 @@
 #include <stddef.h>
 
 #define MAC_IDX(i, j, rows) ((j) * (rows) + (i)) /* CasADi matrices are column-major */
+#if MAC_REAL_IS_FLOAT
+#define MAC_FLOOR floorf
+#else
+#define MAC_FLOOR floor
+#endif
 
 static int mac_finite(const mac_real *x, int n) {
   int i;
@@ -38,7 +43,7 @@ static mac_real mac_wrap(mac_real a) {
   /* angle difference into (-pi, pi] */
   const mac_real two_pi = (mac_real)6.283185307179586476925;
   const mac_real pi = (mac_real)3.141592653589793238462;
-  if (a > pi || a <= -pi) a -= two_pi * (mac_real)floor((double)((a + pi) / two_pi));
+  if (a > pi || a <= -pi) a -= two_pi * MAC_FLOOR((a + pi) / two_pi);
   if (a <= -pi) a += two_pi;
   return a;
 }

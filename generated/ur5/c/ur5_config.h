@@ -15,6 +15,7 @@
 #define MAC_NU 6
 #define MAC_NW 6
 #define MAC_NZ 12
+#define MAC_REAL_IS_FLOAT 0
 #define MAC_STATUS_OK 0
 #define MAC_STATUS_SINGULAR 1
 #define MAC_STATUS_NONFINITE_INPUT 2
