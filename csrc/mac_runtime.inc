@@ -102,6 +102,9 @@ static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd) {
   res[2] = w->N;
   res[3] = w->d;
   res[4] = w->z;
+#if MAC_HAS_NULL
+  res[5] = w->H;
+#endif
   return MAC_LIN(arg, res, w->ciw, w->cw, 0);
 }
 
@@ -152,6 +155,24 @@ static void mac_apply_inverse(MAC_WORK *w, const mac_real *x, mac_real *wv) {
     for (i = 0; i < MAC_NY; ++i) s += w->A[MAC_IDX(i, k, MAC_NY)] * lam[i];
     wv[k] = mac_winv[k] * s;
   }
+}
+
+/* wv += (I - A^+ A) H: the null-space term of a redundant A (000, eq. 12) */
+static void mac_add_null(MAC_WORK *w, mac_real *wv) {
+#if MAC_HAS_NULL
+  int i, k;
+  mac_real ah[MAC_NY], back[MAC_NW];
+  for (i = 0; i < MAC_NY; ++i) {
+    mac_real s = 0;
+    for (k = 0; k < MAC_NW; ++k) s += w->A[MAC_IDX(i, k, MAC_NY)] * w->H[k];
+    ah[i] = s;
+  }
+  mac_apply_inverse(w, ah, back);
+  for (k = 0; k < MAC_NW; ++k) wv[k] += w->H[k] - back[k];
+#else
+  (void)w;
+  (void)wv;
+#endif
 }
 
 /* tau = N wv + d, N of size NU x NW */
@@ -216,6 +237,7 @@ int MAC_FN(step)(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *qd,
   mac_factor(w);
   if (w->singular) status |= MAC_STATUS_SINGULAR;
   mac_apply_inverse(w, rhs, wv);
+  mac_add_null(w, wv);
   mac_output(w, wv, tau);
   if (!mac_finite(tau, MAC_NU)) {
     for (i = 0; i < MAC_NU; ++i) tau[i] = w->tau_last[i];
@@ -242,7 +264,8 @@ int MAC_FN(feedback)(MAC_WORK *w, const mac_real *q, const mac_real *qd, mac_rea
   if (w->singular) status |= MAC_STATUS_SINGULAR;
   for (i = 0; i < MAC_NY; ++i) x[i] = -w->b[i];
   mac_apply_inverse(w, x, wv);
-  mac_output(w, wv, alpha); /* alpha = N (-A^+ b) + d   (000, eq. 11) */
+  mac_add_null(w, wv);
+  mac_output(w, wv, alpha); /* alpha = N (-A^+ b + (I - A^+ A) H) + d   (000, eq. 11-12) */
   for (j = 0; j < MAC_NY; ++j) {
     for (i = 0; i < MAC_NY; ++i) x[i] = (i == j);
     mac_apply_inverse(w, x, wv);

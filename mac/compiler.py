@@ -59,6 +59,8 @@ class ControlLaw:
         The engine's result (in its own state variables).
     weights : ndarray (NW,) or None
         W of a redundant A (NW > NY).
+    H : SX (NW,) or None
+        Null-space term of a redundant A: w = A^+ (v - b) + (I - A^+ A) H (000, eq. 12).
     """
     q: ca.SX
     qd: ca.SX
@@ -69,6 +71,7 @@ class ControlLaw:
     z: ca.SX
     linearization: Linearization
     weights: np.ndarray | None = None
+    H: ca.SX | None = None
 
 
 def _object_samples(system: System, n: int = 16, seed: int = 0) -> list[np.ndarray]:
@@ -93,9 +96,13 @@ def control_law(system: System, model: Model, warn: Callable[[str], None] | None
             raise DescribeError(where, "task.orientation",
                                 f"{model.ny} outputs for {model.nq} joints: the outputs cannot be "
                                 "decoupled; use orientation 'none' or 'planar' for this arm")
-        aff = mechanical_system(s.q, s.qd, s.M, s.bias, s.y)
+        H = None
+        if model.ny < model.nq:
+            # redundant arm: damp the self-motion, H = -k qd in joint accelerations
+            H = -float(system.controller.extra.get("null_damping", 10.0)) * s.qd
+        aff = mechanical_system(s.q, s.qd, s.M, s.bias, s.y, null=H)
         lin = linearize(aff, sample_states(system), warn=warn)
-        return ControlLaw(s.q, s.qd, lin.A, lin.b, aff.N, aff.d, lin.T, lin)
+        return ControlLaw(s.q, s.qd, lin.A, lin.b, aff.N, aff.d, lin.T, lin, H=H)
     # closed chain: outputs = object pose y, state = (y, nu) with y' = Gamma(y) nu, nu' = w
     cc = model.closed_chain
     k = int(cc.y.numel())

@@ -742,7 +742,7 @@ def _urdf_joints(rd: _Reader, node: Mapping, key: str, base_dir: Path, base: np.
 _TOP_KEYS = ("name", "gravity", "arms", "object", "task", "controller", "codegen", "simulate")
 _ARM_KEYS = ("name", "dh", "urdf", "tip", "root", "base", "tool", "armature")
 _CONTROLLER_KEYS = ("formulation", "poles", "lq", "load_weights", "internal_wrench",
-                    "singular_threshold", "torque_limits")
+                    "singular_threshold", "torque_limits", "null_damping")
 FORMULATIONS = ("task_space", "closed_chain")
 
 
@@ -904,6 +904,8 @@ def _controller(rd: _Reader, node: Any) -> Controller:
               "horizon": None if lqn.get("horizon") is None else
               rd.number(lqn["horizon"], "controller.lq.horizon", positive=True)}
     extra = {k: node[k] for k in node if k not in ("formulation", "poles", "lq")}
+    if "null_damping" in extra:
+        extra["null_damping"] = rd.number(extra["null_damping"], "controller.null_damping", nonnegative=True)
     if "singular_threshold" in extra:
         th = rd.number(extra["singular_threshold"], "controller.singular_threshold", positive=True)
         if th >= 1:

@@ -148,8 +148,10 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
     q, qd = model.sym.q, model.sym.qd
     # dense outputs: the runtime and the binding index plain column-major arrays
     # ca.cse merges the subexpressions the stages built twice (for the PUMA 560: -39 %)
-    A, b, N, d, z = ca.cse([ca.densify(e) for e in (law.A, law.b, law.N, law.d, law.z)])
-    f_lin = ca.Function(f"{name}_lin", [q, qd], [A, b, N, d, z], ["q", "qd"], ["A", "b", "N", "d", "z"])
+    has_null = law.H is not None
+    outs = [law.A, law.b, law.N, law.d, law.z] + ([law.H] if has_null else [])
+    outs = ca.cse([ca.densify(e) for e in outs])
+    f_lin = ca.Function(f"{name}_lin", [q, qd], outs, ["q", "qd"], ["A", "b", "N", "d", "z", "H"][:len(outs)])
     model_fns = []
     for k in ("mass_matrix", "bias", "gravity", "output", "output_jacobian", "output_drift"):
         f = model.functions[k]
@@ -183,6 +185,8 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
              f"  mac_real cw[{sz['sz_w']}];\n  int ciw[{sz['sz_iw']}];\n"
              f"  mac_real A[{ny * nw}], b[{ny}], N[{nu * nw}], d[{nu}], z[{nz}];\n"
              f"  mac_real G[{ny * ny}];\n  int piv[{ny}];\n"
+             + (f"  mac_real H[{nw}];  /* null-space term (I - A^+ A) H */\n" if has_null else "")
+             +
              f"  mac_real tau_last[{nu}];\n"
              "  mac_real cond;   /* conditioning estimate of the last decoupling solve */\n"
              "  int singular;    /* 1 when the last solve used damped least squares */\n"
@@ -208,7 +212,8 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
            + f"#define MAC_SINGULAR_THRESHOLD {_c_number(singular_threshold, real)}\n"
            f"#define MAC_DLS_DAMPING {_c_number(dls_damping, real)}\n"
            f"#define MAC_LQ_N {lq_n}\n#define MAC_LQ_T {_c_number(channel.lq_times[-1] if lq_n > 1 else 0.0, real)}\n"
-           f"#define MAC_HAS_TORQUE_LIMITS {1 if limits else 0}\n\n"
+           f"#define MAC_HAS_TORQUE_LIMITS {1 if limits else 0}\n"
+           f"#define MAC_HAS_NULL {1 if has_null else 0}\n\n"
            f"/* pole placement k1 = omega_n^2, k2 = 2 zeta omega_n (001, eq. 9-10) */\n"
            + _c_array("mac_k", channel.k, real)
            + "/* LQ correction gain R^-1 b' P(t) on [e, e'] (001, eq. 15-16), rows in time */\n"
