@@ -229,3 +229,25 @@ def test_cli_compile_and_simulate(tmp_path):
     assert "max position error" in r.stdout and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     err_mm = float(r.stdout.split("max position error ")[1].split(" mm")[0])
     assert err_mm < 0.01  # exact model at 1 kHz along the quintic (seed 001, Table 1: 0.008 mm)
+
+
+def test_redundant_panda_feedback_equals_the_engine(tmp_path):
+    """7 joints, 6 outputs: the C alpha, beta (minimum-norm inverse plus the null-space
+    damping term) equal the engine's symbolic ones, and A beta = I, A alpha = -b."""
+    from mac.compiler import control_law
+
+    system = mac.load_system(EXAMPLES / "panda.yaml")
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    model = mac.build_model(system)
+    lin = control_law(system, model).linearization
+    for _ in range(5):
+        q, qd = RNG.uniform(-1.5, 1.5, 7), RNG.uniform(-1, 1, 7)
+        x = np.r_[q, qd]
+        alpha, beta = lin("alpha", x).ravel(), lin("beta", x)
+        np.testing.assert_allclose(ctrl.alpha(q, qd), alpha, rtol=1e-9, atol=1e-9 * np.abs(alpha).max())
+        np.testing.assert_allclose(ctrl.beta(q, qd), beta, rtol=1e-9, atol=1e-9 * np.abs(beta).max())
+        # decoupling: y'' = Jy M^-1 (tau - b) + drift = v for tau = alpha + beta v
+        M, b, J, dr = model.mass_matrix(q), model.bias(q, qd), model.output_jacobian(q), model.output_drift(q, qd)
+        v = RNG.normal(size=6)
+        ydd = J @ np.linalg.solve(M, alpha + beta @ v - b) + dr
+        np.testing.assert_allclose(ydd, v, atol=1e-8 * max(1, np.abs(v).max()))
