@@ -25,7 +25,7 @@ from .describe import DescribeError, System, load_system
 from .design import ChannelDesign, design_channel
 from .emit import emit_c
 from .linearize import AffineSystem, Linearization, LinearizationError, linearize, mechanical_system
-from .model import Model, build_model, closed_chain_torque, euler_rates_from_omega
+from .model import Model, build_model, closed_chain_torque, euler_rates_from_omega, rnea
 
 __all__ = ["compile", "Compiled", "ControlLaw", "control_law", "sample_states"]
 
@@ -61,6 +61,10 @@ class ControlLaw:
         W of a redundant A (NW > NY).
     H : SX (NW,) or None
         Null-space term of a redundant A: w = A^+ (v - b) + (I - A^+ A) H (000, eq. 12).
+    U : SX (NU,) or None
+        The same ``N w + d`` as one expression of (q, qd, w, cs) that is cheaper to evaluate
+        (for an arm: one Newton-Euler pass with qdd = w instead of CRBA, bias and N w);
+        ``cs`` are values the linearization already computed (``cs_val``, cos and sin of q).
     """
     q: ca.SX
     qd: ca.SX
@@ -72,6 +76,10 @@ class ControlLaw:
     linearization: Linearization
     weights: np.ndarray | None = None
     H: ca.SX | None = None
+    U: ca.SX | None = None
+    w: ca.SX | None = None
+    cs: ca.SX | None = None
+    cs_val: ca.SX | None = None
 
 
 def _object_samples(system: System, n: int = 16, seed: int = 0) -> list[np.ndarray]:
@@ -102,7 +110,17 @@ def control_law(system: System, model: Model, warn: Callable[[str], None] | None
             H = -float(system.controller.extra.get("null_damping", 10.0)) * s.qd
         aff = mechanical_system(s.q, s.qd, s.M, s.bias, s.y, null=H)
         lin = linearize(aff, sample_states(system), warn=warn)
-        return ControlLaw(s.q, s.qd, lin.A, lin.b, aff.N, aff.d, lin.T, lin, H=H)
+        # tau = M w + C qd + G as one Newton-Euler pass with qdd = w, reusing cos/sin of q
+        n = model.nq
+        w, cs = ca.SX.sym("w", n), ca.SX.sym("cs", 2 * n)
+        U = []
+        for a in system.arms:
+            sl = model.arm_slice(a.name)
+            idx = list(range(sl.start, sl.stop))
+            cs_arm = ca.vertcat(cs[idx], cs[[n + i for i in idx]])
+            U.append(rnea(a, s.q[sl], s.qd[sl], w[sl], system.gravity, cs=cs_arm))
+        return ControlLaw(s.q, s.qd, lin.A, lin.b, aff.N, aff.d, lin.T, lin, H=H, U=ca.vertcat(*U),
+                          w=w, cs=cs, cs_val=ca.vertcat(ca.cos(s.q), ca.sin(s.q)))
     # closed chain: outputs = object pose y, state = (y, nu) with y' = Gamma(y) nu, nu' = w
     cc = model.closed_chain
     k = int(cc.y.numel())

@@ -149,9 +149,16 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
     # dense outputs: the runtime and the binding index plain column-major arrays
     # ca.cse merges the subexpressions the stages built twice (for the PUMA 560: -39 %)
     has_null = law.H is not None
-    outs = [law.A, law.b, law.N, law.d, law.z] + ([law.H] if has_null else [])
+    split = law.U is not None
+    # split: lin(q, qd) -> (A, b, z[, H], cs) and u(q, qd, w, cs) -> tau; else lin also gives N, d
+    outs = [law.A, law.b, law.z] + ([law.H] if has_null else []) + ([law.cs_val] if split else [law.N, law.d])
+    names = ["A", "b", "z"] + (["H"] if has_null else []) + (["cs"] if split else ["N", "d"])
     outs = ca.cse([ca.densify(e) for e in outs])
-    f_lin = ca.Function(f"{name}_lin", [q, qd], outs, ["q", "qd"], ["A", "b", "N", "d", "z", "H"][:len(outs)])
+    f_lin = ca.Function(f"{name}_lin", [q, qd], outs, ["q", "qd"], names)
+    control_fns = [f_lin]
+    if split:
+        control_fns.append(ca.Function(f"{name}_u", [q, qd, law.w, law.cs], [ca.densify(law.U)],
+                                       ["q", "qd", "w", "cs"], ["tau"]))
     model_fns = []
     for k in ("mass_matrix", "bias", "gravity", "output", "output_jacobian", "output_drift"):
         f = model.functions[k]
@@ -161,9 +168,9 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
              for a in model.arms]
     model_fns.append(ca.Function(f"{name}_tip_pose", [q], poses))
 
-    _casadi_source([f_lin], f"{name}_control", real, outdir, head)
+    _casadi_source(control_fns, f"{name}_control", real, outdir, head)
     _casadi_source(model_fns, f"{name}_model", real, outdir, head)
-    sz = _sizes([f_lin])
+    sz = _sizes(control_fns)
 
     angle = output_layout(system)[0].astype(int)
     winv = np.ones(nw) if law.weights is None else 1.0 / np.asarray(law.weights, dtype=float)
@@ -183,7 +190,10 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
              + "\n/* caller-owned scratch memory: no malloc, no globals */\n"
              "typedef struct {\n"
              f"  mac_real cw[{sz['sz_w']}];\n  int ciw[{sz['sz_iw']}];\n"
-             f"  mac_real A[{ny * nw}], b[{ny}], N[{nu * nw}], d[{nu}], z[{nz}];\n"
+             f"  mac_real A[{ny * nw}], b[{ny}], z[{nz}];\n"
+             + (f"  mac_real cs[{2 * nq}];  /* cos, sin of q, shared by lin and u */\n" if split
+                else f"  mac_real N[{nu * nw}], d[{nu}];\n")
+             +
              f"  mac_real G[{ny * ny}];\n  int piv[{ny}];\n"
              + (f"  mac_real H[{nw}];  /* null-space term (I - A^+ A) H */\n" if has_null else "")
              +
@@ -213,7 +223,9 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
            f"#define MAC_DLS_DAMPING {_c_number(dls_damping, real)}\n"
            f"#define MAC_LQ_N {lq_n}\n#define MAC_LQ_T {_c_number(channel.lq_times[-1] if lq_n > 1 else 0.0, real)}\n"
            f"#define MAC_HAS_TORQUE_LIMITS {1 if limits else 0}\n"
-           f"#define MAC_HAS_NULL {1 if has_null else 0}\n\n"
+           f"#define MAC_HAS_NULL {1 if has_null else 0}\n"
+           f"#define MAC_SPLIT {1 if split else 0}\n"
+           + (f"#define MAC_U {name}_u\n" if split else "") + "\n"
            f"/* pole placement k1 = omega_n^2, k2 = 2 zeta omega_n (001, eq. 9-10) */\n"
            + _c_array("mac_k", channel.k, real)
            + "/* LQ correction gain R^-1 b' P(t) on [e, e'] (001, eq. 15-16), rows in time */\n"
@@ -237,7 +249,7 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
         "model_functions": {f.name(): {"n_in": int(f.n_in()), "n_out": int(f.n_out()),
                                        "out_shapes": [list(f.size_out(i)) for i in range(f.n_out())],
                                        **_sizes([f])} for f in model_fns},
-        "instructions": {"lin": int(f_lin.n_instructions()),
+        "instructions": {**{f.name()[len(name) + 1:]: int(f.n_instructions()) for f in control_fns},
                          **{f.name(): int(f.n_instructions()) for f in model_fns}},
     }
     files = sorted(p.name for p in outdir.iterdir())

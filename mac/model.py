@@ -46,12 +46,14 @@ def _axis_rotation(axis: np.ndarray, c, s):
     return ca.DM(np.eye(3)) + s * ca.DM(K) + (1 - c) * ca.DM(K2)
 
 
-def _joint_transform(joint: Joint, q):
-    """(E, r): the joint frame in its parent frame at coordinate q (E rotation, r origin)."""
+def _joint_transform(joint: Joint, q, cs=None):
+    """(E, r): the joint frame in its parent frame at coordinate q (E rotation, r origin);
+    `cs` = (cos q, sin q) when they are already known (shared between generated functions)."""
     P = joint.placement
     PR, Pp = ca.DM(P[:3, :3]), ca.DM(P[:3, 3])
     if joint.kind == "revolute":
-        return ca.mtimes(PR, _axis_rotation(joint.axis, ca.cos(q), ca.sin(q))), Pp
+        c, s = cs if cs is not None else (ca.cos(q), ca.sin(q))
+        return ca.mtimes(PR, _axis_rotation(joint.axis, c, s)), Pp
     return PR, Pp + ca.mtimes(PR, ca.DM(joint.axis)) * q
 
 
@@ -92,13 +94,15 @@ def _subspace(joint: Joint):
     return (a, z) if joint.kind == "revolute" else (z, a)
 
 
-def rnea(arm: Arm, q, qd, qdd, gravity: np.ndarray):
-    """Recursive Newton-Euler: tau = M(q) qdd + C(q, qd) qd + G(q) (SX, shape (n, 1)).
+def rnea(arm: Arm, q, qd, qdd, gravity: np.ndarray, cs=None):
+    """Recursive Newton-Euler: tau = M(q) qdd + C(q, qd) qd + G(q) (SX, shape (n, 1)),
+    the armature included.  `cs` (2n,) = [cos q; sin q] if known.
 
     The base accelerates at -gravity, so G(q) comes out of the same pass (Featherstone 5.3).
     """
     n = arm.nq
-    X = [_joint_transform(j, q[i]) for i, j in enumerate(arm.joints)]
+    X = [_joint_transform(j, q[i], None if cs is None else (cs[i], cs[n + i]))
+         for i, j in enumerate(arm.joints)]
     w = ca.DM.zeros(3)
     v = ca.DM.zeros(3)
     aw = ca.DM.zeros(3)
@@ -123,7 +127,7 @@ def rnea(arm: Arm, q, qd, qdd, gravity: np.ndarray):
     for i in reversed(range(n)):
         Sw, Sv = _subspace(arm.joints[i])
         nf, ff = forces[i]
-        tau[i] = ca.mtimes(Sw.T, nf) + ca.mtimes(Sv.T, ff)
+        tau[i] = ca.mtimes(Sw.T, nf) + ca.mtimes(Sv.T, ff) + arm.joints[i].armature * qdd[i]
         if i > 0:
             E, r = X[i]
             pn, pf = _force_to_parent(E, r, nf, ff)

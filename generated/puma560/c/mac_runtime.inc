@@ -93,17 +93,27 @@ static void mac_lu_solve(const mac_real *lu, const int *piv, int n, mac_real *x)
   }
 }
 
-/* Evaluate the generated linearization at (q, qd): A, b, N, d and z = T(x). */
+/* Evaluate the generated linearization at (q, qd): A, b, z = T(x) [, H], and either N, d or
+ * the cos/sin of q that the input map u(q, qd, w) reuses (MAC_SPLIT). */
 static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd) {
   const mac_real *arg[MAC_LIN_SZ_ARG];
   mac_real *res[MAC_LIN_SZ_RES];
+  int k = 3;
   arg[0] = q;
   arg[1] = qd;
   res[0] = w->A;
   res[1] = w->b;
-  res[2] = w->N;
-  res[3] = w->d;
-  res[4] = w->z;
+  res[2] = w->z;
+#if MAC_HAS_NULL
+  res[k++] = w->H;
+#endif
+#if MAC_SPLIT
+  res[k++] = w->cs;
+#else
+  res[k++] = w->N;
+  res[k++] = w->d;
+#endif
+  (void)k;
   return MAC_LIN(arg, res, w->ciw, w->cw, 0);
 }
 
@@ -156,14 +166,46 @@ static void mac_apply_inverse(MAC_WORK *w, const mac_real *x, mac_real *wv) {
   }
 }
 
-/* tau = N wv + d, N of size NU x NW */
-static void mac_output(const MAC_WORK *w, const mac_real *wv, mac_real *tau) {
+/* wv += (I - A^+ A) H: the null-space term of a redundant A (000, eq. 12) */
+static void mac_add_null(MAC_WORK *w, mac_real *wv) {
+#if MAC_HAS_NULL
   int i, k;
+  mac_real ah[MAC_NY], back[MAC_NW];
+  for (i = 0; i < MAC_NY; ++i) {
+    mac_real s = 0;
+    for (k = 0; k < MAC_NW; ++k) s += w->A[MAC_IDX(i, k, MAC_NY)] * w->H[k];
+    ah[i] = s;
+  }
+  mac_apply_inverse(w, ah, back);
+  for (k = 0; k < MAC_NW; ++k) wv[k] += w->H[k] - back[k];
+#else
+  (void)w;
+  (void)wv;
+#endif
+}
+
+/* tau = N wv + d (N of size NU x NW), or the generated u(q, qd, wv) when MAC_SPLIT */
+static void mac_output(MAC_WORK *w, const mac_real *q, const mac_real *qd, const mac_real *wv,
+                       mac_real *tau) {
+#if MAC_SPLIT
+  const mac_real *arg[MAC_LIN_SZ_ARG];
+  mac_real *res[MAC_LIN_SZ_RES];
+  arg[0] = q;
+  arg[1] = qd;
+  arg[2] = wv;
+  arg[3] = w->cs;
+  res[0] = tau;
+  MAC_U(arg, res, w->ciw, w->cw, 0);
+#else
+  int i, k;
+  (void)q;
+  (void)qd;
   for (i = 0; i < MAC_NU; ++i) {
     mac_real s = w->d[i];
     for (k = 0; k < MAC_NW; ++k) s += w->N[MAC_IDX(i, k, MAC_NU)] * wv[k];
     tau[i] = s;
   }
+#endif
 }
 
 static void mac_lq_gain(mac_real t, mac_real *K) {
@@ -218,7 +260,8 @@ int MAC_FN(step)(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *qd,
   mac_factor(w);
   if (w->singular) status |= MAC_STATUS_SINGULAR;
   mac_apply_inverse(w, rhs, wv);
-  mac_output(w, wv, tau);
+  mac_add_null(w, wv);
+  mac_output(w, q, qd, wv, tau);
   if (!mac_finite(tau, MAC_NU)) {
     for (i = 0; i < MAC_NU; ++i) tau[i] = w->tau_last[i];
     return status | MAC_STATUS_NONFINITE_INPUT;
@@ -236,7 +279,7 @@ int MAC_FN(step)(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *qd,
 int MAC_FN(feedback)(MAC_WORK *w, const mac_real *q, const mac_real *qd, mac_real *alpha,
                      mac_real *beta, mac_real *z) {
   int i, j, status = MAC_STATUS_OK;
-  mac_real x[MAC_NY], wv[MAC_NW], col[MAC_NU];
+  mac_real x[MAC_NY], wv[MAC_NW], col[MAC_NU], d0[MAC_NU];
   if (!w || !q || !qd || !alpha || !beta || !z) return MAC_STATUS_BAD_ARGUMENT;
   if (!mac_finite(q, MAC_NQ) || !mac_finite(qd, MAC_NQ)) return MAC_STATUS_NONFINITE_INPUT;
   mac_eval_lin(w, q, qd);
@@ -244,17 +287,15 @@ int MAC_FN(feedback)(MAC_WORK *w, const mac_real *q, const mac_real *qd, mac_rea
   if (w->singular) status |= MAC_STATUS_SINGULAR;
   for (i = 0; i < MAC_NY; ++i) x[i] = -w->b[i];
   mac_apply_inverse(w, x, wv);
-  mac_output(w, wv, alpha); /* alpha = N (-A^+ b) + d   (000, eq. 11) */
+  mac_add_null(w, wv);
+  mac_output(w, q, qd, wv, alpha); /* alpha = N (-A^+ b + (I - A^+ A) H) + d   (000, eq. 11-12) */
+  for (i = 0; i < MAC_NW; ++i) wv[i] = 0;
+  mac_output(w, q, qd, wv, d0);    /* d: the input map at w = 0 */
   for (j = 0; j < MAC_NY; ++j) {
     for (i = 0; i < MAC_NY; ++i) x[i] = (i == j);
     mac_apply_inverse(w, x, wv);
-    for (i = 0; i < MAC_NU; ++i) {
-      int k;
-      mac_real s = 0;
-      for (k = 0; k < MAC_NW; ++k) s += w->N[MAC_IDX(i, k, MAC_NU)] * wv[k];
-      col[i] = s;
-    }
-    for (i = 0; i < MAC_NU; ++i) beta[MAC_IDX(i, j, MAC_NU)] = col[i]; /* beta = N A^+ (eq. 12) */
+    mac_output(w, q, qd, wv, col);
+    for (i = 0; i < MAC_NU; ++i) beta[MAC_IDX(i, j, MAC_NU)] = col[i] - d0[i]; /* beta = N A^+ (eq. 12) */
   }
   for (i = 0; i < MAC_NZ; ++i) z[i] = w->z[i];
   return status;

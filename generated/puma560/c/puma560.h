@@ -25,9 +25,10 @@ typedef double mac_real; /* codegen.real; one real type per firmware image */
 
 /* caller-owned scratch memory: no malloc, no globals */
 typedef struct {
-  mac_real cw[150];
+  mac_real cw[122];
   int ciw[1];
-  mac_real A[36], b[6], N[36], d[6], z[12];
+  mac_real A[36], b[6], z[12];
+  mac_real cs[12];  /* cos, sin of q, shared by lin and u */
   mac_real G[36];
   int piv[6];
   mac_real tau_last[6];

@@ -8,8 +8,8 @@
 #define MAC_FN(x) ur5_##x
 #define MAC_WORK ur5_work
 #define MAC_LIN ur5_lin
-#define MAC_LIN_SZ_ARG 2
-#define MAC_LIN_SZ_RES 5
+#define MAC_LIN_SZ_ARG 4
+#define MAC_LIN_SZ_RES 4
 #define MAC_NQ 6
 #define MAC_NY 6
 #define MAC_NU 6
@@ -26,6 +26,9 @@
 #define MAC_LQ_N 1
 #define MAC_LQ_T 0.0
 #define MAC_HAS_TORQUE_LIMITS 0
+#define MAC_HAS_NULL 0
+#define MAC_SPLIT 1
+#define MAC_U ur5_u
 
 /* pole placement k1 = omega_n^2, k2 = 2 zeta omega_n (001, eq. 9-10) */
 static const mac_real mac_k[2] = {

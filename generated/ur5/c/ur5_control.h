@@ -34,9 +34,27 @@ const casadi_int* ur5_lin_sparsity_out(casadi_int i);
 int ur5_lin_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int ur5_lin_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 #define ur5_lin_SZ_ARG 2
-#define ur5_lin_SZ_RES 5
+#define ur5_lin_SZ_RES 4
 #define ur5_lin_SZ_IW 0
 #define ur5_lin_SZ_W 0
+int ur5_u(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int ur5_u_checkout(void);
+void ur5_u_release(int mem);
+void ur5_u_incref(void);
+void ur5_u_decref(void);
+casadi_int ur5_u_n_in(void);
+casadi_int ur5_u_n_out(void);
+casadi_real ur5_u_default_in(casadi_int i);
+const char* ur5_u_name_in(casadi_int i);
+const char* ur5_u_name_out(casadi_int i);
+const casadi_int* ur5_u_sparsity_in(casadi_int i);
+const casadi_int* ur5_u_sparsity_out(casadi_int i);
+int ur5_u_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int ur5_u_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define ur5_u_SZ_ARG 4
+#define ur5_u_SZ_RES 1
+#define ur5_u_SZ_IW 0
+#define ur5_u_SZ_W 0
 void ur5_control__casadi_version(int* major, int* minor, int* patch);
 int ur5_control__casadi_int_size(void);
 int ur5_control__casadi_real_size(void);
