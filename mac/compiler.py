@@ -25,7 +25,7 @@ from .describe import DescribeError, System, load_system
 from .design import ChannelDesign, design_channel
 from .emit import emit_c
 from .linearize import AffineSystem, Linearization, LinearizationError, linearize, mechanical_system
-from .model import Model, build_model, closed_chain_torque, euler_rates_from_omega, rnea
+from .model import Model, build_model, closed_chain_torque, euler_rates_from_omega, joint_bounds, rnea
 
 __all__ = ["compile", "Compiled", "ControlLaw", "control_law", "sample_states"]
 
@@ -33,13 +33,7 @@ __all__ = ["compile", "Compiled", "ControlLaw", "control_law", "sample_states"]
 def sample_states(system: System, n: int = 24, seed: int = 0) -> list[np.ndarray]:
     """Random states x = [q, qd] within the joint limits (where finite) for compile-time checks."""
     rng = np.random.default_rng(seed)
-    lo, hi = [], []
-    for a in system.arms:
-        for j in a.joints:
-            span = np.pi if j.kind == "revolute" else 0.5
-            lim = j.qlim if j.qlim is not None and np.all(np.isfinite(j.qlim)) else (-span, span)
-            lo.append(max(lim[0], -span))
-            hi.append(min(lim[1], span))
+    lo, hi = joint_bounds(system)
     return [np.concatenate([rng.uniform(lo, hi), rng.uniform(-1, 1, len(lo))]) for _ in range(n)]
 
 
@@ -137,7 +131,8 @@ def control_law(system: System, model: Model, warn: Callable[[str], None] | None
     tau = closed_chain_torque(cc, system, w)
     N = ca.jacobian(tau, w)  # tau is affine in w
     d = ca.substitute(tau, w, ca.DM.zeros(k))
-    return ControlLaw(s.q, s.qd, at_joints[0], at_joints[1], N, d, at_joints[2], lin)
+    # emitted as u(q, qd, w) = tau: cheaper than forming N (nu x k) and d
+    return ControlLaw(s.q, s.qd, at_joints[0], at_joints[1], N, d, at_joints[2], lin, U=tau, w=w)
 
 
 @dataclass

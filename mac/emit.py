@@ -17,9 +17,7 @@ written to a temporary folder that the caller moves into place (:func:`emit`).
 """
 from __future__ import annotations
 
-import json
 import re
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -151,14 +149,18 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
     has_null = law.H is not None
     split = law.U is not None
     # split: lin(q, qd) -> (A, b, z[, H], cs) and u(q, qd, w, cs) -> tau; else lin also gives N, d
-    outs = [law.A, law.b, law.z] + ([law.H] if has_null else []) + ([law.cs_val] if split else [law.N, law.d])
-    names = ["A", "b", "z"] + (["H"] if has_null else []) + (["cs"] if split else ["N", "d"])
+    shared = split and law.cs is not None
+    outs = [law.A, law.b, law.z] + ([law.H] if has_null else []) + \
+        ([law.cs_val] if shared else []) + ([] if split else [law.N, law.d])
+    names = ["A", "b", "z"] + (["H"] if has_null else []) + (["cs"] if shared else []) + \
+        ([] if split else ["N", "d"])
     outs = ca.cse([ca.densify(e) for e in outs])
     f_lin = ca.Function(f"{name}_lin", [q, qd], outs, ["q", "qd"], names)
     control_fns = [f_lin]
     if split:
-        control_fns.append(ca.Function(f"{name}_u", [q, qd, law.w, law.cs], [ca.densify(law.U)],
-                                       ["q", "qd", "w", "cs"], ["tau"]))
+        ins = [q, qd, law.w] + ([law.cs] if shared else [])
+        control_fns.append(ca.Function(f"{name}_u", ins, ca.cse([ca.densify(law.U)]),
+                                       ["q", "qd", "w", "cs"][:len(ins)], ["tau"]))
     model_fns = []
     for k in ("mass_matrix", "bias", "gravity", "output", "output_jacobian", "output_drift"):
         f = model.functions[k]
@@ -191,8 +193,8 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
              "typedef struct {\n"
              f"  mac_real cw[{sz['sz_w']}];\n  int ciw[{sz['sz_iw']}];\n"
              f"  mac_real A[{ny * nw}], b[{ny}], z[{nz}];\n"
-             + (f"  mac_real cs[{2 * nq}];  /* cos, sin of q, shared by lin and u */\n" if split
-                else f"  mac_real N[{nu * nw}], d[{nu}];\n")
+             + (f"  mac_real cs[{2 * nq}];  /* cos, sin of q, shared by lin and u */\n" if shared else "")
+             + ("" if split else f"  mac_real N[{nu * nw}], d[{nu}];\n")
              +
              f"  mac_real G[{ny * ny}];\n  int piv[{ny}];\n"
              + (f"  mac_real H[{nw}];  /* null-space term (I - A^+ A) H */\n" if has_null else "")
@@ -224,9 +226,9 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
            f"#define MAC_LQ_N {lq_n}\n#define MAC_LQ_T {_c_number(channel.lq_times[-1] if lq_n > 1 else 0.0, real)}\n"
            f"#define MAC_HAS_TORQUE_LIMITS {1 if limits else 0}\n"
            f"#define MAC_HAS_NULL {1 if has_null else 0}\n"
-           f"#define MAC_SPLIT {1 if split else 0}\n"
+           f"#define MAC_SPLIT {1 if split else 0}\n#define MAC_SHARED_CS {1 if shared else 0}\n"
            + (f"#define MAC_U {name}_u\n" if split else "") + "\n"
-           f"/* pole placement k1 = omega_n^2, k2 = 2 zeta omega_n (001, eq. 9-10) */\n"
+           "/* pole placement k1 = omega_n^2, k2 = 2 zeta omega_n (001, eq. 9-10) */\n"
            + _c_array("mac_k", channel.k, real)
            + "/* LQ correction gain R^-1 b' P(t) on [e, e'] (001, eq. 15-16), rows in time */\n"
            + _c_array("mac_lq_k", channel.lq_gain.ravel(), real)

@@ -29,7 +29,7 @@ import numpy as np
 from .describe import Arm, Joint, System
 
 __all__ = ["ArmModel", "ClosedChainModel", "Model", "build_model", "closed_chain_model", "closure",
-           "euler_zyx", "output_layout", "pose_output"]
+           "euler_zyx", "joint_bounds", "output_layout", "pose_output"]
 
 
 # ----------------------------------------------------------------------------- spatial algebra
@@ -203,6 +203,19 @@ def pose_output(R, p, orientation: str):
     if orientation == "planar":
         return ca.vertcat(p[0], p[1], e[0])
     return ca.vertcat(p, e)
+
+
+def joint_bounds(system: System) -> tuple[np.ndarray, np.ndarray]:
+    """Sampling box of the joint vector: the joint limits where finite, clipped to +-pi rad
+    (revolute) or +-0.5 m (prismatic).  Returns (lower, upper), each (nq,)."""
+    lo, hi = [], []
+    for a in system.arms:
+        for j in a.joints:
+            span = np.pi if j.kind == "revolute" else 0.5
+            lim = j.qlim if j.qlim is not None and np.all(np.isfinite(j.qlim)) else (-span, span)
+            lo.append(max(lim[0], -span))
+            hi.append(min(lim[1], span))
+    return np.array(lo), np.array(hi)
 
 
 def output_layout(system: System) -> tuple[np.ndarray, np.ndarray]:

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..describe import System
-from ..model import Model, output_layout
+from ..model import Model, joint_bounds, output_layout
 from .reference import PinocchioSystem
 
 __all__ = ["VerifyReport", "verify_model", "random_states"]
@@ -19,14 +19,7 @@ def random_states(system: System, n: int, seed: int = 0, speed: float = 2.0):
     (else +-pi rad, +-0.5 m), qd uniform in +-`speed`.  Avoids the ZYX gimbal lock
     (|cos pitch| < 0.02), where Euler-angle rates are ill-conditioned in any implementation."""
     rng = np.random.default_rng(seed)
-    lo, hi = [], []
-    for a in system.arms:
-        for j in a.joints:
-            span = np.pi if j.kind == "revolute" else 0.5
-            lim = j.qlim if j.qlim is not None and np.all(np.isfinite(j.qlim)) else (-span, span)
-            lo.append(max(lim[0], -span))
-            hi.append(min(lim[1], span))
-    lo, hi = np.array(lo), np.array(hi)
+    lo, hi = joint_bounds(system)
     ref = PinocchioSystem(system) if system.task.orientation != "none" else None
     made = rejected = 0
     while made < n:

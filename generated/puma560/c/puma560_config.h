@@ -28,6 +28,7 @@
 #define MAC_HAS_TORQUE_LIMITS 0
 #define MAC_HAS_NULL 0
 #define MAC_SPLIT 1
+#define MAC_SHARED_CS 1
 #define MAC_U puma560_u
 
 /* pole placement k1 = omega_n^2, k2 = 2 zeta omega_n (001, eq. 9-10) */

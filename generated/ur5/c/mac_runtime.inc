@@ -93,8 +93,9 @@ static void mac_lu_solve(const mac_real *lu, const int *piv, int n, mac_real *x)
   }
 }
 
-/* Evaluate the generated linearization at (q, qd): A, b, z = T(x) [, H], and either N, d or
- * the cos/sin of q that the input map u(q, qd, w) reuses (MAC_SPLIT). */
+/* Evaluate the generated linearization at (q, qd): A, b, z = T(x) [, H], then either N, d
+ * or, when the input map is its own function u(q, qd, w) (MAC_SPLIT), the cos/sin of q it
+ * may reuse (MAC_SHARED_CS). */
 static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd) {
   const mac_real *arg[MAC_LIN_SZ_ARG];
   mac_real *res[MAC_LIN_SZ_RES];
@@ -107,9 +108,10 @@ static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd) {
 #if MAC_HAS_NULL
   res[k++] = w->H;
 #endif
-#if MAC_SPLIT
+#if MAC_SHARED_CS
   res[k++] = w->cs;
-#else
+#endif
+#if !MAC_SPLIT
   res[k++] = w->N;
   res[k++] = w->d;
 #endif
@@ -193,7 +195,9 @@ static void mac_output(MAC_WORK *w, const mac_real *q, const mac_real *qd, const
   arg[0] = q;
   arg[1] = qd;
   arg[2] = wv;
+#if MAC_SHARED_CS
   arg[3] = w->cs;
+#endif
   res[0] = tau;
   MAC_U(arg, res, w->ciw, w->cw, 0);
 #else
