@@ -197,3 +197,23 @@ def test_graph_sizes_stay_small():
     """The recursions keep the CasADi graphs small (numbers reported in the closing note)."""
     counts = mac.build_model(mac.load_system(EXAMPLES / "puma560.yaml")).instruction_counts()
     assert counts["mass_matrix"] < 600 and counts["bias"] < 900 and counts["gravity"] < 300
+
+
+def test_urdf_export_of_a_dh_arm_reproduces_its_dynamics(tmp_path):
+    """mac bench hands DH arms to the Pinocchio reference as a URDF written from the chain."""
+    import pinocchio as pin
+
+    from mac.harness.bench import write_urdf
+
+    system = mac.load_system(EXAMPLES / "puma560.yaml")
+    model = mac.build_model(system)
+    tip = write_urdf(system.arms[0], tmp_path / "puma.urdf")
+    pm = pin.buildModelFromUrdf(str(tmp_path / "puma.urdf"))
+    pm.gravity = pin.Motion(np.array([0, 0, -9.81]), np.zeros(3))
+    pd = pm.createData()
+    for q, qd in random_states(system, 5, seed=4):
+        M = pin.crba(pm, pd, q)
+        np.testing.assert_allclose(np.triu(M), np.triu(model.mass_matrix(q)), atol=1e-13)
+        np.testing.assert_allclose(pin.rnea(pm, pd, q, qd, np.zeros(6)), model.bias(q, qd), atol=1e-12)
+        pin.framesForwardKinematics(pm, pd, q)
+        np.testing.assert_allclose(pd.oMf[pm.getFrameId(tip)].homogeneous, model.tip_pose(q), atol=1e-14)

@@ -109,8 +109,10 @@ def _callgrind(exe: Path, name: str, ticks: int) -> float | None:
     return int(m.group(1)) / (ticks + ticks // 10) if m else None
 
 
-def bench(system: System, *, iterations: int = 200000, anchor: bool = True, log=print) -> BenchResult:
-    """Compile `system`, time its step in C, and run the Pinocchio reference beside it."""
+def bench(system: System, *, iterations: int = 200000, anchor: bool = True, rounds: int = 3,
+          log=print) -> BenchResult:
+    """Compile `system`, time its step in C, and run the Pinocchio reference beside it,
+    alternating the two `rounds` times (each run itself the median of 7 batches)."""
     from ..compiler import compile_stages
 
     with tempfile.TemporaryDirectory(prefix="mac-bench-") as tmp:
@@ -125,12 +127,15 @@ def bench(system: System, *, iterations: int = 200000, anchor: bool = True, log=
             return exe
 
         exe = build(tmp / "bench", BENCH_FLAGS)
-        r = subprocess.run([str(exe), str(iterations)], capture_output=True, text=True, check=True)
-        step_us = float(re.search(r"step_tick_us=([\d.]+)", r.stdout).group(1))
+
+        def ours() -> float:
+            r = subprocess.run([str(exe), str(iterations)], capture_output=True, text=True, check=True)
+            return float(re.search(r"step_tick_us=([\d.]+)", r.stdout).group(1))
+
         # valgrind decodes no AVX-512: count instructions of a build without -march=native
         instr = _callgrind(build(tmp / "bench_cg", [f for f in BENCH_FLAGS if f != "-march=native"]),
                            system.name, 2000)
-        anchor_us = None
+        anchor_us = step_us = None
         anchors = find_anchors() if anchor else None
         closed = system.controller.formulation == "closed_chain"
         if anchors is not None and (len(system.arms) == 1 or closed):
@@ -143,12 +148,21 @@ def bench(system: System, *, iterations: int = 200000, anchor: bool = True, log=
                 tip = write_urdf(arm, urdf)
             cmd = ["bash", str(anchors / "run.sh"), str(urdf), tip, str(iterations)]
             cmd += [str(len(system.arms))] if closed else []
-            a = subprocess.run(cmd, capture_output=True, text=True)
-            m = re.search(r"(?:taskspace|closedchain)_tick_us=([\d.]+)", a.stdout)
-            if m:
-                anchor_us = float(m.group(1))
-            else:
-                log(f"the Pinocchio reference did not run: {a.stderr.strip()[-400:]}")
+            # both sides alternate `rounds` times; medians, so that a slow spell of the
+            # machine does not fall on one side only
+            mine, theirs = [], []
+            for _ in range(rounds):
+                mine.append(ours())
+                a = subprocess.run(cmd, capture_output=True, text=True)
+                m = re.search(r"(?:taskspace|closedchain)_tick_us=([\d.]+)", a.stdout)
+                if not m:
+                    log(f"the Pinocchio reference did not run: {a.stderr.strip()[-400:]}")
+                    break
+                theirs.append(float(m.group(1)))
+            step_us = float(np.median(mine))
+            anchor_us = float(np.median(theirs)) if theirs else None
         elif anchor and anchors is None:
             log("shared/anchors not found (set MAC_ANCHORS): no Pinocchio reference")
+        if step_us is None:
+            step_us = float(np.median([ours() for _ in range(rounds)]))
     return BenchResult(system.name, step_us, anchor_us, instr, dict(res.timings))
