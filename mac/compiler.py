@@ -49,6 +49,7 @@ class ControlLaw:
     ----------
     q, qd : SX (nq,)
     A, b, N, d, z : SX
+        N and d are None when only U is given.
     linearization : Linearization
         The engine's result (in its own state variables).
     weights : ndarray (NW,) or None
@@ -128,11 +129,9 @@ def control_law(system: System, model: Model, warn: Callable[[str], None] | None
     lin = linearize(aff, _object_samples(system), warn=warn)
     at_joints = ca.Function("at", [aff.x], [lin.A, lin.b, lin.T])(ca.vertcat(cc.y, cc.nu_))
     w = ca.SX.sym("w", k)
+    # tau is affine in w; emitted as u(q, qd, w), cheaper than forming N (nu x k) and d
     tau = closed_chain_torque(cc, system, w)
-    N = ca.jacobian(tau, w)  # tau is affine in w
-    d = ca.substitute(tau, w, ca.DM.zeros(k))
-    # emitted as u(q, qd, w) = tau: cheaper than forming N (nu x k) and d
-    return ControlLaw(s.q, s.qd, at_joints[0], at_joints[1], N, d, at_joints[2], lin, U=tau, w=w)
+    return ControlLaw(s.q, s.qd, at_joints[0], at_joints[1], None, None, at_joints[2], lin, U=tau, w=w)
 
 
 @dataclass

@@ -141,7 +141,8 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
     name, real = system.name, system.codegen.real
     NAME = name.upper()
     head = banner(system)
-    nq, ny, nu, nw = model.nq, int(law.A.shape[0]), int(law.N.shape[0]), int(law.A.shape[1])
+    nq, ny, nw = model.nq, int(law.A.shape[0]), int(law.A.shape[1])
+    nu = int((law.U if law.U is not None else law.d).numel())
     nz = int(law.z.numel())
     q, qd = model.sym.q, model.sym.qd
     # dense outputs: the runtime and the binding index plain column-major arrays
