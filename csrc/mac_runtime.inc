@@ -66,7 +66,10 @@ static mac_real mac_lu(mac_real *a, int *piv, int n) {
         a[MAC_IDX(p, j, n)] = t;
       }
     }
-    if (best == 0) return 0;
+    if (!(best > 0)) { /* zero or NaN pivot: singular; leave valid row indices behind */
+      for (i = k + 1; i < n; ++i) piv[i] = i;
+      return 0;
+    }
     if (k == 0 || best > umax) umax = best;
     if (k == 0 || best < umin) umin = best;
     for (i = k + 1; i < n; ++i) {
@@ -114,7 +117,19 @@ static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd) {
   res[k++] = w->d;
 #endif
   (void)k;
-  return MAC_LIN(arg, res, w->ciw, w->cw, 0);
+  if (MAC_LIN(arg, res, w->ciw, w->cw, 0) != 0) return 1;
+  /* finite inputs can still meet a singular output map (the ZYX angles at pitch +-90 deg) */
+  if (!mac_finite(w->A, MAC_NY * MAC_NW) || !mac_finite(w->b, MAC_NY) || !mac_finite(w->z, MAC_NZ)) return 1;
+#if MAC_SHARED_CS
+  if (!mac_finite(w->cs, 2 * MAC_NQ)) return 1;
+#endif
+#if MAC_HAS_NULL
+  if (!mac_finite(w->H, MAC_NW)) return 1;
+#endif
+#if !MAC_SPLIT
+  if (!mac_finite(w->N, MAC_NU * MAC_NW) || !mac_finite(w->d, MAC_NU)) return 1;
+#endif
+  return 0;
 }
 
 /* Factor the decoupling system: G = A W^-1 A' (= A when square).  Sets w->singular when the
@@ -135,8 +150,10 @@ static void mac_factor(MAC_WORK *w) {
   w->cond = mac_lu(w->G, w->piv, MAC_NY);
   w->singular = !(w->cond >= (mac_real)MAC_SINGULAR_THRESHOLD);
   if (w->singular) {
-    /* damped least squares on A W^-1 A' + lambda^2 I, lambda^2 relative to its scale */
-    mac_real tr = 0;
+    /* damped least squares on A W^-1 A' + lambda^2 I with a damping that grows from 0 at the
+     * threshold eps to its maximum at c = 0 (Nakamura & Hanafusa 1986; Chiaverini 1997):
+     * lambda^2 = lambda_max^2 (1 - (c / eps)^2), lambda_max^2 = MAC_DLS_DAMPING mean diag */
+    mac_real tr = 0, r = w->cond / (mac_real)MAC_SINGULAR_THRESHOLD, lam2;
     for (i = 0; i < MAC_NY; ++i)
       for (j = 0; j < MAC_NY; ++j) {
         mac_real s = 0;
@@ -144,7 +161,9 @@ static void mac_factor(MAC_WORK *w) {
         w->G[MAC_IDX(i, j, MAC_NY)] = s;
         if (i == j) tr += s;
       }
-    for (i = 0; i < MAC_NY; ++i) w->G[MAC_IDX(i, i, MAC_NY)] += (mac_real)MAC_DLS_DAMPING * (tr / MAC_NY + (mac_real)1e-30);
+    if (!(r > 0)) r = 0; /* NaN estimate: full damping */
+    lam2 = (mac_real)MAC_DLS_DAMPING * (tr / MAC_NY + (mac_real)1e-30) * (1 - r * r);
+    for (i = 0; i < MAC_NY; ++i) w->G[MAC_IDX(i, i, MAC_NY)] += lam2;
     w->cond = mac_lu(w->G, w->piv, MAC_NY);
   }
 }
@@ -250,7 +269,10 @@ int MAC_FN(step)(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *qd,
     for (i = 0; i < MAC_NU; ++i) tau[i] = w->tau_last[i]; /* hold the last good torque */
     return MAC_STATUS_NONFINITE_INPUT;
   }
-  mac_eval_lin(w, q, qd);
+  if (mac_eval_lin(w, q, qd) != 0) {
+    for (i = 0; i < MAC_NU; ++i) tau[i] = w->tau_last[i]; /* singular output map: hold */
+    return MAC_STATUS_SINGULAR;
+  }
   mac_lq_gain(t, K);
   for (i = 0; i < MAC_NY; ++i) {
     mac_real e = w->z[2 * i] - yd[i];
@@ -283,8 +305,11 @@ int MAC_FN(feedback)(MAC_WORK *w, const mac_real *q, const mac_real *qd, mac_rea
   int i, j, status = MAC_STATUS_OK;
   mac_real x[MAC_NY], wv[MAC_NW], col[MAC_NU], d0[MAC_NU];
   if (!w || !q || !qd || !alpha || !beta || !z) return MAC_STATUS_BAD_ARGUMENT;
+  for (i = 0; i < MAC_NU; ++i) alpha[i] = 0;
+  for (i = 0; i < MAC_NU * MAC_NY; ++i) beta[i] = 0;
+  for (i = 0; i < MAC_NZ; ++i) z[i] = 0;
   if (!mac_finite(q, MAC_NQ) || !mac_finite(qd, MAC_NQ)) return MAC_STATUS_NONFINITE_INPUT;
-  mac_eval_lin(w, q, qd);
+  if (mac_eval_lin(w, q, qd) != 0) return MAC_STATUS_SINGULAR;
   mac_factor(w);
   if (w->singular) status |= MAC_STATUS_SINGULAR;
   for (i = 0; i < MAC_NY; ++i) x[i] = -w->b[i];
@@ -300,5 +325,10 @@ int MAC_FN(feedback)(MAC_WORK *w, const mac_real *q, const mac_real *qd, mac_rea
     for (i = 0; i < MAC_NU; ++i) beta[MAC_IDX(i, j, MAC_NU)] = col[i] - d0[i]; /* beta = N A^+ (eq. 12) */
   }
   for (i = 0; i < MAC_NZ; ++i) z[i] = w->z[i];
+  if (!mac_finite(alpha, MAC_NU) || !mac_finite(beta, MAC_NU * MAC_NY)) {
+    for (i = 0; i < MAC_NU; ++i) alpha[i] = 0;
+    for (i = 0; i < MAC_NU * MAC_NY; ++i) beta[i] = 0;
+    return status | MAC_STATUS_SINGULAR;
+  }
   return status;
 }

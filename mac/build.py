@@ -78,7 +78,8 @@ class Controller:
     Model methods (``mass_matrix``, ``bias``, ``gravity``, ``output``, ``output_jacobian``,
     ``output_drift``, ``tip_pose``) call the generated C of ``<name>_model.c``;
     ``alpha``, ``beta``, ``transform`` and ``step`` call the runtime.  ``last_status`` holds
-    the status bits of the last ``step`` (0 = ok; see ``status_codes``).
+    the status bits of the last runtime call (0 = ok; see ``status_codes``); on a non-finite
+    input or a singular output map alpha, beta and z come back as zeros with the bit set.
     """
 
     def __init__(self, outdir: str | os.PathLike) -> None:
@@ -161,7 +162,8 @@ class Controller:
         alpha = np.zeros(self.nu, dtype=self._np)
         beta = np.zeros(self.nu * self.ny, dtype=self._np)
         z = np.zeros(self.nz, dtype=self._np)
-        self._feedback(self._work, self._ptr(q), self._ptr(qd), self._ptr(alpha), self._ptr(beta), self._ptr(z))
+        self.last_status = int(self._feedback(self._work, self._ptr(q), self._ptr(qd), self._ptr(alpha),
+                                              self._ptr(beta), self._ptr(z)))
         return alpha.astype(float), beta.reshape(self.ny, self.nu).T.astype(float), z.astype(float)
 
     def alpha(self, q, qd) -> np.ndarray:

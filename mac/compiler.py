@@ -199,7 +199,8 @@ def compile_stages(system_or_path, outdir, *, log, build: bool = True) -> Compil
     try:
         (tmp / "c").mkdir()
         res = emit_c(system, model, law, channel, tmp / "c",
-                     singular_threshold=float(c.extra.get("singular_threshold", 1e-6)))
+                     singular_threshold=float(c.extra.get(
+                         "singular_threshold", 1e-3 if system.codegen.real == "float" else 1e-6)))
         lap("emit")
         if build:
             build_shared(tmp / "c", tmp / "lib", system.name)

@@ -110,8 +110,10 @@ def test_torque_limits_saturate_with_a_status(tmp_path, system_file):
 
 
 def test_singular_decoupling_matrix_falls_back_to_damped_least_squares(tmp_path, system_file):
-    """Below the conditioning threshold the runtime solves w = A' (A A' + l^2 I)^-1 (v - b),
-    l^2 = 1e-4 trace(A A') / n, and says so in the status."""
+    """Below the conditioning threshold eps the runtime solves w = A' (A A' + l^2 I)^-1 (v - b)
+    with l^2 = 1e-4 trace(A A') / n (1 - (c / eps)^2), c = min/max |pivot| of A's LU (a damping
+    continuous at the threshold), and says so in the status."""
+    from scipy.linalg import lu_factor
     import numpy as np
 
     from mac.design import design_channel
@@ -129,7 +131,26 @@ def test_singular_decoupling_matrix_falls_back_to_damped_least_squares(tmp_path,
     e, ed = model.output(q) - yd, A @ qd
     v = -(ch.k[0] + ch.lq_gain[0][0]) * e - (ch.k[1] + ch.lq_gain[0][1]) * ed
     AAt = A @ A.T
-    w = A.T @ np.linalg.solve(AAt + 1e-4 * np.trace(AAt) / 6 * np.eye(6), v - b)
+    u = np.abs(np.diag(lu_factor(A)[0]))
+    c = u.min() / u.max()
+    assert c < 0.9
+    w = A.T @ np.linalg.solve(AAt + 1e-4 * np.trace(AAt) / 6 * (1 - (c / 0.9) ** 2) * np.eye(6), v - b)
     np.testing.assert_allclose(tau, model.mass_matrix(q) @ w + model.bias(q, qd), rtol=1e-9, atol=1e-9)
     with pytest.raises(mac.DescribeError, match="threshold in"):
         mac.load_system(system_file({**doc, "controller": {"singular_threshold": 2}}, "bad.yaml"))
+
+
+def test_singular_output_map_in_float_never_gives_nan(tmp_path):
+    """At the ZYX gimbal lock the float build's Euler rates divide by cos(pitch) = 0: the runtime
+    reports a singular status, holds the last torque and writes no NaN (step and feedback)."""
+    import numpy as np
+
+    ctrl = mac.compile(EXAMPLES / "puma560_float.yaml", tmp_path / "out", log=lambda m: None)
+    q_ok, q_lock = np.array([0.1, 0.7, 2.9, 0.2, 0.6, 1.4]), np.array([0, 0, 0, 0, np.pi / 2, 0])
+    good = ctrl.step(0.0, q_ok, np.zeros(6), ctrl.output(q_ok), np.zeros(6), np.zeros(6))
+    tau = ctrl.step(0.001, q_lock, np.full(6, 0.1), ctrl.output(q_ok), np.zeros(6), np.zeros(6))
+    assert ctrl.last_status & ctrl.status_codes["SINGULAR"]
+    np.testing.assert_array_equal(tau, good)
+    for f in (ctrl.alpha, ctrl.beta, ctrl.transform):
+        assert np.all(np.isfinite(f(q_lock, np.full(6, 0.1))))
+    assert ctrl.last_status & ctrl.status_codes["SINGULAR"]
