@@ -64,9 +64,15 @@ _FUNCTIONS = {"sin": sp.sin, "cos": sp.cos, "tan": sp.tan, "asin": sp.asin, "aco
               "atan": sp.atan, "atan2": sp.atan2, "sqrt": sp.sqrt, "exp": sp.exp, "log": sp.log,
               "abs": sp.Abs, "sinh": sp.sinh, "cosh": sp.cosh, "tanh": sp.tanh}
 _CONSTANTS = {"pi": sp.pi, "e": sp.E, "deg": sp.pi / 180}
+def _power(a: sp.Expr, b: sp.Expr) -> sp.Expr:
+    """a ** b, refusing constant exponents that SymPy would expand for ever (9**9**9)."""
+    if b.is_number and abs(float(b)) > 64:
+        raise ValueError(f"exponent {b} is too large (|exponent| <= 64)")
+    return a ** b
+
+
 _BINOPS = {ast.Add: lambda a, b: a + b, ast.Sub: lambda a, b: a - b,
-           ast.Mult: lambda a, b: a * b, ast.Div: lambda a, b: a / b,
-           ast.Pow: lambda a, b: a ** b}
+           ast.Mult: lambda a, b: a * b, ast.Div: lambda a, b: a / b, ast.Pow: _power}
 
 
 def parse_expression(text: str, symbols: Iterable[str] = ()) -> sp.Expr:
@@ -114,11 +120,14 @@ def parse_expression(text: str, symbols: Iterable[str] = ()) -> sp.Expr:
             return _FUNCTIONS[node.func.id](*[walk(a) for a in node.args])
         raise ValueError(f"'{ast.unparse(node)}' is not allowed in an expression")
 
+    if len(text) > 500:
+        raise ValueError(f"an expression of {len(text)} characters is too long (500 at most)")
     try:
-        tree = ast.parse(text.strip(), mode="eval")
+        return walk(ast.parse(text.strip(), mode="eval"))
     except SyntaxError as exc:
         raise ValueError(f"'{text}' is not an expression ({exc.msg})") from None
-    return walk(tree)
+    except (RecursionError, MemoryError):
+        raise ValueError(f"'{text[:40]}...' is nested too deeply") from None
 
 
 # ----------------------------------------------------------------------------- plain data
@@ -391,11 +400,14 @@ class _Reader:
         if isinstance(node, bool):
             raise self.fail(key, f"expected a number; got {_show(node)}")
         if isinstance(node, (int, float)):
-            v = float(node)
+            try:
+                v = float(node)
+            except OverflowError:
+                raise self.fail(key, f"expected a finite number; got {_show(node)}") from None
         elif isinstance(node, str):
             try:
                 v = float(parse_expression(node).evalf())
-            except (ValueError, TypeError) as exc:
+            except (ValueError, TypeError, OverflowError) as exc:
                 raise self.fail(key, f"expected a number or a constant expression such as "
                                      f"'pi/2'; {exc}") from None
         else:
@@ -455,6 +467,11 @@ def check_inertia(inertia: np.ndarray, fail, *, definite: bool = True) -> None:
                    f"{', '.join(f'{e:.4g}' for e in eig)} kg m^2")
 
 
+def _opt(node: Any) -> Any:
+    """An optional block: absent or null means its defaults; anything else is checked as given."""
+    return {} if node is None else node
+
+
 def _join(key: str, k: Any) -> str:
     return f"{key}.{k}" if key else str(k)
 
@@ -478,6 +495,8 @@ _DH_LINK_KEYS = ("joint", "a", "d", "alpha", "theta", "offset", "m", "r", "I",
 def _dh_table(rd: _Reader, node: Any, key: str) -> tuple[str, list[Mapping]]:
     """Return (convention, links) from a DH table mapping or a list of standard rows."""
     if isinstance(node, list):
+        if not node:
+            raise rd.fail(key, "expected a non-empty list of DH rows")
         return "standard", node
     node = rd.mapping(node, key, ("name", "source", "convention", "links"), ("links",))
     conv = rd.choice(node.get("convention", "standard"), _join(key, "convention"),
@@ -700,7 +719,7 @@ def _urdf_joints(rd: _Reader, node: Mapping, key: str, base_dir: Path, base: np.
                  tool: np.ndarray) -> tuple[list[Joint], np.ndarray, Path]:
     try:
         path = resolve_urdf(str(node["urdf"]), base_dir)
-    except FileNotFoundError as exc:
+    except (FileNotFoundError, ValueError, OSError) as exc:
         raise rd.fail(_join(key, "urdf"), f"expected an existing URDF file; {exc}") from None
     tip, root = node.get("tip"), node.get("root")
     if not isinstance(tip, str):
@@ -798,11 +817,11 @@ def system_from_dict(doc: Any, path: Path) -> System:
             raise rd.fail(f"arms[{i}].name", f"expected a unique arm name; '{a.name}' is repeated")
         seen.add(a.name)
 
-    task_node = rd.mapping(doc.get("task", {}) or {}, "task", ("orientation",))
+    task_node = rd.mapping(_opt(doc.get("task")), "task", ("orientation",))
     task = Task(rd.choice(task_node.get("orientation", "zyx"), "task.orientation",
                           ("zyx", "none", "planar")))
-    controller = _controller(rd, doc.get("controller", {}) or {})
-    cg = rd.mapping(doc.get("codegen", {}) or {}, "codegen", ("real",))
+    controller = _controller(rd, _opt(doc.get("controller")))
+    cg = rd.mapping(_opt(doc.get("codegen")), "codegen", ("real",))
     codegen = Codegen(rd.choice(cg.get("real", "double"), "codegen.real", ("double", "float")))
     obj = _object(rd, doc["object"], [a.name for a in arms]) if doc.get("object") is not None else None
     controller = _torque_limits(rd, controller, arms)
@@ -833,6 +852,17 @@ def _simulation(rd: _Reader, node: Any, nq: int, ny: int) -> Simulation:
     table = node.get("table")
     if table is not None and not isinstance(table, list):
         raise rd.fail(f"{k}.table", f"expected a list of relative parameter errors; got {_show(table)}")
+    for i, v in enumerate(table or []):
+        if rd.number(v, f"{k}.table[{i}]") <= -1:
+            raise rd.fail(f"{k}.table[{i}]", f"expected an error > -1 (plant parameters x (1 + error)); got {v}")
+    if "perturbation" in node and rd.number(node["perturbation"], f"{k}.perturbation") <= -1:
+        raise rd.fail(f"{k}.perturbation", "expected a value > -1 (plant parameters x (1 + value))")
+    dt = rd.number(node.get("dt", 1e-3), f"{k}.dt", positive=True)
+    if rate is not None:
+        per = 1.0 / (rd.number(rate, f"{k}.rate", positive=True) * dt)
+        if abs(per - round(per)) > 1e-9 or round(per) < 1:
+            raise rd.fail(f"{k}.rate", f"expected a control period that is a whole number of "
+                          f"integration steps dt = {dt:g} s; 1/(rate dt) = {per:g}")
     return Simulation(
         q0=np.zeros(nq) if q0 is None else q0, qd0=np.zeros(nq) if qd0 is None else qd0,
         duration=rd.number(node.get("duration", 2.0), f"{k}.duration", positive=True),
@@ -893,12 +923,15 @@ def _arm(rd: _Reader, node: Any, key: str, base_dir: Path) -> Arm:
 def _controller(rd: _Reader, node: Any) -> Controller:
     node = rd.mapping(node, "controller", _CONTROLLER_KEYS)
     form = rd.choice(node.get("formulation", "task_space"), "controller.formulation", FORMULATIONS)
-    poles = rd.mapping(node.get("poles", {}) or {}, "controller.poles", ("zeta", "omega_n"))
+    poles = rd.mapping(_opt(node.get("poles")), "controller.poles", ("zeta", "omega_n"))
     zeta = rd.number(poles.get("zeta", 1.0), "controller.poles.zeta", positive=True)
     omega = rd.number(poles.get("omega_n", 10.0), "controller.poles.omega_n", positive=True)
     lq = None
     if "lq" not in node or node["lq"] is not None:
-        lqn = rd.mapping(node.get("lq", {}) or {}, "controller.lq", ("q", "r", "horizon"))
+        if node.get("lq") is False:
+            raise rd.fail("controller.lq", "expected a mapping {q, r, horizon}; write 'lq: null' to "
+                                           "switch the LQ loop off")
+        lqn = rd.mapping(_opt(node.get("lq")), "controller.lq", ("q", "r", "horizon"))
         lq = {"q": rd.number(lqn.get("q", 100.0), "controller.lq.q", nonnegative=True),
               "r": rd.number(lqn.get("r", 0.01), "controller.lq.r", positive=True),
               "horizon": None if lqn.get("horizon") is None else
@@ -965,6 +998,11 @@ def _closed_chain_options(rd: _Reader, c: Controller, arms: list[Arm], obj: Gras
                       f"{ny if task.orientation != 'none' else 3} outputs; expected equal "
                       "(6 for zyx, 3 for planar; position-only outputs leave the object's "
                       "rotation uncontrolled)")
+    for i, a in enumerate(arms):
+        if a.nq != ny:
+            raise rd.fail(f"arms[{i}]", f"arm '{a.name}' has {a.nq} joints; in a closed chain every "
+                          f"arm needs exactly {ny} (one per object coordinate: the object pose must "
+                          "fix its joint angles)")
     nu = sum(a.nq for a in arms)
     extra = dict(c.extra)
     w = extra.get("load_weights", 1.0)
@@ -978,7 +1016,7 @@ def _closed_chain_options(rd: _Reader, c: Controller, arms: list[Arm], obj: Gras
     if iw == "free":
         extra["internal_wrench"] = "free"
     else:
-        iw = rd.mapping(iw or {}, "controller.internal_wrench", [a.name for a in arms])
+        iw = rd.mapping(_opt(iw), "controller.internal_wrench", [a.name for a in arms])
         wrench = {a.name: rd.vector(iw.get(a.name, [0] * 6), f"controller.internal_wrench.{a.name}", (6,))
                   for a in arms}
         # internal: the wrenches moved to the object origin sum to zero (object frame)

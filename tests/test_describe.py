@@ -124,6 +124,19 @@ BAD = [
     (lambda t: {"name": "x", "arms": [_arm()], "object": {"mass": 1, "inertia": [1, 1, 1], "grasps": {"b": {}}}}, "object.grasps.b", "expected the name of an arm"),
     (lambda t: {"name": "x", "arms": [_arm(), _arm(name="b")], "object": {"mass": 1, "inertia": [1, 1, 1], "grasps": {"b": {}}}}, "object.grasps.a", "every arm needs a grasp"),
     (lambda t: {"name": "x", "arms": [_arm()], "object": {"mass": 1, "inertia": [1, 1, 0], "grasps": {"a": {}}}}, "object.inertia", "positive definite"),
+    (lambda t: {"name": "x", "arms": [_arm(dh=[])]}, "arms[0].dh", "non-empty list of DH rows"),
+    (lambda t: {"name": "x", "gravity": [0, 0, 10 ** 400], "arms": [_arm()]}, "gravity[2]", "finite number"),
+    (lambda t: {"name": "x", "gravity": [0, 0, "+".join(["1"] * 3000)], "arms": [_arm()]}, "gravity[2]", "too long"),
+    (lambda t: {"name": "x", "gravity": [0, 0, "9**9**9"], "arms": [_arm()]}, "gravity[2]", "too large"),
+    (lambda t: {"name": "x", "arms": [{"name": "a", "urdf": "a\0b", "tip": "t"}]}, "arms[0].urdf", "expected an existing URDF"),
+    (lambda t: {"name": "x", "arms": [_arm()], "controller": {"lq": False}}, "controller.lq", "lq: null"),
+    (lambda t: {"name": "x", "arms": [_arm()], "controller": {"poles": 0}}, "controller.poles", "expected a mapping"),
+    (lambda t: {"name": "x", "arms": [_arm()], "task": []}, "task", "expected a mapping"),
+    (lambda t: {"name": "x", "arms": [_arm()], "simulate": {"rate": 300}}, "simulate.rate", "whole number of integration steps"),
+    (lambda t: {"name": "x", "arms": [_arm()], "simulate": {"perturbation": -1.5}}, "simulate.perturbation", "> -1"),
+    (lambda t: {"name": "x", "arms": [_arm(dh=[dict(ROW)] * 5), _arm(name="b", dh=[dict(ROW)] * 7)],
+                "object": {"mass": 1, "inertia": [1, 1, 1], "grasps": {"a": {}, "b": {}}},
+                "controller": {"formulation": "closed_chain"}}, "arms[0]", "needs exactly 6"),
 ]
 
 
