@@ -219,5 +219,6 @@ def compile_stages(system_or_path, outdir, *, log, build: bool = True) -> Compil
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     log(f"{system.name}: " + ", ".join(f"{k} {1e3 * v:.0f} ms" for k, v in timings.items())
-        + f"; lin {res.meta['instructions']['lin']} SX instructions")
+        + "; SX instructions " + ", ".join(f"{k} {res.meta['instructions'][k]}"
+                                          for k in ("lin", "u") if k in res.meta["instructions"]))
     return Compiled(system, model, law, channel, timings)
