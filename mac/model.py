@@ -452,6 +452,9 @@ class ClosedChainModel:
     G : SX (k, k m)        grasp matrix: contact wrenches at the tips -> object wrench
     Mo, bo : SX (k, k), (k,)        object inertia and bias at its origin
     theta_dd0 : list of SX (n_i,)   joint accelerations at nu' = 0
+    PX, acc0 : list of SX (k, k), (k,)   per arm: object twist -> tip twist, and the tip
+                           acceleration term at nu' = 0 less the arm's drift, so that
+                           (P J_i) theta_i'' = PX_i nu' + acc0_i
     M_arm, nle_arm : list of SX     each arm's M_i and C_i qd_i + G_i
     R_o : SX (3, 3)        object rotation
     rows : list of int     the k rows of [v; w] kept (all 6, or x, y, w_z in the plane)
@@ -469,6 +472,8 @@ class ClosedChainModel:
     Mo: ca.SX
     bo: ca.SX
     theta_dd0: list
+    PX: list
+    acc0: list
     M_arm: list
     nle_arm: list
     R_o: ca.SX
@@ -510,7 +515,7 @@ def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
     Mo = ca.mtimes([P, Mo6, P.T])
     bo = ca.mtimes(P, bo6)
     D, E = Mo, bo
-    J_theta, P_J, Gcols, tdd0, B_cols = [], [], [], [], []
+    J_theta, P_J, Gcols, tdd0, B_cols, PXs, accs = [], [], [], [], [], [], []
     for a, pa in zip(system.arms, per_arm):
         s = model.arm_slice(a.name)
         r = pa["pose"][:3, 3] - p_o
@@ -528,9 +533,11 @@ def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
         Gcols.append(PX.T)
         tdd0.append(dd0)
         B_cols.append(Jth.T)
+        PXs.append(PX)
+        accs.append(acc0)
     return ClosedChainModel(theta=theta, theta_d=theta_d, y=y, nu_=nu_, D=D, E=E,
                             B=ca.horzcat(*B_cols), J_theta=J_theta, P_J=P_J, G=ca.horzcat(*Gcols),
-                            Mo=Mo, bo=bo, theta_dd0=tdd0, M_arm=[pa["M"] for pa in per_arm],
+                            Mo=Mo, bo=bo, theta_dd0=tdd0, PX=PXs, acc0=accs, M_arm=[pa["M"] for pa in per_arm],
                             nle_arm=[pa["bias"] for pa in per_arm], R_o=R_o, rows=rows)
 
 
@@ -562,7 +569,8 @@ def closed_chain_torque(cc: ClosedChainModel, system: System, w: ca.SX) -> ca.SX
         fcmd = np.asarray(internal.get(a.name, np.zeros(6)), dtype=float) if internal else np.zeros(6)
         lam_cmd = ca.mtimes(P, ca.vertcat(ca.mtimes(cc.R_o, ca.DM(fcmd[:3])), ca.mtimes(cc.R_o, ca.DM(fcmd[3:]))))
         lam = Gp[i * k:(i + 1) * k] + lam_cmd
-        tdd = ca.mtimes(cc.J_theta[i], w) + cc.theta_dd0[i]
+        # one right-hand side: (P J_i) theta_i'' = PX_i w + acc0_i (no J_theta columns needed)
+        tdd = ca.solve(cc.P_J[i], ca.mtimes(cc.PX[i], w) + cc.acc0[i])
         taus.append(ca.mtimes(cc.M_arm[i], tdd) + cc.nle_arm[i] + ca.mtimes(cc.P_J[i].T, lam))
     return ca.vertcat(*taus)
 
