@@ -7,12 +7,13 @@
  * writes NaN or inf into its outputs.
  *
  * Per tick (seed 001, Fig. 2):
- *   z = T(x)                                  generated: MAC_LIN (with A, b, N, d)
+ *   z = T(x)                                  generated: MAC_LIN (with A, b)
  *   e = z - [y_d, y_d']                       (001, eq. 13)
  *   v = y_d'' - k1 e - k2 e' - K_lq(t) e      pole placement + command generator + LQ
  *                                             correction (001, eq. 9-16)
  *   A w = v - b                               decoupling (000, eq. 11-12), w = alpha_w + beta_w v
- *   tau = N w + d                             preliminary feedback: one arm tau = M w + C qd + G;
+ *   tau = u(q, qd, w)                         generated: MAC_U, the input map; one arm:
+ *                                             tau = M w + C qd + G (one Newton-Euler pass);
  *                                             closed chain: the load distribution of the
  *                                             generalized force (000, eq. 12; 002, eq. 37)
  * Sizes: NY outputs, NW = dim w (joint or object accelerations), NU torques.
@@ -94,9 +95,8 @@ static void mac_lu_solve(const mac_real *lu, const int *piv, int n, mac_real *x)
   }
 }
 
-/* Evaluate the generated linearization at (q, qd): A, b, z = T(x) [, H], then either N, d
- * or, when the input map is its own function u(q, qd, w) (MAC_SPLIT), the cos/sin of q it
- * may reuse (MAC_SHARED_CS). */
+/* Evaluate the generated linearization at (q, qd): A, b, z = T(x) [, H] [, the cos/sin of q
+ * that the input map reuses (MAC_SHARED_CS)].  Returns 1 when anything came out non-finite. */
 static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd) {
   const mac_real *arg[MAC_LIN_SZ_ARG];
   mac_real *res[MAC_LIN_SZ_RES];
@@ -112,10 +112,6 @@ static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd) {
 #if MAC_SHARED_CS
   res[k++] = w->cs;
 #endif
-#if !MAC_SPLIT
-  res[k++] = w->N;
-  res[k++] = w->d;
-#endif
   (void)k;
   if (MAC_LIN(arg, res, w->ciw, w->cw, 0) != 0) return 1;
   /* finite inputs can still meet a singular output map (the ZYX angles at pitch +-90 deg) */
@@ -126,26 +122,32 @@ static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd) {
 #if MAC_HAS_NULL
   if (!mac_finite(w->H, MAC_NW)) return 1;
 #endif
-#if !MAC_SPLIT
-  if (!mac_finite(w->N, MAC_NU * MAC_NW) || !mac_finite(w->d, MAC_NU)) return 1;
-#endif
   return 0;
+}
+
+/* G = A W^-1 A' (NY x NY); returns its trace. */
+static mac_real mac_gram(MAC_WORK *w) {
+  int i, j, k;
+  mac_real tr = 0;
+  for (i = 0; i < MAC_NY; ++i)
+    for (j = 0; j < MAC_NY; ++j) {
+      mac_real s = 0;
+      for (k = 0; k < MAC_NW; ++k) s += w->A[MAC_IDX(i, k, MAC_NY)] * mac_winv[k] * w->A[MAC_IDX(j, k, MAC_NY)];
+      w->G[MAC_IDX(i, j, MAC_NY)] = s;
+      if (i == j) tr += s;
+    }
+  return tr;
 }
 
 /* Factor the decoupling system: G = A W^-1 A' (= A when square).  Sets w->singular when the
  * conditioning estimate falls below MAC_SINGULAR_THRESHOLD; the solve then switches to the
  * damped least-squares inverse A' (A A' + lambda^2 I)^-1 (Wampler 1986; Nakamura 1986). */
 static void mac_factor(MAC_WORK *w) {
-  int i, j, k;
+  int i;
 #if MAC_NW == MAC_NY
   for (i = 0; i < MAC_NY * MAC_NY; ++i) w->G[i] = w->A[i];
 #else
-  for (i = 0; i < MAC_NY; ++i)
-    for (j = 0; j < MAC_NY; ++j) {
-      mac_real s = 0;
-      for (k = 0; k < MAC_NW; ++k) s += w->A[MAC_IDX(i, k, MAC_NY)] * mac_winv[k] * w->A[MAC_IDX(j, k, MAC_NY)];
-      w->G[MAC_IDX(i, j, MAC_NY)] = s;
-    }
+  (void)mac_gram(w);
 #endif
   w->cond = mac_lu(w->G, w->piv, MAC_NY);
   w->singular = !(w->cond >= (mac_real)MAC_SINGULAR_THRESHOLD);
@@ -153,14 +155,8 @@ static void mac_factor(MAC_WORK *w) {
     /* damped least squares on A W^-1 A' + lambda^2 I with a damping that grows from 0 at the
      * threshold eps to its maximum at c = 0 (Nakamura & Hanafusa 1986; Chiaverini 1997):
      * lambda^2 = lambda_max^2 (1 - (c / eps)^2), lambda_max^2 = MAC_DLS_DAMPING mean diag */
-    mac_real tr = 0, r = w->cond / (mac_real)MAC_SINGULAR_THRESHOLD, lam2;
-    for (i = 0; i < MAC_NY; ++i)
-      for (j = 0; j < MAC_NY; ++j) {
-        mac_real s = 0;
-        for (k = 0; k < MAC_NW; ++k) s += w->A[MAC_IDX(i, k, MAC_NY)] * mac_winv[k] * w->A[MAC_IDX(j, k, MAC_NY)];
-        w->G[MAC_IDX(i, j, MAC_NY)] = s;
-        if (i == j) tr += s;
-      }
+    mac_real r = w->cond / (mac_real)MAC_SINGULAR_THRESHOLD, lam2;
+    mac_real tr = mac_gram(w); /* the LU overwrote G: form A W^-1 A' again */
     if (!(r > 0)) r = 0; /* NaN estimate: full damping */
     lam2 = (mac_real)MAC_DLS_DAMPING * (tr / MAC_NY + (mac_real)1e-30) * (1 - r * r);
     for (i = 0; i < MAC_NY; ++i) w->G[MAC_IDX(i, i, MAC_NY)] += lam2;
@@ -203,10 +199,9 @@ static void mac_add_null(MAC_WORK *w, mac_real *wv) {
 #endif
 }
 
-/* tau = N wv + d (N of size NU x NW), or the generated u(q, qd, wv) when MAC_SPLIT */
+/* tau = u(q, qd, wv): the generated input map */
 static void mac_output(MAC_WORK *w, const mac_real *q, const mac_real *qd, const mac_real *wv,
                        mac_real *tau) {
-#if MAC_SPLIT
   const mac_real *arg[MAC_LIN_SZ_ARG];
   mac_real *res[MAC_LIN_SZ_RES];
   arg[0] = q;
@@ -217,16 +212,6 @@ static void mac_output(MAC_WORK *w, const mac_real *q, const mac_real *qd, const
 #endif
   res[0] = tau;
   MAC_U(arg, res, w->ciw, w->cw, 0);
-#else
-  int i, k;
-  (void)q;
-  (void)qd;
-  for (i = 0; i < MAC_NU; ++i) {
-    mac_real s = w->d[i];
-    for (k = 0; k < MAC_NW; ++k) s += w->N[MAC_IDX(i, k, MAC_NU)] * wv[k];
-    tau[i] = s;
-  }
-#endif
 }
 
 static void mac_lq_gain(mac_real t, mac_real *K) {
@@ -315,9 +300,9 @@ int MAC_FN(feedback)(MAC_WORK *w, const mac_real *q, const mac_real *qd, mac_rea
   for (i = 0; i < MAC_NY; ++i) x[i] = -w->b[i];
   mac_apply_inverse(w, x, wv);
   mac_add_null(w, wv);
-  mac_output(w, q, qd, wv, alpha); /* alpha = N (-A^+ b + (I - A^+ A) H) + d   (000, eq. 11-12) */
+  mac_output(w, q, qd, wv, alpha); /* alpha = u(-A^+ b + (I - A^+ A) H)   (000, eq. 11-12) */
   for (i = 0; i < MAC_NW; ++i) wv[i] = 0;
-  mac_output(w, q, qd, wv, d0);    /* d: the input map at w = 0 */
+  mac_output(w, q, qd, wv, d0);    /* u is affine in w: u(w) = N w + d, d0 = u(0) */
   for (j = 0; j < MAC_NY; ++j) {
     for (i = 0; i < MAC_NY; ++i) x[i] = (i == j);
     mac_apply_inverse(w, x, wv);

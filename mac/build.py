@@ -13,6 +13,7 @@ import ctypes
 import hashlib
 import json
 import os
+import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -226,8 +227,6 @@ def cross_compile(outdir: str | os.PathLike, target: str = "cortex-m4f", opt: st
         ``flash`` (.text + .rodata, bytes), ``ram`` (.data + .bss + the work struct), ``work``
         (sizeof the work struct), ``model_flash``, per-object section sizes and the flags.
     """
-    import re as _re
-
     outdir = Path(outdir)
     meta = json.loads((outdir / "controller.json").read_text())
     name = meta["name"]
@@ -246,7 +245,7 @@ def cross_compile(outdir: str | os.PathLike, target: str = "cortex-m4f", opt: st
         out = subprocess.run(["arm-none-eabi-size", "-A", str(obj)], capture_output=True, text=True, check=True).stdout
         sec = {"text": 0, "rodata": 0, "data": 0, "bss": 0}
         for line in out.splitlines():
-            m = _re.match(r"^\.(text|rodata|data|bss)\S*\s+(\d+)", line)
+            m = re.match(r"^\.(text|rodata|data|bss)\S*\s+(\d+)", line)
             if m:
                 sec[m.group(1)] += int(m.group(2))
         sizes[src.stem] = sec

@@ -30,7 +30,7 @@ def _compile(args: argparse.Namespace) -> int:
 
     system = load_system(args.system)
     out = _outdir(args, system)
-    res = compile_stages(system, out, log=print)
+    compile_stages(system, out, log=print)
     print(f"wrote {out}/c ({', '.join(sorted(p.name for p in (out / 'c').iterdir()))})")
     if args.target:
         from .build import cross_compile
@@ -41,7 +41,7 @@ def _compile(args: argparse.Namespace) -> int:
               f"controller flash {r['flash']} B (.text + .rodata of {system.name}_control.o and "
               f"{system.name}_runtime.o), RAM {r['ram']} B (.data + .bss + the {r['work']} B work "
               f"struct); {system.name}_model.o (checks only) {r['model_flash']} B; objects in {out}/{args.target}")
-    return 0 if res else 1
+    return 0
 
 
 def _verify(args: argparse.Namespace) -> int:

@@ -41,38 +41,39 @@ def sample_states(system: System, n: int = 24, seed: int = 0) -> list[np.ndarray
 class ControlLaw:
     """The feedback in the measured joint state (q, qd) of every arm, ready to emit.
 
-    ``A(x) w = v - b(x)`` decides the generalized acceleration w (NW), ``tau = N(x) w + d(x)``
-    the torques (NU), ``z = T(x)`` the linearizing coordinates, so that
-    ``tau = alpha(x) + beta(x) v`` (001, eq. 5-6; 000, eq. 11-12).
+    ``A(x) w = v - b(x)`` decides the generalized acceleration w (NW), the input map
+    ``tau = U(x, w)`` (affine in w) the torques (NU), ``z = T(x)`` the linearizing coordinates,
+    so that ``tau = alpha(x) + beta(x) v`` (001, eq. 5-6; 000, eq. 11-12).
 
     Attributes
     ----------
     q, qd : SX (nq,)
-    A, b, N, d, z : SX
-        N and d are None when only U is given.
+    A, b, z : SX
     linearization : Linearization
         The engine's result (in its own state variables).
-    weights : ndarray (NW,) or None
-        W of a redundant A (NW > NY).
+    U : SX (NU,)
+        The input map in (q, qd, w[, cs]): for an arm one Newton-Euler pass with qdd = w (the
+        engine's preliminary feedback M w + C qd + G without forming M), for a closed chain the
+        load distribution of seed 000 eq. 12.
+    w : SX (NW,)
+        The symbol of the generalized acceleration in U.
     H : SX (NW,) or None
         Null-space term of a redundant A: w = A^+ (v - b) + (I - A^+ A) H (000, eq. 12).
-    U : SX (NU,) or None
-        The same ``N w + d`` as one expression of (q, qd, w, cs) that is cheaper to evaluate
-        (for an arm: one Newton-Euler pass with qdd = w instead of CRBA, bias and N w);
-        ``cs`` are values the linearization already computed (``cs_val``, cos and sin of q).
+    weights : ndarray (NW,) or None
+        W of a redundant A (NW > NY).
+    cs, cs_val : SX (2 nq,) or None
+        Symbols in U for cos and sin of q, and their values, computed once in the linearization.
     """
     q: ca.SX
     qd: ca.SX
     A: ca.SX
     b: ca.SX
-    N: ca.SX
-    d: ca.SX
     z: ca.SX
     linearization: Linearization
-    weights: np.ndarray | None = None
+    U: ca.SX
+    w: ca.SX
     H: ca.SX | None = None
-    U: ca.SX | None = None
-    w: ca.SX | None = None
+    weights: np.ndarray | None = None
     cs: ca.SX | None = None
     cs_val: ca.SX | None = None
 
@@ -114,8 +115,8 @@ def control_law(system: System, model: Model, warn: Callable[[str], None] | None
             idx = list(range(sl.start, sl.stop))
             cs_arm = ca.vertcat(cs[idx], cs[[n + i for i in idx]])
             U.append(rnea(a, s.q[sl], s.qd[sl], w[sl], system.gravity, cs=cs_arm))
-        return ControlLaw(s.q, s.qd, lin.A, lin.b, aff.N, aff.d, lin.T, lin, H=H, U=ca.vertcat(*U),
-                          w=w, cs=cs, cs_val=ca.vertcat(ca.cos(s.q), ca.sin(s.q)))
+        return ControlLaw(s.q, s.qd, lin.A, lin.b, lin.T, lin, U=ca.vertcat(*U), w=w, H=H,
+                          cs=cs, cs_val=ca.vertcat(ca.cos(s.q), ca.sin(s.q)))
     # closed chain: outputs = object pose y, state = (y, nu) with y' = Gamma(y) nu, nu' = w
     cc = model.closed_chain
     k = int(cc.y.numel())
@@ -131,7 +132,7 @@ def control_law(system: System, model: Model, warn: Callable[[str], None] | None
     w = ca.SX.sym("w", k)
     # tau is affine in w; emitted as u(q, qd, w), cheaper than forming N (nu x k) and d
     tau = closed_chain_torque(cc, system, w)
-    return ControlLaw(s.q, s.qd, at_joints[0], at_joints[1], None, None, at_joints[2], lin, U=tau, w=w)
+    return ControlLaw(s.q, s.qd, at_joints[0], at_joints[1], at_joints[2], lin, U=tau, w=w)
 
 
 @dataclass
@@ -161,6 +162,7 @@ def compile(system_or_path: System | str | os.PathLike, outdir: str | os.PathLik
     Returns
     -------
     Controller
+        The loaded controller; with ``build=False`` the stages' results (:class:`Compiled`).
     """
     log = log or (lambda msg: print(msg, file=sys.stderr))
     result = compile_stages(system_or_path, outdir, log=log, build=build)

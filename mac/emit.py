@@ -4,7 +4,8 @@
 
 * ``<name>.h`` -- the public API (DESIGN.md, "C"): sizes, ``mac_real``, status codes, the
   fixed-size ``<name>_work`` struct, ``<name>_init``, ``<name>_step``, ``<name>_feedback``;
-* ``<name>_control.c/.h`` -- CasADi code of the linearization ``lin(q, qd) -> (A, b, N, d, z)``;
+* ``<name>_control.c/.h`` -- CasADi code of the linearization ``lin(q, qd) -> (A, b, z[, H, cs])``
+  and of the input map ``u(q, qd, w[, cs]) -> tau``;
 * ``<name>_model.c/.h`` -- CasADi code of the model functions for checks from Python
   (``mass_matrix``, ``bias``, ``gravity``, ``output``, ``output_jacobian``, ``tip_pose``);
   firmware may leave this file out;
@@ -142,26 +143,19 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
     NAME = name.upper()
     head = banner(system)
     nq, ny, nw = model.nq, int(law.A.shape[0]), int(law.A.shape[1])
-    nu = int((law.U if law.U is not None else law.d).numel())
+    nu = int(law.U.numel())
     nz = int(law.z.numel())
     q, qd = model.sym.q, model.sym.qd
-    # dense outputs: the runtime and the binding index plain column-major arrays
-    # ca.cse merges the subexpressions the stages built twice (for the PUMA 560: -39 %)
     has_null = law.H is not None
-    split = law.U is not None
-    # split: lin(q, qd) -> (A, b, z[, H], cs) and u(q, qd, w, cs) -> tau; else lin also gives N, d
-    shared = split and law.cs is not None
-    outs = [law.A, law.b, law.z] + ([law.H] if has_null else []) + \
-        ([law.cs_val] if shared else []) + ([] if split else [law.N, law.d])
-    names = ["A", "b", "z"] + (["H"] if has_null else []) + (["cs"] if shared else []) + \
-        ([] if split else ["N", "d"])
-    outs = ca.cse([ca.densify(e) for e in outs])
-    f_lin = ca.Function(f"{name}_lin", [q, qd], outs, ["q", "qd"], names)
-    control_fns = [f_lin]
-    if split:
-        ins = [q, qd, law.w] + ([law.cs] if shared else [])
-        control_fns.append(ca.Function(f"{name}_u", ins, ca.cse([ca.densify(law.U)]),
-                                       ["q", "qd", "w", "cs"][:len(ins)], ["tau"]))
+    shared = law.cs is not None
+    # lin(q, qd) -> (A, b, z[, H][, cs]); u(q, qd, w[, cs]) -> tau.  Dense outputs: the runtime
+    # indexes plain column-major arrays; ca.cse merges what the stages built twice.
+    outs = [law.A, law.b, law.z] + ([law.H] if has_null else []) + ([law.cs_val] if shared else [])
+    names = ["A", "b", "z"] + (["H"] if has_null else []) + (["cs"] if shared else [])
+    f_lin = ca.Function(f"{name}_lin", [q, qd], ca.cse([ca.densify(e) for e in outs]), ["q", "qd"], names)
+    ins = [q, qd, law.w] + ([law.cs] if shared else [])
+    f_u = ca.Function(f"{name}_u", ins, ca.cse([ca.densify(law.U)]), ["q", "qd", "w", "cs"][:len(ins)], ["tau"])
+    control_fns = [f_lin, f_u]
     model_fns = []
     for k in ("mass_matrix", "bias", "gravity", "output", "output_jacobian", "output_drift"):
         f = model.functions[k]
@@ -195,7 +189,6 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
              f"  mac_real cw[{sz['sz_w']}];\n  int ciw[{sz['sz_iw']}];\n"
              f"  mac_real A[{ny * nw}], b[{ny}], z[{nz}];\n"
              + (f"  mac_real cs[{2 * nq}];  /* cos, sin of q, shared by lin and u */\n" if shared else "")
-             + ("" if split else f"  mac_real N[{nu * nw}], d[{nu}];\n")
              +
              f"  mac_real G[{ny * ny}];\n  int piv[{ny}];\n"
              + (f"  mac_real H[{nw}];  /* null-space term (I - A^+ A) H */\n" if has_null else "")
@@ -227,8 +220,7 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
            f"#define MAC_LQ_N {lq_n}\n#define MAC_LQ_T {_c_number(channel.lq_times[-1] if lq_n > 1 else 0.0, real)}\n"
            f"#define MAC_HAS_TORQUE_LIMITS {1 if limits else 0}\n"
            f"#define MAC_HAS_NULL {1 if has_null else 0}\n"
-           f"#define MAC_SPLIT {1 if split else 0}\n#define MAC_SHARED_CS {1 if shared else 0}\n"
-           + (f"#define MAC_U {name}_u\n" if split else "") + "\n"
+           f"#define MAC_SHARED_CS {1 if shared else 0}\n#define MAC_U {name}_u\n\n"
            "/* pole placement k1 = omega_n^2, k2 = 2 zeta omega_n (001, eq. 9-10) */\n"
            + _c_array("mac_k", channel.k, real)
            + "/* LQ correction gain R^-1 b' P(t) on [e, e'] (001, eq. 15-16), rows in time */\n"

@@ -79,11 +79,10 @@ def test_puma_with_armature_against_pinocchio(system_file):
     np.testing.assert_allclose(arm, [62.6111 ** 2 * 200e-6, 107.815 ** 2 * 200e-6,
                                      53.7063 ** 2 * 200e-6, 76.0364 ** 2 * 33e-6,
                                      71.923 ** 2 * 33e-6, 76.686 ** 2 * 33e-6])
-    rep = _check_against_pinocchio(system, states=10)
+    _check_against_pinocchio(system, states=10)
     M0 = mac.build_model(_system(system_file, {"name": "a", "dh": "puma560"})).mass_matrix(np.zeros(6))
     M1 = mac.build_model(system).mass_matrix(np.zeros(6))
     np.testing.assert_allclose(np.diag(M1 - M0), arm, rtol=1e-14)
-    assert rep.states == 10
 
 
 @pytest.mark.parametrize("urdf, tip", [
@@ -140,11 +139,10 @@ def test_stacked_arms_are_block_diagonal(system_file):
     system = mac.load_system(system_file(doc))
     model = mac.build_model(system)
     assert (model.nq, model.ny) == (12, 12)
-    rep = _check_against_pinocchio(system, states=10)
+    _check_against_pinocchio(system, states=10)
     q = np.linspace(-1, 1, 12)
     M = model.mass_matrix(q)
     assert np.all(M[:6, 6:] == 0) and np.all(M[6:, :6] == 0)
-    assert rep.ok
 
 
 # --------------------------------------------------------------------- seed 002, section 4

@@ -14,23 +14,27 @@ from scipy.spatial.transform import Rotation
 
 from ..describe import Arm, System, urdf_chain_model
 
-__all__ = ["PinocchioArm", "PinocchioSystem", "build_pin_model", "euler_zyx_rate_matrix", "pose_rates"]
+__all__ = ["PinocchioArm", "PinocchioSystem", "add_chain", "build_pin_model", "euler_zyx_rate_matrix", "pose_rates"]
+
+
+def add_chain(model: pin.Model, arm: Arm, prefix: str = "", scale: float = 1.0) -> int:
+    """Append the joints of `arm` (:class:`mac.describe.Joint`) under the universe of `model`,
+    masses and inertias times `scale`; returns the last joint's id."""
+    parent = 0
+    for jt in arm.joints:
+        axis = np.asarray(jt.axis, dtype=float)
+        jm = (pin.JointModelRevoluteUnaligned if jt.kind == "revolute" else pin.JointModelPrismaticUnaligned)(axis)
+        parent = model.addJoint(parent, jm, pin.SE3(jt.placement), prefix + jt.name)
+        model.appendBodyToJoint(parent, pin.Inertia(jt.mass * scale, np.asarray(jt.com, dtype=float),
+                                                    np.asarray(jt.inertia, dtype=float) * scale),
+                                pin.SE3.Identity())
+    return parent
 
 
 def build_pin_model(arm: Arm) -> tuple[pin.Model, int]:
     """A Pinocchio model of a chain of :class:`mac.describe.Joint` and its tip frame id."""
     model = pin.Model()
-    parent = 0
-    for jt in arm.joints:
-        axis = np.asarray(jt.axis, dtype=float)
-        if jt.kind == "revolute":
-            jm = pin.JointModelRevoluteUnaligned(axis)
-        else:
-            jm = pin.JointModelPrismaticUnaligned(axis)
-        parent = model.addJoint(parent, jm, pin.SE3(jt.placement), jt.name)
-        model.appendBodyToJoint(parent, pin.Inertia(jt.mass, np.asarray(jt.com, dtype=float),
-                                                    np.asarray(jt.inertia, dtype=float)),
-                                pin.SE3.Identity())
+    parent = add_chain(model, arm)
     model.armature = np.array([jt.armature for jt in arm.joints], dtype=float)
     tip = model.addFrame(pin.Frame("tip", parent, pin.SE3(arm.tip), pin.FrameType.OP_FRAME))
     return model, tip

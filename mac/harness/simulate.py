@@ -18,7 +18,7 @@ import pinocchio as pin
 
 from ..describe import System
 from ..model import output_layout
-from .reference import PinocchioSystem
+from .reference import PinocchioSystem, add_chain
 
 __all__ = ["Plant", "SimResult", "simulate", "wrap_angles"]
 
@@ -276,15 +276,7 @@ class ClosedChainPlant:
         model = pin.Model()
         self.tips, self.slices, start = [], [], 0
         for a in system.arms:
-            parent = 0
-            for jt in a.joints:
-                jm = (pin.JointModelRevoluteUnaligned if jt.kind == "revolute"
-                      else pin.JointModelPrismaticUnaligned)(np.asarray(jt.axis, dtype=float))
-                parent = model.addJoint(parent, jm, pin.SE3(jt.placement), f"{a.name}_{jt.name}")
-                model.appendBodyToJoint(parent, pin.Inertia(jt.mass * scale, np.asarray(jt.com, float),
-                                                            np.asarray(jt.inertia, float) * scale),
-                                        pin.SE3.Identity())
-            self.tips.append((parent, pin.SE3(a.tip)))
+            self.tips.append((add_chain(model, a, f"{a.name}_", scale), pin.SE3(a.tip)))
             self.slices.append(slice(start, start + a.nq))
             start += a.nq
         self.nth = start
@@ -363,7 +355,7 @@ class ClosedChainPlant:
         """Wrench each arm exerts on the object at its tip, world axes [f; m], stacked (6 m)."""
         self.acceleration(x, v, tau)
         out = []
-        for i, ((j, tip), cd) in enumerate(zip(self.tips, self.cdatas)):
+        for i, (j, tip) in enumerate(self.tips):
             lam = self.data.lambda_c[6 * i:6 * i + 6]  # on the arm (joint 1 side), local tip axes
             R = (self.data.oMi[j] * tip).rotation
             out.append(-np.concatenate([R @ lam[:3], R @ lam[3:]]))

@@ -27,7 +27,6 @@
 #define MAC_LQ_T 0.0
 #define MAC_HAS_TORQUE_LIMITS 0
 #define MAC_HAS_NULL 0
-#define MAC_SPLIT 1
 #define MAC_SHARED_CS 1
 #define MAC_U puma560_u
 
