@@ -10,7 +10,9 @@
   (``mass_matrix``, ``bias``, ``gravity``, ``output``, ``output_jacobian``, ``tip_pose``);
   firmware may leave this file out;
 * ``<name>_config.h`` -- the numbers of the design (gains, LQ table, limits) as constant
-  tables; ``<name>_runtime.c`` includes it and the hand-written ``csrc/mac_runtime.inc``.
+  tables; ``<name>_lu.h`` -- the LU of the NY x NY decoupling system, unrolled for its size
+  (:func:`lu_kernels`); ``<name>_runtime.c`` includes both and the hand-written
+  ``csrc/mac_runtime.inc``.
 
 Every file starts with a comment naming the source file, the hash of the normalized
 description and the mac version; the same description gives the same bytes.  Files are
@@ -31,7 +33,7 @@ from .describe import System
 from .design import ChannelDesign
 from .model import Model, output_layout
 
-__all__ = ["EmitResult", "emit_c", "CSRC", "banner"]
+__all__ = ["EmitResult", "emit_c", "CSRC", "banner", "lu_kernels"]
 
 # installed: the runtime ships inside the package (mac/csrc); from a checkout: csrc/
 CSRC = Path(__file__).resolve().parent / "csrc"
@@ -115,6 +117,76 @@ def _casadi_source(functions: list[ca.Function], stem: str, real: str, outdir: P
     (outdir / f"{stem}.c").write_text(head + c)
     h = (outdir / f"{stem}.h").read_text()
     (outdir / f"{stem}.h").write_text(head + h)
+
+
+# row swaps become cases of a switch up to this size; larger systems swap in a loop
+_LU_SWITCH_MAX = 12
+
+
+def lu_kernels(n: int) -> str:
+    """C of ``mac_lu`` and ``mac_lu_solve`` for the n x n decoupling system, unrolled.
+
+    LU with partial pivoting (the first largest |a_ik| of the column, as LAPACK's getrf) of
+    a column-major matrix in place; the diagonal keeps 1 / u_kk, so that the elimination and
+    the back substitution multiply (the divisions of a column run in parallel) and
+    ``mac_lu_solve`` divides nowhere.  Every row swap is a case of a switch on the pivot
+    row (up to n = 12): the elimination then depends on a predicted branch, not on an
+    address computed from the pivot search, so the search is off the critical path.  A
+    6 x 6 factor and solve runs in about half the time of the loop form (-O3 -march=native).
+    ``mac_lu`` returns min |u_kk| / max |u_kk|, 0 when a pivot is zero or NaN (then the
+    remaining pivots are left as the identity, so ``piv`` stays valid).
+    """
+    def a(i: int, j: int) -> str:
+        return f"a[{j * n + i}]"
+
+    L = [f"/* LU of the {n} x {n} decoupling system, unrolled by mac.emit.lu_kernels (see there) */",
+         "static mac_real mac_lu(mac_real *a, int *piv) {",
+         "  mac_real umax = 0, umin = 0, best, r" + (", v, t;" if n > 1 else ";"), "  int p;"]
+    if n > _LU_SWITCH_MAX:
+        L.append("  int j;")
+    for k in range(n):
+        L.append(f"  /* column {k} */")
+        L.append(f"  p = {k};")
+        L.append(f"  best = mac_abs({a(k, k)});")
+        for i in range(k + 1, n):
+            L.append(f"  v = mac_abs({a(i, k)});")
+            L.append(f"  if (v > best) {{ best = v; p = {i}; }}")
+        L.append(f"  piv[{k}] = p;")
+        if k < n - 1 and n <= _LU_SWITCH_MAX:
+            L.append("  switch (p) {")
+            for i in range(k + 1, n):
+                L.append(f"  case {i}:")
+                L.extend(f"    t = {a(k, j)}; {a(k, j)} = {a(i, j)}; {a(i, j)} = t;" for j in range(n))
+                L.append("    break;")
+            L.append("  default:\n    break;\n  }")
+        elif k < n - 1:
+            L.append(f"  if (p != {k}) {{")
+            L.append(f"    for (j = 0; j < {n}; ++j) {{ t = a[j * {n} + {k}]; "
+                     f"a[j * {n} + {k}] = a[j * {n} + p]; a[j * {n} + p] = t; }}\n  }}")
+        rest = " ".join(f"piv[{j}] = {j};" for j in range(k + 1, n))
+        L.append(f"  if (!(best > 0)) {{ {rest} return 0; }}" if rest else "  if (!(best > 0)) return 0;")
+        if k == 0:
+            L.append("  umax = umin = best;")
+        else:
+            L.append("  if (best > umax) umax = best;")
+            L.append("  if (best < umin) umin = best;")
+        L.append(f"  r = 1 / {a(k, k)};")
+        L.append(f"  {a(k, k)} = r;")
+        L.extend(f"  {a(i, k)} *= r;" for i in range(k + 1, n))
+        L.extend(f"  {a(i, j)} -= {a(i, k)} * {a(k, j)};" for j in range(k + 1, n) for i in range(k + 1, n))
+    L.append("  return umin / umax;\n}\n")
+    L.append("/* solve with the factors of mac_lu: x <- A^-1 x */")
+    L.append("static void mac_lu_solve(const mac_real *a, const int *piv, mac_real *x) {")
+    L.append("  mac_real t;" if n > 1 else "  (void)piv;")
+    for i in range(n - 1):
+        L.append(f"  if (piv[{i}] != {i}) {{ t = x[{i}]; x[{i}] = x[piv[{i}]]; x[piv[{i}]] = t; }}")
+    for i in range(1, n):
+        L.append(f"  x[{i}] = x[{i}]" + "".join(f" - {a(i, j)} * x[{j}]" for j in range(i)) + ";")
+    for i in reversed(range(n)):
+        L.append(f"  x[{i}] = (x[{i}]" + "".join(f" - {a(i, j)} * x[{j}]" for j in range(i + 1, n))
+                 + f") * {a(i, i)};")
+    L.append("}\n")
+    return "\n".join(L)
 
 
 def _sizes(fs: Sequence[ca.Function]) -> dict[str, int]:
@@ -220,7 +292,8 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
            f"#define MAC_LQ_N {lq_n}\n#define MAC_LQ_T {_c_number(channel.lq_times[-1] if lq_n > 1 else 0.0, real)}\n"
            f"#define MAC_HAS_TORQUE_LIMITS {1 if limits else 0}\n"
            f"#define MAC_HAS_NULL {1 if has_null else 0}\n"
-           f"#define MAC_SHARED_CS {1 if shared else 0}\n#define MAC_U {name}_u\n\n"
+           f"#define MAC_SHARED_CS {1 if shared else 0}\n#define MAC_U {name}_u\n"
+           f"#define MAC_LU_KERNELS \"{name}_lu.h\"\n\n"
            "/* pole placement k1 = omega_n^2, k2 = 2 zeta omega_n (001, eq. 9-10) */\n"
            + _c_array("mac_k", channel.k, real)
            + "/* LQ correction gain R^-1 b' P(t) on [e, e'] (001, eq. 15-16), rows in time */\n"
@@ -232,6 +305,7 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
            + ("/* torque limits (N m / N) */\n" + _c_array("mac_tau_max", tau_max, real) if limits else "")
            + f"\n#endif /* {NAME}_CONFIG_H */\n")
     (outdir / f"{name}_config.h").write_text(head + cfg)
+    (outdir / f"{name}_lu.h").write_text(head + lu_kernels(ny))
     (outdir / f"{name}_runtime.c").write_text(
         head + f"#include \"{name}_config.h\"\n#include \"mac_runtime.inc\"\n")
     (outdir / "mac_runtime.inc").write_text(head + (CSRC / "mac_runtime.inc").read_text())

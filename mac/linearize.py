@@ -65,6 +65,10 @@ class AffineSystem:
         W of the weighted inverse when m > p; None = identity.
     null : SX (m, 1) or None
         H of the null-space term (I - A^+ A) H; None = zero.
+    closed_form : (T, A, b) of SX or None
+        The same T(x), A(x), b(x) in a cheaper closed form that a model knows (for an arm:
+        the recursive kinematics).  The engine still derives them by Lie derivatives,
+        checks the closed form against them at every sample state, and then uses it.
     names : list of str
         State names, for messages.
     """
@@ -76,6 +80,7 @@ class AffineSystem:
     d: ca.SX | None = None
     weights: np.ndarray | None = None
     null: ca.SX | None = None
+    closed_form: tuple[ca.SX, ca.SX, ca.SX] | None = None
     names: Sequence[str] = field(default_factory=list)
 
     @property
@@ -138,6 +143,21 @@ def _weighted_inverse(A: ca.SX, W: np.ndarray | None) -> ca.SX:
     return ca.mtimes(WiAt, ca.solve(ca.mtimes(A, WiAt), ca.SX.eye(p)))
 
 
+def _checked_closed_form(sys: AffineSystem, derived: tuple[ca.SX, ca.SX, ca.SX],
+                         samples: Sequence[np.ndarray], rtol: float = 1e-9) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """The model's closed form of (T, A, b), after checking it equals the Lie derivatives."""
+    closed = tuple(ca.SX(e) for e in sys.closed_form)
+    fn = ca.Function("closed_form_check", [sys.x], [*derived, *closed])
+    for s in samples:
+        vals = [np.array(v.full()) for v in fn(s)]
+        for name, d, c in zip("TAb", vals[:3], vals[3:]):
+            if d.shape != c.shape or not np.allclose(c, d, rtol=rtol, atol=rtol * max(1.0, np.max(np.abs(d)))):
+                raise LinearizationError(
+                    f"the closed form of {name} differs from its Lie derivatives at state "
+                    f"{np.array2string(s, precision=4)} (a model defect)")
+    return closed  # type: ignore[return-value]
+
+
 def linearize(sys: AffineSystem, samples: Sequence[Sequence[float]], *,
               rtol: float = 1e-9, max_condition: float = 1e10,
               warn: Callable[[str], None] | None = None) -> Linearization:
@@ -198,6 +218,9 @@ def linearize(sys: AffineSystem, samples: Sequence[Sequence[float]], *,
                                      f"for k < {sys.n} at every sample state")
     A = ca.vertcat(*rows)
     b = ca.vertcat(*bs)
+    T = ca.vertcat(*zs)
+    if sys.closed_form is not None:
+        T, A, b = _checked_closed_form(sys, (T, A, b), samples)
     if sys.p > sys.m:
         raise LinearizationError(f"{sys.p} outputs but only {sys.m} inputs: A(x) cannot have full row rank")
     fA = ca.Function("A", [x], [A])
@@ -221,12 +244,13 @@ def linearize(sys: AffineSystem, samples: Sequence[Sequence[float]], *,
     d = sys.d if sys.d is not None else ca.SX.zeros(sys.m)
     alpha = ca.mtimes(N, alpha_w) + d
     beta = ca.mtimes(N, beta_w)
-    return Linearization(system=sys, r=r, A=A, b=b, T=ca.vertcat(*zs), alpha=alpha,
+    return Linearization(system=sys, r=r, A=A, b=b, T=T, alpha=alpha,
                          beta=beta, condition=condition)
 
 
 def mechanical_system(q: ca.SX, qd: ca.SX, M: ca.SX, bias: ca.SX, y: ca.SX, *,
-                      preliminary: bool = True, **kw) -> AffineSystem:
+                      preliminary: bool = True, Jy: ca.SX | None = None,
+                      Jy_drift: ca.SX | None = None, **kw) -> AffineSystem:
     """The state equations of ``M(q) qdd + bias(q, qd) = tau`` with output y(q) (seed 001, eq. 3-4).
 
     Parameters
@@ -240,12 +264,19 @@ def mechanical_system(q: ca.SX, qd: ca.SX, M: ca.SX, bias: ca.SX, y: ca.SX, *,
         True: ``x' = [qd; 0] + [0; I] w`` with ``tau = M w + bias`` (the form the compiler
         emits).  False: the textbook form ``f = [qd; -M^-1 bias]``, ``g = [0; M^-1]`` with
         symbolic inverses (for cross-checks only: large and less accurate).
+    Jy, Jy_drift : SX (p, n), (p, 1) or None
+        dy/dq and dJy/dt qd in a closed form (preliminary form only): then
+        T = [y_i, (Jy qd)_i, ...], A = Jy, b = Jy_drift, checked by the engine.
     **kw
         Passed to :class:`AffineSystem` (weights, null, names).
     """
     n = int(q.numel())
     x = ca.vertcat(q, qd)
     if preliminary:
+        if Jy is not None and Jy_drift is not None:
+            # r = 2 for every output: z = [y_1, y_1', y_2, y_2', ...] (001, eq. 7)
+            T = ca.vec(ca.horzcat(y, ca.mtimes(Jy, qd)).T)
+            kw["closed_form"] = (T, Jy, Jy_drift)
         return AffineSystem(x=x, f=ca.vertcat(qd, ca.SX.zeros(n)),
                             g=ca.vertcat(ca.SX.zeros(n, n), ca.SX.eye(n)), h=y, N=M, d=bias, **kw)
     Minv = ca.solve(M, ca.SX.eye(n))

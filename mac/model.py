@@ -5,7 +5,9 @@ Per arm, from the plain chain of :mod:`mac.describe`:
 * tip pose in the world (a symbolic forward-kinematics product),
 * the task output y (position + ZYX Euler angles, position only, or planar x, y, yaw),
 * the geometric Jacobian (world-aligned, linear rows first, as Pinocchio's
-  ``LOCAL_WORLD_ALIGNED``) and the output Jacobian dy/dq, and their drifts dJ/dt qd,
+  ``LOCAL_WORLD_ALIGNED``) and the output Jacobian dy/dq, and their drifts dJ/dt qd, in
+  closed form from one outward recursion (:func:`tip_kinematics`, :func:`output_kinematics`:
+  less than half the instructions of differentiating y(q) twice),
 * M(q) by the composite-rigid-body algorithm and C(q, qd) qd + G(q) by a recursive
   Newton-Euler pass (Featherstone, *Rigid Body Dynamics Algorithms*, 2008, ch. 5-6).
 
@@ -160,30 +162,52 @@ def crba(arm: Arm, q):
     return M
 
 
-def forward_kinematics(arm: Arm, q):
-    """World frames of every joint and the tip: list of (R, p) SX, joints then tip."""
+def tip_kinematics(arm: Arm, q, qd):
+    """First-order kinematics of the tip in one outward pass, world axes at the tip origin.
+
+    Joint axes z_i and origins p_i with their velocities come from the same recursion as
+    the pose, so the geometric Jacobian column [z_i x (p - p_i); z_i] (prismatic [z_i; 0])
+    and its time derivative (z_i' = w_i x z_i) cost a few cross products per joint instead
+    of differentiating the pose product.
+
+    Returns
+    -------
+    R, p : SX (3, 3), (3, 1)
+        Tip rotation and position in the world.
+    J : SX (6, n)
+        Geometric Jacobian [linear; angular] (Pinocchio's ``LOCAL_WORLD_ALIGNED``).
+    drift : SX (6, 1)
+        dJ/dt qd: the tip's classical acceleration [a; alpha] at qdd = 0.
+    """
     R, p = ca.DM.eye(3), ca.DM.zeros(3)
-    frames = []
+    w, v = ca.DM.zeros(3), ca.DM.zeros(3)  # angular velocity of the body, velocity of its origin
+    axes = []
     for i, j in enumerate(arm.joints):
         E, r = _joint_transform(j, q[i])
-        p = p + ca.mtimes(R, r)
+        dp = ca.mtimes(R, r)
+        v = v + ca.cross(w, dp)
+        p = p + dp
         R = ca.mtimes(R, E)
-        frames.append((R, p))
-    T = arm.tip
-    frames.append((ca.mtimes(R, ca.DM(T[:3, :3])), p + ca.mtimes(R, ca.DM(T[:3, 3]))))
-    return frames
-
-
-def geometric_jacobian(arm: Arm, frames) -> ca.SX:
-    """Tip Jacobian (6, n), world-aligned at the tip origin, rows [linear; angular]."""
-    p_tip = frames[-1][1]
-    cols = []
-    for i, j in enumerate(arm.joints):
-        R, p = frames[i]
         z = ca.mtimes(R, ca.DM(j.axis))
-        cols.append(ca.vertcat(ca.cross(z, p_tip - p), z) if j.kind == "revolute"
-                    else ca.vertcat(z, ca.DM.zeros(3)))
-    return ca.horzcat(*cols)
+        if j.kind == "revolute":
+            w = w + z * qd[i]
+        else:
+            v = v + z * qd[i]
+        axes.append((z, p, w, v))
+    T = arm.tip
+    dp = ca.mtimes(R, ca.DM(T[:3, 3]))
+    v_tip, p_tip = v + ca.cross(w, dp), p + dp
+    cols, acc, alpha = [], ca.DM.zeros(3), ca.DM.zeros(3)
+    for i, (j, (z, pi, wi, vi)) in enumerate(zip(arm.joints, axes)):
+        zd = ca.cross(wi, z)
+        if j.kind == "revolute":
+            cols.append(ca.vertcat(ca.cross(z, p_tip - pi), z))
+            acc = acc + (ca.cross(zd, p_tip - pi) + ca.cross(z, v_tip - vi)) * qd[i]
+            alpha = alpha + zd * qd[i]
+        else:
+            cols.append(ca.vertcat(z, ca.DM.zeros(3)))
+            acc = acc + zd * qd[i]
+    return ca.mtimes(R, ca.DM(T[:3, :3])), p_tip, ca.horzcat(*cols), ca.vertcat(acc, alpha)
 
 
 def euler_zyx(R):
@@ -203,6 +227,51 @@ def pose_output(R, p, orientation: str):
     if orientation == "planar":
         return ca.vertcat(p[0], p[1], e[0])
     return ca.vertcat(p, e)
+
+
+def output_kinematics(R, p, J, drift, qd, orientation: str):
+    """The task output of the tip with its Jacobian and drift, in closed form.
+
+    Position rows are the Jacobian's linear rows.  ZYX angle rates are e' = E(e)^-1 w with
+    w = a' e_z + b' Rz(a) e_y + c' Rz(a) Ry(b) e_x, and e'' = E^-1 (w' - E' e'); the sines
+    and cosines of yaw and pitch are read off R (cos b = |R[:2, 0]|), so no trigonometric
+    call beyond the three atan2 of the angles themselves.  Singular at cos b = 0, as the angles.
+
+    Parameters
+    ----------
+    R, p : SX (3, 3), (3, 1)
+    J, drift : SX (6, n), (6, 1)
+        From :func:`tip_kinematics`.
+    qd : SX (n, 1)
+    orientation : {'zyx', 'none', 'planar'}
+
+    Returns
+    -------
+    y, Jy, Jy_drift : SX (ny, 1), (ny, n), (ny, 1)
+    """
+    y = pose_output(R, p, orientation)
+    if orientation == "none":
+        return y, J[:3, :], drift[:3]
+    cb = ca.sqrt(R[0, 0] ** 2 + R[1, 0] ** 2)
+    icb = 1 / cb
+    sb, ca_, sa = -R[2, 0], R[0, 0] * icb, R[1, 0] * icb
+
+    def rates(x):  # E(e)^-1 x
+        c = (ca_ * x[0] + sa * x[1]) * icb
+        return ca.vertcat(x[2] + sb * c, -sa * x[0] + ca_ * x[1], c)
+
+    Jw = J[3:, :]
+    ed = rates(ca.mtimes(Jw, qd))
+    a, b, c = ed[0], ed[1], ed[2]
+    # E' e' with (sin a)' = cos a a', (cos a)' = -sin a a', (sin b)' = cos b b', (cos b)' = -sin b b'
+    Ed = ca.vertcat(-ca_ * a * b - (sa * a * cb + ca_ * sb * b) * c,
+                    -sa * a * b + (ca_ * a * cb - sa * sb * b) * c,
+                    -cb * b * c)
+    Je = ca.horzcat(*[rates(Jw[:, k]) for k in range(Jw.shape[1])])
+    de = rates(drift[3:] - Ed)
+    if orientation == "planar":
+        return y, ca.vertcat(J[:2, :], Je[0, :]), ca.vertcat(drift[:2], de[0])
+    return y, ca.vertcat(J[:3, :], Je), ca.vertcat(drift[:3], de)
 
 
 def joint_bounds(system: System) -> tuple[np.ndarray, np.ndarray]:
@@ -238,12 +307,6 @@ def output_layout(system: System) -> tuple[np.ndarray, np.ndarray]:
         angles[i * per + npos:(i + 1) * per] = True
     positions = np.array([[i * per + j for j in range(npos)] for i in range(arms)], dtype=int)
     return angles, positions
-
-
-def _drift(Jqd, q, qd):
-    """dJ/dt qd = d(J qd)/dq qd, as a forward directional derivative (a third of the
-    instructions of forming d(J qd)/dq first)."""
-    return ca.jtimes(Jqd, q, qd)
 
 
 # ----------------------------------------------------------------------------- models
@@ -284,17 +347,12 @@ def build_arm_model(arm: Arm, gravity: np.ndarray, orientation: str) -> ArmModel
     n = arm.nq
     q = ca.SX.sym(f"{arm.name}_q", n)
     qd = ca.SX.sym(f"{arm.name}_qd", n)
-    frames = forward_kinematics(arm, q)
-    R, p = frames[-1]
+    R, p, J, drift = tip_kinematics(arm, q, qd)
     pose = ca.vertcat(ca.horzcat(R, p), ca.DM([[0, 0, 0, 1]]))
-    y = pose_output(R, p, orientation)
-    Jy = ca.jacobian(y, q)
-    J = geometric_jacobian(arm, frames)
+    y, Jy, Jy_drift = output_kinematics(R, p, J, drift, qd, orientation)
     zero = ca.DM.zeros(n)
-    # y'' = Jy qdd + d/dt(Jy) qd, with Jy qd = y's directional derivative along qd
-    return ArmModel(arm=arm, q=q, qd=qd, pose=pose, y=y, Jy=Jy,
-                    Jy_drift=_drift(ca.jtimes(y, q, qd), q, qd),
-                    J=J, J_drift=_drift(ca.mtimes(J, qd), q, qd), M=crba(arm, q),
+    return ArmModel(arm=arm, q=q, qd=qd, pose=pose, y=y, Jy=Jy, Jy_drift=Jy_drift,
+                    J=J, J_drift=drift, M=crba(arm, q),
                     bias=rnea(arm, q, qd, zero, gravity), G=rnea(arm, q, zero, zero, gravity))
 
 
@@ -347,7 +405,7 @@ class Model:
             # the output is the object pose, read through arm 0 (see ClosedChainModel)
             cc = self.closed_chain = closed_chain_model(system, self)
             s.y, s.Jy = cc.y, ca.jacobian(cc.y, q)
-            s.Jy_drift = _drift(ca.jtimes(cc.y, q, qd), q, qd)
+            s.Jy_drift = ca.jtimes(ca.jtimes(cc.y, q, qd), q, qd)
             for k, outs, ins in (("output", s.y, [q]), ("output_jacobian", s.Jy, [q]),
                                  ("output_drift", s.Jy_drift, [q, qd])):
                 self.functions[k] = ca.Function(k, ins, [outs])

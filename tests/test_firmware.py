@@ -4,6 +4,7 @@ from __future__ import annotations
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import mac
@@ -154,3 +155,62 @@ def test_singular_output_map_in_float_never_gives_nan(tmp_path):
     for f in (ctrl.alpha, ctrl.beta, ctrl.transform):
         assert np.all(np.isfinite(f(q_lock, np.full(6, 0.1))))
     assert ctrl.last_status & ctrl.status_codes["SINGULAR"]
+
+
+_LU_DRIVER = """
+#include <stdio.h>
+typedef double mac_real;
+static mac_real mac_abs(mac_real x) { return x < 0 ? -x : x; }
+#include "lu.h"
+int main(void) {
+  mac_real a[N * N], x[N];
+  int piv[N], i;
+  for (i = 0; i < N * N; ++i) if (scanf("%lf", &a[i]) != 1) return 1;
+  for (i = 0; i < N; ++i) if (scanf("%lf", &x[i]) != 1) return 1;
+  printf("%.17g\\n", mac_lu(a, piv));
+  for (i = 0; i < N; ++i) printf("%d\\n", piv[i]);
+  for (i = 0; i < N * N; ++i) printf("%.17g\\n", a[i]);
+  mac_lu_solve(a, piv, x);
+  for (i = 0; i < N; ++i) printf("%.17g\\n", x[i]);
+  return 0;
+}
+"""
+
+
+@pytest.mark.parametrize("n", [1, 2, 6, 12, 13])
+def test_unrolled_lu_matches_lapack(tmp_path, n):
+    """The emitted LU (switch swaps up to n = 12, a swap loop above) pivots as LAPACK's
+    getrf, keeps 1 / u_kk on the diagonal, solves to round-off and reports a zero pivot."""
+    import scipy.linalg
+
+    from mac.emit import lu_kernels
+
+    (tmp_path / "lu.h").write_text(lu_kernels(n))
+    (tmp_path / "drv.c").write_text(_LU_DRIVER)
+    exe = tmp_path / "drv"
+    r = subprocess.run([compiler(), *CFLAGS, *SAN, f"-DN={n}", "-I", str(tmp_path), str(tmp_path / "drv.c"),
+                        "-o", str(exe), "-lm"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    rng = np.random.default_rng(n)
+
+    def run(A, b):
+        inp = " ".join(f"{v:.17g}" for v in np.r_[A.ravel(order="F"), b])
+        out = subprocess.run([str(exe)], input=inp, capture_output=True, text=True, check=True).stdout.split()
+        vals = np.array(out, dtype=float)
+        return vals[0], vals[1:1 + n].astype(int), vals[1 + n:1 + n + n * n].reshape((n, n), order="F"), vals[1 + n + n * n:]
+
+    for _ in range(4):
+        A, b = rng.normal(size=(n, n)), rng.normal(size=n)
+        cond, piv, lu, x = run(A, b)
+        lu_ref, piv_ref = scipy.linalg.lu_factor(A)
+        np.testing.assert_array_equal(piv, piv_ref)
+        u = np.abs(np.diag(lu_ref))
+        assert cond == pytest.approx(u.min() / u.max(), rel=1e-12)
+        np.testing.assert_allclose(np.diag(lu), 1 / np.diag(lu_ref), rtol=1e-10)
+        off = ~np.eye(n, dtype=bool)
+        np.testing.assert_allclose(lu[off], lu_ref[off], rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(x, np.linalg.solve(A, b), rtol=1e-9, atol=1e-12)
+    A = rng.normal(size=(n, n))
+    A[:, n // 2] = 0  # singular: a zero pivot in column n // 2
+    cond, piv, _, _ = run(A, np.ones(n))
+    assert cond == 0 and set(piv[n // 2:]) <= set(range(n)) and all(piv[n // 2 + 1:] == np.arange(n // 2 + 1, n))

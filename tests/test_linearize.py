@@ -102,7 +102,13 @@ def test_arm_linearization_equals_textbook_form_and_computed_torque(example):
     xs = [np.r_[RNG.uniform(-2, 2, 6), RNG.uniform(-1, 1, 6)] for _ in range(6)]
     pre = linearize(mechanical_system(s.q, s.qd, s.M, s.bias, s.y), xs)
     full = linearize(mechanical_system(s.q, s.qd, s.M, s.bias, s.y, preliminary=False), xs)
-    assert pre.r == full.r == [2] * 6
+    # the model's closed form (recursive kinematics) of T, A, b: what the compiler emits
+    fast = linearize(mechanical_system(s.q, s.qd, s.M, s.bias, s.y, Jy=s.Jy, Jy_drift=s.Jy_drift), xs)
+    assert pre.r == full.r == fast.r == [2] * 6
+    for x in xs:
+        for k in "TAb":
+            np.testing.assert_allclose(fast(k, x), pre(k, x), rtol=1e-12, atol=1e-12)
+    assert fast.function("A").n_instructions() < 0.6 * pre.function("A").n_instructions()
     ref = PinocchioSystem(system)
     for x in xs:
         q, qd = x[:6], x[6:]
@@ -116,3 +122,13 @@ def test_arm_linearization_equals_textbook_form_and_computed_torque(example):
             assert np.abs(lin("beta", x) - beta).max() < tol * scale_b
         np.testing.assert_allclose(pre("T", x).ravel()[0::2], ref.output(q), atol=1e-12)
         np.testing.assert_allclose(pre("T", x).ravel()[1::2], J @ qd, atol=1e-12)
+
+
+def test_a_wrong_closed_form_is_refused():
+    """The engine checks a model's closed form against its own Lie derivatives."""
+    system = mac.load_system(EXAMPLES / "ur5.yaml")
+    s = mac.build_model(system).sym
+    xs = [np.r_[RNG.uniform(-2, 2, 6), RNG.uniform(-1, 1, 6)] for _ in range(3)]
+    wrong = s.Jy_drift + 1e-6 * s.qd[0] ** 2 * ca.DM.ones(6)  # a centripetal term off by 1e-6
+    with pytest.raises(LinearizationError, match="closed form of b differs"):
+        linearize(mechanical_system(s.q, s.qd, s.M, s.bias, s.y, Jy=s.Jy, Jy_drift=wrong), xs)

@@ -31,11 +31,10 @@
 #endif
 
 static int mac_finite(const mac_real *x, int n) {
-  int i;
-  for (i = 0; i < n; ++i) {
-    if (!(x[i] - x[i] == 0)) return 0; /* NaN and +-inf fail x - x == 0 */
-  }
-  return 1;
+  /* NaN and +-inf fail x - x == 0; no early exit, so that the loop vectorizes */
+  int i, ok = 1;
+  for (i = 0; i < n; ++i) ok &= (x[i] - x[i] == 0);
+  return ok;
 }
 
 static mac_real mac_abs(mac_real x) { return x < 0 ? -x : x; }
@@ -49,53 +48,9 @@ static mac_real mac_wrap(mac_real a) {
   return a;
 }
 
-/* LU factorization with partial pivoting of the n x n column-major matrix a (in place).
- * Returns the ratio min |u_ii| / max |u_ii| (0 when singular): a cheap conditioning estimate. */
-static mac_real mac_lu(mac_real *a, int *piv, int n) {
-  int i, j, k;
-  mac_real umax = 0, umin = 0;
-  for (k = 0; k < n; ++k) {
-    int p = k;
-    mac_real best = mac_abs(a[MAC_IDX(k, k, n)]);
-    for (i = k + 1; i < n; ++i) {
-      mac_real v = mac_abs(a[MAC_IDX(i, k, n)]);
-      if (v > best) { best = v; p = i; }
-    }
-    piv[k] = p;
-    if (p != k) {
-      for (j = 0; j < n; ++j) {
-        mac_real t = a[MAC_IDX(k, j, n)];
-        a[MAC_IDX(k, j, n)] = a[MAC_IDX(p, j, n)];
-        a[MAC_IDX(p, j, n)] = t;
-      }
-    }
-    if (!(best > 0)) { /* zero or NaN pivot: singular; leave valid row indices behind */
-      for (i = k + 1; i < n; ++i) piv[i] = i;
-      return 0;
-    }
-    if (k == 0 || best > umax) umax = best;
-    if (k == 0 || best < umin) umin = best;
-    for (i = k + 1; i < n; ++i) {
-      mac_real l = a[MAC_IDX(i, k, n)] / a[MAC_IDX(k, k, n)];
-      a[MAC_IDX(i, k, n)] = l;
-      for (j = k + 1; j < n; ++j) a[MAC_IDX(i, j, n)] -= l * a[MAC_IDX(k, j, n)];
-    }
-  }
-  return umax > 0 ? umin / umax : 0;
-}
-
-static void mac_lu_solve(const mac_real *lu, const int *piv, int n, mac_real *x) {
-  int i, j;
-  for (i = 0; i < n; ++i) {
-    if (piv[i] != i) { mac_real t = x[i]; x[i] = x[piv[i]]; x[piv[i]] = t; }
-  }
-  for (i = 0; i < n; ++i)
-    for (j = 0; j < i; ++j) x[i] -= lu[MAC_IDX(i, j, n)] * x[j];
-  for (i = n - 1; i >= 0; --i) {
-    for (j = i + 1; j < n; ++j) x[i] -= lu[MAC_IDX(i, j, n)] * x[j];
-    x[i] /= lu[MAC_IDX(i, i, n)];
-  }
-}
+/* mac_lu(a, piv) -> conditioning estimate and mac_lu_solve(a, piv, x) for the NY x NY
+ * decoupling system: emitted unrolled for its size (mac.emit.lu_kernels) */
+#include MAC_LU_KERNELS
 
 /* Evaluate the generated linearization at (q, qd): A, b, z = T(x) [, H] [, the cos/sin of q
  * that the input map reuses (MAC_SHARED_CS)].  Returns 1 when anything came out non-finite. */
@@ -151,7 +106,7 @@ static void mac_factor(MAC_WORK *w) {
 #else
   (void)mac_gram(w);
 #endif
-  w->cond = mac_lu(w->G, w->piv, MAC_NY);
+  w->cond = mac_lu(w->G, w->piv);
   w->singular = !(w->cond >= (mac_real)MAC_SINGULAR_THRESHOLD);
   if (w->singular) {
     /* damped least squares on A W^-1 A' + lambda^2 I with a damping that grows from 0 at the
@@ -162,7 +117,7 @@ static void mac_factor(MAC_WORK *w) {
     if (!(r > 0)) r = 0; /* NaN estimate: full damping */
     lam2 = (mac_real)MAC_DLS_DAMPING * (tr / MAC_NY + (mac_real)1e-30) * (1 - r * r);
     for (i = 0; i < MAC_NY; ++i) w->G[MAC_IDX(i, i, MAC_NY)] += lam2;
-    w->cond = mac_lu(w->G, w->piv, MAC_NY);
+    w->cond = mac_lu(w->G, w->piv);
   }
 }
 
@@ -171,7 +126,7 @@ static void mac_apply_inverse(MAC_WORK *w, const mac_real *x, mac_real *wv) {
   int i, k;
   mac_real lam[MAC_NY];
   for (i = 0; i < MAC_NY; ++i) lam[i] = x[i];
-  mac_lu_solve(w->G, w->piv, MAC_NY, lam);
+  mac_lu_solve(w->G, w->piv, lam);
   if (MAC_NW == MAC_NY && !w->singular) {
     for (i = 0; i < MAC_NW; ++i) wv[i] = lam[i];
     return;

@@ -29,6 +29,7 @@
 #define MAC_HAS_NULL 0
 #define MAC_SHARED_CS 1
 #define MAC_U puma560_u
+#define MAC_LU_KERNELS "puma560_lu.h"
 
 /* pole placement k1 = omega_n^2, k2 = 2 zeta omega_n (001, eq. 9-10) */
 static const mac_real mac_k[2] = {
