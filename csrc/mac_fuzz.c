@@ -42,7 +42,7 @@ int main(int argc, char **argv) {
   mac_real q[NQ_], qd[NQ_], yd[NY_], ydd[NY_], yddd[NY_], tau[NU_];
   mac_real *arrays[5];
   int sizes[5] = {NQ_, NQ_, NY_, NY_, NY_};
-  long counts[16] = {0}, failures = 0;
+  long counts[16] = {0}, failures = 0, injected = 0;
   int i, s;
   arrays[0] = q; arrays[1] = qd; arrays[2] = yd; arrays[3] = ydd; arrays[4] = yddd;
   FN(init)(&w);
@@ -55,6 +55,7 @@ int main(int argc, char **argv) {
       double v = pick_special();
       arrays[a][(int)(urand() * sizes[a]) % sizes[a]] = (mac_real)v;
       bad = !isfinite((double)(mac_real)v);
+      injected += bad;
     } else if (kind == 2) { /* huge but finite everything */
       for (i = 0; i < NQ_; ++i) qd[i] = (mac_real)(1e15 * (urand() - 0.5));
     } else if (kind == 3 && argc > 1 + NQ_) { /* near a given singular configuration */
@@ -69,6 +70,7 @@ int main(int argc, char **argv) {
   if (FN(step)(0, 0, q, qd, yd, ydd, yddd, tau) != K(BAD_ARGUMENT)) { printf("null work accepted\n"); ++failures; }
   if (FN(step)(&w, 0, 0, qd, yd, ydd, yddd, tau) != K(BAD_ARGUMENT)) { printf("null q accepted\n"); ++failures; }
   for (i = 0; i < 16; ++i) if (counts[i]) printf("status %d: %ld\n", i, counts[i]);
+  printf("non-finite inputs %ld\n", injected);
   printf("failures %ld\n", failures);
   return failures ? 1 : 0;
 }

@@ -25,9 +25,11 @@ from .describe import DescribeError, System, load_system
 from .design import ChannelDesign, design_channel
 from .emit import emit_c
 from .linearize import AffineSystem, Linearization, LinearizationError, linearize, mechanical_system
-from .model import Model, build_model, closed_chain_torque, euler_rates_from_omega, joint_bounds, rnea
+from .model import (Model, build_model, closed_chain_blocks, closed_chain_torque, closed_chain_torque_from_blocks,
+                    euler_rates_from_omega, grasp_inverse, internal_wrench_command, joint_bounds, object_output,
+                    rnea)
 
-__all__ = ["compile", "Compiled", "ControlLaw", "control_law", "sample_states"]
+__all__ = ["Blocks", "compile", "Compiled", "ControlLaw", "control_law", "sample_states"]
 
 
 def sample_states(system: System, n: int = 24, seed: int = 0) -> list[np.ndarray]:
@@ -61,8 +63,14 @@ class ControlLaw:
         Null-space term of a redundant A: w = A^+ (v - b) + (I - A^+ A) H (000, eq. 12).
     weights : ndarray (NW,) or None
         W of a redundant A (NW > NY).
-    cs, cs_val : SX (2 nq,) or None
-        Symbols in U for cos and sin of q, and their values, computed once in the linearization.
+    aux, aux_val : SX or None
+        Symbols in U for values the linearization computes once (cos and sin of q; for a
+        closed chain also each arm's commanded internal contact wrench), and those values.
+    blocks : Blocks or None
+        Square systems the runtime solves numerically between lin and u (closed chain).
+    A_inv : SX (NW, NY) or None
+        A^-1 in closed form (closed chain: blockdiag(I, E(e))); then the runtime multiplies
+        instead of factoring A.
     """
     q: ca.SX
     qd: ca.SX
@@ -74,8 +82,37 @@ class ControlLaw:
     w: ca.SX
     H: ca.SX | None = None
     weights: np.ndarray | None = None
-    cs: ca.SX | None = None
-    cs_val: ca.SX | None = None
+    aux: ca.SX | None = None
+    aux_val: ca.SX | None = None
+    blocks: "Blocks | None" = None
+    A_inv: ca.SX | None = None
+
+
+@dataclass
+class Blocks:
+    """``K_j x_j = P_j w + c_j`` for j < NBLK, each k x k, solved by the runtime's LU after w
+    and before u (for a closed chain :func:`mac.model.closed_chain_blocks`).
+
+    Attributes
+    ----------
+    K, P, c : lists of SX (k, k), (k, k), (k, 1)
+        Their values in (q, qd), computed by lin.
+    x, K_sym, P_sym : SX (NBLK k,), (NBLK k k,), (NBLK k k,)
+        The symbols of the solutions and of the (column-major, stacked) matrices in U.
+    """
+    K: list
+    P: list
+    c: list
+    x: ca.SX
+    K_sym: ca.SX
+    P_sym: ca.SX
+
+    @property
+    def k(self) -> int:
+        return int(self.K[0].shape[0])
+
+    def __len__(self) -> int:
+        return len(self.K)
 
 
 def _object_samples(system: System, n: int = 16, seed: int = 0) -> list[np.ndarray]:
@@ -116,7 +153,7 @@ def control_law(system: System, model: Model, warn: Callable[[str], None] | None
             cs_arm = ca.vertcat(cs[idx], cs[[n + i for i in idx]])
             U.append(rnea(a, s.q[sl], s.qd[sl], w[sl], system.gravity, cs=cs_arm))
         return ControlLaw(s.q, s.qd, lin.A, lin.b, lin.T, lin, U=ca.vertcat(*U), w=w, H=H,
-                          cs=cs, cs_val=ca.vertcat(ca.cos(s.q), ca.sin(s.q)))
+                          aux=cs, aux_val=ca.vertcat(ca.cos(s.q), ca.sin(s.q)))
     # closed chain: outputs = object pose y, state = (y, nu) with y' = Gamma(y) nu, nu' = w
     cc = model.closed_chain
     k = int(cc.y.numel())
@@ -129,10 +166,46 @@ def control_law(system: System, model: Model, warn: Callable[[str], None] | None
                        g=ca.vertcat(ca.SX.zeros(k, k), ca.SX.eye(k)), h=ys)
     lin = linearize(aff, _object_samples(system), warn=warn)
     at_joints = ca.Function("at", [aff.x], [lin.A, lin.b, lin.T])(ca.vertcat(cc.y, cc.nu_))
+    # the same A, b, T straight from the object rotation (no sin(atan2(...))), and A^-1
+    T, A, b, A_inv = _checked_object_output(system, model, at_joints)
     w = ca.SX.sym("w", k)
-    # tau is affine in w; emitted as u(q, qd, w), cheaper than forming N (nu x k) and d
-    tau = closed_chain_torque(cc, system, w)
-    return ControlLaw(s.q, s.qd, at_joints[0], at_joints[1], at_joints[2], lin, U=tau, w=w)
+    if system.controller.extra.get("internal_wrench") == "free":
+        # tau is affine in w; emitted as u(q, qd, w), cheaper than forming N (nu x k) and d
+        tau = closed_chain_torque(cc, system, w)
+        return ControlLaw(s.q, s.qd, A, b, T, lin, U=tau, w=w, A_inv=A_inv)
+    # the internal-wrench law: each arm's joint accelerations by the runtime's LU, the grasp's
+    # pseudo-inverse in closed form
+    K, P, c = closed_chain_blocks(cc)
+    m, n = len(K), model.nq
+    blocks = Blocks(K, P, c, x=ca.SX.sym("x", m * k), K_sym=ca.SX.sym("K", m * k * k),
+                    P_sym=ca.SX.sym("P", m * k * k))
+    lam = ca.vertcat(*internal_wrench_command(cc, system))
+    aux_val = ca.vertcat(ca.cos(s.q), ca.sin(s.q), lam, ca.vec(grasp_inverse(cc)), ca.vec(cc.Mo), cc.bo)
+    aux = ca.SX.sym("aux", aux_val.numel())
+    o = 2 * n + m * k
+    tau = closed_chain_torque_from_blocks(
+        system, s.q, s.qd, w, blocks.x, blocks.K_sym, blocks.P_sym, aux[2 * n:o],
+        ca.reshape(aux[o:o + k * k], k, k), ca.reshape(aux[o + k * k:o + 2 * k * k], k, k),
+        aux[o + 2 * k * k:], cs=aux[:2 * n])
+    return ControlLaw(s.q, s.qd, A, b, T, lin, U=tau, w=w, aux=aux, aux_val=aux_val, blocks=blocks,
+                      A_inv=A_inv)
+
+
+def _checked_object_output(system: System, model: Model, derived) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    """:func:`mac.model.object_output`, checked against the engine's T, A, b (carried to the
+    joint state) at sample joint states, and A^-1 against A."""
+    T, A, b, A_inv = object_output(model.closed_chain, system.task.orientation)
+    s = model.sym
+    fn = ca.Function("check", [s.q, s.qd], [derived[2], derived[0], derived[1], T, A, b, ca.mtimes(A_inv, A)])
+    for x in sample_states(system, 8):
+        n = model.nq
+        v = [np.array(e.full()) for e in fn(x[:n], x[n:])]
+        for name, d, c in zip("TAb", v[:3], v[3:6]):
+            if np.all(np.isfinite(d)) and not np.allclose(c, d, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(d).max())):
+                raise LinearizationError(f"the object's closed form of {name} differs from the engine's")
+        if np.all(np.isfinite(v[6])) and not np.allclose(v[6], np.eye(len(v[6])), atol=1e-9):
+            raise LinearizationError("the closed form of A^-1 is not the inverse of A")
+    return T, A, b, A_inv
 
 
 @dataclass

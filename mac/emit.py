@@ -4,8 +4,11 @@
 
 * ``<name>.h`` -- the public API (DESIGN.md, "C"): sizes, ``mac_real``, status codes, the
   fixed-size ``<name>_work`` struct, ``<name>_init``, ``<name>_step``, ``<name>_feedback``;
-* ``<name>_control.c/.h`` -- CasADi code of the linearization ``lin(q, qd) -> (A, b, z[, H, cs])``
-  and of the input map ``u(q, qd, w[, cs]) -> tau``;
+* ``<name>_control.c/.h`` -- CasADi code of the linearization
+  ``lin(q, qd) -> (A or A^-1, b, z[, H][, aux][, K, P, c])`` and of the input map
+  ``u(q, qd, w[, aux][, x, K, P]) -> tau`` (aux: values lin computes for u, such as cos and
+  sin of q; K, P, c: a closed chain's per-arm systems K_i x_i = P_i w + c_i that the runtime
+  solves in between);
 * ``<name>_model.c/.h`` -- CasADi code of the model functions for checks from Python
   (``mass_matrix``, ``bias``, ``gravity``, ``output``, ``output_jacobian``, ``tip_pose``);
   firmware may leave this file out;
@@ -219,14 +222,29 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
     nz = int(law.z.numel())
     q, qd = model.sym.q, model.sym.qd
     has_null = law.H is not None
-    shared = law.cs is not None
-    # lin(q, qd) -> (A, b, z[, H][, cs]); u(q, qd, w[, cs]) -> tau.  Dense outputs: the runtime
-    # indexes plain column-major arrays; ca.cse merges what the stages built twice.
-    outs = [law.A, law.b, law.z] + ([law.H] if has_null else []) + ([law.cs_val] if shared else [])
-    names = ["A", "b", "z"] + (["H"] if has_null else []) + (["cs"] if shared else [])
+    naux = 0 if law.aux is None else int(law.aux.numel())
+    blk = law.blocks
+    nblk, kblk = (0, 0) if blk is None else (len(blk), blk.k)
+    if blk is not None and kblk != ny:
+        raise ValueError(f"block systems of size {kblk} need the LU kernel of size NY = {ny}")
+    # lin(q, qd) -> (A, b, z[, H][, aux][, K, P, c]); u(q, qd, w[, aux][, x, K, P]) -> tau.
+    # Dense outputs: the runtime indexes plain column-major arrays; ca.cse merges what the
+    # stages built twice.
+    inverse = law.A_inv is not None
+    if inverse and has_null:
+        raise ValueError("a closed-form A^-1 and a null-space term exclude each other")
+    # with A^-1 in closed form, lin's first output holds it (NW x NY) and nothing is factored
+    outs = ([law.A_inv if inverse else law.A, law.b, law.z] + ([law.H] if has_null else [])
+            + ([law.aux_val] if naux else []))
+    names = ["A", "b", "z"] + (["H"] if has_null else []) + (["aux"] if naux else [])
+    ins, in_names = [q, qd, law.w] + ([law.aux] if naux else []), ["q", "qd", "w"] + (["aux"] if naux else [])
+    if blk is not None:
+        outs += [ca.vertcat(*[ca.vec(K) for K in blk.K]), ca.vertcat(*[ca.vec(P) for P in blk.P]),
+                 ca.vertcat(*blk.c)]
+        names += ["K", "P", "c"]
+        ins, in_names = ins + [blk.x, blk.K_sym, blk.P_sym], in_names + ["x", "K", "P"]
     f_lin = ca.Function(f"{name}_lin", [q, qd], ca.cse([ca.densify(e) for e in outs]), ["q", "qd"], names)
-    ins = [q, qd, law.w] + ([law.cs] if shared else [])
-    f_u = ca.Function(f"{name}_u", ins, ca.cse([ca.densify(law.U)]), ["q", "qd", "w", "cs"][:len(ins)], ["tau"])
+    f_u = ca.Function(f"{name}_u", ins, ca.cse([ca.densify(law.U)]), in_names, ["tau"])
     control_fns = [f_lin, f_u]
     model_fns = []
     for k in ("mass_matrix", "bias", "gravity", "output", "output_jacobian", "output_drift"):
@@ -259,14 +277,17 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
              + "\n/* caller-owned scratch memory: no malloc, no globals */\n"
              "typedef struct {\n"
              f"  mac_real cw[{sz['sz_w']}];\n  int ciw[{sz['sz_iw']}];\n"
-             f"  mac_real A[{ny * nw}], b[{ny}], z[{nz}];\n"
-             + (f"  mac_real cs[{2 * nq}];  /* cos, sin of q, shared by lin and u */\n" if shared else "")
+             f"  mac_real A[{ny * nw}], b[{ny}], z[{nz}];{'  /* A holds A^-1 (closed form) */' if inverse else ''}\n"
+             + (f"  mac_real aux[{naux}];  /* computed by lin for u: cos, sin of q, ... */\n" if naux else "")
+             + (f"  /* closed chain: K_j x_j = P_j w + c_j, j < {nblk}, and the LU of each K_j */\n"
+                f"  mac_real K[{nblk * ny * ny}], P[{nblk * ny * ny}], c[{nblk * ny}], x[{nblk * ny}];\n"
+                f"  mac_real KF[{nblk * ny * ny}];\n  int kpiv[{nblk * ny}], ksingular[{nblk}];\n" if nblk else "")
              +
              f"  mac_real G[{ny * ny}];\n  int piv[{ny}];\n"
              + (f"  mac_real H[{nw}];  /* null-space term (I - A^+ A) H */\n" if has_null else "")
              +
              f"  mac_real tau_last[{nu}];\n"
-             "  mac_real cond;   /* conditioning estimate of the last decoupling solve */\n"
+             "  mac_real cond;   /* conditioning estimate of the last LU of A (1: A^-1 in closed form) */\n"
              "  int singular;    /* 1 when the last solve used damped least squares */\n"
              f"}} {name}_work;\n\n"
              f"void {name}_init({name}_work *w);\n"
@@ -292,7 +313,8 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
            f"#define MAC_LQ_N {lq_n}\n#define MAC_LQ_T {_c_number(channel.lq_times[-1] if lq_n > 1 else 0.0, real)}\n"
            f"#define MAC_HAS_TORQUE_LIMITS {1 if limits else 0}\n"
            f"#define MAC_HAS_NULL {1 if has_null else 0}\n"
-           f"#define MAC_SHARED_CS {1 if shared else 0}\n#define MAC_U {name}_u\n"
+           f"#define MAC_NAUX {naux}\n#define MAC_NBLK {nblk}\n#define MAC_A_INVERSE {1 if inverse else 0}\n"
+           f"#define MAC_U {name}_u\n"
            f"#define MAC_LU_KERNELS \"{name}_lu.h\"\n\n"
            "/* pole placement k1 = omega_n^2, k2 = 2 zeta omega_n (001, eq. 9-10) */\n"
            + _c_array("mac_k", channel.k, real)

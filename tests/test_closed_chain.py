@@ -187,3 +187,35 @@ def test_closed_chain_dynamics_against_pinocchio_constraint_dynamics(example):
         wl, vl = v[plant.nth + 3:], v[plant.nth:plant.nth + 3]
         pin_acc = np.r_[R @ (a[:3] + np.cross(wl, vl)), R @ a[3:]]  # classical, world axes
         np.testing.assert_allclose(model_acc, pin_acc, rtol=1e-7, atol=1e-7 * np.abs(pin_acc).max())
+
+
+@pytest.mark.parametrize("example", ["two_puma560.yaml", "three_ur5.yaml", "two_planar3.yaml"])
+def test_block_form_of_the_internal_wrench_law(example):
+    """What the runtime computes (each arm's K_i x_i = P_i w + c_i solved numerically, the
+    grasp's (G G')^-1 in closed form, A^-1 = blockdiag(I, E)) equals the symbolic law."""
+    import casadi as ca
+
+    from mac.compiler import control_law
+    from mac.model import closed_chain_torque, grasp_inverse
+
+    system = mac.load_system(EXAMPLES / example)
+    model = mac.build_model(system)
+    cc, law, s = model.closed_chain, control_law(system, model), model.sym
+    blk = law.blocks
+    k, m = blk.k, len(blk)
+    sym_tau = ca.Function("t", [s.q, s.qd, law.w], [closed_chain_torque(cc, system, law.w)])
+    parts = ca.Function("p", [s.q, s.qd], [ca.vertcat(*[ca.vec(K) for K in blk.K]), ca.vertcat(*[ca.vec(P) for P in blk.P]),
+                                           ca.vertcat(*blk.c), law.aux_val, grasp_inverse(cc), cc.G, law.A, law.A_inv])
+    u = ca.Function("u", [s.q, s.qd, law.w, law.aux, blk.x, blk.K_sym, blk.P_sym], [law.U])
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        q, qd, w = rng.uniform(-1, 1, model.nq), rng.uniform(-1, 1, model.nq), rng.normal(0, 1, k)
+        K, P, c, aux, Gi, G, A, Ai = [np.array(v) for v in parts(q, qd)]
+        np.testing.assert_allclose(Gi, np.linalg.inv(G @ G.T), rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(Ai @ A, np.eye(k), atol=1e-10)
+        x = np.concatenate([np.linalg.solve(K.ravel()[i * k * k:(i + 1) * k * k].reshape((k, k), order="F"),
+                                            P.ravel()[i * k * k:(i + 1) * k * k].reshape((k, k), order="F") @ w
+                                            + c.ravel()[i * k:(i + 1) * k]) for i in range(m)])
+        tau = np.array(u(q, qd, w, aux, x, K, P)).ravel()
+        ref = np.array(sym_tau(q, qd, w)).ravel()
+        np.testing.assert_allclose(tau, ref, rtol=1e-9, atol=1e-9 * np.abs(ref).max())

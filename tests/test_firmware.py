@@ -43,7 +43,9 @@ def test_fuzz_under_sanitizers(tmp_path, example, singular):
     counts = {int(l.split()[1].rstrip(":")): int(l.split()[2]) for l in r.stdout.splitlines() if l.startswith("status")}
     assert r.stdout.strip().endswith("failures 0")
     assert counts.get(0, 0) > 0                                  # ordinary ticks
-    assert sum(v for s, v in counts.items() if s & 2) >= 500     # every non-finite input flagged
+    injected = int(r.stdout.split("non-finite inputs")[1].split()[0])
+    assert injected > 300                                        # a quarter of the ticks, about half invalid
+    assert sum(v for s, v in counts.items() if s & 2) >= injected  # every non-finite input flagged
     if singular:
         assert sum(v for s, v in counts.items() if s & 1) > 0    # the stretched wrist is reported
 

@@ -14,7 +14,10 @@
  *   v = y_d'' - k1 e - k2 e' - K_lq(t) e      pole placement + command generator + LQ
  *                                             correction (001, eq. 9-16)
  *   A w = v - b                               decoupling (000, eq. 11-12), w = alpha_w + beta_w v
- *   tau = u(q, qd, w)                         generated: MAC_U, the input map; one arm:
+ *   K_j x_j = P_j w + c_j                     closed chain only: each arm's joint
+ *                                             accelerations and the grasp's share of the
+ *                                             object wrench, solved by LU (000, eq. 12)
+ *   tau = u(q, qd, w[, x])                    generated: MAC_U, the input map; one arm:
  *                                             tau = M w + C qd + G (one Newton-Euler pass);
  *                                             closed chain: the load distribution of the
  *                                             generalized force (000, eq. 12; 002, eq. 37)
@@ -37,8 +40,6 @@ static int mac_finite(const mac_real *x, int n) {
   return ok;
 }
 
-static mac_real mac_abs(mac_real x) { return x < 0 ? -x : x; }
-
 static mac_real mac_wrap(mac_real a) {
   /* angle difference into (-pi, pi] */
   const mac_real two_pi = (mac_real)6.283185307179586476925;
@@ -48,16 +49,23 @@ static mac_real mac_wrap(mac_real a) {
   return a;
 }
 
+/* an LU is needed unless A^-1 comes in closed form and there are no block systems */
+#define MAC_NEEDS_LU (!MAC_A_INVERSE || MAC_NBLK)
+#if MAC_NEEDS_LU
+static mac_real mac_abs(mac_real x) { return x < 0 ? -x : x; }
+
 /* mac_lu(a, piv) -> conditioning estimate and mac_lu_solve(a, piv, x) for the NY x NY
  * decoupling system: emitted unrolled for its size (mac.emit.lu_kernels) */
 #include MAC_LU_KERNELS
+#endif
 
-/* Evaluate the generated linearization at (q, qd): A, b, z = T(x) [, H] [, the cos/sin of q
- * that the input map reuses (MAC_SHARED_CS)].  Returns 1 when anything came out non-finite. */
+/* Evaluate the generated linearization at (q, qd): A, b, z = T(x) [, H] [, aux: values the
+ * input map reuses, such as cos/sin of q] [, the closed chain's block systems K, P, c].
+ * Returns 1 when anything came out non-finite. */
 static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd) {
   const mac_real *arg[MAC_LIN_SZ_ARG];
   mac_real *res[MAC_LIN_SZ_RES];
-  int k = 3;
+  int k = 3, ok;
   arg[0] = q;
   arg[1] = qd;
   res[0] = w->A;
@@ -66,76 +74,132 @@ static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd) {
 #if MAC_HAS_NULL
   res[k++] = w->H;
 #endif
-#if MAC_SHARED_CS
-  res[k++] = w->cs;
+#if MAC_NAUX
+  res[k++] = w->aux;
+#endif
+#if MAC_NBLK
+  res[k++] = w->K;
+  res[k++] = w->P;
+  res[k++] = w->c;
 #endif
   (void)k;
   if (MAC_LIN(arg, res, w->ciw, w->cw, 0) != 0) return 1;
   /* finite inputs can still meet a singular output map (the ZYX angles at pitch +-90 deg) */
-  if (!mac_finite(w->A, MAC_NY * MAC_NW) || !mac_finite(w->b, MAC_NY) || !mac_finite(w->z, MAC_NZ)) return 1;
-#if MAC_SHARED_CS
-  if (!mac_finite(w->cs, 2 * MAC_NQ)) return 1;
+  ok = mac_finite(w->A, MAC_NY * MAC_NW) & mac_finite(w->b, MAC_NY) & mac_finite(w->z, MAC_NZ);
+#if MAC_NAUX
+  ok &= mac_finite(w->aux, MAC_NAUX);
 #endif
 #if MAC_HAS_NULL
-  if (!mac_finite(w->H, MAC_NW)) return 1;
+  ok &= mac_finite(w->H, MAC_NW);
 #endif
-  return 0;
+#if MAC_NBLK
+  ok &= mac_finite(w->K, MAC_NBLK * MAC_NY * MAC_NY) & mac_finite(w->P, MAC_NBLK * MAC_NY * MAC_NY) &
+        mac_finite(w->c, MAC_NBLK * MAC_NY);
+#endif
+  return !ok;
 }
 
-/* G = A W^-1 A' (NY x NY); returns its trace. */
-static mac_real mac_gram(MAC_WORK *w) {
+#if MAC_NEEDS_LU
+/* G = A W^-1 A' (NY x NY) of the NY x nw matrix A (W = I when winv is null); returns its trace. */
+static mac_real mac_gram(const mac_real *A, int nw, const mac_real *winv, mac_real *G) {
   int i, j, k;
   mac_real tr = 0;
   for (i = 0; i < MAC_NY; ++i)
     for (j = 0; j < MAC_NY; ++j) {
       mac_real s = 0;
-      for (k = 0; k < MAC_NW; ++k) s += w->A[MAC_IDX(i, k, MAC_NY)] * mac_winv[k] * w->A[MAC_IDX(j, k, MAC_NY)];
-      w->G[MAC_IDX(i, j, MAC_NY)] = s;
+      for (k = 0; k < nw; ++k)
+        s += A[MAC_IDX(i, k, MAC_NY)] * (winv ? winv[k] : 1) * A[MAC_IDX(j, k, MAC_NY)];
+      G[MAC_IDX(i, j, MAC_NY)] = s;
       if (i == j) tr += s;
     }
   return tr;
 }
 
-/* Factor the decoupling system: G = A W^-1 A' (= A when square).  Sets w->singular when the
- * conditioning estimate falls below MAC_SINGULAR_THRESHOLD; the solve then switches to the
- * damped least-squares inverse A' (A A' + lambda^2 I)^-1 (Wampler 1986; Nakamura 1986). */
-static void mac_factor(MAC_WORK *w) {
-  int i;
-#if MAC_NW == MAC_NY
-  for (i = 0; i < MAC_NY * MAC_NY; ++i) w->G[i] = w->A[i];
-#else
-  (void)mac_gram(w);
-#endif
-  w->cond = mac_lu(w->G, w->piv);
-  w->singular = !(w->cond >= (mac_real)MAC_SINGULAR_THRESHOLD);
-  if (w->singular) {
+/* Factor the system of the NY x nw matrix A into G, piv: G = A W^-1 A' (= A when square).
+ * Returns 1 (singular) when the conditioning estimate *cond falls below
+ * MAC_SINGULAR_THRESHOLD; the solve then uses the damped least-squares inverse
+ * A' (A A' + lambda^2 I)^-1 (Wampler 1986; Nakamura 1986). */
+static int mac_factor_system(const mac_real *A, int nw, const mac_real *winv, mac_real *G, int *piv,
+                             mac_real *cond) {
+  int i, singular;
+  if (nw == MAC_NY) {
+    for (i = 0; i < MAC_NY * MAC_NY; ++i) G[i] = A[i];
+  } else {
+    (void)mac_gram(A, nw, winv, G);
+  }
+  *cond = mac_lu(G, piv);
+  singular = !(*cond >= (mac_real)MAC_SINGULAR_THRESHOLD);
+  if (singular) {
     /* damped least squares on A W^-1 A' + lambda^2 I with a damping that grows from 0 at the
      * threshold eps to its maximum at c = 0 (Nakamura & Hanafusa 1986; Chiaverini 1997):
      * lambda^2 = lambda_max^2 (1 - (c / eps)^2), lambda_max^2 = MAC_DLS_DAMPING mean diag */
-    mac_real r = w->cond / (mac_real)MAC_SINGULAR_THRESHOLD, lam2;
-    mac_real tr = mac_gram(w); /* the LU overwrote G: form A W^-1 A' again */
+    mac_real r = *cond / (mac_real)MAC_SINGULAR_THRESHOLD, lam2;
+    mac_real tr = mac_gram(A, nw, winv, G); /* the LU overwrote G: form A W^-1 A' again */
     if (!(r > 0)) r = 0; /* NaN estimate: full damping */
     lam2 = (mac_real)MAC_DLS_DAMPING * (tr / MAC_NY + (mac_real)1e-30) * (1 - r * r);
-    for (i = 0; i < MAC_NY; ++i) w->G[MAC_IDX(i, i, MAC_NY)] += lam2;
-    w->cond = mac_lu(w->G, w->piv);
+    for (i = 0; i < MAC_NY; ++i) G[MAC_IDX(i, i, MAC_NY)] += lam2;
+    *cond = mac_lu(G, piv);
   }
+  return singular;
 }
 
-/* x (length NY) -> acceleration command wv (length NW) = A^+ x, with the factorization above. */
-static void mac_apply_inverse(MAC_WORK *w, const mac_real *x, mac_real *wv) {
+/* x (length NY) -> out (length nw) = A^+ x with the factorization of mac_factor_system. */
+static void mac_apply_system(const mac_real *A, int nw, const mac_real *winv, const mac_real *G,
+                             const int *piv, int singular, const mac_real *x, mac_real *out) {
   int i, k;
   mac_real lam[MAC_NY];
   for (i = 0; i < MAC_NY; ++i) lam[i] = x[i];
-  mac_lu_solve(w->G, w->piv, lam);
-  if (MAC_NW == MAC_NY && !w->singular) {
-    for (i = 0; i < MAC_NW; ++i) wv[i] = lam[i];
+  mac_lu_solve(G, piv, lam);
+  if (nw == MAC_NY && !singular) {
+    for (i = 0; i < nw; ++i) out[i] = lam[i];
     return;
   }
+  for (k = 0; k < nw; ++k) {
+    mac_real s = 0;
+    for (i = 0; i < MAC_NY; ++i) s += A[MAC_IDX(i, k, MAC_NY)] * lam[i];
+    out[k] = (winv ? winv[k] : 1) * s;
+  }
+}
+
+#endif /* MAC_NEEDS_LU */
+
+/* The decoupling system A w = x (000, eq. 11-12), weighted when A is wide (002, eq. 36-37);
+ * for a closed chain also its block systems.  Returns 1 when any of them is singular. */
+static int mac_factor(MAC_WORK *w) {
+  int singular;
+#if MAC_A_INVERSE
+  /* lin gave A^-1 in closed form (closed chain: blockdiag(I, E(e))): nothing to factor */
+  w->singular = 0;
+  w->cond = 1;
+#else
+  w->singular = mac_factor_system(w->A, MAC_NW, mac_winv, w->G, w->piv, &w->cond);
+#endif
+  singular = w->singular;
+#if MAC_NBLK
+  {
+    int j;
+    mac_real c;
+    for (j = 0; j < MAC_NBLK; ++j) {
+      w->ksingular[j] = mac_factor_system(w->K + j * MAC_NY * MAC_NY, MAC_NY, NULL,
+                                          w->KF + j * MAC_NY * MAC_NY, w->kpiv + j * MAC_NY, &c);
+      singular |= w->ksingular[j];
+    }
+  }
+#endif
+  return singular;
+}
+
+static void mac_apply_inverse(MAC_WORK *w, const mac_real *x, mac_real *wv) {
+#if MAC_A_INVERSE
+  int i, k;
   for (k = 0; k < MAC_NW; ++k) {
     mac_real s = 0;
-    for (i = 0; i < MAC_NY; ++i) s += w->A[MAC_IDX(i, k, MAC_NY)] * lam[i];
-    wv[k] = mac_winv[k] * s;
+    for (i = 0; i < MAC_NY; ++i) s += w->A[MAC_IDX(k, i, MAC_NW)] * x[i];
+    wv[k] = s;
   }
+#else
+  mac_apply_system(w->A, MAC_NW, mac_winv, w->G, w->piv, w->singular, x, wv);
+#endif
 }
 
 /* wv += (I - A^+ A) H: the null-space term of a redundant A (000, eq. 12) */
@@ -156,17 +220,40 @@ static void mac_add_null(MAC_WORK *w, mac_real *wv) {
 #endif
 }
 
-/* tau = u(q, qd, wv): the generated input map */
+/* tau = u(q, qd, wv): the generated input map.  A closed chain first solves its block
+ * systems K_j x_j = P_j wv + c_j (each arm's joint accelerations and the grasp's share of
+ * the object wrench, 000 eq. 12) with the factors of mac_factor. */
 static void mac_output(MAC_WORK *w, const mac_real *q, const mac_real *qd, const mac_real *wv,
                        mac_real *tau) {
   const mac_real *arg[MAC_LIN_SZ_ARG];
   mac_real *res[MAC_LIN_SZ_RES];
+  int k = 3;
+#if MAC_NBLK
+  int i, j, l;
+  for (j = 0; j < MAC_NBLK; ++j) {
+    const mac_real *Pj = w->P + j * MAC_NY * MAC_NY;
+    mac_real rhs[MAC_NY];
+    for (i = 0; i < MAC_NY; ++i) {
+      mac_real s = w->c[j * MAC_NY + i];
+      for (l = 0; l < MAC_NY; ++l) s += Pj[MAC_IDX(i, l, MAC_NY)] * wv[l];
+      rhs[i] = s;
+    }
+    mac_apply_system(w->K + j * MAC_NY * MAC_NY, MAC_NY, NULL, w->KF + j * MAC_NY * MAC_NY,
+                     w->kpiv + j * MAC_NY, w->ksingular[j], rhs, w->x + j * MAC_NY);
+  }
+#endif
   arg[0] = q;
   arg[1] = qd;
   arg[2] = wv;
-#if MAC_SHARED_CS
-  arg[3] = w->cs;
+#if MAC_NAUX
+  arg[k++] = w->aux;
 #endif
+#if MAC_NBLK
+  arg[k++] = w->x;
+  arg[k++] = w->K;
+  arg[k++] = w->P;
+#endif
+  (void)k;
   res[0] = tau;
   MAC_U(arg, res, w->ciw, w->cw, 0);
 }
@@ -223,8 +310,7 @@ int MAC_FN(step)(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *qd,
     /* v = y_d'' - k1 e - k2 e' - K_lq e   (001, eq. 9-16), minus L_f^2 h for A w = v - b */
     rhs[i] = yd_ddot[i] - mac_k[0] * e - mac_k[1] * ed - (K[0] * e + K[1] * ed) - w->b[i];
   }
-  mac_factor(w);
-  if (w->singular) status |= MAC_STATUS_SINGULAR;
+  if (mac_factor(w)) status |= MAC_STATUS_SINGULAR;
   mac_apply_inverse(w, rhs, wv);
   mac_add_null(w, wv);
   mac_output(w, q, qd, wv, tau);
@@ -252,8 +338,7 @@ int MAC_FN(feedback)(MAC_WORK *w, const mac_real *q, const mac_real *qd, mac_rea
   for (i = 0; i < MAC_NZ; ++i) z[i] = 0;
   if (!mac_finite(q, MAC_NQ) || !mac_finite(qd, MAC_NQ)) return MAC_STATUS_NONFINITE_INPUT;
   if (mac_eval_lin(w, q, qd) != 0) return MAC_STATUS_SINGULAR;
-  mac_factor(w);
-  if (w->singular) status |= MAC_STATUS_SINGULAR;
+  if (mac_factor(w)) status |= MAC_STATUS_SINGULAR;
   for (i = 0; i < MAC_NY; ++i) x[i] = -w->b[i];
   mac_apply_inverse(w, x, wv);
   mac_add_null(w, wv);

@@ -28,11 +28,11 @@ typedef struct {
   mac_real cw[118];
   int ciw[1];
   mac_real A[36], b[6], z[12];
-  mac_real cs[12];  /* cos, sin of q, shared by lin and u */
+  mac_real aux[12];  /* computed by lin for u: cos, sin of q, ... */
   mac_real G[36];
   int piv[6];
   mac_real tau_last[6];
-  mac_real cond;   /* conditioning estimate of the last decoupling solve */
+  mac_real cond;   /* conditioning estimate of the last LU of A (1: A^-1 in closed form) */
   int singular;    /* 1 when the last solve used damped least squares */
 } puma560_work;
 

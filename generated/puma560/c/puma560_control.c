@@ -68,7 +68,7 @@ static const casadi_int casadi_s0[3] = {6, 1, 1};
 static const casadi_int casadi_s1[3] = {6, 6, 1};
 static const casadi_int casadi_s2[3] = {12, 1, 1};
 
-/* puma560_lin:(q[6],qd[6])->(A[6x6],b[6],z[12],cs[12]) */
+/* puma560_lin:(q[6],qd[6])->(A[6x6],b[6],z[12],aux[12]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -682,7 +682,7 @@ CASADI_SYMBOL_EXPORT const char* puma560_lin_name_out(casadi_int i) {
     case 0: return "A";
     case 1: return "b";
     case 2: return "z";
-    case 3: return "cs";
+    case 3: return "aux";
     default: return 0;
   }
 }
@@ -721,7 +721,7 @@ CASADI_SYMBOL_EXPORT int puma560_lin_work_bytes(casadi_int *sz_arg, casadi_int* 
   return 0;
 }
 
-/* puma560_u:(q[6],qd[6],w[6],cs[12])->(tau[6]) */
+/* puma560_u:(q[6],qd[6],w[6],aux[12])->(tau[6]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -1416,7 +1416,7 @@ CASADI_SYMBOL_EXPORT const char* puma560_u_name_in(casadi_int i) {
     case 0: return "q";
     case 1: return "qd";
     case 2: return "w";
-    case 3: return "cs";
+    case 3: return "aux";
     default: return 0;
   }
 }

@@ -27,7 +27,9 @@
 #define MAC_LQ_T 0.0
 #define MAC_HAS_TORQUE_LIMITS 0
 #define MAC_HAS_NULL 0
-#define MAC_SHARED_CS 1
+#define MAC_NAUX 12
+#define MAC_NBLK 0
+#define MAC_A_INVERSE 0
 #define MAC_U ur5_u
 #define MAC_LU_KERNELS "ur5_lu.h"
 
