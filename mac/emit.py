@@ -103,9 +103,19 @@ def _single_precision(code: str) -> str:
     return "".join(out)
 
 
-def _casadi_source(functions: list[ca.Function], stem: str, real: str, outdir: Path, head: str) -> None:
+_OPTIONAL_RES = re.compile(r"if \(res\[\d+\]!=0\) ")
+_OPTIONAL_ARG = re.compile(r"arg\[(\d+)\]\? (arg\[\1\]\[\d+\]) : 0")
+
+
+def _casadi_source(functions: list[ca.Function], stem: str, real: str, outdir: Path, head: str, *,
+                   every_io: bool = False) -> None:
     """CasADi C code for `functions` as ``stem.c``/``stem.h``, made warning-free under
-    -Wall -Wextra -Wpedantic: CasADi leaves the work arguments of small functions unused."""
+    -Wall -Wextra -Wpedantic: CasADi leaves the work arguments of small functions unused.
+
+    With `every_io` (the control functions, which only the runtime calls, always with every
+    argument and result) CasADi's null tests of optional arguments and results are dropped:
+    one test and branch less per input read and output written (about 10 % of a closed-chain
+    tick)."""
     cg = ca.CodeGenerator(f"{stem}.c", {"with_header": True, "casadi_real": real,
                                         "casadi_int": "int", "prefix": f"{stem}_"})
     for f in functions:
@@ -115,6 +125,8 @@ def _casadi_source(functions: list[ca.Function], stem: str, real: str, outdir: P
     c = _UNUSED_FN.sub(r"\1\n  (void)arg; (void)res; (void)iw; (void)w; (void)mem;", c)
     c = _RELEASE.sub(r"\1\n  (void)mem;", c)
     c = _SIGNATURE.sub(r"\1\n  (void)iw; (void)w; (void)mem;", c)
+    if every_io:
+        c = _OPTIONAL_ARG.sub(r"\2", _OPTIONAL_RES.sub("", c))
     if real == "float":
         c = _single_precision(c)
     (outdir / f"{stem}.c").write_text(head + c)
@@ -255,7 +267,7 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
              for a in model.arms]
     model_fns.append(ca.Function(f"{name}_tip_pose", [q], poses))
 
-    _casadi_source(control_fns, f"{name}_control", real, outdir, head)
+    _casadi_source(control_fns, f"{name}_control", real, outdir, head, every_io=True)
     _casadi_source(model_fns, f"{name}_model", real, outdir, head)
     sz = _sizes(control_fns)
 
