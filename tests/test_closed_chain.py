@@ -219,3 +219,51 @@ def test_block_form_of_the_internal_wrench_law(example):
         tau = np.array(u(q, qd, w, aux, x, K, P)).ravel()
         ref = np.array(sym_tau(q, qd, w)).ravel()
         np.testing.assert_allclose(tau, ref, rtol=1e-9, atol=1e-9 * np.abs(ref).max())
+
+
+def test_singular_arm_block_falls_back_to_damped_least_squares(tmp_path):
+    """An arm's Jacobian block below the conditioning threshold is solved by damped least
+    squares, x_i = K_i' (K_i K_i' + l^2 I)^-1 (P_i w + c_i) with the damping of the decoupling
+    solve, and the step says so; the torques match that computation done here in numpy."""
+    import casadi as ca
+    from scipy.linalg import lu_factor
+
+    from mac.compiler import control_law
+    from mac.design import design_channel
+
+    system = _with(mac.load_system(TWO), singular_threshold=0.9)
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    model = mac.build_model(system)
+    law, s = control_law(system, model), model.sym
+    blk = law.blocks
+    k = blk.k
+    lin = ca.Function("lin", [s.q, s.qd], [law.A_inv, law.b, law.z, law.aux_val, *blk.K, *blk.P, *blk.c])
+    u = ca.Function("u", [s.q, s.qd, law.w, law.aux, blk.x, blk.K_sym, blk.P_sym], [law.U])
+    q = mac.closure(system, system.simulation.object_pose + [0.02, 0, 0.03, 0.1, 0, 0], system.simulation.q0,
+                    model=model)
+    qd = np.linspace(-0.2, 0.2, q.size)
+    yd = model.output(q) + 0.01
+    tau = ctrl.step(0.0, q, qd, yd, np.zeros(6), np.zeros(6))
+    vals = [np.array(v) for v in lin(q, qd)]
+    Ai, b, z, aux = vals[0], vals[1].ravel(), vals[2].ravel(), vals[3]
+    Ks, Ps, cs = vals[4:6], vals[6:8], vals[8:10]
+    ch = design_channel(2, system.controller.zeta, system.controller.omega_n, system.controller.lq)
+    K1, K2 = ch.k[0] + ch.gain_at(0.0)[0], ch.k[1] + ch.gain_at(0.0)[1]
+    e, ed = z[0::2] - yd, z[1::2]
+    e[3:] = (e[3:] + np.pi) % (2 * np.pi) - np.pi
+    w = Ai @ (-K1 * e - K2 * ed - b)
+    xs, damped = [], 0
+    for K, P, c in zip(Ks, Ps, cs):
+        rhs = P @ w + c.ravel()
+        piv = np.abs(np.diag(lu_factor(K)[0]))
+        cond = piv.min() / piv.max()
+        if cond < 0.9:
+            damped += 1
+            KKt = K @ K.T
+            xs.append(K.T @ np.linalg.solve(KKt + 1e-4 * np.trace(KKt) / k * (1 - (cond / 0.9) ** 2) * np.eye(k), rhs))
+        else:
+            xs.append(np.linalg.solve(K, rhs))
+    assert damped > 0 and ctrl.last_status == ctrl.status_codes["SINGULAR"]
+    ref = np.array(u(q, qd, w, aux, np.concatenate(xs), np.concatenate([K.ravel(order="F") for K in Ks]),
+                     np.concatenate([P.ravel(order="F") for P in Ps]))).ravel()
+    np.testing.assert_allclose(tau, ref, rtol=1e-9, atol=1e-9 * np.abs(ref).max())

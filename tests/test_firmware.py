@@ -30,6 +30,8 @@ def _fuzz_binary(outdir: Path, name: str, exe: Path) -> Path:
     # PUMA 560 with the wrist stretched (q5 = 0: joints 4 and 6 aligned)
     ("puma560", [0.1, 0.7, 2.9, 0.2, 0.0, 1.4]),
     ("two_puma560", None),
+    # the first arm's wrist stretched: its Jacobian block goes to damped least squares
+    ("two_puma560", [0.1, 0.7, 2.9, 0.2, 0.0, 1.4, 0.3, 0.5, 2.5, 0.1, 0.8, 0.2]),
 ])
 def test_fuzz_under_sanitizers(tmp_path, example, singular):
     mac.compile(EXAMPLES / f"{example}.yaml", tmp_path / "out", log=lambda m: None, build=False)
