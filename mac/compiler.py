@@ -141,7 +141,7 @@ def control_law(system: System, model: Model, warn: Callable[[str], None] | None
         if model.ny < model.nq:
             # redundant arm: damp the self-motion, H = -k qd in joint accelerations
             H = -float(system.controller.extra.get("null_damping", 10.0)) * s.qd
-        aff = mechanical_system(s.q, s.qd, s.M, s.bias, s.y, Jy=s.Jy, Jy_drift=s.Jy_drift, null=H)
+        aff = mechanical_system(s.q, s.qd, s.M, s.bias, s.y, Jy=s.Jy, Jy_drift=s.Jy_drift, ydot=s.ydot, null=H)
         lin = linearize(aff, sample_states(system), warn=warn)
         # tau = M w + C qd + G as one Newton-Euler pass with qdd = w, reusing cos/sin of q
         n = model.nq

@@ -250,7 +250,7 @@ def linearize(sys: AffineSystem, samples: Sequence[Sequence[float]], *,
 
 def mechanical_system(q: ca.SX, qd: ca.SX, M: ca.SX, bias: ca.SX, y: ca.SX, *,
                       preliminary: bool = True, Jy: ca.SX | None = None,
-                      Jy_drift: ca.SX | None = None, **kw) -> AffineSystem:
+                      Jy_drift: ca.SX | None = None, ydot: ca.SX | None = None, **kw) -> AffineSystem:
     """The state equations of ``M(q) qdd + bias(q, qd) = tau`` with output y(q) (seed 001, eq. 3-4).
 
     Parameters
@@ -267,6 +267,8 @@ def mechanical_system(q: ca.SX, qd: ca.SX, M: ca.SX, bias: ca.SX, y: ca.SX, *,
     Jy, Jy_drift : SX (p, n), (p, 1) or None
         dy/dq and dJy/dt qd in a closed form (preliminary form only): then
         T = [y_i, (Jy qd)_i, ...], A = Jy, b = Jy_drift, checked by the engine.
+    ydot : SX (p, 1) or None
+        Jy qd in a cheaper closed form, for T.
     **kw
         Passed to :class:`AffineSystem` (weights, null, names).
     """
@@ -275,7 +277,7 @@ def mechanical_system(q: ca.SX, qd: ca.SX, M: ca.SX, bias: ca.SX, y: ca.SX, *,
     if preliminary:
         if Jy is not None and Jy_drift is not None:
             # r = 2 for every output: z = [y_1, y_1', y_2, y_2', ...] (001, eq. 7)
-            T = ca.vec(ca.horzcat(y, ca.mtimes(Jy, qd)).T)
+            T = ca.vec(ca.horzcat(y, ca.mtimes(Jy, qd) if ydot is None else ydot).T)
             kw["closed_form"] = (T, Jy, Jy_drift)
         return AffineSystem(x=x, f=ca.vertcat(qd, ca.SX.zeros(n)),
                             g=ca.vertcat(ca.SX.zeros(n, n), ca.SX.eye(n)), h=y, N=M, d=bias, **kw)

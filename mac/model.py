@@ -180,6 +180,8 @@ def tip_kinematics(arm: Arm, q, qd):
         Geometric Jacobian [linear; angular] (Pinocchio's ``LOCAL_WORLD_ALIGNED``).
     drift : SX (6, 1)
         dJ/dt qd: the tip's classical acceleration [a; alpha] at qdd = 0.
+    twist : SX (6, 1)
+        J qd = [v; w], the tip's velocity, from the recursion itself.
     """
     R, p = ca.DM.eye(3), ca.DM.zeros(3)
     w, v = ca.DM.zeros(3), ca.DM.zeros(3)  # angular velocity of the body, velocity of its origin
@@ -209,7 +211,7 @@ def tip_kinematics(arm: Arm, q, qd):
         else:
             cols.append(ca.vertcat(z, ca.DM.zeros(3)))
             acc = acc + zd * qd[i]
-    return ca.mtimes(R, ca.DM(T[:3, :3])), p_tip, ca.horzcat(*cols), ca.vertcat(acc, alpha)
+    return ca.mtimes(R, ca.DM(T[:3, :3])), p_tip, ca.horzcat(*cols), ca.vertcat(acc, alpha), ca.vertcat(v_tip, w)
 
 
 def euler_zyx(R):
@@ -245,7 +247,7 @@ def euler_rate_map(R):
     return ca.vertcat(ca.horzcat(0, -sa, ca_ * cb), ca.horzcat(0, ca_, sa * cb), ca.horzcat(1, 0, -sb))
 
 
-def output_kinematics(R, p, J, drift, qd, orientation: str):
+def output_kinematics(R, p, J, drift, qd, orientation: str, twist=None):
     """The task output of the tip with its Jacobian and drift, in closed form.
 
     Position rows are the Jacobian's linear rows.  ZYX angle rates are e' = E(e)^-1 w with
@@ -260,14 +262,18 @@ def output_kinematics(R, p, J, drift, qd, orientation: str):
         From :func:`tip_kinematics`.
     qd : SX (n, 1)
     orientation : {'zyx', 'none', 'planar'}
+    twist : SX (6, 1) or None
+        J qd when already known (cheaper than the product).
 
     Returns
     -------
-    y, Jy, Jy_drift : SX (ny, 1), (ny, n), (ny, 1)
+    y, Jy, Jy_drift, ydot : SX (ny, 1), (ny, n), (ny, 1), (ny, 1)
+        ydot = Jy qd.
     """
     y = pose_output(R, p, orientation)
+    twist = ca.mtimes(J, qd) if twist is None else twist
     if orientation == "none":
-        return y, J[:3, :], drift[:3]
+        return y, J[:3, :], drift[:3], twist[:3]
     sa, ca_, sb, cb, icb = _zyx_sin_cos(R)
 
     def rates(x):  # E(e)^-1 x
@@ -275,7 +281,7 @@ def output_kinematics(R, p, J, drift, qd, orientation: str):
         return ca.vertcat(x[2] + sb * c, -sa * x[0] + ca_ * x[1], c)
 
     Jw = J[3:, :]
-    ed = rates(ca.mtimes(Jw, qd))
+    ed = rates(twist[3:])
     a, b, c = ed[0], ed[1], ed[2]
     # E' e' with (sin a)' = cos a a', (cos a)' = -sin a a', (sin b)' = cos b b', (cos b)' = -sin b b'
     Ed = ca.vertcat(-ca_ * a * b - (sa * a * cb + ca_ * sb * b) * c,
@@ -284,8 +290,8 @@ def output_kinematics(R, p, J, drift, qd, orientation: str):
     Je = ca.horzcat(*[rates(Jw[:, k]) for k in range(Jw.shape[1])])
     de = rates(drift[3:] - Ed)
     if orientation == "planar":
-        return y, ca.vertcat(J[:2, :], Je[0, :]), ca.vertcat(drift[:2], de[0])
-    return y, ca.vertcat(J[:3, :], Je), ca.vertcat(drift[:3], de)
+        return y, ca.vertcat(J[:2, :], Je[0, :]), ca.vertcat(drift[:2], de[0]), ca.vertcat(twist[:2], ed[0])
+    return y, ca.vertcat(J[:3, :], Je), ca.vertcat(drift[:3], de), ca.vertcat(twist[:3], ed)
 
 
 def joint_bounds(system: System) -> tuple[np.ndarray, np.ndarray]:
@@ -336,10 +342,11 @@ class ArmModel:
     pose : SX (4, 4)
         Tip pose in the world.
     y : SX (ny, 1)
-    Jy, Jy_drift : SX (ny, n), (ny, 1)
-        Output Jacobian dy/dq and dJy/dt qd.
-    J, J_drift : SX (6, n), (6, 1)
-        Geometric tip Jacobian and its drift (the tip's classical acceleration at qdd = 0).
+    Jy, Jy_drift, ydot : SX (ny, n), (ny, 1), (ny, 1)
+        Output Jacobian dy/dq, dJy/dt qd and y' = Jy qd.
+    J, J_drift, twist : SX (6, n), (6, 1), (6, 1)
+        Geometric tip Jacobian, its drift (the tip's classical acceleration at qdd = 0) and
+        the tip twist J qd.
     M, bias, G : SX (n, n), (n, 1), (n, 1)
     """
     arm: Arm
@@ -349,8 +356,10 @@ class ArmModel:
     y: ca.SX
     Jy: ca.SX
     Jy_drift: ca.SX
+    ydot: ca.SX
     J: ca.SX
     J_drift: ca.SX
+    twist: ca.SX
     M: ca.SX
     bias: ca.SX
     G: ca.SX
@@ -361,12 +370,12 @@ def build_arm_model(arm: Arm, gravity: np.ndarray, orientation: str) -> ArmModel
     n = arm.nq
     q = ca.SX.sym(f"{arm.name}_q", n)
     qd = ca.SX.sym(f"{arm.name}_qd", n)
-    R, p, J, drift = tip_kinematics(arm, q, qd)
+    R, p, J, drift, twist = tip_kinematics(arm, q, qd)
     pose = ca.vertcat(ca.horzcat(R, p), ca.DM([[0, 0, 0, 1]]))
-    y, Jy, Jy_drift = output_kinematics(R, p, J, drift, qd, orientation)
+    y, Jy, Jy_drift, ydot = output_kinematics(R, p, J, drift, qd, orientation, twist)
     zero = ca.DM.zeros(n)
-    return ArmModel(arm=arm, q=q, qd=qd, pose=pose, y=y, Jy=Jy, Jy_drift=Jy_drift,
-                    J=J, J_drift=drift, M=crba(arm, q),
+    return ArmModel(arm=arm, q=q, qd=qd, pose=pose, y=y, Jy=Jy, Jy_drift=Jy_drift, ydot=ydot,
+                    J=J, J_drift=drift, twist=twist, M=crba(arm, q),
                     bias=rnea(arm, q, qd, zero, gravity), G=rnea(arm, q, zero, zero, gravity))
 
 
@@ -395,7 +404,8 @@ class Model:
             bias=ca.vertcat(*[a.bias for a in self.arms]),
             G=ca.vertcat(*[a.G for a in self.arms]), y=ca.vertcat(*[a.y for a in self.arms]),
             Jy=ca.diagcat(*[a.Jy for a in self.arms]),
-            Jy_drift=ca.vertcat(*[a.Jy_drift for a in self.arms]))
+            Jy_drift=ca.vertcat(*[a.Jy_drift for a in self.arms]),
+            ydot=ca.vertcat(*[a.ydot for a in self.arms]))
         s = self.sym
         self.functions: dict[str, ca.Function] = {
             "mass_matrix": ca.Function("mass_matrix", [q], [s.M]),
@@ -563,7 +573,7 @@ def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
     for am in model.arms:
         s = model.arm_slice(am.arm.name)
         sub = lambda e: ca.substitute([e], [am.q, am.qd], [theta[s], theta_d[s]])[0]
-        per_arm.append({k: sub(getattr(am, k)) for k in ("pose", "J", "J_drift", "M", "bias")})
+        per_arm.append({k: sub(getattr(am, k)) for k in ("pose", "J", "J_drift", "twist", "M", "bias")})
     # object pose and twist from arm 0
     G0 = obj.grasps[system.arms[0].name]
     T0 = per_arm[0]["pose"]
@@ -571,7 +581,7 @@ def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
     R_o = ca.mtimes(T0[:3, :3], ca.DM(Ginv[:3, :3]))
     p_o = T0[:3, 3] + ca.mtimes(T0[:3, :3], ca.DM(Ginv[:3, 3]))
     y = pose_output(R_o, p_o, system.task.orientation)
-    V0 = ca.mtimes(per_arm[0]["J"], theta_d[model.arm_slice(system.arms[0].name)])
+    V0 = per_arm[0]["twist"]
     w = V0[3:]
     V_o = ca.vertcat(V0[:3] + ca.cross(w, p_o - T0[:3, 3]), w)
     nu_ = ca.mtimes(P, V_o)
@@ -674,7 +684,7 @@ def object_output(cc: ClosedChainModel, orientation: str) -> tuple[ca.SX, ca.SX,
         b = ca.DM.zeros(k)
         A_inv = A
     else:
-        _, A, b = output_kinematics(cc.R_o, cc.y[:3], ca.DM.eye(6), ca.DM.zeros(6), cc.nu_, orientation)
+        _, A, b, _ = output_kinematics(cc.R_o, cc.y[:3], ca.DM.eye(6), ca.DM.zeros(6), cc.nu_, orientation)
         A_inv = ca.diagcat(ca.DM.eye(3), euler_rate_map(cc.R_o))
     T = ca.vec(ca.horzcat(cc.y, ca.mtimes(A, cc.nu_)).T)
     return T, ca.SX(A), ca.SX(b), ca.SX(A_inv)

@@ -25,7 +25,7 @@ typedef double mac_real; /* codegen.real; one real type per firmware image */
 
 /* caller-owned scratch memory: no malloc, no globals */
 typedef struct {
-  mac_real cw[113];
+  mac_real cw[112];
   int ciw[1];
   mac_real A[36], b[6], z[12];
   mac_real aux[12];  /* computed by lin for u: cos, sin of q, ... */
