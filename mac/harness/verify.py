@@ -99,8 +99,8 @@ def float_torque_error(system: System, states: int = 100, seed: int = 0) -> tupl
 
     Both are compiled into temporary folders and stepped at the same random states with
     the reference 1 cm / 10 mrad off the current output.  Returns (error, states used): states
-    where the double build reports a singular A(x) are skipped (the float build is then
-    conditioned differently on purpose).
+    where either build reports a singular A(x) are skipped (the float build's threshold is
+    higher on purpose, so near a singularity it damps where the double build does not).
     """
     import dataclasses
     import tempfile
@@ -120,6 +120,8 @@ def float_torque_error(system: System, states: int = 100, seed: int = 0) -> tupl
             if cd.last_status != 0:
                 continue
             tf = cf.step(0.0, q, qd, yd, zero, zero)
+            if cf.last_status != 0:
+                continue
             worst = max(worst, float(np.abs(tf - td).max() / max(np.abs(td).max(), 1e-12)))
             used += 1
     return worst, used
