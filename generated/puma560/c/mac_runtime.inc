@@ -202,21 +202,21 @@ static void mac_apply_inverse(MAC_WORK *w, const mac_real *x, mac_real *wv) {
 #endif
 }
 
-/* wv += (I - A^+ A) H: the null-space term of a redundant A (000, eq. 12) */
-static void mac_add_null(MAC_WORK *w, mac_real *wv) {
+/* wv = A^+ x + (I - A^+ A) H, the null-space term of a redundant A (000, eq. 12), with one
+ * solve: A^+ is linear (also when damped), so this is A^+ (x - A H) + H.  Without a
+ * null-space term wv = A^+ x.  x is overwritten. */
+static void mac_solve_with_null(MAC_WORK *w, mac_real *x, mac_real *wv) {
 #if MAC_HAS_NULL
   int i, k;
-  mac_real ah[MAC_NY], back[MAC_NW];
   for (i = 0; i < MAC_NY; ++i) {
     mac_real s = 0;
     for (k = 0; k < MAC_NW; ++k) s += w->A[MAC_IDX(i, k, MAC_NY)] * w->H[k];
-    ah[i] = s;
+    x[i] -= s;
   }
-  mac_apply_inverse(w, ah, back);
-  for (k = 0; k < MAC_NW; ++k) wv[k] += w->H[k] - back[k];
+  mac_apply_inverse(w, x, wv);
+  for (k = 0; k < MAC_NW; ++k) wv[k] += w->H[k];
 #else
-  (void)w;
-  (void)wv;
+  mac_apply_inverse(w, x, wv);
 #endif
 }
 
@@ -311,8 +311,7 @@ int MAC_FN(step)(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *qd,
     rhs[i] = yd_ddot[i] - mac_k[0] * e - mac_k[1] * ed - (K[0] * e + K[1] * ed) - w->b[i];
   }
   if (mac_factor(w)) status |= MAC_STATUS_SINGULAR;
-  mac_apply_inverse(w, rhs, wv);
-  mac_add_null(w, wv);
+  mac_solve_with_null(w, rhs, wv);
   mac_output(w, q, qd, wv, tau);
   if (!mac_finite(tau, MAC_NU)) {
     for (i = 0; i < MAC_NU; ++i) tau[i] = w->tau_last[i];
@@ -340,8 +339,7 @@ int MAC_FN(feedback)(MAC_WORK *w, const mac_real *q, const mac_real *qd, mac_rea
   if (mac_eval_lin(w, q, qd) != 0) return MAC_STATUS_SINGULAR;
   if (mac_factor(w)) status |= MAC_STATUS_SINGULAR;
   for (i = 0; i < MAC_NY; ++i) x[i] = -w->b[i];
-  mac_apply_inverse(w, x, wv);
-  mac_add_null(w, wv);
+  mac_solve_with_null(w, x, wv);
   mac_output(w, q, qd, wv, alpha); /* alpha = u(-A^+ b + (I - A^+ A) H)   (000, eq. 11-12) */
   for (i = 0; i < MAC_NW; ++i) wv[i] = 0;
   mac_output(w, q, qd, wv, d0);    /* u is affine in w: u(w) = N w + d, d0 = u(0) */
