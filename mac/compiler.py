@@ -54,9 +54,9 @@ class ControlLaw:
     linearization : Linearization
         The engine's result (in its own state variables).
     U : SX (NU,)
-        The input map in (q, qd, w[, cs]): for an arm one Newton-Euler pass with qdd = w (the
-        engine's preliminary feedback M w + C qd + G without forming M), for a closed chain the
-        load distribution of seed 000 eq. 12.
+        The input map in (q, qd, w[, aux][, blocks.x, blocks.K_sym, blocks.P_sym]): for an arm
+        one Newton-Euler pass with qdd = w (the engine's preliminary feedback M w + C qd + G
+        without forming M), for a closed chain the load distribution of seed 000 eq. 12.
     w : SX (NW,)
         The symbol of the generalized acceleration in U.
     H : SX (NW,) or None
@@ -180,6 +180,7 @@ def control_law(system: System, model: Model, warn: Callable[[str], None] | None
     blocks = Blocks(K, P, c, x=ca.SX.sym("x", m * k), K_sym=ca.SX.sym("K", m * k * k),
                     P_sym=ca.SX.sym("P", m * k * k))
     lam = ca.vertcat(*internal_wrench_command(cc, system))
+    # aux = [cos q; sin q; internal wrench commands (m k); (G G')^-1; Mo; bo], for u
     aux_val = ca.vertcat(ca.cos(s.q), ca.sin(s.q), lam, ca.vec(grasp_inverse(cc)), ca.vec(cc.Mo), cc.bo)
     aux = ca.SX.sym("aux", aux_val.numel())
     o = 2 * n + m * k

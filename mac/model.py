@@ -713,6 +713,9 @@ def grasp_inverse(cc: ClosedChainModel) -> ca.SX:
     GG = sum((ca.mtimes(X.T, X) for X in cc.PX[1:]), ca.mtimes(cc.PX[0].T, cc.PX[0]))
     m = float(len(cc.PX))
     kt = 2 if len(cc.rows) == 3 else 3
+    top = GG[:kt, :kt]
+    if not (top.is_constant() and np.allclose(np.array(ca.DM(top)), m * np.eye(kt))):
+        raise ValueError("the translational block of G G' is not m I")  # PX_i would not be [I -S; 0 I]
     B, C = GG[:kt, kt:], GG[kt:, kt:]
     Sc = C - ca.mtimes(B.T, B) / m
     if Sc.shape[0] == 1:
