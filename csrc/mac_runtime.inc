@@ -47,15 +47,11 @@ static mac_real mac_wrap(mac_real a) {
   return a;
 }
 
-/* an LU is needed unless A^-1 comes in closed form and there are no block systems */
-#define MAC_NEEDS_LU (!MAC_A_INVERSE || MAC_NBLK)
-#if MAC_NEEDS_LU
 static mac_real mac_abs(mac_real x) { return x < 0 ? -x : x; }
 
 /* mac_lu(a, piv) -> conditioning estimate and mac_lu_solve(a, piv, x) for the NY x NY
  * decoupling system: emitted unrolled for its size (mac.emit.lu_kernels) */
 #include MAC_LU_KERNELS
-#endif
 
 /* Evaluate the generated linearization at (q, qd): A, b, z = T(x) [, H] [, aux: values the
  * input map reuses, such as cos/sin of q] [, the closed chain's block systems K, P, c].
@@ -80,6 +76,10 @@ static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd) {
   res[k++] = w->P;
   res[k++] = w->c;
 #endif
+#if MAC_A_INVERSE
+  res[k++] = w->Ainv;
+  res[k++] = &w->Acond;
+#endif
   (void)k;
   if (MAC_LIN(arg, res, w->ciw, w->cw, 0) != 0) return 1;
   /* finite inputs can still meet a singular output map (the ZYX angles at pitch +-90 deg) */
@@ -90,6 +90,9 @@ static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd) {
 #if MAC_HAS_NULL
   ok &= mac_finite(w->H, MAC_NW);
 #endif
+#if MAC_A_INVERSE
+  ok &= mac_finite(w->Ainv, MAC_NY * MAC_NW) & mac_finite(&w->Acond, 1);
+#endif
 #if MAC_NBLK
   ok &= mac_finite(w->K, MAC_NBLK * MAC_NY * MAC_NY) & mac_finite(w->P, MAC_NBLK * MAC_NY * MAC_NY) &
         mac_finite(w->c, MAC_NBLK * MAC_NY);
@@ -97,7 +100,6 @@ static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd) {
   return !ok;
 }
 
-#if MAC_NEEDS_LU
 /* G = A W^-1 A' (NY x NY) of the NY x nw matrix A (W = I when winv is null); returns its trace. */
 static mac_real mac_gram(const mac_real *A, int nw, const mac_real *winv, mac_real *G) {
   int i, j, k;
@@ -114,18 +116,21 @@ static mac_real mac_gram(const mac_real *A, int nw, const mac_real *winv, mac_re
 }
 
 /* Factor the system of the NY x nw matrix A into G, piv: G = A W^-1 A' (= A when square).
- * Returns 1 (singular) when the conditioning estimate *cond falls below
+ * Returns 1 (singular) when the conditioning estimate *cond (from the LU, or given when
+ * `known`) falls below
  * MAC_SINGULAR_THRESHOLD; the solve then uses the damped least-squares inverse
  * A' (A A' + lambda^2 I)^-1 (Wampler 1986; Nakamura 1986). */
 static int mac_factor_system(const mac_real *A, int nw, const mac_real *winv, mac_real *G, int *piv,
-                             mac_real *cond) {
+                             mac_real *cond, int known) {
   int i, singular;
-  if (nw == MAC_NY) {
-    for (i = 0; i < MAC_NY * MAC_NY; ++i) G[i] = A[i];
-  } else {
-    (void)mac_gram(A, nw, winv, G);
+  if (!known) { /* known: *cond already holds an estimate (a closed form), no LU needed for it */
+    if (nw == MAC_NY) {
+      for (i = 0; i < MAC_NY * MAC_NY; ++i) G[i] = A[i];
+    } else {
+      (void)mac_gram(A, nw, winv, G);
+    }
+    *cond = mac_lu(G, piv);
   }
-  *cond = mac_lu(G, piv);
   singular = !(*cond >= (mac_real)MAC_SINGULAR_THRESHOLD);
   if (singular) {
     /* damped least squares on A W^-1 A' + lambda^2 I with a damping that grows from 0 at the
@@ -159,18 +164,19 @@ static void mac_apply_system(const mac_real *A, int nw, const mac_real *winv, co
   }
 }
 
-#endif /* MAC_NEEDS_LU */
-
 /* The decoupling system A w = x (000, eq. 11-12), weighted when A is wide (002, eq. 36-37);
  * for a closed chain also its block systems.  Returns 1 when any of them is singular. */
 static int mac_factor(MAC_WORK *w) {
   int singular;
 #if MAC_A_INVERSE
-  /* lin gave A^-1 in closed form (closed chain: blockdiag(I, E(e))): nothing to factor */
-  w->singular = 0;
-  w->cond = 1;
+  /* lin gave A^-1 in closed form (closed chain: blockdiag(I, E(e))) and a conditioning
+   * estimate of A (cos of the object pitch): only near the singularity is A factored, and
+   * then damped as any ill-conditioned A */
+  w->cond = w->Acond;
+  w->singular = !(w->cond >= (mac_real)MAC_SINGULAR_THRESHOLD);
+  if (w->singular) (void)mac_factor_system(w->A, MAC_NW, mac_winv, w->G, w->piv, &w->cond, 1);
 #else
-  w->singular = mac_factor_system(w->A, MAC_NW, mac_winv, w->G, w->piv, &w->cond);
+  w->singular = mac_factor_system(w->A, MAC_NW, mac_winv, w->G, w->piv, &w->cond, 0);
 #endif
   singular = w->singular;
 #if MAC_NBLK
@@ -179,7 +185,7 @@ static int mac_factor(MAC_WORK *w) {
     mac_real c;
     for (j = 0; j < MAC_NBLK; ++j) {
       w->ksingular[j] = mac_factor_system(w->K + j * MAC_NY * MAC_NY, MAC_NY, NULL,
-                                          w->KF + j * MAC_NY * MAC_NY, w->kpiv + j * MAC_NY, &c);
+                                          w->KF + j * MAC_NY * MAC_NY, w->kpiv + j * MAC_NY, &c, 0);
       singular |= w->ksingular[j];
     }
   }
@@ -189,15 +195,17 @@ static int mac_factor(MAC_WORK *w) {
 
 static void mac_apply_inverse(MAC_WORK *w, const mac_real *x, mac_real *wv) {
 #if MAC_A_INVERSE
-  int i, k;
-  for (k = 0; k < MAC_NW; ++k) {
-    mac_real s = 0;
-    for (i = 0; i < MAC_NY; ++i) s += w->A[MAC_IDX(k, i, MAC_NW)] * x[i];
-    wv[k] = s;
+  if (!w->singular) {
+    int i, k;
+    for (k = 0; k < MAC_NW; ++k) {
+      mac_real s = 0;
+      for (i = 0; i < MAC_NY; ++i) s += w->Ainv[MAC_IDX(k, i, MAC_NW)] * x[i];
+      wv[k] = s;
+    }
+    return;
   }
-#else
-  mac_apply_system(w->A, MAC_NW, mac_winv, w->G, w->piv, w->singular, x, wv);
 #endif
+  mac_apply_system(w->A, MAC_NW, mac_winv, w->G, w->piv, w->singular, x, wv);
 }
 
 /* wv = A^+ x + (I - A^+ A) H, the null-space term of a redundant A (000, eq. 12), with one

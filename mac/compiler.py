@@ -68,9 +68,10 @@ class ControlLaw:
         closed chain also each arm's commanded internal contact wrench), and those values.
     blocks : Blocks or None
         Square systems the runtime solves numerically between lin and u (closed chain).
-    A_inv : SX (NW, NY) or None
-        A^-1 in closed form (closed chain: blockdiag(I, E(e))); then the runtime multiplies
-        instead of factoring A.
+    A_inv, A_cond : SX (NW, NY), (1,) or None
+        A^-1 in closed form (closed chain: blockdiag(I, E(e))) and a conditioning estimate of
+        A; the runtime multiplies by A^-1 instead of factoring A, unless the estimate is
+        below the singular threshold, where it damps A as after an LU.
     """
     q: ca.SX
     qd: ca.SX
@@ -86,6 +87,7 @@ class ControlLaw:
     aux_val: ca.SX | None = None
     blocks: "Blocks | None" = None
     A_inv: ca.SX | None = None
+    A_cond: ca.SX | None = None
 
 
 @dataclass
@@ -167,12 +169,12 @@ def control_law(system: System, model: Model, warn: Callable[[str], None] | None
     lin = linearize(aff, _object_samples(system), warn=warn)
     at_joints = ca.Function("at", [aff.x], [lin.A, lin.b, lin.T])(ca.vertcat(cc.y, cc.nu_))
     # the same A, b, T straight from the object rotation (no sin(atan2(...))), and A^-1
-    T, A, b, A_inv = _checked_object_output(system, model, at_joints)
+    T, A, b, A_inv, A_cond = _checked_object_output(system, model, at_joints)
     w = ca.SX.sym("w", k)
     if system.controller.extra.get("internal_wrench") == "free":
         # tau is affine in w; emitted as u(q, qd, w), cheaper than forming N (nu x k) and d
         tau = closed_chain_torque(cc, system, w)
-        return ControlLaw(s.q, s.qd, A, b, T, lin, U=tau, w=w, A_inv=A_inv)
+        return ControlLaw(s.q, s.qd, A, b, T, lin, U=tau, w=w, A_inv=A_inv, A_cond=A_cond)
     # the internal-wrench law: each arm's joint accelerations by the runtime's LU, the grasp's
     # pseudo-inverse in closed form
     K, P, c = closed_chain_blocks(cc)
@@ -189,13 +191,13 @@ def control_law(system: System, model: Model, warn: Callable[[str], None] | None
         ca.reshape(aux[o:o + k * k], k, k), ca.reshape(aux[o + k * k:o + 2 * k * k], k, k),
         aux[o + 2 * k * k:], cs=aux[:2 * n])
     return ControlLaw(s.q, s.qd, A, b, T, lin, U=tau, w=w, aux=aux, aux_val=aux_val, blocks=blocks,
-                      A_inv=A_inv)
+                      A_inv=A_inv, A_cond=A_cond)
 
 
-def _checked_object_output(system: System, model: Model, derived) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+def _checked_object_output(system: System, model: Model, derived) -> tuple[ca.SX, ...]:
     """:func:`mac.model.object_output`, checked against the engine's T, A, b (carried to the
     joint state) at sample joint states, and A^-1 against A."""
-    T, A, b, A_inv = object_output(model.closed_chain, system.task.orientation)
+    T, A, b, A_inv, cond = object_output(model.closed_chain, system.task.orientation)
     s = model.sym
     fn = ca.Function("check", [s.q, s.qd], [derived[2], derived[0], derived[1], T, A, b, ca.mtimes(A_inv, A)])
     for x in sample_states(system, 8):
@@ -206,7 +208,7 @@ def _checked_object_output(system: System, model: Model, derived) -> tuple[ca.SX
                 raise LinearizationError(f"the object's closed form of {name} differs from the engine's")
         if np.all(np.isfinite(v[6])) and not np.allclose(v[6], np.eye(len(v[6])), atol=1e-9):
             raise LinearizationError("the closed form of A^-1 is not the inverse of A")
-    return T, A, b, A_inv
+    return T, A, b, A_inv, cond
 
 
 @dataclass

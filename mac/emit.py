@@ -5,7 +5,7 @@
 * ``<name>.h`` -- the public API (DESIGN.md, "C"): sizes, ``mac_real``, status codes, the
   fixed-size ``<name>_work`` struct, ``<name>_init``, ``<name>_step``, ``<name>_feedback``;
 * ``<name>_control.c/.h`` -- CasADi code of the linearization
-  ``lin(q, qd) -> (A or A^-1, b, z[, H][, aux][, K, P, c])`` and of the input map
+  ``lin(q, qd) -> (A, b, z[, H][, aux][, K, P, c][, A^-1, cond])`` and of the input map
   ``u(q, qd, w[, aux][, x, K, P]) -> tau`` (aux: values lin computes for u, such as cos and
   sin of q; K, P, c: a closed chain's per-arm systems K_i x_i = P_i w + c_i that the runtime
   solves in between);
@@ -126,6 +126,8 @@ def _casadi_source(functions: list[ca.Function], stem: str, real: str, outdir: P
     c = _RELEASE.sub(r"\1\n  (void)mem;", c)
     c = _SIGNATURE.sub(r"\1\n  (void)iw; (void)w; (void)mem;", c)
     if every_io:
+        head = head + ("/* Called by the runtime only (step, feedback): every argument and result "
+                       "pointer must be non-null. */\n")
         c = _OPTIONAL_ARG.sub(r"\2", _OPTIONAL_RES.sub("", c))
     if real == "float":
         c = _single_precision(c)
@@ -149,7 +151,8 @@ def lu_kernels(n: int) -> str:
     address computed from the pivot search, so the search is off the critical path.  A
     6 x 6 factor and solve runs in about half the time of the loop form (-O3 -march=native).
     ``mac_lu`` returns min |u_kk| / max |u_kk|, 0 when a pivot is zero or NaN (then the
-    remaining pivots are left as the identity, so ``piv`` stays valid).
+    remaining pivots are left as the identity, so ``piv`` stays valid, and that pivot's
+    reciprocal, inf or NaN, makes any solve with the factors non-finite).
     """
     def a(i: int, j: int) -> str:
         return f"a[{j * n + i}]"
@@ -179,7 +182,9 @@ def lu_kernels(n: int) -> str:
             L.append(f"    for (j = 0; j < {n}; ++j) {{ t = a[j * {n} + {k}]; "
                      f"a[j * {n} + {k}] = a[j * {n} + p]; a[j * {n} + p] = t; }}\n  }}")
         rest = " ".join(f"piv[{j}] = {j};" for j in range(k + 1, n))
-        L.append(f"  if (!(best > 0)) {{ {rest} return 0; }}" if rest else "  if (!(best > 0)) return 0;")
+        # a zero (or NaN) pivot: its reciprocal goes on the diagonal too (inf or NaN), so a
+        # solve with these factors gives non-finite values that the runtime's checks catch
+        L.append(f"  if (!(best > 0)) {{ {a(k, k)} = 1 / {a(k, k)}; {rest} return 0; }}")
         if k == 0:
             L.append("  umax = umin = best;")
         else:
@@ -239,15 +244,13 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
     nblk, kblk = (0, 0) if blk is None else (len(blk), blk.k)
     if blk is not None and kblk != ny:
         raise ValueError(f"block systems of size {kblk} need the LU kernel of size NY = {ny}")
-    # lin(q, qd) -> (A, b, z[, H][, aux][, K, P, c]); u(q, qd, w[, aux][, x, K, P]) -> tau.
+    # lin(q, qd) -> (A, b, z[, H][, aux][, K, P, c][, Ainv, Acond]); u(q, qd, w[, aux][, x, K, P]) -> tau.
     # Dense outputs: the runtime indexes plain column-major arrays; ca.cse merges what the
     # stages built twice.
     inverse = law.A_inv is not None
     if inverse and has_null:
         raise ValueError("a closed-form A^-1 and a null-space term exclude each other")
-    # with A^-1 in closed form, lin's first output holds it (NW x NY) and nothing is factored
-    outs = ([law.A_inv if inverse else law.A, law.b, law.z] + ([law.H] if has_null else [])
-            + ([law.aux_val] if naux else []))
+    outs = [law.A, law.b, law.z] + ([law.H] if has_null else []) + ([law.aux_val] if naux else [])
     names = ["A", "b", "z"] + (["H"] if has_null else []) + (["aux"] if naux else [])
     ins, in_names = [q, qd, law.w] + ([law.aux] if naux else []), ["q", "qd", "w"] + (["aux"] if naux else [])
     if blk is not None:
@@ -255,6 +258,10 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
                  ca.vertcat(*blk.c)]
         names += ["K", "P", "c"]
         ins, in_names = ins + [blk.x, blk.K_sym, blk.P_sym], in_names + ["x", "K", "P"]
+    if inverse:
+        # A^-1 in closed form (NW x NY) and the conditioning estimate of A
+        outs += [law.A_inv, law.A_cond]
+        names += ["Ainv", "Acond"]
     f_lin = ca.Function(f"{name}_lin", [q, qd], ca.cse([ca.densify(e) for e in outs]), ["q", "qd"], names)
     f_u = ca.Function(f"{name}_u", ins, ca.cse([ca.densify(law.U)]), in_names, ["tau"])
     control_fns = [f_lin, f_u]
@@ -289,7 +296,9 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
              + "\n/* caller-owned scratch memory: no malloc, no globals */\n"
              "typedef struct {\n"
              f"  mac_real cw[{sz['sz_w']}];\n  int ciw[{sz['sz_iw']}];\n"
-             f"  mac_real A[{ny * nw}], b[{ny}], z[{nz}];{'  /* A holds A^-1 (closed form) */' if inverse else ''}\n"
+             f"  mac_real A[{ny * nw}], b[{ny}], z[{nz}];\n"
+             + (f"  mac_real Ainv[{ny * nw}], Acond;  /* A^-1 in closed form, conditioning of A */\n"
+                if inverse else "")
              + (f"  mac_real aux[{naux}];  /* computed by lin for u: cos, sin of q, ... */\n" if naux else "")
              + (f"  /* closed chain: K_j x_j = P_j w + c_j, j < {nblk}, and the LU of each K_j */\n"
                 f"  mac_real K[{nblk * ny * ny}], P[{nblk * ny * ny}], c[{nblk * ny}], x[{nblk * ny}];\n"
@@ -299,7 +308,7 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
              + (f"  mac_real H[{nw}];  /* null-space term (I - A^+ A) H */\n" if has_null else "")
              +
              f"  mac_real tau_last[{nu}];\n"
-             "  mac_real cond;   /* conditioning estimate of the last LU of A (1: A^-1 in closed form) */\n"
+             "  mac_real cond;   /* conditioning estimate of the last decoupling solve */\n"
              "  int singular;    /* 1 when the last solve used damped least squares */\n"
              f"}} {name}_work;\n\n"
              f"void {name}_init({name}_work *w);\n"

@@ -151,6 +151,8 @@ def _checked_closed_form(sys: AffineSystem, derived: tuple[ca.SX, ca.SX, ca.SX],
     for s in samples:
         vals = [np.array(v.full()) for v in fn(s)]
         for name, d, c in zip("TAb", vals[:3], vals[3:]):
+            if d.shape == c.shape and not np.all(np.isfinite(d)):
+                continue  # a sample on a singularity of the output map: nothing to compare
             if d.shape != c.shape or not np.allclose(c, d, rtol=rtol, atol=rtol * max(1.0, np.max(np.abs(d)))):
                 raise LinearizationError(
                     f"the closed form of {name} differs from its Lie derivatives at state "

@@ -429,6 +429,7 @@ class Model:
             # the output is the object pose, read through arm 0 (see ClosedChainModel)
             cc = self.closed_chain = closed_chain_model(system, self)
             s.y, s.Jy = cc.y, ca.jacobian(cc.y, q)
+            s.ydot = ca.jtimes(cc.y, q, qd)
             s.Jy_drift = ca.jtimes(ca.jtimes(cc.y, q, qd), q, qd)
             for k, outs, ins in (("output", s.y, [q]), ("output_jacobian", s.Jy, [q]),
                                  ("output_drift", s.Jy_drift, [q, qd])):
@@ -677,17 +678,22 @@ def object_output(cc: ClosedChainModel, orientation: str) -> tuple[ca.SX, ca.SX,
     Returns
     -------
     T, A, b, A_inv : SX (2k,), (k, k), (k,), (k, k)
+    cond : SX (1,)
+        Conditioning estimate of A: cos b (|det E| of E's unit columns; 1 in the plane),
+        which goes to 0 at the pitch +-90 deg singularity while A^-1 stays finite.
     """
     k = len(cc.rows)
     if orientation == "planar":
         A = ca.DM.eye(k)
         b = ca.DM.zeros(k)
         A_inv = A
+        cond = ca.DM(1.0)
     else:
         _, A, b, _ = output_kinematics(cc.R_o, cc.y[:3], ca.DM.eye(6), ca.DM.zeros(6), cc.nu_, orientation)
         A_inv = ca.diagcat(ca.DM.eye(3), euler_rate_map(cc.R_o))
+        cond = _zyx_sin_cos(cc.R_o)[3]
     T = ca.vec(ca.horzcat(cc.y, ca.mtimes(A, cc.nu_)).T)
-    return T, ca.SX(A), ca.SX(b), ca.SX(A_inv)
+    return T, ca.SX(A), ca.SX(b), ca.SX(A_inv), ca.SX(cond)
 
 
 def closed_chain_blocks(cc: ClosedChainModel) -> tuple[list, list, list]:

@@ -221,49 +221,91 @@ def test_block_form_of_the_internal_wrench_law(example):
         np.testing.assert_allclose(tau, ref, rtol=1e-9, atol=1e-9 * np.abs(ref).max())
 
 
-def test_singular_arm_block_falls_back_to_damped_least_squares(tmp_path):
-    """An arm's Jacobian block below the conditioning threshold is solved by damped least
-    squares, x_i = K_i' (K_i K_i' + l^2 I)^-1 (P_i w + c_i) with the damping of the decoupling
-    solve, and the step says so; the torques match that computation done here in numpy."""
+def _damped(K, rhs, cond, eps, n):
+    """K' (K K' + l^2 I)^-1 rhs with the runtime's damping l^2 = 1e-4 tr(K K') / n (1 - (c/eps)^2)."""
+    KKt = K @ K.T
+    return K.T @ np.linalg.solve(KKt + 1e-4 * np.trace(KKt) / n * (1 - (max(cond, 0) / eps) ** 2) * np.eye(n), rhs)
+
+
+def _reference_step(system, model, q, qd, yd, eps):
+    """What the runtime's step computes, redone in numpy from the law's CasADi functions:
+    w from A^-1 (or damped A when cos(pitch) < eps), each arm's block by LU (or damped),
+    then u.  Returns (tau, number of damped solves)."""
     import casadi as ca
     from scipy.linalg import lu_factor
 
     from mac.compiler import control_law
     from mac.design import design_channel
 
+    law, s = control_law(system, model), model.sym
+    blk, k = law.blocks, law.blocks.k
+    lin = ca.Function("lin", [s.q, s.qd], [law.A, law.A_inv, law.A_cond, law.b, law.z, law.aux_val,
+                                           *blk.K, *blk.P, *blk.c])
+    u = ca.Function("u", [s.q, s.qd, law.w, law.aux, blk.x, blk.K_sym, blk.P_sym], [law.U])
+    m = len(blk)
+    vals = [np.array(v) for v in lin(q, qd)]
+    A, Ai, Ac, b, z, aux = vals[0], vals[1], float(vals[2].ravel()[0]), vals[3].ravel(), vals[4].ravel(), vals[5]
+    Ks, Ps, cs = vals[6:6 + m], vals[6 + m:6 + 2 * m], vals[6 + 2 * m:]
+    c = system.controller
+    ch = design_channel(2, c.zeta, c.omega_n, c.lq)
+    K1, K2 = ch.k[0] + ch.gain_at(0.0)[0], ch.k[1] + ch.gain_at(0.0)[1]
+    e, ed = z[0::2] - yd, z[1::2]
+    e[3:] = (e[3:] + np.pi) % (2 * np.pi) - np.pi
+    rhs = -K1 * e - K2 * ed - b
+    damped = int(Ac < eps)
+    w = _damped(A, rhs, Ac, eps, k) if damped else Ai @ rhs
+    xs = []
+    for K, P, cc in zip(Ks, Ps, cs):
+        r = P @ w + cc.ravel()
+        piv = np.abs(np.diag(lu_factor(K)[0]))
+        cond = piv.min() / piv.max()
+        damped += cond < eps
+        xs.append(_damped(K, r, cond, eps, k) if cond < eps else np.linalg.solve(K, r))
+    tau = np.array(u(q, qd, w, aux, np.concatenate(xs), np.concatenate([K.ravel(order="F") for K in Ks]),
+                     np.concatenate([P.ravel(order="F") for P in Ps]))).ravel()
+    return tau, damped
+
+
+def test_singular_arm_block_falls_back_to_damped_least_squares(tmp_path):
+    """An arm's Jacobian block below the conditioning threshold is solved by damped least
+    squares, x_i = K_i' (K_i K_i' + l^2 I)^-1 (P_i w + c_i) with the damping of the decoupling
+    solve, and the step says so; the torques match that computation done here in numpy."""
     system = _with(mac.load_system(TWO), singular_threshold=0.9)
     ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
     model = mac.build_model(system)
-    law, s = control_law(system, model), model.sym
-    blk = law.blocks
-    k = blk.k
-    lin = ca.Function("lin", [s.q, s.qd], [law.A_inv, law.b, law.z, law.aux_val, *blk.K, *blk.P, *blk.c])
-    u = ca.Function("u", [s.q, s.qd, law.w, law.aux, blk.x, blk.K_sym, blk.P_sym], [law.U])
     q = mac.closure(system, system.simulation.object_pose + [0.02, 0, 0.03, 0.1, 0, 0], system.simulation.q0,
                     model=model)
     qd = np.linspace(-0.2, 0.2, q.size)
     yd = model.output(q) + 0.01
     tau = ctrl.step(0.0, q, qd, yd, np.zeros(6), np.zeros(6))
-    vals = [np.array(v) for v in lin(q, qd)]
-    Ai, b, z, aux = vals[0], vals[1].ravel(), vals[2].ravel(), vals[3]
-    Ks, Ps, cs = vals[4:6], vals[6:8], vals[8:10]
-    ch = design_channel(2, system.controller.zeta, system.controller.omega_n, system.controller.lq)
-    K1, K2 = ch.k[0] + ch.gain_at(0.0)[0], ch.k[1] + ch.gain_at(0.0)[1]
-    e, ed = z[0::2] - yd, z[1::2]
-    e[3:] = (e[3:] + np.pi) % (2 * np.pi) - np.pi
-    w = Ai @ (-K1 * e - K2 * ed - b)
-    xs, damped = [], 0
-    for K, P, c in zip(Ks, Ps, cs):
-        rhs = P @ w + c.ravel()
-        piv = np.abs(np.diag(lu_factor(K)[0]))
-        cond = piv.min() / piv.max()
-        if cond < 0.9:
-            damped += 1
-            KKt = K @ K.T
-            xs.append(K.T @ np.linalg.solve(KKt + 1e-4 * np.trace(KKt) / k * (1 - (cond / 0.9) ** 2) * np.eye(k), rhs))
-        else:
-            xs.append(np.linalg.solve(K, rhs))
+    ref, damped = _reference_step(system, model, q, qd, yd, 0.9)
     assert damped > 0 and ctrl.last_status == ctrl.status_codes["SINGULAR"]
-    ref = np.array(u(q, qd, w, aux, np.concatenate(xs), np.concatenate([K.ravel(order="F") for K in Ks]),
-                     np.concatenate([P.ravel(order="F") for P in Ps]))).ravel()
     np.testing.assert_allclose(tau, ref, rtol=1e-9, atol=1e-9 * np.abs(ref).max())
+
+
+@pytest.mark.parametrize("real, eps", [("double", 1e-7), ("float", 1e-4)])
+def test_object_pitch_singularity_is_reported_and_damped(tmp_path, real, eps):
+    """A^-1 = blockdiag(I, E) stays finite at the object's pitch +-90 deg; its conditioning
+    estimate cos(pitch) below the threshold (1e-6, float 1e-3) switches to the damped solve
+    of A with the singular status, as an LU estimate would (double: against numpy), down to
+    the singularity itself (cos(pitch) at round-off)."""
+    base = mac.load_system(TWO)
+    system = dataclasses.replace(base, codegen=dataclasses.replace(base.codegen, real=real))
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    model = mac.build_model(system)
+    threshold = 1e-6 if real == "double" else 1e-3
+    for e in (0.3, eps, 0.0):
+        pose = np.array(system.simulation.object_pose, float)
+        pose[4] = np.pi / 2 - e
+        q = mac.closure(system, pose, system.simulation.q0, model=model)
+        qd, yd = np.full(model.nq, 0.1), model.output(q) + 0.01
+        tau = ctrl.step(0.0, q, qd, yd, np.zeros(6), np.zeros(6))
+        assert np.all(np.isfinite(tau))
+        if e == 0.3:
+            assert ctrl.last_status == 0
+            continue
+        assert ctrl.last_status & ctrl.status_codes["SINGULAR"]
+        if real == "double" and e == eps:
+            ref, damped = _reference_step(system, model, q, qd, yd, threshold)
+            assert damped >= 1
+            np.testing.assert_allclose(tau, ref, rtol=1e-7, atol=1e-7 * np.abs(ref).max())

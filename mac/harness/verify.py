@@ -117,11 +117,12 @@ def float_torque_error(system: System, states: int = 100, seed: int = 0) -> tupl
             yd = cd.output(q) + 0.01
             zero = np.zeros(cd.ny)
             td = cd.step(0.0, q, qd, yd, zero, zero)
-            if cd.last_status != 0:
-                continue
             tf = cf.step(0.0, q, qd, yd, zero, zero)
-            if cf.last_status != 0:
+            if (cd.last_status | cf.last_status) & cd.status_codes["SINGULAR"]:
                 continue
             worst = max(worst, float(np.abs(tf - td).max() / max(np.abs(td).max(), 1e-12)))
             used += 1
+    if used == 0:
+        raise RuntimeError(f"the float build was compared at no state: one of the builds is singular "
+                           f"at all {states} sample states")
     return worst, used

@@ -62,7 +62,7 @@ static mac_real mac_lu(mac_real *a, int *piv) {
   default:
     break;
   }
-  if (!(best > 0)) { piv[1] = 1; piv[2] = 2; piv[3] = 3; piv[4] = 4; piv[5] = 5; return 0; }
+  if (!(best > 0)) { a[0] = 1 / a[0]; piv[1] = 1; piv[2] = 2; piv[3] = 3; piv[4] = 4; piv[5] = 5; return 0; }
   umax = umin = best;
   r = 1 / a[0];
   a[0] = r;
@@ -144,7 +144,7 @@ static mac_real mac_lu(mac_real *a, int *piv) {
   default:
     break;
   }
-  if (!(best > 0)) { piv[2] = 2; piv[3] = 3; piv[4] = 4; piv[5] = 5; return 0; }
+  if (!(best > 0)) { a[7] = 1 / a[7]; piv[2] = 2; piv[3] = 3; piv[4] = 4; piv[5] = 5; return 0; }
   if (best > umax) umax = best;
   if (best < umin) umin = best;
   r = 1 / a[7];
@@ -207,7 +207,7 @@ static mac_real mac_lu(mac_real *a, int *piv) {
   default:
     break;
   }
-  if (!(best > 0)) { piv[3] = 3; piv[4] = 4; piv[5] = 5; return 0; }
+  if (!(best > 0)) { a[14] = 1 / a[14]; piv[3] = 3; piv[4] = 4; piv[5] = 5; return 0; }
   if (best > umax) umax = best;
   if (best < umin) umin = best;
   r = 1 / a[14];
@@ -252,7 +252,7 @@ static mac_real mac_lu(mac_real *a, int *piv) {
   default:
     break;
   }
-  if (!(best > 0)) { piv[4] = 4; piv[5] = 5; return 0; }
+  if (!(best > 0)) { a[21] = 1 / a[21]; piv[4] = 4; piv[5] = 5; return 0; }
   if (best > umax) umax = best;
   if (best < umin) umin = best;
   r = 1 / a[21];
@@ -281,7 +281,7 @@ static mac_real mac_lu(mac_real *a, int *piv) {
   default:
     break;
   }
-  if (!(best > 0)) { piv[5] = 5; return 0; }
+  if (!(best > 0)) { a[28] = 1 / a[28]; piv[5] = 5; return 0; }
   if (best > umax) umax = best;
   if (best < umin) umin = best;
   r = 1 / a[28];
@@ -292,7 +292,7 @@ static mac_real mac_lu(mac_real *a, int *piv) {
   p = 5;
   best = mac_abs(a[35]);
   piv[5] = p;
-  if (!(best > 0)) return 0;
+  if (!(best > 0)) { a[35] = 1 / a[35];  return 0; }
   if (best > umax) umax = best;
   if (best < umin) umin = best;
   r = 1 / a[35];

@@ -32,7 +32,7 @@ typedef struct {
   mac_real G[36];
   int piv[6];
   mac_real tau_last[6];
-  mac_real cond;   /* conditioning estimate of the last LU of A (1: A^-1 in closed form) */
+  mac_real cond;   /* conditioning estimate of the last decoupling solve */
   int singular;    /* 1 when the last solve used damped least squares */
 } ur5_work;
 
