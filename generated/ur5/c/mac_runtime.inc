@@ -195,6 +195,7 @@ static int mac_factor(MAC_WORK *w) {
   return singular;
 }
 
+/* x (NY) -> wv (NW) = A^+ x with the factorization of mac_factor (or the closed-form A^-1) */
 static void mac_apply_inverse(MAC_WORK *w, const mac_real *x, mac_real *wv) {
 #if MAC_A_INVERSE
   if (!w->singular) {
