@@ -172,10 +172,16 @@ def tip_kinematics(arm: Arm, q, qd):
     and its time derivative (z_i' = w_i x z_i) cost a few cross products per joint instead
     of differentiating the pose product.
 
+    Parameters
+    ----------
+    arm : Arm
+    q, qd : SX (n, 1)
+        Joint coordinates (rad or m) and rates.
+
     Returns
     -------
     R, p : SX (3, 3), (3, 1)
-        Tip rotation and position in the world.
+        Tip rotation and position (m) in the world.
     J : SX (6, n)
         Geometric Jacobian [linear; angular] (Pinocchio's ``LOCAL_WORLD_ALIGNED``).
     drift : SX (6, 1)
