@@ -38,6 +38,7 @@ class BenchResult:
     anchor_us: float | None
     instructions: float | None
     stages: dict[str, float] = field(default_factory=dict)
+    round_ratios: list[float] = field(default_factory=list)
 
     @property
     def ratio(self) -> float | None:
@@ -49,7 +50,9 @@ class BenchResult:
         if self.instructions is not None:
             parts.append(f"{self.instructions:,.0f} instructions/tick (callgrind)")
         if self.anchor_us is not None:
-            parts.append(f"Pinocchio reference {self.anchor_us:.3f} us/tick, ratio {self.ratio:.2f}x")
+            spread = (f" (rounds {min(self.round_ratios):.2f}-{max(self.round_ratios):.2f}x)"
+                      if len(self.round_ratios) > 1 else "")
+            parts.append(f"Pinocchio reference {self.anchor_us:.3f} us/tick, ratio {self.ratio:.2f}x{spread}")
         parts.append("compile " + ", ".join(f"{k} {v:.2f} s" for k, v in self.stages.items()))
         return "; ".join(parts)
 
@@ -165,4 +168,5 @@ def bench(system: System, *, iterations: int = 200000, anchor: bool = True, roun
             log("shared/anchors not found (set MAC_ANCHORS): no Pinocchio reference")
         if step_us is None:
             step_us = float(np.median([ours() for _ in range(rounds)]))
-    return BenchResult(system.name, step_us, anchor_us, instr, dict(res.timings))
+    rounds_ratio = [t / m for m, t in zip(mine, theirs)] if anchor_us is not None else []
+    return BenchResult(system.name, step_us, anchor_us, instr, dict(res.timings), rounds_ratio)
