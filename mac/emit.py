@@ -250,7 +250,22 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
     inverse = law.A_inv is not None
     if inverse and has_null:
         raise ValueError("a closed-form A^-1 and a null-space term exclude each other")
-    outs = [law.A, law.b, law.z] + ([law.H] if has_null else []) + ([law.aux_val] if naux else [])
+    # decoupling blocks: independent arms in task space give a block-diagonal A, one block per
+    # arm (each factored and damped alone); otherwise one block
+    if system.controller.formulation == "task_space" and len(system.arms) > 1:
+        nyb = ny // len(system.arms)
+        cols = list(np.cumsum([0] + [a.nq for a in system.arms]))
+    else:
+        nyb, cols = ny, [0, nw]
+    for bi in range(len(cols) - 1):
+        rows = range(bi * nyb, (bi + 1) * nyb)
+        off = [c for c in range(nw) if not cols[bi] <= c < cols[bi + 1]]
+        if off and ca.SX(law.A)[list(rows), off].nnz() != 0:
+            raise ValueError(f"A is not block diagonal in the arms (block {bi})")
+    A_blocks = ca.vertcat(*[ca.vec(ca.SX(law.A)[bi * nyb:(bi + 1) * nyb, int(cols[bi]):int(cols[bi + 1])])
+                            for bi in range(len(cols) - 1)])
+    ndb, na = len(cols) - 1, int(A_blocks.numel())
+    outs = [A_blocks, law.b, law.z] + ([law.H] if has_null else []) + ([law.aux_val] if naux else [])
     names = ["A", "b", "z"] + (["H"] if has_null else []) + (["aux"] if naux else [])
     ins, in_names = [q, qd, law.w] + ([law.aux] if naux else []), ["q", "qd", "w"] + (["aux"] if naux else [])
     if blk is not None:
@@ -296,7 +311,7 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
              + "\n/* caller-owned scratch memory: no malloc, no globals */\n"
              "typedef struct {\n"
              f"  mac_real cw[{sz['sz_w']}];\n  int ciw[{sz['sz_iw']}];\n"
-             f"  mac_real A[{ny * nw}], b[{ny}], z[{nz}];\n"
+             f"  mac_real A[{na}], b[{ny}], z[{nz}];  /* A: its {ndb} diagonal block(s), stacked */\n"
              + (f"  mac_real Ainv[{ny * nw}], Acond;  /* A^-1 in closed form, conditioning of A */\n"
                 if inverse else "")
              + (f"  mac_real aux[{naux}];  /* computed by lin for u: cos, sin of q, ... */\n" if naux else "")
@@ -304,7 +319,7 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
                 f"  mac_real K[{nblk * ny * ny}], P[{nblk * ny * ny}], c[{nblk * ny}], x[{nblk * ny}];\n"
                 f"  mac_real KF[{nblk * ny * ny}];\n  int kpiv[{nblk * ny}], ksingular[{nblk}];\n" if nblk else "")
              +
-             f"  mac_real G[{ny * ny}];\n  int piv[{ny}];\n"
+             f"  mac_real G[{ndb * nyb * nyb}];\n  int piv[{ndb * nyb}], dsingular[{ndb}];\n"
              + (f"  mac_real H[{nw}];  /* null-space term (I - A^+ A) H */\n" if has_null else "")
              +
              f"  mac_real tau_last[{nu}];\n"
@@ -335,6 +350,7 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
            f"#define MAC_HAS_TORQUE_LIMITS {1 if limits else 0}\n"
            f"#define MAC_HAS_NULL {1 if has_null else 0}\n"
            f"#define MAC_NAUX {naux}\n#define MAC_NBLK {nblk}\n#define MAC_A_INVERSE {1 if inverse else 0}\n"
+           f"#define MAC_NDB {ndb}\n#define MAC_NYB {nyb}\n#define MAC_NA {na}\n"
            f"#define MAC_U {name}_u\n"
            f"#define MAC_LU_KERNELS \"{name}_lu.h\"\n\n"
            "/* pole placement k1 = omega_n^2, k2 = 2 zeta omega_n (001, eq. 9-10) */\n"
@@ -343,12 +359,14 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
            + _c_array("mac_lq_k", channel.lq_gain.ravel(), real)
            + "/* outputs that are angles (errors wrapped to (-pi, pi]) */\n"
            + _c_array("mac_angle", angle, real, "unsigned char")
+           + "/* first column of every decoupling block of A, and NW */\n"
+           + _c_array("mac_db_col", cols, real, "int")
            + "/* W^-1 of the weighted minimum-norm inverse (diagonal) */\n"
            + _c_array("mac_winv", winv, real)
            + ("/* torque limits (N m / N) */\n" + _c_array("mac_tau_max", tau_max, real) if limits else "")
            + f"\n#endif /* {NAME}_CONFIG_H */\n")
     (outdir / f"{name}_config.h").write_text(head + cfg)
-    (outdir / f"{name}_lu.h").write_text(head + lu_kernels(ny))
+    (outdir / f"{name}_lu.h").write_text(head + lu_kernels(nyb))
     (outdir / f"{name}_runtime.c").write_text(
         head + f"#include \"{name}_config.h\"\n#include \"mac_runtime.inc\"\n")
     (outdir / "mac_runtime.inc").write_text(head + (CSRC / "mac_runtime.inc").read_text())

@@ -251,3 +251,31 @@ def test_redundant_panda_feedback_equals_the_engine(tmp_path):
         v = RNG.normal(size=6)
         ydd = J @ np.linalg.solve(M, alpha + beta @ v - b) + dr
         np.testing.assert_allclose(ydd, v, atol=1e-8 * max(1, np.abs(v).max()))
+
+
+def test_independent_arms_are_decoupled_block_by_block(tmp_path, system_file):
+    """Arms in task space are factored one block each: a singular wrist on one arm damps that
+    arm only (status bit 1), and the other arm's torques are those of its own controller."""
+    left = {"name": "l", "dh": "puma560", "base": {"xyz": [0, 0.6, 0]}}
+    right = {"name": "r", "dh": "puma560", "base": {"xyz": [0, -0.6, 0]}}
+    two = mac.compile(mac.load_system(system_file({"name": "two", "arms": [left, right]}, "two.yaml")),
+                      tmp_path / "two", log=lambda m: None)
+    one = mac.compile(mac.load_system(system_file({"name": "one", "arms": [right]}, "one.yaml")),
+                      tmp_path / "one", log=lambda m: None)
+    assert "two_lu.h" in {p.name for p in (tmp_path / "two" / "c").iterdir()}
+    assert "LU of the 6 x 6" in (tmp_path / "two" / "c" / "two_lu.h").read_text()
+    q_l, q_r = np.array([0.1, 0.7, 2.9, 0.2, 0.0, 1.4]), np.array([0.3, 0.5, 2.5, 0.1, 0.8, 0.2])
+    qd = np.linspace(-0.2, 0.2, 12)
+    q = np.r_[q_l, q_r]
+    yd = two.output(q) + 0.01
+    zero = np.zeros(12)
+    tau = two.step(0.0, q, qd, yd, zero, zero)
+    assert two.last_status == two.status_codes["SINGULAR"]
+    tau_r = one.step(0.0, q_r, qd[6:], yd[6:], zero[6:], zero[6:])
+    assert one.last_status == 0
+    np.testing.assert_allclose(tau[6:], tau_r, rtol=1e-12, atol=1e-12 * np.abs(tau_r).max())
+    # the left wrist bent: nothing is damped, and the right arm's torques are unchanged
+    q[4] = 0.6
+    tau = two.step(0.0, q, qd, yd, zero, zero)
+    assert two.last_status == 0
+    np.testing.assert_allclose(tau[6:], tau_r, rtol=1e-12, atol=1e-12 * np.abs(tau_r).max())

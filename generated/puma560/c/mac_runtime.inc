@@ -51,8 +51,8 @@ static mac_real mac_wrap(mac_real a) {
 
 static mac_real mac_abs(mac_real x) { return x < 0 ? -x : x; }
 
-/* mac_lu(a, piv) -> conditioning estimate and mac_lu_solve(a, piv, x) for the NY x NY
- * decoupling system: emitted unrolled for its size (mac.emit.lu_kernels) */
+/* mac_lu(a, piv) -> conditioning estimate and mac_lu_solve(a, piv, x) for the NYB x NYB
+ * decoupling blocks: emitted unrolled for their size (mac.emit.lu_kernels) */
 #include MAC_LU_KERNELS
 
 /* Evaluate the generated linearization at (q, qd): A, b, z = T(x) [, H] [, aux: values the
@@ -85,7 +85,7 @@ static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd) {
   (void)k;
   if (MAC_LIN(arg, res, w->ciw, w->cw, 0) != 0) return 1;
   /* finite inputs can still meet a singular output map (the ZYX angles at pitch +-90 deg) */
-  ok = mac_finite(w->A, MAC_NY * MAC_NW) & mac_finite(w->b, MAC_NY) & mac_finite(w->z, MAC_NZ);
+  ok = mac_finite(w->A, MAC_NA) & mac_finite(w->b, MAC_NY) & mac_finite(w->z, MAC_NZ);
 #if MAC_NAUX
   ok &= mac_finite(w->aux, MAC_NAUX);
 #endif
@@ -106,12 +106,12 @@ static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd) {
 static mac_real mac_gram(const mac_real *A, int nw, const mac_real *winv, mac_real *G) {
   int i, j, k;
   mac_real tr = 0;
-  for (i = 0; i < MAC_NY; ++i)
-    for (j = 0; j < MAC_NY; ++j) {
+  for (i = 0; i < MAC_NYB; ++i)
+    for (j = 0; j < MAC_NYB; ++j) {
       mac_real s = 0;
       for (k = 0; k < nw; ++k)
-        s += A[MAC_IDX(i, k, MAC_NY)] * (winv ? winv[k] : 1) * A[MAC_IDX(j, k, MAC_NY)];
-      G[MAC_IDX(i, j, MAC_NY)] = s;
+        s += A[MAC_IDX(i, k, MAC_NYB)] * (winv ? winv[k] : 1) * A[MAC_IDX(j, k, MAC_NYB)];
+      G[MAC_IDX(i, j, MAC_NYB)] = s;
       if (i == j) tr += s;
     }
   return tr;
@@ -126,8 +126,8 @@ static int mac_factor_system(const mac_real *A, int nw, const mac_real *winv, ma
                              mac_real *cond, int known) {
   int i, singular;
   if (!known) { /* known: *cond already holds an estimate (a closed form), no LU needed for it */
-    if (nw == MAC_NY) {
-      for (i = 0; i < MAC_NY * MAC_NY; ++i) G[i] = A[i];
+    if (nw == MAC_NYB) {
+      for (i = 0; i < MAC_NYB * MAC_NYB; ++i) G[i] = A[i];
     } else {
       (void)mac_gram(A, nw, winv, G);
     }
@@ -141,8 +141,8 @@ static int mac_factor_system(const mac_real *A, int nw, const mac_real *winv, ma
     mac_real r = *cond / (mac_real)MAC_SINGULAR_THRESHOLD, lam2;
     mac_real tr = mac_gram(A, nw, winv, G); /* the LU overwrote G: form A W^-1 A' again */
     if (!(r > 0)) r = 0; /* NaN estimate: full damping */
-    lam2 = (mac_real)MAC_DLS_DAMPING * (tr / MAC_NY + (mac_real)1e-30) * (1 - r * r);
-    for (i = 0; i < MAC_NY; ++i) G[MAC_IDX(i, i, MAC_NY)] += lam2;
+    lam2 = (mac_real)MAC_DLS_DAMPING * (tr / MAC_NYB + (mac_real)1e-30) * (1 - r * r);
+    for (i = 0; i < MAC_NYB; ++i) G[MAC_IDX(i, i, MAC_NYB)] += lam2;
     *cond = mac_lu(G, piv);
   }
   return singular;
@@ -152,35 +152,48 @@ static int mac_factor_system(const mac_real *A, int nw, const mac_real *winv, ma
 static void mac_apply_system(const mac_real *A, int nw, const mac_real *winv, const mac_real *G,
                              const int *piv, int singular, const mac_real *x, mac_real *out) {
   int i, k;
-  mac_real lam[MAC_NY];
-  for (i = 0; i < MAC_NY; ++i) lam[i] = x[i];
+  mac_real lam[MAC_NYB];
+  for (i = 0; i < MAC_NYB; ++i) lam[i] = x[i];
   mac_lu_solve(G, piv, lam);
-  if (nw == MAC_NY && !singular) {
+  if (nw == MAC_NYB && !singular) {
     for (i = 0; i < nw; ++i) out[i] = lam[i];
     return;
   }
   for (k = 0; k < nw; ++k) {
     mac_real s = 0;
-    for (i = 0; i < MAC_NY; ++i) s += A[MAC_IDX(i, k, MAC_NY)] * lam[i];
+    for (i = 0; i < MAC_NYB; ++i) s += A[MAC_IDX(i, k, MAC_NYB)] * lam[i];
     out[k] = (winv ? winv[k] : 1) * s;
   }
 }
 
-/* The decoupling system A w = x (000, eq. 11-12), weighted when A is wide (002, eq. 36-37);
- * for a closed chain also its block systems.  Returns 1 when any of them is singular. */
+/* Decoupling block b of A: NYB rows (one arm's outputs when the arms are independent, else
+ * all of them) and the columns mac_db_col[b] .. mac_db_col[b + 1] - 1, stacked column-major */
+#define MAC_DB_A(w, b) ((w)->A + MAC_NYB * mac_db_col[b])
+#define MAC_DB_NW(b) (mac_db_col[(b) + 1] - mac_db_col[b])
+
+/* The decoupling system A w = x (000, eq. 11-12), weighted when A is wide (002, eq. 36-37),
+ * block by block (independent arms: one arm's singularity damps that arm only); for a closed
+ * chain also its block systems.  Returns 1 when any of them is singular. */
 static int mac_factor(MAC_WORK *w) {
-  int singular;
+  int singular = 0, b;
 #if MAC_A_INVERSE
   /* lin gave A^-1 in closed form (closed chain: blockdiag(I, E(e))) and a conditioning
    * estimate of A (cos of the object pitch): only near the singularity is A factored, and
    * then damped as any ill-conditioned A */
+  (void)b;
   w->cond = w->Acond;
-  w->singular = !(w->cond >= (mac_real)MAC_SINGULAR_THRESHOLD);
-  if (w->singular) (void)mac_factor_system(w->A, MAC_NW, mac_winv, w->G, w->piv, &w->cond, 1);
+  singular = w->dsingular[0] = !(w->cond >= (mac_real)MAC_SINGULAR_THRESHOLD);
+  if (singular) (void)mac_factor_system(w->A, MAC_NW, mac_winv, w->G, w->piv, &w->cond, 1);
 #else
-  w->singular = mac_factor_system(w->A, MAC_NW, mac_winv, w->G, w->piv, &w->cond, 0);
+  for (b = 0; b < MAC_NDB; ++b) {
+    mac_real c;
+    w->dsingular[b] = mac_factor_system(MAC_DB_A(w, b), MAC_DB_NW(b), mac_winv + mac_db_col[b],
+                                        w->G + b * MAC_NYB * MAC_NYB, w->piv + b * MAC_NYB, &c, 0);
+    if (b == 0 || c < w->cond) w->cond = c;
+    singular |= w->dsingular[b];
+  }
 #endif
-  singular = w->singular;
+  w->singular = singular;
 #if MAC_NBLK
   {
     int j;
@@ -197,6 +210,7 @@ static int mac_factor(MAC_WORK *w) {
 
 /* x (NY) -> wv (NW) = A^+ x with the factorization of mac_factor (or the closed-form A^-1) */
 static void mac_apply_inverse(MAC_WORK *w, const mac_real *x, mac_real *wv) {
+  int b;
 #if MAC_A_INVERSE
   if (!w->singular) {
     int i, k;
@@ -208,7 +222,9 @@ static void mac_apply_inverse(MAC_WORK *w, const mac_real *x, mac_real *wv) {
     return;
   }
 #endif
-  mac_apply_system(w->A, MAC_NW, mac_winv, w->G, w->piv, w->singular, x, wv);
+  for (b = 0; b < MAC_NDB; ++b)
+    mac_apply_system(MAC_DB_A(w, b), MAC_DB_NW(b), mac_winv + mac_db_col[b], w->G + b * MAC_NYB * MAC_NYB,
+                     w->piv + b * MAC_NYB, w->dsingular[b], x + b * MAC_NYB, wv + mac_db_col[b]);
 }
 
 /* wv = A^+ x + (I - A^+ A) H, the null-space term of a redundant A (000, eq. 12), with one
@@ -216,12 +232,13 @@ static void mac_apply_inverse(MAC_WORK *w, const mac_real *x, mac_real *wv) {
  * null-space term wv = A^+ x.  x is overwritten. */
 static void mac_solve_with_null(MAC_WORK *w, mac_real *x, mac_real *wv) {
 #if MAC_HAS_NULL
-  int i, k;
-  for (i = 0; i < MAC_NY; ++i) {
-    mac_real s = 0;
-    for (k = 0; k < MAC_NW; ++k) s += w->A[MAC_IDX(i, k, MAC_NY)] * w->H[k];
-    x[i] -= s;
-  }
+  int i, k, b;
+  for (b = 0; b < MAC_NDB; ++b)
+    for (i = 0; i < MAC_NYB; ++i) {
+      mac_real s = 0;
+      for (k = 0; k < MAC_DB_NW(b); ++k) s += MAC_DB_A(w, b)[MAC_IDX(i, k, MAC_NYB)] * w->H[mac_db_col[b] + k];
+      x[b * MAC_NYB + i] -= s;
+    }
   mac_apply_inverse(w, x, wv);
   for (k = 0; k < MAC_NW; ++k) wv[k] += w->H[k];
 #else

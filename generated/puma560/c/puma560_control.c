@@ -66,10 +66,10 @@ CASADI_SYMBOL_EXPORT int puma560_control__casadi_int_size(void) { return (int) s
 CASADI_SYMBOL_EXPORT int puma560_control__casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
 static const casadi_int casadi_s0[3] = {6, 1, 1};
-static const casadi_int casadi_s1[3] = {6, 6, 1};
+static const casadi_int casadi_s1[3] = {36, 1, 1};
 static const casadi_int casadi_s2[3] = {12, 1, 1};
 
-/* puma560_lin:(q[6],qd[6])->(A[6x6],b[6],z[12],aux[12]) */
+/* puma560_lin:(q[6],qd[6])->(A[36],b[6],z[12],aux[12]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;

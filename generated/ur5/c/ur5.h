@@ -27,10 +27,10 @@ typedef double mac_real; /* codegen.real; one real type per firmware image */
 typedef struct {
   mac_real cw[112];
   int ciw[1];
-  mac_real A[36], b[6], z[12];
+  mac_real A[36], b[6], z[12];  /* A: its 1 diagonal block(s), stacked */
   mac_real aux[12];  /* computed by lin for u: cos, sin of q, ... */
   mac_real G[36];
-  int piv[6];
+  int piv[6], dsingular[1];
   mac_real tau_last[6];
   mac_real cond;   /* conditioning estimate of the last decoupling solve */
   int singular;    /* 1 when the last solve used damped least squares */

@@ -30,6 +30,9 @@
 #define MAC_NAUX 12
 #define MAC_NBLK 0
 #define MAC_A_INVERSE 0
+#define MAC_NDB 1
+#define MAC_NYB 6
+#define MAC_NA 36
 #define MAC_U ur5_u
 #define MAC_LU_KERNELS "ur5_lu.h"
 
@@ -44,6 +47,10 @@ static const mac_real mac_lq_k[2] = {
 /* outputs that are angles (errors wrapped to (-pi, pi]) */
 static const unsigned char mac_angle[6] = {
   0, 0, 0, 1, 1, 1
+};
+/* first column of every decoupling block of A, and NW */
+static const int mac_db_col[2] = {
+  0, 6
 };
 /* W^-1 of the weighted minimum-norm inverse (diagonal) */
 static const mac_real mac_winv[6] = {
