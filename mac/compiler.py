@@ -25,7 +25,7 @@ from .describe import DescribeError, System, load_system
 from .design import ChannelDesign, design_channel
 from .emit import emit_c
 from .linearize import AffineSystem, Linearization, LinearizationError, linearize, mechanical_system
-from .model import (Model, build_model, closed_chain_blocks, closed_chain_torque, closed_chain_torque_from_blocks,
+from .model import (Model, build_model, closed_chain_torque, closed_chain_torque_from_blocks,
                     euler_rates_from_omega, grasp_inverse, internal_wrench_command, joint_bounds, object_output,
                     rnea)
 
@@ -61,8 +61,6 @@ class ControlLaw:
         The symbol of the generalized acceleration in U.
     H : SX (NW,) or None
         Null-space term of a redundant A: w = A^+ (v - b) + (I - A^+ A) H (000, eq. 12).
-    weights : ndarray (NW,) or None
-        W of a redundant A (NW > NY).
     aux, aux_val : SX or None
         Symbols in U for values the linearization computes once (cos and sin of q; for a
         closed chain also each arm's commanded internal contact wrench), and those values.
@@ -82,7 +80,6 @@ class ControlLaw:
     U: ca.SX
     w: ca.SX
     H: ca.SX | None = None
-    weights: np.ndarray | None = None
     aux: ca.SX | None = None
     aux_val: ca.SX | None = None
     blocks: "Blocks | None" = None
@@ -93,7 +90,7 @@ class ControlLaw:
 @dataclass
 class Blocks:
     """``K_j x_j = P_j w + c_j`` for j < NBLK, each k x k, solved by the runtime's LU after w
-    and before u (for a closed chain :func:`mac.model.closed_chain_blocks`).
+    and before u (for a closed chain each arm's ``(P J_i) theta_i'' = PX_i w + acc0_i``).
 
     Attributes
     ----------
@@ -177,7 +174,7 @@ def control_law(system: System, model: Model, warn: Callable[[str], None] | None
         return ControlLaw(s.q, s.qd, A, b, T, lin, U=tau, w=w, A_inv=A_inv, A_cond=A_cond)
     # the internal-wrench law: each arm's joint accelerations by the runtime's LU, the grasp's
     # pseudo-inverse in closed form
-    K, P, c = closed_chain_blocks(cc)
+    K, P, c = list(cc.P_J), list(cc.PX), list(cc.acc0)
     m, n = len(K), model.nq
     blocks = Blocks(K, P, c, x=ca.SX.sym("x", m * k), K_sym=ca.SX.sym("K", m * k * k),
                     P_sym=ca.SX.sym("P", m * k * k))

@@ -294,7 +294,6 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
     sz = _sizes(control_fns)
 
     angle = output_layout(system)[0].astype(int)
-    winv = np.ones(nw) if law.weights is None else 1.0 / np.asarray(law.weights, dtype=float)
     tau_max = system.controller.extra.get("torque_limits")
     limits = isinstance(tau_max, np.ndarray)
     lq_n = len(channel.lq_times)
@@ -312,19 +311,19 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
              "typedef struct {\n"
              f"  mac_real cw[{sz['sz_w']}];\n  int ciw[{sz['sz_iw']}];\n"
              f"  mac_real A[{na}], b[{ny}], z[{nz}];  /* A: its {ndb} diagonal block(s), stacked */\n"
-             + (f"  mac_real Ainv[{ny * nw}], Acond;  /* A^-1 in closed form, conditioning of A */\n"
+             + (f"  mac_real Ainv[{ny * nw}];  /* A^-1 in closed form */\n"
                 if inverse else "")
              + (f"  mac_real aux[{naux}];  /* computed by lin for u: cos, sin of q, ... */\n" if naux else "")
              + (f"  /* closed chain: K_j x_j = P_j w + c_j, j < {nblk}, and the LU of each K_j */\n"
                 f"  mac_real K[{nblk * ny * ny}], P[{nblk * ny * ny}], c[{nblk * ny}], x[{nblk * ny}];\n"
                 f"  mac_real KF[{nblk * ny * ny}];\n  int kpiv[{nblk * ny}], ksingular[{nblk}];\n" if nblk else "")
              +
-             f"  mac_real G[{ndb * nyb * nyb}];\n  int piv[{ndb * nyb}], dsingular[{ndb}];\n"
+             f"  mac_real G[{ndb * nyb * nyb}];\n  int piv[{ndb * nyb}];\n"
+             f"  int dsingular[{ndb}];  /* 1 where a decoupling block was damped (least squares) */\n"
              + (f"  mac_real H[{nw}];  /* null-space term (I - A^+ A) H */\n" if has_null else "")
              +
              f"  mac_real tau_last[{nu}];\n"
              "  mac_real cond;   /* conditioning estimate of the last decoupling solve */\n"
-             "  int singular;    /* 1 when the last solve used damped least squares */\n"
              f"}} {name}_work;\n\n"
              f"void {name}_init({name}_work *w);\n"
              f"size_t {name}_work_size(void);\n"
@@ -361,8 +360,6 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
            + _c_array("mac_angle", angle, real, "unsigned char")
            + "/* first column of every decoupling block of A, and NW */\n"
            + _c_array("mac_db_col", cols, real, "int")
-           + "/* W^-1 of the weighted minimum-norm inverse (diagonal) */\n"
-           + _c_array("mac_winv", winv, real)
            + ("/* torque limits (N m / N) */\n" + _c_array("mac_tau_max", tau_max, real) if limits else "")
            + f"\n#endif /* {NAME}_CONFIG_H */\n")
     (outdir / f"{name}_config.h").write_text(head + cfg)

@@ -80,7 +80,7 @@ static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd) {
 #endif
 #if MAC_A_INVERSE
   res[k++] = w->Ainv;
-  res[k++] = &w->Acond;
+  res[k++] = &w->cond; /* the conditioning estimate of A */
 #endif
   (void)k;
   if (MAC_LIN(arg, res, w->ciw, w->cw, 0) != 0) return 1;
@@ -93,7 +93,7 @@ static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd) {
   ok &= mac_finite(w->H, MAC_NW);
 #endif
 #if MAC_A_INVERSE
-  ok &= mac_finite(w->Ainv, MAC_NY * MAC_NW) & mac_finite(&w->Acond, 1);
+  ok &= mac_finite(w->Ainv, MAC_NY * MAC_NW) & mac_finite(&w->cond, 1);
 #endif
 #if MAC_NBLK
   ok &= mac_finite(w->K, MAC_NBLK * MAC_NY * MAC_NY) & mac_finite(w->P, MAC_NBLK * MAC_NY * MAC_NY) &
@@ -102,67 +102,70 @@ static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd) {
   return !ok;
 }
 
-/* G = A W^-1 A' (NY x NY) of the NY x nw matrix A (W = I when winv is null); returns its trace. */
-static mac_real mac_gram(const mac_real *A, int nw, const mac_real *winv, mac_real *G) {
+/* G = A A' (NYB x NYB) of the NYB x nw matrix A; returns its trace. */
+static mac_real mac_gram(const mac_real *A, int nw, mac_real *G) {
   int i, j, k;
   mac_real tr = 0;
   for (i = 0; i < MAC_NYB; ++i)
     for (j = 0; j < MAC_NYB; ++j) {
       mac_real s = 0;
-      for (k = 0; k < nw; ++k)
-        s += A[MAC_IDX(i, k, MAC_NYB)] * (winv ? winv[k] : 1) * A[MAC_IDX(j, k, MAC_NYB)];
+      for (k = 0; k < nw; ++k) s += A[MAC_IDX(i, k, MAC_NYB)] * A[MAC_IDX(j, k, MAC_NYB)];
       G[MAC_IDX(i, j, MAC_NYB)] = s;
       if (i == j) tr += s;
     }
   return tr;
 }
 
-/* Factor the system of the NY x nw matrix A into G, piv: G = A W^-1 A' (= A when square).
- * Returns 1 (singular) when the conditioning estimate *cond (from the LU, or given when
- * `known`) falls below
- * MAC_SINGULAR_THRESHOLD; the solve then uses the damped least-squares inverse
- * A' (A A' + lambda^2 I)^-1 (Wampler 1986; Nakamura 1986). */
-static int mac_factor_system(const mac_real *A, int nw, const mac_real *winv, mac_real *G, int *piv,
-                             mac_real *cond, int known) {
-  int i, singular;
-  if (!known) { /* known: *cond already holds an estimate (a closed form), no LU needed for it */
-    if (nw == MAC_NYB) {
-      for (i = 0; i < MAC_NYB * MAC_NYB; ++i) G[i] = A[i];
-    } else {
-      (void)mac_gram(A, nw, winv, G);
-    }
-    *cond = mac_lu(G, piv);
-  }
-  singular = !(*cond >= (mac_real)MAC_SINGULAR_THRESHOLD);
-  if (singular) {
-    /* damped least squares on A W^-1 A' + lambda^2 I with a damping that grows from 0 at the
-     * threshold eps to its maximum at c = 0 (Nakamura & Hanafusa 1986; Chiaverini 1997):
-     * lambda^2 = lambda_max^2 (1 - (c / eps)^2), lambda_max^2 = MAC_DLS_DAMPING mean diag */
-    mac_real r = *cond / (mac_real)MAC_SINGULAR_THRESHOLD, lam2;
-    mac_real tr = mac_gram(A, nw, winv, G); /* the LU overwrote G: form A W^-1 A' again */
-    if (!(r > 0)) r = 0; /* NaN estimate: full damping */
-    lam2 = (mac_real)MAC_DLS_DAMPING * (tr / MAC_NYB + (mac_real)1e-30) * (1 - r * r);
-    for (i = 0; i < MAC_NYB; ++i) G[MAC_IDX(i, i, MAC_NYB)] += lam2;
-    *cond = mac_lu(G, piv);
-  }
-  return singular;
+/* The damped least-squares factorization of A, for a conditioning estimate c below the
+ * threshold eps: G = A A' + lambda^2 I with a damping that grows from 0 at eps to its
+ * maximum at c = 0 (Wampler 1986; Nakamura & Hanafusa 1986; Chiaverini 1997):
+ * lambda^2 = lambda_max^2 (1 - (c / eps)^2), lambda_max^2 = MAC_DLS_DAMPING mean diag. */
+static void mac_damp_system(const mac_real *A, int nw, mac_real c, mac_real *G, int *piv) {
+  int i;
+  mac_real r = c / (mac_real)MAC_SINGULAR_THRESHOLD, lam2;
+  mac_real tr = mac_gram(A, nw, G);
+  if (!(r > 0)) r = 0; /* NaN estimate: full damping */
+  lam2 = (mac_real)MAC_DLS_DAMPING * (tr / MAC_NYB + (mac_real)1e-30) * (1 - r * r);
+  for (i = 0; i < MAC_NYB; ++i) G[MAC_IDX(i, i, MAC_NYB)] += lam2;
+  (void)mac_lu(G, piv);
 }
 
-/* x (length NY) -> out (length nw) = A^+ x with the factorization of mac_factor_system. */
-static void mac_apply_system(const mac_real *A, int nw, const mac_real *winv, const mac_real *G,
-                             const int *piv, int singular, const mac_real *x, mac_real *out) {
+#if !MAC_A_INVERSE || MAC_NBLK /* (a closed-form A^-1 without block systems factors nothing) */
+/* Factor the system of the NYB x nw matrix A into G, piv: the LU of G = A A' (= A when
+ * square; the minimum-norm inverse A^+ = A' (A A')^-1 otherwise, 000 eq. 12), damped when
+ * its conditioning estimate *cond = min/max |pivot| is below the threshold.  Returns 1 when
+ * damped. */
+static int mac_factor_system(const mac_real *A, int nw, mac_real *G, int *piv, mac_real *cond) {
+  int i;
+  if (nw == MAC_NYB) {
+    for (i = 0; i < MAC_NYB * MAC_NYB; ++i) G[i] = A[i];
+  } else {
+    (void)mac_gram(A, nw, G);
+  }
+  *cond = mac_lu(G, piv);
+  if (*cond >= (mac_real)MAC_SINGULAR_THRESHOLD) return 0;
+  mac_damp_system(A, nw, *cond, G, piv);
+  return 1;
+}
+#endif
+
+/* x (length NYB) -> out (length nw) = A^+ x with the factorization of mac_factor_system:
+ * G^-1 x when square and undamped, else A' G^-1 x. */
+static void mac_apply_system(const mac_real *A, int nw, const mac_real *G, const int *piv, int damped,
+                             const mac_real *x, mac_real *out) {
   int i, k;
   mac_real lam[MAC_NYB];
-  for (i = 0; i < MAC_NYB; ++i) lam[i] = x[i];
-  mac_lu_solve(G, piv, lam);
-  if (nw == MAC_NYB && !singular) {
-    for (i = 0; i < nw; ++i) out[i] = lam[i];
+  if (nw == MAC_NYB && !damped) {
+    for (i = 0; i < MAC_NYB; ++i) out[i] = x[i];
+    mac_lu_solve(G, piv, out);
     return;
   }
+  for (i = 0; i < MAC_NYB; ++i) lam[i] = x[i];
+  mac_lu_solve(G, piv, lam);
   for (k = 0; k < nw; ++k) {
     mac_real s = 0;
     for (i = 0; i < MAC_NYB; ++i) s += A[MAC_IDX(i, k, MAC_NYB)] * lam[i];
-    out[k] = (winv ? winv[k] : 1) * s;
+    out[k] = s;
   }
 }
 
@@ -171,36 +174,34 @@ static void mac_apply_system(const mac_real *A, int nw, const mac_real *winv, co
 #define MAC_DB_A(w, b) ((w)->A + MAC_NYB * mac_db_col[b])
 #define MAC_DB_NW(b) (mac_db_col[(b) + 1] - mac_db_col[b])
 
-/* The decoupling system A w = x (000, eq. 11-12), weighted when A is wide (002, eq. 36-37),
- * block by block (independent arms: one arm's singularity damps that arm only); for a closed
- * chain also its block systems.  Returns 1 when any of them is singular. */
+/* The decoupling system A w = x (000, eq. 11-12) block by block (independent arms: one
+ * arm's singularity damps that arm only); for a closed chain also its block systems.
+ * Returns 1 when any of them is damped. */
 static int mac_factor(MAC_WORK *w) {
   int singular = 0, b;
 #if MAC_A_INVERSE
-  /* lin gave A^-1 in closed form (closed chain: blockdiag(I, E(e))) and a conditioning
-   * estimate of A (cos of the object pitch): only near the singularity is A factored, and
-   * then damped as any ill-conditioned A */
+  /* lin gave A^-1 in closed form (closed chain: blockdiag(I, E(e))) and, in w->cond, the
+   * conditioning estimate of A (cos of the object pitch): only below the threshold is A
+   * factored, damped as any ill-conditioned A */
   (void)b;
-  w->cond = w->Acond;
   singular = w->dsingular[0] = !(w->cond >= (mac_real)MAC_SINGULAR_THRESHOLD);
-  if (singular) (void)mac_factor_system(w->A, MAC_NW, mac_winv, w->G, w->piv, &w->cond, 1);
+  if (singular) mac_damp_system(w->A, MAC_NW, w->cond, w->G, w->piv);
 #else
   for (b = 0; b < MAC_NDB; ++b) {
     mac_real c;
-    w->dsingular[b] = mac_factor_system(MAC_DB_A(w, b), MAC_DB_NW(b), mac_winv + mac_db_col[b],
-                                        w->G + b * MAC_NYB * MAC_NYB, w->piv + b * MAC_NYB, &c, 0);
+    w->dsingular[b] = mac_factor_system(MAC_DB_A(w, b), MAC_DB_NW(b), w->G + b * MAC_NYB * MAC_NYB,
+                                        w->piv + b * MAC_NYB, &c);
     if (b == 0 || c < w->cond) w->cond = c;
     singular |= w->dsingular[b];
   }
 #endif
-  w->singular = singular;
 #if MAC_NBLK
   {
     int j;
     mac_real c;
     for (j = 0; j < MAC_NBLK; ++j) {
-      w->ksingular[j] = mac_factor_system(w->K + j * MAC_NY * MAC_NY, MAC_NY, NULL,
-                                          w->KF + j * MAC_NY * MAC_NY, w->kpiv + j * MAC_NY, &c, 0);
+      w->ksingular[j] = mac_factor_system(w->K + j * MAC_NY * MAC_NY, MAC_NY, w->KF + j * MAC_NY * MAC_NY,
+                                          w->kpiv + j * MAC_NY, &c);
       singular |= w->ksingular[j];
     }
   }
@@ -212,7 +213,7 @@ static int mac_factor(MAC_WORK *w) {
 static void mac_apply_inverse(MAC_WORK *w, const mac_real *x, mac_real *wv) {
   int b;
 #if MAC_A_INVERSE
-  if (!w->singular) {
+  if (!w->dsingular[0]) {
     int i, k;
     for (k = 0; k < MAC_NW; ++k) {
       mac_real s = 0;
@@ -223,8 +224,8 @@ static void mac_apply_inverse(MAC_WORK *w, const mac_real *x, mac_real *wv) {
   }
 #endif
   for (b = 0; b < MAC_NDB; ++b)
-    mac_apply_system(MAC_DB_A(w, b), MAC_DB_NW(b), mac_winv + mac_db_col[b], w->G + b * MAC_NYB * MAC_NYB,
-                     w->piv + b * MAC_NYB, w->dsingular[b], x + b * MAC_NYB, wv + mac_db_col[b]);
+    mac_apply_system(MAC_DB_A(w, b), MAC_DB_NW(b), w->G + b * MAC_NYB * MAC_NYB, w->piv + b * MAC_NYB,
+                     w->dsingular[b], x + b * MAC_NYB, wv + mac_db_col[b]);
 }
 
 /* wv = A^+ x + (I - A^+ A) H, the null-space term of a redundant A (000, eq. 12), with one
@@ -264,8 +265,8 @@ static void mac_output(MAC_WORK *w, const mac_real *q, const mac_real *qd, const
       for (l = 0; l < MAC_NY; ++l) s += Pj[MAC_IDX(i, l, MAC_NY)] * wv[l];
       rhs[i] = s;
     }
-    mac_apply_system(w->K + j * MAC_NY * MAC_NY, MAC_NY, NULL, w->KF + j * MAC_NY * MAC_NY,
-                     w->kpiv + j * MAC_NY, w->ksingular[j], rhs, w->x + j * MAC_NY);
+    mac_apply_system(w->K + j * MAC_NY * MAC_NY, MAC_NY, w->KF + j * MAC_NY * MAC_NY, w->kpiv + j * MAC_NY,
+                     w->ksingular[j], rhs, w->x + j * MAC_NY);
   }
 #endif
   arg[0] = q;
@@ -308,7 +309,21 @@ void MAC_FN(init)(MAC_WORK *w) {
   if (!w) return;
   for (i = 0; i < MAC_NU; ++i) w->tau_last[i] = 0;
   w->cond = 1;
-  w->singular = 0;
+}
+
+/* tau = the last good torque, and the status to return with it */
+static int mac_hold(const MAC_WORK *w, mac_real *tau, int status) {
+  int i;
+  for (i = 0; i < MAC_NU; ++i) tau[i] = w->tau_last[i];
+  return status;
+}
+
+/* alpha = 0, beta = 0, and the status to return with them */
+static int mac_zero_feedback(mac_real *alpha, mac_real *beta, int status) {
+  int i;
+  for (i = 0; i < MAC_NU; ++i) alpha[i] = 0;
+  for (i = 0; i < MAC_NU * MAC_NY; ++i) beta[i] = 0;
+  return status;
 }
 
 size_t MAC_FN(work_size)(void) { return sizeof(MAC_WORK); }
@@ -320,14 +335,9 @@ int MAC_FN(step)(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *qd,
   mac_real K[2], rhs[MAC_NY], wv[MAC_NW];
   if (!w || !q || !qd || !yd || !yd_dot || !yd_ddot || !tau) return MAC_STATUS_BAD_ARGUMENT;
   if (!mac_finite(&t, 1) || !mac_finite(q, MAC_NQ) || !mac_finite(qd, MAC_NQ) ||
-      !mac_finite(yd, MAC_NY) || !mac_finite(yd_dot, MAC_NY) || !mac_finite(yd_ddot, MAC_NY)) {
-    for (i = 0; i < MAC_NU; ++i) tau[i] = w->tau_last[i]; /* hold the last good torque */
-    return MAC_STATUS_NONFINITE_INPUT;
-  }
-  if (mac_eval_lin(w, q, qd) != 0) {
-    for (i = 0; i < MAC_NU; ++i) tau[i] = w->tau_last[i]; /* singular output map: hold */
-    return MAC_STATUS_SINGULAR;
-  }
+      !mac_finite(yd, MAC_NY) || !mac_finite(yd_dot, MAC_NY) || !mac_finite(yd_ddot, MAC_NY))
+    return mac_hold(w, tau, MAC_STATUS_NONFINITE_INPUT);
+  if (mac_eval_lin(w, q, qd) != 0) return mac_hold(w, tau, MAC_STATUS_SINGULAR); /* singular output map */
   mac_lq_gain(t, K);
   for (i = 0; i < MAC_NY; ++i) {
     mac_real e = w->z[2 * i] - yd[i];
@@ -339,10 +349,7 @@ int MAC_FN(step)(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *qd,
   if (mac_factor(w)) status |= MAC_STATUS_SINGULAR;
   mac_solve_with_null(w, rhs, wv);
   mac_output(w, q, qd, wv, tau);
-  if (!mac_finite(tau, MAC_NU)) {
-    for (i = 0; i < MAC_NU; ++i) tau[i] = w->tau_last[i];
-    return status | MAC_STATUS_NONFINITE_INPUT;
-  }
+  if (!mac_finite(tau, MAC_NU)) return mac_hold(w, tau, status | MAC_STATUS_NONFINITE_INPUT);
 #if MAC_HAS_TORQUE_LIMITS
   for (i = 0; i < MAC_NU; ++i) {
     if (tau[i] > mac_tau_max[i]) { tau[i] = mac_tau_max[i]; status |= MAC_STATUS_SATURATED; }
@@ -358,8 +365,7 @@ int MAC_FN(feedback)(MAC_WORK *w, const mac_real *q, const mac_real *qd, mac_rea
   int i, j, status = MAC_STATUS_OK;
   mac_real x[MAC_NY], wv[MAC_NW], col[MAC_NU], d0[MAC_NU];
   if (!w || !q || !qd || !alpha || !beta || !z) return MAC_STATUS_BAD_ARGUMENT;
-  for (i = 0; i < MAC_NU; ++i) alpha[i] = 0;
-  for (i = 0; i < MAC_NU * MAC_NY; ++i) beta[i] = 0;
+  (void)mac_zero_feedback(alpha, beta, 0);
   for (i = 0; i < MAC_NZ; ++i) z[i] = 0;
   if (!mac_finite(q, MAC_NQ) || !mac_finite(qd, MAC_NQ)) return MAC_STATUS_NONFINITE_INPUT;
   if (mac_eval_lin(w, q, qd) != 0) return MAC_STATUS_SINGULAR;
@@ -376,10 +382,7 @@ int MAC_FN(feedback)(MAC_WORK *w, const mac_real *q, const mac_real *qd, mac_rea
     for (i = 0; i < MAC_NU; ++i) beta[MAC_IDX(i, j, MAC_NU)] = col[i] - d0[i]; /* beta = N A^+ (eq. 12) */
   }
   for (i = 0; i < MAC_NZ; ++i) z[i] = w->z[i];
-  if (!mac_finite(alpha, MAC_NU) || !mac_finite(beta, MAC_NU * MAC_NY)) {
-    for (i = 0; i < MAC_NU; ++i) alpha[i] = 0;
-    for (i = 0; i < MAC_NU * MAC_NY; ++i) beta[i] = 0;
-    return status | MAC_STATUS_SINGULAR;
-  }
+  if (!mac_finite(alpha, MAC_NU) || !mac_finite(beta, MAC_NU * MAC_NY))
+    return mac_zero_feedback(alpha, beta, status | MAC_STATUS_SINGULAR);
   return status;
 }

@@ -30,10 +30,10 @@ typedef struct {
   mac_real A[36], b[6], z[12];  /* A: its 1 diagonal block(s), stacked */
   mac_real aux[12];  /* computed by lin for u: cos, sin of q, ... */
   mac_real G[36];
-  int piv[6], dsingular[1];
+  int piv[6];
+  int dsingular[1];  /* 1 where a decoupling block was damped (least squares) */
   mac_real tau_last[6];
   mac_real cond;   /* conditioning estimate of the last decoupling solve */
-  int singular;    /* 1 when the last solve used damped least squares */
 } ur5_work;
 
 void ur5_init(ur5_work *w);

@@ -52,9 +52,5 @@ static const unsigned char mac_angle[6] = {
 static const int mac_db_col[2] = {
   0, 6
 };
-/* W^-1 of the weighted minimum-norm inverse (diagonal) */
-static const mac_real mac_winv[6] = {
-  1.0, 1.0, 1.0, 1.0, 1.0, 1.0
-};
 
 #endif /* UR5_CONFIG_H */
