@@ -6,15 +6,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <time.h>
-#include MAC_BENCH_HEADER
+#include "mac_driver.h"
 
-#define CAT2(a, b) a##b
-#define CAT(a, b) CAT2(a, b)
-#define FN(x) CAT(MAC_BENCH_NAME, CAT(_, x))
-#define WORK CAT(MAC_BENCH_NAME, _work)
-#define NQ_ CAT(MAC_BENCH_UPPER, _NQ)
-#define NY_ CAT(MAC_BENCH_UPPER, _NY)
-#define NU_ CAT(MAC_BENCH_UPPER, _NU)
 
 static double now_us(void) {
   struct timespec ts;

@@ -6,16 +6,8 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
-#include MAC_BENCH_HEADER
+#include "mac_driver.h"
 
-#define CAT2(a, b) a##b
-#define CAT(a, b) CAT2(a, b)
-#define FN(x) CAT(MAC_BENCH_NAME, CAT(_, x))
-#define WORK CAT(MAC_BENCH_NAME, _work)
-#define K(x) CAT(MAC_BENCH_UPPER, CAT(_, x))
-#define NQ_ K(NQ)
-#define NY_ K(NY)
-#define NU_ K(NU)
 
 static unsigned long long rng = 88172645463325252ULL;
 static double urand(void) { /* xorshift64, uniform in [0, 1) */

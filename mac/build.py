@@ -21,9 +21,19 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["BuildError", "CFLAGS", "build_shared", "Controller", "load"]
+__all__ = ["BuildError", "CFLAGS", "build_shared", "Controller", "driver_defines", "load", "target_cflags"]
 
 CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
+
+
+def target_cflags(target: str, opt: str = "-O2") -> list[str]:
+    """The firmware flags (CFLAGS) for a cross target of TARGETS, at optimization `opt`."""
+    return [*TARGETS[target], *(f for f in CFLAGS if not f.startswith("-O")), opt]
+
+
+def driver_defines(name: str) -> list[str]:
+    """-D flags that point the drivers in csrc/ (bench, fuzz, firmware main) at controller `name`."""
+    return [f"-DMAC_BENCH_NAME={name}", f"-DMAC_BENCH_UPPER={name.upper()}", f'-DMAC_BENCH_HEADER="{name}.h"']
 
 
 class BuildError(RuntimeError):
@@ -230,8 +240,7 @@ def cross_compile(outdir: str | os.PathLike, target: str = "cortex-m4f", opt: st
     outdir = Path(outdir)
     meta = json.loads((outdir / "controller.json").read_text())
     name = meta["name"]
-    flags = [*TARGETS[target], "-std=c99", opt, "-Wall", "-Wextra", "-Wpedantic", "-Werror",
-             "-ffunction-sections", "-fdata-sections"]
+    flags = [*target_cflags(target, opt), "-ffunction-sections", "-fdata-sections"]
     if shutil.which(CROSS_CC) is None:
         raise BuildError([CROSS_CC], outdir, f"{CROSS_CC} not found: apt-get install gcc-arm-none-eabi "
                                              "libnewlib-arm-none-eabi")

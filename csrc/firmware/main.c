@@ -1,14 +1,9 @@
 /* Firmware main for the emulated board: runs <name>_step on the stored states of states.h
  * (written by the test harness) and prints status and torques through semihosting. */
 #include <stdio.h>
-#include MAC_BENCH_HEADER
+#include "../mac_driver.h"
 #include "states.h"
 
-#define CAT2(a, b) a##b
-#define CAT(a, b) CAT2(a, b)
-#define FN(x) CAT(MAC_BENCH_NAME, CAT(_, x))
-#define WORK CAT(MAC_BENCH_NAME, _work)
-#define NU_ CAT(MAC_BENCH_UPPER, _NU)
 
 static WORK w;
 

@@ -22,10 +22,16 @@ void Default_Handler(void) {
   }
 }
 
-__attribute__((section(".isr_vector"), used)) static void (*const vectors[16])(void) = {
-    (void (*)(void))(&_estack), Reset_Handler, Default_Handler, Default_Handler,
-    Default_Handler, Default_Handler, Default_Handler, 0, 0, 0, 0,
-    Default_Handler, Default_Handler, 0, Default_Handler, Default_Handler};
+/* initial stack pointer, then the 15 system exception handlers (a struct, so that the stack
+ * address needs no cast to a function pointer, which ISO C forbids) */
+struct mac_vector_table {
+  uint32_t *stack;
+  void (*handler[15])(void);
+};
+__attribute__((section(".isr_vector"), used)) static const struct mac_vector_table vectors = {
+    &_estack,
+    {Reset_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler, 0, 0, 0,
+     0, Default_Handler, Default_Handler, 0, Default_Handler, Default_Handler}};
 
 void Reset_Handler(void) {
   uint32_t *src = &_sidata, *dst = &_sdata;

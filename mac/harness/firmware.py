@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..build import CROSS_CC, TARGETS, run_compiler
+from ..build import CROSS_CC, driver_defines, run_compiler, target_cflags
 from ..emit import CSRC
 
 __all__ = ["build_image", "run_image", "write_states"]
@@ -43,9 +43,7 @@ def build_image(outdir: Path, work: Path, target: str = "cortex-m4f") -> Path:
     cdir = (outdir / "c").resolve()
     srcs = [fw / "startup.c", fw / "main.c", cdir / f"{name}_control.c", cdir / f"{name}_runtime.c"]
     elf = work / "firmware.elf"
-    run_compiler([CROSS_CC, *TARGETS[target], "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror",
-                  f"-DMAC_BENCH_NAME={name}", f"-DMAC_BENCH_UPPER={name.upper()}",
-                  f'-DMAC_BENCH_HEADER="{name}.h"', "-I", cdir, "-I", work.resolve(),
+    run_compiler([CROSS_CC, *target_cflags(target), *driver_defines(name), "-I", cdir, "-I", work.resolve(),
                   "--specs=rdimon.specs", "-nostartfiles", "-T", fw / "mps2.ld",
                   "-Wl,--gc-sections", *srcs, "-o", elf.resolve(), "-lm"], work)
     return elf

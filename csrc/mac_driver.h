@@ -1,0 +1,16 @@
+/* Names of one generated controller for the drivers in csrc/ (bench, fuzz, firmware main):
+ * compile with -DMAC_BENCH_NAME=<name> -DMAC_BENCH_UPPER=<NAME> -DMAC_BENCH_HEADER='"<name>.h"'
+ * (mac.build.driver_defines). */
+#ifndef MAC_DRIVER_H
+#define MAC_DRIVER_H
+#include MAC_BENCH_HEADER
+
+#define CAT2(a, b) a##b
+#define CAT(a, b) CAT2(a, b)
+#define FN(x) CAT(MAC_BENCH_NAME, CAT(_, x))       /* <name>_x */
+#define WORK CAT(MAC_BENCH_NAME, _work)            /* <name>_work */
+#define K(x) CAT(MAC_BENCH_UPPER, CAT(_, x))       /* <NAME>_x */
+#define NQ_ K(NQ)
+#define NY_ K(NY)
+#define NU_ K(NU)
+#endif
