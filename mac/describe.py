@@ -784,7 +784,6 @@ def load_system(path: str | os.PathLike) -> System:
         Naming the file, the key path and what was expected.
     """
     path = Path(path)
-    _Reader(path)
     try:
         text = path.read_text()
     except OSError as exc:

@@ -30,7 +30,7 @@ import numpy as np
 
 from .describe import Arm, Joint, System
 
-__all__ = ["ArmModel", "ClosedChainModel", "Model", "build_model", "closed_chain_blocks", "closed_chain_model",
+__all__ = ["ArmModel", "ClosedChainModel", "Model", "build_model", "closed_chain_model",
            "closed_chain_torque", "closed_chain_torque_from_blocks", "closure", "euler_rate_map", "grasp_inverse",
            "internal_wrench_command", "object_output", "output_kinematics",
            "euler_zyx", "joint_bounds", "output_layout", "pose_output"]
@@ -246,6 +246,13 @@ def _zyx_sin_cos(R):
     return R[1, 0] * icb, R[0, 0] * icb, -R[2, 0], cb, icb
 
 
+def _euler_rates(sa, ca_, sb, icb, w):
+    """ZYX angle rates e' = E(e)^-1 w from the world angular velocity w (the inverse of
+    w = a' e_z + b' Rz(a) e_y + c' Rz(a) Ry(b) e_x), given sin/cos of yaw a, sin b and 1/cos b."""
+    c = (ca_ * w[0] + sa * w[1]) * icb
+    return ca.vertcat(w[2] + sb * c, -sa * w[0] + ca_ * w[1], c)
+
+
 def euler_rate_map(R):
     """E(e) with w = E(e) e' for the ZYX angles e of R (the inverse of the map in
     :func:`output_kinematics`), SX (3, 3); finite and singular at cos b = 0."""
@@ -283,8 +290,7 @@ def output_kinematics(R, p, J, drift, qd, orientation: str, twist=None):
     sa, ca_, sb, cb, icb = _zyx_sin_cos(R)
 
     def rates(x):  # E(e)^-1 x
-        c = (ca_ * x[0] + sa * x[1]) * icb
-        return ca.vertcat(x[2] + sb * c, -sa * x[0] + ca_ * x[1], c)
+        return _euler_rates(sa, ca_, sb, icb, x)
 
     Jw = J[3:, :]
     ed = rates(twist[3:])
@@ -509,11 +515,9 @@ def build_model(system: System) -> Model:
 # ----------------------------------------------------------------------------- closed chain
 
 def euler_rates_from_omega(e, w):
-    """ZYX Euler-angle rates from the world angular velocity w (the inverse of
-    w = a' e_z + b' Rz(a) e_y + c' Rz(a) Ry(b) e_x), closed form, singular at cos b = 0."""
-    sa, ca_, sb, cb = ca.sin(e[0]), ca.cos(e[0]), ca.sin(e[1]), ca.cos(e[1])
-    c = (ca_ * w[0] + sa * w[1]) / cb
-    return ca.vertcat(w[2] + sb * c, -sa * w[0] + ca_ * w[1], c)
+    """ZYX Euler-angle rates from the world angular velocity w, in the angles e themselves
+    (the engine's object coordinates), closed form, singular at cos b = 0."""
+    return _euler_rates(ca.sin(e[0]), ca.cos(e[0]), ca.sin(e[1]), 1 / ca.cos(e[1]), w)
 
 
 @dataclass
@@ -540,7 +544,6 @@ class ClosedChainModel:
     P_J : list of SX (k, n_i)       in-plane rows of each tip Jacobian
     G : SX (k, k m)        grasp matrix: contact wrenches at the tips -> object wrench
     Mo, bo : SX (k, k), (k,)        object inertia and bias at its origin
-    theta_dd0 : list of SX (n_i,)   joint accelerations at nu' = 0
     PX, acc0 : list of SX (k, k), (k,)   per arm: object twist -> tip twist, and the tip
                            acceleration term at nu' = 0 less the arm's drift, so that
                            (P J_i) theta_i'' = PX_i nu' + acc0_i
@@ -560,7 +563,6 @@ class ClosedChainModel:
     G: ca.SX
     Mo: ca.SX
     bo: ca.SX
-    theta_dd0: list
     PX: list
     acc0: list
     M_arm: list
@@ -604,7 +606,7 @@ def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
     Mo = ca.mtimes([P, Mo6, P.T])
     bo = ca.mtimes(P, bo6)
     D, E = Mo, bo
-    J_theta, P_J, Gcols, tdd0, B_cols, PXs, accs = [], [], [], [], [], [], []
+    J_theta, P_J, Gcols, B_cols, PXs, accs = [], [], [], [], [], []
     for a, pa in zip(system.arms, per_arm):
         s = model.arm_slice(a.name)
         r = pa["pose"][:3, 3] - p_o
@@ -620,13 +622,12 @@ def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
         J_theta.append(Jth)
         P_J.append(PJ)
         Gcols.append(PX.T)
-        tdd0.append(dd0)
         B_cols.append(Jth.T)
         PXs.append(PX)
         accs.append(acc0)
     return ClosedChainModel(theta=theta, theta_d=theta_d, y=y, nu_=nu_, D=D, E=E,
                             B=ca.horzcat(*B_cols), J_theta=J_theta, P_J=P_J, G=ca.horzcat(*Gcols),
-                            Mo=Mo, bo=bo, theta_dd0=tdd0, PX=PXs, acc0=accs, M_arm=[pa["M"] for pa in per_arm],
+                            Mo=Mo, bo=bo, PX=PXs, acc0=accs, M_arm=[pa["M"] for pa in per_arm],
                             nle_arm=[pa["bias"] for pa in per_arm], R_o=R_o, rows=rows)
 
 
@@ -702,18 +703,6 @@ def object_output(cc: ClosedChainModel, orientation: str) -> tuple[ca.SX, ca.SX,
     return T, ca.SX(A), ca.SX(b), ca.SX(A_inv), ca.SX(cond)
 
 
-def closed_chain_blocks(cc: ClosedChainModel) -> tuple[list, list, list]:
-    """Each arm's joint accelerations in the internal-wrench law of
-    :func:`closed_chain_torque` as a square solve ``K_i x_i = P_i w + c_i`` (k x k) left to
-    the runtime's LU: ``(P J_i) theta_i'' = PX_i w + acc0_i``.
-
-    Returns
-    -------
-    K, P, c : lists of m SX, shapes (k, k), (k, k), (k, 1)
-    """
-    return list(cc.P_J), list(cc.PX), list(cc.acc0)
-
-
 def grasp_inverse(cc: ClosedChainModel) -> ca.SX:
     """(G G')^-1, SX (k, k), in closed form, so that G^+ = G' (G G')^-1 needs no solve.
 
@@ -747,7 +736,7 @@ def grasp_inverse(cc: ClosedChainModel) -> ca.SX:
 def closed_chain_torque_from_blocks(system: System, q, qd, w, x, K, P, lam_cmd, Ginv, Mo, bo,
                                     cs=None) -> ca.SX:
     """tau_i = M_i theta_i'' + nle_i + (P J_i)' (PX_i mu + lam_cmd_i) with theta_i'' = x_i the
-    solutions of :func:`closed_chain_blocks` and mu = (G G')^-1 (Mo w + bo) (000, eq. 12):
+    solutions of ``(P J_i) theta_i'' = PX_i w + acc0_i`` (ClosedChainModel.P_J, PX, acc0) and mu = (G G')^-1 (Mo w + bo) (000, eq. 12):
     one Newton-Euler pass per arm with qdd = x_i, no M_i formed.
 
     Parameters

@@ -44,7 +44,6 @@ class Plant(PinocchioSystem):
 
     def __init__(self, system: System, perturbation: float = 0.0) -> None:
         super().__init__(system)
-        self.perturbation = perturbation
         if perturbation:
             s = 1.0 + perturbation
             for a in self.arms:
@@ -274,12 +273,8 @@ class ClosedChainPlant:
         self.system = system
         scale = 1.0 + perturbation
         model = pin.Model()
-        self.tips, self.slices, start = [], [], 0
-        for a in system.arms:
-            self.tips.append((add_chain(model, a, f"{a.name}_", scale), pin.SE3(a.tip)))
-            self.slices.append(slice(start, start + a.nq))
-            start += a.nq
-        self.nth = start
+        self.tips = [(add_chain(model, a, f"{a.name}_", scale), pin.SE3(a.tip)) for a in system.arms]
+        self.nth = sum(a.nq for a in system.arms)
         o = system.object
         self.obj = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "object")
         model.appendBodyToJoint(self.obj, pin.Inertia(o.mass * scale, np.asarray(o.com, float),
