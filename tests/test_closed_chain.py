@@ -10,7 +10,7 @@ import mac
 from mac.describe import DescribeError, mobility
 from mac.harness.simulate import ClosedChainPlant, run_scenario, simulate
 
-from conftest import EXAMPLES
+from conftest import EXAMPLES, damped_solve
 
 TWO = EXAMPLES / "two_puma560.yaml"
 
@@ -80,8 +80,10 @@ def test_object_error_follows_the_designed_linear_response(tmp_path, example, de
     r = simulate(ctrl, system, lambda t: (yd, z, z), q0, duration=1.0, dt=1e-3, rate=None)
     wn = system.controller.omega_n
     expected = -delta[None, :] * ((1 + wn * r.t) * np.exp(-wn * r.t))[:, None]
-    assert np.abs(r.e - expected).max() / np.abs(expected).max() < 1e-3
-    assert r.drift.max() < 1e-6
+    # RK4 error bound as in test_closed_loop.py: (wn dt)^4 = 1e-8 (measured: 2e-10 to 3e-10);
+    # the Baumgarte-stabilized closure drifts by round-off (measured 1e-11 m)
+    assert np.abs(r.e - expected).max() / np.abs(expected).max() < 1e-7
+    assert r.drift.max() < 1e-9
     assert set(r.status.tolist()) == {0}
 
 
@@ -221,12 +223,6 @@ def test_block_form_of_the_internal_wrench_law(example):
         np.testing.assert_allclose(tau, ref, rtol=1e-9, atol=1e-9 * np.abs(ref).max())
 
 
-def _damped(K, rhs, cond, eps, n):
-    """K' (K K' + l^2 I)^-1 rhs with the runtime's damping l^2 = 1e-4 tr(K K') / n (1 - (c/eps)^2)."""
-    KKt = K @ K.T
-    return K.T @ np.linalg.solve(KKt + 1e-4 * np.trace(KKt) / n * (1 - (max(cond, 0) / eps) ** 2) * np.eye(n), rhs)
-
-
 def _reference_step(system, model, q, qd, yd, eps):
     """What the runtime's step computes, redone in numpy from the law's CasADi functions:
     w from A^-1 (or damped A when cos(pitch) < eps), each arm's block by LU (or damped),
@@ -238,7 +234,7 @@ def _reference_step(system, model, q, qd, yd, eps):
     from mac.design import design_channel
 
     law, s = control_law(system, model), model.sym
-    blk, k = law.blocks, law.blocks.k
+    blk = law.blocks
     lin = ca.Function("lin", [s.q, s.qd], [law.A, law.A_inv, law.A_cond, law.b, law.z, law.aux_val,
                                            *blk.K, *blk.P, *blk.c])
     u = ca.Function("u", [s.q, s.qd, law.w, law.aux, blk.x, blk.K_sym, blk.P_sym], [law.U])
@@ -253,14 +249,14 @@ def _reference_step(system, model, q, qd, yd, eps):
     e[3:] = (e[3:] + np.pi) % (2 * np.pi) - np.pi
     rhs = -K1 * e - K2 * ed - b
     damped = int(Ac < eps)
-    w = _damped(A, rhs, Ac, eps, k) if damped else Ai @ rhs
+    w = damped_solve(A, rhs, Ac, eps) if damped else Ai @ rhs
     xs = []
     for K, P, cc in zip(Ks, Ps, cs):
         r = P @ w + cc.ravel()
         piv = np.abs(np.diag(lu_factor(K)[0]))
         cond = piv.min() / piv.max()
         damped += cond < eps
-        xs.append(_damped(K, r, cond, eps, k) if cond < eps else np.linalg.solve(K, r))
+        xs.append(damped_solve(K, r, cond, eps) if cond < eps else np.linalg.solve(K, r))
     tau = np.array(u(q, qd, w, aux, np.concatenate(xs), np.concatenate([K.ravel(order="F") for K in Ks]),
                      np.concatenate([P.ravel(order="F") for P in Ps]))).ravel()
     return tau, damped

@@ -32,10 +32,12 @@ def test_error_follows_the_designed_linear_response(tmp_path, ex, q0):
     r = simulate(ctrl, system, lambda t: (yd, zero, zero), q0, duration=1.0, dt=1e-3, rate=None)
     wn = system.controller.omega_n
     expected = -delta[None, :] * ((1 + wn * r.t) * np.exp(-wn * r.t))[:, None]
+    # RK4 at dt = 1 ms on error dynamics with wn = 10/s is exact to about (wn dt)^4 = 1e-8;
+    # anything above 1e-7 is the controller, not the integrator (measured: 1e-10 to 1e-9)
     rel = np.abs(r.e - expected).max() / np.abs(expected).max()
-    assert rel < 1e-4, rel
+    assert rel < 1e-7, rel
     per_output = np.abs(r.e - expected).max(axis=0) / np.abs(delta)
-    assert np.all(per_output < 1e-4), per_output
+    assert np.all(per_output < 1e-7), per_output
     assert set(r.status.tolist()) == {0}
 
 

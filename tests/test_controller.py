@@ -161,7 +161,11 @@ def test_load_in_a_fresh_process(compiled):
     tau_txt, status = r.stdout.rsplit(" ", 1)
     ctrl = compiled["ur5"][0]
     q = np.array([0.3, -1.2, 1.5, -0.8, 1.2, 0.4])
-    np.testing.assert_allclose(eval(tau_txt), ctrl.gravity(q), rtol=1e-12)  # at rest on target: tau = G(q)
+    # at rest on target tau = G(q): against Pinocchio's gravity torque
+    G = PinocchioSystem(mac.load_system(EXAMPLES / "ur5.yaml")).gravity(q)
+    np.testing.assert_allclose(eval(tau_txt), G, rtol=1e-11, atol=1e-11 * np.abs(G).max())
+    np.testing.assert_allclose(eval(tau_txt), ctrl.step(0.0, q, np.zeros(6), ctrl.output(q), np.zeros(6), np.zeros(6)),
+                               rtol=0, atol=0)  # the same library in this process, to the bit
     assert int(status) == 0
 
 
@@ -186,14 +190,17 @@ def test_float_build_tracks_the_double_build(tmp_path):
     cf = mac.compile(fsys, tmp_path / "f", log=lambda m: None)
     cd = mac.compile(system, tmp_path / "d", log=lambda m: None)
     assert "typedef float mac_real" in (tmp_path / "f" / "c" / "puma560.h").read_text()
-    worst = 0.0
+    worst, used = 0.0, 0
     for q, qd in _states(20):
         y = cd.output(q)
         td = cd.step(0.0, q, qd, y + 0.01, np.zeros(6), np.zeros(6))
         tf = cf.step(0.0, q, qd, y + 0.01, np.zeros(6), np.zeros(6))
-        if cd.last_status == 0:
+        if cd.last_status == 0 and cf.last_status == 0:
             worst = max(worst, np.abs(tf - td).max() / np.abs(td).max())
-    assert worst < 1e-3, worst
+            used += 1
+    # float eps 6e-8 times the condition of A, at most 1e3 below the float threshold 1e-3
+    # (measured: 3e-6)
+    assert used >= 10 and worst < 1e-4, (used, worst)
 
 
 def test_finite_horizon_lq_table_in_c(tmp_path):

@@ -8,18 +8,17 @@ import numpy as np
 import pytest
 
 import mac
-from mac.build import CFLAGS, compiler
+from mac.build import CFLAGS, compiler, driver_defines
 from mac.emit import CSRC
 
-from conftest import EXAMPLES
+from conftest import EXAMPLES, damped_solve
 
 SAN = ["-g", "-O1", "-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer"]
 
 
 def _fuzz_binary(outdir: Path, name: str, exe: Path) -> Path:
     cdir = outdir / "c"
-    r = subprocess.run([compiler(), *CFLAGS, *SAN, f"-DMAC_BENCH_NAME={name}", f"-DMAC_BENCH_UPPER={name.upper()}",
-                        f'-DMAC_BENCH_HEADER="{name}.h"', "-I", str(cdir), str(CSRC / "mac_fuzz.c"),
+    r = subprocess.run([compiler(), *CFLAGS, *SAN, *driver_defines(name), "-I", str(cdir), str(CSRC / "mac_fuzz.c"),
                         *sorted(str(p) for p in cdir.glob("*.c")), "-o", str(exe), "-lm"],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
@@ -132,14 +131,13 @@ def test_singular_decoupling_matrix_falls_back_to_damped_least_squares(tmp_path,
     tau = ctrl.step(0.0, q, qd, yd, np.zeros(6), np.zeros(6))
     assert ctrl.last_status == ctrl.status_codes["SINGULAR"]
     A, b = model.output_jacobian(q), model.output_drift(q, qd)
-    ch = design_channel(2, 1.0, 10.0, system.controller.lq)
+    ch = design_channel(2, system.controller.zeta, system.controller.omega_n, system.controller.lq)
     e, ed = model.output(q) - yd, A @ qd
     v = -(ch.k[0] + ch.lq_gain[0][0]) * e - (ch.k[1] + ch.lq_gain[0][1]) * ed
-    AAt = A @ A.T
     u = np.abs(np.diag(lu_factor(A)[0]))
     c = u.min() / u.max()
     assert c < 0.9
-    w = A.T @ np.linalg.solve(AAt + 1e-4 * np.trace(AAt) / 6 * (1 - (c / 0.9) ** 2) * np.eye(6), v - b)
+    w = damped_solve(A, v - b, c, 0.9)
     np.testing.assert_allclose(tau, model.mass_matrix(q) @ w + model.bias(q, qd), rtol=1e-9, atol=1e-9)
     with pytest.raises(mac.DescribeError, match="threshold in"):
         mac.load_system(system_file({**doc, "controller": {"singular_threshold": 2}}, "bad.yaml"))
@@ -216,5 +214,10 @@ def test_unrolled_lu_matches_lapack(tmp_path, n):
         np.testing.assert_allclose(x, np.linalg.solve(A, b), rtol=1e-9, atol=1e-12)
     A = rng.normal(size=(n, n))
     A[:, n // 2] = 0  # singular: a zero pivot in column n // 2
-    cond, piv, _, _ = run(A, np.ones(n))
-    assert cond == 0 and set(piv[n // 2:]) <= set(range(n)) and all(piv[n // 2 + 1:] == np.arange(n // 2 + 1, n))
+    cond, piv, _, x = run(A, np.ones(n))
+    # pivots as LAPACK's up to the zero column (which pivots on itself), identity after it
+    with pytest.warns(scipy.linalg.LinAlgWarning):  # LAPACK too finds the zero pivot
+        piv_ref = scipy.linalg.lu_factor(A)[1]
+    np.testing.assert_array_equal(piv[:n // 2 + 1], piv_ref[:n // 2 + 1])
+    assert cond == 0 and all(piv[n // 2 + 1:] == np.arange(n // 2 + 1, n))
+    assert not np.all(np.isfinite(x))  # a solve with those factors cannot look valid

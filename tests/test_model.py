@@ -192,7 +192,8 @@ def test_planar3_matches_seed_002_eq_38(system_file):
 
 
 def test_graph_sizes_stay_small():
-    """The recursions keep the CasADi graphs small (numbers reported in the closing note)."""
+    """The recursions keep the CasADi graphs small: a regression guard at 1.5x the counts when
+    they were written (M 399, bias 617, G 174); a Lagrangian derivation is orders larger."""
     counts = mac.build_model(mac.load_system(EXAMPLES / "puma560.yaml")).instruction_counts()
     assert counts["mass_matrix"] < 600 and counts["bias"] < 900 and counts["gravity"] < 300
 
