@@ -30,3 +30,36 @@ def damped_solve(A, rhs, cond, eps):
     AAt = A @ A.T
     n = len(AAt)
     return A.T @ np.linalg.solve(AAt + 1e-4 * np.trace(AAt) / n * (1 - (max(cond, 0) / eps) ** 2) * np.eye(n), rhs)
+
+
+@pytest.fixture
+def rng(request):
+    """A generator seeded from the test's node id (crc32), so the sampled states of a test do
+    not depend on which other tests ran before it, or in which order, and are the same on
+    every run and platform."""
+    import zlib
+
+    return np.random.default_rng(zlib.crc32(request.node.nodeid.encode()))
+
+
+def riccati_gain(zeta, omega_n, q, r, horizon, times, h=1e-3):
+    """The finite-horizon LQ gain K(t) = r^-1 b' P(t) of one 2nd-order channel (A = [[0, 1],
+    [-wn^2, -2 zeta wn]], b = [0, 1]', Q = q I, R = r, P(T) = 0) at `times`, computed
+    independently of mac.design's ODE integration: the Hamiltonian system [x; l]' = H [x; l]
+    with l = P x is linear, so P is propagated backward exactly, step by step,
+    [X; Y] = expm(-H h) [I; P(t)], P(t - h) = Y X^-1 (steps of at most `h` keep X well
+    conditioned)."""
+    from scipy.linalg import expm
+
+    A = np.array([[0.0, 1.0], [-omega_n ** 2, -2 * zeta * omega_n]])
+    b = np.array([[0.0], [1.0]])
+    H = np.block([[A, -b @ b.T / r], [-q * np.eye(2), -A.T]])
+    P, t, out = np.zeros((2, 2)), float(horizon), {}
+    for tk in sorted(set(float(x) for x in times), reverse=True):
+        while t > tk:
+            step = min(h, t - tk)
+            X = expm(-H * step) @ np.vstack([np.eye(2), P])
+            P = np.linalg.solve(X[:2].T, X[2:].T).T   # Y X^-1
+            t -= step
+        out[tk] = (b.T @ P).ravel() / r
+    return np.array([out[float(x)] for x in times])

@@ -17,9 +17,7 @@ from mac.build import CFLAGS, BuildError, build_shared, compiler
 from mac.design import design_channel
 from mac.harness.reference import PinocchioSystem
 
-from conftest import EXAMPLES
-
-RNG = np.random.default_rng(5)
+from conftest import EXAMPLES, riccati_gain
 
 
 @pytest.fixture(scope="module")
@@ -31,15 +29,15 @@ def compiled(tmp_path_factory):
     return out
 
 
-def _states(n=8):
-    return [(RNG.uniform(-2.5, 2.5, 6), RNG.uniform(-1.5, 1.5, 6)) for _ in range(n)]
+def _states(rng, n=8):
+    return [(rng.uniform(-2.5, 2.5, 6), rng.uniform(-1.5, 1.5, 6)) for _ in range(n)]
 
 
 @pytest.mark.parametrize("ex", ["puma560", "ur5"])
-def test_c_model_functions_equal_casadi(compiled, ex):
+def test_c_model_functions_equal_casadi(compiled, ex, rng):
     ctrl, _ = compiled[ex]
     model = mac.build_model(mac.load_system(EXAMPLES / f"{ex}.yaml"))
-    for q, qd in _states():
+    for q, qd in _states(rng):
         np.testing.assert_allclose(ctrl.mass_matrix(q), model.mass_matrix(q), rtol=0, atol=1e-14)
         np.testing.assert_allclose(ctrl.bias(q, qd), model.bias(q, qd), rtol=0, atol=1e-13)
         np.testing.assert_allclose(ctrl.gravity(q), model.gravity(q), rtol=0, atol=1e-13)
@@ -50,15 +48,17 @@ def test_c_model_functions_equal_casadi(compiled, ex):
 
 
 @pytest.mark.parametrize("ex", ["puma560", "ur5"])
-def test_c_feedback_equals_computed_torque_from_pinocchio(compiled, ex):
+def test_c_feedback_equals_computed_torque_from_pinocchio(compiled, ex, rng):
     ctrl, _ = compiled[ex]
     system = mac.load_system(EXAMPLES / f"{ex}.yaml")
     ref = PinocchioSystem(system)
     ch = design_channel(2, system.controller.zeta, system.controller.omega_n, system.controller.lq)
-    for q, qd in _states():
+    used = 0
+    for q, qd in _states(rng):
         J, drift = ref.output_jacobian_and_drift(q, qd)
         if np.linalg.cond(J) > 1e6:
             continue
+        used += 1
         M, b = ref.mass_matrix(q), ref.bias(q, qd)
         alpha = b - M @ np.linalg.solve(J, drift)   # seed 001, eq. 5
         beta = M @ np.linalg.inv(J)
@@ -69,12 +69,15 @@ def test_c_feedback_equals_computed_torque_from_pinocchio(compiled, ex):
         np.testing.assert_allclose(z[1::2], J @ qd, atol=1e-12)
         # one step: tau = alpha + beta v, v = yd'' - k1 e - k2 e' - K_lq e  (001, eq. 9-16)
         y = ref.output(q)
-        yd, yd_dot, yd_ddot = y + RNG.normal(0, 0.01, 6), RNG.normal(0, 0.1, 6), RNG.normal(0, 0.5, 6)
+        yd, yd_dot, yd_ddot = y + rng.normal(0, 0.01, 6), rng.normal(0, 0.1, 6), rng.normal(0, 0.5, 6)
         e, ed = y - yd, J @ qd - yd_dot
         v = yd_ddot - ch.k[0] * e - ch.k[1] * ed - ch.lq_gain[0][0] * e - ch.lq_gain[0][1] * ed
         tau = ctrl.step(0.0, q, qd, yd, yd_dot, yd_ddot)
         assert ctrl.last_status == 0
         np.testing.assert_allclose(tau, alpha + beta @ v, rtol=1e-10, atol=1e-9)
+    # the skip must not empty the check: cond(J) > 1e6 is rare (0.2 % of PUMA states, measured
+    # over 2000); both examples' seeds use all 8 states (measured)
+    assert used >= 6, used
 
 
 def test_generated_c_compiles_alone_and_matches_the_extension(compiled, tmp_path):
@@ -184,14 +187,14 @@ def test_nonfinite_input_holds_last_torque(compiled):
     assert ctrl.last_status == ctrl.status_codes["NONFINITE_INPUT"] and np.all(np.isfinite(tau))
 
 
-def test_float_build_tracks_the_double_build(tmp_path):
+def test_float_build_tracks_the_double_build(tmp_path, rng):
     system = mac.load_system(EXAMPLES / "puma560.yaml")
     fsys = dataclasses.replace(system, codegen=dataclasses.replace(system.codegen, real="float"))
     cf = mac.compile(fsys, tmp_path / "f", log=lambda m: None)
     cd = mac.compile(system, tmp_path / "d", log=lambda m: None)
     assert "typedef float mac_real" in (tmp_path / "f" / "c" / "puma560.h").read_text()
     worst, used = 0.0, 0
-    for q, qd in _states(20):
+    for q, qd in _states(rng, 20):
         y = cd.output(q)
         td = cd.step(0.0, q, qd, y + 0.01, np.zeros(6), np.zeros(6))
         tf = cf.step(0.0, q, qd, y + 0.01, np.zeros(6), np.zeros(6))
@@ -220,6 +223,14 @@ def test_finite_horizon_lq_table_in_c(tmp_path):
         tau = ctrl.step(t, q, qd, yd, np.zeros(6), np.zeros(6))
         np.testing.assert_allclose(tau, alpha + beta @ v, rtol=1e-10, atol=1e-9)
     np.testing.assert_allclose(ch.gain_at(1.5), 0, atol=1e-9)  # P(T) = S = 0, held past T
+    # the table the C interpolates, at all its interior times, against the exact Hamiltonian
+    # propagation of the Riccati equation (conftest.riccati_gain): measured 1.6e-10 of the
+    # largest gain (LSODA at rtol 1e-10); bound 1e-9
+    c = system.controller
+    K_ref = riccati_gain(c.zeta, c.omega_n, lq["q"], lq["r"], lq["horizon"], ch.lq_times)
+    err = np.abs(ch.lq_gain - K_ref).max() / np.abs(K_ref).max()
+    assert err < 1e-9, err
+    assert np.abs(K_ref[len(K_ref) // 2]).min() > 1.0  # mid-horizon, a gain far from P(T) = 0
 
 
 def test_cli_compile_and_simulate(tmp_path):
@@ -235,10 +246,12 @@ def test_cli_compile_and_simulate(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "max position error" in r.stdout and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     err_mm = float(r.stdout.split("max position error ")[1].split(" mm")[0])
-    assert err_mm < 0.01  # exact model at 1 kHz along the quintic (seed 001, Table 1: 0.008 mm)
+    # exact model at 1 kHz along the quintic (seed 001, Table 1: 0.008 mm); measured 0.00074 mm
+    # (printed 0.0007, to 0.0001 mm): bound 1.5x
+    assert err_mm <= 0.0011, err_mm
 
 
-def test_redundant_panda_feedback_equals_the_engine(tmp_path):
+def test_redundant_panda_feedback_equals_the_engine(tmp_path, rng):
     """7 joints, 6 outputs: the C alpha, beta (minimum-norm inverse plus the null-space
     damping term) equal the engine's symbolic ones, and A beta = I, A alpha = -b."""
     from mac.compiler import control_law
@@ -248,14 +261,14 @@ def test_redundant_panda_feedback_equals_the_engine(tmp_path):
     model = mac.build_model(system)
     lin = control_law(system, model).linearization
     for _ in range(5):
-        q, qd = RNG.uniform(-1.5, 1.5, 7), RNG.uniform(-1, 1, 7)
+        q, qd = rng.uniform(-1.5, 1.5, 7), rng.uniform(-1, 1, 7)
         x = np.r_[q, qd]
         alpha, beta = lin("alpha", x).ravel(), lin("beta", x)
         np.testing.assert_allclose(ctrl.alpha(q, qd), alpha, rtol=1e-9, atol=1e-9 * np.abs(alpha).max())
         np.testing.assert_allclose(ctrl.beta(q, qd), beta, rtol=1e-9, atol=1e-9 * np.abs(beta).max())
         # decoupling: y'' = Jy M^-1 (tau - b) + drift = v for tau = alpha + beta v
         M, b, J, dr = model.mass_matrix(q), model.bias(q, qd), model.output_jacobian(q), model.output_drift(q, qd)
-        v = RNG.normal(size=6)
+        v = rng.normal(size=6)
         ydd = J @ np.linalg.solve(M, alpha + beta @ v - b) + dr
         np.testing.assert_allclose(ydd, v, atol=1e-8 * max(1, np.abs(v).max()))
 
