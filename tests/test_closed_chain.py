@@ -67,6 +67,7 @@ def test_closure_places_every_tip_on_its_grasp():
 @pytest.mark.parametrize("example, delta", [
     ("two_puma560.yaml", [0.02, -0.015, 0.01, 0.03, -0.02, 0.025]),
     ("two_planar3.yaml", [0.02, -0.015, 0.03]),
+    ("three_ur5.yaml", [0.02, -0.015, 0.01, 0.03, -0.02, 0.025]),
 ])
 def test_object_error_follows_the_designed_linear_response(tmp_path, example, delta):
     """Exact plant (arms + free-floating object + 6-D constraints), LQ off, controller at every
@@ -80,8 +81,9 @@ def test_object_error_follows_the_designed_linear_response(tmp_path, example, de
     r = simulate(ctrl, system, lambda t: (yd, z, z), q0, duration=1.0, dt=1e-3, rate=None)
     wn = system.controller.omega_n
     expected = -delta[None, :] * ((1 + wn * r.t) * np.exp(-wn * r.t))[:, None]
-    # RK4 error bound as in test_closed_loop.py: (wn dt)^4 = 1e-8 (measured: 2e-10 to 3e-10);
-    # the Baumgarte-stabilized closure drifts by round-off (measured 1e-11 m)
+    # RK4 error bound as in test_closed_loop.py: (wn dt)^4 = 1e-8 (measured: 2e-10 to 3e-10,
+    # three UR5 3.6e-10); the Baumgarte-stabilized closure drifts by round-off (measured 1e-11
+    # m, three UR5 6e-12 m)
     assert np.abs(r.e - expected).max() / np.abs(expected).max() < 1e-7
     assert r.drift.max() < 1e-9
     assert set(r.status.tolist()) == {0}
@@ -141,12 +143,17 @@ def test_free_internal_wrench_gives_the_minimum_weighted_energy_distribution(tmp
 
 
 def test_three_arms_track_a_quintic(tmp_path):
+    """Three UR5 and a plate, exact plant, LQ on, 1 kHz zero-order hold along the quintic.
+    The errors are those of the sampled loop (deterministic), bounded at 1.5-2x the measured
+    values; the drift is round-off, bounded as in the exactness test."""
     system = mac.load_system(EXAMPLES / "three_ur5.yaml")
     ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
     r = run_scenario(ctrl, system)
-    assert 1e3 * r.max_position_error() < 0.01     # mm, at 1 kHz along the move
-    assert np.abs(r.e[-1]).max() < 1e-5
-    assert r.drift.max() < 1e-6 and np.abs(r.internal).max() < 1e-5
+    assert 1e3 * r.max_position_error() < 0.0035, r.max_position_error()  # mm; measured 0.0023 mm
+    assert np.abs(r.e[-1]).max() < 3e-6, np.abs(r.e[-1]).max()           # measured 2.1e-6 (m, rad)
+    assert r.drift.max() < 1e-9, r.drift.max()                            # measured 1.5e-10 m
+    # internal wrench command 0 (none given); measured 1.2e-7 N, N m
+    assert np.abs(r.internal).max() < 2e-7, np.abs(r.internal).max()
 
 
 @pytest.mark.slow
