@@ -57,6 +57,25 @@ needs_arm = pytest.mark.skipif(__import__("shutil").which("arm-none-eabi-gcc") i
                                       "(.ci/run does)")
 
 
+def _float_solve_condition(A, eps):
+    """Condition number of the system the runtime solves for w: A itself (LU), or, when A's
+    conditioning estimate c = min/max |pivot| is below the threshold `eps`, the damped
+    A A' + l^2 I of conftest.damped_solve."""
+    import warnings
+
+    from scipy.linalg import LinAlgWarning, lu_factor
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LinAlgWarning)  # an exactly singular A (c = 0) is meant
+        u = np.abs(np.diag(lu_factor(A)[0]))
+    c = u.min() / u.max()
+    if c >= eps:
+        return np.linalg.cond(A)
+    AAt = A @ A.T
+    n = len(AAt)
+    return np.linalg.cond(AAt + 1e-4 * np.trace(AAt) / n * (1 - (c / eps) ** 2) * np.eye(n))
+
+
 @needs_arm
 def test_cortex_m4f_footprint_and_emulated_run(tmp_path):
     """The float PUMA controller cross-compiles warning-free, fits 64 KiB flash / 8 KiB RAM,
@@ -68,6 +87,7 @@ def test_cortex_m4f_footprint_and_emulated_run(tmp_path):
 
     out = tmp_path / "out"
     ctrl = mac.compile(EXAMPLES / "puma560_float.yaml", out, log=lambda m: None)
+    model = mac.build_model(mac.load_system(EXAMPLES / "puma560_float.yaml"))
     r = cross_compile(out, "cortex-m4f")
     assert r["flash"] < 64 * 1024 and r["ram"] < 8 * 1024, r
     rng = np.random.default_rng(0)
@@ -87,8 +107,13 @@ def test_cortex_m4f_footprint_and_emulated_run(tmp_path):
         host = ctrl.step(t[k], q[k], qd[k], yd[k], ydd[k], yddd[k])
         assert status == ctrl.last_status
         # float tolerance: two single-precision evaluations (x86 SSE vs the M4F's FPU and
-        # newlib's sinf/atan2f) differ by a few ulps amplified by the conditioning of A(x)
-        assert np.abs(tau - host).max() <= 2e-3 * max(1.0, np.abs(host).max()), (k, tau, host)
+        # newlib's sinf/atan2f) differ by a few ulps amplified by the condition number kappa of
+        # the system the runtime solves for w (a backward-stable solve: relative error ~ eps_f
+        # kappa). Measured |dtau| / (eps_f kappa max|tau|) <= 0.61 (kappa 21; at the stretched
+        # wrist 0.37, kappa 2.9e4, 6.4e-4 relative): bound 4 eps_f kappa, where the old flat
+        # 2e-3 was 20x the float-vs-double bound and 1e4x the error at a well-conditioned state
+        kappa = _float_solve_condition(model.output_jacobian(q[k]), 1e-3)
+        assert np.abs(tau - host).max() <= 4 * 2.0 ** -24 * kappa * max(1.0, np.abs(host).max()), (k, kappa, tau, host)
     assert res[-1][0] & ctrl.status_codes["SINGULAR"]
 
 
