@@ -42,24 +42,29 @@ def rng(request):
     return np.random.default_rng(zlib.crc32(request.node.nodeid.encode()))
 
 
-def riccati_gain(zeta, omega_n, q, r, horizon, times, h=1e-3):
+def riccati_gain(zeta, omega_n, q, r, horizon, times, h=1e-2):
     """The finite-horizon LQ gain K(t) = r^-1 b' P(t) of one 2nd-order channel (A = [[0, 1],
     [-wn^2, -2 zeta wn]], b = [0, 1]', Q = q I, R = r, P(T) = 0) at `times`, computed
     independently of mac.design's ODE integration: the Hamiltonian system [x; l]' = H [x; l]
     with l = P x is linear, so P is propagated backward exactly, step by step,
-    [X; Y] = expm(-H h) [I; P(t)], P(t - h) = Y X^-1 (steps of at most `h` keep X well
+    [X; Y] = expm(-H dt) [I; P(t)], P(t - dt) = Y X^-1 (steps dt <= `h` keep X well
     conditioned)."""
     from scipy.linalg import expm
 
     A = np.array([[0.0, 1.0], [-omega_n ** 2, -2 * zeta * omega_n]])
     b = np.array([[0.0], [1.0]])
     H = np.block([[A, -b @ b.T / r], [-q * np.eye(2), -A.T]])
-    P, t, out = np.zeros((2, 2)), float(horizon), {}
+    P, t, out, E = np.zeros((2, 2)), float(horizon), {}, {}
     for tk in sorted(set(float(x) for x in times), reverse=True):
-        while t > tk:
-            step = min(h, t - tk)
-            X = expm(-H * step) @ np.vstack([np.eye(2), P])
-            P = np.linalg.solve(X[:2].T, X[2:].T).T   # Y X^-1
-            t -= step
+        if t > tk:
+            n = int(np.ceil((t - tk) / h - 1e-9))
+            dt = (t - tk) / n
+            key = round(dt, 14)   # equal intervals of a uniform grid share one matrix exponential
+            if key not in E:
+                E[key] = expm(-H * dt)
+            for _ in range(n):
+                X = E[key] @ np.vstack([np.eye(2), P])
+                P = np.linalg.solve(X[:2].T, X[2:].T).T   # Y X^-1
+            t = tk
         out[tk] = (b.T @ P).ravel() / r
     return np.array([out[float(x)] for x in times])
