@@ -6,22 +6,34 @@ the hash of its sources so that two different builds never share a name inside o
 (``dlopen`` caches by path).  :class:`Controller` binds it with :mod:`ctypes`: the library
 has a plain C API (no Python headers needed), and ctypes ships with Python, so nothing is
 hand-written where a library exists.
+
+:class:`Controller` does not trust ``controller.json``: the library reports its own identity
+and sizes (``<name>_abi()``), every field is compared with the JSON, and the buffers passed to
+C are sized by the library.  A library that does not load or does not match is rebuilt once
+from ``OUTDIR/c/``; a folder that still disagrees raises :class:`LoadError`.
 """
 from __future__ import annotations
 
+import contextlib
 import ctypes
+import errno
+import fcntl
 import hashlib
 import json
 import os
 import re
+import shlex
 import shutil
 import subprocess
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Iterator, Sequence
 
 import numpy as np
 
-__all__ = ["BuildError", "CFLAGS", "build_shared", "Controller", "driver_defines", "load", "target_cflags"]
+from .describe import DescribeError
+
+__all__ = ["BuildError", "CFLAGS", "build_shared", "check_cross_toolchain", "compiler_command", "Controller",
+           "driver_defines", "load", "LoadError", "MissingTool", "OutputError", "output_lock", "target_cflags"]
 
 CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
 
@@ -37,23 +49,180 @@ def driver_defines(name: str) -> list[str]:
 
 
 class BuildError(RuntimeError):
-    """A failed compiler run: carries the command, the folder (kept) and stderr."""
+    """A failed compiler run: carries the command, the folder (kept) and stderr.
 
-    def __init__(self, command: Sequence[str], folder: Path, stderr: str) -> None:
+    Parameters
+    ----------
+    command : list
+    folder : path
+        Where the compiler ran.
+    stderr : str
+    note : str
+        Appended to the first line (e.g. that the folder is kept for inspection).
+    """
+
+    def __init__(self, command: Sequence[str], folder: Path, stderr: str, note: str = "") -> None:
         self.command, self.folder, self.stderr = list(command), Path(folder), stderr
-        super().__init__(f"build failed in {folder}:\n$ {' '.join(map(str, command))}\n{stderr}")
+        super().__init__(f"build failed in {folder}{note}:\n$ {' '.join(map(str, command))}\n{stderr}")
+
+
+class MissingTool(DescribeError):
+    """A program mac needs is not installed (a missing prerequisite: exit 2 in the CLI).
+
+    Parameters
+    ----------
+    tool : str
+        What was looked for, as the user wrote it (``CC=gcc-13``, ``arm-none-eabi-gcc``).
+    expected : str
+        Why it is needed and how to get it.
+    """
+
+    def __init__(self, tool: str, expected: str) -> None:
+        super().__init__(tool, "", expected)
+        # one line "TOOL: what to do"; there is no key path inside a file to name
+        self.args = (f"{tool}: {expected}",)
+
+    def __str__(self) -> str:
+        return self.args[0]
+
+
+class OutputError(DescribeError):
+    """An output folder mac must not or cannot write (exit 2 in the CLI).
+
+    Parameters
+    ----------
+    path : path
+        The output folder as the user gave it.
+    expected : str
+        What is wrong and what was expected.
+    """
+
+    def __init__(self, path: str | os.PathLike, expected: str) -> None:
+        super().__init__(str(path), "output folder", expected)
+
+
+class LoadError(DescribeError):
+    """A controller folder whose library and ``controller.json`` disagree, or that holds none.
+
+    Parameters
+    ----------
+    folder : path
+        The controller folder.
+    field : str
+        The field that differs (``nq``, ``digest``, ...) or the file that is unusable.
+    expected : str
+        Both values and what to do.
+    """
+
+    def __init__(self, folder: str | os.PathLike, field: str, expected: str) -> None:
+        super().__init__(str(folder), field, expected)
+        self.folder, self.field = Path(folder), field
 
 
 def compiler() -> str:
-    """The C compiler: $CC, else cc."""
+    """The C compiler as one string: $CC, else cc (see :func:`compiler_command` for a command
+    line: $CC may hold arguments, ``CC="ccache gcc"``)."""
     return os.environ.get("CC") or shutil.which("cc") or "gcc"
 
 
+def compiler_command() -> list[str]:
+    """The C compiler as a command: $CC split as a shell would (``CC="ccache gcc"``,
+    ``CC="gcc -m64"``, as make runs it), else cc, else gcc.
+
+    Raises
+    ------
+    MissingTool
+        $CC cannot be split or its program is not found, or there is no cc/gcc.
+    """
+    cc = os.environ.get("CC", "").strip()
+    if not cc:
+        for name in ("cc", "gcc"):
+            if shutil.which(name):
+                return [name]
+        raise MissingTool("cc", "no C compiler found (cc, gcc): install one (apt-get install gcc) or set CC")
+    try:
+        argv = shlex.split(cc)
+    except ValueError as exc:
+        raise MissingTool(f"CC={cc}", f"cannot be split into words ({exc}); expected a compiler "
+                                      "command such as CC=gcc or CC='ccache gcc'") from None
+    if not argv or shutil.which(argv[0]) is None:
+        where = "no such executable" if argv and os.sep in argv[0] else "no such program on PATH"
+        raise MissingTool(f"CC={cc}", f"not found ({where}: {argv[0] if argv else cc!r}); expected an "
+                                      "installed C compiler, e.g. CC=gcc or CC='ccache gcc', or CC unset")
+    return argv
+
+
 def run_compiler(cmd: Sequence[str], folder: Path) -> None:
-    """Run a compiler command; raise :class:`BuildError` with its stderr on failure."""
-    r = subprocess.run([str(c) for c in cmd], cwd=folder, capture_output=True, text=True)
+    """Run a compiler command; raise :class:`BuildError` with its stderr on failure
+    (:class:`MissingTool` if its program does not exist)."""
+    try:
+        r = subprocess.run([str(c) for c in cmd], cwd=folder, capture_output=True, text=True)
+    except FileNotFoundError:
+        raise MissingTool(str(cmd[0]), "not found on PATH (needed to compile the generated C)") from None
     if r.returncode != 0:
         raise BuildError(cmd, folder, r.stderr + r.stdout)
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # another user's live process
+    return True
+
+
+@contextlib.contextmanager
+def output_lock(outdir: str | os.PathLike, log: Callable[[str], None] | None = None) -> Iterator[Path]:
+    """Hold the lock of output folder `outdir`: ``fcntl.flock`` on ``.NAME.lock`` beside it.
+
+    Every compile into `outdir` (and every cross compile inside it) writes under this lock,
+    so concurrent compiles are serialized and the folder is always one complete output.  The
+    holder removes the lock file before it releases the lock; a waiter that then wakes up on
+    the removed file starts over on the new one, so no lock file is left behind.
+
+    Yields
+    ------
+    Path
+        The lock file.
+
+    Raises
+    ------
+    OutputError
+        The lock file cannot be created (read-only or foreign parent folder).
+    """
+    outdir = Path(outdir)
+    path = outdir.parent / f".{outdir.name}.lock"
+    waited = False
+    while True:
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
+        except OSError as exc:
+            raise OutputError(outdir, f"cannot write in {outdir.parent}: {exc.strerror}") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            if log and not waited:
+                holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+                log(f"waiting for the compile into {outdir} that holds {path} (pid {holder})")
+                waited = True
+            fcntl.flock(fd, fcntl.LOCK_EX)
+        try:
+            same = os.stat(path).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)  # the previous holder removed this file: lock the current one
+    try:
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        yield path
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(path)
+        os.close(fd)
 
 
 def build_shared(cdir: Path, libdir: Path, name: str, extra_flags: Sequence[str] = ()) -> Path:
@@ -68,11 +237,23 @@ def build_shared(cdir: Path, libdir: Path, name: str, extra_flags: Sequence[str]
     h = hashlib.sha256()
     for p in sorted(Path(cdir).iterdir()):
         h.update(p.name.encode() + b"\0" + p.read_bytes())
+    libdir = Path(libdir)
     libdir.mkdir(parents=True, exist_ok=True)
     out = libdir / f"_mac_{name}_{h.hexdigest()[:16]}.so"
     if not out.exists():
-        run_compiler([compiler(), *CFLAGS, *extra_flags, "-fPIC", "-shared", "-o", out.resolve(),
-                      *[s.resolve() for s in sources], "-lm"], Path(cdir))
+        for stale in libdir.glob(".*.so.*.tmp"):  # a linker killed mid-write
+            pid = stale.name.rsplit(".", 2)[-2]
+            if pid.isdigit() and not _pid_alive(int(pid)):
+                stale.unlink(missing_ok=True)
+        # link to a temporary name and rename: a killed or failed link never leaves a
+        # truncated library under the name that the next load would trust
+        tmp = libdir / f".{out.name}.{os.getpid()}.tmp"
+        try:
+            run_compiler([*compiler_command(), *CFLAGS, *extra_flags, "-fPIC", "-shared", "-o", tmp.resolve(),
+                          *[s.resolve() for s in sources], "-lm"], Path(cdir))
+            os.replace(tmp, out)
+        finally:
+            tmp.unlink(missing_ok=True)
     return out
 
 
@@ -91,6 +272,18 @@ class Controller:
     ``alpha``, ``beta``, ``transform`` and ``step`` call the runtime.  ``last_status`` holds
     the status bits of the last runtime call (0 = ok; see ``status_codes``); on a non-finite
     input or a singular output map alpha, beta and z come back as zeros with the bit set.
+
+    ``controller.json`` is not trusted: the library's ``<name>_abi()`` (mac version, name,
+    description digest, real type, nq, ny, nu, nw, nz, work size) must equal it field by field,
+    and every buffer handed to C is sized by the library (``abi``; the CasADi model functions'
+    own ``*_work`` and ``*_sparsity_*``).
+
+    Raises
+    ------
+    LoadError
+        The folder is inconsistent even after one rebuild of its library.
+    FileNotFoundError
+        The folder holds no ``controller.json``.
     """
 
     def __init__(self, outdir: str | os.PathLike) -> None:
@@ -98,20 +291,25 @@ class Controller:
         meta_path = self.outdir / "controller.json"
         if not meta_path.is_file():
             raise FileNotFoundError(f"{self.outdir} holds no compiled controller (controller.json missing)")
-        self.meta = json.loads(meta_path.read_text())
+        try:
+            self.meta = json.loads(meta_path.read_text())
+            name = self.meta["name"]
+        except (ValueError, KeyError, TypeError) as exc:
+            raise LoadError(self.outdir, "controller.json", f"unreadable ({exc!r}); recompile the folder") from None
+        if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_]\w*", name):
+            raise LoadError(self.outdir, "name", f"controller.json says {name!r}, expected a C identifier")
         m = self.meta
-        self.name, self.nq, self.ny, self.nu, self.nz = m["name"], m["nq"], m["ny"], m["nu"], m["nz"]
+        self.name = name
+        self._lib, self.abi, self.library = self._open_library()
+        # the library's sizes, not the JSON's, size every buffer handed to C (they are equal here)
+        self.nq, self.ny, self.nu, self.nw, self.nz = (self.abi[k] for k in ("nq", "ny", "nu", "nw", "nz"))
         self.status_codes = m["status"]
         self.arms = m["arms"]
-        lib = build_shared(self.outdir / "c", self.outdir / "lib", self.name)
-        self.library = lib
-        self._lib = ctypes.CDLL(str(lib.resolve()))
-        self._real = ctypes.c_float if m["real"] == "float" else ctypes.c_double
-        self._np = np.float32 if m["real"] == "float" else np.float64
+        self._real = ctypes.c_float if self.abi["real"] == "float" else ctypes.c_double
+        self._np = np.float32 if self.abi["real"] == "float" else np.float64
         R = ctypes.POINTER(self._real)
         fn = lambda s: getattr(self._lib, f"{self.name}_{s}")
-        fn("work_size").restype = ctypes.c_size_t
-        self._work = ctypes.create_string_buffer(int(fn("work_size")()))
+        self._work = ctypes.create_string_buffer(self.abi["work"])
         self._step = fn("step")
         self._step.argtypes = [ctypes.c_void_p, self._real, R, R, R, R, R, R]
         self._step.restype = ctypes.c_int
@@ -121,15 +319,100 @@ class Controller:
         self._init = fn("init")
         self._init.argtypes = [ctypes.c_void_p]
         self._model: dict[str, tuple] = {}
-        for fname, info in m["model_functions"].items():
+        for fname in m["model_functions"]:
+            info = self._casadi_sizes(fname)
             f = getattr(self._lib, fname)
             f.restype = ctypes.c_int
             f.argtypes = [ctypes.POINTER(R), ctypes.POINTER(R), ctypes.POINTER(ctypes.c_int), R, ctypes.c_int]
-            iw = (ctypes.c_int * info["sz_iw"])()
-            w = (self._real * info["sz_w"])()
+            iw = (ctypes.c_int * max(info["sz_iw"], 1))()
+            w = (self._real * max(info["sz_w"], 1))()
             self._model[fname[len(self.name) + 1:]] = (f, info, iw, w)
         self.last_status = 0
         self.reset()
+
+    # ------------------------------------------------------------------ loading
+    def _open_library(self) -> tuple[ctypes.CDLL, dict, Path]:
+        """Build (if missing), load and check the library against controller.json.
+
+        A library that does not load, has no ``<name>_abi`` or disagrees with the JSON is
+        deleted and rebuilt from ``c/`` once (a stale or truncated file under the expected
+        name); if the rebuilt one still fails, the folder itself is inconsistent."""
+        cdir, libdir = self.outdir / "c", self.outdir / "lib"
+        lib = build_shared(cdir, libdir, self.name)
+        for attempt in (1, 2):
+            handle = None
+            try:
+                try:
+                    handle = ctypes.CDLL(str(lib.resolve()))
+                except OSError as exc:
+                    raise LoadError(self.outdir, lib.relative_to(self.outdir).as_posix(),
+                                    f"does not load ({exc}); recompile the folder") from None
+                return handle, self._check_abi(handle, lib), lib
+            except LoadError:
+                if attempt == 2:
+                    raise
+                if handle is not None:
+                    # dlopen caches by path: unload, or the rebuilt file would not be read
+                    import _ctypes
+                    _ctypes.dlclose(handle._handle)
+                lib.unlink(missing_ok=True)
+                lib = build_shared(cdir, libdir, self.name)
+        raise AssertionError("unreachable")
+
+    def _check_abi(self, handle: ctypes.CDLL, lib: Path) -> dict:
+        """The library's ``<name>_abi()`` as a dict, checked field by field against the JSON."""
+        where = lib.relative_to(self.outdir).as_posix()
+        try:
+            f = getattr(handle, f"{self.name}_abi")
+        except AttributeError:
+            raise LoadError(self.outdir, "abi", f"{where} has no {self.name}_abi(): not a controller "
+                                                f"{self.name!r} of this mac; recompile the folder") from None
+        f.restype = ctypes.c_char_p
+        text = (f() or b"").decode(errors="replace")
+        abi = parse_abi(text)
+        m = self.meta
+        for key, jkey in (("mac", "mac_version"), ("name", "name"), ("digest", "digest"), ("real", "real"),
+                          ("nq", "nq"), ("ny", "ny"), ("nu", "nu"), ("nw", "nw"), ("nz", "nz")):
+            if key not in abi:
+                raise LoadError(self.outdir, key, f"{where}: {self.name}_abi() reports no {key!r} "
+                                                  f"(it returned {text!r}); recompile the folder")
+            if m.get(jkey) != abi[key]:
+                raise LoadError(self.outdir, key, f"controller.json says {m.get(jkey)!r}, the library "
+                                                  f"{where} says {abi[key]!r}; recompile the folder")
+        ws = getattr(handle, f"{self.name}_work_size", None)
+        if not isinstance(abi.get("work"), int) or ws is None:
+            raise LoadError(self.outdir, "work", f"{where}: no work size in {text!r}; recompile the folder")
+        ws.restype = ctypes.c_size_t
+        if int(ws()) != abi["work"]:
+            raise LoadError(self.outdir, "work", f"{self.name}_abi() says {abi['work']} B, "
+                                                 f"{self.name}_work_size() {int(ws())} B in {where}")
+        return abi
+
+    def _casadi_sizes(self, fname: str) -> dict:
+        """Work sizes and output shapes of a CasADi-generated function, from the library."""
+        lib, I = self._lib, ctypes.c_int  # casadi_int is int in mac's generated code
+        try:
+            work, n_in, n_out = (getattr(lib, f"{fname}_{s}") for s in ("work", "n_in", "n_out"))
+            sp_in, sp_out = getattr(lib, f"{fname}_sparsity_in"), getattr(lib, f"{fname}_sparsity_out")
+        except AttributeError:
+            raise LoadError(self.outdir, f"model_functions.{fname}",
+                            f"controller.json names {fname}, the library has no such function; "
+                            "recompile the folder") from None
+        sz = [I() for _ in range(4)]
+        work(*[ctypes.byref(v) for v in sz])
+        n_in.restype = n_out.restype = I
+        sp_in.restype = sp_out.restype = ctypes.POINTER(I)
+        sp_in.argtypes = sp_out.argtypes = [I]
+        # CasADi's compressed pattern: [nrow, ncol, 1] when dense, else [nrow, ncol, colind..., row...]
+        dense = lambda sp: sp[2] == 1 or sp[2 + sp[1]] == sp[0] * sp[1]
+        ins = [sp_in(i) for i in range(n_in())]
+        if len(ins) > 2 or any(sp[0] * sp[1] != self.nq or not dense(sp) for sp in ins):
+            raise LoadError(self.outdir, f"model_functions.{fname}", f"inputs are not (q[, qd]) of nq = {self.nq}")
+        outs = [sp_out(i) for i in range(n_out())]
+        if not all(dense(sp) for sp in outs):
+            raise LoadError(self.outdir, f"model_functions.{fname}", "an output is not dense")
+        return {"sz_arg": sz[0].value, "sz_res": sz[1].value, "sz_iw": sz[2].value, "sz_w": sz[3].value,
+                "n_in": len(ins), "out_shapes": [[sp[0], sp[1]] for sp in outs]}
 
     # ------------------------------------------------------------------ plumbing
     def _arr(self, x, n: int):
@@ -212,8 +495,24 @@ class Controller:
         return self._call_model("tip_pose", q)[i]
 
 
+def parse_abi(text: str) -> dict:
+    """``"mac 0.1.0; name p3; ...; work 368"`` (``<name>_abi()``) as a dict; integer values as int."""
+    out: dict = {}
+    for item in text.split("; "):
+        key, _, value = item.strip().partition(" ")
+        if key:
+            out[key] = int(value) if value.isdigit() else value
+    return out
+
+
 def load(outdir: str | os.PathLike) -> Controller:
-    """Load a compiled controller folder (builds its library if it is missing)."""
+    """Load a compiled controller folder (builds its library if it is missing).
+
+    Raises
+    ------
+    LoadError
+        The library and ``controller.json`` disagree (after one rebuild of the library).
+    """
     return Controller(outdir)
 
 
@@ -225,27 +524,60 @@ TARGETS = {
 CROSS_CC = "arm-none-eabi-gcc"
 
 
+def check_cross_toolchain(target: str = "cortex-m4f") -> None:
+    """Raise :class:`MissingTool` (a missing prerequisite) unless the cross toolchain of
+    `target` is installed; called before a compile writes anything."""
+    if target not in TARGETS:
+        raise MissingTool(f"--target {target}", f"unknown target; known: {', '.join(sorted(TARGETS))}")
+    for tool in (CROSS_CC, "arm-none-eabi-size", "arm-none-eabi-nm"):
+        if shutil.which(tool) is None:
+            raise MissingTool(tool, f"not found on PATH (--target {target} needs it): "
+                                    "apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi")
+
+
 def cross_compile(outdir: str | os.PathLike, target: str = "cortex-m4f", opt: str = "-O2") -> dict:
     """Compile ``OUTDIR/c/`` for a microcontroller and measure the controller's footprint.
 
-    Objects go to ``OUTDIR/<target>/``.  The controller is ``<name>_control.o`` and
-    ``<name>_runtime.o``; ``<name>_model.o`` (model functions for checks) is reported apart.
+    Objects go to ``OUTDIR/<target>/``, written under the folder's :func:`output_lock` into a
+    temporary folder that replaces it only when every step succeeded (a failure leaves no
+    ``OUTDIR/<target>/``).  The controller is ``<name>_control.o`` and ``<name>_runtime.o``;
+    ``<name>_model.o`` (model functions for checks) is reported apart.
 
     Returns
     -------
     dict
         ``flash`` (.text + .rodata, bytes), ``ram`` (.data + .bss + the work struct), ``work``
         (sizeof the work struct), ``model_flash``, per-object section sizes and the flags.
+
+    Raises
+    ------
+    MissingTool
+        The cross toolchain is not installed (checked before anything is written).
+    BuildError
+        A compiler run failed (the message names ``OUTDIR/c``; the objects are removed).
     """
+    check_cross_toolchain(target)
     outdir = Path(outdir)
+    with output_lock(outdir):
+        final = outdir / target
+        for stale in outdir.glob(f".{target}.*.tmp"):  # a killed cross compile (all write under the lock)
+            shutil.rmtree(stale, ignore_errors=True)
+        obj_dir = outdir / f".{target}.{os.getpid()}.tmp"
+        obj_dir.mkdir()
+        try:
+            r = _cross_objects(outdir, obj_dir, target, opt)
+            shutil.rmtree(final, ignore_errors=True)
+            obj_dir.rename(final)
+        finally:
+            shutil.rmtree(obj_dir, ignore_errors=True)
+    return r
+
+
+def _cross_objects(outdir: Path, obj_dir: Path, target: str, opt: str) -> dict:
+    """The cross compile of :func:`cross_compile`, objects into `obj_dir`."""
     meta = json.loads((outdir / "controller.json").read_text())
     name = meta["name"]
     flags = [*target_cflags(target, opt), "-ffunction-sections", "-fdata-sections"]
-    if shutil.which(CROSS_CC) is None:
-        raise BuildError([CROSS_CC], outdir, f"{CROSS_CC} not found: apt-get install gcc-arm-none-eabi "
-                                             "libnewlib-arm-none-eabi")
-    obj_dir = outdir / target
-    obj_dir.mkdir(exist_ok=True)
     cdir = outdir / "c"
     sizes = {}
     for src in sorted(cdir.glob("*.c")):

@@ -30,7 +30,7 @@ def _compile(args: argparse.Namespace) -> int:
 
     system = load_system(args.system)
     out = _outdir(args, system)
-    compile_stages(system, out, log=print)
+    compile_stages(system, out, log=print, target=args.target)
     print(f"wrote {out}/c ({', '.join(sorted(p.name for p in (out / 'c').iterdir()))})")
     if args.target:
         from .build import cross_compile
