@@ -34,7 +34,7 @@ int main(int argc, char **argv) {
   mac_real q[NQ_], qd[NQ_], yd[NY_], ydd[NY_], yddd[NY_], tau[NU_];
   mac_real *arrays[5];
   int sizes[5] = {NQ_, NQ_, NY_, NY_, NY_};
-  long counts[16] = {0}, failures = 0, injected = 0;
+  long counts[64] = {0}, failures = 0, injected = 0;
   int i, s;
   arrays[0] = q; arrays[1] = qd; arrays[2] = yd; arrays[3] = ydd; arrays[4] = yddd;
   FN(init)(&w);
@@ -54,14 +54,17 @@ int main(int argc, char **argv) {
       for (i = 0; i < NQ_; ++i) q[i] = (mac_real)(atof(argv[2 + i]) + 1e-9 * (urand() - 0.5));
     }
     s = FN(step)(&w, (mac_real)(k * 1e-3), q, qd, yd, ydd, yddd, tau);
-    if (s < 0 || s > 15) { printf("bad status %d at %ld\n", s, k); ++failures; continue; }
+    if (s < 0 || s > 63) { printf("bad status %d at %ld\n", s, k); ++failures; continue; }
     counts[s]++;
     if (!finite_all(tau, NU_)) { printf("non-finite torque at %ld (status %d)\n", k, s); ++failures; }
     if (bad && !(s & K(NONFINITE_INPUT))) { printf("missed a non-finite input at %ld\n", k); ++failures; }
+    /* a held torque says so, and a damped one is fresh */
+    if ((s & (K(NONFINITE_INPUT) | K(NONFINITE_INTERNAL))) && !(s & K(HELD))) { printf("unmarked hold at %ld\n", k); ++failures; }
+    if ((s & K(HELD)) && (s & K(SINGULAR))) { printf("held and damped at %ld\n", k); ++failures; }
   }
   if (FN(step)(0, 0, q, qd, yd, ydd, yddd, tau) != K(BAD_ARGUMENT)) { printf("null work accepted\n"); ++failures; }
   if (FN(step)(&w, 0, 0, qd, yd, ydd, yddd, tau) != K(BAD_ARGUMENT)) { printf("null q accepted\n"); ++failures; }
-  for (i = 0; i < 16; ++i) if (counts[i]) printf("status %d: %ld\n", i, counts[i]);
+  for (i = 0; i < 64; ++i) if (counts[i]) printf("status %d: %ld\n", i, counts[i]);
   printf("non-finite inputs %ld\n", injected);
   printf("failures %ld\n", failures);
   return failures ? 1 : 0;

@@ -23,6 +23,7 @@ written to a temporary folder that the caller moves into place (:func:`emit`).
 """
 from __future__ import annotations
 
+import hashlib
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,7 +44,30 @@ CSRC = Path(__file__).resolve().parent / "csrc"
 if not CSRC.is_dir():
     CSRC = Path(__file__).resolve().parent.parent / "csrc"
 
-STATUS = {"OK": 0, "SINGULAR": 1, "NONFINITE_INPUT": 2, "SATURATED": 4, "BAD_ARGUMENT": 8}
+STATUS = {"OK": 0, "SINGULAR": 1, "NONFINITE_INPUT": 2, "SATURATED": 4, "BAD_ARGUMENT": 8, "HELD": 16,
+          "NONFINITE_INTERNAL": 32}
+STATUS_DOC = {
+    "OK": "a fresh torque from the exact linearizing law",
+    "SINGULAR": "A(x) ill-conditioned: a fresh damped least-squares torque",
+    "NONFINITE_INPUT": "an input was NaN or inf (the torque is held: HELD)",
+    "SATURATED": "a torque was clipped to its limit",
+    "BAD_ARGUMENT": "a null pointer; nothing was written",
+    "HELD": "the torque is the last good tick's, not a fresh one",
+    "NONFINITE_INTERNAL": "finite inputs gave a non-finite value inside (a singular output map, "
+                          "overflow); the torque is held: HELD",
+}
+
+
+def _struct_size(fields: Sequence[tuple[str, str, int, str]], real_size: int) -> int:
+    """sizeof of a struct of `fields` (C type, name, length, comment) under natural alignment
+    (each field at a multiple of its element size, the total padded to the largest): the
+    layout of every C ABI mac targets (x86-64, AArch64, ARM EABI); checked at compile time."""
+    size, align = 0, 1
+    for ctype, _, n, _ in fields:
+        e = real_size if ctype == "mac_real" else 4
+        size = -(-size // e) * e + e * n
+        align = max(align, e)
+    return -(-size // align) * align
 
 
 @dataclass
@@ -297,44 +321,66 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
     tau_max = system.controller.extra.get("torque_limits")
     limits = isinstance(tau_max, np.ndarray)
     lq_n = len(channel.lq_times)
-    upper = (f"#ifndef {NAME}_H\n#define {NAME}_H\n\n#include <stddef.h>\n\n"
+    # the work struct, field by field: (C type, name, length, comment)
+    fields = [("mac_real", "cw", sz["sz_w"], ""), ("int", "ciw", sz["sz_iw"], ""),
+              ("mac_real", "A", na, f"A: its {ndb} diagonal block(s), stacked"), ("mac_real", "b", ny, ""),
+              ("mac_real", "z", nz, "")]
+    if inverse:
+        fields.append(("mac_real", "Ainv", ny * nw, "A^-1 in closed form"))
+    if naux:
+        fields.append(("mac_real", "aux", naux, "computed by lin for u: cos, sin of q, ..."))
+    if nblk:
+        fields += [("mac_real", "K", nblk * ny * ny, f"closed chain: K_j x_j = P_j w + c_j, j < {nblk}"),
+                   ("mac_real", "P", nblk * ny * ny, ""), ("mac_real", "c", nblk * ny, ""),
+                   ("mac_real", "x", nblk * ny, ""), ("mac_real", "KF", nblk * ny * ny, "the LU of each K_j"),
+                   ("int", "kpiv", nblk * ny, ""), ("int", "ksingular", nblk, "")]
+    fields += [("mac_real", "G", ndb * nyb * nyb, "LU of each decoupling block (A, or A A' when redundant)"),
+               ("int", "piv", ndb * nyb, ""),
+               ("int", "dsingular", ndb, "1 where a decoupling block was damped (least squares)")]
+    if has_null:
+        fields.append(("mac_real", "H", nw, "null-space term (I - A^+ A) H"))
+    fields += [("mac_real", "tau_last", nu, "the last good torque (held on a failed tick)"),
+               ("mac_real", "cond", 1, "conditioning estimate of the last decoupling solve")]
+    work_bytes = _struct_size(fields, 4 if real == "float" else 8)
+    struct = "".join(f"  {t} {n}{f'[{k}]' if n != 'cond' else ''};" + (f"  /* {c} */" if c else "") + "\n"
+                     for t, n, k, c in fields)
+    abi = (f"mac {__version__}; name {name}; digest {system.digest}; real {real}; nq {nq}; ny {ny}; "
+           f"nu {nu}; nw {nw}; nz {nz}; work {work_bytes}")
+    status_doc = "".join(f"#define {NAME}_{k} {v}  /* {STATUS_DOC[k]} */\n" for k, v in STATUS.items())
+    guard = f"MAC_{name}_{hashlib.sha256(name.encode()).hexdigest()[:8]}_H"  # case-exact: pumA vs PUMA
+    upper = (f"#ifndef {guard}\n#define {guard}\n\n#include <stddef.h>\n\n"
              "#ifndef MAC_REAL_DEFINED\n#define MAC_REAL_DEFINED\n"
              f"typedef {real} mac_real; /* codegen.real; one real type per firmware image */\n#endif\n\n"
              f"#define {NAME}_NQ {nq}  /* joint coordinates */\n"
              f"#define {NAME}_NY {ny}  /* task outputs */\n"
              f"#define {NAME}_NU {nu}  /* joint torques */\n"
              f"#define {NAME}_NW {nw}  /* generalized accelerations w */\n"
-             f"#define {NAME}_NZ {nz}  /* linearizing coordinates z = T(x) */\n\n"
-             "/* status bits returned by every entry point (0 = ok) */\n"
-             + "".join(f"#define {NAME}_{k} {v}\n" for k, v in STATUS.items())
+             f"#define {NAME}_NZ {nz}  /* linearizing coordinates z = T(x) */\n"
+             f"#define {NAME}_WORK_BYTES {work_bytes}  /* sizeof({name}_work) (checked at compile time) */\n\n"
+             "/* Status bits returned by every entry point; 0 = ok: a fresh, exactly linearizing\n"
+             " * torque.  Each bit means one thing; several may be set together. */\n"
+             + status_doc
              + "\n/* caller-owned scratch memory: no malloc, no globals */\n"
-             "typedef struct {\n"
-             f"  mac_real cw[{sz['sz_w']}];\n  int ciw[{sz['sz_iw']}];\n"
-             f"  mac_real A[{na}], b[{ny}], z[{nz}];  /* A: its {ndb} diagonal block(s), stacked */\n"
-             + (f"  mac_real Ainv[{ny * nw}];  /* A^-1 in closed form */\n"
-                if inverse else "")
-             + (f"  mac_real aux[{naux}];  /* computed by lin for u: cos, sin of q, ... */\n" if naux else "")
-             + (f"  /* closed chain: K_j x_j = P_j w + c_j, j < {nblk}, and the LU of each K_j */\n"
-                f"  mac_real K[{nblk * ny * ny}], P[{nblk * ny * ny}], c[{nblk * ny}], x[{nblk * ny}];\n"
-                f"  mac_real KF[{nblk * ny * ny}];\n  int kpiv[{nblk * ny}], ksingular[{nblk}];\n" if nblk else "")
-             +
-             f"  mac_real G[{ndb * nyb * nyb}];\n  int piv[{ndb * nyb}];\n"
-             f"  int dsingular[{ndb}];  /* 1 where a decoupling block was damped (least squares) */\n"
-             + (f"  mac_real H[{nw}];  /* null-space term (I - A^+ A) H */\n" if has_null else "")
-             +
-             f"  mac_real tau_last[{nu}];\n"
-             "  mac_real cond;   /* conditioning estimate of the last decoupling solve */\n"
-             f"}} {name}_work;\n\n"
+             "typedef struct {\n" + struct + f"}} {name}_work;\n\n"
              f"void {name}_init({name}_work *w);\n"
              f"size_t {name}_work_size(void);\n"
+             "/* This build's identity and sizes, for loaders that must not trust a side file:\n"
+             " * \"mac VERSION; name NAME; digest SHA256; real double|float; nq N; ny N; nu N;\n"
+             " * nw N; nz N; work BYTES\" (a constant string). */\n"
+             f"const char *{name}_abi(void);\n"
+             "/* The conditioning estimate c of the last decoupling solve (step or feedback): about\n"
+             " * sigma_min / sigma_max of A(x) (never above it by much; see the README); the\n"
+             " * SINGULAR bit is set where c < the singular threshold. */\n"
+             f"mac_real {name}_conditioning(const {name}_work *w);\n"
              "/* tau = alpha(x) + beta(x) v for the references y_d, y_d', y_d'' at time t (s). */\n"
              f"int {name}_step({name}_work *w, mac_real t, const mac_real *q, const mac_real *qd,\n"
              "                 const mac_real *yd, const mac_real *yd_dot, const mac_real *yd_ddot,\n"
              "                 mac_real *tau);\n"
-             "/* alpha (NU), beta (NU x NY, column-major) and z = T(x) (NZ) at (q, qd). */\n"
+             "/* alpha (NU), beta (NU x NY, column-major) and z = T(x) (NZ) at (q, qd); zeros with\n"
+             " * NONFINITE_INPUT or NONFINITE_INTERNAL where they cannot be computed. */\n"
              f"int {name}_feedback({name}_work *w, const mac_real *q, const mac_real *qd,\n"
              "                     mac_real *alpha, mac_real *beta, mac_real *z);\n\n"
-             f"#endif /* {NAME}_H */\n")
+             f"#endif /* {guard} */\n")
     (outdir / f"{name}.h").write_text(head + upper)
     cfg = (f"#ifndef {NAME}_CONFIG_H\n#define {NAME}_CONFIG_H\n"
            f"#include \"{name}.h\"\n#include \"{name}_control.h\"\n\n"
@@ -365,7 +411,10 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
     (outdir / f"{name}_config.h").write_text(head + cfg)
     (outdir / f"{name}_lu.h").write_text(head + lu_kernels(nyb))
     (outdir / f"{name}_runtime.c").write_text(
-        head + f"#include \"{name}_config.h\"\n#include \"mac_runtime.inc\"\n")
+        head + f"#include \"{name}_config.h\"\n#include \"mac_runtime.inc\"\n\n"
+        f"/* the struct layout {name}_abi reports (a compile error here: another ABI) */\n"
+        f"typedef char {name}_work_bytes_check[sizeof({name}_work) == {NAME}_WORK_BYTES ? 1 : -1];\n\n"
+        f"const char *{name}_abi(void) {{ return \"{abi}\"; }}\n")
     (outdir / "mac_runtime.inc").write_text(head + (CSRC / "mac_runtime.inc").read_text())
 
     meta = {

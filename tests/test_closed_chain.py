@@ -11,6 +11,7 @@ from mac.describe import DescribeError, mobility
 from mac.harness.simulate import ClosedChainPlant, run_scenario, simulate
 
 from conftest import EXAMPLES, damped_solve
+from refsolve import condition_estimate
 
 TWO = EXAMPLES / "two_puma560.yaml"
 
@@ -235,7 +236,6 @@ def _reference_step(system, model, q, qd, yd, eps):
     w from A^-1 (or damped A when cos(pitch) < eps), each arm's block by LU (or damped),
     then u.  Returns (tau, number of damped solves)."""
     import casadi as ca
-    from scipy.linalg import lu_factor
 
     from mac.compiler import control_law
     from mac.design import design_channel
@@ -260,8 +260,7 @@ def _reference_step(system, model, q, qd, yd, eps):
     xs = []
     for K, P, cc in zip(Ks, Ps, cs):
         r = P @ w + cc.ravel()
-        piv = np.abs(np.diag(lu_factor(K)[0]))
-        cond = piv.min() / piv.max()
+        cond = condition_estimate(K)
         damped += cond < eps
         xs.append(damped_solve(K, r, cond, eps) if cond < eps else np.linalg.solve(K, r))
     tau = np.array(u(q, qd, w, aux, np.concatenate(xs), np.concatenate([K.ravel(order="F") for K in Ks]),

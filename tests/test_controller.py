@@ -181,10 +181,11 @@ def test_nonfinite_input_holds_last_torque(compiled):
         qb = q.copy()
         qb[2] = bad
         tau = ctrl.step(0.001, qb, qd, ctrl.output(q), np.zeros(6), np.zeros(6))
-        assert ctrl.last_status == ctrl.status_codes["NONFINITE_INPUT"]
+        assert ctrl.last_status == ctrl.status_codes["NONFINITE_INPUT"] | ctrl.status_codes["HELD"]
         np.testing.assert_array_equal(tau, good)
     tau = ctrl.step(np.nan, q, qd, ctrl.output(q), np.zeros(6), np.zeros(6))
-    assert ctrl.last_status == ctrl.status_codes["NONFINITE_INPUT"] and np.all(np.isfinite(tau))
+    assert ctrl.last_status == ctrl.status_codes["NONFINITE_INPUT"] | ctrl.status_codes["HELD"]
+    assert np.all(np.isfinite(tau))
 
 
 def test_float_build_tracks_the_double_build(tmp_path, rng):

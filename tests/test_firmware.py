@@ -12,6 +12,7 @@ from mac.build import CFLAGS, compiler, driver_defines
 from mac.emit import CSRC
 
 from conftest import EXAMPLES, damped_solve
+from refsolve import condition_estimate
 
 SAN = ["-g", "-O1", "-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer"]
 
@@ -47,6 +48,7 @@ def test_fuzz_under_sanitizers(tmp_path, example, singular):
     injected = int(r.stdout.split("non-finite inputs")[1].split()[0])
     assert injected > 300                                        # a quarter of the ticks, about half invalid
     assert sum(v for s, v in counts.items() if s & 2) >= injected  # every non-finite input flagged
+    assert all(s & 16 for s in counts if s & 2)                   # ... and its torque marked held
     if singular:
         assert sum(v for s, v in counts.items() if s & 1) > 0    # the stretched wrist is reported
 
@@ -140,9 +142,8 @@ def test_torque_limits_saturate_with_a_status(tmp_path, system_file):
 
 def test_singular_decoupling_matrix_falls_back_to_damped_least_squares(tmp_path, system_file):
     """Below the conditioning threshold eps the runtime solves w = A' (A A' + l^2 I)^-1 (v - b)
-    with l^2 = 1e-4 trace(A A') / n (1 - (c / eps)^2), c = min/max |pivot| of A's LU (a damping
-    continuous at the threshold), and says so in the status."""
-    from scipy.linalg import lu_factor
+    with l^2 = 1e-4 trace(A A') / n (1 - (c / eps)^2), c the runtime's conditioning estimate
+    (conftest.condition_estimate; a damping continuous at the threshold), and says so in the status."""
     import numpy as np
 
     from mac.design import design_channel
@@ -159,8 +160,7 @@ def test_singular_decoupling_matrix_falls_back_to_damped_least_squares(tmp_path,
     ch = design_channel(2, system.controller.zeta, system.controller.omega_n, system.controller.lq)
     e, ed = model.output(q) - yd, A @ qd
     v = -(ch.k[0] + ch.lq_gain[0][0]) * e - (ch.k[1] + ch.lq_gain[0][1]) * ed
-    u = np.abs(np.diag(lu_factor(A)[0]))
-    c = u.min() / u.max()
+    c = condition_estimate(A)
     assert c < 0.9
     w = damped_solve(A, v - b, c, 0.9)
     np.testing.assert_allclose(tau, model.mass_matrix(q) @ w + model.bias(q, qd), rtol=1e-9, atol=1e-9)
@@ -170,18 +170,20 @@ def test_singular_decoupling_matrix_falls_back_to_damped_least_squares(tmp_path,
 
 def test_singular_output_map_in_float_never_gives_nan(tmp_path):
     """At the ZYX gimbal lock the float build's Euler rates divide by cos(pitch) = 0: the runtime
-    reports a singular status, holds the last torque and writes no NaN (step and feedback)."""
+    reports a non-finite value inside (finite inputs), holds the last torque and writes no NaN
+    (step and feedback)."""
     import numpy as np
 
     ctrl = mac.compile(EXAMPLES / "puma560_float.yaml", tmp_path / "out", log=lambda m: None)
     q_ok, q_lock = np.array([0.1, 0.7, 2.9, 0.2, 0.6, 1.4]), np.array([0, 0, 0, 0, np.pi / 2, 0])
     good = ctrl.step(0.0, q_ok, np.zeros(6), ctrl.output(q_ok), np.zeros(6), np.zeros(6))
     tau = ctrl.step(0.001, q_lock, np.full(6, 0.1), ctrl.output(q_ok), np.zeros(6), np.zeros(6))
-    assert ctrl.last_status & ctrl.status_codes["SINGULAR"]
+    codes = ctrl.status_codes
+    assert ctrl.last_status == codes["NONFINITE_INTERNAL"] | codes["HELD"]
     np.testing.assert_array_equal(tau, good)
     for f in (ctrl.alpha, ctrl.beta, ctrl.transform):
         assert np.all(np.isfinite(f(q_lock, np.full(6, 0.1))))
-    assert ctrl.last_status & ctrl.status_codes["SINGULAR"]
+    assert ctrl.last_status == codes["NONFINITE_INTERNAL"]
 
 
 _LU_DRIVER = """

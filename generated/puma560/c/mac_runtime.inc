@@ -29,8 +29,10 @@
 #define MAC_IDX(i, j, rows) ((j) * (rows) + (i)) /* CasADi matrices are column-major */
 #if MAC_REAL_IS_FLOAT
 #define MAC_FLOOR floorf
+#define MAC_SQRT sqrtf
 #else
 #define MAC_FLOOR floor
+#define MAC_SQRT sqrt
 #endif
 
 static int mac_finite(const mac_real *x, int n) {
@@ -51,9 +53,67 @@ static mac_real mac_wrap(mac_real a) {
 
 static mac_real mac_abs(mac_real x) { return x < 0 ? -x : x; }
 
-/* mac_lu(a, piv) -> conditioning estimate and mac_lu_solve(a, piv, x) for the NYB x NYB
+/* mac_lu(a, piv) (0 on a zero pivot) and mac_lu_solve(a, piv, x) for the NYB x NYB
  * decoupling blocks: emitted unrolled for their size (mac.emit.lu_kernels) */
 #include MAC_LU_KERNELS
+
+#if !MAC_A_INVERSE || MAC_NBLK /* the factored systems' conditioning estimate */
+/* x <- M^-T x with the factors of mac_lu (P M = L U, so M' = U' L' P: U' w = x, L' v = w,
+ * x = P' v).  With `adapt` the right-hand side is not read: its entries are +-1, each
+ * signed against the sum so far so that w grows (the start vector of LINPACK's dgeco,
+ * Cline, Moler, Stewart & Wilkinson 1979), which finds the direction of the smallest
+ * singular value without a random start. */
+static void mac_lu_solve_t(const mac_real *a, const int *piv, mac_real *x, int adapt) {
+  int i, j;
+  for (i = 0; i < MAC_NYB; ++i) {
+    mac_real s = 0;
+    for (j = 0; j < i; ++j) s += a[MAC_IDX(j, i, MAC_NYB)] * x[j];
+    x[i] = ((adapt ? (s > 0 ? (mac_real)-1 : (mac_real)1) : x[i]) - s) * a[MAC_IDX(i, i, MAC_NYB)];
+  }
+  for (i = MAC_NYB - 2; i >= 0; --i) {
+    mac_real s = x[i];
+    for (j = i + 1; j < MAC_NYB; ++j) s -= a[MAC_IDX(j, i, MAC_NYB)] * x[j];
+    x[i] = s;
+  }
+  for (i = MAC_NYB - 2; i >= 0; --i)
+    if (piv[i] != i) { mac_real t = x[i]; x[i] = x[piv[i]]; x[piv[i]] = t; }
+}
+
+/* 1 / |x|_2 after scaling x to unit length (0 when x is zero or not finite) */
+static mac_real mac_normalize(mac_real *x) {
+  int i;
+  mac_real s = 0, r;
+  for (i = 0; i < MAC_NYB; ++i) s += x[i] * x[i];
+  if (!(s > 0) || !(s - s == 0)) return 0;
+  r = 1 / MAC_SQRT(s);
+  for (i = 0; i < MAC_NYB; ++i) x[i] *= r;
+  return r;
+}
+
+/* A lower bound of |M^-1|_2 = 1 / sigma_min(M) from the LU factors: the LINPACK start
+ * y = M^-T e, then inverse iteration on M'M (z = M^-1 y, y = M^-T z, z = M^-1 y, each
+ * normalized), the largest growth seen.  Every ratio |M^-1 x| / |x| is a lower bound;
+ * near a singularity the smallest singular value is well separated and one or two steps
+ * reach it.  Cost: four triangular solve pairs, no division.  Returns 0 when a solve
+ * overflows (M is singular to working precision). */
+static mac_real mac_inverse_norm(const mac_real *a, const int *piv) {
+  mac_real x[MAC_NYB], r, best;
+  int it;
+  mac_lu_solve_t(a, piv, x, 1);
+  r = mac_normalize(x);
+  if (!(r > 0)) return 0;
+  best = 1 / (MAC_SQRT((mac_real)MAC_NYB) * r); /* |y| / |e|, |e| = sqrt(NYB) */
+  for (it = 0; it < 3; ++it) {
+    if (it % 2 == 0) mac_lu_solve(a, piv, x);
+    else mac_lu_solve_t(a, piv, x, 0);
+    r = mac_normalize(x);
+    if (!(r > 0)) return 0;
+    if (1 / r > best) best = 1 / r;
+  }
+  return best;
+}
+
+#endif
 
 /* Evaluate the generated linearization at (q, qd): A, b, z = T(x) [, H] [, aux: values the
  * input map reuses, such as cos/sin of q] [, the closed chain's block systems K, P, c].
@@ -133,16 +193,27 @@ static void mac_damp_system(const mac_real *A, int nw, mac_real c, mac_real *G, 
 #if !MAC_A_INVERSE || MAC_NBLK /* (a closed-form A^-1 without block systems factors nothing) */
 /* Factor the system of the NYB x nw matrix A into G, piv: the LU of G = A A' (= A when
  * square; the minimum-norm inverse A^+ = A' (A A')^-1 otherwise, 000 eq. 12), damped when
- * its conditioning estimate *cond = min/max |pivot| is below the threshold.  Returns 1 when
- * damped. */
+ * its conditioning estimate *cond is below the threshold.  Returns 1 when damped.
+ *
+ * *cond = s / |A|_F estimates sigma_min(A) / sigma_max(A): s >= sigma_min is
+ * 1 / mac_inverse_norm (square A; sqrt of G's for a redundant A, sigma_min(A)^2 =
+ * sigma_min(A A')), and |A|_F lies between sigma_max and sqrt(NYB) sigma_max, so the
+ * estimate errs towards damping; it replaces the ratio of LU pivots, which can read 10x
+ * and more above the true value (a PUMA 560 at its wrist: 2.6e-6 against 2.1e-7). */
 static int mac_factor_system(const mac_real *A, int nw, mac_real *G, int *piv, mac_real *cond) {
   int i;
+  mac_real fro2 = 0, inv;
   if (nw == MAC_NYB) {
-    for (i = 0; i < MAC_NYB * MAC_NYB; ++i) G[i] = A[i];
+    for (i = 0; i < MAC_NYB * MAC_NYB; ++i) {
+      G[i] = A[i];
+      fro2 += A[i] * A[i];
+    }
   } else {
-    (void)mac_gram(A, nw, G);
+    fro2 = mac_gram(A, nw, G); /* trace(A A') = |A|_F^2 */
   }
-  *cond = mac_lu(G, piv);
+  /* 0 on a zero pivot or an overflowing solve: singular to working precision */
+  inv = mac_lu(G, piv) > 0 ? mac_inverse_norm(G, piv) : 0;
+  *cond = !(inv > 0) ? 0 : nw == MAC_NYB ? 1 / (MAC_SQRT(fro2) * inv) : MAC_SQRT(1 / (fro2 * inv));
   if (*cond >= (mac_real)MAC_SINGULAR_THRESHOLD) return 0;
   mac_damp_system(A, nw, *cond, G, piv);
   return 1;
@@ -328,6 +399,8 @@ static int mac_zero_feedback(mac_real *alpha, mac_real *beta, int status) {
 
 size_t MAC_FN(work_size)(void) { return sizeof(MAC_WORK); }
 
+mac_real MAC_FN(conditioning)(const MAC_WORK *w) { return w ? w->cond : 0; }
+
 int MAC_FN(step)(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *qd,
                  const mac_real *yd, const mac_real *yd_dot, const mac_real *yd_ddot,
                  mac_real *tau) {
@@ -336,8 +409,9 @@ int MAC_FN(step)(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *qd,
   if (!w || !q || !qd || !yd || !yd_dot || !yd_ddot || !tau) return MAC_STATUS_BAD_ARGUMENT;
   if (!mac_finite(&t, 1) || !mac_finite(q, MAC_NQ) || !mac_finite(qd, MAC_NQ) ||
       !mac_finite(yd, MAC_NY) || !mac_finite(yd_dot, MAC_NY) || !mac_finite(yd_ddot, MAC_NY))
-    return mac_hold(w, tau, MAC_STATUS_NONFINITE_INPUT);
-  if (mac_eval_lin(w, q, qd) != 0) return mac_hold(w, tau, MAC_STATUS_SINGULAR); /* singular output map */
+    return mac_hold(w, tau, MAC_STATUS_NONFINITE_INPUT | MAC_STATUS_HELD);
+  /* finite inputs, non-finite linearization: a singular output map (ZYX at pitch +-90 deg) */
+  if (mac_eval_lin(w, q, qd) != 0) return mac_hold(w, tau, MAC_STATUS_NONFINITE_INTERNAL | MAC_STATUS_HELD);
   mac_lq_gain(t, K);
   for (i = 0; i < MAC_NY; ++i) {
     mac_real e = w->z[2 * i] - yd[i];
@@ -349,7 +423,9 @@ int MAC_FN(step)(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *qd,
   if (mac_factor(w)) status |= MAC_STATUS_SINGULAR;
   mac_solve_with_null(w, rhs, wv);
   mac_output(w, q, qd, wv, tau);
-  if (!mac_finite(tau, MAC_NU)) return mac_hold(w, tau, status | MAC_STATUS_NONFINITE_INPUT);
+  /* a zero pivot (its reciprocal makes the solve non-finite) or an overflow */
+  if (!mac_finite(tau, MAC_NU))
+    return mac_hold(w, tau, (status & ~MAC_STATUS_SINGULAR) | MAC_STATUS_NONFINITE_INTERNAL | MAC_STATUS_HELD);
 #if MAC_HAS_TORQUE_LIMITS
   for (i = 0; i < MAC_NU; ++i) {
     if (tau[i] > mac_tau_max[i]) { tau[i] = mac_tau_max[i]; status |= MAC_STATUS_SATURATED; }
@@ -368,7 +444,7 @@ int MAC_FN(feedback)(MAC_WORK *w, const mac_real *q, const mac_real *qd, mac_rea
   (void)mac_zero_feedback(alpha, beta, 0);
   for (i = 0; i < MAC_NZ; ++i) z[i] = 0;
   if (!mac_finite(q, MAC_NQ) || !mac_finite(qd, MAC_NQ)) return MAC_STATUS_NONFINITE_INPUT;
-  if (mac_eval_lin(w, q, qd) != 0) return MAC_STATUS_SINGULAR;
+  if (mac_eval_lin(w, q, qd) != 0) return MAC_STATUS_NONFINITE_INTERNAL;
   if (mac_factor(w)) status |= MAC_STATUS_SINGULAR;
   for (i = 0; i < MAC_NY; ++i) x[i] = -w->b[i];
   mac_solve_with_null(w, x, wv);
@@ -383,6 +459,6 @@ int MAC_FN(feedback)(MAC_WORK *w, const mac_real *q, const mac_real *qd, mac_rea
   }
   for (i = 0; i < MAC_NZ; ++i) z[i] = w->z[i];
   if (!mac_finite(alpha, MAC_NU) || !mac_finite(beta, MAC_NU * MAC_NY))
-    return mac_zero_feedback(alpha, beta, status | MAC_STATUS_SINGULAR);
+    return mac_zero_feedback(alpha, beta, (status & ~MAC_STATUS_SINGULAR) | MAC_STATUS_NONFINITE_INTERNAL);
   return status;
 }

@@ -1,0 +1,75 @@
+"""The runtime's conditioning estimate against numpy's singular values, at 20,000 states
+around the singular sets of each of the PUMA 560, UR5 and Panda (compiles C).
+
+Status 0 must mean a trustworthy torque: no state whose true sigma_min / sigma_max lies
+below a tenth of the threshold may return it.  The pivot ratio the runtime used before
+read 2.6e-6 at a PUMA wrist state whose true value is 2.1e-7 (status 0, |tau| = 4e6 N m).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import mac
+from mac.harness.singular import conditioning_table, near_singular_states
+
+from conftest import EXAMPLES
+from refsolve import condition_estimate
+
+N_STATES = 20000
+
+
+@pytest.fixture(scope="module", params=["puma560", "ur5", "panda"])
+def sampled(request, tmp_path_factory):
+    system = mac.load_system(EXAMPLES / f"{request.param}.yaml")
+    model = mac.build_model(system)
+    ctrl = mac.compile(system, tmp_path_factory.mktemp(request.param) / "out", log=lambda m: None)
+    qs = near_singular_states(model, N_STATES, np.random.default_rng(20261215), points=60)
+    return request.param, model, ctrl, conditioning_table(ctrl, model, qs)
+
+
+def test_no_trusted_torque_below_a_tenth_of_the_threshold(sampled):
+    name, model, ctrl, r = sampled
+    eps = 1e-6  # the double default
+    below = r.true < eps / 10
+    assert below.sum() > 0.3 * N_STATES          # the samples do reach the singular sets (measured ~47 %)
+    assert not np.any(r.status[below] == 0)
+    assert np.all(r.status[below] == ctrl.status_codes["SINGULAR"])  # damped, fresh, finite
+    # and the other side: well-conditioned states are not damped
+    assert not np.any(r.status[r.true > 10 * eps] & ctrl.status_codes["SINGULAR"])
+
+
+def test_estimate_brackets_the_true_conditioning(sampled):
+    """c = s / |A|_F with s >= sigma_min (a lower bound of |A^-1|) and sigma_max <= |A|_F <=
+    sqrt(ny) sigma_max: c >= true / sqrt(ny) always, and the inverse iteration brings s to
+    sigma_min (measured: c / true in 0.63 .. 1.0 over 1e-8 .. 1e-1 for all three arms)."""
+    name, model, ctrl, r = sampled
+    resolved = r.true > 1e-8  # a redundant arm's A A' squares the conditioning: round-off below
+    ratio = r.estimate[resolved] / r.true[resolved]
+    assert ratio.min() >= 1 / np.sqrt(model.ny) * (1 - 1e-6)
+    assert ratio.max() <= 1.05
+    assert np.median(ratio) > 0.6  # measured 0.74 .. 0.79 (the Frobenius norm's share)
+
+
+def test_estimate_is_the_documented_algorithm(sampled):
+    """The C estimate equals conftest's numpy version of the same algorithm (LINPACK start,
+    inverse iteration, Frobenius norm) at resolved states."""
+    name, model, ctrl, r = sampled
+    idx = np.flatnonzero(r.true > 1e-5)[:200]
+    ref = np.array([condition_estimate(model.output_jacobian(r.q[i])) for i in idx])
+    # measured: 1e-15 (square A), 4e-8 (Panda: A A' summed in another order, then squared)
+    np.testing.assert_allclose(r.estimate[idx], ref, rtol=1e-6)
+
+
+def test_the_reported_wrist_state_is_now_damped(tmp_path):
+    """The issue's PUMA 560 state: status 1 with a finite, moderate torque (was 0 and 4e6 N m)."""
+    system = mac.load_system(EXAMPLES / "puma560.yaml")
+    model = mac.build_model(system)
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    q = np.array([-1.4244164571373361, 2.6346666711725355, 1.6172573701601802, 0.20081133083130265,
+                  1.7289990008696998, 2.8363902688459692])
+    tau = ctrl.step(0.0, q, np.zeros(6), model.output(q) + 0.01, np.zeros(6), np.zeros(6))
+    s = np.linalg.svd(model.output_jacobian(q), compute_uv=False)
+    assert s[-1] / s[0] < 2.2e-7
+    assert ctrl.last_status == ctrl.status_codes["SINGULAR"]
+    assert np.abs(tau).max() < 100  # measured 31 N m
