@@ -73,3 +73,18 @@ def test_the_reported_wrist_state_is_now_damped(tmp_path):
     assert s[-1] / s[0] < 2.2e-7
     assert ctrl.last_status == ctrl.status_codes["SINGULAR"]
     assert np.abs(tau).max() < 100  # measured 31 N m
+
+
+def test_float_build_estimate(tmp_path):
+    """The float build (threshold 1e-3) at 5,000 states near the PUMA 560's singular sets:
+    none below 1e-4 returns status 0, and the estimate resolves down to 1e-5 (measured
+    estimate / true 0.63 .. 0.94)."""
+    system = mac.load_system(EXAMPLES / "puma560_float.yaml")
+    model = mac.build_model(system)
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    r = conditioning_table(ctrl, model, near_singular_states(model, 5000, np.random.default_rng(3), points=40))
+    below = r.true < 1e-4
+    assert below.sum() > 2000 and not np.any(r.status[below] == 0)
+    res = r.true > 1e-5
+    ratio = r.estimate[res] / r.true[res]
+    assert ratio.min() >= 1 / np.sqrt(6) and ratio.max() <= 1.05
