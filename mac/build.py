@@ -495,13 +495,17 @@ class Controller:
         return self._call_model("tip_pose", q)[i]
 
 
+_ABI_INTS = frozenset({"nq", "ny", "nu", "nw", "nz", "work"})
+
+
 def parse_abi(text: str) -> dict:
-    """``"mac 0.1.0; name p3; ...; work 368"`` (``<name>_abi()``) as a dict; integer values as int."""
+    """``"mac 0.1.0; name p3; ...; work 368"`` (``<name>_abi()``: keys separated by "; ", key and
+    value by one space) as a dict; the sizes as int."""
     out: dict = {}
     for item in text.split("; "):
         key, _, value = item.strip().partition(" ")
         if key:
-            out[key] = int(value) if value.isdigit() else value
+            out[key] = int(value) if key in _ABI_INTS and value.isdigit() else value
     return out
 
 

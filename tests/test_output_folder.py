@@ -401,3 +401,9 @@ def test_stale_library_under_the_expected_name_is_rebuilt(tmp_path, compiled_p3)
     ctrl = mac.load(compiled_p3)
     assert ctrl.abi["digest"] == json.loads((compiled_p3 / "controller.json").read_text())["digest"]
     np.testing.assert_allclose(ctrl.gravity(np.zeros(3)), [377.685, 129.9825, 4.905], rtol=1e-12)
+
+
+def test_parse_abi_keeps_text_fields_as_text():
+    abi = build.parse_abi("mac 0.1.0; name p3; digest 0123456789; real float; nq 3; ny 3; nu 3; nw 3; nz 6; work 368")
+    assert abi == {"mac": "0.1.0", "name": "p3", "digest": "0123456789", "real": "float", "nq": 3, "ny": 3,
+                   "nu": 3, "nw": 3, "nz": 6, "work": 368}
