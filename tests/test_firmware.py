@@ -60,17 +60,17 @@ needs_arm = pytest.mark.skipif(__import__("shutil").which("arm-none-eabi-gcc") i
 
 
 def _float_solve_condition(A, eps):
-    """Condition number of the system the runtime solves for w: A itself (LU), or, when A's
-    conditioning estimate c = min/max |pivot| is below the threshold `eps`, the damped
-    A A' + l^2 I of conftest.damped_solve."""
+    """Condition number of the system the runtime solves for w: A itself (LU), or, when the
+    runtime's conditioning estimate c of A (refsolve.condition_estimate) is below the
+    threshold `eps`, the damped A A' + l^2 I of conftest.damped_solve."""
     import warnings
 
     from scipy.linalg import LinAlgWarning, lu_factor
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LinAlgWarning)  # an exactly singular A (c = 0) is meant
-        u = np.abs(np.diag(lu_factor(A)[0]))
-    c = u.min() / u.max()
+        exactly_singular = np.any(np.diag(lu_factor(A)[0]) == 0)
+    c = 0.0 if exactly_singular else condition_estimate(A)
     if c >= eps:
         return np.linalg.cond(A)
     AAt = A @ A.T
