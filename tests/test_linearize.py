@@ -10,17 +10,15 @@ from mac.linearize import AffineSystem, LinearizationError, linearize, mechanica
 
 from conftest import EXAMPLES
 
-RNG = np.random.default_rng(11)
 
-
-def test_relative_degree_three_system_matches_closed_form():
+def test_relative_degree_three_system_matches_closed_form(rng):
     """x1' = x2, x2' = x3 + sin x1, x3' = -x3^3 + (2 + cos x1) u, y = x1 (no robot)."""
     x = ca.SX.sym("x", 3)
     f = ca.vertcat(x[1], x[2] + ca.sin(x[0]), -x[2] ** 3)
     g = ca.vertcat(0, 0, 2 + ca.cos(x[0]))
-    lin = linearize(AffineSystem(x, f, g, x[0]), RNG.normal(size=(8, 3)))
+    lin = linearize(AffineSystem(x, f, g, x[0]), rng.normal(size=(8, 3)))
     assert lin.r == [3]
-    for s in RNG.normal(size=(10, 3)):
+    for s in rng.normal(size=(10, 3)):
         x1, x2, x3 = s
         # y''' = -x3^3 + x2 cos x1 + (2 + cos x1) u
         np.testing.assert_allclose(lin("A", s), [[2 + np.cos(x1)]], rtol=1e-14)
@@ -31,15 +29,15 @@ def test_relative_degree_three_system_matches_closed_form():
         np.testing.assert_allclose(lin("T", s).ravel(), [x1, x2, x3 + np.sin(x1)], rtol=1e-14, atol=1e-15)
 
 
-def test_mimo_with_mixed_relative_degrees():
+def test_mimo_with_mixed_relative_degrees(rng):
     """Two outputs of relative degree 1 and 2; A(x) = [[1, x1], [0, e^x3]] in closed form."""
     x = ca.SX.sym("x", 3)
     f = ca.vertcat(x[1] ** 2, x[2], -x[0])
     g = ca.horzcat(ca.vertcat(1, 0, 0), ca.vertcat(x[0], 0, ca.exp(x[2])))
     h = ca.vertcat(x[0], x[1])
-    lin = linearize(AffineSystem(x, f, g, h), RNG.normal(size=(6, 3)))
+    lin = linearize(AffineSystem(x, f, g, h), rng.normal(size=(6, 3)))
     assert lin.r == [1, 2]
-    for s in RNG.normal(size=(5, 3)):
+    for s in rng.normal(size=(5, 3)):
         A = np.array([[1, s[0]], [0, np.exp(s[2])]])
         b = np.array([s[1] ** 2, -s[0]])
         np.testing.assert_allclose(lin("A", s), A, rtol=1e-14)
@@ -48,7 +46,7 @@ def test_mimo_with_mixed_relative_degrees():
         np.testing.assert_allclose(lin("T", s).ravel(), [s[0], s[1], s[2]], atol=1e-15)
 
 
-def test_redundant_inputs_weighted_inverse_and_null_space():
+def test_redundant_inputs_weighted_inverse_and_null_space(rng):
     """One output, two inputs: minimum weighted norm u = W^-1 a' (a W^-1 a')^-1 (v - b) plus
     the null-space term (I - A^+ A) H (000, eq. 12; 002, eq. 37)."""
     x = ca.SX.sym("x", 2)
@@ -56,8 +54,8 @@ def test_redundant_inputs_weighted_inverse_and_null_space():
     g = ca.vertcat(ca.horzcat(0, 0), ca.horzcat(1, 2 + ca.sin(x[0])))
     W = np.diag([1.0, 4.0])
     H = ca.vertcat(x[1], -x[0])
-    lin = linearize(AffineSystem(x, f, g, x[0], weights=W, null=H), RNG.normal(size=(4, 2)))
-    for s in RNG.normal(size=(5, 2)):
+    lin = linearize(AffineSystem(x, f, g, x[0], weights=W, null=H), rng.normal(size=(4, 2)))
+    for s in rng.normal(size=(5, 2)):
         a = np.array([[1, 2 + np.sin(s[0])]])
         Ap = np.linalg.inv(W) @ a.T / (a @ np.linalg.inv(W) @ a.T)
         Hs = np.array([s[1], -s[0]])
@@ -91,7 +89,7 @@ def test_singular_and_undefined_cases_are_reported():
 
 
 @pytest.mark.parametrize("example", ["puma560.yaml", "ur5.yaml"])
-def test_arm_linearization_equals_textbook_form_and_computed_torque(example):
+def test_arm_linearization_equals_textbook_form_and_computed_torque(example, rng):
     """The compiled (preliminary-feedback) form, the textbook form f = [qd; -M^-1 b],
     g = [0; M^-1] and the computed-torque law built from Pinocchio agree."""
     from mac.harness.reference import PinocchioSystem
@@ -99,7 +97,7 @@ def test_arm_linearization_equals_textbook_form_and_computed_torque(example):
     system = mac.load_system(EXAMPLES / example)
     model = mac.build_model(system)
     s = model.sym
-    xs = [np.r_[RNG.uniform(-2, 2, 6), RNG.uniform(-1, 1, 6)] for _ in range(6)]
+    xs = [np.r_[rng.uniform(-2, 2, 6), rng.uniform(-1, 1, 6)] for _ in range(6)]
     pre = linearize(mechanical_system(s.q, s.qd, s.M, s.bias, s.y), xs)
     full = linearize(mechanical_system(s.q, s.qd, s.M, s.bias, s.y, preliminary=False), xs)
     # the model's closed form (recursive kinematics) of T, A, b: what the compiler emits
@@ -125,11 +123,11 @@ def test_arm_linearization_equals_textbook_form_and_computed_torque(example):
         np.testing.assert_allclose(pre("T", x).ravel()[1::2], J @ qd, atol=1e-12)
 
 
-def test_a_wrong_closed_form_is_refused():
+def test_a_wrong_closed_form_is_refused(rng):
     """The engine checks a model's closed form against its own Lie derivatives."""
     system = mac.load_system(EXAMPLES / "ur5.yaml")
     s = mac.build_model(system).sym
-    xs = [np.r_[RNG.uniform(-2, 2, 6), RNG.uniform(-1, 1, 6)] for _ in range(3)]
+    xs = [np.r_[rng.uniform(-2, 2, 6), rng.uniform(-1, 1, 6)] for _ in range(3)]
     wrong = s.Jy_drift + 1e-6 * s.qd[0] ** 2 * ca.DM.ones(6)  # a centripetal term off by 1e-6
     with pytest.raises(LinearizationError, match="closed form of b differs"):
         linearize(mechanical_system(s.q, s.qd, s.M, s.bias, s.y, Jy=s.Jy, Jy_drift=wrong), xs)
