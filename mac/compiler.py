@@ -312,6 +312,8 @@ def compile_stages(system_or_path, outdir, *, log, build: bool = True, target: s
     created = _make_parents(dest)
     try:
         with output_lock(dest.path, log):
+            if time.perf_counter() - t > 0.01:
+                lap("lock wait")  # another compile held the folder; not part of emit
             dest = check_output(outdir)  # again under the lock: another compile may have written it
             _remove_stale(dest.path)
             tmp = _make_temporary(dest.path)
