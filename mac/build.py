@@ -348,15 +348,18 @@ class Controller:
                     raise LoadError(self.outdir, lib.relative_to(self.outdir).as_posix(),
                                     f"does not load ({exc}); recompile the folder") from None
                 return handle, self._check_abi(handle, lib), lib
-            except LoadError:
+            except LoadError as first:
                 if attempt == 2:
                     raise
                 if handle is not None:
                     # dlopen caches by path: unload, or the rebuilt file would not be read
                     import _ctypes
                     _ctypes.dlclose(handle._handle)
-                lib.unlink(missing_ok=True)
-                lib = build_shared(cdir, libdir, self.name)
+                try:
+                    lib.unlink(missing_ok=True)
+                    lib = build_shared(cdir, libdir, self.name)
+                except OSError:
+                    raise first from None  # a read-only folder: the mismatch is the news
         raise AssertionError("unreachable")
 
     def _check_abi(self, handle: ctypes.CDLL, lib: Path) -> dict:
