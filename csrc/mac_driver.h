@@ -13,4 +13,5 @@
 #define NQ_ K(NQ)
 #define NY_ K(NY)
 #define NU_ K(NU)
+typedef CAT(MAC_BENCH_NAME, _real) mac_real;       /* the controller's real type */
 #endif

@@ -1,6 +1,7 @@
 /* Fuzz driver for a generated controller (built with -fsanitize=address,undefined by the
  * tests): drives <name>_step with random, extreme and invalid inputs and checks that
- * it never crashes, never writes a NaN or inf torque, and returns the right status.
+ * it never crashes, never writes a NaN or inf torque, and returns the right status; then
+ * <name>_feedback at the same state (finite alpha, beta, z; non-finite inputs flagged).
  * Build: cc -DMAC_BENCH_NAME=puma560 -DMAC_BENCH_UPPER=PUMA560 -DMAC_BENCH_HEADER='"puma560.h"'
  * Usage: fuzz N [singular q (NQ values)] -> prints counts of each status, exit 1 on a failure. */
 #include <math.h>
@@ -22,9 +23,15 @@ static double pick_special(void) {
   if (r < 0.5) return -INFINITY;
   return v[(int)(urand() * 8) % 8];
 }
+/* finite from the bit pattern of the double: also under -ffast-math, which folds isfinite() */
+static int finite1(double x) {
+  union { double f; unsigned long long u; } v;
+  v.f = x;
+  return (v.u & 0x7ff0000000000000ULL) != 0x7ff0000000000000ULL;
+}
 static int finite_all(const mac_real *x, int n) {
   int i;
-  for (i = 0; i < n; ++i) if (!isfinite((double)x[i])) return 0;
+  for (i = 0; i < n; ++i) if (!finite1((double)x[i])) return 0;
   return 1;
 }
 
@@ -32,9 +39,10 @@ int main(int argc, char **argv) {
   long n = argc > 1 ? atol(argv[1]) : 10000, k;
   static WORK w;
   mac_real q[NQ_], qd[NQ_], yd[NY_], ydd[NY_], yddd[NY_], tau[NU_];
+  mac_real alpha[NU_], beta[NU_ * NY_], z[K(NZ)];
   mac_real *arrays[5];
   int sizes[5] = {NQ_, NQ_, NY_, NY_, NY_};
-  long counts[64] = {0}, failures = 0, injected = 0;
+  long counts[64] = {0}, fcounts[64] = {0}, failures = 0, injected = 0;
   int i, s;
   arrays[0] = q; arrays[1] = qd; arrays[2] = yd; arrays[3] = ydd; arrays[4] = yddd;
   FN(init)(&w);
@@ -46,7 +54,7 @@ int main(int argc, char **argv) {
       int a = (int)(urand() * 5) % 5;
       double v = pick_special();
       arrays[a][(int)(urand() * sizes[a]) % sizes[a]] = (mac_real)v;
-      bad = !isfinite((double)(mac_real)v);
+      bad = !finite1((double)(mac_real)v);
       injected += bad;
     } else if (kind == 2) { /* huge but finite everything */
       for (i = 0; i < NQ_; ++i) qd[i] = (mac_real)(1e15 * (urand() - 0.5));
@@ -61,10 +69,21 @@ int main(int argc, char **argv) {
     /* a held torque says so, and a damped one is fresh */
     if ((s & (K(NONFINITE_INPUT) | K(NONFINITE_INTERNAL))) && !(s & K(HELD))) { printf("unmarked hold at %ld\n", k); ++failures; }
     if ((s & K(HELD)) && (s & K(SINGULAR))) { printf("held and damped at %ld\n", k); ++failures; }
+    /* the feedback at the same (q, qd): finite, and a non-finite q or qd flagged */
+    s = FN(feedback)(&w, q, qd, alpha, beta, z);
+    if (s < 0 || s > 63) { printf("bad feedback status %d at %ld\n", s, k); ++failures; continue; }
+    fcounts[s]++;
+    if (!finite_all(alpha, NU_) || !finite_all(beta, NU_ * NY_) || !finite_all(z, K(NZ))) {
+      printf("non-finite feedback at %ld (status %d)\n", k, s); ++failures;
+    }
+    if (!finite_all(q, NQ_) || !finite_all(qd, NQ_)) {
+      if (!(s & K(NONFINITE_INPUT))) { printf("feedback missed a non-finite input at %ld\n", k); ++failures; }
+    }
   }
   if (FN(step)(0, 0, q, qd, yd, ydd, yddd, tau) != K(BAD_ARGUMENT)) { printf("null work accepted\n"); ++failures; }
   if (FN(step)(&w, 0, 0, qd, yd, ydd, yddd, tau) != K(BAD_ARGUMENT)) { printf("null q accepted\n"); ++failures; }
   for (i = 0; i < 64; ++i) if (counts[i]) printf("status %d: %ld\n", i, counts[i]);
+  for (i = 0; i < 64; ++i) if (fcounts[i]) printf("feedback status %d: %ld\n", i, fcounts[i]);
   printf("non-finite inputs %ld\n", injected);
   printf("failures %ld\n", failures);
   return failures ? 1 : 0;

@@ -23,6 +23,19 @@
  */
 #include <math.h>
 #include <stddef.h>
+#include <stdint.h>
+
+/* CasADi's work vectors, where the generated code declares any */
+#if MAC_HAS_CW
+#define MAC_CW(w) ((w)->cw)
+#else
+#define MAC_CW(w) ((mac_real *)0)
+#endif
+#if MAC_HAS_CIW
+#define MAC_CIW(w) ((w)->ciw)
+#else
+#define MAC_CIW(w) ((int *)0)
+#endif
 
 #define MAC_IDX(i, j, rows) ((j) * (rows) + (i)) /* CasADi matrices are column-major */
 #if MAC_REAL_IS_FLOAT
@@ -33,10 +46,22 @@
 #define MAC_SQRT sqrt
 #endif
 
+/* 1 when every x[i] is finite.  Read from the bit pattern (exponent all ones = NaN or
+ * inf), not from x - x == 0 or isfinite: -ffast-math / -Ofast let the compiler assume that
+ * no NaN exists and fold those tests to true.  No early exit, so that the loop vectorizes. */
 static int mac_finite(const mac_real *x, int n) {
-  /* NaN and +-inf fail x - x == 0; no early exit, so that the loop vectorizes */
   int i, ok = 1;
-  for (i = 0; i < n; ++i) ok &= (x[i] - x[i] == 0);
+  for (i = 0; i < n; ++i) {
+#if MAC_REAL_IS_FLOAT
+    union { float f; uint32_t u; } v;
+    v.f = x[i];
+    ok &= (v.u & 0x7f800000u) != 0x7f800000u;
+#else
+    union { double f; uint64_t u; } v;
+    v.f = x[i];
+    ok &= (v.u & 0x7ff0000000000000u) != 0x7ff0000000000000u;
+#endif
+  }
   return ok;
 }
 
@@ -141,7 +166,7 @@ static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd) {
   res[k++] = &w->cond; /* the conditioning estimate of A */
 #endif
   (void)k;
-  if (MAC_LIN(arg, res, w->ciw, w->cw, 0) != 0) return 1;
+  if (MAC_LIN(arg, res, MAC_CIW(w), MAC_CW(w), 0) != 0) return 1;
   /* finite inputs can still meet a singular output map (the ZYX angles at pitch +-90 deg) */
   ok = mac_finite(w->A, MAC_NA) & mac_finite(w->b, MAC_NY) & mac_finite(w->z, MAC_NZ);
 #if MAC_NAUX
@@ -326,6 +351,9 @@ static void mac_output(MAC_WORK *w, const mac_real *q, const mac_real *qd, const
   int k = 3;
 #if MAC_NBLK
   int i, j, l;
+#endif
+  (void)w; /* unused when the input map needs no work vector, aux or blocks */
+#if MAC_NBLK
   for (j = 0; j < MAC_NBLK; ++j) {
     const mac_real *Pj = w->P + j * MAC_NY * MAC_NY;
     mac_real rhs[MAC_NY];
@@ -351,7 +379,7 @@ static void mac_output(MAC_WORK *w, const mac_real *q, const mac_real *qd, const
 #endif
   (void)k;
   res[0] = tau;
-  MAC_U(arg, res, w->ciw, w->cw, 0);
+  MAC_U(arg, res, MAC_CIW(w), MAC_CW(w), 0);
 }
 
 static void mac_lq_gain(mac_real t, mac_real *K) {

@@ -233,6 +233,65 @@ def lu_kernels(n: int) -> str:
     return "\n".join(L)
 
 
+_DECLARED = r"CASADI_SYMBOL_EXPORT int {fn}_work\(.*?\*sz_iw = (\d+);.*?\*sz_w = (\d+);"
+
+
+def _declared_work(code: str, names: Sequence[str]) -> dict[str, int]:
+    """The work sizes the generated functions declare (``<fn>_work``), which is what their
+    code uses: CasADi's Python-side sz_w counts the work of its virtual machine, which the
+    generated code keeps in local variables instead (PUMA 560: 118 doubles never touched)."""
+    iw = w = 0
+    for fn in names:
+        m = re.search(_DECLARED.format(fn=re.escape(fn)), code, re.S)
+        if m is None:
+            raise ValueError(f"no work sizes declared for {fn} in the generated code")
+        iw, w = max(iw, int(m.group(1))), max(w, int(m.group(2)))
+    return {"sz_iw": iw, "sz_w": w}
+
+
+def _output_units(system: System) -> str:
+    """The units of y, for the header: per arm (or the object) m then rad."""
+    o = system.task.orientation
+    per = {"zyx": "x, y, z in m, then ZYX angles yaw, pitch, roll in rad", "none": "x, y, z in m",
+           "planar": "x, y in m, yaw in rad"}[o]
+    who = "the object" if system.controller.formulation == "closed_chain" else "per arm in file order"
+    return f"{who}: {per}"
+
+
+def _build_files(outdir: Path, name: str, head: str) -> None:
+    """``CMakeLists.txt`` and ``<name>.mk``, so that ``OUTDIR/c/`` drops into a CMake or make
+    firmware tree: a static library named after the controller, from the controller's two
+    sources (``<name>_model.c``, the checks' model functions, only when asked for)."""
+    NAME = name.upper()
+    srcs = f"{name}_control.c {name}_runtime.c"
+    cm = head.replace("/*", "#").replace(" * ", "# ").replace(" */", "")
+    (outdir / "CMakeLists.txt").write_text(
+        cm + "# add_subdirectory(<this folder>) and target_link_libraries(app PRIVATE "
+        f"{name}), or build it alone.\n"
+        "cmake_minimum_required(VERSION 3.13)\n"
+        f"project({name}_controller LANGUAGES C)\n"
+        f"option({NAME}_WITH_MODEL \"also compile {name}_model.c (model functions for checks)\" OFF)\n"
+        f"add_library({name} STATIC {srcs})\n"
+        f"if({NAME}_WITH_MODEL)\n  target_sources({name} PRIVATE {name}_model.c)\nendif()\n"
+        f"target_include_directories({name} PUBLIC ${{CMAKE_CURRENT_SOURCE_DIR}})\n"
+        f"set_target_properties({name} PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)\n"
+        f"if(NOT MSVC)\n  target_link_libraries({name} PUBLIC m)\nendif()\n")
+    (outdir / f"{name}.mk").write_text(
+        cm + f"# include this file from a Makefile: it defines {NAME}_SRCS, {NAME}_CFLAGS (the include\n"
+        f"# path), {NAME}_OBJS and a rule for $({NAME}_BUILD)/lib{name}.a, built with your $(CC),\n"
+        f"# $(CFLAGS) and $(AR).  Set {NAME}_BUILD (default build/{name}) before including it.\n"
+        f"{NAME}_DIR := $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))\n"
+        f"{NAME}_BUILD ?= build/{name}\n"
+        f"{NAME}_SRCS := $(addprefix $({NAME}_DIR)/,{srcs})\n"
+        f"{NAME}_MODEL_SRCS := $({NAME}_DIR)/{name}_model.c\n"
+        f"{NAME}_CFLAGS := -I$({NAME}_DIR) -std=c99\n"
+        f"{NAME}_OBJS := $(patsubst $({NAME}_DIR)/%.c,$({NAME}_BUILD)/%.o,$({NAME}_SRCS))\n"
+        f"{NAME}_LIB := $({NAME}_BUILD)/lib{name}.a\n\n"
+        f"$({NAME}_BUILD)/%.o: $({NAME}_DIR)/%.c $(wildcard $({NAME}_DIR)/*.h) $({NAME}_DIR)/mac_runtime.inc\n"
+        f"\t@mkdir -p $(@D)\n\t$(CC) $(CFLAGS) $({NAME}_CFLAGS) -c $< -o $@\n\n"
+        f"$({NAME}_LIB): $({NAME}_OBJS)\n\t$(AR) rcs $@ $^\n")
+
+
 def _sizes(fs: Sequence[ca.Function]) -> dict[str, int]:
     return {"sz_arg": max(int(f.sz_arg()) for f in fs), "sz_res": max(int(f.sz_res()) for f in fs),
             "sz_iw": max(1, max(int(f.sz_iw()) for f in fs)),
@@ -315,14 +374,16 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
 
     _casadi_source(control_fns, f"{name}_control", real, outdir, head, every_io=True)
     _casadi_source(model_fns, f"{name}_model", real, outdir, head)
-    sz = _sizes(control_fns)
+    sz = {**_sizes(control_fns), **_declared_work((outdir / f"{name}_control.c").read_text(),
+                                                  [f.name() for f in control_fns])}
 
     angle = output_layout(system)[0].astype(int)
     tau_max = system.controller.extra.get("torque_limits")
     limits = isinstance(tau_max, np.ndarray)
     lq_n = len(channel.lq_times)
     # the work struct, field by field: (C type, name, length, comment)
-    fields = [("mac_real", "cw", sz["sz_w"], ""), ("int", "ciw", sz["sz_iw"], ""),
+    fields = ([("mac_real", "cw", sz["sz_w"], "CasADi's work vector")] if sz["sz_w"] else []) \
+        + ([("int", "ciw", sz["sz_iw"], "CasADi's integer work vector")] if sz["sz_iw"] else []) + [
               ("mac_real", "A", na, f"A: its {ndb} diagonal block(s), stacked"), ("mac_real", "b", ny, ""),
               ("mac_real", "z", nz, "")]
     if inverse:
@@ -342,48 +403,64 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
     fields += [("mac_real", "tau_last", nu, "the last good torque (held on a failed tick)"),
                ("mac_real", "cond", 1, "conditioning estimate of the last decoupling solve")]
     work_bytes = _struct_size(fields, 4 if real == "float" else 8)
-    struct = "".join(f"  {t} {n}{f'[{k}]' if n != 'cond' else ''};" + (f"  /* {c} */" if c else "") + "\n"
-                     for t, n, k, c in fields)
+    R = f"{name}_real"
+    struct = "".join(f"  {R if t == 'mac_real' else t} {n}{f'[{k}]' if n != 'cond' else ''};"
+                     + (f"  /* {c} */" if c else "") + "\n" for t, n, k, c in fields)
     abi = (f"mac {__version__}; name {name}; digest {system.digest}; real {real}; nq {nq}; ny {ny}; "
            f"nu {nu}; nw {nw}; nz {nz}; work {work_bytes}")
     status_doc = "".join(f"#define {NAME}_{k} {v}  /* {STATUS_DOC[k]} */\n" for k, v in STATUS.items())
     guard = f"MAC_{name}_{hashlib.sha256(name.encode()).hexdigest()[:8]}_H"  # case-exact: pumA vs PUMA
     upper = (f"#ifndef {guard}\n#define {guard}\n\n#include <stddef.h>\n\n"
-             "#ifndef MAC_REAL_DEFINED\n#define MAC_REAL_DEFINED\n"
-             f"typedef {real} mac_real; /* codegen.real; one real type per firmware image */\n#endif\n\n"
-             f"#define {NAME}_NQ {nq}  /* joint coordinates */\n"
-             f"#define {NAME}_NY {ny}  /* task outputs */\n"
-             f"#define {NAME}_NU {nu}  /* joint torques */\n"
+             "#ifdef __cplusplus\nextern \"C\" {\n#endif\n\n"
+             f"/* codegen.real: this controller's own real type, so that controllers of different\n"
+             f" * precision can share one image */\ntypedef {real} {R};\n\n"
+             f"#define {NAME}_NQ {nq}  /* joint coordinates q (rad, m): the arms' joints in file order */\n"
+             f"#define {NAME}_NY {ny}  /* task outputs y ({_output_units(system)}) */\n"
+             f"#define {NAME}_NU {nu}  /* joint torques tau (N m, N for prismatic joints) */\n"
              f"#define {NAME}_NW {nw}  /* generalized accelerations w */\n"
-             f"#define {NAME}_NZ {nz}  /* linearizing coordinates z = T(x) */\n"
+             f"#define {NAME}_NZ {nz}  /* linearizing coordinates z = T(x) = [y_0, y_0', y_1, y_1', ...] */\n"
              f"#define {NAME}_WORK_BYTES {work_bytes}  /* sizeof({name}_work) (checked at compile time) */\n\n"
              "/* Status bits returned by every entry point; 0 = ok: a fresh, exactly linearizing\n"
              " * torque.  Each bit means one thing; several may be set together. */\n"
              + status_doc
-             + "\n/* caller-owned scratch memory: no malloc, no globals */\n"
+             + "\n/* Caller-owned scratch memory of one controller instance: no malloc, no globals.\n"
+             " * Call <name>_init once before the first step; keep one work struct per control loop\n"
+             " * (it holds the last good torque).  Calls on distinct work structs may run\n"
+             " * concurrently (threads, interrupts); calls on one work struct must not. */\n"
              "typedef struct {\n" + struct + f"}} {name}_work;\n\n"
+             "/* Initialize (or reset) w: the held torque becomes zero.  Null w: nothing. */\n"
              f"void {name}_init({name}_work *w);\n"
+             f"/* sizeof({name}_work), for loaders that allocate it at run time. */\n"
              f"size_t {name}_work_size(void);\n"
              "/* This build's identity and sizes, for loaders that must not trust a side file:\n"
              " * \"mac VERSION; name NAME; digest SHA256; real double|float; nq N; ny N; nu N;\n"
              " * nw N; nz N; work BYTES\" (a constant string). */\n"
              f"const char *{name}_abi(void);\n"
              "/* The conditioning estimate c of the last decoupling solve (step or feedback): about\n"
-             " * sigma_min / sigma_max of A(x) (never above it by much; see the README); the\n"
-             " * SINGULAR bit is set where c < the singular threshold. */\n"
-             f"mac_real {name}_conditioning(const {name}_work *w);\n"
-             "/* tau = alpha(x) + beta(x) v for the references y_d, y_d', y_d'' at time t (s). */\n"
-             f"int {name}_step({name}_work *w, mac_real t, const mac_real *q, const mac_real *qd,\n"
-             "                 const mac_real *yd, const mac_real *yd_dot, const mac_real *yd_ddot,\n"
-             "                 mac_real *tau);\n"
-             "/* alpha (NU), beta (NU x NY, column-major) and z = T(x) (NZ) at (q, qd); zeros with\n"
-             " * NONFINITE_INPUT or NONFINITE_INTERNAL where they cannot be computed. */\n"
-             f"int {name}_feedback({name}_work *w, const mac_real *q, const mac_real *qd,\n"
-             "                     mac_real *alpha, mac_real *beta, mac_real *z);\n\n"
+             " * sigma_min / sigma_max of A(x), within a factor sqrt(NY) below it; the SINGULAR bit\n"
+             " * is set where c < the singular threshold.  Null w: 0. */\n"
+             f"{R} {name}_conditioning(const {name}_work *w);\n"
+             "/* One control tick: tau = alpha(x) + beta(x) v, v = y_d'' - k1 e - k2 e' - K_lq(t) [e, e']\n"
+             " * (the paper's eq. 9-16).  t: time (s) since the start of the move (indexes a finite-\n"
+             " * horizon LQ table); q, qd: NQ joint positions and rates (rad, m; rad/s, m/s); yd,\n"
+             " * yd_dot, yd_ddot: NY references y_d and its first two derivatives (units of y per\n"
+             " * s^k); tau: NU torques out (N m, N).  tau must not overlap the inputs.  Returns the\n"
+             " * status bits; tau is always finite (a held torque where it cannot be computed). */\n"
+             f"int {name}_step({name}_work *w, {R} t, const {R} *q, const {R} *qd,\n"
+             f"                 const {R} *yd, const {R} *yd_dot, const {R} *yd_ddot,\n"
+             f"                 {R} *tau);\n"
+             "/* alpha (NU), beta (NU x NY, column-major) and z = T(x) (NZ) at (q, qd), as the step\n"
+             " * would use them; zeros with NONFINITE_INPUT or NONFINITE_INTERNAL where they cannot\n"
+             " * be computed.  Outputs must not overlap the inputs or each other. */\n"
+             f"int {name}_feedback({name}_work *w, const {R} *q, const {R} *qd,\n"
+             f"                     {R} *alpha, {R} *beta, {R} *z);\n\n"
+             "#ifdef __cplusplus\n}\n#endif\n\n"
              f"#endif /* {guard} */\n")
     (outdir / f"{name}.h").write_text(head + upper)
-    cfg = (f"#ifndef {NAME}_CONFIG_H\n#define {NAME}_CONFIG_H\n"
+    cfg = (f"#ifndef {guard}_CONFIG\n#define {guard}_CONFIG\n"
            f"#include \"{name}.h\"\n#include \"{name}_control.h\"\n\n"
+           f"#define mac_real {R}  /* the runtime's name for this controller's real type */\n"
+           f"#define MAC_HAS_CW {1 if sz['sz_w'] else 0}\n#define MAC_HAS_CIW {1 if sz['sz_iw'] else 0}\n"
            f"#define MAC_FN(x) {name}_##x\n#define MAC_WORK {name}_work\n#define MAC_LIN {name}_lin\n"
            f"#define MAC_LIN_SZ_ARG {sz['sz_arg']}\n#define MAC_LIN_SZ_RES {sz['sz_res']}\n"
            f"#define MAC_NQ {nq}\n#define MAC_NY {ny}\n#define MAC_NU {nu}\n#define MAC_NW {nw}\n"
@@ -407,7 +484,7 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
            + "/* first column of every decoupling block of A, and NW */\n"
            + _c_array("mac_db_col", cols, real, "int")
            + ("/* torque limits (N m / N) */\n" + _c_array("mac_tau_max", tau_max, real) if limits else "")
-           + f"\n#endif /* {NAME}_CONFIG_H */\n")
+           + f"\n#endif /* {guard}_CONFIG */\n")
     (outdir / f"{name}_config.h").write_text(head + cfg)
     (outdir / f"{name}_lu.h").write_text(head + lu_kernels(nyb))
     (outdir / f"{name}_runtime.c").write_text(
@@ -416,6 +493,7 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
         f"typedef char {name}_work_bytes_check[sizeof({name}_work) == {NAME}_WORK_BYTES ? 1 : -1];\n\n"
         f"const char *{name}_abi(void) {{ return \"{abi}\"; }}\n")
     (outdir / "mac_runtime.inc").write_text(head + (CSRC / "mac_runtime.inc").read_text())
+    _build_files(outdir, name, head)
 
     meta = {
         "mac_version": __version__, "name": name, "digest": system.digest, "real": real,

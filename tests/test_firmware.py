@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import mac
-from mac.build import CFLAGS, compiler, driver_defines
+from mac.build import CFLAGS, compiler_command, driver_defines
 from mac.emit import CSRC
 
 from conftest import EXAMPLES, damped_solve
@@ -19,7 +19,7 @@ SAN = ["-g", "-O1", "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
 
 def _fuzz_binary(outdir: Path, name: str, exe: Path) -> Path:
     cdir = outdir / "c"
-    r = subprocess.run([compiler(), *CFLAGS, *SAN, *driver_defines(name), "-I", str(cdir), str(CSRC / "mac_fuzz.c"),
+    r = subprocess.run([*compiler_command(), *CFLAGS, *SAN, *driver_defines(name), "-I", str(cdir), str(CSRC / "mac_fuzz.c"),
                         *sorted(str(p) for p in cdir.glob("*.c")), "-o", str(exe), "-lm"],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
@@ -30,6 +30,8 @@ def _fuzz_binary(outdir: Path, name: str, exe: Path) -> Path:
     # PUMA 560 with the wrist stretched (q5 = 0: joints 4 and 6 aligned)
     ("puma560", [0.1, 0.7, 2.9, 0.2, 0.0, 1.4]),
     ("two_puma560", None),
+    # the float build under the sanitizers too, at the stretched wrist
+    ("puma560_float", [0.1, 0.7, 2.9, 0.2, 0.0, 1.4]),
     # the first arm's wrist stretched: its Jacobian block goes to damped least squares
     ("two_puma560", [0.1, 0.7, 2.9, 0.2, 0.0, 1.4, 0.3, 0.5, 2.5, 0.1, 0.8, 0.2]),
 ])
@@ -217,7 +219,7 @@ def test_unrolled_lu_matches_lapack(tmp_path, n):
     (tmp_path / "lu.h").write_text(lu_kernels(n))
     (tmp_path / "drv.c").write_text(_LU_DRIVER)
     exe = tmp_path / "drv"
-    r = subprocess.run([compiler(), *CFLAGS, *SAN, f"-DN={n}", "-I", str(tmp_path), str(tmp_path / "drv.c"),
+    r = subprocess.run([*compiler_command(), *CFLAGS, *SAN, f"-DN={n}", "-I", str(tmp_path), str(tmp_path / "drv.c"),
                         "-o", str(exe), "-lm"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     rng = np.random.default_rng(n)

@@ -5,17 +5,20 @@
 
 #include <stddef.h>
 
-#ifndef MAC_REAL_DEFINED
-#define MAC_REAL_DEFINED
-typedef double mac_real; /* codegen.real; one real type per firmware image */
+#ifdef __cplusplus
+extern "C" {
 #endif
 
-#define PUMA560_NQ 6  /* joint coordinates */
-#define PUMA560_NY 6  /* task outputs */
-#define PUMA560_NU 6  /* joint torques */
+/* codegen.real: this controller's own real type, so that controllers of different
+ * precision can share one image */
+typedef double puma560_real;
+
+#define PUMA560_NQ 6  /* joint coordinates q (rad, m): the arms' joints in file order */
+#define PUMA560_NY 6  /* task outputs y (per arm in file order: x, y, z in m, then ZYX angles yaw, pitch, roll in rad) */
+#define PUMA560_NU 6  /* joint torques tau (N m, N for prismatic joints) */
 #define PUMA560_NW 6  /* generalized accelerations w */
-#define PUMA560_NZ 12  /* linearizing coordinates z = T(x) */
-#define PUMA560_WORK_BYTES 1856  /* sizeof(puma560_work) (checked at compile time) */
+#define PUMA560_NZ 12  /* linearizing coordinates z = T(x) = [y_0, y_0', y_1, y_1', ...] */
+#define PUMA560_WORK_BYTES 904  /* sizeof(puma560_work) (checked at compile time) */
 
 /* Status bits returned by every entry point; 0 = ok: a fresh, exactly linearizing
  * torque.  Each bit means one thing; several may be set together. */
@@ -27,38 +30,51 @@ typedef double mac_real; /* codegen.real; one real type per firmware image */
 #define PUMA560_HELD 16  /* the torque is the last good tick's, not a fresh one */
 #define PUMA560_NONFINITE_INTERNAL 32  /* finite inputs gave a non-finite value inside (a singular output map, overflow); the torque is held: HELD */
 
-/* caller-owned scratch memory: no malloc, no globals */
+/* Caller-owned scratch memory of one controller instance: no malloc, no globals.
+ * Call <name>_init once before the first step; keep one work struct per control loop
+ * (it holds the last good torque).  Calls on distinct work structs may run
+ * concurrently (threads, interrupts); calls on one work struct must not. */
 typedef struct {
-  mac_real cw[118];
-  int ciw[1];
-  mac_real A[36];  /* A: its 1 diagonal block(s), stacked */
-  mac_real b[6];
-  mac_real z[12];
-  mac_real aux[12];  /* computed by lin for u: cos, sin of q, ... */
-  mac_real G[36];  /* LU of each decoupling block (A, or A A' when redundant) */
+  puma560_real A[36];  /* A: its 1 diagonal block(s), stacked */
+  puma560_real b[6];
+  puma560_real z[12];
+  puma560_real aux[12];  /* computed by lin for u: cos, sin of q, ... */
+  puma560_real G[36];  /* LU of each decoupling block (A, or A A' when redundant) */
   int piv[6];
   int dsingular[1];  /* 1 where a decoupling block was damped (least squares) */
-  mac_real tau_last[6];  /* the last good torque (held on a failed tick) */
-  mac_real cond;  /* conditioning estimate of the last decoupling solve */
+  puma560_real tau_last[6];  /* the last good torque (held on a failed tick) */
+  puma560_real cond;  /* conditioning estimate of the last decoupling solve */
 } puma560_work;
 
+/* Initialize (or reset) w: the held torque becomes zero.  Null w: nothing. */
 void puma560_init(puma560_work *w);
+/* sizeof(puma560_work), for loaders that allocate it at run time. */
 size_t puma560_work_size(void);
 /* This build's identity and sizes, for loaders that must not trust a side file:
  * "mac VERSION; name NAME; digest SHA256; real double|float; nq N; ny N; nu N;
  * nw N; nz N; work BYTES" (a constant string). */
 const char *puma560_abi(void);
 /* The conditioning estimate c of the last decoupling solve (step or feedback): about
- * sigma_min / sigma_max of A(x) (never above it by much; see the README); the
- * SINGULAR bit is set where c < the singular threshold. */
-mac_real puma560_conditioning(const puma560_work *w);
-/* tau = alpha(x) + beta(x) v for the references y_d, y_d', y_d'' at time t (s). */
-int puma560_step(puma560_work *w, mac_real t, const mac_real *q, const mac_real *qd,
-                 const mac_real *yd, const mac_real *yd_dot, const mac_real *yd_ddot,
-                 mac_real *tau);
-/* alpha (NU), beta (NU x NY, column-major) and z = T(x) (NZ) at (q, qd); zeros with
- * NONFINITE_INPUT or NONFINITE_INTERNAL where they cannot be computed. */
-int puma560_feedback(puma560_work *w, const mac_real *q, const mac_real *qd,
-                     mac_real *alpha, mac_real *beta, mac_real *z);
+ * sigma_min / sigma_max of A(x), within a factor sqrt(NY) below it; the SINGULAR bit
+ * is set where c < the singular threshold.  Null w: 0. */
+puma560_real puma560_conditioning(const puma560_work *w);
+/* One control tick: tau = alpha(x) + beta(x) v, v = y_d'' - k1 e - k2 e' - K_lq(t) [e, e']
+ * (the paper's eq. 9-16).  t: time (s) since the start of the move (indexes a finite-
+ * horizon LQ table); q, qd: NQ joint positions and rates (rad, m; rad/s, m/s); yd,
+ * yd_dot, yd_ddot: NY references y_d and its first two derivatives (units of y per
+ * s^k); tau: NU torques out (N m, N).  tau must not overlap the inputs.  Returns the
+ * status bits; tau is always finite (a held torque where it cannot be computed). */
+int puma560_step(puma560_work *w, puma560_real t, const puma560_real *q, const puma560_real *qd,
+                 const puma560_real *yd, const puma560_real *yd_dot, const puma560_real *yd_ddot,
+                 puma560_real *tau);
+/* alpha (NU), beta (NU x NY, column-major) and z = T(x) (NZ) at (q, qd), as the step
+ * would use them; zeros with NONFINITE_INPUT or NONFINITE_INTERNAL where they cannot
+ * be computed.  Outputs must not overlap the inputs or each other. */
+int puma560_feedback(puma560_work *w, const puma560_real *q, const puma560_real *qd,
+                     puma560_real *alpha, puma560_real *beta, puma560_real *z);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* MAC_puma560_f842f199_H */

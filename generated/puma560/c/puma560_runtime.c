@@ -6,4 +6,4 @@
 /* the struct layout puma560_abi reports (a compile error here: another ABI) */
 typedef char puma560_work_bytes_check[sizeof(puma560_work) == PUMA560_WORK_BYTES ? 1 : -1];
 
-const char *puma560_abi(void) { return "mac 0.1.0; name puma560; digest 1abeb19d84a5950d759342acda271f0218b6669fc12b28fb2e657016c7a8450c; real double; nq 6; ny 6; nu 6; nw 6; nz 12; work 1856"; }
+const char *puma560_abi(void) { return "mac 0.1.0; name puma560; digest 1abeb19d84a5950d759342acda271f0218b6669fc12b28fb2e657016c7a8450c; real double; nq 6; ny 6; nu 6; nw 6; nz 12; work 904"; }

@@ -5,17 +5,20 @@
 
 #include <stddef.h>
 
-#ifndef MAC_REAL_DEFINED
-#define MAC_REAL_DEFINED
-typedef double mac_real; /* codegen.real; one real type per firmware image */
+#ifdef __cplusplus
+extern "C" {
 #endif
 
-#define UR5_NQ 6  /* joint coordinates */
-#define UR5_NY 6  /* task outputs */
-#define UR5_NU 6  /* joint torques */
+/* codegen.real: this controller's own real type, so that controllers of different
+ * precision can share one image */
+typedef double ur5_real;
+
+#define UR5_NQ 6  /* joint coordinates q (rad, m): the arms' joints in file order */
+#define UR5_NY 6  /* task outputs y (per arm in file order: x, y, z in m, then ZYX angles yaw, pitch, roll in rad) */
+#define UR5_NU 6  /* joint torques tau (N m, N for prismatic joints) */
 #define UR5_NW 6  /* generalized accelerations w */
-#define UR5_NZ 12  /* linearizing coordinates z = T(x) */
-#define UR5_WORK_BYTES 1808  /* sizeof(ur5_work) (checked at compile time) */
+#define UR5_NZ 12  /* linearizing coordinates z = T(x) = [y_0, y_0', y_1, y_1', ...] */
+#define UR5_WORK_BYTES 904  /* sizeof(ur5_work) (checked at compile time) */
 
 /* Status bits returned by every entry point; 0 = ok: a fresh, exactly linearizing
  * torque.  Each bit means one thing; several may be set together. */
@@ -27,38 +30,51 @@ typedef double mac_real; /* codegen.real; one real type per firmware image */
 #define UR5_HELD 16  /* the torque is the last good tick's, not a fresh one */
 #define UR5_NONFINITE_INTERNAL 32  /* finite inputs gave a non-finite value inside (a singular output map, overflow); the torque is held: HELD */
 
-/* caller-owned scratch memory: no malloc, no globals */
+/* Caller-owned scratch memory of one controller instance: no malloc, no globals.
+ * Call <name>_init once before the first step; keep one work struct per control loop
+ * (it holds the last good torque).  Calls on distinct work structs may run
+ * concurrently (threads, interrupts); calls on one work struct must not. */
 typedef struct {
-  mac_real cw[112];
-  int ciw[1];
-  mac_real A[36];  /* A: its 1 diagonal block(s), stacked */
-  mac_real b[6];
-  mac_real z[12];
-  mac_real aux[12];  /* computed by lin for u: cos, sin of q, ... */
-  mac_real G[36];  /* LU of each decoupling block (A, or A A' when redundant) */
+  ur5_real A[36];  /* A: its 1 diagonal block(s), stacked */
+  ur5_real b[6];
+  ur5_real z[12];
+  ur5_real aux[12];  /* computed by lin for u: cos, sin of q, ... */
+  ur5_real G[36];  /* LU of each decoupling block (A, or A A' when redundant) */
   int piv[6];
   int dsingular[1];  /* 1 where a decoupling block was damped (least squares) */
-  mac_real tau_last[6];  /* the last good torque (held on a failed tick) */
-  mac_real cond;  /* conditioning estimate of the last decoupling solve */
+  ur5_real tau_last[6];  /* the last good torque (held on a failed tick) */
+  ur5_real cond;  /* conditioning estimate of the last decoupling solve */
 } ur5_work;
 
+/* Initialize (or reset) w: the held torque becomes zero.  Null w: nothing. */
 void ur5_init(ur5_work *w);
+/* sizeof(ur5_work), for loaders that allocate it at run time. */
 size_t ur5_work_size(void);
 /* This build's identity and sizes, for loaders that must not trust a side file:
  * "mac VERSION; name NAME; digest SHA256; real double|float; nq N; ny N; nu N;
  * nw N; nz N; work BYTES" (a constant string). */
 const char *ur5_abi(void);
 /* The conditioning estimate c of the last decoupling solve (step or feedback): about
- * sigma_min / sigma_max of A(x) (never above it by much; see the README); the
- * SINGULAR bit is set where c < the singular threshold. */
-mac_real ur5_conditioning(const ur5_work *w);
-/* tau = alpha(x) + beta(x) v for the references y_d, y_d', y_d'' at time t (s). */
-int ur5_step(ur5_work *w, mac_real t, const mac_real *q, const mac_real *qd,
-                 const mac_real *yd, const mac_real *yd_dot, const mac_real *yd_ddot,
-                 mac_real *tau);
-/* alpha (NU), beta (NU x NY, column-major) and z = T(x) (NZ) at (q, qd); zeros with
- * NONFINITE_INPUT or NONFINITE_INTERNAL where they cannot be computed. */
-int ur5_feedback(ur5_work *w, const mac_real *q, const mac_real *qd,
-                     mac_real *alpha, mac_real *beta, mac_real *z);
+ * sigma_min / sigma_max of A(x), within a factor sqrt(NY) below it; the SINGULAR bit
+ * is set where c < the singular threshold.  Null w: 0. */
+ur5_real ur5_conditioning(const ur5_work *w);
+/* One control tick: tau = alpha(x) + beta(x) v, v = y_d'' - k1 e - k2 e' - K_lq(t) [e, e']
+ * (the paper's eq. 9-16).  t: time (s) since the start of the move (indexes a finite-
+ * horizon LQ table); q, qd: NQ joint positions and rates (rad, m; rad/s, m/s); yd,
+ * yd_dot, yd_ddot: NY references y_d and its first two derivatives (units of y per
+ * s^k); tau: NU torques out (N m, N).  tau must not overlap the inputs.  Returns the
+ * status bits; tau is always finite (a held torque where it cannot be computed). */
+int ur5_step(ur5_work *w, ur5_real t, const ur5_real *q, const ur5_real *qd,
+                 const ur5_real *yd, const ur5_real *yd_dot, const ur5_real *yd_ddot,
+                 ur5_real *tau);
+/* alpha (NU), beta (NU x NY, column-major) and z = T(x) (NZ) at (q, qd), as the step
+ * would use them; zeros with NONFINITE_INPUT or NONFINITE_INTERNAL where they cannot
+ * be computed.  Outputs must not overlap the inputs or each other. */
+int ur5_feedback(ur5_work *w, const ur5_real *q, const ur5_real *qd,
+                     ur5_real *alpha, ur5_real *beta, ur5_real *z);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* MAC_ur5_a8ad6746_H */

@@ -6,4 +6,4 @@
 /* the struct layout ur5_abi reports (a compile error here: another ABI) */
 typedef char ur5_work_bytes_check[sizeof(ur5_work) == UR5_WORK_BYTES ? 1 : -1];
 
-const char *ur5_abi(void) { return "mac 0.1.0; name ur5; digest ca595c1f164cedef5c94b383940f90a5fb984ed42508ef28df5a6e7622da0668; real double; nq 6; ny 6; nu 6; nw 6; nz 12; work 1808"; }
+const char *ur5_abi(void) { return "mac 0.1.0; name ur5; digest ca595c1f164cedef5c94b383940f90a5fb984ed42508ef28df5a6e7622da0668; real double; nq 6; ny 6; nu 6; nw 6; nz 12; work 904"; }
