@@ -1,6 +1,6 @@
 /* Per-tick timing of a generated controller: <name>_step on a stream of states, as in the
- * Pinocchio reference of shared/anchors (q[0] nudged by 1e-9 every tick so nothing is
- * cached).  Build: cc -O3 -march=native -DMAC_BENCH_NAME=puma560 -DMAC_BENCH_UPPER=PUMA560 -DMAC_BENCH_HEADER='"puma560.h"'
+ * Pinocchio reference of csrc/reference/mac_reference.cpp (q[0] nudged by 1e-9 every tick so
+ * nothing is cached).  Build: cc -O3 -march=native -DMAC_BENCH_NAME=puma560 -DMAC_BENCH_UPPER=PUMA560 -DMAC_BENCH_HEADER='"puma560.h"'
  * Prints: median per-tick time over repeated batches, in microseconds. */
 #define _POSIX_C_SOURCE 199309L
 #include <stdio.h>

@@ -529,7 +529,7 @@ class ClosedChainModel:
     axes (its k = 6 or 3 in-plane components).  Read from the designated arm 0: the object
     pose is arm 0's tip pose times its grasp inverse, and nu follows from arm 0's tip twist,
     because in the closed chain every arm gives the same answer and arm 0 needs no solve
-    (the Pinocchio reference of shared/anchors does the same).  All quantities are SX in the
+    (the benchmark's Pinocchio reference, csrc/reference, does the same).  All quantities are SX in the
     measured joint angles and rates of every arm.
 
     Attributes

@@ -1,19 +1,27 @@
 """`mac bench`: per-tick time of the generated ``<name>_step`` in C, beside Pinocchio.
 
-The controller is compiled with the flags of the Pinocchio reference in
-``shared/anchors/run.sh`` (``-O3 -march=native``) and timed by ``csrc/mac_bench.c`` (median
-of repeated batches); the reference computes the same task-space feedback linearization
-with Pinocchio's C++ algorithms and is run in the same invocation, so the ratio compares
-like with like on this machine.  A DH arm is handed to the reference as a URDF written from
-its chain.  ``valgrind --tool=callgrind`` counts the instructions of one tick when valgrind
-is installed (repeatable, unlike times).
+The controller is compiled with ``-O3 -march=native`` and timed by ``csrc/mac_bench.c`` (median
+of repeated batches).  The reference, ``csrc/reference/mac_reference.cpp``, computes the same
+controller (the same gains, outputs and torques, to round-off: tests/test_reference.py) with
+Pinocchio's C++ algorithms on the headers and libraries of the ``pin`` wheel, built with the
+same flags on first use and cached (:func:`reference_binary`); both are run in the same
+invocation on the same states, so the ratio compares like with like on this machine.  A DH
+arm is handed to the reference as a URDF written from its chain (:func:`write_urdf`), a URDF
+arm as its own file.  ``valgrind --tool=callgrind`` counts the instructions of one tick when
+valgrind is installed (repeatable, unlike times).
 """
 from __future__ import annotations
 
+import fcntl
+import hashlib
 import os
+import platform
 import re
+import shlex
 import shutil
 import subprocess
+import sys
+import sysconfig
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,12 +30,15 @@ import numpy as np
 
 from ..build import compiler, driver_defines, run_compiler
 from ..describe import Arm, System
+from ..design import design_channel
 from ..emit import CSRC
-from ..model import euler_zyx
+from ..model import euler_zyx, output_layout
 
-__all__ = ["BenchResult", "bench", "find_anchors", "write_urdf"]
+__all__ = ["BenchResult", "ReferenceUnavailable", "bench", "reference_binary", "reference_torques",
+           "write_reference_config", "write_urdf"]
 
 BENCH_FLAGS = ["-std=c99", "-O3", "-march=native", "-DNDEBUG"]
+REFERENCE_SOURCE = CSRC / "reference" / "mac_reference.cpp"
 
 
 @dataclass
@@ -55,18 +66,6 @@ class BenchResult:
             parts.append(f"Pinocchio reference {self.anchor_us:.3f} us/tick, ratio {self.ratio:.2f}x{spread}")
         parts.append("compile " + ", ".join(f"{k} {v:.2f} s" for k, v in self.stages.items()))
         return "; ".join(parts)
-
-
-def find_anchors(start: Path | None = None) -> Path | None:
-    """The ``shared/anchors`` folder: $MAC_ANCHORS, else beside a parent of the repository."""
-    if os.environ.get("MAC_ANCHORS"):
-        return Path(os.environ["MAC_ANCHORS"])
-    here = (start or Path(__file__)).resolve()
-    for p in here.parents:
-        cand = p / "shared" / "anchors" / "run.sh"
-        if cand.is_file():
-            return cand.parent
-    return None
 
 
 def write_urdf(arm: Arm, path: Path) -> str:
@@ -97,6 +96,201 @@ def write_urdf(arm: Arm, path: Path) -> str:
                   f'{origin(arm.tip)}</joint>')
     path.write_text(f'<robot name="{arm.name}">' + "".join(links + joints) + "</robot>\n")
     return "mac_tip"
+
+
+class ReferenceUnavailable(RuntimeError):
+    """The Pinocchio reference cannot be built or run here (the message says why)."""
+
+
+def _cmeel_prefix() -> Path:
+    """The ``cmeel.prefix`` folder of the ``pin`` wheel (headers in include/, libraries in lib/)."""
+    try:
+        import pinocchio
+        for p in Path(pinocchio.__file__).resolve().parents:
+            if p.name == "cmeel.prefix":
+                return p
+    except ImportError:
+        pass
+    return Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix"
+
+
+def reference_command(prefix: Path | None = None) -> list[str]:
+    """The C++ compile command of the reference, before the source and ``-o``: the flags of
+    the controller's bench build (``-O3 -march=native``) on the headers of the ``pin`` wheel
+    (Pinocchio, Boost) and of ``cmeel-eigen``; header-only, nothing is linked.
+
+    (Pinocchio's C++ URDF parser is not linked in: the wheel's ``libpinocchio_parsers`` is
+    built for baseline x86-64, and a model it fills is not laid out as this program's
+    ``-march=native`` one: it crashes freeing it.  The arm comes as the joints of Pinocchio's
+    Python parse of the same URDF instead, :func:`write_reference_config`.)
+
+    Raises
+    ------
+    ReferenceUnavailable
+        A header is missing (``pip install 'mac[bench]'`` brings them).
+    """
+    prefix = prefix or _cmeel_prefix()
+    inc = prefix / "include"
+    need = {"pin": inc / "pinocchio" / "algorithm" / "crba.hpp", "cmeel-eigen": inc / "eigen3" / "Eigen" / "Core"}
+    missing = [f"{path} (package {pkg})" for pkg, path in need.items() if not path.exists()]
+    if missing:
+        raise ReferenceUnavailable("missing " + ", ".join(missing)
+                                   + ": pip install 'mac[bench]' installs them (pin, cmeel-eigen)")
+    cxx = shlex.split(os.environ.get("CXX", "")) or [shutil.which("c++") or shutil.which("g++") or "g++"]
+    return [*cxx, "-std=c++17", "-O3", "-march=native", "-DNDEBUG", "-w",
+            "-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
+            "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12",
+            f"-I{inc}", f"-I{inc / 'eigen3'}"]
+
+
+def _reference_key(cmd: list[str]) -> str:
+    """Hash of the source, the command, the compiler and what -march=native means here."""
+    h = hashlib.sha256(REFERENCE_SOURCE.read_bytes())
+    h.update("\0".join(cmd).encode())
+    for probe in (["--version"], ["-march=native", "-Q", "--help=target"]):
+        try:
+            r = subprocess.run([cmd[0], *probe], capture_output=True, text=True)
+            h.update(r.stdout.encode())
+        except OSError as exc:
+            raise ReferenceUnavailable(f"no C++ compiler ({cmd[0]}: {exc}); install g++ or set CXX") from None
+    h.update(platform.machine().encode())
+    return h.hexdigest()[:16]
+
+
+def reference_binary(*, note=None) -> Path:
+    """The reference program, built on first use and cached.
+
+    ``$MAC_REFERENCE`` names a prebuilt binary (used as is).  Otherwise the program is
+    compiled from ``csrc/reference/mac_reference.cpp`` (:func:`reference_command`) into
+    ``$XDG_CACHE_HOME/mac/reference-<hash>/`` (``~/.cache`` without it), the hash covering
+    the source, the flags and the compiler; concurrent first uses wait for one build
+    (``flock``).  The build takes a few minutes: `note` (default: a line on stderr) is told.
+
+    Raises
+    ------
+    ReferenceUnavailable
+    """
+    if os.environ.get("MAC_REFERENCE"):
+        exe = Path(os.environ["MAC_REFERENCE"])
+        if not os.access(exe, os.X_OK):
+            raise ReferenceUnavailable(f"MAC_REFERENCE={exe} is not an executable")
+        return exe
+    cmd = reference_command()
+    root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "mac"
+    folder = root / f"reference-{_reference_key(cmd)}"
+    exe = folder / "mac_reference"
+    if exe.is_file():
+        return exe
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(root / f"{folder.name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if exe.is_file():  # built by whoever held the lock
+            return exe
+        (note or (lambda m: print(m, file=sys.stderr, flush=True)))(
+            f"mac bench: building the Pinocchio reference {REFERENCE_SOURCE.name} (a few minutes, once; "
+            f"cached in {folder})")
+        tmp = folder / f".mac_reference.{os.getpid()}"
+        r = subprocess.run([*cmd, str(REFERENCE_SOURCE), "-o", str(tmp)], capture_output=True, text=True)
+        if r.returncode != 0:
+            tmp.unlink(missing_ok=True)
+            raise ReferenceUnavailable(f"the reference did not compile ({cmd[0]}): "
+                                       + (r.stderr or r.stdout).strip()[-1500:])
+        os.replace(tmp, exe)
+    return exe
+
+
+def _row(x) -> str:
+    return " ".join(f"{float(v):.17g}" for v in np.ravel(x))
+
+
+_JOINTS = {"JointModelRX": ("R", (1, 0, 0)), "JointModelRY": ("R", (0, 1, 0)), "JointModelRZ": ("R", (0, 0, 1)),
+           "JointModelRUBX": ("U", (1, 0, 0)), "JointModelRUBY": ("U", (0, 1, 0)), "JointModelRUBZ": ("U", (0, 0, 1)),
+           "JointModelPX": ("P", (1, 0, 0)), "JointModelPY": ("P", (0, 1, 0)), "JointModelPZ": ("P", (0, 0, 1)),
+           "JointModelRevoluteUnaligned": ("R", None), "JointModelRevoluteUnboundedUnaligned": ("U", None),
+           "JointModelPrismaticUnaligned": ("P", None)}
+
+
+def _arm_lines(arm: Arm, gravity, folder: Path) -> list[str]:
+    """One arm for the reference: Pinocchio's parse of its URDF reduced to the chain (a DH
+    arm: of the URDF :func:`write_urdf` writes), joint by joint, the tool frame and the
+    world <- universe transform (:class:`mac.harness.reference.PinocchioArm`)."""
+    import dataclasses
+
+    from .reference import PinocchioArm
+
+    armature = [j.armature for j in arm.joints]
+    if arm.urdf is None:  # joint 1's placement holds the base, the tip the tool
+        path = folder / f"{arm.name}.urdf"
+        arm = dataclasses.replace(arm, urdf=path, urdf_tip=write_urdf(arm, path), urdf_root=None,
+                                  base=np.eye(4), tool=np.eye(4))
+    pa = PinocchioArm(arm, np.asarray(gravity, float))
+    m, out = pa.model, []
+    for j in range(1, m.njoints):
+        jm = m.joints[j]
+        kind, axis = _JOINTS.get(jm.shortname(), (None, None))
+        if kind is None:
+            raise ReferenceUnavailable(f"arm {arm.name}: joint type {jm.shortname()} is not handled by the reference")
+        axis = np.asarray(jm.extract().axis if axis is None else axis, float)
+        M, I = m.jointPlacements[j], m.inertias[j]
+        out.append(f"joint {m.parents[j]} {kind} {_row(axis)} {_row(M.rotation)} {_row(M.translation)} "
+                   f"{_row([I.mass, *I.lever, *np.ravel(I.inertia)])} {float(armature[m.idx_vs[j]]):.17g}")
+    f = m.frames[pa.tool_frame]
+    out += [f"tool {f.parentJoint} {_row(f.placement.rotation)} {_row(f.placement.translation)}",
+            f"world {_row(pa.world.rotation)} {_row(pa.world.translation)}"]
+    return out
+
+
+def write_reference_config(system: System, folder: Path) -> Path:
+    """Write what the reference needs to compute `system`'s controller to folder/reference.txt.
+
+    The same gains as the generated runtime at t = 0 (pole placement plus the LQ correction;
+    a finite-horizon table's first row), the angle outputs whose errors wrap, gravity, and per
+    arm its joints as Pinocchio reads its URDF (:func:`_arm_lines`), the tool frame and
+    the world transform; for a closed chain the object, the grasps, the internal
+    wrench commands (or ``free`` with the load weights); torque limits when set.
+    """
+    c = system.controller
+    ch = design_channel(2, c.zeta, c.omega_n, c.lq)
+    K = np.asarray(ch.k, float) + np.asarray(ch.gain_at(0.0), float)
+    angles, _ = output_layout(system)
+    lines = ["# mac reference configuration (mac.harness.bench.write_reference_config)",
+             f"formulation {c.formulation}", f"orientation {system.task.orientation}",
+             f"gains {_row(K)}", f"angles {' '.join(str(int(a)) for a in angles)}",
+             f"gravity {_row(system.gravity)}",
+             f"null_damping {float(c.extra.get('null_damping', 10.0)):.17g}"]
+    if c.extra.get("torque_limits") is not None and c.extra.get("torque_limits") is not False:
+        lines.append(f"torque_limits {_row(c.extra['torque_limits'])}")
+    closed = c.formulation == "closed_chain"
+    internal = c.extra.get("internal_wrench", {}) if closed else {}
+    if closed:
+        o = system.object
+        lines.append(f"object {_row([o.mass, *np.ravel(o.com), *np.ravel(o.inertia)])}")
+        if internal == "free":
+            lines += ["internal free",
+                      f"load_weights {_row(np.broadcast_to(np.asarray(c.extra['load_weights'], float), (system.nq,)))}"]
+    for arm in system.arms:
+        lines += [f"arm {arm.name}", *_arm_lines(arm, system.gravity, folder)]
+        if closed:
+            lines.append(f"grasp {_row(system.object.grasps[arm.name])}")
+            if internal != "free":
+                lines.append(f"wrench {_row(internal.get(arm.name, np.zeros(6)) if internal else np.zeros(6))}")
+    path = folder / "reference.txt"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def reference_torques(exe: Path, config: Path, q, qd, yd, yd_dot, yd_ddot) -> np.ndarray:
+    """The reference's torques at states (rows of q, qd, yd, yd_dot, yd_ddot; t = 0), (N, nq)."""
+    rows = np.hstack([np.atleast_2d(np.asarray(x, float)) for x in (q, qd, yd, yd_dot, yd_ddot)])
+    with tempfile.NamedTemporaryFile("w", suffix=".txt", delete=False) as f:
+        f.write("\n".join(_row(r) for r in rows) + "\n")
+    try:
+        r = subprocess.run([str(exe), str(config), "--check", f.name], capture_output=True, text=True)
+    finally:
+        os.unlink(f.name)
+    if r.returncode != 0:
+        raise ReferenceUnavailable(f"the reference failed: {r.stderr.strip()[-800:]}")
+    return np.array([[float(v) for v in line.split()] for line in r.stdout.splitlines() if line.strip()])
 
 
 def _callgrind(exe: Path, name: str, ticks: int) -> float | None:
@@ -137,33 +331,26 @@ def bench(system: System, *, iterations: int = 200000, anchor: bool = True, roun
         instr = _callgrind(build(tmp / "bench_cg", [f for f in BENCH_FLAGS if f != "-march=native"]),
                            system.name, 2000)
         anchor_us = step_us = None
-        anchors = find_anchors() if anchor else None
-        closed = system.controller.formulation == "closed_chain"
-        if anchors is not None and (len(system.arms) == 1 or closed):
-            # the reference takes one arm's URDF (m identical arms for a closed chain)
-            arm = system.arms[0]
-            if arm.urdf is not None and arm.urdf_root is None and np.allclose(arm.tool, np.eye(4)):
-                urdf, tip = arm.urdf, arm.urdf_tip
-            else:
-                urdf = tmp / "arm.urdf"
-                tip = write_urdf(arm, urdf)
-            cmd = ["bash", str(anchors / "run.sh"), str(urdf), tip, str(iterations)]
-            cmd += [str(len(system.arms))] if closed else []
+        mine, theirs = [], []
+        ref = None
+        if anchor:
+            try:
+                ref = [str(reference_binary()), str(write_reference_config(system, tmp)), str(iterations)]
+            except ReferenceUnavailable as exc:
+                log(f"no Pinocchio reference: {exc}")
+        if ref is not None:
             # both sides alternate `rounds` times; medians, so that a slow spell of the
             # machine does not fall on one side only
-            mine, theirs = [], []
             for _ in range(rounds):
                 mine.append(ours())
-                a = subprocess.run(cmd, capture_output=True, text=True)
-                m = re.search(r"(?:taskspace|closedchain)_tick_us=([\d.]+)", a.stdout)
+                a = subprocess.run(ref, capture_output=True, text=True)
+                m = re.search(r"reference_tick_us=([\d.]+)", a.stdout)
                 if not m:
                     log(f"the Pinocchio reference did not run: {a.stderr.strip()[-400:]}")
                     break
                 theirs.append(float(m.group(1)))
             step_us = float(np.median(mine))
             anchor_us = float(np.median(theirs)) if theirs else None
-        elif anchor and anchors is None:
-            log("shared/anchors not found (set MAC_ANCHORS): no Pinocchio reference")
         if step_us is None:
             step_us = float(np.median([ours() for _ in range(rounds)]))
     rounds_ratio = [t / m for m, t in zip(mine, theirs)] if anchor_us is not None else []
