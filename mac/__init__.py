@@ -16,10 +16,28 @@ Pipeline, one module (or sub-package) per stage:
 """
 __version__ = "0.1.0"
 
-from .describe import DescribeError, System, load_system  # noqa: E402
-from .model import Model, build_model, closure  # noqa: E402
-from .build import BuildError, Controller, load  # noqa: E402
-from .compiler import compile  # noqa: E402
+# The public names load their modules on first use (PEP 562), so that ``import mac`` and
+# ``mac --help`` do not pay for CasADi, SymPy, SciPy and python-control up front.
+_EXPORTS = {
+    "DescribeError": "describe", "System": "describe", "load_system": "describe",
+    "Model": "model", "build_model": "model", "closure": "model",
+    "BuildError": "build", "Controller": "build", "load": "build",
+    "compile": "compiler",
+}
 
 __all__ = ["DescribeError", "System", "load_system", "Model", "build_model", "BuildError",
            "Controller", "closure", "compile", "load", "__version__"]
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        import importlib
+
+        value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'mac' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
