@@ -1,13 +1,16 @@
 """The ``mac`` command line.
 
 ``mac compile SYSTEM.yaml [-o OUTDIR]``, ``mac verify SYSTEM.yaml``,
-``mac simulate SYSTEM.yaml [--table] [--plot FILE]``.  Exit status: 0 ok, 1 a check failed,
-2 bad input (the message names the file, the key path and what was expected).
+``mac simulate SYSTEM.yaml [--table] [--plot FILE]``.  Exit status: 0 ok, 1 a check failed
+(or an internal error, one line; ``MAC_DEBUG=1`` shows its traceback), 2 bad input (one
+line naming the file, the key path or option and what was expected), 130 interrupted.
 """
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -16,7 +19,8 @@ from typing import Sequence
 import numpy as np
 
 from .build import BuildError
-from .describe import DescribeError, System, load_system
+from .describe import (DescribeError, Simulation, System, check_perturbation, check_rate,
+                       load_system)
 
 __all__ = ["main"]
 
@@ -44,14 +48,40 @@ def _compile(args: argparse.Namespace) -> int:
     return 0
 
 
+def _count(args: argparse.Namespace, file: str, option: str, lo: int, hi: int) -> None:
+    """Refuse an integer option outside [lo, hi] (0 states would verify nothing)."""
+    v = getattr(args, option.lstrip("-").replace("-", "_"))
+    if not lo <= v <= hi:
+        raise DescribeError(file, option, f"expected a whole number in [{lo}, {hi}]; got {v}")
+
+
+def _check_compiles(system: System, model) -> None:
+    """The linearization stage of a compile, so that ``mac verify`` refuses a system that
+    cannot compile (more outputs than joints, relative degrees the runtime lacks)."""
+    from .compiler import control_law
+    from .linearize import LinearizationError
+
+    where = system.path or "<memory>"
+    try:
+        law = control_law(system, model)
+    except LinearizationError as exc:
+        raise DescribeError(where, "task", f"the outputs cannot be linearized: {exc}") from None
+    if any(r != 2 for r in law.linearization.r):
+        raise DescribeError(where, "task", f"relative degrees {law.linearization.r}: the runtime "
+                                           "supports 2 for every output")
+
+
 def _verify(args: argparse.Namespace) -> int:
     from .harness import verify_model
     from .model import build_model
 
+    _count(args, args.system, "--states", 1, 100_000)
+    _count(args, args.system, "--seed", 0, 2 ** 32 - 1)
     t0 = time.perf_counter()
     system = load_system(args.system)
     t1 = time.perf_counter()
     model = build_model(system)
+    _check_compiles(system, model)
     t2 = time.perf_counter()
     print(f"{system.name}: {len(system.arms)} arm(s), nq = {model.nq}, ny = {model.ny}"
           f"  (describe {1e3 * (t1 - t0):.0f} ms, model {1e3 * (t2 - t1):.0f} ms)")
@@ -74,12 +104,26 @@ def _simulate(args: argparse.Namespace) -> int:
     from .harness.simulate import run_scenario
     from .harness.paper import table1_row
 
+    file = args.system
+    if args.perturbation is not None:
+        check_perturbation(args.perturbation, lambda m: DescribeError(file, "--perturbation", m))
+    if args.rate is not None and not (math.isfinite(args.rate) and args.rate >= 0):
+        raise DescribeError(file, "--rate", f"expected a rate >= 0 Hz (0: the controller at "
+                                            f"every integration stage); got {args.rate:g}")
+    if args.plot:
+        _check_plot_path(file, args.plot)
     system = load_system(args.system)
     sim = system.simulation
     if args.rate is not None:
-        rate = None if args.rate <= 0 else args.rate
-        sim = dataclasses.replace(sim, rate=rate) if sim else None
+        # without a simulate block the defaults apply (q0 = 0, dt = 1 ms), and --rate too
+        sim = sim or Simulation(q0=np.zeros(system.nq), qd0=np.zeros(system.nq))
+        rate = None if args.rate == 0 else \
+            check_rate(args.rate, sim.dt, lambda m: DescribeError(file, "--rate", m))
+        sim = dataclasses.replace(sim, rate=rate)
         system = dataclasses.replace(system, simulation=sim)
+    if system.controller.formulation == "closed_chain" and (sim is None or sim.object_pose is None):
+        raise DescribeError(file, "simulate.object_pose", "missing: a closed-chain simulation "
+                                  "starts from the object's pose (q0 is the guess of the closure IK)")
     if args.table:
         rows = []
         for lq_on in (True, False):
@@ -129,9 +173,30 @@ def _simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+_PLOT_FORMATS = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "webp", "pgf")
+
+
+def _check_plot_path(file: str, plot: str) -> None:
+    """Refuse a plot path that cannot be written, before the simulation rather than after."""
+    p = Path(plot)
+    fail = lambda m: DescribeError(file, "--plot", m)
+    if p.suffix.lower().lstrip(".") not in _PLOT_FORMATS:
+        raise fail(f"expected an image file name ending in .{', .'.join(_PLOT_FORMATS[:4])}, ...; "
+                   f"got '{plot}'")
+    folder = p.parent
+    if not folder.is_dir():
+        raise fail(f"expected a path in an existing folder; '{folder}' is not one")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise fail(f"expected a path in a writable folder; '{folder}' is not writable")
+    if p.is_dir() or (p.exists() and not os.access(p, os.W_OK)):
+        raise fail(f"expected a writable file; '{plot}' is "
+                   + ("a folder" if p.is_dir() else "not writable"))
+
+
 def _bench(args: argparse.Namespace) -> int:
     from .harness.bench import bench
 
+    _count(args, args.system[0], "--iterations", 1, 100_000_000)
     for path in args.system:
         r = bench(load_system(path), iterations=args.iterations, anchor=not args.no_reference)
         print(r.summary(), flush=True)
@@ -140,8 +205,8 @@ def _bench(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
-    parser = argparse.ArgumentParser(prog="mac", description="multi-arm controller compiler")
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = _Parser(prog="mac", description="multi-arm controller compiler")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     p = sub.add_parser("compile", help="compile a system file into C (OUTDIR/c) and a library")
     p.add_argument("system", help="system file (YAML)")
     p.add_argument("-o", "--outdir", help="output folder (default build/NAME)")
@@ -167,8 +232,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--iterations", type=int, default=200000, help="ticks per batch (200000)")
     p.add_argument("--no-reference", action="store_true", help="skip the Pinocchio reference (csrc/reference)")
     p.set_defaults(run=_bench)
-    args = parser.parse_args(argv)
     try:
+        args = parser.parse_args(argv)
         return args.run(args)
     except DescribeError as exc:
         print(f"mac: error: {exc}", file=sys.stderr)
@@ -176,6 +241,42 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BuildError as exc:
         print(f"mac: {exc}", file=sys.stderr)
         return 1
+    except _UsageError as exc:
+        print(f"mac: error: {exc} (see mac {exc.command} --help)".replace("mac  ", "mac "), file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("mac: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # mac verify ... | head: the reader has gone
+        try:
+            sys.stdout = open(os.devnull, "w")  # no second error when Python flushes at exit
+        except OSError:
+            pass
+        return 1
+    except Exception as exc:  # a bug, not bad input: one line, the traceback on request
+        if os.environ.get("MAC_DEBUG"):
+            raise
+        text = " ".join(str(exc).split())
+        text = text if len(text) <= 300 else text[:297] + "..."
+        print(f"mac: internal error: {type(exc).__name__}: {text} (set MAC_DEBUG=1 for the "
+              "traceback)", file=sys.stderr)
+        return 1
+
+
+class _UsageError(Exception):
+    """A command-line usage error (argparse's), reported in one line."""
+
+    def __init__(self, message: str, command: str) -> None:
+        super().__init__(message)
+        self.command = command
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error raises :class:`_UsageError` (one line, exit 2) instead of
+    printing the usage block."""
+
+    def error(self, message: str):  # noqa: ANN201 (argparse's signature)
+        raise _UsageError(message, self.prog.partition(" ")[2])
 
 
 if __name__ == "__main__":

@@ -142,9 +142,17 @@ def control_law(system: System, model: Model, warn: Callable[[str], None] | None
     where = system.path or "<memory>"
     if system.controller.formulation == "task_space":
         if model.ny > model.nq:
+            # advice that fits the file: 'none'/'planar' only help arms of 3 to 5 joints
+            o, k = system.task.orientation, model.ny // len(system.arms)
+            short = [a for a in system.arms if a.nq < k]
+            if o == "zyx" and all(a.nq >= 3 for a in short):
+                advice = "use orientation 'none' (position) or 'planar' (x, y, yaw) for arms of 3 to 5 joints"
+            else:
+                advice = f"orientation '{o}' has {k} outputs per arm and needs at least {k} joints in each"
             raise DescribeError(where, "task.orientation",
-                                f"{model.ny} outputs for {model.nq} joints: the outputs cannot be "
-                                "decoupled; use orientation 'none' or 'planar' for this arm")
+                                f"{model.ny} outputs for {model.nq} joints ("
+                                + ", ".join(f"arm '{a.name}' has {a.nq}" for a in short)
+                                + f"): the outputs cannot be decoupled; {advice}")
         H = None
         if model.ny < model.nq:
             # redundant arm: damp the self-motion, H = -k qd in joint accelerations

@@ -12,16 +12,20 @@ AST walker into SymPy, never with ``eval``.
 from __future__ import annotations
 
 import ast
+import contextlib
 import difflib
 import hashlib
 import json
 import keyword
 import math
 import os
+import stat
+import sys
 import sysconfig
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 import sympy as sp
@@ -35,9 +39,45 @@ __all__ = [
 
 DATA = Path(__file__).with_name("data")
 C_KEYWORDS = frozenset(
+    # C89, C99, C11 and C23 keywords (the ones with a leading underscore are refused anyway)
     "auto break case char const continue default do double else enum extern float for goto if "
     "inline int long register restrict return short signed sizeof static struct switch typedef "
-    "union unsigned void volatile while _Bool _Complex _Imaginary".split())
+    "union unsigned void volatile while _Bool _Complex _Imaginary _Alignas _Alignof _Atomic "
+    "_Generic _Noreturn _Static_assert _Thread_local alignas alignof bool constexpr false "
+    "nullptr static_assert thread_local true typeof typeof_unqual".split())
+C_RESERVED = frozenset("main".split())
+"""Not keywords, but names a controller must not take."""
+C_HEADERS = frozenset(
+    # C11/C23 standard headers and common POSIX ones: <name>.h beside the user's code would
+    # shadow <math.h> and friends once OUTDIR/c is on the include path
+    "assert complex ctype errno fenv float inttypes iso646 limits locale math setjmp signal "
+    "stdalign stdarg stdatomic stdbit stdbool stdckdint stddef stdint stdio stdlib stdnoreturn "
+    "string tgmath threads time uchar wchar wctype alloca dirent dlfcn fcntl malloc memory "
+    "poll pthread sched strings syslog termios unistd utime".split())
+WINDOWS_DEVICES = frozenset(["con", "prn", "aux", "nul", *(f"com{i}" for i in range(1, 10)),
+                             *(f"lpt{i}" for i in range(1, 10))])
+# Sane ranges of the numbers of a system file (README, "The system file"): far beyond any
+# real arm, but small enough that products in the model and the Riccati solve stay finite.
+MAX_MASS = 1e6            # kg
+MAX_INERTIA = 1e6         # kg m^2, principal moments (and reflected rotor inertia)
+MAX_LENGTH = 1e3          # m: DH a and d, centres of mass, placements
+MAX_ANGLE = 1e3           # rad
+MAX_GRAVITY = 100.0       # m/s^2, |g|
+MAX_MOTOR = 1e6           # |Jm|, |G|, |B|, |Tc|
+MAX_FORCE = 1e9           # N or N m: torque limits, internal wrenches
+OMEGA_N = (1e-3, 1e3)     # rad/s; design.py's Riccati solve is checked (and fast) on this box
+MAX_ZETA = 100.0
+LQ_Q_MAX = 1e10
+LQ_R = (1e-10, 1e10)
+LQ_RATIO_MAX = 1e12       # q / r: LQ gains up to about sqrt(q / r) = 1e6
+HORIZON = (1e-3, 1e4)     # s
+MAX_ARMS = 16
+MAX_JOINTS = 64           # per arm
+MAX_STEPS = 10_000_000    # simulate.duration / simulate.dt
+PERTURBATION = (-1.0, 10.0)  # plant parameters x (1 + p): p > -1 keeps masses positive
+
+MAX_NAME_LENGTH = 40
+"""Longest system or arm name: ``<name>_control.h`` and ``_mac_<name>_<hash>.so`` stay short."""
 
 
 class DescribeError(ValueError):
@@ -64,12 +104,52 @@ _FUNCTIONS = {"sin": sp.sin, "cos": sp.cos, "tan": sp.tan, "asin": sp.asin, "aco
               "atan": sp.atan, "atan2": sp.atan2, "sqrt": sp.sqrt, "exp": sp.exp, "log": sp.log,
               "abs": sp.Abs, "sinh": sp.sinh, "cosh": sp.cosh, "tanh": sp.tanh}
 _CONSTANTS = {"pi": sp.pi, "e": sp.E, "deg": sp.pi / 180}
+_MAX_LOG10 = 400  # constant parts of an expression stay within 1e-400 .. 1e400 in magnitude
+
+
+def _log10_abs(x: sp.Expr) -> float | None:
+    """log10 |x| of a constant, cheaply (from bit lengths and binary exponents where it
+    can); None for zero, non-constants and values without a magnitude (nan, zoo)."""
+    if not x.is_number:
+        return None
+    if x.is_Rational:
+        p, q = abs(int(x.p)), int(x.q)
+        return None if p == 0 else (p.bit_length() - q.bit_length()) * math.log10(2)
+    if x.is_Float:
+        _sign, man, exp, bc = x._mpf_
+        return None if not man or not isinstance(exp, int) else (exp + bc) * math.log10(2)
+    v = sp.Abs(x.evalf(15))  # bounded: every part of x was checked when it was built
+    return _log10_abs(v) if v.is_Float or v.is_Rational else None
+
+
+def _bounded(v: sp.Expr, node: ast.AST) -> sp.Expr:
+    """Refuse a constant sub-expression beyond 1e400 (or below 1e-400) in magnitude."""
+    m = _log10_abs(v) if v.is_number else None
+    if m is not None and abs(m) > _MAX_LOG10:
+        raise ValueError(f"'{_clip(ast.unparse(node), 40)}' is about 1e{m:.0f} in magnitude "
+                         f"(constants in 1e-{_MAX_LOG10} .. 1e{_MAX_LOG10})")
+    return v
+
+
 def _power(a: sp.Expr, b: sp.Expr) -> sp.Expr:
-    """a ** b, refusing constant exponents that SymPy would expand for ever (9**9**9)."""
-    if b.is_number and abs(float(b)) > 64:
-        raise ValueError(f"exponent {b} is too large (|exponent| <= 64)")
+    """a ** b, refusing constant exponents that SymPy would expand for ever (9**9**9) and
+    constant powers whose magnitude, estimated from log10 |a| before computing, is beyond
+    1e400 (((9**64)**64)**64 has 250 000 digits)."""
+    if b.is_number:
+        try:
+            fb = float(b)
+        except TypeError:  # a complex exponent
+            raise ValueError(f"exponent {_clip(str(b), 30)} is not real") from None
+        if abs(fb) > 64:
+            raise ValueError(f"exponent {b} is too large (|exponent| <= 64)")
+        m = _log10_abs(a) if a.is_number else None
+        if m is not None and abs(fb * m) > _MAX_LOG10:
+            raise ValueError(f"a power of about 1e{fb * m:.0f} is out of range "
+                             f"(constants in 1e-{_MAX_LOG10} .. 1e{_MAX_LOG10})")
     return a ** b
 
+
+_GROWING = ("exp", "sinh", "cosh")  # overflow 1e400 beyond |x| ~ 921
 
 _BINOPS = {ast.Add: lambda a, b: a + b, ast.Sub: lambda a, b: a - b,
            ast.Mult: lambda a, b: a * b, ast.Div: lambda a, b: a / b, ast.Pow: _power}
@@ -108,7 +188,7 @@ def parse_expression(text: str, symbols: Iterable[str] = ()) -> sp.Expr:
             v = walk(node.operand)
             return -v if isinstance(node.op, ast.USub) else v
         if isinstance(node, ast.BinOp) and type(node.op) in _BINOPS:
-            return _BINOPS[type(node.op)](walk(node.left), walk(node.right))
+            return _bounded(_BINOPS[type(node.op)](walk(node.left), walk(node.right)), node)
         if isinstance(node, ast.Name):
             if node.id in names:
                 return names[node.id]
@@ -117,7 +197,16 @@ def parse_expression(text: str, symbols: Iterable[str] = ()) -> sp.Expr:
             raise ValueError(f"unknown name '{node.id}'")
         if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) \
                 and node.func.id in _FUNCTIONS and not node.keywords:
-            return _FUNCTIONS[node.func.id](*[walk(a) for a in node.args])
+            args = [walk(a) for a in node.args]
+            if node.func.id in _GROWING and len(args) == 1 and args[0].is_number:
+                m = _log10_abs(args[0])
+                if m is not None and m > 3:  # |x| > 1000
+                    raise ValueError(f"'{_clip(ast.unparse(node), 40)}' is out of range "
+                                     f"(constants in 1e-{_MAX_LOG10} .. 1e{_MAX_LOG10})")
+            try:
+                return _bounded(_FUNCTIONS[node.func.id](*args), node)
+            except TypeError as exc:  # wrong number of arguments
+                raise ValueError(f"'{_clip(ast.unparse(node), 40)}': {exc}") from None
         raise ValueError(f"'{ast.unparse(node)}' is not allowed in an expression")
 
     if len(text) > 500:
@@ -377,6 +466,9 @@ class _Reader:
 
     def __init__(self, file: str | os.PathLike) -> None:
         self.file = str(file)
+        # inertias must be those of physical bodies, except in a planar task, where only the
+        # moment about the plane's normal acts and files leave the others as placeholders
+        self.physical = True
 
     def fail(self, key: str, expected: str) -> DescribeError:
         return DescribeError(self.file, key, expected)
@@ -395,8 +487,13 @@ class _Reader:
                 raise self.fail(_join(key, k), "missing required key")
         return node
 
-    def number(self, node: Any, key: str, *, positive: bool = False,
-               nonnegative: bool = False) -> float:
+    def number(self, node: Any, key: str, *, positive: bool = False, nonnegative: bool = False,
+               lo: float | None = None, hi: float | None = None, unit: str = "") -> float:
+        """A finite number, optionally in a range.
+
+        `positive` / `nonnegative` / `lo` bound it below (> 0, >= 0, >= lo); `hi` bounds it
+        above, or bounds |v| when there is no lower bound.  `unit` is for the message.
+        """
         if isinstance(node, bool):
             raise self.fail(key, f"expected a number; got {_show(node)}")
         if isinstance(node, (int, float)):
@@ -414,57 +511,125 @@ class _Reader:
             raise self.fail(key, f"expected a number; got {_show(node)}")
         if not math.isfinite(v):
             raise self.fail(key, f"expected a finite number; got {v}")
-        if positive and v <= 0:
-            raise self.fail(key, f"expected a positive number; got {v:g}")
-        if nonnegative and v < 0:
-            raise self.fail(key, f"expected a number >= 0; got {v:g}")
+        low = 0.0 if positive or nonnegative else lo
+        ok = (not positive or v > 0) and (low is None or v >= low) and \
+            (hi is None or (v <= hi if low is not None else abs(v) <= hi))
+        if not ok:
+            u = f" {unit}" if unit else ""
+            if hi is None:
+                want = "a positive number" if positive else f"a number >= {_num(low)}{u}"
+            elif low is None:
+                want = f"a number in [-{_num(hi)}, {_num(hi)}]{u}"
+            else:
+                want = f"a number in {'(' if positive else '['}{_num(low)}, {_num(hi)}]{u}"
+            raise self.fail(key, f"expected {want}; got {_num(v)}")
         return v
 
-    def vector(self, node: Any, key: str, sizes: Sequence[int]) -> np.ndarray:
+    def vector(self, node: Any, key: str, sizes: Sequence[int], **bounds: Any) -> np.ndarray:
+        """A list of numbers of one of the lengths `sizes`; `bounds` as for :meth:`number`."""
         if not isinstance(node, (list, tuple)) or len(node) not in sizes:
             want = " or ".join(str(s) for s in sizes)
             raise self.fail(key, f"expected a list of {want} numbers; got {_show(node)}")
-        return np.array([self.number(v, f"{key}[{i}]") for i, v in enumerate(node)])
+        return np.array([self.number(v, f"{key}[{i}]", **bounds) for i, v in enumerate(node)])
 
     def choice(self, node: Any, key: str, options: Sequence[str]) -> str:
         if node not in options:
             raise self.fail(key, f"expected one of {', '.join(map(str, options))}; got {_show(node)}")
         return node
 
-    def identifier(self, node: Any, key: str) -> str:
-        if not isinstance(node, str) or not node.isidentifier() or not node.isascii() \
-                or node in C_KEYWORDS or keyword.iskeyword(node):
-            raise self.fail(key, "expected a C identifier (letters, digits and '_', not starting "
-                                 f"with a digit, not a keyword); got {_show(node)}")
+    def identifier(self, node: Any, key: str, *, file_name: bool = False) -> str:
+        """A name that becomes part of C symbols (and, with `file_name`, of file names)."""
+        problem = identifier_problem(node, file_name=file_name)
+        if problem:
+            raise self.fail(key, f"expected a C identifier (ASCII letters, digits and '_', starting "
+                                 f"with a letter, at most {MAX_NAME_LENGTH} characters); "
+                                 f"got {_show(node)}: {problem}")
         return node
 
     def placement(self, node: Any, key: str) -> np.ndarray:
         if node is None:
             return np.eye(4)
         node = self.mapping(node, key, ("xyz", "rpy"))
-        xyz = self.vector(node.get("xyz", [0, 0, 0]), _join(key, "xyz"), (3,))
-        rpy = self.vector(node.get("rpy", [0, 0, 0]), _join(key, "rpy"), (3,))
+        xyz = self.vector(node.get("xyz", [0, 0, 0]), _join(key, "xyz"), (3,), hi=MAX_LENGTH, unit="m")
+        rpy = self.vector(node.get("rpy", [0, 0, 0]), _join(key, "rpy"), (3,), hi=MAX_ANGLE, unit="rad")
         return Placement(tuple(xyz), tuple(rpy)).matrix
 
-    def inertia(self, node: Any, key: str, *, definite: bool = True) -> np.ndarray:
+    def inertia(self, node: Any, key: str, *, definite: bool = True, physical: bool = True) -> np.ndarray:
         """[Ixx, Iyy, Izz] or [Ixx, Iyy, Izz, Ixy, Ixz, Iyz] -> symmetric (3, 3)."""
-        v = self.vector(node, key, (3, 6))
+        v = self.vector(node, key, (3, 6), hi=MAX_INERTIA, unit="kg m^2")
         ixy, ixz, iyz = v[3:] if len(v) == 6 else (0.0, 0.0, 0.0)
         inertia = np.array([[v[0], ixy, ixz], [ixy, v[1], iyz], [ixz, iyz, v[2]]])
-        check_inertia(inertia, lambda what: self.fail(key, what), definite=definite)
+        check_inertia(inertia, lambda what: self.fail(key, what), definite=definite,
+                      physical=physical and self.physical)
         return inertia
 
 
-def check_inertia(inertia: np.ndarray, fail, *, definite: bool = True) -> None:
-    """Raise ``fail(message)`` unless `inertia` (3, 3) is symmetric positive (semi)definite."""
+def identifier_problem(name: Any, *, file_name: bool = False) -> str | None:
+    """Why `name` cannot prefix the generated C symbols (None if it can).
+
+    Every generated symbol is ``<name>_...`` beside the runtime's ``mac_*``/``MAC_*``, so a
+    name may not start with ``mac_`` in any case; leading underscores and ``__`` are reserved
+    by C; with `file_name` (the system name, which also names ``<name>.h``) standard header
+    names and Windows device names are refused too, case-insensitively for case-insensitive
+    file systems.
+    """
+    if not isinstance(name, str):
+        return f"a {type(name).__name__}, not a string"
+    if not name:
+        return "it is empty"
+    if len(name) > MAX_NAME_LENGTH:
+        return f"it has {len(name)} characters"
+    if not (name.isascii() and name.replace("_", "a").isalnum()):
+        return "it has characters other than letters, digits and '_'"
+    if name[0] == "_":
+        return "a leading '_' is reserved by C"
+    if not name[0].isalpha():
+        return "it does not start with a letter"
+    if "__" in name:
+        return "'__' is reserved by C"
+    if name.endswith("_"):
+        return f"the symbols would read {name}_step ('__' is reserved by C)"
+    low = name.lower()
+    if low == "mac" or low.startswith("mac_"):
+        return "'mac' and 'mac_*' (in any case) are the runtime's names"
+    if name in C_KEYWORDS:
+        return "it is a C keyword"
+    if keyword.iskeyword(name):
+        return "it is a Python keyword (the binding's attribute names)"
+    if name in C_RESERVED:
+        return "it is reserved in C"
+    if file_name and low in C_HEADERS:
+        return f"the controller's {name}.h would shadow the C header <{low}.h>"
+    if file_name and low in WINDOWS_DEVICES:
+        return "it is a reserved device name on Windows"
+    return None
+
+
+def _num(x: float) -> str:
+    """A number for a message: 1e+06 -> 1e6."""
+    return f"{x:g}".replace("e+0", "e").replace("e+", "e").replace("e-0", "e-")
+
+
+def check_inertia(inertia: np.ndarray, fail, *, definite: bool = True, physical: bool = True) -> None:
+    """Raise ``fail(message)`` unless `inertia` (3, 3) is symmetric positive (semi)definite,
+    with eigenvalues of at most :data:`MAX_INERTIA`, and, if `physical`, principal moments
+    that satisfy the triangle inequality (I1 + I2 >= I3: the moments of a real body are
+    sums of m (y^2 + z^2) and the like)."""
+    if not np.all(np.isfinite(inertia)):
+        raise fail("expected a finite inertia tensor")
     eig = np.linalg.eigvalsh(inertia)
     scale = max(1.0, float(np.max(np.abs(eig))))
+    show = ", ".join(_num(float(f"{e:.4g}")) for e in eig)
     if definite and eig.min() <= 1e-12 * scale:
-        raise fail(f"expected a positive definite inertia tensor; its eigenvalues are "
-                   f"{', '.join(f'{e:.4g}' for e in eig)} kg m^2")
+        raise fail(f"expected a positive definite inertia tensor; its eigenvalues are {show} kg m^2")
     if not definite and eig.min() < -1e-12 * scale:
-        raise fail(f"expected a positive semidefinite inertia tensor; its eigenvalues are "
-                   f"{', '.join(f'{e:.4g}' for e in eig)} kg m^2")
+        raise fail(f"expected a positive semidefinite inertia tensor; its eigenvalues are {show} kg m^2")
+    if eig.max() > MAX_INERTIA:
+        raise fail(f"expected principal moments of at most {_num(MAX_INERTIA)} kg m^2; its "
+                   f"eigenvalues are {show} kg m^2")
+    if physical and eig[0] + eig[1] < eig[2] * (1 - 1e-9):
+        raise fail(f"expected principal moments of a physical body (I1 + I2 >= I3, the triangle "
+                   f"inequality); its eigenvalues are {show} kg m^2")
 
 
 def _opt(node: Any) -> Any:
@@ -473,12 +638,60 @@ def _opt(node: Any) -> Any:
 
 
 def _join(key: str, k: Any) -> str:
-    return f"{key}.{k}" if key else str(k)
+    k = _clip(str(k), 40)  # a key of a hostile file may be megabytes long
+    return f"{key}.{k}" if key else k
 
 
-def _show(node: Any) -> str:
-    text = repr(node)
-    return text if len(text) < 60 else text[:57] + "..."
+def _clip(text: str, limit: int) -> str:
+    """`text` cut to `limit` characters."""
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+class _Full(Exception):
+    """The bounded repr of :func:`_show` has its characters."""
+
+
+def _show(node: Any, limit: int = 60) -> str:
+    """A short repr of `node` that costs O(limit) however large or nested `node` is."""
+    out: list[str] = []
+    room = [limit + 1]
+
+    def put(text: str) -> None:
+        out.append(text[:room[0]])
+        room[0] -= len(text)
+        if room[0] <= 0:
+            raise _Full
+
+    def walk(x: Any, depth: int) -> None:
+        if depth > 8:
+            put("...")
+        elif isinstance(x, Mapping):
+            put("{")
+            for i, (k, v) in enumerate(x.items()):
+                put(", " if i else "")
+                walk(k, depth + 1)
+                put(": ")
+                walk(v, depth + 1)
+            put("}")
+        elif isinstance(x, (list, tuple)):
+            put("[" if isinstance(x, list) else "(")
+            for i, v in enumerate(x):
+                put(", " if i else "")
+                walk(v, depth + 1)
+            put("]" if isinstance(x, list) else ")")
+        elif isinstance(x, (str, bytes)):
+            put(repr(x[:room[0]]))
+        elif isinstance(x, int) and not isinstance(x, bool) and x.bit_length() > 200:
+            put(f"<an integer of about {int(x.bit_length() * math.log10(2)) + 1} digits>")
+        else:
+            put(repr(x))
+
+    try:
+        walk(node, 0)
+    except _Full:
+        pass
+    text = "".join(out)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 # ----------------------------------------------------------------------------- DH tables
@@ -495,15 +708,17 @@ _DH_LINK_KEYS = ("joint", "a", "d", "alpha", "theta", "offset", "m", "r", "I",
 def _dh_table(rd: _Reader, node: Any, key: str) -> tuple[str, list[Mapping]]:
     """Return (convention, links) from a DH table mapping or a list of standard rows."""
     if isinstance(node, list):
-        if not node:
-            raise rd.fail(key, "expected a non-empty list of DH rows")
+        if not node or len(node) > MAX_JOINTS:
+            raise rd.fail(key, f"expected a non-empty list of at most {MAX_JOINTS} DH rows; got "
+                               f"{len(node)}")
         return "standard", node
     node = rd.mapping(node, key, ("name", "source", "convention", "links"), ("links",))
     conv = rd.choice(node.get("convention", "standard"), _join(key, "convention"),
                      ("standard", "modified"))
     links = node["links"]
-    if not isinstance(links, list) or not links:
-        raise rd.fail(_join(key, "links"), f"expected a non-empty list of DH rows; got {_show(links)}")
+    if not isinstance(links, list) or not links or len(links) > MAX_JOINTS:
+        raise rd.fail(_join(key, "links"), f"expected a non-empty list of at most {MAX_JOINTS} DH "
+                                           f"rows; got {_show(links)}")
     return conv, links
 
 
@@ -524,18 +739,19 @@ def _dh_joints(rd: _Reader, conv: str, links: list, key: str, trusted: bool,
         k = f"{key}[{i}]"
         row = rd.mapping(row, k, _DH_LINK_KEYS, ("a", "alpha", "m", "r", "I"))
         kind = rd.choice(row.get("joint", "revolute"), _join(k, "joint"), ("revolute", "prismatic"))
-        num = lambda name, default=0.0: rd.number(row.get(name, default), _join(k, name))
-        a, alpha, offset = num("a"), num("alpha"), num("offset")
+        num = lambda name, hi, unit: rd.number(row.get(name, 0.0), _join(k, name), hi=hi, unit=unit)
+        a, alpha = num("a", MAX_LENGTH, "m"), num("alpha", MAX_ANGLE, "rad")
+        offset = num("offset", *((MAX_ANGLE, "rad") if kind == "revolute" else (MAX_LENGTH, "m")))
         if kind == "revolute":
             if "theta" in row:
                 raise rd.fail(_join(k, "theta"), "a revolute joint's theta is its variable; "
                                                  "give a constant angle as 'offset'")
-            d, theta = num("d"), 0.0
+            d, theta = num("d", MAX_LENGTH, "m"), 0.0
         else:
             if "d" in row:
                 raise rd.fail(_join(k, "d"), "a prismatic joint's d is its variable; "
                                              "give a constant length as 'offset'")
-            d, theta = 0.0, num("theta")
+            d, theta = 0.0, num("theta", MAX_ANGLE, "rad")
         Rz = lambda ang: homogeneous(_rot("z", ang), (0, 0, 0))
         Tz = lambda s: homogeneous(np.eye(3), (0, 0, s))
         if conv == "standard":
@@ -548,25 +764,37 @@ def _dh_joints(rd: _Reader, conv: str, links: list, key: str, trusted: bool,
                 Tz(d) @ Rz(offset) if kind == "revolute" else Rz(theta) @ Tz(offset))
             post = np.eye(4)
         placement = _clean(carry @ pre)
-        mass = rd.number(row["m"], _join(k, "m"), nonnegative=trusted, positive=not trusted)
-        r = rd.vector(row["r"], _join(k, "r"), (3,))
-        inertia = rd.inertia(row["I"], _join(k, "I"), definite=not trusted)
+        mass = rd.number(row["m"], _join(k, "m"), nonnegative=trusted, positive=not trusted,
+                         hi=MAX_MASS, unit="kg")
+        r = rd.vector(row["r"], _join(k, "r"), (3,), hi=MAX_LENGTH, unit="m")
+        # the built-in tables are published data (the PUMA's lumped link 3 breaks the
+        # triangle inequality); written rows must describe physical bodies
+        inertia = rd.inertia(row["I"], _join(k, "I"), definite=not trusted, physical=not trusted)
         # inertial data are in link frame i = joint frame i * post
         Rp, pp = post[:3, :3], post[:3, 3]
         motor = {name: row[name] for name in ("Jm", "G", "B", "Tc", "tau_max") if name in row}
         for name in ("Jm", "G", "B"):
             if name in motor:
-                motor[name] = rd.number(motor[name], _join(k, name))
+                motor[name] = rd.number(motor[name], _join(k, name), hi=MAX_MOTOR)
         if "Tc" in motor:
-            motor["Tc"] = tuple(rd.vector(motor["Tc"], _join(k, "Tc"), (2,)))
+            motor["Tc"] = tuple(rd.vector(motor["Tc"], _join(k, "Tc"), (2,), hi=MAX_MOTOR))
         if "tau_max" in motor:
-            motor["tau_max"] = rd.number(motor["tau_max"], _join(k, "tau_max"), positive=True)
-        qlim = tuple(rd.vector(row["qlim"], _join(k, "qlim"), (2,))) if "qlim" in row else None
+            motor["tau_max"] = rd.number(motor["tau_max"], _join(k, "tau_max"), positive=True,
+                                         hi=MAX_FORCE, unit="N m or N")
+        qlim = None
+        if "qlim" in row:
+            qlim = tuple(rd.vector(row["qlim"], _join(k, "qlim"), (2,)))
+            if not qlim[0] < qlim[1]:
+                raise rd.fail(_join(k, "qlim"), f"expected [lower, upper] with lower < upper; "
+                                                f"got [{_num(qlim[0])}, {_num(qlim[1])}]")
         arm_val = 0.0
         if armature:
             if "Jm" not in motor or "G" not in motor:
                 raise rd.fail(k, "armature: true needs the motor inertia 'Jm' and gear ratio 'G'")
             arm_val = motor["Jm"] * motor["G"] ** 2  # rotor inertia reflected through the gear
+            if not 0 <= arm_val <= MAX_INERTIA:
+                raise rd.fail(k, f"expected a reflected rotor inertia Jm G^2 in [0, "
+                                 f"{_num(MAX_INERTIA)}] kg m^2; got {_num(arm_val)}")
         joints.append(Joint(name=f"joint{i + 1}", kind=kind, axis=np.array([0.0, 0.0, 1.0]),
                             placement=placement, mass=mass, com=Rp @ r + pp,
                             inertia=Rp @ inertia @ Rp.T, armature=arm_val, qlim=qlim,
@@ -676,16 +904,28 @@ def urdf_chain_model(path: Path, tip: str, root: str | None, fail) -> tuple[Any,
         Pose of the root frame in the reduced model's universe (constant).
     """
     import pinocchio as pin
+    captured: list[str] = []
     try:
-        full = pin.buildModelFromUrdf(str(path))
+        with _stderr_captured(captured):  # urdfdom prints its errors on fd 2 itself
+            full = pin.buildModelFromUrdf(str(path))
     except Exception as exc:  # Pinocchio raises plain RuntimeError/ValueError
-        raise fail("urdf", f"Pinocchio could not parse {path}: {exc}") from None
-    names = [f.name for f in full.frames]
+        said = "; ".join(ln.strip() for ln in "".join(captured).splitlines()
+                         if ln.strip() and not ln.strip().startswith("at line "))
+        raise fail("urdf", f"Pinocchio could not parse {path.name}: "
+                           f"{_clip(said or str(exc), 200)}") from None
+    ids = {}
+    names = sorted({f.name for f in full.frames})
     for key, frame in (("tip", tip), ("root", root)):
-        if frame is not None and not full.existFrame(frame):
+        if frame is None:
+            continue
+        ids[key] = _frame_id(full, frame)
+        if ids[key] is None:
             near = difflib.get_close_matches(frame, names, n=3)
             raise fail(key, f"frame '{frame}' is not in {path.name}"
                             + (f" (close: {', '.join(near)})" if near else ""))
+    if root is not None and ids["root"] not in _frame_ancestors(full, ids["tip"]):
+        raise fail("tip", f"frame '{tip}' is not below root '{root}' in {path.name}; expected a "
+                          "tip on a chain that starts at the root")
 
     def ancestors(j: int) -> list[int]:
         out = []
@@ -694,12 +934,10 @@ def urdf_chain_model(path: Path, tip: str, root: str | None, fail) -> tuple[Any,
             j = full.parents[j]
         return out
 
-    tip_joint = full.frames[full.getFrameId(tip)].parentJoint
-    root_joint = full.frames[full.getFrameId(root)].parentJoint if root else 0
+    tip_joint = full.frames[ids["tip"]].parentJoint
+    root_joint = full.frames[ids["root"]].parentJoint if root else 0
     above_root = set(ancestors(root_joint))
     chain = [j for j in reversed(ancestors(tip_joint)) if j not in above_root]
-    if root and root_joint not in (0,) and root_joint not in ancestors(tip_joint):
-        raise fail("root", f"frame '{root}' is not between the URDF root and tip '{tip}'")
     if not chain:
         raise fail("tip", f"no moving joint between root '{root or full.names[0]}' and tip '{tip}'")
     for j in chain:
@@ -707,12 +945,97 @@ def urdf_chain_model(path: Path, tip: str, root: str | None, fail) -> tuple[Any,
             raise fail("urdf", f"joint '{full.names[j]}' of {path.name} is of type "
                                f"{full.joints[j].shortname()}; supported: revolute, continuous, "
                                "prismatic (and fixed, merged into the parent)")
+    on_chain = {full.names[j] for j in chain}
+    for follower, leader in _urdf_mimics(path).items():
+        # Pinocchio reads a mimic joint as an independent one; mac does not model the coupling
+        if follower in on_chain or leader in on_chain:
+            what = ("is on the root -> tip chain" if follower in on_chain else
+                    f"is off the chain, where it would be held at zero while '{leader}' moves")
+            raise fail("urdf", f"joint '{follower}' of {path.name} mimics '{leader}' and {what}; "
+                               "mimic joints are not modelled (expected independent joints: "
+                               "choose a tip before the coupled joints)")
     lock = [j for j in range(1, full.njoints) if j not in chain]
+    _rename_shared_joint_names(full, lock)
     model = pin.buildReducedModel(full, lock, pin.neutral(full)) if lock else full
     data = model.createData()
     pin.framesForwardKinematics(model, data, pin.neutral(model))
-    root_M = data.oMf[model.getFrameId(root)] if root else pin.SE3.Identity()
-    return model, model.getFrameId(tip), root_M
+    root_M = data.oMf[_frame_id(model, root)] if root else pin.SE3.Identity()
+    return model, _frame_id(model, tip), root_M
+
+
+@contextlib.contextmanager
+def _stderr_captured(into: list[str]) -> Iterator[None]:
+    """Point file descriptor 2 at a temporary file while the block runs (C++ libraries write
+    there directly, ahead of mac's one-line message); append what was written to `into`."""
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError, AttributeError):  # no fd 2 to redirect
+        yield
+        return
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            into.append(tmp.read(1 << 16).decode("utf-8", "replace"))
+
+
+def _frame_id(model: Any, name: str) -> int | None:
+    """Id of frame `name`, by name and type: a link (BODY frame) first, then a joint, fixed
+    joint or other frame, since a URDF may give a link and a joint one name (SO-100's
+    'gripper'), where Pinocchio's getFrameId(name) refuses to choose."""
+    import pinocchio as pin
+    T = pin.FrameType
+    for kind in (T.BODY, T.JOINT, T.FIXED_JOINT, T.OP_FRAME, T.SENSOR):
+        if model.existFrame(name, kind):
+            return int(model.getFrameId(name, kind))
+    return None
+
+
+def _rename_shared_joint_names(model: Any, joints: Iterable[int]) -> None:
+    """Give the `joints` whose name a link shares a name of their own (``NAME#joint``), in
+    place: buildReducedModel looks locked joints up by name alone and fails on SO-100's
+    'gripper' (a link and a joint).  Only locked joints are renamed; chain joints keep theirs."""
+    import pinocchio as pin
+    taken = {f.name for f in model.frames}
+    for j in joints:
+        name = model.names[j]
+        if sum(f.name == name for f in model.frames) < 2:
+            continue
+        new = f"{name}#joint"
+        while new in taken:
+            new += "#"
+        taken.add(new)
+        fid = model.getFrameId(name, pin.FrameType.JOINT)
+        frame = model.frames[fid]
+        frame.name = new
+        model.frames[fid] = frame
+        model.names[j] = new
+
+
+def _frame_ancestors(model: Any, fid: int) -> set[int]:
+    """`fid` and every frame above it in the frame tree (parentFrame) up to the universe."""
+    out = {fid}
+    while fid != 0 and len(out) <= model.nframes:
+        fid = int(model.frames[fid].parentFrame)
+        out.add(fid)
+    return out
+
+
+def _urdf_mimics(path: Path) -> dict[str, str]:
+    """Mimic joints of a URDF: follower name -> leader name (empty if the XML is unreadable,
+    which Pinocchio has already accepted or refused)."""
+    import xml.etree.ElementTree as ET
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError, ValueError):
+        return {}
+    return {str(j.get("name")): str(m.get("joint")) for j in root.iter("joint")
+            for m in j.findall("mimic")}
 
 
 def _urdf_joints(rd: _Reader, node: Mapping, key: str, base_dir: Path, base: np.ndarray,
@@ -736,11 +1059,19 @@ def _urdf_joints(rd: _Reader, node: Mapping, key: str, base_dir: Path, base: np.
         kind, axis = _pin_joint_kind(model.joints[j])
         inertia = model.inertias[j]
         jk = _join(key, f"urdf<{model.names[j]}>")
-        if inertia.mass <= 0:
-            raise rd.fail(jk, f"expected a positive mass for the body of joint '{model.names[j]}'"
-                              f"; got {inertia.mass:g} kg")
-        check_inertia(np.array(inertia.inertia), lambda what: rd.fail(jk, what))
+        if not np.isfinite(axis).all() or np.linalg.norm(axis) < 1e-9:
+            raise rd.fail(jk, f"expected a non-zero axis for joint '{model.names[j]}'; got "
+                              f"{_num(axis[0])} {_num(axis[1])} {_num(axis[2])}")
+        if not 0 < inertia.mass <= MAX_MASS:
+            raise rd.fail(jk, f"expected a mass in (0, {_num(MAX_MASS)}] kg for the body of joint "
+                              f"'{model.names[j]}'; got {_num(inertia.mass)} kg")
+        if np.abs(np.array(inertia.lever)).max() > MAX_LENGTH:
+            raise rd.fail(jk, f"expected a centre of mass within {_num(MAX_LENGTH)} m for the "
+                              f"body of joint '{model.names[j]}'")
+        check_inertia(np.array(inertia.inertia), lambda what: rd.fail(jk, what), physical=rd.physical)
         placement = model.jointPlacements[j].homogeneous
+        if not np.isfinite(placement).all() or np.abs(placement[:3, 3]).max() > MAX_LENGTH:
+            raise rd.fail(jk, f"expected a joint origin within {_num(MAX_LENGTH)} m of its parent")
         lo, hi = model.lowerPositionLimit, model.upperPositionLimit
         iq = model.idx_qs[j]
         qlim = (float(lo[iq]), float(hi[iq])) if model.nqs[j] == 1 else None
@@ -763,6 +1094,8 @@ _ARM_KEYS = ("name", "dh", "urdf", "tip", "root", "base", "tool", "armature")
 _CONTROLLER_KEYS = ("formulation", "poles", "lq", "load_weights", "internal_wrench",
                     "singular_threshold", "torque_limits", "null_damping")
 FORMULATIONS = ("task_space", "closed_chain")
+_FORMULATION_ONLY = {"load_weights": "closed_chain", "internal_wrench": "closed_chain",
+                     "null_damping": "task_space"}
 
 
 def load_system(path: str | os.PathLike) -> System:
@@ -784,29 +1117,202 @@ def load_system(path: str | os.PathLike) -> System:
         Naming the file, the key path and what was expected.
     """
     path = Path(path)
+    return system_from_dict(load_yaml(path), path)
+
+
+MAX_FILE_BYTES = 1 << 20
+"""Largest system file read (1 MiB); real ones are a few KB."""
+MAX_YAML_NODES = 20_000
+"""Most YAML nodes a system file may hold, counted with every alias expanded."""
+MAX_YAML_DEPTH = 40
+"""Deepest nesting of YAML collections, aliases expanded."""
+
+
+def read_text_file(path: Path, what: str = "system file") -> str:
+    """Read a regular UTF-8 file of at most :data:`MAX_FILE_BYTES`, without ever blocking.
+
+    A FIFO, a device (``/dev/zero``), a directory or an oversized file is refused before it
+    is read: the file is opened non-blocking and checked with ``fstat`` on the open
+    descriptor (so a file swapped after a ``stat`` cannot slip through), then read with a
+    bounded ``read``.
+
+    Raises
+    ------
+    DescribeError
+        At the top level of `path`.
+    """
+    fail = lambda msg: DescribeError(path, "", msg)
     try:
-        text = path.read_text()
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOCTTY", 0))
     except OSError as exc:
-        raise DescribeError(path, "", f"expected a readable system file; {exc.strerror}") from None
+        raise fail(f"expected a readable {what}; {exc.strerror or exc}") from None
+    except ValueError as exc:  # an embedded NUL in the name
+        raise fail(f"expected a readable {what}; {exc}") from None
     try:
-        doc = yaml.safe_load(text)
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            kind = ("a directory" if stat.S_ISDIR(st.st_mode) else
+                    "a FIFO" if stat.S_ISFIFO(st.st_mode) else
+                    "a character device" if stat.S_ISCHR(st.st_mode) else
+                    "a block device" if stat.S_ISBLK(st.st_mode) else
+                    "a socket" if stat.S_ISSOCK(st.st_mode) else "not a regular file")
+            raise fail(f"expected a regular {what}; got {kind}")
+        if st.st_size > MAX_FILE_BYTES:
+            raise fail(f"expected a {what} of at most {MAX_FILE_BYTES} bytes; got {st.st_size} bytes")
+        with os.fdopen(fd, "rb", closefd=True) as f:
+            fd = -1
+            data = f.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise fail(f"expected a readable {what}; {exc.strerror or exc}") from None
+    finally:
+        if fd >= 0:
+            os.close(fd)
+    if len(data) > MAX_FILE_BYTES:  # it grew after fstat
+        raise fail(f"expected a {what} of at most {MAX_FILE_BYTES} bytes; got more")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise fail(f"expected UTF-8 text; got byte 0x{data[exc.start]:02x} at line {line} "
+                   f"(offset {exc.start})") from None
+
+
+class _SystemLoader(yaml.SafeLoader):
+    """PyYAML's safe loader with bounded work: at most :data:`MAX_YAML_NODES` nodes are
+    composed and :data:`MAX_YAML_DEPTH` levels nested, so that a hostile file costs little
+    before it is refused (aliases and duplicate keys are checked by :func:`_check_tree`)."""
+
+    def __init__(self, stream: str) -> None:
+        super().__init__(stream)
+        self._nodes = 0
+        self._depth = 0
+
+    def compose_node(self, parent, index):  # noqa: ANN001, ANN201 (PyYAML's signature)
+        self._nodes += 1
+        mark = self.peek_event().start_mark
+        if self._nodes > MAX_YAML_NODES:
+            raise yaml.composer.ComposerError(
+                None, None, f"expected at most {MAX_YAML_NODES} YAML nodes; the file has more", mark)
+        self._depth += 1
+        try:
+            if self._depth > MAX_YAML_DEPTH:
+                raise yaml.composer.ComposerError(
+                    None, None, f"expected at most {MAX_YAML_DEPTH} nested levels; got more", mark)
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+
+_MERGE_TAG = "tag:yaml.org,2002:merge"
+
+
+def _check_tree(root: yaml.Node, loader: _SystemLoader, file: Path) -> None:
+    """Refuse duplicate keys, recursive aliases and alias bombs in a composed YAML tree.
+
+    Sizes and heights are memoized per node, so an alias costs one lookup however large the
+    value it stands for (a 381-byte file can stand for 9^9 strings).
+    """
+    memo: dict[int, tuple[int, int]] = {}
+    active: set[int] = set()
+
+    def visit(node: yaml.Node, key: str) -> tuple[int, int]:
+        i = id(node)
+        if i in memo:
+            return memo[i]
+        if i in active:
+            raise DescribeError(file, key, "expected a tree; this alias stands for a value that "
+                                           "contains it (a recursive alias)")
+        active.add(i)
+        size, height = 1, 0
+        children: list[tuple[yaml.Node, str]] = []
+        if isinstance(node, yaml.SequenceNode):
+            children = [(c, f"{key}[{k}]") for k, c in enumerate(node.value)]
+        elif isinstance(node, yaml.MappingNode):
+            seen: dict[Any, int] = {}
+            for kn, vn in node.value:
+                if kn.tag == _MERGE_TAG:  # '<<: *base' may be overridden by explicit keys
+                    children.append((vn, key))
+                    continue
+                if not isinstance(kn, yaml.ScalarNode):
+                    raise DescribeError(file, key, "expected plain keys (names); got a "
+                                        f"complex key at line {kn.start_mark.line + 1}")
+                k = loader.construct_object(kn)
+                try:
+                    hash(k)
+                except TypeError:
+                    raise DescribeError(file, key, f"expected plain keys (names); got {_show(k)}") from None
+                if k in seen:
+                    raise DescribeError(file, _join(key, k), f"duplicate key (lines {seen[k]} and "
+                                        f"{kn.start_mark.line + 1}); expected every key once")
+                seen[k] = kn.start_mark.line + 1
+                children.append((vn, _join(key, k)))
+                size += 1
+        for c, ck in children:
+            s, h = visit(c, ck)
+            size, height = size + s, max(height, h + 1)
+            if size > MAX_YAML_NODES:
+                raise DescribeError(file, key, f"expected at most {MAX_YAML_NODES} YAML nodes once "
+                                    "aliases are expanded; this value expands to more (an alias bomb?)")
+            if height > MAX_YAML_DEPTH:
+                raise DescribeError(file, key, f"expected at most {MAX_YAML_DEPTH} nested levels "
+                                    "once aliases are expanded; got more")
+        active.discard(i)
+        memo[i] = (size, height)
+        return size, height
+
+    visit(root, "")
+
+
+def load_yaml(path: Path) -> Any:
+    """Read a YAML file with bounded work; refuse duplicate keys and alias bombs.
+
+    Returns
+    -------
+    The document (None for an empty file).
+
+    Raises
+    ------
+    DescribeError
+        Naming the file and, for duplicate keys and large aliased values, the key path.
+    """
+    text = read_text_file(path)
+    loader = _SystemLoader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        _check_tree(node, loader, path)
+        return loader.construct_document(node)
+    except DescribeError:
+        raise
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         raise DescribeError(path, "", f"expected valid YAML{where}: "
-                                      f"{getattr(exc, 'problem', exc)}") from None
-    return system_from_dict(doc, path)
+                                      f"{getattr(exc, 'problem', None) or exc}") from None
+    except (ValueError, OverflowError, RecursionError) as exc:
+        # PyYAML's constructors raise these for 5000-digit integers or dates like 2020-13-45
+        raise DescribeError(path, "", f"expected valid YAML values; {_clip(str(exc), 120)}") from None
+    finally:
+        loader.dispose()
 
 
 def system_from_dict(doc: Any, path: Path) -> System:
     """Build a :class:`System` from an already loaded YAML tree (see :func:`load_system`)."""
     rd = _Reader(path)
     doc = rd.mapping(doc, "", _TOP_KEYS, ("name", "arms"))
-    name = rd.identifier(doc["name"], "name")
-    gravity = rd.vector(doc.get("gravity", [0, 0, -9.81]), "gravity", (3,))
+    name = rd.identifier(doc["name"], "name", file_name=True)
+    gravity = rd.vector(doc.get("gravity", [0, 0, -9.81]), "gravity", (3,), hi=MAX_GRAVITY, unit="m/s^2")
+    if np.linalg.norm(gravity) > MAX_GRAVITY:
+        raise rd.fail("gravity", f"expected |g| <= {_num(MAX_GRAVITY)} m/s^2; got "
+                                 f"{_num(float(np.linalg.norm(gravity)))}")
+    task_node = rd.mapping(_opt(doc.get("task")), "task", ("orientation",))
+    task = Task(rd.choice(task_node.get("orientation", "zyx"), "task.orientation",
+                          ("zyx", "none", "planar")))
+    rd.physical = task.orientation != "planar"
     arms_node = doc["arms"]
-    if not isinstance(arms_node, list) or not arms_node:
-        raise rd.fail("arms", f"expected a non-empty list of arms; got {_show(arms_node)}")
+    if not isinstance(arms_node, list) or not arms_node or len(arms_node) > MAX_ARMS:
+        raise rd.fail("arms", f"expected a non-empty list of at most {MAX_ARMS} arms; got {_show(arms_node)}")
     arms = []
     for i, a in enumerate(arms_node):
         arms.append(_arm(rd, a, f"arms[{i}]", path.parent))
@@ -816,13 +1322,13 @@ def system_from_dict(doc: Any, path: Path) -> System:
             raise rd.fail(f"arms[{i}].name", f"expected a unique arm name; '{a.name}' is repeated")
         seen.add(a.name)
 
-    task_node = rd.mapping(_opt(doc.get("task")), "task", ("orientation",))
-    task = Task(rd.choice(task_node.get("orientation", "zyx"), "task.orientation",
-                          ("zyx", "none", "planar")))
     controller = _controller(rd, _opt(doc.get("controller")))
     cg = rd.mapping(_opt(doc.get("codegen")), "codegen", ("real",))
     codegen = Codegen(rd.choice(cg.get("real", "double"), "codegen.real", ("double", "float")))
     obj = _object(rd, doc["object"], [a.name for a in arms]) if doc.get("object") is not None else None
+    if obj is not None and controller.formulation != "closed_chain":
+        raise rd.fail("object", "applies to controller.formulation closed_chain only (the arms "
+                                f"holding it); this file uses {controller.formulation}")
     controller = _torque_limits(rd, controller, arms)
     if controller.formulation == "closed_chain":
         if obj is None:
@@ -841,7 +1347,7 @@ def _simulation(rd: _Reader, node: Any, nq: int, ny: int) -> Simulation:
     k = "simulate"
     node = rd.mapping(node, k, ("q0", "qd0", "object_pose", "duration", "dt", "rate", "offset",
                                 "move", "move_time", "perturbation", "table"))
-    vec = lambda key, n: rd.vector(node[key], f"{k}.{key}", (n,)) if key in node else None
+    vec = lambda key, n: rd.vector(node[key], f"{k}.{key}", (n,), hi=MAX_LENGTH) if key in node else None
     q0 = vec("q0", nq)
     qd0 = vec("qd0", nq)
     rate = node.get("rate", 1000.0)
@@ -851,27 +1357,52 @@ def _simulation(rd: _Reader, node: Any, nq: int, ny: int) -> Simulation:
     table = node.get("table")
     if table is not None and not isinstance(table, list):
         raise rd.fail(f"{k}.table", f"expected a list of relative parameter errors; got {_show(table)}")
-    for i, v in enumerate(table or []):
-        if rd.number(v, f"{k}.table[{i}]") <= -1:
-            raise rd.fail(f"{k}.table[{i}]", f"expected an error > -1 (plant parameters x (1 + error)); got {v}")
-    if "perturbation" in node and rd.number(node["perturbation"], f"{k}.perturbation") <= -1:
-        raise rd.fail(f"{k}.perturbation", "expected a value > -1 (plant parameters x (1 + value))")
-    dt = rd.number(node.get("dt", 1e-3), f"{k}.dt", positive=True)
+    if table is not None and len(table) > 100:
+        raise rd.fail(f"{k}.table", f"expected at most 100 parameter errors; got {len(table)}")
+    perturb = lambda v, key: check_perturbation(rd.number(v, key), lambda m: rd.fail(key, m))
+    table = Simulation.table if table is None else \
+        tuple(perturb(v, f"{k}.table[{i}]") for i, v in enumerate(table))
+    perturbation = perturb(node.get("perturbation", 0.0), f"{k}.perturbation")
+    dt = rd.number(node.get("dt", 1e-3), f"{k}.dt", lo=1e-6, hi=1.0, unit="s")
+    duration = rd.number(node.get("duration", 2.0), f"{k}.duration", positive=True, hi=1e4, unit="s")
+    if duration / dt > MAX_STEPS:
+        raise rd.fail(f"{k}.duration", f"expected at most {MAX_STEPS} integration steps "
+                      f"(duration / dt); got {_num(duration / dt)}")
     if rate is not None:
-        per = 1.0 / (rd.number(rate, f"{k}.rate", positive=True) * dt)
-        if abs(per - round(per)) > 1e-9 or round(per) < 1:
-            raise rd.fail(f"{k}.rate", f"expected a control period that is a whole number of "
-                          f"integration steps dt = {dt:g} s; 1/(rate dt) = {per:g}")
+        rate = check_rate(rd.number(rate, f"{k}.rate", positive=True), dt,
+                          lambda m: rd.fail(f"{k}.rate", m))
     return Simulation(
         q0=np.zeros(nq) if q0 is None else q0, qd0=np.zeros(nq) if qd0 is None else qd0,
-        duration=rd.number(node.get("duration", 2.0), f"{k}.duration", positive=True),
-        dt=rd.number(node.get("dt", 1e-3), f"{k}.dt", positive=True),
-        rate=None if rate is None else rd.number(rate, f"{k}.rate", positive=True),
+        duration=duration, dt=dt, rate=rate,
         offset=vec("offset", ny), move=vec("move", ny), object_pose=vec("object_pose", ny),
         move_time=(0.0, 1.0) if mt is None else (float(mt[0]), float(mt[1])),
-        perturbation=rd.number(node.get("perturbation", 0.0), f"{k}.perturbation"),
-        table=Simulation.table if table is None else
-        tuple(rd.number(v, f"{k}.table[{i}]") for i, v in enumerate(table)))
+        perturbation=perturbation, table=table)
+
+
+def check_perturbation(p: float, fail) -> float:
+    """A plant parameter error p in (-1, 10]: masses and inertias become x (1 + p) > 0."""
+    lo, hi = PERTURBATION
+    if not (math.isfinite(p) and lo < p <= hi):
+        raise fail(f"expected a relative parameter error in ({_num(lo)}, {_num(hi)}] (plant "
+                   f"masses and inertias x (1 + error) must stay positive); got {_num(p)}")
+    return p
+
+
+def check_rate(rate: float, dt: float, fail) -> float:
+    """A control rate whose period is a whole number k >= 1 of integration steps dt.
+
+    The simulation holds each torque for k RK4 steps (zero-order hold), so the rate must be
+    1/(k dt): 1000, 500, 333.33..., 250 Hz for dt = 1 ms.
+    """
+    per = 1.0 / (rate * dt) if math.isfinite(rate) and rate > 0 else float("nan")
+    if not math.isfinite(per) or round(per) < 1 or abs(per - round(per)) > 1e-9 * max(1.0, per):
+        near = [1.0 / (k * dt) for k in (max(1, math.floor(per)), max(1, math.ceil(per)))] \
+            if math.isfinite(per) and per < 1e15 else [1.0 / dt]
+        raise fail(f"expected a control rate whose period is a whole number k >= 1 of integration "
+                   f"steps dt = {_num(dt)} s, 1/(k dt) such as "
+                   f"{' or '.join(sorted({_num(float(f'{v:.6g}')) for v in near}, key=float))} Hz; "
+                   f"got {_num(rate)} Hz (1/(rate dt) = {_num(float(f'{per:.6g}'))})")
+    return rate
 
 
 def _arm(rd: _Reader, node: Any, key: str, base_dir: Path) -> Arm:
@@ -923,21 +1454,32 @@ def _controller(rd: _Reader, node: Any) -> Controller:
     node = rd.mapping(node, "controller", _CONTROLLER_KEYS)
     form = rd.choice(node.get("formulation", "task_space"), "controller.formulation", FORMULATIONS)
     poles = rd.mapping(_opt(node.get("poles")), "controller.poles", ("zeta", "omega_n"))
-    zeta = rd.number(poles.get("zeta", 1.0), "controller.poles.zeta", positive=True)
-    omega = rd.number(poles.get("omega_n", 10.0), "controller.poles.omega_n", positive=True)
+    zeta = rd.number(poles.get("zeta", 1.0), "controller.poles.zeta", positive=True, hi=MAX_ZETA)
+    omega = rd.number(poles.get("omega_n", 10.0), "controller.poles.omega_n", lo=OMEGA_N[0],
+                      hi=OMEGA_N[1], unit="rad/s")
     lq = None
     if "lq" not in node or node["lq"] is not None:
         if node.get("lq") is False:
             raise rd.fail("controller.lq", "expected a mapping {q, r, horizon}; write 'lq: null' to "
                                            "switch the LQ loop off")
         lqn = rd.mapping(_opt(node.get("lq")), "controller.lq", ("q", "r", "horizon"))
-        lq = {"q": rd.number(lqn.get("q", 100.0), "controller.lq.q", nonnegative=True),
-              "r": rd.number(lqn.get("r", 0.01), "controller.lq.r", positive=True),
+        lq = {"q": rd.number(lqn.get("q", 100.0), "controller.lq.q", nonnegative=True, hi=LQ_Q_MAX),
+              "r": rd.number(lqn.get("r", 0.01), "controller.lq.r", lo=LQ_R[0], hi=LQ_R[1]),
               "horizon": None if lqn.get("horizon") is None else
-              rd.number(lqn["horizon"], "controller.lq.horizon", positive=True)}
+              rd.number(lqn["horizon"], "controller.lq.horizon", lo=HORIZON[0], hi=HORIZON[1],
+                        unit="s (or null: the steady-state gain)")}
+        if lq["q"] > LQ_RATIO_MAX * lq["r"]:
+            raise rd.fail("controller.lq", f"expected q / r <= {_num(LQ_RATIO_MAX)} (LQ gains up to "
+                          f"about sqrt(q / r) = 1e6, a well-conditioned Riccati solve); got "
+                          f"q / r = {_num(lq['q'] / lq['r'])}")
     extra = {k: node[k] for k in node if k not in ("formulation", "poles", "lq")}
+    for k in extra:  # an option of the other formulation would be silently ignored
+        if k in _FORMULATION_ONLY and _FORMULATION_ONLY[k] != form:
+            raise rd.fail(f"controller.{k}", f"applies to controller.formulation "
+                          f"{_FORMULATION_ONLY[k]} only; this file uses {form} (remove the key)")
     if "null_damping" in extra:
-        extra["null_damping"] = rd.number(extra["null_damping"], "controller.null_damping", nonnegative=True)
+        extra["null_damping"] = rd.number(extra["null_damping"], "controller.null_damping",
+                                          nonnegative=True, hi=1e6, unit="1/s")
     if "singular_threshold" in extra:
         th = rd.number(extra["singular_threshold"], "controller.singular_threshold", positive=True)
         if th >= 1:
@@ -977,7 +1519,7 @@ def _torque_limits(rd: _Reader, c: Controller, arms: list[Arm]) -> Controller:
                           "or give a list of limits")
         lim = np.array(vals, dtype=float)
     else:
-        lim = rd.vector(tl, "controller.torque_limits", (nq,))
+        lim = rd.vector(tl, "controller.torque_limits", (nq,), hi=MAX_FORCE, unit="N m or N")
     if np.any(lim <= 0):
         raise rd.fail("controller.torque_limits", f"expected positive limits; got {lim.tolist()}")
     return Controller(formulation=c.formulation, zeta=c.zeta, omega_n=c.omega_n, lq=c.lq,
@@ -1007,16 +1549,18 @@ def _closed_chain_options(rd: _Reader, c: Controller, arms: list[Arm], obj: Gras
     w = extra.get("load_weights", 1.0)
     if isinstance(w, (int, float, str)) and not isinstance(w, bool):
         w = [w] * nu
-    weights = rd.vector(w, "controller.load_weights", (nu,))
-    if np.any(weights <= 0):
-        raise rd.fail("controller.load_weights", f"expected positive weights; got {list(weights)}")
+    weights = rd.vector(w, "controller.load_weights", (nu,), positive=True, hi=1e12)
+    if weights.max() > 1e12 * weights.min():
+        raise rd.fail("controller.load_weights", "expected weights within a factor 1e12 of each "
+                      f"other; got {_num(weights.min())} .. {_num(weights.max())}")
     extra["load_weights"] = weights
     iw = extra.get("internal_wrench", None)
     if iw == "free":
         extra["internal_wrench"] = "free"
     else:
         iw = rd.mapping(_opt(iw), "controller.internal_wrench", [a.name for a in arms])
-        wrench = {a.name: rd.vector(iw.get(a.name, [0] * 6), f"controller.internal_wrench.{a.name}", (6,))
+        wrench = {a.name: rd.vector(iw.get(a.name, [0] * 6), f"controller.internal_wrench.{a.name}",
+                                    (6,), hi=MAX_FORCE, unit="N or N m")
                   for a in arms}
         # internal: the wrenches moved to the object origin sum to zero (object frame)
         total = np.zeros(6)
@@ -1035,8 +1579,8 @@ def _closed_chain_options(rd: _Reader, c: Controller, arms: list[Arm], obj: Gras
 def _object(rd: _Reader, node: Any, arm_names: list[str]) -> GraspedObject:
     node = rd.mapping(node, "object", ("mass", "com", "inertia", "grasps"),
                       ("mass", "inertia", "grasps"))
-    mass = rd.number(node["mass"], "object.mass", positive=True)
-    com = rd.vector(node.get("com", [0, 0, 0]), "object.com", (3,))
+    mass = rd.number(node["mass"], "object.mass", positive=True, hi=MAX_MASS, unit="kg")
+    com = rd.vector(node.get("com", [0, 0, 0]), "object.com", (3,), hi=MAX_LENGTH, unit="m")
     inertia = rd.inertia(node["inertia"], "object.inertia")
     g = node["grasps"]
     if not isinstance(g, Mapping):
