@@ -14,13 +14,13 @@ import os
 import sys
 import time
 from pathlib import Path
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
-import numpy as np
+if TYPE_CHECKING:
+    from .describe import System
 
-from .build import BuildError
-from .describe import (DescribeError, Simulation, System, check_perturbation, check_rate,
-                       load_system)
+# numpy, SymPy, CasADi and Pinocchio are imported inside the functions, after main() has
+# set up its handlers, so that Ctrl-C while they load is one line too
 
 __all__ = ["main"]
 
@@ -31,6 +31,7 @@ def _outdir(args: argparse.Namespace, system: System, suffix: str = "") -> Path:
 
 def _compile(args: argparse.Namespace) -> int:
     from .compiler import compile_stages
+    from .describe import load_system
 
     system = load_system(args.system)
     out = _outdir(args, system)
@@ -50,6 +51,8 @@ def _compile(args: argparse.Namespace) -> int:
 
 def _count(args: argparse.Namespace, file: str, option: str, lo: int, hi: int) -> None:
     """Refuse an integer option outside [lo, hi] (0 states would verify nothing)."""
+    from .describe import DescribeError
+
     v = getattr(args, option.lstrip("-").replace("-", "_"))
     if not lo <= v <= hi:
         raise DescribeError(file, option, f"expected a whole number in [{lo}, {hi}]; got {v}")
@@ -59,6 +62,7 @@ def _check_compiles(system: System, model) -> None:
     """The linearization stage of a compile, so that ``mac verify`` refuses a system that
     cannot compile (more outputs than joints, relative degrees the runtime lacks)."""
     from .compiler import control_law
+    from .describe import DescribeError
     from .linearize import LinearizationError
 
     where = system.path or "<memory>"
@@ -72,6 +76,7 @@ def _check_compiles(system: System, model) -> None:
 
 
 def _verify(args: argparse.Namespace) -> int:
+    from .describe import load_system
     from .harness import verify_model
     from .model import build_model
 
@@ -103,6 +108,10 @@ def _simulate(args: argparse.Namespace) -> int:
     from .build import Controller
     from .harness.simulate import run_scenario
     from .harness.paper import table1_row
+    import numpy as np
+
+    from .describe import (DescribeError, Simulation, check_perturbation, check_rate,
+                           load_system)
 
     file = args.system
     if args.perturbation is not None:
@@ -178,6 +187,8 @@ _PLOT_FORMATS = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif",
 
 def _check_plot_path(file: str, plot: str) -> None:
     """Refuse a plot path that cannot be written, before the simulation rather than after."""
+    from .describe import DescribeError
+
     p = Path(plot)
     fail = lambda m: DescribeError(file, "--plot", m)
     if p.suffix.lower().lstrip(".") not in _PLOT_FORMATS:
@@ -194,6 +205,7 @@ def _check_plot_path(file: str, plot: str) -> None:
 
 
 def _bench(args: argparse.Namespace) -> int:
+    from .describe import load_system
     from .harness.bench import bench
 
     _count(args, args.system[0], "--iterations", 1, 100_000_000)
@@ -233,6 +245,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--no-reference", action="store_true", help="skip the Pinocchio reference (csrc/reference)")
     p.set_defaults(run=_bench)
     try:
+        return _run(parser, argv)
+    except KeyboardInterrupt:  # first: the handlers below may not be imported yet
+        print("mac: interrupted", file=sys.stderr)
+        return 130
+
+
+def _run(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> int:
+    """Parse and run one command; bad input, build errors and bugs end in one line."""
+    from .build import BuildError
+    from .describe import DescribeError
+
+    try:
         args = parser.parse_args(argv)
         return args.run(args)
     except DescribeError as exc:
@@ -244,9 +268,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except _UsageError as exc:
         print(f"mac: error: {exc} (see mac {exc.command} --help)".replace("mac  ", "mac "), file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("mac: interrupted", file=sys.stderr)
-        return 130
     except BrokenPipeError:  # mac verify ... | head: the reader has gone
         try:
             sys.stdout = open(os.devnull, "w")  # no second error when Python flushes at exit

@@ -16,9 +16,9 @@ from pathlib import Path
 
 import pytest
 
-import mac
 from mac.cli import main
-from mac.describe import MAX_FILE_BYTES, DescribeError, _show, load_system
+from mac import describe
+from mac.describe import DescribeError, load_system
 
 from conftest import ERD, EXAMPLES
 
@@ -90,8 +90,8 @@ def test_non_utf8_directory_and_oversized_files(tmp_path, capfd):
     p = write(tmp_path, "name: caf\xe9\narms: []\n".encode("latin-1"))
     one_line(*cli(capfd, "verify", p), p, "<top level>", "expected UTF-8 text; got byte 0xe9 at line 1")
     one_line(*cli(capfd, "verify", tmp_path), tmp_path, "<top level>", "got a directory")
-    big = write(tmp_path, doc("#" + "x" * MAX_FILE_BYTES + "\n"), "big.yaml")
-    one_line(*cli(capfd, "verify", big), big, "<top level>", f"at most {MAX_FILE_BYTES} bytes")
+    big = write(tmp_path, doc("#" + "x" * describe.MAX_FILE_BYTES + "\n"), "big.yaml")
+    one_line(*cli(capfd, "verify", big), big, "<top level>", f"at most {describe.MAX_FILE_BYTES} bytes")
 
 
 @pytest.mark.parametrize("device", ["/dev/zero", "/dev/urandom"])
@@ -132,7 +132,7 @@ def test_recursive_alias_and_deep_nesting(tmp_path, capfd):
 @pytest.mark.parametrize("text, key", [
     (doc("name: y\n"), "name"),
     (doc("controller: {poles: {zeta: 1, omega_n: 5, zeta: 2}}\n"), "controller.poles.zeta"),
-])
+], ids=["name", "controller.poles.zeta"])
 def test_duplicate_keys_are_refused(tmp_path, capfd, text, key):
     p = write(tmp_path, text)
     one_line(*cli(capfd, "verify", p), p, key, "duplicate key (lines")
@@ -147,9 +147,9 @@ def test_merge_keys_may_be_overridden(tmp_path):
 
 def test_show_is_bounded():
     huge = [[list(range(10))] * 1000] * 1000  # 10^7 numbers by reference
-    text = _show(huge)
+    text = describe._show(huge)
     assert len(text) <= 60 and text.startswith("[[[0, 1, 2")
-    assert "digits" in _show(10 ** 5000)
+    assert "digits" in describe._show(10 ** 5000)
 
 
 # ----------------------------------------------------------------------------- expressions
@@ -164,7 +164,7 @@ def test_expensive_expressions_are_bounded_before_evaluation(tmp_path, expr):
 
 # ----------------------------------------------------------------------------- numbers
 
-@pytest.mark.parametrize("extra, row, orientation, key, words", [
+NUMBERS = [
     ("controller: {lq: {horizon: 1e-300}}\n", ROW, "planar", "controller.lq.horizon", "in [0.001, 10000] s"),
     ("controller: {poles: {omega_n: 1e200}}\n", ROW, "planar", "controller.poles.omega_n", "in [0.001, 1000] rad/s"),
     ("controller: {poles: {omega_n: 1e150}}\n", ROW, "planar", "controller.poles.omega_n", "got 1e150"),
@@ -180,7 +180,12 @@ def test_expensive_expressions_are_bounded_before_evaluation(tmp_path, expr):
     ("", ROW.replace("[0.01, 0.02, 0.02]", "[1e300, 1e300, 1e300]"), "none", "arms[0].dh[0].I[0]", "[-1e6, 1e6] kg m^2"),
     ("simulate: {duration: 1e6, dt: 1e-3}\n", ROW, "planar", "simulate.duration", "in (0, 10000] s"),
     ("simulate: {duration: 1000, dt: 1e-5}\n", ROW, "planar", "simulate.duration", "at most 10000000 integration steps"),
-])
+    ("simulate: {dt: 1e-9}\n", ROW, "planar", "simulate.dt", "in [1e-6, 1] s"),
+]
+
+
+@pytest.mark.parametrize("extra, row, orientation, key, words", NUMBERS,
+                         ids=[f"{c[3]}:{c[4][:24]}" for c in NUMBERS])
 def test_numbers_out_of_their_sane_range(tmp_path, capfd, extra, row, orientation, key, words):
     p = write(tmp_path, doc(extra, row=row, orientation=orientation))
     one_line(*cli(capfd, "verify", p), p, key, words)
@@ -279,11 +284,9 @@ def test_ctrl_c_gives_one_line_and_130():
 
 
 def test_internal_errors_are_one_line_unless_debugging(tmp_path, capfd, monkeypatch):
-    import mac.cli
-
     def broken(path):
         raise RuntimeError("a bug\nover two lines")
-    monkeypatch.setattr(mac.cli, "load_system", broken)
+    monkeypatch.setattr(describe, "load_system", broken)
     rc, err = cli(capfd, "verify", PUMA)
     assert rc == 1 and err.strip() == ("mac: internal error: RuntimeError: a bug over two lines "
                                        "(set MAC_DEBUG=1 for the traceback)")
