@@ -164,7 +164,7 @@ def _casadi_source(functions: list[ca.Function], stem: str, real: str, outdir: P
 _LU_SWITCH_MAX = 12
 
 
-def lu_kernels(n: int) -> str:
+def lu_kernels(n: int, growth: bool = True) -> str:
     """C of ``mac_lu`` and ``mac_lu_solve`` for the n x n decoupling system, unrolled.
 
     LU with partial pivoting (the first largest |a_ik| of the column, as LAPACK's getrf) of
@@ -230,6 +230,32 @@ def lu_kernels(n: int) -> str:
         L.append(f"  x[{i}] = (x[{i}]" + "".join(f" - {a(i, j)} * x[{j}]" for j in range(i + 1, n))
                  + f") * {a(i, i)};")
     L.append("}\n")
+    if not growth:  # nothing factored needs a conditioning estimate (closed-form A^-1)
+        return "\n".join(L)
+    # the conditioning estimate: LINPACK's (dgeco; Cline, Moler, Stewart & Wilkinson 1979)
+    L += ["/* A lower bound of |M^-1|_2^2 from the factors of mac_lu (P M = L U), LINPACK's",
+          " * estimate (dgeco; Cline, Moler, Stewart & Wilkinson 1979): v = L^-T U^-T e with each",
+          " * e_i = +-1 signed against the sum so far, so that v grows towards the direction of the",
+          " * smallest singular value, then z = U^-1 L^-1 v (= M^-1 P' v: |P' v| = |v|, so the row",
+          " * swaps drop out).  Returns max(|v|^2 / |e|^2, |z|^2 / |v|^2): inf or NaN when M is",
+          " * singular to working precision.  No normalization on the way: the two solves are one",
+          " * dependency chain and the norms run beside it. */",
+          "static mac_real mac_lu_growth(const mac_real *a) {",
+          f"  mac_real x[{n}], s, n1, n2, g;"]
+    for i in range(n):
+        terms = " + ".join(f"{a(j, i)} * x[{j}]" for j in range(i))
+        L.append(f"  s = {terms or '0'};")
+        L.append(f"  x[{i}] = ((s > 0 ? (mac_real)-1 : (mac_real)1) - s) * {a(i, i)};")
+    for i in reversed(range(n - 1)):
+        L.append(f"  x[{i}] -= " + " + ".join(f"{a(j, i)} * x[{j}]" for j in range(i + 1, n)) + ";")
+    L.append("  n1 = " + " + ".join(f"x[{i}] * x[{i}]" for i in range(n)) + ";")
+    for i in range(1, n):
+        L.append(f"  x[{i}] -= " + " + ".join(f"{a(i, j)} * x[{j}]" for j in range(i)) + ";")
+    for i in reversed(range(n)):
+        L.append(f"  x[{i}] = (x[{i}]" + "".join(f" - {a(i, j)} * x[{j}]" for j in range(i + 1, n))
+                 + f") * {a(i, i)};")
+    L.append("  n2 = " + " + ".join(f"x[{i}] * x[{i}]" for i in range(n)) + ";")
+    L.append(f"  g = n2 / n1;\n  n1 *= (mac_real){1 / n!r};\n  return !(g <= n1) ? g : n1; /* NaN: NaN */\n}}\n")
     return "\n".join(L)
 
 
@@ -486,7 +512,7 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
            + ("/* torque limits (N m / N) */\n" + _c_array("mac_tau_max", tau_max, real) if limits else "")
            + f"\n#endif /* {guard}_CONFIG */\n")
     (outdir / f"{name}_config.h").write_text(head + cfg)
-    (outdir / f"{name}_lu.h").write_text(head + lu_kernels(nyb))
+    (outdir / f"{name}_lu.h").write_text(head + lu_kernels(nyb, growth=not inverse or bool(nblk)))
     (outdir / f"{name}_runtime.c").write_text(
         head + f"#include \"{name}_config.h\"\n#include \"mac_runtime.inc\"\n\n"
         f"/* the struct layout {name}_abi reports (a compile error here: another ABI) */\n"

@@ -203,6 +203,7 @@ int main(void) {
   for (i = 0; i < N * N; ++i) printf("%.17g\\n", a[i]);
   mac_lu_solve(a, piv, x);
   for (i = 0; i < N; ++i) printf("%.17g\\n", x[i]);
+  printf("%.17g\\n", mac_lu_growth(a));
   return 0;
 }
 """
@@ -211,7 +212,8 @@ int main(void) {
 @pytest.mark.parametrize("n", [1, 2, 6, 12, 13])
 def test_unrolled_lu_matches_lapack(tmp_path, n):
     """The emitted LU (switch swaps up to n = 12, a swap loop above) pivots as LAPACK's
-    getrf, keeps 1 / u_kk on the diagonal, solves to round-off and reports a zero pivot."""
+    getrf, keeps 1 / u_kk on the diagonal, solves to round-off and reports a zero pivot; its
+    LINPACK growth is refsolve's and a lower bound of |A^-1|^2."""
     import scipy.linalg
 
     from mac.emit import lu_kernels
@@ -228,7 +230,9 @@ def test_unrolled_lu_matches_lapack(tmp_path, n):
         inp = " ".join(f"{v:.17g}" for v in np.r_[A.ravel(order="F"), b])
         out = subprocess.run([str(exe)], input=inp, capture_output=True, text=True, check=True).stdout.split()
         vals = np.array(out, dtype=float)
-        return vals[0], vals[1:1 + n].astype(int), vals[1 + n:1 + n + n * n].reshape((n, n), order="F"), vals[1 + n + n * n:]
+        run.growth = vals[-1]
+        return (vals[0], vals[1:1 + n].astype(int), vals[1 + n:1 + n + n * n].reshape((n, n), order="F"),
+                vals[1 + n + n * n:-1])
 
     for _ in range(4):
         A, b = rng.normal(size=(n, n)), rng.normal(size=n)
@@ -241,6 +245,8 @@ def test_unrolled_lu_matches_lapack(tmp_path, n):
         off = ~np.eye(n, dtype=bool)
         np.testing.assert_allclose(lu[off], lu_ref[off], rtol=1e-10, atol=1e-12)
         np.testing.assert_allclose(x, np.linalg.solve(A, b), rtol=1e-9, atol=1e-12)
+        assert run.growth == pytest.approx(1 / (np.sum(A * A) * condition_estimate(A) ** 2), rel=1e-9)
+        assert run.growth <= np.linalg.norm(np.linalg.inv(A), 2) ** 2 * (1 + 1e-9)
     A = rng.normal(size=(n, n))
     A[:, n // 2] = 0  # singular: a zero pivot in column n // 2
     cond, piv, _, x = run(A, np.ones(n))

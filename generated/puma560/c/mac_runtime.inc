@@ -78,67 +78,11 @@ static mac_real mac_wrap(mac_real a) {
 
 static mac_real mac_abs(mac_real x) { return x < 0 ? -x : x; }
 
-/* mac_lu(a, piv) (0 on a zero pivot) and mac_lu_solve(a, piv, x) for the NYB x NYB
- * decoupling blocks: emitted unrolled for their size (mac.emit.lu_kernels) */
+/* mac_lu(a, piv) (0 on a zero pivot), mac_lu_solve(a, piv, x) and mac_lu_growth(a) (the
+ * conditioning estimate's |M^-1|^2 lower bound) for the NYB x NYB decoupling blocks:
+ * emitted unrolled for their size (mac.emit.lu_kernels) */
 #include MAC_LU_KERNELS
 
-#if !MAC_A_INVERSE || MAC_NBLK /* the factored systems' conditioning estimate */
-/* x <- M^-T x with the factors of mac_lu (P M = L U, so M' = U' L' P: U' w = x, L' v = w,
- * x = P' v).  With `adapt` the right-hand side is not read: its entries are +-1, each
- * signed against the sum so far so that w grows (the start vector of LINPACK's dgeco,
- * Cline, Moler, Stewart & Wilkinson 1979), which finds the direction of the smallest
- * singular value without a random start. */
-static void mac_lu_solve_t(const mac_real *a, const int *piv, mac_real *x, int adapt) {
-  int i, j;
-  for (i = 0; i < MAC_NYB; ++i) {
-    mac_real s = 0;
-    for (j = 0; j < i; ++j) s += a[MAC_IDX(j, i, MAC_NYB)] * x[j];
-    x[i] = ((adapt ? (s > 0 ? (mac_real)-1 : (mac_real)1) : x[i]) - s) * a[MAC_IDX(i, i, MAC_NYB)];
-  }
-  for (i = MAC_NYB - 2; i >= 0; --i) {
-    mac_real s = x[i];
-    for (j = i + 1; j < MAC_NYB; ++j) s -= a[MAC_IDX(j, i, MAC_NYB)] * x[j];
-    x[i] = s;
-  }
-  for (i = MAC_NYB - 2; i >= 0; --i)
-    if (piv[i] != i) { mac_real t = x[i]; x[i] = x[piv[i]]; x[piv[i]] = t; }
-}
-
-/* 1 / |x|_2 after scaling x to unit length (0 when x is zero or not finite) */
-static mac_real mac_normalize(mac_real *x) {
-  int i;
-  mac_real s = 0, r;
-  for (i = 0; i < MAC_NYB; ++i) s += x[i] * x[i];
-  if (!(s > 0) || !(s - s == 0)) return 0;
-  r = 1 / MAC_SQRT(s);
-  for (i = 0; i < MAC_NYB; ++i) x[i] *= r;
-  return r;
-}
-
-/* A lower bound of |M^-1|_2 = 1 / sigma_min(M) from the LU factors: the LINPACK start
- * y = M^-T e, then inverse iteration on M'M (z = M^-1 y, y = M^-T z, z = M^-1 y, each
- * normalized), the largest growth seen.  Every ratio |M^-1 x| / |x| is a lower bound;
- * near a singularity the smallest singular value is well separated and one or two steps
- * reach it.  Cost: four triangular solve pairs, no division.  Returns 0 when a solve
- * overflows (M is singular to working precision). */
-static mac_real mac_inverse_norm(const mac_real *a, const int *piv) {
-  mac_real x[MAC_NYB], r, best;
-  int it;
-  mac_lu_solve_t(a, piv, x, 1);
-  r = mac_normalize(x);
-  if (!(r > 0)) return 0;
-  best = 1 / (MAC_SQRT((mac_real)MAC_NYB) * r); /* |y| / |e|, |e| = sqrt(NYB) */
-  for (it = 0; it < 3; ++it) {
-    if (it % 2 == 0) mac_lu_solve(a, piv, x);
-    else mac_lu_solve_t(a, piv, x, 0);
-    r = mac_normalize(x);
-    if (!(r > 0)) return 0;
-    if (1 / r > best) best = 1 / r;
-  }
-  return best;
-}
-
-#endif
 
 /* Evaluate the generated linearization at (q, qd): A, b, z = T(x) [, H] [, aux: values the
  * input map reuses, such as cos/sin of q] [, the closed chain's block systems K, P, c].
@@ -221,13 +165,14 @@ static void mac_damp_system(const mac_real *A, int nw, mac_real c, mac_real *G, 
  * its conditioning estimate *cond is below the threshold.  Returns 1 when damped.
  *
  * *cond = s / |A|_F estimates sigma_min(A) / sigma_max(A): s >= sigma_min is
- * 1 / mac_inverse_norm (square A; sqrt of G's for a redundant A, sigma_min(A)^2 =
- * sigma_min(A A')), and |A|_F lies between sigma_max and sqrt(NYB) sigma_max, so the
- * estimate errs towards damping; it replaces the ratio of LU pivots, which can read 10x
- * and more above the true value (a PUMA 560 at its wrist: 2.6e-6 against 2.1e-7). */
+ * 1 / sqrt(mac_lu_growth) (square A; the square root of G's for a redundant A,
+ * sigma_min(A)^2 = sigma_min(A A')), and |A|_F lies between sigma_max and
+ * sqrt(NYB) sigma_max, so the estimate errs towards damping; it replaces the ratio of LU
+ * pivots, which can read 10x and more above the true value (a PUMA 560 at its wrist:
+ * 2.6e-6 against 2.1e-7). */
 static int mac_factor_system(const mac_real *A, int nw, mac_real *G, int *piv, mac_real *cond) {
   int i;
-  mac_real fro2 = 0, inv;
+  mac_real fro2 = 0, inv2;
   if (nw == MAC_NYB) {
     for (i = 0; i < MAC_NYB * MAC_NYB; ++i) {
       G[i] = A[i];
@@ -236,9 +181,9 @@ static int mac_factor_system(const mac_real *A, int nw, mac_real *G, int *piv, m
   } else {
     fro2 = mac_gram(A, nw, G); /* trace(A A') = |A|_F^2 */
   }
-  /* 0 on a zero pivot or an overflowing solve: singular to working precision */
-  inv = mac_lu(G, piv) > 0 ? mac_inverse_norm(G, piv) : 0;
-  *cond = !(inv > 0) ? 0 : nw == MAC_NYB ? 1 / (MAC_SQRT(fro2) * inv) : MAC_SQRT(1 / (fro2 * inv));
+  /* a zero pivot: singular to working precision; an overflowing growth gives 0 too */
+  inv2 = mac_lu(G, piv) > 0 ? mac_lu_growth(G) : 0;
+  *cond = !(inv2 > 0) ? 0 : nw == MAC_NYB ? MAC_SQRT(1 / (fro2 * inv2)) : MAC_SQRT(1 / (fro2 * MAC_SQRT(inv2)));
   if (*cond >= (mac_real)MAC_SINGULAR_THRESHOLD) return 0;
   mac_damp_system(A, nw, *cond, G, piv);
   return 1;

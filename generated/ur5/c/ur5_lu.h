@@ -320,3 +320,47 @@ static void mac_lu_solve(const mac_real *a, const int *piv, mac_real *x) {
   x[1] = (x[1] - a[13] * x[2] - a[19] * x[3] - a[25] * x[4] - a[31] * x[5]) * a[7];
   x[0] = (x[0] - a[6] * x[1] - a[12] * x[2] - a[18] * x[3] - a[24] * x[4] - a[30] * x[5]) * a[0];
 }
+
+/* A lower bound of |M^-1|_2^2 from the factors of mac_lu (P M = L U), LINPACK's
+ * estimate (dgeco; Cline, Moler, Stewart & Wilkinson 1979): v = L^-T U^-T e with each
+ * e_i = +-1 signed against the sum so far, so that v grows towards the direction of the
+ * smallest singular value, then z = U^-1 L^-1 v (= M^-1 P' v: |P' v| = |v|, so the row
+ * swaps drop out).  Returns max(|v|^2 / |e|^2, |z|^2 / |v|^2): inf or NaN when M is
+ * singular to working precision.  No normalization on the way: the two solves are one
+ * dependency chain and the norms run beside it. */
+static mac_real mac_lu_growth(const mac_real *a) {
+  mac_real x[6], s, n1, n2, g;
+  s = 0;
+  x[0] = ((s > 0 ? (mac_real)-1 : (mac_real)1) - s) * a[0];
+  s = a[6] * x[0];
+  x[1] = ((s > 0 ? (mac_real)-1 : (mac_real)1) - s) * a[7];
+  s = a[12] * x[0] + a[13] * x[1];
+  x[2] = ((s > 0 ? (mac_real)-1 : (mac_real)1) - s) * a[14];
+  s = a[18] * x[0] + a[19] * x[1] + a[20] * x[2];
+  x[3] = ((s > 0 ? (mac_real)-1 : (mac_real)1) - s) * a[21];
+  s = a[24] * x[0] + a[25] * x[1] + a[26] * x[2] + a[27] * x[3];
+  x[4] = ((s > 0 ? (mac_real)-1 : (mac_real)1) - s) * a[28];
+  s = a[30] * x[0] + a[31] * x[1] + a[32] * x[2] + a[33] * x[3] + a[34] * x[4];
+  x[5] = ((s > 0 ? (mac_real)-1 : (mac_real)1) - s) * a[35];
+  x[4] -= a[29] * x[5];
+  x[3] -= a[22] * x[4] + a[23] * x[5];
+  x[2] -= a[15] * x[3] + a[16] * x[4] + a[17] * x[5];
+  x[1] -= a[8] * x[2] + a[9] * x[3] + a[10] * x[4] + a[11] * x[5];
+  x[0] -= a[1] * x[1] + a[2] * x[2] + a[3] * x[3] + a[4] * x[4] + a[5] * x[5];
+  n1 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3] + x[4] * x[4] + x[5] * x[5];
+  x[1] -= a[1] * x[0];
+  x[2] -= a[2] * x[0] + a[8] * x[1];
+  x[3] -= a[3] * x[0] + a[9] * x[1] + a[15] * x[2];
+  x[4] -= a[4] * x[0] + a[10] * x[1] + a[16] * x[2] + a[22] * x[3];
+  x[5] -= a[5] * x[0] + a[11] * x[1] + a[17] * x[2] + a[23] * x[3] + a[29] * x[4];
+  x[5] = (x[5]) * a[35];
+  x[4] = (x[4] - a[34] * x[5]) * a[28];
+  x[3] = (x[3] - a[27] * x[4] - a[33] * x[5]) * a[21];
+  x[2] = (x[2] - a[20] * x[3] - a[26] * x[4] - a[32] * x[5]) * a[14];
+  x[1] = (x[1] - a[13] * x[2] - a[19] * x[3] - a[25] * x[4] - a[31] * x[5]) * a[7];
+  x[0] = (x[0] - a[6] * x[1] - a[12] * x[2] - a[18] * x[3] - a[24] * x[4] - a[30] * x[5]) * a[0];
+  n2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3] + x[4] * x[4] + x[5] * x[5];
+  g = n2 / n1;
+  n1 *= (mac_real)0.16666666666666666;
+  return !(g <= n1) ? g : n1; /* NaN: NaN */
+}
