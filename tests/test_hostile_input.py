@@ -345,3 +345,17 @@ def test_more_outputs_than_joints(tmp_path, capfd):
     p = write(tmp_path, urdf_doc(SO100, "gripper", orientation="zyx"), "so.yaml")
     one_line(*cli(capfd, "verify", p), p, "task.orientation",
              "use orientation 'none' (position) or 'planar' (x, y, yaw) for arms of 3 to 5 joints")
+
+
+def test_closed_chain_simulation_starts(tmp_path, capfd):
+    """An object pose the arms cannot reach, or a start with rates, is the file's fault."""
+    import re
+
+    text = (EXAMPLES / "two_puma560.yaml").read_text()
+    pose = re.compile(r"object_pose: \[[^\]]*\]")
+    assert pose.search(text)
+    p = write(tmp_path, pose.sub(lambda m: m[0] + "\n  qd0: [1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]", text), "qd.yaml")
+    one_line(*cli(capfd, "simulate", p, "-o", tmp_path / "qd"), p, "simulate.qd0", "the closed-chain plant starts at rest")
+    p = write(tmp_path, pose.sub("object_pose: [5, 0, 0, 0, 0, 0]", text), "far.yaml")
+    one_line(*cli(capfd, "simulate", p, "-o", tmp_path / "far"), p, "simulate.object_pose",
+             "expected a pose every arm can reach; closure: arm 'left' did not reach its grasp")
