@@ -3,7 +3,9 @@
 Writes every case's system file into a temporary folder, runs ``python -m mac`` on it with
 a timeout, and prints a markdown table: the exit code, the number of stderr lines, the
 last stderr line and the wall time.  Every case should end with exit 2 (130 for Ctrl-C) and
-one line.  Run from anywhere: ``python benchmarks/hostile_cases.py``.
+one line (the SO-100 with orientation none is valid input and verifies: exit 0).  Run from
+anywhere: ``python benchmarks/hostile_cases.py [WORDS...]`` (only the cases whose label has
+one of the words).
 """
 from __future__ import annotations
 
@@ -69,8 +71,8 @@ CASES: list[tuple[str, list[str], dict[str, str | bytes]]] = [
     ("/dev/urandom", ["verify", "/dev/urandom"], {}),
     ("FIFO", ["verify", "fifo.yaml"], {"fifo.yaml": None}),
     ("directory", ["verify", "adir"], {"adir": "DIR"}),
-    ("file over 1 MB", ["verify", "big.yaml"], {"big.yaml": doc("#" + "x" * 1_100_000 + "\n")}),
-    ("alias bomb (381 bytes)", ["verify", "bomb.yaml"], {"bomb.yaml": alias_bomb()}),
+    ("file over 1 MiB", ["verify", "big.yaml"], {"big.yaml": doc("#" + "x" * 1_100_000 + "\n")}),
+    ("alias bomb (9^9 strings in 341 bytes)", ["verify", "bomb.yaml"], {"bomb.yaml": alias_bomb()}),
     ("duplicate key", ["verify", "dup.yaml"], {"dup.yaml": doc("name: y\n")}),
     ("9**64 tower", ["verify", "pow.yaml"], {"pow.yaml": doc('gravity: [0, 0, "((((9**64)**64)**64)**64)**64"]\n')}),
     ("sin(10**64 tower)", ["verify", "sin.yaml"], {"sin.yaml": doc('gravity: [0, 0, "sin((((10**64)**64)**64)**64)"]\n')}),
@@ -101,8 +103,10 @@ CASES: list[tuple[str, list[str], dict[str, str | bytes]]] = [
     ("bench --iterations 0", ["bench", str(ROOT / "examples/puma560.yaml"), "--iterations", "0", "--no-reference"], {}),
     ("verify --states 0", ["verify", str(ROOT / "examples/puma560.yaml"), "--states", "0"], {}),
     ("Ctrl-C during simulate", ["simulate", str(ROOT / "examples/puma560.yaml"), "-o", "out_int"], {"SIGINT": "3"}),
-    ("URDF tip = link and joint name (SO-100 gripper)", ["verify", "so100.yaml"],
-     {"so100.yaml": f"name: so\narms: [{{name: a, urdf: {ERD}/so_arm_description/urdf/so100.urdf, tip: gripper}}]\ntask: {{orientation: zyx}}\ncontroller: {{lq: null}}\n"}),
+    ("URDF tip = link and joint name (SO-100 gripper), zyx", ["verify", "so100.yaml"],
+     {"so100.yaml": f"name: so\narms: [{{name: a, urdf: {ERD}/so_arm_description/urdf/so100.urdf, tip: gripper}}]\ntask: {{orientation: zyx}}\n"}),
+    ("same, orientation none (5 joints, 3 outputs: valid)", ["verify", "so100n.yaml", "--states", "20"],
+     {"so100n.yaml": urdf_doc(f"{ERD}/so_arm_description/urdf/so100.urdf", "gripper")}),
     ("URDF tip not below root (Baxter head)", ["verify", "baxter.yaml"],
      {"baxter.yaml": urdf_doc(f"{ERD}/baxter_description/urdf/baxter.urdf", "head", "left_arm_mount")}),
     ("URDF mimic joint on the chain", ["verify", "mimic.yaml"], {"mimic.yaml": urdf_doc("mimic.urdf"), "mimic.urdf": urdf(mimic=True)}),
