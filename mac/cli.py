@@ -26,7 +26,16 @@ __all__ = ["main"]
 
 
 def _outdir(args: argparse.Namespace, system: System, suffix: str = "") -> Path:
-    return Path(args.outdir) if args.outdir else Path("build") / (system.name + suffix)
+    """The output folder: ``-o DIR`` or ``mac-out/NAME`` (not ``build/``, where the Python
+    build tools write); a `suffix` (``_nolq`` of ``--table``) goes on the folder's name, so
+    that ``-o DIR`` gives ``DIR`` and ``DIR_nolq`` beside it."""
+    if not args.outdir:
+        return Path("mac-out") / (system.name + suffix)
+    out = Path(args.outdir)
+    if not suffix:
+        return out
+    out = out if out.name else out.absolute()  # "-o ." has no name of its own
+    return out.with_name(out.name + suffix)
 
 
 def _compile(args: argparse.Namespace) -> int:
@@ -106,11 +115,11 @@ def _verify(args: argparse.Namespace) -> int:
 def _simulate(args: argparse.Namespace) -> int:
     from .compiler import compile_stages
     from .build import Controller
-    from .harness.paper import table1_row
+    from .harness.paper import is_paper_system, table_lines
+    from .harness.simulate import report, status_summary
     import numpy as np
 
-    from .describe import (DescribeError, Simulation, check_perturbation, check_rate,
-                           load_system)
+    from .describe import DescribeError, check_perturbation, check_rate, load_system
 
     file = args.system
     if args.perturbation is not None:
@@ -122,64 +131,76 @@ def _simulate(args: argparse.Namespace) -> int:
         _check_plot_path(file, args.plot)
     system = load_system(args.system)
     sim = system.simulation
+    choice = None
+    if sim is None:
+        # q = 0 is a singular start for many arms (UR, Kinova): a conditioned start and a
+        # small move instead, said on stdout (mac.harness.simulate.choose_default)
+        from .harness.simulate import NoDefaultError, choose_default
+        from .model import build_model
+
+        try:
+            choice = choose_default(system, build_model(system))
+        except NoDefaultError as exc:
+            raise DescribeError(file, "simulate", str(exc)) from None
+        sim = choice.simulation
+        system = dataclasses.replace(system, simulation=sim)
     if args.rate is not None:
-        # without a simulate block the defaults apply (q0 = 0, dt = 1 ms), and --rate too
-        sim = sim or Simulation(q0=np.zeros(system.nq), qd0=np.zeros(system.nq))
         rate = None if args.rate == 0 else \
             check_rate(args.rate, sim.dt, lambda m: DescribeError(file, "--rate", m))
         sim = dataclasses.replace(sim, rate=rate)
         system = dataclasses.replace(system, simulation=sim)
-    if system.controller.formulation == "closed_chain" and (sim is None or sim.object_pose is None):
+    if system.controller.formulation == "closed_chain" and sim.object_pose is None:
         raise DescribeError(file, "simulate.object_pose", "missing: a closed-chain simulation "
                                   "starts from the object's pose (q0 is the guess of the closure IK)")
     if system.controller.formulation == "closed_chain" and np.any(sim.qd0 != 0):
         raise DescribeError(file, "simulate.qd0", "expected zeros: the closed-chain plant starts at rest")
+    if choice is not None:
+        print(dataclasses.replace(choice, simulation=sim).describe(system))
+    mode = "continuous control" if sim.rate is None else f"{sim.rate:g} Hz"
+    runs = []  # every run's status, for the verdict
     if args.table:
         rows = []
+        outs = []
         for lq_on in (True, False):
             sys_i = system if lq_on else dataclasses.replace(
                 system, controller=dataclasses.replace(system.controller, lq=None))
             out = _outdir(args, system, "" if lq_on else "_nolq")
             compile_stages(sys_i, out, log=print)
+            outs.append(out)
             ctrl = Controller(out)
-            for p in (sim.table if sim else (0.0,)):
+            for p in sim.table:
                 r = _scenario(file, ctrl, sys_i, p)
                 rows.append((lq_on, p, r))
-        single = len(system.arms) == 1  # the paper's Table 1 is one PUMA 560
-        print("\nmax errors along the trajectory" + ("; paper = seed 001, Table 1" if single else ""))
-        print(f"{'error':>7} | {'position (mm)':^29} | {'velocity (mm/s)':^29}")
-        print(f"{'':>7} | {'LQ':>6} {'paper':>6} {'no LQ':>7} {'paper':>6} | "
-              f"{'LQ':>6} {'paper':>6} {'no LQ':>7} {'paper':>6}")
+                runs.append(r.status)
+        print(f"controllers in {outs[0]} (with LQ) and {outs[1]} (without); {sim.duration:g} s "
+              f"at {mode}, RK4 dt {1e3 * sim.dt:g} ms, plant masses and inertias x (1 + error)\n")
         with_lq = {p: r for on, p, r in rows if on}
         without = {p: r for on, p, r in rows if not on}
-        for p in with_lq:
-            pr = (table1_row(p) if single else None) or {}
-            g = lambda k: f"{pr[k]:6.3f}" if k in pr else "     -"
-            a, b = with_lq[p], without[p]
-            print(f"{p:+7.0%} | {1e3 * a.max_position_error():6.3f} {g('position_with_lq_mm')} "
-                  f"{1e3 * b.max_position_error():7.3f} {g('position_without_lq_mm')} | "
-                  f"{1e3 * a.max_velocity_error():6.3f} {g('velocity_with_lq_mm_s')} "
-                  f"{1e3 * b.max_velocity_error():7.3f} {g('velocity_without_lq_mm_s')}")
-        return 0
-    out = _outdir(args, system)
-    compile_stages(system, out, log=print)
-    ctrl = Controller(out)
-    p = args.perturbation if args.perturbation is not None else (sim.perturbation if sim else 0.0)
-    r = _scenario(file, ctrl, system, p)
-    mode = "continuous" if (sim and sim.rate is None) else f"{(sim.rate if sim else 1000):g} Hz"
-    print(f"simulated {r.t[-1]:.3f} s ({mode}, plant parameters x {1 + p:g}): "
-          f"max position error {1e3 * r.max_position_error():.4f} mm, "
-          f"max velocity error {1e3 * r.max_velocity_error():.4f} mm/s, "
-          f"final position error {1e3 * np.max(np.abs(r.e[-1][r.position_rows.ravel()])):.4f} mm, "
-          f"status bits seen {sorted(set(int(s) for s in r.status))}")
-    if system.controller.formulation == "closed_chain":
-        print(f"closed chain: max constraint drift {r.drift.max():.3e} m, internal wrench "
-              f"(contact wrenches' part in the grasp matrix null space, world axes) at the end "
-              f"{np.array2string(r.internal[-1], precision=3, suppress_small=True)}")
-    if args.plot:
-        from .harness.simulate import plot
-        plot(r, args.plot, title=f"{system.name}: error versus time")
-        print(f"wrote {args.plot}")
+        print("\n".join(table_lines(with_lq, without, is_paper_system(system))))
+        status = np.concatenate(runs)
+        print(f"status over the {len(runs)} runs: {status_summary(status)[0]}")
+    else:
+        out = _outdir(args, system)
+        compile_stages(system, out, log=print)
+        print(f"controller in {out} (C in {out}/c, library in {out}/lib)")
+        ctrl = Controller(out)
+        p = args.perturbation if args.perturbation is not None else sim.perturbation
+        r = _scenario(file, ctrl, system, p)
+        runs.append(r.status)
+        print(f"simulated {r.t[-1]:g} s ({mode}, RK4 dt {1e3 * sim.dt:g} ms, plant masses and "
+              f"inertias x {1 + p:g}):")
+        print("\n".join(report(r, system)))
+        if args.plot:
+            from .harness.simulate import plot
+
+            fig = plot(r, args.plot, title=f"{system.name}: {r.t[-1]:g} s at {mode}, plant x {1 + p:g}")
+            print(f"wrote {args.plot} ({len(fig.axes)} panels: {', '.join(a.get_ylabel() for a in fig.axes)})")
+    _, degraded = status_summary(np.concatenate(runs))
+    if degraded and not args.allow_singular:
+        print("mac: the controller did not apply its exact law on every tick (damped, held or "
+              "non-finite: see status above); exit 1 (--allow-singular accepts such a run)",
+              file=sys.stderr)
+        return 1
     return 0
 
 
@@ -233,7 +254,10 @@ def _bench(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
+    from . import __version__
+
     parser = _Parser(prog="mac", description="multi-arm controller compiler")
+    parser.add_argument("--version", action="version", version=f"mac {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     p = sub.add_parser("compile", help="compile a system file into C (OUTDIR/c) and a library")
     p.add_argument("system", help="system file (YAML)")
@@ -246,14 +270,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--states", type=int, default=200, help="number of random states (200)")
     p.add_argument("--seed", type=int, default=0, help="random seed (0)")
     p.set_defaults(run=_verify)
-    p = sub.add_parser("simulate", help="compile, then run the C controller on a Pinocchio plant")
+    p = sub.add_parser(
+        "simulate", help="compile, then run the C controller on a Pinocchio plant",
+        description="Compile SYSTEM.yaml, then run its C controller on a Pinocchio plant (the "
+        "simulate: block; without one, a start with sigma_min/sigma_max of dy/dq above 1e-2 "
+        "and a quintic move of +5 cm x, +0.1 rad yaw over 1 s, said on stdout).",
+        epilog="Exit status: 0 when every tick applied the exact law (status 0) or only "
+        "clipped a torque to its limit (SATURATED, reported, not a failure: the limits are "
+        "asked for by controller.torque_limits); 1 when a tick was damped near a singularity "
+        "(SINGULAR), held (HELD) or non-finite (NONFINITE_*), unless --allow-singular; 2 bad "
+        "input, or no simulate: block and no conditioned default start.")
     p.add_argument("system", help="system file (YAML)")
-    p.add_argument("-o", "--outdir", help="output folder (default build/NAME)")
+    p.add_argument("-o", "--outdir", help="output folder (default mac-out/NAME; --table also "
+                   "writes OUTDIR_nolq)")
     p.add_argument("--table", action="store_true",
-                   help="parameter-error table with and without the LQ loop (seed 001, Table 1)")
+                   help="parameter-error table with and without the LQ loop (beside Table 1 of "
+                   "paper 001 for its PUMA 560; mac's own columns for any other system)")
     p.add_argument("--perturbation", type=float, help="plant parameter error, e.g. 0.1")
     p.add_argument("--rate", type=float, help="control rate in Hz (0 = every integration stage)")
-    p.add_argument("--plot", help="write a plot of the errors versus time (PNG)")
+    p.add_argument("--plot", help="write a plot (PNG, PDF, SVG...): y and y_d, position and "
+                   "angle errors and rates, torques, status events shaded")
+    p.add_argument("--allow-singular", action="store_true",
+                   help="exit 0 even when the controller damped or held the torque on some ticks")
     p.set_defaults(run=_simulate)
     p = sub.add_parser("bench", help="per-tick time of <name>_step in C beside the Pinocchio reference")
     p.add_argument("system", nargs="+", help="system file(s) (YAML)")
@@ -269,8 +307,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _run(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> int:
     """Parse and run one command; bad input, build errors and bugs end in one line."""
-    from .build import BuildError
-    from .describe import DescribeError
+    from .errors import BuildError, DescribeError  # light: no NumPy or SymPy before parsing
 
     try:
         args = parser.parse_args(argv)

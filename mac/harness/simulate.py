@@ -11,7 +11,7 @@ Errors are measured with Pinocchio's kinematics, independently of the controller
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -20,7 +20,12 @@ from ..describe import System
 from ..model import output_layout
 from .reference import PinocchioSystem, add_chain
 
-__all__ = ["Plant", "SimResult", "simulate", "wrap_angles"]
+if TYPE_CHECKING:
+    from ..describe import Simulation
+
+__all__ = ["DefaultChoice", "Plant", "SimResult", "choose_default", "conditioning",
+           "default_simulation", "output_names", "plot", "report", "simulate", "status_summary",
+           "wrap_angles"]
 
 Reference = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
@@ -91,7 +96,20 @@ class SimResult:
     drift : (K,)
         Closed chain: largest grasp position mismatch of any arm, m (0 for free arms).
     internal : (K, k m)
-        Closed chain: internal part of the contact wrenches (world axes at the tips).
+        Closed chain: internal part of the contact wrenches (world axes at the tips), per
+        arm [f (N); m (N m)] (planar: [fx, fy, mz]).
+    position_rows : (frames, 3|2) int
+        Indices of every output frame's position in y.
+    y, yd : (K, ny)
+        Measured output and the reference y_d (m, rad).
+    angles : (ny,) bool
+        True for the angle outputs (rad), False for positions (m).
+    names : tuple of str
+        Output names (``x``, ``yaw``, ``left x``, ``object yaw``...), see :func:`output_names`.
+    joint_names : tuple of str
+        Joint names for the torque columns.
+    revolute : (nq,) bool
+        True where tau is a torque (N m), False for a prismatic joint's force (N).
     """
     t: np.ndarray
     q: np.ndarray
@@ -103,6 +121,12 @@ class SimResult:
     drift: np.ndarray
     internal: np.ndarray
     position_rows: np.ndarray  # (arms, 3|2): indices of each tip position in y
+    y: np.ndarray | None = None
+    yd: np.ndarray | None = None
+    angles: np.ndarray | None = None
+    names: tuple[str, ...] = ()
+    joint_names: tuple[str, ...] = ()
+    revolute: np.ndarray | None = None
 
     def max_position_error(self) -> float:
         """Largest Euclidean position error of any arm's tip over the run, m."""
@@ -111,6 +135,30 @@ class SimResult:
     def max_velocity_error(self) -> float:
         """Largest Euclidean linear velocity error of any arm's tip over the run, m/s."""
         return self._max_norm(self.ed)
+
+    def final_position_error(self) -> float:
+        """Euclidean position error at the last sample, largest over the frames, m."""
+        return self._max_norm(self.e[-1:])
+
+    def angle_rows(self) -> list[np.ndarray]:
+        """Per output frame, the indices of its angles in y (empty with ``orientation: none``)."""
+        if self.angles is None:
+            return []
+        per = self.e.shape[1] // len(self.position_rows)
+        out = [np.array([j for j in range(i * per, (i + 1) * per) if self.angles[j]], dtype=int)
+               for i in range(len(self.position_rows))]
+        return [r for r in out if r.size]
+
+    def max_orientation_error(self) -> float | None:
+        """Largest Euclidean norm of any frame's angle error (ZYX or yaw) over the run, rad
+        (None without angle outputs)."""
+        rows = self.angle_rows()
+        return float(max(np.max(np.linalg.norm(self.e[:, r], axis=1)) for r in rows)) if rows else None
+
+    def max_orientation_rate_error(self) -> float | None:
+        """Largest Euclidean norm of any frame's angle-rate error over the run, rad/s."""
+        rows = self.angle_rows()
+        return float(max(np.max(np.linalg.norm(self.ed[:, r], axis=1)) for r in rows)) if rows else None
 
     def _max_norm(self, x: np.ndarray) -> float:
         return float(max(np.max(np.linalg.norm(x[:, r], axis=1)) for r in self.position_rows))
@@ -152,7 +200,7 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
         yd, ydd, yddd = reference(t)
         return controller.step(t, *plant.joints(q_, qd_), yd, ydd, yddd)
 
-    rows = {k: [] for k in ("t", "q", "qd", "tau", "e", "ed", "status", "drift", "internal")}
+    rows = {k: [] for k in ("t", "q", "qd", "tau", "e", "ed", "status", "drift", "internal", "y", "yd")}
 
     def record(t, q_, qd_, tau_):
         yd, ydd, _ = reference(t)
@@ -163,6 +211,8 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
         rows["qd"].append(thd.copy())
         rows["tau"].append(tau_.copy())
         rows["e"].append(wrap_angles(y - yd, mask))
+        rows["y"].append(y.copy())
+        rows["yd"].append(np.array(yd, dtype=float))
         rows["ed"].append(ydot - ydd)
         rows["status"].append(controller.last_status)
         rows["drift"].append(plant.drift(q_) if closed else 0.0)
@@ -192,7 +242,11 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
         q = ig(q, dt / 6 * (qd + 2 * v2 + 2 * v3 + v4))
         qd = qd + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
     record(steps * dt, q, qd, torque(steps * dt, q, qd) if rate is None else tau)
-    return SimResult(**{k: np.array(v) for k, v in rows.items()}, position_rows=positions)
+    joints = [(a, jt) for a in system.arms for jt in a.joints]
+    jnames = tuple(jt.name if len(system.arms) == 1 else f"{a.name} {jt.name}" for a, jt in joints)
+    return SimResult(**{k: np.array(v) for k, v in rows.items()}, position_rows=positions,
+                     angles=mask, names=tuple(output_names(system)), joint_names=jnames,
+                     revolute=np.array([jt.kind == "revolute" for _, jt in joints]))
 
 
 def scenario_reference(system: System, q0: np.ndarray) -> Reference:
@@ -212,43 +266,493 @@ def scenario_reference(system: System, q0: np.ndarray) -> Reference:
 
 
 def run_scenario(controller, system: System, perturbation: float | None = None) -> SimResult:
-    """Run the ``simulate:`` block of `system` (defaults: q0 = 0, hold, 2 s at 1 kHz)."""
+    """Run the ``simulate:`` block of `system`; without one, :func:`default_simulation`'s
+    (a conditioned start and a small move, 2 s at 1 kHz; raises :class:`NoDefaultError`
+    when there is none)."""
+    import dataclasses
+
     sim = system.simulation
-    nq = sum(a.nq for a in system.arms)
-    q0 = sim.q0 if sim else np.zeros(nq)
-    qd0 = sim.qd0 if sim else np.zeros(nq)
+    if sim is None:
+        from ..model import build_model
+
+        sim = default_simulation(system, build_model(system))
+        system = dataclasses.replace(system, simulation=sim)
+    q0, qd0 = sim.q0, sim.qd0
     if system.controller.formulation == "closed_chain":
         from ..model import closure
-        if sim is None or sim.object_pose is None:
+        if sim.object_pose is None:
             raise ValueError("a closed-chain simulation needs simulate.object_pose")
         q0 = closure(system, sim.object_pose, sim.q0)
-    p = perturbation if perturbation is not None else (sim.perturbation if sim else 0.0)
+    p = perturbation if perturbation is not None else sim.perturbation
     return simulate(controller, system, scenario_reference(system, q0), q0, qd0,
-                    duration=sim.duration if sim else 2.0, dt=sim.dt if sim else 1e-3,
-                    rate=sim.rate if sim else 1000.0, perturbation=p)
+                    duration=sim.duration, dt=sim.dt, rate=sim.rate, perturbation=p)
 
 
-def plot(result: SimResult, path, title: str = "") -> None:
-    """Position and velocity errors versus time (mm, mm/s), one line per task output."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+# ----------------------------------------------------------------------------- defaults
 
-    fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    for j in range(result.e.shape[1]):
-        unit = 1e3
-        ax[0].plot(result.t, unit * result.e[:, j], label=f"y{j}")
-        ax[1].plot(result.t, unit * result.ed[:, j], label=f"y{j}")
-    ax[0].set_ylabel("error (mm, mrad)")
-    ax[1].set_ylabel("rate error (mm/s, mrad/s)")
-    ax[1].set_xlabel("time (s)")
-    ax[0].legend(ncol=6, fontsize=8)
-    ax[0].set_title(title)
-    for a in ax:
-        a.grid(True, alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+#: sigma_min / sigma_max of the output Jacobian that a default start must exceed (the
+#: controller damps below its own estimate's threshold, 1e-6 by default: far below this)
+DEFAULT_CONDITIONING = 1e-2
+#: the default move, in the output's own coordinates: +5 cm along x and +0.1 rad of yaw
+DEFAULT_MOVE_M, DEFAULT_MOVE_RAD = 0.05, 0.1
+
+
+class NoDefaultError(ValueError):
+    """No non-singular default start was found (the caller should ask for a simulate: block)."""
+
+
+@dataclass(frozen=True)
+class DefaultChoice:
+    """What :func:`choose_default` picked, with the reasons to print.
+
+    Attributes
+    ----------
+    simulation : Simulation
+        The run: q0, the move (output coordinates), 2 s at 1 kHz.
+    conditioning : float
+        sigma_min / sigma_max of the output Jacobian at q0 (closed chain: the smallest over
+        arm 0's output map and every arm's tip Jacobian).
+    how : str
+        Which candidate it was ("mid-range of the joint limits", ...).
+    tried : int
+        Candidates looked at, this one included.
+    """
+    simulation: "Simulation"
+    conditioning: float
+    how: str
+    tried: int
+
+    def describe(self, system: System) -> str:
+        """One line: the start, its conditioning and the move."""
+        sim = self.simulation
+        vec = lambda v: "[" + ", ".join(f"{x:.3g}" for x in np.asarray(v, dtype=float)) + "]"
+        start = f"start q0 = {vec(sim.q0)} rad ({self.how}; sigma_min/sigma_max of dy/dq {self.conditioning:.3g})"
+        if sim.object_pose is not None:
+            start = (f"object pose {vec(sim.object_pose)} (m, rad), "
+                     + start.replace("q0 =", "q0 (closure IK) ="))
+        parts = [f"+{100 * DEFAULT_MOVE_M:g} cm x"]
+        if any(n.endswith("yaw") for n in output_names(system)):
+            parts.append(f"+{DEFAULT_MOVE_RAD:g} rad yaw")
+        t0, tf = sim.move_time
+        mode = "continuous" if sim.rate is None else f"{sim.rate:g} Hz"
+        every = " (every arm's tip)" if len(system.arms) > 1 and sim.object_pose is None else ""
+        return (f"no simulate: block: {start}; quintic move {', '.join(parts)}{every} over "
+                f"{tf - t0:g} s, {sim.duration:g} s at {mode}")
+
+
+def output_names(system: System) -> list[str]:
+    """Names of the outputs y in order: x, y, z, yaw, pitch, roll (``zyx``), x, y, z
+    (``none``), x, y, yaw (``planar``), prefixed by the arm name with several arms in task
+    space and by ``object`` for a closed chain."""
+    per = {"zyx": ["x", "y", "z", "yaw", "pitch", "roll"], "none": ["x", "y", "z"],
+           "planar": ["x", "y", "yaw"]}[system.task.orientation]
+    if system.controller.formulation == "closed_chain":
+        return [f"object {n}" for n in per]
+    if len(system.arms) == 1:
+        return list(per)
+    return [f"{a.name} {n}" for a in system.arms for n in per]
+
+
+def _ratio(J: np.ndarray) -> float:
+    """sigma_min / sigma_max of J (0 when J is not finite or zero)."""
+    if not np.all(np.isfinite(J)):
+        return 0.0
+    sv = np.linalg.svd(J, compute_uv=False)
+    return float(sv[-1] / sv[0]) if sv[0] > 0 else 0.0
+
+
+def conditioning(system: System, model, q: np.ndarray) -> float:
+    """sigma_min / sigma_max of the output Jacobian ``model.output_jacobian(q)`` (numpy SVD).
+
+    For a closed chain, whose output map reads the object through arm 0, the smallest of that
+    ratio over arm 0's columns and of every other arm's tip Jacobian (the blocks the
+    controller factors), so that no arm of the chain is near a singularity.
+
+    Parameters
+    ----------
+    system : System
+    model : mac.model.Model
+    q : (nq,) rad (m)
+
+    Returns
+    -------
+    float
+        In [0, 1]; 0 at a singularity or where the output map is not finite.
+    """
+    q = np.asarray(q, dtype=float)
+    J = model.output_jacobian(q)
+    if system.controller.formulation != "closed_chain":
+        return _ratio(J)
+    rows = [0, 1, 5] if system.task.orientation == "planar" else list(range(6))
+    out = _ratio(J[:, model.arm_slice(system.arms[0].name)])
+    for a in system.arms[1:]:
+        out = min(out, _ratio(model.jacobian(q, np.zeros_like(q), a.name)[0][rows]))
+    return out
+
+
+def _limits(joints) -> tuple[np.ndarray, np.ndarray]:
+    """Joint limits (rad or m), (-pi, pi) where the data has none."""
+    lo = np.array([jt.qlim[0] if jt.qlim else -np.pi for jt in joints], dtype=float)
+    hi = np.array([jt.qlim[1] if jt.qlim else np.pi for jt in joints], dtype=float)
+    return lo, hi
+
+
+def _candidates(joints, draws: int, seed: int = 0):
+    """Deterministic candidate joint states: mid-range of the limits, mid-range with
+    alternating offsets, then seeded uniform draws within the limits (each 5 % inside them,
+    wide limits such as +-2 pi narrowed to one turn about the middle)."""
+    lo, hi = _limits(joints)
+    mid = 0.5 * (lo + hi)
+    lo, hi = np.maximum(lo, mid - np.pi), np.minimum(hi, mid + np.pi)
+    m = 0.05 * (hi - lo)
+    lo, hi = lo + m, hi - m
+    yield "mid-range of the joint limits", mid
+    alt = (-1.0) ** np.arange(len(mid))
+    for d in (0.5, 1.0):
+        for sgn, word in ((1, "+-"), (-1, "-+")):
+            yield f"mid-range with {word}{d:g} rad offsets", np.clip(mid + sgn * d * alt, lo, hi)
+    rng = np.random.default_rng(seed)
+    for k in range(draws):
+        yield f"uniform draw {k + 1} within the limits (seed {seed})", rng.uniform(lo, hi)
+
+
+def _within(joints, q: np.ndarray) -> bool:
+    lo, hi = _limits(joints)
+    lim = np.array([jt.qlim is not None for jt in joints])
+    return bool(np.all(~lim | ((q >= lo) & (q <= hi))))
+
+
+def _default_move(system: System) -> np.ndarray:
+    """+5 cm along x and +0.1 rad of yaw for every output frame (output coordinates)."""
+    names = output_names(system)
+    move = np.zeros(len(names))
+    for i, n in enumerate(names):
+        if n.split()[-1] == "x":
+            move[i] = DEFAULT_MOVE_M
+        elif n.split()[-1] == "yaw":
+            move[i] = DEFAULT_MOVE_RAD
+    return move
+
+
+def _track(system: System, model, q: np.ndarray, y0: np.ndarray, move: np.ndarray,
+           threshold: float) -> bool:
+    """Whether the move y0 -> y0 + move stays reachable and conditioned: Newton's method on
+    y(q) = y0 + s move from the previous solution, s = 1/4 ... 1, each solution conditioned
+    above `threshold` and within the joint limits (task space)."""
+    mask, _ = output_layout(system)
+    joints = [jt for a in system.arms for jt in a.joints]
+    for s in (0.25, 0.5, 0.75, 1.0):
+        target = y0 + s * move
+        for _ in range(30):
+            err = wrap_angles(target - model.output(q), mask)
+            if np.abs(err).max() < 1e-10:
+                break
+            step = np.linalg.lstsq(model.output_jacobian(q), err, rcond=None)[0]
+            q = q + min(1.0, 0.5 / max(np.abs(step).max(), 1e-300)) * step
+        else:
+            return False
+        if conditioning(system, model, q) < threshold or not _within(joints, q):
+            return False
+    return True
+
+
+def choose_default(system: System, model, *, threshold: float = DEFAULT_CONDITIONING,
+                   draws: int = 200, seed: int = 0) -> DefaultChoice:
+    """The run of ``mac simulate`` for a file without a ``simulate:`` block.
+
+    A start at the mid-range of the joint limits is often a singular one (UR arms, Kinova:
+    q = 0 is stretched out, and "0.0000 mm" there only says that nothing moved).  The
+    candidates of :func:`_candidates` are tried in order and the first is taken whose output
+    Jacobian has sigma_min / sigma_max above `threshold` at the start and along the default
+    move (+5 cm x, +0.1 rad yaw of every output frame, a quintic over 0-1 s), within the joint
+    limits.  The run: 2 s, dt = 1 ms, 1 kHz, exact plant.
+
+    A closed chain: arm 0's candidates give the object pose (its tip times the inverse
+    grasp); the other arms close the chain by :func:`mac.closure` (guesses: arm 0's
+    candidate, the mid-range of the limits, closure's default), and the move is checked by
+    closure at its middle and end.
+
+    Parameters
+    ----------
+    system : System
+    model : mac.model.Model
+        ``mac.build_model(system)``.
+    threshold : float
+        Smallest accepted sigma_min / sigma_max.
+    draws : int
+        Random candidates after the fixed ones (a closed chain: a quarter as many).
+    seed : int
+
+    Returns
+    -------
+    DefaultChoice
+
+    Raises
+    ------
+    NoDefaultError
+        When no candidate passes.
+    """
+    from ..describe import Simulation
+
+    move = _default_move(system)
+    nq = system.nq
+    closed = system.controller.formulation == "closed_chain"
+    tried = 0
+    if not closed:
+        joints = [jt for a in system.arms for jt in a.joints]
+        for how, q in _candidates(joints, draws, seed):
+            tried += 1
+            c = conditioning(system, model, q)
+            if c > threshold and _track(system, model, q, model.output(q), move, threshold):
+                sim = Simulation(q0=np.asarray(q, dtype=float), qd0=np.zeros(nq), move=move,
+                                 move_time=(0.0, 1.0))
+                return DefaultChoice(sim, c, how, tried)
+    else:
+        from ..model import closure, euler_zyx
+
+        a0 = system.arms[0]
+        s0 = model.arm_slice(a0.name)
+        inv_grasp = np.linalg.inv(system.object.grasps[a0.name])
+        joints = [jt for a in system.arms for jt in a.joints]
+        mids = 0.5 * np.add(*_limits(joints))
+        for how, th in _candidates(a0.joints, max(draws // 4, 1), seed):
+            tried += 1
+            q = mids.copy()
+            q[s0] = th
+            T = model.tip_pose(q, a0.name) @ inv_grasp
+            e = euler_zyx(T[:3, :3])
+            y0 = np.r_[T[:2, 3], e[0]] if system.task.orientation == "planar" else np.r_[T[:3, 3], e]
+            guesses = [np.tile(th, len(system.arms)) if all(a.nq == a0.nq for a in system.arms) else q,
+                       q, None]
+            for guess in guesses:
+                try:
+                    qc = closure(system, y0, guess, model=model)
+                    if not (_within(joints, qc) and conditioning(system, model, qc) > threshold):
+                        continue
+                    ok, qs = True, qc
+                    for s in (0.5, 1.0):
+                        qs = closure(system, y0 + s * move, qs, model=model)
+                        ok = ok and _within(joints, qs) and conditioning(system, model, qs) > threshold
+                except ValueError:
+                    continue
+                if ok:
+                    sim = Simulation(q0=qc, qd0=np.zeros(nq), move=move, move_time=(0.0, 1.0),
+                                     object_pose=y0)
+                    return DefaultChoice(sim, conditioning(system, model, qc),
+                                         how + " for arm 0", tried)
+    raise NoDefaultError(
+        f"no simulate: block, and none of {tried} candidate joint states (mid-range of the "
+        f"limits, offsets, seeded draws) has sigma_min/sigma_max of dy/dq above {threshold:g} "
+        "along the default move (+5 cm x, +0.1 rad yaw)" + (" with the chain closed" if closed else "")
+        + "; add a simulate: block with q0" + (" and object_pose" if closed else ""))
+
+
+def default_simulation(system: System, model) -> "Simulation":
+    """The :class:`mac.describe.Simulation` of :func:`choose_default` (see there)."""
+    return choose_default(system, model).simulation
+
+
+# ----------------------------------------------------------------------------- reports
+
+#: status bits of <name>.h, with the words the report uses
+STATUS_BITS = {1: "SINGULAR", 2: "NONFINITE_INPUT", 4: "SATURATED", 8: "BAD_ARGUMENT",
+               16: "HELD", 32: "NONFINITE_INTERNAL"}
+#: the bits that mean the exact linearizing law was not applied (a failed run by default)
+DEGRADED = 1 | 2 | 8 | 16 | 32
+
+
+def status_summary(status: np.ndarray) -> tuple[str, bool]:
+    """The controller's status bits over a run in words.
+
+    Parameters
+    ----------
+    status : (K,) int
+        Status of every control tick (:attr:`SimResult.status`).
+
+    Returns
+    -------
+    text : str
+        e.g. "the controller damped 12 of 2001 ticks near a singularity (SINGULAR); held the
+        torque on 0 ticks (HELD)".
+    degraded : bool
+        True when a tick was damped, held, non-finite or a bad argument (bits 1, 2, 8, 16, 32).
+    """
+    status = np.asarray(status, dtype=int)
+    n = len(status)
+    count = {b: int(np.count_nonzero(status & b)) for b in STATUS_BITS}
+    if not status.any():
+        return f"0 on all {n} ticks (the exact linearizing law: no damping, no hold, no clipping)", False
+    parts = [f"the controller damped {count[1]} of {n} ticks near a singularity (SINGULAR)",
+             f"held the torque on {count[16]} ticks (HELD)"]
+    if count[2]:
+        parts.append(f"read a non-finite input on {count[2]} ticks (NONFINITE_INPUT)")
+    if count[32]:
+        parts.append(f"computed a non-finite value inside on {count[32]} ticks (NONFINITE_INTERNAL)")
+    if count[8]:
+        parts.append(f"got a null pointer on {count[8]} ticks (BAD_ARGUMENT)")
+    parts.append(f"clipped a torque to its limit on {count[4]} ticks (SATURATED)")
+    first = status.nonzero()[0][0]
+    text = "; ".join(parts) + f"; first at tick {first}"
+    return text, bool(np.any(status & DEGRADED))
+
+
+def _vec(v: np.ndarray) -> str:
+    return "[" + ", ".join(f"{x:.3g}" for x in np.asarray(v, dtype=float)) + "]"
+
+
+def report(result: SimResult, system: System) -> list[str]:
+    """What ``mac simulate`` prints after a run: errors with units and three significant
+    digits, the largest torque, the closed chain's drift and internal wrench per arm, and
+    the status bits in words (:func:`status_summary`).
+
+    Returns
+    -------
+    list of str
+        Lines, without trailing newlines.
+    """
+    r = result
+    lines = [f"  max position error {1e3 * r.max_position_error():.3g} mm, "
+             f"max velocity error {1e3 * r.max_velocity_error():.3g} mm/s, "
+             f"final position error {1e3 * r.final_position_error():.3g} mm"]
+    if r.max_orientation_error() is not None:
+        what = "yaw" if system.task.orientation == "planar" else "ZYX angle"
+        lines.append(f"  max {what} error {1e3 * r.max_orientation_error():.3g} mrad, "
+                     f"max {what} rate error {1e3 * r.max_orientation_rate_error():.3g} mrad/s")
+    i, k = np.unravel_index(np.argmax(np.abs(r.tau)), r.tau.shape)
+    rev = r.revolute if r.revolute is not None else np.ones(r.tau.shape[1], bool)
+    name = r.joint_names[k] if r.joint_names else f"joint {k + 1}"
+    lines.append(f"  max |tau| {abs(r.tau[i, k]):.3g} {'N m' if rev[k] else 'N'} ({name}, t = {r.t[i]:.3g} s)")
+    if system.controller.formulation == "closed_chain":
+        planar = system.task.orientation == "planar"
+        per = 3 if planar else 6
+        lines.append(f"  closed chain: max constraint drift {r.drift.max():.3g} m; internal wrench "
+                     "at the end (the contact wrenches' part in the grasp matrix's null space, "
+                     "world axes, at each tip):")
+        command = system.controller.extra.get("internal_wrench", "free")
+        width = max(len(a.name) for a in system.arms)
+        for n, a in enumerate(system.arms):
+            w = r.internal[-1][per * n:per * (n + 1)]
+            text = (f"f = {_vec(w[:2])} N, m_z = {w[2]:.3g} N m" if planar
+                    else f"f = {_vec(w[:3])} N, m = {_vec(w[3:])} N m")
+            if isinstance(command, dict):
+                c = np.asarray(command[a.name], dtype=float)
+                text += f"  (commanded, object frame: f = {_vec(c[:3])} N, m = {_vec(c[3:])} N m)"
+            lines.append(f"    {a.name + ':':<{width + 1}} {text}")
+        if not isinstance(command, dict):
+            lines.append("    (internal_wrench: free, the minimum weighted-energy distribution)")
+    text, _ = status_summary(r.status)
+    lines.append(f"  status: {text}")
+    return lines
+
+
+# ----------------------------------------------------------------------------- plot
+
+def _spans(t: np.ndarray, on: np.ndarray) -> list[tuple[float, float]]:
+    """Time intervals where `on` holds (each sample covers up to the next one)."""
+    out = []
+    idx = np.flatnonzero(np.diff(np.r_[0, on.astype(int), 0]))
+    dt = float(t[1] - t[0]) if len(t) > 1 else 1e-3
+    for a, b in zip(idx[::2], idx[1::2]):
+        out.append((float(t[a]), float(t[b - 1]) + dt))
+    return out
+
+
+def plot(result: SimResult, path=None, title: str = ""):
+    """One panel per quantity kind, against time.
+
+    Panels: the position outputs y and the reference y_d (m); position error y - y_d (mm);
+    its rate (mm/s); with angle outputs also their y and y_d (rad), error (mrad) and rate
+    error (mrad/s); the joint torques (N m, N for a prismatic joint).  Legends carry the
+    output names (:func:`output_names`) and joint names; a tick with a status bit set is
+    shaded (orange SINGULAR, red HELD / NONFINITE_*, purple SATURATED) in every panel.
+
+    Parameters
+    ----------
+    result : SimResult
+    path : str or Path or None
+        Where to save (format from the suffix, 110 dpi); None only builds the figure.
+    title : str
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (Agg canvas; no pyplot state).
+    """
+    # lazily: matplotlib costs ~0.3 s of import time that `mac compile` should not pay
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Patch
+
+    t = result.t
+    names = list(result.names) or [f"y{j}" for j in range(result.e.shape[1])]
+    pos = result.position_rows.ravel()
+    ang = np.concatenate(result.angle_rows()) if result.angle_rows() else np.zeros(0, dtype=int)
+    has_ref = result.y is not None and result.yd is not None
+    panels = []  # (ylabel, [(series, label, style)])
+    if has_ref:
+        panels.append(("position y, y_d (m)",
+                       [(result.y[:, j], names[j], "-") for j in pos]
+                       + [(result.yd[:, j], f"{names[j]} ref", "--") for j in pos]))
+    panels.append(("position error (mm)", [(1e3 * result.e[:, j], names[j], "-") for j in pos]))
+    panels.append(("position rate error (mm/s)", [(1e3 * result.ed[:, j], names[j], "-") for j in pos]))
+    if ang.size:
+        if has_ref:
+            # y_d + the wrapped error: the measured angle without the 2 pi jumps of atan2
+            panels.append(("angles y, y_d (rad)",
+                           [(result.yd[:, j] + result.e[:, j], names[j], "-") for j in ang]
+                           + [(result.yd[:, j], f"{names[j]} ref", "--") for j in ang]))
+        panels.append(("angle error (mrad)", [(1e3 * result.e[:, j], names[j], "-") for j in ang]))
+        panels.append(("angle rate error (mrad/s)", [(1e3 * result.ed[:, j], names[j], "-") for j in ang]))
+    rev = result.revolute if result.revolute is not None else np.ones(result.tau.shape[1], bool)
+    jn = list(result.joint_names) or [f"q{i + 1}" for i in range(result.tau.shape[1])]
+    # one line style per arm (names "arm joint"), colours by joint within the arm
+    owner = [n.split(" ")[0] if " " in n else "" for n in jn]
+    arms = list(dict.fromkeys(owner))
+    styles = ["-", "--", ":", "-."]
+    panels.append(("joint torque (N m)" if rev.all() else "joint torque (N m) / force (N)",
+                   [(result.tau[:, i], jn[i], styles[arms.index(owner[i]) % 4],
+                     f"C{owner[:i].count(owner[i]) % 10}") for i in range(result.tau.shape[1])]))
+
+    # two columns: positions left, angles right, torques across the bottom
+    ncol = 2 if ang.size else 1
+    left = [p for p in panels if not p[0].startswith(("angle", "joint"))]
+    right = [p for p in panels if p[0].startswith("angle")]
+    nrow = max(len(left), len(right)) + 1
+    fig = Figure(figsize=(7 * ncol + 1, 2.6 * nrow), layout="constrained")
+    FigureCanvasAgg(fig)
+    gs = fig.add_gridspec(nrow, ncol)
+    axes = []
+    for c, col in enumerate((left, right)[:ncol]):
+        for r, p in enumerate(col):
+            axes.append((fig.add_subplot(gs[r, c]), p))
+    axes.append((fig.add_subplot(gs[nrow - 1, :]), panels[-1]))
+    status = np.asarray(result.status, dtype=int)
+    shades = [("SINGULAR (damped)", status & 1, "tab:orange"),
+              ("HELD / NONFINITE", status & (2 | 8 | 16 | 32), "tab:red"),
+              ("SATURATED", status & 4, "tab:purple")]
+    marks = [(lab, _spans(t, on != 0), col) for lab, on, col in shades if np.any(on)]
+    for ax, (ylabel, series) in axes:
+        nsolid = sum(1 for x in series if x[2] == "-")
+        for k, (v, lab, style, *colour) in enumerate(series):
+            # a reference (dashed) takes the colour of its response
+            c = colour[0] if colour else f"C{(k if k < nsolid else k - nsolid) % 10}"
+            ax.plot(t, v, style, label=lab, lw=1.2 if style == "-" else 1.0, color=c)
+        for lab, spans, col in marks:
+            for a, b in spans:
+                ax.axvspan(a, b, color=col, alpha=0.2, lw=0)
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+        ax.set_xlim(t[0], t[-1])
+        ax.legend(fontsize=7, ncol=min(6, max(1, (len(series) + 1) // 2)), loc="best", framealpha=0.7)
+        ax.sharex(axes[0][0]) if ax is not axes[0][0] else None
+    axes[-1][0].set_xlabel("time (s)")
+    if marks:
+        fig.legend(handles=[Patch(color=col, alpha=0.3, label=lab) for lab, _, col in marks],
+                   loc="outside upper right", fontsize=8, title="status", title_fontsize=8)
+    fig.suptitle(title or "closed-loop simulation")
+    if path is not None:
+        fig.savefig(path, dpi=110)
+    return fig
 
 
 class ClosedChainPlant:
