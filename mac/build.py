@@ -30,7 +30,7 @@ from typing import Callable, Iterator, Sequence
 
 import numpy as np
 
-from .describe import DescribeError
+from .errors import BuildError, DescribeError
 
 __all__ = ["BuildError", "CFLAGS", "build_shared", "check_cross_toolchain", "compiler_command", "Controller",
            "driver_defines", "load", "LoadError", "MissingTool", "OutputError", "output_lock", "target_cflags"]
@@ -46,24 +46,6 @@ def target_cflags(target: str, opt: str = "-O2") -> list[str]:
 def driver_defines(name: str) -> list[str]:
     """-D flags that point the drivers in csrc/ (bench, fuzz, firmware main) at controller `name`."""
     return [f"-DMAC_BENCH_NAME={name}", f"-DMAC_BENCH_UPPER={name.upper()}", f'-DMAC_BENCH_HEADER="{name}.h"']
-
-
-class BuildError(RuntimeError):
-    """A failed compiler run: carries the command, the folder (kept) and stderr.
-
-    Parameters
-    ----------
-    command : list
-    folder : path
-        Where the compiler ran.
-    stderr : str
-    note : str
-        Appended to the first line (e.g. that the folder is kept for inspection).
-    """
-
-    def __init__(self, command: Sequence[str], folder: Path, stderr: str, note: str = "") -> None:
-        self.command, self.folder, self.stderr = list(command), Path(folder), stderr
-        super().__init__(f"build failed in {folder}{note}:\n$ {' '.join(map(str, command))}\n{stderr}")
 
 
 class MissingTool(DescribeError):

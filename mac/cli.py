@@ -254,11 +254,14 @@ def _bench(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
+    from . import __version__
+
     parser = _Parser(prog="mac", description="multi-arm controller compiler")
+    parser.add_argument("--version", action="version", version=f"mac {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     p = sub.add_parser("compile", help="compile a system file into C (OUTDIR/c) and a library")
     p.add_argument("system", help="system file (YAML)")
-    p.add_argument("-o", "--outdir", help="output folder (default build/NAME)")
+    p.add_argument("-o", "--outdir", help="output folder (default mac-out/NAME)")
     p.add_argument("--target", choices=["cortex-m4f"],
                    help="also cross-compile OUTDIR/c and report flash and RAM (needs arm-none-eabi-gcc)")
     p.set_defaults(run=_compile)
@@ -304,8 +307,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _run(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> int:
     """Parse and run one command; bad input, build errors and bugs end in one line."""
-    from .build import BuildError
-    from .describe import DescribeError
+    from .errors import BuildError, DescribeError  # light: no NumPy or SymPy before parsing
 
     try:
         args = parser.parse_args(argv)

@@ -31,6 +31,8 @@ import numpy as np
 import sympy as sp
 import yaml
 
+from .errors import DescribeError
+
 __all__ = [
     "DescribeError", "Placement", "Joint", "Arm", "GraspedObject", "Task", "Controller",
     "Simulation", "Codegen", "System", "load_system", "builtin_tables", "parse_expression", "resolve_urdf",
@@ -78,24 +80,6 @@ PERTURBATION = (-1.0, 10.0)  # plant parameters x (1 + p): p > -1 keeps masses p
 
 MAX_NAME_LENGTH = 40
 """Longest system or arm name: ``<name>_control.h`` and ``_mac_<name>_<hash>.so`` stay short."""
-
-
-class DescribeError(ValueError):
-    """Bad input: names the file, the key path and what was expected.
-
-    Parameters
-    ----------
-    file : str
-        The file that holds the bad value.
-    key : str
-        Dotted key path inside the file (``arms[1].dh.links[0].m``).
-    expected : str
-        What the key should have held, and what it held.
-    """
-
-    def __init__(self, file: str | os.PathLike, key: str, expected: str) -> None:
-        self.file, self.key, self.expected = str(file), key, expected
-        super().__init__(f"{self.file}: {key or '<top level>'}: {expected}")
 
 
 # ----------------------------------------------------------------------------- expressions
