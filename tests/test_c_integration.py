@@ -59,6 +59,20 @@ def _main_source(lang: str) -> str:
             "int main(void) {\n" + "".join(body) + "  return 0;\n}\n")
 
 
+def _objects(root: Path, tmp_path: Path) -> dict[str, list[Path]]:
+    """Every source of both controllers compiled warning-free to an object, each in its own
+    folder (its headers beside it, as a firmware build does); per folder, the objects."""
+    out: dict[str, list[Path]] = {}
+    for d in ("puma", "ur5f"):
+        for s in sorted((root / d / "c").glob("*.c")):
+            o = tmp_path / f"{d}_{s.stem}.o"
+            r = subprocess.run([*compiler_command(), *CFLAGS, "-c", str(s), "-o", str(o)], cwd=s.parent,
+                               capture_output=True, text=True)
+            assert r.returncode == 0 and r.stderr == "", r.stderr
+            out.setdefault(d, []).append(o)
+    return out
+
+
 def _expected(puma, ur5c) -> dict[str, np.ndarray]:
     out = {}
     for name, ctrl, q in (("puma560", puma, Q_PUMA), ("ur5", ur5c, Q_UR5)):
@@ -86,14 +100,7 @@ def test_double_and_float_controllers_in_one_program(pair, tmp_path):
     root, puma, ur5c = pair
     main = tmp_path / "main.c"
     main.write_text(_main_source("c"))
-    srcs = sorted(str(p) for d in ("puma", "ur5f") for p in (root / d / "c").glob("*.c"))
-    objs = []
-    for s in srcs:  # each source with its own folder's headers, as a firmware build would
-        o = tmp_path / (Path(s).parent.parent.name + "_" + Path(s).stem + ".o")
-        r = subprocess.run([*compiler_command(), *CFLAGS, "-I", str(Path(s).parent), "-c", s, "-o", str(o)],
-                           capture_output=True, text=True)
-        assert r.returncode == 0 and r.stderr == "", r.stderr
-        objs.append(str(o))
+    objs = [str(o) for os_ in _objects(root, tmp_path).values() for o in os_]
     exe = tmp_path / "both"
     r = subprocess.run([*compiler_command(), *CFLAGS, "-I", str(root / "puma" / "c"), "-I", str(root / "ur5f" / "c"),
                         str(main), *objs, "-o", str(exe), "-lm"], capture_output=True, text=True)
@@ -108,12 +115,7 @@ def test_cpp_caller_links_against_the_c_objects(pair, tmp_path):
     root, puma, ur5c = pair
     main = tmp_path / "main.cpp"
     main.write_text(_main_source("c++").replace("#include <stdio.h>", "#include <cstdio>"))
-    objs = []
-    for d in ("puma", "ur5f"):
-        for s in sorted((root / d / "c").glob("*.c")):
-            o = tmp_path / f"{d}_{s.stem}.o"
-            subprocess.run([*compiler_command(), *CFLAGS, "-c", str(s), "-o", str(o)], check=True, cwd=s.parent)
-            objs.append(str(o))
+    objs = [str(o) for os_ in _objects(root, tmp_path).values() for o in os_]
     exe = tmp_path / "cpp"
     r = subprocess.run(["g++", "-std=c++11", "-Wall", "-Wextra", "-Wpedantic", "-Werror",
                         "-I", str(root / "puma" / "c"), "-I", str(root / "ur5f" / "c"), str(main), *objs,
@@ -193,10 +195,9 @@ def test_symbols_are_prefixed_and_there_is_no_mutable_static_data(pair, tmp_path
     """Every external symbol of the objects carries the controller's prefix (nm), and no
     object has .data or .bss: the only state is the caller's work struct."""
     root, puma, ur5c = pair
+    objects = _objects(root, tmp_path)
     for d, name in (("puma", "puma560"), ("ur5f", "ur5")):
-        for s in sorted((root / d / "c").glob("*.c")):
-            o = tmp_path / f"{d}_{s.stem}.o"
-            subprocess.run([*compiler_command(), *CFLAGS, "-c", str(s), "-o", str(o)], check=True, cwd=s.parent)
+        for o in objects[d]:
             syms = subprocess.run(["nm", "-g", "--defined-only", str(o)], capture_output=True, text=True,
                                   check=True).stdout.split("\n")
             names = [l.split()[-1] for l in syms if l.strip()]
