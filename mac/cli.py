@@ -252,6 +252,28 @@ def _bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _schema_cmd(args: argparse.Namespace) -> int:
+    """``mac schema``: every key of the system file (or its JSON Schema, or Markdown)."""
+    from . import schema  # light: no NumPy, SymPy or CasADi
+
+    print(schema.json_text() if args.json else schema.markdown() if args.markdown else schema.text(),
+          end="\n" if not args.json else "")
+    return 0
+
+
+def _explain(args: argparse.Namespace) -> int:
+    """``mac explain KEY``: one key's type, unit, default and meaning."""
+    from . import schema
+
+    try:
+        print(schema.explain(args.key))
+    except schema.UnknownKey as exc:
+        hint = f" (did you mean '{exc.near[0]}'?)" if exc.near else ""
+        raise _UsageError(f"unknown key '{args.key}'{hint}; 'mac schema' lists every key",
+                          "explain") from None
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     from . import __version__
@@ -298,6 +320,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--iterations", type=int, default=200000, help="ticks per batch (200000)")
     p.add_argument("--no-reference", action="store_true", help="skip the Pinocchio reference (csrc/reference)")
     p.set_defaults(run=_bench)
+    p = sub.add_parser("schema", help="every key of the system file: type, unit, default, meaning",
+                       description="Print every key of the system file with its type, unit, "
+                       "default and meaning (generated from the validator's schema, mac/schema.py).")
+    fmt = p.add_mutually_exclusive_group()
+    fmt.add_argument("--json", action="store_true",
+                     help="print the JSON Schema (draft 2020-12) of the file instead")
+    fmt.add_argument("--markdown", action="store_true",
+                     help="print the Markdown table of the README's system-file section")
+    p.set_defaults(run=_schema_cmd)
+    p = sub.add_parser("explain", help="one key of the system file, e.g. controller.lq.horizon")
+    p.add_argument("key", help="a key path: controller.lq.horizon, arms[].dh[].m, arms[0].base.xyz")
+    p.set_defaults(run=_explain)
     try:
         return _run(parser, argv)
     except KeyboardInterrupt:  # first: the handlers below may not be imported yet

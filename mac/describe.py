@@ -31,7 +31,12 @@ import numpy as np
 import sympy as sp
 import yaml
 
+from . import schema as _schema
 from .errors import DescribeError
+# the ranges of the file's numbers live in the schema, beside the keys they bound
+from .schema import (HORIZON, LQ_Q_MAX, LQ_R, LQ_RATIO_MAX, MAX_ANGLE, MAX_ARMS, MAX_FORCE,
+                     MAX_GRAVITY, MAX_INERTIA, MAX_JOINTS, MAX_LENGTH, MAX_MASS, MAX_MOTOR,
+                     MAX_NAME_LENGTH, MAX_STEPS, MAX_ZETA, OMEGA_N, PERTURBATION)
 
 __all__ = [
     "DescribeError", "Placement", "Joint", "Arm", "GraspedObject", "Task", "Controller",
@@ -58,30 +63,6 @@ C_HEADERS = frozenset(
     "poll pthread sched strings syslog termios unistd utime".split())
 WINDOWS_DEVICES = frozenset(["con", "prn", "aux", "nul", *(f"com{i}" for i in range(1, 10)),
                              *(f"lpt{i}" for i in range(1, 10))])
-# Sane ranges of the numbers of a system file (README, "The system file"): far beyond any
-# real arm, but small enough that products in the model and the Riccati solve stay finite.
-MAX_MASS = 1e6            # kg
-MAX_INERTIA = 1e6         # kg m^2, principal moments (and reflected rotor inertia)
-MAX_LENGTH = 1e3          # m: DH a and d, centres of mass, placements
-MAX_ANGLE = 1e3           # rad
-MAX_GRAVITY = 100.0       # m/s^2, |g|
-MAX_MOTOR = 1e6           # |Jm|, |G|, |B|, |Tc|
-MAX_FORCE = 1e9           # N or N m: torque limits, internal wrenches
-OMEGA_N = (1e-3, 1e3)     # rad/s; design.py's Riccati solve is checked (and fast) on this box
-MAX_ZETA = 100.0
-LQ_Q_MAX = 1e10
-LQ_R = (1e-10, 1e10)
-LQ_RATIO_MAX = 1e12       # q / r: LQ gains up to about sqrt(q / r) = 1e6
-HORIZON = (1e-3, 1e4)     # s
-MAX_ARMS = 16
-MAX_JOINTS = 64           # per arm
-MAX_STEPS = 10_000_000    # simulate.duration / simulate.dt
-PERTURBATION = (-1.0, 10.0)  # plant parameters x (1 + p): p > -1 keeps masses positive
-
-MAX_NAME_LENGTH = 40
-"""Longest system or arm name: ``<name>_control.h`` and ``_mac_<name>_<hash>.so`` stay short."""
-
-
 # ----------------------------------------------------------------------------- expressions
 
 _FUNCTIONS = {"sin": sp.sin, "cos": sp.cos, "tan": sp.tan, "asin": sp.asin, "acos": sp.acos,
@@ -193,8 +174,9 @@ def parse_expression(text: str, symbols: Iterable[str] = ()) -> sp.Expr:
                 raise ValueError(f"'{_clip(ast.unparse(node), 40)}': {exc}") from None
         raise ValueError(f"'{ast.unparse(node)}' is not allowed in an expression")
 
-    if len(text) > 500:
-        raise ValueError(f"an expression of {len(text)} characters is too long (500 at most)")
+    if len(text) > _schema.MAX_EXPRESSION:
+        raise ValueError(f"an expression of {len(text)} characters is too long "
+                         f"({_schema.MAX_EXPRESSION} at most)")
     try:
         return walk(ast.parse(text.strip(), mode="eval"))
     except SyntaxError as exc:
@@ -350,15 +332,15 @@ class GraspedObject:
 class Task:
     """Task output: ``orientation`` is 'zyx' (position + ZYX Euler angles), 'none'
     (position only) or 'planar' (x, y and the rotation about z, for planar arms)."""
-    orientation: str = "zyx"
+    orientation: str = _schema.key("task.orientation").default
 
 
 @dataclass(frozen=True)
 class Controller:
     """Controller options (see DESIGN.md); `extra` keeps the formulation-specific keys."""
-    formulation: str = "task_space"
-    zeta: float = 1.0
-    omega_n: float = 10.0
+    formulation: str = _schema.key("controller.formulation").default
+    zeta: float = _schema.key("controller.poles.zeta").default
+    omega_n: float = _schema.key("controller.poles.omega_n").default
     lq: Mapping[str, Any] | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)
 
@@ -390,21 +372,21 @@ class Simulation:
     """
     q0: np.ndarray
     qd0: np.ndarray
-    duration: float = 2.0
-    dt: float = 1e-3
-    rate: float | None = 1000.0
+    duration: float = _schema.key("simulate.duration").default
+    dt: float = _schema.key("simulate.dt").default
+    rate: float | None = _schema.key("simulate.rate").default
     offset: np.ndarray | None = None
     move: np.ndarray | None = None
-    move_time: tuple[float, float] = (0.0, 1.0)
-    perturbation: float = 0.0
-    table: tuple[float, ...] = (0.0, -0.05, 0.05, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3)
+    move_time: tuple[float, float] = tuple(_schema.key("simulate.move_time").default)
+    perturbation: float = _schema.key("simulate.perturbation").default
+    table: tuple[float, ...] = tuple(_schema.key("simulate.table").default)
     object_pose: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
 class Codegen:
     """Code generation options: ``real`` is 'double' or 'float'."""
-    real: str = "double"
+    real: str = _schema.key("codegen.real").default
 
 
 @dataclass(frozen=True)
@@ -471,6 +453,20 @@ class _Reader:
                 raise self.fail(_join(key, k), "missing required key")
         return node
 
+    def block(self, node: Any, key: str, spec: _schema.Key) -> Mapping[str, Any]:
+        """A mapping with the keys of `spec` (mac.schema), its required ones present."""
+        return self.mapping(node, key, spec.names, spec.required_names)
+
+    def value(self, node: Any, key: str, spec: _schema.Key, **bounds: Any) -> float:
+        """A number in the range of `spec` (mac.schema); `bounds` override its bounds."""
+        return self.number(node, key, **{**spec.bounds(), **bounds})
+
+    def values(self, node: Any, key: str, spec: _schema.Key, sizes: Sequence[int] | None = None,
+               **bounds: Any) -> np.ndarray:
+        """A list of numbers in the range of `spec`, of `sizes` or the spec's fixed sizes."""
+        return self.vector(node, key, spec.sizes if sizes is None else sizes,
+                           **{**spec.bounds(), **bounds})
+
     def number(self, node: Any, key: str, *, positive: bool = False, nonnegative: bool = False,
                lo: float | None = None, hi: float | None = None, unit: str = "") -> float:
         """A finite number, optionally in a range.
@@ -533,14 +529,16 @@ class _Reader:
     def placement(self, node: Any, key: str) -> np.ndarray:
         if node is None:
             return np.eye(4)
-        node = self.mapping(node, key, ("xyz", "rpy"))
-        xyz = self.vector(node.get("xyz", [0, 0, 0]), _join(key, "xyz"), (3,), hi=MAX_LENGTH, unit="m")
-        rpy = self.vector(node.get("rpy", [0, 0, 0]), _join(key, "rpy"), (3,), hi=MAX_ANGLE, unit="rad")
+        spec = _schema.key("arms[].base")
+        node = self.block(node, key, spec)
+        xs, rs = spec.child("xyz"), spec.child("rpy")
+        xyz = self.values(xs.get(node), _join(key, "xyz"), xs)
+        rpy = self.values(rs.get(node), _join(key, "rpy"), rs)
         return Placement(tuple(xyz), tuple(rpy)).matrix
 
     def inertia(self, node: Any, key: str, *, definite: bool = True, physical: bool = True) -> np.ndarray:
         """[Ixx, Iyy, Izz] or [Ixx, Iyy, Izz, Ixy, Ixz, Iyz] -> symmetric (3, 3)."""
-        v = self.vector(node, key, (3, 6), hi=MAX_INERTIA, unit="kg m^2")
+        v = self.values(node, key, _schema.key("object.inertia"))
         ixy, ixz, iyz = v[3:] if len(v) == 6 else (0.0, 0.0, 0.0)
         inertia = np.array([[v[0], ixy, ixz], [ixy, v[1], iyz], [ixz, iyz, v[2]]])
         check_inertia(inertia, lambda what: self.fail(key, what), definite=definite,
@@ -682,26 +680,29 @@ def _show(node: Any, limit: int = 60) -> str:
 
 def builtin_tables() -> list[str]:
     """Names of the built-in DH tables (``mac/data/*.yaml``)."""
-    return sorted(p.stem for p in DATA.glob("*.yaml"))
+    return _schema.builtin_tables()
 
 
-_DH_LINK_KEYS = ("joint", "a", "d", "alpha", "theta", "offset", "m", "r", "I",
-                 "Jm", "G", "B", "Tc", "qlim", "tau_max")
+_DH = "arms[].dh"
+_ROW = "arms[].dh[]"
 
 
 def _dh_table(rd: _Reader, node: Any, key: str) -> tuple[str, list[Mapping]]:
     """Return (convention, links) from a DH table mapping or a list of standard rows."""
+    spec = _schema.key(_DH)
+    most = spec.count[1]
     if isinstance(node, list):
-        if not node or len(node) > MAX_JOINTS:
-            raise rd.fail(key, f"expected a non-empty list of at most {MAX_JOINTS} DH rows; got "
+        if not node or len(node) > most:
+            raise rd.fail(key, f"expected a non-empty list of at most {most} DH rows; got "
                                f"{len(node)}")
         return "standard", node
-    node = rd.mapping(node, key, ("name", "source", "convention", "links"), ("links",))
-    conv = rd.choice(node.get("convention", "standard"), _join(key, "convention"),
-                     ("standard", "modified"))
+    node = rd.block(node, key, spec)
+    cs = spec.child("convention")
+    conv = rd.choice(cs.get(node), _join(key, "convention"), cs.choices)
     links = node["links"]
-    if not isinstance(links, list) or not links or len(links) > MAX_JOINTS:
-        raise rd.fail(_join(key, "links"), f"expected a non-empty list of at most {MAX_JOINTS} DH "
+    most = spec.child("links").count[1]
+    if not isinstance(links, list) or not links or len(links) > most:
+        raise rd.fail(_join(key, "links"), f"expected a non-empty list of at most {most} DH "
                                            f"rows; got {_show(links)}")
     return conv, links
 
@@ -719,23 +720,25 @@ def _dh_joints(rd: _Reader, conv: str, links: list, key: str, trusted: bool,
     """
     joints: list[Joint] = []
     carry = np.eye(4)  # link frame i-1 in joint frame i-1
+    spec = _schema.key(_ROW)
+    s = spec.child
     for i, row in enumerate(links):
         k = f"{key}[{i}]"
-        row = rd.mapping(row, k, _DH_LINK_KEYS, ("a", "alpha", "m", "r", "I"))
-        kind = rd.choice(row.get("joint", "revolute"), _join(k, "joint"), ("revolute", "prismatic"))
-        num = lambda name, hi, unit: rd.number(row.get(name, 0.0), _join(k, name), hi=hi, unit=unit)
-        a, alpha = num("a", MAX_LENGTH, "m"), num("alpha", MAX_ANGLE, "rad")
-        offset = num("offset", *((MAX_ANGLE, "rad") if kind == "revolute" else (MAX_LENGTH, "m")))
+        row = rd.block(row, k, spec)
+        kind = rd.choice(s("joint").get(row), _join(k, "joint"), s("joint").choices)
+        num = lambda name, **b: rd.value(s(name).get(row), _join(k, name), s(name), **b)
+        a, alpha = num("a"), num("alpha")
+        offset = num("offset", unit="rad" if kind == "revolute" else "m")
         if kind == "revolute":
             if "theta" in row:
                 raise rd.fail(_join(k, "theta"), "a revolute joint's theta is its variable; "
                                                  "give a constant angle as 'offset'")
-            d, theta = num("d", MAX_LENGTH, "m"), 0.0
+            d, theta = num("d"), 0.0
         else:
             if "d" in row:
                 raise rd.fail(_join(k, "d"), "a prismatic joint's d is its variable; "
                                              "give a constant length as 'offset'")
-            d, theta = 0.0, num("theta", MAX_ANGLE, "rad")
+            d, theta = 0.0, num("theta")
         Rz = lambda ang: homogeneous(_rot("z", ang), (0, 0, 0))
         Tz = lambda s: homogeneous(np.eye(3), (0, 0, s))
         if conv == "standard":
@@ -748,9 +751,9 @@ def _dh_joints(rd: _Reader, conv: str, links: list, key: str, trusted: bool,
                 Tz(d) @ Rz(offset) if kind == "revolute" else Rz(theta) @ Tz(offset))
             post = np.eye(4)
         placement = _clean(carry @ pre)
-        mass = rd.number(row["m"], _join(k, "m"), nonnegative=trusted, positive=not trusted,
-                         hi=MAX_MASS, unit="kg")
-        r = rd.vector(row["r"], _join(k, "r"), (3,), hi=MAX_LENGTH, unit="m")
+        # a built-in table may give a mass of 0 (the PUMA's unmeasured link 1)
+        mass = num("m", **({"positive": False, "nonnegative": True} if trusted else {}))
+        r = rd.values(row["r"], _join(k, "r"), s("r"))
         # the built-in tables are published data (the PUMA's lumped link 3 breaks the
         # triangle inequality); written rows must describe physical bodies
         inertia = rd.inertia(row["I"], _join(k, "I"), definite=not trusted, physical=not trusted)
@@ -759,15 +762,14 @@ def _dh_joints(rd: _Reader, conv: str, links: list, key: str, trusted: bool,
         motor = {name: row[name] for name in ("Jm", "G", "B", "Tc", "tau_max") if name in row}
         for name in ("Jm", "G", "B"):
             if name in motor:
-                motor[name] = rd.number(motor[name], _join(k, name), hi=MAX_MOTOR)
+                motor[name] = num(name)
         if "Tc" in motor:
-            motor["Tc"] = tuple(rd.vector(motor["Tc"], _join(k, "Tc"), (2,), hi=MAX_MOTOR))
+            motor["Tc"] = tuple(rd.values(motor["Tc"], _join(k, "Tc"), s("Tc")))
         if "tau_max" in motor:
-            motor["tau_max"] = rd.number(motor["tau_max"], _join(k, "tau_max"), positive=True,
-                                         hi=MAX_FORCE, unit="N m or N")
+            motor["tau_max"] = num("tau_max")
         qlim = None
         if "qlim" in row:
-            qlim = tuple(rd.vector(row["qlim"], _join(k, "qlim"), (2,)))
+            qlim = tuple(rd.values(row["qlim"], _join(k, "qlim"), s("qlim")))
             if not qlim[0] < qlim[1]:
                 raise rd.fail(_join(k, "qlim"), f"expected [lower, upper] with lower < upper; "
                                                 f"got [{_num(qlim[0])}, {_num(qlim[1])}]")
@@ -1073,13 +1075,14 @@ def _urdf_joints(rd: _Reader, node: Mapping, key: str, base_dir: Path, base: np.
 
 # ----------------------------------------------------------------------------- system
 
-_TOP_KEYS = ("name", "gravity", "arms", "object", "task", "controller", "codegen", "simulate")
-_ARM_KEYS = ("name", "dh", "urdf", "tip", "root", "base", "tool", "armature")
-_CONTROLLER_KEYS = ("formulation", "poles", "lq", "load_weights", "internal_wrench",
-                    "singular_threshold", "torque_limits", "null_damping")
-FORMULATIONS = ("task_space", "closed_chain")
-_FORMULATION_ONLY = {"load_weights": "closed_chain", "internal_wrench": "closed_chain",
-                     "null_damping": "task_space"}
+# The keys, choices, ranges and defaults are mac.schema's (its key() look-ups below), so that
+# a key cannot be validated without being documented; these names are derived from it.
+_TOP_KEYS = _schema.ROOT.names
+_ARM_KEYS = _schema.key("arms[]").names
+_CONTROLLER_KEYS = _schema.key("controller").names
+FORMULATIONS = _schema.key("controller.formulation").choices
+_FORMULATION_ONLY = {c.name: c.applies_to for c in _schema.key("controller").children
+                     if c.applies_to}
 
 
 def load_system(path: str | os.PathLike) -> System:
@@ -1284,19 +1287,22 @@ def load_yaml(path: Path) -> Any:
 def system_from_dict(doc: Any, path: Path) -> System:
     """Build a :class:`System` from an already loaded YAML tree (see :func:`load_system`)."""
     rd = _Reader(path)
-    doc = rd.mapping(doc, "", _TOP_KEYS, ("name", "arms"))
+    S = _schema.key
+    doc = rd.block(doc, "", _schema.ROOT)
     name = rd.identifier(doc["name"], "name", file_name=True)
-    gravity = rd.vector(doc.get("gravity", [0, 0, -9.81]), "gravity", (3,), hi=MAX_GRAVITY, unit="m/s^2")
-    if np.linalg.norm(gravity) > MAX_GRAVITY:
-        raise rd.fail("gravity", f"expected |g| <= {_num(MAX_GRAVITY)} m/s^2; got "
+    gs = S("gravity")
+    gravity = rd.values(gs.get(doc), "gravity", gs)
+    if np.linalg.norm(gravity) > gs.range.hi:
+        raise rd.fail("gravity", f"expected |g| <= {_num(gs.range.hi)} {gs.unit}; got "
                                  f"{_num(float(np.linalg.norm(gravity)))}")
-    task_node = rd.mapping(_opt(doc.get("task")), "task", ("orientation",))
-    task = Task(rd.choice(task_node.get("orientation", "zyx"), "task.orientation",
-                          ("zyx", "none", "planar")))
+    task_node = rd.block(_opt(doc.get("task")), "task", S("task"))
+    os_ = S("task.orientation")
+    task = Task(rd.choice(os_.get(task_node), "task.orientation", os_.choices))
     rd.physical = task.orientation != "planar"
     arms_node = doc["arms"]
-    if not isinstance(arms_node, list) or not arms_node or len(arms_node) > MAX_ARMS:
-        raise rd.fail("arms", f"expected a non-empty list of at most {MAX_ARMS} arms; got {_show(arms_node)}")
+    most = S("arms").count[1]
+    if not isinstance(arms_node, list) or not arms_node or len(arms_node) > most:
+        raise rd.fail("arms", f"expected a non-empty list of at most {most} arms; got {_show(arms_node)}")
     arms = []
     for i, a in enumerate(arms_node):
         arms.append(_arm(rd, a, f"arms[{i}]", path.parent))
@@ -1307,8 +1313,8 @@ def system_from_dict(doc: Any, path: Path) -> System:
         seen.add(a.name)
 
     controller = _controller(rd, _opt(doc.get("controller")))
-    cg = rd.mapping(_opt(doc.get("codegen")), "codegen", ("real",))
-    codegen = Codegen(rd.choice(cg.get("real", "double"), "codegen.real", ("double", "float")))
+    cg = rd.block(_opt(doc.get("codegen")), "codegen", S("codegen"))
+    codegen = Codegen(rd.choice(S("codegen.real").get(cg), "codegen.real", S("codegen.real").choices))
     obj = _object(rd, doc["object"], [a.name for a in arms]) if doc.get("object") is not None else None
     if obj is not None and controller.formulation != "closed_chain":
         raise rd.fail("object", "applies to controller.formulation closed_chain only (the arms "
@@ -1329,38 +1335,43 @@ def system_from_dict(doc: Any, path: Path) -> System:
 
 def _simulation(rd: _Reader, node: Any, nq: int, ny: int) -> Simulation:
     k = "simulate"
-    node = rd.mapping(node, k, ("q0", "qd0", "object_pose", "duration", "dt", "rate", "offset",
-                                "move", "move_time", "perturbation", "table"))
-    vec = lambda key, n: rd.vector(node[key], f"{k}.{key}", (n,), hi=MAX_LENGTH) if key in node else None
-    q0 = vec("q0", nq)
-    qd0 = vec("qd0", nq)
-    rate = node.get("rate", 1000.0)
-    mt = vec("move_time", 2)
+    spec = _schema.key(k)
+    S = spec.child
+    node = rd.block(node, k, spec)
+    sizes = {"nq": nq, "ny": ny}
+    vec = lambda key: rd.values(node[key], f"{k}.{key}", S(key),
+                                [sizes.get(n, n) for n in S(key).sizes]) if key in node else None
+    q0 = vec("q0")
+    qd0 = vec("qd0")
+    rate = S("rate").get(node)
+    mt = vec("move_time")
     if mt is not None and not 0 <= mt[0] < mt[1]:
         raise rd.fail(f"{k}.move_time", f"expected [t0, tf] with 0 <= t0 < tf; got {list(mt)}")
     table = node.get("table")
+    most = S("table").count[1]
     if table is not None and not isinstance(table, list):
         raise rd.fail(f"{k}.table", f"expected a list of relative parameter errors; got {_show(table)}")
-    if table is not None and len(table) > 100:
-        raise rd.fail(f"{k}.table", f"expected at most 100 parameter errors; got {len(table)}")
+    if table is not None and len(table) > most:
+        raise rd.fail(f"{k}.table", f"expected at most {most} parameter errors; got {len(table)}")
     perturb = lambda v, key: check_perturbation(rd.number(v, key), lambda m: rd.fail(key, m))
-    table = Simulation.table if table is None else \
+    table = tuple(S("table").default) if table is None else \
         tuple(perturb(v, f"{k}.table[{i}]") for i, v in enumerate(table))
-    perturbation = perturb(node.get("perturbation", 0.0), f"{k}.perturbation")
-    dt = rd.number(node.get("dt", 1e-3), f"{k}.dt", lo=1e-6, hi=1.0, unit="s")
-    duration = rd.number(node.get("duration", 2.0), f"{k}.duration", positive=True, hi=1e4, unit="s")
+    perturbation = perturb(S("perturbation").get(node), f"{k}.perturbation")
+    dt = rd.value(S("dt").get(node), f"{k}.dt", S("dt"))
+    duration = rd.value(S("duration").get(node), f"{k}.duration", S("duration"))
     if duration / dt > MAX_STEPS:
         raise rd.fail(f"{k}.duration", f"expected at most {MAX_STEPS} integration steps "
                       f"(duration / dt); got {_num(duration / dt)}")
     if rate is not None:
-        rate = check_rate(rd.number(rate, f"{k}.rate", positive=True), dt,
+        # the unit is left out of the message: check_rate says what a rate must be
+        rate = check_rate(rd.value(rate, f"{k}.rate", S("rate"), unit=""), dt,
                           lambda m: rd.fail(f"{k}.rate", m))
+    mt = S("move_time").default if mt is None else mt
     return Simulation(
         q0=np.zeros(nq) if q0 is None else q0, qd0=np.zeros(nq) if qd0 is None else qd0,
         duration=duration, dt=dt, rate=rate,
-        offset=vec("offset", ny), move=vec("move", ny), object_pose=vec("object_pose", ny),
-        move_time=(0.0, 1.0) if mt is None else (float(mt[0]), float(mt[1])),
-        perturbation=perturbation, table=table)
+        offset=vec("offset"), move=vec("move"), object_pose=vec("object_pose"),
+        move_time=(float(mt[0]), float(mt[1])), perturbation=perturbation, table=table)
 
 
 def check_perturbation(p: float, fail) -> float:
@@ -1390,13 +1401,13 @@ def check_rate(rate: float, dt: float, fail) -> float:
 
 
 def _arm(rd: _Reader, node: Any, key: str, base_dir: Path) -> Arm:
-    node = rd.mapping(node, key, _ARM_KEYS, ("name",))
+    node = rd.block(node, key, _schema.key("arms[]"))
     name = rd.identifier(node["name"], _join(key, "name"))
     if ("dh" in node) == ("urdf" in node):
         raise rd.fail(key, "expected exactly one of 'dh' (a DH table) or 'urdf' (a URDF file)")
     base = rd.placement(node.get("base"), _join(key, "base"))
     tool = rd.placement(node.get("tool"), _join(key, "tool"))
-    armature = node.get("armature", False)
+    armature = _schema.key("arms[].armature").get(node)
     if not isinstance(armature, bool):
         raise rd.fail(_join(key, "armature"), f"expected true or false; got {_show(armature)}")
     if "dh" in node:
@@ -1406,7 +1417,7 @@ def _arm(rd: _Reader, node: Any, key: str, base_dir: Path) -> Arm:
                                              "tip is its last link frame (move it with 'tool')")
         dh = node["dh"]
         if isinstance(dh, str):
-            if dh not in builtin_tables():
+            if dh not in _schema.key(_DH).choices:
                 near = difflib.get_close_matches(dh, builtin_tables(), n=1)
                 raise rd.fail(_join(key, "dh"), f"unknown DH table '{dh}'"
                               + (f" (did you mean '{near[0]}'?)" if near else "")
@@ -1435,23 +1446,22 @@ def _arm(rd: _Reader, node: Any, key: str, base_dir: Path) -> Arm:
 
 
 def _controller(rd: _Reader, node: Any) -> Controller:
-    node = rd.mapping(node, "controller", _CONTROLLER_KEYS)
-    form = rd.choice(node.get("formulation", "task_space"), "controller.formulation", FORMULATIONS)
-    poles = rd.mapping(_opt(node.get("poles")), "controller.poles", ("zeta", "omega_n"))
-    zeta = rd.number(poles.get("zeta", 1.0), "controller.poles.zeta", positive=True, hi=MAX_ZETA)
-    omega = rd.number(poles.get("omega_n", 10.0), "controller.poles.omega_n", lo=OMEGA_N[0],
-                      hi=OMEGA_N[1], unit="rad/s")
+    S = _schema.key
+    node = rd.block(node, "controller", S("controller"))
+    fs = S("controller.formulation")
+    form = rd.choice(fs.get(node), "controller.formulation", fs.choices)
+    poles = rd.block(_opt(node.get("poles")), "controller.poles", S("controller.poles"))
+    num = lambda n, path, **b: rd.value(S(path).get(n), path, S(path), **b)
+    zeta = num(poles, "controller.poles.zeta")
+    omega = num(poles, "controller.poles.omega_n")
     lq = None
     if "lq" not in node or node["lq"] is not None:
         if node.get("lq") is False:
             raise rd.fail("controller.lq", "expected a mapping {q, r, horizon}; write 'lq: null' to "
                                            "switch the LQ loop off")
-        lqn = rd.mapping(_opt(node.get("lq")), "controller.lq", ("q", "r", "horizon"))
-        lq = {"q": rd.number(lqn.get("q", 100.0), "controller.lq.q", nonnegative=True, hi=LQ_Q_MAX),
-              "r": rd.number(lqn.get("r", 0.01), "controller.lq.r", lo=LQ_R[0], hi=LQ_R[1]),
-              "horizon": None if lqn.get("horizon") is None else
-              rd.number(lqn["horizon"], "controller.lq.horizon", lo=HORIZON[0], hi=HORIZON[1],
-                        unit="s (or null: the steady-state gain)")}
+        lqn = rd.block(_opt(node.get("lq")), "controller.lq", S("controller.lq"))
+        lq = {"q": num(lqn, "controller.lq.q"), "r": num(lqn, "controller.lq.r"),
+              "horizon": None if lqn.get("horizon") is None else num(lqn, "controller.lq.horizon")}
         if lq["q"] > LQ_RATIO_MAX * lq["r"]:
             raise rd.fail("controller.lq", f"expected q / r <= {_num(LQ_RATIO_MAX)} (LQ gains up to "
                           f"about sqrt(q / r) = 1e6, a well-conditioned Riccati solve); got "
@@ -1462,13 +1472,13 @@ def _controller(rd: _Reader, node: Any) -> Controller:
             raise rd.fail(f"controller.{k}", f"applies to controller.formulation "
                           f"{_FORMULATION_ONLY[k]} only; this file uses {form} (remove the key)")
     if "null_damping" in extra:
-        extra["null_damping"] = rd.number(extra["null_damping"], "controller.null_damping",
-                                          nonnegative=True, hi=1e6, unit="1/s")
+        extra["null_damping"] = num(extra, "controller.null_damping")
     if "singular_threshold" in extra:
-        th = rd.number(extra["singular_threshold"], "controller.singular_threshold", positive=True)
-        if th >= 1:
-            raise rd.fail("controller.singular_threshold", "expected a conditioning threshold in (0, 1) "
-                          f"(min/max |pivot| of the decoupling matrix); got {th:g}")
+        ts = S("controller.singular_threshold")
+        th = num(extra, "controller.singular_threshold")
+        if th >= ts.range.hi:
+            raise rd.fail("controller.singular_threshold", "expected a conditioning threshold in "
+                          f"{ts.range.text()} (min/max |pivot| of the decoupling matrix); got {th:g}")
         extra["singular_threshold"] = th
     return Controller(formulation=form, zeta=zeta, omega_n=omega, lq=lq, extra=extra)
 
@@ -1489,7 +1499,8 @@ def mobility(arms: Sequence[Arm], planar: bool) -> int:
 def _torque_limits(rd: _Reader, c: Controller, arms: list[Arm]) -> Controller:
     """controller.torque_limits: true (the arms' data: tau_max of DH rows, URDF effort limits)
     or a list of limits per joint (N m / N); saturates the output with a status bit."""
-    tl = c.extra.get("torque_limits", False)
+    ts = _schema.key("controller.torque_limits")
+    tl = ts.get(c.extra)
     if tl is False or tl is None:
         return c
     nq = sum(a.nq for a in arms)
@@ -1503,7 +1514,8 @@ def _torque_limits(rd: _Reader, c: Controller, arms: list[Arm]) -> Controller:
                           "or give a list of limits")
         lim = np.array(vals, dtype=float)
     else:
-        lim = rd.vector(tl, "controller.torque_limits", (nq,), hi=MAX_FORCE, unit="N m or N")
+        # |limit| bounded first, the sign checked below with its own message
+        lim = rd.vector(tl, "controller.torque_limits", (nq,), hi=ts.range.hi, unit=ts.unit)
     if np.any(lim <= 0):
         raise rd.fail("controller.torque_limits", f"expected positive limits; got {lim.tolist()}")
     return Controller(formulation=c.formulation, zeta=c.zeta, omega_n=c.omega_n, lq=c.lq,
@@ -1530,21 +1542,24 @@ def _closed_chain_options(rd: _Reader, c: Controller, arms: list[Arm], obj: Gras
                           "fix its joint angles)")
     nu = sum(a.nq for a in arms)
     extra = dict(c.extra)
-    w = extra.get("load_weights", 1.0)
+    ws = _schema.key("controller.load_weights")
+    w = ws.get(extra)
     if isinstance(w, (int, float, str)) and not isinstance(w, bool):
         w = [w] * nu
-    weights = rd.vector(w, "controller.load_weights", (nu,), positive=True, hi=1e12)
+    weights = rd.values(w, "controller.load_weights", ws, (nu,))
     if weights.max() > 1e12 * weights.min():
         raise rd.fail("controller.load_weights", "expected weights within a factor 1e12 of each "
                       f"other; got {_num(weights.min())} .. {_num(weights.max())}")
     extra["load_weights"] = weights
+    iws = _schema.key("controller.internal_wrench")
     iw = extra.get("internal_wrench", None)
     if iw == "free":
         extra["internal_wrench"] = "free"
     else:
         iw = rd.mapping(_opt(iw), "controller.internal_wrench", [a.name for a in arms])
-        wrench = {a.name: rd.vector(iw.get(a.name, [0] * 6), f"controller.internal_wrench.{a.name}",
-                                    (6,), hi=MAX_FORCE, unit="N or N m")
+        ws = iws.values
+        wrench = {a.name: rd.values(iw.get(a.name, list(ws.default)),
+                                    f"controller.internal_wrench.{a.name}", ws)
                   for a in arms}
         # internal: the wrenches moved to the object origin sum to zero (object frame)
         total = np.zeros(6)
@@ -1561,10 +1576,10 @@ def _closed_chain_options(rd: _Reader, c: Controller, arms: list[Arm], obj: Gras
 
 
 def _object(rd: _Reader, node: Any, arm_names: list[str]) -> GraspedObject:
-    node = rd.mapping(node, "object", ("mass", "com", "inertia", "grasps"),
-                      ("mass", "inertia", "grasps"))
-    mass = rd.number(node["mass"], "object.mass", positive=True, hi=MAX_MASS, unit="kg")
-    com = rd.vector(node.get("com", [0, 0, 0]), "object.com", (3,), hi=MAX_LENGTH, unit="m")
+    S = _schema.key
+    node = rd.block(node, "object", S("object"))
+    mass = rd.value(node["mass"], "object.mass", S("object.mass"))
+    com = rd.values(S("object.com").get(node), "object.com", S("object.com"))
     inertia = rd.inertia(node["inertia"], "object.inertia")
     g = node["grasps"]
     if not isinstance(g, Mapping):

@@ -1,0 +1,826 @@
+"""The system file's schema: every key, its type, unit, default, range and meaning, in one tree.
+
+:mod:`mac.describe` validates a system file by reading its key lists, choices, ranges and
+defaults from this tree (:func:`key`), so a key cannot be accepted without being documented
+here; ``mac schema`` prints the tree (:func:`text`, :func:`markdown`, the README's generated
+section) and ``mac schema --json`` a JSON Schema of the file (:func:`json_schema`, committed as
+``schema/mac-system.schema.json`` for editors).  tests/test_schema.py checks that the three
+agree with the validator.
+
+This module imports nothing heavy (no NumPy, SymPy or CasADi): ``mac schema`` and
+``mac explain`` stay as fast as ``mac --help``.
+"""
+from __future__ import annotations
+
+import difflib
+import json
+import re
+import textwrap
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterator
+
+__all__ = ["Key", "Range", "NO_DEFAULT", "ROOT", "key", "keys", "explain", "text", "markdown",
+           "json_schema", "json_text", "normalize_path", "builtin_tables", "MARKDOWN_BEGIN",
+           "MARKDOWN_END", "UnknownKey"]
+
+DATA = Path(__file__).with_name("data")
+
+# Sane ranges of the numbers of a system file: far beyond any real arm, but small enough that
+# products in the model and the Riccati solve stay finite.  mac.describe re-exports them.
+MAX_MASS = 1e6            # kg
+MAX_INERTIA = 1e6         # kg m^2, principal moments (and reflected rotor inertia)
+MAX_LENGTH = 1e3          # m: DH a and d, centres of mass, placements
+MAX_ANGLE = 1e3           # rad
+MAX_GRAVITY = 100.0       # m/s^2, |g|
+MAX_MOTOR = 1e6           # |Jm|, |G|, |B|, |Tc|
+MAX_FORCE = 1e9           # N or N m: torque limits, internal wrenches
+OMEGA_N = (1e-3, 1e3)     # rad/s; design.py's Riccati solve is checked (and fast) on this box
+MAX_ZETA = 100.0
+LQ_Q_MAX = 1e10
+LQ_R = (1e-10, 1e10)
+LQ_RATIO_MAX = 1e12       # q / r: LQ gains up to about sqrt(q / r) = 1e6
+HORIZON = (1e-3, 1e4)     # s
+MAX_ARMS = 16
+MAX_JOINTS = 64           # per arm
+MAX_STEPS = 10_000_000    # simulate.duration / simulate.dt
+PERTURBATION = (-1.0, 10.0)  # plant parameters x (1 + p): p > -1 keeps masses positive
+MAX_TABLE = 100           # simulate.table entries
+MAX_NAME_LENGTH = 40
+"""Longest system or arm name: ``<name>_control.h`` and ``_mac_<name>_<hash>.so`` stay short."""
+MAX_EXPRESSION = 500      # characters of a constant expression
+
+
+class _NoDefault:
+    """The default of a key that has none (required, or absent means "not used")."""
+
+    def __repr__(self) -> str:
+        return "NO_DEFAULT"
+
+
+NO_DEFAULT: Any = _NoDefault()
+
+
+def _num(x: float) -> str:
+    """A number as the validator's messages write it: 1e+06 -> 1e6."""
+    return f"{x:g}".replace("e+0", "e").replace("e+", "e").replace("e-0", "e-")
+
+
+@dataclass(frozen=True)
+class Range:
+    """The interval a number must lie in.
+
+    Without `lo`, `hi` bounds the magnitude: ``|v| <= hi`` (the interval ``[-hi, hi]``).
+    `lo_open` / `hi_open` exclude the end points.
+    """
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+
+    def bounds(self) -> dict[str, Any]:
+        """Keyword arguments of :meth:`mac.describe._Reader.number` for this range (an open
+        upper end is left to the caller, which explains it in its own words)."""
+        out: dict[str, Any] = {}
+        if self.lo is not None:
+            if self.lo_open and self.lo == 0:
+                out["positive"] = True
+            elif self.lo == 0:
+                out["nonnegative"] = True
+            elif not self.lo_open:
+                out["lo"] = self.lo
+        if self.hi is not None and not self.hi_open:
+            out["hi"] = self.hi
+        return out
+
+    def text(self) -> str:
+        """``(0, 1e6]``, ``[-1e3, 1e3]``, ``> 0``."""
+        if self.lo is None:
+            return "" if self.hi is None else f"[-{_num(self.hi)}, {_num(self.hi)}]"
+        if self.hi is None:
+            return f"{'>' if self.lo_open else '>='} {_num(self.lo)}"
+        return (f"{'(' if self.lo_open else '['}{_num(self.lo)}, {_num(self.hi)}"
+                f"{')' if self.hi_open else ']'}")
+
+    def json(self) -> dict[str, float]:
+        """JSON Schema keywords of the interval."""
+        out: dict[str, float] = {}
+        lo = -self.hi if self.lo is None and self.hi is not None else self.lo
+        if lo is not None:
+            out["exclusiveMinimum" if self.lo_open else "minimum"] = lo
+        if self.hi is not None:
+            out["exclusiveMaximum" if self.hi_open else "maximum"] = self.hi
+        return out
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key of the system file (or the items of a list, the values of a name mapping).
+
+    Attributes
+    ----------
+    name : str
+        The key as written; ``[]`` for the items of a list, ``<arm>`` for values keyed by name.
+    kind : str
+        ``mapping``, ``list``, ``number``, ``numbers`` (a list of numbers), ``inertia``,
+        ``choice``, ``bool``, ``identifier``, ``string``, ``any`` or ``dh`` (a table name, a
+        list of rows or a table mapping).
+    meaning : str
+        One or two sentences.
+    unit : str
+        SI unit of the value (of every element of a list of numbers); empty if none.
+    default : object
+        What an absent key means (also what the validator uses), or :data:`NO_DEFAULT`.
+    default_text : str
+        The default in words, when it is not a constant (``zeros``, ``the URDF's root link``).
+    range : Range or None
+        Interval of a number (of every element of a list of numbers).
+    sizes : tuple
+        Allowed lengths of a list of numbers: ints, or ``'nq'`` (joints of all arms), ``'ny'``
+        (outputs), ``'nq/arm'``.
+    choices : tuple of str
+        The allowed values of a choice.
+    required : bool
+    nullable : bool
+        ``null`` is accepted (it means the default, or "off" where `meaning` says so).
+    applies_to : str or None
+        The ``controller.formulation`` the key belongs to; the validator refuses it in the other.
+    when : tuple (sibling, value) or None
+        The key is allowed only when the sibling key has `value` (None: when it is present).
+    children : tuple of Key
+        The keys of a mapping, in the order of the validator's messages.
+    items : Key or None
+        The schema of every item of a list.
+    values : Key or None
+        The schema of every value of a mapping keyed by (arm) names.
+    count : tuple (min, max) or None
+        Allowed number of items of a list.
+    example : object
+        A valid value (tests/test_schema.py sets each key to it in a minimal file).
+    message_unit : str or None
+        The unit the validator's range message names, when it differs from `unit`.
+    scalar : bool
+        A list of numbers that also takes one number for every element.
+    also : tuple of str
+        Other accepted values besides the kind's (``true``/``false`` of torque_limits, ...).
+    """
+    name: str
+    kind: str
+    meaning: str
+    unit: str = ""
+    default: Any = NO_DEFAULT
+    default_text: str = ""
+    range: Range | None = None
+    sizes: tuple = ()
+    choices: tuple = ()
+    required: bool = False
+    nullable: bool = False
+    applies_to: str | None = None
+    when: tuple[str, str | None] | None = None
+    children: tuple["Key", ...] = ()
+    items: "Key | None" = None
+    values: "Key | None" = None
+    count: tuple[int, int] | None = None
+    example: Any = NO_DEFAULT
+    message_unit: str | None = None
+    scalar: bool = False
+    also: tuple = ()
+
+    # -- what the validator reads
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The keys a mapping allows, in order."""
+        return tuple(c.name for c in self.children)
+
+    @property
+    def required_names(self) -> tuple[str, ...]:
+        """The keys a mapping requires, in order."""
+        return tuple(c.name for c in self.children if c.required)
+
+    def child(self, name: str) -> "Key":
+        """The child key `name` (KeyError if there is none)."""
+        for c in self.children:
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+    def bounds(self) -> dict[str, Any]:
+        """Keyword arguments of :meth:`mac.describe._Reader.number` / ``vector``: the range
+        and the unit its message names."""
+        out = self.range.bounds() if self.range else {}
+        unit = self.unit if self.message_unit is None else self.message_unit
+        if unit:
+            out["unit"] = unit
+        return out
+
+    def get(self, node: Any) -> Any:
+        """`node`'s value of this key, or the default (a fresh copy of a list)."""
+        if isinstance(node, dict) and self.name in node:
+            return node[self.name]
+        d = self.default
+        return list(d) if isinstance(d, (list, tuple)) else d
+
+    # -- what the documentation says
+
+    def type_text(self, long: bool = False) -> str:
+        """The type in words; `long` spells out what an expression is."""
+        num = "number or expression (pi/2, -160*deg)" if long else "number"
+        rng = f" in {self.range.text()}" if self.range and self.range.text() else ""
+        k = self.kind
+        if k == "number":
+            out = num + rng
+        elif k in ("numbers", "inertia"):
+            sizes = " or ".join(str(s) for s in self.sizes)
+            out = f"list of {sizes} {num}s{rng}"
+            if self.scalar:
+                out = f"{num}{rng} (every joint), or a {out}"
+        elif k == "choice":
+            out = " | ".join(self.choices)
+        elif k == "bool":
+            out = "true | false"
+        elif k == "identifier":
+            out = f"C identifier (<= {MAX_NAME_LENGTH} chars)"
+        elif k == "string":
+            out = "string"
+        elif k == "any":
+            out = "any (not read)"
+        elif k == "list":
+            n = f" of {self.count[0]}..{self.count[1]}" if self.count else ""
+            out = f"list{n}"
+        elif k == "dh":
+            out = "table name | list of rows | {convention, links}"
+        elif self.values is not None and not self.children:
+            v = self.values
+            out = f"mapping {v.name} -> " + ("{" + ", ".join(v.names) + "}" if v.children else
+                                             f"({v.type_text()})")
+        else:
+            out = "mapping"
+        for a in self.also:
+            out += f" | {a}"
+        if self.nullable:
+            out += " | null"
+        if self.required:
+            out += ", required"
+        return out
+
+    def default_words(self) -> str:
+        """The default in words ('' when there is none)."""
+        if self.default_text:
+            return self.default_text
+        if self.default is NO_DEFAULT:
+            return ""
+        return _yaml(self.default)
+
+    def condition(self) -> str:
+        """When the key applies ('' always)."""
+        parts = []
+        if self.applies_to:
+            parts.append(f"controller.formulation {self.applies_to} only")
+        if self.when:
+            sib, val = self.when
+            parts.append(f"only with {sib}" if val is None else f"only when {sib} is {val}")
+        return "; ".join(parts)
+
+
+def _yaml(v: Any) -> str:
+    """A default as YAML writes it."""
+    if v is None:
+        return "null"
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return _num(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_yaml(x) for x in v) + "]"
+    return str(v)
+
+
+def builtin_tables() -> list[str]:
+    """Names of the built-in DH tables (``mac/data/*.yaml``)."""
+    return sorted(p.stem for p in DATA.glob("*.yaml"))
+
+
+# ----------------------------------------------------------------------------- the tree
+
+_LENGTH = Range(hi=MAX_LENGTH)
+_ANGLE = Range(hi=MAX_ANGLE)
+_INERTIA = Range(hi=MAX_INERTIA)
+
+
+def _placement(name: str, meaning: str, example: Any = None) -> Key:
+    return Key(name, "mapping", meaning, default_text="identity", nullable=True,
+               example={"xyz": [0, 0, 0.1], "rpy": [0, 0, "pi/2"]} if example is None else example,
+               children=(
+                   Key("xyz", "numbers", "Translation.", unit="m", sizes=(3,), range=_LENGTH,
+                       default=[0, 0, 0], example=[0.1, 0, 0]),
+                   Key("rpy", "numbers", "Roll, pitch, yaw: R = Rz(yaw) Ry(pitch) Rx(roll) "
+                       "(URDF's convention).", unit="rad", sizes=(3,), range=_ANGLE,
+                       default=[0, 0, 0], example=[0, 0, "pi/2"])))
+
+
+def _inertia(name: str, meaning: str, example: Any) -> Key:
+    return Key(name, "inertia", meaning + " [Ixx, Iyy, Izz] or [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]; "
+               "positive definite, principal moments <= 1e6 with I1 + I2 >= I3 (not in a planar "
+               "task, nor for the built-in tables).", unit="kg m^2", sizes=(3, 6), range=_INERTIA,
+               required=True, example=example)
+
+
+_ROW = Key("[]", "mapping", "One DH row (link i); standard: a_i, alpha_i, d_i, theta_i; modified "
+           "(Craig): alpha_{i-1}, a_{i-1}, d_i, theta_i.",
+           example={"a": 0.5, "alpha": 0, "m": 1, "r": [0, 0, 0], "I": [0.01, 0.01, 0.01]},
+           children=(
+    Key("joint", "choice", "Joint type.", choices=("revolute", "prismatic"), default="revolute",
+        example="revolute"),
+    Key("a", "number", "Link length.", unit="m", range=_LENGTH, required=True,
+        example=0.3),
+    Key("d", "number", "Link offset (a revolute joint's constant d).", unit="m", range=_LENGTH,
+        default=0.0, when=("joint", "revolute"), example=0.1),
+    Key("alpha", "number", "Link twist.", unit="rad", range=_ANGLE, required=True,
+        example="pi/2"),
+    Key("theta", "number", "Joint angle of a prismatic joint (its constant theta).", unit="rad",
+        range=_ANGLE, default=0.0, when=("joint", "prismatic"), example="pi/2"),
+    Key("offset", "number", "Joint variable offset: theta = q + offset (revolute) or "
+        "d = q + offset (prismatic), as in the Robotics Toolbox.",
+        unit="rad or m", range=_ANGLE, default=0.0, example="-pi/2"),
+    Key("m", "number", "Link mass (the built-in tables may give 0).", unit="kg",
+        range=Range(0, MAX_MASS, lo_open=True), required=True, example=2.0),
+    Key("r", "numbers", "Centre of mass in the link frame.", unit="m", sizes=(3,), range=_LENGTH,
+        required=True, example=[0, 0, 0.1]),
+    _inertia("I", "Inertia about the centre of mass, link-frame axes:", [0.01, 0.02, 0.02]),
+    Key("Jm", "number", "Motor (rotor) inertia, motor side; armature: true adds G^2 Jm.",
+        unit="kg m^2", range=Range(hi=MAX_MOTOR), message_unit="", example=2e-4),
+    Key("G", "number", "Gear ratio (motor / joint).", range=Range(hi=MAX_MOTOR), example=60),
+    Key("B", "number", "Viscous friction, motor side (data only).", unit="N m s/rad",
+        range=Range(hi=MAX_MOTOR), message_unit="", example=1e-3),
+    Key("Tc", "numbers", "Coulomb friction [positive, negative direction], motor side (data "
+        "only).", unit="N m", sizes=(2,), range=Range(hi=MAX_MOTOR), message_unit="",
+        example=[0.4, -0.4]),
+    Key("qlim", "numbers", "Joint limits [lower, upper], lower < upper (the default start of "
+        "mac simulate lies within them).", unit="rad or m", sizes=(2,), example=[-3, 3]),
+    Key("tau_max", "number", "Torque (force) limit, used by controller.torque_limits: true.",
+        unit="N m or N", range=Range(0, MAX_FORCE, lo_open=True), example=50),
+))
+
+
+_ARM = Key("[]", "mapping", "One arm: a DH table (dh) or a URDF chain (urdf, tip, root).",
+           example={"name": "arm", "dh": "planar3"}, children=(
+    Key("name", "identifier", "The arm's name (C identifier, unique among the arms): names its "
+        "joints, outputs and grasp.", required=True, example="left"),
+    Key("dh", "dh", "The arm's DH table: a built-in table's name ("
+        + ", ".join(builtin_tables()) + "), a list of standard-DH rows, or a mapping "
+        "{convention, links}. Exactly one of dh and urdf.", choices=tuple(builtin_tables()),
+        count=(1, MAX_JOINTS), example="puma560", items=_ROW, children=(
+            Key("name", "any", "The table's name (informational)."),
+            Key("source", "any", "Where the table's numbers come from (informational)."),
+            Key("convention", "choice", "standard (DH) or modified (Craig) rows.",
+                choices=("standard", "modified"), default="standard", example="modified"),
+            Key("links", "list", "The rows, root to tip.", required=True, count=(1, MAX_JOINTS),
+                items=_ROW, example=[_ROW.example]))),
+    Key("urdf", "string", "A URDF file: a path relative to the system file or a "
+        "package://PKG/... URI (installed example-robot-data, then ROS_PACKAGE_PATH). Masses, "
+        "inertias, joint limits, effort limits and armature come from the file. Exactly one of "
+        "dh and urdf.",
+        example="package://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf"),
+    Key("tip", "string", "The URDF frame (link, or joint) whose pose is the arm's output; "
+        "required for a URDF arm.", when=("urdf", None), example="tool0"),
+    Key("root", "string", "The URDF frame the chain starts at; joints off the root -> tip chain "
+        "are held at zero.", default_text="the URDF's root link", when=("urdf", None),
+        example="base_link"),
+    _placement("base", "World pose of the arm's root frame (DH frame 0, or the URDF root)."),
+    _placement("tool", "Tip frame in the last link frame (a URDF arm: in the tip frame)."),
+    Key("armature", "bool", "true adds the reflected rotor inertia G^2 Jm of the DH table to M "
+        "(needs Jm and G in every row); a URDF arm takes its armature from the URDF.",
+        default=False, example=True),
+))
+
+
+_WEIGHT = Range(0, 1e12, lo_open=True)
+
+ROOT = Key("", "mapping", "A mac system file.", children=(
+    Key("name", "identifier", "The controller's name: prefixes every generated C symbol and "
+        "names <name>.h (so not a C or POSIX header name, nor mac/mac_*, a C keyword or main).",
+        required=True, example="demo"),
+    Key("gravity", "numbers", "Gravity in world axes, |g| <= 100.", unit="m/s^2", sizes=(3,),
+        range=Range(hi=MAX_GRAVITY), default=[0, 0, -9.81], example=[0, 0, -9.80665]),
+    Key("arms", "list", "The arms; the joint vector q is their joints in file order, each root "
+        "-> tip.", required=True, count=(1, MAX_ARMS), items=_ARM, example=[_ARM.example]),
+    Key("object", "mapping", "The object all arms hold rigidly (a closed chain).",
+        applies_to="closed_chain", nullable=True, children=(
+            Key("mass", "number", "Mass.", unit="kg", range=Range(0, MAX_MASS, lo_open=True),
+                required=True, example=4.0),
+            Key("com", "numbers", "Centre of mass in the object frame.", unit="m", sizes=(3,),
+                range=_LENGTH, default=[0, 0, 0], example=[0, 0, 0.01]),
+            _inertia("inertia", "Inertia about the centre of mass, object-frame axes:",
+                     [0.1, 0.1, 0.1]),
+            Key("grasps", "mapping", "Per arm (every arm, by name): its tip frame in the object "
+                "frame.", required=True,
+                example={"left": {"xyz": [-0.2, 0, 0]}, "right": {"xyz": [0.2, 0, 0]}},
+                values=_placement("<arm>", "The arm's tip frame in the object frame.")))),
+    Key("task", "mapping", "The task output.", nullable=True, children=(
+        Key("orientation", "choice", "The output per arm (or of the object): zyx = position + "
+            "ZYX Euler angles yaw, pitch, roll; none = position; planar = x, y, yaw.",
+            choices=("zyx", "none", "planar"), default="zyx", example="planar"),)),
+    Key("controller", "mapping", "The controller's design.", nullable=True, children=(
+        Key("formulation", "choice", "task_space: every arm's tip on its own; closed_chain: "
+            "the arms hold one object (needs object).", choices=("task_space", "closed_chain"),
+            default="task_space", example="task_space"),
+        Key("poles", "mapping", "Pole placement per decoupled channel: k1 = omega_n^2, "
+            "k2 = 2 zeta omega_n.", nullable=True, children=(
+                Key("zeta", "number", "Damping ratio.", range=Range(0, MAX_ZETA, lo_open=True),
+                    default=1.0, example=0.9),
+                Key("omega_n", "number", "Natural frequency.", unit="rad/s",
+                    range=Range(*OMEGA_N), default=10.0, example=20))),
+        Key("lq", "mapping", "The LQ error-correcting loop (q / r <= 1e12); null switches it "
+            "off.", nullable=True, default_text="{q: 100, r: 0.01, horizon: null}", children=(
+                Key("q", "number", "State weight (Q = q I on [e, e'] per channel).",
+                    range=Range(0, LQ_Q_MAX), default=100.0, example=1e4),
+                Key("r", "number", "Input weight (R = r).", range=Range(*LQ_R), default=0.01,
+                    example=0.1),
+                Key("horizon", "number", "Finite horizon of the Riccati table; null: the "
+                    "steady-state gain.", unit="s", range=Range(*HORIZON), default=None,
+                    default_text="null (the steady-state gain)",
+                    nullable=True, message_unit="s (or null: the steady-state gain)",
+                    example=2.0))),
+        Key("load_weights", "numbers", "Weights of the load distribution among the joints "
+            "(minimum weighted effort), within a factor 1e12 of each other.", sizes=("nq",),
+            range=_WEIGHT, default=1.0, scalar=True, applies_to="closed_chain", example=2.0),
+        Key("internal_wrench", "mapping", "The internal wrench each arm applies to the object "
+            "(f, m at its grasp, object frame; the wrenches must sum to zero), or free (the "
+            "minimum weighted-energy distribution).", also=("free",), nullable=True,
+            default_text="zeros", applies_to="closed_chain", example="free",
+            values=Key("<arm>", "numbers", "The arm's wrench [fx, fy, fz, mx, my, mz].",
+                       unit="N, N m", sizes=(6,), range=Range(hi=MAX_FORCE),
+                       message_unit="N or N m", default=[0, 0, 0, 0, 0, 0], example=[0] * 6)),
+        Key("singular_threshold", "number", "Conditioning (estimate of sigma_min / sigma_max "
+            "of the decoupling matrix) below which a tick is damped (status SINGULAR).",
+            range=Range(0, 1, lo_open=True, hi_open=True),
+            default_text="1e-6 (double), 1e-3 (float)", example=1e-4),
+        Key("torque_limits", "numbers", "Saturate the torques (status SATURATED): a limit per "
+            "joint, or true for the arms' data (DH tau_max, URDF effort limits).",
+            unit="N m or N", sizes=("nq",), range=Range(0, MAX_FORCE, lo_open=True),
+            also=("true", "false"), nullable=True, default=False, example=[100] * 3),
+        Key("null_damping", "number", "A redundant arm's null-space damping: H = "
+            "-null_damping qd.", unit="1/s", range=Range(0, 1e6), default_text="10",
+            applies_to="task_space", example=5.0),
+    )),
+    Key("codegen", "mapping", "Code generation.", nullable=True, children=(
+        Key("real", "choice", "The C real type of the controller.", choices=("double", "float"),
+            default="double", example="float"),)),
+    Key("simulate", "mapping", "The closed-loop run of mac simulate (without it: a "
+        "conditioned default start and move).", nullable=True, children=(
+            Key("q0", "numbers", "Initial joint positions (closed chain: the closure IK's "
+                "guess).", unit="rad or m", sizes=("nq",), range=_LENGTH, message_unit="",
+                default_text="zeros", example=[0.1, 0.2, 0.3]),
+            Key("qd0", "numbers", "Initial joint rates (zeros for a closed chain).",
+                unit="rad/s or m/s", sizes=("nq",), range=_LENGTH, message_unit="",
+                default_text="zeros", example=[0, 0, 0]),
+            Key("object_pose", "numbers", "Closed chain: the object's initial pose (the "
+                "output coordinates); required there.", unit="m, rad", sizes=("ny",),
+                range=_LENGTH, message_unit="", example=[0, 1.5, 0]),
+            Key("duration", "number", "Simulated time (at most 1e7 steps of dt).", unit="s",
+                range=Range(0, 1e4, lo_open=True), default=2.0, example=1.0),
+            Key("dt", "number", "RK4 integration step.", unit="s", range=Range(1e-6, 1.0),
+                default=1e-3, example=5e-4),
+            Key("rate", "number", "Control rate, 1/(k dt) for a whole k >= 1 (zero-order "
+                "hold); null: the controller at every integration stage.", unit="Hz",
+                range=Range(0, None, lo_open=True), default=1000.0, nullable=True,
+                example=500),
+            Key("offset", "numbers", "Initial error: the reference starts at y(q0) + offset.",
+                unit="m, rad", sizes=("ny",), range=_LENGTH, message_unit="",
+                default_text="zeros", example=[0.01, 0, 0]),
+            Key("move", "numbers", "The reference's quintic straight-line move over "
+                "move_time.", unit="m, rad", sizes=("ny",), range=_LENGTH, message_unit="",
+                default_text="zeros", example=[0.05, 0, 0.1]),
+            Key("move_time", "numbers", "[t0, tf] of the move, 0 <= t0 < tf.", unit="s",
+                sizes=(2,), range=_LENGTH, message_unit="", default=[0.0, 1.0],
+                example=[0, 0.5]),
+            Key("perturbation", "number", "Plant parameter error: masses and inertias x "
+                "(1 + perturbation).", range=Range(*PERTURBATION, lo_open=True), default=0.0,
+                example=0.1),
+            Key("table", "list", "The parameter errors of mac simulate --table, each in "
+                f"{Range(*PERTURBATION, lo_open=True).text()}.", count=(0, MAX_TABLE),
+                default=[0.0, -0.05, 0.05, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3], example=[0, 0.1],
+                items=Key("[]", "number", "A relative parameter error.",
+                          range=Range(*PERTURBATION, lo_open=True))),
+    )),
+))
+
+
+# ----------------------------------------------------------------------------- look-up
+
+def _walk(k: Key, path: str, seen: dict[int, str]) -> Iterator[tuple[str, Key, str | None]]:
+    """(path, key, same_as) for `k` and everything below it, depth first; a key object met
+    a second time (the DH rows under dh.links[]) is given with the path it was first met at
+    and not descended into again."""
+    if id(k) in seen and k.children:
+        yield path, k, seen[id(k)]
+        return
+    seen[id(k)] = path
+    yield path, k, None
+    if k.items is not None:
+        yield from _walk(k.items, f"{path}[]", seen)
+    if k.values is not None:
+        yield from _walk(k.values, f"{path}.{k.values.name}", seen)
+    for c in k.children:
+        yield from _walk(c, f"{path}.{c.name}" if path else c.name, seen)
+
+
+def keys() -> list[tuple[str, Key, str | None]]:
+    """Every key of the file: (path, key, same_as) in document order, the root excluded;
+    `same_as` is the path of the entry that documents a repeated sub-tree."""
+    return [t for t in _walk(ROOT, "", {}) if t[0]]
+
+
+_INDEX: dict[str, Key] | None = None
+
+
+def _index() -> dict[str, Key]:
+    """Path -> key, repeated sub-trees under every path they occur at."""
+    global _INDEX
+    if _INDEX is None:
+        out: dict[str, Key] = {"": ROOT}
+
+        def add(k: Key, path: str) -> None:
+            out[path] = k
+            if k.items is not None:
+                add(k.items, f"{path}[]")
+            if k.values is not None:
+                add(k.values, f"{path}.{k.values.name}")
+            for c in k.children:
+                add(c, f"{path}.{c.name}" if path else c.name)
+        for c in ROOT.children:
+            add(c, c.name)
+        _INDEX = out
+    return _INDEX
+
+
+def key(path: str) -> Key:
+    """The key at a schema path such as ``controller.lq.horizon`` or ``arms[].dh[].m``.
+
+    Raises
+    ------
+    KeyError
+        For a path the schema does not have (a programming error in the validator).
+    """
+    return _index()[path]
+
+
+class UnknownKey(LookupError):
+    """A path that is not in the schema; `near` holds the closest ones."""
+
+    def __init__(self, path: str, near: list[str]) -> None:
+        super().__init__(path)
+        self.path, self.near = path, near
+
+
+def normalize_path(path: str) -> str:
+    """A user's key path as a schema path: indices dropped (``arms[0].dh[2].m`` ->
+    ``arms[].dh[].m``), ``[]`` added where a list was skipped (``arms.name``), an arm's name
+    under ``object.grasps`` / ``controller.internal_wrench`` read as ``<arm>``.
+
+    Raises
+    ------
+    UnknownKey
+    """
+    parts = re.sub(r"\[\s*\d*\s*\]", "[]", path.strip()).replace("[]", ".[]").split(".")
+    k, out = ROOT, ""
+    for part in filter(None, parts):
+        if part == "[]" and k.items is not None:
+            k, out = k.items, out + "[]"
+            continue
+        names = {c.name: c for c in k.children}
+        if part not in names and k.items is not None and part not in ("[]",):
+            names_items = {c.name: c for c in k.items.children}
+            if part in names_items:  # 'arms.name': the list's items were meant
+                k, out = k.items, out + "[]"
+                names = names_items
+        if part in names:
+            k, out = names[part], f"{out}.{part}" if out else part
+        elif k.values is not None and part != "[]":
+            k, out = k.values, f"{out}.{k.values.name}"
+        else:
+            near = difflib.get_close_matches(re.sub(r"\[\s*\d*\s*\]", "[]", path.strip()),
+                                             [p for p, _, _ in keys()], n=3, cutoff=0.5)
+            raise UnknownKey(path, near)
+    return out
+
+
+# ----------------------------------------------------------------------------- documents
+
+_PREAMBLE = ("Every number may be a constant expression of at most "
+             f"{MAX_EXPRESSION} characters (+ - * / **, sin cos tan asin acos atan atan2 sqrt "
+             "exp log abs sinh cosh tanh, pi, e, deg = pi/180; e.g. pi/2, -160*deg). Units are "
+             "SI; nq = the joints of all arms, ny = the outputs (6 per arm with zyx, 3 with none "
+             "or planar; the object's in a closed chain).")
+
+
+def explain(path: str) -> str:
+    """The documentation of one key, several lines (``mac explain PATH``).
+
+    Raises
+    ------
+    UnknownKey
+    """
+    p = normalize_path(path)
+    k = key(p)
+    shown = p
+    for q, kk, same in keys():  # the path the document lists it under
+        if kk is k and same is None:
+            shown = q
+            break
+    lines = [shown if shown == p else f"{p} (documented as {shown})"]
+    rows = [("type", k.type_text(long=True)), ("unit", k.unit or "-"),
+            ("default", k.default_words() or ("- (required)" if k.required else "-"))]
+    if k.condition():
+        rows.append(("applies", k.condition()))
+    if k.children:
+        rows.append(("keys", ", ".join(k.names)))
+    if k.items is not None and k.items.children:
+        rows.append(("items", f"{shown}[] (keys {', '.join(k.items.names)})"))
+    lines += [f"  {a + ':':<9}{b}" for a, b in rows]
+    lines += textwrap.wrap(k.meaning, 96, initial_indent="  ", subsequent_indent="  ")
+    return "\n".join(lines)
+
+
+def _rows() -> list[tuple[str, str, str, str, bool, str]]:
+    """(path, type, unit, default, default is a YAML value, meaning) of every key, in
+    document order."""
+    out = []
+    for p, k, same in keys():
+        if same is not None:
+            out.append((p, "mapping", "", "", False, f"A row as {same} (the same keys)."))
+            continue
+        cond = k.condition()
+        meaning = k.meaning + (f" {cond[0].upper()}{cond[1:]}." if cond else "")
+        value = not k.default_text and k.default is not NO_DEFAULT
+        out.append((p, k.type_text(), k.unit, k.default_words(), value, meaning))
+    return out
+
+
+def text(width: int = 100) -> str:
+    """The whole schema as an aligned table, the meaning below each key (``mac schema``)."""
+    rows = _rows()
+    w0 = max(len(r[0]) for r in rows)
+    w1 = min(44, max(len(r[1]) for r in rows))
+    w2 = max(len(r[2]) for r in rows)
+    head = f"{'KEY':<{w0}}  {'TYPE':<{w1}}  {'UNIT':<{w2}}  DEFAULT"
+    lines = textwrap.wrap(_PREAMBLE, width) + ["", head]
+    for path, typ, unit, default, _value, meaning in rows:
+        lines.append(f"{path:<{w0}}  {typ:<{w1}}  {unit or '-':<{w2}}  {default or '-'}".rstrip())
+        lines += textwrap.wrap(meaning, width - 4, initial_indent="    ", subsequent_indent="    ")
+    return "\n".join(lines)
+
+
+MARKDOWN_BEGIN = "<!-- schema:begin (generated by `mac schema --markdown`; tests/test_schema.py checks it is current) -->"
+MARKDOWN_END = "<!-- schema:end -->"
+
+
+def markdown() -> str:
+    """The schema as a Markdown table (the README's generated section, between
+    :data:`MARKDOWN_BEGIN` and :data:`MARKDOWN_END`)."""
+    # '|' would end the cell, '<name>' would be read as an HTML tag, '*' as emphasis
+    cell = lambda s: s.replace("|", "\\|").replace("<", "&lt;").replace("*", "\\*")
+    lines = [cell(_PREAMBLE), "",
+             "| key | type | unit | default | meaning |", "|---|---|---|---|---|"]
+    for path, typ, unit, default, value, meaning in _rows():
+        default = f"`{default}`" if value else cell(default)
+        lines.append(f"| `{path}` | {cell(typ)} | {cell(unit)} | {default} | {cell(meaning)} |")
+    return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------- JSON Schema
+
+_EXPR = {"type": "string", "maxLength": MAX_EXPRESSION, "pattern": r"^[-+*/(). ,0-9A-Za-z_]+$",
+         "description": "a constant expression: pi/2, -160*deg"}
+
+
+def _number_json(r: Range | None) -> dict:
+    return {"anyOf": [{"type": "number", **(r.json() if r else {})}, _EXPR]}
+
+
+def _key_json(k: Key) -> dict:
+    """The JSON Schema of one key's value."""
+    desc = k.meaning + (f" Unit: {k.unit}." if k.unit else "") + \
+        (f" Default: {k.default_words()}." if k.default_words() else "")
+    kind = k.kind
+    if kind == "number":
+        s = _number_json(k.range)
+    elif kind in ("numbers", "inertia"):
+        item = _number_json(k.range)
+        forms = [{"type": "array", "items": item, **({"minItems": n, "maxItems": n}
+                                                     if isinstance(n, int) else {"minItems": 1})}
+                 for n in k.sizes]
+        if k.scalar:
+            forms.append(item)
+        s = forms[0] if len(forms) == 1 else {"anyOf": forms}
+    elif kind == "choice":
+        s = {"enum": list(k.choices)}
+    elif kind == "bool":
+        s = {"type": "boolean"}
+    elif kind == "identifier":
+        s = {"type": "string", "maxLength": MAX_NAME_LENGTH,
+             "pattern": r"^[A-Za-z][A-Za-z0-9]*(_[A-Za-z0-9]+)*$",
+             "not": {"pattern": r"^[Mm][Aa][Cc](_|$)"}}
+    elif kind == "string":
+        s = {"type": "string"}
+    elif kind == "any":
+        s = {}
+    elif kind == "list":
+        s = {"type": "array", "items": _key_json(k.items) if k.items else {}}
+        if k.count:
+            s.update(minItems=k.count[0], maxItems=k.count[1])
+    elif kind == "dh":
+        rows = {"type": "array", "items": _key_json(k.items), "minItems": k.count[0],
+                "maxItems": k.count[1]}
+        s = {"anyOf": [{"enum": list(k.choices)}, rows, _mapping_json(k)]}
+    else:
+        s = _mapping_json(k)
+    extra = [t for t, on in (("string", "free" in k.also), ("boolean", "true" in k.also),
+                             ("null", k.nullable)) if on]
+    if extra and isinstance(s.get("type"), str):
+        # one type list rather than anyOf: an editor then reports the mapping's own errors
+        s["type"] = [s["type"], *extra]
+        if "free" in k.also:
+            s["if"], s["then"] = {"type": "string"}, {"const": "free"}
+    elif extra:
+        s = {"anyOf": [*(s["anyOf"] if "anyOf" in s and kind != "dh" else [s]),
+                       *({"type": t} if t != "string" else {"const": "free"} for t in extra)]}
+    return {"description": desc, **s}
+
+
+def _mapping_json(k: Key) -> dict:
+    s: dict[str, Any] = {"type": "object"}
+    if k.children:
+        s["properties"] = {c.name: _key_json(c) for c in k.children}
+        s["additionalProperties"] = False
+        if k.required_names:
+            s["required"] = list(k.required_names)
+    elif k.values is not None:
+        s["additionalProperties"] = _key_json(k.values)
+    conds = []
+    needs = {c.name: [c.when[0]] for c in k.children if c.when and c.when[1] is None}
+    if needs:
+        s["dependentRequired"] = needs
+    for c in k.children:
+        if c.when and c.when[1] is not None:
+            sib, val = c.when
+            default = k.child(sib).default
+            cond: dict[str, Any] = {"properties": {sib: {"const": val}}}
+            if val != default:
+                cond["required"] = [sib]
+            conds.append({"if": cond, "else": {"not": {"required": [c.name]}}})
+    if k is _ARM:  # exactly one source of the chain
+        conds.append({"oneOf": [{"required": ["dh"]}, {"required": ["urdf"]}]})
+    if conds:
+        s["allOf"] = conds
+    return s
+
+
+def json_schema() -> dict:
+    """A JSON Schema (draft 2020-12) of the system file.
+
+    It checks the structure, types, ranges and choices of every key, and which options
+    belong to which controller.formulation; what needs the arms' data (list lengths nq and
+    ny, inertia definiteness, URDF frames, rates that divide dt) is left to ``mac``.
+    """
+    s = _key_json(ROOT)
+    s.pop("anyOf", None)
+    top = {"$schema": "https://json-schema.org/draft/2020-12/schema",
+           "title": "mac system file", **s}
+    # options of the other formulation are refused; closed_chain needs an object
+    closed = {"required": ["controller"], "properties": {"controller": {
+        "type": "object", "required": ["formulation"],
+        "properties": {"formulation": {"const": "closed_chain"}}}}}
+    only = lambda form: {c.name: False for c in ROOT.child("controller").children
+                         if c.applies_to and c.applies_to != form}
+    top["allOf"] = [{"if": closed,
+                     "then": {"required": ["object"], "properties": {
+                         "object": {"type": "object"},
+                         "controller": {"properties": only("closed_chain")}}},
+                     "else": {"properties": {
+                         "object": {"type": "null"},
+                         "controller": {"properties": only("task_space")}}}}]
+    return top
+
+
+def json_text() -> str:
+    """:func:`json_schema` as the committed file writes it (sorted keys, 2-space indent)."""
+    return json.dumps(json_schema(), indent=2, sort_keys=True, ensure_ascii=False) + "\n"
+
+
+def write_files(root: Path) -> list[Path]:
+    """Regenerate ``schema/mac-system.schema.json`` and the README's section under `root`."""
+    out = root / "schema" / "mac-system.schema.json"
+    out.parent.mkdir(exist_ok=True)
+    out.write_text(json_text())
+    readme = root / "README.md"
+    t = readme.read_text()
+    a, b = t.index(MARKDOWN_BEGIN) + len(MARKDOWN_BEGIN), t.index(MARKDOWN_END)
+    readme.write_text(t[:a] + "\n" + markdown() + "\n" + t[b:])
+    return [out, readme]
+
+
+if __name__ == "__main__":  # python -m mac.schema: regenerate the committed documents
+    for p in write_files(Path(__file__).resolve().parent.parent):
+        print(f"wrote {p}")

@@ -1,0 +1,254 @@
+"""The schema (mac/schema.py) is the validator's: every key it documents is accepted, every
+other key is refused, its ranges are the ones the validator enforces, and the documents made
+from it (the README's table, schema/mac-system.schema.json) are current and accept every
+example."""
+from __future__ import annotations
+
+import copy
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+import yaml
+
+from mac import schema
+from mac.describe import DescribeError, system_from_dict
+from mac.schema import NO_DEFAULT
+
+from conftest import ROOT
+
+jsonschema = pytest.importorskip("jsonschema")
+
+EXAMPLES = sorted((ROOT / "examples").glob("*.yaml"))
+UR5 = "package://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf"
+_ROW = {"a": 0.5, "alpha": 0, "m": 1.0, "r": [-0.25, 0, 0], "I": [0.01, 0.02, 0.02]}
+
+
+def _base(path: str) -> dict:
+    """A minimal valid file in which `path` can be set: one 3-joint planar DH arm (nq = ny =
+    3); two planar3 arms holding an object for a closed-chain key; a UR5 for URDF keys."""
+    if path.split(".")[0] == "object" or path in ("controller.load_weights",
+                                                  "controller.internal_wrench") \
+            or path.startswith("controller.internal_wrench."):
+        return {"name": "demo", "task": {"orientation": "planar"},
+                "controller": {"formulation": "closed_chain"},
+                "arms": [{"name": "left", "dh": "planar3", "base": {"xyz": [-1, 0, 0]}},
+                         {"name": "right", "dh": "planar3", "base": {"xyz": [1, 0, 0]}}],
+                "object": {"mass": 1.0, "inertia": [0.1, 0.1, 0.1],
+                           "grasps": {"left": None, "right": None}}}
+    if path in ("arms[].tip", "arms[].root", "arms[].urdf"):
+        pytest.importorskip("pinocchio")
+        return {"name": "demo", "arms": [{"name": "arm", "urdf": UR5, "tip": "tool0"}]}
+    doc = {"name": "demo", "task": {"orientation": "planar"},
+           "arms": [{"name": "arm", "dh": [dict(_ROW) for _ in range(3)]}]}
+    if path.startswith("arms[].dh."):  # the {convention, links} form
+        doc["arms"][0]["dh"] = {"links": doc["arms"][0]["dh"]}
+    if path == "arms[].armature":  # needs Jm and G in every row
+        doc["arms"][0]["dh"] = "puma560"
+    return doc
+
+
+def _set(doc: dict, path: str, value: Any) -> tuple[dict, str]:
+    """`doc` with `value` at schema path `path` (item 0 of a list, the first arm for
+    ``<arm>``); returns it and the file's key path (``arms[0].dh[0].m``)."""
+    parts = path.replace("[]", ".[]").split(".")
+    node: Any = doc
+    where = ""
+    for i, part in enumerate(parts):
+        last = i == len(parts) - 1
+        if part == "[]":
+            if last:
+                node[:] = [value]
+            elif not node:
+                node.append({})
+            key, where = 0, f"{where}[0]"
+        else:
+            if part.startswith("<"):
+                part = next(iter(node)) if node else "left"
+            key, where = part, f"{where}.{part}" if where else part
+            if last:
+                node[key] = value
+            elif node.get(key) is None:
+                node[key] = {}
+        if not last:
+            node = node[key]
+    return doc, where
+
+
+def _leaf_keys() -> list[tuple[str, schema.Key]]:
+    return [(p, k) for p, k, same in schema.keys() if same is None and k.kind not in ("any",)]
+
+
+def _doc_for(path: str, key: schema.Key) -> dict:
+    """:func:`_base`, with the sibling a conditional key needs (theta: joint prismatic)."""
+    doc = _base(path)
+    if key.when and key.when[1] is not None:
+        doc, _ = _set(doc, path.rsplit(".", 1)[0] + "." + key.when[0], key.when[1])
+    return doc
+
+
+def _load(doc: dict):
+    return system_from_dict(copy.deepcopy(doc), ROOT / "examples" / "schema_test.yaml")
+
+
+@pytest.mark.parametrize("path,key", [pytest.param(p, k, id=p) for p, k in _leaf_keys()
+                                      if k.example is not NO_DEFAULT])
+def test_every_documented_key_is_accepted(path, key):
+    doc, _ = _set(_doc_for(path, key), path, copy.deepcopy(key.example))
+    _load(doc)
+
+
+def test_every_value_key_has_an_example():
+    """So the test above covers every key the file can hold (mappings through their keys)."""
+    missing = [p for p, k in _leaf_keys() if k.example is NO_DEFAULT and not k.children
+               and k.kind != "list" and not p.endswith("[]")]
+    assert not missing
+
+
+_MAPPINGS = [p for p, k, same in schema.keys() if same is None and (k.children or k.values)
+             and k.kind != "dh"] + ["", "arms[].dh"]
+
+
+@pytest.mark.parametrize("path", _MAPPINGS, ids=lambda p: p or "<top>")
+def test_a_key_not_in_the_schema_is_refused(path):
+    k = schema.key(path)
+    doc = _doc_for(path + ".x", k)
+    if path and k.children and isinstance(k.example, dict) and k.kind != "dh":
+        doc, _ = _set(doc, path, copy.deepcopy(k.example))
+    target = f"{path}.zz_unknown" if path else "zz_unknown"
+    doc, where = _set(doc, target, 1)
+    with pytest.raises(DescribeError) as err:
+        _load(doc)
+    assert err.value.key == where, err.value
+
+
+def _bad_values(k: schema.Key) -> list[float]:
+    r = k.range
+    out = []
+    if r is not None and r.hi is not None:
+        out.append(r.hi * 2 if r.hi > 0 else r.hi + 1)
+    if r is not None and r.lo is not None:
+        out.append(r.lo / 10 if r.lo > 0 else r.lo - 1 if r.lo < 0 else -1.0)
+    return out
+
+
+@pytest.mark.parametrize("path,key", [pytest.param(p, k, id=p) for p, k in _leaf_keys()
+                                      if k.kind in ("number", "numbers") and k.range
+                                      and k.example is not NO_DEFAULT])
+def test_the_documented_range_is_the_enforced_one(path, key):
+    """Just outside either end of the documented range the validator refuses, naming it."""
+    for bad in _bad_values(key):
+        doc = _doc_for(path, key)
+        if key.kind == "numbers":
+            n = len(key.example) if isinstance(key.example, list) else 3
+            value: Any = [bad] * n
+        else:
+            value = bad
+        doc, where = _set(doc, path, value)
+        with pytest.raises(DescribeError) as err:
+            _load(doc)
+        assert err.value.key.startswith(where), err.value
+        ends = [schema._num(v) for v in (key.range.lo, key.range.hi) if v is not None]
+        if key.range.lo == 0 and key.range.lo_open:
+            ends.append("positive")
+        assert any(e in err.value.expected for e in ends), err.value
+
+
+def test_the_validator_reads_its_key_lists_from_the_schema():
+    from mac import describe
+    assert describe._TOP_KEYS == schema.ROOT.names
+    assert describe._CONTROLLER_KEYS == schema.key("controller").names
+    assert describe._FORMULATION_ONLY == {"load_weights": "closed_chain",
+                                          "internal_wrench": "closed_chain",
+                                          "null_damping": "task_space"}
+
+
+# ----------------------------------------------------------------------------- documents
+
+def test_the_committed_json_schema_is_current():
+    committed = (ROOT / "schema" / "mac-system.schema.json").read_text()
+    assert committed == schema.json_text(), "regenerate with: python -m mac.schema"
+
+
+def test_the_json_schema_is_a_draft_2020_12_schema():
+    s = json.loads((ROOT / "schema" / "mac-system.schema.json").read_text())
+    assert s["$schema"] == "https://json-schema.org/draft/2020-12/schema"
+    jsonschema.Draft202012Validator.check_schema(s)
+
+
+@pytest.mark.parametrize("example", EXAMPLES, ids=lambda p: p.name)
+def test_every_example_validates_against_the_json_schema(example):
+    v = jsonschema.Draft202012Validator(schema.json_schema())
+    errors = [f"{list(e.path)}: {e.message}" for e in v.iter_errors(yaml.safe_load(example.read_text()))]
+    assert not errors
+
+
+@pytest.mark.parametrize("change", [
+    {"simulate": {"dtt": 1}},                                     # unknown key
+    {"controller": {"load_weights": 1}},                          # closed_chain only
+    {"controller": {"poles": {"omega_n": 1e9}}},                  # out of range
+    {"task": {"orientation": "xyz"}},                             # not a choice
+    {"name": "mac_demo"},                                         # the runtime's names
+    {"arms": [{"name": "arm", "dh": "puma560", "urdf": "x.urdf"}]},  # both sources
+], ids=["unknown", "formulation", "range", "choice", "name", "two-sources"])
+def test_the_json_schema_refuses_what_mac_refuses(change):
+    doc = {"name": "demo", "arms": [{"name": "arm", "dh": "puma560"}], **change}
+    with pytest.raises(DescribeError):
+        _load(doc)
+    assert list(jsonschema.Draft202012Validator(schema.json_schema()).iter_errors(doc))
+
+
+def test_the_readme_table_is_current():
+    text = (ROOT / "README.md").read_text()
+    a = text.index(schema.MARKDOWN_BEGIN) + len(schema.MARKDOWN_BEGIN)
+    b = text.index(schema.MARKDOWN_END)
+    assert text[a:b].strip("\n") == schema.markdown(), "regenerate with: python -m mac.schema"
+
+
+# ----------------------------------------------------------------------------- commands
+
+def _mac(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "mac", *args], capture_output=True, text=True,
+                          cwd=ROOT, timeout=60)
+
+
+def test_mac_schema_prints_every_key():
+    r = _mac("schema")
+    assert r.returncode == 0
+    listed = {line.split()[0] for line in r.stdout.splitlines() if line and not line[0].isspace()}
+    assert {p for p, _, _ in schema.keys()} <= listed
+
+
+def test_mac_schema_json_and_markdown():
+    assert _mac("schema", "--json").stdout == schema.json_text()
+    assert _mac("schema", "--markdown").stdout == schema.markdown() + "\n"
+
+
+def test_mac_explain_one_key():
+    r = _mac("explain", "controller.lq.horizon")
+    assert r.returncode == 0
+    assert r.stdout.splitlines()[0] == "controller.lq.horizon"
+    assert "unit:    s" in r.stdout and "[0.001, 10000]" in r.stdout and "steady-state" in r.stdout
+    r = _mac("explain", "arms[1].dh[0].m")
+    assert r.returncode == 0 and r.stdout.startswith("arms[].dh[].m") and "kg" in r.stdout
+    assert _mac("explain", "arms[].dh.links[].m").stdout.startswith(
+        "arms[].dh.links[].m (documented as arms[].dh[].m)")
+
+
+def test_mac_explain_an_unknown_key_says_what_was_meant():
+    r = _mac("explain", "controller.lq.horizn")
+    assert r.returncode == 2 and r.stdout == ""
+    assert r.stderr.strip().splitlines() == [
+        "mac: error: unknown key 'controller.lq.horizn' (did you mean 'controller.lq.horizon'?); "
+        "'mac schema' lists every key (see mac explain --help)"]
+
+
+def test_mac_schema_stays_light():
+    """mac schema and mac explain do not load NumPy or SymPy (mac --help stays fast)."""
+    code = ("import sys; from mac.cli import main; main(['schema']); main(['explain', 'name']); "
+            "print(sorted(m for m in ('numpy', 'sympy', 'casadi') if m in sys.modules), file=sys.stderr)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0 and r.stderr.strip() == "[]", r.stderr
