@@ -18,6 +18,7 @@ import re
 import textwrap
 from dataclasses import dataclass, field
 from pathlib import Path
+from collections.abc import Mapping
 from typing import Any, Iterator
 
 __all__ = ["Key", "Range", "NO_DEFAULT", "ROOT", "key", "keys", "explain", "text", "markdown",
@@ -216,7 +217,7 @@ class Key:
 
     def get(self, node: Any) -> Any:
         """`node`'s value of this key, or the default (a fresh copy of a list)."""
-        if isinstance(node, dict) and self.name in node:
+        if isinstance(node, Mapping) and self.name in node:
             return node[self.name]
         d = self.default
         return list(d) if isinstance(d, (list, tuple)) else d
@@ -225,16 +226,15 @@ class Key:
 
     def type_text(self, long: bool = False) -> str:
         """The type in words; `long` spells out what an expression is."""
-        num = "number or expression (pi/2, -160*deg)" if long else "number"
         rng = f" in {self.range.text()}" if self.range and self.range.text() else ""
         k = self.kind
         if k == "number":
-            out = num + rng
+            out = "number" + rng
         elif k in ("numbers", "inertia"):
             sizes = " or ".join(str(s) for s in self.sizes)
-            out = f"list of {sizes} {num}s{rng}"
+            out = f"list of {sizes} numbers{rng}"
             if self.scalar:
-                out = f"{num}{rng} (every joint), or a {out}"
+                out = f"number{rng} (every joint), or a {out}"
         elif k == "choice":
             out = " | ".join(self.choices)
         elif k == "bool":
@@ -262,6 +262,8 @@ class Key:
             out += " | null"
         if self.required:
             out += ", required"
+        if long and k in ("number", "numbers", "inertia"):
+            out += "; a number may be a constant expression (pi/2, -160*deg)"
         return out
 
     def default_words(self) -> str:
@@ -662,7 +664,7 @@ def text(width: int = 100) -> str:
     """The whole schema as an aligned table, the meaning below each key (``mac schema``)."""
     rows = _rows()
     w0 = max(len(r[0]) for r in rows)
-    w1 = min(44, max(len(r[1]) for r in rows))
+    w1 = min(48, max(len(r[1]) for r in rows))
     w2 = max(len(r[2]) for r in rows)
     head = f"{'KEY':<{w0}}  {'TYPE':<{w1}}  {'UNIT':<{w2}}  DEFAULT"
     lines = textwrap.wrap(_PREAMBLE, width) + ["", head]
