@@ -34,6 +34,7 @@ from .describe import DescribeError, System, load_system
 from .design import ChannelDesign, design_channel
 from .emit import emit_c
 from .linearize import AffineSystem, Linearization, LinearizationError, linearize, mechanical_system
+from .schema import NULL_DAMPING, SINGULAR_THRESHOLD
 from .model import (Model, build_model, closed_chain_torque, closed_chain_torque_from_blocks,
                     euler_rates_from_omega, grasp_inverse, internal_wrench_command, joint_bounds, object_output,
                     rnea)
@@ -156,7 +157,7 @@ def control_law(system: System, model: Model, warn: Callable[[str], None] | None
         H = None
         if model.ny < model.nq:
             # redundant arm: damp the self-motion, H = -k qd in joint accelerations
-            H = -float(system.controller.extra.get("null_damping", 10.0)) * s.qd
+            H = -float(system.controller.extra.get("null_damping", NULL_DAMPING)) * s.qd
         aff = mechanical_system(s.q, s.qd, s.M, s.bias, s.y, Jy=s.Jy, Jy_drift=s.Jy_drift, ydot=s.ydot, null=H)
         lin = linearize(aff, sample_states(system), warn=warn)
         # tau = M w + C qd + G as one Newton-Euler pass with qdd = w, reusing cos/sin of q
@@ -329,7 +330,7 @@ def compile_stages(system_or_path, outdir, *, log, build: bool = True, target: s
                 (tmp / "c").mkdir()
                 res = emit_c(system, model, law, channel, tmp / "c",
                              singular_threshold=float(c.extra.get(
-                                 "singular_threshold", 1e-3 if system.codegen.real == "float" else 1e-6)))
+                                 "singular_threshold", SINGULAR_THRESHOLD[system.codegen.real])))
                 lap("emit")
                 if build:
                     build_shared(tmp / "c", tmp / "lib", system.name)

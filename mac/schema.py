@@ -50,6 +50,8 @@ MAX_TABLE = 100           # simulate.table entries
 MAX_NAME_LENGTH = 40
 """Longest system or arm name: ``<name>_control.h`` and ``_mac_<name>_<hash>.so`` stay short."""
 MAX_EXPRESSION = 500      # characters of a constant expression
+SINGULAR_THRESHOLD = {"double": 1e-6, "float": 1e-3}  # controller.singular_threshold by codegen.real
+NULL_DAMPING = 10.0       # 1/s, controller.null_damping
 
 
 class _NoDefault:
@@ -457,13 +459,14 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
         Key("singular_threshold", "number", "Conditioning (estimate of sigma_min / sigma_max "
             "of the decoupling matrix) below which a tick is damped (status SINGULAR).",
             range=Range(0, 1, lo_open=True, hi_open=True),
-            default_text="1e-6 (double), 1e-3 (float)", example=1e-4),
+            default_text=f"{_num(SINGULAR_THRESHOLD['double'])} (double), "
+                         f"{_num(SINGULAR_THRESHOLD['float'])} (float)", example=1e-4),
         Key("torque_limits", "numbers", "Saturate the torques (status SATURATED): a limit per "
             "joint, or true for the arms' data (DH tau_max, URDF effort limits).",
             unit="N m or N", sizes=("nq",), range=Range(0, MAX_FORCE, lo_open=True),
             also=("true", "false"), nullable=True, default=False, example=[100] * 3),
         Key("null_damping", "number", "A redundant arm's null-space damping: H = "
-            "-null_damping qd.", unit="1/s", range=Range(0, 1e6), default_text="10",
+            "-null_damping qd.", unit="1/s", range=Range(0, 1e6), default_text=_num(NULL_DAMPING),
             applies_to="task_space", example=5.0),
     )),
     Key("codegen", "mapping", "Code generation.", nullable=True, children=(

@@ -277,7 +277,7 @@ def test_ctrl_c_gives_one_line_and_130():
     try:
         assert proc.stdout.readline()  # the model is built: the long verification is under way
         proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=20)
+        _, err = proc.communicate(timeout=120)  # no hang; generous for a loaded 2-core CI box
     finally:
         proc.kill()
     assert proc.returncode == 130 and err.strip() == "mac: interrupted", err

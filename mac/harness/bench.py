@@ -33,6 +33,7 @@ from ..describe import Arm, System
 from ..design import design_channel
 from ..emit import CSRC
 from ..model import euler_zyx, output_layout
+from ..schema import NULL_DAMPING
 
 __all__ = ["BenchResult", "ReferenceUnavailable", "bench", "reference_binary", "reference_torques",
            "write_reference_config", "write_urdf"]
@@ -257,7 +258,7 @@ def write_reference_config(system: System, folder: Path) -> Path:
              f"formulation {c.formulation}", f"orientation {system.task.orientation}",
              f"gains {_row(K)}", f"angles {' '.join(str(int(a)) for a in angles)}",
              f"gravity {_row(system.gravity)}",
-             f"null_damping {float(c.extra.get('null_damping', 10.0)):.17g}"]
+             f"null_damping {float(c.extra.get('null_damping', NULL_DAMPING)):.17g}"]
     if c.extra.get("torque_limits") is not None and c.extra.get("torque_limits") is not False:
         lines.append(f"torque_limits {_row(c.extra['torque_limits'])}")
     closed = c.formulation == "closed_chain"
