@@ -8,7 +8,9 @@ Pipeline, one module (or sub-package) per stage:
 
 1. :mod:`mac.describe`  -- parse the system file (YAML) and its DH tables / URDFs into plain data
 2. :mod:`mac.model`     -- CasADi SX kinematics and dynamics (CRBA, Newton-Euler), outputs y = h(x)
-3. ``mac.linearize``    -- Lie derivatives, relative degrees, A(x), alpha(x), beta(x), T(x)
+3. ``mac.linearize``    -- Lie derivatives, relative degrees, A(x), alpha(x), beta(x), T(x);
+   ``mac.laws``         -- one module per control law (task_space, closed_chain) that builds
+                           the feedback with the engine, looked up in one registry
 4. ``mac.design``       -- pole placement, LQ error corrector, command generator, planner
 5. ``mac.emit``         -- C99 source from CasADi code generation plus the runtime in ``csrc/``
 6. ``mac.build``        -- compile the C into a Python extension / static library

@@ -23,6 +23,7 @@ import stat
 import sys
 import sysconfig
 import tempfile
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Iterator, Mapping, Sequence
@@ -33,6 +34,8 @@ import yaml
 
 from . import schema as _schema
 from .errors import DescribeError
+from .laws import LawOptions, TaskSpaceOptions
+from .laws import formulation as _formulation
 # the ranges of the file's numbers live in the schema, beside the keys they bound
 from .schema import (HORIZON, LQ_Q_MAX, LQ_R, LQ_RATIO_MAX, MAX_ANGLE, MAX_ARMS, MAX_FORCE,
                      MAX_GRAVITY, MAX_INERTIA, MAX_JOINTS, MAX_LENGTH, MAX_MASS, MAX_MOTOR,
@@ -337,12 +340,14 @@ class Task:
 
 @dataclass(frozen=True)
 class Controller:
-    """Controller options (see DESIGN.md); `extra` keeps the formulation-specific keys."""
+    """The ``controller:`` block: the formulation, the linear design of every channel and the
+    formulation's own options, a typed object (:mod:`mac.laws.options`) of the formulation's
+    registry entry (:func:`mac.laws.formulation`)."""
     formulation: str = _schema.key("controller.formulation").default
     zeta: float = _schema.key("controller.poles.zeta").default
     omega_n: float = _schema.key("controller.poles.omega_n").default
     lq: Mapping[str, Any] | None = None
-    extra: Mapping[str, Any] = field(default_factory=dict)
+    options: LawOptions = field(default_factory=TaskSpaceOptions)
 
 
 @dataclass(frozen=True)
@@ -1312,18 +1317,20 @@ def system_from_dict(doc: Any, path: Path) -> System:
             raise rd.fail(f"arms[{i}].name", f"expected a unique arm name; '{a.name}' is repeated")
         seen.add(a.name)
 
-    controller = _controller(rd, _opt(doc.get("controller")))
+    controller, options = _controller(rd, _opt(doc.get("controller")))
     cg = rd.block(_opt(doc.get("codegen")), "codegen", S("codegen"))
     codegen = Codegen(rd.choice(S("codegen.real").get(cg), "codegen.real", S("codegen.real").choices))
     obj = _object(rd, doc["object"], [a.name for a in arms]) if doc.get("object") is not None else None
     if obj is not None and controller.formulation != "closed_chain":
         raise rd.fail("object", "applies to controller.formulation closed_chain only (the arms "
                                 f"holding it); this file uses {controller.formulation}")
-    controller = _torque_limits(rd, controller, arms)
+    _torque_limits(rd, options, arms)
     if controller.formulation == "closed_chain":
         if obj is None:
             raise rd.fail("object", "controller.formulation closed_chain needs an 'object' block")
-        controller = _closed_chain_options(rd, controller, arms, obj, task)
+        _closed_chain_options(rd, options, arms, obj, task)
+    # the formulation's typed options (every key was checked against the schema above)
+    controller = dataclasses.replace(controller, options=_formulation(controller.formulation).options(**options))
     digest = _digest(name, gravity, arms, obj, task, controller, codegen)
     nq = sum(a.nq for a in arms)
     ny = {"zyx": 6, "none": 3, "planar": 3}[task.orientation]
@@ -1445,7 +1452,9 @@ def _arm(rd: _Reader, node: Any, key: str, base_dir: Path) -> Arm:
                source=f"urdf:{node['urdf']}", urdf=upath, urdf_tip=node["tip"], urdf_root=node.get("root"))
 
 
-def _controller(rd: _Reader, node: Any) -> Controller:
+def _controller(rd: _Reader, node: Any) -> tuple[Controller, dict[str, Any]]:
+    """The controller block, and its formulation's options as checked so far (a dict that
+    :func:`_torque_limits` and :func:`_closed_chain_options` complete)."""
     S = _schema.key
     node = rd.block(node, "controller", S("controller"))
     fs = S("controller.formulation")
@@ -1480,7 +1489,7 @@ def _controller(rd: _Reader, node: Any) -> Controller:
             raise rd.fail("controller.singular_threshold", "expected a conditioning threshold in "
                           f"{ts.range.text()} (min/max |pivot| of the decoupling matrix); got {th:g}")
         extra["singular_threshold"] = th
-    return Controller(formulation=form, zeta=zeta, omega_n=omega, lq=lq, extra=extra)
+    return Controller(formulation=form, zeta=zeta, omega_n=omega, lq=lq), extra
 
 
 def mobility(arms: Sequence[Arm], planar: bool) -> int:
@@ -1496,13 +1505,14 @@ def mobility(arms: Sequence[Arm], planar: bool) -> int:
     return lam * (1 - len(arms)) + sum(a.nq for a in arms)
 
 
-def _torque_limits(rd: _Reader, c: Controller, arms: list[Arm]) -> Controller:
+def _torque_limits(rd: _Reader, extra: dict[str, Any], arms: list[Arm]) -> None:
     """controller.torque_limits: true (the arms' data: tau_max of DH rows, URDF effort limits)
     or a list of limits per joint (N m / N); saturates the output with a status bit."""
     ts = _schema.key("controller.torque_limits")
-    tl = ts.get(c.extra)
+    tl = ts.get(extra)
+    extra.pop("torque_limits", None)
     if tl is False or tl is None:
-        return c
+        return
     nq = sum(a.nq for a in arms)
     if tl is True:
         vals = [j.motor.get("tau_max") for a in arms for j in a.joints]
@@ -1518,12 +1528,11 @@ def _torque_limits(rd: _Reader, c: Controller, arms: list[Arm]) -> Controller:
         lim = rd.vector(tl, "controller.torque_limits", (nq,), hi=ts.range.hi, unit=ts.unit)
     if np.any(lim <= 0):
         raise rd.fail("controller.torque_limits", f"expected positive limits; got {lim.tolist()}")
-    return Controller(formulation=c.formulation, zeta=c.zeta, omega_n=c.omega_n, lq=c.lq,
-                      extra={**c.extra, "torque_limits": lim})
+    extra["torque_limits"] = lim
 
 
-def _closed_chain_options(rd: _Reader, c: Controller, arms: list[Arm], obj: GraspedObject,
-                          task: Task) -> Controller:
+def _closed_chain_options(rd: _Reader, extra: dict[str, Any], arms: list[Arm], obj: GraspedObject,
+                          task: Task) -> None:
     """Check the chain's mobility against the outputs; read load weights and internal wrench."""
     ny = {"zyx": 6, "none": 3, "planar": 3}[task.orientation]
     mob = mobility(arms, task.orientation == "planar")
@@ -1541,7 +1550,6 @@ def _closed_chain_options(rd: _Reader, c: Controller, arms: list[Arm], obj: Gras
                           f"arm needs exactly {ny} (one per object coordinate: the object pose must "
                           "fix its joint angles)")
     nu = sum(a.nq for a in arms)
-    extra = dict(c.extra)
     ws = _schema.key("controller.load_weights")
     w = ws.get(extra)
     if isinstance(w, (int, float, str)) and not isinstance(w, bool):
@@ -1572,7 +1580,6 @@ def _closed_chain_options(rd: _Reader, c: Controller, arms: list[Arm], obj: Gras
                           "expected an internal wrench (the arms' wrenches on the object, moved to "
                           f"the object origin, sum to zero); they sum to {np.round(total, 6).tolist()}")
         extra["internal_wrench"] = wrench
-    return Controller(formulation=c.formulation, zeta=c.zeta, omega_n=c.omega_n, lq=c.lq, extra=extra)
 
 
 def _object(rd: _Reader, node: Any, arm_names: list[str]) -> GraspedObject:

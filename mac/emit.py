@@ -35,6 +35,7 @@ import numpy as np
 from . import __version__
 from .describe import System
 from .design import ChannelDesign
+from .laws import formulation
 from .model import Model, output_layout
 
 __all__ = ["EmitResult", "emit_c", "CSRC", "banner", "lu_kernels"]
@@ -280,7 +281,7 @@ def _output_units(system: System) -> str:
     o = system.task.orientation
     per = {"zyx": "x, y, z in m, then ZYX angles yaw, pitch, roll in rad", "none": "x, y, z in m",
            "planar": "x, y in m, yaw in rad"}[o]
-    who = "the object" if system.controller.formulation == "closed_chain" else "per arm in file order"
+    who = "the object" if formulation(system).holds_object else "per arm in file order"
     return f"{who}: {per}"
 
 
@@ -361,7 +362,7 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
         raise ValueError("a closed-form A^-1 and a null-space term exclude each other")
     # decoupling blocks: independent arms in task space give a block-diagonal A, one block per
     # arm (each factored and damped alone); otherwise one block
-    if system.controller.formulation == "task_space" and len(system.arms) > 1:
+    if not formulation(system).holds_object and len(system.arms) > 1:
         nyb = ny // len(system.arms)
         cols = list(np.cumsum([0] + [a.nq for a in system.arms]))
     else:
@@ -404,8 +405,8 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
                                                   [f.name() for f in control_fns])}
 
     angle = output_layout(system)[0].astype(int)
-    tau_max = system.controller.extra.get("torque_limits")
-    limits = isinstance(tau_max, np.ndarray)
+    tau_max = system.controller.options.torque_limits
+    limits = tau_max is not None
     lq_n = len(channel.lq_times)
     # the work struct, field by field: (C type, name, length, comment)
     fields = ([("mac_real", "cw", sz["sz_w"], "CasADi's work vector")] if sz["sz_w"] else []) \

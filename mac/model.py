@@ -30,10 +30,8 @@ import numpy as np
 
 from .describe import Arm, Joint, System
 
-__all__ = ["ArmModel", "ClosedChainModel", "Model", "build_model", "closed_chain_model",
-           "closed_chain_torque", "closed_chain_torque_from_blocks", "closure", "euler_rate_map", "grasp_inverse",
-           "internal_wrench_command", "object_output", "output_kinematics",
-           "euler_zyx", "joint_bounds", "output_layout", "pose_output"]
+__all__ = ["ArmModel", "ClosedChainModel", "Model", "build_model", "closed_chain_model", "closure",
+           "euler_rate_map", "output_kinematics", "euler_zyx", "joint_bounds", "output_layout", "pose_output"]
 
 
 # ----------------------------------------------------------------------------- spatial algebra
@@ -239,7 +237,7 @@ def pose_output(R, p, orientation: str):
     return ca.vertcat(p, e)
 
 
-def _zyx_sin_cos(R):
+def zyx_sin_cos(R):
     """sin, cos of ZYX yaw a and pitch b read off R (cos b = |R[:2, 0]| >= 0), and 1 / cos b."""
     cb = ca.sqrt(R[0, 0] ** 2 + R[1, 0] ** 2)
     icb = 1 / cb
@@ -256,7 +254,7 @@ def _euler_rates(sa, ca_, sb, icb, w):
 def euler_rate_map(R):
     """E(e) with w = E(e) e' for the ZYX angles e of R (the inverse of the map in
     :func:`output_kinematics`), SX (3, 3); finite and singular at cos b = 0."""
-    sa, ca_, sb, cb, _ = _zyx_sin_cos(R)
+    sa, ca_, sb, cb, _ = zyx_sin_cos(R)
     return ca.vertcat(ca.horzcat(0, -sa, ca_ * cb), ca.horzcat(0, ca_, sa * cb), ca.horzcat(1, 0, -sb))
 
 
@@ -287,7 +285,7 @@ def output_kinematics(R, p, J, drift, qd, orientation: str, twist=None):
     twist = ca.mtimes(J, qd) if twist is None else twist
     if orientation == "none":
         return y, J[:3, :], drift[:3], twist[:3]
-    sa, ca_, sb, cb, icb = _zyx_sin_cos(R)
+    sa, ca_, sb, cb, icb = zyx_sin_cos(R)
 
     def rates(x):  # E(e)^-1 x
         return _euler_rates(sa, ca_, sb, icb, x)
@@ -333,7 +331,7 @@ def output_layout(system: System) -> tuple[np.ndarray, np.ndarray]:
     o = system.task.orientation
     per = {"zyx": 6, "none": 3, "planar": 3}[o]
     npos = 2 if o == "planar" else 3
-    arms = 1 if system.controller.formulation == "closed_chain" else len(system.arms)
+    arms = 1 if system.object is not None else len(system.arms)  # the object's pose, or each tip's
     angles = np.zeros(per * arms, dtype=bool)
     for i in range(arms):
         angles[i * per + npos:(i + 1) * per] = True
@@ -437,8 +435,8 @@ class Model:
             self._slices[a.arm.name] = slice(start, start + a.arm.nq)
             start += a.arm.nq
         self.closed_chain: ClosedChainModel | None = None
-        if system.controller.formulation == "closed_chain":
-            # the output is the object pose, read through arm 0 (see ClosedChainModel)
+        if system.object is not None:
+            # the arms hold an object (a closed chain): the output is the object pose, read through arm 0 (see ClosedChainModel)
             cc = self.closed_chain = closed_chain_model(system, self)
             s.y, s.Jy = cc.y, ca.jacobian(cc.y, q)
             s.ydot = ca.jtimes(cc.y, q, qd)
@@ -629,148 +627,6 @@ def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
                             B=ca.horzcat(*B_cols), J_theta=J_theta, P_J=P_J, G=ca.horzcat(*Gcols),
                             Mo=Mo, bo=bo, PX=PXs, acc0=accs, M_arm=[pa["M"] for pa in per_arm],
                             nle_arm=[pa["bias"] for pa in per_arm], R_o=R_o, rows=rows)
-
-
-def closed_chain_torque(cc: ClosedChainModel, system: System, w: ca.SX) -> ca.SX:
-    """Joint torques (nu,) that give the object the generalized acceleration w = nu'.
-
-    The generalized force F = D w + E is distributed over the joints (000, eq. 12):
-
-    * ``internal_wrench: free``: the minimum weighted-energy distribution
-      ``tau = W^-1 B' (B W^-1 B')^-1 F`` (002, eq. 36-37);
-    * otherwise the null-space term of the same law is chosen so that the contact wrenches'
-      internal part (the null space of the grasp matrix G, taken with its Moore-Penrose
-      inverse) equals the commanded internal wrench.  The torques are then
-      ``tau_i = M_i theta_i'' + nle_i + (P J_i)' lambda_i`` with
-      ``lambda = G^+ (Mo w + bo) + lambda_cmd``; their image B tau is still F, and W drops out.
-    """
-    F = ca.mtimes(cc.D, w) + cc.E
-    extra = system.controller.extra
-    internal = extra.get("internal_wrench", {})
-    if internal == "free":
-        Winv = ca.DM(np.diag(1.0 / np.asarray(extra["load_weights"], dtype=float)))
-        BW = ca.mtimes(Winv, cc.B.T)
-        return ca.mtimes(BW, ca.solve(ca.mtimes(cc.B, BW), F))
-    k = len(cc.rows)
-    Gp = ca.mtimes(cc.G.T, ca.solve(ca.mtimes(cc.G, cc.G.T), ca.mtimes(cc.Mo, w) + cc.bo))
-    taus = []
-    for i, lam_cmd in enumerate(internal_wrench_command(cc, system)):
-        lam = Gp[i * k:(i + 1) * k] + lam_cmd
-        # one right-hand side: (P J_i) theta_i'' = PX_i w + acc0_i (no J_theta columns needed)
-        tdd = ca.solve(cc.P_J[i], ca.mtimes(cc.PX[i], w) + cc.acc0[i])
-        taus.append(ca.mtimes(cc.M_arm[i], tdd) + cc.nle_arm[i] + ca.mtimes(cc.P_J[i].T, lam))
-    return ca.vertcat(*taus)
-
-
-def internal_wrench_command(cc: ClosedChainModel, system: System) -> list:
-    """Each arm's commanded internal contact wrench, world axes, in-plane rows (k,) SX:
-    ``controller.internal_wrench`` is given in object axes (zero when absent)."""
-    internal = system.controller.extra.get("internal_wrench", {})
-    P = ca.DM(np.eye(6)[cc.rows])
-    out = []
-    for a in system.arms:
-        f = np.asarray(internal.get(a.name, np.zeros(6)), dtype=float) if internal else np.zeros(6)
-        out.append(ca.mtimes(P, ca.vertcat(ca.mtimes(cc.R_o, ca.DM(f[:3])), ca.mtimes(cc.R_o, ca.DM(f[3:])))))
-    return out
-
-
-def object_output(cc: ClosedChainModel, orientation: str) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
-    """The object-coordinate linearization in closed form, in the joint state, and A^-1.
-
-    The outputs y (object pose) have y' = A nu with A = blockdiag(I, E(e)^-1) (ZYX) or I
-    (planar), so with nu' = w: y'' = A w + b, b = [0; -E^-1 E' e'].  Built from R_o by
-    :func:`output_kinematics` (no trigonometric call of the angles), and A^-1 =
-    blockdiag(I, E(e)) needs no factorization at run time.
-
-    Returns
-    -------
-    T, A, b, A_inv : SX (2k,), (k, k), (k,), (k, k)
-    cond : SX (1,)
-        Conditioning estimate of A: cos b (|det E| of E's unit columns; 1 in the plane),
-        which goes to 0 at the pitch +-90 deg singularity while A^-1 stays finite.
-    """
-    k = len(cc.rows)
-    if orientation == "planar":
-        A = ca.DM.eye(k)
-        b = ca.DM.zeros(k)
-        A_inv = A
-        cond = ca.DM(1.0)
-    else:
-        _, A, b, _ = output_kinematics(cc.R_o, cc.y[:3], ca.DM.eye(6), ca.DM.zeros(6), cc.nu_, orientation)
-        A_inv = ca.diagcat(ca.DM.eye(3), euler_rate_map(cc.R_o))
-        cond = _zyx_sin_cos(cc.R_o)[3]
-    T = ca.vec(ca.horzcat(cc.y, ca.mtimes(A, cc.nu_)).T)
-    return T, ca.SX(A), ca.SX(b), ca.SX(A_inv), ca.SX(cond)
-
-
-def grasp_inverse(cc: ClosedChainModel) -> ca.SX:
-    """(G G')^-1, SX (k, k), in closed form, so that G^+ = G' (G G')^-1 needs no solve.
-
-    G' stacks PX_i = [I -S(r_i); 0 I] (in-plane rows), so G G' = sum PX_i' PX_i has the
-    translational block m I (m arms); the rest follows by its Schur complement
-    Sc = C - B' B / m, which is positive definite (the grasp's parallel-axis sum), inverted
-    by cofactors (3 x 3, or 1 x 1 in the plane).
-    """
-    GG = sum((ca.mtimes(X.T, X) for X in cc.PX[1:]), ca.mtimes(cc.PX[0].T, cc.PX[0]))
-    m = float(len(cc.PX))
-    kt = 2 if len(cc.rows) == 3 else 3
-    top = GG[:kt, :kt]
-    if not (top.is_constant() and np.allclose(np.array(ca.DM(top)), m * np.eye(kt))):
-        raise ValueError("the translational block of G G' is not m I")  # PX_i would not be [I -S; 0 I]
-    B, C = GG[:kt, kt:], GG[kt:, kt:]
-    Sc = C - ca.mtimes(B.T, B) / m
-    if Sc.shape[0] == 1:
-        Si = 1 / Sc
-    else:
-        cof = ca.SX(3, 3)
-        for i in range(3):
-            for j in range(3):
-                r, c = [a for a in range(3) if a != i], [a for a in range(3) if a != j]
-                cof[j, i] = (-1) ** (i + j) * (Sc[r[0], c[0]] * Sc[r[1], c[1]] - Sc[r[0], c[1]] * Sc[r[1], c[0]])
-        Si = cof / (Sc[0, 0] * cof[0, 0] + Sc[0, 1] * cof[1, 0] + Sc[0, 2] * cof[2, 0])
-    BSi = ca.mtimes(B, Si)
-    return ca.vertcat(ca.horzcat(ca.DM.eye(kt) / m + ca.mtimes(BSi, B.T) / m ** 2, -BSi / m),
-                      ca.horzcat(-BSi.T / m, Si))
-
-
-def closed_chain_torque_from_blocks(system: System, q, qd, w, x, K, P, lam_cmd, Ginv, Mo, bo,
-                                    cs=None) -> ca.SX:
-    """tau_i = M_i theta_i'' + nle_i + (P J_i)' (PX_i mu + lam_cmd_i) with theta_i'' = x_i the
-    solutions of ``(P J_i) theta_i'' = PX_i w + acc0_i`` (ClosedChainModel.P_J, PX, acc0) and mu = (G G')^-1 (Mo w + bo) (000, eq. 12):
-    one Newton-Euler pass per arm with qdd = x_i, no M_i formed.
-
-    Parameters
-    ----------
-    system : System
-    q, qd : SX (nq,)
-    w : SX (k,)
-        Object acceleration.
-    x : SX (m k,)
-        Solutions of the m block systems, stacked.
-    K, P : SX (m k k,)
-        The block matrices, each column-major, stacked.
-    lam_cmd : SX (m k,)
-        Commanded internal contact wrenches (:func:`internal_wrench_command`), stacked.
-    Ginv, Mo, bo : SX (k, k), (k, k), (k,)
-        :func:`grasp_inverse` and the object's inertia and bias.
-    cs : SX (2 nq,) or None
-        [cos q; sin q] if known.
-    """
-    m = len(system.arms)
-    k = int(x.numel()) // m
-    nq = int(q.numel())
-    mu = ca.mtimes(Ginv, ca.mtimes(Mo, w) + bo)
-    taus, start = [], 0
-    for i, a in enumerate(system.arms):
-        idx = list(range(start, start + a.nq))
-        start += a.nq
-        Ki = ca.reshape(K[i * k * k:(i + 1) * k * k], k, k)
-        Pi = ca.reshape(P[i * k * k:(i + 1) * k * k], k, k)
-        cs_i = None if cs is None else ca.vertcat(cs[idx], cs[[nq + j for j in idx]])
-        lam = ca.mtimes(Pi, mu) + lam_cmd[i * k:(i + 1) * k]
-        taus.append(rnea(a, q[idx], qd[idx], x[i * k:(i + 1) * k], system.gravity, cs=cs_i)
-                    + ca.mtimes(Ki.T, lam))
-    return ca.vertcat(*taus)
 
 
 def closure(system: System, object_pose, q0=None, *, model: "Model | None" = None,

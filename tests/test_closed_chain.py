@@ -20,9 +20,9 @@ def _no_lq(system):
     return dataclasses.replace(system, controller=dataclasses.replace(system.controller, lq=None))
 
 
-def _with(system, **extra):
-    ex = dict(system.controller.extra, **extra)
-    return dataclasses.replace(system, controller=dataclasses.replace(system.controller, extra=ex))
+def _with(system, **options):
+    opts = dataclasses.replace(system.controller.options, **options)
+    return dataclasses.replace(system, controller=dataclasses.replace(system.controller, options=opts))
 
 
 def test_mobility_by_kutzbach_gruebler():
@@ -206,7 +206,7 @@ def test_block_form_of_the_internal_wrench_law(example):
     import casadi as ca
 
     from mac.compiler import control_law
-    from mac.model import closed_chain_torque, grasp_inverse
+    from mac.laws.closed_chain import closed_chain_torque, grasp_inverse
 
     system = mac.load_system(EXAMPLES / example)
     model = mac.build_model(system)

@@ -128,7 +128,7 @@ def test_torque_limits_saturate_with_a_status(tmp_path, system_file):
                                      "urdf": "package://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf"}],
            "controller": {"torque_limits": True}}
     system = mac.load_system(system_file(doc))
-    lim = system.controller.extra["torque_limits"]
+    lim = system.controller.options.torque_limits
     np.testing.assert_allclose(lim, [150, 150, 150, 28, 28, 28])  # the URDF's effort limits
     ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
     q = np.array([0.3, -1.2, 1.5, -0.8, 1.2, 0.4])

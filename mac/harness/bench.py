@@ -32,6 +32,7 @@ from ..build import compiler, driver_defines, run_compiler
 from ..describe import Arm, System
 from ..design import design_channel
 from ..emit import CSRC
+from ..laws import formulation
 from ..model import euler_zyx, output_layout
 from ..schema import NULL_DAMPING
 
@@ -258,17 +259,17 @@ def write_reference_config(system: System, folder: Path) -> Path:
              f"formulation {c.formulation}", f"orientation {system.task.orientation}",
              f"gains {_row(K)}", f"angles {' '.join(str(int(a)) for a in angles)}",
              f"gravity {_row(system.gravity)}",
-             f"null_damping {float(c.extra.get('null_damping', NULL_DAMPING)):.17g}"]
-    if c.extra.get("torque_limits") is not None and c.extra.get("torque_limits") is not False:
-        lines.append(f"torque_limits {_row(c.extra['torque_limits'])}")
-    closed = c.formulation == "closed_chain"
-    internal = c.extra.get("internal_wrench", {}) if closed else {}
+             f"null_damping {float(getattr(c.options, 'null_damping', NULL_DAMPING)):.17g}"]
+    if c.options.torque_limits is not None:
+        lines.append(f"torque_limits {_row(c.options.torque_limits)}")
+    closed = formulation(system).holds_object
+    internal = c.options.internal_wrench if closed else {}
     if closed:
         o = system.object
         lines.append(f"object {_row([o.mass, *np.ravel(o.com), *np.ravel(o.inertia)])}")
         if internal == "free":
             lines += ["internal free",
-                      f"load_weights {_row(np.broadcast_to(np.asarray(c.extra['load_weights'], float), (system.nq,)))}"]
+                      f"load_weights {_row(np.broadcast_to(np.asarray(c.options.load_weights, float), (system.nq,)))}"]
     for arm in system.arms:
         lines += [f"arm {arm.name}", *_arm_lines(arm, system.gravity, folder)]
         if closed:

@@ -628,7 +628,7 @@ def report(result: SimResult, system: System) -> list[str]:
         lines.append(f"  closed chain: max constraint drift {r.drift.max():.3g} m; internal wrench "
                      "at the end (the contact wrenches' part in the grasp matrix's null space, "
                      "world axes, at each tip):")
-        command = system.controller.extra.get("internal_wrench", "free")
+        command = system.controller.options.internal_wrench
         width = max(len(a.name) for a in system.arms)
         for n, a in enumerate(system.arms):
             w = r.internal[-1][per * n:per * (n + 1)]

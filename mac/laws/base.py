@@ -1,0 +1,95 @@
+"""What every control law produces: the feedback in the measured state, ready to emit."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..describe import System
+from ..linearize import Linearization
+from ..model import joint_bounds
+
+__all__ = ["Blocks", "ControlLaw", "sample_states"]
+
+
+def sample_states(system: System, n: int = 24, seed: int = 0) -> list[np.ndarray]:
+    """Random states x = [q, qd] within the joint limits (where finite) for compile-time checks."""
+    rng = np.random.default_rng(seed)
+    lo, hi = joint_bounds(system)
+    return [np.concatenate([rng.uniform(lo, hi), rng.uniform(-1, 1, len(lo))]) for _ in range(n)]
+
+
+@dataclass
+class ControlLaw:
+    """The feedback in the measured joint state (q, qd) of every arm, ready to emit.
+
+    ``A(x) w = v - b(x)`` decides the generalized acceleration w (NW), the input map
+    ``tau = U(x, w)`` (affine in w) the torques (NU), ``z = T(x)`` the linearizing coordinates,
+    so that ``tau = alpha(x) + beta(x) v`` (001, eq. 5-6; 000, eq. 11-12).
+
+    Attributes
+    ----------
+    q, qd : SX (nq,)
+    A, b, z : SX
+    linearization : Linearization
+        The engine's result (in its own state variables).
+    U : SX (NU,)
+        The input map in (q, qd, w[, aux][, blocks.x, blocks.K_sym, blocks.P_sym]): for an arm
+        one Newton-Euler pass with qdd = w (the engine's preliminary feedback M w + C qd + G
+        without forming M), for a closed chain the load distribution of seed 000 eq. 12.
+    w : SX (NW,)
+        The symbol of the generalized acceleration in U.
+    H : SX (NW,) or None
+        Null-space term of a redundant A: w = A^+ (v - b) + (I - A^+ A) H (000, eq. 12).
+    aux, aux_val : SX or None
+        Symbols in U for values the linearization computes once (cos and sin of q; for a
+        closed chain also each arm's commanded internal contact wrench), and those values.
+    blocks : Blocks or None
+        Square systems the runtime solves numerically between lin and u (closed chain).
+    A_inv, A_cond : SX (NW, NY), (1,) or None
+        A^-1 in closed form (closed chain: blockdiag(I, E(e))) and a conditioning estimate of
+        A; the runtime multiplies by A^-1 instead of factoring A, unless the estimate is
+        below the singular threshold, where it damps A as after an LU.
+    """
+    q: ca.SX
+    qd: ca.SX
+    A: ca.SX
+    b: ca.SX
+    z: ca.SX
+    linearization: Linearization
+    U: ca.SX
+    w: ca.SX
+    H: ca.SX | None = None
+    aux: ca.SX | None = None
+    aux_val: ca.SX | None = None
+    blocks: "Blocks | None" = None
+    A_inv: ca.SX | None = None
+    A_cond: ca.SX | None = None
+
+
+@dataclass
+class Blocks:
+    """``K_j x_j = P_j w + c_j`` for j < NBLK, each k x k, solved by the runtime's LU after w
+    and before u (for a closed chain each arm's ``(P J_i) theta_i'' = PX_i w + acc0_i``).
+
+    Attributes
+    ----------
+    K, P, c : lists of SX (k, k), (k, k), (k, 1)
+        Their values in (q, qd), computed by lin.
+    x, K_sym, P_sym : SX (NBLK k,), (NBLK k k,), (NBLK k k,)
+        The symbols of the solutions and of the (column-major, stacked) matrices in U.
+    """
+    K: list
+    P: list
+    c: list
+    x: ca.SX
+    K_sym: ca.SX
+    P_sym: ca.SX
+
+    @property
+    def k(self) -> int:
+        return int(self.K[0].shape[0])
+
+    def __len__(self) -> int:
+        return len(self.K)

@@ -1,0 +1,59 @@
+"""The typed options of every formulation (``controller:`` keys other than ``formulation``,
+``poles`` and ``lq``), validated and filled in by :mod:`mac.describe`.
+
+Kept apart from the law modules so that describe can build them without loading CasADi.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Mapping
+
+import numpy as np
+
+from ..schema import NULL_DAMPING
+
+__all__ = ["ClosedChainOptions", "LawOptions", "TaskSpaceOptions"]
+
+
+@dataclass(frozen=True)
+class LawOptions:
+    """Options every formulation has.
+
+    Attributes
+    ----------
+    singular_threshold : float or None
+        Conditioning estimate below which a tick is damped; None: the default of the real
+        type (``mac.schema.SINGULAR_THRESHOLD``).
+    torque_limits : ndarray (nu,) or None
+        Saturation limits, N m or N; None: no saturation.
+    """
+    singular_threshold: float | None = None
+    torque_limits: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class TaskSpaceOptions(LawOptions):
+    """``formulation: task_space``: one or several independent arms.
+
+    Attributes
+    ----------
+    null_damping : float
+        A redundant arm's self-motion damping, 1/s: H = -null_damping qd (000, eq. 12).
+    """
+    null_damping: float = NULL_DAMPING
+
+
+@dataclass(frozen=True)
+class ClosedChainOptions(LawOptions):
+    """``formulation: closed_chain``: several arms holding one object.
+
+    Attributes
+    ----------
+    load_weights : ndarray (nu,) or None
+        W of the minimum weighted-energy distribution (002, eq. 36-37).
+    internal_wrench : dict of str to ndarray (6,), or 'free'
+        Each arm's commanded internal wrench on the object (object frame, N and N m), or
+        'free' for the pure minimum weighted-energy distribution.
+    """
+    load_weights: np.ndarray | None = None
+    internal_wrench: Mapping[str, np.ndarray] | str = field(default_factory=dict)
