@@ -68,3 +68,32 @@ def riccati_gain(zeta, omega_n, q, r, horizon, times, h=1e-2):
             t = tk
         out[tk] = (b.T @ P).ravel() / r
     return np.array([out[float(x)] for x in times])
+
+
+def riccati_gain_chain(A, q, r, horizon, times, h=1e-2):
+    """`riccati_gain` for a channel of any order n = len(A): the finite-horizon LQ gain
+    K(t) = r^-1 b' P(t) with b = e_n, Q = q I_n, R = r, P(T) = 0 at `times`, by the same exact
+    backward propagation of the (linear) Hamiltonian system, [X; Y] = expm(-H dt) [I; P(t)],
+    P(t - dt) = Y X^-1, steps dt <= `h`; independent of mac.design's ODE integration."""
+    from scipy.linalg import expm
+
+    A = np.asarray(A, float)
+    n = len(A)
+    b = np.zeros((n, 1))
+    b[-1, 0] = 1.0
+    H = np.block([[A, -b @ b.T / r], [-q * np.eye(n), -A.T]])
+    P, t, out, E = np.zeros((n, n)), float(horizon), {}, {}
+    for tk in sorted(set(float(x) for x in times), reverse=True):
+        if t > tk:
+            m = int(np.ceil((t - tk) / h - 1e-9))
+            dt = (t - tk) / m
+            key = round(dt, 14)
+            if key not in E:
+                E[key] = expm(-H * dt)
+            for _ in range(m):
+                X = E[key] @ np.vstack([np.eye(n), P])
+                P = np.linalg.solve(X[:n].T, X[n:].T).T   # Y X^-1
+                P = 0.5 * (P + P.T)
+            t = tk
+        out[tk] = (b.T @ P).ravel() / r
+    return np.array([out[float(x)] for x in times])

@@ -5,9 +5,11 @@ import numpy as np
 import pytest
 from numpy.polynomial import Polynomial
 
-from mac.design import QuinticMove, design_channel, quintic
+from mac.design import (LQ_TABLE_MAX_POINTS, LQ_TABLE_MIN_POINTS, LQ_TABLE_TOL, QuinticMove,
+                        RestToRest, design_channel, parse_poles, quintic, rest_to_rest,
+                        rest_to_rest_coefficients)
 
-from conftest import riccati_gain
+from conftest import riccati_gain, riccati_gain_chain
 
 
 def _mirror(p):
@@ -75,13 +77,14 @@ def test_finite_horizon_riccati():
     Riccati equation (conftest.riccati_gain); far from T it is the steady-state one."""
     lq = {"q": 100.0, "r": 0.01}
     steady = design_channel(2, 1.0, 10.0, {**lq, "horizon": None}).lq_gain[0]
-    ch = design_channel(2, 1.0, 10.0, {**lq, "horizon": 12.0})
+    # today's 201-row table (the default size is chosen by test_lq_table_interpolation_error)
+    ch = design_channel(2, 1.0, 10.0, {**lq, "horizon": 12.0}, table_points=201)
     assert ch.lq_times[0] == 0 and ch.lq_times[-1] == 12.0
     np.testing.assert_allclose(ch.lq_gain[-1], [0, 0], atol=1e-12)  # P(T) = S = 0
     # measured 2.9e-10 of the largest gain (LSODA at rtol 1e-10); bound 1e-9.  Near T the gain
     # changes within a few table steps, so the interior of the table is what this checks.
     for zeta, wn, q, r, T in [(1.0, 10.0, 100.0, 0.01, 12.0), (0.7, 20.0, 1e4, 0.01, 0.5)]:
-        c = design_channel(2, zeta, wn, {"q": q, "r": r, "horizon": T})
+        c = design_channel(2, zeta, wn, {"q": q, "r": r, "horizon": T}, table_points=201)
         K = riccati_gain(zeta, wn, q, r, T, c.lq_times)
         err = np.abs(c.lq_gain - K).max() / np.abs(K).max()
         assert err < 1e-9, (T, err)
@@ -119,3 +122,335 @@ def test_quintic_boundary_conditions_and_profile():
         ym, vm, _ = move(t - h)
         np.testing.assert_allclose(v0, (yp - ym) / (2 * h), rtol=1e-7)
         np.testing.assert_allclose(a0, (vp - vm) / (2 * h), rtol=1e-6)
+
+
+# --- any relative degree (issue 11) -----------------------------------------------------------
+
+def _companion_poly(ch):
+    """s^r + k_r s^(r-1) + ... + k_1, descending coefficients."""
+    return np.r_[1.0, ch.k[::-1]]
+
+
+@pytest.mark.parametrize("r", [1, 2, 3, 4, 5, 6])
+def test_pole_placement_any_r(r):
+    """{zeta, omega_n} places (s^2 + 2 zeta wn s + wn^2)(s + wn)^(r-2) (r = 1: s + wn): the gains
+    against the polynomial expanded by NumPy from its roots, the characteristic polynomial of
+    A_cl against it, and the eigenvalues against the roots (measured: gains exact to 4e-16
+    relative; the eigenvalues of an m-fold root are only good to ~eps^(1/m), 1e-5 relative for the
+    3-fold root -wn of r = 3, zeta = 1; bounds 1e-12 and 10 eps^(1/m))."""
+    for zeta, wn in [(1.0, 10.0), (0.7, 12.0), (0.3, 2.5), (2.0, 0.5)]:
+        ch = design_channel(r, zeta, wn)
+        if r == 1:
+            roots = np.array([-wn], complex)
+        else:
+            pair = np.roots([1.0, 2 * zeta * wn, wn ** 2]).astype(complex)
+            roots = np.r_[pair, np.full(r - 2, -wn)]
+        designed = np.real(np.poly(roots))
+        assert ch.k.shape == (r,) and ch.A_cl.shape == (r, r)
+        np.testing.assert_allclose(_companion_poly(ch), designed, rtol=1e-12, atol=0)
+        np.testing.assert_allclose(np.poly(ch.A_cl), designed, rtol=1e-12, atol=1e-12 * designed.max())
+        np.testing.assert_array_equal(ch.A_cl[-1], -ch.k)            # e^(r) = -sum k_j e^(j-1)
+        np.testing.assert_array_equal(ch.A_cl[:-1, 1:], np.eye(r - 1))
+        m = 1 if r == 1 else (r if zeta == 1.0 else r - 2)  # multiplicity of the root -wn
+        tol = 10 * np.finfo(float).eps ** (1 / max(m, 1))
+        for p in np.linalg.eigvals(ch.A_cl):
+            assert np.abs(roots - p).min() <= tol * wn, (r, zeta, wn, p)
+        assert len(ch.poles) == r and np.all(ch.poles.real < 0)
+    if r == 2:  # today's numbers, bit for bit: k1 = wn^2, k2 = 2 zeta wn
+        np.testing.assert_array_equal(design_channel(2, 0.7, 12.0, None).k, [144.0, 2 * 0.7 * 12.0])
+
+
+def test_explicit_poles_representations():
+    """An explicit pole list: the gains of prod (s - p_i), in every accepted spelling."""
+    ch = design_channel(3, poles=[-8, -10, -12])
+    np.testing.assert_array_equal(ch.k, [960.0, 296.0, 30.0])   # (s+8)(s+10)(s+12) = s^3 + 30 s^2 + 296 s + 960
+    np.testing.assert_allclose(np.sort(np.linalg.eigvals(ch.A_cl).real), [-12, -10, -8], rtol=1e-12)
+    # complex pairs: [re, im] (YAML), Python complex, NumPy arrays; (s^2 + 8 s + 25)(s + 10)
+    expect = np.polymul([1.0, 8.0, 25.0], [1.0, 10.0])[1:][::-1]
+    for spelling in ([[-4, 3], [-4, -3], -10], [-4 + 3j, -4 - 3j, -10.0], [-10, [-4, -3], [-4.0, 3.0]],
+                     np.array([-4 + 3j, -10, -4 - 3j]), (np.float64(-10), -4 - 3j, -4 + 3j)):
+        c = design_channel(3, poles=spelling)
+        np.testing.assert_allclose(c.k, expect, rtol=1e-14)
+        np.testing.assert_allclose(c.poles, [-10, -4 - 3j, -4 + 3j], rtol=1e-14)
+    # the {zeta, omega_n} form as poles, as a mapping, positionally and by keyword: one design
+    for r in (2, 3, 4):
+        zeta, wn = 0.6, 7.0
+        pair = [-zeta * wn, wn * np.sqrt(1 - zeta ** 2)]
+        explicit = design_channel(r, poles=[pair, [pair[0], -pair[1]]] + [-wn] * (r - 2))
+        for c in (design_channel(r, zeta, wn), design_channel(r, zeta=zeta, omega_n=wn),
+                  design_channel(r, poles={"zeta": zeta, "omega_n": wn})):
+            np.testing.assert_allclose(c.k, explicit.k, rtol=1e-13)
+    # r = 4 of a flexible joint, a pole pair very lightly damped but stable
+    c = design_channel(4, poles=[[-0.01, 30], [-0.01, -30], -5, -6])
+    assert np.all(np.linalg.eigvals(c.A_cl).real < 0)
+    # a conjugate given to round-off (e.g. from np.roots) is accepted and made exact
+    p = parse_poles([-1 + 2j, -1 - 2j * (1 + 1e-13)], 2)
+    assert p[0] == np.conj(p[1])
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"r": 3, "poles": [-1, -2]}, "expected 3 poles"),
+    ({"r": 2, "poles": [-1, -2, -3]}, "expected 2 poles"),
+    ({"r": 2, "poles": [-1, 0.0]}, "open left half-plane"),
+    ({"r": 2, "poles": [-1, 2]}, "open left half-plane"),
+    ({"r": 2, "poles": [[0, 1], [0, -1]]}, "open left half-plane"),
+    ({"r": 3, "poles": [[-1, 1], [-1, 1], -2]}, "conjugate"),
+    ({"r": 3, "poles": [[-1, 1], [-2, -1], -2]}, "conjugate"),
+    ({"r": 2, "poles": [-1 - 1j, -3]}, "conjugate"),
+    ({"r": 2, "poles": [-1, "x"]}, "expected a number"),
+    ({"r": 2, "poles": [-1, True]}, "expected a number"),
+    ({"r": 2, "poles": [-1, [-1, 2, 3]]}, "expected a number"),
+    ({"r": 2, "poles": [-1, float("nan")]}, "not finite"),
+    ({"r": 2, "poles": "-1, -2"}, "list of 2 poles"),
+    ({"r": 2, "poles": -1.0}, "list of 2 poles"),
+    ({"r": 2, "zeta": 1.0, "omega_n": 10.0, "poles": [-1, -2]}, "not both"),
+    ({"r": 2, "zeta": 1.0, "poles": {"zeta": 1.0, "omega_n": 2.0}}, "not both"),
+    ({"r": 2, "poles": {"zeta": 1.0, "wn": 2.0}}, "unknown keys"),
+    ({"r": 2}, "needs zeta and omega_n"),
+    ({"r": 2, "zeta": 1.0}, "needs zeta and omega_n"),
+    ({"r": 2, "zeta": 0.0, "omega_n": 10.0}, "must be > 0"),
+    ({"r": 2, "zeta": 1.0, "omega_n": -1.0}, "must be > 0"),
+    ({"r": 0, "zeta": 1.0, "omega_n": 1.0}, "relative degree"),
+    ({"r": 2.0, "zeta": 1.0, "omega_n": 1.0}, "relative degree"),
+    ({"r": 2, "zeta": 1.0, "omega_n": 1.0, "lq": {"q": 1.0, "r": 1.0, "horizon": 1.0},
+      "table_points": 1}, "table_points"),
+    ({"r": 2, "zeta": 1.0, "omega_n": 1.0, "lq_grid": "cubic"}, "lq_grid"),
+])
+def test_design_channel_refuses(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        design_channel(**kwargs)
+
+
+def _return_difference_error(ch, q, r):
+    """Kalman's identity for a companion A_cl with b = e_n and Q = q I_n: (sI - A_cl)^-1 b =
+    [1, s, ..., s^(n-1)]' / D_o(s), so D_c(s) D_c(-s) = D_o(s) D_o(-s) + (q / r) sum_i (-1)^i s^(2i);
+    the relative coefficient error."""
+    n = ch.r
+    b = np.zeros((n, 1))
+    b[-1, 0] = 1.0
+    d_o = Polynomial(np.poly(ch.A_cl)[::-1])
+    d_c = Polynomial(np.poly(ch.A_cl - b @ ch.lq_gain[:1])[::-1])
+    w = np.zeros(2 * n - 1)
+    w[0::2] = [(-1) ** i for i in range(n)]
+    lhs, rhs = d_c * _mirror(d_c), d_o * _mirror(d_o) + (q / r) * Polynomial(w)
+    return np.abs((lhs - rhs).coef).max() / np.abs(rhs.coef).max()
+
+
+@pytest.mark.parametrize("r", [1, 3, 4, 5])
+def test_steady_state_lq_any_r(r):
+    """The steady-state gain of the r-dimensional channel (Q = q I_r, R = r, b = e_r, the
+    pole-placed A_cl) against SciPy's CARE solver and python-control's care (independent of the
+    lqr call design uses), the Riccati residual, and Kalman's return-difference identity
+    (measured: 1.4e-16 of the gain, the identity 3.9e-13; bounds 1e-9, 1e-10)."""
+    import control
+    from scipy.linalg import solve_continuous_are
+
+    for zeta, wn, q, rw in [(1.0, 10.0, 100.0, 0.01), (0.7, 20.0, 1e4, 0.01), (1.0, 3.0, 1.0, 1.0)]:
+        ch = design_channel(r, zeta, wn, {"q": q, "r": rw, "horizon": None})
+        A = ch.A_cl
+        b = np.zeros((r, 1))
+        b[-1, 0] = 1.0
+        P = solve_continuous_are(A, b, q * np.eye(r), np.array([[rw]]))
+        K = (b.T @ P).ravel() / rw
+        assert ch.lq_gain.shape == (1, r)
+        np.testing.assert_allclose(ch.lq_gain[0], K, rtol=1e-9, atol=1e-9 * np.abs(K).max())
+        X, _, G = control.care(A, b, q * np.eye(r), np.array([[rw]]))
+        np.testing.assert_allclose(ch.lq_gain[0], np.asarray(G).ravel(), rtol=1e-9, atol=1e-9 * np.abs(K).max())
+        res = P @ A + A.T @ P - P @ b @ b.T @ P / rw + q * np.eye(r)
+        assert np.abs(res).max() < 1e-8 * max(1.0, np.abs(P @ A).max())
+        assert _return_difference_error(ch, q, rw) < 1e-10
+        assert np.all(np.linalg.eigvals(A - b @ ch.lq_gain[:1]).real < 0)
+
+
+@pytest.mark.parametrize("r", [3, 4])
+def test_finite_horizon_riccati_any_r(r):
+    """The finite-horizon table of r = 3, 4 against the exact Hamiltonian propagation of the
+    Riccati equation (conftest.riccati_gain_chain) at every row, uniform and log grids; P(T) = 0;
+    far from T it is the steady gain (measured: 2.7e-10 of the largest gain; bound 1e-8)."""
+    lq = {"q": 100.0, "r": 0.01}
+    for zeta, wn, T in [(1.0, 10.0, 3.0), (0.7, 5.0, 0.5)]:
+        for grid in ("uniform", "log"):
+            ch = design_channel(r, zeta, wn, {**lq, "horizon": T}, lq_grid=grid, table_points=201)
+            assert ch.lq_gain.shape == (201, r) and ch.lq_times[0] == 0 and ch.lq_times[-1] == T
+            K = riccati_gain_chain(ch.A_cl, lq["q"], lq["r"], T, ch.lq_times)
+            err = np.abs(ch.lq_gain - K).max() / np.abs(K).max()
+            assert err < 1e-8, (r, T, grid, err)
+            assert np.abs(ch.lq_gain[-1]).max() < 1e-12 * np.abs(K).max()   # P(T) = S = 0
+    steady = design_channel(r, 1.0, 10.0, {**lq, "horizon": None}).lq_gain[0]
+    long = design_channel(r, 1.0, 10.0, {**lq, "horizon": 20.0}, lq_grid="log")
+    np.testing.assert_allclose(long.lq_gain[0], steady, rtol=1e-8)
+
+
+def _midpoint_errors(ch, zeta, wn, q, rw, T):
+    """The worst error of ch.gain_at (the runtime's interpolation) at the midpoints and quarter
+    points of every table interval (in the grid's own variable), against the independent
+    riccati_gain_chain, over the largest gain."""
+    n = len(ch.lq_times)
+    sg = np.concatenate([(np.arange(n - 1) + f) / (n - 1) for f in (0.25, 0.5, 0.75)])
+    if ch.lq_warp:
+        L = np.log1p(T / ch.lq_warp)
+        ts = T - ch.lq_warp * np.expm1((1 - sg) * L)
+    else:
+        ts = sg * T
+    K = riccati_gain_chain(ch.A_cl, q, rw, T, ts)
+    got = np.array([ch.gain_at(t) for t in ts])
+    return np.abs(got - K).max() / np.abs(ch.lq_gain).max()
+
+
+def test_lq_table_interpolation_error():
+    """The review's finding and its fix (omega_n = 10, zeta = 1, q = 100, r = 0.01): the worst
+    error of the interpolated gain (gain_at, the runtime's interpolation) at the quarter, mid and
+    three-quarter points of every row interval, against the independent Riccati propagation, as
+    a fraction of the largest gain.  Measured, midpoints only (all three points where different):
+
+    =====  ======================  ============================  ========================
+    T (s)  201 rows (today)        uniform, rows from tolerance  log grid (lq_grid='log')
+    =====  ======================  ============================  ========================
+    1      2.7e-2                  9.1e-4 (1268 rows)            9.0e-4 (62 rows)
+    2      1.1e-1                  1.4e-3 (2000 rows, capped)    9.0e-4 (71 rows)
+    12     4.9e-1 (6.7e-1)         4.1e-2 (2000 rows, capped)    8.9e-4 (89 rows)
+    =====  ======================  ============================  ========================
+
+    (At t = 0.999 T: 1.9e-2, 7.2e-2, 6.6e-1 with 201 rows; 6.6e-4, 5.1e-6, 1.2e-4 uniform;
+    1.3e-4, 3.2e-5, 8.0e-4 log.)  r = 3, 4 on the log grid at T = 12: 102 and 129 rows, 9.1e-4.
+    """
+    zeta, wn, q, rw = 1.0, 10.0, 100.0, 0.01
+    lq = lambda T: {"q": q, "r": rw, "horizon": T}
+    for T, old_lo, capped in [(1.0, 2e-2, False), (2.0, 0.1, True), (12.0, 0.4, True)]:
+        old = design_channel(2, zeta, wn, lq(T), table_points=201)
+        e_old = _midpoint_errors(old, zeta, wn, q, rw, T)
+        assert e_old > old_lo and abs(e_old - old.lq_table_error) < 1e-6, (T, e_old)
+        if capped:
+            with pytest.warns(RuntimeWarning, match="capped at 2000 rows"):
+                uni = design_channel(2, zeta, wn, lq(T))
+            assert len(uni.lq_times) == LQ_TABLE_MAX_POINTS
+        else:
+            uni = design_channel(2, zeta, wn, lq(T))
+            assert LQ_TABLE_MIN_POINTS < len(uni.lq_times) < LQ_TABLE_MAX_POINTS
+        e_uni = _midpoint_errors(uni, zeta, wn, q, rw, T)
+        assert abs(e_uni - uni.lq_table_error) < 1e-6 and e_uni < e_old / 10, (T, e_uni)
+        assert capped or e_uni <= LQ_TABLE_TOL
+        np.testing.assert_allclose(uni.lq_times, np.linspace(0.0, T, len(uni.lq_times)), rtol=0, atol=0)
+        lg = design_channel(2, zeta, wn, lq(T), lq_grid="log")
+        e_log = _midpoint_errors(lg, zeta, wn, q, rw, T)
+        assert e_log <= LQ_TABLE_TOL and len(lg.lq_times) <= 120 and lg.lq_warp > 0, (T, e_log, len(lg.lq_times))
+    # an accurate table keeps today's 201 rows, bit for bit (slow gain: wn = 1, T = 1)
+    a = design_channel(2, 1.0, 1.0, {"q": 1.0, "r": 1.0, "horizon": 1.0})
+    b = design_channel(2, 1.0, 1.0, {"q": 1.0, "r": 1.0, "horizon": 1.0}, table_points=201)
+    assert len(a.lq_times) == 201 and a.lq_table_error <= LQ_TABLE_TOL
+    np.testing.assert_array_equal(a.lq_gain, b.lq_gain)
+    # r = 4 on the log grid meets the tolerance too
+    c = design_channel(4, 1.0, 10.0, lq(12.0), lq_grid="log")
+    assert _midpoint_errors(c, 1.0, 10.0, q, rw, 12.0) <= LQ_TABLE_TOL and len(c.lq_times) < 200
+
+
+def test_log_grid_gain_at_is_the_runtime_formula():
+    """gain_at on the log grid: the rows at the nodes, held before 0 and after T, linear in the
+    warped time sigma = 1 - log1p((T - t) / tau_w) / log1p(T / tau_w) between rows."""
+    T = 2.0
+    ch = design_channel(3, 1.0, 10.0, {"q": 100.0, "r": 0.01, "horizon": T}, lq_grid="log")
+    n, tw = len(ch.lq_times), ch.lq_warp
+    sigma = lambda t: 1 - np.log1p((T - t) / tw) / np.log1p(T / tw)
+    np.testing.assert_allclose(sigma(ch.lq_times), np.linspace(0, 1, n), atol=1e-12)
+    for i in (0, 1, n // 2, n - 2, n - 1):
+        np.testing.assert_allclose(ch.gain_at(ch.lq_times[i]), ch.lq_gain[i], rtol=1e-9, atol=1e-9)
+    np.testing.assert_array_equal(ch.gain_at(-1.0), ch.lq_gain[0])
+    np.testing.assert_array_equal(ch.gain_at(T + 1.0), ch.lq_gain[-1])
+    i = n // 3
+    t = T - tw * np.expm1((1 - (i + 0.3) / (n - 1)) * np.log1p(T / tw))
+    np.testing.assert_allclose(ch.gain_at(t), 0.7 * ch.lq_gain[i] + 0.3 * ch.lq_gain[i + 1], rtol=1e-9)
+
+
+# --- rest-to-rest planning for any r (001, eq. 36-38) ---------------------------------------
+
+def test_rest_to_rest_coefficients_closed_form():
+    """s(u) = sum_j a_j u^j of degree 2r + 1: the known profiles, and the closed form
+    s'(u) = (2r + 1)! / (r!)^2 u^r (1 - u)^r."""
+    from math import factorial
+
+    np.testing.assert_array_equal(rest_to_rest_coefficients(1), [0, 0, 3, -2])
+    np.testing.assert_array_equal(rest_to_rest_coefficients(2), [0, 0, 0, 10, -15, 6])
+    np.testing.assert_array_equal(rest_to_rest_coefficients(3), [0, 0, 0, 0, 35, -84, 70, -20])
+    np.testing.assert_array_equal(rest_to_rest_coefficients(4), [0] * 5 + [126, -420, 540, -315, 70])
+    for r in range(1, 9):
+        a = Polynomial(rest_to_rest_coefficients(r))
+        c = factorial(2 * r + 1) // factorial(r) ** 2
+        expect = c * Polynomial([0, 1]) ** r * Polynomial([1, -1]) ** r
+        np.testing.assert_array_equal(a.deriv().coef, expect.coef)
+        # boundary conditions of the polynomial itself: s(0) = 0, s(1) = 1, s^(k) = 0 for k = 1..r
+        # at both ends (integer coefficients: exact), and s^(r+1) is not (only r are zero)
+        ends = [a(0.0), a(1.0) - 1.0] + [a.deriv(k)(u) for k in range(1, r + 1) for u in (0.0, 1.0)]
+        np.testing.assert_allclose(ends, 0, atol=1e-12)
+        assert a.deriv(r + 1)(0.0) != 0 and a.deriv(r + 1)(1.0) != 0
+
+
+@pytest.mark.parametrize("r", [1, 2, 3, 4])
+def test_rest_to_rest_move(r):
+    """RestToRest(start, end, t0, t1, order=r): rest at both ends to 1e-12 (just inside the
+    move as well), derivatives against central differences of the next lower one, the rows
+    layout (ny, r + 1) of the runtime's reference, and the peak velocity and acceleration."""
+    y0, y1, t0, t1 = np.array([0.1, -0.2, 0.3]), np.array([0.6, -1.2, 0.3]), 0.5, 2.0
+    mv = RestToRest(y0, y1, t0, t1, order=r)
+    for t, y in ((t0, y0), (t0 - 1.0, y0), (t1, y1), (t1 + 1.0, y1)):
+        at = mv.at(t)
+        assert at.shape == (r + 1, 3)
+        np.testing.assert_allclose(at[0], y, atol=1e-12, rtol=0)
+        np.testing.assert_allclose(at[1:], 0, atol=1e-12)
+    # continuity into the polynomial branch: s^(k) ~ u^(r+1-k) near the ends, so the largest,
+    # y^(r) = s^(r+1)(0) u / D^r dy with s^(r+1)(0) = c r!, c = (2r + 1)! / (r!)^2, is O(h)
+    from math import factorial
+
+    h, D = 1e-9, t1 - t0
+    bound = 2 * factorial(2 * r + 1) / factorial(r) * (h / D) / D ** r * np.abs(y1 - y0).max()
+    for t, y in ((t0 + h, y0), (t1 - h, y1)):
+        at = mv.at(t)
+        np.testing.assert_allclose(at[0], y, atol=1e-12)
+        np.testing.assert_allclose(at[1:], 0, atol=max(bound, 1e-12))
+    # derivatives against central differences (step 1e-5: truncation ~h^2 y''', round-off ~eps/h)
+    d = 1e-5
+    for t in np.linspace(t0 + 0.05, t1 - 0.05, 7):
+        up, dn, at = mv.at(t + d), mv.at(t - d), mv.at(t)
+        fd = (up[:-1] - dn[:-1]) / (2 * d)
+        scale = np.abs(at[1:]).max() + 1.0
+        np.testing.assert_allclose(at[1:], fd, atol=1e-6 * scale * (4.0 ** r))
+    # rows: row i = [y_i, y_i', ..., y_i^(r)]; __call__ like QuinticMove
+    t = 1.1
+    np.testing.assert_array_equal(mv.rows(t), mv.at(t).T)
+    assert mv.rows(t).shape == (3, r + 1)
+    for k, yk in enumerate(mv(t)):
+        np.testing.assert_array_equal(yk, mv.at(t)[k])
+    np.testing.assert_allclose(rest_to_rest(t, t0, t1, r) * (y1 - y0)[1] + np.r_[y0[1], np.zeros(r)],
+                               mv.rows(t)[1], rtol=1e-14, atol=1e-14)
+    # peak speed and acceleration against a dense sampling (and the quintic's 15/8, 10/sqrt(3))
+    ts = np.linspace(t0, t1, 20001)
+    prof = np.array([mv.at(t) for t in ts])
+    np.testing.assert_allclose(np.abs(prof[:, 1]).max(axis=0), mv.peak_velocity, rtol=1e-7, atol=1e-15)
+    np.testing.assert_allclose(np.abs(prof[:, 2]).max(axis=0) if r >= 2 else
+                               np.abs(mv.peak_acceleration), mv.peak_acceleration, rtol=1e-6, atol=1e-15)
+    if r == 2:
+        L, D = np.abs(y1 - y0), t1 - t0
+        np.testing.assert_allclose(mv.peak_velocity, 15 / 8 * L / D, rtol=1e-15)
+        np.testing.assert_allclose(mv.peak_acceleration, 10 / np.sqrt(3) * L / D ** 2, rtol=1e-14)
+    if r == 1:  # s'' = 6 - 12 u: largest at the ends, where it jumps (a cubic is C^1 only)
+        np.testing.assert_allclose(mv.peak_acceleration, 6 * np.abs(y1 - y0) / (t1 - t0) ** 2, rtol=1e-15)
+
+
+def test_rest_to_rest_order_2_is_the_quintic():
+    """order = 2 gives QuinticMove's and quintic's numbers to round-off (measured 1.8e-14
+    absolute, a few ulps of the accelerations ~10; bound 5e-14 + 1e-14 relative)."""
+    y0, y1 = np.array([0.2, -0.1]), np.array([1.0, -2.0])
+    mv, q = RestToRest(y0, y1, 0.5, 1.5, order=2), QuinticMove(y0, y1, 0.5, 1.5)
+    for t in np.r_[0.0, 0.5, np.linspace(0.5, 1.5, 37), 1.5, 2.0]:
+        np.testing.assert_allclose(mv.at(t), np.array(q(t)), rtol=1e-14, atol=5e-14)
+        np.testing.assert_allclose(rest_to_rest(t, 0.5, 1.5, 2), quintic(t, 0.5, 1.5), rtol=1e-14, atol=5e-14)
+    assert RestToRest(0.0, 1.0, 0.0, 1.0).at(0.5).shape == (3, 1)   # scalars: ny = 1, order 2
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"start": [0, 0], "end": [1, 1, 1], "t0": 0, "t1": 1}, "one shape"),
+    ({"start": [0], "end": [1], "t0": 1, "t1": 1}, "t1 > t0"),
+    ({"start": [0], "end": [1], "t0": 0, "t1": 1, "order": 0}, "relative degree"),
+])
+def test_rest_to_rest_refuses(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        RestToRest(**kwargs)
