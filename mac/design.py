@@ -232,14 +232,25 @@ def _riccati_table(A, b, Q, Rinv, T: float, times: np.ndarray) -> np.ndarray:
 
 
 def _riccati_dense(A, b, Q, Rinv, T: float) -> Callable[[np.ndarray], np.ndarray]:
-    """The gain as a function of time on [0, T] (LSODA's dense output): t (M,) -> (M, r)."""
+    """The gain as a function of time on [0, T] (LSODA's dense output): t (M,) -> (M, r).
+
+    Stepped by hand rather than by ``solve_ivp(dense_output=True)``, which refuses the
+    zero-length steps LSODA takes on stiff channels (q / r ~ 1e12)."""
+    from scipy.integrate import LSODA, OdeSolution
+
     r = len(A)
-    sol = solve_ivp(_riccati_rhs(A, b, Q, Rinv), (T, 0.0), np.zeros(r * r), rtol=1e-10,
-                    atol=1e-12, method="LSODA", dense_output=True)
-    if not sol.success:
-        raise RuntimeError(f"Riccati integration failed: {sol.message}")
+    solver = LSODA(_riccati_rhs(A, b, Q, Rinv), T, np.zeros(r * r), 0.0, rtol=1e-10, atol=1e-12)
+    ts, pieces = [T], []
+    while solver.status == "running":
+        msg = solver.step()
+        if solver.status == "failed":
+            raise RuntimeError(f"Riccati integration failed: {msg}")
+        if solver.t != ts[-1]:
+            ts.append(solver.t)
+            pieces.append(solver.dense_output())
+    sol = OdeSolution(ts, pieces)
     # b = e_r, so R^-1 b' P is R^-1 times the last row of P
-    return lambda t: Rinv * np.atleast_2d(sol.sol(np.asarray(t, float)).T)[:, (r - 1) * r:]
+    return lambda t: Rinv * np.atleast_2d(sol(np.asarray(t, float)).T)[:, (r - 1) * r:]
 
 
 def _uniform(t0: float, T: float) -> Callable[[np.ndarray], np.ndarray]:
@@ -328,8 +339,8 @@ def design_channel(r: int, zeta: float | None = None, omega_n: float | None = No
         the runtime's index ``s = t / MAC_LQ_T (MAC_LQ_N - 1)``.  ``'log'``: uniform in the
         warped time ``sigma = 1 - log1p((T - t) / tau_w) / log1p(T / tau_w)``, i.e.
         ``t_i = T - tau_w expm1((1 - i / (N - 1)) log1p(T / tau_w))``, with tau_w (s,
-        ``ChannelDesign.lq_warp``) chosen for the fewest rows: 60-110 rows instead of
-        1,200-14,000 for the same tolerance.  It needs the C runtime to compute, with
+        ``ChannelDesign.lq_warp``) chosen for the fewest rows: 60-130 rows instead of
+        1,200-18,000 for the same tolerance.  It needs the C runtime to compute, with
         ``MAC_LQ_TW = lq_warp`` and ``MAC_LQ_INVL = 1 / log1p(MAC_LQ_T / MAC_LQ_TW)`` emitted,
         ``tau = MAC_LQ_T - t`` clamped to [0, MAC_LQ_T] and
         ``s = (1 - log1p(tau / MAC_LQ_TW) MAC_LQ_INVL) (MAC_LQ_N - 1)``, then clamp, i0 and the
@@ -397,11 +408,16 @@ def design_channel(r: int, zeta: float | None = None, omega_n: float | None = No
         else:
             n, err = _table_size(dense, grid, table_tol, min(LQ_TABLE_MIN_POINTS, n_cap), n_cap)
     else:
-        # tau_w: the fewest rows over a coarse scan T 10^(-j/2), j = 1..14 (the error is flat
-        # around the optimum, near the fastest time constant of the Riccati transient)
+        # tau_w: the fewest rows over a coarse scan, T 10^(-j/2) and 10^(j/2) / rho with rho the
+        # spectral radius of the Hamiltonian [[A, -b R^-1 b'], [-Q, -A']] (001, eq. 15), the
+        # fastest rate of the Riccati transient; the error is flat around the optimum
+        H = np.block([[A, -Rinv * b @ b.T], [-Q, -A.T]])
+        rho = float(np.abs(np.linalg.eigvals(H)).max())
+        cands = {T * 10.0 ** (-j / 2) for j in range(1, 15)}
+        if rho > 0:
+            cands |= {10.0 ** (j / 2) / rho for j in range(-3, 4) if 10.0 ** (j / 2) / rho < T}
         best = None
-        for j in range(1, 15):
-            tw = T * 10.0 ** (-j / 2)
+        for tw in sorted(cands, reverse=True):
             g = _log_warp(T, tw)
             if table_points is not None:
                 cand = (int(table_points), _interp_error(dense, g, int(table_points)))

@@ -1,6 +1,8 @@
 """The linear design against closed forms: pole placement, Riccati (001, eq. 16), quintics."""
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from numpy.polynomial import Polynomial
@@ -279,6 +281,20 @@ def test_finite_horizon_riccati_any_r(r):
     steady = design_channel(r, 1.0, 10.0, {**lq, "horizon": None}).lq_gain[0]
     long = design_channel(r, 1.0, 10.0, {**lq, "horizon": 20.0}, lq_grid="log")
     np.testing.assert_allclose(long.lq_gain[0], steady, rtol=1e-8)
+    # a stiff channel at the schema's largest q / r (1e12; LSODA takes zero-length steps there,
+    # and the Hamiltonian reference loses X's conditioning): converged to the steady gain 12 s
+    # before T (measured 3.8e-9 for r = 3, 2.9e-7 for r = 4, the slow mode's remaining decay;
+    # bound 1e-6), P(T) = 0, the log grid within its tolerance (168 and 208 rows)
+    stiff = {"q": 1e10, "r": 1e-2}
+    steady = design_channel(r, 1.0, 10.0, {**stiff, "horizon": None}).lq_gain[0]
+    for grid in ("uniform", "log"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)   # the uniform table is capped
+            ch = design_channel(r, 1.0, 10.0, {**stiff, "horizon": 12.0}, lq_grid=grid)
+        assert np.isfinite(ch.lq_gain).all()
+        np.testing.assert_allclose(ch.lq_gain[0], steady, rtol=1e-6)
+        assert np.abs(ch.lq_gain[-1]).max() < 1e-10 * np.abs(steady).max()   # measured 6e-12
+        assert grid == "uniform" or ch.lq_table_error <= LQ_TABLE_TOL
 
 
 def _midpoint_errors(ch, zeta, wn, q, rw, T):
@@ -307,12 +323,12 @@ def test_lq_table_interpolation_error():
     T (s)  201 rows (today)        uniform, rows from tolerance  log grid (lq_grid='log')
     =====  ======================  ============================  ========================
     1      2.7e-2                  9.1e-4 (1268 rows)            9.0e-4 (62 rows)
-    2      1.1e-1                  1.4e-3 (2000 rows, capped)    9.0e-4 (71 rows)
-    12     4.9e-1 (6.7e-1)         4.1e-2 (2000 rows, capped)    8.9e-4 (89 rows)
+    2      1.1e-1                  1.4e-3 (2000 rows, capped)    9.6e-4 (67 rows)
+    12     4.9e-1 (6.7e-1)         4.1e-2 (2000 rows, capped)    9.1e-4 (88 rows)
     =====  ======================  ============================  ========================
 
     (At t = 0.999 T: 1.9e-2, 7.2e-2, 6.6e-1 with 201 rows; 6.6e-4, 5.1e-6, 1.2e-4 uniform;
-    1.3e-4, 3.2e-5, 8.0e-4 log.)  r = 3, 4 on the log grid at T = 12: 102 and 129 rows, 9.1e-4.
+    1.3e-4, 8.0e-5, 7.5e-4 log.)  r = 3, 4 on the log grid at T = 12: 102 and 128 rows, 9.1e-4.
     """
     zeta, wn, q, rw = 1.0, 10.0, 100.0, 0.01
     lq = lambda T: {"q": q, "r": rw, "horizon": T}
