@@ -285,6 +285,12 @@ class Controller:
         self._lib, self.abi, self.library = self._open_library()
         # the library's sizes, not the JSON's, size every buffer handed to C (they are equal here)
         self.nq, self.ny, self.nu, self.nw, self.nz = (self.abi[k] for k in ("nq", "ny", "nu", "nw", "nz"))
+        self.nx, self.nref, self.nmeas = (self.abi[k] for k in ("nx", "nref", "nmeas"))
+        self.relative_degree: tuple[int, ...] = tuple(int(r) for r in m["relative_degree"])
+        self.state_names: list[str] = list(m["state_names"])
+        if len(self.relative_degree) != self.ny or len(self.state_names) != self.nx:
+            raise LoadError(self.outdir, "relative_degree", "controller.json's relative degrees or state "
+                                                            "names do not fit the library's sizes; recompile")
         self.status_codes = m["status"]
         self.arms = m["arms"]
         self._real = ctypes.c_float if self.abi["real"] == "float" else ctypes.c_double
@@ -295,6 +301,9 @@ class Controller:
         self._step = fn("step")
         self._step.argtypes = [ctypes.c_void_p, self._real, R, R, R, R, R, R]
         self._step.restype = ctypes.c_int
+        self._step_x = fn("step_x")
+        self._step_x.argtypes = [ctypes.c_void_p, self._real, R, R, R, R]
+        self._step_x.restype = ctypes.c_int
         self._feedback = fn("feedback")
         self._feedback.argtypes = [ctypes.c_void_p, R, R, R, R, R]
         self._feedback.restype = ctypes.c_int
@@ -357,7 +366,8 @@ class Controller:
         abi = parse_abi(text)
         m = self.meta
         for key, jkey in (("mac", "mac_version"), ("name", "name"), ("digest", "digest"), ("real", "real"),
-                          ("nq", "nq"), ("ny", "ny"), ("nu", "nu"), ("nw", "nw"), ("nz", "nz")):
+                          ("nq", "nq"), ("ny", "ny"), ("nu", "nu"), ("nw", "nw"), ("nz", "nz"),
+                          ("nx", "nx"), ("nref", "nref"), ("nmeas", "nmeas")):
             if key not in abi:
                 raise LoadError(self.outdir, key, f"{where}: {self.name}_abi() reports no {key!r} "
                                                   f"(it returned {text!r}); recompile the folder")
@@ -436,6 +446,25 @@ class Controller:
                                           self._ptr(ydd), self._ptr(yddd), self._ptr(tau)))
         return tau.astype(float)
 
+    def step_x(self, t: float, x, ref, meas=None) -> np.ndarray:
+        """The inputs u (nu,) for the measured state x (nx,: ``state_names``) and the
+        references ref (ny, max(r) + 1): row i = y_i, y_i', ..., y_i^(max r) (output i reads
+        its first r_i + 1), at time t (s); meas: the sensor values (nmeas,), None when there are
+        none.  The status bits go to ``last_status``."""
+        x = self._arr(x, self.nx)
+        ref = np.asarray(ref, dtype=float)
+        if ref.shape != (self.ny, self.nref // self.ny):
+            raise ValueError(f"ref: expected shape ({self.ny}, {self.nref // self.ny}) (a row per output: "
+                             f"y, y', ..., y^({self.nref // self.ny - 1})); got {ref.shape}")
+        ref = self._arr(ref, self.nref)  # row-major, as the C reads it
+        if meas is None and self.nmeas:
+            raise ValueError(f"meas: expected {self.nmeas} sensor values; got None")
+        m = None if meas is None else self._arr(meas, self.nmeas)
+        u = np.zeros(self.nu, dtype=self._np)
+        self.last_status = int(self._step_x(self._work, float(t), self._ptr(x), self._ptr(ref),
+                                            None if m is None else self._ptr(m), self._ptr(u)))
+        return u.astype(float)
+
     def _fb(self, q, qd):
         q, qd = self._arr(q, self.nq), self._arr(qd, self.nq)
         alpha = np.zeros(self.nu, dtype=self._np)
@@ -480,7 +509,7 @@ class Controller:
         return self._call_model("tip_pose", q)[i]
 
 
-_ABI_INTS = frozenset({"nq", "ny", "nu", "nw", "nz", "work"})
+_ABI_INTS = frozenset({"nq", "ny", "nu", "nw", "nz", "nx", "nref", "nmeas", "work"})
 
 
 def parse_abi(text: str) -> dict:

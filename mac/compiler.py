@@ -51,8 +51,13 @@ class Compiled:
     system: System
     model: Model
     law: ControlLaw
-    channel: ChannelDesign
+    channels: dict[int, ChannelDesign]
     timings: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def channel(self) -> ChannelDesign:
+        """The design of the lowest relative degree's channel (every output's, when all share it)."""
+        return self.channels[min(self.channels)]
 
 
 def compile(system_or_path: System | str | os.PathLike, outdir: str | os.PathLike, *,
@@ -130,12 +135,12 @@ def compile_stages(system_or_path, outdir, *, log, build: bool = True, target: s
         law = control_law(system, model, warn=lambda m: log(f"warning: {m}"))
     except LinearizationError as exc:
         raise DescribeError(system.path or "<memory>", "task", f"the outputs cannot be linearized: {exc}") from None
-    if any(r != 2 for r in law.linearization.r):
-        raise DescribeError(system.path or "<memory>", "task",
-                            f"relative degrees {law.linearization.r}: the runtime supports 2 for every output")
     lap("linearize")
     c = system.controller
-    channel = design_channel(2, c.zeta, c.omega_n, c.lq)
+    # one channel design per relative degree the outputs have (001, eq. 9-16)
+    # (a finite horizon: the gain table on the log-warped grid, dense near T; 60-130 rows)
+    channels = {r: design_channel(r, c.zeta, c.omega_n, c.lq, lq_grid="log")
+                for r in sorted(set(law.linearization.r))}
     lap("design")
     created = _make_parents(dest)
     try:
@@ -147,7 +152,7 @@ def compile_stages(system_or_path, outdir, *, log, build: bool = True, target: s
             tmp = _make_temporary(dest.path)
             try:
                 (tmp / "c").mkdir()
-                res = emit_c(system, model, law, channel, tmp / "c",
+                res = emit_c(system, model, law, channels, tmp / "c",
                              singular_threshold=float(SINGULAR_THRESHOLD[system.codegen.real]
                                                       if c.options.singular_threshold is None
                                                       else c.options.singular_threshold))
@@ -174,7 +179,7 @@ def compile_stages(system_or_path, outdir, *, log, build: bool = True, target: s
     log(f"{system.name}: " + ", ".join(f"{k} {1e3 * v:.0f} ms" for k, v in timings.items())
         + "; SX instructions " + ", ".join(f"{k} {res.meta['instructions'][k]}"
                                           for k in ("lin", "u") if k in res.meta["instructions"]))
-    return Compiled(system, model, law, channel, timings)
+    return Compiled(system, model, law, channels, timings)
 
 
 # ----------------------------------------------------------------------------- the output folder

@@ -325,14 +325,15 @@ def _sizes(fs: Sequence[ca.Function]) -> dict[str, int]:
             "sz_w": max(1, max(int(f.sz_w()) for f in fs))}
 
 
-def emit_c(system: System, model: Model, law, channel: ChannelDesign,
+def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign] | ChannelDesign",
            outdir: Path, *, singular_threshold: float = 1e-6, dls_damping: float = 1e-4) -> EmitResult:
     """Write the C sources of the controller into `outdir` (which must exist and be empty).
 
     Parameters
     ----------
-    system, model, law, channel
-        The results of the earlier stages (`law`: :class:`mac.compiler.ControlLaw`).
+    system, model, law, channels
+        The results of the earlier stages (`law`: :class:`mac.laws.base.ControlLaw`; `channels`:
+        the channel design of every relative degree the outputs have, by r, or one design).
     outdir : Path
         Folder for the ``.c``/``.h`` files.
     singular_threshold : float
@@ -407,7 +408,28 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
     angle = output_layout(system)[0].astype(int)
     tau_max = system.controller.options.torque_limits
     limits = tau_max is not None
-    lq_n = len(channel.lq_times)
+    # every output i is a chain of r_i integrators: z_i = z[zoff[i] .. + r_i - 1]; its gains
+    # are its relative degree's channel, columns kcol[i] .. + r_i - 1 of the gain tables
+    if isinstance(channels, ChannelDesign):
+        channels = {channels.r: channels}
+    rel = [int(r) for r in law.linearization.r]
+    if sum(rel) != nz:
+        raise ValueError(f"z has {nz} entries, the relative degrees {rel} sum to {sum(rel)}")
+    degrees = sorted(set(rel))
+    col0 = dict(zip(degrees, np.cumsum([0] + degrees[:-1]).tolist()))
+    rmax, rsum = max(rel), sum(degrees)
+    zoff, kcol = np.cumsum([0] + rel[:-1]).tolist(), [col0[r] for r in rel]
+    grid = channels[degrees[0]]
+    lq_n, warp = len(grid.lq_times), float(grid.lq_warp)
+    if any(not np.array_equal(channels[r].lq_times, grid.lq_times) or channels[r].lq_warp != warp
+           for r in degrees):
+        raise ValueError("the channels' LQ tables must share their time grid")
+    gains = np.concatenate([channels[r].k for r in degrees])
+    lq_rows = np.concatenate([np.atleast_2d(channels[r].lq_gain) for r in degrees], axis=1)
+    lq_t = channels[degrees[0]].lq_times[-1] if lq_n > 1 else 0.0
+    nx = 2 * nq  # the measured state of the torque-driven laws: x = [q, qd]
+    nmeas = 0
+    state_names = [f"q[{i}]" for i in range(nq)] + [f"qd[{i}]" for i in range(nq)]
     # the work struct, field by field: (C type, name, length, comment)
     fields = ([("mac_real", "cw", sz["sz_w"], "CasADi's work vector")] if sz["sz_w"] else []) \
         + ([("int", "ciw", sz["sz_iw"], "CasADi's integer work vector")] if sz["sz_iw"] else []) + [
@@ -434,7 +456,7 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
     struct = "".join(f"  {R if t == 'mac_real' else t} {n}{f'[{k}]' if n != 'cond' else ''};"
                      + (f"  /* {c} */" if c else "") + "\n" for t, n, k, c in fields)
     abi = (f"mac {__version__}; name {name}; digest {system.digest}; real {real}; nq {nq}; ny {ny}; "
-           f"nu {nu}; nw {nw}; nz {nz}; work {work_bytes}")
+           f"nu {nu}; nw {nw}; nz {nz}; nx {nx}; nref {ny * (rmax + 1)}; nmeas {nmeas}; work {work_bytes}")
     status_doc = "".join(f"#define {NAME}_{k} {v}  /* {STATUS_DOC[k]} */\n" for k, v in STATUS.items())
     guard = f"MAC_{name}_{hashlib.sha256(name.encode()).hexdigest()[:8]}_H"  # case-exact: pumA vs PUMA
     upper = (f"#ifndef {guard}\n#define {guard}\n\n#include <stddef.h>\n\n"
@@ -445,7 +467,13 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
              f"#define {NAME}_NY {ny}  /* task outputs y ({_output_units(system)}) */\n"
              f"#define {NAME}_NU {nu}  /* joint torques tau (N m, N for prismatic joints) */\n"
              f"#define {NAME}_NW {nw}  /* generalized accelerations w */\n"
-             f"#define {NAME}_NZ {nz}  /* linearizing coordinates z = T(x) = [y_0, y_0', y_1, y_1', ...] */\n"
+             f"#define {NAME}_NZ {nz}  /* linearizing coordinates z = T(x): per output i its r_i\n"
+             f"                      entries y_i, y_i', ..., y_i^(r_i - 1); relative degrees {tuple(rel)} */\n"
+             f"#define {NAME}_NX {nx}  /* measured state x = [q, qd] (rad, m; rad/s, m/s) */\n"
+             f"#define {NAME}_RMAX {rmax}  /* the largest relative degree */\n"
+             f"#define {NAME}_NREF {ny * (rmax + 1)}  /* references: NY rows of RMAX + 1 values, row i =\n"
+             f"                      y_i, y_i', ..., y_i^(RMAX) */\n"
+             f"#define {NAME}_NMEAS {nmeas}  /* sensor values (none: meas may be NULL) */\n"
              f"#define {NAME}_WORK_BYTES {work_bytes}  /* sizeof({name}_work) (checked at compile time) */\n\n"
              "/* Status bits returned by every entry point; 0 = ok: a fresh, exactly linearizing\n"
              " * torque.  Each bit means one thing; several may be set together. */\n"
@@ -467,15 +495,24 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
              " * sigma_min / sigma_max of A(x), within a factor sqrt(NY) below it; the SINGULAR bit\n"
              " * is set where c < the singular threshold.  Null w: 0. */\n"
              f"{R} {name}_conditioning(const {name}_work *w);\n"
-             "/* One control tick: tau = alpha(x) + beta(x) v, v = y_d'' - k1 e - k2 e' - K_lq(t) [e, e']\n"
-             " * (the paper's eq. 9-16).  t: time (s) since the start of the move (indexes a finite-\n"
-             " * horizon LQ table); q, qd: NQ joint positions and rates (rad, m; rad/s, m/s); yd,\n"
-             " * yd_dot, yd_ddot: NY references y_d and its first two derivatives (units of y per\n"
-             " * s^k); tau: NU torques out (N m, N).  tau must not overlap the inputs.  Returns the\n"
-             " * status bits; tau is always finite (a held torque where it cannot be computed). */\n"
-             f"int {name}_step({name}_work *w, {R} t, const {R} *q, const {R} *qd,\n"
-             f"                 const {R} *yd, const {R} *yd_dot, const {R} *yd_ddot,\n"
-             f"                 {R} *tau);\n"
+             + (("/* One control tick of a relative-degree-2, torque-driven law (the same as step_x with\n"
+                 " * x = [q, qd] and the references as columns): tau = alpha(x) + beta(x) v,\n"
+                 " * v = y_d'' - k1 e - k2 e' - K_lq(t) [e, e'] (the paper's eq. 9-16).  t: time (s)\n"
+                 " * since the start of the move (indexes a finite-horizon LQ table); q, qd: NQ joint\n"
+                 " * positions and rates (rad, m; rad/s, m/s); yd, yd_dot, yd_ddot: NY references y_d\n"
+                 " * and its first two derivatives (units of y per s^k); tau: NU torques out (N m, N).\n"
+                 " * tau must not overlap the inputs.  Returns the status bits; tau is always finite\n"
+                 " * (a held torque where it cannot be computed). */\n"
+                 f"int {name}_step({name}_work *w, {R} t, const {R} *q, const {R} *qd,\n"
+                 f"                 const {R} *yd, const {R} *yd_dot, const {R} *yd_ddot,\n"
+                 f"                 {R} *tau);\n") if rmax == 2 else "")
+             +
+             "/* The general entry point of every law: u (NU inputs) for the measured state x (NX),\n"
+             " * the references ref (NREF: row i = y_i, y_i', ..., y_i^(RMAX), row-major; output i\n"
+             " * reads its first r_i + 1) and meas (NMEAS sensor values; NULL when NMEAS = 0) at\n"
+             " * time t (s).  Status bits and guarantees as for the step. */\n"
+             f"int {name}_step_x({name}_work *w, {R} t, const {R} *x, const {R} *ref,\n"
+             f"                   const {R} *meas, {R} *u);\n"
              "/* alpha (NU), beta (NU x NY, column-major) and z = T(x) (NZ) at (q, qd), as the step\n"
              " * would use them; zeros with NONFINITE_INPUT or NONFINITE_INTERNAL where they cannot\n"
              " * be computed.  Outputs must not overlap the inputs or each other. */\n"
@@ -495,17 +532,27 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
            + "".join(f"#define MAC_STATUS_{k} {v}\n" for k, v in STATUS.items())
            + f"#define MAC_SINGULAR_THRESHOLD {_c_number(singular_threshold, real)}\n"
            f"#define MAC_DLS_DAMPING {_c_number(dls_damping, real)}\n"
-           f"#define MAC_LQ_N {lq_n}\n#define MAC_LQ_T {_c_number(channel.lq_times[-1] if lq_n > 1 else 0.0, real)}\n"
+           f"#define MAC_LQ_N {lq_n}\n#define MAC_LQ_T {_c_number(lq_t, real)}\n"
+           f"#define MAC_LQ_LOG {1 if warp > 0 and lq_n > 1 else 0}\n"
+           + (f"#define MAC_LQ_TW {_c_number(warp, real)}\n"
+              f"#define MAC_LQ_INVL {_c_number(1 / np.log1p(lq_t / warp), real)}\n" if warp > 0 and lq_n > 1 else "")
+           + f"#define MAC_RMAX {rmax}\n#define MAC_RSUM {rsum}\n#define MAC_NX {nx}\n#define MAC_NMEAS {nmeas}\n"
+           f"#define MAC_RUNIFORM {degrees[0] if len(degrees) == 1 else 0}\n"
            f"#define MAC_HAS_TORQUE_LIMITS {1 if limits else 0}\n"
            f"#define MAC_HAS_NULL {1 if has_null else 0}\n"
            f"#define MAC_NAUX {naux}\n#define MAC_NBLK {nblk}\n#define MAC_A_INVERSE {1 if inverse else 0}\n"
            f"#define MAC_NDB {ndb}\n#define MAC_NYB {nyb}\n#define MAC_NA {na}\n"
            f"#define MAC_U {name}_u\n"
            f"#define MAC_LU_KERNELS \"{name}_lu.h\"\n\n"
-           "/* pole placement k1 = omega_n^2, k2 = 2 zeta omega_n (001, eq. 9-10) */\n"
-           + _c_array("mac_k", channel.k, real)
-           + "/* LQ correction gain R^-1 b' P(t) on [e, e'] (001, eq. 15-16), rows in time */\n"
-           + _c_array("mac_lq_k", channel.lq_gain.ravel(), real)
+           f"/* pole placement of every relative degree's channel ({', '.join(map(str, degrees))}): the\n"
+           " * coefficients of (s^2 + 2 zeta omega_n s + omega_n^2)(s + omega_n)^(r - 2) on\n"
+           " * [e, e', ..., e^(r - 1)] (001, eq. 9-10) */\n"
+           + _c_array("mac_k", gains, real)
+           + "/* LQ correction gain R^-1 b' P(t) on the same columns (001, eq. 15-16), rows in time */\n"
+           + _c_array("mac_lq_k", lq_rows.ravel(), real)
+           + ("/* per output: its relative degree, its first entry in z, its first gain column */\n"
+              + _c_array("mac_r", rel, real, "unsigned char") + _c_array("mac_zoff", zoff, real, "int")
+              + _c_array("mac_kcol", kcol, real, "int") if len(degrees) > 1 else "")
            + "/* outputs that are angles (errors wrapped to (-pi, pi]) */\n"
            + _c_array("mac_angle", angle, real, "unsigned char")
            + "/* first column of every decoupling block of A, and NW */\n"
@@ -525,7 +572,8 @@ def emit_c(system: System, model: Model, law, channel: ChannelDesign,
     meta = {
         "mac_version": __version__, "name": name, "digest": system.digest, "real": real,
         "source": system.path.name if system.path else None,
-        "nq": nq, "ny": ny, "nu": nu, "nw": nw, "nz": nz, "relative_degree": law.linearization.r,
+        "nq": nq, "ny": ny, "nu": nu, "nw": nw, "nz": nz, "relative_degree": rel, "nx": nx,
+        "nref": ny * (rmax + 1), "nmeas": nmeas, "state_names": state_names,
         "arms": [a.name for a in system.arms], "status": STATUS,
         "model_functions": {f.name(): {"n_in": int(f.n_in()), "n_out": int(f.n_out()),
                                        "out_shapes": [list(f.size_out(i)) for i in range(f.n_out())],

@@ -209,12 +209,14 @@ def test_float_build_tracks_the_double_build(tmp_path, rng):
 
 
 def test_finite_horizon_lq_table_in_c(tmp_path):
-    """With lq.horizon the C step interpolates the tabulated Riccati gain in t."""
+    """With lq.horizon the C step interpolates the tabulated Riccati gain in t (on the
+    log-warped grid the compiler uses: rows dense near the horizon)."""
     system = mac.load_system(EXAMPLES / "puma560.yaml")
     lq = {"q": 100.0, "r": 0.01, "horizon": 1.0}
     fh = dataclasses.replace(system, controller=dataclasses.replace(system.controller, lq=lq))
     ctrl = mac.compile(fh, tmp_path / "fh", log=lambda m: None)
-    ch = design_channel(2, system.controller.zeta, system.controller.omega_n, lq)
+    ch = design_channel(2, system.controller.zeta, system.controller.omega_n, lq, lq_grid="log")
+    assert ch.lq_warp > 0 and 50 < len(ch.lq_times) < 150  # measured 62 rows
     q, qd = np.array([0.1, 0.7, 2.9, 0.2, 0.6, 1.4]), np.array([0.1, -0.2, 0.3, 0.1, 0.0, -0.1])
     alpha, beta, z = ctrl.alpha(q, qd), ctrl.beta(q, qd), ctrl.transform(q, qd)
     yd = z[0::2] + 0.01

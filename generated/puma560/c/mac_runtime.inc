@@ -10,8 +10,8 @@
  *
  * Per tick (seed 001, Fig. 2):
  *   z = T(x)                                  generated: MAC_LIN (with A, b)
- *   e = z - [y_d, y_d']                       (001, eq. 13)
- *   v = y_d'' - k1 e - k2 e' - K_lq(t) e      pole placement + command generator + LQ
+ *   e_i = z_i - [y_d, .., y_d^(r_i - 1)]      (001, eq. 13), per output its integrator chain
+ *   v = y_d^(r) - k e - K_lq(t) e             pole placement + command generator + LQ
  *                                             correction (001, eq. 9-16)
  *   A w = v - b                               decoupling (000, eq. 11-12), w = alpha_w + beta_w v
  *   K_j x_j = P_j w + c_j                     closed chain only: each arm's joint
@@ -43,9 +43,11 @@
 #if MAC_REAL_IS_FLOAT
 #define MAC_FLOOR floorf
 #define MAC_SQRT sqrtf
+#define MAC_LOG1P log1pf
 #else
 #define MAC_FLOOR floor
 #define MAC_SQRT sqrt
+#define MAC_LOG1P log1p
 #endif
 
 /* 1 when every x[i] is finite.  Read from the bit pattern (exponent all ones = NaN or
@@ -329,14 +331,26 @@ static void mac_output(MAC_WORK *w, const mac_real *q, const mac_real *qd, const
   MAC_U(arg, res, MAC_CIW(w), MAC_CW(w), 0);
 }
 
+/* K (MAC_RSUM): the LQ correction gains of every relative degree's channel at time t, the
+ * channel of relative degree r in columns mac_kcol[i] .. + r - 1 */
 static void mac_lq_gain(mac_real t, mac_real *K) {
   int j;
 #if MAC_LQ_N == 1
   (void)t;
-  for (j = 0; j < 2; ++j) K[j] = mac_lq_k[j];
+  for (j = 0; j < MAC_RSUM; ++j) K[j] = mac_lq_k[j];
 #else
-  /* uniform time grid over [0, MAC_LQ_T]: linear interpolation, held past the ends */
+#if MAC_LQ_LOG
+  /* rows uniform in the warped time 1 - log1p((T - t) / tau_w) / log1p(T / tau_w), dense
+   * near the horizon T where the gain changes fastest (mac.design, lq_grid 'log') */
+  mac_real tau = (mac_real)MAC_LQ_T - t, s;
+  if (!(tau > 0)) tau = 0;
+  if (tau > (mac_real)MAC_LQ_T) tau = (mac_real)MAC_LQ_T;
+  s = (1 - MAC_LOG1P(tau / (mac_real)MAC_LQ_TW) * (mac_real)MAC_LQ_INVL) * (mac_real)(MAC_LQ_N - 1);
+#else
+  /* uniform time grid over [0, MAC_LQ_T] */
   mac_real s = t / (mac_real)MAC_LQ_T * (mac_real)(MAC_LQ_N - 1);
+#endif
+  /* linear interpolation between rows, held past the ends */
   int i0;
   mac_real f;
   if (!(s > 0)) s = 0;
@@ -344,7 +358,8 @@ static void mac_lq_gain(mac_real t, mac_real *K) {
   i0 = (int)s;
   if (i0 > MAC_LQ_N - 2) i0 = MAC_LQ_N - 2;
   f = s - (mac_real)i0;
-  for (j = 0; j < 2; ++j) K[j] = (1 - f) * mac_lq_k[2 * i0 + j] + f * mac_lq_k[2 * (i0 + 1) + j];
+  for (j = 0; j < MAC_RSUM; ++j)
+    K[j] = (1 - f) * mac_lq_k[MAC_RSUM * i0 + j] + f * mac_lq_k[MAC_RSUM * (i0 + 1) + j];
 #endif
 }
 
@@ -374,24 +389,35 @@ size_t MAC_FN(work_size)(void) { return sizeof(MAC_WORK); }
 
 mac_real MAC_FN(conditioning)(const MAC_WORK *w) { return w ? w->cond : 0; }
 
-int MAC_FN(step)(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *qd,
-                 const mac_real *yd, const mac_real *yd_dot, const mac_real *yd_ddot,
-                 mac_real *tau) {
-  int i, status = MAC_STATUS_OK;
-  mac_real K[2], rhs[MAC_NY], wv[MAC_NW];
-  if (!w || !q || !qd || !yd || !yd_dot || !yd_ddot || !tau) return MAC_STATUS_BAD_ARGUMENT;
-  if (!mac_finite(&t, 1) || !mac_finite(q, MAC_NQ) || !mac_finite(qd, MAC_NQ) ||
-      !mac_finite(yd, MAC_NY) || !mac_finite(yd_dot, MAC_NY) || !mac_finite(yd_ddot, MAC_NY))
-    return mac_hold(w, tau, MAC_STATUS_NONFINITE_INPUT | MAC_STATUS_HELD);
+/* One tick of the law: x = (q, qd); ref[j][i] = y_i^(j), j <= MAC_RMAX (only j <= r_i are
+ * read).  Output i is a chain of r_i = mac_r[i] integrators with z_i = [y_i .. y_i^(r_i - 1)]
+ * at z[mac_zoff[i]]; its error e_i = z_i - ref (the angle wrapped) closes it as
+ *   v_i = y_d^(r) - sum_j k_j e^(j) - sum_j K_lq,j(t) e^(j)      (001, eq. 9-16)
+ * and A w = v - b, b = L_f^r h, decouples the channels (000, eq. 11-12). */
+static int mac_tick(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *qd, const mac_real *const *ref,
+                    mac_real *tau) {
+  int i, j, status = MAC_STATUS_OK;
+  mac_real K[MAC_RSUM], rhs[MAC_NY], wv[MAC_NW];
+  int ok = mac_finite(&t, 1) & mac_finite(q, MAC_NQ) & mac_finite(qd, MAC_NQ);
+  for (j = 0; j <= MAC_RMAX; ++j) ok &= mac_finite(ref[j], MAC_NY);
+  if (!ok) return mac_hold(w, tau, MAC_STATUS_NONFINITE_INPUT | MAC_STATUS_HELD);
   /* finite inputs, non-finite linearization: a singular output map (ZYX at pitch +-90 deg) */
   if (mac_eval_lin(w, q, qd) != 0) return mac_hold(w, tau, MAC_STATUS_NONFINITE_INTERNAL | MAC_STATUS_HELD);
   mac_lq_gain(t, K);
   for (i = 0; i < MAC_NY; ++i) {
-    mac_real e = w->z[2 * i] - yd[i];
-    mac_real ed = w->z[2 * i + 1] - yd_dot[i];
-    if (mac_angle[i]) e = mac_wrap(e);
-    /* v = y_d'' - k1 e - k2 e' - K_lq e   (001, eq. 9-16), minus L_f^2 h for A w = v - b */
-    rhs[i] = yd_ddot[i] - mac_k[0] * e - mac_k[1] * ed - (K[0] * e + K[1] * ed) - w->b[i];
+#if MAC_RUNIFORM /* one relative degree for every output: the loops unroll */
+    const int r = MAC_RUNIFORM, off = MAC_RUNIFORM * i, col = 0;
+#else
+    const int r = mac_r[i], off = mac_zoff[i], col = mac_kcol[i];
+#endif
+    mac_real v = ref[r][i], lq = 0;
+    for (j = 0; j < r; ++j) {
+      mac_real e = w->z[off + j] - ref[j][i];
+      if (j == 0 && mac_angle[i]) e = mac_wrap(e);
+      v -= mac_k[col + j] * e;
+      lq += K[col + j] * e;
+    }
+    rhs[i] = v - lq - w->b[i];
   }
   if (mac_factor(w)) status |= MAC_STATUS_SINGULAR;
   mac_solve_with_null(w, rhs, wv);
@@ -407,6 +433,34 @@ int MAC_FN(step)(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *qd,
 #endif
   for (i = 0; i < MAC_NU; ++i) w->tau_last[i] = tau[i];
   return status;
+}
+
+#if MAC_RMAX == 2
+int MAC_FN(step)(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *qd,
+                 const mac_real *yd, const mac_real *yd_dot, const mac_real *yd_ddot,
+                 mac_real *tau) {
+  const mac_real *ref[3];
+  if (!w || !q || !qd || !yd || !yd_dot || !yd_ddot || !tau) return MAC_STATUS_BAD_ARGUMENT;
+  ref[0] = yd;
+  ref[1] = yd_dot;
+  ref[2] = yd_ddot;
+  return mac_tick(w, t, q, qd, ref, tau);
+}
+#endif
+
+int MAC_FN(step_x)(MAC_WORK *w, mac_real t, const mac_real *x, const mac_real *ref, const mac_real *meas,
+                   mac_real *u) {
+  mac_real cols[(MAC_RMAX + 1) * MAC_NY];
+  const mac_real *rc[MAC_RMAX + 1];
+  int i, j;
+  (void)meas; /* MAC_NMEAS = 0: no sensor values */
+  if (!w || !x || !ref || !u || (MAC_NMEAS > 0 && !meas)) return MAC_STATUS_BAD_ARGUMENT;
+  /* ref is NY rows of RMAX + 1 values; the tick reads one column per derivative */
+  for (j = 0; j <= MAC_RMAX; ++j) {
+    for (i = 0; i < MAC_NY; ++i) cols[j * MAC_NY + i] = ref[i * (MAC_RMAX + 1) + j];
+    rc[j] = cols + j * MAC_NY;
+  }
+  return mac_tick(w, t, x, x + MAC_NQ, rc, u); /* x = [q, qd] */
 }
 
 int MAC_FN(feedback)(MAC_WORK *w, const mac_real *q, const mac_real *qd, mac_real *alpha,

@@ -17,7 +17,13 @@ typedef double puma560_real;
 #define PUMA560_NY 6  /* task outputs y (per arm in file order: x, y, z in m, then ZYX angles yaw, pitch, roll in rad) */
 #define PUMA560_NU 6  /* joint torques tau (N m, N for prismatic joints) */
 #define PUMA560_NW 6  /* generalized accelerations w */
-#define PUMA560_NZ 12  /* linearizing coordinates z = T(x) = [y_0, y_0', y_1, y_1', ...] */
+#define PUMA560_NZ 12  /* linearizing coordinates z = T(x): per output i its r_i
+                      entries y_i, y_i', ..., y_i^(r_i - 1); relative degrees (2, 2, 2, 2, 2, 2) */
+#define PUMA560_NX 12  /* measured state x = [q, qd] (rad, m; rad/s, m/s) */
+#define PUMA560_RMAX 2  /* the largest relative degree */
+#define PUMA560_NREF 18  /* references: NY rows of RMAX + 1 values, row i =
+                      y_i, y_i', ..., y_i^(RMAX) */
+#define PUMA560_NMEAS 0  /* sensor values (none: meas may be NULL) */
 #define PUMA560_WORK_BYTES 904  /* sizeof(puma560_work) (checked at compile time) */
 
 /* Status bits returned by every entry point; 0 = ok: a fresh, exactly linearizing
@@ -58,15 +64,23 @@ const char *puma560_abi(void);
  * sigma_min / sigma_max of A(x), within a factor sqrt(NY) below it; the SINGULAR bit
  * is set where c < the singular threshold.  Null w: 0. */
 puma560_real puma560_conditioning(const puma560_work *w);
-/* One control tick: tau = alpha(x) + beta(x) v, v = y_d'' - k1 e - k2 e' - K_lq(t) [e, e']
- * (the paper's eq. 9-16).  t: time (s) since the start of the move (indexes a finite-
- * horizon LQ table); q, qd: NQ joint positions and rates (rad, m; rad/s, m/s); yd,
- * yd_dot, yd_ddot: NY references y_d and its first two derivatives (units of y per
- * s^k); tau: NU torques out (N m, N).  tau must not overlap the inputs.  Returns the
- * status bits; tau is always finite (a held torque where it cannot be computed). */
+/* One control tick of a relative-degree-2, torque-driven law (the same as step_x with
+ * x = [q, qd] and the references as columns): tau = alpha(x) + beta(x) v,
+ * v = y_d'' - k1 e - k2 e' - K_lq(t) [e, e'] (the paper's eq. 9-16).  t: time (s)
+ * since the start of the move (indexes a finite-horizon LQ table); q, qd: NQ joint
+ * positions and rates (rad, m; rad/s, m/s); yd, yd_dot, yd_ddot: NY references y_d
+ * and its first two derivatives (units of y per s^k); tau: NU torques out (N m, N).
+ * tau must not overlap the inputs.  Returns the status bits; tau is always finite
+ * (a held torque where it cannot be computed). */
 int puma560_step(puma560_work *w, puma560_real t, const puma560_real *q, const puma560_real *qd,
                  const puma560_real *yd, const puma560_real *yd_dot, const puma560_real *yd_ddot,
                  puma560_real *tau);
+/* The general entry point of every law: u (NU inputs) for the measured state x (NX),
+ * the references ref (NREF: row i = y_i, y_i', ..., y_i^(RMAX), row-major; output i
+ * reads its first r_i + 1) and meas (NMEAS sensor values; NULL when NMEAS = 0) at
+ * time t (s).  Status bits and guarantees as for the step. */
+int puma560_step_x(puma560_work *w, puma560_real t, const puma560_real *x, const puma560_real *ref,
+                   const puma560_real *meas, puma560_real *u);
 /* alpha (NU), beta (NU x NY, column-major) and z = T(x) (NZ) at (q, qd), as the step
  * would use them; zeros with NONFINITE_INPUT or NONFINITE_INTERNAL where they cannot
  * be computed.  Outputs must not overlap the inputs or each other. */

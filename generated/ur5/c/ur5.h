@@ -17,7 +17,13 @@ typedef double ur5_real;
 #define UR5_NY 6  /* task outputs y (per arm in file order: x, y, z in m, then ZYX angles yaw, pitch, roll in rad) */
 #define UR5_NU 6  /* joint torques tau (N m, N for prismatic joints) */
 #define UR5_NW 6  /* generalized accelerations w */
-#define UR5_NZ 12  /* linearizing coordinates z = T(x) = [y_0, y_0', y_1, y_1', ...] */
+#define UR5_NZ 12  /* linearizing coordinates z = T(x): per output i its r_i
+                      entries y_i, y_i', ..., y_i^(r_i - 1); relative degrees (2, 2, 2, 2, 2, 2) */
+#define UR5_NX 12  /* measured state x = [q, qd] (rad, m; rad/s, m/s) */
+#define UR5_RMAX 2  /* the largest relative degree */
+#define UR5_NREF 18  /* references: NY rows of RMAX + 1 values, row i =
+                      y_i, y_i', ..., y_i^(RMAX) */
+#define UR5_NMEAS 0  /* sensor values (none: meas may be NULL) */
 #define UR5_WORK_BYTES 904  /* sizeof(ur5_work) (checked at compile time) */
 
 /* Status bits returned by every entry point; 0 = ok: a fresh, exactly linearizing
@@ -58,15 +64,23 @@ const char *ur5_abi(void);
  * sigma_min / sigma_max of A(x), within a factor sqrt(NY) below it; the SINGULAR bit
  * is set where c < the singular threshold.  Null w: 0. */
 ur5_real ur5_conditioning(const ur5_work *w);
-/* One control tick: tau = alpha(x) + beta(x) v, v = y_d'' - k1 e - k2 e' - K_lq(t) [e, e']
- * (the paper's eq. 9-16).  t: time (s) since the start of the move (indexes a finite-
- * horizon LQ table); q, qd: NQ joint positions and rates (rad, m; rad/s, m/s); yd,
- * yd_dot, yd_ddot: NY references y_d and its first two derivatives (units of y per
- * s^k); tau: NU torques out (N m, N).  tau must not overlap the inputs.  Returns the
- * status bits; tau is always finite (a held torque where it cannot be computed). */
+/* One control tick of a relative-degree-2, torque-driven law (the same as step_x with
+ * x = [q, qd] and the references as columns): tau = alpha(x) + beta(x) v,
+ * v = y_d'' - k1 e - k2 e' - K_lq(t) [e, e'] (the paper's eq. 9-16).  t: time (s)
+ * since the start of the move (indexes a finite-horizon LQ table); q, qd: NQ joint
+ * positions and rates (rad, m; rad/s, m/s); yd, yd_dot, yd_ddot: NY references y_d
+ * and its first two derivatives (units of y per s^k); tau: NU torques out (N m, N).
+ * tau must not overlap the inputs.  Returns the status bits; tau is always finite
+ * (a held torque where it cannot be computed). */
 int ur5_step(ur5_work *w, ur5_real t, const ur5_real *q, const ur5_real *qd,
                  const ur5_real *yd, const ur5_real *yd_dot, const ur5_real *yd_ddot,
                  ur5_real *tau);
+/* The general entry point of every law: u (NU inputs) for the measured state x (NX),
+ * the references ref (NREF: row i = y_i, y_i', ..., y_i^(RMAX), row-major; output i
+ * reads its first r_i + 1) and meas (NMEAS sensor values; NULL when NMEAS = 0) at
+ * time t (s).  Status bits and guarantees as for the step. */
+int ur5_step_x(ur5_work *w, ur5_real t, const ur5_real *x, const ur5_real *ref,
+                   const ur5_real *meas, ur5_real *u);
 /* alpha (NU), beta (NU x NY, column-major) and z = T(x) (NZ) at (q, qd), as the step
  * would use them; zeros with NONFINITE_INPUT or NONFINITE_INTERNAL where they cannot
  * be computed.  Outputs must not overlap the inputs or each other. */

@@ -30,6 +30,12 @@
 #define MAC_DLS_DAMPING 0.0001
 #define MAC_LQ_N 1
 #define MAC_LQ_T 0.0
+#define MAC_LQ_LOG 0
+#define MAC_RMAX 2
+#define MAC_RSUM 2
+#define MAC_NX 12
+#define MAC_NMEAS 0
+#define MAC_RUNIFORM 2
 #define MAC_HAS_TORQUE_LIMITS 0
 #define MAC_HAS_NULL 0
 #define MAC_NAUX 12
@@ -41,11 +47,13 @@
 #define MAC_U ur5_u
 #define MAC_LU_KERNELS "ur5_lu.h"
 
-/* pole placement k1 = omega_n^2, k2 = 2 zeta omega_n (001, eq. 9-10) */
+/* pole placement of every relative degree's channel (2): the
+ * coefficients of (s^2 + 2 zeta omega_n s + omega_n^2)(s + omega_n)^(r - 2) on
+ * [e, e', ..., e^(r - 1)] (001, eq. 9-10) */
 static const mac_real mac_k[2] = {
   100.0, 20.0
 };
-/* LQ correction gain R^-1 b' P(t) on [e, e'] (001, eq. 15-16), rows in time */
+/* LQ correction gain R^-1 b' P(t) on the same columns (001, eq. 15-16), rows in time */
 static const mac_real mac_lq_k[2] = {
   41.42135623730913, 82.38575444110681
 };
