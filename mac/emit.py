@@ -550,9 +550,10 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
            + _c_array("mac_k", gains, real)
            + "/* LQ correction gain R^-1 b' P(t) on the same columns (001, eq. 15-16), rows in time */\n"
            + _c_array("mac_lq_k", lq_rows.ravel(), real)
-           + ("/* per output: its relative degree, its first entry in z, its first gain column */\n"
-              + _c_array("mac_r", rel, real, "unsigned char") + _c_array("mac_zoff", zoff, real, "int")
-              + _c_array("mac_kcol", kcol, real, "int") if len(degrees) > 1 else "")
+           + "/* per output: its relative degree, its first entry in z, its first gain column (read\n"
+           " * where the degrees differ: MAC_RUNIFORM 0) */\n"
+           + _c_array("mac_r", rel, real, "unsigned char") + _c_array("mac_zoff", zoff, real, "int")
+           + _c_array("mac_kcol", kcol, real, "int")
            + "/* outputs that are angles (errors wrapped to (-pi, pi]) */\n"
            + _c_array("mac_angle", angle, real, "unsigned char")
            + "/* first column of every decoupling block of A, and NW */\n"

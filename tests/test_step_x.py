@@ -60,3 +60,25 @@ def test_header_declares_the_chain_layout(compiled):
     for macro, value in (("NX", ctrl.nx), ("RMAX", 2), ("NREF", 3 * ctrl.ny), ("NMEAS", 0)):
         assert f"#define {N}_{macro} {value} " in h
     assert f"int {system.name}_step_x(" in h and f"int {system.name}_step(" in h
+
+
+def test_the_general_chain_loop_is_the_uniform_one(tmp_path):
+    """The table-driven loop (mac_r, mac_zoff, mac_kcol: outputs of different relative
+    degrees) gives the unrolled one-degree loop's torques bit for bit on a PUMA 560."""
+    import shutil
+
+    out = tmp_path / "uniform"
+    uniform = mac.compile(EXAMPLES / "puma560.yaml", out, log=lambda m: None)
+    generic = tmp_path / "generic"
+    shutil.copytree(out, generic, ignore=shutil.ignore_patterns("lib"))
+    cfg = generic / "c" / "puma560_config.h"
+    text = cfg.read_text()
+    assert "#define MAC_RUNIFORM 2\n" in text and "mac_zoff[6]" in text
+    cfg.write_text(text.replace("#define MAC_RUNIFORM 2\n", "#define MAC_RUNIFORM 0\n"))
+    table = mac.load(generic)  # rebuilds the library from the edited sources
+    q, qd = np.array([0.1, 0.7, 2.9, 0.2, 0.6, 1.4]), np.array([0.1, -0.2, 0.3, 0.1, 0.0, -0.1])
+    ref = np.column_stack([uniform.output(q) + 0.01, np.full(6, 0.05), np.full(6, -0.2)])
+    a = uniform.step_x(0.0, np.r_[q, qd], ref)
+    b = table.step_x(0.0, np.r_[q, qd], ref)
+    assert uniform.last_status == table.last_status == 0
+    np.testing.assert_array_equal(a, b)

@@ -57,6 +57,17 @@ static const mac_real mac_k[2] = {
 static const mac_real mac_lq_k[2] = {
   41.42135623730913, 82.38575444110681
 };
+/* per output: its relative degree, its first entry in z, its first gain column (read
+ * where the degrees differ: MAC_RUNIFORM 0) */
+static const unsigned char mac_r[6] = {
+  2, 2, 2, 2, 2, 2
+};
+static const int mac_zoff[6] = {
+  0, 2, 4, 6, 8, 10
+};
+static const int mac_kcol[6] = {
+  0, 0, 0, 0, 0, 0
+};
 /* outputs that are angles (errors wrapped to (-pi, pi]) */
 static const unsigned char mac_angle[6] = {
   0, 0, 0, 1, 1, 1
