@@ -11,6 +11,7 @@ import argparse
 import dataclasses
 import math
 import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -45,7 +46,8 @@ def _compile(args: argparse.Namespace) -> int:
     system = load_system(args.system)
     out = _outdir(args, system)
     compile_stages(system, out, log=print, target=args.target)
-    print(f"wrote {out}/c ({', '.join(sorted(p.name for p in (out / 'c').iterdir()))})")
+    print(f"wrote {out}/c ({', '.join(sorted(p.name for p in (out / 'c').iterdir()))}) and the library "
+          f"for Python in {out}/lib")
     if args.target:
         from .build import cross_compile
 
@@ -332,11 +334,47 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = sub.add_parser("explain", help="one key of the system file, e.g. controller.lq.horizon")
     p.add_argument("key", help="a key path: controller.lq.horizon, arms[].dh[].m, arms[0].base.xyz")
     p.set_defaults(run=_explain)
+    previous = _install_interrupt_handler()
     try:
         return _run(parser, argv)
     except KeyboardInterrupt:  # first: the handlers below may not be imported yet
+        _INTERRUPT["handled"] = True
         print("mac: interrupted", file=sys.stderr)
         return 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
+
+
+# Ctrl-C raises KeyboardInterrupt, so that compiles clean up their temporaries on the way out;
+# but a C extension that checks for signals inside a long call (CasADi, Pinocchio) may turn the
+# KeyboardInterrupt into an error of its own and go on (seen: 1 in 20 mac verify runs ran to
+# the end).  A watchdog started by the handler ends the process if the interrupt has not
+# reached main() within a few seconds.
+_INTERRUPT: dict[str, bool] = {"handled": False}
+_INTERRUPT_GRACE = 3.0  # s
+
+
+def _install_interrupt_handler():
+    """SIGINT -> KeyboardInterrupt plus the watchdog; returns the previous handler (None off
+    the main thread, where signal handlers cannot be set)."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    _INTERRUPT["handled"] = False
+
+    def watchdog() -> None:
+        time.sleep(_INTERRUPT_GRACE)
+        if not _INTERRUPT["handled"]:
+            os.write(2, b"mac: interrupted\n")
+            os._exit(130)
+
+    def handler(signum, frame):  # noqa: ANN001 (the signal module's signature)
+        threading.Thread(target=watchdog, daemon=True).start()
+        raise KeyboardInterrupt
+
+    return signal.signal(signal.SIGINT, handler)
 
 
 def _run(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> int:
@@ -355,12 +393,12 @@ def _run(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> int:
     except _UsageError as exc:
         print(f"mac: error: {exc} (see mac {exc.command} --help)".replace("mac  ", "mac "), file=sys.stderr)
         return 2
-    except BrokenPipeError:  # mac verify ... | head: the reader has gone
+    except BrokenPipeError:  # mac schema | head: the reader has gone, as SIGPIPE would say
         try:
             sys.stdout = open(os.devnull, "w")  # no second error when Python flushes at exit
         except OSError:
             pass
-        return 1
+        return 141  # 128 + SIGPIPE, what a program killed by the closed pipe returns
     except Exception as exc:  # a bug, not bad input: one line, the traceback on request
         if os.environ.get("MAC_DEBUG"):
             raise

@@ -827,5 +827,12 @@ def write_files(root: Path) -> list[Path]:
 
 
 if __name__ == "__main__":  # python -m mac.schema: regenerate the committed documents
-    for p in write_files(Path(__file__).resolve().parent.parent):
+    import sys
+
+    root = Path(__file__).resolve().parent.parent
+    if not (root / "pyproject.toml").is_file() or not (root / "README.md").is_file():
+        # an installed copy: the documents belong to the repository, not to site-packages
+        sys.exit(f"mac: error: {root}: expected a checkout of the mac repository (python -m mac.schema "
+                 "rewrites its README and schema/; install it with python -m pip install -e .)")
+    for p in write_files(root):
         print(f"wrote {p}")

@@ -359,3 +359,21 @@ def test_closed_chain_simulation_starts(tmp_path, capfd):
     p = write(tmp_path, pose.sub("object_pose: [5, 0, 0, 0, 0, 0]", text), "far.yaml")
     one_line(*cli(capfd, "simulate", p, "-o", tmp_path / "far"), p, "simulate.object_pose",
              "expected a pose every arm can reach; closure: arm 'left' did not reach its grasp")
+
+
+def test_a_closed_pipe_is_sigpipe_not_a_failed_check():
+    """`mac schema | true`: the reader is gone before mac writes (it takes 0.1 s to start); mac
+    says nothing and returns 128 + SIGPIPE, as a program killed by the pipe would, not 1 (a
+    check failed)."""
+    r = subprocess.run(["bash", "-c", f"{sys.executable} -m mac schema | true; echo ${{PIPESTATUS[0]}}"],
+                       capture_output=True, text=True, cwd=ROOT, timeout=60)
+    assert r.stdout.strip() == "141" and r.stderr == ""
+
+
+def test_regeneration_refuses_an_installed_copy(tmp_path, monkeypatch):
+    """python -m mac.harness.golden outside a checkout: one line and exit 2, nothing written."""
+    from mac.harness import golden
+
+    monkeypatch.setattr(golden, "ROOT", tmp_path)
+    assert golden.main([]) == 2
+    assert list(tmp_path.iterdir()) == []

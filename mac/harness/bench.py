@@ -129,7 +129,7 @@ def reference_command(prefix: Path | None = None) -> list[str]:
     Raises
     ------
     ReferenceUnavailable
-        A header is missing (``pip install 'mac[bench]'`` brings them).
+        A header is missing (``python -m pip install '.[bench]'`` in the repository brings them).
     """
     prefix = prefix or _cmeel_prefix()
     inc = prefix / "include"
@@ -137,7 +137,7 @@ def reference_command(prefix: Path | None = None) -> list[str]:
     missing = [f"{path} (package {pkg})" for pkg, path in need.items() if not path.exists()]
     if missing:
         raise ReferenceUnavailable("missing " + ", ".join(missing)
-                                   + ": pip install 'mac[bench]' installs them (pin, cmeel-eigen)")
+                                   + ": python -m pip install '.[bench]' in the mac repository installs them (pin, cmeel-eigen)")
     cxx = shlex.split(os.environ.get("CXX", "")) or [shutil.which("c++") or shutil.which("g++") or "g++"]
     return [*cxx, "-std=c++17", "-O3", "-march=native", "-DNDEBUG", "-w",
             "-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",

@@ -59,6 +59,11 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m mac.harness.golden", description=__doc__.splitlines()[0])
     ap.add_argument("--check", action="store_true", help="compare instead of rewriting")
     args = ap.parse_args(argv)
+    if not (ROOT / "pyproject.toml").is_file() or not (ROOT / "examples").is_dir():
+        # an installed copy: generated/ and examples/ belong to the repository
+        print(f"mac: error: {ROOT}: expected a checkout of the mac repository (generated/ and examples/ "
+              "live there; install it with python -m pip install -e .)", file=sys.stderr)
+        return 2
     if not args.check:
         regenerate()
         print(f"rewrote {GOLDEN}")
