@@ -298,9 +298,11 @@ class Controller:
         R = ctypes.POINTER(self._real)
         fn = lambda s: getattr(self._lib, f"{self.name}_{s}")
         self._work = ctypes.create_string_buffer(self.abi["work"])
-        self._step = fn("step")
-        self._step.argtypes = [ctypes.c_void_p, self._real, R, R, R, R, R, R]
-        self._step.restype = ctypes.c_int
+        # <name>_step exists for relative-degree-2 torque laws only; step_x for every law
+        self._step = getattr(self._lib, f"{self.name}_step", None)
+        if self._step is not None:
+            self._step.argtypes = [ctypes.c_void_p, self._real, R, R, R, R, R, R]
+            self._step.restype = ctypes.c_int
         self._step_x = fn("step_x")
         self._step_x.argtypes = [ctypes.c_void_p, self._real, R, R, R, R]
         self._step_x.restype = ctypes.c_int
@@ -439,6 +441,9 @@ class Controller:
     def step(self, t: float, q, qd, yd, yd_dot, yd_ddot) -> np.ndarray:
         """Joint torques for the state (q, qd) and the references at time t (s); the status
         bits go to ``last_status``."""
+        if self._step is None:
+            raise TypeError(f"{self.name} has relative degrees {self.relative_degree}: step() is for "
+                            "relative degree 2; use step_x(t, x, ref)")
         q, qd = self._arr(q, self.nq), self._arr(qd, self.nq)
         yd, ydd, yddd = self._arr(yd, self.ny), self._arr(yd_dot, self.ny), self._arr(yd_ddot, self.ny)
         tau = np.zeros(self.nu, dtype=self._np)

@@ -39,7 +39,7 @@ from .laws import formulation as _formulation
 # the ranges of the file's numbers live in the schema, beside the keys they bound
 from .schema import (HORIZON, LQ_Q_MAX, LQ_R, LQ_RATIO_MAX, MAX_ANGLE, MAX_ARMS, MAX_FORCE,
                      MAX_GRAVITY, MAX_INERTIA, MAX_JOINTS, MAX_LENGTH, MAX_MASS, MAX_MOTOR,
-                     MAX_NAME_LENGTH, MAX_STEPS, MAX_ZETA, OMEGA_N, PERTURBATION)
+                     MAX_NAME_LENGTH, MAX_STEPS, MAX_ZETA, OMEGA_N, PERTURBATION, SINGULAR_THRESHOLD)
 
 __all__ = [
     "DescribeError", "Placement", "Joint", "Arm", "GraspedObject", "Task", "Controller",
@@ -1329,7 +1329,12 @@ def system_from_dict(doc: Any, path: Path) -> System:
         if obj is None:
             raise rd.fail("object", "controller.formulation closed_chain needs an 'object' block")
         _closed_chain_options(rd, options, arms, obj, task)
-    # the formulation's typed options (every key was checked against the schema above)
+    # the formulation's typed options (every key was checked against the schema above); the
+    # threshold's default depends on the real type, so it stays None (resolved when compiling,
+    # also after a programmatic change of codegen.real), and writing the default is the same
+    # description (and digest) as leaving it out
+    if options.get("singular_threshold") == SINGULAR_THRESHOLD[codegen.real]:
+        del options["singular_threshold"]
     controller = dataclasses.replace(controller, options=_formulation(controller.formulation).options(**options))
     digest = _digest(name, gravity, arms, obj, task, controller, codegen)
     nq = sum(a.nq for a in arms)
@@ -1487,7 +1492,7 @@ def _controller(rd: _Reader, node: Any) -> tuple[Controller, dict[str, Any]]:
         th = num(extra, "controller.singular_threshold")
         if th >= ts.range.hi:
             raise rd.fail("controller.singular_threshold", "expected a conditioning threshold in "
-                          f"{ts.range.text()} (min/max |pivot| of the decoupling matrix); got {th:g}")
+                          f"{ts.range.text()} (about sigma_min / sigma_max of the decoupling matrix); got {th:g}")
         extra["singular_threshold"] = th
     return Controller(formulation=form, zeta=zeta, omega_n=omega, lq=lq), extra
 

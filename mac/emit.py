@@ -166,7 +166,8 @@ _LU_SWITCH_MAX = 12
 
 
 def lu_kernels(n: int, growth: bool = True) -> str:
-    """C of ``mac_lu`` and ``mac_lu_solve`` for the n x n decoupling system, unrolled.
+    """C of ``mac_lu``, ``mac_lu_solve`` and (with `growth`) ``mac_lu_growth``, the
+    conditioning estimate's lower bound of |M^-1|^2, for the n x n decoupling system, unrolled.
 
     LU with partial pivoting (the first largest |a_ik| of the column, as LAPACK's getrf) of
     a column-major matrix in place; the diagonal keeps 1 / u_kk, so that the elimination and
@@ -337,8 +338,9 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
     outdir : Path
         Folder for the ``.c``/``.h`` files.
     singular_threshold : float
-        Conditioning estimate (min/max |LU pivot| of the decoupling system) below which the
-        runtime reports a singular A(x) and switches to damped least squares.
+        Conditioning estimate (about sigma_min / sigma_max of the decoupling system, from its LU
+        factors) below which the runtime reports a singular A(x) and switches to damped least
+        squares.
     dls_damping : float
         lambda^2 of the damped least squares, relative to the mean diagonal of A W^-1 A'.
     """
@@ -474,7 +476,8 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
              f"#define {NAME}_NREF {ny * (rmax + 1)}  /* references: NY rows of RMAX + 1 values, row i =\n"
              f"                      y_i, y_i', ..., y_i^(RMAX) */\n"
              f"#define {NAME}_NMEAS {nmeas}  /* sensor values (none: meas may be NULL) */\n"
-             f"#define {NAME}_WORK_BYTES {work_bytes}  /* sizeof({name}_work) (checked at compile time) */\n\n"
+             f"#define {NAME}_WORK_BYTES {work_bytes}  /* sizeof({name}_work) on x86-64, AArch64 and ARM\n"
+             "                      EABI (checked at compile time there) */\n\n"
              "/* Status bits returned by every entry point; 0 = ok: a fresh, exactly linearizing\n"
              " * torque.  Each bit means one thing; several may be set together. */\n"
              + status_doc
@@ -489,11 +492,12 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
              f"size_t {name}_work_size(void);\n"
              "/* This build's identity and sizes, for loaders that must not trust a side file:\n"
              " * \"mac VERSION; name NAME; digest SHA256; real double|float; nq N; ny N; nu N;\n"
-             " * nw N; nz N; work BYTES\" (a constant string). */\n"
+             " * nw N; nz N; nx N; nref N; nmeas N; work BYTES\" (a constant string). */\n"
              f"const char *{name}_abi(void);\n"
-             "/* The conditioning estimate c of the last decoupling solve (step or feedback): about\n"
-             " * sigma_min / sigma_max of A(x), within a factor sqrt(NY) below it; the SINGULAR bit\n"
-             " * is set where c < the singular threshold.  Null w: 0. */\n"
+             "/* The conditioning estimate c of the last tick (step or feedback): the smallest of the\n"
+             " * systems it solved (A(x); a closed chain's per-arm blocks too), about sigma_min /\n"
+             " * sigma_max within a small factor either way (README); the SINGULAR bit is set where\n"
+             " * c < the singular threshold.  Null w: 0. */\n"
              f"{R} {name}_conditioning(const {name}_work *w);\n"
              + (("/* One control tick of a relative-degree-2, torque-driven law (the same as step_x with\n"
                  " * x = [q, qd] and the references as columns): tau = alpha(x) + beta(x) v,\n"
@@ -509,8 +513,8 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
              +
              "/* The general entry point of every law: u (NU inputs) for the measured state x (NX),\n"
              " * the references ref (NREF: row i = y_i, y_i', ..., y_i^(RMAX), row-major; output i\n"
-             " * reads its first r_i + 1) and meas (NMEAS sensor values; NULL when NMEAS = 0) at\n"
-             " * time t (s).  Status bits and guarantees as for the step. */\n"
+             " * uses its first r_i + 1; every value must be finite) and meas (NMEAS sensor values;\n"
+             " * NULL when NMEAS = 0) at time t (s).  Status bits and guarantees as for the step. */\n"
              f"int {name}_step_x({name}_work *w, {R} t, const {R} *x, const {R} *ref,\n"
              f"                   const {R} *meas, {R} *u);\n"
              "/* alpha (NU), beta (NU x NY, column-major) and z = T(x) (NZ) at (q, qd), as the step\n"
@@ -564,8 +568,11 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
     (outdir / f"{name}_lu.h").write_text(head + lu_kernels(nyb, growth=not inverse or bool(nblk)))
     (outdir / f"{name}_runtime.c").write_text(
         head + f"#include \"{name}_config.h\"\n#include \"mac_runtime.inc\"\n\n"
-        f"/* the struct layout {name}_abi reports (a compile error here: another ABI) */\n"
-        f"typedef char {name}_work_bytes_check[sizeof({name}_work) == {NAME}_WORK_BYTES ? 1 : -1];\n\n"
+        f"/* the struct layout {name}_abi and {NAME}_WORK_BYTES report, on the ABIs it is computed\n"
+        f" * for (elsewhere use sizeof, which {name}_work_size returns) */\n"
+        "#if defined(__x86_64__) || defined(__aarch64__) || defined(__ARM_EABI__)\n"
+        f"typedef char {name}_work_bytes_check[sizeof({name}_work) == {NAME}_WORK_BYTES ? 1 : -1];\n"
+        "#endif\n\n"
         f"const char *{name}_abi(void) {{ return \"{abi}\"; }}\n")
     (outdir / "mac_runtime.inc").write_text(head + (CSRC / "mac_runtime.inc").read_text())
     _build_files(outdir, name, head)

@@ -3,6 +3,7 @@ failure leaves nothing behind, the lock of concurrent compiles, the umask, bad o
 and compilers (exit 2, one line), and a ``mac.load`` that checks the library itself."""
 from __future__ import annotations
 
+import ctypes
 import json
 import os
 import shutil
@@ -375,7 +376,9 @@ def test_load_reads_sizes_from_the_library(compiled_p3):
     meta = json.loads((compiled_p3 / "controller.json").read_text())
     assert ctrl.abi["digest"] == meta["digest"] and ctrl.abi["real"] == "double"
     assert (ctrl.nq, ctrl.ny, ctrl.nu, ctrl.nz) == (3, 3, 3, 6)
-    assert len(ctrl._work) == ctrl.abi["work"] > 0
+    ws = getattr(ctrl._lib, f"{ctrl.name}_work_size")
+    ws.restype = ctypes.c_size_t
+    assert ctrl.abi["work"] == ws() > 0 and len(ctrl._work) == ws()  # the library's sizeof
 
 
 def test_truncated_library_is_rebuilt_once(compiled_p3):

@@ -111,7 +111,8 @@ def closed_chain_torque(cc: ClosedChainModel, system: System, w: ca.SX) -> ca.SX
     opts = system.controller.options
     internal = opts.internal_wrench
     if internal == "free":
-        Winv = ca.DM(np.diag(1.0 / np.asarray(opts.load_weights, dtype=float)))
+        W = np.ones(cc.B.shape[1]) if opts.load_weights is None else np.asarray(opts.load_weights, dtype=float)
+        Winv = ca.DM(np.diag(1.0 / W))  # no weights given: W = I, the minimum-norm distribution
         BW = ca.mtimes(Winv, cc.B.T)
         return ca.mtimes(BW, ca.solve(ca.mtimes(cc.B, BW), F))
     k = len(cc.rows)

@@ -24,7 +24,8 @@ typedef double puma560_real;
 #define PUMA560_NREF 18  /* references: NY rows of RMAX + 1 values, row i =
                       y_i, y_i', ..., y_i^(RMAX) */
 #define PUMA560_NMEAS 0  /* sensor values (none: meas may be NULL) */
-#define PUMA560_WORK_BYTES 904  /* sizeof(puma560_work) (checked at compile time) */
+#define PUMA560_WORK_BYTES 904  /* sizeof(puma560_work) on x86-64, AArch64 and ARM
+                      EABI (checked at compile time there) */
 
 /* Status bits returned by every entry point; 0 = ok: a fresh, exactly linearizing
  * torque.  Each bit means one thing; several may be set together. */
@@ -58,11 +59,12 @@ void puma560_init(puma560_work *w);
 size_t puma560_work_size(void);
 /* This build's identity and sizes, for loaders that must not trust a side file:
  * "mac VERSION; name NAME; digest SHA256; real double|float; nq N; ny N; nu N;
- * nw N; nz N; work BYTES" (a constant string). */
+ * nw N; nz N; nx N; nref N; nmeas N; work BYTES" (a constant string). */
 const char *puma560_abi(void);
-/* The conditioning estimate c of the last decoupling solve (step or feedback): about
- * sigma_min / sigma_max of A(x), within a factor sqrt(NY) below it; the SINGULAR bit
- * is set where c < the singular threshold.  Null w: 0. */
+/* The conditioning estimate c of the last tick (step or feedback): the smallest of the
+ * systems it solved (A(x); a closed chain's per-arm blocks too), about sigma_min /
+ * sigma_max within a small factor either way (README); the SINGULAR bit is set where
+ * c < the singular threshold.  Null w: 0. */
 puma560_real puma560_conditioning(const puma560_work *w);
 /* One control tick of a relative-degree-2, torque-driven law (the same as step_x with
  * x = [q, qd] and the references as columns): tau = alpha(x) + beta(x) v,
@@ -77,8 +79,8 @@ int puma560_step(puma560_work *w, puma560_real t, const puma560_real *q, const p
                  puma560_real *tau);
 /* The general entry point of every law: u (NU inputs) for the measured state x (NX),
  * the references ref (NREF: row i = y_i, y_i', ..., y_i^(RMAX), row-major; output i
- * reads its first r_i + 1) and meas (NMEAS sensor values; NULL when NMEAS = 0) at
- * time t (s).  Status bits and guarantees as for the step. */
+ * uses its first r_i + 1; every value must be finite) and meas (NMEAS sensor values;
+ * NULL when NMEAS = 0) at time t (s).  Status bits and guarantees as for the step. */
 int puma560_step_x(puma560_work *w, puma560_real t, const puma560_real *x, const puma560_real *ref,
                    const puma560_real *meas, puma560_real *u);
 /* alpha (NU), beta (NU x NY, column-major) and z = T(x) (NZ) at (q, qd), as the step

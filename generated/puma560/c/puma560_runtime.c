@@ -3,7 +3,10 @@
 #include "puma560_config.h"
 #include "mac_runtime.inc"
 
-/* the struct layout puma560_abi reports (a compile error here: another ABI) */
+/* the struct layout puma560_abi and PUMA560_WORK_BYTES report, on the ABIs it is computed
+ * for (elsewhere use sizeof, which puma560_work_size returns) */
+#if defined(__x86_64__) || defined(__aarch64__) || defined(__ARM_EABI__)
 typedef char puma560_work_bytes_check[sizeof(puma560_work) == PUMA560_WORK_BYTES ? 1 : -1];
+#endif
 
 const char *puma560_abi(void) { return "mac 0.1.0; name puma560; digest e29f1cd1e9576b812b242fb9e288d21fd170816ce5a5d8a7848ca9e31942cec8; real double; nq 6; ny 6; nu 6; nw 6; nz 12; nx 12; nref 18; nmeas 0; work 904"; }

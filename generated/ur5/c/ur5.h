@@ -24,7 +24,8 @@ typedef double ur5_real;
 #define UR5_NREF 18  /* references: NY rows of RMAX + 1 values, row i =
                       y_i, y_i', ..., y_i^(RMAX) */
 #define UR5_NMEAS 0  /* sensor values (none: meas may be NULL) */
-#define UR5_WORK_BYTES 904  /* sizeof(ur5_work) (checked at compile time) */
+#define UR5_WORK_BYTES 904  /* sizeof(ur5_work) on x86-64, AArch64 and ARM
+                      EABI (checked at compile time there) */
 
 /* Status bits returned by every entry point; 0 = ok: a fresh, exactly linearizing
  * torque.  Each bit means one thing; several may be set together. */
@@ -58,11 +59,12 @@ void ur5_init(ur5_work *w);
 size_t ur5_work_size(void);
 /* This build's identity and sizes, for loaders that must not trust a side file:
  * "mac VERSION; name NAME; digest SHA256; real double|float; nq N; ny N; nu N;
- * nw N; nz N; work BYTES" (a constant string). */
+ * nw N; nz N; nx N; nref N; nmeas N; work BYTES" (a constant string). */
 const char *ur5_abi(void);
-/* The conditioning estimate c of the last decoupling solve (step or feedback): about
- * sigma_min / sigma_max of A(x), within a factor sqrt(NY) below it; the SINGULAR bit
- * is set where c < the singular threshold.  Null w: 0. */
+/* The conditioning estimate c of the last tick (step or feedback): the smallest of the
+ * systems it solved (A(x); a closed chain's per-arm blocks too), about sigma_min /
+ * sigma_max within a small factor either way (README); the SINGULAR bit is set where
+ * c < the singular threshold.  Null w: 0. */
 ur5_real ur5_conditioning(const ur5_work *w);
 /* One control tick of a relative-degree-2, torque-driven law (the same as step_x with
  * x = [q, qd] and the references as columns): tau = alpha(x) + beta(x) v,
@@ -77,8 +79,8 @@ int ur5_step(ur5_work *w, ur5_real t, const ur5_real *q, const ur5_real *qd,
                  ur5_real *tau);
 /* The general entry point of every law: u (NU inputs) for the measured state x (NX),
  * the references ref (NREF: row i = y_i, y_i', ..., y_i^(RMAX), row-major; output i
- * reads its first r_i + 1) and meas (NMEAS sensor values; NULL when NMEAS = 0) at
- * time t (s).  Status bits and guarantees as for the step. */
+ * uses its first r_i + 1; every value must be finite) and meas (NMEAS sensor values;
+ * NULL when NMEAS = 0) at time t (s).  Status bits and guarantees as for the step. */
 int ur5_step_x(ur5_work *w, ur5_real t, const ur5_real *x, const ur5_real *ref,
                    const ur5_real *meas, ur5_real *u);
 /* alpha (NU), beta (NU x NY, column-major) and z = T(x) (NZ) at (q, qd), as the step

@@ -3,7 +3,10 @@
 #include "ur5_config.h"
 #include "mac_runtime.inc"
 
-/* the struct layout ur5_abi reports (a compile error here: another ABI) */
+/* the struct layout ur5_abi and UR5_WORK_BYTES report, on the ABIs it is computed
+ * for (elsewhere use sizeof, which ur5_work_size returns) */
+#if defined(__x86_64__) || defined(__aarch64__) || defined(__ARM_EABI__)
 typedef char ur5_work_bytes_check[sizeof(ur5_work) == UR5_WORK_BYTES ? 1 : -1];
+#endif
 
 const char *ur5_abi(void) { return "mac 0.1.0; name ur5; digest b1a8ef5f4694e324c2ef95bf5fbdc4cbc8a194ce881122bf48b3a32f412ba835; real double; nq 6; ny 6; nu 6; nw 6; nz 12; nx 12; nref 18; nmeas 0; work 904"; }
