@@ -73,6 +73,18 @@ def _objects(root: Path, tmp_path: Path) -> dict[str, list[Path]]:
     return out
 
 
+def _link_and_run(link: list[str], main: Path, root: Path, tmp_path: Path, puma, ur5c) -> None:
+    """Link `main` with both controllers' objects by `link` (a compiler and its flags), warning-
+    free, run it and check each controller's torques against its own binding."""
+    objs = [str(o) for os_ in _objects(root, tmp_path).values() for o in os_]
+    exe = tmp_path / main.stem
+    r = subprocess.run([*link, "-I", str(root / "puma" / "c"), "-I", str(root / "ur5f" / "c"), str(main), *objs,
+                        "-o", str(exe), "-lm"], capture_output=True, text=True)
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+    _check_output(subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout,
+                  _expected(puma, ur5c))
+
+
 def _expected(puma, ur5c) -> dict[str, np.ndarray]:
     out = {}
     for name, ctrl, q in (("puma560", puma, Q_PUMA), ("ur5", ur5c, Q_UR5)):
@@ -100,13 +112,7 @@ def test_double_and_float_controllers_in_one_program(pair, tmp_path):
     root, puma, ur5c = pair
     main = tmp_path / "main.c"
     main.write_text(_main_source("c"))
-    objs = [str(o) for os_ in _objects(root, tmp_path).values() for o in os_]
-    exe = tmp_path / "both"
-    r = subprocess.run([*compiler_command(), *CFLAGS, "-I", str(root / "puma" / "c"), "-I", str(root / "ur5f" / "c"),
-                        str(main), *objs, "-o", str(exe), "-lm"], capture_output=True, text=True)
-    assert r.returncode == 0 and r.stderr == "", r.stderr
-    _check_output(subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout,
-                  _expected(puma, ur5c))
+    _link_and_run([*compiler_command(), *CFLAGS], main, root, tmp_path, puma, ur5c)
 
 
 @pytest.mark.skipif(shutil.which("g++") is None, reason="no C++ compiler")
@@ -115,14 +121,8 @@ def test_cpp_caller_links_against_the_c_objects(pair, tmp_path):
     root, puma, ur5c = pair
     main = tmp_path / "main.cpp"
     main.write_text(_main_source("c++").replace("#include <stdio.h>", "#include <cstdio>"))
-    objs = [str(o) for os_ in _objects(root, tmp_path).values() for o in os_]
-    exe = tmp_path / "cpp"
-    r = subprocess.run(["g++", "-std=c++11", "-Wall", "-Wextra", "-Wpedantic", "-Werror",
-                        "-I", str(root / "puma" / "c"), "-I", str(root / "ur5f" / "c"), str(main), *objs,
-                        "-o", str(exe), "-lm"], capture_output=True, text=True)
-    assert r.returncode == 0 and r.stderr == "", r.stderr
-    _check_output(subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout,
-                  _expected(puma, ur5c))
+    _link_and_run(["g++", "-std=c++11", "-Wall", "-Wextra", "-Wpedantic", "-Werror"], main, root, tmp_path,
+                  puma, ur5c)
 
 
 @pytest.mark.skipif(shutil.which("cmake") is None, reason="no cmake")
