@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
-import errno
 import fcntl
 import hashlib
 import json
@@ -99,12 +98,6 @@ class LoadError(DescribeError):
     def __init__(self, folder: str | os.PathLike, field: str, expected: str) -> None:
         super().__init__(str(folder), field, expected)
         self.folder, self.field = Path(folder), field
-
-
-def compiler() -> str:
-    """The C compiler as one string: $CC, else cc (see :func:`compiler_command` for a command
-    line: $CC may hold arguments, ``CC="ccache gcc"``)."""
-    return os.environ.get("CC") or shutil.which("cc") or "gcc"
 
 
 def compiler_command() -> list[str]:
@@ -303,6 +296,9 @@ class Controller:
         if self._step is not None:
             self._step.argtypes = [ctypes.c_void_p, self._real, R, R, R, R, R, R]
             self._step.restype = ctypes.c_int
+        self._conditioning = fn("conditioning")
+        self._conditioning.argtypes = [ctypes.c_void_p]
+        self._conditioning.restype = self._real
         self._step_x = fn("step_x")
         self._step_x.argtypes = [ctypes.c_void_p, self._real, R, R, R, R]
         self._step_x.restype = ctypes.c_int
@@ -433,6 +429,12 @@ class Controller:
         return [o.reshape(s[::-1]).T.astype(float) for o, s in zip(outs, info["out_shapes"])]
 
     # ------------------------------------------------------------------ the contract
+    @property
+    def conditioning(self) -> float:
+        """The runtime's conditioning estimate of the last step or feedback (about
+        sigma_min / sigma_max of the systems it solved; ``<name>_conditioning``)."""
+        return float(self._conditioning(self._work))
+
     def reset(self) -> None:
         """Re-initialize the work struct (drops the held torque)."""
         self._init(self._work)

@@ -93,13 +93,9 @@ def test_closed_chain_reports_its_arm_blocks_conditioning(tmp_path):
     """A closed chain's conditioning is the smallest of the systems a tick solves: with an
     arm's wrist stretched the step is SINGULAR and <name>_conditioning says why (it read the
     object's cos(pitch), 0.998, before)."""
-    import ctypes
-
     system = mac.load_system(EXAMPLES / "two_puma560.yaml")
     model = mac.build_model(system)
     ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
-    cond = getattr(ctrl._lib, f"{ctrl.name}_conditioning")
-    cond.restype, cond.argtypes = ctypes.c_double, [ctypes.c_void_p]
     q0 = mac.closure(system, system.simulation.object_pose, system.simulation.q0, model=model)
     for stretched, expect in ((False, 0), (True, ctrl.status_codes["SINGULAR"])):
         q = q0.copy()
@@ -107,5 +103,5 @@ def test_closed_chain_reports_its_arm_blocks_conditioning(tmp_path):
             q[4] = 0.0  # arm 0's wrist: joints 4 and 6 aligned
         ctrl.step(0.0, q, np.zeros(12), model.output(q) + 0.01, np.zeros(6), np.zeros(6))
         assert ctrl.last_status == expect
-        c = cond(ctrl._work)
+        c = ctrl.conditioning
         assert (c < 1e-6) if stretched else (c > 1e-3), c

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..build import compiler, driver_defines, run_compiler
+from ..build import compiler_command, driver_defines, run_compiler
 from ..describe import Arm, System
 from ..design import design_channel
 from ..emit import CSRC
@@ -319,7 +319,7 @@ def bench(system: System, *, iterations: int = 200000, anchor: bool = True, roun
         res = compile_stages(system, tmp / "out", log=lambda m: None)
         cdir = tmp / "out" / "c"
         def build(exe: Path, flags: list[str]) -> Path:
-            run_compiler([compiler(), *flags, *driver_defines(system.name), "-I", cdir, CSRC / "mac_bench.c",
+            run_compiler([*compiler_command(), *flags, *driver_defines(system.name), "-I", cdir, CSRC / "mac_bench.c",
                           *sorted(cdir.glob("*.c")), "-o", exe, "-lm"], tmp)
             return exe
 

@@ -104,10 +104,6 @@ class ConditioningSample:
 def conditioning_table(ctrl, model: Model, qs: np.ndarray, offset: float = 0.01) -> ConditioningSample:
     """Step `ctrl` (a loaded single-arm Controller) at every state of `qs` with qd = 0 and
     the target ``y(q) + offset`` (m and rad), and record status, estimate and torque."""
-    import ctypes
-
-    cond = getattr(ctrl._lib, f"{ctrl.name}_conditioning")
-    cond.restype, cond.argtypes = ctrl._real, [ctypes.c_void_p]
     n = len(qs)
     true, est, status, tmax = np.empty(n), np.empty(n), np.empty(n, dtype=int), np.empty(n)
     z = np.zeros(model.nq)
@@ -118,6 +114,6 @@ def conditioning_table(ctrl, model: Model, qs: np.ndarray, offset: float = 0.01)
         ctrl.reset()
         tau = ctrl.step(0.0, q, z, model.output(q) + offset, zy, zy)
         status[i] = ctrl.last_status
-        est[i] = cond(ctrl._work)
+        est[i] = ctrl.conditioning
         tmax[i] = np.abs(tau).max()
     return ConditioningSample(qs, true, est, status, tmax)
