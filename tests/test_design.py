@@ -441,8 +441,10 @@ def test_rest_to_rest_move(r):
     ts = np.linspace(t0, t1, 20001)
     prof = np.array([mv.at(t) for t in ts])
     np.testing.assert_allclose(np.abs(prof[:, 1]).max(axis=0), mv.peak_velocity, rtol=1e-7, atol=1e-15)
-    np.testing.assert_allclose(np.abs(prof[:, 2]).max(axis=0) if r >= 2 else
-                               np.abs(mv.peak_acceleration), mv.peak_acceleration, rtol=1e-6, atol=1e-15)
+    # (r = 1 gives no acceleration row: the velocity's finite differences, to O(dt))
+    acc = prof[:, 2] if r >= 2 else np.diff(prof[:, 1], axis=0) / (ts[1] - ts[0])
+    np.testing.assert_allclose(np.abs(acc).max(axis=0), mv.peak_acceleration, rtol=1e-6 if r >= 2 else 1e-3,
+                               atol=1e-15)
     if r == 2:
         L, D = np.abs(y1 - y0), t1 - t0
         np.testing.assert_allclose(mv.peak_velocity, 15 / 8 * L / D, rtol=1e-15)
