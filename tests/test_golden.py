@@ -38,3 +38,14 @@ def test_golden_generated_code_is_current():
         f"generated/ was written by CasADi {recorded}, this is CasADi {casadi.__version__}; install the "
         f"pinned test environment: python -m pip install -e '.[test]' -c constraints.txt")
     assert differences() == [], "run `python -m mac.harness.golden` and commit generated/"
+
+
+def test_literals_may_move_by_lapack_round_off_only():
+    """The gains' last digits depend on the CPU's LAPACK kernels; nothing else may differ."""
+    from mac.harness.golden import same_text
+
+    assert same_text("k[2] = {41.421356237308984, 82.38575444110674};", "k[2] = {41.42135623730913, 82.38575444110681};")
+    assert not same_text("k[2] = {41.4213562, 82.3857544};", "k[2] = {41.4213563, 82.3857544};")  # 2e-9
+    assert not same_text("x[1] = 2.0;", "x[2] = 2.0;")
+    assert not same_text("a = 1e-3;", "b = 1e-3;")
+    assert not same_text("a = 1e-3;", "a = 1e-3; b = 0;")

@@ -3,11 +3,17 @@
 Rebuild with ``python -m mac.harness.golden``; ``--check`` exits 1 when a file differs (CI and
 the tests run the check).  The files depend on the CasADi version that generated them, which
 ``generated/CASADI_VERSION`` records.
+
+A file is current when its text equals the golden one except in floating-point literals, which
+may differ by ``LITERAL_RTOL`` relative: the design's gains come from LAPACK (the Riccati
+solve behind the LQ gains), whose last digits depend on the CPU's kernels (seen: 41.421356237308984
+against 41.42135623730913 for the same wheels on two machines).
 """
 from __future__ import annotations
 
 import argparse
-import filecmp
+import math
+import re
 import shutil
 import sys
 import tempfile
@@ -19,7 +25,11 @@ ROOT = Path(__file__).resolve().parents[2]
 GOLDEN = ROOT / "generated"
 EXAMPLES = ("puma560", "ur5", "puma560_voltage", "ur5_flexible")
 
-__all__ = ["regenerate", "differences"]
+__all__ = ["regenerate", "differences", "same_text", "LITERAL_RTOL"]
+
+#: how far a floating-point literal of the generated code may move (relative) between machines
+LITERAL_RTOL = 1e-9
+_FLOAT = re.compile(r"(?<![\w.])[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?(?![\w.])")
 
 
 def _emit(example: str, out: Path) -> None:
@@ -50,9 +60,28 @@ def differences() -> list[str]:
                 new, old = out / sub, GOLDEN / ex / sub
                 names = sorted({p.name for p in new.iterdir() if p.is_file()} |
                                ({p.name for p in old.iterdir() if p.is_file()} if old.is_dir() else set()))
-                _, mismatch, errors = filecmp.cmpfiles(new, old, names, shallow=False)
-                diffs += [f"{ex}/{sub}/{n}".replace("/./", "/") for n in mismatch + errors]
+                diffs += [f"{ex}/{sub}/{n}".replace("/./", "/") for n in names
+                          if not (new / n).is_file() or not (old / n).is_file()
+                          or not same_text((new / n).read_text(), (old / n).read_text())]
     return diffs
+
+
+def same_text(a: str, b: str, rtol: float = LITERAL_RTOL) -> bool:
+    """Whether `a` and `b` are equal outside their numeric literals and equal within `rtol`
+    (relative, and 1e-300 absolute) in them."""
+    if a == b:
+        return True
+    pa, pb = _FLOAT.split(a), _FLOAT.split(b)
+    na, nb = _FLOAT.findall(a), _FLOAT.findall(b)
+    if pa != pb or len(na) != len(nb):
+        return False
+    for x, y in zip(na, nb):
+        if x == y:
+            continue
+        u, v = float(x), float(y)
+        if not math.isclose(u, v, rel_tol=rtol, abs_tol=1e-300):
+            return False
+    return True
 
 
 def main(argv=None) -> int:
