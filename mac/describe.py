@@ -948,8 +948,15 @@ def _pin_joint_kind(jm) -> tuple[str, np.ndarray] | None:
     return None
 
 
+_URDF_MODELS: dict = {}  # (file, mtime, size, tip, root) -> a parsed chain (copied out)
+
+
 def urdf_chain_model(path: Path, tip: str, root: str | None, fail) -> tuple[Any, int, Any]:
     """Parse a URDF with Pinocchio and keep only the root -> tip chain.
+
+    A chain parsed before from the same file (path, size and modification time unchanged)
+    is copied from memory: plants are built once per closed loop, thousands of times in a
+    campaign, and the parse is most of their cost (about 3 ms for the UR5).
 
     Parameters
     ----------
@@ -969,6 +976,24 @@ def urdf_chain_model(path: Path, tip: str, root: str | None, fail) -> tuple[Any,
     root_placement : pinocchio.SE3
         Pose of the root frame in the reduced model's universe (constant).
     """
+    import pinocchio as pin
+    try:
+        st = os.stat(path)
+        key = (str(Path(path).resolve()), st.st_mtime_ns, st.st_size, tip, root)
+    except OSError:
+        key = None
+    if key is not None and key in _URDF_MODELS:
+        model, tip_id, root_M = _URDF_MODELS[key]
+        return pin.Model(model), tip_id, pin.SE3(root_M)
+    out = _parse_urdf_chain(path, tip, root, fail)
+    if key is not None:
+        if len(_URDF_MODELS) >= 32:
+            _URDF_MODELS.clear()
+        _URDF_MODELS[key] = (pin.Model(out[0]), out[1], pin.SE3(out[2]))
+    return out
+
+
+def _parse_urdf_chain(path: Path, tip: str, root: str | None, fail) -> tuple[Any, int, Any]:
     import pinocchio as pin
     captured: list[str] = []
     try:

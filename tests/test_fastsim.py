@@ -7,6 +7,7 @@ from __future__ import annotations
 import copy
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import mac
@@ -118,3 +119,57 @@ def test_flexible_closed_chain_equals_the_python_loop(tmp_path):
         A, B = getattr(a, k), getattr(b, k)
         assert A.shape == B.shape and A.size, (k, A.shape, B.shape)
         assert np.abs(A - B).max() <= FLEX_TOL * max(1.0, float(np.abs(A).max())), (k, np.abs(A - B).max())
+
+
+def test_generated_dynamics_equal_pinocchio_aba(tmp_path):
+    """mac_plantgen's aba (Pinocchio's templates on casadi::SX, written out as C) beside
+    pinocchio.aba: on a drawn plant whose values the code was not generated from (the
+    inertias are its inputs), and over a closed loop against the loop on Pinocchio's templates."""
+    import ctypes
+
+    from mac.campaign import draw_params
+    from mac.harness.fastsim import dynamics_library
+    from mac.harness.plants import make_plant
+
+    system, ctrl, q0, ref = _case(tmp_path, "ur5")
+    lib = dynamics_library(make_plant(system), system)
+    params, _ = draw_params(system, 0.3, 7, 0)
+    plant = make_plant(system, params=params)
+    assert dynamics_library(plant, system) == lib  # the zero pattern is the nominal one: one build
+    fn = getattr(ctypes.CDLL(str(lib)), "mac_plant_aba0")
+    P = ctypes.POINTER(ctypes.c_double)
+    arm = plant.arms[0]
+    m = arm.model
+    pi = np.concatenate([m.inertias[j].toDynamicParameters() for j in range(1, m.njoints)])
+    rng = np.random.default_rng(3)
+    worst = 0.0
+    for _ in range(50):
+        q, v, tau = rng.uniform(-3, 3, 6), rng.uniform(-3, 3, 6), rng.uniform(-80, 80, 6)
+        out = np.zeros(6)
+        fn((P * 4)(*[x.ctypes.data_as(P) for x in (q, v, tau, pi)]), (P * 1)(out.ctypes.data_as(P)), None, None, 0)
+        want = pin.aba(m, arm.data, arm.pin_q(q), v, tau)
+        worst = max(worst, float(np.abs(out - want).max() / max(1.0, np.abs(want).max())))
+    assert worst < 1e-12, worst  # measured 5e-16
+    kw = dict(duration=1.0, dt=1e-3, rate=1000.0, params=params)
+    a = simulate_fast(ctrl, system, ref, q0, dynamics="pinocchio", **kw)
+    b = simulate_fast(ctrl, system, ref, q0, dynamics="generated", **kw)
+    _same(a, b, 1e-11)
+    with pytest.raises(ValueError, match="dynamics"):
+        simulate_fast(ctrl, system, ref, q0, dynamics="numeric", **kw)
+
+
+def test_a_new_zero_pattern_gets_its_own_dynamics(tmp_path):
+    """A centre of mass moved off its axis is a parameter the nominal code holds at zero: that
+    plant gets code of its own, equal to pinocchio.aba in the loop."""
+    from mac.harness.fastsim import dynamics_library
+    from mac.harness.plants import make_plant
+
+    system, ctrl, q0, ref = _case(tmp_path, "ur5")
+    nom = nominal_params(system)
+    moved = copy.deepcopy(nom)
+    com = moved[system.arms[0].name]["com"]
+    assert (com == 0).any()
+    com[com == 0] = 0.01
+    assert dynamics_library(make_plant(system, params=moved), system) != dynamics_library(make_plant(system), system)
+    kw = dict(duration=0.3, dt=1e-3, rate=1000.0, params=moved)
+    _same(simulate_fast(ctrl, system, ref, q0, dynamics="pinocchio", **kw), simulate_fast(ctrl, system, ref, q0, **kw))

@@ -22,6 +22,8 @@
 #include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/multibody.hpp>
 
+#include "plant_model.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -39,25 +41,12 @@ using Eigen::VectorXd;
 using pinocchio::SE3;
 
 typedef void (*init_fn)(void*);
-typedef int (*step_x_fn)(void*, double, const double*, const double*, const double*, double*);
+using mac_fastsim::Reader;
+using mac_fastsim::read_links;
 
-struct Reader {
-  const double* p;
-  const double* end;
-  double next() {
-    if (p >= end) throw std::runtime_error("fastsim: configuration too short");
-    return *p++;
-  }
-  int integer() { return (int)next(); }
-  Vector3d v3() { double a = next(), b = next(), c = next(); return Vector3d(a, b, c); }
-  Matrix3d m3() {
-    Matrix3d R;
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) R(i, j) = next();
-    return R;
-  }
-  SE3 se3() { Matrix3d R = m3(); Vector3d t = v3(); return SE3(R, t); }
-};
+typedef int (*step_x_fn)(void*, double, const double*, const double*, const double*, double*);
+// Pinocchio's aba generated for one arm (mac_plantgen.cpp, CasADi's calling convention)
+typedef int (*aba_fn)(const double**, double**, long long*, double*, int);
 
 struct Arm {
   pinocchio::Model model;
@@ -67,43 +56,13 @@ struct Arm {
   int nv = 0;
   std::vector<std::pair<int, int>> unbounded;
   VectorXd pq, qd, tau;
+  aba_fn generated = nullptr;  // the generated aba, or Pinocchio's templates (nullptr)
+  VectorXd pi;                 // its inputs: the links' dynamic parameters (10 per link)
 
   explicit Arm(Reader& r) {
     using namespace pinocchio;
-    const int nj = r.integer();
-    for (int k = 0; k < nj; ++k) {
-      const int code = r.integer(), parent = r.integer();
-      const Vector3d axis = r.v3();
-      const SE3 M = r.se3();
-      const double mass = r.next();
-      const Vector3d lever = r.v3();
-      const Matrix3d I = r.m3();
-      const std::string name = "j" + std::to_string(k + 1);
-      const JointIndex p = (JointIndex)parent;
-      JointIndex id;
-      switch (code) {
-        case 0: id = model.addJoint(p, JointModelRX(), M, name); break;
-        case 1: id = model.addJoint(p, JointModelRY(), M, name); break;
-        case 2: id = model.addJoint(p, JointModelRZ(), M, name); break;
-        case 3: id = model.addJoint(p, JointModelRevoluteUnaligned(axis), M, name); break;
-        case 4: id = model.addJoint(p, JointModelRUBX(), M, name); break;
-        case 5: id = model.addJoint(p, JointModelRUBY(), M, name); break;
-        case 6: id = model.addJoint(p, JointModelRUBZ(), M, name); break;
-        case 7: id = model.addJoint(p, JointModelRevoluteUnboundedUnaligned(axis), M, name); break;
-        case 8: id = model.addJoint(p, JointModelPX(), M, name); break;
-        case 9: id = model.addJoint(p, JointModelPY(), M, name); break;
-        case 10: id = model.addJoint(p, JointModelPZ(), M, name); break;
-        case 11: id = model.addJoint(p, JointModelPrismaticUnaligned(axis), M, name); break;
-        default: throw std::runtime_error("fastsim: joint code " + std::to_string(code));
-      }
-      model.appendBodyToJoint(id, Inertia(mass, lever, I), SE3::Identity());
-    }
+    read_links(r, model);
     nv = model.nv;
-    VectorXd arm(nv);
-    for (int i = 0; i < nv; ++i) arm[i] = r.next();
-    model.armature = arm;
-    const Vector3d g = r.v3();
-    model.gravity = Motion(g, Vector3d::Zero());
     const int fparent = r.integer();
     const SE3 F = r.se3();
     frame = model.addFrame(Frame("mac_tool", (JointIndex)fparent, F, OP_FRAME));
@@ -113,6 +72,8 @@ struct Arm {
     data = Data(model);
     pq = neutral(model);
     qd = tau = VectorXd::Zero(nv);
+    pi.resize(10 * (model.njoints - 1));
+    for (JointIndex j = 1; j < (JointIndex)model.njoints; ++j) pi.segment<10>(10 * (j - 1)) = model.inertias[j].toDynamicParameters();
   }
 
   void set(const double* q, const double* v) {
@@ -129,6 +90,12 @@ struct Arm {
   }
 
   void accel(const double* q, const double* v, const double* t, double* out) {
+    if (generated) {  // the same algorithm unrolled: q as angles (cos, sin inside), pi the inertias
+      const double* arg[4] = {q, v, t, pi.data()};
+      double* res[1] = {out};
+      generated(arg, res, nullptr, nullptr, 0);
+      return;
+    }
     set(q, v);
     for (int i = 0; i < nv; ++i) tau[i] = t[i];
     pinocchio::aba(model, data, pq, qd, tau);
@@ -183,33 +150,9 @@ struct Chain {
 
   explicit Chain(Reader& r) {
     using namespace pinocchio;
-    const int nj = r.integer();
-    for (int k = 0; k < nj; ++k) {
-      const int code = r.integer(), parent = r.integer();
-      const Vector3d axis = r.v3();
-      const SE3 M = r.se3();
-      const double mass = r.next();
-      const Vector3d lever = r.v3();
-      const Matrix3d I = r.m3();
-      const std::string name = "j" + std::to_string(k + 1);
-      const JointIndex p = (JointIndex)parent;
-      JointIndex id;
-      switch (code) {
-        case 3: id = model.addJoint(p, JointModelRevoluteUnaligned(axis), M, name); break;
-        case 11: id = model.addJoint(p, JointModelPrismaticUnaligned(axis), M, name); break;
-        case 12: id = model.addJoint(p, JointModelFreeFlyer(), M, name); break;
-        default: throw std::runtime_error("fastsim: closed-chain joint code " + std::to_string(code));
-      }
-      model.appendBodyToJoint(id, Inertia(mass, lever, I), SE3::Identity());
-      model.inertias[id] = Inertia(mass, lever, I);  // exactly the plant's values
-    }
+    read_links(r, model);
     nc = model.nq;
     nv = model.nv;
-    VectorXd arm(nv);
-    for (int i = 0; i < nv; ++i) arm[i] = r.next();
-    model.armature = arm;
-    const Vector3d g = r.v3();
-    model.gravity = Motion(g, Vector3d::Zero());
     nth = r.integer();
     planar = r.integer();
     const int ncon = r.integer();
@@ -509,21 +452,25 @@ struct Loop {
 
 }  // namespace
 
-extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) { return 2; }
+extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) { return 3; }
 
 // One closed-loop run.  cfg: the plant (see Loop); s0 (ns); steps, dt, sub (ticks per
 // control period; 0: the controller at every RK4 stage); ref0 ((steps + 1) x nref: at
 // k dt), refh, ref1 (steps x nref: at k dt + dt/2 and k dt + dt; read only with sub = 0);
 // records (K = #{k < steps: k % sub == 0} + 1): S (K x ns), U (K x nu), Y, YD (K x ny),
-// status (K); closed chains also drift (K) and internal (K x ni).  Returns 0, or -1 with the message in err.
+// status (K); closed chains also drift (K) and internal (K x ni).  aba: per free arm the
+// generated aba (mac_plantgen) or nullptr for Pinocchio's; nullptr for none.  Returns 0, or
+// -1 with the message in err.
 extern "C" __attribute__((visibility("default"))) int mac_fastsim_run(
     const double* cfg, long ncfg, void* work, void* init_p, void* step_p, int nu, int ny, int nref,
     const double* s0, long steps, double dt, long sub, const double* ref0, const double* refh,
     const double* ref1, double* S, double* U, double* Y, double* YD, int* status, double* drift, double* internal, int ni,
-    char* err, int nerr) {
+    void* const* aba, char* err, int nerr) {
   try {
     Reader r{cfg, cfg + ncfg};
     Loop loop(r);
+    if (aba)
+      for (size_t a = 0; a < loop.arms.size(); ++a) loop.arms[a].generated = (aba_fn)aba[a];
     init_fn init = (init_fn)init_p;
     step_x_fn step_x = (step_x_fn)step_p;
     const int ns = loop.ns, nx = loop.nx;

@@ -30,8 +30,10 @@ import ctypes
 import fcntl
 import hashlib
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -39,14 +41,18 @@ import numpy as np
 import pinocchio as pin
 
 from ..emit import CSRC
+from ..model import output_layout
 from .plants import ClosedChainPlant, FlexibleClosedChainPlant, FlexiblePlant, MotorPlant, Plant, make_plant
-
-_CHAINS = (ClosedChainPlant, FlexibleClosedChainPlant)
 from .simulate import SimResult, output_names, simulate, tick_schedule, wrap_angles
 
-__all__ = ["FASTSIM_SOURCE", "fallback_reason", "fastsim_library", "simulate_fast"]
+_CHAINS = (ClosedChainPlant, FlexibleClosedChainPlant)
+
+__all__ = ["FASTSIM_SOURCE", "PLANTGEN_SOURCE", "CompiledLoop", "dynamics_library", "fallback_reason",
+           "fastsim_library", "plantgen_program", "simulate_fast"]
 
 FASTSIM_SOURCE = CSRC / "fastsim" / "mac_fastsim.cpp"
+PLANTGEN_SOURCE = CSRC / "fastsim" / "mac_plantgen.cpp"
+PLANT_MODEL_HEADER = CSRC / "fastsim" / "plant_model.hpp"
 _JOINT_CODES = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2, "JointModelRevoluteUnaligned": 3,
                 "JointModelRUBX": 4, "JointModelRUBY": 5, "JointModelRUBZ": 6,
                 "JointModelRevoluteUnboundedUnaligned": 7, "JointModelPX": 8, "JointModelPY": 9,
@@ -58,41 +64,127 @@ _BUILT: dict[str, Path] = {}
 def fastsim_library(*, note=None) -> Path:
     """The compiled loop, built on first use (a few minutes) and cached; ``$MAC_FASTSIM``
     names a prebuilt one."""
-    from .bench import _reference_key, cache_root, reference_command
+    from .bench import reference_command
 
     if os.environ.get("MAC_FASTSIM"):
         return Path(os.environ["MAC_FASTSIM"])
-    if "library" in _BUILT:  # the key probes the compiler (two subprocesses): once per process
-        return _BUILT["library"]
-    _BUILT["library"] = lib = _build_library(note)
-    return lib
+    if "library" not in _BUILT:  # the key probes the compiler (two subprocesses): once per process
+        cmd = reference_command() + ["-fPIC", "-shared", "-fvisibility=hidden", "-Wl,-Bsymbolic"]
+        _BUILT["library"] = _cached_build("fastsim", "mac_fastsim.so", [FASTSIM_SOURCE, PLANT_MODEL_HEADER],
+                                          cmd, [], note)
+    return _BUILT["library"]
 
 
-def _build_library(note) -> Path:
-    from .bench import _reference_key, cache_root, reference_command
+def plantgen_program(*, note=None) -> Path:
+    """``mac_plantgen`` (``csrc/fastsim/mac_plantgen.cpp``): Pinocchio's aba evaluated on
+    ``casadi::SX`` and written out as C by CasADi's code generator, built on first use (a few
+    minutes, on the ``pin`` and ``casadi`` wheels' headers, linked to the ``casadi`` wheel's
+    ``libcasadi``) and cached; ``$MAC_PLANTGEN`` names a prebuilt one."""
+    import casadi
 
-    cmd = reference_command() + ["-fPIC", "-shared", "-fvisibility=hidden", "-Wl,-Bsymbolic"]
-    h = hashlib.sha256(FASTSIM_SOURCE.read_bytes())
-    h.update(_reference_key(cmd).encode())
+    from .bench import reference_command
+
+    if os.environ.get("MAC_PLANTGEN"):
+        return Path(os.environ["MAC_PLANTGEN"])
+    if "plantgen" not in _BUILT:
+        lib = Path(casadi.__file__).parent
+        if not (lib / "include" / "casadi" / "casadi.hpp").is_file():
+            raise RuntimeError(f"the casadi wheel has no C++ headers ({lib / 'include'}): no generated plant dynamics")
+        cmd = reference_command() + [f"-I{lib / 'include'}"]
+        _BUILT["plantgen"] = _cached_build("plantgen", "mac_plantgen", [PLANTGEN_SOURCE, PLANT_MODEL_HEADER], cmd,
+                                           [f"-L{lib}", "-lcasadi", f"-Wl,-rpath,{lib}"], note)
+    return _BUILT["plantgen"]
+
+
+def _cached_build(kind: str, filename: str, sources: list[Path], cmd: list[str], link: list[str], note) -> Path:
+    """``cmd SOURCE -o OUT link`` once into ``cache_root()/KIND-<hash>/FILENAME`` (the hash of
+    the sources, the command and the compiler); concurrent first uses wait for one build."""
+    from .bench import _reference_key, cache_root
+
+    h = hashlib.sha256()
+    for src in sources:
+        h.update(src.read_bytes())
+    h.update(_reference_key(cmd + link).encode())
     root = cache_root()
-    folder = root / f"fastsim-{h.hexdigest()[:16]}"
-    lib = folder / "mac_fastsim.so"
-    if lib.is_file():
-        return lib
+    folder = root / f"{kind}-{h.hexdigest()[:16]}"
+    out = folder / filename
+    if out.is_file():
+        return out
     folder.mkdir(parents=True, exist_ok=True)
     with open(root / f"{folder.name}.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
-        if lib.is_file():
-            return lib
+        if out.is_file():
+            return out
         (note or (lambda m: print(m, file=sys.stderr, flush=True)))(
-            f"mac: building the compiled closed loop {FASTSIM_SOURCE.name} (a few minutes, once; cached in {folder})")
-        tmp = folder / f".mac_fastsim.{os.getpid()}.so"
-        r = subprocess.run([*cmd, str(FASTSIM_SOURCE), "-o", str(tmp)], capture_output=True, text=True)
+            f"mac: building {sources[0].name} (a few minutes, once; cached in {folder})")
+        tmp = folder / f".{filename}.{os.getpid()}"
+        r = subprocess.run([*cmd, str(sources[0]), "-o", str(tmp), *link], capture_output=True, text=True)
         if r.returncode != 0:
             tmp.unlink(missing_ok=True)
-            raise RuntimeError("the compiled loop did not build: " + (r.stderr or r.stdout).strip()[-1500:])
-        os.replace(tmp, lib)
-    return lib
+            raise RuntimeError(f"{sources[0].name} did not build: " + (r.stderr or r.stdout).strip()[-1500:])
+        os.replace(tmp, out)
+    return out
+
+
+def dynamics_library(plant, system, *, note=None) -> Path | None:
+    """The free arms' forward dynamics as C: ``mac_plantgen``'s Pinocchio aba per arm on this
+    plant's joint structure (placements, axes, armature, gravity; the links' inertias are
+    inputs, those of their dynamic parameters that are zero here constant zeros), compiled
+    with ``-O3 -march=native`` and cached per structure and zero pattern in
+    ``cache_root()/plant-<hash>/``, so every sample of a campaign shares it (the campaign's
+    draws scale each nonzero parameter and keep each zero).  None for the closed chains (their
+    constraintDynamics iterates: Pinocchio's templates run them)."""
+    from ..build import compiler_command, run_compiler
+
+    if type(plant) in _CHAINS:
+        return None
+    gen = plantgen_program(note=note)
+    h = hashlib.sha256(b"aba 1: structure, zero flags of the dynamic parameters\0")
+    h.update(_plant_config(plant, system, inertias=False).tobytes())
+    h.update(gen.parent.name.encode())
+    key = h.hexdigest()[:16]
+    if key in _BUILT:
+        return _BUILT[key]
+    from .bench import cache_root
+
+    folder = cache_root() / f"plant-{key}"
+    out = folder / "aba.so"
+    if not out.is_file():
+        folder.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(dir=folder))
+        try:
+            (tmp / "cfg.bin").write_bytes(_plant_config(plant, system).tobytes())
+            r = subprocess.run([str(gen), "cfg.bin", "aba.c", "mac_plant"], cwd=tmp, capture_output=True, text=True)
+            if r.returncode != 0:
+                raise RuntimeError((r.stderr or r.stdout).strip()[-1500:])
+            run_compiler([*compiler_command(), "-O3", "-march=native", "-fPIC", "-shared", "-o", "aba.so", "aba.c",
+                          "-lm"], tmp)
+            _check_generated(tmp / "aba.so", plant)
+            os.replace(tmp / "aba.c", folder / "aba.c")  # kept beside it, to read
+            os.replace(tmp / "aba.so", out)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+    _BUILT[key] = out
+    return out
+
+
+def _check_generated(lib: Path, plant, tol: float = 1e-9) -> None:
+    """The generated aba against ``pinocchio.aba`` on `plant` at a few random states (a build
+    that disagrees is not cached: RuntimeError)."""
+    dll = ctypes.CDLL(str(lib))
+    P = ctypes.POINTER(ctypes.c_double)
+    rng = np.random.default_rng(0)
+    for a, arm in enumerate(plant.arms):
+        fn, m = getattr(dll, f"mac_plant_aba{a}"), arm.model
+        pi = np.concatenate([m.inertias[j].toDynamicParameters() for j in range(1, m.njoints)])
+        for _ in range(3):
+            q, v, tau = rng.uniform(-2, 2, m.nv), rng.uniform(-2, 2, m.nv), rng.uniform(-20, 20, m.nv)
+            out = np.zeros(m.nv)
+            fn((P * 4)(*[x.ctypes.data_as(P) for x in (q, v, tau, pi)]), (P * 1)(out.ctypes.data_as(P)), None, None, 0)
+            ref = pin.aba(m, arm.data, arm.pin_q(q), v, tau)
+            if not np.all(np.abs(out - ref) <= tol * max(1.0, float(np.abs(ref).max()))):
+                raise RuntimeError(f"the generated aba of arm {a} differs from pinocchio.aba by "
+                                   f"{np.abs(out - ref).max():.3g}: not used")
 
 
 def _controller_library(outdir: Path, name: str) -> Path:
@@ -141,8 +233,10 @@ def fallback_reason(controller, system, plant=None) -> str | None:
     return None
 
 
-def _plant_config(plant, system) -> np.ndarray:
-    """The plant as numbers for the C++ Loop: its Pinocchio models joint by joint."""
+def _plant_config(plant, system, inertias: bool = True) -> np.ndarray:
+    """The plant as numbers for the C++ Loop: its Pinocchio models joint by joint.  With
+    ``inertias=False``, the arms' structure alone (:func:`dynamics_library`'s key): in place of
+    each link's mass, lever and inertia, which of its ten dynamic parameters are zero."""
     orient = {"none": 0, "planar": 1}.get(system.task.orientation, 2)
     if type(plant) in _CHAINS:
         return _chain_config(plant, orient)
@@ -158,13 +252,16 @@ def _plant_config(plant, system) -> np.ndarray:
                 raise ValueError(f"fastsim: joint type {jm.shortname()}")
             axis = np.asarray(jm.extract().axis, float) if code in (3, 7, 11) else np.zeros(3)
             M, I = m.jointPlacements[j], m.inertias[j]
-            out += [code, m.parents[j], *axis, *M.rotation.ravel(), *M.translation, I.mass, *I.lever,
-                    *np.ravel(I.inertia)]
+            out += [code, m.parents[j], *axis, *M.rotation.ravel(), *M.translation]
+            out += [I.mass, *I.lever, *np.ravel(I.inertia)] if inertias else \
+                list((I.toDynamicParameters() == 0.0).astype(float)) + [0.0] * 3
         out += list(np.asarray(m.armature, float))
         out += list(m.gravity.linear)
         f = m.frames[a.tool_frame]
         out += [f.parentJoint, *f.placement.rotation.ravel(), *f.placement.translation]
         out += [*a.world.rotation.ravel(), *a.world.translation]
+    if not inertias:  # the structure: the arms' links alone
+        return np.ascontiguousarray(out, dtype=float)
     if kind == 1:
         for v in (plant.G, plant.kt, plant.ke, plant.R, plant.L, plant.Br):
             out += list(np.asarray(v, float))
@@ -245,107 +342,163 @@ def _sample(reference, times: np.ndarray, rmax: int, ny: int) -> np.ndarray:
 
 def simulate_fast(controller, system, reference, q0, qd0=None, *, duration: float = 2.0, dt: float = 1e-3,
                   rate: float | None = 1000.0, perturbation: float = 0.0, x0=None, params=None,
-                  fallback: bool = True) -> SimResult:
+                  fallback: bool = True, dynamics: str = "generated") -> SimResult:
     """:func:`mac.harness.simulate.simulate` (same arguments, same :class:`SimResult`) with the
     loop in C++: one call per run.  Cases the compiled loop does not cover
-    (:func:`fallback_reason`: closed chains, float controllers) run the Python loop, or raise
-    NotImplementedError with ``fallback=False``."""
-    from ..laws import actuation
-    from ..model import output_layout
+    (:func:`fallback_reason`: float controllers, sensor-reading controllers) run the Python
+    loop, or raise NotImplementedError with ``fallback=False``.
 
-    plant = make_plant(system, perturbation, params)
-    why = fallback_reason(controller, system, plant)
-    if why is not None:
+    `dynamics` picks the free arms' forward dynamics: ``"generated"`` (default) Pinocchio's
+    aba unrolled for the arm's structure (:func:`dynamics_library`; about 4x fewer
+    instructions than Pinocchio's templates, equal to them to round-off, 5e-16 relative),
+    ``"pinocchio"`` Pinocchio's templates (``pinocchio::aba``) as the Python plant calls them.
+    The closed chains always run Pinocchio's constraintDynamics.  Many runs of one set-up
+    (a campaign): :class:`CompiledLoop`."""
+    try:
+        loop = CompiledLoop(controller, system, reference, q0, qd0, duration=duration, dt=dt, rate=rate, x0=x0,
+                            dynamics=dynamics)
+    except NotImplementedError:
         if not fallback:
-            raise NotImplementedError(why)
+            raise
         return simulate(controller, system, reference, q0, qd0, duration=duration, dt=dt, rate=rate,
                         perturbation=perturbation, x0=x0, params=params)
-    import json
-    outdir = Path(controller.outdir)
-    meta = json.loads((outdir / "controller.json").read_text())
-    name = meta["name"]
-    rdeg = tuple(int(r) for r in meta["relative_degree"])
-    rmax = max(rdeg)
-    nx, ny, nu = len(meta["state_names"]), int(meta["ny"]), int(meta["nu"])
-    if nx != plant.nx:
-        raise ValueError(f"the controller measures {nx} states, the plant of {system.name} has {plant.nx}")
-    sub, steps = tick_schedule(rate, dt, duration, meta.get("hold_compensation", False))
-    mask, positions = output_layout(system)
-    q0 = np.array(q0, dtype=float)
-    s0 = plant.initial_state(q0, np.zeros(len(q0)) if qd0 is None else np.array(qd0, dtype=float), x0)
-    nref = ny * (rmax + 1)
-    k = np.arange(steps)
-    ticks = k[k % sub == 0]
-    K = len(ticks) + 1
-    ref0 = np.zeros((steps + 1, nref))
-    need = np.r_[ticks, steps]
-    ref0[need] = _sample(reference, np.r_[ticks * dt, steps * dt], rmax, ny).reshape(len(need), nref)
-    if rate is None:
-        refh = _sample(reference, k * dt + 0.5 * dt, rmax, ny).reshape(steps, nref)
-        ref1 = _sample(reference, k * dt + dt, rmax, ny).reshape(steps, nref)
-    else:
-        refh = ref1 = np.zeros((1, nref))
+    return loop.run(perturbation=perturbation, params=params)
 
-    fs = _load(fastsim_library())
-    ctl = _load(_controller_library(outdir, name))
-    ws = getattr(ctl, f"{name}_work_size")
-    ws.restype = ctypes.c_size_t
-    work = ctypes.create_string_buffer(int(ws()))
-    init, step = getattr(ctl, f"{name}_init"), getattr(ctl, f"{name}_step_x")
-    cfg = _plant_config(plant, system)
-    ns = len(s0)
-    S, U = np.zeros((K, ns)), np.zeros((K, nu))
-    Y, YD = np.zeros((K, ny)), np.zeros((K, ny))
-    status = np.zeros(K, dtype=np.intc)
-    chain = type(plant) in _CHAINS
-    ni = ((3 if plant.planar else 6) * len(plant.cmodels)) if chain else 0
-    drift, internal = np.zeros(K), np.zeros((K, ni))
-    err = ctypes.create_string_buffer(512)
-    D = lambda a: a.ctypes.data_as(ctypes.c_void_p)
-    run = fs.mac_fastsim_run
-    run.restype = ctypes.c_int
-    run.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
-                    ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_void_p, ctypes.c_long, ctypes.c_double,
-                    ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
-                    ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
-                    ctypes.c_void_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_int]
-    s0 = np.ascontiguousarray(s0, float)
-    t_loop = time.perf_counter()
-    rc = run(D(cfg), len(cfg), ctypes.cast(work, ctypes.c_void_p), ctypes.cast(init, ctypes.c_void_p),
-             ctypes.cast(step, ctypes.c_void_p), nu, ny, nref, D(s0), steps, dt, 0 if rate is None else sub,
-             D(ref0), D(refh), D(ref1), D(S), D(U), D(Y), D(YD), D(status), D(drift), D(internal), ni,
-             err, len(err))
-    t_loop = time.perf_counter() - t_loop
-    if rc != 0:
-        raise RuntimeError(err.value.decode(errors="replace"))
-    # the records, as simulate's plant methods compute them (the same numpy operations)
-    t = np.r_[ticks * dt, steps * dt]
-    n = plant.nq
-    q, qd, ext = S[:, :n], S[:, n:2 * n], S[:, 2 * n:]
-    if chain:
-        q, qd, ext = S[:, :n], S[:, plant._nc:plant._nc + n], S[:, plant._nc + plant._nv:]
-    R0 = ref0[need].reshape(K, ny, rmax + 1)
-    yd, ydd = R0[:, :, 0], R0[:, :, 1]
-    extra = {}
-    if isinstance(plant, MotorPlant):
-        cur = ext.copy() if plant.electrical else (U - plant.ke * plant.G * qd) / plant.R
-        tau = plant.G * plant.kt * cur - plant.Br * qd
-        x = S.copy()
-        extra["current"] = cur
-    elif isinstance(plant, (FlexiblePlant, FlexibleClosedChainPlant)):
-        tau = plant.K * (ext[:, :n] - q)
-        x = np.hstack([q, qd, ext]) if chain else S.copy()
-        extra = {"theta": ext[:, :n].copy(), "theta_d": ext[:, n:].copy()}
-    elif chain:
-        tau, x = U.copy(), np.hstack([q, qd])
-    else:
-        tau, x = U.copy(), S.copy()
-    joints = [(a, jt) for a in system.arms for jt in a.joints]
-    jnames = tuple(jt.name if len(system.arms) == 1 else f"{a.name} {jt.name}" for a, jt in joints)
-    res = SimResult(t=t, q=q.copy(), qd=qd.copy(), tau=tau, e=wrap_angles(Y - yd, mask), ed=YD - ydd,
-                     status=status.astype(int), drift=drift, internal=internal, y=Y, yd=yd.copy(),
-                     x=x, u=U, position_rows=positions, angles=mask, names=tuple(output_names(system)),
-                     joint_names=jnames, revolute=np.array([jt.kind == "revolute" for _, jt in joints]),
-                     actuation=actuation(system), state_names=tuple(plant.state_names), **extra)
-    res.loop_seconds = t_loop  # the C++ call alone (benchmarks/closed_loop_speed.py)
-    return res
+
+class CompiledLoop:
+    """:func:`simulate_fast`'s set-up (the controller's library and work buffer, the sampled
+    reference, the tick schedule, the loop's C++), made once and run on many plants: each
+    :meth:`run` builds only the plant (its perturbation or params) and calls the C++ loop.
+
+    Raises NotImplementedError where :func:`fallback_reason` names a case the compiled loop
+    does not cover.
+    """
+
+    def __init__(self, controller, system, reference, q0, qd0=None, *, duration: float = 2.0, dt: float = 1e-3,
+                 rate: float | None = 1000.0, x0=None, dynamics: str = "generated") -> None:
+        import json
+
+        if dynamics not in ("generated", "pinocchio"):
+            raise ValueError(f"dynamics: expected 'generated' or 'pinocchio', got {dynamics!r}")
+        nominal = make_plant(system)
+        why = fallback_reason(controller, system, nominal)
+        if why is not None:
+            raise NotImplementedError(why)
+        self.controller, self.system, self.dynamics = controller, system, dynamics
+        outdir = Path(controller.outdir)
+        meta = json.loads((outdir / "controller.json").read_text())
+        name = meta["name"]
+        self.rmax = rmax = max(int(r) for r in meta["relative_degree"])
+        nx, self.ny, self.nu = len(meta["state_names"]), int(meta["ny"]), int(meta["nu"])
+        if nx != nominal.nx:
+            raise ValueError(f"the controller measures {nx} states, the plant of {system.name} has {nominal.nx}")
+        self.dt, self.rate = dt, rate
+        self.sub, self.steps = tick_schedule(rate, dt, duration, meta.get("hold_compensation", False))
+        self.q0 = np.array(q0, dtype=float)
+        self.qd0 = np.zeros(len(self.q0)) if qd0 is None else np.array(qd0, dtype=float)
+        self.x0 = x0
+        ny, steps, sub = self.ny, self.steps, self.sub
+        self.nref = nref = ny * (rmax + 1)
+        k = np.arange(steps)
+        ticks = k[k % sub == 0]
+        self.need = np.r_[ticks, steps]
+        self.t = np.r_[ticks * dt, steps * dt]
+        self.ref0 = np.zeros((steps + 1, nref))
+        self.ref0[self.need] = _sample(reference, self.t, rmax, ny).reshape(len(self.need), nref)
+        if rate is None:
+            self.refh = _sample(reference, k * dt + 0.5 * dt, rmax, ny).reshape(steps, nref)
+            self.ref1 = _sample(reference, k * dt + dt, rmax, ny).reshape(steps, nref)
+        else:
+            self.refh = self.ref1 = np.zeros((1, nref))
+        self._fs = _load(fastsim_library())
+        ctl = _load(_controller_library(outdir, name))
+        ws = getattr(ctl, f"{name}_work_size")
+        ws.restype = ctypes.c_size_t
+        self._work = ctypes.create_string_buffer(int(ws()))
+        self._init, self._step = getattr(ctl, f"{name}_init"), getattr(ctl, f"{name}_step_x")
+        run = self._fs.mac_fastsim_run
+        run.restype = ctypes.c_int
+        run.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
+                        ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_void_p, ctypes.c_long, ctypes.c_double,
+                        ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
+                        ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
+                        ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int]
+        self._run = run
+        joints = [(a, jt) for a in system.arms for jt in a.joints]
+        self._jnames = tuple(jt.name if len(system.arms) == 1 else f"{a.name} {jt.name}" for a, jt in joints)
+        self._revolute = np.array([jt.kind == "revolute" for _, jt in joints])
+        self._mask, self._positions = output_layout(system)
+        self._names = tuple(output_names(system))
+        from ..laws import actuation
+
+        self._actuation = actuation(system)
+
+    def _aba(self, plant):
+        """The generated aba per arm for `plant` (None: Pinocchio's templates)."""
+        if self.dynamics != "generated":
+            return None
+        gen = dynamics_library(plant, self.system)
+        if gen is None:
+            return None
+        lib = _load(gen)
+        return (ctypes.c_void_p * len(plant.arms))(
+            *[ctypes.cast(getattr(lib, f"mac_plant_aba{a}"), ctypes.c_void_p) for a in range(len(plant.arms))])
+
+    def run(self, perturbation: float = 0.0, params=None) -> SimResult:
+        """One closed loop on the plant with `perturbation` / `params` (:func:`simulate`'s)."""
+        system, nu, ny, nref, steps, sub = self.system, self.nu, self.ny, self.nref, self.steps, self.sub
+        plant = make_plant(system, perturbation, params)
+        s0 = np.ascontiguousarray(plant.initial_state(self.q0, self.qd0, self.x0), float)
+        cfg = _plant_config(plant, system)
+        aba = self._aba(plant)
+        K, ns = len(self.t), len(s0)
+        S, U = np.zeros((K, ns)), np.zeros((K, nu))
+        Y, YD = np.zeros((K, ny)), np.zeros((K, ny))
+        status = np.zeros(K, dtype=np.intc)
+        chain = type(plant) in _CHAINS
+        ni = ((3 if plant.planar else 6) * len(plant.cmodels)) if chain else 0
+        drift, internal = np.zeros(K), np.zeros((K, ni))
+        err = ctypes.create_string_buffer(512)
+        D = lambda a: a.ctypes.data_as(ctypes.c_void_p)
+        t_loop = time.perf_counter()
+        rc = self._run(D(cfg), len(cfg), ctypes.cast(self._work, ctypes.c_void_p),
+                       ctypes.cast(self._init, ctypes.c_void_p), ctypes.cast(self._step, ctypes.c_void_p), nu, ny,
+                       nref, D(s0), steps, self.dt, 0 if self.rate is None else sub, D(self.ref0), D(self.refh),
+                       D(self.ref1), D(S), D(U), D(Y), D(YD), D(status), D(drift), D(internal), ni, aba, err,
+                       len(err))
+        t_loop = time.perf_counter() - t_loop
+        if rc != 0:
+            raise RuntimeError(err.value.decode(errors="replace"))
+        return self._result(plant, S, U, Y, YD, status, drift, internal, t_loop)
+
+    def _result(self, plant, S, U, Y, YD, status, drift, internal, t_loop) -> SimResult:
+        """The records, as simulate's plant methods compute them (the same numpy operations)."""
+        K = len(self.t)
+        chain = type(plant) in _CHAINS
+        n = plant.nq
+        q, qd, ext = S[:, :n], S[:, n:2 * n], S[:, 2 * n:]
+        if chain:
+            q, qd, ext = S[:, :n], S[:, plant._nc:plant._nc + n], S[:, plant._nc + plant._nv:]
+        R0 = self.ref0[self.need].reshape(K, ny := self.ny, self.rmax + 1)
+        yd, ydd = R0[:, :, 0], R0[:, :, 1]
+        extra = {}
+        if isinstance(plant, MotorPlant):
+            cur = ext.copy() if plant.electrical else (U - plant.ke * plant.G * qd) / plant.R
+            tau = plant.G * plant.kt * cur - plant.Br * qd
+            x = S.copy()
+            extra["current"] = cur
+        elif isinstance(plant, (FlexiblePlant, FlexibleClosedChainPlant)):
+            tau = plant.K * (ext[:, :n] - q)
+            x = np.hstack([q, qd, ext]) if chain else S.copy()
+            extra = {"theta": ext[:, :n].copy(), "theta_d": ext[:, n:].copy()}
+        elif chain:
+            tau, x = U.copy(), np.hstack([q, qd])
+        else:
+            tau, x = U.copy(), S.copy()
+        res = SimResult(t=self.t.copy(), q=q.copy(), qd=qd.copy(), tau=tau, e=wrap_angles(Y - yd, self._mask),
+                        ed=YD - ydd, status=status.astype(int), drift=drift, internal=internal, y=Y, yd=yd.copy(),
+                        x=x, u=U, position_rows=self._positions, angles=self._mask, names=self._names,
+                        joint_names=self._jnames, revolute=self._revolute.copy(), actuation=self._actuation,
+                        state_names=tuple(plant.state_names), **extra)
+        res.loop_seconds = t_loop  # the C++ call alone (benchmarks/closed_loop_speed.py)
+        return res
