@@ -15,8 +15,13 @@ child of ``SeedSequence(S).spawn``, whatever the number of samples, workers or t
   inertia about the centre of mass x (1 + d_I) (one draw, so that the tensor stays physical:
   positive definite and within the triangle inequality);
 * a closed chain's object: mass, centre of mass and inertia the same way;
-* friction: none.  The rigid and flexible plants have no friction; the voltage plant's viscous
-  B is taken exact (the plants' parameter API has no friction key).
+* friction, when asked for (``viscous`` = B, ``coulomb`` = F > 0): every joint of every arm,
+  independently, a viscous coefficient b in [0, B] (N m s/rad) and a Coulomb level fc in
+  [0, F] (N m), the plants' :func:`mac.harness.plants.joint_friction` (fc tanh(qd / 0.05)),
+  which the controller does not model.  Each is B (F) times a fraction f in [0, 1]: uniform
+  (``uniform``) or |z| / 3 with z standard normal truncated at 3 (``normal``); drawn after
+  the links' parameters, so a campaign without friction draws what it drew before.  The
+  voltage plant's own viscous B stays exact.
 
 Each relative error d is, with ``E = param_error`` in [0, 1):
 
@@ -36,7 +41,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import inspect
 import io
 import json
 import math
@@ -86,25 +90,10 @@ class CampaignError(ValueError):
 def nominal_params(system: "System") -> dict[str, dict[str, np.ndarray]]:
     """The plant's nominal parameters: ``{arm: {"mass": (n,), "com": (n, 3), "inertia":
     (n, 3, 3)}, "object": {...}}`` (absolute link values, kg, m, kg m^2 about the centre of
-    mass).  The harness's own ``nominal_params`` where it has one, else the system's joints."""
-    try:
-        from .harness.plants import nominal_params as harness_nominal  # issue 12 section 2
-    except ImportError:
-        harness_nominal = None
-    if harness_nominal is not None:
-        out = harness_nominal(system)
-        return {k: {kk: np.array(vv, dtype=float) for kk, vv in v.items()} for k, v in out.items()}
-    # before the harness's API: the system's joints, as the plants build their links
-    out = {}
-    for a in system.arms:
-        out[a.name] = {"mass": np.array([jt.mass for jt in a.joints], dtype=float),
-                       "com": np.array([np.asarray(jt.com, float) for jt in a.joints]).reshape(-1, 3),
-                       "inertia": np.array([np.asarray(jt.inertia, float) for jt in a.joints]).reshape(-1, 3, 3)}
-    o = getattr(system, "object", None)
-    if o is not None and system.controller.formulation == "closed_chain":
-        out["object"] = {"mass": np.array(float(o.mass)), "com": np.asarray(o.com, float).copy(),
-                         "inertia": np.asarray(o.inertia, float).copy()}
-    return out
+    mass), :func:`mac.harness.plants.nominal_params`'."""
+    from .harness.plants import nominal_params as plant_nominal
+
+    return {k: {kk: np.array(vv, dtype=float) for kk, vv in v.items()} for k, v in plant_nominal(system).items()}
 
 
 def _generator(seed: int, index: int) -> np.random.Generator:
@@ -115,16 +104,28 @@ def _generator(seed: int, index: int) -> np.random.Generator:
 def _errors(rng: np.random.Generator, shape, param_error: float, distribution: str) -> np.ndarray:
     if distribution == "uniform":
         return rng.uniform(-param_error, param_error, size=shape)
+    return _truncated_normal(rng, shape) * (param_error / 3.0)
+
+
+def _truncated_normal(rng: np.random.Generator, shape) -> np.ndarray:
     z = rng.standard_normal(size=shape)
     bad = np.abs(z) > 3.0
     while bad.any():  # truncation at 3 sigma by redrawing, in a fixed order
         z[bad] = rng.standard_normal(size=int(bad.sum()))
         bad = np.abs(z) > 3.0
-    return z * (param_error / 3.0)
+    return z
+
+
+def _fractions(rng: np.random.Generator, shape, distribution: str) -> np.ndarray:
+    """Fractions in [0, 1] of a friction maximum: uniform, or |z| / 3 (z truncated at 3)."""
+    if distribution == "uniform":
+        return rng.uniform(0.0, 1.0, size=shape)
+    return np.abs(_truncated_normal(rng, shape)) / 3.0
 
 
 def draw_params(system: "System", param_error: float, seed: int, index: int,
-                distribution: str = "uniform", nominal: dict | None = None
+                distribution: str = "uniform", nominal: dict | None = None, *,
+                viscous: float = 0.0, coulomb: float = 0.0
                 ) -> tuple[dict[str, dict[str, np.ndarray]], dict[str, dict[str, np.ndarray]]]:
     """Sample `index`'s plant parameters (module docstring).
 
@@ -134,9 +135,12 @@ def draw_params(system: "System", param_error: float, seed: int, index: int,
         Absolute values in :func:`nominal_params`' layout.
     errors : dict
         The relative errors drawn: ``{arm: {"mass": (n,), "com": (n, 3), "inertia": (n,)}}``
-        (and ``"object"``), params = nominal x (1 + error).
+        (and ``"object"``), params = nominal x (1 + error); with friction also ``"viscous"``
+        and ``"coulomb"`` (n,) per arm: the fractions of `viscous` / `coulomb` drawn (params
+        has the coefficients, N m s/rad and N m).
     """
     _check(param_error, distribution)
+    _check_friction(viscous, coulomb)
     nominal = nominal_params(system) if nominal is None else nominal
     rng = _generator(seed, index)
     params, errors = {}, {}
@@ -149,7 +153,18 @@ def draw_params(system: "System", param_error: float, seed: int, index: int,
         params[key] = {"mass": m * (1 + d_m), "com": c * (1 + d_c),
                        "inertia": inertia * (1 + d_i)[..., None, None]}
         errors[key] = {"mass": d_m, "com": d_c, "inertia": d_i}
+    for a in system.arms:  # after every link's draw: the friction-free campaign is unchanged
+        for field, top in (("viscous", viscous), ("coulomb", coulomb)):
+            if top > 0:
+                f = _fractions(rng, (a.nq,), distribution)
+                params[a.name][field], errors[a.name][field] = top * f, f
     return params, errors
+
+
+def _check_friction(viscous: float, coulomb: float) -> None:
+    for option, v in (("--viscous", viscous), ("--coulomb", coulomb)):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not 0 <= v <= 1e4:
+            raise CampaignError(option, f"expected a friction maximum in [0, 10000] (N m s/rad, N m); got {v!r}")
 
 
 def _check(param_error: float, distribution: str) -> None:
@@ -195,29 +210,11 @@ def _lists(d):
     return np.asarray(d).tolist()
 
 
-def _simulate_signature():
-    from .harness import simulate as sim
-
-    return inspect.signature(sim.simulate).parameters
-
-
 def loop_name() -> str:
-    """Which closed loop a campaign runs: ``compiled (mac.harness.fastsim.simulate_fast)`` when
-    importable, else ``Python (mac.harness.simulate.simulate)``; and how the parameters reach
-    the plant (``params=`` per link, or the scalar ``perturbation=`` before that API)."""
-    fast = _fast()
-    how = "per-link params" if "params" in _simulate_signature() else \
-        "scalar perturbation (the mean of the drawn mass errors; the per-link params API is missing)"
-    return (f"compiled (mac.harness.fastsim.simulate_fast)" if fast else
-            "Python (mac.harness.simulate.simulate)") + f", {how}"
-
-
-def _fast():
-    try:
-        from .harness.fastsim import simulate_fast
-    except ImportError:
-        return None
-    return simulate_fast
+    """Which closed loop a campaign runs: the compiled one (:class:`mac.harness.fastsim.CompiledLoop`,
+    Pinocchio's aba generated for the arm) where it covers the system, else the Python loop."""
+    return ("compiled (mac.harness.fastsim.CompiledLoop; the Python loop, mac.harness.simulate.simulate, "
+            "where it does not cover the system), per-link params")
 
 
 @dataclass
@@ -254,35 +251,41 @@ def _metrics(r) -> dict:
             "status": status, "error": None}
 
 
-def _run(controller, sc: _Scenario, params: dict, errors: dict) -> dict:
-    """One closed loop of `controller` on the plant with `params`; the metrics."""
+_FAILED = {"position": math.inf, "orientation": math.inf, "velocity": math.inf, "torque": math.inf, "status": 0}
+
+
+def _run(controller, sc: _Scenario, loop, params: dict) -> dict:
+    """One closed loop of `controller` on the plant with `params` (`loop`: its
+    :class:`CompiledLoop`, or None for the Python loop); the metrics.  A run that raises or
+    whose states leave the finite numbers (a diverged plant) counts as inf, with its message."""
     from .harness.simulate import simulate
 
     sim = sc.system.simulation
-    kw = dict(duration=sim.duration, dt=sim.dt, rate=sim.rate)
-    if "params" in _simulate_signature():
-        kw["params"] = params
-        fast = _fast()
-        if fast is not None:
-            try:
-                out = _metrics(fast(controller, sc.system, sc.reference, sc.q0, sc.qd0,
-                                    fallback=False, **kw))
-                out["loop"] = "compiled"
-                return out
-            except NotImplementedError:
-                pass  # a system the compiled loop does not support: the Python loop
-    else:
-        kw["perturbation"] = float(np.mean(np.concatenate(
-            [np.ravel(e["mass"]) for e in errors.values()])))
     try:
-        r = simulate(controller, sc.system, sc.reference, sc.q0, sc.qd0, **kw)
-    except (ValueError, FloatingPointError, np.linalg.LinAlgError) as exc:  # a diverged plant
-        return {"position": math.inf, "orientation": math.inf, "velocity": math.inf,
-                "torque": math.inf, "status": 0, "error": f"{type(exc).__name__}: {exc}",
-                "loop": "python"}
+        if loop is not None:
+            r = loop.run(params=params)
+        else:
+            r = simulate(controller, sc.system, sc.reference, sc.q0, sc.qd0, duration=sim.duration, dt=sim.dt,
+                         rate=sim.rate, params=params)
+    except (ValueError, RuntimeError, FloatingPointError, np.linalg.LinAlgError) as exc:
+        return {**_FAILED, "error": f"{type(exc).__name__}: {exc}", "loop": "python" if loop is None else "compiled"}
     out = _metrics(r)
-    out["loop"] = "python"
+    if not all(math.isfinite(v) for v in (out["position"], out["velocity"], out["torque"])):
+        out = {**_FAILED, "status": out["status"], "error": "diverged: the plant's states left the finite numbers"}
+    out["loop"] = "python" if loop is None else "compiled"
     return out
+
+
+def _loop(controller, sc: _Scenario):
+    """The compiled loop of `controller` on the scenario, or None where it does not cover it."""
+    from .harness.fastsim import CompiledLoop
+
+    sim = sc.system.simulation
+    try:
+        return CompiledLoop(controller, sc.system, sc.reference, sc.q0, sc.qd0, duration=sim.duration,
+                            dt=sim.dt, rate=sim.rate)
+    except NotImplementedError:
+        return None
 
 
 # ----------------------------------------------------------------------------- workers
@@ -308,6 +311,8 @@ class _Job:
     param_error: float
     seed: int
     distribution: str
+    viscous: float = 0.0     # friction maxima (draw_params)
+    coulomb: float = 0.0
     key: str = ""            # a digest of the above, to cache the loaded state per process
 
     def __post_init__(self):
@@ -315,7 +320,7 @@ class _Job:
             h = hashlib.sha256()
             for c in CONTROLLERS:
                 h.update(self.packs[c])
-            h.update(repr((self.param_error, self.seed, self.distribution)).encode())
+            h.update(repr((self.param_error, self.seed, self.distribution, self.viscous, self.coulomb)).encode())
             self.key = h.hexdigest()[:16]
 
 
@@ -324,7 +329,7 @@ _LOCAL = threading.local()
 
 
 def _state(job: _Job):
-    """(controllers, scenarios, nominal) of `job`, loaded once per process."""
+    """(controllers, scenarios, compiled loops, nominal) of `job`, loaded once per process."""
     cache = getattr(_LOCAL, "cache", None)
     if cache is None:
         cache = _LOCAL.cache = {}
@@ -334,7 +339,7 @@ def _state(job: _Job):
     from .build import Controller
 
     root = Path(tempfile.gettempdir()) / f"mac-campaign-{os.getuid() if hasattr(os, 'getuid') else 0}"
-    ctrls, scs = {}, {}
+    ctrls, scs, loops = {}, {}, {}
     for c in CONTROLLERS:
         digest = hashlib.sha256(job.packs[c]).hexdigest()[:16]
         folder = root / digest
@@ -351,17 +356,18 @@ def _state(job: _Job):
                 shutil.rmtree(tmp, ignore_errors=True)
         ctrls[c] = Controller(folder)
         scs[c] = _scenario(job.systems[c], ctrls[c])
-    got = (ctrls, scs, nominal_params(job.systems["lq"]))
+        loops[c] = _loop(ctrls[c], scs[c])
+    got = (ctrls, scs, loops, nominal_params(job.systems["lq"]))
     cache.clear()
     cache[job.key] = got
     return got
 
 
 def _sample(job: _Job, index: int) -> SampleResult:
-    ctrls, scs, nominal = _state(job)
+    ctrls, scs, loops, nominal = _state(job)
     params, errors = draw_params(job.systems["lq"], job.param_error, job.seed, index,
-                                 job.distribution, nominal)
-    metrics = {c: _run(ctrls[c], scs[c], params, errors) for c in CONTROLLERS}
+                                 job.distribution, nominal, viscous=job.viscous, coulomb=job.coulomb)
+    metrics = {c: _run(ctrls[c], scs[c], loops[c], params) for c in CONTROLLERS}
     return SampleResult(index, params, errors, metrics)
 
 
@@ -394,6 +400,8 @@ class CampaignResult:
         In index order.
     param_error, seed, distribution :
         The draw.
+    viscous, coulomb : float
+        The friction maxima (0: no friction drawn).
     duration, dt, rate :
         The closed loop (s, s, Hz or None).
     loop : str
@@ -422,6 +430,8 @@ class CampaignResult:
     workers: int = 1
     scheduler: str | None = None
     elapsed: float = 0.0
+    viscous: float = 0.0
+    coulomb: float = 0.0
     percentiles: dict = field(init=False)
     worst: list = field(init=False)
 
@@ -463,7 +473,7 @@ class CampaignResult:
         w = 30
         lines = [f"{self.system}: {len(self.samples)} samples, parameter error +-{self.param_error:g} "
                  f"({self.distribution}{', sd E/3 truncated at E' if self.distribution == 'normal' else ''}; "
-                 f"seed {self.seed}), {self.duration:g} s at "
+                 f"seed {self.seed}){self._friction_words()}, {self.duration:g} s at "
                  f"{'continuous control' if self.rate is None else f'{self.rate:g} Hz'}, "
                  f"RK4 dt {1e3 * self.dt:g} ms",
                  f"{'':{w}}  {'with LQ':^{len(head)}}  |  {'without LQ':^{len(head)}}",
@@ -491,6 +501,11 @@ class CampaignResult:
                      + (f" (first: {', '.join(map(str, bad[:10]))})" if bad else ""))
         return "\n".join(lines)
 
+    def _friction_words(self) -> str:
+        words = [f"{w} friction up to {v:g} {u}" for w, v, u in (("viscous", self.viscous, "N m s/rad"),
+                                                                ("Coulomb", self.coulomb, "N m")) if v > 0]
+        return (", " + " and ".join(words) + " per joint") if words else ""
+
     def to_dict(self) -> dict:
         return {"system": self.system, "samples": len(self.samples),
                 "param_error": self.param_error, "seed": self.seed,
@@ -498,7 +513,10 @@ class CampaignResult:
                 "distribution_note": ("relative errors uniform on [-E, E]" if self.distribution == "uniform"
                                       else "relative errors normal, sd E/3, truncated at +-E"),
                 "drawn": "per link: mass, centre of mass (3 components), inertia (one factor); "
-                         "the object's too for a closed chain; no friction",
+                         "the object's too for a closed chain; "
+                         + (f"per joint: viscous friction in [0, {self.viscous:g}] N m s/rad, Coulomb in "
+                            f"[0, {self.coulomb:g}] N m" if self.viscous or self.coulomb else "no friction"),
+                "viscous": self.viscous, "coulomb": self.coulomb,
                 "duration": self.duration, "dt": self.dt, "rate": self.rate, "loop": self.loop,
                 "workers": self.workers, "scheduler": self.scheduler, "elapsed": self.elapsed,
                 "units": {m: "m" if m == "position" else "rad" if m == "orientation" else
@@ -606,26 +624,22 @@ def _compile_both(system: "System", outdir, log) -> tuple[dict, dict]:
 
 
 def _warm(system: "System", folder: Path) -> None:
-    """Build what the compiled loop builds on its first run (its own library, the controller's
-    library for it) once, here, so that the pack carries it and the workers do not race."""
-    fast = _fast()
-    if fast is None or "params" not in _simulate_signature():
-        return
+    """Build what the compiled loop builds on its first run (its own C++, the plant's generated
+    dynamics, the controller's library for it) once, here, so that the pack carries the
+    controller's and the workers do not race for the rest."""
     from .build import Controller
 
     ctrl = Controller(folder)
-    sc = _scenario(system, ctrl)
-    sim = system.simulation
-    try:
-        fast(ctrl, system, sc.reference, sc.q0, sc.qd0, duration=sim.dt, dt=sim.dt, rate=sim.rate,
-             fallback=False)
-    except NotImplementedError:
-        pass
+    loop = _loop(ctrl, dataclasses.replace(_scenario(system, ctrl), system=dataclasses.replace(
+        system, simulation=dataclasses.replace(system.simulation, duration=system.simulation.dt))))
+    if loop is not None:
+        loop.run()
 
 
 def run_campaign(system: "System", samples: int, param_error: float, seed: int = 0, *,
                  distribution: str = "uniform", workers: int | None = None,
                  scheduler: str | Any | None = None, duration: float | None = None,
+                 viscous: float = 0.0, coulomb: float = 0.0,
                  outdir: str | os.PathLike | None = None, progress: bool = False,
                  chunk: int | None = None, log: Callable[[str], None] = lambda s: None
                  ) -> CampaignResult:
@@ -650,6 +664,9 @@ def run_campaign(system: "System", samples: int, param_error: float, seed: int =
         samples run on that cluster instead (`workers` is ignored).
     duration : float or None
         Replaces the run's simulated time, s.
+    viscous, coulomb : float
+        Joint friction the controller does not model, drawn per joint in [0, viscous]
+        N m s/rad and [0, coulomb] N m (module docstring); 0: none.
     outdir : path or None
         Where to compile the two controllers (``outdir`` and ``outdir_nolq``; default a
         temporary folder).
@@ -663,6 +680,7 @@ def run_campaign(system: "System", samples: int, param_error: float, seed: int =
     CampaignResult
     """
     _check(param_error, distribution)
+    _check_friction(viscous, coulomb)
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or not 1 <= samples <= 10_000_000:
         raise CampaignError("--samples", f"expected a whole number in [1, 10000000]; got {samples!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= 2 ** 32 - 1:
@@ -672,7 +690,7 @@ def run_campaign(system: "System", samples: int, param_error: float, seed: int =
         raise CampaignError("--workers", f"expected a whole number in [1, 4096]; got {workers!r}")
     system = prepare(system, duration=duration)
     systems, packs = _compile_both(system, outdir, log)
-    job = _Job(systems, packs, float(param_error), int(seed), distribution)
+    job = _Job(systems, packs, float(param_error), int(seed), distribution, float(viscous), float(coulomb))
     n = int(samples)
     bar = _Progress(n, progress)
     t0 = time.perf_counter()
@@ -695,7 +713,7 @@ def run_campaign(system: "System", samples: int, param_error: float, seed: int =
     return CampaignResult(system.name, results, float(param_error), int(seed), distribution,
                           sim.duration, sim.dt, sim.rate, loop=loop_name(), workers=nw,
                           scheduler=None if scheduler is None else str(getattr(scheduler, "scheduler", scheduler)),
-                          elapsed=elapsed)
+                          elapsed=elapsed, viscous=float(viscous), coulomb=float(coulomb))
 
 
 def _chunks(n: int, nw: int, chunk: int | None) -> list[range]:
@@ -747,14 +765,17 @@ def _on_dask(job: _Job, n: int, scheduler, chunk: int | None, bar: _Progress) ->
 
 
 def rerun(system: "System", index: int, param_error: float, seed: int = 0, *,
-          distribution: str = "uniform", duration: float | None = None,
-          outdir: str | os.PathLike | None = None, log: Callable[[str], None] = lambda s: None
-          ) -> SampleResult:
-    """Sample `index` of the campaign (`param_error`, `seed`, `distribution`, `duration`)
-    again, alone: the same parameters and, on the same machine, the same metrics exactly."""
+          distribution: str = "uniform", duration: float | None = None, viscous: float = 0.0,
+          coulomb: float = 0.0, outdir: str | os.PathLike | None = None,
+          log: Callable[[str], None] = lambda s: None) -> SampleResult:
+    """Sample `index` of the campaign (`param_error`, `seed`, `distribution`, `duration`,
+    `viscous`, `coulomb`) again, alone: the same parameters and, on the same machine, the
+    same metrics exactly."""
     if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or index < 0:
         raise CampaignError("--rerun", f"expected a sample index >= 0; got {index!r}")
     _check(param_error, distribution)
+    _check_friction(viscous, coulomb)
     system = prepare(system, duration=duration)
     systems, packs = _compile_both(system, outdir, log)
-    return _sample(_Job(systems, packs, float(param_error), int(seed), distribution), int(index))
+    return _sample(_Job(systems, packs, float(param_error), int(seed), distribution, float(viscous), float(coulomb)),
+                   int(index))

@@ -273,7 +273,7 @@ def _campaign(args: argparse.Namespace) -> int:
         system = load_system(file)
         if args.rerun is not None:
             r = rerun(system, args.rerun, args.param_error, args.seed, distribution=args.distribution,
-                      duration=args.duration, outdir=args.outdir)
+                      duration=args.duration, viscous=args.viscous, coulomb=args.coulomb, outdir=args.outdir)
             print(f"sample {r.index} (parameter error +-{args.param_error:g}, {args.distribution}, "
                   f"seed {args.seed}):")
             from .campaign import METRICS
@@ -293,8 +293,8 @@ def _campaign(args: argparse.Namespace) -> int:
             return 0
         res = run_campaign(system, args.samples, args.param_error, args.seed,
                            distribution=args.distribution, workers=args.workers,
-                           scheduler=args.scheduler, duration=args.duration, outdir=args.outdir,
-                           progress=not args.quiet)
+                           scheduler=args.scheduler, duration=args.duration, viscous=args.viscous,
+                           coulomb=args.coulomb, outdir=args.outdir, progress=not args.quiet)
     except CampaignError as exc:
         raise fail(exc.option, exc.message) from None
     where = f"Dask scheduler {res.scheduler}" if res.scheduler else f"{res.workers} worker(s)"
@@ -305,7 +305,8 @@ def _campaign(args: argparse.Namespace) -> int:
     worst = max((w for w in res.worst if w.metric == "position"), key=lambda w: w.value)
     print(f"rerun one sample: mac campaign {file} --rerun {worst.index} --param-error "
           f"{args.param_error:g} --seed {args.seed} --distribution {args.distribution}"
-          + (f" --duration {args.duration:g}" if args.duration else ""))
+          + (f" --duration {args.duration:g}" if args.duration else "")
+          + (f" --viscous {args.viscous:g}" if args.viscous else "") + (f" --coulomb {args.coulomb:g}" if args.coulomb else ""))
     if args.out:
         res.to_json(args.out)
         print(f"wrote {args.out} (every sample's parameters and metrics)")
@@ -444,7 +445,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "campaign", help="robustness campaign: the closed loop under drawn plant parameters",
         description="Compile SYSTEM.yaml with and without its LQ corrector, draw --samples plant "
         "parameter sets (every link's mass, centre of mass and inertia independently, a closed "
-        "chain's object too; relative errors within +-E), run the simulate: block (or the "
+        "chain's object too; relative errors within +-E; with --viscous/--coulomb the joints' friction), run the simulate: block (or the "
         "default run) on each and print percentiles (50/90/99/max) of the max position, "
         "orientation and velocity errors and of the peak torque, and the worst samples.",
         epilog="Deterministic for a seed whatever --workers or --scheduler. Exit status: 0 done, "
@@ -460,6 +461,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run on a Dask cluster (tcp://HOST:8786; needs pip install 'mac[campaign]')")
     p.add_argument("--duration", type=float, help="simulated time per run, s (default the run's)")
+    p.add_argument("--viscous", type=float, default=0.0, metavar="B",
+                   help="joint viscous friction the controller does not model, drawn per joint in [0, B] N m s/rad (0)")
+    p.add_argument("--coulomb", type=float, default=0.0, metavar="F",
+                   help="joint Coulomb friction (F tanh(qd / 0.05 rad/s)), drawn per joint in [0, F] N m (0)")
     p.add_argument("--out", help="write every sample's parameters and metrics as JSON")
     p.add_argument("--rerun", type=int, metavar="INDEX", help="run sample INDEX alone and print it")
     p.add_argument("-o", "--outdir", help="where to compile (OUTDIR and OUTDIR_nolq; default a temporary folder)")

@@ -85,6 +85,37 @@ def test_closed_chain_draws_the_object():
     assert set(p) == {a.name for a in sys2.arms} | {"object"}
 
 
+@pytest.mark.parametrize("distribution", C.DISTRIBUTIONS)
+def test_friction_draws(ur5, distribution):
+    """Per joint, in [0, B] and [0, F], independently; drawn after the links, whose draws stay
+    those of the campaign without friction."""
+    plain, e_plain = C.draw_params(ur5, 0.3, 5, 2, distribution)
+    p, e = C.draw_params(ur5, 0.3, 5, 2, distribution, viscous=2.0, coulomb=0.5)
+    for k in ("mass", "com", "inertia"):
+        assert np.array_equal(p["arm"][k], plain["arm"][k]) and np.array_equal(e["arm"][k], e_plain["arm"][k])
+    assert "viscous" not in plain["arm"]
+    v, f = p["arm"]["viscous"], p["arm"]["coulomb"]
+    assert v.shape == f.shape == (6,) and len(set(v)) == 6
+    assert np.all((0 <= v) & (v <= 2.0)) and np.all((0 <= f) & (f <= 0.5))
+    assert np.array_equal(v, 2.0 * e["arm"]["viscous"])
+    many = np.concatenate([C.draw_params(ur5, 0.3, 5, i, distribution, viscous=1.0)[0]["arm"]["viscous"]
+                           for i in range(300)])
+    # uniform: mean 1/2; |z|/3 of a standard normal truncated at 3: mean about 0.2638
+    assert abs(many.mean() - (0.5 if distribution == "uniform" else 0.2638)) < 0.03
+
+
+def test_unmodelled_friction_costs_tracking(ur5):
+    """The same samples with joint friction the controller does not model: the error grows at
+    every percentile without the LQ corrector, and the corrector still helps."""
+    a = C.run_campaign(ur5, 4, 0.1, 3, workers=1, duration=0.5)
+    b = C.run_campaign(ur5, 4, 0.1, 3, workers=1, duration=0.5, viscous=3.0, coulomb=1.0)
+    for q in C.PERCENTILES:
+        assert b.percentiles["nolq"]["position"][q] > a.percentiles["nolq"]["position"][q]
+        assert b.percentiles["lq"]["position"][q] < b.percentiles["nolq"]["position"][q]
+    assert "viscous friction up to 3" in b.table() and b.to_dict()["coulomb"] == 1.0
+    assert all(s.metrics["lq"]["loop"] == "compiled" for s in b.samples)
+
+
 # ----------------------------------------------------------------------------- campaigns
 
 def test_one_and_two_workers_equal(ur5, pooled):
@@ -176,6 +207,8 @@ def test_normal_campaign_two_seconds(ur5):
     (["--param-error", "0.3"], "--samples"),
     (["--samples", "4"], "--param-error"),
     (["--rerun", "-1", "--param-error", "0.3"], "--rerun"),
+    (["--samples", "4", "--param-error", "0.3", "--viscous", "-1"], "--viscous"),
+    (["--samples", "4", "--param-error", "0.3", "--coulomb", "inf"], "--coulomb"),
     pytest.param(["--samples", "4", "--param-error", "0.3", "--scheduler", "tcp://127.0.0.1:1"],
                  "--scheduler", marks=pytest.mark.slow),   # the client waits 10 s for it
 ])

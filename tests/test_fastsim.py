@@ -173,3 +173,24 @@ def test_a_new_zero_pattern_gets_its_own_dynamics(tmp_path):
     assert dynamics_library(make_plant(system, params=moved), system) != dynamics_library(make_plant(system), system)
     kw = dict(duration=0.3, dt=1e-3, rate=1000.0, params=moved)
     _same(simulate_fast(ctrl, system, ref, q0, dynamics="pinocchio", **kw), simulate_fast(ctrl, system, ref, q0, **kw))
+
+
+@pytest.mark.parametrize("name", ["ur5", "puma560_voltage", "two_planar3"])
+def test_friction_in_the_compiled_loop(tmp_path, name):
+    """Joint friction (plants.joint_friction) in the C++ loop as in the Python plants: a free
+    arm, the motor plant and a closed chain, viscous and Coulomb on every joint."""
+    from mac.design import RestToRest
+    from mac.model import output_layout
+
+    system, ctrl, q0, ref = _case(tmp_path, name)
+    if system.simulation is None or system.simulation.move is None:  # a move, so that the joints turn
+        y0 = np.asarray(ref(0.0)[0], float)
+        ref = RestToRest(y0, y0 + 0.05 * (~output_layout(system)[0]), 0.0, 0.3, order=max(ctrl.relative_degree))
+    params = {a.name: {"viscous": np.full(a.nq, 0.8), "coulomb": np.linspace(0.1, 0.6, a.nq)} for a in system.arms}
+    dt = 1e-4 if name.endswith("voltage") else 1e-3
+    kw = dict(duration=0.3, dt=dt, rate=1000.0, params=params)
+    a = simulate(ctrl, system, ref, q0, **kw)
+    b = simulate_fast(ctrl, system, ref, q0, fallback=False, **kw)
+    _same(a, b, CHAIN_TOL)
+    free = simulate_fast(ctrl, system, ref, q0, fallback=False, **{**kw, "params": None})
+    assert np.abs(free.q - b.q).max() > 1e-6  # the friction acted

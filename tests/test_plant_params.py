@@ -6,6 +6,7 @@ from __future__ import annotations
 import copy
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import mac
@@ -85,3 +86,58 @@ def test_simulate_with_params_equals_perturbation(tmp_path):
     np.testing.assert_array_equal(a.tau, b.tau)
     c = run(params=nominal_params(system))
     np.testing.assert_array_equal(run().q, c.q)
+
+
+# ----------------------------------------------------------------------------- friction
+
+def _energy(plant, s):
+    a = plant.arms[0]
+    q, qd = s[:plant.nq], s[plant.nq:2 * plant.nq]
+    pq = a.pin_q(q)
+    return (pin.computeKineticEnergy(a.model, a.data, pq, qd) + pin.computePotentialEnergy(a.model, a.data, pq))
+
+
+def test_friction_dissipates_its_power(tmp_path):
+    """Unforced UR5 links (u = 0) with viscous and Coulomb friction: Pinocchio's energy falls
+    by the friction's work, dE/dt = -qd . (b qd + fc tanh(qd / eps)), integrated along the
+    RK4 run (Simpson on the fine grid), and stays constant without friction."""
+    from mac.harness.plants import joint_friction, make_plant
+
+    system = mac.load_system(EXAMPLES / "ur5.yaml")
+    n = 6
+    fr = {"viscous": np.linspace(0.5, 2.0, n), "coulomb": np.linspace(0.2, 1.0, n)}
+    worked = {}
+    for case, params in (("frictionless", None), ("friction", {system.arms[0].name: fr})):
+        plant = make_plant(system, params=params)
+        s = np.r_[0.3, -1.2, 1.5, -0.8, 1.2, 0.4, 1.0, -0.5, 0.8, 1.5, -1.0, 2.0]
+        h, steps, u = 1e-4, 3000, np.zeros(n)
+        E0, power = _energy(plant, s), []
+        for _ in range(steps):
+            qd = s[n:]
+            power.append(-qd @ joint_friction(qd, fr["viscous"], fr["coulomb"]) if params else 0.0)
+            k1 = plant.derivative(s, u)
+            k2 = plant.derivative(s + 0.5 * h * k1, u)
+            k3 = plant.derivative(s + 0.5 * h * k2, u)
+            k4 = plant.derivative(s + h * k3, u)
+            s = s + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        qd = s[n:]
+        power.append(-qd @ joint_friction(qd, fr["viscous"], fr["coulomb"]) if params else 0.0)
+        p = np.array(power)
+        work = h / 3 * (p[0] + p[-1] + 4 * p[1:-1:2].sum() + 2 * p[2:-1:2].sum())
+        worked[case] = (_energy(plant, s) - E0, work)
+    dE, _ = worked["frictionless"]
+    assert abs(dE) < 1e-8, dE
+    dE, work = worked["friction"]
+    assert work < -1.0  # the friction took energy out (measured -3.030 J; dE - work 6e-10 J)
+    assert abs(dE - work) < 1e-6 * abs(work), (dE, work)
+
+
+def test_friction_params_are_checked():
+    from mac.harness.plants import make_plant
+
+    system = mac.load_system(EXAMPLES / "ur5.yaml")
+    name = system.arms[0].name
+    with pytest.raises(ValueError, match=r"viscous.*shape \(6,\)"):
+        make_plant(system, params={name: {"viscous": np.ones(5)}})
+    with pytest.raises(ValueError, match=r"coulomb.*>= 0"):
+        make_plant(system, params={name: {"coulomb": -np.ones(6)}})

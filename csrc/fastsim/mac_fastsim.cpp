@@ -48,6 +48,29 @@ typedef int (*step_x_fn)(void*, double, const double*, const double*, const doub
 // Pinocchio's aba generated for one arm (mac_plantgen.cpp, CasADi's calling convention)
 typedef int (*aba_fn)(const double**, double**, long long*, double*, int);
 
+// the joints' friction b qd + fc tanh(qd / eps) (mac.harness.plants.joint_friction),
+// subtracted from the torque on the links; off unless the configuration gives it
+struct Friction {
+  bool on = false;
+  VectorXd b, fc;
+  double eps = 1.0;
+  void read(Reader& r, int n) {
+    on = r.integer() != 0;
+    if (!on) return;
+    b.resize(n);
+    fc.resize(n);
+    for (int i = 0; i < n; ++i) b[i] = r.next();
+    for (int i = 0; i < n; ++i) fc[i] = r.next();
+    eps = r.next();
+  }
+  // out = t - friction(v) (n); returns out, or t itself when off
+  const double* apply(const double* t, const double* v, double* out, int n) const {
+    if (!on) return t;
+    for (int i = 0; i < n; ++i) out[i] = t[i] - (b[i] * v[i] + fc[i] * std::tanh(v[i] / eps));
+    return out;
+  }
+};
+
 struct Arm {
   pinocchio::Model model;
   pinocchio::Data data;
@@ -147,6 +170,8 @@ struct Chain {
   VectorXd c, v, tau, dv;
   VectorXd K, Jr, spring;  // flexible (FlexibleClosedChainPlant): springs and rotors
   bool flex = false;
+  Friction friction;
+  VectorXd tf;
 
   explicit Chain(Reader& r) {
     using namespace pinocchio;
@@ -201,7 +226,8 @@ struct Chain {
   void accel(const double* x, const double* vv, const double* t, double* out) {
     for (int i = 0; i < nc; ++i) c[i] = x[i];
     for (int i = 0; i < nv; ++i) v[i] = vv[i];
-    for (int i = 0; i < nth; ++i) tau[i] = t[i];
+    const double* tl = friction.apply(t, vv, tf.data(), nth);
+    for (int i = 0; i < nth; ++i) tau[i] = tl[i];
     for (int i = nth; i < nv; ++i) tau[i] = 0.0;
     pinocchio::constraintDynamics(model, data, c, v, tau, cms, cds, prox);
     for (int i = 0; i < nv; ++i) out[i] = data.ddq[i];
@@ -298,6 +324,8 @@ struct Loop {
   VectorXd G, kt, ke, R, L, Br, K, Jr;
   VectorXd tau, acc;
 
+  Friction friction;  // the free arms' (a chain's is its own)
+  VectorXd tf;
   std::unique_ptr<Chain> chain;
   int nd = 0;  // ds/dt's size (the tangent space)
   std::vector<double> dxv, zero, dsm, dxm, sp, sm;
@@ -322,6 +350,8 @@ struct Loop {
       dxm.resize(nd);
       sp.resize(ns);
       sm.resize(ns);
+      chain->friction.read(r, nq);
+      chain->tf.resize(nq);
       return;
     }
     for (int a = 0; a < narms; ++a) {
@@ -332,6 +362,8 @@ struct Loop {
     auto vec = [&](VectorXd& v) { v.resize(nq); for (int i = 0; i < nq; ++i) v[i] = r.next(); };
     if (kind == 1) { vec(G); vec(kt); vec(ke); vec(R); vec(L); vec(Br); }
     if (kind == 2) { vec(K); vec(Jr); }
+    friction.read(r, nq);
+    tf.resize(nq);
     ns = 2 * nq + (kind == 1 && electrical ? nq : 0) + (kind == 2 ? 2 * nq : 0);
     nx = (kind == 1 && !electrical) ? 2 * nq : ns;
     nd = ns;
@@ -340,6 +372,7 @@ struct Loop {
   }
 
   void links(const double* q, const double* v, const double* t, double* out) {
+    t = friction.apply(t, v, tf.data(), nq);
     for (size_t a = 0; a < arms.size(); ++a) arms[a].accel(q + start[a], v + start[a], t + start[a], out + start[a]);
   }
 
@@ -452,7 +485,7 @@ struct Loop {
 
 }  // namespace
 
-extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) { return 3; }
+extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) { return 4; }
 
 // One closed-loop run.  cfg: the plant (see Loop); s0 (ns); steps, dt, sub (ticks per
 // control period; 0: the controller at every RK4 stage); ref0 ((steps + 1) x nref: at

@@ -267,7 +267,16 @@ def _plant_config(plant, system, inertias: bool = True) -> np.ndarray:
             out += list(np.asarray(v, float))
     if kind == 2:
         out += list(plant.K) + list(plant.Jr)
-    return np.ascontiguousarray(out, dtype=float)
+    return np.ascontiguousarray(out + _friction_config(plant), dtype=float)
+
+
+def _friction_config(plant) -> list:
+    """The joints' friction (plants.joint_friction): 0, or 1, viscous (nq), coulomb (nq), eps."""
+    from .plants import FRICTION_EPS
+
+    if plant.friction is None:
+        return [0]
+    return [1, *plant.friction[0], *plant.friction[1], FRICTION_EPS]
 
 
 def _se3(M) -> list:
@@ -299,7 +308,7 @@ def _chain_config(plant, orient) -> np.ndarray:
     out += [pr.absolute_accuracy, pr.relative_accuracy, pr.mu, pr.max_iter]
     if flex:
         out += list(np.asarray(plant.K, float)) + list(np.asarray(plant.Jr, float))
-    return np.ascontiguousarray(out, dtype=float)
+    return np.ascontiguousarray(out + _friction_config(plant), dtype=float)
 
 
 def _sample(reference, times: np.ndarray, rmax: int, ny: int) -> np.ndarray:

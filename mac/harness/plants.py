@@ -26,7 +26,11 @@ plant's ``model.armature`` here from ``arms[].motors`` (never from the file's ``
 which must be off: it would count the rotor twice), and the flexible plants' rotors are
 separate inertias coupled to the links by the springs.  Masses and inertias of the links
 (and of a held object) are scaled by ``1 + perturbation``; the motor constants and springs
-are exact.
+are exact.  Joint friction the controller does not model, ``tau_f = b qd + fc tanh(qd /
+FRICTION_EPS)`` per joint (viscous b, N m s/rad; Coulomb fc, N m, smoothed over
+``FRICTION_EPS`` = 0.05 rad/s so that the fixed-step RK4 stays stable: its slope fc / (eps I) on a
+joint of inertia I must stay well below 2.8 / dt), opposes the torque on
+the links in every plant; none unless ``params`` gives ``viscous`` / ``coulomb``.
 
 Every plant has the interface :func:`mac.harness.simulate.simulate` uses: a full plant state
 ``s`` (a flat vector: configuration, velocity, then the motors' states), its time derivative
@@ -47,8 +51,19 @@ from .reference import PinocchioSystem, add_chain
 if TYPE_CHECKING:
     from ..describe import System
 
-__all__ = ["ClosedChainPlant", "FlexibleClosedChainPlant", "FlexiblePlant", "MotorPlant", "Plant",
-           "apply_params", "make_plant", "motor_arrays", "nominal_params"]
+__all__ = ["FRICTION_EPS", "ClosedChainPlant", "FlexibleClosedChainPlant", "FlexiblePlant", "MotorPlant", "Plant",
+           "apply_params", "joint_friction", "make_plant", "motor_arrays", "nominal_params"]
+
+#: the rate over which the Coulomb friction's sign is smoothed (tanh), rad/s (m/s)
+FRICTION_EPS = 0.05
+#: the friction fields of ``params`` (per arm, one value per joint, >= 0)
+FRICTION_FIELDS = ("viscous", "coulomb")
+
+
+def joint_friction(qd: np.ndarray, viscous: np.ndarray, coulomb: np.ndarray) -> np.ndarray:
+    """The joints' friction torques b qd + fc tanh(qd / FRICTION_EPS) (N m, N), opposing the
+    motion: they are subtracted from the torque on the links."""
+    return viscous * qd + coulomb * np.tanh(qd / FRICTION_EPS)
 
 
 def motor_arrays(system: System, keys: tuple[str, ...], *, optional: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
@@ -140,11 +155,15 @@ def _check_params(params, slots: dict) -> None:
         obj = name == "object"
         shapes = {"mass": () if obj else (n,), "com": (3,) if obj else (n, 3),
                   "inertia": (3, 3) if obj else (n, 3, 3)}
+        if not obj:
+            shapes.update({k: (n,) for k in FRICTION_FIELDS})
         for k, v in p.items():
             if k not in shapes:
-                raise ValueError(f"params[{name!r}]: unknown field {k!r} (expected mass, com, inertia)")
+                raise ValueError(f"params[{name!r}]: unknown field {k!r} (expected {', '.join(shapes)})")
             if np.shape(v) != shapes[k]:
                 raise ValueError(f"params[{name!r}][{k!r}]: expected shape {shapes[k]}, got {np.shape(v)}")
+            if k in FRICTION_FIELDS and not np.all(np.asarray(v, float) >= 0):
+                raise ValueError(f"params[{name!r}][{k!r}]: expected friction coefficients >= 0, got {v!r}")
 
 
 def apply_params(params, slots: dict) -> None:
@@ -163,6 +182,18 @@ def apply_params(params, slots: dict) -> None:
             com = pick("com", None).copy() if "com" in p else I.lever.copy()
             inertia = pick("inertia", None).copy() if "inertia" in p else I.inertia.copy()
             model.inertias[j] = pin.Inertia(mass, com, inertia)
+
+
+def friction_params(params, arms) -> tuple[np.ndarray, np.ndarray] | None:
+    """(viscous, coulomb) stacked over `arms` (the system's) from `params`, or None when
+    `params` gives no friction."""
+    if not params or not any(k in params.get(a.name, {}) for a in arms for k in FRICTION_FIELDS):
+        return None
+    out = []
+    for k in FRICTION_FIELDS:
+        out.append(np.concatenate([np.asarray(params.get(a.name, {}).get(k, np.zeros(a.nq)), float)
+                                   for a in arms]))
+    return out[0], out[1]
 
 
 def _read_params(slots: dict) -> dict:
@@ -279,6 +310,7 @@ class Plant(PinocchioSystem, _StatePlant):
             apply_params(params, self.param_slots())
             for a in self.arms:
                 a.data = a.model.createData()
+        self.friction = friction_params(params, system.arms)
         self.nq = self._nc = self._nv = sum(a.nq for a in system.arms)
         self.nx = 2 * self.nq
         self.state_names = [f"q[{i}]" for i in range(self.nq)] + [f"qd[{i}]" for i in range(self.nq)]
@@ -288,7 +320,9 @@ class Plant(PinocchioSystem, _StatePlant):
         return {a.arm.name: (a.model, list(range(1, a.model.njoints))) for a in self.arms}
 
     def acceleration(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """Forward dynamics qdd = ABA(q, qd, tau), stacked over the arms."""
+        """Forward dynamics qdd = ABA(q, qd, tau - friction), stacked over the arms."""
+        if self.friction is not None:
+            tau = tau - joint_friction(qd, *self.friction)
         out = np.empty_like(q)
         for a, s in zip(self.arms, self.slices):
             out[s] = pin.aba(a.model, a.data, a.pin_q(q[s]), qd[s], tau[s])
@@ -482,6 +516,7 @@ class ClosedChainPlant(_StatePlant):
         model.gravity = pin.Motion(np.asarray(system.gravity, dtype=float), np.zeros(3))
         self.model = model
         apply_params(params, self.param_slots())
+        self.friction = friction_params(params, system.arms)
         self.data = model.createData()
         self.cmodels = pin.StdVec_RigidConstraintModel()
         for (j, tip), a in zip(self.tips, system.arms):
@@ -523,6 +558,8 @@ class ClosedChainPlant(_StatePlant):
         return pin.integrate(self.model, x, dx)
 
     def acceleration(self, x: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        if self.friction is not None:
+            tau = tau - joint_friction(v[:self.nth], *self.friction)
         full = np.concatenate([tau, np.zeros(6)])
         return pin.constraintDynamics(self.model, self.data, x, v, full, self.cmodels, self.cdatas,
                                       self.prox).copy()
