@@ -80,6 +80,7 @@ struct Arm {
   std::vector<std::pair<int, int>> unbounded;
   VectorXd pq, qd, tau;
   aba_fn generated = nullptr;  // the generated aba, or Pinocchio's templates (nullptr)
+  aba_fn generated_tool = nullptr;  // the generated tool pose and velocity (mac_plantgen), or nullptr
   VectorXd pi;                 // its inputs: the links' dynamic parameters (10 per link)
 
   explicit Arm(Reader& r) {
@@ -127,18 +128,34 @@ struct Arm {
 
   // y (3: position, planar: x y yaw, zyx: position and ZYX angles) and its rate
   int measure(const double* q, const double* v, int orientation, double* y, double* yd) {
-    set(q, v);
-    pinocchio::forwardKinematics(model, data, pq, qd);
-    pinocchio::updateFramePlacements(model, data);
-    const SE3 T = world * data.oMf[frame];
-    const pinocchio::Motion m = pinocchio::getFrameVelocity(model, data, frame, pinocchio::LOCAL_WORLD_ALIGNED);
-    const Vector3d vl = world.rotation() * m.linear(), w = world.rotation() * m.angular();
-    const Vector3d p = T.translation();
+    Vector3d p, vl, w;
+    Matrix3d R;
+    if (generated_tool) {  // the same kinematics unrolled: [p, R (row-major), v, w]
+      double tool[18];
+      const double* arg[2] = {q, v};
+      double* res[1] = {tool};
+      generated_tool(arg, res, nullptr, nullptr, 0);
+      for (int i = 0; i < 3; ++i) {
+        p[i] = tool[i];
+        for (int j = 0; j < 3; ++j) R(i, j) = tool[3 + 3 * i + j];
+        vl[i] = tool[12 + i];
+        w[i] = tool[15 + i];
+      }
+    } else {
+      set(q, v);
+      pinocchio::forwardKinematics(model, data, pq, qd);
+      pinocchio::updateFramePlacements(model, data);
+      const SE3 T = world * data.oMf[frame];
+      const pinocchio::Motion m = pinocchio::getFrameVelocity(model, data, frame, pinocchio::LOCAL_WORLD_ALIGNED);
+      vl = world.rotation() * m.linear();
+      w = world.rotation() * m.angular();
+      p = T.translation();
+      R = T.rotation();
+    }
     if (orientation == 0) {
       for (int i = 0; i < 3; ++i) { y[i] = p[i]; yd[i] = vl[i]; }
       return 3;
     }
-    const Matrix3d& R = T.rotation();
     const double a = std::atan2(R(1, 0), R(0, 0));
     const double b = std::atan2(-R(2, 0), std::sqrt(R(0, 0) * R(0, 0) + R(1, 0) * R(1, 0)));
     const double c = std::atan2(R(2, 1), R(2, 2));
@@ -485,25 +502,28 @@ struct Loop {
 
 }  // namespace
 
-extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) { return 4; }
+extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) { return 5; }
 
 // One closed-loop run.  cfg: the plant (see Loop); s0 (ns); steps, dt, sub (ticks per
 // control period; 0: the controller at every RK4 stage); ref0 ((steps + 1) x nref: at
 // k dt), refh, ref1 (steps x nref: at k dt + dt/2 and k dt + dt; read only with sub = 0);
 // records (K = #{k < steps: k % sub == 0} + 1): S (K x ns), U (K x nu), Y, YD (K x ny),
-// status (K); closed chains also drift (K) and internal (K x ni).  aba: per free arm the
-// generated aba (mac_plantgen) or nullptr for Pinocchio's; nullptr for none.  Returns 0, or
-// -1 with the message in err.
+// status (K); closed chains also drift (K) and internal (K x ni).  gen: per free arm two
+// functions of mac_plantgen, its aba and its tool kinematics (nullptr: Pinocchio's
+// templates); nullptr for none.  Returns 0, or -1 with the message in err.
 extern "C" __attribute__((visibility("default"))) int mac_fastsim_run(
     const double* cfg, long ncfg, void* work, void* init_p, void* step_p, int nu, int ny, int nref,
     const double* s0, long steps, double dt, long sub, const double* ref0, const double* refh,
     const double* ref1, double* S, double* U, double* Y, double* YD, int* status, double* drift, double* internal, int ni,
-    void* const* aba, char* err, int nerr) {
+    void* const* gen, char* err, int nerr) {
   try {
     Reader r{cfg, cfg + ncfg};
     Loop loop(r);
-    if (aba)
-      for (size_t a = 0; a < loop.arms.size(); ++a) loop.arms[a].generated = (aba_fn)aba[a];
+    if (gen)
+      for (size_t a = 0; a < loop.arms.size(); ++a) {
+        loop.arms[a].generated = (aba_fn)gen[2 * a];
+        loop.arms[a].generated_tool = (aba_fn)gen[2 * a + 1];
+      }
     init_fn init = (init_fn)init_p;
     step_x_fn step_x = (step_x_fn)step_p;
     const int ns = loop.ns, nx = loop.nx;

@@ -9,15 +9,23 @@
 //
 //   mac_plantgen CFG OUT.c PREFIX   (CFG: the configuration as raw float64)
 //
-// writes PREFIX_aba<a>(q[nv], v[nv], tau[nv], pi[10 nv]) -> ddq[nv] per arm a, CasADi's
-// calling convention (arg, res, iw, w, mem) with PREFIX_aba<a>_work for the work sizes.
+// writes per arm a, in CasADi's calling convention (arg, res, iw, w, mem; PREFIX_..._work for
+// the work sizes):
+//   PREFIX_aba<a>(q[nv], v[nv], tau[nv], pi[10 nv]) -> ddq[nv]
+//   PREFIX_tool<a>(q[nv], v[nv]) -> [p (3), R (9, row-major), v (3), w (3)]: the tool frame's
+//     pose in the world and its velocity in world axes (forwardKinematics,
+//     updateFramePlacements, getFrameVelocity LOCAL_WORLD_ALIGNED, then the arm's base
+//     placement), the loop's Arm::measure.
 #include <pinocchio/autodiff/casadi.hpp>
 #include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/multibody.hpp>
 
 #include "plant_model.hpp"
 
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <iterator>
 #include <vector>
@@ -43,9 +51,10 @@ int main(int argc, char** argv) {
     for (int a = 0; a < narms; ++a) {
       pinocchio::Model model;
       mac_fastsim::read_links(r, model);
-      r.integer();  // the tool frame's joint, its placement, the arm's base: not in the dynamics
-      r.se3();
-      r.se3();
+      const int fparent = r.integer();
+      const pinocchio::SE3 F = r.se3(), world = r.se3();
+      const pinocchio::FrameIndex frame =
+          model.addFrame(pinocchio::Frame("mac_tool", (pinocchio::JointIndex)fparent, F, pinocchio::OP_FRAME));
       typedef pinocchio::ModelTpl<SX> ModelSX;
       ModelSX ms = model.cast<SX>();
       const int nv = model.nv, nj = model.njoints - 1;
@@ -73,6 +82,22 @@ int main(int argc, char** argv) {
       casadi::Function fn(prefix + "_aba" + std::to_string(a), {q, v, tau, pi}, {ddq},
                           casadi::Dict{{"cse", true}});
       gen.add(fn);
+
+      pinocchio::DataTpl<SX> dk(ms);
+      pinocchio::forwardKinematics(ms, dk, pq, ve);
+      pinocchio::updateFramePlacements(ms, dk);
+      const pinocchio::SE3Tpl<SX> T = world.cast<SX>() * dk.oMf[frame];
+      const pinocchio::MotionTpl<SX> m = pinocchio::getFrameVelocity(ms, dk, frame, pinocchio::LOCAL_WORLD_ALIGNED);
+      const Eigen::Matrix<SX, 3, 3> Rw = world.rotation().cast<SX>();
+      const Eigen::Matrix<SX, 3, 1> vl = Rw * m.linear(), w = Rw * m.angular();
+      SX tool = SX::zeros(18, 1);
+      for (int i = 0; i < 3; ++i) {
+        tool(i) = T.translation()[i];
+        for (int j = 0; j < 3; ++j) tool(3 + 3 * i + j) = T.rotation()(i, j);
+        tool(12 + i) = vl[i];
+        tool(15 + i) = w[i];
+      }
+      gen.add(casadi::Function(prefix + "_tool" + std::to_string(a), {q, v}, {tool}, casadi::Dict{{"cse", true}}));
     }
     gen.generate();
     return 0;

@@ -139,7 +139,7 @@ def dynamics_library(plant, system, *, note=None) -> Path | None:
     if type(plant) in _CHAINS:
         return None
     gen = plantgen_program(note=note)
-    h = hashlib.sha256(b"aba 1: structure, zero flags of the dynamic parameters\0")
+    h = hashlib.sha256(b"aba and tool 2: structure, zero flags of the dynamic parameters\0")
     h.update(_plant_config(plant, system, inertias=False).tobytes())
     h.update(gen.parent.name.encode())
     key = h.hexdigest()[:16]
@@ -169,22 +169,32 @@ def dynamics_library(plant, system, *, note=None) -> Path | None:
 
 
 def _check_generated(lib: Path, plant, tol: float = 1e-9) -> None:
-    """The generated aba against ``pinocchio.aba`` on `plant` at a few random states (a build
-    that disagrees is not cached: RuntimeError)."""
+    """The generated aba and tool kinematics against ``pinocchio.aba`` and Pinocchio's frame
+    placement and velocity on `plant` at a few random states (a build that disagrees is not
+    cached: RuntimeError)."""
     dll = ctypes.CDLL(str(lib))
     P = ctypes.POINTER(ctypes.c_double)
+    call = lambda fn, ins, n: (fn((P * len(ins))(*[x.ctypes.data_as(P) for x in ins]),
+                                  (P * 1)((out := np.zeros(n)).ctypes.data_as(P)), None, None, 0), out)[1]
     rng = np.random.default_rng(0)
     for a, arm in enumerate(plant.arms):
-        fn, m = getattr(dll, f"mac_plant_aba{a}"), arm.model
+        m, d = arm.model, arm.data
         pi = np.concatenate([m.inertias[j].toDynamicParameters() for j in range(1, m.njoints)])
         for _ in range(3):
             q, v, tau = rng.uniform(-2, 2, m.nv), rng.uniform(-2, 2, m.nv), rng.uniform(-20, 20, m.nv)
-            out = np.zeros(m.nv)
-            fn((P * 4)(*[x.ctypes.data_as(P) for x in (q, v, tau, pi)]), (P * 1)(out.ctypes.data_as(P)), None, None, 0)
-            ref = pin.aba(m, arm.data, arm.pin_q(q), v, tau)
-            if not np.all(np.abs(out - ref) <= tol * max(1.0, float(np.abs(ref).max()))):
-                raise RuntimeError(f"the generated aba of arm {a} differs from pinocchio.aba by "
-                                   f"{np.abs(out - ref).max():.3g}: not used")
+            pq = arm.pin_q(q)
+            want = pin.aba(m, d, pq, v, tau).copy()
+            pin.forwardKinematics(m, d, pq, v)
+            pin.updateFramePlacements(m, d)
+            T = arm.world * d.oMf[arm.tool_frame]
+            mo = pin.getFrameVelocity(m, d, arm.tool_frame, pin.LOCAL_WORLD_ALIGNED)
+            R0 = arm.world.rotation
+            tool = np.r_[T.translation, T.rotation.ravel(), R0 @ mo.linear, R0 @ mo.angular]
+            for what, got, ref in (("aba", call(getattr(dll, f"mac_plant_aba{a}"), (q, v, tau, pi), m.nv), want),
+                                   ("tool kinematics", call(getattr(dll, f"mac_plant_tool{a}"), (q, v), 18), tool)):
+                if not np.all(np.abs(got - ref) <= tol * max(1.0, float(np.abs(ref).max()))):
+                    raise RuntimeError(f"the generated {what} of arm {a} differs from Pinocchio's by "
+                                       f"{np.abs(got - ref).max():.3g}: not used")
 
 
 def _controller_library(outdir: Path, name: str) -> Path:
@@ -357,10 +367,11 @@ def simulate_fast(controller, system, reference, q0, qd0=None, *, duration: floa
     (:func:`fallback_reason`: float controllers, sensor-reading controllers) run the Python
     loop, or raise NotImplementedError with ``fallback=False``.
 
-    `dynamics` picks the free arms' forward dynamics: ``"generated"`` (default) Pinocchio's
-    aba unrolled for the arm's structure (:func:`dynamics_library`; about 4x fewer
-    instructions than Pinocchio's templates, equal to them to round-off, 5e-16 relative),
-    ``"pinocchio"`` Pinocchio's templates (``pinocchio::aba``) as the Python plant calls them.
+    `dynamics` picks the free arms' forward dynamics and tool kinematics: ``"generated"``
+    (default) Pinocchio's aba and forward kinematics unrolled for the arm's structure
+    (:func:`dynamics_library`; the aba in about 4x fewer instructions than Pinocchio's
+    templates, equal to them to round-off, 5e-16 relative), ``"pinocchio"`` Pinocchio's
+    templates (``pinocchio::aba``, ``forwardKinematics``) as the Python plant calls them.
     The closed chains always run Pinocchio's constraintDynamics.  Many runs of one set-up
     (a campaign): :class:`CompiledLoop`."""
     try:
@@ -419,6 +430,8 @@ class CompiledLoop:
             self.ref1 = _sample(reference, k * dt + dt, rmax, ny).reshape(steps, nref)
         else:
             self.refh = self.ref1 = np.zeros((1, nref))
+        R0 = self.ref0[self.need].reshape(len(self.t), ny, rmax + 1)
+        self._yd, self._ydd = R0[:, :, 0].copy(), R0[:, :, 1].copy()
         self._fs = _load(fastsim_library())
         ctl = _load(_controller_library(outdir, name))
         ws = getattr(ctl, f"{name}_work_size")
@@ -442,16 +455,17 @@ class CompiledLoop:
 
         self._actuation = actuation(system)
 
-    def _aba(self, plant):
-        """The generated aba per arm for `plant` (None: Pinocchio's templates)."""
+    def _generated(self, plant):
+        """The generated aba and tool kinematics per arm for `plant` (None: Pinocchio's templates)."""
         if self.dynamics != "generated":
             return None
         gen = dynamics_library(plant, self.system)
         if gen is None:
             return None
         lib = _load(gen)
-        return (ctypes.c_void_p * len(plant.arms))(
-            *[ctypes.cast(getattr(lib, f"mac_plant_aba{a}"), ctypes.c_void_p) for a in range(len(plant.arms))])
+        return (ctypes.c_void_p * (2 * len(plant.arms)))(
+            *[ctypes.cast(getattr(lib, f"mac_plant_{what}{a}"), ctypes.c_void_p)
+              for a in range(len(plant.arms)) for what in ("aba", "tool")])
 
     def run(self, perturbation: float = 0.0, params=None) -> SimResult:
         """One closed loop on the plant with `perturbation` / `params` (:func:`simulate`'s)."""
@@ -459,7 +473,7 @@ class CompiledLoop:
         plant = make_plant(system, perturbation, params)
         s0 = np.ascontiguousarray(plant.initial_state(self.q0, self.qd0, self.x0), float)
         cfg = _plant_config(plant, system)
-        aba = self._aba(plant)
+        gen = self._generated(plant)
         K, ns = len(self.t), len(s0)
         S, U = np.zeros((K, ns)), np.zeros((K, nu))
         Y, YD = np.zeros((K, ny)), np.zeros((K, ny))
@@ -473,7 +487,7 @@ class CompiledLoop:
         rc = self._run(D(cfg), len(cfg), ctypes.cast(self._work, ctypes.c_void_p),
                        ctypes.cast(self._init, ctypes.c_void_p), ctypes.cast(self._step, ctypes.c_void_p), nu, ny,
                        nref, D(s0), steps, self.dt, 0 if self.rate is None else sub, D(self.ref0), D(self.refh),
-                       D(self.ref1), D(S), D(U), D(Y), D(YD), D(status), D(drift), D(internal), ni, aba, err,
+                       D(self.ref1), D(S), D(U), D(Y), D(YD), D(status), D(drift), D(internal), ni, gen, err,
                        len(err))
         t_loop = time.perf_counter() - t_loop
         if rc != 0:
@@ -488,8 +502,7 @@ class CompiledLoop:
         q, qd, ext = S[:, :n], S[:, n:2 * n], S[:, 2 * n:]
         if chain:
             q, qd, ext = S[:, :n], S[:, plant._nc:plant._nc + n], S[:, plant._nc + plant._nv:]
-        R0 = self.ref0[self.need].reshape(K, ny := self.ny, self.rmax + 1)
-        yd, ydd = R0[:, :, 0], R0[:, :, 1]
+        yd, ydd = self._yd, self._ydd
         extra = {}
         if isinstance(plant, MotorPlant):
             cur = ext.copy() if plant.electrical else (U - plant.ke * plant.G * qd) / plant.R
@@ -498,13 +511,13 @@ class CompiledLoop:
             extra["current"] = cur
         elif isinstance(plant, (FlexiblePlant, FlexibleClosedChainPlant)):
             tau = plant.K * (ext[:, :n] - q)
-            x = np.hstack([q, qd, ext]) if chain else S.copy()
-            extra = {"theta": ext[:, :n].copy(), "theta_d": ext[:, n:].copy()}
+            x = np.hstack([q, qd, ext]) if chain else S
+            extra = {"theta": ext[:, :n], "theta_d": ext[:, n:]}
         elif chain:
-            tau, x = U.copy(), np.hstack([q, qd])
-        else:
-            tau, x = U.copy(), S.copy()
-        res = SimResult(t=self.t.copy(), q=q.copy(), qd=qd.copy(), tau=tau, e=wrap_angles(Y - yd, self._mask),
+            tau, x = U, np.hstack([q, qd])
+        else:  # the records share S and U (views, not copies: a campaign runs thousands)
+            tau, x = U, S
+        res = SimResult(t=self.t.copy(), q=q, qd=qd, tau=tau, e=wrap_angles(Y - yd, self._mask),
                         ed=YD - ydd, status=status.astype(int), drift=drift, internal=internal, y=Y, yd=yd.copy(),
                         x=x, u=U, position_rows=self._positions, angles=self._mask, names=self._names,
                         joint_names=self._jnames, revolute=self._revolute.copy(), actuation=self._actuation,
