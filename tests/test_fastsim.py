@@ -194,3 +194,21 @@ def test_friction_in_the_compiled_loop(tmp_path, name):
     _same(a, b, CHAIN_TOL)
     free = simulate_fast(ctrl, system, ref, q0, fallback=False, **{**kw, "params": None})
     assert np.abs(free.q - b.q).max() > 1e-6  # the friction acted
+
+
+@pytest.mark.parametrize("name", ["ur5", "two_planar3"])
+def test_one_compiled_loop_many_plants(tmp_path, name):
+    """A CompiledLoop reuses its plant between runs (inertias reset, params applied): every
+    run equals a fresh simulate_fast with the same params, bit for bit, in any order."""
+    from mac.campaign import draw_params
+    from mac.harness.fastsim import CompiledLoop
+
+    system, ctrl, q0, ref = _case(tmp_path, name)
+    kw = dict(duration=0.2, dt=1e-3, rate=1000.0)
+    loop = CompiledLoop(ctrl, system, ref, q0, **kw)
+    A, _ = draw_params(system, 0.3, 1, 0, viscous=0.5)
+    B, _ = draw_params(system, 0.3, 1, 1)
+    fresh = {k: simulate_fast(ctrl, system, ref, q0, params=p, **kw) for k, p in (("A", A), ("B", B), ("none", None))}
+    for k, p in (("A", A), ("B", B), ("A", A), ("none", None), ("B", B)):
+        _same(loop.run(params=p), fresh[k], 0.0)
+    _same(loop.run(perturbation=0.2), simulate_fast(ctrl, system, ref, q0, perturbation=0.2, **kw), 0.0)

@@ -454,14 +454,40 @@ class CompiledLoop:
         from ..laws import actuation
 
         self._actuation = actuation(system)
+        # the plant of the runs without a perturbation, rebuilt by resetting its inertias and
+        # friction rather than from the URDF (make_plant: 1 ms, a campaign's sample 30 ms)
+        self._plant = nominal
+        self._slots = nominal.param_slots()
+        self._nominal = {name: [model.inertias[j].copy() for j in ids] for name, (model, ids) in self._slots.items()}
+        self._libs: dict[bytes, Path] = {}
+
+    def _make_plant(self, perturbation: float, params):
+        """make_plant(system, perturbation, params), the nominal plant reset and reused when
+        there is no perturbation (the same numbers: its inertias are the nominal ones with
+        `params` applied, as make_plant applies them)."""
+        from .plants import apply_params, friction_params
+
+        if perturbation:
+            return make_plant(self.system, perturbation, params)
+        plant = self._plant
+        for name, (model, ids) in self._slots.items():
+            for j, I in zip(ids, self._nominal[name]):
+                model.inertias[j] = I.copy()
+        apply_params(params, self._slots)
+        plant.friction = friction_params(params, self.system.arms)
+        return plant
 
     def _generated(self, plant):
         """The generated aba and tool kinematics per arm for `plant` (None: Pinocchio's templates)."""
         if self.dynamics != "generated":
             return None
-        gen = dynamics_library(plant, self.system)
-        if gen is None:
+        if type(plant) in _CHAINS:
             return None
+        pattern = b"".join((arm.model.inertias[j].toDynamicParameters() == 0.0).tobytes()
+                           for arm in plant.arms for j in range(1, arm.model.njoints))
+        gen = self._libs.get(pattern)  # the structure is this loop's: the zero pattern picks the build
+        if gen is None:
+            gen = self._libs[pattern] = dynamics_library(plant, self.system)
         lib = _load(gen)
         return (ctypes.c_void_p * (2 * len(plant.arms)))(
             *[ctypes.cast(getattr(lib, f"mac_plant_{what}{a}"), ctypes.c_void_p)
@@ -470,7 +496,7 @@ class CompiledLoop:
     def run(self, perturbation: float = 0.0, params=None) -> SimResult:
         """One closed loop on the plant with `perturbation` / `params` (:func:`simulate`'s)."""
         system, nu, ny, nref, steps, sub = self.system, self.nu, self.ny, self.nref, self.steps, self.sub
-        plant = make_plant(system, perturbation, params)
+        plant = self._make_plant(perturbation, params)
         s0 = np.ascontiguousarray(plant.initial_state(self.q0, self.qd0, self.x0), float)
         cfg = _plant_config(plant, system)
         gen = self._generated(plant)
