@@ -11,7 +11,13 @@ Pinocchio models are handed over per run joint by joint as the Python plant
 (:func:`mac.harness.plants.make_plant`) has built them, so ``perturbation`` and ``params``
 apply unchanged and the plant stays Pinocchio's (``aba``), independent of the controller's
 model.  The reference is sampled in Python at every time the loop reads it (vectorized for
-:class:`mac.design.QuinticMove` and :class:`mac.design.RestToRest`).
+:class:`mac.design.QuinticMove` and :class:`mac.design.RestToRest`), once per
+:class:`CompiledLoop`.
+
+The free arms' forward dynamics and tool kinematics are by default Pinocchio's templates
+evaluated on ``casadi::SX`` and written out as C (:func:`dynamics_library`,
+``csrc/fastsim/mac_plantgen.cpp``): the same algorithm, unrolled for the arm, about a fifth of
+the instructions of the templates' ``aba``; ``dynamics="pinocchio"`` calls the templates.
 
 Done: free arms (one or several), rigid torque-driven, DC motors (voltage input, L > 0 or
 L = 0), flexible joints; the rigid closed chain (:class:`mac.harness.plants.ClosedChainPlant`:
