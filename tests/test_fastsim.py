@@ -212,3 +212,23 @@ def test_one_compiled_loop_many_plants(tmp_path, name):
     for k, p in (("A", A), ("B", B), ("A", A), ("none", None), ("B", B)):
         _same(loop.run(params=p), fresh[k], 0.0)
     _same(loop.run(perturbation=0.2), simulate_fast(ctrl, system, ref, q0, perturbation=0.2, **kw), 0.0)
+
+
+def test_without_generated_dynamics_the_templates_run(tmp_path, monkeypatch, capsys):
+    """A machine where the generated dynamics cannot be built (no casadi headers, no compiler)
+    runs Pinocchio's templates, says so once on stderr, and gets the same results."""
+    from mac.harness import fastsim
+
+    system, ctrl, q0, ref = _case(tmp_path, "ur5")
+    kw = dict(duration=0.2, dt=1e-3, rate=1000.0, perturbation=0.1)
+    want = simulate_fast(ctrl, system, ref, q0, dynamics="pinocchio", **kw)
+
+    def unavailable(plant, system, note=None):
+        raise RuntimeError("the casadi wheel has no C++ headers (/x/include): no generated plant dynamics")
+
+    monkeypatch.setattr(fastsim, "dynamics_library", unavailable)
+    loop = fastsim.CompiledLoop(ctrl, system, ref, q0, duration=0.2, dt=1e-3, rate=1000.0)
+    _same(loop.run(perturbation=0.1), want, 0.0)
+    _same(loop.run(perturbation=0.1), want, 0.0)
+    err = capsys.readouterr().err
+    assert err.count("generated plant dynamics are unavailable") == 1 and loop.dynamics == "pinocchio"

@@ -493,7 +493,16 @@ class CompiledLoop:
                            for arm in plant.arms for j in range(1, arm.model.njoints))
         gen = self._libs.get(pattern)  # the structure is this loop's: the zero pattern picks the build
         if gen is None:
-            gen = self._libs[pattern] = dynamics_library(plant, self.system)
+            from ..build import MissingTool
+
+            try:
+                gen = self._libs[pattern] = dynamics_library(plant, self.system)
+            except (RuntimeError, OSError, MissingTool) as exc:  # no casadi headers, no compiler: the templates
+                print(f"mac: the generated plant dynamics are unavailable ({str(exc).splitlines()[0][:200]}); "
+                      "the compiled loop runs Pinocchio's templates (the same results, slower)",
+                      file=sys.stderr, flush=True)
+                self.dynamics = "pinocchio"
+                return None
         lib = _load(gen)
         return (ctypes.c_void_p * (2 * len(plant.arms)))(
             *[ctypes.cast(getattr(lib, f"mac_plant_{what}{a}"), ctypes.c_void_p)
