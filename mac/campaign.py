@@ -260,11 +260,11 @@ def _run(controller, sc: _Scenario, loop, params: dict) -> dict:
     whose states leave the finite numbers (a diverged plant) counts as inf, with its message."""
     from .harness.simulate import simulate
 
-    sim = sc.system.simulation
     try:
         if loop is not None:
             r = loop.run(params=params)
         else:
+            sim = sc.system.simulation
             r = simulate(controller, sc.system, sc.reference, sc.q0, sc.qd0, duration=sim.duration, dt=sim.dt,
                          rate=sim.rate, params=params)
     except (ValueError, RuntimeError, FloatingPointError, np.linalg.LinAlgError) as exc:

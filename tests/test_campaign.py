@@ -234,3 +234,30 @@ def test_cli_campaign_and_rerun(ur5, capsys, tmp_path):
     text = capsys.readouterr().out
     m = doc["runs"][1]["metrics"]["lq"]["position"]
     assert f"max position error {1e3 * m:.6g} mm" in text
+
+
+def test_a_diverged_or_failed_run_counts_as_inf():
+    """States that leave the finite numbers, or a loop that raises, give inf metrics with the
+    reason, so the percentiles show them instead of NaN."""
+    import types
+
+    nan = float("nan")
+    diverged = types.SimpleNamespace(tau=np.array([[1.0, nan]]), status=np.array([0, 4]),
+                                     max_orientation_error=lambda: nan, max_position_error=lambda: nan,
+                                     max_velocity_error=lambda: 1.0)
+
+    class Loop:
+        def __init__(self, result=None, exc=None):
+            self.result, self.exc = result, exc
+
+        def run(self, params=None):
+            if self.exc:
+                raise self.exc
+            return self.result
+
+    sc = types.SimpleNamespace(system=None)
+    m = C._run(None, sc, Loop(diverged), {})
+    assert m["position"] == m["orientation"] == m["velocity"] == m["torque"] == float("inf")
+    assert m["status"] == 4 and m["error"].startswith("diverged") and m["loop"] == "compiled"
+    m = C._run(None, sc, Loop(exc=RuntimeError("fastsim: ny")), {})
+    assert m["position"] == float("inf") and m["error"] == "RuntimeError: fastsim: ny"

@@ -45,8 +45,8 @@ using mac_fastsim::Reader;
 using mac_fastsim::read_links;
 
 typedef int (*step_x_fn)(void*, double, const double*, const double*, const double*, double*);
-// Pinocchio's aba generated for one arm (mac_plantgen.cpp, CasADi's calling convention)
-typedef int (*aba_fn)(const double**, double**, long long*, double*, int);
+// a function of mac_plantgen.cpp (an arm's aba or tool kinematics), CasADi's calling convention
+typedef int (*casadi_fn)(const double**, double**, long long*, double*, int);
 
 // the joints' friction b qd + fc tanh(qd / eps) (mac.harness.plants.joint_friction),
 // subtracted from the torque on the links; off unless the configuration gives it
@@ -79,8 +79,8 @@ struct Arm {
   int nv = 0;
   std::vector<std::pair<int, int>> unbounded;
   VectorXd pq, qd, tau;
-  aba_fn generated = nullptr;  // the generated aba, or Pinocchio's templates (nullptr)
-  aba_fn generated_tool = nullptr;  // the generated tool pose and velocity (mac_plantgen), or nullptr
+  casadi_fn generated = nullptr;  // the generated aba, or Pinocchio's templates (nullptr)
+  casadi_fn generated_tool = nullptr;  // the generated tool pose and velocity (mac_plantgen), or nullptr
   VectorXd pi;                 // its inputs: the links' dynamic parameters (10 per link)
 
   explicit Arm(Reader& r) {
@@ -521,8 +521,8 @@ extern "C" __attribute__((visibility("default"))) int mac_fastsim_run(
     Loop loop(r);
     if (gen)
       for (size_t a = 0; a < loop.arms.size(); ++a) {
-        loop.arms[a].generated = (aba_fn)gen[2 * a];
-        loop.arms[a].generated_tool = (aba_fn)gen[2 * a + 1];
+        loop.arms[a].generated = (casadi_fn)gen[2 * a];
+        loop.arms[a].generated_tool = (casadi_fn)gen[2 * a + 1];
       }
     init_fn init = (init_fn)init_p;
     step_x_fn step_x = (step_x_fn)step_p;
