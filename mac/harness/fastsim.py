@@ -81,6 +81,27 @@ def fastsim_library(*, note=None) -> Path:
     return _BUILT["library"]
 
 
+def _build_programs(dynamics: str) -> Path:
+    """fastsim_library(), with mac_plantgen compiled beside it on first use when the loop will
+    need it (two C++ builds of minutes each, on two cores at once); returns the loop's library."""
+    import threading
+
+    pending = None
+    if dynamics == "generated" and "plantgen" not in _BUILT and not os.environ.get("MAC_PLANTGEN"):
+        def build():
+            try:
+                plantgen_program()
+            except Exception:  # said again, and handled, where the loop asks for it
+                pass
+        pending = threading.Thread(target=build, daemon=True)
+        pending.start()
+    try:
+        return fastsim_library()
+    finally:
+        if pending is not None:
+            pending.join()
+
+
 def plantgen_program(*, note=None) -> Path:
     """``mac_plantgen`` (``csrc/fastsim/mac_plantgen.cpp``): Pinocchio's aba evaluated on
     ``casadi::SX`` and written out as C by CasADi's code generator, built on first use (a few
@@ -438,7 +459,7 @@ class CompiledLoop:
             self.refh = self.ref1 = np.zeros((1, nref))
         R0 = self.ref0[self.need].reshape(len(self.t), ny, rmax + 1)
         self._yd, self._ydd = R0[:, :, 0].copy(), R0[:, :, 1].copy()
-        self._fs = _load(fastsim_library())
+        self._fs = _load(_build_programs(dynamics))
         ctl = _load(_controller_library(outdir, name))
         ws = getattr(ctl, f"{name}_work_size")
         ws.restype = ctypes.c_size_t
