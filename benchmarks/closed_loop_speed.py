@@ -117,7 +117,7 @@ def instructions(args) -> None:
                     continue
                 n = int(m.group(1).replace(",", ""))
                 for key, pat in (("generated plant", "/plant-"), ("loop and Pinocchio's templates", "mac_fastsim.so"),
-                                 ("controller", "_mac_fastctl_"), ("libm", "libm.so")):
+                                 ("controller", "_mac_fastctl_"), ("libm (the whole process)", "libm.so")):
                     if pat in line:
                         parts[key] += n
             total = sum(parts.values())
