@@ -41,7 +41,7 @@ from ..laws import formulation
 from ..model import euler_zyx, output_layout
 from ..schema import NULL_DAMPING
 
-__all__ = ["BenchResult", "ReferenceUnavailable", "bench", "reference_binary", "reference_torques",
+__all__ = ["BenchResult", "ReferenceUnavailable", "bench", "cached_build", "reference_binary", "reference_torques",
            "write_reference_config", "write_urdf"]
 
 BENCH_FLAGS = ["-std=c99", "-O3", "-march=native", "-DNDEBUG"]
@@ -155,10 +155,9 @@ def reference_command(prefix: Path | None = None) -> list[str]:
             f"-I{inc}", f"-I{inc / 'eigen3'}"]
 
 
-def _reference_key(cmd: list[str]) -> str:
-    """Hash of the source, the command, the compiler and what -march=native means here."""
-    h = hashlib.sha256(REFERENCE_SOURCE.read_bytes())
-    h.update("\0".join(cmd).encode())
+def _compiler_key(cmd: list[str]) -> str:
+    """Hash of the command, the compiler and what -march=native means here."""
+    h = hashlib.sha256("\0".join(cmd).encode())
     for probe in (["--version"], ["-march=native", "-Q", "--help=target"]):
         try:
             r = subprocess.run([cmd[0], *probe], capture_output=True, text=True)
@@ -166,7 +165,38 @@ def _reference_key(cmd: list[str]) -> str:
         except OSError as exc:
             raise ReferenceUnavailable(f"no C++ compiler ({cmd[0]}: {exc}); install g++ or set CXX") from None
     h.update(platform.machine().encode())
-    return h.hexdigest()[:16]
+    return h.hexdigest()
+
+
+def cached_build(kind: str, filename: str, sources: list[Path], cmd: list[str], link: list[str] = (), *,
+                 note=None, error: type[Exception] = RuntimeError) -> Path:
+    """``cmd SOURCE -o OUT link`` (SOURCE = ``sources[0]``; the rest, headers, are hashed too)
+    built once into ``cache_root()/KIND-<hash>/FILENAME``, the hash covering the sources, the
+    command and the compiler; concurrent first uses wait for one build (``flock``).  The build
+    takes minutes: `note` (default: a line on stderr) is told.  A failed build raises `error`."""
+    h = hashlib.sha256()
+    for src in sources:
+        h.update(src.read_bytes())
+    h.update(_compiler_key([*cmd, *link]).encode())
+    root = cache_root()
+    folder = root / f"{kind}-{h.hexdigest()[:16]}"
+    out = folder / filename
+    if out.is_file():
+        return out
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(root / f"{folder.name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if out.is_file():  # built by whoever held the lock
+            return out
+        (note or (lambda m: print(m, file=sys.stderr, flush=True)))(
+            f"mac: building {sources[0].name} (a few minutes, once; cached in {folder})")
+        tmp = folder / f".{filename}.{os.getpid()}"
+        r = subprocess.run([*cmd, str(sources[0]), "-o", str(tmp), *link], capture_output=True, text=True)
+        if r.returncode != 0:
+            tmp.unlink(missing_ok=True)
+            raise error(f"{sources[0].name} did not compile ({cmd[0]}): " + (r.stderr or r.stdout).strip()[-1500:])
+        os.replace(tmp, out)
+    return out
 
 
 def cache_root() -> Path:
@@ -179,9 +209,8 @@ def reference_binary(*, note=None) -> Path:
 
     ``$MAC_REFERENCE`` names a prebuilt binary (used as is).  Otherwise the program is
     compiled from ``csrc/reference/mac_reference.cpp`` (:func:`reference_command`) into
-    ``$XDG_CACHE_HOME/mac/reference-<hash>/`` (``~/.cache`` without it), the hash covering
-    the source, the flags and the compiler; concurrent first uses wait for one build
-    (``flock``).  The build takes a few minutes: `note` (default: a line on stderr) is told.
+    ``$XDG_CACHE_HOME/mac/reference-<hash>/`` (``~/.cache`` without it) by
+    :func:`cached_build`, as the compiled loop's programs are.
 
     Raises
     ------
@@ -192,28 +221,8 @@ def reference_binary(*, note=None) -> Path:
         if not os.access(exe, os.X_OK):
             raise ReferenceUnavailable(f"MAC_REFERENCE={exe} is not an executable")
         return exe
-    cmd = reference_command()
-    root = cache_root()
-    folder = root / f"reference-{_reference_key(cmd)}"
-    exe = folder / "mac_reference"
-    if exe.is_file():
-        return exe
-    folder.mkdir(parents=True, exist_ok=True)
-    with open(root / f"{folder.name}.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        if exe.is_file():  # built by whoever held the lock
-            return exe
-        (note or (lambda m: print(m, file=sys.stderr, flush=True)))(
-            f"mac bench: building the Pinocchio reference {REFERENCE_SOURCE.name} (a few minutes, once; "
-            f"cached in {folder})")
-        tmp = folder / f".mac_reference.{os.getpid()}"
-        r = subprocess.run([*cmd, str(REFERENCE_SOURCE), "-o", str(tmp)], capture_output=True, text=True)
-        if r.returncode != 0:
-            tmp.unlink(missing_ok=True)
-            raise ReferenceUnavailable(f"the reference did not compile ({cmd[0]}): "
-                                       + (r.stderr or r.stdout).strip()[-1500:])
-        os.replace(tmp, exe)
-    return exe
+    return cached_build("reference", "mac_reference", [REFERENCE_SOURCE], reference_command(), note=note,
+                        error=ReferenceUnavailable)
 
 
 def _row(x) -> str:

@@ -33,7 +33,6 @@ differences).  Not done: float controllers and controllers reading sensor values
 from __future__ import annotations
 
 import ctypes
-import fcntl
 import hashlib
 import os
 import shutil
@@ -70,14 +69,14 @@ _BUILT: dict[str, Path] = {}
 def fastsim_library(*, note=None) -> Path:
     """The compiled loop, built on first use (a few minutes) and cached; ``$MAC_FASTSIM``
     names a prebuilt one."""
-    from .bench import reference_command
+    from .bench import cached_build, reference_command
 
     if os.environ.get("MAC_FASTSIM"):
         return Path(os.environ["MAC_FASTSIM"])
     if "library" not in _BUILT:  # the key probes the compiler (two subprocesses): once per process
         cmd = reference_command() + ["-fPIC", "-shared", "-fvisibility=hidden", "-Wl,-Bsymbolic"]
-        _BUILT["library"] = _cached_build("fastsim", "mac_fastsim.so", [FASTSIM_SOURCE, PLANT_MODEL_HEADER],
-                                          cmd, [], note)
+        _BUILT["library"] = cached_build("fastsim", "mac_fastsim.so", [FASTSIM_SOURCE, PLANT_MODEL_HEADER], cmd,
+                                         note=note)
     return _BUILT["library"]
 
 
@@ -109,7 +108,7 @@ def plantgen_program(*, note=None) -> Path:
     ``libcasadi``) and cached; ``$MAC_PLANTGEN`` names a prebuilt one."""
     import casadi
 
-    from .bench import reference_command
+    from .bench import cached_build, reference_command
 
     if os.environ.get("MAC_PLANTGEN"):
         return Path(os.environ["MAC_PLANTGEN"])
@@ -118,39 +117,9 @@ def plantgen_program(*, note=None) -> Path:
         if not (lib / "include" / "casadi" / "casadi.hpp").is_file():
             raise RuntimeError(f"the casadi wheel has no C++ headers ({lib / 'include'}): no generated plant dynamics")
         cmd = reference_command() + [f"-I{lib / 'include'}"]
-        _BUILT["plantgen"] = _cached_build("plantgen", "mac_plantgen", [PLANTGEN_SOURCE, PLANT_MODEL_HEADER], cmd,
-                                           [f"-L{lib}", "-lcasadi", f"-Wl,-rpath,{lib}"], note)
+        _BUILT["plantgen"] = cached_build("plantgen", "mac_plantgen", [PLANTGEN_SOURCE, PLANT_MODEL_HEADER], cmd,
+                                          [f"-L{lib}", "-lcasadi", f"-Wl,-rpath,{lib}"], note=note)
     return _BUILT["plantgen"]
-
-
-def _cached_build(kind: str, filename: str, sources: list[Path], cmd: list[str], link: list[str], note) -> Path:
-    """``cmd SOURCE -o OUT link`` once into ``cache_root()/KIND-<hash>/FILENAME`` (the hash of
-    the sources, the command and the compiler); concurrent first uses wait for one build."""
-    from .bench import _reference_key, cache_root
-
-    h = hashlib.sha256()
-    for src in sources:
-        h.update(src.read_bytes())
-    h.update(_reference_key(cmd + link).encode())
-    root = cache_root()
-    folder = root / f"{kind}-{h.hexdigest()[:16]}"
-    out = folder / filename
-    if out.is_file():
-        return out
-    folder.mkdir(parents=True, exist_ok=True)
-    with open(root / f"{folder.name}.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        if out.is_file():
-            return out
-        (note or (lambda m: print(m, file=sys.stderr, flush=True)))(
-            f"mac: building {sources[0].name} (a few minutes, once; cached in {folder})")
-        tmp = folder / f".{filename}.{os.getpid()}"
-        r = subprocess.run([*cmd, str(sources[0]), "-o", str(tmp), *link], capture_output=True, text=True)
-        if r.returncode != 0:
-            tmp.unlink(missing_ok=True)
-            raise RuntimeError(f"{sources[0].name} did not build: " + (r.stderr or r.stdout).strip()[-1500:])
-        os.replace(tmp, out)
-    return out
 
 
 def dynamics_library(plant, system, *, note=None) -> Path | None:
