@@ -100,8 +100,11 @@ def test_friction_draws(ur5, distribution):
     assert np.array_equal(v, 2.0 * e["arm"]["viscous"])
     many = np.concatenate([C.draw_params(ur5, 0.3, 5, i, distribution, viscous=1.0)[0]["arm"]["viscous"]
                            for i in range(300)])
-    # uniform: mean 1/2; |z|/3 of a standard normal truncated at 3: mean about 0.2638
-    assert abs(many.mean() - (0.5 if distribution == "uniform" else 0.2638)) < 0.03
+    # the fractions' means: 1/2 (uniform), E|z| / 3 of a standard normal truncated at +-3
+    from scipy.stats import truncnorm
+
+    mean = 0.5 if distribution == "uniform" else truncnorm(-3, 3).expect(abs) / 3  # 0.2637
+    assert abs(many.mean() - mean) < 0.03  # 1800 draws: the standard error is about 0.007
 
 
 def test_unmodelled_friction_costs_tracking(ur5):

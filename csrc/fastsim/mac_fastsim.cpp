@@ -52,22 +52,23 @@ typedef int (*casadi_fn)(const double**, double**, long long*, double*, int);
 // subtracted from the torque on the links; off unless the configuration gives it
 struct Friction {
   bool on = false;
-  VectorXd b, fc;
+  VectorXd b, fc, out;  // out: the torques after friction
   double eps = 1.0;
   void read(Reader& r, int n) {
     on = r.integer() != 0;
     if (!on) return;
     b.resize(n);
     fc.resize(n);
+    out.resize(n);
     for (int i = 0; i < n; ++i) b[i] = r.next();
     for (int i = 0; i < n; ++i) fc[i] = r.next();
     eps = r.next();
   }
-  // out = t - friction(v) (n); returns out, or t itself when off
-  const double* apply(const double* t, const double* v, double* out, int n) const {
+  // t - friction(v) over the n joints, or t itself when off
+  const double* apply(const double* t, const double* v) {
     if (!on) return t;
-    for (int i = 0; i < n; ++i) out[i] = t[i] - (b[i] * v[i] + fc[i] * std::tanh(v[i] / eps));
-    return out;
+    for (int i = 0; i < out.size(); ++i) out[i] = t[i] - (b[i] * v[i] + fc[i] * std::tanh(v[i] / eps));
+    return out.data();
   }
 };
 
@@ -188,7 +189,6 @@ struct Chain {
   VectorXd K, Jr, spring;  // flexible (FlexibleClosedChainPlant): springs and rotors
   bool flex = false;
   Friction friction;
-  VectorXd tf;
 
   explicit Chain(Reader& r) {
     using namespace pinocchio;
@@ -243,7 +243,7 @@ struct Chain {
   void accel(const double* x, const double* vv, const double* t, double* out) {
     for (int i = 0; i < nc; ++i) c[i] = x[i];
     for (int i = 0; i < nv; ++i) v[i] = vv[i];
-    const double* tl = friction.apply(t, vv, tf.data(), nth);
+    const double* tl = friction.apply(t, vv);
     for (int i = 0; i < nth; ++i) tau[i] = tl[i];
     for (int i = nth; i < nv; ++i) tau[i] = 0.0;
     pinocchio::constraintDynamics(model, data, c, v, tau, cms, cds, prox);
@@ -342,7 +342,6 @@ struct Loop {
   VectorXd tau, acc;
 
   Friction friction;  // the free arms' (a chain's is its own)
-  VectorXd tf;
   std::unique_ptr<Chain> chain;
   int nd = 0;  // ds/dt's size (the tangent space)
   std::vector<double> dxv, zero, dsm, dxm, sp, sm;
@@ -368,7 +367,6 @@ struct Loop {
       sp.resize(ns);
       sm.resize(ns);
       chain->friction.read(r, nq);
-      chain->tf.resize(nq);
       return;
     }
     for (int a = 0; a < narms; ++a) {
@@ -380,7 +378,6 @@ struct Loop {
     if (kind == 1) { vec(G); vec(kt); vec(ke); vec(R); vec(L); vec(Br); }
     if (kind == 2) { vec(K); vec(Jr); }
     friction.read(r, nq);
-    tf.resize(nq);
     ns = 2 * nq + (kind == 1 && electrical ? nq : 0) + (kind == 2 ? 2 * nq : 0);
     nx = (kind == 1 && !electrical) ? 2 * nq : ns;
     nd = ns;
@@ -389,7 +386,7 @@ struct Loop {
   }
 
   void links(const double* q, const double* v, const double* t, double* out) {
-    t = friction.apply(t, v, tf.data(), nq);
+    t = friction.apply(t, v);
     for (size_t a = 0; a < arms.size(); ++a) arms[a].accel(q + start[a], v + start[a], t + start[a], out + start[a]);
   }
 

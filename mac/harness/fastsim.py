@@ -16,8 +16,9 @@ model.  The reference is sampled in Python at every time the loop reads it (vect
 
 The free arms' forward dynamics and tool kinematics are by default Pinocchio's templates
 evaluated on ``casadi::SX`` and written out as C (:func:`dynamics_library`,
-``csrc/fastsim/mac_plantgen.cpp``): the same algorithm, unrolled for the arm, about a fifth of
-the instructions of the templates' ``aba``; ``dynamics="pinocchio"`` calls the templates.
+``csrc/fastsim/mac_plantgen.cpp``): the same algorithm, unrolled for the arm (on the UR5 about
+1,900 instructions an ``aba`` against 11,000 through the templates, callgrind);
+``dynamics="pinocchio"`` calls the templates.
 
 Done: free arms (one or several), rigid torque-driven, DC motors (voltage input, L > 0 or
 L = 0), flexible joints; the rigid closed chain (:class:`mac.harness.plants.ClosedChainPlant`:
@@ -135,7 +136,7 @@ def dynamics_library(plant, system, *, note=None) -> Path | None:
     if type(plant) in _CHAINS:
         return None
     gen = plantgen_program(note=note)
-    h = hashlib.sha256(b"aba and tool 2: structure, zero flags of the dynamic parameters\0")
+    h = hashlib.sha256(b"aba and tool 3: structure, zero flags of the dynamic parameters\0")
     h.update(_plant_config(plant, system, inertias=False).tobytes())
     h.update(gen.parent.name.encode())
     key = h.hexdigest()[:16]
@@ -259,8 +260,7 @@ def _plant_config(plant, system, inertias: bool = True) -> np.ndarray:
             axis = np.asarray(jm.extract().axis, float) if code in (3, 7, 11) else np.zeros(3)
             M, I = m.jointPlacements[j], m.inertias[j]
             out += [code, m.parents[j], *axis, *M.rotation.ravel(), *M.translation]
-            out += [I.mass, *I.lever, *np.ravel(I.inertia)] if inertias else \
-                list((I.toDynamicParameters() == 0.0).astype(float)) + [0.0] * 3
+            out += [I.mass, *I.lever, *np.ravel(I.inertia)] if inertias else list(_zeros(I))
         out += list(np.asarray(m.armature, float))
         out += list(m.gravity.linear)
         f = m.frames[a.tool_frame]
@@ -274,6 +274,11 @@ def _plant_config(plant, system, inertias: bool = True) -> np.ndarray:
     if kind == 2:
         out += list(plant.K) + list(plant.Jr)
     return np.ascontiguousarray(out + _friction_config(plant), dtype=float)
+
+
+def _zeros(I: pin.Inertia) -> np.ndarray:
+    """Which of the link's ten dynamic parameters are zero (1.0) (mac_plantgen's constant zeros)."""
+    return (I.toDynamicParameters() == 0.0).astype(float)
 
 
 def _friction_config(plant) -> list:
@@ -365,8 +370,8 @@ def simulate_fast(controller, system, reference, q0, qd0=None, *, duration: floa
 
     `dynamics` picks the free arms' forward dynamics and tool kinematics: ``"generated"``
     (default) Pinocchio's aba and forward kinematics unrolled for the arm's structure
-    (:func:`dynamics_library`; the aba in about 4x fewer instructions than Pinocchio's
-    templates, equal to them to round-off, 5e-16 relative), ``"pinocchio"`` Pinocchio's
+    (:func:`dynamics_library`; the UR5's aba in about 1,900 instructions against 11,000
+    through Pinocchio's templates, equal to them to round-off, 5e-16 relative), ``"pinocchio"`` Pinocchio's
     templates (``pinocchio::aba``, ``forwardKinematics``) as the Python plant calls them.
     The closed chains always run Pinocchio's constraintDynamics.  Many runs of one set-up
     (a campaign): :class:`CompiledLoop`."""
@@ -479,7 +484,7 @@ class CompiledLoop:
             return None
         if type(plant) in _CHAINS:
             return None
-        pattern = b"".join((arm.model.inertias[j].toDynamicParameters() == 0.0).tobytes()
+        pattern = b"".join(_zeros(arm.model.inertias[j]).tobytes()
                            for arm in plant.arms for j in range(1, arm.model.njoints))
         gen = self._libs.get(pattern)  # the structure is this loop's: the zero pattern picks the build
         if gen is None:

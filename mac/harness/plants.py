@@ -189,11 +189,9 @@ def friction_params(params, arms) -> tuple[np.ndarray, np.ndarray] | None:
     `params` gives no friction."""
     if not params or not any(k in params.get(a.name, {}) for a in arms for k in FRICTION_FIELDS):
         return None
-    out = []
-    for k in FRICTION_FIELDS:
-        out.append(np.concatenate([np.asarray(params.get(a.name, {}).get(k, np.zeros(a.nq)), float)
-                                   for a in arms]))
-    return out[0], out[1]
+    viscous, coulomb = (np.concatenate([np.asarray(params.get(a.name, {}).get(k, np.zeros(a.nq)), float)
+                                        for a in arms]) for k in FRICTION_FIELDS)
+    return viscous, coulomb
 
 
 def _read_params(slots: dict) -> dict:
