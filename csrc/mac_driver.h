@@ -16,9 +16,11 @@
 #define NX_ K(NX)
 #define NREF_ K(NREF)
 #define RMAX_ K(RMAX)
-/* <name>_step exists for the relative-degree-2 laws whose state is (q, qd); the drivers use
+#define NMEAS_ K(NMEAS)
+/* <name>_step exists for the relative-degree-2 laws whose state is (q, qd) and that read no
+ * sensors; the drivers use
  * step_x otherwise (x = [q, qd, xe], ref row i = y_i, y_i', ..., y_i^(RMAX)) */
-#if K(RMAX) == 2 && K(NX) == 2 * K(NQ)
+#if K(RMAX) == 2 && K(NX) == 2 * K(NQ) && K(NMEAS) == 0
 #define MAC_DRIVER_HAS_STEP 1
 #else
 #define MAC_DRIVER_HAS_STEP 0

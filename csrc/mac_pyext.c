@@ -24,7 +24,7 @@
 #include "mac_driver.h"
 
 #define NZ_ K(NZ)
-#define NMEAS_ K(NMEAS)
+
 #define NCOL_ (RMAX_ + 1)
 #define PYINIT2(m) PyInit_##m
 #define PYINIT(m) PYINIT2(m)

@@ -15,6 +15,7 @@
  *   K_j x_j = P_j w + c_j                     closed chain only: each arm's joint
  *                                             accelerations and the grasp's share of the
  *                                             object wrench, solved by LU (000, eq. 12)
+ *   (force outputs: the sensor values meas enter lin, 001 eq. 17-19: see mac.laws.hybrid)
  *   tau = u(q, qd, w[, x])                    generated: MAC_U, the input map; one arm:
  *                                             tau = M w + C qd + G (one Newton-Euler pass);
  *                                             closed chain: the load distribution of the
@@ -84,21 +85,26 @@ static mac_real mac_abs(mac_real x) { return x < 0 ? -x : x; }
 #include MAC_LU_KERNELS
 
 
-/* Evaluate the generated linearization at x = (q, qd[, xe]): A, b, z = T(x) [, H] [, aux:
- * values the input map reuses, such as cos/sin of q] [, the closed chain's block systems K,
- * P, c].  xe: the state beyond (q, qd) (MAC_NXE values; unused when there is none).
- * Returns 1 when anything came out non-finite. */
+/* Evaluate the generated linearization at x = (q, qd[, xe]) and the sensor values w->meas:
+ * A, b, z = T(x) [, H] [, aux: values the input map reuses, such as cos/sin of q and the
+ * measured wrench's joint torques] [, the closed chain's block systems K, P, c] [, the force
+ * outputs' contact flags].  xe: the state beyond (q, qd) (MAC_NXE values; unused when there
+ * is none).  Returns 1 when anything came out non-finite. */
 static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd, const mac_real *xe) {
   const mac_real *arg[MAC_LIN_SZ_ARG];
   mac_real *res[MAC_LIN_SZ_RES];
-  int k = 3, ok;
+  int k = 3, ok, a = 2;
   arg[0] = q;
   arg[1] = qd;
 #if MAC_NXE
-  arg[2] = xe;
+  arg[a++] = xe;
 #else
   (void)xe;
 #endif
+#if MAC_NMEAS
+  arg[a++] = w->meas;
+#endif
+  (void)a;
   res[0] = w->A;
   res[1] = w->b;
   res[2] = w->z;
@@ -116,6 +122,9 @@ static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd, cons
 #if MAC_A_INVERSE
   res[k++] = w->Ainv;
   res[k++] = &w->cond; /* the conditioning estimate of A */
+#endif
+#if MAC_NFORCE
+  res[k++] = w->contact;
 #endif
   (void)k;
   if (MAC_LIN(arg, res, MAC_CIW(w), MAC_CW(w), 0) != 0) return 1;
@@ -385,6 +394,29 @@ void MAC_FN(init)(MAC_WORK *w) {
 #endif
 }
 
+#if MAC_NMEAS
+/* w->meas = the sensor values of this tick: meas, except that a sensor with a non-finite value
+ * reads the contact model's wrench at (q, qd) instead (all of it, with meas NULL: feedback).
+ * Returns 1 when a sensor was replaced. */
+static int mac_read_sensors(MAC_WORK *w, const mac_real *q, const mac_real *qd, const mac_real *meas) {
+  const mac_real *arg[MAC_LIN_SZ_ARG];
+  mac_real *res[MAC_LIN_SZ_RES], model[MAC_NMEAS] = {0};
+  int i, j, bad = 0;
+  for (j = 0; j < MAC_NMEAS / 6; ++j) {
+    int ok = meas && mac_finite(meas + 6 * j, 6);
+    if (!ok && !bad) {
+      arg[0] = q;
+      arg[1] = qd;
+      res[0] = model;
+      MAC_WRENCH(arg, res, MAC_CIW(w), MAC_CW(w), 0);
+    }
+    bad |= !ok;
+    for (i = 0; i < 6; ++i) w->meas[6 * j + i] = ok ? meas[6 * j + i] : model[i + 6 * j];
+  }
+  return meas && bad;
+}
+#endif
+
 /* tau = the last good torque, and the status to return with it */
 static int mac_hold(MAC_WORK *w, mac_real *tau, int status) {
   int i;
@@ -424,7 +456,7 @@ mac_real MAC_FN(conditioning)(const MAC_WORK *w) { return w ? w->cond : 0; }
  *   v_i = y_d^(r) - sum_j k_j e^(j) - sum_j K_lq,j(t) e^(j)      (001, eq. 9-16)
  * and A w = v - b, b = L_f^r h, decouples the channels (000, eq. 11-12). */
 static int mac_tick(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *qd, const mac_real *xe,
-                    const mac_real *const *ref, mac_real *tau) {
+                    const mac_real *const *ref, const mac_real *meas, mac_real *tau) {
   int i, j, status = MAC_STATUS_OK;
   mac_real K[MAC_RSUM], rhs[MAC_NY], wv[MAC_NW];
   int ok = mac_finite(&t, 1) & mac_finite(q, MAC_NQ) & mac_finite(qd, MAC_NQ);
@@ -433,8 +465,17 @@ static int mac_tick(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *
 #endif
   for (j = 0; j <= MAC_RMAX; ++j) ok &= mac_finite(ref[j], MAC_NY);
   if (!ok) return mac_hold(w, tau, MAC_STATUS_NONFINITE_INPUT | MAC_STATUS_HELD);
+#if MAC_NMEAS
+  if (mac_read_sensors(w, q, qd, meas)) status |= MAC_STATUS_NONFINITE_INPUT;
+#else
+  (void)meas;
+#endif
   /* finite inputs, non-finite linearization: a singular output map (ZYX at pitch +-90 deg) */
   if (mac_eval_lin(w, q, qd, xe) != 0) return mac_hold(w, tau, MAC_STATUS_NONFINITE_INTERNAL | MAC_STATUS_HELD);
+#if MAC_NFORCE
+  for (i = 0; i < MAC_NFORCE; ++i)
+    if (!(w->contact[i] > (mac_real)0.5)) status |= MAC_STATUS_NO_CONTACT;
+#endif
   mac_lq_gain(t, K);
   for (i = 0; i < MAC_NY; ++i) {
 #if MAC_RUNIFORM /* one relative degree for every output: the loops unroll */
@@ -449,7 +490,11 @@ static int mac_tick(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *
       v -= mac_k[col + j] * e;
       lq += K[col + j] * e;
     }
+#if MAC_ROW_SCALE /* lin's rows i of A and b are scaled by mac_row_scale[i] (force outputs) */
+    rhs[i] = (v - lq) * mac_row_scale[i] - w->b[i];
+#else
     rhs[i] = v - lq - w->b[i];
+#endif
   }
   if (mac_factor(w)) status |= MAC_STATUS_SINGULAR;
   mac_solve_with_null(w, rhs, wv);
@@ -481,7 +526,7 @@ static int mac_tick(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *
   return status;
 }
 
-#if MAC_RMAX == 2 && MAC_NXE == 0
+#if MAC_RMAX == 2 && MAC_NXE == 0 && MAC_NMEAS == 0
 int MAC_FN(step)(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *qd,
                  const mac_real *yd, const mac_real *yd_dot, const mac_real *yd_ddot,
                  mac_real *tau) {
@@ -490,7 +535,7 @@ int MAC_FN(step)(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *qd,
   ref[0] = yd;
   ref[1] = yd_dot;
   ref[2] = yd_ddot;
-  return mac_tick(w, t, q, qd, (const mac_real *)0, ref, tau);
+  return mac_tick(w, t, q, qd, (const mac_real *)0, ref, (const mac_real *)0, tau);
 }
 #endif
 
@@ -499,14 +544,13 @@ int MAC_FN(step_x)(MAC_WORK *w, mac_real t, const mac_real *x, const mac_real *r
   mac_real cols[(MAC_RMAX + 1) * MAC_NY];
   const mac_real *rc[MAC_RMAX + 1];
   int i, j;
-  (void)meas; /* MAC_NMEAS = 0: no sensor values */
   if (!w || !x || !ref || !u || (MAC_NMEAS > 0 && !meas)) return mac_bad_argument(w);
   /* ref is NY rows of RMAX + 1 values; the tick reads one column per derivative */
   for (j = 0; j <= MAC_RMAX; ++j) {
     for (i = 0; i < MAC_NY; ++i) cols[j * MAC_NY + i] = ref[i * (MAC_RMAX + 1) + j];
     rc[j] = cols + j * MAC_NY;
   }
-  return mac_tick(w, t, x, x + MAC_NQ, x + 2 * MAC_NQ, rc, u); /* x = [q, qd[, xe]] */
+  return mac_tick(w, t, x, x + MAC_NQ, x + 2 * MAC_NQ, rc, meas, u); /* x = [q, qd[, xe]] */
 }
 
 /* alpha, beta and z at x = (q, qd[, xe]) */
@@ -521,6 +565,9 @@ static int mac_feedback(MAC_WORK *w, const mac_real *q, const mac_real *qd, cons
   (void)mac_zero_feedback(alpha, beta, 0);
   for (i = 0; i < MAC_NZ; ++i) z[i] = 0;
   if (!ok) return MAC_STATUS_NONFINITE_INPUT;
+#if MAC_NMEAS
+  (void)mac_read_sensors(w, q, qd, (const mac_real *)0); /* the contact model's wrench */
+#endif
   if (mac_eval_lin(w, q, qd, xe) != 0) return MAC_STATUS_NONFINITE_INTERNAL;
   if (mac_factor(w)) status |= MAC_STATUS_SINGULAR;
   for (i = 0; i < MAC_NY; ++i) x[i] = -w->b[i];
@@ -529,7 +576,11 @@ static int mac_feedback(MAC_WORK *w, const mac_real *q, const mac_real *qd, cons
   for (i = 0; i < MAC_NW; ++i) wv[i] = 0;
   mac_output(w, q, qd, xe, wv, d0);    /* u is affine in w: u(w) = N w + d, d0 = u(0) */
   for (j = 0; j < MAC_NY; ++j) {
+#if MAC_ROW_SCALE
+    for (i = 0; i < MAC_NY; ++i) x[i] = i == j ? mac_row_scale[j] : 0;
+#else
     for (i = 0; i < MAC_NY; ++i) x[i] = (i == j);
+#endif
     mac_apply_inverse(w, x, wv);
     mac_output(w, q, qd, xe, wv, col);
     for (i = 0; i < MAC_NU; ++i) beta[MAC_IDX(i, j, MAC_NU)] = col[i] - d0[i]; /* beta = N A^+ (eq. 12) */

@@ -45,7 +45,8 @@ from .schema import (HORIZON, LQ_Q_MAX, LQ_R, LQ_RATIO_MAX, MAX_ANGLE, MAX_ARMS,
                      MAX_NAME_LENGTH, MAX_STEPS, MAX_ZETA, OMEGA_N, PERTURBATION, SINGULAR_THRESHOLD)
 
 __all__ = [
-    "DescribeError", "Placement", "Joint", "Motors", "Arm", "GraspedObject", "Task", "Controller",
+    "DescribeError", "Placement", "Joint", "Motors", "Arm", "GraspedObject", "Task", "Contact", "Sensor",
+    "Controller",
     "Simulation", "Codegen", "System", "load_system", "builtin_tables", "parse_expression", "resolve_urdf",
     "urdf_chain_model",
 ]
@@ -381,8 +382,50 @@ class GraspedObject:
 @dataclass(frozen=True)
 class Task:
     """Task output: ``orientation`` is 'zyx' (position + ZYX Euler angles), 'none'
-    (position only) or 'planar' (x, y and the rotation about z, for planar arms)."""
+    (position only) or 'planar' (x, y and the rotation about z, for planar arms); ``force``
+    the world axes whose position component is a contact force instead (``task.force``,
+    001 eq. 18)."""
     orientation: str = _schema.key("task.orientation").default
+    force: tuple[str, ...] = field(default=(), metadata=_DIGEST_OMITS_DEFAULT)
+
+
+@dataclass(frozen=True)
+class Contact:
+    """One ``environment:`` entry: the plane an arm's tip touches (unilateral, frictionless).
+
+    Attributes
+    ----------
+    arm : str
+    point, normal : ndarray (3,)
+        A point of the plane (m) and its unit normal out of the surface, world axes.
+    stiffness, damping : float
+        k (N/m) and b (N s/m): the force is n max(0, k d + b d') while d = (point - p) . n > 0.
+    contact_threshold : float
+        N: a measured normal force above it counts as contact.
+    """
+    arm: str
+    point: np.ndarray
+    normal: np.ndarray
+    stiffness: float
+    damping: float
+    contact_threshold: float
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """One ``sensors:`` entry: a wrist force-torque sensor.
+
+    Attributes
+    ----------
+    arm : str
+    frame : str
+        As written (``tip`` or a URDF frame).
+    placement : ndarray (4, 4)
+        The sensor frame in the arm's last joint frame (fixed to its last link).
+    """
+    arm: str
+    frame: str
+    placement: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -476,6 +519,16 @@ class System:
     path: Path | None
     digest: str
     simulation: Simulation | None = None
+    environment: tuple[Contact, ...] = ()
+    sensors: tuple[Sensor, ...] = ()
+
+    def contact(self, arm: str) -> Contact | None:
+        """The environment entry of `arm`, or None."""
+        return next((c for c in self.environment if c.arm == arm), None)
+
+    def sensor(self, arm: str) -> Sensor | None:
+        """The force-torque sensor of `arm`, or None."""
+        return next((c for c in self.sensors if c.arm == arm), None)
 
     @property
     def nq(self) -> int:
@@ -1402,7 +1455,8 @@ def system_from_dict(doc: Any, path: Path) -> System:
                                  f"{_num(float(np.linalg.norm(gravity)))}")
     task_node = rd.block(_opt(doc.get("task")), "task", S("task"))
     os_ = S("task.orientation")
-    task = Task(rd.choice(os_.get(task_node), "task.orientation", os_.choices))
+    task = Task(rd.choice(os_.get(task_node), "task.orientation", os_.choices),
+                _force_axes(rd, task_node.get("force")))
     rd.physical = task.orientation != "planar"
     arms_node = doc["arms"]
     most = S("arms").count[1]
@@ -1437,13 +1491,144 @@ def system_from_dict(doc: Any, path: Path) -> System:
     if options.get("singular_threshold") == SINGULAR_THRESHOLD[codegen.real]:
         del options["singular_threshold"]
     controller = dataclasses.replace(controller, options=_formulation(controller.formulation).options(**options))
-    digest = _digest(name, gravity, arms, obj, task, controller, codegen)
+    environment = _environment(rd, doc.get("environment"), arms)
+    sensors = _sensors(rd, doc.get("sensors"), arms, arms_node, path.parent)
+    _check_contact(rd, task, environment, sensors, arms, controller)
+    # contact keys enter the digest only where present: files without them keep theirs
+    digest = _digest(name, gravity, arms, obj, task, controller, codegen,
+                     *([environment, sensors] if environment or sensors else []))
     nq = sum(a.nq for a in arms)
     ny = {"zyx": 6, "none": 3, "planar": 3}[task.orientation]
     ny *= 1 if controller.formulation == "closed_chain" else len(arms)
     sim = _simulation(rd, doc["simulate"], nq, ny) if doc.get("simulate") is not None else None
     return System(name=name, gravity=gravity, arms=tuple(arms), object=obj, task=task,
-                  controller=controller, codegen=codegen, path=path, digest=digest, simulation=sim)
+                  controller=controller, codegen=codegen, path=path, digest=digest, simulation=sim,
+                  environment=environment, sensors=sensors)
+
+
+def _force_axes(rd: _Reader, node: Any) -> tuple[str, ...]:
+    """``task.force``: at most one world axis x, y, z (one plane per arm, one normal force)."""
+    if node is None:
+        return ()
+    axes = _schema.FORCE_AXES
+    if not isinstance(node, list) or len(node) > 1:
+        raise rd.fail("task.force", f"expected a list of at most one axis ({', '.join(axes)}): one "
+                                    f"plane per arm exerts one normal force; got {_show(node)}")
+    for i, a in enumerate(node):
+        if a in ("mx", "my", "mz"):
+            raise rd.fail(f"task.force[{i}]", f"'{a}': a point contact on a plane exerts no moment "
+                          f"at the contact point; expected a force axis ({', '.join(axes)})")
+        rd.choice(a, f"task.force[{i}]", axes)
+    return tuple(node)
+
+
+def _items(rd: _Reader, node: Any, key: str) -> list:
+    if node is None:
+        return []
+    most = _schema.key(key).count[1]
+    if not isinstance(node, list) or len(node) > most:
+        raise rd.fail(key, f"expected a list of at most {most} mappings; got {_show(node)}")
+    return node
+
+
+def _arm_ref(rd: _Reader, node: Mapping, key: str, arms: list[Arm], seen: set[str]) -> str:
+    """The ``arm`` of an environment or sensor entry: an arm's name, at most once per list."""
+    name = node["arm"]
+    names = [a.name for a in arms]
+    if name not in names:
+        raise rd.fail(f"{key}.arm", f"expected the name of an arm ({', '.join(names)}); got {_show(name)}")
+    if name in seen:
+        raise rd.fail(f"{key}.arm", f"arm '{name}' is listed twice; expected one entry per arm")
+    seen.add(name)
+    return name
+
+
+def _environment(rd: _Reader, node: Any, arms: list[Arm]) -> tuple[Contact, ...]:
+    S = _schema.key
+    out, seen = [], set()
+    for i, e in enumerate(_items(rd, node, "environment")):
+        k = f"environment[{i}]"
+        e = rd.block(e, k, S("environment[]"))
+        arm = _arm_ref(rd, e, k, arms, seen)
+        surf = rd.block(e["surface"], f"{k}.surface", S("environment[].surface"))
+        point = rd.values(surf["point"], f"{k}.surface.point", S("environment[].surface.point"))
+        normal = rd.values(surf["normal"], f"{k}.surface.normal", S("environment[].surface.normal"))
+        length = float(np.linalg.norm(normal))
+        if not length > 1e-9:
+            raise rd.fail(f"{k}.surface.normal", "expected a non-zero normal (out of the surface)")
+        num = lambda key: rd.value(S(f"environment[].{key}").get(e), f"{k}.{key}", S(f"environment[].{key}"))
+        out.append(Contact(arm=arm, point=point, normal=normal / length, stiffness=num("stiffness"),
+                           damping=num("damping"), contact_threshold=num("contact_threshold")))
+    return tuple(out)
+
+
+def _sensors(rd: _Reader, node: Any, arms: list[Arm], arm_nodes: list, base_dir: Path) -> tuple[Sensor, ...]:
+    S = _schema.key
+    out, seen = [], set()
+    by_name = {a.name: (a, n) for a, n in zip(arms, arm_nodes)}
+    for i, e in enumerate(_items(rd, node, "sensors")):
+        k = f"sensors[{i}]"
+        e = rd.block(e, k, S("sensors[]"))
+        name = _arm_ref(rd, e, k, arms, seen)
+        frame = S("sensors[].frame").get(e)
+        arm, _ = by_name[name]
+        if not isinstance(frame, str):
+            raise rd.fail(f"{k}.frame", f"expected 'tip' or a frame name; got {_show(frame)}")
+        if frame == "tip":
+            placement = arm.tip
+        elif arm.urdf is None:
+            raise rd.fail(f"{k}.frame", f"expected 'tip': arm '{name}' is a DH arm, whose only named "
+                                        f"frame is its tip; got '{frame}'")
+        else:
+            model, _, _ = urdf_chain_model(arm.urdf, arm.urdf_tip, arm.urdf_root,
+                                           lambda key, msg: rd.fail(f"{k}.frame", msg))
+            fid = _frame_id(model, frame)
+            if fid is None:
+                near = difflib.get_close_matches(frame, sorted({f.name for f in model.frames}), n=3)
+                raise rd.fail(f"{k}.frame", f"frame '{frame}' is not in {arm.urdf.name}'s chain"
+                              + (f" (close: {', '.join(near)})" if near else ""))
+            f = model.frames[fid]
+            if f.parentJoint != model.njoints - 1:
+                raise rd.fail(f"{k}.frame", f"frame '{frame}' is not fixed to the last link of arm "
+                                            f"'{name}' (after its last joint); a wrist sensor must be")
+            placement = _clean(f.placement.homogeneous)
+        out.append(Sensor(arm=name, frame=frame, placement=placement))
+    return tuple(out)
+
+
+def _check_contact(rd: _Reader, task: Task, env: tuple[Contact, ...], sensors: tuple[Sensor, ...],
+                   arms: list[Arm], controller: Controller) -> None:
+    """Force outputs need, per arm, a plane with a normal along the axis and a sensor; contact
+    keys exist for free, torque-driven arms only (no closed-chain or motor plant has contact)."""
+    if not (task.force or env or sensors):
+        return
+    where = "task.force" if task.force else "environment" if env else "sensors"
+    if controller.formulation != "task_space":
+        raise rd.fail(where, f"applies to controller.formulation task_space only; this file uses "
+                             f"{controller.formulation}")
+    act = _actuation(types.SimpleNamespace(arms=arms, controller=controller))
+    if act != "torque":
+        raise rd.fail(where, f"contact is modelled for torque-driven rigid arms; this file's arms are "
+                             f"{act}-driven (controller.input torque, no joint_stiffness)")
+    if not task.force:
+        return
+    axis = task.force[0]
+    c = _schema.FORCE_AXES.index(axis)
+    if task.orientation == "planar" and axis == "z":
+        raise rd.fail("task.force[0]", "expected x or y: the planar output is x, y, yaw")
+    for i, a in enumerate(arms):
+        ct = next((e for e in env if e.arm == a.name), None)
+        if ct is None:
+            raise rd.fail("environment", f"missing an entry for arm '{a.name}': task.force makes its "
+                                         f"{axis} output a contact force, which needs the surface it touches")
+        if next((e for e in sensors if e.arm == a.name), None) is None:
+            raise rd.fail("sensors", f"missing a sensor on arm '{a.name}': its force output "
+                                     f"({axis}) is measured")
+        if abs(ct.normal[c]) < 0.1:
+            j = env.index(ct)
+            raise rd.fail(f"environment[{j}].surface.normal", f"expected a normal with a component "
+                          f"along the force axis {axis} (|n_{axis}| >= 0.1, the unit normal's); got "
+                          f"{_num(float(ct.normal[c]))}: the force {axis} = n_{axis} k d cannot be steered")
 
 
 def _simulation(rd: _Reader, node: Any, nq: int, ny: int) -> Simulation:
@@ -1875,7 +2060,7 @@ def _object(rd: _Reader, node: Any, arm_names: list[str]) -> GraspedObject:
 
 
 def _is_default(v: Any, f: dataclasses.Field) -> bool:
-    return v is f.default or (isinstance(v, str) and v == f.default)
+    return v is f.default or (isinstance(v, (str, tuple)) and v == f.default)
 
 
 def _digest(*parts: Any) -> str:

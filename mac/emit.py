@@ -59,6 +59,13 @@ STATUS_DOC = {
     "NONFINITE_INTERNAL": "finite inputs gave a non-finite value inside (a singular output map, "
                           "overflow); the torque is held: HELD",
 }
+# what changes where the step reads sensors (meas)
+STATUS_DOC_CONTACT = {
+    "NONFINITE_INPUT": "an input was NaN or inf: x or ref (the torque is held: HELD), or a sensor's "
+                       "values (that sensor's wrench is the contact model's this tick; a fresh torque)",
+    "NO_CONTACT": "a force output's sensor reads no contact: that channel tracks the model's "
+                  "distance to the surface (approach) instead of the measured force",
+}
 
 
 def _struct_size(fields: Sequence[tuple[str, str, int, str]], real_size: int) -> int:
@@ -354,6 +361,11 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
     nz = int(law.z.numel())
     q, qd, xe, nxe = law.q, law.qd, law.xe, law.nxe
     xin, xnames = ([q, qd, xe], ["q", "qd", "xe"]) if nxe else ([q, qd], ["q", "qd"])
+    nmeas, nforce = law.nmeas, 0 if law.contact is None else int(law.contact.numel())
+    # lin also reads the sensors (after xe); u does not (what it needs of them comes as aux)
+    lin_in, lin_names = (xin + [law.meas], xnames + ["meas"]) if nmeas else (xin, xnames)
+    status = dict(STATUS, **({"NO_CONTACT": 64} if nforce else {}))
+    status_text = dict(STATUS_DOC, **(STATUS_DOC_CONTACT if nmeas else {}))
     has_null = law.H is not None
     naux = 0 if law.aux is None else int(law.aux.numel())
     blk = law.blocks
@@ -393,9 +405,14 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
         # A^-1 in closed form (NW x NY) and the conditioning estimate of A
         outs += [law.A_inv, law.A_cond]
         names += ["Ainv", "Acond"]
-    f_lin = ca.Function(f"{name}_lin", xin, ca.cse([ca.densify(e) for e in outs]), xnames, names)
+    if nforce:
+        outs, names = outs + [law.contact], names + ["contact"]
+    f_lin = ca.Function(f"{name}_lin", lin_in, ca.cse([ca.densify(e) for e in outs]), lin_names, names)
     f_u = ca.Function(f"{name}_u", ins, ca.cse([ca.densify(law.U)]), in_names, ["tau"])
     control_fns = [f_lin, f_u]
+    if nmeas:
+        # the sensors' values under the controller's contact model (fallback, feedback_x)
+        control_fns.append(ca.Function(f"{name}_wrench", xin, ca.cse([ca.densify(law.wrench)]), xnames, ["meas"]))
     model_fns = []
     for k in ("mass_matrix", "bias", "gravity", "output", "output_jacobian", "output_drift"):
         f = model.functions[k]
@@ -435,7 +452,6 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
     lq_rows = np.concatenate([np.atleast_2d(channels[r].lq_gain) for r in degrees], axis=1)
     lq_t = channels[degrees[0]].lq_times[-1] if lq_n > 1 else 0.0
     nx = 2 * nq + nxe  # the measured state x = [q, qd[, xe]]
-    nmeas = 0
     state_names = law.state_names or [f"q[{i}]" for i in range(nq)] + [f"qd[{i}]" for i in range(nq)]
     if len(state_names) != nx:
         raise ValueError(f"{len(state_names)} state names for nx = {nx}")
@@ -460,6 +476,10 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
                ("int", "dsingular", ndb, "1 where a decoupling block was damped (least squares)")]
     if has_null:
         fields.append(("mac_real", "H", nw, "null-space term (I - A^+ A) H"))
+    if nmeas:
+        fields.append(("mac_real", "meas", nmeas, "the sensor values this tick used"))
+    if nforce:
+        fields.append(("mac_real", "contact", nforce, "1 where a force output's sensor reads contact"))
     predict = bool(getattr(system.controller.options, "hold_compensation", False))
     if predict:
         fields += [("mac_real", "u_raw", nu, "hold compensation: the law's last output"),
@@ -472,7 +492,7 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
                      + (f"  /* {c} */" if c else "") + "\n" for t, n, k, c in fields)
     abi = (f"mac {__version__}; name {name}; digest {system.digest}; real {real}; nq {nq}; ny {ny}; "
            f"nu {nu}; nw {nw}; nz {nz}; nx {nx}; nref {ny * (rmax + 1)}; nmeas {nmeas}; work {work_bytes}")
-    status_doc = "".join(f"#define {NAME}_{k} {v}  /* {STATUS_DOC[k]} */\n" for k, v in STATUS.items())
+    status_doc = "".join(f"#define {NAME}_{k} {v}  /* {status_text[k]} */\n" for k, v in status.items())
     guard = f"MAC_{name}_{hashlib.sha256(name.encode()).hexdigest()[:8]}_H"  # case-exact: pumA vs PUMA
     upper = (f"#ifndef {guard}\n#define {guard}\n\n#include <stddef.h>\n\n"
              "#ifdef __cplusplus\nextern \"C\" {\n#endif\n\n"
@@ -489,7 +509,9 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
              f"#define {NAME}_RMAX {rmax}  /* the largest relative degree */\n"
              f"#define {NAME}_NREF {ny * (rmax + 1)}  /* references: NY rows of RMAX + 1 values, row i =\n"
              f"                      y_i, y_i', ..., y_i^(RMAX) */\n"
-             f"#define {NAME}_NMEAS {nmeas}  /* sensor values (none: meas may be NULL) */\n"
+             + (f"#define {NAME}_NMEAS {nmeas}  /* sensor values: {law.meas_doc} */\n" if nmeas else
+                f"#define {NAME}_NMEAS {nmeas}  /* sensor values (none: meas may be NULL) */\n")
+             + 
              f"#define {NAME}_WORK_BYTES {work_bytes}  /* sizeof({name}_work) on x86-64, AArch64 and ARM\n"
              "                      EABI (checked at compile time there) */\n\n"
              "/* Status bits returned by every entry point; 0 = ok: a fresh, exactly linearizing\n"
@@ -523,7 +545,7 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
                  " * (a held torque where it cannot be computed). */\n"
                  f"int {name}_step({name}_work *w, {R} t, const {R} *q, const {R} *qd,\n"
                  f"                 const {R} *yd, const {R} *yd_dot, const {R} *yd_ddot,\n"
-                 f"                 {R} *tau);\n") if rmax == 2 and not nxe else "")
+                 f"                 {R} *tau);\n") if rmax == 2 and not nxe and not nmeas else "")
              +
              "/* The general entry point of every law: u (NU inputs) for the measured state x (NX),\n"
              " * the references ref (NREF: row i = y_i, y_i', ..., y_i^(RMAX), row-major; output i\n"
@@ -556,7 +578,7 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
            f"#define MAC_LIN_SZ_ARG {sz['sz_arg']}\n#define MAC_LIN_SZ_RES {sz['sz_res']}\n"
            f"#define MAC_NQ {nq}\n#define MAC_NY {ny}\n#define MAC_NU {nu}\n#define MAC_NW {nw}\n"
            f"#define MAC_NZ {nz}\n#define MAC_REAL_IS_FLOAT {1 if real == 'float' else 0}\n"
-           + "".join(f"#define MAC_STATUS_{k} {v}\n" for k, v in STATUS.items())
+           + "".join(f"#define MAC_STATUS_{k} {v}\n" for k, v in status.items())
            + f"#define MAC_SINGULAR_THRESHOLD {_c_number(singular_threshold, real)}\n"
            f"#define MAC_DLS_DAMPING {_c_number(dls_damping, real)}\n"
            f"#define MAC_LQ_N {lq_n}\n#define MAC_LQ_T {_c_number(lq_t, real)}\n"
@@ -564,13 +586,16 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
            + (f"#define MAC_LQ_TW {_c_number(warp, real)}\n"
               f"#define MAC_LQ_INVL {_c_number(1 / np.log1p(lq_t / warp), real)}\n" if warp > 0 and lq_n > 1 else "")
            + f"#define MAC_RMAX {rmax}\n#define MAC_RSUM {rsum}\n#define MAC_NX {nx}\n#define MAC_NXE {nxe}\n"
-           f"#define MAC_NMEAS {nmeas}\n"
+           f"#define MAC_NMEAS {nmeas}\n#define MAC_NFORCE {nforce}\n"
+           + (f"#define MAC_WRENCH {name}_wrench\n" if nmeas else "")
+           + 
            f"#define MAC_RUNIFORM {degrees[0] if len(degrees) == 1 else 0}\n"
            f"#define MAC_HAS_TORQUE_LIMITS {1 if limits else 0}\n"
            f"#define MAC_HAS_NULL {1 if has_null else 0}\n"
            f"#define MAC_HOLD_PREDICT {1 if predict else 0}\n"
            f"#define MAC_NAUX {naux}\n#define MAC_NBLK {nblk}\n#define MAC_A_INVERSE {1 if inverse else 0}\n"
            f"#define MAC_NDB {ndb}\n#define MAC_NYB {nyb}\n#define MAC_NA {na}\n"
+           f"#define MAC_ROW_SCALE {0 if law.row_scale is None else 1}\n"
            f"#define MAC_U {name}_u\n"
            f"#define MAC_LU_KERNELS \"{name}_lu.h\"\n\n"
            f"/* pole placement of every relative degree's channel ({', '.join(map(str, degrees))}): the\n"
@@ -588,6 +613,9 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
            + "/* first column of every decoupling block of A, and NW */\n"
            + _c_array("mac_db_col", cols, real, "int")
            + ("/* torque limits (N m / N) */\n" + _c_array("mac_tau_max", tau_max, real) if limits else "")
+           + ("/* the scale of every row of A and b as lin gives them (1 / (n_c k) for a force\n"
+              " * output: its row in m, like the positions'; the runtime scales v alike) */\n"
+              + _c_array("mac_row_scale", law.row_scale, real) if law.row_scale is not None else "")
            + f"\n#endif /* {guard}_CONFIG */\n")
     (outdir / f"{name}_config.h").write_text(head + cfg)
     (outdir / f"{name}_lu.h").write_text(head + lu_kernels(nyb, growth=not inverse or bool(nblk)))
@@ -607,7 +635,7 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
         "source": system.path.name if system.path else None,
         "nq": nq, "ny": ny, "nu": nu, "nw": nw, "nz": nz, "relative_degree": rel, "nx": nx,
         "nref": ny * (rmax + 1), "nmeas": nmeas, "state_names": state_names, "hold_compensation": predict,
-        "arms": [a.name for a in system.arms], "status": STATUS,
+        "arms": [a.name for a in system.arms], "status": status,
         "model_functions": {f.name(): {"n_in": int(f.n_in()), "n_out": int(f.n_out()),
                                        "out_shapes": [list(f.size_out(i)) for i in range(f.n_out())],
                                        **_sizes([f])} for f in model_fns},

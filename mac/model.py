@@ -31,7 +31,7 @@ import numpy as np
 from .describe import Arm, Joint, System
 
 __all__ = ["ArmModel", "ClosedChainModel", "Model", "build_model", "closed_chain_model", "closure",
-           "euler_rate_map", "output_kinematics", "euler_zyx", "joint_bounds", "output_layout", "pose_output"]
+           "euler_rate_map", "output_kinematics", "euler_zyx", "force_layout", "joint_bounds", "output_layout", "pose_output"]
 
 
 # ----------------------------------------------------------------------------- spatial algebra
@@ -327,7 +327,8 @@ def output_layout(system: System) -> tuple[np.ndarray, np.ndarray]:
         flexible closed chain's internal-wrench outputs come last, none an angle).
     positions : ndarray of int, shape (frames, 3) or (frames, 2)
         Indices of every output frame's position (x, y, z; planar: x, y): one frame per arm,
-        or the object's alone for a closed chain.
+        or the object's alone for a closed chain; without the axes of ``task.force``
+        (forces, :func:`force_layout`).
     """
     o = system.task.orientation
     per = {"zyx": 6, "none": 3, "planar": 3}[o]
@@ -339,8 +340,16 @@ def output_layout(system: System) -> tuple[np.ndarray, np.ndarray]:
     angles = np.zeros(per * arms + internal_outputs(system), dtype=bool)
     for i in range(arms):
         angles[i * per + npos:(i + 1) * per] = True
-    positions = np.array([[i * per + j for j in range(npos)] for i in range(arms)], dtype=int)
+    force = {"xyz".index(a) for a in system.task.force}
+    positions = np.array([[i * per + j for j in range(npos) if j not in force] for i in range(arms)], dtype=int)
     return angles, positions
+
+
+def force_layout(system: System) -> np.ndarray:
+    """Indices in y of the force outputs (``task.force``), one per arm; empty without."""
+    from .laws.hybrid import force_rows
+
+    return np.array(force_rows(system), dtype=int)
 
 
 # ----------------------------------------------------------------------------- models

@@ -37,7 +37,9 @@ MAX_ANGLE = 1e3           # rad
 MAX_GRAVITY = 100.0       # m/s^2, |g|
 MAX_MOTOR = 1e6           # |Jm|, |G|, |B|, |Tc|
 MAX_FORCE = 1e9           # N or N m: torque limits, internal wrenches
-MAX_STIFFNESS = 1e9       # N m/rad (N/m): joint stiffness
+MAX_STIFFNESS = 1e9       # N m/rad (N/m): joint stiffness, contact stiffness and damping
+FORCE_AXES = ("x", "y", "z")  # task.force: the world axes a force output may take
+CONTACT_THRESHOLD = 1.0   # N: environment[].contact_threshold's default
 MAX_POLES = 16            # explicit poles of one channel (its relative degree)
 OMEGA_N = (1e-3, 1e3)     # rad/s; design.py's Riccati solve is checked (and fast) on this box
 MAX_ZETA = 100.0
@@ -478,7 +480,49 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
     Key("task", "mapping", "The task output.", nullable=True, children=(
         Key("orientation", "choice", "The output per arm (or of the object): zyx = position + "
             "ZYX Euler angles yaw, pitch, roll; none = position; planar = x, y, yaw.",
-            choices=("zyx", "none", "planar"), default="zyx", example="planar"),)),
+            choices=("zyx", "none", "planar"), default="zyx", example="planar"),
+        Key("force", "list", "Components of every arm's output that are contact forces, N, "
+            "instead of pose components (001 eq. 18's selection W_p, W_F): x, y or z, world axes; "
+            "each takes the place of the position of its axis (force: [z] with zyx gives x, y, "
+            "fz, yaw, pitch, roll). The force output is the environment's spring force "
+            "stiffness x penetration along its normal (needs an environment and a sensor per "
+            "arm; task_space, torque input). A point contact on a plane exerts no moment, so "
+            "mx, my, mz are refused.", count=(0, 1), default=[], example=["y"],
+            items=Key("[]", "choice", "A force axis.", choices=FORCE_AXES)),)),
+    Key("environment", "list", "The contact model the controller assumes, one entry per arm "
+        "that touches something: a plane, unilateral (it pushes, never pulls), frictionless; "
+        "the contact point is the arm's tip frame origin. The force is n max(0, k d + b d') "
+        "while d > 0, d = (point - p_tip) . n.", count=(0, MAX_ARMS), default=[],
+        example=[{"arm": "arm", "surface": {"point": [0, 1.6, 0], "normal": [0, 1, 0]},
+                  "stiffness": 2e4, "damping": 30}],
+        items=Key("[]", "mapping", "One arm's contact.", children=(
+            Key("arm", "identifier", "The arm that touches the surface.", required=True,
+                example="arm"),
+            Key("surface", "mapping", "A plane: a point on it and its normal (out of the "
+                "surface, into free space; normalized).", required=True, children=(
+                    Key("point", "numbers", "A point of the plane, world.", unit="m",
+                        sizes=(3,), range=_LENGTH, required=True, example=[0, 1.6, 0]),
+                    Key("normal", "numbers", "The plane's normal, world, pointing into free "
+                        "space (not zero).", sizes=(3,), range=Range(hi=1e6), required=True,
+                        example=[0, 1, 0]))),
+            Key("stiffness", "number", "k: the spring along the normal.", unit="N/m",
+                range=Range(0, MAX_STIFFNESS, lo_open=True), required=True, example=2e4),
+            Key("damping", "number", "b: the damper along the normal (acts while in "
+                "contact).", unit="N s/m", range=Range(0, MAX_STIFFNESS), default=0.0,
+                example=30),
+            Key("contact_threshold", "number", "Measured normal force above which the arm "
+                "counts as in contact: the force channel then tracks the measured force; "
+                "below it, the model's distance to the surface (approach, status NO_CONTACT). "
+                "Above the sensor's noise.", unit="N", range=Range(0, MAX_FORCE, lo_open=True),
+                default=CONTACT_THRESHOLD, example=0.5)))),
+    Key("sensors", "list", "Wrist force-torque sensors, one per arm at most. The step's meas "
+        "holds, per sensor in file order, [fx, fy, fz, mx, my, mz]: the wrench the environment "
+        "exerts on the arm, at the sensor frame's origin, world axes (N, N m).",
+        count=(0, MAX_ARMS), default=[], example=[{"arm": "arm", "frame": "tip"}],
+        items=Key("[]", "mapping", "One sensor.", children=(
+            Key("arm", "identifier", "The arm it is mounted on.", required=True, example="arm"),
+            Key("frame", "string", "Where it measures: 'tip' (the arm's tip frame), or a URDF "
+                "frame fixed to the arm's last link (tool0).", default="tip", example="tip")))),
     Key("controller", "mapping", "The controller's design.", nullable=True, children=(
         Key("formulation", "choice", "task_space: every arm's tip on its own; closed_chain: "
             "the arms hold one object (needs object).", choices=("task_space", "closed_chain"),

@@ -29,12 +29,14 @@ def _fuzz_binary(outdir: Path, name: str, exe: Path) -> Path:
 
 #: the laws without <name>_step (issue 11): DC motors with voltage input (relative degree 3,
 #: x = [q, qd, i]), elastic joints (r = 4, x = [q, qd, theta, theta_d]), two elastic arms holding
-#: an object (the pose r = 4, arm 0's internal wrench r = 2); each goes through the rigid
+#: an object (the pose r = 4, arm 0's internal wrench r = 2), a hybrid position/force UR5 (its
+#: step reads a wrist wrench, fuzzed too); each goes through the rigid
 #: examples' checks, double and float (":float")
-STATE_SPACE_LAWS = ["puma560_voltage", "ur5_flexible", "two_planar3_flexible"]
+STATE_SPACE_LAWS = ["puma560_voltage", "ur5_flexible", "two_planar3_flexible", "ur5_hybrid"]
 Q_PUMA_WRIST = [0.1, 0.7, 2.9, 0.2, 0.0, 1.4]   # q5 = 0: joints 4 and 6 aligned
 Q_UR5_WRIST = [0.3, -1.2, 1.5, -0.4, 0.0, 0.2]  # q5 = 0: joints 4 and 6 parallel
-SINGULAR_Q = {"puma560_voltage": Q_PUMA_WRIST, "ur5_flexible": Q_UR5_WRIST, "two_planar3_flexible": None}
+SINGULAR_Q = {"puma560_voltage": Q_PUMA_WRIST, "ur5_flexible": Q_UR5_WRIST, "two_planar3_flexible": None,
+              "ur5_hybrid": Q_UR5_WRIST}
 
 
 def system_of(example: str):
@@ -75,7 +77,11 @@ def test_fuzz_under_sanitizers(tmp_path, example, singular):
     injected = int(r.stdout.split("non-finite inputs")[1].split()[0])
     assert injected > 300                                        # a quarter of the ticks, about half invalid
     assert sum(v for s, v in counts.items() if s & 2) >= injected  # every non-finite input flagged
-    assert all(s & 16 for s in counts if s & 2)                   # ... and its torque marked held
+    if not system.sensors:
+        assert all(s & 16 for s in counts if s & 2)               # ... and its torque marked held
+    else:  # a non-finite sensor value alone: the contact model's wrench, a fresh torque
+        assert sum(v for s, v in counts.items() if s & 2 and not s & 16) > 50
+        assert any(s & 64 for s in counts) and any(not s & 64 for s in counts)  # NO_CONTACT
     if singular:
         assert sum(v for s, v in counts.items() if s & 1) > 0    # the stretched wrist is reported
 

@@ -46,6 +46,11 @@ def _base(path: str) -> dict:
         return {"name": "demo", "arms": [{"name": "arm", "urdf": UR5, "tip": "tool0"}]}
     doc = {"name": "demo", "task": {"orientation": "planar"},
            "arms": [{"name": "arm", "dh": [dict(_ROW) for _ in range(3)]}]}
+    if path.split(".")[0].split("[")[0] in ("environment", "sensors") or path.startswith("task.force"):
+        # a force output: the plane the tip touches and the wrist sensor it needs
+        doc["task"]["force"] = ["y"]
+        doc["environment"] = copy.deepcopy(schema.key("environment").example)
+        doc["sensors"] = copy.deepcopy(schema.key("sensors").example)
     if path.startswith("arms[].dh."):  # the {convention, links} form
         doc["arms"][0]["dh"] = {"links": doc["arms"][0]["dh"]}
     if path == "arms[].armature":  # needs Jm and G in every row

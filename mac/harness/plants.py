@@ -6,6 +6,7 @@ One plant per actuation of :func:`mac.laws.actuation`:
 plant                      state ``x`` the controller reads  input ``u``
 =========================  ================================  ===============================
 :class:`Plant`             ``[q, qd]``                       joint torques (N m, N)
+:class:`ContactPlant`      ``[q, qd]`` (and ``meas``)        joint torques; arms touching planes
 :class:`MotorPlant`        ``[q, qd, i]`` (L = 0: ``[q, qd]``)  armature voltages (V)
 :class:`FlexiblePlant`     ``[q, qd, theta, theta_d]``       link-side motor torques (N m)
 :class:`ClosedChainPlant`  ``[q, qd]`` of every arm          joint torques
@@ -46,12 +47,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from ..laws.hybrid import force_rows
+from ..schema import FORCE_AXES
 from .reference import PinocchioSystem, add_chain
 
 if TYPE_CHECKING:
     from ..describe import System
 
-__all__ = ["FRICTION_EPS", "ClosedChainPlant", "FlexibleClosedChainPlant", "FlexiblePlant", "MotorPlant", "Plant",
+__all__ = ["FRICTION_EPS", "ClosedChainPlant", "ContactPlant", "FlexibleClosedChainPlant", "FlexiblePlant", "MotorPlant", "Plant",
            "apply_params", "joint_friction", "make_plant", "motor_arrays", "nominal_params"]
 
 #: the rate over which the Coulomb friction's sign is smoothed (tanh), rad/s (m/s)
@@ -348,6 +351,137 @@ class Plant(PinocchioSystem, _StatePlant):
         """Task output y and its rate, from Pinocchio's kinematics."""
         Jy, _ = self.output_jacobian_and_drift(x, v)
         return self.output(x), Jy @ v
+
+
+class ContactPlant(Plant):
+    """Free, torque-driven arms touching the planes of ``environment:``, with wrist sensors.
+
+    Each plane pushes on its arm's tip frame origin with ``f = n max(0, k d + b d')`` while
+    the penetration ``d = (point - p_tip) . n`` is positive, nothing otherwise (unilateral,
+    frictionless: contact is made and lost during a run); ``M qdd + C qd + g = tau - tau_f +
+    J' f`` (Pinocchio's ``aba`` with the joint torques of f from its frame Jacobian).  A
+    sensor reads ``[f, (p_tip - p_s) x f]`` at its frame's origin, world axes, plus a bias and
+    white noise when asked.
+
+    Parameters
+    ----------
+    system, perturbation, params
+        As :class:`Plant`.
+    environment : mapping or None
+        The plant's actual contact per arm, ``{arm: {"stiffness", "damping", "point",
+        "normal"}}`` (absent keys: the file's), so that the controller's model can be wrong.
+    sensor_noise : float or (nmeas,)
+        Standard deviation of the white noise on every sensor value (N, N m), drawn per reading
+        (one number: every value's).
+    sensor_bias : (nmeas,) or None
+        A constant offset of the readings (N, N m).
+    seed : int
+        Of the noise.
+    """
+
+    def __init__(self, system: System, perturbation: float = 0.0, params=None, *, environment=None,
+                 sensor_noise: float = 0.0, sensor_bias=None, seed: int = 0) -> None:
+        super().__init__(system, perturbation, params)
+        names = [a.name for a in system.arms]
+        for k in environment or {}:
+            if system.contact(k) is None:
+                raise ValueError(f"environment: {k!r} is not an arm with an environment entry "
+                                 f"(expected one of {[c.arm for c in system.environment]})")
+        self.contacts = []  # per arm: (k, b, point, normal) or None
+        for a in system.arms:
+            ct = system.contact(a.name)
+            if ct is None:
+                self.contacts.append(None)
+                continue
+            o = dict((environment or {}).get(a.name, {}))
+            bad = set(o) - {"stiffness", "damping", "point", "normal"}
+            if bad:
+                raise ValueError(f"environment[{a.name!r}]: unknown keys {sorted(bad)}")
+            n = np.asarray(o.get("normal", ct.normal), float)
+            self.contacts.append((float(o.get("stiffness", ct.stiffness)), float(o.get("damping", ct.damping)),
+                                  np.asarray(o.get("point", ct.point), float), n / np.linalg.norm(n)))
+        self.sensor_arms = [names.index(sn.arm) for sn in system.sensors]
+        self.sensor_frames = []
+        for sn in system.sensors:
+            pa = self.arms[names.index(sn.arm)]
+            joint = pa.model.frames[pa.tool_frame].parentJoint
+            self.sensor_frames.append(pa.model.addFrame(pin.Frame(
+                "mac_sensor", joint, pin.SE3(sn.placement), pin.FrameType.OP_FRAME)))
+            pa.data = pa.model.createData()
+        self.nmeas = 6 * len(system.sensors)
+        self.sensor_noise = np.broadcast_to(np.asarray(sensor_noise, float), (self.nmeas,)).copy()
+        self.sensor_bias = np.zeros(self.nmeas) if sensor_bias is None else np.asarray(sensor_bias, float)
+        if self.sensor_bias.shape != (self.nmeas,):
+            raise ValueError(f"sensor_bias: expected {self.nmeas} values; got {self.sensor_bias.size}")
+        self._rng = np.random.default_rng(seed)
+        self._rows = force_rows(system)
+
+    def _tip(self, i: int, q: np.ndarray, qd: np.ndarray):
+        """Arm i's tip position, velocity (world) and linear Jacobian (3, n), from Pinocchio."""
+        a, sl = self.arms[i], self.slices[i]
+        pq, v = a.pin_q(q[sl]), np.asarray(qd[sl], float)
+        pin.forwardKinematics(a.model, a.data, pq, v)
+        pin.updateFramePlacements(a.model, a.data)
+        fid, Rw = a.tool_frame, a.world.rotation
+        p = a.world.act(a.data.oMf[fid].translation)
+        vel = Rw @ pin.getFrameVelocity(a.model, a.data, fid, pin.LOCAL_WORLD_ALIGNED).linear
+        J = Rw @ pin.computeFrameJacobian(a.model, a.data, pq, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
+        return p, vel, J
+
+    def contact_force(self, i: int, q: np.ndarray, qd: np.ndarray):
+        """Arm i's contact: (f (3,) world, N; the spring part k max(d, 0), N; tip p, J) or None."""
+        ct = self.contacts[i]
+        if ct is None:
+            return None
+        k, b, point, n = ct
+        p, v, J = self._tip(i, q, qd)
+        d, dd = float((point - p) @ n), float(-(n @ v))
+        fn = max(0.0, k * d + b * dd) if d > 0 else 0.0
+        return fn * n, k * max(d, 0.0), p, J
+
+    def acceleration(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Forward dynamics with the planes' forces on the tips: ABA(q, qd, tau + J' f)."""
+        tau = np.array(tau, dtype=float)
+        for i, sl in enumerate(self.slices):
+            c = self.contact_force(i, q, qd)
+            if c is not None:
+                tau[sl] += c[3].T @ c[0]  # (001, eq. 17): the environment's wrench on the arm
+        return super().acceleration(q, qd, tau)
+
+    def wrench(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """What every sensor would read without noise or bias (nmeas,): [f, (p_tip - p_s) x f]."""
+        out = np.zeros(self.nmeas)
+        for j, (i, fid) in enumerate(zip(self.sensor_arms, self.sensor_frames)):
+            c = self.contact_force(i, q, qd)
+            if c is None:
+                continue
+            a = self.arms[i]  # contact_force left the arm's joint placements at q
+            p_s = a.world.act(pin.updateFramePlacement(a.model, a.data, fid).translation)
+            out[6 * j:6 * j + 3] = c[0]
+            out[6 * j + 3:6 * j + 6] = np.cross(c[2] - p_s, c[0])
+        return out
+
+    def sensor(self, s: np.ndarray) -> np.ndarray:
+        """One reading of every sensor at plant state s (nmeas,): wrench + bias + noise."""
+        q, qd = self.links(s)
+        out = self.wrench(q, qd) + self.sensor_bias
+        if np.any(self.sensor_noise > 0):
+            out = out + self._rng.normal(0.0, 1.0, self.nmeas) * self.sensor_noise
+        return out
+
+    def measure(self, x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The task output, the force rows ``n_c k d`` (N) with the plant's k and its rate: the
+        spring force while the tip is in the surface (d > 0), k times the (negative) height
+        above it otherwise, the quantity the force channel tracks (:mod:`mac.laws.hybrid`)."""
+        y, yd = super().measure(x, v)
+        if self._rows:
+            c = FORCE_AXES.index(self.system.task.force[0])
+            for i, row in enumerate(self._rows):
+                k, _, point, n = self.contacts[i]
+                p, vel, _ = self._tip(i, x, v)
+                y[row] = n[c] * k * float((point - p) @ n)
+                yd[row] = -n[c] * k * float(n @ vel)
+        return y, yd
 
 
 class MotorPlant(Plant):
@@ -720,13 +854,15 @@ class FlexibleClosedChainPlant(ClosedChainPlant):
         return {"theta": e[:self.nth].copy(), "theta_d": e[self.nth:].copy()}
 
 
-def make_plant(system: System, perturbation: float = 0.0, params=None):
+def make_plant(system: System, perturbation: float = 0.0, params=None, contact=None):
     """The plant of `system`: by :func:`mac.laws.actuation` and whether the arms hold an object.
 
     `perturbation` scales the links' (and the object's) masses and inertias by 1 + p;
     `params` then sets the actual values where it gives them (:func:`nominal_params`'s layout:
     ``{arm: {"mass": (n,), "com": (n, 3), "inertia": (n, 3, 3)}, "object": {"mass", "com",
-    "inertia"}}``, absolute, the model's link frames; absent keys keep the model's value)."""
+    "inertia"}}``, absolute, the model's link frames; absent keys keep the model's value);
+    `contact`: keyword arguments of :class:`ContactPlant` (``environment``, ``sensor_noise``,
+    ``sensor_bias``, ``seed``) for a system with an environment or sensors."""
     from ..laws import actuation, formulation
 
     act = actuation(system)
@@ -739,4 +875,9 @@ def make_plant(system: System, perturbation: float = 0.0, params=None):
                                                                                     params=params)
     if params and "object" in params:
         raise ValueError("params: 'object' is for a closed chain; these arms hold no object")
+    if act == "torque" and (system.environment or system.sensors):
+        return ContactPlant(system, perturbation, params, **(contact or {}))
+    if contact:
+        raise ValueError("contact options (environment, sensor_noise, ...) need a system with "
+                         "environment or sensors")
     return {"torque": Plant, "voltage": MotorPlant, "flexible": FlexiblePlant}[act](system, perturbation, params)

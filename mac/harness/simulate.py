@@ -91,6 +91,10 @@ class SimResult:
         Voltage input: the armature currents i, A (with L = 0 the algebraic (u - ke G qd) / R).
     theta, theta_d : (K, nq) or None
         Flexible joints: the motor angles / G (link side, rad) and their rates.
+    wrench : (K, nmeas) or None
+        Arms touching planes: the true wrench at every sensor (what it reads without noise or
+        bias), per sensor [f, m] at its origin, world axes (N, N m).  The force rows of y are
+        the contact's spring force n_c k max(d, 0), the output the law linearizes.
     """
     t: np.ndarray
     q: np.ndarray
@@ -115,6 +119,7 @@ class SimResult:
     current: np.ndarray | None = None
     theta: np.ndarray | None = None
     theta_d: np.ndarray | None = None
+    wrench: np.ndarray | None = None
 
     def peak_current(self) -> tuple[float, int, int] | None:
         """(max |i| in A, sample, joint) over the run; None without motor currents."""
@@ -168,7 +173,8 @@ def _peak(a: np.ndarray) -> tuple[float, int, int]:
 def simulate(controller, system: System, reference: Reference, q0: Sequence[float],
              qd0: Sequence[float] | None = None, *, duration: float = 2.0, dt: float = 1e-3,
              rate: float | None = 1000.0, perturbation: float = 0.0,
-             x0: Sequence[float] | None = None, params=None) -> SimResult:
+             x0: Sequence[float] | None = None, params=None, environment=None,
+             sensor_noise=0.0, sensor_bias=None, seed: int = 0) -> SimResult:
     """Run `controller` (a :class:`mac.Controller`) on the Pinocchio plant of `system`.
 
     The plant is :func:`mac.harness.plants.make_plant`'s (rigid torque-driven arms, DC
@@ -208,12 +214,25 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
         values in the links' frames of the plant's Pinocchio model, any key absent = the
         model's value (:func:`mac.harness.plants.nominal_params` gives the nominal ones);
         applied after `perturbation`.
+    environment, sensor_noise, sensor_bias, seed
+        Arms touching planes (:class:`mac.harness.plants.ContactPlant`): the plant's actual
+        contact per arm ``{arm: {"stiffness", "damping", "point", "normal"}}`` (absent: the
+        file's), the standard deviation of the sensors' white noise (N, N m), their constant
+        bias (nmeas,) and the noise's seed.  The controller reads the sensors as
+        ``step_x(t, x, ref, meas)``.
     """
     from ..laws import actuation
 
     act = actuation(system)
     closed = system.controller.formulation == "closed_chain"
-    plant = make_plant(system, perturbation, params)
+    contact = {"environment": environment, "sensor_noise": sensor_noise, "sensor_bias": sensor_bias,
+               "seed": seed}
+    plant = make_plant(system, perturbation, params,
+                       contact if environment or np.any(sensor_noise) or sensor_bias is not None else None)
+    nmeas = int(getattr(controller, "nmeas", 0) or 0)
+    if nmeas != getattr(plant, "nmeas", 0):
+        raise ValueError(f"the controller reads {nmeas} sensor values, the plant of {system.name} has "
+                         f"{getattr(plant, 'nmeas', 0)}: the controller was compiled for another system")
     rmax = max(getattr(controller, "relative_degree", None) or (2,))
     nx = getattr(controller, "nx", plant.nx)
     if nx != plant.nx:
@@ -237,6 +256,8 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
     def control(t, s_):
         rows = refs(t)
         ref = np.array([np.asarray(r, dtype=float) for r in rows[:rmax + 1]]).T   # (ny, rmax + 1)
+        if nmeas:
+            return controller.step_x(t, plant.state(s_), ref, plant.sensor(s_))
         return controller.step_x(t, plant.state(s_), ref)
 
     keys = ("t", "q", "qd", "tau", "e", "ed", "status", "drift", "internal", "y", "yd", "x", "u")
@@ -263,6 +284,8 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
         rows["internal"].append(plant.internal_state(s_, u_) if closed else np.zeros(0))
         for k, v in plant.extras(s_, u_).items():
             extra.setdefault(k, []).append(v)
+        if nmeas:
+            extra.setdefault("wrench", []).append(plant.wrench(th, thd))
 
     u = None  # one controller call per tick (a law with state must not see t = 0 twice)
     for k in range(steps):
@@ -322,6 +345,9 @@ def scenario_reference(system: System, q0: np.ndarray, order: int = 2) -> Refere
     sim = system.simulation
     if system.controller.formulation == "closed_chain":
         y0 = np.asarray(sim.object_pose, dtype=float)
+    elif system.task.force:  # the force rows start at the contact force at q0 (0 off the surface)
+        from .plants import make_plant
+        y0 = make_plant(system).measure(np.asarray(q0, float), np.zeros(len(q0)))[0]
     else:
         y0 = PinocchioSystem(system).output(q0)
     if sim is not None and sim.offset is not None:

@@ -11,6 +11,9 @@ modules and one registry entry, not new branches.
 ``closed_chain``          m arms holding one object, the object pose the output
 ========================  ==================================================================
 
+``task_space`` with ``task.force`` or wrist ``sensors`` is :mod:`mac.laws.hybrid` (mixed
+pose/force outputs, the measured wrench an input of the step).
+
 Each formulation has one module per *actuation* of the arms (:func:`actuation`): ``torque``
 (rigid joints, joint torques in), ``voltage`` (rigid joints driven by DC motors, armature
 voltages in, 001 eq. 2 and 20-23) and ``flexible`` (elastic joints, 004).
@@ -49,15 +52,23 @@ class Formulation:
         each arm's tip pose being its own outputs.
     actuations : dict of str to str
         The law module of every actuation the formulation supports (``torque`` is `module`).
+    contact : str or None
+        The law module with measured contact wrenches (``task.force``, ``sensors``).
     """
     name: str
     module: str
     options: type
     holds_object: bool
     actuations: Mapping[str, str] = field(default_factory=dict)
+    contact: str | None = None
 
-    def module_for(self, act: str) -> str:
-        """The law module of actuation `act` (KeyError where the formulation has none)."""
+    def module_for(self, act: str, contact: bool = False) -> str:
+        """The law module of actuation `act` (KeyError where the formulation has none);
+        `contact`: the system has force outputs or wrist sensors (``contact`` module)."""
+        if contact:
+            if act != "torque" or self.contact is None:
+                raise KeyError(f"{self.name}/{act} with contact")
+            return self.contact
         return self.module if act == "torque" else self.actuations[act]
 
     def build(self, system: "System", model: "Model", warn: Callable[[str], None] | None = None) -> "ControlLaw":
@@ -66,13 +77,15 @@ class Formulation:
         if warn is not None:
             for m in unused_motor_data(system, act):
                 warn(m)
-        return importlib.import_module(f"{__name__}.{self.module_for(act)}").build(system, model, warn)
+        mod = self.module_for(act, bool(system.task.force or system.sensors))
+        return importlib.import_module(f"{__name__}.{mod}").build(system, model, warn)
 
 
 REGISTRY: dict[str, Formulation] = {
     f.name: f for f in (
         Formulation("task_space", "task_space", TaskSpaceOptions, holds_object=False,
-                    actuations={"voltage": "motor_voltage", "flexible": "flexible_joint"}),
+                    actuations={"voltage": "motor_voltage", "flexible": "flexible_joint"},
+                    contact="hybrid"),
         Formulation("closed_chain", "closed_chain", ClosedChainOptions, holds_object=True,
                     actuations={"flexible": "flexible_closed_chain"}),
     )

@@ -61,6 +61,20 @@ class ControlLaw:
         torque-driven law's).
     angles : ndarray (NY,) of int or None
         1 where an output is an angle (errors wrapped); None: the task's layout.
+    meas : SX (NMEAS,) or None
+        The sensor values the step reads (``meas``); lin takes them after xe.
+    wrench : SX (NMEAS,) or None
+        The sensors' values under the controller's own contact model, in (q, qd): replaces a
+        non-finite measurement, and is the meas of ``feedback_x``.
+    contact : SX (NF,) or None
+        Per force output, 1 while its sensor reads contact (lin's last result; status
+        NO_CONTACT where one is 0).
+    meas_doc : str or None
+        What meas holds, for the generated header.
+    row_scale : ndarray (NY,) or None
+        A and b are the linearization's with row i times row_scale[i] (the runtime multiplies
+        v alike): force outputs in N with a stiffness of 1e4 N/m would otherwise make A's
+        rows differ by 1e4 and its conditioning estimate useless in float.
     """
     q: ca.SX
     qd: ca.SX
@@ -82,6 +96,15 @@ class ControlLaw:
     input_doc: str | None = None
     output_doc: str | None = None
     angles: np.ndarray | None = None
+    meas: ca.SX | None = None
+    wrench: ca.SX | None = None
+    contact: ca.SX | None = None
+    meas_doc: str | None = None
+    row_scale: np.ndarray | None = None
+
+    @property
+    def nmeas(self) -> int:
+        return 0 if self.meas is None else int(self.meas.numel())
 
     @property
     def nxe(self) -> int:

@@ -16,7 +16,7 @@ from ..linearize import linearize, mechanical_system
 from ..model import Model, rnea
 from .base import ControlLaw, sample_states
 
-__all__ = ["build"]
+__all__ = ["build", "input_map"]
 
 
 def build(system: System, model: Model, warn: Callable[[str], None] | None = None) -> ControlLaw:
@@ -41,7 +41,15 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
         H = -float(system.controller.options.null_damping) * s.qd
     aff = mechanical_system(s.q, s.qd, s.M, s.bias, s.y, Jy=s.Jy, Jy_drift=s.Jy_drift, ydot=s.ydot, null=H)
     lin = linearize(aff, sample_states(system), warn=warn)
-    # tau = M w + C qd + G as one Newton-Euler pass with qdd = w, reusing cos/sin of q
+    U, w, cs = input_map(system, model)
+    return ControlLaw(s.q, s.qd, lin.A, lin.b, lin.T, lin, U=U, w=w, H=H,
+                      aux=cs, aux_val=ca.vertcat(ca.cos(s.q), ca.sin(s.q)))
+
+
+def input_map(system: System, model: Model) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """tau = M w + C qd + G as one Newton-Euler pass per arm with qdd = w, reusing cos/sin of
+    q: returns (U, w, cs), U in (q, qd, w, cs) with cs = [cos q; sin q] (aux)."""
+    s = model.sym
     n = model.nq
     w, cs = ca.SX.sym("w", n), ca.SX.sym("cs", 2 * n)
     U = []
@@ -50,5 +58,4 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
         idx = list(range(sl.start, sl.stop))
         cs_arm = ca.vertcat(cs[idx], cs[[n + i for i in idx]])
         U.append(rnea(a, s.q[sl], s.qd[sl], w[sl], system.gravity, cs=cs_arm))
-    return ControlLaw(s.q, s.qd, lin.A, lin.b, lin.T, lin, U=ca.vertcat(*U), w=w, H=H,
-                      aux=cs, aux_val=ca.vertcat(ca.cos(s.q), ca.sin(s.q)))
+    return ca.vertcat(*U), w, cs

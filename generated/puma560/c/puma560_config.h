@@ -36,6 +36,7 @@
 #define MAC_NX 12
 #define MAC_NXE 0
 #define MAC_NMEAS 0
+#define MAC_NFORCE 0
 #define MAC_RUNIFORM 2
 #define MAC_HAS_TORQUE_LIMITS 0
 #define MAC_HAS_NULL 0
@@ -46,6 +47,7 @@
 #define MAC_NDB 1
 #define MAC_NYB 6
 #define MAC_NA 36
+#define MAC_ROW_SCALE 0
 #define MAC_U puma560_u
 #define MAC_LU_KERNELS "puma560_lu.h"
 
@@ -57,7 +59,7 @@ static const mac_real mac_k[2] = {
 };
 /* LQ correction gain R^-1 b' P(t) on the same columns (001, eq. 15-16), rows in time */
 static const mac_real mac_lq_k[2] = {
-  41.42135623730913, 82.38575444110681
+  41.421356237308984, 82.38575444110674
 };
 /* per output: its relative degree, its first entry in z, its first gain column (read
  * where the degrees differ: MAC_RUNIFORM 0) */

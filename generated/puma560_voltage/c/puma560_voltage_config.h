@@ -36,6 +36,7 @@
 #define MAC_NX 18
 #define MAC_NXE 6
 #define MAC_NMEAS 0
+#define MAC_NFORCE 0
 #define MAC_RUNIFORM 3
 #define MAC_HAS_TORQUE_LIMITS 0
 #define MAC_HAS_NULL 0
@@ -46,6 +47,7 @@
 #define MAC_NDB 1
 #define MAC_NYB 6
 #define MAC_NA 36
+#define MAC_ROW_SCALE 0
 #define MAC_U puma560_voltage_u
 #define MAC_LU_KERNELS "puma560_voltage_lu.h"
 
@@ -57,7 +59,7 @@ static const mac_real mac_k[3] = {
 };
 /* LQ correction gain R^-1 b' P(t) on the same columns (001, eq. 15-16), rows in time */
 static const mac_real mac_lq_k[3] = {
-  4.987562112085488, 203.71977263478183, 76.33644504716905
+  4.98756211208843, 203.71977263478206, 76.33644504716918
 };
 /* per output: its relative degree, its first entry in z, its first gain column (read
  * where the degrees differ: MAC_RUNIFORM 0) */

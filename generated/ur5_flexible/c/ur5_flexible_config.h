@@ -36,6 +36,7 @@
 #define MAC_NX 24
 #define MAC_NXE 12
 #define MAC_NMEAS 0
+#define MAC_NFORCE 0
 #define MAC_RUNIFORM 4
 #define MAC_HAS_TORQUE_LIMITS 0
 #define MAC_HAS_NULL 0
@@ -46,6 +47,7 @@
 #define MAC_NDB 1
 #define MAC_NYB 6
 #define MAC_NA 36
+#define MAC_ROW_SCALE 0
 #define MAC_U ur5_flexible_u
 #define MAC_LU_KERNELS "ur5_flexible_lu.h"
 
@@ -57,7 +59,7 @@ static const mac_real mac_k[4] = {
 };
 /* LQ correction gain R^-1 b' P(t) on the same columns (001, eq. 15-16), rows in time */
 static const mac_real mac_lq_k[4] = {
-  0.4999875006066207, 1082.3167278921278, 490.9426203631929, 72.1690030299205
+  0.4999875005301059, 1082.3167278921237, 490.9426203631895, 72.16900302992033
 };
 /* per output: its relative degree, its first entry in z, its first gain column (read
  * where the degrees differ: MAC_RUNIFORM 0) */

@@ -1,0 +1,309 @@
+"""Hybrid position/force control (001 eq. 17-19): the contact keys, the law against the contact
+plant (compiles C), exactness, a slide with a wrong stiffness and sensor noise, making and
+breaking contact, and the step's sensor input."""
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from scipy.linalg import expm
+
+import mac
+from mac.describe import DescribeError, system_from_dict
+from mac.design import QuinticMove, design_channel
+from mac.harness.plants import ContactPlant, make_plant
+from mac.harness.simulate import simulate
+
+from conftest import EXAMPLES
+
+UR5_DOWN = np.array([0, -1.57, 1.57, -1.57, -1.57, 0])          # tool0 pointing down
+PUMA_Q0 = np.array([0.1, np.pi / 4, np.pi, 0.2, np.pi / 4, 0.3])
+K = 20000.0   # N/m: the table's stiffness in examples/ur5_hybrid.yaml
+
+
+def _ur5_doc(**over) -> dict:
+    doc = yaml.safe_load((EXAMPLES / "ur5_hybrid.yaml").read_text())
+    doc.pop("simulate")
+    doc.update(over)
+    return doc
+
+
+def _system(doc: dict, name: str = "hyb"):
+    doc = copy.deepcopy(doc)
+    doc["name"] = name
+    return system_from_dict(doc, EXAMPLES / f"{name}.yaml")
+
+
+def _surface_at(doc: dict, q0, depth: float, normal=(0, 0, 1)) -> dict:
+    """`doc` with its arm's plane through the tip at q0, pushed in by `depth` along the normal
+    (the tip then starts `depth` m inside the surface: negative depth is above it)."""
+    plain = copy.deepcopy(doc)
+    plain.pop("environment"), plain.pop("sensors"), plain["task"].pop("force")
+    p = mac.build_model(_system(plain, "plain")).tip_pose(np.asarray(q0, float))[:3, 3]
+    n = np.asarray(normal, float) / np.linalg.norm(normal)
+    doc = copy.deepcopy(doc)
+    doc["environment"][0]["surface"] = {"point": (p + depth * n).tolist(), "normal": list(normal)}
+    return doc
+
+
+def _lq_response(system, e0, t):
+    """e(t) of the designed channel e'' + k2 e' + k1 e = -K_lq [e, e'] from [e0, 0]."""
+    c = system.controller
+    ch = design_channel(2, c.zeta, c.omega_n, c.lq)
+    A = ch.A_cl - np.outer([0.0, 1.0], ch.lq_gain[0])
+    return np.array([(expm(A * tk) @ np.array([e0, 0.0]))[0] for tk in t])
+
+
+# ----------------------------------------------------------------------------- the file
+
+@pytest.mark.parametrize("change, key, words", [
+    (lambda d: d.pop("environment"), "environment", "missing an entry for arm 'arm'"),
+    (lambda d: d.pop("sensors"), "sensors", "missing a sensor on arm 'arm'"),
+    (lambda d: d["task"].update(force=["mz"]), "task.force[0]", "no moment"),
+    (lambda d: d["task"].update(force=["x", "z"]), "task.force", "at most one axis"),
+    (lambda d: d["environment"][0]["surface"].update(normal=[1, 0, 0]),
+     "environment[0].surface.normal", "component along the force axis z"),
+    (lambda d: d["environment"][0]["surface"].update(normal=[0, 0, 0]),
+     "environment[0].surface.normal", "non-zero normal"),
+    (lambda d: d["environment"][0].update(stiffness=-1), "environment[0].stiffness", "(0, 1e9] N/m"),
+    (lambda d: d["environment"][0].update(arm="left"), "environment[0].arm", "name of an arm"),
+    (lambda d: d["sensors"].append({"arm": "arm"}), "sensors[1].arm", "listed twice"),
+    (lambda d: d["sensors"][0].update(frame="shoulder_link"), "sensors[0].frame",
+     "not fixed to the last link"),
+    (lambda d: d["sensors"][0].update(frame="tool9"), "sensors[0].frame", "not in"),
+    (lambda d: d["arms"][0].update(joint_stiffness=1e4, motors={"gear": 50, "rotor_inertia": 1e-4}),
+     "task.force", "torque-driven"),
+])
+def test_bad_contact_keys_are_refused_by_name(change, key, words):
+    doc = _ur5_doc()
+    change(doc)
+    with pytest.raises(DescribeError) as err:
+        _system(doc)
+    assert err.value.key == key, err.value
+    assert words in err.value.expected, err.value
+
+
+def test_the_sensor_frame_is_tool0_on_the_last_link():
+    """sensors[].frame tool0 of the UR5: its placement in the last joint frame is Pinocchio's
+    (the tip frame here, so the offset to the tip is the identity)."""
+    from mac.laws.hybrid import sensor_offset
+    s = _system(_ur5_doc())
+    assert np.allclose(sensor_offset(s, "arm"), np.eye(4), atol=1e-12)
+    assert s.task.force == ("z",) and s.contact("arm").stiffness == K
+
+
+def test_files_without_contact_keep_their_digest():
+    """The new keys enter the digest only where present (the golden code stays valid)."""
+    s = mac.load_system(EXAMPLES / "ur5.yaml")
+    doc = yaml.safe_load((EXAMPLES / "ur5.yaml").read_text())
+    doc["environment"], doc["sensors"], doc["task"]["force"] = [], [], []
+    assert system_from_dict(doc, EXAMPLES / "ur5.yaml").digest == s.digest
+
+
+# ----------------------------------------------------------------------------- the law
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    cache = {}
+
+    def get(key, doc):
+        if key not in cache:
+            s = _system(doc, key)
+            cache[key] = (s, mac.compile(s, tmp_path_factory.mktemp(key), log=lambda m: None))
+        return cache[key]
+    return get
+
+
+def _ur5_case(depth=0.5e-3, lq=False):
+    # a 5 cm tool beyond tool0, the sensor at tool0: the wrench's moment arm is exercised
+    doc = _ur5_doc()
+    doc["arms"][0]["tool"] = {"xyz": [0, 0, 0.05]}
+    if not lq:
+        doc["controller"]["lq"] = None
+    return _surface_at(doc, UR5_DOWN, depth), UR5_DOWN
+
+
+def _puma_case(depth=0.5e-3, lq=False):
+    # a DH arm, the sensor at its tip, a tilted table (n_z = 0.95): fz = n_z k d
+    doc = {"name": "p", "arms": [{"name": "arm", "dh": "puma560"}],
+           "task": {"orientation": "zyx", "force": ["z"]},
+           "environment": [{"arm": "arm", "surface": {"point": [0, 0, 0], "normal": [0, 0, 1]},
+                            "stiffness": 1e4, "damping": 20}],
+           "sensors": [{"arm": "arm", "frame": "tip"}],
+           "controller": {"poles": {"zeta": 1.0, "omega_n": 10.0}, "lq": {"q": 100, "r": 0.01} if lq else None}}
+    return _surface_at(doc, PUMA_Q0, depth, normal=(0.3, 0.0, 0.95)), PUMA_Q0
+
+
+@pytest.mark.parametrize("case, lq", [("ur5", False), ("puma560", False), ("ur5", True)])
+def test_errors_follow_the_designed_response_in_contact(built, case, lq):
+    """Exact plant and stiffness, the controller at every RK4 stage, in contact from the start:
+    the force error and the pose errors follow e'' + k2 e' + k1 e = -K_lq [e, e'] from their
+    initial offsets, to RK4 tolerance (the force's rate starts at 0, as the pose's)."""
+    doc, q0 = (_ur5_case if case == "ur5" else _puma_case)(lq=lq)
+    s, ctrl = built(f"{case}_{lq}", doc)
+    plant = make_plant(s)
+    y0 = plant.measure(q0, np.zeros(6))[0]
+    assert 4.0 < y0[2] < 10.5                      # n_z k d at 0.5 mm: it presses
+    delta = np.array([0.01, -0.008, 3.0, 0.02, -0.015, 0.01])  # m, N, rad
+    yd = y0 + delta
+    r = simulate(ctrl, s, QuinticMove(yd, yd, 0, 1), q0, duration=1.0, dt=1e-3, rate=None)
+    expected = np.array([_lq_response(s, -d, r.t) for d in delta]).T
+    dev = np.abs(r.e - expected).max(axis=0) / np.abs(delta)
+    # RK4 at 1 ms with wn = 10/s: (wn dt)^4 = 1e-8 (measured about 1e-10)
+    assert np.all(dev < 1e-7), dev
+    assert set(r.status.tolist()) == {0}                   # in contact all along, nothing damped
+    assert r.wrench[:, 2].min() > 1.0                      # ... and it never let go
+
+
+def _slide(ctrl, s, q0, *, stiffness, noise, seed=1):
+    """Press 15 N and slide 10 cm along y in 2 s (from 0.5 s), 3.5 s at 1 kHz."""
+    y0 = make_plant(s).measure(q0, np.zeros(6))[0]
+    y0[2] = 15.0
+    y1 = y0.copy()
+    y1[1] += 0.10
+    return simulate(ctrl, s, QuinticMove(y0, y1, 0.5, 2.5), q0, duration=3.5, dt=1e-3, rate=1000.0,
+                    environment={"arm": {"stiffness": stiffness}}, sensor_noise=noise, seed=seed)
+
+
+NOISE = [0.2] * 3 + [0.005] * 3   # N, N m: a wrist sensor's white noise per reading
+
+
+#: measured with _slide below, lq off / on: the force error's rms
+#: after 1 s, its max, and the position error's max with noise; the force error's mean over the
+#: last 0.5 s without noise (the LQ weights of the example overdamp the channel: its slow pole
+#: of about 1.4 /s is still decaying there)
+SLIDE = {False: {"rms": 0.51, "max": 1.39, "pos": 7.1e-5, "steady": 3e-5},
+         True: {"rms": 0.94, "max": 1.83, "pos": 2.3e-5, "steady": 0.20}}
+
+
+@pytest.mark.parametrize("lq", [False, True])
+def test_a_ur5_slides_10_cm_pressing_15_n_with_a_wrong_stiffness(built, lq):
+    """The table 30 % stiffer and 30 % softer than the controller's 20 kN/m, 0.2 N / 5 mN m of
+    sensor noise: the slide stays on its line, the force error stays within its measured
+    band (README "Force control"; bounds 1.5 x the worst of the two stiffnesses).  Without
+    noise the measured force in the force error leaves no steady offset: the stiffness error
+    only moves the channel's poles."""
+    doc = _surface_at(_ur5_doc(**({} if lq else {"controller": {"poles": {"zeta": 1.0, "omega_n": 10.0},
+                                                                "lq": None}})),
+                      UR5_DOWN, 15 / K)
+    s, ctrl = built(f"slide_{lq}", doc)
+    b = SLIDE[lq]
+    for scale in (1.3, 0.7):
+        r = _slide(ctrl, s, UR5_DOWN, stiffness=scale * K, noise=NOISE)
+        fe = r.e[r.t >= 1.0, 2]
+        pos = np.linalg.norm(r.e[:, :2], axis=1)
+        assert np.sqrt(np.mean(fe ** 2)) < 1.5 * b["rms"], (scale, np.sqrt(np.mean(fe ** 2)))
+        assert np.abs(fe).max() < 1.5 * b["max"], (scale, np.abs(fe).max())
+        assert pos.max() < 1.5 * b["pos"], pos.max()                # off the line, m
+        assert abs(r.y[-1, 1] - r.y[0, 1] - 0.10) < 1e-4           # the 10 cm were slid
+        assert set(r.status.tolist()) == {0}
+        assert r.wrench[:, 2].min() > 5.0                           # pressing all along
+        quiet = _slide(ctrl, s, UR5_DOWN, stiffness=scale * K, noise=0.0)
+        steady = np.abs(quiet.e[quiet.t >= 3.0, 2]).mean()
+        assert steady < 1.5 * b["steady"], (scale, steady)
+
+
+def test_make_and_break_contact(built):
+    """From 2 cm above the table: down, touch, press 10 N, lift back to 2 cm.  A negative force
+    reference is a hover height (-f_d / (n_z k) above the surface, the approach branch); the
+    status says NO_CONTACT exactly while the sensor reads none, and the torque changes by
+    less than 0.5 N m per tick through touch-down and lift-off."""
+    doc, q0 = _ur5_case(depth=-0.02, lq=False)
+    doc["controller"]["lq"] = None
+    s, ctrl = built("touch", doc)
+    plant = make_plant(s)
+    y0 = plant.measure(q0, np.zeros(6))[0]
+    assert y0[2] == pytest.approx(-0.02 * K)   # k times the height: the hover reference
+    hover, press = y0.copy(), y0.copy()
+    hover[2], press[2] = -0.02 * K, 10.0
+    down, up = QuinticMove(hover, press, 0.2, 1.2), QuinticMove(press, hover, 2.0, 3.0)
+    ref = lambda t: down(t) if t < 1.6 else up(t)
+    r = simulate(ctrl, s, ref, q0, duration=3.5, dt=1e-3, rate=1000.0)
+    touching = r.wrench[:, 2] > s.contact("arm").contact_threshold
+    free = (r.status & 64) != 0
+    # the status is the previous tick's reading at the sample (the sensor lags by the ZOH)
+    assert np.count_nonzero(free[1:] != ~touching[:-1]) <= 2
+    assert touching.any() and free[:150].all() and free[-100:].all()
+    on = np.flatnonzero(touching)
+    assert r.t[on[0]] < 1.2 and r.t[on[-1]] > 2.0
+    # touch-down leaves a force error of about 0.9 N (the 1 N contact threshold: the sensor
+    # takes over from the distance at 1 N), decaying with the channel's poles before the lift
+    hold = (r.t > 1.1) & (r.t < 2.0)
+    assert np.abs(r.e[hold, 2]).max() < 1.5, np.abs(r.e[hold, 2]).max()
+    assert np.abs(r.e[(r.t > 1.95) & (r.t < 2.0), 2]).max() < 0.05
+    assert np.abs(r.wrench[(r.t > 1.95) & (r.t < 2.0), 2] - 10).max() < 0.05
+    # back at the hover height: 2 cm above the table (k d = -400 N), to 5 um
+    assert np.abs(r.e[r.t >= 3.3, 2]).max() < 0.1
+    tip_z = np.array([plant.contact_force(0, q, qd)[2][2] for q, qd in zip(r.q[-5:], r.qd[-5:])])
+    assert np.allclose(tip_z, s.contact("arm").point[2] + 0.02, atol=1e-5)
+    dtau = np.abs(np.diff(r.tau, axis=0)).max()   # measured 0.18 N m, at touch-down
+    assert dtau < 0.5, dtau
+    assert np.abs(r.e[:, [0, 1, 3, 4, 5]]).max() < 1e-4      # the pose held throughout
+
+
+def test_a_non_finite_sensor_reads_the_contact_model(built):
+    """NaN in one sensor value: status NONFINITE_INPUT without HELD, and the torque is the one
+    for the contact model's wrench at that state (the exact plant's wrench, with the table
+    where the model has it); None raises; feedback_x uses the model's wrench too."""
+    doc, q0 = _ur5_case()
+    s, ctrl = built("ur5_False", doc)
+    plant = make_plant(s)
+    qd = np.array([0.01, -0.02, 0.03, 0.0, 0.01, -0.01])
+    x = np.r_[q0, qd]
+    y0 = plant.measure(q0, qd)[0]
+    ref = np.c_[y0 + 0.01, np.zeros(6), np.zeros(6)]
+    good = ctrl.step_x(0.0, x, ref, plant.wrench(q0, qd))
+    assert ctrl.last_status == 0
+    bad = plant.wrench(q0, qd)
+    bad[4] = np.nan
+    u = ctrl.step_x(0.0, x, ref, bad)
+    assert ctrl.last_status == 2
+    assert np.allclose(u, good, rtol=1e-10, atol=1e-10)
+    with pytest.raises(ValueError, match="meas"):
+        ctrl.step_x(0.0, x, ref)
+    with pytest.raises(TypeError, match="step_x"):
+        ctrl.step(0.0, q0, qd, y0, np.zeros(6), np.zeros(6))
+    alpha, beta, z = ctrl.feedback_x(x)
+    v = np.zeros(6)
+    assert np.allclose(alpha, ctrl.step_x(0.0, x, np.c_[z[0::2], z[1::2], v], plant.wrench(q0, qd)),
+                       rtol=1e-9, atol=1e-9)
+
+
+def test_the_measured_wrench_cancels_in_the_dynamics(built):
+    """With zero error the step commands y'' = v on the plant whatever wrench the sensor
+    reads (it is cancelled through J_s' F): checked with Pinocchio's forward dynamics under
+    that wrench at the sensor frame, at random states."""
+    import pinocchio as pin
+
+    doc, _ = _ur5_case()
+    s, ctrl = built("ur5_False", doc)
+    plant = make_plant(s)
+    a, fid = plant.arms[0], plant.sensor_frames[0]
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q = UR5_DOWN + rng.uniform(-0.3, 0.3, 6)
+        qd = rng.uniform(-0.5, 0.5, 6)
+        meas = np.r_[rng.uniform(-30, 30, 3), rng.uniform(-2, 2, 3)]
+        v = rng.uniform(-1, 1, 6)
+        x = np.r_[q, qd]
+        z = ctrl.feedback_x(x)[2]
+        # the force row's z as the step forms it from this meas (mac.laws.hybrid): the measured
+        # spring force in contact, k min(d, 0) below the threshold; its rate k d'
+        ct = s.contact("arm")
+        p, vel, _ = plant._tip(0, q, qd)
+        d, dd = ct.point[2] - p[2], -vel[2]
+        z[4] = meas[2] - ct.damping * dd if meas[2] > ct.contact_threshold else K * min(d, 0.0)
+        tau = ctrl.step_x(0.0, x, np.c_[z[0::2], z[1::2], v], meas)  # zero error: y'' = v
+        assert ctrl.last_status in (0, 64)
+        pq = a.pin_q(q)
+        J = pin.computeFrameJacobian(a.model, a.data, pq, fid, pin.LOCAL_WORLD_ALIGNED)
+        Rw = a.world.rotation
+        J_s = np.vstack([Rw @ J[:3], Rw @ J[3:]])
+        qdd = pin.aba(a.model, a.data, pq, qd, tau + J_s.T @ meas)
+        Jy, drift = plant.output_jacobian_and_drift(q, qd)
+        ydd = Jy @ qdd + drift
+        ydd[2] = -K * ydd[2]  # the force row: fz = k (point - p) . e_z, fz'' = -k p_z''
+        assert np.allclose(ydd, v, rtol=1e-8, atol=1e-8), ydd - v
