@@ -33,14 +33,14 @@ static void ref_rows(const mac_real *yd, const mac_real *ydd, const mac_real *yd
 #if MAC_DRIVER_HAS_STEP
 #define TICK() FN(step)(&w, 0, x, x + NQ_, yd, ydd, yddd, tau)
 #else
-#define TICK() FN(step_x)(&w, 0, x, ref, 0, tau)
+#define TICK() FN(step_x)(&w, 0, x, ref, NMEAS_ ? meas : 0, tau)
 #endif
 
 int main(int argc, char **argv) {
   long n = argc > 1 ? atol(argv[1]) : 200000, k;
   int reps = argc > 2 ? atoi(argv[2]) : 7, r, i;
   static WORK w;
-  mac_real x[NX_], yd[NY_], ydd[NY_], yddd[NY_], ref[NREF_], tau[NU_];
+  mac_real x[NX_], yd[NY_], ydd[NY_], yddd[NY_], ref[NREF_], tau[NU_], meas[NMEAS_ > 0 ? NMEAS_ : 1];
   double times[64], sink = 0;
   unsigned s = 12345u, status = 0;
   if (reps > 64) reps = 64;
@@ -53,6 +53,9 @@ int main(int argc, char **argv) {
   }
   for (i = 0; i < NY_; ++i) { yd[i] = (mac_real)0.1 * i; ydd[i] = 0; yddd[i] = (mac_real)0.01 * i; }
   ref_rows(yd, ydd, yddd, ref);
+  /* every wrist sensor reads 10 N along z and a small moment: the contact branch */
+  for (i = 0; i < NMEAS_; ++i) meas[i] = (mac_real)(i % 6 == 2 ? 10.0 : i % 6 >= 3 ? 0.1 : 0.0);
+  (void)meas;
   FN(init)(&w);
   for (k = 0; k < n / 10; ++k) { x[0] += (mac_real)1e-9; status |= (unsigned)TICK(); sink += tau[0]; }
   for (r = 0; r < reps; ++r) {

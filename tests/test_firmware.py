@@ -156,12 +156,14 @@ def _closed_loop_states(ctrl, system, n: int, rng):
     """States x near consistent ones and their reference rows: the samples of a short
     closed-loop run of `ctrl` on the system's plant (mac.harness.simulate.run_scenario at
     1 kHz; the motors start where they hold the arm), then `n // 4` of them perturbed (joint
-    angles by 0.05 rad, rates by 0.1 rad/s, the state beyond (q, qd) by 1 %)."""
+    angles by 0.05 rad, rates by 0.1 rad/s, the state beyond (q, qd) by 1 %); with wrist
+    sensors also the wrenches they read (the run's, then 1 N / 0.01 N m of noise on the
+    perturbed copies), else None."""
     from mac.harness.simulate import default_simulation, run_scenario, scenario_reference
 
     model = mac.build_model(system)
     if system.controller.formulation == "closed_chain":
-        return _closed_chain_states(ctrl, system, model, n, rng)
+        return (*_closed_chain_states(ctrl, system, model, n, rng), None)
     m = n - n // 4
     sim = dataclasses.replace(system.simulation or default_simulation(system, model), duration=(m - 1) * 1e-3,
                               dt=1e-3, rate=1000.0)
@@ -177,7 +179,12 @@ def _closed_loop_states(ctrl, system, n: int, rng):
     nq = ctrl.nq
     dx = np.concatenate([rng.normal(0, 0.05, (len(pick), nq)), rng.normal(0, 0.1, (len(pick), nq)),
                          x[pick, 2 * nq:] * rng.normal(0, 0.01, (len(pick), ctrl.nx - 2 * nq))], axis=1)
-    return np.r_[t, t[-1] + 1e-3 * np.arange(1, len(pick) + 1)], np.r_[x, x[pick] + dx], np.r_[refs, refs[pick]]
+    meas = None
+    if system.sensors:
+        noise = np.tile([1.0] * 3 + [0.01] * 3, len(system.sensors))
+        meas = np.r_[res.wrench, res.wrench[pick] + rng.normal(0, 1, (len(pick), noise.size)) * noise]
+    return (np.r_[t, t[-1] + 1e-3 * np.arange(1, len(pick) + 1)], np.r_[x, x[pick] + dx], np.r_[refs, refs[pick]],
+            meas)
 
 
 def _closed_chain_states(ctrl, system, model, n: int, rng):
@@ -205,7 +212,8 @@ def _closed_chain_states(ctrl, system, model, n: int, rng):
 
 
 @needs_arm
-@pytest.mark.parametrize("example", [*STATE_SPACE_LAWS[:2], pytest.param(STATE_SPACE_LAWS[2], marks=pytest.mark.slow)])
+@pytest.mark.parametrize("example", [*STATE_SPACE_LAWS[:2], "ur5_hybrid",
+                                     pytest.param("two_planar3_flexible", marks=pytest.mark.slow)])
 def test_cortex_m4f_state_space_laws(tmp_path, example, rng, record_property):
     """The float builds of the laws without <name>_step cross-compile warning-free for the
     Cortex-M4F (-Werror), fit 128 KiB flash / 8 KiB RAM (ur5_flexible's -O2 controller, 71 kB,
@@ -226,23 +234,24 @@ def test_cortex_m4f_state_space_laws(tmp_path, example, rng, record_property):
     record_property("cortex_m4f_footprint", footprint)
     print(f"{example} float Cortex-M4F -O2: {footprint}")
     assert r["flash"] < 128 * 1024 and r["ram"] < 8 * 1024, footprint
-    t, x, refs = _closed_loop_states(ctrl, system, 24, rng)
+    t, x, refs, meas = _closed_loop_states(ctrl, system, 24, rng)
     singular = SINGULAR_Q[example]
     if singular is not None:  # the last state's arm at a stretched wrist (theta keeps its deflection)
         xs = x[-1].copy()
         nq = ctrl.nq
-        if ctrl.state_names[2 * nq].startswith("theta"):
+        if ctrl.nx > 2 * nq and ctrl.state_names[2 * nq].startswith("theta"):
             xs[2 * nq:3 * nq] += np.asarray(singular) - xs[:nq]
         xs[:nq] = singular
         t, x, refs = np.r_[t, t[-1] + 1e-3], np.r_[x, [xs]], np.r_[refs, refs[-1:]]
+        meas = None if meas is None else np.r_[meas, meas[-1:]]
     work = tmp_path / "fw"
     work.mkdir()
-    write_states_x(work / "states.h", "float", t, x, refs)
+    write_states_x(work / "states.h", "float", t, x, refs, meas)
     res = run_image(build_image(out, work), timeout=300)
     assert len(res) == len(t)
     ctrl.reset()
     for k, (status, u) in enumerate(res):
-        host = ctrl.step_x(t[k], x[k], refs[k])
+        host = ctrl.step_x(t[k], x[k], refs[k], None if meas is None else meas[k])
         assert status == ctrl.last_status, (k, status, ctrl.last_status)
         assert np.all(np.isfinite(u))
         if status & ctrl.status_codes["SINGULAR"]:

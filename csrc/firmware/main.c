@@ -12,7 +12,9 @@ int main(void) {
   mac_real tau[NU_];
   FN(init)(&w);
   for (k = 0; k < MAC_STATES; ++k) {
-#ifdef MAC_STATES_X /* step_x: states.h stores x and the reference rows */
+#if defined(MAC_STATES_X) && defined(MAC_STATES_MEAS) /* and the sensors' values */
+    s = FN(step_x)(&w, mac_t[k], mac_x[k], mac_ref[k], mac_meas[k], tau);
+#elif defined(MAC_STATES_X) /* step_x: states.h stores x and the reference rows */
     s = FN(step_x)(&w, mac_t[k], mac_x[k], mac_ref[k], 0, tau);
 #else
     s = FN(step)(&w, mac_t[k], mac_q[k], mac_qd[k], mac_yd[k], mac_ydd[k], mac_yddd[k], tau);

@@ -352,13 +352,18 @@ def bench(system: System, *, iterations: int = 200000, anchor: bool = True, roun
         cdir = tmp / "out" / "c"
         meta = json.loads((tmp / "out" / "controller.json").read_text())
         # <name>_step exists for relative degree 2 with x = [q, qd] (csrc/mac_driver.h)
-        has_step = all(int(r) == 2 for r in meta["relative_degree"]) and len(meta["state_names"]) == 2 * system.nq
+        has_step = all(int(r) == 2 for r in meta["relative_degree"]) and len(meta["state_names"]) == 2 * system.nq \
+            and not meta["nmeas"]
         entry = "step" if has_step else "step_x"
         act = actuation(system)
         no_reference = None
         if act != "torque":
             no_reference = (f"the reference in csrc/reference computes rigid torque-driven laws only; "
                             f"this law's actuation is {act}")
+            anchor = False
+        elif meta["nmeas"]:
+            no_reference = ("the reference in csrc/reference computes the task-space law without "
+                            "contact; time the system without task.force beside it")
             anchor = False
 
         def build(exe: Path, flags: list[str]) -> Path:

@@ -48,9 +48,10 @@ def write_states(path: Path, real: str, t, q, qd, yd, ydd, yddd) -> None:
                     + arr("mac_yddd", yddd))
 
 
-def write_states_x(path: Path, real: str, t, x, ref) -> None:
-    """``states.h`` for ``<name>_step_x``: per tick the state x (nx,) and the references
-    (nref,: ny rows of rmax + 1 values, row-major)."""
+def write_states_x(path: Path, real: str, t, x, ref, meas=None) -> None:
+    """``states.h`` for ``<name>_step_x``: per tick the state x (nx,), the references
+    (nref,: ny rows of rmax + 1 values, row-major) and, for a law that reads sensors, their
+    values meas (nmeas,)."""
     lit = _literal(real)
 
     def arr(name, rows):
@@ -59,7 +60,9 @@ def write_states_x(path: Path, real: str, t, x, ref) -> None:
         return f"static const mac_real {name}[{rows.shape[0]}][{rows.shape[1]}] = {{\n{body}\n}};\n"
     tt = ", ".join(lit(v) for v in np.asarray(t, dtype=float))
     path.write_text(f"#define MAC_STATES {len(t)}\n#define MAC_STATES_X 1\n"
-                    f"static const mac_real mac_t[{len(t)}] = {{{tt}}};\n" + arr("mac_x", x) + arr("mac_ref", ref))
+                    + ("#define MAC_STATES_MEAS 1\n" if meas is not None else "")
+                    + f"static const mac_real mac_t[{len(t)}] = {{{tt}}};\n" + arr("mac_x", x) + arr("mac_ref", ref)
+                    + (arr("mac_meas", meas) if meas is not None else ""))
 
 
 def build_image(outdir: Path, work: Path, target: str = "cortex-m4f") -> Path:

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Callable, Sequence
 import numpy as np
 
 from ..describe import System
-from ..model import output_layout
+from ..model import force_layout, output_layout
 from .plants import (ClosedChainPlant, FlexibleClosedChainPlant, FlexiblePlant, MotorPlant, Plant,
                      make_plant, nominal_params)
 from .reference import PinocchioSystem
@@ -91,6 +91,8 @@ class SimResult:
         Voltage input: the armature currents i, A (with L = 0 the algebraic (u - ke G qd) / R).
     theta, theta_d : (K, nq) or None
         Flexible joints: the motor angles / G (link side, rad) and their rates.
+    force_rows : (nf,) int or None
+        Indices of the force outputs in y (``task.force``).
     wrench : (K, nmeas) or None
         Arms touching planes: the true wrench at every sensor (what it reads without noise or
         bias), per sensor [f, m] at its origin, world axes (N, N m).  The force rows of y are
@@ -120,6 +122,13 @@ class SimResult:
     theta: np.ndarray | None = None
     theta_d: np.ndarray | None = None
     wrench: np.ndarray | None = None
+    force_rows: np.ndarray | None = None
+
+    def max_force_error(self) -> float | None:
+        """Largest |error| of any force output after the first sample, N (None without)."""
+        if self.force_rows is None or not len(self.force_rows):
+            return None
+        return float(np.abs(self.e[1:, self.force_rows]).max())
 
     def peak_current(self) -> tuple[float, int, int] | None:
         """(max |i| in A, sample, joint) over the run; None without motor currents."""
@@ -312,7 +321,7 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
     return SimResult(**{k: np.array(v) for k, v in rows.items()}, position_rows=positions,
                      angles=mask, names=tuple(output_names(system)), joint_names=jnames,
                      revolute=np.array([jt.kind == "revolute" for _, jt in joints]),
-                     actuation=act, state_names=tuple(plant.state_names),
+                     actuation=act, state_names=tuple(plant.state_names), force_rows=force_layout(system),
                      **{k: np.array(v) for k, v in extra.items()})
 
 
@@ -676,7 +685,7 @@ def default_simulation(system: System, model) -> "Simulation":
 
 #: status bits of <name>.h, with the words the report uses
 STATUS_BITS = {1: "SINGULAR", 2: "NONFINITE_INPUT", 4: "SATURATED", 8: "BAD_ARGUMENT",
-               16: "HELD", 32: "NONFINITE_INTERNAL"}
+               16: "HELD", 32: "NONFINITE_INTERNAL", 64: "NO_CONTACT"}
 #: the bits that mean the exact linearizing law was not applied (a failed run by default)
 DEGRADED = 1 | 2 | 8 | 16 | 32
 
@@ -711,6 +720,9 @@ def status_summary(status: np.ndarray) -> tuple[str, bool]:
     if count[8]:
         parts.append(f"got a null pointer on {count[8]} ticks (BAD_ARGUMENT)")
     parts.append(f"clipped a torque to its limit on {count[4]} ticks (SATURATED)")
+    if count[64]:
+        parts.append(f"read no contact on a force output's sensor on {count[64]} ticks (NO_CONTACT: "
+                     "approach, the exact law on the distance)")
     first = status.nonzero()[0][0]
     text = "; ".join(parts) + f"; first at tick {first}"
     return text, bool(np.any(status & DEGRADED))
@@ -739,6 +751,16 @@ def report(result: SimResult, system: System) -> list[str]:
         what = "yaw" if system.task.orientation == "planar" else "ZYX angle"
         lines.append(f"  max {what} error {1e3 * r.max_orientation_error():.3g} mrad, "
                      f"max {what} rate error {1e3 * r.max_orientation_rate_error():.3g} mrad/s")
+    if r.max_force_error() is not None:
+        f = r.force_rows
+        lines.append(f"  max force error {r.max_force_error():.3g} N, final force error "
+                     f"{np.abs(r.e[-1, f]).max():.3g} N (the force rows: n k d, spring force in contact)")
+        if r.wrench is not None:
+            sn = [system.sensors.index(system.sensor(a.name)) for a in system.arms]
+            fn = np.array([r.wrench[:, 6 * j:6 * j + 3] @ system.contact(a.name).normal
+                           for j, a in zip(sn, system.arms)])
+            lines.append(f"  contact normal force {fn.min():.3g} to {fn.max():.3g} N, in contact "
+                         f"{100 * np.mean(fn > 0):.3g} % of the samples")
     rev = r.revolute if r.revolute is not None else np.ones(r.tau.shape[1], bool)
     jname = lambda k: r.joint_names[k] if r.joint_names else f"joint {k + 1}"
     unit = lambda k: "N m" if rev[k] else "N"
