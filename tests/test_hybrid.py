@@ -307,3 +307,64 @@ def test_the_measured_wrench_cancels_in_the_dynamics(built):
         ydd = Jy @ qdd + drift
         ydd[2] = -K * ydd[2]  # the force row: fz = k (point - p) . e_z, fz'' = -k p_z''
         assert np.allclose(ydd, v, rtol=1e-8, atol=1e-8), ydd - v
+
+
+# ----------------------------------------------------------------------------- MuJoCo
+
+def test_mujoco_contact_is_the_environment_spring_damper():
+    """The calibrated MuJoCo contact: its sensor reads k d + b d' (to MuJoCo's inertance term,
+    about 0.2 % with gravity held) at penetrations and rates around the working point, as the
+    wrench on the arm in world axes (the plane moved to give each penetration, the rate from
+    MuJoCo's Jacobian)."""
+    mujoco = pytest.importorskip("mujoco")
+    from mac.harness.mujoco_plant import SPHERE, MujocoPlant
+
+    s = _system(_ur5_doc(), "mjcal")
+    p = MujocoPlant(s)
+    m, d = p.model, p.data
+    ct = s.contact("arm")
+    plane = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "plane0")
+    site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "a0tip")
+    for depth, rate in ((2e-4, 0.0), (7e-4, 0.0), (5e-4, 0.01), (5e-4, -0.005)):
+        p.reset(UR5_DOWN, np.zeros(6))
+        tip = d.site_xpos[site].copy()
+        m.geom_pos[plane] = tip + (depth - SPHERE) * ct.normal   # the surface depth above the tip
+        jacp = np.zeros((3, m.nv))
+        mujoco.mj_jacSite(m, d, jacp, None, site)
+        p.reset(UR5_DOWN, np.linalg.pinv(jacp[2:3]) @ [-rate])  # d' = -n . v = rate
+        d.qfrc_applied[:] = d.qfrc_bias   # gravity held: the tip accelerates by the contact alone
+        mujoco.mj_forward(m, d)
+        f = p.sensors()
+        v = p.tips()[0][2]
+        assert -v[2] == pytest.approx(rate, abs=1e-12)
+        assert f[2] == pytest.approx(ct.stiffness * depth + ct.damping * rate, rel=0.005), (f, depth, rate)
+        assert np.abs(f[:2]).max() < 1e-5 * abs(f[2])
+
+
+def test_the_hybrid_ur5_on_mujoco(built):
+    """The example's slide (about 10 N to 15 N while moving 10 cm) on MuJoCo's arms, contact and
+    sensor, on the file's table and on one 30 % softer than the model: MuJoCo and the
+    Pinocchio spring-damper plant agree to 0.02 N and 1 um (after MuJoCo's first 0.1 s), so
+    the law is not only right on the model it was derived from."""
+    pytest.importorskip("mujoco")
+    from mac.harness.mujoco_plant import simulate_mujoco
+    from mac.harness.simulate import scenario_reference
+
+    s0 = mac.load_system(EXAMPLES / "ur5_hybrid.yaml")
+    doc = yaml.safe_load((EXAMPLES / "ur5_hybrid.yaml").read_text())
+    s, ctrl = built("ur5_hybrid", doc)
+    q0 = s0.simulation.q0
+    ref = scenario_reference(s0, q0)
+    mj = simulate_mujoco(ctrl, s, ref, q0, duration=3.0)
+    pin_ = simulate(ctrl, s, ref, q0, duration=3.0, dt=1e-3, rate=1000.0)
+    assert set(mj.status.tolist()) == {0}
+    assert mj.max_force_error() < 0.1 and mj.max_position_error() < 1e-5
+    late = mj.t > 0.1  # MuJoCo's first reading carries the solver's start-up acceleration
+    assert np.abs(mj.y[late, 2] - pin_.y[late, 2]).max() < 0.02
+    assert np.abs(mj.y[:, :2] - pin_.y[:, :2]).max() < 1e-6
+    soft = {"arm": {"stiffness": 0.7 * K}}
+    mj = simulate_mujoco(ctrl, s, ref, q0, duration=3.0, environment=soft)
+    pin_ = simulate(ctrl, s, ref, q0, duration=3.0, dt=1e-3, rate=1000.0, environment=soft)
+    assert np.abs(mj.y[late, 2] - pin_.y[late, 2]).max() < 0.02
+    assert np.abs(mj.wrench[late, 2] - pin_.wrench[late, 2]).max() < 0.02
+    assert mj.max_position_error() < 1e-5 and np.abs(mj.e[:, 2]).max() < 4.0

@@ -1,0 +1,239 @@
+"""A second plant from another engine: the arms of a system in MuJoCo, with soft contact on
+the environment's planes and wrist force-torque sensors.
+
+The controller of :mod:`mac.laws.hybrid` is derived from a spring-damper contact and checked
+against :class:`mac.harness.plants.ContactPlant`, which has the same model.  Here the arms are
+a MuJoCo model built from the same description (bodies, hinges or slides, inertias,
+armature, gravity: no Pinocchio anywhere), the contact is MuJoCo's constraint solver on a
+small sphere at the tip frame's origin against a plane, and the sensor is MuJoCo's own
+``force``/``torque`` pair at a site of the sensor frame.
+
+Soft contact calibration (MuJoCo's "Solver parameters" reference: with ``solref = (-s0,
+-s1)`` and constant impedance d, a contact row gives ``f = K pen + B pen' + M pen''`` while
+f > 0, ``K = s0 / ((1 - d) A)``, ``B = s1 / ((1 - d) A)``, ``M = d / ((1 - d) A)``, A the row's
+``efc_diagA``): the plant takes d = 0.001 (``solimp = (d, d, ...)``: M A = d / (1 - d), an added
+inertance of 0.1 % of the tip's effective mass), reads A once with the sphere in the plane, and sets s0, s1 for
+the environment's k and b.  The sphere of radius rho sits at the tip origin and its plane is
+moved back by rho along the normal, so the penetration is the law's d = (point - p_tip) . n.
+Frictionless (``condim = 1``), as the law's model.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ..describe import System
+from ..model import force_layout, output_layout
+from ..schema import FORCE_AXES
+from .simulate import SimResult, output_names, tick_schedule, wrap_angles
+
+__all__ = ["MujocoPlant", "simulate_mujoco", "IMPEDANCE", "SPHERE"]
+
+#: the contact's constant impedance d (solimp = d, d, ...): small, so that the row is a
+#: spring-damper with little added inertance
+IMPEDANCE = 0.001
+#: radius of the tip's contact sphere, m
+SPHERE = 0.002
+
+
+def _f(x) -> str:
+    return " ".join(repr(float(v)) for v in np.ravel(x))
+
+
+def _pose(T: np.ndarray) -> str:
+    q = Rotation.from_matrix(T[:3, :3]).as_quat()  # x, y, z, w
+    return f'pos="{_f(T[:3, 3])}" quat="{_f([q[3], q[0], q[1], q[2]])}"'
+
+
+def _arm_xml(system: System, i: int) -> str:
+    """The bodies of arm i: one per joint (its frame the joint frame), the sensor frame as a
+    massless child of the last, holding the F/T site and the contact sphere at the tip."""
+    a = system.arms[i]
+    open_, close = [], []
+    for j, jt in enumerate(a.joints):
+        inertia = np.asarray(jt.inertia, float)
+        full = [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]]
+        kind = "hinge" if jt.kind == "revolute" else "slide"
+        open_.append(f'<body name="a{i}b{j}" {_pose(np.asarray(jt.placement))}>'
+                     f'<joint name="a{i}j{j}" type="{kind}" axis="{_f(jt.axis)}" armature="{float(jt.armature)!r}" '
+                     f'limited="false" damping="0"/>'
+                     f'<inertial pos="{_f(jt.com)}" mass="{max(float(jt.mass), 1e-9)!r}" fullinertia="{_f(full)}"/>')
+        close.append("</body>")
+    sn = system.sensor(a.name)
+    S = np.asarray(sn.placement if sn is not None else a.tip, float)
+    tip = np.linalg.solve(S, np.asarray(a.tip, float))  # the tip in the sensor frame
+    ct = system.contact(a.name)
+    sphere = (f'<geom name="a{i}sphere" type="sphere" size="{SPHERE!r}" pos="{_f(tip[:3, 3])}" condim="1" '
+              f'contype="{1 << i}" conaffinity="0" solimp="{IMPEDANCE!r} {IMPEDANCE!r} 0.001 0.5 2"/>'
+              if ct is not None else "")
+    inner = (f'<body name="a{i}sensor" {_pose(S)}><site name="a{i}ft"/>{sphere}'
+             f'<site name="a{i}tip" pos="{_f(tip[:3, 3])}" quat="{_f(np.roll(Rotation.from_matrix(tip[:3, :3]).as_quat(), 1))}"/>'
+             "</body>")
+    return "".join(open_) + inner + "".join(close)
+
+
+class MujocoPlant:
+    """The arms of `system` in MuJoCo, torque-driven, with the planes of ``environment:``.
+
+    Parameters
+    ----------
+    system : System
+        Free arms, torque input (the hybrid law's systems and plain task-space ones).
+    dt : float
+        MuJoCo's step (RK4), s.
+    environment : mapping or None
+        The plant's actual contact per arm, ``{arm: {"stiffness", "damping"}}`` (absent: the
+        file's).
+    """
+
+    def __init__(self, system: System, dt: float = 1e-3, environment=None) -> None:
+        import mujoco
+
+        self.mj, self.system = mujoco, system
+        arms = "".join(_arm_xml(system, i) for i in range(len(system.arms)))
+        planes = "".join(
+            f'<geom name="plane{i}" type="plane" size="0 0 1" pos="{_f(np.asarray(c.point) - SPHERE * c.normal)}" '
+            f'zaxis="{_f(c.normal)}" condim="1" contype="0" conaffinity="{1 << i}" '
+            f'solimp="{IMPEDANCE!r} {IMPEDANCE!r} 0.001 0.5 2"/>'
+            for i, a in enumerate(system.arms) if (c := system.contact(a.name)) is not None)
+        sensors = "".join(f'<force name="f{i}" site="a{i}ft"/><torque name="m{i}" site="a{i}ft"/>'
+                          for i, a in enumerate(system.arms) if system.sensor(a.name) is not None)
+        xml = (f'<mujoco model="{system.name}"><compiler angle="radian" autolimits="false"/>'
+               f'<option timestep="{dt!r}" integrator="RK4" gravity="{_f(system.gravity)}"/>'
+               f"<worldbody>{planes}{arms}</worldbody><sensor>{sensors}</sensor></mujoco>")
+        self.model = mujoco.MjModel.from_xml_string(xml)
+        self.data = mujoco.MjData(self.model)
+        self.nq = self.model.nv
+        self.nmeas = 6 * len(system.sensors)
+        self._calibrate(environment or {})
+
+    def _calibrate(self, environment) -> None:
+        """solref of every contact pair for the environment's k, b (see the module docstring)."""
+        mj, m, d = self.mj, self.model, self.data
+        self.stiffness = {}
+        for k in environment:
+            if self.system.contact(k) is None:
+                raise ValueError(f"environment: {k!r} is not an arm with an environment entry")
+        for i, a in enumerate(self.system.arms):
+            ct = self.system.contact(a.name)
+            if ct is None:
+                continue
+            o = dict(environment.get(a.name, {}))
+            if set(o) - {"stiffness", "damping"}:
+                raise ValueError(f"environment[{a.name!r}]: expected stiffness, damping; got {sorted(o)}")
+            k, b = float(o.get("stiffness", ct.stiffness)), float(o.get("damping", ct.damping))
+            self.stiffness[i] = k
+            gp, gs = mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, f"plane{i}"), mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, f"a{i}sphere")
+            # A of the row, with the plane moved into the sphere at qpos0 (A is frozen there)
+            saved = m.geom_pos[gp].copy()
+            mj.mj_resetData(m, d)
+            mj.mj_forward(m, d)
+            centre = d.geom_xpos[gs]
+            m.geom_pos[gp] = centre + 0.5 * SPHERE * np.asarray(ct.normal)
+            mj.mj_forward(m, d)
+            rows = [r for r in range(d.nefc) if d.efc_id[r] < d.ncon and gs in d.contact[d.efc_id[r]].geom]
+            if not rows:
+                raise RuntimeError(f"MuJoCo made no contact row for arm '{a.name}' while calibrating")
+            A = float(d.efc_diagA[rows[0]])
+            m.geom_pos[gp] = saved
+            s = (1 - IMPEDANCE) * A
+            for g in (gp, gs):
+                m.geom_solref[g] = [-k * s, -b * s]
+        mj.mj_resetData(m, d)
+
+    def reset(self, q0, qd0) -> None:
+        self.mj.mj_resetData(self.model, self.data)
+        self.data.qpos[:] = q0
+        self.data.qvel[:] = qd0
+        self.mj.mj_forward(self.model, self.data)
+
+    def state(self) -> np.ndarray:
+        return np.r_[self.data.qpos, self.data.qvel]
+
+    def sensors(self) -> np.ndarray:
+        """The wrist sensors (nmeas,) as the law reads them: the environment's wrench on the arm,
+        world axes (MuJoCo's sensor gives the parent's wrench on the sensor body in the site
+        frame: the environment's on it is its negative, the body being massless)."""
+        out, d, mj = [], self.data, self.mj
+        for i, a in enumerate(self.system.arms):
+            if self.system.sensor(a.name) is None:
+                continue
+            sid = mj.mj_name2id(self.model, mj.mjtObj.mjOBJ_SITE, f"a{i}ft")
+            R = d.site_xmat[sid].reshape(3, 3)
+            out += [-R @ d.sensor(f"f{i}").data, -R @ d.sensor(f"m{i}").data]
+        return np.concatenate(out) if out else np.zeros(0)
+
+    def tips(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """Per arm: the tip's position, rotation and twist [v; w] (world), from MuJoCo."""
+        mj, m, d = self.mj, self.model, self.data
+        out = []
+        for i in range(len(self.system.arms)):
+            sid = mj.mj_name2id(m, mj.mjtObj.mjOBJ_SITE, f"a{i}tip")
+            v = np.zeros(6)
+            mj.mj_objectVelocity(m, d, mj.mjtObj.mjOBJ_SITE, sid, v, 0)  # [w; v], world axes
+            out.append((d.site_xpos[sid].copy(), d.site_xmat[sid].reshape(3, 3).copy(), np.r_[v[3:], v[:3]]))
+        return out
+
+    def output(self) -> tuple[np.ndarray, np.ndarray]:
+        """y and y' as the law defines them (the force rows n_c k d and n_c k d', k the
+        plant's), from MuJoCo's kinematics."""
+        o = self.system.task.orientation
+        ys, yds = [], []
+        c = FORCE_AXES.index(self.system.task.force[0]) if self.system.task.force else None
+        for i, (a, (p, R, tw)) in enumerate(zip(self.system.arms, self.tips())):
+            e = Rotation.from_matrix(R).as_euler("ZYX")
+            y = {"zyx": np.r_[p, e], "none": p.copy(), "planar": np.r_[p[:2], e[0]]}[o]
+            if o == "none":
+                yd = tw[:3].copy()
+            else:
+                from .reference import euler_zyx_rate_matrix
+                er = np.linalg.solve(euler_zyx_rate_matrix(e), tw[3:])
+                yd = np.r_[tw[:2], er[0]] if o == "planar" else np.r_[tw[:3], er]
+            if c is not None:
+                ct = self.system.contact(a.name)
+                g = self.stiffness[i] * ct.normal[c]
+                y[c], yd[c] = g * float((ct.point - p) @ ct.normal), -g * float(ct.normal @ tw[:3])
+            ys.append(y), yds.append(yd)
+        return np.concatenate(ys), np.concatenate(yds)
+
+
+def simulate_mujoco(controller, system: System, reference, q0: Sequence[float], qd0=None, *,
+                    duration: float = 2.0, dt: float = 1e-3, rate: float = 1000.0,
+                    environment=None) -> SimResult:
+    """Run `controller` on :class:`MujocoPlant` (RK4 at `dt`, the controller at `rate` Hz with a
+    zero-order hold; ``step_x(t, x, ref, meas)`` with MuJoCo's sensor readings), recorded as
+    :func:`mac.harness.simulate.simulate` records (the force rows of y: n_c k d with the
+    plant's k; ``wrench``: the sensors' readings)."""
+    plant = MujocoPlant(system, dt, environment)
+    rmax = max(controller.relative_degree)
+    sub, steps = tick_schedule(rate, dt, duration)
+    plant.reset(np.asarray(q0, float), np.zeros(len(q0)) if qd0 is None else np.asarray(qd0, float))
+    controller.reset()
+    mask, positions = output_layout(system)
+    rows = {k: [] for k in ("t", "q", "qd", "tau", "e", "ed", "status", "y", "yd", "x", "u", "wrench")}
+    u = None
+    for k in range(steps + 1):
+        t = k * dt
+        if k % sub == 0:
+            plant.mj.mj_forward(plant.model, plant.data)  # sensors at this state
+            ref_rows = reference(t)
+            ref = np.array([np.asarray(r, float) for r in ref_rows[:rmax + 1]]).T
+            x, meas = plant.state(), plant.sensors()
+            u = controller.step_x(t, x, ref, meas) if controller.nmeas else controller.step_x(t, x, ref)
+            y, ydot = plant.output()
+            for key, v in (("t", t), ("q", x[:plant.nq]), ("qd", x[plant.nq:]), ("tau", u), ("u", u),
+                           ("x", x), ("y", y), ("yd", ref[:, 0]), ("e", wrap_angles(y - ref[:, 0], mask)),
+                           ("ed", ydot - ref[:, 1]), ("status", controller.last_status), ("wrench", meas)):
+                rows[key].append(np.array(v, dtype=float) if key not in ("t", "status") else v)
+        if k == steps:
+            break
+        plant.data.qfrc_applied[:] = u
+        plant.mj.mj_step(plant.model, plant.data)
+    joints = [(a, jt) for a in system.arms for jt in a.joints]
+    return SimResult(**{k: np.array(v) for k, v in rows.items()}, drift=np.zeros(len(rows["t"])),
+                     internal=np.zeros((len(rows["t"]), 0)), position_rows=positions, angles=mask,
+                     names=tuple(output_names(system)), joint_names=tuple(jt.name for _, jt in joints),
+                     revolute=np.array([jt.kind == "revolute" for _, jt in joints]), actuation="torque",
+                     state_names=tuple(controller.state_names), force_rows=force_layout(system))
