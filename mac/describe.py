@@ -339,6 +339,9 @@ class Arm:
         ``arms[].motors`` (voltage input, flexible joints).
     joint_stiffness : ndarray (n,) or None
         ``arms[].joint_stiffness`` K, N m/rad (N/m): the joints are elastic (004).
+    payload : (float, ndarray (3,), ndarray (3, 3)) or None
+        ``arms[].payload``: mass (kg), centre of mass and inertia about it in the tip frame;
+        already folded into the last joint's body (``joints[-1]``).
     """
     name: str
     joints: tuple[Joint, ...]
@@ -352,6 +355,7 @@ class Arm:
     # issue 11's fields: absent (their defaults) they leave a description's digest as it was
     motors: Motors | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
     joint_stiffness: np.ndarray | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
+    payload: tuple | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
 
     @property
     def nq(self) -> int:
@@ -383,10 +387,14 @@ class GraspedObject:
 class Task:
     """Task output: ``orientation`` is 'zyx' (position + ZYX Euler angles), 'none'
     (position only) or 'planar' (x, y and the rotation about z, for planar arms); ``force``
-    the world axes whose position component is a contact force instead (``task.force``,
-    001 eq. 18)."""
+    the (arm, world axis) pairs whose position component is a contact force instead
+    (``task.force``, 001 eq. 18)."""
     orientation: str = _schema.key("task.orientation").default
-    force: tuple[str, ...] = field(default=(), metadata=_DIGEST_OMITS_DEFAULT)
+    force: tuple[tuple[str, str], ...] = field(default=(), metadata=_DIGEST_OMITS_DEFAULT)
+
+    def force_axis(self, arm: str) -> str | None:
+        """The world axis of `arm`'s force output (``task.force``), or None."""
+        return next((ax for a, ax in self.force if a == arm), None)
 
 
 @dataclass(frozen=True)
@@ -402,6 +410,9 @@ class Contact:
         k (N/m) and b (N s/m): the force is n max(0, k d + b d') while d = (point - p) . n > 0.
     contact_threshold : float
         N: a measured normal force above it counts as contact.
+    held_by : str or None
+        The plane is a face of what arm `held_by` holds: point and normal are in that arm's tip
+        frame, and the contact's reaction acts on it.
     """
     arm: str
     point: np.ndarray
@@ -409,6 +420,7 @@ class Contact:
     stiffness: float
     damping: float
     contact_threshold: float
+    held_by: str | None = None
 
 
 @dataclass(frozen=True)
@@ -1455,8 +1467,7 @@ def system_from_dict(doc: Any, path: Path) -> System:
                                  f"{_num(float(np.linalg.norm(gravity)))}")
     task_node = rd.block(_opt(doc.get("task")), "task", S("task"))
     os_ = S("task.orientation")
-    task = Task(rd.choice(os_.get(task_node), "task.orientation", os_.choices),
-                _force_axes(rd, task_node.get("force")))
+    task = Task(rd.choice(os_.get(task_node), "task.orientation", os_.choices))
     rd.physical = task.orientation != "planar"
     arms_node = doc["arms"]
     most = S("arms").count[1]
@@ -1491,6 +1502,7 @@ def system_from_dict(doc: Any, path: Path) -> System:
     if options.get("singular_threshold") == SINGULAR_THRESHOLD[codegen.real]:
         del options["singular_threshold"]
     controller = dataclasses.replace(controller, options=_formulation(controller.formulation).options(**options))
+    task = dataclasses.replace(task, force=_force_axes(rd, task_node.get("force"), [a.name for a in arms]))
     environment = _environment(rd, doc.get("environment"), arms)
     sensors = _sensors(rd, doc.get("sensors"), arms, arms_node, path.parent)
     _check_contact(rd, task, environment, sensors, arms, controller)
@@ -1506,20 +1518,33 @@ def system_from_dict(doc: Any, path: Path) -> System:
                   environment=environment, sensors=sensors)
 
 
-def _force_axes(rd: _Reader, node: Any) -> tuple[str, ...]:
-    """``task.force``: at most one world axis x, y, z (one plane per arm, one normal force)."""
+def _force_axes(rd: _Reader, node: Any, arms: list[str]) -> tuple[tuple[str, str], ...]:
+    """``task.force``: [axis] for every arm, or {arm: [axis]}; one world axis x, y, z per arm
+    (one plane per arm, one normal force).  Returns (arm, axis) pairs in arm order."""
     if node is None:
         return ()
     axes = _schema.FORCE_AXES
-    if not isinstance(node, list) or len(node) > 1:
-        raise rd.fail("task.force", f"expected a list of at most one axis ({', '.join(axes)}): one "
-                                    f"plane per arm exerts one normal force; got {_show(node)}")
-    for i, a in enumerate(node):
-        if a in ("mx", "my", "mz"):
-            raise rd.fail(f"task.force[{i}]", f"'{a}': a point contact on a plane exerts no moment "
-                          f"at the contact point; expected a force axis ({', '.join(axes)})")
-        rd.choice(a, f"task.force[{i}]", axes)
-    return tuple(node)
+
+    def one(v: Any, key: str) -> str | None:
+        if not isinstance(v, list) or len(v) > 1:
+            raise rd.fail(key, f"expected a list of at most one axis ({', '.join(axes)}): one plane per "
+                               f"arm exerts one normal force; got {_show(v)}")
+        for i, a in enumerate(v):
+            if a in ("mx", "my", "mz"):
+                raise rd.fail(f"{key}[{i}]", f"'{a}': a point contact on a plane exerts no moment at the "
+                              f"contact point; expected a force axis ({', '.join(axes)})")
+            rd.choice(a, f"{key}[{i}]", axes)
+        return v[0] if v else None
+
+    if isinstance(node, Mapping):
+        for k in node:
+            if k not in arms:
+                raise rd.fail(f"task.force.{k}", f"expected the name of an arm ({', '.join(arms)})")
+        picked = {a: one(node[a], f"task.force.{a}") for a in arms if a in node}
+    else:
+        ax = one(node, "task.force")
+        picked = {a: ax for a in arms}
+    return tuple((a, picked[a]) for a in arms if picked.get(a) is not None)
 
 
 def _items(rd: _Reader, node: Any, key: str) -> list:
@@ -1557,8 +1582,12 @@ def _environment(rd: _Reader, node: Any, arms: list[Arm]) -> tuple[Contact, ...]
         if not length > 1e-9:
             raise rd.fail(f"{k}.surface.normal", "expected a non-zero normal (out of the surface)")
         num = lambda key: rd.value(S(f"environment[].{key}").get(e), f"{k}.{key}", S(f"environment[].{key}"))
+        held_by = surf.get("held_by")
+        if held_by is not None and (held_by not in [a.name for a in arms] or held_by == arm):
+            raise rd.fail(f"{k}.surface.held_by", f"expected the name of another arm (the one holding the "
+                          f"surface); got {_show(held_by)}")
         out.append(Contact(arm=arm, point=point, normal=normal / length, stiffness=num("stiffness"),
-                           damping=num("damping"), contact_threshold=num("contact_threshold")))
+                           damping=num("damping"), contact_threshold=num("contact_threshold"), held_by=held_by))
     return tuple(out)
 
 
@@ -1610,21 +1639,20 @@ def _check_contact(rd: _Reader, task: Task, env: tuple[Contact, ...], sensors: t
     if act != "torque":
         raise rd.fail(where, f"contact is modelled for torque-driven rigid arms; this file's arms are "
                              f"{act}-driven (controller.input torque, no joint_stiffness)")
-    if not task.force:
-        return
-    axis = task.force[0]
-    c = _schema.FORCE_AXES.index(axis)
-    if task.orientation == "planar" and axis == "z":
-        raise rd.fail("task.force[0]", "expected x or y: the planar output is x, y, yaw")
-    for i, a in enumerate(arms):
-        ct = next((e for e in env if e.arm == a.name), None)
+    for arm, axis in task.force:
+        c = _schema.FORCE_AXES.index(axis)
+        where = "task.force" + ("" if all(task.force_axis(b.name) for b in arms) else f".{arm}")
+        if task.orientation == "planar" and axis == "z":
+            raise rd.fail(where, "expected x or y: the planar output is x, y, yaw")
+        ct = next((e for e in env if e.arm == arm), None)
         if ct is None:
-            raise rd.fail("environment", f"missing an entry for arm '{a.name}': task.force makes its "
+            raise rd.fail("environment", f"missing an entry for arm '{arm}': task.force makes its "
                                          f"{axis} output a contact force, which needs the surface it touches")
-        if next((e for e in sensors if e.arm == a.name), None) is None:
-            raise rd.fail("sensors", f"missing a sensor on arm '{a.name}': its force output "
+        if next((e for e in sensors if e.arm == arm), None) is None:
+            raise rd.fail("sensors", f"missing a sensor on arm '{arm}': its force output "
                                      f"({axis}) is measured")
-        if abs(ct.normal[c]) < 0.1:
+        # a plane on another arm turns with it: its normal is checked by the engine's rank test
+        if ct.held_by is None and abs(ct.normal[c]) < 0.1:
             j = env.index(ct)
             raise rd.fail(f"environment[{j}].surface.normal", f"expected a normal with a component "
                           f"along the force axis {axis} (|n_{axis}| >= 0.1, the unit normal's); got "
@@ -1743,7 +1771,33 @@ def _arm(rd: _Reader, node: Any, key: str, base_dir: Path) -> Arm:
         arm = Arm(name=name, joints=tuple(joints), tip=tip, base=base, tool=tool,
                   source=f"urdf:{node['urdf']}", urdf=upath, urdf_tip=node["tip"],
                   urdf_root=node.get("root"))
-    return _actuators(rd, node, key, arm)
+    return _actuators(rd, node, key, _payload(rd, node.get("payload"), _join(key, "payload"), arm))
+
+
+def fold_inertia(m1: float, c1: np.ndarray, I1: np.ndarray, m2: float, c2: np.ndarray,
+                 I2: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """Two rigidly joined bodies as one: (mass, centre of mass, inertia about it), all in one
+    frame (the parallel-axis theorem, I_c + m (|r|^2 1 - r r'))."""
+    m = m1 + m2
+    c = (m1 * np.asarray(c1) + m2 * np.asarray(c2)) / m
+    shift = lambda r: float(r @ r) * np.eye(3) - np.outer(r, r)
+    return m, c, np.asarray(I1) + m1 * shift(np.asarray(c1) - c) + np.asarray(I2) + m2 * shift(np.asarray(c2) - c)
+
+
+def _payload(rd: _Reader, node: Any, key: str, arm: Arm) -> Arm:
+    """``arms[].payload``: the load's inertia folded into the last joint's body."""
+    if node is None:
+        return arm
+    S = _schema.key
+    node = rd.block(node, key, S("arms[].payload"))
+    mass = rd.value(node["mass"], _join(key, "mass"), S("arms[].payload.mass"))
+    com = rd.values(S("arms[].payload.com").get(node), _join(key, "com"), S("arms[].payload.com"))
+    inertia = rd.inertia(node["inertia"], _join(key, "inertia")) if "inertia" in node else np.zeros((3, 3))
+    R, p = arm.tip[:3, :3], arm.tip[:3, 3]
+    last = arm.joints[-1]
+    m, c, I = fold_inertia(last.mass, last.com, last.inertia, mass, R @ com + p, R @ inertia @ R.T)
+    joints = arm.joints[:-1] + (Joint(**{**last.__dict__, "mass": m, "com": c, "inertia": _clean(I)}),)
+    return dataclasses.replace(arm, joints=joints, payload=(mass, com, inertia))
 
 
 _MOTORS = "arms[].motors"

@@ -380,7 +380,7 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
         raise ValueError("a closed-form A^-1 and a null-space term exclude each other")
     # decoupling blocks: independent arms in task space give a block-diagonal A, one block per
     # arm (each factored and damped alone); otherwise one block
-    if not formulation(system).holds_object and len(system.arms) > 1:
+    if not formulation(system).holds_object and len(system.arms) > 1 and not law.coupled:
         nyb = ny // len(system.arms)
         cols = list(np.cumsum([0] + [a.nq for a in system.arms]))
     else:

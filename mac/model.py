@@ -340,8 +340,11 @@ def output_layout(system: System) -> tuple[np.ndarray, np.ndarray]:
     angles = np.zeros(per * arms + internal_outputs(system), dtype=bool)
     for i in range(arms):
         angles[i * per + npos:(i + 1) * per] = True
-    force = {"xyz".index(a) for a in system.task.force}
-    positions = np.array([[i * per + j for j in range(npos) if j not in force] for i in range(arms)], dtype=int)
+    names = [a.name for a in system.arms]
+    force = (lambda i: None) if system.object is not None else (lambda i: system.task.force_axis(names[i]))
+    rows = [[i * per + j for j in range(npos) if "xyz"[j] != force(i)] for i in range(arms)]
+    # a list of index arrays where the arms differ (a force output on some arms only)
+    positions = np.array(rows, dtype=int) if len({len(r) for r in rows}) == 1 else [np.array(r) for r in rows]
     return angles, positions
 
 

@@ -261,6 +261,9 @@ class Key:
             out = "table name | list of rows | {convention, links}"
         elif k == "motors":
             out = "table name | list of mappings (one per joint) | mapping (every joint)"
+        elif k == "mapping" and self.items is not None and self.values is not None:
+            n = f" of {self.count[0]}..{self.count[1]}" if self.count else ""
+            out = f"list{n} | mapping {self.values.name} -> list"
         elif k == "mapping" and self.items is not None:
             n = f" of {self.count[0]}..{self.count[1]}" if self.count else ""
             out = "mapping {" + ", ".join(self.names) + "} | list" + n
@@ -446,6 +449,18 @@ _ARM = Key("[]", "mapping", "One arm: a DH table (dh) or a URDF chain (urdf, tip
         "with one mapping per joint, or one mapping for every joint. With rigid joints and "
         "input torque they are data only.", choices=tuple(builtin_motor_tables()),
         count=(1, MAX_JOINTS), items=_MOTOR, nullable=True, example={"gear": 50, "rotor_inertia": 1e-4}),
+    Key("payload", "mapping", "A rigid load at the arm's tip (an object it holds: 001's "
+        "worker folds the object's mass into its own dynamics); added to the last link in the "
+        "model and in the plants.", nullable=True,
+        example={"mass": 1.0, "com": [0, 0, 0.05], "inertia": [0.002, 0.002, 0.002]}, children=(
+            Key("mass", "number", "Mass.", unit="kg", range=Range(0, MAX_MASS, lo_open=True),
+                required=True, example=1.0),
+            Key("com", "numbers", "Centre of mass in the tip frame.", unit="m", sizes=(3,),
+                range=_LENGTH, default=[0, 0, 0], example=[0, 0, 0.05]),
+            Key("inertia", "inertia", "Inertia about the centre of mass, tip-frame axes: [Ixx, Iyy, "
+                "Izz] or [Ixx, Iyy, Izz, Ixy, Ixz, Iyz], positive definite.", unit="kg m^2",
+                sizes=(3, 6), range=_INERTIA, default_text="zeros (a point mass)",
+                example=[0.002, 0.002, 0.002]))),
     Key("joint_stiffness", "numbers", "Elastic joints (004): the spring K between motor and "
         "link, one number for every joint or one per joint; needs motors with gear and "
         "rotor_inertia, input torque, and every arm flexible or none.",
@@ -481,14 +496,16 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
         Key("orientation", "choice", "The output per arm (or of the object): zyx = position + "
             "ZYX Euler angles yaw, pitch, roll; none = position; planar = x, y, yaw.",
             choices=("zyx", "none", "planar"), default="zyx", example="planar"),
-        Key("force", "list", "Components of every arm's output that are contact forces, N, "
-            "instead of pose components (001 eq. 18's selection W_p, W_F): x, y or z, world axes; "
-            "each takes the place of the position of its axis (force: [z] with zyx gives x, y, "
-            "fz, yaw, pitch, roll). The force output is the environment's spring force "
-            "stiffness x penetration along its normal (needs an environment and a sensor per "
-            "arm; task_space, torque input). A point contact on a plane exerts no moment, so "
-            "mx, my, mz are refused.", count=(0, 1), default=[], example=["y"],
-            items=Key("[]", "choice", "A force axis.", choices=FORCE_AXES)),)),
+        Key("force", "mapping", "Components of the arms' outputs that are contact forces, N, "
+            "instead of pose components (001 eq. 18's selection W_p, W_F): a list of at most one "
+            "world axis x, y or z for every arm, or a mapping arm -> [axis] for some. The force "
+            "takes the place of the position of its axis (force: [z] with zyx gives x, y, fz, "
+            "yaw, pitch, roll) and is the environment's spring force n_axis k d (needs that "
+            "arm's environment and sensor; task_space, torque input). A point contact on a "
+            "plane exerts no moment, so mx, my, mz are refused.", count=(0, 1), default=[],
+            example=["y"], items=Key("[]", "choice", "A force axis.", choices=FORCE_AXES),
+            values=Key("<arm>", "list", "That arm's force axis (one).", count=(1, 1),
+                       items=Key("[]", "choice", "A force axis.", choices=FORCE_AXES))),)),
     Key("environment", "list", "The contact model the controller assumes, one entry per arm "
         "that touches something: a plane, unilateral (it pushes, never pulls), frictionless; "
         "the contact point is the arm's tip frame origin. The force is n max(0, k d + b d') "
@@ -504,7 +521,11 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                         sizes=(3,), range=_LENGTH, required=True, example=[0, 1.6, 0]),
                     Key("normal", "numbers", "The plane's normal, world, pointing into free "
                         "space (not zero).", sizes=(3,), range=Range(hi=1e6), required=True,
-                        example=[0, 1, 0]))),
+                        example=[0, 1, 0]),
+                    Key("held_by", "identifier", "The plane is a face of what this other arm holds: "
+                        "point and normal are in that arm's tip frame, the plane moves with it, "
+                        "and the contact's reaction acts on it (001's worker / co-worker).",
+                        example="arm2"))),
             Key("stiffness", "number", "k: the spring along the normal.", unit="N/m",
                 range=Range(0, MAX_STIFFNESS, lo_open=True), required=True, example=2e4),
             Key("damping", "number", "b: the damper along the normal (acts while in "

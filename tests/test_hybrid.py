@@ -63,6 +63,9 @@ def _lq_response(system, e0, t):
     (lambda d: d.pop("environment"), "environment", "missing an entry for arm 'arm'"),
     (lambda d: d.pop("sensors"), "sensors", "missing a sensor on arm 'arm'"),
     (lambda d: d["task"].update(force=["mz"]), "task.force[0]", "no moment"),
+    (lambda d: d["task"].update(force={"arm": ["x", "y"]}), "task.force.arm", "at most one axis"),
+    (lambda d: d["task"].update(force={"left": ["z"]}), "task.force.left", "name of an arm"),
+    (lambda d: d["environment"][0]["surface"].update(held_by="arm"), "environment[0].surface.held_by", "another arm"),
     (lambda d: d["task"].update(force=["x", "z"]), "task.force", "at most one axis"),
     (lambda d: d["environment"][0]["surface"].update(normal=[1, 0, 0]),
      "environment[0].surface.normal", "component along the force axis z"),
@@ -92,7 +95,7 @@ def test_the_sensor_frame_is_tool0_on_the_last_link():
     from mac.laws.hybrid import sensor_offset
     s = _system(_ur5_doc())
     assert np.allclose(sensor_offset(s, "arm"), np.eye(4), atol=1e-12)
-    assert s.task.force == ("z",) and s.contact("arm").stiffness == K
+    assert s.task.force == (("arm", "z"),) and s.contact("arm").stiffness == K
 
 
 def test_files_without_contact_keep_their_digest():
@@ -293,7 +296,7 @@ def test_the_measured_wrench_cancels_in_the_dynamics(built):
         # the force row's z as the step forms it from this meas (mac.laws.hybrid): the measured
         # spring force in contact, k min(d, 0) below the threshold; its rate k d'
         ct = s.contact("arm")
-        p, vel, _ = plant._tip(0, q, qd)
+        p, _, vel, _, _ = plant._tip(0, q, qd)
         d, dd = ct.point[2] - p[2], -vel[2]
         z[4] = meas[2] - ct.damping * dd if meas[2] > ct.contact_threshold else K * min(d, 0.0)
         tau = ctrl.step_x(0.0, x, np.c_[z[0::2], z[1::2], v], meas)  # zero error: y'' = v
@@ -368,3 +371,43 @@ def test_the_hybrid_ur5_on_mujoco(built):
     assert np.abs(mj.y[late, 2] - pin_.y[late, 2]).max() < 0.02
     assert np.abs(mj.wrench[late, 2] - pin_.wrench[late, 2]).max() < 0.02
     assert mj.max_position_error() < 1e-5 and np.abs(mj.e[:, 2]).max() < 4.0
+
+
+# ----------------------------------------------------------------------------- worker / co-worker
+
+def test_worker_and_coworker_follow_the_designed_response(built):
+    """001's distinguished arms, second method (examples/two_ur5_coworker.yaml): the left arm
+    holds a 3 kg box (a payload in its dynamics) and positions it, the right arm presses on
+    the box's far face, whose plane moves with the left tip.  Exact plant, LQ off, the
+    controller at every RK4 stage: from offsets in every output the twelve errors follow
+    e'' + 20 e' + 100 e = 0 -- the coupled force row (both arms' joints) and the push's
+    reaction on the left arm are exact."""
+    doc = yaml.safe_load((EXAMPLES / "two_ur5_coworker.yaml").read_text())
+    doc["controller"]["lq"] = None
+    s, ctrl = built("coworker_exact", doc)
+    q0 = s.simulation.q0
+    y0 = make_plant(s).measure(q0, np.zeros(12))[0]
+    assert y0[7] == pytest.approx(-15.0, abs=0.01)          # fy of the right arm: pressed back
+    delta = np.array([0.01, -0.008, 0.006, 0.02, -0.015, 0.01, 0.007, 2.0, -0.005, -0.01, 0.02, 0.015])
+    yd = y0 + delta
+    r = simulate(ctrl, s, QuinticMove(yd, yd, 0, 1), q0, duration=1.0, dt=1e-3, rate=None)
+    expected = np.array([_lq_response(s, -d, r.t) for d in delta]).T
+    dev = np.abs(r.e - expected).max(axis=0) / np.abs(delta)
+    assert np.all(dev < 1e-7), dev
+    assert set(r.status.tolist()) == {0}
+
+
+def test_worker_and_coworker_carry_the_box(built):
+    """The example's run at 1 kHz with its LQ loop: the box moves 5 cm along x and 5 cm up in
+    1.5 s while the right arm keeps 15 N on it; the left arm's pose error stays below 5 um and
+    the push below 0.1 N off (measured 1.6 um and 0.047 N)."""
+    doc = yaml.safe_load((EXAMPLES / "two_ur5_coworker.yaml").read_text())
+    s, ctrl = built("two_ur5_coworker", doc)
+    from mac.harness.simulate import run_scenario
+    r = run_scenario(ctrl, s)
+    assert set(r.status.tolist()) == {0}
+    assert r.max_position_error() < 5e-6 and r.max_force_error() < 0.1
+    assert r.max_orientation_error() < 1e-4
+    assert r.wrench[:, 1].max() < -14.5                     # the push held all along
+    box = r.y[-1, :3] - r.y[0, :3]
+    assert np.allclose(box, [0.05, 0, 0.05], atol=1e-5)

@@ -48,11 +48,16 @@ def _base(path: str) -> dict:
            "arms": [{"name": "arm", "dh": [dict(_ROW) for _ in range(3)]}]}
     if path.split(".")[0].split("[")[0] in ("environment", "sensors") or path.startswith("task.force"):
         # a force output: the plane the tip touches and the wrist sensor it needs
-        doc["task"]["force"] = ["y"]
+        doc["task"]["force"] = {"arm": ["y"]}
         doc["environment"] = copy.deepcopy(schema.key("environment").example)
         doc["sensors"] = copy.deepcopy(schema.key("sensors").example)
+        if path.endswith(".held_by"):  # a surface the second arm holds
+            doc["arms"].append({"name": "arm2", "dh": [dict(_ROW) for _ in range(3)],
+                                "base": {"xyz": [0, 3, 0]}})
     if path.startswith("arms[].dh."):  # the {convention, links} form
         doc["arms"][0]["dh"] = {"links": doc["arms"][0]["dh"]}
+    if path.startswith("arms[].payload."):  # its mass is required
+        doc["arms"][0]["payload"] = {"mass": 1.0}
     if path == "arms[].armature":  # needs Jm and G in every row
         doc["arms"][0]["dh"] = "puma560"
     if path.startswith("arms[].motors[]") or path in ("arms[].joint_stiffness", "controller.input"):

@@ -92,6 +92,10 @@ class MujocoPlant:
         import mujoco
 
         self.mj, self.system = mujoco, system
+        for c in system.environment:
+            if c.held_by is not None:
+                raise ValueError(f"environment: arm '{c.arm}' touches a surface held by arm '{c.held_by}'; the MuJoCo "
+                                 "plant has fixed planes only (use mac.harness.plants.ContactPlant)")
         arms = "".join(_arm_xml(system, i) for i in range(len(system.arms)))
         planes = "".join(
             f'<geom name="plane{i}" type="plane" size="0 0 1" pos="{_f(np.asarray(c.point) - SPHERE * c.normal)}" '
@@ -181,8 +185,9 @@ class MujocoPlant:
         plant's), from MuJoCo's kinematics."""
         o = self.system.task.orientation
         ys, yds = [], []
-        c = FORCE_AXES.index(self.system.task.force[0]) if self.system.task.force else None
         for i, (a, (p, R, tw)) in enumerate(zip(self.system.arms, self.tips())):
+            ax = self.system.task.force_axis(a.name)
+            c = None if ax is None else FORCE_AXES.index(ax)
             e = Rotation.from_matrix(R).as_euler("ZYX")
             y = {"zyx": np.r_[p, e], "none": p.copy(), "planar": np.r_[p[:2], e[0]]}[o]
             if o == "none":

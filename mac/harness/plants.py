@@ -47,7 +47,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from ..laws.hybrid import force_rows
 from ..schema import FORCE_AXES
 from .reference import PinocchioSystem, add_chain
 
@@ -387,7 +386,7 @@ class ContactPlant(Plant):
             if system.contact(k) is None:
                 raise ValueError(f"environment: {k!r} is not an arm with an environment entry "
                                  f"(expected one of {[c.arm for c in system.environment]})")
-        self.contacts = []  # per arm: (k, b, point, normal) or None
+        self.contacts = []  # per arm: (k, b, point, normal, holder index or None) or None
         for a in system.arms:
             ct = system.contact(a.name)
             if ct is None:
@@ -399,7 +398,8 @@ class ContactPlant(Plant):
                 raise ValueError(f"environment[{a.name!r}]: unknown keys {sorted(bad)}")
             n = np.asarray(o.get("normal", ct.normal), float)
             self.contacts.append((float(o.get("stiffness", ct.stiffness)), float(o.get("damping", ct.damping)),
-                                  np.asarray(o.get("point", ct.point), float), n / np.linalg.norm(n)))
+                                  np.asarray(o.get("point", ct.point), float), n / np.linalg.norm(n),
+                                  None if ct.held_by is None else names.index(ct.held_by)))
         self.sensor_arms = [names.index(sn.arm) for sn in system.sensors]
         self.sensor_frames = []
         for sn in system.sensors:
@@ -414,38 +414,57 @@ class ContactPlant(Plant):
         if self.sensor_bias.shape != (self.nmeas,):
             raise ValueError(f"sensor_bias: expected {self.nmeas} values; got {self.sensor_bias.size}")
         self._rng = np.random.default_rng(seed)
-        self._rows = force_rows(system)
 
     def _tip(self, i: int, q: np.ndarray, qd: np.ndarray):
-        """Arm i's tip position, velocity (world) and linear Jacobian (3, n), from Pinocchio."""
+        """Arm i's tip position, rotation, linear and angular velocity (world) and its
+        Jacobian (6, n) [linear; angular], from Pinocchio."""
         a, sl = self.arms[i], self.slices[i]
         pq, v = a.pin_q(q[sl]), np.asarray(qd[sl], float)
         pin.forwardKinematics(a.model, a.data, pq, v)
         pin.updateFramePlacements(a.model, a.data)
         fid, Rw = a.tool_frame, a.world.rotation
-        p = a.world.act(a.data.oMf[fid].translation)
-        vel = Rw @ pin.getFrameVelocity(a.model, a.data, fid, pin.LOCAL_WORLD_ALIGNED).linear
-        J = Rw @ pin.computeFrameJacobian(a.model, a.data, pq, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
-        return p, vel, J
+        M = a.world * a.data.oMf[fid]
+        tw = pin.getFrameVelocity(a.model, a.data, fid, pin.LOCAL_WORLD_ALIGNED)
+        J = pin.computeFrameJacobian(a.model, a.data, pq, fid, pin.LOCAL_WORLD_ALIGNED)
+        return M.translation, M.rotation, Rw @ tw.linear, Rw @ tw.angular, np.vstack([Rw @ J[:3], Rw @ J[3:]])
+
+    def _plane(self, i: int, q: np.ndarray, qd: np.ndarray):
+        """Arm i's plane in the world: point, unit normal and their rates (zero for a fixed one)."""
+        _, _, point, n, h = self.contacts[i]
+        if h is None:
+            return point, n, np.zeros(3), np.zeros(3)
+        p, R, v, w, _ = self._tip(h, q, qd)
+        r, nw = R @ point, R @ n
+        return p + r, nw, v + np.cross(w, r), np.cross(w, nw)
 
     def contact_force(self, i: int, q: np.ndarray, qd: np.ndarray):
-        """Arm i's contact: (f (3,) world, N; the spring part k max(d, 0), N; tip p, J) or None."""
+        """Arm i's contact: (f (3,) on the arm, world, N; the spring part k max(d, 0), N; tip p;
+        tip Jacobian (6, n); d, d') or None."""
         ct = self.contacts[i]
         if ct is None:
             return None
-        k, b, point, n = ct
-        p, v, J = self._tip(i, q, qd)
-        d, dd = float((point - p) @ n), float(-(n @ v))
+        k, b = ct[0], ct[1]
+        P, n, Pd, nd = self._plane(i, q, qd)
+        p, _, v, _, J = self._tip(i, q, qd)
+        d = float((P - p) @ n)
+        dd = float((Pd - v) @ n + (P - p) @ nd)
         fn = max(0.0, k * d + b * dd) if d > 0 else 0.0
-        return fn * n, k * max(d, 0.0), p, J
+        return fn * n, k * max(d, 0.0), p, J, d, dd
 
     def acceleration(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """Forward dynamics with the planes' forces on the tips: ABA(q, qd, tau + J' f)."""
+        """Forward dynamics with the planes' forces on the tips, ABA(q, qd, tau + J' f), and
+        their reactions on the arms that hold a plane (at the contact point)."""
         tau = np.array(tau, dtype=float)
         for i, sl in enumerate(self.slices):
             c = self.contact_force(i, q, qd)
-            if c is not None:
-                tau[sl] += c[3].T @ c[0]  # (001, eq. 17): the environment's wrench on the arm
+            if c is None:
+                continue
+            f, _, p, J, _, _ = c
+            tau[sl] += J[:3].T @ f  # (001, eq. 17): the environment's wrench on the arm
+            h = self.contacts[i][4]
+            if h is not None:
+                ph, _, _, _, Jh = self._tip(h, q, qd)
+                tau[self.slices[h]] -= Jh[:3].T @ f + Jh[3:].T @ np.cross(p - ph, f)
         return super().acceleration(q, qd, tau)
 
     def wrench(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
@@ -455,7 +474,8 @@ class ContactPlant(Plant):
             c = self.contact_force(i, q, qd)
             if c is None:
                 continue
-            a = self.arms[i]  # contact_force left the arm's joint placements at q
+            a = self.arms[i]
+            self._tip(i, q, qd)  # the arm's joint placements at q
             p_s = a.world.act(pin.updateFramePlacement(a.model, a.data, fid).translation)
             out[6 * j:6 * j + 3] = c[0]
             out[6 * j + 3:6 * j + 6] = np.cross(c[2] - p_s, c[0])
@@ -474,13 +494,16 @@ class ContactPlant(Plant):
         spring force while the tip is in the surface (d > 0), k times the (negative) height
         above it otherwise, the quantity the force channel tracks (:mod:`mac.laws.hybrid`)."""
         y, yd = super().measure(x, v)
-        if self._rows:
-            c = FORCE_AXES.index(self.system.task.force[0])
-            for i, row in enumerate(self._rows):
-                k, _, point, n = self.contacts[i]
-                p, vel, _ = self._tip(i, x, v)
-                y[row] = n[c] * k * float((point - p) @ n)
-                yd[row] = -n[c] * k * float(n @ vel)
+        per = len(y) // len(self.system.arms)
+        for i, a in enumerate(self.system.arms):
+            ax = self.system.task.force_axis(a.name)
+            if ax is None:
+                continue
+            c, k = FORCE_AXES.index(ax), self.contacts[i][0]
+            _, n, _, nd = self._plane(i, x, v)
+            d, dd = self.contact_force(i, x, v)[4:]
+            y[i * per + c] = n[c] * k * d
+            yd[i * per + c] = k * (nd[c] * d + n[c] * dd)
         return y, yd
 
 

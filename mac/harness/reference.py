@@ -64,6 +64,11 @@ class PinocchioArm:
             def fail(key, msg):
                 return ValueError(f"{arm.urdf}: {key}: {msg}")
             self.model, self.tip, root = urdf_chain_model(arm.urdf, arm.urdf_tip, arm.urdf_root, fail)
+            if arm.payload is not None:  # (the DH chain has it in its last joint's body already)
+                m, c, I = arm.payload
+                last = self.model.njoints - 1
+                self.model.inertias[last] = self.model.inertias[last] + pin.SE3(arm.tip).act(
+                    pin.Inertia(float(m), np.asarray(c, float), np.asarray(I, float)))
             # world <- URDF universe: base * root^-1; Pinocchio's gravity lives in its universe
             self.world = pin.SE3(arm.base) * root.inverse()
             self.tool = pin.SE3(arm.tool)

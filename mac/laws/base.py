@@ -71,6 +71,9 @@ class ControlLaw:
         NO_CONTACT where one is 0).
     meas_doc : str or None
         What meas holds, for the generated header.
+    coupled : bool
+        The arms' outputs depend on each other's joints (a surface one arm holds and another
+        touches): A is one block, not one per arm.
     row_scale : ndarray (NY,) or None
         A and b are the linearization's with row i times row_scale[i] (the runtime multiplies
         v alike): force outputs in N with a stiffness of 1e4 N/m would otherwise make A's
@@ -101,6 +104,7 @@ class ControlLaw:
     contact: ca.SX | None = None
     meas_doc: str | None = None
     row_scale: np.ndarray | None = None
+    coupled: bool = False
 
     @property
     def nmeas(self) -> int:

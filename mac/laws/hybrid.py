@@ -33,17 +33,15 @@ from ..schema import FORCE_AXES
 from .base import ControlLaw, sample_states
 from .task_space import input_map
 
-__all__ = ["build", "contact_geometry", "force_rows", "sensor_offset"]
+__all__ = ["build", "contact_geometry", "force_rows", "model_wrench", "sensor_offset", "surface"]
 
 
 def force_rows(system: System) -> list[int]:
-    """Indices in y of every force output (one per arm, in arm order; empty without
+    """Indices in y of every force output (at most one per arm, in arm order; empty without
     ``task.force``)."""
-    if not system.task.force:
-        return []
     per = {"zyx": 6, "none": 3, "planar": 3}[system.task.orientation]
-    c = FORCE_AXES.index(system.task.force[0])
-    return [i * per + c for i in range(len(system.arms))]
+    return [i * per + FORCE_AXES.index(ax) for i, a in enumerate(system.arms)
+            if (ax := system.task.force_axis(a.name)) is not None]
 
 
 def sensor_offset(system: System, arm: str) -> np.ndarray:
@@ -53,19 +51,39 @@ def sensor_offset(system: System, arm: str) -> np.ndarray:
 
 
 def contact_geometry(ct: Contact, p, v, a0):
-    """Penetration d = (point - p) . n, its rate and its acceleration at qdd = 0 (SX or
-    ndarray), from the tip position p, velocity v and classical acceleration a0."""
+    """Penetration d = (point - p) . n of a fixed plane, its rate and its acceleration at
+    qdd = 0 (SX or ndarray), from the tip position p, velocity v and classical acceleration a0."""
     n = ca.DM(ct.normal)
     return ca.dot(ca.DM(ct.point) - p, n), -ca.dot(n, v), -ca.dot(n, a0)
 
 
-def _sensor_wrench_torque(system: System, arm_model, meas_arm):
-    """J_s' F: the joint torques of the wrench F = [f, m] (world axes, at the sensor origin)."""
-    R, J = arm_model.pose[:3, :3], arm_model.J
-    r = ca.mtimes(R, ca.DM(sensor_offset(system, arm_model.arm.name)[:3, 3]))  # p_s - p_tip
-    f, m = meas_arm[:3], meas_arm[3:]
-    # J_s = [J_v - [r]x J_w; J_w]: J_s' F = J_v' f + J_w' (m + r x f)
+def surface(model: Model, ct: Contact):
+    """The plane of `ct` in the world: point and unit normal (SX in the holder's q where it
+    is ``held_by`` another arm's tip, else constants)."""
+    if ct.held_by is None:
+        return ca.DM(ct.point), ca.DM(ct.normal)
+    h = next(a for a in model.arms if a.arm.name == ct.held_by)
+    R, p = h.pose[:3, :3], h.pose[:3, 3]
+    return p + ca.mtimes(R, ca.DM(ct.point)), ca.mtimes(R, ca.DM(ct.normal))
+
+
+def _arm_model(model: Model, name: str):
+    return next(a for a in model.arms if a.arm.name == name)
+
+
+def _wrench_torque(arm_model, W, point):
+    """J' W: the joint torques of the wrench W = [f, m] (world axes, about `point`) on the
+    arm's last link: J_point = [J_v - [r]x J_w; J_w], r = point - p_tip, so
+    J_point' W = J_v' f + J_w' (m + r x f)."""
+    J = arm_model.J
+    r = point - arm_model.pose[:3, 3]
+    f, m = W[:3], W[3:]
     return ca.mtimes(J[:3, :].T, f) + ca.mtimes(J[3:, :].T, m + ca.cross(r, f))
+
+
+def _sensor_origin(system: System, arm_model):
+    R, p = arm_model.pose[:3, :3], arm_model.pose[:3, 3]
+    return p + ca.mtimes(R, ca.DM(sensor_offset(system, arm_model.arm.name)[:3, 3]))
 
 
 def model_wrench(system: System, model: Model):
@@ -73,82 +91,98 @@ def model_wrench(system: System, model: Model):
     in (q, qd): ``n max(0, k d + b d')`` while d > 0, at the sensor origin (the contact at
     the tip origin), zero for a sensor's arm without an environment.  The fallback of a
     non-finite measurement and the meas of ``feedback_x``."""
-    out = []
+    s, out = model.sym, []
     for sn in system.sensors:
-        am = next(a for a in model.arms if a.arm.name == sn.arm)
+        am = _arm_model(model, sn.arm)
         ct = system.contact(sn.arm)
         if ct is None:
             out.append(ca.SX.zeros(6))
             continue
-        p, v = am.pose[:3, 3], am.twist[:3]
-        d, dd, _ = contact_geometry(ct, p, v, am.J_drift[:3])
-        fn = ca.if_else(d > 0, ca.fmax(0, ct.stiffness * d + ct.damping * dd), 0)
-        f = fn * ca.DM(ct.normal)
-        r = ca.mtimes(am.pose[:3, :3], ca.DM(sensor_offset(system, sn.arm)[:3, 3]))
-        out.append(ca.vertcat(f, ca.cross(-r, f)))  # moment about the sensor origin: (p_tip - p_s) x f
+        P, n = surface(model, ct)
+        p = am.pose[:3, 3]
+        d = ca.dot(P - p, n)
+        dd = ca.jtimes(d, s.q, s.qd)  # the relative rate (a plane on another arm moves)
+        f = ca.if_else(d > 0, ca.fmax(0, ct.stiffness * d + ct.damping * dd), 0) * n
+        out.append(ca.vertcat(f, ca.cross(p - _sensor_origin(system, am), f)))
     return ca.vertcat(*out)
 
 
 def build(system: System, model: Model, warn: Callable[[str], None] | None = None) -> ControlLaw:
     """Linearize the arms' mixed pose/force outputs; the feedback in (q, qd) and meas."""
     s = model.sym
-    nm = 6 * len(system.sensors)
-    meas = ca.SX.sym("meas", nm)
-    c = FORCE_AXES.index(system.task.force[0]) if system.task.force else None
-    ys, Jys, drs, yds, force_z, flags = [], [], [], [], {}, []
+    meas = ca.SX.sym("meas", 6 * len(system.sensors))
+    ys, Jys, drs, yds, force_z, flags, coupled, scale = [], [], [], [], {}, [], {}, {}
     row0 = 0
     for am in model.arms:
         y, Jy, dr, yd = [ca.SX(e) for e in (am.y, am.Jy, am.Jy_drift, am.ydot)]
-        ct = system.contact(am.arm.name)
-        if c is not None:
-            k, n = ct.stiffness, ct.normal
-            d, dd, dd0 = contact_geometry(ct, am.pose[:3, 3], am.twist[:3], am.J_drift[:3])
-            g = k * float(n[c])
-            # y_c = n_c k d(q): relative degree 2, A row n_c k dd'/dqd = -n_c k n' J_v (001, eq. 18)
-            y[c], Jy[c, :], dr[c], yd[c] = g * d, -g * ca.mtimes(ca.DM(n).T, am.J[:3, :]), g * dd0, g * dd
+        ax = system.task.force_axis(am.arm.name)
+        if ax is not None:
+            c, ct = FORCE_AXES.index(ax), system.contact(am.arm.name)
+            k = ct.stiffness
             si = system.sensors.index(system.sensor(am.arm.name))
-            fn = ca.dot(ca.DM(n), meas[6 * si:6 * si + 3])
+            if ct.held_by is None:
+                d, dd, dd0 = contact_geometry(ct, am.pose[:3, 3], am.twist[:3], am.J_drift[:3])
+                g = k * float(ct.normal[c])
+                # y_c = n_c k d(q): relative degree 2, A row -n_c k n' J_v (001, eq. 18)
+                y[c], Jy[c, :], dr[c], yd[c] = g * d, -g * ca.mtimes(ca.DM(ct.normal).T, am.J[:3, :]), g * dd0, g * dd
+                n, nc = ca.DM(ct.normal), float(ct.normal[c])
+            else:
+                # a face of what another arm holds: d and n move with it, so the row has both
+                # arms' columns (the arms are linearized as one system, 000 sec. 4)
+                P, n = surface(model, ct)
+                d = ca.dot(P - am.pose[:3, 3], n)
+                nc = n[c]
+                yc = k * nc * d
+                Jrow = ca.jacobian(yc, s.q)
+                ycd = ca.mtimes(Jrow, s.qd)
+                coupled[row0 + c] = (yc, Jrow, ycd, ca.jtimes(ycd, s.q, s.qd))
+                y[c] = yc
+                dd = ca.jtimes(d, s.q, s.qd)
+            fn = ca.dot(n, meas[6 * si:6 * si + 3])
             touching = fn > ct.contact_threshold
             # the measured spring force while in contact, else the model's distance times k
-            force_z[row0 + c] = float(n[c]) * ca.if_else(touching, fn - ct.damping * dd, k * ca.fmin(d, 0))
+            force_z[row0 + c] = nc * ca.if_else(touching, fn - ct.damping * dd, k * ca.fmin(d, 0))
             flags.append(touching)
+            scale[row0 + c] = 1.0 / (k * (float(ct.normal[c]) if ct.held_by is None else 1.0))
         ys.append(y), Jys.append(Jy), drs.append(dr), yds.append(yd)
         row0 += int(y.numel())
-    y_h, Jy_h = ca.vertcat(*ys), ca.diagcat(*Jys)
+    y_h, Jy_h, dr_h, yd_h = ca.vertcat(*ys), ca.diagcat(*Jys), ca.vertcat(*drs), ca.vertcat(*yds)
+    for row, (yc, Jrow, ycd, ycdd) in coupled.items():
+        y_h[row], Jy_h[row, :], yd_h[row], dr_h[row] = yc, Jrow, ycd, ycdd
     H = None
     if model.ny < model.nq:
         H = -float(system.controller.options.null_damping) * s.qd
-    aff = mechanical_system(s.q, s.qd, s.M, s.bias, y_h, Jy=Jy_h, Jy_drift=ca.vertcat(*drs),
-                            ydot=ca.vertcat(*yds), null=H)
+    aff = mechanical_system(s.q, s.qd, s.M, s.bias, y_h, Jy=Jy_h, Jy_drift=dr_h, ydot=yd_h, null=H)
     lin = linearize(aff, sample_states(system), warn=warn)
     if any(r != 2 for r in lin.r):
         raise ValueError(f"hybrid outputs of relative degree {lin.r}; expected 2 everywhere")
     z = [lin.T[i] for i in range(int(lin.T.numel()))]
     for row, zf in force_z.items():
         z[2 * row] = zf  # r = 2 everywhere: output i's z is (z[2i], z[2i + 1])
-    # J_s' F_meas per arm is computed once by lin and handed to the input map as aux
-    ext = []
-    for am in model.arms:
-        sn = system.sensor(am.arm.name)
-        if sn is None:
-            ext.append(ca.SX.zeros(am.arm.nq))
-        else:
-            si = system.sensors.index(sn)
-            ext.append(_sensor_wrench_torque(system, am, meas[6 * si:6 * si + 6]))
+    # J' F_meas per arm, computed once by lin and handed to the input map as aux: each
+    # sensor's wrench on its own arm, and its reaction on the arm holding the surface
+    ext = [ca.SX.zeros(a.arm.nq) for a in model.arms]
+    names = [a.arm.name for a in model.arms]
+    for si, sn in enumerate(system.sensors):
+        am = _arm_model(model, sn.arm)
+        W, origin = meas[6 * si:6 * si + 6], _sensor_origin(system, am)
+        ext[names.index(sn.arm)] += _wrench_torque(am, W, origin)
+        ct = system.contact(sn.arm)
+        if ct is not None and ct.held_by is not None:
+            ext[names.index(ct.held_by)] -= _wrench_torque(_arm_model(model, ct.held_by), W, origin)
     U, w, cs = input_map(system, model)
     ext_sym = ca.SX.sym("ext", model.nq)
     # force rows in penetration units (the positions' scale) for the decoupling solve
-    scale = np.ones(int(lin.A.shape[0]))
-    for row in force_z:
-        ct = system.contact(system.arms[row // (len(scale) // len(system.arms))].name)
-        scale[row] = 1.0 / (ct.stiffness * float(ct.normal[c]))
-    S = ca.diag(ca.DM(scale))
+    rows = np.ones(int(lin.A.shape[0]))
+    for row, v in scale.items():
+        rows[row] = v
+    S = ca.diag(ca.DM(rows))
     return ControlLaw(s.q, s.qd, ca.mtimes(S, lin.A), ca.mtimes(S, lin.b), ca.vertcat(*z), lin,
-                      U=U - ext_sym, w=w, H=H, row_scale=scale if force_z else None,
+                      U=U - ext_sym, w=w, H=H, row_scale=rows if scale else None,
                       aux=ca.vertcat(cs, ext_sym),
                       aux_val=ca.vertcat(ca.cos(s.q), ca.sin(s.q), *ext),
                       meas=meas, wrench=model_wrench(system, model),
-                      contact=ca.vertcat(*flags) if flags else None,
+                      contact=ca.vertcat(*flags) if flags else None, coupled=bool(coupled),
                       output_doc=_output_doc(system), meas_doc=_meas_doc(system))
 
 
@@ -156,10 +190,16 @@ def _output_doc(system: System) -> str:
     o = system.task.orientation
     names = {"zyx": ["x", "y", "z", "yaw", "pitch", "roll"], "none": ["x", "y", "z"],
              "planar": ["x", "y", "yaw"]}[o]
-    if system.task.force:
-        c = FORCE_AXES.index(system.task.force[0])
-        names[c] = f"f{names[c]} (N, the contact's spring force)"
-    return "per arm in file order: " + ", ".join(names) + "; m and rad otherwise"
+    per = []
+    for a in system.arms:
+        ns = list(names)
+        ax = system.task.force_axis(a.name)
+        if ax is not None:
+            ns[FORCE_AXES.index(ax)] = f"f{ax} (N, the contact's spring force)"
+        per.append(", ".join(ns))
+    same = all(p == per[0] for p in per)
+    return ("per arm in file order: " + per[0] if same else
+            "; ".join(f"{a.name}: {p}" for a, p in zip(system.arms, per))) + "; m and rad otherwise"
 
 
 def _meas_doc(system: System) -> str:
