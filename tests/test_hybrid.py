@@ -411,3 +411,63 @@ def test_worker_and_coworker_carry_the_box(built):
     assert r.wrench[:, 1].max() < -14.5                     # the push held all along
     box = r.y[-1, :3] - r.y[0, :3]
     assert np.allclose(box, [0.05, 0, 0.05], atol=1e-5)
+
+
+@pytest.mark.parametrize("arm", [{"name": "arm", "dh": "puma560"},
+                                 {"name": "arm", "urdf": "package://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf",
+                                  "tip": "tool0"}])
+def test_a_payload_adds_its_rigid_body_to_the_mass_matrix(arm):
+    """arms[].payload: M(q) gains m Jc' Jc + Jw' I_w Jw of the load (its centre of mass and
+    inertia in the tip frame, a 2 cm / 0.1 rad tool offset), in mac's model (the inertia folded
+    into the last joint's body) and in Pinocchio's (a URDF arm: pin.Inertia added to its last
+    body) alike; gravity gains m g through Jc."""
+    from mac.harness.reference import PinocchioSystem
+    plain = {"name": "p", "arms": [dict(arm, tool={"xyz": [0, 0, 0.02], "rpy": [0.1, 0, 0]})]}
+    loaded = copy.deepcopy(plain)
+    m, c, I = 2.5, np.array([0.01, -0.02, 0.06]), np.array([[0.01, 0.001, 0], [0.001, 0.02, 0], [0, 0, 0.015]])
+    loaded["arms"][0]["payload"] = {"mass": m, "com": c.tolist(), "inertia": [0.01, 0.02, 0.015, 0.001, 0, 0]}
+    s0, s1 = _system(plain, "p0"), _system(loaded, "p1")
+    m0, m1, ref = mac.build_model(s0), mac.build_model(s1), PinocchioSystem(s1)
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        q = rng.uniform(-2, 2, 6)
+        T = m0.tip_pose(q)
+        J, _ = m0.jacobian(q, np.zeros(6))
+        R = T[:3, :3]
+        r = R @ c                                       # com - tip, world
+        rx = np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+        Jc = J[:3] - rx @ J[3:]
+        extra = m * Jc.T @ Jc + J[3:].T @ (R @ I @ R.T) @ J[3:]
+        assert np.allclose(m1.mass_matrix(q) - m0.mass_matrix(q), extra, rtol=1e-10, atol=1e-10)
+        assert np.allclose(ref.mass_matrix(q), m1.mass_matrix(q), rtol=1e-10, atol=1e-10)
+        assert np.allclose(m1.gravity(q) - m0.gravity(q), -m * Jc.T @ s1.gravity, rtol=1e-10, atol=1e-10)
+
+
+# ----------------------------------------------------------------------------- squeezing a box
+
+def test_two_arms_squeeze_and_carry_a_free_box(built):
+    """000 sec. 4 (examples/two_ur5_squeeze.yaml): each arm regulates its squeeze force (15 N
+    along y, its own sensor) and its tip's x, z and orientation; the box is not in the
+    controller -- a free 1 kg body in the plant (BoxPlant) that hangs on the two contacts.
+    Carried 5 cm along x and up in 1.1 s: the squeeze stays within 0.1 N, the tips within
+    20 um, each arm's sensor carries half the weight, and the box follows the tips but for its
+    sag on the contacts' tangential springs (m g / (2 k_t) = 0.25 mm)."""
+    from mac.harness.simulate import scenario_reference
+
+    doc = yaml.safe_load((EXAMPLES / "two_ur5_squeeze.yaml").read_text())
+    s, ctrl = built("two_ur5_squeeze", doc)
+    q0 = s.simulation.q0
+    y0 = scenario_reference(s, q0)(0)[0]
+    y1 = y0 + np.r_[0.05, 0, 0.05, 0, 0, 0, 0.05, 0, 0.05, 0, 0, 0]
+    T = np.eye(4)
+    T[:3, 3] = [0.3, 0, 0.3]
+    box = {"mass": 1.0, "inertia": np.diag([0.005, 0.003, 0.005]), "pose": T}
+    r = simulate(ctrl, s, QuinticMove(y0, y1, 0.1, 1.2), q0, duration=1.5, dt=1e-3, rate=1000.0, box=box)
+    assert set(r.status.tolist()) == {0}
+    assert r.max_force_error() < 0.1 and r.max_position_error() < 2e-5
+    assert np.abs(r.wrench[:, 1] - 15).max() < 0.1 and np.abs(r.wrench[:, 7] + 15).max() < 0.1
+    g = 9.81
+    assert np.abs(r.wrench[-100:, [2, 8]] + g / 2).max() < 0.1             # half the weight each
+    sag = g / (2 * 20000.0)
+    assert np.allclose(r.box[-1, :3] - r.box[0, :3], [0.05, 0, 0.05 - sag], atol=2e-5)
+    assert np.abs(r.box[:, 3:]).max() < 1e-3                               # barely turned (rad)

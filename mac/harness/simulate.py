@@ -91,6 +91,8 @@ class SimResult:
         Voltage input: the armature currents i, A (with L = 0 the algebraic (u - ke G qd) / R).
     theta, theta_d : (K, nq) or None
         Flexible joints: the motor angles / G (link side, rad) and their rates.
+    box : (K, 6) or None
+        A squeezed box's centre of mass (m) and rotation vector (rad), world (:class:`BoxPlant`).
     force_rows : (nf,) int or None
         Indices of the force outputs in y (``task.force``).
     wrench : (K, nmeas) or None
@@ -123,6 +125,7 @@ class SimResult:
     theta_d: np.ndarray | None = None
     wrench: np.ndarray | None = None
     force_rows: np.ndarray | None = None
+    box: np.ndarray | None = None
 
     def max_force_error(self) -> float | None:
         """Largest |error| of any force output after the first sample, N (None without)."""
@@ -183,7 +186,7 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
              qd0: Sequence[float] | None = None, *, duration: float = 2.0, dt: float = 1e-3,
              rate: float | None = 1000.0, perturbation: float = 0.0,
              x0: Sequence[float] | None = None, params=None, environment=None,
-             sensor_noise=0.0, sensor_bias=None, seed: int = 0) -> SimResult:
+             sensor_noise=0.0, sensor_bias=None, seed: int = 0, box=None) -> SimResult:
     """Run `controller` (a :class:`mac.Controller`) on the Pinocchio plant of `system`.
 
     The plant is :func:`mac.harness.plants.make_plant`'s (rigid torque-driven arms, DC
@@ -229,15 +232,19 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
         file's), the standard deviation of the sensors' white noise (N, N m), their constant
         bias (nmeas,) and the noise's seed.  The controller reads the sensors as
         ``step_x(t, x, ref, meas)``.
+    box : mapping or None
+        The environment's planes are the faces of a free box the arms squeeze
+        (:class:`mac.harness.plants.BoxPlant`: mass, inertia, pose, tangential stiffness);
+        ``SimResult.box`` records its pose.
     """
     from ..laws import actuation
 
     act = actuation(system)
     closed = system.controller.formulation == "closed_chain"
     contact = {"environment": environment, "sensor_noise": sensor_noise, "sensor_bias": sensor_bias,
-               "seed": seed}
-    plant = make_plant(system, perturbation, params,
-                       contact if environment or np.any(sensor_noise) or sensor_bias is not None else None)
+               "seed": seed, "box": box}
+    plant = make_plant(system, perturbation, params, contact if environment or np.any(sensor_noise)
+                       or sensor_bias is not None or box is not None else None)
     nmeas = int(getattr(controller, "nmeas", 0) or 0)
     if nmeas != getattr(plant, "nmeas", 0):
         raise ValueError(f"the controller reads {nmeas} sensor values, the plant of {system.name} has "
@@ -294,7 +301,7 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
         for k, v in plant.extras(s_, u_).items():
             extra.setdefault(k, []).append(v)
         if nmeas:
-            extra.setdefault("wrench", []).append(plant.wrench(th, thd))
+            extra.setdefault("wrench", []).append(plant.wrench_state(s_))
 
     u = None  # one controller call per tick (a law with state must not see t = 0 twice)
     for k in range(steps):
