@@ -137,11 +137,12 @@ def compile_stages(system_or_path, outdir, *, log, build: bool = True, target: s
         raise DescribeError(system.path or "<memory>", "task", f"the outputs cannot be linearized: {exc}") from None
     lap("linearize")
     c = system.controller
-    # one channel design per relative degree the outputs have (001, eq. 9-16)
+    # one channel design per relative degree the outputs have (001, eq. 9-16), and r = 3 for
+    # force outputs with integral action (the chain [int(e), e, e'])
     # (a finite horizon: the gain table on the log-warped grid, dense near T; 60-130 rows)
     channels = {r: design_channel(r, lq=c.lq, poles=system.channel_poles(r), lq_grid="log") if c.poles
                 else design_channel(r, c.zeta, c.omega_n, c.lq, lq_grid="log")
-                for r in sorted(set(law.linearization.r))}
+                for r in sorted(set(law.linearization.r) | {3 for _ in law.integral_rows})}
     lap("design")
     created = _make_parents(dest)
     try:

@@ -1960,6 +1960,15 @@ def _controller(rd: _Reader, node: Any) -> tuple[Controller, dict[str, Any]]:
                           f"{_FORMULATION_ONLY[k]} only; this file uses {form} (remove the key)")
     if "null_damping" in extra:
         extra["null_damping"] = num(extra, "controller.null_damping")
+    if "period" in extra:
+        extra["period"] = num(extra, "controller.period")
+    if "force_integral" in extra:
+        fi = extra["force_integral"]
+        if not isinstance(fi, bool):
+            raise rd.fail("controller.force_integral", f"expected true or false; got {_show(fi)}")
+        if fi and explicit is not None:
+            raise rd.fail("controller.force_integral", "expected poles {zeta, omega_n} with the force "
+                          "integral (its channel has one pole more than the list gives)")
     if "hold_compensation" in extra:
         hc = extra["hold_compensation"]
         if not isinstance(hc, bool):
@@ -2114,7 +2123,7 @@ def _object(rd: _Reader, node: Any, arm_names: list[str]) -> GraspedObject:
 
 
 def _is_default(v: Any, f: dataclasses.Field) -> bool:
-    return v is f.default or (isinstance(v, (str, tuple)) and v == f.default)
+    return v is f.default or (isinstance(v, (str, tuple, bool, float)) and v == f.default)
 
 
 def _digest(*parts: Any) -> str:

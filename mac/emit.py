@@ -439,10 +439,18 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
     rel = [int(r) for r in law.linearization.r]
     if sum(rel) != nz:
         raise ValueError(f"z has {nz} entries, the relative degrees {rel} sum to {sum(rel)}")
-    degrees = sorted(set(rel))
+    # an output with integral action takes the gains of the channel one degree up, on
+    # [int(e), e, ..., e^(r - 1)]
+    integral = list(law.integral_rows)
+    if integral and len(integral) != nforce:
+        raise ValueError("integral action is for the force outputs, one per contact flag")
+    gain_r = [r + 1 if i in integral else r for i, r in enumerate(rel)]
+    degrees = sorted(set(gain_r))
     col0 = dict(zip(degrees, np.cumsum([0] + degrees[:-1]).tolist()))
     rmax, rsum = max(rel), sum(degrees)
-    zoff, kcol = np.cumsum([0] + rel[:-1]).tolist(), [col0[r] for r in rel]
+    zoff, kcol = np.cumsum([0] + rel[:-1]).tolist(), [col0[g] for g in gain_r]
+    fi_index = [integral.index(i) if i in integral else -1 for i in range(ny)]
+    period = float(getattr(system.controller.options, "period", 0.001))
     grid = channels[degrees[0]]
     lq_n, warp = len(grid.lq_times), float(grid.lq_warp)
     if any(not np.array_equal(channels[r].lq_times, grid.lq_times) or channels[r].lq_warp != warp
@@ -484,6 +492,8 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
     if predict:
         fields += [("mac_real", "u_raw", nu, "hold compensation: the law's last output"),
                    ("int", "u_valid", 1, "u_raw holds a fresh tick's output")]
+    if integral:
+        fields.append(("mac_real", "xi", len(integral), "persistent: the force outputs' error integrals (N s)"))
     fields += [("mac_real", "tau_last", nu, "the last good torque (held on a failed tick)"),
                ("mac_real", "cond", 1, "conditioning estimate of the last decoupling solve")]
     work_bytes = _struct_size(fields, 4 if real == "float" else 8)
@@ -589,7 +599,10 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
            f"#define MAC_NMEAS {nmeas}\n#define MAC_NFORCE {nforce}\n"
            + (f"#define MAC_WRENCH {name}_wrench\n" if nmeas else "")
            + 
-           f"#define MAC_RUNIFORM {degrees[0] if len(degrees) == 1 else 0}\n"
+           f"#define MAC_RUNIFORM {degrees[0] if len(degrees) == 1 and not integral else 0}\n"
+           f"#define MAC_NFI {len(integral)}\n"
+           + (f"#define MAC_PERIOD {_c_number(period, real)}\n" if integral else "")
+           + 
            f"#define MAC_HAS_TORQUE_LIMITS {1 if limits else 0}\n"
            f"#define MAC_HAS_NULL {1 if has_null else 0}\n"
            f"#define MAC_HOLD_PREDICT {1 if predict else 0}\n"
@@ -608,6 +621,8 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
            " * where the degrees differ: MAC_RUNIFORM 0) */\n"
            + _c_array("mac_r", rel, real, "unsigned char") + _c_array("mac_zoff", zoff, real, "int")
            + _c_array("mac_kcol", kcol, real, "int")
+           + ("/* per output: its force integral's index in xi, or -1 (controller.force_integral) */\n"
+              + _c_array("mac_fi", fi_index, real, "int") if integral else "")
            + "/* outputs that are angles (errors wrapped to (-pi, pi]) */\n"
            + _c_array("mac_angle", angle, real, "unsigned char")
            + "/* first column of every decoupling block of A, and NW */\n"

@@ -600,6 +600,16 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             "the period instead of first; for the voltage and flexible-joint laws at a sampled "
             "rate). Assumes uniform ticks; off for a controller evaluated continuously.",
             default=False, example=True),
+        Key("force_integral", "bool", "Integral action on every force output: v = f_d'' - k0 "
+            "int(e) - k1 e - k2 e' with the channel polynomial (s^2 + 2 zeta omega_n s + "
+            "omega_n^2)(s + omega_n) and the LQ corrector on [int(e), e, e'], summed each tick "
+            "over controller.period, in contact and approach alike. Against constant errors of the "
+            "model (a wrong arm mass, a sensor bias), which a stiff contact turns into large "
+            "force errors; a stiffness error needs none. Needs poles {zeta, omega_n}.",
+            default=False, applies_to="task_space", example=True),
+        Key("period", "number", "The tick period the force integral accumulates over (one "
+            "call of the step per period).", unit="s", range=Range(0, 1.0, lo_open=True),
+            default=0.001, applies_to="task_space", example=0.002),
         Key("null_damping", "number", "A redundant arm's null-space damping: H = "
             "-null_damping qd.", unit="1/s", range=Range(0, 1e6), default_text=_num(NULL_DAMPING),
             applies_to="task_space", example=5.0),

@@ -30,13 +30,14 @@ def _fuzz_binary(outdir: Path, name: str, exe: Path) -> Path:
 #: the laws without <name>_step (issue 11): DC motors with voltage input (relative degree 3,
 #: x = [q, qd, i]), elastic joints (r = 4, x = [q, qd, theta, theta_d]), two elastic arms holding
 #: an object (the pose r = 4, arm 0's internal wrench r = 2), a hybrid position/force UR5 (its
-#: step reads a wrist wrench, fuzzed too); each goes through the rigid
+#: step reads a wrist wrench, fuzzed too) and the worker / co-worker pair (a force row coupling
+#: both arms, one 12 x 12 block); each goes through the rigid
 #: examples' checks, double and float (":float")
-STATE_SPACE_LAWS = ["puma560_voltage", "ur5_flexible", "two_planar3_flexible", "ur5_hybrid"]
+STATE_SPACE_LAWS = ["puma560_voltage", "ur5_flexible", "two_planar3_flexible", "ur5_hybrid", "two_ur5_coworker"]
 Q_PUMA_WRIST = [0.1, 0.7, 2.9, 0.2, 0.0, 1.4]   # q5 = 0: joints 4 and 6 aligned
 Q_UR5_WRIST = [0.3, -1.2, 1.5, -0.4, 0.0, 0.2]  # q5 = 0: joints 4 and 6 parallel
 SINGULAR_Q = {"puma560_voltage": Q_PUMA_WRIST, "ur5_flexible": Q_UR5_WRIST, "two_planar3_flexible": None,
-              "ur5_hybrid": Q_UR5_WRIST}
+              "ur5_hybrid": Q_UR5_WRIST, "two_ur5_coworker": None}
 
 
 def system_of(example: str):

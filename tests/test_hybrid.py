@@ -471,3 +471,82 @@ def test_two_arms_squeeze_and_carry_a_free_box(built):
     sag = g / (2 * 20000.0)
     assert np.allclose(r.box[-1, :3] - r.box[0, :3], [0.05, 0, 0.05 - sag], atol=2e-5)
     assert np.abs(r.box[:, 3:]).max() < 1e-3                               # barely turned (rad)
+
+
+# ----------------------------------------------------------------------------- integral action
+
+def _integral_response(system, e0, t):
+    """e(t) of the force channel with integral action: the chain [int(e), e, e'] closed by the
+    r = 3 design (k0 int(e) + k1 e + k2 e' and its LQ gain), from [0, e0, 0]."""
+    c = system.controller
+    ch = design_channel(3, c.zeta, c.omega_n, c.lq)
+    A = ch.A_cl - np.outer([0.0, 0.0, 1.0], ch.lq_gain[0])
+    return np.array([(expm(A * tk) @ np.array([0.0, e0, 0.0]))[1] for tk in t])
+
+
+@pytest.mark.parametrize("lq", [False, True])
+def test_force_integral_follows_its_designed_response(built, lq):
+    """controller.force_integral: the force error follows the third-order channel
+    (s^2 + 2 zeta wn s + wn^2)(s + wn) (with its LQ gain), the pose the second-order one.  The
+    integral is the runtime's forward Euler over one call; with the controller at every RK4
+    stage the harness calls it five times per step (its record at t, then t, t + dt/2 twice,
+    t + dt), so the period is dt / 5 and the quadrature first order: the force follows to
+    3.1e-4 of its offset at dt = 1 ms (1.5e-4 at 0.5 ms), the pose as without the integral."""
+    doc, q0 = _ur5_case(lq=lq)
+    doc["controller"].update(force_integral=True, period=0.2e-3)
+    s, ctrl = built(f"integral_{lq}", doc)
+    y0 = make_plant(s).measure(q0, np.zeros(6))[0]
+    delta = np.array([0.01, -0.008, 3.0, 0.02, -0.015, 0.01])
+    yd = y0 + delta
+    r = simulate(ctrl, s, QuinticMove(yd, yd, 0, 1), q0, duration=1.0, dt=1e-3, rate=None)
+    pose = [0, 1, 3, 4, 5]
+    expected = np.array([_lq_response(s, -d, r.t) for d in delta[pose]]).T
+    assert np.all(np.abs(r.e[:, pose] - expected).max(axis=0) / np.abs(delta[pose]) < 1e-7)
+    force = _integral_response(s, -delta[2], r.t)
+    dev = np.abs(r.e[:, 2] - force).max() / abs(delta[2])
+    assert dev < 6e-4, dev
+    assert set(r.status.tolist()) == {0}
+
+
+def test_force_integral_removes_the_offsets_of_a_wrong_model(built):
+    """With a stiff contact a model error is a large force error: 10 % heavier or lighter links
+    give about +-206 N (the lighter arm lifts off the table) and a 0.5 N sensor bias 29 N
+    without the integral, since the measured wrench's J' F and the channel's k1 = wn^2 see the
+    disturbance through k / k1.  With it (1 kHz, the same poles) the force settles: within 0.05
+    N after 2 s, and a bias leaves exactly itself (the true force is the reference minus it)."""
+    doc, q0 = _ur5_case()
+    s0, plain = built("ur5_False", doc)
+    doc = copy.deepcopy(doc)
+    doc["controller"]["force_integral"] = True
+    s, ctrl = built("integral_1khz", doc)
+    y0 = make_plant(s).measure(q0, np.zeros(6))[0]
+    ref = QuinticMove(y0, y0, 0, 1)
+    run = lambda c, sys_, **kw: simulate(c, sys_, ref, q0, duration=2.0, dt=1e-3, rate=1000.0, **kw)
+    bias = np.zeros(6)
+    bias[2] = 0.5
+    for kw in ({"perturbation": 0.1}, {"perturbation": -0.1}, {"sensor_bias": bias}):
+        without, with_ = run(plain, s0, **kw), run(ctrl, s, **kw)
+        target = -0.5 if "sensor_bias" in kw else 0.0
+        assert abs(without.e[-1, 2] - target) > 20, (kw, without.e[-1, 2])
+        assert np.abs(with_.e[-100:, 2] - target).max() < 0.05, (kw, with_.e[-100:, 2])
+        assert np.abs(with_.e[:, [0, 1]]).max() < 5e-4  # the pose's own PD error (0.25 mm at 10 %)
+
+
+def test_force_integral_fuzzed_under_sanitizers(tmp_path):
+    """The persistent integral under random, extreme and non-finite states, references and
+    wrenches (csrc/mac_fuzz.c with ASan and UBSan): the torque and every status stay as the
+    rigid laws' checks demand, and the integral never becomes non-finite (a non-finite
+    candidate is dropped: the next ticks' torques stay finite)."""
+    import subprocess
+
+    from test_firmware import _fuzz_binary
+
+    doc = _ur5_doc()
+    doc["controller"]["force_integral"] = True
+    s = _system(doc, "ur5_fi")
+    mac.compile(s, tmp_path / "out", log=lambda m: None, build=False)
+    exe = _fuzz_binary(tmp_path / "out", s.name, tmp_path / "fuzz")
+    r = subprocess.run([str(exe), "4000"], capture_output=True, text=True,
+                       env={"ASAN_OPTIONS": "detect_leaks=0", "UBSAN_OPTIONS": "print_stacktrace=1"})
+    assert r.returncode == 0 and r.stdout.strip().endswith("failures 0"), r.stdout + r.stderr
+    assert "runtime error" not in r.stderr and "AddressSanitizer" not in r.stderr

@@ -1,7 +1,7 @@
 """What every control law produces: the feedback in the measured state, ready to emit."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
@@ -71,6 +71,10 @@ class ControlLaw:
         NO_CONTACT where one is 0).
     meas_doc : str or None
         What meas holds, for the generated header.
+    integral_rows : list of int
+        Outputs with integral action (``controller.force_integral``): their gains are the
+        channel of one degree more, on [int(e), e, e'], the integral restarting while their
+        contact flag (``contact``, same order) is 0.
     coupled : bool
         The arms' outputs depend on each other's joints (a surface one arm holds and another
         touches): A is one block, not one per arm.
@@ -105,6 +109,7 @@ class ControlLaw:
     meas_doc: str | None = None
     row_scale: np.ndarray | None = None
     coupled: bool = False
+    integral_rows: list = field(default_factory=list)
 
     @property
     def nmeas(self) -> int:

@@ -17,7 +17,8 @@ sensor reads contact (normal force above ``contact_threshold``), else the model'
 ``n_c k min(d, 0)`` (approach: the distance to the surface times k, status NO_CONTACT); its
 rate is the model's ``n_c k d'``.  With the measured force in the proportional term a
 stiffness error moves the channel's poles (by sqrt(k_true / k)) but leaves no steady-state
-force error, so no integral action is needed against it (README, "Force control").
+force error; a wrong arm model or a sensor bias does, amplified by the stiff contact, which
+``controller.force_integral`` removes (README, "Force control").
 """
 from __future__ import annotations
 
@@ -183,6 +184,7 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
                       aux_val=ca.vertcat(ca.cos(s.q), ca.sin(s.q), *ext),
                       meas=meas, wrench=model_wrench(system, model),
                       contact=ca.vertcat(*flags) if flags else None, coupled=bool(coupled),
+                      integral_rows=sorted(force_z) if system.controller.options.force_integral else [],
                       output_doc=_output_doc(system), meas_doc=_meas_doc(system))
 
 

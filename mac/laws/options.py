@@ -43,8 +43,14 @@ class TaskSpaceOptions(LawOptions):
     ----------
     null_damping : float
         A redundant arm's self-motion damping, 1/s: H = -null_damping qd (000, eq. 12).
+    force_integral : bool
+        Integral action on the force outputs (``mac.laws.hybrid``).
+    period : float
+        The tick period the integral uses, s.
     """
     null_damping: float = NULL_DAMPING
+    force_integral: bool = field(default=False, metadata={"digest": "omit default"})
+    period: float = field(default=0.001, metadata={"digest": "omit default"})
 
 
 @dataclass(frozen=True)

@@ -38,6 +38,7 @@
 #define MAC_NMEAS 0
 #define MAC_NFORCE 0
 #define MAC_RUNIFORM 3
+#define MAC_NFI 0
 #define MAC_HAS_TORQUE_LIMITS 0
 #define MAC_HAS_NULL 0
 #define MAC_HOLD_PREDICT 0

@@ -390,6 +390,9 @@ void MAC_FN(init)(MAC_WORK *w) {
   int i;
   if (!w) return;
   for (i = 0; i < MAC_NU; ++i) w->tau_last[i] = 0;
+#if MAC_NFI
+  for (i = 0; i < MAC_NFI; ++i) w->xi[i] = 0;
+#endif
   w->cond = 1;
 #if MAC_HOLD_PREDICT
   w->u_valid = 0;
@@ -461,6 +464,9 @@ static int mac_tick(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *
                     const mac_real *const *ref, const mac_real *meas, mac_real *tau) {
   int i, j, status = MAC_STATUS_OK;
   mac_real K[MAC_RSUM], rhs[MAC_NY], wv[MAC_NW];
+#if MAC_NFI
+  mac_real efi[MAC_NFI] = {0}; /* this tick's force errors, for the integrals */
+#endif
   int ok = mac_finite(&t, 1) & mac_finite(q, MAC_NQ) & mac_finite(qd, MAC_NQ);
 #if MAC_NXE
   ok &= mac_finite(xe, MAC_NXE);
@@ -486,11 +492,25 @@ static int mac_tick(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *
     const int r = mac_r[i], off = mac_zoff[i], col = mac_kcol[i];
 #endif
     mac_real v = ref[r][i], lq = 0;
+#if MAC_NFI /* integral action: the gains of one degree up on [int(e), e, ..] */
+    const int fi = mac_fi[i];
+    int kc = col;
+    if (fi >= 0) {
+      v -= mac_k[kc] * w->xi[fi];
+      lq += K[kc] * w->xi[fi];
+      ++kc;
+    }
+#else
+    const int kc = col;
+#endif
     for (j = 0; j < r; ++j) {
       mac_real e = w->z[off + j] - ref[j][i];
       if (j == 0 && mac_angle[i]) e = mac_wrap(e);
-      v -= mac_k[col + j] * e;
-      lq += K[col + j] * e;
+#if MAC_NFI
+      if (j == 0 && fi >= 0) efi[fi] = e;
+#endif
+      v -= mac_k[kc + j] * e;
+      lq += K[kc + j] * e;
     }
 #if MAC_ROW_SCALE /* lin's rows i of A and b are scaled by mac_row_scale[i] (force outputs) */
     rhs[i] = (v - lq) * mac_row_scale[i] - w->b[i];
@@ -525,6 +545,15 @@ static int mac_tick(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *
   }
 #endif
   for (i = 0; i < MAC_NU; ++i) w->tau_last[i] = tau[i];
+#if MAC_NFI
+  /* the force integrals of a fresh tick: forward Euler over the period, in contact and in
+   * approach alike (the error is continuous across the switch, in N), held while a torque is
+   * clipped (no windup); never non-finite */
+  for (j = 0; j < MAC_NFI; ++j) {
+    mac_real x = w->xi[j] + (mac_real)MAC_PERIOD * efi[j];
+    if (!(status & MAC_STATUS_SATURATED) && mac_finite(&x, 1)) w->xi[j] = x;
+  }
+#endif
   return status;
 }
 
