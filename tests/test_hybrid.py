@@ -411,6 +411,9 @@ def test_worker_and_coworker_carry_the_box(built):
     assert r.wrench[:, 1].max() < -14.5                     # the push held all along
     box = r.y[-1, :3] - r.y[0, :3]
     assert np.allclose(box, [0.05, 0, 0.05], atol=1e-5)
+    from mac.harness.simulate import report   # what mac simulate prints: the right arm's push
+    lines = report(r, s)
+    assert any(ln.strip().startswith("contact force 15 to 15 N, in contact 100 %") for ln in lines), lines
 
 
 @pytest.mark.parametrize("arm", [{"name": "arm", "dh": "puma560"},

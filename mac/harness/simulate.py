@@ -763,10 +763,11 @@ def report(result: SimResult, system: System) -> list[str]:
         lines.append(f"  max force error {r.max_force_error():.3g} N, final force error "
                      f"{np.abs(r.e[-1, f]).max():.3g} N (the force rows: n k d, spring force in contact)")
         if r.wrench is not None:
-            sn = [system.sensors.index(system.sensor(a.name)) for a in system.arms]
-            fn = np.array([r.wrench[:, 6 * j:6 * j + 3] @ system.contact(a.name).normal
-                           for j, a in zip(sn, system.arms)])
-            lines.append(f"  contact normal force {fn.min():.3g} to {fn.max():.3g} N, in contact "
+            # each force output's arm: the size of its sensor's force (along the plane's normal:
+            # the contact is frictionless on the law's planes)
+            fn = np.array([np.linalg.norm(r.wrench[:, 6 * j:6 * j + 3], axis=1)
+                           for j, sn in enumerate(system.sensors) if system.task.force_axis(sn.arm)])
+            lines.append(f"  contact force {fn.min():.3g} to {fn.max():.3g} N, in contact "
                          f"{100 * np.mean(fn > 0):.3g} % of the samples")
     rev = r.revolute if r.revolute is not None else np.ones(r.tau.shape[1], bool)
     jname = lambda k: r.joint_names[k] if r.joint_names else f"joint {k + 1}"
