@@ -69,7 +69,7 @@ def _arm_xml(system: System, i: int) -> str:
               f'contype="{1 << i}" conaffinity="0" solimp="{IMPEDANCE!r} {IMPEDANCE!r} 0.001 0.5 2"/>'
               if ct is not None else "")
     inner = (f'<body name="a{i}sensor" {_pose(S)}><site name="a{i}ft"/>{sphere}'
-             f'<site name="a{i}tip" pos="{_f(tip[:3, 3])}" quat="{_f(np.roll(Rotation.from_matrix(tip[:3, :3]).as_quat(), 1))}"/>'
+             f'<site name="a{i}tip" {_pose(tip)}/>'
              "</body>")
     return "".join(open_) + inner + "".join(close)
 
@@ -116,17 +116,15 @@ class MujocoPlant:
     def _calibrate(self, environment) -> None:
         """solref of every contact pair for the environment's k, b (see the module docstring)."""
         mj, m, d = self.mj, self.model, self.data
+        from .plants import contact_overrides
+
         self.stiffness = {}
-        for k in environment:
-            if self.system.contact(k) is None:
-                raise ValueError(f"environment: {k!r} is not an arm with an environment entry")
+        overrides = contact_overrides(self.system, environment, ("stiffness", "damping"))
         for i, a in enumerate(self.system.arms):
             ct = self.system.contact(a.name)
             if ct is None:
                 continue
-            o = dict(environment.get(a.name, {}))
-            if set(o) - {"stiffness", "damping"}:
-                raise ValueError(f"environment[{a.name!r}]: expected stiffness, damping; got {sorted(o)}")
+            o = overrides.get(a.name, {})
             k, b = float(o.get("stiffness", ct.stiffness)), float(o.get("damping", ct.damping))
             self.stiffness[i] = k
             gp, gs = mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, f"plane{i}"), mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, f"a{i}sphere")

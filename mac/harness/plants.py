@@ -353,6 +353,21 @@ class Plant(PinocchioSystem, _StatePlant):
         return self.output(x), Jy @ v
 
 
+def contact_overrides(system: System, environment, keys: tuple[str, ...]) -> dict:
+    """A plant's own contact, ``{arm: {key: value}}`` with `keys` only, checked against the
+    system's environment entries (ValueError naming the arm or key)."""
+    out = {}
+    for k, o in (environment or {}).items():
+        if system.contact(k) is None:
+            raise ValueError(f"environment: {k!r} is not an arm with an environment entry "
+                             f"(expected one of {[c.arm for c in system.environment]})")
+        bad = set(o) - set(keys)
+        if bad:
+            raise ValueError(f"environment[{k!r}]: unknown keys {sorted(bad)} (expected {', '.join(keys)})")
+        out[k] = dict(o)
+    return out
+
+
 class ContactPlant(Plant):
     """Free, torque-driven arms touching the planes of ``environment:``, with wrist sensors.
 
@@ -383,20 +398,14 @@ class ContactPlant(Plant):
                  sensor_noise: float = 0.0, sensor_bias=None, seed: int = 0) -> None:
         super().__init__(system, perturbation, params)
         names = [a.name for a in system.arms]
-        for k in environment or {}:
-            if system.contact(k) is None:
-                raise ValueError(f"environment: {k!r} is not an arm with an environment entry "
-                                 f"(expected one of {[c.arm for c in system.environment]})")
+        overrides = contact_overrides(system, environment, ("stiffness", "damping", "point", "normal"))
         self.contacts = []  # per arm: (k, b, point, normal, holder index or None) or None
         for a in system.arms:
             ct = system.contact(a.name)
             if ct is None:
                 self.contacts.append(None)
                 continue
-            o = dict((environment or {}).get(a.name, {}))
-            bad = set(o) - {"stiffness", "damping", "point", "normal"}
-            if bad:
-                raise ValueError(f"environment[{a.name!r}]: unknown keys {sorted(bad)}")
+            o = overrides.get(a.name, {})
             n = np.asarray(o.get("normal", ct.normal), float)
             self.contacts.append((float(o.get("stiffness", ct.stiffness)), float(o.get("damping", ct.damping)),
                                   np.asarray(o.get("point", ct.point), float), n / np.linalg.norm(n),
@@ -450,7 +459,12 @@ class ContactPlant(Plant):
         d = float((P - p) @ n)
         dd = float((Pd - v) @ n + (P - p) @ nd)
         fn = max(0.0, k * d + b * dd) if d > 0 else 0.0
-        return fn * n, k * max(d, 0.0), p, J, d, dd
+        f = fn * n + (self._tangential(i, p, v, n) if d > 0 else 0.0)
+        return f, k * max(d, 0.0), p, J, d, dd
+
+    def _tangential(self, i: int, p: np.ndarray, v: np.ndarray, n: np.ndarray):
+        """The tangential force on arm i's tip in contact: none on the law's frictionless planes."""
+        return 0.0
 
     def acceleration(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Forward dynamics with the planes' forces on the tips, ABA(q, qd, tau + J' f), and
@@ -475,8 +489,7 @@ class ContactPlant(Plant):
             c = self.contact_force(i, q, qd)
             if c is None:
                 continue
-            a = self.arms[i]
-            self._tip(i, q, qd)  # the arm's joint placements at q
+            a = self.arms[i]  # contact_force computed arm i's tip last: its placements are at q
             p_s = a.world.act(pin.updateFramePlacement(a.model, a.data, fid).translation)
             out[6 * j:6 * j + 3] = c[0]
             out[6 * j + 3:6 * j + 6] = np.cross(c[2] - p_s, c[0])
@@ -576,19 +589,15 @@ class BoxPlant(ContactPlant):
         r, nw = R @ point, R @ n
         return c + r, nw, v + np.cross(w, r), np.cross(w, nw)
 
-    def contact_force(self, i: int, q: np.ndarray, qd: np.ndarray):
-        out = super().contact_force(i, q, qd)
-        if out is None or out[4] <= 0 or self.anchors[i] is None:
-            return out
-        f, spring, p, J, d, dd = out
+    def _tangential(self, i: int, p: np.ndarray, v: np.ndarray, n: np.ndarray):
+        """The sticking spring-damper to the point where the tip met the face."""
+        if self.anchors[i] is None:
+            return 0.0
         c, R, vb, w = self._box
-        _, n, _, _ = self._plane(i, q, qd)
         A = c + R @ self.anchors[i]
-        vA = vb + np.cross(w, A - c)
-        v = self._tip(i, q, qd)[2]
-        dt, vt = p - A, v - vA
+        dt, vt = p - A, v - (vb + np.cross(w, A - c))
         dt, vt = dt - (dt @ n) * n, vt - (vt @ n) * n
-        return f - self.k_t[i] * dt - self.b_t[i] * vt, spring, p, J, d, dd
+        return -self.k_t[i] * dt - self.b_t[i] * vt
 
     def links(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n = self.nq
