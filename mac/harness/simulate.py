@@ -98,7 +98,8 @@ class SimResult:
     wrench : (K, nmeas) or None
         Arms touching planes: the true wrench at every sensor (what it reads without noise or
         bias), per sensor [f, m] at its origin, world axes (N, N m).  The force rows of y are
-        the contact's spring force n_c k max(d, 0), the output the law linearizes.
+        n_c k d with the plant's k: the spring force in contact, k times the (negative) height
+        above the surface off it -- what the force channel tracks.
     """
     t: np.ndarray
     q: np.ndarray
@@ -361,7 +362,7 @@ def scenario_reference(system: System, q0: np.ndarray, order: int = 2) -> Refere
     sim = system.simulation
     if system.controller.formulation == "closed_chain":
         y0 = np.asarray(sim.object_pose, dtype=float)
-    elif system.task.force:  # the force rows start at the contact force at q0 (0 off the surface)
+    elif system.task.force:  # the force rows start at n_c k d(q0) (negative above the surface)
         from .plants import make_plant
         y0 = make_plant(system).measure(np.asarray(q0, float), np.zeros(len(q0)))[0]
     else:
