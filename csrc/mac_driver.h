@@ -12,6 +12,7 @@
 #define K(x) CAT(MAC_BENCH_UPPER, CAT(_, x))       /* <NAME>_x */
 #define NQ_ K(NQ)
 #define NY_ K(NY)
+#define NV_ K(NV)  /* the columns of beta (NY, or both arms' channels: leader_follower) */
 #define NU_ K(NU)
 #define NX_ K(NX)
 #define NREF_ K(NREF)

@@ -47,7 +47,7 @@ int main(int argc, char **argv) {
   long n = argc > 1 ? atol(argv[1]) : 10000, k;
   static WORK w;
   mac_real x[NX_], yd[NY_], ydd[NY_], yddd[NY_], ref[NREF_], tau[NU_], meas[NMEAS_ > 0 ? NMEAS_ : 1];
-  mac_real alpha[NU_], beta[NU_ * NY_], z[K(NZ)];
+  mac_real alpha[NU_], beta[NU_ * NV_], z[K(NZ)];
   mac_real *arrays[5];
   int sizes[5] = {NX_, NY_, NY_, NY_, NMEAS_};
   long counts[128] = {0}, fcounts[128] = {0}, failures = 0, injected = 0;
@@ -91,7 +91,7 @@ int main(int argc, char **argv) {
     s = FEEDBACK(&w, x);
     if (s < 0 || s > 127) { printf("bad feedback status %d at %ld\n", s, k); ++failures; continue; }
     fcounts[s]++;
-    if (!finite_all(alpha, NU_) || !finite_all(beta, NU_ * NY_) || !finite_all(z, K(NZ))) {
+    if (!finite_all(alpha, NU_) || !finite_all(beta, NU_ * NV_) || !finite_all(z, K(NZ))) {
       printf("non-finite feedback at %ld (status %d)\n", k, s); ++failures;
     }
     if (xbad && !(s & K(NONFINITE_INPUT))) { printf("feedback missed a non-finite input at %ld\n", k); ++failures; }

@@ -430,16 +430,16 @@ done:
     return res;
 }
 
-/* feedback(which, x_or_q, qd=None, out=None): which 0 alpha (nu,), 1 beta (nu, ny), 2 z (nz,),
+/* feedback(which, x_or_q, qd=None, out=None): which 0 alpha (nu,), 1 beta (nu, nv), 2 z (nz,),
  * 3 the tuple (alpha, beta, z) (out must be None) */
 static PyObject *Work_feedback(Work *self, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames)
 {
     static const char *const names[] = {"which", "q", "qd", "out"};
     PyObject *v[4], *res = NULL;
     PyArrayObject *q = NULL, *qd = NULL, *o[3] = {NULL, NULL, NULL};
-    npy_intp dq[1] = {NQ_}, dx[1] = {NX_}, dims[3][2] = {{NU_, 0}, {NU_, NY_}, {NZ_, 0}};
+    npy_intp dq[1] = {NQ_}, dx[1] = {NX_}, dims[3][2] = {{NU_, 0}, {NU_, NV_}, {NZ_, 0}};
     const int nd[3] = {1, 2, 1};
-    mac_real xb[NX_], al[NU_], be[NU_ * NY_], z[NZ_];
+    mac_real xb[NX_], al[NU_], be[NU_ * NV_], z[NZ_];
     const mac_real *x;
     long which;
     int i, j, k, status;
@@ -479,10 +479,10 @@ static PyObject *Work_feedback(Work *self, PyObject *const *args, Py_ssize_t nar
     if (o[0])
         for (i = 0; i < NU_; i++)
             ((double *)PyArray_DATA(o[0]))[i] = (double)al[i];
-    if (o[1])  /* beta is column-major NU x NY in C; the array is (nu, ny) row-major */
+    if (o[1])  /* beta is column-major NU x NV in C; the array is (nu, nv) row-major */
         for (i = 0; i < NU_; i++)
-            for (j = 0; j < NY_; j++)
-                ((double *)PyArray_DATA(o[1]))[i * NY_ + j] = (double)be[j * NU_ + i];
+            for (j = 0; j < NV_; j++)
+                ((double *)PyArray_DATA(o[1]))[i * NV_ + j] = (double)be[j * NU_ + i];
     if (o[2])
         for (i = 0; i < NZ_; i++)
             ((double *)PyArray_DATA(o[2]))[i] = (double)z[i];

@@ -379,6 +379,10 @@ class Controller:
         # the library's sizes, not the JSON's, size every buffer handed to C (they are equal here)
         self.nq, self.ny, self.nu, self.nw, self.nz = (self.abi[k] for k in ("nq", "ny", "nu", "nw", "nz"))
         self.nx, self.nref, self.nmeas = (self.abi[k] for k in ("nx", "nref", "nmeas"))
+        #: channels of the linear system, beta's columns: ny, or both arms' for leader_follower
+        self.nv: int = self.abi.get("nv", self.ny)
+        #: leader_follower: the arm that tracks the references (None for the other laws)
+        self.leader: str | None = self.meta.get("leader")
         self.relative_degree: tuple[int, ...] = tuple(int(r) for r in m["relative_degree"])
         self.state_names: list[str] = list(m["state_names"])
         if len(self.relative_degree) != self.ny or len(self.state_names) != self.nx:
@@ -511,6 +515,9 @@ class Controller:
             if m.get(jkey) != abi[key]:
                 raise LoadError(self.outdir, key, f"controller.json says {m.get(jkey)!r}, the library "
                                                   f"{where} says {abi[key]!r}; recompile the folder")
+        if abi.get("nv") != m.get("nv"):  # leader_follower only: both or neither
+            raise LoadError(self.outdir, "nv", f"controller.json says {m.get('nv')!r}, the library "
+                                               f"{where} says {abi.get('nv')!r}; recompile the folder")
         ws = getattr(handle, f"{self.name}_work_size", None)
         if not isinstance(abi.get("work"), int) or ws is None:
             raise LoadError(self.outdir, "work", f"{where}: no work size in {text!r}; recompile the folder")
@@ -633,7 +640,7 @@ class Controller:
         return self._x.step_many(t, X, REF, meas, out)
 
     def feedback_x(self, x) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """alpha (nu,), beta (nu, ny) and z = T(x) (nz,) at the measured state x (nx,):
+        """alpha (nu,), beta (nu, nv) and z = T(x) (nz,) at the measured state x (nx,):
         u = alpha + beta v (``<name>_feedback_x``)."""
         return self._x.feedback(3, x)
 
@@ -649,7 +656,7 @@ class Controller:
         return self._x.feedback(0, q, qd, out)
 
     def beta(self, q, qd=None, out: np.ndarray | None = None) -> np.ndarray:
-        """beta(x), shape (nu, ny), at (q, qd) or at the full state x; `out`: (nu, ny) float64
+        """beta(x), shape (nu, nv), at (q, qd) or at the full state x; `out`: (nu, nv) float64
         C-contiguous."""
         self._check_qd(qd)
         return self._x.feedback(1, q, qd, out)
@@ -683,7 +690,7 @@ class Controller:
         return self._call_model("tip_pose", q)[i]
 
 
-_ABI_INTS = frozenset({"nq", "ny", "nu", "nw", "nz", "nx", "nref", "nmeas", "work"})
+_ABI_INTS = frozenset({"nq", "ny", "nu", "nw", "nz", "nx", "nref", "nmeas", "work", "nv"})
 
 
 def parse_abi(text: str) -> dict:

@@ -53,6 +53,7 @@ class Compiled:
     law: ControlLaw
     channels: dict[int, ChannelDesign]
     timings: dict[str, float] = field(default_factory=dict)
+    coordinator: ChannelDesign | None = None  # leader_follower: the follower channels' design
 
     @property
     def channel(self) -> ChannelDesign:
@@ -143,6 +144,12 @@ def compile_stages(system_or_path, outdir, *, log, build: bool = True, target: s
     channels = {r: design_channel(r, lq=c.lq, poles=system.channel_poles(r), lq_grid="log") if c.poles
                 else design_channel(r, c.zeta, c.omega_n, c.lq, lq_grid="log")
                 for r in sorted(set(law.linearization.r) | {3 for _ in law.integral_rows})}
+    # leader/follower: the follower's channels, the same PD and the coordinator's LQ table
+    # (001, eq. 30-31; its own horizon, or none)
+    co = getattr(c.options, "coordinator", None)
+    coordinator = None if law.follow is None or co is None else (
+        design_channel(2, lq=co, poles=system.channel_poles(2), lq_grid="log") if c.poles
+        else design_channel(2, c.zeta, c.omega_n, co, lq_grid="log"))
     lap("design")
     created = _make_parents(dest)
     try:
@@ -154,7 +161,7 @@ def compile_stages(system_or_path, outdir, *, log, build: bool = True, target: s
             tmp = _make_temporary(dest.path)
             try:
                 (tmp / "c").mkdir()
-                res = emit_c(system, model, law, channels, tmp / "c",
+                res = emit_c(system, model, law, channels, tmp / "c", coordinator=coordinator,
                              singular_threshold=float(SINGULAR_THRESHOLD[system.codegen.real]
                                                       if c.options.singular_threshold is None
                                                       else c.options.singular_threshold))
@@ -181,7 +188,7 @@ def compile_stages(system_or_path, outdir, *, log, build: bool = True, target: s
     log(f"{system.name}: " + ", ".join(f"{k} {1e3 * v:.0f} ms" for k, v in timings.items())
         + "; SX instructions " + ", ".join(f"{k} {res.meta['instructions'][k]}"
                                           for k in ("lin", "u") if k in res.meta["instructions"]))
-    return Compiled(system, model, law, channels, timings)
+    return Compiled(system, model, law, channels, timings, coordinator)
 
 
 # ----------------------------------------------------------------------------- the output folder

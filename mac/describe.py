@@ -1251,7 +1251,7 @@ _TOP_KEYS = _schema.ROOT.names
 _ARM_KEYS = _schema.key("arms[]").names
 _CONTROLLER_KEYS = _schema.key("controller").names
 FORMULATIONS = _schema.key("controller.formulation").choices
-_FORMULATION_ONLY = {c.name: c.applies_to for c in _schema.key("controller").children
+_FORMULATION_ONLY = {c.name: c.formulations for c in _schema.key("controller").children
                      if c.applies_to}
 
 
@@ -1495,6 +1495,8 @@ def system_from_dict(doc: Any, path: Path) -> System:
         if obj is None:
             raise rd.fail("object", "controller.formulation closed_chain needs an 'object' block")
         _closed_chain_options(rd, options, arms, obj, task)
+    if controller.formulation == "leader_follower":
+        _leader_follower_options(rd, options, arms, task, controller)
     # the formulation's typed options (every key was checked against the schema above); the
     # threshold's default depends on the real type, so it stays None (resolved when compiling,
     # also after a programmatic change of codegen.real), and writing the default is the same
@@ -1511,7 +1513,8 @@ def system_from_dict(doc: Any, path: Path) -> System:
                      *([environment, sensors] if environment or sensors else []))
     nq = sum(a.nq for a in arms)
     ny = {"zyx": 6, "none": 3, "planar": 3}[task.orientation]
-    ny *= 1 if controller.formulation == "closed_chain" else len(arms)
+    # a closed chain's object and a leader's outputs (the follower's target follows from them)
+    ny *= 1 if controller.formulation in ("closed_chain", "leader_follower") else len(arms)
     sim = _simulation(rd, doc["simulate"], nq, ny) if doc.get("simulate") is not None else None
     return System(name=name, gravity=gravity, arms=tuple(arms), object=obj, task=task,
                   controller=controller, codegen=codegen, path=path, digest=digest, simulation=sim,
@@ -1955,9 +1958,9 @@ def _controller(rd: _Reader, node: Any) -> tuple[Controller, dict[str, Any]]:
                           f"q / r = {_num(lq['q'] / lq['r'])}")
     extra = {k: node[k] for k in node if k not in ("formulation", "input", "poles", "lq")}
     for k in extra:  # an option of the other formulation would be silently ignored
-        if k in _FORMULATION_ONLY and _FORMULATION_ONLY[k] != form:
+        if k in _FORMULATION_ONLY and form not in _FORMULATION_ONLY[k]:
             raise rd.fail(f"controller.{k}", f"applies to controller.formulation "
-                          f"{_FORMULATION_ONLY[k]} only; this file uses {form} (remove the key)")
+                          f"{' or '.join(_FORMULATION_ONLY[k])} only; this file uses {form} (remove the key)")
     if "null_damping" in extra:
         extra["null_damping"] = num(extra, "controller.null_damping")
     if "period" in extra:
@@ -2049,6 +2052,46 @@ def _torque_limits(rd: _Reader, extra: dict[str, Any], arms: list[Arm]) -> None:
     if np.any(lim <= 0):
         raise rd.fail("controller.torque_limits", f"expected positive limits; got {lim.tolist()}")
     extra["torque_limits"] = lim
+
+
+def _leader_follower_options(rd: _Reader, extra: dict[str, Any], arms: list[Arm], task: Task,
+                             controller: Controller) -> None:
+    """Two arms, the leader named by ``controller.leader``; the offset d (one entry per output
+    of one arm) and the coordinator's weights (001, eq. 28-31)."""
+    S = _schema.key
+    if len(arms) != 2:
+        raise rd.fail("arms", f"controller.formulation leader_follower needs exactly two arms (a leader "
+                      f"and a follower); got {len(arms)}")
+    names = [a.name for a in arms]
+    if extra.get("leader") is None:
+        raise rd.fail("controller.leader", f"leader_follower needs the leader arm's name (one of "
+                      f"{', '.join(names)})")
+    lead = extra["leader"]
+    if not isinstance(lead, str) or lead not in names:
+        raise rd.fail("controller.leader", f"expected one of the arms ({', '.join(names)}); got {_show(lead)}")
+    extra["leader"] = lead
+    k = {"zyx": 6, "none": 3, "planar": 3}[task.orientation]
+    off = extra.get("offset")
+    extra["offset"] = np.zeros(k) if off is None else rd.values(off, "controller.offset", S("controller.offset"), (k,))
+    co: Any = {"q": S("controller.coordinator.q").default, "r": S("controller.coordinator.r").default,
+               "horizon": None}
+    if "coordinator" in extra and extra["coordinator"] is None:
+        co = None
+    elif "coordinator" in extra:
+        if extra["coordinator"] is False:
+            raise rd.fail("controller.coordinator", "expected a mapping {q, r, horizon}; write "
+                          "'coordinator: null' to switch the coordinator off")
+        cn = rd.block(extra["coordinator"], "controller.coordinator", S("controller.coordinator"))
+        num = lambda path: rd.value(S(path).get(cn), path, S(path))
+        co = {"q": num("controller.coordinator.q"), "r": num("controller.coordinator.r"),
+              "horizon": None if cn.get("horizon") is None else num("controller.coordinator.horizon")}
+        if co["q"] > LQ_RATIO_MAX * co["r"]:
+            raise rd.fail("controller.coordinator", f"expected q / r <= {_num(LQ_RATIO_MAX)}; got "
+                          f"q / r = {_num(co['q'] / co['r'])}")
+    extra["coordinator"] = co
+    if controller.input != "torque" or any(a.joint_stiffness is not None for a in arms):
+        raise rd.fail("controller.formulation", "leader_follower drives rigid arms by joint torques "
+                      "(input: torque, no joint_stiffness)")
 
 
 def _closed_chain_options(rd: _Reader, extra: dict[str, Any], arms: list[Arm], obj: GraspedObject,

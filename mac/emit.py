@@ -336,7 +336,8 @@ def _sizes(fs: Sequence[ca.Function]) -> dict[str, int]:
 
 
 def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign] | ChannelDesign",
-           outdir: Path, *, singular_threshold: float = 1e-6, dls_damping: float = 1e-4) -> EmitResult:
+           outdir: Path, *, singular_threshold: float = 1e-6, dls_damping: float = 1e-4,
+           coordinator: ChannelDesign | None = None) -> EmitResult:
     """Write the C sources of the controller into `outdir` (which must exist and be empty).
 
     Parameters
@@ -352,11 +353,18 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
         squares.
     dls_damping : float
         lambda^2 of the damped least squares, relative to the mean diagonal of A W^-1 A'.
+    coordinator : ChannelDesign or None
+        Leader/follower (``law.follow``): the follower channels' design, whose LQ table is the
+        optimal coordinator's (001, eq. 30-31; the PD gains are the leader's).
     """
     name, real = system.name, system.codegen.real
     NAME = name.upper()
     head = banner(system)
     nq, ny, nw = model.nq, int(law.A.shape[0]), int(law.A.shape[1])
+    # ny: the channels of A (the runtime's NY); nyp: the outputs the references drive (the
+    # public NY: the leader's for leader_follower, else all)
+    nyp = law.ny
+    lf = law.follow is not None
     nu = int(law.U.numel())
     nz = int(law.z.numel())
     q, qd, xe, nxe = law.q, law.qd, law.xe, law.nxe
@@ -459,6 +467,14 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
     gains = np.concatenate([channels[r].k for r in degrees])
     lq_rows = np.concatenate([np.atleast_2d(channels[r].lq_gain) for r in degrees], axis=1)
     lq_t = channels[degrees[0]].lq_times[-1] if lq_n > 1 else 0.0
+    if lf:  # the coordinator's table: its own grid (horizon), on the follower's channels
+        co = coordinator if coordinator is not None else channels[2]
+        if degrees != [2] or co.r != 2:
+            raise ValueError("leader_follower needs relative degree 2 on every channel")
+        co_rows = np.atleast_2d(co.lq_gain) if coordinator is not None else np.zeros((1, 2))
+        co_n, co_warp = len(co_rows), float(co.lq_warp) if coordinator is not None else 0.0
+        co_t = float(co.lq_times[-1]) if co_n > 1 else 0.0
+        ref_row = np.where(law.follow < 0, np.cumsum(law.follow < 0) - 1, -1)
     nx = 2 * nq + nxe  # the measured state x = [q, qd[, xe]]
     state_names = law.state_names or [f"q[{i}]" for i in range(nq)] + [f"qd[{i}]" for i in range(nq)]
     if len(state_names) != nx:
@@ -500,8 +516,9 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
     R = f"{name}_real"
     struct = "".join(f"  {R if t == 'mac_real' else t} {n}{f'[{k}]' if n not in ('cond', 'u_valid') else ''};"
                      + (f"  /* {c} */" if c else "") + "\n" for t, n, k, c in fields)
-    abi = (f"mac {__version__}; name {name}; digest {system.digest}; real {real}; nq {nq}; ny {ny}; "
-           f"nu {nu}; nw {nw}; nz {nz}; nx {nx}; nref {ny * (rmax + 1)}; nmeas {nmeas}; work {work_bytes}")
+    abi = (f"mac {__version__}; name {name}; digest {system.digest}; real {real}; nq {nq}; ny {nyp}; "
+           f"nu {nu}; nw {nw}; nz {nz}; nx {nx}; nref {nyp * (rmax + 1)}; nmeas {nmeas}; work {work_bytes}"
+           + (f"; nv {ny}" if lf else ""))
     status_doc = "".join(f"#define {NAME}_{k} {v}  /* {status_text[k]} */\n" for k, v in status.items())
     guard = f"MAC_{name}_{hashlib.sha256(name.encode()).hexdigest()[:8]}_H"  # case-exact: pumA vs PUMA
     upper = (f"#ifndef {guard}\n#define {guard}\n\n#include <stddef.h>\n\n"
@@ -509,7 +526,13 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
              f"/* codegen.real: this controller's own real type, so that controllers of different\n"
              f" * precision can share one image */\ntypedef {real} {R};\n\n"
              f"#define {NAME}_NQ {nq}  /* joint coordinates q (rad, m): the arms' joints in file order */\n"
-             f"#define {NAME}_NY {ny}  /* task outputs y ({law.output_doc or _output_units(system)}) */\n"
+             + (f"#define {NAME}_NY {nyp}  /* task outputs y: the leader's ({law.output_doc or _output_units(system)}) */\n"
+                if lf else
+                f"#define {NAME}_NY {ny}  /* task outputs y ({law.output_doc or _output_units(system)}) */\n")
+             + (f"#define {NAME}_NV {ny}  /* channels v of the linear system, the columns of beta: the\n"
+                "                      leader's NY outputs and the follower's, per arm in file order */\n"
+                if lf else f"#define {NAME}_NV {ny}  /* channels v of the linear system (= NY), the columns of beta */\n")
+             + 
              f"#define {NAME}_NU {nu}  /* {input_doc} */\n"
              f"#define {NAME}_NW {nw}  /* generalized inputs w (y^(r) = A w + b: joint or object\n"
              "                      accelerations; jerks, snaps for relative degree 3, 4) */\n"
@@ -517,7 +540,7 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
              f"                      entries y_i, y_i', ..., y_i^(r_i - 1); relative degrees {tuple(rel)} */\n"
              f"#define {NAME}_NX {nx}  /* measured state {state_doc} */\n"
              f"#define {NAME}_RMAX {rmax}  /* the largest relative degree */\n"
-             f"#define {NAME}_NREF {ny * (rmax + 1)}  /* references: NY rows of RMAX + 1 values, row i =\n"
+             f"#define {NAME}_NREF {nyp * (rmax + 1)}  /* references: NY rows of RMAX + 1 values, row i =\n"
              f"                      y_i, y_i', ..., y_i^(RMAX) */\n"
              + (f"#define {NAME}_NMEAS {nmeas}  /* sensor values: {law.meas_doc} */\n" if nmeas else
                 f"#define {NAME}_NMEAS {nmeas}  /* sensor values (none: meas may be NULL) */\n")
@@ -538,7 +561,8 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
              f"size_t {name}_work_size(void);\n"
              "/* This build's identity and sizes, for loaders that must not trust a side file:\n"
              " * \"mac VERSION; name NAME; digest SHA256; real double|float; nq N; ny N; nu N;\n"
-             " * nw N; nz N; nx N; nref N; nmeas N; work BYTES\" (a constant string). */\n"
+             " * nw N; nz N; nx N; nref N; nmeas N; work BYTES"
+             + ("; nv N" if lf else "") + "\" (a constant string). */\n"
              f"const char *{name}_abi(void);\n"
              "/* The conditioning estimate c of the last tick (step or feedback): the smallest of the\n"
              " * systems it solved (A(x); a closed chain's per-arm blocks too), about sigma_min /\n"
@@ -567,7 +591,7 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
                 if predict else " */\n")
              + f"int {name}_step_x({name}_work *w, {R} t, const {R} *x, const {R} *ref,\n"
              f"                   const {R} *meas, {R} *u);\n"
-             "/* alpha (NU), beta (NU x NY, column-major) and z = T(x) (NZ) at the state x (NX), as\n"
+             "/* alpha (NU), beta (NU x NV, column-major) and z = T(x) (NZ) at the state x (NX), as\n"
              " * the step would use them: u = alpha + beta v (before a hold compensation and the\n"
              " * limits); zeros with NONFINITE_INPUT or\n"
              " * NONFINITE_INTERNAL where they cannot be computed.  Outputs must not overlap the\n"
@@ -596,7 +620,12 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
            + (f"#define MAC_LQ_TW {_c_number(warp, real)}\n"
               f"#define MAC_LQ_INVL {_c_number(1 / np.log1p(lq_t / warp), real)}\n" if warp > 0 and lq_n > 1 else "")
            + f"#define MAC_RMAX {rmax}\n#define MAC_RSUM {rsum}\n#define MAC_NX {nx}\n#define MAC_NXE {nxe}\n"
-           f"#define MAC_NMEAS {nmeas}\n#define MAC_NFORCE {nforce}\n"
+           f"#define MAC_NMEAS {nmeas}\n#define MAC_NFORCE {nforce}\n#define MAC_NYR {nyp}\n"
+           f"#define MAC_LF {1 if lf else 0}\n"
+           + (f"#define MAC_CO_N {co_n}\n#define MAC_CO_T {_c_number(co_t, real)}\n"
+              f"#define MAC_CO_TW {_c_number(co_warp, real)}\n"
+              f"#define MAC_CO_INVL {_c_number(1 / np.log1p(co_t / co_warp) if co_warp > 0 else 0.0, real)}\n"
+              if lf else "")
            + (f"#define MAC_WRENCH {name}_wrench\n" if nmeas else "")
            + 
            f"#define MAC_RUNIFORM {degrees[0] if len(degrees) == 1 and not integral else 0}\n"
@@ -623,6 +652,12 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
            + _c_array("mac_kcol", kcol, real, "int")
            + ("/* per output: its force integral's index in xi, or -1 (controller.force_integral) */\n"
               + _c_array("mac_fi", fi_index, real, "int") if integral else "")
+           + ("/* leader/follower (001, eq. 28-31): per channel, -1 on the leader's (its reference is\n"
+              " * row mac_ref_row of ref), else the leader channel it follows, with the offset d; the\n"
+              " * optimal coordinator's gains R^-1 b' P(t) on [e_rel, e_rel'], rows in time */\n"
+              + _c_array("mac_follow", law.follow, real, "int") + _c_array("mac_ref_row", ref_row, real, "int")
+              + _c_array("mac_offset", law.offset, real) + _c_array("mac_co_k", co_rows.ravel(), real)
+              if lf else "")
            + "/* outputs that are angles (errors wrapped to (-pi, pi]) */\n"
            + _c_array("mac_angle", angle, real, "unsigned char")
            + "/* first column of every decoupling block of A, and NW */\n"
@@ -648,8 +683,8 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
     meta = {
         "mac_version": __version__, "name": name, "digest": system.digest, "real": real,
         "source": system.path.name if system.path else None,
-        "nq": nq, "ny": ny, "nu": nu, "nw": nw, "nz": nz, "relative_degree": rel, "nx": nx,
-        "nref": ny * (rmax + 1), "nmeas": nmeas, "state_names": state_names, "hold_compensation": predict,
+        "nq": nq, "ny": nyp, "nu": nu, "nw": nw, "nz": nz, "relative_degree": rel[:nyp] if lf else rel,
+        "nx": nx, "nref": nyp * (rmax + 1), **({"nv": ny, "leader": system.controller.options.leader} if lf else {}), "nmeas": nmeas, "state_names": state_names, "hold_compensation": predict,
         "arms": [a.name for a in system.arms], "status": status,
         "model_functions": {f.name(): {"n_in": int(f.n_in()), "n_out": int(f.n_out()),
                                        "out_shapes": [list(f.size_out(i)) for i in range(f.n_out())],

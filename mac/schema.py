@@ -48,6 +48,10 @@ LQ_R = (1e-10, 1e10)
 LQ_RATIO_MAX = 1e12       # q / r: LQ gains up to about sqrt(q / r) = 1e6
 HORIZON = (1e-3, 1e4)     # s
 MAX_ARMS = 16
+#: every controller.formulation, in the order the docs list them
+FORMULATIONS = ("task_space", "closed_chain", "leader_follower")
+#: the formulations of free arms (each arm's tip its own outputs)
+_ARMS_FREE = ("task_space", "leader_follower")
 MAX_JOINTS = 64           # per arm
 MAX_STEPS = 10_000_000    # simulate.duration / simulate.dt
 PERTURBATION = (-1.0, 10.0)  # plant parameters x (1 + p): p > -1 keeps masses positive
@@ -152,8 +156,9 @@ class Key:
     required : bool
     nullable : bool
         ``null`` is accepted (it means the default, or "off" where `meaning` says so).
-    applies_to : str or None
-        The ``controller.formulation`` the key belongs to; the validator refuses it in the other.
+    applies_to : str, tuple of str, or None
+        The ``controller.formulation`` (or formulations) the key belongs to; the validator
+        refuses it in the others.
     when : tuple (sibling, value) or None
         The key is allowed only when the sibling key has `value` (None: when it is present).
     children : tuple of Key
@@ -184,7 +189,7 @@ class Key:
     choices: tuple = ()
     required: bool = False
     nullable: bool = False
-    applies_to: str | None = None
+    applies_to: str | tuple[str, ...] | None = None
     when: tuple[str, str | None] | None = None
     children: tuple["Key", ...] = ()
     items: "Key | None" = None
@@ -196,6 +201,12 @@ class Key:
     also: tuple = ()
 
     # -- what the validator reads
+
+    @property
+    def formulations(self) -> tuple[str, ...]:
+        """The formulations the key applies to (empty: every one)."""
+        a = self.applies_to
+        return () if not a else (a,) if isinstance(a, str) else tuple(a)
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -295,7 +306,7 @@ class Key:
         """When the key applies ('' always)."""
         parts = []
         if self.applies_to:
-            parts.append(f"controller.formulation {self.applies_to} only")
+            parts.append(f"controller.formulation {' or '.join(self.formulations)} only")
         if self.when:
             sib, val = self.when
             parts.append(f"only with {sib}" if val is None else f"only when {sib} is {val}")
@@ -546,8 +557,9 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                 "frame fixed to the arm's last link (tool0).", default="tip", example="tip")))),
     Key("controller", "mapping", "The controller's design.", nullable=True, children=(
         Key("formulation", "choice", "task_space: every arm's tip on its own; closed_chain: "
-            "the arms hold one object (needs object).", choices=("task_space", "closed_chain"),
-            default="task_space", example="task_space"),
+            "the arms hold one object (needs object); leader_follower: two arms, the leader "
+            "tracks the references, the follower the leader's measured output plus an offset "
+            "(001, eq. 24-31).", choices=FORMULATIONS, default="task_space", example="task_space"),
         Key("input", "choice", "What drives the joints: torque (joint torques, or the flexible "
             "joints' link-side motor torques) or voltage (armature voltages of the arms' motors, "
             "which then need the electrical keys; task_space only).",
@@ -606,13 +618,32 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             "over controller.period, in contact and approach alike. Against constant errors of the "
             "model (a wrong arm mass, a sensor bias), which a stiff contact turns into large "
             "force errors; a stiffness error needs none. Needs poles {zeta, omega_n}.",
-            default=False, applies_to="task_space", example=True),
+            default=False, applies_to=_ARMS_FREE, example=True),
         Key("period", "number", "The tick period the force integral accumulates over (one "
             "call of the step per period).", unit="s", range=Range(0, 1.0, lo_open=True),
-            default=0.001, applies_to="task_space", example=0.002),
+            default=0.001, applies_to=_ARMS_FREE, example=0.002),
         Key("null_damping", "number", "A redundant arm's null-space damping: H = "
             "-null_damping qd.", unit="1/s", range=Range(0, 1e6), default_text=_num(NULL_DAMPING),
-            applies_to="task_space", example=5.0),
+            applies_to=_ARMS_FREE, example=5.0),
+        Key("leader", "identifier", "The leader arm: it tracks the references; the other arm "
+            "(the follower) tracks the leader's measured output plus the offset; required there.",
+            applies_to="leader_follower", example="left"),
+        Key("offset", "numbers", "The constant d of the follower's target, componentwise in "
+            "the output's coordinates: e_rel = y_follower - y_leader - d (001, eq. 28).",
+            unit="m, rad", sizes=("ny",), range=_LENGTH, message_unit="",
+            default_text="zeros", applies_to="leader_follower", example=[2, 0, 0]),
+        Key("coordinator", "mapping", "The optimal coordinator on the relative error (001, "
+            "eq. 29-31): an LQ loop dv = -R^-1 b' P(t) [e_rel, e_rel'] per channel; null: the "
+            "follower's PD alone.", nullable=True, default_text="{q: 100, r: 0.01, horizon: null}",
+            applies_to="leader_follower", children=(
+                Key("q", "number", "State weight (Q = q I on [e_rel, e_rel'] per channel).",
+                    range=Range(0, LQ_Q_MAX), default=100.0, example=1e4),
+                Key("r", "number", "Input weight (R = r).", range=Range(*LQ_R), default=0.01,
+                    example=0.1),
+                Key("horizon", "number", "Finite horizon of the Riccati table (P(T) = 0); null: "
+                    "the steady-state gain.", unit="s", range=Range(*HORIZON), default=None,
+                    default_text="null (the steady-state gain)", nullable=True,
+                    message_unit="s (or null: the steady-state gain)", example=6.0))),
     )),
     Key("codegen", "mapping", "Code generation.", nullable=True, children=(
         Key("real", "choice", "The C real type of the controller.", choices=("double", "float"),
@@ -946,19 +977,22 @@ def json_schema() -> dict:
     s.pop("anyOf", None)
     top = {"$schema": "https://json-schema.org/draft/2020-12/schema",
            "title": "mac system file", **s}
-    # options of the other formulation are refused; closed_chain needs an object
-    closed = {"required": ["controller"], "properties": {"controller": {
-        "type": "object", "required": ["formulation"],
-        "properties": {"formulation": {"const": "closed_chain"}}}}}
+    # options of the other formulations are refused; closed_chain needs an object
+    def uses(form: str) -> dict:
+        return {"required": ["controller"], "properties": {"controller": {
+            "type": "object", "required": ["formulation"],
+            "properties": {"formulation": {"const": form}}}}}
+
     only = lambda form: {c.name: False for c in ROOT.child("controller").children
-                         if c.applies_to and c.applies_to != form}
-    top["allOf"] = [{"if": closed,
+                         if c.applies_to and form not in c.formulations}
+    free = {"properties": {"object": {"type": "null"}, "controller": {"properties": only("task_space")}}}
+    lf = {"required": ["controller"], "properties": {"object": {"type": "null"}, "controller": {
+        "required": ["leader"], "properties": only("leader_follower")}}}
+    top["allOf"] = [{"if": uses("closed_chain"),
                      "then": {"required": ["object"], "properties": {
                          "object": {"type": "object"},
                          "controller": {"properties": only("closed_chain")}}},
-                     "else": {"properties": {
-                         "object": {"type": "null"},
-                         "controller": {"properties": only("task_space")}}}}]
+                     "else": {"if": uses("leader_follower"), "then": lf, "else": free}}]
     return top
 
 

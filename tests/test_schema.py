@@ -31,7 +31,8 @@ _MOTOR = {"gear": 50, "rotor_inertia": 1e-4, "torque_constant": 0.1, "back_emf":
 
 def _base(path: str) -> dict:
     """A minimal valid file in which `path` can be set: one 3-joint planar DH arm (nq = ny =
-    3); two planar3 arms holding an object for a closed-chain key; a UR5 for URDF keys."""
+    3); two planar3 arms holding an object for a closed-chain key, and in leader/follower mode
+    for its keys; a UR5 for URDF keys."""
     if path.split(".")[0] == "object" or path in ("controller.load_weights",
                                                   "controller.internal_wrench") \
             or path.startswith("controller.internal_wrench."):
@@ -41,6 +42,11 @@ def _base(path: str) -> dict:
                          {"name": "right", "dh": "planar3", "base": {"xyz": [1, 0, 0]}}],
                 "object": {"mass": 1.0, "inertia": [0.1, 0.1, 0.1],
                            "grasps": {"left": None, "right": None}}}
+    if path in ("controller.leader", "controller.offset") or path.startswith("controller.coordinator"):
+        return {"name": "demo", "task": {"orientation": "planar"},
+                "controller": {"formulation": "leader_follower", "leader": "left"},
+                "arms": [{"name": "left", "dh": "planar3", "base": {"xyz": [-1, 0, 0]}},
+                         {"name": "right", "dh": "planar3", "base": {"xyz": [1, 0, 0]}}]}
     if path in ("arms[].tip", "arms[].root", "arms[].urdf"):
         pytest.importorskip("pinocchio")
         return {"name": "demo", "arms": [{"name": "arm", "urdf": UR5, "tip": "tool0"}]}
@@ -176,10 +182,11 @@ def test_the_validator_reads_its_key_lists_from_the_schema():
     from mac import describe
     assert describe._TOP_KEYS == schema.ROOT.names
     assert describe._CONTROLLER_KEYS == schema.key("controller").names
-    assert describe._FORMULATION_ONLY == {"load_weights": "closed_chain",
-                                          "internal_wrench": "closed_chain",
-                                          "null_damping": "task_space",
-                                          "force_integral": "task_space", "period": "task_space"}
+    free, lf = ("task_space", "leader_follower"), ("leader_follower",)
+    assert describe._FORMULATION_ONLY == {"load_weights": ("closed_chain",),
+                                          "internal_wrench": ("closed_chain",),
+                                          "null_damping": free, "force_integral": free, "period": free,
+                                          "leader": lf, "offset": lf, "coordinator": lf}
 
 
 # ----------------------------------------------------------------------------- documents

@@ -237,6 +237,8 @@ def fallback_reason(controller, system, plant=None) -> str | None:
         return "the compiled loop calls double controllers only"
     if meta.get("nmeas"):
         return "the controller reads sensor values (meas)"
+    if meta.get("nv"):
+        return "leader/follower: the relative error is recorded by the Python loop"
     return None
 
 

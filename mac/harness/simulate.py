@@ -28,7 +28,7 @@ from .reference import PinocchioSystem
 if TYPE_CHECKING:
     from ..describe import Simulation
 
-__all__ = ["tick_schedule", "ClosedChainPlant", "DefaultChoice", "FlexibleClosedChainPlant", "FlexiblePlant",
+__all__ = ["tick_schedule", "ClosedChainPlant", "DefaultChoice", "FlexibleClosedChainPlant", "FlexiblePlant", "leader_rows",
            "MotorPlant", "Plant", "SimResult", "choose_default", "conditioning",
            "default_simulation", "make_plant", "nominal_params", "output_names", "plot", "report", "simulate",
            "status_summary", "wrap_angles"]
@@ -95,6 +95,9 @@ class SimResult:
         A squeezed box's centre of mass (m) and rotation vector (rad), world (:class:`BoxPlant`).
     force_rows : (nf,) int or None
         Indices of the force outputs in y (``task.force``).
+    rel, rel_rate : (K, k) or None
+        Leader/follower: the relative error e_rel = y_follower - y_leader - d (angles wrapped)
+        and its rate (001, eq. 28); e, ed, y and yd are the leader's.
     wrench : (K, nmeas) or None
         Arms touching planes: the true wrench at every sensor (what it reads without noise or
         bias), per sensor [f, m] at its origin, world axes (N, N m).  The force rows of y are
@@ -127,6 +130,17 @@ class SimResult:
     wrench: np.ndarray | None = None
     force_rows: np.ndarray | None = None
     box: np.ndarray | None = None
+    rel: np.ndarray | None = None
+    rel_rate: np.ndarray | None = None
+
+    def max_relative_error(self) -> float | None:
+        """Leader/follower: the largest Euclidean position part of e_rel = y_b - y_a - d over
+        the run, m (None for the other laws)."""
+        return None if self.rel is None else self._max_norm(self.rel)
+
+    def max_relative_velocity_error(self) -> float | None:
+        """Leader/follower: the largest Euclidean linear-velocity part of e_rel', m/s."""
+        return None if self.rel_rate is None else self._max_norm(self.rel_rate)
 
     def max_force_error(self) -> float | None:
         """Largest |error| of any force output after the first sample, N (None without)."""
@@ -258,6 +272,9 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
                          "the controller was compiled for another system")
     sub, steps = tick_schedule(rate, dt, duration, getattr(controller, "hold_compensation", False))
     mask, positions = output_layout(system)
+    lf = leader_rows(system)
+    if lf is not None:  # the references and errors are the leader's; e_rel the follower's
+        mask, positions = mask[lf[0]], positions[:1]
     q0 = np.array(q0, dtype=float)
     s = plant.initial_state(q0, np.zeros(len(q0)) if qd0 is None else np.array(qd0, dtype=float), x0)
     controller.reset()
@@ -285,6 +302,12 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
         r = refs(t)
         yd, ydd = r[0], r[1]
         y, ydot = plant.measure_state(s_)
+        if lf is not None:
+            la, fo = lf
+            d = system.controller.options.offset
+            extra.setdefault("rel", []).append(wrap_angles(y[fo] - y[la] - d, mask))
+            extra.setdefault("rel_rate", []).append(ydot[fo] - ydot[la])
+            y, ydot = y[la], ydot[la]
         th, thd = plant.links(s_)
         rows["t"].append(t)
         rows["q"].append(th.copy())
@@ -326,11 +349,22 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
     record(steps * dt, s, control(steps * dt, s) if rate is None else u)
     joints = [(a, jt) for a in system.arms for jt in a.joints]
     jnames = tuple(jt.name if len(system.arms) == 1 else f"{a.name} {jt.name}" for a, jt in joints)
+    names = output_names(system)
     return SimResult(**{k: np.array(v) for k, v in rows.items()}, position_rows=positions,
-                     angles=mask, names=tuple(output_names(system)), joint_names=jnames,
+                     angles=mask, names=tuple(names if lf is None else np.array(names)[lf[0]]), joint_names=jnames,
                      revolute=np.array([jt.kind == "revolute" for _, jt in joints]),
                      actuation=act, state_names=tuple(plant.state_names), force_rows=force_layout(system),
                      **{k: np.array(v) for k, v in extra.items()})
+
+
+def leader_rows(system: System) -> tuple[np.ndarray, np.ndarray] | None:
+    """Leader/follower: the indices of the leader's and of the follower's outputs in the
+    plant's stacked y (both arms' tips in file order); None for the other laws."""
+    if system.controller.formulation != "leader_follower":
+        return None
+    k = {"zyx": 6, "none": 3, "planar": 3}[system.task.orientation]
+    la = [a.name for a in system.arms].index(system.controller.options.leader)
+    return np.arange(la * k, (la + 1) * k), np.arange((1 - la) * k, (2 - la) * k)
 
 
 def tick_schedule(rate: float | None, dt: float, duration: float,
@@ -367,6 +401,8 @@ def scenario_reference(system: System, q0: np.ndarray, order: int = 2) -> Refere
         y0 = make_plant(system).measure(np.asarray(q0, float), np.zeros(len(q0)))[0]
     else:
         y0 = PinocchioSystem(system).output(q0)
+        if leader_rows(system) is not None:
+            y0 = y0[leader_rows(system)[0]]
     if sim is not None and sim.offset is not None:
         y0 = y0 + sim.offset
     move = sim.move if sim is not None and sim.move is not None else np.zeros_like(y0)
@@ -752,13 +788,23 @@ def report(result: SimResult, system: System) -> list[str]:
         Lines, without trailing newlines.
     """
     r = result
-    lines = [f"  max position error {1e3 * r.max_position_error():.3g} mm, "
+    lines = [f"  {'leader: ' if r.rel is not None else ''}max position error {1e3 * r.max_position_error():.3g} mm, "
              f"max velocity error {1e3 * r.max_velocity_error():.3g} mm/s, "
              f"final position error {1e3 * r.final_position_error():.3g} mm"]
     if r.max_orientation_error() is not None:
         what = "yaw" if system.task.orientation == "planar" else "ZYX angle"
         lines.append(f"  max {what} error {1e3 * r.max_orientation_error():.3g} mrad, "
                      f"max {what} rate error {1e3 * r.max_orientation_rate_error():.3g} mrad/s")
+    if r.rel is not None:
+        o = system.controller.options
+        follower = next(a.name for a in system.arms if a.name != o.leader)
+        line = (f"  {follower} following {o.leader}: max relative position error "
+                f"{1e3 * r.max_relative_error():.3g} mm, max relative velocity error "
+                f"{1e3 * r.max_relative_velocity_error():.3g} mm/s")
+        ang = r.angle_rows()
+        if ang:
+            line += f", max relative angle error {1e3 * np.max(np.linalg.norm(r.rel[:, ang[0]], axis=1)):.3g} mrad"
+        lines.append(line + (" (no coordinator)" if o.coordinator is None else ""))
     if r.max_force_error() is not None:
         f = r.force_rows
         lines.append(f"  max force error {r.max_force_error():.3g} N, final force error "

@@ -9,6 +9,9 @@ modules and one registry entry, not new branches.
 ========================  ==================================================================
 ``task_space``            one or several independent arms, each tip pose an output
 ``closed_chain``          m arms holding one object, the object pose the output
+``leader_follower``       two arms: the leader tracks the references, the follower the
+                          leader's measured output plus an offset, with the optimal
+                          coordinator on the relative error (001, eq. 24-31)
 ========================  ==================================================================
 
 ``task_space`` with ``task.force`` or wrist ``sensors`` is :mod:`mac.laws.hybrid` (mixed
@@ -24,14 +27,15 @@ import importlib
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Callable, Mapping
 
-from .options import ClosedChainOptions, LawOptions, TaskSpaceOptions
+from .options import ClosedChainOptions, LawOptions, LeaderFollowerOptions, TaskSpaceOptions
 
 if TYPE_CHECKING:
     from ..describe import System
     from ..model import Model
     from .base import ControlLaw
 
-__all__ = ["ACTUATIONS", "ClosedChainOptions", "Formulation", "LawOptions", "REGISTRY", "TaskSpaceOptions",
+__all__ = ["ACTUATIONS", "ClosedChainOptions", "Formulation", "LawOptions", "LeaderFollowerOptions", "REGISTRY",
+           "TaskSpaceOptions",
            "actuation", "formulation", "internal_command", "internal_outputs", "unused_motor_data"]
 
 
@@ -88,6 +92,7 @@ REGISTRY: dict[str, Formulation] = {
                     contact="hybrid"),
         Formulation("closed_chain", "closed_chain", ClosedChainOptions, holds_object=True,
                     actuations={"flexible": "flexible_closed_chain"}),
+        Formulation("leader_follower", "leader_follower", LeaderFollowerOptions, holds_object=False),
     )
 }
 

@@ -82,6 +82,12 @@ class ControlLaw:
         A and b are the linearization's with row i times row_scale[i] (the runtime multiplies
         v alike): force outputs in N with a stiffness of 1e4 N/m would otherwise make A's
         rows differ by 1e4 and its conditioning estimate useless in float.
+    follow : ndarray (NV,) of int or None
+        Leader/follower (001, eq. 24-31): per channel of A, -1 for a leader's output (its
+        reference is a row of ``ref``, in order), else the channel of the leader's output it
+        follows: target y_leader + offset, rate y_leader', acceleration the leader's v.
+    offset : ndarray (NV,) or None
+        The constant d of each follower channel (0 on the leader's).
     """
     q: ca.SX
     qd: ca.SX
@@ -110,6 +116,18 @@ class ControlLaw:
     row_scale: np.ndarray | None = None
     coupled: bool = False
     integral_rows: list = field(default_factory=list)
+    follow: np.ndarray | None = None
+    offset: np.ndarray | None = None
+
+    @property
+    def nv(self) -> int:
+        """Channels of the linear system (rows of A): NY, or both arms' for leader_follower."""
+        return int(self.A.shape[0])
+
+    @property
+    def ny(self) -> int:
+        """The outputs the references drive: every channel, or the leader's (``follow``)."""
+        return self.nv if self.follow is None else int(np.sum(self.follow < 0))
 
     @property
     def nmeas(self) -> int:

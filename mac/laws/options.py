@@ -12,7 +12,7 @@ import numpy as np
 
 from ..schema import NULL_DAMPING
 
-__all__ = ["ClosedChainOptions", "LawOptions", "TaskSpaceOptions"]
+__all__ = ["ClosedChainOptions", "LawOptions", "LeaderFollowerOptions", "TaskSpaceOptions"]
 
 
 @dataclass(frozen=True)
@@ -67,3 +67,23 @@ class ClosedChainOptions(LawOptions):
     """
     load_weights: np.ndarray | None = None
     internal_wrench: Mapping[str, np.ndarray] | str = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class LeaderFollowerOptions(TaskSpaceOptions):
+    """``formulation: leader_follower``: two arms, each linearized and decoupled on its own
+    (001, "coordinated control of distinguished arms", eq. 24-31).
+
+    Attributes
+    ----------
+    leader : str
+        The arm that tracks the references (robot "a").
+    offset : ndarray (k,)
+        The constant d (output coordinates, m and rad): e_rel = y_follower - y_leader - d.
+    coordinator : mapping or None
+        ``{q, r, horizon}`` of the optimal coordinator on [e_rel, e_rel'] (001, eq. 30-31);
+        None: the follower's PD alone.
+    """
+    leader: str = ""
+    offset: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    coordinator: Mapping | None = None

@@ -15,6 +15,7 @@ typedef double puma560_real;
 
 #define PUMA560_NQ 6  /* joint coordinates q (rad, m): the arms' joints in file order */
 #define PUMA560_NY 6  /* task outputs y (per arm in file order: x, y, z in m, then ZYX angles yaw, pitch, roll in rad) */
+#define PUMA560_NV 6  /* channels v of the linear system (= NY), the columns of beta */
 #define PUMA560_NU 6  /* joint torques tau (N m, N for prismatic joints) */
 #define PUMA560_NW 6  /* generalized inputs w (y^(r) = A w + b: joint or object
                       accelerations; jerks, snaps for relative degree 3, 4) */
@@ -85,7 +86,7 @@ int puma560_step(puma560_work *w, puma560_real t, const puma560_real *q, const p
  * held input where it cannot be computed).  u must not overlap the inputs. */
 int puma560_step_x(puma560_work *w, puma560_real t, const puma560_real *x, const puma560_real *ref,
                    const puma560_real *meas, puma560_real *u);
-/* alpha (NU), beta (NU x NY, column-major) and z = T(x) (NZ) at the state x (NX), as
+/* alpha (NU), beta (NU x NV, column-major) and z = T(x) (NZ) at the state x (NX), as
  * the step would use them: u = alpha + beta v (before a hold compensation and the
  * limits); zeros with NONFINITE_INPUT or
  * NONFINITE_INTERNAL where they cannot be computed.  Outputs must not overlap the

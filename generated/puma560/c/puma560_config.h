@@ -37,6 +37,8 @@
 #define MAC_NXE 0
 #define MAC_NMEAS 0
 #define MAC_NFORCE 0
+#define MAC_NYR 6
+#define MAC_LF 0
 #define MAC_RUNIFORM 2
 #define MAC_NFI 0
 #define MAC_HAS_TORQUE_LIMITS 0

@@ -15,6 +15,7 @@ typedef double ur5_real;
 
 #define UR5_NQ 6  /* joint coordinates q (rad, m): the arms' joints in file order */
 #define UR5_NY 6  /* task outputs y (per arm in file order: x, y, z in m, then ZYX angles yaw, pitch, roll in rad) */
+#define UR5_NV 6  /* channels v of the linear system (= NY), the columns of beta */
 #define UR5_NU 6  /* joint torques tau (N m, N for prismatic joints) */
 #define UR5_NW 6  /* generalized inputs w (y^(r) = A w + b: joint or object
                       accelerations; jerks, snaps for relative degree 3, 4) */
@@ -85,7 +86,7 @@ int ur5_step(ur5_work *w, ur5_real t, const ur5_real *q, const ur5_real *qd,
  * held input where it cannot be computed).  u must not overlap the inputs. */
 int ur5_step_x(ur5_work *w, ur5_real t, const ur5_real *x, const ur5_real *ref,
                    const ur5_real *meas, ur5_real *u);
-/* alpha (NU), beta (NU x NY, column-major) and z = T(x) (NZ) at the state x (NX), as
+/* alpha (NU), beta (NU x NV, column-major) and z = T(x) (NZ) at the state x (NX), as
  * the step would use them: u = alpha + beta v (before a hold compensation and the
  * limits); zeros with NONFINITE_INPUT or
  * NONFINITE_INTERNAL where they cannot be computed.  Outputs must not overlap the

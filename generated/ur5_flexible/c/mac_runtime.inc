@@ -354,35 +354,41 @@ static void mac_output(MAC_WORK *w, const mac_real *q, const mac_real *qd, const
   MAC_U(arg, res, MAC_CIW(w), MAC_CW(w), 0);
 }
 
-/* K (MAC_RSUM): the LQ correction gains of every relative degree's channel at time t, the
- * channel of relative degree r in columns mac_kcol[i] .. + r - 1 */
-static void mac_lq_gain(mac_real t, mac_real *K) {
-  int j;
-#if MAC_LQ_N == 1
-  (void)t;
-  for (j = 0; j < MAC_RSUM; ++j) K[j] = mac_lq_k[j];
-#else
-#if MAC_LQ_LOG
-  /* rows uniform in the warped time 1 - log1p((T - t) / tau_w) / log1p(T / tau_w), dense
-   * near the horizon T where the gain changes fastest (mac.design, lq_grid 'log') */
-  mac_real tau = (mac_real)MAC_LQ_T - t, s;
-  if (!(tau > 0)) tau = 0;
-  if (tau > (mac_real)MAC_LQ_T) tau = (mac_real)MAC_LQ_T;
-  s = (1 - MAC_LOG1P(tau / (mac_real)MAC_LQ_TW) * (mac_real)MAC_LQ_INVL) * (mac_real)(MAC_LQ_N - 1);
-#else
-  /* uniform time grid over [0, MAC_LQ_T] */
-  mac_real s = t / (mac_real)MAC_LQ_T * (mac_real)(MAC_LQ_N - 1);
-#endif
-  /* linear interpolation between rows, held past the ends */
-  int i0;
-  mac_real f;
+/* K (MAC_RSUM): the gains of a table of n rows (tab, MAC_RSUM columns) at time t, over
+ * [0, T]: uniform in t (tw = 0) or in the warped time 1 - log1p((T - t) / tw) invl, dense near
+ * the horizon T where the gain changes fastest (mac.design, lq_grid 'log'); linear
+ * interpolation between rows, held past the ends */
+static void mac_table_gain(mac_real t, const mac_real *tab, int n, mac_real T, mac_real tw, mac_real invl,
+                           mac_real *K) {
+  int j, i0;
+  mac_real s, f;
+  if (n == 1) {
+    for (j = 0; j < MAC_RSUM; ++j) K[j] = tab[j];
+    return;
+  }
+  if (tw > 0) {
+    mac_real tau = T - t;
+    if (!(tau > 0)) tau = 0;
+    if (tau > T) tau = T;
+    s = (1 - MAC_LOG1P(tau / tw) * invl) * (mac_real)(n - 1);
+  } else {
+    s = t / T * (mac_real)(n - 1);
+  }
   if (!(s > 0)) s = 0;
-  if (s > (mac_real)(MAC_LQ_N - 1)) s = (mac_real)(MAC_LQ_N - 1);
+  if (s > (mac_real)(n - 1)) s = (mac_real)(n - 1);
   i0 = (int)s;
-  if (i0 > MAC_LQ_N - 2) i0 = MAC_LQ_N - 2;
+  if (i0 > n - 2) i0 = n - 2;
   f = s - (mac_real)i0;
-  for (j = 0; j < MAC_RSUM; ++j)
-    K[j] = (1 - f) * mac_lq_k[MAC_RSUM * i0 + j] + f * mac_lq_k[MAC_RSUM * (i0 + 1) + j];
+  for (j = 0; j < MAC_RSUM; ++j) K[j] = (1 - f) * tab[MAC_RSUM * i0 + j] + f * tab[MAC_RSUM * (i0 + 1) + j];
+}
+
+/* K (MAC_RSUM): the LQ correction gains of every relative degree's channel at time t, the
+ * channel of relative degree r in columns mac_kcol[i] .. + r - 1 (001, eq. 15-16) */
+static void mac_lq_gain(mac_real t, mac_real *K) {
+#if MAC_LQ_LOG
+  mac_table_gain(t, mac_lq_k, MAC_LQ_N, (mac_real)MAC_LQ_T, (mac_real)MAC_LQ_TW, (mac_real)MAC_LQ_INVL, K);
+#else
+  mac_table_gain(t, mac_lq_k, MAC_LQ_N, (mac_real)MAC_LQ_T, 0, 0, K);
 #endif
 }
 
@@ -464,6 +470,10 @@ static int mac_tick(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *
                     const mac_real *const *ref, const mac_real *meas, mac_real *tau) {
   int i, j, status = MAC_STATUS_OK;
   mac_real K[MAC_RSUM], rhs[MAC_NY], wv[MAC_NW];
+#if MAC_LF
+  mac_real Kc[MAC_RSUM], vtot[MAC_NY], rr[MAC_RMAX + 1];
+  int pass;
+#endif
 #if MAC_NFI
   mac_real efi[MAC_NFI] = {0}; /* this tick's force errors, for the integrals */
 #endif
@@ -471,7 +481,7 @@ static int mac_tick(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *
 #if MAC_NXE
   ok &= mac_finite(xe, MAC_NXE);
 #endif
-  for (j = 0; j <= MAC_RMAX; ++j) ok &= mac_finite(ref[j], MAC_NY);
+  for (j = 0; j <= MAC_RMAX; ++j) ok &= mac_finite(ref[j], MAC_NYR);
   if (!ok) return mac_hold(w, tau, MAC_STATUS_NONFINITE_INPUT | MAC_STATUS_HELD);
 #if MAC_NMEAS
   if (mac_read_sensors(w, q, qd, meas)) status |= MAC_STATUS_NONFINITE_INPUT;
@@ -485,39 +495,69 @@ static int mac_tick(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *
     if (!(w->contact[i] > (mac_real)0.5)) status |= MAC_STATUS_NO_CONTACT;
 #endif
   mac_lq_gain(t, K);
+#if MAC_LF
+  /* leader/follower: the leader's channels first (pass 0, their references from ref), then
+   * the follower's (pass 1), whose target is the leader's measured output plus the offset,
+   * its rate the leader's output rate and its acceleration the leader's v, so that the
+   * relative error e obeys e'' = v_b - v_a (001, eq. 28-29); the coordinator's gains act on
+   * [e, e'] as the LQ corrector's on the leader (eq. 30-31) */
+  mac_table_gain(t, mac_co_k, MAC_CO_N, (mac_real)MAC_CO_T, (mac_real)MAC_CO_TW, (mac_real)MAC_CO_INVL, Kc);
+#define MAC_REF(j) rr[j]
+  for (pass = 0; pass < 2; ++pass)
+#else
+#define MAC_REF(j) ref[j][i]
+#endif
   for (i = 0; i < MAC_NY; ++i) {
 #if MAC_RUNIFORM /* one relative degree for every output: the loops unroll */
     const int r = MAC_RUNIFORM, off = MAC_RUNIFORM * i, col = 0;
 #else
     const int r = mac_r[i], off = mac_zoff[i], col = mac_kcol[i];
 #endif
-    mac_real v = ref[r][i], lq = 0;
+#if MAC_LF
+    const int lead = mac_follow[i];
+    const mac_real *Kr = lead >= 0 ? Kc : K;
+    if ((lead >= 0) != pass) continue;
+    if (lead >= 0) {
+      rr[0] = w->z[2 * lead] + mac_offset[i];
+      rr[1] = w->z[2 * lead + 1];
+      rr[2] = vtot[lead];
+    } else {
+      for (j = 0; j <= r; ++j) rr[j] = ref[j][mac_ref_row[i]];
+    }
+#else
+    const mac_real *Kr = K;
+#endif
+    mac_real v = MAC_REF(r), lq = 0;
 #if MAC_NFI /* integral action: the gains of one degree up on [int(e), e, ..] */
     const int fi = mac_fi[i];
     int kc = col;
     if (fi >= 0) {
       v -= mac_k[kc] * w->xi[fi];
-      lq += K[kc] * w->xi[fi];
+      lq += Kr[kc] * w->xi[fi];
       ++kc;
     }
 #else
     const int kc = col;
 #endif
     for (j = 0; j < r; ++j) {
-      mac_real e = w->z[off + j] - ref[j][i];
+      mac_real e = w->z[off + j] - MAC_REF(j);
       if (j == 0 && mac_angle[i]) e = mac_wrap(e);
 #if MAC_NFI
       if (j == 0 && fi >= 0) efi[fi] = e;
 #endif
       v -= mac_k[kc + j] * e;
-      lq += K[kc + j] * e;
+      lq += Kr[kc + j] * e;
     }
+#if MAC_LF
+    vtot[i] = v - lq;
+#endif
 #if MAC_ROW_SCALE /* lin's rows i of A and b are scaled by mac_row_scale[i] (force outputs) */
     rhs[i] = (v - lq) * mac_row_scale[i] - w->b[i];
 #else
     rhs[i] = v - lq - w->b[i];
 #endif
   }
+#undef MAC_REF
   if (mac_factor(w)) status |= MAC_STATUS_SINGULAR;
   mac_solve_with_null(w, rhs, wv);
   mac_output(w, q, qd, xe, wv, tau);
@@ -572,14 +612,14 @@ int MAC_FN(step)(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *qd,
 
 int MAC_FN(step_x)(MAC_WORK *w, mac_real t, const mac_real *x, const mac_real *ref, const mac_real *meas,
                    mac_real *u) {
-  mac_real cols[(MAC_RMAX + 1) * MAC_NY];
+  mac_real cols[(MAC_RMAX + 1) * MAC_NYR];
   const mac_real *rc[MAC_RMAX + 1];
   int i, j;
   if (!w || !x || !ref || !u || (MAC_NMEAS > 0 && !meas)) return mac_bad_argument(w);
   /* ref is NY rows of RMAX + 1 values; the tick reads one column per derivative */
   for (j = 0; j <= MAC_RMAX; ++j) {
-    for (i = 0; i < MAC_NY; ++i) cols[j * MAC_NY + i] = ref[i * (MAC_RMAX + 1) + j];
-    rc[j] = cols + j * MAC_NY;
+    for (i = 0; i < MAC_NYR; ++i) cols[j * MAC_NYR + i] = ref[i * (MAC_RMAX + 1) + j];
+    rc[j] = cols + j * MAC_NYR;
   }
   return mac_tick(w, t, x, x + MAC_NQ, x + 2 * MAC_NQ, rc, meas, u); /* x = [q, qd[, xe]] */
 }

@@ -15,6 +15,7 @@ typedef double ur5_flexible_real;
 
 #define UR5_FLEXIBLE_NQ 6  /* joint coordinates q (rad, m): the arms' joints in file order */
 #define UR5_FLEXIBLE_NY 6  /* task outputs y (per arm in file order: x, y, z in m, then ZYX angles yaw, pitch, roll in rad) */
+#define UR5_FLEXIBLE_NV 6  /* channels v of the linear system (= NY), the columns of beta */
 #define UR5_FLEXIBLE_NU 6  /* link-side motor torques u (N m, N for prismatic joints) */
 #define UR5_FLEXIBLE_NW 6  /* generalized inputs w (y^(r) = A w + b: joint or object
                       accelerations; jerks, snaps for relative degree 3, 4) */
@@ -74,7 +75,7 @@ ur5_flexible_real ur5_flexible_conditioning(const ur5_flexible_work *w);
  * held input where it cannot be computed).  u must not overlap the inputs. */
 int ur5_flexible_step_x(ur5_flexible_work *w, ur5_flexible_real t, const ur5_flexible_real *x, const ur5_flexible_real *ref,
                    const ur5_flexible_real *meas, ur5_flexible_real *u);
-/* alpha (NU), beta (NU x NY, column-major) and z = T(x) (NZ) at the state x (NX), as
+/* alpha (NU), beta (NU x NV, column-major) and z = T(x) (NZ) at the state x (NX), as
  * the step would use them: u = alpha + beta v (before a hold compensation and the
  * limits); zeros with NONFINITE_INPUT or
  * NONFINITE_INTERNAL where they cannot be computed.  Outputs must not overlap the

@@ -1,0 +1,48 @@
+"""``formulation: leader_follower``: two arms as distinguished arms in leader/follower mode
+(001, "coordinated control of distinguished arms", eq. 24-31, Fig. 3 loop 1).
+
+Each arm is linearized and decoupled on its own, exactly as ``task_space`` does it: after the
+nonlinear feedback every output of arm a (the leader) and of arm b (the follower) is a double
+integrator ``y'' = v`` (eq. 24-26).  Both are stabilized by the same PD gains (eq. 27).  The
+leader tracks the planned trajectory with its PD and LQ loops; the follower's target is the
+leader's *measured* output plus the constant offset d (eq. 28), so the relative error
+``e = y_b - y_a - d`` obeys ``e'' = v_b - v_a`` (eq. 29), and the optimal coordinator
+``dv_b = -R^-1 b' P(t) [e, e']`` (eq. 30-31; P(T) = S = 0, or the steady state) acts on the
+PD-closed relative-error channel like the single arm's LQ correction.  The runtime computes
+the leader's v first and hands it to the follower's channels (``ControlLaw.follow``).
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from ..describe import System
+from ..model import Model
+from . import task_space
+from .base import ControlLaw
+
+__all__ = ["build", "channels"]
+
+
+def channels(system: System) -> tuple[np.ndarray, np.ndarray]:
+    """``follow`` and ``offset`` of :class:`~mac.laws.base.ControlLaw` (NV,): -1 on the
+    leader's channels, the leader channel a follower channel tracks, and its offset d."""
+    o = system.controller.options
+    k = {"zyx": 6, "none": 3, "planar": 3}[system.task.orientation]
+    names = [a.name for a in system.arms]
+    la = names.index(o.leader)
+    follow = np.full(k * len(names), -1, dtype=int)
+    offset = np.zeros(k * len(names))
+    for i, name in enumerate(names):
+        if i != la:
+            follow[i * k:(i + 1) * k] = np.arange(la * k, (la + 1) * k)
+            offset[i * k:(i + 1) * k] = o.offset
+    return follow, offset
+
+
+def build(system: System, model: Model, warn: Callable[[str], None] | None = None) -> ControlLaw:
+    """Both arms' task-space laws (one decoupling block each) and the follower's channels."""
+    law = task_space.build(system, model, warn)
+    law.follow, law.offset = channels(system)
+    return law

@@ -1,0 +1,204 @@
+"""Two arms in leader/follower mode with the optimal coordinator (001, eq. 24-31): the keys,
+the step against the law written out in numpy, the relative error against its designed
+response on the exact plant, and the coordinator against parameter errors (compiles C)."""
+from __future__ import annotations
+
+import copy
+import dataclasses
+
+import numpy as np
+import pytest
+import yaml
+from scipy.integrate import solve_ivp
+from scipy.linalg import expm
+
+import mac
+from mac.describe import DescribeError, system_from_dict
+from mac.design import QuinticMove, design_channel
+from mac.harness.plants import nominal_params
+from mac.harness.reference import PinocchioSystem
+from mac.harness.simulate import leader_rows, simulate, wrap_angles
+
+from conftest import EXAMPLES
+
+EXAMPLE = EXAMPLES / "two_ur5_leader_follower.yaml"
+
+
+def _doc(**controller) -> dict:
+    doc = yaml.safe_load(EXAMPLE.read_text())
+    doc["controller"].update(controller)
+    return doc
+
+
+def _system(doc: dict, name: str = "lf"):
+    doc = copy.deepcopy(doc)
+    doc["name"] = name
+    return system_from_dict(doc, EXAMPLES / f"{name}.yaml")
+
+
+def _scaled(system, errors: dict) -> dict:
+    """The plant's link parameters with each arm's masses and inertias times 1 + errors[arm]."""
+    p = nominal_params(system)
+    for arm, e in errors.items():
+        p[arm] = {"mass": p[arm]["mass"] * (1 + e), "inertia": p[arm]["inertia"] * (1 + e)}
+    return p
+
+
+# ----------------------------------------------------------------------------- the file
+
+@pytest.mark.parametrize("change, key, words", [
+    (lambda d: d["controller"].pop("leader"), "controller.leader", "leader arm's name"),
+    (lambda d: d["controller"].update(leader="middle"), "controller.leader", "one of the arms"),
+    (lambda d: d["controller"].update(offset=[0, 1]), "controller.offset", "list of 6 numbers"),
+    (lambda d: d["controller"].update(coordinator={"q": 1e8, "r": 1e-6}), "controller.coordinator", "q / r"),
+    (lambda d: d["controller"].update(coordinator={"q": 1, "r": 1, "horizn": 2}), "controller.coordinator.horizn", ""),
+    (lambda d: d["arms"].pop(), "arms", "exactly two arms"),
+    (lambda d: d["controller"].update(formulation="task_space"), "controller.leader", "leader_follower only"),
+    (lambda d: d["controller"].update(internal_wrench="free"), "controller.internal_wrench", "closed_chain only"),
+])
+def test_bad_leader_follower_keys_are_refused_by_name(change, key, words):
+    doc = _doc()
+    change(doc)
+    with pytest.raises(DescribeError) as err:
+        _system(doc)
+    assert err.value.key == key, err.value
+    assert words in err.value.expected, err.value
+
+
+def test_the_cli_refuses_a_bad_leader_in_one_line(tmp_path):
+    import subprocess
+    import sys
+    doc = _doc(leader="middle")
+    f = tmp_path / "lf.yaml"
+    f.write_text(yaml.safe_dump(doc))
+    r = subprocess.run([sys.executable, "-m", "mac", "compile", str(f), "-o", str(tmp_path / "out")],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "controller.leader" in r.stderr and "lf.yaml" in r.stderr
+    assert not (tmp_path / "out").exists()
+
+
+# ----------------------------------------------------------------------------- the step
+
+@pytest.fixture(scope="module")
+def finite(tmp_path_factory):
+    """The example with a finite-horizon LQ loop and coordinator (different horizons), compiled."""
+    doc = _doc(lq={"q": 100, "r": 0.01, "horizon": 3.0}, coordinator={"q": 400, "r": 0.01, "horizon": 2.0})
+    system = _system(doc, "lf_finite")
+    return system, mac.compile(system, tmp_path_factory.mktemp("lf") / "out", log=lambda m: None)
+
+
+def test_the_step_is_the_law_of_eq_28_to_31(finite):
+    """step_x = alpha + beta v with the leader's v_a = y_d'' - k e_a - K_lq(t) e_a and the
+    follower's v_b = v_a - k e_rel - K_co(t) e_rel, e_rel = z_b - z_a - d (angles wrapped):
+    the C step against the law written out here from feedback_x, at random states and times."""
+    system, ctrl = finite
+    c = system.controller
+    assert (ctrl.ny, ctrl.nv, ctrl.nref, ctrl.nz, ctrl.leader) == (6, 12, 18, 24, "left")
+    lq = design_channel(2, c.zeta, c.omega_n, c.lq, lq_grid="log")
+    co = design_channel(2, c.zeta, c.omega_n, c.options.coordinator, lq_grid="log")
+    la, fo = leader_rows(system)
+    d = c.options.offset
+    angle = np.array([0, 0, 0, 1, 1, 1], bool)
+    rng = np.random.default_rng(3)
+    q0 = np.array(system.simulation.q0)
+    worst = 0.0
+    for t in (0.0, 0.7, 1.9, 2.5, 4.0):
+        x = np.r_[q0 + rng.uniform(-0.2, 0.2, 12), rng.uniform(-1, 1, 12)]
+        ref = rng.uniform(-1, 1, (6, 3))
+        alpha, beta, z = ctrl.feedback_x(x)
+        assert beta.shape == (12, 12)
+        Z = z.reshape(12, 2)
+        e_a = Z[la] - ref[:, :2]
+        e_a[:, 0] = wrap_angles(e_a[:, 0], angle)
+        v_a = ref[:, 2] - e_a @ lq.k - e_a @ lq.gain_at(t)
+        e_r = Z[fo] - Z[la] - np.c_[d, np.zeros(6)]
+        e_r[:, 0] = wrap_angles(e_r[:, 0], angle)
+        v_b = v_a - e_r @ co.k - e_r @ co.gain_at(t)
+        v = np.zeros(12)
+        v[la], v[fo] = v_a, v_b
+        u = ctrl.step_x(t, x, ref)
+        assert ctrl.last_status == 0
+        expected = alpha + beta @ v
+        worst = max(worst, np.abs(u - expected).max() / np.abs(expected).max())
+    assert worst < 1e-10, worst
+
+
+# ----------------------------------------------------------------------------- the closed loop
+
+def _exact_run(system, ctrl, duration=1.5):
+    """Exact plant, the controller at every RK4 stage: the leader from 1 cm / 0.02 rad off its
+    quintic, the follower from the example's joint offset."""
+    q0 = np.array(system.simulation.q0)
+    la, _ = leader_rows(system)
+    y0 = PinocchioSystem(system).output(q0)[la]
+    delta = np.array([0.01, -0.008, 0.006, 0.02, -0.015, 0.01])
+    ref = QuinticMove(y0 + delta, y0 + delta + np.array([0.1, 0, 0.05, 0.2, 0, 0]), 0.0, 1.0)
+    # dt = 0.5 ms: the LQ loops' fast pole (-317 /s) leaves RK4 about (317 dt)^4 / 120
+    return simulate(ctrl, system, ref, q0, duration=duration, dt=5e-4, rate=None), delta
+
+
+def test_relative_error_follows_the_coordinated_response(tmp_path):
+    """Exact model: the leader's error obeys e'' + (k2 + K2) e' + (k1 + K1) e = 0 (PD and
+    steady-state LQ, 001 eq. 16) and the relative error the same with the coordinator's gains
+    (eq. 29-31), channel by channel, along a quintic move of the leader."""
+    system = mac.load_system(EXAMPLE)
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    r, delta = _exact_run(system, ctrl)
+    c = system.controller
+    lq = design_channel(2, c.zeta, c.omega_n, c.lq)
+    co = design_channel(2, c.zeta, c.omega_n, c.options.coordinator)
+    A_lq = lq.A_cl - np.outer([0.0, 1.0], lq.lq_gain[0])
+    A_co = co.A_cl - np.outer([0.0, 1.0], co.lq_gain[0])
+    e_rel0 = r.rel[0]
+    lead = np.array([expm(A_lq * t)[0, 0] for t in r.t])[:, None] * -delta[None, :]
+    rel = np.array([expm(A_co * t)[0, 0] for t in r.t])[:, None] * e_rel0[None, :]
+    assert np.abs(e_rel0[:3]).max() > 5e-3  # the follower does start off its target
+    err_lead = np.abs(r.e - lead).max() / np.abs(delta).max()
+    err_rel = np.abs(r.rel - rel).max() / np.abs(e_rel0).max()
+    # RK4 at 1 ms: about (wn dt)^4; measured 1e-9 and below
+    assert err_lead < 1e-7 and err_rel < 1e-7, (err_lead, err_rel)
+    assert set(r.status.tolist()) == {0}
+
+
+def test_finite_horizon_coordinator_follows_its_riccati_response(finite):
+    """The same with P(t) of the finite-horizon Riccati equation (eq. 31, P(T) = 0): the
+    relative error obeys e'' = -(k + K_co(t)) [e, e'], integrated here from the design's table."""
+    system, ctrl = finite
+    r, _ = _exact_run(system, ctrl, duration=2.5)
+    c = system.controller
+    co = design_channel(2, c.zeta, c.omega_n, c.options.coordinator, lq_grid="log")
+
+    def f(t, s):
+        K = co.k + co.gain_at(t)
+        return [s[1], -K[0] * s[0] - K[1] * s[1]]
+
+    e0 = r.rel[0]
+    worst = 0.0
+    for i in range(6):
+        sol = solve_ivp(f, (0, r.t[-1]), [e0[i], r.rel_rate[0, i]], t_eval=r.t, rtol=1e-11, atol=1e-14,
+                        max_step=2e-3)
+        worst = max(worst, np.abs(sol.y[0] - r.rel[:, i]).max() / np.abs(e0).max())
+    assert worst < 1e-6, worst
+
+
+@pytest.mark.slow
+def test_the_coordinator_cuts_the_relative_error_under_parameter_errors(tmp_path):
+    """Leader's links 10 % lighter, follower's 10 % heavier, 1 kHz along the example's move from
+    the follower on its target (both arms in the same joint configuration, the offset their
+    bases' distance): the optimal coordinator cuts the largest relative position and velocity
+    errors (001, Table 2's 'with' against 'without')."""
+    system = mac.load_system(EXAMPLE)
+    off = dataclasses.replace(system, controller=dataclasses.replace(
+        system.controller, options=dataclasses.replace(system.controller.options, coordinator=None)))
+    params = _scaled(system, {"left": -0.1, "right": 0.1})
+    out = {}
+    from mac.harness.simulate import scenario_reference
+    for label, s in (("with", system), ("without", off)):
+        ctrl = mac.compile(s, tmp_path / label, log=lambda m: None)
+        q0 = np.array(s.simulation.q0)
+        r = simulate(ctrl, s, scenario_reference(s, q0), q0, duration=2.5, params=params)
+        out[label] = (r.max_relative_error(), r.max_relative_velocity_error())
+    # measured: see the README (Leader / follower)
+    assert out["with"][0] < 0.6 * out["without"][0], out
+    assert out["with"][1] < out["without"][1], out
