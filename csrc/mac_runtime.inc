@@ -513,12 +513,15 @@ static int mac_tick(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *
 #endif
 #if MAC_LF
     const int lead = mac_follow[i];
-    const mac_real *Kr = lead >= 0 ? Kc : K;
-    if ((lead >= 0) != pass) continue;
+    const mac_real *Kr = lead != -1 ? Kc : K;
+    if ((lead != -1) != pass) continue;
     if (lead >= 0) {
       rr[0] = w->z[2 * lead] + mac_offset[i];
       rr[1] = w->z[2 * lead + 1];
       rr[2] = vtot[lead];
+    } else if (lead == -2) { /* a follower's force output: a constant target (Fig. 3 loop 2) */
+      rr[0] = mac_offset[i];
+      rr[1] = rr[2] = 0;
     } else {
       for (j = 0; j <= r; ++j) rr[j] = ref[j][mac_ref_row[i]];
     }

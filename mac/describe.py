@@ -1635,9 +1635,22 @@ def _check_contact(rd: _Reader, task: Task, env: tuple[Contact, ...], sensors: t
     if not (task.force or env or sensors):
         return
     where = "task.force" if task.force else "environment" if env else "sensors"
-    if controller.formulation != "task_space":
-        raise rd.fail(where, f"applies to controller.formulation task_space only; this file uses "
-                             f"{controller.formulation}")
+    if controller.formulation not in ("task_space", "leader_follower"):
+        raise rd.fail(where, f"applies to controller.formulation task_space or leader_follower only; "
+                             f"this file uses {controller.formulation}")
+    if controller.formulation == "leader_follower":
+        # 001 Fig. 3 loop 2: force feedback at the follower's hand; the leader's outputs are
+        # the references' and the follower's targets, poses only
+        lead = controller.options.leader
+        for i, (arm, _) in enumerate(task.force):
+            if arm == lead:
+                raise rd.fail(f"task.force.{arm}", "expected force outputs on the follower only: "
+                              "the leader's outputs are poses, which the follower's track (001 Fig. 3 loop 2)")
+        for key, items in (("environment", env), ("sensors", sensors)):
+            for i, e in enumerate(items):
+                if e.arm == lead:
+                    raise rd.fail(f"{key}[{i}].arm", "expected the follower: with leader_follower the "
+                                  "force feedback is at the follower's hand (001 Fig. 3 loop 2)")
     act = _actuation(types.SimpleNamespace(arms=arms, controller=controller))
     if act != "torque":
         raise rd.fail(where, f"contact is modelled for torque-driven rigid arms; this file's arms are "

@@ -474,7 +474,7 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
         co_rows = np.atleast_2d(co.lq_gain) if coordinator is not None else np.zeros((1, 2))
         co_n, co_warp = len(co_rows), float(co.lq_warp) if coordinator is not None else 0.0
         co_t = float(co.lq_times[-1]) if co_n > 1 else 0.0
-        ref_row = np.where(law.follow < 0, np.cumsum(law.follow < 0) - 1, -1)
+        ref_row = np.where(law.follow == -1, np.cumsum(law.follow == -1) - 1, -1)
     nx = 2 * nq + nxe  # the measured state x = [q, qd[, xe]]
     state_names = law.state_names or [f"q[{i}]" for i in range(nq)] + [f"qd[{i}]" for i in range(nq)]
     if len(state_names) != nx:
@@ -653,7 +653,8 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
            + ("/* per output: its force integral's index in xi, or -1 (controller.force_integral) */\n"
               + _c_array("mac_fi", fi_index, real, "int") if integral else "")
            + ("/* leader/follower (001, eq. 28-31): per channel, -1 on the leader's (its reference is\n"
-              " * row mac_ref_row of ref), else the leader channel it follows, with the offset d; the\n"
+              " * row mac_ref_row of ref), -2 on a follower's force output (target: the offset, N),\n"
+              " * else the leader channel it follows, with the offset d; the\n"
               " * optimal coordinator's gains R^-1 b' P(t) on [e_rel, e_rel'], rows in time */\n"
               + _c_array("mac_follow", law.follow, real, "int") + _c_array("mac_ref_row", ref_row, real, "int")
               + _c_array("mac_offset", law.offset, real) + _c_array("mac_co_k", co_rows.ravel(), real)

@@ -34,11 +34,12 @@ def _fuzz_binary(outdir: Path, name: str, exe: Path) -> Path:
 #: both arms, one 12 x 12 block); each goes through the rigid
 #: examples' checks, double and float (":float")
 STATE_SPACE_LAWS = ["puma560_voltage", "ur5_flexible", "two_planar3_flexible", "ur5_hybrid", "two_ur5_coworker",
-                    "two_ur5_leader_follower"]
+                    "two_ur5_leader_follower", "two_ur5_lf_push"]
 Q_PUMA_WRIST = [0.1, 0.7, 2.9, 0.2, 0.0, 1.4]   # q5 = 0: joints 4 and 6 aligned
 Q_UR5_WRIST = [0.3, -1.2, 1.5, -0.4, 0.0, 0.2]  # q5 = 0: joints 4 and 6 parallel
 SINGULAR_Q = {"puma560_voltage": Q_PUMA_WRIST, "ur5_flexible": Q_UR5_WRIST, "two_planar3_flexible": None,
-              "ur5_hybrid": Q_UR5_WRIST, "two_ur5_coworker": None, "two_ur5_leader_follower": None}
+              "ur5_hybrid": Q_UR5_WRIST, "two_ur5_coworker": None, "two_ur5_leader_follower": None,
+              "two_ur5_lf_push": None}
 
 
 def system_of(example: str):

@@ -202,3 +202,45 @@ def test_the_coordinator_cuts_the_relative_error_under_parameter_errors(tmp_path
     # measured: see the README (Leader / follower)
     assert out["with"][0] < 0.6 * out["without"][0], out
     assert out["with"][1] < out["without"][1], out
+
+
+# ----------------------------------------------------------------------------- loop 2
+
+PUSH = EXAMPLES / "two_ur5_lf_push.yaml"
+
+
+@pytest.mark.parametrize("change, key, words", [
+    (lambda d: d["task"].update(force={"left": ["y"], "right": ["y"]}), "task.force.left", "follower only"),
+    (lambda d: d["sensors"].append({"arm": "left"}), "sensors[1].arm", "expected the follower"),
+])
+def test_force_feedback_is_at_the_followers_hand(change, key, words):
+    doc = yaml.safe_load(PUSH.read_text())
+    change(doc)
+    with pytest.raises(DescribeError) as err:
+        _system(doc, "push")
+    assert err.value.key == key, err.value
+    assert words in err.value.expected, err.value
+
+
+def test_coordinator_with_force_feedback_follows_its_designed_response(tmp_path):
+    """001 Fig. 3 loops 1 and 2 on the exact contact plant, the controller at every RK4 stage:
+    the follower pushes on the face of the box the leader holds; started 3 N and 5 mm off its
+    targets, its force error and relative x error follow the coordinated response, while the
+    leader moves the box along its quintic."""
+    doc = yaml.safe_load(PUSH.read_text())
+    doc["controller"]["offset"][0] = -0.005      # the follower's target 5 mm behind its start
+    doc["controller"]["offset"][1] = -12.0       # 12 N instead of the 15 N it starts with
+    system = _system(doc, "push")
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    from mac.harness.simulate import scenario_reference
+    q0 = np.array(system.simulation.q0)
+    r = simulate(ctrl, system, scenario_reference(system, q0), q0, duration=1.0, dt=5e-4, rate=None)
+    c = system.controller
+    co = design_channel(2, c.zeta, c.omega_n, c.options.coordinator)
+    A = co.A_cl - np.outer([0.0, 1.0], co.lq_gain[0])
+    resp = np.array([expm(A * t)[0, 0] for t in r.t])
+    f = r.force_errors()[:, 0]
+    assert abs(f[0] + 3.0) < 1e-2 and abs(r.rel[0, 0] - 0.005) < 1e-6  # q0 to 6 digits
+    assert np.abs(f - f[0] * resp).max() / 3.0 < 1e-6, np.abs(f - f[0] * resp).max()
+    assert np.abs(r.rel[:, 0] - r.rel[0, 0] * resp).max() / 0.005 < 1e-6
+    assert r.max_position_error() < 1e-6 and set(r.status.tolist()) == {0}

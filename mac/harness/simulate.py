@@ -97,7 +97,10 @@ class SimResult:
         Indices of the force outputs in y (``task.force``).
     rel, rel_rate : (K, k) or None
         Leader/follower: the relative error e_rel = y_follower - y_leader - d (angles wrapped)
-        and its rate (001, eq. 28); e, ed, y and yd are the leader's.
+        and its rate (001, eq. 28); e, ed, y and yd are the leader's.  A follower's force
+        output's row is its force error y_c - d_c (N) and its rate; ``force_rows`` index it.
+    rel_positions : (1, 3|2) int or None
+        The position rows of ``rel`` (without a force axis).
     wrench : (K, nmeas) or None
         Arms touching planes: the true wrench at every sensor (what it reads without noise or
         bias), per sensor [f, m] at its origin, world axes (N, N m).  The force rows of y are
@@ -132,21 +135,28 @@ class SimResult:
     box: np.ndarray | None = None
     rel: np.ndarray | None = None
     rel_rate: np.ndarray | None = None
+    rel_positions: np.ndarray | None = None
+
+    def force_errors(self) -> np.ndarray | None:
+        """(K, nf): every force output's error, N (the follower's in ``rel`` for
+        leader_follower); None without force outputs."""
+        if self.force_rows is None or not len(self.force_rows):
+            return None
+        return (self.e if self.rel is None else self.rel)[:, self.force_rows]
 
     def max_relative_error(self) -> float | None:
         """Leader/follower: the largest Euclidean position part of e_rel = y_b - y_a - d over
         the run, m (None for the other laws)."""
-        return None if self.rel is None else self._max_norm(self.rel)
+        return None if self.rel is None else self._max_norm(self.rel, self.rel_positions)
 
     def max_relative_velocity_error(self) -> float | None:
         """Leader/follower: the largest Euclidean linear-velocity part of e_rel', m/s."""
-        return None if self.rel_rate is None else self._max_norm(self.rel_rate)
+        return None if self.rel_rate is None else self._max_norm(self.rel_rate, self.rel_positions)
 
     def max_force_error(self) -> float | None:
         """Largest |error| of any force output after the first sample, N (None without)."""
-        if self.force_rows is None or not len(self.force_rows):
-            return None
-        return float(np.abs(self.e[1:, self.force_rows]).max())
+        f = self.force_errors()
+        return None if f is None else float(np.abs(f[1:]).max())
 
     def peak_current(self) -> tuple[float, int, int] | None:
         """(max |i| in A, sample, joint) over the run; None without motor currents."""
@@ -188,8 +198,9 @@ class SimResult:
         rows = self.angle_rows()
         return float(max(np.max(np.linalg.norm(self.ed[:, r], axis=1)) for r in rows)) if rows else None
 
-    def _max_norm(self, x: np.ndarray) -> float:
-        return float(max(np.max(np.linalg.norm(x[:, r], axis=1)) for r in self.position_rows))
+    def _max_norm(self, x: np.ndarray, rows=None) -> float:
+        rows = self.position_rows if rows is None else rows
+        return float(max(np.max(np.linalg.norm(x[:, r], axis=1)) for r in rows))
 
 
 def _peak(a: np.ndarray) -> tuple[float, int, int]:
@@ -273,8 +284,13 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
     sub, steps = tick_schedule(rate, dt, duration, getattr(controller, "hold_compensation", False))
     mask, positions = output_layout(system)
     lf = leader_rows(system)
+    frows = force_layout(system)
     if lf is not None:  # the references and errors are the leader's; e_rel the follower's
-        mask, positions = mask[lf[0]], positions[:1]
+        follower_positions = np.asarray(positions[1 - int(lf[0][0] > 0)]) % len(lf[0])
+        mask, positions, frows = mask[lf[0]], np.asarray(positions[int(lf[0][0] > 0)])[None, :], \
+            (None if frows is None else np.asarray(frows) % len(lf[0]))
+        # a follower's force row: its force error against the constant target (loop 2)
+        solo = np.zeros(len(lf[0]), bool) if frows is None else np.isin(np.arange(len(lf[0])), frows)
     q0 = np.array(q0, dtype=float)
     s = plant.initial_state(q0, np.zeros(len(q0)) if qd0 is None else np.array(qd0, dtype=float), x0)
     controller.reset()
@@ -305,8 +321,8 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
         if lf is not None:
             la, fo = lf
             d = system.controller.options.offset
-            extra.setdefault("rel", []).append(wrap_angles(y[fo] - y[la] - d, mask))
-            extra.setdefault("rel_rate", []).append(ydot[fo] - ydot[la])
+            extra.setdefault("rel", []).append(wrap_angles(y[fo] - np.where(solo, 0, y[la]) - d, mask))
+            extra.setdefault("rel_rate", []).append(ydot[fo] - np.where(solo, 0, ydot[la]))
             y, ydot = y[la], ydot[la]
         th, thd = plant.links(s_)
         rows["t"].append(t)
@@ -353,7 +369,8 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
     return SimResult(**{k: np.array(v) for k, v in rows.items()}, position_rows=positions,
                      angles=mask, names=tuple(names if lf is None else np.array(names)[lf[0]]), joint_names=jnames,
                      revolute=np.array([jt.kind == "revolute" for _, jt in joints]),
-                     actuation=act, state_names=tuple(plant.state_names), force_rows=force_layout(system),
+                     actuation=act, state_names=tuple(plant.state_names), force_rows=frows,
+                     **({} if lf is None else {"rel_positions": follower_positions[None, :]}),
                      **{k: np.array(v) for k, v in extra.items()})
 
 
@@ -401,8 +418,8 @@ def scenario_reference(system: System, q0: np.ndarray, order: int = 2) -> Refere
         y0 = make_plant(system).measure(np.asarray(q0, float), np.zeros(len(q0)))[0]
     else:
         y0 = PinocchioSystem(system).output(q0)
-        if leader_rows(system) is not None:
-            y0 = y0[leader_rows(system)[0]]
+    if leader_rows(system) is not None:  # the leader's outputs drive the references
+        y0 = y0[leader_rows(system)[0]]
     if sim is not None and sim.offset is not None:
         y0 = y0 + sim.offset
     move = sim.move if sim is not None and sim.move is not None else np.zeros_like(y0)
@@ -806,9 +823,8 @@ def report(result: SimResult, system: System) -> list[str]:
             line += f", max relative angle error {1e3 * np.max(np.linalg.norm(r.rel[:, ang[0]], axis=1)):.3g} mrad"
         lines.append(line + (" (no coordinator)" if o.coordinator is None else ""))
     if r.max_force_error() is not None:
-        f = r.force_rows
         lines.append(f"  max force error {r.max_force_error():.3g} N, final force error "
-                     f"{np.abs(r.e[-1, f]).max():.3g} N (the force rows: n k d, spring force in contact)")
+                     f"{np.abs(r.force_errors()[-1]).max():.3g} N (the force rows: n k d, spring force in contact)")
         if r.wrench is not None:
             # each force output's arm: the size of its sensor's force (along the plane's normal:
             # the contact is frictionless on the law's planes)

@@ -92,7 +92,8 @@ REGISTRY: dict[str, Formulation] = {
                     contact="hybrid"),
         Formulation("closed_chain", "closed_chain", ClosedChainOptions, holds_object=True,
                     actuations={"flexible": "flexible_closed_chain"}),
-        Formulation("leader_follower", "leader_follower", LeaderFollowerOptions, holds_object=False),
+        Formulation("leader_follower", "leader_follower", LeaderFollowerOptions, holds_object=False,
+                    contact="leader_follower"),
     )
 }
 

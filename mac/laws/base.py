@@ -84,8 +84,9 @@ class ControlLaw:
         rows differ by 1e4 and its conditioning estimate useless in float.
     follow : ndarray (NV,) of int or None
         Leader/follower (001, eq. 24-31): per channel of A, -1 for a leader's output (its
-        reference is a row of ``ref``, in order), else the channel of the leader's output it
-        follows: target y_leader + offset, rate y_leader', acceleration the leader's v.
+        reference is a row of ``ref``, in order), -2 for a follower's force output (its
+        target the constant offset, in N: Fig. 3 loop 2), else the channel of the leader's
+        output it follows: target y_leader + offset, rate y_leader', acceleration the leader's v.
     offset : ndarray (NV,) or None
         The constant d of each follower channel (0 on the leader's).
     """
@@ -127,7 +128,7 @@ class ControlLaw:
     @property
     def ny(self) -> int:
         """The outputs the references drive: every channel, or the leader's (``follow``)."""
-        return self.nv if self.follow is None else int(np.sum(self.follow < 0))
+        return self.nv if self.follow is None else int(np.sum(self.follow == -1))
 
     @property
     def nmeas(self) -> int:

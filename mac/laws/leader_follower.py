@@ -1,5 +1,5 @@
 """``formulation: leader_follower``: two arms as distinguished arms in leader/follower mode
-(001, "coordinated control of distinguished arms", eq. 24-31, Fig. 3 loop 1).
+(001, "coordinated control of distinguished arms", eq. 24-31, Fig. 3 loops 1 and 2).
 
 Each arm is linearized and decoupled on its own, exactly as ``task_space`` does it: after the
 nonlinear feedback every output of arm a (the leader) and of arm b (the follower) is a double
@@ -10,6 +10,11 @@ leader's *measured* output plus the constant offset d (eq. 28), so the relative 
 ``dv_b = -R^-1 b' P(t) [e, e']`` (eq. 30-31; P(T) = S = 0, or the steady state) acts on the
 PD-closed relative-error channel like the single arm's LQ correction.  The runtime computes
 the leader's v first and hands it to the follower's channels (``ControlLaw.follow``).
+
+With ``task.force`` on the follower (loop 2 of Fig. 3), its force axis is the hybrid law's
+contact-force output (:mod:`mac.laws.hybrid`, measured at its wrist) with the constant
+target of its offset entry (N); the surface may be one the leader holds (``held_by``), the
+two arms then one decoupling block.
 """
 from __future__ import annotations
 
@@ -19,7 +24,8 @@ import numpy as np
 
 from ..describe import System
 from ..model import Model
-from . import task_space
+from ..schema import FORCE_AXES
+from . import hybrid, task_space
 from .base import ControlLaw
 
 __all__ = ["build", "channels"]
@@ -27,7 +33,8 @@ __all__ = ["build", "channels"]
 
 def channels(system: System) -> tuple[np.ndarray, np.ndarray]:
     """``follow`` and ``offset`` of :class:`~mac.laws.base.ControlLaw` (NV,): -1 on the
-    leader's channels, the leader channel a follower channel tracks, and its offset d."""
+    leader's channels, -2 on a follower's force output, else the leader channel a follower
+    channel tracks; and each follower channel's offset d (N on a force output)."""
     o = system.controller.options
     k = {"zyx": 6, "none": 3, "planar": 3}[system.task.orientation]
     names = [a.name for a in system.arms]
@@ -38,11 +45,16 @@ def channels(system: System) -> tuple[np.ndarray, np.ndarray]:
         if i != la:
             follow[i * k:(i + 1) * k] = np.arange(la * k, (la + 1) * k)
             offset[i * k:(i + 1) * k] = o.offset
+            ax = system.task.force_axis(name)
+            if ax is not None:
+                follow[i * k + FORCE_AXES.index(ax)] = -2
     return follow, offset
 
 
 def build(system: System, model: Model, warn: Callable[[str], None] | None = None) -> ControlLaw:
-    """Both arms' task-space laws (one decoupling block each) and the follower's channels."""
-    law = task_space.build(system, model, warn)
+    """Both arms' task-space laws (the hybrid law with a follower's force output or sensor;
+    one decoupling block each unless a surface couples them) and the follower's channels."""
+    contact = bool(system.task.force or system.sensors)
+    law = (hybrid if contact else task_space).build(system, model, warn)
     law.follow, law.offset = channels(system)
     return law
