@@ -33,7 +33,7 @@ def _case(tmp_path, name):
 
 
 def _same(a, b, tol=1e-10):
-    for k in FIELDS + ("current", "theta", "theta_d"):
+    for k in FIELDS + ("current", "theta", "theta_d", "rel", "rel_rate", "rel_positions"):
         A, B = getattr(a, k), getattr(b, k)
         if A is None:
             assert B is None, k
@@ -57,6 +57,19 @@ def test_voltage_and_flexible_arms_equal_the_python_loop(tmp_path, name):
     system, ctrl, q0, ref = _case(tmp_path, name)
     kw = dict(duration=0.1, dt=1e-4, rate=1000.0, perturbation=0.1)
     _same(simulate(ctrl, system, ref, q0, **kw), simulate_fast(ctrl, system, ref, q0, fallback=False, **kw))
+
+
+def test_leader_follower_equals_the_python_loop(tmp_path):
+    """The compiled loop records both arms and derives the leader's error and the relative
+    error as the Python loop does (001 eq. 28), per-arm parameter errors included."""
+    from mac.harness.plants import nominal_params
+    system, ctrl, q0, ref = _case(tmp_path, "two_ur5_leader_follower")
+    p = nominal_params(system)
+    p["right"] = {"mass": 1.2 * p["right"]["mass"]}
+    kw = dict(duration=0.4, dt=1e-3, rate=1000.0, params=p)
+    a, b = simulate(ctrl, system, ref, q0, **kw), simulate_fast(ctrl, system, ref, q0, fallback=False, **kw)
+    _same(a, b)
+    assert a.rel.shape == (401, 6) and a.max_relative_error() == b.max_relative_error() > 1e-3
 
 
 def test_params_in_the_compiled_loop(tmp_path):

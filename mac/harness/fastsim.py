@@ -49,7 +49,7 @@ import pinocchio as pin
 from ..emit import CSRC
 from ..model import output_layout
 from .plants import ClosedChainPlant, FlexibleClosedChainPlant, FlexiblePlant, MotorPlant, Plant, make_plant
-from .simulate import SimResult, output_names, simulate, tick_schedule, wrap_angles
+from .simulate import SimResult, leader_rows, output_names, simulate, tick_schedule, wrap_angles
 
 _CHAINS = (ClosedChainPlant, FlexibleClosedChainPlant)
 
@@ -237,8 +237,6 @@ def fallback_reason(controller, system, plant=None) -> str | None:
         return "the compiled loop calls double controllers only"
     if meta.get("nmeas"):
         return "the controller reads sensor values (meas)"
-    if meta.get("nv"):
-        return "leader/follower: the relative error is recorded by the Python loop"
     return None
 
 
@@ -454,6 +452,16 @@ class CompiledLoop:
         self._revolute = np.array([jt.kind == "revolute" for _, jt in joints])
         self._mask, self._positions = output_layout(system)
         self._names = tuple(output_names(system))
+        # leader/follower: the plant measures both arms (ny_meas), the references are the
+        # leader's; e is the leader's and rel the follower's relative error (simulate's)
+        self._lf = leader_rows(system)
+        self.ny_meas = ny
+        if self._lf is not None:
+            la, fo = self._lf
+            self.ny_meas = 2 * len(la)
+            self._rel_positions = (np.asarray(self._positions[int(fo[0] > 0)]) % len(la))[None, :]
+            self._mask, self._positions = self._mask[la], np.asarray(self._positions[int(la[0] > 0)])[None, :]
+            self._names = tuple(np.array(self._names)[la])
         from ..laws import actuation
 
         self._actuation = actuation(system)
@@ -514,7 +522,7 @@ class CompiledLoop:
         gen = self._generated(plant)
         K, ns = len(self.t), len(s0)
         S, U = np.zeros((K, ns)), np.zeros((K, nu))
-        Y, YD = np.zeros((K, ny)), np.zeros((K, ny))
+        Y, YD = np.zeros((K, self.ny_meas)), np.zeros((K, self.ny_meas))
         status = np.zeros(K, dtype=np.intc)
         chain = type(plant) in _CHAINS
         ni = ((3 if plant.planar else 6) * len(plant.cmodels)) if chain else 0
@@ -523,7 +531,8 @@ class CompiledLoop:
         D = lambda a: a.ctypes.data_as(ctypes.c_void_p)
         t_loop = time.perf_counter()
         rc = self._run(D(cfg), len(cfg), ctypes.cast(self._work, ctypes.c_void_p),
-                       ctypes.cast(self._init, ctypes.c_void_p), ctypes.cast(self._step, ctypes.c_void_p), nu, ny,
+                       ctypes.cast(self._init, ctypes.c_void_p), ctypes.cast(self._step, ctypes.c_void_p), nu,
+                       self.ny_meas,
                        nref, D(s0), steps, self.dt, 0 if self.rate is None else sub, D(self.ref0), D(self.refh),
                        D(self.ref1), D(S), D(U), D(Y), D(YD), D(status), D(drift), D(internal), ni, gen, err,
                        len(err))
@@ -542,6 +551,12 @@ class CompiledLoop:
             q, qd, ext = S[:, :n], S[:, plant._nc:plant._nc + n], S[:, plant._nc + plant._nv:]
         yd, ydd = self._yd, self._ydd
         extra = {}
+        if self._lf is not None:
+            la, fo = self._lf
+            d = self.system.controller.options.offset
+            extra = {"rel": wrap_angles(Y[:, fo] - Y[:, la] - d, self._mask), "rel_rate": YD[:, fo] - YD[:, la],
+                     "rel_positions": self._rel_positions}
+            Y, YD = Y[:, la], YD[:, la]
         if isinstance(plant, MotorPlant):
             cur = ext.copy() if plant.electrical else (U - plant.ke * plant.G * qd) / plant.R
             tau = plant.G * plant.kt * cur - plant.Br * qd
