@@ -71,7 +71,8 @@ CONTROLLERS = ("lq", "nolq")
 METRICS = (("position", "max position error", "mm", 1e3),
            ("orientation", "max orientation error", "mrad", 1e3),
            ("velocity", "max velocity error", "mm/s", 1e3),
-           ("torque", "peak |torque|", "N m", 1.0))
+           ("torque", "peak |torque|", "N m", 1.0),
+           ("relative", "max relative error", "mm", 1e3))   # leader_follower: e_rel, position part
 #: the reported percentiles (100 = max)
 PERCENTILES = (50, 90, 99, 100)
 
@@ -248,10 +249,12 @@ def _metrics(r) -> dict:
             "orientation": None if ori is None else float(ori),
             "velocity": float(r.max_velocity_error()),
             "torque": float(np.max(np.abs(tau))) if tau.size else 0.0,
+            "relative": None if getattr(r, "rel", None) is None else float(r.max_relative_error()),
             "status": status, "error": None}
 
 
-_FAILED = {"position": math.inf, "orientation": math.inf, "velocity": math.inf, "torque": math.inf, "status": 0}
+_FAILED = {"position": math.inf, "orientation": math.inf, "velocity": math.inf, "torque": math.inf,
+           "relative": math.inf, "status": 0}
 
 
 def _run(controller, sc: _Scenario, loop, params: dict) -> dict:
@@ -519,7 +522,7 @@ class CampaignResult:
                 "viscous": self.viscous, "coulomb": self.coulomb,
                 "duration": self.duration, "dt": self.dt, "rate": self.rate, "loop": self.loop,
                 "workers": self.workers, "scheduler": self.scheduler, "elapsed": self.elapsed,
-                "units": {m: "m" if m == "position" else "rad" if m == "orientation" else
+                "units": {m: "m" if m in ("position", "relative") else "rad" if m == "orientation" else
                           "m/s" if m == "velocity" else "N m" for m, *_ in METRICS},
                 "percentiles": {c: {m: None if p is None else {str(q): v for q, v in p.items()}
                                     for m, p in d.items()} for c, d in self.percentiles.items()},

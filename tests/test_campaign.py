@@ -133,8 +133,11 @@ def test_one_and_two_workers_equal(ur5, pooled):
 def test_percentiles_and_worst_against_numpy(pooled):
     for c in C.CONTROLLERS:
         for m, *_ in C.METRICS:
-            v = np.array([s.metrics[c][m] for s in pooled.samples], dtype=float)
             p = pooled.percentiles[c][m]
+            if m == "relative":  # leader_follower's relative error: none for one UR5
+                assert p is None and all(s.metrics[c][m] is None for s in pooled.samples)
+                continue
+            v = np.array([s.metrics[c][m] for s in pooled.samples], dtype=float)
             assert [p[q] for q in C.PERCENTILES] == list(np.percentile(v, C.PERCENTILES))
             assert p[100] == v.max()
             (w,) = [w for w in pooled.worst if w.metric == m and w.controller == c]
