@@ -180,8 +180,10 @@ def _simulate(args: argparse.Namespace) -> int:
                 r = _scenario(file, ctrl, sys_i, p, fast)
                 rows.append((lq_on, p, r))
                 runs.append(r.status)
+        extra = "".join([f", actuators x {sim.torque_scale:g}" if sim.torque_scale != 1.0 else "",
+                         f"; max errors over {sim.window[0]:g}-{sim.window[1]:g} s" if sim.window else ""])
         print(f"controllers in {outs[0]} (with LQ) and {outs[1]} (without); {sim.duration:g} s "
-              f"at {mode}, RK4 dt {1e3 * sim.dt:g} ms, plant masses and inertias x (1 + error)\n")
+              f"at {mode}, RK4 dt {1e3 * sim.dt:g} ms, plant masses and inertias x (1 + error){extra}\n")
         with_lq = {p: r for on, p, r in rows if on}
         without = {p: r for on, p, r in rows if not on}
         print("\n".join(table_lines(with_lq, without, is_paper_system(system))))

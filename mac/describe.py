@@ -482,6 +482,10 @@ class Simulation:
         Parameter errors of ``mac simulate --table``.
     object_pose : ndarray (ny,) or None
         Closed chain: the object's initial pose; q0 is then the guess of the closure IK.
+    window : (float, float) or None
+        [t0, t1] (s) the largest errors are taken over (None: the whole run).
+    torque_scale : float
+        The plant's actuators deliver torque_scale x the commanded torque (1: exact).
     """
     q0: np.ndarray
     qd0: np.ndarray
@@ -494,6 +498,8 @@ class Simulation:
     perturbation: float = _schema.key("simulate.perturbation").default
     table: tuple[float, ...] = tuple(_schema.key("simulate.table").default)
     object_pose: np.ndarray | None = None
+    window: tuple[float, float] | None = None
+    torque_scale: float = _schema.key("simulate.torque_scale").default
 
 
 @dataclass(frozen=True)
@@ -1513,6 +1519,12 @@ def system_from_dict(doc: Any, path: Path) -> System:
     ny = {"zyx": 6, "none": 3, "planar": 3}[task.orientation]
     ny *= 1 if controller.formulation == "closed_chain" else len(arms)
     sim = _simulation(rd, doc["simulate"], nq, ny) if doc.get("simulate") is not None else None
+    if sim is not None and sim.torque_scale != 1.0 and (
+            controller.formulation != "task_space" or controller.input != "torque" or environment
+            or sensors or any(a.joint_stiffness is not None for a in arms)):
+        raise rd.fail("simulate.torque_scale", "expected 1 here: an actuator gain is simulated for "
+                      "torque-driven free arms (task_space, input torque, rigid joints, no "
+                      f"environment); got {_num(sim.torque_scale)}")
     return System(name=name, gravity=gravity, arms=tuple(arms), object=obj, task=task,
                   controller=controller, codegen=codegen, path=path, digest=digest, simulation=sim,
                   environment=environment, sensors=sensors)
@@ -1693,11 +1705,18 @@ def _simulation(rd: _Reader, node: Any, nq: int, ny: int) -> Simulation:
         rate = check_rate(rd.value(rate, f"{k}.rate", S("rate"), unit=""), dt,
                           lambda m: rd.fail(f"{k}.rate", m))
     mt = S("move_time").default if mt is None else mt
+    window = vec("window")
+    if window is not None and not 0 <= window[0] < window[1] <= duration:
+        raise rd.fail(f"{k}.window", f"expected [t0, t1] with 0 <= t0 < t1 <= duration "
+                      f"({_num(duration)} s); got {[_num(float(v)) for v in window]}")
+    torque_scale = rd.value(S("torque_scale").get(node), f"{k}.torque_scale", S("torque_scale"))
     return Simulation(
         q0=np.zeros(nq) if q0 is None else q0, qd0=np.zeros(nq) if qd0 is None else qd0,
         duration=duration, dt=dt, rate=rate,
         offset=vec("offset"), move=vec("move"), object_pose=vec("object_pose"),
-        move_time=(float(mt[0]), float(mt[1])), perturbation=perturbation, table=table)
+        move_time=(float(mt[0]), float(mt[1])), perturbation=perturbation, table=table,
+        window=None if window is None else (float(window[0]), float(window[1])),
+        torque_scale=float(torque_scale))
 
 
 def check_perturbation(p: float, fail) -> float:
@@ -1949,6 +1968,11 @@ def _controller(rd: _Reader, node: Any) -> tuple[Controller, dict[str, Any]]:
         lqn = rd.block(_opt(node.get("lq")), "controller.lq", S("controller.lq"))
         lq = {"q": num(lqn, "controller.lq.q"), "r": num(lqn, "controller.lq.r"),
               "horizon": None if lqn.get("horizon") is None else num(lqn, "controller.lq.horizon")}
+        if lqn.get("q_rate") is not None:  # only where given: files without it keep their digest
+            lq["q_rate"] = num(lqn, "controller.lq.q_rate")
+            if lq["q_rate"] > LQ_RATIO_MAX * lq["r"]:
+                raise rd.fail("controller.lq.q_rate", f"expected q_rate / r <= {_num(LQ_RATIO_MAX)}; "
+                              f"got q_rate / r = {_num(lq['q_rate'] / lq['r'])}")
         if lq["q"] > LQ_RATIO_MAX * lq["r"]:
             raise rd.fail("controller.lq", f"expected q / r <= {_num(LQ_RATIO_MAX)} (LQ gains up to "
                           f"about sqrt(q / r) = 1e6, a well-conditioned Riccati solve); got "

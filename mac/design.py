@@ -316,8 +316,9 @@ def design_channel(r: int, zeta: float | None = None, omega_n: float | None = No
         polynomial ``(s^2 + 2 zeta omega_n s + omega_n^2) (s + omega_n)^(r - 2)``, or
         ``s + omega_n`` for r = 1.  Give these or `poles`, not both.
     lq : mapping or None
-        ``{'q': Q weight, 'r': R weight, 'horizon': T (s) or None}``; Q = q I_r, R = r, S = 0;
-        None switches the LQ loop off (zero gain).
+        ``{'q': Q weight, 'r': R weight, 'horizon': T (s) or None}``, optionally ``'q_rate'``;
+        Q = diag(q, q_rate, ..., q_rate) on [e, e', ...] (q_rate absent: Q = q I_r), R = r,
+        S = 0; None switches the LQ loop off (zero gain).
     poles : sequence of r poles, or mapping {zeta, omega_n}, optional
         Explicit closed-loop poles (rad/s; see :func:`parse_poles`: numbers, ``[re, im]``
         pairs or Python complex, complex ones with their conjugates, all with real part < 0);
@@ -389,7 +390,8 @@ def design_channel(r: int, zeta: float | None = None, omega_n: float | None = No
     b[-1, 0] = 1.0  # dv enters the last integrator
     if lq is None:
         return ChannelDesign(r, k, A, np.zeros(1), np.zeros((1, r)), p)
-    Q = lq["q"] * np.eye(r)
+    # Q = diag(q, q_rate, ..., q_rate) on [e, e', ...]; q_rate absent: Q = q I  (001, eq. 14)
+    Q = np.diag([lq["q"]] + [lq.get("q_rate", lq["q"])] * (r - 1)).astype(float)
     R = np.array([[lq["r"]]])
     if lq.get("horizon") is None:
         K, _, _ = control.lqr(A, b, Q, R)  # steady state (001, eq. 16)

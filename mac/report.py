@@ -622,7 +622,7 @@ def _paper_section(ctx: _Context) -> str:
 
     from .build import Controller
     from .compiler import compile_stages
-    from .harness.paper import TABLE1, is_paper_system, table1_row
+    from .harness.paper import CELLS, TABLE1, band, cells, is_paper_system, table1_row
 
     s = ctx.system
     if not is_paper_system(s):
@@ -652,18 +652,14 @@ def _paper_section(ctx: _Context) -> str:
     except ImportError:
         loop = "the Python loop of mac.harness.simulate"
     rows = []
-    ratios = []
     f = lambda x: f"{x:.3g}"
     for p in errors:
-        a, b = runs[True][p], runs[False][p]
-        pr = table1_row(p) or {}
-        g = lambda k: f(pr[k]) if k in pr else "-"
-        mine = [1e3 * a.max_position_error(), 1e3 * b.max_position_error(),
-                1e3 * a.max_velocity_error(), 1e3 * b.max_velocity_error()]
-        rows.append([f"{p:+.0%}", f(mine[0]), g("position_with_lq_mm"), f(mine[1]), g("position_without_lq_mm"),
-                     f(mine[2]), g("velocity_with_lq_mm_s"), f(mine[3]), g("velocity_without_lq_mm_s")])
-        if pr and p != 0 and pr["position_without_lq_mm"] > 0:  # the 0 % row: round-off and sampling only
-            ratios.append(mine[1] / pr["position_without_lq_mm"])
+        mine = cells(runs[True][p], runs[False][p])
+        pr = table1_row(p)
+        row = [f"{p:+.0%}"]
+        for (k, _, _), m in zip(CELLS, mine):
+            row += [f(m), f(pr[k]), f"{m / pr[k]:.2f}"] if pr else [f(m), "-", "-"]
+        rows.append(row)
     status = np.concatenate([r.status for d in runs.values() for r in d.values()])
     from .harness.simulate import status_summary
 
@@ -689,16 +685,20 @@ def _paper_section(ctx: _Context) -> str:
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle("Table 1 of paper 001 beside mac")
-    note = (f"with a parameter error, mac's position error without LQ is {min(ratios):.2g}-"
-            f"{max(ratios):.2g} times the paper's (same linear trend; the paper's trajectory is not published, this one is the example file's)"
-            if ratios else "")
+    predicted = any(table1_row(p) is not None and p != 0 for p in errors)
+    note = (f"ratio = mac / paper. The 0 % column is where the file's unknowns (gains, LQ weights, "
+            f"control rate) were fitted (benchmarks/paper_tables.py); every other column is a "
+            f"prediction, each cell within a factor {band(runs[True], runs[False]):.3g} of the paper's."
+            if predicted else "ratio = mac / paper.")
     return (_p("Table 1 of paper 001 (Bejczy & Tarn, Robot control as a system control problem): one "
                "PUMA 560 along a planned trajectory, plant masses and inertias x (1 + error), max errors "
                "along the trajectory with and without the optimal error-correcting (LQ) loop; mac's "
                f"columns are {2 * len(errors)} closed-loop runs of this file's simulate: block "
-               f"({sim.duration:g} s at {sim.rate:g} Hz, {loop}, {wall:.1f} s of wall time).")
-            + _table(["error", "position LQ (mm)", "paper", "position no LQ (mm)", "paper",
-                      "velocity LQ (mm/s)", "paper", "velocity no LQ (mm/s)", "paper"], rows)
+               f"({sim.duration:g} s at {sim.rate:.4g} Hz"
+               + (f", errors over {sim.window[0]:g}-{sim.window[1]:g} s" if sim.window else "")
+               + f", {loop}, {wall:.1f} s of wall time).")
+            + _table(["error"] + [h for _, lab, unit in CELLS for h in (f"{lab} ({unit})", "paper", "ratio")],
+                     rows)
             + (_p(note, "note") if note else "")
             + ctx.img(fig, "max errors against the parameter error, mac and paper 001"))
 

@@ -52,6 +52,7 @@ MAX_JOINTS = 64           # per arm
 MAX_STEPS = 10_000_000    # simulate.duration / simulate.dt
 PERTURBATION = (-1.0, 10.0)  # plant parameters x (1 + p): p > -1 keeps masses positive
 MAX_TABLE = 100           # simulate.table entries
+TORQUE_SCALE = 10.0       # simulate.torque_scale: (0, 10]
 MAX_NAME_LENGTH = 40
 """Longest system or arm name: ``<name>_control.h`` and ``_mac_<name>_<hash>.so`` stay short."""
 MAX_EXPRESSION = 500      # characters of a constant expression
@@ -571,6 +572,10 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                     range=Range(0, LQ_Q_MAX), default=100.0, example=1e4),
                 Key("r", "number", "Input weight (R = r).", range=Range(*LQ_R), default=0.01,
                     example=0.1),
+                Key("q_rate", "number", "State weight of the error's derivatives: Q = diag(q, "
+                    "q_rate, ..., q_rate) on [e, e', ...] per channel (001 eq. 14 leaves Q "
+                    "any positive semidefinite matrix; 0 weights the error alone).",
+                    range=Range(0, LQ_Q_MAX), default_text="q (Q = q I)", example=0.0),
                 Key("horizon", "number", "Finite horizon of the Riccati table; null: the "
                     "steady-state gain.", unit="s", range=Range(*HORIZON), default=None,
                     default_text="null (the steady-state gain)",
@@ -648,6 +653,16 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             Key("perturbation", "number", "Plant parameter error: masses and inertias x "
                 "(1 + perturbation).", range=Range(*PERTURBATION, lo_open=True), default=0.0,
                 example=0.1),
+            Key("window", "numbers", "[t0, t1] within [0, duration], t0 < t1: the interval "
+                "the largest errors of the report and of --table are taken over (001's errors "
+                "along the trajectory, after the arm has converged from an initial offset); "
+                "the final error is the run's last sample.", unit="s", sizes=(2,),
+                range=_LENGTH, message_unit="", default_text="the whole run",
+                example=[0.5, 1.5]),
+            Key("torque_scale", "number", "The plant's actuators deliver torque_scale times "
+                "the commanded joint torque (an actuator gain the controller does not model, "
+                "001's available torque lower than the nominal); torque-driven free arms only.",
+                range=Range(0, TORQUE_SCALE, lo_open=True), default=1.0, example=0.9),
             Key("table", "list", "The parameter errors of mac simulate --table, each in "
                 f"{Range(*PERTURBATION, lo_open=True).text()}.", count=(0, MAX_TABLE),
                 default=[0.0, -0.05, 0.05, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3], example=[0, 0.1],

@@ -43,17 +43,22 @@ def test_error_follows_the_designed_linear_response(tmp_path, ex, q0):
 
 @pytest.mark.slow
 def test_table1_of_seed_001(tmp_path):
-    """Exact model: max position error below 0.01 mm; with 10 % and 30 % parameter errors the
-    LQ loop at least halves the max position error; errors grow with the parameter error."""
+    """The exact model's errors in Table 1's 0 % column are the zero-order hold's: with the
+    controller at every RK4 stage they vanish (below 1e-6 mm along the trajectory); with 10 %
+    and 30 % parameter errors the LQ loop at least halves the max position error; errors
+    grow with the parameter error.  (Every cell against the paper: tests/test_paper.py.)"""
     system = mac.load_system(EXAMPLES / "puma560_table1.yaml")
     no_lq = dataclasses.replace(system, controller=dataclasses.replace(system.controller, lq=None))
     with_lq = mac.compile(system, tmp_path / "lq", log=lambda m: None)
     without = mac.compile(no_lq, tmp_path / "nolq", log=lambda m: None)
+    cont = lambda s: dataclasses.replace(s, simulation=dataclasses.replace(s.simulation, rate=None))
+    for ctrl, s in ((with_lq, system), (without, no_lq)):
+        assert run_scenario(ctrl, cont(s), 0.0, fast=True).max_position_error() < 1e-9
     pos = {}
     for p in (0.0, 0.1, 0.3):
-        pos[p] = (run_scenario(with_lq, system, p).max_position_error(),
-                  run_scenario(without, no_lq, p).max_position_error())
-    assert pos[0.0][0] < 1e-5 and pos[0.0][1] < 1e-5
+        pos[p] = (run_scenario(with_lq, system, p, fast=True).max_position_error(),
+                  run_scenario(without, no_lq, p, fast=True).max_position_error())
+    assert 1e-6 < pos[0.0][0] < pos[0.0][1] < 1e-4  # m: the hold's 0.008 and 0.028 mm
     for p in (0.1, 0.3):
         assert pos[p][0] <= 0.5 * pos[p][1], pos
     assert pos[0.0][0] < pos[0.1][0] < pos[0.3][0] and pos[0.0][1] < pos[0.1][1] < pos[0.3][1]

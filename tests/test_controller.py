@@ -250,9 +250,10 @@ def test_cli_compile_and_simulate(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "max position error" in r.stdout and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     err_mm = float(r.stdout.split("max position error ")[1].split(" mm")[0])
-    # exact model at 1 kHz along the quintic (seed 001, Table 1: 0.008 mm); measured 0.00074 mm
-    # (printed 0.0007, to 0.0001 mm): bound 1.5x
-    assert err_mm <= 0.0011, err_mm
+    # exact model along the trajectory at the fitted 83.3 Hz (seed 001, Table 1: 0.008 mm);
+    # measured 0.00779 mm: bound 1.1x either way
+    assert 0.008 / 1.1 <= err_mm <= 0.008 * 1.1, err_mm
+    assert "(max over 10-16 s, simulate.window)" in r.stdout
 
 
 def test_redundant_panda_feedback_equals_the_engine(tmp_path, rng):

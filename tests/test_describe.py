@@ -165,7 +165,7 @@ def test_cli_exit_codes(system_file):
     r = subprocess.run([sys.executable, "-m", "mac", "verify", str(bad)], capture_output=True, text=True)
     assert r.returncode == 2
     assert r.stderr.strip() == f"mac: error: {bad}: arms[0].dh: unknown DH table 'puma650' " \
-                               "(did you mean 'puma560'?); built-in tables: planar3, puma560, puma560_akb"
+                               "(did you mean 'puma560'?); built-in tables: planar3, puma560, puma560_3dof, puma560_akb"
     r = subprocess.run([sys.executable, "-m", "mac", "verify", str(EXAMPLES / "puma560.yaml"),
                         "--states", "20"], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr

@@ -280,7 +280,9 @@ def test_paper_table_beside_mac(tmp_path):
     page = parse(out)
     (table,) = page.tables["paper"]
     assert len(table) == 1 + 9
-    assert table[1][0] == "+0%" and table[1][2] == "0.008" and table[1][4] == "0.027"
+    # error | per cell: mac, paper, mac / paper
+    assert table[1][0] == "+0%" and table[1][2] == "0.008" and table[1][5] == "0.027"
+    assert float(table[1][3]) == pytest.approx(float(table[1][1]) / 0.008, abs=0.006)
     check_images(page)
     assert "us (median of batches" in out.read_text()
     assert r.ok

@@ -191,10 +191,10 @@ def test_closed_chain_report_per_arm(tmp_path, capsys):
 
 
 def test_table_has_paper_columns_only_for_the_paper_system(tmp_path, capsys):
-    short = "simulate:\n  q0: [0, 45*deg, 180*deg, 0, 45*deg, 90*deg]\n  duration: 0.2\n  table: [0, 0.1]\n"
+    short = "simulate:\n  q0: [0, 45*deg, 180*deg]\n  duration: 0.2\n  table: [0, 0.1]\n"
     puma = _without_simulate(EXAMPLES / "puma560_table1.yaml") + short
-    other = (EXAMPLES / "puma560_table1.yaml").read_text().replace("dh: puma560", "dh: puma560_akb")
-    other = _without_simulate(other) + short
+    other = (EXAMPLES / "puma560.yaml").read_text().replace("dh: puma560", "dh: puma560_akb")
+    other = _without_simulate(other) + short.replace("180*deg]", "180*deg, 0, 45*deg, 90*deg]")
     assert main(["simulate", str(_file(tmp_path, puma, "p.yaml")), "--table", "-o", str(tmp_path / "p")]) == 0
     out = capsys.readouterr().out
     assert "paper = Table 1 of paper 001" in out and "no paper numbers" not in out
@@ -202,6 +202,8 @@ def test_table_has_paper_columns_only_for_the_paper_system(tmp_path, capsys):
     assert (tmp_path / "p_nolq" / "c").is_dir()
     row = next(l for l in out.splitlines() if l.startswith("   +10%"))
     assert row.split()[3] == "0.46"  # the paper's position error with LQ at +10 %, mm
+    mac_mm, paper_mm, ratio = (float(v) for v in row.split()[2:5])
+    assert ratio == pytest.approx(mac_mm / paper_mm, abs=0.006)  # mac / paper, two decimals
     assert main(["simulate", str(_file(tmp_path, other, "o.yaml")), "--table", "-o", str(tmp_path / "o")]) == 0
     out = capsys.readouterr().out
     assert "no paper numbers for this system" in out and "paper =" not in out

@@ -362,7 +362,7 @@ def _sample(reference, times: np.ndarray, rmax: int, ny: int) -> np.ndarray:
 
 def simulate_fast(controller, system, reference, q0, qd0=None, *, duration: float = 2.0, dt: float = 1e-3,
                   rate: float | None = 1000.0, perturbation: float = 0.0, x0=None, params=None,
-                  fallback: bool = True, dynamics: str = "generated") -> SimResult:
+                  fallback: bool = True, dynamics: str = "generated", torque_scale: float = 1.0) -> SimResult:
     """:func:`mac.harness.simulate.simulate` (same arguments, same :class:`SimResult`) with the
     loop in C++: one call per run.  Cases the compiled loop does not cover
     (:func:`fallback_reason`: float controllers, sensor-reading controllers) run the Python
@@ -382,8 +382,8 @@ def simulate_fast(controller, system, reference, q0, qd0=None, *, duration: floa
         if not fallback:
             raise
         return simulate(controller, system, reference, q0, qd0, duration=duration, dt=dt, rate=rate,
-                        perturbation=perturbation, x0=x0, params=params)
-    return loop.run(perturbation=perturbation, params=params)
+                        perturbation=perturbation, x0=x0, params=params, torque_scale=torque_scale)
+    return loop.run(perturbation=perturbation, params=params, torque_scale=torque_scale)
 
 
 class CompiledLoop:
@@ -503,10 +503,26 @@ class CompiledLoop:
             *[ctypes.cast(getattr(lib, f"mac_plant_{what}{a}"), ctypes.c_void_p)
               for a in range(len(plant.arms)) for what in ("aba", "tool")])
 
-    def run(self, perturbation: float = 0.0, params=None) -> SimResult:
-        """One closed loop on the plant with `perturbation` / `params` (:func:`simulate`'s)."""
+    def run(self, perturbation: float = 0.0, params=None, torque_scale: float = 1.0) -> SimResult:
+        """One closed loop on the plant with `perturbation` / `params` / `torque_scale`
+        (:func:`simulate`'s).
+
+        An actuator gain s (torque-driven free arms) runs as the equivalent plant: M qdd + C qd
+        + g + tau_f = s u is (M qdd + C qd + g + tau_f) / s = u, every link inertia (mass, rotor
+        armature) and the friction divided by s; the records' tau is the delivered s u."""
         system, nu, ny, nref, steps, sub = self.system, self.nu, self.ny, self.nref, self.steps, self.sub
-        plant = self._make_plant(perturbation, params)
+        if torque_scale != 1.0:
+            plant = make_plant(system, perturbation, params, torque_scale=torque_scale)
+            for a in plant.arms:
+                for j in range(1, a.model.njoints):
+                    I = a.model.inertias[j]
+                    a.model.inertias[j] = pin.Inertia(I.mass / torque_scale, I.lever, I.inertia / torque_scale)
+                a.model.armature = np.asarray(a.model.armature) / torque_scale
+                a.data = a.model.createData()
+            if plant.friction is not None:
+                plant.friction = tuple(f / torque_scale for f in plant.friction)
+        else:
+            plant = self._make_plant(perturbation, params)
         s0 = np.ascontiguousarray(plant.initial_state(self.q0, self.qd0, self.x0), float)
         cfg = _plant_config(plant, system)
         gen = self._generated(plant)
@@ -528,7 +544,10 @@ class CompiledLoop:
         t_loop = time.perf_counter() - t_loop
         if rc != 0:
             raise RuntimeError(err.value.decode(errors="replace"))
-        return self._result(plant, S, U, Y, YD, status, drift, internal, t_loop)
+        res = self._result(plant, S, U, Y, YD, status, drift, internal, t_loop)
+        if torque_scale != 1.0:
+            res.tau = torque_scale * U
+        return res
 
     def _result(self, plant, S, U, Y, YD, status, drift, internal, t_loop) -> SimResult:
         """The records, as simulate's plant methods compute them (the same numpy operations)."""

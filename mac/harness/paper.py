@@ -1,4 +1,4 @@
-"""Published numbers the harness prints beside its own.
+"""Published numbers the harness prints beside its own, and the calibration of Table 1's setup.
 
 Table 1 of seed 001 (Bejczy & Tarn, *Robot control as a system control problem*): one PUMA
 560 along a planned trajectory, dynamic-model parameter errors 0 to 30 %, max position and
@@ -7,15 +7,30 @@ table is rough: the column order of the signs follows the header as printed
 (0, -5, +5, -10, +10, -20, +20, -30, +30 %), the value read as "3.~O" is 3.10 and
 "o1.6ol .1 .65" is 4.64, 4.65 (consistent with the errors growing linearly with the
 parameter error, as every other column does).
+
+The paper leaves the trajectory, the gains, the LQ weights, the initial offset and the
+controller's rate unstated.  :func:`calibrate_table1` fits the unknowns that shape the exact
+model's errors -- the poles' omega_n and the control rate (on the 0 % column without LQ),
+then the LQ weights q and q_rate (on the 0 % column with LQ) -- and nothing else; every
+other column is then a prediction (:func:`run_table1`).  The assumptions are listed in
+``examples/puma560_table1.yaml`` and the README.
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Callable, Sequence
+
+import numpy as np
 
 if TYPE_CHECKING:
     from ..describe import System
+    from .simulate import SimResult
 
-__all__ = ["TABLE1", "is_paper_system", "table1_row", "table_lines"]
+__all__ = ["TABLE1", "CELLS", "Calibration", "band", "calibrate_table1", "cells", "is_paper_system",
+           "ratios", "run_table1", "table1_row", "table_lines", "with_design"]
 
 TABLE1 = {
     "errors": (0.0, -0.05, 0.05, -0.10, 0.10, -0.20, 0.20, -0.30, 0.30),
@@ -34,15 +49,228 @@ def table1_row(error: float) -> dict | None:
     return None
 
 
+#: Table 1's rows in the order of :func:`cells`: (key of TABLE1, label, unit)
+CELLS = (("position_with_lq_mm", "position LQ", "mm"), ("position_without_lq_mm", "position no LQ", "mm"),
+         ("velocity_with_lq_mm_s", "velocity LQ", "mm/s"), ("velocity_without_lq_mm_s", "velocity no LQ", "mm/s"))
+
+
 def is_paper_system(system: "System") -> bool:
-    """Whether Table 1 applies: one arm, the built-in ``puma560`` DH table (the PUMA 560 of
-    the paper), ``task_space`` with the pose output (``orientation: zyx``).
+    """Whether Table 1 applies: one arm, ``task_space``, and the PUMA 560 of the paper: the
+    built-in ``puma560_3dof`` table (its first three joints, as the paper simulates it) with
+    the position output (``orientation: none``), or the six-joint ``puma560`` with the pose
+    output (``orientation: zyx``).
 
     The table's numbers belong to that arm only; beside any other system they would read as a
     comparison that was never made.
     """
-    return (len(system.arms) == 1 and system.arms[0].source == "dh:puma560"
-            and system.controller.formulation == "task_space" and system.task.orientation == "zyx")
+    if len(system.arms) != 1 or system.controller.formulation != "task_space":
+        return False
+    pair = (system.arms[0].source, system.task.orientation)
+    return pair in (("dh:puma560_3dof", "none"), ("dh:puma560", "zyx"))
+
+
+def cells(with_lq: "SimResult", without: "SimResult") -> np.ndarray:
+    """mac's four Table 1 cells of one column, in :data:`CELLS` order: max position error
+    with and without LQ (mm), max velocity error with and without LQ (mm/s), each over the
+    run's ``window`` (:attr:`SimResult.window`)."""
+    return np.array([1e3 * with_lq.max_position_error(), 1e3 * without.max_position_error(),
+                     1e3 * with_lq.max_velocity_error(), 1e3 * without.max_velocity_error()])
+
+
+def ratios(with_lq: dict, without: dict) -> dict:
+    """mac / paper per cell: {error: (4,) in :data:`CELLS` order} for the errors the paper has."""
+    out = {}
+    for p, a in with_lq.items():
+        row = table1_row(p)
+        if row is not None:
+            out[p] = cells(a, without[p]) / np.array([row[k] for k, _, _ in CELLS])
+    return out
+
+
+def band(with_lq: dict, without: dict, *, nonzero: bool = True) -> float:
+    """The factor every cell lies within: max over the cells of max(ratio, 1 / ratio)
+    (`nonzero`: the predicted columns only, the 0 % column being the calibrated one)."""
+    r = np.array([v for p, v in ratios(with_lq, without).items() if p != 0 or not nonzero])
+    return float(np.max(np.maximum(r, 1.0 / r)))
+
+
+def with_design(system: "System", *, omega_n: float | None = None, rate: float | None = None,
+                q: float | None = None, q_rate: float | None = None, lq: bool = True) -> "System":
+    """`system` with the calibrated unknowns replaced (None keeps the file's); ``lq=False``
+    switches the LQ loop off (the table's second controller)."""
+    c, sim = system.controller, system.simulation
+    if omega_n is not None:
+        c = dataclasses.replace(c, omega_n=float(omega_n))
+    if not lq:
+        c = dataclasses.replace(c, lq=None)
+    elif q is not None or q_rate is not None:
+        w = dict(c.lq or {"q": 100.0, "r": 0.01, "horizon": None})
+        w.update({k: float(v) for k, v in (("q", q), ("q_rate", q_rate)) if v is not None})
+        c = dataclasses.replace(c, lq=w)
+    if rate is not None:
+        sim = dataclasses.replace(sim, rate=float(rate))
+    return dataclasses.replace(system, controller=c, simulation=sim)
+
+
+def run_table1(system: "System", outdir: str | Path, errors: Sequence[float] | None = None, *,
+               fast: bool = True, log: Callable[[str], None] | None = None) -> tuple[dict, dict]:
+    """Table 1's runs: the file's controller with and without the LQ loop (compiled into
+    `outdir` and ``outdir_nolq``), the ``simulate:`` block at every plant parameter error.
+
+    Parameters
+    ----------
+    system : System
+        With a ``simulate:`` block (``window``: where the errors are taken).
+    outdir : path
+    errors : sequence of float or None
+        Relative plant parameter errors (None: ``simulate.table``).
+    fast : bool
+        The compiled loop (:mod:`mac.harness.fastsim`).
+
+    Returns
+    -------
+    with_lq, without : dict of float to SimResult
+    """
+    from ..compiler import compile as compile_system
+    from .simulate import run_scenario
+
+    outdir = Path(outdir)
+    errors = tuple(system.simulation.table if errors is None else errors)
+    quiet = log or (lambda m: None)
+    out = []
+    for on in (True, False):
+        s = system if on else with_design(system, lq=False)
+        ctrl = compile_system(s, outdir if on else outdir.with_name(outdir.name + "_nolq"), log=quiet)
+        out.append({p: run_scenario(ctrl, s, p, fast=fast) for p in errors})
+    return out[0], out[1]
+
+
+@dataclass
+class Calibration:
+    """:func:`calibrate_table1`'s result.
+
+    Attributes
+    ----------
+    omega_n : float
+        rad/s, the poles' natural frequency (zeta as the file's).
+    rate : float
+        Hz, the control rate (zero-order hold), 1 / (k dt).
+    q, q_rate : float
+        LQ weights (r as the file's).
+    zero : (4,) ndarray
+        mac's 0 % column with these values, :data:`CELLS` order (mm, mm/s).
+    log : list of str
+        One line per evaluation of the fit.
+    """
+    omega_n: float
+    rate: float
+    q: float
+    q_rate: float
+    zero: np.ndarray
+    log: list[str] = field(default_factory=list)
+
+    def ratios(self) -> np.ndarray:
+        """mac / paper of the 0 % column, (4,)."""
+        return self.zero / np.array([TABLE1[k][0] for k, _, _ in CELLS])
+
+
+def _misfit(mine: Sequence[float], paper: Sequence[float]) -> float:
+    """Sum of squared log ratios (a non-finite or unstable run: infinity)."""
+    mine = np.asarray(mine, dtype=float)
+    if not np.all(np.isfinite(mine)) or np.any(mine <= 0):
+        return math.inf
+    return float(np.sum(np.log(mine / np.asarray(paper, dtype=float)) ** 2))
+
+
+def calibrate_table1(system: "System", workdir: str | Path, *,
+                     omegas: Sequence[float] = (10.0, 12.5, 15.0, 17.5, 20.0, 22.5, 25.0, 30.0),
+                     periods: Sequence[int] = tuple(range(1, 21)),
+                     print_: Callable[[str], None] | None = None) -> Calibration:
+    """Fit Table 1's unknown gains and rate on its 0 % column (the exact plant) only.
+
+    Two stages, each on the two cells it alone determines (sum of squared log ratios
+    mac / paper):
+
+    1. without LQ (position 0.027 mm, velocity 0.053 mm/s): the poles' omega_n (zeta fixed
+       by the file) and the control rate 1 / (k dt), k in `periods` (the zero-order hold is
+       what leaves an error on the exact plant: its torque is up to one period old); a grid
+       over `omegas` x `periods`, then omega_n refined by a bounded scalar search at the best
+       rate;
+    2. with LQ (0.008 mm, 0.024 mm/s), omega_n and the rate fixed: the LQ weights q and
+       q_rate (Q = diag(q, q_rate), r as the file's; 001 eq. 14 leaves Q free), Nelder-Mead
+       on (log10 q, log10(1 + q_rate)).
+
+    The nonzero columns are not read.
+
+    Parameters
+    ----------
+    system : System
+        The table's system file (its ``simulate:`` block: trajectory, offset, window, dt).
+    workdir : path
+        Where the trial controllers are compiled (one folder per design).
+    omegas : sequence of float
+        rad/s, the grid of stage 1.
+    periods : sequence of int
+        Control periods in RK4 steps (rate = 1 / (k dt)).
+    print_ : callable or None
+        Receives one line per evaluation.
+
+    Returns
+    -------
+    Calibration
+    """
+    from scipy.optimize import minimize, minimize_scalar
+
+    from ..compiler import compile as compile_system
+    from .simulate import run_scenario
+
+    workdir = Path(workdir)
+    say = print_ or (lambda m: None)
+    log: list[str] = []
+    dt = system.simulation.dt
+    paper = np.array([TABLE1[k][0] for k, _, _ in CELLS])
+    built: dict[tuple, object] = {}
+
+    def controller(s: "System", key: tuple):
+        if key not in built:
+            built[key] = compile_system(s, workdir / f"c{len(built)}", log=lambda m: None)
+        return built[key]
+
+    def zero(w: float, k: int, q: float | None = None, qr: float | None = None) -> np.ndarray:
+        """mac's cells at 0 %: (pos, vel) without LQ, or with LQ (q, qr given)."""
+        on = q is not None
+        s = with_design(system, omega_n=w, rate=1.0 / (k * dt), q=q, q_rate=qr, lq=on)
+        r = run_scenario(controller(s, (w, q, qr)), s, 0.0, fast=True)
+        v = np.array([1e3 * r.max_position_error(), 1e3 * r.max_velocity_error()])
+        line = (f"omega_n {w:7.4g} rad/s, rate {1.0 / (k * dt):7.4g} Hz"
+                + (f", q {q:9.4g}, q_rate {qr:9.4g}" if on else ", no LQ")
+                + f": position {v[0]:.3g} mm, velocity {v[1]:.3g} mm/s")
+        log.append(line)
+        say(line)
+        return v
+
+    # stage 1: omega_n and the rate, on the no-LQ cells
+    best = (math.inf, None, None)
+    for w in omegas:
+        for k in periods:
+            m = _misfit(zero(w, k), paper[[1, 3]])
+            if m < best[0]:
+                best = (m, w, k)
+    _, w0, k0 = best
+    lo, hi = min(omegas), max(omegas)
+    res = minimize_scalar(lambda lw: _misfit(zero(math.exp(lw), k0), paper[[1, 3]]),
+                          bounds=(math.log(max(lo, 0.8 * w0)), math.log(min(hi, 1.25 * w0))),
+                          method="bounded", options={"xatol": 1e-3})
+    w_fit = float(f"{math.exp(res.x):.3g}")
+    # stage 2: the LQ weights, on the LQ cells
+    lqw = lambda x: (10.0 ** x[0], max(10.0 ** x[1] - 1.0, 0.0))
+    res2 = minimize(lambda x: _misfit(zero(w_fit, k0, *lqw(x)), paper[[0, 2]]), x0=np.array([6.0, 3.0]),
+                    method="Nelder-Mead", options={"xatol": 0.02, "fatol": 1e-4, "maxfev": 40})
+    q_fit, qr_fit = (float(f"{v:.2g}") for v in lqw(res2.x))
+    with_cells = zero(w_fit, k0, q_fit, qr_fit)
+    without_cells = zero(w_fit, k0)
+    zero_col = np.array([with_cells[0], without_cells[0], with_cells[1], without_cells[1]])
+    return Calibration(omega_n=w_fit, rate=1.0 / (k0 * dt), q=q_fit, q_rate=qr_fit, zero=zero_col, log=log)
 
 
 def table_lines(with_lq: dict, without: dict, paper: bool) -> list[str]:
@@ -53,9 +281,9 @@ def table_lines(with_lq: dict, without: dict, paper: bool) -> list[str]:
     with_lq, without : dict of float to SimResult
         Runs by plant parameter error, with and without the LQ loop.
     paper : bool
-        True for the paper's system (:func:`is_paper_system`): Table 1's columns beside
-        mac's; otherwise mac's own columns (adding the ZYX angle error) and a line saying
-        that the paper has no numbers for this system.
+        True for the paper's system (:func:`is_paper_system`): per cell of Table 1 mac's
+        number, the paper's and the ratio mac / paper; otherwise mac's own columns (adding
+        the ZYX angle error) and a line saying that the paper has no numbers for this system.
 
     Returns
     -------
@@ -64,18 +292,24 @@ def table_lines(with_lq: dict, without: dict, paper: bool) -> list[str]:
     """
     f = lambda x: f"{x:8.3g}"
     if paper:
-        lines = ["max errors along the trajectory; paper = Table 1 of paper 001 (one PUMA 560)",
-                 f"{'error':>7} | {'position (mm)':^35} | {'velocity (mm/s)':^35}",
-                 f"{'':>7} | {'LQ':>8} {'paper':>8} {'no LQ':>8} {'paper':>8} | "
-                 f"{'LQ':>8} {'paper':>8} {'no LQ':>8} {'paper':>8}"]
+        head = " | ".join(f"{lab + ' (' + unit + ')':^22}" for _, lab, unit in CELLS)
+        lines = ["max errors along the trajectory; paper = Table 1 of paper 001 (one PUMA 560); "
+                 "ratio = mac / paper",
+                 f"{'error':>7} | {head}".rstrip(),
+                 f"{'':>7} | " + " | ".join(f"{'mac':>8} {'paper':>6} {'ratio':>6}" for _ in CELLS)]
         for p, a in with_lq.items():
-            b = without[p]
-            pr = table1_row(p) or {}
-            g = lambda k: f(pr[k]) if k in pr else "       -"
-            lines.append(f"{p:+7.0%} | {f(1e3 * a.max_position_error())} {g('position_with_lq_mm')} "
-                         f"{f(1e3 * b.max_position_error())} {g('position_without_lq_mm')} | "
-                         f"{f(1e3 * a.max_velocity_error())} {g('velocity_with_lq_mm_s')} "
-                         f"{f(1e3 * b.max_velocity_error())} {g('velocity_without_lq_mm_s')}")
+            mine = cells(a, without[p])
+            pr = table1_row(p)
+            parts = []
+            for (k, _, _), m in zip(CELLS, mine):
+                if pr is None:
+                    parts.append(f"{f(m)} {'-':>6} {'-':>6}")
+                else:
+                    parts.append(f"{f(m)} {pr[k]:6.3g} {m / pr[k]:6.2f}")
+            lines.append(f"{p:+7.0%} | " + " | ".join(parts))
+        if any(table1_row(p) is not None and p != 0 for p in with_lq):
+            lines.append(f"predicted columns (all but 0 %): every cell within a factor "
+                         f"{band(with_lq, without):.3g} of the paper's")
         return lines
     angles = any(r.max_orientation_error() is not None for r in with_lq.values())
     lines = ["no paper numbers for this system (Table 1 of paper 001 is one PUMA 560: the built-in "

@@ -13,7 +13,7 @@ plant                      state ``x`` the controller reads  input ``u``
 :class:`FlexibleClosedChainPlant`  ``[q, qd, theta, theta_d]``  link-side motor torques
 =========================  ================================  ===============================
 
-The models are the contract's (``/work/shared/DESIGN.md``, Extensions; 001 eq. 2, 004):
+The models are the contract's (the design brief's Extensions; 001 eq. 2, 004):
 
 * motors: ``(M(q) + G^2 Jm) qdd + C qd + g(q) + G^2 B qd = G kt i`` and
   ``L di/dt = u - R i - ke G qd``; with L = 0 on every joint ``i = (u - ke G qd) / R``;
@@ -296,10 +296,18 @@ class Plant(PinocchioSystem, _StatePlant):
     params : mapping or None
         The links' actual parameters (:func:`nominal_params`'s layout, absolute values),
         applied after `perturbation`; absent keys keep the (perturbed) model's values.
+    torque_scale : float
+        The actuators deliver ``torque_scale * u`` (an actuator gain the controller does not
+        model: 001's available torque set lower than the nominal); 1 is exact.
     """
 
-    def __init__(self, system: System, perturbation: float = 0.0, params=None) -> None:
+    torque_scale: float = 1.0
+
+    def __init__(self, system: System, perturbation: float = 0.0, params=None, torque_scale: float = 1.0) -> None:
         super().__init__(system)
+        if not (np.isfinite(torque_scale) and torque_scale > 0):
+            raise ValueError(f"torque_scale: expected a gain > 0, got {torque_scale!r}")
+        self.torque_scale = float(torque_scale)
         if perturbation:
             s = 1.0 + perturbation
             for a in self.arms:
@@ -319,6 +327,10 @@ class Plant(PinocchioSystem, _StatePlant):
     def param_slots(self) -> dict:
         """{arm name: (its pin.Model, the joint ids of its links)} (``params``' layout)."""
         return {a.arm.name: (a.model, list(range(1, a.model.njoints))) for a in self.arms}
+
+    def joint_torque(self, s: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """The torques on the links' joints (nq,): the actuators' ``torque_scale * u``."""
+        return u if self.torque_scale == 1.0 else self.torque_scale * np.asarray(u, dtype=float)
 
     def acceleration(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Forward dynamics qdd = ABA(q, qd, tau - friction), stacked over the arms."""
@@ -1013,7 +1025,8 @@ class FlexibleClosedChainPlant(ClosedChainPlant):
         return {"theta": e[:self.nth].copy(), "theta_d": e[self.nth:].copy()}
 
 
-def make_plant(system: System, perturbation: float = 0.0, params=None, contact=None):
+def make_plant(system: System, perturbation: float = 0.0, params=None, contact=None,
+               torque_scale: float = 1.0):
     """The plant of `system`: by :func:`mac.laws.actuation` and whether the arms hold an object.
 
     `perturbation` scales the links' (and the object's) masses and inertias by 1 + p;
@@ -1021,11 +1034,17 @@ def make_plant(system: System, perturbation: float = 0.0, params=None, contact=N
     ``{arm: {"mass": (n,), "com": (n, 3), "inertia": (n, 3, 3)}, "object": {"mass", "com",
     "inertia"}}``, absolute, the model's link frames; absent keys keep the model's value);
     `contact`: keyword arguments of :class:`ContactPlant` (``environment``, ``sensor_noise``,
-    ``sensor_bias``, ``seed``) for a system with an environment or sensors."""
+    ``sensor_bias``, ``seed``) for a system with an environment or sensors; `torque_scale`:
+    the actuators' gain of a torque-driven free arm's :class:`Plant` (ValueError elsewhere)."""
     from ..laws import actuation, formulation
 
     act = actuation(system)
     closed = formulation(system).holds_object
+    if torque_scale != 1.0:
+        if closed or act != "torque" or system.environment or system.sensors or contact:
+            raise ValueError("torque_scale: an actuator gain is simulated for torque-driven free "
+                             "arms without contact (Plant) only")
+        return Plant(system, perturbation, params, torque_scale)
     if closed:
         if act == "voltage":
             raise ValueError("a closed chain of voltage-driven arms has no plant yet (the motor "

@@ -100,6 +100,10 @@ class SimResult:
         bias), per sensor [f, m] at its origin, world axes (N, N m).  The force rows of y are
         n_c k d with the plant's k: the spring force in contact, k times the (negative) height
         above the surface off it -- what the force channel tracks.
+    window : (float, float) or None
+        [t0, t1] (s): the ``max_*`` errors are taken over the samples with t0 <= t <= t1
+        (``simulate.window``: 001's errors along the trajectory, after the arm has converged
+        from its initial offset); None: every sample.
     """
     t: np.ndarray
     q: np.ndarray
@@ -127,12 +131,22 @@ class SimResult:
     wrench: np.ndarray | None = None
     force_rows: np.ndarray | None = None
     box: np.ndarray | None = None
+    window: tuple[float, float] | None = None
+
+    def _in_window(self, x: np.ndarray) -> np.ndarray:
+        """The rows of `x` (K, ...) sampled inside :attr:`window` (all rows without one)."""
+        if self.window is None:
+            return x
+        t0, t1 = self.window
+        return x[(self.t >= t0 - 1e-12) & (self.t <= t1 + 1e-12)]
 
     def max_force_error(self) -> float | None:
-        """Largest |error| of any force output after the first sample, N (None without)."""
+        """Largest |error| of any force output after the first sample (or in the
+        :attr:`window`), N (None without)."""
         if self.force_rows is None or not len(self.force_rows):
             return None
-        return float(np.abs(self.e[1:, self.force_rows]).max())
+        e = self.e[1:] if self.window is None else self._in_window(self.e)
+        return float(np.abs(e[:, self.force_rows]).max())
 
     def peak_current(self) -> tuple[float, int, int] | None:
         """(max |i| in A, sample, joint) over the run; None without motor currents."""
@@ -143,12 +157,14 @@ class SimResult:
         return None if self.theta is None else _peak(self.theta - self.q)
 
     def max_position_error(self) -> float:
-        """Largest Euclidean position error of any arm's tip over the run, m."""
-        return self._max_norm(self.e)
+        """Largest Euclidean position error of any arm's tip over the run (or its
+        :attr:`window`), m."""
+        return self._max_norm(self._in_window(self.e))
 
     def max_velocity_error(self) -> float:
-        """Largest Euclidean linear velocity error of any arm's tip over the run, m/s."""
-        return self._max_norm(self.ed)
+        """Largest Euclidean linear velocity error of any arm's tip over the run (or its
+        :attr:`window`), m/s."""
+        return self._max_norm(self._in_window(self.ed))
 
     def final_position_error(self) -> float:
         """Euclidean position error at the last sample, largest over the frames, m."""
@@ -166,13 +182,13 @@ class SimResult:
     def max_orientation_error(self) -> float | None:
         """Largest Euclidean norm of any frame's angle error (ZYX or yaw) over the run, rad
         (None without angle outputs)."""
-        rows = self.angle_rows()
-        return float(max(np.max(np.linalg.norm(self.e[:, r], axis=1)) for r in rows)) if rows else None
+        rows, e = self.angle_rows(), self._in_window(self.e)
+        return float(max(np.max(np.linalg.norm(e[:, r], axis=1)) for r in rows)) if rows else None
 
     def max_orientation_rate_error(self) -> float | None:
         """Largest Euclidean norm of any frame's angle-rate error over the run, rad/s."""
-        rows = self.angle_rows()
-        return float(max(np.max(np.linalg.norm(self.ed[:, r], axis=1)) for r in rows)) if rows else None
+        rows, ed = self.angle_rows(), self._in_window(self.ed)
+        return float(max(np.max(np.linalg.norm(ed[:, r], axis=1)) for r in rows)) if rows else None
 
     def _max_norm(self, x: np.ndarray) -> float:
         return float(max(np.max(np.linalg.norm(x[:, r], axis=1)) for r in self.position_rows))
@@ -187,7 +203,8 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
              qd0: Sequence[float] | None = None, *, duration: float = 2.0, dt: float = 1e-3,
              rate: float | None = 1000.0, perturbation: float = 0.0,
              x0: Sequence[float] | None = None, params=None, environment=None,
-             sensor_noise=0.0, sensor_bias=None, seed: int = 0, box=None) -> SimResult:
+             sensor_noise=0.0, sensor_bias=None, seed: int = 0, box=None,
+             torque_scale: float = 1.0) -> SimResult:
     """Run `controller` (a :class:`mac.Controller`) on the Pinocchio plant of `system`.
 
     The plant is :func:`mac.harness.plants.make_plant`'s (rigid torque-driven arms, DC
@@ -237,6 +254,9 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
         The environment's planes are the faces of a free box the arms squeeze
         (:class:`mac.harness.plants.BoxPlant`: mass, inertia, pose, tangential stiffness);
         ``SimResult.box`` records its pose.
+    torque_scale : float
+        The plant's actuators deliver torque_scale x u (torque-driven free arms,
+        :class:`mac.harness.plants.Plant`); ``SimResult.tau`` is the delivered torque.
     """
     from ..laws import actuation
 
@@ -245,7 +265,7 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
     contact = {"environment": environment, "sensor_noise": sensor_noise, "sensor_bias": sensor_bias,
                "seed": seed, "box": box}
     plant = make_plant(system, perturbation, params, contact if environment or np.any(sensor_noise)
-                       or sensor_bias is not None or box is not None else None)
+                       or sensor_bias is not None or box is not None else None, torque_scale=torque_scale)
     nmeas = int(getattr(controller, "nmeas", 0) or 0)
     if nmeas != getattr(plant, "nmeas", 0):
         raise ValueError(f"the controller reads {nmeas} sensor values, the plant of {system.name} has "
@@ -386,7 +406,9 @@ def run_scenario(controller, system: System, perturbation: float | None = None, 
     (a conditioned start and a small move, 2 s at 1 kHz; raises :class:`NoDefaultError`
     when there is none).  The motors' states start at :func:`simulate`'s defaults unless
     `x0` (the full measured state) is given; the reference has as many derivatives as the
-    controller's largest relative degree (:func:`scenario_reference`).  ``fast``: the
+    controller's largest relative degree (:func:`scenario_reference`).  The block's
+    ``torque_scale`` goes to the plant and its ``window`` to the result (the interval of the
+    ``max_*`` errors).  ``fast``: the
     compiled loop (:func:`mac.harness.fastsim.simulate_fast`, which runs this module's loop
     for what it does not cover)."""
     import dataclasses
@@ -408,8 +430,11 @@ def run_scenario(controller, system: System, perturbation: float | None = None, 
     run = simulate
     if fast:
         from .fastsim import simulate_fast as run
-    return run(controller, system, scenario_reference(system, q0, order), q0, qd0,
-               duration=sim.duration, dt=sim.dt, rate=sim.rate, perturbation=p, x0=x0)
+    extra = {} if sim.torque_scale == 1.0 else {"torque_scale": sim.torque_scale}
+    r = run(controller, system, scenario_reference(system, q0, order), q0, qd0,
+            duration=sim.duration, dt=sim.dt, rate=sim.rate, perturbation=p, x0=x0, **extra)
+    r.window = sim.window
+    return r
 
 
 # ----------------------------------------------------------------------------- defaults
@@ -754,7 +779,8 @@ def report(result: SimResult, system: System) -> list[str]:
     r = result
     lines = [f"  max position error {1e3 * r.max_position_error():.3g} mm, "
              f"max velocity error {1e3 * r.max_velocity_error():.3g} mm/s, "
-             f"final position error {1e3 * r.final_position_error():.3g} mm"]
+             f"final position error {1e3 * r.final_position_error():.3g} mm"
+             + (f" (max over {r.window[0]:g}-{r.window[1]:g} s, simulate.window)" if r.window else "")]
     if r.max_orientation_error() is not None:
         what = "yaw" if system.task.orientation == "planar" else "ZYX angle"
         lines.append(f"  max {what} error {1e3 * r.max_orientation_error():.3g} mrad, "

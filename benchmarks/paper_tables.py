@@ -1,0 +1,53 @@
+"""Table 1 of paper 001 (one PUMA 560): calibrate the unknowns on the 0 % column, then run
+every column as a prediction and print it beside the paper with mac / paper per cell.
+
+    python benchmarks/paper_tables.py [--system examples/puma560_table1.yaml] [--no-fit]
+
+The fit (:func:`mac.harness.paper.calibrate_table1`, a few minutes on 2 cores: about 60
+controllers compiled) sets the poles' omega_n and the control rate on the 0 % column without
+LQ, then the LQ weights q, q_rate on the 0 % column with LQ; it reads no other column.  It
+prints the values to write into the system file; ``--no-fit`` runs the file's values as they
+are (what ``mac simulate examples/puma560_table1.yaml --table`` prints).
+"""
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import mac
+from mac.harness.paper import band, calibrate_table1, run_table1, table_lines, with_design
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--system", default=str(ROOT / "examples" / "puma560_table1.yaml"))
+    ap.add_argument("--no-fit", action="store_true", help="run the file's gains and rate as they are")
+    ap.add_argument("--quiet", action="store_true", help="do not print every evaluation of the fit")
+    args = ap.parse_args()
+    system = mac.load_system(args.system)
+    c, sim = system.controller, system.simulation
+    with tempfile.TemporaryDirectory() as tmp:
+        t = time.perf_counter()
+        if not args.no_fit:
+            cal = calibrate_table1(system, Path(tmp) / "fit", print_=None if args.quiet else print)
+            print(f"\nfitted on the 0 % column ({time.perf_counter() - t:.0f} s): omega_n = {cal.omega_n:g} rad/s "
+                  f"(zeta {c.zeta:g}), rate = {cal.rate:g} Hz (dt {sim.dt:g} s), LQ q = {cal.q:g}, "
+                  f"q_rate = {cal.q_rate:g} (r {c.lq['r']:g})")
+            print("0 % column, mac / paper: " + ", ".join(f"{x:.3g}" for x in cal.ratios()))
+            print(f"file's values: omega_n = {c.omega_n:g}, rate = {sim.rate:g}, q = {c.lq['q']:g}, "
+                  f"q_rate = {c.lq.get('q_rate', c.lq['q']):g}")
+            system = with_design(system, omega_n=cal.omega_n, rate=cal.rate, q=cal.q, q_rate=cal.q_rate)
+        with_lq, without = run_table1(system, Path(tmp) / "table")
+        print()
+        print("\n".join(table_lines(with_lq, without, True)))
+        print(f"every predicted cell (nonzero columns) within a factor {band(with_lq, without):.3g} "
+              f"of the paper; the calibrated 0 % column within "
+              f"{band({0.0: with_lq[0.0]}, {0.0: without[0.0]}, nonzero=False):.3g}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,181 @@
+"""Table 1 of seed 001 reproduced: the paper's arm (puma560_3dof), the simulate: keys the setup
+needs (window, torque_scale, lq.q_rate), the table's format, and every cell of the table
+against the paper's numbers (slow)."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import yaml
+
+import mac
+from mac.errors import DescribeError
+from mac.harness.paper import CELLS, TABLE1, band, is_paper_system, ratios, run_table1, table_lines
+
+from conftest import EXAMPLES
+
+TABLE_FILE = EXAMPLES / "puma560_table1.yaml"
+
+
+def _doc(**simulate) -> dict:
+    doc = yaml.safe_load(TABLE_FILE.read_text())
+    doc["simulate"].update(simulate)
+    return doc
+
+
+def test_puma560_3dof_is_the_six_joint_arm_with_the_wrist_locked(rng):
+    """M(q), C(q, qd) qd + g(q) and the wrist centre of puma560_3dof equal the first three rows
+    of puma560's at q4 = q5 = q6 = 0 (links 3-6 folded into one body by the parallel-axis
+    theorem, 10 digits in the table)."""
+    three = mac.build_model(mac.load_system(EXAMPLES / "puma560_3dof.yaml"))
+    six = mac.build_model(mac.load_system(EXAMPLES / "puma560.yaml"))
+    name = mac.load_system(EXAMPLES / "puma560.yaml").arms[0].name
+    for _ in range(5):
+        q, qd = rng.uniform(-2, 2, 3), rng.uniform(-2, 2, 3)
+        q6, qd6 = np.r_[q, 0, 0, 0], np.r_[qd, 0, 0, 0]
+        M6 = six.mass_matrix(q6)
+        assert np.abs(three.mass_matrix(q) - M6[:3, :3]).max() < 1e-9 * np.abs(M6).max()
+        assert np.abs(three.bias(q, qd) - six.bias(q6, qd6)[:3]).max() < 1e-8
+        # the output of puma560_3dof.yaml is the wrist centre: frame 4's origin of the six-joint arm
+        T = six.tip_pose(q6, name) @ np.linalg.inv(_flange_in_frame4())
+        assert np.abs(three.output(q) - T[:3, 3]).max() < 1e-12
+
+
+def _flange_in_frame4() -> np.ndarray:
+    """The six-joint tip (frame 6) in frame 4 at q5 = q6 = 0: the wrist's d5 = d6 = 0, so only
+    the rotations Rx(-pi/2) Rx(0): the origins coincide."""
+    R = np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])
+    out = np.eye(4)
+    out[:3, :3] = R
+    return out
+
+
+def test_the_table_example_is_the_paper_system():
+    system = mac.load_system(TABLE_FILE)
+    assert is_paper_system(system) and system.task.orientation == "none" and system.nq == 3
+    assert system.simulation.window == (10.0, 16.0) and system.simulation.torque_scale == 1.0
+    assert system.controller.lq["q_rate"] < system.controller.lq["q"]
+    # a six-joint PUMA 560 with position outputs is no system of the paper's
+    other = dataclasses.replace(system, task=dataclasses.replace(system.task, orientation="none"),
+                                arms=mac.load_system(EXAMPLES / "puma560.yaml").arms)
+    assert not is_paper_system(other)
+
+
+@pytest.mark.parametrize("key, value, message", [
+    ("window", [10, 17], "simulate.window: expected [t0, t1] with 0 <= t0 < t1 <= duration (16 s); got ['10', '17']"),
+    ("window", [12, 11], "simulate.window: expected [t0, t1] with 0 <= t0 < t1 <= duration"),
+    ("window", [1], "simulate.window: expected"),
+    ("torque_scale", 0, "simulate.torque_scale: expected a number"),
+    ("torque_scale", 11, "simulate.torque_scale: expected a number"),
+])
+def test_bad_simulate_keys_name_file_key_and_expectation(system_file, key, value, message):
+    path = system_file(_doc(**{key: value}))
+    with pytest.raises(DescribeError) as exc:
+        mac.load_system(path)
+    assert str(exc.value).startswith(f"{path}: {message}"), str(exc.value)
+
+
+def test_torque_scale_is_for_torque_driven_free_arms(system_file):
+    doc = yaml.safe_load((EXAMPLES / "puma560_voltage.yaml").read_text())
+    doc.setdefault("simulate", {"q0": [0] * 6})["torque_scale"] = 0.9
+    path = system_file(doc)
+    with pytest.raises(DescribeError, match="simulate.torque_scale: expected 1 here"):
+        mac.load_system(path)
+
+
+def test_q_rate_weights_the_error_derivative():
+    """Q = diag(q, q_rate) on [e, e'] (python-control's lqr on the PD-closed channel); without
+    q_rate, Q = q I as before."""
+    import control
+
+    from mac.design import design_channel
+
+    k1, k2 = 400.0, 40.0
+    A, b = np.array([[0, 1], [-k1, -k2]]), np.array([[0], [1.0]])
+    for lq, Q in (({"q": 1e6, "q_rate": 1e3, "r": 1.0, "horizon": None}, np.diag([1e6, 1e3])),
+                  ({"q": 1e4, "r": 0.01, "horizon": None}, 1e4 * np.eye(2))):
+        K = np.asarray(control.lqr(A, b, Q, np.array([[lq["r"]]]))[0]).ravel()
+        got = design_channel(2, 1.0, 20.0, lq).lq_gain.ravel()
+        assert np.allclose(got, K, rtol=1e-9), (got, K)
+
+
+def test_torque_scale_runs_the_same_in_both_loops(tmp_path):
+    """An actuator gain of 0.8: the compiled loop's equivalent plant (inertias / 0.8) equals the
+    Python plant's 0.8 u to round-off, and the recorded torque is the delivered one."""
+    from mac.harness.fastsim import simulate_fast
+    from mac.harness.simulate import scenario_reference, simulate
+
+    system = mac.load_system(TABLE_FILE)
+    ctrl = mac.compile(system, tmp_path / "c", log=lambda m: None)
+    sim = system.simulation
+    ref = scenario_reference(system, sim.q0)
+    kw = dict(duration=0.5, dt=sim.dt, rate=sim.rate, perturbation=0.1, torque_scale=0.8)
+    a = simulate_fast(ctrl, system, ref, sim.q0, **kw)
+    b = simulate(ctrl, system, ref, sim.q0, **kw)
+    assert np.abs(a.e - b.e).max() < 1e-12 and np.abs(a.tau - b.tau).max() < 1e-9 * np.abs(b.tau).max()
+    assert np.allclose(b.tau, 0.8 * b.u)
+    exact = simulate(ctrl, system, ref, sim.q0, duration=0.5, dt=sim.dt, rate=sim.rate, perturbation=0.1)
+    assert np.abs(exact.e - b.e).max() > 1e-4  # 20 % less torque: millimetres more error
+
+
+def test_window_bounds_the_max_errors():
+    from mac.harness.simulate import SimResult
+
+    t = np.linspace(0, 2, 21)
+    e = np.zeros((21, 3))
+    e[0, 0], e[15, 1] = 0.5, 0.1  # the start (an offset) and a sample inside the window
+    r = SimResult(t=t, q=np.zeros((21, 3)), qd=np.zeros((21, 3)), tau=np.zeros((21, 3)), e=e, ed=2 * e,
+                  status=np.zeros(21, int), drift=np.zeros(21), internal=np.zeros((21, 0)),
+                  position_rows=np.array([[0, 1, 2]]))
+    assert r.max_position_error() == 0.5 and r.max_velocity_error() == 1.0
+    r.window = (1.0, 2.0)
+    assert r.max_position_error() == 0.1 and r.max_velocity_error() == pytest.approx(0.2)
+
+
+def test_table_lines_print_mac_paper_and_ratio():
+    class R:
+        def __init__(self, pos, vel):
+            self.pos, self.vel = pos, vel
+
+        def max_position_error(self):
+            return self.pos
+
+        def max_velocity_error(self):
+            return self.vel
+
+    with_lq = {0.0: R(8e-6, 24e-6), 0.1: R(0.92e-3, 0.19e-3)}
+    without = {0.0: R(27e-6, 53e-6), 0.1: R(1.55e-3, 1.22e-3)}
+    lines = table_lines(with_lq, without, True)
+    assert "ratio = mac / paper" in lines[0]
+    row = lines[4].split()
+    assert row[:5] == ["+10%", "|", "0.92", "0.46", "2.00"] and row[-3:] == ["1.22", "0.61", "2.00"]
+    assert lines[-1] == "predicted columns (all but 0 %): every cell within a factor 2 of the paper's"
+    assert band(with_lq, without) == pytest.approx(2.0)
+    assert np.allclose(ratios(with_lq, without)[0.0], 1.0)
+
+
+#: every predicted cell (the nonzero columns) within this factor of the paper's, and the
+#: calibrated 0 % column within ZERO_BAND (measured: see the README's Table 1 section)
+BAND = 1.7
+ZERO_BAND = 1.1
+
+
+@pytest.mark.slow
+def test_table1_of_seed_001_every_cell(tmp_path):
+    """The 18 runs of examples/puma560_table1.yaml (the unknowns fitted on the 0 % column by
+    benchmarks/paper_tables.py): every cell of Table 1 beside the paper's number."""
+    system = mac.load_system(TABLE_FILE)
+    with_lq, without = run_table1(system, tmp_path / "t")
+    r = ratios(with_lq, without)
+    assert set(r) == set(TABLE1["errors"])
+    lines = table_lines(with_lq, without, True)
+    print("\n".join(lines))
+    zero = np.maximum(r[0.0], 1 / r[0.0])
+    assert np.all(zero <= ZERO_BAND), (zero, lines)
+    for p, v in r.items():
+        worst = np.maximum(v, 1 / v)
+        assert np.all(worst <= BAND), (p, dict(zip([c[1] for c in CELLS], v)), lines)
+    assert band(with_lq, without) <= BAND
+    statuses = np.concatenate([x.status for d in (with_lq, without) for x in d.values()])
+    assert not statuses.any()
