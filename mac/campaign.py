@@ -260,15 +260,19 @@ def _run(controller, sc: _Scenario, loop, params: dict) -> dict:
     whose states leave the finite numbers (a diverged plant) counts as inf, with its message."""
     from .harness.simulate import simulate
 
+    sim = getattr(sc.system, "simulation", None)
+    # the simulate: block's actuator gain and interval of the max errors, as run_scenario's
+    extra = {} if sim is None or sim.torque_scale == 1.0 else {"torque_scale": sim.torque_scale}
     try:
         if loop is not None:
-            r = loop.run(params=params)
+            r = loop.run(params=params, **extra)
         else:
-            sim = sc.system.simulation
             r = simulate(controller, sc.system, sc.reference, sc.q0, sc.qd0, duration=sim.duration, dt=sim.dt,
-                         rate=sim.rate, params=params)
+                         rate=sim.rate, params=params, **extra)
     except (ValueError, RuntimeError, FloatingPointError, np.linalg.LinAlgError) as exc:
         return {**_FAILED, "error": f"{type(exc).__name__}: {exc}", "loop": "python" if loop is None else "compiled"}
+    if sim is not None and sim.window is not None:
+        r.window = sim.window
     out = _metrics(r)
     if not all(math.isfinite(v) for v in (out["position"], out["velocity"], out["torque"])):
         out = {**_FAILED, "status": out["status"], "error": "diverged: the plant's states left the finite numbers"}

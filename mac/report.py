@@ -566,9 +566,12 @@ def _scenario(ctx: _Context, ctrl, system, perturbation: float, *, fast: bool = 
 
                 sim = system.simulation
                 order = max(getattr(ctrl, "relative_degree", None) or (2,))
-                return simulate_fast(ctrl, system, scenario_reference(system, sim.q0, order), sim.q0,
-                                     sim.qd0, duration=sim.duration, dt=sim.dt, rate=sim.rate,
-                                     perturbation=perturbation)
+                extra = {} if sim.torque_scale == 1.0 else {"torque_scale": sim.torque_scale}
+                r = simulate_fast(ctrl, system, scenario_reference(system, sim.q0, order), sim.q0,
+                                  sim.qd0, duration=sim.duration, dt=sim.dt, rate=sim.rate,
+                                  perturbation=perturbation, **extra)
+                r.window = sim.window  # the interval of the max errors, as run_scenario's
+                return r
         return run_scenario(ctrl, system, perturbation=perturbation)
     except ValueError as exc:
         if str(exc).startswith("closure:"):

@@ -17,6 +17,7 @@ import re
 from html.parser import HTMLParser
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from mac.cli import main
@@ -283,6 +284,9 @@ def test_paper_table_beside_mac(tmp_path):
     # error | per cell: mac, paper, mac / paper
     assert table[1][0] == "+0%" and table[1][2] == "0.008" and table[1][5] == "0.027"
     assert float(table[1][3]) == pytest.approx(float(table[1][1]) / 0.008, abs=0.006)
+    ratios = np.array([[float(v) for v in row[3::3]] for row in table[1:]])
+    assert np.all((ratios < 1.7) & (ratios > 1 / 1.7)), ratios  # as tests/test_paper.py's band
+    assert "every other column is a prediction, each cell within a factor 1.69" in out.read_text()
     check_images(page)
     assert "us (median of batches" in out.read_text()
     assert r.ok
