@@ -1,7 +1,7 @@
 """Table 1 of paper 001 (one PUMA 560): calibrate the unknowns on the 0 % column, then run
 every column as a prediction and print it beside the paper with mac / paper per cell.
 
-    python benchmarks/paper_tables.py [--system examples/puma560_table1.yaml] [--no-fit]
+    python benchmarks/paper_tables.py [--system examples/puma560_table1.yaml] [--no-fit] [--lowered-torque]
 
 The fit (:func:`mac.harness.paper.calibrate_table1`, a few minutes on 2 cores: about 60
 controllers compiled) sets the poles' omega_n and the control rate on the 0 % column without
@@ -27,6 +27,9 @@ def main() -> None:
     ap.add_argument("--system", default=str(ROOT / "examples" / "puma560_table1.yaml"))
     ap.add_argument("--no-fit", action="store_true", help="run the file's gains and rate as they are")
     ap.add_argument("--quiet", action="store_true", help="do not print every evaluation of the fit")
+    ap.add_argument("--lowered-torque", action="store_true",
+                    help="also print the table with each column's actuators at (1 - |error|) x the "
+                         "commanded torque (the other reading of 001's lowered available torque)")
     args = ap.parse_args()
     system = mac.load_system(args.system)
     c, sim = system.controller, system.simulation
@@ -47,6 +50,10 @@ def main() -> None:
         print(f"every predicted cell (nonzero columns) within a factor {band(with_lq, without):.3g} "
               f"of the paper; the calibrated 0 % column within "
               f"{band({0.0: with_lq[0.0]}, {0.0: without[0.0]}, nonzero=False):.3g}")
+        if args.lowered_torque:
+            with_lq, without = run_table1(system, Path(tmp) / "lowered", lowered_torque=True)
+            print("\nthe same, each column's actuators at (1 - |error|) x the commanded torque:")
+            print("\n".join(table_lines(with_lq, without, True)))
 
 
 if __name__ == "__main__":

@@ -156,9 +156,13 @@ def test_table_lines_print_mac_paper_and_ratio():
 
 
 #: every predicted cell (the nonzero columns) within this factor of the paper's, and the
-#: calibrated 0 % column within ZERO_BAND (measured: see the README's Table 1 section)
+#: calibrated 0 % column within ZERO_BAND (measured 1.69 and 1.08: the README's Table 1)
 BAND = 1.7
 ZERO_BAND = 1.1
+#: mac / paper by kind, measured: position cells 1.58-1.61 (with and without LQ),
+#: velocity cells 0.59-1.14
+POSITION_RATIO = (1.5, 1.7)
+VELOCITY_RATIO = (0.55, 1.2)
 
 
 @pytest.mark.slow
@@ -177,5 +181,12 @@ def test_table1_of_seed_001_every_cell(tmp_path):
         worst = np.maximum(v, 1 / v)
         assert np.all(worst <= BAND), (p, dict(zip([c[1] for c in CELLS], v)), lines)
     assert band(with_lq, without) <= BAND
+    nonzero = np.array([v for p, v in r.items() if p != 0])  # (8, 4), CELLS order
+    assert np.all((nonzero[:, :2] > POSITION_RATIO[0]) & (nonzero[:, :2] < POSITION_RATIO[1])), lines
+    assert np.all((nonzero[:, 2:] > VELOCITY_RATIO[0]) & (nonzero[:, 2:] < VELOCITY_RATIO[1])), lines
+    # the paper's shape: LQ / no LQ about 0.3 in position (paper 0.30), sign-symmetric position errors
+    for p in (0.05, 0.1, 0.2, 0.3):
+        assert 0.27 < with_lq[p].max_position_error() / without[p].max_position_error() < 0.33  # 0.293
+        assert abs(with_lq[p].max_position_error() / with_lq[-p].max_position_error() - 1) < 0.01
     statuses = np.concatenate([x.status for d in (with_lq, without) for x in d.values()])
     assert not statuses.any()

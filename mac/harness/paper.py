@@ -113,7 +113,8 @@ def with_design(system: "System", *, omega_n: float | None = None, rate: float |
 
 
 def run_table1(system: "System", outdir: str | Path, errors: Sequence[float] | None = None, *,
-               fast: bool = True, log: Callable[[str], None] | None = None) -> tuple[dict, dict]:
+               fast: bool = True, log: Callable[[str], None] | None = None,
+               lowered_torque: bool = False) -> tuple[dict, dict]:
     """Table 1's runs: the file's controller with and without the LQ loop (compiled into
     `outdir` and ``outdir_nolq``), the ``simulate:`` block at every plant parameter error.
 
@@ -126,6 +127,10 @@ def run_table1(system: "System", outdir: str | Path, errors: Sequence[float] | N
         Relative plant parameter errors (None: ``simulate.table``).
     fast : bool
         The compiled loop (:mod:`mac.harness.fastsim`).
+    lowered_torque : bool
+        The other reading of 001's "available control torque ... set lower than the assumed
+        nominal value by a given percent": each column's actuators deliver (1 - |error|) x the
+        commanded torque (``simulate.torque_scale`` per column), on top of the parameter error.
 
     Returns
     -------
@@ -141,7 +146,9 @@ def run_table1(system: "System", outdir: str | Path, errors: Sequence[float] | N
     for on in (True, False):
         s = system if on else with_design(system, lq=False)
         ctrl = compile_system(s, outdir if on else outdir.with_name(outdir.name + "_nolq"), log=quiet)
-        out.append({p: run_scenario(ctrl, s, p, fast=fast) for p in errors})
+        scaled = lambda p: dataclasses.replace(s, simulation=dataclasses.replace(
+            s.simulation, torque_scale=1.0 - abs(p))) if lowered_torque and p else s
+        out.append({p: run_scenario(ctrl, scaled(p), p, fast=fast) for p in errors})
     return out[0], out[1]
 
 
