@@ -15,18 +15,10 @@ from pathlib import Path
 import numpy as np
 
 import mac
-from mac.harness.plants import nominal_params
+from mac.harness.plants import scaled_params
 from mac.harness.simulate import scenario_reference, simulate
 
 ROOT = Path(__file__).resolve().parent.parent
-
-
-def scaled(system, errors: dict) -> dict:
-    """The plant's link parameters, each arm's masses and inertias times 1 + errors[arm]."""
-    p = nominal_params(system)
-    for arm, e in errors.items():
-        p[arm] = {"mass": p[arm]["mass"] * (1 + e), "inertia": p[arm]["inertia"] * (1 + e)}
-    return p
 
 
 def main(argv=None) -> None:
@@ -46,7 +38,7 @@ def main(argv=None) -> None:
               "| leader position (mm)")
         for pair in args.errors:
             ea, eb = (float(v) for v in pair.split(","))
-            params = scaled(system, {leader: ea, follower: eb})
+            params = scaled_params(system, {leader: ea, follower: eb})
             out = {}
             for k, s in (("with", system), ("without", off)):
                 q0 = np.tile(np.array(s.simulation.q0)[:6], 2)  # the follower on its target

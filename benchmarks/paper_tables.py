@@ -1,7 +1,13 @@
-"""Table 1 of paper 001 (one PUMA 560): calibrate the unknowns on the 0 % column, then run
-every column as a prediction and print it beside the paper with mac / paper per cell.
+"""Tables 1 and 2 of paper 001 (one PUMA 560; two in leader/follower mode): calibrate the
+unknowns on the 0 % (0/0) column, then run every column as a prediction and print it beside
+the paper with mac / paper per cell.
 
     python benchmarks/paper_tables.py [--system examples/puma560_table1.yaml] [--no-fit] [--lowered-torque]
+    python benchmarks/paper_tables.py --table 2 [--system examples/two_puma560_table2.yaml] [--no-fit]
+
+Table 2 (:func:`mac.harness.paper.calibrate_table2`, about 40 controllers) keeps Table 1's
+fit in its file (poles, rate, the leader's LQ weights) and fits the coordinator's q, q_rate on
+the 0/0 column with the coordinator alone.
 
 The fit (:func:`mac.harness.paper.calibrate_table1`, a few minutes on 2 cores: about 60
 controllers compiled) sets the poles' omega_n and the control rate on the 0 % column without
@@ -17,21 +23,25 @@ import time
 from pathlib import Path
 
 import mac
-from mac.harness.paper import band, calibrate_table1, run_table1, table_lines, with_design
+from mac.harness.paper import (band, band2, calibrate_table1, calibrate_table2, run_table1, run_table2,
+                               table2_lines, table_lines, with_coordinator, with_design)
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--system", default=str(ROOT / "examples" / "puma560_table1.yaml"))
+    ap.add_argument("--table", type=int, choices=(1, 2), default=1, help="which table of 001")
+    ap.add_argument("--system", default=None, help="the table's system file (default: its example)")
     ap.add_argument("--no-fit", action="store_true", help="run the file's gains and rate as they are")
     ap.add_argument("--quiet", action="store_true", help="do not print every evaluation of the fit")
     ap.add_argument("--lowered-torque", action="store_true",
                     help="also print the table with each column's actuators at (1 - |error|) x the "
                          "commanded torque (the other reading of 001's lowered available torque)")
     args = ap.parse_args()
-    system = mac.load_system(args.system)
+    if args.table == 2:
+        return table2(args)
+    system = mac.load_system(args.system or ROOT / "examples" / "puma560_table1.yaml")
     c, sim = system.controller, system.simulation
     with tempfile.TemporaryDirectory() as tmp:
         t = time.perf_counter()
@@ -54,6 +64,24 @@ def main() -> None:
             with_lq, without = run_table1(system, Path(tmp) / "lowered", lowered_torque=True)
             print("\nthe same, each column's actuators at (1 - |error|) x the commanded torque:")
             print("\n".join(table_lines(with_lq, without, True)))
+
+
+def table2(args) -> None:
+    system = mac.load_system(args.system or ROOT / "examples" / "two_puma560_table2.yaml")
+    co = system.controller.options.coordinator
+    with tempfile.TemporaryDirectory() as tmp:
+        t = time.perf_counter()
+        if not args.no_fit:
+            q, qr, zero, _ = calibrate_table2(system, Path(tmp) / "fit", print_=None if args.quiet else print)
+            print(f"\nfitted on the 0/0 column with the coordinator ({time.perf_counter() - t:.0f} s): "
+                  f"coordinator q = {q:g}, q_rate = {qr:g} (r {co['r']:g}); file's: q = {co['q']:g}, "
+                  f"q_rate = {co.get('q_rate', co['q']):g}")
+            system = with_coordinator(system, q=q, q_rate=qr)
+        with_co, without = run_table2(system, Path(tmp) / "table")
+        print()
+        print("\n".join(table2_lines(with_co, without, True)))
+        print(f"every cell of the columns but 0/0 within a factor {band2(with_co, without):.3g} of the paper; "
+              f"the 0/0 column within {band2({(0.0, 0.0): with_co[(0.0, 0.0)]}, {(0.0, 0.0): without[(0.0, 0.0)]}, nonzero=False):.3g}")
 
 
 if __name__ == "__main__":

@@ -116,7 +116,7 @@ def _simulate(args: argparse.Namespace) -> int:
     from .compiler import compile_stages
     from .build import Controller
     from .harness.paper import is_paper_system, table_lines
-    from .harness.simulate import report, status_summary
+    from .harness.simulate import report, run_scenario, status_summary
     import numpy as np
 
     from .describe import DescribeError, check_perturbation, check_rate, load_system
@@ -166,7 +166,34 @@ def _simulate(args: argparse.Namespace) -> int:
         why = "--python-loop" if not fast else fallback_reason(ctrl, system)
         return ("loop: compiled (C++ on Pinocchio, mac.harness.fastsim)" if why is None
                 else f"loop: Python (mac.harness.simulate; {why})")
-    if args.table:
+    if args.table and system.controller.formulation == "leader_follower":
+        # Table 2 of 001: per (leader, follower) column, with and without the coordinator
+        from .harness.paper import is_table2_system, table2_lines, with_coordinator
+        from .harness.plants import scaled_params
+
+        o = system.controller.options
+        follower = next(a.name for a in system.arms if a.name != o.leader)
+        res, outs = [], []
+        for on in (True, False):
+            sys_i = system if on else with_coordinator(system, on=False)
+            out = _outdir(args, system, "" if on else "_nocoord")
+            compile_stages(sys_i, out, log=print)
+            outs.append(out)
+            ctrl = Controller(out)
+            res.append({})
+            for a, b in sim.table:
+                r = run_scenario(ctrl, sys_i, 0.0, fast=fast, params=scaled_params(sys_i, {o.leader: a, follower: b}))
+                res[-1][(a, b)] = r
+                runs.append(r.status)
+        extra = f"; max errors over {sim.window[0]:g}-{sim.window[1]:g} s" if sim.window else ""
+        print(f"controllers in {outs[0]} (with the coordinator) and {outs[1]} (without); {sim.duration:g} s "
+              f"at {mode}, RK4 dt {1e3 * sim.dt:g} ms, plant masses and inertias of {o.leader} / {follower} "
+              f"x (1 + a) / (1 + b){extra}\n")
+        print("\n".join(table2_lines(res[0], res[1], is_table2_system(system))))
+        status = np.concatenate(runs)
+        print(f"status over the {len(runs)} runs: {status_summary(status)[0]}")
+        print(loop_line(ctrl))
+    elif args.table:
         rows = []
         outs = []
         for lq_on in (True, False):
@@ -424,7 +451,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                    "writes OUTDIR_nolq)")
     p.add_argument("--table", action="store_true",
                    help="parameter-error table with and without the LQ loop (beside Table 1 of "
-                   "paper 001 for its PUMA 560; mac's own columns for any other system)")
+                   "paper 001 for its PUMA 560; mac's own columns for any other system); "
+                   "leader_follower: per (leader, follower) column with and without the "
+                   "coordinator (beside Table 2 of 001 for its two PUMA 560)")
     p.add_argument("--perturbation", type=float, help="plant parameter error, e.g. 0.1")
     p.add_argument("--rate", type=float, help="control rate in Hz (0 = every integration stage)")
     p.add_argument("--plot", help="write a plot (PNG, PDF, SVG...): y and y_d, position and "

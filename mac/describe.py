@@ -496,7 +496,7 @@ class Simulation:
     move: np.ndarray | None = None
     move_time: tuple[float, float] = tuple(_schema.key("simulate.move_time").default)
     perturbation: float = _schema.key("simulate.perturbation").default
-    table: tuple[float, ...] = tuple(_schema.key("simulate.table").default)
+    table: tuple = tuple(_schema.key("simulate.table").default)  # floats; leader_follower: (a, b) pairs
     object_pose: np.ndarray | None = None
     window: tuple[float, float] | None = None
     torque_scale: float = _schema.key("simulate.torque_scale").default
@@ -1521,7 +1521,8 @@ def system_from_dict(doc: Any, path: Path) -> System:
     ny = {"zyx": 6, "none": 3, "planar": 3}[task.orientation]
     # a closed chain's object and a leader's outputs (the follower's target follows from them)
     ny *= 1 if controller.formulation in ("closed_chain", "leader_follower") else len(arms)
-    sim = _simulation(rd, doc["simulate"], nq, ny) if doc.get("simulate") is not None else None
+    sim = (_simulation(rd, doc["simulate"], nq, ny, pairs=controller.formulation == "leader_follower")
+           if doc.get("simulate") is not None else None)
     if sim is not None and sim.torque_scale != 1.0 and (
             controller.formulation != "task_space" or controller.input != "torque" or environment
             or sensors or any(a.joint_stiffness is not None for a in arms)):
@@ -1687,7 +1688,9 @@ def _check_contact(rd: _Reader, task: Task, env: tuple[Contact, ...], sensors: t
                           f"{_num(float(ct.normal[c]))}: the force {axis} = n_{axis} k d cannot be steered")
 
 
-def _simulation(rd: _Reader, node: Any, nq: int, ny: int) -> Simulation:
+def _simulation(rd: _Reader, node: Any, nq: int, ny: int, pairs: bool = False) -> Simulation:
+    """The ``simulate:`` block; `pairs`: leader_follower, whose ``table`` columns are the
+    leader's and the follower's errors [a, b] (a number p: [p, p]; default: Table 2 of 001's)."""
     k = "simulate"
     spec = _schema.key(k)
     S = spec.child
@@ -1708,8 +1711,22 @@ def _simulation(rd: _Reader, node: Any, nq: int, ny: int) -> Simulation:
     if table is not None and len(table) > most:
         raise rd.fail(f"{k}.table", f"expected at most {most} parameter errors; got {len(table)}")
     perturb = lambda v, key: check_perturbation(rd.number(v, key), lambda m: rd.fail(key, m))
-    table = tuple(S("table").default) if table is None else \
-        tuple(perturb(v, f"{k}.table[{i}]") for i, v in enumerate(table))
+
+    def column(v: Any, key: str) -> float | tuple[float, float]:
+        if isinstance(v, list):
+            if not pairs:
+                raise rd.fail(key, f"expected a relative parameter error (a pair [leader, follower] is for "
+                                   f"controller.formulation leader_follower); got {_show(v)}")
+            if len(v) != 2:
+                raise rd.fail(key, f"expected [leader, follower]: two relative parameter errors; got {_show(v)}")
+            return (perturb(v[0], f"{key}[0]"), perturb(v[1], f"{key}[1]"))
+        p = perturb(v, key)
+        return (p, p) if pairs else p
+
+    if table is None:
+        table = _schema.TABLE2_COLUMNS if pairs else tuple(S("table").default)
+    else:
+        table = tuple(column(v, f"{k}.table[{i}]") for i, v in enumerate(table))
     perturbation = perturb(S("perturbation").get(node), f"{k}.perturbation")
     dt = rd.value(S("dt").get(node), f"{k}.dt", S("dt"))
     duration = rd.value(S("duration").get(node), f"{k}.duration", S("duration"))
@@ -1981,18 +1998,7 @@ def _controller(rd: _Reader, node: Any) -> tuple[Controller, dict[str, Any]]:
         if node.get("lq") is False:
             raise rd.fail("controller.lq", "expected a mapping {q, r, horizon}; write 'lq: null' to "
                                            "switch the LQ loop off")
-        lqn = rd.block(_opt(node.get("lq")), "controller.lq", S("controller.lq"))
-        lq = {"q": num(lqn, "controller.lq.q"), "r": num(lqn, "controller.lq.r"),
-              "horizon": None if lqn.get("horizon") is None else num(lqn, "controller.lq.horizon")}
-        if lqn.get("q_rate") is not None:  # only where given: files without it keep their digest
-            lq["q_rate"] = num(lqn, "controller.lq.q_rate")
-            if lq["q_rate"] > LQ_RATIO_MAX * lq["r"]:
-                raise rd.fail("controller.lq.q_rate", f"expected q_rate / r <= {_num(LQ_RATIO_MAX)}; "
-                              f"got q_rate / r = {_num(lq['q_rate'] / lq['r'])}")
-        if lq["q"] > LQ_RATIO_MAX * lq["r"]:
-            raise rd.fail("controller.lq", f"expected q / r <= {_num(LQ_RATIO_MAX)} (LQ gains up to "
-                          f"about sqrt(q / r) = 1e6, a well-conditioned Riccati solve); got "
-                          f"q / r = {_num(lq['q'] / lq['r'])}")
+        lq = _lq_block(rd, _opt(node.get("lq")), "controller.lq")
     extra = {k: node[k] for k in node if k not in ("formulation", "input", "poles", "lq")}
     for k in extra:  # an option of the other formulation would be silently ignored
         if k in _FORMULATION_ONLY and form not in _FORMULATION_ONLY[k]:
@@ -2022,6 +2028,25 @@ def _controller(rd: _Reader, node: Any) -> tuple[Controller, dict[str, Any]]:
         extra["singular_threshold"] = th
     return Controller(formulation=form, zeta=zeta, omega_n=omega, lq=lq, input=act_in,
                       poles=explicit), extra
+
+
+def _lq_block(rd: _Reader, node: Any, key: str) -> dict[str, Any]:
+    """An LQ loop's weights ``{q, r, horizon[, q_rate]}`` (``controller.lq``, and the
+    coordinator's ``controller.coordinator``: 001 eq. 14-16 and 30-31), q / r bounded."""
+    S = _schema.key
+    n = rd.block(node, key, S(key))
+    num = lambda k: rd.value(S(f"{key}.{k}").get(n), f"{key}.{k}", S(f"{key}.{k}"))
+    lq = {"q": num("q"), "r": num("r"), "horizon": None if n.get("horizon") is None else num("horizon")}
+    if n.get("q_rate") is not None:  # only where given: files without it keep their digest
+        lq["q_rate"] = num("q_rate")
+        if lq["q_rate"] > LQ_RATIO_MAX * lq["r"]:
+            raise rd.fail(f"{key}.q_rate", f"expected q_rate / r <= {_num(LQ_RATIO_MAX)}; "
+                          f"got q_rate / r = {_num(lq['q_rate'] / lq['r'])}")
+    if lq["q"] > LQ_RATIO_MAX * lq["r"]:
+        raise rd.fail(key, f"expected q / r <= {_num(LQ_RATIO_MAX)} (LQ gains up to "
+                      f"about sqrt(q / r) = 1e6, a well-conditioned Riccati solve); got "
+                      f"q / r = {_num(lq['q'] / lq['r'])}")
+    return lq
 
 
 def _pole_list(rd: _Reader, node: list) -> tuple[float | tuple[float, float], ...]:
@@ -2118,13 +2143,7 @@ def _leader_follower_options(rd: _Reader, extra: dict[str, Any], arms: list[Arm]
         if extra["coordinator"] is False:
             raise rd.fail("controller.coordinator", "expected a mapping {q, r, horizon}; write "
                           "'coordinator: null' to switch the coordinator off")
-        cn = rd.block(extra["coordinator"], "controller.coordinator", S("controller.coordinator"))
-        num = lambda path: rd.value(S(path).get(cn), path, S(path))
-        co = {"q": num("controller.coordinator.q"), "r": num("controller.coordinator.r"),
-              "horizon": None if cn.get("horizon") is None else num("controller.coordinator.horizon")}
-        if co["q"] > LQ_RATIO_MAX * co["r"]:
-            raise rd.fail("controller.coordinator", f"expected q / r <= {_num(LQ_RATIO_MAX)}; got "
-                          f"q / r = {_num(co['q'] / co['r'])}")
+        co = _lq_block(rd, extra["coordinator"], "controller.coordinator")
     extra["coordinator"] = co
     if controller.input != "torque" or any(a.joint_stiffness is not None for a in arms):
         raise rd.fail("controller.formulation", "leader_follower drives rigid arms by joint torques "

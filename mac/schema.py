@@ -50,6 +50,8 @@ HORIZON = (1e-3, 1e4)     # s
 MAX_ARMS = 16
 #: every controller.formulation, in the order the docs list them
 FORMULATIONS = ("task_space", "closed_chain", "leader_follower")
+#: the (leader, follower) parameter errors of Table 2 of 001, simulate.table's default there
+TABLE2_COLUMNS = ((0.0, 0.0), (0.1, 0.1), (-0.1, 0.1), (-0.2, 0.2), (0.3, 0.3))
 #: the formulations of free arms (each arm's tip its own outputs)
 _ARMS_FREE = ("task_space", "leader_follower")
 MAX_JOINTS = 64           # per arm
@@ -484,6 +486,21 @@ _ARM = Key("[]", "mapping", "One arm: a DH table (dh) or a URDF chain (urdf, tip
 
 _WEIGHT = Range(0, 1e12, lo_open=True)
 
+def _lq_keys(on: str, horizon: str, example_horizon: float) -> tuple[Key, ...]:
+    """The weights of an LQ loop on the error columns `on` (controller.lq, the coordinator)."""
+    return (
+        Key("q", "number", f"State weight (Q = q I on {on} per channel).",
+            range=Range(0, LQ_Q_MAX), default=100.0, example=1e4),
+        Key("r", "number", "Input weight (R = r).", range=Range(*LQ_R), default=0.01, example=0.1),
+        Key("q_rate", "number", "State weight of the error's derivatives: Q = diag(q, "
+            "q_rate, ..., q_rate) on [e, e', ...] per channel (001 eq. 14 leaves Q "
+            "any positive semidefinite matrix; 0 weights the error alone).",
+            range=Range(0, LQ_Q_MAX), default_text="q (Q = q I)", example=0.0),
+        Key("horizon", "number", f"{horizon}; null: the steady-state gain.", unit="s",
+            range=Range(*HORIZON), default=None, default_text="null (the steady-state gain)",
+            nullable=True, message_unit="s (or null: the steady-state gain)", example=example_horizon))
+
+
 ROOT = Key("", "mapping", "A mac system file.", children=(
     Key("name", "identifier", "The controller's name: prefixes every generated C symbol and "
         "names <name>.h (so not a C or POSIX header name, nor mac/mac_*, a C keyword or main).",
@@ -579,20 +596,8 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                 Key("omega_n", "number", "Natural frequency.", unit="rad/s",
                     range=Range(*OMEGA_N), default=10.0, example=20))),
         Key("lq", "mapping", "The LQ error-correcting loop (q / r <= 1e12); null switches it "
-            "off.", nullable=True, default_text="{q: 100, r: 0.01, horizon: null}", children=(
-                Key("q", "number", "State weight (Q = q I on [e, e'] per channel).",
-                    range=Range(0, LQ_Q_MAX), default=100.0, example=1e4),
-                Key("r", "number", "Input weight (R = r).", range=Range(*LQ_R), default=0.01,
-                    example=0.1),
-                Key("q_rate", "number", "State weight of the error's derivatives: Q = diag(q, "
-                    "q_rate, ..., q_rate) on [e, e', ...] per channel (001 eq. 14 leaves Q "
-                    "any positive semidefinite matrix; 0 weights the error alone).",
-                    range=Range(0, LQ_Q_MAX), default_text="q (Q = q I)", example=0.0),
-                Key("horizon", "number", "Finite horizon of the Riccati table; null: the "
-                    "steady-state gain.", unit="s", range=Range(*HORIZON), default=None,
-                    default_text="null (the steady-state gain)",
-                    nullable=True, message_unit="s (or null: the steady-state gain)",
-                    example=2.0))),
+            "off.", nullable=True, default_text="{q: 100, r: 0.01, horizon: null}",
+            children=_lq_keys("[e, e']", "Finite horizon of the Riccati table", 2.0)),
         Key("load_weights", "numbers", "Weights of the load distribution among the joints "
             "(minimum weighted effort), within a factor 1e12 of each other.", sizes=("nq",),
             range=_WEIGHT, default=1.0, scalar=True, applies_to="closed_chain", example=2.0),
@@ -640,15 +645,8 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
         Key("coordinator", "mapping", "The optimal coordinator on the relative error (001, "
             "eq. 29-31): an LQ loop dv = -R^-1 b' P(t) [e_rel, e_rel'] per channel; null: the "
             "follower's PD alone.", nullable=True, default_text="{q: 100, r: 0.01, horizon: null}",
-            applies_to="leader_follower", children=(
-                Key("q", "number", "State weight (Q = q I on [e_rel, e_rel'] per channel).",
-                    range=Range(0, LQ_Q_MAX), default=100.0, example=1e4),
-                Key("r", "number", "Input weight (R = r).", range=Range(*LQ_R), default=0.01,
-                    example=0.1),
-                Key("horizon", "number", "Finite horizon of the Riccati table (P(T) = 0); null: "
-                    "the steady-state gain.", unit="s", range=Range(*HORIZON), default=None,
-                    default_text="null (the steady-state gain)", nullable=True,
-                    message_unit="s (or null: the steady-state gain)", example=6.0))),
+            applies_to="leader_follower",
+            children=_lq_keys("[e_rel, e_rel']", "Finite horizon of the Riccati table (P(T) = 0)", 6.0)),
     )),
     Key("codegen", "mapping", "Code generation.", nullable=True, children=(
         Key("real", "choice", "The C real type of the controller.", choices=("double", "float"),
@@ -695,10 +693,14 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                 "001's available torque lower than the nominal); torque-driven free arms only.",
                 range=Range(0, TORQUE_SCALE, lo_open=True), default=1.0, example=0.9),
             Key("table", "list", "The parameter errors of mac simulate --table, each in "
-                f"{Range(*PERTURBATION, lo_open=True).text()}.", count=(0, MAX_TABLE),
-                default=[0.0, -0.05, 0.05, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3], example=[0, 0.1],
-                items=Key("[]", "number", "A relative parameter error.",
-                          range=Range(*PERTURBATION, lo_open=True))),
+                f"{Range(*PERTURBATION, lo_open=True).text()}; with leader_follower a column is "
+                "[leader, follower] (a number p: [p, p]).", count=(0, MAX_TABLE),
+                default=[0.0, -0.05, 0.05, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3],
+                default_text="[0, -0.05, 0.05, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3]; leader_follower: "
+                             "[[0, 0], [0.1, 0.1], [-0.1, 0.1], [-0.2, 0.2], [0.3, 0.3]] (Table 2 of 001)",
+                example=[0, 0.1],
+                items=Key("[]", "numbers", "A relative parameter error, or [leader, follower].",
+                          sizes=(2,), scalar=True, range=Range(*PERTURBATION, lo_open=True))),
     )),
 ))
 

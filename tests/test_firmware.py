@@ -215,7 +215,7 @@ def _closed_chain_states(ctrl, system, model, n: int, rng):
 
 
 @needs_arm
-@pytest.mark.parametrize("example", [*STATE_SPACE_LAWS[:2], "ur5_hybrid",
+@pytest.mark.parametrize("example", [*STATE_SPACE_LAWS[:2], "ur5_hybrid", "two_ur5_lf_push",
                                      pytest.param("two_planar3_flexible", marks=pytest.mark.slow)])
 def test_cortex_m4f_state_space_laws(tmp_path, example, rng, record_property):
     """The float builds of the laws without <name>_step cross-compile warning-free for the

@@ -15,7 +15,7 @@ from scipy.linalg import expm
 import mac
 from mac.describe import DescribeError, system_from_dict
 from mac.design import QuinticMove, design_channel
-from mac.harness.plants import nominal_params
+from mac.harness.plants import scaled_params
 from mac.harness.reference import PinocchioSystem
 from mac.harness.simulate import leader_rows, simulate, wrap_angles
 
@@ -34,14 +34,6 @@ def _system(doc: dict, name: str = "lf"):
     doc = copy.deepcopy(doc)
     doc["name"] = name
     return system_from_dict(doc, EXAMPLES / f"{name}.yaml")
-
-
-def _scaled(system, errors: dict) -> dict:
-    """The plant's link parameters with each arm's masses and inertias times 1 + errors[arm]."""
-    p = nominal_params(system)
-    for arm, e in errors.items():
-        p[arm] = {"mass": p[arm]["mass"] * (1 + e), "inertia": p[arm]["inertia"] * (1 + e)}
-    return p
 
 
 # ----------------------------------------------------------------------------- the file
@@ -191,7 +183,7 @@ def test_the_coordinator_cuts_the_relative_error_under_parameter_errors(tmp_path
     system = mac.load_system(EXAMPLE)
     off = dataclasses.replace(system, controller=dataclasses.replace(
         system.controller, options=dataclasses.replace(system.controller.options, coordinator=None)))
-    params = _scaled(system, {"left": -0.1, "right": 0.1})
+    params = scaled_params(system, {"left": -0.1, "right": 0.1})
     out = {}
     from mac.harness.simulate import scenario_reference
     for label, s in (("with", system), ("without", off)):

@@ -1,6 +1,6 @@
-"""Table 1 of seed 001 reproduced: the paper's arm (puma560_3dof), the simulate: keys the setup
-needs (window, torque_scale, lq.q_rate), the table's format, and every cell of the table
-against the paper's numbers (slow)."""
+"""Tables 1 and 2 of seed 001 reproduced: the paper's arm (puma560_3dof), the simulate: keys the
+setup needs (window, torque_scale, lq.q_rate, table pairs), the tables' format, and every cell
+of each table against the paper's numbers (slow)."""
 from __future__ import annotations
 
 import dataclasses
@@ -11,11 +11,13 @@ import yaml
 
 import mac
 from mac.errors import DescribeError
-from mac.harness.paper import CELLS, TABLE1, band, is_paper_system, ratios, run_table1, table_lines
+from mac.harness.paper import (CELLS, CELLS2, TABLE1, TABLE2, band, band2, is_paper_system, is_table2_system,
+                               ratios, ratios2, run_table1, run_table2, table2_lines, table_lines)
 
 from conftest import EXAMPLES
 
 TABLE_FILE = EXAMPLES / "puma560_table1.yaml"
+TABLE2_FILE = EXAMPLES / "two_puma560_table2.yaml"
 
 
 def _doc(**simulate) -> dict:
@@ -189,4 +191,96 @@ def test_table1_of_seed_001_every_cell(tmp_path):
         assert 0.27 < with_lq[p].max_position_error() / without[p].max_position_error() < 0.33  # 0.293
         assert abs(with_lq[p].max_position_error() / with_lq[-p].max_position_error() - 1) < 0.01
     statuses = np.concatenate([x.status for d in (with_lq, without) for x in d.values()])
+    assert not statuses.any()
+
+
+# ----------------------------------------------------------------------------- Table 2
+
+def test_table2_example_is_the_paper_system_and_keeps_table1s_design():
+    """Table 2's file: two puma560_3dof in leader/follower mode with Table 1's fitted poles,
+    rate, LQ weights, trajectory and window (only the coordinator is fitted on Table 2)."""
+    t1, t2 = mac.load_system(TABLE_FILE), mac.load_system(TABLE2_FILE)
+    assert is_table2_system(t2) and not is_table2_system(t1) and not is_paper_system(t2)
+    assert t2.simulation.table == TABLE2["errors"]
+    assert (t2.controller.omega_n, t2.controller.zeta, t2.controller.lq) == (t1.controller.omega_n,
+                                                                           t1.controller.zeta, t1.controller.lq)
+    for k in ("rate", "window", "move_time", "duration", "dt", "offset", "move"):
+        assert np.array_equal(np.asarray(getattr(t2.simulation, k)), np.asarray(getattr(t1.simulation, k))), k
+    assert np.array_equal(t2.simulation.q0[:3], t1.simulation.q0)
+
+
+@pytest.mark.parametrize("table, message", [
+    ([[0.1, 0.1, 0.1]], "[leader, follower]"),
+    ([[0.1, -1.5]], "simulate.table[0][1]"),
+])
+def test_bad_table_pairs_are_refused(table, message):
+    from mac.describe import system_from_dict
+    doc = yaml.safe_load(TABLE2_FILE.read_text())
+    doc["simulate"]["table"] = table
+    with pytest.raises(DescribeError) as err:
+        system_from_dict(doc, TABLE2_FILE)
+    assert message in str(err.value), err.value
+
+
+def test_a_pair_is_for_leader_follower_only():
+    from mac.describe import system_from_dict
+    doc = yaml.safe_load(TABLE_FILE.read_text())
+    doc["simulate"]["table"] = [0, [0.1, 0.2]]
+    with pytest.raises(DescribeError) as err:
+        system_from_dict(doc, TABLE_FILE)
+    assert err.value.key == "simulate.table[1]" and "leader_follower" in err.value.expected
+
+
+def test_table2_lines_print_mac_paper_and_ratio():
+    class R:
+        def __init__(self, pos, vel):
+            self.pos, self.vel = pos, vel
+
+        def max_relative_error(self):
+            return self.pos
+
+        def max_relative_velocity_error(self):
+            return self.vel
+
+    with_co = {(0.0, 0.0): R(8e-6, 45e-6), (-0.1, 0.1): R(1.52e-3, 0.2e-3)}
+    without = {(0.0, 0.0): R(23e-6, 137e-6), (-0.1, 0.1): R(2.2e-3, 0.61e-3)}
+    lines = table2_lines(with_co, without, True)
+    assert "Table 2 of paper 001" in lines[0]
+    row = lines[4].split()
+    assert row[:7] == ["-10%", "/", "+10%", "|", "1.52", "0.76", "2.00"], row
+    assert band2(with_co, without) == pytest.approx(2.0)
+    assert np.allclose(ratios2(with_co, without)[(0.0, 0.0)], 1.0)
+
+
+#: Table 2, measured (the README's): the same-sign columns (+10/+10, +30/+30) within SAME_BAND
+#: of the paper (1.66), every predicted cell within BAND2 (4.33: the opposite-sign columns'
+#: coordinated position), the calibrated 0/0 cells with the coordinator within ZERO_BAND2 (1.64)
+SAME_BAND = 1.7
+BAND2 = 4.5
+ZERO_BAND2 = 1.7
+
+
+@pytest.mark.slow
+def test_table2_of_seed_001_every_cell(tmp_path):
+    """The 10 runs of examples/two_puma560_table2.yaml (the coordinator fitted on the 0/0
+    column by benchmarks/paper_tables.py --table 2): every cell of Table 2 beside the paper's,
+    and the paper's shape: the coordinator cuts every relative error, the errors grow with
+    the parameter errors, opposite errors err more than equal ones."""
+    system = mac.load_system(TABLE2_FILE)
+    with_co, without = run_table2(system, tmp_path / "t")
+    r = ratios2(with_co, without)
+    assert set(r) == set(TABLE2["errors"])
+    lines = table2_lines(with_co, without, True)
+    print("\n".join(lines))
+    zero = r[(0.0, 0.0)][[0, 2]]  # the fitted cells
+    assert np.all(np.maximum(zero, 1 / zero) <= ZERO_BAND2), lines
+    for pair in ((0.1, 0.1), (0.3, 0.3)):
+        assert np.all(np.maximum(r[pair], 1 / r[pair]) <= SAME_BAND), (pair, lines)
+    assert band2(with_co, without) <= BAND2, lines
+    for pair, a in with_co.items():
+        assert a.max_relative_error() < without[pair].max_relative_error()
+        assert a.max_relative_velocity_error() < without[pair].max_relative_velocity_error()
+    pos = {p: without[p].max_relative_error() for p in without}
+    assert pos[(0.0, 0.0)] < pos[(0.1, 0.1)] < pos[(0.3, 0.3)] and pos[(0.1, 0.1)] < pos[(-0.1, 0.1)] < pos[(-0.2, 0.2)]
+    statuses = np.concatenate([x.status for d in (with_co, without) for x in d.values()])
     assert not statuses.any()

@@ -29,8 +29,10 @@ if TYPE_CHECKING:
     from ..describe import System
     from .simulate import SimResult
 
-__all__ = ["TABLE1", "CELLS", "Calibration", "band", "calibrate_table1", "cells", "is_paper_system",
-           "ratios", "run_table1", "table1_row", "table_lines", "with_design"]
+__all__ = ["TABLE1", "TABLE2", "CELLS", "CELLS2", "Calibration", "band", "band2", "calibrate_table1",
+           "calibrate_table2", "cells", "cells2", "is_paper_system", "is_table2_system", "ratios", "ratios2",
+           "run_table1", "run_table2", "table1_row", "table2_column", "table2_lines", "table_lines",
+           "with_coordinator", "with_design"]
 
 TABLE1 = {
     "errors": (0.0, -0.05, 0.05, -0.10, 0.10, -0.20, 0.20, -0.30, 0.30),
@@ -278,6 +280,175 @@ def calibrate_table1(system: "System", workdir: str | Path, *,
     without_cells = zero(w_fit, k0)
     zero_col = np.array([with_cells[0], without_cells[0], with_cells[1], without_cells[1]])
     return Calibration(omega_n=w_fit, rate=1.0 / (k0 * dt), q=q_fit, q_rate=qr_fit, zero=zero_col, log=log)
+
+
+# ----------------------------------------------------------------------------- Table 2
+
+#: Table 2 of 001: two PUMA 560 in leader/follower mode, (a, b) parameter errors per column,
+#: max relative errors with and without the optimal coordinator; total trajectory time 6 s
+TABLE2 = {
+    "errors": ((0.0, 0.0), (0.10, 0.10), (-0.10, 0.10), (-0.20, 0.20), (0.30, 0.30)),
+    "position_with_mm": (0.008, 0.42, 0.76, 1.52, 1.25),
+    "position_without_mm": (0.023, 1.20, 2.20, 4.50, 3.60),
+    "velocity_with_mm_s": (0.045, 0.23, 0.20, 0.45, 0.65),
+    "velocity_without_mm_s": (0.137, 0.63, 0.61, 1.20, 1.80),
+}
+
+#: Table 2's rows in the order of :func:`cells2`: (key of TABLE2, label, unit)
+CELLS2 = (("position_with_mm", "position coord.", "mm"), ("position_without_mm", "position none", "mm"),
+          ("velocity_with_mm_s", "velocity coord.", "mm/s"), ("velocity_without_mm_s", "velocity none", "mm/s"))
+
+
+def table2_column(pair: Sequence[float]) -> dict | None:
+    """The paper's Table 2 numbers for the (a, b) errors `pair` (None: no such column)."""
+    for i, e in enumerate(TABLE2["errors"]):
+        if abs(e[0] - pair[0]) < 1e-9 and abs(e[1] - pair[1]) < 1e-9:
+            return {k: v[i] for k, v in TABLE2.items() if k != "errors"}
+    return None
+
+
+def is_table2_system(system: "System") -> bool:
+    """Whether Table 2 applies: ``leader_follower`` with two of the paper's 3-joint PUMA 560
+    (``puma560_3dof``, position output)."""
+    return (system.controller.formulation == "leader_follower" and system.task.orientation == "none"
+            and all(a.source == "dh:puma560_3dof" for a in system.arms))
+
+
+def cells2(with_co: "SimResult", without: "SimResult") -> np.ndarray:
+    """mac's four Table 2 cells of one column (:data:`CELLS2` order): the max relative position
+    error with and without the coordinator (mm), the max relative velocity error (mm/s), over
+    the run's window."""
+    return np.array([1e3 * with_co.max_relative_error(), 1e3 * without.max_relative_error(),
+                     1e3 * with_co.max_relative_velocity_error(), 1e3 * without.max_relative_velocity_error()])
+
+
+def ratios2(with_co: dict, without: dict) -> dict:
+    """mac / paper per cell: {(a, b): (4,) in :data:`CELLS2` order} for the paper's columns."""
+    out = {}
+    for pair, r in with_co.items():
+        col = table2_column(pair)
+        if col is not None:
+            out[pair] = cells2(r, without[pair]) / np.array([col[k] for k, _, _ in CELLS2])
+    return out
+
+
+def band2(with_co: dict, without: dict, *, nonzero: bool = True) -> float:
+    """max over the cells of max(ratio, 1 / ratio) (`nonzero`: the predicted columns, all but 0/0)."""
+    r = np.array([v for pair, v in ratios2(with_co, without).items() if any(pair) or not nonzero])
+    return float(np.max(np.maximum(r, 1.0 / r)))
+
+
+def with_coordinator(system: "System", *, q: float | None = None, q_rate: float | None = None,
+                     on: bool = True) -> "System":
+    """`system` (leader_follower) with the coordinator's weights replaced (None keeps the
+    file's); ``on=False`` switches the coordinator off (Table 2's second controller)."""
+    o = system.controller.options
+    co = None
+    if on:
+        co = dict(o.coordinator or {"q": 100.0, "r": 0.01, "horizon": None})
+        co.update({k: float(v) for k, v in (("q", q), ("q_rate", q_rate)) if v is not None})
+    c = dataclasses.replace(system.controller, options=dataclasses.replace(o, coordinator=co))
+    return dataclasses.replace(system, controller=c)
+
+
+def run_table2(system: "System", outdir: str | Path, columns: Sequence[Sequence[float]] | None = None, *,
+               fast: bool = True, log: Callable[[str], None] | None = None) -> tuple[dict, dict]:
+    """Table 2's runs: the file's controller with and without the coordinator (compiled into
+    `outdir` and ``outdir_nocoord``), the ``simulate:`` block on the plant with the leader's
+    and the follower's masses and inertias times (1 + a), (1 + b) per column.
+
+    Returns
+    -------
+    with_co, without : dict of (a, b) to SimResult
+    """
+    from ..compiler import compile as compile_system
+    from .plants import scaled_params
+    from .simulate import run_scenario
+
+    outdir = Path(outdir)
+    columns = tuple(tuple(c) for c in (system.simulation.table if columns is None else columns))
+    quiet = log or (lambda m: None)
+    o = system.controller.options
+    follower = next(a.name for a in system.arms if a.name != o.leader)
+    out = []
+    for on in (True, False):
+        s = system if on else with_coordinator(system, on=False)
+        ctrl = compile_system(s, outdir if on else outdir.with_name(outdir.name + "_nocoord"), log=quiet)
+        out.append({(a, b): run_scenario(ctrl, s, 0.0, fast=fast,
+                                         params=scaled_params(s, {o.leader: a, follower: b}))
+                    for a, b in columns})
+    return out[0], out[1]
+
+
+def calibrate_table2(system: "System", workdir: str | Path, *,
+                     print_: Callable[[str], None] | None = None) -> tuple[float, float, np.ndarray, list[str]]:
+    """Fit the coordinator's weights q, q_rate (Q = diag(q, q_rate), r as the file's) on Table
+    2's 0/0 column *with* the coordinator (0.008 mm, 0.045 mm/s), the exact plant, everything
+    else as the file has it (Table 1's fit); Nelder-Mead on (log10 q, log10(1 + q_rate)), as
+    Table 1's LQ weights.  The other cells are not read.
+
+    Returns
+    -------
+    q, q_rate : float
+    zero : (4,) ndarray
+        mac's 0/0 column with them (:data:`CELLS2` order).
+    log : list of str
+    """
+    from scipy.optimize import minimize
+
+    from ..compiler import compile as compile_system
+    from .simulate import run_scenario
+
+    workdir = Path(workdir)
+    say = print_ or (lambda m: None)
+    log: list[str] = []
+    paper = np.array([TABLE2[k][0] for k, _, _ in CELLS2])
+    n = [0]
+
+    def run(s: "System"):
+        n[0] += 1
+        return run_scenario(compile_system(s, workdir / f"c{n[0]}", log=lambda m: None), s, 0.0, fast=True)
+
+    def zero(q: float, qr: float) -> np.ndarray:
+        r = run(with_coordinator(system, q=q, q_rate=qr))
+        v = np.array([1e3 * r.max_relative_error(), 1e3 * r.max_relative_velocity_error()])
+        line = f"coordinator q {q:9.4g}, q_rate {qr:9.4g}: relative position {v[0]:.3g} mm, velocity {v[1]:.3g} mm/s"
+        log.append(line)
+        say(line)
+        return v
+
+    w = lambda x: (10.0 ** x[0], max(10.0 ** x[1] - 1.0, 0.0))
+    res = minimize(lambda x: _misfit(zero(*w(x)), paper[[0, 2]]), x0=np.array([6.0, 0.5]),
+                   method="Nelder-Mead", options={"xatol": 0.02, "fatol": 1e-4, "maxfev": 40})
+    q_fit, qr_fit = (float(f"{v:.2g}") for v in w(res.x))
+    with_co = run(with_coordinator(system, q=q_fit, q_rate=qr_fit))
+    without = run(with_coordinator(system, on=False))
+    return q_fit, qr_fit, cells2(with_co, without), log
+
+
+def table2_lines(with_co: dict, without: dict, paper: bool) -> list[str]:
+    """The ``mac simulate --table`` table of a leader/follower system: per (a, b) column the
+    relative errors with and without the coordinator; beside Table 2 of 001 with the ratio
+    mac / paper per cell for the paper's system (:func:`is_table2_system`)."""
+    f = lambda x: f"{x:8.3g}"
+    head = " | ".join(f"{lab + ' (' + unit + ')':^{22 if paper else 8}}" for _, lab, unit in CELLS2)
+    lines = [("max relative errors y_b - y_a - d along the trajectory, with and without the coordinator; "
+              "paper = Table 2 of paper 001 (two PUMA 560); ratio = mac / paper") if paper else
+             ("no paper numbers for this system (Table 2 of paper 001 is two puma560_3dof arms, "
+              "leader_follower, orientation none); mac's own columns, max relative errors along the trajectory"),
+             f"{'a / b':>11} | {head}".rstrip()]
+    if paper:
+        lines.append(f"{'':>11} | " + " | ".join(f"{'mac':>8} {'paper':>6} {'ratio':>6}" for _ in CELLS2))
+    for pair, r in with_co.items():
+        mine = cells2(r, without[pair])
+        col = table2_column(pair) if paper else None
+        parts = [f"{f(m)} {col[k]:6.3g} {m / col[k]:6.2f}" if col else
+                 (f"{f(m)} {'-':>6} {'-':>6}" if paper else f(m)) for (k, _, _), m in zip(CELLS2, mine)]
+        lines.append(f"{f'{pair[0]:+.0%} / {pair[1]:+.0%}':>11} | " + " | ".join(parts))
+    if paper and any(table2_column(p) is not None and any(p) for p in with_co):
+        lines.append(f"predicted columns (all but 0/0): every cell within a factor "
+                     f"{band2(with_co, without):.3g} of the paper's")
+    return lines
 
 
 def table_lines(with_lq: dict, without: dict, paper: bool) -> list[str]:

@@ -209,6 +209,16 @@ def _read_params(slots: dict) -> dict:
     return out
 
 
+def scaled_params(system: System, errors: "dict[str, float]") -> dict:
+    """The nominal link parameters (:func:`nominal_params`) with each named arm's masses and
+    inertias times ``1 + errors[arm]`` (its centres of mass unchanged): the per-arm
+    "actual" parameter sets of 001's Table 2, in the layout of ``params``."""
+    p = nominal_params(system)
+    for arm, e in errors.items():
+        p[arm] = {"mass": p[arm]["mass"] * (1 + e), "inertia": p[arm]["inertia"] * (1 + e)}
+    return p
+
+
 def nominal_params(system: System) -> dict:
     """The plant's link parameters of `system` as its model has them (no perturbation), in
     the layout of ``params`` (:func:`make_plant`): ``{arm: {"mass": (n,), "com": (n, 3),

@@ -456,7 +456,7 @@ def scenario_reference(system: System, q0: np.ndarray, order: int = 2) -> Refere
 
 
 def run_scenario(controller, system: System, perturbation: float | None = None, *,
-                 x0: Sequence[float] | None = None, fast: bool = False) -> SimResult:
+                 x0: Sequence[float] | None = None, fast: bool = False, params=None) -> SimResult:
     """Run the ``simulate:`` block of `system`; without one, :func:`default_simulation`'s
     (a conditioned start and a small move, 2 s at 1 kHz; raises :class:`NoDefaultError`
     when there is none).  The motors' states start at :func:`simulate`'s defaults unless
@@ -465,7 +465,7 @@ def run_scenario(controller, system: System, perturbation: float | None = None, 
     ``torque_scale`` goes to the plant and its ``window`` to the result (the interval of the
     ``max_*`` errors).  ``fast``: the
     compiled loop (:func:`mac.harness.fastsim.simulate_fast`, which runs this module's loop
-    for what it does not cover)."""
+    for what it does not cover); ``params``: the plant's link parameters (:func:`simulate`'s)."""
     import dataclasses
 
     sim = system.simulation
@@ -486,6 +486,8 @@ def run_scenario(controller, system: System, perturbation: float | None = None, 
     if fast:
         from .fastsim import simulate_fast as run
     extra = {} if sim.torque_scale == 1.0 else {"torque_scale": sim.torque_scale}
+    if params is not None:
+        extra["params"] = params
     r = run(controller, system, scenario_reference(system, q0, order), q0, qd0,
             duration=sim.duration, dt=sim.dt, rate=sim.rate, perturbation=p, x0=x0, **extra)
     r.window = sim.window
