@@ -2019,7 +2019,8 @@ def mobility(arms: Sequence[Arm], planar: bool) -> int:
     joint (one degree of freedom each) and m rigid grasps (none), j = sum n_i + m; so
     ``M = lambda (n - 1 - j) + sum f_i = lambda (1 - m) + sum n_i`` with lambda = 6 in space
     and 3 in the plane.  Two 6-joint arms and an object give 6 (001, "Coordinated control of
-    indistinguished arms").
+    indistinguished arms"); two 7-joint arms give 8, the object pose and two freedoms of
+    self-motion (a redundant chain).
     """
     lam = 3 if planar else 6
     return lam * (1 - len(arms)) + sum(a.nq for a in arms)
@@ -2056,19 +2057,34 @@ def _closed_chain_options(rd: _Reader, extra: dict[str, Any], arms: list[Arm], o
     """Check the chain's mobility against the outputs; read load weights and internal wrench."""
     ny = {"zyx": 6, "none": 3, "planar": 3}[task.orientation]
     mob = mobility(arms, task.orientation == "planar")
-    if task.orientation == "none" or mob != ny:
+    if task.orientation == "none" or mob < ny:
         raise rd.fail("task.orientation" if task.orientation == "none" else "arms",
                       f"the closed chain has mobility {mob} (Kutzbach-Grubler: "
                       f"{3 if task.orientation == 'planar' else 6}(1 - {len(arms)}) + "
                       f"{sum(a.nq for a in arms)} joints) but the object pose has "
-                      f"{ny if task.orientation != 'none' else 3} outputs; expected equal "
-                      "(6 for zyx, 3 for planar; position-only outputs leave the object's "
+                      f"{ny if task.orientation != 'none' else 3} outputs; expected at least as "
+                      "many (6 for zyx, 3 for planar; position-only outputs leave the object's "
                       "rotation uncontrolled)")
     for i, a in enumerate(arms):
-        if a.nq != ny:
+        if a.nq < ny:
             raise rd.fail(f"arms[{i}]", f"arm '{a.name}' has {a.nq} joints; in a closed chain every "
-                          f"arm needs exactly {ny} (one per object coordinate: the object pose must "
-                          "fix its joint angles)")
+                          f"arm needs at least {ny} (one per object coordinate: the object's twist "
+                          "must be reachable by each arm's joint rates)")
+    if mob > ny:
+        # a redundant chain: the mobility above the outputs is the self-motion of the arms with
+        # more joints than object coordinates, damped in their null spaces (mac.laws.closed_chain)
+        if extra.get("internal_wrench", None) == "free":
+            raise rd.fail("controller.internal_wrench",
+                          f"'free' (the minimum weighted-energy distribution of 002 eq. 37) needs a "
+                          f"non-redundant chain; this one has mobility {mob} for {ny} outputs "
+                          "(arms of more joints than object coordinates); expected a mapping of "
+                          "internal wrenches (zeros when absent)")
+        for i, a in enumerate(arms):
+            if a.joint_stiffness is not None:
+                raise rd.fail(f"arms[{i}].joint_stiffness",
+                              f"flexible joints in a redundant closed chain (mobility {mob} for {ny} "
+                              "outputs) are not supported; expected rigid arms, or arms of exactly "
+                              f"{ny} joints")
     nu = sum(a.nq for a in arms)
     ws = _schema.key("controller.load_weights")
     w = ws.get(extra)

@@ -555,6 +555,8 @@ class ClosedChainModel:
     E : SX (k,)            the matching bias (Coriolis, centrifugal, gravity)
     B : SX (k, nu)         J_theta' : joint torques -> generalized force (002, eq. 8: T = A tau)
     J_theta : list of SX (n_i, k)   d theta_i / d nu
+                           (D, E, B, J_theta are None in a redundant chain, an arm with more
+                           joints than the k object coordinates: nu does not fix its rates)
     P_J : list of SX (k, n_i)       in-plane rows of each tip Jacobian
     G : SX (k, k m)        grasp matrix: contact wrenches at the tips -> object wrench
     Mo, bo : SX (k, k), (k,)        object inertia and bias at its origin
@@ -583,6 +585,11 @@ class ClosedChainModel:
     nle_arm: list
     R_o: ca.SX
     rows: list
+
+    @property
+    def redundant(self) -> bool:
+        """Some arm has more joints than the object has coordinates (self-motion)."""
+        return self.J_theta is None
 
 
 def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
@@ -621,6 +628,7 @@ def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
     bo = ca.mtimes(P, bo6)
     D, E = Mo, bo
     J_theta, P_J, Gcols, B_cols, PXs, accs = [], [], [], [], [], []
+    redundant = any(a.nq > len(rows) for a in system.arms)
     for a, pa in zip(system.arms, per_arm):
         s = model.arm_slice(a.name)
         r = pa["pose"][:3, 3] - p_o
@@ -629,18 +637,25 @@ def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
         PJ = ca.mtimes(P, pa["J"])
         # tip acceleration at nu' = 0: Xdot V = [w x (w x r); 0]; minus the arm's own drift
         acc0 = ca.mtimes(P, ca.vertcat(ca.cross(w, ca.cross(w, r)), ca.DM.zeros(3)) - pa["J_drift"])
-        sol = ca.solve(PJ, ca.horzcat(PX, acc0))  # J_theta = (P J)^-1 P X P' (002, eq. 6)
-        Jth, dd0 = sol[:, :-1], sol[:, -1]
-        D = D + ca.mtimes([Jth.T, pa["M"], Jth])                      # (000, eq. 5)
-        E = E + ca.mtimes(Jth.T, ca.mtimes(pa["M"], dd0) + pa["bias"])
-        J_theta.append(Jth)
+        if redundant:
+            # the object twist does not fix this chain's joint rates (self-motion): no J_theta,
+            # D, E, B in object coordinates alone (mac.laws.closed_chain distributes the load
+            # with the null-space term instead)
+            J_theta = D = E = B_cols = None
+        else:
+            sol = ca.solve(PJ, ca.horzcat(PX, acc0))  # J_theta = (P J)^-1 P X P' (002, eq. 6)
+            Jth, dd0 = sol[:, :-1], sol[:, -1]
+            D = D + ca.mtimes([Jth.T, pa["M"], Jth])                      # (000, eq. 5)
+            E = E + ca.mtimes(Jth.T, ca.mtimes(pa["M"], dd0) + pa["bias"])
+            J_theta.append(Jth)
+            B_cols.append(Jth.T)
         P_J.append(PJ)
         Gcols.append(PX.T)
-        B_cols.append(Jth.T)
         PXs.append(PX)
         accs.append(acc0)
     return ClosedChainModel(theta=theta, theta_d=theta_d, y=y, nu_=nu_, D=D, E=E,
-                            B=ca.horzcat(*B_cols), J_theta=J_theta, P_J=P_J, G=ca.horzcat(*Gcols),
+                            B=None if redundant else ca.horzcat(*B_cols), J_theta=J_theta, P_J=P_J,
+                            G=ca.horzcat(*Gcols),
                             Mo=Mo, bo=bo, PX=PXs, acc0=accs, M_arm=[pa["M"] for pa in per_arm],
                             nle_arm=[pa["bias"] for pa in per_arm], R_o=R_o, rows=rows)
 

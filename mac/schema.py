@@ -611,8 +611,9 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             "call of the step per period).", unit="s", range=Range(0, 1.0, lo_open=True),
             default=0.001, applies_to="task_space", example=0.002),
         Key("null_damping", "number", "A redundant arm's null-space damping: H = "
-            "-null_damping qd.", unit="1/s", range=Range(0, 1e6), default_text=_num(NULL_DAMPING),
-            applies_to="task_space", example=5.0),
+            "-null_damping qd; in a redundant closed chain (arms with more joints than object "
+            "coordinates) each such arm's self-motion is damped alike.", unit="1/s",
+            range=Range(0, 1e6), default_text=_num(NULL_DAMPING), example=5.0),
     )),
     Key("codegen", "mapping", "Code generation.", nullable=True, children=(
         Key("real", "choice", "The C real type of the controller.", choices=("double", "float"),

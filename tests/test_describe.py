@@ -136,7 +136,7 @@ BAD = [
     (lambda t: {"name": "x", "arms": [_arm()], "simulate": {"perturbation": -1.5}}, "simulate.perturbation", "in (-1, 10]"),
     (lambda t: {"name": "x", "arms": [_arm(dh=[dict(ROW)] * 5), _arm(name="b", dh=[dict(ROW)] * 7)],
                 "object": {"mass": 1, "inertia": [1, 1, 1], "grasps": {"a": {}, "b": {}}},
-                "controller": {"formulation": "closed_chain"}}, "arms[0]", "needs exactly 6"),
+                "controller": {"formulation": "closed_chain"}}, "arms[0]", "needs at least 6"),
 ]
 
 

@@ -267,14 +267,21 @@ def test_closed_chain_options_in_task_space_are_refused(tmp_path, capfd, extra, 
     one_line(*cli(capfd, "verify", p), p, key, "applies to controller.formulation closed_chain only")
 
 
-def test_null_damping_in_a_closed_chain_is_refused():
-    text = (EXAMPLES / "two_puma560.yaml").read_text().replace(
-        "formulation: closed_chain", "formulation: closed_chain\n  null_damping: 5")
-    assert "null_damping: 5" in text
-    with pytest.raises(DescribeError, match="controller.null_damping: applies to controller.formulation task_space"):
-        from mac.describe import system_from_dict
-        import yaml
-        system_from_dict(yaml.safe_load(text), EXAMPLES / "two_puma560.yaml")
+def test_null_damping_in_a_closed_chain_is_read_and_the_default_keeps_the_digest():
+    """controller.null_damping damps a redundant chain's self-motion (issue 14); written at its
+    default in a non-redundant chain it is the same description (digest) as leaving it out."""
+    from mac.describe import system_from_dict
+    import yaml
+
+    path = EXAMPLES / "two_puma560.yaml"
+    text = path.read_text()
+    five = system_from_dict(yaml.safe_load(text.replace(
+        "formulation: closed_chain", "formulation: closed_chain\n  null_damping: 5")), path)
+    ten = system_from_dict(yaml.safe_load(text.replace(
+        "formulation: closed_chain", "formulation: closed_chain\n  null_damping: 10")), path)
+    plain = system_from_dict(yaml.safe_load(text), path)
+    assert five.controller.options.null_damping == 5.0
+    assert ten.digest == plain.digest != five.digest
 
 
 # ----------------------------------------------------------------------------- command line

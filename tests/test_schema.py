@@ -178,7 +178,6 @@ def test_the_validator_reads_its_key_lists_from_the_schema():
     assert describe._CONTROLLER_KEYS == schema.key("controller").names
     assert describe._FORMULATION_ONLY == {"load_weights": "closed_chain",
                                           "internal_wrench": "closed_chain",
-                                          "null_damping": "task_space",
                                           "force_integral": "task_space", "period": "task_space"}
 
 

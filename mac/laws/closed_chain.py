@@ -58,6 +58,8 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
         # tau is affine in w; emitted as u(q, qd, w), cheaper than forming N (nu x k) and d
         tau = closed_chain_torque(cc, system, w)
         return ControlLaw(s.q, s.qd, A, b, T, lin, U=tau, w=w, A_inv=A_inv, A_cond=A_cond)
+    if cc.redundant:
+        return _redundant(system, model, lin, T, A, b, A_inv, A_cond, w)
     # the internal-wrench law: each arm's joint accelerations by the runtime's LU, the grasp's
     # pseudo-inverse in closed form
     K, P, c = list(cc.P_J), list(cc.PX), list(cc.acc0)
@@ -73,6 +75,66 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
         system, s.q, s.qd, w, blocks.x, blocks.K_sym, blocks.P_sym, aux[2 * n:o],
         ca.reshape(aux[o:o + k * k], k, k), ca.reshape(aux[o + k * k:o + 2 * k * k], k, k),
         aux[o + 2 * k * k:], cs=aux[:2 * n])
+    return ControlLaw(s.q, s.qd, A, b, T, lin, U=tau, w=w, aux=aux, aux_val=aux_val, blocks=blocks,
+                      A_inv=A_inv, A_cond=A_cond)
+
+
+def self_motion_damping(system: System, model: Model) -> list:
+    """Per arm, the joint-acceleration term H_i its null space takes: -null_damping theta_i'
+    for an arm with more joints than the object's k coordinates (000, eq. 12, as a redundant
+    single arm's), None for the others."""
+    k = len(model.closed_chain.rows)
+    c = float(system.controller.options.null_damping)
+    return [-c * model.sym.qd[model.arm_slice(a.name)] if a.nq > k else None for a in system.arms]
+
+
+def _redundant(system: System, model: Model, lin, T, A, b, A_inv, A_cond, w) -> ControlLaw:
+    """The internal-wrench law of a redundant chain (issue 14): every arm i with n_i > k
+    joints takes the joint accelerations
+
+        theta_i'' = J_i^+ (PX_i w + acc0_i) + (I - J_i^+ J_i) H_i,   H_i = -null_damping theta_i'
+
+    (J_i = P J_i, k x n_i of full row rank; 000, eq. 12 per arm), computed as
+    theta_i'' = J_i' x_i + H_i with x_i from the square block ``(J_i J_i') x_i = PX_i w +
+    acc0_i - J_i H_i`` that the runtime's LU solves like a non-redundant arm's ``J_i x_i =
+    ...``.  Then tau_i = M_i theta_i'' + nle_i + J_i' lambda_i with the same contact wrenches
+    lambda = G^+ (Mo w + bo) + lambda_cmd as a non-redundant chain.  With these torques
+    (theta'', nu' = w, lambda) solves the arms' and the object's equations of motion and the
+    closure's second derivative, so the object follows w exactly and each arm's self-motion
+    obeys d/dt (N_i theta_i') = N_i' theta_i' - null_damping N_i theta_i' (N_i = I - J_i^+ J_i).
+    """
+    cc, s = model.closed_chain, model.sym
+    k, m, n = len(cc.rows), len(system.arms), model.nq
+    H = self_motion_damping(system, model)
+    K, P, c = [], list(cc.PX), []
+    for J, a0, h in zip(cc.P_J, cc.acc0, H):
+        if h is None:
+            K.append(J)
+            c.append(a0)
+        else:
+            K.append(ca.mtimes(J, J.T))
+            c.append(a0 - ca.mtimes(J, h))
+    blocks = Blocks(K, P, c, x=ca.SX.sym("x", m * k), K_sym=ca.SX.sym("K", m * k * k),
+                    P_sym=ca.SX.sym("P", m * k * k))
+    lam = ca.vertcat(*internal_wrench_command(cc, system))
+    # aux = [cos q; sin q; internal wrench commands (m k); (G G')^-1; Mo; bo; J_i of every
+    # redundant arm (k x n_i, column-major)]
+    Js = [ca.vec(J) for J, h in zip(cc.P_J, H) if h is not None]
+    aux_val = ca.vertcat(ca.cos(s.q), ca.sin(s.q), lam, ca.vec(grasp_inverse(cc)), ca.vec(cc.Mo), cc.bo, *Js)
+    aux = ca.SX.sym("aux", aux_val.numel())
+    o = 2 * n + m * k
+    o2 = o + 2 * k * k + k
+    J_red, off = [], o2
+    for a, h in zip(system.arms, H):
+        if h is None:
+            J_red.append(None)
+        else:
+            J_red.append(ca.reshape(aux[off:off + k * a.nq], k, a.nq))
+            off += k * a.nq
+    tau = closed_chain_torque_from_blocks(
+        system, s.q, s.qd, w, blocks.x, blocks.K_sym, blocks.P_sym, aux[2 * n:o],
+        ca.reshape(aux[o:o + k * k], k, k), ca.reshape(aux[o + k * k:o + 2 * k * k], k, k),
+        aux[o + 2 * k * k:o2], cs=aux[:2 * n], J_red=J_red, H=H)
     return ControlLaw(s.q, s.qd, A, b, T, lin, U=tau, w=w, aux=aux, aux_val=aux_val, blocks=blocks,
                       A_inv=A_inv, A_cond=A_cond)
 
@@ -107,10 +169,10 @@ def closed_chain_torque(cc: ClosedChainModel, system: System, w: ca.SX) -> ca.SX
       ``tau_i = M_i theta_i'' + nle_i + (P J_i)' lambda_i`` with
       ``lambda = G^+ (Mo w + bo) + lambda_cmd``; their image B tau is still F, and W drops out.
     """
-    F = ca.mtimes(cc.D, w) + cc.E
     opts = system.controller.options
     internal = opts.internal_wrench
     if internal == "free":
+        F = ca.mtimes(cc.D, w) + cc.E
         W = np.ones(cc.B.shape[1]) if opts.load_weights is None else np.asarray(opts.load_weights, dtype=float)
         Winv = ca.DM(np.diag(1.0 / W))  # no weights given: W = I, the minimum-norm distribution
         BW = ca.mtimes(Winv, cc.B.T)
@@ -121,9 +183,22 @@ def closed_chain_torque(cc: ClosedChainModel, system: System, w: ca.SX) -> ca.SX
     for i, lam_cmd in enumerate(internal_wrench_command(cc, system)):
         lam = Gp[i * k:(i + 1) * k] + lam_cmd
         # one right-hand side: (P J_i) theta_i'' = PX_i w + acc0_i (no J_theta columns needed)
-        tdd = ca.solve(cc.P_J[i], ca.mtimes(cc.PX[i], w) + cc.acc0[i])
+        a = system.arms[i]
+        if a.nq > k:
+            # redundant arm: the minimum-norm solution plus the damped self-motion (000, eq. 12)
+            J = cc.P_J[i]
+            h = -float(system.controller.options.null_damping) * cc.theta_d[_arm_slice(system, i)]
+            r = ca.mtimes(cc.PX[i], w) + cc.acc0[i] - ca.mtimes(J, h)
+            tdd = ca.mtimes(J.T, ca.solve(ca.mtimes(J, J.T), r)) + h
+        else:
+            tdd = ca.solve(cc.P_J[i], ca.mtimes(cc.PX[i], w) + cc.acc0[i])
         taus.append(ca.mtimes(cc.M_arm[i], tdd) + cc.nle_arm[i] + ca.mtimes(cc.P_J[i].T, lam))
     return ca.vertcat(*taus)
+
+
+def _arm_slice(system: System, i: int) -> slice:
+    start = sum(a.nq for a in system.arms[:i])
+    return slice(start, start + system.arms[i].nq)
 
 
 def internal_wrench_command(cc: ClosedChainModel, system: System) -> list:
@@ -198,7 +273,7 @@ def grasp_inverse(cc: ClosedChainModel) -> ca.SX:
 
 
 def closed_chain_torque_from_blocks(system: System, q, qd, w, x, K, P, lam_cmd, Ginv, Mo, bo,
-                                    cs=None) -> ca.SX:
+                                    cs=None, J_red=None, H=None) -> ca.SX:
     """tau_i = M_i theta_i'' + nle_i + (P J_i)' (PX_i mu + lam_cmd_i) with theta_i'' = x_i the
     solutions of ``(P J_i) theta_i'' = PX_i w + acc0_i`` (ClosedChainModel.P_J, PX, acc0) and mu = (G G')^-1 (Mo w + bo) (000, eq. 12):
     one Newton-Euler pass per arm with qdd = x_i, no M_i formed.
@@ -219,6 +294,10 @@ def closed_chain_torque_from_blocks(system: System, q, qd, w, x, K, P, lam_cmd, 
         :func:`grasp_inverse` and the object's inertia and bias.
     cs : SX (2 nq,) or None
         [cos q; sin q] if known.
+    J_red, H : lists of SX (k, n_i) and (n_i,), or None per arm, or None
+        A redundant chain (:func:`_redundant`): for an arm with J_red[i], x_i solves
+        ``(J_i J_i') x_i = ...`` and theta_i'' = J_i' x_i + H_i, the contact wrench acting
+        through J_i too.
     """
     m = len(system.arms)
     k = int(x.numel()) // m
@@ -232,6 +311,11 @@ def closed_chain_torque_from_blocks(system: System, q, qd, w, x, K, P, lam_cmd, 
         Pi = ca.reshape(P[i * k * k:(i + 1) * k * k], k, k)
         cs_i = None if cs is None else ca.vertcat(cs[idx], cs[[nq + j for j in idx]])
         lam = ca.mtimes(Pi, mu) + lam_cmd[i * k:(i + 1) * k]
+        if J_red is not None and J_red[i] is not None:
+            Ji = J_red[i]
+            qdd = ca.mtimes(Ji.T, x[i * k:(i + 1) * k]) + H[i]
+            taus.append(rnea(a, q[idx], qd[idx], qdd, system.gravity, cs=cs_i) + ca.mtimes(Ji.T, lam))
+            continue
         taus.append(rnea(a, q[idx], qd[idx], x[i * k:(i + 1) * k], system.gravity, cs=cs_i)
                     + ca.mtimes(Ki.T, lam))
     return ca.vertcat(*taus)

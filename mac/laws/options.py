@@ -64,6 +64,11 @@ class ClosedChainOptions(LawOptions):
     internal_wrench : dict of str to ndarray (6,), or 'free'
         Each arm's commanded internal wrench on the object (object frame, N and N m), or
         'free' for the pure minimum weighted-energy distribution.
+    null_damping : float
+        A redundant chain's self-motion damping, 1/s: each arm with more joints than object
+        coordinates takes H_i = -null_damping theta_i' in its Jacobian's null space (000, eq.
+        12); no role in a non-redundant chain (and not in its digest at the default).
     """
     load_weights: np.ndarray | None = None
     internal_wrench: Mapping[str, np.ndarray] | str = field(default_factory=dict)
+    null_damping: float = field(default=NULL_DAMPING, metadata={"digest": "omit default"})

@@ -1,0 +1,177 @@
+"""Redundant closed chains (issue 14): arms with more joints than the object has
+coordinates, the extra mobility the chain's self-motion, damped in each arm's null space."""
+from __future__ import annotations
+
+import dataclasses
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import mac
+from mac.describe import DescribeError, mobility
+from mac.harness.simulate import ClosedChainPlant, run_scenario, simulate
+
+from conftest import EXAMPLES
+
+PANDAS = EXAMPLES / "two_panda.yaml"
+
+
+def _no_lq(system):
+    return dataclasses.replace(system, controller=dataclasses.replace(system.controller, lq=None))
+
+
+def _with(system, **options):
+    opts = dataclasses.replace(system.controller.options, **options)
+    return dataclasses.replace(system, controller=dataclasses.replace(system.controller, options=opts))
+
+
+def self_motion(system, model, q, qd):
+    """Per arm, |N_i theta_i'| (rad/s) with N_i = I - J_i^+ J_i of the tip Jacobian: the part
+    of the joint rates that does not move the hand."""
+    out = []
+    for a in system.arms:
+        J, _ = model.jacobian(q, qd, a.name)
+        s = model.arm_slice(a.name)
+        out.append(np.linalg.norm((np.eye(a.nq) - np.linalg.pinv(J) @ J) @ qd[s]))
+    return np.array(out)
+
+
+def test_mobility_of_two_pandas_and_the_options_it_refuses(system_file):
+    system = mac.load_system(PANDAS)
+    assert mobility(system.arms, planar=False) == 8          # 6 (1 - 2) + 14
+    assert system.controller.options.null_damping == 10.0
+    assert mac.build_model(system).closed_chain.redundant
+    assert not mac.build_model(mac.load_system(EXAMPLES / "two_puma560.yaml")).closed_chain.redundant
+    import yaml
+    doc = yaml.safe_load(PANDAS.read_text())
+    doc["controller"]["internal_wrench"] = "free"
+    p = system_file(doc)
+    with pytest.raises(DescribeError, match=r"'free' .* needs a non-redundant chain; this one has mobility 8") as e:
+        mac.load_system(p)
+    assert e.value.key == "controller.internal_wrench"
+
+
+def test_redundant_law_against_pinocchio_constraint_dynamics():
+    """At closed states with object twist nu and self-motion in both arms, the law's torques
+    for a random object acceleration w, applied to Pinocchio's arms + free-floating object
+    with 6-D constraints (no Baumgarte), give the object the acceleration w and every arm's
+    self-motion N_i theta_i'' = -null_damping N_i theta_i' (000, eq. 12)."""
+    from mac.laws.closed_chain import closed_chain_torque
+
+    system = _with(mac.load_system(PANDAS), null_damping=7.0)
+    model = mac.build_model(system)
+    cc = model.closed_chain
+    w = ca.SX.sym("w", 6)
+    law = ca.Function("tau", [cc.theta, cc.theta_d, w], [closed_chain_torque(cc, system, w)])
+    plant = ClosedChainPlant(system, baumgarte=(0.0, 0.0))
+    rng = np.random.default_rng(14)
+    for _ in range(3):
+        pose = system.simulation.object_pose + rng.normal(0, 0.03, 6)
+        th = mac.closure(system, pose, system.simulation.q0, model=model)
+        nu = rng.normal(0, 0.5, 6)
+        p_o = model.output(th)[:3]
+        thd = np.zeros_like(th)
+        Ns = []
+        for a in system.arms:
+            J, _ = model.jacobian(th, thd, a.name)
+            r = model.tip_pose(th, a.name)[:3, 3] - p_o
+            X = np.eye(6)
+            X[:3, 3:] = -np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+            N = np.eye(a.nq) - np.linalg.pinv(J) @ J
+            Ns.append(N)
+            thd[model.arm_slice(a.name)] = np.linalg.pinv(J) @ X @ nu + N @ rng.normal(0, 0.5, a.nq)
+        wv = rng.normal(0, 1, 6)
+        tau = np.array(law(th, thd, wv)).ravel()
+        x, v = plant.initial(th, np.zeros_like(th))
+        R = plant.object_pose(x).rotation
+        v[:plant.nth] = thd
+        v[plant.nth:] = np.r_[R.T @ nu[:3], R.T @ nu[3:]]
+        acc = plant.acceleration(x, v, tau)
+        a_o = acc[plant.nth:]
+        wl, vl = v[plant.nth + 3:], v[plant.nth:plant.nth + 3]
+        pin_w = np.r_[R @ (a_o[:3] + np.cross(wl, vl)), R @ a_o[3:]]  # classical, world axes
+        np.testing.assert_allclose(pin_w, wv, rtol=1e-7, atol=1e-7)
+        for a, N in zip(system.arms, Ns):
+            s = model.arm_slice(a.name)
+            np.testing.assert_allclose(N @ acc[s], -7.0 * N @ thd[s], rtol=1e-7, atol=1e-7)
+
+
+def test_block_form_of_the_redundant_law():
+    """What the runtime computes (each arm's (J_i J_i') x_i = PX_i w + acc0_i - J_i H_i by LU,
+    theta_i'' = J_i' x_i + H_i in u) equals the symbolic law."""
+    from mac.compiler import control_law
+    from mac.laws.closed_chain import closed_chain_torque
+
+    system = mac.load_system(PANDAS)
+    model = mac.build_model(system)
+    cc, law, s = model.closed_chain, control_law(system, model), model.sym
+    blk = law.blocks
+    k, m = blk.k, len(blk)
+    sym_tau = ca.Function("t", [s.q, s.qd, law.w], [closed_chain_torque(cc, system, law.w)])
+    parts = ca.Function("p", [s.q, s.qd], [ca.vertcat(*[ca.vec(K) for K in blk.K]),
+                                           ca.vertcat(*[ca.vec(P) for P in blk.P]), ca.vertcat(*blk.c), law.aux_val])
+    u = ca.Function("u", [s.q, s.qd, law.w, law.aux, blk.x, blk.K_sym, blk.P_sym], [law.U])
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        q, qd, w = rng.uniform(-1, 1, model.nq), rng.uniform(-1, 1, model.nq), rng.normal(0, 1, k)
+        K, P, c, aux = [np.array(v) for v in parts(q, qd)]
+        Ks = [K.ravel()[i * k * k:(i + 1) * k * k].reshape((k, k), order="F") for i in range(m)]
+        assert all(np.allclose(Ki, Ki.T) for Ki in Ks)    # J J', symmetric positive definite
+        x = np.concatenate([np.linalg.solve(Ks[i], P.ravel()[i * k * k:(i + 1) * k * k].reshape((k, k), order="F") @ w
+                                            + c.ravel()[i * k:(i + 1) * k]) for i in range(m)])
+        tau = np.array(u(q, qd, w, aux, x, K, P)).ravel()
+        ref = np.array(sym_tau(q, qd, w)).ravel()
+        np.testing.assert_allclose(tau, ref, rtol=1e-9, atol=1e-9 * np.abs(ref).max())
+
+
+def test_two_pandas_object_error_follows_the_designed_linear_response(tmp_path):
+    """As tests/test_closed_chain.py's exactness test: exact Pinocchio plant, LQ off,
+    controller at every RK4 stage: e = e0 (1 + wn t) exp(-wn t), the chain closed, the
+    self-motion (excited only through N_i' theta_i') bounded and decaying."""
+    system = _no_lq(mac.load_system(PANDAS))
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    sim = system.simulation
+    q0 = mac.closure(system, sim.object_pose, sim.q0)
+    delta = np.array([0.02, -0.015, 0.01, 0.03, -0.02, 0.025])
+    yd, z = sim.object_pose + delta, np.zeros(6)
+    r = simulate(ctrl, system, lambda t: (yd, z, z), q0, duration=1.0, dt=1e-3, rate=None)
+    wn = system.controller.omega_n
+    expected = -delta[None, :] * ((1 + wn * r.t) * np.exp(-wn * r.t))[:, None]
+    # measured: 3.7e-10 relative, drift 5e-12 m
+    assert np.abs(r.e - expected).max() / np.abs(expected).max() < 1e-7
+    assert r.drift.max() < 1e-9
+    assert set(r.status.tolist()) == {0}
+    model = mac.build_model(system)
+    sm = np.array([self_motion(system, model, q, qd) for q, qd in zip(r.q, r.qd)])
+    qd_max = np.abs(r.qd).max()
+    assert sm.max() < 0.02 * qd_max, (sm.max(), qd_max)   # measured 3.3e-3 rad/s
+    assert sm[-1].max() < 3e-3 * sm.max(), sm[-1]         # measured 1.0e-3 of the peak at 1 s
+
+
+@pytest.mark.parametrize("squeeze", [0.0, 20.0])
+def test_two_pandas_track_a_quintic_with_the_commanded_internal_wrench(tmp_path, squeeze):
+    """The quintic pose move of simulate: (LQ on, 1 kHz zero-order hold, exact plant): the
+    errors of the sampled loop, bounded at about 1.5x the measured values; the internal part
+    of Pinocchio's constraint forces equals controller.internal_wrench; the self-motion stays
+    below 1 % of the joint rates and dies out."""
+    from scipy.spatial.transform import Rotation
+
+    wrench = {"left": [0, -squeeze, 0, 0, 0, 0], "right": [0, squeeze, 0, 0, 0, 0]}
+    system = _with(mac.load_system(PANDAS), internal_wrench={k: np.array(v, float) for k, v in wrench.items()})
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    r = run_scenario(ctrl, system)
+    model = mac.build_model(system)
+    assert 1e3 * r.max_position_error() < 0.0065, r.max_position_error()  # mm; measured 0.0043
+    assert r.max_orientation_error() < 5e-5, r.max_orientation_error()    # rad; measured 3.4e-5
+    assert np.abs(r.e[-1]).max() < 1.6e-5, np.abs(r.e[-1]).max()          # measured 1.07e-5
+    assert r.drift.max() < 1e-9, r.drift.max()                            # measured 1.3e-10 m
+    worst = 0.0
+    for k in range(len(r.t)):
+        R = Rotation.from_euler("ZYX", model.output(r.q[k])[3:]).as_matrix()
+        expected = np.concatenate([np.r_[R @ np.array(w[:3]), R @ np.array(w[3:])] for w in wrench.values()])
+        worst = max(worst, np.abs(r.internal[k] - expected).max())
+    assert worst < 2e-7 * max(1.0, squeeze), worst                        # measured 1.0e-7 N at 0
+    sm = np.array([self_motion(system, model, q, qd) for q, qd in zip(r.q, r.qd)])
+    assert sm.max() < 0.01 * np.abs(r.qd).max(), sm.max()                 # measured 3.7e-3 of 0.82 rad/s
+    assert sm[-1].max() < 1e-5, sm[-1]                                    # measured 5.4e-7 rad/s
