@@ -57,6 +57,9 @@ def system_of(example: str):
     ("puma560_float", Q_PUMA_WRIST),
     # the first arm's wrist stretched: its Jacobian block goes to damped least squares
     ("two_puma560", [0.1, 0.7, 2.9, 0.2, 0.0, 1.4, 0.3, 0.5, 2.5, 0.1, 0.8, 0.2]),
+    # a redundant closed chain (issue 14): each arm's (J J') block, the first arm stretched
+    # straight up (q2 = q4 = q6 = 0: joints 1, 3, 5, 7 on one line, J J' singular)
+    ("two_panda", [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.8, 0.1, 0.2, 0.1, -2.0, 0.1, 2.0, 0.8]),
     # step_x and feedback_x of the laws without step (random currents, motor angles and rates
     # in [-5, 5]); the float builds in the slow tier
     *[(e, SINGULAR_Q[e]) for e in STATE_SPACE_LAWS],

@@ -175,3 +175,29 @@ def test_two_pandas_track_a_quintic_with_the_commanded_internal_wrench(tmp_path,
     sm = np.array([self_motion(system, model, q, qd) for q, qd in zip(r.q, r.qd)])
     assert sm.max() < 0.01 * np.abs(r.qd).max(), sm.max()                 # measured 3.7e-3 of 0.82 rad/s
     assert sm[-1].max() < 1e-5, sm[-1]                                    # measured 5.4e-7 rad/s
+
+
+def test_baxter_two_arms_exact_and_along_the_quintic(tmp_path):
+    """Baxter's two 7-DOF arms (one URDF, two root -> tip chains) holding a box: the exactness
+    test (LQ off, e = e0 (1 + wn t) exp(-wn t)) and the quintic move of simulate: with the
+    same controller (one build, 10-25 s), the chain closed and the self-motion bounded."""
+    system = _no_lq(mac.load_system(EXAMPLES / "baxter.yaml"))
+    assert [a.nq for a in system.arms] == [7, 7] and mobility(system.arms, planar=False) == 8
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    sim = system.simulation
+    q0 = mac.closure(system, sim.object_pose, sim.q0)
+    delta = np.array([0.02, -0.015, 0.01, 0.03, -0.02, 0.025])
+    yd, z = sim.object_pose + delta, np.zeros(6)
+    r = simulate(ctrl, system, lambda t: (yd, z, z), q0, duration=1.0, dt=1e-3, rate=None)
+    wn = system.controller.omega_n
+    expected = -delta[None, :] * ((1 + wn * r.t) * np.exp(-wn * r.t))[:, None]
+    assert np.abs(r.e - expected).max() / np.abs(expected).max() < 1e-7   # measured 3.8e-10
+    assert r.drift.max() < 1e-9 and set(r.status.tolist()) == {0}         # measured 5e-12 m
+    model = mac.build_model(system)
+    r = run_scenario(ctrl, system)
+    assert set(r.status.tolist()) == {0}
+    assert r.drift.max() < 1e-9, r.drift.max()
+    assert np.abs(r.internal).max() < 1e-6, np.abs(r.internal).max()
+    sm = np.array([self_motion(system, model, q, qd) for q, qd in zip(r.q, r.qd)])
+    assert sm.max() < 0.02 * np.abs(r.qd).max(), sm.max()
+    assert sm[-1].max() < 1e-4, sm[-1]
