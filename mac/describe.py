@@ -267,6 +267,9 @@ class Joint:
         Position limits (rad or m), data only.
     motor : dict
         Motor data from the table (Jm, G, B, Tc, ...), data only.
+    passive : bool
+        A hinge grasp's joint (``object.grasps.<arm>.joint``): massless, no actuator, its
+        torque 0.
     """
     name: str
     kind: str
@@ -278,6 +281,7 @@ class Joint:
     armature: float = 0.0
     qlim: tuple[float, float] | None = None
     motor: Mapping[str, Any] = field(default_factory=dict)
+    passive: bool = field(default=False, metadata={"digest": "omit default"})
 
 
 _DIGEST_OMITS_DEFAULT = {"digest": "omit default"}
@@ -376,11 +380,16 @@ class GraspedObject:
         About the centre of mass, kg m^2.
     grasps : dict of str to ndarray (4, 4)
         Per arm: the arm's tip frame in the object frame.
+    hinges : dict of str to ndarray (3,)
+        Per arm with a hinge grasp (``object.grasps.<arm>.joint``): the unit axis of the
+        passive revolute joint in the tip frame.  The joint is the arm's last joint (its
+        :attr:`Joint.passive`), the arm's tip frame beyond it.
     """
     mass: float
     com: np.ndarray
     inertia: np.ndarray
     grasps: Mapping[str, np.ndarray]
+    hinges: Mapping[str, np.ndarray] = field(default_factory=dict, metadata=_DIGEST_OMITS_DEFAULT)
 
 
 @dataclass(frozen=True)
@@ -1490,6 +1499,8 @@ def system_from_dict(doc: Any, path: Path) -> System:
     if obj is not None and controller.formulation != "closed_chain":
         raise rd.fail("object", "applies to controller.formulation closed_chain only (the arms "
                                 f"holding it); this file uses {controller.formulation}")
+    if obj is not None and obj.hinges:
+        arms = _hinge_arms(rd, arms, obj, task_node)
     _torque_limits(rd, options, arms)
     if controller.formulation == "closed_chain":
         if obj is None:
@@ -2116,6 +2127,54 @@ def _closed_chain_options(rd: _Reader, extra: dict[str, Any], arms: list[Arm], o
                           "expected an internal wrench (the arms' wrenches on the object, moved to "
                           f"the object origin, sum to zero); they sum to {np.round(total, 6).tolist()}")
         extra["internal_wrench"] = wrench
+    if obj.hinges:
+        if extra["internal_wrench"] == "free":
+            raise rd.fail("controller.internal_wrench", "'free' (002 eq. 37) cannot keep a hinge's torque "
+                          "at zero; expected a mapping of internal wrenches with hinge grasps")
+        _check_hinges(rd, arms, obj, extra)
+
+
+def hinge_wrench_basis(obj: GraspedObject, arm: str) -> np.ndarray:
+    """The wrenches a grasp transmits, object-frame axes at the grasp point, as the columns of
+    a (6, 6) or (6, 5) matrix: every wrench for a rigid grasp, all but the moment about the
+    axis for a hinge."""
+    if arm not in obj.hinges:
+        return np.eye(6)
+    u = obj.grasps[arm][:3, :3] @ obj.hinges[arm]
+    E = np.linalg.svd(np.eye(3) - np.outer(u, u))[0][:, :2]  # an orthonormal basis of u's complement
+    out = np.zeros((6, 5))
+    out[:3, :3], out[3:, 3:] = np.eye(3), E
+    return out
+
+
+def _check_hinges(rd: _Reader, arms: list[Arm], obj: GraspedObject, extra: dict[str, Any]) -> None:
+    """The object stays controllable (the grasps' transmitted wrenches span every object
+    wrench) and a commanded internal wrench has no moment about a hinge's axis."""
+    cols = []
+    for a in arms:
+        r = obj.grasps[a.name][:3, 3]
+        X = np.eye(6)
+        X[3:, :3] = np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+        cols.append(X @ hinge_wrench_basis(obj, a.name))
+    G = np.hstack(cols)
+    sv = np.linalg.svd(G, compute_uv=False)
+    if sv[5] < 1e-9 * sv[0]:
+        names = ", ".join(obj.hinges)
+        raise rd.fail(f"object.grasps.{next(iter(obj.hinges))}.joint",
+                      f"the hinges ({names}) leave the object free to turn with every arm at rest (the "
+                      "grasps' transmitted wrenches span rank 5 of 6: e.g. axes on one line through the "
+                      "grasp points); expected hinge axes that no common rotation of the object satisfies")
+    iw = extra.get("internal_wrench")
+    if isinstance(iw, Mapping):
+        for a in arms:
+            if a.name in obj.hinges:
+                f = np.asarray(iw[a.name], dtype=float)
+                u = obj.grasps[a.name][:3, :3] @ obj.hinges[a.name]
+                if f.shape == (6,) and abs(f[3:] @ u) > 1e-9 * max(1.0, np.abs(f).max()):
+                    raise rd.fail(f"controller.internal_wrench.{a.name}",
+                                  f"expected no moment about the hinge axis {np.round(u, 6).tolist()} "
+                                  f"(object frame) of arm '{a.name}''s grasp, which transmits none; "
+                                  f"got {float(f[3:] @ u):.6g} N m")
 
 
 def _object(rd: _Reader, node: Any, arm_names: list[str]) -> GraspedObject:
@@ -2127,15 +2186,56 @@ def _object(rd: _Reader, node: Any, arm_names: list[str]) -> GraspedObject:
     g = node["grasps"]
     if not isinstance(g, Mapping):
         raise rd.fail("object.grasps", f"expected a mapping arm name -> placement; got {_show(g)}")
-    grasps = {}
+    grasps, hinges = {}, {}
+    gspec = S("object.grasps").values
     for k in g:
         if k not in arm_names:
             raise rd.fail(f"object.grasps.{k}", f"expected the name of an arm ({', '.join(arm_names)})")
-        grasps[k] = rd.placement(g[k], f"object.grasps.{k}")
+        node_k = g[k]
+        if isinstance(node_k, Mapping) and "joint" in node_k:
+            node_k = dict(rd.block(node_k, f"object.grasps.{k}", gspec))
+            joint = node_k.pop("joint")
+            if joint is not None:
+                js = gspec.child("joint")
+                joint = rd.block(joint, f"object.grasps.{k}.joint", js)
+                axis = rd.values(joint["axis"], f"object.grasps.{k}.joint.axis", js.child("axis"))
+                n = float(np.linalg.norm(axis))
+                if not n > 1e-9:
+                    raise rd.fail(f"object.grasps.{k}.joint.axis", "expected a non-zero axis (the hinge's "
+                                  f"direction in the tip frame); got {axis.tolist()}")
+                hinges[k] = axis / n
+        grasps[k] = rd.placement(node_k, f"object.grasps.{k}")
     for a in arm_names:
         if a not in grasps:
             raise rd.fail(f"object.grasps.{a}", f"missing: every arm needs a grasp (arm '{a}')")
-    return GraspedObject(mass=mass, com=com, inertia=inertia, grasps=grasps)
+    return GraspedObject(mass=mass, com=com, inertia=inertia, grasps=grasps, hinges=hinges)
+
+
+def _hinge_arms(rd: _Reader, arms: list[Arm], obj: GraspedObject, task_node: Mapping) -> list[Arm]:
+    """The arms with their hinge grasps' passive joints appended (:func:`hinged_arm`)."""
+    orientation = _schema.key("task.orientation").get(task_node)
+    for i, a in enumerate(arms):
+        if a.name not in obj.hinges:
+            continue
+        where = f"object.grasps.{a.name}.joint"
+        if orientation != "zyx":
+            raise rd.fail(where, f"a hinge grasp needs task.orientation zyx (the object's full pose); "
+                                 f"this file uses {orientation}")
+        if a.motors is not None or a.joint_stiffness is not None:
+            raise rd.fail(where, f"a hinge grasp needs a rigid, torque-driven arm; arm '{a.name}' has "
+                                 "motors or joint_stiffness")
+    return [hinged_arm(a, obj.hinges[a.name]) if a.name in obj.hinges else a for a in arms]
+
+
+def hinged_arm(arm: Arm, axis: np.ndarray) -> Arm:
+    """`arm` with a hinge grasp's passive revolute joint appended at its tip frame (about
+    `axis`, tip-frame axes, through the tip's origin), massless; the new tip frame is the
+    joint's frame, which the object's grasp frame follows (001, eq. 32: theta_7 between
+    the end effector and the object)."""
+    j = Joint(name=f"{arm.name}_hinge", kind="revolute", axis=np.asarray(axis, dtype=float),
+              placement=np.asarray(arm.tip, dtype=float), mass=0.0, com=np.zeros(3),
+              inertia=np.zeros((3, 3)), passive=True)
+    return dataclasses.replace(arm, joints=tuple(arm.joints) + (j,), tip=np.eye(4))
 
 
 def _is_default(v: Any, f: dataclasses.Field) -> bool:

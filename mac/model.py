@@ -30,7 +30,7 @@ import numpy as np
 
 from .describe import Arm, Joint, System
 
-__all__ = ["ArmModel", "ClosedChainModel", "Model", "build_model", "closed_chain_model", "closure",
+__all__ = ["ArmModel", "ClosedChainModel", "Model", "build_model", "closed_chain_model", "closure", "self_motion",
            "euler_rate_map", "output_kinematics", "euler_zyx", "force_layout", "joint_bounds", "output_layout", "pose_output"]
 
 
@@ -566,6 +566,9 @@ class ClosedChainModel:
     M_arm, nle_arm : list of SX     each arm's M_i and C_i qd_i + G_i
     R_o : SX (3, 3)        object rotation
     rows : list of int     the k rows of [v; w] kept (all 6, or x, y, w_z in the plane)
+    hinge_axes : list of SX (3,) or None, or None
+                           per arm with a hinge grasp (its last, passive joint) the hinge
+                           axis in world axes (None for a rigid grasp); None: no hinge
     """
     theta: ca.SX
     theta_d: ca.SX
@@ -585,6 +588,7 @@ class ClosedChainModel:
     nle_arm: list
     R_o: ca.SX
     rows: list
+    hinge_axes: list | None = None
 
     @property
     def redundant(self) -> bool:
@@ -657,7 +661,38 @@ def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
                             B=None if redundant else ca.horzcat(*B_cols), J_theta=J_theta, P_J=P_J,
                             G=ca.horzcat(*Gcols),
                             Mo=Mo, bo=bo, PX=PXs, acc0=accs, M_arm=[pa["M"] for pa in per_arm],
-                            nle_arm=[pa["bias"] for pa in per_arm], R_o=R_o, rows=rows)
+                            nle_arm=[pa["bias"] for pa in per_arm], R_o=R_o, rows=rows,
+                            hinge_axes=_hinge_axes(system, per_arm))
+
+
+def _hinge_axes(system: System, per_arm: list) -> list | None:
+    """World axis of every hinge grasp (the tip rotation times the axis: the hinge turns
+    about it, so before and after the joint give the same), None per rigid grasp."""
+    hinges = system.object.hinges
+    if not hinges:
+        return None
+    return [ca.mtimes(pa["pose"][:3, :3], ca.DM(hinges[a.name])) if a.name in hinges else None
+            for a, pa in zip(system.arms, per_arm)]
+
+
+def self_motion(model: "Model", q, qd) -> np.ndarray:
+    """Per arm, |N_i qd_i| (rad/s, m/s) with N_i = I - J_i^+ J_i of its tip Jacobian: the part
+    of the joint rates that leaves the tip at rest, a redundant chain's self-motion (0 for
+    an arm of no more joints than its tip's 6 coordinates, up to round-off).
+
+    Parameters
+    ----------
+    model : Model
+    q, qd : ndarray (nq,)
+    """
+    out = []
+    for am in model.arms:
+        a = am.arm
+        J, _ = model.jacobian(q, qd, a.name)
+        if model.closed_chain is not None:
+            J = J[model.closed_chain.rows]
+        out.append(np.linalg.norm((np.eye(a.nq) - np.linalg.pinv(J) @ J) @ np.asarray(qd, float)[model.arm_slice(a.name)]))
+    return np.array(out)
 
 
 def closure(system: System, object_pose, q0=None, *, model: "Model | None" = None,

@@ -16,6 +16,7 @@ import difflib
 import json
 import re
 import textwrap
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from collections.abc import Mapping
@@ -347,6 +348,19 @@ def _placement(name: str, meaning: str, example: Any = None) -> Key:
                        default=[0, 0, 0], example=[0, 0, "pi/2"])))
 
 
+def _grasp() -> Key:
+    """object.grasps.<arm>: a placement, and optionally the passive hinge of the grasp."""
+    p = _placement("<arm>", "The arm's tip frame in the object frame.")
+    return dataclasses.replace(p, children=p.children + (
+        Key("joint", "mapping", "A hinge grasp: a passive revolute joint at the tip frame's "
+            "origin, the object free to turn about its axis (5-D constraint; Kutzbach-Grubler "
+            "counts it). Its angle (after the arm's joints in q, measured like theirs) gets "
+            "zero torque.", nullable=True, example={"axis": [0, 0, 1]}, children=(
+                Key("axis", "numbers", "The hinge axis in the tip frame (= the grasp frame); "
+                    "non-zero, normalized.", sizes=(3,), range=_LENGTH, required=True,
+                    example=[0, 0, 1]),)),))
+
+
 def _inertia(name: str, meaning: str, example: Any) -> Key:
     return Key(name, "inertia", meaning + " [Ixx, Iyy, Izz] or [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]; "
                "positive definite, principal moments <= 1e6 with I1 + I2 >= I3 (not in a planar "
@@ -491,7 +505,7 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             Key("grasps", "mapping", "Per arm (every arm, by name): its tip frame in the object "
                 "frame.", required=True,
                 example={"left": {"xyz": [-0.2, 0, 0]}, "right": {"xyz": [0.2, 0, 0]}},
-                values=_placement("<arm>", "The arm's tip frame in the object frame.")))),
+                values=_grasp()))),
     Key("task", "mapping", "The task output.", nullable=True, children=(
         Key("orientation", "choice", "The output per arm (or of the object): zyx = position + "
             "ZYX Euler angles yaw, pitch, roll; none = position; planar = x, y, yaw.",

@@ -28,13 +28,16 @@ def _with(system, **options):
 
 def self_motion(system, model, q, qd):
     """Per arm, |N_i theta_i'| (rad/s) with N_i = I - J_i^+ J_i of the tip Jacobian: the part
-    of the joint rates that does not move the hand."""
-    out = []
-    for a in system.arms:
-        J, _ = model.jacobian(q, qd, a.name)
-        s = model.arm_slice(a.name)
-        out.append(np.linalg.norm((np.eye(a.nq) - np.linalg.pinv(J) @ J) @ qd[s]))
-    return np.array(out)
+    of the joint rates that does not move the hand (mac.model.self_motion, checked here
+    against numpy's pseudo-inverse of the Pinocchio-checked Jacobian once per call)."""
+    from mac.model import self_motion as sm
+
+    out = sm(model, q, qd)
+    a = system.arms[0]
+    J, _ = model.jacobian(q, qd, a.name)
+    ref = np.linalg.norm((np.eye(a.nq) - np.linalg.pinv(J) @ J) @ qd[model.arm_slice(a.name)])
+    assert abs(out[0] - ref) <= 1e-12 + 1e-9 * ref
+    return out
 
 
 def test_mobility_of_two_pandas_and_the_options_it_refuses(system_file):
@@ -201,3 +204,118 @@ def test_baxter_two_arms_exact_and_along_the_quintic(tmp_path):
     sm = np.array([self_motion(system, model, q, qd) for q, qd in zip(r.q, r.qd)])
     assert sm.max() < 0.02 * np.abs(r.qd).max(), sm.max()
     assert sm[-1].max() < 1e-4, sm[-1]
+
+
+# ----------------------------------------------------------------------------- hinge grasps
+
+HINGE = EXAMPLES / "two_puma560_hinge.yaml"
+
+
+def test_hinge_grasps_count_and_their_input_errors(system_file):
+    """001's two-PUMA chain with a passive joint at each grasp: 6 (14 - 1) - 5 * 14 = 8; each
+    hinge is its arm's last joint (passive, massless); bad hinges are one-line errors."""
+    import yaml
+
+    system = mac.load_system(HINGE)
+    assert mobility(system.arms, planar=False) == 8
+    assert [a.nq for a in system.arms] == [7, 7] and system.nq == 14
+    assert [jt.passive for jt in system.arms[0].joints] == [False] * 6 + [True]
+    np.testing.assert_allclose(system.object.hinges["left"], [1, 0, 0])
+    doc = yaml.safe_load(HINGE.read_text())
+    bad = [({"axis": [0, 0, 0]}, "object.grasps.left.joint.axis", "expected a non-zero axis"),
+           ({"axis": [0, 1]}, "object.grasps.left.joint.axis", "list of 3 numbers"),
+           ({"axle": [1, 0, 0]}, "object.grasps.left.joint", "axle")]
+    for joint, key, words in bad:
+        d = yaml.safe_load(HINGE.read_text())
+        d["object"]["grasps"]["left"]["joint"] = joint
+        with pytest.raises(DescribeError) as e:
+            mac.load_system(system_file(d))
+        assert e.value.key.startswith(key) and words in str(e.value), str(e.value)
+    # both axes on the grasp line (tool z, the box's y): the box spins with the arms at rest
+    d = yaml.safe_load(HINGE.read_text())
+    for g in d["object"]["grasps"].values():
+        g["joint"] = {"axis": [0, 0, 1]}
+    with pytest.raises(DescribeError, match="free to turn with every arm at rest") as e:
+        mac.load_system(system_file(d))
+    # a commanded internal wrench with a moment about a hinge axis (the box's x)
+    doc["controller"]["internal_wrench"] = {"left": [0, -5, 0, 1, 0, 0], "right": [0, 5, 0, -1, 0, 0]}
+    with pytest.raises(DescribeError, match="no moment about the hinge axis") as e:
+        mac.load_system(system_file(doc))
+    assert e.value.key == "controller.internal_wrench.left"
+
+
+def test_hinge_law_against_pinocchio_5d_constraints():
+    """At closed states with object twist and self-motion, the law's torques for a random
+    object acceleration w give the hinges zero torque, and Pinocchio's arms + free object
+    held by two 3-D point constraints on each hinge axis (no hinge joint) give the object
+    exactly w; the plant's hinge angles and rates are the controller's."""
+    from mac.laws.closed_chain import closed_chain_torque
+
+    system = mac.load_system(HINGE)
+    model = mac.build_model(system)
+    cc = model.closed_chain
+    w = ca.SX.sym("w", 6)
+    law = ca.Function("tau", [cc.theta, cc.theta_d, w], [closed_chain_torque(cc, system, w)])
+    plant = ClosedChainPlant(system, baumgarte=(0.0, 0.0))
+    rng = np.random.default_rng(32)
+    for _ in range(3):
+        pose = system.simulation.object_pose + rng.normal(0, 0.03, 6)
+        th = mac.closure(system, pose, system.simulation.q0, model=model)
+        nu = rng.normal(0, 0.5, 6)
+        p_o = model.output(th)[:3]
+        thd = np.zeros_like(th)
+        for a in system.arms:
+            J, _ = model.jacobian(th, thd, a.name)
+            r = model.tip_pose(th, a.name)[:3, 3] - p_o
+            X = np.eye(6)
+            X[:3, 3:] = -np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+            N = np.eye(a.nq) - np.linalg.pinv(J) @ J
+            thd[model.arm_slice(a.name)] = np.linalg.pinv(J) @ X @ nu + N @ rng.normal(0, 0.5, a.nq)
+        wv = rng.normal(0, 1, 6)
+        tau = np.array(law(th, thd, wv)).ravel()
+        assert abs(tau[6]) < 1e-10 * np.abs(tau).max() and abs(tau[13]) < 1e-10 * np.abs(tau).max()
+        x, v = plant.initial(th, np.zeros_like(th))
+        assert plant.drift(x) < 1e-12
+        R = plant.object_pose(x).rotation
+        v[:plant.nth] = thd[plant._act]
+        v[plant.nth:] = np.r_[R.T @ nu[:3], R.T @ nu[3:]]
+        q_p, qd_p = plant.joints(x, v)
+        np.testing.assert_allclose(q_p, th, atol=1e-12)
+        np.testing.assert_allclose(qd_p, thd, atol=1e-12)
+        a_o = plant.acceleration(x, v, tau)[plant.nth:]
+        wl, vl = v[plant.nth + 3:], v[plant.nth:plant.nth + 3]
+        pin_w = np.r_[R @ (a_o[:3] + np.cross(wl, vl)), R @ a_o[3:]]
+        np.testing.assert_allclose(pin_w, wv, rtol=1e-7, atol=1e-7)
+
+
+@pytest.mark.slow
+def test_hinge_chain_is_exact_and_tracks_the_quintic(tmp_path):
+    """001's chain: the exactness test (LQ off; wn = 20, error 2.3e-9 relative) and the
+    quintic move (LQ on, 1 kHz) on the plant with 5-D hinge constraints: the hinges' torques
+    exactly 0, the chain closed, the internal wrench at its command (0), the self-motion
+    bounded."""
+    base = mac.load_system(HINGE)
+    system = _no_lq(base)
+    ctrl = mac.compile(system, tmp_path / "nolq", log=lambda m: None)
+    sim = system.simulation
+    q0 = mac.closure(system, sim.object_pose, sim.q0)
+    delta = np.array([0.02, -0.015, 0.01, 0.03, -0.02, 0.025])
+    yd, z = sim.object_pose + delta, np.zeros(6)
+    r = simulate(ctrl, system, lambda t: (yd, z, z), q0, duration=1.0, dt=1e-3, rate=None)
+    wn = system.controller.omega_n
+    expected = -delta[None, :] * ((1 + wn * r.t) * np.exp(-wn * r.t))[:, None]
+    # RK4 bound as for the rigid chains ((wn dt)^4 = 1.6e-7); measured 2.3e-9 (the proximal
+    # solver's convergence on the dependent row, README), drift 3e-11 m
+    assert np.abs(r.e - expected).max() / np.abs(expected).max() < 1e-7
+    assert r.drift.max() < 1e-9 and set(r.status.tolist()) == {0}
+    assert np.all(r.tau[:, [6, 13]] == 0)
+    ctrl = mac.compile(base, tmp_path / "lq", log=lambda m: None)
+    r = run_scenario(ctrl, base)
+    model = mac.build_model(base)
+    assert set(r.status.tolist()) == {0}
+    assert 1e3 * r.max_position_error() < 0.00035, r.max_position_error()  # mm; measured 0.00022
+    assert r.drift.max() < 1e-9, r.drift.max()                             # measured 1.3e-10 m
+    assert np.abs(r.internal).max() < 1e-8, np.abs(r.internal).max()       # measured 2.1e-9 N
+    sm = np.array([self_motion(base, model, q, qd) for q, qd in zip(r.q, r.qd)])
+    assert sm.max() < 0.05 * np.abs(r.qd).max(), sm.max()                  # measured 0.013 of 0.59 rad/s
+    assert sm[-1].max() < 1e-5, sm[-1]                                     # measured 1.9e-6 rad/s

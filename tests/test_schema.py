@@ -32,6 +32,13 @@ _MOTOR = {"gear": 50, "rotor_inertia": 1e-4, "torque_constant": 0.1, "back_emf":
 def _base(path: str) -> dict:
     """A minimal valid file in which `path` can be set: one 3-joint planar DH arm (nq = ny =
     3); two planar3 arms holding an object for a closed-chain key; a UR5 for URDF keys."""
+    if path.startswith("object.grasps.<arm>.joint"):
+        # a hinge grasp: spatial (zyx) arms, two PUMA 560 holding a box
+        return {"name": "demo", "controller": {"formulation": "closed_chain"},
+                "arms": [{"name": "left", "dh": "puma560", "base": {"xyz": [0, 0.55, 0]}},
+                         {"name": "right", "dh": "puma560", "base": {"xyz": [0, -0.55, 0]}}],
+                "object": {"mass": 1.0, "inertia": [0.1, 0.1, 0.1],
+                           "grasps": {"left": {"xyz": [0, 0.15, 0]}, "right": {"xyz": [0, -0.15, 0]}}}}
     if path.split(".")[0] == "object" or path in ("controller.load_weights",
                                                   "controller.internal_wrench") \
             or path.startswith("controller.internal_wrench."):

@@ -15,7 +15,9 @@
 //                          tau = M(q) w + C(q, qd) qd + g(q)
 //   closed chain:          the object pose and twist from arm 0 (tip pose times the inverse
 //                          grasp); w = the object acceleration from the output's Euler-rate
-//                          map; per arm (P J_i) qdd_i = P X_i w + acc0_i by LU, and
+//                          map; per arm (P J_i) qdd_i = P X_i w + acc0_i by LU (an arm
+//                          of more joints: qdd_i = (P J_i)^+ (P X_i w + acc0_i - P J_i H_i)
+//                          + H_i, H_i = -null_damping qd_i), and
 //                          tau_i = M_i qdd_i + nle_i + (P J_i)' (P X_i mu + lambda_i) with
 //                          mu = (G G')^-1 (Mo w + bo), or with internal_wrench: free the
 //                          minimum weighted-energy distribution W^-1 B' (B W^-1 B')^-1 F.
@@ -336,7 +338,9 @@ struct Controller {
       if (cfg.orientation == "none") throw Fail("a closed chain needs orientation zyx or planar");
       rows = cfg.orientation == "planar" ? std::vector<int>{0, 1, 5} : std::vector<int>{0, 1, 2, 3, 4, 5};
       for (const Arm& a : arms)
-        if (a.nv != per) throw Fail("closed chain: every arm needs as many joints as the object has outputs");
+        if (a.nv < per) throw Fail("closed chain: every arm needs at least as many joints as the object has outputs");
+      for (const Arm& a : arms)
+        if (a.nv > per && cfg.free_internal) throw Fail("closed chain: internal free needs arms of as many joints as outputs");
       if (cfg.free_internal && cfg.weights.size() != nq) throw Fail("config: load_weights needs one weight per joint");
     }
     if (cfg.tau_max.size() != 0 && cfg.tau_max.size() != nq) throw Fail("config: torque_limits needs one per joint");
@@ -474,7 +478,13 @@ struct Controller {
         Vec6 f;
         f << Ro * cfg.arms[i].wrench.head<3>(), Ro * cfg.arms[i].wrench.tail<3>();
         const VectorXd lam = PX[i] * mu + P * f;
-        const VectorXd qdd = PJ[i].partialPivLu().solve(PX[i] * wo + acc0[i]);
+        VectorXd qdd;
+        if (a.nv == k) {
+          qdd = PJ[i].partialPivLu().solve(PX[i] * wo + acc0[i]);
+        } else {  // redundant arm: minimum-norm solution plus the damped self-motion, H = -k qd
+          const VectorXd H = -cfg.null_damping * a.qd;
+          qdd = PJ[i].transpose() * (PJ[i] * PJ[i].transpose()).ldlt().solve(PX[i] * wo + acc0[i] - PJ[i] * H) + H;
+        }
         Eigen::Map<VectorXd>(tau + q0[i], a.nv).noalias() = a.data.M * qdd + a.data.nle + PJ[i].transpose() * lam;
       }
       return;

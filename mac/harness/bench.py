@@ -361,6 +361,10 @@ def bench(system: System, *, iterations: int = 200000, anchor: bool = True, roun
             no_reference = (f"the reference in csrc/reference computes rigid torque-driven laws only; "
                             f"this law's actuation is {act}")
             anchor = False
+        elif system.object is not None and system.object.hinges:
+            no_reference = ("the reference in csrc/reference has no hinge grasps (their passive joints "
+                            "and 5-D load distribution)")
+            anchor = False
         elif meta["nmeas"]:
             no_reference = ("the reference in csrc/reference computes the task-space law without "
                             "contact; time the system without task.force beside it")

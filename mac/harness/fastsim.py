@@ -230,6 +230,8 @@ def fallback_reason(controller, system, plant=None) -> str | None:
     plant = plant or make_plant(system)
     if system.controller.formulation == "closed_chain" and type(plant) not in _CHAINS:
         return f"the closed chain's {type(plant).__name__} is not in the compiled loop yet"
+    if system.object is not None and system.object.hinges:
+        return "the compiled loop has no hinge grasps (their 5-D constraints) yet"
     if type(plant) not in (Plant, MotorPlant, FlexiblePlant, *_CHAINS):
         return f"no compiled loop for {type(plant).__name__}"
     meta = json.loads((Path(controller.outdir) / "controller.json").read_text())

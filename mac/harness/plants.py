@@ -42,6 +42,7 @@ the object's free flyer), ``state(s)`` (the measured ``x`` in the controller's o
 """
 from __future__ import annotations
 
+import dataclasses
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -772,12 +773,20 @@ class FlexiblePlant(Plant):
         return {"theta": e[:self.nq].copy(), "theta_d": e[self.nq:].copy()}
 
 
+#: m: the second point of a hinge grasp's axis that ClosedChainPlant holds to the object
+HINGE_POINT = 0.1
+
+
 class ClosedChainPlant(_StatePlant):
     """All arms and the object as one Pinocchio model, closed by rigid 6-D constraints.
 
     The object is a free-floating body; every grasp is a ``RigidConstraintModel`` (CONTACT_6D)
     between the arm's last joint (at its tip frame) and the object (at the grasp), solved by
-    ``constraintDynamics`` with Baumgarte stabilization.  The plant is independent of the
+    ``constraintDynamics`` with Baumgarte stabilization.  A hinge grasp (``object.grasps.<arm>.
+    joint``) is no Pinocchio joint: two CONTACT_3D constraints hold two points of its axis
+    (the tip's origin and HINGE_POINT along the axis) to the object, a 5-D constraint (one of
+    the six rows dependent; the proximal solver's regularization handles it), and
+    :meth:`joints` reads the hinge angle and rate off the tip's and the object's poses.  The plant is independent of the
     controller's closed-chain model: it knows nothing of J_theta, D or E.  Its state is the
     arms' angles and the object's pose (XYZ + quaternion), then their velocities (the free
     flyer's local); x = [q, qd] of the arms.
@@ -797,9 +806,17 @@ class ClosedChainPlant(_StatePlant):
         self.baumgarte = tuple(float(b) for b in baumgarte)
         scale = 1.0 + perturbation
         model = pin.Model()
-        self.tips = [(add_chain(model, a, f"{a.name}_", scale), pin.SE3(a.tip)) for a in system.arms]
-        self.nth = sum(a.nq for a in system.arms)
         o = system.object
+        # a hinge grasp: the arm without its passive joint (mac.describe.hinged_arm), the tip at
+        # the hinge; the joint itself is the 5-D constraint below, not a Pinocchio joint
+        self.hinges = [o.hinges.get(a.name) for a in system.arms]
+        chains = [a if u is None else dataclasses.replace(a, joints=a.joints[:-1], tip=a.joints[-1].placement)
+                  for a, u in zip(system.arms, self.hinges)]
+        self.tips = [(add_chain(model, a, f"{a.name}_", scale), pin.SE3(a.tip)) for a in chains]
+        self.nth = sum(a.nq for a in chains)
+        # the controller's joints (hinge angles included) that are the plant's
+        self._act = np.array([i for i, jt in enumerate(jt for a in system.arms for jt in a.joints)
+                              if not jt.passive], dtype=int)
         self.obj = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "object")
         model.appendBodyToJoint(self.obj, pin.Inertia(o.mass * scale, np.asarray(o.com, float),
                                                       np.asarray(o.inertia, float) * scale), pin.SE3.Identity())
@@ -810,21 +827,35 @@ class ClosedChainPlant(_StatePlant):
         self.friction = friction_params(params, system.arms)
         self.data = model.createData()
         self.cmodels = pin.StdVec_RigidConstraintModel()
-        for (j, tip), a in zip(self.tips, system.arms):
-            cm = pin.RigidConstraintModel(pin.ContactType.CONTACT_6D, model, j, tip, self.obj,
-                                          pin.SE3(o.grasps[a.name]), pin.ReferenceFrame.LOCAL)
-            cm.setBaumgarteCorrectorParameters(pin.BaumgarteCorrectorParameters(*baumgarte))
-            self.cmodels.append(cm)
+        for (j, tip), a, u in zip(self.tips, system.arms, self.hinges):
+            g = pin.SE3(o.grasps[a.name])
+            if u is None:
+                cms = [pin.RigidConstraintModel(pin.ContactType.CONTACT_6D, model, j, tip, self.obj, g,
+                                                pin.ReferenceFrame.LOCAL)]
+            else:
+                # a hinge: two points of its axis held together (3-D each, 5 independent rows),
+                # the object free to turn about the axis
+                d = pin.SE3(np.eye(3), HINGE_POINT * np.asarray(u, float))
+                cms = [pin.RigidConstraintModel(pin.ContactType.CONTACT_3D, model, j, tip * e, self.obj, g * e,
+                                                pin.ReferenceFrame.LOCAL) for e in (pin.SE3.Identity(), d)]
+            for cm in cms:
+                cm.setBaumgarteCorrectorParameters(pin.BaumgarteCorrectorParameters(*baumgarte))
+                self.cmodels.append(cm)
         self.cdatas = pin.StdVec_RigidConstraintData()
         for cm in self.cmodels:
             self.cdatas.append(cm.createData())
         pin.initConstraintDynamics(model, self.data, self.cmodels, self.cdatas)
-        self.prox = pin.ProximalSettings(1e-12, 1e-12, 20)
+        # a hinge's two point constraints have one dependent row: the proximal iterations need
+        # a regularization well above round-off to converge to the exact accelerations (mu =
+        # 1e-6: the exactness test's error 2.3e-9 relative, the same at 1e-4 and 1e-3; 1e-10
+        # gives 8.6e-6 and 1e-12 2.5e-3, not converged)
+        self.prox = pin.ProximalSettings(1e-12, 1e-12, 20) if not any(u is not None for u in self.hinges) \
+            else pin.ProximalSettings(1e-14, 1e-6, 300)
         self.planar = system.task.orientation == "planar"
-        self.nq = self.nth
+        self.nq = sum(a.nq for a in system.arms)
         self._nc, self._nv = model.nq, model.nv
-        self.nx = 2 * self.nth
-        self.state_names = [f"q[{i}]" for i in range(self.nth)] + [f"qd[{i}]" for i in range(self.nth)]
+        self.nx = 2 * self.nq
+        self.state_names = [f"q[{i}]" for i in range(self.nq)] + [f"qd[{i}]" for i in range(self.nq)]
 
     def param_slots(self) -> dict:
         """{arm name: (the chain's pin.Model, its links' joint ids), "object": (model, [free flyer])}."""
@@ -833,14 +864,20 @@ class ClosedChainPlant(_StatePlant):
         return out
 
     def initial(self, theta: np.ndarray, theta_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Closed configuration from the arms' angles: the object pose follows from arm 0."""
+        """Closed configuration from the arms' angles: the object pose follows from arm 0
+        (through its hinge angle, the last of its joints, for a hinge grasp)."""
         a0 = self.system.arms[0]
-        x = np.concatenate([theta, np.zeros(7)])
+        theta = np.asarray(theta, dtype=float)
+        x = np.concatenate([theta[self._act], np.zeros(7)])
         pin.framesForwardKinematics(self.model, self.data, x)
         j, tip = self.tips[0]
-        T_o = self.data.oMi[j] * tip * pin.SE3(self.system.object.grasps[a0.name]).inverse()
+        T_tip = self.data.oMi[j] * tip
+        if self.hinges[0] is not None:
+            T_tip = T_tip * pin.SE3(pin.AngleAxis(float(theta[a0.nq - 1]), np.asarray(self.hinges[0], float)).matrix(),
+                                    np.zeros(3))
+        T_o = T_tip * pin.SE3(self.system.object.grasps[a0.name]).inverse()
         x[self.nth:] = pin.SE3ToXYZQUAT(T_o)
-        v = np.concatenate([theta_d, np.zeros(6)])
+        v = np.concatenate([np.asarray(theta_d, dtype=float)[self._act], np.zeros(6)])
         if np.any(theta_d):
             raise ValueError("the closed-chain plant starts at rest (qd0 = 0)")
         return x, v
@@ -851,12 +888,35 @@ class ClosedChainPlant(_StatePlant):
     def acceleration(self, x: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         if self.friction is not None:
             tau = tau - joint_friction(v[:self.nth], *self.friction)
+        if len(tau) != self.nth:
+            tau = np.asarray(tau)[self._act]  # the controller's torques: a hinge's (0) dropped
         full = np.concatenate([tau, np.zeros(6)])
         return pin.constraintDynamics(self.model, self.data, x, v, full, self.cmodels, self.cdatas,
                                       self.prox).copy()
 
     def joints(self, x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return x[:self.nth], v[:self.nth]
+        if len(self._act) == self.nq:
+            return x[:self.nth], v[:self.nth]
+        # hinge angles and rates from the relative pose and rates of tip and object:
+        # Rot(u, phi) = R_tip' R_o R_grasp, phi' = u . (w_o - w_tip) (world)
+        pin.forwardKinematics(self.model, self.data, x, v)
+        T_o = self.object_pose(x)
+        w_o = T_o.rotation @ v[self.nth + 3:self.nth + 6]
+        q, qd = np.zeros(self.nq), np.zeros(self.nq)
+        q[self._act], qd[self._act] = x[:self.nth], v[:self.nth]
+        end = 0
+        for (j, tip), a, u in zip(self.tips, self.system.arms, self.hinges):
+            end += a.nq
+            if u is None:
+                continue
+            T_tip = self.data.oMi[j] * tip
+            R = T_tip.rotation.T @ T_o.rotation @ self.system.object.grasps[a.name][:3, :3]
+            u = np.asarray(u, float)
+            q[end - 1] = np.arctan2(0.5 * u @ np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]),
+                                    0.5 * (np.trace(R) - 1.0))
+            w_tip = self.data.oMi[j].rotation @ self.data.v[j].angular
+            qd[end - 1] = (T_tip.rotation @ u) @ (w_o - w_tip)
+        return q, qd
 
     def object_pose(self, x: np.ndarray) -> pin.SE3:
         return pin.XYZQUATToSE3(x[self.nth:self.nth + 7])
@@ -880,9 +940,13 @@ class ClosedChainPlant(_StatePlant):
         pin.framesForwardKinematics(self.model, self.data, x[:self._nc])
         T_o = self.object_pose(x)
         out = 0.0
-        for (j, tip), a in zip(self.tips, self.system.arms):
+        for (j, tip), a, u in zip(self.tips, self.system.arms, self.hinges):
             d = (self.data.oMi[j] * tip).translation - (T_o * pin.SE3(self.system.object.grasps[a.name])).translation
             out = max(out, float(np.linalg.norm(d)))
+            if u is not None:  # a hinge: the second point of its axis too
+                e = pin.SE3(np.eye(3), HINGE_POINT * np.asarray(u, float))
+                d = (self.data.oMi[j] * tip * e).translation - (T_o * pin.SE3(self.system.object.grasps[a.name]) * e).translation
+                out = max(out, float(np.linalg.norm(d)))
         return out
 
     def contact_wrenches(self, x: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
@@ -891,6 +955,9 @@ class ClosedChainPlant(_StatePlant):
         out = []
         for i, (j, tip) in enumerate(self.tips):
             lam = self.data.lambda_c[6 * i:6 * i + 6]  # on the arm (joint 1 side), local tip axes
+            u = self.hinges[i]
+            if u is not None:  # the hinge's two point forces: at the tip and HINGE_POINT along u
+                lam = np.concatenate([lam[:3] + lam[3:], np.cross(HINGE_POINT * np.asarray(u, float), lam[3:])])
             R = (self.data.oMi[j] * tip).rotation
             out.append(-np.concatenate([R @ lam[:3], R @ lam[3:]]))
         return np.concatenate(out)
@@ -910,7 +977,16 @@ class ClosedChainPlant(_StatePlant):
             cols.append(Xt[np.ix_(rows, rows)])
         G = np.hstack(cols)
         lr = np.concatenate([lam[6 * i:6 * i + 6][rows] for i in range(len(self.tips))])
-        return lr - G.T @ np.linalg.solve(G @ G.T, G @ lr)
+        if all(u is None for u in self.hinges):
+            return lr - G.T @ np.linalg.solve(G @ G.T, G @ lr)
+        # hinge grasps transmit no moment about their axes: the complement of the minimum-norm
+        # wrenches within that subspace, Q G' (G Q G')^-1 G (the law's distribution)
+        Q = np.eye(G.shape[1])
+        for i, ((j, tip), u) in enumerate(zip(self.tips, self.hinges)):
+            if u is not None:
+                uw = (self.data.oMi[j] * tip).rotation @ np.asarray(u, float)
+                Q[6 * i + 3:6 * i + 6, 6 * i + 3:6 * i + 6] -= np.outer(uw, uw)
+        return lr - Q @ G.T @ np.linalg.solve(G @ Q @ G.T, G @ lr)
 
     # the general interface's closed-chain records
     def drift_state(self, s: np.ndarray) -> float:
@@ -930,7 +1006,7 @@ class ClosedChainPlant(_StatePlant):
         the two planar arms)."""
         v = np.zeros(self._nv)
         a0 = self.acceleration(x, v, np.zeros(self.nth))
-        A = np.column_stack([self.acceleration(x, v, e) - a0 for e in np.eye(self.nth)])
+        A = np.column_stack([self.acceleration(x, v, e) - a0 for e in np.eye(self.nth)])  # (no hinge torque)
         return np.linalg.lstsq(A, -a0, rcond=1e-9)[0]
 
 

@@ -811,6 +811,15 @@ def report(result: SimResult, system: System) -> list[str]:
             lines.append(f"    {a.name + ':':<{width + 1}} {text}")
         if not isinstance(command, dict):
             lines.append("    (internal_wrench: free, the minimum weighted-energy distribution)")
+        if any(a.nq > per for a in system.arms):
+            from ..model import build_model, self_motion
+
+            model = build_model(system)
+            sm = np.array([self_motion(model, q, qd) for q, qd in zip(r.q, r.qd)])
+            lines.append("  self-motion |N_i qd_i| (joint rates that leave the tip at rest, damped by "
+                         f"null_damping {system.controller.options.null_damping:.3g} /s): "
+                         + ", ".join(f"{a.name} max {sm[:, n].max():.3g}, end {sm[-1, n]:.3g}"
+                                     for n, a in enumerate(system.arms)) + " rad/s")
     text, _ = status_summary(r.status)
     lines.append(f"  status: {text}")
     return lines

@@ -58,7 +58,7 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
         # tau is affine in w; emitted as u(q, qd, w), cheaper than forming N (nu x k) and d
         tau = closed_chain_torque(cc, system, w)
         return ControlLaw(s.q, s.qd, A, b, T, lin, U=tau, w=w, A_inv=A_inv, A_cond=A_cond)
-    if cc.redundant:
+    if cc.redundant or cc.hinge_axes is not None:
         return _redundant(system, model, lin, T, A, b, A_inv, A_cond, w)
     # the internal-wrench law: each arm's joint accelerations by the runtime's LU, the grasp's
     # pseudo-inverse in closed form
@@ -117,10 +117,12 @@ def _redundant(system: System, model: Model, lin, T, A, b, A_inv, A_cond, w) -> 
     blocks = Blocks(K, P, c, x=ca.SX.sym("x", m * k), K_sym=ca.SX.sym("K", m * k * k),
                     P_sym=ca.SX.sym("P", m * k * k))
     lam = ca.vertcat(*internal_wrench_command(cc, system))
-    # aux = [cos q; sin q; internal wrench commands (m k); (G G')^-1; Mo; bo; J_i of every
-    # redundant arm (k x n_i, column-major)]
+    # aux = [cos q; sin q; internal wrench commands (m k); (G_S G_S')^-1; Mo; bo; J_i of every
+    # redundant arm (k x n_i, column-major); the world axis of every hinge grasp (3)]
     Js = [ca.vec(J) for J, h in zip(cc.P_J, H) if h is not None]
-    aux_val = ca.vertcat(ca.cos(s.q), ca.sin(s.q), lam, ca.vec(grasp_inverse(cc)), ca.vec(cc.Mo), cc.bo, *Js)
+    axes = [u for u in (cc.hinge_axes or []) if u is not None]
+    aux_val = ca.vertcat(ca.cos(s.q), ca.sin(s.q), lam, ca.vec(grasp_inverse(cc, hinges=True)), ca.vec(cc.Mo),
+                         cc.bo, *Js, *axes)
     aux = ca.SX.sym("aux", aux_val.numel())
     o = 2 * n + m * k
     o2 = o + 2 * k * k + k
@@ -131,10 +133,16 @@ def _redundant(system: System, model: Model, lin, T, A, b, A_inv, A_cond, w) -> 
         else:
             J_red.append(ca.reshape(aux[off:off + k * a.nq], k, a.nq))
             off += k * a.nq
+    hinge = None
+    if cc.hinge_axes is not None:
+        hinge = []
+        for u in cc.hinge_axes:
+            hinge.append(None if u is None else aux[off:off + 3])
+            off += 0 if u is None else 3
     tau = closed_chain_torque_from_blocks(
         system, s.q, s.qd, w, blocks.x, blocks.K_sym, blocks.P_sym, aux[2 * n:o],
         ca.reshape(aux[o:o + k * k], k, k), ca.reshape(aux[o + k * k:o + 2 * k * k], k, k),
-        aux[o + 2 * k * k:o2], cs=aux[:2 * n], J_red=J_red, H=H)
+        aux[o + 2 * k * k:o2], cs=aux[:2 * n], J_red=J_red, H=H, hinge=hinge)
     return ControlLaw(s.q, s.qd, A, b, T, lin, U=tau, w=w, aux=aux, aux_val=aux_val, blocks=blocks,
                       A_inv=A_inv, A_cond=A_cond)
 
@@ -178,7 +186,15 @@ def closed_chain_torque(cc: ClosedChainModel, system: System, w: ca.SX) -> ca.SX
         BW = ca.mtimes(Winv, cc.B.T)
         return ca.mtimes(BW, ca.solve(ca.mtimes(cc.B, BW), F))
     k = len(cc.rows)
-    Gp = ca.mtimes(cc.G.T, ca.solve(ca.mtimes(cc.G, cc.G.T), ca.mtimes(cc.Mo, w) + cc.bo))
+    if cc.hinge_axes is None:
+        Gp = ca.mtimes(cc.G.T, ca.solve(ca.mtimes(cc.G, cc.G.T), ca.mtimes(cc.Mo, w) + cc.bo))
+    else:
+        # hinge grasps transmit no moment about their axes: lambda_i = Q_i PX_i mu with
+        # (sum PX_i' Q_i PX_i) mu = Mo w + bo, the minimum-norm wrenches in that subspace
+        Qs = hinge_projectors(cc)
+        GQ = sum((ca.mtimes([X.T, Q, X]) for X, Q in zip(cc.PX, Qs)), ca.SX.zeros(k, k))
+        mu = ca.solve(GQ, ca.mtimes(cc.Mo, w) + cc.bo)
+        Gp = ca.vertcat(*[ca.mtimes([Q, X, mu]) for X, Q in zip(cc.PX, Qs)])
     taus = []
     for i, lam_cmd in enumerate(internal_wrench_command(cc, system)):
         lam = Gp[i * k:(i + 1) * k] + lam_cmd
@@ -242,15 +258,33 @@ def object_output(cc: ClosedChainModel, orientation: str) -> tuple[ca.SX, ca.SX,
     return T, ca.SX(A), ca.SX(b), ca.SX(A_inv), ca.SX(cond)
 
 
-def grasp_inverse(cc: ClosedChainModel) -> ca.SX:
+def hinge_projectors(cc: ClosedChainModel) -> list:
+    """Per arm, Q_i (k, k) onto the wrenches its grasp transmits: I for a rigid grasp,
+    blockdiag(I, I - u u') for a hinge of world axis u (no moment about it)."""
+    k = len(cc.rows)
+    out = []
+    for u in (cc.hinge_axes or [None] * len(cc.PX)):
+        if u is None:
+            out.append(ca.SX.eye(k))
+        else:
+            out.append(ca.diagcat(ca.SX.eye(3), ca.SX.eye(3) - ca.mtimes(u, u.T)))
+    return out
+
+
+def grasp_inverse(cc: ClosedChainModel, hinges: bool = False) -> ca.SX:
     """(G G')^-1, SX (k, k), in closed form, so that G^+ = G' (G G')^-1 needs no solve.
 
     G' stacks PX_i = [I -S(r_i); 0 I] (in-plane rows), so G G' = sum PX_i' PX_i has the
     translational block m I (m arms); the rest follows by its Schur complement
     Sc = C - B' B / m, which is positive definite (the grasp's parallel-axis sum), inverted
-    by cofactors (3 x 3, or 1 x 1 in the plane).
+    by cofactors (3 x 3, or 1 x 1 in the plane).  With `hinges` (and hinge grasps in `cc`)
+    it is (sum PX_i' Q_i PX_i)^-1 with :func:`hinge_projectors`' Q_i, whose rotational
+    blocks I - u u' leave the translational block m I.
     """
-    GG = sum((ca.mtimes(X.T, X) for X in cc.PX[1:]), ca.mtimes(cc.PX[0].T, cc.PX[0]))
+    if hinges and cc.hinge_axes is not None:
+        GG = sum((ca.mtimes([X.T, Q, X]) for X, Q in zip(cc.PX, hinge_projectors(cc))), ca.SX.zeros(len(cc.rows), len(cc.rows)))
+    else:
+        GG = sum((ca.mtimes(X.T, X) for X in cc.PX[1:]), ca.mtimes(cc.PX[0].T, cc.PX[0]))
     m = float(len(cc.PX))
     kt = 2 if len(cc.rows) == 3 else 3
     top = GG[:kt, :kt]
@@ -273,7 +307,7 @@ def grasp_inverse(cc: ClosedChainModel) -> ca.SX:
 
 
 def closed_chain_torque_from_blocks(system: System, q, qd, w, x, K, P, lam_cmd, Ginv, Mo, bo,
-                                    cs=None, J_red=None, H=None) -> ca.SX:
+                                    cs=None, J_red=None, H=None, hinge=None) -> ca.SX:
     """tau_i = M_i theta_i'' + nle_i + (P J_i)' (PX_i mu + lam_cmd_i) with theta_i'' = x_i the
     solutions of ``(P J_i) theta_i'' = PX_i w + acc0_i`` (ClosedChainModel.P_J, PX, acc0) and mu = (G G')^-1 (Mo w + bo) (000, eq. 12):
     one Newton-Euler pass per arm with qdd = x_i, no M_i formed.
@@ -298,6 +332,9 @@ def closed_chain_torque_from_blocks(system: System, q, qd, w, x, K, P, lam_cmd, 
         A redundant chain (:func:`_redundant`): for an arm with J_red[i], x_i solves
         ``(J_i J_i') x_i = ...`` and theta_i'' = J_i' x_i + H_i, the contact wrench acting
         through J_i too.
+    hinge : list of SX (3,) or None per arm, or None
+        The world axis of each hinge grasp: its contact wrench loses the moment about the
+        axis (Q_i PX_i mu) and its passive joint (the arm's last) gets torque 0.
     """
     m = len(system.arms)
     k = int(x.numel()) // m
@@ -311,11 +348,21 @@ def closed_chain_torque_from_blocks(system: System, q, qd, w, x, K, P, lam_cmd, 
         Pi = ca.reshape(P[i * k * k:(i + 1) * k * k], k, k)
         cs_i = None if cs is None else ca.vertcat(cs[idx], cs[[nq + j for j in idx]])
         lam = ca.mtimes(Pi, mu) + lam_cmd[i * k:(i + 1) * k]
+        u = None if hinge is None else hinge[i]
+        if u is not None:
+            # Q_i PX_i mu: no moment about the hinge axis (the command has none, describe checks)
+            pm = ca.mtimes(Pi, mu)
+            lam = pm - ca.vertcat(ca.SX.zeros(3), u * ca.dot(u, pm[3:])) + lam_cmd[i * k:(i + 1) * k]
         if J_red is not None and J_red[i] is not None:
             Ji = J_red[i]
             qdd = ca.mtimes(Ji.T, x[i * k:(i + 1) * k]) + H[i]
-            taus.append(rnea(a, q[idx], qd[idx], qdd, system.gravity, cs=cs_i) + ca.mtimes(Ji.T, lam))
+            t = rnea(a, q[idx], qd[idx], qdd, system.gravity, cs=cs_i) + ca.mtimes(Ji.T, lam)
+            if u is not None:
+                t = ca.vertcat(t[:a.nq - 1], 0)  # the passive hinge: zero torque by construction
+            taus.append(t)
             continue
-        taus.append(rnea(a, q[idx], qd[idx], x[i * k:(i + 1) * k], system.gravity, cs=cs_i)
-                    + ca.mtimes(Ki.T, lam))
+        t = rnea(a, q[idx], qd[idx], x[i * k:(i + 1) * k], system.gravity, cs=cs_i) + ca.mtimes(Ki.T, lam)
+        if u is not None:
+            t = ca.vertcat(t[:a.nq - 1], 0)
+        taus.append(t)
     return ca.vertcat(*taus)
