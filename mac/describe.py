@@ -2047,9 +2047,10 @@ def _torque_limits(rd: _Reader, extra: dict[str, Any], arms: list[Arm]) -> None:
         return
     nq = sum(a.nq for a in arms)
     if tl is True:
-        vals = [j.motor.get("tau_max") for a in arms for j in a.joints]
-        missing = [f"{a.name}.{j.name}" for a in arms for j in a.joints
-                   if not j.motor.get("tau_max") or not np.isfinite(j.motor["tau_max"])]
+        # a hinge grasp's passive joint has no actuator: any positive limit (its torque is 0)
+        vals = [1.0 if j.passive else j.motor.get("tau_max") for a in arms for j in a.joints]
+        missing = [f"{a.name}.{j.name}" for a in arms for j in a.joints if not j.passive
+                   and (not j.motor.get("tau_max") or not np.isfinite(j.motor["tau_max"]))]
         if missing:
             raise rd.fail("controller.torque_limits", "true needs a torque limit for every joint "
                           f"(DH 'tau_max' or URDF effort); missing for {', '.join(missing)}; "
@@ -2239,6 +2240,8 @@ def hinged_arm(arm: Arm, axis: np.ndarray) -> Arm:
 
 
 def _is_default(v: Any, f: dataclasses.Field) -> bool:
+    if f.default_factory is not dataclasses.MISSING:  # an empty mapping (object.hinges)
+        return isinstance(v, Mapping) and not v and not f.default_factory()
     return v is f.default or (isinstance(v, (str, tuple, bool, float)) and v == f.default)
 
 

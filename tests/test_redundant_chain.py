@@ -100,13 +100,15 @@ def test_redundant_law_against_pinocchio_constraint_dynamics():
             np.testing.assert_allclose(N @ acc[s], -7.0 * N @ thd[s], rtol=1e-7, atol=1e-7)
 
 
-def test_block_form_of_the_redundant_law():
+@pytest.mark.parametrize("example", ["two_panda.yaml", "two_puma560_hinge.yaml"])
+def test_block_form_of_the_redundant_law(example):
     """What the runtime computes (each arm's (J_i J_i') x_i = PX_i w + acc0_i - J_i H_i by LU,
-    theta_i'' = J_i' x_i + H_i in u) equals the symbolic law."""
+    theta_i'' = J_i' x_i + H_i in u; hinge grasps: the projected grasp inverse, the hinge's
+    torque written as 0) equals the symbolic law."""
     from mac.compiler import control_law
     from mac.laws.closed_chain import closed_chain_torque
 
-    system = mac.load_system(PANDAS)
+    system = mac.load_system(EXAMPLES / example)
     model = mac.build_model(system)
     cc, law, s = model.closed_chain, control_law(system, model), model.sym
     blk = law.blocks
@@ -165,7 +167,7 @@ def test_two_pandas_track_a_quintic_with_the_commanded_internal_wrench(tmp_path,
     ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
     r = run_scenario(ctrl, system)
     model = mac.build_model(system)
-    assert 1e3 * r.max_position_error() < 0.0065, r.max_position_error()  # mm; measured 0.0043
+    assert 1e3 * r.max_position_error() < 0.0095, r.max_position_error()  # mm; measured 0.0043, squeezed 0.0063
     assert r.max_orientation_error() < 5e-5, r.max_orientation_error()    # rad; measured 3.4e-5
     assert np.abs(r.e[-1]).max() < 1.6e-5, np.abs(r.e[-1]).max()          # measured 1.07e-5
     assert r.drift.max() < 1e-9, r.drift.max()                            # measured 1.3e-10 m
@@ -174,7 +176,7 @@ def test_two_pandas_track_a_quintic_with_the_commanded_internal_wrench(tmp_path,
         R = Rotation.from_euler("ZYX", model.output(r.q[k])[3:]).as_matrix()
         expected = np.concatenate([np.r_[R @ np.array(w[:3]), R @ np.array(w[3:])] for w in wrench.values()])
         worst = max(worst, np.abs(r.internal[k] - expected).max())
-    assert worst < 2e-7 * max(1.0, squeeze), worst                        # measured 1.0e-7 N at 0
+    assert worst < 2e-7 * max(1.0, squeeze), worst                        # measured 1.0e-7 N at 0, 8.9e-8 at 20
     sm = np.array([self_motion(system, model, q, qd) for q, qd in zip(r.q, r.qd)])
     assert sm.max() < 0.01 * np.abs(r.qd).max(), sm.max()                 # measured 3.7e-3 of 0.82 rad/s
     assert sm[-1].max() < 1e-5, sm[-1]                                    # measured 5.4e-7 rad/s
@@ -319,3 +321,15 @@ def test_hinge_chain_is_exact_and_tracks_the_quintic(tmp_path):
     sm = np.array([self_motion(base, model, q, qd) for q, qd in zip(r.q, r.qd)])
     assert sm.max() < 0.05 * np.abs(r.qd).max(), sm.max()                  # measured 0.013 of 0.59 rad/s
     assert sm[-1].max() < 1e-5, sm[-1]                                     # measured 1.9e-6 rad/s
+
+
+@pytest.mark.parametrize("example, digest", [
+    ("two_puma560.yaml", "217c462dd7ac4807eda78535eef00d54b7a2eab36fcdacda4b8ae9c61be48057"),
+    ("two_ur5.yaml", "973af4bfe14176271788c57f95fd38743678cf0faa633a93714b8ef9b9c9f45d"),
+    ("two_planar3.yaml", "e69f906038345439ecb4a8f8c231f298f5c204da72c788cbe288ab86dafa0324"),
+])
+def test_rigid_chains_keep_their_digest(example, digest):
+    """The fields issue 14 added (object.hinges, Joint.passive, the chain's null_damping) stay
+    out of a rigid chain's digest at their defaults, so its generated C is byte-identical to
+    what it was before (the digest is in every generated file's first line)."""
+    assert mac.load_system(EXAMPLES / example).digest == digest

@@ -102,6 +102,11 @@ def _redundant(system: System, model: Model, lin, T, A, b, A_inv, A_cond, w) -> 
     (theta'', nu' = w, lambda) solves the arms' and the object's equations of motion and the
     closure's second derivative, so the object follows w exactly and each arm's self-motion
     obeys d/dt (N_i theta_i') = N_i' theta_i' - null_damping N_i theta_i' (N_i = I - J_i^+ J_i).
+
+    Hinge grasps (``object.grasps.<arm>.joint``, the arm's last joint passive) take this path
+    too: their contact wrench loses the moment about the axis, lambda_i = Q_i PX_i mu with
+    (sum PX_i' Q_i PX_i) mu = Mo w + bo (:func:`hinge_projectors`), so the hinge needs no
+    torque, and u writes 0 for it.
     """
     cc, s = model.closed_chain, model.sym
     k, m, n = len(cc.rows), len(system.arms), model.nq
@@ -282,7 +287,8 @@ def grasp_inverse(cc: ClosedChainModel, hinges: bool = False) -> ca.SX:
     blocks I - u u' leave the translational block m I.
     """
     if hinges and cc.hinge_axes is not None:
-        GG = sum((ca.mtimes([X.T, Q, X]) for X, Q in zip(cc.PX, hinge_projectors(cc))), ca.SX.zeros(len(cc.rows), len(cc.rows)))
+        k = len(cc.rows)
+        GG = sum((ca.mtimes([X.T, Q, X]) for X, Q in zip(cc.PX, hinge_projectors(cc))), ca.SX.zeros(k, k))
     else:
         GG = sum((ca.mtimes(X.T, X) for X in cc.PX[1:]), ca.mtimes(cc.PX[0].T, cc.PX[0]))
     m = float(len(cc.PX))
