@@ -284,6 +284,19 @@ def test_null_damping_in_a_closed_chain_is_read_and_the_default_keeps_the_digest
     assert ten.digest == plain.digest != five.digest
 
 
+@pytest.mark.parametrize("axis, key, words", [
+    ("[0, 0, 0]", "object.grasps.left.joint.axis", "expected a non-zero axis"),
+    ("[0, 0, 1]", "object.grasps.left.joint", "free to turn with every arm at rest"),
+])
+def test_bad_hinge_grasps_are_one_line_errors(tmp_path, capfd, axis, key, words):
+    """A hinge axis of zero length, and hinges on the line through both grasps (each tool's z:
+    the box spins with the arms at rest), exit 2 with the file, the key and the expectation."""
+    text = (EXAMPLES / "two_puma560_hinge.yaml").read_text().replace("joint: {axis: [1, 0, 0]}",
+                                                                    f"joint: {{axis: {axis}}}")
+    p = write(tmp_path, text)
+    one_line(*cli(capfd, "verify", p), p, key, words)
+
+
 # ----------------------------------------------------------------------------- command line
 
 @pytest.mark.parametrize("argv, key, words", [
