@@ -60,6 +60,9 @@ def system_of(example: str):
     # a redundant closed chain (issue 14): each arm's (J J') block, the first arm stretched
     # straight up (q2 = q4 = q6 = 0: joints 1, 3, 5, 7 on one line, J J' singular)
     ("two_panda", [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.8, 0.1, 0.2, 0.1, -2.0, 0.1, 2.0, 0.8]),
+    # hinge grasps (001's chain): the passive joints' exact zero torque, the projected grasp
+    # inverse; the slow tier
+    pytest.param("two_puma560_hinge", None, marks=pytest.mark.slow),
     # step_x and feedback_x of the laws without step (random currents, motor angles and rates
     # in [-5, 5]); the float builds in the slow tier
     *[(e, SINGULAR_Q[e]) for e in STATE_SPACE_LAWS],
