@@ -30,7 +30,7 @@ import numpy as np
 
 from .describe import Arm, Joint, System
 
-__all__ = ["ArmModel", "ClosedChainModel", "Model", "build_model", "closed_chain_model", "closure",
+__all__ = ["ArmModel", "ClosedChainModel", "Model", "build_model", "closed_chain_model", "closure", "self_motion",
            "euler_rate_map", "output_kinematics", "euler_zyx", "force_layout", "joint_bounds", "output_layout", "pose_output"]
 
 
@@ -555,6 +555,8 @@ class ClosedChainModel:
     E : SX (k,)            the matching bias (Coriolis, centrifugal, gravity)
     B : SX (k, nu)         J_theta' : joint torques -> generalized force (002, eq. 8: T = A tau)
     J_theta : list of SX (n_i, k)   d theta_i / d nu
+                           (D, E, B, J_theta are None in a redundant chain, an arm with more
+                           joints than the k object coordinates: nu does not fix its rates)
     P_J : list of SX (k, n_i)       in-plane rows of each tip Jacobian
     G : SX (k, k m)        grasp matrix: contact wrenches at the tips -> object wrench
     Mo, bo : SX (k, k), (k,)        object inertia and bias at its origin
@@ -564,6 +566,9 @@ class ClosedChainModel:
     M_arm, nle_arm : list of SX     each arm's M_i and C_i qd_i + G_i
     R_o : SX (3, 3)        object rotation
     rows : list of int     the k rows of [v; w] kept (all 6, or x, y, w_z in the plane)
+    hinge_axes : list of SX (3,) or None, or None
+                           per arm with a hinge grasp (its last, passive joint) the hinge
+                           axis in world axes (None for a rigid grasp); None: no hinge
     """
     theta: ca.SX
     theta_d: ca.SX
@@ -583,6 +588,12 @@ class ClosedChainModel:
     nle_arm: list
     R_o: ca.SX
     rows: list
+    hinge_axes: list | None = None
+
+    @property
+    def redundant(self) -> bool:
+        """Some arm has more joints than the object has coordinates (self-motion)."""
+        return self.J_theta is None
 
 
 def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
@@ -621,6 +632,7 @@ def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
     bo = ca.mtimes(P, bo6)
     D, E = Mo, bo
     J_theta, P_J, Gcols, B_cols, PXs, accs = [], [], [], [], [], []
+    redundant = any(a.nq > len(rows) for a in system.arms)
     for a, pa in zip(system.arms, per_arm):
         s = model.arm_slice(a.name)
         r = pa["pose"][:3, 3] - p_o
@@ -629,20 +641,58 @@ def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
         PJ = ca.mtimes(P, pa["J"])
         # tip acceleration at nu' = 0: Xdot V = [w x (w x r); 0]; minus the arm's own drift
         acc0 = ca.mtimes(P, ca.vertcat(ca.cross(w, ca.cross(w, r)), ca.DM.zeros(3)) - pa["J_drift"])
-        sol = ca.solve(PJ, ca.horzcat(PX, acc0))  # J_theta = (P J)^-1 P X P' (002, eq. 6)
-        Jth, dd0 = sol[:, :-1], sol[:, -1]
-        D = D + ca.mtimes([Jth.T, pa["M"], Jth])                      # (000, eq. 5)
-        E = E + ca.mtimes(Jth.T, ca.mtimes(pa["M"], dd0) + pa["bias"])
-        J_theta.append(Jth)
+        if redundant:
+            # the object twist does not fix this chain's joint rates (self-motion): no J_theta,
+            # D, E, B in object coordinates alone (mac.laws.closed_chain distributes the load
+            # with the null-space term instead)
+            J_theta = D = E = B_cols = None
+        else:
+            sol = ca.solve(PJ, ca.horzcat(PX, acc0))  # J_theta = (P J)^-1 P X P' (002, eq. 6)
+            Jth, dd0 = sol[:, :-1], sol[:, -1]
+            D = D + ca.mtimes([Jth.T, pa["M"], Jth])                      # (000, eq. 5)
+            E = E + ca.mtimes(Jth.T, ca.mtimes(pa["M"], dd0) + pa["bias"])
+            J_theta.append(Jth)
+            B_cols.append(Jth.T)
         P_J.append(PJ)
         Gcols.append(PX.T)
-        B_cols.append(Jth.T)
         PXs.append(PX)
         accs.append(acc0)
     return ClosedChainModel(theta=theta, theta_d=theta_d, y=y, nu_=nu_, D=D, E=E,
-                            B=ca.horzcat(*B_cols), J_theta=J_theta, P_J=P_J, G=ca.horzcat(*Gcols),
+                            B=None if redundant else ca.horzcat(*B_cols), J_theta=J_theta, P_J=P_J,
+                            G=ca.horzcat(*Gcols),
                             Mo=Mo, bo=bo, PX=PXs, acc0=accs, M_arm=[pa["M"] for pa in per_arm],
-                            nle_arm=[pa["bias"] for pa in per_arm], R_o=R_o, rows=rows)
+                            nle_arm=[pa["bias"] for pa in per_arm], R_o=R_o, rows=rows,
+                            hinge_axes=_hinge_axes(system, per_arm))
+
+
+def _hinge_axes(system: System, per_arm: list) -> list | None:
+    """World axis of every hinge grasp (the tip rotation times the axis: the hinge turns
+    about it, so before and after the joint give the same), None per rigid grasp."""
+    hinges = system.object.hinges
+    if not hinges:
+        return None
+    return [ca.mtimes(pa["pose"][:3, :3], ca.DM(hinges[a.name])) if a.name in hinges else None
+            for a, pa in zip(system.arms, per_arm)]
+
+
+def self_motion(model: "Model", q, qd) -> np.ndarray:
+    """Per arm, |N_i qd_i| (rad/s, m/s) with N_i = I - J_i^+ J_i of its tip Jacobian: the part
+    of the joint rates that leaves the tip at rest, a redundant chain's self-motion (0 for
+    an arm of no more joints than its tip's 6 coordinates, up to round-off).
+
+    Parameters
+    ----------
+    model : Model
+    q, qd : ndarray (nq,)
+    """
+    out = []
+    for am in model.arms:
+        a = am.arm
+        J, _ = model.jacobian(q, qd, a.name)
+        if model.closed_chain is not None:
+            J = J[model.closed_chain.rows]
+        out.append(np.linalg.norm((np.eye(a.nq) - np.linalg.pinv(J) @ J) @ np.asarray(qd, float)[model.arm_slice(a.name)]))
+    return np.array(out)
 
 
 def closure(system: System, object_pose, q0=None, *, model: "Model | None" = None,

@@ -267,14 +267,34 @@ def test_closed_chain_options_in_task_space_are_refused(tmp_path, capfd, extra, 
     one_line(*cli(capfd, "verify", p), p, key, "applies to controller.formulation closed_chain only")
 
 
-def test_null_damping_in_a_closed_chain_is_refused():
-    text = (EXAMPLES / "two_puma560.yaml").read_text().replace(
-        "formulation: closed_chain", "formulation: closed_chain\n  null_damping: 5")
-    assert "null_damping: 5" in text
-    with pytest.raises(DescribeError, match="controller.null_damping: applies to controller.formulation task_space"):
-        from mac.describe import system_from_dict
-        import yaml
-        system_from_dict(yaml.safe_load(text), EXAMPLES / "two_puma560.yaml")
+def test_null_damping_in_a_closed_chain_is_read_and_the_default_keeps_the_digest():
+    """controller.null_damping damps a redundant chain's self-motion (issue 14); written at its
+    default in a non-redundant chain it is the same description (digest) as leaving it out."""
+    from mac.describe import system_from_dict
+    import yaml
+
+    path = EXAMPLES / "two_puma560.yaml"
+    text = path.read_text()
+    five = system_from_dict(yaml.safe_load(text.replace(
+        "formulation: closed_chain", "formulation: closed_chain\n  null_damping: 5")), path)
+    ten = system_from_dict(yaml.safe_load(text.replace(
+        "formulation: closed_chain", "formulation: closed_chain\n  null_damping: 10")), path)
+    plain = system_from_dict(yaml.safe_load(text), path)
+    assert five.controller.options.null_damping == 5.0
+    assert ten.digest == plain.digest != five.digest
+
+
+@pytest.mark.parametrize("axis, key, words", [
+    ("[0, 0, 0]", "object.grasps.left.joint.axis", "expected a non-zero axis"),
+    ("[0, 0, 1]", "object.grasps.left.joint", "free to turn with every arm at rest"),
+])
+def test_bad_hinge_grasps_are_one_line_errors(tmp_path, capfd, axis, key, words):
+    """A hinge axis of zero length, and hinges on the line through both grasps (each tool's z:
+    the box spins with the arms at rest), exit 2 with the file, the key and the expectation."""
+    text = (EXAMPLES / "two_puma560_hinge.yaml").read_text().replace("joint: {axis: [1, 0, 0]}",
+                                                                    f"joint: {{axis: {axis}}}")
+    p = write(tmp_path, text)
+    one_line(*cli(capfd, "verify", p), p, key, words)
 
 
 # ----------------------------------------------------------------------------- command line

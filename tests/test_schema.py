@@ -33,6 +33,13 @@ def _base(path: str) -> dict:
     """A minimal valid file in which `path` can be set: one 3-joint planar DH arm (nq = ny =
     3); two planar3 arms holding an object for a closed-chain key, and in leader/follower mode
     for its keys; a UR5 for URDF keys."""
+    if path.startswith("object.grasps.<arm>.joint"):
+        # a hinge grasp: spatial (zyx) arms, two PUMA 560 holding a box
+        return {"name": "demo", "controller": {"formulation": "closed_chain"},
+                "arms": [{"name": "left", "dh": "puma560", "base": {"xyz": [0, 0.55, 0]}},
+                         {"name": "right", "dh": "puma560", "base": {"xyz": [0, -0.55, 0]}}],
+                "object": {"mass": 1.0, "inertia": [0.1, 0.1, 0.1],
+                           "grasps": {"left": {"xyz": [0, 0.15, 0]}, "right": {"xyz": [0, -0.15, 0]}}}}
     if path.split(".")[0] == "object" or path in ("controller.load_weights",
                                                   "controller.internal_wrench") \
             or path.startswith("controller.internal_wrench."):
@@ -185,7 +192,7 @@ def test_the_validator_reads_its_key_lists_from_the_schema():
     free, lf = ("task_space", "leader_follower"), ("leader_follower",)
     assert describe._FORMULATION_ONLY == {"load_weights": ("closed_chain",),
                                           "internal_wrench": ("closed_chain",),
-                                          "null_damping": free, "force_integral": free, "period": free,
+                                          "force_integral": free, "period": free,
                                           "leader": lf, "offset": lf, "coordinator": lf}
 
 
