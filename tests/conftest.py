@@ -12,6 +12,19 @@ EXAMPLES = ROOT / "examples"
 ERD = "package://example-robot-data/robots"
 
 
+def no_lq(system):
+    """`system` with the LQ loop off."""
+    import dataclasses
+    return dataclasses.replace(system, controller=dataclasses.replace(system.controller, lq=None))
+
+
+def with_options(system, **options):
+    """`system` with its formulation's options replaced (``null_damping=7.0``, ...)."""
+    import dataclasses
+    opts = dataclasses.replace(system.controller.options, **options)
+    return dataclasses.replace(system, controller=dataclasses.replace(system.controller, options=opts))
+
+
 def write_system(tmp_path: Path, doc: dict, name: str = "system.yaml") -> Path:
     """Write `doc` as a YAML system file in `tmp_path` and return its path."""
     p = tmp_path / name

@@ -10,19 +10,13 @@ import mac
 from mac.describe import DescribeError, mobility
 from mac.harness.simulate import ClosedChainPlant, run_scenario, simulate
 
-from conftest import EXAMPLES, damped_solve
+from conftest import EXAMPLES, damped_solve, no_lq, with_options
 from refsolve import condition_estimate
 
 TWO = EXAMPLES / "two_puma560.yaml"
 
 
-def _no_lq(system):
-    return dataclasses.replace(system, controller=dataclasses.replace(system.controller, lq=None))
-
-
-def _with(system, **options):
-    opts = dataclasses.replace(system.controller.options, **options)
-    return dataclasses.replace(system, controller=dataclasses.replace(system.controller, options=opts))
+_no_lq, _with = no_lq, with_options
 
 
 def test_mobility_by_kutzbach_gruebler():

@@ -2,8 +2,6 @@
 coordinates, the extra mobility the chain's self-motion, damped in each arm's null space."""
 from __future__ import annotations
 
-import dataclasses
-
 import casadi as ca
 import numpy as np
 import pytest
@@ -12,18 +10,12 @@ import mac
 from mac.describe import DescribeError, mobility
 from mac.harness.simulate import ClosedChainPlant, run_scenario, simulate
 
-from conftest import EXAMPLES
+from conftest import EXAMPLES, no_lq, with_options
 
 PANDAS = EXAMPLES / "two_panda.yaml"
 
 
-def _no_lq(system):
-    return dataclasses.replace(system, controller=dataclasses.replace(system.controller, lq=None))
-
-
-def _with(system, **options):
-    opts = dataclasses.replace(system.controller.options, **options)
-    return dataclasses.replace(system, controller=dataclasses.replace(system.controller, options=opts))
+_no_lq, _with = no_lq, with_options
 
 
 def self_motion(system, model, q, qd):
