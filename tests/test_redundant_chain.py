@@ -32,6 +32,43 @@ def self_motion(system, model, q, qd):
     return out
 
 
+def _closed_state(system, model, rng):
+    """A closed state near the simulate: block's object pose: the joint angles by the closure
+    IK, the rates of a random object twist nu plus random self-motion N_i s_i per arm.
+    Returns (theta, theta', nu, [N_i])."""
+    pose = system.simulation.object_pose + rng.normal(0, 0.03, 6)
+    th = mac.closure(system, pose, system.simulation.q0, model=model)
+    nu = rng.normal(0, 0.5, 6)
+    p_o = model.output(th)[:3]
+    thd = np.zeros_like(th)
+    Ns = []
+    for a in system.arms:
+        J, _ = model.jacobian(th, thd, a.name)
+        r = model.tip_pose(th, a.name)[:3, 3] - p_o
+        X = np.eye(6)
+        X[:3, 3:] = -np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+        N = np.eye(a.nq) - np.linalg.pinv(J) @ J
+        Ns.append(N)
+        thd[model.arm_slice(a.name)] = np.linalg.pinv(J) @ X @ nu + N @ rng.normal(0, 0.5, a.nq)
+    return th, thd, nu, Ns
+
+
+def _object_acceleration(plant, v, R, acc):
+    """The object's classical acceleration in world axes from the plant's generalized one
+    (the free flyer's local spatial acceleration)."""
+    a_o = acc[plant.nth:]
+    wl, vl = v[plant.nth + 3:], v[plant.nth:plant.nth + 3]
+    return np.r_[R @ (a_o[:3] + np.cross(wl, vl)), R @ a_o[3:]]
+
+
+def _torque_law(system, model):
+    from mac.laws.closed_chain import closed_chain_torque
+
+    cc = model.closed_chain
+    w = ca.SX.sym("w", 6)
+    return ca.Function("tau", [cc.theta, cc.theta_d, w], [closed_chain_torque(cc, system, w)])
+
+
 def test_mobility_of_two_pandas_and_the_options_it_refuses(system_file):
     system = mac.load_system(PANDAS)
     assert mobility(system.arms, planar=False) == 8          # 6 (1 - 2) + 14
@@ -52,30 +89,13 @@ def test_redundant_law_against_pinocchio_constraint_dynamics():
     for a random object acceleration w, applied to Pinocchio's arms + free-floating object
     with 6-D constraints (no Baumgarte), give the object the acceleration w and every arm's
     self-motion N_i theta_i'' = -null_damping N_i theta_i' (000, eq. 12)."""
-    from mac.laws.closed_chain import closed_chain_torque
-
     system = _with(mac.load_system(PANDAS), null_damping=7.0)
     model = mac.build_model(system)
-    cc = model.closed_chain
-    w = ca.SX.sym("w", 6)
-    law = ca.Function("tau", [cc.theta, cc.theta_d, w], [closed_chain_torque(cc, system, w)])
+    law = _torque_law(system, model)
     plant = ClosedChainPlant(system, baumgarte=(0.0, 0.0))
     rng = np.random.default_rng(14)
     for _ in range(3):
-        pose = system.simulation.object_pose + rng.normal(0, 0.03, 6)
-        th = mac.closure(system, pose, system.simulation.q0, model=model)
-        nu = rng.normal(0, 0.5, 6)
-        p_o = model.output(th)[:3]
-        thd = np.zeros_like(th)
-        Ns = []
-        for a in system.arms:
-            J, _ = model.jacobian(th, thd, a.name)
-            r = model.tip_pose(th, a.name)[:3, 3] - p_o
-            X = np.eye(6)
-            X[:3, 3:] = -np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
-            N = np.eye(a.nq) - np.linalg.pinv(J) @ J
-            Ns.append(N)
-            thd[model.arm_slice(a.name)] = np.linalg.pinv(J) @ X @ nu + N @ rng.normal(0, 0.5, a.nq)
+        th, thd, nu, Ns = _closed_state(system, model, rng)
         wv = rng.normal(0, 1, 6)
         tau = np.array(law(th, thd, wv)).ravel()
         x, v = plant.initial(th, np.zeros_like(th))
@@ -83,10 +103,7 @@ def test_redundant_law_against_pinocchio_constraint_dynamics():
         v[:plant.nth] = thd
         v[plant.nth:] = np.r_[R.T @ nu[:3], R.T @ nu[3:]]
         acc = plant.acceleration(x, v, tau)
-        a_o = acc[plant.nth:]
-        wl, vl = v[plant.nth + 3:], v[plant.nth:plant.nth + 3]
-        pin_w = np.r_[R @ (a_o[:3] + np.cross(wl, vl)), R @ a_o[3:]]  # classical, world axes
-        np.testing.assert_allclose(pin_w, wv, rtol=1e-7, atol=1e-7)
+        np.testing.assert_allclose(_object_acceleration(plant, v, R, acc), wv, rtol=1e-7, atol=1e-7)
         for a, N in zip(system.arms, Ns):
             s = model.arm_slice(a.name)
             np.testing.assert_allclose(N @ acc[s], -7.0 * N @ thd[s], rtol=1e-7, atol=1e-7)
@@ -243,28 +260,13 @@ def test_hinge_law_against_pinocchio_5d_constraints():
     object acceleration w give the hinges zero torque, and Pinocchio's arms + free object
     held by two 3-D point constraints on each hinge axis (no hinge joint) give the object
     exactly w; the plant's hinge angles and rates are the controller's."""
-    from mac.laws.closed_chain import closed_chain_torque
-
     system = mac.load_system(HINGE)
     model = mac.build_model(system)
-    cc = model.closed_chain
-    w = ca.SX.sym("w", 6)
-    law = ca.Function("tau", [cc.theta, cc.theta_d, w], [closed_chain_torque(cc, system, w)])
+    law = _torque_law(system, model)
     plant = ClosedChainPlant(system, baumgarte=(0.0, 0.0))
     rng = np.random.default_rng(32)
     for _ in range(3):
-        pose = system.simulation.object_pose + rng.normal(0, 0.03, 6)
-        th = mac.closure(system, pose, system.simulation.q0, model=model)
-        nu = rng.normal(0, 0.5, 6)
-        p_o = model.output(th)[:3]
-        thd = np.zeros_like(th)
-        for a in system.arms:
-            J, _ = model.jacobian(th, thd, a.name)
-            r = model.tip_pose(th, a.name)[:3, 3] - p_o
-            X = np.eye(6)
-            X[:3, 3:] = -np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
-            N = np.eye(a.nq) - np.linalg.pinv(J) @ J
-            thd[model.arm_slice(a.name)] = np.linalg.pinv(J) @ X @ nu + N @ rng.normal(0, 0.5, a.nq)
+        th, thd, nu, _ = _closed_state(system, model, rng)
         wv = rng.normal(0, 1, 6)
         tau = np.array(law(th, thd, wv)).ravel()
         assert abs(tau[6]) < 1e-10 * np.abs(tau).max() and abs(tau[13]) < 1e-10 * np.abs(tau).max()
@@ -276,10 +278,8 @@ def test_hinge_law_against_pinocchio_5d_constraints():
         q_p, qd_p = plant.joints(x, v)
         np.testing.assert_allclose(q_p, th, atol=1e-12)
         np.testing.assert_allclose(qd_p, thd, atol=1e-12)
-        a_o = plant.acceleration(x, v, tau)[plant.nth:]
-        wl, vl = v[plant.nth + 3:], v[plant.nth:plant.nth + 3]
-        pin_w = np.r_[R @ (a_o[:3] + np.cross(wl, vl)), R @ a_o[3:]]
-        np.testing.assert_allclose(pin_w, wv, rtol=1e-7, atol=1e-7)
+        acc = plant.acceleration(x, v, tau)
+        np.testing.assert_allclose(_object_acceleration(plant, v, R, acc), wv, rtol=1e-7, atol=1e-7)
 
 
 @pytest.mark.slow

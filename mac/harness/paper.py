@@ -79,21 +79,33 @@ def cells(with_lq: "SimResult", without: "SimResult") -> np.ndarray:
                      1e3 * with_lq.max_velocity_error(), 1e3 * without.max_velocity_error()])
 
 
+def _ratios(with_: dict, without: dict, paper: Callable, mine: Callable, keys: Sequence) -> dict:
+    """mac / paper per cell of every column the paper has: `paper(column)` its numbers (or
+    None), `mine(with, without)` mac's cells in the order of `keys` (:data:`CELLS`, ...)."""
+    out = {}
+    for col, a in with_.items():
+        row = paper(col)
+        if row is not None:
+            out[col] = mine(a, without[col]) / np.array([row[k] for k, _, _ in keys])
+    return out
+
+
+def _band(r: dict, nonzero: bool) -> float:
+    """max over the cells of max(ratio, 1 / ratio); `nonzero`: without the calibrated column
+    (0 %, 0/0)."""
+    v = np.array([x for col, x in r.items() if np.any(col) or not nonzero])
+    return float(np.max(np.maximum(v, 1.0 / v)))
+
+
 def ratios(with_lq: dict, without: dict) -> dict:
     """mac / paper per cell: {error: (4,) in :data:`CELLS` order} for the errors the paper has."""
-    out = {}
-    for p, a in with_lq.items():
-        row = table1_row(p)
-        if row is not None:
-            out[p] = cells(a, without[p]) / np.array([row[k] for k, _, _ in CELLS])
-    return out
+    return _ratios(with_lq, without, table1_row, cells, CELLS)
 
 
 def band(with_lq: dict, without: dict, *, nonzero: bool = True) -> float:
     """The factor every cell lies within: max over the cells of max(ratio, 1 / ratio)
     (`nonzero`: the predicted columns only, the 0 % column being the calibrated one)."""
-    r = np.array([v for p, v in ratios(with_lq, without).items() if p != 0 or not nonzero])
-    return float(np.max(np.maximum(r, 1.0 / r)))
+    return _band(ratios(with_lq, without), nonzero)
 
 
 def with_design(system: "System", *, omega_n: float | None = None, rate: float | None = None,
@@ -324,18 +336,12 @@ def cells2(with_co: "SimResult", without: "SimResult") -> np.ndarray:
 
 def ratios2(with_co: dict, without: dict) -> dict:
     """mac / paper per cell: {(a, b): (4,) in :data:`CELLS2` order} for the paper's columns."""
-    out = {}
-    for pair, r in with_co.items():
-        col = table2_column(pair)
-        if col is not None:
-            out[pair] = cells2(r, without[pair]) / np.array([col[k] for k, _, _ in CELLS2])
-    return out
+    return _ratios(with_co, without, table2_column, cells2, CELLS2)
 
 
 def band2(with_co: dict, without: dict, *, nonzero: bool = True) -> float:
     """max over the cells of max(ratio, 1 / ratio) (`nonzero`: the predicted columns, all but 0/0)."""
-    r = np.array([v for pair, v in ratios2(with_co, without).items() if any(pair) or not nonzero])
-    return float(np.max(np.maximum(r, 1.0 / r)))
+    return _band(ratios2(with_co, without), nonzero)
 
 
 def with_coordinator(system: "System", *, q: float | None = None, q_rate: float | None = None,

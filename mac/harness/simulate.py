@@ -440,8 +440,9 @@ def scenario_reference(system: System, q0: np.ndarray, order: int = 2) -> Refere
         y0 = make_plant(system).measure(np.asarray(q0, float), np.zeros(len(q0)))[0]
     else:
         y0 = PinocchioSystem(system).output(q0)
-    if leader_rows(system) is not None:  # the leader's outputs drive the references
-        y0 = y0[leader_rows(system)[0]]
+    lf = leader_rows(system)
+    if lf is not None:  # the leader's outputs drive the references
+        y0 = y0[lf[0]]
     if sim is not None and sim.offset is not None:
         y0 = y0 + sim.offset
     move = sim.move if sim is not None and sim.move is not None else np.zeros_like(y0)
