@@ -390,6 +390,37 @@ class GraspedObject:
     inertia: np.ndarray
     grasps: Mapping[str, np.ndarray]
     hinges: Mapping[str, np.ndarray] = field(default_factory=dict, metadata=_DIGEST_OMITS_DEFAULT)
+    constraint: "SurfaceConstraint | None" = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
+
+
+@dataclass(frozen=True)
+class SurfaceConstraint:
+    """``object.constraint``: a rigid, frictionless surface Phi = 0 the object slides on (002,
+    eq. 10-12; 003, eq. 7-12).
+
+    Attributes
+    ----------
+    surface : str
+        Phi, an expression in :attr:`names` (the contact point's world position and the
+        object's angles).
+    point : ndarray (3,)
+        The contact point in the object frame, m.
+    coordinates : tuple of str
+        The motion coordinates r_p on the surface (ny - 1 expressions in the same names).
+    names : tuple of str
+        ``x, y, yaw`` (planar) or ``x, y, z, yaw, pitch, roll``.
+    """
+    surface: str
+    point: np.ndarray
+    coordinates: tuple[str, ...]
+    names: tuple[str, ...]
+
+    def expressions(self) -> "tuple[sp.Expr, list[sp.Expr], list[sp.Symbol]]":
+        """Phi, the coordinates and the symbols, as SymPy expressions."""
+        phi = parse_expression(self.surface, self.names)
+        coords = [parse_expression(c, self.names) for c in self.coordinates]
+        syms = [sp.Symbol(n, real=True) for n in self.names]
+        return phi, coords, syms
 
 
 @dataclass(frozen=True)
@@ -495,6 +526,9 @@ class Simulation:
         [t0, t1] (s) the largest errors are taken over (None: the whole run).
     torque_scale : float
         The plant's actuators deliver torque_scale x the commanded torque (1: exact).
+    plant_object : (float, ndarray (3, 3)) or None
+        ``simulate.plant.object``: the plant's object mass (kg) and inertia about its centre
+        of mass (kg m^2), where they differ from the controller's (None: the model's).
     """
     q0: np.ndarray
     qd0: np.ndarray
@@ -509,6 +543,7 @@ class Simulation:
     object_pose: np.ndarray | None = None
     window: tuple[float, float] | None = None
     torque_scale: float = _schema.key("simulate.torque_scale").default
+    plant_object: "tuple[float, np.ndarray] | None" = None
 
 
 @dataclass(frozen=True)
@@ -1502,16 +1537,42 @@ def system_from_dict(doc: Any, path: Path) -> System:
     cg = rd.block(_opt(doc.get("codegen")), "codegen", S("codegen"))
     codegen = Codegen(rd.choice(S("codegen.real").get(cg), "codegen.real", S("codegen.real").choices))
     obj = _object(rd, doc["object"], [a.name for a in arms]) if doc.get("object") is not None else None
-    if obj is not None and controller.formulation != "closed_chain":
-        raise rd.fail("object", "applies to controller.formulation closed_chain only (the arms "
-                                f"holding it); this file uses {controller.formulation}")
+    holding = controller.formulation in _schema.HOLDING
+    constrained = controller.formulation in _schema.CONSTRAINED
+    if obj is not None and not holding:
+        raise rd.fail("object", f"applies to controller.formulation {' or '.join(_schema.HOLDING)} only "
+                                f"(the arms holding it); this file uses {controller.formulation}")
+    if obj is not None:
+        cnode = doc["object"].get("constraint")
+        if cnode is not None and not constrained:
+            raise rd.fail("object.constraint", f"applies to controller.formulation "
+                          f"{' or '.join(_schema.CONSTRAINED)} only (the laws of an object on a surface); "
+                          f"this file uses {controller.formulation}")
+        if constrained:
+            if cnode is None:
+                raise rd.fail("object.constraint", f"controller.formulation {controller.formulation} needs "
+                              "the surface the object slides on: {surface, point, coordinates}")
+            if task.orientation == "none":
+                raise rd.fail("task.orientation", "expected zyx or planar: the object's pose (its angles "
+                              "with it) gives the constraint's coordinates")
+            k_obj = 3 if task.orientation == "planar" else 6
+            obj = dataclasses.replace(obj, constraint=_constraint(rd, cnode, task, k_obj))
+            if obj.hinges:
+                raise rd.fail("object.grasps", "hinge grasps are not supported with a constraint "
+                              "surface; expected rigid grasps")
+            options.setdefault("internal_wrench", "free")
+            _constrained_options(rd, options, _opt(doc.get("controller")) or {}, k_obj, controller.formulation)
+            controller = dataclasses.replace(controller, lq=None)
     if obj is not None and obj.hinges:
         arms = _hinge_arms(rd, arms, obj, task_node)
     _torque_limits(rd, options, arms)
-    if controller.formulation == "closed_chain":
+    if holding:
         if obj is None:
-            raise rd.fail("object", "controller.formulation closed_chain needs an 'object' block")
+            raise rd.fail("object", f"controller.formulation {controller.formulation} needs an 'object' block")
         _closed_chain_options(rd, options, arms, obj, task)
+        if constrained and mobility(arms, task.orientation == "planar") > (3 if task.orientation == "planar" else 6):
+            raise rd.fail("arms", f"controller.formulation {controller.formulation} needs a non-redundant "
+                          "chain (every arm exactly as many joints as the object has coordinates)")
     if controller.formulation == "leader_follower":
         _leader_follower_options(rd, options, arms, task, controller)
     # the formulation's typed options (every key was checked against the schema above); the
@@ -1531,9 +1592,12 @@ def system_from_dict(doc: Any, path: Path) -> System:
     nq = sum(a.nq for a in arms)
     ny = {"zyx": 6, "none": 3, "planar": 3}[task.orientation]
     # a closed chain's object and a leader's outputs (the follower's target follows from them)
-    ny *= 1 if controller.formulation in ("closed_chain", "leader_follower") else len(arms)
+    ny *= 1 if holding or controller.formulation == "leader_follower" else len(arms)
     sim = (_simulation(rd, doc["simulate"], nq, ny, pairs=controller.formulation == "leader_follower")
            if doc.get("simulate") is not None else None)
+    if sim is not None and sim.plant_object is not None and obj is None:
+        raise rd.fail("simulate.plant.object", "expected no plant object: this system holds none "
+                      "(object, controller.formulation closed_chain, variable_structure or adaptive_sliding_mode)")
     if sim is not None and sim.torque_scale != 1.0 and (
             controller.formulation != "task_space" or controller.input != "torque" or environment
             or sensors or any(a.joint_stiffness is not None for a in arms)):
@@ -1754,13 +1818,21 @@ def _simulation(rd: _Reader, node: Any, nq: int, ny: int, pairs: bool = False) -
         raise rd.fail(f"{k}.window", f"expected [t0, t1] with 0 <= t0 < t1 <= duration "
                       f"({_num(duration)} s); got {[_num(float(v)) for v in window]}")
     torque_scale = rd.value(S("torque_scale").get(node), f"{k}.torque_scale", S("torque_scale"))
+    plant_object = None
+    pn = rd.block(_opt(node.get("plant")), f"{k}.plant", S("plant"))
+    if pn.get("object") is not None:
+        on = rd.block(pn["object"], f"{k}.plant.object", S("plant").child("object"))
+        po = S("plant").child("object")
+        mass = rd.value(on["mass"], f"{k}.plant.object.mass", po.child("mass")) if "mass" in on else None
+        inertia = rd.inertia(on["inertia"], f"{k}.plant.object.inertia") if "inertia" in on else None
+        plant_object = (mass, inertia)
     return Simulation(
         q0=np.zeros(nq) if q0 is None else q0, qd0=np.zeros(nq) if qd0 is None else qd0,
         duration=duration, dt=dt, rate=rate,
         offset=vec("offset"), move=vec("move"), object_pose=vec("object_pose"),
         move_time=(float(mt[0]), float(mt[1])), perturbation=perturbation, table=table,
         window=None if window is None else (float(window[0]), float(window[1])),
-        torque_scale=float(torque_scale))
+        torque_scale=float(torque_scale), plant_object=plant_object)
 
 
 def check_perturbation(p: float, fail) -> float:
@@ -2309,6 +2381,68 @@ def _object(rd: _Reader, node: Any, arm_names: list[str]) -> GraspedObject:
         if a not in grasps:
             raise rd.fail(f"object.grasps.{a}", f"missing: every arm needs a grasp (arm '{a}')")
     return GraspedObject(mass=mass, com=com, inertia=inertia, grasps=grasps, hinges=hinges)
+
+
+def _constraint(rd: _Reader, node: Any, task: Task, ny: int) -> SurfaceConstraint:
+    """``object.constraint``: Phi and the motion coordinates, parsed and checked as expressions
+    in the pose names (their independence is checked where a pose is known: mac.model)."""
+    S = _schema.key
+    k = "object.constraint"
+    node = rd.block(node, k, S(k))
+    names = ("x", "y", "yaw") if task.orientation == "planar" else ("x", "y", "z", "yaw", "pitch", "roll")
+    allowed = ", ".join(names)
+
+    def expr(v: Any, key: str) -> str:
+        if not isinstance(v, str):
+            raise rd.fail(key, f"expected an expression in {allowed} (a string); got {_show(v)}")
+        try:
+            e = parse_expression(v, names)
+        except ValueError as exc:
+            raise rd.fail(key, f"expected an expression in {allowed}: {exc}") from None
+        if not e.free_symbols:
+            raise rd.fail(key, f"expected an expression of the pose ({allowed}); '{_clip(v, 40)}' is a constant")
+        return v
+
+    surface = expr(node["surface"], f"{k}.surface")
+    point = rd.values(S(f"{k}.point").get(node), f"{k}.point", S(f"{k}.point"))
+    coords = node["coordinates"]
+    if not isinstance(coords, list) or len(coords) != ny - 1:
+        raise rd.fail(f"{k}.coordinates", f"expected a list of {ny - 1} expressions (the object's "
+                      f"{ny} pose coordinates less the one Phi = 0 takes); got {_show(coords)}")
+    coordinates = tuple(expr(c, f"{k}.coordinates[{i}]") for i, c in enumerate(coords))
+    return SurfaceConstraint(surface=surface, point=point, coordinates=coordinates, names=names)
+
+
+def _constrained_options(rd: _Reader, extra: dict[str, Any], controller_node: Mapping, ny: int,
+                         form: str) -> None:
+    """The sliding laws' gains (002 eq. 22-25, 003 eq. 38-42) with 002's defaults, and 003's
+    adaptation; pole placement and the LQ loop are not theirs."""
+    S = _schema.key
+    for key in ("poles", "lq"):
+        if controller_node.get(key) is not None:
+            raise rd.fail(f"controller.{key}", f"not used by controller.formulation {form} (its gains are "
+                          "controller.sliding); remove the key")
+    node = rd.block(_opt(extra.get("sliding")), "controller.sliding", S("controller.sliding"))
+    defaults = {"lambda": [20.0] * (ny - 1) + [0.01], "R": [1000.0] * (ny - 1) + [3000.0]}
+    if form == "adaptive_sliding_mode":
+        for key in ("epsilon", "boundary", "bounds"):
+            if key in node:
+                raise rd.fail(f"controller.sliding.{key}", "applies to controller.formulation "
+                              "variable_structure only (the adaptive law's boundary layer is "
+                              "controller.adaptation.boundary); remove the key")
+    sliding = {}
+    for key in ("lambda", "R", "epsilon", "boundary", "bounds"):
+        ks = S(f"controller.sliding.{key}")
+        v = node.get(key, defaults.get(key, ks.default))
+        if isinstance(v, (int, float, str)) and not isinstance(v, bool):
+            v = [v] * ny
+        sliding[key] = rd.values(v, f"controller.sliding.{key}", ks, (ny,))
+    extra["sliding"] = sliding
+    if form == "adaptive_sliding_mode":
+        an = rd.block(_opt(extra.get("adaptation")), "controller.adaptation", S("controller.adaptation"))
+        extra["adaptation"] = {key: rd.value(S(f"controller.adaptation.{key}").get(an),
+                                             f"controller.adaptation.{key}", S(f"controller.adaptation.{key}"))
+                               for key in ("gamma", "bounds", "boundary")}
 
 
 def _hinge_arms(rd: _Reader, arms: list[Arm], obj: GraspedObject, task_node: Mapping) -> list[Arm]:

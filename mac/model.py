@@ -30,7 +30,8 @@ import numpy as np
 
 from .describe import Arm, Joint, System
 
-__all__ = ["ArmModel", "ClosedChainModel", "Model", "build_model", "closed_chain_model", "closure", "self_motion",
+__all__ = ["ArmModel", "ClosedChainModel", "ConstrainedModel", "Model", "build_model", "closed_chain_model",
+           "closure", "constrained_model", "self_motion", "sympy_to_casadi", "surface_function",
            "euler_rate_map", "output_kinematics", "euler_zyx", "force_layout", "joint_bounds", "output_layout", "pose_output"]
 
 
@@ -569,6 +570,9 @@ class ClosedChainModel:
     hinge_axes : list of SX (3,) or None, or None
                            per arm with a hinge grasp (its last, passive joint) the hinge
                            axis in world axes (None for a rigid grasp); None: no hinge
+    dd0 : list of SX (n_i,) or None
+                           per arm its joint accelerations at nu' = 0, theta_i'' = J_theta_i
+                           nu' + dd0_i (None in a redundant chain)
     """
     theta: ca.SX
     theta_d: ca.SX
@@ -589,6 +593,7 @@ class ClosedChainModel:
     R_o: ca.SX
     rows: list
     hinge_axes: list | None = None
+    dd0: list | None = None
 
     @property
     def redundant(self) -> bool:
@@ -631,7 +636,7 @@ def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
     Mo = ca.mtimes([P, Mo6, P.T])
     bo = ca.mtimes(P, bo6)
     D, E = Mo, bo
-    J_theta, P_J, Gcols, B_cols, PXs, accs = [], [], [], [], [], []
+    J_theta, P_J, Gcols, B_cols, PXs, accs, dd0s = [], [], [], [], [], [], []
     redundant = any(a.nq > len(rows) for a in system.arms)
     for a, pa in zip(system.arms, per_arm):
         s = model.arm_slice(a.name)
@@ -652,6 +657,7 @@ def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
             D = D + ca.mtimes([Jth.T, pa["M"], Jth])                      # (000, eq. 5)
             E = E + ca.mtimes(Jth.T, ca.mtimes(pa["M"], dd0) + pa["bias"])
             J_theta.append(Jth)
+            dd0s.append(dd0)
             B_cols.append(Jth.T)
         P_J.append(PJ)
         Gcols.append(PX.T)
@@ -662,7 +668,7 @@ def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
                             G=ca.horzcat(*Gcols),
                             Mo=Mo, bo=bo, PX=PXs, acc0=accs, M_arm=[pa["M"] for pa in per_arm],
                             nle_arm=[pa["bias"] for pa in per_arm], R_o=R_o, rows=rows,
-                            hinge_axes=_hinge_axes(system, per_arm))
+                            hinge_axes=_hinge_axes(system, per_arm), dd0=None if redundant else dd0s)
 
 
 def _hinge_axes(system: System, per_arm: list) -> list | None:
@@ -754,3 +760,116 @@ def closure(system: System, object_pose, q0=None, *, model: "Model | None" = Non
             raise ValueError(f"closure: arm '{arm.name}' did not reach its grasp (residual "
                              f"{np.abs(err).max():.3g}); try another initial guess q0")
     return q
+
+
+# ----------------------------------------------------------------------------- constrained object
+
+_CA_FUNCTIONS = {"sin": ca.sin, "cos": ca.cos, "tan": ca.tan, "asin": ca.asin, "acos": ca.acos,
+                 "atan": ca.atan, "atan2": ca.atan2, "exp": ca.exp, "log": ca.log, "Abs": ca.fabs,
+                 "sinh": ca.sinh, "cosh": ca.cosh, "tanh": ca.tanh}
+
+
+def sympy_to_casadi(expr, values: dict):
+    """A SymPy expression of the system file's parser (:func:`mac.describe.parse_expression`)
+    as CasADi, its symbols replaced by `values` (name -> SX)."""
+    import sympy as sp
+
+    def walk(e):
+        if e.is_Symbol:
+            return values[e.name]
+        if e.is_Number or e in (sp.pi, sp.E):
+            return float(e)
+        if e.is_Add:
+            out = walk(e.args[0])
+            for a in e.args[1:]:
+                out = out + walk(a)
+            return out
+        if e.is_Mul:
+            out = walk(e.args[0])
+            for a in e.args[1:]:
+                out = out * walk(a)
+            return out
+        if e.is_Pow:
+            b, x = e.args
+            if x == sp.Rational(1, 2):
+                return ca.sqrt(walk(b))
+            return walk(b) ** walk(x)
+        name = type(e).__name__
+        if name in _CA_FUNCTIONS:
+            return _CA_FUNCTIONS[name](*[walk(a) for a in e.args])
+        raise ValueError(f"no CasADi form for {e}")
+
+    return walk(expr)
+
+
+def _pose_values(constraint, R, p_o) -> dict:
+    """The constraint's names (contact point position, object angles) in the object pose."""
+    pc = p_o + ca.mtimes(R, ca.DM(constraint.point))
+    e = euler_zyx(R)
+    if constraint.names[2] == "yaw":  # planar: x, y, yaw
+        return {"x": pc[0], "y": pc[1], "yaw": e[0]}
+    return dict(zip(constraint.names, [pc[0], pc[1], pc[2], e[0], e[1], e[2]]))
+
+
+def surface_function(system: System) -> ca.Function:
+    """``rho(p_o, R_o) -> [Phi; r_p]`` (k,): the constraint and the motion coordinates of the
+    object at origin position p_o (3,) and rotation R_o (3, 3, column-major 9), for plants and
+    checks that hold the object pose themselves (002 eq. 10-12)."""
+    c = system.object.constraint
+    phi, coords, _ = c.expressions()
+    p, Rv = ca.SX.sym("p", 3), ca.SX.sym("R", 9)
+    vals = _pose_values(c, ca.reshape(Rv, 3, 3), p)
+    rho = ca.vertcat(*[sympy_to_casadi(e, vals) for e in [phi, *coords]])
+    return ca.Function("rho", [p, Rv], [rho], ["p", "R"], ["rho"])
+
+
+@dataclass
+class ConstrainedModel:
+    """The closed chain with its object on a surface, in the generalized coordinates
+    r = [r_f; r_p] = [Phi; motion coordinates] of 002 (eq. 12-14), as SX in the joints.
+
+    On the surface r_f = Phi = 0, and the dynamics in the object twist nu (ClosedChainModel's D,
+    E, B) gain the surface's reaction: ``D nu' + E = B tau - J_phi' f_n`` with f_n the force the
+    object exerts along +grad Phi (002 eq. 11) and J_phi = dPhi/dnu, the first row of J_r.
+
+    Attributes
+    ----------
+    rho : SX (k,)        r = [Phi; r_p] at the measured joints
+    J_r : SX (k, k)      dr/dnu: r' = J_r nu (002's J_c in the twist, eq. 13-14)
+    r_drift : SX (k,)    r'' = J_r nu' + r_drift (the closed chain's joint accelerations at nu' = 0)
+    J_r_dot : SX (k, k)  d/dt J_r along the measured rates
+    J_phi : SX (1, k)    dPhi/dnu: the surface's normal in generalized forces (F_c = J_phi' f_n)
+    """
+    rho: ca.SX
+    J_r: ca.SX
+    r_drift: ca.SX
+    J_r_dot: ca.SX
+    J_phi: ca.SX
+
+
+def constrained_model(system: System, model: "Model") -> ConstrainedModel:
+    """The surface's coordinates and their derivatives along the closed chain (see the class)."""
+    cc = model.closed_chain
+    if cc is None or cc.redundant:
+        raise ValueError("a constrained object needs a non-redundant closed chain")
+    th, thd = cc.theta, cc.theta_d
+    c = system.object.constraint
+    phi, coords, _ = c.expressions()
+    # the object's origin from the chain (arm 0's tip times its grasp inverse)
+    G0 = system.object.grasps[system.arms[0].name]
+    am0 = model.arms[0]
+    sl = model.arm_slice(system.arms[0].name)
+    T0 = ca.substitute([am0.pose], [am0.q], [th[sl]])[0]
+    Ginv = np.linalg.inv(G0)
+    p_o = T0[:3, 3] + ca.mtimes(T0[:3, :3], ca.DM(Ginv[:3, 3]))
+    vals = _pose_values(c, cc.R_o, p_o)
+    rho = ca.vertcat(*[sympy_to_casadi(e, vals) for e in [phi, *coords]])
+    drho = ca.jacobian(rho, th)                                  # (k, nq)
+    Jth = ca.vertcat(*cc.J_theta)                                # theta' = J_theta nu
+    J_r = ca.mtimes(drho, Jth)                                   # (002, eq. 13-14)
+    rdot = ca.mtimes(drho, thd)
+    # r'' = drho theta'' + (d drho / dt) theta', theta'' = J_theta nu' + dd0
+    r_drift = ca.mtimes(drho, ca.vertcat(*cc.dd0)) + ca.jtimes(rdot, th, thd)
+    k = int(rho.numel())
+    J_r_dot = ca.reshape(ca.jtimes(ca.vec(J_r), th, thd), k, k)
+    return ConstrainedModel(rho=rho, J_r=J_r, r_drift=r_drift, J_r_dot=J_r_dot, J_phi=J_r[0, :])

@@ -50,11 +50,15 @@ LQ_RATIO_MAX = 1e12       # q / r: LQ gains up to about sqrt(q / r) = 1e6
 HORIZON = (1e-3, 1e4)     # s
 MAX_ARMS = 16
 #: every controller.formulation, in the order the docs list them
-FORMULATIONS = ("task_space", "closed_chain", "leader_follower")
+FORMULATIONS = ("task_space", "closed_chain", "leader_follower", "variable_structure", "adaptive_sliding_mode")
 #: the (leader, follower) parameter errors of Table 2 of 001, simulate.table's default there
 TABLE2_COLUMNS = ((0.0, 0.0), (0.1, 0.1), (-0.1, 0.1), (-0.2, 0.2), (0.3, 0.3))
 #: the formulations of free arms (each arm's tip its own outputs)
 _ARMS_FREE = ("task_space", "leader_follower")
+#: the formulations of a constrained object: sliding on a surface (002, 003)
+CONSTRAINED = ("variable_structure", "adaptive_sliding_mode")
+#: the formulations of arms holding one object
+HOLDING = ("closed_chain",) + CONSTRAINED
 MAX_JOINTS = 64           # per arm
 MAX_STEPS = 10_000_000    # simulate.duration / simulate.dt
 PERTURBATION = (-1.0, 10.0)  # plant parameters x (1 + p): p > -1 keeps masses positive
@@ -257,7 +261,8 @@ class Key:
             sizes = " or ".join(str(s) for s in self.sizes)
             out = f"list of {sizes} numbers{rng}"
             if self.scalar:
-                every = " (every joint)" if any(isinstance(s, str) for s in self.sizes) else ""
+                every = (" (every joint)" if any(str(s).startswith("nq") for s in self.sizes) else
+                         " (every output)" if "ny" in self.sizes else "")
                 out = f"number{rng}{every}, or a {out}"
         elif k == "choice":
             out = " | ".join(self.choices)
@@ -375,11 +380,11 @@ def _grasp() -> Key:
                     example=[0, 0, 1]),)),))
 
 
-def _inertia(name: str, meaning: str, example: Any) -> Key:
+def _inertia(name: str, meaning: str, example: Any, default_text: str = "") -> Key:
     return Key(name, "inertia", meaning + " [Ixx, Iyy, Izz] or [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]; "
                "positive definite, principal moments <= 1e6 with I1 + I2 >= I3 (not in a planar "
                "task, nor for the built-in tables).", unit="kg m^2", sizes=(3, 6), range=_INERTIA,
-               required=True, example=example)
+               required=not default_text, default_text=default_text, example=example)
 
 
 _ROW = Key("[]", "mapping", "One DH row (link i); standard: a_i, alpha_i, d_i, theta_i; modified "
@@ -524,7 +529,7 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
     Key("arms", "list", "The arms; the joint vector q is their joints in file order, each root "
         "-> tip.", required=True, count=(1, MAX_ARMS), items=_ARM, example=[_ARM.example]),
     Key("object", "mapping", "The object all arms hold rigidly (a closed chain).",
-        applies_to="closed_chain", nullable=True, children=(
+        applies_to=HOLDING, nullable=True, children=(
             Key("mass", "number", "Mass.", unit="kg", range=Range(0, MAX_MASS, lo_open=True),
                 required=True, example=4.0),
             Key("com", "numbers", "Centre of mass in the object frame.", unit="m", sizes=(3,),
@@ -534,7 +539,25 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             Key("grasps", "mapping", "Per arm (every arm, by name): its tip frame in the object "
                 "frame.", required=True,
                 example={"left": {"xyz": [-0.2, 0, 0]}, "right": {"xyz": [0.2, 0, 0]}},
-                values=_grasp()))),
+                values=_grasp()),
+            Key("constraint", "mapping", "A rigid, frictionless surface the object slides on "
+                "(002 eq. 10-12, 003 eq. 7-12): Phi = 0 in the world position x, y, z of the "
+                "contact point and the object's angles yaw, pitch, roll (planar: x, y, yaw). "
+                "The outputs are the motion coordinates on the surface, then the normal force "
+                "f_n the object exerts along +grad Phi; required there.",
+                applies_to=CONSTRAINED, children=(
+                    Key("surface", "string", "Phi, an expression in x, y, z, yaw, pitch, roll "
+                        "(planar: x, y, yaw); Phi = 0 on the surface, grad Phi not zero there.",
+                        required=True, example="sqrt(x**2 + y**2) - 1"),
+                    Key("point", "numbers", "The contact point in the object frame.", unit="m",
+                        sizes=(3,), range=_LENGTH, default=[0, 0, 0], example=[0, 0.1, 0]),
+                    Key("coordinates", "list", "The motion coordinates r_p on the surface, "
+                        "expressions in the same names (002: curvilinear, -sqrt(x**2 + y**2) * "
+                        "atan2(y, x) and yaw, or world, x and yaw): ny - 1 of them (2 planar, 5 "
+                        "zyx), independent of Phi and of each other on the surface.",
+                        required=True, count=(1, 5), example=["atan2(y, x)", "yaw"],
+                        items=Key("[]", "string", "A coordinate expression.",
+                                  example="atan2(y, x)")))))),
     Key("task", "mapping", "The task output.", nullable=True, children=(
         Key("orientation", "choice", "The output per arm (or of the object): zyx = position + "
             "ZYX Euler angles yaw, pitch, roll; none = position; planar = x, y, yaw.",
@@ -614,11 +637,12 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             children=_lq_keys("[e, e']", "Finite horizon of the Riccati table", 2.0)),
         Key("load_weights", "numbers", "Weights of the load distribution among the joints "
             "(minimum weighted effort), within a factor 1e12 of each other.", sizes=("nq",),
-            range=_WEIGHT, default=1.0, scalar=True, applies_to="closed_chain", example=2.0),
+            range=_WEIGHT, default=1.0, scalar=True, applies_to=HOLDING, example=2.0),
         Key("internal_wrench", "mapping", "The internal wrench each arm applies to the object "
             "(f, m at its grasp, object frame; the wrenches must sum to zero), or free (the "
             "minimum weighted-energy distribution).", also=("free",), nullable=True,
-            default_text="zeros", applies_to="closed_chain", example="free",
+            default_text="zeros (variable_structure, adaptive_sliding_mode: free)", applies_to=HOLDING,
+            example="free",
             values=Key("<arm>", "numbers", "The arm's wrench [fx, fy, fz, mx, my, mz].",
                        unit="N, N m", sizes=(6,), range=Range(hi=MAX_FORCE),
                        message_unit="N or N m", default=[0, 0, 0, 0, 0, 0], example=[0] * 6)),
@@ -643,9 +667,45 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             "model (a wrong arm mass, a sensor bias), which a stiff contact turns into large "
             "force errors; a stiffness error needs none. Needs poles {zeta, omega_n}.",
             default=False, applies_to=_ARMS_FREE, example=True),
-        Key("period", "number", "The tick period the force integral accumulates over (one "
-            "call of the step per period).", unit="s", range=Range(0, 1.0, lo_open=True),
-            default=0.001, applies_to=_ARMS_FREE, example=0.002),
+        Key("period", "number", "The tick period the force integral (and the sliding laws' "
+            "force integral and adaptation) accumulates over (one call of the step per period).",
+            unit="s", range=Range(0, 1.0, lo_open=True),
+            default=0.001, applies_to=_ARMS_FREE + CONSTRAINED, example=0.002),
+        Key("sliding", "mapping", "The sliding-mode design, one entry per output in output "
+            "order (the motion coordinates, then f_n), or one number for all: s_p = e_p' + "
+            "lambda e_p, s_f = lambda_f int(f_n - f_nd) (002 eq. 22; 003 eq. 38 and 42, where "
+            "lambda_f is K_lambda of the force control f_nd - K_lambda (f_n - f_nd)).",
+            applies_to=CONSTRAINED, nullable=True, default_text="002's gains", children=(
+                Key("lambda", "numbers", "Lambda (motion, 1/s) and the force entry (002: K1 of "
+                    "s_f; 003: K_lambda).", sizes=("ny",), scalar=True, range=Range(0, 1e6, lo_open=True),
+                    default_text="20 per motion coordinate, 0.01 for f_n (002 sec. 4)",
+                    example=[20, 20, 0.01]),
+                Key("R", "numbers", "R of the reaching law (002 eq. 24; 003: K_d, the motion "
+                    "entries).", sizes=("ny",), scalar=True, range=Range(0, 1e9),
+                    default_text="1000 per motion coordinate, 3000 for f_n (002 sec. 4)",
+                    example=[1000, 1000, 3000]),
+                Key("epsilon", "numbers", "epsilon of the reaching law (002 eq. 24; "
+                    "variable_structure).", sizes=("ny",), scalar=True, range=Range(0, 1e9),
+                    default=1.0, example=1.0),
+                Key("boundary", "numbers", "Delta of the boundary layer sat(s / Delta) "
+                    "(variable_structure).", sizes=("ny",), scalar=True,
+                    range=Range(0, 1e6, lo_open=True), default=0.005, example=0.005),
+                Key("bounds", "numbers", "delta T of 002 eq. 25: bounds of the modelling errors "
+                    "in each channel's generalized force (variable_structure).", unit="N, N m",
+                    sizes=("ny",), scalar=True, range=Range(0, MAX_FORCE), default=0.0,
+                    example=[50, 10, 50]))),
+        Key("adaptation", "mapping", "The adaptive sliding mode's parameter estimates beta_i >= "
+            "|alpha_i| (003 eq. 40-41): beta_i' = gamma |sigma_i|, sigma = Y1' L s, kept within "
+            "[0, bounds x the model's |alpha_i|] (a projection); they start at the model's "
+            "|alpha_i| and reset restores that.", applies_to="adaptive_sliding_mode",
+            nullable=True, children=(
+                Key("gamma", "number", "eta of 003 eq. 41, every parameter.", range=Range(0, 1e9),
+                    default=1.0, example=10.0),
+                Key("bounds", "number", "The projection's bound, relative to the model's "
+                    "parameter magnitudes.", range=Range(1, 1e6), default=3.0, example=2.0),
+                Key("boundary", "number", "epsilon of sat(sigma_i / epsilon) in place of sgn "
+                    "(003, remark 4).", range=Range(0, 1e6, lo_open=True), default=1.0,
+                    example=0.5))),
         Key("null_damping", "number", "A redundant arm's null-space damping: H = "
             "-null_damping qd; in a redundant closed chain (arms with more joints than object "
             "coordinates) each such arm's self-motion is damped alike.", unit="1/s",
@@ -707,6 +767,15 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                 "the commanded joint torque (an actuator gain the controller does not model, "
                 "001's available torque lower than the nominal); torque-driven free arms only.",
                 range=Range(0, TORQUE_SCALE, lo_open=True), default=1.0, example=0.9),
+            Key("plant", "mapping", "What the simulated plant has that the controller's model "
+                "does not (the model's values where absent).", nullable=True, children=(
+                    Key("object", "mapping", "The held object's true inertial parameters (002's "
+                        "m0 = 40 kg against the controller's 20 kg).", nullable=True, children=(
+                            Key("mass", "number", "Mass.", unit="kg",
+                                range=Range(0, MAX_MASS, lo_open=True), default_text="object.mass",
+                                example=40.0),
+                            _inertia("inertia", "Inertia about the centre of mass, object-frame axes:",
+                                     [0.1, 0.1, 4.0], default_text="object.inertia"))),)),
             Key("table", "list", "The parameter errors of mac simulate --table, each in "
                 f"{Range(*PERTURBATION, lo_open=True).text()}; with leader_follower a column is "
                 "[leader, follower] (a number p: [p, p]).", count=(0, MAX_TABLE),
@@ -1020,11 +1089,18 @@ def json_schema() -> dict:
     free = {"properties": {"object": {"type": "null"}, "controller": {"properties": only("task_space")}}}
     lf = {"required": ["controller"], "properties": {"object": {"type": "null"}, "controller": {
         "required": ["leader"], "properties": only("leader_follower")}}}
-    top["allOf"] = [{"if": uses("closed_chain"),
-                     "then": {"required": ["object"], "properties": {
-                         "object": {"type": "object"},
-                         "controller": {"properties": only("closed_chain")}}},
-                     "else": {"if": uses("leader_follower"), "then": lf, "else": free}}]
+    chain = {"if": uses("closed_chain"),
+             "then": {"required": ["object"], "properties": {
+                 "object": {"type": "object", "properties": {"constraint": False}},
+                 "controller": {"properties": only("closed_chain")}}},
+             "else": {"if": uses("leader_follower"), "then": lf, "else": free}}
+    for form in CONSTRAINED:  # an object on a surface (002, 003): the constraint is required
+        chain = {"if": uses(form),
+                 "then": {"required": ["object"], "properties": {
+                     "object": {"type": "object", "required": ["constraint"]},
+                     "controller": {"properties": only(form)}}},
+                 "else": chain}
+    top["allOf"] = [chain]
     return top
 
 

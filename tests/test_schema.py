@@ -40,6 +40,18 @@ def _base(path: str) -> dict:
                          {"name": "right", "dh": "puma560", "base": {"xyz": [0, -0.55, 0]}}],
                 "object": {"mass": 1.0, "inertia": [0.1, 0.1, 0.1],
                            "grasps": {"left": {"xyz": [0, 0.15, 0]}, "right": {"xyz": [0, -0.15, 0]}}}}
+    if path.startswith(("object.constraint", "controller.sliding", "controller.adaptation", "simulate.plant")):
+        # an object on a surface (002, 003): two planar3 arms, the object on a ring
+        form = "variable_structure" if path.startswith("controller.sliding.") and \
+            path.rsplit(".", 1)[1] in ("epsilon", "boundary", "bounds") else "adaptive_sliding_mode"
+        return {"name": "demo", "task": {"orientation": "planar"},
+                "controller": {"formulation": form},
+                "arms": [{"name": "left", "dh": "planar3", "base": {"xyz": [-1, 0, 0]}},
+                         {"name": "right", "dh": "planar3", "base": {"xyz": [1, 0, 0]}}],
+                "object": {"mass": 1.0, "inertia": [0.1, 0.1, 0.1],
+                           "grasps": {"left": None, "right": None},
+                           "constraint": {"surface": "sqrt(x**2 + y**2) - 1",
+                                          "coordinates": ["atan2(y, x)", "yaw"]}}}
     if path.split(".")[0] == "object" or path in ("controller.load_weights",
                                                   "controller.internal_wrench") \
             or path.startswith("controller.internal_wrench."):
@@ -125,7 +137,10 @@ def _load(doc: dict):
 @pytest.mark.parametrize("path,key", [pytest.param(p, k, id=p) for p, k in _leaf_keys()
                                       if k.example is not NO_DEFAULT])
 def test_every_documented_key_is_accepted(path, key):
-    doc, _ = _set(_doc_for(path, key), path, copy.deepcopy(key.example))
+    value = copy.deepcopy(key.example)
+    if path == "object.constraint.coordinates[]":  # the list needs all ny - 1 of them
+        path, value = "object.constraint.coordinates", [value, "yaw"]
+    doc, _ = _set(_doc_for(path, key), path, value)
     _load(doc)
 
 
@@ -190,10 +205,13 @@ def test_the_validator_reads_its_key_lists_from_the_schema():
     assert describe._TOP_KEYS == schema.ROOT.names
     assert describe._CONTROLLER_KEYS == schema.key("controller").names
     free, lf = ("task_space", "leader_follower"), ("leader_follower",)
-    assert describe._FORMULATION_ONLY == {"load_weights": ("closed_chain",),
-                                          "internal_wrench": ("closed_chain",),
-                                          "force_integral": free, "period": free,
-                                          "leader": lf, "offset": lf, "coordinator": lf}
+    sliding = ("variable_structure", "adaptive_sliding_mode")
+    holding = ("closed_chain",) + sliding
+    assert describe._FORMULATION_ONLY == {"load_weights": holding,
+                                          "internal_wrench": holding,
+                                          "force_integral": free, "period": free + sliding,
+                                          "leader": lf, "offset": lf, "coordinator": lf,
+                                          "sliding": sliding, "adaptation": ("adaptive_sliding_mode",)}
 
 
 # ----------------------------------------------------------------------------- documents

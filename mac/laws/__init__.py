@@ -12,6 +12,10 @@ modules and one registry entry, not new branches.
 ``leader_follower``       two arms: the leader tracks the references, the follower the
                           leader's measured output plus an offset, with the optimal
                           coordinator on the relative error (001, eq. 24-31)
+``variable_structure``    m arms holding one object that slides on a rigid surface: motion on
+                          it and the normal force by variable-structure control (002, eq. 22-37)
+``adaptive_sliding_mode`` the same by adaptive sliding mode with the inertial-parameter
+                          regressor (003, eq. 35-43)
 ========================  ==================================================================
 
 ``task_space`` with ``task.force`` or wrist ``sensors`` is :mod:`mac.laws.hybrid` (mixed
@@ -27,14 +31,14 @@ import importlib
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Callable, Mapping
 
-from .options import ClosedChainOptions, LawOptions, LeaderFollowerOptions, TaskSpaceOptions
+from .options import ClosedChainOptions, ConstrainedOptions, LawOptions, LeaderFollowerOptions, TaskSpaceOptions
 
 if TYPE_CHECKING:
     from ..describe import System
     from ..model import Model
     from .base import ControlLaw
 
-__all__ = ["ACTUATIONS", "ClosedChainOptions", "Formulation", "LawOptions", "LeaderFollowerOptions", "REGISTRY",
+__all__ = ["ACTUATIONS", "ClosedChainOptions", "ConstrainedOptions", "Formulation", "LawOptions", "LeaderFollowerOptions", "REGISTRY",
            "TaskSpaceOptions",
            "actuation", "formulation", "internal_command", "internal_outputs", "unused_motor_data"]
 
@@ -94,6 +98,8 @@ REGISTRY: dict[str, Formulation] = {
                     actuations={"flexible": "flexible_closed_chain"}),
         Formulation("leader_follower", "leader_follower", LeaderFollowerOptions, holds_object=False,
                     contact="leader_follower"),
+        Formulation("variable_structure", "variable_structure", ConstrainedOptions, holds_object=True),
+        Formulation("adaptive_sliding_mode", "adaptive_sliding_mode", ConstrainedOptions, holds_object=True),
     )
 }
 

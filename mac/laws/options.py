@@ -12,7 +12,7 @@ import numpy as np
 
 from ..schema import NULL_DAMPING
 
-__all__ = ["ClosedChainOptions", "LawOptions", "LeaderFollowerOptions", "TaskSpaceOptions"]
+__all__ = ["ClosedChainOptions", "ConstrainedOptions", "LawOptions", "LeaderFollowerOptions", "TaskSpaceOptions"]
 
 
 @dataclass(frozen=True)
@@ -92,3 +92,25 @@ class LeaderFollowerOptions(TaskSpaceOptions):
     leader: str = ""
     offset: np.ndarray = field(default_factory=lambda: np.zeros(0))
     coordinator: Mapping | None = None
+
+
+@dataclass(frozen=True)
+class ConstrainedOptions(ClosedChainOptions):
+    """``formulation: variable_structure`` (002) or ``adaptive_sliding_mode`` (003): the held
+    object slides on a rigid surface (``object.constraint``).
+
+    Attributes
+    ----------
+    period : float
+        The tick period the force integral and the adaptation accumulate over, s.
+    sliding : mapping of str to ndarray (ny,)
+        ``lambda``, ``R``, ``epsilon``, ``boundary``, ``bounds`` per output in output order
+        (motion coordinates, then f_n): 002 eq. 22-25 (003 eq. 38-42: lambda, R as K_d, the
+        force entry of lambda as K_lambda).
+    adaptation : mapping or None
+        ``{gamma, bounds, boundary}`` of 003 eq. 40-41 (adaptive_sliding_mode only).
+    """
+    internal_wrench: Mapping[str, np.ndarray] | str = "free"
+    period: float = 0.001
+    sliding: Mapping = field(default_factory=dict)
+    adaptation: Mapping | None = None
