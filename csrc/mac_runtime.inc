@@ -68,6 +68,10 @@ static int mac_finite(const mac_real *x, int n) {
   return ok;
 }
 
+#ifdef MAC_DIRECT /* a law that is not an exact linearization (002, 003): its own entry points */
+#include "mac_direct.inc"
+#else
+
 static mac_real mac_wrap(mac_real a) {
   /* angle difference into (-pi, pi] */
   const mac_real two_pi = (mac_real)6.283185307179586476925;
@@ -675,3 +679,4 @@ int MAC_FN(feedback)(MAC_WORK *w, const mac_real *q, const mac_real *qd, mac_rea
   return mac_feedback(w, q, qd, (const mac_real *)0, alpha, beta, z);
 }
 #endif
+#endif /* MAC_DIRECT */

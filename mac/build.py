@@ -392,6 +392,10 @@ class Controller:
         #: the step extrapolates by half a tick (controller.hold_compensation): call it once per tick
         self.hold_compensation = bool(m.get("hold_compensation", False))
         self.arms = m["arms"]
+        #: a direct law (variable_structure, adaptive_sliding_mode): u straight from the state,
+        #: not alpha + beta v; its persistent state is ``state`` (ns values)
+        self.direct = m.get("law") == "direct"
+        self.ns: int = int(self.abi.get("ns", 0))
         self._real = ctypes.c_float if self.abi["real"] == "float" else ctypes.c_double
         self._np = np.float32 if self.abi["real"] == "float" else np.float64
         # the hot calls go through the extension; its Work object owns this controller's
@@ -591,8 +595,26 @@ class Controller:
         self._x.last_status = int(value)
 
     def reset(self) -> None:
-        """Re-initialize the work struct (drops the held torque)."""
+        """Re-initialize the work struct (drops the held torque; a direct law's persistent
+        state back to its initial value, ``<name>_reset``)."""
         self._x.reset()
+
+    @property
+    def state(self) -> np.ndarray:
+        """A direct law's persistent state (ns,), a copy (``<name>_work.state``: the force
+        integral, the parameter estimates); assigning writes it into the work struct."""
+        if not self.ns:
+            return np.zeros(0)
+        return np.frombuffer(self._work, dtype=self._np, count=self.ns,
+                             offset=int(self.meta["state_offset"])).astype(float)
+
+    @state.setter
+    def state(self, value) -> None:
+        v = np.asarray(value, dtype=float).ravel()
+        if v.shape != (self.ns,) or not np.all(np.isfinite(v)):
+            raise ValueError(f"expected {self.ns} finite values for {self.name}'s state; got {v.shape}")
+        buf = np.frombuffer(self._work, dtype=self._np, count=self.ns, offset=int(self.meta["state_offset"]))
+        buf[:] = v
 
     def step(self, t: float, q, qd, yd, yd_dot, yd_ddot, out: np.ndarray | None = None) -> np.ndarray:
         """Joint torques (nu,) for the state (q, qd) and the references at time t (s); the
@@ -644,6 +666,11 @@ class Controller:
         u = alpha + beta v (``<name>_feedback_x``)."""
         return self._x.feedback(3, x)
 
+    def _check_affine(self) -> None:
+        if self.direct:
+            raise TypeError(f"{self.name} is a sliding-mode law, not u = alpha + beta v: alpha and beta "
+                            "are not defined; use step_x(t, x, ref, meas)")
+
     def _check_qd(self, qd) -> None:
         if qd is not None and self.nx != 2 * self.nq:
             raise TypeError(f"{self.name}'s state is {self.nx} values ({', '.join(self.state_names[:3])}, ...): "
@@ -652,12 +679,14 @@ class Controller:
     def alpha(self, q, qd=None, out: np.ndarray | None = None) -> np.ndarray:
         """alpha(x), shape (nu,), at (q, qd) or at the full state x (``alpha(x)``); `out` as
         :meth:`step`."""
+        self._check_affine()
         self._check_qd(qd)
         return self._x.feedback(0, q, qd, out)
 
     def beta(self, q, qd=None, out: np.ndarray | None = None) -> np.ndarray:
         """beta(x), shape (nu, nv), at (q, qd) or at the full state x; `out`: (nu, nv) float64
         C-contiguous."""
+        self._check_affine()
         self._check_qd(qd)
         return self._x.feedback(1, q, qd, out)
 

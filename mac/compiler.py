@@ -30,11 +30,11 @@ from .build import (TARGETS, BuildError, Controller, OutputError, build_shared, 
                     compiler_command, output_lock)
 from .describe import DescribeError, System, load_system
 from .design import ChannelDesign, design_channel
-from .emit import emit_c
+from .emit import emit_c, emit_direct
 from .linearize import LinearizationError
 from .schema import SINGULAR_THRESHOLD
 from .laws import formulation
-from .laws.base import Blocks, ControlLaw, sample_states
+from .laws.base import Blocks, ControlLaw, DirectLaw, sample_states
 from .model import Model, build_model
 
 __all__ = ["Blocks", "compile", "Compiled", "ControlLaw", "control_law", "sample_states"]
@@ -138,16 +138,19 @@ def compile_stages(system_or_path, outdir, *, log, build: bool = True, target: s
         raise DescribeError(system.path or "<memory>", "task", f"the outputs cannot be linearized: {exc}") from None
     lap("linearize")
     c = system.controller
+    direct = isinstance(law, DirectLaw)
     # one channel design per relative degree the outputs have (001, eq. 9-16), and r = 3 for
     # force outputs with integral action (the chain [int(e), e, e'])
     # (a finite horizon: the gain table on the log-warped grid, dense near T; 60-130 rows)
-    channels = {r: design_channel(r, lq=c.lq, poles=system.channel_poles(r), lq_grid="log") if c.poles
-                else design_channel(r, c.zeta, c.omega_n, c.lq, lq_grid="log")
-                for r in sorted(set(law.linearization.r) | {3 for _ in law.integral_rows})}
+    # (a direct law, 002 / 003, has its own gains: no channel design)
+    channels = {} if direct else {
+        r: design_channel(r, lq=c.lq, poles=system.channel_poles(r), lq_grid="log") if c.poles
+        else design_channel(r, c.zeta, c.omega_n, c.lq, lq_grid="log")
+        for r in sorted(set(law.linearization.r) | {3 for _ in law.integral_rows})}
     # leader/follower: the follower's channels, the same PD and the coordinator's LQ table
     # (001, eq. 30-31; its own horizon, or none)
     co = getattr(c.options, "coordinator", None)
-    coordinator = None if law.follow is None or co is None else (
+    coordinator = None if direct or law.follow is None or co is None else (
         design_channel(2, lq=co, poles=system.channel_poles(2), lq_grid="log") if c.poles
         else design_channel(2, c.zeta, c.omega_n, co, lq_grid="log"))
     lap("design")
@@ -161,10 +164,11 @@ def compile_stages(system_or_path, outdir, *, log, build: bool = True, target: s
             tmp = _make_temporary(dest.path)
             try:
                 (tmp / "c").mkdir()
-                res = emit_c(system, model, law, channels, tmp / "c", coordinator=coordinator,
-                             singular_threshold=float(SINGULAR_THRESHOLD[system.codegen.real]
-                                                      if c.options.singular_threshold is None
-                                                      else c.options.singular_threshold))
+                threshold = float(SINGULAR_THRESHOLD[system.codegen.real] if c.options.singular_threshold is None
+                                  else c.options.singular_threshold)
+                res = (emit_direct(system, model, law, tmp / "c", singular_threshold=threshold) if direct else
+                       emit_c(system, model, law, channels, tmp / "c", coordinator=coordinator,
+                              singular_threshold=threshold))
                 lap("emit")
                 if build:
                     build_shared(tmp / "c", tmp / "lib", system.name)
@@ -187,7 +191,7 @@ def compile_stages(system_or_path, outdir, *, log, build: bool = True, target: s
         raise
     log(f"{system.name}: " + ", ".join(f"{k} {1e3 * v:.0f} ms" for k, v in timings.items())
         + "; SX instructions " + ", ".join(f"{k} {res.meta['instructions'][k]}"
-                                          for k in ("lin", "u") if k in res.meta["instructions"]))
+                                          for k in ("lin", "u", "law") if k in res.meta["instructions"]))
     return Compiled(system, model, law, channels, timings, coordinator)
 
 

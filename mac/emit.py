@@ -40,7 +40,7 @@ from .design import ChannelDesign
 from .laws import formulation
 from .model import Model, output_layout
 
-__all__ = ["EmitResult", "emit_c", "CSRC", "banner", "lu_kernels"]
+__all__ = ["EmitResult", "emit_c", "emit_direct", "CSRC", "banner", "lu_kernels"]
 
 # installed: the runtime ships inside the package (mac/csrc); from a checkout: csrc/
 CSRC = Path(__file__).resolve().parent / "csrc"
@@ -335,6 +335,19 @@ def _sizes(fs: Sequence[ca.Function]) -> dict[str, int]:
             "sz_w": max(1, max(int(f.sz_w()) for f in fs))}
 
 
+def _model_functions(model: Model, name: str, q: ca.SX, qd: ca.SX) -> list[ca.Function]:
+    """The model functions of ``<name>_model.c`` (checks from Python; firmware leaves them out)."""
+    out = []
+    for k in ("mass_matrix", "bias", "gravity", "output", "output_jacobian", "output_drift"):
+        f = model.functions[k]
+        ins = [q] if f.n_in() == 1 else [q, qd]
+        out.append(ca.Function(f"{name}_{k}", ins, [ca.densify(f(*ins))]))
+    poses = [ca.densify(model.functions[f"tip_pose_{a.arm.name}"](q[model.arm_slice(a.arm.name)]))
+             for a in model.arms]
+    out.append(ca.Function(f"{name}_tip_pose", [q], poses))
+    return out
+
+
 def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign] | ChannelDesign",
            outdir: Path, *, singular_threshold: float = 1e-6, dls_damping: float = 1e-4,
            coordinator: ChannelDesign | None = None) -> EmitResult:
@@ -421,14 +434,7 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
     if nmeas:
         # the sensors' values under the controller's contact model (fallback, feedback_x)
         control_fns.append(ca.Function(f"{name}_wrench", xin, ca.cse([ca.densify(law.wrench)]), xnames, ["meas"]))
-    model_fns = []
-    for k in ("mass_matrix", "bias", "gravity", "output", "output_jacobian", "output_drift"):
-        f = model.functions[k]
-        ins = [q] if f.n_in() == 1 else [q, qd]
-        model_fns.append(ca.Function(f"{name}_{k}", ins, [ca.densify(f(*ins))]))
-    poses = [ca.densify(model.functions[f"tip_pose_{a.arm.name}"](q[model.arm_slice(a.arm.name)]))
-             for a in model.arms]
-    model_fns.append(ca.Function(f"{name}_tip_pose", [q], poses))
+    model_fns = _model_functions(model, name, q, qd)
 
     _casadi_source(control_fns, f"{name}_control", real, outdir, head, every_io=True)
     _casadi_source(model_fns, f"{name}_model", real, outdir, head)
@@ -695,3 +701,156 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
     }
     files = sorted(p.name for p in outdir.iterdir())
     return EmitResult(files=files, meta=meta)
+
+
+STATUS_DIRECT = {**STATUS, "NOT_AFFINE": 128}
+STATUS_DOC_DIRECT = {
+    **STATUS_DOC,
+    "OK": "a fresh input from the law",
+    "SINGULAR": "the law's coordinates are ill-conditioned (a fresh input all the same)",
+    "NONFINITE_INPUT": "an input was NaN or inf: x or ref (the input is held: HELD), or a sensor "
+                       "value (it reads its reference this tick; a fresh input)",
+    "SATURATED": "an input was clipped to its limit (the persistent state is not advanced)",
+    "HELD": "the input is the last good tick's, and the persistent state is kept",
+    "NONFINITE_INTERNAL": "finite inputs gave a non-finite input or state inside; both are held: HELD",
+    "NOT_AFFINE": "feedback: the law is not alpha + beta v (a sliding-mode law); alpha = beta = 0",
+}
+
+
+def emit_direct(system: System, model: Model, law, outdir: Path, *, singular_threshold: float = 1e-6) -> EmitResult:
+    """Write the C sources of a direct law (:class:`mac.laws.base.DirectLaw`: 002, 003) into
+    `outdir`, with the public API of every law (``<name>_init``, ``_step_x``,
+    ``_feedback_x``, ...) and ``<name>_reset``; ``<name>_work.state`` is the persistent state."""
+    name, real = system.name, system.codegen.real
+    NAME = name.upper()
+    head = banner(system)
+    nq, ny, nu, ns, nmeas = model.nq, law.ny, law.nu, law.ns, law.nmeas
+    nx, rmax, nz = int(law.x.numel()), law.rmax, int(law.z.numel())
+    nref = ny * (rmax + 1)
+    cse = lambda es: ca.cse([ca.densify(e) for e in es])
+    f_law = ca.Function(f"{name}_law", [law.x, law.ref, law.meas, law.state],
+                        cse([law.u, law.state_next, law.cond]), ["x", "ref", "meas", "state"],
+                        ["u", "state_next", "cond"])
+    f_z = ca.Function(f"{name}_z", [law.x], cse([law.z]), ["x"], ["z"])
+    control_fns = [f_law, f_z]
+    q, qd = law.x[:nq], law.x[nq:]
+    model_fns = _model_functions(model, name, q, qd)
+    _casadi_source(control_fns, f"{name}_control", real, outdir, head, every_io=True)
+    _casadi_source(model_fns, f"{name}_model", real, outdir, head)
+    sz = {**_sizes(control_fns), **_declared_work((outdir / f"{name}_control.c").read_text(),
+                                                  [f.name() for f in control_fns])}
+    tau_max = system.controller.options.torque_limits
+    limits = tau_max is not None
+    state_names = [f"q[{i}]" for i in range(nq)] + [f"qd[{i}]" for i in range(nq)]
+    fields = ([("mac_real", "cw", sz["sz_w"], "CasADi's work vector")] if sz["sz_w"] else []) \
+        + ([("int", "ciw", sz["sz_iw"], "CasADi's integer work vector")] if sz["sz_iw"] else []) + [
+              ("mac_real", "state", ns, f"persistent: {law.state_doc}"),
+              ("mac_real", "tau_last", nu, "the last good input (held on a failed tick)"),
+              ("mac_real", "cond", 1, "conditioning estimate of the last tick")]
+    work_bytes = _struct_size(fields, 4 if real == "float" else 8)
+    rs = 4 if real == "float" else 8
+    state_offset = -(-_struct_size(fields[:-3], 4) // rs) * rs if len(fields) > 3 else 0  # state follows cw, ciw
+    R = f"{name}_real"
+    struct = "".join(f"  {R if t == 'mac_real' else t} {n}{f'[{k}]' if n != 'cond' else ''};"
+                     + (f"  /* {c} */" if c else "") + "\n" for t, n, k, c in fields)
+    abi = (f"mac {__version__}; name {name}; digest {system.digest}; real {real}; nq {nq}; ny {ny}; "
+           f"nu {nu}; nw {ny}; nz {nz}; nx {nx}; nref {nref}; nmeas {nmeas}; work {work_bytes}; ns {ns}")
+    status_doc = "".join(f"#define {NAME}_{k} {v}  /* {STATUS_DOC_DIRECT[k]} */\n" for k, v in STATUS_DIRECT.items())
+    guard = f"MAC_{name}_{hashlib.sha256(name.encode()).hexdigest()[:8]}_H"
+    rel = tuple(int(r) for r in law.relative_degree)
+    upper = (f"#ifndef {guard}\n#define {guard}\n\n#include <stddef.h>\n\n"
+             "#ifdef __cplusplus\nextern \"C\" {\n#endif\n\n"
+             f"/* codegen.real: this controller's own real type */\ntypedef {real} {R};\n\n"
+             f"#define {NAME}_NQ {nq}  /* joint coordinates q (rad, m): the arms' joints in file order */\n"
+             f"#define {NAME}_NY {ny}  /* task outputs y: {law.output_doc} */\n"
+             f"#define {NAME}_NV {ny}  /* the columns of beta (= NY; zero for this law) */\n"
+             f"#define {NAME}_NU {nu}  /* joint torques tau (N m, N for prismatic joints) */\n"
+             f"#define {NAME}_NW {ny}  /* (= NY) */\n"
+             f"#define {NAME}_NZ {nz}  /* measured coordinates z: each motion coordinate and its rate;\n"
+             f"                      relative degrees {rel} */\n"
+             f"#define {NAME}_NX {nx}  /* measured state x = [q, qd] (rad, m; rad/s, m/s) */\n"
+             f"#define {NAME}_RMAX {rmax}  /* the largest relative degree */\n"
+             f"#define {NAME}_NREF {nref}  /* references: NY rows of RMAX + 1 values, row i = y_i, y_i',\n"
+             "                      ..., y_i^(RMAX); the force row's first value is f_nd (N) */\n"
+             f"#define {NAME}_NMEAS {nmeas}  /* sensor values: {law.meas_doc} */\n"
+             f"#define {NAME}_NS {ns}  /* persistent state: {law.state_doc} */\n"
+             f"#define {NAME}_WORK_BYTES {work_bytes}  /* sizeof({name}_work) on x86-64, AArch64 and ARM\n"
+             "                      EABI (checked at compile time there) */\n\n"
+             "/* Status bits returned by every entry point; 0 = ok.  Several may be set together. */\n"
+             + status_doc
+             + "\n/* Caller-owned memory of one controller instance: no malloc, no globals.  state is\n"
+             " * the law's persistent state (read it, or write it between ticks to restart from a\n"
+             " * known value); the rest is scratch.  One work struct per control loop. */\n"
+             "typedef struct {\n" + struct + f"}} {name}_work;\n\n"
+             "/* Initialize w: the held input zero, the persistent state its initial value.  Null w:\n"
+             " * nothing. */\n"
+             f"void {name}_init({name}_work *w);\n"
+             f"/* Restore the initial persistent state (the same as {name}_init). */\n"
+             f"void {name}_reset({name}_work *w);\n"
+             f"size_t {name}_work_size(void);\n"
+             "/* \"mac VERSION; name NAME; digest SHA256; real double|float; nq N; ny N; nu N; nw N;\n"
+             " * nz N; nx N; nref N; nmeas N; work BYTES; ns N\" (a constant string). */\n"
+             f"const char *{name}_abi(void);\n"
+             "/* The conditioning estimate of the last tick (the law's coordinates J_r: |det| over the\n"
+             " * product of its row norms).  Null w: 0. */\n"
+             f"{R} {name}_conditioning(const {name}_work *w);\n"
+             "/* One control tick: u (NU) for the measured state x (NX), the references ref (NREF,\n"
+             " * row-major) and meas (NMEAS) at time t (s); advances the persistent state by one\n"
+             " * controller.period.  Returns the status bits; u is always finite (held where it\n"
+             " * cannot be computed).  u must not overlap the inputs. */\n"
+             f"int {name}_step_x({name}_work *w, {R} t, const {R} *x, const {R} *ref,\n"
+             f"                   const {R} *meas, {R} *u);\n"
+             "/* z (NZ) at x; alpha (NU) and beta (NU x NV) are zero: status NOT_AFFINE. */\n"
+             f"int {name}_feedback_x({name}_work *w, const {R} *x, {R} *alpha, {R} *beta, {R} *z);\n"
+             f"int {name}_feedback({name}_work *w, const {R} *q, const {R} *qd,\n"
+             f"                     {R} *alpha, {R} *beta, {R} *z);\n\n"
+             "#ifdef __cplusplus\n}\n#endif\n\n"
+             f"#endif /* {guard} */\n")
+    (outdir / f"{name}.h").write_text(head + upper)
+    # a non-finite sensor value reads its reference: the force row's first column
+    meas_ref = [(ny - nmeas + i) * (rmax + 1) for i in range(nmeas)]
+    cfg = (f"#ifndef {guard}_CONFIG\n#define {guard}_CONFIG\n"
+           f"#include \"{name}.h\"\n#include \"{name}_control.h\"\n\n"
+           f"#define mac_real {R}\n#define MAC_DIRECT 1\n"
+           f"#define MAC_HAS_CW {1 if sz['sz_w'] else 0}\n#define MAC_HAS_CIW {1 if sz['sz_iw'] else 0}\n"
+           f"#define MAC_FN(x) {name}_##x\n#define MAC_WORK {name}_work\n"
+           f"#define MAC_LAW {name}_law\n#define MAC_LAW_SZ_ARG {int(f_law.sz_arg())}\n"
+           f"#define MAC_LAW_SZ_RES {int(f_law.sz_res())}\n"
+           f"#define MAC_ZF {name}_z\n#define MAC_Z_SZ_ARG {int(f_z.sz_arg())}\n#define MAC_Z_SZ_RES {int(f_z.sz_res())}\n"
+           f"#define MAC_NQ {nq}\n#define MAC_NY {ny}\n#define MAC_NU {nu}\n#define MAC_NZ {nz}\n"
+           f"#define MAC_NX {nx}\n#define MAC_NREF {nref}\n#define MAC_NMEAS {nmeas}\n#define MAC_NS {ns}\n"
+           f"#define MAC_REAL_IS_FLOAT {1 if real == 'float' else 0}\n"
+           + "".join(f"#define MAC_STATUS_{k} {v}\n" for k, v in STATUS_DIRECT.items())
+           + f"#define MAC_SINGULAR_THRESHOLD {_c_number(singular_threshold, real)}\n"
+           f"#define MAC_HAS_TORQUE_LIMITS {1 if limits else 0}\n\n"
+           "/* the persistent state init and reset start from */\n"
+           + _c_array("mac_state0", law.state0, real)
+           + "/* per sensor value: the entry of ref it reads when non-finite */\n"
+           + _c_array("mac_meas_ref", meas_ref, real, "int")
+           + ("/* torque limits (N m / N) */\n" + _c_array("mac_tau_max", tau_max, real) if limits else "")
+           + f"\n#endif /* {guard}_CONFIG */\n")
+    (outdir / f"{name}_config.h").write_text(head + cfg)
+    (outdir / f"{name}_runtime.c").write_text(
+        head + f"#include \"{name}_config.h\"\n#include \"mac_runtime.inc\"\n\n"
+        "#if defined(__x86_64__) || defined(__aarch64__) || defined(__ARM_EABI__)\n"
+        f"typedef char {name}_work_bytes_check[sizeof({name}_work) == {NAME}_WORK_BYTES ? 1 : -1];\n"
+        "#endif\n\n"
+        f"const char *{name}_abi(void) {{ return \"{abi}\"; }}\n")
+    for inc in ("mac_runtime.inc", "mac_direct.inc"):
+        (outdir / inc).write_text(head + (CSRC / inc).read_text())
+    _build_files(outdir, name, head)
+    meta = {
+        "mac_version": __version__, "name": name, "digest": system.digest, "real": real,
+        "source": system.path.name if system.path else None, "law": "direct",
+        "nq": nq, "ny": ny, "nu": nu, "nw": ny, "nz": nz, "relative_degree": list(rel), "nx": nx,
+        "nref": nref, "nmeas": nmeas, "ns": ns, "state0": [float(v) for v in law.state0],
+        "state_offset": state_offset,
+        "state_names": state_names, "hold_compensation": False,
+        "arms": [a.name for a in system.arms], "status": STATUS_DIRECT,
+        "model_functions": {f.name(): {"n_in": int(f.n_in()), "n_out": int(f.n_out()),
+                                       "out_shapes": [list(f.size_out(i)) for i in range(f.n_out())],
+                                       **_sizes([f])} for f in model_fns},
+        "instructions": {**{f.name()[len(name) + 1:]: int(f.n_instructions()) for f in control_fns},
+                         **{f.name(): int(f.n_instructions()) for f in model_fns}},
+    }
+    return EmitResult(files=sorted(p.name for p in outdir.iterdir()), meta=meta)

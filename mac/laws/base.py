@@ -10,7 +10,7 @@ from ..describe import System
 from ..linearize import Linearization
 from ..model import joint_bounds
 
-__all__ = ["Blocks", "ControlLaw", "sample_states"]
+__all__ = ["Blocks", "ControlLaw", "DirectLaw", "sample_states"]
 
 
 def sample_states(system: System, n: int = 24, seed: int = 0) -> list[np.ndarray]:
@@ -164,3 +164,82 @@ class Blocks:
 
     def __len__(self) -> int:
         return len(self.K)
+
+
+@dataclass
+class DirectLaw:
+    """A law that is not an exact linearization (002's variable structure, 003's adaptive
+    sliding mode): the input straight from the measured state, the references, the sensors
+    and the controller's persistent state, ``(u, state') = law(x, ref, meas, state)``.
+
+    The runtime keeps what every law has: finite checks, the held input and status bits, the
+    torque limits, and the persistent state, committed only after a fresh, finite tick (a
+    fault keeps the last good state and sets HELD).
+
+    Attributes
+    ----------
+    x, ref, meas, state : SX (NX,), (NY (RMAX + 1),), (NMEAS,), (NS,)
+        The inputs: ref row-major as the C API takes it (row i = y_i, y_i', .., y_i^(RMAX)).
+    u, state_next : SX (NU,), (NS,)
+        The input and the state after this tick.
+    z : SX (NZ,)
+        The measured coordinates per output, r_i entries each (``transform``), in x.
+    relative_degree : tuple of int (NY,)
+    state0 : ndarray (NS,)
+        The state ``init`` / ``reset`` starts from.
+    state_doc : str
+        What the persistent state holds, with units, for the header.
+    diagnostics : dict of str to SX
+        Values the Python reference reports per tick (switching functions, errors), in the
+        same inputs.
+    meas_doc, output_doc : str
+    angles : ndarray (NY,) of int
+        1 where an output is an angle.
+    cond : SX (1,)
+        A conditioning estimate of the systems the law solves (status SINGULAR below the
+        singular threshold).
+    """
+    x: ca.SX
+    ref: ca.SX
+    meas: ca.SX
+    state: ca.SX
+    u: ca.SX
+    state_next: ca.SX
+    z: ca.SX
+    relative_degree: tuple
+    state0: np.ndarray
+    state_doc: str
+    meas_doc: str
+    output_doc: str
+    angles: np.ndarray
+    cond: ca.SX = field(default_factory=lambda: ca.SX(1.0))
+    diagnostics: dict = field(default_factory=dict)
+
+    @property
+    def ny(self) -> int:
+        return len(self.relative_degree)
+
+    nv = ny
+
+    @property
+    def nu(self) -> int:
+        return int(self.u.numel())
+
+    @property
+    def ns(self) -> int:
+        return int(self.state.numel())
+
+    @property
+    def nmeas(self) -> int:
+        return int(self.meas.numel())
+
+    @property
+    def rmax(self) -> int:
+        return max(self.relative_degree)
+
+    def function(self) -> ca.Function:
+        """``law(x, ref, meas, state) -> (u, state_next, *diagnostics)`` as a CasADi Function."""
+        names = list(self.diagnostics)
+        return ca.Function("law", [self.x, self.ref, self.meas, self.state],
+                           [self.u, self.state_next, *[self.diagnostics[k] for k in names]],
+                           ["x", "ref", "meas", "state"], ["u", "state_next", *names])

@@ -20,7 +20,7 @@ from ..model import (ClosedChainModel, Model, euler_rate_map, euler_rates_from_o
 from .base import Blocks, ControlLaw, sample_states
 
 __all__ = ["build", "closed_chain_torque", "closed_chain_torque_from_blocks", "grasp_inverse",
-           "internal_wrench_command", "object_output"]
+           "internal_wrench_command", "minimum_energy_torque", "object_output"]
 
 
 def _object_samples(system: System, n: int = 16, seed: int = 0) -> list[np.ndarray]:
@@ -169,7 +169,17 @@ def _checked_object_output(system: System, model: Model, derived) -> tuple[ca.SX
     return T, A, b, A_inv, cond
 
 
-def closed_chain_torque(cc: ClosedChainModel, system: System, w: ca.SX) -> ca.SX:
+def minimum_energy_torque(cc: ClosedChainModel, system: System, F: ca.SX) -> ca.SX:
+    """The joint torques of least weighted energy whose generalized force is F:
+    ``tau = W^-1 B' (B W^-1 B')^-1 F`` (002, eq. 36-37), W = ``controller.load_weights``."""
+    opts = system.controller.options
+    W = np.ones(cc.B.shape[1]) if opts.load_weights is None else np.asarray(opts.load_weights, dtype=float)
+    Winv = ca.DM(np.diag(1.0 / W))  # no weights given: W = I, the minimum-norm distribution
+    BW = ca.mtimes(Winv, cc.B.T)
+    return ca.mtimes(BW, ca.solve(ca.mtimes(cc.B, BW), F))
+
+
+def closed_chain_torque(cc: ClosedChainModel, system: System, w: ca.SX, object_wrench: ca.SX | None = None) -> ca.SX:
     """Joint torques (nu,) that give the object the generalized acceleration w = nu'.
 
     The generalized force F = D w + E is distributed over the joints (000, eq. 12):
@@ -181,24 +191,26 @@ def closed_chain_torque(cc: ClosedChainModel, system: System, w: ca.SX) -> ca.SX
       inverse) equals the commanded internal wrench.  The torques are then
       ``tau_i = M_i theta_i'' + nle_i + (P J_i)' lambda_i`` with
       ``lambda = G^+ (Mo w + bo) + lambda_cmd``; their image B tau is still F, and W drops out.
+
+    `object_wrench` (k,), generalized force coordinates: a further wrench the arms must
+    supply to the object besides Mo w + bo (the reaction of a surface it presses on: J_phi'
+    f_n, 002 eq. 11); then B tau = F + object_wrench.
     """
     opts = system.controller.options
     internal = opts.internal_wrench
     if internal == "free":
         F = ca.mtimes(cc.D, w) + cc.E
-        W = np.ones(cc.B.shape[1]) if opts.load_weights is None else np.asarray(opts.load_weights, dtype=float)
-        Winv = ca.DM(np.diag(1.0 / W))  # no weights given: W = I, the minimum-norm distribution
-        BW = ca.mtimes(Winv, cc.B.T)
-        return ca.mtimes(BW, ca.solve(ca.mtimes(cc.B, BW), F))
+        return minimum_energy_torque(cc, system, F if object_wrench is None else F + object_wrench)
     k = len(cc.rows)
+    bo = cc.bo if object_wrench is None else cc.bo + object_wrench
     if cc.hinge_axes is None:
-        Gp = ca.mtimes(cc.G.T, ca.solve(ca.mtimes(cc.G, cc.G.T), ca.mtimes(cc.Mo, w) + cc.bo))
+        Gp = ca.mtimes(cc.G.T, ca.solve(ca.mtimes(cc.G, cc.G.T), ca.mtimes(cc.Mo, w) + bo))
     else:
         # hinge grasps transmit no moment about their axes: lambda_i = Q_i PX_i mu with
         # (sum PX_i' Q_i PX_i) mu = Mo w + bo, the minimum-norm wrenches in that subspace
         Qs = hinge_projectors(cc)
         GQ = sum((ca.mtimes([X.T, Q, X]) for X, Q in zip(cc.PX, Qs)), ca.SX.zeros(k, k))
-        mu = ca.solve(GQ, ca.mtimes(cc.Mo, w) + cc.bo)
+        mu = ca.solve(GQ, ca.mtimes(cc.Mo, w) + bo)
         Gp = ca.vertcat(*[ca.mtimes([Q, X, mu]) for X, Q in zip(cc.PX, Qs)])
     taus = []
     for i, lam_cmd in enumerate(internal_wrench_command(cc, system)):

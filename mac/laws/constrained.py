@@ -1,0 +1,120 @@
+"""What the two laws of an object on a surface share (002, 003): the generalized coordinates
+r = [Phi; r_p] along the closed chain, the errors against the references, and the torques of
+a generalized force.
+
+Outputs are ``y = [r_p..., f_n]`` (the motion coordinates on the surface, then the normal
+force, relative degrees 2, ..., 2, 0); the papers order r as ``[r_f; r_p]`` (002 eq. 12), so
+the gains given per output are permuted into that order here (:func:`paper_order`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..describe import System
+from ..model import ConstrainedModel, Model, constrained_model
+from .closed_chain import closed_chain_torque, minimum_energy_torque
+
+__all__ = ["Surface", "conditioning", "generalized_torque", "paper_order", "sat", "surface_errors"]
+
+
+def paper_order(values: np.ndarray) -> np.ndarray:
+    """Per-output values (r_p..., f_n) in the papers' order (f_n first, then r_p)."""
+    v = np.asarray(values, dtype=float)
+    return np.concatenate([v[-1:], v[:-1]])
+
+
+def sat(x):
+    """The boundary layer's saturation, componentwise: x clipped to [-1, 1] (002 sec. 4)."""
+    return ca.fmin(1, ca.fmax(-1, x))
+
+
+@dataclass
+class Surface:
+    """The measured state of the constrained chain and its errors, SX in (x, ref, meas).
+
+    Attributes
+    ----------
+    x, ref, meas : SX (2 nq,), (k (RMAX + 1),), (1,)
+    nu : SX (k,)               the object twist
+    r, rd : SX (k,)            r = [Phi; r_p] and r' = J_r nu
+    e_p, ed_p : SX (k - 1,)    r_p - r_pd and its rate
+    rdd_pd : SX (k - 1,)       the reference's acceleration
+    f_n, f_nd, e_f : SX        the measured normal force, its reference, f_n - f_nd (N)
+    cm : ConstrainedModel
+    """
+    x: ca.SX
+    ref: ca.SX
+    meas: ca.SX
+    nu: ca.SX
+    r: ca.SX
+    rd: ca.SX
+    e_p: ca.SX
+    ed_p: ca.SX
+    rdd_pd: ca.SX
+    f_n: ca.SX
+    f_nd: ca.SX
+    e_f: ca.SX
+    cm: ConstrainedModel
+
+    @property
+    def k(self) -> int:
+        return int(self.r.numel())
+
+
+def surface_errors(system: System, model: Model, rmax: int = 2) -> Surface:
+    """The symbols of one tick and the errors of 002 eq. 22 / 003 eq. 35."""
+    cc = model.closed_chain
+    cm = constrained_model(system, model)
+    k = int(cm.rho.numel())
+    x = ca.vertcat(cc.theta, cc.theta_d)
+    ref = ca.SX.sym("ref", k * (rmax + 1))
+    R = ca.reshape(ref, rmax + 1, k).T  # row-major rows -> (k, rmax + 1)
+    meas = ca.SX.sym("meas", 1)
+    nu = cc.nu_
+    r, rd = cm.rho, ca.mtimes(cm.J_r, cc.nu_)
+    e_p, ed_p = r[1:] - R[:k - 1, 0], rd[1:] - R[:k - 1, 1]
+    f_nd = R[k - 1, 0]
+    return Surface(x=x, ref=ref, meas=meas, nu=nu, r=r, rd=rd, e_p=e_p, ed_p=ed_p, rdd_pd=R[:k - 1, 2],
+                   f_n=meas[0], f_nd=f_nd, e_f=meas[0] - f_nd, cm=cm)
+
+
+def generalized_torque(system: System, model: Model, surf: Surface, T: ca.SX) -> ca.SX:
+    """The joint torques (nu,) whose generalized force on the object is T (k,).
+
+    ``internal_wrench: free``: the minimum weighted-energy distribution of 002 eq. 36-37.
+    Otherwise the internal-wrench law of the closed chain (003 eq. 54-55: the commanded
+    internal force in the null space of the grasp matrix): T is the object acceleration
+    ``w = D^-1 (T - E - J_phi' f_n)`` of the controller's model, which that law turns into
+    torques with B tau = T and the commanded internal wrenches.
+    """
+    cc = model.closed_chain
+    if system.controller.options.internal_wrench == "free":
+        return minimum_energy_torque(cc, system, T)
+    Fc = surf.cm.J_phi.T * surf.f_n
+    w = ca.solve(cc.D, T - cc.E - Fc)
+    return closed_chain_torque(cc, system, w, object_wrench=Fc)
+
+
+def output_z(surf: Surface) -> ca.SX:
+    """z = [r_p1, r_p1', r_p2, r_p2', ...]: each motion coordinate and its rate (f_n has
+    relative degree 0 and no entry)."""
+    return ca.vertcat(*[ca.vertcat(surf.r[1 + i], surf.rd[1 + i]) for i in range(surf.k - 1)])
+
+
+def output_doc(system: System) -> str:
+    c = system.object.constraint
+    return "r_p = " + ", ".join(c.coordinates) + " (m, rad), then f_n (N, along +grad Phi)"
+
+
+def conditioning(J: ca.SX) -> ca.SX:
+    """|det J| / prod |row_i| in [0, 1] (Hadamard's ratio): 1 for orthogonal rows, 0 where
+    J is singular; the direct laws' conditioning estimate of J_r (002 eq. 20's c_2 > 0)."""
+    n = int(J.shape[0])
+    norms = [ca.norm_2(J[i, :]) for i in range(n)]
+    prod = norms[0]
+    for v in norms[1:]:
+        prod = prod * v
+    return ca.fabs(ca.det(J)) / prod

@@ -1,0 +1,140 @@
+"""Variable-structure control of an object sliding on a surface (issue 15; seed 002, eq. 22-37).
+
+The compiled step is checked against 002's Theorem 2 written out in numpy from the model's
+matrices (D, E, B, J_r, r'' and the closed chain's J_theta), and the runtime's persistent
+state (the force integral), its reset, and its fault handling against the documented rules.
+"""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import mac
+from mac.model import closure, constrained_model
+
+ROOT = Path(__file__).resolve().parents[1]
+CIRCLE = ROOT / "examples" / "two_planar3_circle.yaml"
+
+
+@pytest.fixture(scope="module")
+def circle():
+    return mac.load_system(CIRCLE)
+
+
+@pytest.fixture(scope="module")
+def compiled(circle, tmp_path_factory):
+    return mac.compile(circle, tmp_path_factory.mktemp("vsc") / "out")
+
+
+def _model_numbers(system):
+    """The model's matrices at (theta, theta_d), as numpy, for the reference law."""
+    m = mac.build_model(system)
+    cc, cm = m.closed_chain, constrained_model(system, m)
+    th, thd = cc.theta, cc.theta_d
+    G = ca.substitute(cc.E, thd, ca.DM.zeros(thd.numel()))
+    f = ca.Function("n", [th, thd], [cc.D, cc.E, G, cc.B, cm.rho, cm.J_r, cm.J_r_dot, cc.nu_,
+                                     ca.vertcat(*cc.J_theta), ca.jacobian(cc.E, thd)])
+    return m, lambda q, qd: [np.array(v.full()) for v in f(q, qd)]
+
+
+def _reference_torque(system, numbers, x, ref, f_n, integral):
+    """002 Theorem 2 (eq. 22, 25, 34-35, 37) in numpy, the gains in the paper's order."""
+    o = system.controller.options
+    g = {k: np.r_[v[-1], v[:-1]] for k, v in o.sliding.items()}  # (f_n, r_p...) first
+    n = len(x) // 2
+    D, E, G, B, rho, Jr, Jrd, nu, Jth, dE = numbers(x[:n], x[n:])
+    rho, nu = rho.ravel(), nu.ravel()
+    rd = Jr @ nu
+    e_p, ed_p = rho[1:] - ref[:-1, 0], rd[1:] - ref[:-1, 1]
+    e_f = f_n - ref[-1, 0]
+    sigma = integral + o.period * e_f
+    lam, K1 = g["lambda"][1:], g["lambda"][0]
+    s = np.r_[K1 * sigma, ed_p + lam * e_p]
+    rd_eq = np.r_[-K1 * sigma, ref[:-1, 1] - lam * e_p]
+    rdd_eq = np.r_[-K1 * e_f, ref[:-1, 2] - lam * ed_p]
+    nu_eq = np.linalg.solve(Jr, rd_eq)
+    nud_eq = np.linalg.solve(Jr, rdd_eq - Jrd @ nu_eq)
+    C_nu_eq = 0.5 * dE @ (Jth @ nu_eq)
+    reach = g["R"] * s + (g["epsilon"] + g["bounds"]) * np.clip(s / g["boundary"], -1, 1)
+    T = D @ nud_eq + C_nu_eq + G.ravel() + Jr[0] * f_n - Jr.T @ reach
+    W = np.asarray(o.load_weights, float)
+    tau = np.diag(1 / W) @ B.T @ np.linalg.solve(B @ np.diag(1 / W) @ B.T, T)
+    return tau, T, B, sigma
+
+
+def _states(system, model, n, seed=0):
+    rng = np.random.default_rng(seed)
+    q = closure(system, system.simulation.object_pose, system.simulation.q0, model=model)
+    out = []
+    for _ in range(n):
+        ref = rng.standard_normal((3, 3))
+        ref[0, 0] -= np.pi / 2
+        out.append((np.r_[q + 0.02 * rng.standard_normal(6), 0.3 * rng.standard_normal(6)], ref,
+                    20 + 5 * rng.standard_normal(), rng.standard_normal()))
+    return out
+
+
+def test_the_compiled_step_is_002_theorem_2(circle, compiled):
+    """At random states, references, force readings and integrals the C step equals 002's eq.
+    34-37 written out in numpy, its generalized force is T (B tau = T, eq. 8), and the force
+    integral advances by period x (f_n - f_nd)."""
+    m, numbers = _model_numbers(circle)
+    worst = worst_T = 0.0
+    for x, ref, f_n, integral in _states(circle, m, 20):
+        compiled.state = [integral]
+        u = compiled.step_x(0.0, x, ref, [f_n])
+        assert compiled.last_status == 0
+        tau, T, B, sigma = _reference_torque(circle, numbers, x, ref, f_n, integral)
+        worst = max(worst, np.abs(u - tau).max() / np.abs(tau).max())
+        worst_T = max(worst_T, np.abs(B @ u - T).max() / np.abs(T).max())
+        assert compiled.state[0] == pytest.approx(sigma, rel=1e-12, abs=1e-15)
+    assert worst < 1e-10 and worst_T < 1e-10, (worst, worst_T)
+
+
+def test_the_state_resets_and_a_fault_keeps_it(circle, compiled):
+    """reset restores the initial integral (0); a non-finite state input holds the last input
+    and keeps the state (HELD | NONFINITE_INPUT); a non-finite force reading reads its
+    reference instead (a fresh input, the integral not advanced by a NaN)."""
+    m, _ = _model_numbers(circle)
+    codes = compiled.status_codes
+    (x, ref, f_n, _), = _states(circle, m, 1, seed=3)
+    compiled.reset()
+    u0 = compiled.step_x(0.0, x, ref, [f_n])
+    s1 = compiled.state.copy()
+    assert s1[0] == pytest.approx(circle.controller.options.period * (f_n - ref[-1, 0]), rel=1e-12)
+    bad = x.copy()
+    bad[2] = np.nan
+    u = compiled.step_x(0.0, bad, ref, [f_n])
+    assert compiled.last_status == codes["NONFINITE_INPUT"] | codes["HELD"]
+    assert np.array_equal(u, u0) and np.array_equal(compiled.state, s1)
+    u = compiled.step_x(0.0, x, ref, [np.inf])
+    assert compiled.last_status == codes["NONFINITE_INPUT"] and np.all(np.isfinite(u))
+    assert np.array_equal(compiled.state, s1)  # e_f = 0: the integral unchanged
+    compiled.reset()
+    assert np.array_equal(compiled.state, [0.0])
+    with pytest.raises(TypeError, match="sliding-mode"):
+        compiled.alpha(x[:6], x[6:])
+    z = compiled.transform(x[:6], x[6:])
+    _, numbers = _model_numbers(circle)
+    rho, Jr, nu = (numbers(x[:6], x[6:])[i] for i in (4, 5, 7))
+    rd = Jr @ nu.ravel()
+    assert np.allclose(z, [rho[1, 0], rd[1], rho[2, 0], rd[2]], rtol=1e-12, atol=1e-14)
+
+
+def test_the_surface_coordinates_are_002s(circle):
+    """r = [Phi, -(r_f + a) phi, theta] and J_r of 002 sec. 4 (the curvilinear choice) at the
+    object on the ring: J_c = [[cos phi, sin phi, 0], [-sin phi, cos phi, 0] * a..., [0, 0, 1]]."""
+    m, numbers = _model_numbers(circle)
+    q = closure(circle, [np.cos(1.2), np.sin(1.2), 0.1], circle.simulation.q0, model=m)
+    rho, Jr = (numbers(q, np.zeros(6))[i] for i in (4, 5))
+    phi = 1.2
+    assert np.allclose(rho.ravel(), [0.0, -phi, 0.1], atol=1e-9)
+    # r_p1 = -sqrt(x^2 + y^2) atan2(y, x): d/dp = -[phi cos + (-sin), phi sin + cos] at r = 1
+    want = np.array([[np.cos(phi), np.sin(phi), 0],
+                     [-(phi * np.cos(phi) - np.sin(phi)), -(phi * np.sin(phi) + np.cos(phi)), 0],
+                     [0, 0, 1]])
+    assert np.allclose(Jr, want, atol=1e-9)
