@@ -90,15 +90,26 @@ def _body_inertia(joint: Joint):
     return joint.mass, ca.DM(joint.mass * c), ca.DM(Io)
 
 
+def _param_inertia(p):
+    """Spatial inertia (m, h = m c, Io) from the 10 standard parameters `p` of one body, in
+    Pinocchio's order [m, m c_x, m c_y, m c_z, Ixx, Ixy, Iyy, Ixz, Iyz, Izz] (Io about the
+    joint-frame origin, joint-frame axes); SX or numbers (see :mod:`mac.regressor`)."""
+    Io = ca.vertcat(ca.horzcat(p[4], p[5], p[7]), ca.horzcat(p[5], p[6], p[8]),
+                    ca.horzcat(p[7], p[8], p[9]))
+    return p[0], ca.vertcat(p[1], p[2], p[3]), Io
+
+
 def _subspace(joint: Joint):
     a = ca.DM(joint.axis)
     z = ca.DM.zeros(3)
     return (a, z) if joint.kind == "revolute" else (z, a)
 
 
-def rnea(arm: Arm, q, qd, qdd, gravity: np.ndarray, cs=None):
+def rnea(arm: Arm, q, qd, qdd, gravity: np.ndarray, cs=None, params=None):
     """Recursive Newton-Euler: tau = M(q) qdd + C(q, qd) qd + G(q) (SX, shape (n, 1)),
-    the armature included.  `cs` (2n,) = [cos q; sin q] if known.
+    the armature included.  `cs` (2n,) = [cos q; sin q] if known.  `params` (10 n,), SX or
+    numbers, replaces the links' inertial parameters (Pinocchio's order per link, see
+    :func:`_param_inertia`; the armature stays the arm's); None (default) uses the arm's own.
 
     The base accelerates at -gravity, so G(q) comes out of the same pass (Featherstone 5.3).
     """
@@ -120,7 +131,7 @@ def rnea(arm: Arm, q, qd, qdd, gravity: np.ndarray, cs=None):
         # a_i = X a_p + S qdd + v_i x (S qd)
         aw = aw + Sw * qdd[i] + ca.cross(w, vjw)
         av = av + Sv * qdd[i] + ca.cross(w, vjv) + ca.cross(v, vjw)
-        m, h, Io = _body_inertia(j)
+        m, h, Io = _body_inertia(j) if params is None else _param_inertia(params[10 * i:10 * i + 10])
         nI, fI = _inertia_apply(m, h, Io, aw, av)
         nv, fv = _inertia_apply(m, h, Io, w, v)
         # f_i = I a + v x* (I v)
@@ -569,6 +580,9 @@ class ClosedChainModel:
     hinge_axes : list of SX (3,) or None, or None
                            per arm with a hinge grasp (its last, passive joint) the hinge
                            axis in world axes (None for a rigid grasp); None: no hinge
+    dd0 : list of SX (n_i,) or None
+                           per arm the joint accelerations at nu' = 0, so that
+                           theta_i'' = J_theta_i nu' + dd0_i (None in a redundant chain)
     """
     theta: ca.SX
     theta_d: ca.SX
@@ -589,6 +603,7 @@ class ClosedChainModel:
     R_o: ca.SX
     rows: list
     hinge_axes: list | None = None
+    dd0: list | None = None
 
     @property
     def redundant(self) -> bool:
@@ -631,7 +646,7 @@ def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
     Mo = ca.mtimes([P, Mo6, P.T])
     bo = ca.mtimes(P, bo6)
     D, E = Mo, bo
-    J_theta, P_J, Gcols, B_cols, PXs, accs = [], [], [], [], [], []
+    J_theta, P_J, Gcols, B_cols, PXs, accs, dd0s = [], [], [], [], [], [], []
     redundant = any(a.nq > len(rows) for a in system.arms)
     for a, pa in zip(system.arms, per_arm):
         s = model.arm_slice(a.name)
@@ -645,7 +660,7 @@ def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
             # the object twist does not fix this chain's joint rates (self-motion): no J_theta,
             # D, E, B in object coordinates alone (mac.laws.closed_chain distributes the load
             # with the null-space term instead)
-            J_theta = D = E = B_cols = None
+            J_theta = D = E = B_cols = dd0s = None
         else:
             sol = ca.solve(PJ, ca.horzcat(PX, acc0))  # J_theta = (P J)^-1 P X P' (002, eq. 6)
             Jth, dd0 = sol[:, :-1], sol[:, -1]
@@ -653,6 +668,7 @@ def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
             E = E + ca.mtimes(Jth.T, ca.mtimes(pa["M"], dd0) + pa["bias"])
             J_theta.append(Jth)
             B_cols.append(Jth.T)
+            dd0s.append(dd0)
         P_J.append(PJ)
         Gcols.append(PX.T)
         PXs.append(PX)
@@ -662,7 +678,7 @@ def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
                             G=ca.horzcat(*Gcols),
                             Mo=Mo, bo=bo, PX=PXs, acc0=accs, M_arm=[pa["M"] for pa in per_arm],
                             nle_arm=[pa["bias"] for pa in per_arm], R_o=R_o, rows=rows,
-                            hinge_axes=_hinge_axes(system, per_arm))
+                            hinge_axes=_hinge_axes(system, per_arm), dd0=dd0s)
 
 
 def _hinge_axes(system: System, per_arm: list) -> list | None:
