@@ -1,0 +1,80 @@
+"""``formulation: adaptive_sliding_mode``: m arms holding one object that slides on a rigid
+surface, by the adaptive sliding mode of Su and Stepanenko (seed 003, eq. 35-43).
+
+On the surface the twist is nu = L r_p' with L = J_r^-1 [0; I] (003 eq. 29-30 for the
+coordinates r = [Phi; r_p] of :mod:`mac.model`).  With the tracking error e = r_p - r_pd, the
+auxiliary trajectory r_r' = r_pd' - Lambda e (eq. 35-36) and the sliding surface
+s = r_p' - r_r' = e' + Lambda e (eq. 38), the regressor of the closed chain
+Y1 = Y(theta, theta', nu_r', nu_r) (:func:`mac.regressor.closed_chain_regressor`; nu_r = L r_r',
+nu_r' = J_r^-1 ([0; r_r''] - J_r' nu_r), eq. 37) gives the law
+
+    T = Y1 phi + K - K_d L s + J_phi' (f_nd - K_lambda (f_n - f_nd))        (eq. 39, 42)
+    phi_i = -beta_i sat(sigma_i / epsilon),  sigma = Y1' L s               (eq. 40, remark 4)
+    beta_i' = gamma |sigma_i|, beta_i in [0, bounds |alpha_i(0)|]          (eq. 41, projected)
+
+(K: the joints' armature share, known; J_phi' f the surface force in the twist's coordinates,
+003's T' S_o' T^-T J_c' lambda with lambda = -f_n).  The estimates beta_i of |alpha_i| (every
+link's and the object's 10 inertial parameters) are the persistent state: they start at the
+model's |alpha_i| (the object's the controller's estimate), advance by controller.period per
+tick, and reset restores them.  The torques are the closed chain's: the minimum
+weighted-energy distribution, or the commanded internal wrench (003 eq. 54-55).
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import casadi as ca
+import numpy as np
+
+from ..describe import System
+from ..model import Model
+from ..regressor import closed_chain_known, closed_chain_parameters, closed_chain_regressor
+from .base import DirectLaw
+from .constrained import conditioning, generalized_torque, output_doc, output_z, paper_order, sat, surface_errors
+
+__all__ = ["build"]
+
+
+def build(system: System, model: Model, warn: Callable[[str], None] | None = None) -> DirectLaw:
+    """The law of 003 eq. 38-42 in the measured joint state (see the module)."""
+    opts = system.controller.options
+    ad = opts.adaptation
+    g = {key: paper_order(v) for key, v in opts.sliding.items()}
+    surf = surface_errors(system, model)
+    cc, cm, k = model.closed_chain, surf.cm, surf.k
+    lam, K_lam = ca.DM(g["lambda"][1:]), float(g["lambda"][0])
+    ref_vel = surf.rd[1:] - surf.ed_p
+    s1 = surf.ed_p + lam * surf.e_p                                     # (003, eq. 38)
+    rr_d = ref_vel - lam * surf.e_p                                     # (eq. 36)
+    rr_dd = surf.rdd_pd - lam * surf.ed_p
+    L = ca.solve(cm.J_r, ca.vertcat(ca.DM.zeros(1, k - 1), ca.DM.eye(k - 1)))  # (eq. 29-30)
+    nu_r = ca.mtimes(L, rr_d)
+    nud_r = ca.solve(cm.J_r, ca.vertcat(0, rr_dd) - ca.mtimes(cm.J_r_dot, nu_r))
+    th, thd = cc.theta, cc.theta_d
+    Y1 = closed_chain_regressor(system, model)(th, thd, nud_r, nu_r)  # (eq. 37)
+    known = closed_chain_known(system, model)(th, thd, nud_r, nu_r)
+    Ls = ca.mtimes(L, s1)
+    sigma = ca.mtimes(Y1.T, Ls)
+    alpha0 = np.abs(closed_chain_parameters(system))
+    beta = ca.SX.sym("beta", len(alpha0))
+    phi = -beta * sat(sigma / float(ad["boundary"]))                    # (eq. 40, sat for sgn)
+    f_c = surf.f_nd - K_lam * surf.e_f                                  # (eq. 42)
+    T0 = ca.mtimes(Y1, phi) + known - ca.DM(g["R"]) * Ls                # (eq. 39) less the force term
+    # the force term J_phi' c moves nothing on the surface (L' J_phi' = 0, Property 3.2); c is
+    # chosen so that the model's contact force under T equals f_c: the normal share of the
+    # switching term Y1 phi, which 003 leaves in its force error (eq. 50), is cancelled
+    Dinv_J = ca.solve(cc.D, cm.J_phi.T)
+    f_model = (ca.mtimes(Dinv_J.T, T0 - cc.E) + cm.r_drift[0]) / ca.mtimes(cm.J_phi, Dinv_J)
+    T = T0 + cm.J_phi.T * (f_c - f_model)
+    tau = generalized_torque(system, model, surf, T)
+    # (eq. 41), forward Euler over the period, projected onto [0, bounds |alpha(0)|]
+    beta_next = ca.fmin(ca.DM(float(ad["bounds"]) * alpha0),
+                        ca.fmax(0, beta + opts.period * float(ad["gamma"]) * ca.fabs(sigma)))
+    return DirectLaw(
+        x=surf.x, ref=surf.ref, meas=surf.meas, state=beta, u=tau, state_next=beta_next,
+        z=output_z(surf), relative_degree=(2,) * (k - 1) + (0,), state0=alpha0,
+        state_doc=f"the estimates beta of |alpha|, the {len(alpha0)} inertial parameters (kg, kg m, "
+                  "kg m^2): 10 per link, arms in file order, then the object's",
+        meas_doc="f_n, the measured normal force the object exerts on the surface (N, along +grad Phi)",
+        output_doc=output_doc(system), angles=np.zeros(k, dtype=int), cond=conditioning(cm.J_r),
+        diagnostics={"s": s1, "e": ca.vertcat(surf.e_p, surf.e_f), "r": surf.r, "T": T, "sigma": sigma})
