@@ -103,13 +103,25 @@ def _verify(args: argparse.Namespace) -> int:
     print("SX instructions: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
     report = verify_model(model, n=args.states, seed=args.seed)
     print(f"against Pinocchio:\n{report.table()}")
+    ok = report.ok
+    if system.object is not None and system.object.constraint is not None:
+        from .harness.verify import verify_surface
+
+        if system.simulation is None or system.simulation.object_pose is None:
+            print("object on a surface: no simulate.object_pose to sample around; the check against "
+                  "the surface plant is skipped")
+        else:
+            surf = verify_surface(model, n=min(args.states, 50), seed=args.seed)
+            print("object on a surface, the reduced model (D nu' + E = B tau - J_phi' f_n, Phi'' = 0) "
+                  f"against the plant's constraint dynamics (SurfacePlant, the model's object):\n{surf.table()}")
+            ok = ok and surf.ok
     if system.codegen.real == "float":
         from .harness.verify import float_torque_error
 
         err, n = float_torque_error(system, states=min(args.states, 100), seed=args.seed)
         print(f"float build against the double build: max torque error {err:.3e} relative "
               f"(largest |tau| difference / largest |tau|, {n} states, step with an offset reference)")
-    return 0 if report.ok else 1
+    return 0 if ok else 1
 
 
 def _simulate(args: argparse.Namespace) -> int:

@@ -182,6 +182,12 @@ class PinocchioSystem:
     def gravity(self, q):
         return np.concatenate(self._stack(PinocchioArm.gravity, q))
 
+    def _holds_object(self) -> bool:
+        """The arms hold one object (closed_chain and the surface formulations): y is its pose."""
+        from ..laws import formulation
+
+        return formulation(self.system).holds_object
+
     def _object(self, q):
         """Closed chain: object frame through arm 0 (its tip pose times the inverse grasp)."""
         a0 = self.arms[0]
@@ -190,7 +196,7 @@ class PinocchioSystem:
 
     def output(self, q):
         o = self.system.task.orientation
-        if self.system.controller.formulation == "closed_chain":
+        if self._holds_object():
             T = self._object(q)[1]
             e = Rotation.from_matrix(T[:3, :3]).as_euler("ZYX")
             return np.array([T[0, 3], T[1, 3], e[0]]) if o == "planar" else np.concatenate([T[:3, 3], e])
@@ -199,7 +205,7 @@ class PinocchioSystem:
     def output_jacobian_and_drift(self, q, qd):
         from scipy.linalg import block_diag
         o = self.system.task.orientation
-        if self.system.controller.formulation == "closed_chain":
+        if self._holds_object():
             # object origin: v_o = v_tip + w x r, a_o = a_tip + w' x r + w x (w x r), r = p_o - p_tip
             a0, T = self._object(q)
             s = self.slices[0]

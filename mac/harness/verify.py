@@ -9,7 +9,8 @@ from ..describe import System
 from ..model import Model, joint_bounds, output_layout
 from .reference import PinocchioSystem
 
-__all__ = ["VerifyReport", "verify_model", "random_states"]
+__all__ = ["VerifyReport", "project_to_surface", "random_states", "surface_dynamics", "surface_samples",
+           "verify_model", "verify_surface"]
 
 TOLERANCE = 1e-9  # relative, per the verification standard (DESIGN.md)
 
@@ -24,7 +25,7 @@ def random_states(system: System, n: int, seed: int = 0, speed: float = 2.0):
     made = rejected = 0
     while made < n:
         q = rng.uniform(lo, hi)
-        frames = ([ref._object(q)[1][:3, :3]] if system.controller.formulation == "closed_chain"
+        frames = ([ref._object(q)[1][:3, :3]] if ref._holds_object()
                   else [a.tip_pose(q[s])[:3, :3] for a, s in zip(ref.arms, ref.slices)]) if ref else []
         if any(abs(np.cos(np.arcsin(np.clip(-R[2, 0], -1, 1)))) < 0.02 for R in frames):
             rejected += 1
@@ -126,3 +127,177 @@ def float_torque_error(system: System, states: int = 100, seed: int = 0) -> tupl
         raise RuntimeError(f"the float build was compared at no state: one of the builds is singular "
                            f"at all {states} sample states")
     return worst, used
+
+
+# ----------------------------------------------------------------------------- constrained object
+
+def _surface_model_function(system: System, model: Model):
+    """CasADi Function of (theta, theta_d) -> (D, E, B, J_phi, phi_drift, J_theta, dd0, Phi),
+    the model side of :func:`surface_dynamics` (mac.model.constrained_model)."""
+    import casadi as ca
+
+    from ..model import constrained_model
+
+    cc = model.closed_chain
+    cm = constrained_model(system, model)
+    return ca.Function("surface_model", [cc.theta, cc.theta_d],
+                       [cc.D, cc.E, cc.B, cm.J_phi, cm.r_drift[0], ca.vertcat(*cc.J_theta),
+                        ca.vertcat(*cc.dd0), cm.rho[0]])
+
+
+def surface_dynamics(fn, theta: np.ndarray, theta_d: np.ndarray, tau: np.ndarray
+                     ) -> tuple[np.ndarray, float, np.ndarray]:
+    """The controller's reduced model on the surface: nu', f_n and theta'' under `tau`.
+
+    With the surface's reaction -J_phi' f_n (002, eq. 11; mac.model.ConstrainedModel) the
+    closed chain ``D nu' + E = B tau - J_phi' f_n`` and the constraint held twice
+    differentiated, Phi'' = J_phi nu' + r_drift[0] = 0 (002, eq. 13-14), are one KKT system::
+
+        [ D      J_phi' ] [ nu' ]   [ B tau - E   ]
+        [ J_phi  0      ] [ f_n ] = [ -r_drift[0] ]
+
+    Parameters
+    ----------
+    fn : casadi.Function
+        :func:`_surface_model_function` of the system.
+    theta, theta_d : ndarray (nq,)
+        Joint angles and rates of every arm (rad, rad/s; m, m/s), a closed state on the surface.
+    tau : ndarray (nq,)
+        Joint torques, N m (N).
+
+    Returns
+    -------
+    nu_dot : ndarray (k,)
+        Object acceleration [v_o'; w'] at its origin, world axes (planar: x, y, w_z), m/s^2, rad/s^2.
+    f_n : float
+        N, the force the object exerts on the surface along +grad Phi.
+    theta_dd : ndarray (nq,)
+        Joint accelerations J_theta nu' + dd0.
+    """
+    D, E, B, Jp, drift, Jth, dd0, _ = (np.asarray(v, float) for v in fn(theta, theta_d))
+    k = D.shape[0]
+    K = np.block([[D, Jp.T], [Jp, np.zeros((1, 1))]])
+    sol = np.linalg.solve(K, np.concatenate([B @ np.asarray(tau, float) - E.ravel(), -drift.ravel()]))
+    nu_dot = sol[:k]
+    return nu_dot, float(sol[k]), Jth @ nu_dot + dd0.ravel()
+
+
+def _pose_transform(y: np.ndarray):
+    """CasADi (p, R) of a pose vector y: planar [x, y, yaw] or [x, y, z, yaw, pitch, roll]."""
+    import casadi as ca
+
+    if y.numel() == 3:
+        p, e = ca.vertcat(y[0], y[1], 0), ca.vertcat(y[2], 0, 0)
+    else:
+        p, e = y[:3], y[3:]
+    c, s = ca.cos(e), ca.sin(e)
+    Rz = ca.vertcat(ca.horzcat(c[0], -s[0], 0), ca.horzcat(s[0], c[0], 0), ca.horzcat(0, 0, 1))
+    Ry = ca.vertcat(ca.horzcat(c[1], 0, s[1]), ca.horzcat(0, 1, 0), ca.horzcat(-s[1], 0, c[1]))
+    Rx = ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, c[2], -s[2]), ca.horzcat(0, s[2], c[2]))
+    return p, ca.mtimes([Rz, Ry, Rx])
+
+
+def project_to_surface(system: System, pose, iterations: int = 30, tol: float = 1e-14) -> np.ndarray:
+    """The pose vector `pose` (planar [x, y, yaw] or [x, y, z, yaw, pitch, roll], m, rad) moved
+    onto Phi = 0 by Newton steps along grad Phi in the pose coordinates,
+    y <- y - Phi grad / |grad|^2.  ValueError when it does not reach |Phi| < `tol`."""
+    import casadi as ca
+
+    from ..model import surface_function
+
+    y = np.array(pose, dtype=float).ravel()
+    ys = ca.SX.sym("y", y.size)
+    p, R = _pose_transform(ys)
+    phi = surface_function(system)(p, ca.vec(R))[0]
+    f = ca.Function("phi_grad", [ys], [phi, ca.gradient(phi, ys)])
+    for _ in range(iterations):
+        v, g = (np.asarray(a, float).ravel() for a in f(y))
+        if abs(v[0]) < tol:
+            return y
+        y = y - v[0] * g / max(float(g @ g), 1e-300)
+    raise ValueError(f"project_to_surface: Phi = {v[0]:.3g} after {iterations} Newton steps from {pose}")
+
+
+def surface_samples(model: Model, n: int = 20, seed: int = 0, *, spread: tuple[float, float] = (0.05, 0.1),
+                    speed: float = 0.5):
+    """Yield `n` random closed states on the surface with random torques, the model's and the
+    plant's numbers side by side.
+
+    Each sample: the start pose ``simulate.object_pose`` moved by up to +-spread (m, rad),
+    projected onto Phi = 0 (:func:`project_to_surface`), closed by :func:`mac.model.closure`
+    (its guess the closure of the start pose); nu random in +-`speed` less its component
+    along J_phi (tangent: J_phi nu = 0) and theta_d = J_theta nu; torques the minimum-norm
+    tau0 with B tau0 = E plus up to +-|tau0|max.  The plant is :class:`mac.harness.plants.
+    SurfacePlant` with the model's object (no ``simulate.plant.object``): on an exact state
+    its Baumgarte terms vanish and both sides must agree to round-off.
+
+    Yields
+    ------
+    dict
+        theta, theta_d, tau (nq,); nu_dot_model, nu_dot_plant (k,); f_n_model, f_n_plant
+        (N); theta_dd_model, theta_dd_plant (the plant's joints); phi, drift (the plant
+        state's Phi and grasp drift, m).
+    """
+    from ..model import closure
+    from .plants import SurfacePlant
+
+    system = model.system
+    sim = system.simulation
+    if sim is None or sim.object_pose is None:
+        raise ValueError("the surface check samples around simulate.object_pose: the system has none")
+    fn = _surface_model_function(system, model)
+    plant = SurfacePlant(system, plant_object=False)
+    rng = np.random.default_rng(seed)
+    y0 = np.asarray(sim.object_pose, float)
+    ang = np.arange(y0.size) >= (2 if y0.size == 3 else 3)
+    q_ref = closure(system, project_to_surface(system, y0), sim.q0, model=model)
+    nth = plant.nth
+    made = tries = 0
+    while made < n:
+        tries += 1
+        if tries > 20 * n + 20:
+            raise ValueError("the surface check found too few closable poses near simulate.object_pose")
+        y = project_to_surface(system, y0 + rng.uniform(-1, 1, y0.size) * np.where(ang, spread[1], spread[0]))
+        try:
+            theta = closure(system, y, q_ref, model=model)
+        except ValueError:
+            continue
+        D, E, B, Jp, _, Jth, _, _ = (np.asarray(v, float) for v in fn(theta, np.zeros_like(theta)))
+        if np.linalg.cond(Jth) > 1e6:  # near an arm's singularity
+            continue
+        jp = Jp.ravel()
+        nu = rng.uniform(-speed, speed, jp.size)
+        nu -= jp * (jp @ nu) / (jp @ jp)          # tangent to the surface: J_phi nu = 0
+        theta_d = Jth @ nu
+        tau0 = np.linalg.lstsq(B, E.ravel(), rcond=None)[0]
+        tau = tau0 + rng.uniform(-1, 1, tau0.size) * max(np.abs(tau0).max(), 1.0)
+        nu_dot, f_n, thdd = surface_dynamics(fn, theta, theta_d, tau)
+        x, _ = plant.initial(theta, np.zeros_like(theta))
+        R = plant.object_pose(x).rotation
+        tw = np.zeros(6)
+        tw[plant_rows(plant)] = nu
+        v = np.concatenate([theta_d[plant._act], R.T @ tw[:3], R.T @ tw[3:]])
+        sol = plant.solve(x, v, tau)
+        made += 1
+        yield {"theta": theta, "theta_d": theta_d, "tau": tau,
+               "nu_dot_model": nu_dot, "nu_dot_plant": plant.object_acceleration(x, v, sol.a),
+               "f_n_model": f_n, "f_n_plant": sol.normal_force,
+               "theta_dd_model": thdd[plant._act], "theta_dd_plant": sol.a[:nth],
+               "phi": sol.phi, "drift": plant.drift(x)}
+
+
+def plant_rows(plant) -> list[int]:
+    """The rows of [v; w] the model's nu keeps (planar: x, y, w_z)."""
+    return [0, 1, 5] if plant.planar else list(range(6))
+
+
+def verify_surface(model: Model, n: int = 20, seed: int = 0) -> VerifyReport:
+    """``mac verify`` for an object on a surface: the reduced model's nu', f_n and theta''
+    (:func:`surface_dynamics`) against :class:`mac.harness.plants.SurfacePlant`'s constraint
+    dynamics at `n` random closed states on the surface (:func:`surface_samples`)."""
+    rep = VerifyReport(states=n)
+    for s in surface_samples(model, n, seed):
+        rep.add("surface nu'", s["nu_dot_model"], s["nu_dot_plant"])
+        rep.add("surface f_n", s["f_n_model"], s["f_n_plant"])
+        rep.add("surface theta''", s["theta_dd_model"], s["theta_dd_plant"])
+    return rep
