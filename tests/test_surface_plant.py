@@ -9,7 +9,7 @@ import yaml
 
 import mac
 from mac.harness.plants import SurfacePlant, check_on_surface, make_plant
-from mac.harness.verify import project_to_surface, surface_dynamics, _surface_model_function, verify_surface
+from mac.harness.verify import _surface_model_function, project_to_surface, surface_samples, verify_surface
 from mac.model import build_model, closure
 
 from conftest import EXAMPLES
@@ -43,6 +43,11 @@ def test_verify_check_on_the_circle(circle):
     for k in ("surface nu'", "surface f_n", "surface theta''"):
         assert rep.rel_err[k] < 1e-8, (k, rep.rel_err[k])
     assert rep.ok
+    # the model's KKT returns the motion the sample's torques were made for
+    for s in surface_samples(model, n=5, seed=4):
+        np.testing.assert_allclose(s["nu_dot_model"], s["nu_dot_target"], rtol=0, atol=1e-9)
+        assert s["f_n_model"] == pytest.approx(s["f_n_target"], rel=1e-10)
+        assert abs(s["phi"]) < 1e-12 and s["drift"] < 1e-11
 
 
 def test_holding_torque_holds_the_object_and_presses_with_f_n(circle):
@@ -158,3 +163,15 @@ def test_spatial_holding_torque(sphere):
     w = plant.contact_wrenches(x, v, tau).reshape(-1, 6)
     np.testing.assert_allclose(w[:, :3].sum(axis=0), -system.object.mass * np.asarray(system.gravity)
                                + (-15.0) * np.array([0, 0, 1]), atol=1e-8)
+
+
+def test_mac_verify_runs_the_surface_check(monkeypatch, capsys):
+    """``mac verify`` prints the surface check beside the model's and fails on it."""
+    import mac.cli
+
+    # the compile stage needs the sliding laws (mac.laws.variable_structure); not this check's subject
+    monkeypatch.setattr(mac.cli, "_check_compiles", lambda system, model: None)
+    assert mac.cli.main(["verify", str(CIRCLE), "--states", "4"]) == 0
+    out = capsys.readouterr().out
+    assert "against the plant's constraint dynamics" in out and "surface f_n" in out
+    assert out.count("random states; tolerance 1e-09 relative: ok") == 2

@@ -1241,14 +1241,15 @@ class SurfacePlant(ClosedChainPlant):
     the grasps' rows exactly as ``constraintDynamics`` uses them (``getConstraintsJacobian``
     after a ``constraintDynamics`` call, which also places the constraint frames), and their
     right-hand side gamma*_g = J_g a_g with a_g that call's accelerations: Pinocchio's own
-    constraint acceleration, J_g a + drift = -Kp e - Kd e' (Baumgarte, the parent's gains).
+    constraint acceleration, J_g a + drift = -Kp e - Kd e' (Baumgarte, the parent's gains;
+    independent of tau, and exact to the proximal solver's 1e-11).
     The surface row J_s = dPhi'/dV on the free flyer's local twist V = [v; w] (CasADi, from
     :func:`mac.model.surface_function`: Phi' = dPhi/dp R v + dPhi/dR : R [w]x) with
-    gamma*_s = -gamma_s - Kp Phi - Kd Phi' (the same gains).  The solve is by the Schur
-    complement J M^-1 J' in least squares (rcond 1e-9): planar arms' out-of-plane grasp
-    rows are dependent (both grasps fix the object's z, roll and pitch), and there the
-    grasps' multipliers are the minimum-norm ones (their sum is exact; contact_wrenches's
-    in-plane components are unique).
+    gamma*_s = -gamma_s - Kp Phi - Kd Phi' (the same gains).  The whole KKT matrix is solved
+    in least squares (rcond 1e-11): planar arms' out-of-plane grasp rows are dependent (both
+    grasps fix the object's z, roll and pitch), and there the grasps' multipliers are the
+    minimum-norm ones (their sum is exact; contact_wrenches's in-plane components are
+    unique); a hinge's dependent row the same.
 
     The surface's multiplier is -f_n: the generalized force on the object is
     ``J_s' lambda_s = -f_n J_s'`` (002, eq. 11: F_c = -J_c' f_n), f_n > 0 when the object
@@ -1317,9 +1318,8 @@ class SurfacePlant(ClosedChainPlant):
         J_g = pin.getConstraintsJacobian(model, data, self.cmodels, self.cdatas)
         rhs_g = J_g @ a_g
         p, R, V = self._object_state(x, v)
-        _, rdot, J_s, gamma = self._kin(p, R, V)
-        phi = self.surface(x)
-        phid = float(rdot[0])
+        r, rdot, J_s, gamma = self._kin(p, R, V)
+        phi, phid = float(r[0]), float(rdot[0])
         kp, kd = self.baumgarte
         J = np.vstack([J_g, np.zeros((1, self._nv))])
         J[-1, self.nth:self.nth + 6] = np.asarray(J_s, float).ravel()
@@ -1327,12 +1327,13 @@ class SurfacePlant(ClosedChainPlant):
         M = pin.crba(model, data, x)
         M = np.triu(M) + np.triu(M, 1).T
         nle = pin.nonLinearEffects(model, data, x, v)
-        L = np.linalg.cholesky(M)
-        solve_M = lambda b: np.linalg.solve(L.T, np.linalg.solve(L, b))
-        a_free = solve_M(full - nle)
-        MJt = solve_M(J.T)
-        lam = np.linalg.lstsq(J @ MJt, rhs - J @ a_free, rcond=1e-9)[0]
-        a = a_free + MJt @ lam                    # M a + nle = tau + J' lambda
+        n, k = M.shape[0], J.shape[0]
+        # the whole KKT matrix (cond ~ 1e2..1e3), not its Schur complement J M^-1 J': M's
+        # condition (1e5 for a PUMA 560's wrist) would cost 1e-9 in a; least squares for the
+        # dependent grasp rows (a unique, their multipliers the minimum-norm ones)
+        K = np.block([[M, -J.T], [J, np.zeros((k, k))]])
+        sol = np.linalg.lstsq(K, np.concatenate([full - nle, rhs]), rcond=1e-11)[0]
+        a, lam = sol[:n], sol[n:]                # M a + nle = tau + J' lambda
         return SurfaceSolution(a=a, lambda_c=lam[:-1], normal_force=-float(lam[-1]), phi=phi, phi_dot=phid)
 
     def acceleration(self, x: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:

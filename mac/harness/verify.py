@@ -219,24 +219,26 @@ def project_to_surface(system: System, pose, iterations: int = 30, tol: float = 
 
 
 def surface_samples(model: Model, n: int = 20, seed: int = 0, *, spread: tuple[float, float] = (0.05, 0.1),
-                    speed: float = 0.5):
+                    speed: float = 0.5, accel: float = 2.0):
     """Yield `n` random closed states on the surface with random torques, the model's and the
     plant's numbers side by side.
 
     Each sample: the start pose ``simulate.object_pose`` moved by up to +-spread (m, rad),
     projected onto Phi = 0 (:func:`project_to_surface`), closed by :func:`mac.model.closure`
     (its guess the closure of the start pose); nu random in +-`speed` less its component
-    along J_phi (tangent: J_phi nu = 0) and theta_d = J_theta nu; torques the minimum-norm
-    tau0 with B tau0 = E plus up to +-|tau0|max.  The plant is :class:`mac.harness.plants.
-    SurfacePlant` with the model's object (no ``simulate.plant.object``): on an exact state
-    its Baumgarte terms vanish and both sides must agree to round-off.
+    along J_phi (tangent: J_phi nu = 0) and theta_d = J_theta nu; the torques those of a random
+    motion (nu'* in +-`accel` on the surface, f_n* of either sign and of the size of the
+    gravity terms, a random internal loading: B tau = D nu'* + E + J_phi' f_n*).  The plant is
+    :class:`mac.harness.plants.SurfacePlant` with the model's object (no ``simulate.plant.
+    object``) and its Baumgarte gains off (on an exact state its terms vanish; the closure's
+    1e-12 residual times Kp would show as noise): both sides must agree to round-off.
 
     Yields
     ------
     dict
         theta, theta_d, tau (nq,); nu_dot_model, nu_dot_plant (k,); f_n_model, f_n_plant
-        (N); theta_dd_model, theta_dd_plant (the plant's joints); phi, drift (the plant
-        state's Phi and grasp drift, m).
+        (N); theta_dd_model, theta_dd_plant (the plant's joints); nu_dot_target, f_n_target
+        (what the torques were made for); phi, drift (the plant state's Phi and grasp drift, m).
     """
     from ..model import closure
     from .plants import SurfacePlant
@@ -246,7 +248,9 @@ def surface_samples(model: Model, n: int = 20, seed: int = 0, *, spread: tuple[f
     if sim is None or sim.object_pose is None:
         raise ValueError("the surface check samples around simulate.object_pose: the system has none")
     fn = _surface_model_function(system, model)
-    plant = SurfacePlant(system, plant_object=False)
+    # Baumgarte off: on an exact state its terms vanish, and the closure's 1e-12 m residual
+    # times Kp = 400 1/s^2 would show as 1e-9 noise in f_n
+    plant = SurfacePlant(system, plant_object=False, baumgarte=(0.0, 0.0))
     rng = np.random.default_rng(seed)
     y0 = np.asarray(sim.object_pose, float)
     ang = np.arange(y0.size) >= (2 if y0.size == 3 else 3)
@@ -262,15 +266,24 @@ def surface_samples(model: Model, n: int = 20, seed: int = 0, *, spread: tuple[f
             theta = closure(system, y, q_ref, model=model)
         except ValueError:
             continue
-        D, E, B, Jp, _, Jth, _, _ = (np.asarray(v, float) for v in fn(theta, np.zeros_like(theta)))
+        Jth = np.asarray(fn(theta, np.zeros_like(theta))[5], float)
         if np.linalg.cond(Jth) > 1e6:  # near an arm's singularity
             continue
-        jp = Jp.ravel()
+        jp = np.asarray(fn(theta, np.zeros_like(theta))[3], float).ravel()
         nu = rng.uniform(-speed, speed, jp.size)
         nu -= jp * (jp @ nu) / (jp @ jp)          # tangent to the surface: J_phi nu = 0
         theta_d = Jth @ nu
-        tau0 = np.linalg.lstsq(B, E.ravel(), rcond=None)[0]
-        tau = tau0 + rng.uniform(-1, 1, tau0.size) * max(np.abs(tau0).max(), 1.0)
+        D, E, B, _, drift, _, _, _ = (np.asarray(v, float) for v in fn(theta, theta_d))
+        # the torques of a random motion: nu'* on the surface (J_phi nu'* = -r_drift[0]), f_n* of
+        # either sign, |f_n*| in [0.2, 2] x the gravity scale |E|max (away from 0, so that its
+        # relative error means something), and a random internal loading in the null space of B
+        acc = rng.uniform(-accel, accel, jp.size)
+        acc -= jp * (jp @ acc + drift.item()) / (jp @ jp)
+        f_target = rng.choice([-1.0, 1.0]) * rng.uniform(0.2, 2.0) * max(np.abs(E).max(), 1.0)
+        tau = np.linalg.lstsq(B, D @ acc + E.ravel() + jp * f_target, rcond=None)[0]
+        Nb = np.linalg.svd(B)[2][B.shape[0]:].T
+        if Nb.size:
+            tau = tau + Nb @ rng.uniform(-1, 1, Nb.shape[1]) * np.abs(tau).max() / np.sqrt(Nb.shape[1])
         nu_dot, f_n, thdd = surface_dynamics(fn, theta, theta_d, tau)
         x, _ = plant.initial(theta, np.zeros_like(theta))
         R = plant.object_pose(x).rotation
@@ -283,6 +296,7 @@ def surface_samples(model: Model, n: int = 20, seed: int = 0, *, spread: tuple[f
                "nu_dot_model": nu_dot, "nu_dot_plant": plant.object_acceleration(x, v, sol.a),
                "f_n_model": f_n, "f_n_plant": sol.normal_force,
                "theta_dd_model": thdd[plant._act], "theta_dd_plant": sol.a[:nth],
+               "nu_dot_target": acc, "f_n_target": f_target,
                "phi": sol.phi, "drift": plant.drift(x)}
 
 
