@@ -9,7 +9,7 @@ import yaml
 
 import mac
 from mac.harness.plants import SurfacePlant, check_on_surface, make_plant
-from mac.harness.verify import _surface_model_function, project_to_surface, surface_samples, verify_surface
+from mac.harness.verify import project_to_surface, surface_model_function, surface_samples, verify_surface
 from mac.model import build_model, closure
 
 from conftest import EXAMPLES
@@ -27,7 +27,7 @@ def _holding(system, model, plant, f_n: float):
     """The closed start state at rest and the minimum-norm torques that hold the object still
     pressing with f_n: B tau = E + J_phi' f_n (002, eq. 11 at nu' = 0)."""
     theta = closure(system, system.simulation.object_pose, system.simulation.q0, model=model)
-    fn = _surface_model_function(system, model)
+    fn = surface_model_function(system, model)
     _, E, B, Jp, *_ = (np.asarray(v, float) for v in fn(theta, np.zeros_like(theta)))
     tau = np.linalg.lstsq(B, E.ravel() + Jp.ravel() * f_n, rcond=None)[0]
     x, v = plant.initial(theta, np.zeros_like(theta))

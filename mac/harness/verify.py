@@ -9,7 +9,7 @@ from ..describe import System
 from ..model import Model, joint_bounds, output_layout
 from .reference import PinocchioSystem
 
-__all__ = ["VerifyReport", "project_to_surface", "random_states", "surface_dynamics", "surface_samples",
+__all__ = ["VerifyReport", "project_to_surface", "random_states", "surface_dynamics", "surface_model_function", "surface_samples",
            "verify_model", "verify_surface"]
 
 TOLERANCE = 1e-9  # relative, per the verification standard (DESIGN.md)
@@ -131,7 +131,7 @@ def float_torque_error(system: System, states: int = 100, seed: int = 0) -> tupl
 
 # ----------------------------------------------------------------------------- constrained object
 
-def _surface_model_function(system: System, model: Model):
+def surface_model_function(system: System, model: Model):
     """CasADi Function of (theta, theta_d) -> (D, E, B, J_phi, phi_drift, J_theta, dd0, Phi),
     the model side of :func:`surface_dynamics` (mac.model.constrained_model)."""
     import casadi as ca
@@ -159,7 +159,7 @@ def surface_dynamics(fn, theta: np.ndarray, theta_d: np.ndarray, tau: np.ndarray
     Parameters
     ----------
     fn : casadi.Function
-        :func:`_surface_model_function` of the system.
+        :func:`surface_model_function` of the system.
     theta, theta_d : ndarray (nq,)
         Joint angles and rates of every arm (rad, rad/s; m, m/s), a closed state on the surface.
     tau : ndarray (nq,)
@@ -247,7 +247,7 @@ def surface_samples(model: Model, n: int = 20, seed: int = 0, *, spread: tuple[f
     sim = system.simulation
     if sim is None or sim.object_pose is None:
         raise ValueError("the surface check samples around simulate.object_pose: the system has none")
-    fn = _surface_model_function(system, model)
+    fn = surface_model_function(system, model)
     # Baumgarte off: on an exact state its terms vanish, and the closure's 1e-12 m residual
     # times Kp = 400 1/s^2 would show as 1e-9 noise in f_n
     plant = SurfacePlant(system, plant_object=False, baumgarte=(0.0, 0.0))
@@ -288,7 +288,7 @@ def surface_samples(model: Model, n: int = 20, seed: int = 0, *, spread: tuple[f
         x, _ = plant.initial(theta, np.zeros_like(theta))
         R = plant.object_pose(x).rotation
         tw = np.zeros(6)
-        tw[plant_rows(plant)] = nu
+        tw[_twist_rows(plant)] = nu
         v = np.concatenate([theta_d[plant._act], R.T @ tw[:3], R.T @ tw[3:]])
         sol = plant.solve(x, v, tau)
         made += 1
@@ -300,7 +300,7 @@ def surface_samples(model: Model, n: int = 20, seed: int = 0, *, spread: tuple[f
                "phi": sol.phi, "drift": plant.drift(x)}
 
 
-def plant_rows(plant) -> list[int]:
+def _twist_rows(plant) -> list[int]:
     """The rows of [v; w] the model's nu keeps (planar: x, y, w_z)."""
     return [0, 1, 5] if plant.planar else list(range(6))
 
