@@ -124,6 +124,19 @@ def _verify(args: argparse.Namespace) -> int:
     return 0 if ok else 1
 
 
+def _closed_loop_system(system, file, command: str):
+    """`system`, refused (exit 2) where `command` has no closed loop for its formulation yet:
+    an object on a surface (issue 15) has its plant and mac verify's check, not the loop."""
+    from .describe import DescribeError
+    from .schema import CONSTRAINED
+
+    if system.controller.formulation in CONSTRAINED:
+        raise DescribeError(file, "controller.formulation", f"{system.controller.formulation}: mac {command} "
+                            "does not run an object on a surface yet; expected another formulation "
+                            "(mac compile and mac verify take this one)")
+    return system
+
+
 def _simulate(args: argparse.Namespace) -> int:
     from .compiler import compile_stages
     from .build import Controller
@@ -141,7 +154,7 @@ def _simulate(args: argparse.Namespace) -> int:
                                             f"every integration stage); got {args.rate:g}")
     if args.plot:
         _check_plot_path(file, args.plot)
-    system = load_system(args.system)
+    system = _closed_loop_system(load_system(args.system), file, "simulate")
     sim = system.simulation
     choice = None
     if sim is None:
@@ -311,7 +324,7 @@ def _campaign(args: argparse.Namespace) -> int:
         if not folder.is_dir() or not os.access(folder, os.W_OK | os.X_OK) or Path(args.out).is_dir():
             raise fail("--out", f"expected a file name in an existing, writable folder; got '{args.out}'")
     try:
-        system = load_system(file)
+        system = _closed_loop_system(load_system(file), file, "campaign")
         if args.rerun is not None:
             r = rerun(system, args.rerun, args.param_error, args.seed, distribution=args.distribution,
                       duration=args.duration, viscous=args.viscous, coulomb=args.coulomb, outdir=args.outdir)
@@ -363,10 +376,12 @@ def _bench(args: argparse.Namespace) -> int:
         from .harness.pycall import python_call_bench
 
         for path in args.system:
-            print(python_call_bench(load_system(path), rnea=not args.no_reference).summary(), flush=True)
+            print(python_call_bench(_closed_loop_system(load_system(path), path, "bench"),
+                                    rnea=not args.no_reference).summary(), flush=True)
         return 0
     for path in args.system:
-        r = bench(load_system(path), iterations=args.iterations, anchor=not args.no_reference)
+        r = bench(_closed_loop_system(load_system(path), path, "bench"), iterations=args.iterations,
+                  anchor=not args.no_reference)
         print(r.summary(), flush=True)
     return 0
 
@@ -378,6 +393,8 @@ def _report(args: argparse.Namespace) -> int:
     file = args.system
     out = args.output or f"{Path(file).stem}-report.html"
     check_output_path(out, file)  # before anything loads: a bad -o costs nothing
+    from .describe import load_system
+    _closed_loop_system(load_system(file), file, "report")
     _count(args, file, "--states", 1, 100_000)
     _count(args, file, "--seed", 0, 2 ** 32 - 1)
     _count(args, file, "--iterations", 1, 100_000_000)
