@@ -44,6 +44,7 @@ simulate:
   object_pose: [0, 1, 0]
   q0: [1.2, -1.0, -0.2, -1.2, 1.0, 0.2]
   duration: 3.0
+  window: [0.1, 3.0]                    # the errors after the start (from rest, the object 40 kg)
   offset: [0, 0, 20]                    # the force reference starts at 20 N
   move: [0.5, 0.2, 10]
   move_time: [0.5, 2.5]

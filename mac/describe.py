@@ -2442,7 +2442,7 @@ def _constrained_options(rd: _Reader, extra: dict[str, Any], controller_node: Ma
         an = rd.block(_opt(extra.get("adaptation")), "controller.adaptation", S("controller.adaptation"))
         extra["adaptation"] = {key: rd.value(S(f"controller.adaptation.{key}").get(an),
                                              f"controller.adaptation.{key}", S(f"controller.adaptation.{key}"))
-                               for key in ("gamma", "bounds", "boundary")}
+                               for key in ("gamma", "bounds", "boundary", "force_integral")}
 
 
 def _hinge_arms(rd: _Reader, arms: list[Arm], obj: GraspedObject, task_node: Mapping) -> list[Arm]:

@@ -705,7 +705,11 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                     "parameter magnitudes.", range=Range(1, 1e6), default=3.0, example=2.0),
                 Key("boundary", "number", "epsilon of sat(sigma_i / epsilon) in place of sgn "
                     "(003, remark 4).", range=Range(0, 1e6, lo_open=True), default=1.0,
-                    example=0.5))),
+                    example=0.5),
+                Key("force_integral", "number", "K_I of an integral term in the force control, "
+                    "f_nd - K_lambda (f_n - f_nd) - K_I int(f_n - f_nd) (mac's addition: 003's eq. "
+                    "42 leaves a bounded force error, eq. 53); 0: 003's law.", unit="1/s",
+                    range=Range(0, 1e6), default=0.0, example=300.0))),
         Key("null_damping", "number", "A redundant arm's null-space damping: H = "
             "-null_damping qd; in a redundant closed chain (arms with more joints than object "
             "coordinates) each such arm's self-motion is damped alike.", unit="1/s",

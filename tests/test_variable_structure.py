@@ -138,3 +138,84 @@ def test_the_surface_coordinates_are_002s(circle):
                      [-(phi * np.cos(phi) - np.sin(phi)), -(phi * np.sin(phi) + np.cos(phi)), 0],
                      [0, 0, 1]])
     assert np.allclose(Jr, want, atol=1e-9)
+
+
+def _plant_state(plant, system, model, x):
+    """The surface plant's configuration and velocity at the controller's x = [q, qd] (the
+    closed chain's: the object from arm 0, its twist nu = J_theta^+ qd)."""
+    n = model.nq
+    c, v = plant.initial(x[:n], np.zeros(n))
+    cc = model.closed_chain
+    nu = np.asarray(ca.Function("nu", [cc.theta, cc.theta_d], [cc.nu_])(x[:n], x[n:])).ravel()
+    T = plant.object_pose(c)
+    v = np.concatenate([x[n:], T.rotation.T @ np.array([nu[0], nu[1], 0.0]), T.rotation.T @ np.array([0, 0, nu[2]])])
+    return c, v
+
+
+def test_the_closed_loop_obeys_002_eq_31_on_the_plant(circle, compiled):
+    """With the exact object, the Pinocchio surface plant under the C torque satisfies the
+    closed-loop equation behind 002's Theorem 1 (eq. 31-32) at every tested state:
+    D (nu' - nu_eq') + C(nu) (nu - nu_eq) = J_phi' (f_meas - f_n) - J_r' (R s + eps sat(s / Delta)),
+    nu - nu_eq = J_r^-1 s, with the plant's nu' and f_n (the model is the plant's object)."""
+    from mac.harness.plants import SurfacePlant
+
+    m, numbers = _model_numbers(circle)
+    plant = SurfacePlant(circle, plant_object=False)
+    o = circle.controller.options
+    g = {k: np.r_[v[-1], v[:-1]] for k, v in o.sliding.items()}
+    worst = 0.0
+    rng = np.random.default_rng(5)
+    q0 = closure(circle, circle.simulation.object_pose, circle.simulation.q0, model=m)
+    Jf = ca.Function("J", [m.closed_chain.theta], [ca.vertcat(*m.closed_chain.J_theta)])
+    for _ in range(8):
+        a = 1.2 + 0.3 * rng.standard_normal()
+        pose = np.array([np.cos(a), np.sin(a), 0.1 * rng.standard_normal()])
+        q = closure(circle, pose, q0, model=m)
+        nu = np.r_[rng.standard_normal(3)]
+        nu[:2] -= pose[:2] * (pose[:2] @ nu[:2])  # tangent to the ring
+        x = np.r_[q, np.asarray(Jf(q)) @ nu]
+        ref = rng.standard_normal((3, 3))
+        ref[0, 0] -= np.arctan2(pose[1], pose[0])
+        f_meas, integral = 20 + 5 * rng.standard_normal(), 0.1 * rng.standard_normal()
+        compiled.state = [integral]
+        u = compiled.step_x(0.0, x, ref, [f_meas])
+        c, v = _plant_state(plant, circle, m, x)
+        sol = plant.solve(c, v, u)
+        nud = plant.object_acceleration(c, v, sol.a)
+        D, E, G, B, rho, Jr, Jrd, nu_m, Jth, dE = numbers(x[:6], x[6:])
+        nu_m = nu_m.ravel()
+        assert np.allclose(nu_m, nu, atol=1e-9)
+        rd = Jr @ nu_m
+        e_p, ed_p = rho.ravel()[1:] - ref[:-1, 0], rd[1:] - ref[:-1, 1]
+        e_f = f_meas - ref[-1, 0]
+        sigma = integral + o.period * e_f
+        lam, K1 = g["lambda"][1:], g["lambda"][0]
+        s = np.r_[K1 * sigma, ed_p + lam * e_p]
+        rd_eq = np.r_[-K1 * sigma, ref[:-1, 1] - lam * e_p]
+        rdd_eq = np.r_[-K1 * e_f, ref[:-1, 2] - lam * ed_p]
+        nu_eq = np.linalg.solve(Jr, rd_eq)
+        nud_eq = np.linalg.solve(Jr, rdd_eq - Jrd @ nu_eq)
+        assert np.allclose(nu_m - nu_eq, np.linalg.solve(Jr, s), atol=1e-9)
+        reach = g["R"] * s + g["epsilon"] * np.clip(s / g["boundary"], -1, 1)
+        lhs = D @ (nud - nud_eq) + 0.5 * dE @ (Jth @ (nu_m - nu_eq))
+        rhs = Jr[0] * (f_meas - sol.normal_force) - Jr.T @ reach
+        worst = max(worst, np.abs(lhs - rhs).max() / np.abs(rhs).max())
+    assert worst < 1e-8, worst
+
+
+@pytest.mark.slow
+def test_002s_simulation_beats_the_exact_linearization_on_the_wrong_object(circle, tmp_path):
+    """002 sec. 4 on the Pinocchio surface plant, the true object 40 kg / 4 kg m^2 against the
+    controller's 20 / 2 (gains as printed): the variable-structure law's motion errors are
+    below the exact-linearization closed-chain law's on the same wrong model, it tracks the
+    normal force, which the other leaves 200 N off, and the object stays on the surface."""
+    from mac.harness import surface
+
+    vsc, lin = surface.compare(circle, tmp_path)
+    e_v, f_v = vsc.max_errors(after=0.1)
+    e_l, f_l = lin.max_errors(after=0.1)
+    assert np.all(e_v < 0.6 * e_l), (e_v, e_l)
+    assert e_v[0] < 6e-3 and e_v[1] < 5e-5          # 5.2 mm, 2.5e-5 rad reached
+    assert f_v < 12.0 and f_l > 150.0               # 11.0 N (the start's transient), 216 N
+    assert abs(vsc.f_n[-1] - vsc.f_nd[-1]) < 0.05   # settled at 30 N
+    assert np.abs(vsc.phi).max() < 1e-9

@@ -1374,6 +1374,14 @@ class SurfacePlant(ClosedChainPlant):
     def surface_state(self, s: np.ndarray) -> float:
         return self.surface(self._split(s)[0])
 
+    def extras(self, s: np.ndarray, u: np.ndarray) -> dict[str, np.ndarray]:
+        """Recorded per tick: ``normal_force`` f_n (N), ``phi`` (the drift off the surface)
+        and ``r``, ``r_dot``: the plant object's r = [Phi; r_p] and its rate."""
+        c, v, _ = self._split(s)
+        r, rd = self.coordinates(c, v)
+        return {"normal_force": np.array([self.normal_force(c, v, self.joint_torque(s, u))]),
+                "phi": np.array([r[0]]), "r": r, "r_dot": rd}
+
 
 def make_plant(system: System, perturbation: float = 0.0, params=None, contact=None,
                torque_scale: float = 1.0):

@@ -106,6 +106,14 @@ class SimResult:
         bias), per sensor [f, m] at its origin, world axes (N, N m).  The force rows of y are
         n_c k d with the plant's k: the spring force in contact, k times the (negative) height
         above the surface off it -- what the force channel tracks.
+    normal_force, phi : (K, 1) or None
+        An object on a surface (:class:`~mac.harness.plants.SurfacePlant`): the plant's f_n (N,
+        the object's push along +grad Phi) and Phi (the drift off the surface).
+    r, r_dot : (K, k) or None
+        The same: the plant object's r = [Phi; r_p] (002 eq. 12) and its rate.
+    state : (K, ns) or None
+        A direct law's persistent state after each recorded tick (``Controller.state``: 002's
+        force integral, 003's parameter estimates).
     window : (float, float) or None
         [t0, t1] (s): the ``max_*`` errors are taken over the samples with t0 <= t <= t1
         (``simulate.window``: 001's errors along the trajectory, after the arm has converged
@@ -141,6 +149,11 @@ class SimResult:
     rel_rate: np.ndarray | None = None
     rel_positions: np.ndarray | None = None
     window: tuple[float, float] | None = None
+    normal_force: np.ndarray | None = None
+    phi: np.ndarray | None = None
+    state: np.ndarray | None = None
+    r: np.ndarray | None = None
+    r_dot: np.ndarray | None = None
 
     def _in_window(self, x: np.ndarray) -> np.ndarray:
         """The rows of `x` (K, ...) sampled inside :attr:`window` (all rows without one)."""
@@ -287,14 +300,19 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
     """
     from ..laws import actuation
 
+    from ..schema import CONSTRAINED, HOLDING
+
     act = actuation(system)
-    closed = system.controller.formulation == "closed_chain"
+    closed = system.controller.formulation in HOLDING
+    # an object on a surface (002, 003): y = [r_p..., f_n], meas = [f_n] read at the state under
+    # the torque that acts (the last tick's: the reading just before the new torque acts)
+    constrained = system.controller.formulation in CONSTRAINED
     contact = {"environment": environment, "sensor_noise": sensor_noise, "sensor_bias": sensor_bias,
                "seed": seed, "box": box}
     plant = make_plant(system, perturbation, params, contact if environment or np.any(sensor_noise)
                        or sensor_bias is not None or box is not None else None, torque_scale=torque_scale)
     nmeas = int(getattr(controller, "nmeas", 0) or 0)
-    if nmeas != getattr(plant, "nmeas", 0):
+    if nmeas != (1 if constrained else getattr(plant, "nmeas", 0)):
         raise ValueError(f"the controller reads {nmeas} sensor values, the plant of {system.name} has "
                          f"{getattr(plant, 'nmeas', 0)}: the controller was compiled for another system")
     rmax = max(getattr(controller, "relative_degree", None) or (2,))
@@ -307,6 +325,9 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
     mask, positions = output_layout(system)
     lf = leader_rows(system)
     frows = force_layout(system)
+    if constrained:  # the motion coordinates (m or rad: as the file writes them), then f_n
+        k = len(system.object.constraint.coordinates) + 1
+        mask, positions, frows = np.zeros(k, bool), np.arange(k - 1)[None, :], np.array([k - 1])
     if lf is not None:  # the references and errors are the leader's; e_rel the follower's
         follower_positions = np.asarray(positions[1 - int(lf[0][0] > 0)]) % len(lf[0])
         mask, positions, frows = mask[lf[0]], np.asarray(positions[int(lf[0][0] > 0)])[None, :], \
@@ -325,9 +346,20 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
                              "(use mac.design.RestToRest(..., order=r))")
         return rows
 
+    held = {"u": None}
+
     def control(t, s_):
         rows = refs(t)
         ref = np.array([np.asarray(r, dtype=float) for r in rows[:rmax + 1]]).T   # (ny, rmax + 1)
+        if constrained:
+            if held["u"] is None:
+                # the first reading: the plant's force under the torque of a tick that reads
+                # f_nd(0) (the arms already holding the object), the law's state kept
+                st = controller.state
+                held["u"] = controller.step_x(t, plant.state(s_), ref, ref[-1, :1])
+                controller.state = st
+            u_ = held["u"] = controller.step_x(t, plant.state(s_), ref, [plant.normal_force_state(s_, held["u"])])
+            return u_
         if nmeas:
             return controller.step_x(t, plant.state(s_), ref, plant.sensor(s_))
         return controller.step_x(t, plant.state(s_), ref)
@@ -339,7 +371,11 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
     def record(t, s_, u_):
         r = refs(t)
         yd, ydd = r[0], r[1]
-        y, ydot = plant.measure_state(s_)
+        if constrained:
+            ex = plant.extras(s_, u_)
+            y, ydot = np.r_[ex["r"][1:], ex["normal_force"]], np.r_[ex["r_dot"][1:], 0.0]
+        else:
+            y, ydot = plant.measure_state(s_)
         if lf is not None:
             la, fo = lf
             d = system.controller.options.offset
@@ -362,7 +398,9 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
         rows["internal"].append(plant.internal_state(s_, u_) if closed else np.zeros(0))
         for k, v in plant.extras(s_, u_).items():
             extra.setdefault(k, []).append(v)
-        if nmeas:
+        if getattr(controller, "ns", 0):  # a direct law's persistent state (003's estimates)
+            extra.setdefault("state", []).append(controller.state)
+        if nmeas and not constrained:  # (an object on a surface records its normal_force)
             extra.setdefault("wrench", []).append(plant.wrench_state(s_))
 
     u = None  # one controller call per tick (a law with state must not see t = 0 twice)
@@ -433,7 +471,11 @@ def scenario_reference(system: System, q0: np.ndarray, order: int = 2) -> Refere
     from ..design import QuinticMove, RestToRest
 
     sim = system.simulation
-    if system.controller.formulation == "closed_chain":
+    from ..schema import CONSTRAINED
+    if system.controller.formulation in CONSTRAINED:
+        # the motion coordinates of the start pose, and f_n = 0 (its offset is the force's start)
+        y0 = np.r_[surface_coordinates(system, sim.object_pose)[1:], 0.0]
+    elif system.controller.formulation == "closed_chain":
         y0 = np.asarray(sim.object_pose, dtype=float)
     elif system.task.force:  # the force rows start at n_c k d(q0) (negative above the surface)
         from .plants import make_plant
@@ -456,6 +498,22 @@ def scenario_reference(system: System, q0: np.ndarray, order: int = 2) -> Refere
     return RestToRest(y0, y0 + move, t0, tf, order=order)
 
 
+def surface_coordinates(system: System, pose) -> np.ndarray:
+    """r = [Phi; r_p] (k,) of an object pose (planar [x, y, yaw] or ZYX [x, y, z, yaw, pitch,
+    roll]) under ``object.constraint`` (:func:`mac.model.surface_function`)."""
+    from ..model import surface_function
+
+    p = np.asarray(pose, dtype=float)
+    if len(p) == 3:
+        p = np.array([p[0], p[1], 0.0, p[2], 0.0, 0.0])
+    a, b, c = p[3:]
+    Rz = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+    Ry = np.array([[np.cos(b), 0, np.sin(b)], [0, 1, 0], [-np.sin(b), 0, np.cos(b)]])
+    Rx = np.array([[1, 0, 0], [0, np.cos(c), -np.sin(c)], [0, np.sin(c), np.cos(c)]])
+    R = Rz @ Ry @ Rx
+    return np.asarray(surface_function(system)(p[:3], R.ravel(order="F"))).ravel()
+
+
 def run_scenario(controller, system: System, perturbation: float | None = None, *,
                  x0: Sequence[float] | None = None, fast: bool = False, params=None) -> SimResult:
     """Run the ``simulate:`` block of `system`; without one, :func:`default_simulation`'s
@@ -476,7 +534,8 @@ def run_scenario(controller, system: System, perturbation: float | None = None, 
         sim = default_simulation(system, build_model(system))
         system = dataclasses.replace(system, simulation=sim)
     q0, qd0 = sim.q0, sim.qd0
-    if system.controller.formulation == "closed_chain":
+    from ..schema import HOLDING
+    if system.controller.formulation in HOLDING:
         from ..model import closure
         if sim.object_pose is None:
             raise ValueError("a closed-chain simulation needs simulate.object_pose")
@@ -781,13 +840,15 @@ STATUS_BITS = {1: "SINGULAR", 2: "NONFINITE_INPUT", 4: "SATURATED", 8: "BAD_ARGU
 DEGRADED = 1 | 2 | 8 | 16 | 32
 
 
-def status_summary(status: np.ndarray) -> tuple[str, bool]:
+def status_summary(status: np.ndarray, law: str = "the exact linearizing law") -> tuple[str, bool]:
     """The controller's status bits over a run in words.
 
     Parameters
     ----------
     status : (K,) int
         Status of every control tick (:attr:`SimResult.status`).
+    law : str
+        What a run without a status bit applied on every tick, for the text.
 
     Returns
     -------
@@ -801,7 +862,7 @@ def status_summary(status: np.ndarray) -> tuple[str, bool]:
     n = len(status)
     count = {b: int(np.count_nonzero(status & b)) for b in STATUS_BITS}
     if not status.any():
-        return f"0 on all {n} ticks (the exact linearizing law: no damping, no hold, no clipping)", False
+        return f"0 on all {n} ticks ({law}: no damping, no hold, no clipping)", False
     parts = [f"the controller damped {count[1]} of {n} ticks near a singularity (SINGULAR)",
              f"held the torque on {count[16]} ticks (HELD)"]
     if count[2]:
@@ -854,8 +915,12 @@ def report(result: SimResult, system: System) -> list[str]:
             line += f", max relative angle error {1e3 * np.max(np.linalg.norm(r.rel[:, ang[0]], axis=1)):.3g} mrad"
         lines.append(line + (" (no coordinator)" if o.coordinator is None else ""))
     if r.max_force_error() is not None:
+        what = ("f_n, the object's push on the surface" if r.normal_force is not None
+                else "the force rows: n k d, spring force in contact")
         lines.append(f"  max force error {r.max_force_error():.3g} N, final force error "
-                     f"{np.abs(r.force_errors()[-1]).max():.3g} N (the force rows: n k d, spring force in contact)")
+                     f"{np.abs(r.force_errors()[-1]).max():.3g} N ({what})")
+        if r.phi is not None:
+            lines.append(f"  the object on the surface: max |Phi| {np.abs(r.phi).max():.2g}")
         if r.wrench is not None:
             # each force output's arm: the size of its sensor's force (along the plane's normal:
             # the contact is frictionless on the law's planes)
@@ -913,7 +978,8 @@ def report(result: SimResult, system: System) -> list[str]:
                          f"null_damping {system.controller.options.null_damping:.3g} /s): "
                          + ", ".join(f"{a.name} max {sm[:, n].max():.3g}, end {sm[-1, n]:.3g}"
                                      for n, a in enumerate(system.arms)) + " rad/s")
-    text, _ = status_summary(r.status)
+    text, _ = status_summary(r.status, "the sliding-mode law" if r.normal_force is not None else
+                             "the exact linearizing law")
     lines.append(f"  status: {text}")
     return lines
 

@@ -13,7 +13,9 @@ nu_r' = J_r^-1 ([0; r_r''] - J_r' nu_r), eq. 37) gives the law
     beta_i' = gamma |sigma_i|, beta_i in [0, bounds |alpha_i(0)|]          (eq. 41, projected)
 
 (K: the joints' armature share, known; J_phi' f the surface force in the twist's coordinates,
-003's T' S_o' T^-T J_c' lambda with lambda = -f_n).  The estimates beta_i of |alpha_i| (every
+003's T' S_o' T^-T J_c' lambda with lambda = -f_n).  ``adaptation.force_integral`` K_I adds
+-K_I int(f_n - f_nd) to the force control (mac's addition; 0 is 003's law, whose force error
+is only bounded, eq. 53); the integral is the last entry of the state.  The estimates beta_i of |alpha_i| (every
 link's and the object's 10 inertial parameters) are the persistent state: they start at the
 model's |alpha_i| (the object's the controller's estimate), advance by controller.period per
 tick, and reset restores them.  The torques are the closed chain's: the minimum
@@ -58,7 +60,10 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     alpha0 = np.abs(closed_chain_parameters(system))
     beta = ca.SX.sym("beta", len(alpha0))
     phi = -beta * sat(sigma / float(ad["boundary"]))                    # (eq. 40, sat for sgn)
-    f_c = surf.f_nd - K_lam * surf.e_f                                  # (eq. 42)
+    # (eq. 42), with mac's optional integral term (adaptation.force_integral; 0: 003's)
+    integ = ca.SX.sym("int_ef", 1)
+    int_next = integ + opts.period * surf.e_f
+    f_c = surf.f_nd - K_lam * surf.e_f - float(ad["force_integral"]) * int_next
     T0 = ca.mtimes(Y1, phi) + known - ca.DM(g["R"]) * Ls                # (eq. 39) less the force term
     # the force term J_phi' c moves nothing on the surface (L' J_phi' = 0, Property 3.2); c is
     # chosen so that the model's contact force under T equals f_c: the normal share of the
@@ -71,10 +76,12 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     beta_next = ca.fmin(ca.DM(float(ad["bounds"]) * alpha0),
                         ca.fmax(0, beta + opts.period * float(ad["gamma"]) * ca.fabs(sigma)))
     return DirectLaw(
-        x=surf.x, ref=surf.ref, meas=surf.meas, state=beta, u=tau, state_next=beta_next,
-        z=output_z(surf), relative_degree=(2,) * (k - 1) + (0,), state0=alpha0,
+        x=surf.x, ref=surf.ref, meas=surf.meas, state=ca.vertcat(beta, integ), u=tau,
+        state_next=ca.vertcat(beta_next, int_next),
+        z=output_z(surf), relative_degree=(2,) * (k - 1) + (0,), state0=np.r_[alpha0, 0.0],
         state_doc=f"the estimates beta of |alpha|, the {len(alpha0)} inertial parameters (kg, kg m, "
-                  "kg m^2): 10 per link, arms in file order, then the object's",
+                  "kg m^2): 10 per link, arms in file order, then the object's; then the force error's "
+                  "integral (N s)",
         meas_doc="f_n, the measured normal force the object exerts on the surface (N, along +grad Phi)",
         output_doc=output_doc(system), angles=np.zeros(k, dtype=int), cond=conditioning(cm.J_r),
         diagnostics={"s": s1, "e": ca.vertcat(surf.e_p, surf.e_f), "r": surf.r, "T": T, "sigma": sigma})
