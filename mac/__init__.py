@@ -7,10 +7,14 @@ decoupled channel is stabilized by pole placement and corrected by an LQ optimal
 Pipeline, one module (or sub-package) per stage:
 
 1. :mod:`mac.describe`  -- parse the system file (YAML) and its DH tables / URDFs into plain data
-2. :mod:`mac.model`     -- CasADi SX kinematics and dynamics (CRBA, Newton-Euler), outputs y = h(x)
+2. :mod:`mac.model`     -- CasADi SX kinematics and dynamics (CRBA, Newton-Euler), outputs y = h(x),
+                           the closed chain and its constraint surface; ``mac.regressor`` the
+                           dynamics linear in the inertial parameters (003)
 3. ``mac.linearize``    -- Lie derivatives, relative degrees, A(x), alpha(x), beta(x), T(x);
-   ``mac.laws``         -- one module per control law (task_space, closed_chain) that builds
-                           the feedback with the engine, looked up in one registry
+   ``mac.laws``         -- one module per control law (task_space, closed_chain, leader_follower,
+                           variable_structure, adaptive_sliding_mode, ...) that builds the
+                           feedback with the engine (or, for the sliding laws, the input
+                           directly), looked up in one registry
 4. ``mac.design``       -- pole placement, LQ error corrector, command generator, planner
 5. ``mac.emit``         -- C99 source from CasADi code generation plus the runtime in ``csrc/``
 6. ``mac.build``        -- compile the C into a Python extension / static library

@@ -125,15 +125,15 @@ def _verify(args: argparse.Namespace) -> int:
 
 
 def _closed_loop_system(system, file, command: str):
-    """`system`, refused (exit 2) where `command` has no closed loop for its formulation yet:
-    an object on a surface (issue 15) has its plant and mac verify's check, not the loop."""
+    """`system`, refused (exit 2) where `command` has no run for its formulation yet: mac
+    campaign's metrics are the exact laws' (an object on a surface, issue 15, has none yet)."""
     from .describe import DescribeError
     from .schema import CONSTRAINED
 
     if system.controller.formulation in CONSTRAINED:
         raise DescribeError(file, "controller.formulation", f"{system.controller.formulation}: mac {command} "
                             "does not run an object on a surface yet; expected another formulation "
-                            "(mac compile and mac verify take this one)")
+                            "(mac compile, verify, simulate, bench and report take this one)")
     return system
 
 
@@ -389,12 +389,10 @@ def _bench(args: argparse.Namespace) -> int:
         from .harness.pycall import python_call_bench
 
         for path in args.system:
-            print(python_call_bench(_closed_loop_system(load_system(path), path, "bench"),
-                                    rnea=not args.no_reference).summary(), flush=True)
+            print(python_call_bench(load_system(path), rnea=not args.no_reference).summary(), flush=True)
         return 0
     for path in args.system:
-        r = bench(_closed_loop_system(load_system(path), path, "bench"), iterations=args.iterations,
-                  anchor=not args.no_reference)
+        r = bench(load_system(path), iterations=args.iterations, anchor=not args.no_reference)
         print(r.summary(), flush=True)
     return 0
 
@@ -406,8 +404,6 @@ def _report(args: argparse.Namespace) -> int:
     file = args.system
     out = args.output or f"{Path(file).stem}-report.html"
     check_output_path(out, file)  # before anything loads: a bad -o costs nothing
-    from .describe import load_system
-    _closed_loop_system(load_system(file), file, "report")
     _count(args, file, "--states", 1, 100_000)
     _count(args, file, "--seed", 0, 2 ** 32 - 1)
     _count(args, file, "--iterations", 1, 100_000_000)

@@ -1595,6 +1595,8 @@ def system_from_dict(doc: Any, path: Path) -> System:
     ny *= 1 if holding or controller.formulation == "leader_follower" else len(arms)
     sim = (_simulation(rd, doc["simulate"], nq, ny, pairs=controller.formulation == "leader_follower")
            if doc.get("simulate") is not None else None)
+    if sim is not None and constrained and sim.object_pose is not None:
+        _check_surface_pose(rd, obj, sim.object_pose)
     if sim is not None and sim.plant_object is not None and obj is None:
         raise rd.fail("simulate.plant.object", "expected no plant object: this system holds none "
                       "(object, controller.formulation closed_chain, variable_structure or adaptive_sliding_mode)")
@@ -2411,6 +2413,32 @@ def _constraint(rd: _Reader, node: Any, task: Task, ny: int) -> SurfaceConstrain
                       f"{ny} pose coordinates less the one Phi = 0 takes); got {_show(coords)}")
     coordinates = tuple(expr(c, f"{k}.coordinates[{i}]") for i, c in enumerate(coords))
     return SurfaceConstraint(surface=surface, point=point, coordinates=coordinates, names=names)
+
+
+def _check_surface_pose(rd: _Reader, obj: GraspedObject, pose: np.ndarray) -> None:
+    """simulate.object_pose on the surface (|Phi| < 1e-9: 002 eq. 10, the object starts in
+    contact), and there the coordinates independent of Phi and of each other (002 eq. 12: the
+    Jacobian of [Phi; r_p] in the pose non-singular)."""
+    c = obj.constraint
+    phi, coords, syms = c.expressions()
+    p = np.asarray(pose, dtype=float)
+    ang = [p[2], 0.0, 0.0] if len(p) == 3 else list(p[3:])
+    R = _rot("z", ang[0]) @ _rot("y", ang[1]) @ _rot("x", ang[2])
+    pos = np.r_[p[:2], 0.0] if len(p) == 3 else p[:3]
+    pc = pos + R @ c.point
+    vals = dict(zip(c.names, [pc[0], pc[1], ang[0]] if len(p) == 3 else [*pc, *ang]))
+    subs = {sym: vals[sym.name] for sym in syms}
+    v = float(phi.evalf(subs=subs))
+    if not abs(v) < 1e-9:
+        raise rd.fail("simulate.object_pose", f"expected a pose on the surface {c.surface} = 0 "
+                      f"(|Phi| < 1e-9: the object starts in contact); got Phi = {v:.3g}")
+    # the Jacobian in the pose names (the contact point moves with the pose's position)
+    J = np.array([[float(sp.diff(e, sym).evalf(subs=subs)) for sym in syms] for e in [phi, *coords]])
+    sv = np.linalg.svd(J, compute_uv=False)
+    if not sv[-1] > 1e-9 * max(sv[0], 1.0):
+        raise rd.fail("object.constraint.coordinates", "expected coordinates independent of Phi and of "
+                      "each other on the surface (002 eq. 12); at simulate.object_pose the Jacobian of "
+                      f"[Phi, {', '.join(c.coordinates)}] is singular")
 
 
 def _constrained_options(rd: _Reader, extra: dict[str, Any], controller_node: Mapping, ny: int,

@@ -51,6 +51,10 @@ def system_of(example: str):
     return system
 
 
+#: the laws of an object sliding on a surface (002, 003)
+CONSTRAINED_LAWS = [("two_planar3_circle", None), ("two_planar3_circle_adaptive", None)]
+
+
 @pytest.mark.parametrize("example, singular", [
     # PUMA 560 with the wrist stretched (q5 = 0: joints 4 and 6 aligned)
     ("puma560", Q_PUMA_WRIST),
@@ -69,6 +73,10 @@ def system_of(example: str):
     # in [-5, 5]); the float builds in the slow tier
     *[(e, SINGULAR_Q[e]) for e in STATE_SPACE_LAWS],
     *[pytest.param(f"{e}:float", SINGULAR_Q[e], marks=pytest.mark.slow) for e in STATE_SPACE_LAWS],
+    # the direct laws of an object on a surface (issue 15): 002's force integral and 003's 71
+    # estimates as persistent state (checked finite after every tick), random (unclosed) joint
+    # states where J_r can be singular
+    *CONSTRAINED_LAWS, *[pytest.param(f"{e}:float", None, marks=pytest.mark.slow) for e, _ in CONSTRAINED_LAWS],
 ])
 def test_fuzz_under_sanitizers(tmp_path, example, singular):
     system = system_of(example)
@@ -86,8 +94,11 @@ def test_fuzz_under_sanitizers(tmp_path, example, singular):
     injected = int(r.stdout.split("non-finite inputs")[1].split()[0])
     assert injected > 300                                        # a quarter of the ticks, about half invalid
     assert sum(v for s, v in counts.items() if s & 2) >= injected  # every non-finite input flagged
-    if not system.sensors:
+    constrained = system.object is not None and system.object.constraint is not None
+    if not system.sensors and not constrained:
         assert all(s & 16 for s in counts if s & 2)               # ... and its torque marked held
+    elif constrained:  # a non-finite force reading alone: its reference instead, a fresh torque
+        assert sum(v for s, v in counts.items() if s & 2 and not s & 16) > 50
     else:  # a non-finite sensor value alone: the contact model's wrench, a fresh torque
         assert sum(v for s, v in counts.items() if s & 2 and not s & 16) > 50
         assert any(s & 64 for s in counts) and any(not s & 64 for s in counts)  # NO_CONTACT
@@ -189,7 +200,9 @@ def _closed_loop_states(ctrl, system, n: int, rng):
     dx = np.concatenate([rng.normal(0, 0.05, (len(pick), nq)), rng.normal(0, 0.1, (len(pick), nq)),
                          x[pick, 2 * nq:] * rng.normal(0, 0.01, (len(pick), ctrl.nx - 2 * nq))], axis=1)
     meas = None
-    if system.sensors:
+    if res.normal_force is not None:  # an object on a surface: its force sensor, then 1 N of noise
+        meas = np.r_[res.normal_force, res.normal_force[pick] + rng.normal(0, 1, (len(pick), 1))]
+    elif system.sensors:
         noise = np.tile([1.0] * 3 + [0.01] * 3, len(system.sensors))
         meas = np.r_[res.wrench, res.wrench[pick] + rng.normal(0, 1, (len(pick), noise.size)) * noise]
     return (np.r_[t, t[-1] + 1e-3 * np.arange(1, len(pick) + 1)], np.r_[x, x[pick] + dx], np.r_[refs, refs[pick]],
@@ -409,3 +422,38 @@ def test_unrolled_lu_matches_lapack(tmp_path, n):
     np.testing.assert_array_equal(piv[:n // 2 + 1], piv_ref[:n // 2 + 1])
     assert cond == 0 and all(piv[n // 2 + 1:] == np.arange(n // 2 + 1, n))
     assert not np.all(np.isfinite(x))  # a solve with those factors cannot look valid
+
+
+@needs_arm
+@pytest.mark.parametrize("example", [e for e, _ in CONSTRAINED_LAWS])
+def test_cortex_m4f_constrained_laws(tmp_path, example, rng, record_property):
+    """The float builds of 002's and 003's direct laws cross-compile warning-free for the
+    Cortex-M4F and fit 128 KiB flash / 8 KiB RAM; on the emulated chip step_x gives the host
+    float build's status bits and inputs along a short closed-loop run on the surface plant,
+    and the persistent state (a tick's state carries to the next) ends equal."""
+    from mac.build import cross_compile
+    from mac.harness.firmware import build_image, run_image, write_states_x
+
+    system = system_of(f"{example}:float")
+    out = tmp_path / "out"
+    ctrl = mac.compile(system, out, log=lambda m: None)
+    r = cross_compile(out, "cortex-m4f")
+    footprint = {"flash": r["flash"], "ram": r["ram"], "work": r["work"]}
+    record_property("cortex_m4f_footprint", footprint)
+    print(f"{example} float Cortex-M4F -O2: {footprint}")
+    assert r["flash"] < 128 * 1024 and r["ram"] < 8 * 1024, footprint
+    t, x, refs, meas = _closed_loop_states(ctrl, system, 24, rng)
+    work = tmp_path / "fw"
+    work.mkdir()
+    write_states_x(work / "states.h", "float", t, x, refs, meas)
+    res = run_image(build_image(out, work), timeout=300)
+    assert len(res) == len(t)
+    ctrl.reset()
+    worst = 0.0
+    for k, (status, u) in enumerate(res):
+        host = ctrl.step_x(t[k], x[k], refs[k], meas[k])
+        assert status == ctrl.last_status == 0, (k, status, ctrl.last_status)
+        worst = max(worst, np.abs(u - host).max() / np.abs(host).max())
+    print(f"{example}: chip against host float, max relative difference {worst:.2e}")
+    # float's 6e-8 through the law's solves (J_r, the chain's D and B W^-1 B', each arm's J)
+    assert worst < 1e-4, worst

@@ -219,3 +219,56 @@ def test_002s_simulation_beats_the_exact_linearization_on_the_wrong_object(circl
     assert f_v < 12.0 and f_l > 150.0               # 11.0 N (the start's transient), 216 N
     assert abs(vsc.f_n[-1] - vsc.f_nd[-1]) < 0.05   # settled at 30 N
     assert np.abs(vsc.phi).max() < 1e-9
+
+
+@pytest.mark.parametrize("edit, key, words", [
+    (lambda d: d["object"]["constraint"].update(surface="sqrt(x**2 + q**2) - 1"), "object.constraint.surface",
+     "unknown name 'q'"),
+    (lambda d: d["object"]["constraint"].update(surface="2"), "object.constraint.surface", "is a constant"),
+    (lambda d: d["object"]["constraint"].update(coordinates=["x"]), "object.constraint.coordinates",
+     "a list of 2 expressions"),
+    (lambda d: d["object"]["constraint"].update(coordinates=["x", "x"]), "object.constraint.coordinates",
+     "independent of Phi"),
+    (lambda d: d["simulate"].update(object_pose=[0, 1.1, 0]), "simulate.object_pose", "Phi = 0.1"),
+    (lambda d: d["object"].pop("constraint"), "object.constraint", "needs the surface"),
+    (lambda d: d["controller"].update(poles={"omega_n": 5}), "controller.poles", "controller.sliding"),
+    (lambda d: d["controller"].update(adaptation={"gamma": 1}), "controller.adaptation",
+     "adaptive_sliding_mode only"),
+    (lambda d: d["controller"]["sliding"].update(boundary=[0.1, 0.1]), "controller.sliding.boundary", "3"),
+    (lambda d: d.update(controller={"formulation": "closed_chain"}), "object.constraint",
+     "variable_structure or adaptive_sliding_mode only"),
+])
+def test_bad_constraint_input_is_refused_by_key(tmp_path, capfd, edit, key, words):
+    """A bad surface, coordinates, start pose or gain: one line naming the file and the key,
+    exit 2, nothing written."""
+    import yaml
+
+    doc = yaml.safe_load(CIRCLE.read_text())
+    edit(doc)
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(doc))
+    from mac.cli import main
+
+    code = main(["compile", str(p), "-o", str(tmp_path / "out")])
+    err = capfd.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1, err
+    assert f"{p}: {key}:" in err and words in err, err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow
+def test_mac_simulate_runs_and_plots_002(tmp_path, capfd):
+    """mac simulate on 002's world-coordinate example: the errors over simulate.window, f_n,
+    the drift off the surface, and 002's figure set."""
+    from mac.cli import main
+
+    png = tmp_path / "fig.png"
+    code = main(["simulate", str(ROOT / "examples" / "two_planar3_circle_world.yaml"), "-o", str(tmp_path / "out"),
+                 "--plot", str(png)])
+    out = capfd.readouterr().out
+    assert code == 0, out
+    assert "the object 40 kg, the model's 20 kg" in out and "f_n, the object's push on the surface" in out
+    pos = float(out.split("max position error ")[1].split()[0])
+    force = float(out.split("max force error ")[1].split()[0])
+    assert pos < 7.0 and force < 12.0, out  # mm (5.9 reached), N over 0.1-3 s
+    assert png.stat().st_size > 10_000 and "002's Figs. 3-10" in out

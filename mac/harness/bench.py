@@ -365,6 +365,10 @@ def bench(system: System, *, iterations: int = 200000, anchor: bool = True, roun
             no_reference = ("the reference in csrc/reference has no hinge grasps (their passive joints "
                             "and 5-D load distribution)")
             anchor = False
+        elif meta.get("law") == "direct":
+            no_reference = ("the reference in csrc/reference computes the exact linearizing laws; this "
+                            "one is a sliding-mode law (time the closed chain without the surface beside it)")
+            anchor = False
         elif meta["nmeas"]:
             no_reference = ("the reference in csrc/reference computes the task-space law without "
                             "contact; time the system without task.force beside it")

@@ -179,10 +179,11 @@ def summary_lines(runs: "tuple[SurfaceRun, ...]", names: "list[str]", after: flo
     return lines
 
 
-def plot(runs: "tuple[SurfaceRun, ...]", names: "list[str]", path, title: str = "") -> None:
+def plot(runs: "tuple[SurfaceRun, ...]", names: "list[str]", path, title: str = ""):
     """002's Figs. 3-10 for each run side by side: the motion coordinates and their
     references (Figs. 3-4), their errors (5), f_n and f_nd (6), the force error (7), the
-    switching functions (8), and each arm's joint torques (9-10)."""
+    switching functions (8), and each arm's joint torques (9-10).  Written to `path` (a PNG);
+    None: the matplotlib figure is returned."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -220,5 +221,8 @@ def plot(runs: "tuple[SurfaceRun, ...]", names: "list[str]", path, title: str = 
     if title:
         fig.suptitle(title)
     fig.tight_layout()
+    if path is None:
+        return fig
     fig.savefig(path, dpi=90)
     plt.close(fig)
+    return None
