@@ -41,8 +41,9 @@ def _model_numbers(system):
     return m, lambda q, qd: [np.array(v.full()) for v in f(q, qd)]
 
 
-def _reference_torque(system, numbers, x, ref, f_n, integral):
-    """002 Theorem 2 (eq. 22, 25, 34-35, 37) in numpy, the gains in the paper's order."""
+def _sliding_terms(system, numbers, x, ref, f_n, integral) -> dict:
+    """002's switching functions and equivalent motion (eq. 22, 25, 35) in numpy, the gains
+    in the paper's order (f_n first), with the model's matrices at x."""
     o = system.controller.options
     g = {k: np.r_[v[-1], v[:-1]] for k, v in o.sliding.items()}  # (f_n, r_p...) first
     n = len(x) // 2
@@ -58,12 +59,21 @@ def _reference_torque(system, numbers, x, ref, f_n, integral):
     rdd_eq = np.r_[-K1 * e_f, ref[:-1, 2] - lam * ed_p]
     nu_eq = np.linalg.solve(Jr, rd_eq)
     nud_eq = np.linalg.solve(Jr, rdd_eq - Jrd @ nu_eq)
-    C_nu_eq = 0.5 * dE @ (Jth @ nu_eq)
+    return dict(g=g, D=D, G=G.ravel(), B=B, Jr=Jr, Jth=Jth, dE=dE, nu=nu, s=s, sigma=sigma,
+                nu_eq=nu_eq, nud_eq=nud_eq)
+
+
+def _reference_torque(system, numbers, x, ref, f_n, integral):
+    """002 Theorem 2 (eq. 34, 37) in numpy on :func:`_sliding_terms`."""
+    k = _sliding_terms(system, numbers, x, ref, f_n, integral)
+    g, Jr, s = k["g"], k["Jr"], k["s"]
+    C_nu_eq = 0.5 * k["dE"] @ (k["Jth"] @ k["nu_eq"])
     reach = g["R"] * s + (g["epsilon"] + g["bounds"]) * np.clip(s / g["boundary"], -1, 1)
-    T = D @ nud_eq + C_nu_eq + G.ravel() + Jr[0] * f_n - Jr.T @ reach
-    W = np.asarray(o.load_weights, float)
+    T = k["D"] @ k["nud_eq"] + C_nu_eq + k["G"] + Jr[0] * f_n - Jr.T @ reach
+    W = np.asarray(system.controller.options.load_weights, float)
+    B = k["B"]
     tau = np.diag(1 / W) @ B.T @ np.linalg.solve(B @ np.diag(1 / W) @ B.T, T)
-    return tau, T, B, sigma
+    return tau, T, B, k["sigma"]
 
 
 def _states(system, model, n, seed=0):
@@ -161,8 +171,6 @@ def test_the_closed_loop_obeys_002_eq_31_on_the_plant(circle, compiled):
 
     m, numbers = _model_numbers(circle)
     plant = SurfacePlant(circle, plant_object=False)
-    o = circle.controller.options
-    g = {k: np.r_[v[-1], v[:-1]] for k, v in o.sliding.items()}
     worst = 0.0
     rng = np.random.default_rng(5)
     q0 = closure(circle, circle.simulation.object_pose, circle.simulation.q0, model=m)
@@ -182,22 +190,12 @@ def test_the_closed_loop_obeys_002_eq_31_on_the_plant(circle, compiled):
         c, v = _plant_state(plant, circle, m, x)
         sol = plant.solve(c, v, u)
         nud = plant.object_acceleration(c, v, sol.a)
-        D, E, G, B, rho, Jr, Jrd, nu_m, Jth, dE = numbers(x[:6], x[6:])
-        nu_m = nu_m.ravel()
+        k = _sliding_terms(circle, numbers, x, ref, f_meas, integral)
+        g, Jr, s, nu_m, nu_eq = k["g"], k["Jr"], k["s"], k["nu"], k["nu_eq"]
         assert np.allclose(nu_m, nu, atol=1e-9)
-        rd = Jr @ nu_m
-        e_p, ed_p = rho.ravel()[1:] - ref[:-1, 0], rd[1:] - ref[:-1, 1]
-        e_f = f_meas - ref[-1, 0]
-        sigma = integral + o.period * e_f
-        lam, K1 = g["lambda"][1:], g["lambda"][0]
-        s = np.r_[K1 * sigma, ed_p + lam * e_p]
-        rd_eq = np.r_[-K1 * sigma, ref[:-1, 1] - lam * e_p]
-        rdd_eq = np.r_[-K1 * e_f, ref[:-1, 2] - lam * ed_p]
-        nu_eq = np.linalg.solve(Jr, rd_eq)
-        nud_eq = np.linalg.solve(Jr, rdd_eq - Jrd @ nu_eq)
         assert np.allclose(nu_m - nu_eq, np.linalg.solve(Jr, s), atol=1e-9)
         reach = g["R"] * s + g["epsilon"] * np.clip(s / g["boundary"], -1, 1)
-        lhs = D @ (nud - nud_eq) + 0.5 * dE @ (Jth @ (nu_m - nu_eq))
+        lhs = k["D"] @ (nud - k["nud_eq"]) + 0.5 * k["dE"] @ (k["Jth"] @ (nu_m - nu_eq))
         rhs = Jr[0] * (f_meas - sol.normal_force) - Jr.T @ reach
         worst = max(worst, np.abs(lhs - rhs).max() / np.abs(rhs).max())
     assert worst < 1e-8, worst

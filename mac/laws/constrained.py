@@ -17,7 +17,8 @@ from ..describe import System
 from ..model import ConstrainedModel, Model, constrained_model
 from .closed_chain import closed_chain_torque, minimum_energy_torque
 
-__all__ = ["Surface", "conditioning", "generalized_torque", "paper_order", "sat", "surface_errors"]
+__all__ = ["Surface", "conditioning", "generalized_torque", "output_doc", "output_z", "paper_order", "sat",
+           "surface_errors"]
 
 
 def paper_order(values: np.ndarray) -> np.ndarray:
