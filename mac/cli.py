@@ -156,6 +156,10 @@ def _simulate(args: argparse.Namespace) -> int:
         _check_plot_path(file, args.plot)
     system = load_system(args.system)
     sim = system.simulation
+    from .schema import CONSTRAINED
+    if system.controller.formulation in CONSTRAINED and (sim is None or sim.object_pose is None):
+        raise DescribeError(file, "simulate.object_pose", "required for an object on a surface: the "
+                            "object's start pose on it (there is no default)")
     choice = None
     if sim is None:
         # q = 0 is a singular start for many arms (UR, Kinova): a conditioned start and a
