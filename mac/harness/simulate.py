@@ -763,10 +763,15 @@ def choose_default(system: System, model, *, threshold: float = DEFAULT_CONDITIO
     Raises
     ------
     NoDefaultError
-        When no candidate passes.
+        When no candidate passes, and for an object on a surface (its start must lie on the
+        surface: simulate.object_pose).
     """
     from ..describe import Simulation
+    from ..schema import CONSTRAINED
 
+    if system.controller.formulation in CONSTRAINED:
+        raise NoDefaultError("an object on a surface has no default run: give simulate.object_pose, a pose "
+                             "on the surface")
     move = _default_move(system)
     nq = system.nq
     closed = system.controller.formulation == "closed_chain"
