@@ -32,6 +32,27 @@ def write_system(tmp_path: Path, doc: dict, name: str = "system.yaml") -> Path:
     return p
 
 
+@pytest.fixture(scope="session")
+def example_controller(tmp_path_factory):
+    """example_controller(name) -> a Controller of examples/<name>.yaml exactly as
+    ``mac.compile(mac.load_system(...), out)`` returns it, on a work struct of its own
+    (``mac.load``: fresh state, as a new compile gives).  The folder is compiled once per test
+    process and then only read, so the tests that just drive an unchanged example's controller
+    do not each compile it again; a test that edits a controller's folder or compiles a
+    changed system compiles its own."""
+    import mac
+
+    folders: dict = {}
+
+    def get(name: str):
+        if name not in folders:
+            out = tmp_path_factory.mktemp(f"example-{name}") / "out"
+            mac.compile(mac.load_system(EXAMPLES / f"{name}.yaml"), out, log=lambda m: None)
+            folders[name] = out
+        return mac.load(folders[name])
+    return get
+
+
 @pytest.fixture
 def system_file(tmp_path):
     return lambda doc, name="system.yaml": write_system(tmp_path, doc, name)

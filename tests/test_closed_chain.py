@@ -104,14 +104,14 @@ def test_internal_wrench_in_the_plant_tracks_the_command(tmp_path, squeeze):
     assert 1e3 * r.max_position_error() < 0.05
 
 
-def test_free_internal_wrench_gives_the_minimum_weighted_energy_distribution(tmp_path):
+def test_free_internal_wrench_gives_the_minimum_weighted_energy_distribution(tmp_path, example_controller):
     """internal_wrench: free -> tau = W^-1 B' (B W^-1 B')^-1 F (002, eq. 37): tau produces the
     same generalized force as the internal-wrench law and W tau lies in range(B')."""
     base = mac.load_system(TWO)
     W = np.array([1, 2, 3, 1, 1, 0.5, 2, 1, 1, 3, 1, 1], float)
     free = _with(base, internal_wrench="free", load_weights=W)
     c_free = mac.compile(free, tmp_path / "free", log=lambda m: None)
-    c_int = mac.compile(base, tmp_path / "int", log=lambda m: None)
+    c_int = example_controller(TWO.stem)
     model = mac.build_model(base)
     q = mac.closure(base, base.simulation.object_pose + [0.02, 0, 0.03, 0.1, 0, 0], base.simulation.q0, model=model)
     rng = np.random.default_rng(3)
@@ -152,9 +152,9 @@ def test_three_arms_track_a_quintic(tmp_path):
 
 
 @pytest.mark.slow
-def test_lq_loop_halves_the_object_error_under_parameter_errors(tmp_path):
+def test_lq_loop_halves_the_object_error_under_parameter_errors(tmp_path, example_controller):
     system = mac.load_system(TWO)
-    with_lq = mac.compile(system, tmp_path / "lq", log=lambda m: None)
+    with_lq = example_controller(TWO.stem)
     without = mac.compile(_no_lq(system), tmp_path / "nolq", log=lambda m: None)
     for p in (-0.1, 0.2, 0.3):
         a = run_scenario(with_lq, system, p).max_position_error()

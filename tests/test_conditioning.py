@@ -20,10 +20,10 @@ N_STATES = 20000
 
 
 @pytest.fixture(scope="module", params=["puma560", "ur5", "panda"])
-def sampled(request, tmp_path_factory):
+def sampled(request, example_controller):
     system = mac.load_system(EXAMPLES / f"{request.param}.yaml")
     model = mac.build_model(system)
-    ctrl = mac.compile(system, tmp_path_factory.mktemp(request.param) / "out", log=lambda m: None)
+    ctrl = example_controller(request.param)
     qs = near_singular_states(model, N_STATES, np.random.default_rng(20261215), points=60)
     return request.param, model, ctrl, conditioning_table(ctrl, model, qs)
 
@@ -61,11 +61,11 @@ def test_estimate_is_the_documented_algorithm(sampled):
     np.testing.assert_allclose(r.estimate[idx], ref, rtol=1e-6)
 
 
-def test_the_reported_wrist_state_is_now_damped(tmp_path):
+def test_the_reported_wrist_state_is_now_damped(example_controller):
     """The issue's PUMA 560 state: status 1 with a finite, moderate torque (was 0 and 4e6 N m)."""
     system = mac.load_system(EXAMPLES / "puma560.yaml")
     model = mac.build_model(system)
-    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    ctrl = example_controller("puma560")
     q = np.array([-1.4244164571373361, 2.6346666711725355, 1.6172573701601802, 0.20081133083130265,
                   1.7289990008696998, 2.8363902688459692])
     tau = ctrl.step(0.0, q, np.zeros(6), model.output(q) + 0.01, np.zeros(6), np.zeros(6))
@@ -75,12 +75,12 @@ def test_the_reported_wrist_state_is_now_damped(tmp_path):
     assert np.abs(tau).max() < 100  # measured 31 N m
 
 
-def test_float_build_estimate(tmp_path):
+def test_float_build_estimate(example_controller):
     """The float build (threshold 1e-3) at 5,000 states near the PUMA 560's singular sets:
     none below 1e-4 returns status 0, and the estimate resolves down to 1e-5."""
     system = mac.load_system(EXAMPLES / "puma560_float.yaml")
     model = mac.build_model(system)
-    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    ctrl = example_controller("puma560_float")
     r = conditioning_table(ctrl, model, near_singular_states(model, 5000, np.random.default_rng(3), points=40))
     below = r.true < 1e-4
     assert below.sum() > 2000 and not np.any(r.status[below] == 0)
@@ -89,13 +89,13 @@ def test_float_build_estimate(tmp_path):
     assert ratio.min() >= 1 / np.sqrt(6) and ratio.max() <= 1.5  # measured 0.63 .. 1.14 (float round-off)
 
 
-def test_closed_chain_reports_its_arm_blocks_conditioning(tmp_path):
+def test_closed_chain_reports_its_arm_blocks_conditioning(example_controller):
     """A closed chain's conditioning is the smallest of the systems a tick solves: with an
     arm's wrist stretched the step is SINGULAR and <name>_conditioning says why (it read the
     object's cos(pitch), 0.998, before)."""
     system = mac.load_system(EXAMPLES / "two_puma560.yaml")
     model = mac.build_model(system)
-    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    ctrl = example_controller("two_puma560")
     q0 = mac.closure(system, system.simulation.object_pose, system.simulation.q0, model=model)
     for stretched, expect in ((False, 0), (True, ctrl.status_codes["SINGULAR"])):
         q = q0.copy()

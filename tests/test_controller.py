@@ -189,11 +189,11 @@ def test_nonfinite_input_holds_last_torque(compiled):
     assert np.all(np.isfinite(tau))
 
 
-def test_float_build_tracks_the_double_build(tmp_path, rng):
+def test_float_build_tracks_the_double_build(tmp_path, rng, example_controller):
     system = mac.load_system(EXAMPLES / "puma560.yaml")
     fsys = dataclasses.replace(system, codegen=dataclasses.replace(system.codegen, real="float"))
     cf = mac.compile(fsys, tmp_path / "f", log=lambda m: None)
-    cd = mac.compile(system, tmp_path / "d", log=lambda m: None)
+    cd = example_controller("puma560")
     assert "typedef float puma560_real" in (tmp_path / "f" / "c" / "puma560.h").read_text()
     worst, used = 0.0, 0
     for q, qd in _states(rng, 20):

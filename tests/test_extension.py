@@ -18,14 +18,14 @@ SYSTEMS = ["puma560", "ur5", "two_ur5", "puma560_voltage", "puma560_float"]
 
 
 @pytest.fixture(scope="module")
-def ctrls(tmp_path_factory):
+def ctrls(example_controller):
     cache: dict = {}
 
     def get(name):
         if name not in cache:
             system = mac.load_system(EXAMPLES / f"{name}.yaml")
-            out = tmp_path_factory.mktemp(name) / "out"
-            cache[name] = (mac.compile(system, out, log=lambda m: None), system, out)
+            ctrl = example_controller(name)
+            cache[name] = (ctrl, system, ctrl.outdir)
         return cache[name]
     return get
 

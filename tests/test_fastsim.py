@@ -21,9 +21,9 @@ Q0 = {"puma560": [0.0, np.pi / 4, np.pi, 0.0, np.pi / 4, np.pi / 2], "ur5": [0.3
 FIELDS = ("t", "q", "qd", "tau", "u", "x", "e", "ed", "y", "yd")
 
 
-def _case(tmp_path, name):
+def _case(example_controller, name):
     system = mac.load_system(EXAMPLES / f"{name}.yaml")
-    ctrl = mac.compile(system, tmp_path / name, log=lambda m: None)
+    ctrl = example_controller(name)
     sim = system.simulation
     q0 = np.asarray(sim.q0 if sim is not None and sim.q0 is not None else Q0[name.split("_")[0]], float)
     if system.controller.formulation == "closed_chain":
@@ -46,24 +46,24 @@ def _same(a, b, tol=1e-10):
 
 
 @pytest.mark.parametrize("name, rate", [("puma560", None), ("puma560", 1000.0), ("ur5", None), ("ur5", 1000.0)])
-def test_rigid_arms_equal_the_python_loop(tmp_path, name, rate):
-    system, ctrl, q0, ref = _case(tmp_path, name)
+def test_rigid_arms_equal_the_python_loop(example_controller, name, rate):
+    system, ctrl, q0, ref = _case(example_controller, name)
     kw = dict(duration=0.4, dt=1e-3, rate=rate, perturbation=0.2)
     _same(simulate(ctrl, system, ref, q0, **kw), simulate_fast(ctrl, system, ref, q0, fallback=False, **kw))
 
 
 @pytest.mark.parametrize("name", ["puma560_voltage", "ur5_flexible"])
-def test_voltage_and_flexible_arms_equal_the_python_loop(tmp_path, name):
-    system, ctrl, q0, ref = _case(tmp_path, name)
+def test_voltage_and_flexible_arms_equal_the_python_loop(example_controller, name):
+    system, ctrl, q0, ref = _case(example_controller, name)
     kw = dict(duration=0.1, dt=1e-4, rate=1000.0, perturbation=0.1)
     _same(simulate(ctrl, system, ref, q0, **kw), simulate_fast(ctrl, system, ref, q0, fallback=False, **kw))
 
 
-def test_leader_follower_equals_the_python_loop(tmp_path):
+def test_leader_follower_equals_the_python_loop(example_controller):
     """The compiled loop records both arms and derives the leader's error and the relative
     error as the Python loop does (001 eq. 28), per-arm parameter errors included."""
     from mac.harness.plants import nominal_params
-    system, ctrl, q0, ref = _case(tmp_path, "two_ur5_leader_follower")
+    system, ctrl, q0, ref = _case(example_controller, "two_ur5_leader_follower")
     p = nominal_params(system)
     p["right"] = {"mass": 1.2 * p["right"]["mass"]}
     kw = dict(duration=0.4, dt=1e-3, rate=1000.0, params=p)
@@ -72,8 +72,8 @@ def test_leader_follower_equals_the_python_loop(tmp_path):
     assert a.rel.shape == (401, 6) and a.max_relative_error() == b.max_relative_error() > 1e-3
 
 
-def test_params_in_the_compiled_loop(tmp_path):
-    system, ctrl, q0, ref = _case(tmp_path, "ur5")
+def test_params_in_the_compiled_loop(example_controller):
+    system, ctrl, q0, ref = _case(example_controller, "ur5")
     nom = nominal_params(system)
     scaled = copy.deepcopy(nom)
     for v in scaled.values():
@@ -99,11 +99,11 @@ FLEX_TOL, FLEX_RATE_TOL = 1e-11, 1e-6
 
 @pytest.mark.parametrize("name, rate", [("two_planar3", 1000.0), ("two_planar3", None), ("two_ur5", 1000.0),
                                         ("two_puma560", 1000.0)])
-def test_rigid_closed_chains_equal_the_python_loop(tmp_path, name, rate):
+def test_rigid_closed_chains_equal_the_python_loop(example_controller, name, rate):
     """constraintDynamics (proximal Cholesky) from C++ beside its Python binding: the same
     function on the same model, so the differences are round-off (numpy's and Eigen's sums
     and solves in the records, the internal wrench's projection the largest)."""
-    system, ctrl, q0, ref = _case(tmp_path, name)
+    system, ctrl, q0, ref = _case(example_controller, name)
     assert fallback_reason(ctrl, system) is None
     kw = dict(duration=0.3, dt=1e-3, rate=rate, perturbation=0.2)
     a = simulate(ctrl, system, ref, q0, **kw)
@@ -115,10 +115,10 @@ def test_rigid_closed_chains_equal_the_python_loop(tmp_path, name, rate):
         assert np.abs(A - B).max() <= tol * max(1.0, float(np.abs(A).max())), (k, np.abs(A - B).max())
 
 
-def test_flexible_closed_chain_equals_the_python_loop(tmp_path):
+def test_flexible_closed_chain_equals_the_python_loop(example_controller):
     """The springs, the rotors and arm 0's internal wrench among the outputs (its rate by the
     plant's central differences, h = 1e-6: round-off of the wrench divided by 2h)."""
-    system, ctrl, q0, ref = _case(tmp_path, "two_planar3_flexible")
+    system, ctrl, q0, ref = _case(example_controller, "two_planar3_flexible")
     assert fallback_reason(ctrl, system) is None
     kw = dict(duration=0.05, dt=1e-4, rate=1e4, perturbation=0.1)
     a = simulate(ctrl, system, ref, q0, **kw)
@@ -134,7 +134,7 @@ def test_flexible_closed_chain_equals_the_python_loop(tmp_path):
         assert np.abs(A - B).max() <= FLEX_TOL * max(1.0, float(np.abs(A).max())), (k, np.abs(A - B).max())
 
 
-def test_generated_dynamics_equal_pinocchio_aba(tmp_path):
+def test_generated_dynamics_equal_pinocchio_aba(example_controller):
     """mac_plantgen's aba (Pinocchio's templates on casadi::SX, written out as C) beside
     pinocchio.aba: on a drawn plant whose values the code was not generated from (the
     inertias are its inputs), and over a closed loop against the loop on Pinocchio's templates."""
@@ -144,7 +144,7 @@ def test_generated_dynamics_equal_pinocchio_aba(tmp_path):
     from mac.harness.fastsim import dynamics_library
     from mac.harness.plants import make_plant
 
-    system, ctrl, q0, ref = _case(tmp_path, "ur5")
+    system, ctrl, q0, ref = _case(example_controller, "ur5")
     lib = dynamics_library(make_plant(system), system)
     params, _ = draw_params(system, 0.3, 7, 0)
     plant = make_plant(system, params=params)
@@ -171,13 +171,13 @@ def test_generated_dynamics_equal_pinocchio_aba(tmp_path):
         simulate_fast(ctrl, system, ref, q0, dynamics="numeric", **kw)
 
 
-def test_a_new_zero_pattern_gets_its_own_dynamics(tmp_path):
+def test_a_new_zero_pattern_gets_its_own_dynamics(example_controller):
     """A centre of mass moved off its axis is a parameter the nominal code holds at zero: that
     plant gets code of its own, equal to pinocchio.aba in the loop."""
     from mac.harness.fastsim import dynamics_library
     from mac.harness.plants import make_plant
 
-    system, ctrl, q0, ref = _case(tmp_path, "ur5")
+    system, ctrl, q0, ref = _case(example_controller, "ur5")
     nom = nominal_params(system)
     moved = copy.deepcopy(nom)
     com = moved[system.arms[0].name]["com"]
@@ -189,13 +189,13 @@ def test_a_new_zero_pattern_gets_its_own_dynamics(tmp_path):
 
 
 @pytest.mark.parametrize("name", ["ur5", "puma560_voltage", "two_planar3"])
-def test_friction_in_the_compiled_loop(tmp_path, name):
+def test_friction_in_the_compiled_loop(example_controller, name):
     """Joint friction (plants.joint_friction) in the C++ loop as in the Python plants: a free
     arm, the motor plant and a closed chain, viscous and Coulomb on every joint."""
     from mac.design import RestToRest
     from mac.model import output_layout
 
-    system, ctrl, q0, ref = _case(tmp_path, name)
+    system, ctrl, q0, ref = _case(example_controller, name)
     if system.simulation is None or system.simulation.move is None:  # a move, so that the joints turn
         y0 = np.asarray(ref(0.0)[0], float)
         ref = RestToRest(y0, y0 + 0.05 * (~output_layout(system)[0]), 0.0, 0.3, order=max(ctrl.relative_degree))
@@ -210,13 +210,13 @@ def test_friction_in_the_compiled_loop(tmp_path, name):
 
 
 @pytest.mark.parametrize("name", ["ur5", "two_planar3"])
-def test_one_compiled_loop_many_plants(tmp_path, name):
+def test_one_compiled_loop_many_plants(example_controller, name):
     """A CompiledLoop reuses its plant between runs (inertias reset, params applied): every
     run equals a fresh simulate_fast with the same params, bit for bit, in any order."""
     from mac.campaign import draw_params
     from mac.harness.fastsim import CompiledLoop
 
-    system, ctrl, q0, ref = _case(tmp_path, name)
+    system, ctrl, q0, ref = _case(example_controller, name)
     kw = dict(duration=0.2, dt=1e-3, rate=1000.0)
     loop = CompiledLoop(ctrl, system, ref, q0, **kw)
     A, _ = draw_params(system, 0.3, 1, 0, viscous=0.5)
@@ -227,12 +227,12 @@ def test_one_compiled_loop_many_plants(tmp_path, name):
     _same(loop.run(perturbation=0.2), simulate_fast(ctrl, system, ref, q0, perturbation=0.2, **kw), 0.0)
 
 
-def test_without_generated_dynamics_the_templates_run(tmp_path, monkeypatch, capsys):
+def test_without_generated_dynamics_the_templates_run(example_controller, monkeypatch, capsys):
     """A machine where the generated dynamics cannot be built (no casadi headers, no compiler)
     runs Pinocchio's templates, says so once on stderr, and gets the same results."""
     from mac.harness import fastsim
 
-    system, ctrl, q0, ref = _case(tmp_path, "ur5")
+    system, ctrl, q0, ref = _case(example_controller, "ur5")
     kw = dict(duration=0.2, dt=1e-3, rate=1000.0, perturbation=0.1)
     want = simulate_fast(ctrl, system, ref, q0, dynamics="pinocchio", **kw)
 

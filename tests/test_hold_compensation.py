@@ -21,10 +21,10 @@ def _with(system, **options):
 
 
 @pytest.fixture(scope="module")
-def voltage(tmp_path_factory):
+def voltage(tmp_path_factory, example_controller):
     system = mac.load_system(EXAMPLES / "puma560_voltage.yaml")
     out = tmp_path_factory.mktemp("hold")
-    return (system, mac.compile(system, out / "plain", log=lambda m: None),
+    return (system, example_controller("puma560_voltage"),
             mac.compile(_with(system, hold_compensation=True), out / "hc", log=lambda m: None))
 
 

@@ -73,11 +73,11 @@ def test_bad_params_are_refused():
         make_plant(system, params={arm: {"masses": np.ones(6)}})
 
 
-def test_simulate_with_params_equals_perturbation(tmp_path):
+def test_simulate_with_params_equals_perturbation(example_controller):
     from mac.harness.simulate import scenario_reference, simulate
 
     system = mac.load_system(EXAMPLES / "puma560.yaml")
-    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    ctrl = example_controller("puma560")
     q0 = np.array([0.0, np.pi / 4, np.pi, 0.0, np.pi / 4, np.pi / 2])
     ref = scenario_reference(system, q0)
     run = lambda **kw: simulate(ctrl, system, ref, q0, duration=0.2, dt=1e-3, rate=1000.0, **kw)

@@ -49,14 +49,14 @@ def _states(system, model, rng, n=8):
 
 
 @pytest.mark.parametrize("example", ["puma560.yaml", "ur5.yaml", "two_puma560.yaml", "two_panda.yaml"])
-def test_reference_torques_equal_the_generated_step(reference, example, tmp_path, rng):
+def test_reference_torques_equal_the_generated_step(reference, example, tmp_path, rng, example_controller):
     """PUMA 560 (DH, handed over as a written URDF), UR5 (its URDF), two PUMA 560 holding a
     box (closed chain), two Pandas holding a box (a redundant closed chain, each arm's
     self-motion damped): the reference's torques equal <name>_step's to 1e-9 at states where
     the step returns status 0 (the exact law, which is all the reference computes)."""
     system = mac.load_system(EXAMPLES / example)
     model = mac.build_model(system)
-    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    ctrl = example_controller(example.removesuffix(".yaml"))
     used, taus = [], []
     for s in _states(system, model, rng):
         ctrl.reset()

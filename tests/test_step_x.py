@@ -11,9 +11,9 @@ from conftest import EXAMPLES
 
 
 @pytest.fixture(scope="module", params=["puma560", "panda", "two_puma560"])
-def compiled(request, tmp_path_factory):
+def compiled(request, example_controller):
     system = mac.load_system(EXAMPLES / f"{request.param}.yaml")
-    return mac.compile(system, tmp_path_factory.mktemp(request.param) / "out", log=lambda m: None), system
+    return example_controller(request.param), system
 
 
 def test_step_x_is_the_step(compiled, rng):
