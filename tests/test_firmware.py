@@ -52,7 +52,7 @@ def system_of(example: str):
 
 
 #: the laws of an object sliding on a surface (002, 003)
-CONSTRAINED_LAWS = [("two_planar3_circle", None), ("two_planar3_circle_adaptive", None)]
+CONSTRAINED_LAWS = [("two_planar3_circle", None), ("two_planar3_circle_adaptive", None), ("two_puma560_slide", None)]
 
 
 @pytest.mark.parametrize("example, singular", [
@@ -428,7 +428,7 @@ def test_unrolled_lu_matches_lapack(tmp_path, n):
 @pytest.mark.parametrize("example", [e for e, _ in CONSTRAINED_LAWS])
 def test_cortex_m4f_constrained_laws(tmp_path, example, rng, record_property):
     """The float builds of 002's and 003's direct laws cross-compile warning-free for the
-    Cortex-M4F and fit 128 KiB flash / 8 KiB RAM; on the emulated chip step_x gives the host
+    Cortex-M4F and fit 128 KiB flash (two PUMA 560: 256 KiB) / 8 KiB RAM; on the emulated chip step_x gives the host
     float build's status bits and inputs along a short closed-loop run on the surface plant,
     and the persistent state (a tick's state carries to the next) ends equal."""
     from mac.build import cross_compile
@@ -441,7 +441,9 @@ def test_cortex_m4f_constrained_laws(tmp_path, example, rng, record_property):
     footprint = {"flash": r["flash"], "ram": r["ram"], "work": r["work"]}
     record_property("cortex_m4f_footprint", footprint)
     print(f"{example} float Cortex-M4F -O2: {footprint}")
-    assert r["flash"] < 128 * 1024 and r["ram"] < 8 * 1024, footprint
+    # two 6-joint arms: the law's 14,400 instructions unrolled (the planar chains: 16-28 kB)
+    flash = 256 * 1024 if example == "two_puma560_slide" else 128 * 1024
+    assert r["flash"] < flash and r["ram"] < 8 * 1024, footprint
     t, x, refs, meas = _closed_loop_states(ctrl, system, 24, rng)
     work = tmp_path / "fw"
     work.mkdir()

@@ -270,3 +270,49 @@ def test_mac_simulate_runs_and_plots_002(tmp_path, capfd):
     force = float(out.split("max force error ")[1].split()[0])
     assert pos < 7.0 and force < 12.0, out  # mm (5.9 reached), N over 0.1-3 s
     assert png.stat().st_size > 10_000 and "002's Figs. 3-10" in out
+
+
+SLIDE = ROOT / "examples" / "two_puma560_slide.yaml"
+
+
+@pytest.mark.parametrize("edit, key, words", [
+    # 002's R = 1000 and epsilon = 1 on the box's angles (inertias 0.2-0.4 kg m^2): 40x too much for 1 ms
+    (lambda d: [d["controller"]["sliding"].pop(k) for k in ("R", "epsilon")], "controller.sliding.R",
+     "moves 40.3 of s per tick"),
+    # K1 = 0.2 against the chain's 15 kg along the normal: the force error x -1.98 per tick
+    (lambda d: d["controller"]["sliding"].update({"lambda": [20] * 5 + [0.2]}), "controller.sliding.lambda",
+     "multiplied by -1.98 per tick"),
+])
+def test_gains_the_tick_cannot_close_are_refused(tmp_path, capfd, edit, key, words):
+    """Sampled at controller.period, the sliding motion and the force loop close only below
+    their limits at the start pose: beyond them the compile stops with one line naming the key
+    and the factor, and writes nothing."""
+    import yaml
+
+    from mac.cli import main
+
+    doc = yaml.safe_load(SLIDE.read_text())
+    edit(doc)
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(doc))
+    code = main(["compile", str(p), "-o", str(tmp_path / "out")])
+    err = capfd.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and f": {key}: expected" in err and words in err, err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow
+def test_two_puma560_slide_a_box_on_a_table(tmp_path):
+    """The spatial case: two PUMA 560 slide a box (6 kg; the model's 4 kg) on a table along x,
+    y and its yaw while pressing it down with 10 -> 15 N; on the Pinocchio surface plant the
+    motion and the force track after the start's transient and the box stays on the table."""
+    from mac.harness.simulate import run_scenario
+
+    system = mac.load_system(SLIDE)
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    r = run_scenario(ctrl, system)
+    assert np.all(r.status == 0)
+    assert r.max_position_error() < 1e-4                        # 0.047 mm reached (0.5-2 s)
+    assert r.max_orientation_error() < 2e-4                     # 0.079 mrad
+    assert r.max_force_error() < 0.1 and abs(r.force_errors()[-1]).max() < 1e-3  # 0.033 N, 2e-6 N
+    assert np.abs(r.phi).max() < 1e-9

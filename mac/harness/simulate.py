@@ -325,9 +325,11 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
     mask, positions = output_layout(system)
     lf = leader_rows(system)
     frows = force_layout(system)
-    if constrained:  # the motion coordinates (m or rad: as the file writes them), then f_n
-        k = len(system.object.constraint.coordinates) + 1
-        mask, positions, frows = np.zeros(k, bool), np.arange(k - 1)[None, :], np.array([k - 1])
+    if constrained:  # the motion coordinates (an angle where it is one of the pose's), then f_n
+        coords = system.object.constraint.coordinates
+        k = len(coords) + 1
+        mask = np.array([c.strip() in ("yaw", "pitch", "roll") for c in coords] + [False])
+        positions, frows = np.flatnonzero(~mask[:-1])[None, :], np.array([k - 1])
     if lf is not None:  # the references and errors are the leader's; e_rel the follower's
         follower_positions = np.asarray(positions[1 - int(lf[0][0] > 0)]) % len(lf[0])
         mask, positions, frows = mask[lf[0]], np.asarray(positions[int(lf[0][0] > 0)])[None, :], \

@@ -32,9 +32,15 @@ from ..describe import System
 from ..model import Model
 from ..regressor import closed_chain_known, closed_chain_parameters, closed_chain_regressor
 from .base import DirectLaw
-from .constrained import conditioning, generalized_torque, output_doc, output_z, paper_order, sat, surface_errors
+from .constrained import (check_tick, conditioning, generalized_torque, output_doc, output_z, paper_order, sat,
+                          start_inertia, surface_errors)
 
 __all__ = ["build"]
+
+
+def K_lam_f(g: dict) -> float:
+    """K_lambda of eq. 42: the force entry of sliding.lambda (the papers' order: first)."""
+    return float(g["lambda"][0])
 
 
 def build(system: System, model: Model, warn: Callable[[str], None] | None = None) -> DirectLaw:
@@ -42,6 +48,13 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     opts = system.controller.options
     ad = opts.adaptation
     g = {key: paper_order(v) for key, v in opts.sliding.items()}
+    H = start_inertia(system, model)
+    if H is not None:
+        # K_d's share of the sliding motion (the adaptive term's linear zone depends on the
+        # state), and the force loop e(k+1) = -K_lambda e(k) - K_I T int(e): its roots
+        z = np.roots([1.0, K_lam_f(g) + float(ad["force_integral"]) * opts.period - 1.0, -K_lam_f(g)])
+        check_tick(system, H, g["R"][1:], float(np.abs(z).max()), "controller.sliding.R",
+                   "controller.sliding.lambda", warn)
     surf = surface_errors(system, model)
     cc, cm, k = model.closed_chain, surf.cm, surf.k
     lam, K_lam = ca.DM(g["lambda"][1:]), float(g["lambda"][0])

@@ -17,8 +17,8 @@ from ..describe import System
 from ..model import ConstrainedModel, Model, constrained_model
 from .closed_chain import closed_chain_torque, minimum_energy_torque
 
-__all__ = ["Surface", "conditioning", "generalized_torque", "output_doc", "output_z", "paper_order", "sat",
-           "surface_errors"]
+__all__ = ["Surface", "check_tick", "conditioning", "generalized_torque", "output_doc", "output_z", "paper_order",
+           "sat", "start_inertia", "surface_errors"]
 
 
 def paper_order(values: np.ndarray) -> np.ndarray:
@@ -119,3 +119,47 @@ def conditioning(J: ca.SX) -> ca.SX:
     for v in norms[1:]:
         prod = prod * v
     return ca.fabs(ca.det(J)) / prod
+
+
+def start_inertia(system: System, model: Model):
+    """H_r = J_r^-T D J_r^-1 (k, k), the chain's inertia in r = [Phi; r_p] (002 eq. 18), at the
+    closed start of ``simulate.object_pose``; None without one."""
+    from ..model import closure
+
+    sim = system.simulation
+    if sim is None or sim.object_pose is None:
+        return None
+    cc = model.closed_chain
+    cm = constrained_model(system, model)
+    q = closure(system, sim.object_pose, sim.q0, model=model)
+    D, J = (np.array(v) for v in ca.Function("h", [cc.theta], [cc.D, cm.J_r])(q))
+    Ji = np.linalg.inv(J)
+    return Ji.T @ D @ Ji
+
+
+def check_tick(system: System, H: np.ndarray, motion_gain: np.ndarray, force_factor: float | None,
+               motion_key: str, force_key: str, warn=None) -> None:
+    """The sampled loop's stability at the start pose, for gains continuous-time design cannot
+    see: the sliding motion s' = -H_pp^-1 G s (G the reaching law's gain in its linear zone,
+    per motion coordinate) advances by dt H_pp^-1 G per tick of ``controller.period`` and is
+    closed only while its eigenvalues stay below 2 (oscillating above 1); the force loop's
+    error is multiplied by `force_factor` per tick (the measured force lags one tick), closed
+    while |factor| < 1.  DescribeError at the key otherwise; `warn` where a loop oscillates."""
+    from ..errors import DescribeError
+
+    dt = float(system.controller.options.period)
+    lam = np.linalg.eigvals(dt * np.linalg.solve(H[1:, 1:], np.diag(motion_gain))).real
+    where = system.path or "<memory>"
+    if lam.max() >= 2:
+        raise DescribeError(where, motion_key, f"expected gains the {1e3 * dt:g} ms tick can close, about "
+                            f"{1 / lam.max():.2g} x these at most: at simulate.object_pose the sliding motion "
+                            f"s' = -H^-1 G s moves {lam.max():.3g} of s per tick, unstable from 2 (G = R + "
+                            "(epsilon + bounds) / boundary; H the chain's inertia in r_p, diagonal "
+                            f"{', '.join(f'{v:.3g}' for v in np.diag(H)[1:])})")
+    if force_factor is not None and not abs(force_factor) < 1:
+        raise DescribeError(where, force_key, "expected a force gain the tick can close: at "
+                            f"simulate.object_pose the force error is multiplied by {force_factor:.3g} per "
+                            "tick (the measured force lags one tick), unstable from |1|")
+    if warn is not None and lam.max() > 1:
+        warn(f"{motion_key}: the sliding motion oscillates at the tick ({lam.max():.3g} of s per tick at "
+             "simulate.object_pose, above 1)")

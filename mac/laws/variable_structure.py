@@ -28,7 +28,8 @@ import numpy as np
 from ..describe import System
 from ..model import Model
 from .base import DirectLaw
-from .constrained import conditioning, generalized_torque, output_doc, output_z, paper_order, sat, surface_errors
+from .constrained import (check_tick, conditioning, generalized_torque, output_doc, output_z, paper_order, sat,
+                          start_inertia, surface_errors)
 
 __all__ = ["build", "coriolis_times"]
 
@@ -49,6 +50,13 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     """The law of 002 Theorem 2 in the measured joint state (see the module)."""
     opts = system.controller.options
     g = {key: paper_order(v) for key, v in opts.sliding.items()}
+    H = start_inertia(system, model)
+    if H is not None:
+        # (002 eq. 16-17 at the tick: the force error times 1 - K1 m_n per tick, m_n the
+        # chain's mass along the normal, the Schur complement of H's motion block)
+        m_n = 1.0 / np.linalg.inv(H)[0, 0]
+        check_tick(system, H, (g["R"] + (g["epsilon"] + g["bounds"]) / g["boundary"])[1:],
+                   1.0 - float(g["lambda"][0]) * m_n, "controller.sliding.R", "controller.sliding.lambda", warn)
     surf = surface_errors(system, model)
     cc, cm, k = model.closed_chain, surf.cm, surf.k
     lam_p, K1 = ca.DM(g["lambda"][1:]), float(g["lambda"][0])
