@@ -219,6 +219,24 @@ def test_002s_simulation_beats_the_exact_linearization_on_the_wrong_object(circl
     assert np.abs(vsc.phi).max() < 1e-9
 
 
+def _refused(tmp_path, capfd, source: Path, edit, key: str, words: str) -> None:
+    """`mac compile` of `source` edited by `edit`: exit 2, one line naming the file, the key and
+    `words`, nothing written."""
+    import yaml
+
+    from mac.cli import main
+
+    doc = yaml.safe_load(source.read_text())
+    edit(doc)
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(doc))
+    code = main(["compile", str(p), "-o", str(tmp_path / "out")])
+    err = capfd.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1, err
+    assert f"{p}: {key}:" in err and words in err, err
+    assert not (tmp_path / "out").exists()
+
+
 @pytest.mark.parametrize("edit, key, words", [
     (lambda d: d["object"]["constraint"].update(surface="sqrt(x**2 + q**2) - 1"), "object.constraint.surface",
      "unknown name 'q'"),
@@ -239,19 +257,7 @@ def test_002s_simulation_beats_the_exact_linearization_on_the_wrong_object(circl
 def test_bad_constraint_input_is_refused_by_key(tmp_path, capfd, edit, key, words):
     """A bad surface, coordinates, start pose or gain: one line naming the file and the key,
     exit 2, nothing written."""
-    import yaml
-
-    doc = yaml.safe_load(CIRCLE.read_text())
-    edit(doc)
-    p = tmp_path / "s.yaml"
-    p.write_text(yaml.safe_dump(doc))
-    from mac.cli import main
-
-    code = main(["compile", str(p), "-o", str(tmp_path / "out")])
-    err = capfd.readouterr().err.strip()
-    assert code == 2 and len(err.splitlines()) == 1, err
-    assert f"{p}: {key}:" in err and words in err, err
-    assert not (tmp_path / "out").exists()
+    _refused(tmp_path, capfd, CIRCLE, edit, key, words)
 
 
 @pytest.mark.slow
@@ -287,18 +293,7 @@ def test_gains_the_tick_cannot_close_are_refused(tmp_path, capfd, edit, key, wor
     """Sampled at controller.period, the sliding motion and the force loop close only below
     their limits at the start pose: beyond them the compile stops with one line naming the key
     and the factor, and writes nothing."""
-    import yaml
-
-    from mac.cli import main
-
-    doc = yaml.safe_load(SLIDE.read_text())
-    edit(doc)
-    p = tmp_path / "s.yaml"
-    p.write_text(yaml.safe_dump(doc))
-    code = main(["compile", str(p), "-o", str(tmp_path / "out")])
-    err = capfd.readouterr().err.strip()
-    assert code == 2 and len(err.splitlines()) == 1 and f": {key}: expected" in err and words in err, err
-    assert not (tmp_path / "out").exists()
+    _refused(tmp_path, capfd, SLIDE, edit, key, words)
 
 
 @pytest.mark.slow
