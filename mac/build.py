@@ -603,18 +603,18 @@ class Controller:
     def state(self) -> np.ndarray:
         """A direct law's persistent state (ns,), a copy (``<name>_work.state``: the force
         integral, the parameter estimates); assigning writes it into the work struct."""
-        if not self.ns:
-            return np.zeros(0)
-        return np.frombuffer(self._work, dtype=self._np, count=self.ns,
-                             offset=int(self.meta["state_offset"])).astype(float)
+        return self._state_view().astype(float)
 
     @state.setter
     def state(self, value) -> None:
         v = np.asarray(value, dtype=float).ravel()
         if v.shape != (self.ns,) or not np.all(np.isfinite(v)):
             raise ValueError(f"expected {self.ns} finite values for {self.name}'s state; got {v.shape}")
-        buf = np.frombuffer(self._work, dtype=self._np, count=self.ns, offset=int(self.meta["state_offset"]))
-        buf[:] = v
+        self._state_view()[:] = v
+
+    def _state_view(self) -> np.ndarray:
+        # the work struct's first field (mac.emit.emit_direct), ns reals of the controller's type
+        return np.frombuffer(self._work, dtype=self._np, count=self.ns)
 
     def step(self, t: float, q, qd, yd, yd_dot, yd_ddot, out: np.ndarray | None = None) -> np.ndarray:
         """Joint torques (nu,) for the state (q, qd) and the references at time t (s); the

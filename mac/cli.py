@@ -256,23 +256,20 @@ def _simulate(args: argparse.Namespace) -> int:
         runs.append(r.status)
         motors = {"voltage": ", DC motors (voltage input; motor constants exact)",
                   "flexible": ", flexible joints (springs and rotors exact)"}.get(r.actuation, "")
-        if sim.plant_object is not None and sim.plant_object[0] is not None:
-            motors += f"; the object {sim.plant_object[0]:g} kg, the model's {system.object.mass:g} kg"
+        if r.normal_force is not None:
+            from .harness.surface import plant_note
+            motors += plant_note(system)
         print(f"simulated {r.t[-1]:g} s ({mode}, RK4 dt {1e3 * sim.dt:g} ms, plant masses and "
               f"inertias x {1 + p:g}{motors}):")
         print("\n".join(report(r, system)))
         print(loop_line(ctrl))
         if args.plot and r.normal_force is not None:
             # an object on a surface: 002's figures (motion, force, their errors, s, torques)
-            from .harness import surface
-            from .harness.simulate import scenario_reference
+            from .harness.surface import figure
 
-            ref = scenario_reference(system, r.q[0])
-            run = surface.surface_run(r, ref, system, s=surface.switching(system, r, ref))
-            names = list(system.object.constraint.coordinates)
-            surface.plot((run,), names, args.plot, title=f"{system.name}: {r.t[-1]:g} s at {mode}")
-            print(f"wrote {args.plot} (002's Figs. 3-10: {', '.join(names)}, their errors, f_n, its error, "
-                  "s, each arm's torques)")
+            figure(system, r, args.plot, title=f"{system.name}: {r.t[-1]:g} s at {mode}")
+            print(f"wrote {args.plot} (002's Figs. 3-10: {', '.join(system.object.constraint.coordinates)}, "
+                  "their errors, f_n, its error, s, each arm's torques)")
         elif args.plot:
             from .harness.simulate import plot
 

@@ -335,6 +335,23 @@ def _sizes(fs: Sequence[ca.Function]) -> dict[str, int]:
             "sz_w": max(1, max(int(f.sz_w()) for f in fs))}
 
 
+def _casadi_work(sz: dict) -> list[tuple[str, str, int, str]]:
+    """The work struct's fields for CasADi's work vectors, where the generated code has any."""
+    return ([("mac_real", "cw", sz["sz_w"], "CasADi's work vector")] if sz["sz_w"] else []) \
+        + ([("int", "ciw", sz["sz_iw"], "CasADi's integer work vector")] if sz["sz_iw"] else [])
+
+
+#: work struct fields that are scalars, not arrays
+_SCALAR_FIELDS = ("cond", "u_valid")
+
+
+def _work_struct(fields: Sequence[tuple[str, str, int, str]], real: str, R: str) -> tuple[str, int]:
+    """The body of ``<name>_work`` (one line per field, `R` for mac_real) and its size in bytes."""
+    text = "".join(f"  {R if t == 'mac_real' else t} {n}{f'[{k}]' if n not in _SCALAR_FIELDS else ''};"
+                   + (f"  /* {c} */" if c else "") + "\n" for t, n, k, c in fields)
+    return text, _struct_size(fields, 4 if real == "float" else 8)
+
+
 def _model_functions(model: Model, name: str, q: ca.SX, qd: ca.SX) -> list[ca.Function]:
     """The model functions of ``<name>_model.c`` (checks from Python; firmware leaves them out)."""
     out = []
@@ -488,8 +505,7 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
     state_doc = law.state_doc or "x = [q, qd] (rad, m; rad/s, m/s)"
     input_doc = law.input_doc or "joint torques tau (N m, N for prismatic joints)"
     # the work struct, field by field: (C type, name, length, comment)
-    fields = ([("mac_real", "cw", sz["sz_w"], "CasADi's work vector")] if sz["sz_w"] else []) \
-        + ([("int", "ciw", sz["sz_iw"], "CasADi's integer work vector")] if sz["sz_iw"] else []) + [
+    fields = _casadi_work(sz) + [
               ("mac_real", "A", na, f"A: its {ndb} diagonal block(s), stacked"), ("mac_real", "b", ny, ""),
               ("mac_real", "z", nz, "")]
     if inverse:
@@ -518,10 +534,8 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
         fields.append(("mac_real", "xi", len(integral), "persistent: the force outputs' error integrals (N s)"))
     fields += [("mac_real", "tau_last", nu, "the last good torque (held on a failed tick)"),
                ("mac_real", "cond", 1, "conditioning estimate of the last decoupling solve")]
-    work_bytes = _struct_size(fields, 4 if real == "float" else 8)
     R = f"{name}_real"
-    struct = "".join(f"  {R if t == 'mac_real' else t} {n}{f'[{k}]' if n not in ('cond', 'u_valid') else ''};"
-                     + (f"  /* {c} */" if c else "") + "\n" for t, n, k, c in fields)
+    struct, work_bytes = _work_struct(fields, real, R)
     abi = (f"mac {__version__}; name {name}; digest {system.digest}; real {real}; nq {nq}; ny {nyp}; "
            f"nu {nu}; nw {nw}; nz {nz}; nx {nx}; nref {nyp * (rmax + 1)}; nmeas {nmeas}; work {work_bytes}"
            + (f"; nv {ny}" if lf else ""))
@@ -742,17 +756,12 @@ def emit_direct(system: System, model: Model, law, outdir: Path, *, singular_thr
     tau_max = system.controller.options.torque_limits
     limits = tau_max is not None
     state_names = [f"q[{i}]" for i in range(nq)] + [f"qd[{i}]" for i in range(nq)]
-    fields = ([("mac_real", "cw", sz["sz_w"], "CasADi's work vector")] if sz["sz_w"] else []) \
-        + ([("int", "ciw", sz["sz_iw"], "CasADi's integer work vector")] if sz["sz_iw"] else []) + [
-              ("mac_real", "state", ns, f"persistent: {law.state_doc}"),
+    # the persistent state first: at offset 0 on every ABI (Controller.state reads it there)
+    fields = [("mac_real", "state", ns, f"persistent: {law.state_doc}")] + _casadi_work(sz) + [
               ("mac_real", "tau_last", nu, "the last good input (held on a failed tick)"),
               ("mac_real", "cond", 1, "conditioning estimate of the last tick")]
-    work_bytes = _struct_size(fields, 4 if real == "float" else 8)
-    rs = 4 if real == "float" else 8
-    state_offset = -(-_struct_size(fields[:-3], 4) // rs) * rs if len(fields) > 3 else 0  # state follows cw, ciw
     R = f"{name}_real"
-    struct = "".join(f"  {R if t == 'mac_real' else t} {n}{f'[{k}]' if n != 'cond' else ''};"
-                     + (f"  /* {c} */" if c else "") + "\n" for t, n, k, c in fields)
+    struct, work_bytes = _work_struct(fields, real, R)
     abi = (f"mac {__version__}; name {name}; digest {system.digest}; real {real}; nq {nq}; ny {ny}; "
            f"nu {nu}; nw {ny}; nz {nz}; nx {nx}; nref {nref}; nmeas {nmeas}; work {work_bytes}; ns {ns}")
     status_doc = "".join(f"#define {NAME}_{k} {v}  /* {STATUS_DOC_DIRECT[k]} */\n" for k, v in STATUS_DIRECT.items())
@@ -844,7 +853,6 @@ def emit_direct(system: System, model: Model, law, outdir: Path, *, singular_thr
         "source": system.path.name if system.path else None, "law": "direct",
         "nq": nq, "ny": ny, "nu": nu, "nw": ny, "nz": nz, "relative_degree": list(rel), "nx": nx,
         "nref": nref, "nmeas": nmeas, "ns": ns, "state0": [float(v) for v in law.state0],
-        "state_offset": state_offset,
         "state_names": state_names, "hold_compensation": False,
         "arms": [a.name for a in system.arms], "status": STATUS_DIRECT,
         "model_functions": {f.name(): {"n_in": int(f.n_in()), "n_out": int(f.n_out()),

@@ -30,8 +30,9 @@ import numpy as np
 
 from .describe import Arm, Joint, System
 
-__all__ = ["ArmModel", "ClosedChainModel", "ConstrainedModel", "Model", "build_model", "closed_chain_model",
-           "closure", "constrained_model", "self_motion", "sympy_to_casadi", "surface_function",
+__all__ = ["ArmModel", "ClosedChainModel", "ConstrainedModel", "Model", "build_model", "chain_coriolis",
+           "chain_gravity", "closed_chain_model",
+           "closure", "constrained_model", "pose_transform", "self_motion", "sympy_to_casadi", "surface_function",
            "euler_rate_map", "output_kinematics", "euler_zyx", "force_layout", "joint_bounds", "output_layout", "pose_output"]
 
 
@@ -577,6 +578,7 @@ class ClosedChainModel:
                            (P J_i) theta_i'' = PX_i nu' + acc0_i
     M_arm, nle_arm : list of SX     each arm's M_i and C_i qd_i + G_i
     R_o : SX (3, 3)        object rotation
+    p_o : SX (3,)          object origin, world
     rows : list of int     the k rows of [v; w] kept (all 6, or x, y, w_z in the plane)
     hinge_axes : list of SX (3,) or None, or None
                            per arm with a hinge grasp (its last, passive joint) the hinge
@@ -605,6 +607,7 @@ class ClosedChainModel:
     rows: list
     hinge_axes: list | None = None
     dd0: list | None = None
+    p_o: ca.SX | None = None
 
     @property
     def redundant(self) -> bool:
@@ -679,7 +682,21 @@ def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
                             G=ca.horzcat(*Gcols),
                             Mo=Mo, bo=bo, PX=PXs, acc0=accs, M_arm=[pa["M"] for pa in per_arm],
                             nle_arm=[pa["bias"] for pa in per_arm], R_o=R_o, rows=rows,
-                            hinge_axes=_hinge_axes(system, per_arm), dd0=dd0s)
+                            hinge_axes=_hinge_axes(system, per_arm), dd0=dd0s, p_o=p_o)
+
+
+def chain_gravity(cc: ClosedChainModel, E: ca.SX | None = None) -> ca.SX:
+    """G (k,): the closed chain's bias E (default ``cc.E``) at rest, theta' = 0."""
+    E = cc.E if E is None else E
+    return ca.substitute(E, cc.theta_d, ca.DM.zeros(cc.theta_d.numel()))
+
+
+def chain_coriolis(cc: ClosedChainModel, x: ca.SX, E: ca.SX | None = None) -> ca.SX:
+    """C(nu) x (k,) with C(nu) = 1/2 (dE/dtheta') J_theta: the factorization of the bias E
+    (default ``cc.E``) with C(nu) nu = E - G, E - G being quadratic in the rates (not the
+    Christoffel one; mac.laws.variable_structure, mac.regressor)."""
+    E = cc.E if E is None else E
+    return 0.5 * ca.jtimes(E, cc.theta_d, ca.mtimes(ca.vertcat(*cc.J_theta), x))
 
 
 def _hinge_axes(system: System, per_arm: list) -> list | None:
@@ -822,6 +839,20 @@ def _pose_values(constraint, R, p_o) -> dict:
     return dict(zip(constraint.names, [pc[0], pc[1], pc[2], e[0], e[1], e[2]]))
 
 
+def pose_transform(y: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """The object origin p (3,) and rotation R (3, 3) of a pose vector y (SX): planar
+    [x, y, yaw] or [x, y, z, yaw, pitch, roll] with R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    if y.numel() == 3:
+        p, e = ca.vertcat(y[0], y[1], 0), ca.vertcat(y[2], 0, 0)
+    else:
+        p, e = y[:3], y[3:]
+    c, s = ca.cos(e), ca.sin(e)
+    Rz = ca.vertcat(ca.horzcat(c[0], -s[0], 0), ca.horzcat(s[0], c[0], 0), ca.horzcat(0, 0, 1))
+    Ry = ca.vertcat(ca.horzcat(c[1], 0, s[1]), ca.horzcat(0, 1, 0), ca.horzcat(-s[1], 0, c[1]))
+    Rx = ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, c[2], -s[2]), ca.horzcat(0, s[2], c[2]))
+    return p, ca.mtimes([Rz, Ry, Rx])
+
+
 def surface_function(system: System) -> ca.Function:
     """``rho(p_o, R_o) -> [Phi; r_p]`` (k,): the constraint and the motion coordinates of the
     object at origin position p_o (3,) and rotation R_o (3, 3, column-major 9), for plants and
@@ -866,14 +897,7 @@ def constrained_model(system: System, model: "Model") -> ConstrainedModel:
     th, thd = cc.theta, cc.theta_d
     c = system.object.constraint
     phi, coords, _ = c.expressions()
-    # the object's origin from the chain (arm 0's tip times its grasp inverse)
-    G0 = system.object.grasps[system.arms[0].name]
-    am0 = model.arms[0]
-    sl = model.arm_slice(system.arms[0].name)
-    T0 = ca.substitute([am0.pose], [am0.q], [th[sl]])[0]
-    Ginv = np.linalg.inv(G0)
-    p_o = T0[:3, 3] + ca.mtimes(T0[:3, :3], ca.DM(Ginv[:3, 3]))
-    vals = _pose_values(c, cc.R_o, p_o)
+    vals = _pose_values(c, cc.R_o, cc.p_o)
     rho = ca.vertcat(*[sympy_to_casadi(e, vals) for e in [phi, *coords]])
     drho = ca.jacobian(rho, th)                                  # (k, nq)
     Jth = ca.vertcat(*cc.J_theta)                                # theta' = J_theta nu

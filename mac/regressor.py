@@ -54,11 +54,11 @@ import casadi as ca
 import numpy as np
 
 from .describe import Arm, Joint, System
-from .model import Model, rnea
+from .model import Model, chain_coriolis, chain_gravity, rnea
 
 __all__ = ["link_parameters", "body_parameters", "object_parameters", "closed_chain_parameters",
            "arm_dynamics", "arm_regressor", "closed_chain_dynamics", "closed_chain_regressor",
-           "closed_chain_known"]
+           "closed_chain_known", "closed_chain_split"]
 
 #: parameters per body
 NP = 10
@@ -251,10 +251,8 @@ def _closed_chain_symbols(system: System, model: Model):
     po = alpha[NP * n_links:]
     Da += ca.mtimes(P, _object_dynamics(cc.R_o, ca.DM.zeros(3), ca.mtimes(P.T, a), np.zeros(3), po))
     E += ca.mtimes(P, _object_dynamics(cc.R_o, w, ca.DM.zeros(6), system.gravity, po))  # (003, eq. 24)
-    G = ca.substitute(E, theta_d, ca.DM.zeros(theta_d.shape))
-    J = ca.vertcat(*cc.J_theta)
-    Cv = 0.5 * ca.jtimes(E, theta_d, ca.mtimes(J, v))   # C(nu) v, C(nu) nu = E - G
-    return theta, theta_d, a, v, alpha, Da + Cv + G
+    # C(nu) v with C(nu) nu = E - G, the factorization of mac.model.chain_coriolis
+    return theta, theta_d, a, v, alpha, Da + chain_coriolis(cc, v, E) + chain_gravity(cc, E)
 
 
 def closed_chain_dynamics(system: System, model: Model) -> ca.Function:
@@ -303,6 +301,16 @@ def closed_chain_regressor(system: System, model: Model) -> ca.Function:
     Y = _linear_jacobian(W, alpha, "closed_chain_regressor")
     return ca.Function("closed_chain_regressor", [theta, theta_d, a, v], [Y],
                        ["theta", "theta_d", "a", "v"], ["Y"])
+
+
+def closed_chain_split(system: System, model: Model) -> ca.Function:
+    """``(theta, theta_d, a, v) -> (Y, K)``: :func:`closed_chain_regressor` and
+    :func:`closed_chain_known` from one build of the dynamics (what a law needs of both)."""
+    theta, theta_d, a, v, alpha, W = _closed_chain_symbols(system, model)
+    Y = _linear_jacobian(W, alpha, "closed_chain_regressor")
+    K = ca.substitute(W, alpha, ca.DM.zeros(alpha.shape))
+    return ca.Function("closed_chain_split", [theta, theta_d, a, v], [Y, K],
+                       ["theta", "theta_d", "a", "v"], ["Y", "K"])
 
 
 def closed_chain_known(system: System, model: Model) -> ca.Function:

@@ -598,21 +598,16 @@ def _simulate_section(ctx: _Context) -> str:
     motors = {"voltage": ", DC motors (voltage input; motor constants exact)",
               "flexible": ", flexible joints (springs and rotors exact)"}.get(r.actuation, "")
     surface_run = r.normal_force is not None  # an object on a surface: 002's figures
-    if surface_run and sim.plant_object is not None and sim.plant_object[0] is not None:
-        motors += f"; the object {sim.plant_object[0]:g} kg, the model's {s.object.mass:g} kg"
+    if surface_run:
+        from .harness.surface import figure, plant_note
+        motors += plant_note(s)
     head = (f"simulated {r.t[-1]:g} s ({mode}, RK4 dt {1e3 * sim.dt:g} ms, plant masses and inertias "
             f"x {1 + p:g}{motors}) in {wall:.1f} s of wall time:")
     text, degraded = status_summary(r.status, "the sliding-mode law" if surface_run else "the exact linearizing law")
     ctx.verdicts.append("closed loop: " + ("left the exact law on some ticks: " if degraded else "") + text)
     ctx.ok &= not degraded
     if surface_run:
-        from .harness import surface
-        from .harness.simulate import scenario_reference
-
-        ref = scenario_reference(s, r.q[0])
-        run = surface.surface_run(r, ref, s, s=surface.switching(s, r, ref))
-        fig = surface.plot((run,), list(s.object.constraint.coordinates), None,
-                           title=f"{s.name}: {r.t[-1]:g} s at {mode} (002's Figs. 3-10)")
+        fig = figure(s, r, title=f"{s.name}: {r.t[-1]:g} s at {mode} (002's Figs. 3-10)")
     else:
         fig = plot(r, None, title=f"{s.name}: {r.t[-1]:g} s at {mode}, plant x {1 + p:g}")
     panels = ", ".join(a.get_ylabel() for a in fig.axes)

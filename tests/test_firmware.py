@@ -233,6 +233,18 @@ def _closed_chain_states(ctrl, system, model, n: int, rng):
     return 1e-3 * np.arange(n), np.array(xs), np.array(refs)
 
 
+def _run_on_chip(out: Path, work: Path, t, x, refs, meas) -> list:
+    """step_x of the float controller in `out` on the emulated Cortex-M4F at every state: the
+    image's (status, u) per state (mac.harness.firmware)."""
+    from mac.harness.firmware import build_image, run_image, write_states_x
+
+    work.mkdir()
+    write_states_x(work / "states.h", "float", t, x, refs, meas)
+    res = run_image(build_image(out, work), timeout=300)
+    assert len(res) == len(t)
+    return res
+
+
 @needs_arm
 @pytest.mark.parametrize("example", [*STATE_SPACE_LAWS[:2], "ur5_hybrid", "two_ur5_lf_push",
                                      pytest.param("two_planar3_flexible", marks=pytest.mark.slow)])
@@ -243,7 +255,6 @@ def test_cortex_m4f_state_space_laws(tmp_path, example, rng, record_property):
     build's inputs and status bits along a short closed-loop run (write_states_x), and at a
     stretched wrist SINGULAR on the chip too."""
     from mac.build import cross_compile
-    from mac.harness.firmware import build_image, run_image, write_states_x
 
     system = system_of(f"{example}:float")
     out = tmp_path / "out"
@@ -266,11 +277,7 @@ def test_cortex_m4f_state_space_laws(tmp_path, example, rng, record_property):
         xs[:nq] = singular
         t, x, refs = np.r_[t, t[-1] + 1e-3], np.r_[x, [xs]], np.r_[refs, refs[-1:]]
         meas = None if meas is None else np.r_[meas, meas[-1:]]
-    work = tmp_path / "fw"
-    work.mkdir()
-    write_states_x(work / "states.h", "float", t, x, refs, meas)
-    res = run_image(build_image(out, work), timeout=300)
-    assert len(res) == len(t)
+    res = _run_on_chip(out, tmp_path / "fw", t, x, refs, meas)
     ctrl.reset()
     for k, (status, u) in enumerate(res):
         host = ctrl.step_x(t[k], x[k], refs[k], None if meas is None else meas[k])
@@ -430,9 +437,8 @@ def test_cortex_m4f_constrained_laws(tmp_path, example, rng, record_property):
     """The float builds of 002's and 003's direct laws cross-compile warning-free for the
     Cortex-M4F and fit 128 KiB flash (two PUMA 560: 256 KiB) / 8 KiB RAM; on the emulated chip step_x gives the host
     float build's status bits and inputs along a short closed-loop run on the surface plant,
-    and the persistent state (a tick's state carries to the next) ends equal."""
+    each tick's persistent state carried to the next on both."""
     from mac.build import cross_compile
-    from mac.harness.firmware import build_image, run_image, write_states_x
 
     system = system_of(f"{example}:float")
     out = tmp_path / "out"
@@ -445,11 +451,7 @@ def test_cortex_m4f_constrained_laws(tmp_path, example, rng, record_property):
     flash = 256 * 1024 if example == "two_puma560_slide" else 128 * 1024
     assert r["flash"] < flash and r["ram"] < 8 * 1024, footprint
     t, x, refs, meas = _closed_loop_states(ctrl, system, 24, rng)
-    work = tmp_path / "fw"
-    work.mkdir()
-    write_states_x(work / "states.h", "float", t, x, refs, meas)
-    res = run_image(build_image(out, work), timeout=300)
-    assert len(res) == len(t)
+    res = _run_on_chip(out, tmp_path / "fw", t, x, refs, meas)
     ctrl.reset()
     worst = 0.0
     for k, (status, u) in enumerate(res):

@@ -165,12 +165,10 @@ def test_spatial_holding_torque(sphere):
                                + (-15.0) * np.array([0, 0, 1]), atol=1e-8)
 
 
-def test_mac_verify_runs_the_surface_check(monkeypatch, capsys):
-    """``mac verify`` prints the surface check beside the model's and fails on it."""
+def test_mac_verify_runs_the_surface_check(capsys):
+    """``mac verify`` prints the surface check beside the model's, both within tolerance."""
     import mac.cli
 
-    # the compile stage needs the sliding laws (mac.laws.variable_structure); not this check's subject
-    monkeypatch.setattr(mac.cli, "_check_compiles", lambda system, model: None)
     assert mac.cli.main(["verify", str(CIRCLE), "--states", "4"]) == 0
     out = capsys.readouterr().out
     assert "against the plant's constraint dynamics" in out and "surface f_n" in out

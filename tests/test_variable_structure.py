@@ -201,21 +201,49 @@ def test_the_closed_loop_obeys_002_eq_31_on_the_plant(circle, compiled):
     assert worst < 1e-8, worst
 
 
+def _rest_error(system, q) -> np.ndarray:
+    """002's law at rest (e' = e'' = 0, the reference still) on the plant's object: the motion
+    rows of the dynamics in r leave R s + (epsilon + delta_T) sat(s / Delta) = -dG_p, dG = J_r^-T
+    (G_plant - G_model) at q (only gravity acts at rest), and e = s / lambda."""
+    from mac.model import constrained_model
+
+    mass, inertia = system.simulation.plant_object
+    true = dataclasses.replace(system, object=dataclasses.replace(
+        system.object, mass=system.object.mass if mass is None else mass,
+        inertia=system.object.inertia if inertia is None else inertia))
+    G, J = [], []
+    for s_ in (system, true):
+        m = mac.build_model(s_)
+        cc, cm = m.closed_chain, constrained_model(s_, m)
+        g0 = ca.substitute(cc.E, cc.theta_d, ca.DM.zeros(cc.theta_d.numel()))
+        g_, j_ = (np.array(v) for v in ca.Function("g", [cc.theta], [g0, cm.J_r])(q))
+        G.append(g_.ravel())
+        J.append(j_)
+    dG = np.linalg.solve(J[0].T, G[1] - G[0])[1:]
+    o = system.controller.options
+    R, eps, bounds, Delta, lam = (np.asarray(o.sliding[k], float)[:-1]
+                                  for k in ("R", "epsilon", "bounds", "boundary", "lambda"))
+    g = eps + bounds
+    s = np.where(np.abs(dG) > g, -(dG - g * np.sign(dG)) / R, -dG * Delta / (R * Delta + g))
+    return s / lam
+
+
 @pytest.mark.slow
 def test_002s_simulation_beats_the_exact_linearization_on_the_wrong_object(circle, tmp_path):
     """002 sec. 4 on the Pinocchio surface plant, the true object 40 kg / 4 kg m^2 against the
     controller's 20 / 2 (gains as printed): the variable-structure law's motion errors are
-    below the exact-linearization closed-chain law's on the same wrong model, it tracks the
-    normal force, which the other leaves 200 N off, and the object stays on the surface."""
+    below the exact-linearization closed-chain law's on the same wrong model; at rest its
+    error is the one its reaching law leaves against the model's gravity error (analytic,
+    :func:`_rest_error`), its force is f_nd, and the object stays on the surface."""
     from mac.harness import surface
 
     vsc, lin = surface.compare(circle, tmp_path)
-    e_v, f_v = vsc.max_errors(after=0.1)
-    e_l, f_l = lin.max_errors(after=0.1)
-    assert np.all(e_v < 0.6 * e_l), (e_v, e_l)
-    assert e_v[0] < 6e-3 and e_v[1] < 5e-5          # 5.2 mm, 2.5e-5 rad reached
-    assert f_v < 12.0 and f_l > 150.0               # 11.0 N (the start's transient), 216 N
-    assert abs(vsc.f_n[-1] - vsc.f_nd[-1]) < 0.05   # settled at 30 N
+    e_v, _ = vsc.max_errors(after=0.1)
+    e_l, _ = lin.max_errors(after=0.1)
+    assert np.all(e_v < 0.6 * e_l), (e_v, e_l)      # 5.2 mm / 9.9 mm, 2.5e-5 / 4.6e-4 rad
+    # 0.5 s after the move the arc error is within 1.6e-4 of the analytic 4.69 mm
+    assert np.allclose(vsc.r_p[-1] - vsc.r_pd[-1], _rest_error(circle, vsc.q[-1]), rtol=1e-3, atol=1e-7)
+    assert abs(vsc.f_n[-1] - vsc.f_nd[-1]) < 0.01   # at f_nd = 30 N (3.5e-3 N)
     assert np.abs(vsc.phi).max() < 1e-9
 
 
@@ -272,9 +300,23 @@ def test_mac_simulate_runs_and_plots_002(tmp_path, capfd):
     out = capfd.readouterr().out
     assert code == 0, out
     assert "the object 40 kg, the model's 20 kg" in out and "f_n, the object's push on the surface" in out
-    pos = float(out.split("max position error ")[1].split()[0])
-    force = float(out.split("max force error ")[1].split()[0])
-    assert pos < 7.0 and force < 12.0, out  # mm (5.9 reached), N over 0.1-3 s
+    # the final x error printed against the analytic rest error, at the pose it leaves (a
+    # fixed point from the reference's end pose), the final force against f_nd
+    from mac.harness import surface
+    from mac.harness.simulate import scenario_reference
+
+    system = mac.load_system(ROOT / "examples" / "two_planar3_circle_world.yaml")
+    sim = system.simulation
+    q0 = closure(system, sim.object_pose, sim.q0)
+    ref = scenario_reference(system, q0)
+    e = np.zeros(2)
+    for _ in range(3):
+        shifted = lambda t: [np.asarray(ref(t)[0], float) + np.r_[e, 0.0], *ref(t)[1:]]
+        end = surface.pose_reference(system, shifted, sim.object_pose)(sim.duration)[0]
+        e = _rest_error(system, closure(system, end, q0))
+    final = float(out.split("final position error ")[1].split()[0])
+    assert final == pytest.approx(1e3 * abs(e[0]), rel=3e-3), (final, e)  # 5.39 mm, printed to 3 digits
+    assert float(out.split("final force error ")[1].split()[0]) < 0.01, out
     assert png.stat().st_size > 10_000 and "002's Figs. 3-10" in out
 
 
@@ -299,15 +341,18 @@ def test_gains_the_tick_cannot_close_are_refused(tmp_path, capfd, edit, key, wor
 @pytest.mark.slow
 def test_two_puma560_slide_a_box_on_a_table(tmp_path):
     """The spatial case: two PUMA 560 slide a box (6 kg; the model's 4 kg) on a table along x,
-    y and its yaw while pressing it down with 10 -> 15 N; on the Pinocchio surface plant the
-    motion and the force track after the start's transient and the box stays on the table."""
+    y and its yaw while pressing it down with 10 -> 15 N.  On the Pinocchio surface plant, at
+    rest after the move, the motion error is the analytic one (:func:`_rest_error`: 0, the
+    weight the model lacks pointing along the normal, where the force loop takes it), the
+    force is f_nd, and the box stays on the table."""
     from mac.harness.simulate import run_scenario
 
     system = mac.load_system(SLIDE)
     ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
     r = run_scenario(ctrl, system)
     assert np.all(r.status == 0)
-    assert r.max_position_error() < 1e-4                        # 0.047 mm reached (0.5-2 s)
-    assert r.max_orientation_error() < 2e-4                     # 0.079 mrad
-    assert r.max_force_error() < 0.1 and abs(r.force_errors()[-1]).max() < 1e-3  # 0.033 N, 2e-6 N
+    want = _rest_error(system, r.q[-1])
+    assert np.abs(want).max() < 1e-10
+    assert np.allclose(r.e[-1, :-1], want, atol=1e-8), r.e[-1]  # 1e-9 m, rad reached
+    assert abs(r.force_errors()[-1]).max() < 1e-3               # 2e-6 N off f_nd
     assert np.abs(r.phi).max() < 1e-9

@@ -57,7 +57,7 @@ if TYPE_CHECKING:
     from ..describe import System
 
 __all__ = ["FRICTION_EPS", "BoxPlant", "ClosedChainPlant", "ContactPlant", "FlexibleClosedChainPlant", "FlexiblePlant", "MotorPlant", "Plant",
-           "SurfacePlant", "SurfaceSolution", "check_on_surface", "surface_value",
+           "SurfacePlant", "SurfaceSolution", "check_on_surface", "surface_coordinates", "surface_value",
            "apply_params", "joint_friction", "make_plant", "motor_arrays", "nominal_params"]
 
 #: the rate over which the Coulomb friction's sign is smoothed (tanh), rad/s (m/s)
@@ -1144,13 +1144,18 @@ def _object_transform(object_pose) -> np.ndarray:
     return out
 
 
-def surface_value(system: System, object_pose) -> float:
-    """Phi of ``object.constraint`` at an object pose (see :func:`_object_transform` for the
-    forms of `object_pose`): 0 on the surface."""
+def surface_coordinates(system: System, object_pose) -> np.ndarray:
+    """r = [Phi; r_p] (k,) of ``object.constraint`` at an object pose (see
+    :func:`_object_transform` for the forms of `object_pose`; 002 eq. 12)."""
     from ..model import surface_function
 
     T = _object_transform(object_pose)
-    return float(surface_function(system)(T[:3, 3], T[:3, :3].ravel(order="F"))[0])
+    return np.asarray(surface_function(system)(T[:3, 3], T[:3, :3].ravel(order="F")), float).ravel()
+
+
+def surface_value(system: System, object_pose) -> float:
+    """Phi of ``object.constraint`` at an object pose: 0 on the surface."""
+    return float(surface_coordinates(system, object_pose)[0])
 
 
 def check_on_surface(system: System, object_pose, where: str = "simulate.object_pose") -> float:

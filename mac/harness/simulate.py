@@ -348,20 +348,21 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
                              "(use mac.design.RestToRest(..., order=r))")
         return rows
 
-    held = {"u": None}
+    u_acting = None  # an object on a surface: the torque acting when its force sensor reads
 
     def control(t, s_):
+        nonlocal u_acting
         rows = refs(t)
         ref = np.array([np.asarray(r, dtype=float) for r in rows[:rmax + 1]]).T   # (ny, rmax + 1)
         if constrained:
-            if held["u"] is None:
+            if u_acting is None:
                 # the first reading: the plant's force under the torque of a tick that reads
                 # f_nd(0) (the arms already holding the object), the law's state kept
                 st = controller.state
-                held["u"] = controller.step_x(t, plant.state(s_), ref, ref[-1, :1])
+                u_acting = controller.step_x(t, plant.state(s_), ref, ref[-1, :1])
                 controller.state = st
-            u_ = held["u"] = controller.step_x(t, plant.state(s_), ref, [plant.normal_force_state(s_, held["u"])])
-            return u_
+            u_acting = controller.step_x(t, plant.state(s_), ref, [plant.normal_force_state(s_, u_acting)])
+            return u_acting
         if nmeas:
             return controller.step_x(t, plant.state(s_), ref, plant.sensor(s_))
         return controller.step_x(t, plant.state(s_), ref)
@@ -476,6 +477,7 @@ def scenario_reference(system: System, q0: np.ndarray, order: int = 2) -> Refere
     from ..schema import CONSTRAINED
     if system.controller.formulation in CONSTRAINED:
         # the motion coordinates of the start pose, and f_n = 0 (its offset is the force's start)
+        from .plants import surface_coordinates
         y0 = np.r_[surface_coordinates(system, sim.object_pose)[1:], 0.0]
     elif system.controller.formulation == "closed_chain":
         y0 = np.asarray(sim.object_pose, dtype=float)
@@ -498,22 +500,6 @@ def scenario_reference(system: System, q0: np.ndarray, order: int = 2) -> Refere
     if order <= 2:
         return QuinticMove(y0, y0 + move, t0, tf)
     return RestToRest(y0, y0 + move, t0, tf, order=order)
-
-
-def surface_coordinates(system: System, pose) -> np.ndarray:
-    """r = [Phi; r_p] (k,) of an object pose (planar [x, y, yaw] or ZYX [x, y, z, yaw, pitch,
-    roll]) under ``object.constraint`` (:func:`mac.model.surface_function`)."""
-    from ..model import surface_function
-
-    p = np.asarray(pose, dtype=float)
-    if len(p) == 3:
-        p = np.array([p[0], p[1], 0.0, p[2], 0.0, 0.0])
-    a, b, c = p[3:]
-    Rz = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
-    Ry = np.array([[np.cos(b), 0, np.sin(b)], [0, 1, 0], [-np.sin(b), 0, np.cos(b)]])
-    Rx = np.array([[1, 0, 0], [0, np.cos(c), -np.sin(c)], [0, np.sin(c), np.cos(c)]])
-    R = Rz @ Ry @ Rx
-    return np.asarray(surface_function(system)(p[:3], R.ravel(order="F"))).ravel()
 
 
 def run_scenario(controller, system: System, perturbation: float | None = None, *,

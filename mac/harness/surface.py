@@ -18,8 +18,8 @@ import numpy as np
 
 from ..describe import System
 
-__all__ = ["SurfaceRun", "closed_chain_twin", "compare", "plot", "pose_reference", "summary_lines", "surface_run",
-           "switching"]
+__all__ = ["SurfaceRun", "closed_chain_twin", "compare", "figure", "plant_note", "plot", "pose_reference",
+           "summary_lines", "surface_run", "switching"]
 
 
 def closed_chain_twin(system: System) -> System:
@@ -51,17 +51,12 @@ class pose_reference:
     """
 
     def __init__(self, system: System, reference, pose0) -> None:
-        from ..model import surface_function
+        from ..model import pose_transform, surface_function
 
-        rho = surface_function(system)
         k = len(pose0)
         y, yd = ca.SX.sym("y", k), ca.SX.sym("yd", k)
-        p = ca.vertcat(y[0], y[1], 0) if k == 3 else y[:3]
-        a, b, c = (y[2], 0, 0) if k == 3 else (y[3], y[4], y[5])
-        Rz = ca.vertcat(ca.horzcat(ca.cos(a), -ca.sin(a), 0), ca.horzcat(ca.sin(a), ca.cos(a), 0), ca.horzcat(0, 0, 1))
-        Ry = ca.vertcat(ca.horzcat(ca.cos(b), 0, ca.sin(b)), ca.horzcat(0, 1, 0), ca.horzcat(-ca.sin(b), 0, ca.cos(b)))
-        Rx = ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, ca.cos(c), -ca.sin(c)), ca.horzcat(0, ca.sin(c), ca.cos(c)))
-        r = rho(p, ca.vec(ca.mtimes([Rz, Ry, Rx])))
+        p, R = pose_transform(y)
+        r = surface_function(system)(p, ca.vec(R))
         J = ca.jacobian(r, y)
         Jd = ca.jtimes(J, y, yd)
         self._f = ca.Function("pose", [y, yd], [r, J, Jd])
@@ -96,6 +91,7 @@ class SurfaceRun:
     r_p, r_pd : (K, k - 1)      the plant object's motion coordinates and their reference
     f_n, f_nd : (K,)             its normal force (N) and the reference
     tau : (K, nq)                the joint torques
+    q : (K, nq)                  the joint angles
     phi : (K,)                   the drift off the surface
     s : (K, k) or None           the switching functions (the sliding law's, recomputed)
     """
@@ -106,6 +102,7 @@ class SurfaceRun:
     f_n: np.ndarray
     f_nd: np.ndarray
     tau: np.ndarray
+    q: np.ndarray
     phi: np.ndarray
     s: np.ndarray | None = None
 
@@ -124,7 +121,7 @@ def surface_run(result, reference, system: System, name: str | None = None, s=No
     r_pd = np.array([np.asarray(r[0], float)[:k - 1] for r in rows])
     f_nd = np.array([float(np.asarray(r[0], float)[k - 1]) for r in rows])
     return SurfaceRun(name=name, t=result.t, r_p=result.r[:, 1:], r_pd=r_pd, f_n=result.normal_force[:, 0],
-                      f_nd=f_nd, tau=result.tau, phi=result.phi[:, 0], s=s)
+                      f_nd=f_nd, tau=result.tau, q=result.q, phi=result.phi[:, 0], s=s)
 
 
 def compare(system: System, workdir: str | Path, *, log=lambda m: None) -> tuple[SurfaceRun, SurfaceRun]:
@@ -144,9 +141,8 @@ def compare(system: System, workdir: str | Path, *, log=lambda m: None) -> tuple
     sliding = simulate(ctrl, system, ref, q0, **kw)
     twin = closed_chain_twin(system)
     exact = mac.compile(twin, workdir / twin.name, log=log)
-    # the twin runs on the same plant: the constrained system's, its outputs the object pose
-    plant_system = dataclasses.replace(twin, simulation=sim)
-    lin = simulate(exact, plant_system, pose_reference(system, ref, sim.object_pose), q0, **kw)
+    # the twin keeps the surface and the simulate block: the same plant, its outputs the pose
+    lin = simulate(exact, twin, pose_reference(system, ref, sim.object_pose), q0, **kw)
     return (surface_run(sliding, ref, system, s=switching(system, sliding, ref)),
             surface_run(lin, ref, system, "exact linearization (closed_chain)"))
 
@@ -168,6 +164,25 @@ def switching(system: System, result, reference) -> np.ndarray:
         out.append(np.array(res[i]).ravel())
         state = np.array(res[1]).ravel()
     return np.array(out)
+
+
+def figure(system: System, result, path=None, title: str = ""):
+    """002's figure set (:func:`plot`) of one :func:`mac.harness.simulate.simulate` run of
+    `system`'s sliding law, with its switching functions; `path` None: the figure."""
+    from .simulate import scenario_reference
+
+    ref = scenario_reference(system, result.q[0])
+    run = surface_run(result, ref, system, s=switching(system, result, ref))
+    return plot((run,), list(system.object.constraint.coordinates), path, title=title)
+
+
+def plant_note(system: System) -> str:
+    """"; the object 40 kg, the model's 20 kg" where ``simulate.plant.object`` gives the
+    plant another mass (for the run's headline), else ""."""
+    sim = system.simulation
+    if sim is None or sim.plant_object is None or sim.plant_object[0] is None:
+        return ""
+    return f"; the object {sim.plant_object[0]:g} kg, the model's {system.object.mass:g} kg"
 
 
 def summary_lines(runs: "tuple[SurfaceRun, ...]", names: "list[str]", after: float = 0.0) -> list[str]:

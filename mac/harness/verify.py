@@ -182,32 +182,17 @@ def surface_dynamics(fn, theta: np.ndarray, theta_d: np.ndarray, tau: np.ndarray
     return nu_dot, float(sol[k]), Jth @ nu_dot + dd0.ravel()
 
 
-def _pose_transform(y: np.ndarray):
-    """CasADi (p, R) of a pose vector y: planar [x, y, yaw] or [x, y, z, yaw, pitch, roll]."""
-    import casadi as ca
-
-    if y.numel() == 3:
-        p, e = ca.vertcat(y[0], y[1], 0), ca.vertcat(y[2], 0, 0)
-    else:
-        p, e = y[:3], y[3:]
-    c, s = ca.cos(e), ca.sin(e)
-    Rz = ca.vertcat(ca.horzcat(c[0], -s[0], 0), ca.horzcat(s[0], c[0], 0), ca.horzcat(0, 0, 1))
-    Ry = ca.vertcat(ca.horzcat(c[1], 0, s[1]), ca.horzcat(0, 1, 0), ca.horzcat(-s[1], 0, c[1]))
-    Rx = ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, c[2], -s[2]), ca.horzcat(0, s[2], c[2]))
-    return p, ca.mtimes([Rz, Ry, Rx])
-
-
 def project_to_surface(system: System, pose, iterations: int = 30, tol: float = 1e-14) -> np.ndarray:
     """The pose vector `pose` (planar [x, y, yaw] or [x, y, z, yaw, pitch, roll], m, rad) moved
     onto Phi = 0 by Newton steps along grad Phi in the pose coordinates,
     y <- y - Phi grad / |grad|^2.  ValueError when it does not reach |Phi| < `tol`."""
     import casadi as ca
 
-    from ..model import surface_function
+    from ..model import pose_transform, surface_function
 
     y = np.array(pose, dtype=float).ravel()
     ys = ca.SX.sym("y", y.size)
-    p, R = _pose_transform(ys)
+    p, R = pose_transform(ys)
     phi = surface_function(system)(p, ca.vec(R))[0]
     f = ca.Function("phi_grad", [ys], [phi, ca.gradient(phi, ys)])
     for _ in range(iterations):

@@ -30,7 +30,7 @@ import numpy as np
 
 from ..describe import System
 from ..model import Model
-from ..regressor import closed_chain_known, closed_chain_parameters, closed_chain_regressor
+from ..regressor import closed_chain_parameters, closed_chain_split
 from .base import DirectLaw
 from .constrained import (check_tick, conditioning, generalized_torque, output_doc, output_z, paper_order, sat,
                           start_inertia, surface_errors)
@@ -38,36 +38,30 @@ from .constrained import (check_tick, conditioning, generalized_torque, output_d
 __all__ = ["build"]
 
 
-def K_lam_f(g: dict) -> float:
-    """K_lambda of eq. 42: the force entry of sliding.lambda (the papers' order: first)."""
-    return float(g["lambda"][0])
-
-
 def build(system: System, model: Model, warn: Callable[[str], None] | None = None) -> DirectLaw:
     """The law of 003 eq. 38-42 in the measured joint state (see the module)."""
     opts = system.controller.options
     ad = opts.adaptation
     g = {key: paper_order(v) for key, v in opts.sliding.items()}
-    H = start_inertia(system, model)
-    if H is not None:
-        # K_d's share of the sliding motion (the adaptive term's linear zone depends on the
-        # state), and the force loop e(k+1) = -K_lambda e(k) - K_I T int(e): its roots
-        z = np.roots([1.0, K_lam_f(g) + float(ad["force_integral"]) * opts.period - 1.0, -K_lam_f(g)])
-        check_tick(system, H, g["R"][1:], float(np.abs(z).max()), "controller.sliding.R",
-                   "controller.sliding.lambda", warn)
     surf = surface_errors(system, model)
     cc, cm, k = model.closed_chain, surf.cm, surf.k
     lam, K_lam = ca.DM(g["lambda"][1:]), float(g["lambda"][0])
-    ref_vel = surf.rd[1:] - surf.ed_p
+    H = start_inertia(system, model, cm)
+    if H is not None:
+        # K_d's share of the sliding motion (the adaptive term's linear zone depends on the
+        # state), and the force loop e(k+1) = -K_lambda e(k) - K_I T int(e): its roots
+        z = np.roots([1.0, K_lam + float(ad["force_integral"]) * opts.period - 1.0, -K_lam])
+        check_tick(system, H, g["R"][1:], float(np.abs(z).max()), "controller.sliding.R",
+                   "controller.sliding.lambda", warn)
     s1 = surf.ed_p + lam * surf.e_p                                     # (003, eq. 38)
-    rr_d = ref_vel - lam * surf.e_p                                     # (eq. 36)
+    rr_d = surf.rd_pd - lam * surf.e_p                                  # (eq. 36)
     rr_dd = surf.rdd_pd - lam * surf.ed_p
-    L = ca.solve(cm.J_r, ca.vertcat(ca.DM.zeros(1, k - 1), ca.DM.eye(k - 1)))  # (eq. 29-30)
+    J_inv = ca.solve(cm.J_r, ca.SX.eye(k))  # one factorization for L and nu_r'
+    L = J_inv[:, 1:]                                                    # (eq. 29-30)
     nu_r = ca.mtimes(L, rr_d)
-    nud_r = ca.solve(cm.J_r, ca.vertcat(0, rr_dd) - ca.mtimes(cm.J_r_dot, nu_r))
+    nud_r = ca.mtimes(J_inv, ca.vertcat(0, rr_dd) - ca.mtimes(cm.J_r_dot, nu_r))
     th, thd = cc.theta, cc.theta_d
-    Y1 = closed_chain_regressor(system, model)(th, thd, nud_r, nu_r)  # (eq. 37)
-    known = closed_chain_known(system, model)(th, thd, nud_r, nu_r)
+    Y1, known = closed_chain_split(system, model)(th, thd, nud_r, nu_r)  # (eq. 37)
     Ls = ca.mtimes(L, s1)
     sigma = ca.mtimes(Y1.T, Ls)
     alpha0 = np.abs(closed_chain_parameters(system))
@@ -96,5 +90,5 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
                   "kg m^2): 10 per link, arms in file order, then the object's; then the force error's "
                   "integral (N s)",
         meas_doc="f_n, the measured normal force the object exerts on the surface (N, along +grad Phi)",
-        output_doc=output_doc(system), angles=np.zeros(k, dtype=int), cond=conditioning(cm.J_r),
+        output_doc=output_doc(system), cond=conditioning(cm.J_r),
         diagnostics={"s": s1, "e": ca.vertcat(surf.e_p, surf.e_f), "r": surf.r, "T": T, "sigma": sigma})

@@ -193,8 +193,6 @@ class DirectLaw:
         Values the Python reference reports per tick (switching functions, errors), in the
         same inputs.
     meas_doc, output_doc : str
-    angles : ndarray (NY,) of int
-        1 where an output is an angle.
     cond : SX (1,)
         A conditioning estimate of the systems the law solves (status SINGULAR below the
         singular threshold).
@@ -211,15 +209,12 @@ class DirectLaw:
     state_doc: str
     meas_doc: str
     output_doc: str
-    angles: np.ndarray
     cond: ca.SX = field(default_factory=lambda: ca.SX(1.0))
     diagnostics: dict = field(default_factory=dict)
 
     @property
     def ny(self) -> int:
         return len(self.relative_degree)
-
-    nv = ny
 
     @property
     def nu(self) -> int:

@@ -42,7 +42,7 @@ class Surface:
     nu : SX (k,)               the object twist
     r, rd : SX (k,)            r = [Phi; r_p] and r' = J_r nu
     e_p, ed_p : SX (k - 1,)    r_p - r_pd and its rate
-    rdd_pd : SX (k - 1,)       the reference's acceleration
+    rd_pd, rdd_pd : SX (k - 1,)  the reference's rate and acceleration
     f_n, f_nd, e_f : SX        the measured normal force, its reference, f_n - f_nd (N)
     cm : ConstrainedModel
     """
@@ -54,6 +54,7 @@ class Surface:
     rd: ca.SX
     e_p: ca.SX
     ed_p: ca.SX
+    rd_pd: ca.SX
     rdd_pd: ca.SX
     f_n: ca.SX
     f_nd: ca.SX
@@ -78,7 +79,8 @@ def surface_errors(system: System, model: Model, rmax: int = 2) -> Surface:
     r, rd = cm.rho, ca.mtimes(cm.J_r, cc.nu_)
     e_p, ed_p = r[1:] - R[:k - 1, 0], rd[1:] - R[:k - 1, 1]
     f_nd = R[k - 1, 0]
-    return Surface(x=x, ref=ref, meas=meas, nu=nu, r=r, rd=rd, e_p=e_p, ed_p=ed_p, rdd_pd=R[:k - 1, 2],
+    return Surface(x=x, ref=ref, meas=meas, nu=nu, r=r, rd=rd, e_p=e_p, ed_p=ed_p, rd_pd=R[:k - 1, 1],
+                   rdd_pd=R[:k - 1, 2],
                    f_n=meas[0], f_nd=f_nd, e_f=meas[0] - f_nd, cm=cm)
 
 
@@ -121,7 +123,7 @@ def conditioning(J: ca.SX) -> ca.SX:
     return ca.fabs(ca.det(J)) / prod
 
 
-def start_inertia(system: System, model: Model):
+def start_inertia(system: System, model: Model, cm: ConstrainedModel):
     """H_r = J_r^-T D J_r^-1 (k, k), the chain's inertia in r = [Phi; r_p] (002 eq. 18), at the
     closed start of ``simulate.object_pose``; None without one."""
     from ..model import closure
@@ -130,7 +132,6 @@ def start_inertia(system: System, model: Model):
     if sim is None or sim.object_pose is None:
         return None
     cc = model.closed_chain
-    cm = constrained_model(system, model)
     q = closure(system, sim.object_pose, sim.q0, model=model)
     D, J = (np.array(v) for v in ca.Function("h", [cc.theta], [cc.D, cm.J_r])(q))
     Ji = np.linalg.inv(J)
