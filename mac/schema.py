@@ -308,6 +308,10 @@ class Key:
         if self.default_text:
             return self.default_text
         if self.default is NO_DEFAULT:
+            # a mapping whose every key has a default defaults to them (controller.poles)
+            kids = self.children if self.kind == "mapping" and not self.required else ()
+            if kids and all(k.default is not NO_DEFAULT and not k.default_text for k in kids):
+                return "{" + ", ".join(f"{k.name}: {_yaml(k.default)}" for k in kids) + "}"
             return ""
         return _yaml(self.default)
 

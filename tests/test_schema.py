@@ -14,6 +14,7 @@ from typing import Any
 import pytest
 import yaml
 
+import mac
 from mac import schema
 from mac.describe import DescribeError, system_from_dict
 from mac.schema import NO_DEFAULT
@@ -300,3 +301,14 @@ def test_mac_schema_stays_light():
             "print(sorted(m for m in ('numpy', 'sympy', 'casadi') if m in sys.modules), file=sys.stderr)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0 and r.stderr.strip() == "[]", r.stderr
+
+
+def test_mac_explain_shows_a_mappings_default_as_its_keys_defaults(tmp_path):
+    """controller.poles absent means {zeta, omega_n} at their defaults: mac explain says so
+    (it printed '-'), with the values a system file without poles is loaded with."""
+    r = _mac("explain", "controller.poles")
+    default = next(line for line in r.stdout.splitlines() if line.startswith("  default:"))
+    p = tmp_path / "s.yaml"
+    p.write_text("name: demo\narms: [{name: arm, dh: puma560}]\n")
+    c = mac.load_system(p).controller
+    assert default == f"  default: {{zeta: {c.zeta:g}, omega_n: {c.omega_n:g}}}" == "  default: {zeta: 1, omega_n: 10}"
