@@ -317,6 +317,9 @@ def _build_files(outdir: Path, name: str, head: str) -> None:
         cm + f"# include this file from a Makefile: it defines {NAME}_SRCS, {NAME}_CFLAGS (the include\n"
         f"# path), {NAME}_OBJS and a rule for $({NAME}_BUILD)/lib{name}.a, built with your $(CC),\n"
         f"# $(CFLAGS) and $(AR).  Set {NAME}_BUILD (default build/{name}) before including it.\n"
+        f"# It leaves make's default goal as it found it: included at the top, the includer's\n"
+        f"# first target stays the one plain make builds.\n"
+        f"{NAME}_GOAL := $(.DEFAULT_GOAL)\n"
         f"{NAME}_DIR := $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))\n"
         f"{NAME}_BUILD ?= build/{name}\n"
         f"{NAME}_SRCS := $(addprefix $({NAME}_DIR)/,{srcs})\n"
@@ -326,7 +329,8 @@ def _build_files(outdir: Path, name: str, head: str) -> None:
         f"{NAME}_LIB := $({NAME}_BUILD)/lib{name}.a\n\n"
         f"$({NAME}_BUILD)/%.o: $({NAME}_DIR)/%.c $(wildcard $({NAME}_DIR)/*.h) $({NAME}_DIR)/mac_runtime.inc\n"
         f"\t@mkdir -p $(@D)\n\t$(CC) $(CFLAGS) $({NAME}_CFLAGS) -c $< -o $@\n\n"
-        f"$({NAME}_LIB): $({NAME}_OBJS)\n\t$(AR) rcs $@ $^\n")
+        f"$({NAME}_LIB): $({NAME}_OBJS)\n\t$(AR) rcs $@ $^\n\n"
+        f".DEFAULT_GOAL := $({NAME}_GOAL)\n")
 
 
 def _sizes(fs: Sequence[ca.Function]) -> dict[str, int]:

@@ -165,12 +165,14 @@ def _make_app(root: Path, tmp_path: Path) -> Path:
 
 
 def test_make_fragment_builds_the_static_libraries(pair, tmp_path):
-    """OUTDIR/c/<name>.mk: include it, link $(<NAME>_LIB)."""
+    """OUTDIR/c/<name>.mk: include it at the top, link $(<NAME>_LIB); plain make (no goal)
+    builds the includer's first target, the app, not the first library (the fragments leave
+    .DEFAULT_GOAL as they found it)."""
     root, puma, ur5c = pair
     app = _make_app(root, tmp_path)
     cc = " ".join(compiler_command())
     flags = " ".join(f for f in CFLAGS if f != "-std=c99")
-    r = subprocess.run(["make", "-C", str(app), "app", f"CC={cc}", f"CFLAGS={flags}"], capture_output=True, text=True)
+    r = subprocess.run(["make", "-C", str(app), f"CC={cc}", f"CFLAGS={flags}"], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "warning" not in r.stderr
     _check_output(subprocess.run([str(app / "app")], capture_output=True, text=True, check=True).stdout,

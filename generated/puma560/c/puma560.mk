@@ -3,6 +3,9 @@
 # include this file from a Makefile: it defines PUMA560_SRCS, PUMA560_CFLAGS (the include
 # path), PUMA560_OBJS and a rule for $(PUMA560_BUILD)/libpuma560.a, built with your $(CC),
 # $(CFLAGS) and $(AR).  Set PUMA560_BUILD (default build/puma560) before including it.
+# It leaves make's default goal as it found it: included at the top, the includer's
+# first target stays the one plain make builds.
+PUMA560_GOAL := $(.DEFAULT_GOAL)
 PUMA560_DIR := $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))
 PUMA560_BUILD ?= build/puma560
 PUMA560_SRCS := $(addprefix $(PUMA560_DIR)/,puma560_control.c puma560_runtime.c)
@@ -17,3 +20,5 @@ $(PUMA560_BUILD)/%.o: $(PUMA560_DIR)/%.c $(wildcard $(PUMA560_DIR)/*.h) $(PUMA56
 
 $(PUMA560_LIB): $(PUMA560_OBJS)
 	$(AR) rcs $@ $^
+
+.DEFAULT_GOAL := $(PUMA560_GOAL)

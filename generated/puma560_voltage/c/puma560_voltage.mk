@@ -3,6 +3,9 @@
 # include this file from a Makefile: it defines PUMA560_VOLTAGE_SRCS, PUMA560_VOLTAGE_CFLAGS (the include
 # path), PUMA560_VOLTAGE_OBJS and a rule for $(PUMA560_VOLTAGE_BUILD)/libpuma560_voltage.a, built with your $(CC),
 # $(CFLAGS) and $(AR).  Set PUMA560_VOLTAGE_BUILD (default build/puma560_voltage) before including it.
+# It leaves make's default goal as it found it: included at the top, the includer's
+# first target stays the one plain make builds.
+PUMA560_VOLTAGE_GOAL := $(.DEFAULT_GOAL)
 PUMA560_VOLTAGE_DIR := $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))
 PUMA560_VOLTAGE_BUILD ?= build/puma560_voltage
 PUMA560_VOLTAGE_SRCS := $(addprefix $(PUMA560_VOLTAGE_DIR)/,puma560_voltage_control.c puma560_voltage_runtime.c)
@@ -17,3 +20,5 @@ $(PUMA560_VOLTAGE_BUILD)/%.o: $(PUMA560_VOLTAGE_DIR)/%.c $(wildcard $(PUMA560_VO
 
 $(PUMA560_VOLTAGE_LIB): $(PUMA560_VOLTAGE_OBJS)
 	$(AR) rcs $@ $^
+
+.DEFAULT_GOAL := $(PUMA560_VOLTAGE_GOAL)

@@ -3,6 +3,9 @@
 # include this file from a Makefile: it defines UR5_SRCS, UR5_CFLAGS (the include
 # path), UR5_OBJS and a rule for $(UR5_BUILD)/libur5.a, built with your $(CC),
 # $(CFLAGS) and $(AR).  Set UR5_BUILD (default build/ur5) before including it.
+# It leaves make's default goal as it found it: included at the top, the includer's
+# first target stays the one plain make builds.
+UR5_GOAL := $(.DEFAULT_GOAL)
 UR5_DIR := $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))
 UR5_BUILD ?= build/ur5
 UR5_SRCS := $(addprefix $(UR5_DIR)/,ur5_control.c ur5_runtime.c)
@@ -17,3 +20,5 @@ $(UR5_BUILD)/%.o: $(UR5_DIR)/%.c $(wildcard $(UR5_DIR)/*.h) $(UR5_DIR)/mac_runti
 
 $(UR5_LIB): $(UR5_OBJS)
 	$(AR) rcs $@ $^
+
+.DEFAULT_GOAL := $(UR5_GOAL)

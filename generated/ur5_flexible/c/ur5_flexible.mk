@@ -3,6 +3,9 @@
 # include this file from a Makefile: it defines UR5_FLEXIBLE_SRCS, UR5_FLEXIBLE_CFLAGS (the include
 # path), UR5_FLEXIBLE_OBJS and a rule for $(UR5_FLEXIBLE_BUILD)/libur5_flexible.a, built with your $(CC),
 # $(CFLAGS) and $(AR).  Set UR5_FLEXIBLE_BUILD (default build/ur5_flexible) before including it.
+# It leaves make's default goal as it found it: included at the top, the includer's
+# first target stays the one plain make builds.
+UR5_FLEXIBLE_GOAL := $(.DEFAULT_GOAL)
 UR5_FLEXIBLE_DIR := $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))
 UR5_FLEXIBLE_BUILD ?= build/ur5_flexible
 UR5_FLEXIBLE_SRCS := $(addprefix $(UR5_FLEXIBLE_DIR)/,ur5_flexible_control.c ur5_flexible_runtime.c)
@@ -17,3 +20,5 @@ $(UR5_FLEXIBLE_BUILD)/%.o: $(UR5_FLEXIBLE_DIR)/%.c $(wildcard $(UR5_FLEXIBLE_DIR
 
 $(UR5_FLEXIBLE_LIB): $(UR5_FLEXIBLE_OBJS)
 	$(AR) rcs $@ $^
+
+.DEFAULT_GOAL := $(UR5_FLEXIBLE_GOAL)
