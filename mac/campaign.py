@@ -284,7 +284,9 @@ def _run(controller, sc: _Scenario, loop, params: dict) -> dict:
 
 
 def _loop(controller, sc: _Scenario):
-    """The compiled loop of `controller` on the scenario, or None where it does not cover it."""
+    """The compiled loop of `controller` on the scenario, or None where it does not cover it
+    or cannot be built here (each run's ``loop`` says which ran)."""
+    from .errors import MissingPrerequisite
     from .harness.fastsim import CompiledLoop
 
     sim = sc.system.simulation
@@ -292,6 +294,10 @@ def _loop(controller, sc: _Scenario):
         return CompiledLoop(controller, sc.system, sc.reference, sc.q0, sc.qd0, duration=sim.duration,
                             dt=sim.dt, rate=sim.rate)
     except NotImplementedError:
+        return None
+    except MissingPrerequisite as exc:
+        print(f"mac: the compiled loop cannot be built here ({exc}); the Python loop runs", file=sys.stderr,
+              flush=True)
         return None
 
 

@@ -187,12 +187,14 @@ def _simulate(args: argparse.Namespace) -> int:
         print(dataclasses.replace(choice, simulation=sim).describe(system))
     mode = "continuous control" if sim.rate is None else f"{sim.rate:g} Hz"
     runs = []  # every run's status, for the verdict
-    fast = not args.python_loop
+    from .harness.fastsim import choose_loop
+
+    fast, not_fast = choose_loop("python" if args.python_loop else args.loop)
 
     def loop_line(ctrl) -> str:
         from .harness.fastsim import fallback_reason
 
-        why = "--python-loop" if not fast else fallback_reason(ctrl, system)
+        why = not_fast if not fast else fallback_reason(ctrl, system)
         return ("loop: compiled (C++ on Pinocchio, mac.harness.fastsim)" if why is None
                 else f"loop: Python (mac.harness.simulate; {why})")
     if args.table and system.controller.formulation == "leader_follower":
@@ -383,6 +385,7 @@ def _campaign(args: argparse.Namespace) -> int:
 
 def _bench(args: argparse.Namespace) -> int:
     from .describe import load_system
+    from .errors import MissingPrerequisite
     from .harness.bench import bench
 
     _count(args, args.system[0], "--iterations", 1, 100_000_000)
@@ -393,7 +396,10 @@ def _bench(args: argparse.Namespace) -> int:
             print(python_call_bench(load_system(path), rnea=not args.no_reference).summary(), flush=True)
         return 0
     for path in args.system:
-        r = bench(load_system(path), iterations=args.iterations, anchor=not args.no_reference)
+        try:
+            r = bench(load_system(path), iterations=args.iterations, anchor=not args.no_reference)
+        except MissingPrerequisite as exc:
+            raise MissingPrerequisite(f"{exc} (or mac bench --no-reference: mac's tick alone)") from None
         print(r.summary(), flush=True)
     return 0
 
@@ -499,9 +505,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                    "angle errors and rates, torques, status events shaded")
     p.add_argument("--allow-singular", action="store_true",
                    help="exit 0 even when the controller damped or held the torque on some ticks")
-    p.add_argument("--python-loop", action="store_true",
-                   help="run the Python closed loop (mac.harness.simulate) instead of the compiled "
-                   "one (mac.harness.fastsim, used wherever it covers the system)")
+    p.add_argument("--loop", choices=("auto", "compiled", "python"), default="auto",
+                   help="the closed loop: compiled (C++ on Pinocchio, mac.harness.fastsim; built "
+                   "once, a few minutes), python (mac.harness.simulate), or auto (default): the "
+                   "compiled one once it is built, else the Python one while it is built in the "
+                   "background (MAC_BACKGROUND_BUILD=0: not)")
+    p.add_argument("--python-loop", action="store_true", help="the same as --loop python")
     p.set_defaults(run=_simulate)
     p = sub.add_parser("bench", help="per-tick time of <name>_step in C beside the Pinocchio reference")
     p.add_argument("system", nargs="+", help="system file(s) (YAML)")
@@ -622,12 +631,12 @@ def _install_interrupt_handler():
 
 def _run(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> int:
     """Parse and run one command; bad input, build errors and bugs end in one line."""
-    from .errors import BuildError, DescribeError  # light: no NumPy or SymPy before parsing
+    from .errors import BuildError, DescribeError, MissingPrerequisite  # light: no NumPy or SymPy before parsing
 
     try:
         args = parser.parse_args(argv)
         return args.run(args)
-    except DescribeError as exc:
+    except (DescribeError, MissingPrerequisite) as exc:
         print(f"mac: error: {exc}", file=sys.stderr)
         return 2
     except BuildError as exc:

@@ -8,7 +8,7 @@ import os
 from pathlib import Path
 from typing import Sequence
 
-__all__ = ["BuildError", "DescribeError"]
+__all__ = ["BuildError", "DescribeError", "MissingPrerequisite"]
 
 
 class DescribeError(ValueError):
@@ -45,3 +45,9 @@ class BuildError(RuntimeError):
     def __init__(self, command: Sequence[str], folder: Path, stderr: str, note: str = "") -> None:
         self.command, self.folder, self.stderr = list(command), Path(folder), stderr
         super().__init__(f"build failed in {folder}{note}:\n$ {' '.join(map(str, command))}\n{stderr}")
+
+
+class MissingPrerequisite(RuntimeError):
+    """An optional feature's prerequisite (a package, a compiler, a toolchain) is not
+    installed: the message says what is missing and gives the exact install line (the
+    command line reports it as bad set-up, exit 2, not as an internal error)."""

@@ -644,6 +644,9 @@ def _paper_section(ctx: _Context) -> str:
     sim = s.simulation
     errors = tuple(sim.table)
     runs: dict[bool, dict[float, Any]] = {True: {}, False: {}}
+    from .harness.fastsim import choose_loop
+
+    fast, not_fast = choose_loop()
     t = time.perf_counter()
     for lq_on in (True, False):
         if lq_on:
@@ -654,13 +657,10 @@ def _paper_section(ctx: _Context) -> str:
             compile_stages(sys_i, ctx.outdir.with_name(ctx.outdir.name + "_nolq"), log=lambda m: None)
             ctrl = Controller(ctx.outdir.with_name(ctx.outdir.name + "_nolq"))
         for p in errors:
-            runs[lq_on][p] = _scenario(ctx, ctrl, sys_i, p, fast=True)
+            runs[lq_on][p] = _scenario(ctx, ctrl, sys_i, p, fast=fast)
     wall = time.perf_counter() - t
-    try:
-        from .harness.fastsim import simulate_fast  # noqa: F401 (which loop ran)
-        loop = "the compiled loop of mac.harness.fastsim"
-    except ImportError:
-        loop = "the Python loop of mac.harness.simulate"
+    loop = ("the compiled loop of mac.harness.fastsim" if fast
+            else f"the Python loop of mac.harness.simulate ({not_fast})")
     rows = []
     f = lambda x: f"{x:.3g}"
     for p in errors:

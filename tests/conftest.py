@@ -1,6 +1,8 @@
 """Shared fixtures: example-robot-data URDFs and small system files written on the fly."""
 from __future__ import annotations
 
+import os
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +12,26 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
 ERD = "package://example-robot-data/robots"
+
+
+def pytest_configure(config):
+    """The C++ builds of the harness (minutes each on a cold cache) report past pytest's
+    capture, on the terminal or CI log (an xdist worker's stderr is the session's), so a
+    first run does not show only dots while they compile; ``mac simulate`` run by a test
+    starts no detached background build."""
+    from mac.harness import cppbuild
+
+    os.environ.setdefault("MAC_BACKGROUND_BUILD", "0")
+    capman = config.pluginmanager.getplugin("capturemanager")
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "")
+
+    def report(message: str) -> None:
+        with capman.global_and_fixture_disabled():
+            sys.stderr.write(f"\n{'[' + worker + '] ' if worker else ''}{message}\n")
+            sys.stderr.flush()
+
+    if capman is not None:
+        cppbuild.REPORTER[0] = report
 
 
 def no_lq(system):

@@ -17,16 +17,10 @@ valgrind is installed (repeatable, unlike times).
 """
 from __future__ import annotations
 
-import fcntl
-import hashlib
 import os
-import platform
 import re
-import shlex
 import shutil
 import subprocess
-import sys
-import sysconfig
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -40,6 +34,7 @@ from ..emit import CSRC
 from ..laws import formulation
 from ..model import euler_zyx, output_layout
 from ..schema import NULL_DAMPING
+from .cppbuild import BuildFailed, cache_root, cached_build, reference_command  # noqa: F401 (re-exported)
 
 __all__ = ["BenchResult", "ReferenceUnavailable", "bench", "cached_build", "reference_binary", "reference_torques",
            "write_reference_config", "write_urdf"]
@@ -111,97 +106,12 @@ def write_urdf(arm: Arm, path: Path) -> str:
 
 
 class ReferenceUnavailable(RuntimeError):
-    """The Pinocchio reference cannot be built or run here (the message says why)."""
+    """The Pinocchio reference cannot be built or run here (the message says why; a missing
+    prerequisite is :class:`mac.errors.MissingPrerequisite`, with its install line)."""
 
 
-def _cmeel_prefix() -> Path:
-    """The ``cmeel.prefix`` folder of the ``pin`` wheel (headers in include/, libraries in lib/)."""
-    try:
-        import pinocchio
-        for p in Path(pinocchio.__file__).resolve().parents:
-            if p.name == "cmeel.prefix":
-                return p
-    except ImportError:
-        pass
-    return Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix"
-
-
-def reference_command(prefix: Path | None = None) -> list[str]:
-    """The C++ compile command of the reference, before the source and ``-o``: the flags of
-    the controller's bench build (``-O3 -march=native``) on the headers of the ``pin`` wheel
-    (Pinocchio, Boost) and of ``cmeel-eigen``; header-only, nothing is linked.
-
-    (Pinocchio's C++ URDF parser is not linked in: the wheel's ``libpinocchio_parsers`` is
-    built for baseline x86-64, and a model it fills is not laid out as this program's
-    ``-march=native`` one: it crashes freeing it.  The arm comes as the joints of Pinocchio's
-    Python parse of the same URDF instead, :func:`write_reference_config`.)
-
-    Raises
-    ------
-    ReferenceUnavailable
-        A header is missing (``python -m pip install '.[bench]'`` in the repository brings them).
-    """
-    prefix = prefix or _cmeel_prefix()
-    inc = prefix / "include"
-    need = {"pin": inc / "pinocchio" / "algorithm" / "crba.hpp", "cmeel-eigen": inc / "eigen3" / "Eigen" / "Core"}
-    missing = [f"{path} (package {pkg})" for pkg, path in need.items() if not path.exists()]
-    if missing:
-        raise ReferenceUnavailable("missing " + ", ".join(missing)
-                                   + ": python -m pip install '.[bench]' in the mac repository installs them (pin, cmeel-eigen)")
-    cxx = shlex.split(os.environ.get("CXX", "")) or [shutil.which("c++") or shutil.which("g++") or "g++"]
-    return [*cxx, "-std=c++17", "-O3", "-march=native", "-DNDEBUG", "-w",
-            "-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
-            "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12",
-            f"-I{inc}", f"-I{inc / 'eigen3'}"]
-
-
-def _compiler_key(cmd: list[str]) -> str:
-    """Hash of the command, the compiler and what -march=native means here."""
-    h = hashlib.sha256("\0".join(cmd).encode())
-    for probe in (["--version"], ["-march=native", "-Q", "--help=target"]):
-        try:
-            r = subprocess.run([cmd[0], *probe], capture_output=True, text=True)
-            h.update(r.stdout.encode())
-        except OSError as exc:
-            raise ReferenceUnavailable(f"no C++ compiler ({cmd[0]}: {exc}); install g++ or set CXX") from None
-    h.update(platform.machine().encode())
-    return h.hexdigest()
-
-
-def cached_build(kind: str, filename: str, sources: list[Path], cmd: list[str], link: list[str] = (), *,
-                 note=None, error: type[Exception] = RuntimeError) -> Path:
-    """``cmd SOURCE -o OUT link`` (SOURCE = ``sources[0]``; the rest, headers, are hashed too)
-    built once into ``cache_root()/KIND-<hash>/FILENAME``, the hash covering the sources, the
-    command and the compiler; concurrent first uses wait for one build (``flock``).  The build
-    takes minutes: `note` (default: a line on stderr) is told.  A failed build raises `error`."""
-    h = hashlib.sha256()
-    for src in sources:
-        h.update(src.read_bytes())
-    h.update(_compiler_key([*cmd, *link]).encode())
-    root = cache_root()
-    folder = root / f"{kind}-{h.hexdigest()[:16]}"
-    out = folder / filename
-    if out.is_file():
-        return out
-    folder.mkdir(parents=True, exist_ok=True)
-    with open(root / f"{folder.name}.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        if out.is_file():  # built by whoever held the lock
-            return out
-        (note or (lambda m: print(m, file=sys.stderr, flush=True)))(
-            f"mac: building {sources[0].name} (a few minutes, once; cached in {folder})")
-        tmp = folder / f".{filename}.{os.getpid()}"
-        r = subprocess.run([*cmd, str(sources[0]), "-o", str(tmp), *link], capture_output=True, text=True)
-        if r.returncode != 0:
-            tmp.unlink(missing_ok=True)
-            raise error(f"{sources[0].name} did not compile ({cmd[0]}): " + (r.stderr or r.stdout).strip()[-1500:])
-        os.replace(tmp, out)
-    return out
-
-
-def cache_root() -> Path:
-    """mac's cache of built C++ programs: ``$XDG_CACHE_HOME/mac`` (``~/.cache/mac``)."""
-    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "mac"
+class _ReferenceFailed(ReferenceUnavailable, BuildFailed):
+    """The reference did not compile."""
 
 
 def reference_binary(*, note=None) -> Path:
@@ -222,7 +132,7 @@ def reference_binary(*, note=None) -> Path:
             raise ReferenceUnavailable(f"MAC_REFERENCE={exe} is not an executable")
         return exe
     return cached_build("reference", "mac_reference", [REFERENCE_SOURCE], reference_command(), note=note,
-                        error=ReferenceUnavailable)
+                        error=_ReferenceFailed, label="the benchmark's Pinocchio reference")
 
 
 def _row(x) -> str:

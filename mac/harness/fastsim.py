@@ -3,7 +3,7 @@
 the records) in C++ on Pinocchio's headers, one call per run.
 
 The C++ (``csrc/fastsim/mac_fastsim.cpp``) does not depend on the controller: it is built
-once on the ``pin`` wheel's headers (:func:`mac.harness.bench.reference_command`'s flags) and
+once on the ``pin`` wheel's headers (:func:`mac.harness.cppbuild.reference_command`'s flags) and
 cached in ``$XDG_CACHE_HOME/mac/fastsim-<hash>/`` like the reference; the controller's C
 (``OUTDIR/c``) is compiled into a library of its own (cached in ``OUTDIR/lib``) and the loop
 calls its ``<name>_init`` / ``<name>_step_x`` through function pointers.  The plant's
@@ -53,8 +53,9 @@ from .simulate import SimResult, leader_rows, output_names, simulate, tick_sched
 
 _CHAINS = (ClosedChainPlant, FlexibleClosedChainPlant)
 
-__all__ = ["FASTSIM_SOURCE", "PLANTGEN_SOURCE", "CompiledLoop", "dynamics_library", "fallback_reason",
-           "fastsim_library", "plantgen_program", "simulate_fast"]
+__all__ = ["FASTSIM_SOURCE", "PLANTGEN_SOURCE", "CompiledLoop", "build_in_background", "choose_loop",
+           "dynamics_library", "fallback_reason", "fastsim_library", "plantgen_program", "programs_built",
+           "simulate_fast"]
 
 FASTSIM_SOURCE = CSRC / "fastsim" / "mac_fastsim.cpp"
 PLANTGEN_SOURCE = CSRC / "fastsim" / "mac_plantgen.cpp"
@@ -67,21 +68,43 @@ _LOADED: dict[str, ctypes.CDLL] = {}
 _BUILT: dict[str, Path] = {}
 
 
+def _fastsim_build() -> tuple:
+    """cached_build's arguments for the compiled loop's library."""
+    from .cppbuild import reference_command
+
+    cmd = reference_command() + ["-fPIC", "-shared", "-fvisibility=hidden", "-Wl,-Bsymbolic"]
+    return "fastsim", "mac_fastsim.so", [FASTSIM_SOURCE, PLANT_MODEL_HEADER], cmd, ()
+
+
+def _plantgen_build() -> tuple:
+    """cached_build's arguments for mac_plantgen (Raises RuntimeError: no casadi headers)."""
+    import casadi
+
+    from .cppbuild import reference_command
+
+    lib = Path(casadi.__file__).parent
+    if not (lib / "include" / "casadi" / "casadi.hpp").is_file():
+        raise RuntimeError(f"the casadi wheel has no C++ headers ({lib / 'include'}): no generated plant dynamics")
+    cmd = reference_command() + [f"-I{lib / 'include'}"]
+    return ("plantgen", "mac_plantgen", [PLANTGEN_SOURCE, PLANT_MODEL_HEADER], cmd,
+            (f"-L{lib}", "-lcasadi", f"-Wl,-rpath,{lib}"))
+
+
 def fastsim_library(*, note=None) -> Path:
-    """The compiled loop, built on first use (a few minutes) and cached; ``$MAC_FASTSIM``
-    names a prebuilt one."""
-    from .bench import cached_build, reference_command
+    """The compiled loop, built on first use (a few minutes, reported on stderr) and cached;
+    ``$MAC_FASTSIM`` names a prebuilt one."""
+    from .cppbuild import cached_build
 
     if os.environ.get("MAC_FASTSIM"):
         return Path(os.environ["MAC_FASTSIM"])
-    if "library" not in _BUILT:  # the key probes the compiler (two subprocesses): once per process
-        cmd = reference_command() + ["-fPIC", "-shared", "-fvisibility=hidden", "-Wl,-Bsymbolic"]
-        _BUILT["library"] = cached_build("fastsim", "mac_fastsim.so", [FASTSIM_SOURCE, PLANT_MODEL_HEADER], cmd,
-                                         note=note)
+    if "library" not in _BUILT:
+        kind, filename, sources, cmd, link = _fastsim_build()
+        _BUILT["library"] = cached_build(kind, filename, sources, cmd, link, note=note,
+                                         label="the compiled closed loop")
     return _BUILT["library"]
 
 
-def _build_programs(dynamics: str) -> Path:
+def _build_programs(dynamics: str, note=None) -> Path:
     """fastsim_library(), with mac_plantgen compiled beside it on first use when the loop will
     need it (two C++ builds of minutes each, on two cores at once); returns the loop's library."""
     import threading
@@ -90,13 +113,13 @@ def _build_programs(dynamics: str) -> Path:
     if dynamics == "generated" and "plantgen" not in _BUILT and not os.environ.get("MAC_PLANTGEN"):
         def build():
             try:
-                plantgen_program()
+                plantgen_program(note=note)
             except Exception:  # said again, and handled, where the loop asks for it
                 pass
         pending = threading.Thread(target=build, daemon=True)
         pending.start()
     try:
-        return fastsim_library()
+        return fastsim_library(note=note)
     finally:
         if pending is not None:
             pending.join()
@@ -107,20 +130,120 @@ def plantgen_program(*, note=None) -> Path:
     ``casadi::SX`` and written out as C by CasADi's code generator, built on first use (a few
     minutes, on the ``pin`` and ``casadi`` wheels' headers, linked to the ``casadi`` wheel's
     ``libcasadi``) and cached; ``$MAC_PLANTGEN`` names a prebuilt one."""
-    import casadi
-
-    from .bench import cached_build, reference_command
+    from .cppbuild import cached_build
 
     if os.environ.get("MAC_PLANTGEN"):
         return Path(os.environ["MAC_PLANTGEN"])
     if "plantgen" not in _BUILT:
-        lib = Path(casadi.__file__).parent
-        if not (lib / "include" / "casadi" / "casadi.hpp").is_file():
-            raise RuntimeError(f"the casadi wheel has no C++ headers ({lib / 'include'}): no generated plant dynamics")
-        cmd = reference_command() + [f"-I{lib / 'include'}"]
-        _BUILT["plantgen"] = cached_build("plantgen", "mac_plantgen", [PLANTGEN_SOURCE, PLANT_MODEL_HEADER], cmd,
-                                          [f"-L{lib}", "-lcasadi", f"-Wl,-rpath,{lib}"], note=note)
+        kind, filename, sources, cmd, link = _plantgen_build()
+        _BUILT["plantgen"] = cached_build(kind, filename, sources, cmd, link, note=note,
+                                          label="the plant-dynamics generator")
     return _BUILT["plantgen"]
+
+
+def programs_built() -> bool:
+    """Whether the compiled loop's C++ programs (its library and the plant-dynamics generator)
+    are built, without building them.
+
+    Raises
+    ------
+    mac.errors.MissingPrerequisite
+        They cannot be built here (Eigen's headers, a C++ compiler); the message says how to
+        install what is missing.
+    """
+    from .cppbuild import cached_path
+
+    builds = []
+    if not os.environ.get("MAC_FASTSIM"):
+        builds.append(_fastsim_build())
+    if not os.environ.get("MAC_PLANTGEN"):
+        try:
+            builds.append(_plantgen_build())
+        except RuntimeError:  # no casadi headers: the loop runs Pinocchio's templates
+            pass
+    return all(cached_path(k, f, s, c, l).is_file() for k, f, s, c, l in builds)
+
+
+def build_in_background() -> tuple[bool, Path]:
+    """Start building the compiled loop's programs in a detached, niced process
+    (``python -m mac.harness.fastsim --build``) unless one already is; returns (whether this
+    call started it, the build's log)."""
+    import fcntl
+
+    from .cppbuild import cache_root
+
+    root = cache_root()
+    root.mkdir(parents=True, exist_ok=True)
+    log = root / "build.log"
+    with open(root / "background.lock", "w") as f:
+        try:  # the builder holds this lock while it runs
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return False, log
+    with open(log, "a") as out:
+        subprocess.Popen([sys.executable, "-m", "mac.harness.fastsim", "--build"], stdin=subprocess.DEVNULL,
+                         stdout=out, stderr=subprocess.STDOUT, start_new_session=True, close_fds=True)
+    return True, log
+
+
+def choose_loop(loop: str = "auto") -> tuple[bool, str | None]:
+    """Which closed loop a one-off run (``mac simulate``, ``mac report``) takes: (True, None)
+    for the compiled one, else (False, why not).  ``auto`` takes the compiled loop once its
+    C++ programs are built and otherwise the Python loop (seconds, not the build's minutes),
+    starting the build in the background for the next runs; ``compiled`` builds them now
+    (reported on stderr); ``python`` never.
+
+    Raises
+    ------
+    mac.errors.MissingPrerequisite
+        ``compiled`` where they cannot be built (the message has the install line).
+    """
+    from ..errors import MissingPrerequisite
+
+    if loop == "python":
+        return False, "--loop python"
+    try:
+        built = programs_built()
+    except MissingPrerequisite as exc:
+        if loop == "compiled":
+            raise
+        return False, f"the compiled loop cannot be built here: {exc}"
+    if built or loop == "compiled":
+        return True, None
+    if os.environ.get("MAC_BACKGROUND_BUILD", "1") == "0":
+        return False, "the compiled loop is not built yet: --loop compiled builds it, a few minutes once"
+    started, log = build_in_background()
+    return False, (f"the compiled loop is {'now ' if started else ''}being built in the background for the "
+                   f"next runs, a few minutes once; log {log}")
+
+
+def _main(argv=None) -> int:
+    """``python -m mac.harness.fastsim --build``: build the compiled loop's programs (what
+    :func:`build_in_background` runs), at low priority, holding ``background.lock``."""
+    import argparse
+    import fcntl
+
+    from .cppbuild import cache_root
+
+    ap = argparse.ArgumentParser(prog="python -m mac.harness.fastsim", description=_main.__doc__.splitlines()[0])
+    ap.add_argument("--build", action="store_true", help="build the compiled loop's C++ programs")
+    if not ap.parse_args(argv).build:
+        ap.print_help()
+        return 0
+    os.nice(10)  # a background build should not slow the user's foreground work
+    root = cache_root()
+    root.mkdir(parents=True, exist_ok=True)
+    with open(root / "background.lock", "w") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            print("mac: another background build is running", flush=True)
+            return 0
+        t0 = time.monotonic()
+        print(f"mac: {time.strftime('%Y-%m-%d %H:%M:%S')} building the compiled loop (pid {os.getpid()})", flush=True)
+        _build_programs("generated")
+        print(f"mac: the compiled loop is built ({time.monotonic() - t0:.0f} s)", flush=True)
+    return 0
 
 
 def dynamics_library(plant, system, *, note=None) -> Path | None:
@@ -142,23 +265,32 @@ def dynamics_library(plant, system, *, note=None) -> Path | None:
     key = h.hexdigest()[:16]
     if key in _BUILT:
         return _BUILT[key]
-    from .bench import cache_root
+    from .cppbuild import cache_root
 
     folder = cache_root() / f"plant-{key}"
     out = folder / "aba.so"
     if not out.is_file():
+        from .cppbuild import REPORTER, run_reported
+
+        say = note or REPORTER[0]
         folder.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(dir=folder))
+        t0 = time.monotonic()
+        what = f"building the plant's dynamics ({', '.join(a.name for a in system.arms)}: Pinocchio's aba as C)"
+        say(f"mac: {what}: once per arm structure; cached in {folder}")
         try:
             (tmp / "cfg.bin").write_bytes(_plant_config(plant, system).tobytes())
             r = subprocess.run([str(gen), "cfg.bin", "aba.c", "mac_plant"], cwd=tmp, capture_output=True, text=True)
             if r.returncode != 0:
                 raise RuntimeError((r.stderr or r.stdout).strip()[-1500:])
-            run_compiler([*compiler_command(), "-O3", "-march=native", "-fPIC", "-shared", "-o", "aba.so", "aba.c",
-                          "-lm"], tmp)
+            cmd = [*compiler_command(), "-O3", "-march=native", "-fPIC", "-shared", "-o", "aba.so", "aba.c", "-lm"]
+            r = run_reported(cmd, what, cwd=tmp, note=note)
+            if r.returncode != 0:
+                run_compiler(cmd, tmp)  # again, for its BuildError (command, folder, stderr)
             _check_generated(tmp / "aba.so", plant)
             os.replace(tmp / "aba.c", folder / "aba.c")  # kept beside it, to read
             os.replace(tmp / "aba.so", out)
+            say(f"mac: built the plant's dynamics in {time.monotonic() - t0:.0f} s")
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
     _BUILT[key] = out
@@ -598,3 +730,7 @@ class CompiledLoop:
                         state_names=tuple(plant.state_names), **extra)
         res.loop_seconds = t_loop  # the C++ call alone (benchmarks/closed_loop_speed.py)
         return res
+
+
+if __name__ == "__main__":
+    sys.exit(_main())
