@@ -266,17 +266,20 @@ def _simulate(args: argparse.Namespace) -> int:
         print("\n".join(report(r, system)))
         print(loop_line(ctrl))
         if args.plot and r.normal_force is not None:
-            # an object on a surface: 002's figures (motion, force, their errors, s, torques)
+            # an object on a surface: 002's figures (motion, force, their errors, s, 003's estimates, torques)
+            from .harness.plots import panels
             from .harness.surface import figure
 
-            figure(system, r, args.plot, title=f"{system.name}: {r.t[-1]:g} s at {mode}")
-            print(f"wrote {args.plot} (002's Figs. 3-10: {', '.join(system.object.constraint.coordinates)}, "
-                  "their errors, f_n, its error, s, each arm's torques)")
+            axes = panels(figure(system, r, args.plot, title=f"{system.name}: {r.t[-1]:g} s at {mode}{motors}",
+                                 perturbation=p))
+            print(f"wrote {args.plot} (002's Figs. 3-10, {len(axes)} panels: "
+                  f"{', '.join(a.get_ylabel() for a in axes)})")
         elif args.plot:
+            from .harness.plots import panels
             from .harness.simulate import plot
 
-            fig = plot(r, args.plot, title=f"{system.name}: {r.t[-1]:g} s at {mode}, plant x {1 + p:g}")
-            print(f"wrote {args.plot} ({len(fig.axes)} panels: {', '.join(a.get_ylabel() for a in fig.axes)})")
+            axes = panels(plot(r, args.plot, title=f"{system.name}: {r.t[-1]:g} s at {mode}, plant x {1 + p:g}"))
+            print(f"wrote {args.plot} ({len(axes)} panels: {', '.join(a.get_ylabel() for a in axes)})")
     _, degraded = status_summary(np.concatenate(runs))
     if degraded and not args.allow_singular:
         print("mac: the controller did not apply its exact law on every tick (damped, held or "

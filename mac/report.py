@@ -606,11 +606,14 @@ def _simulate_section(ctx: _Context) -> str:
     text, degraded = status_summary(r.status, "the sliding-mode law" if surface_run else "the exact linearizing law")
     ctx.verdicts.append("closed loop: " + ("left the exact law on some ticks: " if degraded else "") + text)
     ctx.ok &= not degraded
+    # the figures of mac simulate --plot (mac.harness.plots: one layout per law family)
     if surface_run:
-        fig = figure(s, r, title=f"{s.name}: {r.t[-1]:g} s at {mode} (002's Figs. 3-10)")
+        fig = figure(s, r, title=f"{s.name}: {r.t[-1]:g} s at {mode}{motors} (002's Figs. 3-10)", perturbation=p)
     else:
         fig = plot(r, None, title=f"{s.name}: {r.t[-1]:g} s at {mode}, plant x {1 + p:g}")
-    panels = ", ".join(a.get_ylabel() for a in fig.axes)
+    from .harness.plots import CLIP_NOTE, panels as axes
+
+    panels = ", ".join(a.get_ylabel() for a in axes(fig))
     parts = []
     if note:
         parts.append(_p(note, "note"))
@@ -620,8 +623,12 @@ def _simulate_section(ctx: _Context) -> str:
                     + "). Errors are measured with Pinocchio's kinematics, independently of the controller."))
     parts.append(_pre(head + "\n" + "\n".join(report(r, s))))
     parts.append(ctx.img(fig, f"closed-loop response of {s.name}"))
-    parts.append(_p(f"Panels: {panels}. Dashed lines are the reference; shaded intervals are ticks "
-                    "with a status bit set (orange SINGULAR, red HELD / NONFINITE, purple SATURATED).", "note"))
+    parts.append(_p(f"Panels: {panels}. Dashed lines are the references; "
+                    + (f"the grey span is simulate.window ({r.window[0]:g}-{r.window[1]:g} s, where the max errors "
+                       "are taken); " if r.window is not None else "")
+                    + "coloured spans are ticks with a status bit set (orange SINGULAR, red HELD / NONFINITE, purple "
+                    "SATURATED); a panel whose start transient would squash the rest is clipped and says so ('"
+                    + CLIP_NOTE.replace("{:g}", "t0") + "').", "note"))
     return "".join(parts)
 
 

@@ -15,6 +15,7 @@ from mac.cli import _outdir, main
 from mac.harness.paper import is_paper_system
 from mac.harness.simulate import (DEFAULT_CONDITIONING, choose_default, conditioning,
                                   default_simulation, plot, run_scenario, status_summary)
+from mac.harness.plots import panels
 
 from conftest import EXAMPLES
 
@@ -155,22 +156,24 @@ def test_plot_panels_names_and_status_spans(tmp_path):
     ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
     r = run_scenario(ctrl, system)
     fig = plot(r, tmp_path / "p.png", title="singular")
-    assert [a.get_ylabel() for a in fig.axes] == [
+    axes = panels(fig)  # (the figure's last axes is the key of the shaded spans)
+    assert [a.get_ylabel() for a in axes] == [
         "position y, y_d (m)", "position error (mm)", "position rate error (mm/s)",
         "angles y, y_d (rad)", "angle error (mrad)", "angle rate error (mrad/s)", "joint torque (N m)"]
-    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    labels = [t.get_text() for t in axes[0].get_legend().get_texts()]
     assert labels == ["x", "y", "z", "x ref", "y ref", "z ref"]
-    assert [t.get_text() for t in fig.axes[4].get_legend().get_texts()] == ["yaw", "pitch", "roll"]
-    assert "elbow_joint" in [t.get_text() for t in fig.axes[6].get_legend().get_texts()]
-    # every tick SINGULAR: one shaded span over the run in every panel, and its legend
-    for ax in fig.axes:
-        assert len(ax.patches) == 1
+    assert [t.get_text() for t in axes[4].get_legend().get_texts()] == ["yaw", "pitch", "roll"]
+    assert "elbow_joint" in [t.get_text() for t in axes[6].get_legend().get_texts()]
+    # every tick SINGULAR: one shaded span over the run in every panel, and its key
+    for ax in axes:
+        assert len(ax.patches) == 1 and ax.patches[0].get_gid() == "status"
         x0, x1 = ax.patches[0].get_x(), ax.patches[0].get_x() + ax.patches[0].get_width()
         assert x0 == 0.0 and x1 == pytest.approx(0.201)
-    assert "SINGULAR (damped)" in [t.get_text() for t in fig.legends[0].get_texts()]
+    key = [a for a in fig.axes if a not in axes]
+    assert "status SINGULAR (damped)" in [t.get_text() for t in key[0].get_legend().get_texts()]
     assert (tmp_path / "p.png").stat().st_size > 10_000
     # the y panel's angles are continuous (y_d + the wrapped error), not atan2's +-pi jumps
-    yaw = fig.axes[3].get_lines()[0].get_ydata()
+    yaw = axes[3].get_lines()[0].get_ydata()
     assert np.abs(np.diff(yaw)).max() < 0.01
 
 
@@ -187,7 +190,9 @@ def test_closed_chain_report_per_arm(tmp_path, capsys):
         assert " N, m = [" in line and " N m" in line and "commanded, object frame" in line
         f = np.array(line.split("f = [")[1].split("]")[0].split(", "), float)
         assert np.abs(f).max() < 1e-4  # N; commanded 0, measured 4.9e-6 (a 0.2 s move)
-    assert "(7 panels: position y, y_d (m)" in out
+    assert ("(10 panels: object position y, y_d (m), object position error (mm), object position rate error "
+            "(mm/s), object angles y, y_d (rad), ") in out
+    assert "internal force (N), internal moment (N m), left joint torque (N m), right joint torque (N m))" in out
 
 
 def test_table_has_paper_columns_only_for_the_paper_system(tmp_path, capsys):

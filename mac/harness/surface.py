@@ -18,8 +18,8 @@ import numpy as np
 
 from ..describe import System
 
-__all__ = ["SurfaceRun", "closed_chain_twin", "compare", "figure", "plant_note", "plot", "pose_reference",
-           "summary_lines", "surface_run", "switching"]
+__all__ = ["SurfaceRun", "closed_chain_twin", "compare", "estimates", "figure", "plant_note", "plot",
+           "pose_reference", "summary_lines", "surface_run", "switching"]
 
 
 def closed_chain_twin(system: System) -> System:
@@ -166,14 +166,47 @@ def switching(system: System, result, reference) -> np.ndarray:
     return np.array(out)
 
 
-def figure(system: System, result, path=None, title: str = ""):
-    """002's figure set (:func:`plot`) of one :func:`mac.harness.simulate.simulate` run of
-    `system`'s sliding law, with its switching functions; `path` None: the figure."""
+def figure(system: System, result, path=None, title: str = "", *, perturbation: float | None = None,
+           dpi: int = 100):
+    """The figure of one :func:`mac.harness.simulate.simulate` run of `system`'s sliding law
+    (:func:`mac.harness.plots.surface_figure`): the motion coordinates r_p1, r_p2, ... (their
+    expressions in the legends and the footnote, their units from the expressions), their
+    errors and sliding variables, f_n with f_nd, the force error, 002's s_f, 003's estimates
+    beside the plant's true values, each arm's torques.  `perturbation`: the plant's link
+    error the run had (default ``simulate.perturbation``; the estimates' true values).
+    `path` None: the figure is only built (returned either way)."""
+    from .plots import SurfaceInfo, coordinate_unit, surface_figure
     from .simulate import scenario_reference
 
+    c = system.object.constraint
     ref = scenario_reference(system, result.q[0])
-    run = surface_run(result, ref, system, s=switching(system, result, ref))
-    return plot((run,), list(system.object.constraint.coordinates), path, title=title)
+    info = SurfaceInfo(expressions=list(c.coordinates), units=[coordinate_unit(e) for e in c.coordinates],
+                       phi=c.surface, phi_unit=coordinate_unit(c.surface), s=switching(system, result, ref))
+    if system.controller.formulation == "adaptive_sliding_mode":
+        info.estimates = estimates(system, perturbation)
+    return surface_figure(result, info, path, title=title, dpi=dpi)
+
+
+def estimates(system: System, perturbation: float | None = None) -> dict:
+    """003's estimates beta of |alpha| (:mod:`mac.laws.adaptive_sliding_mode`): their names
+    (``arm1 link2 m cx``, ..., ``object m``), the model's |alpha| (their start), the plant's
+    true |alpha| (the links' x (1 + perturbation), the object's ``simulate.plant.object`` where
+    given)."""
+    from ..regressor import _standard, closed_chain_parameters
+    from .plots import PARAMETER_NAMES
+
+    sim = system.simulation
+    p = (sim.perturbation if sim is not None else 0.0) if perturbation is None else perturbation
+    alpha0 = np.abs(closed_chain_parameters(system))
+    names = [f"{a.name} link{j + 1} {n}" for a in system.arms for j in range(a.nq) for n in PARAMETER_NAMES]
+    names += [f"object {n}" for n in PARAMETER_NAMES]
+    true = alpha0 * (1 + p)
+    obj = system.object
+    given = sim.plant_object if sim is not None and sim.plant_object is not None else (None, None)
+    mass = given[0] if given[0] is not None else obj.mass * (1 + p)
+    inertia = given[1] if given[1] is not None else np.asarray(obj.inertia, float) * (1 + p)
+    true[-10:] = np.abs(_standard(mass, obj.com, inertia))
+    return {"names": names, "alpha0": alpha0, "true": true}
 
 
 def plant_note(system: System) -> str:
