@@ -67,6 +67,7 @@ class Panel:
     clip: bool = False
     note: str = ""
     legend: str = "best"
+    ncol: int = 0
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -204,13 +205,19 @@ def _render(t, columns: list[list[Panel]], rows: list[list[Panel]], *, title: st
         for _, spans, col in marks:
             for a, b in spans:
                 ax.axvspan(a, b, color=col, alpha=0.2, lw=0, gid="status")
+        clipped = ""
         if panel.clip:
             lim = _clip_limits(t, panel.lines, t0)
             if lim is not None:
                 ax.set_ylim(*lim)
-                ax.set_title(CLIP_NOTE.format(t0), loc="right", fontsize=7, color="0.35")
+                clipped = CLIP_NOTE.format(t0)
+                ax.set_title(clipped, loc="right", fontsize=7, color="0.35")
         if panel.note:
-            ax.set_title(panel.note, loc="left", fontsize=7.5, color="0.2")
+            # the note on a line above the clip note where the two would not fit side by side
+            # (about 0.055 in a character at 7.5 pt, 0.8 in of the panel's width for its y axis)
+            chars = (width * (spec.colspan.stop - spec.colspan.start) / grid - 0.8) / 0.055
+            two = clipped and len(panel.note) + len(clipped) + 6 > chars
+            ax.set_title(panel.note + ("\n" if two else ""), loc="left", fontsize=7.5, color="0.2")
         ax.set_ylabel(panel.ylabel, fontsize=9)
         ax.grid(True, alpha=0.3)
         ax.set_xlim(t[0], t[-1])
@@ -218,7 +225,7 @@ def _render(t, columns: list[list[Panel]], rows: list[list[Panel]], *, title: st
         ax.yaxis.set_major_formatter(ticks())
         if len(panel.lines) > 1:
             n = len(panel.lines)
-            ax.legend(fontsize=7, ncol=min(4, max(1, (n + 3) // 4)), loc=panel.legend, framealpha=0.75)
+            ax.legend(fontsize=7, ncol=panel.ncol or min(4, max(1, (n + 3) // 4)), loc=panel.legend, framealpha=0.75)
         if last and spec.rowspan.stop == nrow:
             ax.set_xlabel("time (s)", fontsize=9)
     if handles:  # the key of the shaded spans, in an axes of its own (created last: not a panel)
@@ -413,13 +420,13 @@ def plot(result, path=None, title: str = "", *, dpi: int = 100):
         _, owner, _ = _joints(r)
         follower = next((o for o in dict.fromkeys(owner) if o and o != leader), "follower")
         rn = [_short(n) for n in names]
-        rel = f"e_rel = y_{follower} - y_{leader} - d (the coordinator's error)"
+        rel = f"e_rel = y_{follower} - y_{leader} - d, what the coordinator regulates"
         columns[0][-1:] = [Panel("relative position error (mm)", _each(r.rel, rp, rn, 1e3), clip=True, note=rel),
                            Panel("relative velocity error (mm/s)", _each(r.rel_rate, rp, rn, 1e3), clip=True,
                                  note="e_rel'")]
         if ang.size:
             columns[1][-1:] = [Panel("relative angle error (mrad)", _each(r.rel, ang, rn, 1e3), clip=True,
-                                     note=rel.split(" (")[0] + ", wrapped"),
+                                     note=rel.split(",")[0] + ", wrapped"),
                                Panel("relative angle rate error (mrad/s)", _each(r.rel_rate, ang, rn, 1e3),
                                      clip=True, note="e_rel'")]
         if frows.size:
@@ -605,11 +612,11 @@ def surface_figure(result, info: SurfaceInfo | None = None, path=None, title: st
     if sf:
         scale, fine = _FINE.get(info.phi_unit, (1.0, _group_label(info.phi_unit)))
         col.append(Panel(f"s_f ({fine}/s)", [Line(scale * s[:, 0], "s_f", "-", "C3")], clip=True,
-                         note="force switching function s_f = K1 \u222b(f_n - f_nd) dt"))
+                         note="s_f = K1 \u222b(f_n - f_nd) dt (002 eq. 22)"))
     elif r.state is not None and r.state.ndim == 2 and r.state.shape[1] > 1:
         # 003: the state's last entry, the force error's integral (the K_I term)
         col.append(Panel("force error integral (N s)", [Line(r.state[:, -1], "int", "-", "C3")], clip=True,
-                         note="\u222b(f_n - f_nd) dt, the K_I term (adaptation.force_integral)"))
+                         note="\u222b(f_n - f_nd) dt: the K_I term"))
     columns.append(col)
     rows = []
     if r.state is not None and r.state.ndim == 2 and r.state.shape[1] > 1:  # 003's estimates
@@ -624,7 +631,7 @@ def surface_figure(result, info: SurfaceInfo | None = None, path=None, title: st
 #: names of the 10 standard parameters of a body (mac.regressor.link_parameters' order)
 PARAMETER_NAMES = ("m", "m cx", "m cy", "m cz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 #: the link estimates drawn (the largest relative changes)
-MOVED_SHOWN = 8
+MOVED_SHOWN = 6
 
 
 def _estimate_row(r, est: dict | None) -> list[Panel]:
@@ -663,7 +670,7 @@ def _estimate_row(r, est: dict | None) -> list[Panel]:
         for v in ratios[:2]:
             lines.append(Line(np.full(len(r.t), v), f"plant |alpha| / beta(0) = {v:g}", ":", "k"))
     more = f"; {len(moved) - len(shown)} more not drawn" if len(moved) > len(shown) else ""
-    panels.append(Panel("link estimates beta / beta(0) (1)", lines, legend="upper left",
+    panels.append(Panel("link estimates beta / beta(0) (1)", lines, legend="upper left", ncol=2,
                         note=f"{len(moved)} of {len(links)} moved > 1 %{more}"))
     return panels
 
