@@ -504,8 +504,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                    "coordinator (beside Table 2 of 001 for its two PUMA 560)")
     p.add_argument("--perturbation", type=float, help="plant parameter error, e.g. 0.1")
     p.add_argument("--rate", type=float, help="control rate in Hz (0 = every integration stage)")
-    p.add_argument("--plot", help="write a plot (PNG, PDF, SVG...): y and y_d, position and "
-                   "angle errors and rates, torques, status events shaded")
+    p.add_argument("--plot", help="write a plot (PNG, PDF, SVG...): the outputs and their "
+                   "references, errors and rates, and the law's own quantities (force and f_d, "
+                   "the relative error, f_n and the sliding variables, 003's estimates, currents, "
+                   "spring deflections), torques; simulate.window shaded, status events marked "
+                   "(mac.harness.plots)")
     p.add_argument("--allow-singular", action="store_true",
                    help="exit 0 even when the controller damped or held the torque on some ticks")
     p.add_argument("--loop", choices=("auto", "compiled", "python"), default="auto",
