@@ -2,10 +2,10 @@
 
 :mod:`mac.describe` validates a system file by reading its key lists, choices, ranges and
 defaults from this tree (:func:`key`), so a key cannot be accepted without being documented
-here; ``mac schema`` prints the tree (:func:`text`, :func:`markdown`, the README's generated
-section) and ``mac schema --json`` a JSON Schema of the file (:func:`json_schema`, committed as
-``schema/mac-system.schema.json`` for editors).  tests/test_schema.py checks that the three
-agree with the validator.
+here; ``mac schema`` prints the tree (:func:`text`, :func:`markdown`, the generated table of
+docs/system-file.md) and ``mac schema --json`` a JSON Schema of the file (:func:`json_schema`,
+committed as ``schema/mac-system.schema.json`` for editors).  tests/test_schema.py checks that
+the three agree with the validator.
 
 This module imports nothing heavy (no NumPy, SymPy or CasADi): ``mac schema`` and
 ``mac explain`` stay as fast as ``mac --help``.
@@ -967,8 +967,8 @@ MARKDOWN_END = "<!-- schema:end -->"
 
 
 def markdown() -> str:
-    """The schema as a Markdown table (the README's generated section, between
-    :data:`MARKDOWN_BEGIN` and :data:`MARKDOWN_END`)."""
+    """The schema as a Markdown table (the generated section of docs/system-file.md,
+    between :data:`MARKDOWN_BEGIN` and :data:`MARKDOWN_END`)."""
     # '|' would end the cell, '<name>' would be read as an HTML tag, '*' as emphasis
     cell = lambda s: s.replace("|", "\\|").replace("<", "&lt;").replace("*", "\\*")
     lines = [cell(_PREAMBLE), "",
@@ -1117,25 +1117,31 @@ def json_text() -> str:
     return json.dumps(json_schema(), indent=2, sort_keys=True, ensure_ascii=False) + "\n"
 
 
+#: the page that holds the generated table, relative to the repository
+MARKDOWN_PAGE = Path("docs") / "system-file.md"
+
+
 def write_files(root: Path) -> list[Path]:
-    """Regenerate ``schema/mac-system.schema.json`` and the README's section under `root`."""
+    """Regenerate ``schema/mac-system.schema.json`` and the table of ``docs/system-file.md``
+    (:data:`MARKDOWN_PAGE`, between the markers) under `root`."""
     out = root / "schema" / "mac-system.schema.json"
     out.parent.mkdir(exist_ok=True)
     out.write_text(json_text())
-    readme = root / "README.md"
-    t = readme.read_text()
+    page = root / MARKDOWN_PAGE
+    t = page.read_text()
     a, b = t.index(MARKDOWN_BEGIN) + len(MARKDOWN_BEGIN), t.index(MARKDOWN_END)
-    readme.write_text(t[:a] + "\n" + markdown() + "\n" + t[b:])
-    return [out, readme]
+    page.write_text(t[:a] + "\n" + markdown() + "\n" + t[b:])
+    return [out, page]
 
 
 if __name__ == "__main__":  # python -m mac.schema: regenerate the committed documents
     import sys
 
     root = Path(__file__).resolve().parent.parent
-    if not (root / "pyproject.toml").is_file() or not (root / "README.md").is_file():
+    if not (root / "pyproject.toml").is_file() or not (root / MARKDOWN_PAGE).is_file():
         # an installed copy: the documents belong to the repository, not to site-packages
         sys.exit(f"mac: error: {root}: expected a checkout of the mac repository (python -m mac.schema "
-                 "rewrites its README and schema/; install it with python -m pip install -e .)")
+                 f"rewrites its {MARKDOWN_PAGE.as_posix()} and schema/; install it with "
+                 "python -m pip install -e .)")
     for p in write_files(root):
         print(f"wrote {p}")

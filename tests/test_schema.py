@@ -1,7 +1,7 @@
 """The schema (mac/schema.py) is the validator's: every key it documents is accepted, every
 other key is refused, its ranges are the ones the validator enforces, and the documents made
-from it (the README's table, schema/mac-system.schema.json) are current and accept every
-example."""
+from it (the table of docs/system-file.md, schema/mac-system.schema.json) are current and
+accept every example."""
 from __future__ import annotations
 
 import copy
@@ -250,8 +250,9 @@ def test_the_json_schema_refuses_what_mac_refuses(change):
     assert list(jsonschema.Draft202012Validator(schema.json_schema()).iter_errors(doc))
 
 
-def test_the_readme_table_is_current():
-    text = (ROOT / "README.md").read_text()
+def test_the_docs_table_is_current():
+    """The table of docs/system-file.md (the system-file page of the docs site)."""
+    text = (ROOT / schema.MARKDOWN_PAGE).read_text()
     a = text.index(schema.MARKDOWN_BEGIN) + len(schema.MARKDOWN_BEGIN)
     b = text.index(schema.MARKDOWN_END)
     assert text[a:b].strip("\n") == schema.markdown(), "regenerate with: python -m mac.schema"
