@@ -18,7 +18,7 @@ change.
 Measured on this 2-core virtual machine (its speed varies by about 30 % from minute to
 minute; the closing note of issue 12 has the run these numbers come from):
 
-    see README.md, "The free arms' dynamics, generated"
+    see docs/install.md, "The free arms' dynamics, generated"
 """
 from __future__ import annotations
 

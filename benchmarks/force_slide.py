@@ -1,4 +1,4 @@
-"""The sliding UR5 of README "Force control": press 15 N on a table and slide 10 cm along y in
+"""The sliding UR5 of docs/laws/hybrid.md: press 15 N on a table and slide 10 cm along y in
 2 s, the table 30 % stiffer than the controller's model, 0.2 N / 5 mN m of sensor noise, with
 and without the LQ corrector; plots force and position against their references and prints
 the errors.

@@ -1,4 +1,4 @@
-"""The leader/follower UR5 pair of README "Two arms in leader/follower mode": per pair of link
+"""The leader/follower UR5 pair of docs/laws/leader_follower.md: per pair of link
 parameter errors (leader / follower), the largest relative position and velocity errors with
 and without the optimal coordinator (001, eq. 28-31), 1 kHz along the example's move, both
 arms starting on target.

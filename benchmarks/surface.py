@@ -1,4 +1,4 @@
-"""An object sliding on a surface (README "An object sliding on a surface"): seed 002's
+"""An object sliding on a surface (docs/laws/variable_structure.md): seed 002's
 simulation (section 4) in both coordinate choices, the variable-structure law against mac's
 exact-linearization closed chain on the same wrong object (40 kg true, 20 kg in the model),
 002's robust term, and 003's adaptive sliding mode with wrong object and links; the largest

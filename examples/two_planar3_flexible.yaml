@@ -38,7 +38,7 @@ simulate:
   object_pose: [0, 1.5, 0]
   q0: [1.2, -1.0, -0.2, -1.2, 1.0, 0.2]
   duration: 2.0
-  dt: 0.0001      # 10 kHz: the law cancels the springs in continuous time (README, "Laws beyond")
+  dt: 0.0001      # 10 kHz: the law cancels the springs in continuous time (docs/laws/motor_voltage.md, "Sampled data")
   rate: 10000
   move: [0.3, 0.2, 0.3]
   move_time: [0, 1.5]

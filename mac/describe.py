@@ -1311,7 +1311,7 @@ def load_system(path: str | os.PathLike) -> System:
     Parameters
     ----------
     path : str or PathLike
-        YAML system file (DESIGN.md, "System file"); relative paths inside it are relative
+        YAML system file (docs/system-file.md); relative paths inside it are relative
         to its folder.
 
     Returns

@@ -2,7 +2,7 @@
 
 ``OUTDIR/c/`` receives
 
-* ``<name>.h`` -- the public API (DESIGN.md, "C"): sizes, ``mac_real``, status codes, the
+* ``<name>.h`` -- the public API (docs/c-api.md): sizes, ``mac_real``, status codes, the
   fixed-size ``<name>_work`` struct, ``<name>_init``, ``<name>_step_x``, ``<name>_feedback_x``
   (and ``<name>_step``, ``<name>_feedback`` where x = [q, qd]);
 * ``<name>_control.c/.h`` -- CasADi code of the linearization

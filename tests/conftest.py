@@ -82,7 +82,7 @@ def system_file(tmp_path):
 
 def damped_solve(A, rhs, cond, eps):
     """The runtime's damped least squares A' (A A' + l^2 I)^-1 rhs, written out independently:
-    l^2 = 1e-4 tr(A A') / n (1 - (c / eps)^2) for a conditioning estimate c < eps (README)."""
+    l^2 = 1e-4 tr(A A') / n (1 - (c / eps)^2) for a conditioning estimate c < eps (docs/firmware.md, "Singularities")."""
     AAt = A @ A.T
     n = len(AAt)
     return A.T @ np.linalg.solve(AAt + 1e-4 * np.trace(AAt) / n * (1 - (max(cond, 0) / eps) ** 2) * np.eye(n), rhs)

@@ -5,7 +5,7 @@ import numpy as np
 
 
 def condition_estimate(A):
-    """The runtime's conditioning estimate of A (README, "Singularities"), written out with
+    """The runtime's conditioning estimate of A (docs/firmware.md, "Singularities"), written out with
     LAPACK's LU (scipy, the same pivots as the runtime's): s / |A|_F with 1 / s^2 =
     max(|v|^2 / n, |z|^2 / |v|^2), LINPACK's start v = L^-T U^-T e (e_i = +-1 signed against
     the sum so far) and z = U^-1 L^-1 v; M = A, or A A' for a redundant A (then s = sqrt of

@@ -186,7 +186,7 @@ SLIDE = {False: {"rms": 0.51, "max": 1.39, "pos": 7.1e-5, "steady": 3e-5},
 def test_a_ur5_slides_10_cm_pressing_15_n_with_a_wrong_stiffness(built, lq):
     """The table 30 % stiffer and 30 % softer than the controller's 20 kN/m, 0.2 N / 5 mN m of
     sensor noise: the slide stays on its line, the force error stays within its measured
-    band (README "Force control"; bounds 1.5 x the worst of the two stiffnesses).  Without
+    band (docs/laws/hybrid.md, "Numbers"; bounds 1.5 x the worst of the two stiffnesses).  Without
     noise the measured force in the force error leaves no steady offset: the stiffness error
     only moves the channel's poles."""
     doc = _surface_at(_ur5_doc(**({} if lq else {"controller": {"poles": {"zeta": 1.0, "omega_n": 10.0},

@@ -191,7 +191,7 @@ def test_the_coordinator_cuts_the_relative_error_under_parameter_errors(tmp_path
         q0 = np.array(s.simulation.q0)
         r = simulate(ctrl, s, scenario_reference(s, q0), q0, duration=2.5, params=params)
         out[label] = (r.max_relative_error(), r.max_relative_velocity_error())
-    # measured: see the README (Leader / follower)
+    # measured: see docs/laws/leader_follower.md (Numbers)
     assert out["with"][0] < 0.6 * out["without"][0], out
     assert out["with"][1] < out["without"][1], out
 

@@ -106,7 +106,7 @@ def test_arm_linearization_equals_textbook_form_and_computed_torque(example, rng
     for x in xs:
         for k in "TAb":
             np.testing.assert_allclose(fast(k, x), pre(k, x), rtol=1e-12, atol=1e-12)
-    # the README and model docstring say "less than half the instructions"
+    # docs/architecture.md and the model docstring say "less than half the instructions"
     assert fast.function("A").n_instructions() < 0.5 * pre.function("A").n_instructions()
     ref = PinocchioSystem(system)
     for x in xs:

@@ -158,7 +158,7 @@ def test_table_lines_print_mac_paper_and_ratio():
 
 
 #: every predicted cell (the nonzero columns) within this factor of the paper's, and the
-#: calibrated 0 % column within ZERO_BAND (measured 1.69 and 1.08: the README's Table 1)
+#: calibrated 0 % column within ZERO_BAND (measured 1.69 and 1.08: Table 1 in docs/verification.md)
 BAND = 1.7
 ZERO_BAND = 1.1
 #: mac / paper by kind, measured: position cells 1.58-1.61 (with and without LQ),
@@ -252,7 +252,7 @@ def test_table2_lines_print_mac_paper_and_ratio():
     assert np.allclose(ratios2(with_co, without)[(0.0, 0.0)], 1.0)
 
 
-#: Table 2, measured (the README's): the same-sign columns (+10/+10, +30/+30) within SAME_BAND
+#: Table 2, measured (docs/verification.md): the same-sign columns (+10/+10, +30/+30) within SAME_BAND
 #: of the paper (1.66), every predicted cell within BAND2 (4.33: the opposite-sign columns'
 #: coordinated position), the calibrated 0/0 cells with the coordinator within ZERO_BAND2 (1.64)
 SAME_BAND = 1.7

@@ -299,7 +299,7 @@ def test_hinge_chain_is_exact_and_tracks_the_quintic(tmp_path):
     wn = system.controller.omega_n
     expected = -delta[None, :] * ((1 + wn * r.t) * np.exp(-wn * r.t))[:, None]
     # RK4 bound as for the rigid chains ((wn dt)^4 = 1.6e-7); measured 2.3e-9 (the proximal
-    # solver's convergence on the dependent row, README), drift 3e-11 m
+    # solver's convergence on the dependent row, docs/laws/closed_chain.md), drift 3e-11 m
     assert np.abs(r.e - expected).max() / np.abs(expected).max() < 1e-7
     assert r.drift.max() < 1e-9 and set(r.status.tolist()) == {0}
     assert np.all(r.tau[:, [6, 13]] == 0)

@@ -1,6 +1,6 @@
 # The 3-link planar arm of the simulation case (section 4, eq. 38 and the parameter list) of
 #   "Robust constrained motion control of multi-arm robots holding a common object"
-#   (paper 002 of the README's Sources): m = 10, 10, 5 kg; I = 1, 1, 0.2 kg m^2 (about the centres of
+#   (paper 002 of docs/sources.md): m = 10, 10, 5 kg; I = 1, 1, 0.2 kg m^2 (about the centres of
 #   mass, normal to the plane); link lengths L = 1.25, 1.25, 0.2 m; centres of mass at
 #   l = 0.65, 0.65, 0.1 m from each link's proximal joint.  The paper writes the model in
 #   absolute link angles; here the joints are relative (standard DH, all axes parallel to z),

@@ -13,7 +13,7 @@ controller's rate unstated.  :func:`calibrate_table1` fits the unknowns that sha
 model's errors -- the poles' omega_n and the control rate (on the 0 % column without LQ),
 then the LQ weights q and q_rate (on the 0 % column with LQ) -- and nothing else; every
 other column is then a prediction (:func:`run_table1`).  The assumptions are listed in
-``examples/puma560_table1.yaml`` and the README.
+``examples/puma560_table1.yaml`` and docs/verification.md.
 """
 from __future__ import annotations
 

@@ -12,7 +12,7 @@ from .reference import PinocchioSystem
 __all__ = ["VerifyReport", "project_to_surface", "random_states", "surface_dynamics", "surface_model_function", "surface_samples",
            "verify_model", "verify_surface"]
 
-TOLERANCE = 1e-9  # relative, per the verification standard (DESIGN.md)
+TOLERANCE = 1e-9  # relative, per the verification standard (docs/verification.md)
 
 
 def random_states(system: System, n: int, seed: int = 0, speed: float = 2.0):

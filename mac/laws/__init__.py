@@ -118,7 +118,7 @@ def actuation(system: "System") -> str:
 def unused_motor_data(system: "System", act: str | None = None) -> list[str]:
     """Compile-time warnings for motor data the system's model does not use: ``motors`` of a
     rigid, torque-driven arm (its rotor inertia is ``armature: true``) and ``viscous`` of
-    flexible joints (the model of 004 and DESIGN.md has no motor friction)."""
+    flexible joints (the model of 004, docs/laws/flexible_joint.md, has no motor friction)."""
     import numpy as np
 
     act = act or actuation(system)

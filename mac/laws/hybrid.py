@@ -18,7 +18,7 @@ sensor reads contact (normal force above ``contact_threshold``), else the model'
 rate is the model's ``n_c k d'``.  With the measured force in the proportional term a
 stiffness error moves the channel's poles (by sqrt(k_true / k)) but leaves no steady-state
 force error; a wrong arm model or a sensor bias does, amplified by the stiff contact, which
-``controller.force_integral`` removes (README, "Force control").
+``controller.force_integral`` removes (docs/laws/hybrid.md, "Integral action").
 """
 from __future__ import annotations
 

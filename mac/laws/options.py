@@ -28,7 +28,7 @@ class LawOptions:
         Saturation limits, N m or N; None: no saturation.
     hold_compensation : bool
         The runtime extrapolates each tick's input by half a tick (``u + (u - u_last) / 2``)
-        against the zero-order hold's lag (README, "Sampled data").
+        against the zero-order hold's lag (docs/laws/motor_voltage.md, "Sampled data").
     """
     singular_threshold: float | None = None
     torque_limits: np.ndarray | None = None
