@@ -68,8 +68,16 @@ def example_controller(tmp_path_factory):
 
     def get(name: str):
         if name not in folders:
+            import time
+
+            from mac.harness import cppbuild
+
             out = tmp_path_factory.mktemp(f"example-{name}") / "out"
+            t0 = time.monotonic()
             mac.compile(mac.load_system(EXAMPLES / f"{name}.yaml"), out, log=lambda m: None)
+            if time.monotonic() - t0 > 5:  # a fixture of seconds says so, as a build does
+                cppbuild.REPORTER[0](f"example_controller: compiled examples/{name}.yaml in "
+                                     f"{time.monotonic() - t0:.0f} s (once per test process)")
             folders[name] = out
         return mac.load(folders[name])
     return get
