@@ -22,9 +22,13 @@ dependency.)  NumPy is a dependency already: nothing is added to pyproject.toml.
 
 :class:`Controller` does not trust ``controller.json``: the library reports its own identity
 and sizes (``<name>_abi()``), every field is compared with the JSON, and the buffers passed to
-C are sized by the library; the extension's ``abi()`` must equal the library's.  A library
-or extension that does not load or does not match is rebuilt once from ``OUTDIR/c/``; a
-folder that still disagrees raises :class:`LoadError`.
+C are sized by the library; the extension's ``abi()`` must equal the library's.  Every other
+key of controller.json is read with bounds (:func:`read_meta`: size, nesting, types) and
+checked against the sha256 per key that the library's ``<name>_meta()`` reports.  A library
+or extension that is damaged (:func:`elf_problem`, checked before it is mapped), does not
+load or does not match is rebuilt once from ``OUTDIR/c/``; a folder that still disagrees
+raises :class:`LoadError`.  A load that a concurrent compile's swap of the folder cut in two
+starts over on the new folder (docs/python.md, "What loading checks").
 """
 from __future__ import annotations
 
@@ -37,9 +41,13 @@ import os
 import re
 import shlex
 import shutil
+import stat
 import subprocess
+import struct
+import sys
 import sysconfig
 import tempfile
+import time
 from pathlib import Path
 from typing import Callable, Iterator, Sequence
 
@@ -332,6 +340,236 @@ def import_extension(path: Path, module: str):
     return _EXTENSIONS[key]
 
 
+# ----------------------------------------------------------------------------- what a load checks
+
+#: controller.json is refused unread past this size, and past this nesting (mac writes ~10 kB, depth 5)
+META_MAX_BYTES = 1 << 20
+META_MAX_DEPTH = 16
+#: loads of a folder that a compile is swapping: how often one starts over (~1.5 s in all)
+_LOAD_ATTEMPTS = 40
+
+_C_NAME = re.compile(r"[A-Za-z_]\w*")
+
+
+def _meta_error(outdir: Path, key: str, expected: str) -> "LoadError":
+    """A LoadError naming ``OUTDIR/controller.json`` and the key (its folder stays OUTDIR)."""
+    err = LoadError(Path(outdir) / "controller.json", key, expected)
+    err.folder = Path(outdir)
+    return err
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _list_of(check, n: int | None = None):
+    return lambda v: isinstance(v, list) and (n is None or len(v) == n) and all(check(x) for x in v)
+
+
+def _dict_of(check):
+    return lambda v: isinstance(v, dict) and all(isinstance(k, str) and check(x) for k, x in v.items())
+
+
+def _meta_schema(meta: dict) -> dict:
+    """key -> (check, what it must hold) for every key mac writes into controller.json."""
+    size = lambda v: _is_int(v) and 0 <= v <= 1_000_000
+    ny, nx = (meta.get(k) if size(meta.get(k)) else None for k in ("ny", "nx"))
+    schema = {
+        "mac_version": (lambda v: isinstance(v, str), "a version string"),
+        "name": (lambda v: isinstance(v, str) and bool(_C_NAME.fullmatch(v)), "a C identifier"),
+        "digest": (lambda v: isinstance(v, str) and bool(re.fullmatch(r"[0-9a-f]{64}", v)), "a sha256 (64 hex digits)"),
+        "real": (lambda v: v in ("double", "float"), "'double' or 'float'"),
+        "source": (lambda v: v is None or isinstance(v, str), "a file name or null"),
+        **{k: (size, "an integer from 0 to 1000000") for k in ("nq", "ny", "nu", "nw", "nz", "nx", "nref", "nmeas")},
+        "relative_degree": (_list_of(lambda r: _is_int(r) and 1 <= r <= 16, ny),
+                            f"a list of {ny if ny is not None else 'ny'} integers from 1 to 16"),
+        "state_names": (_list_of(lambda x: isinstance(x, str), nx),
+                        f"a list of {nx if nx is not None else 'nx'} strings"),
+        "hold_compensation": (lambda v: isinstance(v, bool), "true or false"),
+        "arms": (lambda v: _list_of(lambda x: isinstance(x, str))(v) and len(v) > 0, "a non-empty list of arm names"),
+        "status": (lambda v: _dict_of(_is_int)(v) and len(v) > 0, "an object of status names and their bits"),
+        "model_functions": (lambda v: _dict_of(lambda x: isinstance(x, dict))(v)
+                            and all(isinstance(k, str) and _C_NAME.fullmatch(k) for k in v),
+                            "an object of the model functions' names (C identifiers) and sizes"),
+        "instructions": (_dict_of(_is_int), "an object of function names and instruction counts"),
+    }
+    optional = {
+        "law": (lambda v: v == "direct", "absent (a feedback-linearizing law) or 'direct' (a sliding-mode law)"),
+        "nv": (size, "an integer from 0 to 1000000 (leader_follower only)"),
+        "leader": (lambda v: isinstance(v, str), "an arm name (leader_follower only)"),
+        "ns": (size, "an integer from 0 to 1000000 (a direct law's state size)"),
+        "state0": (_list_of(_is_number, meta.get("ns") if size(meta.get("ns")) else None),
+                   "a list of ns numbers (a direct law's initial state)"),
+    }
+    return {k: (c, w, True) for k, (c, w) in schema.items()} | {k: (c, w, False) for k, (c, w) in optional.items()}
+
+
+def _short(value) -> str:
+    text = json.dumps(value, sort_keys=True)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def read_meta(outdir: str | os.PathLike) -> dict:
+    """``OUTDIR/controller.json`` read with bounds (size, nesting) and checked key by key:
+    the types and sizes mac writes, no key missing, none added.
+
+    Raises
+    ------
+    FileNotFoundError
+        There is no controller.json.
+    LoadError
+        One line naming OUTDIR/controller.json, the key and what it must hold.
+    """
+    outdir = Path(outdir)
+    path = outdir / "controller.json"
+    fail = lambda key, expected: _meta_error(outdir, key, expected)
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_CLOEXEC | os.O_NONBLOCK)
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{outdir} holds no compiled controller (controller.json missing)") from None
+    except OSError as exc:
+        raise fail("", f"cannot be read ({exc.strerror}); recompile the folder") from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise fail("", "is not a regular file; recompile the folder")
+        if st.st_size > META_MAX_BYTES:
+            raise fail("", f"is larger than {META_MAX_BYTES >> 20} MiB ({st.st_size} B): not written by "
+                           "mac; recompile the folder")
+        data = os.read(fd, META_MAX_BYTES + 1)
+    finally:
+        os.close(fd)
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise fail("", f"is not UTF-8 (byte {exc.start}); recompile the folder") from None
+    depth = deepest = 0
+    for ch in re.findall(r"[\[\]{}]", re.sub(r'"(?:[^"\\]|\\.)*"', "", text)):
+        depth += 1 if ch in "[{" else -1
+        deepest = max(deepest, depth)
+        if deepest > META_MAX_DEPTH:
+            raise fail("", f"nested deeper than {META_MAX_DEPTH} levels: not written by mac; recompile the folder")
+    try:
+        meta = json.loads(text)
+    except (ValueError, RecursionError) as exc:
+        raise fail("", f"not JSON ({str(exc).splitlines()[0][:120]}); recompile the folder") from None
+    if not isinstance(meta, dict):
+        raise fail("", f"expected a JSON object, got {type(meta).__name__}; recompile the folder")
+    schema = _meta_schema(meta)
+    for key in meta:
+        if key not in schema:
+            raise fail(key, f"not written by mac (controller.json holds only {', '.join(sorted(schema))}); "
+                            "recompile the folder")
+    for key, (check, what, required) in schema.items():
+        if key not in meta:
+            if required:
+                raise fail(key, f"missing, expected {what}; recompile the folder")
+            continue
+        if not check(meta[key]):
+            raise fail(key, f"expected {what}, got {_short(meta[key])}; recompile the folder")
+    # which optional keys belong together (nv and leader; law, ns and state0) is checked with
+    # every other value against the library (Controller._check_meta_digests)
+    return meta
+
+
+def _c_name(cdir: Path) -> str | None:
+    """The controller whose sources `cdir` holds: the one NAME with ``NAME_runtime.c`` and
+    ``NAME.h`` (None if none or several)."""
+    try:
+        names = [p.name[:-len("_runtime.c")] for p in Path(cdir).iterdir() if p.name.endswith("_runtime.c")]
+    except OSError:
+        return None
+    names = [n for n in names if _C_NAME.fullmatch(n) and (Path(cdir) / f"{n}.h").is_file()]
+    return names[0] if len(names) == 1 else None
+
+
+def _generation(outdir: Path) -> tuple[int, int, int] | None:
+    """The identity of the folder now at `outdir` (a compile swaps in a new one), None if absent:
+    its inode and change time (a rename changes it, and a deleted generation's inode may be
+    reused by a later one)."""
+    try:
+        st = os.stat(outdir)
+    except OSError:
+        return None
+    return st.st_dev, st.st_ino, st.st_ctime_ns
+
+
+def _swapping(outdir: Path, generation) -> bool:
+    """Whether a compile swapped `outdir` since `generation`, or holds its :func:`output_lock`
+    now (an in-place install, or the moment between two renames where no atomic exchange
+    exists); a lock file that a killed compile left is not held."""
+    if _generation(outdir) != generation:
+        return True
+    try:
+        fd = os.open(outdir.parent / f".{outdir.name}.lock", os.O_RDONLY | os.O_CLOEXEC)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return True
+    except OSError:
+        return False
+    finally:
+        os.close(fd)  # (releases the probe's lock)
+    return False
+
+
+class _Swapped(OSError):
+    """A load saw two generations of a folder (a compile swapped it): start over."""
+
+    def __init__(self, first: "LoadError") -> None:
+        super().__init__(str(first))
+        self.first = first
+
+
+def elf_problem(path: str | os.PathLike) -> str | None:
+    """What makes `path` unsafe to ``dlopen`` (None if nothing): not an ELF shared object for
+    this machine, or a header, program segment or section table past the end of the file (a
+    truncated library would be mapped past its end: SIGBUS, not an error)."""
+    try:
+        with open(path, "rb") as f:
+            size = os.fstat(f.fileno()).st_size
+            head = f.read(64)
+            if len(head) < 52 or head[:4] != b"\x7fELF":
+                return f"not an ELF file, {size} B"
+            wide = sys.maxsize > 2 ** 32
+            if head[4] != (2 if wide else 1) or head[5] != (1 if sys.byteorder == "little" else 2):
+                return "an ELF file of another word size or byte order"
+            e = "<" if head[5] == 1 else ">"
+            if struct.unpack_from(e + "H", head, 16)[0] != 3:
+                return "an ELF file that is not a shared object"
+            if wide:
+                phoff, shoff = struct.unpack_from(e + "QQ", head, 32)
+                phent, phnum, shent, shnum = struct.unpack_from(e + "HHHH", head, 54)
+            else:
+                phoff, shoff = struct.unpack_from(e + "II", head, 28)
+                phent, phnum, shent, shnum = struct.unpack_from(e + "HHHH", head, 42)
+            if phoff + phent * phnum > size or shoff + shent * shnum > size:
+                return f"truncated: its headers end past its {size} B"
+            f.seek(phoff)
+            table = f.read(phent * phnum)
+            for i in range(phnum):
+                if wide:
+                    ptype, = struct.unpack_from(e + "I", table, i * phent)
+                    offset, = struct.unpack_from(e + "Q", table, i * phent + 8)
+                    filesz, = struct.unpack_from(e + "Q", table, i * phent + 32)
+                else:
+                    ptype, offset = struct.unpack_from(e + "II", table, i * phent)
+                    filesz, = struct.unpack_from(e + "I", table, i * phent + 16)
+                if ptype == 1 and offset + filesz > size:  # PT_LOAD
+                    return f"truncated: a segment ends at {offset + filesz} B, the file at {size} B"
+    except OSError as exc:
+        return f"cannot be read: {exc.strerror}"
+    except struct.error:
+        return "truncated ELF headers"
+    return None
+
+
 class Controller:
     """The compiled controller of an output folder, behind the methods of the contract.
 
@@ -348,34 +586,50 @@ class Controller:
     the status bits of the last runtime call (0 = ok; see ``status_codes``); on a non-finite
     input or a singular output map alpha, beta and z come back as zeros with the bit set.
 
-    ``controller.json`` is not trusted: the library's ``<name>_abi()`` (mac version, name,
-    description digest, real type, nq, ny, nu, nw, nz, work size) must equal it field by field,
-    and every buffer handed to C is sized by the library (``abi``; the CasADi model functions'
-    own ``*_work`` and ``*_sparsity_*``).
+    ``controller.json`` is not trusted: it is read with bounds and checked key by key
+    (:func:`read_meta`); the library's ``<name>_abi()`` (mac version, name, description
+    digest, real type, nq, ny, nu, nw, nz, work size) must equal it field by field and its
+    ``<name>_meta()`` (a sha256 per key) every other key; every buffer handed to C is sized by
+    the library (``abi``; the CasADi model functions' own ``*_work`` and ``*_sparsity_*``).
+    A load that a compile's swap of the folder cut in two starts over (bounded).
 
     Raises
     ------
     LoadError
-        The folder is inconsistent even after one rebuild of its library.
+        controller.json is malformed (naming OUTDIR/controller.json and the key), or the
+        folder is inconsistent even after one rebuild of its library.
     FileNotFoundError
         The folder holds no ``controller.json``.
     """
 
     def __init__(self, outdir: str | os.PathLike) -> None:
         self.outdir = Path(outdir)
-        meta_path = self.outdir / "controller.json"
-        if not meta_path.is_file():
-            raise FileNotFoundError(f"{self.outdir} holds no compiled controller (controller.json missing)")
-        try:
-            self.meta = json.loads(meta_path.read_text())
-            name = self.meta["name"]
-        except (ValueError, KeyError, TypeError) as exc:
-            raise LoadError(self.outdir, "controller.json", f"unreadable ({exc!r}); recompile the folder") from None
-        if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_]\w*", name):
-            raise LoadError(self.outdir, "name", f"controller.json says {name!r}, expected a C identifier")
+        # a compile into this folder swaps in a new generation atomically and deletes the old
+        # one: a load that read part of one and part of the next, or found the old one's files
+        # going, starts over on the current one (bounded; _swapping tells a swap from damage)
+        for attempt in range(_LOAD_ATTEMPTS):
+            generation = _generation(self.outdir)
+            try:
+                self._load(generation)
+                return
+            except (LoadError, OSError) as exc:
+                if attempt + 1 == _LOAD_ATTEMPTS or not _swapping(self.outdir, generation):
+                    raise (exc.first if isinstance(exc, _Swapped) else exc) from None
+            time.sleep(min(0.005 * (attempt + 1), 0.1))
+
+    def _load(self, generation) -> None:
+        self._generation = generation  # the folder's identity before anything was read
+        self.meta = read_meta(self.outdir)
+        name = self.meta["name"]
+        found = _c_name(self.outdir / "c")
+        if found != name:  # before anything is built: an edited name must not build a library
+            raise _meta_error(self.outdir, "name", f"controller.json says {name!r}, but c/ holds the "
+                              + (f"controller {found!r}" if found else "sources of no controller")
+                              + "; recompile the folder")
         m = self.meta
         self.name = name
         self._lib, self.abi, self.library = self._open_library()
+        self._check_meta_digests()
         # the library's sizes, not the JSON's, size every buffer handed to C (they are equal here)
         self.nq, self.ny, self.nu, self.nw, self.nz = (self.abi[k] for k in ("nq", "ny", "nu", "nw", "nz"))
         self.nx, self.nref, self.nmeas = (self.abi[k] for k in ("nx", "nref", "nmeas"))
@@ -440,6 +694,10 @@ class Controller:
         for attempt in (1, 2):
             handle = None
             try:
+                damage = elf_problem(lib)
+                if damage:
+                    raise LoadError(self.outdir, lib.relative_to(self.outdir).as_posix(),
+                                    f"is damaged ({damage}); recompile the folder")
                 try:
                     handle = ctypes.CDLL(str(lib.resolve()))
                 except OSError as exc:
@@ -453,6 +711,8 @@ class Controller:
                     # dlopen caches by path: unload, or the rebuilt file would not be read
                     import _ctypes
                     _ctypes.dlclose(handle._handle)
+                if _generation(self.outdir) != self._generation:
+                    raise _Swapped(first) from None  # not damage: a compile swapped the folder
                 try:
                     lib.unlink(missing_ok=True)
                     lib = build_shared(cdir, libdir, self.name)
@@ -471,12 +731,19 @@ class Controller:
         where = path.relative_to(self.outdir).as_posix()
         for attempt in (1, 2):
             try:
+                damage = elf_problem(path)
+                if damage:
+                    raise LoadError(self.outdir, where, f"is damaged ({damage}); recompile the folder")
                 try:
                     if attempt == 1:
                         mod = import_extension(path, module)
                     else:  # a private copy: the old file may be mapped under this path already
                         copy = path.with_name(f".{path.name}.{os.getpid()}.{id(self)}.load")
                         shutil.copyfile(path, copy)
+                        damage = elf_problem(copy)
+                        if damage:
+                            copy.unlink(missing_ok=True)
+                            raise LoadError(self.outdir, where, f"is damaged ({damage}); recompile the folder")
                         try:
                             mod = import_extension(copy, module)
                         finally:
@@ -491,6 +758,8 @@ class Controller:
             except LoadError as first:
                 if attempt == 2:
                     raise
+                if _generation(self.outdir) != self._generation:
+                    raise _Swapped(first) from None
                 try:
                     path.unlink(missing_ok=True)
                     build_shared(cdir, libdir, self.name)
@@ -530,6 +799,29 @@ class Controller:
             raise LoadError(self.outdir, "work", f"{self.name}_abi() says {abi['work']} B, "
                                                  f"{self.name}_work_size() {int(ws())} B in {where}")
         return abi
+
+    def _check_meta_digests(self) -> None:
+        """Every key of controller.json against what the library was compiled with
+        (``<name>_meta()``: a sha256 per key, :func:`mac.emit.meta_digests`)."""
+        from .emit import meta_digests
+
+        where = self.library.relative_to(self.outdir).as_posix()
+        f = getattr(self._lib, f"{self.name}_meta", None)
+        if f is None:
+            raise LoadError(self.outdir, "meta", f"{where} has no {self.name}_meta() (compiled by an older mac): "
+                                                 "its controller.json cannot be checked; recompile the folder")
+        f.restype = ctypes.c_char_p
+        compiled = dict(item.partition(" ")[::2] for item in (f() or b"").decode(errors="replace").split("; "))
+        ours = meta_digests(self.meta)
+        for key in sorted(set(compiled) | set(ours)):
+            if key not in ours:
+                raise _meta_error(self.outdir, key, f"missing; the library {where} was compiled with it; "
+                                                    "recompile the folder")
+            if compiled.get(key) != ours[key]:
+                said = "not in what" if key not in compiled else "not what"
+                raise _meta_error(self.outdir, key, f"controller.json says {_short(self.meta[key])}, {said} the "
+                                                    f"library {where} was compiled with; recompile the folder")
+        self.library_meta = compiled
 
     def _casadi_sizes(self, fname: str) -> dict:
         """Work sizes and output shapes of a CasADi-generated function, from the library."""

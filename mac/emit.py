@@ -100,6 +100,26 @@ def _c_number(x: float, real: str) -> str:
     return s + ("f" if real == "float" else "")
 
 
+def meta_digests(meta: dict) -> dict[str, str]:
+    """One short sha256 per key of controller.json's metadata (its value as canonical JSON:
+    sorted keys, no spaces), the fingerprint that ``<name>_meta()`` returns and
+    :class:`mac.build.Controller` checks every key of controller.json against."""
+    import json
+
+    return {k: hashlib.sha256(json.dumps(v, sort_keys=True, separators=(",", ":")).encode()).hexdigest()[:16]
+            for k, v in sorted(meta.items())}
+
+
+def meta_function(name: str, meta: dict) -> str:
+    """``const char *<name>_meta(void)``: "KEY SHA; KEY SHA; ..." of :func:`meta_digests`, so
+    that a loader checks every field of controller.json against the library it loads."""
+    text = "; ".join(f"{k} {h}" for k, h in meta_digests(meta).items())
+    return ("\n/* controller.json's keys, each with the first 16 hex digits of the sha256 of its value\n"
+            " * as canonical JSON (sorted keys, no spaces): what this build was compiled with */\n"
+            f"const char *{name}_meta(void);\n"
+            f"const char *{name}_meta(void) {{ return \"{text}\"; }}\n")
+
+
 def _c_array(name: str, values: Sequence[float], real: str, ctype: str = "mac_real") -> str:
     vals = [_c_number(v, real) if ctype == "mac_real" else str(int(v)) for v in values]
     lines, line = [], "  "
@@ -694,14 +714,6 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
            + f"\n#endif /* {guard}_CONFIG */\n")
     (outdir / f"{name}_config.h").write_text(head + cfg)
     (outdir / f"{name}_lu.h").write_text(head + lu_kernels(nyb, growth=not inverse or bool(nblk)))
-    (outdir / f"{name}_runtime.c").write_text(
-        head + f"#include \"{name}_config.h\"\n#include \"mac_runtime.inc\"\n\n"
-        f"/* the struct layout {name}_abi and {NAME}_WORK_BYTES report, on the ABIs it is computed\n"
-        f" * for (elsewhere use sizeof, which {name}_work_size returns) */\n"
-        "#if defined(__x86_64__) || defined(__aarch64__) || defined(__ARM_EABI__)\n"
-        f"typedef char {name}_work_bytes_check[sizeof({name}_work) == {NAME}_WORK_BYTES ? 1 : -1];\n"
-        "#endif\n\n"
-        f"const char *{name}_abi(void) {{ return \"{abi}\"; }}\n")
     (outdir / "mac_runtime.inc").write_text(head + (CSRC / "mac_runtime.inc").read_text())
     _build_files(outdir, name, head)
 
@@ -717,6 +729,14 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
         "instructions": {**{f.name()[len(name) + 1:]: int(f.n_instructions()) for f in control_fns},
                          **{f.name(): int(f.n_instructions()) for f in model_fns}},
     }
+    (outdir / f"{name}_runtime.c").write_text(
+        head + f"#include \"{name}_config.h\"\n#include \"mac_runtime.inc\"\n\n"
+        f"/* the struct layout {name}_abi and {NAME}_WORK_BYTES report, on the ABIs it is computed\n"
+        f" * for (elsewhere use sizeof, which {name}_work_size returns) */\n"
+        "#if defined(__x86_64__) || defined(__aarch64__) || defined(__ARM_EABI__)\n"
+        f"typedef char {name}_work_bytes_check[sizeof({name}_work) == {NAME}_WORK_BYTES ? 1 : -1];\n"
+        "#endif\n\n"
+        f"const char *{name}_abi(void) {{ return \"{abi}\"; }}\n" + meta_function(name, meta))
     files = sorted(p.name for p in outdir.iterdir())
     return EmitResult(files=files, meta=meta)
 
@@ -843,12 +863,6 @@ def emit_direct(system: System, model: Model, law, outdir: Path, *, singular_thr
            + ("/* torque limits (N m / N) */\n" + _c_array("mac_tau_max", tau_max, real) if limits else "")
            + f"\n#endif /* {guard}_CONFIG */\n")
     (outdir / f"{name}_config.h").write_text(head + cfg)
-    (outdir / f"{name}_runtime.c").write_text(
-        head + f"#include \"{name}_config.h\"\n#include \"mac_runtime.inc\"\n\n"
-        "#if defined(__x86_64__) || defined(__aarch64__) || defined(__ARM_EABI__)\n"
-        f"typedef char {name}_work_bytes_check[sizeof({name}_work) == {NAME}_WORK_BYTES ? 1 : -1];\n"
-        "#endif\n\n"
-        f"const char *{name}_abi(void) {{ return \"{abi}\"; }}\n")
     for inc in ("mac_runtime.inc", "mac_direct.inc"):
         (outdir / inc).write_text(head + (CSRC / inc).read_text())
     _build_files(outdir, name, head)
@@ -865,4 +879,10 @@ def emit_direct(system: System, model: Model, law, outdir: Path, *, singular_thr
         "instructions": {**{f.name()[len(name) + 1:]: int(f.n_instructions()) for f in control_fns},
                          **{f.name(): int(f.n_instructions()) for f in model_fns}},
     }
+    (outdir / f"{name}_runtime.c").write_text(
+        head + f"#include \"{name}_config.h\"\n#include \"mac_runtime.inc\"\n\n"
+        "#if defined(__x86_64__) || defined(__aarch64__) || defined(__ARM_EABI__)\n"
+        f"typedef char {name}_work_bytes_check[sizeof({name}_work) == {NAME}_WORK_BYTES ? 1 : -1];\n"
+        "#endif\n\n"
+        f"const char *{name}_abi(void) {{ return \"{abi}\"; }}\n" + meta_function(name, meta))
     return EmitResult(files=sorted(p.name for p in outdir.iterdir()), meta=meta)

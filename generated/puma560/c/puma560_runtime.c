@@ -10,3 +10,8 @@ typedef char puma560_work_bytes_check[sizeof(puma560_work) == PUMA560_WORK_BYTES
 #endif
 
 const char *puma560_abi(void) { return "mac 0.1.0; name puma560; digest e29f1cd1e9576b812b242fb9e288d21fd170816ce5a5d8a7848ca9e31942cec8; real double; nq 6; ny 6; nu 6; nw 6; nz 12; nx 12; nref 18; nmeas 0; work 904"; }
+
+/* controller.json's keys, each with the first 16 hex digits of the sha256 of its value
+ * as canonical JSON (sorted keys, no spaces): what this build was compiled with */
+const char *puma560_meta(void);
+const char *puma560_meta(void) { return "arms 275c320f3ee0be4c; digest 9da93a274c8806ed; hold_compensation fcbcf165908dd18a; instructions 3b1194945e9e2d3f; mac_version 8e633b4f41f99d4c; model_functions db5336073a9671a3; name 77f4f9292a18e4dd; nmeas 5feceb66ffc86f38; nq e7f6c011776e8db7; nref 4ec9599fc203d176; nu e7f6c011776e8db7; nw e7f6c011776e8db7; nx 6b51d431df5d7f14; ny e7f6c011776e8db7; nz 6b51d431df5d7f14; real 730a9a8c611681d7; relative_degree 1d44b02240c9a4a3; source 82ed8089e63ed33b; state_names dcba1704f1786a7b; status 6106c364072a4319"; }

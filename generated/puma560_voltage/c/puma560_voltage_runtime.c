@@ -10,3 +10,8 @@ typedef char puma560_voltage_work_bytes_check[sizeof(puma560_voltage_work) == PU
 #endif
 
 const char *puma560_voltage_abi(void) { return "mac 0.1.0; name puma560_voltage; digest b61c1c7c05dbb8b7ddef862dcc68192d9f96c69204820f31b7893c96f8a746a3; real double; nq 6; ny 6; nu 6; nw 6; nz 18; nx 18; nref 24; nmeas 0; work 1000"; }
+
+/* controller.json's keys, each with the first 16 hex digits of the sha256 of its value
+ * as canonical JSON (sorted keys, no spaces): what this build was compiled with */
+const char *puma560_voltage_meta(void);
+const char *puma560_voltage_meta(void) { return "arms 275c320f3ee0be4c; digest 3ca8c64a574ca759; hold_compensation fcbcf165908dd18a; instructions a0937367689ff345; mac_version 8e633b4f41f99d4c; model_functions 2c3cb3694c73944a; name 03f3205fbebdde99; nmeas 5feceb66ffc86f38; nq e7f6c011776e8db7; nref c2356069e9d1e79c; nu e7f6c011776e8db7; nw e7f6c011776e8db7; nx 4ec9599fc203d176; ny e7f6c011776e8db7; nz 4ec9599fc203d176; real 730a9a8c611681d7; relative_degree d755a6969ee9cf0e; source 5c4e3daf0709f206; state_names d4ba5d798aea6ebf; status 6106c364072a4319"; }

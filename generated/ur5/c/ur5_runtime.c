@@ -10,3 +10,8 @@ typedef char ur5_work_bytes_check[sizeof(ur5_work) == UR5_WORK_BYTES ? 1 : -1];
 #endif
 
 const char *ur5_abi(void) { return "mac 0.1.0; name ur5; digest b1a8ef5f4694e324c2ef95bf5fbdc4cbc8a194ce881122bf48b3a32f412ba835; real double; nq 6; ny 6; nu 6; nw 6; nz 12; nx 12; nref 18; nmeas 0; work 904"; }
+
+/* controller.json's keys, each with the first 16 hex digits of the sha256 of its value
+ * as canonical JSON (sorted keys, no spaces): what this build was compiled with */
+const char *ur5_meta(void);
+const char *ur5_meta(void) { return "arms 275c320f3ee0be4c; digest 3d866eac83d183e0; hold_compensation fcbcf165908dd18a; instructions 3423b0d5c8502923; mac_version 8e633b4f41f99d4c; model_functions 0163b1b318c12df6; name fcc531ae98085eb7; nmeas 5feceb66ffc86f38; nq e7f6c011776e8db7; nref 4ec9599fc203d176; nu e7f6c011776e8db7; nw e7f6c011776e8db7; nx 6b51d431df5d7f14; ny e7f6c011776e8db7; nz 6b51d431df5d7f14; real 730a9a8c611681d7; relative_degree 1d44b02240c9a4a3; source 58c3a65ec2609642; state_names dcba1704f1786a7b; status 6106c364072a4319"; }

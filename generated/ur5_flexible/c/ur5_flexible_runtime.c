@@ -10,3 +10,8 @@ typedef char ur5_flexible_work_bytes_check[sizeof(ur5_flexible_work) == UR5_FLEX
 #endif
 
 const char *ur5_flexible_abi(void) { return "mac 0.1.0; name ur5_flexible; digest 9656d20f1c5691cf25b0d1ce667d3e1225315ed8bb83c0be00bf479fbd89d8f2; real double; nq 6; ny 6; nu 6; nw 6; nz 24; nx 24; nref 30; nmeas 0; work 1096"; }
+
+/* controller.json's keys, each with the first 16 hex digits of the sha256 of its value
+ * as canonical JSON (sorted keys, no spaces): what this build was compiled with */
+const char *ur5_flexible_meta(void);
+const char *ur5_flexible_meta(void) { return "arms 275c320f3ee0be4c; digest 5726a4537e9d3e32; hold_compensation fcbcf165908dd18a; instructions e3effe4aa2b14abb; mac_version 8e633b4f41f99d4c; model_functions 431ac20b851a730c; name 2e69dac1357645eb; nmeas 5feceb66ffc86f38; nq e7f6c011776e8db7; nref 624b60c58c9d8bfb; nu e7f6c011776e8db7; nw e7f6c011776e8db7; nx c2356069e9d1e79c; ny e7f6c011776e8db7; nz c2356069e9d1e79c; real 730a9a8c611681d7; relative_degree 9a9d38ef9f36b0cf; source 5d04756fa8addc47; state_names 46c278fc820d4699; status 6106c364072a4319"; }
