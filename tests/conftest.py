@@ -34,6 +34,15 @@ def pytest_configure(config):
         cppbuild.REPORTER[0] = report
 
 
+def pytest_collection_modifyitems(config, items):
+    """The slow tier by tests/tiers.py, beside the ``@pytest.mark.slow`` marks in place."""
+    from tiers import is_slow
+
+    for item in items:
+        if is_slow(item.nodeid):
+            item.add_marker(pytest.mark.slow)
+
+
 def no_lq(system):
     """`system` with the LQ loop off."""
     import dataclasses
