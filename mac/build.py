@@ -270,11 +270,55 @@ def _link_to(out: Path, link: Callable[[Path], None]) -> None:
         if pid.isdigit() and not _pid_alive(int(pid)):
             stale.unlink(missing_ok=True)
     tmp = out.parent / f".{out.name}.{os.getpid()}.tmp"
+    rec = out.parent / f".{out.name}.sha256.{os.getpid()}.tmp"
     try:
         link(tmp.resolve())
+        size, digest = _file_sha256(tmp)
+        rec.write_text(f"{size} {digest}\n")
         os.replace(tmp, out)
+        os.replace(rec, build_record(out))
     finally:
         tmp.unlink(missing_ok=True)
+        rec.unlink(missing_ok=True)
+
+
+def build_record(lib: Path) -> Path:
+    """``.<file>.sha256`` beside a built library: its size and sha256 as the build wrote it
+    (checked before every load: :func:`record_problem`)."""
+    return Path(lib).with_name(f".{Path(lib).name}.sha256")
+
+
+def _file_sha256(path: Path) -> tuple[int, str]:
+    h = hashlib.sha256()
+    size = 0
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+            size += len(block)
+    return size, h.hexdigest()
+
+
+def record_problem(lib: Path, actual: Path | None = None) -> str | None:
+    """How library `lib` (or its copy `actual`) differs from what its build recorded
+    (:func:`build_record`: size, sha256), None if it does not."""
+    try:
+        with open(build_record(lib), "rb") as f:
+            words = f.read(200).decode(errors="replace").split()
+    except FileNotFoundError:
+        return f"no build record {build_record(lib).name} beside it"
+    except OSError as exc:
+        return f"its build record cannot be read: {exc.strerror}"
+    if len(words) != 2 or not words[0].isdigit() or not re.fullmatch(r"[0-9a-f]{64}", words[1]):
+        return f"its build record {build_record(lib).name} is not 'SIZE SHA256'"
+    try:
+        size = os.stat(actual or lib).st_size
+        if size != int(words[0]):
+            return f"{size} B, its build wrote {words[0]} B"
+        if _file_sha256(actual or lib)[1] != words[1]:
+            return "its sha256 is not the one its build recorded"
+    except OSError as exc:
+        return f"cannot be read: {exc.strerror}"
+    return None
 
 
 def build_shared(cdir: Path, libdir: Path, name: str, extra_flags: Sequence[str] = (),
@@ -694,7 +738,7 @@ class Controller:
         for attempt in (1, 2):
             handle = None
             try:
-                damage = elf_problem(lib)
+                damage = elf_problem(lib) or record_problem(lib)
                 if damage:
                     raise LoadError(self.outdir, lib.relative_to(self.outdir).as_posix(),
                                     f"is damaged ({damage}); recompile the folder")
@@ -731,7 +775,7 @@ class Controller:
         where = path.relative_to(self.outdir).as_posix()
         for attempt in (1, 2):
             try:
-                damage = elf_problem(path)
+                damage = elf_problem(path) or record_problem(path)
                 if damage:
                     raise LoadError(self.outdir, where, f"is damaged ({damage}); recompile the folder")
                 try:
@@ -740,7 +784,7 @@ class Controller:
                     else:  # a private copy: the old file may be mapped under this path already
                         copy = path.with_name(f".{path.name}.{os.getpid()}.{id(self)}.load")
                         shutil.copyfile(path, copy)
-                        damage = elf_problem(copy)
+                        damage = elf_problem(copy) or record_problem(path, copy)
                         if damage:
                             copy.unlink(missing_ok=True)
                             raise LoadError(self.outdir, where, f"is damaged ({damage}); recompile the folder")
@@ -786,11 +830,11 @@ class Controller:
                 raise LoadError(self.outdir, key, f"{where}: {self.name}_abi() reports no {key!r} "
                                                   f"(it returned {text!r}); recompile the folder")
             if m.get(jkey) != abi[key]:
-                raise LoadError(self.outdir, key, f"controller.json says {m.get(jkey)!r}, the library "
-                                                  f"{where} says {abi[key]!r}; recompile the folder")
+                raise _meta_error(self.outdir, jkey, f"controller.json says {m.get(jkey)!r}, the library "
+                                                     f"{where} says {abi[key]!r}; recompile the folder")
         if abi.get("nv") != m.get("nv"):  # leader_follower only: both or neither
-            raise LoadError(self.outdir, "nv", f"controller.json says {m.get('nv')!r}, the library "
-                                               f"{where} says {abi.get('nv')!r}; recompile the folder")
+            raise _meta_error(self.outdir, "nv", f"controller.json says {m.get('nv')!r}, the library "
+                                                 f"{where} says {abi.get('nv')!r}; recompile the folder")
         ws = getattr(handle, f"{self.name}_work_size", None)
         if not isinstance(abi.get("work"), int) or ws is None:
             raise LoadError(self.outdir, "work", f"{where}: no work size in {text!r}; recompile the folder")
@@ -817,9 +861,11 @@ class Controller:
             if key not in ours:
                 raise _meta_error(self.outdir, key, f"missing; the library {where} was compiled with it; "
                                                     "recompile the folder")
-            if compiled.get(key) != ours[key]:
-                said = "not in what" if key not in compiled else "not what"
-                raise _meta_error(self.outdir, key, f"controller.json says {_short(self.meta[key])}, {said} the "
+            if key not in compiled:
+                raise _meta_error(self.outdir, key, f"controller.json says {_short(self.meta[key])}, the library "
+                                                    f"{where} was compiled without it; recompile the folder")
+            if compiled[key] != ours[key]:
+                raise _meta_error(self.outdir, key, f"controller.json says {_short(self.meta[key])}, not what the "
                                                     f"library {where} was compiled with; recompile the folder")
         self.library_meta = compiled
 

@@ -20,6 +20,7 @@ from pathlib import Path
 import pytest
 
 from conftest import EXAMPLES, ROOT
+from mac.build import build_record, record_problem
 
 EXAMPLE = "puma560_3dof"
 
@@ -70,24 +71,33 @@ def _edit(folder: Path, change) -> None:
 
 # ----------------------------------------------------------------------------- damaged libraries
 
+def _flip_a_byte(lib: Path) -> None:
+    data = bytearray(lib.read_bytes())
+    data[len(data) // 3] ^= 0xFF  # inside the code: still a well-formed ELF file of its size
+    lib.write_bytes(bytes(data))
+
+
+DAMAGES = {
+    "truncated": lambda lib: os.truncate(lib, 1000),
+    "zeroed": lambda lib: lib.write_bytes(b"\0" * lib.stat().st_size),  # its size, no ELF header
+    "byte flipped": _flip_a_byte,
+    "record missing": lambda lib: build_record(lib).unlink(),
+}
+
+
+@pytest.mark.parametrize("damage", sorted(DAMAGES))
 @pytest.mark.parametrize("where", ["lib", "lib/py"])
-def test_truncated_library_is_rebuilt_not_a_signal(out, where):
+def test_damaged_library_is_rebuilt_not_a_signal(out, where, damage):
     lib = next((out / where).glob("*.so"))
-    size = lib.stat().st_size
-    os.truncate(lib, 1000)
+    good = lib.read_bytes()
+    DAMAGES[damage](lib)
+    damaged = lib.read_bytes()
     r = load_in_subprocess(out)
     assert r.returncode == 0, (r.returncode, r.stdout, r.stderr[-2000:])
     assert r.stdout.startswith("ok 3")
-    assert lib.stat().st_size == size  # rebuilt from c/ under its name
-
-
-def test_library_that_is_not_elf_is_rebuilt(out):
-    lib = next((out / "lib").glob("*.so"))
-    size = lib.stat().st_size
-    lib.write_bytes(b"\0" * size)  # the right size, no ELF header
-    r = load_in_subprocess(out)
-    assert r.returncode == 0, (r.returncode, r.stdout, r.stderr[-2000:])
-    assert lib.read_bytes()[:4] == b"\x7fELF"
+    # rebuilt from c/ under its name
+    assert lib.stat().st_size == len(good) and record_problem(lib) is None
+    assert damage == "record missing" or lib.read_bytes() != damaged
 
 
 def test_truncated_library_in_a_read_only_folder_is_a_load_error(out):
@@ -121,7 +131,9 @@ EDITS = {  # key: (change, words in the message)
     "model_functions-missing": (lambda m: m.pop("model_functions"), "missing"),
     "model_functions-edited": (lambda m: m["model_functions"].pop(next(iter(m["model_functions"]))),
                                "the library"),
-    "law": (lambda m: m.update(law="direct"), "the library"),
+    "law": (lambda m: m.update(law="direct"), "was compiled without it"),
+    "nq-value": (lambda m: m.update(nq=2), "the library lib/_mac_puma560_3dof_"),
+    "digest": (lambda m: m.update(digest="0" * 64), "the library lib/_mac_puma560_3dof_"),
     "law-unknown": (lambda m: m.update(law="fuzzy"), "expected absent (a feedback-linearizing law) or 'direct'"),
     "nq": (lambda m: m.update(nq="3"), "expected an integer"),
     "state_names-missing": (lambda m: m.pop("state_names"), "missing"),
@@ -180,8 +192,11 @@ def test_edited_name_builds_no_stray_library(out, name):
 RECOMPILER = textwrap.dedent("""
     import sys, time
     from pathlib import Path
+    import mac.compiler
     from mac.compiler import compile_stages
     text, out, until = Path(sys.argv[1]).read_text(), Path(sys.argv[2]), time.monotonic() + float(sys.argv[3])
+    if sys.argv[4] == "rename":  # a file system without renameat2(RENAME_EXCHANGE): renamed aside first
+        mac.compiler._exchange = lambda a, b: False
     i = 0
     while time.monotonic() < until:
         system = out.parent / f"gain{i % 7}.yaml"  # another gain: another digest, other C
@@ -193,16 +208,16 @@ RECOMPILER = textwrap.dedent("""
 
 
 @pytest.mark.slow
-def test_loads_during_recompiles_never_fail_and_are_self_consistent(out):
+@pytest.mark.parametrize("swap, seconds", [("exchange", 20.0), ("rename", 10.0)])
+def test_loads_during_recompiles_never_fail_and_are_self_consistent(out, swap, seconds):
     import ctypes
 
     import mac
     from mac.build import parse_abi
     from mac.emit import meta_digests
 
-    seconds = 20.0
     proc = subprocess.Popen([sys.executable, "-c", RECOMPILER, str(EXAMPLES / f"{EXAMPLE}.yaml"), str(out),
-                             str(seconds)], cwd=ROOT, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                             str(seconds), swap], cwd=ROOT, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     loads, failures, digests = 0, [], set()
     try:
         while proc.poll() is None:

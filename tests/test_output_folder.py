@@ -368,8 +368,8 @@ def test_load_refuses_controller_json_that_disagrees_with_the_library(compiled_p
     err = info.value
     assert isinstance(err, ValueError) and err.field == "nq" and err.folder == compiled_p3
     lib = next((compiled_p3 / "lib").glob("*.so")).name
-    assert str(err) == (f"{compiled_p3}: nq: controller.json says 2, the library lib/{lib} says 3; "
-                        "recompile the folder")
+    assert str(err) == (f"{compiled_p3}/controller.json: nq: controller.json says 2, the library lib/{lib} "
+                        "says 3; recompile the folder")
 
 
 def test_load_reads_sizes_from_the_library(compiled_p3):
