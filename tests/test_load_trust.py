@@ -1,10 +1,13 @@
 """Loading trusts nothing it can check (issue 24, items 3 and 8).
 
-A controller folder is loaded in a subprocess for every damage (a crash must not take pytest
-down): a truncated library in lib/ or lib/py/ is rebuilt from c/, never a signal; an edited or
-malformed controller.json is a one-line LoadError naming OUTDIR/controller.json and the key;
-an edited name builds no stray library; loads while another process recompiles into the same
-folder never fail and always give a self-consistent controller.
+A damaged library is loaded in a subprocess (a crash must not take pytest down): a truncated,
+zeroed or changed library in lib/ or lib/py/, or one without its build record, is rebuilt from
+c/, never a signal, and a LoadError naming it where it cannot be rebuilt.  An edited or
+malformed controller.json (loaded in this process: the checks come before anything is mapped)
+is a one-line LoadError naming OUTDIR/controller.json and the key; an edited name builds no
+stray library; loads while another process recompiles into the same folder never fail and
+always give a self-consistent controller (what it reports is what its library was compiled
+with).
 """
 from __future__ import annotations
 
@@ -14,7 +17,6 @@ import shutil
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
 import pytest
@@ -24,7 +26,7 @@ from mac.build import build_record, record_problem
 
 EXAMPLE = "puma560_3dof"
 
-# loads OUT, prints "ok <nq>" or the LoadError's one line (exit 3); any other exception is a traceback
+# loads OUT and steps it, prints "ok NQ R NX" or the LoadError's one line (exit 3); anything else: a traceback
 LOADER = textwrap.dedent("""
     import sys
     import mac
@@ -85,7 +87,8 @@ DAMAGES = {
 }
 
 
-@pytest.mark.parametrize("damage", sorted(DAMAGES))
+@pytest.mark.parametrize("damage", [d if d == "truncated" else pytest.param(d, marks=pytest.mark.slow)
+                                    for d in sorted(DAMAGES)])  # the issue's case in the fast tier
 @pytest.mark.parametrize("where", ["lib", "lib/py"])
 def test_damaged_library_is_rebuilt_not_a_signal(out, where, damage):
     lib = next((out / where).glob("*.so"))
@@ -141,38 +144,47 @@ EDITS = {  # key: (change, words in the message)
 }
 
 
+def load_error(folder: Path) -> str:
+    """The LoadError of loading `folder` (in this process: nothing here can crash it), one line."""
+    import mac
+    from mac.build import LoadError
+
+    with pytest.raises(LoadError) as info:
+        mac.load(folder)
+    assert info.value.folder == folder
+    line = str(info.value)
+    assert "\n" not in line
+    return line
+
+
 @pytest.mark.parametrize("case", sorted(EDITS))
 def test_edited_controller_json_is_one_line_naming_the_key(out, case):
     change, words = EDITS[case]
     _edit(out, change)
-    r = load_in_subprocess(out)
-    assert r.returncode == 3, (r.returncode, r.stdout, r.stderr[-2000:])
+    line = load_error(out)
     key = case.split("-")[0] if case != "extra" else "gains"
-    line = r.stdout
-    assert line.count("\n") == 1 and line.startswith(f"{out / 'controller.json'}: {key}: "), line
+    assert line.startswith(f"{out / 'controller.json'}: {key}: ") and line.endswith("; recompile the folder"), line
     assert words in line, line
 
 
 @pytest.mark.parametrize("text, words", [
-    ("[" * 100_000 + "]" * 100_000, "nested deeper than"),
-    ('{"a": ' * 5000 + "1" + "}" * 5000, "nested deeper than"),
+    ("[" * 100_000 + "]" * 100_000, "nested deeper than 16 levels"),
+    ('{"a": ' * 5000 + "1" + "}" * 5000, "nested deeper than 16 levels"),
     ("{not json", "not JSON"),
     ("[1, 2]", "expected a JSON object"),
     ("", "not JSON"),
+    ('{"name": "\udc80"}', "is not UTF-8"),
 ])
 def test_malformed_controller_json(out, text, words):
-    (out / "controller.json").write_text(text)
-    r = load_in_subprocess(out)
-    assert r.returncode == 3, (r.returncode, r.stdout, r.stderr[-2000:])
-    assert r.stdout.count("\n") == 1 and r.stdout.startswith(f"{out / 'controller.json'}: "), r.stdout
-    assert words in r.stdout
+    (out / "controller.json").write_text(text, errors="surrogateescape")
+    line = load_error(out)
+    assert line.startswith(f"{out / 'controller.json'}: <top level>: ") and words in line, line
 
 
 def test_huge_controller_json_is_refused_unread(out):
     with open(out / "controller.json", "ab") as f:
         f.truncate(64 << 20)
-    r = load_in_subprocess(out)
-    assert r.returncode == 3 and "larger than" in r.stdout, (r.stdout, r.stderr[-2000:])
+    assert "is larger than 1 MiB" in load_error(out)
 
 
 @pytest.mark.parametrize("name", ["other", "puma560", "../x", "puma560_3dof_model"])
@@ -180,11 +192,17 @@ def test_edited_name_builds_no_stray_library(out, name):
     before = sorted(p.relative_to(out) for p in out.rglob("*"))
     _edit(out, lambda m: m.update(name=name))
     shutil.rmtree(out / "lib")  # a load that trusted the name would build lib/_mac_<name>_*.so
-    r = load_in_subprocess(out)
-    assert r.returncode == 3, (r.returncode, r.stdout, r.stderr[-2000:])
-    assert r.stdout.startswith(f"{out / 'controller.json'}: name: "), r.stdout
+    assert load_error(out).startswith(f"{out / 'controller.json'}: name: ")
     assert not (out / "lib").exists()
     assert sorted(p.relative_to(out) for p in out.rglob("*")) == [p for p in before if p.parts[0] != "lib"]
+
+
+def test_missing_controller_json_is_file_not_found(out):
+    import mac
+
+    (out / "controller.json").unlink()
+    with pytest.raises(FileNotFoundError, match="holds no compiled controller"):
+        mac.load(out)
 
 
 # ----------------------------------------------------------------------------- loads during recompiles
