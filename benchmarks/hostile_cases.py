@@ -4,8 +4,10 @@ Writes every case's system file into a temporary folder, runs ``python -m mac`` 
 a timeout, and prints a markdown table: the exit code, the number of stderr lines, the
 last stderr line and the wall time.  Every case should end with exit 2 (130 for Ctrl-C) and
 one line (the SO-100 with orientation none is valid input and verifies: exit 0).  Run from
-anywhere: ``python benchmarks/hostile_cases.py [WORDS...]`` (only the cases whose label has
-one of the words).
+anywhere: ``python benchmarks/hostile_cases.py [--laws | --old] [WORDS...]`` (only the cases
+whose label has one of the words; ``--laws`` only issue 24's cases, the laws' inputs, the
+--scheduler probe and the output paths, tests/test_hostile_input_laws.py; ``--old`` only the
+others).  HOSTILE_TIMEOUT=SECONDS sets the timeout per case (120).
 """
 from __future__ import annotations
 
@@ -19,7 +21,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 ERD = "package://example-robot-data/robots"
-TIMEOUT = 120.0
+TIMEOUT = float(os.environ.get("HOSTILE_TIMEOUT", "120"))
 
 ROW = "{a: 0.5, alpha: 0, m: 1.0, r: [-0.25, 0, 0], I: [0.01, 0.02, 0.02]}"
 ARM = f"[{{name: a, dh: [{ROW}, {ROW}, {ROW}]}}]"
@@ -118,6 +120,94 @@ CASES: list[tuple[str, list[str], dict[str, str | bytes]]] = [
 ]
 
 
+# ----------------------------------------------------------------------------- issue 24, items 4-7
+# (the laws' inputs: a surface's expressions, the sliding gains, motors and stiffness, the
+# command line's --scheduler and output paths).  The files are the examples with one edit.
+
+def ex(name: str, *edits: tuple[str, str]) -> str:
+    """examples/NAME.yaml with each (old, new) replaced (old must occur)."""
+    text = (ROOT / "examples" / f"{name}.yaml").read_text()
+    for old, new in edits:
+        assert old in text, (name, old)
+        text = text.replace(old, new, 1)
+    return text
+
+
+CIRCLE_PHI = "surface: sqrt(x**2 + y**2) - 1"
+CIRCLE_COORDS = 'coordinates: ["-sqrt(x**2 + y**2) * atan2(y, x)", "yaw"]'
+
+
+def circle(surface: str | None = None, coord0: str | None = None, *edits: tuple[str, str]) -> str:
+    """examples/two_planar3_circle.yaml with Phi and/or the first coordinate replaced."""
+    e = list(edits)
+    if surface is not None:
+        e.append((CIRCLE_PHI, f'surface: "{surface}"'))
+    if coord0 is not None:
+        e.append((CIRCLE_COORDS, f'coordinates: ["{coord0}", "yaw"]'))
+    return ex("two_planar3_circle", *e)
+
+
+def sparse_urdf(size: int) -> bytes:
+    """Marks a file to be made sparse: `size` bytes, a URDF header and zeros (no disk)."""
+    return b"SPARSE:%d" % size
+
+
+PUMA = str(ROOT / "examples/puma560.yaml")
+CAMPAIGN = ["campaign", PUMA, "--samples", "2", "--param-error", "0.1", "--workers", "1", "--quiet"]
+
+# (label, command, files); "{HTTP}" and "{ODD}" in a command are the addresses of servers this
+# script starts on 127.0.0.1: a plain HTTP server, and one answering every connection with
+# 8 bytes of 0xff (a frame length of 1.8e19 to a Dask client)
+LAW_CASES: list[tuple[str, list[str], dict[str, str | bytes]]] = [
+    # item 4
+    ("--scheduler at an HTTP server", [*CAMPAIGN, "--scheduler", "tcp://{HTTP}"], {}),
+    ("--scheduler at a server answering 0xff bytes", [*CAMPAIGN, "--scheduler", "tcp://{ODD}"], {}),
+    # item 5: surface and coordinate expressions
+    ("surface x/0 + sqrt(x**2+y**2) - 1", ["compile", "s1.yaml", "-o", "out_s1"], {"s1.yaml": circle("x/0 + sqrt(x**2 + y**2) - 1")}),
+    ("surface ... + acos(2)", ["compile", "s2.yaml", "-o", "out_s2"], {"s2.yaml": circle("sqrt(x**2 + y**2) - 1 + acos(2)")}),
+    ("surface ... + sqrt(-1)", ["compile", "s3.yaml", "-o", "out_s3"], {"s3.yaml": circle("sqrt(x**2 + y**2) - 1 + sqrt(-1)")}),
+    ("coordinate x/0", ["compile", "c1.yaml", "-o", "out_c1"], {"c1.yaml": circle(None, "x/0")}),
+    ("surface x**x**x + y - 1", ["compile", "s4.yaml", "-o", "out_s4"], {"s4.yaml": circle("x**x**x + y - 1")}),
+    ("surface sqrt(x) + y - 1", ["compile", "s5.yaml", "-o", "out_s5"], {"s5.yaml": circle("sqrt(x) + y - 1")}),
+    ("coordinate log(x)", ["compile", "c2.yaml", "-o", "out_c2"], {"c2.yaml": circle(None, "log(x)")}),
+    ("surface tan(x + pi/2) + y - 1", ["compile", "s6.yaml", "-o", "out_s6"], {"s6.yaml": circle("tan(x + pi/2) + y - 1")}),
+    ("coordinate tan(pitch + pi/2)", ["compile", "c3.yaml", "-o", "out_c3"],
+     {"c3.yaml": ex("two_puma560_slide", ("coordinates: [x, y, yaw, pitch, roll]", 'coordinates: [x, y, yaw, "tan(pitch + pi/2)", roll]'))}),
+    # item 5: numbers
+    ("sliding.boundary: 1e-320", ["compile", "b.yaml", "-o", "out_b"],
+     {"b.yaml": circle(None, None, ("boundary: [0.005, 0.005, 0.005]", "boundary: [1e-320, 1e-320, 1e-320]"))}),
+    ("torque_constant: 1e-300", ["compile", "kt.yaml", "-o", "out_kt"],
+     {"kt.yaml": ex("ur5_voltage", ("torque_constant: 0.13", "torque_constant: 1e-300"))}),
+    ("joint_stiffness: 1e-300", ["compile", "k.yaml", "-o", "out_k"],
+     {"k.yaml": ex("two_planar3_flexible", ("joint_stiffness: 2.0e4", "joint_stiffness: 1e-300"))}),
+    ("simulate.rate: 1e-300", ["simulate", "rate.yaml", "-o", "out_rate"],
+     {"rate.yaml": ex("two_planar3_flexible", ("rate: 10000", "rate: 1e-300"))}),
+    ("leader_follower force_integral: true", ["compile", "lf.yaml", "-o", "out_lf"],
+     {"lf.yaml": ex("two_ur5_leader_follower", ("  leader: left\n", "  leader: left\n  force_integral: true\n"))}),
+    ("simulate.plant.object.mass: 1e6", ["simulate", "pm.yaml", "-o", "out_pm"],
+     {"pm.yaml": circle(None, None, ("object: {mass: 40.0,", "object: {mass: 1.0e6,"))}),
+    ("hybrid environment stiffness: 1e9", ["simulate", "hs.yaml", "-o", "out_hs"],
+     {"hs.yaml": ex("ur5_hybrid", ("stiffness: 20000", "stiffness: 1.0e9"))}),
+    ("300 MB URDF", ["verify", "bigurdf.yaml"], {"bigurdf.yaml": urdf_doc("big.urdf"), "big.urdf": sparse_urdf(300_000_000)}),
+    ("symlink-loop URDF", ["verify", "loop.yaml"], {"loop.yaml": urdf_doc("loop_a.urdf"), "loop_a.urdf": b"LINK:loop_b.urdf",
+                                                     "loop_b.urdf": b"LINK:loop_a.urdf"}),
+    # item 6: output written at the end
+    ("campaign --out /dev/full", [*CAMPAIGN, "--out", "/dev/full"], {}),
+    ("campaign --out /proc/x.json", [*CAMPAIGN, "--out", "/proc/x.json"], {}),
+    ("report -o /proc/r.html", ["report", PUMA, "-o", "/proc/r.html", "--sections", "system", "--no-bench"], {}),
+    # item 7: wrong successes
+    ("sliding.R: 1e9 without simulate.object_pose", ["compile", "rr.yaml", "-o", "out_rr"],
+     {"rr.yaml": circle(None, None, ("R: [1000, 1000, 3000]", "R: [1.0e9, 1000, 3000]"), ("  object_pose: [0, 1, 0]\n", ""))}),
+    ("surface cosh(900*x) + y - 2", ["compile", "ch.yaml", "-o", "out_ch"], {"ch.yaml": circle("cosh(900*x) + y - 2")}),
+    ("surface (x**64)**64 + y - 1", ["compile", "x64.yaml", "-o", "out_x64"], {"x64.yaml": circle("(x**64)**64 + y - 1")}),
+    ("surface Phi = yaw", ["compile", "yaw.yaml", "-o", "out_yaw"],
+     {"yaw.yaml": circle("yaw", None, (CIRCLE_COORDS, 'coordinates: ["x", "y"]'))}),
+    ("inductance: 5e-324", ["compile", "L.yaml", "-o", "out_L"],
+     {"L.yaml": ex("ur5_voltage", ("inductance: 0.6e-3", "inductance: 5e-324"))}),
+]
+CASES += LAW_CASES
+
+
 def run(label: str, cmd: list[str], files: dict, work: Path) -> tuple[int | str, int, str, float]:
     """Run one case in `work`; returns (exit code, stderr lines, last stderr line, seconds)."""
     files = dict(files)
@@ -129,9 +219,16 @@ def run(label: str, cmd: list[str], files: dict, work: Path) -> tuple[int | str,
                 os.mkfifo(p)
         elif text == "DIR":
             p.mkdir(exist_ok=True)
+        elif isinstance(text, bytes) and text.startswith(b"SPARSE:"):
+            with open(p, "wb") as f:  # a sparse file: its size on disk is one block
+                f.write(b'<robot name="big">')
+                f.truncate(int(text[7:]))
+        elif isinstance(text, bytes) and text.startswith(b"LINK:"):
+            if not p.is_symlink():
+                p.symlink_to(text[5:].decode())
         else:
             p.write_bytes(text if isinstance(text, bytes) else text.encode())
-    argv = [sys.executable, "-m", "mac", *cmd]
+    argv = [sys.executable, "-m", "mac", *(c.format(**SERVERS) if "{" in c else c for c in cmd)]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     t0 = time.perf_counter()
     proc = subprocess.Popen(argv, cwd=work, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
@@ -152,13 +249,45 @@ def run(label: str, cmd: list[str], files: dict, work: Path) -> tuple[int | str,
     return rc, len(lines), (lines[-1] if lines else ""), dt
 
 
+SERVERS: dict[str, str] = {}
+
+
+def start_servers() -> None:
+    """A plain HTTP server and a server answering 8 bytes of 0xff, on 127.0.0.1 (daemon
+    threads: they end with this script)."""
+    import http.server
+    import socketserver
+    import threading
+
+    class Odd(socketserver.BaseRequestHandler):
+        def handle(self):
+            self.request.sendall(b"\xff" * 8)
+            time.sleep(30)
+
+    class Quiet(http.server.SimpleHTTPRequestHandler):
+        def log_message(self, *args):
+            pass
+
+    http_srv = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Quiet)
+    odd_srv = socketserver.ThreadingTCPServer(("127.0.0.1", 0), Odd)
+    for name, srv in (("HTTP", http_srv), ("ODD", odd_srv)):
+        srv.daemon_threads = True
+        threading.Thread(target=srv.serve_forever, daemon=True).start()
+        SERVERS[name] = f"127.0.0.1:{srv.server_address[1]}"
+
+
 def main() -> int:
     only = sys.argv[1:]
+    cases = CASES
+    if only[:1] in (["--laws"], ["--old"]):  # issue 24's cases alone, or the others
+        cases = [c for c in CASES if (c in LAW_CASES) == (only[0] == "--laws")]
+        only = only[1:]
+    start_servers()
     print("| case | exit | stderr lines | message (last stderr line) | wall time |")
     print("|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
-        for label, cmd, files in CASES:
+        for label, cmd, files in cases:
             if only and not any(o.lower() in label.lower() for o in only):
                 continue
             rc, n, last, dt = run(label, cmd, files, work)

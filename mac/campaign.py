@@ -545,7 +545,9 @@ class CampaignResult:
         when given."""
         text = json.dumps(_finite(self.to_dict()), indent=1, allow_nan=False)
         if path is not None:
-            Path(path).write_text(text)
+            from .report import write_atomic
+
+            write_atomic(Path(path), text)
         return text
 
 
@@ -701,6 +703,13 @@ def run_campaign(system: "System", samples: int, param_error: float, seed: int =
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, (int, np.integer))
                                 or not 1 <= workers <= 4096):
         raise CampaignError("--workers", f"expected a whole number in [1, 4096]; got {workers!r}")
+    if scheduler is not None:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise CampaignError("--scheduler", "needs Dask's distributed (pip install 'mac[campaign]')") from None
+        if not isinstance(scheduler, Client):
+            probe_scheduler(scheduler)  # before compiling: an address that is no scheduler fails now
     system = prepare(system, duration=duration)
     systems, packs = _compile_both(system, outdir, log)
     job = _Job(systems, packs, float(param_error), int(seed), distribution, float(viscous), float(coulomb))
@@ -751,6 +760,67 @@ def _on_pool(job: _Job, n: int, nw: int, chunk: int | None, bar: _Progress) -> l
     return out
 
 
+#: Seconds the --scheduler probe waits to connect and for the scheduler's handshake.
+PROBE_TIMEOUT = 5.0
+
+
+def probe_scheduler(address: str, timeout: float = PROBE_TIMEOUT) -> None:
+    """Refuse (CampaignError at ``--scheduler``) an address that is not a Dask scheduler's,
+    before anything is compiled: a TCP address (``tcp://HOST:PORT`` or ``HOST:PORT``) is
+    connected to and must send, within `timeout` s, what a Dask scheduler sends first on every
+    connection: an 8-byte frame length of at most 1 MiB and a handshake naming its
+    ``pickle-protocol`` (an HTTP server sends nothing, another server something else; a
+    Dask client would wait for ever or allocate what the first 8 bytes say).  Other schemes
+    (tls://, ucx://, inproc://) are left to Dask's client."""
+    import socket
+    import struct
+
+    fail = lambda m: CampaignError("--scheduler", f"expected the address of a running Dask scheduler "
+                                                  f"(tcp://HOST:8786); {address!r}: {m}")
+    if not isinstance(address, str):
+        raise fail(f"expected a string or a distributed.Client; got {type(address).__name__}")
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address
+    if scheme != "tcp":
+        return
+    rest = rest.rstrip("/")
+    host, colon, port_text = rest.rpartition(":")
+    if not colon or "]" in port_text:  # no port: Dask's default
+        host, port_text = rest, "8786"
+    host = host.strip("[]")
+    if not host or not port_text.isdigit() or not 0 < int(port_text) < 65536:
+        raise fail("expected HOST:PORT with a port in 1..65535")
+    try:
+        sock = socket.create_connection((host, int(port_text)), timeout=timeout)
+    except OSError as exc:
+        raise fail(f"cannot connect: {exc.strerror or exc}") from None
+
+    def read(n: int) -> bytes:
+        got = b""
+        while len(got) < n:
+            chunk = sock.recv(n - len(got))
+            if not chunk:
+                raise fail(f"the server closed the connection after {len(got)} of the handshake's "
+                           "bytes (not a Dask scheduler?)")
+            got += chunk
+        return got
+
+    with sock:
+        sock.settimeout(timeout)
+        try:
+            (size,) = struct.unpack("<Q", read(8))
+            if not 0 < size <= 1 << 20:
+                raise fail(f"its first 8 bytes announce a frame of {size} bytes; a Dask scheduler's "
+                           "handshake is a few hundred (not a Dask scheduler)")
+            if b"pickle-protocol" not in read(size):
+                raise fail("its first message is not a Dask handshake (not a Dask scheduler)")
+        except (socket.timeout, TimeoutError):
+            raise fail(f"no Dask handshake within {timeout:g} s (an HTTP or other server?)") from None
+        except OSError as exc:
+            raise fail(f"reading its handshake failed: {exc.strerror or exc}") from None
+
+
 def _on_dask(job: _Job, n: int, scheduler, chunk: int | None, bar: _Progress) -> list[SampleResult]:
     try:
         from distributed import Client, as_completed
@@ -759,9 +829,9 @@ def _on_dask(job: _Job, n: int, scheduler, chunk: int | None, bar: _Progress) ->
     own = not isinstance(scheduler, Client)
     try:
         client = Client(scheduler, timeout="10s") if own else scheduler
-    except (OSError, TimeoutError, ValueError) as exc:
+    except Exception as exc:  # noqa: BLE001 - whatever the address gave (MemoryError included)
         raise CampaignError("--scheduler", f"expected the address of a running Dask scheduler "
-                                           f"(tcp://HOST:8786); {scheduler!r}: {exc}") from None
+                                           f"(tcp://HOST:8786); {scheduler!r}: {type(exc).__name__}: {exc}") from None
     try:
         nw = max(1, sum(client.nthreads().values()))
         jf = client.scatter(job, broadcast=True)

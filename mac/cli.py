@@ -181,6 +181,7 @@ def _simulate(args: argparse.Namespace) -> int:
     if system.controller.formulation == "closed_chain" and sim.object_pose is None:
         raise DescribeError(file, "simulate.object_pose", "missing: a closed-chain simulation "
                                   "starts from the object's pose (q0 is the guess of the closure IK)")
+    _check_contact_stiffness(system, sim, file)
     if system.controller.formulation == "closed_chain" and np.any(sim.qd0 != 0):
         raise DescribeError(file, "simulate.qd0", "expected zeros: the closed-chain plant starts at rest")
     if choice is not None:
@@ -327,6 +328,28 @@ def _check_plot_path(file: str, plot: str) -> None:
                    + ("a folder" if p.is_dir() else "not writable"))
 
 
+#: RK4's stability limit on the imaginary axis, omega dt < 2.83: a contact spring k on a mass m
+#: integrated with step dt diverges once k dt^2 / m > 8.
+RK4_SPRING_LIMIT = 8.0
+
+
+def _check_contact_stiffness(system, sim, file) -> None:
+    """Refuse (at ``environment[i].stiffness``) a contact the plant's RK4 step cannot integrate:
+    k dt^2 / m above :data:`RK4_SPRING_LIMIT` with m the whole arm's mass (the most the contact
+    can move; the tip's effective mass is less, so this is the mildest test)."""
+    from .describe import DescribeError
+
+    masses = {a.name: sum(float(j.mass) for j in a.joints) for a in system.arms}
+    for i, e in enumerate(system.environment):
+        m = masses.get(e.arm, 0.0)
+        if m > 0 and e.stiffness * sim.dt ** 2 / m > RK4_SPRING_LIMIT:
+            raise DescribeError(file, f"environment[{i}].stiffness", "expected a contact the simulation's "
+                                f"RK4 step can integrate, k <= {RK4_SPRING_LIMIT:g} m / dt^2 = "
+                                f"{RK4_SPRING_LIMIT * m / sim.dt ** 2:.3g} N/m (m = {m:.3g} kg, the mass of "
+                                f"arm '{e.arm}'; dt = simulate.dt = {sim.dt:g} s); got {e.stiffness:g} N/m "
+                                "(or a smaller simulate.dt)")
+
+
 def _campaign(args: argparse.Namespace) -> int:
     """``mac campaign``: a robustness campaign (:mod:`mac.campaign`), or one sample again."""
     import json
@@ -338,10 +361,10 @@ def _campaign(args: argparse.Namespace) -> int:
     fail = lambda option, m: DescribeError(file, option, m)
     if args.rerun is None and args.samples is None:
         raise fail("--samples", "expected the number of samples (or --rerun INDEX)")
-    if args.out is not None:
-        folder = Path(args.out).parent
-        if not folder.is_dir() or not os.access(folder, os.W_OK | os.X_OK) or Path(args.out).is_dir():
-            raise fail("--out", f"expected a file name in an existing, writable folder; got '{args.out}'")
+    if args.out is not None:  # before the campaign: a path that cannot be written fails now
+        from .report import check_output_file
+
+        out_path = check_output_file(args.out, lambda m: fail("--out", m))
     try:
         system = _closed_loop_system(load_system(file), file, "campaign")
         if args.rerun is not None:
@@ -361,7 +384,9 @@ def _campaign(args: argparse.Namespace) -> int:
                 {k: {kk: [round(x, 6) for x in __import__('numpy').ravel(vv)] for kk, vv in v.items()}
                  for k, v in r.errors.items()}))
             if args.out:
-                Path(args.out).write_text(json.dumps(r.to_dict(), indent=1))
+                from .report import write_atomic
+
+                write_atomic(out_path, json.dumps(r.to_dict(), indent=1))
                 print(f"wrote {args.out}")
             return 0
         res = run_campaign(system, args.samples, args.param_error, args.seed,
@@ -381,7 +406,7 @@ def _campaign(args: argparse.Namespace) -> int:
           + (f" --duration {args.duration:g}" if args.duration else "")
           + (f" --viscous {args.viscous:g}" if args.viscous else "") + (f" --coulomb {args.coulomb:g}" if args.coulomb else ""))
     if args.out:
-        res.to_json(args.out)
+        res.to_json(out_path)
         print(f"wrote {args.out} (every sample's parameters and metrics)")
     return 0
 

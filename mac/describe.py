@@ -1022,7 +1022,10 @@ def resolve_urdf(uri: str, base_dir: Path) -> Path:
     if uri.startswith("file://"):
         uri = uri[len("file://"):]
     if not uri.startswith("package://"):
-        p = (base_dir / uri).resolve()
+        try:
+            p = (base_dir / uri).resolve()
+        except RuntimeError as exc:  # Python 3.11's resolve() on a symbolic-link loop
+            raise FileNotFoundError(f"{base_dir / uri}: {exc}") from None
         if not p.is_file():
             raise FileNotFoundError(f"no file {p}")
         return p
@@ -1232,6 +1235,10 @@ def _frame_ancestors(model: Any, fid: int) -> set[int]:
     return out
 
 
+#: The largest URDF read (bytes): Pinocchio and the mimic-joint scan parse a file whole.
+MAX_URDF_BYTES = 16 << 20
+
+
 def _urdf_mimics(path: Path) -> dict[str, str]:
     """Mimic joints of a URDF: follower name -> leader name (empty if the XML is unreadable,
     which Pinocchio has already accepted or refused)."""
@@ -1248,8 +1255,12 @@ def _urdf_joints(rd: _Reader, node: Mapping, key: str, base_dir: Path, base: np.
                  tool: np.ndarray) -> tuple[list[Joint], np.ndarray, Path]:
     try:
         path = resolve_urdf(str(node["urdf"]), base_dir)
-    except (FileNotFoundError, ValueError, OSError) as exc:
-        raise rd.fail(_join(key, "urdf"), f"expected an existing URDF file; {exc}") from None
+        size = path.stat().st_size
+    except (FileNotFoundError, ValueError, OSError, RuntimeError) as exc:
+        raise rd.fail(_join(key, "urdf"), f"expected an existing URDF file; {_clip(str(exc), 300)}") from None
+    if size > MAX_URDF_BYTES:
+        raise rd.fail(_join(key, "urdf"), f"expected a URDF file of at most {MAX_URDF_BYTES} bytes "
+                      f"(the largest of example-robot-data has 0.2 MB); {path.name} has {size} bytes")
     tip, root = node.get("tip"), node.get("root")
     if not isinstance(tip, str):
         raise rd.fail(_join(key, "tip"), f"expected the name of the tip frame; got {_show(tip)}")
@@ -1583,6 +1594,11 @@ def system_from_dict(doc: Any, path: Path) -> System:
         del options["singular_threshold"]
     controller = dataclasses.replace(controller, options=_formulation(controller.formulation).options(**options))
     task = dataclasses.replace(task, force=_force_axes(rd, task_node.get("force"), [a.name for a in arms]))
+    if getattr(controller.options, "force_integral", False) is True and controller.formulation != "task_space":
+        # leader_follower has no force output to integrate (the schema lets the key through)
+        raise rd.fail("controller.force_integral", "integral action on the force outputs: expected "
+                      "controller.formulation task_space with task.force (a hybrid law); this file "
+                      f"uses {controller.formulation} (remove the key)")
     environment = _environment(rd, doc.get("environment"), arms)
     sensors = _sensors(rd, doc.get("sensors"), arms, arms_node, path.parent)
     _check_contact(rd, task, environment, sensors, arms, controller)
@@ -1595,11 +1611,18 @@ def system_from_dict(doc: Any, path: Path) -> System:
     ny *= 1 if holding or controller.formulation == "leader_follower" else len(arms)
     sim = (_simulation(rd, doc["simulate"], nq, ny, pairs=controller.formulation == "leader_follower")
            if doc.get("simulate") is not None else None)
-    if sim is not None and constrained and sim.object_pose is not None:
-        _check_surface_pose(rd, obj, sim.object_pose)
+    if constrained:
+        if sim is None or sim.object_pose is None:
+            raise rd.fail("simulate.object_pose", f"required by controller.formulation "
+                          f"{controller.formulation}: the start pose on the surface, where the surface "
+                          "and its coordinates and the sliding gains' tick are checked (002 eq. 10); "
+                          "expected simulate: {object_pose: [...]}")
+        _check_surface_pose(rd, obj, sim.object_pose, sim)
     if sim is not None and sim.plant_object is not None and obj is None:
         raise rd.fail("simulate.plant.object", "expected no plant object: this system holds none "
                       "(object, controller.formulation closed_chain, variable_structure or adaptive_sliding_mode)")
+    if sim is not None and sim.plant_object is not None:
+        _check_plant_object(rd, obj, sim.plant_object)
     if sim is not None and sim.torque_scale != 1.0 and (
             controller.formulation != "task_space" or controller.input != "torque" or environment
             or sensors or any(a.joint_stiffness is not None for a in arms)):
@@ -1814,6 +1837,9 @@ def _simulation(rd: _Reader, node: Any, nq: int, ny: int, pairs: bool = False) -
         # the unit is left out of the message: check_rate says what a rate must be
         rate = check_rate(rd.value(rate, f"{k}.rate", S("rate"), unit=""), dt,
                           lambda m: rd.fail(f"{k}.rate", m))
+        if 1.0 / rate > duration:
+            raise rd.fail(f"{k}.rate", f"expected a control rate of at least one tick in the run, >= "
+                          f"1 / duration = {_num(float(f'{1.0 / duration:.6g}'))} Hz; got {_num(rate)} Hz")
     mt = S("move_time").default if mt is None else mt
     window = vec("window")
     if window is not None and not 0 <= window[0] < window[1] <= duration:
@@ -1835,6 +1861,31 @@ def _simulation(rd: _Reader, node: Any, nq: int, ny: int, pairs: bool = False) -
         move_time=(float(mt[0]), float(mt[1])), perturbation=perturbation, table=table,
         window=None if window is None else (float(window[0]), float(window[1])),
         torque_scale=float(torque_scale), plant_object=plant_object)
+
+
+#: How far the plant's object (``simulate.plant.object``) may be from the controller's estimate:
+#: its mass and largest principal moment at most this many times the estimate's.
+PLANT_OBJECT_FACTOR = 100.0
+
+
+def _check_plant_object(rd: _Reader, obj: GraspedObject, plant: tuple) -> None:
+    """``simulate.plant.object``: the true object a model error away from the controller's
+    estimate, its mass and largest principal moment at most PLANT_OBJECT_FACTOR times the
+    estimate's (a 1e6 kg object on an estimate of 20 kg is another object: the arms cannot
+    move it, and the plant's solve failed)."""
+    hi = PLANT_OBJECT_FACTOR
+    mass, inertia = plant
+    if mass is not None and mass > hi * obj.mass:
+        raise rd.fail("simulate.plant.object.mass", f"expected at most {_num(hi)} x object.mass = "
+                      f"{_num(float(f'{hi * obj.mass:.6g}'))} kg (the true object a model error away from "
+                      f"the controller's); got {_num(mass)}")
+    if inertia is not None:
+        ev_plant = np.linalg.eigvalsh(np.asarray(inertia, float))
+        ev_est = np.linalg.eigvalsh(np.asarray(obj.inertia, float))
+        if ev_plant.max() > hi * max(ev_est.max(), 1e-12):
+            raise rd.fail("simulate.plant.object.inertia", f"expected principal moments at most {_num(hi)} "
+                          f"x the largest of object.inertia ({ev_est.max():.3g} kg m^2: the true object a "
+                          f"model error away from the controller's); got {ev_plant.max():.3g} kg m^2")
 
 
 def check_perturbation(p: float, fail) -> float:
@@ -1938,6 +1989,15 @@ def _payload(rd: _Reader, node: Any, key: str, arm: Arm) -> Arm:
 
 
 _MOTORS = "arms[].motors"
+#: The smallest motor constants (SI units) a file may give, above the schema's 0 (issue 24):
+#: below them the motor's equations leave double precision (an inductance of 5e-324 is 1 / 0).
+MIN_MOTOR = {"rotor_inertia": 1e-12, "torque_constant": 1e-9, "back_emf": 1e-9, "resistance": 1e-9,
+             "inductance": 1e-9}
+#: The softest joint spring, N m/rad (N/m).
+MIN_JOINT_STIFFNESS = 1e-3
+#: The thinnest boundary layer of the sliding laws (controller.sliding.boundary,
+#: controller.adaptation.boundary).
+MIN_BOUNDARY = 1e-9
 _MOTOR_KEYS = _schema.key(_MOTORS).items.names
 NEEDS = {"flexible": ("gear", "rotor_inertia"),
          "voltage": ("gear", "rotor_inertia", "torque_constant", "back_emf", "resistance", "inductance")}
@@ -1956,6 +2016,12 @@ def _actuators(rd: _Reader, node: Mapping, key: str, arm: Arm) -> Arm:
         v = node["joint_stiffness"]
         stiffness = rd.values(v, k, ks, (arm.nq,)) if isinstance(v, list) else \
             np.full(arm.nq, rd.value(v, k, ks))
+        if np.any(stiffness < MIN_JOINT_STIFFNESS):
+            i = int(np.argmax(stiffness < MIN_JOINT_STIFFNESS))
+            raise rd.fail(k + (f"[{i}]" if isinstance(v, list) else ""),
+                          f"expected a number in [{_num(MIN_JOINT_STIFFNESS)}, {_num(_schema.MAX_STIFFNESS)}] "
+                          "N m/rad: the flexible-joint law divides by K (its gains grow as 1 / K); got "
+                          f"{_num(float(stiffness[i]))}")
     if _schema.key("arms[].armature").get(node) is True and (motors or stiffness is not None):
         raise rd.fail(_join(key, "armature"), "expected armature: false with motors or "
                       "joint_stiffness: their rotor inertia is the motors' rotor_inertia (G^2 Jm "
@@ -2008,6 +2074,14 @@ def _motors(rd: _Reader, node: Any, key: str, n: int) -> Motors | None:
             checked[id(m)] = {c.name: r.value(m[c.name], _join(k, c.name), c) if c.name in m else
                               (None if c.default is _schema.NO_DEFAULT else float(c.default))
                               for c in item.children}
+            for c, lo in MIN_MOTOR.items():
+                v = checked[id(m)].get(c)
+                if v is not None and v < lo and not (c == "inductance" and v == 0):
+                    unit = item.child(c).unit
+                    raise r.fail(_join(k, c), f"expected a number in [{_num(lo)}, {_num(_schema.MAX_MOTOR)}] "
+                                 f"{unit}" + (" or 0 (no electrical state)" if c == "inductance" else "")
+                                 + f": smaller, the motor's equations (kt ke / R, 1 / L) leave double "
+                                 f"precision; got {_num(v)}")
             if checked[id(m)]["gear"] == 0:
                 raise r.fail(_join(k, "gear"), "expected a non-zero gear ratio (motor angle = "
                                                "gear x joint angle); got 0")
@@ -2415,10 +2489,80 @@ def _constraint(rd: _Reader, node: Any, task: Task, ny: int) -> SurfaceConstrain
     return SurfaceConstraint(surface=surface, point=point, coordinates=coordinates, names=names)
 
 
-def _check_surface_pose(rd: _Reader, obj: GraspedObject, pose: np.ndarray) -> None:
+#: The neighbourhood of the start where ``object.constraint``'s expressions are checked: the
+#: contact point within this many metres, the object's angles within this many radians (3 deg).
+SURFACE_REACH = (0.05, 0.05)
+#: The largest magnitude Phi, its first and second derivatives, a coordinate and its first and
+#: second derivatives may take in that neighbourhood (SI units): a surface past it is one that
+#: overflows a few cm from the start (cosh(900 x) is 1.7e19 5 cm away), not one to slide on.
+SURFACE_MAX_VALUE = 1e6
+
+
+def _surface_points(names: Sequence[str], start: Sequence[float]) -> np.ndarray:
+    """The start, steps of 1 mm, 1 cm and SURFACE_REACH along each pose name both ways, and 64
+    seeded points in the box of SURFACE_REACH around it: (n, len(names))."""
+    reach = np.array([SURFACE_REACH[0] if n in ("x", "y", "z") else SURFACE_REACH[1] for n in names])
+    k = len(names)
+    pts = [np.zeros(k)]
+    for frac in (0.02, 0.2, 1.0):
+        for i in range(k):
+            for sign in (1.0, -1.0):
+                d = np.zeros(k)
+                d[i] = sign * frac * reach[i]
+                pts.append(d)
+    box = np.random.default_rng(24).uniform(-1.0, 1.0, (64, k)) * reach
+    return np.asarray(start, dtype=float) + np.vstack([np.array(pts), box])
+
+
+def _surface_functions(exprs: Sequence[sp.Expr], syms: Sequence[sp.Symbol]) -> list:
+    """NumPy functions of the expressions (None where one holds a constant zoo, NaN or oo,
+    or cannot be made)."""
+    bad = (sp.zoo, sp.nan, sp.oo, -sp.oo)
+    out = []
+    for e in exprs:
+        f = None
+        if not any(e.has(b) for b in bad):
+            with contextlib.suppress(Exception):
+                f = sp.lambdify(list(syms), e, modules="numpy")
+        out.append(f)
+    return out
+
+
+def _surface_values(funcs: Sequence, pts: np.ndarray) -> np.ndarray:
+    """Every function at every point, (len(funcs), n) complex; NaN where one cannot be
+    evaluated (no function, a numerical error)."""
+    out = np.full((len(funcs), len(pts)), np.nan, dtype=complex)
+    for i, f in enumerate(funcs):
+        if f is None:
+            continue
+        try:
+            with np.errstate(all="ignore"), _warnings_off():
+                v = np.asarray(f(*pts.T), dtype=complex)
+            out[i] = np.broadcast_to(v, (len(pts),))
+        except Exception:  # noqa: BLE001 - anything that cannot be evaluated is refused below
+            pass
+    return out
+
+
+@contextlib.contextmanager
+def _warnings_off():
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        yield
+
+
+def _check_surface_pose(rd: _Reader, obj: GraspedObject, pose: np.ndarray, sim: "Simulation | None" = None) -> None:
     """simulate.object_pose on the surface (|Phi| < 1e-9: 002 eq. 10, the object starts in
     contact), and there the coordinates independent of Phi and of each other (002 eq. 12: the
-    Jacobian of [Phi; r_p] in the pose non-singular)."""
+    Jacobian of [Phi; r_p] in the pose non-singular); the normal of Phi with a position part
+    (the contact force is a force, not a moment).  Around the start (SURFACE_REACH) Phi, the
+    coordinates and their first and second derivatives are real, finite and at most
+    SURFACE_MAX_VALUE: a domain error (sqrt of a negative, log of 0), a pole (tan at pi/2, x/0)
+    or an overflow a few cm away is refused at its key, not met by the controller.  With
+    `sim`, the same holds at 20 poses along ``simulate.offset`` + ``simulate.move`` (the
+    reference's motion coordinates, solved on the surface by Newton from the start): a surface
+    that overflows where the move takes the object ((x**64)**64 past |x| = 1.2) is refused."""
     c = obj.constraint
     phi, coords, syms = c.expressions()
     p = np.asarray(pose, dtype=float)
@@ -2427,18 +2571,87 @@ def _check_surface_pose(rd: _Reader, obj: GraspedObject, pose: np.ndarray) -> No
     pos = np.r_[p[:2], 0.0] if len(p) == 3 else p[:3]
     pc = pos + R @ c.point
     vals = dict(zip(c.names, [pc[0], pc[1], ang[0]] if len(p) == 3 else [*pc, *ang]))
-    subs = {sym: vals[sym.name] for sym in syms}
-    v = float(phi.evalf(subs=subs))
-    if not abs(v) < 1e-9:
+    start = np.array([vals[sym.name] for sym in syms])
+    k = len(syms)
+    rows = [(phi, "object.constraint.surface", c.surface)] + [
+        (e, f"object.constraint.coordinates[{i}]", t) for i, (e, t) in enumerate(zip(coords, c.coordinates))]
+    funcs = []
+    for e, _, _ in rows:
+        grad = [sp.diff(e, s) for s in syms]
+        hess = [sp.diff(g, s) for i, g in enumerate(grad) for s in syms[i:]]
+        funcs.append(_surface_functions([e, *grad, *hess], syms))
+    reach = f"within {SURFACE_REACH[0]:g} m and {SURFACE_REACH[1]:g} rad of simulate.object_pose"
+
+    def check(pts: np.ndarray, where: str) -> np.ndarray:
+        """Refuse a non-finite, complex or too large value at `pts`; the values, (rows, 1 + k + ..., n)."""
+        at = lambda j: ", ".join(f"{sym.name} = {pts[j][i]:.4g}" for i, sym in enumerate(syms))
+        out = []
+        for (e, key, text), fs in zip(rows, funcs):
+            v = _surface_values(fs, pts)
+            for part, block in (("its value", v[:1]), ("its gradient", v[1:1 + k]),
+                                ("its second derivatives", v[1 + k:])):
+                ok = np.isfinite(block.real) & np.isfinite(block.imag) & (
+                    np.abs(block.imag) <= 1e-12 * np.maximum(1.0, np.abs(block.real)))
+                if not ok.all():
+                    j = int(np.argmin(ok.all(axis=0)))
+                    w = block[:, j][~ok[:, j]][0]
+                    got = "not finite" if not (np.isfinite(w.real) and np.isfinite(w.imag)) else f"complex ({w:.3g})"
+                    raise rd.fail(key, f"expected an expression real and finite with its derivatives {where} "
+                                  f"(the controller evaluates them there); '{_clip(text, 40)}': {part} is {got} "
+                                  f"at {at(j)}")
+                big = np.abs(block.real).max(axis=0)
+                if big.max() > SURFACE_MAX_VALUE:
+                    j = int(np.argmax(big))
+                    raise rd.fail(key, f"expected an expression whose value and derivatives are at most "
+                                  f"{SURFACE_MAX_VALUE:g} in magnitude {where}; '{_clip(text, 40)}': {part} "
+                                  f"reaches {big[j]:.3g} at {at(j)}")
+            out.append(v.real)
+        return np.array(out)
+
+    v = check(_surface_points([sym.name for sym in syms], start), reach)
+    J0 = v[:, 1:1 + k, 0]
+    v0 = v[0, 0, 0]
+    if not abs(v0) < 1e-9:
         raise rd.fail("simulate.object_pose", f"expected a pose on the surface {c.surface} = 0 "
-                      f"(|Phi| < 1e-9: the object starts in contact); got Phi = {v:.3g}")
+                      f"(|Phi| < 1e-9: the object starts in contact); got Phi = {v0:.3g}")
+    npos = np.linalg.norm([J0[0, i] for i, sym in enumerate(syms) if sym.name in ("x", "y", "z")])
+    if not npos > 1e-9 * max(1.0, np.linalg.norm(J0[0])):
+        raise rd.fail("object.constraint.surface", "expected a surface of the contact point's position: at "
+                      f"simulate.object_pose grad Phi has no x, y{', z' if k == 6 else ''} part "
+                      f"('{_clip(c.surface, 40)}' there depends on the angles alone), so its normal force "
+                      "would be a moment")
     # the Jacobian in the pose names (the contact point moves with the pose's position)
-    J = np.array([[float(sp.diff(e, sym).evalf(subs=subs)) for sym in syms] for e in [phi, *coords]])
-    sv = np.linalg.svd(J, compute_uv=False)
+    sv = np.linalg.svd(J0, compute_uv=False)
     if not sv[-1] > 1e-9 * max(sv[0], 1.0):
         raise rd.fail("object.constraint.coordinates", "expected coordinates independent of Phi and of "
                       "each other on the surface (002 eq. 12); at simulate.object_pose the Jacobian of "
                       f"[Phi, {', '.join(c.coordinates)}] is singular")
+    if sim is None or (sim.move is None and sim.offset is None):
+        return
+    # along the reference: [Phi; r_p] = [0; r_p0 + offset + s move], s in (0, 1], by Newton
+    delta0 = np.zeros(k - 1) if sim.offset is None else np.asarray(sim.offset, float)[:k - 1]
+    delta1 = np.zeros(k - 1) if sim.move is None else np.asarray(sim.move, float)[:k - 1]
+    r0 = v[:, 0, 0]
+    y = start.copy()
+    value_and_grad = [fs[:1 + k] for fs in funcs]
+    for frac in np.linspace(0.0, 1.0, 21):
+        target = r0 + np.r_[0.0, delta0 + frac * delta1]
+        for _ in range(30):
+            vg = np.array([_surface_values(fs, y[None, :])[:, 0].real for fs in value_and_grad])
+            if not np.all(np.isfinite(vg)):
+                break
+            try:
+                step = np.linalg.solve(vg[:, 1:], target - vg[:, 0])
+            except np.linalg.LinAlgError:
+                break
+            y = y + step
+            if np.abs(step).max() < 1e-12 * max(1.0, np.abs(y).max()):
+                break
+        where = (f"along simulate.offset and simulate.move (at {frac:.0%} of the move, where the "
+                 "reference takes the object)")
+        check(y[None, :], where)  # a point Newton could not reach is checked where it stopped
+        if not np.all(np.isfinite(y)):
+            return
 
 
 def _constrained_options(rd: _Reader, extra: dict[str, Any], controller_node: Mapping, ny: int,
@@ -2465,12 +2678,21 @@ def _constrained_options(rd: _Reader, extra: dict[str, Any], controller_node: Ma
         if isinstance(v, (int, float, str)) and not isinstance(v, bool):
             v = [v] * ny
         sliding[key] = rd.values(v, f"controller.sliding.{key}", ks, (ny,))
+        if key == "boundary" and np.any(sliding[key] < MIN_BOUNDARY):
+            i = int(np.argmax(sliding[key] < MIN_BOUNDARY))
+            raise rd.fail(f"controller.sliding.boundary" + (f"[{i}]" if isinstance(node.get(key), list) else ""),
+                          f"expected a boundary layer of at least {_num(MIN_BOUNDARY)} (the reaching law's "
+                          f"gain (epsilon + bounds) / boundary must be a number); got {_num(float(sliding[key][i]))}")
     extra["sliding"] = sliding
     if form == "adaptive_sliding_mode":
         an = rd.block(_opt(extra.get("adaptation")), "controller.adaptation", S("controller.adaptation"))
         extra["adaptation"] = {key: rd.value(S(f"controller.adaptation.{key}").get(an),
                                              f"controller.adaptation.{key}", S(f"controller.adaptation.{key}"))
                                for key in ("gamma", "bounds", "boundary", "force_integral")}
+        if extra["adaptation"]["boundary"] < MIN_BOUNDARY:
+            raise rd.fail("controller.adaptation.boundary", f"expected a boundary layer of at least "
+                          f"{_num(MIN_BOUNDARY)} (1 / boundary must be a number); got "
+                          f"{_num(extra['adaptation']['boundary'])}")
 
 
 def _hinge_arms(rd: _Reader, arms: list[Arm], obj: GraspedObject, task_node: Mapping) -> list[Arm]:

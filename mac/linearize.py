@@ -165,7 +165,9 @@ def _checked_closed_form(sys: AffineSystem, derived: tuple[ca.SX, ca.SX, ca.SX],
     N = ca.SX(sys.N) if sys.N is not None else ca.SX.eye(m)
     d = ca.SX(sys.d) if sys.d is not None else ca.SX.zeros(m)
     fc = ca.Function("closed_form", [xc], [*closed, N, d])
+    compared, n = dict.fromkeys("TAb", 0), 0
     for s in samples:
+        n += 1
         eng = [np.array(v.full()) for v in fe(s)]
         cl = [np.array(v.full()) for v in fc(s)]
         scales = [np.max(np.abs(e), initial=1.0) for e in eng]
@@ -182,6 +184,14 @@ def _checked_closed_form(sys: AffineSystem, derived: tuple[ca.SX, ca.SX, ca.SX],
                 raise LinearizationError(
                     f"the closed form of {name} differs from its Lie derivatives at state "
                     f"{np.array2string(s, precision=4)} (a model defect)")
+            compared[name] += 1
+    skipped = [name for name, k in compared.items() if not k]
+    if n and skipped:
+        # every sample skipped: the check checked nothing (an inductance of 5e-324 is 1 / 0)
+        raise LinearizationError(
+            f"no finite sample: the engine's {' and '.join(skipped)} were non-finite at all "
+            f"{n} states of the closed-form check, which so checked nothing (a "
+            "parameter that overflows or underflows: check the motors' and joints' numbers)")
     return closed  # type: ignore[return-value]
 
 

@@ -59,7 +59,7 @@ from .errors import DescribeError
 if TYPE_CHECKING:
     from .describe import System
 
-__all__ = ["SECTIONS", "ReportResult", "build_report", "check_output_path"]
+__all__ = ["SECTIONS", "ReportResult", "build_report", "check_output_path", "check_output_file", "write_atomic"]
 
 #: section key -> heading, in the report's order
 SECTIONS: dict[str, str] = {
@@ -118,21 +118,46 @@ class ReportResult:
 
 def check_output_path(out: str | os.PathLike, file: str = "<memory>") -> Path:
     """Refuse an output path that cannot be written, before any work (DescribeError at
-    ``-o``): it must end in .html (or .htm), lie in an existing writable folder and not be a
-    folder or a read-only file."""
-    p = Path(out)
+    ``-o``): it must end in .html (or .htm), lie in an existing writable folder (a probe file
+    is written there and removed) and not be a folder, a device or a read-only file."""
     fail = lambda m: DescribeError(file, "-o", m)
-    if p.suffix.lower() not in (".html", ".htm"):
+    if Path(out).suffix.lower() not in (".html", ".htm"):
         raise fail(f"expected a file name ending in .html; got '{out}'")
-    folder = p.parent
-    if not folder.is_dir():
-        raise fail(f"expected a path in an existing folder; '{folder}' is not one")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise fail(f"expected a path in a writable folder; '{folder}' is not writable")
-    if p.is_dir():
-        raise fail(f"expected a file; '{out}' is a folder")
-    if p.exists() and not os.access(p, os.W_OK):
-        raise fail(f"expected a writable file; '{out}' is not writable")
+    return check_output_file(out, fail)
+
+
+def check_output_file(out: str | os.PathLike, fail) -> Path:
+    """`out` as a file :func:`write_atomic` can write (its symbolic links followed), checked
+    before any work: an existing, writable folder where a probe file can be created, written
+    and removed (/proc and read-only mounts fail here, not after a campaign), and not a
+    folder, a device, a FIFO or a read-only file.  `fail(message)` returns the exception."""
+    p = Path(out)
+    try:
+        p = p.resolve() if p.is_symlink() else p
+        folder = p.parent
+        if not folder.is_dir():
+            raise fail(f"expected a path in an existing folder; '{folder}' is not one")
+        if p.is_dir():
+            raise fail(f"expected a file; '{out}' is a folder")
+        if p.exists() and not p.is_file():
+            raise fail(f"expected a regular file (written by a rename beside it); '{out}' is a "
+                       "device, a FIFO or a socket")
+        if p.exists() and not os.access(p, os.W_OK):
+            raise fail(f"expected a writable file; '{out}' is not writable")
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=f".{p.name}.", suffix=".probe")
+    except OSError as exc:
+        raise fail(f"expected a path in a writable folder; cannot create a file in '{Path(out).parent}': "
+                   f"{exc.strerror or exc}") from None
+    try:
+        os.write(fd, b"mac")
+        os.fsync(fd)
+    except OSError as exc:
+        raise fail(f"expected a path in a writable folder; writing a file in '{p.parent}' failed: "
+                   f"{exc.strerror or exc}") from None
+    finally:
+        os.close(fd)
+        with contextlib.suppress(OSError):
+            os.unlink(probe)
     return p
 
 
@@ -353,7 +378,7 @@ def build_report(system: "System | str | os.PathLike", out: str | os.PathLike, *
             timings = {"compile": ctx.timings["compile"], **timings}
     total = time.perf_counter() - t0
     page = _page(system, keys, body, ctx, timings, total)
-    _write_atomic(out, page)
+    write_atomic(out, page)
     return ReportResult(out, timings, ctx.ok, ctx.verdicts, ctx.figures)
 
 
@@ -376,8 +401,9 @@ def _page(system, keys, body, ctx: _Context, timings, total) -> str:
               "embedded PNG figures, no script, no external resource).</p></body></html>\n")
 
 
-def _write_atomic(out: Path, text: str) -> None:
-    """Write `text` to a temporary file beside `out`, then rename it into place."""
+def write_atomic(out: Path, text: str) -> None:
+    """Write `text` to a temporary file beside `out`, then rename it into place (a reader sees
+    the old file or the whole new one; a failed write leaves no partial file)."""
     fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:

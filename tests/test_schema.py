@@ -52,7 +52,10 @@ def _base(path: str) -> dict:
                 "object": {"mass": 1.0, "inertia": [0.1, 0.1, 0.1],
                            "grasps": {"left": None, "right": None},
                            "constraint": {"surface": "sqrt(x**2 + y**2) - 1",
-                                          "coordinates": ["atan2(y, x)", "yaw"]}}}
+                                          "coordinates": ["atan2(y, x)", "yaw"]}},
+                # the start on the ring (the sliding laws need it: issue 24); the point example
+                # [0, 0.1, 0] puts the contact 0.1 m above the object's origin
+                "simulate": {"object_pose": [0, 0.9 if path == "object.constraint.point" else 1, 0]}}
     if path.split(".")[0] == "object" or path in ("controller.load_weights",
                                                   "controller.internal_wrench") \
             or path.startswith("controller.internal_wrench."):
