@@ -188,6 +188,8 @@ LAW_CASES: list[tuple[str, list[str], dict[str, str | bytes]]] = [
      {"pm.yaml": circle(None, None, ("object: {mass: 40.0,", "object: {mass: 1.0e6,"))}),
     ("hybrid environment stiffness: 1e9", ["simulate", "hs.yaml", "-o", "out_hs"],
      {"hs.yaml": ex("ur5_hybrid", ("stiffness: 20000", "stiffness: 1.0e9"))}),
+    ("mac report with the hybrid stiffness 1e9", ["report", "hs.yaml", "-o", "hs.html", "--sections", "simulate", "--no-bench"],
+     {"hs.yaml": ex("ur5_hybrid", ("stiffness: 20000", "stiffness: 1.0e9"))}),
     ("300 MB URDF", ["verify", "bigurdf.yaml"], {"bigurdf.yaml": urdf_doc("big.urdf"), "big.urdf": sparse_urdf(300_000_000)}),
     ("symlink-loop URDF", ["verify", "loop.yaml"], {"loop.yaml": urdf_doc("loop_a.urdf"), "loop_a.urdf": b"LINK:loop_b.urdf",
                                                      "loop_b.urdf": b"LINK:loop_a.urdf"}),

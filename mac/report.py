@@ -572,6 +572,9 @@ def _sim_system(ctx: _Context):
                                   "from the object's pose (q0 is the guess of the closure IK)")
     if s.controller.formulation == "closed_chain" and np.any(sim.qd0 != 0):
         raise DescribeError(file, "simulate.qd0", "expected zeros: the closed-chain plant starts at rest")
+    from .cli import _check_contact_stiffness  # what mac simulate refuses, the report's run too
+
+    _check_contact_stiffness(s, sim, file)
     return s, note
 
 

@@ -236,6 +236,13 @@ def test_outputs_are_checked_before_the_work(tmp_path, capfd, argv, key, words):
     one_line(*cli(capfd, *argv), PUMA, key, words)
 
 
+def test_mac_report_refuses_the_contact_mac_simulate_refuses(tmp_path, capfd):
+    p = write(tmp_path, example("ur5_hybrid", ("stiffness: 20000", "stiffness: 1.0e9")))
+    one_line(*cli(capfd, "report", p, "-o", tmp_path / "r.html", "--sections", "simulate", "--no-bench"),
+             p, "environment[0].stiffness", "RK4 step can integrate")
+    assert not (tmp_path / "r.html").exists()
+
+
 def test_outputs_are_written_atomically(tmp_path, monkeypatch):
     """A write that fails leaves the old file whole and no temporary file beside it."""
     from mac import report
