@@ -4,7 +4,7 @@
  * Included by mac_runtime.inc (after its finite test) when the config defines MAC_DIRECT.
  * The generated MAC_LAW(x, ref, meas, state) -> (u, state_next, cond) computes the input and
  * the next persistent state (a force integral, the parameter estimates) in one pass; this part
- * keeps what every law has: argument and finite checks, the held input and the status bits,
+ * keeps what every law has: argument, finite and plausibility checks, the held input and the status bits,
  * the torque limits, and the persistent state, committed only after a fresh, finite tick
  * that no limit clipped (a fault, or a saturated torque, keeps the last good state: no
  * wind-up, and the estimates never become non-finite).  C99, no malloc, no recursion, no
@@ -41,11 +41,15 @@ int MAC_FN(step_x)(MAC_WORK *w, mac_real t, const mac_real *x, const mac_real *r
   if (!w || !x || !ref || !u || !meas) return MAC_STATUS_BAD_ARGUMENT;
   if (!(mac_finite(&t, 1) & mac_finite(x, MAC_NX) & mac_finite(ref, MAC_NREF)))
     return mac_hold(w, u, MAC_STATUS_NONFINITE_INPUT | MAC_STATUS_HELD);
-  /* a non-finite sensor value reads its reference instead (the force error 0 this tick) */
+  /* a non-finite sensor value, or one outside its plausible range (a finite spike), reads its
+   * reference instead: the force error 0 this tick, so that it enters neither the input nor
+   * the persistent state (the force integral, the estimates) */
   for (i = 0; i < MAC_NMEAS; ++i) {
     int ok = mac_finite(meas + i, 1);
-    ms[i] = ok ? meas[i] : ref[mac_meas_ref[i]];
+    int plausible = ok && meas[i] <= mac_meas_max[i] && meas[i] >= -mac_meas_max[i];
+    ms[i] = plausible ? meas[i] : ref[mac_meas_ref[i]];
     if (!ok) status |= MAC_STATUS_NONFINITE_INPUT;
+    else if (!plausible) status |= MAC_STATUS_IMPLAUSIBLE_INPUT;
   }
   arg[0] = x;
   arg[1] = ref;

@@ -50,7 +50,7 @@ int main(int argc, char **argv) {
   mac_real alpha[NU_], beta[NU_ * NV_], z[K(NZ)];
   mac_real *arrays[5];
   int sizes[5] = {NX_, NY_, NY_, NY_, NMEAS_};
-  long counts[256] = {0}, fcounts[256] = {0}, failures = 0, injected = 0;
+  long counts[512] = {0}, fcounts[512] = {0}, failures = 0, injected = 0;
   int i, j, s;
   arrays[0] = x; arrays[1] = yd; arrays[2] = ydd; arrays[3] = yddd; arrays[4] = meas;
   FN(init)(&w);
@@ -79,7 +79,7 @@ int main(int argc, char **argv) {
       for (j = 0; j <= RMAX_; ++j)
         ref[i * (RMAX_ + 1) + j] = j == 0 ? yd[i] : j == 1 ? ydd[i] : j == 2 ? yddd[i] : (mac_real)(20 * urand() - 10);
     s = STEP(&w, (mac_real)(k * 1e-3), x, tau);
-    if (s < 0 || s > 255) { printf("bad status %d at %ld\n", s, k); ++failures; continue; }
+    if (s < 0 || s > 511) { printf("bad status %d at %ld\n", s, k); ++failures; continue; }
     counts[s]++;
     if (!finite_all(tau, NU_)) { printf("non-finite torque at %ld (status %d)\n", k, s); ++failures; }
 #if K(NS) > 0 /* a direct law's persistent state (002's integral, 003's estimates): never non-finite */
@@ -92,7 +92,7 @@ int main(int argc, char **argv) {
     if ((s & K(HELD)) && (s & K(SINGULAR))) { printf("held and damped at %ld\n", k); ++failures; }
     /* the feedback at the same state: finite, and a non-finite state flagged */
     s = FEEDBACK(&w, x);
-    if (s < 0 || s > 255) { printf("bad feedback status %d at %ld\n", s, k); ++failures; continue; }
+    if (s < 0 || s > 511) { printf("bad feedback status %d at %ld\n", s, k); ++failures; continue; }
     fcounts[s]++;
     if (!finite_all(alpha, NU_) || !finite_all(beta, NU_ * NV_) || !finite_all(z, K(NZ))) {
       printf("non-finite feedback at %ld (status %d)\n", k, s); ++failures;
@@ -102,8 +102,8 @@ int main(int argc, char **argv) {
   if (STEP(0, 0, x, tau) != K(BAD_ARGUMENT)) { printf("null work accepted\n"); ++failures; }
   if (FN(step_x)(&w, 0, 0, ref, 0, tau) != K(BAD_ARGUMENT)) { printf("null x accepted\n"); ++failures; }
   if (NMEAS_ > 0 && FN(step_x)(&w, 0, x, ref, 0, tau) != K(BAD_ARGUMENT)) { printf("null meas accepted\n"); ++failures; }
-  for (i = 0; i < 256; ++i) if (counts[i]) printf("status %d: %ld\n", i, counts[i]);
-  for (i = 0; i < 256; ++i) if (fcounts[i]) printf("feedback status %d: %ld\n", i, fcounts[i]);
+  for (i = 0; i < 512; ++i) if (counts[i]) printf("status %d: %ld\n", i, counts[i]);
+  for (i = 0; i < 512; ++i) if (fcounts[i]) printf("feedback status %d: %ld\n", i, fcounts[i]);
   printf("non-finite inputs %ld\n", injected);
   printf("failures %ld\n", failures);
   return failures ? 1 : 0;

@@ -408,15 +408,20 @@ void MAC_FN(init)(MAC_WORK *w) {
 }
 
 #if MAC_NMEAS
-/* w->meas = the sensor values of this tick: meas, except that a sensor with a non-finite value
- * reads the contact model's wrench at (q, qd) instead (all of it, with meas NULL: feedback).
- * Returns 1 when a sensor was replaced. */
+/* w->meas = the sensor values of this tick: meas, except that a sensor with a non-finite value,
+ * or a value outside its plausible range |v| <= mac_meas_max (a finite spike), reads the
+ * contact model's wrench at (q, qd) instead (all of it, with meas NULL: feedback).
+ * Returns the status bits of the replaced sensors (NONFINITE_INPUT, IMPLAUSIBLE_INPUT). */
 static int mac_read_sensors(MAC_WORK *w, const mac_real *q, const mac_real *qd, const mac_real *meas) {
   const mac_real *arg[MAC_LIN_SZ_ARG];
   mac_real *res[MAC_LIN_SZ_RES], model[MAC_NMEAS] = {0};
-  int i, j, bad = 0;
+  int i, j, bad = 0, status = 0;
   for (j = 0; j < MAC_NMEAS / 6; ++j) {
-    int ok = meas && mac_finite(meas + 6 * j, 6);
+    int finite = meas && mac_finite(meas + 6 * j, 6), ok = finite;
+    for (i = 0; i < 6 && finite; ++i)
+      ok &= meas[6 * j + i] <= mac_meas_max[6 * j + i] && meas[6 * j + i] >= -mac_meas_max[6 * j + i];
+    if (meas && !finite) status |= MAC_STATUS_NONFINITE_INPUT;
+    else if (meas && !ok) status |= MAC_STATUS_IMPLAUSIBLE_INPUT;
     if (!ok && !bad) {
       arg[0] = q;
       arg[1] = qd;
@@ -426,7 +431,7 @@ static int mac_read_sensors(MAC_WORK *w, const mac_real *q, const mac_real *qd, 
     bad |= !ok;
     for (i = 0; i < 6; ++i) w->meas[6 * j + i] = ok ? meas[6 * j + i] : model[i + 6 * j];
   }
-  return meas && bad;
+  return status;
 }
 #endif
 
@@ -486,12 +491,13 @@ static int mac_tick(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *
   for (j = 0; j <= MAC_RMAX; ++j) ok &= mac_finite(ref[j], MAC_NYR);
   if (!ok) return mac_hold(w, tau, MAC_STATUS_NONFINITE_INPUT | MAC_STATUS_HELD);
 #if MAC_NMEAS
-  if (mac_read_sensors(w, q, qd, meas)) status |= MAC_STATUS_NONFINITE_INPUT;
+  status |= mac_read_sensors(w, q, qd, meas);
 #else
   (void)meas;
 #endif
-  /* finite inputs, non-finite linearization: a singular output map (ZYX at pitch +-90 deg) */
-  if (mac_eval_lin(w, q, qd, xe) != 0) return mac_hold(w, tau, MAC_STATUS_NONFINITE_INTERNAL | MAC_STATUS_HELD);
+  /* finite inputs, non-finite linearization: a singular output map (ZYX at pitch +-90 deg);
+   * the sensors' bits stay with it */
+  if (mac_eval_lin(w, q, qd, xe) != 0) return mac_hold(w, tau, status | MAC_STATUS_NONFINITE_INTERNAL | MAC_STATUS_HELD);
 #if MAC_NFORCE
   for (i = 0; i < MAC_NFORCE; ++i)
     if (!(w->contact[i] > (mac_real)0.5)) status |= MAC_STATUS_NO_CONTACT;
@@ -593,10 +599,13 @@ static int mac_tick(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *
 #if MAC_NFI
   /* the force integrals of a fresh tick: forward Euler over the period, in contact and in
    * approach alike (the error is continuous across the switch, in N), held while a torque is
-   * clipped (no windup); never non-finite */
+   * clipped (no windup) and on a tick whose sensors were replaced (a reading that was not
+   * measured, non-finite or implausible, enters no integral); never non-finite */
   for (j = 0; j < MAC_NFI; ++j) {
     mac_real x = w->xi[j] + (mac_real)MAC_PERIOD * efi[j];
-    if (!(status & MAC_STATUS_SATURATED) && mac_finite(&x, 1)) w->xi[j] = x;
+    if (!(status & (MAC_STATUS_SATURATED | MAC_STATUS_NONFINITE_INPUT | MAC_STATUS_IMPLAUSIBLE_INPUT)) &&
+        mac_finite(&x, 1))
+      w->xi[j] = x;
   }
 #endif
   return status;

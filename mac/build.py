@@ -429,8 +429,9 @@ def _meta_schema(meta: dict) -> dict:
         "real": (lambda v: v in ("double", "float"), "'double' or 'float'"),
         "source": (lambda v: v is None or isinstance(v, str), "a file name or null"),
         **{k: (size, "an integer from 0 to 1000000") for k in ("nq", "ny", "nu", "nw", "nz", "nx", "nref", "nmeas")},
-        "relative_degree": (_list_of(lambda r: _is_int(r) and 1 <= r <= 16, ny),
-                            f"a list of {ny if ny is not None else 'ny'} integers from 1 to 16"),
+        # 0: the sliding laws' normal force f_n (a direct law's output of relative degree 0)
+        "relative_degree": (_list_of(lambda r: _is_int(r) and 0 <= r <= 16, ny),
+                            f"a list of {ny if ny is not None else 'ny'} integers from 0 to 16"),
         "state_names": (_list_of(lambda x: isinstance(x, str), nx),
                         f"a list of {nx if nx is not None else 'nx'} strings"),
         "hold_compensation": (lambda v: isinstance(v, bool), "true or false"),
@@ -945,9 +946,15 @@ class Controller:
 
     @state.setter
     def state(self, value) -> None:
-        v = np.asarray(value, dtype=float).ravel()
-        if v.shape != (self.ns,) or not np.all(np.isfinite(v)):
-            raise ValueError(f"expected {self.ns} finite values for {self.name}'s state; got {v.shape}")
+        v = np.asarray(value, dtype=float)
+        if v.shape != (self.ns,):
+            raise ValueError(f"expected {self.name}'s state as {self.ns} values, shape ({self.ns},); got shape "
+                             f"{v.shape}")
+        # finite in the controller's real type: 1e300 is a finite double but inf as a float
+        big = float(np.finfo(self._np).max)
+        if not np.all(np.isfinite(v)) or np.any(np.abs(v) > big):
+            raise ValueError(f"expected {self.ns} values finite in {np.dtype(self._np).name} (|v| <= {big:.3g}) "
+                             f"for {self.name}'s state")
         self._state_view()[:] = v
 
     def _state_view(self) -> np.ndarray:

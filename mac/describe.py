@@ -414,6 +414,7 @@ class SurfaceConstraint:
     point: np.ndarray
     coordinates: tuple[str, ...]
     names: tuple[str, ...]
+    max_force: float | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
 
     def expressions(self) -> "tuple[sp.Expr, list[sp.Expr], list[sp.Symbol]]":
         """Phi, the coordinates and the symbols, as SymPy expressions."""
@@ -478,6 +479,9 @@ class Sensor:
     arm: str
     frame: str
     placement: np.ndarray
+    # issue 24: the plausible range (None: the default of mac.schema, plausible_wrench)
+    max_force: float | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
+    max_moment: float | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
 
 
 @dataclass(frozen=True)
@@ -1737,7 +1741,9 @@ def _sensors(rd: _Reader, node: Any, arms: list[Arm], arm_nodes: list, base_dir:
                 raise rd.fail(f"{k}.frame", f"frame '{frame}' is not fixed to the last link of arm "
                                             f"'{name}' (after its last joint); a wrist sensor must be")
             placement = _clean(f.placement.homogeneous)
-        out.append(Sensor(arm=name, frame=frame, placement=placement))
+        lim = {key: None if key not in e else rd.value(e[key], f"{k}.{key}", S(f"sensors[].{key}"))
+               for key in ("max_force", "max_moment")}
+        out.append(Sensor(arm=name, frame=frame, placement=placement, **lim))
     return tuple(out)
 
 
@@ -2486,7 +2492,10 @@ def _constraint(rd: _Reader, node: Any, task: Task, ny: int) -> SurfaceConstrain
         raise rd.fail(f"{k}.coordinates", f"expected a list of {ny - 1} expressions (the object's "
                       f"{ny} pose coordinates less the one Phi = 0 takes); got {_show(coords)}")
     coordinates = tuple(expr(c, f"{k}.coordinates[{i}]") for i, c in enumerate(coords))
-    return SurfaceConstraint(surface=surface, point=point, coordinates=coordinates, names=names)
+    max_force = None if "max_force" not in node else rd.value(node["max_force"], f"{k}.max_force",
+                                                              S(f"{k}.max_force"))
+    return SurfaceConstraint(surface=surface, point=point, coordinates=coordinates, names=names,
+                             max_force=max_force)
 
 
 #: The neighbourhood of the start where ``object.constraint``'s expressions are checked: the
@@ -2747,3 +2756,30 @@ def _digest(*parts: Any) -> str:
         return x
     blob = json.dumps(norm(list(parts)), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(blob.encode()).hexdigest()
+
+
+def plausible_force(system: "System") -> float:
+    """10 m g (N): m the total mass of the arms' bodies (payloads folded in) and of the object,
+    g = max(|gravity|, 9.81 m/s^2); the base of the sensors' default plausible ranges
+    (``sensors[].max_force``, ``object.constraint.max_force``, mac.schema)."""
+    m = sum(j.mass for a in system.arms for j in a.joints)
+    if system.object is not None:
+        m += system.object.mass
+    g = max(float(np.linalg.norm(system.gravity)), 9.81)
+    return 10.0 * m * g
+
+
+def plausible_wrench(system: "System", sensor: "Sensor") -> tuple[float, float]:
+    """(max_force N, max_moment N m) of a wrist sensor: its keys, or the defaults
+    10 (m g + k 0.01 m) and max_force x 1 m (k the stiffest contact of the sensor's arm)."""
+    f = sensor.max_force
+    if f is None:
+        k = max([c.stiffness for c in system.environment if c.arm == sensor.arm], default=0.0)
+        f = plausible_force(system) + 10.0 * k * 0.01
+    return float(f), float(sensor.max_moment if sensor.max_moment is not None else f * 1.0)
+
+
+def plausible_normal_force(system: "System") -> float:
+    """``object.constraint.max_force`` (N), default 10 m g."""
+    c = system.object.constraint
+    return float(c.max_force) if c.max_force is not None else plausible_force(system)

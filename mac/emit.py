@@ -35,7 +35,7 @@ import casadi as ca
 import numpy as np
 
 from . import __version__
-from .describe import System
+from .describe import System, plausible_normal_force, plausible_wrench
 from .design import ChannelDesign
 from .laws import formulation
 from .model import Model, output_layout
@@ -48,7 +48,7 @@ if not CSRC.is_dir():
     CSRC = Path(__file__).resolve().parent.parent / "csrc"
 
 STATUS = {"OK": 0, "SINGULAR": 1, "NONFINITE_INPUT": 2, "SATURATED": 4, "BAD_ARGUMENT": 8, "HELD": 16,
-          "NONFINITE_INTERNAL": 32}
+          "NONFINITE_INTERNAL": 32, "IMPLAUSIBLE_INPUT": 256}
 STATUS_DOC = {
     "OK": "a fresh torque from the exact linearizing law",
     "SINGULAR": "A(x) ill-conditioned: a fresh damped least-squares torque",
@@ -58,6 +58,8 @@ STATUS_DOC = {
     "HELD": "the torque is the last good tick's, not a fresh one",
     "NONFINITE_INTERNAL": "finite inputs gave a non-finite value inside (a singular output map, "
                           "overflow); the torque is held: HELD",
+    "IMPLAUSIBLE_INPUT": "a sensor reading was finite but outside its plausible range (sensors[]."
+                         "max_force, max_moment): read as a non-finite one, kept out of every integral",
 }
 # what changes where the step reads sensors (meas)
 STATUS_DOC_CONTACT = {
@@ -428,6 +430,10 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
     lin_in, lin_names = (xin + [law.meas], xnames + ["meas"]) if nmeas else (xin, xnames)
     status = dict(STATUS, **({"NO_CONTACT": 64} if nforce else {}))
     status_text = dict(STATUS_DOC, **(STATUS_DOC_CONTACT if nmeas else {}))
+    # each sensor's plausible range, per value: 3 forces (N), 3 moments (N m)
+    meas_max = [v for sn in system.sensors for f, m in [plausible_wrench(system, sn)] for v in (f,) * 3 + (m,) * 3]
+    if nmeas and len(meas_max) != nmeas:
+        raise ValueError(f"expected 6 sensor values per sensor; got {nmeas} for {len(system.sensors)} sensors")
     has_null = law.H is not None
     naux = 0 if law.aux is None else int(law.aux.numel())
     blk = law.blocks
@@ -708,6 +714,8 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
            + "/* first column of every decoupling block of A, and NW */\n"
            + _c_array("mac_db_col", cols, real, "int")
            + ("/* torque limits (N m / N) */\n" + _c_array("mac_tau_max", tau_max, real) if limits else "")
+           + ("/* per sensor value: its plausible range |meas| <= mac_meas_max (sensors[].max_force N,\n"
+              " * max_moment N m) */\n" + _c_array("mac_meas_max", meas_max, real) if nmeas else "")
            + ("/* the scale of every row of A and b as lin gives them (1 / (n_c k) for a force\n"
               " * output: its row in m, like the positions'; the runtime scales v alike) */\n"
               + _c_array("mac_row_scale", law.row_scale, real) if law.row_scale is not None else "")
@@ -751,6 +759,8 @@ STATUS_DOC_DIRECT = {
     "SATURATED": "an input was clipped to its limit (the persistent state is not advanced)",
     "HELD": "the input is the last good tick's, and the persistent state is kept",
     "NONFINITE_INTERNAL": "finite inputs gave a non-finite input or state inside; both are held: HELD",
+    "IMPLAUSIBLE_INPUT": "a sensor value was finite but outside its plausible range (object.constraint."
+                         "max_force): it reads its reference this tick, as a non-finite one",
     "NOT_AFFINE": "feedback: the law is not alpha + beta v (a sliding-mode law); alpha = beta = 0",
 }
 
@@ -824,8 +834,9 @@ def emit_direct(system: System, model: Model, law, outdir: Path, *, singular_thr
              "/* \"mac VERSION; name NAME; digest SHA256; real double|float; nq N; ny N; nu N; nw N;\n"
              " * nz N; nx N; nref N; nmeas N; work BYTES; ns N\" (a constant string). */\n"
              f"const char *{name}_abi(void);\n"
-             "/* The conditioning estimate of the last tick (the law's coordinates J_r: |det| over the\n"
-             " * product of its row norms).  Null w: 0. */\n"
+             "/* The conditioning estimate of the last tick: the least 1 / (|A|_F |A^-1|_F) over every\n"
+             " * system the law solves (each arm's Jacobian, J_r, the load distribution; SINGULAR\n"
+             " * below the threshold).  Null w: 0. */\n"
              f"{R} {name}_conditioning(const {name}_work *w);\n"
              "/* One control tick: u (NU) for the measured state x (NX), the references ref (NREF,\n"
              " * row-major) and meas (NMEAS) at time t (s); advances the persistent state by one\n"
@@ -858,8 +869,10 @@ def emit_direct(system: System, model: Model, law, outdir: Path, *, singular_thr
            f"#define MAC_HAS_TORQUE_LIMITS {1 if limits else 0}\n\n"
            "/* the persistent state init and reset start from */\n"
            + _c_array("mac_state0", law.state0, real)
-           + "/* per sensor value: the entry of ref it reads when non-finite */\n"
+           + "/* per sensor value: the entry of ref it reads when non-finite or implausible */\n"
            + _c_array("mac_meas_ref", meas_ref, real, "int")
+           + "/* per sensor value: its plausible range |meas| <= mac_meas_max (object.constraint.max_force, N) */\n"
+           + _c_array("mac_meas_max", [plausible_normal_force(system)] * nmeas, real)
            + ("/* torque limits (N m / N) */\n" + _c_array("mac_tau_max", tau_max, real) if limits else "")
            + f"\n#endif /* {guard}_CONFIG */\n")
     (outdir / f"{name}_config.h").write_text(head + cfg)

@@ -555,6 +555,13 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                         required=True, example="sqrt(x**2 + y**2) - 1"),
                     Key("point", "numbers", "The contact point in the object frame.", unit="m",
                         sizes=(3,), range=_LENGTH, default=[0, 0, 0], example=[0, 0.1, 0]),
+                    Key("max_force", "number", "The plausible range of the measured normal force "
+                        "(the sliding laws' meas f_n), |f_n| <= max_force: a reading beyond it sets status "
+                        "IMPLAUSIBLE_INPUT and the tick reads the force reference instead, as for a "
+                        "non-finite one (the force integral and the estimates do not see it). Default: "
+                        "10 m g, m the total mass of the arms and the object, g = max(|gravity|, 9.81 "
+                        "m/s^2): ten times the weight the arms hold up.", unit="N",
+                        range=Range(0, MAX_FORCE, lo_open=True), default_text="10 m g", example=5000.0),
                     Key("coordinates", "list", "The motion coordinates r_p on the surface, "
                         "expressions in the same names (002: curvilinear, -sqrt(x**2 + y**2) * "
                         "atan2(y, x) and yaw, or world, x and yaw): ny - 1 of them (2 planar, 5 "
@@ -613,7 +620,20 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
         items=Key("[]", "mapping", "One sensor.", children=(
             Key("arm", "identifier", "The arm it is mounted on.", required=True, example="arm"),
             Key("frame", "string", "Where it measures: 'tip' (the arm's tip frame), or a URDF "
-                "frame fixed to the arm's last link (tool0).", default="tip", example="tip")))),
+                "frame fixed to the arm's last link (tool0).", default="tip", example="tip"),
+            Key("max_force", "number", "The plausible range of each force reading, |fx|, |fy|, "
+                "|fz| <= max_force: a reading beyond it (a spike, a broken cable) sets status "
+                "IMPLAUSIBLE_INPUT, and the tick reads the contact model's wrench instead, as for a "
+                "non-finite one; it enters no integral. Default: 10 (m g + k 0.01 m), m the total "
+                "mass of the arms (links and payloads) and of any object, g = max(|gravity|, 9.81 "
+                "m/s^2), k the stiffest environment[] contact of this arm (0 without one): ten times "
+                "the weight of everything plus the force of a 1 cm penetration.", unit="N",
+                range=Range(0, MAX_FORCE, lo_open=True), default_text="10 (m g + k 0.01 m)",
+                example=2000.0),
+            Key("max_moment", "number", "The plausible range of each moment reading, |mx|, |my|, "
+                "|mz| <= max_moment (as max_force). Default: max_force x 1 m (a lever arm beyond "
+                "any tool's).", unit="N m", range=Range(0, MAX_FORCE, lo_open=True),
+                default_text="max_force x 1 m", example=500.0)))),
     Key("controller", "mapping", "The controller's design.", nullable=True, children=(
         Key("formulation", "choice", "task_space: every arm's tip on its own; closed_chain: "
             "the arms hold one object (needs object); leader_follower: two arms, the leader "

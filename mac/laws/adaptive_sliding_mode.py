@@ -90,5 +90,5 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
                   "kg m^2): 10 per link, arms in file order, then the object's; then the force error's "
                   "integral (N s)",
         meas_doc="f_n, the measured normal force the object exerts on the surface (N, along +grad Phi)",
-        output_doc=output_doc(system), cond=conditioning(cm.J_r),
+        output_doc=output_doc(system), cond=conditioning(system, model, surf, [cc.D]),
         diagnostics={"s": s1, "e": ca.vertcat(surf.e_p, surf.e_f), "r": surf.r, "T": T, "sigma": sigma})

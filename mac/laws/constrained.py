@@ -17,7 +17,7 @@ from ..describe import System
 from ..model import ConstrainedModel, Model, constrained_model
 from .closed_chain import closed_chain_torque, minimum_energy_torque
 
-__all__ = ["Surface", "check_tick", "conditioning", "generalized_torque", "output_doc", "output_z", "paper_order",
+__all__ = ["Surface", "check_tick", "conditioning", "rcond", "generalized_torque", "output_doc", "output_z", "paper_order",
            "sat", "start_inertia", "surface_errors"]
 
 
@@ -112,15 +112,38 @@ def output_doc(system: System) -> str:
     return "r_p = " + ", ".join(c.coordinates) + " (m, rad), then f_n (N, along +grad Phi)"
 
 
-def conditioning(J: ca.SX) -> ca.SX:
-    """|det J| / prod |row_i| in [0, 1] (Hadamard's ratio): 1 for orthogonal rows, 0 where
-    J is singular; the direct laws' conditioning estimate of J_r (002 eq. 20's c_2 > 0)."""
-    n = int(J.shape[0])
-    norms = [ca.norm_2(J[i, :]) for i in range(n)]
-    prod = norms[0]
-    for v in norms[1:]:
-        prod = prod * v
-    return ca.fabs(ca.det(J)) / prod
+def rcond(A: ca.SX) -> ca.SX:
+    """The reciprocal condition number of a square A in the Frobenius norm,
+    1 / (|A|_F |A^-1|_F): between sigma_min / (n sigma_max) and sigma_min / sigma_max
+    (kappa_2 <= kappa_F <= n kappa_2), 0 where A is singular.  The exact laws' runtime
+    estimate (mac_runtime.inc) is the same idea, s / |A|_F with s <= sigma_min; here
+    s = 1 / |A^-1|_F, from the inverse the law's solve forms anyway."""
+    n = int(A.shape[0])
+    return 1 / (ca.norm_fro(A) * ca.norm_fro(ca.solve(A, ca.SX.eye(n))))
+
+
+def conditioning(system: System, model: Model, surf: "Surface", extra=()) -> ca.SX:
+    """The direct laws' conditioning estimate (status SINGULAR below controller.
+    singular_threshold): the least :func:`rcond` over every system the law solves, so that a
+    tick whose torque comes from an ill-conditioned solve anywhere is flagged: each arm's
+    Jacobian P J_i (the closed chain's J_theta = (P J_i)^-1 P X_i, 002 eq. 6), the constraint's
+    J_r (002 eq. 20's c_2 > 0), the load distribution's B W^-1 B' (free internal wrench: near
+    an arm's singularity B = J_theta' grows as 1 / sigma_min(P J_i), this matrix's
+    conditioning falls as sigma_min^2, as the torque grows) or the grasp's G G' (a commanded
+    one), and `extra` (the law's own solves: 003's D)."""
+    cc = model.closed_chain
+    mats = [*cc.P_J, surf.cm.J_r]
+    o = system.controller.options
+    if o.internal_wrench == "free":
+        W = np.ones(cc.B.shape[1]) if o.load_weights is None else np.asarray(o.load_weights, dtype=float)
+        mats.append(ca.mtimes([cc.B, ca.DM(np.diag(1.0 / W)), cc.B.T]))
+    else:
+        mats += [cc.D, ca.mtimes(cc.G, cc.G.T)]
+    mats += list(extra)
+    c = rcond(mats[0])
+    for A in mats[1:]:
+        c = ca.fmin(c, rcond(A))
+    return c
 
 
 def start_inertia(system: System, model: Model, cm: ConstrainedModel):

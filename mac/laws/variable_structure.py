@@ -65,5 +65,5 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
         z=output_z(surf), relative_degree=(2,) * (k - 1) + (0,), state0=np.zeros(1),
         state_doc="the force error's integral int(f_n - f_nd) dt (N s)",
         meas_doc="f_n, the measured normal force the object exerts on the surface (N, along +grad Phi)",
-        output_doc=output_doc(system), cond=conditioning(cm.J_r),
+        output_doc=output_doc(system), cond=conditioning(system, model, surf),
         diagnostics={"s": s, "e": ca.vertcat(surf.e_p, surf.e_f), "r": surf.r, "T": T})

@@ -38,6 +38,7 @@ typedef double puma560_voltage_real;
 #define PUMA560_VOLTAGE_BAD_ARGUMENT 8  /* a null pointer; nothing was written */
 #define PUMA560_VOLTAGE_HELD 16  /* the torque is the last good tick's, not a fresh one */
 #define PUMA560_VOLTAGE_NONFINITE_INTERNAL 32  /* finite inputs gave a non-finite value inside (a singular output map, overflow); the torque is held: HELD */
+#define PUMA560_VOLTAGE_IMPLAUSIBLE_INPUT 256  /* a sensor reading was finite but outside its plausible range (sensors[].max_force, max_moment): read as a non-finite one, kept out of every integral */
 
 /* Caller-owned scratch memory of one controller instance: no malloc, no globals.
  * Call <name>_init once before the first step; keep one work struct per control loop

@@ -38,6 +38,7 @@ typedef double ur5_flexible_real;
 #define UR5_FLEXIBLE_BAD_ARGUMENT 8  /* a null pointer; nothing was written */
 #define UR5_FLEXIBLE_HELD 16  /* the torque is the last good tick's, not a fresh one */
 #define UR5_FLEXIBLE_NONFINITE_INTERNAL 32  /* finite inputs gave a non-finite value inside (a singular output map, overflow); the torque is held: HELD */
+#define UR5_FLEXIBLE_IMPLAUSIBLE_INPUT 256  /* a sensor reading was finite but outside its plausible range (sensors[].max_force, max_moment): read as a non-finite one, kept out of every integral */
 
 /* Caller-owned scratch memory of one controller instance: no malloc, no globals.
  * Call <name>_init once before the first step; keep one work struct per control loop
