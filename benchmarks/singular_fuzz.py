@@ -15,6 +15,22 @@ law's own at zero error: what grows near a singularity is the model's inverse, n
 an error.  Sensor values: the sliding laws' f_n at f_nd = 20 N, the wrench sensors 0.
 
     python benchmarks/singular_fuzz.py [--calls 1000000] [--laws vsc,asm,...] [--real double,float]
+
+Measured (issue 24; 10^6 calls per row; largest |u| at status 0, N m), before -> after the
+sliding laws' conditioning covered every solve (the exact laws' runtime is unchanged):
+
+    law                       double              float
+    variable_structure        3.8e30 -> 6.5e7     5.8e22 -> 5.3e4
+    variable_structure_puma   2.3e70 -> 6.8e5     5.1e26 -> 3.0e3
+    adaptive_sliding_mode     4.9e47 -> 2.3e5     1.7e31 -> 3.3e4
+    closed_chain              8.1e7               9.4e4
+    task_space (PUMA 560)     2.1e5               6.1e2
+    hybrid (UR5)              2.5e7               2.6e4
+    leader_follower_push      1.4e8               2.5e5
+
+A law's torque near a singularity grows as 1 / conditioning (tests/test_status_honesty.py: |u| c
+at status 0 stays within 10 x its well-conditioned value), so at status 0 it is bounded by
+about the well-conditioned torque over controller.singular_threshold (1e-6 double, 1e-3 float).
 """
 from __future__ import annotations
 
