@@ -10,7 +10,7 @@ into them, so two different builds never share a name inside one process (``dlop
 the import system cache by path and name).
 
 Why the C API by hand, not a library (measured on a UR5 ``step``, this 2-core machine, the
-extra cost of one call from Python over the C tick, best of several runs; README "Python"):
+extra cost of one call from Python over the C tick, best of several runs; docs/python.md):
 ctypes (mac 0.1) +15 us; cffi's API mode +2.4 us with one ``ffi.from_buffer`` per array
 and no checks, +5.5 us with the shape and dtype checks in Python; Cython 3.3 with typed
 memoryviews +1.3 to +1.7 us (a buffer acquisition per argument), 30,700 lines of C per

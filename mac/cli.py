@@ -612,7 +612,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     fmt.add_argument("--json", action="store_true",
                      help="print the JSON Schema (draft 2020-12) of the file instead")
     fmt.add_argument("--markdown", action="store_true",
-                     help="print the Markdown table of the README's system-file section")
+                     help="print the Markdown table of docs/system-file.md")
     p.set_defaults(run=_schema_cmd)
     p = sub.add_parser("explain", help="one key of the system file, e.g. controller.lq.horizon")
     p.add_argument("key", help="a key path: controller.lq.horizon, arms[].dh[].m, arms[0].base.xyz")

@@ -616,7 +616,7 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
              f"const char *{name}_abi(void);\n"
              "/* The conditioning estimate c of the last tick (step or feedback): the smallest of the\n"
              " * systems it solved (A(x); a closed chain's per-arm blocks too), about sigma_min /\n"
-             " * sigma_max within a small factor either way (README); the SINGULAR bit is set where\n"
+             " * sigma_max within a small factor either way (docs/c-api.md); the SINGULAR bit is set where\n"
              " * c < the singular threshold.  Null w: 0. */\n"
              f"{R} {name}_conditioning(const {name}_work *w);\n"
              + (("/* One control tick of a relative-degree-2, torque-driven law (the same as step_x with\n"

@@ -768,7 +768,7 @@ def choose_default(system: System, model, *, threshold: float = DEFAULT_CONDITIO
 
     # the laws of relative degree 3 and 4 cancel the motors' electrical or elastic dynamics in
     # continuous time: a 1 ms hold costs them millimetres (first order in the period), so
-    # their default run holds the input for 0.1 ms, as a current loop's rate (README)
+    # their default run holds the input for 0.1 ms, as a current loop's rate (docs/laws/motor_voltage.md)
     fast = {} if actuation(system) == "torque" else {"dt": FAST_DT, "rate": 1.0 / FAST_DT}
     if not closed:
         joints = [jt for a in system.arms for jt in a.joints]

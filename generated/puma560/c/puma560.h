@@ -66,7 +66,7 @@ size_t puma560_work_size(void);
 const char *puma560_abi(void);
 /* The conditioning estimate c of the last tick (step or feedback): the smallest of the
  * systems it solved (A(x); a closed chain's per-arm blocks too), about sigma_min /
- * sigma_max within a small factor either way (README); the SINGULAR bit is set where
+ * sigma_max within a small factor either way (docs/c-api.md); the SINGULAR bit is set where
  * c < the singular threshold.  Null w: 0. */
 puma560_real puma560_conditioning(const puma560_work *w);
 /* One control tick of a relative-degree-2, torque-driven law (the same as step_x with

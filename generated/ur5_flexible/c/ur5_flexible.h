@@ -66,7 +66,7 @@ size_t ur5_flexible_work_size(void);
 const char *ur5_flexible_abi(void);
 /* The conditioning estimate c of the last tick (step or feedback): the smallest of the
  * systems it solved (A(x); a closed chain's per-arm blocks too), about sigma_min /
- * sigma_max within a small factor either way (README); the SINGULAR bit is set where
+ * sigma_max within a small factor either way (docs/c-api.md); the SINGULAR bit is set where
  * c < the singular threshold.  Null w: 0. */
 ur5_flexible_real ur5_flexible_conditioning(const ur5_flexible_work *w);
 /* The general entry point of every law: u (NU inputs) for the measured state x (NX),
