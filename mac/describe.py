@@ -1598,11 +1598,6 @@ def system_from_dict(doc: Any, path: Path) -> System:
         del options["singular_threshold"]
     controller = dataclasses.replace(controller, options=_formulation(controller.formulation).options(**options))
     task = dataclasses.replace(task, force=_force_axes(rd, task_node.get("force"), [a.name for a in arms]))
-    if getattr(controller.options, "force_integral", False) is True and controller.formulation != "task_space":
-        # leader_follower has no force output to integrate (the schema lets the key through)
-        raise rd.fail("controller.force_integral", "integral action on the force outputs: expected "
-                      "controller.formulation task_space with task.force (a hybrid law); this file "
-                      f"uses {controller.formulation} (remove the key)")
     environment = _environment(rd, doc.get("environment"), arms)
     sensors = _sensors(rd, doc.get("sensors"), arms, arms_node, path.parent)
     _check_contact(rd, task, environment, sensors, arms, controller)

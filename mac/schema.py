@@ -690,7 +690,7 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             "over controller.period, in contact and approach alike. Against constant errors of the "
             "model (a wrong arm mass, a sensor bias), which a stiff contact turns into large "
             "force errors; a stiffness error needs none. Needs poles {zeta, omega_n}.",
-            default=False, applies_to=_ARMS_FREE, example=True),
+            default=False, applies_to=("task_space",), example=True),
         Key("period", "number", "The tick period the force integral (and the sliding laws' "
             "force integral and adaptation) accumulates over (one call of the step per period).",
             unit="s", range=Range(0, 1.0, lo_open=True),

@@ -213,7 +213,7 @@ def test_the_validator_reads_its_key_lists_from_the_schema():
     holding = ("closed_chain",) + sliding
     assert describe._FORMULATION_ONLY == {"load_weights": holding,
                                           "internal_wrench": holding,
-                                          "force_integral": free, "period": free + sliding,
+                                          "force_integral": ("task_space",), "period": free + sliding,
                                           "leader": lf, "offset": lf, "coordinator": lf,
                                           "sliding": sliding, "adaptation": ("adaptive_sliding_mode",)}
 
