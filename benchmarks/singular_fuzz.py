@@ -27,6 +27,14 @@ sliding laws' conditioning covered every solve (the exact laws' runtime is uncha
     task_space (PUMA 560)     2.1e5               6.1e2
     hybrid (UR5)              2.5e7               2.6e4
     leader_follower_push      1.4e8               2.5e5
+    leader_follower           6.2e8               3.9e5
+    redundant_closed_chain    1.1e4               2.7e3
+    task_space_redundant      9.1e4               3.0e2
+    motor_voltage (PUMA 560)  2.9e4               3.3e1
+    flexible_joint (UR5)      1.2e8               1.3e5
+    flexible_closed_chain     2.6e34 -> 6.1e5     3.7e33 -> 6.2e3   (its conditioning covered the
+                                                                   object's A only; now also the
+                                                                   arms' Jacobians: ControlLaw.solve_cond)
 
 A law's torque near a singularity grows as 1 / conditioning (tests/test_status_honesty.py: |u| c
 at status 0 stays within 10 x its well-conditioned value), so at status 0 it is bounded by
@@ -58,13 +66,21 @@ LAWS = {
     "task_space": "puma560.yaml",
     "hybrid": "ur5_hybrid.yaml",
     "leader_follower_push": "two_ur5_lf_push.yaml",
+    "leader_follower": "two_ur5_leader_follower.yaml",
+    "redundant_closed_chain": "two_panda.yaml",
+    "task_space_redundant": "panda.yaml",
+    "motor_voltage": "puma560_voltage.yaml",
+    "flexible_joint": "ur5_flexible.yaml",
+    "flexible_closed_chain": "two_planar3_flexible.yaml",
 }
 F_ND = 20.0
 NO_CONTACT = 64
 
 
-def states(system, n: int, seed: int) -> np.ndarray:
-    """n states x = [q, qd] near the arms' singular sets (see the module)."""
+def states(system, n: int, seed: int, nx: int | None = None) -> np.ndarray:
+    """n states x = [q, qd] near the arms' singular sets (see the module); with `nx` = 3 nq
+    (voltage input) the currents uniform in [-2, 2] A after them, with 4 nq (flexible joints)
+    the motor angles within 1 mrad of q and their rates qd."""
     rng = np.random.default_rng(seed)
     lo, hi = joint_bounds(system)
     lo, hi = np.where(np.isfinite(lo), lo, -np.pi), np.where(np.isfinite(hi), hi, np.pi)
@@ -81,7 +97,12 @@ def states(system, n: int, seed: int) -> np.ndarray:
         for j in rng.choice(joints, m, replace=False):
             q[k, j] = rng.choice([0.0, np.pi, -np.pi]) + rng.choice([-1, 1]) * 10 ** rng.uniform(-13, -1)
     qd = rng.uniform(-1, 1, (n, nq))
-    return np.hstack([q, qd])
+    extra = []
+    if nx == 3 * nq:
+        extra = [rng.uniform(-2, 2, (n, nq))]
+    elif nx == 4 * nq:
+        extra = [q + rng.uniform(-1e-3, 1e-3, (n, nq)), qd]
+    return np.hstack([q, qd, *extra])
 
 
 def compile_law(law: str, real: str, outdir: Path):
@@ -118,7 +139,7 @@ def fuzz(law: str, real: str, calls: int, seed: int = 0, chunk: int = 20000) -> 
         worst, worst_x, n0, nsing = 0.0, None, 0, 0
         for c0 in range(0, calls, chunk):
             n = min(chunk, calls - c0)
-            X = states(system, n, seed + c0)
+            X = states(system, n, seed + c0, ctrl.nx)
             meas = None
             if ctrl.nmeas:
                 meas = np.full((n, ctrl.nmeas), F_ND) if ctrl.meta.get("law") == "direct" else np.zeros((n, ctrl.nmeas))

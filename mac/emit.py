@@ -368,7 +368,7 @@ def _casadi_work(sz: dict) -> list[tuple[str, str, int, str]]:
 
 
 #: work struct fields that are scalars, not arrays
-_SCALAR_FIELDS = ("cond", "u_valid")
+_SCALAR_FIELDS = ("cond", "lcond", "u_valid")
 
 
 def _work_struct(fields: Sequence[tuple[str, str, int, str]], real: str, R: str) -> tuple[str, int]:
@@ -475,6 +475,9 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
         names += ["Ainv", "Acond"]
     if nforce:
         outs, names = outs + [law.contact], names + ["contact"]
+    law_cond = law.solve_cond is not None
+    if law_cond:
+        outs, names = outs + [law.solve_cond], names + ["lcond"]
     f_lin = ca.Function(f"{name}_lin", lin_in, ca.cse([ca.densify(e) for e in outs]), lin_names, names)
     f_u = ca.Function(f"{name}_u", ins, ca.cse([ca.densify(law.U)]), in_names, ["tau"])
     control_fns = [f_lin, f_u]
@@ -562,6 +565,8 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
                    ("int", "u_valid", 1, "u_raw holds a fresh tick's output")]
     if integral:
         fields.append(("mac_real", "xi", len(integral), "persistent: the force outputs' error integrals (N s)"))
+    if law_cond:
+        fields.append(("mac_real", "lcond", 1, "conditioning of the systems lin and u solve in closed form"))
     fields += [("mac_real", "tau_last", nu, "the last good torque (held on a failed tick)"),
                ("mac_real", "cond", 1, "conditioning estimate of the last decoupling solve")]
     R = f"{name}_real"
@@ -686,6 +691,7 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
            f"#define MAC_HAS_NULL {1 if has_null else 0}\n"
            f"#define MAC_HOLD_PREDICT {1 if predict else 0}\n"
            f"#define MAC_NAUX {naux}\n#define MAC_NBLK {nblk}\n#define MAC_A_INVERSE {1 if inverse else 0}\n"
+           f"#define MAC_LAW_COND {1 if law_cond else 0}\n"
            f"#define MAC_NDB {ndb}\n#define MAC_NYB {nyb}\n#define MAC_NA {na}\n"
            f"#define MAC_ROW_SCALE {0 if law.row_scale is None else 1}\n"
            f"#define MAC_U {name}_u\n"

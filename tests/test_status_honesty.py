@@ -130,6 +130,30 @@ def test_the_closed_chain_law_flags_the_same_arm(built):
     assert ctrl.last_status & SINGULAR
 
 
+@pytest.mark.parametrize("q2", [1e-6, 0.0, np.pi - 1e-7])
+def test_the_flexible_closed_chain_flags_a_singular_arm(built, q2):
+    """The flexible closed chain (004's arms, an exact law of relative degree 4) solves the
+    arms' Jacobians inside lin and u: its conditioning covers them (it reported the object's
+    A alone, 0.41, and 2.6e34 N m at status 0 in the fuzz), at most each arm Jacobian's
+    independent estimate, and the tick is flagged; at the start pose it is not."""
+    s, ctrl = built("two_planar3_flexible.yaml")
+    refs = _fuzz_module().references
+    q = np.array(closure(s, s.simulation.object_pose, s.simulation.q0), float)
+    pj = _arm_jacobians(s)
+    x = np.r_[q, np.zeros(6), q, np.zeros(6)]  # links at rest, springs relaxed
+    ctrl.reset()
+    ctrl.step_x(0.0, x, refs(ctrl, x[None], None)[0])
+    c0 = min(rcond_fro(J) for J in pj(q))
+    assert ctrl.last_status == 0 and c0 > 1e-2 and ctrl.conditioning > 1e-3, (ctrl.last_status, c0)
+    q[1] = q2
+    x = np.r_[q, np.zeros(6), q, np.zeros(6)]
+    ctrl.reset()
+    ctrl.step_x(0.0, x, refs(ctrl, x[None], None)[0])
+    assert ctrl.last_status & SINGULAR, ctrl.last_status
+    # at q2 = 0 both are round-off (1e-17 against 1e-19): 1e-12 absolute, far below the 1e-6 threshold
+    assert ctrl.conditioning <= min(rcond_fro(J) for J in pj(q)) * (1 + 1e-6) + 1e-12
+
+
 @pytest.mark.parametrize("real", ["double", "float"])
 @pytest.mark.parametrize("name", DIRECT)
 def test_near_singular_fuzz_is_bounded_at_status_0(built, name, real):

@@ -51,6 +51,11 @@ class ControlLaw:
         A^-1 in closed form (closed chain: blockdiag(I, E(e))) and a conditioning estimate of
         A; the runtime multiplies by A^-1 instead of factoring A, unless the estimate is
         below the singular threshold, where it damps A as after an LU.
+    solve_cond : SX (1,) or None
+        The least reciprocal condition number of the systems lin and U solve in closed form
+        (a flexible chain's arm Jacobians and grasp maps; :func:`mac.laws.constrained.rcond`
+        each): the runtime's conditioning is the least of it and A's, and a tick below the
+        singular threshold is flagged SINGULAR (the torque is the law's all the same).
     xe : SX (NXE,) or None
         The measured state beyond (q, qd): x = [q, qd, xe] (motor currents; motor angles and
         rates); lin and U take it after qd.
@@ -104,6 +109,7 @@ class ControlLaw:
     blocks: "Blocks | None" = None
     A_inv: ca.SX | None = None
     A_cond: ca.SX | None = None
+    solve_cond: ca.SX | None = None
     xe: ca.SX | None = None
     state_names: list[str] | None = None
     state_doc: str | None = None

@@ -44,6 +44,7 @@ from ..describe import DescribeError, System
 from ..model import Model, closure
 from .base import ControlLaw
 from .closed_chain import grasp_inverse
+from .constrained import rcond
 from .flexible_joint import flexible_constants
 from .jets import engine_checked, jet_derivative, spd_solve, state_names
 
@@ -209,9 +210,16 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     xs, f_raw, g_raw, h = _raw(system, model, K, Jr)
     lin = engine_checked(model, ca.vertcat(q, qd, th, thd), T, A, b, U, w, aux, aux_val, xs, f_raw, g_raw,
                          _samples(system, model, K), warn, h=h)
+    # the systems Phi and H^-1 solve in closed form: each arm's Jacobian P J_i (and P J_i'),
+    # the balancing grasp PX_1', the grasp's G G' and the chain's inertia D; near an arm's
+    # singularity the torque grows as 1 / sigma_min(P J_i), so the tick is flagged there
+    mats = [*cc.P_J, cc.PX[1].T, ca.mtimes(cc.G, cc.G.T), cc.D]
+    cond = rcond(mats[0])
+    for M in mats[1:]:
+        cond = ca.fmin(cond, rcond(M))
     names = state_names(n, ("q", "qd", "theta", "theta_d"))
     angles = np.r_[[0, 0, 1] if k == 3 else [0, 0, 0, 1, 1, 1], np.zeros(k)].astype(int)
-    return ControlLaw(q, qd, lin.A, lin.b, lin.T, lin, U=U, w=w, aux=aux, aux_val=aux_val,
+    return ControlLaw(q, qd, lin.A, lin.b, lin.T, lin, U=U, w=w, aux=aux, aux_val=aux_val, solve_cond=cond,
                       xe=ca.vertcat(th, thd), state_names=names, angles=angles,
                       input_doc="link-side motor torques u (N m), every arm's joints in file order",
                       state_doc="x = [q, qd, theta, theta_d] (link angles, rad; rates, rad/s; motor "

@@ -132,6 +132,9 @@ static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd, cons
 #if MAC_NFORCE
   res[k++] = w->contact;
 #endif
+#if MAC_LAW_COND
+  res[k++] = &w->lcond; /* the conditioning of the systems lin and u solve in closed form */
+#endif
   (void)k;
   if (MAC_LIN(arg, res, MAC_CIW(w), MAC_CW(w), 0) != 0) return 1;
   /* finite inputs can still meet a singular output map (the ZYX angles at pitch +-90 deg) */
@@ -270,6 +273,11 @@ static int mac_factor(MAC_WORK *w) {
       singular |= w->ksingular[j];
     }
   }
+#endif
+#if MAC_LAW_COND
+  /* the law's own closed-form solves (a flexible chain's arm Jacobians): flagged, not damped */
+  if (!(w->lcond >= w->cond)) w->cond = w->lcond;
+  if (!(w->lcond >= (mac_real)MAC_SINGULAR_THRESHOLD)) singular = 1;
 #endif
   return singular;
 }

@@ -48,6 +48,7 @@
 #define MAC_NAUX 12
 #define MAC_NBLK 0
 #define MAC_A_INVERSE 0
+#define MAC_LAW_COND 0
 #define MAC_NDB 1
 #define MAC_NYB 6
 #define MAC_NA 36
