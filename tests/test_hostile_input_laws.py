@@ -31,28 +31,21 @@ from conftest import EXAMPLES
 
 ROOT = Path(__file__).resolve().parents[1]
 PUMA = str(EXAMPLES / "puma560.yaml")
-CIRCLE_PHI = "surface: sqrt(x**2 + y**2) - 1"
-CIRCLE_COORDS = 'coordinates: ["-sqrt(x**2 + y**2) * atan2(y, x)", "yaw"]'
 SECONDS = 60.0  # every case is refused before any long work: seconds at most on a loaded box
 
 
-def example(name: str, *edits: tuple[str, str]) -> str:
-    """examples/NAME.yaml with each (old, new) replaced once (old must occur)."""
-    text = (EXAMPLES / f"{name}.yaml").read_text()
-    for old, new in edits:
-        assert old in text, (name, old)
-        text = text.replace(old, new, 1)
-    return text
+def _corpus():
+    """benchmarks/hostile_cases.py, whose case builders the tests share (one writing of each case)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("hostile_cases", ROOT / "benchmarks" / "hostile_cases.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
-def circle(surface: str | None = None, coord0: str | None = None, *edits: tuple[str, str]) -> str:
-    """examples/two_planar3_circle.yaml with Phi and/or its first coordinate replaced."""
-    e = list(edits)
-    if surface is not None:
-        e.append((CIRCLE_PHI, f'surface: "{surface}"'))
-    if coord0 is not None:
-        e.append((CIRCLE_COORDS, f'coordinates: ["{coord0}", "yaw"]'))
-    return example("two_planar3_circle", *e)
+_CASES = _corpus()
+example, circle = _CASES.ex, _CASES.circle  # examples/NAME.yaml with edits; the circle with Phi / r_p1 replaced
 
 
 def one_line(rc: int, err: str, file: str | Path, key: str, words: str = "") -> str:
@@ -145,7 +138,7 @@ SURFACES = [
 def test_surface_expressions_are_checked_around_the_start(tmp_path, capfd, phi, coord, key, words):
     """Phi, the coordinates and their first and second derivatives, real, finite and at most
     describe.SURFACE_MAX_VALUE within describe.SURFACE_REACH of simulate.object_pose."""
-    edits = [(CIRCLE_COORDS, 'coordinates: ["x", "y"]')] if phi == "yaw" else []
+    edits = [(_CASES.CIRCLE_COORDS, 'coordinates: ["x", "y"]')] if phi == "yaw" else []
     p = write(tmp_path, circle(phi, coord, *edits))
     one_line(*cli(capfd, "compile", p, "-o", tmp_path / "out"), p, key, words)
     assert not (tmp_path / "out").exists()
