@@ -23,7 +23,10 @@ import casadi
 
 ROOT = Path(__file__).resolve().parents[2]
 GOLDEN = ROOT / "generated"
-EXAMPLES = ("puma560", "ur5", "puma560_voltage", "ur5_flexible")
+#: one example of every law, of every actuation (torque, voltage, flexible) and of float
+EXAMPLES = ("puma560", "ur5", "puma560_voltage", "ur5_flexible", "puma560_float", "ur5_hybrid",
+            "two_planar3", "two_planar3_flexible", "two_ur5_leader_follower", "two_ur5_lf_push",
+            "two_planar3_circle", "two_planar3_circle_adaptive")
 
 __all__ = ["regenerate", "differences", "same_text", "LITERAL_RTOL"]
 
@@ -49,8 +52,9 @@ def regenerate() -> None:
     (GOLDEN / "CASADI_VERSION").write_text(casadi.__version__ + "\n")
 
 
-def differences() -> list[str]:
-    """Files of generated/ that the current compiler would write differently."""
+def differences(exact: bool = False) -> list[str]:
+    """Files of generated/ that the current compiler would write differently; `exact`: byte for
+    byte, literals too (a refactor on one machine must keep every golden byte-identical)."""
     diffs = []
     with tempfile.TemporaryDirectory() as tmp:
         for ex in EXAMPLES:
@@ -62,7 +66,7 @@ def differences() -> list[str]:
                                ({p.name for p in old.iterdir() if p.is_file()} if old.is_dir() else set()))
                 diffs += [f"{ex}/{sub}/{n}".replace("/./", "/") for n in names
                           if not (new / n).is_file() or not (old / n).is_file()
-                          or not same_text((new / n).read_text(), (old / n).read_text())]
+                          or not same_text((new / n).read_text(), (old / n).read_text(), rtol=0.0 if exact else LITERAL_RTOL)]
     return diffs
 
 
@@ -71,6 +75,8 @@ def same_text(a: str, b: str, rtol: float = LITERAL_RTOL) -> bool:
     (relative, and 1e-300 absolute) in them."""
     if a == b:
         return True
+    if rtol == 0.0:
+        return False
     pa, pb = _FLOAT.split(a), _FLOAT.split(b)
     na, nb = _FLOAT.findall(a), _FLOAT.findall(b)
     if pa != pb or len(na) != len(nb):
@@ -87,6 +93,8 @@ def same_text(a: str, b: str, rtol: float = LITERAL_RTOL) -> bool:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m mac.harness.golden", description=__doc__.splitlines()[0])
     ap.add_argument("--check", action="store_true", help="compare instead of rewriting")
+    ap.add_argument("--exact", action="store_true",
+                    help="with --check: byte for byte, literals too (for a refactor on one machine)")
     args = ap.parse_args(argv)
     if not (ROOT / "pyproject.toml").is_file() or not (ROOT / "examples").is_dir():
         # an installed copy: generated/ and examples/ belong to the repository
@@ -97,7 +105,7 @@ def main(argv=None) -> int:
         regenerate()
         print(f"rewrote {GOLDEN}")
         return 0
-    d = differences()
+    d = differences(exact=args.exact)
     for f in d:
         print(f"out of date: generated/{f}")
     return 1 if d else 0
