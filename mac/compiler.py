@@ -33,7 +33,7 @@ from .design import ChannelDesign, design_channel
 from .emit import emit_c, emit_direct
 from .linearize import LinearizationError
 from .schema import SINGULAR_THRESHOLD
-from .laws import formulation
+from .laws import law_of, unused_motor_data
 from .laws.base import Blocks, ControlLaw, DirectLaw, sample_states
 from .model import Model, build_model
 
@@ -41,8 +41,12 @@ __all__ = ["Blocks", "compile", "Compiled", "ControlLaw", "control_law", "sample
 
 
 def control_law(system: System, model: Model, warn: Callable[[str], None] | None = None) -> ControlLaw:
-    """The control law of `system`: its formulation's module builds it (:mod:`mac.laws`)."""
-    return formulation(system).build(system, model, warn)
+    """The control law of `system`: its law builds it (:func:`mac.laws.law_of`); motor data
+    its model does not use is a warning."""
+    if warn is not None:
+        for m in unused_motor_data(system):
+            warn(m)
+    return law_of(system).build(system, model, warn)
 
 
 @dataclass

@@ -35,7 +35,7 @@ import yaml
 
 from . import schema as _schema
 from .errors import DescribeError
-from .laws import REGISTRY as _REGISTRY
+from . import laws as _laws
 from .laws import LawOptions, TaskSpaceOptions
 from .laws import actuation as _actuation
 from .laws import formulation as _formulation
@@ -2111,13 +2111,13 @@ def _check_actuation(rd: _Reader, arms: list[Arm], arm_nodes: list, controller: 
                       "their model is driven by the link-side motor torque; the voltage law is for "
                       "rigid joints")
     act = _actuation(types.SimpleNamespace(arms=arms, controller=controller))
-    form = _REGISTRY[controller.formulation]
-    if act != "torque" and act not in form.actuations:
+    form = controller.formulation
+    if act not in _laws.actuations_of(form):
         where = "controller.input" if act == "voltage" else "arms[0].joint_stiffness"
-        has = [f.name for f in _REGISTRY.values() if act in f.actuations]
+        has = [f for f in _laws.formulations() if act in _laws.actuations_of(f)]
         alt = "input: torque" if act == "voltage" else "rigid joints (no joint_stiffness)"
         raise rd.fail(where, f"the {act} law exists for controller.formulation "
-                      f"{' and '.join(has) or 'none'} only; this file uses {form.name} "
+                      f"{' and '.join(has) or 'none'} only; this file uses {form} "
                       f"(expected {' or '.join(has + [alt])})")
     if act == "torque":
         return

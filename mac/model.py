@@ -363,7 +363,7 @@ def output_layout(system: System) -> tuple[np.ndarray, np.ndarray]:
 
 def force_layout(system: System) -> np.ndarray:
     """Indices in y of the force outputs (``task.force``), one per arm; empty without."""
-    from .laws.hybrid import force_rows
+    from .laws.hybrid.law import force_rows
 
     return np.array(force_rows(system), dtype=int)
 

@@ -472,7 +472,7 @@ def _system_section(ctx: _Context) -> str:
     parts.append("<h3>task and controller</h3>")
     names = output_names(s)
     items = [("formulation", c.formulation), ("actuation", f"{act} (controller.input {c.input})"),
-             ("law module", f"mac.laws.{form.module_for(act)}"),
+             ("law module", f"mac.laws.{form.name}"),
              ("task.orientation", s.task.orientation), ("outputs y", ", ".join(names))]
     if c.poles is not None:
         items.append(("poles", ", ".join(_pole(p) for p in c.poles) + " rad/s"))

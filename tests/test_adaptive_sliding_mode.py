@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import mac
-from mac.laws import adaptive_sliding_mode
+from mac.laws.adaptive_sliding_mode import law as adaptive_sliding_mode
 from mac.model import closure
 from mac.regressor import closed_chain_parameters
 

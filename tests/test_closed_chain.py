@@ -200,7 +200,7 @@ def test_block_form_of_the_internal_wrench_law(example):
     import casadi as ca
 
     from mac.compiler import control_law
-    from mac.laws.closed_chain import closed_chain_torque, grasp_inverse
+    from mac.laws.closed_chain.law import closed_chain_torque, grasp_inverse
 
     system = mac.load_system(EXAMPLES / example)
     model = mac.build_model(system)

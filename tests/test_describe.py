@@ -233,9 +233,9 @@ def test_the_builtin_puma560_motor_table(system_file):
     ("puma560_voltage", "voltage"), ("ur5_voltage", "voltage"), ("puma560_flexible", "flexible"),
     ("ur5_flexible", "flexible"), ("two_planar3_flexible", "flexible")])
 def test_issue_11_examples_load(example, actuation):
-    from mac.laws import REGISTRY, actuation as act
+    from mac.laws import actuation as act, actuations_of
     s = mac.load_system(EXAMPLES / f"{example}.yaml")
-    assert act(s) == actuation and actuation in REGISTRY[s.controller.formulation].actuations
+    assert act(s) == actuation and actuation in actuations_of(s.controller.formulation)
     assert all(a.motors is not None and a.motors.gear.shape == (a.nq,) for a in s.arms)
     if actuation == "flexible":
         for a in s.arms:  # the lowest elastic frequency stays well above omega_n
@@ -362,12 +362,11 @@ def test_voltage_and_flexible_support_come_from_the_law_registry(system_file, mo
     assert info.value.key == "controller.input"
     assert "the voltage law exists for controller.formulation task_space only; this file uses " \
            "closed_chain" in info.value.expected
-    cc = laws.REGISTRY["closed_chain"]
-    monkeypatch.setitem(laws.REGISTRY, "closed_chain", __import__("dataclasses").replace(
-        cc, actuations={**cc.actuations, "voltage": "some_module"}))
+    # a registered closed-chain voltage law is taken; without task_space's flexible law, refused
+    voltage_chain = type("VoltageChain", (type(laws.closed_chain.LAW),), {"actuation": "voltage"})()
+    monkeypatch.setattr(laws, "REGISTRY", laws.REGISTRY + (voltage_chain,))
     assert mac.load_system(system_file(doc, "b.yaml")).controller.input == "voltage"
-    monkeypatch.setitem(laws.REGISTRY, "task_space", __import__("dataclasses").replace(
-        laws.REGISTRY["task_space"], actuations={}))
+    monkeypatch.setattr(laws, "REGISTRY", tuple(law for law in laws.REGISTRY if law is not laws.flexible_joint.LAW))
     with pytest.raises(DescribeError) as info:
         mac.load_system(EXAMPLES / "ur5_flexible.yaml")
     assert info.value.key == "arms[0].joint_stiffness" and "the flexible law exists for" in info.value.expected

@@ -92,7 +92,7 @@ def test_bad_contact_keys_are_refused_by_name(change, key, words):
 def test_the_sensor_frame_is_tool0_on_the_last_link():
     """sensors[].frame tool0 of the UR5: its placement in the last joint frame is Pinocchio's
     (the tip frame here, so the offset to the tip is the identity)."""
-    from mac.laws.hybrid import sensor_offset
+    from mac.laws.hybrid.law import sensor_offset
     s = _system(_ur5_doc())
     assert np.allclose(sensor_offset(s, "arm"), np.eye(4), atol=1e-12)
     assert s.task.force == (("arm", "z"),) and s.contact("arm").stiffness == K

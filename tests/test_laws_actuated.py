@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import mac
+from mac.compiler import control_law
 from mac.laws import formulation
 from mac.laws.jets import engine_checked, jet_derivative, spd_solve
 from mac.linearize import LinearizationError
@@ -73,7 +74,7 @@ def test_the_engine_check_catches_a_wrong_input_map():
     system = mac.load_system(EXAMPLES / "ur5_flexible.yaml")
     model = build_model(system)
     law = formulation(system).build(system, model)
-    from mac.laws.flexible_joint import flexible_constants, flexible_samples, raw_flexible
+    from mac.laws.flexible_joint.law import flexible_constants, flexible_samples, raw_flexible
     K, Jr = flexible_constants(system)
     xs, f, g = raw_flexible(model, K, Jr)
     x = ca.vertcat(law.q, law.qd, law.xe)
@@ -96,11 +97,11 @@ def test_motor_data_a_model_does_not_use_is_a_compile_warning():
     equation: the compile says so (puma560_flexible's built-in table has B)."""
     flex = mac.load_system(EXAMPLES / "puma560_flexible.yaml")
     got = []
-    formulation(flex).build(flex, build_model(flex), got.append)
+    control_law(flex, build_model(flex), got.append)
     assert got == ["arms[0].motors.viscous: not part of the flexible-joint model (004: "
                    "G^2 Jm theta_dd + K (theta - q) = u); ignored"]
     volt = mac.load_system(EXAMPLES / "puma560_voltage.yaml")
     rigid = dataclasses.replace(volt, controller=dataclasses.replace(volt.controller, input="torque"))
     got = []
-    formulation(rigid).build(rigid, build_model(rigid), got.append)
+    control_law(rigid, build_model(rigid), got.append)
     assert len(got) == 1 and got[0].startswith("arms[0].motors: not used by the rigid")

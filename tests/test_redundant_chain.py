@@ -62,7 +62,7 @@ def _object_acceleration(plant, v, R, acc):
 
 
 def _torque_law(system, model):
-    from mac.laws.closed_chain import closed_chain_torque
+    from mac.laws.closed_chain.law import closed_chain_torque
 
     cc = model.closed_chain
     w = ca.SX.sym("w", 6)
@@ -115,7 +115,7 @@ def test_block_form_of_the_redundant_law(example):
     theta_i'' = J_i' x_i + H_i in u; hinge grasps: the projected grasp inverse, the hinge's
     torque written as 0) equals the symbolic law."""
     from mac.compiler import control_law
-    from mac.laws.closed_chain import closed_chain_torque
+    from mac.laws.closed_chain.law import closed_chain_torque
 
     system = mac.load_system(EXAMPLES / example)
     model = mac.build_model(system)

@@ -1078,7 +1078,7 @@ class FlexibleClosedChainPlant(ClosedChainPlant):
         (:func:`mac.laws.internal_command`, by :func:`mac.laws.flexible_closed_chain.holding_torques`),
         so that the force outputs start at their reference."""
         from ..laws import internal_command
-        from ..laws.flexible_closed_chain import holding_torques
+        from ..laws.flexible_closed_chain.law import holding_torques
         from ..model import build_model
 
         n = self.nth

@@ -1,107 +1,89 @@
-"""The control laws, one module per formulation, looked up in one registry.
+"""The control laws, one package per law, looked up in one registry.
 
-Each law module has ``build(system, model, warn) -> ControlLaw``: it builds the law from the
-described system and its model with the linearization engine (:mod:`mac.linearize`) and
-hands :mod:`mac.emit` the feedback in the measured state.  Its options are a typed object
-(:mod:`mac.laws.options`) that :mod:`mac.describe` validates; new formulations are new
-modules and one registry entry, not new branches.
+Every law is a :class:`~mac.laws.protocol.Law`: the formulation it answers, the actuation it
+drives, and the hooks the stages and the harness call (they never compare a formulation's
+name).  Its package ``mac/laws/<name>/`` holds the spec (``__init__.py``, light) and the
+feedback (``law.py``: ``build(system, model, warn) -> ControlLaw | DirectLaw``, from the
+described system and its model with the linearization engine, :mod:`mac.linearize`).  A new
+law is a new package and one line of :data:`REGISTRY` (docs/architecture.md, "Adding a law").
 
-========================  ==================================================================
-``task_space``            one or several independent arms, each tip pose an output
-``closed_chain``          m arms holding one object, the object pose the output
-``leader_follower``       two arms: the leader tracks the references, the follower the
-                          leader's measured output plus an offset, with the optimal
-                          coordinator on the relative error (001, eq. 24-31)
-``variable_structure``    m arms holding one object that slides on a rigid surface: motion on
-                          it and the normal force by variable-structure control (002, eq. 22-37)
-``adaptive_sliding_mode`` the same by adaptive sliding mode with the inertial-parameter
-                          regressor (003, eq. 35-43)
-========================  ==================================================================
+=========================  ================================================================
+``task_space``             one or several independent arms, each tip pose an output
+``motor_voltage``          the same, DC motors driven by armature voltages (001, eq. 2, 20-23)
+``flexible_joint``         the same, elastic joints (004)
+``hybrid``                 the same with ``task.force`` or wrist ``sensors`` (001, eq. 17-19)
+``closed_chain``           m arms holding one object, the object pose the output
+``flexible_closed_chain``  the same, elastic joints, with an internal wrench output (004)
+``leader_follower``        two arms: the leader tracks the references, the follower the
+                           leader's measured output plus an offset (001, eq. 24-31)
+``variable_structure``     m arms holding one object that slides on a rigid surface (002)
+``adaptive_sliding_mode``  the same by adaptive sliding mode (003, eq. 35-43)
+=========================  ================================================================
 
-``task_space`` with ``task.force`` or wrist ``sensors`` is :mod:`mac.laws.hybrid` (mixed
-pose/force outputs, the measured wrench an input of the step).
-
-Each formulation has one module per *actuation* of the arms (:func:`actuation`): ``torque``
-(rigid joints, joint torques in), ``voltage`` (rigid joints driven by DC motors, armature
-voltages in, 001 eq. 2 and 20-23) and ``flexible`` (elastic joints, 004).
+A system's law (:func:`law_of`) is chosen by ``controller.formulation``, the *actuation* of
+its arms (:func:`actuation`: ``torque``, ``voltage``, ``flexible``) and whether it measures
+contact wrenches.
 """
 from __future__ import annotations
 
-import importlib
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Callable, Mapping
+from typing import TYPE_CHECKING
 
 from .options import ClosedChainOptions, ConstrainedOptions, LawOptions, LeaderFollowerOptions, TaskSpaceOptions
+from .protocol import Law
+from . import (adaptive_sliding_mode, closed_chain, flexible_closed_chain, flexible_joint, hybrid, leader_follower,
+               motor_voltage, task_space, variable_structure)
 
 if TYPE_CHECKING:
     from ..describe import System
-    from ..model import Model
-    from .base import ControlLaw
+    import numpy as np
 
-__all__ = ["ACTUATIONS", "ClosedChainOptions", "ConstrainedOptions", "Formulation", "LawOptions", "LeaderFollowerOptions", "REGISTRY",
-           "TaskSpaceOptions",
-           "actuation", "formulation", "internal_command", "internal_outputs", "unused_motor_data"]
-
-
-@dataclass(frozen=True)
-class Formulation:
-    """One entry of the registry.
-
-    Attributes
-    ----------
-    name : str
-        The value of ``controller.formulation``.
-    module : str
-        The law module under mac.laws (imported on first use: it loads CasADi).
-    options : type
-        Its typed options (a :class:`~mac.laws.options.LawOptions`).
-    holds_object : bool
-        The arms hold one object whose pose is the output (one closed chain), instead of
-        each arm's tip pose being its own outputs.
-    actuations : dict of str to str
-        The law module of every actuation the formulation supports (``torque`` is `module`).
-    contact : str or None
-        The law module with measured contact wrenches (``task.force``, ``sensors``).
-    """
-    name: str
-    module: str
-    options: type
-    holds_object: bool
-    actuations: Mapping[str, str] = field(default_factory=dict)
-    contact: str | None = None
-
-    def module_for(self, act: str, contact: bool = False) -> str:
-        """The law module of actuation `act` (KeyError where the formulation has none);
-        `contact`: the system has force outputs or wrist sensors (``contact`` module)."""
-        if contact:
-            if act != "torque" or self.contact is None:
-                raise KeyError(f"{self.name}/{act} with contact")
-            return self.contact
-        return self.module if act == "torque" else self.actuations[act]
-
-    def build(self, system: "System", model: "Model", warn: Callable[[str], None] | None = None) -> "ControlLaw":
-        """The control law of `system` (see the module's ``build``)."""
-        act = actuation(system)
-        if warn is not None:
-            for m in unused_motor_data(system, act):
-                warn(m)
-        mod = self.module_for(act, bool(system.task.force or system.sensors))
-        return importlib.import_module(f"{__name__}.{mod}").build(system, model, warn)
+__all__ = ["ACTUATIONS", "ClosedChainOptions", "ConstrainedOptions", "Law", "LawOptions", "LeaderFollowerOptions", "REGISTRY",
+           "TaskSpaceOptions", "actuation", "actuations_of", "formulation", "formulations", "internal_command",
+           "internal_outputs", "law_of", "laws_of", "unused_motor_data"]
 
 
-REGISTRY: dict[str, Formulation] = {
-    f.name: f for f in (
-        Formulation("task_space", "task_space", TaskSpaceOptions, holds_object=False,
-                    actuations={"voltage": "motor_voltage", "flexible": "flexible_joint"},
-                    contact="hybrid"),
-        Formulation("closed_chain", "closed_chain", ClosedChainOptions, holds_object=True,
-                    actuations={"flexible": "flexible_closed_chain"}),
-        Formulation("leader_follower", "leader_follower", LeaderFollowerOptions, holds_object=False,
-                    contact="leader_follower"),
-        Formulation("variable_structure", "variable_structure", ConstrainedOptions, holds_object=True),
-        Formulation("adaptive_sliding_mode", "adaptive_sliding_mode", ConstrainedOptions, holds_object=True),
-    )
-}
+
+#: every law, one line each (the first law of a formulation is its torque-driven, contact-free one)
+REGISTRY: tuple[Law, ...] = (
+    task_space.LAW,
+    motor_voltage.LAW,
+    flexible_joint.LAW,
+    hybrid.LAW,
+    closed_chain.LAW,
+    flexible_closed_chain.LAW,
+    leader_follower.LAW,
+    leader_follower.LAW_CONTACT,
+    variable_structure.LAW,
+    adaptive_sliding_mode.LAW,
+)
+
+
+def formulations() -> tuple[str, ...]:
+    """The values of ``controller.formulation``, in registry order."""
+    return tuple(dict.fromkeys(law.formulation for law in REGISTRY))
+
+
+def laws_of(name: str) -> list[Law]:
+    """The laws answering ``controller.formulation: name`` (KeyError where there is none)."""
+    out = [law for law in REGISTRY if law.formulation == name]
+    if not out:
+        raise KeyError(name)
+    return out
+
+
+def actuations_of(name: str) -> set[str]:
+    """The actuations formulation `name` has a law for."""
+    return {law.actuation for law in laws_of(name)}
+
+
+def law_of(system: "System") -> Law:
+    """The law of `system`: its formulation, its actuation, and whether it measures contact
+    wrenches (``task.force`` or ``sensors``)."""
+    act, contact = actuation(system), bool(system.task.force or system.sensors)
+    for law in laws_of(system.controller.formulation):
+        if law.actuation == act and law.contact == contact:
+            return law
+    raise KeyError(f"{system.controller.formulation}/{act}{' with contact' if contact else ''}")
 
 
 ACTUATIONS = ("torque", "voltage", "flexible")
@@ -136,27 +118,19 @@ def unused_motor_data(system: "System", act: str | None = None) -> list[str]:
 
 
 def internal_outputs(system: "System") -> int:
-    """How many outputs follow the object pose: arm 0's internal contact wrench (k rows) for a
-    closed chain of flexible arms (:mod:`mac.laws.flexible_closed_chain`), else 0."""
-    if system.object is None or actuation(system) != "flexible":
-        return 0
-    return 3 if system.task.orientation == "planar" else 6
+    """How many outputs follow the motion outputs as commanded internal wrenches
+    (:meth:`Law.internal_outputs`)."""
+    return law_of(system).internal_outputs(system)
 
 
 def internal_command(system: "System") -> "np.ndarray":
-    """The commanded internal wrench of a flexible closed chain's force outputs (k,): arm 0's
-    ``controller.internal_wrench`` (object axes, kept rows; 0 where absent or 'free')."""
-    import numpy as np
-
-    k = internal_outputs(system)
-    iw = getattr(system.controller.options, "internal_wrench", None)
-    full = np.zeros(6)
-    if isinstance(iw, dict) and system.arms[0].name in iw:
-        full = np.asarray(iw[system.arms[0].name], dtype=float)
-    return full[[0, 1, 5]] if k == 3 else full[:k]
+    """The commanded internal wrench of those outputs (:meth:`Law.internal_command`)."""
+    return law_of(system).internal_command(system)
 
 
-def formulation(system_or_name: "System | str") -> Formulation:
-    """The registry entry of a system (or of a ``controller.formulation`` name)."""
-    name = system_or_name if isinstance(system_or_name, str) else system_or_name.controller.formulation
-    return REGISTRY[name]
+def formulation(system_or_name: "System | str") -> Law:
+    """The law of a system (:func:`law_of`), or the first law of a ``controller.formulation``
+    name (what every law of the formulation shares: options, holds_object, on_surface)."""
+    if isinstance(system_or_name, str):
+        return laws_of(system_or_name)[0]
+    return law_of(system_or_name)

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..describe import System
 from ..model import ConstrainedModel, Model, constrained_model
-from .closed_chain import closed_chain_torque, minimum_energy_torque
+from .closed_chain.law import closed_chain_torque, minimum_energy_torque
 
 __all__ = ["Surface", "check_tick", "conditioning", "rcond", "generalized_torque", "output_doc", "output_z", "paper_order",
            "sat", "start_inertia", "surface_errors"]

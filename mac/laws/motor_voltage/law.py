@@ -28,10 +28,10 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from ..describe import DescribeError, System
-from ..model import Model
-from .base import ControlLaw, sample_states
-from .jets import (block_solve, engine_checked, inverse_dynamics, jet_derivative, motor_arrays, output_jet,
+from ...describe import DescribeError, System
+from ...model import Model
+from ..base import ControlLaw, sample_states
+from ..jets import (block_solve, engine_checked, inverse_dynamics, jet_derivative, motor_arrays, output_jet,
                    trig_rates, state_names)
 
 __all__ = ["build", "motor_constants"]

@@ -25,10 +25,10 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from ..describe import System
-from ..model import Model, chain_coriolis, chain_gravity
-from .base import DirectLaw
-from .constrained import (check_tick, conditioning, generalized_torque, output_doc, output_z, paper_order, sat,
+from ...describe import System
+from ...model import Model, chain_coriolis, chain_gravity
+from ..base import DirectLaw
+from ..constrained import (check_tick, conditioning, generalized_torque, output_doc, output_z, paper_order, sat,
                           start_inertia, surface_errors)
 
 __all__ = ["build"]

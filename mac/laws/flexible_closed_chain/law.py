@@ -40,13 +40,13 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from ..describe import DescribeError, System
-from ..model import Model, closure
-from .base import ControlLaw
-from .closed_chain import grasp_inverse
-from .constrained import rcond
-from .flexible_joint import flexible_constants
-from .jets import engine_checked, jet_derivative, spd_solve, state_names
+from ...describe import DescribeError, System
+from ...model import Model, closure
+from ..base import ControlLaw
+from ..closed_chain.law import grasp_inverse
+from ..constrained import rcond
+from ..flexible_joint.law import flexible_constants
+from ..jets import engine_checked, jet_derivative, spd_solve, state_names
 
 __all__ = ["build", "holding_torques", "internal_rotation"]
 

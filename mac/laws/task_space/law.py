@@ -11,10 +11,10 @@ from typing import Callable
 
 import casadi as ca
 
-from ..describe import DescribeError, System
-from ..linearize import linearize, mechanical_system
-from ..model import Model, rnea
-from .base import ControlLaw, sample_states
+from ...describe import DescribeError, System
+from ...linearize import linearize, mechanical_system
+from ...model import Model, rnea
+from ..base import ControlLaw, sample_states
 
 __all__ = ["build", "input_map"]
 

@@ -13,11 +13,11 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from ..describe import System
-from ..linearize import AffineSystem, LinearizationError, linearize
-from ..model import (ClosedChainModel, Model, euler_rate_map, euler_rates_from_omega, output_kinematics, zyx_sin_cos,
+from ...describe import System
+from ...linearize import AffineSystem, LinearizationError, linearize
+from ...model import (ClosedChainModel, Model, euler_rate_map, euler_rates_from_omega, output_kinematics, zyx_sin_cos,
                      rnea)
-from .base import Blocks, ControlLaw, sample_states
+from ..base import Blocks, ControlLaw, sample_states
 
 __all__ = ["build", "closed_chain_torque", "closed_chain_torque_from_blocks", "grasp_inverse",
            "internal_wrench_command", "minimum_energy_torque", "object_output"]

@@ -27,12 +27,12 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from ..describe import Contact, System
-from ..linearize import linearize, mechanical_system
-from ..model import Model
-from ..schema import FORCE_AXES
-from .base import ControlLaw, sample_states
-from .task_space import input_map
+from ...describe import Contact, System
+from ...linearize import linearize, mechanical_system
+from ...model import Model
+from ...schema import FORCE_AXES
+from ..base import ControlLaw, sample_states
+from ..task_space.law import input_map
 
 __all__ = ["build", "contact_geometry", "force_rows", "model_wrench", "sensor_offset", "surface"]
 

@@ -22,11 +22,12 @@ from typing import Callable
 
 import numpy as np
 
-from ..describe import System
-from ..model import Model
-from ..schema import FORCE_AXES
-from . import hybrid, task_space
-from .base import ControlLaw
+from ...describe import System
+from ...model import Model
+from ...schema import FORCE_AXES
+from ..hybrid import law as hybrid
+from ..task_space import law as task_space
+from ..base import ControlLaw
 
 __all__ = ["build", "channels"]
 

@@ -28,11 +28,11 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from ..describe import System
-from ..model import Model
-from ..regressor import closed_chain_parameters, closed_chain_split
-from .base import DirectLaw
-from .constrained import (check_tick, conditioning, generalized_torque, output_doc, output_z, paper_order, sat,
+from ...describe import System
+from ...model import Model
+from ...regressor import closed_chain_parameters, closed_chain_split
+from ..base import DirectLaw
+from ..constrained import (check_tick, conditioning, generalized_torque, output_doc, output_z, paper_order, sat,
                           start_inertia, surface_errors)
 
 __all__ = ["build"]

@@ -1,0 +1,29 @@
+"""``formulation: closed_chain`` with ``joint_stiffness``: flexible-joint arms rigidly holding
+one object (004), no force sensors; the feedback is in :mod:`.law`."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..closed_chain import ClosedChain
+
+
+class FlexibleClosedChain(ClosedChain):
+    """The closed chain of flexible-joint arms; arm 0's internal contact wrench follows the
+    object pose as outputs (k rows)."""
+    name = "flexible_closed_chain"
+    actuation = "flexible"
+    summary = "closed_chain with joint_stiffness: the object pose and an internal wrench"
+
+    def internal_outputs(self, system) -> int:
+        return 3 if system.task.orientation == "planar" else 6
+
+    def internal_command(self, system) -> np.ndarray:
+        # arm 0's controller.internal_wrench (object axes, kept rows; 0 where absent or 'free')
+        iw = getattr(system.controller.options, "internal_wrench", None)
+        full = np.zeros(6)
+        if isinstance(iw, dict) and system.arms[0].name in iw:
+            full = np.asarray(iw[system.arms[0].name], dtype=float)
+        return full[[0, 1, 5]] if self.internal_outputs(system) == 3 else full[:6]
+
+
+LAW = FlexibleClosedChain()

@@ -1,0 +1,29 @@
+"""``formulation: leader_follower``: two arms as distinguished arms in leader/follower mode
+(001, eq. 24-31, Fig. 3); the feedback is in :mod:`.law`."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..options import LeaderFollowerOptions
+from ..protocol import Law
+
+
+class LeaderFollower(Law):
+    """Two arms: the leader tracks the references, the follower the leader's measured output
+    plus an offset; with measured contact wrenches too (the follower's force outputs)."""
+    name = "leader_follower"
+    formulation = "leader_follower"
+    options = LeaderFollowerOptions
+    pairs = True
+    summary = ("two arms: the leader tracks the references, the follower the leader's measured "
+               "output plus an offset (001, eq. 24-31)")
+
+    def reference_rows(self, system) -> tuple[np.ndarray, np.ndarray]:
+        # both arms' tips in file order, k rows each
+        k = {"zyx": 6, "none": 3, "planar": 3}[system.task.orientation]
+        la = [a.name for a in system.arms].index(system.controller.options.leader)
+        return np.arange(la * k, (la + 1) * k), np.arange((1 - la) * k, (2 - la) * k)
+
+
+LAW = LeaderFollower()
+LAW_CONTACT = type("LeaderFollowerContact", (LeaderFollower,), {"contact": True})()

@@ -1,0 +1,129 @@
+"""The protocol of a control law: everything a stage or the harness may ask of a law.
+
+A law is a package ``mac/laws/<name>/``: its ``__init__.py`` holds its :class:`Law` (light: no
+CasADi, so describe, the CLI and ``import mac`` stay fast), its ``law.py`` the feedback built
+with CasADi (``build(system, model, warn) -> ControlLaw | DirectLaw``), and beside them what is
+only its own.  The stages call the methods below and never compare a formulation's name; a new
+law overrides what differs and is one line of :data:`mac.laws.REGISTRY`
+(docs/architecture.md, "Adding a law").
+"""
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any, Callable
+
+import numpy as np
+
+from .options import LawOptions
+
+if TYPE_CHECKING:
+    from ..describe import Simulation, System
+    from ..model import Model
+    from .base import ControlLaw, DirectLaw
+
+__all__ = ["Law"]
+
+#: fail(key, message) -> the exception to raise (a DescribeError naming the file, a CampaignError)
+Fail = Callable[[str, str], Exception]
+
+
+class Law:
+    """One control law: the formulation it answers, the arms it drives, and its hooks.
+
+    Attributes
+    ----------
+    name : str
+        The package under mac.laws (``mac.laws.<name>.law`` builds it).
+    formulation : str
+        The value of ``controller.formulation`` it answers.
+    actuation : str
+        ``torque``, ``voltage`` or ``flexible`` (:func:`mac.laws.actuation`).
+    contact : bool
+        It is the formulation's law for measured contact wrenches (``task.force``, ``sensors``).
+    options : type
+        Its typed options (a :class:`~mac.laws.options.LawOptions`).
+    holds_object : bool
+        The arms hold one object whose pose is the output (one closed chain), instead of each
+        arm's tip pose being its own outputs.
+    on_surface : bool
+        The held object slides on a rigid surface (``object.constraint``, 002 and 003): the
+        outputs are its motion coordinates on the surface and the normal force.
+    pairs : bool
+        Two arms whose outputs are compared (leader/follower, 001 eq. 24-31): the references
+        drive the leader's outputs only.
+    summary : str
+        One line for the registry's table and ``mac explain``.
+    """
+    name: str = ""
+    formulation: str = ""
+    actuation: str = "torque"
+    contact: bool = False
+    options: type = LawOptions
+    holds_object: bool = False
+    on_surface: bool = False
+    pairs: bool = False
+    summary: str = ""
+
+    def __repr__(self) -> str:
+        return f"<law {self.name}: {self.formulation}/{self.actuation}{' with contact' if self.contact else ''}>"
+
+    # -- compile ---------------------------------------------------------------------------
+    def build(self, system: "System", model: "Model",
+              warn: Callable[[str], None] | None = None) -> "ControlLaw | DirectLaw":
+        """The feedback of `system` (``mac.laws.<name>.law.build``)."""
+        return importlib.import_module(f"mac.laws.{self.name}.law").build(system, model, warn)
+
+    # -- simulate --------------------------------------------------------------------------
+    def check_simulation(self, system: "System", sim: "Simulation", fail: Fail) -> None:
+        """Refuse a ``simulate:`` block this law cannot start from (raise ``fail(key, why)``).
+
+        A held object's chain starts from the object's pose, at rest (q0 is the guess of
+        the closure's inverse kinematics)."""
+        if not self.holds_object:
+            return
+        if sim.object_pose is None:
+            raise fail("simulate.object_pose", "missing: a closed-chain simulation starts from the "
+                       "object's pose (q0 is the guess of the closure IK)")
+        if np.any(np.asarray(sim.qd0) != 0):
+            raise fail("simulate.qd0", "expected zeros: the closed-chain plant starts at rest")
+
+    def start_joints(self, system: "System", sim: "Simulation") -> np.ndarray:
+        """The joint angles a run starts from (nq,): ``simulate.q0``, or for a held object the
+        closure's solution at ``simulate.object_pose`` from that guess."""
+        if not self.holds_object:
+            return np.asarray(sim.q0, dtype=float)
+        from ..model import closure  # the model stage loads CasADi; a law's spec does not
+
+        return closure(system, sim.object_pose, sim.q0)
+
+    def start_output(self, system: "System", q0: np.ndarray) -> np.ndarray:
+        """The outputs at the start (NY,), where ``simulate.offset`` and ``move`` begin: the
+        tips' poses (Pinocchio), the held object's pose."""
+        if self.holds_object:
+            return np.asarray(system.simulation.object_pose, dtype=float)
+        from ..harness.reference import PinocchioSystem  # the harness is above the laws
+
+        return PinocchioSystem(system).output(q0)
+
+    def reference_rows(self, system: "System") -> tuple[np.ndarray, np.ndarray] | None:
+        """The indices of the outputs the references drive and of those that follow them, in
+        the plant's stacked y; None: the references drive every output."""
+        return None
+
+    def internal_outputs(self, system: "System") -> int:
+        """How many outputs follow the motion outputs as commanded internal wrenches (held at
+        their command by the reference); 0 for most laws."""
+        return 0
+
+    def internal_command(self, system: "System") -> np.ndarray:
+        """The commanded values of :meth:`internal_outputs` (k,)."""
+        return np.zeros(self.internal_outputs(system))
+
+    def plant_sensors(self, plant: Any) -> int:
+        """How many sensor values the controller reads from `plant` each tick."""
+        return int(getattr(plant, "nmeas", 0))
+
+    # -- campaign --------------------------------------------------------------------------
+    def campaign_refusal(self, system: "System") -> str | None:
+        """Why ``mac campaign`` cannot run this law (None: it can)."""
+        return None

@@ -1,0 +1,39 @@
+"""``formulation: variable_structure``: m arms holding one object that slides on a rigid
+surface, by variable-structure control (002, eq. 22-37); the law is in :mod:`.law`."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..closed_chain import ClosedChain
+from ..options import ConstrainedOptions
+
+
+class VariableStructure(ClosedChain):
+    """A held object on a rigid surface: its motion coordinates on the surface and the normal
+    force, by a direct law (no exact linearization)."""
+    name = "variable_structure"
+    formulation = "variable_structure"
+    options = ConstrainedOptions
+    on_surface = True
+    summary = "m arms holding one object on a rigid surface, by variable-structure control (002)"
+
+    def check_simulation(self, system, sim, fail) -> None:
+        if sim.object_pose is None:
+            raise fail("simulate.object_pose", "required for an object on a surface: the object's "
+                       "start pose on it (there is no default)")
+        super().check_simulation(system, sim, fail)
+
+    def start_output(self, system, q0) -> np.ndarray:
+        # the motion coordinates of the start pose, and f_n = 0 (its offset is the force's start)
+        from ...harness.plants import surface_coordinates  # the harness is above the laws
+
+        return np.r_[surface_coordinates(system, system.simulation.object_pose)[1:], 0.0]
+
+    def plant_sensors(self, plant) -> int:
+        return 1  # f_n, read at the state under the torque that acts
+
+    def campaign_refusal(self, system) -> str | None:
+        return "does not run an object on a surface yet"
+
+
+LAW = VariableStructure()
