@@ -20,6 +20,8 @@ from typing import TYPE_CHECKING, Callable, Sequence
 import numpy as np
 
 from ..describe import System
+from ..laws import law_of
+from .lawharness import harness_of
 from ..model import force_layout, output_layout
 from .plants import (ClosedChainPlant, FlexibleClosedChainPlant, FlexiblePlant, MotorPlant, Plant,
                      make_plant, nominal_params)
@@ -298,21 +300,18 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
         The plant's actuators deliver torque_scale x u (torque-driven free arms,
         :class:`mac.harness.plants.Plant`); ``SimResult.tau`` is the delivered torque.
     """
-    from ..laws import actuation
-
-    from ..schema import CONSTRAINED, HOLDING
-
-    act = actuation(system)
-    closed = system.controller.formulation in HOLDING
+    law = law_of(system)
+    act = law.actuation
+    closed = law.holds_object
     # an object on a surface (002, 003): y = [r_p..., f_n], meas = [f_n] read at the state under
     # the torque that acts (the last tick's: the reading just before the new torque acts)
-    constrained = system.controller.formulation in CONSTRAINED
+    constrained = law.on_surface
     contact = {"environment": environment, "sensor_noise": sensor_noise, "sensor_bias": sensor_bias,
                "seed": seed, "box": box}
     plant = make_plant(system, perturbation, params, contact if environment or np.any(sensor_noise)
                        or sensor_bias is not None or box is not None else None, torque_scale=torque_scale)
     nmeas = int(getattr(controller, "nmeas", 0) or 0)
-    if nmeas != (1 if constrained else getattr(plant, "nmeas", 0)):
+    if nmeas != law.plant_sensors(plant):
         raise ValueError(f"the controller reads {nmeas} sensor values, the plant of {system.name} has "
                          f"{getattr(plant, 'nmeas', 0)}: the controller was compiled for another system")
     rmax = max(getattr(controller, "relative_degree", None) or (2,))
@@ -439,12 +438,9 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
 
 def leader_rows(system: System) -> tuple[np.ndarray, np.ndarray] | None:
     """Leader/follower: the indices of the leader's and of the follower's outputs in the
-    plant's stacked y (both arms' tips in file order); None for the other laws."""
-    if system.controller.formulation != "leader_follower":
-        return None
-    k = {"zyx": 6, "none": 3, "planar": 3}[system.task.orientation]
-    la = [a.name for a in system.arms].index(system.controller.options.leader)
-    return np.arange(la * k, (la + 1) * k), np.arange((1 - la) * k, (2 - la) * k)
+    plant's stacked y (both arms' tips in file order); None for the other laws
+    (:meth:`mac.laws.protocol.Law.reference_rows`)."""
+    return law_of(system).reference_rows(system)
 
 
 def tick_schedule(rate: float | None, dt: float, duration: float,
@@ -474,28 +470,17 @@ def scenario_reference(system: System, q0: np.ndarray, order: int = 2) -> Refere
     from ..design import QuinticMove, RestToRest
 
     sim = system.simulation
-    from ..schema import CONSTRAINED
-    if system.controller.formulation in CONSTRAINED:
-        # the motion coordinates of the start pose, and f_n = 0 (its offset is the force's start)
-        from .plants import surface_coordinates
-        y0 = np.r_[surface_coordinates(system, sim.object_pose)[1:], 0.0]
-    elif system.controller.formulation == "closed_chain":
-        y0 = np.asarray(sim.object_pose, dtype=float)
-    elif system.task.force:  # the force rows start at n_c k d(q0) (negative above the surface)
-        from .plants import make_plant
-        y0 = make_plant(system).measure(np.asarray(q0, float), np.zeros(len(q0)))[0]
-    else:
-        y0 = PinocchioSystem(system).output(q0)
-    lf = leader_rows(system)
+    law = law_of(system)
+    y0 = harness_of(law).start_output(system, np.asarray(q0, dtype=float))
+    lf = law.reference_rows(system)
     if lf is not None:  # the leader's outputs drive the references
         y0 = y0[lf[0]]
     if sim is not None and sim.offset is not None:
         y0 = y0 + sim.offset
     move = sim.move if sim is not None and sim.move is not None else np.zeros_like(y0)
-    from ..laws import internal_command, internal_outputs
-
-    if internal_outputs(system):  # a flexible chain's internal wrench: held at its command
-        y0, move = np.r_[y0, internal_command(system)], np.r_[move, np.zeros(internal_outputs(system))]
+    k = law.internal_outputs(system)
+    if k:  # commanded internal wrenches (a flexible chain's): held at their command
+        y0, move = np.r_[y0, law.internal_command(system)], np.r_[move, np.zeros(k)]
     t0, tf = sim.move_time if sim is not None else (0.0, 1.0)
     if order <= 2:
         return QuinticMove(y0, y0 + move, t0, tf)
@@ -521,13 +506,9 @@ def run_scenario(controller, system: System, perturbation: float | None = None, 
 
         sim = default_simulation(system, build_model(system))
         system = dataclasses.replace(system, simulation=sim)
-    q0, qd0 = sim.q0, sim.qd0
-    from ..schema import HOLDING
-    if system.controller.formulation in HOLDING:
-        from ..model import closure
-        if sim.object_pose is None:
-            raise ValueError("a closed-chain simulation needs simulate.object_pose")
-        q0 = closure(system, sim.object_pose, sim.q0)
+    law = law_of(system)
+    law.check_simulation(system, sim, lambda key, why: ValueError(f"{key}: {why}"))
+    q0, qd0 = harness_of(law).start_joints(system, sim), sim.qd0
     p = perturbation if perturbation is not None else sim.perturbation
     order = max(getattr(controller, "relative_degree", None) or (2,))
     run = simulate
@@ -597,28 +578,10 @@ class DefaultChoice:
 
 
 def output_names(system: System) -> list[str]:
-    """Names of the outputs y in order: x, y, z, yaw, pitch, roll (``zyx``), x, y, z
-    (``none``), x, y, yaw (``planar``), prefixed by the arm name with several arms in task
-    space and by ``object`` for a closed chain."""
-    per = {"zyx": ["x", "y", "z", "yaw", "pitch", "roll"], "none": ["x", "y", "z"],
-           "planar": ["x", "y", "yaw"]}[system.task.orientation]
-    if system.controller.formulation == "closed_chain":
-        from ..laws import internal_outputs
-
-        k = internal_outputs(system)
-        force = (["fx", "fy", "mz"] if k == 3 else ["fx", "fy", "fz", "mx", "my", "mz"])[:k]
-        return [f"object {n}" for n in per] + [f"{system.arms[0].name} internal {n}" for n in force]
-    if len(system.arms) == 1:
-        return list(per)
-    return [f"{a.name} {n}" for a in system.arms for n in per]
-
-
-def _ratio(J: np.ndarray) -> float:
-    """sigma_min / sigma_max of J (0 when J is not finite or zero)."""
-    if not np.all(np.isfinite(J)):
-        return 0.0
-    sv = np.linalg.svd(J, compute_uv=False)
-    return float(sv[-1] / sv[0]) if sv[0] > 0 else 0.0
+    """Names of the outputs y in order (:meth:`mac.laws.protocol.Law.output_names`): x, y, z,
+    yaw, pitch, roll (``zyx``), x, y, z (``none``), x, y, yaw (``planar``), prefixed by the arm
+    name with several arms in task space and by ``object`` for a closed chain."""
+    return law_of(system).output_names(system)
 
 
 def conditioning(system: System, model, q: np.ndarray) -> float:
@@ -639,15 +602,7 @@ def conditioning(system: System, model, q: np.ndarray) -> float:
     float
         In [0, 1]; 0 at a singularity or where the output map is not finite.
     """
-    q = np.asarray(q, dtype=float)
-    J = model.output_jacobian(q)
-    if system.controller.formulation != "closed_chain":
-        return _ratio(J)
-    rows = [0, 1, 5] if system.task.orientation == "planar" else list(range(6))
-    out = _ratio(J[:, model.arm_slice(system.arms[0].name)])
-    for a in system.arms[1:]:
-        out = min(out, _ratio(model.jacobian(q, np.zeros_like(q), a.name)[0][rows]))
-    return out
+    return law_of(system).conditioning(system, model, q)
 
 
 def _limits(joints) -> tuple[np.ndarray, np.ndarray]:
@@ -755,14 +710,14 @@ def choose_default(system: System, model, *, threshold: float = DEFAULT_CONDITIO
         surface: simulate.object_pose).
     """
     from ..describe import Simulation
-    from ..schema import CONSTRAINED
 
-    if system.controller.formulation in CONSTRAINED:
-        raise NoDefaultError("an object on a surface has no default run: give simulate.object_pose, a pose "
-                             "on the surface")
+    law = law_of(system)
+    why = law.default_run_refusal(system)
+    if why is not None:
+        raise NoDefaultError(why)
     move = _default_move(system)
     nq = system.nq
-    closed = system.controller.formulation == "closed_chain"
+    closed = law.holds_object
     tried = 0
     from ..laws import actuation
 
@@ -944,33 +899,7 @@ def report(result: SimResult, system: System) -> list[str]:
             lines.append(f"  peak spring deflection |theta - q| {d} ({jname(kd)}, t = {r.t[id_]:.3g} s)")
         lines.append(f"  max |tau| {v:.3g} {unit(k)} ({jname(k)}, t = {r.t[i]:.3g} s), the springs' "
                      "K (theta - q) on the links")
-    if system.controller.formulation == "closed_chain":
-        planar = system.task.orientation == "planar"
-        per = 3 if planar else 6
-        lines.append(f"  closed chain: max constraint drift {r.drift.max():.3g} m; internal wrench "
-                     "at the end (the contact wrenches' part in the grasp matrix's null space, "
-                     "world axes, at each tip):")
-        command = system.controller.options.internal_wrench
-        width = max(len(a.name) for a in system.arms)
-        for n, a in enumerate(system.arms):
-            w = r.internal[-1][per * n:per * (n + 1)]
-            text = (f"f = {_vec(w[:2])} N, m_z = {w[2]:.3g} N m" if planar
-                    else f"f = {_vec(w[:3])} N, m = {_vec(w[3:])} N m")
-            if isinstance(command, dict):
-                c = np.asarray(command[a.name], dtype=float)
-                text += f"  (commanded, object frame: f = {_vec(c[:3])} N, m = {_vec(c[3:])} N m)"
-            lines.append(f"    {a.name + ':':<{width + 1}} {text}")
-        if not isinstance(command, dict):
-            lines.append("    (internal_wrench: free, the minimum weighted-energy distribution)")
-        if any(a.nq > per for a in system.arms):
-            from ..model import build_model, self_motion
-
-            model = build_model(system)
-            sm = np.array([self_motion(model, q, qd) for q, qd in zip(r.q, r.qd)])
-            lines.append("  self-motion |N_i qd_i| (joint rates that leave the tip at rest, damped by "
-                         f"null_damping {system.controller.options.null_damping:.3g} /s): "
-                         + ", ".join(f"{a.name} max {sm[:, n].max():.3g}, end {sm[-1, n]:.3g}"
-                                     for n, a in enumerate(system.arms)) + " rad/s")
+    lines += harness_of(system).report_lines(system, r)
     text, _ = status_summary(r.status, "the sliding-mode law" if r.normal_force is not None else
                              "the exact linearizing law")
     lines.append(f"  status: {text}")

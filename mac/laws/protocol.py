@@ -5,7 +5,10 @@ CasADi, so describe, the CLI and ``import mac`` stay fast), its ``law.py`` the f
 with CasADi (``build(system, model, warn) -> ControlLaw | DirectLaw``), and beside them what is
 only its own.  The stages call the methods below and never compare a formulation's name; a new
 law overrides what differs and is one line of :data:`mac.laws.REGISTRY`
-(docs/architecture.md, "Adding a law").
+(docs/architecture.md, "Adding a law").  What the harness asks of a law (its run's start, its
+report lines, metrics and plots) is the other half of the protocol,
+:class:`mac.harness.lawharness.LawHarness`, which a law overrides in ``mac/laws/<name>/harness.py``
+(the harness is the layer above the laws; the spec never imports it).
 """
 from __future__ import annotations
 
@@ -21,10 +24,23 @@ if TYPE_CHECKING:
     from ..model import Model
     from .base import ControlLaw, DirectLaw
 
-__all__ = ["Law"]
+__all__ = ["Law", "POSE_NAMES", "jacobian_ratio"]
 
 #: fail(key, message) -> the exception to raise (a DescribeError naming the file, a CampaignError)
 Fail = Callable[[str, str], Exception]
+
+
+#: the pose outputs per ``task.orientation``
+POSE_NAMES = {"zyx": ("x", "y", "z", "yaw", "pitch", "roll"), "none": ("x", "y", "z"),
+              "planar": ("x", "y", "yaw")}
+
+
+def jacobian_ratio(J: np.ndarray) -> float:
+    """sigma_min / sigma_max of J (0 when J is not finite or zero)."""
+    if not np.all(np.isfinite(J)):
+        return 0.0
+    sv = np.linalg.svd(J, compute_uv=False)
+    return float(sv[-1] / sv[0]) if sv[0] > 0 else 0.0
 
 
 class Law:
@@ -87,24 +103,6 @@ class Law:
         if np.any(np.asarray(sim.qd0) != 0):
             raise fail("simulate.qd0", "expected zeros: the closed-chain plant starts at rest")
 
-    def start_joints(self, system: "System", sim: "Simulation") -> np.ndarray:
-        """The joint angles a run starts from (nq,): ``simulate.q0``, or for a held object the
-        closure's solution at ``simulate.object_pose`` from that guess."""
-        if not self.holds_object:
-            return np.asarray(sim.q0, dtype=float)
-        from ..model import closure  # the model stage loads CasADi; a law's spec does not
-
-        return closure(system, sim.object_pose, sim.q0)
-
-    def start_output(self, system: "System", q0: np.ndarray) -> np.ndarray:
-        """The outputs at the start (NY,), where ``simulate.offset`` and ``move`` begin: the
-        tips' poses (Pinocchio), the held object's pose."""
-        if self.holds_object:
-            return np.asarray(system.simulation.object_pose, dtype=float)
-        from ..harness.reference import PinocchioSystem  # the harness is above the laws
-
-        return PinocchioSystem(system).output(q0)
-
     def reference_rows(self, system: "System") -> tuple[np.ndarray, np.ndarray] | None:
         """The indices of the outputs the references drive and of those that follow them, in
         the plant's stacked y; None: the references drive every output."""
@@ -118,6 +116,23 @@ class Law:
     def internal_command(self, system: "System") -> np.ndarray:
         """The commanded values of :meth:`internal_outputs` (k,)."""
         return np.zeros(self.internal_outputs(system))
+
+    def output_names(self, system: "System") -> list[str]:
+        """Names of the outputs y in order: x, y, z, yaw, pitch, roll (``zyx``), x, y, z
+        (``none``), x, y, yaw (``planar``), prefixed by the arm's name with several arms."""
+        per = POSE_NAMES[system.task.orientation]
+        if len(system.arms) == 1:
+            return list(per)
+        return [f"{a.name} {n}" for a in system.arms for n in per]
+
+    def conditioning(self, system: "System", model: "Model", q: np.ndarray) -> float:
+        """sigma_min / sigma_max of the output Jacobian at `q` (the start search's measure: 0
+        at a singularity or where the output map is not finite)."""
+        return jacobian_ratio(model.output_jacobian(np.asarray(q, dtype=float)))
+
+    def default_run_refusal(self, system: "System") -> str | None:
+        """Why a system without a ``simulate:`` block has no default run (None: it has one)."""
+        return None
 
     def plant_sensors(self, plant: Any) -> int:
         """How many sensor values the controller reads from `plant` each tick."""

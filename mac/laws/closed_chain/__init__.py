@@ -2,8 +2,10 @@
 output (000, eq. 3-12; 001, eq. 32-34; 002, eq. 7-8 and 36-37); the feedback is in :mod:`.law`."""
 from __future__ import annotations
 
+import numpy as np
+
 from ..options import ClosedChainOptions
-from ..protocol import Law
+from ..protocol import POSE_NAMES, Law, jacobian_ratio
 
 
 class ClosedChain(Law):
@@ -13,6 +15,22 @@ class ClosedChain(Law):
     options = ClosedChainOptions
     holds_object = True
     summary = "m arms holding one object, the object pose the output"
+
+    def output_names(self, system) -> list[str]:
+        k = self.internal_outputs(system)
+        force = (["fx", "fy", "mz"] if k == 3 else ["fx", "fy", "fz", "mx", "my", "mz"])[:k]
+        return ([f"object {n}" for n in POSE_NAMES[system.task.orientation]]
+                + [f"{system.arms[0].name} internal {n}" for n in force])
+
+    def conditioning(self, system, model, q) -> float:
+        # the output map reads the object through arm 0: the least of that ratio over arm 0's
+        # columns and of every other arm's tip Jacobian (the blocks the controller factors)
+        q = np.asarray(q, dtype=float)
+        rows = [0, 1, 5] if system.task.orientation == "planar" else list(range(6))
+        out = jacobian_ratio(model.output_jacobian(q)[:, model.arm_slice(system.arms[0].name)])
+        for a in system.arms[1:]:
+            out = min(out, jacobian_ratio(model.jacobian(q, np.zeros_like(q), a.name)[0][rows]))
+        return out
 
 
 LAW = ClosedChain()

@@ -2,18 +2,17 @@
 surface, by variable-structure control (002, eq. 22-37); the law is in :mod:`.law`."""
 from __future__ import annotations
 
-import numpy as np
-
-from ..closed_chain import ClosedChain
+from ..protocol import Law
 from ..options import ConstrainedOptions
 
 
-class VariableStructure(ClosedChain):
+class VariableStructure(Law):
     """A held object on a rigid surface: its motion coordinates on the surface and the normal
     force, by a direct law (no exact linearization)."""
     name = "variable_structure"
     formulation = "variable_structure"
     options = ConstrainedOptions
+    holds_object = True
     on_surface = True
     summary = "m arms holding one object on a rigid surface, by variable-structure control (002)"
 
@@ -23,11 +22,8 @@ class VariableStructure(ClosedChain):
                        "start pose on it (there is no default)")
         super().check_simulation(system, sim, fail)
 
-    def start_output(self, system, q0) -> np.ndarray:
-        # the motion coordinates of the start pose, and f_n = 0 (its offset is the force's start)
-        from ...harness.plants import surface_coordinates  # the harness is above the laws
-
-        return np.r_[surface_coordinates(system, system.simulation.object_pose)[1:], 0.0]
+    def default_run_refusal(self, system) -> str | None:
+        return "an object on a surface has no default run: give simulate.object_pose, a pose on the surface"
 
     def plant_sensors(self, plant) -> int:
         return 1  # f_n, read at the state under the torque that acts

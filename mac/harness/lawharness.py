@@ -1,0 +1,84 @@
+"""The harness's half of a law's protocol: what a run, its report, its plots and its
+campaign ask of the law (:class:`mac.laws.protocol.Law` is the compile's half).
+
+A law overrides what differs in ``mac/laws/<name>/harness.py`` (a ``HARNESS`` class deriving
+from :class:`LawHarness`); a law without one takes the harness of the law its spec derives
+from (e.g. the flexible closed chain the closed chain's), else the defaults below.  The
+harness calls :func:`harness_of` and never names a formulation.
+"""
+from __future__ import annotations
+
+import importlib
+from functools import lru_cache
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..laws import Law, law_of
+
+if TYPE_CHECKING:
+    from ..describe import Simulation, System
+
+__all__ = ["LawHarness", "harness_of"]
+
+
+class LawHarness:
+    """The defaults: free arms, each tip pose an output.
+
+    Parameters
+    ----------
+    law : Law
+        The law this harness serves (its attributes: ``holds_object``, ``on_surface``, ...).
+    """
+
+    def __init__(self, law: Law):
+        self.law = law
+
+    def start_joints(self, system: "System", sim: "Simulation") -> np.ndarray:
+        """The joint angles a run starts from (nq,): ``simulate.q0``, or for a held object the
+        closure's solution at ``simulate.object_pose`` from that guess."""
+        if not self.law.holds_object:
+            return np.asarray(sim.q0, dtype=float)
+        from ..model import closure  # CasADi: loaded by the first run, not by import mac.harness
+
+        return closure(system, sim.object_pose, sim.q0)
+
+    def start_output(self, system: "System", q0: np.ndarray) -> np.ndarray:
+        """The outputs at the start (NY,), where ``simulate.offset`` and ``move`` begin: the
+        tips' poses (Pinocchio), the held object's pose; force rows (``task.force``) start at
+        the contact model's n_c k d(q0), negative above the surface."""
+        if self.law.holds_object:
+            return np.asarray(system.simulation.object_pose, dtype=float)
+        if system.task.force:
+            from .plants import make_plant  # plants import the simulate loop's helpers
+
+            return make_plant(system).measure(np.asarray(q0, float), np.zeros(len(q0)))[0]
+        from .reference import PinocchioSystem
+
+        return PinocchioSystem(system).output(q0)
+
+    def report_lines(self, system: "System", result: Any) -> list[str]:
+        """The law's own lines of ``mac simulate``'s report of one run (after the common ones)."""
+        return []
+
+
+@lru_cache(maxsize=None)
+def _harness_class(law_type: type) -> type:
+    for cls in law_type.__mro__:
+        name = getattr(cls, "name", "")
+        if not name or not issubclass(cls, Law):
+            continue
+        try:
+            mod = importlib.import_module(f"mac.laws.{name}.harness")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"mac.laws.{name}.harness":
+                raise
+            continue
+        return mod.HARNESS
+    return LawHarness
+
+
+def harness_of(system_or_law: "System | Law") -> LawHarness:
+    """The harness of a system's law (:func:`mac.laws.law_of`) or of a law."""
+    law = system_or_law if isinstance(system_or_law, Law) else law_of(system_or_law)
+    return _harness_class(type(law))(law)
