@@ -1,0 +1,172 @@
+"""``task.force``, ``environment:`` and ``sensors:``: the contact model and the wrist sensors."""
+from __future__ import annotations
+
+import difflib
+import types
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from .. import schema as _schema
+from ..laws import actuation as _actuation
+from .text import _num, _show
+from .data import _clean, Arm, Contact, Controller, Sensor, Task
+from .reader import _Reader
+from .urdf import _frame_id, urdf_chain_model
+
+
+def _force_axes(rd: _Reader, node: Any, arms: list[str]) -> tuple[tuple[str, str], ...]:
+    """``task.force``: [axis] for every arm, or {arm: [axis]}; one world axis x, y, z per arm
+    (one plane per arm, one normal force).  Returns (arm, axis) pairs in arm order."""
+    if node is None:
+        return ()
+    axes = _schema.FORCE_AXES
+
+    def one(v: Any, key: str) -> str | None:
+        if not isinstance(v, list) or len(v) > 1:
+            raise rd.fail(key, f"expected a list of at most one axis ({', '.join(axes)}): one plane per "
+                               f"arm exerts one normal force; got {_show(v)}")
+        for i, a in enumerate(v):
+            if a in ("mx", "my", "mz"):
+                raise rd.fail(f"{key}[{i}]", f"'{a}': a point contact on a plane exerts no moment at the "
+                              f"contact point; expected a force axis ({', '.join(axes)})")
+            rd.choice(a, f"{key}[{i}]", axes)
+        return v[0] if v else None
+
+    if isinstance(node, Mapping):
+        for k in node:
+            if k not in arms:
+                raise rd.fail(f"task.force.{k}", f"expected the name of an arm ({', '.join(arms)})")
+        picked = {a: one(node[a], f"task.force.{a}") for a in arms if a in node}
+    else:
+        ax = one(node, "task.force")
+        picked = {a: ax for a in arms}
+    return tuple((a, picked[a]) for a in arms if picked.get(a) is not None)
+
+
+def _items(rd: _Reader, node: Any, key: str) -> list:
+    if node is None:
+        return []
+    most = _schema.key(key).count[1]
+    if not isinstance(node, list) or len(node) > most:
+        raise rd.fail(key, f"expected a list of at most {most} mappings; got {_show(node)}")
+    return node
+
+
+def _arm_ref(rd: _Reader, node: Mapping, key: str, arms: list[Arm], seen: set[str]) -> str:
+    """The ``arm`` of an environment or sensor entry: an arm's name, at most once per list."""
+    name = node["arm"]
+    names = [a.name for a in arms]
+    if name not in names:
+        raise rd.fail(f"{key}.arm", f"expected the name of an arm ({', '.join(names)}); got {_show(name)}")
+    if name in seen:
+        raise rd.fail(f"{key}.arm", f"arm '{name}' is listed twice; expected one entry per arm")
+    seen.add(name)
+    return name
+
+
+def _environment(rd: _Reader, node: Any, arms: list[Arm]) -> tuple[Contact, ...]:
+    S = _schema.key
+    out, seen = [], set()
+    for i, e in enumerate(_items(rd, node, "environment")):
+        k = f"environment[{i}]"
+        e = rd.block(e, k, S("environment[]"))
+        arm = _arm_ref(rd, e, k, arms, seen)
+        surf = rd.block(e["surface"], f"{k}.surface", S("environment[].surface"))
+        point = rd.values(surf["point"], f"{k}.surface.point", S("environment[].surface.point"))
+        normal = rd.values(surf["normal"], f"{k}.surface.normal", S("environment[].surface.normal"))
+        length = float(np.linalg.norm(normal))
+        if not length > 1e-9:
+            raise rd.fail(f"{k}.surface.normal", "expected a non-zero normal (out of the surface)")
+        num = lambda key: rd.value(S(f"environment[].{key}").get(e), f"{k}.{key}", S(f"environment[].{key}"))
+        held_by = surf.get("held_by")
+        if held_by is not None and (held_by not in [a.name for a in arms] or held_by == arm):
+            raise rd.fail(f"{k}.surface.held_by", f"expected the name of another arm (the one holding the "
+                          f"surface); got {_show(held_by)}")
+        out.append(Contact(arm=arm, point=point, normal=normal / length, stiffness=num("stiffness"),
+                           damping=num("damping"), contact_threshold=num("contact_threshold"), held_by=held_by))
+    return tuple(out)
+
+
+def _sensors(rd: _Reader, node: Any, arms: list[Arm], arm_nodes: list, base_dir: Path) -> tuple[Sensor, ...]:
+    S = _schema.key
+    out, seen = [], set()
+    by_name = {a.name: (a, n) for a, n in zip(arms, arm_nodes)}
+    for i, e in enumerate(_items(rd, node, "sensors")):
+        k = f"sensors[{i}]"
+        e = rd.block(e, k, S("sensors[]"))
+        name = _arm_ref(rd, e, k, arms, seen)
+        frame = S("sensors[].frame").get(e)
+        arm, _ = by_name[name]
+        if not isinstance(frame, str):
+            raise rd.fail(f"{k}.frame", f"expected 'tip' or a frame name; got {_show(frame)}")
+        if frame == "tip":
+            placement = arm.tip
+        elif arm.urdf is None:
+            raise rd.fail(f"{k}.frame", f"expected 'tip': arm '{name}' is a DH arm, whose only named "
+                                        f"frame is its tip; got '{frame}'")
+        else:
+            model, _, _ = urdf_chain_model(arm.urdf, arm.urdf_tip, arm.urdf_root,
+                                           lambda key, msg: rd.fail(f"{k}.frame", msg))
+            fid = _frame_id(model, frame)
+            if fid is None:
+                near = difflib.get_close_matches(frame, sorted({f.name for f in model.frames}), n=3)
+                raise rd.fail(f"{k}.frame", f"frame '{frame}' is not in {arm.urdf.name}'s chain"
+                              + (f" (close: {', '.join(near)})" if near else ""))
+            f = model.frames[fid]
+            if f.parentJoint != model.njoints - 1:
+                raise rd.fail(f"{k}.frame", f"frame '{frame}' is not fixed to the last link of arm "
+                                            f"'{name}' (after its last joint); a wrist sensor must be")
+            placement = _clean(f.placement.homogeneous)
+        lim = {key: None if key not in e else rd.value(e[key], f"{k}.{key}", S(f"sensors[].{key}"))
+               for key in ("max_force", "max_moment")}
+        out.append(Sensor(arm=name, frame=frame, placement=placement, **lim))
+    return tuple(out)
+
+
+def _check_contact(rd: _Reader, task: Task, env: tuple[Contact, ...], sensors: tuple[Sensor, ...],
+                   arms: list[Arm], controller: Controller) -> None:
+    """Force outputs need, per arm, a plane with a normal along the axis and a sensor; contact
+    keys exist for free, torque-driven arms only (no closed-chain or motor plant has contact)."""
+    if not (task.force or env or sensors):
+        return
+    where = "task.force" if task.force else "environment" if env else "sensors"
+    if controller.formulation not in ("task_space", "leader_follower"):
+        raise rd.fail(where, f"applies to controller.formulation task_space or leader_follower only; "
+                             f"this file uses {controller.formulation}")
+    if controller.formulation == "leader_follower":
+        # 001 Fig. 3 loop 2: force feedback at the follower's hand; the leader's outputs are
+        # the references' and the follower's targets, poses only
+        lead = controller.options.leader
+        for i, (arm, _) in enumerate(task.force):
+            if arm == lead:
+                raise rd.fail(f"task.force.{arm}", "expected force outputs on the follower only: "
+                              "the leader's outputs are poses, which the follower's track (001 Fig. 3 loop 2)")
+        for key, items in (("environment", env), ("sensors", sensors)):
+            for i, e in enumerate(items):
+                if e.arm == lead:
+                    raise rd.fail(f"{key}[{i}].arm", "expected the follower: with leader_follower the "
+                                  "force feedback is at the follower's hand (001 Fig. 3 loop 2)")
+    act = _actuation(types.SimpleNamespace(arms=arms, controller=controller))
+    if act != "torque":
+        raise rd.fail(where, f"contact is modelled for torque-driven rigid arms; this file's arms are "
+                             f"{act}-driven (controller.input torque, no joint_stiffness)")
+    for arm, axis in task.force:
+        c = _schema.FORCE_AXES.index(axis)
+        where = "task.force" + ("" if all(task.force_axis(b.name) for b in arms) else f".{arm}")
+        if task.orientation == "planar" and axis == "z":
+            raise rd.fail(where, "expected x or y: the planar output is x, y, yaw")
+        ct = next((e for e in env if e.arm == arm), None)
+        if ct is None:
+            raise rd.fail("environment", f"missing an entry for arm '{arm}': task.force makes its "
+                                         f"{axis} output a contact force, which needs the surface it touches")
+        if next((e for e in sensors if e.arm == arm), None) is None:
+            raise rd.fail("sensors", f"missing a sensor on arm '{arm}': its force output "
+                                     f"({axis}) is measured")
+        # a plane on another arm turns with it: its normal is checked by the engine's rank test
+        if ct.held_by is None and abs(ct.normal[c]) < 0.1:
+            j = env.index(ct)
+            raise rd.fail(f"environment[{j}].surface.normal", f"expected a normal with a component "
+                          f"along the force axis {axis} (|n_{axis}| >= 0.1, the unit normal's); got "
+                          f"{_num(float(ct.normal[c]))}: the force {axis} = n_{axis} k d cannot be steered")

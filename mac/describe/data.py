@@ -1,0 +1,498 @@
+"""The described system as plain data: the dataclasses later stages read (:class:`System` and its
+parts), its digest, and the plausible ranges derived from it."""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+import sympy as sp
+
+from .. import schema as _schema
+from ..errors import DescribeError
+from ..laws import LawOptions, TaskSpaceOptions
+from .expressions import parse_expression
+
+
+def _rot(axis: str, angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    i = "xyz".index(axis)
+    R = np.eye(3)
+    j, k = (i + 1) % 3, (i + 2) % 3
+    R[j, j], R[j, k], R[k, j], R[k, k] = c, -s, s, c
+    return R
+
+
+def _clean(a: np.ndarray) -> np.ndarray:
+    """Snap round-off of cos(pi/2) and friends to exact 0 and +-1, so that the symbolic
+    model multiplies by true zeros and CasADi drops those terms from the graph."""
+    a = np.array(a, dtype=float)
+    for v in (0.0, 1.0, -1.0):
+        a[np.abs(a - v) < 1e-14] = v
+    return a
+
+
+def homogeneous(R: np.ndarray, p: Sequence[float]) -> np.ndarray:
+    """4x4 homogeneous transform from a rotation (3, 3) and a translation (3,) in metres."""
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, p
+    return _clean(T)
+
+
+@dataclass(frozen=True)
+class Placement:
+    """A rigid placement, URDF style: ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
+
+    Attributes
+    ----------
+    xyz : tuple of 3 float
+        Translation, m.
+    rpy : tuple of 3 float
+        Roll, pitch, yaw, rad.
+    """
+    xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """The 4x4 homogeneous transform."""
+        r, p, y = self.rpy
+        return homogeneous(_rot("z", y) @ _rot("y", p) @ _rot("x", r), self.xyz)
+
+
+@dataclass(frozen=True)
+class Joint:
+    """One joint of a serial chain and the body it carries, in Pinocchio's form.
+
+    The joint frame is ``parent_frame @ placement @ motion(q)`` with ``motion`` a rotation
+    about (revolute) or a translation along (prismatic) `axis`.
+
+    Attributes
+    ----------
+    name : str
+    kind : {'revolute', 'prismatic'}
+    axis : ndarray, shape (3,)
+        Unit axis in the joint frame.
+    placement : ndarray, shape (4, 4)
+        Joint frame at q = 0 in the parent joint frame (the arm's world base for joint 1).
+    mass : float
+        Body mass, kg.
+    com : ndarray, shape (3,)
+        Centre of mass in the joint frame, m.
+    inertia : ndarray, shape (3, 3)
+        Rotational inertia about the centre of mass, joint-frame axes, kg m^2.
+    armature : float
+        Reflected rotor inertia added to M[i, i] (kg m^2 or kg); 0 unless the arm asks.
+    qlim : tuple of 2 float or None
+        Position limits (rad or m), data only.
+    motor : dict
+        Motor data from the table (Jm, G, B, Tc, ...), data only.
+    passive : bool
+        A hinge grasp's joint (``object.grasps.<arm>.joint``): massless, no actuator, its
+        torque 0.
+    """
+    name: str
+    kind: str
+    axis: np.ndarray
+    placement: np.ndarray
+    mass: float
+    com: np.ndarray
+    inertia: np.ndarray
+    armature: float = 0.0
+    qlim: tuple[float, float] | None = None
+    motor: Mapping[str, Any] = field(default_factory=dict)
+    passive: bool = field(default=False, metadata={"digest": "omit default"})
+
+
+_DIGEST_OMITS_DEFAULT = {"digest": "omit default"}
+"""Field metadata: :func:`_digest` leaves the field out while it holds its default (fields added
+after descriptions were digested, so that an unchanged file keeps its digest)."""
+
+
+@dataclass(frozen=True)
+class Motors:
+    """An arm's motors, one value per joint (``arms[].motors``), SI units.
+
+    The voltage-driven model (``controller.input: voltage``, 001 eq. 2):
+    ``(M(q) + G^2 Jm) qdd + C qd + g(q) + G^2 B qd = G kt i`` and
+    ``L di/dt = u - R i - ke G qd``; the flexible-joint model (004) uses G and Jm only.
+
+    Attributes
+    ----------
+    gear : ndarray (n,)
+        G: motor angle = G * joint angle (may be negative).
+    rotor_inertia : ndarray (n,) or None
+        Jm, kg m^2 (motor side).
+    viscous : ndarray (n,)
+        B, N m s/rad (motor side); 0 where not given.
+    torque_constant, back_emf, resistance, inductance : ndarray (n,) or None
+        kt (N m/A), ke (V s/rad), R (ohm), L (H; 0 drops the electrical state); None where
+        the file gives none (only ``input: voltage`` needs them).
+    source : str
+        ``inline`` or ``builtin:<table>``.
+    """
+    gear: np.ndarray
+    rotor_inertia: np.ndarray | None = None
+    viscous: np.ndarray | None = None  # describe always fills it (zeros by default)
+    torque_constant: np.ndarray | None = None
+    back_emf: np.ndarray | None = None
+    resistance: np.ndarray | None = None
+    inductance: np.ndarray | None = None
+    source: str = "inline"
+
+
+@dataclass(frozen=True)
+class Arm:
+    """One arm: a serial chain from its base to its tip frame.
+
+    Attributes
+    ----------
+    name : str
+        C identifier.
+    joints : list of Joint
+        Root to tip; joint 1's placement already includes `base`.
+    tip : ndarray, shape (4, 4)
+        Tip frame in the last joint frame (includes `tool`).
+    base, tool : ndarray, shape (4, 4)
+        As written in the file.
+    source : str
+        ``dh:<table>`` / ``dh:inline`` / ``urdf:<path>``.
+    urdf : Path or None
+    urdf_tip, urdf_root : str or None
+    motors : Motors or None
+        ``arms[].motors`` (voltage input, flexible joints).
+    joint_stiffness : ndarray (n,) or None
+        ``arms[].joint_stiffness`` K, N m/rad (N/m): the joints are elastic (004).
+    payload : (float, ndarray (3,), ndarray (3, 3)) or None
+        ``arms[].payload``: mass (kg), centre of mass and inertia about it in the tip frame;
+        already folded into the last joint's body (``joints[-1]``).
+    """
+    name: str
+    joints: tuple[Joint, ...]
+    tip: np.ndarray
+    base: np.ndarray
+    tool: np.ndarray
+    source: str
+    urdf: Path | None = None
+    urdf_tip: str | None = None
+    urdf_root: str | None = None
+    # issue 11's fields: absent (their defaults) they leave a description's digest as it was
+    motors: Motors | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
+    joint_stiffness: np.ndarray | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
+    payload: tuple | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
+
+    @property
+    def nq(self) -> int:
+        return len(self.joints)
+
+
+@dataclass(frozen=True)
+class GraspedObject:
+    """The object held rigidly by all arms (closed chain).
+
+    Attributes
+    ----------
+    mass : float
+        kg.
+    com : ndarray, shape (3,)
+        Centre of mass in the object frame, m.
+    inertia : ndarray, shape (3, 3)
+        About the centre of mass, kg m^2.
+    grasps : dict of str to ndarray (4, 4)
+        Per arm: the arm's tip frame in the object frame.
+    hinges : dict of str to ndarray (3,)
+        Per arm with a hinge grasp (``object.grasps.<arm>.joint``): the unit axis of the
+        passive revolute joint in the tip frame.  The joint is the arm's last joint (its
+        :attr:`Joint.passive`), the arm's tip frame beyond it.
+    """
+    mass: float
+    com: np.ndarray
+    inertia: np.ndarray
+    grasps: Mapping[str, np.ndarray]
+    hinges: Mapping[str, np.ndarray] = field(default_factory=dict, metadata=_DIGEST_OMITS_DEFAULT)
+    constraint: "SurfaceConstraint | None" = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
+
+
+@dataclass(frozen=True)
+class SurfaceConstraint:
+    """``object.constraint``: a rigid, frictionless surface Phi = 0 the object slides on (002,
+    eq. 10-12; 003, eq. 7-12).
+
+    Attributes
+    ----------
+    surface : str
+        Phi, an expression in :attr:`names` (the contact point's world position and the
+        object's angles).
+    point : ndarray (3,)
+        The contact point in the object frame, m.
+    coordinates : tuple of str
+        The motion coordinates r_p on the surface (ny - 1 expressions in the same names).
+    names : tuple of str
+        ``x, y, yaw`` (planar) or ``x, y, z, yaw, pitch, roll``.
+    """
+    surface: str
+    point: np.ndarray
+    coordinates: tuple[str, ...]
+    names: tuple[str, ...]
+    max_force: float | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
+
+    def expressions(self) -> "tuple[sp.Expr, list[sp.Expr], list[sp.Symbol]]":
+        """Phi, the coordinates and the symbols, as SymPy expressions."""
+        phi = parse_expression(self.surface, self.names)
+        coords = [parse_expression(c, self.names) for c in self.coordinates]
+        syms = [sp.Symbol(n, real=True) for n in self.names]
+        return phi, coords, syms
+
+
+@dataclass(frozen=True)
+class Task:
+    """Task output: ``orientation`` is 'zyx' (position + ZYX Euler angles), 'none'
+    (position only) or 'planar' (x, y and the rotation about z, for planar arms); ``force``
+    the (arm, world axis) pairs whose position component is a contact force instead
+    (``task.force``, 001 eq. 18)."""
+    orientation: str = _schema.key("task.orientation").default
+    force: tuple[tuple[str, str], ...] = field(default=(), metadata=_DIGEST_OMITS_DEFAULT)
+
+    def force_axis(self, arm: str) -> str | None:
+        """The world axis of `arm`'s force output (``task.force``), or None."""
+        return next((ax for a, ax in self.force if a == arm), None)
+
+
+@dataclass(frozen=True)
+class Contact:
+    """One ``environment:`` entry: the plane an arm's tip touches (unilateral, frictionless).
+
+    Attributes
+    ----------
+    arm : str
+    point, normal : ndarray (3,)
+        A point of the plane (m) and its unit normal out of the surface, world axes.
+    stiffness, damping : float
+        k (N/m) and b (N s/m): the force is n max(0, k d + b d') while d = (point - p) . n > 0.
+    contact_threshold : float
+        N: a measured normal force above it counts as contact.
+    held_by : str or None
+        The plane is a face of what arm `held_by` holds: point and normal are in that arm's tip
+        frame, and the contact's reaction acts on it.
+    """
+    arm: str
+    point: np.ndarray
+    normal: np.ndarray
+    stiffness: float
+    damping: float
+    contact_threshold: float
+    held_by: str | None = None
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """One ``sensors:`` entry: a wrist force-torque sensor.
+
+    Attributes
+    ----------
+    arm : str
+    frame : str
+        As written (``tip`` or a URDF frame).
+    placement : ndarray (4, 4)
+        The sensor frame in the arm's last joint frame (fixed to its last link).
+    """
+    arm: str
+    frame: str
+    placement: np.ndarray
+    # issue 24: the plausible range (None: the default of mac.schema, plausible_wrench)
+    max_force: float | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
+    max_moment: float | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
+
+
+@dataclass(frozen=True)
+class Controller:
+    """The ``controller:`` block: the formulation, the linear design of every channel and the
+    formulation's own options, a typed object (:mod:`mac.laws.options`) of the formulation's
+    registry entry (:func:`mac.laws.formulation`).
+
+    ``input`` is ``torque`` or ``voltage`` (``controller.input``); ``poles`` an explicit list
+    of closed-loop poles per channel (``controller.poles: [p1, ..., pr]``, rad/s), or None for
+    ``{zeta, omega_n}``."""
+    formulation: str = _schema.key("controller.formulation").default
+    zeta: float = _schema.key("controller.poles.zeta").default
+    omega_n: float = _schema.key("controller.poles.omega_n").default
+    lq: Mapping[str, Any] | None = None
+    options: LawOptions = field(default_factory=TaskSpaceOptions)
+    input: str = field(default=_schema.key("controller.input").default, metadata=_DIGEST_OMITS_DEFAULT)
+    poles: tuple[float | tuple[float, float], ...] | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """The ``simulate:`` block: the closed-loop run of ``mac simulate``.
+
+    Attributes
+    ----------
+    q0, qd0 : ndarray (nq,)
+        Initial joint state, rad (m) and rad/s (m/s).
+    duration, dt : float
+        Simulated time and RK4 step, s.
+    rate : float or None
+        Control rate, Hz (zero-order hold); None = controller at every integration stage.
+    offset : ndarray (ny,)
+        Initial error: the reference starts at y(q0) + offset.
+    move : ndarray (ny,)
+        Quintic straight-line move of the reference (001, eq. 36-38) over `move_time`.
+    move_time : (float, float)
+        Start and end of the move, s.
+    perturbation : float
+        Plant masses and inertias are the model's times (1 + perturbation).
+    table : tuple of float
+        Parameter errors of ``mac simulate --table``.
+    object_pose : ndarray (ny,) or None
+        Closed chain: the object's initial pose; q0 is then the guess of the closure IK.
+    window : (float, float) or None
+        [t0, t1] (s) the largest errors are taken over (None: the whole run).
+    torque_scale : float
+        The plant's actuators deliver torque_scale x the commanded torque (1: exact).
+    plant_object : (float, ndarray (3, 3)) or None
+        ``simulate.plant.object``: the plant's object mass (kg) and inertia about its centre
+        of mass (kg m^2), where they differ from the controller's (None: the model's).
+    """
+    q0: np.ndarray
+    qd0: np.ndarray
+    duration: float = _schema.key("simulate.duration").default
+    dt: float = _schema.key("simulate.dt").default
+    rate: float | None = _schema.key("simulate.rate").default
+    offset: np.ndarray | None = None
+    move: np.ndarray | None = None
+    move_time: tuple[float, float] = tuple(_schema.key("simulate.move_time").default)
+    perturbation: float = _schema.key("simulate.perturbation").default
+    table: tuple = tuple(_schema.key("simulate.table").default)  # floats; leader_follower: (a, b) pairs
+    object_pose: np.ndarray | None = None
+    window: tuple[float, float] | None = None
+    torque_scale: float = _schema.key("simulate.torque_scale").default
+    plant_object: "tuple[float, np.ndarray] | None" = None
+
+
+@dataclass(frozen=True)
+class Codegen:
+    """Code generation options: ``real`` is 'double' or 'float'."""
+    real: str = _schema.key("codegen.real").default
+
+
+@dataclass(frozen=True)
+class System:
+    """A parsed system file.
+
+    Attributes
+    ----------
+    name : str
+        C identifier prefixing every generated symbol.
+    gravity : ndarray, shape (3,)
+        World gravity, m/s^2.
+    arms : tuple of Arm
+        In file order; the joint vector is the arms' joints stacked in this order.
+    object : GraspedObject or None
+    task, controller, codegen
+    path : Path or None
+        The system file.
+    digest : str
+        SHA-256 of the normalized description (every number that reaches the model).
+    """
+    name: str
+    gravity: np.ndarray
+    arms: tuple[Arm, ...]
+    object: GraspedObject | None
+    task: Task
+    controller: Controller
+    codegen: Codegen
+    path: Path | None
+    digest: str
+    simulation: Simulation | None = None
+    environment: tuple[Contact, ...] = ()
+    sensors: tuple[Sensor, ...] = ()
+
+    def contact(self, arm: str) -> Contact | None:
+        """The environment entry of `arm`, or None."""
+        return next((c for c in self.environment if c.arm == arm), None)
+
+    def sensor(self, arm: str) -> Sensor | None:
+        """The force-torque sensor of `arm`, or None."""
+        return next((c for c in self.sensors if c.arm == arm), None)
+
+    @property
+    def nq(self) -> int:
+        return sum(a.nq for a in self.arms)
+
+    def channel_poles(self, r: int) -> list:
+        """The explicit poles (``controller.poles: [...]``) of a channel of relative degree `r`,
+        as :func:`mac.design.design_channel` takes them.
+
+        Raises
+        ------
+        DescribeError
+            At ``controller.poles`` when the list does not have `r` poles.
+        """
+        poles = self.controller.poles
+        if poles is None:
+            raise ValueError("controller.poles is {zeta, omega_n}, not a list of poles")
+        if len(poles) != r:
+            raise DescribeError(self.path or "<memory>", "controller.poles",
+                                f"expected {r} poles for relative degree {r} (the outputs of this "
+                                f"system's law have r = {r}); got {len(poles)}")
+        return list(poles)
+
+
+def _is_default(v: Any, f: dataclasses.Field) -> bool:
+    if f.default_factory is not dataclasses.MISSING:  # an empty mapping (object.hinges)
+        return isinstance(v, Mapping) and not v and not f.default_factory()
+    return v is f.default or (isinstance(v, (str, tuple, bool, float)) and v == f.default)
+
+
+def _digest(*parts: Any) -> str:
+    """SHA-256 of every number that reaches the model, rounded to 15 significant digits."""
+    def norm(x: Any) -> Any:
+        if isinstance(x, np.ndarray):
+            return [norm(v) for v in x.tolist()]
+        if isinstance(x, float):
+            return float(f"{x:.15g}")
+        if isinstance(x, (list, tuple)):
+            return [norm(v) for v in x]
+        if isinstance(x, Mapping):
+            return {str(k): norm(v) for k, v in sorted(x.items(), key=lambda kv: str(kv[0]))}
+        if isinstance(x, Path):
+            return x.name
+        if hasattr(x, "__dataclass_fields__"):
+            return {k: norm(getattr(x, k)) for k, f in x.__dataclass_fields__.items()
+                    if not (f.metadata.get("digest") == "omit default" and _is_default(getattr(x, k), f))}
+        return x
+    blob = json.dumps(norm(list(parts)), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
+def plausible_force(system: "System") -> float:
+    """10 m g (N): m the total mass of the arms' bodies (payloads folded in) and of the object,
+    g = max(|gravity|, 9.81 m/s^2); the base of the sensors' default plausible ranges
+    (``sensors[].max_force``, ``object.constraint.max_force``, mac.schema)."""
+    m = sum(j.mass for a in system.arms for j in a.joints)
+    if system.object is not None:
+        m += system.object.mass
+    g = max(float(np.linalg.norm(system.gravity)), 9.81)
+    return 10.0 * m * g
+
+
+def plausible_wrench(system: "System", sensor: "Sensor") -> tuple[float, float]:
+    """(max_force N, max_moment N m) of a wrist sensor: its keys, or the defaults
+    10 (m g + k 0.01 m) and max_force x 1 m (k the stiffest contact of the sensor's arm)."""
+    f = sensor.max_force
+    if f is None:
+        k = max([c.stiffness for c in system.environment if c.arm == sensor.arm], default=0.0)
+        f = plausible_force(system) + 10.0 * k * 0.01
+    return float(f), float(sensor.max_moment if sensor.max_moment is not None else f * 1.0)
+
+
+def plausible_normal_force(system: "System") -> float:
+    """``object.constraint.max_force`` (N), default 10 m g."""
+    c = system.object.constraint
+    return float(c.max_force) if c.max_force is not None else plausible_force(system)

@@ -1,0 +1,139 @@
+"""The ``simulate:`` block and the checks ``mac simulate`` also applies to its options."""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .. import schema as _schema
+from ..schema import MAX_STEPS, PERTURBATION
+from .text import _num, _opt, _show
+from .data import GraspedObject, Simulation
+from .reader import _Reader
+
+
+def _simulation(rd: _Reader, node: Any, nq: int, ny: int, pairs: bool = False) -> Simulation:
+    """The ``simulate:`` block; `pairs`: leader_follower, whose ``table`` columns are the
+    leader's and the follower's errors [a, b] (a number p: [p, p]; default: Table 2 of 001's)."""
+    k = "simulate"
+    spec = _schema.key(k)
+    S = spec.child
+    node = rd.block(node, k, spec)
+    sizes = {"nq": nq, "ny": ny}
+    vec = lambda key: rd.values(node[key], f"{k}.{key}", S(key),
+                                [sizes.get(n, n) for n in S(key).sizes]) if key in node else None
+    q0 = vec("q0")
+    qd0 = vec("qd0")
+    rate = S("rate").get(node)
+    mt = vec("move_time")
+    if mt is not None and not 0 <= mt[0] < mt[1]:
+        raise rd.fail(f"{k}.move_time", f"expected [t0, tf] with 0 <= t0 < tf; got {list(mt)}")
+    table = node.get("table")
+    most = S("table").count[1]
+    if table is not None and not isinstance(table, list):
+        raise rd.fail(f"{k}.table", f"expected a list of relative parameter errors; got {_show(table)}")
+    if table is not None and len(table) > most:
+        raise rd.fail(f"{k}.table", f"expected at most {most} parameter errors; got {len(table)}")
+    perturb = lambda v, key: check_perturbation(rd.number(v, key), lambda m: rd.fail(key, m))
+
+    def column(v: Any, key: str) -> float | tuple[float, float]:
+        if isinstance(v, list):
+            if not pairs:
+                raise rd.fail(key, f"expected a relative parameter error (a pair [leader, follower] is for "
+                                   f"controller.formulation leader_follower); got {_show(v)}")
+            if len(v) != 2:
+                raise rd.fail(key, f"expected [leader, follower]: two relative parameter errors; got {_show(v)}")
+            return (perturb(v[0], f"{key}[0]"), perturb(v[1], f"{key}[1]"))
+        p = perturb(v, key)
+        return (p, p) if pairs else p
+
+    if table is None:
+        table = _schema.TABLE2_COLUMNS if pairs else tuple(S("table").default)
+    else:
+        table = tuple(column(v, f"{k}.table[{i}]") for i, v in enumerate(table))
+    perturbation = perturb(S("perturbation").get(node), f"{k}.perturbation")
+    dt = rd.value(S("dt").get(node), f"{k}.dt", S("dt"))
+    duration = rd.value(S("duration").get(node), f"{k}.duration", S("duration"))
+    if duration / dt > MAX_STEPS:
+        raise rd.fail(f"{k}.duration", f"expected at most {MAX_STEPS} integration steps "
+                      f"(duration / dt); got {_num(duration / dt)}")
+    if rate is not None:
+        # the unit is left out of the message: check_rate says what a rate must be
+        rate = check_rate(rd.value(rate, f"{k}.rate", S("rate"), unit=""), dt,
+                          lambda m: rd.fail(f"{k}.rate", m))
+        if 1.0 / rate > duration:
+            raise rd.fail(f"{k}.rate", f"expected a control rate of at least one tick in the run, >= "
+                          f"1 / duration = {_num(float(f'{1.0 / duration:.6g}'))} Hz; got {_num(rate)} Hz")
+    mt = S("move_time").default if mt is None else mt
+    window = vec("window")
+    if window is not None and not 0 <= window[0] < window[1] <= duration:
+        raise rd.fail(f"{k}.window", f"expected [t0, t1] with 0 <= t0 < t1 <= duration "
+                      f"({_num(duration)} s); got {[_num(float(v)) for v in window]}")
+    torque_scale = rd.value(S("torque_scale").get(node), f"{k}.torque_scale", S("torque_scale"))
+    plant_object = None
+    pn = rd.block(_opt(node.get("plant")), f"{k}.plant", S("plant"))
+    if pn.get("object") is not None:
+        on = rd.block(pn["object"], f"{k}.plant.object", S("plant").child("object"))
+        po = S("plant").child("object")
+        mass = rd.value(on["mass"], f"{k}.plant.object.mass", po.child("mass")) if "mass" in on else None
+        inertia = rd.inertia(on["inertia"], f"{k}.plant.object.inertia") if "inertia" in on else None
+        plant_object = (mass, inertia)
+    return Simulation(
+        q0=np.zeros(nq) if q0 is None else q0, qd0=np.zeros(nq) if qd0 is None else qd0,
+        duration=duration, dt=dt, rate=rate,
+        offset=vec("offset"), move=vec("move"), object_pose=vec("object_pose"),
+        move_time=(float(mt[0]), float(mt[1])), perturbation=perturbation, table=table,
+        window=None if window is None else (float(window[0]), float(window[1])),
+        torque_scale=float(torque_scale), plant_object=plant_object)
+
+
+#: How far the plant's object (``simulate.plant.object``) may be from the controller's estimate:
+#: its mass and largest principal moment at most this many times the estimate's.
+PLANT_OBJECT_FACTOR = 100.0
+
+
+def _check_plant_object(rd: _Reader, obj: GraspedObject, plant: tuple) -> None:
+    """``simulate.plant.object``: the true object a model error away from the controller's
+    estimate, its mass and largest principal moment at most PLANT_OBJECT_FACTOR times the
+    estimate's (a 1e6 kg object on an estimate of 20 kg is another object: the arms cannot
+    move it, and the plant's solve failed)."""
+    hi = PLANT_OBJECT_FACTOR
+    mass, inertia = plant
+    if mass is not None and mass > hi * obj.mass:
+        raise rd.fail("simulate.plant.object.mass", f"expected at most {_num(hi)} x object.mass = "
+                      f"{_num(float(f'{hi * obj.mass:.6g}'))} kg (the true object a model error away from "
+                      f"the controller's); got {_num(mass)}")
+    if inertia is not None:
+        ev_plant = np.linalg.eigvalsh(np.asarray(inertia, float))
+        ev_est = np.linalg.eigvalsh(np.asarray(obj.inertia, float))
+        if ev_plant.max() > hi * max(ev_est.max(), 1e-12):
+            raise rd.fail("simulate.plant.object.inertia", f"expected principal moments at most {_num(hi)} "
+                          f"x the largest of object.inertia ({ev_est.max():.3g} kg m^2: the true object a "
+                          f"model error away from the controller's); got {ev_plant.max():.3g} kg m^2")
+
+
+def check_perturbation(p: float, fail) -> float:
+    """A plant parameter error p in (-1, 10]: masses and inertias become x (1 + p) > 0."""
+    lo, hi = PERTURBATION
+    if not (math.isfinite(p) and lo < p <= hi):
+        raise fail(f"expected a relative parameter error in ({_num(lo)}, {_num(hi)}] (plant "
+                   f"masses and inertias x (1 + error) must stay positive); got {_num(p)}")
+    return p
+
+
+def check_rate(rate: float, dt: float, fail) -> float:
+    """A control rate whose period is a whole number k >= 1 of integration steps dt.
+
+    The simulation holds each torque for k RK4 steps (zero-order hold), so the rate must be
+    1/(k dt): 1000, 500, 333.33..., 250 Hz for dt = 1 ms.
+    """
+    per = 1.0 / (rate * dt) if math.isfinite(rate) and rate > 0 else float("nan")
+    if not math.isfinite(per) or round(per) < 1 or abs(per - round(per)) > 1e-9 * max(1.0, per):
+        near = [1.0 / (k * dt) for k in (max(1, math.floor(per)), max(1, math.ceil(per)))] \
+            if math.isfinite(per) and per < 1e15 else [1.0 / dt]
+        raise fail(f"expected a control rate whose period is a whole number k >= 1 of integration "
+                   f"steps dt = {_num(dt)} s, 1/(k dt) such as "
+                   f"{' or '.join(sorted({_num(float(f'{v:.6g}')) for v in near}, key=float))} Hz; "
+                   f"got {_num(rate)} Hz (1/(rate dt) = {_num(float(f'{per:.6g}'))})")
+    return rate

@@ -1,0 +1,165 @@
+"""The system reader: :func:`load_system` and :func:`system_from_dict`, which read the blocks in order."""
+from __future__ import annotations
+
+import dataclasses
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import schema as _schema
+from ..laws import formulation as _formulation
+from ..schema import SINGULAR_THRESHOLD
+from .text import _num, _opt, _show
+from .data import _digest, Codegen, System, Task
+from .reader import _Reader, load_yaml
+from .robots import _arm, _check_actuation
+from .objects import _check_surface_pose, _constraint, _hinge_arms, _object, mobility
+from .contact import _check_contact, _environment, _force_axes, _sensors
+from .simulation import _check_plant_object, _simulation
+from .controller import _controller, _torque_limits
+from ._law_keys import _closed_chain_options, _constrained_options, _leader_follower_options
+
+
+# The keys, choices, ranges and defaults are mac.schema's (its key() look-ups below), so that
+# a key cannot be validated without being documented; these names are derived from it.
+_TOP_KEYS = _schema.ROOT.names
+_ARM_KEYS = _schema.key("arms[]").names
+FORMULATIONS = _schema.key("controller.formulation").choices
+
+
+def load_system(path: str | os.PathLike) -> System:
+    """Read a system file.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        YAML system file (docs/system-file.md); relative paths inside it are relative
+        to its folder.
+
+    Returns
+    -------
+    System
+
+    Raises
+    ------
+    DescribeError
+        Naming the file, the key path and what was expected.
+    """
+    path = Path(path)
+    return system_from_dict(load_yaml(path), path)
+
+
+def system_from_dict(doc: Any, path: Path) -> System:
+    """Build a :class:`System` from an already loaded YAML tree (see :func:`load_system`)."""
+    rd = _Reader(path)
+    S = _schema.key
+    doc = rd.block(doc, "", _schema.ROOT)
+    name = rd.identifier(doc["name"], "name", file_name=True)
+    gs = S("gravity")
+    gravity = rd.values(gs.get(doc), "gravity", gs)
+    if np.linalg.norm(gravity) > gs.range.hi:
+        raise rd.fail("gravity", f"expected |g| <= {_num(gs.range.hi)} {gs.unit}; got "
+                                 f"{_num(float(np.linalg.norm(gravity)))}")
+    task_node = rd.block(_opt(doc.get("task")), "task", S("task"))
+    os_ = S("task.orientation")
+    task = Task(rd.choice(os_.get(task_node), "task.orientation", os_.choices))
+    rd.physical = task.orientation != "planar"
+    arms_node = doc["arms"]
+    most = S("arms").count[1]
+    if not isinstance(arms_node, list) or not arms_node or len(arms_node) > most:
+        raise rd.fail("arms", f"expected a non-empty list of at most {most} arms; got {_show(arms_node)}")
+    arms = []
+    for i, a in enumerate(arms_node):
+        arms.append(_arm(rd, a, f"arms[{i}]", path.parent))
+    seen: set[str] = set()
+    for i, a in enumerate(arms):
+        if a.name in seen:
+            raise rd.fail(f"arms[{i}].name", f"expected a unique arm name; '{a.name}' is repeated")
+        seen.add(a.name)
+
+    controller, options = _controller(rd, _opt(doc.get("controller")))
+    _check_actuation(rd, arms, arms_node, controller)
+    cg = rd.block(_opt(doc.get("codegen")), "codegen", S("codegen"))
+    codegen = Codegen(rd.choice(S("codegen.real").get(cg), "codegen.real", S("codegen.real").choices))
+    obj = _object(rd, doc["object"], [a.name for a in arms]) if doc.get("object") is not None else None
+    holding = controller.formulation in _schema.HOLDING
+    constrained = controller.formulation in _schema.CONSTRAINED
+    if obj is not None and not holding:
+        raise rd.fail("object", f"applies to controller.formulation {' or '.join(_schema.HOLDING)} only "
+                                f"(the arms holding it); this file uses {controller.formulation}")
+    if obj is not None:
+        cnode = doc["object"].get("constraint")
+        if cnode is not None and not constrained:
+            raise rd.fail("object.constraint", f"applies to controller.formulation "
+                          f"{' or '.join(_schema.CONSTRAINED)} only (the laws of an object on a surface); "
+                          f"this file uses {controller.formulation}")
+        if constrained:
+            if cnode is None:
+                raise rd.fail("object.constraint", f"controller.formulation {controller.formulation} needs "
+                              "the surface the object slides on: {surface, point, coordinates}")
+            if task.orientation == "none":
+                raise rd.fail("task.orientation", "expected zyx or planar: the object's pose (its angles "
+                              "with it) gives the constraint's coordinates")
+            k_obj = 3 if task.orientation == "planar" else 6
+            obj = dataclasses.replace(obj, constraint=_constraint(rd, cnode, task, k_obj))
+            if obj.hinges:
+                raise rd.fail("object.grasps", "hinge grasps are not supported with a constraint "
+                              "surface; expected rigid grasps")
+            options.setdefault("internal_wrench", "free")
+            _constrained_options(rd, options, _opt(doc.get("controller")) or {}, k_obj, controller.formulation)
+            controller = dataclasses.replace(controller, lq=None)
+    if obj is not None and obj.hinges:
+        arms = _hinge_arms(rd, arms, obj, task_node)
+    _torque_limits(rd, options, arms)
+    if holding:
+        if obj is None:
+            raise rd.fail("object", f"controller.formulation {controller.formulation} needs an 'object' block")
+        _closed_chain_options(rd, options, arms, obj, task)
+        if constrained and mobility(arms, task.orientation == "planar") > (3 if task.orientation == "planar" else 6):
+            raise rd.fail("arms", f"controller.formulation {controller.formulation} needs a non-redundant "
+                          "chain (every arm exactly as many joints as the object has coordinates)")
+    if controller.formulation == "leader_follower":
+        _leader_follower_options(rd, options, arms, task, controller)
+    # the formulation's typed options (every key was checked against the schema above); the
+    # threshold's default depends on the real type, so it stays None (resolved when compiling,
+    # also after a programmatic change of codegen.real), and writing the default is the same
+    # description (and digest) as leaving it out
+    if options.get("singular_threshold") == SINGULAR_THRESHOLD[codegen.real]:
+        del options["singular_threshold"]
+    controller = dataclasses.replace(controller, options=_formulation(controller.formulation).options(**options))
+    task = dataclasses.replace(task, force=_force_axes(rd, task_node.get("force"), [a.name for a in arms]))
+    environment = _environment(rd, doc.get("environment"), arms)
+    sensors = _sensors(rd, doc.get("sensors"), arms, arms_node, path.parent)
+    _check_contact(rd, task, environment, sensors, arms, controller)
+    # contact keys enter the digest only where present: files without them keep theirs
+    digest = _digest(name, gravity, arms, obj, task, controller, codegen,
+                     *([environment, sensors] if environment or sensors else []))
+    nq = sum(a.nq for a in arms)
+    ny = {"zyx": 6, "none": 3, "planar": 3}[task.orientation]
+    # a closed chain's object and a leader's outputs (the follower's target follows from them)
+    ny *= 1 if holding or controller.formulation == "leader_follower" else len(arms)
+    sim = (_simulation(rd, doc["simulate"], nq, ny, pairs=controller.formulation == "leader_follower")
+           if doc.get("simulate") is not None else None)
+    if constrained:
+        if sim is None or sim.object_pose is None:
+            raise rd.fail("simulate.object_pose", f"required by controller.formulation "
+                          f"{controller.formulation}: the start pose on the surface, where the surface "
+                          "and its coordinates and the sliding gains' tick are checked (002 eq. 10); "
+                          "expected simulate: {object_pose: [...]}")
+        _check_surface_pose(rd, obj, sim.object_pose, sim)
+    if sim is not None and sim.plant_object is not None and obj is None:
+        raise rd.fail("simulate.plant.object", "expected no plant object: this system holds none "
+                      "(object, controller.formulation closed_chain, variable_structure or adaptive_sliding_mode)")
+    if sim is not None and sim.plant_object is not None:
+        _check_plant_object(rd, obj, sim.plant_object)
+    if sim is not None and sim.torque_scale != 1.0 and (
+            controller.formulation != "task_space" or controller.input != "torque" or environment
+            or sensors or any(a.joint_stiffness is not None for a in arms)):
+        raise rd.fail("simulate.torque_scale", "expected 1 here: an actuator gain is simulated for "
+                      "torque-driven free arms (task_space, input torque, rigid joints, no "
+                      f"environment); got {_num(sim.torque_scale)}")
+    return System(name=name, gravity=gravity, arms=tuple(arms), object=obj, task=task,
+                  controller=controller, codegen=codegen, path=path, digest=digest, simulation=sim,
+                  environment=environment, sensors=sensors)
