@@ -1,5 +1,6 @@
 """Adaptive sliding mode on a constraint surface (issue 15; seed 003, eq. 35-43): the compiled
-step against the law's own CasADi function, the estimates' projection and reset."""
+step against 003's law written out in numpy with Pinocchio (tests/asm_reference.py), the
+estimates' projection and reset."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -38,34 +39,51 @@ def test_the_estimates_start_at_the_models_parameters_and_reset_restores_them(se
 
 
 def test_the_compiled_step_is_the_law_and_the_estimates_stay_projected(setup):
-    """At random states the C step and its state update equal the law's CasADi function
-    (003 eq. 38-42); every estimate moves by period x gamma |sigma_i| and stays within [0,
-    bounds |alpha_i(0)|], the parameters the model has as 0 staying 0."""
+    """At random states the C step and its state update equal 003's law (eq. 35-43) written
+    out in numpy with Pinocchio's dynamics and regressor (tests/asm_reference.py, no CasADi
+    function of mac's); every estimate moves by period x gamma |sigma_i| and stays within
+    [0, bounds |alpha_i(0)|], the parameters the model has as 0 staying 0."""
+    from asm_reference import Reference, surface_coordinates
+
     system, model, law, ctrl = setup
-    F = law.function()
-    ad, period = system.controller.options.adaptation, system.controller.options.period
+    reference = Reference(system)
+    # the reference's alpha (Pinocchio's inertias) is the law's start
+    assert np.allclose(np.r_[np.abs(reference.alpha), 0.0], law.state0, rtol=1e-15, atol=1e-15)
+    eps = np.finfo(float).eps
     rng = np.random.default_rng(1)
     q = closure(system, system.simulation.object_pose, system.simulation.q0, model=model)
     ctrl.reset()
     state = ctrl.state
-    worst = 0.0
-    for _ in range(30):
+    worst, worst_state = 0.0, 0.0
+    for i in range(30):
         x = np.r_[q + 0.02 * rng.standard_normal(6), 0.5 * rng.standard_normal(6)]
         ref = rng.standard_normal((3, 3))
         ref[0, 0] -= np.pi / 2
+        if i % 2:  # a reference within 1e-3 of the state: sigma in the boundary layer's linear zone
+            kin = reference.kinematics(x[:6], x[6:])
+            r, J_r, _ = surface_coordinates(kin["p"], kin["yaw"])
+            ref[:2, :2] = np.c_[r[1:], (J_r @ kin["nu"])[1:]] + 1e-3 * rng.standard_normal((2, 2))
         meas = [20 + 5 * rng.standard_normal()]
         u = ctrl.step_x(0.0, x, ref, meas)
         assert ctrl.last_status == 0
-        out = F(x, ref.ravel(), meas, state)
-        u_ref, s_next = np.array(out[0]).ravel(), np.array(out[1]).ravel()
-        sigma = np.array(out[-1]).ravel()
-        worst = max(worst, np.abs(u - u_ref).max() / np.abs(u_ref).max())
-        want = np.r_[np.clip(state[:-1] + period * ad["gamma"] * np.abs(sigma), 0, ad["bounds"] * law.state0[:-1]),
-                     state[-1] + period * (meas[0] - ref[-1, 0])]
-        assert np.allclose(ctrl.state, want, rtol=1e-12, atol=1e-14)
-        assert np.allclose(s_next, want, rtol=1e-12, atol=1e-14)
+        tick = reference.tick(x, ref, meas, state)
+        # round-off: every entry of T is a sum of ~70 terms whose magnitudes add up to
+        # tick.scale (|Y1| |phi| + |K_d L s| + |J_phi| |f|, with s's and, in the boundary
+        # layer's linear zone, phi's own error carried: see Reference.tick), each rounded to eps
+        # relative: a random-walk sum errs by ~ sqrt(70) eps scale < 8 eps scale; the solves
+        # with J_r, D, G G', P J_i multiply it by at most their condition number kappa (11-13
+        # here); the two sides differ by 0.27 eps kappa scale at worst (measured), asserted < 8
+        worst = max(worst, np.abs(u - tick.tau).max() / (eps * tick.kappa * tick.scale))
+        # the estimates: beta + period gamma |sigma| rounded once (eps of it), sigma's own error
+        # (8 eps kappa sigma_mag, as T's); the integral: int + period e_f, e_f = f_n - f_nd
+        ad, period = system.controller.options.adaptation, system.controller.options.period
+        dt_g = period * ad["gamma"]
+        bound = eps * np.r_[np.abs(state[:-1]) + dt_g * (np.abs(tick.sigma) + 8 * tick.kappa * tick.sigma_mag),
+                            np.abs(state[-1]) + period * (abs(meas[0]) + abs(ref[-1, 0]))]
+        worst_state = max(worst_state, (np.abs(ctrl.state - tick.state_next) / (bound + 1e-300)).max())
         state = ctrl.state
-    assert worst < 1e-12
+    assert worst < 8, worst
+    assert worst_state < 2, worst_state  # (two roundings of eps relative each: 2; measured 0.73)
     beta, alpha0 = state[:-1], law.state0[:-1]
     assert np.all(beta >= 0) and np.all(beta <= ad["bounds"] * alpha0 + 1e-12)
     assert np.all(beta[alpha0 == 0] == 0)
@@ -75,6 +93,29 @@ def test_the_compiled_step_is_the_law_and_the_estimates_stay_projected(setup):
     bad[0] = np.nan
     ctrl.step_x(0.0, bad, ref, meas)
     assert ctrl.last_status & ctrl.status_codes["HELD"] and np.array_equal(ctrl.state, state)
+
+
+def test_the_references_regressor_is_its_dynamics():
+    """The reference's own check: its Y1 (Pinocchio's regressors, the polarized rates' term)
+    times alpha is its D a + E (Pinocchio's crba and nle) at v = nu, at random states whose
+    joint rates close the chain (theta' = J_theta nu: C(nu) nu = E - G needs it)."""
+    from asm_reference import Reference
+
+    system = mac.load_system(EXAMPLE)
+    reference = Reference(system)
+    q0 = closure(system, system.simulation.object_pose, system.simulation.q0)
+    rng = np.random.default_rng(2)
+    for _ in range(5):
+        q, nu = q0 + 0.02 * rng.standard_normal(6), 0.5 * rng.standard_normal(3)
+        kin = reference.kinematics(q, np.zeros(6))
+        qd = np.concatenate([np.linalg.solve(a["PJ"], a["PX"] @ nu) for a in kin["arms"]])
+        kin = reference.kinematics(q, qd)
+        assert np.allclose(kin["nu"], nu, rtol=0, atol=1e-14)
+        a = rng.standard_normal(3)
+        D, E = reference.D_E(q, qd, kin)[:2]
+        W = reference.Y1(q, qd, a, kin["nu"], kin) @ reference.alpha
+        # two routes of ~10 products each on terms of |D| |a| + |E| (~4e2 N): a few ulp of it (1.29 measured)
+        assert np.abs(W - (D @ a + E)).max() < 16 * np.finfo(float).eps * (np.abs(D) @ np.abs(a) + np.abs(E)).max()
 
 
 @pytest.mark.slow
