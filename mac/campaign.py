@@ -232,11 +232,9 @@ def _scenario(system: "System", controller) -> _Scenario:
     from .harness.simulate import scenario_reference
 
     sim = system.simulation
-    q0, qd0 = np.asarray(sim.q0, dtype=float), np.asarray(sim.qd0, dtype=float)
-    if system.controller.formulation == "closed_chain":
-        from .model import closure
+    from .harness.lawharness import harness_of
 
-        q0 = closure(system, sim.object_pose, sim.q0)
+    q0, qd0 = harness_of(system).start_joints(system, sim), np.asarray(sim.qd0, dtype=float)
     order = max(getattr(controller, "relative_degree", None) or (2,))
     return _Scenario(system, q0, qd0, scenario_reference(system, q0, order))
 
@@ -605,8 +603,9 @@ def prepare(system: "System", *, duration: float | None = None) -> "System":
         if not (math.isfinite(duration) and 0 < duration <= 1e4):
             raise CampaignError("--duration", f"expected a simulated time in (0, 10000] s; got {duration!r}")
         sim = dataclasses.replace(sim, duration=float(duration))
-    if system.controller.formulation == "closed_chain" and sim.object_pose is None:
-        raise CampaignError("simulate.object_pose", "missing: a closed-chain run starts from the object's pose")
+    from .laws import law_of
+
+    law_of(system).check_simulation(system, sim, CampaignError)
     return dataclasses.replace(system, simulation=sim)
 
 

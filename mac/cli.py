@@ -125,14 +125,15 @@ def _verify(args: argparse.Namespace) -> int:
 
 
 def _closed_loop_system(system, file, command: str):
-    """`system`, refused (exit 2) where `command` has no run for its formulation yet: mac
-    campaign's metrics are the exact laws' (an object on a surface, issue 15, has none yet)."""
+    """`system`, refused (exit 2) where `command` has no run for its law yet
+    (:meth:`mac.laws.protocol.Law.campaign_refusal`)."""
     from .describe import DescribeError
-    from .schema import CONSTRAINED
+    from .laws import law_of
 
-    if system.controller.formulation in CONSTRAINED:
+    why = law_of(system).campaign_refusal(system)
+    if why is not None:
         raise DescribeError(file, "controller.formulation", f"{system.controller.formulation}: mac {command} "
-                            "does not run an object on a surface yet; expected another formulation "
+                            f"{why}; expected another formulation "
                             "(mac compile, verify, simulate, bench and report take this one)")
     return system
 
@@ -156,10 +157,11 @@ def _simulate(args: argparse.Namespace) -> int:
         _check_plot_path(file, args.plot)
     system = load_system(args.system)
     sim = system.simulation
-    from .schema import CONSTRAINED
-    if system.controller.formulation in CONSTRAINED and (sim is None or sim.object_pose is None):
-        raise DescribeError(file, "simulate.object_pose", "required for an object on a surface: the "
-                            "object's start pose on it (there is no default)")
+    from .laws import law_of
+
+    law = law_of(system)
+    fail = lambda key, why: DescribeError(file, key, why)
+    law.check_simulation(system, sim, fail)
     choice = None
     if sim is None:
         # q = 0 is a singular start for many arms (UR, Kinova): a conditioned start and a
@@ -178,12 +180,8 @@ def _simulate(args: argparse.Namespace) -> int:
             check_rate(args.rate, sim.dt, lambda m: DescribeError(file, "--rate", m))
         sim = dataclasses.replace(sim, rate=rate)
         system = dataclasses.replace(system, simulation=sim)
-    if system.controller.formulation == "closed_chain" and sim.object_pose is None:
-        raise DescribeError(file, "simulate.object_pose", "missing: a closed-chain simulation "
-                                  "starts from the object's pose (q0 is the guess of the closure IK)")
+    law.check_simulation(system, sim, fail)
     _check_contact_stiffness(system, sim, file)
-    if system.controller.formulation == "closed_chain" and np.any(sim.qd0 != 0):
-        raise DescribeError(file, "simulate.qd0", "expected zeros: the closed-chain plant starts at rest")
     if choice is not None:
         print(dataclasses.replace(choice, simulation=sim).describe(system))
     mode = "continuous control" if sim.rate is None else f"{sim.rate:g} Hz"
@@ -198,7 +196,7 @@ def _simulate(args: argparse.Namespace) -> int:
         why = not_fast if not fast else fallback_reason(ctrl, system)
         return ("loop: compiled (C++ on Pinocchio, mac.harness.fastsim)" if why is None
                 else f"loop: Python (mac.harness.simulate; {why})")
-    if args.table and system.controller.formulation == "leader_follower":
+    if args.table and law.pairs:
         # Table 2 of 001: per (leader, follower) column, with and without the coordinator
         from .harness.paper import is_table2_system, table2_lines, with_coordinator
         from .harness.plants import scaled_params

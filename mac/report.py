@@ -55,6 +55,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping, Sequence
 
 from .errors import DescribeError
+from .laws import law_of
 
 if TYPE_CHECKING:
     from .describe import System
@@ -552,8 +553,6 @@ def _verify_section(ctx: _Context) -> str:
 def _sim_system(ctx: _Context):
     """The system with the run of ``mac simulate``: its simulate: block, or the default choice
     (with its description); a DescribeError where mac simulate gives one."""
-    import numpy as np
-
     s = ctx.system
     file = ctx.options["file"]
     note = ""
@@ -567,11 +566,7 @@ def _sim_system(ctx: _Context):
         s = dataclasses.replace(s, simulation=choice.simulation)
         note = choice.describe(s)
     sim = s.simulation
-    if s.controller.formulation == "closed_chain" and sim.object_pose is None:
-        raise DescribeError(file, "simulate.object_pose", "missing: a closed-chain simulation starts "
-                                  "from the object's pose (q0 is the guess of the closure IK)")
-    if s.controller.formulation == "closed_chain" and np.any(sim.qd0 != 0):
-        raise DescribeError(file, "simulate.qd0", "expected zeros: the closed-chain plant starts at rest")
+    law_of(s).check_simulation(s, sim, lambda key, why: DescribeError(file, key, why))
     from .cli import _check_contact_stiffness  # what mac simulate refuses, the report's run too
 
     _check_contact_stiffness(s, sim, file)
@@ -585,7 +580,8 @@ def _scenario(ctx: _Context, ctrl, system, perturbation: float, *, fast: bool = 
     from .harness.simulate import run_scenario
 
     try:
-        if fast and system.controller.formulation != "closed_chain":
+        law = law_of(system)
+        if fast and not (law.holds_object and not law.on_surface):  # (the chains: the Python loop)
             try:
                 from .harness.fastsim import simulate_fast
             except ImportError:

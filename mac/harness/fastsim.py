@@ -47,6 +47,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..emit import CSRC
+from ..laws import law_of
 from ..model import output_layout
 from .plants import ClosedChainPlant, FlexibleClosedChainPlant, FlexiblePlant, MotorPlant, Plant, make_plant
 from .simulate import SimResult, leader_rows, output_names, simulate, tick_schedule, wrap_angles
@@ -360,7 +361,8 @@ def fallback_reason(controller, system, plant=None) -> str | None:
     import json
 
     plant = plant or make_plant(system)
-    if system.controller.formulation == "closed_chain" and type(plant) not in _CHAINS:
+    law = law_of(system)
+    if law.holds_object and not law.on_surface and type(plant) not in _CHAINS:
         return f"the closed chain's {type(plant).__name__} is not in the compiled loop yet"
     if system.object is not None and system.object.hinges:
         return "the compiled loop has no hinge grasps (their 5-D constraints) yet"

@@ -25,6 +25,8 @@ from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
 
+from ..laws import law_of
+
 if TYPE_CHECKING:
     from ..describe import System
     from .simulate import SimResult
@@ -65,7 +67,7 @@ def is_paper_system(system: "System") -> bool:
     The table's numbers belong to that arm only; beside any other system they would read as a
     comparison that was never made.
     """
-    if len(system.arms) != 1 or system.controller.formulation != "task_space":
+    if len(system.arms) != 1 or "001 Table 1" not in law_of(system).tables:
         return False
     pair = (system.arms[0].source, system.task.orientation)
     return pair in (("dh:puma560_3dof", "none"), ("dh:puma560", "zyx"))
@@ -322,7 +324,7 @@ def table2_column(pair: Sequence[float]) -> dict | None:
 def is_table2_system(system: "System") -> bool:
     """Whether Table 2 applies: ``leader_follower`` with two of the paper's 3-joint PUMA 560
     (``puma560_3dof``, position output)."""
-    return (system.controller.formulation == "leader_follower" and system.task.orientation == "none"
+    return ("001 Table 2" in law_of(system).tables and system.task.orientation == "none"
             and all(a.source == "dh:puma560_3dof" for a in system.arms))
 
 

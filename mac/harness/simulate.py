@@ -25,7 +25,6 @@ from .lawharness import harness_of
 from ..model import force_layout, output_layout
 from .plants import (ClosedChainPlant, FlexibleClosedChainPlant, FlexiblePlant, MotorPlant, Plant,
                      make_plant, nominal_params)
-from .reference import PinocchioSystem
 
 if TYPE_CHECKING:
     from ..describe import Simulation

@@ -13,6 +13,7 @@ report lines, metrics and plots) is the other half of the protocol,
 from __future__ import annotations
 
 import importlib
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
@@ -25,6 +26,12 @@ if TYPE_CHECKING:
     from .base import ControlLaw, DirectLaw
 
 __all__ = ["Law", "POSE_NAMES", "jacobian_ratio"]
+
+#: the hand-written C runtime's shared parts: inside the installed package (mac/csrc), or csrc/
+#: of a checkout
+CSRC = Path(__file__).resolve().parents[1] / "csrc"
+if not CSRC.is_dir():
+    CSRC = Path(__file__).resolve().parents[2] / "csrc"
 
 #: fail(key, message) -> the exception to raise (a DescribeError naming the file, a CampaignError)
 Fail = Callable[[str, str], Exception]
@@ -69,6 +76,8 @@ class Law:
         drive the leader's outputs only.
     summary : str
         One line for the registry's table and ``mac explain``.
+    tables : tuple of str
+        The papers' tables this law reproduces (``mac simulate --table``, :mod:`mac.harness.paper`).
     """
     name: str = ""
     formulation: str = ""
@@ -79,6 +88,7 @@ class Law:
     on_surface: bool = False
     pairs: bool = False
     summary: str = ""
+    tables: tuple[str, ...] = ()
 
     def __repr__(self) -> str:
         return f"<law {self.name}: {self.formulation}/{self.actuation}{' with contact' if self.contact else ''}>"
@@ -137,6 +147,21 @@ class Law:
     def plant_sensors(self, plant: Any) -> int:
         """How many sensor values the controller reads from `plant` each tick."""
         return int(getattr(plant, "nmeas", 0))
+
+    # -- emit ------------------------------------------------------------------------------
+    #: the law's own parts of the C runtime: files of its package ``mac/laws/<name>/`` that fill
+    #: slots of the shared tick (:meth:`runtime`)
+    runtime_parts: tuple[str, ...] = ()
+
+    def runtime(self, built: "ControlLaw | DirectLaw") -> tuple[Path, ...]:
+        """The C runtime of the controller `built` (this law's build), as the parts
+        :func:`mac.emit.runtime_source` assembles, in order: ``csrc/mac_runtime.inc`` (every
+        controller), the tick of `built` (``built.runtime_base``: the exact linearization's or
+        the direct law's), this law's own parts (:attr:`runtime_parts`), then the shared parts
+        that the flags of `built` select (``built.runtime_parts``: csrc/mac_xe.inc, ...)."""
+        own = Path(importlib.import_module(f"mac.laws.{self.name}").__file__).parent
+        return ((CSRC / "mac_runtime.inc", CSRC / built.runtime_base) + tuple(own / p for p in self.runtime_parts)
+                + tuple(CSRC / p for p in built.runtime_parts))
 
     # -- campaign --------------------------------------------------------------------------
     def campaign_refusal(self, system: "System") -> str | None:

@@ -15,8 +15,10 @@ class LeaderFollower(Law):
     formulation = "leader_follower"
     options = LeaderFollowerOptions
     pairs = True
+    tables = ("001 Table 2",)
     summary = ("two arms: the leader tracks the references, the follower the leader's measured "
                "output plus an offset (001, eq. 24-31)")
+    runtime_parts = ("runtime.inc",)  # the channel hand-off of the leader's output to the follower
 
     def reference_rows(self, system) -> tuple[np.ndarray, np.ndarray]:
         # both arms' tips in file order, k rows each

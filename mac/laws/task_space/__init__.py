@@ -12,6 +12,7 @@ class TaskSpace(Law):
     formulation = "task_space"
     options = TaskSpaceOptions
     summary = "one or several independent arms, each tip pose an output"
+    tables = ("001 Table 1",)
 
 
 LAW = TaskSpace()
