@@ -1,0 +1,189 @@
+"""Free, torque-driven arms touching the planes of ``environment:``: :class:`ContactPlant`.
+
+Unilateral, frictionless penalty contact ``f = n max(0, k d + b d')`` at each arm's tip, the
+environment's wrench on the arm ``M qdd + C qd + g = tau - tau_f + J' f`` (001, eq. 17), and
+the wrist sensors' readings ``[f, (p_tip - p_s) x f]`` with a bias and white noise when asked.
+"""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from ...schema import FORCE_AXES
+from .rigid import Plant
+
+if TYPE_CHECKING:
+    from ...describe import System
+
+
+def contact_overrides(system: System, environment, keys: tuple[str, ...]) -> dict:
+    """A plant's own contact, ``{arm: {key: value}}`` with `keys` only, checked against the
+    system's environment entries (ValueError naming the arm or key)."""
+    out = {}
+    for k, o in (environment or {}).items():
+        if system.contact(k) is None:
+            raise ValueError(f"environment: {k!r} is not an arm with an environment entry "
+                             f"(expected one of {[c.arm for c in system.environment]})")
+        bad = set(o) - set(keys)
+        if bad:
+            raise ValueError(f"environment[{k!r}]: unknown keys {sorted(bad)} (expected {', '.join(keys)})")
+        out[k] = dict(o)
+    return out
+
+
+class ContactPlant(Plant):
+    """Free, torque-driven arms touching the planes of ``environment:``, with wrist sensors.
+
+    Each plane pushes on its arm's tip frame origin with ``f = n max(0, k d + b d')`` while
+    the penetration ``d = (point - p_tip) . n`` is positive, nothing otherwise (unilateral,
+    frictionless: contact is made and lost during a run); ``M qdd + C qd + g = tau - tau_f +
+    J' f`` (Pinocchio's ``aba`` with the joint torques of f from its frame Jacobian).  A
+    sensor reads ``[f, (p_tip - p_s) x f]`` at its frame's origin, world axes, plus a bias and
+    white noise when asked.
+
+    Parameters
+    ----------
+    system, perturbation, params
+        As :class:`Plant`.
+    environment : mapping or None
+        The plant's actual contact per arm, ``{arm: {"stiffness", "damping", "point",
+        "normal"}}`` (absent keys: the file's), so that the controller's model can be wrong.
+    sensor_noise : float or (nmeas,)
+        Standard deviation of the white noise on every sensor value (N, N m), drawn per reading
+        (one number: every value's).
+    sensor_bias : (nmeas,) or None
+        A constant offset of the readings (N, N m).
+    seed : int
+        Of the noise.
+    """
+
+    def __init__(self, system: System, perturbation: float = 0.0, params=None, *, environment=None,
+                 sensor_noise: float = 0.0, sensor_bias=None, seed: int = 0) -> None:
+        super().__init__(system, perturbation, params)
+        names = [a.name for a in system.arms]
+        overrides = contact_overrides(system, environment, ("stiffness", "damping", "point", "normal"))
+        self.contacts = []  # per arm: (k, b, point, normal, holder index or None) or None
+        for a in system.arms:
+            ct = system.contact(a.name)
+            if ct is None:
+                self.contacts.append(None)
+                continue
+            o = overrides.get(a.name, {})
+            n = np.asarray(o.get("normal", ct.normal), float)
+            self.contacts.append((float(o.get("stiffness", ct.stiffness)), float(o.get("damping", ct.damping)),
+                                  np.asarray(o.get("point", ct.point), float), n / np.linalg.norm(n),
+                                  None if ct.held_by is None else names.index(ct.held_by)))
+        self.sensor_arms = [names.index(sn.arm) for sn in system.sensors]
+        self.sensor_frames = []
+        for sn in system.sensors:
+            pa = self.arms[names.index(sn.arm)]
+            joint = pa.model.frames[pa.tool_frame].parentJoint
+            self.sensor_frames.append(pa.model.addFrame(pin.Frame(
+                "mac_sensor", joint, pin.SE3(sn.placement), pin.FrameType.OP_FRAME)))
+            pa.data = pa.model.createData()
+        self.nmeas = 6 * len(system.sensors)
+        self.sensor_noise = np.broadcast_to(np.asarray(sensor_noise, float), (self.nmeas,)).copy()
+        self.sensor_bias = np.zeros(self.nmeas) if sensor_bias is None else np.asarray(sensor_bias, float)
+        if self.sensor_bias.shape != (self.nmeas,):
+            raise ValueError(f"sensor_bias: expected {self.nmeas} values; got {self.sensor_bias.size}")
+        self._rng = np.random.default_rng(seed)
+
+    def _tip(self, i: int, q: np.ndarray, qd: np.ndarray):
+        """Arm i's tip position, rotation, linear and angular velocity (world) and its
+        Jacobian (6, n) [linear; angular], from Pinocchio."""
+        a, sl = self.arms[i], self.slices[i]
+        pq, v = a.pin_q(q[sl]), np.asarray(qd[sl], float)
+        pin.forwardKinematics(a.model, a.data, pq, v)
+        pin.updateFramePlacements(a.model, a.data)
+        fid, Rw = a.tool_frame, a.world.rotation
+        M = a.world * a.data.oMf[fid]
+        tw = pin.getFrameVelocity(a.model, a.data, fid, pin.LOCAL_WORLD_ALIGNED)
+        J = pin.computeFrameJacobian(a.model, a.data, pq, fid, pin.LOCAL_WORLD_ALIGNED)
+        return M.translation, M.rotation, Rw @ tw.linear, Rw @ tw.angular, np.vstack([Rw @ J[:3], Rw @ J[3:]])
+
+    def _plane(self, i: int, q: np.ndarray, qd: np.ndarray):
+        """Arm i's plane in the world: point, unit normal and their rates (zero for a fixed one)."""
+        _, _, point, n, h = self.contacts[i]
+        if h is None:
+            return point, n, np.zeros(3), np.zeros(3)
+        p, R, v, w, _ = self._tip(h, q, qd)
+        r, nw = R @ point, R @ n
+        return p + r, nw, v + np.cross(w, r), np.cross(w, nw)
+
+    def contact_force(self, i: int, q: np.ndarray, qd: np.ndarray):
+        """Arm i's contact: (f (3,) on the arm, world, N; the spring part k max(d, 0), N; tip p;
+        tip Jacobian (6, n); d, d') or None."""
+        ct = self.contacts[i]
+        if ct is None:
+            return None
+        k, b = ct[0], ct[1]
+        P, n, Pd, nd = self._plane(i, q, qd)
+        p, _, v, _, J = self._tip(i, q, qd)
+        d = float((P - p) @ n)
+        dd = float((Pd - v) @ n + (P - p) @ nd)
+        fn = max(0.0, k * d + b * dd) if d > 0 else 0.0
+        f = fn * n + (self._tangential(i, p, v, n) if d > 0 else 0.0)
+        return f, k * max(d, 0.0), p, J, d, dd
+
+    def _tangential(self, i: int, p: np.ndarray, v: np.ndarray, n: np.ndarray):
+        """The tangential force on arm i's tip in contact: none on the law's frictionless planes."""
+        return 0.0
+
+    def acceleration(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Forward dynamics with the planes' forces on the tips, ABA(q, qd, tau + J' f), and
+        their reactions on the arms that hold a plane (at the contact point)."""
+        tau = np.array(tau, dtype=float)
+        for i, sl in enumerate(self.slices):
+            c = self.contact_force(i, q, qd)
+            if c is None:
+                continue
+            f, _, p, J, _, _ = c
+            tau[sl] += J[:3].T @ f  # (001, eq. 17): the environment's wrench on the arm
+            h = self.contacts[i][4]
+            if h is not None:
+                ph, _, _, _, Jh = self._tip(h, q, qd)
+                tau[self.slices[h]] -= Jh[:3].T @ f + Jh[3:].T @ np.cross(p - ph, f)
+        return super().acceleration(q, qd, tau)
+
+    def wrench(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """What every sensor would read without noise or bias (nmeas,): [f, (p_tip - p_s) x f]."""
+        out = np.zeros(self.nmeas)
+        for j, (i, fid) in enumerate(zip(self.sensor_arms, self.sensor_frames)):
+            c = self.contact_force(i, q, qd)
+            if c is None:
+                continue
+            a = self.arms[i]  # contact_force computed arm i's tip last: its placements are at q
+            p_s = a.world.act(pin.updateFramePlacement(a.model, a.data, fid).translation)
+            out[6 * j:6 * j + 3] = c[0]
+            out[6 * j + 3:6 * j + 6] = np.cross(c[2] - p_s, c[0])
+        return out
+
+    def wrench_state(self, s: np.ndarray) -> np.ndarray:
+        """:meth:`wrench` at the plant state s."""
+        return self.wrench(*self.links(s))
+
+    def sensor(self, s: np.ndarray) -> np.ndarray:
+        """One reading of every sensor at plant state s (nmeas,): wrench + bias + noise."""
+        out = self.wrench_state(s) + self.sensor_bias
+        if np.any(self.sensor_noise > 0):
+            out = out + self._rng.normal(0.0, 1.0, self.nmeas) * self.sensor_noise
+        return out
+
+    def measure(self, x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The task output, the force rows ``n_c k d`` (N) with the plant's k and its rate: the
+        spring force while the tip is in the surface (d > 0), k times the (negative) height
+        above it otherwise, the quantity the force channel tracks (:mod:`mac.laws.hybrid`)."""
+        y, yd = super().measure(x, v)
+        per = len(y) // len(self.system.arms)
+        for i, a in enumerate(self.system.arms):
+            ax = self.system.task.force_axis(a.name)
+            if ax is None:
+                continue
+            c, k = FORCE_AXES.index(ax), self.contacts[i][0]
+            _, n, _, nd = self._plane(i, x, v)
+            d, dd = self.contact_force(i, x, v)[4:]
+            y[i * per + c] = n[c] * k * d
+            yd[i * per + c] = k * (nd[c] * d + n[c] * dd)
+        return y, yd
