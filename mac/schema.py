@@ -509,6 +509,14 @@ _ARM = Key("[]", "mapping", "One arm: a DH table (dh) or a URDF chain (urdf, tip
 
 _WEIGHT = Range(0, 1e12, lo_open=True)
 
+
+def _per_output(k: Key, motion: float, force: float) -> Key:
+    """`k` (a list of numbers, one per output of an object on a surface) whose default is
+    `motion` for every motion coordinate and `force` for f_n (002 sec. 4): its default is the
+    pair (motion, force), which the sliding laws' reader spreads over the outputs."""
+    return dataclasses.replace(k, default=(motion, force), default_text=(
+        f"{_num(motion)} per motion coordinate, {_num(force)} for f_n (002 sec. 4)"))
+
 def _lq_keys(on: str, horizon: str, example_horizon: float) -> tuple[Key, ...]:
     """The weights of an LQ loop on the error columns `on` (controller.lq, the coordinator)."""
     return (
@@ -700,14 +708,12 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             "lambda e_p, s_f = lambda_f int(f_n - f_nd) (002 eq. 22; 003 eq. 38 and 42, where "
             "lambda_f is K_lambda of the force control f_nd - K_lambda (f_n - f_nd)).",
             applies_to=CONSTRAINED, nullable=True, default_text="002's gains", children=(
-                Key("lambda", "numbers", "Lambda (motion, 1/s) and the force entry (002: K1 of "
-                    "s_f; 003: K_lambda).", sizes=("ny",), scalar=True, range=Range(0, 1e6, lo_open=True),
-                    default_text="20 per motion coordinate, 0.01 for f_n (002 sec. 4)",
-                    example=[20, 20, 0.01]),
-                Key("R", "numbers", "R of the reaching law (002 eq. 24; 003: K_d, the motion "
-                    "entries).", sizes=("ny",), scalar=True, range=Range(0, 1e9),
-                    default_text="1000 per motion coordinate, 3000 for f_n (002 sec. 4)",
-                    example=[1000, 1000, 3000]),
+                _per_output(Key("lambda", "numbers", "Lambda (motion, 1/s) and the force entry (002: "
+                                "K1 of s_f; 003: K_lambda).", sizes=("ny",), scalar=True,
+                                range=Range(0, 1e6, lo_open=True), example=[20, 20, 0.01]), 20.0, 0.01),
+                _per_output(Key("R", "numbers", "R of the reaching law (002 eq. 24; 003: K_d, the "
+                                "motion entries).", sizes=("ny",), scalar=True, range=Range(0, 1e9),
+                                example=[1000, 1000, 3000]), 1000.0, 3000.0),
                 Key("epsilon", "numbers", "epsilon of the reaching law (002 eq. 24; "
                     "variable_structure).", sizes=("ny",), scalar=True, range=Range(0, 1e9),
                     default=1.0, example=1.0),

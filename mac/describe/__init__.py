@@ -50,7 +50,7 @@ from .robots import DATA, MIN_JOINT_STIFFNESS, MIN_MOTOR, NEEDS, builtin_tables,
 from .objects import SURFACE_MAX_VALUE, SURFACE_REACH, hinge_wrench_basis, hinged_arm, mobility
 from .simulation import PLANT_OBJECT_FACTOR, check_perturbation, check_rate
 from .controller import _CONTROLLER_KEYS, _FORMULATION_ONLY
-from .system import _ARM_KEYS, _TOP_KEYS, FORMULATIONS, load_system, system_from_dict
+from .system import _ARM_KEYS, _TOP_KEYS, FORMULATIONS, OptionsContext, load_system, system_from_dict
 
 __all__ = [
     "DescribeError", "Placement", "Joint", "Motors", "Arm", "GraspedObject", "Task", "Contact", "Sensor",

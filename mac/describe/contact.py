@@ -4,16 +4,20 @@ from __future__ import annotations
 import difflib
 import types
 from pathlib import Path
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
 
 from .. import schema as _schema
+from .. import laws as _laws
 from ..laws import actuation as _actuation
 from .text import _num, _show
 from .data import _clean, Arm, Contact, Controller, Sensor, Task
 from .reader import _Reader
 from .urdf import _frame_id, urdf_chain_model
+
+if TYPE_CHECKING:
+    from .system import OptionsContext
 
 
 def _force_axes(rd: _Reader, node: Any, arms: list[str]) -> tuple[tuple[str, str], ...]:
@@ -126,28 +130,19 @@ def _sensors(rd: _Reader, node: Any, arms: list[Arm], arm_nodes: list, base_dir:
 
 
 def _check_contact(rd: _Reader, task: Task, env: tuple[Contact, ...], sensors: tuple[Sensor, ...],
-                   arms: list[Arm], controller: Controller) -> None:
+                   arms: list[Arm], controller: Controller, context: "OptionsContext") -> None:
     """Force outputs need, per arm, a plane with a normal along the axis and a sensor; contact
-    keys exist for free, torque-driven arms only (no closed-chain or motor plant has contact)."""
+    keys exist for free, torque-driven arms only (no closed-chain or motor plant has contact),
+    of a formulation with a law for measured contact wrenches (:attr:`mac.laws.protocol.Law.contact`),
+    and as that law allows (:meth:`mac.laws.protocol.Law.check_contact`)."""
     if not (task.force or env or sensors):
         return
     where = "task.force" if task.force else "environment" if env else "sensors"
-    if controller.formulation not in ("task_space", "leader_follower"):
-        raise rd.fail(where, f"applies to controller.formulation task_space or leader_follower only; "
+    if not any(law.contact for law in _laws.laws_of(controller.formulation)):
+        has = [f for f in _laws.formulations() if any(law.contact for law in _laws.laws_of(f))]
+        raise rd.fail(where, f"applies to controller.formulation {' or '.join(has)} only; "
                              f"this file uses {controller.formulation}")
-    if controller.formulation == "leader_follower":
-        # 001 Fig. 3 loop 2: force feedback at the follower's hand; the leader's outputs are
-        # the references' and the follower's targets, poses only
-        lead = controller.options.leader
-        for i, (arm, _) in enumerate(task.force):
-            if arm == lead:
-                raise rd.fail(f"task.force.{arm}", "expected force outputs on the follower only: "
-                              "the leader's outputs are poses, which the follower's track (001 Fig. 3 loop 2)")
-        for key, items in (("environment", env), ("sensors", sensors)):
-            for i, e in enumerate(items):
-                if e.arm == lead:
-                    raise rd.fail(f"{key}[{i}].arm", "expected the follower: with leader_follower the "
-                                  "force feedback is at the follower's hand (001 Fig. 3 loop 2)")
+    _laws.formulation(controller.formulation).check_contact(rd, context)
     act = _actuation(types.SimpleNamespace(arms=arms, controller=controller))
     if act != "torque":
         raise rd.fail(where, f"contact is modelled for torque-driven rigid arms; this file's arms are "

@@ -20,7 +20,7 @@ _FORMULATION_ONLY = {c.name: c.formulations for c in _schema.key("controller").c
 
 def _controller(rd: _Reader, node: Any) -> tuple[Controller, dict[str, Any]]:
     """The controller block, and its formulation's options as checked so far (a dict that
-    :func:`_torque_limits` and :func:`_closed_chain_options` complete)."""
+    :func:`_torque_limits` and the law's :meth:`~mac.laws.protocol.Law.read_options` complete)."""
     S = _schema.key
     node = rd.block(node, "controller", S("controller"))
     fs = S("controller.formulation")

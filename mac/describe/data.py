@@ -15,7 +15,8 @@ import sympy as sp
 
 from .. import schema as _schema
 from ..errors import DescribeError
-from ..laws import LawOptions, TaskSpaceOptions
+from .. import laws as _laws
+from ..laws import LawOptions
 from .expressions import parse_expression
 
 
@@ -322,7 +323,8 @@ class Controller:
     zeta: float = _schema.key("controller.poles.zeta").default
     omega_n: float = _schema.key("controller.poles.omega_n").default
     lq: Mapping[str, Any] | None = None
-    options: LawOptions = field(default_factory=TaskSpaceOptions)
+    # the default formulation's options, from its law
+    options: LawOptions = field(default_factory=lambda: _laws.formulation(Controller.formulation).options())
     input: str = field(default=_schema.key("controller.input").default, metadata=_DIGEST_OMITS_DEFAULT)
     poles: tuple[float | tuple[float, float], ...] | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
 

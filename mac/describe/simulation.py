@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import laws as _laws
 from .. import schema as _schema
 from ..schema import MAX_STEPS, PERTURBATION
 from .text import _num, _opt, _show
@@ -14,8 +15,9 @@ from .reader import _Reader
 
 
 def _simulation(rd: _Reader, node: Any, nq: int, ny: int, pairs: bool = False) -> Simulation:
-    """The ``simulate:`` block; `pairs`: leader_follower, whose ``table`` columns are the
-    leader's and the follower's errors [a, b] (a number p: [p, p]; default: Table 2 of 001's)."""
+    """The ``simulate:`` block; `pairs`: two arms compared (:attr:`mac.laws.protocol.Law.pairs`),
+    whose ``table`` columns are the leader's and the follower's errors [a, b] (a number p:
+    [p, p]; default: Table 2 of 001's)."""
     k = "simulate"
     spec = _schema.key(k)
     S = spec.child
@@ -40,8 +42,9 @@ def _simulation(rd: _Reader, node: Any, nq: int, ny: int, pairs: bool = False) -
     def column(v: Any, key: str) -> float | tuple[float, float]:
         if isinstance(v, list):
             if not pairs:
+                pair = " or ".join(f for f in _laws.formulations() if _laws.formulation(f).pairs)
                 raise rd.fail(key, f"expected a relative parameter error (a pair [leader, follower] is for "
-                                   f"controller.formulation leader_follower); got {_show(v)}")
+                                   f"controller.formulation {pair}); got {_show(v)}")
             if len(v) != 2:
                 raise rd.fail(key, f"expected [leader, follower]: two relative parameter errors; got {_show(v)}")
             return (perturb(v[0], f"{key}[0]"), perturb(v[1], f"{key}[1]"))

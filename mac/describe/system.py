@@ -3,23 +3,23 @@ from __future__ import annotations
 
 import dataclasses
 import os
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 
 from .. import schema as _schema
-from ..laws import formulation as _formulation
+from .. import laws as _laws
 from ..schema import SINGULAR_THRESHOLD
 from .text import _num, _opt, _show
-from .data import _digest, Codegen, System, Task
+from .data import _digest, Arm, Codegen, Contact, Controller, GraspedObject, Sensor, System, Task
 from .reader import _Reader, load_yaml
 from .robots import _arm, _check_actuation
-from .objects import _check_surface_pose, _constraint, _hinge_arms, _object, mobility
+from .objects import _check_surface_pose, _constraint, _hinge_arms, _object
 from .contact import _check_contact, _environment, _force_axes, _sensors
 from .simulation import _check_plant_object, _simulation
 from .controller import _controller, _torque_limits
-from ._law_keys import _closed_chain_options, _constrained_options, _leader_follower_options
 
 
 # The keys, choices, ranges and defaults are mac.schema's (its key() look-ups below), so that
@@ -27,6 +27,42 @@ from ._law_keys import _closed_chain_options, _constrained_options, _leader_foll
 _TOP_KEYS = _schema.ROOT.names
 _ARM_KEYS = _schema.key("arms[]").names
 FORMULATIONS = _schema.key("controller.formulation").choices
+
+
+def _formulations(**attributes: bool) -> list[str]:
+    """The values of ``controller.formulation`` whose laws have `attributes` (``holds_object``,
+    ``on_surface``, ``pairs``: :class:`mac.laws.protocol.Law`), in registry order, for messages."""
+    return [f for f in _laws.formulations()
+            if all(getattr(_laws.formulation(f), k) == v for k, v in attributes.items())]
+
+
+@dataclass
+class OptionsContext:
+    """What describe has read when a law reads its own keys (:meth:`mac.laws.protocol.Law.read_options`,
+    :meth:`~mac.laws.protocol.Law.check_contact`).
+
+    Attributes
+    ----------
+    arms : list of Arm
+        In file order, hinge grasps' passive joints appended.
+    object : GraspedObject or None
+        The held object (its ``constraint`` parsed), None without one.
+    task : Task
+        ``task.force`` is read only by :meth:`~mac.laws.protocol.Law.check_contact`.
+    controller : Controller
+        The design keys; ``read_options`` may replace it (the surface laws drop its LQ loop).
+    node : mapping
+        The ``controller:`` block as written.
+    environment, sensors : tuple
+        The contact model and the wrist sensors (read after the options: empty before).
+    """
+    arms: list[Arm]
+    object: GraspedObject | None
+    task: Task
+    controller: Controller
+    node: Mapping[str, Any]
+    environment: tuple[Contact, ...] = ()
+    sensors: tuple[Sensor, ...] = ()
 
 
 def load_system(path: str | os.PathLike) -> System:
@@ -84,18 +120,18 @@ def system_from_dict(doc: Any, path: Path) -> System:
     cg = rd.block(_opt(doc.get("codegen")), "codegen", S("codegen"))
     codegen = Codegen(rd.choice(S("codegen.real").get(cg), "codegen.real", S("codegen.real").choices))
     obj = _object(rd, doc["object"], [a.name for a in arms]) if doc.get("object") is not None else None
-    holding = controller.formulation in _schema.HOLDING
-    constrained = controller.formulation in _schema.CONSTRAINED
-    if obj is not None and not holding:
-        raise rd.fail("object", f"applies to controller.formulation {' or '.join(_schema.HOLDING)} only "
-                                f"(the arms holding it); this file uses {controller.formulation}")
+    # the law's attributes (mac.laws.protocol.Law), never its name: what it holds, what it reads
+    law = _laws.formulation(controller.formulation)
+    if obj is not None and not law.holds_object:
+        raise rd.fail("object", f"applies to controller.formulation {' or '.join(_formulations(holds_object=True))} "
+                                f"only (the arms holding it); this file uses {controller.formulation}")
     if obj is not None:
         cnode = doc["object"].get("constraint")
-        if cnode is not None and not constrained:
+        if cnode is not None and not law.on_surface:
             raise rd.fail("object.constraint", f"applies to controller.formulation "
-                          f"{' or '.join(_schema.CONSTRAINED)} only (the laws of an object on a surface); "
-                          f"this file uses {controller.formulation}")
-        if constrained:
+                          f"{' or '.join(_formulations(on_surface=True))} only (the laws of an object on a "
+                          f"surface); this file uses {controller.formulation}")
+        if law.on_surface:
             if cnode is None:
                 raise rd.fail("object.constraint", f"controller.formulation {controller.formulation} needs "
                               "the surface the object slides on: {surface, point, coordinates}")
@@ -107,42 +143,38 @@ def system_from_dict(doc: Any, path: Path) -> System:
             if obj.hinges:
                 raise rd.fail("object.grasps", "hinge grasps are not supported with a constraint "
                               "surface; expected rigid grasps")
-            options.setdefault("internal_wrench", "free")
-            _constrained_options(rd, options, _opt(doc.get("controller")) or {}, k_obj, controller.formulation)
-            controller = dataclasses.replace(controller, lq=None)
     if obj is not None and obj.hinges:
         arms = _hinge_arms(rd, arms, obj, task_node)
     _torque_limits(rd, options, arms)
-    if holding:
-        if obj is None:
-            raise rd.fail("object", f"controller.formulation {controller.formulation} needs an 'object' block")
-        _closed_chain_options(rd, options, arms, obj, task)
-        if constrained and mobility(arms, task.orientation == "planar") > (3 if task.orientation == "planar" else 6):
-            raise rd.fail("arms", f"controller.formulation {controller.formulation} needs a non-redundant "
-                          "chain (every arm exactly as many joints as the object has coordinates)")
-    if controller.formulation == "leader_follower":
-        _leader_follower_options(rd, options, arms, task, controller)
+    if law.holds_object and obj is None:
+        raise rd.fail("object", f"controller.formulation {controller.formulation} needs an 'object' block")
     # the formulation's typed options (every key was checked against the schema above); the
     # threshold's default depends on the real type, so it stays None (resolved when compiling,
     # also after a programmatic change of codegen.real), and writing the default is the same
     # description (and digest) as leaving it out
     if options.get("singular_threshold") == SINGULAR_THRESHOLD[codegen.real]:
         del options["singular_threshold"]
-    controller = dataclasses.replace(controller, options=_formulation(controller.formulation).options(**options))
+    # the law reads its own keys (controller.leader, controller.sliding, ...): mac.laws.<law>.keys
+    context = OptionsContext(arms=arms, object=obj, task=task, controller=controller,
+                             node=_opt(doc.get("controller")) or {})
+    typed = law.read_options(rd, options, context)  # it may replace context.controller
+    controller = dataclasses.replace(context.controller, options=typed)
     task = dataclasses.replace(task, force=_force_axes(rd, task_node.get("force"), [a.name for a in arms]))
     environment = _environment(rd, doc.get("environment"), arms)
     sensors = _sensors(rd, doc.get("sensors"), arms, arms_node, path.parent)
-    _check_contact(rd, task, environment, sensors, arms, controller)
+    context = dataclasses.replace(context, task=task, controller=controller, environment=environment,
+                                  sensors=sensors)
+    _check_contact(rd, task, environment, sensors, arms, controller, context)
     # contact keys enter the digest only where present: files without them keep theirs
     digest = _digest(name, gravity, arms, obj, task, controller, codegen,
                      *([environment, sensors] if environment or sensors else []))
     nq = sum(a.nq for a in arms)
     ny = {"zyx": 6, "none": 3, "planar": 3}[task.orientation]
     # a closed chain's object and a leader's outputs (the follower's target follows from them)
-    ny *= 1 if holding or controller.formulation == "leader_follower" else len(arms)
-    sim = (_simulation(rd, doc["simulate"], nq, ny, pairs=controller.formulation == "leader_follower")
+    ny *= 1 if law.holds_object or law.pairs else len(arms)
+    sim = (_simulation(rd, doc["simulate"], nq, ny, pairs=law.pairs)
            if doc.get("simulate") is not None else None)
-    if constrained:
+    if law.on_surface:
         if sim is None or sim.object_pose is None:
             raise rd.fail("simulate.object_pose", f"required by controller.formulation "
                           f"{controller.formulation}: the start pose on the surface, where the surface "
@@ -150,15 +182,18 @@ def system_from_dict(doc: Any, path: Path) -> System:
                           "expected simulate: {object_pose: [...]}")
         _check_surface_pose(rd, obj, sim.object_pose, sim)
     if sim is not None and sim.plant_object is not None and obj is None:
+        holding = _formulations(holds_object=True)
         raise rd.fail("simulate.plant.object", "expected no plant object: this system holds none "
-                      "(object, controller.formulation closed_chain, variable_structure or adaptive_sliding_mode)")
+                      f"(object, controller.formulation {', '.join(holding[:-1])} or {holding[-1]})")
     if sim is not None and sim.plant_object is not None:
         _check_plant_object(rd, obj, sim.plant_object)
+    # an actuator gain is simulated for the law of free, torque-driven, rigid arms without contact
     if sim is not None and sim.torque_scale != 1.0 and (
-            controller.formulation != "task_space" or controller.input != "torque" or environment
+            law.holds_object or law.pairs or controller.input != "torque" or environment
             or sensors or any(a.joint_stiffness is not None for a in arms)):
+        free = " or ".join(_formulations(holds_object=False, pairs=False))
         raise rd.fail("simulate.torque_scale", "expected 1 here: an actuator gain is simulated for "
-                      "torque-driven free arms (task_space, input torque, rigid joints, no "
+                      f"torque-driven free arms ({free}, input torque, rigid joints, no "
                       f"environment); got {_num(sim.torque_scale)}")
     return System(name=name, gravity=gravity, arms=tuple(arms), object=obj, task=task,
                   controller=controller, codegen=codegen, path=path, digest=digest, simulation=sim,

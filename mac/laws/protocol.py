@@ -21,6 +21,8 @@ import numpy as np
 from .options import LawOptions
 
 if TYPE_CHECKING:
+    from ..describe import OptionsContext
+    from ..describe.reader import _Reader
     from ..describe import Simulation, System
     from ..model import Model
     from .base import ControlLaw, DirectLaw
@@ -92,6 +94,53 @@ class Law:
 
     def __repr__(self) -> str:
         return f"<law {self.name}: {self.formulation}/{self.actuation}{' with contact' if self.contact else ''}>"
+
+    # -- describe --------------------------------------------------------------------------
+    def read_options(self, rd: "_Reader", extra: dict[str, Any], context: "OptionsContext") -> LawOptions:
+        """This law's typed options from the ``controller:`` keys describe leaves to it.
+
+        describe (:func:`mac.describe.system_from_dict`) calls it on the formulation's first law
+        (:func:`mac.laws.formulation`: every law of a formulation reads its keys alike) once the
+        arms (with the passive joints of hinge grasps), the object and
+        ``controller.torque_limits`` are read.  A law with keys of its own checks them and
+        fills them in `extra` (its package's ``keys`` module: loaded here, not with the
+        registry), then returns this default.
+
+        Parameters
+        ----------
+        rd : mac.describe.reader._Reader
+            The file's reader: ``rd.fail(key, expected)`` is the error to raise (naming the
+            file and the key path); ``rd.block``, ``rd.values`` read against the schema's keys.
+        extra : dict
+            The ``controller:`` keys other than formulation, input, poles and lq, checked
+            against the schema (that they apply to this formulation; booleans, numbers in
+            range), ``torque_limits`` resolved and a ``singular_threshold`` at its default
+            dropped.
+        context : mac.describe.OptionsContext
+            What is read so far: ``arms``, ``object`` (None without one), ``task``,
+            ``controller`` (the design keys; the hook may replace it, as the surface laws drop
+            its LQ loop) and ``node`` (the ``controller:`` block as written).
+
+        Returns
+        -------
+        LawOptions
+            ``self.options(**extra)``: its :attr:`options` type, the dataclass defaults for
+            what the file leaves out.
+
+        Raises
+        ------
+        DescribeError
+            ``rd.fail(key, expected)`` for a key this law refuses or a value out of its range.
+        """
+        return self.options(**extra)
+
+    def check_contact(self, rd: "_Reader", context: "OptionsContext") -> None:
+        """Refuse contact keys this law cannot use (raise ``rd.fail(key, expected)``).
+
+        describe calls it when the file has ``task.force``, ``environment`` or ``sensors`` and
+        the formulation has a law for contact (:attr:`contact`), before it checks them against
+        the arms; ``context`` then also holds ``environment``, ``sensors``, ``task.force`` and
+        the typed options (``context.controller.options``).  Default: nothing to refuse."""
 
     # -- compile ---------------------------------------------------------------------------
     def build(self, system: "System", model: "Model",

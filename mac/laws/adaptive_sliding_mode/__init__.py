@@ -11,5 +11,14 @@ class AdaptiveSlidingMode(VariableStructure):
     formulation = "adaptive_sliding_mode"
     summary = "the same by adaptive sliding mode with the regressor (003, eq. 35-43)"
 
+    def read_surface(self, rd, extra, context) -> None:
+        """``controller.sliding`` without the reaching law's boundary layer, then
+        ``controller.adaptation`` (003 eq. 40-41)."""
+        from ..variable_structure.keys import read_sliding
+        from .keys import read_adaptation, refuse_boundary_layer
+
+        read_sliding(self, rd, extra, context, check=refuse_boundary_layer)
+        read_adaptation(rd, extra)
+
 
 LAW = AdaptiveSlidingMode()

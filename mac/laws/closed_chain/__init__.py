@@ -32,5 +32,12 @@ class ClosedChain(Law):
             out = min(out, jacobian_ratio(model.jacobian(q, np.zeros_like(q), a.name)[0][rows]))
         return out
 
+    def read_options(self, rd, extra, context):
+        # the chain's mobility, controller.load_weights and internal_wrench, hinge grasps (.keys)
+        from .keys import read_chain
+
+        read_chain(self, rd, extra, context)
+        return super().read_options(rd, extra, context)
+
 
 LAW = ClosedChain()

@@ -26,6 +26,18 @@ class LeaderFollower(Law):
         la = [a.name for a in system.arms].index(system.controller.options.leader)
         return np.arange(la * k, (la + 1) * k), np.arange((1 - la) * k, (2 - la) * k)
 
+    def read_options(self, rd, extra, context):
+        # controller.leader, offset, coordinator (.keys)
+        from .keys import read_pair
+
+        read_pair(rd, extra, context)
+        return super().read_options(rd, extra, context)
+
+    def check_contact(self, rd, context) -> None:
+        from .keys import check_follower_contact  # force feedback at the follower's hand only
+
+        check_follower_contact(rd, context)
+
 
 LAW = LeaderFollower()
 LAW_CONTACT = type("LeaderFollowerContact", (LeaderFollower,), {"contact": True})()

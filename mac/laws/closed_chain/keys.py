@@ -1,55 +1,35 @@
-"""Temporary: the laws' option readers (moving to mac/laws/<law>/keys.py)."""
+"""The keys of ``formulation: closed_chain`` (``controller.load_weights``,
+``controller.internal_wrench``), the chain's mobility and its hinge grasps, read for
+:class:`~mac.laws.closed_chain.ClosedChain` (and the laws that hold an object like it) when a
+file is described.
+
+Loaded by the spec's hook when a file is read, not when the registry is imported (the spec
+stays light); describe is loaded by then.
+"""
 from __future__ import annotations
 
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
 
-from .. import schema as _schema
-from .text import _num, _opt, _show
-from .data import Arm, Controller, GraspedObject, Task
-from .reader import _Reader
-from .objects import hinge_wrench_basis, mobility
-from .controller import _lq_block
+from ... import schema as _schema
+from ...describe.objects import hinge_wrench_basis, mobility
+from ...describe.text import _num, _opt
+
+if TYPE_CHECKING:
+    from ...describe.data import Arm, GraspedObject
+    from ...describe.reader import _Reader
+    from ...describe.system import OptionsContext
+    from ..protocol import Law
+
+__all__ = ["read_chain"]
 
 
-def _leader_follower_options(rd: _Reader, extra: dict[str, Any], arms: list[Arm], task: Task,
-                             controller: Controller) -> None:
-    """Two arms, the leader named by ``controller.leader``; the offset d (one entry per output
-    of one arm) and the coordinator's weights (001, eq. 28-31)."""
-    S = _schema.key
-    if len(arms) != 2:
-        raise rd.fail("arms", f"controller.formulation leader_follower needs exactly two arms (a leader "
-                      f"and a follower); got {len(arms)}")
-    names = [a.name for a in arms]
-    if extra.get("leader") is None:
-        raise rd.fail("controller.leader", f"leader_follower needs the leader arm's name (one of "
-                      f"{', '.join(names)})")
-    lead = extra["leader"]
-    if not isinstance(lead, str) or lead not in names:
-        raise rd.fail("controller.leader", f"expected one of the arms ({', '.join(names)}); got {_show(lead)}")
-    extra["leader"] = lead
-    k = {"zyx": 6, "none": 3, "planar": 3}[task.orientation]
-    off = extra.get("offset")
-    extra["offset"] = np.zeros(k) if off is None else rd.values(off, "controller.offset", S("controller.offset"), (k,))
-    co: Any = {"q": S("controller.coordinator.q").default, "r": S("controller.coordinator.r").default,
-               "horizon": None}
-    if "coordinator" in extra and extra["coordinator"] is None:
-        co = None
-    elif "coordinator" in extra:
-        if extra["coordinator"] is False:
-            raise rd.fail("controller.coordinator", "expected a mapping {q, r, horizon}; write "
-                          "'coordinator: null' to switch the coordinator off")
-        co = _lq_block(rd, extra["coordinator"], "controller.coordinator")
-    extra["coordinator"] = co
-    if controller.input != "torque" or any(a.joint_stiffness is not None for a in arms):
-        raise rd.fail("controller.formulation", "leader_follower drives rigid arms by joint torques "
-                      "(input: torque, no joint_stiffness)")
-
-
-def _closed_chain_options(rd: _Reader, extra: dict[str, Any], arms: list[Arm], obj: GraspedObject,
-                          task: Task) -> None:
-    """Check the chain's mobility against the outputs; read load weights and internal wrench."""
+def read_chain(law: "Law", rd: "_Reader", extra: dict[str, Any], context: "OptionsContext") -> None:
+    """Check the chain's mobility against the outputs; read load weights and internal wrench;
+    an object on a surface (`law` :attr:`~mac.laws.protocol.Law.on_surface`) needs a
+    non-redundant chain."""
+    arms, obj, task = context.arms, context.object, context.task
     ny = {"zyx": 6, "none": 3, "planar": 3}[task.orientation]
     mob = mobility(arms, task.orientation == "planar")
     if task.orientation == "none" or mob < ny:
@@ -116,9 +96,12 @@ def _closed_chain_options(rd: _Reader, extra: dict[str, Any], arms: list[Arm], o
             raise rd.fail("controller.internal_wrench", "'free' (002 eq. 37) cannot keep a hinge's torque "
                           "at zero; expected a mapping of internal wrenches with hinge grasps")
         _check_hinges(rd, arms, obj, extra)
+    if law.on_surface and mob > ny:
+        raise rd.fail("arms", f"controller.formulation {law.formulation} needs a non-redundant "
+                      "chain (every arm exactly as many joints as the object has coordinates)")
 
 
-def _check_hinges(rd: _Reader, arms: list[Arm], obj: GraspedObject, extra: dict[str, Any]) -> None:
+def _check_hinges(rd: "_Reader", arms: "list[Arm]", obj: "GraspedObject", extra: dict[str, Any]) -> None:
     """The object stays controllable (the grasps' transmitted wrenches span every object
     wrench) and a commanded internal wrench has no moment about a hinge's axis."""
     cols = []
@@ -146,49 +129,3 @@ def _check_hinges(rd: _Reader, arms: list[Arm], obj: GraspedObject, extra: dict[
                                   f"expected no moment about the hinge axis {np.round(u, 6).tolist()} "
                                   f"(object frame) of arm '{a.name}''s grasp, which transmits none; "
                                   f"got {float(f[3:] @ u):.6g} N m")
-
-
-#: The thinnest boundary layer of the sliding laws (controller.sliding.boundary,
-#: controller.adaptation.boundary).
-MIN_BOUNDARY = 1e-9
-
-
-def _constrained_options(rd: _Reader, extra: dict[str, Any], controller_node: Mapping, ny: int,
-                         form: str) -> None:
-    """The sliding laws' gains (002 eq. 22-25, 003 eq. 38-42) with 002's defaults, and 003's
-    adaptation; pole placement and the LQ loop are not theirs."""
-    S = _schema.key
-    for key in ("poles", "lq"):
-        if controller_node.get(key) is not None:
-            raise rd.fail(f"controller.{key}", f"not used by controller.formulation {form} (its gains are "
-                          "controller.sliding); remove the key")
-    node = rd.block(_opt(extra.get("sliding")), "controller.sliding", S("controller.sliding"))
-    defaults = {"lambda": [20.0] * (ny - 1) + [0.01], "R": [1000.0] * (ny - 1) + [3000.0]}
-    if form == "adaptive_sliding_mode":
-        for key in ("epsilon", "boundary", "bounds"):
-            if key in node:
-                raise rd.fail(f"controller.sliding.{key}", "applies to controller.formulation "
-                              "variable_structure only (the adaptive law's boundary layer is "
-                              "controller.adaptation.boundary); remove the key")
-    sliding = {}
-    for key in ("lambda", "R", "epsilon", "boundary", "bounds"):
-        ks = S(f"controller.sliding.{key}")
-        v = node.get(key, defaults.get(key, ks.default))
-        if isinstance(v, (int, float, str)) and not isinstance(v, bool):
-            v = [v] * ny
-        sliding[key] = rd.values(v, f"controller.sliding.{key}", ks, (ny,))
-        if key == "boundary" and np.any(sliding[key] < MIN_BOUNDARY):
-            i = int(np.argmax(sliding[key] < MIN_BOUNDARY))
-            raise rd.fail(f"controller.sliding.boundary" + (f"[{i}]" if isinstance(node.get(key), list) else ""),
-                          f"expected a boundary layer of at least {_num(MIN_BOUNDARY)} (the reaching law's "
-                          f"gain (epsilon + bounds) / boundary must be a number); got {_num(float(sliding[key][i]))}")
-    extra["sliding"] = sliding
-    if form == "adaptive_sliding_mode":
-        an = rd.block(_opt(extra.get("adaptation")), "controller.adaptation", S("controller.adaptation"))
-        extra["adaptation"] = {key: rd.value(S(f"controller.adaptation.{key}").get(an),
-                                             f"controller.adaptation.{key}", S(f"controller.adaptation.{key}"))
-                               for key in ("gamma", "bounds", "boundary", "force_integral")}
-        if extra["adaptation"]["boundary"] < MIN_BOUNDARY:
-            raise rd.fail("controller.adaptation.boundary", f"expected a boundary layer of at least "
-                          f"{_num(MIN_BOUNDARY)} (1 / boundary must be a number); got "
-                          f"{_num(extra['adaptation']['boundary'])}")

@@ -1,0 +1,73 @@
+"""The keys of ``formulation: leader_follower`` (``controller.leader``, ``offset``,
+``coordinator``: 001, eq. 28-31) and where its contact keys may be, read for
+:class:`~mac.laws.leader_follower.LeaderFollower` when a file is described.
+
+Loaded by the spec's hooks when a file is read, not when the registry is imported (the spec
+stays light); describe is loaded by then.
+"""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ... import schema as _schema
+from ...describe.controller import _lq_block
+from ...describe.text import _show
+
+if TYPE_CHECKING:
+    from ...describe.reader import _Reader
+    from ...describe.system import OptionsContext
+
+__all__ = ["check_follower_contact", "read_pair"]
+
+
+def read_pair(rd: "_Reader", extra: dict[str, Any], context: "OptionsContext") -> None:
+    """Two arms, the leader named by ``controller.leader``; the offset d (one entry per output
+    of one arm) and the coordinator's weights (001, eq. 28-31)."""
+    S = _schema.key
+    arms, task, controller = context.arms, context.task, context.controller
+    if len(arms) != 2:
+        raise rd.fail("arms", f"controller.formulation leader_follower needs exactly two arms (a leader "
+                      f"and a follower); got {len(arms)}")
+    names = [a.name for a in arms]
+    if extra.get("leader") is None:
+        raise rd.fail("controller.leader", f"leader_follower needs the leader arm's name (one of "
+                      f"{', '.join(names)})")
+    lead = extra["leader"]
+    if not isinstance(lead, str) or lead not in names:
+        raise rd.fail("controller.leader", f"expected one of the arms ({', '.join(names)}); got {_show(lead)}")
+    extra["leader"] = lead
+    k = {"zyx": 6, "none": 3, "planar": 3}[task.orientation]
+    off = extra.get("offset")
+    extra["offset"] = np.zeros(k) if off is None else rd.values(off, "controller.offset", S("controller.offset"), (k,))
+    co: Any = {"q": S("controller.coordinator.q").default, "r": S("controller.coordinator.r").default,
+               "horizon": None}
+    if "coordinator" in extra and extra["coordinator"] is None:
+        co = None
+    elif "coordinator" in extra:
+        if extra["coordinator"] is False:
+            raise rd.fail("controller.coordinator", "expected a mapping {q, r, horizon}; write "
+                          "'coordinator: null' to switch the coordinator off")
+        co = _lq_block(rd, extra["coordinator"], "controller.coordinator")
+    extra["coordinator"] = co
+    if controller.input != "torque" or any(a.joint_stiffness is not None for a in arms):
+        raise rd.fail("controller.formulation", "leader_follower drives rigid arms by joint torques "
+                      "(input: torque, no joint_stiffness)")
+
+
+def check_follower_contact(rd: "_Reader", context: "OptionsContext") -> None:
+    """Force outputs, planes and sensors on the follower only."""
+    task, env, sensors = context.task, context.environment, context.sensors
+    # 001 Fig. 3 loop 2: force feedback at the follower's hand; the leader's outputs are
+    # the references' and the follower's targets, poses only
+    lead = context.controller.options.leader
+    for i, (arm, _) in enumerate(task.force):
+        if arm == lead:
+            raise rd.fail(f"task.force.{arm}", "expected force outputs on the follower only: "
+                          "the leader's outputs are poses, which the follower's track (001 Fig. 3 loop 2)")
+    for key, items in (("environment", env), ("sensors", sensors)):
+        for i, e in enumerate(items):
+            if e.arm == lead:
+                raise rd.fail(f"{key}[{i}].arm", "expected the follower: with leader_follower the "
+                              "force feedback is at the follower's hand (001 Fig. 3 loop 2)")
