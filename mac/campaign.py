@@ -543,7 +543,7 @@ class CampaignResult:
         when given."""
         text = json.dumps(_finite(self.to_dict()), indent=1, allow_nan=False)
         if path is not None:
-            from .report import write_atomic
+            from .files import write_atomic
 
             write_atomic(Path(path), text)
         return text

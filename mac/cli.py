@@ -142,7 +142,7 @@ def _simulate(args: argparse.Namespace) -> int:
     from .compiler import compile_stages
     from .build import Controller
     from .harness.paper import is_paper_system, table_lines
-    from .harness.simulate import report, run_scenario, status_summary
+    from .harness.simulate import check_contact_stiffness, report, run_scenario, status_summary
     import numpy as np
 
     from .describe import DescribeError, check_perturbation, check_rate, load_system
@@ -181,7 +181,7 @@ def _simulate(args: argparse.Namespace) -> int:
         sim = dataclasses.replace(sim, rate=rate)
         system = dataclasses.replace(system, simulation=sim)
     law.check_simulation(system, sim, fail)
-    _check_contact_stiffness(system, sim, file)
+    check_contact_stiffness(system, sim, lambda key, why: DescribeError(file, key, why))
     if choice is not None:
         print(dataclasses.replace(choice, simulation=sim).describe(system))
     mode = "continuous control" if sim.rate is None else f"{sim.rate:g} Hz"
@@ -326,28 +326,6 @@ def _check_plot_path(file: str, plot: str) -> None:
                    + ("a folder" if p.is_dir() else "not writable"))
 
 
-#: RK4's stability limit on the imaginary axis, omega dt < 2.83: a contact spring k on a mass m
-#: integrated with step dt diverges once k dt^2 / m > 8.
-RK4_SPRING_LIMIT = 8.0
-
-
-def _check_contact_stiffness(system, sim, file) -> None:
-    """Refuse (at ``environment[i].stiffness``) a contact the plant's RK4 step cannot integrate:
-    k dt^2 / m above :data:`RK4_SPRING_LIMIT` with m the whole arm's mass (the most the contact
-    can move; the tip's effective mass is less, so this is the mildest test)."""
-    from .describe import DescribeError
-
-    masses = {a.name: sum(float(j.mass) for j in a.joints) for a in system.arms}
-    for i, e in enumerate(system.environment):
-        m = masses.get(e.arm, 0.0)
-        if m > 0 and e.stiffness * sim.dt ** 2 / m > RK4_SPRING_LIMIT:
-            raise DescribeError(file, f"environment[{i}].stiffness", "expected a contact the simulation's "
-                                f"RK4 step can integrate, k <= {RK4_SPRING_LIMIT:g} m / dt^2 = "
-                                f"{RK4_SPRING_LIMIT * m / sim.dt ** 2:.3g} N/m (m = {m:.3g} kg, the mass of "
-                                f"arm '{e.arm}'; dt = simulate.dt = {sim.dt:g} s); got {e.stiffness:g} N/m "
-                                "(or a smaller simulate.dt)")
-
-
 def _campaign(args: argparse.Namespace) -> int:
     """``mac campaign``: a robustness campaign (:mod:`mac.campaign`), or one sample again."""
     import json
@@ -360,7 +338,7 @@ def _campaign(args: argparse.Namespace) -> int:
     if args.rerun is None and args.samples is None:
         raise fail("--samples", "expected the number of samples (or --rerun INDEX)")
     if args.out is not None:  # before the campaign: a path that cannot be written fails now
-        from .report import check_output_file
+        from .files import check_output_file
 
         out_path = check_output_file(args.out, lambda m: fail("--out", m))
     try:
@@ -382,7 +360,7 @@ def _campaign(args: argparse.Namespace) -> int:
                 {k: {kk: [round(x, 6) for x in __import__('numpy').ravel(vv)] for kk, vv in v.items()}
                  for k, v in r.errors.items()}))
             if args.out:
-                from .report import write_atomic
+                from .files import write_atomic
 
                 write_atomic(out_path, json.dumps(r.to_dict(), indent=1))
                 print(f"wrote {args.out}")

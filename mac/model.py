@@ -29,6 +29,7 @@ import casadi as ca
 import numpy as np
 
 from .describe import Arm, Joint, System
+from .schema import FORCE_AXES
 
 __all__ = ["ArmModel", "ClosedChainModel", "ConstrainedModel", "Model", "build_model", "chain_coriolis",
            "chain_gravity", "closed_chain_model",
@@ -362,10 +363,11 @@ def output_layout(system: System) -> tuple[np.ndarray, np.ndarray]:
 
 
 def force_layout(system: System) -> np.ndarray:
-    """Indices in y of the force outputs (``task.force``), one per arm; empty without."""
-    from .laws.hybrid.law import force_rows
-
-    return np.array(force_rows(system), dtype=int)
+    """Indices in y of the force outputs (``task.force``): at most one per arm, in arm order;
+    empty without."""
+    per = {"zyx": 6, "none": 3, "planar": 3}[system.task.orientation]
+    return np.array([i * per + FORCE_AXES.index(ax) for i, a in enumerate(system.arms)
+                     if (ax := system.task.force_axis(a.name)) is not None], dtype=int)
 
 
 # ----------------------------------------------------------------------------- models

@@ -40,7 +40,6 @@ Sections (:data:`SECTIONS`, in order; each has an ``<h2 id=KEY>``):
 from __future__ import annotations
 
 import base64
-import contextlib
 import dataclasses
 import datetime
 import html
@@ -55,6 +54,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping, Sequence
 
 from .errors import DescribeError
+from .files import check_output_file, write_atomic
 from .laws import law_of
 
 if TYPE_CHECKING:
@@ -125,41 +125,6 @@ def check_output_path(out: str | os.PathLike, file: str = "<memory>") -> Path:
     if Path(out).suffix.lower() not in (".html", ".htm"):
         raise fail(f"expected a file name ending in .html; got '{out}'")
     return check_output_file(out, fail)
-
-
-def check_output_file(out: str | os.PathLike, fail) -> Path:
-    """`out` as a file :func:`write_atomic` can write (its symbolic links followed), checked
-    before any work: an existing, writable folder where a probe file can be created, written
-    and removed (/proc and read-only mounts fail here, not after a campaign), and not a
-    folder, a device, a FIFO or a read-only file.  `fail(message)` returns the exception."""
-    p = Path(out)
-    try:
-        p = p.resolve() if p.is_symlink() else p
-        folder = p.parent
-        if not folder.is_dir():
-            raise fail(f"expected a path in an existing folder; '{folder}' is not one")
-        if p.is_dir():
-            raise fail(f"expected a file; '{out}' is a folder")
-        if p.exists() and not p.is_file():
-            raise fail(f"expected a regular file (written by a rename beside it); '{out}' is a "
-                       "device, a FIFO or a socket")
-        if p.exists() and not os.access(p, os.W_OK):
-            raise fail(f"expected a writable file; '{out}' is not writable")
-        fd, probe = tempfile.mkstemp(dir=folder, prefix=f".{p.name}.", suffix=".probe")
-    except OSError as exc:
-        raise fail(f"expected a path in a writable folder; cannot create a file in '{Path(out).parent}': "
-                   f"{exc.strerror or exc}") from None
-    try:
-        os.write(fd, b"mac")
-        os.fsync(fd)
-    except OSError as exc:
-        raise fail(f"expected a path in a writable folder; writing a file in '{p.parent}' failed: "
-                   f"{exc.strerror or exc}") from None
-    finally:
-        os.close(fd)
-        with contextlib.suppress(OSError):
-            os.unlink(probe)
-    return p
 
 
 def _read_campaign_json(path: str | os.PathLike, file: str) -> Any:
@@ -402,23 +367,6 @@ def _page(system, keys, body, ctx: _Context, timings, total) -> str:
               "embedded PNG figures, no script, no external resource).</p></body></html>\n")
 
 
-def write_atomic(out: Path, text: str) -> None:
-    """Write `text` to a temporary file beside `out`, then rename it into place (a reader sees
-    the old file or the whole new one; a failed write leaves no partial file)."""
-    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)
-        os.replace(tmp, out)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-
-
 # ----------------------------------------------------------------------------- 1. system
 
 def _system_section(ctx: _Context) -> str:
@@ -567,9 +515,9 @@ def _sim_system(ctx: _Context):
         note = choice.describe(s)
     sim = s.simulation
     law_of(s).check_simulation(s, sim, lambda key, why: DescribeError(file, key, why))
-    from .cli import _check_contact_stiffness  # what mac simulate refuses, the report's run too
+    from .harness.simulate import check_contact_stiffness  # what mac simulate refuses, the report's run too
 
-    _check_contact_stiffness(s, sim, file)
+    check_contact_stiffness(s, sim, lambda key, why: DescribeError(file, key, why))
     return s, note
 
 

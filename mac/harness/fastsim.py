@@ -50,7 +50,7 @@ from ..emit import CSRC
 from ..laws import law_of
 from ..model import output_layout
 from .plants import ClosedChainPlant, FlexibleClosedChainPlant, FlexiblePlant, MotorPlant, Plant, make_plant
-from .simulate import SimResult, leader_rows, output_names, simulate, tick_schedule, wrap_angles
+from .loop import SimResult, leader_rows, output_names, simulate, tick_schedule, wrap_angles
 
 _CHAINS = (ClosedChainPlant, FlexibleClosedChainPlant)
 

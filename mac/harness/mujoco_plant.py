@@ -27,7 +27,7 @@ from scipy.spatial.transform import Rotation
 from ..describe import System
 from ..model import force_layout, output_layout
 from ..schema import FORCE_AXES
-from .simulate import SimResult, output_names, tick_schedule, wrap_angles
+from .loop import SimResult, output_names, tick_schedule, wrap_angles
 
 __all__ = ["MujocoPlant", "simulate_mujoco", "IMPEDANCE", "SPHERE"]
 

@@ -34,15 +34,7 @@ from ...schema import FORCE_AXES
 from ..base import ControlLaw, sample_states
 from ..task_space.law import input_map
 
-__all__ = ["build", "contact_geometry", "force_rows", "model_wrench", "sensor_offset", "surface"]
-
-
-def force_rows(system: System) -> list[int]:
-    """Indices in y of every force output (at most one per arm, in arm order; empty without
-    ``task.force``)."""
-    per = {"zyx": 6, "none": 3, "planar": 3}[system.task.orientation]
-    return [i * per + FORCE_AXES.index(ax) for i, a in enumerate(system.arms)
-            if (ax := system.task.force_axis(a.name)) is not None]
+__all__ = ["build", "contact_geometry", "model_wrench", "sensor_offset", "surface"]
 
 
 def sensor_offset(system: System, arm: str) -> np.ndarray:
