@@ -8,7 +8,9 @@ committed as ``schema/mac-system.schema.json`` for editors).  tests/test_schema.
 the three agree with the validator.
 
 This module imports nothing heavy (no NumPy, SymPy or CasADi): ``mac schema`` and
-``mac explain`` stay as fast as ``mac --help``.
+``mac explain`` stay as fast as ``mac --help``.  The formulations and which keys belong to
+which are the law registry's (:data:`mac.laws.REGISTRY`, its light specs: the laws' attributes
+holds_object, on_surface, pairs), which imports nothing of this module.
 """
 from __future__ import annotations
 
@@ -21,6 +23,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from collections.abc import Mapping
 from typing import Any, Iterator
+
+from . import laws as _laws
+from .laws.options import NULL_DAMPING  # controller.null_damping's default, beside the options that use it
 
 __all__ = ["Key", "Range", "NO_DEFAULT", "ROOT", "key", "keys", "explain", "text", "markdown",
            "json_schema", "json_text", "normalize_path", "builtin_tables", "builtin_motor_tables",
@@ -49,16 +54,24 @@ LQ_R = (1e-10, 1e10)
 LQ_RATIO_MAX = 1e12       # q / r: LQ gains up to about sqrt(q / r) = 1e6
 HORIZON = (1e-3, 1e4)     # s
 MAX_ARMS = 16
-#: every controller.formulation, in the order the docs list them
-FORMULATIONS = ("task_space", "closed_chain", "leader_follower", "variable_structure", "adaptive_sliding_mode")
+#: every controller.formulation, in the order of the law registry (the order the docs list them)
+FORMULATIONS = _laws.formulations()
+
+
+def _formulations(**attributes: bool) -> tuple[str, ...]:
+    """The formulations whose laws have `attributes` (:class:`mac.laws.protocol.Law`), in order."""
+    return tuple(f for f in FORMULATIONS
+                 if all(getattr(_laws.formulation(f), k) == v for k, v in attributes.items()))
+
+
 #: the (leader, follower) parameter errors of Table 2 of 001, simulate.table's default there
 TABLE2_COLUMNS = ((0.0, 0.0), (0.1, 0.1), (-0.1, 0.1), (-0.2, 0.2), (0.3, 0.3))
 #: the formulations of free arms (each arm's tip its own outputs)
-_ARMS_FREE = ("task_space", "leader_follower")
+_ARMS_FREE = _formulations(holds_object=False)
 #: the formulations of a constrained object: sliding on a surface (002, 003)
-CONSTRAINED = ("variable_structure", "adaptive_sliding_mode")
+CONSTRAINED = _formulations(on_surface=True)
 #: the formulations of arms holding one object
-HOLDING = ("closed_chain",) + CONSTRAINED
+HOLDING = _formulations(holds_object=True)
 MAX_JOINTS = 64           # per arm
 MAX_STEPS = 10_000_000    # simulate.duration / simulate.dt
 PERTURBATION = (-1.0, 10.0)  # plant parameters x (1 + p): p > -1 keeps masses positive
@@ -68,7 +81,6 @@ MAX_NAME_LENGTH = 40
 """Longest system or arm name: ``<name>_control.h`` and ``_mac_<name>_<hash>.so`` stay short."""
 MAX_EXPRESSION = 500      # characters of a constant expression
 SINGULAR_THRESHOLD = {"double": 1e-6, "float": 1e-3}  # controller.singular_threshold by codegen.real
-NULL_DAMPING = 10.0       # 1/s, controller.null_damping
 
 
 class _NoDefault:
@@ -517,6 +529,17 @@ def _per_output(k: Key, motion: float, force: float) -> Key:
     return dataclasses.replace(k, default=(motion, force), default_text=(
         f"{_num(motion)} per motion coordinate, {_num(force)} for f_n (002 sec. 4)"))
 
+def _lq_defaults(k: Key) -> Key:
+    """An LQ loop's block whose default is its weights' defaults (q_rate, which defaults to q,
+    left out): ``{q: 100, r: 0.01, horizon: null}``."""
+    kids = [c for c in k.children if c.default is not NO_DEFAULT]
+    return dataclasses.replace(k, default_text="{" + ", ".join(f"{c.name}: {_yaml(c.default)}" for c in kids) + "}")
+
+
+#: simulate.table's default (relative parameter errors)
+_TABLE = [0.0, -0.05, 0.05, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3]
+
+
 def _lq_keys(on: str, horizon: str, example_horizon: float) -> tuple[Key, ...]:
     """The weights of an LQ loop on the error columns `on` (controller.lq, the coordinator)."""
     return (
@@ -664,16 +687,16 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                     default=1.0, example=0.9),
                 Key("omega_n", "number", "Natural frequency.", unit="rad/s",
                     range=Range(*OMEGA_N), default=10.0, example=20))),
-        Key("lq", "mapping", "The LQ error-correcting loop (q / r <= 1e12); null switches it "
-            "off.", nullable=True, default_text="{q: 100, r: 0.01, horizon: null}",
-            children=_lq_keys("[e, e']", "Finite horizon of the Riccati table", 2.0)),
+        _lq_defaults(Key("lq", "mapping", "The LQ error-correcting loop (q / r <= 1e12); null switches "
+                         "it off.", nullable=True,
+                         children=_lq_keys("[e, e']", "Finite horizon of the Riccati table", 2.0))),
         Key("load_weights", "numbers", "Weights of the load distribution among the joints "
             "(minimum weighted effort), within a factor 1e12 of each other.", sizes=("nq",),
             range=_WEIGHT, default=1.0, scalar=True, applies_to=HOLDING, example=2.0),
         Key("internal_wrench", "mapping", "The internal wrench each arm applies to the object "
             "(f, m at its grasp, object frame; the wrenches must sum to zero), or free (the "
             "minimum weighted-energy distribution).", also=("free",), nullable=True,
-            default_text="zeros (variable_structure, adaptive_sliding_mode: free)", applies_to=HOLDING,
+            default_text=f"zeros ({', '.join(CONSTRAINED)}: free)", applies_to=HOLDING,
             example="free",
             values=Key("<arm>", "numbers", "The arm's wrench [fx, fy, fz, mx, my, mz].",
                        unit="N, N m", sizes=(6,), range=Range(hi=MAX_FORCE),
@@ -743,7 +766,7 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
         Key("null_damping", "number", "A redundant arm's null-space damping: H = "
             "-null_damping qd; in a redundant closed chain (arms with more joints than object "
             "coordinates) each such arm's self-motion is damped alike.", unit="1/s",
-            range=Range(0, 1e6), default_text=_num(NULL_DAMPING), example=5.0),
+            range=Range(0, 1e6), default=NULL_DAMPING, example=5.0),
         Key("leader", "identifier", "The leader arm: it tracks the references; the other arm "
             "(the follower) tracks the leader's measured output plus the offset; required there.",
             applies_to="leader_follower", example="left"),
@@ -751,11 +774,11 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             "the output's coordinates: e_rel = y_follower - y_leader - d (001, eq. 28).",
             unit="m, rad", sizes=("ny",), range=_LENGTH, message_unit="",
             default_text="zeros", applies_to="leader_follower", example=[2, 0, 0]),
-        Key("coordinator", "mapping", "The optimal coordinator on the relative error (001, "
-            "eq. 29-31): an LQ loop dv = -R^-1 b' P(t) [e_rel, e_rel'] per channel; null: the "
-            "follower's PD alone.", nullable=True, default_text="{q: 100, r: 0.01, horizon: null}",
-            applies_to="leader_follower",
-            children=_lq_keys("[e_rel, e_rel']", "Finite horizon of the Riccati table (P(T) = 0)", 6.0)),
+        _lq_defaults(Key("coordinator", "mapping", "The optimal coordinator on the relative error "
+                         "(001, eq. 29-31): an LQ loop dv = -R^-1 b' P(t) [e_rel, e_rel'] per channel; "
+                         "null: the follower's PD alone.", nullable=True, applies_to="leader_follower",
+                         children=_lq_keys("[e_rel, e_rel']", "Finite horizon of the Riccati table "
+                                           "(P(T) = 0)", 6.0))),
     )),
     Key("codegen", "mapping", "Code generation.", nullable=True, children=(
         Key("real", "choice", "The C real type of the controller.", choices=("double", "float"),
@@ -813,9 +836,9 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             Key("table", "list", "The parameter errors of mac simulate --table, each in "
                 f"{Range(*PERTURBATION, lo_open=True).text()}; with leader_follower a column is "
                 "[leader, follower] (a number p: [p, p]).", count=(0, MAX_TABLE),
-                default=[0.0, -0.05, 0.05, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3],
-                default_text="[0, -0.05, 0.05, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3]; leader_follower: "
-                             "[[0, 0], [0.1, 0.1], [-0.1, 0.1], [-0.2, 0.2], [0.3, 0.3]] (Table 2 of 001)",
+                default=_TABLE,
+                default_text=f"{_yaml(_TABLE)}; {', '.join(_formulations(pairs=True))}: "
+                             f"{_yaml(TABLE2_COLUMNS)} (Table 2 of 001)",
                 example=[0, 0.1],
                 items=Key("[]", "numbers", "A relative parameter error, or [leader, follower].",
                           sizes=(2,), scalar=True, range=Range(*PERTURBATION, lo_open=True))),

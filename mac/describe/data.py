@@ -370,7 +370,7 @@ class Simulation:
     move: np.ndarray | None = None
     move_time: tuple[float, float] = tuple(_schema.key("simulate.move_time").default)
     perturbation: float = _schema.key("simulate.perturbation").default
-    table: tuple = tuple(_schema.key("simulate.table").default)  # floats; leader_follower: (a, b) pairs
+    table: tuple = tuple(_schema.key("simulate.table").default)  # floats; two arms compared (pairs): (a, b)
     object_pose: np.ndarray | None = None
     window: tuple[float, float] | None = None
     torque_scale: float = _schema.key("simulate.torque_scale").default

@@ -1,18 +1,30 @@
 """The typed options of every formulation (``controller:`` keys other than ``formulation``,
-``poles`` and ``lq``), validated and filled in by :mod:`mac.describe`.
+``poles`` and ``lq``), validated and filled in by :mod:`mac.describe` and the laws' ``keys``
+modules.
 
-Kept apart from the law modules so that describe can build them without loading CasADi.
+Kept apart from the law modules so that describe can build them without loading CasADi; like
+the laws' specs it imports neither NumPy nor :mod:`mac.schema` (the schema reads the law
+registry for its formulations: ``mac schema`` stays light, and no import circle).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Mapping
+from typing import TYPE_CHECKING, Mapping
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
-from ..schema import NULL_DAMPING
+__all__ = ["ClosedChainOptions", "ConstrainedOptions", "LawOptions", "LeaderFollowerOptions", "NULL_DAMPING",
+           "TaskSpaceOptions"]
 
-__all__ = ["ClosedChainOptions", "ConstrainedOptions", "LawOptions", "LeaderFollowerOptions", "TaskSpaceOptions"]
+NULL_DAMPING = 10.0
+"""The default of ``controller.null_damping``, 1/s (the schema's key takes it from here)."""
+
+
+def _no_offset() -> "np.ndarray":
+    import numpy as np  # when a leader/follower option is built, not at import
+
+    return np.zeros(0)
 
 
 @dataclass(frozen=True)
@@ -90,7 +102,7 @@ class LeaderFollowerOptions(TaskSpaceOptions):
         None: the follower's PD alone.
     """
     leader: str = ""
-    offset: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    offset: np.ndarray = field(default_factory=_no_offset)
     coordinator: Mapping | None = None
 
 

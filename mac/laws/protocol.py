@@ -16,11 +16,11 @@ import importlib
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable
 
-import numpy as np
-
 from .options import LawOptions
 
 if TYPE_CHECKING:
+    import numpy as np
+
     from ..describe import OptionsContext
     from ..describe.reader import _Reader
     from ..describe import Simulation, System
@@ -46,6 +46,8 @@ POSE_NAMES = {"zyx": ("x", "y", "z", "yaw", "pitch", "roll"), "none": ("x", "y",
 
 def jacobian_ratio(J: np.ndarray) -> float:
     """sigma_min / sigma_max of J (0 when J is not finite or zero)."""
+    import numpy as np  # not at import: mac.schema reads the registry (mac schema stays light)
+
     if not np.all(np.isfinite(J)):
         return 0.0
     sv = np.linalg.svd(J, compute_uv=False)
@@ -159,6 +161,8 @@ class Law:
         if sim.object_pose is None:
             raise fail("simulate.object_pose", "missing: a closed-chain simulation starts from the "
                        "object's pose (q0 is the guess of the closure IK)")
+        import numpy as np
+
         if np.any(np.asarray(sim.qd0) != 0):
             raise fail("simulate.qd0", "expected zeros: the closed-chain plant starts at rest")
 
@@ -174,6 +178,8 @@ class Law:
 
     def internal_command(self, system: "System") -> np.ndarray:
         """The commanded values of :meth:`internal_outputs` (k,)."""
+        import numpy as np
+
         return np.zeros(self.internal_outputs(system))
 
     def output_names(self, system: "System") -> list[str]:
@@ -187,6 +193,8 @@ class Law:
     def conditioning(self, system: "System", model: "Model", q: np.ndarray) -> float:
         """sigma_min / sigma_max of the output Jacobian at `q` (the start search's measure: 0
         at a singularity or where the output map is not finite)."""
+        import numpy as np
+
         return jacobian_ratio(model.output_jacobian(np.asarray(q, dtype=float)))
 
     def default_run_refusal(self, system: "System") -> str | None:

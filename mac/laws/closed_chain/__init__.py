@@ -2,8 +2,6 @@
 output (000, eq. 3-12; 001, eq. 32-34; 002, eq. 7-8 and 36-37); the feedback is in :mod:`.law`."""
 from __future__ import annotations
 
-import numpy as np
-
 from ..options import ClosedChainOptions
 from ..protocol import POSE_NAMES, Law, jacobian_ratio
 
@@ -25,6 +23,8 @@ class ClosedChain(Law):
     def conditioning(self, system, model, q) -> float:
         # the output map reads the object through arm 0: the least of that ratio over arm 0's
         # columns and of every other arm's tip Jacobian (the blocks the controller factors)
+        import numpy as np  # not at import (mac.laws.protocol)
+
         q = np.asarray(q, dtype=float)
         rows = [0, 1, 5] if system.task.orientation == "planar" else list(range(6))
         out = jacobian_ratio(model.output_jacobian(q)[:, model.arm_slice(system.arms[0].name)])

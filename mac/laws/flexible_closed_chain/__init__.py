@@ -2,9 +2,12 @@
 one object (004), no force sensors; the feedback is in :mod:`.law`."""
 from __future__ import annotations
 
-import numpy as np
+from typing import TYPE_CHECKING
 
 from ..closed_chain import ClosedChain
+
+if TYPE_CHECKING:
+    import numpy as np  # annotations only: NumPy is loaded where it is used
 
 
 class FlexibleClosedChain(ClosedChain):
@@ -20,6 +23,8 @@ class FlexibleClosedChain(ClosedChain):
     def internal_command(self, system) -> np.ndarray:
         # arm 0's controller.internal_wrench (object axes, kept rows; 0 where absent or 'free')
         iw = getattr(system.controller.options, "internal_wrench", None)
+        import numpy as np  # not at import (mac.laws.protocol)
+
         full = np.zeros(6)
         if isinstance(iw, dict) and system.arms[0].name in iw:
             full = np.asarray(iw[system.arms[0].name], dtype=float)

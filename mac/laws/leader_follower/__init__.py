@@ -2,10 +2,13 @@
 (001, eq. 24-31, Fig. 3); the feedback is in :mod:`.law`."""
 from __future__ import annotations
 
-import numpy as np
+from typing import TYPE_CHECKING
 
 from ..options import LeaderFollowerOptions
 from ..protocol import Law
+
+if TYPE_CHECKING:
+    import numpy as np  # annotations only: NumPy is loaded where it is used
 
 
 class LeaderFollower(Law):
@@ -22,6 +25,8 @@ class LeaderFollower(Law):
 
     def reference_rows(self, system) -> tuple[np.ndarray, np.ndarray]:
         # both arms' tips in file order, k rows each
+        import numpy as np  # not at import (mac.laws.protocol)
+
         k = {"zyx": 6, "none": 3, "planar": 3}[system.task.orientation]
         la = [a.name for a in system.arms].index(system.controller.options.leader)
         return np.arange(la * k, (la + 1) * k), np.arange((1 - la) * k, (2 - la) * k)
