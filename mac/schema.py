@@ -163,7 +163,9 @@ class Key:
     unit : str
         SI unit of the value (of every element of a list of numbers); empty if none.
     default : object
-        What an absent key means (also what the validator uses), or :data:`NO_DEFAULT`.
+        What an absent key means (also what the validator uses), or :data:`NO_DEFAULT`.  A
+        gain of the sliding laws, one per output (``controller.sliding.lambda``, ``R``), has
+        the pair (motion coordinates' value, f_n's) (:func:`_per_output`).
     default_text : str
         The default in words, when it is not a constant (``zeros``, ``the URDF's root link``).
     range : Range or None

@@ -381,3 +381,53 @@ def test_mac_explain_the_new_keys():
                        ("controller.poles[]", "conjugate")):
         r = subprocess.run([sys.executable, "-m", "mac", "explain", key], capture_output=True, text=True)
         assert r.returncode == 0 and words in r.stdout, (key, r.stdout, r.stderr)
+
+
+# ----------------------------------------------------------------------------- describe and the laws
+
+def test_describe_does_not_know_laws():
+    """issue 25: describe reads, a law reads its own keys (mac/laws/<law>/keys.py through
+    Law.read_options and check_contact); describe asks the laws' attributes (holds_object,
+    on_surface, pairs, contact), so no module of mac/describe/ names a formulation or the
+    schema's lists of them."""
+    from mac import laws
+    for path in sorted((Path(mac.__file__).parent / "describe").glob("*.py")):
+        text = path.read_text()
+        for word in (*laws.formulations(), "HOLDING", "CONSTRAINED", "_ARMS_FREE"):
+            assert word not in text, f"mac/describe/{path.name} names {word}"
+
+
+def test_a_law_reads_its_own_keys(monkeypatch):
+    """describe hands the formulation's law the controller keys left to it and what it has read
+    (mac.describe.OptionsContext); what the law returns is the system's typed options."""
+    from mac import laws
+    from mac.describe import OptionsContext
+    law = laws.formulation("leader_follower")
+    original, seen = type(law).read_options, {}
+
+    def spy(self, rd, extra, context):
+        seen.update(keys=set(extra), context=context)
+        return original(self, rd, extra, context)
+
+    monkeypatch.setattr(type(law), "read_options", spy)
+    s = mac.load_system(EXAMPLES / "two_ur5_leader_follower.yaml")
+    assert isinstance(seen["context"], OptionsContext) and "leader" in seen["keys"]
+    assert [a.name for a in seen["context"].arms] == [a.name for a in s.arms]
+    assert s.controller.options.leader == seen["context"].node["leader"]
+
+
+def test_the_sliding_gains_default_to_the_schemas(tmp_path):
+    """controller.sliding's defaults are the schema keys' (002 sec. 4: lambda 20 per motion
+    coordinate and 0.01 for f_n, R 1000 and 3000), spread over the outputs by the law's reader."""
+    import yaml
+    from mac import schema
+    doc = yaml.safe_load((EXAMPLES / "two_planar3_circle.yaml").read_text())
+    del doc["controller"]["sliding"]
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(doc))
+    sliding = mac.load_system(p).controller.options.sliding
+    for key in ("lambda", "R"):
+        motion, force = schema.key(f"controller.sliding.{key}").default
+        assert sliding[key].tolist() == [motion, motion, force]
+    assert sliding["lambda"].tolist() == [20, 20, 0.01] and sliding["R"].tolist() == [1000, 1000, 3000]
+    assert sliding["epsilon"].tolist() == [schema.key("controller.sliding.epsilon").default] * 3

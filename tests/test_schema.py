@@ -316,3 +316,27 @@ def test_mac_explain_shows_a_mappings_default_as_its_keys_defaults(tmp_path):
     p.write_text("name: demo\narms: [{name: arm, dh: puma560}]\n")
     c = mac.load_system(p).controller
     assert default == f"  default: {{zeta: {c.zeta:g}, omega_n: {c.omega_n:g}}}" == "  default: {zeta: 1, omega_n: 10}"
+
+
+def test_the_formulations_are_the_law_registrys():
+    """The formulation list is kept once, in mac.laws.REGISTRY: the schema's lists (and so the
+    keys' applies_to) follow the laws' attributes."""
+    from mac import laws
+    assert schema.FORMULATIONS == laws.formulations() == schema.key("controller.formulation").choices
+    where = lambda **a: tuple(f for f in laws.formulations()
+                              if all(getattr(laws.formulation(f), k) == v for k, v in a.items()))
+    assert schema.HOLDING == where(holds_object=True) == ("closed_chain", "variable_structure",
+                                                          "adaptive_sliding_mode")
+    assert schema.CONSTRAINED == where(on_surface=True) == ("variable_structure", "adaptive_sliding_mode")
+    assert schema._ARMS_FREE == where(holds_object=False) == ("task_space", "leader_follower")
+    assert schema.key("object").formulations == schema.HOLDING
+
+
+def test_the_law_registry_is_light():
+    """mac.schema imports the law registry: its specs, protocol and options load neither NumPy
+    nor SymPy nor CasADi (their methods load NumPy where they use it), and import in any order."""
+    for first in ("mac.laws", "mac.schema", "mac.laws.options"):
+        code = (f"import sys, {first}, mac.schema, mac.laws; "
+                "print(sorted(m for m in ('numpy', 'sympy', 'casadi') if m in sys.modules))")
+        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+        assert r.returncode == 0 and r.stdout.strip() == "[]", (first, r.stdout, r.stderr)

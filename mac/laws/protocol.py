@@ -1,12 +1,14 @@
 """The protocol of a control law: everything a stage or the harness may ask of a law.
 
 A law is a package ``mac/laws/<name>/``: its ``__init__.py`` holds its :class:`Law` (light: no
-CasADi, so describe, the CLI and ``import mac`` stay fast), its ``law.py`` the feedback built
-with CasADi (``build(system, model, warn) -> ControlLaw | DirectLaw``), and beside them what is
-only its own.  The stages call the methods below and never compare a formulation's name; a new
-law overrides what differs and is one line of :data:`mac.laws.REGISTRY`
-(docs/architecture.md, "Adding a law").  What the harness asks of a law (its run's start, its
-report lines, metrics and plots) is the other half of the protocol,
+CasADi, and no NumPy at import, which its methods load where they use it: mac.schema reads the
+registry, so describe, the CLI, ``mac schema`` and ``import mac`` stay fast), its ``keys.py``
+the reading of its own ``controller:`` keys (:meth:`Law.read_options`), its ``law.py`` the
+feedback built with CasADi (``build(system, model, warn) -> ControlLaw | DirectLaw``), and
+beside them what is only its own.  The stages call the methods below and never compare a
+formulation's name; a new law overrides what differs and is one line of
+:data:`mac.laws.REGISTRY` (docs/architecture.md, "Adding a law").  What the harness asks of a
+law (its run's start, its report lines, metrics and plots) is the other half of the protocol,
 :class:`mac.harness.lawharness.LawHarness`, which a law overrides in ``mac/laws/<name>/harness.py``
 (the harness is the layer above the laws; the spec never imports it).
 """
