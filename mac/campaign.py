@@ -56,6 +56,8 @@ from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 import numpy as np
 
+from .harness.lawharness import BASE_METRICS, Metric, harness_of
+
 if TYPE_CHECKING:
     from .describe import System
 
@@ -68,11 +70,9 @@ DISTRIBUTIONS = ("uniform", "normal")
 #: the two controllers of a campaign: with the LQ corrector and without it
 CONTROLLERS = ("lq", "nolq")
 #: per run: (key, label, unit, scale from SI to the unit)
-METRICS = (("position", "max position error", "mm", 1e3),
-           ("orientation", "max orientation error", "mrad", 1e3),
-           ("velocity", "max velocity error", "mm/s", 1e3),
-           ("torque", "peak |torque|", "N m", 1.0),
-           ("relative", "max relative error", "mm", 1e3))   # leader_follower: e_rel, position part
+#: the metrics every law's campaign has, as (key, label, unit, scale from SI); a law adds its own
+#: (:meth:`mac.harness.lawharness.LawHarness.metrics`, ``CampaignResult.metrics``)
+METRICS = tuple((m.key, m.label, m.unit, m.scale) for m in BASE_METRICS)
 #: the reported percentiles (100 = max)
 PERCENTILES = (50, 90, 99, 100)
 
@@ -239,23 +239,17 @@ def _scenario(system: "System", controller) -> _Scenario:
     return _Scenario(system, q0, qd0, scenario_reference(system, q0, order))
 
 
-def _metrics(r) -> dict:
-    tau = np.asarray(r.tau, dtype=float)
-    ori = r.max_orientation_error()
+def _metrics(r, metrics: Sequence[Metric]) -> dict:
     status = int(np.bitwise_or.reduce(np.asarray(r.status, dtype=np.int64))) if len(r.status) else 0
-    return {"position": float(r.max_position_error()),
-            "orientation": None if ori is None else float(ori),
-            "velocity": float(r.max_velocity_error()),
-            "torque": float(np.max(np.abs(tau))) if tau.size else 0.0,
-            "relative": None if getattr(r, "rel", None) is None else float(r.max_relative_error()),
-            "status": status, "error": None}
+    return {**{m.key: m.value(r) for m in metrics}, "status": status, "error": None}
 
 
-_FAILED = {"position": math.inf, "orientation": math.inf, "velocity": math.inf, "torque": math.inf,
-           "relative": math.inf, "status": 0}
+def _failed(metrics: Sequence[Metric]) -> dict:
+    """The metrics of a run that raised or diverged: inf everywhere."""
+    return {**{m.key: math.inf for m in metrics}, "status": 0}
 
 
-def _run(controller, sc: _Scenario, loop, params: dict) -> dict:
+def _run(controller, sc: _Scenario, loop, params: dict, metrics: Sequence[Metric] = BASE_METRICS) -> dict:
     """One closed loop of `controller` on the plant with `params` (`loop`: its
     :class:`CompiledLoop`, or None for the Python loop); the metrics.  A run that raises or
     whose states leave the finite numbers (a diverged plant) counts as inf, with its message."""
@@ -271,12 +265,12 @@ def _run(controller, sc: _Scenario, loop, params: dict) -> dict:
             r = simulate(controller, sc.system, sc.reference, sc.q0, sc.qd0, duration=sim.duration, dt=sim.dt,
                          rate=sim.rate, params=params, **extra)
     except (ValueError, RuntimeError, FloatingPointError, np.linalg.LinAlgError) as exc:
-        return {**_FAILED, "error": f"{type(exc).__name__}: {exc}", "loop": "python" if loop is None else "compiled"}
+        return {**_failed(metrics), "error": f"{type(exc).__name__}: {exc}", "loop": "python" if loop is None else "compiled"}
     if sim is not None and sim.window is not None:
         r.window = sim.window
-    out = _metrics(r)
+    out = _metrics(r, metrics)
     if not all(math.isfinite(v) for v in (out["position"], out["velocity"], out["torque"])):
-        out = {**_FAILED, "status": out["status"], "error": "diverged: the plant's states left the finite numbers"}
+        out = {**_failed(metrics), "status": out["status"], "error": "diverged: the plant's states left the finite numbers"}
     out["loop"] = "python" if loop is None else "compiled"
     return out
 
@@ -378,7 +372,8 @@ def _sample(job: _Job, index: int) -> SampleResult:
     ctrls, scs, loops, nominal = _state(job)
     params, errors = draw_params(job.systems["lq"], job.param_error, job.seed, index,
                                  job.distribution, nominal, viscous=job.viscous, coulomb=job.coulomb)
-    metrics = {c: _run(ctrls[c], scs[c], loops[c], params) for c in CONTROLLERS}
+    law_metrics = harness_of(job.systems["lq"]).metrics()
+    metrics = {c: _run(ctrls[c], scs[c], loops[c], params, law_metrics) for c in CONTROLLERS}
     return SampleResult(index, params, errors, metrics)
 
 
@@ -428,6 +423,8 @@ class CampaignResult:
         has not (orientation with ``orientation: none``).  A run that raised counts as inf.
     worst : list of WorstCase
         Per controller and metric, the worst sample.
+    metrics : tuple of Metric
+        What each run measured (the law's, :meth:`mac.harness.lawharness.LawHarness.metrics`).
     """
     system: str
     samples: list
@@ -443,6 +440,7 @@ class CampaignResult:
     elapsed: float = 0.0
     viscous: float = 0.0
     coulomb: float = 0.0
+    metrics: tuple = BASE_METRICS
     percentiles: dict = field(init=False)
     worst: list = field(init=False)
 
@@ -450,7 +448,7 @@ class CampaignResult:
         self.percentiles, self.worst = {}, []
         for c in CONTROLLERS:
             self.percentiles[c] = {}
-            for m, *_ in METRICS:
+            for m in (x.key for x in self.metrics):
                 v = self.values(c, m)
                 if v is None:
                     self.percentiles[c][m] = None
@@ -489,7 +487,7 @@ class CampaignResult:
                  f"RK4 dt {1e3 * self.dt:g} ms",
                  f"{'':{w}}  {'with LQ':^{len(head)}}  |  {'without LQ':^{len(head)}}",
                  f"{'':{w}}  {head}  |  {head}"]
-        for m, label, unit, scale in METRICS:
+        for m, label, unit, scale in ((x.key, x.label, x.unit, x.scale) for x in self.metrics):
             cells = []
             for c in CONTROLLERS:
                 p = self.percentiles[c][m]
@@ -499,7 +497,7 @@ class CampaignResult:
                 continue
             lines.append(f"{label + ' (' + unit + ')':<{w}}  {cells[0]}  |  {cells[1]}")
         words = {"lq": "with LQ", "nolq": "without LQ"}
-        units = {m: (u, s) for m, _, u, s in METRICS}
+        units = {x.key: (x.unit, x.scale) for x in self.metrics}
         for c in CONTROLLERS:
             parts = []
             for wc in self.worst:
@@ -530,8 +528,8 @@ class CampaignResult:
                 "viscous": self.viscous, "coulomb": self.coulomb,
                 "duration": self.duration, "dt": self.dt, "rate": self.rate, "loop": self.loop,
                 "workers": self.workers, "scheduler": self.scheduler, "elapsed": self.elapsed,
-                "units": {m: "m" if m in ("position", "relative") else "rad" if m == "orientation" else
-                          "m/s" if m == "velocity" else "N m" for m, *_ in METRICS},
+                "units": {x.key: x.si for x in self.metrics},
+                "metrics": [x.describe() for x in self.metrics],
                 "percentiles": {c: {m: None if p is None else {str(q): v for q, v in p.items()}
                                     for m, p in d.items()} for c, d in self.percentiles.items()},
                 "worst": [{"metric": w.metric, "controller": w.controller, "index": w.index,
@@ -734,7 +732,8 @@ def run_campaign(system: "System", samples: int, param_error: float, seed: int =
     return CampaignResult(system.name, results, float(param_error), int(seed), distribution,
                           sim.duration, sim.dt, sim.rate, loop=loop_name(), workers=nw,
                           scheduler=None if scheduler is None else str(getattr(scheduler, "scheduler", scheduler)),
-                          elapsed=elapsed, viscous=float(viscous), coulomb=float(coulomb))
+                          elapsed=elapsed, viscous=float(viscous), coulomb=float(coulomb),
+                          metrics=harness_of(system).metrics())
 
 
 def _chunks(n: int, nw: int, chunk: int | None) -> list[range]:

@@ -348,12 +348,12 @@ def _campaign(args: argparse.Namespace) -> int:
                       duration=args.duration, viscous=args.viscous, coulomb=args.coulomb, outdir=args.outdir)
             print(f"sample {r.index} (parameter error +-{args.param_error:g}, {args.distribution}, "
                   f"seed {args.seed}):")
-            from .campaign import METRICS
+            from .harness.lawharness import harness_of
 
             for c, word in (("lq", "with LQ"), ("nolq", "without LQ")):
                 m = r.metrics[c]
-                cells = [f"{label} {'-' if m[k] is None else f'{scale * m[k]:.6g}'} {unit}"
-                         for k, label, unit, scale in METRICS]
+                cells = [f"{x.label} {'-' if m[x.key] is None else f'{x.scale * m[x.key]:.6g}'} {x.unit}"
+                         for x in harness_of(system).metrics()]
                 print(f"  {word}: " + ", ".join(cells) + f", status {m['status']}"
                       + (f", error: {m['error']}" if m["error"] else ""))
             print("  relative errors drawn: " + json.dumps(

@@ -699,11 +699,25 @@ _HOWTO = ("Add it with mac report SYSTEM --campaign N (N samples run now by mac.
           "with --param-error E, default 0.3, and --seed S) or --campaign-json FILE (a result saved "
           "by mac campaign SYSTEM --samples N --param-error E --out FILE, or CampaignResult.to_json()).")
 
-#: the campaign's metrics (mac.campaign.METRICS): key, label, unit, scale from SI
+#: a saved campaign's metrics where its file does not list them (written before campaigns kept
+#: ``metrics``): every law's and leader/follower's relative error; key, label, unit, scale from SI
 _METRICS = (("position", "max position error", "mm", 1e3),
             ("orientation", "max orientation error", "mrad", 1e3),
             ("velocity", "max velocity error", "mm/s", 1e3),
-            ("torque", "peak |torque|", "N m", 1.0))
+            ("torque", "peak |torque|", "N m", 1.0),
+            ("relative", "max relative error", "mm", 1e3))
+
+
+def _campaign_metrics(data: dict) -> list[tuple[str, str, str, float]]:
+    """(key, label, unit, scale) of each metric of a campaign's JSON: its own ``metrics``
+    (the law's, :meth:`mac.harness.lawharness.LawHarness.metrics`), else :data:`_METRICS`."""
+    out = []
+    for m in data.get("metrics") or ():
+        try:
+            out.append((str(m["key"]), str(m["label"]), str(m["unit"]), float(m["scale"])))
+        except (TypeError, KeyError, ValueError):
+            continue  # a hand-edited entry: left out of the tables, not a crash
+    return out or list(_METRICS)
 _CONTROLLERS = {"lq": "with LQ", "nolq": "without LQ"}
 #: the default parameter error of a campaign the report runs (issue 12's example)
 DEFAULT_PARAM_ERROR = 0.3
@@ -746,10 +760,7 @@ def _campaign_section(ctx: _Context) -> str:
 def _render_campaign(ctx: _Context, data: dict, origin: str, text: str | None = None) -> str:
     import numpy as np
 
-    try:
-        from .campaign import METRICS
-    except ImportError:
-        METRICS = _METRICS
+    METRICS = _campaign_metrics(data)
     runs = data.get("runs", [])
     rate = data.get("rate")
     parts = [_p(f"{data.get('system', ctx.system.name)}: {data.get('samples', len(runs))} plant parameter "

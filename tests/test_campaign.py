@@ -131,12 +131,12 @@ def test_one_and_two_workers_equal(ur5, pooled):
 
 
 def test_percentiles_and_worst_against_numpy(pooled):
+    # the metrics are the law's: one UR5 has no relative error (leader_follower's own metric)
+    assert [m.key for m in pooled.metrics] == [m for m, *_ in C.METRICS]
+    assert all("relative" not in s.metrics[c] for s in pooled.samples for c in C.CONTROLLERS)
     for c in C.CONTROLLERS:
         for m, *_ in C.METRICS:
             p = pooled.percentiles[c][m]
-            if m == "relative":  # leader_follower's relative error: none for one UR5
-                assert p is None and all(s.metrics[c][m] is None for s in pooled.samples)
-                continue
             v = np.array([s.metrics[c][m] for s in pooled.samples], dtype=float)
             assert [p[q] for q in C.PERCENTILES] == list(np.percentile(v, C.PERCENTILES))
             assert p[100] == v.max()

@@ -9,8 +9,9 @@ harness calls :func:`harness_of` and never names a formulation.
 from __future__ import annotations
 
 import importlib
+from dataclasses import dataclass
 from functools import lru_cache
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 
@@ -19,7 +20,54 @@ from ..laws import Law, law_of
 if TYPE_CHECKING:
     from ..describe import Simulation, System
 
-__all__ = ["LawHarness", "harness_of"]
+__all__ = ["BASE_METRICS", "LawHarness", "Metric", "harness_of"]
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One number a campaign measures per run (``mac campaign``, the report's campaign section).
+
+    Attributes
+    ----------
+    key : str
+        Its name in the results (``runs[i].metrics[lq|nolq][key]``).
+    label : str
+        Its words in tables and histograms.
+    unit, scale : str, float
+        The unit it is shown in and the factor from SI (``mm``, 1e3).
+    si : str
+        Its SI unit (the JSON's ``units``).
+    value : callable
+        ``value(result) -> float or None`` of a :class:`mac.harness.loop.SimResult` (SI; None:
+        the run has no such output, e.g. no orientation with ``orientation: none``).
+    """
+    key: str
+    label: str
+    unit: str
+    scale: float
+    si: str
+    value: Callable[[Any], float | None]
+
+    def describe(self) -> dict:
+        """What a saved campaign keeps of it (all but `value`)."""
+        return {"key": self.key, "label": self.label, "unit": self.unit, "scale": self.scale, "si": self.si}
+
+
+def _peak_torque(r) -> float:
+    tau = np.asarray(r.tau, dtype=float)
+    return float(np.max(np.abs(tau))) if tau.size else 0.0
+
+
+def _orientation(r) -> float | None:
+    v = r.max_orientation_error()
+    return None if v is None else float(v)
+
+
+#: every law's metrics: the output errors and the peak torque
+BASE_METRICS = (Metric("position", "max position error", "mm", 1e3, "m", lambda r: float(r.max_position_error())),
+                Metric("orientation", "max orientation error", "mrad", 1e3, "rad", _orientation),
+                Metric("velocity", "max velocity error", "mm/s", 1e3, "m/s", lambda r: float(r.max_velocity_error())),
+                Metric("torque", "peak |torque|", "N m", 1.0, "N m", _peak_torque))
 
 
 class LawHarness:
@@ -60,6 +108,10 @@ class LawHarness:
     def report_lines(self, system: "System", result: Any) -> list[str]:
         """The law's own lines of ``mac simulate``'s report of one run (after the common ones)."""
         return []
+
+    def metrics(self) -> tuple[Metric, ...]:
+        """What a campaign measures of each run (:data:`BASE_METRICS` and the law's own)."""
+        return BASE_METRICS
 
 
 @lru_cache(maxsize=None)

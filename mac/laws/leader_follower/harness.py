@@ -1,0 +1,19 @@
+"""Leader/follower's part of the harness (001, eq. 24-31): its campaign measures the relative
+error e_rel = y_follower - y_leader - d that the coordinator regulates, beside every law's."""
+from __future__ import annotations
+
+from ...harness.lawharness import BASE_METRICS, LawHarness, Metric
+
+__all__ = ["HARNESS"]
+
+
+def _relative(r) -> float | None:
+    return None if getattr(r, "rel", None) is None else float(r.max_relative_error())
+
+
+class LeaderFollowerHarness(LawHarness):
+    def metrics(self) -> tuple[Metric, ...]:
+        return BASE_METRICS + (Metric("relative", "max relative error", "mm", 1e3, "m", _relative),)
+
+
+HARNESS = LeaderFollowerHarness
