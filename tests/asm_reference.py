@@ -119,7 +119,6 @@ class Reference:
     def E_regressor(self, q, u, kin):
         """The regressor (3, 70) of 003's E = B_o X_o' + G_o at the joint rates u (theta fixed):
         sum_i J_theta_i' Y_i(theta_i, u_i, dd0_i(u)) + the object's at w(u), a = 0."""
-        P = np.eye(6)[PLANE]
         a0, s0 = self.arms[0], self.slices[0]
         J0, _ = a0.jacobian(q[s0], u[s0])
         V0 = J0 @ u[s0]

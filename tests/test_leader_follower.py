@@ -20,6 +20,7 @@ from mac.harness.reference import PinocchioSystem
 from mac.harness.simulate import leader_rows, simulate, wrap_angles
 
 from conftest import EXAMPLES
+from rk4_order import rk4_response
 
 EXAMPLE = EXAMPLES / "two_ur5_leader_follower.yaml"
 
@@ -43,7 +44,8 @@ def _system(doc: dict, name: str = "lf"):
     (lambda d: d["controller"].update(leader="middle"), "controller.leader", "one of the arms"),
     (lambda d: d["controller"].update(offset=[0, 1]), "controller.offset", "list of 6 numbers"),
     (lambda d: d["controller"].update(coordinator={"q": 1e8, "r": 1e-6}), "controller.coordinator", "q / r"),
-    (lambda d: d["controller"].update(coordinator={"q": 1, "r": 1, "horizn": 2}), "controller.coordinator.horizn", ""),
+    (lambda d: d["controller"].update(coordinator={"q": 1, "r": 1, "horizn": 2}), "controller.coordinator.horizn",
+     "did you mean 'horizon'?"),
     (lambda d: d["arms"].pop(), "arms", "exactly two arms"),
     (lambda d: d["controller"].update(formulation="task_space"), "controller.leader", "leader_follower only"),
     (lambda d: d["controller"].update(internal_wrench="free"), "controller.internal_wrench", "closed_chain or variable_structure or adaptive_sliding_mode only"),
@@ -55,6 +57,26 @@ def test_bad_leader_follower_keys_are_refused_by_name(change, key, words):
         _system(doc)
     assert err.value.key == key, err.value
     assert words in err.value.expected, err.value
+
+
+def test_an_unknown_coordinator_key_lists_the_schemas_keys():
+    """A misspelt coordinator key is refused with the keys the published schema
+    (schema/mac-system.schema.json, controller.coordinator's properties) allows, all and only
+    those, and the nearest of them suggested."""
+    import json
+    import re
+
+    schema = json.loads((EXAMPLES.parent / "schema" / "mac-system.schema.json").read_text())
+    keys = set(schema["properties"]["controller"]["properties"]["coordinator"]["properties"])
+    assert {"q", "r", "horizon"} <= keys
+    doc = _doc()
+    doc["controller"]["coordinator"] = {"q": 1, "r": 1, "horizn": 2}
+    with pytest.raises(DescribeError) as err:
+        _system(doc)
+    assert err.value.key == "controller.coordinator.horizn"
+    listed = re.search(r"expected one of (.*)$", err.value.expected).group(1)
+    assert set(listed.split(", ")) == keys, (listed, keys)
+    assert "did you mean 'horizon'?" in err.value.expected
 
 
 def test_the_cli_refuses_a_bad_leader_in_one_line(tmp_path):
@@ -148,8 +170,19 @@ def test_relative_error_follows_the_coordinated_response(tmp_path):
     assert np.abs(e_rel0[:3]).max() > 5e-3  # the follower does start off its target
     err_lead = np.abs(r.e - lead).max() / np.abs(delta).max()
     err_rel = np.abs(r.rel - rel).max() / np.abs(e_rel0).max()
-    # RK4 at 1 ms: about (wn dt)^4; measured 1e-9 and below
-    assert err_lead < 1e-7 and err_rel < 1e-7, (err_lead, err_rel)
+    # the designed responses as RK4 at dt = 0.5 ms integrates them (the law linearizes exactly
+    # at every stage): their distance from e^{At} e0 is RK4's own error, computed (7.28e-9 of
+    # e0 on every channel, the LQ loops' fast pole's; the run's err_lead, err_rel: 7.20e-9 and
+    # 7.28e-9)
+    dt = r.t[1] - r.t[0]
+    lead_rk4 = np.stack([rk4_response(A_lq, [-d, 0.0], dt, r.t) for d in delta], axis=1)
+    rel_rk4 = np.stack([rk4_response(A_co, [e, 0.0], dt, r.t) for e in e_rel0], axis=1)
+    rk4_lead = np.abs(lead_rk4 - lead).max() / np.abs(delta).max()
+    rk4_rel = np.abs(rel_rk4 - rel).max() / np.abs(e_rel0).max()
+    assert err_lead < rk4_lead + 1e-9 and err_rel < rk4_rel + 1e-9, (err_lead, rk4_lead, err_rel, rk4_rel)
+    # off the RK4 response is left what RK4 does to the plant's coordinates beyond the error's
+    # (the leader moves along its quintic) and round-off: measured 2.6e-12 (m, rad; 1.3e-10 of
+    # e0) for the leader, 1e-13 for the relative error; 1e-9 of e0 not derived (left)
     assert set(r.status.tolist()) == {0}
 
 

@@ -3,7 +3,8 @@
 The report of a small case (UR5, short runs, no bench, a tiny campaign when mac.campaign is
 importable) is parsed with the standard library's html.parser: every section heading is
 there, every <img> is an embedded PNG that decodes to a nonzero image, nothing points outside
-the file, and the model check's numbers are `mac verify`'s.  Bad input exits 2 in one line
+the file, the model check's numbers are mac's model against Pinocchio recomputed in the
+test, and the footprint's the objects' ELF sections.  Bad input exits 2 in one line
 and leaves no file (nor a temporary beside it); the laws beyond the rigid arm and the paper's
 PUMA 560 are in the slow tier.
 """
@@ -14,6 +15,7 @@ import importlib.util
 import io
 import json
 import re
+import shutil
 from html.parser import HTMLParser
 from pathlib import Path
 
@@ -128,12 +130,79 @@ def test_every_section_present(ur5_report):
     html = r.path.read_text()
     assert "Skipped (--no-bench)" in html
     assert "No published table applies" in html  # the UR5 is not the paper's arm
-    assert ("arm-none-eabi-gcc" in html)  # footprint measured, or the compiler said absent
     # the system section: the arm's joints, actuation and relative degrees
     cells = [c for t in page.tables["system"] for row in t for c in row]
     assert "shoulder_pan_joint" in cells and "wrist_3_joint" in cells
     assert "torque (controller.input torque)" in html
     assert page.tables["system"][1][1:] == [[n, "2"] for n in ("x", "y", "z", "yaw", "pitch", "roll")]
+
+
+def _elf32_sizes(path: Path) -> tuple[dict[str, int], dict[str, int]]:
+    """An ELF32 little-endian object's allocated bytes by kind, read from its section headers
+    (flags, not names: text = ALLOC + EXECINSTR, rodata = ALLOC alone, data = ALLOC + WRITE
+    PROGBITS, bss = ALLOC + WRITE NOBITS), and its symbols' sizes: the ELF format written out
+    here, independent of mac.build (which reads arm-none-eabi-size / nm)."""
+    import struct
+
+    b = path.read_bytes()
+    assert b[:4] == b"\x7fELF" and b[4] == 1 and b[5] == 1  # ELF32, little endian
+    shoff, = struct.unpack_from("<I", b, 0x20)
+    shentsize, shnum, shstrndx = struct.unpack_from("<HHH", b, 0x2E)
+    hdrs = [struct.unpack_from("<10I", b, shoff + i * shentsize) for i in range(shnum)]
+    name = lambda off, tab: b[tab[4] + off:b.index(b"\0", tab[4] + off)].decode()
+    sizes = {"text": 0, "rodata": 0, "data": 0, "bss": 0}
+    symbols = {}
+    for h in hdrs:
+        sh_type, flags, size = h[1], h[2], h[5]
+        if sh_type == 2:  # SHT_SYMTAB: st_name, st_value, st_size, info, other, shndx
+            link = hdrs[h[6]]
+            for off in range(h[4], h[4] + size, 16):
+                st_name, _, st_size = struct.unpack_from("<III", b, off)
+                if st_name:
+                    symbols[name(st_name, link)] = st_size
+        if not flags & 0x2:  # SHF_ALLOC
+            continue
+        kind = ("text" if flags & 0x4 else "rodata" if not flags & 0x1
+                else "bss" if sh_type == 8 else "data")
+        sizes[kind] += size
+    return sizes, symbols
+
+
+@pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None, reason="no arm-none-eabi-gcc")
+def test_the_footprint_table_is_the_objects_sections(ur5_report, tmp_path):
+    """The footprint section's numbers against the objects themselves: the same generated C
+    compiled here with the flags the report names, every object's allocated bytes read from
+    its ELF section headers, the work struct's size from a probe's symbol table."""
+    import subprocess
+
+    import mac
+
+    r, page = ur5_report
+    text = r.path.read_text()
+    flags = re.search(r"arm-none-eabi-gcc ([^:<]*): the controller", text).group(1).split()
+    system = mac.load_system(UR5)
+    mac.compile(system, tmp_path / "ur5", log=lambda m: None, build=False)
+    name, cdir = system.name, tmp_path / "ur5" / "c"
+    mine = {}
+    for src in sorted(cdir.glob("*.c")):
+        obj = tmp_path / (src.stem + ".o")
+        subprocess.run(["arm-none-eabi-gcc", *flags, "-c", str(src), "-o", str(obj)], cwd=cdir, check=True)
+        mine[src.stem] = _elf32_sizes(obj)[0]
+    probe = tmp_path / "probe.c"
+    probe.write_text(f'#include "{name}.h"\nchar probe_work[sizeof({name}_work)];\n')
+    subprocess.run(["arm-none-eabi-gcc", *flags, "-I", str(cdir), "-c", str(probe), "-o", str(tmp_path / "probe.o")],
+                   check=True)
+    work = _elf32_sizes(tmp_path / "probe.o")[1]["probe_work"]
+    (table,) = page.tables["footprint"]
+    rows = {row[0]: [int(c) for c in row[1:]] for row in table[1:]}
+    assert rows == {k: [v["text"], v["rodata"], v["data"], v["bss"]] for k, v in mine.items()}
+    ctrl = [mine[f"{name}_control"], mine[f"{name}_runtime"]]
+    flash = sum(o["text"] + o["rodata"] for o in ctrl)
+    ram = sum(o["data"] + o["bss"] for o in ctrl) + work
+    assert work > 0 and flash > 1000
+    got = dict(re.findall(r"<dt>([^<]*)</dt><dd>([^<]*)</dd>", text.split("<h2 id='footprint'>")[-1]))
+    assert got["controller flash"] == f"{flash} B ({flash / 1024:.1f} KiB)", (got, flash)
+    assert got["controller RAM"] == f"{ram} B ({ram / 1024:.2f} KiB)", (got, ram)
 
 
 def test_images_are_embedded_pngs_and_nothing_is_external(ur5_report):
@@ -143,18 +212,68 @@ def test_images_are_embedded_pngs_and_nothing_is_external(ur5_report):
     check_offline(page, r.path)
 
 
-def test_verify_table_equals_mac_verify(ur5_report, capsys):
+def test_verify_table_equals_mac_verify(ur5_report):
+    """The model check's table against its numbers recomputed here: mac's model (the
+    quantities the controller is generated from) against Pinocchio called directly (crba,
+    nonLinearEffects, computeGeneralizedGravity; the frame pose, Jacobian and classical
+    acceleration and the Euler-rate output through mac.harness.reference), at the report's
+    random states (mac verify's sampler, seed 0): largest absolute and relative errors."""
+    import pinocchio as pin
+
+    import mac
+    from mac.harness.reference import PinocchioSystem
+    from mac.harness.verify import random_states
+    from mac.model import output_layout
+
     _, page = ur5_report
-    assert main(["verify", UR5, "--states", str(STATES)]) == 0
-    out = capsys.readouterr().out
-    cli = {}
-    for line in out.splitlines():
-        m = re.match(r"^(\w+)\s+(\S+e[-+]\d+)\s+(\S+e[-+]\d+)", line)
-        if m:
-            cli[m.group(1)] = (m.group(2), m.group(3))
+    system = mac.load_system(UR5)
+    model = mac.build_model(system)
+    ref = PinocchioSystem(system)
+    (arm,) = ref.arms
+    pm, pd = arm.model, arm.data
+    ang = output_layout(system)[0]
+    errs: dict[str, tuple[float, float]] = {}
+    scaled: dict[str, float] = {}
+
+    def add(name, mine, want, angles=None, power=0):
+        d = np.asarray(mine, float) - np.asarray(want, float)
+        if angles is not None:
+            d[angles] = (d[angles] + np.pi) % (2 * np.pi) - np.pi
+        a = float(np.abs(d).max())
+        r = a / max(float(np.abs(want).max()), 1e-12)
+        old = errs.get(name, (0.0, 0.0))
+        errs[name] = (max(old[0], a), max(old[1], r))
+        # the Euler-rate map B^-1 amplifies round-off by 1 / cos(pitch) per use (the output's
+        # Jacobian once, its drift B^-1 (w' - B' B^-1 w) twice)
+        scaled[name] = max(scaled.get(name, 0.0), r * cos_pitch ** power)
+
+    for q, qd in random_states(system, STATES, 0):
+        pq = arm.pin_q(q)
+        cos_pitch = float(np.sqrt(1 - arm.tip_pose(q)[2, 0] ** 2))  # R = Rz Ry Rx: R[2, 0] = -sin(pitch)
+        M = pin.crba(pm, pd, pq)
+        add("mass_matrix", model.mass_matrix(q), np.triu(M) + np.triu(M, 1).T)
+        add("bias", model.bias(q, qd), pin.nonLinearEffects(pm, pd, pq, qd))
+        add("gravity", model.gravity(q), pin.computeGeneralizedGravity(pm, pd, pq))
+        add("output", model.output(q), arm.output(q, system.task.orientation), angles=ang)
+        Jy, dJy = arm.output_jacobian_and_drift(q, qd, system.task.orientation)
+        add("output_jacobian", model.output_jacobian(q), Jy, power=1)
+        add("output_drift", model.output_drift(q, qd), dJy, power=2)
+        add("tip_pose", model.tip_pose(q), arm.tip_pose(q))
+        J, dJ = model.jacobian(q, qd)
+        Jr, dJr = arm.jacobian(q, qd)
+        add("jacobian", J, Jr)
+        add("jacobian_drift", dJ, dJr)
     (table,) = page.tables["verify"]
-    mine = {row[0]: (row[1], row[2]) for row in table[1:]}
-    assert len(cli) >= 9 and mine == cli
+    shown = {row[0]: (float(row[1]), float(row[2])) for row in table[1:]}
+    assert set(shown) == set(errs), (set(shown), set(errs))
+    for name, (a, r) in errs.items():
+        # the table prints 4 significant digits (%.3e): equal to half a unit of the last one
+        assert shown[name][0] == pytest.approx(a, rel=5e-4, abs=1e-300), (name, shown[name], a)
+        assert shown[name][1] == pytest.approx(r, rel=5e-4, abs=1e-300), (name, shown[name], r)
+        # round-off: mac's recursions and Pinocchio's differ by a few ulp per joint of the
+        # chain's 6 (eps = 2.2e-16 relative each), times the Euler map's 1 / cos(pitch)^power:
+        # below 64 eps; measured at most 8.9 eps (output_drift; 2.7 its Jacobian, 3.6 the rest)
+        assert scaled[name] < 64 * np.finfo(float).eps, (name, scaled[name])
     assert all(row[3] == "ok" for row in table[1:])
 
 
