@@ -12,6 +12,7 @@ from mac.harness.simulate import ClosedChainPlant, run_scenario, simulate
 
 from conftest import EXAMPLES, damped_solve, no_lq, with_options
 from refsolve import condition_estimate
+from rk4_order import rk4_response
 
 TWO = EXAMPLES / "two_puma560.yaml"
 
@@ -75,11 +76,21 @@ def test_object_error_follows_the_designed_linear_response(tmp_path, example, de
     yd, z = sim.object_pose + delta, np.zeros(len(delta))
     r = simulate(ctrl, system, lambda t: (yd, z, z), q0, duration=1.0, dt=1e-3, rate=None)
     wn = system.controller.omega_n
-    expected = -delta[None, :] * ((1 + wn * r.t) * np.exp(-wn * r.t))[:, None]
-    # RK4 error bound as in test_closed_loop.py: (wn dt)^4 = 1e-8 (measured: 2e-10 to 3e-10,
-    # three UR5 3.6e-10); the Baumgarte-stabilized closure drifts by round-off (measured 1e-11
-    # m, three UR5 6e-12 m)
-    assert np.abs(r.e - expected).max() / np.abs(expected).max() < 1e-7
+    # the designed response as RK4 at 1 ms integrates it (the law linearizes exactly at every
+    # stage): its distance from e^{At} e0 is the integrator's error (computed: 9.7e-11 of e0;
+    # the run's from the exact response, 2e-10 to 3.6e-10, is that and the plant's round-off)
+    A = np.array([[0.0, 1.0], [-wn ** 2, -2 * wn]])
+    rk4 = np.array([rk4_response(A, [-d, 0.0], 1e-3, r.t) for d in delta]).T
+    # what is left: round-off, at most one rounding (eps) per step of states up to pi (rad, m)
+    # over N = 1000 steps (N eps pi = 7e-13), and the closure's residual: the plant's y is its
+    # free-flying object, the law's arm 0's tip times the grasp inverse, apart by the grasp's
+    # residual (r.drift, its translation: 6e-12 to 3e-11 m here); measured off = 1.6e-12 to
+    # 4.9e-11 (m, rad), at most 1.6 drift (the translation's residual bounds the rotation's
+    # only through the grasp's lever, so the bound is 2 drift; RK4 alone would leave 1e-12)
+    off = np.abs(r.e - rk4).max(axis=0)
+    assert np.all(off < 1000 * np.finfo(float).eps * np.pi + 2 * r.drift.max()), (off, r.drift.max())
+    # the Baumgarte-stabilized closure drifts by the constraint solve's residual (measured
+    # 1e-11 m, three UR5 6e-12 m)
     assert r.drift.max() < 1e-9
     assert set(r.status.tolist()) == {0}
 

@@ -54,10 +54,16 @@ def test_pose_and_internal_wrench_follow_the_designed_responses(chain):
     assert np.allclose(r.e[0], e0, atol=1e-9)
     s = system.controller.omega_n * r.t[:, None]
     expected = np.hstack([e0[:3] * (1 + s + s ** 2 / 2 + s ** 3 / 6), e0[3:] * (1 + s)]) * np.exp(-s)
+    # the designed responses as RK4 at 1 ms integrates them (the law linearizes exactly at
+    # every stage; tests/rk4_order.rk4_response of (p + wn)^4 and (p + wn)^2 in companion
+    # form from [e0, 0, ...]) are RK4's own error off them, computed: 4.5e-11 (pose) and
+    # 9.7e-11 (force) of e0.  The run deviates more, per channel 1.5e-9 of e0 in yaw and 1.7e-9
+    # in a force (2.9e-9 to 8.6e-9 N off the RK4 response): not the integrator, nor round-off
+    # (N eps pi = 7e-13); the plant's constraint solve is the suspect (in test_closed_chain.py
+    # the rest is the closure's drift).  (wn dt)^4 = 1e-8 is RK4's order, the rest is not
+    # derived: 1e-7 kept (issue 25 item 6: left)
     pose = np.abs(r.e[:, :3] - expected[:, :3]).max() / np.abs(delta).max()
     force = np.abs(r.e[:, 3:] - expected[:, 3:]).max() / np.abs(e0[3:]).max()
-    # RK4 at 1 ms on a fourth-order chain at omega_n = 10/s: about (omega_n dt)^4 = 1e-8
-    # (measured: 1.5e-9 and 2.9e-10)
     assert pose < 1e-7 and force < 1e-7, (pose, force)
     assert set(r.status.tolist()) == {0}
     assert r.drift.max() < 1e-8

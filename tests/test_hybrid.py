@@ -18,6 +18,7 @@ from mac.harness.plants import ContactPlant, make_plant
 from mac.harness.simulate import simulate
 
 from conftest import EXAMPLES
+from rk4_order import rk4_response
 
 UR5_DOWN = np.array([0, -1.57, 1.57, -1.57, -1.57, 0])          # tool0 pointing down
 PUMA_Q0 = np.array([0.1, np.pi / 4, np.pi, 0.2, np.pi / 4, 0.3])
@@ -49,11 +50,16 @@ def _surface_at(doc: dict, q0, depth: float, normal=(0, 0, 1)) -> dict:
     return doc
 
 
-def _lq_response(system, e0, t):
-    """e(t) of the designed channel e'' + k2 e' + k1 e = -K_lq [e, e'] from [e0, 0]."""
+def _closed_loop(system):
+    """A of the designed channel [e, e']' = A [e, e'], e'' + k2 e' + k1 e = -K_lq [e, e']."""
     c = system.controller
     ch = design_channel(2, c.zeta, c.omega_n, c.lq)
-    A = ch.A_cl - np.outer([0.0, 1.0], ch.lq_gain[0])
+    return ch.A_cl - np.outer([0.0, 1.0], ch.lq_gain[0])
+
+
+def _lq_response(system, e0, t):
+    """e(t) of the designed channel e'' + k2 e' + k1 e = -K_lq [e, e'] from [e0, 0]."""
+    A = _closed_loop(system)
     return np.array([(expm(A * tk) @ np.array([e0, 0.0]))[0] for tk in t])
 
 
@@ -153,10 +159,17 @@ def test_errors_follow_the_designed_response_in_contact(built, case, lq):
     delta = np.array([0.01, -0.008, 3.0, 0.02, -0.015, 0.01])  # m, N, rad
     yd = y0 + delta
     r = simulate(ctrl, s, QuinticMove(yd, yd, 0, 1), q0, duration=1.0, dt=1e-3, rate=None)
-    expected = np.array([_lq_response(s, -d, r.t) for d in delta]).T
-    dev = np.abs(r.e - expected).max(axis=0) / np.abs(delta)
-    # RK4 at 1 ms with wn = 10/s: (wn dt)^4 = 1e-8 (measured about 1e-10)
-    assert np.all(dev < 1e-7), dev
+    # the designed response as RK4 at 1 ms integrates it (the law linearizes exactly at every
+    # stage): its distance from e^{At} e0 is the integrator's error, computed, not guessed
+    # (9.7e-11 of e0 with the double pole at -10/s, 4.9e-9 with LQ's -101/s)
+    rk4 = np.array([rk4_response(_closed_loop(s), [-d, 0.0], 1e-3, r.t) for d in delta]).T
+    # what is left is round-off: at most one rounding (eps) per step of states up to pi (rad,
+    # m) over N = 1000 steps, N eps pi / |e0| for the pose; the force reads k d, so N eps k
+    # (1 m) / |e0| (k = 1e4 N/m); measured 2.6e-11 / 1.1e-10 of the force (bound 7.4e-10),
+    # 2e-11 of the pose (bound 7e-11 to 8.7e-11)
+    off = np.abs(r.e - rk4).max(axis=0) / np.abs(delta)
+    bound = 1000 * np.finfo(float).eps * np.where(np.arange(6) == 2, 1e4, np.pi) / np.abs(delta)
+    assert np.all(off < bound), (off, bound)
     assert set(r.status.tolist()) == {0}                   # in contact all along, nothing damped
     assert r.wrench[:, 2].min() > 1.0                      # ... and it never let go
 
