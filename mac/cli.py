@@ -257,28 +257,21 @@ def _simulate(args: argparse.Namespace) -> int:
         runs.append(r.status)
         motors = {"voltage": ", DC motors (voltage input; motor constants exact)",
                   "flexible": ", flexible joints (springs and rotors exact)"}.get(r.actuation, "")
-        if r.normal_force is not None:
-            from .harness.surface import plant_note
-            motors += plant_note(system)
+        from .harness.lawharness import harness_of
+
+        lh = harness_of(system)
+        motors += lh.plant_note(system)
         print(f"simulated {r.t[-1]:g} s ({mode}, RK4 dt {1e3 * sim.dt:g} ms, plant masses and "
               f"inertias x {1 + p:g}{motors}):")
         print("\n".join(report(r, system)))
         print(loop_line(ctrl))
-        if args.plot and r.normal_force is not None:
-            # an object on a surface: 002's figures (motion, force, their errors, s, 003's estimates, torques)
+        if args.plot:
             from .harness.plots import panels
-            from .harness.surface import figure
 
-            axes = panels(figure(system, r, args.plot, title=f"{system.name}: {r.t[-1]:g} s at {mode}{motors}",
-                                 perturbation=p))
-            print(f"wrote {args.plot} (002's Figs. 3-10, {len(axes)} panels: "
-                  f"{', '.join(a.get_ylabel() for a in axes)})")
-        elif args.plot:
-            from .harness.plots import panels
-            from .harness.simulate import plot
-
-            axes = panels(plot(r, args.plot, title=f"{system.name}: {r.t[-1]:g} s at {mode}, plant x {1 + p:g}"))
-            print(f"wrote {args.plot} ({len(axes)} panels: {', '.join(a.get_ylabel() for a in axes)})")
+            src = f"{lh.figure_source}, " if lh.figure_source else ""
+            axes = panels(lh.figure(system, r, args.plot, perturbation=p, title=f"{system.name}: {r.t[-1]:g} s "
+                                    f"at {mode}, plant x {1 + p:g}{lh.plant_note(system)}"))
+            print(f"wrote {args.plot} ({src}{len(axes)} panels: {', '.join(a.get_ylabel() for a in axes)})")
     _, degraded = status_summary(np.concatenate(runs))
     if degraded and not args.allow_singular:
         print("mac: the controller did not apply its exact law on every tick (damped, held or "

@@ -555,7 +555,7 @@ def _scenario(ctx: _Context, ctrl, system, perturbation: float, *, fast: bool = 
 
 def _simulate_section(ctx: _Context) -> str:
     from .build import Controller
-    from .harness.simulate import plot, report, status_summary
+    from .harness.simulate import report, status_summary
 
     s, note = _sim_system(ctx)
     sim = s.simulation
@@ -570,20 +570,19 @@ def _simulate_section(ctx: _Context) -> str:
     mode = "continuous control" if sim.rate is None else f"{sim.rate:g} Hz"
     motors = {"voltage": ", DC motors (voltage input; motor constants exact)",
               "flexible": ", flexible joints (springs and rotors exact)"}.get(r.actuation, "")
-    surface_run = r.normal_force is not None  # an object on a surface: 002's figures
-    if surface_run:
-        from .harness.surface import figure, plant_note
-        motors += plant_note(s)
+    from .harness.lawharness import harness_of
+
+    lh = harness_of(s)
+    motors += lh.plant_note(s)
     head = (f"simulated {r.t[-1]:g} s ({mode}, RK4 dt {1e3 * sim.dt:g} ms, plant masses and inertias "
             f"x {1 + p:g}{motors}) in {wall:.1f} s of wall time:")
-    text, degraded = status_summary(r.status, "the sliding-mode law" if surface_run else "the exact linearizing law")
+    text, degraded = status_summary(r.status, lh.law_words)
     ctx.verdicts.append("closed loop: " + ("left the exact law on some ticks: " if degraded else "") + text)
     ctx.ok &= not degraded
     # the figures of mac simulate --plot (mac.harness.plots: one layout per law family)
-    if surface_run:
-        fig = figure(s, r, title=f"{s.name}: {r.t[-1]:g} s at {mode}{motors} (002's Figs. 3-10)", perturbation=p)
-    else:
-        fig = plot(r, None, title=f"{s.name}: {r.t[-1]:g} s at {mode}, plant x {1 + p:g}")
+    src = f" ({lh.figure_source})" if lh.figure_source else ""
+    fig = lh.figure(s, r, None, perturbation=p, title=f"{s.name}: {r.t[-1]:g} s at {mode}, plant x {1 + p:g}"
+                                                      f"{lh.plant_note(s)}{src}")
     from .harness.plots import CLIP_NOTE, panels as axes
 
     panels = ", ".join(a.get_ylabel() for a in axes(fig))

@@ -79,8 +79,25 @@ class LawHarness:
         The law this harness serves (its attributes: ``holds_object``, ``on_surface``, ...).
     """
 
+    #: what the status lines call the law
+    law_words = "the exact linearizing law"
+    #: the paper's figures the run's figure reproduces ("" for none)
+    figure_source = ""
+
     def __init__(self, law: Law):
         self.law = law
+
+    def plant_note(self, system: "System") -> str:
+        """Words for the run's headline about a plant that differs from the model ("" for none)."""
+        return ""
+
+    def figure(self, system: "System", result: Any, path=None, *, title: str = "",
+               perturbation: float | None = None):
+        """The figure of one run (:func:`mac.harness.plots.plot`, one layout per law family);
+        written to `path` when given, returned either way."""
+        from .plots import plot  # matplotlib: only when a figure is asked for
+
+        return plot(result, path, title)
 
     def start_joints(self, system: "System", sim: "Simulation") -> np.ndarray:
         """The joint angles a run starts from (nq,): ``simulate.q0``, or for a held object the

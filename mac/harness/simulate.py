@@ -487,9 +487,9 @@ def report(result: SimResult, system: System) -> list[str]:
             lines.append(f"  peak spring deflection |theta - q| {d} ({jname(kd)}, t = {r.t[id_]:.3g} s)")
         lines.append(f"  max |tau| {v:.3g} {unit(k)} ({jname(k)}, t = {r.t[i]:.3g} s), the springs' "
                      "K (theta - q) on the links")
-    lines += harness_of(system).report_lines(system, r)
-    text, _ = status_summary(r.status, "the sliding-mode law" if r.normal_force is not None else
-                             "the exact linearizing law")
+    lh = harness_of(system)
+    lines += lh.report_lines(system, r)
+    text, _ = status_summary(r.status, lh.law_words)
     lines.append(f"  status: {text}")
     return lines
 
