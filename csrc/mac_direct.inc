@@ -1,8 +1,9 @@
 /* mac runtime of a direct law: a controller that is not an exact linearization (seed 002's
  * variable structure, 003's adaptive sliding mode; mac.laws.base.DirectLaw).
  *
- * Included by mac_runtime.inc (after its finite test) when the config defines MAC_DIRECT.
- * The generated MAC_LAW(x, ref, meas, state) -> (u, state_next, cond) computes the input and
+ * A direct law's runtime is csrc/mac_runtime.inc (mac_finite, MAC_CW) and this file
+ * (mac.laws.base.DirectLaw.runtime_base; mac.emit assembles them).  The generated
+ * MAC_LAW(x, ref, meas, state) -> (u, state_next, cond) computes the input and
  * the next persistent state (a force integral, the parameter estimates) in one pass; this part
  * keeps what every law has: argument, finite and plausibility checks, the held input and the status bits,
  * the torque limits, and the persistent state, committed only after a fresh, finite tick

@@ -16,8 +16,13 @@
   firmware may leave this file out;
 * ``<name>_config.h`` -- the numbers of the design (gains, LQ table, limits) as constant
   tables; ``<name>_lu.h`` -- the LU of the NY x NY decoupling system, unrolled for its size
-  (:func:`lu_kernels`); ``<name>_runtime.c`` includes both and the hand-written
-  ``csrc/mac_runtime.inc``.
+  (:func:`lu_kernels`); ``<name>_runtime.c`` includes both and ``mac_runtime.inc``, the
+  hand-written runtime of this controller's law, assembled from its parts
+  (:func:`runtime_source`, :meth:`mac.laws.protocol.Law.runtime`): ``csrc/mac_runtime.inc``,
+  the law's tick (``csrc/mac_linearizing.inc``, or ``csrc/mac_direct.inc`` for a direct law) and
+  the parts that fill the tick's slots, the law's own (``mac/laws/<law>/runtime.inc``) and the
+  shared ones its flags select (``csrc/mac_xe.inc``, ``mac_meas.inc``, ``mac_contact.inc``,
+  ``mac_force_integral.inc``): a controller holds only the runtime its law uses.
 
 Every file starts with a comment naming the source file, the hash of the normalized
 description and the mac version; the same description gives the same bytes.  Files are
@@ -40,12 +45,9 @@ from .design import ChannelDesign
 from .laws import formulation
 from .model import Model, output_layout
 
-__all__ = ["EmitResult", "emit_c", "emit_direct", "CSRC", "banner", "lu_kernels"]
+from .laws.protocol import CSRC  # installed: the runtime ships inside the package (mac/csrc); a checkout: csrc/
 
-# installed: the runtime ships inside the package (mac/csrc); from a checkout: csrc/
-CSRC = Path(__file__).resolve().parent / "csrc"
-if not CSRC.is_dir():
-    CSRC = Path(__file__).resolve().parent.parent / "csrc"
+__all__ = ["EmitResult", "emit_c", "emit_direct", "CSRC", "banner", "lu_kernels", "runtime_source"]
 
 STATUS = {"OK": 0, "SINGULAR": 1, "NONFINITE_INPUT": 2, "SATURATED": 4, "BAD_ARGUMENT": 8, "HELD": 16,
           "NONFINITE_INTERNAL": 32, "IMPLAUSIBLE_INPUT": 256}
@@ -292,6 +294,87 @@ def lu_kernels(n: int, growth: bool = True) -> str:
     return "\n".join(L)
 
 
+_SLOT = re.compile(r"^[ \t]*/\*@ slot (\w+)( \{)? \*/[ \t]*$")
+_SLOT_END = "/*@ } */"
+_SECTION = re.compile(r"^/\*@ (\w+) \*/[ \t]*\n", re.M)
+
+
+def _part_label(p: Path) -> str:
+    """A part's name in the assembled runtime's comment: the same for a checkout and an install."""
+    p, pkg = Path(p).resolve(), Path(__file__).resolve().parent
+    if p.is_relative_to(CSRC.resolve()):
+        return f"csrc/{p.relative_to(CSRC.resolve()).as_posix()}"
+    return f"mac/{p.relative_to(pkg).as_posix()}" if p.is_relative_to(pkg) else p.name
+
+
+def runtime_source(parts: Sequence[Path]) -> str:
+    """The C runtime of one controller (``OUTDIR/c/mac_runtime.inc``) from its parts, in order
+    (:meth:`mac.laws.protocol.Law.runtime`).
+
+    A part without sections is appended as it is (``csrc/mac_runtime.inc``, the tick).  A part
+    with sections (a line ``/*@ NAME */`` starts one, which runs to the next; the text before
+    the first is the part's own comment) fills the slots of that text: the line
+    ``/*@ slot NAME */`` becomes the sections NAME of every part, in the order of the parts;
+    ``/*@ slot NAME { */`` .. ``/*@ } */`` keeps its lines where no part has a section NAME.  A
+    section without its slot is an error (a part written for another tick).  The parts are plain
+    C text: no preprocessing, so the compiler sees what the parts say, and only that.
+    """
+    plain, fills = [], {}
+    for p in parts:
+        src = Path(p).read_text()
+        marks = list(_SECTION.finditer(src))
+        if not marks:
+            plain.append(src)
+            continue
+        for m, nxt in zip(marks, marks[1:] + [None]):
+            body = re.sub(r"\s+\Z", "", src[m.end():nxt.start() if nxt else len(src)])
+            fills.setdefault(m.group(1), []).append(body + "\n" if body else "")
+    out, used, default = [], set(), None
+    for line in "".join(plain).splitlines(keepends=True):
+        if default is not None:  # inside the default lines of slot `name`
+            if line.strip() != _SLOT_END:
+                default.append(line)
+                continue
+            out += default if name not in fills else []
+            default = None
+            continue
+        m = _SLOT.match(line)
+        if m is None:
+            out.append(line)
+            continue
+        name = m.group(1)
+        if name in used:
+            raise ValueError(f"runtime slot {name} appears twice")
+        used.add(name)
+        out += fills.get(name, [])
+        if m.group(2):
+            default = []
+    if default is not None:
+        raise ValueError(f"runtime slot {name}: no {_SLOT_END}")
+    if set(fills) - used:
+        raise ValueError(f"runtime parts fill slots the tick does not have: {sorted(set(fills) - used)}")
+    lines, line = [], "/* This controller's runtime, assembled by mac.emit.runtime_source from"
+    for i, label in enumerate(_part_label(p) for p in parts):
+        word = f" {label}{'.' if i == len(parts) - 1 else ','}"
+        if len(line) + len(word) > 96:
+            lines.append(line)
+            line = " *"
+        line += word
+    return "\n".join(lines + [line + " */\n"]) + "".join(out)
+
+
+def _write_runtime(outdir: Path, head: str, parts: Sequence[Path], fields: Sequence[tuple[str, str, int, str]]) -> None:
+    """``mac_runtime.inc`` from `parts` (:func:`runtime_source`), refused where a field of the
+    work struct is used by none of them: lin or u would then have a result or argument that the
+    runtime never hands over (a part of the law missing from :meth:`mac.laws.protocol.Law.runtime`)."""
+    src = runtime_source(parts)
+    unused = [n for _, n, _, _ in fields if f"->{n}" not in src]
+    if unused:
+        raise ValueError(f"no runtime part uses the work fields {unused} (parts: "
+                         f"{', '.join(_part_label(p) for p in parts)}): the law's runtime misses a part")
+    (outdir / "mac_runtime.inc").write_text(head + src)
+
+
 _DECLARED = r"CASADI_SYMBOL_EXPORT int {fn}_work\(.*?\*sz_iw = (\d+);.*?\*sz_w = (\d+);"
 
 
@@ -393,7 +476,7 @@ def _model_functions(model: Model, name: str, q: ca.SX, qd: ca.SX) -> list[ca.Fu
 
 def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign] | ChannelDesign",
            outdir: Path, *, singular_threshold: float = 1e-6, dls_damping: float = 1e-4,
-           coordinator: ChannelDesign | None = None) -> EmitResult:
+           coordinator: ChannelDesign | None = None, runtime: Sequence[Path] | None = None) -> EmitResult:
     """Write the C sources of the controller into `outdir` (which must exist and be empty).
 
     Parameters
@@ -412,6 +495,9 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
     coordinator : ChannelDesign or None
         Leader/follower (``law.follow``): the follower channels' design, whose LQ table is the
         optimal coordinator's (001, eq. 30-31; the PD gains are the leader's).
+    runtime : sequence of Path or None
+        The parts of the C runtime (:func:`runtime_source`); None: those the system's law gives
+        for `law` (:meth:`mac.laws.protocol.Law.runtime`).
     """
     name, real = system.name, system.codegen.real
     NAME = name.upper()
@@ -728,7 +814,7 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
            + f"\n#endif /* {guard}_CONFIG */\n")
     (outdir / f"{name}_config.h").write_text(head + cfg)
     (outdir / f"{name}_lu.h").write_text(head + lu_kernels(nyb, growth=not inverse or bool(nblk)))
-    (outdir / "mac_runtime.inc").write_text(head + (CSRC / "mac_runtime.inc").read_text())
+    _write_runtime(outdir, head, formulation(system).runtime(law) if runtime is None else runtime, fields)
     _build_files(outdir, name, head)
 
     meta = {
@@ -771,7 +857,8 @@ STATUS_DOC_DIRECT = {
 }
 
 
-def emit_direct(system: System, model: Model, law, outdir: Path, *, singular_threshold: float = 1e-6) -> EmitResult:
+def emit_direct(system: System, model: Model, law, outdir: Path, *, singular_threshold: float = 1e-6,
+                runtime: Sequence[Path] | None = None) -> EmitResult:
     """Write the C sources of a direct law (:class:`mac.laws.base.DirectLaw`: 002, 003) into
     `outdir`, with the public API of every law (``<name>_init``, ``_step_x``,
     ``_feedback_x``, ...) and ``<name>_reset``; ``<name>_work.state`` is the persistent state."""
@@ -882,8 +969,7 @@ def emit_direct(system: System, model: Model, law, outdir: Path, *, singular_thr
            + ("/* torque limits (N m / N) */\n" + _c_array("mac_tau_max", tau_max, real) if limits else "")
            + f"\n#endif /* {guard}_CONFIG */\n")
     (outdir / f"{name}_config.h").write_text(head + cfg)
-    for inc in ("mac_runtime.inc", "mac_direct.inc"):
-        (outdir / inc).write_text(head + (CSRC / inc).read_text())
+    _write_runtime(outdir, head, formulation(system).runtime(law) if runtime is None else runtime, fields)
     _build_files(outdir, name, head)
     meta = {
         "mac_version": __version__, "name": name, "digest": system.digest, "real": real,

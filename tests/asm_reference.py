@@ -183,6 +183,21 @@ class Reference:
             per.append((M, nle))
         return D, E, Mo, bo, per
 
+    def numbers(self, q, qd):
+        """The closed chain on the surface at (theta, theta'), as mac's model names them (002 eq.
+        8, 13-14): D, E, G, B = J_theta', rho = [Phi; r_p], J_r, J_r', nu, J_theta (stacked) and
+        dE/dtheta' (exact by central differences: E is quadratic in the rates)."""
+        q, qd = np.asarray(q, float), np.asarray(qd, float)
+        kin = self.kinematics(q, qd)
+        D, E = self.D_E(q, qd, kin)[:2]
+        E_at = lambda u: self.D_E(q, u, self.kinematics(q, u))[1]
+        G = E_at(np.zeros_like(qd))
+        dE = np.column_stack([(E_at(qd + e) - E_at(qd - e)) / 2 for e in np.eye(len(qd))])
+        Jth = np.vstack([np.linalg.solve(a["PJ"], a["PX"]) for a in kin["arms"]])
+        rho, J_r, H = surface_coordinates(kin["p"], kin["yaw"])
+        J_r_dot = np.stack([H[i] @ kin["nu"] for i in range(3)])
+        return [D, E[:, None], G[:, None], Jth.T, rho[:, None], J_r, J_r_dot, kin["nu"][:, None], Jth, dE]
+
     # ------------------------------------------------------------------ 003's law
     def tick(self, x, ref, meas, state) -> Tick:
         """u = tau and the next state of one tick at the measured x = [theta; theta'], ref (3, 3)

@@ -1,42 +1,12 @@
-"""The integrator's error, computed rather than guessed: a closed loop run with RK4 at dt and
-at dt / 2 (the controller at every stage, so the loop is one smooth ODE and RK4 has order 4).
-
-With e_h(t) the recorded error and e*(t) the designed response, d_h = e_h - e* is
-C(t) h^4 + O(h^5) if the loop does follow e* (then d_h - 16 d_{h/2} = O(h^5): a fraction
-O(lambda h) of d_h, lambda the fastest pole), while a law that misses e* by delta leaves
-d_h - 16 d_{h/2} = -15 delta + O(h^4): the check below separates the two, and (16 d_{h/2} -
-d_h) / 15 is Richardson's estimate of what is left at h -> 0.
+"""The integrator's error, computed rather than guessed: a closed loop whose law linearizes
+exactly at every RK4 stage (``rate=None``: the controller at every stage) has an error that
+obeys e' = A e at each stage, and RK4 integrates that to the polynomial propagator below; its
+distance from e^{At} e0 is RK4's own global error, and the run's distance from it is what
+the plant adds (round-off, a constraint's drift, the nonlinear coordinates' share).
 """
 from __future__ import annotations
 
 import numpy as np
-
-
-def order4(run, expected, scale, dt, floor=1e-12):
-    """Run `run(dt)` and `run(dt / 2)` (each returning (t, e), e (K, n)), against `expected(t)`
-    (K, n), per channel in units of `scale` (n,).
-
-    Returns
-    -------
-    dev : ndarray (n,)
-        max_t |d_dt| / scale per channel (the deviation at dt).
-    residual : float
-        max |d_dt - 16 d_dt/2| / max(max |d_dt|, floor scale), over all channels and the dt grid: O(lambda dt)
-        when the deviation is RK4's own, about 15 |delta| / |d_dt| when the law misses by delta.
-    limit : ndarray (n,)
-        max_t |16 d_dt/2 - d_dt| / 15 / scale: Richardson's h -> 0 deviation per channel.
-    """
-    scale = np.asarray(scale, float)
-    t1, e1 = run(dt)
-    t2, e2 = run(dt / 2)
-    idx = np.searchsorted(t2, t1 - 1e-12)
-    assert np.allclose(t2[idx], t1, rtol=0, atol=1e-12)
-    d1 = (e1 - expected(t1)) / scale
-    d2 = (e2[idx] - expected(t1)) / scale
-    dev = np.abs(d1).max(axis=0)
-    residual = float(np.abs(d1 - 16 * d2).max() / max(np.abs(d1).max(), floor))
-    limit = np.abs(16 * d2 - d1).max(axis=0) / 15
-    return dev, residual, limit
 
 
 def rk4_response(A, x0, dt, t):

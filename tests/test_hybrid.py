@@ -404,9 +404,14 @@ def test_worker_and_coworker_follow_the_designed_response(built):
     delta = np.array([0.01, -0.008, 0.006, 0.02, -0.015, 0.01, 0.007, 2.0, -0.005, -0.01, 0.02, 0.015])
     yd = y0 + delta
     r = simulate(ctrl, s, QuinticMove(yd, yd, 0, 1), q0, duration=1.0, dt=1e-3, rate=None)
-    expected = np.array([_lq_response(s, -d, r.t) for d in delta]).T
-    dev = np.abs(r.e - expected).max(axis=0) / np.abs(delta)
-    assert np.all(dev < 1e-7), dev
+    # the designed response as RK4 integrates it (tests/rk4_order.py; RK4's own error 9.7e-11
+    # of e0); off it, round-off: N eps pi / |e0| for the pose, N eps k (1 m) / |e0| for the
+    # force row (k = 2e4 N/m), N = 1000 (bounds 1.4e-10 to 1.4e-11 and 2.2e-9); measured at
+    # most 4e-12 (pose) and 2.3e-10 (force)
+    rk4 = np.array([rk4_response(_closed_loop(s), [-d, 0.0], 1e-3, r.t) for d in delta]).T
+    off = np.abs(r.e - rk4).max(axis=0) / np.abs(delta)
+    bound = 1000 * np.finfo(float).eps * np.where(np.arange(12) == 7, 2e4, np.pi) / np.abs(delta)
+    assert np.all(off < bound), (off, bound)
     assert set(r.status.tolist()) == {0}
 
 

@@ -1,7 +1,8 @@
 """Variable-structure control of an object sliding on a surface (issue 15; seed 002, eq. 22-37).
 
-The compiled step is checked against 002's Theorem 2 written out in numpy from the model's
-matrices (D, E, B, J_r, r'' and the closed chain's J_theta), and the runtime's persistent
+The compiled step is checked against 002's Theorem 2 written out in numpy from the closed
+chain's matrices (D, E, B, J_r, r'' and J_theta) computed with Pinocchio (tests/asm_reference.py),
+and the runtime's persistent
 state (the force integral), its reset, and its fault handling against the documented rules.
 """
 from __future__ import annotations
@@ -14,7 +15,7 @@ import numpy as np
 import pytest
 
 import mac
-from mac.model import closure, constrained_model
+from mac.model import closure
 
 ROOT = Path(__file__).resolve().parents[1]
 CIRCLE = ROOT / "examples" / "two_planar3_circle.yaml"
@@ -31,14 +32,13 @@ def compiled(circle, tmp_path_factory):
 
 
 def _model_numbers(system):
-    """The model's matrices at (theta, theta_d), as numpy, for the reference law."""
-    m = mac.build_model(system)
-    cc, cm = m.closed_chain, constrained_model(system, m)
-    th, thd = cc.theta, cc.theta_d
-    G = ca.substitute(cc.E, thd, ca.DM.zeros(thd.numel()))
-    f = ca.Function("n", [th, thd], [cc.D, cc.E, G, cc.B, cm.rho, cm.J_r, cm.J_r_dot, cc.nu_,
-                                     ca.vertcat(*cc.J_theta), ca.jacobian(cc.E, thd)])
-    return m, lambda q, qd: [np.array(v.full()) for v in f(q, qd)]
+    """mac's model (for closure's start) and the closed chain's matrices at (theta, theta_d) as
+    numpy, for the reference law: from Pinocchio (crba, nle, frame Jacobians and classical
+    accelerations) and the surface's coordinates written out by hand (tests/asm_reference.py,
+    the same arms, object and ring as the adaptive law's example), not from mac's model."""
+    from asm_reference import Reference
+
+    return mac.build_model(system), Reference(system).numbers
 
 
 def _sliding_terms(system, numbers, x, ref, f_n, integral) -> dict:
@@ -99,10 +99,23 @@ def test_the_compiled_step_is_002_theorem_2(circle, compiled):
         u = compiled.step_x(0.0, x, ref, [f_n])
         assert compiled.last_status == 0
         tau, T, B, sigma = _reference_torque(circle, numbers, x, ref, f_n, integral)
-        worst = max(worst, np.abs(u - tau).max() / np.abs(tau).max())
-        worst_T = max(worst_T, np.abs(B @ u - T).max() / np.abs(T).max())
-        assert compiled.state[0] == pytest.approx(sigma, rel=1e-12, abs=1e-15)
-    assert worst < 1e-10 and worst_T < 1e-10, (worst, worst_T)
+        # round-off: T's entries are sums whose terms' magnitudes add up to `scale`, each rounded
+        # to eps (a random-walk sum of ~10 terms: < 8 eps scale), through the solves with J_r,
+        # D and B W^-1 B' (condition numbers kappa 11-13); measured at most 0.50 (tau) and 1.06
+        # (B tau against T) eps kappa scale, asserted < 8
+        k = _sliding_terms(circle, numbers, x, ref, f_n, integral)
+        g = k["g"]
+        scale = (np.abs(k["D"]) @ np.abs(k["nud_eq"]) + 0.5 * np.abs(k["dE"]) @ np.abs(k["Jth"] @ k["nu_eq"])
+                 + np.abs(k["G"]) + np.abs(k["Jr"][0] * f_n)
+                 + np.abs(k["Jr"].T) @ (np.abs(g["R"] * k["s"]) + g["epsilon"] + g["bounds"])).max()
+        W = np.asarray(circle.controller.options.load_weights, float)
+        kappa = max(np.linalg.cond(M) for M in (k["Jr"], k["D"], B @ np.diag(1 / W) @ B.T))
+        unit = np.finfo(float).eps * kappa * scale
+        worst = max(worst, np.abs(u - tau).max() / unit)
+        worst_T = max(worst_T, np.abs(B @ u - T).max() / unit)
+        # sigma = integral + period e_f: two roundings
+        assert abs(compiled.state[0] - sigma) <= 2 * np.finfo(float).eps * (abs(integral) + abs(sigma))
+    assert worst < 8 and worst_T < 8, (worst, worst_T)
 
 
 def test_the_state_resets_and_a_fault_keeps_it(circle, compiled):

@@ -144,6 +144,17 @@ class ControlLaw:
     def nxe(self) -> int:
         return 0 if self.xe is None else int(self.xe.numel())
 
+    #: the tick of an exact linearization (a file of csrc/; :meth:`mac.laws.protocol.Law.runtime`)
+    runtime_base = "mac_linearizing.inc"
+
+    @property
+    def runtime_parts(self) -> tuple[str, ...]:
+        """The shared parts of the C runtime (files of csrc/) that fill the tick's slots for
+        what this law has: a state beyond (q, qd), sensor values, contact flags, force integrals."""
+        return ((("mac_xe.inc",) if self.nxe else ()) + (("mac_meas.inc",) if self.nmeas else ())
+                + (("mac_contact.inc",) if self.contact is not None and int(self.contact.numel()) else ())
+                + (("mac_force_integral.inc",) if self.integral_rows else ()))
+
 
 @dataclass
 class Blocks:
@@ -237,6 +248,10 @@ class DirectLaw:
     @property
     def rmax(self) -> int:
         return max(self.relative_degree)
+
+    #: the direct law's tick (a file of csrc/; :meth:`mac.laws.protocol.Law.runtime`); no slots
+    runtime_base = "mac_direct.inc"
+    runtime_parts = ()  # (a class attribute, not a field)
 
     def function(self) -> ca.Function:
         """``law(x, ref, meas, state) -> (u, state_next, *diagnostics)`` as a CasADi Function."""

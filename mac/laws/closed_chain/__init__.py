@@ -13,6 +13,7 @@ class ClosedChain(Law):
     options = ClosedChainOptions
     holds_object = True
     summary = "m arms holding one object, the object pose the output"
+    runtime_parts = ("runtime.inc",)  # A^-1 in closed form, the per-arm block systems
 
     def output_names(self, system) -> list[str]:
         k = self.internal_outputs(system)

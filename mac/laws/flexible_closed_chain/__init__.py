@@ -15,6 +15,7 @@ class FlexibleClosedChain(ClosedChain):
     object pose as outputs (k rows)."""
     name = "flexible_closed_chain"
     actuation = "flexible"
+    runtime_parts = ("runtime.inc",)  # the conditioning of the systems lin and u solve in closed form
     summary = "closed_chain with joint_stiffness: the object pose and an internal wrench"
 
     def internal_outputs(self, system) -> int:

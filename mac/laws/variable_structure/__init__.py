@@ -15,6 +15,7 @@ class VariableStructure(Law):
     holds_object = True
     on_surface = True
     summary = "m arms holding one object on a rigid surface, by variable-structure control (002)"
+    runtime_parts = ()  # a direct law: its tick is csrc/mac_direct.inc, with no slots
 
     def check_simulation(self, system, sim, fail) -> None:
         if sim.object_pose is None:
