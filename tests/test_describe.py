@@ -431,3 +431,22 @@ def test_the_sliding_gains_default_to_the_schemas(tmp_path):
         assert sliding[key].tolist() == [motion, motion, force]
     assert sliding["lambda"].tolist() == [20, 20, 0.01] and sliding["R"].tolist() == [1000, 1000, 3000]
     assert sliding["epsilon"].tolist() == [schema.key("controller.sliding.epsilon").default] * 3
+
+
+def test_a_surface_laws_gains_are_read_with_its_surface(tmp_path):
+    """Law.read_surface runs where the sliding gains were always read, as soon as
+    object.constraint is: before controller.torque_limits, so a file wrong in both still names
+    the gains (the order of describe's messages is unchanged by the laws reading their keys)."""
+    import yaml
+    doc = yaml.safe_load((EXAMPLES / "two_planar3_circle.yaml").read_text())
+    doc["controller"].update(sliding={"lambda": -1}, torque_limits=[-1] * 6)
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(doc))
+    with pytest.raises(DescribeError) as info:
+        mac.load_system(p)
+    assert info.value.key == "controller.sliding.lambda[0]"
+    doc["controller"].update(sliding=None, lq={"q": 1})
+    p.write_text(yaml.safe_dump(doc))
+    with pytest.raises(DescribeError) as info:
+        mac.load_system(p)
+    assert info.value.key == "controller.lq" and "not used by controller.formulation variable_structure" in info.value.expected

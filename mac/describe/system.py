@@ -38,8 +38,8 @@ def _formulations(**attributes: bool) -> list[str]:
 
 @dataclass
 class OptionsContext:
-    """What describe has read when a law reads its own keys (:meth:`mac.laws.protocol.Law.read_options`,
-    :meth:`~mac.laws.protocol.Law.check_contact`).
+    """What describe has read when a law reads its own keys (:meth:`mac.laws.protocol.Law.read_surface`,
+    :meth:`~mac.laws.protocol.Law.read_options`, :meth:`~mac.laws.protocol.Law.check_contact`).
 
     Attributes
     ----------
@@ -50,7 +50,7 @@ class OptionsContext:
     task : Task
         ``task.force`` is read only by :meth:`~mac.laws.protocol.Law.check_contact`.
     controller : Controller
-        The design keys; ``read_options`` may replace it (the surface laws drop its LQ loop).
+        The design keys; a hook may replace it (the surface laws drop the LQ loop).
     node : mapping
         The ``controller:`` block as written.
     environment, sensors : tuple
@@ -143,6 +143,11 @@ def system_from_dict(doc: Any, path: Path) -> System:
             if obj.hinges:
                 raise rd.fail("object.grasps", "hinge grasps are not supported with a constraint "
                               "surface; expected rigid grasps")
+            # the law's keys read with the surface (the sliding gains: mac.laws.<law>.keys)
+            early = OptionsContext(arms=arms, object=obj, task=task, controller=controller,
+                                   node=_opt(doc.get("controller")) or {})
+            law.read_surface(rd, options, early)
+            controller = early.controller
     if obj is not None and obj.hinges:
         arms = _hinge_arms(rd, arms, obj, task_node)
     _torque_limits(rd, options, arms)

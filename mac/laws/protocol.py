@@ -122,8 +122,8 @@ class Law:
             dropped.
         context : mac.describe.OptionsContext
             What is read so far: ``arms``, ``object`` (None without one), ``task``,
-            ``controller`` (the design keys; the hook may replace it, as the surface laws drop
-            its LQ loop) and ``node`` (the ``controller:`` block as written).
+            ``controller`` (the design keys, as :meth:`read_surface` left them; the hook may
+            replace it) and ``node`` (the ``controller:`` block as written).
 
         Returns
         -------
@@ -137,6 +137,16 @@ class Law:
             ``rd.fail(key, expected)`` for a key this law refuses or a value out of its range.
         """
         return self.options(**extra)
+
+    def read_surface(self, rd: "_Reader", extra: dict[str, Any], context: "OptionsContext") -> None:
+        """Read the keys this law takes with a held object's surface (an :attr:`on_surface` law:
+        its gains, which replace pole placement and the LQ loop), in `extra` as
+        :meth:`read_options` does.
+
+        describe calls it as soon as ``object.constraint`` is read (``context.object.constraint``),
+        before the arms' torque limits and :meth:`read_options`; `context` holds the arms, the
+        object, the task, the controller (which it may replace: the LQ loop dropped) and the
+        block as written.  Default: nothing to read."""
 
     def check_contact(self, rd: "_Reader", context: "OptionsContext") -> None:
         """Refuse contact keys this law cannot use (raise ``rd.fail(key, expected)``).

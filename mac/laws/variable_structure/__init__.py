@@ -33,16 +33,15 @@ class VariableStructure(Law):
         return "does not run an object on a surface yet"
 
     def read_options(self, rd, extra, context):
-        # controller.sliding (.keys), then the held object's chain as closed_chain reads it
+        # the held object's chain as closed_chain reads it (controller.sliding is read_surface's)
         from ..closed_chain.keys import read_chain
 
-        self.read_surface(rd, extra, context)
         read_chain(self, rd, extra, context)
         return super().read_options(rd, extra, context)
 
     def read_surface(self, rd, extra, context) -> None:
-        """``controller.sliding`` (002 eq. 22-25, 002's gains by default); pole placement and
-        the LQ loop are not this law's."""
+        # controller.sliding (002 eq. 22-25, 002's gains by default): pole placement and the
+        # LQ loop are not this law's
         from .keys import read_sliding
 
         read_sliding(self, rd, extra, context)
