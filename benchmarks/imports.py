@@ -105,11 +105,20 @@ def _resolve(source: str, is_package: bool, node: ast.ImportFrom | ast.Import, m
 
 
 def _reason(lines: list[str], lineno: int) -> str:
+    """The ``#`` comment on an import's line, or above the block of import lines it is in."""
     here = lines[lineno - 1]
     if "#" in here:
         return here.split("#", 1)[1].strip()
-    above = lines[lineno - 2].strip() if lineno >= 2 else ""
-    return above[1:].strip() if above.startswith("#") else ""
+    k = lineno - 2
+    while k >= 0:
+        t = lines[k].strip()
+        if t.startswith("#"):
+            return t[1:].strip()
+        if not (t.startswith(("import ", "from ")) or t.endswith((",", "(")) or t.startswith(")")
+                or (t and not t[0].isalpha() and t[0] not in "#@")):
+            return ""
+        k -= 1
+    return ""
 
 
 def graph() -> Graph:
