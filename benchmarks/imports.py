@@ -27,10 +27,10 @@ PACKAGE = ROOT / "mac"
 
 #: the layers, lowest first: (name, patterns of dotted module names, first match wins)
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("foundation", (r"mac\.errors", r"mac\.files", r"mac\.keys", r"mac\.schema", r"mac\.laws\.options")),
-    ("laws' specs", (r"mac\.laws", r"mac\.laws\.protocol", r"mac\.laws\.(?!base$|jets$|constrained$)[a-z_]+",
-                      r"mac\.laws\.[a-z_]+\.keys")),
-    ("describe", (r"mac\.describe(\..+)?",)),
+    ("foundation", (r"mac\.errors", r"mac\.files", r"mac\.laws\.options")),
+    ("laws' specs", (r"mac\.laws", r"mac\.laws\.protocol", r"mac\.laws\.(?!base$|jets$|constrained$)[a-z_]+")),
+    ("schema", (r"mac\.schema",)),
+    ("describe", (r"mac\.describe(\..+)?", r"mac\.laws\.[a-z_]+\.keys")),
     ("model", (r"mac\.model", r"mac\.regressor")),
     ("linearize", (r"mac\.linearize",)),
     ("laws", (r"mac\.laws\.(base|jets|constrained)", r"mac\.laws\.[a-z_]+\.law")),
@@ -40,6 +40,15 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("harness", (r"mac\.harness(\..+)?", r"mac\.laws\.[a-z_]+\.harness")),
     ("commands", (r"mac\.campaign", r"mac\.report", r"mac\.cli", r"mac\.__main__", r"mac")),
 )
+
+
+def own_part(i: "Import") -> bool:
+    """A law's spec loading a part of its own package on use (``mac.laws.X`` -> ``mac.laws.X.keys``):
+    a law package is one unit whose parts sit on the layers they use; the spec reaches them
+    only inside its hooks, never at import."""
+    parts = i.source.split(".")
+    return (len(parts) == 3 and parts[:2] == ["mac", "laws"] and i.local
+            and i.target.startswith(i.source + "."))
 
 
 def layer(module: str) -> int:
@@ -69,7 +78,7 @@ class Graph:
         """source -> targets at module level (`local`: function-local imports too)."""
         out: dict[str, set[str]] = {m: set() for m in self.modules}
         for i in self.imports:
-            if (local or not i.local) and not i.type_only and i.target != i.source:
+            if (local or not i.local) and not i.type_only and i.target != i.source and not own_part(i):
                 out[i.source].add(i.target)
         return out
 
@@ -203,7 +212,7 @@ def upward(g: Graph, local: bool = False) -> list[Import]:
     """Module-level imports (`local`: function-local ones too) of a higher layer from a lower one."""
     seen, out = set(), []
     for i in g.imports:
-        if ((local or not i.local) and not i.type_only and i.target != i.source and not i.source.startswith(i.target + ".")
+        if ((local or not i.local) and not i.type_only and not own_part(i) and i.target != i.source and not i.source.startswith(i.target + ".")
                 and layer(i.target) > layer(i.source) and (i.source, i.target, i.line) not in seen):
             seen.add((i.source, i.target, i.line))
             out.append(i)
@@ -247,6 +256,7 @@ def main(argv=None) -> int:
         print(f"  {g.modules[i.source].relative_to(ROOT)}:{i.line}: {i.source} ({LAYERS[layer(i.source)][0]}) "
               f"-> {i.target} ({LAYERS[layer(i.target)][0]})")
     n_local = sum(i.local for i in g.imports)
+    print(f"{sum(own_part(i) for i in g.imports)} of them a law's spec loading its own parts")
     print(f"{n_local} function-local imports, {len(loc)} without a reason")
     return 0 if not (circ or circ_all or up or up_local) else 1
 

@@ -28,7 +28,6 @@ with motor-voltage inputs, 4 for flexible joints).  Per channel:
 from __future__ import annotations
 
 import math
-import numbers
 import warnings
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
@@ -37,6 +36,8 @@ import control
 import numpy as np
 from numpy.polynomial import polynomial as _P
 from scipy.integrate import solve_ivp
+
+from .describe.poles import check_r, parse_poles
 
 __all__ = ["ChannelDesign", "design_channel", "parse_poles", "quintic", "QuinticMove",
            "rest_to_rest", "rest_to_rest_coefficients", "RestToRest",
@@ -112,12 +113,6 @@ class ChannelDesign:
 # ---------------------------------------------------------------------------------------------
 # pole placement (001, eq. 9-10)
 
-def _check_r(r: Any) -> int:
-    if isinstance(r, bool) or not isinstance(r, numbers.Integral) or r < 1:
-        raise ValueError(f"relative degree r must be an integer >= 1, got {r!r}")
-    return int(r)
-
-
 def _pd_gains(r: int, zeta: float, omega_n: float) -> np.ndarray:
     """Coefficients k_1..k_r of (s^2 + 2 zeta omega s + omega^2)(s + omega)^(r - 2).
 
@@ -128,77 +123,6 @@ def _pd_gains(r: int, zeta: float, omega_n: float) -> np.ndarray:
     for _ in range(r - 2):
         poly = np.polymul(poly, [1.0, omega_n])
     return poly[1:][::-1].copy()  # k_1 multiplies e, k_r multiplies e^(r-1)
-
-
-def _pole(p: Any, i: int) -> complex:
-    if isinstance(p, bool):
-        raise ValueError(f"poles[{i}]: expected a number, [re, im] or a complex, got {p!r}")
-    if isinstance(p, numbers.Number):
-        z = complex(p)
-    elif isinstance(p, Sequence) and not isinstance(p, (str, bytes)) and len(p) == 2 \
-            and all(isinstance(x, numbers.Real) and not isinstance(x, bool) for x in p):
-        z = complex(float(p[0]), float(p[1]))
-    else:
-        raise ValueError(f"poles[{i}]: expected a number, [re, im] or a complex, got {p!r}")
-    if not (math.isfinite(z.real) and math.isfinite(z.imag)):
-        raise ValueError(f"poles[{i}]: {p!r} is not finite")
-    return z
-
-
-def parse_poles(poles: Sequence[Any], r: int) -> np.ndarray:
-    """Validate an explicit list of r closed-loop poles of one channel.
-
-    Parameters
-    ----------
-    poles : sequence of length r
-        Each entry is one pole (rad/s): a real number, a Python complex, or a pair
-        ``[re, im]`` (the form usable from YAML: ``poles: [[-4, 3], [-4, -3], -10]``).  A
-        complex pole must be listed together with its conjugate (``[-4, 3]`` and ``[-4, -3]``;
-        matched to 1e-9 of the pole's modulus, then made exact conjugates).
-    r : int
-        The channel's relative degree.
-
-    Returns
-    -------
-    ndarray (r,) complex
-        The poles, sorted by real part then imaginary part.
-
-    Raises
-    ------
-    ValueError
-        Not a list of r poles, a non-finite pole, a pole not in the open left half-plane
-        (real part >= 0), or a complex pole without its conjugate.
-    """
-    r = _check_r(r)
-    if isinstance(poles, (str, bytes, Mapping)) or not isinstance(poles, Sequence) \
-            and not isinstance(poles, np.ndarray):
-        raise ValueError(f"poles: expected a list of {r} poles, got {poles!r}")
-    vals = [_pole(p, i) for i, p in enumerate(list(poles))]
-    if len(vals) != r:
-        raise ValueError(f"poles: expected {r} poles (one per integrator of the r = {r} channel), "
-                         f"got {len(vals)}: {list(poles)!r}")
-    for i, z in enumerate(vals):
-        if not z.real < 0:
-            raise ValueError(f"poles[{i}] = {z:g} is not in the open left half-plane (real part "
-                             "must be < 0 for a stable channel)")
-    # complex poles in conjugate pairs, so that prod (s - p_i) has real coefficients
-    upper = [i for i, z in enumerate(vals) if z.imag > 0]
-    lower = [i for i, z in enumerate(vals) if z.imag < 0]
-    out = [z for z in vals if z.imag == 0]
-    for i in upper:
-        z = vals[i]
-        best = min(lower, key=lambda j: abs(vals[j] - z.conjugate()), default=None)
-        if best is None or abs(vals[best] - z.conjugate()) > 1e-9 * abs(z):
-            raise ValueError(f"poles[{i}] = {z:g} has no conjugate {z.conjugate():g} in the list "
-                             "(complex poles come in conjugate pairs)")
-        lower.remove(best)
-        m = 0.5 * (z + vals[best].conjugate())
-        out += [m, m.conjugate()]
-    if lower:
-        z = vals[lower[0]]
-        raise ValueError(f"poles[{lower[0]}] = {z:g} has no conjugate {z.conjugate():g} in the "
-                         "list (complex poles come in conjugate pairs)")
-    return np.array(sorted(out, key=lambda z: (z.real, z.imag)), dtype=complex)
 
 
 def _gains_from_poles(p: np.ndarray) -> np.ndarray:
@@ -359,7 +283,7 @@ def design_channel(r: int, zeta: float | None = None, omega_n: float | None = No
         omega_n not > 0, invalid poles (:func:`parse_poles`), table_points < 2 or an unknown
         lq_grid.
     """
-    r = _check_r(r)
+    r = check_r(r)
     if lq_grid not in ("uniform", "log"):
         raise ValueError(f"lq_grid must be 'uniform' or 'log', got {lq_grid!r}")
     if isinstance(poles, Mapping):
@@ -495,7 +419,7 @@ def rest_to_rest_coefficients(order: int) -> np.ndarray:
     ndarray (2 order + 2,)
         ``a[j]`` multiplies u^j (integers, exact in floating point for order <= 12).
     """
-    r = _check_r(order)
+    r = check_r(order)
     c = math.factorial(2 * r + 1) // math.factorial(r) ** 2
     a = np.zeros(2 * r + 2)
     for i in range(r + 1):
@@ -521,7 +445,7 @@ def rest_to_rest(t: float, t0: float, t1: float, order: int = 2) -> np.ndarray:
     ndarray (order + 1,)
         ``[s, s', ..., s^(r)]``, in 1/s^k.
     """
-    r = _check_r(order)
+    r = check_r(order)
     if not t1 > t0:
         raise ValueError(f"rest_to_rest: expected t1 > t0, got t0={t0!r}, t1={t1!r}")
     out = np.zeros(r + 1)
@@ -580,7 +504,7 @@ class RestToRest:
             raise ValueError(f"RestToRest: start and end must have one shape (ny,), got {s.shape}, {e.shape}")
         if not self.t1 > self.t0:
             raise ValueError(f"RestToRest: expected t1 > t0, got t0={self.t0!r}, t1={self.t1!r}")
-        r = _check_r(self.order)
+        r = check_r(self.order)
         coefs, a = [], rest_to_rest_coefficients(r)
         for _ in range(r + 1):
             coefs.append(a)

@@ -11,6 +11,7 @@ from ..schema import LQ_RATIO_MAX
 from .text import _num, _opt, _show
 from .data import Arm, Controller
 from .reader import _Reader
+from .poles import parse_poles
 
 
 _CONTROLLER_KEYS = _schema.key("controller").names
@@ -97,7 +98,7 @@ def _lq_block(rd: _Reader, node: Any, key: str) -> dict[str, Any]:
 
 def _pole_list(rd: _Reader, node: list) -> tuple[float | tuple[float, float], ...]:
     """``controller.poles: [p1, ..., pr]``: real poles, or [re, im] pairs of complex ones with
-    their conjugates (as :func:`mac.design.parse_poles` takes them), every real part < 0."""
+    their conjugates (as :func:`mac.describe.poles.parse_poles` takes them), every real part < 0."""
     spec = _schema.key("controller.poles")
     item = spec.items
     lo, most = spec.count
@@ -115,7 +116,6 @@ def _pole_list(rd: _Reader, node: list) -> tuple[float | tuple[float, float], ..
             raise rd.fail(k, f"expected a pole in the open left half-plane (real part < 0, a "
                              f"stable channel); got {_num(re)}" + (f" + {_num(im)}j" if im else ""))
         out.append((re, im) if im else re)
-    from ..design import parse_poles  # SciPy and python-control: only for a pole list
     try:
         parse_poles(out, len(out))
     except ValueError as exc:

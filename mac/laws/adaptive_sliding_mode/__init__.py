@@ -2,7 +2,7 @@
 surface, by adaptive sliding mode (003, eq. 35-43); the law is in :mod:`.law`."""
 from __future__ import annotations
 
-from ..variable_structure import VariableStructure
+from ..variable_structure import VariableStructure, read_sliding
 
 
 class AdaptiveSlidingMode(VariableStructure):
@@ -14,8 +14,7 @@ class AdaptiveSlidingMode(VariableStructure):
     def read_surface(self, rd, extra, context) -> None:
         """``controller.sliding`` without the reaching law's boundary layer, then
         ``controller.adaptation`` (003 eq. 40-41)."""
-        from ..variable_structure.keys import read_sliding
-        from .keys import read_adaptation, refuse_boundary_layer
+        from .keys import read_adaptation, refuse_boundary_layer  # describe's reader: when a file is read
 
         read_sliding(self, rd, extra, context, check=refuse_boundary_layer)
         read_adaptation(rd, extra)

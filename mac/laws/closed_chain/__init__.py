@@ -34,11 +34,17 @@ class ClosedChain(Law):
         return out
 
     def read_options(self, rd, extra, context):
-        # the chain's mobility, controller.load_weights and internal_wrench, hinge grasps (.keys)
-        from .keys import read_chain
-
         read_chain(self, rd, extra, context)
         return super().read_options(rd, extra, context)
+
+
+def read_chain(law: Law, rd, extra, context) -> None:
+    """The held object's chain as `law` reads it: its mobility, ``controller.load_weights``
+    and ``internal_wrench``, hinge grasps (:func:`.keys.read_chain`; every law that holds an
+    object reads them so)."""
+    from .keys import read_chain as read  # describe's reader: loaded when a file is read
+
+    read(law, rd, extra, context)
 
 
 LAW = ClosedChain()

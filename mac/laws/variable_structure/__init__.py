@@ -2,8 +2,9 @@
 surface, by variable-structure control (002, eq. 22-37); the law is in :mod:`.law`."""
 from __future__ import annotations
 
-from ..protocol import Law
+from ..closed_chain import read_chain
 from ..options import ConstrainedOptions
+from ..protocol import Law
 
 
 class VariableStructure(Law):
@@ -34,17 +35,21 @@ class VariableStructure(Law):
 
     def read_options(self, rd, extra, context):
         # the held object's chain as closed_chain reads it (controller.sliding is read_surface's)
-        from ..closed_chain.keys import read_chain
-
         read_chain(self, rd, extra, context)
         return super().read_options(rd, extra, context)
 
     def read_surface(self, rd, extra, context) -> None:
         # controller.sliding (002 eq. 22-25, 002's gains by default): pole placement and the
         # LQ loop are not this law's
-        from .keys import read_sliding
-
         read_sliding(self, rd, extra, context)
+
+
+def read_sliding(law: Law, rd, extra, context, **kw) -> None:
+    """``controller.sliding`` as a surface law reads it (:func:`.keys.read_sliding`; `kw`: its
+    options, e.g. ``check``)."""
+    from .keys import read_sliding as read  # describe's reader: loaded when a file is read
+
+    read(law, rd, extra, context, **kw)
 
 
 LAW = VariableStructure()
