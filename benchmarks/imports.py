@@ -27,7 +27,7 @@ PACKAGE = ROOT / "mac"
 
 #: the layers, lowest first: (name, patterns of dotted module names, first match wins)
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("foundation", (r"mac\.errors", r"mac\.files", r"mac\.laws\.options")),
+    ("foundation", (r"mac\.errors", r"mac\.files", r"mac\.keys", r"mac\.laws\.options")),
     ("laws' specs", (r"mac\.laws", r"mac\.laws\.protocol", r"mac\.laws\.(?!base$|jets$|constrained$)[a-z_]+")),
     ("schema", (r"mac\.schema",)),
     ("describe", (r"mac\.describe(\..+)?", r"mac\.laws\.[a-z_]+\.keys")),

@@ -340,3 +340,19 @@ def test_the_law_registry_is_light():
                 "print(sorted(m for m in ('numpy', 'sympy', 'casadi') if m in sys.modules))")
         r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
         assert r.returncode == 0 and r.stdout.strip() == "[]", (first, r.stdout, r.stderr)
+
+
+def test_a_law_declares_its_own_keys():
+    """A law's keys live beside its spec (Law.keys) and the schema hangs them under controller:
+    leader/follower's leader, offset and coordinator are its spec's objects, known to describe's
+    checks, the key table and the JSON Schema like any other key."""
+    from mac import laws
+
+    lf = laws.leader_follower.LAW
+    assert [k.name for k in lf.keys] == ["leader", "offset", "coordinator"]
+    for k in lf.keys:
+        assert schema.key(f"controller.{k.name}") is k
+        assert k.formulations == ("leader_follower",)
+    assert laws.law_keys() == lf.keys  # the contact law shares them (declared once)
+    assert '"leader"' in json.dumps(schema.json_schema())
+    assert "| `controller.coordinator.q` |" in schema.markdown()

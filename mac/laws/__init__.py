@@ -39,7 +39,7 @@ if TYPE_CHECKING:
 
 __all__ = ["ACTUATIONS", "ClosedChainOptions", "ConstrainedOptions", "Law", "LawOptions", "LeaderFollowerOptions", "REGISTRY",
            "TaskSpaceOptions", "actuation", "actuations_of", "formulation", "formulations", "internal_command",
-           "internal_outputs", "law_of", "laws_of", "unused_motor_data"]
+           "internal_outputs", "law_keys", "law_of", "laws_of", "unused_motor_data"]
 
 
 
@@ -61,6 +61,18 @@ REGISTRY: tuple[Law, ...] = (
 def formulations() -> tuple[str, ...]:
     """The values of ``controller.formulation``, in registry order."""
     return tuple(dict.fromkeys(law.formulation for law in REGISTRY))
+
+
+def law_keys() -> tuple:
+    """The ``controller:`` keys the laws declare beside their specs (:attr:`Law.keys`), each
+    once, in registry order (the schema hangs them under ``controller``)."""
+    out, seen = [], set()
+    for law in REGISTRY:
+        for k in law.keys:
+            if k.name not in seen:
+                seen.add(k.name)
+                out.append(k)
+    return tuple(out)
 
 
 def laws_of(name: str) -> list[Law]:

@@ -84,6 +84,11 @@ class Law:
         One line for the registry's table and ``mac explain``.
     tables : tuple of str
         The papers' tables this law reproduces (``mac simulate --table``, :mod:`mac.harness.paper`).
+    keys : tuple of mac.keys.Key
+        The ``controller:`` keys only this law's formulation has, declared beside its spec
+        with ``applies_to=<its formulation>`` (:func:`mac.laws.law_keys`: the schema hangs
+        them under ``controller``, so describe, ``mac explain``, the key table and the JSON
+        Schema know them); :meth:`read_options` reads them.
     """
     name: str = ""
     formulation: str = ""
@@ -95,6 +100,7 @@ class Law:
     pairs: bool = False
     summary: str = ""
     tables: tuple[str, ...] = ()
+    keys: tuple = ()
 
     def __repr__(self) -> str:
         return f"<law {self.name}: {self.formulation}/{self.actuation}{' with contact' if self.contact else ''}>"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from ...keys import MAX_LENGTH, Key, Range, _lq_defaults, _lq_keys
 from ..options import LeaderFollowerOptions
 from ..protocol import Law
 
@@ -19,6 +20,20 @@ class LeaderFollower(Law):
     options = LeaderFollowerOptions
     pairs = True
     tables = ("001 Table 2",)
+    keys = (
+        Key("leader", "identifier", "The leader arm: it tracks the references; the other arm "
+            "(the follower) tracks the leader's measured output plus the offset; required there.",
+            applies_to="leader_follower", example="left"),
+        Key("offset", "numbers", "The constant d of the follower's target, componentwise in "
+            "the output's coordinates: e_rel = y_follower - y_leader - d (001, eq. 28).",
+            unit="m, rad", sizes=("ny",), range=Range(hi=MAX_LENGTH), message_unit="",
+            default_text="zeros", applies_to="leader_follower", example=[2, 0, 0]),
+        _lq_defaults(Key("coordinator", "mapping", "The optimal coordinator on the relative error "
+                         "(001, eq. 29-31): an LQ loop dv = -R^-1 b' P(t) [e_rel, e_rel'] per channel; "
+                         "null: the follower's PD alone.", nullable=True, applies_to="leader_follower",
+                         children=_lq_keys("[e_rel, e_rel']", "Finite horizon of the Riccati table "
+                                           "(P(T) = 0)", 6.0))),
+    )
     summary = ("two arms: the leader tracks the references, the follower the leader's measured "
                "output plus an offset (001, eq. 24-31)")
     runtime_parts = ("runtime.inc",)  # the channel hand-off of the leader's output to the follower
