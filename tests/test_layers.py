@@ -45,3 +45,15 @@ def test_the_checks_find_what_they_look_for():
     assert graph.layer("mac.laws.closed_chain") < graph.layer("mac.schema") < graph.layer("mac.describe.reader") \
         < graph.layer("mac.model") < graph.layer("mac.laws.closed_chain.law") < graph.layer("mac.emit") \
         < graph.layer("mac.harness.simulate") == graph.layer("mac.laws.closed_chain.harness") < graph.layer("mac.cli")
+
+
+def test_every_package_ships():
+    """pyproject.toml lists the packages a wheel carries (setuptools cannot find mac.csrc, which
+    lives in csrc/): every folder of mac/ with an __init__.py must be in the list, or a
+    non-editable install lacks it (a new law's package is the usual case)."""
+    import tomllib
+
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "mac").rglob("__init__.py")}
+    assert found - listed == set(), "add these to [tool.setuptools] packages in pyproject.toml"
+    assert listed - found == {"mac.csrc"}
