@@ -17,6 +17,8 @@ valgrind is installed (repeatable, unlike times).
 """
 from __future__ import annotations
 
+import dataclasses
+import json
 import os
 import re
 import shutil
@@ -28,13 +30,15 @@ from pathlib import Path
 import numpy as np
 
 from ..build import compiler_command, driver_defines, run_compiler
+from ..compiler import compile_stages
 from ..describe import Arm, System
 from ..design import design_channel
 from ..emit import CSRC
-from ..laws import formulation
+from ..laws import actuation, formulation
 from ..model import euler_zyx, output_layout
 from ..schema import NULL_DAMPING
 from .cppbuild import BuildFailed, cache_root, cached_build, reference_command  # noqa: F401 (re-exported)
+from .reference import PinocchioArm
 
 __all__ = ["BenchResult", "ReferenceUnavailable", "bench", "cached_build", "reference_binary", "reference_torques",
            "write_reference_config", "write_urdf"]
@@ -150,10 +154,6 @@ def _arm_lines(arm: Arm, gravity, folder: Path) -> list[str]:
     """One arm for the reference: Pinocchio's parse of its URDF reduced to the chain (a DH
     arm: of the URDF :func:`write_urdf` writes), joint by joint, the tool frame and the
     world <- universe transform (:class:`mac.harness.reference.PinocchioArm`)."""
-    import dataclasses
-
-    from .reference import PinocchioArm
-
     armature = [j.armature for j in arm.joints]
     if arm.urdf is None:  # joint 1's placement holds the base, the tip the tool
         path = folder / f"{arm.name}.urdf"
@@ -251,11 +251,6 @@ def bench(system: System, *, iterations: int = 200000, anchor: bool = True, roun
     A law without ``<name>_step`` is timed through ``<name>_step_x`` (as csrc/mac_bench.c
     does); the reference computes the rigid torque-driven laws only, so it is not run for
     the voltage and flexible-joint laws (``no_reference`` says so; no ratio)."""
-    import json
-
-    from ..compiler import compile_stages
-    from ..laws import actuation
-
     with tempfile.TemporaryDirectory(prefix="mac-bench-") as tmp:
         tmp = Path(tmp)
         res = compile_stages(system, tmp / "out", log=lambda m: None)

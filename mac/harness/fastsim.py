@@ -33,23 +33,34 @@ differences).  Not done: float controllers and controllers reading sensor values
 """
 from __future__ import annotations
 
+import argparse
 import ctypes
+import fcntl
 import hashlib
+import json
 import os
 import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
+import casadi
 import numpy as np
 import pinocchio as pin
+from numpy.polynomial import polynomial
 
+from ..build import CFLAGS, MissingTool, compiler_command, run_compiler
+from ..design import QuinticMove, RestToRest
 from ..emit import CSRC
-from ..laws import law_of
+from ..errors import MissingPrerequisite
+from ..laws import actuation, law_of
 from ..model import output_layout
-from .plants import ClosedChainPlant, FlexibleClosedChainPlant, FlexiblePlant, MotorPlant, Plant, make_plant
+from .cppbuild import REPORTER, cache_root, cached_build, cached_path, reference_command, run_reported
+from .plants import (FRICTION_EPS, ClosedChainPlant, FlexibleClosedChainPlant, FlexiblePlant, MotorPlant, Plant,
+                     apply_params, friction_params, make_plant)
 from .loop import SimResult, leader_rows, output_names, simulate, tick_schedule, wrap_angles
 
 _CHAINS = (ClosedChainPlant, FlexibleClosedChainPlant)
@@ -71,18 +82,12 @@ _BUILT: dict[str, Path] = {}
 
 def _fastsim_build() -> tuple:
     """cached_build's arguments for the compiled loop's library."""
-    from .cppbuild import reference_command
-
     cmd = reference_command() + ["-fPIC", "-shared", "-fvisibility=hidden", "-Wl,-Bsymbolic"]
     return "fastsim", "mac_fastsim.so", [FASTSIM_SOURCE, PLANT_MODEL_HEADER], cmd, ()
 
 
 def _plantgen_build() -> tuple:
     """cached_build's arguments for mac_plantgen (Raises RuntimeError: no casadi headers)."""
-    import casadi
-
-    from .cppbuild import reference_command
-
     lib = Path(casadi.__file__).parent
     if not (lib / "include" / "casadi" / "casadi.hpp").is_file():
         raise RuntimeError(f"the casadi wheel has no C++ headers ({lib / 'include'}): no generated plant dynamics")
@@ -94,8 +99,6 @@ def _plantgen_build() -> tuple:
 def fastsim_library(*, note=None) -> Path:
     """The compiled loop, built on first use (a few minutes, reported on stderr) and cached;
     ``$MAC_FASTSIM`` names a prebuilt one."""
-    from .cppbuild import cached_build
-
     if os.environ.get("MAC_FASTSIM"):
         return Path(os.environ["MAC_FASTSIM"])
     if "library" not in _BUILT:
@@ -108,8 +111,6 @@ def fastsim_library(*, note=None) -> Path:
 def _build_programs(dynamics: str, note=None) -> Path:
     """fastsim_library(), with mac_plantgen compiled beside it on first use when the loop will
     need it (two C++ builds of minutes each, on two cores at once); returns the loop's library."""
-    import threading
-
     pending = None
     if dynamics == "generated" and "plantgen" not in _BUILT and not os.environ.get("MAC_PLANTGEN"):
         def build():
@@ -131,8 +132,6 @@ def plantgen_program(*, note=None) -> Path:
     ``casadi::SX`` and written out as C by CasADi's code generator, built on first use (a few
     minutes, on the ``pin`` and ``casadi`` wheels' headers, linked to the ``casadi`` wheel's
     ``libcasadi``) and cached; ``$MAC_PLANTGEN`` names a prebuilt one."""
-    from .cppbuild import cached_build
-
     if os.environ.get("MAC_PLANTGEN"):
         return Path(os.environ["MAC_PLANTGEN"])
     if "plantgen" not in _BUILT:
@@ -152,8 +151,6 @@ def programs_built() -> bool:
         They cannot be built here (Eigen's headers, a C++ compiler); the message says how to
         install what is missing.
     """
-    from .cppbuild import cached_path
-
     builds = []
     if not os.environ.get("MAC_FASTSIM"):
         builds.append(_fastsim_build())
@@ -169,10 +166,6 @@ def build_in_background() -> tuple[bool, Path]:
     """Start building the compiled loop's programs in a detached, niced process
     (``python -m mac.harness.fastsim --build``) unless one already is; returns (whether this
     call started it, the build's log)."""
-    import fcntl
-
-    from .cppbuild import cache_root
-
     root = cache_root()
     root.mkdir(parents=True, exist_ok=True)
     log = root / "build.log"
@@ -199,8 +192,6 @@ def choose_loop(loop: str = "auto") -> tuple[bool, str | None]:
     mac.errors.MissingPrerequisite
         ``compiled`` where they cannot be built (the message has the install line).
     """
-    from ..errors import MissingPrerequisite
-
     if loop == "python":
         return False, "--loop python"
     try:
@@ -221,11 +212,6 @@ def choose_loop(loop: str = "auto") -> tuple[bool, str | None]:
 def _main(argv=None) -> int:
     """``python -m mac.harness.fastsim --build``: build the compiled loop's programs (what
     :func:`build_in_background` runs), at low priority, holding ``background.lock``."""
-    import argparse
-    import fcntl
-
-    from .cppbuild import cache_root
-
     ap = argparse.ArgumentParser(prog="python -m mac.harness.fastsim", description=_main.__doc__.splitlines()[0])
     ap.add_argument("--build", action="store_true", help="build the compiled loop's C++ programs")
     if not ap.parse_args(argv).build:
@@ -255,8 +241,6 @@ def dynamics_library(plant, system, *, note=None) -> Path | None:
     ``cache_root()/plant-<hash>/``, so every sample of a campaign shares it (the campaign's
     draws scale each nonzero parameter and keep each zero).  None for the closed chains (their
     constraintDynamics iterates: Pinocchio's templates run them)."""
-    from ..build import compiler_command, run_compiler
-
     if type(plant) in _CHAINS:
         return None
     gen = plantgen_program(note=note)
@@ -266,13 +250,9 @@ def dynamics_library(plant, system, *, note=None) -> Path | None:
     key = h.hexdigest()[:16]
     if key in _BUILT:
         return _BUILT[key]
-    from .cppbuild import cache_root
-
     folder = cache_root() / f"plant-{key}"
     out = folder / "aba.so"
     if not out.is_file():
-        from .cppbuild import REPORTER, run_reported
-
         say = note or REPORTER[0]
         folder.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(dir=folder))
@@ -329,8 +309,6 @@ def _check_generated(lib: Path, plant, tol: float = 1e-9) -> None:
 
 def _controller_library(outdir: Path, name: str) -> Path:
     """The controller's C (OUTDIR/c/*.c) as a shared library of its own, cached in OUTDIR/lib."""
-    from ..build import CFLAGS, compiler_command, run_compiler
-
     cdir = outdir / "c"
     h = hashlib.sha256()
     for p in sorted(cdir.iterdir()):
@@ -358,8 +336,6 @@ def _load(path: Path) -> ctypes.CDLL:
 
 def fallback_reason(controller, system, plant=None) -> str | None:
     """Why :func:`simulate_fast` runs the Python loop for this case (None: it does not)."""
-    import json
-
     plant = plant or make_plant(system)
     law = law_of(system)
     if law.holds_object and not law.on_surface and type(plant) not in _CHAINS:
@@ -419,8 +395,6 @@ def _zeros(I: pin.Inertia) -> np.ndarray:
 
 def _friction_config(plant) -> list:
     """The joints' friction (plants.joint_friction): 0, or 1, viscous (nq), coulomb (nq), eps."""
-    from .plants import FRICTION_EPS
-
     if plant.friction is None:
         return [0]
     return [1, *plant.friction[0], *plant.friction[1], FRICTION_EPS]
@@ -460,8 +434,6 @@ def _chain_config(plant, orient) -> np.ndarray:
 
 def _sample(reference, times: np.ndarray, rmax: int, ny: int) -> np.ndarray:
     """(N, ny, rmax + 1): the reference's rows at `times` (row-major as step_x reads ref)."""
-    from ..design import QuinticMove, RestToRest
-
     t = np.asarray(times, float)
     if isinstance(reference, QuinticMove) and rmax <= 2:
         d = reference.tf - reference.t0
@@ -477,10 +449,9 @@ def _sample(reference, times: np.ndarray, rmax: int, ny: int) -> np.ndarray:
         rows = [y0 + s[:, None] * dy, sd[:, None] * dy, sdd[:, None] * dy][:rmax + 1]
         return np.ascontiguousarray(np.stack(rows, axis=2))
     if isinstance(reference, RestToRest) and rmax <= reference.order:
-        from numpy.polynomial import polynomial as P
         d, dy = reference.t1 - reference.t0, reference.end - reference.start
         u = (t - reference.t0) / d
-        S = np.stack([P.polyval(u, a) / d ** k for k, a in enumerate(reference._coef)], axis=1)
+        S = np.stack([polynomial.polyval(u, a) / d ** k for k, a in enumerate(reference._coef)], axis=1)
         S[t >= reference.t1] = 0.0
         S[t >= reference.t1, 0] = 1.0
         S[t <= reference.t0] = 0.0
@@ -533,8 +504,6 @@ class CompiledLoop:
 
     def __init__(self, controller, system, reference, q0, qd0=None, *, duration: float = 2.0, dt: float = 1e-3,
                  rate: float | None = 1000.0, x0=None, dynamics: str = "generated") -> None:
-        import json
-
         if dynamics not in ("generated", "pinocchio"):
             raise ValueError(f"dynamics: expected 'generated' or 'pinocchio', got {dynamics!r}")
         nominal = make_plant(system)
@@ -598,8 +567,6 @@ class CompiledLoop:
             self._rel_positions = (np.asarray(self._positions[int(fo[0] > 0)]) % len(la))[None, :]
             self._mask, self._positions = self._mask[la], np.asarray(self._positions[int(la[0] > 0)])[None, :]
             self._names = tuple(np.array(self._names)[la])
-        from ..laws import actuation
-
         self._actuation = actuation(system)
         # the plant of the runs without a perturbation, rebuilt by resetting its inertias and
         # friction rather than from the URDF (make_plant: 1 ms, a campaign's sample 30 ms)
@@ -612,8 +579,6 @@ class CompiledLoop:
         """make_plant(system, perturbation, params), the nominal plant reset and reused when
         there is no perturbation (the same numbers: its inertias are the nominal ones with
         `params` applied, as make_plant applies them)."""
-        from .plants import apply_params, friction_params
-
         if perturbation:
             return make_plant(self.system, perturbation, params)
         plant = self._plant
@@ -634,8 +599,6 @@ class CompiledLoop:
                            for arm in plant.arms for j in range(1, arm.model.njoints))
         gen = self._libs.get(pattern)  # the structure is this loop's: the zero pattern picks the build
         if gen is None:
-            from ..build import MissingTool
-
             try:
                 gen = self._libs[pattern] = dynamics_library(plant, self.system)
             except (RuntimeError, OSError, MissingTool) as exc:  # no casadi headers, no compiler: the templates
@@ -656,7 +619,7 @@ class CompiledLoop:
         An actuator gain s (torque-driven free arms) runs as the equivalent plant: M qdd + C qd
         + g + tau_f = s u is (M qdd + C qd + g + tau_f) / s = u, every link inertia (mass, rotor
         armature) and the friction divided by s; the records' tau is the delivered s u."""
-        system, nu, ny, nref, steps, sub = self.system, self.nu, self.ny, self.nref, self.steps, self.sub
+        system, nu, nref, steps, sub = self.system, self.nu, self.nref, self.steps, self.sub
         if torque_scale != 1.0:
             plant = make_plant(system, perturbation, params, torque_scale=torque_scale)
             for a in plant.arms:
@@ -698,7 +661,6 @@ class CompiledLoop:
 
     def _result(self, plant, S, U, Y, YD, status, drift, internal, t_loop) -> SimResult:
         """The records, as simulate's plant methods compute them (the same numpy operations)."""
-        K = len(self.t)
         chain = type(plant) in _CHAINS
         n = plant.nq
         q, qd, ext = S[:, :n], S[:, n:2 * n], S[:, 2 * n:]

@@ -16,6 +16,10 @@ from typing import TYPE_CHECKING, Any, Callable
 import numpy as np
 
 from ..laws import Law, law_of
+from ..model import closure
+from .plants import make_plant
+from .plots import plot
+from .reference import PinocchioSystem
 
 if TYPE_CHECKING:
     from ..describe import Simulation, System
@@ -95,8 +99,6 @@ class LawHarness:
                perturbation: float | None = None):
         """The figure of one run (:func:`mac.harness.plots.plot`, one layout per law family);
         written to `path` when given, returned either way."""
-        from .plots import plot  # matplotlib: only when a figure is asked for
-
         return plot(result, path, title)
 
     def start_joints(self, system: "System", sim: "Simulation") -> np.ndarray:
@@ -104,8 +106,6 @@ class LawHarness:
         closure's solution at ``simulate.object_pose`` from that guess."""
         if not self.law.holds_object:
             return np.asarray(sim.q0, dtype=float)
-        from ..model import closure  # CasADi: loaded by the first run, not by import mac.harness
-
         return closure(system, sim.object_pose, sim.q0)
 
     def start_output(self, system: "System", q0: np.ndarray) -> np.ndarray:
@@ -115,11 +115,7 @@ class LawHarness:
         if self.law.holds_object:
             return np.asarray(system.simulation.object_pose, dtype=float)
         if system.task.force:
-            from .plants import make_plant  # plants import the simulate loop's helpers
-
             return make_plant(system).measure(np.asarray(q0, float), np.zeros(len(q0)))[0]
-        from .reference import PinocchioSystem
-
         return PinocchioSystem(system).output(q0)
 
     def report_lines(self, system: "System", result: Any) -> list[str]:

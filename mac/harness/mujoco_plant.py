@@ -28,6 +28,8 @@ from ..describe import System
 from ..model import force_layout, output_layout
 from ..schema import FORCE_AXES
 from .loop import SimResult, output_names, tick_schedule, wrap_angles
+from .plants import contact_overrides
+from .reference import euler_zyx_rate_matrix
 
 __all__ = ["MujocoPlant", "simulate_mujoco", "IMPEDANCE", "SPHERE"]
 
@@ -89,7 +91,7 @@ class MujocoPlant:
     """
 
     def __init__(self, system: System, dt: float = 1e-3, environment=None) -> None:
-        import mujoco
+        import mujoco  # MuJoCo (~0.1 s), an optional dependency: only for a MuJoCo plant
 
         self.mj, self.system = mujoco, system
         for c in system.environment:
@@ -116,8 +118,6 @@ class MujocoPlant:
     def _calibrate(self, environment) -> None:
         """solref of every contact pair for the environment's k, b (see the module docstring)."""
         mj, m, d = self.mj, self.model, self.data
-        from .plants import contact_overrides
-
         self.stiffness = {}
         overrides = contact_overrides(self.system, environment, ("stiffness", "damping"))
         for i, a in enumerate(self.system.arms):
@@ -191,7 +191,6 @@ class MujocoPlant:
             if o == "none":
                 yd = tw[:3].copy()
             else:
-                from .reference import euler_zyx_rate_matrix
                 er = np.linalg.solve(euler_zyx_rate_matrix(e), tw[3:])
                 yd = np.r_[tw[:2], er[0]] if o == "planar" else np.r_[tw[:3], er]
             if c is not None:

@@ -26,10 +26,11 @@ from typing import TYPE_CHECKING, Callable, Sequence
 import numpy as np
 
 from ..laws import law_of
+from .plants import scaled_params
+from .simulate import SimResult, run_scenario
 
 if TYPE_CHECKING:
     from ..describe import System
-    from .simulate import SimResult
 
 __all__ = ["TABLE1", "TABLE2", "CELLS", "CELLS2", "Calibration", "band", "band2", "calibrate_table1",
            "calibrate_table2", "cells", "cells2", "is_paper_system", "is_table2_system", "ratios", "ratios2",
@@ -152,8 +153,8 @@ def run_table1(system: "System", outdir: str | Path, errors: Sequence[float] | N
     -------
     with_lq, without : dict of float to SimResult
     """
+    # mac.compiler loads python-control and matplotlib (~0.6 s): only for a table's runs
     from ..compiler import compile as compile_system
-    from .simulate import run_scenario
 
     outdir = Path(outdir)
     errors = tuple(system.simulation.table if errors is None else errors)
@@ -242,10 +243,11 @@ def calibrate_table1(system: "System", workdir: str | Path, *,
     -------
     Calibration
     """
+    # scipy.optimize: only for a calibration
     from scipy.optimize import minimize, minimize_scalar
 
+    # mac.compiler loads python-control and matplotlib (~0.6 s): only for a table's runs
     from ..compiler import compile as compile_system
-    from .simulate import run_scenario
 
     workdir = Path(workdir)
     say = print_ or (lambda m: None)
@@ -369,9 +371,8 @@ def run_table2(system: "System", outdir: str | Path, columns: Sequence[Sequence[
     -------
     with_co, without : dict of (a, b) to SimResult
     """
+    # mac.compiler loads python-control and matplotlib (~0.6 s): only for a table's runs
     from ..compiler import compile as compile_system
-    from .plants import scaled_params
-    from .simulate import run_scenario
 
     outdir = Path(outdir)
     columns = tuple(tuple(c) for c in (system.simulation.table if columns is None else columns))
@@ -402,10 +403,11 @@ def calibrate_table2(system: "System", workdir: str | Path, *,
         mac's 0/0 column with them (:data:`CELLS2` order).
     log : list of str
     """
+    # scipy.optimize: only for a calibration
     from scipy.optimize import minimize
 
+    # mac.compiler loads python-control and matplotlib (~0.6 s): only for a table's runs
     from ..compiler import compile as compile_system
-    from .simulate import run_scenario
 
     workdir = Path(workdir)
     say = print_ or (lambda m: None)

@@ -32,6 +32,9 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 
 import numpy as np
+import sympy as sp
+
+from ..describe import parse_expression
 
 __all__ = ["CLIP_NOTE", "Line", "Panel", "SurfaceInfo", "clip_time", "coordinate_unit", "panels", "plot",
            "surface_figure"]
@@ -130,7 +133,7 @@ def _tick_formatter():
     """A y tick formatter without an offset or multiplier text (which would sit where the
     panel's note is): as many decimals as the tick step needs, exponents below 1e-4 and from
     1e5."""
-    from matplotlib.ticker import Formatter
+    from matplotlib.ticker import Formatter  # matplotlib: only when a figure is drawn
 
     class Ticks(Formatter):
         ticks = np.zeros(0)
@@ -159,6 +162,7 @@ def _render(t, columns: list[list[Panel]], rows: list[list[Panel]], *, title: st
             status=None, path=None, notes: str = "", width: float | None = None, dpi: int = 100):
     """Lay the panels out (columns side by side, then full-width rows of panels), draw the
     window and status spans, clip the error panels, and save to `path` (when given)."""
+    # matplotlib (~0.2 s): only when a figure is drawn, not by mac simulate without --plot
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from matplotlib.patches import Patch
@@ -452,8 +456,6 @@ _NUM = "number"
 def _dim(e):
     """(length power, angle power) of a SymPy expression in the pose names, ``_NUM`` for a
     pure number (which takes any unit it is added to), None when it cannot be known."""
-    import sympy as sp
-
     if e.is_number:
         return _NUM
     if isinstance(e, sp.Symbol):
@@ -501,8 +503,6 @@ def coordinate_unit(expr) -> str | None:
     expr : str or sympy.Expr
     """
     if isinstance(expr, str):
-        from ..describe import parse_expression
-
         expr = parse_expression(expr, _LENGTH + _ANGLE)
     d = _dim(expr)
     if d is _NUM:

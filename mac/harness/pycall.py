@@ -17,9 +17,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
 from ..build import Controller
 from ..describe import System
+from ..model import build_model, closure
+from .reference import PinocchioSystem
+from .simulate import default_simulation
 
 __all__ = ["PythonCallResult", "python_call_bench"]
 
@@ -99,9 +103,8 @@ def python_call_bench(system: System, outdir: str | Path | None = None, *, numbe
     :func:`mac.harness.simulate.default_simulation`, with small joint rates; the reference is
     the output there plus 1 cm / 0.01 rad.
     """
+    # mac.compiler loads python-control and matplotlib (~0.6 s): only when a controller is compiled
     from ..compiler import compile as mac_compile
-    from ..model import build_model
-    from .simulate import default_simulation
 
     with tempfile.TemporaryDirectory(prefix="mac-pycall-") as tmp:
         ctrl = mac_compile(system, Path(outdir or Path(tmp) / system.name), log=lambda m: None)
@@ -109,7 +112,6 @@ def python_call_bench(system: System, outdir: str | Path | None = None, *, numbe
         sim = system.simulation or default_simulation(system, model)
         q = np.asarray(sim.q0, dtype=float)
         if getattr(sim, "object_pose", None) is not None:
-            from .. import closure
             q = closure(system, sim.object_pose, sim.q0, model=model)
         qd = np.full(ctrl.nq, 0.05)
         x = np.r_[q, qd, np.zeros(ctrl.nx - 2 * ctrl.nq)]
@@ -132,9 +134,6 @@ def python_call_bench(system: System, outdir: str | Path | None = None, *, numbe
         else:
             cases["ctypes"] = (lambda: old(0.0, x, ref), number // 10, number // 10)
         if rnea:
-            import pinocchio as pin
-
-            from .reference import PinocchioSystem
             ps = PinocchioSystem(system)
             args = [(a.model, a.data, q[s].copy(), qd[s].copy(), np.zeros(s.stop - s.start))
                     for a, s in zip(ps.arms, ps.slices)]

@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import block_diag
 from scipy.spatial.transform import Rotation
 
 from ..describe import Arm, System, urdf_chain_model
+from ..laws import formulation
 
 __all__ = ["PinocchioArm", "PinocchioSystem", "add_chain", "build_pin_model", "euler_zyx_rate_matrix", "pose_rates"]
 
@@ -173,7 +175,6 @@ class PinocchioSystem:
         return [fn(arm, *[v[s] for v in vs]) for arm, s in zip(self.arms, self.slices)]
 
     def mass_matrix(self, q):
-        from scipy.linalg import block_diag
         return block_diag(*self._stack(PinocchioArm.mass_matrix, q))
 
     def bias(self, q, qd):
@@ -184,8 +185,6 @@ class PinocchioSystem:
 
     def _holds_object(self) -> bool:
         """The arms hold one object (closed_chain and the surface formulations): y is its pose."""
-        from ..laws import formulation
-
         return formulation(self.system).holds_object
 
     def _object(self, q):
@@ -203,7 +202,6 @@ class PinocchioSystem:
         return np.concatenate(self._stack(lambda a, x: a.output(x, o), q))
 
     def output_jacobian_and_drift(self, q, qd):
-        from scipy.linalg import block_diag
         o = self.system.task.orientation
         if self._holds_object():
             # object origin: v_o = v_tip + w x r, a_o = a_tip + w' x r + w x (w x r), r = p_o - p_tip

@@ -15,21 +15,20 @@ independently of the controller.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Callable, Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
-from ..describe import System
-from ..laws import law_of
+from ..describe import Simulation, System
+from ..laws import actuation, law_of
 from .lawharness import harness_of
-from ..model import output_layout
+from ..model import build_model, closure, euler_zyx, output_layout
 from .loop import Reference, SimResult, _peak, leader_rows, output_names, simulate, tick_schedule, wrap_angles
 from .plants import (ClosedChainPlant, FlexibleClosedChainPlant, FlexiblePlant, MotorPlant, Plant,
                      make_plant, nominal_params)
-
-if TYPE_CHECKING:
-    from ..describe import Simulation
+from .plots import plot as _plot
 
 __all__ = ["RK4_SPRING_LIMIT", "check_contact_stiffness", "tick_schedule", "ClosedChainPlant", "DefaultChoice", "FlexibleClosedChainPlant", "FlexiblePlant", "leader_rows",
            "MotorPlant", "Plant", "SimResult", "choose_default", "conditioning",
@@ -41,6 +40,7 @@ def scenario_reference(system: System, q0: np.ndarray, order: int = 2) -> Refere
     """The reference of the ``simulate:`` block: y(q0) + offset, then the rest-to-rest move;
     the quintic of :class:`mac.design.QuinticMove` for relative degree `order` <= 2 (001 eq.
     36-38), :class:`mac.design.RestToRest` of that order above (y_d^(order) continuous)."""
+    # mac.design loads python-control and matplotlib (~0.6 s): only when a run's reference is built
     from ..design import QuinticMove, RestToRest
 
     sim = system.simulation
@@ -72,12 +72,8 @@ def run_scenario(controller, system: System, perturbation: float | None = None, 
     ``max_*`` errors).  ``fast``: the
     compiled loop (:func:`mac.harness.fastsim.simulate_fast`, which runs this module's loop
     for what it does not cover); ``params``: the plant's link parameters (:func:`simulate`'s)."""
-    import dataclasses
-
     sim = system.simulation
     if sim is None:
-        from ..model import build_model
-
         sim = default_simulation(system, build_model(system))
         system = dataclasses.replace(system, simulation=sim)
     law = law_of(system)
@@ -87,6 +83,7 @@ def run_scenario(controller, system: System, perturbation: float | None = None, 
     order = max(getattr(controller, "relative_degree", None) or (2,))
     run = simulate
     if fast:
+        # the compiled loop's module loads mac.emit and mac.design (python-control, matplotlib)
         from .fastsim import simulate_fast as run
     extra = {} if sim.torque_scale == 1.0 else {"torque_scale": sim.torque_scale}
     if params is not None:
@@ -297,8 +294,6 @@ def choose_default(system: System, model, *, threshold: float = DEFAULT_CONDITIO
         When no candidate passes, and for an object on a surface (its start must lie on the
         surface: simulate.object_pose).
     """
-    from ..describe import Simulation
-
     law = law_of(system)
     why = law.default_run_refusal(system)
     if why is not None:
@@ -307,8 +302,6 @@ def choose_default(system: System, model, *, threshold: float = DEFAULT_CONDITIO
     nq = system.nq
     closed = law.holds_object
     tried = 0
-    from ..laws import actuation
-
     # the laws of relative degree 3 and 4 cancel the motors' electrical or elastic dynamics in
     # continuous time: a 1 ms hold costs them millimetres (first order in the period), so
     # their default run holds the input for 0.1 ms, as a current loop's rate (docs/laws/motor_voltage.md)
@@ -323,8 +316,6 @@ def choose_default(system: System, model, *, threshold: float = DEFAULT_CONDITIO
                                  move_time=(0.0, 1.0), **fast)
                 return DefaultChoice(sim, c, how, tried)
     else:
-        from ..model import closure, euler_zyx
-
         a0 = system.arms[0]
         s0 = model.arm_slice(a0.name)
         inv_grasp = np.linalg.inv(system.object.grasps[a0.name])
@@ -500,6 +491,4 @@ def plot(result: SimResult, path=None, title: str = "", **kw):
     """The figure of one run, one layout per law family: :func:`mac.harness.plots.plot` (see
     there; this name is kept for ``mac simulate --plot`` and ``mac report``).  An object on a
     surface: :func:`mac.harness.surface.figure` gives the fuller figure from the system."""
-    from .plots import plot as _plot  # lazily: matplotlib costs ~0.3 s of import time
-
     return _plot(result, path, title, **kw)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model import Model
+from ..model import Model, joint_bounds
 
 __all__ = ["ConditioningSample", "conditioning_table", "near_singular_states", "singular_points"]
 
@@ -39,8 +39,6 @@ def singular_points(model: Model, n: int, rng: np.random.Generator, *, iteration
         Newton steps per start (a start that does not reach ``sigma_min / sigma_max < tol``
         is replaced by a new one).
     """
-    from ..model import joint_bounds
-
     lo, hi = joint_bounds(model.system)
     out: list[np.ndarray] = []
     h = 1e-7

@@ -16,7 +16,12 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from ..describe import System
+from ..describe import Controller, System
+from ..laws import ClosedChainOptions, formulation
+from ..model import build_model, closure, pose_transform, surface_function
+from ..regressor import _standard, closed_chain_parameters
+from .plots import PARAMETER_NAMES, SurfaceInfo, coordinate_unit, surface_figure
+from .simulate import scenario_reference, simulate
 
 __all__ = ["SurfaceRun", "closed_chain_twin", "compare", "estimates", "figure", "plant_note", "plot",
            "pose_reference", "summary_lines", "surface_run", "switching"]
@@ -26,9 +31,6 @@ def closed_chain_twin(system: System) -> System:
     """The same arms, object (the controller's estimate) and surface under ``formulation:
     closed_chain`` with the default pole placement (omega_n = 10 rad/s, zeta = 1) and LQ loop:
     mac's exact-linearization law, to run on the surface plant beside the sliding law."""
-    from ..laws import ClosedChainOptions
-    from ..describe import Controller
-
     o = system.controller.options
     opts = ClosedChainOptions(load_weights=o.load_weights, internal_wrench=o.internal_wrench)
     ctrl = Controller(formulation="closed_chain", lq={"q": 100.0, "r": 0.01, "horizon": None}, options=opts)
@@ -51,8 +53,6 @@ class pose_reference:
     """
 
     def __init__(self, system: System, reference, pose0) -> None:
-        from ..model import pose_transform, surface_function
-
         k = len(pose0)
         y, yd = ca.SX.sym("y", k), ca.SX.sym("yd", k)
         p, R = pose_transform(y)
@@ -128,9 +128,8 @@ def compare(system: System, workdir: str | Path, *, log=lambda m: None) -> tuple
     """The sliding law of `system` and its :func:`closed_chain_twin`, each compiled into
     `workdir` and run on the surface plant of ``simulate:`` (the true object of
     ``simulate.plant.object``), along the same reference."""
+    # mac.compile: mac.compiler loads python-control and matplotlib (~0.6 s), only for a comparison
     import mac
-    from ..model import closure
-    from .simulate import scenario_reference, simulate
 
     sim = system.simulation
     workdir = Path(workdir)
@@ -149,9 +148,6 @@ def compare(system: System, workdir: str | Path, *, log=lambda m: None) -> tuple
 
 def switching(system: System, result, reference) -> np.ndarray:
     """The sliding law's s per tick (its ``s`` diagnostic at the recorded state and force)."""
-    from ..laws import formulation
-    from ..model import build_model
-
     law = formulation(system).build(system, build_model(system))
     F = law.function()
     names = list(law.diagnostics)
@@ -175,9 +171,6 @@ def figure(system: System, result, path=None, title: str = "", *, perturbation: 
     beside the plant's true values, each arm's torques.  `perturbation`: the plant's link
     error the run had (default ``simulate.perturbation``; the estimates' true values).
     `path` None: the figure is only built (returned either way)."""
-    from .plots import SurfaceInfo, coordinate_unit, surface_figure
-    from .simulate import scenario_reference
-
     c = system.object.constraint
     ref = scenario_reference(system, result.q[0])
     info = SurfaceInfo(expressions=list(c.coordinates), units=[coordinate_unit(e) for e in c.coordinates],
@@ -192,9 +185,6 @@ def estimates(system: System, perturbation: float | None = None) -> dict:
     (``arm1 link2 m cx``, ..., ``object m``), the model's |alpha| (their start), the plant's
     true |alpha| (the links' x (1 + perturbation), the object's ``simulate.plant.object`` where
     given)."""
-    from ..regressor import _standard, closed_chain_parameters
-    from .plots import PARAMETER_NAMES
-
     sim = system.simulation
     p = (sim.perturbation if sim is not None else 0.0) if perturbation is None else perturbation
     alpha0 = np.abs(closed_chain_parameters(system))
@@ -232,9 +222,9 @@ def plot(runs: "tuple[SurfaceRun, ...]", names: "list[str]", path, title: str = 
     references (Figs. 3-4), their errors (5), f_n and f_nd (6), the force error (7), the
     switching functions (8), and each arm's joint torques (9-10).  Written to `path` (a PNG);
     None: the matplotlib figure is returned."""
-    import matplotlib
+    import matplotlib  # matplotlib (~0.2 s): only when 002's figures are drawn
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # matplotlib: only when 002's figures are drawn
 
     k = runs[0].r_p.shape[1] + 1
     rows = k + 5

@@ -1,12 +1,17 @@
 """`mac verify`: compare every model quantity with Pinocchio at random states."""
 from __future__ import annotations
 
+import dataclasses
+import tempfile
 from dataclasses import dataclass, field
+from pathlib import Path
 
+import casadi as ca
 import numpy as np
 
 from ..describe import System
-from ..model import Model, joint_bounds, output_layout
+from ..model import (Model, closure, constrained_model, joint_bounds, output_layout, pose_transform,
+                     surface_function)
 from .reference import PinocchioSystem
 
 __all__ = ["VerifyReport", "project_to_surface", "random_states", "surface_dynamics", "surface_model_function", "surface_samples",
@@ -103,10 +108,7 @@ def float_torque_error(system: System, states: int = 100, seed: int = 0) -> tupl
     where either build reports a singular A(x) are skipped (the float build's threshold is
     higher on purpose, so near a singularity it damps where the double build does not).
     """
-    import dataclasses
-    import tempfile
-    from pathlib import Path
-
+    # mac.compiler loads python-control and matplotlib (~0.6 s): not by import mac.harness
     from ..compiler import compile
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -134,10 +136,6 @@ def float_torque_error(system: System, states: int = 100, seed: int = 0) -> tupl
 def surface_model_function(system: System, model: Model):
     """CasADi Function of (theta, theta_d) -> (D, E, B, J_phi, phi_drift, J_theta, dd0, Phi),
     the model side of :func:`surface_dynamics` (mac.model.constrained_model)."""
-    import casadi as ca
-
-    from ..model import constrained_model
-
     cc = model.closed_chain
     cm = constrained_model(system, model)
     return ca.Function("surface_model", [cc.theta, cc.theta_d],
@@ -186,10 +184,6 @@ def project_to_surface(system: System, pose, iterations: int = 30, tol: float = 
     """The pose vector `pose` (planar [x, y, yaw] or [x, y, z, yaw, pitch, roll], m, rad) moved
     onto Phi = 0 by Newton steps along grad Phi in the pose coordinates,
     y <- y - Phi grad / |grad|^2.  ValueError when it does not reach |Phi| < `tol`."""
-    import casadi as ca
-
-    from ..model import pose_transform, surface_function
-
     y = np.array(pose, dtype=float).ravel()
     ys = ca.SX.sym("y", y.size)
     p, R = pose_transform(ys)
@@ -225,7 +219,7 @@ def surface_samples(model: Model, n: int = 20, seed: int = 0, *, spread: tuple[f
         (N); theta_dd_model, theta_dd_plant (the plant's joints); nu_dot_target, f_n_target
         (what the torques were made for); phi, drift (the plant state's Phi and grasp drift, m).
     """
-    from ..model import closure
+    # the plant models: for the surface check only, not loaded by import mac.harness
     from .plants import SurfacePlant
 
     system = model.system

@@ -13,7 +13,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from ..reference import add_chain
+from ...model import euler_zyx
+from ..reference import add_chain, euler_zyx_rate_matrix
 from .params import apply_params, friction_params, joint_friction
 from .state import _StatePlant
 
@@ -171,9 +172,6 @@ class ClosedChainPlant(_StatePlant):
 
     def measure(self, x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Object pose output and its rate from the free flyer (not through the arms)."""
-        from ...model import euler_zyx
-        from ..reference import euler_zyx_rate_matrix
-
         T = self.object_pose(x)
         R = T.rotation
         e = euler_zyx(R)

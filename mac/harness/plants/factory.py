@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from ...laws import actuation, formulation
 from .box import BoxPlant
 from .closed_chain import ClosedChainPlant
 from .contact import ContactPlant
@@ -36,8 +37,6 @@ def make_plant(system: System, perturbation: float = 0.0, params=None, contact=N
     the actuators' gain of a torque-driven free arm's :class:`Plant` (ValueError elsewhere).
     An object on a surface (``object.constraint``) gets :class:`SurfacePlant` (its object
     ``simulate.plant.object`` where the file gives one)."""
-    from ...laws import actuation, formulation
-
     act = actuation(system)
     closed = formulation(system).holds_object
     if torque_scale != 1.0:

@@ -11,6 +11,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ...laws import internal_command
+from ...model import build_model
 from .closed_chain import ClosedChainPlant
 from .flexible import _rotor, _stiffness
 from .motor import _no_armature
@@ -57,9 +59,8 @@ class FlexibleClosedChainPlant(ClosedChainPlant):
         springs' holding torques carry the commanded internal wrench of arm 0
         (:func:`mac.laws.internal_command`, by :func:`mac.laws.flexible_closed_chain.holding_torques`),
         so that the force outputs start at their reference."""
-        from ...laws import internal_command
+        # the law's module loads mac.laws.base and mac.linearize: only for a flexible closed chain
         from ...laws.flexible_closed_chain.law import holding_torques
-        from ...model import build_model
 
         n = self.nth
         if x0 is not None:

@@ -11,10 +11,12 @@ from __future__ import annotations
 import dataclasses
 from typing import TYPE_CHECKING
 
+import casadi as ca
 import numpy as np
 import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
+from ...model import _skew, surface_function
 from .closed_chain import ClosedChainPlant
 from .params import joint_friction
 
@@ -49,8 +51,6 @@ def _object_transform(object_pose) -> np.ndarray:
 def surface_coordinates(system: System, object_pose) -> np.ndarray:
     """r = [Phi; r_p] (k,) of ``object.constraint`` at an object pose (see
     :func:`_object_transform` for the forms of `object_pose`; 002 eq. 12)."""
-    from ...model import surface_function
-
     T = _object_transform(object_pose)
     return np.asarray(surface_function(system)(T[:3, 3], T[:3, :3].ravel(order="F")), float).ravel()
 
@@ -95,10 +95,6 @@ def _surface_kinematics(system: System):
     flyer: v = R' p', [w]x = R' R'): r = [Phi; r_p] (k,) (:func:`mac.model.surface_function`),
     r' (k,), and for Phi alone its row J_s = dPhi'/dV (1, 6) and drift gamma, so that
     ``Phi'' = J_s V' + gamma`` (002, eq. 10-11: the constraint differentiated twice)."""
-    import casadi as ca
-
-    from ...model import _skew, surface_function
-
     rho = surface_function(system)
     p, Rv, V = ca.SX.sym("p", 3), ca.SX.sym("R", 9), ca.SX.sym("V", 6)
     R = ca.reshape(Rv, 3, 3)

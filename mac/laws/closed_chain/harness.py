@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...harness.lawharness import LawHarness
+from ...model import build_model, self_motion
 
 __all__ = ["HARNESS", "report_lines"]
 
@@ -35,8 +36,6 @@ def report_lines(system, r) -> list[str]:
     if not isinstance(command, dict):
         lines.append("    (internal_wrench: free, the minimum weighted-energy distribution)")
     if any(a.nq > per for a in system.arms):
-        from ...model import build_model, self_motion  # CasADi: only for a redundant chain's report
-
         model = build_model(system)
         sm = np.array([self_motion(model, q, qd) for q, qd in zip(r.q, r.qd)])
         lines.append("  self-motion |N_i qd_i| (joint rates that leave the tip at rest, damped by "

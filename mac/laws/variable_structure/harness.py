@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...harness import surface
 from ...harness.lawharness import LawHarness
 from ...harness.plants import surface_coordinates
 
@@ -15,15 +16,11 @@ class SurfaceHarness(LawHarness):
     figure_source = "002's Figs. 3-10"
 
     def plant_note(self, system) -> str:
-        from ...harness.surface import plant_note
-
-        return plant_note(system)
+        return surface.plant_note(system)
 
     def figure(self, system, result, path=None, *, title="", perturbation=None):
         # motion, force, their errors, s, 003's estimates, torques (002's Figs. 3-10)
-        from ...harness.surface import figure  # matplotlib: only when a figure is asked for
-
-        return figure(system, result, path, title=title, perturbation=perturbation)
+        return surface.figure(system, result, path, title=title, perturbation=perturbation)
 
     def start_output(self, system, q0) -> np.ndarray:
         # the motion coordinates of the start pose, and f_n = 0 (its offset is the force's start)
