@@ -830,7 +830,9 @@ def json_schema() -> dict:
     s.pop("anyOf", None)
     top = {"$schema": "https://json-schema.org/draft/2020-12/schema",
            "title": "mac system file", **s}
-    # options of the other formulations are refused; closed_chain needs an object
+    # options of the other formulations are refused; a law that holds an object needs one (with
+    # a surface for the laws of an object on a surface), the others have none; two arms whose
+    # outputs are compared name their leader
     def uses(form: str) -> dict:
         return {"required": ["controller"], "properties": {"controller": {
             "type": "object", "required": ["formulation"],
@@ -838,20 +840,26 @@ def json_schema() -> dict:
 
     only = lambda form: {c.name: False for c in ROOT.child("controller").children
                          if c.applies_to and form not in c.formulations}
-    free = {"properties": {"object": {"type": "null"}, "controller": {"properties": only("task_space")}}}
-    lf = {"required": ["controller"], "properties": {"object": {"type": "null"}, "controller": {
-        "required": ["leader"], "properties": only("leader_follower")}}}
-    chain = {"if": uses("closed_chain"),
-             "then": {"required": ["object"], "properties": {
-                 "object": {"type": "object", "properties": {"constraint": False}},
-                 "controller": {"properties": only("closed_chain")}}},
-             "else": {"if": uses("leader_follower"), "then": lf, "else": free}}
-    for form in CONSTRAINED:  # an object on a surface (002, 003): the constraint is required
-        chain = {"if": uses(form),
-                 "then": {"required": ["object"], "properties": {
-                     "object": {"type": "object", "required": ["constraint"]},
-                     "controller": {"properties": only(form)}}},
-                 "else": chain}
+
+    def then(form: str) -> dict:
+        law = _laws.formulation(form)
+        controller: dict = {"properties": only(form)}
+        out: dict = {"properties": {"controller": controller}}
+        if law.holds_object:
+            out["required"] = ["object"]
+            out["properties"]["object"] = ({"type": "object", "required": ["constraint"]} if law.on_surface
+                                           else {"type": "object", "properties": {"constraint": False}})
+        else:
+            out["properties"]["object"] = {"type": "null"}
+        if law.pairs:
+            out["required"] = ["controller"]
+            controller["required"] = ["leader"]
+        return out
+
+    default, *others = FORMULATIONS  # the first is controller.formulation's default
+    chain = then(default)
+    for form in reversed(others):
+        chain = {"if": uses(form), "then": then(form), "else": chain}
     top["allOf"] = [chain]
     return top
 
