@@ -27,8 +27,10 @@ from typing import Sequence
 
 import casadi as ca
 import numpy as np
+import sympy as sp
 
 from .describe import Arm, Joint, System
+from .laws import internal_outputs
 from .schema import FORCE_AXES
 
 __all__ = ["ArmModel", "ClosedChainModel", "ConstrainedModel", "Model", "build_model", "chain_coriolis",
@@ -348,8 +350,6 @@ def output_layout(system: System) -> tuple[np.ndarray, np.ndarray]:
     per = {"zyx": 6, "none": 3, "planar": 3}[o]
     npos = 2 if o == "planar" else 3
     arms = 1 if system.object is not None else len(system.arms)  # the object's pose, or each tip's
-    from .laws import internal_outputs
-
     # a flexible closed chain's internal-wrench outputs follow the pose (forces, not angles)
     angles = np.zeros(per * arms + internal_outputs(system), dtype=bool)
     for i in range(arms):
@@ -757,7 +757,7 @@ def closure(system: System, object_pose, q0=None, *, model: "Model | None" = Non
     ValueError
         When an arm does not converge (target out of reach or a singular branch).
     """
-    from scipy.spatial.transform import Rotation
+    from scipy.spatial.transform import Rotation  # SciPy (~0.3 s): only to solve a closure, not by import mac.model
 
     T = np.asarray(object_pose, dtype=float)
     if T.shape != (4, 4):
@@ -802,8 +802,6 @@ _CA_FUNCTIONS = {"sin": ca.sin, "cos": ca.cos, "tan": ca.tan, "asin": ca.asin, "
 def sympy_to_casadi(expr, values: dict):
     """A SymPy expression of the system file's parser (:func:`mac.describe.parse_expression`)
     as CasADi, its symbols replaced by `values` (name -> SX)."""
-    import sympy as sp
-
     def walk(e):
         if e.is_Symbol:
             return values[e.name]

@@ -14,7 +14,8 @@ import casadi as ca
 import numpy as np
 
 from ..describe import System
-from ..model import ConstrainedModel, Model, constrained_model
+from ..errors import DescribeError
+from ..model import ConstrainedModel, Model, closure, constrained_model
 from .closed_chain.law import closed_chain_torque, minimum_energy_torque
 
 __all__ = ["Surface", "check_tick", "conditioning", "rcond", "generalized_torque", "output_doc", "output_z", "paper_order",
@@ -149,8 +150,6 @@ def conditioning(system: System, model: Model, surf: "Surface", extra=()) -> ca.
 def start_inertia(system: System, model: Model, cm: ConstrainedModel):
     """H_r = J_r^-T D J_r^-1 (k, k), the chain's inertia in r = [Phi; r_p] (002 eq. 18), at the
     closed start of ``simulate.object_pose``; None without one."""
-    from ..model import closure
-
     sim = system.simulation
     if sim is None or sim.object_pose is None:
         return None
@@ -169,8 +168,6 @@ def check_tick(system: System, H: np.ndarray, motion_gain: np.ndarray, force_fac
     closed only while its eigenvalues stay below 2 (oscillating above 1); the force loop's
     error is multiplied by `force_factor` per tick (the measured force lags one tick), closed
     while |factor| < 1.  DescribeError at the key otherwise; `warn` where a loop oscillates."""
-    from ..errors import DescribeError
-
     dt = float(system.controller.options.period)
     lam = np.linalg.eigvals(dt * np.linalg.solve(H[1:, 1:], np.diag(motion_gain))).real
     where = system.path or "<memory>"
