@@ -44,19 +44,32 @@ import hashlib
 import io
 import json
 import math
+import multiprocessing as mp
 import os
+import pickle
+import shutil
+import socket
+import struct
 import sys
 import tarfile
 import tempfile
 import threading
 import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 import numpy as np
 
+from .build import Controller
+from .errors import MissingPrerequisite
+from .files import write_atomic
 from .harness.lawharness import BASE_METRICS, Metric, harness_of
+from .harness.plants import nominal_params as plant_nominal
+from .harness.simulate import DEGRADED, default_simulation, scenario_reference, simulate
+from .laws import law_of
+from .model import build_model
 
 if TYPE_CHECKING:
     from .describe import System
@@ -92,8 +105,6 @@ def nominal_params(system: "System") -> dict[str, dict[str, np.ndarray]]:
     """The plant's nominal parameters: ``{arm: {"mass": (n,), "com": (n, 3), "inertia":
     (n, 3, 3)}, "object": {...}}`` (absolute link values, kg, m, kg m^2 about the centre of
     mass), :func:`mac.harness.plants.nominal_params`'."""
-    from .harness.plants import nominal_params as plant_nominal
-
     return {k: {kk: np.array(vv, dtype=float) for kk, vv in v.items()} for k, v in plant_nominal(system).items()}
 
 
@@ -155,10 +166,10 @@ def draw_params(system: "System", param_error: float, seed: int, index: int,
                        "inertia": inertia * (1 + d_i)[..., None, None]}
         errors[key] = {"mass": d_m, "com": d_c, "inertia": d_i}
     for a in system.arms:  # after every link's draw: the friction-free campaign is unchanged
-        for field, top in (("viscous", viscous), ("coulomb", coulomb)):
+        for kind, top in (("viscous", viscous), ("coulomb", coulomb)):
             if top > 0:
                 f = _fractions(rng, (a.nq,), distribution)
-                params[a.name][field], errors[a.name][field] = top * f, f
+                params[a.name][kind], errors[a.name][kind] = top * f, f
     return params, errors
 
 
@@ -229,11 +240,7 @@ class _Scenario:
 
 def _scenario(system: "System", controller) -> _Scenario:
     """:func:`mac.harness.simulate.run_scenario`'s start and reference."""
-    from .harness.simulate import scenario_reference
-
     sim = system.simulation
-    from .harness.lawharness import harness_of
-
     q0, qd0 = harness_of(system).start_joints(system, sim), np.asarray(sim.qd0, dtype=float)
     order = max(getattr(controller, "relative_degree", None) or (2,))
     return _Scenario(system, q0, qd0, scenario_reference(system, q0, order))
@@ -253,8 +260,6 @@ def _run(controller, sc: _Scenario, loop, params: dict, metrics: Sequence[Metric
     """One closed loop of `controller` on the plant with `params` (`loop`: its
     :class:`CompiledLoop`, or None for the Python loop); the metrics.  A run that raises or
     whose states leave the finite numbers (a diverged plant) counts as inf, with its message."""
-    from .harness.simulate import simulate
-
     sim = getattr(sc.system, "simulation", None)
     # the simulate: block's actuator gain and interval of the max errors, as run_scenario's
     extra = {} if sim is None or sim.torque_scale == 1.0 else {"torque_scale": sim.torque_scale}
@@ -278,7 +283,7 @@ def _run(controller, sc: _Scenario, loop, params: dict, metrics: Sequence[Metric
 def _loop(controller, sc: _Scenario):
     """The compiled loop of `controller` on the scenario, or None where it does not cover it
     or cannot be built here (each run's ``loop`` says which ran)."""
-    from .errors import MissingPrerequisite
+    # the compiled loop's module loads mac.emit, python-control, matplotlib (~0.6 s): not to read a saved campaign
     from .harness.fastsim import CompiledLoop
 
     sim = sc.system.simulation
@@ -341,8 +346,6 @@ def _state(job: _Job):
     got = cache.get(job.key)
     if got is not None:
         return got
-    from .build import Controller
-
     root = Path(tempfile.gettempdir()) / f"mac-campaign-{os.getuid() if hasattr(os, 'getuid') else 0}"
     ctrls, scs, loops = {}, {}, {}
     for c in CONTROLLERS:
@@ -356,8 +359,6 @@ def _state(job: _Job):
             try:
                 os.replace(tmp, folder)
             except OSError:  # another process got there first
-                import shutil
-
                 shutil.rmtree(tmp, ignore_errors=True)
         ctrls[c] = Controller(folder)
         scs[c] = _scenario(job.systems[c], ctrls[c])
@@ -471,8 +472,6 @@ class CampaignResult:
     def failed(self) -> list[int]:
         """Indices of the samples whose run raised or left the exact law (status bits other
         than SATURATED) for either controller."""
-        from .harness.simulate import DEGRADED
-
         return [s.index for s in self.samples
                 if any(s.metrics[c]["error"] or s.metrics[c]["status"] & DEGRADED for c in CONTROLLERS)]
 
@@ -541,8 +540,6 @@ class CampaignResult:
         when given."""
         text = json.dumps(_finite(self.to_dict()), indent=1, allow_nan=False)
         if path is not None:
-            from .files import write_atomic
-
             write_atomic(Path(path), text)
         return text
 
@@ -593,16 +590,11 @@ def prepare(system: "System", *, duration: float | None = None) -> "System":
     :func:`mac.harness.simulate.default_simulation`'s; `duration` (s) replaces its length."""
     sim = system.simulation
     if sim is None:
-        from .harness.simulate import default_simulation
-        from .model import build_model
-
         sim = default_simulation(system, build_model(system))
     if duration is not None:
         if not (math.isfinite(duration) and 0 < duration <= 1e4):
             raise CampaignError("--duration", f"expected a simulated time in (0, 10000] s; got {duration!r}")
         sim = dataclasses.replace(sim, duration=float(duration))
-    from .laws import law_of
-
     law_of(system).check_simulation(system, sim, CampaignError)
     return dataclasses.replace(system, simulation=sim)
 
@@ -614,8 +606,7 @@ _COMPILED: dict[str, dict] = {}
 def _compile_both(system: "System", outdir, log) -> tuple[dict, dict]:
     """Both controllers compiled once: ``outdir`` and ``outdir_nolq`` (default a temporary
     folder, and once per process for the same system); returns (systems, packs)."""
-    import pickle
-
+    # mac.compiler loads python-control and matplotlib (~0.6 s): not for reading a saved campaign
     from .compiler import compile_stages
 
     systems = {"lq": system, "nolq": dataclasses.replace(
@@ -639,8 +630,6 @@ def _warm(system: "System", folder: Path) -> None:
     """Build what the compiled loop builds on its first run (its own C++, the plant's generated
     dynamics, the controller's library for it) once, here, so that the pack carries the
     controller's and the workers do not race for the rest."""
-    from .build import Controller
-
     ctrl = Controller(folder)
     loop = _loop(ctrl, dataclasses.replace(_scenario(system, ctrl), system=dataclasses.replace(
         system, simulation=dataclasses.replace(system.simulation, duration=system.simulation.dt))))
@@ -702,7 +691,7 @@ def run_campaign(system: "System", samples: int, param_error: float, seed: int =
         raise CampaignError("--workers", f"expected a whole number in [1, 4096]; got {workers!r}")
     if scheduler is not None:
         try:
-            from distributed import Client
+            from distributed import Client  # Dask's distributed: optional (mac campaign --scheduler)
         except ImportError:
             raise CampaignError("--scheduler", "needs Dask's distributed (pip install 'mac[campaign]')") from None
         if not isinstance(scheduler, Client):
@@ -742,9 +731,6 @@ def _chunks(n: int, nw: int, chunk: int | None) -> list[range]:
 
 
 def _on_pool(job: _Job, n: int, nw: int, chunk: int | None, bar: _Progress) -> list[SampleResult]:
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
     # fork where there is one: the workers inherit the imported modules (spawn costs each
     # worker seconds of imports); the results do not depend on the start method
     ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else None)
@@ -770,9 +756,6 @@ def probe_scheduler(address: str, timeout: float = PROBE_TIMEOUT) -> None:
     ``pickle-protocol`` (an HTTP server sends nothing, another server something else; a
     Dask client would wait for ever or allocate what the first 8 bytes say).  Other schemes
     (tls://, ucx://, inproc://) are left to Dask's client."""
-    import socket
-    import struct
-
     fail = lambda m: CampaignError("--scheduler", f"expected the address of a running Dask scheduler "
                                                   f"(tcp://HOST:8786); {address!r}: {m}")
     if not isinstance(address, str):
@@ -821,7 +804,7 @@ def probe_scheduler(address: str, timeout: float = PROBE_TIMEOUT) -> None:
 
 def _on_dask(job: _Job, n: int, scheduler, chunk: int | None, bar: _Progress) -> list[SampleResult]:
     try:
-        from distributed import Client, as_completed
+        from distributed import Client, as_completed  # Dask's distributed: optional (--scheduler)
     except ImportError:
         raise CampaignError("--scheduler", "needs Dask's distributed (pip install 'mac[campaign]')") from None
     own = not isinstance(scheduler, Client)
