@@ -12,9 +12,10 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["HORIZON", "Key", "LQ_Q_MAX", "LQ_R", "MAX_LENGTH", "MAX_NAME_LENGTH", "NO_DEFAULT", "Range"]
+__all__ = ["HORIZON", "Key", "LQ_Q_MAX", "LQ_R", "MAX_FORCE", "MAX_LENGTH", "MAX_NAME_LENGTH", "NO_DEFAULT", "Range"]
 
 MAX_NAME_LENGTH = 40
+MAX_FORCE = 1e9           # N or N m: torque limits, internal wrenches
 MAX_LENGTH = 1e3          # m: DH a and d, centres of mass, placements
 LQ_Q_MAX = 1e10
 LQ_R = (1e-10, 1e10)
@@ -311,3 +312,11 @@ def _lq_keys(on: str, horizon: str, example_horizon: float) -> tuple[Key, ...]:
         Key("horizon", "number", f"{horizon}; null: the steady-state gain.", unit="s",
             range=Range(*HORIZON), default=None, default_text="null (the steady-state gain)",
             nullable=True, message_unit="s (or null: the steady-state gain)", example=example_horizon))
+
+
+def _per_output(k: Key, motion: float, force: float) -> Key:
+    """`k` (a list of numbers, one per output of an object on a surface) whose default is
+    `motion` for every motion coordinate and `force` for f_n (002 sec. 4): its default is the
+    pair (motion, force), which the sliding laws' reader spreads over the outputs."""
+    return dataclasses.replace(k, default=(motion, force), default_text=(
+        f"{_num(motion)} per motion coordinate, {_num(force)} for f_n (002 sec. 4)"))

@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any, Iterator
 
 from . import laws as _laws
-from .keys import (HORIZON, LQ_Q_MAX, LQ_R, MAX_LENGTH, MAX_NAME_LENGTH, NO_DEFAULT, Key, Range,  # noqa: F401
+from .keys import (HORIZON, LQ_Q_MAX, LQ_R, MAX_FORCE, MAX_LENGTH, MAX_NAME_LENGTH, NO_DEFAULT, Key, Range,  # noqa: F401
                    _lq_defaults, _lq_keys, _num, _yaml)  # (re-exported: the file's vocabulary, shared with the laws' keys)
 from .laws.options import NULL_DAMPING  # controller.null_damping's default, beside the options that use it
 
@@ -41,7 +41,6 @@ MAX_INERTIA = 1e6         # kg m^2, principal moments (and reflected rotor inert
 MAX_ANGLE = 1e3           # rad
 MAX_GRAVITY = 100.0       # m/s^2, |g|
 MAX_MOTOR = 1e6           # |Jm|, |G|, |B|, |Tc|
-MAX_FORCE = 1e9           # N or N m: torque limits, internal wrenches
 MAX_STIFFNESS = 1e9       # N m/rad (N/m): joint stiffness, contact stiffness and damping
 FORCE_AXES = ("x", "y", "z")  # task.force: the world axes a force output may take
 CONTACT_THRESHOLD = 1.0   # N: environment[].contact_threshold's default
@@ -249,13 +248,6 @@ _ARM = Key("[]", "mapping", "One arm: a DH table (dh) or a URDF chain (urdf, tip
 _WEIGHT = Range(0, 1e12, lo_open=True)
 
 
-def _per_output(k: Key, motion: float, force: float) -> Key:
-    """`k` (a list of numbers, one per output of an object on a surface) whose default is
-    `motion` for every motion coordinate and `force` for f_n (002 sec. 4): its default is the
-    pair (motion, force), which the sliding laws' reader spreads over the outputs."""
-    return dataclasses.replace(k, default=(motion, force), default_text=(
-        f"{_num(motion)} per motion coordinate, {_num(force)} for f_n (002 sec. 4)"))
-
 #: simulate.table's default (relative parameter errors)
 _TABLE = [0.0, -0.05, 0.05, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3]
 
@@ -420,54 +412,10 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             "the period instead of first; for the voltage and flexible-joint laws at a sampled "
             "rate). Assumes uniform ticks; off for a controller evaluated continuously.",
             default=False, example=True),
-        Key("force_integral", "bool", "Integral action on every force output: v = f_d'' - k0 "
-            "int(e) - k1 e - k2 e' with the channel polynomial (s^2 + 2 zeta omega_n s + "
-            "omega_n^2)(s + omega_n) and the LQ corrector on [int(e), e, e'], summed each tick "
-            "over controller.period, in contact and approach alike. Against constant errors of the "
-            "model (a wrong arm mass, a sensor bias), which a stiff contact turns into large "
-            "force errors; a stiffness error needs none. Needs poles {zeta, omega_n}.",
-            default=False, applies_to=("task_space",), example=True),
         Key("period", "number", "The tick period the force integral (and the sliding laws' "
             "force integral and adaptation) accumulates over (one call of the step per period).",
             unit="s", range=Range(0, 1.0, lo_open=True),
             default=0.001, applies_to=_ARMS_FREE + CONSTRAINED, example=0.002),
-        Key("sliding", "mapping", "The sliding-mode design, one entry per output in output "
-            "order (the motion coordinates, then f_n), or one number for all: s_p = e_p' + "
-            "lambda e_p, s_f = lambda_f int(f_n - f_nd) (002 eq. 22; 003 eq. 38 and 42, where "
-            "lambda_f is K_lambda of the force control f_nd - K_lambda (f_n - f_nd)).",
-            applies_to=CONSTRAINED, nullable=True, default_text="002's gains", children=(
-                _per_output(Key("lambda", "numbers", "Lambda (motion, 1/s) and the force entry (002: "
-                                "K1 of s_f; 003: K_lambda).", sizes=("ny",), scalar=True,
-                                range=Range(0, 1e6, lo_open=True), example=[20, 20, 0.01]), 20.0, 0.01),
-                _per_output(Key("R", "numbers", "R of the reaching law (002 eq. 24; 003: K_d, the "
-                                "motion entries).", sizes=("ny",), scalar=True, range=Range(0, 1e9),
-                                example=[1000, 1000, 3000]), 1000.0, 3000.0),
-                Key("epsilon", "numbers", "epsilon of the reaching law (002 eq. 24; "
-                    "variable_structure).", sizes=("ny",), scalar=True, range=Range(0, 1e9),
-                    default=1.0, example=1.0),
-                Key("boundary", "numbers", "Delta of the boundary layer sat(s / Delta) "
-                    "(variable_structure).", sizes=("ny",), scalar=True,
-                    range=Range(0, 1e6, lo_open=True), default=0.005, example=0.005),
-                Key("bounds", "numbers", "delta T of 002 eq. 25: bounds of the modelling errors "
-                    "in each channel's generalized force (variable_structure).", unit="N, N m",
-                    sizes=("ny",), scalar=True, range=Range(0, MAX_FORCE), default=0.0,
-                    example=[50, 10, 50]))),
-        Key("adaptation", "mapping", "The adaptive sliding mode's parameter estimates beta_i >= "
-            "|alpha_i| (003 eq. 40-41): beta_i' = gamma |sigma_i|, sigma = Y1' L s, kept within "
-            "[0, bounds x the model's |alpha_i|] (a projection); they start at the model's "
-            "|alpha_i| and reset restores that.", applies_to="adaptive_sliding_mode",
-            nullable=True, children=(
-                Key("gamma", "number", "eta of 003 eq. 41, every parameter.", range=Range(0, 1e9),
-                    default=1.0, example=10.0),
-                Key("bounds", "number", "The projection's bound, relative to the model's "
-                    "parameter magnitudes.", range=Range(1, 1e6), default=3.0, example=2.0),
-                Key("boundary", "number", "epsilon of sat(sigma_i / epsilon) in place of sgn "
-                    "(003, remark 4).", range=Range(0, 1e6, lo_open=True), default=1.0,
-                    example=0.5),
-                Key("force_integral", "number", "K_I of an integral term in the force control, "
-                    "f_nd - K_lambda (f_n - f_nd) - K_I int(f_n - f_nd) (mac's addition: 003's eq. "
-                    "42 leaves a bounded force error, eq. 53); 0: 003's law.", unit="1/s",
-                    range=Range(0, 1e6), default=0.0, example=300.0))),
         Key("null_damping", "number", "A redundant arm's null-space damping: H = "
             "-null_damping qd; in a redundant closed chain (arms with more joints than object "
             "coordinates) each such arm's self-motion is damped alike.", unit="1/s",

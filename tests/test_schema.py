@@ -350,9 +350,14 @@ def test_a_law_declares_its_own_keys():
 
     lf = laws.leader_follower.LAW
     assert [k.name for k in lf.keys] == ["leader", "offset", "coordinator"]
-    for k in lf.keys:
-        assert schema.key(f"controller.{k.name}") is k
-        assert k.formulations == ("leader_follower",)
-    assert laws.law_keys() == lf.keys  # the contact law shares them (declared once)
+    for k in lf.keys:  # declared without applies_to: it is the formulations of the laws that have it
+        got = schema.key(f"controller.{k.name}")
+        assert (got.meaning, got.kind, got.children) == (k.meaning, k.kind, k.children)
+        assert got.formulations == ("leader_follower",)
+    # a key a law inherits from the spec it derives from applies to both formulations
+    assert schema.key("controller.sliding").formulations == ("variable_structure", "adaptive_sliding_mode")
+    assert schema.key("controller.adaptation").formulations == ("adaptive_sliding_mode",)
+    assert schema.key("controller.force_integral").formulations == ("task_space",)
+    assert [k.name for k in laws.law_keys()].count("leader") == 1  # the contact law's too, once
     assert '"leader"' in json.dumps(schema.json_schema())
     assert "| `controller.coordinator.q` |" in schema.markdown()

@@ -64,15 +64,20 @@ def formulations() -> tuple[str, ...]:
 
 
 def law_keys() -> tuple:
-    """The ``controller:`` keys the laws declare beside their specs (:attr:`Law.keys`), each
-    once, in registry order (the schema hangs them under ``controller``)."""
-    out, seen = [], set()
+    """The ``controller:`` keys the laws declare beside their specs (:attr:`Law.keys`), in
+    registry order, each once, applying to the formulations of every law that has it (a law
+    whose spec derives from another's has its keys too: adaptive sliding mode has variable
+    structure's ``sliding``); the schema hangs them under ``controller``."""
+    import dataclasses  # (the registry itself imports nothing: mac schema stays light)
+
+    keys: dict[str, object] = {}
+    forms: dict[str, list[str]] = {}
     for law in REGISTRY:
         for k in law.keys:
-            if k.name not in seen:
-                seen.add(k.name)
-                out.append(k)
-    return tuple(out)
+            keys.setdefault(k.name, k)
+            if law.formulation not in forms.setdefault(k.name, []):
+                forms[k.name].append(law.formulation)
+    return tuple(dataclasses.replace(k, applies_to=tuple(forms[n])) for n, k in keys.items())
 
 
 def laws_of(name: str) -> list[Law]:

@@ -2,6 +2,7 @@
 surface, by adaptive sliding mode (003, eq. 35-43); the law is in :mod:`.law`."""
 from __future__ import annotations
 
+from ...keys import Key, Range
 from ..variable_structure import VariableStructure, read_sliding
 
 
@@ -10,6 +11,24 @@ class AdaptiveSlidingMode(VariableStructure):
     name = "adaptive_sliding_mode"
     formulation = "adaptive_sliding_mode"
     summary = "the same by adaptive sliding mode with the regressor (003, eq. 35-43)"
+    keys = VariableStructure.keys + (
+        Key("adaptation", "mapping", "The adaptive sliding mode's parameter estimates beta_i >= "
+            "|alpha_i| (003 eq. 40-41): beta_i' = gamma |sigma_i|, sigma = Y1' L s, kept within "
+            "[0, bounds x the model's |alpha_i|] (a projection); they start at the model's "
+            "|alpha_i| and reset restores that.",
+            nullable=True, children=(
+                Key("gamma", "number", "eta of 003 eq. 41, every parameter.", range=Range(0, 1e9),
+                    default=1.0, example=10.0),
+                Key("bounds", "number", "The projection's bound, relative to the model's "
+                    "parameter magnitudes.", range=Range(1, 1e6), default=3.0, example=2.0),
+                Key("boundary", "number", "epsilon of sat(sigma_i / epsilon) in place of sgn "
+                    "(003, remark 4).", range=Range(0, 1e6, lo_open=True), default=1.0,
+                    example=0.5),
+                Key("force_integral", "number", "K_I of an integral term in the force control, "
+                    "f_nd - K_lambda (f_n - f_nd) - K_I int(f_n - f_nd) (mac's addition: 003's eq. "
+                    "42 leaves a bounded force error, eq. 53); 0: 003's law.", unit="1/s",
+                    range=Range(0, 1e6), default=0.0, example=300.0))),
+    )
 
     def read_surface(self, rd, extra, context) -> None:
         """``controller.sliding`` without the reaching law's boundary layer, then

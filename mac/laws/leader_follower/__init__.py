@@ -23,14 +23,14 @@ class LeaderFollower(Law):
     keys = (
         Key("leader", "identifier", "The leader arm: it tracks the references; the other arm "
             "(the follower) tracks the leader's measured output plus the offset; required there.",
-            applies_to="leader_follower", example="left"),
+            example="left"),
         Key("offset", "numbers", "The constant d of the follower's target, componentwise in "
             "the output's coordinates: e_rel = y_follower - y_leader - d (001, eq. 28).",
             unit="m, rad", sizes=("ny",), range=Range(hi=MAX_LENGTH), message_unit="",
-            default_text="zeros", applies_to="leader_follower", example=[2, 0, 0]),
+            default_text="zeros", example=[2, 0, 0]),
         _lq_defaults(Key("coordinator", "mapping", "The optimal coordinator on the relative error "
                          "(001, eq. 29-31): an LQ loop dv = -R^-1 b' P(t) [e_rel, e_rel'] per channel; "
-                         "null: the follower's PD alone.", nullable=True, applies_to="leader_follower",
+                         "null: the follower's PD alone.", nullable=True,
                          children=_lq_keys("[e_rel, e_rel']", "Finite horizon of the Riccati table "
                                            "(P(T) = 0)", 6.0))),
     )

@@ -3,6 +3,7 @@ surface, by variable-structure control (002, eq. 22-37); the law is in :mod:`.la
 from __future__ import annotations
 
 from ..closed_chain import read_chain
+from ...keys import MAX_FORCE, Key, Range, _per_output
 from ..options import ConstrainedOptions
 from ..protocol import Law
 
@@ -16,6 +17,29 @@ class VariableStructure(Law):
     holds_object = True
     on_surface = True
     summary = "m arms holding one object on a rigid surface, by variable-structure control (002)"
+    keys = (
+        Key("sliding", "mapping", "The sliding-mode design, one entry per output in output "
+            "order (the motion coordinates, then f_n), or one number for all: s_p = e_p' + "
+            "lambda e_p, s_f = lambda_f int(f_n - f_nd) (002 eq. 22; 003 eq. 38 and 42, where "
+            "lambda_f is K_lambda of the force control f_nd - K_lambda (f_n - f_nd)).",
+            nullable=True, default_text="002's gains", children=(
+                _per_output(Key("lambda", "numbers", "Lambda (motion, 1/s) and the force entry (002: "
+                                "K1 of s_f; 003: K_lambda).", sizes=("ny",), scalar=True,
+                                range=Range(0, 1e6, lo_open=True), example=[20, 20, 0.01]), 20.0, 0.01),
+                _per_output(Key("R", "numbers", "R of the reaching law (002 eq. 24; 003: K_d, the "
+                                "motion entries).", sizes=("ny",), scalar=True, range=Range(0, 1e9),
+                                example=[1000, 1000, 3000]), 1000.0, 3000.0),
+                Key("epsilon", "numbers", "epsilon of the reaching law (002 eq. 24; "
+                    "variable_structure).", sizes=("ny",), scalar=True, range=Range(0, 1e9),
+                    default=1.0, example=1.0),
+                Key("boundary", "numbers", "Delta of the boundary layer sat(s / Delta) "
+                    "(variable_structure).", sizes=("ny",), scalar=True,
+                    range=Range(0, 1e6, lo_open=True), default=0.005, example=0.005),
+                Key("bounds", "numbers", "delta T of 002 eq. 25: bounds of the modelling errors "
+                    "in each channel's generalized force (variable_structure).", unit="N, N m",
+                    sizes=("ny",), scalar=True, range=Range(0, MAX_FORCE), default=0.0,
+                    example=[50, 10, 50]))),
+    )
     runtime_parts = ()  # a direct law: its tick is csrc/mac_direct.inc, with no slots
 
     def check_simulation(self, system, sim, fail) -> None:
