@@ -51,11 +51,12 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Sequence
 
+from . import __version__
 from .errors import DescribeError
 from .files import check_output_file, write_atomic
-from .laws import law_of
+from .laws import actuation, formulation, law_of
 
 if TYPE_CHECKING:
     from .describe import System
@@ -157,7 +158,7 @@ def _num(x: Any, fmt: str = ".4g") -> str:
 
 
 def _vec(v: Any, fmt: str = ".4g") -> str:
-    import numpy as np
+    import numpy as np  # NumPy: loaded by the sections, not by import mac.report (mac report checks -o first)
 
     a = np.asarray(v, dtype=float).ravel()
     return "[" + ", ".join(_num(x, fmt) for x in a) + "]"
@@ -199,6 +200,7 @@ def _png(fig, alt: str, dpi: int = 90) -> str:
 
 
 def _figure(width: float, height: float):
+    # matplotlib (~0.2 s): only when a section draws a figure
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -233,6 +235,7 @@ class _Context:
     def compiled(self):
         """:func:`mac.compiler.compile_stages`' results for the system."""
         if self._compiled is None:
+            # mac.compiler (CasADi, python-control, matplotlib; ~1 s): on the first section that needs it
             from .compiler import compile_stages
 
             t = time.perf_counter()
@@ -298,6 +301,7 @@ def build_report(system: "System | str | os.PathLike", out: str | os.PathLike, *
     DescribeError
         Bad input (the system file, `out`, an option, the campaign file); nothing is written.
     """
+    # mac.describe loads NumPy and SymPy: after the checks of -o and the options
     from .describe import System, load_system
 
     log = log or (lambda m: None)
@@ -349,8 +353,6 @@ def build_report(system: "System | str | os.PathLike", out: str | os.PathLike, *
 
 
 def _page(system, keys, body, ctx: _Context, timings, total) -> str:
-    from . import __version__
-
     now = datetime.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
     toc = "".join(f"<li><a href='#{k}'>{_e(SECTIONS[k])}</a></li>" for k in keys)
     verdicts = "".join(f"<li>{_e(v)}</li>" for v in ctx.verdicts)
@@ -370,10 +372,9 @@ def _page(system, keys, body, ctx: _Context, timings, total) -> str:
 # ----------------------------------------------------------------------------- 1. system
 
 def _system_section(ctx: _Context) -> str:
+    # NumPy and the harness (CasADi, Pinocchio): loaded by the sections, not by import mac.report
     import numpy as np
-
     from .harness.simulate import output_names
-    from .laws import actuation, formulation
 
     s = ctx.system
     c = s.controller
@@ -454,8 +455,8 @@ def _system_section(ctx: _Context) -> str:
 
 
 def _pose(T) -> str:
+    # NumPy and mac.model (CasADi): loaded by the sections, not by import mac.report
     import numpy as np
-
     from .model import euler_zyx
 
     T = np.asarray(T, dtype=float)
@@ -474,7 +475,7 @@ def _pole(p) -> str:
 # ----------------------------------------------------------------------------- 2. verify
 
 def _verify_section(ctx: _Context) -> str:
-    from .harness import verify_model
+    from .harness import verify_model  # mac.harness (CasADi, Pinocchio): loaded by the sections
 
     o = ctx.options
     rep = verify_model(ctx.compiled.model, n=o["states"], seed=o["seed"])
@@ -501,12 +502,13 @@ def _verify_section(ctx: _Context) -> str:
 def _sim_system(ctx: _Context):
     """The system with the run of ``mac simulate``: its simulate: block, or the default choice
     (with its description); a DescribeError where mac simulate gives one."""
+    # the harness's simulate (CasADi, Pinocchio): loaded by the sections, not by import mac.report
+    from .harness.simulate import NoDefaultError, check_contact_stiffness, choose_default
+
     s = ctx.system
     file = ctx.options["file"]
     note = ""
     if s.simulation is None:
-        from .harness.simulate import NoDefaultError, choose_default
-
         try:
             choice = choose_default(s, ctx.compiled.model)
         except NoDefaultError as exc:
@@ -515,9 +517,7 @@ def _sim_system(ctx: _Context):
         note = choice.describe(s)
     sim = s.simulation
     law_of(s).check_simulation(s, sim, lambda key, why: DescribeError(file, key, why))
-    from .harness.simulate import check_contact_stiffness  # what mac simulate refuses, the report's run too
-
-    check_contact_stiffness(s, sim, lambda key, why: DescribeError(file, key, why))
+    check_contact_stiffness(s, sim, lambda key, why: DescribeError(file, key, why))  # as mac simulate refuses
     return s, note
 
 
@@ -525,18 +525,17 @@ def _scenario(ctx: _Context, ctrl, system, perturbation: float, *, fast: bool = 
     """:func:`mac.harness.simulate.run_scenario` of `system`'s simulate: block; `fast` runs the
     same loop compiled (:func:`mac.harness.fastsim.simulate_fast`, one call per run, equal to
     the Python loop to round-off) where it is importable and covers the system (free arms)."""
-    from .harness.simulate import run_scenario
+    # the harness's simulate (CasADi, Pinocchio): loaded by the sections, not by import mac.report
+    from .harness.simulate import run_scenario, scenario_reference
 
     try:
         law = law_of(system)
         if fast and not (law.holds_object and not law.on_surface):  # (the chains: the Python loop)
-            try:
-                from .harness.fastsim import simulate_fast
+            try:  # the compiled loop's module loads mac.emit, python-control and matplotlib (~0.6 s)
+                from .harness.fastsim import simulate_fast  # only for a fast run
             except ImportError:
                 simulate_fast = None
             if simulate_fast is not None:
-                from .harness.simulate import scenario_reference
-
                 sim = system.simulation
                 order = max(getattr(ctrl, "relative_degree", None) or (2,))
                 extra = {} if sim.torque_scale == 1.0 else {"torque_scale": sim.torque_scale}
@@ -554,7 +553,10 @@ def _scenario(ctx: _Context, ctrl, system, perturbation: float, *, fast: bool = 
 
 
 def _simulate_section(ctx: _Context) -> str:
+    # mac.build (NumPy) and the harness (CasADi, Pinocchio): loaded by the sections, not by import mac.report
     from .build import Controller
+    from .harness.lawharness import harness_of
+    from .harness.plots import CLIP_NOTE, panels as axes
     from .harness.simulate import report, status_summary
 
     s, note = _sim_system(ctx)
@@ -570,8 +572,6 @@ def _simulate_section(ctx: _Context) -> str:
     mode = "continuous control" if sim.rate is None else f"{sim.rate:g} Hz"
     motors = {"voltage": ", DC motors (voltage input; motor constants exact)",
               "flexible": ", flexible joints (springs and rotors exact)"}.get(r.actuation, "")
-    from .harness.lawharness import harness_of
-
     lh = harness_of(s)
     motors += lh.plant_note(s)
     head = (f"simulated {r.t[-1]:g} s ({mode}, RK4 dt {1e3 * sim.dt:g} ms, plant masses and inertias "
@@ -583,8 +583,6 @@ def _simulate_section(ctx: _Context) -> str:
     src = f" ({lh.figure_source})" if lh.figure_source else ""
     fig = lh.figure(s, r, None, perturbation=p, title=f"{s.name}: {r.t[-1]:g} s at {mode}, plant x {1 + p:g}"
                                                       f"{lh.plant_note(s)}{src}")
-    from .harness.plots import CLIP_NOTE, panels as axes
-
     panels = ", ".join(a.get_ylabel() for a in axes(fig))
     parts = []
     if note:
@@ -607,11 +605,13 @@ def _simulate_section(ctx: _Context) -> str:
 # ----------------------------------------------------------------------------- 4. paper
 
 def _paper_section(ctx: _Context) -> str:
+    # NumPy, mac.compiler (python-control, matplotlib) and the harness: not loaded by import mac.report
     import numpy as np
-
     from .build import Controller
     from .compiler import compile_stages
+    from .harness.fastsim import choose_loop
     from .harness.paper import CELLS, TABLE1, band, cells, is_paper_system, table1_row
+    from .harness.simulate import status_summary
 
     s = ctx.system
     if not is_paper_system(s):
@@ -623,8 +623,6 @@ def _paper_section(ctx: _Context) -> str:
     sim = s.simulation
     errors = tuple(sim.table)
     runs: dict[bool, dict[float, Any]] = {True: {}, False: {}}
-    from .harness.fastsim import choose_loop
-
     fast, not_fast = choose_loop()
     t = time.perf_counter()
     for lq_on in (True, False):
@@ -650,8 +648,6 @@ def _paper_section(ctx: _Context) -> str:
             row += [f(m), f(pr[k]), f"{m / pr[k]:.2f}"] if pr else [f(m), "-", "-"]
         rows.append(row)
     status = np.concatenate([r.status for d in runs.values() for r in d.values()])
-    from .harness.simulate import status_summary
-
     text, degraded = status_summary(status)
     ctx.verdicts.append(f"paper table: {2 * len(errors)} runs of {sim.duration:g} s; status {text}")
     ctx.ok &= not degraded
@@ -738,7 +734,7 @@ def _campaign_section(ctx: _Context) -> str:
     if o["saved"] is not None:
         return _render_campaign(ctx, o["saved"], f"read from {o['campaign_json']}")
     try:
-        import mac.campaign as camp
+        import mac.campaign as camp  # the harness (CasADi, Pinocchio): only when a campaign runs here
     except ImportError as exc:
         return _p(f"--campaign {o['campaign']} was asked for, but mac.campaign is not importable here "
                   f"({type(exc).__name__}: {exc}). " + _HOWTO)
@@ -757,7 +753,7 @@ def _campaign_section(ctx: _Context) -> str:
 
 
 def _render_campaign(ctx: _Context, data: dict, origin: str, text: str | None = None) -> str:
-    import numpy as np
+    import numpy as np  # NumPy: loaded by the sections, not by import mac.report (mac report checks -o first)
 
     METRICS = _campaign_metrics(data)
     runs = data.get("runs", [])
@@ -849,7 +845,7 @@ def _bench_section(ctx: _Context) -> str:
     if not o["bench"]:
         return _p("Skipped (--no-bench). mac bench SYSTEM times the tick (median of batches, "
                   "-O3 -march=native) and counts its instructions with callgrind.")
-    from .harness.bench import bench
+    from .harness.bench import bench  # the compiler and the harness (~1 s): only when the tick is timed
 
     notes: list[str] = []
     r = bench(ctx.system, iterations=o["iterations"], anchor=o["reference"], log=notes.append)
@@ -873,7 +869,7 @@ def _bench_section(ctx: _Context) -> str:
 # ----------------------------------------------------------------------------- 7. footprint
 
 def _footprint_section(ctx: _Context) -> str:
-    from .build import MissingTool, check_cross_toolchain, cross_compile
+    from .build import MissingTool, check_cross_toolchain, cross_compile  # mac.build loads NumPy
 
     try:
         check_cross_toolchain("cortex-m4f")
