@@ -14,15 +14,20 @@ import math
 import os
 import signal
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Sequence
+
+from . import __version__
+from .errors import BuildError, DescribeError, MissingPrerequisite  # light: no NumPy or SymPy
 
 if TYPE_CHECKING:
     from .describe import System
 
 # numpy, SymPy, CasADi and Pinocchio are imported inside the functions, after main() has
-# set up its handlers, so that Ctrl-C while they load is one line too
+# set up its handlers, so that Ctrl-C while they load is one line too, and mac --help and
+# mac schema load none of them
 
 __all__ = ["main"]
 
@@ -41,6 +46,8 @@ def _outdir(args: argparse.Namespace, system: System, suffix: str = "") -> Path:
 
 
 def _compile(args: argparse.Namespace) -> int:
+    # mac.compiler: CasADi, SymPy, python-control and matplotlib (~1 s), not loaded by mac --help
+    from .build import cross_compile
     from .compiler import compile_stages
     from .describe import load_system
 
@@ -50,8 +57,6 @@ def _compile(args: argparse.Namespace) -> int:
     print(f"wrote {out}/c ({', '.join(sorted(p.name for p in (out / 'c').iterdir()))}) and the library "
           f"for Python in {out}/lib")
     if args.target:
-        from .build import cross_compile
-
         t0 = time.perf_counter()
         r = cross_compile(out, args.target)
         print(f"{args.target} ({' '.join(r['flags'][:4])}, {time.perf_counter() - t0:.1f} s): "
@@ -63,8 +68,6 @@ def _compile(args: argparse.Namespace) -> int:
 
 def _count(args: argparse.Namespace, file: str, option: str, lo: int, hi: int) -> None:
     """Refuse an integer option outside [lo, hi] (0 states would verify nothing)."""
-    from .describe import DescribeError
-
     v = getattr(args, option.lstrip("-").replace("-", "_"))
     if not lo <= v <= hi:
         raise DescribeError(file, option, f"expected a whole number in [{lo}, {hi}]; got {v}")
@@ -73,8 +76,8 @@ def _count(args: argparse.Namespace, file: str, option: str, lo: int, hi: int) -
 def _check_compiles(system: System, model) -> None:
     """The linearization stage of a compile, so that ``mac verify`` refuses a system that
     cannot compile (more outputs than joints, a closed form the engine rejects)."""
+    # mac.compiler: CasADi, python-control and matplotlib (~1 s), not loaded by mac --help
     from .compiler import control_law
-    from .describe import DescribeError
     from .linearize import LinearizationError
 
     where = system.path or "<memory>"
@@ -85,8 +88,10 @@ def _check_compiles(system: System, model) -> None:
 
 
 def _verify(args: argparse.Namespace) -> int:
+    # mac.harness: CasADi, Pinocchio, SciPy and mac.describe's NumPy and SymPy, not loaded by mac --help
     from .describe import load_system
     from .harness import verify_model
+    from .harness.verify import float_torque_error, verify_surface
     from .model import build_model
 
     _count(args, args.system, "--states", 1, 100_000)
@@ -105,8 +110,6 @@ def _verify(args: argparse.Namespace) -> int:
     print(f"against Pinocchio:\n{report.table()}")
     ok = report.ok
     if system.object is not None and system.object.constraint is not None:
-        from .harness.verify import verify_surface
-
         if system.simulation is None or system.simulation.object_pose is None:
             print("object on a surface: no simulate.object_pose to sample around; the check against "
                   "the surface plant is skipped")
@@ -116,8 +119,6 @@ def _verify(args: argparse.Namespace) -> int:
                   f"against the plant's constraint dynamics (SurfacePlant, the model's object):\n{surf.table()}")
             ok = ok and surf.ok
     if system.codegen.real == "float":
-        from .harness.verify import float_torque_error
-
         err, n = float_torque_error(system, states=min(args.states, 100), seed=args.seed)
         print(f"float build against the double build: max torque error {err:.3e} relative "
               f"(largest |tau| difference / largest |tau|, {n} states, step with an offset reference)")
@@ -127,8 +128,7 @@ def _verify(args: argparse.Namespace) -> int:
 def _closed_loop_system(system, file, command: str):
     """`system`, refused (exit 2) where `command` has no run for its law yet
     (:meth:`mac.laws.protocol.Law.campaign_refusal`)."""
-    from .describe import DescribeError
-    from .laws import law_of
+    from .laws import law_of  # the law registry: loaded with the system file, not loaded by mac --help
 
     why = law_of(system).campaign_refusal(system)
     if why is not None:
@@ -139,13 +139,20 @@ def _closed_loop_system(system, file, command: str):
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from .compiler import compile_stages
-    from .build import Controller
-    from .harness.paper import is_paper_system, table_lines
-    from .harness.simulate import check_contact_stiffness, report, run_scenario, status_summary
+    # mac.compiler and the harness: CasADi, Pinocchio, python-control, matplotlib (~1.5 s), not loaded by mac --help
     import numpy as np
-
-    from .describe import DescribeError, check_perturbation, check_rate, load_system
+    from .build import Controller
+    from .compiler import compile_stages
+    from .describe import check_perturbation, check_rate, load_system
+    from .harness.fastsim import choose_loop, fallback_reason
+    from .harness.lawharness import harness_of
+    from .harness.paper import is_paper_system, is_table2_system, table2_lines, table_lines, with_coordinator
+    from .harness.plants import scaled_params
+    from .harness.plots import panels
+    from .laws import law_of
+    from .model import build_model
+    from .harness.simulate import (NoDefaultError, check_contact_stiffness, choose_default, report, run_scenario,
+                                   status_summary)
 
     file = args.system
     if args.perturbation is not None:
@@ -157,8 +164,6 @@ def _simulate(args: argparse.Namespace) -> int:
         _check_plot_path(file, args.plot)
     system = load_system(args.system)
     sim = system.simulation
-    from .laws import law_of
-
     law = law_of(system)
     fail = lambda key, why: DescribeError(file, key, why)
     law.check_simulation(system, sim, fail)
@@ -166,9 +171,6 @@ def _simulate(args: argparse.Namespace) -> int:
     if sim is None:
         # q = 0 is a singular start for many arms (UR, Kinova): a conditioned start and a
         # small move instead, said on stdout (mac.harness.simulate.choose_default)
-        from .harness.simulate import NoDefaultError, choose_default
-        from .model import build_model
-
         try:
             choice = choose_default(system, build_model(system))
         except NoDefaultError as exc:
@@ -186,21 +188,14 @@ def _simulate(args: argparse.Namespace) -> int:
         print(dataclasses.replace(choice, simulation=sim).describe(system))
     mode = "continuous control" if sim.rate is None else f"{sim.rate:g} Hz"
     runs = []  # every run's status, for the verdict
-    from .harness.fastsim import choose_loop
-
     fast, not_fast = choose_loop("python" if args.python_loop else args.loop)
 
     def loop_line(ctrl) -> str:
-        from .harness.fastsim import fallback_reason
-
         why = not_fast if not fast else fallback_reason(ctrl, system)
         return ("loop: compiled (C++ on Pinocchio, mac.harness.fastsim)" if why is None
                 else f"loop: Python (mac.harness.simulate; {why})")
     if args.table and law.pairs:
         # Table 2 of 001: per (leader, follower) column, with and without the coordinator
-        from .harness.paper import is_table2_system, table2_lines, with_coordinator
-        from .harness.plants import scaled_params
-
         o = system.controller.options
         follower = next(a.name for a in system.arms if a.name != o.leader)
         res, outs = [], []
@@ -257,8 +252,6 @@ def _simulate(args: argparse.Namespace) -> int:
         runs.append(r.status)
         motors = {"voltage": ", DC motors (voltage input; motor constants exact)",
                   "flexible": ", flexible joints (springs and rotors exact)"}.get(r.actuation, "")
-        from .harness.lawharness import harness_of
-
         lh = harness_of(system)
         motors += lh.plant_note(system)
         print(f"simulated {r.t[-1]:g} s ({mode}, RK4 dt {1e3 * sim.dt:g} ms, plant masses and "
@@ -266,8 +259,6 @@ def _simulate(args: argparse.Namespace) -> int:
         print("\n".join(report(r, system)))
         print(loop_line(ctrl))
         if args.plot:
-            from .harness.plots import panels
-
             src = f"{lh.figure_source}, " if lh.figure_source else ""
             axes = panels(lh.figure(system, r, args.plot, perturbation=p, title=f"{system.name}: {r.t[-1]:g} s "
                                     f"at {mode}, plant x {1 + p:g}{lh.plant_note(system)}"))
@@ -285,8 +276,7 @@ def _scenario(file: str, ctrl, system: System, perturbation: float, fast: bool =
     """:func:`mac.harness.simulate.run_scenario` (``fast``: the compiled loop where it covers
     the system); an object pose the arms cannot reach is bad input (the closure IK of the
     closed chain), not a bug."""
-    from .describe import DescribeError
-    from .harness.simulate import run_scenario
+    from .harness.simulate import run_scenario  # the harness: CasADi and Pinocchio, not loaded by mac --help
 
     try:
         return run_scenario(ctrl, system, perturbation=perturbation, fast=fast)
@@ -302,8 +292,6 @@ _PLOT_FORMATS = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif",
 
 def _check_plot_path(file: str, plot: str) -> None:
     """Refuse a plot path that cannot be written, before the simulation rather than after."""
-    from .describe import DescribeError
-
     p = Path(plot)
     fail = lambda m: DescribeError(file, "--plot", m)
     if p.suffix.lower().lstrip(".") not in _PLOT_FORMATS:
@@ -321,18 +309,18 @@ def _check_plot_path(file: str, plot: str) -> None:
 
 def _campaign(args: argparse.Namespace) -> int:
     """``mac campaign``: a robustness campaign (:mod:`mac.campaign`), or one sample again."""
+    # mac.campaign: the harness (CasADi, Pinocchio, SciPy), mac.describe (NumPy, SymPy): not loaded by mac --help
     import json
-
     from .campaign import CampaignError, rerun, run_campaign
-    from .describe import DescribeError, load_system
+    from .describe import load_system
+    from .files import check_output_file, write_atomic
+    from .harness.lawharness import harness_of
 
     file = args.system
     fail = lambda option, m: DescribeError(file, option, m)
     if args.rerun is None and args.samples is None:
         raise fail("--samples", "expected the number of samples (or --rerun INDEX)")
     if args.out is not None:  # before the campaign: a path that cannot be written fails now
-        from .files import check_output_file
-
         out_path = check_output_file(args.out, lambda m: fail("--out", m))
     try:
         system = _closed_loop_system(load_system(file), file, "campaign")
@@ -341,8 +329,6 @@ def _campaign(args: argparse.Namespace) -> int:
                       duration=args.duration, viscous=args.viscous, coulomb=args.coulomb, outdir=args.outdir)
             print(f"sample {r.index} (parameter error +-{args.param_error:g}, {args.distribution}, "
                   f"seed {args.seed}):")
-            from .harness.lawharness import harness_of
-
             for c, word in (("lq", "with LQ"), ("nolq", "without LQ")):
                 m = r.metrics[c]
                 cells = [f"{x.label} {'-' if m[x.key] is None else f'{x.scale * m[x.key]:.6g}'} {x.unit}"
@@ -353,8 +339,6 @@ def _campaign(args: argparse.Namespace) -> int:
                 {k: {kk: [round(x, 6) for x in __import__('numpy').ravel(vv)] for kk, vv in v.items()}
                  for k, v in r.errors.items()}))
             if args.out:
-                from .files import write_atomic
-
                 write_atomic(out_path, json.dumps(r.to_dict(), indent=1))
                 print(f"wrote {args.out}")
             return 0
@@ -381,14 +365,13 @@ def _campaign(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
+    # mac.harness.bench: the compiler and Pinocchio (~1 s), not loaded by mac --help
     from .describe import load_system
-    from .errors import MissingPrerequisite
     from .harness.bench import bench
+    from .harness.pycall import python_call_bench
 
     _count(args, args.system[0], "--iterations", 1, 100_000_000)
     if args.python:  # the call from Python (the extension, ctypes before) beside pinocchio.rnea
-        from .harness.pycall import python_call_bench
-
         for path in args.system:
             print(python_call_bench(load_system(path), rnea=not args.no_reference).summary(), flush=True)
         return 0
@@ -403,6 +386,7 @@ def _bench(args: argparse.Namespace) -> int:
 
 def _report(args: argparse.Namespace) -> int:
     """``mac report``: one self-contained HTML file (mac.report.build_report)."""
+    # mac.report: the law registry and mac.files (its sections load the rest), not loaded by mac --help
     from .report import SECTIONS, build_report, check_output_path
 
     file = args.system
@@ -418,8 +402,6 @@ def _report(args: argparse.Namespace) -> int:
         sections = [k.strip() for k in args.sections.split(",") if k.strip()]
         bad = [k for k in sections if k not in SECTIONS]
         if bad or not sections:
-            from .describe import DescribeError
-
             raise DescribeError(file, "--sections", f"expected a comma-separated list of "
                                 f"{', '.join(SECTIONS)}; got '{args.sections}'")
     t0 = time.perf_counter()
@@ -440,7 +422,7 @@ def _report(args: argparse.Namespace) -> int:
 
 def _schema_cmd(args: argparse.Namespace) -> int:
     """``mac schema``: every key of the system file (or its JSON Schema, or Markdown)."""
-    from . import schema  # light: no NumPy, SymPy or CasADi
+    from . import schema  # light (no NumPy, SymPy or CasADi), but the law registry: not for mac --help
 
     print(schema.json_text() if args.json else schema.markdown() if args.markdown else schema.text(),
           end="\n" if not args.json else "")
@@ -449,7 +431,7 @@ def _schema_cmd(args: argparse.Namespace) -> int:
 
 def _explain(args: argparse.Namespace) -> int:
     """``mac explain KEY``: one key's type, unit, default and meaning."""
-    from . import schema
+    from . import schema  # light (no NumPy, SymPy or CasADi), but the law registry: not for mac --help
 
     try:
         print(schema.explain(args.key))
@@ -462,8 +444,6 @@ def _explain(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
-    from . import __version__
-
     parser = _Parser(prog="mac", description="multi-arm controller compiler")
     parser.add_argument("--version", action="version", version=f"mac {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -610,8 +590,6 @@ _INTERRUPT_GRACE = 3.0  # s
 def _install_interrupt_handler():
     """SIGINT -> KeyboardInterrupt plus the watchdog; returns the previous handler (None off
     the main thread, where signal handlers cannot be set)."""
-    import threading
-
     if threading.current_thread() is not threading.main_thread():
         return None
     _INTERRUPT["handled"] = False
@@ -631,8 +609,6 @@ def _install_interrupt_handler():
 
 def _run(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> int:
     """Parse and run one command; bad input, build errors and bugs end in one line."""
-    from .errors import BuildError, DescribeError, MissingPrerequisite  # light: no NumPy or SymPy before parsing
-
     try:
         args = parser.parse_args(argv)
         return args.run(args)
