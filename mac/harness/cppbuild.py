@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import fcntl
 import hashlib
+import importlib.util
 import os
 import platform
 import shlex
@@ -46,8 +47,6 @@ def cache_root() -> Path:
 def _cmeel_prefix() -> Path:
     """The ``cmeel.prefix`` folder of the ``pin`` wheel (headers in include/, libraries in
     lib/), found without importing pinocchio (a second of import time)."""
-    import importlib.util
-
     spec = importlib.util.find_spec("pinocchio")
     for base in ([Path(p) for p in spec.submodule_search_locations] if spec and spec.submodule_search_locations
                  else []):
