@@ -283,7 +283,7 @@ def _run(controller, sc: _Scenario, loop, params: dict, metrics: Sequence[Metric
 def _loop(controller, sc: _Scenario):
     """The compiled loop of `controller` on the scenario, or None where it does not cover it
     or cannot be built here (each run's ``loop`` says which ran)."""
-    # the compiled loop's module loads mac.emit, python-control, matplotlib (~0.6 s): not to read a saved campaign
+    # the compiled loop's module loads mac.emit, python-control, matplotlib (~0.6 s): not by import mac.campaign
     from .harness.fastsim import CompiledLoop
 
     sim = sc.system.simulation
@@ -606,7 +606,7 @@ _COMPILED: dict[str, dict] = {}
 def _compile_both(system: "System", outdir, log) -> tuple[dict, dict]:
     """Both controllers compiled once: ``outdir`` and ``outdir_nolq`` (default a temporary
     folder, and once per process for the same system); returns (systems, packs)."""
-    # mac.compiler loads python-control and matplotlib (~0.6 s): not for reading a saved campaign
+    # mac.compiler loads python-control and matplotlib (~0.6 s): not by import mac.campaign
     from .compiler import compile_stages
 
     systems = {"lq": system, "nolq": dataclasses.replace(

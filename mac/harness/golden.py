@@ -36,7 +36,7 @@ _FLOAT = re.compile(r"(?<![\w.])[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?(?![
 
 
 def _emit(example: str, out: Path) -> None:
-    # mac.compiler loads python-control and matplotlib (~0.6 s): not for same_text and differences alone
+    # mac.compiler loads python-control and matplotlib (~0.6 s): not by import mac.harness.golden (same_text)
     from ..compiler import compile_stages
 
     compile_stages(ROOT / "examples" / f"{example}.yaml", out, log=lambda m: None, build=False)
