@@ -29,13 +29,14 @@ import pytest
 from scipy.linalg import expm
 
 import mac
-from mac.design import RestToRest
+from mac.design import RestToRest, design_channel
 from mac.harness.plants import make_plant
 from mac.harness.reference import PinocchioSystem
 from mac.harness.simulate import simulate, wrap_angles
 from mac.model import output_layout
 
 from conftest import EXAMPLES
+from rk4_order import rk4_response
 
 #: the initial output offset, m (x, y, z) and rad (yaw, pitch, roll)
 DELTA = np.array([0.02, -0.015, 0.01, 0.03, -0.02, 0.025])
@@ -111,9 +112,51 @@ def designed(t: np.ndarray, wn: float, r: int) -> np.ndarray:
     return sum(x ** k / math.factorial(k) for k in range(r)) * np.exp(-x)
 
 
-def deviation(res, expected: np.ndarray) -> np.ndarray:
-    """Per output, max |e - expected| / |delta| over the run."""
-    return np.abs(res.e - expected).max(axis=0) / np.abs(DELTA)
+def companion(poles) -> np.ndarray:
+    """A of the channel [e, ..., e^(r-1)]' = A [e, ..., e^(r-1)] with characteristic
+    polynomial prod(s - p_k)."""
+    c = np.real(np.poly(poles))            # s^r + c1 s^(r-1) + ... + cr
+    r = len(poles)
+    A = np.zeros((r, r))
+    A[:-1, 1:] = np.eye(r - 1)
+    A[-1] = -c[1:][::-1]                   # e^(r) = -cr e - ... - c1 e^(r-1)
+    return A
+
+
+def rk4_designed(res, A) -> np.ndarray:
+    """-delta p(t) per output as RK4 at the run's dt integrates the channel A (the law
+    linearizes exactly at every stage, so its distance from the exact p is RK4's own error)."""
+    x0 = np.zeros(len(A))
+    return np.array([rk4_response(A, np.r_[-d, x0[1:]], res.t[1] - res.t[0], res.t) for d in DELTA]).T
+
+
+def roundoff_bound(system, q0, res, A) -> np.ndarray:
+    """Per output, what round-off can add over the run (to the run's distance from the
+    RK4-integrated response, or to the error of an exact feedforward):
+
+    * every step leaves each joint off by a rounding of the largest state (eps/2 of max|q|,
+      which the law's sums mix into all joints; twice that for the margin: eps); output i sees
+      a joint offset through |J_i|_1 (Pinocchio's dy/dq at q0), and the channel gives it back
+      at most once (p(t) <= 1): N eps max|q| |J_i|_1 over N steps;
+    * with joint springs, every evaluation of K (theta - q) loses an ulp of theta and of q
+      (eps max(|theta|, |q|) of K), an acceleration |J M^-1| K eps max(|theta|, |q|) on the
+      outputs (M, J from Pinocchio at q0) that enters the channel at e' (y'' = J q'' + ...):
+      at most that rate times the L1 norm of the channel's response to a unit e' (RK4's).
+    """
+    eps, n = np.finfo(float).eps, len(q0)
+    q0 = np.asarray(q0, float)
+    pin = PinocchioSystem(system)
+    J, _ = pin.output_jacobian_and_drift(q0, np.zeros(n))
+    N, dt = len(res.t) - 1, res.t[1] - res.t[0]
+    bound = N * eps * np.abs(res.q).max() * np.abs(J).sum(axis=1)
+    if res.theta is not None:
+        K = np.broadcast_to(np.asarray(system.arms[0].joint_stiffness, float), (n,))
+        rate = np.abs(J @ np.linalg.inv(pin.mass_matrix(q0))) @ (
+            K * eps * np.maximum(np.abs(res.theta), np.abs(res.q)).max(axis=0))
+        kick = np.zeros(len(A))
+        kick[1] = 1.0
+        bound = bound + rate * np.abs(rk4_response(A, kick, dt, res.t)).sum() * dt
+    return bound
 
 
 EXACT = [  # (id, example, q0, inductance override, relative degree)
@@ -127,8 +170,8 @@ EXACT = [  # (id, example, q0, inductance override, relative degree)
 
 @pytest.mark.parametrize("key, example, q0, inductance, r", EXACT, ids=[c[0] for c in EXACT])
 def test_error_follows_the_designed_response(build, key, example, q0, inductance, r):
-    """Exact plant, LQ off: every output's error is -delta p(t) of its relative degree to RK4's
-    tolerance (< 1e-7 of delta per output; measured 1e-10), status 0 throughout."""
+    """Exact plant, LQ off: every output's error is -delta p(t) of its relative degree as RK4
+    integrates it, to round-off (roundoff_bound), status 0 throughout."""
     system = load(example, inductance=inductance)
     ctrl = build(key, system)
     assert ctrl.relative_degree == (r,) * 6
@@ -141,9 +184,16 @@ def test_error_follows_the_designed_response(build, key, example, q0, inductance
     # the consistent start: the output's derivatives are 0 (y' from Pinocchio; y'', y''' via z)
     assert np.abs(res.ed[0]).max() < 1e-12
     assert set(res.status.tolist()) == {0}
-    expected = -DELTA[None, :] * designed(res.t, system.controller.omega_n, r)[:, None]
-    dev = deviation(res, expected)
-    assert np.all(dev < 1e-7), dev
+    # the designed response as RK4 integrates it; the exact -delta p(t) is 1.1e-10 (r = 3),
+    # 9.7e-11 (r = 2), 4.5e-11 (r = 4) of delta from it, RK4's own error, computed
+    A = companion([-system.controller.omega_n] * r)
+    off = np.abs(res.e - rk4_designed(res, A)).max(axis=0)
+    # what is left is round-off (roundoff_bound): measured 9e-15 .. 7.2e-13 for the voltage
+    # laws against bounds 2.6e-13 .. 2.1e-12 (at most 0.59 of them); the flexible UR5
+    # 1.9e-13 .. 2.1e-12 against 5.1e-13 .. 3.6e-12 (0.61), the flexible PUMA (its springs'
+    # rounding) 3.2e-14 .. 3.0e-10 against 1.3e-13 .. 5.9e-10 (0.88, its z)
+    bound = roundoff_bound(system, q0, res, A)
+    assert np.all(off < bound), (off, bound)
     # and the response really moved: the error at 1 s is a few percent of delta at most
     assert np.all(np.abs(res.e[-1]) < 0.05 * np.abs(DELTA))
 
@@ -173,8 +223,12 @@ def test_explicit_poles_response(build):
     p = poles_response(res.t, poles)
     # the analytic response is not the zeta = 1 one (so the poles reached the controller)
     assert np.abs(p - designed(res.t, 10.0, 3)).max() > 1e-2
-    dev = deviation(res, -DELTA[None, :] * p[:, None])
-    assert np.all(dev < 1e-7), dev
+    # the response as RK4 integrates it (1.0e-10 of delta from the exact one), to round-off
+    # (roundoff_bound: measured 5.4e-14 .. 6.7e-13 against 3.5e-13 .. 2.1e-12, 0.55 of them)
+    A = companion(poles)
+    off = np.abs(res.e - rk4_designed(res, A)).max(axis=0)
+    bound = roundoff_bound(system, PUMA_Q0, res, A)
+    assert np.all(off < bound), (off, bound)
 
 
 TRACK = [("puma560_voltage", PUMA_Q0, 3), ("ur5_flexible", UR5_Q0, 4)]
@@ -184,7 +238,7 @@ TRACK = [("puma560_voltage", PUMA_Q0, 3), ("ur5_flexible", UR5_Q0, 4)]
 def test_rest_to_rest_tracking_with_lq(build, example, q0, r):
     """LQ loop on, exact plant, a rest-to-rest move of order r (y_d^(r) continuous) from the
     rest output: the feedforward with r derivatives of the reference is exact, so the error
-    stays at RK4's level (< 1e-6 m and rad)."""
+    stays at RK4's level (computed from a run at dt / 2) and round-off's."""
     system = load(example, lq=True)
     assert system.controller.lq is not None
     ctrl = build(f"{example}_lq", system)
@@ -192,13 +246,31 @@ def test_rest_to_rest_tracking_with_lq(build, example, q0, r):
     y0 = PinocchioSystem(system).output(q0)
     move = np.array([0.06, -0.04, 0.05, 0.15, -0.1, 0.12])
     ref = RestToRest(y0, y0 + move, 0.1, 0.9, order=r)
-    res = simulate(ctrl, system, lambda t: list(ref.at(t)), q0, duration=1.0, dt=1e-3, rate=None,
-                   x0=rest_state(system, q0, ctrl.nx))
+    run = lambda dt: simulate(ctrl, system, lambda t: list(ref.at(t)), q0, duration=1.0, dt=dt,
+                              rate=None, x0=rest_state(system, q0, ctrl.nx))
+    res, half = run(1e-3), run(5e-4)
     assert set(res.status.tolist()) == {0}
     # the move happened: the output reached the end within the tolerance
     np.testing.assert_allclose(res.yd[-1], y0 + move, atol=1e-12)
-    assert np.abs(res.e).max() < 1e-6, np.abs(res.e).max(axis=0)
-    assert np.abs(res.ed).max() < 1e-5, np.abs(res.ed).max(axis=0)
+    # the law keeps e' = A e at every stage from e = 0, so what the run shows is RK4's error in
+    # the plant's nonlinear coordinates, which halving dt divides by 16 (Richardson: 16/15 of
+    # the change), and round-off (roundoff_bound, for both runs): |e| <= 16/15 |e - e_half|
+    # + (1 + 16/15) R + 16/15 R_half.  Measured: the PUMA's 7.1e-13 .. 3.1e-12 is RK4's
+    # (1.9e-13 at 0.5 ms), 0.55 of the bound at most; the flexible UR5's 9.1e-13 .. 4.5e-12
+    # is its springs' rounding (1.1e-11 at 0.5 ms), 0.43 of the bound at most
+    ch = design_channel(r, system.controller.zeta, system.controller.omega_n, system.controller.lq)
+    A = ch.A_cl - np.outer(np.eye(r)[-1], ch.lq_gain[0])
+    rich = 16 / 15 * np.abs(res.e - half.e[::2]).max(axis=0)
+    bound = rich + (1 + 16 / 15) * roundoff_bound(system, q0, res, A) + 16 / 15 * roundoff_bound(system, q0, half, A)
+    e = np.abs(res.e).max(axis=0)
+    assert np.all(e < bound), (e, bound)
+    # y' likewise, its round-off wn times the position's (the channel turns an offset into a
+    # rate at most wn |p'| <= wn): measured 8.3e-11 .. 3.1e-10 (the PUMA, RK4's: 0.89 of the
+    # bound at most), 1.5e-11 .. 5.6e-11 (the flexible UR5: 0.41)
+    rich_d = 16 / 15 * np.abs(res.ed - half.ed[::2]).max(axis=0)
+    bound_d = rich_d + system.controller.omega_n * (bound - rich)
+    ed = np.abs(res.ed).max(axis=0)
+    assert np.all(ed < bound_d), (ed, bound_d)
 
 
 FEEDBACK = [("puma560_voltage", PUMA_Q0), ("ur5_voltage", UR5_Q0), ("ur5_flexible", UR5_Q0),

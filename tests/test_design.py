@@ -116,14 +116,23 @@ def test_quintic_boundary_conditions_and_profile():
         np.testing.assert_allclose(inside, held, atol=61 * h / d ** 2)
     s, sd, sdd = quintic(1.0, 0.0, 2.0)
     assert s == pytest.approx(0.5) and sd == pytest.approx(15 / 8 / 2) and sdd == pytest.approx(0.0, abs=1e-15)
-    move = QuinticMove(np.zeros(2), np.array([1.0, -2.0]), 0.5, 1.5)
-    h = 1e-6
-    for t in (0.6, 0.9, 1.3):
-        y0, v0, a0 = move(t)
-        yp, vp, _ = move(t + h)
-        ym, vm, _ = move(t - h)
-        np.testing.assert_allclose(v0, (yp - ym) / (2 * h), rtol=1e-7)
-        np.testing.assert_allclose(a0, (vp - vm) / (2 * h), rtol=1e-6)
+    # the move against eq. 36's polynomial and its derivatives in exact rational arithmetic:
+    # only round-off between them, at most 8 roundings (eps each, u's two and the factors') of
+    # each value and u's rounding carried by its u-derivative, 8 eps (|s^(k)| + u |s^(k+1)|)
+    # |dy| / d^k (measured 0 .. 0.09 of that, up to 1.1e-15 absolute)
+    from fractions import Fraction as F
+
+    dy = np.array([1.0, -2.0])
+    move = QuinticMove(np.zeros(2), dy, 0.5, 1.5)
+    for t in (0.5000001, 0.6, 0.9, 1.3, 1.4999):
+        d = F(1.5) - F(0.5)
+        u = (F(t) - F(0.5)) / d
+        jet = [10 * u ** 3 - 15 * u ** 4 + 6 * u ** 5, 30 * u ** 2 - 60 * u ** 3 + 30 * u ** 4,
+               60 * u - 180 * u ** 2 + 120 * u ** 3, 60 - 360 * u + 360 * u ** 2]
+        for k, got in enumerate(move(t)):
+            exact = np.array([float(jet[k] * F(x) / d ** k) for x in dy])
+            bound = 8 * np.finfo(float).eps * float((abs(jet[k]) + u * abs(jet[k + 1])) / d ** k) * np.abs(dy)
+            assert np.all(np.abs(got - exact) <= bound), (t, k, got - exact, bound)
 
 
 # --- any relative degree (issue 11) -----------------------------------------------------------

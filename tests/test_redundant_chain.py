@@ -11,6 +11,7 @@ from mac.describe import DescribeError, mobility
 from mac.harness.simulate import ClosedChainPlant, run_scenario, simulate
 
 from conftest import EXAMPLES, no_lq, with_options
+from rk4_order import rk4_response
 
 PANDAS = EXAMPLES / "two_panda.yaml"
 
@@ -30,6 +31,15 @@ def self_motion(system, model, q, qd):
     ref = np.linalg.norm((np.eye(a.nq) - np.linalg.pinv(J) @ J) @ qd[model.arm_slice(a.name)])
     assert abs(out[0] - ref) <= 1e-12 + 1e-9 * ref
     return out
+
+
+def _rk4_designed(system, delta, t):
+    """-delta (1 + wn t) exp(-wn t) as RK4 at 1 ms integrates it: the law linearizes exactly
+    at every stage, so its distance from the exact response (9.7e-11 of delta at wn = 10) is
+    RK4's own error, computed (tests/rk4_order.py)."""
+    wn = system.controller.omega_n
+    A = np.array([[0.0, 1.0], [-wn ** 2, -2 * wn]])
+    return np.array([rk4_response(A, [-d, 0.0], 1e-3, t) for d in delta]).T
 
 
 def _closed_state(system, model, rng):
@@ -141,8 +151,8 @@ def test_block_form_of_the_redundant_law(example):
 
 def test_two_pandas_object_error_follows_the_designed_linear_response(tmp_path):
     """As tests/test_closed_chain.py's exactness test: exact Pinocchio plant, LQ off,
-    controller at every RK4 stage: e = e0 (1 + wn t) exp(-wn t), the chain closed, the
-    self-motion (excited only through N_i' theta_i') bounded and decaying."""
+    controller at every RK4 stage: e = e0 (1 + wn t) exp(-wn t) as RK4 integrates it, the
+    chain closed, the self-motion (excited only through N_i' theta_i') bounded and decaying."""
     system = _no_lq(mac.load_system(PANDAS))
     ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
     sim = system.simulation
@@ -150,10 +160,11 @@ def test_two_pandas_object_error_follows_the_designed_linear_response(tmp_path):
     delta = np.array([0.02, -0.015, 0.01, 0.03, -0.02, 0.025])
     yd, z = sim.object_pose + delta, np.zeros(6)
     r = simulate(ctrl, system, lambda t: (yd, z, z), q0, duration=1.0, dt=1e-3, rate=None)
-    wn = system.controller.omega_n
-    expected = -delta[None, :] * ((1 + wn * r.t) * np.exp(-wn * r.t))[:, None]
-    # measured: 3.7e-10 relative, drift 5e-12 m
-    assert np.abs(r.e - expected).max() / np.abs(expected).max() < 1e-7
+    off = np.abs(r.e - _rk4_designed(system, delta, r.t)).max(axis=0)
+    # what is left (as in tests/test_closed_chain.py): round-off, N eps pi = 7e-13 over N = 1000
+    # steps of states up to pi, and the closure's residual, at most 2 drift (the grasp's lever);
+    # measured 1.1e-12 .. 9.2e-12 against 1.12e-11 (drift 5.2e-12 m)
+    assert np.all(off < 1000 * np.finfo(float).eps * np.pi + 2 * r.drift.max()), (off, r.drift.max())
     assert r.drift.max() < 1e-9
     assert set(r.status.tolist()) == {0}
     model = mac.build_model(system)
@@ -203,9 +214,10 @@ def test_baxter_two_arms_exact_and_along_the_quintic(tmp_path):
     delta = np.array([0.02, -0.015, 0.01, 0.03, -0.02, 0.025])
     yd, z = sim.object_pose + delta, np.zeros(6)
     r = simulate(ctrl, system, lambda t: (yd, z, z), q0, duration=1.0, dt=1e-3, rate=None)
-    wn = system.controller.omega_n
-    expected = -delta[None, :] * ((1 + wn * r.t) * np.exp(-wn * r.t))[:, None]
-    assert np.abs(r.e - expected).max() / np.abs(expected).max() < 1e-7   # measured 3.8e-10
+    off = np.abs(r.e - _rk4_designed(system, delta, r.t)).max(axis=0)
+    # round-off and the closure's residual, as for the Pandas: measured 1.3e-12 .. 1.0e-11
+    # against 1.13e-11 (drift 5.3e-12 m)
+    assert np.all(off < 1000 * np.finfo(float).eps * np.pi + 2 * r.drift.max()), (off, r.drift.max())
     assert r.drift.max() < 1e-9 and set(r.status.tolist()) == {0}         # measured 5e-12 m
     model = mac.build_model(system)
     r = run_scenario(ctrl, system)
@@ -298,8 +310,12 @@ def test_hinge_chain_is_exact_and_tracks_the_quintic(tmp_path):
     r = simulate(ctrl, system, lambda t: (yd, z, z), q0, duration=1.0, dt=1e-3, rate=None)
     wn = system.controller.omega_n
     expected = -delta[None, :] * ((1 + wn * r.t) * np.exp(-wn * r.t))[:, None]
-    # RK4 bound as for the rigid chains ((wn dt)^4 = 1.6e-7); measured 2.3e-9 (the proximal
-    # solver's convergence on the dependent row, docs/laws/closed_chain.md), drift 3e-11 m
+    # not derived: against the RK4-integrated response (RK4's own error 1.6e-9 of delta at
+    # wn = 20) the run is off by 5.3e-12 .. 7.3e-11 (pitch), 2.5 drift (3e-11 m), more than the
+    # rigid chains' round-off + 2 drift; both fall with dt, 4x to 26x per halving (max 1.3e-11 /
+    # 7.6e-12 m at 0.5 ms,
+    # 3.2e-12 / 1.9e-12 at 0.25 ms): the hinged closure's discretization, not round-off nor the
+    # proximal solver; bound kept at 1e-7 of delta (measured 2.3e-9 from the exact response)
     assert np.abs(r.e - expected).max() / np.abs(expected).max() < 1e-7
     assert r.drift.max() < 1e-9 and set(r.status.tolist()) == {0}
     assert np.all(r.tau[:, [6, 13]] == 0)
