@@ -54,6 +54,7 @@ from typing import Callable, Iterator, Sequence
 import numpy as np
 
 from .errors import BuildError, DescribeError
+from .files import CSRC
 
 __all__ = ["BuildError", "CFLAGS", "build_shared", "check_cross_toolchain", "compiler_command", "Controller",
            "driver_defines", "load", "LoadError", "MissingTool", "OutputError", "output_lock", "target_cflags"]
@@ -224,10 +225,6 @@ def output_lock(outdir: str | os.PathLike, log: Callable[[str], None] | None = N
         os.close(fd)
 
 
-# installed: the runtime ships inside the package (mac/csrc); from a checkout: csrc/
-CSRC = Path(__file__).resolve().parent / "csrc"
-if not CSRC.is_dir():
-    CSRC = Path(__file__).resolve().parent.parent / "csrc"
 EXT_SOURCE = CSRC / "mac_pyext.c"
 #: flags of the extension's own wrapper (Python's and NumPy's headers are not -Wpedantic clean;
 #: the controller's objects keep the firmware flags, CFLAGS)
@@ -848,7 +845,7 @@ class Controller:
     def _check_meta_digests(self) -> None:
         """Every key of controller.json against what the library was compiled with
         (``<name>_meta()``: a sha256 per key, :func:`mac.emit.meta_digests`)."""
-        from .emit import meta_digests
+        from .emit import meta_digests  # CasADi's code generation: only when a library is loaded
 
         where = self.library.relative_to(self.outdir).as_posix()
         f = getattr(self._lib, f"{self.name}_meta", None)

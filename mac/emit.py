@@ -45,7 +45,7 @@ from .design import ChannelDesign
 from .laws import formulation
 from .model import Model, output_layout
 
-from .laws.protocol import CSRC  # installed: the runtime ships inside the package (mac/csrc); a checkout: csrc/
+from .files import CSRC
 
 __all__ = ["EmitResult", "emit_c", "emit_direct", "CSRC", "banner", "lu_kernels", "runtime_source"]
 

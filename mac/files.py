@@ -1,6 +1,6 @@
-"""Output files written safely: a path checked with a probe write before any work, and a
-file replaced atomically (a reader sees the old file or the whole new one).  Used by
-``mac report -o``, ``mac campaign --out`` and the campaign's results."""
+"""Where mac's own files are (:data:`CSRC`), and output files written safely: a path checked
+with a probe write before any work, and a file replaced atomically (a reader sees the old file
+or the whole new one; ``mac report -o``, ``mac campaign --out`` and the campaign's results)."""
 from __future__ import annotations
 
 import contextlib
@@ -8,7 +8,12 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["check_output_file", "write_atomic"]
+__all__ = ["CSRC", "check_output_file", "write_atomic"]
+
+#: the hand-written C runtime: inside the installed package (mac/csrc), or csrc/ of a checkout
+CSRC = Path(__file__).resolve().parent / "csrc"
+if not CSRC.is_dir():
+    CSRC = Path(__file__).resolve().parent.parent / "csrc"
 
 
 def check_output_file(out: str | os.PathLike, fail) -> Path:

@@ -33,7 +33,7 @@ from ..build import compiler_command, driver_defines, run_compiler
 from ..compiler import compile_stages
 from ..describe import Arm, System
 from ..design import design_channel
-from ..emit import CSRC
+from ..files import CSRC
 from ..laws import actuation, formulation
 from ..model import euler_zyx, output_layout
 from ..schema import NULL_DAMPING

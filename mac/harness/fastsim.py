@@ -54,7 +54,7 @@ from numpy.polynomial import polynomial
 
 from ..build import CFLAGS, MissingTool, compiler_command, run_compiler
 from ..design import QuinticMove, RestToRest
-from ..emit import CSRC
+from ..files import CSRC
 from ..errors import MissingPrerequisite
 from ..laws import actuation, law_of
 from ..model import output_layout

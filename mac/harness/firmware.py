@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..build import CROSS_CC, driver_defines, run_compiler, target_cflags
-from ..emit import CSRC
+from ..files import CSRC
 
 __all__ = ["build_image", "run_image", "write_states", "write_states_x"]
 

@@ -1,18 +1,7 @@
-"""Closed-loop simulation: the scenarios of the ``simulate:`` block, the default run, and
-what ``mac simulate`` reports; the loop itself is :mod:`mac.harness.loop` (re-exported here).
-
-The plant (:mod:`mac.harness.plants`, chosen by :func:`mac.laws.actuation`) is every arm's
-own Pinocchio model (optionally with its masses and inertias scaled by ``1 + p``, the
-"actual" parameter set of seed 001's simulations) driven by Pinocchio's articulated-body
-forward dynamics (``aba``), with DC motors (voltage input) or elastic joints and separate
-rotors (flexible joints) beside the links where the system has them, integrated with a
-fixed-step RK4 on the plant's full state.  The controller reads the measured state
-``x`` (``controller.state_names``) and the reference rows ``y_d, y_d', ..., y_d^(r_max)`` and
-is called either at a fixed rate with a zero-order hold on its input u (the 1 kHz loop of a
-real controller), or at every RK4 stage (``rate=None``: continuous-time control, so that
-only the integrator's error remains).  Errors are measured with Pinocchio's kinematics,
-independently of the controller.
-"""
+"""Closed-loop simulation: the scenarios of the ``simulate:`` block (their start and
+reference), the default run, and what ``mac simulate`` reports.  The loop itself -- the
+compiled C controller on a Pinocchio plant, RK4 with a zero-order hold or the controller at
+every stage -- is :mod:`mac.harness.loop`, re-exported here."""
 from __future__ import annotations
 
 import dataclasses

@@ -18,6 +18,7 @@ import importlib
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable
 
+from ..files import CSRC
 from .options import LawOptions
 
 if TYPE_CHECKING:
@@ -31,11 +32,6 @@ if TYPE_CHECKING:
 
 __all__ = ["Law", "POSE_NAMES", "jacobian_ratio"]
 
-#: the hand-written C runtime's shared parts: inside the installed package (mac/csrc), or csrc/
-#: of a checkout
-CSRC = Path(__file__).resolve().parents[1] / "csrc"
-if not CSRC.is_dir():
-    CSRC = Path(__file__).resolve().parents[2] / "csrc"
 
 #: fail(key, message) -> the exception to raise (a DescribeError naming the file, a CampaignError)
 Fail = Callable[[str, str], Exception]
