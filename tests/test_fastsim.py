@@ -1,6 +1,7 @@
 """The compiled closed loop (mac.harness.fastsim.simulate_fast) gives simulate()'s results:
 the same RK4, hold and records, the plant Pinocchio's C++ instead of its Python bindings
-(round-off apart: measured 1e-17 to 3e-14 on q, qd, u over 0.3-1 s runs; closed chains below).  Builds the C++
+(round-off apart: measured 1e-17 to 9e-15 on q, qd, u over 0.1-1 s runs, at most 0.4 of
+N eps (_same); closed chains below).  Builds the C++
 loop on first use (a few minutes, cached)."""
 from __future__ import annotations
 
@@ -32,7 +33,14 @@ def _case(example_controller, name):
     return system, ctrl, q0, scenario_reference(system, q0, max(ctrl.relative_degree))
 
 
-def _same(a, b, tol=1e-10):
+def _same(a, b, tol=None):
+    """a's and b's records equal to tol of each field's scale; by default N eps over the run's
+    N steps: the two loops order the same sums differently (numpy against Eigen), so each step
+    leaves the state a rounding apart in its update and another in the record's evaluation
+    (eps/2 of the largest entry each), and the stable loop carries them on without growing
+    them (measured at most 0.4 N eps: u of the flexible UR5, N = 1000)."""
+    if tol is None:
+        tol = (len(a.t) - 1) * np.finfo(float).eps
     for k in FIELDS + ("current", "theta", "theta_d", "rel", "rel_rate", "rel_positions"):
         A, B = getattr(a, k), getattr(b, k)
         if A is None:
@@ -87,10 +95,11 @@ def test_params_in_the_compiled_loop(example_controller):
     _same(simulate(ctrl, system, ref, q0, params=one, **kw), simulate_fast(ctrl, system, ref, q0, params=one, **kw))
 
 
-# measured over 1 s at 1 kHz (two_planar3, two_ur5, two_puma560, perturbation 0.2): q, qd, u,
-# y within 6e-15 relative, drift 7e-16, the internal wrench 3e-12 (its projection cancels);
-# the tolerances leave two decades and more
-CHAIN_TOL, INTERNAL_TOL = 1e-11, 1e-10
+# the rigid chains' records to N eps (_same: measured over 0.3 s at 1 kHz, two_planar3, two_ur5,
+# two_puma560, perturbation 0.2: q, qd, u, y within 1.1e-14 relative, 0.17 of N eps, the drift
+# 2.8e-16 m); not derived: the internal wrench (measured 2.4e-12 relative, its projection
+# cancels against the constraint forces; bound kept at 1e-10)
+CHAIN_TOL, INTERNAL_TOL = None, 1e-10
 # the flexible chain (two_planar3_flexible, 0.3 s at dt 1e-4, perturbation 0.1): q, qd, theta,
 # u, y, internal within 5e-13; the internal wrench's rate (central differences, h = 1e-6, so
 # the wrench's round-off over 2h) 1.4e-8
@@ -109,7 +118,7 @@ def test_rigid_closed_chains_equal_the_python_loop(example_controller, name, rat
     a = simulate(ctrl, system, ref, q0, **kw)
     b = simulate_fast(ctrl, system, ref, q0, fallback=False, **kw)
     _same(a, b, CHAIN_TOL)
-    for k, tol in (("drift", CHAIN_TOL), ("internal", INTERNAL_TOL)):
+    for k, tol in (("drift", (len(a.t) - 1) * np.finfo(float).eps), ("internal", INTERNAL_TOL)):
         A, B = getattr(a, k), getattr(b, k)
         assert A.shape == B.shape and A.size, (k, A.shape, B.shape)
         assert np.abs(A - B).max() <= tol * max(1.0, float(np.abs(A).max())), (k, np.abs(A - B).max())
@@ -161,12 +170,17 @@ def test_generated_dynamics_equal_pinocchio_aba(example_controller):
         out = np.zeros(6)
         fn((P * 4)(*[x.ctypes.data_as(P) for x in (q, v, tau, pi)]), (P * 1)(out.ctypes.data_as(P)), None, None, 0)
         want = pin.aba(m, arm.data, arm.pin_q(q), v, tau)
-        worst = max(worst, float(np.abs(out - want).max() / max(1.0, np.abs(want).max())))
-    assert worst < 1e-12, worst  # measured 5e-16
+        # the same recursion in another order: a rounding per body (6 eps for the six) of the
+        # solve with M, which cond(M) (Pinocchio's crba) amplifies at most
+        M = np.triu(pin.crba(m, arm.data, arm.pin_q(q)))           # crba fills the upper half
+        cond = np.linalg.cond(M + np.triu(M, 1).T)
+        err = float(np.abs(out - want).max() / max(1.0, np.abs(want).max()))
+        worst = max(worst, err / (6 * np.finfo(float).eps * cond))
+    assert worst < 1, worst  # measured 5e-16 relative, at most 0.0023 of the bound
     kw = dict(duration=1.0, dt=1e-3, rate=1000.0, params=params)
     a = simulate_fast(ctrl, system, ref, q0, dynamics="pinocchio", **kw)
     b = simulate_fast(ctrl, system, ref, q0, dynamics="generated", **kw)
-    _same(a, b, 1e-11)
+    _same(a, b)
     with pytest.raises(ValueError, match="dynamics"):
         simulate_fast(ctrl, system, ref, q0, dynamics="numeric", **kw)
 

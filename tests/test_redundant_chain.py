@@ -312,10 +312,10 @@ def test_hinge_chain_is_exact_and_tracks_the_quintic(tmp_path):
     expected = -delta[None, :] * ((1 + wn * r.t) * np.exp(-wn * r.t))[:, None]
     # not derived: against the RK4-integrated response (RK4's own error 1.6e-9 of delta at
     # wn = 20) the run is off by 5.3e-12 .. 7.3e-11 (pitch), 2.5 drift (3e-11 m), more than the
-    # rigid chains' round-off + 2 drift; both fall with dt, 4x to 26x per halving (max 1.3e-11 /
-    # 7.6e-12 m at 0.5 ms,
-    # 3.2e-12 / 1.9e-12 at 0.25 ms): the hinged closure's discretization, not round-off nor the
-    # proximal solver; bound kept at 1e-7 of delta (measured 2.3e-9 from the exact response)
+    # rigid chains' round-off + 2 drift; both fall with dt, 4x to 26x per halving (max 1.3e-11
+    # and 7.6e-12 m at 0.5 ms, 3.2e-12 and 1.9e-12 at 0.25 ms): the hinged closure's
+    # discretization, not round-off nor the proximal solver; bound kept at 1e-7 of delta
+    # (measured 2.3e-9 from the exact response)
     assert np.abs(r.e - expected).max() / np.abs(expected).max() < 1e-7
     assert r.drift.max() < 1e-9 and set(r.status.tolist()) == {0}
     assert np.all(r.tau[:, [6, 13]] == 0)
