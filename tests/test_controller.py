@@ -62,8 +62,11 @@ def test_c_feedback_equals_computed_torque_from_pinocchio(compiled, ex, rng):
         M, b = ref.mass_matrix(q), ref.bias(q, qd)
         alpha = b - M @ np.linalg.solve(J, drift)   # seed 001, eq. 5
         beta = M @ np.linalg.inv(J)
-        assert np.abs(ctrl.alpha(q, qd) - alpha).max() <= 1e-11 * np.abs(alpha).max()
-        assert np.abs(ctrl.beta(q, qd) - beta).max() <= 1e-11 * np.abs(beta).max()
+        # both sides solve with J (backward stable): n eps cond(J) relative, n = 6 (measured at
+        # most 1.6 eps cond(J), 0.27 of the bound; 2.3e-13 relative)
+        tol = 6 * np.finfo(float).eps * np.linalg.cond(J)
+        assert np.abs(ctrl.alpha(q, qd) - alpha).max() <= tol * np.abs(alpha).max()
+        assert np.abs(ctrl.beta(q, qd) - beta).max() <= tol * np.abs(beta).max()
         z = ctrl.transform(q, qd)
         np.testing.assert_allclose(z[0::2], ref.output(q), atol=1e-12)
         np.testing.assert_allclose(z[1::2], J @ qd, atol=1e-12)
@@ -74,7 +77,10 @@ def test_c_feedback_equals_computed_torque_from_pinocchio(compiled, ex, rng):
         v = yd_ddot - ch.k[0] * e - ch.k[1] * ed - ch.lq_gain[0][0] * e - ch.lq_gain[0][1] * ed
         tau = ctrl.step(0.0, q, qd, yd, yd_dot, yd_ddot)
         assert ctrl.last_status == 0
-        np.testing.assert_allclose(tau, alpha + beta @ v, rtol=1e-10, atol=1e-9)
+        # alpha's and beta's bound on the scale of tau's terms (measured at most 0.28 eps
+        # cond(J) of |alpha| + |beta| |v|, 0.05 of the bound; 5.9e-15 relative)
+        scale = np.abs(alpha).max() + np.abs(beta).max() * np.abs(v).max()
+        np.testing.assert_allclose(tau, alpha + beta @ v, rtol=0, atol=tol * scale)
     # the skip must not empty the check: cond(J) > 1e6 is rare (0.2 % of PUMA states, measured
     # over 2000); both examples' seeds use all 8 states (measured)
     assert used >= 6, used
@@ -196,16 +202,20 @@ def test_float_build_tracks_the_double_build(tmp_path, rng, example_controller):
     cd = example_controller("puma560")
     assert "typedef float puma560_real" in (tmp_path / "f" / "c" / "puma560.h").read_text()
     worst, used = 0.0, 0
+    ref = PinocchioSystem(system)
     for q, qd in _states(rng, 20):
         y = cd.output(q)
         td = cd.step(0.0, q, qd, y + 0.01, np.zeros(6), np.zeros(6))
         tf = cf.step(0.0, q, qd, y + 0.01, np.zeros(6), np.zeros(6))
         if cd.last_status == 0 and cf.last_status == 0:
-            worst = max(worst, np.abs(tf - td).max() / np.abs(td).max())
+            # the float build's solve with J (backward stable): n eps_float cond(J) relative,
+            # n = 6, cond(J) from Pinocchio's Jacobian (the double build's error is 2^-29 of it)
+            J, _ = ref.output_jacobian_and_drift(q, qd)
+            bound = 6 * np.finfo(np.float32).eps * np.linalg.cond(J)
+            worst = max(worst, np.abs(tf - td).max() / np.abs(td).max() / bound)
             used += 1
-    # float eps 6e-8 times the condition of A, at most 1e3 below the float threshold 1e-3
-    # (measured: 3e-6)
-    assert used >= 10 and worst < 1e-4, (used, worst)
+    # measured at most 0.14 of the bound over 200 states (5e-6 relative, cond(J) up to 800)
+    assert used >= 10 and worst < 1, (used, worst)
 
 
 def test_finite_horizon_lq_table_in_c(tmp_path):
@@ -225,7 +235,11 @@ def test_finite_horizon_lq_table_in_c(tmp_path):
         K = ch.gain_at(t)
         v = -ch.k[0] * e - ch.k[1] * ed - K[0] * e - K[1] * ed
         tau = ctrl.step(t, q, qd, yd, np.zeros(6), np.zeros(6))
-        np.testing.assert_allclose(tau, alpha + beta @ v, rtol=1e-10, atol=1e-9)
+        # the same alpha and beta: round-off of tau's sums (6 terms) and of the C's warped
+        # interpolation weight (an exp and a log, 2 each), 10 eps of |alpha| + |beta| |v|
+        # (measured at most 4.5 eps of it, 8.5e-14 N m)
+        scale = np.abs(alpha).max() + np.abs(beta).max() * np.abs(v).max()
+        np.testing.assert_allclose(tau, alpha + beta @ v, rtol=0, atol=10 * np.finfo(float).eps * scale)
     np.testing.assert_allclose(ch.gain_at(1.5), 0, atol=1e-9)  # P(T) = S = 0, held past T
     # the table the C interpolates, at all its interior times, against the exact Hamiltonian
     # propagation of the Riccati equation (conftest.riccati_gain): measured 1.6e-10 of the
@@ -250,9 +264,9 @@ def test_cli_compile_and_simulate(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "max position error" in r.stdout and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     err_mm = float(r.stdout.split("max position error ")[1].split(" mm")[0])
-    # exact model along the trajectory at the fitted 83.3 Hz (seed 001, Table 1: 0.008 mm);
-    # measured 0.00779 mm: bound 1.1x either way
-    assert 0.008 / 1.1 <= err_mm <= 0.008 * 1.1, err_mm
+    # exact model along the trajectory at the fitted 83.3 Hz: seed 001, Table 1 prints 0.008 mm,
+    # so the paper's value lies in [0.0075, 0.0085) (measured 0.00779 mm)
+    assert 0.0075 <= err_mm < 0.0085, err_mm
     assert "(max over 10-16 s, simulate.window)" in r.stdout
 
 
