@@ -1,6 +1,6 @@
 """One figure per law family (issue 23): each example's ``simulate:`` block (or its default run)
 through the figure of ``mac simulate --plot`` (:func:`mac.harness.plots.plot`; an object on a
-surface :func:`mac.harness.surface.figure`), written to docs/plots/<family>.png.
+surface :func:`mac.laws.variable_structure.harness.figure`), written to docs/plots/<family>.png.
 
     python benchmarks/plots.py [--out docs/plots] [--dpi 90] [family ...]
 
@@ -35,7 +35,7 @@ FAMILIES = {
 
 def figure(family: str, out: Path, workdir: Path, dpi: int) -> str:
     """Compile and run the family's example, write its figure; one line to print."""
-    from mac.harness.surface import figure as surface_figure, plant_note
+    from mac.laws.variable_structure.harness import figure as surface_figure, plant_note
     from mac.harness.simulate import plot
 
     name = FAMILIES[family]

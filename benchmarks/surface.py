@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 import mac
-from mac.harness import surface
+from mac.laws.variable_structure import harness as surface
 from mac.harness.plants import scaled_params
 from mac.harness.simulate import run_scenario, scenario_reference
 

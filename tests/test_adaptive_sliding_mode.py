@@ -124,7 +124,7 @@ def test_the_closed_loop_converges_with_wrong_object_and_links(setup):
     errors) and every link's mass and inertia +20 %, along 002's move and then at rest: the
     motion error converges, the normal force follows f_nd, the internal force stays near its
     20 N command, and the estimates stay finite within their projection."""
-    from mac.harness import surface
+    from mac.laws.variable_structure import harness as surface
     from mac.harness.plants import scaled_params
     from mac.harness.simulate import run_scenario, scenario_reference
 

@@ -258,7 +258,7 @@ def test_variable_structure_draws_fn_fnd_and_the_sliding_variables(vsc):
     """002: r_p1, r_p2 named readably (the expression in the legend and footnote, m from the
     arc length, rad for yaw), f_n with f_nd (the start's force transient clipped off), the
     force error, s_p and s_f (the law's switching functions at the recorded ticks)."""
-    from mac.harness import surface
+    from mac.laws.variable_structure import harness as surface
     from mac.harness.simulate import scenario_reference
 
     system, r = vsc
@@ -310,7 +310,7 @@ def test_adaptive_sliding_mode_draws_the_estimates_beside_the_plant(example_cont
     """003: the object's mass and inertia estimates (the SimResult's state record, the law's
     persistent state per tick) beside the plant's 40 kg / 4 kg m^2, the link estimates that
     moved as beta / beta(0) beside the plant's ratio (links exact: 1), the force integral."""
-    from mac.harness import surface
+    from mac.laws.variable_structure import harness as surface
 
     system, r = _run(example_controller, "two_planar3_circle_adaptive", 0.6, window=(0.1, 0.6),
                      move_time=(0.1, 0.6))
@@ -364,7 +364,7 @@ def test_status_spans_and_the_cli_panel_list(example_controller, tmp_path):
 
 def test_imports_stay_without_matplotlib():
     """import mac, its simulate harness and plots module load no matplotlib (mac --help stays fast)."""
-    code = ("import sys, mac, mac.cli, mac.harness.simulate, mac.harness.plots, mac.harness.surface, mac.report; "
+    code = ("import sys, mac, mac.cli, mac.harness.simulate, mac.harness.plots, mac.laws.variable_structure.harness, mac.report; "
             "print('matplotlib' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 0, out.stderr

@@ -248,7 +248,7 @@ def test_002s_simulation_beats_the_exact_linearization_on_the_wrong_object(circl
     below the exact-linearization closed-chain law's on the same wrong model; at rest its
     error is the one its reaching law leaves against the model's gravity error (analytic,
     :func:`_rest_error`), its force is f_nd, and the object stays on the surface."""
-    from mac.harness import surface
+    from mac.laws.variable_structure import harness as surface
 
     vsc, lin = surface.compare(circle, tmp_path)
     e_v, _ = vsc.max_errors(after=0.1)
@@ -315,7 +315,7 @@ def test_mac_simulate_runs_and_plots_002(tmp_path, capfd):
     assert "the object 40 kg, the model's 20 kg" in out and "f_n, the object's push on the surface" in out
     # the final x error printed against the analytic rest error, at the pose it leaves (a
     # fixed point from the reference's end pose), the final force against f_nd
-    from mac.harness import surface
+    from mac.laws.variable_structure import harness as surface
     from mac.harness.simulate import scenario_reference
 
     system = mac.load_system(ROOT / "examples" / "two_planar3_circle_world.yaml")

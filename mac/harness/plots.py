@@ -5,7 +5,7 @@
 poses, forces and internal wrenches (task_space, closed_chain, voltage input, flexible joints,
 hybrid position/force, leader/follower); :func:`surface_figure` the run of an object sliding on
 a surface (variable_structure 002, adaptive_sliding_mode 003), whose outputs are the motion
-coordinates on the surface and the normal force (``mac.harness.surface.figure`` gives it the
+coordinates on the surface and the normal force (``mac.laws.variable_structure.harness.figure`` gives it the
 system's coordinate expressions, switching functions and true parameters).
 
 Every figure follows the same rules:
@@ -536,7 +536,7 @@ class SurfaceInfo:
     s : (K, k) or (K, k - 1) or None
         The switching functions per tick (002: [s_f; s_p], 003: s_p).
     estimates : dict or None
-        003 (``mac.harness.surface.estimates``): {"names": (n,), "alpha0": (n,) the model's
+        003 (``mac.laws.variable_structure.harness.estimates``): {"names": (n,), "alpha0": (n,) the model's
         |alpha| (beta's start), "true": (n,) the plant's |alpha| or None}.
     """
     expressions: list
@@ -569,7 +569,7 @@ def surface_figure(result, info: SurfaceInfo | None = None, path=None, title: st
     result : SimResult
         A run on the surface plant (``normal_force`` set; y = [r_p..., f_n]).
     info : SurfaceInfo or None
-        The system's coordinates, s and estimates (``mac.harness.surface.figure`` builds it);
+        The system's coordinates, s and estimates (``mac.laws.variable_structure.harness.figure`` builds it);
         None: coordinates r_p1, ... (rad where the result marks an angle, else coordinate
         units), no s, the estimates as beta / beta(0).
     path, title, dpi

@@ -479,5 +479,5 @@ def report(result: SimResult, system: System) -> list[str]:
 def plot(result: SimResult, path=None, title: str = "", **kw):
     """The figure of one run, one layout per law family: :func:`mac.harness.plots.plot` (see
     there; this name is kept for ``mac simulate --plot`` and ``mac report``).  An object on a
-    surface: :func:`mac.harness.surface.figure` gives the fuller figure from the system."""
+    surface: :func:`mac.laws.variable_structure.harness.figure` gives the fuller figure from the system."""
     return _plot(result, path, title, **kw)
