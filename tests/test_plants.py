@@ -64,7 +64,7 @@ def rk4(plant, s, u, dt, n):
 def test_flexible_plant_conserves_energy():
     """u = 0, no gravity: links' kinetic (crba of a links-only model) + springs' potential +
     rotors' kinetic energy is constant to RK4's error, which falls as dt^4 (measured: 7.5e-7
-    relative at dt = 0.2 ms, 2.4e-8 at 0.1 ms over 0.25 s)."""
+    relative at dt = 0.2 ms, 2.4e-8 at 0.1 ms over 0.25 s): no leak beyond it."""
     K = np.array([2e4, 2e4, 1e4, 100, 50, 20.0])
     system = puma(stiffness=K, gravity=[0, 0, 0], inp="torque")
     plant, links = FlexiblePlant(system), PinocchioSystem(system)
@@ -80,10 +80,18 @@ def test_flexible_plant_conserves_energy():
     for dt in (2e-4, 1e-4):
         tr = rk4(plant, s0, lambda t, x: np.zeros(6), dt, int(round(0.25 / dt)))
         E = np.array([energy(x) for x in tr])
-        drift[dt] = np.abs(E - E[0]).max() / E[0]
+        drift[dt] = (E - E[0]) / E[0]
         assert np.abs(tr[:, 6:12]).max() > 0.3  # it moved
-    assert drift[2e-4] < 3e-6 and drift[1e-4] < 1e-7, drift
-    assert drift[2e-4] / drift[1e-4] > 12, drift  # the integrator's error, not the model's
+    # the integrator's error, not the model's: an error of order p >= 3 (RK4's is 4) at dt is
+    # at most |its change from 2 dt| / (2^3 - 1) (Richardson), plus round-off (N eps |E|, N =
+    # 2500 steps); measured 2.4e-8 relative (7.5e-7 at 2 dt), 0.23 of that bound
+    n = len(drift[1e-4]) - 1
+    bound = np.abs(drift[2e-4] - drift[1e-4][::2]).max() / 7 + n * np.finfo(float).eps
+    assert np.abs(drift[1e-4]).max() < bound, (np.abs(drift[1e-4]).max(), bound)
+    # and its order: halving dt divides it by more than 12, between 2^3.5 and RK4's 2^4 (not
+    # derived, a criterion: measured 31; it sees a leak of 5e-8, the bound above one of 8e-8)
+    d1, d2 = np.abs(drift[1e-4]).max(), np.abs(drift[2e-4]).max()
+    assert d2 / d1 > 12, (d2, d1)
 
 
 def test_stiff_springs_approach_the_rigid_plant_with_rotor_armature():
@@ -113,16 +121,13 @@ def test_stiff_springs_approach_the_rigid_plant_with_rotor_armature():
 def test_motor_plant_power_balance():
     """u i = R i^2 + d/dt(kinetic (M + G^2 Jm) + potential + L i^2 / 2) + G^2 B qd^2 summed
     over the joints (kt = ke), integrated along a 0.3 s run with sine voltages: the energy
-    change equals the work to 1e-7 J (measured 1.5e-9 J of 1.23 J)."""
+    change equals the work to the integrators' error (measured 1.5e-9 J of 1.23 J)."""
     system = puma()
     plant, links = MotorPlant(system), PinocchioSystem(system)
     assert np.array_equal(plant.arms[0].model.armature, G ** 2 * JM)
     la = links.arms[0]
     i_hold = plant.holding_current(Q0, np.zeros(6))
     volts = lambda t, x: 5 * np.sin(2 * np.pi * np.array([1, 1.5, 2, 3, 2.5, 4]) * t) + R * i_hold
-    dt, n = 1e-4, 3000
-    tr = rk4(plant, plant.initial_state(Q0, np.zeros(6)), volts, dt, n)
-    t = dt * np.arange(n + 1)
 
     def energy(s):
         q, qd, i = np.split(s, 3)
@@ -131,12 +136,21 @@ def test_motor_plant_power_balance():
 
     from scipy.integrate import cumulative_simpson
 
-    E = np.array([energy(x) for x in tr])
-    P = np.array([volts(tt, x) @ x[12:] - np.sum(R * x[12:] ** 2) - np.sum(G ** 2 * B * x[6:12] ** 2)
-                  for tt, x in zip(t, tr)])
-    W = cumulative_simpson(P, x=t, initial=0)
-    assert np.abs(E - E[0]).max() > 1.0 and np.abs(tr[:, 12:]).max() > 1.0  # it did something
-    assert np.abs(E - E[0] - W).max() < 1e-7, np.abs(E - E[0] - W).max()
+    residual = {}
+    for dt, n in ((1e-4, 3000), (2e-4, 1500)):
+        tr = rk4(plant, plant.initial_state(Q0, np.zeros(6)), volts, dt, n)
+        t = dt * np.arange(n + 1)
+        E = np.array([energy(x) for x in tr])
+        P = np.array([volts(tt, x) @ x[12:] - np.sum(R * x[12:] ** 2) - np.sum(G ** 2 * B * x[6:12] ** 2)
+                      for tt, x in zip(t, tr)])
+        residual[dt], E_max = E - E[0] - cumulative_simpson(P, x=t, initial=0), np.abs(E).max()
+        assert np.abs(E - E[0]).max() > 1.0 and np.abs(tr[:, 12:]).max() > 1.0  # it did something
+    # RK4 and Simpson are both 4th order: the residual at dt is at most |its change from 2 dt|
+    # / (2^3 - 1) for any order >= 3 (Richardson), plus round-off (N eps max|E|, N = 3000,
+    # |E| up to 22 J); measured 1.5e-9 J (2.6e-8 at 2 dt), 0.42 of that bound
+    r = residual[1e-4]
+    bound = np.abs(residual[2e-4] - r[::2]).max() / 7 + 3000 * np.finfo(float).eps * E_max
+    assert np.abs(r).max() < bound, (np.abs(r).max(), bound)
 
 
 def test_motor_plant_without_inductance_is_the_rigid_plant():
@@ -187,10 +201,16 @@ def test_flexible_closed_chain_keeps_the_closure_and_conserves_energy():
     for dt in (1e-3, 5e-4):
         tr = rk4(plant, s0, lambda t, x: np.zeros(6), dt, int(round(1.0 / dt)))
         E = np.array([energy(x) for x in tr])
-        rel[dt] = np.abs(E - E[0]).max() / E[0]
+        rel[dt] = (E - E[0]) / E[0]
         drift[dt] = max(plant.drift_state(x) for x in tr)
         assert np.abs(tr[:, :6] - qc).max() > 5e-3
-    assert rel[1e-3] < 3e-5 and rel[5e-4] < 1e-6 and rel[1e-3] / rel[5e-4] > 12, rel
+    # RK4's error, no leak: at 0.5 ms at most |its change from 1 ms| / (2^3 - 1) for any order
+    # >= 3 (Richardson), plus round-off (N eps, N = 2000); measured 2.9e-7 relative (9.3e-6 at
+    # 1 ms), 0.22 of that bound
+    bound = np.abs(rel[1e-3] - rel[5e-4][::2]).max() / 7 + 2000 * np.finfo(float).eps
+    assert np.abs(rel[5e-4]).max() < bound, (np.abs(rel[5e-4]).max(), bound)
+    # and its order, as in test_flexible_plant_conserves_energy (not derived; measured 32)
+    assert np.abs(rel[1e-3]).max() / np.abs(rel[5e-4]).max() > 12, rel
     assert max(drift.values()) < 1e-8, drift
 
 
