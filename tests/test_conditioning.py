@@ -57,8 +57,14 @@ def test_estimate_is_the_documented_algorithm(sampled):
     name, model, ctrl, r = sampled
     idx = np.flatnonzero(r.true > 1e-5)[:200]
     ref = np.array([condition_estimate(model.output_jacobian(r.q[i])) for i in idx])
-    # measured: 1e-15 (square A), 4e-8 (Panda: A A' summed in another order, then squared)
-    np.testing.assert_allclose(r.estimate[idx], ref, rtol=1e-6)
+    # the two solves with the factors of A (of A A' for a redundant arm, whose condition is
+    # A's squared), each backward stable: n eps cond relative, n = 6, per state (bounds 1.3e-13
+    # .. 1.3e-10 square, 3.6e-11 .. 1.3e-5 Panda); measured 1.6e-12 and 9.4e-13 (PUMA, UR5),
+    # 3.9e-8 (Panda: A A' summed in another order, then squared), at most 0.019 of the bound
+    k = 1 if model.nq == model.ny else 2
+    rtol = 6 * np.finfo(float).eps / r.true[idx] ** k
+    worst = (np.abs(r.estimate[idx] - ref) / ref / rtol).max()
+    assert worst < 1, worst
 
 
 def test_the_reported_wrist_state_is_now_damped(example_controller):
