@@ -115,7 +115,8 @@ def test_quintic_boundary_conditions_and_profile():
     for inside, held in ((quintic(t0 + h, t0, tf), (0.0, 0.0, 0.0)), (quintic(tf - h, t0, tf), (1.0, 0.0, 0.0))):
         np.testing.assert_allclose(inside, held, atol=61 * h / d ** 2)
     s, sd, sdd = quintic(1.0, 0.0, 2.0)
-    assert s == pytest.approx(0.5) and sd == pytest.approx(15 / 8 / 2) and sdd == pytest.approx(0.0, abs=1e-15)
+    # u = 1/2: every operation of quintic is exact in binary, so are 1/2, 15/16 and 0
+    assert (s, sd, sdd) == (0.5, 15 / 8 / 2, 0.0)
     # the move against eq. 36's polynomial and its derivatives in exact rational arithmetic:
     # only round-off between them, at most 8 roundings (eps each, u's two and the factors') of
     # each value and u's rounding carried by its u-derivative, 8 eps (|s^(k)| + u |s^(k+1)|)

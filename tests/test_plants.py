@@ -304,5 +304,6 @@ def test_plants_refuse_the_table_armature_and_perturb_only_the_links():
         MotorPlant(doubled)
     p = MotorPlant(system, perturbation=0.1)
     exact = PinocchioSystem(system).arms[0].model
-    assert p.arms[0].model.inertias[2].mass == pytest.approx(1.1 * exact.inertias[2].mass, rel=1e-15)
+    # one rounding of the product (eps/2; abs=0, or approx's default 1e-12 would rule)
+    assert p.arms[0].model.inertias[2].mass == pytest.approx(1.1 * exact.inertias[2].mass, rel=np.finfo(float).eps / 2, abs=0)
     assert np.array_equal(p.arms[0].model.armature, G ** 2 * JM)

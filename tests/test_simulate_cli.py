@@ -72,9 +72,13 @@ def test_default_start_is_conditioned_where_zero_is_singular(tmp_path, text):
     choice = choose_default(system, model)
     sim = choice.simulation
     ratio = _sigma_ratio(model.output_jacobian(sim.q0))  # numpy's SVD, independently
-    assert ratio == pytest.approx(choice.conditioning, rel=1e-12)
+    # a backward-stable SVD has sigma_min to n eps sigma_max (n = 6): n eps / ratio relative
+    # (4e-14 .. 6.6e-14 here; measured 0, the same LAPACK on the same matrix); abs=0, or
+    # approx's default abs = 1e-12 would rule (1e-12 / ratio, 2e-11 .. 5e-11 relative)
+    rel = 6 * np.finfo(float).eps / ratio
+    assert ratio == pytest.approx(choice.conditioning, rel=rel, abs=0)
     assert ratio > DEFAULT_CONDITIONING  # measured 0.0327 (UR10), 0.0201 (Kinova), 0.0519 (UR5)
-    assert conditioning(system, model, sim.q0) == pytest.approx(ratio, rel=1e-12)
+    assert conditioning(system, model, sim.q0) == pytest.approx(ratio, rel=rel, abs=0)
     np.testing.assert_array_equal(sim.move, [0.05, 0, 0, 0.1, 0, 0])  # m, m, m, rad, rad, rad
     assert sim.move_time == (0.0, 1.0) and sim.duration == 2.0 and sim.rate == 1000.0
     assert np.array_equal(default_simulation(system, model).q0, sim.q0)  # deterministic
@@ -88,12 +92,18 @@ def test_closed_chain_default_closes_the_chain(tmp_path):
     choice = choose_default(system, model)
     sim = choice.simulation
     assert choice.conditioning > DEFAULT_CONDITIONING  # measured 0.0186
-    # the start is a closed chain at the object pose: y(q0) read through arm 0 ...
-    np.testing.assert_allclose(model.output(sim.q0), sim.object_pose, atol=1e-9)
-    # ... and arm 1's tip at its grasp
+    # the start is a closed chain at the object pose, to mac.closure's tolerance tol = 1e-12 on
+    # each tip's translation and rotation vector: y(q0) read through arm 0, its ZYX angles off
+    # by at most tol (1 + 2 / cos(pitch)) (the angle rates' map; measured 0) ...
+    tol = 1e-12
+    pitch = sim.object_pose[4]
+    np.testing.assert_allclose(model.output(sim.q0), sim.object_pose, atol=tol * (1 + 2 / abs(np.cos(pitch))))
+    # ... and arm 1's tip at its grasp: both tips' residuals, the rotation's carried over the
+    # grasps' levers (|p| <= 1 m): 4 tol (measured 4.4e-16)
     T = model.tip_pose(sim.q0, "right")
     T_o = model.tip_pose(sim.q0, "left") @ np.linalg.inv(system.object.grasps["left"])
-    np.testing.assert_allclose(T, T_o @ system.object.grasps["right"], atol=1e-9)
+    assert max(np.linalg.norm(g[:3, 3]) for g in system.object.grasps.values()) <= 1.0
+    np.testing.assert_allclose(T, T_o @ system.object.grasps["right"], atol=4 * tol)
     for a in system.arms:  # every arm's own Jacobian conditioned, not only arm 0's
         assert _sigma_ratio(model.jacobian(sim.q0, np.zeros(12), a.name)[0]) > DEFAULT_CONDITIONING
 
@@ -208,7 +218,10 @@ def test_table_has_paper_columns_only_for_the_paper_system(tmp_path, capsys):
     row = next(l for l in out.splitlines() if l.startswith("   +10%"))
     assert row.split()[3] == "0.46"  # the paper's position error with LQ at +10 %, mm
     mac_mm, paper_mm, ratio = (float(v) for v in row.split()[2:5])
-    assert ratio == pytest.approx(mac_mm / paper_mm, abs=0.006)  # mac / paper, two decimals
+    # the ratio of the unrounded numbers to two decimals (0.005), mac's to three significant
+    # digits (half a unit of its third, over the paper's): 0.0061 here
+    half = 0.5 * 10.0 ** (np.floor(np.log10(mac_mm)) - 2)
+    assert ratio == pytest.approx(mac_mm / paper_mm, abs=0.005 + half / paper_mm + 1e-12)
     assert main(["simulate", str(_file(tmp_path, other, "o.yaml")), "--table", "-o", str(tmp_path / "o")]) == 0
     out = capsys.readouterr().out
     assert "no paper numbers for this system" in out and "paper =" not in out
