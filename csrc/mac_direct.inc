@@ -37,11 +37,14 @@ int MAC_FN(step_x)(MAC_WORK *w, mac_real t, const mac_real *x, const mac_real *r
                    mac_real *u) {
   const mac_real *arg[MAC_LAW_SZ_ARG];
   mac_real *res[MAC_LAW_SZ_RES];
+/*@ slot direct_entry { */
   mac_real un[MAC_NU], sn[MAC_NS], ms[MAC_NMEAS], cond = 1;
   int i, status = MAC_STATUS_OK;
   if (!w || !x || !ref || !u || !meas) return MAC_STATUS_BAD_ARGUMENT;
+/*@ } */
   if (!(mac_finite(&t, 1) & mac_finite(x, MAC_NX) & mac_finite(ref, MAC_NREF)))
     return mac_hold(w, u, MAC_STATUS_NONFINITE_INPUT | MAC_STATUS_HELD);
+/*@ slot direct_meas { */
   /* a non-finite sensor value, or one outside its plausible range (a finite spike), reads its
    * reference instead: the force error 0 this tick, so that it enters neither the input nor
    * the persistent state (the force integral, the estimates) */
@@ -55,6 +58,7 @@ int MAC_FN(step_x)(MAC_WORK *w, mac_real t, const mac_real *x, const mac_real *r
   arg[0] = x;
   arg[1] = ref;
   arg[2] = ms;
+/*@ } */
   arg[3] = w->state;
   res[0] = un;
   res[1] = sn;

@@ -874,7 +874,7 @@ def emit_direct(system: System, model: Model, law, outdir: Path, *, singular_thr
                         ["u", "state_next", "cond"])
     f_z = ca.Function(f"{name}_z", [law.x], cse([law.z]), ["x"], ["z"])
     control_fns = [f_law, f_z]
-    q, qd = law.x[:nq], law.x[nq:]
+    q, qd = law.x[:nq], law.x[nq:2 * nq]  # x = [q, qd, ...] (a flexible arm's [q, qd, theta, theta_d])
     model_fns = _model_functions(model, name, q, qd)
     _casadi_source(control_fns, f"{name}_control", real, outdir, head, every_io=True)
     _casadi_source(model_fns, f"{name}_model", real, outdir, head)
@@ -882,7 +882,7 @@ def emit_direct(system: System, model: Model, law, outdir: Path, *, singular_thr
                                                   [f.name() for f in control_fns])}
     tau_max = system.controller.options.torque_limits
     limits = tau_max is not None
-    state_names = [f"q[{i}]" for i in range(nq)] + [f"qd[{i}]" for i in range(nq)]
+    state_names = law.state_names or [f"q[{i}]" for i in range(nq)] + [f"qd[{i}]" for i in range(nq)]
     # the persistent state first: at offset 0 on every ABI (Controller.state reads it there)
     fields = [("mac_real", "state", ns, f"persistent: {law.state_doc}")] + _casadi_work(sz) + [
               ("mac_real", "tau_last", nu, "the last good input (held on a failed tick)"),
@@ -904,7 +904,7 @@ def emit_direct(system: System, model: Model, law, outdir: Path, *, singular_thr
              f"#define {NAME}_NW {ny}  /* (= NY) */\n"
              f"#define {NAME}_NZ {nz}  /* measured coordinates z: each motion coordinate and its rate;\n"
              f"                      relative degrees {rel} */\n"
-             f"#define {NAME}_NX {nx}  /* measured state x = [q, qd] (rad, m; rad/s, m/s) */\n"
+             f"#define {NAME}_NX {nx}  /* measured state {law.x_doc or 'x = [q, qd] (rad, m; rad/s, m/s)'} */\n"
              f"#define {NAME}_RMAX {rmax}  /* the largest relative degree */\n"
              f"#define {NAME}_NREF {nref}  /* references: NY rows of RMAX + 1 values, row i = y_i, y_i',\n"
              "                      ..., y_i^(RMAX); the force row's first value is f_nd (N) */\n"
@@ -962,10 +962,10 @@ def emit_direct(system: System, model: Model, law, outdir: Path, *, singular_thr
            f"#define MAC_HAS_TORQUE_LIMITS {1 if limits else 0}\n\n"
            "/* the persistent state init and reset start from */\n"
            + _c_array("mac_state0", law.state0, real)
-           + "/* per sensor value: the entry of ref it reads when non-finite or implausible */\n"
-           + _c_array("mac_meas_ref", meas_ref, real, "int")
-           + "/* per sensor value: its plausible range |meas| <= mac_meas_max (object.constraint.max_force, N) */\n"
-           + _c_array("mac_meas_max", [plausible_normal_force(system)] * nmeas, real)
+           + ("/* per sensor value: the entry of ref it reads when non-finite or implausible */\n"
+              + _c_array("mac_meas_ref", meas_ref, real, "int")
+              + "/* per sensor value: its plausible range |meas| <= mac_meas_max (object.constraint.max_force, N) */\n"
+              + _c_array("mac_meas_max", [plausible_normal_force(system)] * nmeas, real) if nmeas else "")
            + ("/* torque limits (N m / N) */\n" + _c_array("mac_tau_max", tau_max, real) if limits else "")
            + f"\n#endif /* {guard}_CONFIG */\n")
     (outdir / f"{name}_config.h").write_text(head + cfg)

@@ -213,6 +213,10 @@ class DirectLaw:
     cond : SX (1,)
         A conditioning estimate of the systems the law solves (status SINGULAR below the
         singular threshold).
+    state_names : list of str or None
+        Names of x's entries (default ``q[i]``, ``qd[i]``: x = [q, qd]).
+    x_doc : str or None
+        What x is, with units, for the generated header (default: x = [q, qd]).
     """
     x: ca.SX
     ref: ca.SX
@@ -228,6 +232,8 @@ class DirectLaw:
     output_doc: str
     cond: ca.SX = field(default_factory=lambda: ca.SX(1.0))
     diagnostics: dict = field(default_factory=dict)
+    state_names: list[str] | None = None
+    x_doc: str | None = None
 
     @property
     def ny(self) -> int:
