@@ -30,8 +30,8 @@ from typing import TYPE_CHECKING
 
 from .options import ClosedChainOptions, ConstrainedOptions, LawOptions, LeaderFollowerOptions, TaskSpaceOptions
 from .protocol import Law
-from . import (adaptive_sliding_mode, closed_chain, flexible_closed_chain, flexible_joint, hybrid, leader_follower,
-               motor_voltage, task_space, variable_structure)
+from . import (adaptive_sliding_mode, closed_chain, flexible_closed_chain, flexible_joint, flexible_passivity, hybrid,
+               leader_follower, motor_voltage, task_space, variable_structure)
 
 if TYPE_CHECKING:
     from ..describe import System
@@ -55,6 +55,7 @@ REGISTRY: tuple[Law, ...] = (
     leader_follower.LAW_CONTACT,
     variable_structure.LAW,
     adaptive_sliding_mode.LAW,
+    flexible_passivity.LAW,
 )
 
 
