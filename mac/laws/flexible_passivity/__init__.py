@@ -25,9 +25,10 @@ if TYPE_CHECKING:
 
 __all__ = ["FlexiblePassivity", "LAW", "PassivityOptions", "DEFAULTS"]
 
-#: the gains' defaults, per output (docs/laws/flexible_passivity.md, "Gains"): Lambda (1/s),
-#: K_o (N/m, N m/rad of the task error rate: a damping on s_o, N s/m) and K_m (N m s/rad)
-DEFAULTS = {"lambda": 10.0, "k_o": 200.0, "k_m": 20.0}
+#: the gains' defaults (docs/laws/flexible_passivity.md, "Gains"): Lambda (1/s); K_o on the
+#: position rows (N s/m) and on the angle rows (N m s/rad); K_m per joint is 2 zeta sqrt(K Jr)
+#: with this zeta, the motor loop Jr s_m' = -K_m s_m + K z damped at 0.7
+DEFAULTS = {"lambda": 10.0, "k_o": (100.0, 3.0), "zeta_m": 0.7}
 
 
 @dataclass(frozen=True)
@@ -44,9 +45,9 @@ class PassivityOptions(LawOptions):
     passivity: dict = field(default_factory=dict)
 
 
-def _gain(name: str, meaning: str, unit: str, size: str, example) -> Key:
+def _gain(name: str, meaning: str, unit: str, size: str, example, **kw) -> Key:
     return Key(name, "numbers", meaning, unit=unit, sizes=(size,), scalar=True,
-               range=Range(0, 1e6, lo_open=True), default=DEFAULTS[name], example=example)
+               range=Range(0, 1e6, lo_open=True), example=example, **kw)
 
 
 class FlexiblePassivity(Law):
@@ -66,11 +67,13 @@ class FlexiblePassivity(Law):
             "output (joint).", applies_to="flexible_passivity", nullable=True,
             default_text="the defaults below", children=(
                 _gain("lambda", "Lambda of s_o = e' + Lambda e (004 eq. 28), per output.", "1/s", "ny",
-                      [10, 10, 10, 5, 5, 5]),
+                      [10, 10, 10, 5, 5, 5], default=DEFAULTS["lambda"]),
                 _gain("k_o", "The diagonal of K_o, the load's damping on s_o (004 eq. 30), per output.",
-                      "N s/m, N m s/rad", "ny", 200.0),
+                      "N s/m, N m s/rad", "ny", 200.0, default_text="100 on position rows (N s/m), 3 on "
+                      "angle rows (N m s/rad)"),
                 _gain("k_m", "The diagonal of K_m, the motors' damping on s_m (004 eq. 29), per "
-                      "joint, link side.", "N m s/rad", "nq", 20.0))),
+                      "joint, link side.", "N m s/rad", "nq", 20.0, default_text="2 zeta sqrt(K Jr) per "
+                      "joint, zeta = 0.7 (Jr = G^2 Jm)"))),
     )
 
     def read_options(self, rd, extra, context):
