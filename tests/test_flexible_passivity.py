@@ -148,7 +148,10 @@ def _run(system, ctrl, *, rate, dt, duration, offset=OFFSET, perturbation=0.0):
     model = mac.build_model(system)
     sim = system.simulation or default_simulation(system, model)
     sim = dataclasses.replace(sim, rate=rate, dt=dt, duration=duration, offset=offset)
-    return run_scenario(ctrl, dataclasses.replace(system, simulation=sim), perturbation=perturbation)
+    run = dataclasses.replace(system, simulation=sim)
+    result = run_scenario(ctrl, run, perturbation=perturbation)
+    result.system = run  # the run's reference: y(q0) + offset, then the move
+    return result
 
 
 def _lyapunov(R, result, every):
@@ -157,7 +160,7 @@ def _lyapunov(R, result, every):
 
     out = []
     xs, ts = np.asarray(result.x), np.asarray(result.t)
-    reference = scenario_reference(R.P.system, xs[0, :6], 4)
+    reference = scenario_reference(result.system, xs[0, :6], 4)
     for k in range(0, len(ts), every):
         ref = np.column_stack(reference(ts[k])[:5])
         r = R.law(xs[k], ref)

@@ -58,7 +58,9 @@ def read_passivity(law: "Law", rd: "_Reader", extra: dict[str, Any], context: "O
     not this law's (refused; the context's controller drops its LQ loop)."""
     S = _schema.key
     form = law.formulation
-    for key in ("poles", "lq"):
+    # (period and null_damping reach this formulation through the schema's list of free-arm
+    # formulations; this law integrates nothing and has no redundant arm)
+    for key in ("poles", "lq", "period", "null_damping"):
         if context.node.get(key) is not None:
             raise rd.fail(f"controller.{key}", f"not used by controller.formulation {form} (its gains are "
                           "controller.passivity); remove the key")
