@@ -65,6 +65,11 @@ def _base(path: str) -> dict:
                          {"name": "right", "dh": "planar3", "base": {"xyz": [1, 0, 0]}}],
                 "object": {"mass": 1.0, "inertia": [0.1, 0.1, 0.1],
                            "grasps": {"left": None, "right": None}}}
+    if path.startswith("controller.passivity"):  # 004's passivity law: a flexible planar arm
+        return {"name": "demo", "task": {"orientation": "planar"},
+                "controller": {"formulation": "flexible_passivity"},
+                "arms": [{"name": "arm", "dh": [dict(_ROW) for _ in range(3)], "joint_stiffness": 1e3,
+                          "motors": [{"gear": 50, "rotor_inertia": 1e-4} for _ in range(3)]}]}
     if path in ("controller.leader", "controller.offset") or path.startswith("controller.coordinator"):
         return {"name": "demo", "task": {"orientation": "planar"},
                 "controller": {"formulation": "leader_follower", "leader": "left"},
@@ -213,9 +218,11 @@ def test_the_validator_reads_its_key_lists_from_the_schema():
     holding = ("closed_chain",) + sliding
     assert describe._FORMULATION_ONLY == {"load_weights": holding,
                                           "internal_wrench": holding,
-                                          "force_integral": ("task_space",), "period": free + sliding,
+                                          "force_integral": ("task_space",),
+                                          "period": free + ("flexible_passivity",) + sliding,
                                           "leader": lf, "offset": lf, "coordinator": lf,
-                                          "sliding": sliding, "adaptation": ("adaptive_sliding_mode",)}
+                                          "sliding": sliding, "adaptation": ("adaptive_sliding_mode",),
+                                          "passivity": ("flexible_passivity",)}
 
 
 # ----------------------------------------------------------------------------- documents
@@ -328,7 +335,7 @@ def test_the_formulations_are_the_law_registrys():
     assert schema.HOLDING == where(holds_object=True) == ("closed_chain", "variable_structure",
                                                           "adaptive_sliding_mode")
     assert schema.CONSTRAINED == where(on_surface=True) == ("variable_structure", "adaptive_sliding_mode")
-    assert schema._ARMS_FREE == where(holds_object=False) == ("task_space", "leader_follower")
+    assert schema._ARMS_FREE == where(holds_object=False) == ("task_space", "leader_follower", "flexible_passivity")
     assert schema.key("object").formulations == schema.HOLDING
 
 
@@ -353,6 +360,7 @@ def test_a_law_declares_its_own_keys():
     for k in lf.keys:
         assert schema.key(f"controller.{k.name}") is k
         assert k.formulations == ("leader_follower",)
-    assert laws.law_keys() == lf.keys  # the contact law shares them (declared once)
+    # the contact law shares them (declared once); then 004's passivity law's
+    assert laws.law_keys() == lf.keys + laws.flexible_passivity.LAW.keys
     assert '"leader"' in json.dumps(schema.json_schema())
     assert "| `controller.coordinator.q` |" in schema.markdown()
