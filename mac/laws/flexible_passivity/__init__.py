@@ -67,7 +67,7 @@ class FlexiblePassivity(Law):
             "output (joint).", applies_to="flexible_passivity", nullable=True,
             default_text="the defaults below", children=(
                 _gain("lambda", "Lambda of s_o = e' + Lambda e (004 eq. 28), per output.", "1/s", "ny",
-                      [10, 10, 10, 5, 5, 5], default=DEFAULTS["lambda"]),
+                      8.0, default=DEFAULTS["lambda"]),
                 _gain("k_o", "The diagonal of K_o, the load's damping on s_o (004 eq. 30), per output.",
                       "N s/m, N m s/rad", "ny", 200.0, default_text="100 on position rows (N s/m), 3 on "
                       "angle rows (N m s/rad)"),
