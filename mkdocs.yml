@@ -40,6 +40,7 @@ nav:
       - Closed chain: laws/closed_chain.md
       - DC motors, voltage input: laws/motor_voltage.md
       - Flexible joints: laws/flexible_joint.md
+      - "Flexible joints, 004's passivity law": laws/flexible_passivity.md
       - Force control: laws/hybrid.md
       - Leader/follower: laws/leader_follower.md
       - Variable structure: laws/variable_structure.md
