@@ -64,6 +64,9 @@ def read_passivity(law: "Law", rd: "_Reader", extra: dict[str, Any], context: "O
         if context.node.get(key) is not None:
             raise rd.fail(f"controller.{key}", f"not used by controller.formulation {form} (its gains are "
                           "controller.passivity); remove the key")
+    if context.node.get("hold_compensation"):
+        raise rd.fail("controller.hold_compensation", f"not used by controller.formulation {form} (the direct "
+                      "law's tick does not extrapolate its input); remove the key")
     ny = _PER[context.task.orientation] * len(context.arms)
     nq = sum(a.nq for a in context.arms)
     node = rd.block(_opt(extra.get("passivity")), "controller.passivity", S("controller.passivity"))
