@@ -14,6 +14,7 @@ import numpy as np
 
 from ... import schema as _schema
 from ...describe.text import _opt
+from . import DEFAULTS
 
 if TYPE_CHECKING:
     from ...describe.reader import _Reader
@@ -27,8 +28,6 @@ def _default(law: "Law", key: str, context: "OptionsContext", ny: int):
     """The documented default of a gain (:data:`mac.laws.flexible_passivity.DEFAULTS`): k_o
     by the output rows' kind, k_m from each joint's K and Jr = G^2 Jm (where the arms lack
     them the law's build refuses the file; 1.0 stands in meanwhile)."""
-    from . import DEFAULTS
-
     if key == "lambda":
         return DEFAULTS["lambda"]
     if key == "k_o":
