@@ -195,6 +195,13 @@ def test_at_1khz_the_errors_converge(setup):
     assert L[-1, 1] < 1e-3 * L[0, 1]
     assert L[-1, 5] < 1e-2 * L[0, 5]
     assert r.final_position_error() < 1e-4  # m
+    # the report's line of V (the law's own function at the plant's states) starts at the V
+    # computed here
+    from mac.harness.lawharness import harness_of
+
+    line = harness_of(system).report_lines(r.system, r)[-1]
+    V0 = float(line.split(": ")[1].split(" J")[0])
+    assert V0 == pytest.approx(L[0, 1], rel=1e-2)  # (printed to 3 digits)
 
 
 @pytest.mark.slow

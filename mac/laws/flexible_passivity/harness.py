@@ -1,6 +1,9 @@
-"""004's passivity-based law in the harness: its words in a run's status line; the rest (free
-arms, each tip pose an output, the flexible plant's report lines) is the defaults'."""
+"""004's passivity-based law in the harness: its words in a run's status line, and a report
+line with the Lyapunov function V of 004 Proposition 1 along the run (the rest -- free arms,
+each tip pose an output, the flexible plant's lines -- is the defaults')."""
 from __future__ import annotations
+
+import numpy as np
 
 from ...harness.lawharness import LawHarness
 
@@ -9,6 +12,30 @@ __all__ = ["HARNESS"]
 
 class PassivityHarness(LawHarness):
     law_words = "004's passivity-based law"
+
+    def report_lines(self, system, result) -> list[str]:
+        """V = 1/2 s_q' M s_q + 1/2 s_m' Jr s_m + 1/2 z' K z at the start, at the end and its
+        largest rise between recorded ticks, in the controller's model (the law's own function
+        at the plant's states and the run's references: on a plant that differs from the model
+        V is the model's, not a Lyapunov function of the plant)."""
+        import casadi as ca  # CasADi: only when a run is reported
+
+        from ...harness.simulate import scenario_reference
+        from ...model import build_model
+
+        if system.simulation is None or not len(result.t):
+            return []
+        f = self.law.build(system, build_model(system)).function()
+        x = np.asarray(result.x, dtype=float)
+        reference = scenario_reference(system, np.asarray(result.q[0], dtype=float), 4)
+        refs = np.array([np.column_stack(reference(t)[:5]).ravel() for t in result.t])
+        n = len(result.t)
+        fm = f.map(n)
+        out = fm(x.T, refs.T, ca.DM.zeros(0, n), ca.DM.zeros(1, n))
+        V = np.asarray(out[2 + list(f.name_out()[2:]).index("V")]).ravel()
+        rise = float(np.max(np.diff(V), initial=0.0))
+        return [f"  Lyapunov V (004 Proposition 1, the model's): {V[0]:.3g} J at t = 0, {V[-1]:.3g} J at "
+                f"the end; largest rise between ticks {max(rise, 0.0):.3g} J"]
 
 
 HARNESS = PassivityHarness
