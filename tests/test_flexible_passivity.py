@@ -17,11 +17,15 @@ import mac
 from mac.harness.reference import PinocchioSystem
 from mac.harness.simulate import default_simulation, run_scenario
 from mac.laws.flexible_joint.law import flexible_constants
+from mac.model import output_layout
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "ur5_flexible_passivity.yaml"
 EXACT = ROOT / "examples" / "ur5_flexible.yaml"
-ANGLES = np.array([False] * 3 + [True] * 3)
+PLANAR = {"name": "planar_passivity", "gravity": [0, -9.81, 0],
+          "arms": [{"name": "arm", "dh": "planar3", "motors": {"gear": 100, "rotor_inertia": 1.0e-4},
+                    "joint_stiffness": 2.0e4}],
+          "task": {"orientation": "planar"}, "controller": {"formulation": "flexible_passivity"}}
 OFFSET = np.array([0.01, -0.01, 0.01, 0.02, -0.02, 0.02])  # m, rad: the reference starts off the tip
 
 
@@ -36,6 +40,7 @@ class Reference:
         self.arm = self.P.arms[0]
         self.m, self.d = self.arm.model, self.arm.data
         self.K, self.Jr = flexible_constants(system)
+        self.angles = output_layout(system)[0]
         g = system.controller.options.passivity
         self.lam, self.ko, self.km = (np.asarray(g[k], float) for k in ("lambda", "k_o", "k_m"))
 
@@ -56,7 +61,7 @@ class Reference:
         y = self.P.output(q)
         J, drift = self.P.output_jacobian_and_drift(q, qd)
         e = y - X[0]
-        e[ANGLES] = np.angle(np.exp(1j * e[ANGLES]))
+        e[self.angles] = np.angle(np.exp(1j * e[self.angles]))
         xr1 = X[1] - self.lam * e
         s_o = J @ qd - xr1
         xr2 = X[2] - self.lam * (J @ qd - X[1])
@@ -107,41 +112,65 @@ def setup(tmp_path_factory):
     return system, ctrl, Reference(system)
 
 
-def _states(system, ref_model, n=8, seed=1):
-    """Random states near the default start (J well conditioned), with spring deflections and
-    motor rates, and random references with four derivatives."""
+@pytest.fixture(scope="module")
+def planar(tmp_path_factory):
+    import yaml
+
+    path = tmp_path_factory.mktemp("fp_planar") / "planar.yaml"
+    path.write_text(yaml.safe_dump(PLANAR))
+    system = mac.load_system(path)
+    ctrl = mac.compile(system, path.parent / "out", log=lambda m: None)
+    return system, ctrl, Reference(system)
+
+
+def _states(R, q0, n=8, seed=1):
+    """Random states near q0 (J well conditioned), with spring deflections and motor rates, and
+    random references with four derivatives."""
     rng = np.random.default_rng(seed)
     out = []
-    K = ref_model.K
+    K, nq = R.K, len(q0)
     while len(out) < n:
-        q = np.array([1, -1, 1, -1, 1, -1.0]) + rng.uniform(-0.3, 0.3, 6)
-        J = ref_model.P.output_jacobian_and_drift(q, np.zeros(6))[0]
+        q = q0 + rng.uniform(-0.3, 0.3, nq)
+        J = R.P.output_jacobian_and_drift(q, np.zeros(nq))[0]
         if np.linalg.cond(J) > 100:
             continue
-        qd = rng.uniform(-1, 1, 6)
-        th = q + ref_model.P.gravity(q) / K + rng.uniform(-1e-3, 1e-3, 6)
-        thd = qd + rng.uniform(-0.5, 0.5, 6)
-        y = ref_model.P.output(q)
-        ref = np.column_stack([y + rng.uniform(-0.02, 0.02, 6)] + [rng.uniform(-0.5, 0.5, 6) for _ in range(4)])
+        qd = rng.uniform(-1, 1, nq)
+        th = q + R.P.gravity(q) / K + rng.uniform(-1e-3, 1e-3, nq)
+        thd = qd + rng.uniform(-0.5, 0.5, nq)
+        y = R.P.output(q)
+        ref = np.column_stack([y + rng.uniform(-0.02, 0.02, nq)] + [rng.uniform(-0.5, 0.5, nq) for _ in range(4)])
         out.append((np.concatenate([q, qd, th, thd]), ref, np.linalg.cond(J)))
     return out
 
 
-def test_the_c_step_is_004s_law_written_out_with_pinocchio(setup):
-    system, ctrl, R = setup
-    assert (ctrl.nx, ctrl.nmeas, ctrl.ns, ctrl.relative_degree) == (24, 0, 1, (4,) * 6)
+def _check_step(ctrl, R, q0):
+    """The compiled step against :class:`Reference` at random states: tolerance 10 times the
+    differences' estimated truncation plus round-off, 1e-12 of |u| and of the spring torque
+    K |theta - q| per unit of cond(J); returns the worst difference (N m)."""
+    nq = len(q0)
+    assert (ctrl.nx, ctrl.nmeas, ctrl.ns, ctrl.relative_degree) == (4 * nq, 0, 1, (4,) * nq)
     worst = 0.0
-    for x, ref, cond in _states(system, R):
+    for x, ref, cond in _states(R, q0):
         u = ctrl.step_x(0.0, x, ref)
         assert ctrl.last_status == 0
         r = R.law(x, ref)
-        # tolerance: the differences' truncation (estimated from h and h / 2, times 10) plus
-        # round-off, 1e-12 of |u| and of the spring torque K |theta - q| per unit of cond(J)
-        tol = 10 * r["err"] + 1e-12 * cond * (np.abs(r["u"]) + np.abs(R.K * (x[12:18] - x[:6])) + 1.0)
+        tol = 10 * r["err"] + 1e-12 * cond * (np.abs(r["u"]) + np.abs(R.K * (x[2 * nq:3 * nq] - x[:nq])) + 1.0)
         assert np.all(np.abs(u - r["u"]) <= tol), (u - r["u"], tol)
         worst = max(worst, float(np.max(np.abs(u - r["u"]))))
-    print("worst |u - u_ref|", worst)
-    assert worst < 1e-6  # N m: the step agrees with the reference to well below a micro-newton-metre
+    return worst
+
+
+def test_the_c_step_is_004s_law_written_out_with_pinocchio(planar):
+    # a planar 3-joint arm (x, y, yaw): fast to compile, the exactness test of the fast tier
+    system, ctrl, R = planar
+    assert _check_step(ctrl, R, np.array([1.2, -1.0, -0.2])) < 1e-6
+
+
+@pytest.mark.slow
+def test_the_c_step_of_the_ur5_example_is_004s_law(setup):
+    system, ctrl, R = setup
+    worst = _check_step(ctrl, R, np.array([1, -1, 1, -1, 1, -1.0]))
+    assert worst < 1e-6  # N m (measured 3.5e-7)
 
 
 def _run(system, ctrl, *, rate, dt, duration, offset=OFFSET, perturbation=0.0):
