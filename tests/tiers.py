@@ -44,6 +44,7 @@ EXACTNESS = {
     "leader_follower": "test_leader_follower.py::test_relative_error_follows_the_coordinated_response",
     "variable_structure": "test_variable_structure.py::test_the_closed_loop_obeys_002_eq_31_on_the_plant",
     "adaptive_sliding_mode": "test_adaptive_sliding_mode.py::test_the_compiled_step_is_the_law_and_the_estimates_stay_projected",
+    "flexible_passivity": "test_flexible_passivity.py::test_the_c_step_is_004s_law_written_out_with_pinocchio",
 }
 
 #: test functions (all their parameters) in the slow tier: measured seconds (the slowest case)
