@@ -102,6 +102,7 @@ int MAC_FN(feedback_x)(MAC_WORK *w, const mac_real *x, mac_real *alpha, mac_real
   return MAC_STATUS_NOT_AFFINE;
 }
 
+/*@ slot direct_feedback { */
 int MAC_FN(feedback)(MAC_WORK *w, const mac_real *q, const mac_real *qd, mac_real *alpha, mac_real *beta,
                      mac_real *z) {
   mac_real x[MAC_NX];
@@ -113,3 +114,4 @@ int MAC_FN(feedback)(MAC_WORK *w, const mac_real *q, const mac_real *qd, mac_rea
   }
   return MAC_FN(feedback_x)(w, x, alpha, beta, z);
 }
+/*@ } */
