@@ -164,6 +164,15 @@ def test_the_c_step_is_004s_law_written_out_with_pinocchio(planar):
     # a planar 3-joint arm (x, y, yaw): fast to compile, the exactness test of the fast tier
     system, ctrl, R = planar
     assert _check_step(ctrl, R, np.array([1.2, -1.0, -0.2])) < 1e-6
+    # feedback_x: z = [y, y', y'', y'''] per output; y, y' and y'' against Pinocchio's
+    x, _, _ = _states(R, np.array([1.2, -1.0, -0.2]), n=1, seed=3)[0]
+    q, qd = x[:3], x[3:6]
+    z = ctrl.feedback_x(x)[2].reshape(3, 4)
+    J, drift = R.P.output_jacobian_and_drift(q, qd)
+    qdd, _ = R.jet(x)
+    assert np.allclose(z[:, 0], R.P.output(q), atol=1e-12)
+    assert np.allclose(z[:, 1], J @ qd, atol=1e-12)
+    assert np.allclose(z[:, 2], J @ qdd + drift, atol=1e-9)
 
 
 @pytest.mark.slow
