@@ -165,12 +165,13 @@ class Law:
         return importlib.import_module(f"mac.laws.{self.name}.law").build(system, model, warn)
 
     # -- simulate --------------------------------------------------------------------------
-    def check_simulation(self, system: "System", sim: "Simulation", fail: Fail) -> None:
-        """Refuse a ``simulate:`` block this law cannot start from (raise ``fail(key, why)``).
+    def check_simulation(self, system: "System", sim: "Simulation | None", fail: Fail) -> None:
+        """Refuse a ``simulate:`` block this law cannot start from (raise ``fail(key, why)``);
+        `sim` None: the file has none (the default run, chosen later, is checked again).
 
         A held object's chain starts from the object's pose, at rest (q0 is the guess of
         the closure's inverse kinematics)."""
-        if not self.holds_object:
+        if not self.holds_object or sim is None:
             return
         if sim.object_pose is None:
             raise fail("simulate.object_pose", "missing: a closed-chain simulation starts from the "

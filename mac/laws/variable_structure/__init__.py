@@ -43,7 +43,7 @@ class VariableStructure(Law):
     runtime_parts = ()  # a direct law: its tick is csrc/mac_direct.inc, with no slots
 
     def check_simulation(self, system, sim, fail) -> None:
-        if sim.object_pose is None:
+        if sim is None or sim.object_pose is None:
             raise fail("simulate.object_pose", "required for an object on a surface: the object's "
                        "start pose on it (there is no default)")
         super().check_simulation(system, sim, fail)
