@@ -28,6 +28,13 @@ def test_the_slow_modules_exist():
         assert (TESTS / module).is_file() and _functions(module), module
 
 
+def test_every_registered_law_has_its_exactness_test():
+    """A law added to mac.laws.REGISTRY without a test that proves it exact fails here."""
+    from mac.laws import REGISTRY
+
+    assert {law.name for law in REGISTRY} - set(tiers.EXACTNESS) == set()
+
+
 @pytest.mark.parametrize("law, entry", sorted(tiers.EXACTNESS.items()))
 def test_every_laws_exactness_is_in_the_fast_tier(law, entry):
     module, _, name = entry.partition("::")

@@ -32,14 +32,16 @@ NEEDS_CPP = {
     "test_report.py::test_campaign_section_has_histograms_and_percentiles": "the report's campaign (compiled loop)",
 }
 
-#: one test per law (and actuation) that proves the law exact on its model: the closed-loop
-#: error follows the designed linear response, or the compiled step is the paper's law
+#: one test per law (its name in mac.laws.REGISTRY; tests/test_tiers.py checks that every
+#: registered law has one) that proves the law exact on its model: the closed-loop error
+#: follows the designed linear response, or the compiled step is the paper's law
 EXACTNESS = {
     "task_space": "test_closed_loop.py::test_error_follows_the_designed_linear_response",
     "closed_chain": "test_closed_chain.py::test_object_error_follows_the_designed_linear_response",
     "redundant closed chain": "test_redundant_chain.py::test_two_pandas_object_error_follows_the_designed_linear_response",
-    "voltage and flexible arms": "test_closed_loop_actuated.py::test_error_follows_the_designed_response",
-    "flexible closed chain": "test_flexible_closed_chain.py::test_pose_and_internal_wrench_follow_the_designed_responses",
+    "motor_voltage": "test_closed_loop_actuated.py::test_error_follows_the_designed_response",
+    "flexible_joint": "test_closed_loop_actuated.py::test_error_follows_the_designed_response",
+    "flexible_closed_chain": "test_flexible_closed_chain.py::test_pose_and_internal_wrench_follow_the_designed_responses",
     "hybrid": "test_hybrid.py::test_errors_follow_the_designed_response_in_contact",
     "leader_follower": "test_leader_follower.py::test_relative_error_follows_the_coordinated_response",
     "variable_structure": "test_variable_structure.py::test_the_closed_loop_obeys_002_eq_31_on_the_plant",
