@@ -13,7 +13,7 @@ import mac
 from mac.design import RestToRest
 from mac.harness.simulate import simulate
 from mac.laws.flexible_closed_chain.law import holding_torques
-from mac.laws.flexible_joint.law import flexible_constants
+from mac.laws.jets import flexible_constants
 from mac.model import build_model, closure
 
 from conftest import EXAMPLES

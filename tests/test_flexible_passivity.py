@@ -16,7 +16,7 @@ import pytest
 import mac
 from mac.harness.reference import PinocchioSystem
 from mac.harness.simulate import default_simulation, run_scenario
-from mac.laws.flexible_joint.law import flexible_constants
+from mac.laws.jets import flexible_constants
 from mac.model import output_layout
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -74,7 +74,8 @@ def test_the_engine_check_catches_a_wrong_input_map():
     system = mac.load_system(EXAMPLES / "ur5_flexible.yaml")
     model = build_model(system)
     law = formulation(system).build(system, model)
-    from mac.laws.flexible_joint.law import flexible_constants, flexible_samples, raw_flexible
+    from mac.laws.flexible_joint.law import flexible_samples, raw_flexible
+    from mac.laws.jets import flexible_constants
     K, Jr = flexible_constants(system)
     xs, f, g = raw_flexible(model, K, Jr)
     x = ca.vertcat(law.q, law.qd, law.xe)

@@ -21,10 +21,11 @@ import casadi as ca
 import numpy as np
 
 from ..describe import System
+from ..errors import DescribeError
 from ..linearize import AffineSystem, Linearization, linearize
 from ..model import Model, rnea
 
-__all__ = ["block_solve", "engine_checked", "state_names", "inverse_dynamics", "jet_derivative", "motor_arrays",
+__all__ = ["block_solve", "flexible_constants", "flexible_jet", "engine_checked", "state_names", "inverse_dynamics", "jet_derivative", "motor_arrays",
            "output_jet", "spd_solve", "trig_rates"]
 
 
@@ -137,3 +138,33 @@ def engine_checked(model: Model, x: ca.SX, T: ca.SX, A: ca.SX, b: ca.SX, U: ca.S
         h = model.functions["output"](xs[:model.nq])
     aff = AffineSystem(x=xs, f=f, g=g, h=h, N=N, d=d, closed_form=(T, A, b), closed_x=x, raw=True)
     return linearize(aff, samples, warn=warn)
+
+
+# -- what every law of flexible joints (004) shares
+
+def flexible_constants(system: System) -> tuple[np.ndarray, np.ndarray]:
+    """K (spring stiffness) and Jr = G^2 Jm (reflected rotor inertia), stacked per joint."""
+    where = system.path or "<memory>"
+    m = motor_arrays(system)
+    if any(a.joint_stiffness is None for a in system.arms):
+        raise DescribeError(where, "arms[].joint_stiffness", "expected every arm's joints flexible or none")
+    if m["gear"] is None or m["rotor_inertia"] is None:
+        raise DescribeError(where, "arms[].motors", "flexible joints need every arm's motors with gear and "
+                                                    "rotor_inertia")
+    for a in system.arms:
+        if any(j.armature for j in a.joints):
+            raise DescribeError(where, "arms[].armature", f"arm '{a.name}' has an armature: with flexible joints "
+                                "the rotor is the motors' separate inertia G^2 Jm")
+    K = np.concatenate([np.asarray(a.joint_stiffness, float) for a in system.arms])
+    return K, m["gear"] ** 2 * m["rotor_inertia"]
+
+
+def flexible_jet(system: System, model: Model, K: np.ndarray, theta: ca.SX, theta_d: ca.SX,
+                 tau: ca.SX, a: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """qdd and q''' of the links from the state (004, eq. 1 and its derivative); `tau` is the
+    links' inverse dynamics in (q, qd, a)."""
+    s = model.sym
+    qdd = block_solve(model, system, s.M, K * (theta - s.q) - s.bias)
+    D1 = ca.substitute(jet_derivative(tau, [s.q, s.qd, a], [s.qd, a, ca.SX.zeros(model.nq)]), a, qdd)
+    q3 = block_solve(model, system, s.M, K * (theta_d - s.qd) - D1)
+    return qdd, q3

@@ -45,8 +45,7 @@ from ...model import Model, closure
 from ..base import ControlLaw
 from ..closed_chain.law import grasp_inverse
 from ..constrained import rcond
-from ..flexible_joint.law import flexible_constants
-from ..jets import engine_checked, jet_derivative, spd_solve, state_names
+from ..jets import engine_checked, flexible_constants, jet_derivative, spd_solve, state_names
 
 __all__ = ["build", "holding_torques", "internal_rotation"]
 

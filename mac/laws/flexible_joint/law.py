@@ -34,27 +34,10 @@ import numpy as np
 from ...describe import DescribeError, System
 from ...model import Model
 from ..base import ControlLaw, sample_states
-from ..jets import (block_solve, engine_checked, inverse_dynamics, jet_derivative, motor_arrays, output_jet,
-                   trig_rates, state_names)
+from ..jets import (engine_checked, flexible_constants, flexible_jet, inverse_dynamics, jet_derivative,
+                   output_jet, trig_rates, state_names)
 
-__all__ = ["build", "flexible_constants", "flexible_jet", "flexible_samples"]
-
-
-def flexible_constants(system: System) -> tuple[np.ndarray, np.ndarray]:
-    """K (spring stiffness) and Jr = G^2 Jm (reflected rotor inertia), stacked per joint."""
-    where = system.path or "<memory>"
-    m = motor_arrays(system)
-    if any(a.joint_stiffness is None for a in system.arms):
-        raise DescribeError(where, "arms[].joint_stiffness", "expected every arm's joints flexible or none")
-    if m["gear"] is None or m["rotor_inertia"] is None:
-        raise DescribeError(where, "arms[].motors", "flexible joints need every arm's motors with gear and "
-                                                    "rotor_inertia")
-    for a in system.arms:
-        if any(j.armature for j in a.joints):
-            raise DescribeError(where, "arms[].armature", f"arm '{a.name}' has an armature: with flexible joints "
-                                "the rotor is the motors' separate inertia G^2 Jm")
-    K = np.concatenate([np.asarray(a.joint_stiffness, float) for a in system.arms])
-    return K, m["gear"] ** 2 * m["rotor_inertia"]
+__all__ = ["build", "flexible_samples", "raw_flexible"]
 
 
 def flexible_samples(system: System, n: int = 24, seed: int = 2) -> list[np.ndarray]:
@@ -66,17 +49,6 @@ def flexible_samples(system: System, n: int = 24, seed: int = 2) -> list[np.ndar
         nq = len(x0) // 2
         out.append(np.concatenate([x0, x0[:nq] + rng.uniform(-0.05, 0.05, nq), rng.uniform(-1, 1, nq)]))
     return out
-
-
-def flexible_jet(system: System, model: Model, K: np.ndarray, theta: ca.SX, theta_d: ca.SX,
-                 tau: ca.SX, a: ca.SX) -> tuple[ca.SX, ca.SX]:
-    """qdd and q''' of the links from the state (004, eq. 1 and its derivative); `tau` is the
-    links' inverse dynamics in (q, qd, a)."""
-    s = model.sym
-    qdd = block_solve(model, system, s.M, K * (theta - s.q) - s.bias)
-    D1 = ca.substitute(jet_derivative(tau, [s.q, s.qd, a], [s.qd, a, ca.SX.zeros(model.nq)]), a, qdd)
-    q3 = block_solve(model, system, s.M, K * (theta_d - s.qd) - D1)
-    return qdd, q3
 
 
 def raw_flexible(model: Model, K: np.ndarray, Jr: np.ndarray) -> tuple[ca.MX, ca.MX, ca.MX]:

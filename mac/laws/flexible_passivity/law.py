@@ -34,8 +34,7 @@ from ...describe import DescribeError, System
 from ...model import Model, output_layout, rnea
 from ..base import DirectLaw
 from ..constrained import rcond
-from ..flexible_joint.law import flexible_constants, flexible_jet
-from ..jets import inverse_dynamics, jet_derivative, output_jet, state_names
+from ..jets import flexible_constants, flexible_jet, inverse_dynamics, jet_derivative, output_jet, state_names
 
 __all__ = ["build", "christoffel_torque"]
 
