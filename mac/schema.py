@@ -53,20 +53,12 @@ MAX_ARMS = 16
 FORMULATIONS = _laws.formulations()
 
 
-def _formulations(**attributes: bool) -> tuple[str, ...]:
-    """The formulations whose laws have `attributes` (:class:`mac.laws.protocol.Law`), in order."""
-    return tuple(f for f in FORMULATIONS
-                 if all(getattr(_laws.formulation(f), k) == v for k, v in attributes.items()))
-
-
 #: the (leader, follower) parameter errors of Table 2 of 001, simulate.table's default there
 TABLE2_COLUMNS = ((0.0, 0.0), (0.1, 0.1), (-0.1, 0.1), (-0.2, 0.2), (0.3, 0.3))
-#: the formulations of free arms (each arm's tip its own outputs)
-_ARMS_FREE = _formulations(holds_object=False)
 #: the formulations of a constrained object: sliding on a surface (002, 003)
-CONSTRAINED = _formulations(on_surface=True)
+CONSTRAINED = _laws.formulations(on_surface=True)
 #: the formulations of arms holding one object
-HOLDING = _formulations(holds_object=True)
+HOLDING = _laws.formulations(holds_object=True)
 MAX_JOINTS = 64           # per arm
 MAX_STEPS = 10_000_000    # simulate.duration / simulate.dt
 PERTURBATION = (-1.0, 10.0)  # plant parameters x (1 + p): p > -1 keeps masses positive
@@ -375,7 +367,7 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             "{zeta, omega_n}, the polynomial (s^2 + 2 zeta omega_n s + omega_n^2) (s + "
             "omega_n)^(r - 2) (r = 2: k1 = omega_n^2, k2 = 2 zeta omega_n), or an explicit list "
             "of r poles (rad/s), the same for every channel.", nullable=True,
-            count=(1, MAX_POLES),
+            count=(1, MAX_POLES), applies_to=_laws.takes("poles"),
             items=Key("[]", "numbers", "One pole: a real number < 0, or [re, im] with re < 0 "
                       "(a complex pole, listed together with its conjugate [re, -im]).",
                       unit="rad/s", sizes=(2,), scalar=True, range=Range(hi=OMEGA_N[1])),
@@ -385,7 +377,7 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                 Key("omega_n", "number", "Natural frequency.", unit="rad/s",
                     range=Range(*OMEGA_N), default=10.0, example=20))),
         _lq_defaults(Key("lq", "mapping", "The LQ error-correcting loop (q / r <= 1e12); null switches "
-                         "it off.", nullable=True,
+                         "it off.", nullable=True, applies_to=_laws.takes("lq"),
                          children=_lq_keys("[e, e']", "Finite horizon of the Riccati table", 2.0))),
         Key("load_weights", "numbers", "Weights of the load distribution among the joints "
             "(minimum weighted effort), within a factor 1e12 of each other.", sizes=("nq",),
@@ -411,15 +403,15 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             "u_last) / 2, against the half-period lag of the zero-order hold (second order in "
             "the period instead of first; for the voltage and flexible-joint laws at a sampled "
             "rate). Assumes uniform ticks; off for a controller evaluated continuously.",
-            default=False, example=True),
+            default=False, applies_to=_laws.takes("hold_compensation"), example=True),
         Key("period", "number", "The tick period the force integral (and the sliding laws' "
             "force integral and adaptation) accumulates over (one call of the step per period).",
             unit="s", range=Range(0, 1.0, lo_open=True),
-            default=0.001, applies_to=_ARMS_FREE + CONSTRAINED, example=0.002),
+            default=0.001, applies_to=_laws.takes("period"), example=0.002),
         Key("null_damping", "number", "A redundant arm's null-space damping: H = "
             "-null_damping qd; in a redundant closed chain (arms with more joints than object "
             "coordinates) each such arm's self-motion is damped alike.", unit="1/s",
-            range=Range(0, 1e6), default=NULL_DAMPING, example=5.0),
+            range=Range(0, 1e6), default=NULL_DAMPING, applies_to=_laws.takes("null_damping"), example=5.0),
         # the keys a law declares beside its spec (Law.keys), each applying to its formulation
         *_laws.law_keys(),
     )),
@@ -480,7 +472,7 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                 f"{Range(*PERTURBATION, lo_open=True).text()}; with leader_follower a column is "
                 "[leader, follower] (a number p: [p, p]).", count=(0, MAX_TABLE),
                 default=_TABLE,
-                default_text=f"{_yaml(_TABLE)}; {', '.join(_formulations(pairs=True))}: "
+                default_text=f"{_yaml(_TABLE)}; {', '.join(_laws.formulations(pairs=True))}: "
                              f"{_yaml(TABLE2_COLUMNS)} (Table 2 of 001)",
                 example=[0, 0.1],
                 items=Key("[]", "numbers", "A relative parameter error, or [leader, follower].",
@@ -791,12 +783,15 @@ def json_schema() -> dict:
 
     def then(form: str) -> dict:
         law = _laws.formulation(form)
+        holds = {each.holds_object for each in _laws.laws_of(form)}  # {True}, {False} or both
         controller: dict = {"properties": only(form)}
         out: dict = {"properties": {"controller": controller}}
-        if law.holds_object:
+        if holds == {True}:
             out["required"] = ["object"]
+        if True in holds:
             out["properties"]["object"] = ({"type": "object", "required": ["constraint"]} if law.on_surface
-                                           else {"type": "object", "properties": {"constraint": False}})
+                                           else {"type": ["object", "null"] if False in holds else "object",
+                                                 "properties": {"constraint": False}})
         else:
             out["properties"]["object"] = {"type": "null"}
         if law.pairs:

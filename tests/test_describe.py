@@ -393,7 +393,7 @@ def test_describe_does_not_know_laws():
     from mac import laws
     for path in sorted((Path(mac.__file__).parent / "describe").glob("*.py")):
         text = path.read_text()
-        for word in (*laws.formulations(), "HOLDING", "CONSTRAINED", "_ARMS_FREE"):
+        for word in (*laws.formulations(), "HOLDING", "CONSTRAINED"):
             assert word not in text, f"mac/describe/{path.name} names {word}"
 
 
@@ -450,3 +450,61 @@ def test_a_surface_laws_gains_are_read_with_its_surface(tmp_path):
     with pytest.raises(DescribeError) as info:
         mac.load_system(p)
     assert info.value.key == "controller.lq" and "not used by controller.formulation variable_structure" in info.value.expected
+
+
+def test_a_formulation_can_have_laws_with_and_without_an_object(monkeypatch, tmp_path):
+    """A law is chosen by its formulation, actuation, contact and whether the arms hold an
+    object (mac.laws.law_of): a formulation may have a free-arm law and a held-object law
+    (004's passivity law for one arm and for a chain). Registered here as a stand-in, the
+    held-object variant of flexible_passivity lets that formulation take an object, and the
+    system's law is the variant; without it, describe refuses the object as before."""
+    import yaml
+    from mac import laws
+    from mac.laws.flexible_passivity import FlexiblePassivity
+
+    class Held(FlexiblePassivity):
+        holds_object = True
+
+    doc = yaml.safe_load((EXAMPLES / "ur5_flexible_passivity.yaml").read_text())
+    doc["object"] = {"mass": 1.0, "com": [0, 0, 0], "inertia": [0.01, 0.01, 0.01, 0, 0, 0],
+                     "grasps": {doc["arms"][0]["name"]: {"xyz": [0, 0, 0.05]}}}
+    doc.pop("simulate", None)
+    p = tmp_path / "held.yaml"
+    p.write_text(yaml.safe_dump(doc))
+    with pytest.raises(DescribeError) as info:
+        mac.load_system(p)
+    assert info.value.key == "object" and "this file uses flexible_passivity" in info.value.expected
+    held = Held()
+    monkeypatch.setattr(laws, "REGISTRY", laws.REGISTRY + (held,))
+    assert laws.formulations(holds_object=True)[-1] == "flexible_passivity"
+    s = mac.load_system(p)
+    assert s.object is not None and laws.law_of(s) is held
+    doc.pop("object")
+    p.write_text(yaml.safe_dump(doc))
+    assert laws.law_of(mac.load_system(p)) is laws.formulation("flexible_passivity", holds_object=False)
+
+
+@pytest.mark.parametrize("form, example, key, value, why", [
+    ("flexible_passivity", "ur5_flexible_passivity.yaml", "period", 0.002, "integrates nothing"),
+    ("flexible_passivity", "ur5_flexible_passivity.yaml", "null_damping", 1.0, "not redundant"),
+    ("flexible_passivity", "ur5_flexible_passivity.yaml", "hold_compensation", False, "extrapolate"),
+    ("flexible_passivity", "ur5_flexible_passivity.yaml", "poles", {"omega_n": 5}, "controller.passivity"),
+    ("closed_chain", "two_planar3.yaml", "period", 0.002, "integrates nothing"),
+    ("adaptive_sliding_mode", "two_planar3_circle_adaptive.yaml", "lq", None, "controller.sliding"),
+])
+def test_a_shared_key_a_law_does_not_take_is_refused_with_its_reason(tmp_path, form, example, key, value, why):
+    """Law.unused: the schema's shared controller keys a law does not take are refused by
+    describe with the law's reason (even written as null or false: the key means nothing
+    there), and do not apply to the formulation in the key table and the JSON Schema."""
+    import yaml
+    from mac import schema
+    doc = yaml.safe_load((EXAMPLES / example).read_text())
+    assert doc["controller"]["formulation"] == form
+    doc["controller"][key] = value
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(doc))
+    with pytest.raises(DescribeError) as info:
+        mac.load_system(p)
+    assert info.value.key == f"controller.{key}" and why in info.value.expected
+    assert f"not used by controller.formulation {form}" in info.value.expected
+    assert form not in schema.key(f"controller.{key}").formulations

@@ -216,10 +216,14 @@ def test_the_validator_reads_its_key_lists_from_the_schema():
     free, lf = ("task_space", "leader_follower"), ("leader_follower",)
     sliding = ("variable_structure", "adaptive_sliding_mode")
     holding = ("closed_chain",) + sliding
-    assert describe._FORMULATION_ONLY == {"load_weights": holding,
+    designed = ("task_space", "closed_chain", "leader_follower")  # poles, LQ: not the direct laws'
+    assert describe._FORMULATION_ONLY == {"poles": designed, "lq": designed,
+                                          "load_weights": holding,
                                           "internal_wrench": holding,
+                                          "hold_compensation": designed + sliding,
                                           "force_integral": ("task_space",),
-                                          "period": free + ("flexible_passivity",) + sliding,
+                                          "period": free + sliding,
+                                          "null_damping": designed + sliding,
                                           "leader": lf, "offset": lf, "coordinator": lf,
                                           "sliding": sliding, "adaptation": ("adaptive_sliding_mode",),
                                           "passivity": ("flexible_passivity",)}
@@ -335,7 +339,8 @@ def test_the_formulations_are_the_law_registrys():
     assert schema.HOLDING == where(holds_object=True) == ("closed_chain", "variable_structure",
                                                           "adaptive_sliding_mode")
     assert schema.CONSTRAINED == where(on_surface=True) == ("variable_structure", "adaptive_sliding_mode")
-    assert schema._ARMS_FREE == where(holds_object=False) == ("task_space", "leader_follower", "flexible_passivity")
+    assert laws.formulations(holds_object=False) == where(holds_object=False) == ("task_space", "leader_follower",
+                                                                                 "flexible_passivity")
     assert schema.key("object").formulations == schema.HOLDING
 
 

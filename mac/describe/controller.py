@@ -6,6 +6,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from .. import laws as _laws
 from .. import schema as _schema
 from ..schema import LQ_RATIO_MAX
 from .text import _num, _opt, _show
@@ -26,6 +27,9 @@ def _controller(rd: _Reader, node: Any) -> tuple[Controller, dict[str, Any]]:
     node = rd.block(node, "controller", S("controller"))
     fs = S("controller.formulation")
     form = rd.choice(fs.get(node), "controller.formulation", fs.choices)
+    for k, why in _laws.unused(form).items():  # the shared keys its laws do not take (Law.unused)
+        if k in node:
+            raise rd.fail(f"controller.{k}", f"not used by controller.formulation {form} ({why}); remove the key")
     ins = S("controller.input")
     act_in = rd.choice(ins.get(node), "controller.input", ins.choices)
     num = lambda n, path, **b: rd.value(S(path).get(n), path, S(path), **b)

@@ -29,13 +29,6 @@ _ARM_KEYS = _schema.key("arms[]").names
 FORMULATIONS = _schema.key("controller.formulation").choices
 
 
-def _formulations(**attributes: bool) -> list[str]:
-    """The values of ``controller.formulation`` whose laws have `attributes` (``holds_object``,
-    ``on_surface``, ``pairs``: :class:`mac.laws.protocol.Law`), in registry order, for messages."""
-    return [f for f in _laws.formulations()
-            if all(getattr(_laws.formulation(f), k) == v for k, v in attributes.items())]
-
-
 @dataclass
 class OptionsContext:
     """What describe has read when a law reads its own keys (:meth:`mac.laws.protocol.Law.read_surface`,
@@ -121,15 +114,15 @@ def system_from_dict(doc: Any, path: Path) -> System:
     codegen = Codegen(rd.choice(S("codegen.real").get(cg), "codegen.real", S("codegen.real").choices))
     obj = _object(rd, doc["object"], [a.name for a in arms]) if doc.get("object") is not None else None
     # the law's attributes (mac.laws.protocol.Law), never its name: what it holds, what it reads
-    law = _laws.formulation(controller.formulation)
+    law = _laws.formulation(controller.formulation, holds_object=obj is not None)
     if obj is not None and not law.holds_object:
-        raise rd.fail("object", f"applies to controller.formulation {' or '.join(_formulations(holds_object=True))} "
+        raise rd.fail("object", f"applies to controller.formulation {' or '.join(_laws.formulations(holds_object=True))} "
                                 f"only (the arms holding it); this file uses {controller.formulation}")
     if obj is not None:
         cnode = doc["object"].get("constraint")
         if cnode is not None and not law.on_surface:
             raise rd.fail("object.constraint", f"applies to controller.formulation "
-                          f"{' or '.join(_formulations(on_surface=True))} only (the laws of an object on a "
+                          f"{' or '.join(_laws.formulations(on_surface=True))} only (the laws of an object on a "
                           f"surface); this file uses {controller.formulation}")
         if law.on_surface:
             if cnode is None:
@@ -187,7 +180,7 @@ def system_from_dict(doc: Any, path: Path) -> System:
                           "expected simulate: {object_pose: [...]}")
         _check_surface_pose(rd, obj, sim.object_pose, sim)
     if sim is not None and sim.plant_object is not None and obj is None:
-        holding = _formulations(holds_object=True)
+        holding = _laws.formulations(holds_object=True)
         raise rd.fail("simulate.plant.object", "expected no plant object: this system holds none "
                       f"(object, controller.formulation {', '.join(holding[:-1])} or {holding[-1]})")
     if sim is not None and sim.plant_object is not None:
@@ -196,7 +189,7 @@ def system_from_dict(doc: Any, path: Path) -> System:
     if sim is not None and sim.torque_scale != 1.0 and (
             law.holds_object or law.pairs or controller.input != "torque" or environment
             or sensors or any(a.joint_stiffness is not None for a in arms)):
-        free = " or ".join(_formulations(holds_object=False, pairs=False))
+        free = " or ".join(_laws.formulations(holds_object=False, pairs=False))
         raise rd.fail("simulate.torque_scale", "expected 1 here: an actuator gain is simulated for "
                       f"torque-driven free arms ({free}, input torque, rigid joints, no "
                       f"environment); got {_num(sim.torque_scale)}")

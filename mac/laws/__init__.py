@@ -21,8 +21,8 @@ law is a new package and one line of :data:`REGISTRY` (docs/architecture.md, "Ad
 =========================  ================================================================
 
 A system's law (:func:`law_of`) is chosen by ``controller.formulation``, the *actuation* of
-its arms (:func:`actuation`: ``torque``, ``voltage``, ``flexible``) and whether it measures
-contact wrenches.
+its arms (:func:`actuation`: ``torque``, ``voltage``, ``flexible``), whether it measures
+contact wrenches and whether its arms hold an object.
 """
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ if TYPE_CHECKING:
 
 __all__ = ["ACTUATIONS", "ClosedChainOptions", "ConstrainedOptions", "Law", "LawOptions", "LeaderFollowerOptions", "REGISTRY",
            "TaskSpaceOptions", "actuation", "actuations_of", "formulation", "formulations", "internal_command",
-           "internal_outputs", "law_keys", "law_of", "laws_of", "unused_motor_data"]
+           "internal_outputs", "law_keys", "law_of", "laws_of", "takes", "unused", "unused_motor_data"]
 
 
 
@@ -59,9 +59,26 @@ REGISTRY: tuple[Law, ...] = (
 )
 
 
-def formulations() -> tuple[str, ...]:
-    """The values of ``controller.formulation``, in registry order."""
-    return tuple(dict.fromkeys(law.formulation for law in REGISTRY))
+def formulations(**attributes: bool) -> tuple[str, ...]:
+    """The values of ``controller.formulation``, in registry order; with `attributes`
+    (``holds_object=True``, ``pairs=False``, ...: :class:`~mac.laws.protocol.Law`'s) those with
+    a law that has them all."""
+    return tuple(dict.fromkeys(law.formulation for law in REGISTRY
+                               if all(getattr(law, k) == v for k, v in attributes.items())))
+
+
+def unused(name: str) -> dict[str, str]:
+    """The shared ``controller:`` keys that no law of formulation `name` takes
+    (:attr:`Law.unused`), each with the reason its first law gives."""
+    laws = laws_of(name)
+    return {k: why for k, why in laws[0].unused.items() if all(k in law.unused for law in laws[1:])}
+
+
+def takes(key: str) -> tuple[str, ...] | None:
+    """The formulations shared ``controller.<key>`` applies to (some law of theirs takes it),
+    in registry order; None: every one (the schema's ``applies_to``)."""
+    out = tuple(f for f in formulations() if key not in unused(f))
+    return None if out == formulations() else out
 
 
 def law_keys() -> tuple:
@@ -95,13 +112,14 @@ def actuations_of(name: str) -> set[str]:
 
 
 def law_of(system: "System") -> Law:
-    """The law of `system`: its formulation, its actuation, and whether it measures contact
-    wrenches (``task.force`` or ``sensors``)."""
-    act, contact = actuation(system), bool(system.task.force or system.sensors)
+    """The law of `system`: its formulation, its actuation, whether it measures contact
+    wrenches (``task.force`` or ``sensors``) and whether its arms hold an object."""
+    act, contact, held = actuation(system), bool(system.task.force or system.sensors), system.object is not None
     for law in laws_of(system.controller.formulation):
-        if law.actuation == act and law.contact == contact:
+        if law.actuation == act and law.contact == contact and law.holds_object == held:
             return law
-    raise KeyError(f"{system.controller.formulation}/{act}{' with contact' if contact else ''}")
+    raise KeyError(f"{system.controller.formulation}/{act}{' with contact' if contact else ''}"
+                   f"{' holding an object' if held else ''}")
 
 
 ACTUATIONS = ("torque", "voltage", "flexible")
@@ -146,9 +164,12 @@ def internal_command(system: "System") -> "np.ndarray":
     return law_of(system).internal_command(system)
 
 
-def formulation(system_or_name: "System | str") -> Law:
+def formulation(system_or_name: "System | str", holds_object: bool | None = None) -> Law:
     """The law of a system (:func:`law_of`), or the first law of a ``controller.formulation``
-    name (what every law of the formulation shares: options, holds_object, on_surface)."""
+    name (what its laws share: options, on_surface, pairs); with `holds_object`, its first law
+    that holds an object or not (the first law when it has none such: describe then refuses
+    the file's object, or its missing one)."""
     if isinstance(system_or_name, str):
-        return laws_of(system_or_name)[0]
+        laws = laws_of(system_or_name)
+        return next((law for law in laws if holds_object in (None, law.holds_object)), laws[0])
     return law_of(system_or_name)

@@ -85,6 +85,11 @@ class Law:
         with ``applies_to=<its formulation>`` (:func:`mac.laws.law_keys`: the schema hangs
         them under ``controller``, so describe, ``mac explain``, the key table and the JSON
         Schema know them); :meth:`read_options` reads them.
+    unused : dict of str to str
+        The schema's shared ``controller:`` keys (``poles``, ``lq``, ``period``,
+        ``null_damping``, ``hold_compensation``) this law does not take, each with why.  A key
+        that no law of a formulation takes does not apply to it (:func:`mac.laws.takes`: the
+        key table, the JSON Schema), and describe refuses it with that reason.
     """
     name: str = ""
     formulation: str = ""
@@ -97,6 +102,7 @@ class Law:
     summary: str = ""
     tables: tuple[str, ...] = ()
     keys: tuple = ()
+    unused: dict[str, str] = {}
 
     def __repr__(self) -> str:
         return f"<law {self.name}: {self.formulation}/{self.actuation}{' with contact' if self.contact else ''}>"

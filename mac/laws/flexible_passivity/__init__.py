@@ -60,6 +60,10 @@ class FlexiblePassivity(Law):
     summary = ("elastic-joint arms, each tip pose an output, by 004's passivity-based law "
                "(Proposition 1: no exact linearization, V' = -s_o' K_o s_o - s_m' K_m s_m)")
     runtime_parts = ("runtime.inc",)  # the direct tick without sensor values (csrc/mac_direct.inc's slots)
+    unused = {"poles": "its gains are controller.passivity", "lq": "its gains are controller.passivity",
+              "period": "its tick integrates nothing", "null_damping": "its arms are not redundant: "
+              "as many joints as outputs", "hold_compensation": "the direct law's tick does not "
+              "extrapolate its input"}
     keys = (
         Key("passivity", "mapping", "The gains of 004's passivity-based law (Proposition 1): "
             "s_o = e' + lambda e, tau_d = M qdd_r + C qdot_r + g - J' K_o s_o, u = Jr thetadd_r "

@@ -56,16 +56,7 @@ def read_passivity(law: "Law", rd: "_Reader", extra: dict[str, Any], context: "O
     ``k_m`` per joint, each one number for all or a list; pole placement and the LQ loop are
     not this law's (refused; the context's controller drops its LQ loop)."""
     S = _schema.key
-    form = law.formulation
-    # (period and null_damping reach this formulation through the schema's list of free-arm
-    # formulations; this law integrates nothing and has no redundant arm)
-    for key in ("poles", "lq", "period", "null_damping"):
-        if context.node.get(key) is not None:
-            raise rd.fail(f"controller.{key}", f"not used by controller.formulation {form} (its gains are "
-                          "controller.passivity); remove the key")
-    if context.node.get("hold_compensation"):
-        raise rd.fail("controller.hold_compensation", f"not used by controller.formulation {form} (the direct "
-                      "law's tick does not extrapolate its input); remove the key")
+    # (poles, lq, period, null_damping and hold_compensation: refused by describe, Law.unused)
     ny = _PER[context.task.orientation] * len(context.arms)
     nq = sum(a.nq for a in context.arms)
     node = rd.block(_opt(extra.get("passivity")), "controller.passivity", S("controller.passivity"))

@@ -17,6 +17,7 @@ class VariableStructure(Law):
     holds_object = True
     on_surface = True
     summary = "m arms holding one object on a rigid surface, by variable-structure control (002)"
+    unused = {"poles": "its gains are controller.sliding", "lq": "its gains are controller.sliding"}
     keys = (
         Key("sliding", "mapping", "The sliding-mode design, one entry per output in output "
             "order (the motion coordinates, then f_n), or one number for all: s_p = e_p' + "

@@ -34,14 +34,8 @@ def read_sliding(law: "Law", rd: "_Reader", extra: dict[str, Any], context: "Opt
     placement and the LQ loop are not theirs: the context's controller drops its LQ loop, and
     the internal wrench defaults to 'free' (002 eq. 37)."""
     S = _schema.key
-    form = law.formulation
-    controller_node = context.node
     ny = 3 if context.task.orientation == "planar" else 6  # the object's pose coordinates
     extra.setdefault("internal_wrench", "free")
-    for key in ("poles", "lq"):
-        if controller_node.get(key) is not None:
-            raise rd.fail(f"controller.{key}", f"not used by controller.formulation {form} (its gains are "
-                          "controller.sliding); remove the key")
     node = rd.block(_opt(extra.get("sliding")), "controller.sliding", S("controller.sliding"))
     if check is not None:
         check(rd, node)
