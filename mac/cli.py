@@ -187,7 +187,7 @@ def _simulate(args: argparse.Namespace) -> int:
     if choice is not None:
         print(dataclasses.replace(choice, simulation=sim).describe(system))
     mode = "continuous control" if sim.rate is None else f"{sim.rate:g} Hz"
-    runs = []  # every run's status, for the verdict
+    runs, results = [], []  # every run's status, for the verdict, and the runs
     fast, not_fast = choose_loop("python" if args.python_loop else args.loop)
 
     def loop_line(ctrl) -> str:
@@ -210,6 +210,7 @@ def _simulate(args: argparse.Namespace) -> int:
                 r = run_scenario(ctrl, sys_i, 0.0, fast=fast, params=scaled_params(sys_i, {o.leader: a, follower: b}))
                 res[-1][(a, b)] = r
                 runs.append(r.status)
+                results.append(r)
         extra = f"; max errors over {sim.window[0]:g}-{sim.window[1]:g} s" if sim.window else ""
         print(f"controllers in {outs[0]} (with the coordinator) and {outs[1]} (without); {sim.duration:g} s "
               f"at {mode}, RK4 dt {1e3 * sim.dt:g} ms, plant masses and inertias of {o.leader} / {follower} "
@@ -232,6 +233,7 @@ def _simulate(args: argparse.Namespace) -> int:
                 r = _scenario(file, ctrl, sys_i, p, fast)
                 rows.append((lq_on, p, r))
                 runs.append(r.status)
+                results.append(r)
         extra = "".join([f", actuators x {sim.torque_scale:g}" if sim.torque_scale != 1.0 else "",
                          f"; max errors over {sim.window[0]:g}-{sim.window[1]:g} s" if sim.window else ""])
         print(f"controllers in {outs[0]} (with LQ) and {outs[1]} (without); {sim.duration:g} s "
@@ -250,6 +252,7 @@ def _simulate(args: argparse.Namespace) -> int:
         p = args.perturbation if args.perturbation is not None else sim.perturbation
         r = _scenario(file, ctrl, system, p, fast)
         runs.append(r.status)
+        results.append(r)
         motors = {"voltage": ", DC motors (voltage input; motor constants exact)",
                   "flexible": ", flexible joints (springs and rotors exact)"}.get(r.actuation, "")
         lh = harness_of(system)
@@ -263,6 +266,11 @@ def _simulate(args: argparse.Namespace) -> int:
             axes = panels(lh.figure(system, r, args.plot, perturbation=p, title=f"{system.name}: {r.t[-1]:g} s "
                                     f"at {mode}, plant x {1 + p:g}{lh.plant_note(system)}"))
             print(f"wrote {args.plot} ({src}{len(axes)} panels: {', '.join(a.get_ylabel() for a in axes)})")
+    gone = [why for why in (r.diverged() for r in results) if why]
+    if gone:  # whatever the status bits: a loop that did worse than not moving has failed
+        where = "" if len(results) == 1 else f" in {len(gone)} of the {len(results)} runs, the first"
+        print(f"mac: the closed loop diverged{where}: {gone[0]}; exit 1", file=sys.stderr)
+        return 1
     _, degraded = status_summary(np.concatenate(runs))
     if degraded and not args.allow_singular:
         print("mac: the controller did not apply its exact law on every tick (damped, held or "
@@ -466,8 +474,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         epilog="Exit status: 0 when every tick applied the exact law (status 0) or only "
         "clipped a torque to its limit (SATURATED, reported, not a failure: the limits are "
         "asked for by controller.torque_limits); 1 when a tick was damped near a singularity "
-        "(SINGULAR), held (HELD) or non-finite (NONFINITE_*), unless --allow-singular; 2 bad "
-        "input, or no simulate: block and no conditioned default start.")
+        "(SINGULAR), held (HELD) or non-finite (NONFINITE_*), unless --allow-singular, and "
+        "always when the loop diverged (states not finite, or a position error beyond the move "
+        "itself); 2 bad input, or no simulate: block and no conditioned default start.")
     p.add_argument("system", help="system file (YAML)")
     p.add_argument("-o", "--outdir", help="output folder (default mac-out/NAME; --table also "
                    "writes OUTDIR_nolq)")

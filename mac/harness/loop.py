@@ -28,7 +28,7 @@ from ..laws import law_of
 from ..model import force_layout, output_layout
 from .plants import make_plant
 
-__all__ = ["Reference", "SimResult", "leader_rows", "output_names", "simulate", "tick_schedule", "wrap_angles"]
+__all__ = ["DIVERGED_FLOOR", "Reference", "SimResult", "leader_rows", "output_names", "simulate", "tick_schedule", "wrap_angles"]
 
 #: t -> (y_d, y_d', ..., y_d^(k)), each (ny,), k >= the controller's largest relative degree
 Reference = Callable[[float], Sequence[np.ndarray]]
@@ -39,6 +39,13 @@ def wrap_angles(d: np.ndarray, mask: np.ndarray) -> np.ndarray:
     d = np.array(d, dtype=float)
     d[..., mask] = (d[..., mask] + np.pi) % (2 * np.pi) - np.pi
     return d
+
+
+#: m: how far beyond the move itself a position error must grow for :meth:`SimResult.diverged`
+#: to call the run diverged.  A wrong model holding still keeps an offset of millimetres (001's
+#: Table 1: 4.65 mm at a 30 % error without LQ), which is inaccuracy, reported as such; two
+#: centimetres past the start's error plus the reference's travel is a loop that failed.
+DIVERGED_FLOOR = 0.02
 
 
 @dataclass
@@ -225,6 +232,33 @@ class SimResult:
         """Largest Euclidean norm of any frame's angle-rate error over the run, rad/s."""
         rows, ed = self.angle_rows(), self._in_window(self.ed)
         return float(max(np.max(np.linalg.norm(ed[:, r], axis=1)) for r in rows)) if rows else None
+
+    def diverged(self, floor: float = DIVERGED_FLOOR) -> str | None:
+        """Why the run diverged, in words, or None.
+
+        A run diverged when the plant's states (q, qd) or the output error left the finite
+        numbers, or when an output frame's position error grew beyond the move itself: its
+        error at the start plus the farthest its reference went from where it started (and
+        `floor`, m: :data:`DIVERGED_FLOOR`, so that the offset a wrong model keeps while holding
+        still is not called a divergence).  A controller that
+        did worse than not moving at all has failed, whatever its status bits say.
+        """
+        for what, x in (("the plant's states", np.c_[self.q, self.qd]), ("the output error", self.e)):
+            bad = ~np.all(np.isfinite(x), axis=1)
+            if bad.any():
+                return f"{what} left the finite numbers at t = {self.t[int(np.argmax(bad))]:.4g} s"
+        if self.yd is None:
+            return None
+        for rows in self.position_rows:
+            e = np.linalg.norm(self.e[:, rows], axis=1)
+            move = float(np.linalg.norm(self.yd[:, rows] - self.yd[0, rows], axis=1).max())
+            limit = e[0] + move + floor
+            if e.max() > limit:
+                k = int(np.argmax(e > limit))
+                return (f"the position error reached {1e3 * e[k]:.3g} mm at t = {self.t[k]:.4g} s, beyond "
+                        f"the move itself ({1e3 * e[0]:.3g} mm at the start + {1e3 * move:.3g} mm of the "
+                        f"reference's travel + {1e3 * floor:.3g} mm)")
+        return None
 
     def _max_norm(self, x: np.ndarray, rows=None) -> float:
         rows = self.position_rows if rows is None else rows
