@@ -203,7 +203,8 @@ class SampleResult:
     metrics : dict
         ``{"lq": {...}, "nolq": {...}}``, each ``{"position": m, "orientation": rad or None,
         "velocity": m/s, "torque": N m, "status": OR of the ticks' status bits,
-        "error": None or the message of a run that raised, "loop": "compiled" or "python"}``
+        "error": None or the message of a run that raised, "diverged": None or why the run
+        diverged (:meth:`mac.harness.loop.SimResult.diverged`), "loop": "compiled" or "python"}``
         (the two loops agree to rounding, not bit for bit).
     """
     index: int
@@ -248,18 +249,20 @@ def _scenario(system: "System", controller) -> _Scenario:
 
 def _metrics(r, metrics: Sequence[Metric]) -> dict:
     status = int(np.bitwise_or.reduce(np.asarray(r.status, dtype=np.int64))) if len(r.status) else 0
-    return {**{m.key: m.value(r) for m in metrics}, "status": status, "error": None}
+    return {**{m.key: m.value(r) for m in metrics}, "status": status, "error": None, "diverged": None}
 
 
 def _failed(metrics: Sequence[Metric]) -> dict:
-    """The metrics of a run that raised or diverged: inf everywhere."""
-    return {**{m.key: math.inf for m in metrics}, "status": 0}
+    """The metrics of a run that raised: inf everywhere (left out of the percentiles)."""
+    return {**{m.key: math.inf for m in metrics}, "status": 0, "diverged": None}
 
 
 def _run(controller, sc: _Scenario, loop, params: dict, metrics: Sequence[Metric] = BASE_METRICS) -> dict:
     """One closed loop of `controller` on the plant with `params` (`loop`: its
     :class:`CompiledLoop`, or None for the Python loop); the metrics.  A run that raises or
-    whose states leave the finite numbers (a diverged plant) counts as inf, with its message."""
+    that diverged (:meth:`mac.harness.loop.SimResult.diverged`: states not finite, or a position
+    error beyond the move itself) keeps what it measured and says why in ``diverged``; neither
+    enters the percentiles (:class:`CampaignResult` counts them)."""
     sim = getattr(sc.system, "simulation", None)
     # the simulate: block's actuator gain and interval of the max errors, as run_scenario's
     extra = {} if sim is None or sim.torque_scale == 1.0 else {"torque_scale": sim.torque_scale}
@@ -273,9 +276,9 @@ def _run(controller, sc: _Scenario, loop, params: dict, metrics: Sequence[Metric
         return {**_failed(metrics), "error": f"{type(exc).__name__}: {exc}", "loop": "python" if loop is None else "compiled"}
     if sim is not None and sim.window is not None:
         r.window = sim.window
-    out = _metrics(r, metrics)
-    if not all(math.isfinite(v) for v in (out["position"], out["velocity"], out["torque"])):
-        out = {**_failed(metrics), "status": out["status"], "error": "diverged: the plant's states left the finite numbers"}
+    with np.errstate(over="ignore", invalid="ignore"):  # a diverged run's norms overflow: it says so
+        out = _metrics(r, metrics)
+        out["diverged"] = r.diverged()
     out["loop"] = "python" if loop is None else "compiled"
     return out
 
@@ -420,8 +423,10 @@ class CampaignResult:
         Wall time of the runs, s (the compiles excluded).
     percentiles : dict
         ``{controller: {metric: {50: v, 90: v, 99: v, 100: v}}}`` in SI units (m, rad, m/s,
-        N m), ``numpy.percentile`` (linear) over the samples; None for a metric a system
-        has not (orientation with ``orientation: none``).  A run that raised counts as inf.
+        N m), ``numpy.percentile`` (linear) over the samples that ran to the end without
+        diverging; None for a metric a system has not (orientation with ``orientation:
+        none``) or where no sample is left.  A run that raised or diverged is counted
+        (:meth:`lost`), not an inf percentile.
     worst : list of WorstCase
         Per controller and metric, the worst sample.
     metrics : tuple of Metric
@@ -449,31 +454,43 @@ class CampaignResult:
         self.percentiles, self.worst = {}, []
         for c in CONTROLLERS:
             self.percentiles[c] = {}
+            kept = [s for s in self.samples if not (s.metrics[c]["error"] or s.metrics[c].get("diverged"))]
             for m in (x.key for x in self.metrics):
-                v = self.values(c, m)
-                if v is None:
+                v = self.values(c, m, kept)
+                if v is None or not len(v):
                     self.percentiles[c][m] = None
                     continue
                 p = np.percentile(v, PERCENTILES)
                 self.percentiles[c][m] = {q: float(x) for q, x in zip(PERCENTILES, p)}
                 k = int(np.argmax(v))
-                s = self.samples[k]
+                s = kept[k]
                 self.worst.append(WorstCase(m, c, s.index, float(v[k]), s.params, s.errors))
 
-    def values(self, controller: str, metric: str) -> np.ndarray | None:
-        """Every sample's `metric` for `controller` (SI units), in index order; None when the
-        system has no such output."""
-        v = [s.metrics[controller][metric] for s in self.samples]
+    def values(self, controller: str, metric: str, samples: Sequence | None = None) -> np.ndarray | None:
+        """Every sample's `metric` for `controller` (SI units), in index order (of `samples`,
+        default all); None when the system has no such output."""
+        v = [s.metrics[controller][metric] for s in (self.samples if samples is None else samples)]
         if not v or all(x is None for x in v):
             return None
         return np.array([math.inf if x is None else x for x in v], dtype=float)
 
     @property
     def failed(self) -> list[int]:
-        """Indices of the samples whose run raised or left the exact law (status bits other
-        than SATURATED) for either controller."""
+        """Indices of the samples whose run raised, diverged or left the exact law (status bits
+        other than SATURATED) for either controller."""
         return [s.index for s in self.samples
-                if any(s.metrics[c]["error"] or s.metrics[c]["status"] & DEGRADED for c in CONTROLLERS)]
+                if any(s.metrics[c]["error"] or s.metrics[c].get("diverged") or s.metrics[c]["status"] & DEGRADED
+                       for c in CONTROLLERS)]
+
+    def lost(self, controller: str) -> list[tuple[int, str]]:
+        """(index, why) of every sample whose run with `controller` raised or diverged, in
+        index order: they are counted here, not in the percentiles."""
+        out = []
+        for s in self.samples:
+            m = s.metrics[controller]
+            if m["error"] or m.get("diverged"):
+                out.append((s.index, m["error"] or f"diverged: {m['diverged']}"))
+        return out
 
     def table(self) -> str:
         """The percentile table, with and without LQ, and the worst samples."""
@@ -503,9 +520,15 @@ class CampaignResult:
                 if wc.controller == c:
                     u, s = units[wc.metric]
                     parts.append(f"{wc.metric} {s * wc.value:.3g} {u} (sample {wc.index})")
-            lines.append(f"worst {words[c]}: " + ", ".join(parts))
+            lines.append(f"worst {words[c]}: " + (", ".join(parts) or "- (no sample ran to the end)"))
+        for c in CONTROLLERS:
+            lost = self.lost(c)
+            if lost:
+                i, why = lost[0]
+                lines.append(f"{len(lost)} of {len(self.samples)} samples {words[c]} diverged or failed, "
+                             f"left out of the percentiles (first: sample {i}, {why})")
         bad = self.failed
-        lines.append(f"{len(bad)} of {len(self.samples)} samples left the exact law or failed"
+        lines.append(f"{len(bad)} of {len(self.samples)} samples left the exact law, diverged or failed"
                      + (f" (first: {', '.join(map(str, bad[:10]))})" if bad else ""))
         return "\n".join(lines)
 
@@ -533,6 +556,7 @@ class CampaignResult:
                                     for m, p in d.items()} for c, d in self.percentiles.items()},
                 "worst": [{"metric": w.metric, "controller": w.controller, "index": w.index,
                            "value": w.value} for w in self.worst],
+                "lost": {c: [{"index": i, "why": why} for i, why in self.lost(c)] for c in CONTROLLERS},
                 "runs": [s.to_dict() for s in self.samples]}
 
     def to_json(self, path: str | os.PathLike | None = None) -> str:

@@ -342,7 +342,8 @@ def _campaign(args: argparse.Namespace) -> int:
                 cells = [f"{x.label} {'-' if m[x.key] is None else f'{x.scale * m[x.key]:.6g}'} {x.unit}"
                          for x in harness_of(system).metrics()]
                 print(f"  {word}: " + ", ".join(cells) + f", status {m['status']}"
-                      + (f", error: {m['error']}" if m["error"] else ""))
+                      + (f", error: {m['error']}" if m["error"] else "")
+                      + (f", diverged: {m['diverged']}" if m.get("diverged") else ""))
             print("  relative errors drawn: " + json.dumps(
                 {k: {kk: [round(x, 6) for x in __import__('numpy').ravel(vv)] for kk, vv in v.items()}
                  for k, v in r.errors.items()}))
@@ -361,11 +362,16 @@ def _campaign(args: argparse.Namespace) -> int:
     print(res.table())
     print(f"{runs} closed loops in {res.elapsed:.1f} s on {where} ({runs / res.elapsed:.3g} loops/s); "
           f"loop: {res.loop}")
-    worst = max((w for w in res.worst if w.metric == "position"), key=lambda w: w.value)
-    print(f"rerun one sample: mac campaign {file} --rerun {worst.index} --param-error "
-          f"{args.param_error:g} --seed {args.seed} --distribution {args.distribution}"
-          + (f" --duration {args.duration:g}" if args.duration else "")
-          + (f" --viscous {args.viscous:g}" if args.viscous else "") + (f" --coulomb {args.coulomb:g}" if args.coulomb else ""))
+    again = (f" --param-error {args.param_error:g} --seed {args.seed} --distribution {args.distribution}"
+             + (f" --duration {args.duration:g}" if args.duration else "")
+             + (f" --viscous {args.viscous:g}" if args.viscous else "")
+             + (f" --coulomb {args.coulomb:g}" if args.coulomb else ""))
+    worst = max((w for w in res.worst if w.metric == "position"), key=lambda w: w.value, default=None)
+    if worst is not None:
+        print(f"rerun one sample: mac campaign {file} --rerun {worst.index}{again}")
+    lost = next((x for c in ("lq", "nolq") for x in res.lost(c)), None)
+    if lost is not None:
+        print(f"rerun the first that diverged or failed: mac campaign {file} --rerun {lost[0]}{again}")
     if args.out:
         res.to_json(out_path)
         print(f"wrote {args.out} (every sample's parameters and metrics)")

@@ -829,9 +829,14 @@ def _render_campaign(ctx: _Context, data: dict, origin: str, text: str | None = 
                         f"{data.get('distribution', 'uniform')}"
                         + (f" --duration {_num(data['duration'])}" if data.get("duration") else ""), "note"))
     failed = [r.get("index") for r in runs if any(
-        (r.get("metrics", {}).get(c) or {}).get("error") or int((r.get("metrics", {}).get(c) or {}).get("status") or 0) & ~4
-        for c in _CONTROLLERS)]
-    parts.append(_p(f"{len(failed)} of {len(runs)} samples left the exact law or failed"
+        (r.get("metrics", {}).get(c) or {}).get("error") or (r.get("metrics", {}).get(c) or {}).get("diverged")
+        or int((r.get("metrics", {}).get(c) or {}).get("status") or 0) & ~4 for c in _CONTROLLERS)]
+    for c, lost in (data.get("lost") or {}).items():
+        if lost:
+            parts.append(_p(f"{len(lost)} of {len(runs)} samples {_CONTROLLERS.get(c, c)} diverged or failed and "
+                            f"are left out of the percentiles (first: sample {lost[0].get('index')}, "
+                            f"{lost[0].get('why')}).", "note"))
+    parts.append(_p(f"{len(failed)} of {len(runs)} samples left the exact law, diverged or failed"
                     + (f" (first: {', '.join(map(str, failed[:10]))})" if failed else "") + ".", "note"))
     if text:
         parts.append("<h3>as mac campaign prints it</h3>" + _pre(text))

@@ -242,15 +242,23 @@ def test_cli_campaign_and_rerun(ur5, capsys, tmp_path):
     assert f"max position error {1e3 * m:.6g} mm" in text
 
 
-def test_a_diverged_or_failed_run_counts_as_inf():
-    """States that leave the finite numbers, or a loop that raises, give inf metrics with the
-    reason, so the percentiles show them instead of NaN."""
+def test_a_diverged_or_failed_run_is_counted_not_an_inf_percentile():
+    """A run whose states leave the finite numbers keeps what it measured and says why it
+    diverged (SimResult.diverged, the criterion of mac simulate); a loop that raises gives inf
+    with its message. Neither enters the percentiles: the campaign counts them, with the
+    first one's reason, and the percentiles are those of the samples that ran."""
     import types
 
+    from mac.harness.loop import SimResult
+
     nan = float("nan")
-    diverged = types.SimpleNamespace(tau=np.array([[1.0, nan]]), status=np.array([0, 4]),
-                                     max_orientation_error=lambda: nan, max_position_error=lambda: nan,
-                                     max_velocity_error=lambda: 1.0)
+    k = 3
+    z = np.zeros((k, 3))
+    q = np.zeros((k, 1))
+    q[2] = nan
+    diverged = SimResult(t=np.array([0.0, 1e-3, 2e-3]), q=q, qd=np.zeros((k, 1)), tau=np.array([[1.0], [1.0], [nan]]),
+                         e=z, ed=z, status=np.array([0, 0, 4]), drift=np.zeros(k), internal=np.zeros((k, 0)),
+                         position_rows=np.array([[0, 1, 2]]), y=z, yd=z)
 
     class Loop:
         def __init__(self, result=None, exc=None):
@@ -263,7 +271,18 @@ def test_a_diverged_or_failed_run_counts_as_inf():
 
     sc = types.SimpleNamespace(system=None)
     m = C._run(None, sc, Loop(diverged), {})
-    assert m["position"] == m["orientation"] == m["velocity"] == m["torque"] == float("inf")
-    assert m["status"] == 4 and m["error"].startswith("diverged") and m["loop"] == "compiled"
+    assert m["diverged"] == "the plant's states left the finite numbers at t = 0.002 s"
+    assert m["status"] == 4 and m["error"] is None and m["loop"] == "compiled" and m["position"] == 0.0
     m = C._run(None, sc, Loop(exc=RuntimeError("fastsim: ny")), {})
     assert m["position"] == float("inf") and m["error"] == "RuntimeError: fastsim: ny"
+    # three samples: one ran (1 mm), one diverged, one raised: the percentiles are the first's
+    ran = {**{x.key: 0.0 for x in C.BASE_METRICS}, "position": 1e-3, "status": 0, "error": None, "diverged": None}
+    gone = {**ran, "position": 5.0, "diverged": "the position error reached 5e+03 mm"}
+    raised = {**C._failed(C.BASE_METRICS), "error": "RuntimeError: x"}
+    samples = [C.SampleResult(i, {}, {}, {"lq": m, "nolq": m}) for i, m in enumerate((ran, gone, raised))]
+    res = C.CampaignResult("s", samples, 0.1, 0, "uniform", 1.0, 1e-3, None)
+    assert res.percentiles["lq"]["position"] == {q: 1e-3 for q in C.PERCENTILES}
+    assert res.lost("lq") == [(1, "diverged: the position error reached 5e+03 mm"), (2, "RuntimeError: x")]
+    assert res.failed == [1, 2]
+    assert "2 of 3 samples with LQ diverged or failed, left out of the percentiles (first: sample 1, diverged:" in res.table()
+    assert res.to_dict()["lost"]["nolq"][0] == {"index": 1, "why": "diverged: the position error reached 5e+03 mm"}
