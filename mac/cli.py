@@ -146,6 +146,7 @@ def _simulate(args: argparse.Namespace) -> int:
     from .describe import check_perturbation, check_rate, load_system
     from .harness.fastsim import choose_loop, fallback_reason
     from .harness.lawharness import harness_of
+    from .harness.loop import reading_words
     from .harness.paper import is_paper_system, is_table2_system, table2_lines, table_lines, with_coordinator
     from .harness.plants import scaled_params
     from .harness.plots import panels
@@ -256,7 +257,7 @@ def _simulate(args: argparse.Namespace) -> int:
         motors = {"voltage": ", DC motors (voltage input; motor constants exact)",
                   "flexible": ", flexible joints (springs and rotors exact)"}.get(r.actuation, "")
         lh = harness_of(system)
-        motors += lh.plant_note(system)
+        motors += lh.plant_note(system) + reading_words(sim.measurement)
         print(f"simulated {r.t[-1]:g} s ({mode}, RK4 dt {1e3 * sim.dt:g} ms, plant masses and "
               f"inertias x {1 + p:g}{motors}):")
         print("\n".join(report(r, system)))

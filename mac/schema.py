@@ -63,6 +63,8 @@ MAX_JOINTS = 64           # per arm
 MAX_STEPS = 10_000_000    # simulate.duration / simulate.dt
 PERTURBATION = (-1.0, 10.0)  # plant parameters x (1 + p): p > -1 keeps masses positive
 MAX_TABLE = 100           # simulate.table entries
+MAX_ENCODER = 2 ** 32     # simulate.measurement.encoder: counts per revolution
+MAX_DELAY = 10            # simulate.measurement.delay: ticks
 TORQUE_SCALE = 10.0       # simulate.torque_scale: (0, 10]
 """Longest system or arm name: ``<name>_control.h`` and ``_mac_<name>_<hash>.so`` stay short."""
 MAX_EXPRESSION = 500      # characters of a constant expression
@@ -468,6 +470,31 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                                 example=40.0),
                             _inertia("inertia", "Inertia about the centre of mass, object-frame axes:",
                                      [0.1, 0.1, 4.0], default_text="object.inertia"))),)),
+            Key("measurement", "mapping", "What the controller reads instead of the plant's "
+                "exact state, as a drive measures it: white noise, encoder quantization and a "
+                "delay of whole ticks (a sampled controller: simulate.rate; every option off "
+                "by default). The results record the plant's true state.", nullable=True,
+                children=(
+                    Key("noise", "mapping", "Standard deviations of the white noise added to "
+                        "each reading, per tick.", nullable=True, children=tuple(
+                            Key(n, "number", f"On every {what} reading.", unit=u, range=Range(0, hi),
+                                default=0.0, example=ex)
+                            for n, what, u, hi, ex in (
+                                ("q", "joint position", "rad or m", 1.0, 1e-5),
+                                ("qd", "joint rate", "rad/s or m/s", 10.0, 1e-3),
+                                ("i", "armature current (controller.input voltage)", "A", 100.0, 0.01),
+                                ("theta", "motor position, link side (flexible joints)", "rad", 1.0, 1e-5),
+                                ("theta_d", "motor rate, link side (flexible joints)", "rad/s", 10.0, 1e-3)))),
+                    Key("encoder", "number", "Encoder counts per revolution, link side: every "
+                        "revolute joint's position (and its motor's, flexible joints) is read as "
+                        "the nearest multiple of 2 pi / encoder; 0: not quantized. Prismatic "
+                        "joints are not quantized.", range=Range(0, MAX_ENCODER), default=0,
+                        example=524288),
+                    Key("delay", "number", "Whole ticks between a reading and the tick that "
+                        "uses it (0: the tick reads the state at its own instant).",
+                        range=Range(0, MAX_DELAY), default=0, example=1),
+                    Key("seed", "number", "Seed of the noise (the same seed, the same run).",
+                        range=Range(0, 2 ** 32 - 1), default=0, example=7))),
             Key("table", "list", "The parameter errors of mac simulate --table, each in "
                 f"{Range(*PERTURBATION, lo_open=True).text()}; with leader_follower a column is "
                 "[leader, follower] (a number p: [p, p]).", count=(0, MAX_TABLE),

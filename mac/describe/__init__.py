@@ -40,7 +40,7 @@ from ..schema import (HORIZON, LQ_Q_MAX, LQ_R, LQ_RATIO_MAX, MAX_ANGLE, MAX_ARMS
 from .text import _clip, _join, _num, _opt, _show
 from .expressions import parse_expression
 from .names import C_HEADERS, C_KEYWORDS, C_RESERVED, WINDOWS_DEVICES, identifier_problem
-from .data import (Arm, Codegen, Contact, Controller, GraspedObject, Joint, Motors, Placement, Sensor,
+from .data import (Arm, Codegen, Contact, Controller, GraspedObject, Joint, Measurement, Motors, Placement, Sensor,
                    Simulation, SurfaceConstraint, System, Task, _clean, _digest, _rot, homogeneous,
                    plausible_force, plausible_normal_force, plausible_wrench)
 from .reader import (MAX_FILE_BYTES, MAX_YAML_DEPTH, MAX_YAML_NODES, _Reader, check_inertia, load_yaml,
@@ -54,7 +54,7 @@ from .system import _ARM_KEYS, _TOP_KEYS, FORMULATIONS, OptionsContext, load_sys
 
 __all__ = [
     "DescribeError", "Placement", "Joint", "Motors", "Arm", "GraspedObject", "Task", "Contact", "Sensor",
-    "Controller",
+    "Controller", "Measurement",
     "Simulation", "Codegen", "System", "load_system", "builtin_tables", "parse_expression", "resolve_urdf",
     "urdf_chain_model",
 ]

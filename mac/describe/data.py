@@ -330,6 +330,28 @@ class Controller:
 
 
 @dataclass(frozen=True)
+class Measurement:
+    """``simulate.measurement``: what the controller reads instead of the plant's exact state.
+
+    Attributes
+    ----------
+    noise : dict of str to float
+        Standard deviation of the white noise on each reading, per state group (``q`` rad or
+        m, ``qd`` rad/s or m/s, ``i`` A, ``theta`` rad, ``theta_d`` rad/s); absent: none.
+    encoder : int
+        Counts per revolution of the link-side encoders (0: no quantization).
+    delay : int
+        Ticks between a reading and the tick that uses it.
+    seed : int
+        Seed of the noise.
+    """
+    noise: dict = field(default_factory=dict)
+    encoder: int = 0
+    delay: int = 0
+    seed: int = 0
+
+
+@dataclass(frozen=True)
 class Simulation:
     """The ``simulate:`` block: the closed-loop run of ``mac simulate``.
 
@@ -360,6 +382,9 @@ class Simulation:
     plant_object : (float, ndarray (3, 3)) or None
         ``simulate.plant.object``: the plant's object mass (kg) and inertia about its centre
         of mass (kg m^2), where they differ from the controller's (None: the model's).
+    measurement : Measurement or None
+        ``simulate.measurement``: noise, quantization and delay of the readings (None: the
+        controller reads the plant's exact state).
     """
     q0: np.ndarray
     qd0: np.ndarray
@@ -375,6 +400,7 @@ class Simulation:
     window: tuple[float, float] | None = None
     torque_scale: float = _schema.key("simulate.torque_scale").default
     plant_object: "tuple[float, np.ndarray] | None" = None
+    measurement: Measurement | None = None
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ from .. import laws as _laws
 from .. import schema as _schema
 from ..schema import MAX_STEPS, PERTURBATION
 from .text import _num, _opt, _show
-from .data import GraspedObject, Simulation
+from .data import GraspedObject, Measurement, Simulation
 from .reader import _Reader
 
 
@@ -82,13 +82,36 @@ def _simulation(rd: _Reader, node: Any, nq: int, ny: int, pairs: bool = False) -
         mass = rd.value(on["mass"], f"{k}.plant.object.mass", po.child("mass")) if "mass" in on else None
         inertia = rd.inertia(on["inertia"], f"{k}.plant.object.inertia") if "inertia" in on else None
         plant_object = (mass, inertia)
+    measurement = _measurement(rd, node.get("measurement"), rate, S("measurement"))
     return Simulation(
         q0=np.zeros(nq) if q0 is None else q0, qd0=np.zeros(nq) if qd0 is None else qd0,
         duration=duration, dt=dt, rate=rate,
         offset=vec("offset"), move=vec("move"), object_pose=vec("object_pose"),
         move_time=(float(mt[0]), float(mt[1])), perturbation=perturbation, table=table,
         window=None if window is None else (float(window[0]), float(window[1])),
-        torque_scale=float(torque_scale), plant_object=plant_object)
+        torque_scale=float(torque_scale), plant_object=plant_object, measurement=measurement)
+
+
+def _measurement(rd: _Reader, node: Any, rate: float | None, spec) -> Measurement | None:
+    """``simulate.measurement``: None when absent or every option is off."""
+    k = "simulate.measurement"
+    node = rd.block(_opt(node), k, spec)
+    if not node:
+        return None
+    if rate is None:
+        raise rd.fail(k, "expected a sampled controller (simulate.rate): the readings are taken once per tick")
+    ns = spec.child("noise")
+    nn = rd.block(_opt(node.get("noise")), f"{k}.noise", ns)
+    noise = {n: rd.value(v, f"{k}.noise.{n}", ns.child(n)) for n, v in nn.items()}
+    whole = {}
+    for n in ("encoder", "delay", "seed"):
+        c = spec.child(n)
+        v = rd.value(c.get(node), f"{k}.{n}", c)
+        if v != int(v):
+            raise rd.fail(f"{k}.{n}", f"expected a whole number; got {_num(v)}")
+        whole[n] = int(v)
+    out = Measurement(noise={n: v for n, v in noise.items() if v > 0}, **whole)
+    return None if not out.noise and not out.encoder and not out.delay else out
 
 
 #: How far the plant's object (``simulate.plant.object``) may be from the controller's estimate:

@@ -179,6 +179,13 @@ def system_from_dict(doc: Any, path: Path) -> System:
                           "and its coordinates and the sliding gains' tick are checked (002 eq. 10); "
                           "expected simulate: {object_pose: [...]}")
         _check_surface_pose(rd, obj, sim.object_pose, sim)
+    if sim is not None and sim.measurement is not None:
+        flexible = any(a.joint_stiffness is not None for a in arms)
+        has = {"i": controller.input == "voltage" and not flexible, "theta": flexible, "theta_d": flexible}
+        for n in sim.measurement.noise:
+            if not has.get(n, True):
+                raise rd.fail(f"simulate.measurement.noise.{n}", "expected no such noise: the plant has no "
+                              f"{n} reading ({'armature currents: controller.input voltage' if n == 'i' else 'motor states: arms with joint_stiffness'})")
     if sim is not None and sim.plant_object is not None and obj is None:
         holding = _laws.formulations(holds_object=True)
         raise rd.fail("simulate.plant.object", "expected no plant object: this system holds none "

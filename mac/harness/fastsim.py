@@ -349,6 +349,8 @@ def fallback_reason(controller, system, plant=None) -> str | None:
         return "the compiled loop calls double controllers only"
     if meta.get("nmeas"):
         return "the controller reads sensor values (meas)"
+    if system.simulation is not None and system.simulation.measurement is not None:
+        return "simulate.measurement: the Python loop models the readings"
     return None
 
 
@@ -489,7 +491,8 @@ def simulate_fast(controller, system, reference, q0, qd0=None, *, duration: floa
         if not fallback:
             raise
         return simulate(controller, system, reference, q0, qd0, duration=duration, dt=dt, rate=rate,
-                        perturbation=perturbation, x0=x0, params=params, torque_scale=torque_scale)
+                        perturbation=perturbation, x0=x0, params=params, torque_scale=torque_scale,
+                        measurement=None if system.simulation is None else system.simulation.measurement)
     return loop.run(perturbation=perturbation, params=params, torque_scale=torque_scale)
 
 

@@ -23,12 +23,12 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ..describe import System
+from ..describe import Measurement, System
 from ..laws import law_of
 from ..model import force_layout, output_layout
 from .plants import make_plant
 
-__all__ = ["DIVERGED_FLOOR", "Reference", "SimResult", "leader_rows", "output_names", "simulate", "tick_schedule", "wrap_angles"]
+__all__ = ["DIVERGED_FLOOR", "Reference", "SimResult", "leader_rows", "output_names", "reading_words", "readings", "simulate", "tick_schedule", "wrap_angles"]
 
 #: t -> (y_d, y_d', ..., y_d^(k)), each (ny,), k >= the controller's largest relative degree
 Reference = Callable[[float], Sequence[np.ndarray]]
@@ -275,7 +275,7 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
              rate: float | None = 1000.0, perturbation: float = 0.0,
              x0: Sequence[float] | None = None, params=None, environment=None,
              sensor_noise=0.0, sensor_bias=None, seed: int = 0, box=None,
-             torque_scale: float = 1.0) -> SimResult:
+             torque_scale: float = 1.0, measurement: "Measurement | None" = None) -> SimResult:
     """Run `controller` (a :class:`mac.Controller`) on the Pinocchio plant of `system`.
 
     The plant is :func:`mac.harness.plants.make_plant`'s (rigid torque-driven arms, DC
@@ -328,6 +328,10 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
     torque_scale : float
         The plant's actuators deliver torque_scale x u (torque-driven free arms,
         :class:`mac.harness.plants.Plant`); ``SimResult.tau`` is the delivered torque.
+    measurement : mac.describe.Measurement or None
+        What the controller reads at each tick instead of the plant's exact state
+        (:func:`readings`: noise, encoder quantization, a delay of whole ticks); needs a
+        `rate`.  The result records the plant's true state.
     """
     law = law_of(system)
     act = law.actuation
@@ -364,6 +368,10 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
             (None if frows is None else np.asarray(frows) % len(lf[0]))
         # a follower's force row: its force error against the constant target (loop 2)
         solo = np.zeros(len(lf[0]), bool) if frows is None else np.isin(np.arange(len(lf[0])), frows)
+    if measurement is not None and rate is None:
+        raise ValueError("simulate.measurement: expected a sampled controller (a rate): the readings are "
+                         "taken once per tick")
+    read = readings(measurement, plant.state_names, _revolute(system, plant.nq)) if measurement else None
     q0 = np.array(q0, dtype=float)
     s = plant.initial_state(q0, np.zeros(len(q0)) if qd0 is None else np.array(qd0, dtype=float), x0)
     controller.reset()
@@ -382,18 +390,19 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
         nonlocal u_acting
         rows = refs(t)
         ref = np.array([np.asarray(r, dtype=float) for r in rows[:rmax + 1]]).T   # (ny, rmax + 1)
+        x = plant.state(s_) if read is None else read(plant.state(s_))  # one reading per tick
         if constrained:
             if u_acting is None:
                 # the first reading: the plant's force under the torque of a tick that reads
                 # f_nd(0) (the arms already holding the object), the law's state kept
                 st = controller.state
-                u_acting = controller.step_x(t, plant.state(s_), ref, ref[-1, :1])
+                u_acting = controller.step_x(t, x, ref, ref[-1, :1])
                 controller.state = st
-            u_acting = controller.step_x(t, plant.state(s_), ref, [plant.normal_force_state(s_, u_acting)])
+            u_acting = controller.step_x(t, x, ref, [plant.normal_force_state(s_, u_acting)])
             return u_acting
         if nmeas:
-            return controller.step_x(t, plant.state(s_), ref, plant.sensor(s_))
-        return controller.step_x(t, plant.state(s_), ref)
+            return controller.step_x(t, x, ref, plant.sensor(s_))
+        return controller.step_x(t, x, ref)
 
     keys = ("t", "q", "qd", "tau", "e", "ed", "status", "drift", "internal", "y", "yd", "x", "u")
     rows = {k: [] for k in keys}
@@ -463,6 +472,69 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
                      actuation=act, state_names=tuple(plant.state_names), force_rows=frows,
                      **({} if lf is None else {"rel_positions": follower_positions[None, :]}),
                      **{k: np.array(v) for k, v in extra.items()})
+
+
+def _revolute(system: System, nq: int) -> np.ndarray:
+    """(nq,) bool: the revolute joints, in the plant's order (every arm's joints in file order)."""
+    out = np.array([jt.kind == "revolute" for a in system.arms for jt in a.joints], dtype=bool)
+    if out.size != nq:
+        raise ValueError(f"simulate.measurement: {out.size} joints described, the plant has {nq}")
+    return out
+
+
+def readings(measurement: "Measurement", names: Sequence[str], revolute: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+    """What a drive reads of the state x, tick by tick (``simulate.measurement``).
+
+    Each call takes the tick's exact state x (the plant's order, `names`: ``q[j]``, ``qd[j]``,
+    ``i[j]``, ``theta[j]``, ``theta_d[j]``) and returns the reading the controller uses: x plus
+    white noise of the group's standard deviation (``measurement.noise``, from its own seeded
+    generator), then every revolute joint's position and its motor's rounded to the nearest
+    multiple of 2 pi / ``encoder`` (the quantizer is the reading's last stage), then delayed
+    by ``delay`` calls (the first calls, with fewer readings behind them, return the first).
+
+    Parameters
+    ----------
+    measurement : mac.describe.Measurement
+    names : sequence of str, (nx,)
+    revolute : (nq,) bool
+        Which joints are revolute (prismatic positions are not quantized).
+    """
+    import collections
+
+    group = [n.split("[")[0] for n in names]
+    joint = np.array([int(n[n.index("[") + 1:-1]) for n in names])
+    sd = np.array([float(measurement.noise.get(g, 0.0)) for g in group])
+    quantized = np.array([g in ("q", "theta") for g in group]) & revolute[joint]
+    step = 2 * np.pi / measurement.encoder if measurement.encoder else 0.0
+    rng = np.random.default_rng(measurement.seed)
+    past: collections.deque = collections.deque(maxlen=measurement.delay + 1)
+
+    def read(x: np.ndarray) -> np.ndarray:
+        y = np.array(x, dtype=float)
+        if sd.any():
+            y = y + sd * rng.standard_normal(y.size)
+        if step:
+            y[quantized] = np.round(y[quantized] / step) * step
+        past.append(y)
+        return past[0]
+
+    return read
+
+
+def reading_words(measurement: "Measurement | None") -> str:
+    """``, readings with noise q 1e-05 rad, qd 0.001 rad/s, encoders of 524288 counts/rev, 1 tick
+    late`` for the run's header ('' without ``simulate.measurement``)."""
+    if measurement is None:
+        return ""
+    units = {"q": "rad", "qd": "rad/s", "i": "A", "theta": "rad", "theta_d": "rad/s"}
+    parts = []
+    if measurement.noise:
+        parts.append("noise " + ", ".join(f"{n} {v:g} {units[n]}" for n, v in measurement.noise.items()))
+    if measurement.encoder:
+        parts.append(f"encoders of {measurement.encoder} counts/rev")
+    if measurement.delay:
+        parts.append(f"{measurement.delay} tick{'s' if measurement.delay > 1 else ''} late")
+    return ", readings with " + ", ".join(parts)
 
 
 def leader_rows(system: System) -> tuple[np.ndarray, np.ndarray] | None:

@@ -77,6 +77,8 @@ def run_scenario(controller, system: System, perturbation: float | None = None, 
     extra = {} if sim.torque_scale == 1.0 else {"torque_scale": sim.torque_scale}
     if params is not None:
         extra["params"] = params
+    if sim.measurement is not None and not fast:  # (the compiled loop hands it to this loop)
+        extra["measurement"] = sim.measurement
     r = run(controller, system, scenario_reference(system, q0, order), q0, qd0,
             duration=sim.duration, dt=sim.dt, rate=sim.rate, perturbation=p, x0=x0, **extra)
     r.window = sim.window
