@@ -8,10 +8,11 @@ import pytest
 
 import mac
 from mac.describe import DescribeError, mobility
-from mac.harness.simulate import ClosedChainPlant, run_scenario, simulate
+from mac.harness.simulate import ClosedChainPlant, run_scenario, scenario_reference, simulate
 
 from conftest import EXAMPLES, damped_solve, no_lq, with_options
 from refsolve import condition_estimate
+from ref_zoh import closed_chain_states, hold_bounds, internal_bounds
 from rk4_order import rk4_response
 
 TWO = EXAMPLES / "two_puma560.yaml"
@@ -104,15 +105,27 @@ def test_internal_wrench_in_the_plant_tracks_the_command(tmp_path, squeeze):
     wrench = {"left": [0, -squeeze, 0, 0, 0, 0.1 * squeeze], "right": [0, squeeze, 0, 0, 0, -0.1 * squeeze]}
     system = _with(mac.load_system(TWO), internal_wrench={k: np.array(v, float) for k, v in wrench.items()})
     ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
-    r = run_scenario(ctrl, system)
+    with closed_chain_states() as states:
+        r = run_scenario(ctrl, system)
     model = mac.build_model(system)
-    worst = 0.0
+    off = np.empty(len(r.t))
     for k in range(len(r.t)):
         R = Rotation.from_euler("ZYX", model.output(r.q[k])[3:]).as_matrix()
         expected = np.concatenate([np.r_[R @ np.array(w[:3]), R @ np.array(w[3:])] for w in wrench.values()])
-        worst = max(worst, np.abs(r.internal[k] - expected).max())
-    assert worst < 1e-6 * max(1.0, squeeze), worst
-    assert 1e3 * r.max_position_error() < 0.05
+        off[k] = np.abs(r.internal[k] - expected).max()
+    # tests/ref_zoh.py's internal_bounds: where the law computed the torque at the state, the
+    # chain's closure to its drift d turns the wrenches by up to d / lever, |lambda| d / lever
+    # (bound 1.8e-8 / 2.3e-8 N; measured 3.0e-9 both); the last record holds the last tick's
+    # torque, + 2 |S dtau| (bound 2.1e-8 / 4.1e-8; measured 1.6e-9 / 9.1e-9 = S dtau)
+    plant = ClosedChainPlant(system)
+    fresh, last = internal_bounds(system, plant, states, r.drift.max())
+    assert off[:-1].max() < fresh and off[-1] < last, (off[:-1].max(), fresh, off[-1], last)
+    # the hold's error through the designed loop, ||h||_1 max |beta dtau| (tests/ref_zoh.py):
+    # bound 3.0e-6 m, measured 2.2e-7 / 1.3e-7 m (14x / 23x: the sawtooth's mean is half its
+    # peak, and the peak torque rate, at the quintic's ends, does not last the LQ loop's slow
+    # pole, 1.4 /s, which the L1 bound assumes)
+    pos, _, _ = hold_bounds(system, plant, states)
+    assert r.max_position_error() < pos, (r.max_position_error(), pos)
 
 
 def test_free_internal_wrench_gives_the_minimum_weighted_energy_distribution(tmp_path, example_controller):
@@ -150,16 +163,38 @@ def test_free_internal_wrench_gives_the_minimum_weighted_energy_distribution(tmp
 
 def test_three_arms_track_a_quintic(tmp_path):
     """Three UR5 and a plate, exact plant, LQ on, 1 kHz zero-order hold along the quintic.
-    The errors are those of the sampled loop (deterministic), bounded at 1.5-2x the measured
-    values; the drift is round-off, bounded as in the exactness test."""
+    The errors are those of the sampled loop, bounded by the hold's disturbance through the
+    designed error dynamics (tests/ref_zoh.py); the internal wrench (command 0) by the
+    chain's closure and the last record's held torque; the drift as in the exactness test."""
     system = mac.load_system(EXAMPLES / "three_ur5.yaml")
     ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
-    r = run_scenario(ctrl, system)
-    assert 1e3 * r.max_position_error() < 0.0035, r.max_position_error()  # mm; measured 0.0023 mm
-    assert np.abs(r.e[-1]).max() < 3e-6, np.abs(r.e[-1]).max()           # measured 2.1e-6 (m, rad)
-    assert r.drift.max() < 1e-9, r.drift.max()                            # measured 1.5e-10 m
-    # internal wrench command 0 (none given); measured 1.2e-7 N, N m
-    assert np.abs(r.internal).max() < 2e-7, np.abs(r.internal).max()
+    with closed_chain_states() as states:
+        r = run_scenario(ctrl, system)
+    plant = ClosedChainPlant(system)
+    # sup |e| <= ||h||_1 max |beta dtau| (||h||_1 = 1 / (k1 + K1) = 7.1e-3 s^2, the LQ loop's
+    # real poles): bounds 1.6e-5 m, 3.2e-5 rad; measured 2.3e-6 m, 8.3e-6 rad (7x, 3.9x: the
+    # sawtooth's mean is half its peak, and the peak torque rate does not last the slow pole's
+    # 0.7 s); the final error under the same bound (measured 2.1e-6, the slow pole's tail)
+    pos, ang, rows = hold_bounds(system, plant, states)
+    assert r.max_position_error() < pos, (r.max_position_error(), pos)
+    assert r.max_orientation_error() < ang, (r.max_orientation_error(), ang)
+    assert np.all(np.abs(r.e[-1]) < rows), (np.abs(r.e[-1]), rows)
+    # the drift is the integrator's: RK4 moves the object's free flyer by its stages' twists,
+    # each taken at its own pose, which is second order on SE(3) (the arms' joints, a vector
+    # space, fourth): at dt / 2 it falls 4x (measured 4.01; 1.5e-10 m at 1 ms) while the hold's
+    # error falls 2x (first order; measured 1.98)
+    sim = system.simulation
+    q0 = mac.closure(system, sim.object_pose, sim.q0)
+    half = simulate(ctrl, system, scenario_reference(system, q0), q0, duration=sim.duration, dt=sim.dt / 2,
+                    rate=2 * sim.rate)
+    assert 3.5 < r.drift.max() / half.drift.max() < 4.5, (r.drift.max(), half.drift.max())
+    assert 1.8 < r.max_position_error() / half.max_position_error() < 2.2
+    # internal wrench command 0 (none given): |lambda| d / lever where the torque is the law's
+    # at the state (bound 5e-9, measured 3.9e-9 N), + 2 |S dtau| at the last record, whose
+    # torque is the last tick's (bound 2.4e-7, measured 1.16e-7 N = S dtau)
+    fresh, last = internal_bounds(system, plant, states, r.drift.max())
+    off = np.abs(r.internal).max(axis=1)
+    assert off[:-1].max() < fresh and off[-1] < last, (off[:-1].max(), fresh, off[-1], last)
 
 
 @pytest.mark.slow
