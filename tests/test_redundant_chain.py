@@ -8,9 +8,10 @@ import pytest
 
 import mac
 from mac.describe import DescribeError, mobility
-from mac.harness.simulate import ClosedChainPlant, run_scenario, simulate
+from mac.harness.simulate import ClosedChainPlant, run_scenario, scenario_reference, simulate
 
 from conftest import EXAMPLES, no_lq, with_options
+from ref_zoh import closed_chain_states, hold_bounds, internal_bounds
 from rk4_order import rk4_response
 
 PANDAS = EXAMPLES / "two_panda.yaml"
@@ -177,26 +178,43 @@ def test_two_pandas_object_error_follows_the_designed_linear_response(tmp_path):
 @pytest.mark.parametrize("squeeze", [0.0, 20.0])
 def test_two_pandas_track_a_quintic_with_the_commanded_internal_wrench(tmp_path, squeeze):
     """The quintic pose move of simulate: (LQ on, 1 kHz zero-order hold, exact plant): the
-    errors of the sampled loop, bounded at about 1.5x the measured values; the internal part
-    of Pinocchio's constraint forces equals controller.internal_wrench; the self-motion stays
-    below 1 % of the joint rates and dies out."""
+    errors of the sampled loop, bounded by the hold's disturbance through the designed loop
+    (tests/ref_zoh.py); the internal part of Pinocchio's constraint forces equals
+    controller.internal_wrench; the self-motion stays below 1 % of the joint rates and dies out."""
     from scipy.spatial.transform import Rotation
 
     wrench = {"left": [0, -squeeze, 0, 0, 0, 0], "right": [0, squeeze, 0, 0, 0, 0]}
     system = _with(mac.load_system(PANDAS), internal_wrench={k: np.array(v, float) for k, v in wrench.items()})
     ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
-    r = run_scenario(ctrl, system)
+    with closed_chain_states() as states:
+        r = run_scenario(ctrl, system)
     model = mac.build_model(system)
-    assert 1e3 * r.max_position_error() < 0.0095, r.max_position_error()  # mm; measured 0.0043, squeezed 0.0063
-    assert r.max_orientation_error() < 5e-5, r.max_orientation_error()    # rad; measured 3.4e-5
-    assert np.abs(r.e[-1]).max() < 1.6e-5, np.abs(r.e[-1]).max()          # measured 1.07e-5
-    assert r.drift.max() < 1e-9, r.drift.max()                            # measured 1.3e-10 m
-    worst = 0.0
+    plant = ClosedChainPlant(system)
+    # the hold's error through the designed loop (tests/ref_zoh.py), ||h||_1 max |beta dtau|:
+    # bounds 1.6e-5 / 2.4e-5 m and 1.2e-4 / 1.7e-4 rad (squeezed); measured 4.3e-6 / 6.3e-6 m
+    # and 3.4e-5 / 4.6e-5 rad (3.6x to 3.8x: the sawtooth's mean is half its peak); the final
+    # error under the same bound per row (measured at most 0.12 of it)
+    pos, ang, rows = hold_bounds(system, plant, states)
+    assert r.max_position_error() < pos, (r.max_position_error(), pos)
+    assert r.max_orientation_error() < ang, (r.max_orientation_error(), ang)
+    assert np.all(np.abs(r.e[-1]) < rows), (np.abs(r.e[-1]), rows)
+    # the drift is the integrator's, second order (the object's free flyer on SE(3), as in
+    # tests/test_closed_chain.py's three-UR5 test): 4x less at dt / 2 (measured 1.3e-10 m at 1 ms)
+    sim = system.simulation
+    q0 = mac.closure(system, sim.object_pose, sim.q0)
+    half = simulate(ctrl, system, scenario_reference(system, q0), q0, duration=sim.duration, dt=sim.dt / 2,
+                    rate=2 * sim.rate)
+    assert 3.5 < r.drift.max() / half.drift.max() < 4.5, (r.drift.max(), half.drift.max())
+    off = np.empty(len(r.t))
     for k in range(len(r.t)):
         R = Rotation.from_euler("ZYX", model.output(r.q[k])[3:]).as_matrix()
         expected = np.concatenate([np.r_[R @ np.array(w[:3]), R @ np.array(w[3:])] for w in wrench.values()])
-        worst = max(worst, np.abs(r.internal[k] - expected).max())
-    assert worst < 2e-7 * max(1.0, squeeze), worst                        # measured 1.0e-7 N at 0, 8.9e-8 at 20
+        off[k] = np.abs(r.internal[k] - expected).max()
+    # tests/ref_zoh.py's internal_bounds: |lambda| d / lever where the law computed the torque at
+    # the state (bounds 8.4e-9 / 1.7e-8 N, measured 2.2e-9 / 2.3e-9), + 2 |S dtau| at the last
+    # record, whose torque is the last tick's (bounds 2.1e-7 / 2.0e-7, measured 1.0e-7 / 8.9e-8)
+    fresh, last = internal_bounds(system, plant, states, r.drift.max())
+    assert off[:-1].max() < fresh and off[-1] < last, (off[:-1].max(), fresh, off[-1], last)
     sm = np.array([self_motion(system, model, q, qd) for q, qd in zip(r.q, r.qd)])
     assert sm.max() < 0.01 * np.abs(r.qd).max(), sm.max()                 # measured 3.7e-3 of 0.82 rad/s
     assert sm[-1].max() < 1e-5, sm[-1]                                    # measured 5.4e-7 rad/s
