@@ -34,6 +34,33 @@ def self_motion(system, model, q, qd):
     return out
 
 
+def _self_motion_bounds(system, model, r, sm, t_a):
+    """Bounds on the self-motion sm = |N_i theta_i'| (per arm): the law sets N theta'' =
+    -k_n N theta' (k_n = null_damping), so d/dt (N theta') = -k_n N theta' + N' theta' with N =
+    I - J^+ J moving with the arm: sm' <= -k_n sm + |N' theta'|, a first-order lag of L1 norm
+    1 / k_n driven by the excitation |N' theta'| (N' by differences of numpy's pseudo-inverse
+    between records).  Returns (max over the run of the excitation / k_n, the bound at the
+    end: sm(t_a) exp(-k_n (T - t_a)) + the excitation after t_a / k_n; the held loop decays by
+    1 - k_n dt <= exp(-k_n dt) per tick)."""
+    kn = system.controller.options.null_damping
+    dt = r.t[1] - r.t[0]
+
+    def nulls(q):
+        out = []
+        for a in system.arms:
+            J, _ = model.jacobian(q, np.zeros_like(q), a.name)
+            out.append(np.eye(a.nq) - np.linalg.pinv(J) @ J)
+        return out
+    exc, prev = np.empty(len(r.t) - 1), nulls(r.q[0])
+    for k in range(len(r.t) - 1):
+        nxt = nulls(r.q[k + 1])
+        exc[k] = max(np.linalg.norm((n1 - n0) / dt @ (0.5 * (r.qd[k] + r.qd[k + 1])[model.arm_slice(a.name)]))
+                     for a, n0, n1 in zip(system.arms, prev, nxt))
+        prev = nxt
+    a = int(np.searchsorted(r.t, t_a))
+    return exc.max() / kn, sm[a].max() * np.exp(-kn * (r.t[-1] - r.t[a])) + exc[a:].max() / kn
+
+
 def _rk4_designed(system, delta, t):
     """-delta (1 + wn t) exp(-wn t) as RK4 at 1 ms integrates it: the law linearizes exactly
     at every stage, so its distance from the exact response (9.7e-11 of delta at wn = 10) is
@@ -215,9 +242,13 @@ def test_two_pandas_track_a_quintic_with_the_commanded_internal_wrench(tmp_path,
     # record, whose torque is the last tick's (bounds 2.1e-7 / 2.0e-7, measured 1.0e-7 / 8.9e-8)
     fresh, last = internal_bounds(system, plant, states, r.drift.max())
     assert off[:-1].max() < fresh and off[-1] < last, (off[:-1].max(), fresh, off[-1], last)
+    # the self-motion, a first-order lag (1 / k_n) of |N' theta'| (_self_motion_bounds): peak
+    # bound 8.0e-3 rad/s, measured 3.7e-3 / 6.4e-3 squeezed (the excitation peaks mid-move
+    # only); at 2 s its decay from the move's end: bounds 5.9e-7 / 3.1e-6, measured 5.4e-7 /
+    # 2.9e-6 rad/s (the held loop's 1 - k_n dt per tick against exp(-k_n dt))
     sm = np.array([self_motion(system, model, q, qd) for q, qd in zip(r.q, r.qd)])
-    assert sm.max() < 0.01 * np.abs(r.qd).max(), sm.max()                 # measured 3.7e-3 of 0.82 rad/s
-    assert sm[-1].max() < 1e-5, sm[-1]                                    # measured 5.4e-7 rad/s
+    peak, end = _self_motion_bounds(system, model, r, sm, sim.move_time[1])
+    assert sm.max() < peak and sm[-1].max() < end, (sm.max(), peak, sm[-1].max(), end)
 
 
 def test_baxter_two_arms_exact_and_along_the_quintic(tmp_path):
