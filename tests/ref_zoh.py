@@ -141,11 +141,17 @@ def internal_bounds(system, plant, states, drift_max: float):
 
     fresh: the plant's chain is closed only to its drift d (m): its tips sit up to d off their
     grasps, so the contact wrenches are resolved in frames turned by up to d / lever against
-    the controller's closure, |lambda| d / lever (the Baumgarte correction Kp d + Kd d' is a
-    part of this share).  last: that plus the held torque's internal share, S (tau_K - tau_law)
+    the controller's closure (a hinge, held at two points HINGE_POINT apart: 2 d /
+    HINGE_POINT), |lambda| d / lever (the Baumgarte correction Kp d + Kd d' is a part of this
+    share).  last: that plus the held torque's internal share, S (tau_K - tau_law)
     with tau_law - tau_K about one tick's change tau_K - tau_{K-1}: 2 |S dtau| (the factor 2
     for the torque's rate changing over the tick)."""
-    fresh = contact_wrench_max(plant, states) * drift_max / lever(system)
+    from mac.harness.plants.closed_chain import HINGE_POINT
+
+    turn = 1.0 / lever(system)
+    if any(u is not None for u in (getattr(system.object, "hinges", None) or {}).values()):
+        turn = max(turn, 2.0 / HINGE_POINT)   # a hinge: two points HINGE_POINT apart, each off by d
+    fresh = contact_wrench_max(plant, states) * drift_max * turn
     c, v, tau = states[-1]
     S = internal_per_torque(plant, c, v, tau)
     return fresh, fresh + 2 * np.abs(S @ (states[-2][2] - states[-3][2])).max()

@@ -8,6 +8,7 @@ import pytest
 
 import mac
 from mac.describe import DescribeError, mobility
+from mac.harness.plants.closed_chain import HINGE_POINT
 from mac.harness.simulate import ClosedChainPlant, run_scenario, scenario_reference, simulate
 
 from conftest import EXAMPLES, no_lq, with_options
@@ -345,10 +346,10 @@ def test_hinge_law_against_pinocchio_5d_constraints():
 
 @pytest.mark.slow
 def test_hinge_chain_is_exact_and_tracks_the_quintic(tmp_path):
-    """001's chain: the exactness test (LQ off; wn = 20, error 2.3e-9 relative) and the
-    quintic move (LQ on, 1 kHz) on the plant with 5-D hinge constraints: the hinges' torques
-    exactly 0, the chain closed, the internal wrench at its command (0), the self-motion
-    bounded."""
+    """001's chain: the exactness test (LQ off; wn = 20: e = e0 (1 + wn t) exp(-wn t) as RK4
+    integrates it) and the quintic move (LQ on, 1 kHz) on the plant with 5-D hinge
+    constraints: the hinges' torques exactly 0, the chain closed, the internal wrench at its
+    command (0), the self-motion bounded."""
     base = mac.load_system(HINGE)
     system = _no_lq(base)
     ctrl = mac.compile(system, tmp_path / "nolq", log=lambda m: None)
@@ -357,27 +358,50 @@ def test_hinge_chain_is_exact_and_tracks_the_quintic(tmp_path):
     delta = np.array([0.02, -0.015, 0.01, 0.03, -0.02, 0.025])
     yd, z = sim.object_pose + delta, np.zeros(6)
     r = simulate(ctrl, system, lambda t: (yd, z, z), q0, duration=1.0, dt=1e-3, rate=None)
-    wn = system.controller.omega_n
-    expected = -delta[None, :] * ((1 + wn * r.t) * np.exp(-wn * r.t))[:, None]
-    # not derived: against the RK4-integrated response (RK4's own error 1.6e-9 of delta at
-    # wn = 20) the run is off by 5.3e-12 .. 7.3e-11 (pitch), 2.5 drift (3e-11 m), more than the
-    # rigid chains' round-off + 2 drift; both fall with dt, 4x to 26x per halving (max 1.3e-11
-    # and 7.6e-12 m at 0.5 ms, 3.2e-12 and 1.9e-12 at 0.25 ms): the hinged closure's
-    # discretization, not round-off nor the proximal solver; bound kept at 1e-7 of delta
-    # (measured 2.3e-9 from the exact response)
-    assert np.abs(r.e - expected).max() / np.abs(expected).max() < 1e-7
-    assert r.drift.max() < 1e-9 and set(r.status.tolist()) == {0}
+    # against the response as RK4 integrates it (RK4's own error 1.6e-9 of delta at wn = 20):
+    # round-off, N eps pi, and the closure's residual.  A hinge is held at two points
+    # HINGE_POINT = 0.1 m apart on its axis, each off by at most the drift d, so the object can
+    # turn off the hinge's axis by 2 d / 0.1 against the arms (and the controller reads the
+    # object through arm 0's hinge): angles 20 d, positions d + 0.15 m (the grasps' lever) x 20 d
+    # = 4 d; measured 0.18 d .. 0.65 d (positions) and 1.5 d .. 2.5 d (angles), d = 3e-11 m
+    # (the previous bound, 1e-7 of delta from the exact response, was not derived)
+    off = np.abs(r.e - _rk4_designed(system, delta, r.t)).max(axis=0)
+    d = r.drift.max()
+    bound = 1000 * np.finfo(float).eps * np.pi + np.where(r.angles, 2 * d / HINGE_POINT, 4 * d)
+    assert np.all(off < bound), (off, d)
+    assert d < 1e-9 and set(r.status.tolist()) == {0}
     assert np.all(r.tau[:, [6, 13]] == 0)
     ctrl = mac.compile(base, tmp_path / "lq", log=lambda m: None)
-    r = run_scenario(ctrl, base)
+    with closed_chain_states() as states:
+        r = run_scenario(ctrl, base)
     model = mac.build_model(base)
+    plant = ClosedChainPlant(base)
     assert set(r.status.tolist()) == {0}
-    assert 1e3 * r.max_position_error() < 0.00035, r.max_position_error()  # mm; measured 0.00022
-    assert r.drift.max() < 1e-9, r.drift.max()                             # measured 1.3e-10 m
-    assert np.abs(r.internal).max() < 1e-8, np.abs(r.internal).max()       # measured 2.1e-9 N
+    # the hold through the designed loop (tests/ref_zoh.py): bounds 3.0e-6 m, 7.8e-6 rad;
+    # measured 2.2e-7 m (14x: the peak torque rate, at the quintic's ends, does not last the LQ
+    # loop's slow pole), 1.7e-6 rad (4.7x); the final error at most 0.11 of the same bound
+    pos, ang, rows = hold_bounds(base, plant, states)
+    assert r.max_position_error() < pos, (r.max_position_error(), pos)
+    assert r.max_orientation_error() < ang, (r.max_orientation_error(), ang)
+    assert np.all(np.abs(r.e[-1]) < rows), (np.abs(r.e[-1]), rows)
+    # the drift, the integrator's second-order share (the object's free flyer on SE(3), as in
+    # tests/test_closed_chain.py's three-UR5 test): 4x less at dt / 2 (measured 4.00; 1.3e-10 m)
+    half = simulate(ctrl, base, scenario_reference(base, q0), q0, duration=base.simulation.duration,
+                    dt=base.simulation.dt / 2, rate=2 * base.simulation.rate)
+    assert 3.5 < r.drift.max() / half.drift.max() < 4.5, (r.drift.max(), half.drift.max())
+    # the internal wrench (command 0), tests/ref_zoh.py's internal_bounds with the hinges' turn
+    # 2 d / HINGE_POINT: bounds 5.4e-8 N where the law computed the torque (measured 2.1e-9: the
+    # turn is off the hinges' axes, which carry no moment) and 5.7e-8 at the last record, whose
+    # torque is the last tick's (measured 1.4e-9)
+    fresh, last = internal_bounds(base, plant, states, r.drift.max())
+    off = np.abs(r.internal).max(axis=1)
+    assert off[:-1].max() < fresh and off[-1] < last, (off[:-1].max(), fresh, off[-1], last)
+    # the self-motion, a first-order lag 1 / k_n of |N' theta'| (_self_motion_bounds): bound
+    # 1.42e-2 rad/s, measured 1.34e-2 (the excitation lasts the move, 15 lags: the L1 bound is
+    # nearly reached); at 2 s its decay from the move's end: bound 1.95e-6, measured 1.90e-6
     sm = np.array([self_motion(base, model, q, qd) for q, qd in zip(r.q, r.qd)])
-    assert sm.max() < 0.05 * np.abs(r.qd).max(), sm.max()                  # measured 0.013 of 0.59 rad/s
-    assert sm[-1].max() < 1e-5, sm[-1]                                     # measured 1.9e-6 rad/s
+    peak, end = _self_motion_bounds(base, model, r, sm, base.simulation.move_time[1])
+    assert sm.max() < peak and sm[-1].max() < end, (sm.max(), peak, sm[-1].max(), end)
 
 
 @pytest.mark.parametrize("example, digest", [
