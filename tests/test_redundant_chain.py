@@ -198,9 +198,11 @@ def test_two_pandas_object_error_follows_the_designed_linear_response(tmp_path):
     assert set(r.status.tolist()) == {0}
     model = mac.build_model(system)
     sm = np.array([self_motion(system, model, q, qd) for q, qd in zip(r.q, r.qd)])
-    qd_max = np.abs(r.qd).max()
-    assert sm.max() < 0.02 * qd_max, (sm.max(), qd_max)   # measured 3.3e-3 rad/s
-    assert sm[-1].max() < 3e-3 * sm.max(), sm[-1]         # measured 1.0e-3 of the peak at 1 s
+    # a first-order lag 1 / k_n of |N' theta'| (_self_motion_bounds): bound 5.0e-3 rad/s,
+    # measured 3.3e-3; at 1 s, from 0.5 s: bound 4.7e-5 (the excitation after 0.5 s taken at its
+    # largest, while it decays with the motion), measured 3.4e-6 rad/s
+    peak, end = _self_motion_bounds(system, model, r, sm, 0.5)
+    assert sm.max() < peak and sm[-1].max() < end, (sm.max(), peak, sm[-1].max(), end)
 
 
 @pytest.mark.parametrize("squeeze", [0.0, 20.0])
@@ -270,13 +272,22 @@ def test_baxter_two_arms_exact_and_along_the_quintic(tmp_path):
     assert np.all(off < 1000 * np.finfo(float).eps * np.pi + 2 * r.drift.max()), (off, r.drift.max())
     assert r.drift.max() < 1e-9 and set(r.status.tolist()) == {0}         # measured 5e-12 m
     model = mac.build_model(system)
-    r = run_scenario(ctrl, system)
+    with closed_chain_states() as states:
+        r = run_scenario(ctrl, system)
     assert set(r.status.tolist()) == {0}
     assert r.drift.max() < 1e-9, r.drift.max()
-    assert np.abs(r.internal).max() < 1e-6, np.abs(r.internal).max()
+    # the internal wrench (command 0), tests/ref_zoh.py's internal_bounds: bound 8.4e-9 N where
+    # the law computed the torque (measured 1.3e-9), 8.2e-8 at the last record, whose torque is
+    # the last tick's (measured 3.7e-8)
+    fresh, last = internal_bounds(system, ClosedChainPlant(system), states, r.drift.max())
+    off = np.abs(r.internal).max(axis=1)
+    assert off[:-1].max() < fresh and off[-1] < last, (off[:-1].max(), fresh, off[-1], last)
     sm = np.array([self_motion(system, model, q, qd) for q, qd in zip(r.q, r.qd)])
-    assert sm.max() < 0.02 * np.abs(r.qd).max(), sm.max()
-    assert sm[-1].max() < 1e-4, sm[-1]
+    # the self-motion, a first-order lag 1 / k_n of |N' theta'| (_self_motion_bounds): bound
+    # 6.0e-3 rad/s, measured 5.7e-3 (the excitation lasts the move); at 2 s, its decay from the
+    # move's end: bound 1.9e-6, measured 1.85e-6 rad/s
+    peak, end = _self_motion_bounds(system, model, r, sm, sim.move_time[1])
+    assert sm.max() < peak and sm[-1].max() < end, (sm.max(), peak, sm[-1].max(), end)
 
 
 # ----------------------------------------------------------------------------- hinge grasps
