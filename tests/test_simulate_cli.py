@@ -13,11 +13,12 @@ import pytest
 import mac
 from mac.cli import _outdir, main
 from mac.harness.paper import is_paper_system
-from mac.harness.simulate import (DEFAULT_CONDITIONING, choose_default, conditioning,
+from mac.harness.simulate import (DEFAULT_CONDITIONING, ClosedChainPlant, choose_default, conditioning,
                                   default_simulation, plot, run_scenario, status_summary)
 from mac.harness.plots import panels
 
 from conftest import EXAMPLES
+from ref_zoh import closed_chain_states, internal_bounds
 
 URDF = "package://example-robot-data/robots"
 ARM = """name: {name}
@@ -190,16 +191,26 @@ def test_plot_panels_names_and_status_spans(tmp_path):
 def test_closed_chain_report_per_arm(tmp_path, capsys):
     text = (EXAMPLES / "two_puma560.yaml").read_text().replace("duration: 2.0", "duration: 0.2") \
         .replace("move_time: [0.0, 1.5]", "move_time: [0.0, 0.2]")
-    rc = main(["simulate", str(_file(tmp_path, text)), "-o", str(tmp_path / "out"), "--plot",
-               str(tmp_path / "cc.png")])
+    path = _file(tmp_path, text)
+    rc = main(["simulate", str(path), "-o", str(tmp_path / "out"), "--plot", str(tmp_path / "cc.png")])
     out = capsys.readouterr().out
     assert rc == 0, out
     assert "closed chain: max constraint drift " in out and " m; internal wrench at the end" in out
+    # the internal wrench at the end is the last record's, whose torque is the last tick's,
+    # held (tests/ref_zoh.py's internal_bounds, from the same run on the Python loop: the
+    # closure's |lambda| d / lever + 2 |S dtau|, the move ending with the run, where the
+    # quintic's jerk peaks): bound 2.9e-5 N (the closure's 9.5e-6 at the fast move's drift,
+    # 2.9e-8 m, + 2 |S dtau| = 2 x 9.9e-6), measured 4.93e-6 N, the Python loop's 4.93e-6 too;
+    # printed to 3 digits (half a unit of the third: 0.5 %)
+    system = mac.load_system(path)
+    with closed_chain_states() as states:
+        r = run_scenario(mac.load(tmp_path / "out"), system)
+    _, last = internal_bounds(system, ClosedChainPlant(system), states, r.drift.max())
     for arm in ("left: ", "right:"):
         line = next(l for l in out.splitlines() if l.strip().startswith(arm))
         assert " N, m = [" in line and " N m" in line and "commanded, object frame" in line
         f = np.array(line.split("f = [")[1].split("]")[0].split(", "), float)
-        assert np.abs(f).max() < 1e-4  # N; commanded 0, measured 4.9e-6 (a 0.2 s move)
+        assert np.abs(f).max() < 1.005 * last, (f, last)  # N; commanded 0
     assert ("(10 panels: object position y, y_d (m), object position error (mm), object position rate error "
             "(mm/s), object angles y, y_d (rad), ") in out
     assert "internal force (N), internal moment (N m), left joint torque (N m), right joint torque (N m))" in out
