@@ -209,24 +209,58 @@ def test_finite_horizon_coordinator_follows_its_riccati_response(finite):
 
 @pytest.mark.slow
 def test_the_coordinator_cuts_the_relative_error_under_parameter_errors(tmp_path):
-    """Leader's links 10 % lighter, follower's 10 % heavier, 1 kHz along the example's move from
-    the follower on its target (both arms in the same joint configuration, the offset their
-    bases' distance): the optimal coordinator cuts the largest relative position and velocity
-    errors (001, Table 2's 'with' against 'without')."""
+    """Leader's links 10 % lighter, follower's 10 % heavier, 1 kHz along the example's move (the
+    follower's joints 0.01-0.02 rad off the leader's: e_rel starts 9.8 mm off): the relative
+    error with the optimal coordinator is the one without passed through the coordinated
+    channel, and it cuts the largest relative position and velocity errors (001, Table 2's
+    'with' against 'without')."""
     system = mac.load_system(EXAMPLE)
     off = dataclasses.replace(system, controller=dataclasses.replace(
         system.controller, options=dataclasses.replace(system.controller.options, coordinator=None)))
     params = scaled_params(system, {"left": -0.1, "right": 0.1})
-    out = {}
+    out, runs = {}, {}
     from mac.harness.simulate import scenario_reference
     for label, s in (("with", system), ("without", off)):
         ctrl = mac.compile(s, tmp_path / label, log=lambda m: None)
         q0 = np.array(s.simulation.q0)
         r = simulate(ctrl, s, scenario_reference(s, q0), q0, duration=2.5, params=params)
         out[label] = (r.max_relative_error(), r.max_relative_velocity_error())
-    # measured: see docs/laws/leader_follower.md (Numbers)
-    assert out["with"][0] < 0.6 * out["without"][0], out
-    assert out["with"][1] < out["without"][1], out
+        runs[label] = r
+    # e_rel'' + k2 e_rel' + k1 e_rel = d_b - d_a without the coordinator, with + K_co [e, e']:
+    # the disturbance (the parameter errors' share of each arm's acceleration) is that of the
+    # same motion in both runs (the arms' paths differ by the mm of e_rel), so the coordinated
+    # error is its free response from the start's e_rel(0) plus G = (s^2 + k2 s + k1) / (s^2 +
+    # (k2 + K2) s + (k1 + K1)) applied to the uncoordinated run's forced part (its error less its
+    # own free response): computed here (scipy.signal.lsim)
+    from scipy.linalg import expm
+    from scipy.signal import lsim
+
+    c = system.controller
+    co = design_channel(2, c.zeta, c.omega_n, c.options.coordinator)
+    k1, k2 = co.k
+    K1, K2 = co.lq_gain[0]
+    A_wo, A_w = np.array([[0, 1], [-k1, -k2]]), np.array([[0, 1], [-k1 - K1, -k2 - K2]])
+    wo, w = runs["without"], runs["with"]
+    pos = wo.rel_positions[0]
+    G = ([1.0, k2, k1], [1.0, k2 + K2, k1 + K1])
+    pred, pred_v = [], []
+    for j in pos:
+        x0 = np.array([wo.rel[0, j], wo.rel_rate[0, j]])
+        free_wo = np.array([expm(A_wo * t) @ x0 for t in wo.t])
+        free_w = np.array([expm(A_w * t) @ x0 for t in wo.t])
+        pred.append(free_w[:, 0] + lsim(G, wo.rel[:, j] - free_wo[:, 0], wo.t)[1])
+        pred_v.append(free_w[:, 1] + lsim(G, wo.rel_rate[:, j] - free_wo[:, 1], wo.t)[1])
+    pred, pred_v = np.array(pred).T, np.array(pred_v).T
+    # the coordinated run is that prediction but for the disturbance's change with the motion
+    # (the follower's path off by the cm of e_rel over the arm's 0.8 m reach: 2 % of the
+    # forced response) and the 1 kHz hold against the design's fast pole: within 2 % of the
+    # uncoordinated error; measured 3.1e-5 m (0.15 %) and 5.3e-4 m/s (0.7 %)
+    assert np.abs(pred - w.rel[:, pos]).max() < 0.02 * np.abs(wo.rel[:, pos]).max()
+    assert np.abs(pred_v - w.rel_rate[:, pos]).max() < 0.02 * np.abs(wo.rel_rate[:, pos]).max()
+    # ... which cuts the largest relative errors (001, Table 2's 'with' against 'without'):
+    # measured 9.8 against 21.6 mm (the start's 9.8 mm, which the coordinator's slow pole,
+    # -1.05 /s, keeps longest) and 11.2 against 79.7 mm/s
+    assert out["with"][0] < out["without"][0] and out["with"][1] < out["without"][1], out
 
 
 # ----------------------------------------------------------------------------- loop 2
