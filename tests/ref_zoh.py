@@ -155,3 +155,28 @@ def internal_bounds(system, plant, states, drift_max: float):
     c, v, tau = states[-1]
     S = internal_per_torque(plant, c, v, tau)
     return fresh, fresh + 2 * np.abs(S @ (states[-2][2] - states[-3][2])).max()
+
+
+def output_gain(plant, q, qd, tau):
+    """beta (ny, nq) = d y'' / d tau of a free (or contact) arm plant: y' = J_y(q) qd is linear
+    in the rates (the pose's and a force row's n k d alike, through the plant's measure), so
+    J_y's columns are y' at unit rates, and qdd is affine in tau (a contact's force depends on
+    the state only): beta = J_y d qdd / d tau, both from the plant (Pinocchio)."""
+    n = len(q)
+    Jy = np.column_stack([plant.measure(q, e)[1] for e in np.eye(n)])
+    a0 = plant.acceleration(q, qd, tau)
+    return Jy @ np.column_stack([plant.acceleration(q, qd, tau + e) - a0 for e in np.eye(n)])
+
+
+def hold_bounds_arms(system, plant, r, every: int = 5) -> np.ndarray:
+    """Per output row, ||h||_1 max_k |beta_k dtau_k| for a run r of free or contact arms
+    (its records x = [q, qd] and tau; beta held over `every` records)."""
+    n = r.q.shape[1]
+    dtau = np.diff(r.tau, axis=0)
+    d = np.empty((len(dtau), len(r.e[0]) if r.e.ndim == 2 else 1))
+    beta = None
+    for k in range(len(dtau)):
+        if k % every == 0:
+            beta = output_gain(plant, r.x[k][:n], r.x[k][n:2 * n], r.tau[k])
+        d[k] = beta @ dtau[k]
+    return l1_norm(error_system(system)) * np.abs(d).max(axis=0), d

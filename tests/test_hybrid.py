@@ -18,6 +18,7 @@ from mac.harness.plants import ContactPlant, make_plant
 from mac.harness.simulate import simulate
 
 from conftest import EXAMPLES
+from ref_zoh import hold_bounds_arms
 from rk4_order import rk4_response
 
 UR5_DOWN = np.array([0, -1.57, 1.57, -1.57, -1.57, 0])          # tool0 pointing down
@@ -417,18 +418,33 @@ def test_worker_and_coworker_follow_the_designed_response(built):
 
 def test_worker_and_coworker_carry_the_box(built):
     """The example's run at 1 kHz with its LQ loop: the box moves 5 cm along x and 5 cm up in
-    1.5 s while the right arm keeps 15 N on it; the left arm's pose error stays below 5 um and
-    the push below 0.1 N off (measured 1.6 um and 0.047 N)."""
+    1.5 s while the right arm keeps 15 N on it; the pose and force errors are the hold's,
+    bounded through the designed loop (tests/ref_zoh.py)."""
     doc = yaml.safe_load((EXAMPLES / "two_ur5_coworker.yaml").read_text())
     s, ctrl = built("two_ur5_coworker", doc)
     from mac.harness.simulate import run_scenario
     r = run_scenario(ctrl, s)
     assert set(r.status.tolist()) == {0}
-    assert r.max_position_error() < 5e-6 and r.max_force_error() < 0.1
-    assert r.max_orientation_error() < 1e-4
-    assert r.wrench[:, 1].max() < -14.5                     # the push held all along
+    # per row ||h||_1 max |beta dtau| (beta = J_y d qdd / d tau from the contact plant; ||h||_1
+    # = 1 / (k1 + K1) = 7.1e-3 s^2) and round-off's N eps pi for the rows the move leaves at 0:
+    # bounds 6.6e-6 m per position row, 0.175 N on the push; measured 1.55e-6 m (Euclidean,
+    # against 1.05e-5), 2.9e-6 rad (against 1.03e-5), 0.047 N (3.7x: the sawtooth's mean is half
+    # its peak, and the peak torque rate is brief against the LQ loop's slow pole)
+    rows, _ = hold_bounds_arms(s, make_plant(s), r, every=10)
+    rows = rows + 1000 * np.finfo(float).eps * np.pi
+    pos = max(np.linalg.norm(rows[p]) for p in r.position_rows)
+    ang = max(np.linalg.norm(rows[a]) for a in r.angle_rows())
+    assert r.max_position_error() < pos and r.max_orientation_error() < ang, (r.max_position_error(), pos, ang)
+    assert np.all(np.abs(r.e) < rows), (np.abs(r.e).max(axis=0), rows)
+    assert r.max_force_error() < rows[7], (r.max_force_error(), rows[7])
+    # the push held all along: the sensor reads k d + b d' = 15 N + the force error + b d'
+    # (d' = the force row's rate / k): measured 15 +- 0.05 N
+    ct = s.contact("right")
+    push = 15 - rows[7] - ct.damping * np.abs(r.ed[:, 7]).max() / ct.stiffness
+    assert r.wrench[:, 1].max() < -push, (r.wrench[:, 1].max(), push)
+    # the box's 5 cm: the left tip's move, off by its errors at the start and at the end
     box = r.y[-1, :3] - r.y[0, :3]
-    assert np.allclose(box, [0.05, 0, 0.05], atol=1e-5)
+    assert np.all(np.abs(box - [0.05, 0, 0.05]) < 2 * rows[:3]), (box, rows[:3])
     from mac.harness.simulate import report   # what mac simulate prints: the right arm's push
     lines = report(r, s)
     assert any(ln.strip().startswith("contact force 15 to 15 N, in contact 100 %") for ln in lines), lines
