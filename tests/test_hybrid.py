@@ -226,8 +226,8 @@ def test_a_ur5_slides_10_cm_pressing_15_n_with_a_wrong_stiffness(built, lq):
 def test_make_and_break_contact(built):
     """From 2 cm above the table: down, touch, press 10 N, lift back to 2 cm.  A negative force
     reference is a hover height (-f_d / (n_z k) above the surface, the approach branch); the
-    status says NO_CONTACT exactly while the sensor reads none, and the torque changes by
-    less than 0.5 N m per tick through touch-down and lift-off."""
+    status says NO_CONTACT exactly while the sensor reads none, and the torque changes per tick
+    through touch-down and lift-off by no more than the contact's force does through J'."""
     doc, q0 = _ur5_case(depth=-0.02, lq=False)
     doc["controller"]["lq"] = None
     s, ctrl = built("touch", doc)
@@ -256,8 +256,17 @@ def test_make_and_break_contact(built):
     assert np.abs(r.e[r.t >= 3.3, 2]).max() < 0.1
     tip_z = np.array([plant.contact_force(0, q, qd)[2][2] for q, qd in zip(r.q[-5:], r.qd[-5:])])
     assert np.allclose(tip_z, s.contact("arm").point[2] + 0.02, atol=1e-5)
-    dtau = np.abs(np.diff(r.tau, axis=0)).max()   # measured 0.18 N m, at touch-down
-    assert dtau < 0.5, dtau
+    # the torque's change per tick: the law cancels the measured wrench (J' f), so at the
+    # contact's onset the damper's b d' appears within one tick and in contact the spring's k d
+    # grows by k d' dt per tick: |J' n| (b + k dt) max |d'| (d' the penetration rate within a
+    # tick of the surface or in it): bound 0.33 N m; measured 0.18 N m at touch-down (the free
+    # approach's own change per tick 1.9e-3 N m, inside that margin)
+    ct, dt = s.contact("arm"), r.t[1] - r.t[0]
+    near = [c for c in (plant.contact_force(0, q, qd) for q, qd in zip(r.q, r.qd)) if c[4] > -abs(c[5]) * dt]
+    share = (max(np.linalg.norm(c[3][:3].T @ ct.normal) for c in near) * (ct.damping + ct.stiffness * dt)
+             * max(abs(c[5]) for c in near))
+    dtau = np.abs(np.diff(r.tau, axis=0)).max()
+    assert dtau < share, (dtau, share)
     assert np.abs(r.e[:, [0, 1, 3, 4, 5]]).max() < 1e-4      # the pose held throughout
 
 
