@@ -188,21 +188,55 @@ def _slide(ctrl, s, q0, *, stiffness, noise, seed=1):
 NOISE = [0.2] * 3 + [0.005] * 3   # N, N m: a wrist sensor's white noise per reading
 
 
-#: measured with _slide below, lq off / on: the force error's rms
-#: after 1 s, its max, and the position error's max with noise; the force error's mean over the
-#: last 0.5 s without noise (the LQ weights of the example overdamp the channel: its slow pole
-#: of about 1.4 /s is still decaying there)
-SLIDE = {False: {"rms": 0.51, "max": 1.39, "pos": 7.1e-5, "steady": 3e-5},
-         True: {"rms": 0.94, "max": 1.83, "pos": 2.3e-5, "steady": 0.20}}
+#: measured with _slide below without noise, lq off / on: the force error's mean over the last
+#: 0.5 s (the LQ weights of the example overdamp the channel: its slow pole of about 1.4 /s is
+#: still decaying there).  Not derived: the free response of the channel model from the state at
+#: the slide's end gives 0.020 / 0.148 N with LQ against the measured 0.015 / 0.20 N (tables 30 %
+#: stiffer / softer), and 7e-7 / 2.6e-6 N without against 3e-7 / 3e-5 N: the contact damper's
+#: b d' in the reading is outside that model
+SLIDE = {False: {"steady": 3e-5}, True: {"steady": 0.20}}
+
+
+def _noise_std(system, plant, r, scale, ks=(1000, 1500, 2000)):
+    """The standard deviations of the x, y and force errors that the sensors' white noise
+    (NOISE, one draw per tick) leaves in the sampled loop, the largest over the records `ks`:
+    the law cancels the reading through J_s' (the noise n acts as a torque -J_s' n) and feeds
+    the force row's reading back (v_f -= (k1 + K1) n_z).  Each row's error obeys e'' = g u with
+    u = -K [e, e'] + w held over the tick (g = k_plant / k on the force row: the table's wrong
+    stiffness scales its loop; 1 on the pose's), w = beta (-J_s' n) - g (k1 + K1) n_z with beta
+    the plant's d y'' / d tau (tests/ref_zoh.py); the variance from the discrete Lyapunov
+    equation of that sampled loop (scipy)."""
+    import pinocchio as pin
+    from scipy.linalg import solve_discrete_lyapunov
+
+    from ref_zoh import error_system, output_gain
+
+    K_fb, dt, sigma = -error_system(system)[1], r.t[1] - r.t[0], np.array(NOISE)
+    Phi, Gam = np.array([[1.0, dt], [0.0, 1.0]]), np.array([[dt * dt / 2], [dt]])
+    a, fid = plant.arms[0], plant.sensor_frames[0]
+    out = np.zeros(3)
+    for k in ks:
+        q, qd = r.q[k], r.qd[k]
+        J = pin.computeFrameJacobian(a.model, a.data, a.pin_q(q), fid, pin.LOCAL_WORLD_ALIGNED)
+        Js = np.vstack([a.world.rotation @ J[:3], a.world.rotation @ J[3:]])
+        W = -output_gain(plant, q, qd, r.tau[k]) @ Js.T
+        for row in range(3):
+            g = scale if row == 2 else 1.0
+            w = W[row].copy()
+            if row == 2:
+                w[2] -= g * K_fb[0]
+            X = solve_discrete_lyapunov(Phi - g * Gam @ K_fb[None, :], Gam @ Gam.T * np.sum((w * sigma) ** 2))
+            out[row] = max(out[row], np.sqrt(X[0, 0]))
+    return out
 
 
 @pytest.mark.parametrize("lq", [False, True])
 def test_a_ur5_slides_10_cm_pressing_15_n_with_a_wrong_stiffness(built, lq):
     """The table 30 % stiffer and 30 % softer than the controller's 20 kN/m, 0.2 N / 5 mN m of
-    sensor noise: the slide stays on its line, the force error stays within its measured
-    band (docs/laws/hybrid.md, "Numbers"; bounds 1.5 x the worst of the two stiffnesses).  Without
-    noise the measured force in the force error leaves no steady offset: the stiffness error
-    only moves the channel's poles."""
+    sensor noise: the slide stays on its line, and the noise's share of the errors is what the
+    sampled loop makes of the readings' noise (_noise_std, docs/laws/hybrid.md, "Numbers").
+    Without noise the measured force in the force error leaves no steady offset: the stiffness
+    error only moves the channel's poles."""
     doc = _surface_at(_ur5_doc(**({} if lq else {"controller": {"poles": {"zeta": 1.0, "omega_n": 10.0},
                                                                 "lq": None}})),
                       UR5_DOWN, 15 / K)
@@ -210,15 +244,27 @@ def test_a_ur5_slides_10_cm_pressing_15_n_with_a_wrong_stiffness(built, lq):
     b = SLIDE[lq]
     for scale in (1.3, 0.7):
         r = _slide(ctrl, s, UR5_DOWN, stiffness=scale * K, noise=NOISE)
-        fe = r.e[r.t >= 1.0, 2]
-        pos = np.linalg.norm(r.e[:, :2], axis=1)
-        assert np.sqrt(np.mean(fe ** 2)) < 1.5 * b["rms"], (scale, np.sqrt(np.mean(fe ** 2)))
-        assert np.abs(fe).max() < 1.5 * b["max"], (scale, np.abs(fe).max())
-        assert pos.max() < 1.5 * b["pos"], pos.max()                # off the line, m
+        quiet = _slide(ctrl, s, UR5_DOWN, stiffness=scale * K, noise=0.0)
+        P = _noise_std(s, ContactPlant(s, environment={"arm": {"stiffness": scale * K}}), r, scale)
+        after = r.t >= 1.0
+        noise = (r.e - quiet.e)[after, :3]
+        # the noise's share (the run less the same run without noise): its rms within 1.5 P (an
+        # rms over ~25 of the loop's correlation times, 0.1 s: +-14 %, and the model leaves out
+        # the damper's b d' in the reading), its largest within 4 P (a Gaussian's largest of ~25
+        # independent values passes 4 sigma with probability 2e-3); P = 1.3e-5 / 5e-6 m (x), 2.8e-5
+        # / 1e-5 m (y), 0.58 / 0.21 N (lq off / on); measured rms 0.56 to 1.25 P, largest 1.3 to 2.5 P
+        rms = np.sqrt(np.mean(noise ** 2, axis=0))
+        assert np.all(rms < 1.5 * P) and np.all(np.abs(noise).max(axis=0) < 4 * P), (scale, rms / P,
+                                                                                   np.abs(noise).max(axis=0) / P)
+        # the totals, the run without noise plus that share (an rms's triangle inequality)
+        fe, fq = r.e[after, 2], quiet.e[after, 2]
+        assert np.sqrt(np.mean(fe ** 2)) < np.sqrt(np.mean(fq ** 2)) + 1.5 * P[2], (scale, np.sqrt(np.mean(fe ** 2)))
+        assert np.abs(fe).max() < np.abs(fq).max() + 4 * P[2], (scale, np.abs(fe).max())
+        pos, pos_q = np.linalg.norm(r.e[:, :2], axis=1), np.linalg.norm(quiet.e[:, :2], axis=1)
+        assert pos.max() < pos_q.max() + 4 * np.linalg.norm(P[:2]), pos.max()   # off the line, m
         assert abs(r.y[-1, 1] - r.y[0, 1] - 0.10) < 1e-4           # the 10 cm were slid
         assert set(r.status.tolist()) == {0}
         assert r.wrench[:, 2].min() > 5.0                           # pressing all along
-        quiet = _slide(ctrl, s, UR5_DOWN, stiffness=scale * K, noise=0.0)
         steady = np.abs(quiet.e[quiet.t >= 3.0, 2]).mean()
         assert steady < 1.5 * b["steady"], (scale, steady)
 
