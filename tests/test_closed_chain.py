@@ -90,9 +90,13 @@ def test_object_error_follows_the_designed_linear_response(tmp_path, example, de
     # only through the grasp's lever, so the bound is 2 drift; RK4 alone would leave 1e-12)
     off = np.abs(r.e - rk4).max(axis=0)
     assert np.all(off < 1000 * np.finfo(float).eps * np.pi + 2 * r.drift.max()), (off, r.drift.max())
-    # the Baumgarte-stabilized closure drifts by the constraint solve's residual (measured
-    # 1e-11 m, three UR5 6e-12 m)
-    assert r.drift.max() < 1e-9
+    # the drift is the integrator's, not the constraint solve's: RK4 moves the object's free
+    # flyer by its stages' twists, each taken at its own pose, second order on SE(3) (the arms'
+    # joints, a vector space, fourth), so at dt / 2 it falls 4x: measured 3.93, 3.82, 4.07
+    # (3.0e-11, 6.7e-12, 6.4e-12 m at 1 ms; the planar pair's start, closed to 8e-13 m, is a
+    # floor the Baumgarte terms take out)
+    half = simulate(ctrl, system, lambda t: (yd, z, z), q0, duration=1.0, dt=5e-4, rate=None)
+    assert 3.5 < r.drift.max() / half.drift.max() < 4.5, (r.drift.max(), half.drift.max())
     assert set(r.status.tolist()) == {0}
 
 

@@ -194,7 +194,10 @@ def test_two_pandas_object_error_follows_the_designed_linear_response(tmp_path):
     # steps of states up to pi, and the closure's residual, at most 2 drift (the grasp's lever);
     # measured 1.1e-12 .. 9.2e-12 against 1.12e-11 (drift 5.2e-12 m)
     assert np.all(off < 1000 * np.finfo(float).eps * np.pi + 2 * r.drift.max()), (off, r.drift.max())
-    assert r.drift.max() < 1e-9
+    # the drift, the integrator's second-order share (the object's free flyer on SE(3), as in
+    # tests/test_closed_chain.py's exactness test): 4x less at dt / 2 (measured 4.04)
+    half = simulate(ctrl, system, lambda t: (yd, z, z), q0, duration=1.0, dt=5e-4, rate=None)
+    assert 3.5 < r.drift.max() / half.drift.max() < 4.5, (r.drift.max(), half.drift.max())
     assert set(r.status.tolist()) == {0}
     model = mac.build_model(system)
     sm = np.array([self_motion(system, model, q, qd) for q, qd in zip(r.q, r.qd)])
@@ -270,12 +273,18 @@ def test_baxter_two_arms_exact_and_along_the_quintic(tmp_path):
     # round-off and the closure's residual, as for the Pandas: measured 1.3e-12 .. 1.0e-11
     # against 1.13e-11 (drift 5.3e-12 m)
     assert np.all(off < 1000 * np.finfo(float).eps * np.pi + 2 * r.drift.max()), (off, r.drift.max())
-    assert r.drift.max() < 1e-9 and set(r.status.tolist()) == {0}         # measured 5e-12 m
+    # the drift, the integrator's second-order share: 4x less at dt / 2 (measured 4.04; 5.3e-12
+    # m at 1 ms), here and along the quintic below
+    half = simulate(ctrl, system, lambda t: (yd, z, z), q0, duration=1.0, dt=5e-4, rate=None)
+    assert 3.5 < r.drift.max() / half.drift.max() < 4.5, (r.drift.max(), half.drift.max())
+    assert set(r.status.tolist()) == {0}
     model = mac.build_model(system)
     with closed_chain_states() as states:
         r = run_scenario(ctrl, system)
     assert set(r.status.tolist()) == {0}
-    assert r.drift.max() < 1e-9, r.drift.max()
+    half = simulate(ctrl, system, scenario_reference(system, q0), q0, duration=sim.duration, dt=sim.dt / 2,
+                    rate=2 * sim.rate)
+    assert 3.5 < r.drift.max() / half.drift.max() < 4.5, (r.drift.max(), half.drift.max())  # 3.99; 1.3e-10 m
     # the internal wrench (command 0), tests/ref_zoh.py's internal_bounds: bound 8.4e-9 N where
     # the law computed the torque (measured 1.3e-9), 8.2e-8 at the last record, whose torque is
     # the last tick's (measured 3.7e-8)
