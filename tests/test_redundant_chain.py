@@ -389,6 +389,8 @@ def test_hinge_chain_is_exact_and_tracks_the_quintic(tmp_path):
     d = r.drift.max()
     bound = 1000 * np.finfo(float).eps * np.pi + np.where(r.angles, 2 * d / HINGE_POINT, 4 * d)
     assert np.all(off < bound), (off, d)
+    # (d < 1e-9 m only guards that the bound above, which scales with d, stays meaningful: the
+    # drift's size is the integrator's, checked by its dt / 2 scaling on the quintic below)
     assert d < 1e-9 and set(r.status.tolist()) == {0}
     assert np.all(r.tau[:, [6, 13]] == 0)
     ctrl = mac.compile(base, tmp_path / "lq", log=lambda m: None)
