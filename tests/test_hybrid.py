@@ -18,6 +18,7 @@ from mac.harness.plants import ContactPlant, make_plant
 from mac.harness.simulate import simulate
 
 from conftest import EXAMPLES
+from ref_zoh import hold_bounds_arms
 from rk4_order import rk4_response
 
 UR5_DOWN = np.array([0, -1.57, 1.57, -1.57, -1.57, 0])          # tool0 pointing down
@@ -187,21 +188,55 @@ def _slide(ctrl, s, q0, *, stiffness, noise, seed=1):
 NOISE = [0.2] * 3 + [0.005] * 3   # N, N m: a wrist sensor's white noise per reading
 
 
-#: measured with _slide below, lq off / on: the force error's rms
-#: after 1 s, its max, and the position error's max with noise; the force error's mean over the
-#: last 0.5 s without noise (the LQ weights of the example overdamp the channel: its slow pole
-#: of about 1.4 /s is still decaying there)
-SLIDE = {False: {"rms": 0.51, "max": 1.39, "pos": 7.1e-5, "steady": 3e-5},
-         True: {"rms": 0.94, "max": 1.83, "pos": 2.3e-5, "steady": 0.20}}
+#: measured with _slide below without noise, lq off / on: the force error's mean over the last
+#: 0.5 s (the LQ weights of the example overdamp the channel: its slow pole of about 1.4 /s is
+#: still decaying there).  Not derived: the free response of the channel model from the state at
+#: the slide's end gives 0.020 / 0.148 N with LQ against the measured 0.015 / 0.20 N (tables 30 %
+#: stiffer / softer), and 7e-7 / 2.6e-6 N without against 3e-7 / 3e-5 N: the contact damper's
+#: b d' in the reading is outside that model
+SLIDE = {False: {"steady": 3e-5}, True: {"steady": 0.20}}
+
+
+def _noise_std(system, plant, r, scale, ks=(1000, 1500, 2000)):
+    """The standard deviations of the x, y and force errors that the sensors' white noise
+    (NOISE, one draw per tick) leaves in the sampled loop, the largest over the records `ks`:
+    the law cancels the reading through J_s' (the noise n acts as a torque -J_s' n) and feeds
+    the force row's reading back (v_f -= (k1 + K1) n_z).  Each row's error obeys e'' = g u with
+    u = -K [e, e'] + w held over the tick (g = k_plant / k on the force row: the table's wrong
+    stiffness scales its loop; 1 on the pose's), w = beta (-J_s' n) - g (k1 + K1) n_z with beta
+    the plant's d y'' / d tau (tests/ref_zoh.py); the variance from the discrete Lyapunov
+    equation of that sampled loop (scipy)."""
+    import pinocchio as pin
+    from scipy.linalg import solve_discrete_lyapunov
+
+    from ref_zoh import error_system, output_gain
+
+    K_fb, dt, sigma = -error_system(system)[1], r.t[1] - r.t[0], np.array(NOISE)
+    Phi, Gam = np.array([[1.0, dt], [0.0, 1.0]]), np.array([[dt * dt / 2], [dt]])
+    a, fid = plant.arms[0], plant.sensor_frames[0]
+    out = np.zeros(3)
+    for k in ks:
+        q, qd = r.q[k], r.qd[k]
+        J = pin.computeFrameJacobian(a.model, a.data, a.pin_q(q), fid, pin.LOCAL_WORLD_ALIGNED)
+        Js = np.vstack([a.world.rotation @ J[:3], a.world.rotation @ J[3:]])
+        W = -output_gain(plant, q, qd, r.tau[k]) @ Js.T
+        for row in range(3):
+            g = scale if row == 2 else 1.0
+            w = W[row].copy()
+            if row == 2:
+                w[2] -= g * K_fb[0]
+            X = solve_discrete_lyapunov(Phi - g * Gam @ K_fb[None, :], Gam @ Gam.T * np.sum((w * sigma) ** 2))
+            out[row] = max(out[row], np.sqrt(X[0, 0]))
+    return out
 
 
 @pytest.mark.parametrize("lq", [False, True])
 def test_a_ur5_slides_10_cm_pressing_15_n_with_a_wrong_stiffness(built, lq):
     """The table 30 % stiffer and 30 % softer than the controller's 20 kN/m, 0.2 N / 5 mN m of
-    sensor noise: the slide stays on its line, the force error stays within its measured
-    band (docs/laws/hybrid.md, "Numbers"; bounds 1.5 x the worst of the two stiffnesses).  Without
-    noise the measured force in the force error leaves no steady offset: the stiffness error
-    only moves the channel's poles."""
+    sensor noise: the slide stays on its line, and the noise's share of the errors is what the
+    sampled loop makes of the readings' noise (_noise_std, docs/laws/hybrid.md, "Numbers").
+    Without noise the measured force in the force error leaves no steady offset: the stiffness
+    error only moves the channel's poles."""
     doc = _surface_at(_ur5_doc(**({} if lq else {"controller": {"poles": {"zeta": 1.0, "omega_n": 10.0},
                                                                 "lq": None}})),
                       UR5_DOWN, 15 / K)
@@ -209,15 +244,27 @@ def test_a_ur5_slides_10_cm_pressing_15_n_with_a_wrong_stiffness(built, lq):
     b = SLIDE[lq]
     for scale in (1.3, 0.7):
         r = _slide(ctrl, s, UR5_DOWN, stiffness=scale * K, noise=NOISE)
-        fe = r.e[r.t >= 1.0, 2]
-        pos = np.linalg.norm(r.e[:, :2], axis=1)
-        assert np.sqrt(np.mean(fe ** 2)) < 1.5 * b["rms"], (scale, np.sqrt(np.mean(fe ** 2)))
-        assert np.abs(fe).max() < 1.5 * b["max"], (scale, np.abs(fe).max())
-        assert pos.max() < 1.5 * b["pos"], pos.max()                # off the line, m
+        quiet = _slide(ctrl, s, UR5_DOWN, stiffness=scale * K, noise=0.0)
+        P = _noise_std(s, ContactPlant(s, environment={"arm": {"stiffness": scale * K}}), r, scale)
+        after = r.t >= 1.0
+        noise = (r.e - quiet.e)[after, :3]
+        # the noise's share (the run less the same run without noise): its rms within 1.5 P (an
+        # rms over ~25 of the loop's correlation times, 0.1 s: +-14 %, and the model leaves out
+        # the damper's b d' in the reading), its largest within 4 P (a Gaussian's largest of ~25
+        # independent values passes 4 sigma with probability 2e-3); P = 1.3e-5 / 5e-6 m (x), 2.8e-5
+        # / 1e-5 m (y), 0.58 / 0.21 N (lq off / on); measured rms 0.56 to 1.25 P, largest 1.3 to 2.5 P
+        rms = np.sqrt(np.mean(noise ** 2, axis=0))
+        assert np.all(rms < 1.5 * P) and np.all(np.abs(noise).max(axis=0) < 4 * P), (scale, rms / P,
+                                                                                   np.abs(noise).max(axis=0) / P)
+        # the totals, the run without noise plus that share (an rms's triangle inequality)
+        fe, fq = r.e[after, 2], quiet.e[after, 2]
+        assert np.sqrt(np.mean(fe ** 2)) < np.sqrt(np.mean(fq ** 2)) + 1.5 * P[2], (scale, np.sqrt(np.mean(fe ** 2)))
+        assert np.abs(fe).max() < np.abs(fq).max() + 4 * P[2], (scale, np.abs(fe).max())
+        pos, pos_q = np.linalg.norm(r.e[:, :2], axis=1), np.linalg.norm(quiet.e[:, :2], axis=1)
+        assert pos.max() < pos_q.max() + 4 * np.linalg.norm(P[:2]), pos.max()   # off the line, m
         assert abs(r.y[-1, 1] - r.y[0, 1] - 0.10) < 1e-4           # the 10 cm were slid
         assert set(r.status.tolist()) == {0}
         assert r.wrench[:, 2].min() > 5.0                           # pressing all along
-        quiet = _slide(ctrl, s, UR5_DOWN, stiffness=scale * K, noise=0.0)
         steady = np.abs(quiet.e[quiet.t >= 3.0, 2]).mean()
         assert steady < 1.5 * b["steady"], (scale, steady)
 
@@ -225,8 +272,8 @@ def test_a_ur5_slides_10_cm_pressing_15_n_with_a_wrong_stiffness(built, lq):
 def test_make_and_break_contact(built):
     """From 2 cm above the table: down, touch, press 10 N, lift back to 2 cm.  A negative force
     reference is a hover height (-f_d / (n_z k) above the surface, the approach branch); the
-    status says NO_CONTACT exactly while the sensor reads none, and the torque changes by
-    less than 0.5 N m per tick through touch-down and lift-off."""
+    status says NO_CONTACT exactly while the sensor reads none, and the torque changes per tick
+    through touch-down and lift-off by no more than the contact's force does through J'."""
     doc, q0 = _ur5_case(depth=-0.02, lq=False)
     doc["controller"]["lq"] = None
     s, ctrl = built("touch", doc)
@@ -255,8 +302,17 @@ def test_make_and_break_contact(built):
     assert np.abs(r.e[r.t >= 3.3, 2]).max() < 0.1
     tip_z = np.array([plant.contact_force(0, q, qd)[2][2] for q, qd in zip(r.q[-5:], r.qd[-5:])])
     assert np.allclose(tip_z, s.contact("arm").point[2] + 0.02, atol=1e-5)
-    dtau = np.abs(np.diff(r.tau, axis=0)).max()   # measured 0.18 N m, at touch-down
-    assert dtau < 0.5, dtau
+    # the torque's change per tick: the law cancels the measured wrench (J' f), so at the
+    # contact's onset the damper's b d' appears within one tick and in contact the spring's k d
+    # grows by k d' dt per tick: |J' n| (b + k dt) max |d'| (d' the penetration rate within a
+    # tick of the surface or in it): bound 0.33 N m; measured 0.18 N m at touch-down (the free
+    # approach's own change per tick 1.9e-3 N m, inside that margin)
+    ct, dt = s.contact("arm"), r.t[1] - r.t[0]
+    near = [c for c in (plant.contact_force(0, q, qd) for q, qd in zip(r.q, r.qd)) if c[4] > -abs(c[5]) * dt]
+    share = (max(np.linalg.norm(c[3][:3].T @ ct.normal) for c in near) * (ct.damping + ct.stiffness * dt)
+             * max(abs(c[5]) for c in near))
+    dtau = np.abs(np.diff(r.tau, axis=0)).max()
+    assert dtau < share, (dtau, share)
     assert np.abs(r.e[:, [0, 1, 3, 4, 5]]).max() < 1e-4      # the pose held throughout
 
 
@@ -417,18 +473,33 @@ def test_worker_and_coworker_follow_the_designed_response(built):
 
 def test_worker_and_coworker_carry_the_box(built):
     """The example's run at 1 kHz with its LQ loop: the box moves 5 cm along x and 5 cm up in
-    1.5 s while the right arm keeps 15 N on it; the left arm's pose error stays below 5 um and
-    the push below 0.1 N off (measured 1.6 um and 0.047 N)."""
+    1.5 s while the right arm keeps 15 N on it; the pose and force errors are the hold's,
+    bounded through the designed loop (tests/ref_zoh.py)."""
     doc = yaml.safe_load((EXAMPLES / "two_ur5_coworker.yaml").read_text())
     s, ctrl = built("two_ur5_coworker", doc)
     from mac.harness.simulate import run_scenario
     r = run_scenario(ctrl, s)
     assert set(r.status.tolist()) == {0}
-    assert r.max_position_error() < 5e-6 and r.max_force_error() < 0.1
-    assert r.max_orientation_error() < 1e-4
-    assert r.wrench[:, 1].max() < -14.5                     # the push held all along
+    # per row ||h||_1 max |beta dtau| (beta = J_y d qdd / d tau from the contact plant; ||h||_1
+    # = 1 / (k1 + K1) = 7.1e-3 s^2) and round-off's N eps pi for the rows the move leaves at 0:
+    # bounds 6.6e-6 m per position row, 0.175 N on the push; measured 1.55e-6 m (Euclidean,
+    # against 1.05e-5), 2.9e-6 rad (against 1.03e-5), 0.047 N (3.7x: the sawtooth's mean is half
+    # its peak, and the peak torque rate is brief against the LQ loop's slow pole)
+    rows, _ = hold_bounds_arms(s, make_plant(s), r, every=10)
+    rows = rows + 1000 * np.finfo(float).eps * np.pi
+    pos = max(np.linalg.norm(rows[p]) for p in r.position_rows)
+    ang = max(np.linalg.norm(rows[a]) for a in r.angle_rows())
+    assert r.max_position_error() < pos and r.max_orientation_error() < ang, (r.max_position_error(), pos, ang)
+    assert np.all(np.abs(r.e) < rows), (np.abs(r.e).max(axis=0), rows)
+    assert r.max_force_error() < rows[7], (r.max_force_error(), rows[7])
+    # the push held all along: the sensor reads k d + b d' = 15 N + the force error + b d'
+    # (d' = the force row's rate / k): measured 15 +- 0.05 N
+    ct = s.contact("right")
+    push = 15 - rows[7] - ct.damping * np.abs(r.ed[:, 7]).max() / ct.stiffness
+    assert r.wrench[:, 1].max() < -push, (r.wrench[:, 1].max(), push)
+    # the box's 5 cm: the left tip's move, off by its errors at the start and at the end
     box = r.y[-1, :3] - r.y[0, :3]
-    assert np.allclose(box, [0.05, 0, 0.05], atol=1e-5)
+    assert np.all(np.abs(box - [0.05, 0, 0.05]) < 2 * rows[:3]), (box, rows[:3])
     from mac.harness.simulate import report   # what mac simulate prints: the right arm's push
     lines = report(r, s)
     assert any(ln.strip().startswith("contact force 15 to 15 N, in contact 100 %") for ln in lines), lines

@@ -8,9 +8,11 @@ import pytest
 
 import mac
 from mac.describe import DescribeError, mobility
-from mac.harness.simulate import ClosedChainPlant, run_scenario, simulate
+from mac.harness.plants.closed_chain import HINGE_POINT
+from mac.harness.simulate import ClosedChainPlant, run_scenario, scenario_reference, simulate
 
 from conftest import EXAMPLES, no_lq, with_options
+from ref_zoh import closed_chain_states, hold_bounds, internal_bounds
 from rk4_order import rk4_response
 
 PANDAS = EXAMPLES / "two_panda.yaml"
@@ -31,6 +33,33 @@ def self_motion(system, model, q, qd):
     ref = np.linalg.norm((np.eye(a.nq) - np.linalg.pinv(J) @ J) @ qd[model.arm_slice(a.name)])
     assert abs(out[0] - ref) <= 1e-12 + 1e-9 * ref
     return out
+
+
+def _self_motion_bounds(system, model, r, sm, t_a):
+    """Bounds on the self-motion sm = |N_i theta_i'| (per arm): the law sets N theta'' =
+    -k_n N theta' (k_n = null_damping), so d/dt (N theta') = -k_n N theta' + N' theta' with N =
+    I - J^+ J moving with the arm: sm' <= -k_n sm + |N' theta'|, a first-order lag of L1 norm
+    1 / k_n driven by the excitation |N' theta'| (N' by differences of numpy's pseudo-inverse
+    between records).  Returns (max over the run of the excitation / k_n, the bound at the
+    end: sm(t_a) exp(-k_n (T - t_a)) + the excitation after t_a / k_n; the held loop decays by
+    1 - k_n dt <= exp(-k_n dt) per tick)."""
+    kn = system.controller.options.null_damping
+    dt = r.t[1] - r.t[0]
+
+    def nulls(q):
+        out = []
+        for a in system.arms:
+            J, _ = model.jacobian(q, np.zeros_like(q), a.name)
+            out.append(np.eye(a.nq) - np.linalg.pinv(J) @ J)
+        return out
+    exc, prev = np.empty(len(r.t) - 1), nulls(r.q[0])
+    for k in range(len(r.t) - 1):
+        nxt = nulls(r.q[k + 1])
+        exc[k] = max(np.linalg.norm((n1 - n0) / dt @ (0.5 * (r.qd[k] + r.qd[k + 1])[model.arm_slice(a.name)]))
+                     for a, n0, n1 in zip(system.arms, prev, nxt))
+        prev = nxt
+    a = int(np.searchsorted(r.t, t_a))
+    return exc.max() / kn, sm[a].max() * np.exp(-kn * (r.t[-1] - r.t[a])) + exc[a:].max() / kn
 
 
 def _rk4_designed(system, delta, t):
@@ -165,41 +194,67 @@ def test_two_pandas_object_error_follows_the_designed_linear_response(tmp_path):
     # steps of states up to pi, and the closure's residual, at most 2 drift (the grasp's lever);
     # measured 1.1e-12 .. 9.2e-12 against 1.12e-11 (drift 5.2e-12 m)
     assert np.all(off < 1000 * np.finfo(float).eps * np.pi + 2 * r.drift.max()), (off, r.drift.max())
-    assert r.drift.max() < 1e-9
+    # the drift, the integrator's second-order share (the object's free flyer on SE(3), as in
+    # tests/test_closed_chain.py's exactness test): 4x less at dt / 2 (measured 4.04)
+    half = simulate(ctrl, system, lambda t: (yd, z, z), q0, duration=1.0, dt=5e-4, rate=None)
+    assert 3.5 < r.drift.max() / half.drift.max() < 4.5, (r.drift.max(), half.drift.max())
     assert set(r.status.tolist()) == {0}
     model = mac.build_model(system)
     sm = np.array([self_motion(system, model, q, qd) for q, qd in zip(r.q, r.qd)])
-    qd_max = np.abs(r.qd).max()
-    assert sm.max() < 0.02 * qd_max, (sm.max(), qd_max)   # measured 3.3e-3 rad/s
-    assert sm[-1].max() < 3e-3 * sm.max(), sm[-1]         # measured 1.0e-3 of the peak at 1 s
+    # a first-order lag 1 / k_n of |N' theta'| (_self_motion_bounds): bound 5.0e-3 rad/s,
+    # measured 3.3e-3; at 1 s, from 0.5 s: bound 4.7e-5 (the excitation after 0.5 s taken at its
+    # largest, while it decays with the motion), measured 3.4e-6 rad/s
+    peak, end = _self_motion_bounds(system, model, r, sm, 0.5)
+    assert sm.max() < peak and sm[-1].max() < end, (sm.max(), peak, sm[-1].max(), end)
 
 
 @pytest.mark.parametrize("squeeze", [0.0, 20.0])
 def test_two_pandas_track_a_quintic_with_the_commanded_internal_wrench(tmp_path, squeeze):
     """The quintic pose move of simulate: (LQ on, 1 kHz zero-order hold, exact plant): the
-    errors of the sampled loop, bounded at about 1.5x the measured values; the internal part
-    of Pinocchio's constraint forces equals controller.internal_wrench; the self-motion stays
-    below 1 % of the joint rates and dies out."""
+    errors of the sampled loop, bounded by the hold's disturbance through the designed loop
+    (tests/ref_zoh.py); the internal part of Pinocchio's constraint forces equals
+    controller.internal_wrench; the self-motion stays below 1 % of the joint rates and dies out."""
     from scipy.spatial.transform import Rotation
 
     wrench = {"left": [0, -squeeze, 0, 0, 0, 0], "right": [0, squeeze, 0, 0, 0, 0]}
     system = _with(mac.load_system(PANDAS), internal_wrench={k: np.array(v, float) for k, v in wrench.items()})
     ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
-    r = run_scenario(ctrl, system)
+    with closed_chain_states() as states:
+        r = run_scenario(ctrl, system)
     model = mac.build_model(system)
-    assert 1e3 * r.max_position_error() < 0.0095, r.max_position_error()  # mm; measured 0.0043, squeezed 0.0063
-    assert r.max_orientation_error() < 5e-5, r.max_orientation_error()    # rad; measured 3.4e-5
-    assert np.abs(r.e[-1]).max() < 1.6e-5, np.abs(r.e[-1]).max()          # measured 1.07e-5
-    assert r.drift.max() < 1e-9, r.drift.max()                            # measured 1.3e-10 m
-    worst = 0.0
+    plant = ClosedChainPlant(system)
+    # the hold's error through the designed loop (tests/ref_zoh.py), ||h||_1 max |beta dtau|:
+    # bounds 1.6e-5 / 2.4e-5 m and 1.2e-4 / 1.7e-4 rad (squeezed); measured 4.3e-6 / 6.3e-6 m
+    # and 3.4e-5 / 4.6e-5 rad (3.6x to 3.8x: the sawtooth's mean is half its peak); the final
+    # error under the same bound per row (measured at most 0.12 of it)
+    pos, ang, rows = hold_bounds(system, plant, states)
+    assert r.max_position_error() < pos, (r.max_position_error(), pos)
+    assert r.max_orientation_error() < ang, (r.max_orientation_error(), ang)
+    assert np.all(np.abs(r.e[-1]) < rows), (np.abs(r.e[-1]), rows)
+    # the drift is the integrator's, second order (the object's free flyer on SE(3), as in
+    # tests/test_closed_chain.py's three-UR5 test): 4x less at dt / 2 (measured 1.3e-10 m at 1 ms)
+    sim = system.simulation
+    q0 = mac.closure(system, sim.object_pose, sim.q0)
+    half = simulate(ctrl, system, scenario_reference(system, q0), q0, duration=sim.duration, dt=sim.dt / 2,
+                    rate=2 * sim.rate)
+    assert 3.5 < r.drift.max() / half.drift.max() < 4.5, (r.drift.max(), half.drift.max())
+    off = np.empty(len(r.t))
     for k in range(len(r.t)):
         R = Rotation.from_euler("ZYX", model.output(r.q[k])[3:]).as_matrix()
         expected = np.concatenate([np.r_[R @ np.array(w[:3]), R @ np.array(w[3:])] for w in wrench.values()])
-        worst = max(worst, np.abs(r.internal[k] - expected).max())
-    assert worst < 2e-7 * max(1.0, squeeze), worst                        # measured 1.0e-7 N at 0, 8.9e-8 at 20
+        off[k] = np.abs(r.internal[k] - expected).max()
+    # tests/ref_zoh.py's internal_bounds: |lambda| d / lever where the law computed the torque at
+    # the state (bounds 8.4e-9 / 1.7e-8 N, measured 2.2e-9 / 2.3e-9), + 2 |S dtau| at the last
+    # record, whose torque is the last tick's (bounds 2.1e-7 / 2.0e-7, measured 1.0e-7 / 8.9e-8)
+    fresh, last = internal_bounds(system, plant, states, r.drift.max())
+    assert off[:-1].max() < fresh and off[-1] < last, (off[:-1].max(), fresh, off[-1], last)
+    # the self-motion, a first-order lag (1 / k_n) of |N' theta'| (_self_motion_bounds): peak
+    # bound 8.0e-3 rad/s, measured 3.7e-3 / 6.4e-3 squeezed (the excitation peaks mid-move
+    # only); at 2 s its decay from the move's end: bounds 5.9e-7 / 3.1e-6, measured 5.4e-7 /
+    # 2.9e-6 rad/s (the held loop's 1 - k_n dt per tick against exp(-k_n dt))
     sm = np.array([self_motion(system, model, q, qd) for q, qd in zip(r.q, r.qd)])
-    assert sm.max() < 0.01 * np.abs(r.qd).max(), sm.max()                 # measured 3.7e-3 of 0.82 rad/s
-    assert sm[-1].max() < 1e-5, sm[-1]                                    # measured 5.4e-7 rad/s
+    peak, end = _self_motion_bounds(system, model, r, sm, sim.move_time[1])
+    assert sm.max() < peak and sm[-1].max() < end, (sm.max(), peak, sm[-1].max(), end)
 
 
 def test_baxter_two_arms_exact_and_along_the_quintic(tmp_path):
@@ -218,15 +273,30 @@ def test_baxter_two_arms_exact_and_along_the_quintic(tmp_path):
     # round-off and the closure's residual, as for the Pandas: measured 1.3e-12 .. 1.0e-11
     # against 1.13e-11 (drift 5.3e-12 m)
     assert np.all(off < 1000 * np.finfo(float).eps * np.pi + 2 * r.drift.max()), (off, r.drift.max())
-    assert r.drift.max() < 1e-9 and set(r.status.tolist()) == {0}         # measured 5e-12 m
-    model = mac.build_model(system)
-    r = run_scenario(ctrl, system)
+    # the drift, the integrator's second-order share: 4x less at dt / 2 (measured 4.04; 5.3e-12
+    # m at 1 ms), here and along the quintic below
+    half = simulate(ctrl, system, lambda t: (yd, z, z), q0, duration=1.0, dt=5e-4, rate=None)
+    assert 3.5 < r.drift.max() / half.drift.max() < 4.5, (r.drift.max(), half.drift.max())
     assert set(r.status.tolist()) == {0}
-    assert r.drift.max() < 1e-9, r.drift.max()
-    assert np.abs(r.internal).max() < 1e-6, np.abs(r.internal).max()
+    model = mac.build_model(system)
+    with closed_chain_states() as states:
+        r = run_scenario(ctrl, system)
+    assert set(r.status.tolist()) == {0}
+    half = simulate(ctrl, system, scenario_reference(system, q0), q0, duration=sim.duration, dt=sim.dt / 2,
+                    rate=2 * sim.rate)
+    assert 3.5 < r.drift.max() / half.drift.max() < 4.5, (r.drift.max(), half.drift.max())  # 3.99; 1.3e-10 m
+    # the internal wrench (command 0), tests/ref_zoh.py's internal_bounds: bound 8.4e-9 N where
+    # the law computed the torque (measured 1.3e-9), 8.2e-8 at the last record, whose torque is
+    # the last tick's (measured 3.7e-8)
+    fresh, last = internal_bounds(system, ClosedChainPlant(system), states, r.drift.max())
+    off = np.abs(r.internal).max(axis=1)
+    assert off[:-1].max() < fresh and off[-1] < last, (off[:-1].max(), fresh, off[-1], last)
     sm = np.array([self_motion(system, model, q, qd) for q, qd in zip(r.q, r.qd)])
-    assert sm.max() < 0.02 * np.abs(r.qd).max(), sm.max()
-    assert sm[-1].max() < 1e-4, sm[-1]
+    # the self-motion, a first-order lag 1 / k_n of |N' theta'| (_self_motion_bounds): bound
+    # 6.0e-3 rad/s, measured 5.7e-3 (the excitation lasts the move); at 2 s, its decay from the
+    # move's end: bound 1.9e-6, measured 1.85e-6 rad/s
+    peak, end = _self_motion_bounds(system, model, r, sm, sim.move_time[1])
+    assert sm.max() < peak and sm[-1].max() < end, (sm.max(), peak, sm[-1].max(), end)
 
 
 # ----------------------------------------------------------------------------- hinge grasps
@@ -296,10 +366,10 @@ def test_hinge_law_against_pinocchio_5d_constraints():
 
 @pytest.mark.slow
 def test_hinge_chain_is_exact_and_tracks_the_quintic(tmp_path):
-    """001's chain: the exactness test (LQ off; wn = 20, error 2.3e-9 relative) and the
-    quintic move (LQ on, 1 kHz) on the plant with 5-D hinge constraints: the hinges' torques
-    exactly 0, the chain closed, the internal wrench at its command (0), the self-motion
-    bounded."""
+    """001's chain: the exactness test (LQ off; wn = 20: e = e0 (1 + wn t) exp(-wn t) as RK4
+    integrates it) and the quintic move (LQ on, 1 kHz) on the plant with 5-D hinge
+    constraints: the hinges' torques exactly 0, the chain closed, the internal wrench at its
+    command (0), the self-motion bounded."""
     base = mac.load_system(HINGE)
     system = _no_lq(base)
     ctrl = mac.compile(system, tmp_path / "nolq", log=lambda m: None)
@@ -308,27 +378,52 @@ def test_hinge_chain_is_exact_and_tracks_the_quintic(tmp_path):
     delta = np.array([0.02, -0.015, 0.01, 0.03, -0.02, 0.025])
     yd, z = sim.object_pose + delta, np.zeros(6)
     r = simulate(ctrl, system, lambda t: (yd, z, z), q0, duration=1.0, dt=1e-3, rate=None)
-    wn = system.controller.omega_n
-    expected = -delta[None, :] * ((1 + wn * r.t) * np.exp(-wn * r.t))[:, None]
-    # not derived: against the RK4-integrated response (RK4's own error 1.6e-9 of delta at
-    # wn = 20) the run is off by 5.3e-12 .. 7.3e-11 (pitch), 2.5 drift (3e-11 m), more than the
-    # rigid chains' round-off + 2 drift; both fall with dt, 4x to 26x per halving (max 1.3e-11
-    # and 7.6e-12 m at 0.5 ms, 3.2e-12 and 1.9e-12 at 0.25 ms): the hinged closure's
-    # discretization, not round-off nor the proximal solver; bound kept at 1e-7 of delta
-    # (measured 2.3e-9 from the exact response)
-    assert np.abs(r.e - expected).max() / np.abs(expected).max() < 1e-7
-    assert r.drift.max() < 1e-9 and set(r.status.tolist()) == {0}
+    # against the response as RK4 integrates it (RK4's own error 1.6e-9 of delta at wn = 20):
+    # round-off, N eps pi, and the closure's residual.  A hinge is held at two points
+    # HINGE_POINT = 0.1 m apart on its axis, each off by at most the drift d, so the object can
+    # turn off the hinge's axis by 2 d / 0.1 against the arms (and the controller reads the
+    # object through arm 0's hinge): angles 20 d, positions d + 0.15 m (the grasps' lever) x 20 d
+    # = 4 d; measured 0.18 d .. 0.65 d (positions) and 1.5 d .. 2.5 d (angles), d = 3e-11 m
+    # (the previous bound, 1e-7 of delta from the exact response, was not derived)
+    off = np.abs(r.e - _rk4_designed(system, delta, r.t)).max(axis=0)
+    d = r.drift.max()
+    bound = 1000 * np.finfo(float).eps * np.pi + np.where(r.angles, 2 * d / HINGE_POINT, 4 * d)
+    assert np.all(off < bound), (off, d)
+    # (d < 1e-9 m only guards that the bound above, which scales with d, stays meaningful: the
+    # drift's size is the integrator's, checked by its dt / 2 scaling on the quintic below)
+    assert d < 1e-9 and set(r.status.tolist()) == {0}
     assert np.all(r.tau[:, [6, 13]] == 0)
     ctrl = mac.compile(base, tmp_path / "lq", log=lambda m: None)
-    r = run_scenario(ctrl, base)
+    with closed_chain_states() as states:
+        r = run_scenario(ctrl, base)
     model = mac.build_model(base)
+    plant = ClosedChainPlant(base)
     assert set(r.status.tolist()) == {0}
-    assert 1e3 * r.max_position_error() < 0.00035, r.max_position_error()  # mm; measured 0.00022
-    assert r.drift.max() < 1e-9, r.drift.max()                             # measured 1.3e-10 m
-    assert np.abs(r.internal).max() < 1e-8, np.abs(r.internal).max()       # measured 2.1e-9 N
+    # the hold through the designed loop (tests/ref_zoh.py): bounds 3.0e-6 m, 7.8e-6 rad;
+    # measured 2.2e-7 m (14x: the peak torque rate, at the quintic's ends, does not last the LQ
+    # loop's slow pole), 1.7e-6 rad (4.7x); the final error at most 0.11 of the same bound
+    pos, ang, rows = hold_bounds(base, plant, states)
+    assert r.max_position_error() < pos, (r.max_position_error(), pos)
+    assert r.max_orientation_error() < ang, (r.max_orientation_error(), ang)
+    assert np.all(np.abs(r.e[-1]) < rows), (np.abs(r.e[-1]), rows)
+    # the drift, the integrator's second-order share (the object's free flyer on SE(3), as in
+    # tests/test_closed_chain.py's three-UR5 test): 4x less at dt / 2 (measured 4.00; 1.3e-10 m)
+    half = simulate(ctrl, base, scenario_reference(base, q0), q0, duration=base.simulation.duration,
+                    dt=base.simulation.dt / 2, rate=2 * base.simulation.rate)
+    assert 3.5 < r.drift.max() / half.drift.max() < 4.5, (r.drift.max(), half.drift.max())
+    # the internal wrench (command 0), tests/ref_zoh.py's internal_bounds with the hinges' turn
+    # 2 d / HINGE_POINT: bounds 5.4e-8 N where the law computed the torque (measured 2.1e-9: the
+    # turn is off the hinges' axes, which carry no moment) and 5.7e-8 at the last record, whose
+    # torque is the last tick's (measured 1.4e-9)
+    fresh, last = internal_bounds(base, plant, states, r.drift.max())
+    off = np.abs(r.internal).max(axis=1)
+    assert off[:-1].max() < fresh and off[-1] < last, (off[:-1].max(), fresh, off[-1], last)
+    # the self-motion, a first-order lag 1 / k_n of |N' theta'| (_self_motion_bounds): bound
+    # 1.42e-2 rad/s, measured 1.34e-2 (the excitation lasts the move, 15 lags: the L1 bound is
+    # nearly reached); at 2 s its decay from the move's end: bound 1.95e-6, measured 1.90e-6
     sm = np.array([self_motion(base, model, q, qd) for q, qd in zip(r.q, r.qd)])
-    assert sm.max() < 0.05 * np.abs(r.qd).max(), sm.max()                  # measured 0.013 of 0.59 rad/s
-    assert sm[-1].max() < 1e-5, sm[-1]                                     # measured 1.9e-6 rad/s
+    peak, end = _self_motion_bounds(base, model, r, sm, base.simulation.move_time[1])
+    assert sm.max() < peak and sm[-1].max() < end, (sm.max(), peak, sm[-1].max(), end)
 
 
 @pytest.mark.parametrize("example, digest", [
