@@ -277,11 +277,18 @@ FEEDBACK = [("puma560_voltage", PUMA_Q0), ("ur5_voltage", UR5_Q0), ("ur5_flexibl
             ("puma560_flexible", PUMA_FLEX_Q0)]
 
 
-def output_jet(system, x: np.ndarray, r: int) -> np.ndarray:
+def jet_step(plant, x: np.ndarray) -> float:
+    """output_jet's central-difference step, 1e-4 / max|f| (f the plant's vector field at x, u = 0)."""
+    f = plant.derivative(plant.initial_state(None, None, x), np.zeros(plant.nq))
+    return 1e-4 / max(1.0, np.abs(f).max())
+
+
+def output_jet(system, x: np.ndarray, r: int, h_scale: float = 1.0) -> np.ndarray:
     """(ny, r): y, y', ..., y^(r-1) at the plant state x, from Pinocchio alone: y and
     y' = Jy qd from the harness's kinematics, y'' = Jy qdd + (dJy/dt) qd with qdd the plant's
     forward dynamics (aba), y''' (flexible joints) by central differences of y''(x) along the
-    plant's vector field (y'' does not depend on the input: relative degree 4)."""
+    plant's vector field (y'' does not depend on the input: relative degree 4), step
+    h_scale x jet_step."""
     plant = make_plant(system)
     n = plant.nq
     s = plant.initial_state(None, None, x)
@@ -296,9 +303,55 @@ def output_jet(system, x: np.ndarray, r: int) -> np.ndarray:
     jet = [y, yd, y2(s)]
     if r == 4:
         f = plant.derivative(s, u0)
-        h = 1e-4 / max(1.0, np.abs(f).max())
+        h = h_scale * jet_step(plant, x)
         jet.append((y2(plant.advance(s, h * f)) - y2(plant.advance(s, -h * f))) / (2 * h))
     return np.column_stack(jet[:r])
+
+
+def drift_b(system, x: np.ndarray, r: int) -> np.ndarray:
+    """b of y^(r) = Jy w + b at x (w = q^(r), the law's generalized input), from Pinocchio
+    alone: y'' = Jy qdd + (dJy/dt) qd differentiated r - 2 times along the joint jet with
+    w = 0, by central differences (qdd, and q''' with springs, from the plant's vector field,
+    which the input reaches only at q^(r)).  A scale for round-off: its few digits suffice."""
+    plant = make_plant(system)
+    n = plant.nq
+    s = plant.initial_state(None, None, x)
+    u0 = np.zeros(n)
+    f = plant.derivative(s, u0)
+    q, qd, qdd = x[:n], x[n:2 * n], f[n:2 * n]
+    q3 = np.zeros(n)
+    if r == 4:
+        h = jet_step(plant, x)
+        q3 = (plant.derivative(plant.advance(s, h * f), u0)[n:2 * n]
+              - plant.derivative(plant.advance(s, -h * f), u0)[n:2 * n]) / (2 * h)
+
+    def y2(t):
+        Jy, drift = plant.output_jacobian_and_drift(q + qd * t + qdd * t ** 2 / 2 + q3 * t ** 3 / 6,
+                                                    qd + qdd * t + q3 * t ** 2 / 2)
+        return Jy @ (qdd + q3 * t) + drift
+
+    h = 1e-3 / max(1.0, np.abs(np.r_[qd, qdd, q3]).max())
+    if r == 3:
+        return (y2(h) - y2(-h)) / (2 * h)
+    return (y2(h) - 2 * y2(0.0) + y2(-h)) / h ** 2
+
+
+def y2_rounding(system, x: np.ndarray) -> np.ndarray:
+    """Per output, what rounding the state adds to output_jet's y'' (Pinocchio, u = 0): with
+    springs each of theta and q is off by an ulp in the advanced state (eps max(|theta|, |q|)),
+    K (theta - q) by K eps max(|theta|, |q|), an acceleration |Jy M^-1| of that on y''; and the
+    solve for qdd, backward-stable, n eps cond(M) |Jy| |qdd|."""
+    plant = make_plant(system)
+    n, eps = plant.nq, np.finfo(float).eps
+    s = plant.initial_state(None, None, x)
+    q, qd = plant.links(s)
+    M = plant.mass_matrix(q)
+    Jy, _ = plant.output_jacobian_and_drift(q, qd)
+    qdd = plant.derivative(s, np.zeros(n))[n:2 * n]
+    out = n * eps * np.linalg.cond(M) * np.abs(Jy) @ np.abs(qdd)
+    if len(x) == 4 * n:
+        out = out + np.abs(Jy @ np.linalg.inv(M)) @ (plant.K * eps * np.maximum(np.abs(x[2 * n:3 * n]), np.abs(q)))
+    return out
 
 
 def channel_coefficients(system: mac.System, r: int) -> np.ndarray:
@@ -327,7 +380,9 @@ def test_feedback_x_is_the_step_and_z_the_output_jet(build, rng, example, q0):
     q0 = np.asarray(q0, float)
     mask, _ = output_layout(system)
     a = channel_coefficients(system, r)
-    worst_z = np.zeros(r)
+    eps = np.finfo(float).eps
+    plant = make_plant(system)
+    worst_z, worst_u, worst_du = np.zeros(r), 0.0, 0.0
     for k in range(4):
         x0 = rest_state(system, q0 + rng.uniform(-0.05, 0.05, n), ctrl.nx)
         x = x0.copy()
@@ -343,12 +398,25 @@ def test_feedback_x_is_the_step_and_z_the_output_jet(build, rng, example, q0):
         assert alpha.shape == (n,) and beta.shape == (n, ny) and z.shape == (r * ny,)
         Z = z.reshape(ny, r)                                       # row i: y_i, ..., y_i^(r-1)
 
-        # z against the plant's output jet
+        # z against the plant's output jet, per output; round-off of sums of products over the
+        # n joints (4 n eps of their terms' magnitudes: a few roundings each, factor 2 on top):
+        # y's transforms have entries <= 1 (rotations) or ~1 m (offsets), y' = Jy qd, y'' adds
+        # the solve for qdd (backward-stable: cond(M) on it).  y''' is output_jet's central
+        # difference D(h): its truncation ~h^2, estimated from D(2h) by Richardson (|D(h) -
+        # D(2h)| / 3, factor 2), its rounding y2_rounding / h (the springs' K eps |theta|)
         jet = output_jet(system, x, r)
         diff = Z - jet
         diff[:, 0] = wrap_angles(diff[:, 0], mask)
-        scale = np.maximum(np.abs(jet).max(axis=0), 1e-3)
-        worst_z = np.maximum(worst_z, np.abs(diff).max(axis=0) / scale)
+        Jy, drift = plant.output_jacobian_and_drift(x[:n], x[n:2 * n])
+        qdd = plant.derivative(plant.initial_state(None, None, x), np.zeros(n))[n:2 * n]
+        kM = np.linalg.cond(plant.mass_matrix(x[:n]))
+        bound = 4 * n * eps * np.column_stack([
+            np.maximum(1.0, np.abs(jet[:, 0])), np.abs(Jy) @ np.abs(x[n:2 * n]),
+            kM * np.abs(Jy) @ np.abs(qdd) + np.abs(drift), np.zeros(ny)][:r])
+        if r == 4:
+            rich = np.abs(jet[:, 3] - output_jet(system, x, r, h_scale=2.0)[:, 3]) / 3
+            bound[:, 3] = 2 * rich + y2_rounding(system, x) / jet_step(plant, x) + 4 * n * eps * kM * np.abs(jet[:, 3])
+        worst_z = np.maximum(worst_z, (np.abs(diff) / bound).max(axis=0))
 
         # the step's u is alpha + beta v
         ref = np.column_stack([Z[:, 0] + rng.uniform(-0.01, 0.01, ny)]
@@ -359,22 +427,29 @@ def test_feedback_x_is_the_step_and_z_the_output_jet(build, rng, example, q0):
         err = Z - ref[:, :r]
         err[:, 0] = wrap_angles(err[:, 0], mask)
         v = ref[:, r] - err @ a
-        # the voltage laws agree to 1e-14 of u's scale, the flexible ones to 3e-9 (the PUMA's
-        # alpha cancels Jr qdd against K (theta - q) on the light wrist links, and step_x
-        # reaches u through the solve for w, feedback_x through alpha and beta apart)
-        tol = 1e-8 * (np.abs(alpha).max() + np.abs(beta).max() * np.abs(v).max())
-        np.testing.assert_allclose(u, alpha + beta @ v, rtol=0, atol=tol)
-        # a large bump (u is affine in ref[:, r]) keeps the rounding of u's own terms (alpha
-        # holds K (theta - q) and the cancelling rotor terms) small against the slope
+        # round-off: feedback_x forms beta's columns as u(w_j) - u(0) (the input map at
+        # w_j = A^-1 e_j and at w = 0: csrc/mac_linearizing.inc, mac_feedback), two values of
+        # size d0 = |u(0)| = |alpha + beta b| <= |alpha| + |beta| |b| (b, y^(r)'s drift, from
+        # Pinocchio: drift_b) whose difference is the small slope, so each entry is off by
+        # about an ulp of each, 2 eps d0 (x 2 for the margin: 4 eps d0), and beta v by that
+        # times |v|_1; u and alpha add an ulp of d0 each
+        d0 = (np.abs(alpha) + np.abs(beta) @ np.abs(drift_b(system, x, r))).max()
+        worst_u = max(worst_u, np.abs(u - (alpha + beta @ v)).max() / (4 * eps * d0 * (1 + np.abs(v).sum())))
+        # a large bump (u is affine in ref[:, r]): the slope's rounding is beta's (4 eps d0) and
+        # the difference's, 2 eps (|u| + bump |beta|) / bump
         bump = 1e3
         for j in range(ny):
             bumped = ref.copy()
             bumped[j, r] += bump
             ctrl.reset()
-            du = (ctrl.step_x(0.0, x, bumped) - u) / bump
+            u_b = ctrl.step_x(0.0, x, bumped)
             assert ctrl.last_status == 0
-            np.testing.assert_allclose(du, beta[:, j], rtol=0, atol=1e-9 * np.abs(beta).max())
-    # y, y', y'' are exact (Pinocchio against the generated code: measured 7e-16, 6e-16,
-    # 3e-15 of their scale); y''' is a central difference (measured 4e-10 UR5, 2e-7 PUMA)
-    tol = np.array([1e-12, 1e-12, 1e-12, 1e-6])[:r]
-    assert np.all(worst_z < tol), worst_z
+            tol = 4 * eps * d0 + 2 * eps * (np.abs(u_b).max() + np.abs(u).max()) / bump
+            worst_du = max(worst_du, np.abs((u_b - u) / bump - beta[:, j]).max() / tol)
+    # measured, as fractions of these bounds: u 0.04-0.11 and the bump 0.12-0.22 (every law);
+    # z: y 0.03-0.08, y' 0.04-0.22, y'' 0.03-0.04 (the flexible UR5 3e-3, the flexible PUMA
+    # 6e-5: cond(M) = 8e4 of its light wrist is the backward-stable worst case, which the two
+    # routes' solves of the same M do not reach), y''' 0.24 (UR5) and 0.09 (PUMA: 1.8e-7 of
+    # its scale, the springs' rounding over h)
+    assert worst_u < 1 and worst_du < 1, (worst_u, worst_du)
+    assert np.all(worst_z < 1), worst_z
