@@ -178,11 +178,15 @@ def test_error_follows_the_designed_response(build, key, example, q0, inductance
     assert ctrl.nx == {2: 12, 3: 18, 4: 24}[r]
     # the harness's default start (plants.initial_state at qd0 = 0) is this consistent state
     n = len(q0)
+    # both are g(q0) from Pinocchio's recursion divided by G kt (or K): a few ulp of the state
+    # at most (8 eps max|x|) if the two routes' recursions round differently; measured equal
+    x_rest = rest_state(system, np.asarray(q0, float), ctrl.nx)
     np.testing.assert_allclose(make_plant(system).initial_state(np.asarray(q0, float), np.zeros(n)),
-                               rest_state(system, np.asarray(q0, float), ctrl.nx), rtol=1e-12, atol=1e-12)
+                               x_rest, rtol=0, atol=8 * np.finfo(float).eps * np.abs(x_rest).max())
     res = offset_run(ctrl, system, q0)
-    # the consistent start: the output's derivatives are 0 (y' from Pinocchio; y'', y''' via z)
-    assert np.abs(res.ed[0]).max() < 1e-12
+    # the consistent start: the output's derivatives are 0 (y' from Pinocchio; y'', y''' via z);
+    # y' = Jy qd with qd = 0 is exactly 0 (measured 0)
+    assert np.all(res.ed[0] == 0), res.ed[0]
     assert set(res.status.tolist()) == {0}
     # the designed response as RK4 integrates it; the exact -delta p(t) is 1.1e-10 (r = 3),
     # 9.7e-11 (r = 2), 4.5e-11 (r = 4) of delta from it, RK4's own error, computed
@@ -194,8 +198,10 @@ def test_error_follows_the_designed_response(build, key, example, q0, inductance
     # rounding) 3.2e-14 .. 3.0e-10 against 1.3e-13 .. 5.9e-10 (0.88, its z)
     bound = roundoff_bound(system, q0, res, A)
     assert np.all(off < bound), (off, bound)
-    # and the response really moved: the error at 1 s is a few percent of delta at most
-    assert np.all(np.abs(res.e[-1]) < 0.05 * np.abs(DELTA))
+    # and the response really moved: the error at 1 s is delta p(1) (0.28 % of delta for
+    # r = 3, 1.0 % for r = 4, 0.05 % for r = 2), within twice that
+    p1 = designed(np.array([1.0]), system.controller.omega_n, r)[0]
+    assert np.all(np.abs(res.e[-1]) < 2 * p1 * np.abs(DELTA)), (res.e[-1], p1)
 
 
 def poles_response(t: np.ndarray, poles) -> np.ndarray:
@@ -250,8 +256,9 @@ def test_rest_to_rest_tracking_with_lq(build, example, q0, r):
                               rate=None, x0=rest_state(system, q0, ctrl.nx))
     res, half = run(1e-3), run(5e-4)
     assert set(res.status.tolist()) == {0}
-    # the move happened: the output reached the end within the tolerance
-    np.testing.assert_allclose(res.yd[-1], y0 + move, atol=1e-12)
+    # the move happened: past its end (0.9 s) the reference is y0 + move, as computed (measured
+    # bit-equal; an ulp of it allowed)
+    np.testing.assert_allclose(res.yd[-1], y0 + move, rtol=np.finfo(float).eps, atol=0)
     # the law keeps e' = A e at every stage from e = 0, so what the run shows is RK4's error in
     # the plant's nonlinear coordinates, which halving dt divides by 16 (Richardson: 16/15 of
     # the change), and round-off (roundoff_bound, for both runs): |e| <= 16/15 |e - e_half|
