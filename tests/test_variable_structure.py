@@ -128,7 +128,9 @@ def test_the_state_resets_and_a_fault_keeps_it(circle, compiled):
     compiled.reset()
     u0 = compiled.step_x(0.0, x, ref, [f_n])
     s1 = compiled.state.copy()
-    assert s1[0] == pytest.approx(circle.controller.options.period * (f_n - ref[-1, 0]), rel=1e-12)
+    # integral = 0 + period (f_n - f_nd): two roundings, of eps of period (|f_n| + |f_nd|) at most
+    period = circle.controller.options.period
+    assert abs(s1[0] - period * (f_n - ref[-1, 0])) <= 2 * np.finfo(float).eps * period * (abs(f_n) + abs(ref[-1, 0]))
     bad = x.copy()
     bad[2] = np.nan
     u = compiled.step_x(0.0, bad, ref, [f_n])
@@ -145,7 +147,12 @@ def test_the_state_resets_and_a_fault_keeps_it(circle, compiled):
     _, numbers = _model_numbers(circle)
     rho, Jr, nu = (numbers(x[:6], x[6:])[i] for i in (4, 5, 7))
     rd = Jr @ nu.ravel()
-    assert np.allclose(z, [rho[1, 0], rd[1], rho[2, 0], rd[2]], rtol=1e-12, atol=1e-14)
+    # round-off of two evaluations of the same coordinates: 16 eps of the pose's size (~1 m,
+    # rad) for r_p, of |J_r| |nu| for its rates (measured 0.05 of that)
+    eps = np.finfo(float).eps
+    bound = 16 * eps * np.r_[1 + abs(rho[1, 0]), np.abs(Jr[1]) @ np.abs(nu.ravel()),
+                             1 + abs(rho[2, 0]), np.abs(Jr[2]) @ np.abs(nu.ravel())]
+    assert np.all(np.abs(z - [rho[1, 0], rd[1], rho[2, 0], rd[2]]) <= bound), (z, bound)
 
 
 def test_the_surface_coordinates_are_002s(circle):
@@ -155,12 +162,17 @@ def test_the_surface_coordinates_are_002s(circle):
     q = closure(circle, [np.cos(1.2), np.sin(1.2), 0.1], circle.simulation.q0, model=m)
     rho, Jr = (numbers(q, np.zeros(6))[i] for i in (4, 5))
     phi = 1.2
-    assert np.allclose(rho.ravel(), [0.0, -phi, 0.1], atol=1e-9)
     # r_p1 = -sqrt(x^2 + y^2) atan2(y, x): d/dp = -[phi cos + (-sin), phi sin + cos] at r = 1
     want = np.array([[np.cos(phi), np.sin(phi), 0],
                      [-(phi * np.cos(phi) - np.sin(phi)), -(phi * np.sin(phi) + np.cos(phi)), 0],
                      [0, 0, 1]])
-    assert np.allclose(Jr, want, atol=1e-9)
+    # closure stops with the grasp (so the object pose) within tol = 1e-12 (mac.model.closure):
+    # r is off by |J_r| tol, J_r by its Hessians' |H| tol (entries <= 3 + phi on the unit
+    # circle: asm_reference.surface_coordinates), x 2.  Measured 3.6e-15 and 6.7e-16: Newton's
+    # last step lands far below tol (quadratic convergence), hence the bounds' 1e3-1e4 margin
+    tol = 1e-12
+    assert np.all(np.abs(rho.ravel() - [0.0, -phi, 0.1]) <= 2 * tol * np.abs(want).sum(axis=1)), rho
+    assert np.all(np.abs(Jr - want) <= 2 * tol * 2 * (3 + phi)), Jr - want
 
 
 def _plant_state(plant, system, model, x):
@@ -184,7 +196,8 @@ def test_the_closed_loop_obeys_002_eq_31_on_the_plant(circle, compiled):
 
     m, numbers = _model_numbers(circle)
     plant = SurfacePlant(circle, plant_object=False)
-    worst = 0.0
+    eps = np.finfo(float).eps
+    worst = worst_nu = worst_s = 0.0
     rng = np.random.default_rng(5)
     q0 = closure(circle, circle.simulation.object_pose, circle.simulation.q0, model=m)
     Jf = ca.Function("J", [m.closed_chain.theta], [ca.vertcat(*m.closed_chain.J_theta)])
@@ -194,7 +207,8 @@ def test_the_closed_loop_obeys_002_eq_31_on_the_plant(circle, compiled):
         q = closure(circle, pose, q0, model=m)
         nu = np.r_[rng.standard_normal(3)]
         nu[:2] -= pose[:2] * (pose[:2] @ nu[:2])  # tangent to the ring
-        x = np.r_[q, np.asarray(Jf(q)) @ nu]
+        J_theta = np.asarray(Jf(q))
+        x = np.r_[q, J_theta @ nu]
         ref = rng.standard_normal((3, 3))
         ref[0, 0] -= np.arctan2(pose[1], pose[0])
         f_meas, integral = 20 + 5 * rng.standard_normal(), 0.1 * rng.standard_normal()
@@ -205,13 +219,34 @@ def test_the_closed_loop_obeys_002_eq_31_on_the_plant(circle, compiled):
         nud = plant.object_acceleration(c, v, sol.a)
         k = _sliding_terms(circle, numbers, x, ref, f_meas, integral)
         g, Jr, s, nu_m, nu_eq = k["g"], k["Jr"], k["s"], k["nu"], k["nu_eq"]
-        assert np.allclose(nu_m, nu, atol=1e-9)
-        assert np.allclose(nu_m - nu_eq, np.linalg.solve(Jr, s), atol=1e-9)
+        Jr_inv = np.linalg.inv(Jr)
+        # nu back from theta' = J_theta nu through arm 0's Jacobian (Pinocchio): a solve of
+        # condition cond(J_theta) on sums of n = 6 terms, 4 n eps cond |nu| (measured <= 0.06 of it)
+        worst_nu = max(worst_nu, np.abs(nu_m - nu).max() / (24 * eps * np.linalg.cond(J_theta) * np.abs(nu).max()))
+        # s = J_r (nu - nu_eq) holds where Phi' = J_phi nu = 0 (002, eq. 25): to the tangent
+        # construction's and the closure's residual J_phi nu_m (through J_r^-1's first column)
+        # and the solve's rounding, 8 eps cond(J_r) max(|nu|, |nu_eq|) (measured <= 0.49 of it,
+        # the closure's residual Phi' = 1.4e-13 there)
+        bound_s = (np.abs(Jr_inv[:, 0]) * abs(Jr[0] @ nu_m)
+                   + 8 * eps * np.linalg.cond(Jr) * max(np.abs(nu_m).max(), np.abs(nu_eq).max()))
+        worst_s = max(worst_s, (np.abs(nu_m - nu_eq - Jr_inv @ s) / bound_s).max())
         reach = g["R"] * s + g["epsilon"] * np.clip(s / g["boundary"], -1, 1)
         lhs = k["D"] @ (nud - k["nud_eq"]) + 0.5 * k["dE"] @ (k["Jth"] @ (nu_m - nu_eq))
         rhs = Jr[0] * (f_meas - sol.normal_force) - Jr.T @ reach
-        worst = max(worst, np.abs(lhs - rhs).max() / np.abs(rhs).max())
-    assert worst < 1e-8, worst
+        # what separates the two sides: the plant's Baumgarte term, Phi'' = -Kp Phi - Kd Phi'
+        # where the model has Phi'' = 0 (its nu' off by J_r^-1 e_1 (Kp |Phi| + Kd |Phi'|), D
+        # times that), and round-off: the terms' magnitudes (`scale`) to 16 eps each (a sum of
+        # ~10 rounded terms, x 2) through solves of condition max(cond D, cond J_r)
+        Kp, Kd = plant.baumgarte
+        scale = (np.abs(k["D"]) @ (np.abs(nud) + np.abs(k["nud_eq"]))
+                 + 0.5 * np.abs(k["dE"]) @ np.abs(k["Jth"] @ (nu_m - nu_eq))
+                 + np.abs(Jr[0]) * (abs(f_meas) + abs(sol.normal_force)) + np.abs(Jr.T) @ np.abs(reach)).max()
+        baumgarte = (np.abs(k["D"] @ Jr_inv[:, 0]) * (Kp * abs(sol.phi) + Kd * abs(sol.phi_dot))).max()
+        bound = 16 * eps * max(np.linalg.cond(k["D"]), np.linalg.cond(Jr)) * scale + baumgarte
+        worst = max(worst, np.abs(lhs - rhs).max() / bound)
+    # measured: at most 0.71 of the bound (2.1e-13 of |rhs|; there the closure's Phi = 1.1e-13
+    # and Baumgarte's share is 4.5e-9 of the 7.9e-9 bound), elsewhere 0.02-0.16
+    assert worst < 1 and worst_nu < 1 and worst_s < 1, (worst, worst_nu, worst_s)
 
 
 def _rest_error(system, q) -> np.ndarray:
