@@ -106,11 +106,10 @@ def test_friction_dissipates_its_power(tmp_path):
     system = mac.load_system(EXAMPLES / "ur5.yaml")
     n = 6
     fr = {"viscous": np.linspace(0.5, 2.0, n), "coulomb": np.linspace(0.2, 1.0, n)}
-    worked = {}
-    for case, params in (("frictionless", None), ("friction", {system.arms[0].name: fr})):
-        plant = make_plant(system, params=params)
-        s = np.r_[0.3, -1.2, 1.5, -0.8, 1.2, 0.4, 1.0, -0.5, 0.8, 1.5, -1.0, 2.0]
-        h, steps, u = 1e-4, 3000, np.zeros(n)
+
+    def balance(plant, params, h, steps):
+        """(E(T) - E(0), the friction's work, every power sample) of the RK4 run at step h."""
+        s, u = np.r_[0.3, -1.2, 1.5, -0.8, 1.2, 0.4, 1.0, -0.5, 0.8, 1.5, -1.0, 2.0], np.zeros(n)
         E0, power = _energy(plant, s), []
         for _ in range(steps):
             qd = s[n:]
@@ -124,12 +123,30 @@ def test_friction_dissipates_its_power(tmp_path):
         power.append(-qd @ joint_friction(qd, fr["viscous"], fr["coulomb"]) if params else 0.0)
         p = np.array(power)
         work = h / 3 * (p[0] + p[-1] + 4 * p[1:-1:2].sum() + 2 * p[2:-1:2].sum())
-        worked[case] = (_energy(plant, s) - E0, work)
-    dE, _ = worked["frictionless"]
-    assert abs(dE) < 1e-8, dE
-    dE, work = worked["friction"]
-    assert work < -1.0  # the friction took energy out (measured -3.030 J; dE - work 6e-10 J)
-    assert abs(dE - work) < 1e-6 * abs(work), (dE, work)
+        return _energy(plant, s) - E0, work, p, E0
+
+    eps = np.finfo(float).eps
+    worked = {}
+    for case, params in (("frictionless", None), ("friction", {system.arms[0].name: fr})):
+        plant = make_plant(system, params=params)
+        fine, coarse = balance(plant, params, 1e-4, 3000), balance(plant, params, 2e-4, 1500)
+        worked[case] = fine, coarse
+    # what the balance may miss: RK4's energy error and Simpson's, both O(h^4), so the run at
+    # 2 h misses 16 x as much: |miss(h)| <= |miss(h) - miss(2 h)| / 15, x 2 for the estimate's
+    # constant; and round-off, an ulp of E per step over N = 3000 steps (N eps |E|)
+    (dE, _, _, E0), (dE2, _, _, _) = worked["frictionless"]
+    bound = 2 * abs(dE - dE2) / 15 + 3000 * eps * abs(E0)
+    # measured 2.8e-14 J (6.6e-13 at 2 h) against 3.5e-11, its round-off share: N eps |E| is
+    # the worst case (every rounding of one sign); a random walk is sqrt(N) of it
+    assert abs(dE) < bound, (dE, bound)
+    (dE, work, p, E0), (dE2, work2, _, _) = worked["friction"]
+    # the friction only takes energy out: -qd . (b qd + fc tanh(qd / eps)) <= 0 sample by
+    # sample (b, fc >= 0), so its work is negative (measured -3.030 J)
+    assert np.all(p <= 0) and work < 0, work
+    bound = 2 * abs((dE - work) - (dE2 - work2)) / 15 + 3000 * eps * abs(E0)
+    # measured dE - work = 1.33e-10 J, 2.17e-9 at 2 h (16.3 x: RK4's and Simpson's h^4), 0.43
+    # of the bound 3.1e-10 J
+    assert abs(dE - work) < bound, (dE, work, bound)
 
 
 def test_friction_params_are_checked():
