@@ -61,6 +61,7 @@ def test_table1_of_seed_001(tmp_path):
     without = mac.compile(no_lq, tmp_path / "nolq", log=lambda m: None)
     cont = lambda s, dt: dataclasses.replace(s, simulation=dataclasses.replace(s.simulation, rate=None, dt=dt))
     eps, (lo, hi) = np.finfo(float).eps, system.simulation.window
+    continuous = []
     for ctrl, s in ((with_lq, system), (without, no_lq)):
         full, half = (run_scenario(ctrl, cont(s, dt), 0.0, fast=True) for dt in (1e-3, 5e-4))
         w = (full.t >= lo) & (full.t <= hi)
@@ -75,11 +76,41 @@ def test_table1_of_seed_001(tmp_path):
         R = (len(full.t) - 1) * eps * np.abs(full.q).max() * rows * np.sqrt(full.e.shape[1])
         bound = rich + (1 + 16 / 15) * R + 16 / 15 * 2 * R
         assert full.max_position_error() < bound, (full.max_position_error(), bound)
-    pos = {}
+        continuous.append(bound)
+    pos, runs = {}, {}
     for p in (0.0, 0.1, 0.3):
-        pos[p] = (run_scenario(with_lq, system, p, fast=True).max_position_error(),
-                  run_scenario(without, no_lq, p, fast=True).max_position_error())
-    assert 1e-6 < pos[0.0][0] < pos[0.0][1] < 1e-4  # m: the hold's 0.008 and 0.028 mm
+        runs[p] = (run_scenario(with_lq, system, p, fast=True), run_scenario(without, no_lq, p, fast=True))
+        pos[p] = tuple(r.max_position_error() for r in runs[p])
+    # the 0 % column is the zero-order hold's: with the exact model y'' = v at each tick, and
+    # within the hold the output's acceleration drifts from the continuous law's by up to the
+    # step the next tick applies, J M^-1 (tau_{k+1} - tau_k) (Pinocchio's J, M along the run;
+    # the drift grows linearly over the period, so this bounds it).  Through the error channel
+    # (LQ on: s^2 + 2 zeta wn s + wn^2 closed by the LQ gain, as mac.design builds it) that is
+    # at most the step times the L1 norm of the channel's impulse response (1 / wn^2 without
+    # LQ, zeta = 1), per output.  Measured 7.8e-6 m (LQ) and 2.76e-5 m against 1.85e-5 and
+    # 6.1e-5: 0.42 and 0.45 of them (the average lag is half the period).  And the hold's error
+    # is more than the continuous loop's (the bounds above, RK4 and round-off, 7.7e-11 m)
+    from scipy.linalg import expm
+
+    from mac.design import design_channel
+
+    c = system.controller
+    for r, s, floor in zip(runs[0.0], (system, no_lq), continuous):
+        ch = design_channel(2, c.zeta, c.omega_n, s.controller.lq)
+        A = ch.A_cl if s.controller.lq is None else ch.A_cl - np.outer([0.0, 1.0], np.asarray(ch.lq_gain)[0])
+        h = 1e-3
+        E, x, L1 = expm(A * h), np.array([0.0, 1.0]), 0.0
+        for _ in range(int(20 / (c.omega_n * h))):   # 20 time constants: the tail is e^-20 of it
+            L1 += abs(x[0]) * h
+            x = E @ x
+        pin = PinocchioSystem(s)
+        dtau = np.diff(r.tau, axis=0)
+        ticks = [k for k in np.nonzero(np.abs(dtau).max(axis=1) > 0)[0] if lo - 1.0 <= r.t[k] <= hi]
+        step = np.max([np.abs(pin.output_jacobian_and_drift(r.q[k], 0 * r.q[k])[0]
+                              @ np.linalg.solve(pin.mass_matrix(r.q[k]), dtau[k])) for k in ticks], axis=0)
+        hold = np.linalg.norm(step * L1)
+        assert floor < r.max_position_error() < hold, (floor, r.max_position_error(), hold)
+    assert pos[0.0][0] < pos[0.0][1]  # the LQ loop cuts the hold's error too
     for p in (0.1, 0.3):
         assert pos[p][0] <= 0.5 * pos[p][1], pos
     assert pos[0.0][0] < pos[0.1][0] < pos[0.3][0] and pos[0.0][1] < pos[0.1][1] < pos[0.3][1]
