@@ -186,9 +186,23 @@ def test_table1_of_seed_001_every_cell(tmp_path):
     nonzero = np.array([v for p, v in r.items() if p != 0])  # (8, 4), CELLS order
     assert np.all((nonzero[:, :2] > POSITION_RATIO[0]) & (nonzero[:, :2] < POSITION_RATIO[1])), lines
     assert np.all((nonzero[:, 2:] > VELOCITY_RATIO[0]) & (nonzero[:, 2:] < VELOCITY_RATIO[1])), lines
-    # the paper's shape: LQ / no LQ about 0.3 in position (paper 0.30), sign-symmetric position errors
+    # the paper's shape: LQ / no LQ about 0.3 in position (paper 0.30).  A parameter error is a
+    # disturbance d of the output's acceleration that varies with the move; through the error
+    # channel 1 / (s^2 + a1 s + a0) (a0 = wn^2, a1 = 2 zeta wn; with LQ a0 + k1, a1 + k2, the
+    # constant gain of mac.design) the quasi-static response is d / a0, so the ratio is
+    # wn^2 / (wn^2 + k1), each side off by the next term, (a1 / a0) |d'| / |d|, at most
+    # (a1 / a0) 10.4 / T (the quintic's jerk over its peak acceleration, move time T).
+    # Measured 0.293 against 0.2933 +- 25 % (the quasi-static term is nearly all of it)
+    from mac.design import design_channel
+
+    c, (t0, t1) = system.controller, system.simulation.move_time
+    k1, k2 = np.asarray(design_channel(2, c.zeta, c.omega_n, c.lq).lq_gain)[0]
+    a0, a1 = c.omega_n ** 2, 2 * c.zeta * c.omega_n
+    rate = 10.4 / (t1 - t0)
+    ratio0, slack = a0 / (a0 + k1), rate * (a1 / a0 + (a1 + k2) / (a0 + k1))
     for p in (0.05, 0.1, 0.2, 0.3):
-        assert 0.27 < with_lq[p].max_position_error() / without[p].max_position_error() < 0.33  # 0.293
+        ratio = with_lq[p].max_position_error() / without[p].max_position_error()
+        assert abs(ratio / ratio0 - 1) < slack, (p, ratio, ratio0, slack)
         assert abs(with_lq[p].max_position_error() / with_lq[-p].max_position_error() - 1) < 0.01
     statuses = np.concatenate([x.status for d in (with_lq, without) for x in d.values()])
     assert not statuses.any()
