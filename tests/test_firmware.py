@@ -338,7 +338,14 @@ def test_singular_decoupling_matrix_falls_back_to_damped_least_squares(tmp_path,
     c = condition_estimate(A)
     assert c < 0.9
     w = damped_solve(A, v - b, c, 0.9)
-    np.testing.assert_allclose(tau, model.mass_matrix(q) @ w + model.bias(q, qd), rtol=1e-9, atol=1e-9)
+    # round-off of two backward-stable solves of A A' + l^2 I (n eps cond each) carried into
+    # M w + bias's terms; measured 7.1e-15 N m (half an ulp of |tau| = 70 N m), 5e-4 of the
+    # bound 1.5e-11: cond = 66 is the worst case, and the damping keeps the solve benign
+    M, h = model.mass_matrix(q), model.bias(q, qd)
+    AAt, n = A @ A.T, len(q)
+    l2 = 1e-4 * np.trace(AAt) / n * (1 - (c / 0.9) ** 2)
+    bound = 2 * n * np.finfo(float).eps * np.linalg.cond(AAt + l2 * np.eye(n)) * (np.abs(M) @ np.abs(w) + np.abs(h)).max()
+    np.testing.assert_allclose(tau, M @ w + h, rtol=0, atol=bound)
     with pytest.raises(mac.DescribeError, match="threshold in"):
         mac.load_system(system_file({**doc, "controller": {"singular_threshold": 2}}, "bad.yaml"))
 
@@ -407,19 +414,40 @@ def test_unrolled_lu_matches_lapack(tmp_path, n):
         return (vals[0], vals[1:1 + n].astype(int), vals[1 + n:1 + n + n * n].reshape((n, n), order="F"),
                 vals[1 + n + n * n:-1])
 
+    eps = np.finfo(float).eps
     for _ in range(4):
         A, b = rng.normal(size=(n, n)), rng.normal(size=n)
         cond, piv, lu, x = run(A, b)
         lu_ref, piv_ref = scipy.linalg.lu_factor(A)
         np.testing.assert_array_equal(piv, piv_ref)
+        # round-off: with the same pivots both factorizations are backward stable, L U = P A + E
+        # with |E| <= n eps |L| |U| (Higham, Thm 9.3), summed in different orders: two such
+        # errors, and an entry of L divides by u_jj; the forward error of a factor is E's
+        # through the factorization's own sensitivity, which for these well-conditioned
+        # leading minors stays within cond(A) (x 2: 4 n eps cond(A) |L| |U|); 1 / u_kk adds an
+        # ulp.  Measured, of these bounds: diagonal <= 0.11 (n = 1: one ulp of 1 / u), the rest
+        # <= 0.003 for n >= 6, the solve <= 0.23 (n = 1) and 0.002 (n >= 6), the growth <= 0.08:
+        # cond(A) (up to 264) is the worst case of the forward error, which these random
+        # matrices' factors do not approach
+        L, U = np.tril(lu_ref, -1) + np.eye(n), np.triu(lu_ref)
+        kappa = np.linalg.cond(A)
+        LU = np.abs(L) @ np.abs(U)
+        bound = 4 * n * eps * kappa * LU / np.where(np.tril(np.ones((n, n)), -1) > 0, np.abs(np.diag(U))[None, :], 1.0)
         u = np.abs(np.diag(lu_ref))
-        assert cond == pytest.approx(u.min() / u.max(), rel=1e-12)
-        np.testing.assert_allclose(np.diag(lu), 1 / np.diag(lu_ref), rtol=1e-10)
+        rel_u = (bound.diagonal() / u).max()
+        assert abs(cond - u.min() / u.max()) <= 2 * rel_u * u.min() / u.max() + eps
+        rd = np.abs(1 / np.diag(lu) - np.diag(lu_ref)) / (bound.diagonal() + eps * u)
         off = ~np.eye(n, dtype=bool)
-        np.testing.assert_allclose(lu[off], lu_ref[off], rtol=1e-10, atol=1e-12)
-        np.testing.assert_allclose(x, np.linalg.solve(A, b), rtol=1e-9, atol=1e-12)
-        assert run.growth == pytest.approx(1 / (np.sum(A * A) * condition_estimate(A) ** 2), rel=1e-9)
-        assert run.growth <= np.linalg.norm(np.linalg.inv(A), 2) ** 2 * (1 + 1e-9)
+        ro = np.r_[0.0, np.abs(lu[off] - lu_ref[off]) / bound[off]]
+        # the solve: backward stable too, |x - x_ref| <= 2 n eps cond(A) |x| (x 2: 4 n eps)
+        rx = np.abs(x - np.linalg.solve(A, b)).max() / (4 * n * eps * kappa * np.abs(x).max())
+        assert rd.max() <= 1 and ro.max() <= 1 and rx <= 1, (rd.max(), ro.max(), rx)
+        # the growth: 1 / (|A|_F^2 c^2) from the same LU and the same LINPACK recurrence as
+        # refsolve's: the recurrence's sums of n terms rounded (4 n eps) on inputs of U's
+        # precision, rel_u
+        g_ref = 1 / (np.sum(A * A) * condition_estimate(A) ** 2)
+        assert abs(run.growth / g_ref - 1) <= 4 * n * eps + 2 * rel_u, (run.growth, g_ref)
+        assert run.growth <= np.linalg.norm(np.linalg.inv(A), 2) ** 2 * (1 + 4 * n * eps + 2 * rel_u)
     A = rng.normal(size=(n, n))
     A[:, n // 2] = 0  # singular: a zero pivot in column n // 2
     cond, piv, _, x = run(A, np.ones(n))
