@@ -12,6 +12,7 @@ import mac
 from mac.build import CFLAGS, compiler_command, driver_defines
 from mac.emit import CSRC
 
+import ref_surface
 from conftest import EXAMPLES, damped_solve
 from refsolve import condition_estimate
 
@@ -480,12 +481,33 @@ def test_cortex_m4f_constrained_laws(tmp_path, example, rng, record_property):
     assert r["flash"] < flash and r["ram"] < 8 * 1024, footprint
     t, x, refs, meas = _closed_loop_states(ctrl, system, 24, rng)
     res = _run_on_chip(out, tmp_path / "fw", t, x, refs, meas)
+    # round-off: each float build is off from the law by < 8 eps_f kappa scale (the double
+    # tests' argument: T's terms' magnitudes `scale` rounded, through the solves of largest
+    # condition kappa), so the two differ by < 16 eps_f kappa scale, scale and kappa from the
+    # numpy references of the planar laws (tests/ref_surface.py, tests/asm_reference.py); the
+    # spatial slide has none: there kappa is the runtime's conditioning estimate and scale
+    # max(1, |u|), as the rigid laws' test.  Measured, of these bounds: 0.49 (002's circle;
+    # 2.2e-5 relative), 0.37 (the slide), 0.003 (003's adaptive law: its scale carries the
+    # boundary layer's beta / epsilon on sigma's rounding, the worst case, which these states'
+    # sigma, mostly outside the linear zone, do not reach)
+    from asm_reference import Reference
+
+    reference = Reference(system) if example != "two_puma560_slide" else None
+    eps_f = 2.0 ** -24
     ctrl.reset()
     worst = 0.0
     for k, (status, u) in enumerate(res):
+        state = ctrl.state.copy()
         host = ctrl.step_x(t[k], x[k], refs[k], meas[k])
         assert status == ctrl.last_status == 0, (k, status, ctrl.last_status)
-        worst = max(worst, np.abs(u - host).max() / np.abs(host).max())
-    print(f"{example}: chip against host float, max relative difference {worst:.2e}")
-    # float's 6e-8 through the law's solves (J_r, the chain's D and B W^-1 B', each arm's J)
-    assert worst < 1e-4, worst
+        if reference is None:
+            bound = 4 * eps_f * max(1.0, np.abs(host).max()) / ctrl.conditioning
+        elif system.controller.options.adaptation is None:
+            scale, kappa = ref_surface.roundoff_scale(system, reference.numbers, x[k], refs[k], meas[k][0], state[0])
+            bound = 16 * eps_f * kappa * scale
+        else:
+            tick = reference.tick(x[k], refs[k], meas[k], state)
+            bound = 16 * eps_f * tick.kappa * tick.scale
+        worst = max(worst, np.abs(u - host).max() / bound)
+    print(f"{example}: chip against host float, at most {worst:.3f} of the round-off bound")
+    assert worst < 1, worst

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 import mac
+import ref_surface
 from mac.model import closure
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -41,39 +42,8 @@ def _model_numbers(system):
     return mac.build_model(system), Reference(system).numbers
 
 
-def _sliding_terms(system, numbers, x, ref, f_n, integral) -> dict:
-    """002's switching functions and equivalent motion (eq. 22, 25, 35) in numpy, the gains
-    in the paper's order (f_n first), with the model's matrices at x."""
-    o = system.controller.options
-    g = {k: np.r_[v[-1], v[:-1]] for k, v in o.sliding.items()}  # (f_n, r_p...) first
-    n = len(x) // 2
-    D, E, G, B, rho, Jr, Jrd, nu, Jth, dE = numbers(x[:n], x[n:])
-    rho, nu = rho.ravel(), nu.ravel()
-    rd = Jr @ nu
-    e_p, ed_p = rho[1:] - ref[:-1, 0], rd[1:] - ref[:-1, 1]
-    e_f = f_n - ref[-1, 0]
-    sigma = integral + o.period * e_f
-    lam, K1 = g["lambda"][1:], g["lambda"][0]
-    s = np.r_[K1 * sigma, ed_p + lam * e_p]
-    rd_eq = np.r_[-K1 * sigma, ref[:-1, 1] - lam * e_p]
-    rdd_eq = np.r_[-K1 * e_f, ref[:-1, 2] - lam * ed_p]
-    nu_eq = np.linalg.solve(Jr, rd_eq)
-    nud_eq = np.linalg.solve(Jr, rdd_eq - Jrd @ nu_eq)
-    return dict(g=g, D=D, G=G.ravel(), B=B, Jr=Jr, Jth=Jth, dE=dE, nu=nu, s=s, sigma=sigma,
-                nu_eq=nu_eq, nud_eq=nud_eq)
-
-
-def _reference_torque(system, numbers, x, ref, f_n, integral):
-    """002 Theorem 2 (eq. 34, 37) in numpy on :func:`_sliding_terms`."""
-    k = _sliding_terms(system, numbers, x, ref, f_n, integral)
-    g, Jr, s = k["g"], k["Jr"], k["s"]
-    C_nu_eq = 0.5 * k["dE"] @ (k["Jth"] @ k["nu_eq"])
-    reach = g["R"] * s + (g["epsilon"] + g["bounds"]) * np.clip(s / g["boundary"], -1, 1)
-    T = k["D"] @ k["nud_eq"] + C_nu_eq + k["G"] + Jr[0] * f_n - Jr.T @ reach
-    W = np.asarray(system.controller.options.load_weights, float)
-    B = k["B"]
-    tau = np.diag(1 / W) @ B.T @ np.linalg.solve(B @ np.diag(1 / W) @ B.T, T)
-    return tau, T, B, k["sigma"]
+#: 002's law in numpy and its round-off scale (tests/ref_surface.py, shared with test_firmware)
+_sliding_terms, _reference_torque = ref_surface.sliding_terms, ref_surface.reference_torque
 
 
 def _states(system, model, n, seed=0):
@@ -103,13 +73,7 @@ def test_the_compiled_step_is_002_theorem_2(circle, compiled):
         # to eps (a random-walk sum of ~10 terms: < 8 eps scale), through the solves with J_r,
         # D and B W^-1 B' (condition numbers kappa 11-13); measured at most 0.50 (tau) and 1.06
         # (B tau against T) eps kappa scale, asserted < 8
-        k = _sliding_terms(circle, numbers, x, ref, f_n, integral)
-        g = k["g"]
-        scale = (np.abs(k["D"]) @ np.abs(k["nud_eq"]) + 0.5 * np.abs(k["dE"]) @ np.abs(k["Jth"] @ k["nu_eq"])
-                 + np.abs(k["G"]) + np.abs(k["Jr"][0] * f_n)
-                 + np.abs(k["Jr"].T) @ (np.abs(g["R"] * k["s"]) + g["epsilon"] + g["bounds"])).max()
-        W = np.asarray(circle.controller.options.load_weights, float)
-        kappa = max(np.linalg.cond(M) for M in (k["Jr"], k["D"], B @ np.diag(1 / W) @ B.T))
+        scale, kappa = ref_surface.roundoff_scale(circle, numbers, x, ref, f_n, integral)
         unit = np.finfo(float).eps * kappa * scale
         worst = max(worst, np.abs(u - tau).max() / unit)
         worst_T = max(worst_T, np.abs(B @ u - T).max() / unit)
