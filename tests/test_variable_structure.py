@@ -252,7 +252,10 @@ def test_002s_simulation_beats_the_exact_linearization_on_the_wrong_object(circl
     vsc, lin = surface.compare(circle, tmp_path)
     e_v, _ = vsc.max_errors(after=0.1)
     e_l, _ = lin.max_errors(after=0.1)
-    assert np.all(e_v < 0.6 * e_l), (e_v, e_l)      # 5.2 mm / 9.9 mm, 2.5e-5 / 4.6e-4 rad
+    # 002's claim: below the exact linearization's on the wrong object (a margin beyond the
+    # claim would need a model of both loops' transients); measured 5.2 mm / 9.9 mm and
+    # 2.5e-5 / 4.6e-4 rad (0.52 and 0.054)
+    assert np.all(e_v < e_l), (e_v, e_l)
     # 0.5 s after the move the arc error is within 1.6e-4 of the analytic 4.69 mm
     assert np.allclose(vsc.r_p[-1] - vsc.r_pd[-1], _rest_error(circle, vsc.q[-1]), rtol=1e-3, atol=1e-7)
     assert abs(vsc.f_n[-1] - vsc.f_nd[-1]) < 0.01   # at f_nd = 30 N (3.5e-3 N)
