@@ -47,9 +47,13 @@ def test_the_compiled_step_is_the_law_and_the_estimates_stay_projected(setup):
 
     system, model, law, ctrl = setup
     reference = Reference(system)
-    # the reference's alpha (Pinocchio's inertias) is the law's start
-    assert np.allclose(np.r_[np.abs(reference.alpha), 0.0], law.state0, rtol=1e-15, atol=1e-15)
+    # the reference's alpha (Pinocchio's inertias) is the law's start: each body's 10 (m, m c,
+    # the inertia about the joint: sums of 2-3 products of m, c and I) to a few roundings of the
+    # body's largest, 4 eps max|alpha_body| (measured 8.7e-18 at most, 0.25 of it)
     eps = np.finfo(float).eps
+    a_ref = np.abs(reference.alpha)
+    body = np.repeat(a_ref.reshape(-1, 10).max(axis=1), 10)
+    assert np.all(np.abs(a_ref - law.state0[:-1]) <= 4 * eps * body) and law.state0[-1] == 0
     rng = np.random.default_rng(1)
     q = closure(system, system.simulation.object_pose, system.simulation.q0, model=model)
     ctrl.reset()
@@ -85,7 +89,8 @@ def test_the_compiled_step_is_the_law_and_the_estimates_stay_projected(setup):
     assert worst < 8, worst
     assert worst_state < 2, worst_state  # (two roundings of eps relative each: 2; measured 0.73)
     beta, alpha0 = state[:-1], law.state0[:-1]
-    assert np.all(beta >= 0) and np.all(beta <= ad["bounds"] * alpha0 + 1e-12)
+    # the projection's upper end bounds |alpha_i(0)|: one rounding of the product in C
+    assert np.all(beta >= 0) and np.all(beta <= ad["bounds"] * alpha0 * (1 + 2 * eps))
     assert np.all(beta[alpha0 == 0] == 0)
     assert np.any(beta > alpha0)  # they moved
     # a non-finite tick keeps the estimates (HELD)
@@ -110,7 +115,10 @@ def test_the_references_regressor_is_its_dynamics():
         kin = reference.kinematics(q, np.zeros(6))
         qd = np.concatenate([np.linalg.solve(a["PJ"], a["PX"] @ nu) for a in kin["arms"]])
         kin = reference.kinematics(q, qd)
-        assert np.allclose(kin["nu"], nu, rtol=0, atol=1e-14)
+        # nu back through arm 0's Jacobian: solves of condition cond(P J_i) (3.8 here) on sums of
+        # n = 6 terms, 4 n eps cond |nu| (measured 2.2e-16, 0.02 of it)
+        kappa = max(np.linalg.cond(a["PJ"]) for a in reference.kinematics(q, np.zeros(6))["arms"])
+        assert np.abs(kin["nu"] - nu).max() <= 24 * np.finfo(float).eps * kappa * np.abs(nu).max()
         a = rng.standard_normal(3)
         D, E = reference.D_E(q, qd, kin)[:2]
         W = reference.Y1(q, qd, a, kin["nu"], kin) @ reference.alpha
@@ -146,5 +154,6 @@ def test_the_closed_loop_converges_with_wrong_object_and_links(setup):
     assert err[0] < 15.0 and err[1] < 2.0 and err[2] < 8.0, err
     beta = r.state[:, :-1]
     assert np.all(np.isfinite(r.state)) and np.all(beta >= 0)
-    assert np.all(beta <= system.controller.options.adaptation["bounds"] * law.state0[:-1] + 1e-9)
+    # (the projection's upper end: one rounding of bounds |alpha_i(0)| in C)
+    assert np.all(beta <= system.controller.options.adaptation["bounds"] * law.state0[:-1] * (1 + 2 * np.finfo(float).eps))
     assert np.all(r.status == 0)
