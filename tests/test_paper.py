@@ -37,11 +37,17 @@ def test_puma560_3dof_is_the_six_joint_arm_with_the_wrist_locked(rng):
         q, qd = rng.uniform(-2, 2, 3), rng.uniform(-2, 2, 3)
         q6, qd6 = np.r_[q, 0, 0, 0], np.r_[qd, 0, 0, 0]
         M6 = six.mass_matrix(q6)
+        # the folded body's parameters are printed to 10 digits (5e-10 relative each, x 2): M
+        # and the bias, sums of such terms (|M| qd^2 and gravity's), to 1e-9 of their size;
+        # measured 3.4e-11 of |M| and 1.0e-9 N m of 31 (0.03 of the bounds)
         assert np.abs(three.mass_matrix(q) - M6[:3, :3]).max() < 1e-9 * np.abs(M6).max()
-        assert np.abs(three.bias(q, qd) - six.bias(q6, qd6)[:3]).max() < 1e-8
+        size = (np.abs(six.bias(q6, 0 * qd6)) + np.abs(M6) @ qd6 ** 2).max()
+        assert np.abs(three.bias(q, qd) - six.bias(q6, qd6)[:3]).max() < 1e-9 * size
         # the output of puma560_3dof.yaml is the wrist centre: frame 4's origin of the six-joint arm
+        # (the same DH lengths, exact: round-off of n = 6 transforms, 4 n eps of the reach,
+        # |a2| + |a3| + |d3| + |d4| < 1.2 m; measured 5.6e-17)
         T = six.tip_pose(q6, name) @ np.linalg.inv(_flange_in_frame4())
-        assert np.abs(three.output(q) - T[:3, 3]).max() < 1e-12
+        assert np.abs(three.output(q) - T[:3, 3]).max() < 24 * np.finfo(float).eps * 1.2
 
 
 def _flange_in_frame4() -> np.ndarray:
@@ -99,7 +105,9 @@ def test_q_rate_weights_the_error_derivative():
                   ({"q": 1e4, "r": 0.01, "horizon": None}, 1e4 * np.eye(2))):
         K = np.asarray(control.lqr(A, b, Q, np.array([[lq["r"]]]))[0]).ravel()
         got = design_channel(2, 1.0, 20.0, lq).lq_gain.ravel()
-        assert np.allclose(got, K, rtol=1e-9), (got, K)
+        # the same Riccati solve (python-control's lqr) on the same channel: measured equal, an
+        # ulp or two allowed for an equal A formed in another order
+        assert np.allclose(got, K, rtol=4 * np.finfo(float).eps, atol=0), (got, K)
 
 
 def test_torque_scale_runs_the_same_in_both_loops(tmp_path):
@@ -115,10 +123,37 @@ def test_torque_scale_runs_the_same_in_both_loops(tmp_path):
     kw = dict(duration=0.5, dt=sim.dt, rate=sim.rate, perturbation=0.1, torque_scale=0.8)
     a = simulate_fast(ctrl, system, ref, sim.q0, **kw)
     b = simulate(ctrl, system, ref, sim.q0, **kw)
-    assert np.abs(a.e - b.e).max() < 1e-12 and np.abs(a.tau - b.tau).max() < 1e-9 * np.abs(b.tau).max()
-    assert np.allclose(b.tau, 0.8 * b.u)
+    # two integrations of the same loop in different code: each step's rounding (eps max|q|)
+    # seen through |J_i|_1 and given back by the channel at most once, N steps (as
+    # test_closed_loop_actuated.roundoff_bound): measured 1.1e-16 m against 1.7e-13 .. 3.1e-13
+    from mac.harness.reference import PinocchioSystem
+
+    pin = PinocchioSystem(system)
+    q0 = np.asarray(sim.q0, float)
+    J = pin.output_jacobian_and_drift(q0, 0 * q0)[0]
+    steps = round(0.5 / sim.dt)
+    bound_e = steps * np.finfo(float).eps * np.abs(b.q).max() * np.abs(J).sum(axis=1)
+    assert np.all(np.abs(a.e - b.e).max(axis=0) < bound_e), (np.abs(a.e - b.e).max(axis=0), bound_e)
+    # the torque sees that state difference through the law's gain, M J^-1 (a0 + a1 wn) (the
+    # LQ-closed channel's stiffness a0 = wn^2 + k1 and damping a1 = 2 zeta wn + k2 on a rate
+    # off by at most wn times the error), plus its own rounding: measured 2e-13 N m against 5.6e-9
+    from mac.design import design_channel
+
+    c = system.controller
+    k = np.asarray(design_channel(2, c.zeta, c.omega_n, c.lq).lq_gain)[0]
+    a0, a1 = c.omega_n ** 2 + k[0], 2 * c.zeta * c.omega_n + k[1]
+    gain = (np.abs(pin.mass_matrix(q0)) @ np.abs(np.linalg.inv(J))).max() * (a0 + a1 * c.omega_n)
+    bound_tau = gain * bound_e.max() + 16 * np.finfo(float).eps * np.abs(b.tau).max()
+    assert np.abs(a.tau - b.tau).max() < bound_tau, (np.abs(a.tau - b.tau).max(), bound_tau)
+    # the recorded torque is the delivered 0.8 u: one rounding (measured equal)
+    assert np.all(np.abs(b.tau - 0.8 * b.u) <= np.finfo(float).eps * np.abs(0.8 * b.u))
     exact = simulate(ctrl, system, ref, sim.q0, duration=0.5, dt=sim.dt, rate=sim.rate, perturbation=0.1)
-    assert np.abs(exact.e - b.e).max() > 1e-4  # 20 % less torque: millimetres more error
+    # 20 % less torque: the plant (inertias x 1.1) falls short by (1 - 0.8) / 1.1 of the model's
+    # gravity acceleration J M^-1 g (the reference is still before the move), which the
+    # LQ-closed channel holds at a quasi-static error of that over wn^2 + k1 (mac.design's LQ
+    # gain): 1.3e-3 m on z; measured 2.0e-3 m; asserted above half of it (millimetres more error)
+    shortfall = (1 - 0.8) / 1.1 * np.abs(J @ np.linalg.solve(pin.mass_matrix(q0), pin.gravity(q0))) / a0
+    assert np.all(np.abs(exact.e[-1] - b.e[-1]) > 0.5 * shortfall), (exact.e[-1] - b.e[-1], shortfall)
 
 
 def test_window_bounds_the_max_errors():
