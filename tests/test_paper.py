@@ -137,6 +137,7 @@ def test_torque_scale_runs_the_same_in_both_loops(tmp_path):
     # the torque sees that state difference through the law's gain, M J^-1 (a0 + a1 wn) (the
     # LQ-closed channel's stiffness a0 = wn^2 + k1 and damping a1 = 2 zeta wn + k2 on a rate
     # off by at most wn times the error), plus its own rounding: measured 2e-13 N m against 5.6e-9
+    # (the runs differ by 1e-16, not the 3e-13 their worst-case rounding allows: hence 3e4)
     from mac.design import design_channel
 
     c = system.controller
