@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 import mac
+import ref_surface
 from mac.model import closure
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -41,39 +42,8 @@ def _model_numbers(system):
     return mac.build_model(system), Reference(system).numbers
 
 
-def _sliding_terms(system, numbers, x, ref, f_n, integral) -> dict:
-    """002's switching functions and equivalent motion (eq. 22, 25, 35) in numpy, the gains
-    in the paper's order (f_n first), with the model's matrices at x."""
-    o = system.controller.options
-    g = {k: np.r_[v[-1], v[:-1]] for k, v in o.sliding.items()}  # (f_n, r_p...) first
-    n = len(x) // 2
-    D, E, G, B, rho, Jr, Jrd, nu, Jth, dE = numbers(x[:n], x[n:])
-    rho, nu = rho.ravel(), nu.ravel()
-    rd = Jr @ nu
-    e_p, ed_p = rho[1:] - ref[:-1, 0], rd[1:] - ref[:-1, 1]
-    e_f = f_n - ref[-1, 0]
-    sigma = integral + o.period * e_f
-    lam, K1 = g["lambda"][1:], g["lambda"][0]
-    s = np.r_[K1 * sigma, ed_p + lam * e_p]
-    rd_eq = np.r_[-K1 * sigma, ref[:-1, 1] - lam * e_p]
-    rdd_eq = np.r_[-K1 * e_f, ref[:-1, 2] - lam * ed_p]
-    nu_eq = np.linalg.solve(Jr, rd_eq)
-    nud_eq = np.linalg.solve(Jr, rdd_eq - Jrd @ nu_eq)
-    return dict(g=g, D=D, G=G.ravel(), B=B, Jr=Jr, Jth=Jth, dE=dE, nu=nu, s=s, sigma=sigma,
-                nu_eq=nu_eq, nud_eq=nud_eq)
-
-
-def _reference_torque(system, numbers, x, ref, f_n, integral):
-    """002 Theorem 2 (eq. 34, 37) in numpy on :func:`_sliding_terms`."""
-    k = _sliding_terms(system, numbers, x, ref, f_n, integral)
-    g, Jr, s = k["g"], k["Jr"], k["s"]
-    C_nu_eq = 0.5 * k["dE"] @ (k["Jth"] @ k["nu_eq"])
-    reach = g["R"] * s + (g["epsilon"] + g["bounds"]) * np.clip(s / g["boundary"], -1, 1)
-    T = k["D"] @ k["nud_eq"] + C_nu_eq + k["G"] + Jr[0] * f_n - Jr.T @ reach
-    W = np.asarray(system.controller.options.load_weights, float)
-    B = k["B"]
-    tau = np.diag(1 / W) @ B.T @ np.linalg.solve(B @ np.diag(1 / W) @ B.T, T)
-    return tau, T, B, k["sigma"]
+#: 002's law in numpy and its round-off scale (tests/ref_surface.py, shared with test_firmware)
+_sliding_terms, _reference_torque = ref_surface.sliding_terms, ref_surface.reference_torque
 
 
 def _states(system, model, n, seed=0):
@@ -103,13 +73,7 @@ def test_the_compiled_step_is_002_theorem_2(circle, compiled):
         # to eps (a random-walk sum of ~10 terms: < 8 eps scale), through the solves with J_r,
         # D and B W^-1 B' (condition numbers kappa 11-13); measured at most 0.50 (tau) and 1.06
         # (B tau against T) eps kappa scale, asserted < 8
-        k = _sliding_terms(circle, numbers, x, ref, f_n, integral)
-        g = k["g"]
-        scale = (np.abs(k["D"]) @ np.abs(k["nud_eq"]) + 0.5 * np.abs(k["dE"]) @ np.abs(k["Jth"] @ k["nu_eq"])
-                 + np.abs(k["G"]) + np.abs(k["Jr"][0] * f_n)
-                 + np.abs(k["Jr"].T) @ (np.abs(g["R"] * k["s"]) + g["epsilon"] + g["bounds"])).max()
-        W = np.asarray(circle.controller.options.load_weights, float)
-        kappa = max(np.linalg.cond(M) for M in (k["Jr"], k["D"], B @ np.diag(1 / W) @ B.T))
+        scale, kappa = ref_surface.roundoff_scale(circle, numbers, x, ref, f_n, integral)
         unit = np.finfo(float).eps * kappa * scale
         worst = max(worst, np.abs(u - tau).max() / unit)
         worst_T = max(worst_T, np.abs(B @ u - T).max() / unit)
@@ -128,7 +92,9 @@ def test_the_state_resets_and_a_fault_keeps_it(circle, compiled):
     compiled.reset()
     u0 = compiled.step_x(0.0, x, ref, [f_n])
     s1 = compiled.state.copy()
-    assert s1[0] == pytest.approx(circle.controller.options.period * (f_n - ref[-1, 0]), rel=1e-12)
+    # integral = 0 + period (f_n - f_nd): two roundings, of eps of period (|f_n| + |f_nd|) at most
+    period = circle.controller.options.period
+    assert abs(s1[0] - period * (f_n - ref[-1, 0])) <= 2 * np.finfo(float).eps * period * (abs(f_n) + abs(ref[-1, 0]))
     bad = x.copy()
     bad[2] = np.nan
     u = compiled.step_x(0.0, bad, ref, [f_n])
@@ -145,7 +111,12 @@ def test_the_state_resets_and_a_fault_keeps_it(circle, compiled):
     _, numbers = _model_numbers(circle)
     rho, Jr, nu = (numbers(x[:6], x[6:])[i] for i in (4, 5, 7))
     rd = Jr @ nu.ravel()
-    assert np.allclose(z, [rho[1, 0], rd[1], rho[2, 0], rd[2]], rtol=1e-12, atol=1e-14)
+    # round-off of two evaluations of the same coordinates: 16 eps of the pose's size (~1 m,
+    # rad) for r_p, of |J_r| |nu| for its rates (measured 0.05 of that)
+    eps = np.finfo(float).eps
+    bound = 16 * eps * np.r_[1 + abs(rho[1, 0]), np.abs(Jr[1]) @ np.abs(nu.ravel()),
+                             1 + abs(rho[2, 0]), np.abs(Jr[2]) @ np.abs(nu.ravel())]
+    assert np.all(np.abs(z - [rho[1, 0], rd[1], rho[2, 0], rd[2]]) <= bound), (z, bound)
 
 
 def test_the_surface_coordinates_are_002s(circle):
@@ -155,12 +126,17 @@ def test_the_surface_coordinates_are_002s(circle):
     q = closure(circle, [np.cos(1.2), np.sin(1.2), 0.1], circle.simulation.q0, model=m)
     rho, Jr = (numbers(q, np.zeros(6))[i] for i in (4, 5))
     phi = 1.2
-    assert np.allclose(rho.ravel(), [0.0, -phi, 0.1], atol=1e-9)
     # r_p1 = -sqrt(x^2 + y^2) atan2(y, x): d/dp = -[phi cos + (-sin), phi sin + cos] at r = 1
     want = np.array([[np.cos(phi), np.sin(phi), 0],
                      [-(phi * np.cos(phi) - np.sin(phi)), -(phi * np.sin(phi) + np.cos(phi)), 0],
                      [0, 0, 1]])
-    assert np.allclose(Jr, want, atol=1e-9)
+    # closure stops with the grasp (so the object pose) within tol = 1e-12 (mac.model.closure):
+    # r is off by |J_r| tol, J_r by its Hessians' |H| tol (entries <= 3 + phi on the unit
+    # circle: asm_reference.surface_coordinates), x 2.  Measured 3.6e-15 and 6.7e-16: Newton's
+    # last step lands far below tol (quadratic convergence), hence the bounds' 1e3-1e4 margin
+    tol = 1e-12
+    assert np.all(np.abs(rho.ravel() - [0.0, -phi, 0.1]) <= 2 * tol * np.abs(want).sum(axis=1)), rho
+    assert np.all(np.abs(Jr - want) <= 2 * tol * 2 * (3 + phi)), Jr - want
 
 
 def _plant_state(plant, system, model, x):
@@ -184,7 +160,8 @@ def test_the_closed_loop_obeys_002_eq_31_on_the_plant(circle, compiled):
 
     m, numbers = _model_numbers(circle)
     plant = SurfacePlant(circle, plant_object=False)
-    worst = 0.0
+    eps = np.finfo(float).eps
+    worst = worst_nu = worst_s = 0.0
     rng = np.random.default_rng(5)
     q0 = closure(circle, circle.simulation.object_pose, circle.simulation.q0, model=m)
     Jf = ca.Function("J", [m.closed_chain.theta], [ca.vertcat(*m.closed_chain.J_theta)])
@@ -194,7 +171,8 @@ def test_the_closed_loop_obeys_002_eq_31_on_the_plant(circle, compiled):
         q = closure(circle, pose, q0, model=m)
         nu = np.r_[rng.standard_normal(3)]
         nu[:2] -= pose[:2] * (pose[:2] @ nu[:2])  # tangent to the ring
-        x = np.r_[q, np.asarray(Jf(q)) @ nu]
+        J_theta = np.asarray(Jf(q))
+        x = np.r_[q, J_theta @ nu]
         ref = rng.standard_normal((3, 3))
         ref[0, 0] -= np.arctan2(pose[1], pose[0])
         f_meas, integral = 20 + 5 * rng.standard_normal(), 0.1 * rng.standard_normal()
@@ -205,13 +183,34 @@ def test_the_closed_loop_obeys_002_eq_31_on_the_plant(circle, compiled):
         nud = plant.object_acceleration(c, v, sol.a)
         k = _sliding_terms(circle, numbers, x, ref, f_meas, integral)
         g, Jr, s, nu_m, nu_eq = k["g"], k["Jr"], k["s"], k["nu"], k["nu_eq"]
-        assert np.allclose(nu_m, nu, atol=1e-9)
-        assert np.allclose(nu_m - nu_eq, np.linalg.solve(Jr, s), atol=1e-9)
+        Jr_inv = np.linalg.inv(Jr)
+        # nu back from theta' = J_theta nu through arm 0's Jacobian (Pinocchio): a solve of
+        # condition cond(J_theta) on sums of n = 6 terms, 4 n eps cond |nu| (measured <= 0.06 of it)
+        worst_nu = max(worst_nu, np.abs(nu_m - nu).max() / (24 * eps * np.linalg.cond(J_theta) * np.abs(nu).max()))
+        # s = J_r (nu - nu_eq) holds where Phi' = J_phi nu = 0 (002, eq. 25): to the tangent
+        # construction's and the closure's residual J_phi nu_m (through J_r^-1's first column)
+        # and the solve's rounding, 8 eps cond(J_r) max(|nu|, |nu_eq|) (measured <= 0.49 of it,
+        # the closure's residual Phi' = 1.4e-13 there)
+        bound_s = (np.abs(Jr_inv[:, 0]) * abs(Jr[0] @ nu_m)
+                   + 8 * eps * np.linalg.cond(Jr) * max(np.abs(nu_m).max(), np.abs(nu_eq).max()))
+        worst_s = max(worst_s, (np.abs(nu_m - nu_eq - Jr_inv @ s) / bound_s).max())
         reach = g["R"] * s + g["epsilon"] * np.clip(s / g["boundary"], -1, 1)
         lhs = k["D"] @ (nud - k["nud_eq"]) + 0.5 * k["dE"] @ (k["Jth"] @ (nu_m - nu_eq))
         rhs = Jr[0] * (f_meas - sol.normal_force) - Jr.T @ reach
-        worst = max(worst, np.abs(lhs - rhs).max() / np.abs(rhs).max())
-    assert worst < 1e-8, worst
+        # what separates the two sides: the plant's Baumgarte term, Phi'' = -Kp Phi - Kd Phi'
+        # where the model has Phi'' = 0 (its nu' off by J_r^-1 e_1 (Kp |Phi| + Kd |Phi'|), D
+        # times that), and round-off: the terms' magnitudes (`scale`) to 16 eps each (a sum of
+        # ~10 rounded terms, x 2) through solves of condition max(cond D, cond J_r)
+        Kp, Kd = plant.baumgarte
+        scale = (np.abs(k["D"]) @ (np.abs(nud) + np.abs(k["nud_eq"]))
+                 + 0.5 * np.abs(k["dE"]) @ np.abs(k["Jth"] @ (nu_m - nu_eq))
+                 + np.abs(Jr[0]) * (abs(f_meas) + abs(sol.normal_force)) + np.abs(Jr.T) @ np.abs(reach)).max()
+        baumgarte = (np.abs(k["D"] @ Jr_inv[:, 0]) * (Kp * abs(sol.phi) + Kd * abs(sol.phi_dot))).max()
+        bound = 16 * eps * max(np.linalg.cond(k["D"]), np.linalg.cond(Jr)) * scale + baumgarte
+        worst = max(worst, np.abs(lhs - rhs).max() / bound)
+    # measured: at most 0.71 of the bound (2.1e-13 of |rhs|; there the closure's Phi = 1.1e-13
+    # and Baumgarte's share is 4.5e-9 of the 7.9e-9 bound), elsewhere 0.02-0.16
+    assert worst < 1 and worst_nu < 1 and worst_s < 1, (worst, worst_nu, worst_s)
 
 
 def _rest_error(system, q) -> np.ndarray:
@@ -253,7 +252,10 @@ def test_002s_simulation_beats_the_exact_linearization_on_the_wrong_object(circl
     vsc, lin = surface.compare(circle, tmp_path)
     e_v, _ = vsc.max_errors(after=0.1)
     e_l, _ = lin.max_errors(after=0.1)
-    assert np.all(e_v < 0.6 * e_l), (e_v, e_l)      # 5.2 mm / 9.9 mm, 2.5e-5 / 4.6e-4 rad
+    # 002's claim: below the exact linearization's on the wrong object (a margin beyond the
+    # claim would need a model of both loops' transients); measured 5.2 mm / 9.9 mm and
+    # 2.5e-5 / 4.6e-4 rad (0.52 and 0.054)
+    assert np.all(e_v < e_l), (e_v, e_l)
     # 0.5 s after the move the arc error is within 1.6e-4 of the analytic 4.69 mm
     assert np.allclose(vsc.r_p[-1] - vsc.r_pd[-1], _rest_error(circle, vsc.q[-1]), rtol=1e-3, atol=1e-7)
     assert abs(vsc.f_n[-1] - vsc.f_nd[-1]) < 0.01   # at f_nd = 30 N (3.5e-3 N)
