@@ -21,7 +21,10 @@ child of ``SeedSequence(S).spawn``, whatever the number of samples, workers or t
   which the controller does not model.  Each is B (F) times a fraction f in [0, 1]: uniform
   (``uniform``) or |z| / 3 with z standard normal truncated at 3 (``normal``); drawn after
   the links' parameters, so a campaign without friction draws what it drew before.  The
-  voltage plant's own viscous B stays exact.
+  voltage plant's own viscous B stays exact;
+* elastic joints' springs, when asked for (``stiffness`` = S > 0, arms with
+  ``joint_stiffness``): every joint's K x (1 + d_K), d_K a relative error of the same
+  distribution on [-S, S], drawn after the friction.
 
 Each relative error d is, with ``E = param_error`` in [0, 1):
 
@@ -67,7 +70,7 @@ from .errors import MissingPrerequisite
 from .files import write_atomic
 from .harness.lawharness import BASE_METRICS, Metric, harness_of
 from .harness.plants import nominal_params as plant_nominal
-from .harness.simulate import DEGRADED, default_simulation, scenario_reference, simulate
+from .harness.simulate import DEGRADED, default_simulation, scenario_reference, simulate, with_stiffness
 from .laws import law_of
 from .model import build_model
 
@@ -137,7 +140,7 @@ def _fractions(rng: np.random.Generator, shape, distribution: str) -> np.ndarray
 
 def draw_params(system: "System", param_error: float, seed: int, index: int,
                 distribution: str = "uniform", nominal: dict | None = None, *,
-                viscous: float = 0.0, coulomb: float = 0.0
+                viscous: float = 0.0, coulomb: float = 0.0, stiffness: float = 0.0
                 ) -> tuple[dict[str, dict[str, np.ndarray]], dict[str, dict[str, np.ndarray]]]:
     """Sample `index`'s plant parameters (module docstring).
 
@@ -149,7 +152,8 @@ def draw_params(system: "System", param_error: float, seed: int, index: int,
         The relative errors drawn: ``{arm: {"mass": (n,), "com": (n, 3), "inertia": (n,)}}``
         (and ``"object"``), params = nominal x (1 + error); with friction also ``"viscous"``
         and ``"coulomb"`` (n,) per arm: the fractions of `viscous` / `coulomb` drawn (params
-        has the coefficients, N m s/rad and N m).
+        has the coefficients, N m s/rad and N m); with `stiffness` ``"joint_stiffness"`` (n,)
+        per arm: d_K (params has K (1 + d_K), N m/rad).
     """
     _check(param_error, distribution)
     _check_friction(viscous, coulomb)
@@ -170,7 +174,22 @@ def draw_params(system: "System", param_error: float, seed: int, index: int,
             if top > 0:
                 f = _fractions(rng, (a.nq,), distribution)
                 params[a.name][kind], errors[a.name][kind] = top * f, f
+    if stiffness > 0:  # after the friction: campaigns without it draw what they drew before
+        for a in system.arms:
+            if a.joint_stiffness is None:
+                raise CampaignError("--stiffness-error", f"expected arms with joint_stiffness; arm {a.name} "
+                                    "has rigid joints")
+            d = _errors(rng, (a.nq,), stiffness, distribution)
+            k = np.broadcast_to(np.asarray(a.joint_stiffness, dtype=float), (a.nq,))
+            params[a.name]["joint_stiffness"], errors[a.name]["joint_stiffness"] = k * (1 + d), d
     return params, errors
+
+
+def _check_stiffness(stiffness: float) -> None:
+    if isinstance(stiffness, bool) or not isinstance(stiffness, (int, float)) or not (
+            math.isfinite(stiffness) and 0 <= stiffness < 1):
+        raise CampaignError("--stiffness-error", f"expected a relative error in [0, 1) (0.2 = +-20 %); "
+                                                 f"got {stiffness!r}")
 
 
 def _check_friction(viscous: float, coulomb: float) -> None:
@@ -264,14 +283,16 @@ def _run(controller, sc: _Scenario, loop, params: dict, metrics: Sequence[Metric
     error beyond the move itself) keeps what it measured and says why in ``diverged``; neither
     enters the percentiles (:class:`CampaignResult` counts them)."""
     sim = getattr(sc.system, "simulation", None)
-    # the simulate: block's actuator gain and interval of the max errors, as run_scenario's
+    # the simulate: block's actuator gain, springs and interval of the max errors, as run_scenario's
     extra = {} if sim is None or sim.torque_scale == 1.0 else {"torque_scale": sim.torque_scale}
+    if sim is not None and sim.plant_stiffness:
+        params = with_stiffness(sc.system, params, sim.plant_stiffness)
     try:
         if loop is not None:
             r = loop.run(params=params, **extra)
         else:
             r = simulate(controller, sc.system, sc.reference, sc.q0, sc.qd0, duration=sim.duration, dt=sim.dt,
-                         rate=sim.rate, params=params, **extra)
+                         rate=sim.rate, params=params, measurement=sim.measurement, **extra)
     except (ValueError, RuntimeError, FloatingPointError, np.linalg.LinAlgError) as exc:
         return {**_failed(metrics), "error": f"{type(exc).__name__}: {exc}", "loop": "python" if loop is None else "compiled"}
     if sim is not None and sim.window is not None:
@@ -326,6 +347,7 @@ class _Job:
     distribution: str
     viscous: float = 0.0     # friction maxima (draw_params)
     coulomb: float = 0.0
+    stiffness: float = 0.0   # the springs' largest relative error (draw_params)
     key: str = ""            # a digest of the above, to cache the loaded state per process
 
     def __post_init__(self):
@@ -333,7 +355,8 @@ class _Job:
             h = hashlib.sha256()
             for c in CONTROLLERS:
                 h.update(self.packs[c])
-            h.update(repr((self.param_error, self.seed, self.distribution, self.viscous, self.coulomb)).encode())
+            h.update(repr((self.param_error, self.seed, self.distribution, self.viscous, self.coulomb,
+                           self.stiffness)).encode())
             self.key = h.hexdigest()[:16]
 
 
@@ -375,7 +398,8 @@ def _state(job: _Job):
 def _sample(job: _Job, index: int) -> SampleResult:
     ctrls, scs, loops, nominal = _state(job)
     params, errors = draw_params(job.systems["lq"], job.param_error, job.seed, index,
-                                 job.distribution, nominal, viscous=job.viscous, coulomb=job.coulomb)
+                                 job.distribution, nominal, viscous=job.viscous, coulomb=job.coulomb,
+                                 stiffness=job.stiffness)
     law_metrics = harness_of(job.systems["lq"]).metrics()
     metrics = {c: _run(ctrls[c], scs[c], loops[c], params, law_metrics) for c in CONTROLLERS}
     return SampleResult(index, params, errors, metrics)
@@ -446,6 +470,7 @@ class CampaignResult:
     elapsed: float = 0.0
     viscous: float = 0.0
     coulomb: float = 0.0
+    stiffness: float = 0.0
     metrics: tuple = BASE_METRICS
     percentiles: dict = field(init=False)
     worst: list = field(init=False)
@@ -535,6 +560,8 @@ class CampaignResult:
     def _friction_words(self) -> str:
         words = [f"{w} friction up to {v:g} {u}" for w, v, u in (("viscous", self.viscous, "N m s/rad"),
                                                                 ("Coulomb", self.coulomb, "N m")) if v > 0]
+        if self.stiffness:
+            words.append(f"springs x (1 +- {self.stiffness:g})")
         return (", " + " and ".join(words) + " per joint") if words else ""
 
     def to_dict(self) -> dict:
@@ -547,7 +574,7 @@ class CampaignResult:
                          "the object's too for a closed chain; "
                          + (f"per joint: viscous friction in [0, {self.viscous:g}] N m s/rad, Coulomb in "
                             f"[0, {self.coulomb:g}] N m" if self.viscous or self.coulomb else "no friction"),
-                "viscous": self.viscous, "coulomb": self.coulomb,
+                "viscous": self.viscous, "coulomb": self.coulomb, "stiffness_error": self.stiffness,
                 "duration": self.duration, "dt": self.dt, "rate": self.rate, "loop": self.loop,
                 "workers": self.workers, "scheduler": self.scheduler, "elapsed": self.elapsed,
                 "units": {x.key: x.si for x in self.metrics},
@@ -664,7 +691,7 @@ def _warm(system: "System", folder: Path) -> None:
 def run_campaign(system: "System", samples: int, param_error: float, seed: int = 0, *,
                  distribution: str = "uniform", workers: int | None = None,
                  scheduler: str | Any | None = None, duration: float | None = None,
-                 viscous: float = 0.0, coulomb: float = 0.0,
+                 viscous: float = 0.0, coulomb: float = 0.0, stiffness: float = 0.0,
                  outdir: str | os.PathLike | None = None, progress: bool = False,
                  chunk: int | None = None, log: Callable[[str], None] = lambda s: None
                  ) -> CampaignResult:
@@ -692,6 +719,9 @@ def run_campaign(system: "System", samples: int, param_error: float, seed: int =
     viscous, coulomb : float
         Joint friction the controller does not model, drawn per joint in [0, viscous]
         N m s/rad and [0, coulomb] N m (module docstring); 0: none.
+    stiffness : float
+        S in [0, 1): the elastic joints' springs K x (1 + d_K), d_K within +-S (arms with
+        joint_stiffness); 0: the model's.
     outdir : path or None
         Where to compile the two controllers (``outdir`` and ``outdir_nolq``; default a
         temporary folder).
@@ -706,6 +736,10 @@ def run_campaign(system: "System", samples: int, param_error: float, seed: int =
     """
     _check(param_error, distribution)
     _check_friction(viscous, coulomb)
+    _check_stiffness(stiffness)
+    if stiffness and not any(a.joint_stiffness is not None for a in system.arms):
+        raise CampaignError("--stiffness-error", "expected arms with joint_stiffness (the springs it draws); "
+                            "these joints are rigid")
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or not 1 <= samples <= 10_000_000:
         raise CampaignError("--samples", f"expected a whole number in [1, 10000000]; got {samples!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= 2 ** 32 - 1:
@@ -722,7 +756,8 @@ def run_campaign(system: "System", samples: int, param_error: float, seed: int =
             probe_scheduler(scheduler)  # before compiling: an address that is no scheduler fails now
     system = prepare(system, duration=duration)
     systems, packs = _compile_both(system, outdir, log)
-    job = _Job(systems, packs, float(param_error), int(seed), distribution, float(viscous), float(coulomb))
+    job = _Job(systems, packs, float(param_error), int(seed), distribution, float(viscous), float(coulomb),
+               float(stiffness))
     n = int(samples)
     bar = _Progress(n, progress)
     t0 = time.perf_counter()
@@ -746,7 +781,7 @@ def run_campaign(system: "System", samples: int, param_error: float, seed: int =
                           sim.duration, sim.dt, sim.rate, loop=loop_name(), workers=nw,
                           scheduler=None if scheduler is None else str(getattr(scheduler, "scheduler", scheduler)),
                           elapsed=elapsed, viscous=float(viscous), coulomb=float(coulomb),
-                          metrics=harness_of(system).metrics())
+                          stiffness=float(stiffness), metrics=harness_of(system).metrics())
 
 
 def _chunks(n: int, nw: int, chunk: int | None) -> list[range]:
@@ -854,16 +889,17 @@ def _on_dask(job: _Job, n: int, scheduler, chunk: int | None, bar: _Progress) ->
 
 def rerun(system: "System", index: int, param_error: float, seed: int = 0, *,
           distribution: str = "uniform", duration: float | None = None, viscous: float = 0.0,
-          coulomb: float = 0.0, outdir: str | os.PathLike | None = None,
+          coulomb: float = 0.0, stiffness: float = 0.0, outdir: str | os.PathLike | None = None,
           log: Callable[[str], None] = lambda s: None) -> SampleResult:
     """Sample `index` of the campaign (`param_error`, `seed`, `distribution`, `duration`,
-    `viscous`, `coulomb`) again, alone: the same parameters and, on the same machine, the
-    same metrics exactly."""
+    `viscous`, `coulomb`, `stiffness`) again, alone: the same parameters and, on the same
+    machine, the same metrics exactly."""
     if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or index < 0:
         raise CampaignError("--rerun", f"expected a sample index >= 0; got {index!r}")
     _check(param_error, distribution)
     _check_friction(viscous, coulomb)
+    _check_stiffness(stiffness)
     system = prepare(system, duration=duration)
     systems, packs = _compile_both(system, outdir, log)
-    return _sample(_Job(systems, packs, float(param_error), int(seed), distribution, float(viscous), float(coulomb)),
-                   int(index))
+    return _sample(_Job(systems, packs, float(param_error), int(seed), distribution, float(viscous), float(coulomb),
+                        float(stiffness)), int(index))

@@ -469,7 +469,11 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                                 range=Range(0, MAX_MASS, lo_open=True), default_text="object.mass",
                                 example=40.0),
                             _inertia("inertia", "Inertia about the centre of mass, object-frame axes:",
-                                     [0.1, 0.1, 4.0], default_text="object.inertia"))),)),
+                                     [0.1, 0.1, 4.0], default_text="object.inertia"))),
+                    Key("joint_stiffness", "number", "The elastic joints' stiffness error: every "
+                        "joint's spring is K (1 + joint_stiffness) in the plant, K in the controller "
+                        "(arms with joint_stiffness only).", range=Range(*PERTURBATION, lo_open=True),
+                        default=0.0, example=-0.2))),
             Key("measurement", "mapping", "What the controller reads instead of the plant's "
                 "exact state, as a drive measures it: white noise, encoder quantization and a "
                 "delay of whole ticks (a sampled controller: simulate.rate; every option off "

@@ -382,6 +382,8 @@ class Simulation:
     plant_object : (float, ndarray (3, 3)) or None
         ``simulate.plant.object``: the plant's object mass (kg) and inertia about its centre
         of mass (kg m^2), where they differ from the controller's (None: the model's).
+    plant_stiffness : float
+        ``simulate.plant.joint_stiffness``: the plant's springs are K (1 + plant_stiffness).
     measurement : Measurement or None
         ``simulate.measurement``: noise, quantization and delay of the readings (None: the
         controller reads the plant's exact state).
@@ -400,6 +402,7 @@ class Simulation:
     window: tuple[float, float] | None = None
     torque_scale: float = _schema.key("simulate.torque_scale").default
     plant_object: "tuple[float, np.ndarray] | None" = None
+    plant_stiffness: float = 0.0
     measurement: Measurement | None = None
 
 

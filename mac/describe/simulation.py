@@ -82,6 +82,9 @@ def _simulation(rd: _Reader, node: Any, nq: int, ny: int, pairs: bool = False) -
         mass = rd.value(on["mass"], f"{k}.plant.object.mass", po.child("mass")) if "mass" in on else None
         inertia = rd.inertia(on["inertia"], f"{k}.plant.object.inertia") if "inertia" in on else None
         plant_object = (mass, inertia)
+    ks = S("plant").child("joint_stiffness")
+    plant_stiffness = check_perturbation(rd.number(ks.get(pn), f"{k}.plant.joint_stiffness"),
+                                         lambda m: rd.fail(f"{k}.plant.joint_stiffness", m))
     measurement = _measurement(rd, node.get("measurement"), rate, S("measurement"))
     return Simulation(
         q0=np.zeros(nq) if q0 is None else q0, qd0=np.zeros(nq) if qd0 is None else qd0,
@@ -89,7 +92,8 @@ def _simulation(rd: _Reader, node: Any, nq: int, ny: int, pairs: bool = False) -
         offset=vec("offset"), move=vec("move"), object_pose=vec("object_pose"),
         move_time=(float(mt[0]), float(mt[1])), perturbation=perturbation, table=table,
         window=None if window is None else (float(window[0]), float(window[1])),
-        torque_scale=float(torque_scale), plant_object=plant_object, measurement=measurement)
+        torque_scale=float(torque_scale), plant_object=plant_object, plant_stiffness=plant_stiffness,
+        measurement=measurement)
 
 
 def _measurement(rd: _Reader, node: Any, rate: float | None, spec) -> Measurement | None:

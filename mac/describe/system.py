@@ -186,6 +186,9 @@ def system_from_dict(doc: Any, path: Path) -> System:
             if not has.get(n, True):
                 raise rd.fail(f"simulate.measurement.noise.{n}", "expected no such noise: the plant has no "
                               f"{n} reading ({'armature currents: controller.input voltage' if n == 'i' else 'motor states: arms with joint_stiffness'})")
+    if sim is not None and sim.plant_stiffness != 0 and not any(a.joint_stiffness is not None for a in arms):
+        raise rd.fail("simulate.plant.joint_stiffness", "expected 0 here: the arms have no joint_stiffness "
+                      f"(rigid joints); got {_num(sim.plant_stiffness)}")
     if sim is not None and sim.plant_object is not None and obj is None:
         holding = _laws.formulations(holds_object=True)
         raise rd.fail("simulate.plant.object", "expected no plant object: this system holds none "

@@ -60,7 +60,7 @@ from ..laws import actuation, law_of
 from ..model import output_layout
 from .cppbuild import REPORTER, cache_root, cached_build, cached_path, reference_command, run_reported
 from .plants import (FRICTION_EPS, ClosedChainPlant, FlexibleClosedChainPlant, FlexiblePlant, MotorPlant, Plant,
-                     apply_params, friction_params, make_plant)
+                     apply_params, friction_params, make_plant, stiffness_params)
 from .loop import SimResult, leader_rows, output_names, simulate, tick_schedule, wrap_angles
 
 _CHAINS = (ClosedChainPlant, FlexibleClosedChainPlant)
@@ -576,6 +576,7 @@ class CompiledLoop:
         self._plant = nominal
         self._slots = nominal.param_slots()
         self._nominal = {name: [model.inertias[j].copy() for j in ids] for name, (model, ids) in self._slots.items()}
+        self._springs = np.array(nominal.K, dtype=float) if hasattr(nominal, "K") else None  # elastic joints
         self._libs: dict[bytes, Path] = {}
 
     def _make_plant(self, perturbation: float, params):
@@ -590,6 +591,8 @@ class CompiledLoop:
                 model.inertias[j] = I.copy()
         apply_params(params, self._slots)
         plant.friction = friction_params(params, self.system.arms)
+        if self._springs is not None:  # params' springs, else the model's
+            plant.K = stiffness_params(params, self.system.arms, self._springs)
         return plant
 
     def _generated(self, plant):

@@ -22,7 +22,7 @@ from .plots import plot as _plot
 __all__ = ["RK4_SPRING_LIMIT", "check_contact_stiffness", "tick_schedule", "ClosedChainPlant", "DefaultChoice", "FlexibleClosedChainPlant", "FlexiblePlant", "leader_rows",
            "MotorPlant", "Plant", "SimResult", "choose_default", "conditioning",
            "default_simulation", "make_plant", "nominal_params", "output_names", "plot", "report", "simulate",
-           "status_summary", "wrap_angles"]
+           "status_summary", "with_stiffness", "wrap_angles"]
 
 
 def scenario_reference(system: System, q0: np.ndarray, order: int = 2) -> Reference:
@@ -75,6 +75,7 @@ def run_scenario(controller, system: System, perturbation: float | None = None, 
         # the compiled loop's module loads mac.emit and mac.design (python-control, matplotlib)
         from .fastsim import simulate_fast as run
     extra = {} if sim.torque_scale == 1.0 else {"torque_scale": sim.torque_scale}
+    params = with_stiffness(system, params, sim.plant_stiffness)
     if params is not None:
         extra["params"] = params
     if sim.measurement is not None and not fast:  # (the compiled loop hands it to this loop)
@@ -83,6 +84,20 @@ def run_scenario(controller, system: System, perturbation: float | None = None, 
             duration=sim.duration, dt=sim.dt, rate=sim.rate, perturbation=p, x0=x0, **extra)
     r.window = sim.window
     return r
+
+
+def with_stiffness(system: System, params, error: float):
+    """`params` (:func:`simulate`'s, or None) with every elastic joint's spring times 1 + `error`
+    (``simulate.plant.joint_stiffness``): of the stiffness `params` gives, else of the arm's
+    ``joint_stiffness``; `params` itself when `error` is 0."""
+    if not error:
+        return params
+    out = {k: dict(v) for k, v in (params or {}).items()}
+    for a in system.arms:
+        base = out.setdefault(a.name, {})
+        k = base.get("joint_stiffness", np.broadcast_to(np.asarray(a.joint_stiffness, dtype=float), (a.nq,)))
+        base["joint_stiffness"] = np.asarray(k, dtype=float) * (1 + error)
+    return out
 
 
 #: RK4's stability limit on the imaginary axis, omega dt < 2.83: a contact spring k on a mass m

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .motor import _no_armature, motor_arrays
+from .params import stiffness_params
 from .rigid import Plant
 
 if TYPE_CHECKING:
@@ -60,7 +61,7 @@ class FlexiblePlant(Plant):
     def __init__(self, system: System, perturbation: float = 0.0, params=None) -> None:
         super().__init__(system, perturbation, params)
         _no_armature(system, [a.model for a in self.arms])
-        self.K, self.Jr = _stiffness(system), _rotor(system)
+        self.K, self.Jr = stiffness_params(params, system.arms, _stiffness(system)), _rotor(system)
         n = self.nq
         self.nx = 4 * n
         self.state_names = self.state_names + [f"theta[{i}]" for i in range(n)] + [f"theta_d[{i}]" for i in range(n)]

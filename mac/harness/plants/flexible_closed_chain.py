@@ -16,6 +16,7 @@ from ...model import build_model
 from .closed_chain import ClosedChainPlant
 from .flexible import _rotor, _stiffness
 from .motor import _no_armature
+from .params import stiffness_params
 
 if TYPE_CHECKING:
     from ...describe import System
@@ -38,7 +39,7 @@ class FlexibleClosedChainPlant(ClosedChainPlant):
                  baumgarte: tuple[float, float] = (400.0, 40.0), params=None) -> None:
         _no_armature(system, [])
         super().__init__(system, perturbation, baumgarte, params)
-        self.K, self.Jr = _stiffness(system), _rotor(system)
+        self.K, self.Jr = stiffness_params(params, system.arms, _stiffness(system)), _rotor(system)
         n = self.nth
         self.nx = 4 * n
         self.state_names = self.state_names + [f"theta[{i}]" for i in range(n)] + [f"theta_d[{i}]" for i in range(n)]

@@ -18,6 +18,9 @@ import pinocchio as pin
 FRICTION_EPS = 0.05
 #: the friction fields of ``params`` (per arm, one value per joint, >= 0)
 FRICTION_FIELDS = ("viscous", "coulomb")
+#: the elastic joints' actual stiffness in ``params`` (per arm, one value per joint, > 0, N m/rad
+#: or N/m; read by the plants of flexible joints, :func:`stiffness_params`)
+STIFFNESS_FIELD = "joint_stiffness"
 
 
 def joint_friction(qd: np.ndarray, viscous: np.ndarray, coulomb: np.ndarray) -> np.ndarray:
@@ -49,7 +52,7 @@ def _check_params(params, slots: dict) -> None:
         shapes = {"mass": () if obj else (n,), "com": (3,) if obj else (n, 3),
                   "inertia": (3, 3) if obj else (n, 3, 3)}
         if not obj:
-            shapes.update({k: (n,) for k in FRICTION_FIELDS})
+            shapes.update({k: (n,) for k in (*FRICTION_FIELDS, STIFFNESS_FIELD)})
         for k, v in p.items():
             if k not in shapes:
                 raise ValueError(f"params[{name!r}]: unknown field {k!r} (expected {', '.join(shapes)})")
@@ -57,6 +60,8 @@ def _check_params(params, slots: dict) -> None:
                 raise ValueError(f"params[{name!r}][{k!r}]: expected shape {shapes[k]}, got {np.shape(v)}")
             if k in FRICTION_FIELDS and not np.all(np.asarray(v, float) >= 0):
                 raise ValueError(f"params[{name!r}][{k!r}]: expected friction coefficients >= 0, got {v!r}")
+            if k == STIFFNESS_FIELD and not np.all(np.asarray(v, float) > 0):
+                raise ValueError(f"params[{name!r}][{k!r}]: expected stiffnesses > 0, got {v!r}")
 
 
 def apply_params(params, slots: dict) -> None:
@@ -85,6 +90,18 @@ def friction_params(params, arms) -> tuple[np.ndarray, np.ndarray] | None:
     viscous, coulomb = (np.concatenate([np.asarray(params.get(a.name, {}).get(k, np.zeros(a.nq)), float)
                                         for a in arms]) for k in FRICTION_FIELDS)
     return viscous, coulomb
+
+
+def stiffness_params(params, arms, nominal: np.ndarray) -> np.ndarray:
+    """K of every joint (nq,) stacked over `arms`: ``params[arm]["joint_stiffness"]`` where
+    given, else the arm's part of `nominal` (the system's)."""
+    out, k = np.array(nominal, dtype=float), 0
+    for a in arms:
+        got = (params or {}).get(a.name, {}).get(STIFFNESS_FIELD)
+        if got is not None:
+            out[k:k + a.nq] = np.asarray(got, dtype=float)
+        k += a.nq
+    return out
 
 
 def _read_params(slots: dict) -> dict:
