@@ -97,7 +97,8 @@ def _base(path: str) -> dict:
     if path.startswith("arms[].motors[]") or path in ("arms[].joint_stiffness", "controller.input"):
         # one motor per joint, with every key a flexible joint or input: voltage needs
         doc["arms"][0]["motors"] = [dict(_MOTOR) for _ in range(3)]
-    if path in ("simulate.measurement.noise.theta", "simulate.measurement.noise.theta_d"):
+    if path in ("simulate.measurement.noise.theta", "simulate.measurement.noise.theta_d",
+                "simulate.plant.joint_stiffness"):
         doc["arms"][0].update(motors=[dict(_MOTOR) for _ in range(3)], joint_stiffness=1e3)  # the motors' readings
     if path == "simulate.measurement.noise.i":
         doc["arms"][0]["motors"] = [dict(_MOTOR) for _ in range(3)]
