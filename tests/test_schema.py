@@ -41,7 +41,7 @@ def _base(path: str) -> dict:
                          {"name": "right", "dh": "puma560", "base": {"xyz": [0, -0.55, 0]}}],
                 "object": {"mass": 1.0, "inertia": [0.1, 0.1, 0.1],
                            "grasps": {"left": {"xyz": [0, 0.15, 0]}, "right": {"xyz": [0, -0.15, 0]}}}}
-    if path.startswith(("object.constraint", "controller.sliding", "controller.adaptation", "simulate.plant")):
+    if path.startswith(("object.constraint", "controller.sliding", "controller.adaptation", "simulate.plant.object")):
         # an object on a surface (002, 003): two planar3 arms, the object on a ring
         form = "variable_structure" if path.startswith("controller.sliding.") and \
             path.rsplit(".", 1)[1] in ("epsilon", "boundary", "bounds") else "adaptive_sliding_mode"
