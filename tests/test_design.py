@@ -432,13 +432,29 @@ def test_rest_to_rest_move(r):
         at = mv.at(t)
         np.testing.assert_allclose(at[0], y, atol=1e-12)
         np.testing.assert_allclose(at[1:], 0, atol=max(bound, 1e-12))
-    # derivatives against central differences (step 1e-5: truncation ~h^2 y''', round-off ~eps/h)
-    d = 1e-5
+    # derivatives against central differences of the row below (step d = 1e-5), each element
+    # to ref_numeric.central_difference_error: truncation d^2 / 6 |y^(k+2)(xi)|, xi in t +- d
+    # (Lagrange's remainder; eq. 36's polynomial, its largest of t - d, t, t + d plus d |y^(k+3)|),
+    # and each row's rounding, Horner's 2m eps sum |a_j| u^j (degree m, the a_j of s^(k), u at
+    # t + d where the nonnegative sum is largest) plus 3 eps for / D^k, * dy and + start.  The
+    # truncation is that remainder exactly, so where it dominates (the lower rows) the error is
+    # the bound less the rounding's worst case: measured 0.91 (r = 1) .. 0.9993 (r = 4) of it
+    from ref_numeric import EPS, central_difference_error
+
+    d, dy, s_u = 1e-5, np.abs(y1 - y0), Polynomial(rest_to_rest_coefficients(r))
+    rounding = lambda k, u: ((2 * (2 * r + 1 - k) + 3) * EPS * Polynomial(np.abs(s_u.deriv(k).coef))(u)
+                             / D ** k * dy + (k == 0) * EPS * np.abs(y0))
     for t in np.linspace(t0 + 0.05, t1 - 0.05, 7):
         up, dn, at = mv.at(t + d), mv.at(t - d), mv.at(t)
         fd = (up[:-1] - dn[:-1]) / (2 * d)
-        scale = np.abs(at[1:]).max() + 1.0
-        np.testing.assert_allclose(at[1:], fd, atol=1e-6 * scale * (4.0 ** r))
+        u, du = (t - t0) / D, d / D
+        for k in range(1, r + 1):   # row k against the difference of row k - 1
+            f3 = (max(abs(s_u.deriv(k + 2)(x)) for x in (u - du, u, u + du))
+                  + du * max(abs(s_u.deriv(k + 3)(x)) for x in (u - du, u + du))) / D ** (k + 2) * dy
+            f1 = abs(s_u.deriv(k)(u)) / D ** k * dy
+            bound = central_difference_error(d, f3, rounding(k - 1, u + du), f1, t) + rounding(k, u + du)
+            err = np.abs(at[k] - fd[k - 1])
+            assert np.all(err <= bound), (r, t, k, err, bound)
     # rows: row i = [y_i, y_i', ..., y_i^(r)]; __call__ like QuinticMove
     t = 1.1
     np.testing.assert_array_equal(mv.rows(t), mv.at(t).T)
