@@ -11,7 +11,7 @@ def lsoda_riccati_error(A, q, r, horizon, times, rtol=1e-10, atol=1e-12, tight=1
     """LSODA's own error on the finite-horizon Riccati equation of the channel x' = A x + e_n u
     (Q = q I, R = r, P(T) = 0), at the tolerances (rtol, atol) mac.design integrates it with:
     the same equation written out here and solved by scipy's LSODA at those tolerances and at
-    `tight` times them, the gain's largest difference at `times` over the largest gain.
+    `tight` times them, the gain's difference at each of `times` over the largest gain.
     (LSODA's global error is a tolerance-proportional multiple of rtol whose constant depends
     on the problem, 0.5 .. 7 on the channels of test_design; this measures it on the problem
     at hand instead of guessing it.)"""
@@ -36,7 +36,7 @@ def lsoda_riccati_error(A, q, r, horizon, times, rtol=1e-10, atol=1e-12, tight=1
         return s.y.T[::-1].reshape(-1, n, n)[:, -1, :] / r
 
     K, K_tight = gain(rtol, atol), gain(rtol * tight, atol * tight)
-    return float(np.abs(K - K_tight).max() / np.abs(K_tight).max())
+    return np.abs(K - K_tight).max(axis=1) / np.abs(K_tight).max()
 
 
 def hamiltonian_roundoff(horizon, h=1e-2, n=2):
@@ -52,3 +52,4 @@ def central_difference_error(h, f3, f_round, f1=0.0, t=0.0):
     each, over 2h (f_round / h); and t +- h's own rounding (eps |t| / 2 each, carried by
     f' = f1: eps |t| |f1| / 2h)."""
     return h * h / 6 * np.abs(f3) + np.abs(f_round) / h + EPS * abs(t) * np.abs(f1) / (2 * h)
+

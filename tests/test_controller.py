@@ -18,6 +18,7 @@ from mac.design import design_channel
 from mac.harness.reference import PinocchioSystem
 
 from conftest import EXAMPLES, riccati_gain
+from ref_numeric import hamiltonian_roundoff, lsoda_riccati_error
 
 
 @pytest.fixture(scope="module")
@@ -242,12 +243,16 @@ def test_finite_horizon_lq_table_in_c(tmp_path):
         np.testing.assert_allclose(tau, alpha + beta @ v, rtol=0, atol=10 * np.finfo(float).eps * scale)
     np.testing.assert_allclose(ch.gain_at(1.5), 0, atol=1e-9)  # P(T) = S = 0, held past T
     # the table the C interpolates, at all its interior times, against the exact Hamiltonian
-    # propagation of the Riccati equation (conftest.riccati_gain): measured 1.6e-10 of the
-    # largest gain (LSODA at rtol 1e-10); bound 1e-9
+    # propagation of the Riccati equation (conftest.riccati_gain), to LSODA's error at design's
+    # tolerances (ref_numeric.lsoda_riccati_error: an independent solve at them against one 1000x
+    # tighter, x 2 for design's own step sequence) plus the reference's round-off: measured
+    # 1.6e-10 of the largest gain, 0.50 of the bound
     c = system.controller
     K_ref = riccati_gain(c.zeta, c.omega_n, lq["q"], lq["r"], lq["horizon"], ch.lq_times)
     err = np.abs(ch.lq_gain - K_ref).max() / np.abs(K_ref).max()
-    assert err < 1e-9, err
+    bound = (2 * lsoda_riccati_error(ch.A_cl, lq["q"], lq["r"], lq["horizon"], ch.lq_times).max()
+             + hamiltonian_roundoff(lq["horizon"]))
+    assert err < bound, (err, bound)
     assert np.abs(K_ref[len(K_ref) // 2]).min() > 1.0  # mid-horizon, a gain far from P(T) = 0
 
 

@@ -12,6 +12,7 @@ from mac.design import (LQ_TABLE_MAX_POINTS, LQ_TABLE_MIN_POINTS, LQ_TABLE_TOL, 
                         rest_to_rest_coefficients)
 
 from conftest import riccati_gain, riccati_gain_chain
+from ref_numeric import hamiltonian_roundoff, lsoda_riccati_error
 
 
 def _mirror(p):
@@ -83,16 +84,28 @@ def test_finite_horizon_riccati():
     ch = design_channel(2, 1.0, 10.0, {**lq, "horizon": 12.0}, table_points=201)
     assert ch.lq_times[0] == 0 and ch.lq_times[-1] == 12.0
     np.testing.assert_allclose(ch.lq_gain[-1], [0, 0], atol=1e-12)  # P(T) = S = 0
-    # measured 2.9e-10 of the largest gain (LSODA at rtol 1e-10); bound 1e-9.  Near T the gain
-    # changes within a few table steps, so the interior of the table is what this checks.
+    # the error is LSODA's at design's rtol 1e-10, atol 1e-12: its constant measured on the same
+    # problem by ref_numeric.lsoda_riccati_error (an independent solve at those tolerances against
+    # one 1000x tighter), x 2 for design's own step sequence (other roundings of the right-hand
+    # side pick other steps), plus the reference's round-off; measured 2.9e-10 and 1.2e-10 of the
+    # largest gain, 0.29 and 0.50 of the bound.  Near T the gain changes within a few table
+    # steps, so the interior of the table is what this checks.
     for zeta, wn, q, r, T in [(1.0, 10.0, 100.0, 0.01, 12.0), (0.7, 20.0, 1e4, 0.01, 0.5)]:
         c = design_channel(2, zeta, wn, {"q": q, "r": r, "horizon": T}, table_points=201)
         K = riccati_gain(zeta, wn, q, r, T, c.lq_times)
         err = np.abs(c.lq_gain - K).max() / np.abs(K).max()
-        assert err < 1e-9, (T, err)
-    # long horizon: converged to the algebraic Riccati solution (python-control's lqr), to the
-    # integration tolerance rtol 1e-10 (measured 2.6e-13)
-    np.testing.assert_allclose(ch.lq_gain[0], steady, rtol=1e-10)
+        bound = 2 * lsoda_riccati_error(c.A_cl, q, r, T, c.lq_times).max() + hamiltonian_roundoff(T)
+        assert err < bound, (T, err, bound)
+    # long horizon: converged to the algebraic Riccati solution (python-control's lqr): the
+    # slowest LQ pole's decay over T = 12 s, exp(-2 |Re p| T) (P - P_ss decays at twice the
+    # closed loop's rate; 2.5e-15), and LSODA's error as above (x 2) where the gain has
+    # converged, the table's first half (at one row it depends on where the last steps fell:
+    # 1.5e-13 at t = 0 in the independent solve, 1.7e-12 in design's; the half's worst 4.8e-11):
+    # measured 1.7e-12 of the gain, 0.018 of the bound
+    A_lq = ch.A_cl - np.array([[0.0], [1.0]]) @ steady[None, :]
+    decay = np.exp(-2 * np.abs(np.linalg.eigvals(A_lq).real).min() * 12.0)
+    lsoda = 2 * lsoda_riccati_error(ch.A_cl, lq["q"], lq["r"], 12.0, ch.lq_times)[:len(ch.lq_times) // 2].max()
+    assert np.abs(ch.lq_gain[0] - steady).max() <= (lsoda + decay) * np.abs(steady).max()
 
 
 def test_quintic_boundary_conditions_and_profile():
@@ -274,11 +287,20 @@ def test_steady_state_lq_any_r(r):
         assert np.all(np.linalg.eigvals(A - b @ ch.lq_gain[:1]).real < 0)
 
 
+def _steady_decay(A_cl, steady, T):
+    """What remains of P(t) - P_ss at t = 0 relative to P_ss: it decays backward from P(T) = 0
+    at twice the LQ closed loop's slowest rate, exp(-2 |Re p| T)."""
+    b = np.zeros((len(A_cl), 1))
+    b[-1, 0] = 1.0
+    return float(np.exp(-2 * np.abs(np.linalg.eigvals(A_cl - b @ np.atleast_2d(steady)).real).min() * T))
+
+
 @pytest.mark.parametrize("r", [3, 4])
 def test_finite_horizon_riccati_any_r(r):
     """The finite-horizon table of r = 3, 4 against the exact Hamiltonian propagation of the
-    Riccati equation (conftest.riccati_gain_chain) at every row, uniform and log grids; P(T) = 0;
-    far from T it is the steady gain (measured: 2.7e-10 of the largest gain; bound 1e-8)."""
+    Riccati equation (conftest.riccati_gain_chain) at every row, uniform and log grids, to
+    LSODA's error (measured 7e-11 .. 2.7e-10 of the largest gain, 0.50 .. 0.67 of the bound);
+    P(T) = 0; far from T it is the steady gain."""
     lq = {"q": 100.0, "r": 0.01}
     for zeta, wn, T in [(1.0, 10.0, 3.0), (0.7, 5.0, 0.5)]:
         for grid in ("uniform", "log"):
@@ -286,15 +308,25 @@ def test_finite_horizon_riccati_any_r(r):
             assert ch.lq_gain.shape == (201, r) and ch.lq_times[0] == 0 and ch.lq_times[-1] == T
             K = riccati_gain_chain(ch.A_cl, lq["q"], lq["r"], T, ch.lq_times)
             err = np.abs(ch.lq_gain - K).max() / np.abs(K).max()
-            assert err < 1e-8, (r, T, grid, err)
+            # LSODA's error at design's tolerances, as in test_finite_horizon_riccati
+            bound = 2 * lsoda_riccati_error(ch.A_cl, lq["q"], lq["r"], T, ch.lq_times).max() + hamiltonian_roundoff(T, n=r)
+            assert err < bound, (r, T, grid, err, bound)
             assert np.abs(ch.lq_gain[-1]).max() < 1e-12 * np.abs(K).max()   # P(T) = S = 0
     steady = design_channel(r, 1.0, 10.0, {**lq, "horizon": None}).lq_gain[0]
     long = design_channel(r, 1.0, 10.0, {**lq, "horizon": 20.0}, lq_grid="log")
-    np.testing.assert_allclose(long.lq_gain[0], steady, rtol=1e-8)
+    # converged to the ARE's gain: what remains of P(T) = 0 (_steady_decay, 5e-43), and LSODA's
+    # error, here its worst over the table (x 2, 3.3e-10 and 1.7e-9): loose, that worst is near
+    # T and 20 s of the contracting backward flow leave 1e-4 of it at t = 0 (measured 2.1e-14 and
+    # 8.8e-14, lqr's own round-off among it)
+    lsoda = 2 * lsoda_riccati_error(long.A_cl, lq["q"], lq["r"], 20.0, long.lq_times).max()
+    np.testing.assert_allclose(long.lq_gain[0], steady, rtol=lsoda + _steady_decay(long.A_cl, steady, 20.0))
     # a stiff channel at the schema's largest q / r (1e12; LSODA takes zero-length steps there,
     # and the Hamiltonian reference loses X's conditioning): converged to the steady gain 12 s
     # before T (measured 3.8e-9 for r = 3, 2.9e-7 for r = 4, the slow mode's remaining decay;
-    # bound 1e-6), P(T) = 0, the log grid within its tolerance (168 and 208 rows)
+    # bound 1e-6), P(T) = 0, the log grid within its tolerance (168 and 208 rows).  Not derived:
+    # the slow pair's decay exp(-2 |Re p| T) (_steady_decay: 9.4e-10, 4.3e-8) and its linearized
+    # form |e^{A'T} P_ss e^{AT}| (1.4e-9, 1.5e-7) both fall 2-7x short of the measured values,
+    # and no reference of this stiff equation tells LSODA's share from the nonlinear term's
     stiff = {"q": 1e10, "r": 1e-2}
     steady = design_channel(r, 1.0, 10.0, {**stiff, "horizon": None}).lq_gain[0]
     for grid in ("uniform", "log"):
