@@ -156,7 +156,7 @@ def test_motor_plant_power_balance():
 def test_motor_plant_without_inductance_is_the_rigid_plant():
     """L = 0: x = [q, qd] and the arm is the rigid one driven by tau = G kt (u - ke G qd) / R
     - G^2 B qd with M + G^2 Jm, here solved with crba and nonLinearEffects (not aba): equal
-    to roundoff over 0.5 s (measured 1.1e-16)."""
+    to roundoff over 0.5 s."""
     system = puma(inductance=np.zeros(6))
     plant, ref = MotorPlant(system), PinocchioSystem(system)
     assert plant.nx == 12 and plant.state_names[-1] == "qd[5]"
@@ -174,7 +174,16 @@ def test_motor_plant_without_inductance_is_the_rigid_plant():
     a = rk4(plant, plant.initial_state(Q0, np.zeros(6)), u, 1e-3, 500)
     b = rk4(Rigid(), np.concatenate([Q0, np.zeros(6)]), u, 1e-3, 500)
     assert np.abs(a[:, :6] - Q0).max() > 0.1
-    assert np.abs(a - b).max() < 1e-12, np.abs(a - b).max()
+    # the same RK4 on two evaluations of qdd, aba against a solve with M + G^2 Jm (backward
+    # stable: n eps cond(M) |qdd| apart, n = 6), added over T = 0.5 s into qd (q gets T times
+    # less) without growing: the back-emf damping G^2 kt ke / R (5 .. 300 N m s) makes the
+    # motion overdamped.  Measured 1.1e-16, 0.0004 of the bound: its cond(M) (up to 27) and
+    # 6 eps per solve are the worst case, the solvers' typical error is about eps |qdd|
+    eps = np.finfo(float).eps
+    cond_qdd = max(np.linalg.cond(ref.mass_matrix(x[:6]) + np.diag(G ** 2 * JM)) * np.abs(Rigid().derivative(x, u(k * 1e-3, x))[6:]).max()
+                   for k, x in enumerate(b))
+    bound = 0.5 * 6 * eps * cond_qdd
+    assert np.abs(a - b).max() < bound, (np.abs(a - b).max(), bound)
 
 
 def test_flexible_closed_chain_keeps_the_closure_and_conserves_energy():
