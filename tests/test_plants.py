@@ -97,7 +97,12 @@ def test_flexible_plant_conserves_energy():
 def test_stiff_springs_approach_the_rigid_plant_with_rotor_armature():
     """Same open-loop torques u(t) = g(q0) + sines from a held start: q of the flexible plant
     approaches the rigid plant's with armature G^2 Jm as 1/K (measured max |dq| over 0.2 s:
-    6.3e-4, 5.8e-5, 5.7e-6 rad for K x 1, 10, 100; the arm moves 0.105 rad)."""
+    6.3e-4, 5.8e-5, 5.7e-6 rad for K x 1, 10, 100; the arm moves 0.105 rad).
+
+    With theta = q + tau_s / K the rotor's equation J_r theta'' = u - tau_s makes the links'
+    (M + J_r) q'' + b = u - J_r tau_s'' / K: the rigid arm forced by O(1/K), whose response,
+    integrated twice, is dq ~ J_r / (M + J_r) (tau_s(t) - tau_s(0)) / K per joint, at most the
+    change of the spring torque (the links' load u - J_r q'' along the rigid run) over K."""
     base = puma(inp="torque")
     arm = base.arms[0]
     rigid_arm = dataclasses.replace(arm, motors=None, joints=[dataclasses.replace(j, armature=g * g * jm)
@@ -108,14 +113,22 @@ def test_stiff_springs_approach_the_rigid_plant_with_rotor_armature():
     T = 0.2
     ref = rk4(rigid, np.concatenate([Q0, np.zeros(6)]), u, 1e-4, int(round(T / 1e-4)))
     assert np.abs(ref[:, :6] - Q0).max() > 0.05
+    ts = 1e-4 * np.arange(len(ref))
+    load = np.array([u(t, x) - G ** 2 * JM * rigid.derivative(x, u(t, x))[6:] for t, x in zip(ts, ref)])
+    dload = np.abs(load - load[0]).max(axis=0)   # 15, 9.9, 5.2, 0.005, 0.026, 3e-4 N m
     err = []
     for k, dt in ((1e3, 1e-4), (1e4, 1e-4), (1e5, 5e-5)):
-        plant = FlexiblePlant(puma(stiffness=k * np.array([10, 10, 10, 0.1, 0.1, 0.01]), inp="torque"))
+        K = k * np.array([10, 10, 10, 0.1, 0.1, 0.01])
+        plant = FlexiblePlant(puma(stiffness=K, inp="torque"))
         tr = rk4(plant, plant.initial_state(Q0, np.zeros(6)), u, dt, int(round(T / dt)))
-        err.append(np.abs(tr[::int(round(1e-4 / dt)), :6] - ref[:, :6]).max())
-    assert err[-1] < 1e-5, err
-    for a, b in zip(err, err[1:]):
-        assert 7 < a / b < 14, err
+        dq = np.abs(tr[::int(round(1e-4 / dt)), :6] - ref[:, :6]).max(axis=0)
+        # dload / K per joint, x 2 for what the estimate leaves out (M's coupling of the joints,
+        # the O(1/K^2) rest, the start's layer: the spring holds tau_s' = 0 at t = 0, the rigid
+        # limit not); measured 0.13 .. 1.55 of dload / K (joint 4 at K x 1), 0.78 of the bound
+        assert np.all(dq < 2 * dload / K), (k, dq, dload / K)
+        err.append(dq.max())
+    # and the order: the ratios tend to K's 10 as the O(1/K^2) share falls (10.9, then 10.2)
+    assert abs(err[1] / err[2] - 10) < abs(err[0] / err[1] - 10) < 10, err
 
 
 def test_motor_plant_power_balance():
