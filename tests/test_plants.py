@@ -284,9 +284,21 @@ def test_simulate_holds_the_motor_arm_with_the_default_current(rate):
     hold = lambda t: (yd, *[np.zeros(6)] * 3)
     r = simulate(ctrl, system, hold, Q0, duration=0.05, dt=1e-3, rate=rate)
     assert r.actuation == "voltage" and r.x.shape == (51, 18) and r.current.shape == (51, 6)
-    np.testing.assert_allclose(r.current, np.tile(i0, (51, 1)), atol=1e-9)
-    np.testing.assert_allclose(r.tau, np.tile(G * KT * i0, (51, 1)), atol=1e-9)
-    assert np.abs(r.q - Q0).max() < 1e-9 and r.max_position_error() < 1e-9
+    # an equilibrium to round-off: i = u / R back from u = R i0 and the update's sums, a few
+    # eps of i0; tau = G kt i two roundings more; the torques' imbalance (the holding current's
+    # gravity against the plant's aba, n eps of |g| each, n = 6) moves the arm by at most
+    # dtau T^2 / 2 lambda_min(M + G^2 Jm) in T, carried to y by |J|.  Measured 2.2e-16 A,
+    # 7.1e-15 N m (0.2 of their bounds); q 6.4e-19 rad, 0.001 of its 6.2e-16 (the back-emf
+    # damping and a typical, not worst, imbalance); y exactly (the same q: 0)
+    eps, T = np.finfo(float).eps, 0.05
+    dtau = 2 * 6 * eps * np.abs(G * KT * i0).max()
+    ref = PinocchioSystem(system)
+    dq = dtau * T ** 2 / 2 / np.linalg.eigvalsh(ref.mass_matrix(Q0) + np.diag(G ** 2 * JM)).min()
+    np.testing.assert_allclose(r.current, np.tile(i0, (51, 1)), rtol=0, atol=4 * eps * np.abs(i0).max())
+    np.testing.assert_allclose(r.tau, np.tile(G * KT * i0, (51, 1)), rtol=0, atol=6 * eps * np.abs(G * KT * i0).max())
+    assert np.abs(r.q - Q0).max() <= dq
+    J = ref.output_jacobian_and_drift(Q0, np.zeros(6))[0]
+    assert r.max_position_error() <= np.abs(J).sum(axis=1).max() * dq + 6 * eps * np.abs(yd).max()
     text = "\n".join(report(r, system))
     assert "V (" in text and f"peak |i| {np.abs(i0).max():.3g} A" in text
     with pytest.raises(ValueError, match="need y_d and 3 derivatives"):
@@ -305,8 +317,18 @@ def test_simulate_flexible_arm_default_start_and_x0():
     yd = PinocchioSystem(system).output(Q0)
     hold = lambda t: (yd, *[np.zeros(6)] * 4)
     r = simulate(HoldController(24, 4, 6, g0), system, hold, Q0, duration=0.05, dt=1e-3, rate=None)
-    np.testing.assert_allclose(r.theta - r.q, np.tile(g0 / K, (51, 1)), atol=1e-9)
-    assert np.abs(r.q - Q0).max() < 1e-9
+    # round-off: theta0 = q0 + g0 / K rounded (eps |theta|), and the torques' imbalance dtau (g0
+    # against the plant's, n eps |g| each) moves the arm and rotors together by at most
+    # dtau T^2 / 2 lambda_min(M + G^2 Jm) and opens the springs by at most 2 dtau / K (a step's
+    # overshoot; K = 20 dominates, 8.4e-15).  Measured 4.2e-17 and 7.2e-17 rad, 0.004 and
+    # 0.008 of the bounds: the imbalance's worst case n eps |g| is rarely met
+    eps, T = np.finfo(float).eps, 0.05
+    dtau = 2 * 6 * eps * np.abs(g0).max()
+    M = PinocchioSystem(system).mass_matrix(Q0) + np.diag(G ** 2 * JM)
+    dq = dtau * T ** 2 / 2 / np.linalg.eigvalsh(M).min() + 2 * dtau / K.min()
+    np.testing.assert_allclose(r.theta - r.q, np.tile(g0 / K, (51, 1)), rtol=0,
+                               atol=eps * np.abs(r.theta).max() + 2 * dtau / K.min())
+    assert np.abs(r.q - Q0).max() <= dq
     text = "\n".join(report(r, system))
     assert f"peak spring deflection |theta - q| {1e3 * np.abs(g0 / K).max():.3g} mrad" in text
     x0 = np.concatenate([Q0, np.zeros(6), Q0 + g0 / K + 0.01, np.zeros(6)])
