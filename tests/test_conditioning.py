@@ -40,15 +40,30 @@ def test_no_trusted_torque_below_a_tenth_of_the_threshold(sampled):
 
 
 def test_estimate_brackets_the_true_conditioning(sampled):
-    """c = s / |A|_F with s >= sigma_min (a lower bound of |A^-1|) and sigma_max <= |A|_F <=
-    sqrt(ny) sigma_max: c >= true / sqrt(ny) always, and LINPACK's start vector brings s close
-    to sigma_min (measured: c / true in 0.50 .. 1.03 over 1e-8 .. 1e-1 for the three arms)."""
+    """c = s / |A|_F with s >= sigma_min (1 / s a lower bound of |A^-1|): c / true >=
+    sigma_max / |A|_F >= 1 / sqrt(ny) at every state, to the solves' round-off; and above, c is
+    the documented algorithm's (refsolve.condition_estimate), whose LINPACK start vector brings
+    s close to sigma_min (measured: c / true in 0.60 .. 1.03 over 1e-8 .. 1e-1 for the three
+    arms, the lower end the Frobenius norm's share)."""
     name, model, ctrl, r = sampled
     resolved = r.true > 1e-8  # a redundant arm's A A' squares the conditioning: round-off below
-    ratio = r.estimate[resolved] / r.true[resolved]
-    assert ratio.min() >= 1 / np.sqrt(model.ny) * (1 - 1e-6)
-    assert ratio.max() <= 1.05
-    assert np.median(ratio) > 0.6  # measured 0.74 .. 0.79 (the Frobenius norm's share)
+    idx = np.flatnonzero(resolved)
+    ratio = r.estimate[idx] / r.true[idx]
+    jac = [model.output_jacobian(r.q[i]) for i in idx]
+    sv = np.array([np.linalg.svd(J, compute_uv=False) for J in jac])
+    share = sv[:, 0] / np.sqrt((sv ** 2).sum(axis=1))          # sigma_max / |A|_F
+    # the solves' round-off, relative: n eps cond (cond squared for A A'), n = 6, as in
+    # test_estimate_is_the_documented_algorithm (1.3e-7 at 1e-8 square; vacuous for the Panda
+    # below ~1e-7, where A A' has lost it all)
+    k = 1 if model.nq == model.ny else 2
+    rnd = 6 * np.finfo(float).eps / r.true[idx] ** k
+    # below: measured c / true at least share (1 - 1.8e-8) (PUMA, UR5; at most 0.17 of the
+    # round-off) and 0.895 share (Panda, 0.018 of it), so also >= 0.60 > 1 / sqrt(6)
+    assert np.all(ratio >= share * (1 - rnd)), (ratio / share).min()
+    # above: measured at most 1 + 3.1e-9 of the numpy algorithm's (PUMA, UR5; 0.037 of the
+    # round-off), 1.12 (Panda, 0.021 of it); the algorithm's own c / true at most 1.03
+    ref = np.array([condition_estimate(J) for J in jac]) / r.true[idx]
+    assert np.all(ratio <= ref * (1 + rnd)), (ratio / ref).max()
 
 
 def test_estimate_is_the_documented_algorithm(sampled):
@@ -78,7 +93,24 @@ def test_the_reported_wrist_state_is_now_damped(example_controller):
     s = np.linalg.svd(model.output_jacobian(q), compute_uv=False)
     assert s[-1] / s[0] < 2.2e-7
     assert ctrl.last_status == ctrl.status_codes["SINGULAR"]
-    assert np.abs(tau).max() < 100  # measured 31 N m
+    # the damped step at rest: tau = g + M A'(A A' + l^2 I)^-1 v (conftest.damped_solve, c the
+    # runtime's estimate, eps = 1e-6), v = -(k1 + K_lq,1) e, e = -0.01 per output: moderate, as
+    # |A'(A A' + l^2)^-1| <= 1 / 2l gives |tau| <= |g| + |M| |v| / 2l (measured 31 N m, 0.07 of
+    # it), and that torque to the damped solve's round-off, n eps cond(A A' + l^2 I) of |M| |x|
+    # plus eps |g| (cond 3.1e4: 1.5e-9 N m); measured 4.9e-13 N m, 0.0003 of it: the worst case
+    # is an error along the damped direction at the full cond, and there the solve damps it too
+    from conftest import damped_solve
+
+    A, M, g = model.output_jacobian(q), model.mass_matrix(q), model.gravity(q)
+    AAt = A @ A.T
+    l2 = 1e-4 * np.trace(AAt) / 6 * (1 - (max(ctrl.conditioning, 0) / 1e-6) ** 2)
+    ch = mac.design.design_channel(2, system.controller.zeta, system.controller.omega_n, system.controller.lq)
+    v = (ch.k[0] + ch.lq_gain[0][0]) * 0.01 * np.ones(6)
+    assert np.abs(tau).max() <= np.abs(g).max() + np.linalg.norm(M, 2) * np.linalg.norm(v) / (2 * np.sqrt(l2))
+    x = damped_solve(A, v, ctrl.conditioning, 1e-6)
+    eps = np.finfo(float).eps
+    tol = 6 * eps * np.linalg.cond(AAt + l2 * np.eye(6)) * np.abs(M).sum(axis=1).max() * np.abs(x).max() + eps * np.abs(g).max()
+    np.testing.assert_allclose(tau, g + M @ x, rtol=0, atol=tol)
 
 
 def test_float_build_estimate(example_controller):
@@ -90,9 +122,18 @@ def test_float_build_estimate(example_controller):
     r = conditioning_table(ctrl, model, near_singular_states(model, 5000, np.random.default_rng(3), points=40))
     below = r.true < 1e-4
     assert below.sum() > 2000 and not np.any(r.status[below] == 0)
-    res = r.true > 1e-5
-    ratio = r.estimate[res] / r.true[res]
-    assert ratio.min() >= 1 / np.sqrt(6) and ratio.max() <= 1.5  # measured 0.63 .. 1.14 (float round-off)
+    # the bracket of test_estimate_brackets_the_true_conditioning with float's round-off, n eps_f
+    # cond (n = 6; 0.07 at 1e-5: the float build's Jacobian and solves): measured c / true in
+    # 0.63 .. 1.14, its distance past either side at most 0.045 and 0.059 of that round-off
+    idx = np.flatnonzero(r.true > 1e-5)
+    ratio = r.estimate[idx] / r.true[idx]
+    jac = [model.output_jacobian(r.q[i]) for i in idx]
+    sv = np.array([np.linalg.svd(J, compute_uv=False) for J in jac])
+    share = sv[:, 0] / np.sqrt((sv ** 2).sum(axis=1))
+    rnd = 6 * np.finfo(np.float32).eps / r.true[idx]
+    ref = np.array([condition_estimate(J) for J in jac]) / r.true[idx]
+    assert np.all(ratio >= share * (1 - rnd)), (ratio / share).min()
+    assert np.all(ratio <= ref * (1 + rnd)), (ratio / ref).max()
 
 
 def test_closed_chain_reports_its_arm_blocks_conditioning(example_controller):
