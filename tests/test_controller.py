@@ -68,9 +68,18 @@ def test_c_feedback_equals_computed_torque_from_pinocchio(compiled, ex, rng):
         tol = 6 * np.finfo(float).eps * np.linalg.cond(J)
         assert np.abs(ctrl.alpha(q, qd) - alpha).max() <= tol * np.abs(alpha).max()
         assert np.abs(ctrl.beta(q, qd) - beta).max() <= tol * np.abs(beta).max()
+        # z = [y, y'] (zyx Euler angles): the two kinematics' roundings, n eps with n = 36 (two
+        # sides, six joints, three per joint's product and trigonometry), of the reach for the
+        # positions; the angles' of 1 over cos(pitch) (yaw and roll are atan2s of a pair of length
+        # cos(pitch)), their rates' of |y'| over cos^2 (B^-1's 1 / cos and its derivative along
+        # the angle's error).  Measured at most 0.055 of those (4.4e-16 rad at cos 0.40)
         z = ctrl.transform(q, qd)
-        np.testing.assert_allclose(z[0::2], ref.output(q), atol=1e-12)
-        np.testing.assert_allclose(z[1::2], J @ qd, atol=1e-12)
+        y, yd_ref = ref.output(q), J @ qd
+        n_eps, cb = 36 * np.finfo(float).eps, abs(np.cos(y[4]))
+        tol_y = n_eps * np.r_[np.full(3, max(1.0, np.abs(y[:3]).max())), np.full(3, 1 / cb)]
+        tol_yd = n_eps * max(1.0, np.abs(yd_ref).max()) * np.r_[np.ones(3), np.full(3, 1 / cb ** 2)]
+        assert np.all(np.abs(z[0::2] - y) <= tol_y), (z[0::2] - y, tol_y)
+        assert np.all(np.abs(z[1::2] - yd_ref) <= tol_yd), (z[1::2] - yd_ref, tol_yd)
         # one step: tau = alpha + beta v, v = yd'' - k1 e - k2 e' - K_lq e  (001, eq. 9-16)
         y = ref.output(q)
         yd, yd_dot, yd_ddot = y + rng.normal(0, 0.01, 6), rng.normal(0, 0.1, 6), rng.normal(0, 0.5, 6)
@@ -284,17 +293,35 @@ def test_redundant_panda_feedback_equals_the_engine(tmp_path, rng):
     ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
     model = mac.build_model(system)
     lin = control_law(system, model).linearization
+    eps = np.finfo(float).eps
     for _ in range(5):
         q, qd = rng.uniform(-1.5, 1.5, 7), rng.uniform(-1, 1, 7)
         x = np.r_[q, qd]
         alpha, beta = lin("alpha", x).ravel(), lin("beta", x)
-        np.testing.assert_allclose(ctrl.alpha(q, qd), alpha, rtol=1e-9, atol=1e-9 * np.abs(alpha).max())
-        np.testing.assert_allclose(ctrl.beta(q, qd), beta, rtol=1e-9, atol=1e-9 * np.abs(beta).max())
-        # decoupling: y'' = Jy M^-1 (tau - b) + drift = v for tau = alpha + beta v
         M, b, J, dr = model.mass_matrix(q), model.bias(q, qd), model.output_jacobian(q), model.output_drift(q, qd)
+        # the same expressions in two evaluation orders, the minimum-norm inverse a solve with
+        # J J' (backward stable: n eps cond(J)^2, n = 6) of their largest entry; measured at most
+        # 1.5e-14 relative (cond(J) 20 .. 39), 0.008 of the bound
+        tol = 6 * eps * np.linalg.cond(J) ** 2
+        np.testing.assert_allclose(ctrl.alpha(q, qd), alpha, rtol=0, atol=tol * np.abs(alpha).max())
+        np.testing.assert_allclose(ctrl.beta(q, qd), beta, rtol=0, atol=tol * np.abs(beta).max())
+        # decoupling: y'' = Jy M^-1 (tau - b) + drift = v for tau = alpha + beta v: the solve
+        # with M here (n eps cond(M) of x = M^-1 (tau - b), n = 7) through |J|, and tau - b's
+        # error (alpha's and beta's above, 3 roundings of its sum) through |J M^-1|, plus eps
+        # |drift| (the engine's alpha and beta held to the C's tolerance above).  Measured at most
+        # 5e-14, 1e-5 of the bound: it stacks worst cases, n eps cond(J)^2 (cond^2 400 .. 1500) on
+        # alpha and beta, and |J M^-1| (150 .. 210) on that; their real error is 0.008 of the first
+        # (above) and not along J M^-1's large directions
         v = rng.normal(size=6)
-        ydd = J @ np.linalg.solve(M, alpha + beta @ v - b) + dr
-        np.testing.assert_allclose(ydd, v, atol=1e-8 * max(1, np.abs(v).max()))
+        tau_b = alpha + beta @ v - b
+        xs = np.linalg.solve(M, tau_b)
+        ydd = J @ xs + dr
+        JMi = np.linalg.norm(J @ np.linalg.inv(M), 2)
+        tol_ydd = (np.linalg.norm(J, 2) * 7 * eps * np.linalg.cond(M) * np.linalg.norm(xs)
+                   + JMi * (tol * (np.linalg.norm(alpha) + np.linalg.norm(beta, 2) * np.linalg.norm(v))
+                            + 3 * eps * (np.linalg.norm(alpha) + np.linalg.norm(beta, 2) * np.linalg.norm(v) + np.linalg.norm(b)))
+                   + eps * np.abs(dr).max())
+        np.testing.assert_allclose(ydd, v, rtol=0, atol=tol_ydd)
 
 
 def test_independent_arms_are_decoupled_block_by_block(tmp_path, system_file):
