@@ -97,13 +97,25 @@ def test_params_in_the_compiled_loop(example_controller):
 
 # the rigid chains' records to N eps (_same: measured over 0.3 s at 1 kHz, two_planar3, two_ur5,
 # two_puma560, perturbation 0.2: q, qd, u, y within 1.1e-14 relative, 0.17 of N eps, the drift
-# 2.8e-16 m); not derived: the internal wrench (measured 2.4e-12 relative, its projection
-# cancels against the constraint forces; bound kept at 1e-10)
-CHAIN_TOL, INTERNAL_TOL = None, 1e-10
-# the flexible chain (two_planar3_flexible, 0.3 s at dt 1e-4, perturbation 0.1): q, qd, theta,
-# u, y, internal within 5e-13; the internal wrench's rate (central differences, h = 1e-6, so
-# the wrench's round-off over 2h) 1.4e-8
-FLEX_TOL, FLEX_RATE_TOL = 1e-11, 1e-6
+# 2.8e-16 m); the internal wrench to _internal_tol
+CHAIN_TOL = None
+
+
+def _internal_tol(system, q0, a, perturbation):
+    """The internal wrench's tolerance, relative to its records' scale: it is (I - G^+ G)
+    lambda, the contact wrenches less their load-carrying part, so its error is lambda's, not
+    its own size's: the same constraintDynamics on states N eps apart gives lambda to N eps of
+    |lambda|, and numpy's and Eigen's projections (a solve with G G', the lever arms') 6 eps
+    more; |lambda| that of the start (the object's weight and the holding squeeze, from the
+    plant), x 2 for the run's inertial share (measured 0.15 .. 0.2 of the bound without it)."""
+    from mac.harness.plants import make_plant
+
+    plant = make_plant(system, perturbation=perturbation)
+    s0 = plant.initial_state(q0, np.zeros(len(q0)))
+    c, v = plant._split(s0)[:2]
+    lam = plant.contact_wrenches(c, v, plant.joint_torque(s0, a.tau[0]))
+    n = len(a.t) - 1
+    return 2 * (n + 6) * np.finfo(float).eps * np.abs(lam).max() / max(1.0, float(np.abs(a.internal).max()))
 
 
 @pytest.mark.parametrize("name, rate", [("two_planar3", 1000.0), ("two_planar3", None), ("two_ur5", 1000.0),
@@ -118,7 +130,10 @@ def test_rigid_closed_chains_equal_the_python_loop(example_controller, name, rat
     a = simulate(ctrl, system, ref, q0, **kw)
     b = simulate_fast(ctrl, system, ref, q0, fallback=False, **kw)
     _same(a, b, CHAIN_TOL)
-    for k, tol in (("drift", (len(a.t) - 1) * np.finfo(float).eps), ("internal", INTERNAL_TOL)):
+    # the internal wrench: measured 2.4e-12, 1.8e-13, 1.7e-13 relative (|lambda| 194, 15, 20 N
+    # against |internal| 0.8, 1.1, 0.13 N), 0.09, 0.10, 0.065 of _internal_tol
+    tol_internal = _internal_tol(system, q0, a, kw["perturbation"])
+    for k, tol in (("drift", (len(a.t) - 1) * np.finfo(float).eps), ("internal", tol_internal)):
         A, B = getattr(a, k), getattr(b, k)
         assert A.shape == B.shape and A.size, (k, A.shape, B.shape)
         assert np.abs(A - B).max() <= tol * max(1.0, float(np.abs(A).max())), (k, np.abs(A - B).max())
@@ -132,15 +147,23 @@ def test_flexible_closed_chain_equals_the_python_loop(example_controller):
     kw = dict(duration=0.05, dt=1e-4, rate=1e4, perturbation=0.1)
     a = simulate(ctrl, system, ref, q0, **kw)
     b = simulate_fast(ctrl, system, ref, q0, fallback=False, **kw)
+    # every record to the internal wrench's tolerance (the wrench is among y and e; q, qd, theta,
+    # u within 1.1e-14 relative, 0.1 of N eps), and the wrench's rate, the plant's central
+    # difference of it at s +- h ds, h = 1e-6, to that tolerance's absolute value over h.
+    # Measured 4.6e-13 relative (|lambda| 195 N, |internal| 7.1 N), 0.075 of the tolerance; the
+    # rate 1.2e-8 relative (2.1e-6 of 180 N/s), 0.05 of its bound
+    tol = _internal_tol(system, q0, a, kw["perturbation"])
+    w_abs = tol * max(1.0, float(np.abs(a.internal).max()))
+    rate_tol = w_abs / 1e-6 / max(1.0, float(np.abs(a.ed).max()))
     ed, b_ed = a.ed.copy(), b.ed.copy()
     a.ed[:] = 0.0  # the wrench's rate: below
     b.ed[:] = 0.0
-    _same(a, b, FLEX_TOL)
-    assert np.abs(ed - b_ed).max() <= FLEX_RATE_TOL * max(1.0, float(np.abs(ed).max()))
+    _same(a, b, tol)
+    assert np.abs(ed - b_ed).max() <= rate_tol * max(1.0, float(np.abs(ed).max()))
     for k in ("drift", "internal"):
         A, B = getattr(a, k), getattr(b, k)
         assert A.shape == B.shape and A.size, (k, A.shape, B.shape)
-        assert np.abs(A - B).max() <= FLEX_TOL * max(1.0, float(np.abs(A).max())), (k, np.abs(A - B).max())
+        assert np.abs(A - B).max() <= tol * max(1.0, float(np.abs(A).max())), (k, np.abs(A - B).max())
 
 
 def test_generated_dynamics_equal_pinocchio_aba(example_controller):
