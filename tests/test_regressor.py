@@ -52,19 +52,41 @@ def _arm_functions(arm, gravity):
             ca.Function("tau_p", [q, qd, qdd, p], [arm_dynamics(arm, q, qd, qdd, gravity, p)]))
 
 
+EPS = np.finfo(float).eps
+
+
+def _close(a, b, tol):
+    """|a - b| <= tol elementwise (tol an array: assert_allclose formats atol as a number)."""
+    err = np.abs(np.asarray(a, float) - np.asarray(b, float))
+    assert np.all(err <= tol), (err.max(), np.max(err / tol))
+
+
+def _dot_roundoff(Y, p, n):
+    """The round-off of Y @ p against another evaluation of the same dynamics, per row: the
+    dot product's (m = 10 n terms, m eps of the absolute products |Y| |p|; Higham's gamma_m),
+    and each of Y's entries' own through the n-body recursion, 6 n roundings (a spatial
+    transform and a cross product per body) on either side: (m + 12 n) eps (|Y| @ |p|)."""
+    Y = np.atleast_2d(Y)
+    return (Y.shape[1] + 12 * n) * EPS * (np.abs(Y) @ np.abs(p))
+
+
 @pytest.mark.parametrize("name", list(ARMS))
 def test_arm_regressor_is_pinocchios_joint_torque_regressor(system_file, rng, name):
     """Y(q, qd, qdd) column by column equals ``pin.computeJointTorqueRegressor`` of the
     reference model (its bodies' parameters in the same joint frames, the same order), and
-    Y @ params + armature qdd is Pinocchio's rnea.  Measured (20 states each): |Y - Y_pin| /
-    max|Y_pin| 5e-16 to 1e-15 (planar3, PUMA 560 with and without armature, UR5 upright and
-    tilted), the torques 5e-16 to 9e-16 relative; the parameters equal pin's to 2e-16."""
+    Y @ params + armature qdd is Pinocchio's rnea, each to its round-off.  Measured (20 states
+    each): |Y - Y_pin| / max|Y_pin| 5e-16 to 1e-15 (planar3, PUMA 560 with and without
+    armature, UR5 upright and tilted), at most 0.04 of 12 n eps; the torques 5e-16 to 9e-16
+    relative, at most 0.21 of _dot_roundoff; the parameters equal pin's to 2e-16, 0.014 of
+    4 eps."""
     system = _arm_system(system_file, name)
     arm = system.arms[0]
     ref = PinocchioArm(arm, system.gravity)
     assert ref.model.njoints - 1 == arm.nq
     pin_params = np.concatenate([ref.model.inertias[j].toDynamicParameters() for j in range(1, ref.model.njoints)])
-    np.testing.assert_allclose(body_parameters(arm), pin_params, rtol=0, atol=1e-12 * np.abs(pin_params).max())
+    # m, m c, I + m [c]x' [c]x from the same numbers: 4 roundings of each parameter's terms
+    tol = 4 * EPS * np.abs(pin_params).max()
+    _close(body_parameters(arm), pin_params, tol)
     Y, _, _ = _arm_functions(arm, system.gravity)
     armature = np.array([j.armature for j in arm.joints])
     assert (armature > 0).all() == (name == "puma560_armature")
@@ -72,17 +94,20 @@ def test_arm_regressor_is_pinocchios_joint_torque_regressor(system_file, rng, na
         Ym = np.array(Y(q, qd, qdd))
         Yp = pin.computeJointTorqueRegressor(ref.model, ref.data, ref.pin_q(q), qd, qdd)
         assert Ym.shape == Yp.shape == (arm.nq, 10 * arm.nq)
-        np.testing.assert_allclose(Ym, Yp, rtol=0, atol=1e-9 * np.abs(Yp).max())
+        # the two recursions' entries, 6 n roundings each side of the largest
+        tol = 12 * arm.nq * EPS * np.abs(Yp).max()
+        _close(Ym, Yp, tol)
         tau_pin = pin.rnea(ref.model, ref.data, ref.pin_q(q), qd, qdd)   # armature included
-        np.testing.assert_allclose(Ym @ pin_params + armature * qdd, tau_pin, rtol=0,
-                                   atol=1e-9 * np.abs(tau_pin).max())
+        tol = _dot_roundoff(Ym, pin_params, arm.nq) + 2 * EPS * np.abs(armature * qdd)
+        _close(Ym @ pin_params + armature * qdd, tau_pin, tol)
 
 
 @pytest.mark.parametrize("name", ["planar3", "puma560_armature", "ur5"])
 def test_regressor_times_nominal_parameters_is_macs_rnea(system_file, rng, name):
     """Y @ body_parameters + armature qdd = mac's rnea = M qdd + C qd + G of the model, and
     arm_dynamics at the nominal parameters is rnea; at other parameters arm_dynamics is
-    still Y @ p + armature qdd (linear, exact).  Measured: below 5e-16 relative."""
+    still Y @ p + armature qdd (linear, exact), each to its round-off.  Measured: below 5e-16
+    relative, at most 0.25 of the bounds (_dot_roundoff; M qdd + b 0.20 of its own)."""
     system = _arm_system(system_file, name)
     arm = system.arms[0]
     model = mac.build_model(system)
@@ -92,13 +117,18 @@ def test_regressor_times_nominal_parameters_is_macs_rnea(system_file, rng, name)
     for q, qd, qdd in _states(system, rng, 5):
         Ym = np.array(Y(q, qd, qdd))
         t = np.array(tau(q, qd, qdd)).ravel()
-        scale = np.abs(t).max()
-        np.testing.assert_allclose(Ym @ p0 + armature * qdd, t, rtol=0, atol=1e-12 * scale)
-        np.testing.assert_allclose(model.mass_matrix(q) @ qdd + model.bias(q, qd), t, rtol=0, atol=1e-12 * scale)
-        np.testing.assert_allclose(np.array(tau_p(q, qd, qdd, p0)).ravel(), t, rtol=0, atol=1e-13 * scale)
+        n = arm.nq
+        tol = _dot_roundoff(Ym, p0, n) + 2 * EPS * np.abs(armature * qdd)
+        _close(Ym @ p0 + armature * qdd, t, tol)
+        # M qdd + b: the product's n terms and the recursions' 6 n roundings on either side
+        M, b = model.mass_matrix(q), model.bias(q, qd)
+        tol = (n + 12 * n) * EPS * (np.abs(M) @ np.abs(qdd) + np.abs(b))
+        _close(M @ qdd + b, t, tol)
+        tol = _dot_roundoff(Ym, p0, n) + 2 * EPS * np.abs(armature * qdd)
+        _close(np.array(tau_p(q, qd, qdd, p0)).ravel(), t, tol)
         p = p0 * rng.uniform(0.5, 2.0, p0.size) + rng.normal(0, 0.1, p0.size)
-        np.testing.assert_allclose(np.array(tau_p(q, qd, qdd, p)).ravel(), Ym @ p + armature * qdd,
-                                   rtol=0, atol=1e-12 * np.abs(Ym @ p).max())
+        tol = _dot_roundoff(Ym, p, n) + 2 * EPS * np.abs(armature * qdd)
+        _close(np.array(tau_p(q, qd, qdd, p)).ravel(), Ym @ p + armature * qdd, tol)
 
 
 def test_arm_regressor_of_numeric_states_is_constant(system_file, rng):
@@ -108,8 +138,11 @@ def test_arm_regressor_of_numeric_states_is_constant(system_file, rng):
     q, qd, qdd = _states(system, rng, 1)[0]
     Y = arm_regressor(arm, q, qd, qdd, system.gravity)
     assert Y.shape == (3, 30) and Y.is_constant()
-    np.testing.assert_allclose(np.array(ca.DM(Y)), np.array(_arm_functions(arm, system.gravity)[0](q, qd, qdd)),
-                               rtol=0, atol=1e-14)
+    # the same recursion on numbers and on symbols then numbers: 6 n roundings a side (n = 3;
+    # measured: equal)
+    Yf = np.array(_arm_functions(arm, system.gravity)[0](q, qd, qdd))
+    tol = 12 * 3 * EPS * np.abs(Yf).max()
+    _close(np.array(ca.DM(Y)), Yf, tol)
 
 
 # ----------------------------------------------------------------------------- closed chain
@@ -146,6 +179,17 @@ class _Chain:
         Cv = (self.E(th, thd + J @ v) - self.E(th, thd - J @ v)) / 4
         return self.D(th) @ a + Cv + G
 
+    def expected_tol(self, th, thd, J, a, v, Y, alpha):
+        """The round-off of Y alpha against `expected`: _dot_roundoff's, and expected's own, each
+        of its evaluations of D and E through the chain's recursions (6 n roundings a side, n
+        the links' joints) of their sizes, D a's k terms, and the polarization's difference."""
+        n = sum(arm.nq for arm in self.system.arms)
+        Dm = self.D(th)
+        Ep, Em, G = self.E(th, thd + J @ v), self.E(th, thd - J @ v), self.E(th, np.zeros_like(th))
+        own = ((self.k + 12 * n) * np.abs(Dm) @ np.abs(a) + 12 * n * ((np.abs(Ep) + np.abs(Em)) / 4 + np.abs(G))
+               + np.abs(Ep - Em) / 4) * EPS
+        return _dot_roundoff(Y, alpha, n) + own
+
 
 CHAINS = ["two_planar3.yaml", "two_ur5.yaml"]
 
@@ -154,8 +198,10 @@ CHAINS = ["two_planar3.yaml", "two_ur5.yaml"]
 def test_closed_chain_regressor_reproduces_the_closed_chain_model(rng, example):
     """At closed configurations with consistent rates theta_d = J_theta nu:
     Y(theta, theta_d, a, v) @ alpha_nominal = D a + C(nu) v + G of model.closed_chain, and with
-    v = nu it is D a + E (C(nu) nu = E - G).  Measured (20 states): 3.4e-16 and 3.2e-16 relative
-    (two planar3), 2.9e-16 and 6.1e-16 (two UR5)."""
+    v = nu it is D a + E (C(nu) nu = E - G), to _Chain.expected_tol.  Measured (20 states):
+    3.4e-16 and 3.2e-16 relative (two planar3), 2.9e-16 and 6.1e-16 (two UR5), 0.003 .. 0.01 of
+    the bound: its 140 .. 270 roundings (the 70- and 130-term dot products, 12 per joint) added
+    as worst cases, where their typical sum grows as the square root."""
     system = mac.load_system(EXAMPLES / example)
     chain = _Chain(system)
     Y = closed_chain_regressor(system, chain.model)
@@ -172,17 +218,24 @@ def test_closed_chain_regressor_reproduces_the_closed_chain_model(rng, example):
         Yn = np.array(Y(th, thd, a, v))
         assert Yn.shape == (chain.k, 10 * n_links + 10)
         want = chain.expected(th, thd, J, a, v)
-        np.testing.assert_allclose(Yn @ alpha, want, rtol=0, atol=1e-9 * np.abs(want).max())
+        tol = chain.expected_tol(th, thd, J, a, v, Yn, alpha)
+        _close(Yn @ alpha, want, tol)
         np.testing.assert_allclose(np.array(K(th, thd, a, v)).ravel(), 0, atol=0)   # no armature
-        # v = nu: the generalized force D a + E itself
-        want = chain.D(th) @ a + chain.E(th, thd)
-        np.testing.assert_allclose(np.array(Y(th, thd, a, nu)) @ alpha, want, rtol=0, atol=1e-9 * np.abs(want).max())
+        # v = nu: the generalized force D a + E itself (E's evaluation as a term of its size)
+        n = sum(arm.nq for arm in system.arms)
+        Yv = np.array(Y(th, thd, a, nu))
+        E = chain.E(th, thd)
+        want = chain.D(th) @ a + E
+        tol = _dot_roundoff(Yv, alpha, n) + ((chain.k + 12 * n) * np.abs(chain.D(th)) @ np.abs(a) + 12 * n * np.abs(E)) * EPS
+        _close(Yv @ alpha, want, tol)
         # C(nu) nu = E - G, and G: no rates, no acceleration
         G = chain.E(th, np.zeros_like(th))
-        np.testing.assert_allclose(np.array(Y(th, thd, np.zeros(chain.k), nu)) @ alpha, chain.E(th, thd),
-                                   rtol=0, atol=1e-9 * np.abs(G).max())
-        np.testing.assert_allclose(np.array(Y(th, np.zeros_like(th), np.zeros(chain.k), v)) @ alpha, G,
-                                   rtol=0, atol=1e-9 * np.abs(G).max())
+        Y0 = np.array(Y(th, thd, np.zeros(chain.k), nu))
+        tol = _dot_roundoff(Y0, alpha, n) + 12 * n * EPS * np.abs(E)
+        _close(Y0 @ alpha, E, tol)
+        Yg = np.array(Y(th, np.zeros_like(th), np.zeros(chain.k), v))
+        tol = _dot_roundoff(Yg, alpha, n) + 12 * n * EPS * np.abs(G)
+        _close(Yg @ alpha, G, tol)
 
 
 def _heavier_object(system, factor):
@@ -194,7 +247,8 @@ def test_regressor_follows_a_heavier_object(rng, example):
     """One Y (built from the nominal system) times the parameters of a system whose object is
     1.8 times heavier equals that system's own D a + C v + G: the regressor does not depend on
     the parameters, only alpha does (here m alone changes: the examples' objects have c = 0).
-    Measured (20 states): 2.2e-16 (two planar3) and 3.3e-16 (two UR5) relative."""
+    Measured (20 states): 2.2e-16 (two planar3) and 3.3e-16 (two UR5) relative, 0.003 of
+    _Chain.expected_tol (loose as in the test above)."""
     system = mac.load_system(EXAMPLES / example)
     chain = _Chain(system)
     Y = closed_chain_regressor(system, chain.model)
@@ -211,13 +265,15 @@ def test_regressor_follows_a_heavier_object(rng, example):
         Yn = np.array(Y(th, thd, a, v))
         want, before = chain2.expected(th, thd, J, a, v), chain.expected(th, thd, J, a, v)
         assert np.abs(want - before).max() > 1e-3 * np.abs(want).max()   # the mass matters here
-        np.testing.assert_allclose(Yn @ alpha2, want, rtol=0, atol=1e-9 * np.abs(want).max())
+        tol = chain2.expected_tol(th, thd, J, a, v, Yn, alpha2)
+        _close(Yn @ alpha2, want, tol)
 
 
 def test_regressor_follows_perturbed_links_and_object(rng):
     """Every body perturbed (masses, centres of mass, inertias of the links and the object):
     Y of the nominal two-planar3 chain times the perturbed alpha equals the perturbed system's
-    dynamics, and closed_chain_dynamics(alpha) is Y alpha for any alpha (linearity)."""
+    dynamics, and closed_chain_dynamics(alpha) is Y alpha for any alpha (linearity), to their
+    round-off (measured 0.003 of _Chain.expected_tol, 0.004 of _dot_roundoff)."""
     system = mac.load_system(EXAMPLES / "two_planar3.yaml")
     chain = _Chain(system)
     Y = closed_chain_regressor(system, chain.model)
@@ -239,16 +295,18 @@ def test_regressor_follows_perturbed_links_and_object(rng):
         a, v = rng.normal(0, 2.0, chain.k), rng.normal(0, 0.7, chain.k)
         Yn = np.array(Y(th, thd, a, v))
         want = chain2.expected(th, thd, J, a, v)
-        np.testing.assert_allclose(Yn @ alpha2, want, rtol=0, atol=1e-9 * np.abs(want).max())
+        tol = chain2.expected_tol(th, thd, J, a, v, Yn, alpha2)
+        _close(Yn @ alpha2, want, tol)
         anything = rng.normal(0, 5.0, alpha2.size)
-        np.testing.assert_allclose(np.array(W(th, thd, a, v, anything)).ravel(), Yn @ anything,
-                                   rtol=0, atol=1e-12 * np.abs(Yn @ anything).max())
+        n = sum(arm.nq for arm in system.arms)
+        tol = _dot_roundoff(Yn, anything, n)
+        _close(np.array(W(th, thd, a, v, anything)).ravel(), Yn @ anything, tol)
 
 
 def test_known_part_is_the_armature(rng):
     """With armature on the joints, D a + C v + G = Y alpha + K, K the armature's share
     sum_i J_theta_i' diag(armature_i) (J_theta_i a + dd0_i), polarized as C; K = 0 at no
-    armature (above)."""
+    armature (above); to the round-off (measured 0.005 of the bound)."""
     system = mac.load_system(EXAMPLES / "two_planar3.yaml")
     arms = tuple(dataclasses.replace(a, joints=tuple(dataclasses.replace(j, armature=0.4 + 0.3 * i)
                                                      for i, j in enumerate(a.joints))) for a in system.arms)
@@ -263,7 +321,11 @@ def test_known_part_is_the_armature(rng):
         k = np.array(K(th, thd, a, v)).ravel()
         assert np.abs(k).max() > 0.1
         want = chain.expected(th, thd, J, a, v)
-        np.testing.assert_allclose(np.array(Y(th, thd, a, v)) @ alpha + k, want, rtol=0, atol=1e-9 * np.abs(want).max())
+        Yn = np.array(Y(th, thd, a, v))
+        n = sum(arm.nq for arm in system.arms)
+        # K's own evaluation, a product of J_theta with the armature's torques: 12 n eps of it
+        tol = chain.expected_tol(th, thd, J, a, v, Yn, alpha) + 12 * n * EPS * np.abs(k)
+        _close(Yn @ alpha + k, want, tol)
 
 
 def test_regressor_refuses_redundant_and_open_chains():
@@ -277,3 +339,4 @@ def test_regressor_refuses_redundant_and_open_chains():
         closed_chain_regressor(single, mac.build_model(single))
     with pytest.raises(ValueError, match="no object"):
         object_parameters(single)
+
