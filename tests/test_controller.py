@@ -38,14 +38,17 @@ def _states(rng, n=8):
 def test_c_model_functions_equal_casadi(compiled, ex, rng):
     ctrl, _ = compiled[ex]
     model = mac.build_model(mac.load_system(EXAMPLES / f"{ex}.yaml"))
+    # the C is CasADi's code of the same expression graph, one IEEE operation per statement in
+    # the graph's order, built -std=c99 (ISO C: GCC contracts no a * b + c into an FMA), so the
+    # same operations on the same inputs give the same bits (measured: equal, all 8 states)
     for q, qd in _states(rng):
-        np.testing.assert_allclose(ctrl.mass_matrix(q), model.mass_matrix(q), rtol=0, atol=1e-14)
-        np.testing.assert_allclose(ctrl.bias(q, qd), model.bias(q, qd), rtol=0, atol=1e-13)
-        np.testing.assert_allclose(ctrl.gravity(q), model.gravity(q), rtol=0, atol=1e-13)
-        np.testing.assert_allclose(ctrl.output(q), model.output(q), rtol=0, atol=1e-15)
-        np.testing.assert_allclose(ctrl.output_jacobian(q), model.output_jacobian(q), rtol=0, atol=1e-14)
-        np.testing.assert_allclose(ctrl.output_drift(q, qd), model.output_drift(q, qd), rtol=0, atol=1e-13)
-        np.testing.assert_allclose(ctrl.tip_pose(q, "arm"), model.tip_pose(q, "arm"), rtol=0, atol=1e-15)
+        np.testing.assert_array_equal(ctrl.mass_matrix(q), model.mass_matrix(q))
+        np.testing.assert_array_equal(ctrl.bias(q, qd), model.bias(q, qd))
+        np.testing.assert_array_equal(ctrl.gravity(q), model.gravity(q))
+        np.testing.assert_array_equal(ctrl.output(q), model.output(q))
+        np.testing.assert_array_equal(ctrl.output_jacobian(q), model.output_jacobian(q))
+        np.testing.assert_array_equal(ctrl.output_drift(q, qd), model.output_drift(q, qd))
+        np.testing.assert_array_equal(ctrl.tip_pose(q, "arm"), model.tip_pose(q, "arm"))
 
 
 @pytest.mark.parametrize("ex", ["puma560", "ur5"])
@@ -127,7 +130,10 @@ def test_generated_c_compiles_alone_and_matches_the_extension(compiled, tmp_path
     tau = ctrl.step(0.0, [0.1, 0.7, 2.9, 0.2, 0.6, 1.4], [0.1, -0.2, 0.3, 0.1, 0, -0.1],
                     [0.55, -0.1, 0.0, 1.5, 0.1, 1.6], np.zeros(6), np.zeros(6))
     assert int(got[0]) == ctrl.last_status == 0
-    np.testing.assert_allclose([float(v) for v in got[1:]], tau, rtol=1e-13, atol=1e-12)
+    # the same C source built with the same floating-point flags (-std=c99 -O2; the extension
+    # adds -fno-strict-aliasing only), and %.17g prints a double exactly: the same bits
+    # (measured: equal)
+    np.testing.assert_array_equal([float(v) for v in got[1:]], tau)
 
 
 def test_same_input_same_bytes_and_file_banner(tmp_path):
@@ -181,9 +187,12 @@ def test_load_in_a_fresh_process(compiled):
     tau_txt, status = r.stdout.rsplit(" ", 1)
     ctrl = compiled["ur5"][0]
     q = np.array([0.3, -1.2, 1.5, -0.8, 1.2, 0.4])
-    # at rest on target tau = G(q): against Pinocchio's gravity torque
+    # at rest on target tau = alpha = b - M J^-1 drift with qd = 0 is G(q) itself: against
+    # Pinocchio's gravity torque, the two recursions' 6 n roundings each of the largest torque
+    # (measured 7.4e-16 N m, 0.0015 of that: a worst case of 72 roundings at full size, where
+    # gravity's few terms per body mostly round exactly)
     G = PinocchioSystem(mac.load_system(EXAMPLES / "ur5.yaml")).gravity(q)
-    np.testing.assert_allclose(eval(tau_txt), G, rtol=1e-11, atol=1e-11 * np.abs(G).max())
+    np.testing.assert_allclose(eval(tau_txt), G, rtol=0, atol=12 * 6 * np.finfo(float).eps * np.abs(G).max())
     np.testing.assert_allclose(eval(tau_txt), ctrl.step(0.0, q, np.zeros(6), ctrl.output(q), np.zeros(6), np.zeros(6)),
                                rtol=0, atol=0)  # the same library in this process, to the bit
     assert int(status) == 0
@@ -344,9 +353,12 @@ def test_independent_arms_are_decoupled_block_by_block(tmp_path, system_file):
     assert two.last_status == two.status_codes["SINGULAR"]
     tau_r = one.step(0.0, q_r, qd[6:], yd[6:], zero[6:], zero[6:])
     assert one.last_status == 0
-    np.testing.assert_allclose(tau[6:], tau_r, rtol=1e-12, atol=1e-12 * np.abs(tau_r).max())
+    # block by block: the right arm's rows are the one-arm controller's expressions of its own
+    # states, the same operations in the same order (no cross terms to sum), so the same bits
+    # (measured: equal, both checks)
+    np.testing.assert_array_equal(tau[6:], tau_r)
     # the left wrist bent: nothing is damped, and the right arm's torques are unchanged
     q[4] = 0.6
     tau = two.step(0.0, q, qd, yd, zero, zero)
     assert two.last_status == 0
-    np.testing.assert_allclose(tau[6:], tau_r, rtol=1e-12, atol=1e-12 * np.abs(tau_r).max())
+    np.testing.assert_array_equal(tau[6:], tau_r)
