@@ -12,7 +12,7 @@ from mac.design import (LQ_TABLE_MAX_POINTS, LQ_TABLE_MIN_POINTS, LQ_TABLE_TOL, 
                         rest_to_rest_coefficients)
 
 from conftest import riccati_gain, riccati_gain_chain
-from ref_numeric import hamiltonian_roundoff, lsoda_riccati_error
+from ref_numeric import EPS, char_poly_roundoff, eig_roundoff, hamiltonian_roundoff, lsoda_riccati_error
 
 
 def _mirror(p):
@@ -27,22 +27,26 @@ def test_pole_placement_gains_and_poles():
     np.testing.assert_allclose(ch.k, [144.0, 2 * 0.7 * 12.0])  # k1 = wn^2, k2 = 2 zeta wn (eq. 9-10)
     poles = np.sort_complex(np.linalg.eigvals(ch.A_cl))
     expect = np.sort_complex(np.array([-0.7 * 12 + 12 * np.sqrt(1 - 0.49) * 1j, -0.7 * 12 - 12 * np.sqrt(1 - 0.49) * 1j]))
-    np.testing.assert_allclose(poles, expect, rtol=1e-12)
+    # LAPACK's balanced QR (ref_numeric.eig_roundoff: 1.6e-14) and expect's roundings (a few eps
+    # of wn); measured 1.8e-15
+    np.testing.assert_allclose(poles, expect, rtol=0, atol=eig_roundoff(ch.A_cl) + 4 * EPS * 12.0)
     # the closed-loop characteristic polynomial against the designed one, coefficient by
-    # coefficient (measured: exact for r = 2, 3e-15 relative for r = 3; bound 1e-12); r = 3 puts
-    # the extra pole at -wn: (s^2 + 2 zeta wn s + wn^2)(s + wn)
+    # coefficient, to np.poly's round-off (ref_numeric.char_poly_roundoff: the eigenvalues'
+    # backward error through adj(sI - A), and the products'; measured: exact for r = 2, at most
+    # 0.48 of the bound for r = 3, the triple root of zeta = 1); r = 3 puts the extra pole at
+    # -wn: (s^2 + 2 zeta wn s + wn^2)(s + wn), whose expansion here rounds by r eps of |.|'s
     for r, zeta, wn in [(2, 0.7, 12.0), (3, 1.0, 5.0), (3, 0.6, 7.0)]:
         ch_r = design_channel(r, zeta, wn, None)
         designed = np.polymul([1.0, 2 * zeta * wn, wn ** 2], [1.0, wn] if r == 3 else [1.0])
-        err = np.abs(np.poly(ch_r.A_cl) - designed).max() / np.abs(designed).max()
-        assert err < 1e-12, (r, err)
+        tol = char_poly_roundoff(ch_r.A_cl) + r * EPS * np.abs(designed)
+        assert np.all(np.abs(np.poly(ch_r.A_cl) - designed) <= tol), (r, np.poly(ch_r.A_cl) - designed, tol)
     # no LQ correction through the LQ code itself (lq=None returns zeros before it): with Q = 0
-    # and A_cl already stable, the Riccati solution is P = 0, steady state and finite horizon
-    # (measured: exactly 0)
+    # and A_cl already stable, the Riccati solution is P = 0, steady state and finite horizon:
+    # P = 0 solves both exactly (0 A + A' 0 - 0 + 0 = 0), and the solvers return it exactly
     for horizon in (None, 2.0):
         g = design_channel(2, 0.7, 12.0, {"q": 0.0, "r": 1.0, "horizon": horizon}).lq_gain
         assert len(g) == (1 if horizon is None else 201)
-        np.testing.assert_allclose(g, 0, atol=1e-12)
+        np.testing.assert_array_equal(g, 0)
 
 
 def test_steady_state_lq_matches_seed_001_eq_16():
@@ -159,10 +163,13 @@ def _companion_poly(ch):
 @pytest.mark.parametrize("r", [1, 2, 3, 4, 5, 6])
 def test_pole_placement_any_r(r):
     """{zeta, omega_n} places (s^2 + 2 zeta wn s + wn^2)(s + wn)^(r-2) (r = 1: s + wn): the gains
-    against the polynomial expanded by NumPy from its roots, the characteristic polynomial of
-    A_cl against it, and the eigenvalues against the roots (measured: gains exact to 4e-16
-    relative; the eigenvalues of an m-fold root are only good to ~eps^(1/m), 1e-5 relative for the
-    3-fold root -wn of r = 3, zeta = 1; bounds 1e-12 and 10 eps^(1/m))."""
+    against its exact rational expansion, as NumPy's from its roots and the characteristic
+    polynomial of A_cl, each to its round-off (measured at most 0.07, 0.04 and 0.30 of the
+    bounds), and the eigenvalues against the roots: those of an m-fold root are only good to
+    ~eps^(1/m) (an m-fold root moves as the m-th root of the backward error), 1e-5 relative
+    for the 3-fold root -wn of r = 3, zeta = 1; bound 10 eps^(1/m), the 10 not derived."""
+    from fractions import Fraction as F
+
     for zeta, wn in [(1.0, 10.0), (0.7, 12.0), (0.3, 2.5), (2.0, 0.5)]:
         ch = design_channel(r, zeta, wn)
         if r == 1:
@@ -172,8 +179,24 @@ def test_pole_placement_any_r(r):
             roots = np.r_[pair, np.full(r - 2, -wn)]
         designed = np.real(np.poly(roots))
         assert ch.k.shape == (r,) and ch.A_cl.shape == (r, r)
-        np.testing.assert_allclose(_companion_poly(ch), designed, rtol=1e-12, atol=0)
-        np.testing.assert_allclose(np.poly(ch.A_cl), designed, rtol=1e-12, atol=1e-12 * designed.max())
+        # the polynomial in exact rational arithmetic from the same zeta, wn: design's float
+        # expansion is r products' sums off, r eps of the |coefficients|' expansion (exact here
+        # too, all terms positive); NumPy's from the roots adds the roots' error (eig_roundoff of
+        # the quadratic's companion; zeta = 1's double root is off by sqrt(eps) but its pair's
+        # sum and product are not: char_poly_roundoff's argument) and np.poly(A_cl) its own
+        exact = [F(1), F(2) * F(zeta) * F(wn), F(wn) ** 2] if r >= 2 else [F(1), F(wn)]
+        for _ in range(r - 2):
+            exact = [a + F(wn) * b for a, b in zip(exact + [F(0)], [F(0)] + exact)]
+        exact = np.array([float(x) for x in exact])
+        quad = np.array([[0.0, 1.0], [-wn ** 2, -2 * zeta * wn]])
+        tol = 2 * r * EPS * np.abs(exact)
+        assert np.all(np.abs(_companion_poly(ch) - exact) <= tol), (r, zeta, _companion_poly(ch) - exact)
+        tol_np = tol.copy()
+        if r >= 2:   # the pair's quadratic off by char_poly_roundoff(quad), times (s + wn)^(r-2)
+            tol_np += np.convolve(np.abs(np.poly(np.full(r - 2, -wn))), char_poly_roundoff(quad))
+        assert np.all(np.abs(designed - exact) <= tol_np), (r, zeta, designed - exact, tol_np)
+        tol_a = tol + char_poly_roundoff(ch.A_cl)
+        assert np.all(np.abs(np.poly(ch.A_cl) - exact) <= tol_a), (r, zeta, np.poly(ch.A_cl) - exact, tol_a)
         np.testing.assert_array_equal(ch.A_cl[-1], -ch.k)            # e^(r) = -sum k_j e^(j-1)
         np.testing.assert_array_equal(ch.A_cl[:-1, 1:], np.eye(r - 1))
         m = 1 if r == 1 else (r if zeta == 1.0 else r - 2)  # multiplicity of the root -wn
