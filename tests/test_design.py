@@ -53,13 +53,25 @@ def test_steady_state_lq_matches_seed_001_eq_16():
     """The algebraic Riccati equation of the 2x2 channel solved by hand (001, eq. 16):
     with A = [[0, 1], [-k1, -k2]], b = [0, 1], Q = q I, R = r:
     p12 = r (-k1 + sqrt(k1^2 + q / r)),  p22 = r (-k2 + sqrt(k2^2 + 2 p12 / r + q / r)),
-    K = [p12, p22] / r."""
+    K = [p12, p22] / r.  To lqr's error (ref_numeric.care_gain_error: the residual over the closed
+    loop's Lyapunov separation) and the closed form's own, a few eps of -k + sqrt(...)'s terms
+    over its cancelled value (p12's 1300 eps for k1 = 9, q / r = 1): measured 8.5e-15 .. 2.8e-14
+    relative, 4e-4 .. 0.017 of the bound, the a posteriori bound's worst case (lqr's P is nearer
+    the solution than its residual alone can show)."""
+    from ref_numeric import care_gain_error
+
     for zeta, wn, q, r in [(1.0, 10.0, 100.0, 0.01), (0.7, 20.0, 1e4, 0.01), (1.0, 3.0, 1.0, 1.0)]:
         ch = design_channel(2, zeta, wn, {"q": q, "r": r, "horizon": None})
         k1, k2 = wn ** 2, 2 * zeta * wn
-        p12 = r * (-k1 + np.sqrt(k1 ** 2 + q / r))
-        p22 = r * (-k2 + np.sqrt(k2 ** 2 + 2 * p12 / r + q / r))
-        np.testing.assert_allclose(ch.lq_gain[0], [p12 / r, p22 / r], rtol=1e-9)
+        s12 = np.sqrt(k1 ** 2 + q / r)
+        p12 = r * (-k1 + s12)
+        s22 = np.sqrt(k2 ** 2 + 2 * p12 / r + q / r)
+        p22 = r * (-k2 + s22)
+        K = np.array([p12 / r, p22 / r])
+        e12 = 4 * EPS * (k1 + s12) / K[0]                      # relative, K1's
+        e22 = 4 * EPS * (k2 + s22) / K[1] + e12 * K[0] / (s22 * K[1])   # and K1's carried into K2
+        tol = np.array([e12, e22]) * np.abs(K) + care_gain_error(ch.A_cl, q, r, ch.lq_gain[0]) * np.abs(K).max()
+        assert np.all(np.abs(ch.lq_gain[0] - K) <= tol), (ch.lq_gain[0] - K, tol)
 
 
 def test_lq_closed_loop_characteristic_polynomial():
