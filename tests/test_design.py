@@ -78,8 +78,12 @@ def test_lq_closed_loop_characteristic_polynomial():
     """The LQ closed loop A_cl - b K against Kalman's return-difference identity: with the
     companion A_cl, (sI - A_cl)^-1 b = [1, s]' / D_o(s) and Q = q I, so the closed-loop polynomial
     D_c obeys D_c(s) D_c(-s) = D_o(s) D_o(-s) + (q / r) (1 - s^2) exactly (symmetric root locus),
-    an independent check of the Riccati gain.  Measured 2.7e-14 of the largest coefficient;
-    bound 1e-12."""
+    an independent check of the Riccati gain, to _return_difference_bound (np.poly's and the
+    products' round-off, and the gain's error as far as ref_numeric.care_gain_error bounds it):
+    measured 1.7e-16 .. 2.1e-14 of the largest coefficient, 1e-4 .. 0.009 of the bound (without
+    the gain's share, 0.007 .. 0.026: the a posteriori CARE bound is the loose part)."""
+    from ref_numeric import care_gain_error
+
     b = np.array([[0.0], [1.0]])
     for zeta, wn, q, r in [(1.0, 10.0, 100.0, 0.01), (0.7, 20.0, 1e4, 0.01), (1.0, 3.0, 1.0, 1.0)]:
         ch = design_channel(2, zeta, wn, {"q": q, "r": r, "horizon": None})
@@ -87,7 +91,8 @@ def test_lq_closed_loop_characteristic_polynomial():
         d_c = Polynomial(np.poly(ch.A_cl - b @ ch.lq_gain[:1])[::-1])
         lhs, rhs = d_c * _mirror(d_c), d_o * _mirror(d_o) + (q / r) * Polynomial([1.0, 0.0, -1.0])
         err = np.abs((lhs - rhs).coef).max() / np.abs(rhs.coef).max()
-        assert err < 1e-12, (zeta, wn, q, r, err)
+        dK = care_gain_error(ch.A_cl, q, r, ch.lq_gain[0]) * np.abs(ch.lq_gain[0]).max()
+        assert err <= _return_difference_bound(ch, q, r, dK), (zeta, wn, q, r, err)
         assert np.all(np.linalg.eigvals(ch.A_cl - b @ ch.lq_gain[:1]).real < 0)  # D_c is the stable factor
 
 
@@ -296,14 +301,51 @@ def _return_difference_error(ch, q, r):
     return np.abs((lhs - rhs).coef).max() / np.abs(rhs.coef).max()
 
 
+
+def _return_difference_bound(ch, q, r, dK):
+    """_return_difference_error's round-off, relative: np.poly's of D_o and D_c
+    (char_poly_roundoff), D_c's coefficients also off by the gain's error dK (the companion's
+    last row: D_c = D_o + K's entries), each carried through the products D D(-s) to first
+    order (2 |dD| * |D|), and the products' own rounding (2n eps |D| * |D|)."""
+    n = ch.r
+    b = np.zeros((n, 1))
+    b[-1, 0] = 1.0
+    A_c = ch.A_cl - b @ ch.lq_gain[:1]
+    d_o, d_c = np.abs(np.poly(ch.A_cl)), np.abs(np.poly(A_c))
+    e_o = char_poly_roundoff(ch.A_cl)
+    e_c = char_poly_roundoff(A_c) + np.r_[0.0, np.full(n, dK)]
+    tot = (2 * np.convolve(e_c, d_c) + 2 * np.convolve(e_o, d_o)
+           + 2 * n * EPS * (np.convolve(d_c, d_c) + np.convolve(d_o, d_o)))
+    w = np.zeros(2 * n - 1)
+    w[0::2] = [(-1) ** i for i in range(n)]
+    rhs = (Polynomial(np.poly(ch.A_cl)[::-1]) * _mirror(Polynomial(np.poly(ch.A_cl)[::-1])) + (q / r) * Polynomial(w)).coef
+    return float((tot.max() + EPS * q / r) / np.abs(rhs).max())
+
 @pytest.mark.parametrize("r", [1, 3, 4, 5])
 def test_steady_state_lq_any_r(r):
     """The steady-state gain of the r-dimensional channel (Q = q I_r, R = r, b = e_r, the
     pole-placed A_cl) against SciPy's CARE solver and python-control's care (independent of the
-    lqr call design uses), the Riccati residual, and Kalman's return-difference identity
-    (measured: 1.4e-16 of the gain, the identity 3.9e-13; bounds 1e-9, 1e-10)."""
+    lqr call design uses), the Riccati residual, and Kalman's return-difference identity.
+    Without slycot, python-control's lqr and care are scipy's solve_continuous_are on the same
+    A, b, Q, R: the same P, and K = R^-1 b' P formed in another order, 4 eps of |K| (measured
+    at most 1 ulp, 2.2e-16); with slycot (SB02MD, another algorithm) they differ by CARE's
+    forward error, ref_numeric.care_gain_error.  The identity to _return_difference_bound with
+    the gain's error bounded by care_gain_error: measured 1.7e-16 .. 4e-13 of the largest
+    coefficient, at most 0.8 of the bound (r = 1, where the gain's share is all of it); that
+    bound is vacuous at r = 5, q / r = 1e6 (0.84: the closed loop's poles span -1000 .. -3.3,
+    its Lyapunov separation is 2e-6 against |P A| ~ 1e5).
+    Not derived: the residual's 1e-8 |P A| (the Schur method is not backward stable, its
+    residual grows with cond(U11); measured 2e-12 of |P A| at most)."""
     import control
     from scipy.linalg import solve_continuous_are
+
+    from ref_numeric import care_gain_error
+
+    try:
+        import slycot  # noqa: F401
+        same = False
+    except ImportError:
+        same = True
 
     for zeta, wn, q, rw in [(1.0, 10.0, 100.0, 0.01), (0.7, 20.0, 1e4, 0.01), (1.0, 3.0, 1.0, 1.0)]:
         ch = design_channel(r, zeta, wn, {"q": q, "r": rw, "horizon": None})
@@ -313,12 +355,14 @@ def test_steady_state_lq_any_r(r):
         P = solve_continuous_are(A, b, q * np.eye(r), np.array([[rw]]))
         K = (b.T @ P).ravel() / rw
         assert ch.lq_gain.shape == (1, r)
-        np.testing.assert_allclose(ch.lq_gain[0], K, rtol=1e-9, atol=1e-9 * np.abs(K).max())
+        dK = care_gain_error(A, q, rw, K) * np.abs(K).max()
+        tol = 4 * EPS * np.abs(K).max() if same else dK
+        np.testing.assert_allclose(ch.lq_gain[0], K, rtol=0, atol=tol)
         X, _, G = control.care(A, b, q * np.eye(r), np.array([[rw]]))
-        np.testing.assert_allclose(ch.lq_gain[0], np.asarray(G).ravel(), rtol=1e-9, atol=1e-9 * np.abs(K).max())
+        np.testing.assert_allclose(ch.lq_gain[0], np.asarray(G).ravel(), rtol=0, atol=tol)
         res = P @ A + A.T @ P - P @ b @ b.T @ P / rw + q * np.eye(r)
         assert np.abs(res).max() < 1e-8 * max(1.0, np.abs(P @ A).max())
-        assert _return_difference_error(ch, q, rw) < 1e-10
+        assert _return_difference_error(ch, q, rw) <= _return_difference_bound(ch, q, rw, dK)
         assert np.all(np.linalg.eigvals(A - b @ ch.lq_gain[:1]).real < 0)
 
 
