@@ -333,7 +333,7 @@ def test_steady_state_lq_any_r(r):
     the gain's error bounded by care_gain_error: measured 1.7e-16 .. 4e-13 of the largest
     coefficient, at most 0.8 of the bound (r = 1, where the gain's share is all of it); that
     bound is vacuous at r = 5, q / r = 1e6 (0.84: the closed loop's poles span -1000 .. -3.3,
-    its Lyapunov separation is 2e-6 against |P A| ~ 1e5).
+    the Lyapunov operator's smallest singular value 2e-6).
     Not derived: the residual's 1e-8 |P A| (the Schur method is not backward stable, its
     residual grows with cond(U11); measured 2e-12 of |P A| at most)."""
     import control
