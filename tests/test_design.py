@@ -572,22 +572,36 @@ def test_rest_to_rest_move(r):
     assert mv.rows(t).shape == (3, r + 1)
     for k, yk in enumerate(mv(t)):
         np.testing.assert_array_equal(yk, mv.at(t)[k])
-    np.testing.assert_allclose(rest_to_rest(t, t0, t1, r) * (y1 - y0)[1] + np.r_[y0[1], np.zeros(r)],
-                               mv.rows(t)[1], rtol=1e-14, atol=1e-14)
-    # peak speed and acceleration against a dense sampling (and the quintic's 15/8, 10/sqrt(3))
+    # the same polynomials evaluated the same way, scaled by dy and shifted by y0 in the same
+    # order: the same bits (measured: equal)
+    np.testing.assert_array_equal(rest_to_rest(t, t0, t1, r) * (y1 - y0)[1] + np.r_[y0[1], np.zeros(r)],
+                                  mv.rows(t)[1])
+    # peak speed and acceleration against a dense sampling (and the quintic's 15/8, 10/sqrt(3)):
+    # the grid's max falls short of a peak by at most Delta^2 / 8 |f''| (the nearest sample is
+    # within Delta / 2 of it, where f' = 0), f'' the largest of the polynomial's next two
+    # derivatives; r = 1's accelerations are forward differences of the velocity, off by
+    # Delta / 2 |y'''| at the end where the peak is, and their rounding 2 eps |y'| / Delta; and a
+    # few eps (4) of every value for the evaluations.  Measured: the velocity's peak sampled
+    # exactly (u = 1/2 is a grid point); the accelerations 0.03 .. 0.57 of the bound, r = 1's
+    # 0.99999996 (a cubic's forward difference is off by exactly Delta / 2 y''': the rest is
+    # the rounding's worst case)
     ts = np.linspace(t0, t1, 20001)
     prof = np.array([mv.at(t) for t in ts])
-    np.testing.assert_allclose(np.abs(prof[:, 1]).max(axis=0), mv.peak_velocity, rtol=1e-7, atol=1e-15)
-    # (r = 1 gives no acceleration row: the velocity's finite differences, to O(dt))
-    acc = prof[:, 2] if r >= 2 else np.diff(prof[:, 1], axis=0) / (ts[1] - ts[0])
-    np.testing.assert_allclose(np.abs(acc).max(axis=0), mv.peak_acceleration, rtol=1e-6 if r >= 2 else 1e-3,
-                               atol=1e-15)
+    Delta, uu = ts[1] - ts[0], np.linspace(0.0, 1.0, 100001)
+    top = lambda k: np.abs(s_u.deriv(k)(uu)).max() / D ** k * dy   # |y^(k)|'s largest
+    tol_v = Delta ** 2 / 8 * top(3) + 4 * EPS * top(1)
+    assert np.all(np.abs(np.abs(prof[:, 1]).max(axis=0) - mv.peak_velocity) <= tol_v)
+    acc = prof[:, 2] if r >= 2 else np.diff(prof[:, 1], axis=0) / Delta
+    tol_a = (Delta ** 2 / 8 * top(4) if r >= 2 else Delta / 2 * top(3) + 2 * EPS * top(1) / Delta) + 4 * EPS * top(2)
+    assert np.all(np.abs(np.abs(acc).max(axis=0) - mv.peak_acceleration) <= tol_a)
     if r == 2:
+        # the closed forms against the peak factors (c / 4^r, s'' at w = 1 / sqrt(2r - 1)) times
+        # L / D^k: a few roundings each side, 4 eps (measured 0 and 0.78 eps)
         L, D = np.abs(y1 - y0), t1 - t0
-        np.testing.assert_allclose(mv.peak_velocity, 15 / 8 * L / D, rtol=1e-15)
-        np.testing.assert_allclose(mv.peak_acceleration, 10 / np.sqrt(3) * L / D ** 2, rtol=1e-14)
+        np.testing.assert_allclose(mv.peak_velocity, 15 / 8 * L / D, rtol=4 * EPS)
+        np.testing.assert_allclose(mv.peak_acceleration, 10 / np.sqrt(3) * L / D ** 2, rtol=4 * EPS)
     if r == 1:  # s'' = 6 - 12 u: largest at the ends, where it jumps (a cubic is C^1 only)
-        np.testing.assert_allclose(mv.peak_acceleration, 6 * np.abs(y1 - y0) / (t1 - t0) ** 2, rtol=1e-15)
+        np.testing.assert_allclose(mv.peak_acceleration, 6 * np.abs(y1 - y0) / (t1 - t0) ** 2, rtol=4 * EPS)  # measured 0
 
 
 def test_rest_to_rest_order_2_is_the_quintic():
