@@ -605,13 +605,22 @@ def test_rest_to_rest_move(r):
 
 
 def test_rest_to_rest_order_2_is_the_quintic():
-    """order = 2 gives QuinticMove's and quintic's numbers to round-off (measured 1.8e-14
-    absolute, a few ulps of the accelerations ~10; bound 5e-14 + 1e-14 relative)."""
+    """order = 2 gives QuinticMove's and quintic's numbers to round-off: each side's s^(k)(u) /
+    d^k, Horner's (or the factored forms') 2m + 3 roundings of sum |a_j| u^j (degree m), and
+    u's own rounding carried by s^(k+1), of |dy|; + y0's eps (measured at most 0.04 of it;
+    1.8e-14 absolute, a few ulps of the accelerations ~10)."""
     y0, y1 = np.array([0.2, -0.1]), np.array([1.0, -2.0])
     mv, q = RestToRest(y0, y1, 0.5, 1.5, order=2), QuinticMove(y0, y1, 0.5, 1.5)
+    s_u, d = Polynomial([0, 0, 0, 10, -15, 6]), 1.0
     for t in np.r_[0.0, 0.5, np.linspace(0.5, 1.5, 37), 1.5, 2.0]:
-        np.testing.assert_allclose(mv.at(t), np.array(q(t)), rtol=1e-14, atol=5e-14)
-        np.testing.assert_allclose(rest_to_rest(t, 0.5, 1.5, 2), quintic(t, 0.5, 1.5), rtol=1e-14, atol=5e-14)
+        u = min(max((t - 0.5) / d, 0.0), 1.0)
+        one = np.array([(2 * (5 - k) + 3) * Polynomial(np.abs(s_u.deriv(k).coef))(u) + u * abs(s_u.deriv(k + 1)(u))
+                        for k in range(3)]) * EPS / d ** np.arange(3)
+        tol = 2 * one
+        tol_y = 2 * np.outer(one, np.abs(y1 - y0)) + np.outer([EPS, 0, 0], np.abs(y0) + np.abs(y1))
+        err_y = np.abs(mv.at(t) - np.array(q(t)))
+        err = np.abs(rest_to_rest(t, 0.5, 1.5, 2) - np.array(quintic(t, 0.5, 1.5)))
+        assert np.all(err_y <= tol_y) and np.all(err <= tol), (t, err_y, tol_y, err, tol)
     assert RestToRest(0.0, 1.0, 0.0, 1.0).at(0.5).shape == (3, 1)   # scalars: ny = 1, order 2
 
 
