@@ -96,6 +96,13 @@ def test_lq_closed_loop_characteristic_polynomial():
         assert np.all(np.linalg.eigvals(ch.A_cl - b @ ch.lq_gain[:1]).real < 0)  # D_c is the stable factor
 
 
+
+def _at_horizon(gain, r):
+    """The table's row at T against P(T) = S = 0: not the initial value itself but LSODA's
+    dense output at its first node (scipy evaluates t_eval by interpolation), within its
+    tolerance on P's entries, atol 1e-12 + rtol 1e-10 |P|, over r (K = r^-1 b' P)."""
+    return 1e-12 / r + 1e-10 * np.abs(gain).max()
+
 def test_finite_horizon_riccati():
     """The tabulated gain at every time against an exact Hamiltonian propagation of the
     Riccati equation (conftest.riccati_gain); far from T it is the steady-state one."""
@@ -104,7 +111,8 @@ def test_finite_horizon_riccati():
     # today's 201-row table (the default size is chosen by test_lq_table_interpolation_error)
     ch = design_channel(2, 1.0, 10.0, {**lq, "horizon": 12.0}, table_points=201)
     assert ch.lq_times[0] == 0 and ch.lq_times[-1] == 12.0
-    np.testing.assert_allclose(ch.lq_gain[-1], [0, 0], atol=1e-12)  # P(T) = S = 0
+    # P(T) = S = 0 (measured 8.3e-13, 5e-5 of _at_horizon: LSODA's first step is tiny)
+    np.testing.assert_allclose(ch.lq_gain[-1], [0, 0], atol=_at_horizon(ch.lq_gain, lq["r"]))
     # the error is LSODA's at design's rtol 1e-10, atol 1e-12: its constant measured on the same
     # problem by ref_numeric.lsoda_riccati_error (an independent solve at those tolerances against
     # one 1000x tighter), x 2 for design's own step sequence (other roundings of the right-hand
@@ -229,22 +237,34 @@ def test_explicit_poles_representations():
     """An explicit pole list: the gains of prod (s - p_i), in every accepted spelling."""
     ch = design_channel(3, poles=[-8, -10, -12])
     np.testing.assert_array_equal(ch.k, [960.0, 296.0, 30.0])   # (s+8)(s+10)(s+12) = s^3 + 30 s^2 + 296 s + 960
-    np.testing.assert_allclose(np.sort(np.linalg.eigvals(ch.A_cl).real), [-12, -10, -8], rtol=1e-12)
+    # LAPACK's balanced QR, ref_numeric.eig_roundoff (measured 1.9e-13, 0.07 of it)
+    np.testing.assert_allclose(np.sort(np.linalg.eigvals(ch.A_cl).real), [-12, -10, -8], rtol=0,
+                               atol=eig_roundoff(ch.A_cl))
     # complex pairs: [re, im] (YAML), Python complex, NumPy arrays; (s^2 + 8 s + 25)(s + 10)
     expect = np.polymul([1.0, 8.0, 25.0], [1.0, 10.0])[1:][::-1]
     for spelling in ([[-4, 3], [-4, -3], -10], [-4 + 3j, -4 - 3j, -10.0], [-10, [-4, -3], [-4.0, 3.0]],
                      np.array([-4 + 3j, -10, -4 - 3j]), (np.float64(-10), -4 - 3j, -4 + 3j)):
         c = design_channel(3, poles=spelling)
-        np.testing.assert_allclose(c.k, expect, rtol=1e-14)
-        np.testing.assert_allclose(c.poles, [-10, -4 - 3j, -4 + 3j], rtol=1e-14)
+        # prod (s - p_i) of small integers and Gaussian integers: exact products and sums in
+        # binary, so the gains exactly; the poles are the given numbers parsed (measured: equal)
+        np.testing.assert_array_equal(c.k, expect)
+        np.testing.assert_array_equal(c.poles, [-10, -4 - 3j, -4 + 3j])
     # the {zeta, omega_n} form as poles, as a mapping, positionally and by keyword: one design
     for r in (2, 3, 4):
         zeta, wn = 0.6, 7.0
         pair = [-zeta * wn, wn * np.sqrt(1 - zeta ** 2)]
         explicit = design_channel(r, poles=[pair, [pair[0], -pair[1]]] + [-wn] * (r - 2))
+        # the pair given to round-off (-zeta wn one rounding, wn sqrt(1 - zeta^2) three): its
+        # quadratic's s and 1 coefficients off by 2 eps |re| and 2 eps re^2 + 6 eps im^2, times
+        # (s + wn)^(r-2), and each side's products 2r eps of (s + |p|)^r's (all |p| = wn);
+        # measured at most 0.08 of that
+        re, im = abs(pair[0]), abs(pair[1])
+        dq = np.array([0.0, 2 * EPS * re, 2 * EPS * re ** 2 + 6 * EPS * im ** 2])
+        tol = (np.convolve(np.abs(np.poly(np.full(r - 2, -wn))), dq)
+               + 2 * r * EPS * np.abs(np.poly(np.full(r, -wn))))[1:][::-1]
         for c in (design_channel(r, zeta, wn), design_channel(r, zeta=zeta, omega_n=wn),
                   design_channel(r, poles={"zeta": zeta, "omega_n": wn})):
-            np.testing.assert_allclose(c.k, explicit.k, rtol=1e-13)
+            assert np.all(np.abs(c.k - explicit.k) <= tol), (r, c.k - explicit.k, tol)
     # r = 4 of a flexible joint, a pole pair very lightly damped but stable
     c = design_channel(4, poles=[[-0.01, 30], [-0.01, -30], -5, -6])
     assert np.all(np.linalg.eigvals(c.A_cl).real < 0)
@@ -390,7 +410,7 @@ def test_finite_horizon_riccati_any_r(r):
             # LSODA's error at design's tolerances, as in test_finite_horizon_riccati
             bound = 2 * lsoda_riccati_error(ch.A_cl, lq["q"], lq["r"], T, ch.lq_times).max() + hamiltonian_roundoff(T, n=r)
             assert err < bound, (r, T, grid, err, bound)
-            assert np.abs(ch.lq_gain[-1]).max() < 1e-12 * np.abs(K).max()   # P(T) = S = 0
+            assert np.abs(ch.lq_gain[-1]).max() <= _at_horizon(ch.lq_gain, lq["r"])   # P(T) = S = 0, as above
     steady = design_channel(r, 1.0, 10.0, {**lq, "horizon": None}).lq_gain[0]
     long = design_channel(r, 1.0, 10.0, {**lq, "horizon": 20.0}, lq_grid="log")
     # converged to the ARE's gain: what remains of P(T) = 0 (_steady_decay, 5e-43), and LSODA's
@@ -414,7 +434,8 @@ def test_finite_horizon_riccati_any_r(r):
             ch = design_channel(r, 1.0, 10.0, {**stiff, "horizon": 12.0}, lq_grid=grid)
         assert np.isfinite(ch.lq_gain).all()
         np.testing.assert_allclose(ch.lq_gain[0], steady, rtol=1e-6)
-        assert np.abs(ch.lq_gain[-1]).max() < 1e-10 * np.abs(steady).max()   # measured 6e-12
+        # P(T) = S = 0 to _at_horizon, rtol's share here (measured 1e-5, 0.04 of it)
+        assert np.abs(ch.lq_gain[-1]).max() <= _at_horizon(ch.lq_gain, stiff["r"])
         assert grid == "uniform" or ch.lq_table_error <= LQ_TABLE_TOL
 
 
