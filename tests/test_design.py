@@ -475,9 +475,16 @@ def test_lq_table_interpolation_error():
     zeta, wn, q, rw = 1.0, 10.0, 100.0, 0.01
     lq = lambda T: {"q": q, "r": rw, "horizon": T}
     for T, old_lo, capped in [(1.0, 2e-2, False), (2.0, 0.1, True), (12.0, 0.4, True)]:
+        # design's lq_table_error is the same worst interpolation error against its own LSODA
+        # dense output: the two worsts differ by at most the references' difference, LSODA's
+        # error (x 2, as in test_finite_horizon_riccati) and the Hamiltonian's round-off
+        # (measured 9e-14 .. 2e-11, 3e-4 .. 0.02 of that: LSODA's error is the table's worst,
+        # the worst interpolation point sees less of it)
+        ref_tol = 2 * lsoda_riccati_error(design_channel(2, zeta, wn, None).A_cl, q, rw, T,
+                                          np.linspace(0.0, T, 201)).max() + hamiltonian_roundoff(T)
         old = design_channel(2, zeta, wn, lq(T), table_points=201)
         e_old = _midpoint_errors(old, zeta, wn, q, rw, T)
-        assert e_old > old_lo and abs(e_old - old.lq_table_error) < 1e-6, (T, e_old)
+        assert e_old > old_lo and abs(e_old - old.lq_table_error) <= ref_tol, (T, e_old)
         if capped:
             with pytest.warns(RuntimeWarning, match="capped at 2000 rows"):
                 uni = design_channel(2, zeta, wn, lq(T))
@@ -486,7 +493,7 @@ def test_lq_table_interpolation_error():
             uni = design_channel(2, zeta, wn, lq(T))
             assert LQ_TABLE_MIN_POINTS < len(uni.lq_times) < LQ_TABLE_MAX_POINTS
         e_uni = _midpoint_errors(uni, zeta, wn, q, rw, T)
-        assert abs(e_uni - uni.lq_table_error) < 1e-6 and e_uni < e_old / 10, (T, e_uni)
+        assert abs(e_uni - uni.lq_table_error) <= ref_tol and e_uni < e_old / 10, (T, e_uni)
         assert capped or e_uni <= LQ_TABLE_TOL
         np.testing.assert_allclose(uni.lq_times, np.linspace(0.0, T, len(uni.lq_times)), rtol=0, atol=0)
         lg = design_channel(2, zeta, wn, lq(T), lq_grid="log")
@@ -509,14 +516,26 @@ def test_log_grid_gain_at_is_the_runtime_formula():
     ch = design_channel(3, 1.0, 10.0, {"q": 100.0, "r": 0.01, "horizon": T}, lq_grid="log")
     n, tw = len(ch.lq_times), ch.lq_warp
     sigma = lambda t: 1 - np.log1p((T - t) / tw) / np.log1p(T / tw)
-    np.testing.assert_allclose(sigma(ch.lq_times), np.linspace(0, 1, n), atol=1e-12)
+    # the times are the grid's map of the linspace, rounded (eps |t|), and sigma's slope is
+    # 1 / ((T - t + tau_w) L), L = log1p(T / tau_w): sigma back to a few eps (4) plus eps |t|
+    # times that slope (largest at T: 1.2e-14 here; measured 1.8e-15, 0.22 of it)
+    L = np.log1p(T / tw)
+    d_sigma = 4 * EPS + EPS * ch.lq_times / ((T - ch.lq_times + tw) * L)
+    assert np.all(np.abs(sigma(ch.lq_times) - np.linspace(0, 1, n)) <= d_sigma)
+    # at a node the weight is off by (n - 1) d_sigma, moving the gain by that of the step to the
+    # next row, plus the interpolation's eps |K| (measured 1.7e-13, at most 0.03 of it)
+    step = np.abs(np.diff(ch.lq_gain, axis=0)).max()
     for i in (0, 1, n // 2, n - 2, n - 1):
-        np.testing.assert_allclose(ch.gain_at(ch.lq_times[i]), ch.lq_gain[i], rtol=1e-9, atol=1e-9)
+        tol = (n - 1) * d_sigma[i] * step + 2 * EPS * np.abs(ch.lq_gain).max()
+        np.testing.assert_allclose(ch.gain_at(ch.lq_times[i]), ch.lq_gain[i], rtol=0, atol=tol)
     np.testing.assert_array_equal(ch.gain_at(-1.0), ch.lq_gain[0])
     np.testing.assert_array_equal(ch.gain_at(T + 1.0), ch.lq_gain[-1])
     i = n // 3
     t = T - tw * np.expm1((1 - (i + 0.3) / (n - 1)) * np.log1p(T / tw))
-    np.testing.assert_allclose(ch.gain_at(t), 0.7 * ch.lq_gain[i] + 0.3 * ch.lq_gain[i + 1], rtol=1e-9)
+    # the same between two rows, t's rounding carried by sigma's slope there (measured 0.05)
+    ds = 4 * EPS + EPS * t / ((T - t + tw) * L)
+    tol = (n - 1) * ds * np.abs(ch.lq_gain[i + 1] - ch.lq_gain[i]).max() + 2 * EPS * np.abs(ch.lq_gain[i:i + 2]).max()
+    np.testing.assert_allclose(ch.gain_at(t), 0.7 * ch.lq_gain[i] + 0.3 * ch.lq_gain[i + 1], rtol=0, atol=tol)
 
 
 # --- rest-to-rest planning for any r (001, eq. 36-38) ---------------------------------------
