@@ -555,34 +555,44 @@ def test_rest_to_rest_coefficients_closed_form():
         expect = c * Polynomial([0, 1]) ** r * Polynomial([1, -1]) ** r
         np.testing.assert_array_equal(a.deriv().coef, expect.coef)
         # boundary conditions of the polynomial itself: s(0) = 0, s(1) = 1, s^(k) = 0 for k = 1..r
-        # at both ends (integer coefficients: exact), and s^(r+1) is not (only r are zero)
+        # at both ends (integer coefficients, far below 2^53, at u = 0 and 1: exact), and s^(r+1)
+        # is not (only r are zero)
         ends = [a(0.0), a(1.0) - 1.0] + [a.deriv(k)(u) for k in range(1, r + 1) for u in (0.0, 1.0)]
-        np.testing.assert_allclose(ends, 0, atol=1e-12)
+        np.testing.assert_array_equal(ends, 0)
         assert a.deriv(r + 1)(0.0) != 0 and a.deriv(r + 1)(1.0) != 0
 
 
 @pytest.mark.parametrize("r", [1, 2, 3, 4])
 def test_rest_to_rest_move(r):
-    """RestToRest(start, end, t0, t1, order=r): rest at both ends to 1e-12 (just inside the
-    move as well), derivatives against central differences of the next lower one, the rows
+    """RestToRest(start, end, t0, t1, order=r): rest at both ends (held exactly; just inside the
+    move to the polynomial's value and rounding there), derivatives against central differences of the next lower one, the rows
     layout (ny, r + 1) of the runtime's reference, and the peak velocity and acceleration."""
     y0, y1, t0, t1 = np.array([0.1, -0.2, 0.3]), np.array([0.6, -1.2, 0.3]), 0.5, 2.0
     mv = RestToRest(y0, y1, t0, t1, order=r)
+    eps = np.finfo(float).eps
+    s_u, D = Polynomial(rest_to_rest_coefficients(r)), t1 - t0
     for t, y in ((t0, y0), (t0 - 1.0, y0), (t1, y1), (t1 + 1.0, y1)):
         at = mv.at(t)
         assert at.shape == (r + 1, 3)
-        np.testing.assert_allclose(at[0], y, atol=1e-12, rtol=0)
-        np.testing.assert_allclose(at[1:], 0, atol=1e-12)
+        # held: y0 itself, or y0 + 1 (y1 - y0), two roundings of y1 (measured: equal), and no
+        # derivative at all
+        np.testing.assert_allclose(at[0], y, atol=2 * eps * np.abs(y1).max(), rtol=0)
+        np.testing.assert_array_equal(at[1:], 0)
     # continuity into the polynomial branch: s^(k) ~ u^(r+1-k) near the ends, so the largest,
     # y^(r) = s^(r+1)(0) u / D^r dy with s^(r+1)(0) = c r!, c = (2r + 1)! / (r!)^2, is O(h)
     from math import factorial
 
-    h, D = 1e-9, t1 - t0
+    h = 1e-9
     bound = 2 * factorial(2 * r + 1) / factorial(r) * (h / D) / D ** r * np.abs(y1 - y0).max()
-    for t, y in ((t0 + h, y0), (t1 - h, y1)):
+    for t, y, u in ((t0 + h, y0, h / D), (t1 - h, y1, 1 - h / D)):
         at = mv.at(t)
-        np.testing.assert_allclose(at[0], y, atol=1e-12)
-        np.testing.assert_allclose(at[1:], 0, atol=max(bound, 1e-12))
+        # the position: |s(u) - s(end)| |dy| (c u^(r+1), 1e-18 and less) and Horner's rounding
+        # of s near the end, (2m + 3) eps sum |a_j| u^j (measured at most 7.1e-15, r = 4 at t1,
+        # 0.001 of it: the alternating coefficients up to 540 round far less than their sum)
+        tol = (abs(s_u(u) - round(u)) + (2 * (2 * r + 1) + 3) * eps * Polynomial(np.abs(s_u.coef))(u)) \
+            * np.abs(y1 - y0).max() + 2 * eps * np.abs(y1).max()
+        np.testing.assert_allclose(at[0], y, atol=tol)
+        np.testing.assert_allclose(at[1:], 0, atol=bound)
     # derivatives against central differences of the row below (step d = 1e-5), each element
     # to ref_numeric.central_difference_error: truncation d^2 / 6 |y^(k+2)(xi)|, xi in t +- d
     # (Lagrange's remainder; eq. 36's polynomial, its largest of t - d, t, t + d plus d |y^(k+3)|),
