@@ -141,8 +141,10 @@ def test_quintic_boundary_conditions_and_profile():
     """r(t) = L (10 u^3 - 15 u^4 + 6 u^5): rest to rest, peak speed 15/8 L/tf at tf/2 (001, eq. 36)."""
     assert quintic(0.0, 0.0, 2.0) == (0.0, 0.0, 0.0) and quintic(2.0, 0.0, 2.0) == (1.0, 0.0, 0.0)
     # those are the clipped branches; the boundary conditions of the polynomial branch itself:
-    # fit a quintic in u to interior samples and read s, s', s'' at u = 0 and 1 (measured 2.7e-13
-    # for s'' at u = 1, the fit's round-off; bound 2e-12), and s', s'' against its derivatives
+    # fit a quintic in u to interior samples and read s, s', s'' at u = 0 and 1 (measured 4.3e-13
+    # for s'' at u = 1, the fit's round-off; bound 2e-12), and s', s'' against its derivatives.
+    # Not derived: the least-squares perturbation bound (cond 2800 after polyfit's column
+    # scaling, the samples' rounding and the solve's) gives 3e-9 at s''(1), 7000x the measured
     t0, tf = 0.5, 1.5
     ts = np.linspace(t0, tf, 41)[1:-1]
     vals = np.array([quintic(t, t0, tf) for t in ts])
