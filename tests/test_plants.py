@@ -238,8 +238,8 @@ def test_flexible_closed_chain_keeps_the_closure_and_conserves_energy():
 
 def test_flexible_closed_chain_default_start_holds_still():
     """With gravity, the default theta0 = q0 + K^-1 tau0 (tau0 the holding torques that carry
-    the commanded internal wrench, 0 here) and u = tau0 keep the chain at rest: |ds/dt| < 1e-8
-    and under 1e-6 rad of motion in 0.5 s; the plant's own constraint forces show arm 0's
+    the commanded internal wrench, 0 here) and u = tau0 keep the chain at rest over 0.5 s, to
+    what the closure's own residual sets off (below); the plant's own constraint forces show arm 0's
     internal wrench at its command, and tau0 is the arms' real load (the least-norm holding
     torques, by the plant's own lstsq, differ from it by an internal squeeze only)."""
     system = planar_chain(2000.0)
@@ -247,13 +247,35 @@ def test_flexible_closed_chain_default_start_holds_still():
     plant = FlexibleClosedChainPlant(system)
     s0 = plant.initial_state(qc, np.zeros(6))
     tau0 = plant.joint_torque(s0, None)
-    assert np.abs(plant.internal_output(s0)).max() < 1e-6
+    # the start's only imbalance is the closure's own residual e (mac.closure's): Baumgarte's
+    # corrector asks the constraints for the acceleration -Kp e at rest, so |qdd| <= Kp |e| /
+    # sigma (sigma the constraint Jacobian's smallest nonzero singular value; planar, three are
+    # 0), supplied by constraint forces |f| <= lambda_max(M) / sigma^2 Kp |e|, the internal
+    # wrench's error (its command is 0 here); f opens the springs by at most 2 |Jc| |f| / K (a
+    # step's overshoot), and the corrector, critically damped (Kd = 2 sqrt(Kp)), closes e
+    # without overshoot, moving the joints by |e| / sigma: the drift stays within e, x 2 for
+    # RK4's share; plus the torques' round-off, n eps |tau0| / lambda_min(M).  Measured with
+    # e = 8.3e-13 m: the wrench 2.9e-9 N, ds/dt 1.9e-10, the motion 2.5e-12 rad, the drift e
+    # itself at the start: 0.15, 0.52, 0.045, 0.5 of the bounds
+    c, v, _ = plant._split(s0)
+    plant.acceleration(c, v, tau0)
+    e = max(np.abs(pin.log6(d.c1Mc2).vector).max() for d in plant.cdatas)
+    Jc = pin.getConstraintsJacobian(plant.model, plant.data, plant.cmodels, plant.cdatas)
+    sv = np.linalg.svd(Jc, compute_uv=False)
+    sigma = sv[sv > 1e-9 * sv[0]].min()
+    M = pin.crba(plant.model, plant.data, c)
+    lam = np.linalg.eigvalsh(np.triu(M) + np.triu(M, 1).T)
+    kp, eps = plant.baumgarte[0], np.finfo(float).eps
+    assert plant.baumgarte[1] == 2 * np.sqrt(kp)   # critically damped, as the argument takes
+    acc = kp * e / sigma + 6 * eps * np.abs(tau0).max() / lam[0]
+    force = lam[-1] / sigma ** 2 * kp * e + 6 * eps * np.abs(tau0).max() / sigma
+    assert np.abs(plant.internal_output(s0)).max() <= force
     least = plant.holding_torque(plant._split(s0)[0])
-    assert 50 < np.abs(least).max() < 200, least
-    assert np.abs(plant.derivative(s0, tau0)).max() < 1e-8
+    assert 50 < np.abs(least).max() < 200, least   # a magnitude (the 40 kg object's load), not a tolerance
+    assert np.abs(plant.derivative(s0, tau0)).max() <= acc
     tr = rk4(plant, s0, lambda t, x: tau0, 1e-3, 500)
-    assert np.abs(tr[:, :6] - qc).max() < 1e-6
-    assert max(plant.drift_state(x) for x in tr) < 1e-10
+    assert np.abs(tr[:, :6] - qc).max() <= e / sigma + 2 * sv[0] * force / plant.K.min()
+    assert max(plant.drift_state(x) for x in tr) <= 2 * e
 
 
 class HoldController:
