@@ -396,6 +396,27 @@ def _steady_decay(A_cl, steady, T):
     return float(np.exp(-2 * np.abs(np.linalg.eigvals(A_cl - b @ np.atleast_2d(steady)).real).min() * T))
 
 
+
+def _riccati_offset(A_cl, q, r, T):
+    """P(0) - P_ss of the finite-horizon Riccati equation in closed form, as the gain's offset
+    b' (P(0) - P_ss) / r, and the condition of the solve it takes: with D = P - P_ss and the LQ
+    closed loop A_K, -D' = A_K' D + D A_K - D b b' D / r, whose solution from D(T) = -P_ss is
+    D = e^{A_K' s} (-P_ss^-1 + W(s))^-1 e^{A_K s}, s = T - t, W(s) = W_inf - e^{A_K s} W_inf
+    e^{A_K' s} the Gramian of b b' / r (A_K W_inf + W_inf A_K' + b b' / r = 0); exact, and
+    well behaved where the Hamiltonian's expm is not (stiff q / r)."""
+    from scipy.linalg import expm, solve_continuous_are, solve_continuous_lyapunov
+
+    n = len(A_cl)
+    b = np.zeros((n, 1))
+    b[-1, 0] = 1.0
+    P = solve_continuous_are(A_cl, b, q * np.eye(n), np.array([[r]]))
+    A_K = A_cl - b @ b.T @ P / r
+    W_inf = solve_continuous_lyapunov(A_K, -b @ b.T / r)
+    E = expm(A_K * T)
+    X = -np.linalg.inv(P) + W_inf - E @ W_inf @ E.T
+    D = E.T @ np.linalg.solve(X, E)
+    return (b.T @ D).ravel() / r, float(np.linalg.cond(X))
+
 @pytest.mark.parametrize("r", [3, 4])
 def test_finite_horizon_riccati_any_r(r):
     """The finite-horizon table of r = 3, 4 against the exact Hamiltonian propagation of the
@@ -422,20 +443,25 @@ def test_finite_horizon_riccati_any_r(r):
     lsoda = 2 * lsoda_riccati_error(long.A_cl, lq["q"], lq["r"], 20.0, long.lq_times).max()
     np.testing.assert_allclose(long.lq_gain[0], steady, rtol=lsoda + _steady_decay(long.A_cl, steady, 20.0))
     # a stiff channel at the schema's largest q / r (1e12; LSODA takes zero-length steps there,
-    # and the Hamiltonian reference loses X's conditioning): converged to the steady gain 12 s
-    # before T (measured 3.8e-9 for r = 3, 2.9e-7 for r = 4, the slow mode's remaining decay;
-    # bound 1e-6), P(T) = 0, the log grid within its tolerance (168 and 208 rows).  Not derived:
-    # the slow pair's decay exp(-2 |Re p| T) (_steady_decay: 9.4e-10, 4.3e-8) and its linearized
-    # form |e^{A'T} P_ss e^{AT}| (1.4e-9, 1.5e-7) both fall 2-7x short of the measured values,
-    # and no reference of this stiff equation tells LSODA's share from the nonlinear term's
+    # and the Hamiltonian reference loses X's conditioning): 12 s before T, the steady gain plus
+    # the slow mode's remaining decay (3.8e-9 of it for r = 3, 2.9e-7 for r = 4), which
+    # _riccati_offset gives exactly; design's K(0) against that to LSODA's error where the gain
+    # has converged (ref_numeric.lsoda_riccati_error, x 2, the first half of 25 times) and the
+    # closed form's solve (cond(X) eps of the offset), and lqr's steady gain's few eps: measured
+    # 4.8e-11 and 6.0e-11 of the gain, 0.15 and 0.09 of the bound.  P(T) = 0, the log grid
+    # within its tolerance (168, 208 rows)
     stiff = {"q": 1e10, "r": 1e-2}
     steady = design_channel(r, 1.0, 10.0, {**stiff, "horizon": None}).lq_gain[0]
+    A_s = design_channel(r, 1.0, 10.0, None).A_cl
+    offset, cond_x = _riccati_offset(A_s, stiff["q"], stiff["r"], 12.0)
+    lsoda_s = 2 * lsoda_riccati_error(A_s, stiff["q"], stiff["r"], 12.0, np.linspace(0.0, 12.0, 25))[:12].max()
+    tol_s = (lsoda_s + 4 * r * EPS) * np.abs(steady).max() + cond_x * EPS * np.abs(offset).max()
     for grid in ("uniform", "log"):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)   # the uniform table is capped
             ch = design_channel(r, 1.0, 10.0, {**stiff, "horizon": 12.0}, lq_grid=grid)
         assert np.isfinite(ch.lq_gain).all()
-        np.testing.assert_allclose(ch.lq_gain[0], steady, rtol=1e-6)
+        np.testing.assert_allclose(ch.lq_gain[0], steady + offset, rtol=0, atol=tol_s)
         # P(T) = S = 0 to _at_horizon, rtol's share here (measured 1e-5, 0.04 of it)
         assert np.abs(ch.lq_gain[-1]).max() <= _at_horizon(ch.lq_gain, stiff["r"])
         assert grid == "uniform" or ch.lq_table_error <= LQ_TABLE_TOL
