@@ -147,23 +147,30 @@ def test_flexible_closed_chain_equals_the_python_loop(example_controller):
     kw = dict(duration=0.05, dt=1e-4, rate=1e4, perturbation=0.1)
     a = simulate(ctrl, system, ref, q0, **kw)
     b = simulate_fast(ctrl, system, ref, q0, fallback=False, **kw)
-    # every record to the internal wrench's tolerance (the wrench is among y and e; q, qd, theta,
-    # u within 1.1e-14 relative, 0.1 of N eps), and the wrench's rate, the plant's central
-    # difference of it at s +- h ds, h = 1e-6, to that tolerance's absolute value over h.
-    # Measured 4.6e-13 relative (|lambda| 195 N, |internal| 7.1 N), 0.075 of the tolerance; the
-    # rate 1.2e-8 relative (2.1e-6 of 180 N/s), 0.05 of its bound
+    # the records to N eps (_same; q, qd, theta, u within 1.1e-14 relative, 0.1 of it) but arm
+    # 0's wrench, the outputs' last 3 of y and e, and the internal wrench, to _internal_tol, and
+    # the wrench's rate, the plant's central difference of it at s +- h ds, h = 1e-6, to that
+    # tolerance's absolute value over h.  Measured 4.6e-13 relative (|lambda| 195 N, |internal|
+    # 7.1 N), 0.075 of the tolerance; the rate 1.2e-8 relative (2.1e-6 of 180 N/s), 0.05 of its
+    # bound
+    assert a.y.shape[1] == 6   # [object x, y, yaw; arm 0's wrench in object axes]
     tol = _internal_tol(system, q0, a, kw["perturbation"])
     w_abs = tol * max(1.0, float(np.abs(a.internal).max()))
-    rate_tol = w_abs / 1e-6 / max(1.0, float(np.abs(a.ed).max()))
-    ed, b_ed = a.ed.copy(), b.ed.copy()
-    a.ed[:] = 0.0  # the wrench's rate: below
-    b.ed[:] = 0.0
-    _same(a, b, tol)
-    assert np.abs(ed - b_ed).max() <= rate_tol * max(1.0, float(np.abs(ed).max()))
-    for k in ("drift", "internal"):
+    rate_tol = w_abs / 1e-6 / max(1.0, float(np.abs(a.ed[:, 3:]).max()))
+    wrench = {k: (getattr(a, k)[:, 3:].copy(), getattr(b, k)[:, 3:].copy()) for k in ("y", "e", "ed")}
+    for k in ("y", "e", "ed"):
+        getattr(a, k)[:, 3:] = 0.0
+        getattr(b, k)[:, 3:] = 0.0
+    _same(a, b)
+    for k in ("y", "e"):
+        A, B = wrench[k]
+        assert np.abs(A - B).max() <= w_abs, (k, np.abs(A - B).max(), w_abs)
+    A, B = wrench["ed"]
+    assert np.abs(A - B).max() <= rate_tol * max(1.0, float(np.abs(A).max()))
+    for k, t in (("drift", (len(a.t) - 1) * np.finfo(float).eps), ("internal", tol)):
         A, B = getattr(a, k), getattr(b, k)
         assert A.shape == B.shape and A.size, (k, A.shape, B.shape)
-        assert np.abs(A - B).max() <= tol * max(1.0, float(np.abs(A).max())), (k, np.abs(A - B).max())
+        assert np.abs(A - B).max() <= t * max(1.0, float(np.abs(A).max())), (k, np.abs(A - B).max())
 
 
 def test_generated_dynamics_equal_pinocchio_aba(example_controller):
