@@ -193,9 +193,10 @@ def test_pole_placement_any_r(r):
     against its exact rational expansion, as NumPy's from its roots and the characteristic
     polynomial of A_cl, each to its round-off (measured at most 0.07, 0.04 and 0.30 of the
     bounds), and the eigenvalues against the roots: those of an m-fold root are only good to
-    ~eps^(1/m) (an m-fold root moves as the m-th root of the backward error), 1e-5 relative
-    for the 3-fold root -wn of r = 3, zeta = 1; bound 10 eps^(1/m), the 10 not derived."""
+    ~eps^(1/m) (an m-fold root moves as the m-th root of the backward error), to that
+    perturbation computed from the coefficients' (below)."""
     from fractions import Fraction as F
+    from math import factorial
 
     for zeta, wn in [(1.0, 10.0), (0.7, 12.0), (0.3, 2.5), (2.0, 0.5)]:
         ch = design_channel(r, zeta, wn)
@@ -226,10 +227,17 @@ def test_pole_placement_any_r(r):
         assert np.all(np.abs(np.poly(ch.A_cl) - exact) <= tol_a), (r, zeta, np.poly(ch.A_cl) - exact, tol_a)
         np.testing.assert_array_equal(ch.A_cl[-1], -ch.k)            # e^(r) = -sum k_j e^(j-1)
         np.testing.assert_array_equal(ch.A_cl[:-1, 1:], np.eye(r - 1))
-        m = 1 if r == 1 else (r if zeta == 1.0 else r - 2)  # multiplicity of the root -wn
-        tol = 10 * np.finfo(float).eps ** (1 / max(m, 1))
+        # each eigenvalue near its root lam of multiplicity m: the eigenvalues are exact for a
+        # polynomial whose coefficients are off by char_poly_roundoff's dc, so (Puiseux's first
+        # term) |dlam| <= (m! |dp(lam)| / |p^(m)(lam)|)^(1/m), dp(lam) = sum dc_k |lam|^k
+        # (measured at most 0.37 of that; 1e-5 relative for the 3-fold root of r = 3, zeta = 1)
+        dc = char_poly_roundoff(ch.A_cl)
         for p in np.linalg.eigvals(ch.A_cl):
-            assert np.abs(roots - p).min() <= tol * wn, (r, zeta, wn, p)
+            lam = roots[np.argmin(np.abs(roots - p))]
+            m = int(np.sum(np.abs(roots - lam) <= 1e-9 * wn))
+            dp = np.sum(dc * np.abs(lam) ** np.arange(r, -1, -1))
+            tol = (factorial(m) * dp / abs(np.polyval(np.polyder(designed, m), lam))) ** (1 / m)
+            assert abs(p - lam) <= tol, (r, zeta, wn, p, lam, tol)
         assert len(ch.poles) == r and np.all(ch.poles.real < 0)
     if r == 2:  # today's numbers, bit for bit: k1 = wn^2, k2 = 2 zeta wn
         np.testing.assert_array_equal(design_channel(2, 0.7, 12.0, None).k, [144.0, 2 * 0.7 * 12.0])
