@@ -237,6 +237,7 @@ def test_pole_placement_any_r(r):
             m = int(np.sum(np.abs(roots - lam) <= 1e-9 * wn))
             dp = np.sum(dc * np.abs(lam) ** np.arange(r, -1, -1))
             tol = (factorial(m) * dp / abs(np.polyval(np.polyder(designed, m), lam))) ** (1 / m)
+            tol += eig_roundoff(quad) if r >= 2 else 0.0   # the pair's own roots, np.roots'
             assert abs(p - lam) <= tol, (r, zeta, wn, p, lam, tol)
         assert len(ch.poles) == r and np.all(ch.poles.real < 0)
     if r == 2:  # today's numbers, bit for bit: k1 = wn^2, k2 = 2 zeta wn
