@@ -205,6 +205,7 @@ def test_pole_placement_any_r(r):
         else:
             pair = np.roots([1.0, 2 * zeta * wn, wn ** 2]).astype(complex)
             roots = np.r_[pair, np.full(r - 2, -wn)]
+            assert zeta != 1.0 or np.all(pair == -wn)
         designed = np.real(np.poly(roots))
         assert ch.k.shape == (r,) and ch.A_cl.shape == (r, r)
         # the polynomial in exact rational arithmetic from the same zeta, wn: design's float
@@ -237,7 +238,8 @@ def test_pole_placement_any_r(r):
             m = int(np.sum(np.abs(roots - lam) <= 1e-9 * wn))
             dp = np.sum(dc * np.abs(lam) ** np.arange(r, -1, -1))
             tol = (factorial(m) * dp / abs(np.polyval(np.polyder(designed, m), lam))) ** (1 / m)
-            tol += eig_roundoff(quad) if r >= 2 else 0.0   # the pair's own roots, np.roots'
+            # the pair's own roots' error, np.roots' (zeta = 1: -wn twice, exactly, asserted)
+            tol += eig_roundoff(quad) if r >= 2 and zeta != 1.0 else 0.0
             assert abs(p - lam) <= tol, (r, zeta, wn, p, lam, tol)
         assert len(ch.poles) == r and np.all(ch.poles.real < 0)
     if r == 2:  # today's numbers, bit for bit: k1 = wn^2, k2 = 2 zeta wn
