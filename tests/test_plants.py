@@ -101,8 +101,9 @@ def test_stiff_springs_approach_the_rigid_plant_with_rotor_armature():
 
     With theta = q + tau_s / K the rotor's equation J_r theta'' = u - tau_s makes the links'
     (M + J_r) q'' + b = u - J_r tau_s'' / K: the rigid arm forced by O(1/K), whose response,
-    integrated twice, is dq ~ J_r / (M + J_r) (tau_s(t) - tau_s(0)) / K per joint, at most the
-    change of the spring torque (the links' load u - J_r q'' along the rigid run) over K."""
+    integrated twice, is to leading order dq ~ J_r / (M + J_r) (tau_s(t) - tau_s(0)) / K per
+    joint, at most the change of the spring torque (the links' load u - J_r q'' along the rigid
+    run) over K."""
     base = puma(inp="torque")
     arm = base.arms[0]
     rigid_arm = dataclasses.replace(arm, motors=None, joints=[dataclasses.replace(j, armature=g * g * jm)
