@@ -18,6 +18,7 @@ from mac.design import design_channel
 from mac.harness.reference import PinocchioSystem
 
 from conftest import EXAMPLES, riccati_gain
+from ref_numeric import hamiltonian_roundoff, lsoda_riccati_error
 
 
 @pytest.fixture(scope="module")
@@ -37,14 +38,17 @@ def _states(rng, n=8):
 def test_c_model_functions_equal_casadi(compiled, ex, rng):
     ctrl, _ = compiled[ex]
     model = mac.build_model(mac.load_system(EXAMPLES / f"{ex}.yaml"))
+    # the C is CasADi's code of the same expression graph, one IEEE operation per statement in
+    # the graph's order, built -std=c99 (ISO C: GCC contracts no a * b + c into an FMA), so the
+    # same operations on the same inputs give the same bits (measured: equal, all 8 states)
     for q, qd in _states(rng):
-        np.testing.assert_allclose(ctrl.mass_matrix(q), model.mass_matrix(q), rtol=0, atol=1e-14)
-        np.testing.assert_allclose(ctrl.bias(q, qd), model.bias(q, qd), rtol=0, atol=1e-13)
-        np.testing.assert_allclose(ctrl.gravity(q), model.gravity(q), rtol=0, atol=1e-13)
-        np.testing.assert_allclose(ctrl.output(q), model.output(q), rtol=0, atol=1e-15)
-        np.testing.assert_allclose(ctrl.output_jacobian(q), model.output_jacobian(q), rtol=0, atol=1e-14)
-        np.testing.assert_allclose(ctrl.output_drift(q, qd), model.output_drift(q, qd), rtol=0, atol=1e-13)
-        np.testing.assert_allclose(ctrl.tip_pose(q, "arm"), model.tip_pose(q, "arm"), rtol=0, atol=1e-15)
+        np.testing.assert_array_equal(ctrl.mass_matrix(q), model.mass_matrix(q))
+        np.testing.assert_array_equal(ctrl.bias(q, qd), model.bias(q, qd))
+        np.testing.assert_array_equal(ctrl.gravity(q), model.gravity(q))
+        np.testing.assert_array_equal(ctrl.output(q), model.output(q))
+        np.testing.assert_array_equal(ctrl.output_jacobian(q), model.output_jacobian(q))
+        np.testing.assert_array_equal(ctrl.output_drift(q, qd), model.output_drift(q, qd))
+        np.testing.assert_array_equal(ctrl.tip_pose(q, "arm"), model.tip_pose(q, "arm"))
 
 
 @pytest.mark.parametrize("ex", ["puma560", "ur5"])
@@ -67,9 +71,18 @@ def test_c_feedback_equals_computed_torque_from_pinocchio(compiled, ex, rng):
         tol = 6 * np.finfo(float).eps * np.linalg.cond(J)
         assert np.abs(ctrl.alpha(q, qd) - alpha).max() <= tol * np.abs(alpha).max()
         assert np.abs(ctrl.beta(q, qd) - beta).max() <= tol * np.abs(beta).max()
+        # z = [y, y'] (zyx Euler angles): the two kinematics' roundings, n eps with n = 36 (two
+        # sides, six joints, three per joint's product and trigonometry), of the reach for the
+        # positions; the angles' of 1 over cos(pitch) (yaw and roll are atan2s of a pair of length
+        # cos(pitch)), their rates' of |y'| over cos^2 (B^-1's 1 / cos and its derivative along
+        # the angle's error).  Measured at most 0.055 of those (4.4e-16 rad at cos 0.40)
         z = ctrl.transform(q, qd)
-        np.testing.assert_allclose(z[0::2], ref.output(q), atol=1e-12)
-        np.testing.assert_allclose(z[1::2], J @ qd, atol=1e-12)
+        y, yd_ref = ref.output(q), J @ qd
+        n_eps, cb = 36 * np.finfo(float).eps, abs(np.cos(y[4]))
+        tol_y = n_eps * np.r_[np.full(3, max(1.0, np.abs(y[:3]).max())), np.full(3, 1 / cb)]
+        tol_yd = n_eps * max(1.0, np.abs(yd_ref).max()) * np.r_[np.ones(3), np.full(3, 1 / cb ** 2)]
+        assert np.all(np.abs(z[0::2] - y) <= tol_y), (z[0::2] - y, tol_y)
+        assert np.all(np.abs(z[1::2] - yd_ref) <= tol_yd), (z[1::2] - yd_ref, tol_yd)
         # one step: tau = alpha + beta v, v = yd'' - k1 e - k2 e' - K_lq e  (001, eq. 9-16)
         y = ref.output(q)
         yd, yd_dot, yd_ddot = y + rng.normal(0, 0.01, 6), rng.normal(0, 0.1, 6), rng.normal(0, 0.5, 6)
@@ -117,7 +130,10 @@ def test_generated_c_compiles_alone_and_matches_the_extension(compiled, tmp_path
     tau = ctrl.step(0.0, [0.1, 0.7, 2.9, 0.2, 0.6, 1.4], [0.1, -0.2, 0.3, 0.1, 0, -0.1],
                     [0.55, -0.1, 0.0, 1.5, 0.1, 1.6], np.zeros(6), np.zeros(6))
     assert int(got[0]) == ctrl.last_status == 0
-    np.testing.assert_allclose([float(v) for v in got[1:]], tau, rtol=1e-13, atol=1e-12)
+    # the same C source built with the same floating-point flags (-std=c99 -O2; the extension
+    # adds -fno-strict-aliasing only), and %.17g prints a double exactly: the same bits
+    # (measured: equal)
+    np.testing.assert_array_equal([float(v) for v in got[1:]], tau)
 
 
 def test_same_input_same_bytes_and_file_banner(tmp_path):
@@ -171,9 +187,12 @@ def test_load_in_a_fresh_process(compiled):
     tau_txt, status = r.stdout.rsplit(" ", 1)
     ctrl = compiled["ur5"][0]
     q = np.array([0.3, -1.2, 1.5, -0.8, 1.2, 0.4])
-    # at rest on target tau = G(q): against Pinocchio's gravity torque
+    # at rest on target tau = alpha = b - M J^-1 drift with qd = 0 is G(q) itself: against
+    # Pinocchio's gravity torque, the two recursions' 6 n roundings each of the largest torque
+    # (measured 7.4e-16 N m, 0.0015 of that: a worst case of 72 roundings at full size, where
+    # gravity's few terms per body mostly round exactly)
     G = PinocchioSystem(mac.load_system(EXAMPLES / "ur5.yaml")).gravity(q)
-    np.testing.assert_allclose(eval(tau_txt), G, rtol=1e-11, atol=1e-11 * np.abs(G).max())
+    np.testing.assert_allclose(eval(tau_txt), G, rtol=0, atol=12 * 6 * np.finfo(float).eps * np.abs(G).max())
     np.testing.assert_allclose(eval(tau_txt), ctrl.step(0.0, q, np.zeros(6), ctrl.output(q), np.zeros(6), np.zeros(6)),
                                rtol=0, atol=0)  # the same library in this process, to the bit
     assert int(status) == 0
@@ -242,12 +261,16 @@ def test_finite_horizon_lq_table_in_c(tmp_path):
         np.testing.assert_allclose(tau, alpha + beta @ v, rtol=0, atol=10 * np.finfo(float).eps * scale)
     np.testing.assert_allclose(ch.gain_at(1.5), 0, atol=1e-9)  # P(T) = S = 0, held past T
     # the table the C interpolates, at all its interior times, against the exact Hamiltonian
-    # propagation of the Riccati equation (conftest.riccati_gain): measured 1.6e-10 of the
-    # largest gain (LSODA at rtol 1e-10); bound 1e-9
+    # propagation of the Riccati equation (conftest.riccati_gain), to LSODA's error at design's
+    # tolerances (ref_numeric.lsoda_riccati_error: an independent solve at them against one 1000x
+    # tighter, x 2 for design's own step sequence) plus the reference's round-off: measured
+    # 1.6e-10 of the largest gain, 0.50 of the bound
     c = system.controller
     K_ref = riccati_gain(c.zeta, c.omega_n, lq["q"], lq["r"], lq["horizon"], ch.lq_times)
     err = np.abs(ch.lq_gain - K_ref).max() / np.abs(K_ref).max()
-    assert err < 1e-9, err
+    bound = (2 * lsoda_riccati_error(ch.A_cl, lq["q"], lq["r"], lq["horizon"], ch.lq_times).max()
+             + hamiltonian_roundoff(lq["horizon"]))
+    assert err < bound, (err, bound)
     assert np.abs(K_ref[len(K_ref) // 2]).min() > 1.0  # mid-horizon, a gain far from P(T) = 0
 
 
@@ -279,17 +302,35 @@ def test_redundant_panda_feedback_equals_the_engine(tmp_path, rng):
     ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
     model = mac.build_model(system)
     lin = control_law(system, model).linearization
+    eps = np.finfo(float).eps
     for _ in range(5):
         q, qd = rng.uniform(-1.5, 1.5, 7), rng.uniform(-1, 1, 7)
         x = np.r_[q, qd]
         alpha, beta = lin("alpha", x).ravel(), lin("beta", x)
-        np.testing.assert_allclose(ctrl.alpha(q, qd), alpha, rtol=1e-9, atol=1e-9 * np.abs(alpha).max())
-        np.testing.assert_allclose(ctrl.beta(q, qd), beta, rtol=1e-9, atol=1e-9 * np.abs(beta).max())
-        # decoupling: y'' = Jy M^-1 (tau - b) + drift = v for tau = alpha + beta v
         M, b, J, dr = model.mass_matrix(q), model.bias(q, qd), model.output_jacobian(q), model.output_drift(q, qd)
+        # the same expressions in two evaluation orders, the minimum-norm inverse a solve with
+        # J J' (backward stable: n eps cond(J)^2, n = 6) of their largest entry; measured at most
+        # 1.5e-14 relative (cond(J) 20 .. 39), 0.008 of the bound
+        tol = 6 * eps * np.linalg.cond(J) ** 2
+        np.testing.assert_allclose(ctrl.alpha(q, qd), alpha, rtol=0, atol=tol * np.abs(alpha).max())
+        np.testing.assert_allclose(ctrl.beta(q, qd), beta, rtol=0, atol=tol * np.abs(beta).max())
+        # decoupling: y'' = Jy M^-1 (tau - b) + drift = v for tau = alpha + beta v: the solve
+        # with M here (n eps cond(M) of x = M^-1 (tau - b), n = 7) through |J|, and tau - b's
+        # error (alpha's and beta's above, 3 roundings of its sum) through |J M^-1|, plus eps
+        # |drift| (the engine's alpha and beta held to the C's tolerance above).  Measured at most
+        # 5e-14, 1e-5 of the bound: it stacks worst cases, n eps cond(J)^2 (cond^2 400 .. 1500) on
+        # alpha and beta, and |J M^-1| (150 .. 210) on that; their real error is 0.008 of the first
+        # (above) and not along J M^-1's large directions
         v = rng.normal(size=6)
-        ydd = J @ np.linalg.solve(M, alpha + beta @ v - b) + dr
-        np.testing.assert_allclose(ydd, v, atol=1e-8 * max(1, np.abs(v).max()))
+        tau_b = alpha + beta @ v - b
+        xs = np.linalg.solve(M, tau_b)
+        ydd = J @ xs + dr
+        JMi = np.linalg.norm(J @ np.linalg.inv(M), 2)
+        tol_ydd = (np.linalg.norm(J, 2) * 7 * eps * np.linalg.cond(M) * np.linalg.norm(xs)
+                   + JMi * (tol * (np.linalg.norm(alpha) + np.linalg.norm(beta, 2) * np.linalg.norm(v))
+                            + 3 * eps * (np.linalg.norm(alpha) + np.linalg.norm(beta, 2) * np.linalg.norm(v) + np.linalg.norm(b)))
+                   + eps * np.abs(dr).max())
+        np.testing.assert_allclose(ydd, v, rtol=0, atol=tol_ydd)
 
 
 def test_independent_arms_are_decoupled_block_by_block(tmp_path, system_file):
@@ -312,9 +353,12 @@ def test_independent_arms_are_decoupled_block_by_block(tmp_path, system_file):
     assert two.last_status == two.status_codes["SINGULAR"]
     tau_r = one.step(0.0, q_r, qd[6:], yd[6:], zero[6:], zero[6:])
     assert one.last_status == 0
-    np.testing.assert_allclose(tau[6:], tau_r, rtol=1e-12, atol=1e-12 * np.abs(tau_r).max())
+    # block by block: the right arm's rows are the one-arm controller's expressions of its own
+    # states, the same operations in the same order (no cross terms to sum), so the same bits
+    # (measured: equal, both checks)
+    np.testing.assert_array_equal(tau[6:], tau_r)
     # the left wrist bent: nothing is damped, and the right arm's torques are unchanged
     q[4] = 0.6
     tau = two.step(0.0, q, qd, yd, zero, zero)
     assert two.last_status == 0
-    np.testing.assert_allclose(tau[6:], tau_r, rtol=1e-12, atol=1e-12 * np.abs(tau_r).max())
+    np.testing.assert_array_equal(tau[6:], tau_r)

@@ -97,7 +97,13 @@ def test_flexible_plant_conserves_energy():
 def test_stiff_springs_approach_the_rigid_plant_with_rotor_armature():
     """Same open-loop torques u(t) = g(q0) + sines from a held start: q of the flexible plant
     approaches the rigid plant's with armature G^2 Jm as 1/K (measured max |dq| over 0.2 s:
-    6.3e-4, 5.8e-5, 5.7e-6 rad for K x 1, 10, 100; the arm moves 0.105 rad)."""
+    6.3e-4, 5.8e-5, 5.7e-6 rad for K x 1, 10, 100; the arm moves 0.105 rad).
+
+    With theta = q + tau_s / K the rotor's equation J_r theta'' = u - tau_s makes the links'
+    (M + J_r) q'' + b = u - J_r tau_s'' / K: the rigid arm forced by O(1/K), whose response,
+    integrated twice, is to leading order dq ~ J_r / (M + J_r) (tau_s(t) - tau_s(0)) / K per
+    joint, at most the change of the spring torque (the links' load u - J_r q'' along the rigid
+    run) over K."""
     base = puma(inp="torque")
     arm = base.arms[0]
     rigid_arm = dataclasses.replace(arm, motors=None, joints=[dataclasses.replace(j, armature=g * g * jm)
@@ -108,14 +114,22 @@ def test_stiff_springs_approach_the_rigid_plant_with_rotor_armature():
     T = 0.2
     ref = rk4(rigid, np.concatenate([Q0, np.zeros(6)]), u, 1e-4, int(round(T / 1e-4)))
     assert np.abs(ref[:, :6] - Q0).max() > 0.05
+    ts = 1e-4 * np.arange(len(ref))
+    load = np.array([u(t, x) - G ** 2 * JM * rigid.derivative(x, u(t, x))[6:] for t, x in zip(ts, ref)])
+    dload = np.abs(load - load[0]).max(axis=0)   # 15, 9.9, 5.2, 0.005, 0.026, 3e-4 N m
     err = []
     for k, dt in ((1e3, 1e-4), (1e4, 1e-4), (1e5, 5e-5)):
-        plant = FlexiblePlant(puma(stiffness=k * np.array([10, 10, 10, 0.1, 0.1, 0.01]), inp="torque"))
+        K = k * np.array([10, 10, 10, 0.1, 0.1, 0.01])
+        plant = FlexiblePlant(puma(stiffness=K, inp="torque"))
         tr = rk4(plant, plant.initial_state(Q0, np.zeros(6)), u, dt, int(round(T / dt)))
-        err.append(np.abs(tr[::int(round(1e-4 / dt)), :6] - ref[:, :6]).max())
-    assert err[-1] < 1e-5, err
-    for a, b in zip(err, err[1:]):
-        assert 7 < a / b < 14, err
+        dq = np.abs(tr[::int(round(1e-4 / dt)), :6] - ref[:, :6]).max(axis=0)
+        # dload / K per joint, x 2 for what the estimate leaves out (M's coupling of the joints,
+        # the O(1/K^2) rest, the start's layer: the spring holds tau_s' = 0 at t = 0, the rigid
+        # limit not); measured 0.13 .. 1.55 of dload / K (joint 4 at K x 1), 0.78 of the bound
+        assert np.all(dq < 2 * dload / K), (k, dq, dload / K)
+        err.append(dq.max())
+    # and the order: the ratios tend to K's 10 as the O(1/K^2) share falls (10.9, then 10.2)
+    assert abs(err[1] / err[2] - 10) < abs(err[0] / err[1] - 10) < 10, err
 
 
 def test_motor_plant_power_balance():
@@ -156,7 +170,7 @@ def test_motor_plant_power_balance():
 def test_motor_plant_without_inductance_is_the_rigid_plant():
     """L = 0: x = [q, qd] and the arm is the rigid one driven by tau = G kt (u - ke G qd) / R
     - G^2 B qd with M + G^2 Jm, here solved with crba and nonLinearEffects (not aba): equal
-    to roundoff over 0.5 s (measured 1.1e-16)."""
+    to roundoff over 0.5 s."""
     system = puma(inductance=np.zeros(6))
     plant, ref = MotorPlant(system), PinocchioSystem(system)
     assert plant.nx == 12 and plant.state_names[-1] == "qd[5]"
@@ -174,7 +188,16 @@ def test_motor_plant_without_inductance_is_the_rigid_plant():
     a = rk4(plant, plant.initial_state(Q0, np.zeros(6)), u, 1e-3, 500)
     b = rk4(Rigid(), np.concatenate([Q0, np.zeros(6)]), u, 1e-3, 500)
     assert np.abs(a[:, :6] - Q0).max() > 0.1
-    assert np.abs(a - b).max() < 1e-12, np.abs(a - b).max()
+    # the same RK4 on two evaluations of qdd, aba against a solve with M + G^2 Jm (backward
+    # stable: n eps cond(M) |qdd| apart, n = 6), added over T = 0.5 s into qd (q gets T times
+    # less) without growing: the back-emf damping G^2 kt ke / R (5 .. 300 N m s) makes the
+    # motion overdamped.  Measured 1.1e-16, 0.0004 of the bound: its cond(M) (up to 27) and
+    # 6 eps per solve are the worst case, the solvers' typical error is about eps |qdd|
+    eps = np.finfo(float).eps
+    cond_qdd = max(np.linalg.cond(ref.mass_matrix(x[:6]) + np.diag(G ** 2 * JM)) * np.abs(Rigid().derivative(x, u(k * 1e-3, x))[6:]).max()
+                   for k, x in enumerate(b))
+    bound = 0.5 * 6 * eps * cond_qdd
+    assert np.abs(a - b).max() < bound, (np.abs(a - b).max(), bound)
 
 
 def test_flexible_closed_chain_keeps_the_closure_and_conserves_energy():
@@ -216,8 +239,8 @@ def test_flexible_closed_chain_keeps_the_closure_and_conserves_energy():
 
 def test_flexible_closed_chain_default_start_holds_still():
     """With gravity, the default theta0 = q0 + K^-1 tau0 (tau0 the holding torques that carry
-    the commanded internal wrench, 0 here) and u = tau0 keep the chain at rest: |ds/dt| < 1e-8
-    and under 1e-6 rad of motion in 0.5 s; the plant's own constraint forces show arm 0's
+    the commanded internal wrench, 0 here) and u = tau0 keep the chain at rest over 0.5 s, to
+    what the closure's own residual sets off (below); the plant's own constraint forces show arm 0's
     internal wrench at its command, and tau0 is the arms' real load (the least-norm holding
     torques, by the plant's own lstsq, differ from it by an internal squeeze only)."""
     system = planar_chain(2000.0)
@@ -225,13 +248,35 @@ def test_flexible_closed_chain_default_start_holds_still():
     plant = FlexibleClosedChainPlant(system)
     s0 = plant.initial_state(qc, np.zeros(6))
     tau0 = plant.joint_torque(s0, None)
-    assert np.abs(plant.internal_output(s0)).max() < 1e-6
+    # the start's only imbalance is the closure's own residual e (mac.closure's): Baumgarte's
+    # corrector asks the constraints for the acceleration -Kp e at rest, so |qdd| <= Kp |e| /
+    # sigma (sigma the constraint Jacobian's smallest nonzero singular value; planar, three are
+    # 0), supplied by constraint forces |f| <= lambda_max(M) / sigma^2 Kp |e|, the internal
+    # wrench's error (its command is 0 here); f opens the springs by at most 2 |Jc| |f| / K (a
+    # step's overshoot), and the corrector, critically damped (Kd = 2 sqrt(Kp)), closes e
+    # without overshoot, moving the joints by |e| / sigma: the drift stays within e, x 2 for
+    # RK4's share; plus the torques' round-off, n eps |tau0| / lambda_min(M).  Measured with
+    # e = 8.3e-13 m: the wrench 2.9e-9 N, ds/dt 1.9e-10, the motion 2.5e-12 rad, the drift e
+    # itself at the start: 0.15, 0.52, 0.045, 0.5 of the bounds
+    c, v, _ = plant._split(s0)
+    plant.acceleration(c, v, tau0)
+    e = max(np.abs(pin.log6(d.c1Mc2).vector).max() for d in plant.cdatas)
+    Jc = pin.getConstraintsJacobian(plant.model, plant.data, plant.cmodels, plant.cdatas)
+    sv = np.linalg.svd(Jc, compute_uv=False)
+    sigma = sv[sv > 1e-9 * sv[0]].min()
+    M = pin.crba(plant.model, plant.data, c)
+    lam = np.linalg.eigvalsh(np.triu(M) + np.triu(M, 1).T)
+    kp, eps = plant.baumgarte[0], np.finfo(float).eps
+    assert plant.baumgarte[1] == 2 * np.sqrt(kp)   # critically damped, as the argument takes
+    acc = kp * e / sigma + 6 * eps * np.abs(tau0).max() / lam[0]
+    force = lam[-1] / sigma ** 2 * kp * e + 6 * eps * np.abs(tau0).max() / sigma
+    assert np.abs(plant.internal_output(s0)).max() <= force
     least = plant.holding_torque(plant._split(s0)[0])
-    assert 50 < np.abs(least).max() < 200, least
-    assert np.abs(plant.derivative(s0, tau0)).max() < 1e-8
+    assert 50 < np.abs(least).max() < 200, least   # a magnitude (the 40 kg object's load), not a tolerance
+    assert np.abs(plant.derivative(s0, tau0)).max() <= acc
     tr = rk4(plant, s0, lambda t, x: tau0, 1e-3, 500)
-    assert np.abs(tr[:, :6] - qc).max() < 1e-6
-    assert max(plant.drift_state(x) for x in tr) < 1e-10
+    assert np.abs(tr[:, :6] - qc).max() <= e / sigma + 2 * sv[0] * force / plant.K.min()
+    assert max(plant.drift_state(x) for x in tr) <= 2 * e
 
 
 class HoldController:
@@ -262,9 +307,21 @@ def test_simulate_holds_the_motor_arm_with_the_default_current(rate):
     hold = lambda t: (yd, *[np.zeros(6)] * 3)
     r = simulate(ctrl, system, hold, Q0, duration=0.05, dt=1e-3, rate=rate)
     assert r.actuation == "voltage" and r.x.shape == (51, 18) and r.current.shape == (51, 6)
-    np.testing.assert_allclose(r.current, np.tile(i0, (51, 1)), atol=1e-9)
-    np.testing.assert_allclose(r.tau, np.tile(G * KT * i0, (51, 1)), atol=1e-9)
-    assert np.abs(r.q - Q0).max() < 1e-9 and r.max_position_error() < 1e-9
+    # an equilibrium to round-off: i = u / R back from u = R i0 and the update's sums, a few
+    # eps of i0; tau = G kt i two roundings more; the torques' imbalance (the holding current's
+    # gravity against the plant's aba, n eps of |g| each, n = 6) moves the arm by at most
+    # dtau T^2 / 2 lambda_min(M + G^2 Jm) in T, carried to y by |J|.  Measured 2.2e-16 A,
+    # 7.1e-15 N m (0.2 of their bounds); q 6.4e-19 rad, 0.001 of its 6.2e-16 (the back-emf
+    # damping and a typical, not worst, imbalance); y exactly (the same q: 0)
+    eps, T = np.finfo(float).eps, 0.05
+    dtau = 2 * 6 * eps * np.abs(G * KT * i0).max()
+    ref = PinocchioSystem(system)
+    dq = dtau * T ** 2 / 2 / np.linalg.eigvalsh(ref.mass_matrix(Q0) + np.diag(G ** 2 * JM)).min()
+    np.testing.assert_allclose(r.current, np.tile(i0, (51, 1)), rtol=0, atol=4 * eps * np.abs(i0).max())
+    np.testing.assert_allclose(r.tau, np.tile(G * KT * i0, (51, 1)), rtol=0, atol=6 * eps * np.abs(G * KT * i0).max())
+    assert np.abs(r.q - Q0).max() <= dq
+    J = ref.output_jacobian_and_drift(Q0, np.zeros(6))[0]
+    assert r.max_position_error() <= np.abs(J).sum(axis=1).max() * dq + 6 * eps * np.abs(yd).max()
     text = "\n".join(report(r, system))
     assert "V (" in text and f"peak |i| {np.abs(i0).max():.3g} A" in text
     with pytest.raises(ValueError, match="need y_d and 3 derivatives"):
@@ -283,8 +340,18 @@ def test_simulate_flexible_arm_default_start_and_x0():
     yd = PinocchioSystem(system).output(Q0)
     hold = lambda t: (yd, *[np.zeros(6)] * 4)
     r = simulate(HoldController(24, 4, 6, g0), system, hold, Q0, duration=0.05, dt=1e-3, rate=None)
-    np.testing.assert_allclose(r.theta - r.q, np.tile(g0 / K, (51, 1)), atol=1e-9)
-    assert np.abs(r.q - Q0).max() < 1e-9
+    # round-off: theta0 = q0 + g0 / K rounded (eps |theta|), and the torques' imbalance dtau (g0
+    # against the plant's, n eps |g| each) moves the arm and rotors together by at most
+    # dtau T^2 / 2 lambda_min(M + G^2 Jm) and opens the springs by at most 2 dtau / K (a step's
+    # overshoot; K = 20 dominates, 8.4e-15).  Measured 4.2e-17 and 7.2e-17 rad, 0.004 and
+    # 0.008 of the bounds: the imbalance's worst case n eps |g| is rarely met
+    eps, T = np.finfo(float).eps, 0.05
+    dtau = 2 * 6 * eps * np.abs(g0).max()
+    M = PinocchioSystem(system).mass_matrix(Q0) + np.diag(G ** 2 * JM)
+    dq = dtau * T ** 2 / 2 / np.linalg.eigvalsh(M).min() + 2 * dtau / K.min()
+    np.testing.assert_allclose(r.theta - r.q, np.tile(g0 / K, (51, 1)), rtol=0,
+                               atol=eps * np.abs(r.theta).max() + 2 * dtau / K.min())
+    assert np.abs(r.q - Q0).max() <= dq
     text = "\n".join(report(r, system))
     assert f"peak spring deflection |theta - q| {1e3 * np.abs(g0 / K).max():.3g} mrad" in text
     x0 = np.concatenate([Q0, np.zeros(6), Q0 + g0 / K + 0.01, np.zeros(6)])
