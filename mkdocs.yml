@@ -30,21 +30,14 @@ plugins:
             show_root_heading: true
             heading_level: 3
             members_order: source
+hooks:
+  - mkdocs_hooks.py
 nav:
   - Home: index.md
   - Install: install.md
   - The system file: system-file.md
   - The command line: cli.md
-  - Laws:
-      - Rigid arms in task space: laws/task_space.md
-      - Closed chain: laws/closed_chain.md
-      - DC motors, voltage input: laws/motor_voltage.md
-      - Flexible joints: laws/flexible_joint.md
-      - "Flexible joints, 004's passivity law": laws/flexible_passivity.md
-      - Force control: laws/hybrid.md
-      - Leader/follower: laws/leader_follower.md
-      - Variable structure: laws/variable_structure.md
-      - Adaptive sliding mode: laws/adaptive_sliding_mode.md
+  - Laws: []  # filled by mkdocs_hooks.py: docs/laws/*.md in the law registry's order
   - The C API: c-api.md
   - The Python API: python.md
   - API reference: api.md

@@ -48,12 +48,17 @@ def test_the_checks_find_what_they_look_for():
 
 
 def test_every_package_ships():
-    """pyproject.toml lists the packages a wheel carries (setuptools cannot find mac.csrc, which
-    lives in csrc/): every folder of mac/ with an __init__.py must be in the list, or a
-    non-editable install lacks it (a new law's package is the usual case)."""
+    """setup.py ships every package setuptools finds under mac/ (and csrc/ as mac.csrc), so a
+    new law's package needs no line of configuration: every folder of mac/ holding Python
+    files must then be a package (find_packages skips a folder without __init__.py, and a
+    non-editable install would lack its files), and pyproject.toml must not list packages by
+    hand (its list would replace setup.py's)."""
     import tomllib
 
-    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
-    found = {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "mac").rglob("__init__.py")}
-    assert found - listed == set(), "add these to [tool.setuptools] packages in pyproject.toml"
-    assert listed - found == {"mac.csrc"}
+    from setuptools import find_packages
+
+    assert "packages" not in tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    folders = {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "mac").rglob("*.py")
+               if "__pycache__" not in p.parts}
+    assert folders - set(find_packages(str(ROOT), include=["mac", "mac.*"])) == set(), "add an __init__.py"
+    assert 'find_packages(include=["mac", "mac.*"]) + ["mac.csrc"]' in (ROOT / "setup.py").read_text()

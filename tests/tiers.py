@@ -12,8 +12,8 @@ everything.  Besides the tests marked ``@pytest.mark.slow`` in place, conftest m
   2-core machine with the suite's two workers busy; the number beside each), apart from the
   exactness tests.
 
-tests/test_tiers.py checks that every name here is a test that exists, and that no exactness
-test is slow.
+tests/test_tiers.py checks that every name here is a test that exists, that every registered
+law has its exactness test, and that no exactness test is slow.
 """
 from __future__ import annotations
 
@@ -32,22 +32,27 @@ NEEDS_CPP = {
     "test_report.py::test_campaign_section_has_histograms_and_percentiles": "the report's campaign (compiled loop)",
 }
 
-#: one test per law (its name in mac.laws.REGISTRY; tests/test_tiers.py checks that every
-#: registered law has one) that proves the law exact on its model: the closed-loop error
-#: follows the designed linear response, or the compiled step is the paper's law
-EXACTNESS = {
-    "task_space": "test_closed_loop.py::test_error_follows_the_designed_linear_response",
-    "closed_chain": "test_closed_chain.py::test_object_error_follows_the_designed_linear_response",
-    "redundant closed chain": "test_redundant_chain.py::test_two_pandas_object_error_follows_the_designed_linear_response",
-    "motor_voltage": "test_closed_loop_actuated.py::test_error_follows_the_designed_response",
-    "flexible_joint": "test_closed_loop_actuated.py::test_error_follows_the_designed_response",
-    "flexible_closed_chain": "test_flexible_closed_chain.py::test_pose_and_internal_wrench_follow_the_designed_responses",
-    "hybrid": "test_hybrid.py::test_errors_follow_the_designed_response_in_contact",
-    "leader_follower": "test_leader_follower.py::test_relative_error_follows_the_coordinated_response",
-    "variable_structure": "test_variable_structure.py::test_the_closed_loop_obeys_002_eq_31_on_the_plant",
-    "adaptive_sliding_mode": "test_adaptive_sliding_mode.py::test_the_compiled_step_is_the_law_and_the_estimates_stay_projected",
-    "flexible_passivity": "test_flexible_passivity.py::test_the_c_step_is_004s_law_written_out_with_pinocchio",
-}
+def _exactness() -> dict[str, str]:
+    """``@pytest.mark.exactness("<law>", ...)`` in the test modules, read from their source
+    (no import): each law's name in mac.laws.REGISTRY to its test, ``module::function``."""
+    import ast
+    from pathlib import Path
+
+    out: dict[str, str] = {}
+    for path in sorted(Path(__file__).parent.glob("test_*.py")):
+        for fn in ast.parse(path.read_text()).body:
+            for d in getattr(fn, "decorator_list", ()):
+                if isinstance(d, ast.Call) and ast.unparse(d.func) == "pytest.mark.exactness":
+                    for arg in d.args:
+                        out[ast.literal_eval(arg)] = f"{path.name}::{fn.name}"
+    return out
+
+
+#: one test per law (its name in mac.laws.REGISTRY, marked ``@pytest.mark.exactness(name)``
+#: beside the law's other tests; tests/test_tiers.py checks that every registered law has one)
+#: that proves the law exact on its model: the closed-loop error follows the designed linear
+#: response, or the compiled step is the paper's law
+EXACTNESS = _exactness()
 
 #: test functions (all their parameters) in the slow tier: measured seconds (the slowest case)
 SLOW = {
