@@ -38,6 +38,7 @@ def test_the_estimates_start_at_the_models_parameters_and_reset_restores_them(se
     assert np.array_equal(ctrl.state, np.r_[alpha, 0.0])
 
 
+@pytest.mark.exactness("adaptive_sliding_mode")
 def test_the_compiled_step_is_the_law_and_the_estimates_stay_projected(setup):
     """At random states the C step and its state update equal 003's law (eq. 35-43) written
     out in numpy with Pinocchio's dynamics and regressor (tests/asm_reference.py, no CasADi

@@ -66,6 +66,7 @@ def test_closure_places_every_tip_on_its_grasp():
     ("two_planar3.yaml", [0.02, -0.015, 0.03]),
     ("three_ur5.yaml", [0.02, -0.015, 0.01, 0.03, -0.02, 0.025]),
 ])
+@pytest.mark.exactness("closed_chain")
 def test_object_error_follows_the_designed_linear_response(tmp_path, example, delta):
     """Exact plant (arms + free-floating object + 6-D constraints), LQ off, controller at every
     RK4 stage: the object pose error is e0 (1 + wn t) exp(-wn t); the chain stays closed."""

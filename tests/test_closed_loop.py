@@ -19,6 +19,7 @@ CASES = [("puma560", [0.0, np.pi / 4, np.pi, 0.0, np.pi / 4, np.pi / 2]),
 
 
 @pytest.mark.parametrize("ex, q0", CASES)
+@pytest.mark.exactness("task_space")
 def test_error_follows_the_designed_linear_response(tmp_path, ex, q0):
     """Exact model in the plant, LQ off, controller at every RK4 stage: the task-space error
     from an initial offset is e(t) = e0 (1 + wn t) exp(-wn t), the solution of

@@ -169,6 +169,7 @@ EXACT = [  # (id, example, q0, inductance override, relative degree)
 
 
 @pytest.mark.parametrize("key, example, q0, inductance, r", EXACT, ids=[c[0] for c in EXACT])
+@pytest.mark.exactness("motor_voltage", "flexible_joint")
 def test_error_follows_the_designed_response(build, key, example, q0, inductance, r):
     """Exact plant, LQ off: every output's error is -delta p(t) of its relative degree as RK4
     integrates it, to round-off (roundoff_bound), status 0 throughout."""

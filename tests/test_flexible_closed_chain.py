@@ -37,6 +37,7 @@ def _start(system, f0):
     return q, np.r_[q, np.zeros(6), q + s / K, np.zeros(6)]
 
 
+@pytest.mark.exactness("flexible_closed_chain")
 def test_pose_and_internal_wrench_follow_the_designed_responses(chain):
     """LQ off, controller at every RK4 stage (dt = 1 ms): from a pose offset delta and an
     internal wrench f0 away from its command, e_pose = e0 (1 + s + s^2/2 + s^3/6) exp(-s) and

@@ -160,6 +160,7 @@ def _check_step(ctrl, R, q0):
     return worst
 
 
+@pytest.mark.exactness("flexible_passivity")
 def test_the_c_step_is_004s_law_written_out_with_pinocchio(planar):
     # a planar 3-joint arm (x, y, yaw): fast to compile, the exactness test of the fast tier
     system, ctrl, R = planar

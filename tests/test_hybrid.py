@@ -148,6 +148,7 @@ def _puma_case(depth=0.5e-3, lq=False):
 
 
 @pytest.mark.parametrize("case, lq", [("ur5", False), ("puma560", False), ("ur5", True)])
+@pytest.mark.exactness("hybrid")
 def test_errors_follow_the_designed_response_in_contact(built, case, lq):
     """Exact plant and stiffness, the controller at every RK4 stage, in contact from the start:
     the force error and the pose errors follow e'' + k2 e' + k1 e = -K_lq [e, e'] from their

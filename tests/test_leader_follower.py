@@ -152,6 +152,7 @@ def _exact_run(system, ctrl, duration=1.5):
     return simulate(ctrl, system, ref, q0, duration=duration, dt=5e-4, rate=None), delta
 
 
+@pytest.mark.exactness("leader_follower")
 def test_relative_error_follows_the_coordinated_response(tmp_path):
     """Exact model: the leader's error obeys e'' + (k2 + K2) e' + (k1 + K1) e = 0 (PD and
     steady-state LQ, 001 eq. 16) and the relative error the same with the coordinator's gains

@@ -178,6 +178,7 @@ def test_block_form_of_the_redundant_law(example):
         np.testing.assert_allclose(tau, ref, rtol=1e-9, atol=1e-9 * np.abs(ref).max())
 
 
+@pytest.mark.exactness("redundant closed chain")
 def test_two_pandas_object_error_follows_the_designed_linear_response(tmp_path):
     """As tests/test_closed_chain.py's exactness test: exact Pinocchio plant, LQ off,
     controller at every RK4 stage: e = e0 (1 + wn t) exp(-wn t) as RK4 integrates it, the

@@ -151,6 +151,7 @@ def _plant_state(plant, system, model, x):
     return c, v
 
 
+@pytest.mark.exactness("variable_structure")
 def test_the_closed_loop_obeys_002_eq_31_on_the_plant(circle, compiled):
     """With the exact object, the Pinocchio surface plant under the C torque satisfies the
     closed-loop equation behind 002's Theorem 1 (eq. 31-32) at every tested state:
