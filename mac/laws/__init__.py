@@ -5,7 +5,7 @@ drives, and the hooks the stages and the harness call (they never compare a form
 name).  Its package ``mac/laws/<name>/`` holds the spec (``__init__.py``, light) and the
 feedback (``law.py``: ``build(system, model, warn) -> ControlLaw | DirectLaw``, from the
 described system and its model with the linearization engine, :mod:`mac.linearize`).  A new
-law is a new package and one line of :data:`REGISTRY` (docs/architecture.md, "Adding a law").
+law is a new package and one line of :data:`PACKAGES` (docs/architecture.md, "Adding a law").
 
 =========================  ================================================================
 ``task_space``             one or several independent arms, each tip pose an output
@@ -30,33 +30,43 @@ from typing import TYPE_CHECKING
 
 from .options import ClosedChainOptions, ConstrainedOptions, LawOptions, LeaderFollowerOptions, TaskSpaceOptions
 from .protocol import Law
-from . import (adaptive_sliding_mode, closed_chain, flexible_closed_chain, flexible_joint, flexible_passivity, hybrid,
-               leader_follower, motor_voltage, task_space, variable_structure)
 
 if TYPE_CHECKING:
     from ..describe import System
     import numpy as np
 
-__all__ = ["ACTUATIONS", "ClosedChainOptions", "ConstrainedOptions", "Law", "LawOptions", "LeaderFollowerOptions", "REGISTRY",
+__all__ = ["ACTUATIONS", "ClosedChainOptions", "ConstrainedOptions", "Law", "LawOptions", "LeaderFollowerOptions", "PACKAGES", "REGISTRY",
            "TaskSpaceOptions", "actuation", "actuations_of", "formulation", "formulations", "internal_command",
            "internal_outputs", "law_keys", "law_of", "laws_of", "takes", "unused", "unused_motor_data"]
 
 
 
-#: every law, one line each (the first law of a formulation is its torque-driven, contact-free one)
-REGISTRY: tuple[Law, ...] = (
-    task_space.LAW,
-    motor_voltage.LAW,
-    flexible_joint.LAW,
-    hybrid.LAW,
-    closed_chain.LAW,
-    flexible_closed_chain.LAW,
-    leader_follower.LAW,
-    leader_follower.LAW_CONTACT,
-    variable_structure.LAW,
-    adaptive_sliding_mode.LAW,
-    flexible_passivity.LAW,
+#: the law packages, one line each, in registry order (a package's spec holds its ``LAWS``, or
+#: its one ``LAW``; the first law of a formulation is its torque-driven, contact-free one)
+PACKAGES = (
+    "task_space",
+    "motor_voltage",
+    "flexible_joint",
+    "hybrid",
+    "closed_chain",
+    "flexible_closed_chain",
+    "leader_follower",
+    "variable_structure",
+    "adaptive_sliding_mode",
+    "flexible_passivity",
 )
+
+
+def _specs(packages: tuple[str, ...]) -> tuple[Law, ...]:
+    """Every package's laws (its spec only: light, no NumPy or CasADi)."""
+    import importlib  # (the registry is built once, at import)
+
+    mods = [importlib.import_module(f"{__name__}.{p}") for p in packages]
+    return tuple(law for m in mods for law in getattr(m, "LAWS", (m.LAW,)))
+
+
+#: every law, in the order of :data:`PACKAGES`
+REGISTRY: tuple[Law, ...] = _specs(PACKAGES)
 
 
 def formulations(**attributes: bool) -> tuple[str, ...]:

@@ -7,7 +7,7 @@ the reading of its own ``controller:`` keys (:meth:`Law.read_options`), its ``la
 feedback built with CasADi (``build(system, model, warn) -> ControlLaw | DirectLaw``), and
 beside them what is only its own.  The stages call the methods below and never compare a
 formulation's name; a new law overrides what differs and is one line of
-:data:`mac.laws.REGISTRY` (docs/architecture.md, "Adding a law").  What the harness asks of a
+:data:`mac.laws.PACKAGES` (docs/architecture.md, "Adding a law").  What the harness asks of a
 law (its run's start, its report lines, metrics and plots) is the other half of the protocol,
 :class:`mac.harness.lawharness.LawHarness`, which a law overrides in ``mac/laws/<name>/harness.py``
 (the harness is the layer above the laws; the spec never imports it).

@@ -61,3 +61,5 @@ class LeaderFollower(Law):
 
 LAW = LeaderFollower()
 LAW_CONTACT = type("LeaderFollowerContact", (LeaderFollower,), {"contact": True})()
+#: the registry's laws of this package (mac.laws.PACKAGES): without and with contact
+LAWS = (LAW, LAW_CONTACT)
