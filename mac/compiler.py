@@ -143,14 +143,15 @@ def compile_stages(system_or_path, outdir, *, log, build: bool = True, target: s
     lap("linearize")
     c = system.controller
     direct = isinstance(law, DirectLaw)
-    # one channel design per relative degree the outputs have (001, eq. 9-16), and r = 3 for
-    # force outputs with integral action (the chain [int(e), e, e'])
+    # one channel design per relative degree the outputs have (001, eq. 9-16), and r + 1 for
+    # outputs with integral action (the chain [int(e), e, .., e^(r-1)]: controller.force_integral,
+    # controller.lq.integral)
     # (a finite horizon: the gain table on the log-warped grid, dense near T; 60-130 rows)
     # (a direct law, 002 / 003, has its own gains: no channel design)
     channels = {} if direct else {
         r: design_channel(r, lq=c.lq, poles=system.channel_poles(r), lq_grid="log") if c.poles
         else design_channel(r, c.zeta, c.omega_n, c.lq, lq_grid="log")
-        for r in sorted(set(law.linearization.r) | {3 for _ in law.integral_rows})}
+        for r in sorted(set(law.linearization.r) | {int(law.linearization.r[i]) + 1 for i in law.integral_rows})}
     # leader/follower: the follower's channels, the same PD and the coordinator's LQ table
     # (001, eq. 30-31; its own horizon, or none)
     co = getattr(c.options, "coordinator", None)

@@ -591,9 +591,10 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
         raise ValueError(f"z has {nz} entries, the relative degrees {rel} sum to {sum(rel)}")
     # an output with integral action takes the gains of the channel one degree up, on
     # [int(e), e, ..., e^(r - 1)]
+    # (controller.force_integral: the force outputs; controller.lq.integral: every output)
     integral = list(law.integral_rows)
-    if integral and len(integral) != nforce:
-        raise ValueError("integral action is for the force outputs, one per contact flag")
+    if integral != sorted(set(integral)) or any(not 0 <= i < ny for i in integral):
+        raise ValueError(f"integral action on outputs {integral}: expected distinct rows of 0 .. {ny - 1}, in order")
     gain_r = [r + 1 if i in integral else r for i, r in enumerate(rel)]
     degrees = sorted(set(gain_r))
     col0 = dict(zip(degrees, np.cumsum([0] + degrees[:-1]).tolist()))
@@ -650,7 +651,8 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
         fields += [("mac_real", "u_raw", nu, "hold compensation: the law's last output"),
                    ("int", "u_valid", 1, "u_raw holds a fresh tick's output")]
     if integral:
-        fields.append(("mac_real", "xi", len(integral), "persistent: the force outputs' error integrals (N s)"))
+        fields.append(("mac_real", "xi", len(integral), "persistent: the outputs' error integrals (N s; m s, rad s)"
+                       if len(integral) != nforce else "persistent: the force outputs' error integrals (N s)"))
     if law_cond:
         fields.append(("mac_real", "lcond", 1, "conditioning of the systems lin and u solve in closed form"))
     fields += [("mac_real", "tau_last", nu, "the last good torque (held on a failed tick)"),
@@ -792,7 +794,10 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
            " * where the degrees differ: MAC_RUNIFORM 0) */\n"
            + _c_array("mac_r", rel, real, "unsigned char") + _c_array("mac_zoff", zoff, real, "int")
            + _c_array("mac_kcol", kcol, real, "int")
-           + ("/* per output: its force integral's index in xi, or -1 (controller.force_integral) */\n"
+           + (("/* per output: its force integral's index in xi, or -1 (controller.force_integral) */\n"
+               if len(integral) == nforce and nforce else
+               "/* per output: its error integral's index in xi, or -1 (controller.lq.integral,\n"
+               " * controller.force_integral) */\n")
               + _c_array("mac_fi", fi_index, real, "int") if integral else "")
            + ("/* leader/follower (001, eq. 28-31): per channel, -1 on the leader's (its reference is\n"
               " * row mac_ref_row of ref), -2 on a follower's force output (target: the offset, N),\n"

@@ -294,13 +294,15 @@ def _yaml(v: Any) -> str:
 
 def _lq_defaults(k: Key) -> Key:
     """An LQ loop's block whose default is its weights' defaults (q_rate, which defaults to q,
-    left out): ``{q: 100, r: 0.01, horizon: null}``."""
-    kids = [c for c in k.children if c.default is not NO_DEFAULT]
+    left out, and controller.lq's switch ``integral``, off): ``{q: 100, r: 0.01, horizon: null}``."""
+    kids = [c for c in k.children if c.default is not NO_DEFAULT and c.name != "integral"]
     return dataclasses.replace(k, default_text="{" + ", ".join(f"{c.name}: {_yaml(c.default)}" for c in kids) + "}")
 
 
-def _lq_keys(on: str, horizon: str, example_horizon: float) -> tuple[Key, ...]:
-    """The weights of an LQ loop on the error columns `on` (controller.lq, the coordinator)."""
+def _lq_keys(on: str, horizon: str, example_horizon: float, integral: bool = False) -> tuple[Key, ...]:
+    """The weights of an LQ loop on the error columns `on` (controller.lq, the coordinator);
+    with `integral` also the key ``integral`` (controller.lq only: the error's integral in the
+    corrector's state)."""
     return (
         Key("q", "number", f"State weight (Q = q I on {on} per channel).",
             range=Range(0, LQ_Q_MAX), default=100.0, example=1e4),
@@ -311,7 +313,14 @@ def _lq_keys(on: str, horizon: str, example_horizon: float) -> tuple[Key, ...]:
             range=Range(0, LQ_Q_MAX), default_text="q (Q = q I)", example=0.0),
         Key("horizon", "number", f"{horizon}; null: the steady-state gain.", unit="s",
             range=Range(*HORIZON), default=None, default_text="null (the steady-state gain)",
-            nullable=True, message_unit="s (or null: the steady-state gain)", example=example_horizon))
+            nullable=True, message_unit="s (or null: the steady-state gain)", example=example_horizon)
+    ) + ((Key("integral", "bool", "Integral action on every output: the integral of each output's "
+              "error joins the corrector's state, [int(e), e, ..., e^(r-1)], with the channel "
+              "polynomial one degree up, (s^2 + 2 zeta omega_n s + omega_n^2)(s + omega_n)^(r-1), "
+              "and the LQ gain of that chain (the same Riccati equation); summed each tick over "
+              "controller.period, held while a torque is clipped or the tick is held (no windup). "
+              "Removes the steady error a wrong model leaves. Needs poles {zeta, omega_n}; not for "
+              "leader_follower.", default=False, example=True),) if integral else ())
 
 
 def _per_output(k: Key, motion: float, force: float) -> Key:

@@ -378,7 +378,7 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                     range=Range(*OMEGA_N), default=10.0, example=20))),
         _lq_defaults(Key("lq", "mapping", "The LQ error-correcting loop (q / r <= 1e12); null switches "
                          "it off.", nullable=True, applies_to=_laws.takes("lq"),
-                         children=_lq_keys("[e, e']", "Finite horizon of the Riccati table", 2.0))),
+                         children=_lq_keys("[e, e']", "Finite horizon of the Riccati table", 2.0, integral=True))),
         Key("load_weights", "numbers", "Weights of the load distribution among the joints "
             "(minimum weighted effort), within a factor 1e12 of each other.", sizes=("nq",),
             range=_WEIGHT, default=1.0, scalar=True, applies_to=HOLDING, example=2.0),

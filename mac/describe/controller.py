@@ -50,6 +50,9 @@ def _controller(rd: _Reader, node: Any) -> tuple[Controller, dict[str, Any]]:
             raise rd.fail("controller.lq", "expected a mapping {q, r, horizon}; write 'lq: null' to "
                                            "switch the LQ loop off")
         lq = _lq_block(rd, _opt(node.get("lq")), "controller.lq")
+    if lq is not None and lq.get("integral") and explicit is not None:
+        raise rd.fail("controller.lq.integral", "expected poles {zeta, omega_n} with the integral "
+                      "(each channel has one pole more than the list gives)")
     extra = {k: node[k] for k in node if k not in ("formulation", "input", "poles", "lq")}
     for k in extra:  # an option of the other formulation would be silently ignored
         if k in _FORMULATION_ONLY and form not in _FORMULATION_ONLY[k]:
@@ -82,8 +85,9 @@ def _controller(rd: _Reader, node: Any) -> tuple[Controller, dict[str, Any]]:
 
 
 def _lq_block(rd: _Reader, node: Any, key: str) -> dict[str, Any]:
-    """An LQ loop's weights ``{q, r, horizon[, q_rate]}`` (``controller.lq``, and the
-    coordinator's ``controller.coordinator``: 001 eq. 14-16 and 30-31), q / r bounded."""
+    """An LQ loop's weights ``{q, r, horizon[, q_rate][, integral]}`` (``controller.lq``, and the
+    coordinator's ``controller.coordinator``: 001 eq. 14-16 and 30-31), q / r bounded;
+    ``integral: true`` (controller.lq) puts each output error's integral in its state."""
     S = _schema.key
     n = rd.block(node, key, S(key))
     num = lambda k: rd.value(S(f"{key}.{k}").get(n), f"{key}.{k}", S(f"{key}.{k}"))
@@ -93,6 +97,11 @@ def _lq_block(rd: _Reader, node: Any, key: str) -> dict[str, Any]:
         if lq["q_rate"] > LQ_RATIO_MAX * lq["r"]:
             raise rd.fail(f"{key}.q_rate", f"expected q_rate / r <= {_num(LQ_RATIO_MAX)}; "
                           f"got q_rate / r = {_num(lq['q_rate'] / lq['r'])}")
+    if n.get("integral") is not None:  # controller.lq only (the coordinator's block has no such key)
+        if not isinstance(n["integral"], bool):
+            raise rd.fail(f"{key}.integral", f"expected true or false; got {_show(n['integral'])}")
+        if n["integral"]:  # only where true: files without it keep their digest
+            lq["integral"] = True
     if lq["q"] > LQ_RATIO_MAX * lq["r"]:
         raise rd.fail(key, f"expected q / r <= {_num(LQ_RATIO_MAX)} (LQ gains up to "
                       f"about sqrt(q / r) = 1e6, a well-conditioned Riccati solve); got "

@@ -167,8 +167,14 @@ class Law:
     # -- compile ---------------------------------------------------------------------------
     def build(self, system: "System", model: "Model",
               warn: Callable[[str], None] | None = None) -> "ControlLaw | DirectLaw":
-        """The feedback of `system` (``mac.laws.<name>.law.build``)."""
-        return importlib.import_module(f"mac.laws.{self.name}.law").build(system, model, warn)
+        """The feedback of `system` (``mac.laws.<name>.law.build``); with
+        ``controller.lq.integral`` every output has integral action (``integral_rows``: the
+        channel one degree up on [int(e), e, ..], its LQ gain on that chain)."""
+        law = importlib.import_module(f"mac.laws.{self.name}.law").build(system, model, warn)
+        lq = system.controller.lq
+        if lq is not None and lq.get("integral") and hasattr(law, "integral_rows"):
+            law.integral_rows = sorted(set(law.integral_rows) | set(range(law.nv)))
+        return law
 
     # -- simulate --------------------------------------------------------------------------
     def check_simulation(self, system: "System", sim: "Simulation | None", fail: Fail) -> None:

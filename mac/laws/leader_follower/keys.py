@@ -51,6 +51,10 @@ def read_pair(rd: "_Reader", extra: dict[str, Any], context: "OptionsContext") -
                           "'coordinator: null' to switch the coordinator off")
         co = _lq_block(rd, extra["coordinator"], "controller.coordinator")
     extra["coordinator"] = co
+    if controller.lq is not None and controller.lq.get("integral"):
+        raise rd.fail("controller.lq.integral", "not for leader_follower (its follower channels, "
+                      "which the coordinator's relative error drives, are of degree 2: no integral "
+                      "state); remove the key")
     if controller.input != "torque" or any(a.joint_stiffness is not None for a in arms):
         raise rd.fail("controller.formulation", "leader_follower drives rigid arms by joint torques "
                       "(input: torque, no joint_stiffness)")
