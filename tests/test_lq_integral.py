@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import json
 import subprocess
 import sys
 
@@ -22,7 +23,7 @@ from mac.describe import DescribeError, system_from_dict
 from mac.harness.reference import PinocchioSystem
 from mac.harness.simulate import default_simulation, run_scenario, simulate
 
-from conftest import EXAMPLES
+from conftest import EXAMPLES, ROOT
 
 UR5_Q0 = np.array([0.3, -1.2, 1.5, -0.8, 1.2, 0.4])
 LQ = {"q": 100.0, "r": 0.01, "horizon": None}
@@ -131,3 +132,146 @@ def test_integral_removes_the_error_of_heavier_links(built):
     ratio = peak(r1, pos1, 3.0, 4.0) / peak(r1, pos1, 1.5, 2.5)
     assert ratio < 2 * np.exp(slow * 1.5), (ratio, np.exp(slow * 1.5))
     assert at(r1, pos1, 4.0) < 1e-6, at(r1, pos1, 4.0)
+
+
+# ----------------------------------------------------------------------------- anti-windup
+
+class _Recorder:
+    """`ctrl` as the harness sees it, recording every call's status and the integrals w->xi
+    before and after it (read from the work struct at offsetof(<name>_work, xi))."""
+
+    def __init__(self, ctrl, offset: int):
+        self._ctrl, self._offset, self.calls = ctrl, offset, []
+
+    def __getattr__(self, name):
+        return getattr(self._ctrl, name)
+
+    def xi(self) -> np.ndarray:
+        return np.frombuffer(self._ctrl._work, dtype=np.float64, count=6, offset=self._offset).copy()
+
+    def step_x(self, *args, **kw):
+        before = self.xi()
+        u = self._ctrl.step_x(*args, **kw)
+        self.calls.append((self._ctrl.last_status, before, self.xi()))
+        return u
+
+
+def _xi_offset(ctrl, tmp_path) -> int:
+    """offsetof(<name>_work, xi) as the C compiler lays the generated struct out."""
+    name = ctrl.name
+    src = tmp_path / "off.c"
+    src.write_text(f'#include <stddef.h>\n#include <stdio.h>\n#include "{name}.h"\n'
+                   f'int main(void) {{ printf("%zu\\n", offsetof({name}_work, xi)); return 0; }}\n')
+    exe = tmp_path / "off"
+    subprocess.run(compiler_command() + ["-std=c99", f"-I{ctrl.outdir / 'c'}", str(src), "-o", str(exe)], check=True)
+    return int(subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout)
+
+
+def test_integral_holds_while_a_torque_is_clipped_or_the_tick_is_held(built, tmp_path):
+    """controller.torque_limits with the shoulder-lift joint at 46.2 N m (on links 10 % heavier
+    it needs 46.4 N m at 0.84 s, 45.7 N m at rest): on every tick whose torque was clipped
+    (SATURATED: 288 ticks, 0.75-1.04 s) the integrals are exactly those before it (no windup),
+    on every other tick they moved; the arm recovers to 0.08 mm at 2 s (the LQ loop alone,
+    clipped alike, sags 46 mm by then: its steady error asks for more torque than the limit).
+    A held tick (a non-finite state: HELD) leaves them too."""
+    s, ctrl = built(_ur5_doc("ur5_li_limits", torque_limits=[150, 46.2, 150, 28, 28, 28]))
+    rec = _Recorder(ctrl, _xi_offset(ctrl, tmp_path))
+    r = run_scenario(rec, s, 0.1)
+    sat = ctrl.status_codes["SATURATED"]
+    clipped = [(b, a) for st, b, a in rec.calls if st & sat]
+    free = [(b, a) for st, b, a in rec.calls[1:] if not st & sat]
+    assert len(clipped) > 20, len(clipped)
+    assert all(np.array_equal(b, a) for b, a in clipped)
+    assert sum(not np.array_equal(b, a) for b, a in free) == len(free)
+    assert set(r.status.tolist()) == {0, sat}
+    assert r.final_position_error() < 1e-4, r.final_position_error()
+    # a held tick: the state not finite
+    before = rec.xi()
+    x = np.r_[UR5_Q0, np.zeros(6)]
+    x[0] = np.nan
+    ctrl.step_x(2.0, x, np.zeros((6, 3)))
+    assert ctrl.last_status & ctrl.status_codes["HELD"]
+    assert np.array_equal(rec.xi(), before) and np.any(before != 0)
+
+
+# ----------------------------------------------------------------------------- describe
+
+def test_the_key_is_off_by_default_and_keeps_the_digest():
+    """controller.lq.integral defaults to false (the schema's key); a file without it, and one
+    with integral: false, have the digest they had before the key existed (the LQ block holds
+    the key only where true), and integral: true changes it."""
+    from mac import schema
+
+    key = schema.key("controller.lq.integral")
+    assert key.default is False and key.kind == "bool"
+    assert "integral" not in [c.name for c in schema.key("controller.coordinator").children]
+    # the golden controller of examples/ur5.yaml, generated before the key existed
+    golden = json.loads((ROOT / "generated" / "ur5" / "controller.json").read_text())["digest"]
+    without, off, on = (_system(_ur5_doc("ur5", integral=v)) for v in (None, False, True))
+    assert mac.load_system(EXAMPLES / "ur5.yaml").digest == golden
+    assert golden == without.digest == off.digest != on.digest
+    assert "integral" not in off.controller.lq and on.controller.lq["integral"] is True
+
+
+def _lf_doc() -> dict:
+    doc = yaml.safe_load((EXAMPLES / "two_ur5_leader_follower.yaml").read_text())
+    doc["controller"]["lq"]["integral"] = True
+    return doc
+
+
+REFUSED = [
+    (lambda: _ur5_doc("ur5", poles=[-10, -10]), "controller.lq.integral",
+     "expected poles {zeta, omega_n} with the integral (each channel has one pole more than the list gives)"),
+    (_lf_doc, "controller.lq.integral", "not for leader_follower"),
+    (lambda: _ur5_doc("ur5", integral="yes"), "controller.lq.integral", "expected true or false; got 'yes'"),
+    (lambda: {**_lf_doc(), "controller": {**_lf_doc()["controller"],
+                                          "coordinator": {**LQ, "integral": True}}},
+     "controller.coordinator.integral", ""),
+]
+
+
+@pytest.mark.parametrize("make, key, words", REFUSED, ids=["poles", "leader_follower", "not bool", "coordinator"])
+def test_refusals_name_the_key(tmp_path, make, key, words):
+    """Refused with explicit poles (the channel needs one pole more), for leader_follower (its
+    follower channels are of degree 2), a non-boolean and on the coordinator's block (no
+    such key): describe's error names the key; ``mac verify`` exits 2 with one line."""
+    doc = make()
+    if key == "controller.coordinator.integral":
+        doc["controller"]["lq"].pop("integral")
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    with pytest.raises(DescribeError) as info:
+        mac.load_system(path)
+    assert info.value.key == key and words in info.value.expected, str(info.value)
+    r = subprocess.run([sys.executable, "-m", "mac", "verify", str(path)], capture_output=True, text=True)
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert r.stderr.strip() == f"mac: error: {info.value}" and "\n" not in r.stderr.strip(), r.stderr
+
+
+# ----------------------------------------------------------------------------- C
+
+CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
+
+
+@pytest.mark.parametrize("example, real", [("ur5", "double"), ("ur5", "float"),
+                                           ("puma560_voltage", "double"), ("ur5_flexible", "float")])
+def test_the_c_is_warning_free(tmp_path, example, real):
+    """With lq.integral every output's chain is one degree up (r + 1 = 3, 4, 5: the rigid,
+    voltage-driven and flexible laws): the C compiles warning-free as C99 in both reals, with
+    no .data or .bss, and the gain tables have the degrees r and r + 1."""
+    doc = yaml.safe_load((EXAMPLES / f"{example}.yaml").read_text())
+    doc["controller"]["lq"]["integral"] = True
+    doc["codegen"] = {"real": real}
+    s = system_from_dict(doc, EXAMPLES / f"{example}.yaml")
+    res = mac.compile(s, tmp_path / "out", log=lambda m: None, build=False)
+    r0 = max(res.law.linearization.r)
+    assert sorted(res.channels) == [r0, r0 + 1] and res.law.integral_rows == list(range(res.law.nv))
+    cdir = tmp_path / "out" / "c"
+    for src in sorted(cdir.glob("*.c")):
+        o = tmp_path / f"{src.stem}.o"
+        r = subprocess.run([*compiler_command(), *CFLAGS, "-c", str(src), "-o", str(o)], cwd=cdir,
+                           capture_output=True, text=True)
+        assert r.returncode == 0 and r.stderr == "", r.stderr
+        sizes = subprocess.run(["size", "-A", str(o)], capture_output=True, text=True, check=True).stdout
+        assert not [l for l in sizes.splitlines() if l.startswith((".data", ".bss")) and int(l.split()[1])], sizes
+    assert f"#define MAC_NFI {res.law.nv}" in (cdir / f"{s.name}_config.h").read_text()
