@@ -489,7 +489,6 @@ def test_a_formulation_can_have_laws_with_and_without_an_object(monkeypatch, tmp
     ("flexible_passivity", "ur5_flexible_passivity.yaml", "null_damping", 1.0, "not redundant"),
     ("flexible_passivity", "ur5_flexible_passivity.yaml", "hold_compensation", False, "extrapolate"),
     ("flexible_passivity", "ur5_flexible_passivity.yaml", "poles", {"omega_n": 5}, "controller.passivity"),
-    ("closed_chain", "two_planar3.yaml", "period", 0.002, "integrates nothing"),
     ("adaptive_sliding_mode", "two_planar3_circle_adaptive.yaml", "lq", None, "controller.sliding"),
 ])
 def test_a_shared_key_a_law_does_not_take_is_refused_with_its_reason(tmp_path, form, example, key, value, why):
@@ -508,3 +507,19 @@ def test_a_shared_key_a_law_does_not_take_is_refused_with_its_reason(tmp_path, f
     assert info.value.key == f"controller.{key}" and why in info.value.expected
     assert f"not used by controller.formulation {form}" in info.value.expected
     assert form not in schema.key(f"controller.{key}").formulations
+
+
+def test_closed_chain_takes_the_period_of_its_integral(tmp_path):
+    """closed_chain's controller.period (once refused: its tick integrated nothing) is the
+    period of controller.lq.integral; at its default it leaves the digest as it was."""
+    import yaml
+    from mac import schema
+    doc = yaml.safe_load((EXAMPLES / "two_planar3.yaml").read_text())
+    base = mac.load_system(EXAMPLES / "two_planar3.yaml")
+    p = tmp_path / "s.yaml"
+    for period, same in ((0.001, True), (0.002, False)):
+        doc["controller"]["period"] = period
+        p.write_text(yaml.safe_dump(doc))
+        s = mac.load_system(p)
+        assert s.controller.options.period == period and (s.digest == base.digest) == same
+    assert "closed_chain" in schema.key("controller.period").formulations

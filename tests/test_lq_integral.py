@@ -134,6 +134,25 @@ def test_integral_removes_the_error_of_heavier_links(built):
     assert at(r1, pos1, 4.0) < 1e-6, at(r1, pos1, 4.0)
 
 
+
+def test_closed_chain_with_heavier_links(built):
+    """The closed chain (examples/two_planar3.yaml, its own run: 2 s at 1 kHz, the object
+    moved over 1.5 s; controller.period its default 1 ms) on links and object 10 % heavier:
+    6.8 mm of final position error with the LQ loop alone, 0.05 mm with lq.integral; the
+    exact plant's run stays at its micrometres either way."""
+    out = {}
+    for integral in (None, True):
+        doc = yaml.safe_load((EXAMPLES / "two_planar3.yaml").read_text())
+        doc["name"] = f"two_planar_li_{integral}"
+        if integral:
+            doc["controller"]["lq"]["integral"] = True
+        s, ctrl = built(doc)
+        out[integral] = [run_scenario(ctrl, s, p) for p in (0.0, 0.1)]
+        assert all(set(r.status.tolist()) == {0} for r in out[integral])
+        assert out[integral][0].max_position_error() < 2e-5
+    assert out[None][1].final_position_error() > 5e-3, out[None][1].final_position_error()
+    assert out[True][1].final_position_error() < 1e-4, out[True][1].final_position_error()
+
 # ----------------------------------------------------------------------------- anti-windup
 
 class _Recorder:

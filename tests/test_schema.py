@@ -222,7 +222,7 @@ def test_the_validator_reads_its_key_lists_from_the_schema():
                                           "internal_wrench": holding,
                                           "hold_compensation": designed + sliding,
                                           "force_integral": ("task_space",),
-                                          "period": free + sliding,
+                                          "period": designed + sliding,
                                           "null_damping": designed + sliding,
                                           "leader": lf, "offset": lf, "coordinator": lf,
                                           "sliding": sliding, "adaptation": ("adaptive_sliding_mode",),

@@ -58,7 +58,7 @@ class TaskSpaceOptions(LawOptions):
     force_integral : bool
         Integral action on the force outputs (``mac.laws.hybrid``).
     period : float
-        The tick period the integral uses, s.
+        The tick period the integrals use (``force_integral``, ``controller.lq.integral``), s.
     """
     null_damping: float = NULL_DAMPING
     force_integral: bool = field(default=False, metadata={"digest": "omit default"})
@@ -80,10 +80,14 @@ class ClosedChainOptions(LawOptions):
         A redundant chain's self-motion damping, 1/s: each arm with more joints than object
         coordinates takes H_i = -null_damping theta_i' in its Jacobian's null space (000, eq.
         12); no role in a non-redundant chain (and not in its digest at the default).
+    period : float
+        The tick period the integral of ``controller.lq.integral`` uses, s (not in the
+        digest at the default).
     """
     load_weights: np.ndarray | None = None
     internal_wrench: Mapping[str, np.ndarray] | str = field(default_factory=dict)
     null_damping: float = field(default=NULL_DAMPING, metadata={"digest": "omit default"})
+    period: float = field(default=0.001, metadata={"digest": "omit default"})
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,6 @@ class ClosedChain(Law):
     holds_object = True
     summary = "m arms holding one object, the object pose the output"
     runtime_parts = ("runtime.inc",)  # A^-1 in closed form, the per-arm block systems
-    unused = {"period": "its tick integrates nothing: no force integral, no adaptation"}
 
     def output_names(self, system) -> list[str]:
         k = self.internal_outputs(system)
