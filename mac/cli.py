@@ -138,6 +138,19 @@ def _closed_loop_system(system, file, command: str):
     return system
 
 
+def _period_warning(system, rate: float | None) -> str | None:
+    """Why the integrals of controller.lq.integral / force_integral would sum at another rate
+    than this run ticks (controller.period is not 1 / rate), or None."""
+    c = system.controller
+    period = getattr(c.options, "period", None)
+    integral = bool((c.lq or {}).get("integral")) or bool(getattr(c.options, "force_integral", False))
+    if not integral or period is None or rate is None or math.isclose(period * rate, 1.0, rel_tol=1e-9):
+        return None
+    return (f"controller.period is {period:g} s, this run ticks every {1 / rate:g} s ({rate:g} Hz): the "
+            f"integrals sum {period * rate:g} times too fast, which moves the channels' poles "
+            f"(set controller.period: {1 / rate:g})")
+
+
 def _simulate(args: argparse.Namespace) -> int:
     # mac.compiler and the harness: CasADi, Pinocchio, python-control, matplotlib (~1.5 s), not loaded by mac --help
     import numpy as np
@@ -184,6 +197,9 @@ def _simulate(args: argparse.Namespace) -> int:
         system = dataclasses.replace(system, simulation=sim)
     law.check_simulation(system, sim, fail)
     check_contact_stiffness(system, sim, lambda key, why: DescribeError(file, key, why))
+    warn = _period_warning(system, sim.rate)
+    if warn:
+        print(f"warning: {warn}")
     if choice is not None:
         print(dataclasses.replace(choice, simulation=sim).describe(system))
     mode = "continuous control" if sim.rate is None else f"{sim.rate:g} Hz"

@@ -267,6 +267,23 @@ def test_refusals_name_the_key(tmp_path, make, key, words):
     assert r.stderr.strip() == f"mac: error: {info.value}" and "\n" not in r.stderr.strip(), r.stderr
 
 
+
+def test_simulate_warns_when_the_period_is_not_the_tick():
+    """The integral sums e * controller.period per call: a run ticking at another rate (the
+    voltage law's default run, 10 kHz, against the default 1 ms) moves the channels' poles,
+    and ``mac simulate`` says so; not with the matching period, nor without an integral."""
+    from mac.cli import _period_warning
+
+    doc = yaml.safe_load((EXAMPLES / "puma560_voltage.yaml").read_text())
+    plain = system_from_dict(copy.deepcopy(doc), EXAMPLES / "puma560_voltage.yaml")
+    doc["controller"]["lq"]["integral"] = True
+    s = system_from_dict(copy.deepcopy(doc), EXAMPLES / "puma560_voltage.yaml")
+    assert _period_warning(s, 1e4) == ("controller.period is 0.001 s, this run ticks every 0.0001 s "
+                                       "(10000 Hz): the integrals sum 10 times too fast, which moves the "
+                                       "channels' poles (set controller.period: 0.0001)")
+    assert _period_warning(s, 1e3) is None and _period_warning(s, None) is None
+    assert _period_warning(plain, 1e4) is None
+
 # ----------------------------------------------------------------------------- C
 
 CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
