@@ -153,6 +153,31 @@ def test_closed_chain_with_heavier_links(built):
     assert out[None][1].final_position_error() > 5e-3, out[None][1].final_position_error()
     assert out[True][1].final_position_error() < 1e-4, out[True][1].final_position_error()
 
+
+def test_hybrid_force_and_pose_with_heavier_links(tmp_path):
+    """The hybrid law (tests/test_hybrid.py's UR5 pressing on a table, its LQ loop on) with
+    links 10 % heavier, 2 s at 1 kHz: lq.integral takes the force output with the pose's
+    (the force integral of controller.force_integral, the LQ corrector on [int(e), e, e']);
+    the force error 136 N without it (the stiff contact turns the weight into force), -0.67 N
+    at 2 s with it (still settling on the slow pair), the pose's 0.072 mm down to 0.005 mm."""
+    from test_hybrid import _system as hybrid_system, _ur5_case
+    from mac.design import QuinticMove
+    from mac.harness.plants import make_plant
+
+    out = {}
+    for integral in (False, True):
+        doc, q0 = _ur5_case(lq=True)
+        if integral:
+            doc["controller"]["lq"]["integral"] = True
+        s = hybrid_system(doc, f"hyb_li_{integral}")
+        ctrl = mac.compile(s, tmp_path / s.name, log=lambda m: None)
+        y0 = make_plant(s).measure(q0, np.zeros(6))[0]
+        r = simulate(ctrl, s, QuinticMove(y0, y0, 0, 1), q0, duration=2.0, dt=1e-3, rate=1000.0, perturbation=0.1)
+        assert set(r.status.tolist()) == {0}
+        out[integral] = (abs(r.e[-1, 2]), np.abs(r.e[-1, [0, 1, 3, 4, 5]]).max())
+    assert out[False][0] > 100 and out[True][0] < 1, out
+    assert out[False][1] > 5e-5 and out[True][1] < 1e-5, out
+
 # ----------------------------------------------------------------------------- anti-windup
 
 class _Recorder:
