@@ -77,9 +77,10 @@ class ControlLaw:
     meas_doc : str or None
         What meas holds, for the generated header.
     integral_rows : list of int
-        Outputs with integral action (``controller.force_integral``): their gains are the
-        channel of one degree more, on [int(e), e, e'], the integral restarting while their
-        contact flag (``contact``, same order) is 0.
+        Outputs with integral action, in order (``controller.force_integral``: the force
+        outputs; ``controller.lq.integral``: every output, :meth:`mac.laws.protocol.Law.build`):
+        their gains are the channel of one degree more, on [int(e), e, ..., e^(r-1)]; the
+        runtime (csrc/mac_force_integral.inc) sums each error over ``controller.period``.
     coupled : bool
         The arms' outputs depend on each other's joints (a surface one arm holds and another
         touches): A is one block, not one per arm.
