@@ -380,7 +380,7 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                     range=Range(*OMEGA_N), default=10.0, example=20))),
         _lq_defaults(Key("lq", "mapping", "The LQ error-correcting loop (q / r <= 1e12); null switches "
                          "it off.", nullable=True, applies_to=_laws.takes("lq"),
-                         children=_lq_keys("[e, e']", "Finite horizon of the Riccati table", 2.0))),
+                         children=_lq_keys("[e, e']", "Finite horizon of the Riccati table", 2.0, integral=True))),
         Key("load_weights", "numbers", "Weights of the load distribution among the joints "
             "(minimum weighted effort), within a factor 1e12 of each other.", sizes=("nq",),
             range=_WEIGHT, default=1.0, scalar=True, applies_to=HOLDING, example=2.0),
@@ -406,8 +406,9 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             "the period instead of first; for the voltage and flexible-joint laws at a sampled "
             "rate). Assumes uniform ticks; off for a controller evaluated continuously.",
             default=False, applies_to=_laws.takes("hold_compensation"), example=True),
-        Key("period", "number", "The tick period the force integral (and the sliding laws' "
-            "force integral and adaptation) accumulates over (one call of the step per period).",
+        Key("period", "number", "The tick period the integrals (controller.lq.integral, "
+            "force_integral; the sliding laws' force integral and adaptation) accumulate over "
+            "(one call of the step per period).",
             unit="s", range=Range(0, 1.0, lo_open=True),
             default=0.001, applies_to=_laws.takes("period"), example=0.002),
         Key("null_damping", "number", "A redundant arm's null-space damping: H = "
