@@ -67,3 +67,31 @@ def test_a_flexible_ur5_one_percent_light_fails_the_run(tmp_path, capsys):
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("mac: the closed loop diverged: the position error reached")
     assert lines[0].endswith("; exit 1")
+
+
+class _Blowup:
+    """A controller that commands 1e200 N m on every joint: the plant leaves the finite numbers."""
+    nmeas, ns, hold_compensation, last_status, state = 0, 0, False, 0, None
+
+    def __init__(self, nq: int):
+        self.nq, self.nx, self.relative_degree = nq, 2 * nq, (2,) * 6
+
+    def reset(self):
+        pass
+
+    def step_x(self, t, x, ref, *meas):
+        return np.full(self.nq, 1e200)
+
+
+def test_the_python_loop_ends_a_run_whose_plant_left_the_finite_numbers():
+    """The run stops at the first non-finite state with one row of NaN at that time, instead
+    of measuring a NaN state (which raised LinAlgError: an internal error, not a verdict)."""
+    import mac
+    from mac.harness.loop import simulate
+    from mac.harness.simulate import scenario_reference
+
+    system = mac.load_system(EXAMPLES / "ur5.yaml")
+    q0 = np.array([0.3, -1.2, 1.5, -1.4, -1.57, 0.2])
+    r = simulate(_Blowup(6), system, scenario_reference(system, q0, 2), q0, duration=0.5, dt=1e-3)
+    assert len(r.t) < 501 and np.isnan(r.q[-1]).all() and np.all(np.isfinite(r.q[:-1]))
+    assert r.diverged() == f"the plant's states left the finite numbers at t = {r.t[-1]:.4g} s"

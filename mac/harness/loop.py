@@ -462,7 +462,15 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
         k3 = f(t + 0.5 * dt, adv(s, 0.5 * dt * k2))
         k4 = f(t + dt, adv(s, dt * k3))
         s = adv(s, dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4))
-    record(steps * dt, s, control(steps * dt, s) if rate is None else u)
+        if not np.all(np.isfinite(s)):
+            # the plant diverged: the run ends with one row of NaN at the time it left the
+            # finite numbers (SimResult.diverged says so) instead of measuring a NaN state
+            for key, v in (*rows.items(), *extra.items()):
+                v.append((k + 1) * dt if key == "t" else v[-1] if key == "status"
+                         else np.full(np.shape(v[-1]), np.nan))
+            break
+    else:
+        record(steps * dt, s, control(steps * dt, s) if rate is None else u)
     joints = [(a, jt) for a in system.arms for jt in a.joints]
     jnames = tuple(jt.name if len(system.arms) == 1 else f"{a.name} {jt.name}" for a, jt in joints)
     names = output_names(system)
