@@ -242,9 +242,13 @@ def _lists(d):
     return np.asarray(d).tolist()
 
 
-def loop_name() -> str:
+def loop_name(samples: Sequence | None = None) -> str:
     """Which closed loop a campaign runs: the compiled one (:class:`mac.harness.fastsim.CompiledLoop`,
-    Pinocchio's aba generated for the arm) where it covers the system, else the Python loop."""
+    Pinocchio's aba generated for the arm) where it covers the system, else the Python loop;
+    with `samples`, the one their runs say they took."""
+    ran = {s.metrics[c].get("loop") for s in samples or () for c in CONTROLLERS}
+    if ran == {"python"}:
+        return "Python (mac.harness.simulate.simulate: the compiled loop does not cover this system), per-link params"
     return ("compiled (mac.harness.fastsim.CompiledLoop; the Python loop, mac.harness.simulate.simulate, "
             "where it does not cover the system), per-link params")
 
@@ -778,7 +782,7 @@ def run_campaign(system: "System", samples: int, param_error: float, seed: int =
     results.sort(key=lambda s: s.index)
     sim = system.simulation
     return CampaignResult(system.name, results, float(param_error), int(seed), distribution,
-                          sim.duration, sim.dt, sim.rate, loop=loop_name(), workers=nw,
+                          sim.duration, sim.dt, sim.rate, loop=loop_name(results), workers=nw,
                           scheduler=None if scheduler is None else str(getattr(scheduler, "scheduler", scheduler)),
                           elapsed=elapsed, viscous=float(viscous), coulomb=float(coulomb),
                           stiffness=float(stiffness), metrics=harness_of(system).metrics())

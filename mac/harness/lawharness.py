@@ -24,7 +24,7 @@ from .reference import PinocchioSystem
 if TYPE_CHECKING:
     from ..describe import Simulation, System
 
-__all__ = ["BASE_METRICS", "LawHarness", "Metric", "harness_of"]
+__all__ = ["CURRENT_METRIC", "DEFLECTION_METRIC", "FORCE_METRIC", "BASE_METRICS", "LawHarness", "Metric", "harness_of"]
 
 
 @dataclass(frozen=True)
@@ -72,6 +72,17 @@ BASE_METRICS = (Metric("position", "max position error", "mm", 1e3, "m", lambda 
                 Metric("orientation", "max orientation error", "mrad", 1e3, "rad", _orientation),
                 Metric("velocity", "max velocity error", "mm/s", 1e3, "m/s", lambda r: float(r.max_velocity_error())),
                 Metric("torque", "peak |torque|", "N m", 1.0, "N m", _peak_torque))
+
+
+def _first(peak) -> float | None:
+    return None if peak is None else float(peak[0])
+
+
+#: the metrics a law family adds to :data:`BASE_METRICS` (its harness's :meth:`LawHarness.metrics`)
+FORCE_METRIC = Metric("force", "max force error", "N", 1.0, "N", lambda r: r.max_force_error())
+CURRENT_METRIC = Metric("current", "peak current", "A", 1.0, "A", lambda r: _first(r.peak_current()))
+DEFLECTION_METRIC = Metric("deflection", "peak spring deflection", "mrad", 1e3, "rad",
+                           lambda r: _first(r.peak_deflection()))
 
 
 class LawHarness:

@@ -1,14 +1,15 @@
 """The closed chain's part of the harness: its lines of ``mac simulate``'s report (the
 constraint drift, each arm's internal wrench at the end beside its command, a redundant
-chain's self-motion)."""
+chain's self-motion) and its campaign's metrics (the internal force's excursion from the
+start, the grasps' drift)."""
 from __future__ import annotations
 
 import numpy as np
 
-from ...harness.lawharness import LawHarness
+from ...harness.lawharness import BASE_METRICS, LawHarness, Metric
 from ...model import build_model, self_motion
 
-__all__ = ["HARNESS", "report_lines"]
+__all__ = ["CHAIN_METRICS", "HARNESS", "internal_excursion", "report_lines"]
 
 
 def _vec(v) -> str:
@@ -45,9 +46,30 @@ def report_lines(system, r) -> list[str]:
     return lines
 
 
+def internal_excursion(r) -> float | None:
+    """The largest change of any arm's internal force magnitude |f_i| from the start, N (a
+    magnitude: the same in world and object axes, so the command's frame does not enter; the
+    run starts at the commanded internal wrench)."""
+    w = np.asarray(getattr(r, "internal", None), dtype=float)
+    if w.ndim != 2 or not w.size:
+        return None
+    planar = np.shape(r.position_rows)[-1] == 2  # [fx, fy, mz] per arm, else [f, m]
+    per, nf = (3, 2) if planar else (6, 3)
+    f = np.stack([np.linalg.norm(w[:, k:k + nf], axis=1) for k in range(0, w.shape[1], per)], 1)
+    return float(np.abs(f - f[0]).max())
+
+
+#: a held object's campaign metrics beside every law's
+CHAIN_METRICS = (Metric("internal", "internal force change", "N", 1.0, "N", internal_excursion),
+                 Metric("drift", "max grasp drift", "mm", 1e3, "m", lambda r: float(np.max(r.drift))))
+
+
 class ClosedChainHarness(LawHarness):
     def report_lines(self, system, result) -> list[str]:
         return report_lines(system, result)
+
+    def metrics(self) -> tuple[Metric, ...]:
+        return BASE_METRICS + CHAIN_METRICS
 
 
 HARNESS = ClosedChainHarness

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...harness.lawharness import LawHarness
+from ...harness.lawharness import BASE_METRICS, DEFLECTION_METRIC, LawHarness, Metric
 from ...harness.simulate import scenario_reference
 from ...model import build_model
 
@@ -14,6 +14,9 @@ __all__ = ["HARNESS"]
 
 class PassivityHarness(LawHarness):
     law_words = "004's passivity-based law"
+
+    def metrics(self) -> tuple[Metric, ...]:
+        return BASE_METRICS + (DEFLECTION_METRIC,)
 
     def report_lines(self, system, result) -> list[str]:
         """V = 1/2 s_q' M s_q + 1/2 s_m' Jr s_m + 1/2 z' K z at the start, at the end and its

@@ -2,7 +2,7 @@
 error e_rel = y_follower - y_leader - d that the coordinator regulates, beside every law's."""
 from __future__ import annotations
 
-from ...harness.lawharness import BASE_METRICS, LawHarness, Metric
+from ...harness.lawharness import BASE_METRICS, FORCE_METRIC, LawHarness, Metric
 
 __all__ = ["HARNESS"]
 
@@ -13,7 +13,8 @@ def _relative(r) -> float | None:
 
 class LeaderFollowerHarness(LawHarness):
     def metrics(self) -> tuple[Metric, ...]:
-        return BASE_METRICS + (Metric("relative", "max relative error", "mm", 1e3, "m", _relative),)
+        # (the follower's force error with contact: the table leaves out a metric no run has)
+        return BASE_METRICS + (Metric("relative", "max relative error", "mm", 1e3, "m", _relative), FORCE_METRIC)
 
 
 HARNESS = LeaderFollowerHarness

@@ -55,9 +55,6 @@ class VariableStructure(Law):
     def plant_sensors(self, plant) -> int:
         return 1  # f_n, read at the state under the torque that acts
 
-    def campaign_refusal(self, system) -> str | None:
-        return "does not run an object on a surface yet"
-
     def read_options(self, rd, extra, context):
         # the held object's chain as closed_chain reads it (controller.sliding is read_surface's)
         read_chain(self, rd, extra, context)

@@ -22,7 +22,7 @@ from ...describe import Controller, System
 from ...laws import ClosedChainOptions, formulation
 from ...model import build_model, closure, pose_transform, surface_function
 from ...regressor import _standard, closed_chain_parameters
-from ...harness.lawharness import LawHarness
+from ...harness.lawharness import BASE_METRICS, LawHarness, Metric
 from ...harness.plants import surface_coordinates
 from ...harness.plots import PARAMETER_NAMES, SurfaceInfo, coordinate_unit, surface_figure
 from ...harness.simulate import scenario_reference, simulate
@@ -270,9 +270,19 @@ def plot(runs: "tuple[SurfaceRun, ...]", names: "list[str]", path, title: str = 
     return None
 
 
+def _surface_drift(r) -> float | None:
+    phi = getattr(r, "phi", None)
+    return None if phi is None else float(np.abs(np.asarray(phi, dtype=float)).max())
+
+
 class SurfaceHarness(LawHarness):
     law_words = "the sliding-mode law"
     figure_source = "002's Figs. 3-10"
+
+    def metrics(self) -> tuple[Metric, ...]:
+        # the normal force's error |f_n - f_nd| (its output row) and the object's drift off the surface
+        return BASE_METRICS + (Metric("force", "max normal force error", "N", 1.0, "N", lambda r: r.max_force_error()),
+                               Metric("phi", "max |Phi| off the surface", "mm", 1e3, "m", _surface_drift))
 
     def plant_note(self, system) -> str:
         return plant_note(system)
