@@ -28,7 +28,8 @@ from ..laws import law_of
 from ..model import force_layout, output_layout
 from .plants import make_plant
 
-__all__ = ["DIVERGED_FLOOR", "Reference", "SimResult", "leader_rows", "output_names", "reading_words", "readings", "simulate", "tick_schedule", "wrap_angles"]
+__all__ = ["DIVERGED_FLOOR", "Reference", "SimResult", "leader_rows", "output_names", "reading_words", "readings",
+           "simulate", "tick_schedule", "wrap_angles"]
 
 #: t -> (y_d, y_d', ..., y_d^(k)), each (ny,), k >= the controller's largest relative degree
 Reference = Callable[[float], Sequence[np.ndarray]]
@@ -240,8 +241,8 @@ class SimResult:
         numbers, or when an output frame's position error grew beyond the move itself: its
         error at the start plus the farthest its reference went from where it started (and
         `floor`, m: :data:`DIVERGED_FLOOR`, so that the offset a wrong model keeps while holding
-        still is not called a divergence).  A controller that
-        did worse than not moving at all has failed, whatever its status bits say.
+        still is not called a divergence).  A controller that did worse than not moving at all
+        has failed, whatever its status bits say.
         """
         for what, x in (("the plant's states", np.c_[self.q, self.qd]), ("the output error", self.e)):
             bad = ~np.all(np.isfinite(x), axis=1)
