@@ -117,6 +117,27 @@ def hold_bounds(system, plant, states, every: int = 1):
             L1 * np.abs(d).max(axis=0))
 
 
+def assert_within_hold_bounds(system, plant, states, r) -> None:
+    """The run `r`'s largest position and orientation errors and its final error per row
+    within :func:`hold_bounds` of the states recorded during it."""
+    pos, ang, rows = hold_bounds(system, plant, states)
+    assert r.max_position_error() < pos, (r.max_position_error(), pos)
+    assert r.max_orientation_error() < ang, (r.max_orientation_error(), ang)
+    assert np.all(np.abs(r.e[-1]) < rows), (np.abs(r.e[-1]), rows)
+
+
+def half_step_run(ctrl, system):
+    """The simulate: block's run again at half its RK4 step and twice its rate (the same ticks'
+    instants and half as long a hold): the reference of the order checks."""
+    import mac
+    from mac.harness.simulate import scenario_reference, simulate
+
+    sim = system.simulation
+    q0 = mac.closure(system, sim.object_pose, sim.q0)
+    return simulate(ctrl, system, scenario_reference(system, q0), q0, duration=sim.duration, dt=sim.dt / 2,
+                    rate=2 * sim.rate)
+
+
 def contact_wrench_max(plant, states, every: int = 10) -> float:
     """The largest contact-wrench entry |lambda| (N, N m) at every `every`-th record."""
     return max(float(np.abs(plant.contact_wrenches(*states[k])).max()) for k in range(0, len(states), every))

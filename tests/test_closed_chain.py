@@ -8,11 +8,11 @@ import pytest
 
 import mac
 from mac.describe import DescribeError, mobility
-from mac.harness.simulate import ClosedChainPlant, run_scenario, scenario_reference, simulate
+from mac.harness.simulate import ClosedChainPlant, run_scenario, simulate
 
 from conftest import EXAMPLES, damped_solve, no_lq, with_options
 from refsolve import condition_estimate
-from ref_zoh import closed_chain_states, hold_bounds, internal_bounds
+from ref_zoh import assert_within_hold_bounds, closed_chain_states, half_step_run, hold_bounds, internal_bounds
 from rk4_order import rk4_response
 
 TWO = EXAMPLES / "two_puma560.yaml"
@@ -180,18 +180,12 @@ def test_three_arms_track_a_quintic(tmp_path):
     # real poles): bounds 1.6e-5 m, 3.2e-5 rad; measured 2.3e-6 m, 8.3e-6 rad (7x, 3.9x: the
     # sawtooth's mean is half its peak, and the peak torque rate does not last the slow pole's
     # 0.7 s); the final error under the same bound (measured 2.1e-6, the slow pole's tail)
-    pos, ang, rows = hold_bounds(system, plant, states)
-    assert r.max_position_error() < pos, (r.max_position_error(), pos)
-    assert r.max_orientation_error() < ang, (r.max_orientation_error(), ang)
-    assert np.all(np.abs(r.e[-1]) < rows), (np.abs(r.e[-1]), rows)
+    assert_within_hold_bounds(system, plant, states, r)
     # the drift is the integrator's: RK4 moves the object's free flyer by its stages' twists,
     # each taken at its own pose, which is second order on SE(3) (the arms' joints, a vector
     # space, fourth): at dt / 2 it falls 4x (measured 4.01; 1.5e-10 m at 1 ms) while the hold's
     # error falls 2x (first order; measured 1.98)
-    sim = system.simulation
-    q0 = mac.closure(system, sim.object_pose, sim.q0)
-    half = simulate(ctrl, system, scenario_reference(system, q0), q0, duration=sim.duration, dt=sim.dt / 2,
-                    rate=2 * sim.rate)
+    half = half_step_run(ctrl, system)
     assert 3.5 < r.drift.max() / half.drift.max() < 4.5, (r.drift.max(), half.drift.max())
     assert 1.8 < r.max_position_error() / half.max_position_error() < 2.2
     # internal wrench command 0 (none given): |lambda| d / lever where the torque is the law's

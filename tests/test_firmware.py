@@ -56,6 +56,21 @@ def system_of(example: str):
 CONSTRAINED_LAWS = [("two_planar3_circle", None), ("two_planar3_circle_adaptive", None), ("two_puma560_slide", None)]
 
 
+def fuzz_clean(system, tmp_path: Path, singular=None) -> subprocess.CompletedProcess:
+    """`system` compiled and run by csrc/mac_fuzz.c (4000 ticks of random, extreme and
+    non-finite states, references and readings) under ASan and UBSan: no sanitizer report,
+    every check of the driver passed ("failures 0"); the run, for its status counts."""
+    mac.compile(system, tmp_path / "out", log=lambda m: None, build=False)
+    exe = _fuzz_binary(tmp_path / "out", system.name, tmp_path / "fuzz")
+    args = [str(exe), "4000"] + ([str(v) for v in singular] if singular else [])
+    r = subprocess.run(args, capture_output=True, text=True, env={"ASAN_OPTIONS": "detect_leaks=0",
+                                                                  "UBSAN_OPTIONS": "print_stacktrace=1"})
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "runtime error" not in r.stderr and "AddressSanitizer" not in r.stderr
+    assert r.stdout.strip().endswith("failures 0"), r.stdout
+    return r
+
+
 @pytest.mark.parametrize("example, singular", [
     # PUMA 560 with the wrist stretched (q5 = 0: joints 4 and 6 aligned)
     ("puma560", Q_PUMA_WRIST),
@@ -81,16 +96,8 @@ CONSTRAINED_LAWS = [("two_planar3_circle", None), ("two_planar3_circle_adaptive"
 ])
 def test_fuzz_under_sanitizers(tmp_path, example, singular):
     system = system_of(example)
-    mac.compile(system, tmp_path / "out", log=lambda m: None, build=False)
-    name = system.name
-    exe = _fuzz_binary(tmp_path / "out", name, tmp_path / "fuzz")
-    args = [str(exe), "4000"] + ([str(v) for v in singular] if singular else [])
-    r = subprocess.run(args, capture_output=True, text=True, env={"ASAN_OPTIONS": "detect_leaks=0",
-                                                                  "UBSAN_OPTIONS": "print_stacktrace=1"})
-    assert r.returncode == 0, r.stdout + r.stderr
-    assert "runtime error" not in r.stderr and "AddressSanitizer" not in r.stderr
+    r = fuzz_clean(system, tmp_path, singular)
     counts = {int(l.split()[1].rstrip(":")): int(l.split()[2]) for l in r.stdout.splitlines() if l.startswith("status")}
-    assert r.stdout.strip().endswith("failures 0")
     assert counts.get(0, 0) > 0                                  # ordinary ticks
     injected = int(r.stdout.split("non-finite inputs")[1].split()[0])
     assert injected > 300                                        # a quarter of the ticks, about half invalid

@@ -630,16 +630,8 @@ def test_force_integral_fuzzed_under_sanitizers(tmp_path):
     wrenches (csrc/mac_fuzz.c with ASan and UBSan): the torque and every status stay as the
     rigid laws' checks demand, and the integral never becomes non-finite (a non-finite
     candidate is dropped: the next ticks' torques stay finite)."""
-    import subprocess
-
-    from test_firmware import _fuzz_binary
+    from test_firmware import fuzz_clean
 
     doc = _ur5_doc()
     doc["controller"]["force_integral"] = True
-    s = _system(doc, "ur5_fi")
-    mac.compile(s, tmp_path / "out", log=lambda m: None, build=False)
-    exe = _fuzz_binary(tmp_path / "out", s.name, tmp_path / "fuzz")
-    r = subprocess.run([str(exe), "4000"], capture_output=True, text=True,
-                       env={"ASAN_OPTIONS": "detect_leaks=0", "UBSAN_OPTIONS": "print_stacktrace=1"})
-    assert r.returncode == 0 and r.stdout.strip().endswith("failures 0"), r.stdout + r.stderr
-    assert "runtime error" not in r.stderr and "AddressSanitizer" not in r.stderr
+    fuzz_clean(_system(doc, "ur5_fi"), tmp_path)

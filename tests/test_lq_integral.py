@@ -343,12 +343,6 @@ def test_the_integrals_fuzzed_under_sanitizers(tmp_path):
     UBSan) on the UR5 with lq.integral: every torque and status as the rigid laws' checks
     demand, and the six integrals never non-finite (a non-finite candidate is dropped: the
     next ticks' torques stay finite)."""
-    from test_firmware import _fuzz_binary
+    from test_firmware import fuzz_clean
 
-    s = _system(_ur5_doc("ur5_li_fuzz"))
-    mac.compile(s, tmp_path / "out", log=lambda m: None, build=False)
-    exe = _fuzz_binary(tmp_path / "out", s.name, tmp_path / "fuzz")
-    r = subprocess.run([str(exe), "4000"], capture_output=True, text=True,
-                       env={"ASAN_OPTIONS": "detect_leaks=0", "UBSAN_OPTIONS": "print_stacktrace=1"})
-    assert r.returncode == 0 and r.stdout.strip().endswith("failures 0"), r.stdout + r.stderr
-    assert "runtime error" not in r.stderr and "AddressSanitizer" not in r.stderr
+    fuzz_clean(_system(_ur5_doc("ur5_li_fuzz")), tmp_path)

@@ -12,7 +12,7 @@ from mac.harness.plants.closed_chain import HINGE_POINT
 from mac.harness.simulate import ClosedChainPlant, run_scenario, scenario_reference, simulate
 
 from conftest import EXAMPLES, no_lq, with_options
-from ref_zoh import closed_chain_states, hold_bounds, internal_bounds
+from ref_zoh import assert_within_hold_bounds, closed_chain_states, half_step_run, hold_bounds, internal_bounds
 from rk4_order import rk4_response
 
 PANDAS = EXAMPLES / "two_panda.yaml"
@@ -228,16 +228,10 @@ def test_two_pandas_track_a_quintic_with_the_commanded_internal_wrench(tmp_path,
     # bounds 1.6e-5 / 2.4e-5 m and 1.2e-4 / 1.7e-4 rad (squeezed); measured 4.3e-6 / 6.3e-6 m
     # and 3.4e-5 / 4.6e-5 rad (3.6x to 3.8x: the sawtooth's mean is half its peak); the final
     # error under the same bound per row (measured at most 0.12 of it)
-    pos, ang, rows = hold_bounds(system, plant, states)
-    assert r.max_position_error() < pos, (r.max_position_error(), pos)
-    assert r.max_orientation_error() < ang, (r.max_orientation_error(), ang)
-    assert np.all(np.abs(r.e[-1]) < rows), (np.abs(r.e[-1]), rows)
+    assert_within_hold_bounds(system, plant, states, r)
     # the drift is the integrator's, second order (the object's free flyer on SE(3), as in
     # tests/test_closed_chain.py's three-UR5 test): 4x less at dt / 2 (measured 1.3e-10 m at 1 ms)
-    sim = system.simulation
-    q0 = mac.closure(system, sim.object_pose, sim.q0)
-    half = simulate(ctrl, system, scenario_reference(system, q0), q0, duration=sim.duration, dt=sim.dt / 2,
-                    rate=2 * sim.rate)
+    half = half_step_run(ctrl, system)
     assert 3.5 < r.drift.max() / half.drift.max() < 4.5, (r.drift.max(), half.drift.max())
     off = np.empty(len(r.t))
     for k in range(len(r.t)):
@@ -254,7 +248,7 @@ def test_two_pandas_track_a_quintic_with_the_commanded_internal_wrench(tmp_path,
     # only); at 2 s its decay from the move's end: bounds 5.9e-7 / 3.1e-6, measured 5.4e-7 /
     # 2.9e-6 rad/s (the held loop's 1 - k_n dt per tick against exp(-k_n dt))
     sm = np.array([self_motion(system, model, q, qd) for q, qd in zip(r.q, r.qd)])
-    peak, end = _self_motion_bounds(system, model, r, sm, sim.move_time[1])
+    peak, end = _self_motion_bounds(system, model, r, sm, system.simulation.move_time[1])
     assert sm.max() < peak and sm[-1].max() < end, (sm.max(), peak, sm[-1].max(), end)
 
 
