@@ -49,13 +49,20 @@ def test_the_plant_takes_its_springs_from_params(tmp_path):
         make_plant(system, 0.0, {"arm": {"joint_stiffness": -K}})
 
 
+@pytest.fixture(scope="module")
+def stiffer(tmp_path_factory):
+    """The passivity UR5 on a plant with springs 20 % stiffer, compiled once (13-28 s)."""
+    tmp = tmp_path_factory.mktemp("stiffer")
+    system = _system(tmp, 0.2)
+    return system, mac.compile(system, tmp / "out", log=lambda m: None)
+
+
 @pytest.mark.parametrize("fast", [False, True], ids=["python", "compiled"])
-def test_both_loops_run_the_plants_springs(tmp_path, fast):
+def test_both_loops_run_the_plants_springs(stiffer, fast):
     """simulate.plant.joint_stiffness: +20 %: the recorded link torque is K (1 + 0.2) (theta - q)
     at every record (one multiplication and a subtraction: a few eps of the torque), in the
     Python loop and in the compiled one alike."""
-    system = _system(tmp_path, 0.2)
-    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    system, ctrl = stiffer
     r = run_scenario(ctrl, system, fast=fast)
     K = 1.2 * np.array([3e4, 3e4, 3e4, 8e3, 8e3, 8e3])
     want = K * (r.theta - r.q)
