@@ -275,6 +275,11 @@ def _metrics(r, metrics: Sequence[Metric]) -> dict:
     return {**{m.key: m.value(r) for m in metrics}, "status": status, "error": None, "diverged": None}
 
 
+def _lost(m: dict) -> str | None:
+    """Why a run's metrics `m` are left out of the percentiles (it raised or diverged), or None."""
+    return m["error"] or (f"diverged: {m['diverged']}" if m.get("diverged") else None)
+
+
 def _failed(metrics: Sequence[Metric]) -> dict:
     """The metrics of a run that raised: inf everywhere (left out of the percentiles)."""
     return {**{m.key: math.inf for m in metrics}, "status": 0, "diverged": None}
@@ -483,7 +488,7 @@ class CampaignResult:
         self.percentiles, self.worst = {}, []
         for c in CONTROLLERS:
             self.percentiles[c] = {}
-            kept = [s for s in self.samples if not (s.metrics[c]["error"] or s.metrics[c].get("diverged"))]
+            kept = [s for s in self.samples if not _lost(s.metrics[c])]
             for m in (x.key for x in self.metrics):
                 v = self.values(c, m, kept)
                 if v is None or not len(v):
@@ -508,18 +513,12 @@ class CampaignResult:
         """Indices of the samples whose run raised, diverged or left the exact law (status bits
         other than SATURATED) for either controller."""
         return [s.index for s in self.samples
-                if any(s.metrics[c]["error"] or s.metrics[c].get("diverged") or s.metrics[c]["status"] & DEGRADED
-                       for c in CONTROLLERS)]
+                if any(_lost(s.metrics[c]) or s.metrics[c]["status"] & DEGRADED for c in CONTROLLERS)]
 
     def lost(self, controller: str) -> list[tuple[int, str]]:
         """(index, why) of every sample whose run with `controller` raised or diverged, in
         index order: they are counted here, not in the percentiles."""
-        out = []
-        for s in self.samples:
-            m = s.metrics[controller]
-            if m["error"] or m.get("diverged"):
-                out.append((s.index, m["error"] or f"diverged: {m['diverged']}"))
-        return out
+        return [(s.index, why) for s in self.samples if (why := _lost(s.metrics[controller]))]
 
     def table(self) -> str:
         """The percentile table, with and without LQ, and the worst samples."""
