@@ -222,8 +222,9 @@ class SampleResult:
     metrics : dict
         ``{"lq": {...}, "nolq": {...}}``, each ``{"position": m, "orientation": rad or None,
         "velocity": m/s, "torque": N m, "status": OR of the ticks' status bits,
-        "error": None or the message of a run that raised, "diverged": None or why the run
-        diverged (:meth:`mac.harness.loop.SimResult.diverged`), "loop": "compiled" or "python"}``
+        "error": None, or the reason the run is lost: the message of a run that raised, or
+        "diverged: " and why, for a run that diverged, "diverged": None or why the run diverged
+        (:meth:`mac.harness.loop.SimResult.diverged`), "loop": "compiled" or "python"}``
         (the two loops agree to rounding, not bit for bit).
     """
     index: int
@@ -309,6 +310,8 @@ def _run(controller, sc: _Scenario, loop, params: dict, metrics: Sequence[Metric
     with np.errstate(over="ignore", invalid="ignore"):  # a diverged run's norms overflow: it says so
         out = _metrics(r, metrics)
         out["diverged"] = r.diverged()
+    if out["diverged"]:  # the JSON's contract: `error` is the reason string of any run left out
+        out["error"] = f"diverged: {out['diverged']}"
     out["loop"] = "python" if loop is None else "compiled"
     return out
 

@@ -360,8 +360,8 @@ def _campaign(args: argparse.Namespace) -> int:
                 cells = [f"{x.label} {'-' if m[x.key] is None else f'{x.scale * m[x.key]:.6g}'} {x.unit}"
                          for x in harness_of(system).metrics()]
                 print(f"  {word}: " + ", ".join(cells) + f", status {m['status']}"
-                      + (f", error: {m['error']}" if m["error"] else "")
-                      + (f", diverged: {m['diverged']}" if m.get("diverged") else ""))
+                      + (f", {m['error']}" if m["error"] and m["error"].startswith("diverged: ") else
+                         f", error: {m['error']}" if m["error"] else ""))
             print("  relative errors drawn: " + json.dumps(
                 {k: {kk: [round(x, 6) for x in __import__('numpy').ravel(vv)] for kk, vv in v.items()}
                  for k, v in r.errors.items()}))

@@ -272,7 +272,8 @@ def test_a_diverged_or_failed_run_is_counted_not_an_inf_percentile():
     sc = types.SimpleNamespace(system=None)
     m = C._run(None, sc, Loop(diverged), {})
     assert m["diverged"] == "the plant's states left the finite numbers at t = 0.002 s"
-    assert m["status"] == 4 and m["error"] is None and m["loop"] == "compiled" and m["position"] == 0.0
+    assert m["status"] == 4 and m["loop"] == "compiled" and m["position"] == 0.0
+    assert m["error"] == "diverged: the plant's states left the finite numbers at t = 0.002 s"  # the JSON's reason
     m = C._run(None, sc, Loop(exc=RuntimeError("fastsim: ny")), {})
     assert m["position"] == float("inf") and m["error"] == "RuntimeError: fastsim: ny"
     # three samples: one ran (1 mm), one diverged, one raised: the percentiles are the first's
