@@ -362,6 +362,11 @@ class _Job:
     stiffness: float = 0.0   # the springs' largest relative error (draw_params)
     key: str = ""            # a digest of the above, to cache the loaded state per process
 
+    @property
+    def one(self) -> bool:
+        """Whether "lq" and "nolq" are one controller (no LQ corrector): each sample runs once."""
+        return self.packs["lq"] == self.packs["nolq"]
+
     def __post_init__(self):
         if not self.key:
             h = hashlib.sha256()
@@ -387,6 +392,9 @@ def _state(job: _Job):
     root = Path(tempfile.gettempdir()) / f"mac-campaign-{os.getuid() if hasattr(os, 'getuid') else 0}"
     ctrls, scs, loops = {}, {}, {}
     for c in CONTROLLERS:
+        if c != "lq" and job.one:
+            ctrls[c], scs[c], loops[c] = ctrls["lq"], scs["lq"], loops["lq"]
+            continue
         digest = hashlib.sha256(job.packs[c]).hexdigest()[:16]
         folder = root / digest
         if not (folder / "controller.json").is_file():
@@ -413,7 +421,10 @@ def _sample(job: _Job, index: int) -> SampleResult:
                                  job.distribution, nominal, viscous=job.viscous, coulomb=job.coulomb,
                                  stiffness=job.stiffness)
     law_metrics = harness_of(job.systems["lq"]).metrics()
-    metrics = {c: _run(ctrls[c], scs[c], loops[c], params, law_metrics) for c in CONTROLLERS}
+    metrics = {}
+    for c in CONTROLLERS:
+        metrics[c] = dict(metrics["lq"]) if c != "lq" and job.one else _run(ctrls[c], scs[c], loops[c], params,
+                                                                              law_metrics)
     return SampleResult(index, params, errors, metrics)
 
 
@@ -467,6 +478,9 @@ class CampaignResult:
         Per controller and metric, the worst sample.
     metrics : tuple of Metric
         What each run measured (the law's, :meth:`mac.harness.lawharness.LawHarness.metrics`).
+    one : bool
+        The system has no LQ corrector (a direct law, or ``lq: null``): one controller, run once
+        per sample, its metrics in both columns.
     """
     system: str
     samples: list
@@ -484,6 +498,7 @@ class CampaignResult:
     coulomb: float = 0.0
     stiffness: float = 0.0
     metrics: tuple = BASE_METRICS
+    one: bool = False
     percentiles: dict = field(init=False)
     worst: list = field(init=False)
 
@@ -532,6 +547,8 @@ class CampaignResult:
                  f"seed {self.seed}){self._friction_words()}, {self.duration:g} s at "
                  f"{'continuous control' if self.rate is None else f'{self.rate:g} Hz'}, "
                  f"RK4 dt {1e3 * self.dt:g} ms",
+                 *(["no LQ corrector (a direct law, or lq: null): one controller, run once per sample, in both "
+                    "columns"] if self.one else []),
                  f"{'':{w}}  {'with LQ':^{len(head)}}  |  {'without LQ':^{len(head)}}",
                  f"{'':{w}}  {head}  |  {head}"]
         for m, label, unit, scale in ((x.key, x.label, x.unit, x.scale) for x in self.metrics):
@@ -583,6 +600,7 @@ class CampaignResult:
                 "viscous": self.viscous, "coulomb": self.coulomb, "stiffness_error": self.stiffness,
                 "duration": self.duration, "dt": self.dt, "rate": self.rate, "loop": self.loop,
                 "workers": self.workers, "scheduler": self.scheduler, "elapsed": self.elapsed,
+                "one_controller": self.one,
                 "units": {x.key: x.si for x in self.metrics},
                 "metrics": [x.describe() for x in self.metrics],
                 "percentiles": {c: {m: None if p is None else {str(q): v for q, v in p.items()}
@@ -675,6 +693,9 @@ def _compile_both(system: "System", outdir, log) -> tuple[dict, dict]:
     with tempfile.TemporaryDirectory(prefix="mac-campaign-") as tmp:
         base = Path(outdir) if outdir is not None else Path(tmp) / system.name
         for c in CONTROLLERS:
+            if c != "lq" and system.controller.lq is None:  # no corrector (a direct law, lq: null): one controller
+                packs[c] = packs["lq"]
+                continue
             out = base if c == "lq" else base.with_name(base.name + "_nolq")
             compile_stages(systems[c], out, log=log)
             _warm(systems[c], out)
@@ -730,7 +751,7 @@ def run_campaign(system: "System", samples: int, param_error: float, seed: int =
         joint_stiffness); 0: the model's.
     outdir : path or None
         Where to compile the two controllers (``outdir`` and ``outdir_nolq``; default a
-        temporary folder).
+        temporary folder); a system without an LQ corrector compiles one, ``outdir``.
     progress : bool
         A progress bar on stderr (only when stderr is a terminal).
     chunk : int or None
@@ -787,7 +808,7 @@ def run_campaign(system: "System", samples: int, param_error: float, seed: int =
                           sim.duration, sim.dt, sim.rate, loop=loop_name(results), workers=nw,
                           scheduler=None if scheduler is None else str(getattr(scheduler, "scheduler", scheduler)),
                           elapsed=elapsed, viscous=float(viscous), coulomb=float(coulomb),
-                          stiffness=float(stiffness), metrics=harness_of(system).metrics())
+                          stiffness=float(stiffness), metrics=harness_of(system).metrics(), one=job.one)
 
 
 def _chunks(n: int, nw: int, chunk: int | None) -> list[range]:

@@ -377,7 +377,7 @@ def _campaign(args: argparse.Namespace) -> int:
     except CampaignError as exc:
         raise fail(exc.option, exc.message) from None
     where = f"Dask scheduler {res.scheduler}" if res.scheduler else f"{res.workers} worker(s)"
-    runs = 2 * len(res.samples)
+    runs = (1 if res.one else 2) * len(res.samples)
     print(res.table())
     print(f"{runs} closed loops in {res.elapsed:.1f} s on {where} ({runs / res.elapsed:.3g} loops/s); "
           f"loop: {res.loop}")

@@ -121,6 +121,23 @@ def test_unmodelled_friction_costs_tracking(ur5):
 
 # ----------------------------------------------------------------------------- campaigns
 
+def test_no_corrector_runs_one_controller(ur5, pooled, tmp_path):
+    """Without an LQ corrector (lq: null, as every direct law) the two columns are one
+    controller: compiled once (no OUTDIR_nolq), run once per sample, and each sample's metrics
+    are those the two-controller campaign measured for its own controller without LQ."""
+    import dataclasses
+
+    bare = dataclasses.replace(ur5, controller=dataclasses.replace(ur5.controller, lq=None))
+    res = C.run_campaign(bare, N, 0.3, 11, workers=1, duration=DURATION, outdir=tmp_path / "c")
+    assert res.one and not pooled.one and res.to_dict()["one_controller"] is True
+    assert (tmp_path / "c").is_dir() and not (tmp_path / "c_nolq").exists()
+    assert "one controller, run once per sample" in res.table()
+    for s, ref in zip(res.samples, pooled.samples):
+        assert s.metrics["lq"] == s.metrics["nolq"]
+        for m in C.BASE_METRICS:
+            assert s.metrics["lq"][m.key] == pytest.approx(ref.metrics["nolq"][m.key], rel=1e-12, abs=1e-15)
+
+
 def test_one_and_two_workers_equal(ur5, pooled):
     one = C.run_campaign(ur5, N, 0.3, 11, workers=1, duration=DURATION)
     assert _runs(one) == _runs(pooled)
