@@ -12,7 +12,7 @@ from mac.laws import REGISTRY
 
 EXTRA = {"task_space": (), "motor_voltage": ("current",), "flexible_joint": ("deflection",),
          "hybrid": ("force",), "closed_chain": ("internal", "drift"),
-         "flexible_closed_chain": ("internal", "drift", "deflection"), "leader_follower": ("relative", "force"),
+         "flexible_closed_chain": ("internal", "drift", "deflection"), "leader_follower": ("relative", "relative_final", "force"),
          "variable_structure": ("force", "phi"), "adaptive_sliding_mode": ("force", "phi"),
          "flexible_passivity": ("deflection",)}
 
@@ -59,6 +59,14 @@ def test_the_metrics_are_their_definitions():
     r = _run(rng, phi=phi, force_rows=np.array([2]))
     assert _metric("variable_structure", "phi").value(r) == np.abs(phi).max()
     assert _metric("adaptive_sliding_mode", "force").value(r) == np.abs(r.e[1:, 2]).max()
+    # leader/follower: e_rel's position rows (x, y of the relative output), its max and its end
+    rel = rng.normal(size=(k, 3)) * 1e-3
+    r = _run(rng, rel=rel, rel_positions=np.array([[0, 1]]))
+    # (hypot against norm: one rounding apart)
+    assert _metric("leader_follower", "relative").value(r) == pytest.approx(np.hypot(rel[:, 0], rel[:, 1]).max(),
+                                                                            rel=4e-16)
+    assert _metric("leader_follower", "relative_final").value(r) == pytest.approx(np.hypot(rel[-1, 0], rel[-1, 1]),
+                                                                                  rel=4e-16)
     # a run without such records has no such metric (the table leaves the row out)
     bare = _run(rng)
     for law, key in (("motor_voltage", "current"), ("flexible_joint", "deflection"), ("hybrid", "force"),

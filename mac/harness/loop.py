@@ -179,6 +179,11 @@ class SimResult:
         the run (or in the :attr:`window`), m (None for the other laws)."""
         return None if self.rel is None else self._max_norm(self._in_window(self.rel), self.rel_positions)
 
+    def final_relative_error(self) -> float | None:
+        """Leader/follower: the Euclidean position part of e_rel at the last sample, m (None for
+        the other laws): what a wrong model leaves once the start's offset has decayed."""
+        return None if self.rel is None else self._max_norm(self.rel[-1:], self.rel_positions)
+
     def max_relative_velocity_error(self) -> float | None:
         """Leader/follower: the largest Euclidean linear-velocity part of e_rel', m/s."""
         return (None if self.rel_rate is None
