@@ -20,13 +20,17 @@ _FORMULATION_ONLY = {c.name: c.formulations for c in _schema.key("controller").c
                      if c.applies_to}
 
 
-def _controller(rd: _Reader, node: Any) -> tuple[Controller, dict[str, Any]]:
+def _controller(rd: _Reader, node: Any, actuation: str | None = None) -> tuple[Controller, dict[str, Any]]:
     """The controller block, and its formulation's options as checked so far (a dict that
-    :func:`_torque_limits` and the law's :meth:`~mac.laws.protocol.Law.read_options` complete)."""
+    :func:`_torque_limits` and the law's :meth:`~mac.laws.protocol.Law.read_options` complete).
+    `actuation`: the free arms' (``flexible`` for elastic joints), whose default formulation
+    (:func:`mac.laws.default_formulation`) a block that names none gets; None: arms holding an
+    object, or contact (the schema's default)."""
     S = _schema.key
     node = rd.block(node, "controller", S("controller"))
     fs = S("controller.formulation")
-    form = rd.choice(fs.get(node), "controller.formulation", fs.choices)
+    preferred = None if actuation is None or "formulation" in node else _laws.default_formulation(actuation, node)
+    form = preferred or rd.choice(fs.get(node), "controller.formulation", fs.choices)
     for k, why in _laws.unused(form).items():  # the shared keys its laws do not take (Law.unused)
         if k in node:
             raise rd.fail(f"controller.{k}", f"not used by controller.formulation {form} ({why}); remove the key")

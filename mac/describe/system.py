@@ -108,7 +108,10 @@ def system_from_dict(doc: Any, path: Path) -> System:
             raise rd.fail(f"arms[{i}].name", f"expected a unique arm name; '{a.name}' is repeated")
         seen.add(a.name)
 
-    controller, options = _controller(rd, _opt(doc.get("controller")))
+    # free elastic-joint arms that name no formulation get the default of their actuation
+    free = doc.get("object") is None and not doc.get("sensors") and not (_opt(task_node) or {}).get("force")
+    elastic = any(a.joint_stiffness is not None for a in arms)
+    controller, options = _controller(rd, _opt(doc.get("controller")), "flexible" if free and elastic else None)
     _check_actuation(rd, arms, arms_node, controller)
     cg = rd.block(_opt(doc.get("codegen")), "codegen", S("codegen"))
     codegen = Codegen(rd.choice(S("codegen.real").get(cg), "codegen.real", S("codegen.real").choices))

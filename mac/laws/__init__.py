@@ -84,6 +84,16 @@ def unused(name: str) -> dict[str, str]:
     return {k: why for k, why in laws[0].unused.items() if all(k in law.unused for law in laws[1:])}
 
 
+def default_formulation(actuation: str, keys=()) -> str | None:
+    """The ``controller.formulation`` of a file that names none, for free arms of `actuation`
+    whose controller block sets `keys`: the formulation of the law marked :attr:`Law.default`
+    for that actuation, unless `keys` hold one it does not take (None: the schema's default)."""
+    for law in REGISTRY:
+        if law.default and law.actuation == actuation and not law.holds_object and not law.contact:
+            return None if any(k in unused(law.formulation) for k in keys) else law.formulation
+    return None
+
+
 def takes(key: str) -> tuple[str, ...] | None:
     """The formulations shared ``controller.<key>`` applies to (some law of theirs takes it),
     in registry order; None: every one (the schema's ``applies_to``)."""

@@ -90,6 +90,10 @@ class Law:
         ``null_damping``, ``hold_compensation``) this law does not take, each with why.  A key
         that no law of a formulation takes does not apply to it (:func:`mac.laws.takes`: the
         key table, the JSON Schema), and describe refuses it with that reason.
+    default : bool
+        Its formulation is what a file that names none gets for arms of its actuation (free
+        arms, no contact), unless the file's controller block sets a key of :attr:`unused`
+        (then the schema's default): :func:`mac.laws.default_formulation`.
     """
     name: str = ""
     formulation: str = ""
@@ -103,6 +107,7 @@ class Law:
     tables: tuple[str, ...] = ()
     keys: tuple = ()
     unused: dict[str, str] = {}
+    default: bool = False
 
     def __repr__(self) -> str:
         return f"<law {self.name}: {self.formulation}/{self.actuation}{' with contact' if self.contact else ''}>"

@@ -64,6 +64,9 @@ class FlexiblePassivity(Law):
               "period": "its tick integrates nothing", "null_damping": "its arms are not redundant: "
               "as many joints as outputs", "hold_compensation": "the direct law's tick does not "
               "extrapolate its input"}
+    # the formulation of free elastic-joint arms whose file names none: the exact linearization
+    # (task_space) diverges at 1 % model error, this law holds +-10 % (docs/laws/flexible_joint.md)
+    default = True
     keys = (
         Key("passivity", "mapping", "The gains of 004's passivity-based law (Proposition 1): "
             "s_o = e' + lambda e, tau_d = M qdd_r + C qdot_r + g - J' K_o s_o, u = Jr thetadd_r "
