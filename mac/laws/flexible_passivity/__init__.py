@@ -28,7 +28,7 @@ __all__ = ["FlexiblePassivity", "LAW", "PassivityOptions", "DEFAULTS"]
 #: the gains' defaults (docs/laws/flexible_passivity.md, "Gains"): Lambda (1/s); K_o on the
 #: position rows (N s/m) and on the angle rows (N m s/rad); K_m per joint is 2 zeta sqrt(K Jr)
 #: with this zeta, the motor loop Jr s_m' = -K_m s_m + K z damped at 0.7
-DEFAULTS = {"lambda": 10.0, "k_o": (100.0, 3.0), "zeta_m": 0.7}
+DEFAULTS = {"lambda": 10.0, "k_o": (100.0, 1.0), "zeta_m": 0.7}
 
 
 @dataclass(frozen=True)
@@ -76,7 +76,7 @@ class FlexiblePassivity(Law):
                 _gain("lambda", "Lambda of s_o = e' + Lambda e (004 eq. 28), per output.", "1/s", "ny",
                       8.0, default=DEFAULTS["lambda"]),
                 _gain("k_o", "The diagonal of K_o, the load's damping on s_o (004 eq. 30), per output.",
-                      "N s/m, N m s/rad", "ny", 200.0, default_text="100 on position rows (N s/m), 3 on "
+                      "N s/m, N m s/rad", "ny", 200.0, default_text="100 on position rows (N s/m), 1 on "
                       "angle rows (N m s/rad)"),
                 _gain("k_m", "The diagonal of K_m, the motors' damping on s_m (004 eq. 29), per "
                       "joint, link side.", "N m s/rad", "nq", 20.0, default_text="2 zeta sqrt(K Jr) per "
