@@ -24,7 +24,10 @@ child of ``SeedSequence(S).spawn``, whatever the number of samples, workers or t
   voltage plant's own viscous B stays exact;
 * elastic joints' springs, when asked for (``stiffness`` = S > 0, arms with
   ``joint_stiffness``): every joint's K x (1 + d_K), d_K a relative error of the same
-  distribution on [-S, S], drawn after the friction.
+  distribution on [-S, S], drawn after the friction;
+* DC motors' constants, when asked for (``motor`` = E_m > 0, voltage-driven arms): every
+  joint's kt, ke, R and L x (1 + d), each d of the same distribution on [-E_m, E_m], drawn
+  after the springs.
 
 Each relative error d is, with ``E = param_error`` in [0, 1):
 
@@ -69,9 +72,9 @@ from .build import Controller
 from .errors import MissingPrerequisite
 from .files import write_atomic
 from .harness.lawharness import BASE_METRICS, Metric, harness_of
-from .harness.plants import nominal_params as plant_nominal
+from .harness.plants import MOTOR_FIELDS, nominal_params as plant_nominal
 from .harness.simulate import DEGRADED, default_simulation, scenario_reference, simulate, with_stiffness
-from .laws import law_of
+from .laws import actuation, law_of
 from .model import build_model
 
 if TYPE_CHECKING:
@@ -140,7 +143,7 @@ def _fractions(rng: np.random.Generator, shape, distribution: str) -> np.ndarray
 
 def draw_params(system: "System", param_error: float, seed: int, index: int,
                 distribution: str = "uniform", nominal: dict | None = None, *,
-                viscous: float = 0.0, coulomb: float = 0.0, stiffness: float = 0.0
+                viscous: float = 0.0, coulomb: float = 0.0, stiffness: float = 0.0, motor: float = 0.0
                 ) -> tuple[dict[str, dict[str, np.ndarray]], dict[str, dict[str, np.ndarray]]]:
     """Sample `index`'s plant parameters (module docstring).
 
@@ -153,7 +156,8 @@ def draw_params(system: "System", param_error: float, seed: int, index: int,
         (and ``"object"``), params = nominal x (1 + error); with friction also ``"viscous"``
         and ``"coulomb"`` (n,) per arm: the fractions of `viscous` / `coulomb` drawn (params
         has the coefficients, N m s/rad and N m); with `stiffness` ``"joint_stiffness"`` (n,)
-        per arm: d_K (params has K (1 + d_K), N m/rad).
+        per arm: d_K (params has K (1 + d_K), N m/rad); with `motor` ``"torque_constant"``,
+        ``"back_emf"``, ``"resistance"``, ``"inductance"`` (n,) per arm: their d.
     """
     _check(param_error, distribution)
     _check_friction(viscous, coulomb)
@@ -182,7 +186,21 @@ def draw_params(system: "System", param_error: float, seed: int, index: int,
             d = _errors(rng, (a.nq,), stiffness, distribution)
             k = np.broadcast_to(np.asarray(a.joint_stiffness, dtype=float), (a.nq,))
             params[a.name]["joint_stiffness"], errors[a.name]["joint_stiffness"] = k * (1 + d), d
+    if motor > 0:  # after the springs: campaigns without it draw what they drew before
+        for a in system.arms:
+            for f in MOTOR_FIELDS:
+                d = _errors(rng, (a.nq,), motor, distribution)
+                v = np.broadcast_to(np.asarray(getattr(a.motors, f), dtype=float), (a.nq,))
+                params[a.name][f], errors[a.name][f] = v * (1 + d), d
     return params, errors
+
+
+def _check_motor(motor: float, system: "System | None" = None) -> None:
+    if isinstance(motor, bool) or not isinstance(motor, (int, float)) or not (math.isfinite(motor) and 0 <= motor < 1):
+        raise CampaignError("--motor-error", f"expected a relative error in [0, 1) (0.1 = +-10 %); got {motor!r}")
+    if motor and system is not None and actuation(system) != "voltage":
+        raise CampaignError("--motor-error", "expected voltage-driven arms (controller.input: voltage: the "
+                            "motor constants it draws); these arms are driven by torque")
 
 
 def _check_stiffness(stiffness: float) -> None:
@@ -360,6 +378,7 @@ class _Job:
     viscous: float = 0.0     # friction maxima (draw_params)
     coulomb: float = 0.0
     stiffness: float = 0.0   # the springs' largest relative error (draw_params)
+    motor: float = 0.0       # the motor constants' largest relative error (draw_params)
     key: str = ""            # a digest of the above, to cache the loaded state per process
 
     @property
@@ -373,7 +392,7 @@ class _Job:
             for c in CONTROLLERS:
                 h.update(self.packs[c])
             h.update(repr((self.param_error, self.seed, self.distribution, self.viscous, self.coulomb,
-                           self.stiffness)).encode())
+                           self.stiffness, self.motor)).encode())
             self.key = h.hexdigest()[:16]
 
 
@@ -419,7 +438,7 @@ def _sample(job: _Job, index: int) -> SampleResult:
     ctrls, scs, loops, nominal = _state(job)
     params, errors = draw_params(job.systems["lq"], job.param_error, job.seed, index,
                                  job.distribution, nominal, viscous=job.viscous, coulomb=job.coulomb,
-                                 stiffness=job.stiffness)
+                                 stiffness=job.stiffness, motor=job.motor)
     law_metrics = harness_of(job.systems["lq"]).metrics()
     metrics = {}
     for c in CONTROLLERS:
@@ -497,6 +516,7 @@ class CampaignResult:
     viscous: float = 0.0
     coulomb: float = 0.0
     stiffness: float = 0.0
+    motor: float = 0.0
     metrics: tuple = BASE_METRICS
     one: bool = False
     percentiles: dict = field(init=False)
@@ -585,6 +605,8 @@ class CampaignResult:
                                                                 ("Coulomb", self.coulomb, "N m")) if v > 0]
         if self.stiffness:
             words.append(f"springs x (1 +- {self.stiffness:g})")
+        if self.motor:
+            words.append(f"motor constants x (1 +- {self.motor:g})")
         return (", " + " and ".join(words) + " per joint") if words else ""
 
     def to_dict(self) -> dict:
@@ -598,6 +620,7 @@ class CampaignResult:
                          + (f"per joint: viscous friction in [0, {self.viscous:g}] N m s/rad, Coulomb in "
                             f"[0, {self.coulomb:g}] N m" if self.viscous or self.coulomb else "no friction"),
                 "viscous": self.viscous, "coulomb": self.coulomb, "stiffness_error": self.stiffness,
+                "motor_error": self.motor,
                 "duration": self.duration, "dt": self.dt, "rate": self.rate, "loop": self.loop,
                 "workers": self.workers, "scheduler": self.scheduler, "elapsed": self.elapsed,
                 "one_controller": self.one,
@@ -718,7 +741,7 @@ def _warm(system: "System", folder: Path) -> None:
 def run_campaign(system: "System", samples: int, param_error: float, seed: int = 0, *,
                  distribution: str = "uniform", workers: int | None = None,
                  scheduler: str | Any | None = None, duration: float | None = None,
-                 viscous: float = 0.0, coulomb: float = 0.0, stiffness: float = 0.0,
+                 viscous: float = 0.0, coulomb: float = 0.0, stiffness: float = 0.0, motor: float = 0.0,
                  outdir: str | os.PathLike | None = None, progress: bool = False,
                  chunk: int | None = None, log: Callable[[str], None] = lambda s: None
                  ) -> CampaignResult:
@@ -749,6 +772,9 @@ def run_campaign(system: "System", samples: int, param_error: float, seed: int =
     stiffness : float
         S in [0, 1): the elastic joints' springs K x (1 + d_K), d_K within +-S (arms with
         joint_stiffness); 0: the model's.
+    motor : float
+        E_m in [0, 1): the DC motors' kt, ke, R, L x (1 + d), d within +-E_m per joint
+        (voltage-driven arms); 0: the model's.
     outdir : path or None
         Where to compile the two controllers (``outdir`` and ``outdir_nolq``; default a
         temporary folder); a system without an LQ corrector compiles one, ``outdir``.
@@ -767,6 +793,7 @@ def run_campaign(system: "System", samples: int, param_error: float, seed: int =
     if stiffness and not any(a.joint_stiffness is not None for a in system.arms):
         raise CampaignError("--stiffness-error", "expected arms with joint_stiffness (the springs it draws); "
                             "these joints are rigid")
+    _check_motor(motor, system)
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or not 1 <= samples <= 10_000_000:
         raise CampaignError("--samples", f"expected a whole number in [1, 10000000]; got {samples!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= 2 ** 32 - 1:
@@ -784,7 +811,7 @@ def run_campaign(system: "System", samples: int, param_error: float, seed: int =
     system = prepare(system, duration=duration)
     systems, packs = _compile_both(system, outdir, log)
     job = _Job(systems, packs, float(param_error), int(seed), distribution, float(viscous), float(coulomb),
-               float(stiffness))
+               float(stiffness), float(motor))
     n = int(samples)
     bar = _Progress(n, progress)
     t0 = time.perf_counter()
@@ -808,7 +835,7 @@ def run_campaign(system: "System", samples: int, param_error: float, seed: int =
                           sim.duration, sim.dt, sim.rate, loop=loop_name(results), workers=nw,
                           scheduler=None if scheduler is None else str(getattr(scheduler, "scheduler", scheduler)),
                           elapsed=elapsed, viscous=float(viscous), coulomb=float(coulomb),
-                          stiffness=float(stiffness), metrics=harness_of(system).metrics(), one=job.one)
+                          stiffness=float(stiffness), motor=float(motor), metrics=harness_of(system).metrics(), one=job.one)
 
 
 def _chunks(n: int, nw: int, chunk: int | None) -> list[range]:
@@ -916,17 +943,19 @@ def _on_dask(job: _Job, n: int, scheduler, chunk: int | None, bar: _Progress) ->
 
 def rerun(system: "System", index: int, param_error: float, seed: int = 0, *,
           distribution: str = "uniform", duration: float | None = None, viscous: float = 0.0,
-          coulomb: float = 0.0, stiffness: float = 0.0, outdir: str | os.PathLike | None = None,
+          coulomb: float = 0.0, stiffness: float = 0.0, motor: float = 0.0,
+          outdir: str | os.PathLike | None = None,
           log: Callable[[str], None] = lambda s: None) -> SampleResult:
     """Sample `index` of the campaign (`param_error`, `seed`, `distribution`, `duration`,
-    `viscous`, `coulomb`, `stiffness`) again, alone: the same parameters and, on the same
+    `viscous`, `coulomb`, `stiffness`, `motor`) again, alone: the same parameters and, on the same
     machine, the same metrics exactly."""
     if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or index < 0:
         raise CampaignError("--rerun", f"expected a sample index >= 0; got {index!r}")
     _check(param_error, distribution)
     _check_friction(viscous, coulomb)
     _check_stiffness(stiffness)
+    _check_motor(motor, system)
     system = prepare(system, duration=duration)
     systems, packs = _compile_both(system, outdir, log)
     return _sample(_Job(systems, packs, float(param_error), int(seed), distribution, float(viscous), float(coulomb),
-                        float(stiffness)), int(index))
+                        float(stiffness), float(motor)), int(index))

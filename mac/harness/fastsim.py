@@ -59,8 +59,8 @@ from ..errors import MissingPrerequisite
 from ..laws import actuation, law_of
 from ..model import output_layout
 from .cppbuild import REPORTER, cache_root, cached_build, cached_path, reference_command, run_reported
-from .plants import (FRICTION_EPS, ClosedChainPlant, FlexibleClosedChainPlant, FlexiblePlant, MotorPlant, Plant,
-                     apply_params, friction_params, make_plant, stiffness_params)
+from .plants import (FRICTION_EPS, MOTOR_FIELDS, ClosedChainPlant, FlexibleClosedChainPlant, FlexiblePlant,
+                     MotorPlant, Plant, apply_params, friction_params, make_plant, motor_params, stiffness_params)
 from .loop import SimResult, leader_rows, output_names, simulate, tick_schedule, wrap_angles
 
 _CHAINS = (ClosedChainPlant, FlexibleClosedChainPlant)
@@ -577,6 +577,9 @@ class CompiledLoop:
         self._slots = nominal.param_slots()
         self._nominal = {name: [model.inertias[j].copy() for j in ids] for name, (model, ids) in self._slots.items()}
         self._springs = np.array(nominal.K, dtype=float) if hasattr(nominal, "K") else None  # elastic joints
+        # the motors' kt, ke, R, L (voltage-driven arms)
+        self._motors = ({f: np.array(getattr(nominal, a), dtype=float) for f, a in zip(MOTOR_FIELDS, ("kt", "ke", "R", "L"))}
+                        if isinstance(nominal, MotorPlant) else None)
         self._libs: dict[bytes, Path] = {}
 
     def _make_plant(self, perturbation: float, params):
@@ -593,6 +596,8 @@ class CompiledLoop:
         plant.friction = friction_params(params, self.system.arms)
         if self._springs is not None:  # params' springs, else the model's
             plant.K = stiffness_params(params, self.system.arms, self._springs)
+        if self._motors is not None:  # params' motor constants, else the model's
+            plant.set_motors(motor_params(params, self.system.arms, self._motors))
         return plant
 
     def _generated(self, plant):

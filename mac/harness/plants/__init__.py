@@ -68,8 +68,8 @@ from .factory import make_plant, nominal_params, scaled_params
 from .flexible import FlexiblePlant, _rotor, _stiffness
 from .flexible_closed_chain import FlexibleClosedChainPlant
 from .motor import MotorPlant, _no_armature, motor_arrays
-from .params import (FRICTION_EPS, FRICTION_FIELDS, STIFFNESS_FIELD, _check_params, _read_params, apply_params,
-                     friction_params, joint_friction, stiffness_params)
+from .params import (FRICTION_EPS, FRICTION_FIELDS, MOTOR_FIELDS, STIFFNESS_FIELD, _check_params, _read_params,
+                     apply_params, friction_params, joint_friction, motor_params, stiffness_params)
 from .rigid import Plant
 from .state import _StatePlant
 from .surface import (SURFACE_TOLERANCE, SurfacePlant, SurfaceSolution, _object_transform, _surface_kinematics,
@@ -77,4 +77,5 @@ from .surface import (SURFACE_TOLERANCE, SurfacePlant, SurfaceSolution, _object_
 
 __all__ = ["FRICTION_EPS", "BoxPlant", "ClosedChainPlant", "ContactPlant", "FlexibleClosedChainPlant", "FlexiblePlant", "MotorPlant", "Plant",
            "SurfacePlant", "SurfaceSolution", "check_on_surface", "surface_coordinates", "surface_value",
-           "apply_params", "joint_friction", "make_plant", "motor_arrays", "nominal_params", "stiffness_params"]
+           "apply_params", "joint_friction", "make_plant", "motor_arrays", "motor_params", "nominal_params",
+           "stiffness_params"]

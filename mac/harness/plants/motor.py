@@ -4,7 +4,8 @@ The contract's motor model (001, eq. 2): ``(M(q) + G^2 Jm) qdd + C qd + g(q) + G
 and ``L di/dt = u - R i - ke G qd``; with L = 0 on every joint ``i = (u - ke G qd) / R``.
 Pinocchio has no motors: the rotor inertia G^2 Jm is put into ``model.armature`` here from
 ``arms[].motors`` (never from the file's ``armature:``, which must be off: it would count the
-rotor twice, :func:`_no_armature`); the motor constants are exact (not perturbed).
+rotor twice, :func:`_no_armature`); the motor constants are the file's, or ``params``' (a campaign's
+``--motor-error``: :func:`mac.harness.plants.params.motor_params`), never perturbed.
 """
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .params import MOTOR_FIELDS, motor_params
 from .rigid import Plant
 
 if TYPE_CHECKING:
@@ -83,8 +85,8 @@ class MotorPlant(Plant):
         _no_armature(system, [a.model for a in self.arms])
         m = motor_arrays(system, ("gear", "torque_constant", "back_emf", "resistance", "inductance"),
                          optional=("rotor_inertia", "viscous"))
-        self.G, self.kt, self.ke = m["gear"], m["torque_constant"], m["back_emf"]
-        self.R, self.L = m["resistance"], m["inductance"]
+        self.G = m["gear"]
+        self.set_motors(motor_params(params, system.arms, m))
         self.Jr = self.G ** 2 * m["rotor_inertia"]   # reflected rotor inertia, link side
         self.Br = self.G ** 2 * m["viscous"]         # reflected viscous friction, link side
         if not np.all(self.R > 0):
@@ -99,6 +101,10 @@ class MotorPlant(Plant):
         if self.electrical:
             self.nx = 3 * self.nq
             self.state_names = self.state_names + [f"i[{i}]" for i in range(self.nq)]
+
+    def set_motors(self, constants: dict[str, np.ndarray]) -> None:
+        """Set kt, ke, R, L (nq,) each (:data:`~mac.harness.plants.params.MOTOR_FIELDS`)."""
+        self.kt, self.ke, self.R, self.L = (np.asarray(constants[f], dtype=float) for f in MOTOR_FIELDS)
 
     def current(self, s: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Armature currents i (nq,), A: the state, or (u - ke G qd) / R with L = 0."""

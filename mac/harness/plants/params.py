@@ -21,6 +21,9 @@ FRICTION_FIELDS = ("viscous", "coulomb")
 #: the elastic joints' actual stiffness in ``params`` (per arm, one value per joint, > 0, N m/rad
 #: or N/m; read by the plants of flexible joints, :func:`stiffness_params`)
 STIFFNESS_FIELD = "joint_stiffness"
+#: the DC motors' actual electrical constants in ``params`` (per arm, one value per joint: kt
+#: N m/A, ke V s/rad, R ohm, L H; read by the voltage plant, :func:`motor_params`)
+MOTOR_FIELDS = ("torque_constant", "back_emf", "resistance", "inductance")
 
 
 def joint_friction(qd: np.ndarray, viscous: np.ndarray, coulomb: np.ndarray) -> np.ndarray:
@@ -52,7 +55,7 @@ def _check_params(params, slots: dict) -> None:
         shapes = {"mass": () if obj else (n,), "com": (3,) if obj else (n, 3),
                   "inertia": (3, 3) if obj else (n, 3, 3)}
         if not obj:
-            shapes.update({k: (n,) for k in (*FRICTION_FIELDS, STIFFNESS_FIELD)})
+            shapes.update({k: (n,) for k in (*FRICTION_FIELDS, STIFFNESS_FIELD, *MOTOR_FIELDS)})
         for k, v in p.items():
             if k not in shapes:
                 raise ValueError(f"params[{name!r}]: unknown field {k!r} (expected {', '.join(shapes)})")
@@ -62,6 +65,10 @@ def _check_params(params, slots: dict) -> None:
                 raise ValueError(f"params[{name!r}][{k!r}]: expected friction coefficients >= 0, got {v!r}")
             if k == STIFFNESS_FIELD and not np.all(np.asarray(v, float) > 0):
                 raise ValueError(f"params[{name!r}][{k!r}]: expected stiffnesses > 0, got {v!r}")
+            # (an inductance may be 0: the model without one keeps it 0 at any relative error)
+            if k in MOTOR_FIELDS and not np.all(np.asarray(v, float) >= 0 if k == "inductance" else
+                                                np.asarray(v, float) > 0):
+                raise ValueError(f"params[{name!r}][{k!r}]: expected motor constants > 0, got {v!r}")
 
 
 def apply_params(params, slots: dict) -> None:
@@ -100,6 +107,20 @@ def stiffness_params(params, arms, nominal: np.ndarray) -> np.ndarray:
         got = (params or {}).get(a.name, {}).get(STIFFNESS_FIELD)
         if got is not None:
             out[k:k + a.nq] = np.asarray(got, dtype=float)
+        k += a.nq
+    return out
+
+
+def motor_params(params, arms, nominal: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """kt, ke, R, L of every joint (nq,) each, stacked over `arms`: ``params[arm][field]``
+    where given (:data:`MOTOR_FIELDS`), else the arm's part of `nominal` (the system's)."""
+    out = {f: np.array(nominal[f], dtype=float) for f in MOTOR_FIELDS}
+    k = 0
+    for a in arms:
+        for f in MOTOR_FIELDS:
+            got = (params or {}).get(a.name, {}).get(f)
+            if got is not None:
+                out[f][k:k + a.nq] = np.asarray(got, dtype=float)
         k += a.nq
     return out
 
