@@ -13,7 +13,7 @@ from mac.laws import REGISTRY
 EXTRA = {"task_space": (), "motor_voltage": ("current",), "flexible_joint": ("deflection",),
          "hybrid": ("force",), "closed_chain": ("internal", "drift"),
          "flexible_closed_chain": ("internal", "drift", "deflection"), "leader_follower": ("relative", "relative_final", "force"),
-         "variable_structure": ("force", "phi"), "adaptive_sliding_mode": ("force", "phi"),
+         "variable_structure": ("force", "phi"), "adaptive_sliding_mode": ("force", "phi", "estimates"),
          "flexible_passivity": ("deflection",)}
 
 
@@ -67,8 +67,18 @@ def test_the_metrics_are_their_definitions():
                                                                             rel=4e-16)
     assert _metric("leader_follower", "relative_final").value(r) == pytest.approx(np.hypot(rel[-1, 0], rel[-1, 1]),
                                                                                   rel=4e-16)
+    # adaptive sliding mode: the estimates' largest relative move from their start (the
+    # state's last entry is the force integral; a parameter starting at 0 is left out)
+    beta = np.abs(rng.normal(size=(k, 4))) + 0.5
+    beta[:, 2] = np.linspace(0.0, 0.3, k)  # starts at 0
+    st = np.c_[beta, rng.normal(size=k) * 100]
+    r = _run(rng, state=st)
+    live = [0, 1, 3]
+    want = (np.abs(beta[:, live] - beta[0, live]) / beta[0, live]).max()
+    assert _metric("adaptive_sliding_mode", "estimates").value(r) == want
     # a run without such records has no such metric (the table leaves the row out)
     bare = _run(rng)
     for law, key in (("motor_voltage", "current"), ("flexible_joint", "deflection"), ("hybrid", "force"),
-                     ("closed_chain", "internal"), ("variable_structure", "phi")):
+                     ("closed_chain", "internal"), ("variable_structure", "phi"),
+                     ("adaptive_sliding_mode", "estimates")):
         assert _metric(law, key).value(bare) is None, (law, key)
