@@ -493,7 +493,12 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                                 ("qd", "joint rate", "rad/s or m/s", 10.0, 1e-3),
                                 ("i", "armature current (controller.input voltage)", "A", 100.0, 0.01),
                                 ("theta", "motor position, link side (flexible joints)", "rad", 1.0, 1e-5),
-                                ("theta_d", "motor rate, link side (flexible joints)", "rad/s", 10.0, 1e-3)))),
+                                ("theta_d", "motor rate, link side (flexible joints)", "rad/s", 10.0, 1e-3),
+                                ("wrench", "sensed force: each force/torque sensor's force components "
+                                 "(sensors) and the normal force f_n (an object on a surface); delayed "
+                                 "with the state", "N", 1e4, 0.1),
+                                ("moment", "sensed moment: each force/torque sensor's moment components "
+                                 "(sensors); delayed with the state", "N m", 1e3, 0.005)))),
                     Key("encoder", "number", "Encoder counts per revolution, link side: every "
                         "revolute joint's position (and its motor's, flexible joints) is read as "
                         "the nearest multiple of 2 pi / encoder; 0: not quantized. Prismatic "

@@ -80,7 +80,8 @@ def _base(path: str) -> dict:
         return {"name": "demo", "arms": [{"name": "arm", "urdf": UR5, "tip": "tool0"}]}
     doc = {"name": "demo", "task": {"orientation": "planar"},
            "arms": [{"name": "arm", "dh": [dict(_ROW) for _ in range(3)]}]}
-    if path.split(".")[0].split("[")[0] in ("environment", "sensors") or path.startswith("task.force"):
+    if path.split(".")[0].split("[")[0] in ("environment", "sensors") or path.startswith("task.force") or \
+            path in ("simulate.measurement.noise.wrench", "simulate.measurement.noise.moment"):  # (a sensor's readings)
         # a force output: the plane the tip touches and the wrist sensor it needs
         doc["task"]["force"] = {"arm": ["y"]}
         doc["environment"] = copy.deepcopy(schema.key("environment").example)

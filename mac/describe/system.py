@@ -184,11 +184,15 @@ def system_from_dict(doc: Any, path: Path) -> System:
         _check_surface_pose(rd, obj, sim.object_pose, sim)
     if sim is not None and sim.measurement is not None:
         flexible = any(a.joint_stiffness is not None for a in arms)
-        has = {"i": controller.input == "voltage" and not flexible, "theta": flexible, "theta_d": flexible}
+        has = {"i": controller.input == "voltage" and not flexible, "theta": flexible, "theta_d": flexible,
+               "wrench": bool(sensors) or law.on_surface, "moment": bool(sensors)}
+        needs = {"i": "armature currents: controller.input voltage", "wrench": "sensed forces: sensors, or an "
+                 "object on a surface", "moment": "sensed moments: sensors", "theta": "motor states: arms with "
+                 "joint_stiffness"}
         for n in sim.measurement.noise:
             if not has.get(n, True):
                 raise rd.fail(f"simulate.measurement.noise.{n}", "expected no such noise: the plant has no "
-                              f"{n} reading ({'armature currents: controller.input voltage' if n == 'i' else 'motor states: arms with joint_stiffness'})")
+                              f"{n} reading ({needs.get(n, needs['theta'])})")
     if sim is not None and sim.plant_stiffness != 0 and not any(a.joint_stiffness is not None for a in arms):
         raise rd.fail("simulate.plant.joint_stiffness", "expected 0 here: the arms have no joint_stiffness "
                       f"(rigid joints); got {_num(sim.plant_stiffness)}")

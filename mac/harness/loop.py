@@ -378,6 +378,7 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
         raise ValueError("simulate.measurement: expected a sampled controller (a rate): the readings are "
                          "taken once per tick")
     read = readings(measurement, plant.state_names, _revolute(system, plant.nq)) if measurement else None
+    sense = sensor_readings(measurement, moments=not constrained) if measurement else (lambda m: m)
     q0 = np.array(q0, dtype=float)
     s = plant.initial_state(q0, np.zeros(len(q0)) if qd0 is None else np.array(qd0, dtype=float), x0)
     controller.reset()
@@ -404,10 +405,10 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
                 st = controller.state
                 u_acting = controller.step_x(t, x, ref, ref[-1, :1])
                 controller.state = st
-            u_acting = controller.step_x(t, x, ref, [plant.normal_force_state(s_, u_acting)])
+            u_acting = controller.step_x(t, x, ref, sense(np.array([plant.normal_force_state(s_, u_acting)])))
             return u_acting
         if nmeas:
-            return controller.step_x(t, x, ref, plant.sensor(s_))
+            return controller.step_x(t, x, ref, sense(plant.sensor(s_)))
         return controller.step_x(t, x, ref)
 
     keys = ("t", "q", "qd", "tau", "e", "ed", "status", "drift", "internal", "y", "yd", "x", "u")
@@ -535,12 +536,35 @@ def readings(measurement: "Measurement", names: Sequence[str], revolute: np.ndar
     return read
 
 
+def sensor_readings(measurement: "Measurement", moments: bool = True) -> Callable[[np.ndarray], np.ndarray]:
+    """What a drive reads of the sensor values, tick by tick (``simulate.measurement``): the
+    values plus white noise, ``measurement.noise["wrench"]`` (N) on forces and ``["moment"]``
+    (N m) on moments (`moments`: the values are sensors' [fx, fy, fz, mx, my, mz] each; else
+    forces alone, an object's f_n), from a generator of its own (the state's noise is the
+    same with or without it), delayed by ``delay`` calls as the state is (:func:`readings`)."""
+    import collections
+
+    f, m_ = (float(measurement.noise.get(k, 0.0)) for k in ("wrench", "moment"))
+    rng = np.random.default_rng([measurement.seed, 1])
+    past: collections.deque = collections.deque(maxlen=measurement.delay + 1)
+
+    def read(m: np.ndarray) -> np.ndarray:
+        y = np.array(m, dtype=float)
+        if f or m_:
+            sd = np.tile([f, f, f, m_, m_, m_], y.size // 6) if moments else np.full(y.size, f)
+            y = y + sd * rng.standard_normal(y.size)
+        past.append(y)
+        return past[0]
+
+    return read
+
+
 def reading_words(measurement: "Measurement | None") -> str:
     """``, readings with noise q 1e-05 rad, qd 0.001 rad/s, encoders of 524288 counts/rev, 1 tick
     late`` for the run's header ('' without ``simulate.measurement``)."""
     if measurement is None:
         return ""
-    units = {"q": "rad", "qd": "rad/s", "i": "A", "theta": "rad", "theta_d": "rad/s"}
+    units = {"q": "rad", "qd": "rad/s", "i": "A", "theta": "rad", "theta_d": "rad/s", "wrench": "N", "moment": "N m"}
     parts = []
     if measurement.noise:
         parts.append("noise " + ", ".join(f"{n} {v:g} {units[n]}" for n, v in measurement.noise.items()))
