@@ -140,12 +140,24 @@ def _closed_loop_system(system, file, command: str):
 
 def _period_warning(system, rate: float | None) -> str | None:
     """Why the integrals of controller.lq.integral / force_integral would sum at another rate
-    than this run ticks (controller.period is not 1 / rate), or None."""
+    than this run ticks, or the sampled voltage law (controller.sampled) is discretized over
+    another tick (controller.period is not 1 / rate), or None."""
     c = system.controller
     period = getattr(c.options, "period", None)
     integral = bool((c.lq or {}).get("integral")) or bool(getattr(c.options, "force_integral", False))
-    if not integral or period is None or rate is None or math.isclose(period * rate, 1.0, rel_tol=1e-9):
+    sampled = bool(getattr(c.options, "sampled", False))
+    if not (integral or sampled) or period is None:
         return None
+    if rate is None:
+        return ("controller.sampled: the law is discretized over controller.period "
+                f"({period:g} s) and this run calls it at every integration stage (rate 0): it is not "
+                "the exact continuous law there (set a rate of 1 / controller.period)") if sampled else None
+    if math.isclose(period * rate, 1.0, rel_tol=1e-9):
+        return None
+    if not integral:
+        return (f"controller.period is {period:g} s, this run ticks every {1 / rate:g} s ({rate:g} Hz): the "
+                f"sampled law (controller.sampled) is discretized over another tick than it is held for "
+                f"(set controller.period: {1 / rate:g})")
     return (f"controller.period is {period:g} s, this run ticks every {1 / rate:g} s ({rate:g} Hz): the "
             f"integrals sum {period * rate:g} times too fast, which moves the channels' poles "
             f"(set controller.period: {1 / rate:g})")

@@ -58,11 +58,17 @@ class TaskSpaceOptions(LawOptions):
     force_integral : bool
         Integral action on the force outputs (``mac.laws.hybrid``).
     period : float
-        The tick period the integrals use (``force_integral``, ``controller.lq.integral``), s.
+        The tick period the integrals use (``force_integral``, ``controller.lq.integral``), s;
+        with ``sampled`` the tick the law is discretized over.
+    sampled : bool
+        The voltage law designed for the zero-order hold over ``period``: the held voltage
+        takes each motor's current exactly to the continuous law's end-of-tick value
+        (``mac.laws.motor_voltage.law``; docs/laws/motor_voltage.md, "Sampled data").
     """
     null_damping: float = NULL_DAMPING
     force_integral: bool = field(default=False, metadata={"digest": "omit default"})
     period: float = field(default=0.001, metadata={"digest": "omit default"})
+    sampled: bool = field(default=False, metadata={"digest": "omit default"})
 
 
 @dataclass(frozen=True)

@@ -2,6 +2,7 @@
 armature voltages in (001, eq. 2 and 20-23); the feedback is in :mod:`.law`."""
 from __future__ import annotations
 
+from ...keys import Key
 from ..task_space import TaskSpace
 
 
@@ -10,6 +11,14 @@ class MotorVoltage(TaskSpace):
     name = "motor_voltage"
     actuation = "voltage"
     summary = "task_space with controller.input voltage: DC motors, armature voltages in"
+    keys = TaskSpace.keys + (
+        Key("sampled", "bool", "The voltage law designed for the zero-order hold it runs under: "
+            "each motor's electrical dynamics discretized exactly over controller.period, the held "
+            "voltage taking the current to the continuous law's value at the tick's end (back EMF "
+            "along the tick included). controller.input voltage with inductance only; call the "
+            "step once per controller.period; not with hold_compensation.",
+            default=False, example=True),
+    )
 
 
 LAW = MotorVoltage()

@@ -20,6 +20,19 @@ joint) the current is algebraic, i = (u - ke G qd) / R: relative degree 2, x = [
 
 The engine linearizes the raw system (M^-1 in its drift, in MX: evaluated, never emitted) and
 checks T, A and b of this closed form at sample states.
+
+``controller.sampled: true`` (with inductance) makes U the law for the zero-order hold it runs
+under, over the tick h = ``controller.period``: the electrical dynamics are linear per joint, so
+with a = R / L and qd(s) = qd + qdd s over the tick (qdd of the measured state), the held u
+brings the current exactly to the continuous law's i + h di/dt at the tick's end,
+
+    i(h) = e^{-a h} i + (1 - e^{-a h}) (u - ke G qd) / R - (ke G qdd / L) int_0^h e^{-a (h - s)} s ds,
+
+    u = R h / (1 - e^{-a h}) (G kt)^-1 dtau/dt + R i + ke G (qd + c qdd),  c = h / (1 - e^{-a h}) - 1 / a
+
+(:func:`sampled_gains`; the continuous law is the limit h -> 0: R h / (1 - e^{-a h}) -> L,
+c -> h / 2, the back EMF at the tick's middle).  T, A and b are the continuous law's, checked
+as without the key (docs/laws/motor_voltage.md, "Sampled data").
 """
 from __future__ import annotations
 
@@ -34,7 +47,7 @@ from ..base import ControlLaw, sample_states
 from ..jets import (block_solve, engine_checked, inverse_dynamics, jet_derivative, motor_arrays, output_jet,
                    trig_rates, state_names)
 
-__all__ = ["build", "motor_constants"]
+__all__ = ["build", "motor_constants", "sampled_gains"]
 
 
 def motor_constants(system: System) -> dict[str, np.ndarray]:
@@ -54,6 +67,22 @@ def motor_constants(system: System) -> dict[str, np.ndarray]:
         raise DescribeError(where, "arms[].motors.inductance", "expected every joint's inductance > 0 (the "
                             "third-order model) or every one 0 (the current algebraic); got both")
     return m
+
+
+def sampled_gains(R: np.ndarray, L: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """(L_h, c) of the sampled law over a tick h (s), per joint: the held u = L_h (G kt)^-1 dtau/dt
+    + R i + ke G (qd + c qdd) makes the current's end-of-tick value i + h di/dt exactly (see the
+    module).  L_h = R h / (1 - e^{-a h}) = L / phi_1(-a h) and c = h / (1 - e^{-a h}) - 1 / a =
+    h phi_2(-a h) / phi_1(-a h), a = R / L, with phi_1(z) = (e^z - 1) / z, phi_2(z) = (phi_1(z) -
+    1) / z summed as their series where |z| is small (no cancellation as h -> 0)."""
+    z = -np.asarray(R, dtype=float) / np.asarray(L, dtype=float) * h
+    small = np.abs(z) < 0.5
+    k = np.arange(24)
+    fact = np.cumprod(np.concatenate([[1.0], np.arange(1.0, 26.0)]))  # 0!, 1!, ..., 25!
+    zs = np.where(small, z, 0.0)[:, None] ** k
+    phi1 = np.where(small, (zs / fact[k + 1]).sum(axis=1), np.expm1(z) / np.where(small, 1.0, z))
+    phi2 = np.where(small, (zs / fact[k + 2]).sum(axis=1), (phi1 - 1) / np.where(small, 1.0, z))
+    return np.asarray(L, dtype=float) / phi1, h * phi2 / phi1
 
 
 def build(system: System, model: Model, warn: Callable[[str], None] | None = None) -> ControlLaw:
@@ -77,6 +106,10 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     # the raw system in MX for the engine: M^-1 appears only there
     Mf, bf = model.functions["mass_matrix"], model.functions["bias"]
     if np.all(L == 0):
+        if getattr(system.controller.options, "sampled", False):
+            raise DescribeError(where, "controller.sampled", "expected motors with inductance > 0: with "
+                                "every inductance 0 the current is algebraic and there is no electrical "
+                                "state to discretize (remove the key)")
         # (001, eq. 2-3) the current is algebraic: Mt qdd + tau0 + G kt ke G qd / R = G kt u / R
         xs = ca.MX.sym("x", 2 * n)
         qm, qdm = xs[:n], xs[n:]
@@ -109,6 +142,10 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     g_raw = ca.vertcat(ca.MX.zeros(2 * n, n), ca.MX(ca.DM(np.diag(1 / L))))
     samples = [np.concatenate([x0, rng.uniform(-2, 2, n)]) for x0 in sample_states(system)]
     lin = engine_checked(model, ca.vertcat(q, qd, i), T, s.Jy, b, U, w, aux, aux_val, xs, f_raw, g_raw, samples, warn)
+    if getattr(system.controller.options, "sampled", False):
+        # the held voltage over controller.period (the module's docstring): T, A, b unchanged
+        Lh, c = sampled_gains(R, L, float(system.controller.options.period))
+        U = Lh / Gkt * tau_dot + R * i + ke * G * (qd + c * a)
     names = state_names(n, ("q", "qd", "i"))
     return ControlLaw(q, qd, lin.A, lin.b, lin.T, lin, U=U, w=w, aux=aux, aux_val=aux_val, xe=i,
                       state_names=names, input_doc="armature voltages u (V), one per joint",
