@@ -731,7 +731,11 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
              " * held input where it cannot be computed).  u must not overlap the inputs."
              + (("  With controller.hold_compensation the\n * step returns u + (u - u_last) / 2 "
                  "(the law extrapolated by half a tick; call it once per\n * tick, at a uniform rate). */\n")
-                if predict else " */\n")
+                if predict else
+                (f"\n * With controller.sampled the law is designed for the zero-order hold of\n"
+                 f" * controller.period = {float(system.controller.options.period):g} s: call it once per "
+                 "period, u held until the next call. */\n")
+                if getattr(system.controller.options, "sampled", False) else " */\n")
              + f"int {name}_step_x({name}_work *w, {R} t, const {R} *x, const {R} *ref,\n"
              f"                   const {R} *meas, {R} *u);\n"
              "/* alpha (NU), beta (NU x NV, column-major) and z = T(x) (NZ) at the state x (NX), as\n"
