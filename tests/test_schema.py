@@ -94,7 +94,8 @@ def _base(path: str) -> dict:
         doc["arms"][0]["payload"] = {"mass": 1.0}
     if path == "arms[].armature":  # needs Jm and G in every row
         doc["arms"][0]["dh"] = "puma560"
-    if path.startswith("arms[].motors[]") or path in ("arms[].joint_stiffness", "controller.input"):
+    if path.startswith("arms[].motors[]") or path in ("arms[].joint_stiffness", "controller.input",
+                                                       "controller.sampled"):
         # one motor per joint, with every key a flexible joint or input: voltage needs
         doc["arms"][0]["motors"] = [dict(_MOTOR) for _ in range(3)]
     if path in ("simulate.measurement.noise.theta", "simulate.measurement.noise.theta_d",
@@ -233,6 +234,7 @@ def test_the_validator_reads_its_key_lists_from_the_schema():
                                           "internal_wrench": holding,
                                           "hold_compensation": designed + sliding,
                                           "force_integral": ("task_space",),
+                                          "sampled": ("task_space",),
                                           "period": designed + sliding,
                                           "null_damping": designed + sliding,
                                           "leader": lf, "offset": lf, "coordinator": lf,
@@ -267,7 +269,8 @@ def test_every_example_validates_against_the_json_schema(example):
     {"task": {"orientation": "xyz"}},                             # not a choice
     {"name": "mac_demo"},                                         # the runtime's names
     {"arms": [{"name": "arm", "dh": "puma560", "urdf": "x.urdf"}]},  # both sources
-], ids=["unknown", "formulation", "range", "choice", "name", "two-sources"])
+    {"controller": {"sampled": True}},                            # controller.input voltage only
+], ids=["unknown", "formulation", "range", "choice", "name", "two-sources", "sampled-torque"])
 def test_the_json_schema_refuses_what_mac_refuses(change):
     doc = {"name": "demo", "arms": [{"name": "arm", "dh": "puma560"}], **change}
     with pytest.raises(DescribeError):

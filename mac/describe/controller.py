@@ -77,7 +77,7 @@ def _controller(rd: _Reader, node: Any) -> tuple[Controller, dict[str, Any]]:
         sd = extra["sampled"]
         if not isinstance(sd, bool):
             raise rd.fail("controller.sampled", f"expected true or false; got {_show(sd)}")
-        if sd and act_in != "voltage":
+        if act_in != "voltage":
             raise rd.fail("controller.sampled", "applies to controller.input voltage only (the motors' "
                           "electrical dynamics, discretized over the tick); remove the key")
         if sd and extra.get("hold_compensation"):

@@ -17,7 +17,7 @@ class MotorVoltage(TaskSpace):
             "voltage taking the current to the continuous law's value at the tick's end (back EMF "
             "along the tick included). controller.input voltage with inductance only; call the "
             "step once per controller.period; not with hold_compensation.",
-            default=False, example=True),
+            default=False, when=("input", "voltage"), example=True),
     )
 
 
