@@ -160,7 +160,7 @@ def test_the_key_is_refused_where_it_has_no_meaning(tmp_path):
     path = tmp_path / "v.yaml"
     doc = _doc(sampled=True)
     doc["controller"].pop("input")
-    with pytest.raises(DescribeError, match="controller.input voltage only") as err:
+    with pytest.raises(DescribeError, match="controller.input voltage or to arms with joint_stiffness") as err:
         system_from_dict(doc, path)
     assert err.value.key == "controller.sampled"
     with pytest.raises(DescribeError, match="hold_compensation false") as err:

@@ -98,6 +98,8 @@ def _base(path: str) -> dict:
                                                        "controller.sampled"):
         # one motor per joint, with every key a flexible joint or input: voltage needs
         doc["arms"][0]["motors"] = [dict(_MOTOR) for _ in range(3)]
+    if path == "controller.sampled":  # the voltage law's (or the flexible joints')
+        doc["controller"] = {"input": "voltage"}
     if path in ("simulate.measurement.noise.theta", "simulate.measurement.noise.theta_d",
                 "simulate.plant.joint_stiffness"):
         doc["arms"][0].update(motors=[dict(_MOTOR) for _ in range(3)], joint_stiffness=1e3)  # the motors' readings
@@ -269,8 +271,7 @@ def test_every_example_validates_against_the_json_schema(example):
     {"task": {"orientation": "xyz"}},                             # not a choice
     {"name": "mac_demo"},                                         # the runtime's names
     {"arms": [{"name": "arm", "dh": "puma560", "urdf": "x.urdf"}]},  # both sources
-    {"controller": {"sampled": True}},                            # controller.input voltage only
-], ids=["unknown", "formulation", "range", "choice", "name", "two-sources", "sampled-torque"])
+], ids=["unknown", "formulation", "range", "choice", "name", "two-sources"])
 def test_the_json_schema_refuses_what_mac_refuses(change):
     doc = {"name": "demo", "arms": [{"name": "arm", "dh": "puma560"}], **change}
     with pytest.raises(DescribeError):

@@ -77,9 +77,6 @@ def _controller(rd: _Reader, node: Any) -> tuple[Controller, dict[str, Any]]:
         sd = extra["sampled"]
         if not isinstance(sd, bool):
             raise rd.fail("controller.sampled", f"expected true or false; got {_show(sd)}")
-        if act_in != "voltage":
-            raise rd.fail("controller.sampled", "applies to controller.input voltage only (the motors' "
-                          "electrical dynamics, discretized over the tick); remove the key")
         if sd and extra.get("hold_compensation"):
             raise rd.fail("controller.sampled", "expected hold_compensation false with it: the sampled "
                           "law is designed for the zero-order hold, extrapolating it would undo that")

@@ -152,6 +152,10 @@ def system_from_dict(doc: Any, path: Path) -> System:
     # description (and digest) as leaving it out
     if options.get("singular_threshold") == SINGULAR_THRESHOLD[codegen.real]:
         del options["singular_threshold"]
+    if "sampled" in options and controller.input != "voltage" and \
+            not any(a.joint_stiffness is not None for a in arms):
+        raise rd.fail("controller.sampled", "applies to controller.input voltage or to arms with "
+                      "joint_stiffness only (the motors' dynamics, discretized over the tick); remove the key")
     # the law reads its own keys (controller.leader, controller.sliding, ...): mac.laws.<law>.keys
     context = OptionsContext(arms=arms, object=obj, task=task, controller=controller,
                              node=_opt(doc.get("controller")) or {})

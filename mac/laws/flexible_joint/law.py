@@ -23,6 +23,18 @@ K (theta - q) = tau twice gives theta_dd = qdd + K^-1 d^2 tau/dt^2 and
 d^2 tau / dt^2 being the second directional derivative of the recursion along the jet
 (q, qd, qdd, q''', w), affine in w.  The engine linearizes the raw system (M^-1 in its drift,
 in MX) with fourth-order Lie derivatives and checks T, A and b at sample states.
+
+``controller.sampled: true`` makes U the law for the zero-order hold over the tick h =
+``controller.period``.  The motor equation is linear in theta given q: per joint the deflection
+d = theta - q obeys d'' = -W^2 d + u / Jr - q''(s) (W^2 = K / Jr), with the links' q''(s) =
+qdd + q''' s + w s^2 / 2 over the tick (the state's jet and the law's snap).  The held u takes
+the motor rate exactly to the continuous law's end-of-tick value, d'(h) = d' + h K^-1 tau'':
+
+    u = K d + Jr qdd + (Jr / C0) [(1 - cos W h) d' + h K^-1 tau'' + C1 q''' + C2 w],
+
+C0 = sin(W h) / W, C1 = (1 - cos W h) / W^2, C2 = (h - sin(W h) / W) / W^2 (:func:`sampled_gains`;
+the continuous law as h -> 0).  Matching the deflection itself instead leaves the motor rate
+off every tick and drifts (docs/laws/flexible_joint.md, "Sampled data").
 """
 from __future__ import annotations
 
@@ -37,7 +49,7 @@ from ..base import ControlLaw, sample_states
 from ..jets import (engine_checked, flexible_constants, flexible_jet, inverse_dynamics, jet_derivative,
                    output_jet, trig_rates, state_names)
 
-__all__ = ["build", "flexible_samples", "raw_flexible"]
+__all__ = ["build", "flexible_samples", "raw_flexible", "sampled_gains"]
 
 
 def flexible_samples(system: System, n: int = 24, seed: int = 2) -> list[np.ndarray]:
@@ -61,6 +73,24 @@ def raw_flexible(model: Model, K: np.ndarray, Jr: np.ndarray) -> tuple[ca.MX, ca
     f = ca.vertcat(qd, qdd, thd, -spring / Jr)
     g = ca.vertcat(ca.MX.zeros(3 * n, n), ca.MX(ca.DM(np.diag(1 / Jr))))
     return xs, f, g
+
+
+def sampled_gains(K: np.ndarray, Jr: np.ndarray, h: float) -> tuple[np.ndarray, ...]:
+    """(A1, A2, A3, A4) per joint of the sampled law u = K d + Jr qdd + A1 d' + A2 K^-1 tau'' +
+    A3 q3 + A4 w over a tick h (see the module; q3 the links' jerk): Jr / C0 times
+    (1 - cos W h), h, C1, C2, from the series of sin, cos and their integrals in (W h)^2 (no
+    cancellation as h -> 0).  W h must stay below pi / 2 (C0 > 0 with margin): the caller
+    checks it."""
+    W = np.sqrt(np.asarray(K, dtype=float) / np.asarray(Jr, dtype=float))
+    y = -(W * h) ** 2
+    fact = np.cumprod(np.concatenate([[1.0], np.arange(1.0, 60.0)]))  # 0!, ..., 59!
+
+    def s(k: int) -> np.ndarray:  # sum_m (-(W h)^2)^m / (2m + k)!
+        return sum(y ** m / fact[2 * m + k] for m in range(25))
+    C0, one_minus_cos = h * s(1), -y * s(2)
+    C1, C2 = h ** 2 * s(2), h ** 3 * s(3)
+    g = np.asarray(Jr, dtype=float) / C0
+    return g * one_minus_cos, g * h, g * C1, g * C2
 
 
 def build(system: System, model: Model, warn: Callable[[str], None] | None = None) -> ControlLaw:
@@ -89,6 +119,16 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     xs, f_raw, g_raw = raw_flexible(model, K, Jr)
     lin = engine_checked(model, ca.vertcat(q, qd, th, thd), T, s.Jy, b, U, w, aux, aux_val, xs, f_raw, g_raw,
                          flexible_samples(system), warn)
+    if getattr(system.controller.options, "sampled", False):
+        # the held torque over controller.period (the module's docstring): T, A, b unchanged
+        h = float(system.controller.options.period)
+        Wh = float(np.max(np.sqrt(K / Jr))) * h
+        if Wh >= np.pi / 2:
+            raise DescribeError(where, "controller.sampled", "expected controller.period below pi / 2 over "
+                                "the fastest motor's sqrt(K / (G^2 Jm)) (a tick that resolves the motor "
+                                f"on its spring); got W h = {Wh:.3g}")
+        A1, A2, A3, A4 = sampled_gains(K, Jr, h)
+        U = K * (th - q) + Jr * a + A1 * (thd - qd) + A2 * tau2 / K + A3 * j + A4 * w
     names = state_names(n, ("q", "qd", "theta", "theta_d"))
     return ControlLaw(q, qd, lin.A, lin.b, lin.T, lin, U=U, w=w, aux=aux, aux_val=aux_val,
                       xe=ca.vertcat(th, thd), state_names=names,

@@ -12,12 +12,12 @@ class MotorVoltage(TaskSpace):
     actuation = "voltage"
     summary = "task_space with controller.input voltage: DC motors, armature voltages in"
     keys = TaskSpace.keys + (
-        Key("sampled", "bool", "The voltage law designed for the zero-order hold it runs under: "
-            "each motor's electrical dynamics discretized exactly over controller.period, the held "
-            "voltage taking the current to the continuous law's value at the tick's end (back EMF "
-            "along the tick included). controller.input voltage with inductance only; call the "
-            "step once per controller.period; not with hold_compensation.",
-            default=False, when=("input", "voltage"), example=True),
+        Key("sampled", "bool", "The law designed for the zero-order hold it runs under, over "
+            "controller.period: each motor's dynamics, linear given the links' motion, discretized "
+            "exactly over the tick, the held input taking the motor's current (controller.input "
+            "voltage, inductance > 0) or its rate (arms with joint_stiffness) to the continuous "
+            "law's value at the tick's end. Call the step once per controller.period; not with "
+            "hold_compensation.", default=False, example=True),
     )
 
 
