@@ -110,6 +110,7 @@ SLOW = {
     "test_simulate_cli.py::test_closed_chain_without_a_default_is_refused": 3.9,
     "test_sampled_voltage.py::test_the_held_voltage_is_the_exact_discretization_of_the_current": 11.4,  # (two compiles)
     "test_sampled_voltage.py::test_one_held_tick_on_the_plant_ends_at_the_continuous_laws_current": 11.4,  # (alone: the same)
+    "test_sampled_flexible.py::test_the_held_torque_is_the_exact_discretization_of_the_motor": 32.0,  # (two UR5 compiles)
     "test_stiffness_error.py::test_both_loops_run_the_plants_springs": 17.2,  # (and the compiled loop's build)
     "test_simulate_cli.py::test_damped_ticks_fail_the_run_unless_allowed": 3.1,
     "test_simulate_cli.py::test_table_has_paper_columns_only_for_the_paper_system": 4.7,
