@@ -407,8 +407,8 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             "rate). Assumes uniform ticks; off for a controller evaluated continuously.",
             default=False, applies_to=_laws.takes("hold_compensation"), example=True),
         Key("period", "number", "The tick period the integrals (controller.lq.integral, "
-            "force_integral; the sliding laws' force integral and adaptation) accumulate over "
-            "(one call of the step per period).",
+            "force_integral; the sliding laws' force integral and adaptation) accumulate over, "
+            "and controller.sampled's law is discretized over (one call of the step per period).",
             unit="s", range=Range(0, 1.0, lo_open=True),
             default=0.001, applies_to=_laws.takes("period"), example=0.002),
         Key("null_damping", "number", "A redundant arm's null-space damping: H = "
