@@ -61,9 +61,10 @@ class TaskSpaceOptions(LawOptions):
         The tick period the integrals use (``force_integral``, ``controller.lq.integral``), s;
         with ``sampled`` the tick the law is discretized over.
     sampled : bool
-        The voltage law designed for the zero-order hold over ``period``: the held voltage
-        takes each motor's current exactly to the continuous law's end-of-tick value
-        (``mac.laws.motor_voltage.law``; docs/laws/motor_voltage.md, "Sampled data").
+        The law designed for the zero-order hold over ``period``: the held input takes each
+        motor's current (voltage input, ``mac.laws.motor_voltage.law``) or its rate (flexible
+        joints, ``mac.laws.flexible_joint.law``) exactly to the continuous law's end-of-tick
+        value (docs/laws/motor_voltage.md and flexible_joint.md, "Sampled data").
     """
     null_damping: float = NULL_DAMPING
     force_integral: bool = field(default=False, metadata={"digest": "omit default"})

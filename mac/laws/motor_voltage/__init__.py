@@ -11,6 +11,8 @@ class MotorVoltage(TaskSpace):
     name = "motor_voltage"
     actuation = "voltage"
     summary = "task_space with controller.input voltage: DC motors, armature voltages in"
+    # controller.sampled: this law's and flexible_joint's (one key of formulation task_space;
+    # describe refuses it for rigid torque-driven arms, mac.describe.system)
     keys = TaskSpace.keys + (
         Key("sampled", "bool", "The law designed for the zero-order hold it runs under, over "
             "controller.period: each motor's dynamics, linear given the links' motion, discretized "
