@@ -95,9 +95,12 @@ def _base(path: str) -> dict:
         doc["arms"][0]["payload"] = {"mass": 1.0}
     if path == "arms[].armature":  # needs Jm and G in every row
         doc["arms"][0]["dh"] = "puma560"
-    if path.startswith("arms[].motors[]") or path in ("arms[].joint_stiffness", "controller.input"):
+    if path.startswith("arms[].motors[]") or path in ("arms[].joint_stiffness", "controller.input",
+                                                       "controller.sampled"):
         # one motor per joint, with every key a flexible joint or input: voltage needs
         doc["arms"][0]["motors"] = [dict(_MOTOR) for _ in range(3)]
+    if path == "controller.sampled":  # the voltage law's (or the flexible joints')
+        doc["controller"] = {"input": "voltage"}
     if path in ("simulate.measurement.noise.theta", "simulate.measurement.noise.theta_d",
                 "simulate.plant.joint_stiffness"):
         doc["arms"][0].update(motors=[dict(_MOTOR) for _ in range(3)], joint_stiffness=1e3)  # the motors' readings
@@ -234,6 +237,7 @@ def test_the_validator_reads_its_key_lists_from_the_schema():
                                           "internal_wrench": holding,
                                           "hold_compensation": designed + sliding,
                                           "force_integral": ("task_space",),
+                                          "sampled": ("task_space",),
                                           "period": designed + sliding,
                                           "null_damping": designed + sliding,
                                           "leader": lf, "offset": lf, "coordinator": lf,

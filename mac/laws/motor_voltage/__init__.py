@@ -2,6 +2,7 @@
 armature voltages in (001, eq. 2 and 20-23); the feedback is in :mod:`.law`."""
 from __future__ import annotations
 
+from ...keys import Key
 from ..task_space import TaskSpace
 
 
@@ -10,6 +11,16 @@ class MotorVoltage(TaskSpace):
     name = "motor_voltage"
     actuation = "voltage"
     summary = "task_space with controller.input voltage: DC motors, armature voltages in"
+    # controller.sampled: this law's and flexible_joint's (one key of formulation task_space;
+    # describe refuses it for rigid torque-driven arms, mac.describe.system)
+    keys = TaskSpace.keys + (
+        Key("sampled", "bool", "The law designed for the zero-order hold it runs under, over "
+            "controller.period: each motor's dynamics, linear given the links' motion, discretized "
+            "exactly over the tick, the held input taking the motor's current (controller.input "
+            "voltage, inductance > 0) or its rate (arms with joint_stiffness) to the continuous "
+            "law's value at the tick's end. Call the step once per controller.period; not with "
+            "hold_compensation.", default=False, example=True),
+    )
 
 
 LAW = MotorVoltage()
