@@ -363,7 +363,7 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             "(001, eq. 24-31). Not given: task_space, except for free arms with elastic joints "
             "(joint_stiffness), which get flexible_passivity (004's law: the exact linearization "
             "diverges at 1 % model error) unless the block sets a key that law does not take (poles, lq, "
-            "period, null_damping, hold_compensation).", choices=FORMULATIONS,
+            "period, null_damping, hold_compensation, sampled).", choices=FORMULATIONS,
             default="task_space", example="task_space"),
         Key("input", "choice", "What drives the joints: torque (joint torques, or the flexible "
             "joints' link-side motor torques) or voltage (armature voltages of the arms' motors, "

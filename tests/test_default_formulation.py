@@ -47,6 +47,14 @@ def test_poles_without_formulation_stay_task_space(tmp_path):
     assert s.controller.formulation == "task_space" and law_of(s).name == "flexible_joint"
 
 
+def test_a_key_of_another_formulation_keeps_the_schema_default(tmp_path):
+    def edit(d):
+        _drop("formulation", "poles", "lq")(d)
+        d["controller"] = {"sampled": True}  # task_space's key (the sampled-data design)
+    s = _load(tmp_path, "ur5_flexible.yaml", edit)
+    assert s.controller.formulation == "task_space" and law_of(s).name == "flexible_joint"
+
+
 def test_named_formulations_and_rigid_arms_are_unchanged(tmp_path):
     assert mac.load_system(ROOT / "examples" / "ur5_flexible.yaml").controller.formulation == "task_space"
     s = _load(tmp_path, "ur5.yaml", _drop("formulation", "poles", "lq"))

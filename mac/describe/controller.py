@@ -30,6 +30,8 @@ def _controller(rd: _Reader, node: Any, actuation: str | None = None) -> tuple[C
     node = rd.block(node, "controller", S("controller"))
     fs = S("controller.formulation")
     preferred = None if actuation is None or "formulation" in node else _laws.default_formulation(actuation, node)
+    if preferred and any(k in _FORMULATION_ONLY and preferred not in _FORMULATION_ONLY[k] for k in node):
+        preferred = None  # a key of another formulation's (controller.sampled): the block means that one
     form = preferred or rd.choice(fs.get(node), "controller.formulation", fs.choices)
     for k, why in _laws.unused(form).items():  # the shared keys its laws do not take (Law.unused)
         if k in node:
