@@ -33,7 +33,8 @@ ROOT = Path(__file__).resolve().parent.parent
 #: family -> example (the rigid UR5 first: the others' yardstick)
 FAMILIES = {
     "rigid": "ur5.yaml",
-    "voltage": "puma560_voltage.yaml",
+    "voltage, exact law": "puma560_voltage.yaml",
+    "voltage, designed for the hold": "puma560_voltage_1khz.yaml",
     "flexible, exact linearization": "ur5_flexible.yaml",
     "flexible, 004's law (the default)": "ur5_flexible_passivity.yaml",
     "hybrid force/position": "ur5_hybrid.yaml",
@@ -43,7 +44,7 @@ FAMILIES = {
     "variable structure (002)": "two_planar3_circle.yaml",
     "adaptive sliding mode (003)": "two_planar3_circle_adaptive.yaml",
 }
-SHORT = {"rigid": "rigid", "voltage": "voltage", "flexible, exact linearization": "flexible-exact",
+SHORT = {"rigid": "rigid", "voltage, exact law": "voltage", "voltage, designed for the hold": "voltage-sampled", "flexible, exact linearization": "flexible-exact",
          "flexible, 004's law (the default)": "flexible-004", "hybrid force/position": "hybrid",
          "leader/follower": "leader-follower", "closed chain": "chain", "flexible closed chain": "flexible-chain",
          "variable structure (002)": "vs", "adaptive sliding mode (003)": "adaptive"}
