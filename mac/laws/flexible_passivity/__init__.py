@@ -10,6 +10,11 @@ the feedback is in :mod:`.law`, its gains (``controller.passivity``) in :mod:`.k
 
 V = 1/2 s_q' M s_q + 1/2 s_m' Jr s_m + 1/2 z' K z decreases as -s_o' K_o s_o - s_m' K_m s_m
 (docs/laws/flexible_passivity.md has the derivation).
+
+With an ``object`` the arms hold it (the closed chain, :class:`FlexiblePassivityChain`, its
+feedback in :mod:`.chain`): e is the load's pose error, tau_d the joint torques of 004 eq. 39-40
+(the load's rigid passivity force distributed by G^+, plus J' tau_f in the grasp's null space)
+and tau_f = f_d + K_f int e_f dt (eq. 44), e_f computed from the spring torques by the model.
 """
 from __future__ import annotations
 
@@ -23,12 +28,13 @@ from ..protocol import Law
 if TYPE_CHECKING:
     import numpy as np  # annotations only
 
-__all__ = ["FlexiblePassivity", "LAW", "PassivityOptions", "DEFAULTS"]
+__all__ = ["FlexiblePassivity", "FlexiblePassivityChain", "LAW", "LAWS", "LAW_CHAIN", "PassivityOptions", "DEFAULTS"]
 
 #: the gains' defaults (docs/laws/flexible_passivity.md, "Gains"): Lambda (1/s); K_o on the
 #: position rows (N s/m) and on the angle rows (N m s/rad); K_m per joint is 2 zeta sqrt(K Jr)
 #: with this zeta, the motor loop Jr s_m' = -K_m s_m + K z damped at 0.7
-DEFAULTS = {"lambda": 10.0, "k_o": (100.0, 3.0), "zeta_m": 0.7}
+DEFAULTS = {"lambda": 10.0, "k_o": (100.0, 3.0), "zeta_m": 0.7, "k_f": 10.0}
+#: (k_f, 1/s: the held-object variant's integral gain on the internal force error, 004 eq. 44)
 
 
 @dataclass(frozen=True)
@@ -40,9 +46,17 @@ class PassivityOptions(LawOptions):
     passivity : dict of str to ndarray
         ``lambda`` (ny,) Lambda, 1/s; ``k_o`` (ny,) the diagonal of K_o (N s/m on position
         rows, N m s/rad on angle rows); ``k_m`` (nq,) the diagonal of K_m, N m s/rad (link
-        side).
+        side); with a held object ``k_f`` (k,) the diagonal of K_f, 1/s.
+    internal_wrench : dict of str to ndarray (6,)
+        With a held object: each arm's desired internal wrench on the object (object frame,
+        ``controller.internal_wrench``); arm 0's kept rows are f_d.
+    period : float
+        With a held object: the tick period the internal force error's integral accumulates
+        over, s.
     """
     passivity: dict = field(default_factory=dict)
+    internal_wrench: dict = field(default_factory=dict, metadata={"digest": "omit default"})
+    period: float = field(default=0.001, metadata={"digest": "omit default"})
 
 
 def _gain(name: str, meaning: str, unit: str, size: str, example, **kw) -> Key:
@@ -77,7 +91,10 @@ class FlexiblePassivity(Law):
                       "angle rows (N m s/rad)"),
                 _gain("k_m", "The diagonal of K_m, the motors' damping on s_m (004 eq. 29), per "
                       "joint, link side.", "N m s/rad", "nq", 20.0, default_text="2 zeta sqrt(K Jr) per "
-                      "joint, zeta = 0.7 (Jr = G^2 Jm)"))),
+                      "joint, zeta = 0.7 (Jr = G^2 Jm)"),
+                _gain("k_f", "The diagonal of K_f, the integral gain on the internal force error e_f "
+                      "of 004 eq. 44 (tau_f = f_d + K_f int e_f dt), per internal force row; arms "
+                      "holding an object only.", "1/s", "k", 5.0, default=DEFAULTS["k_f"]))),
     )
 
     def read_options(self, rd, extra, context):
@@ -87,4 +104,41 @@ class FlexiblePassivity(Law):
         return super().read_options(rd, extra, context)
 
 
+class FlexiblePassivityChain(FlexiblePassivity):
+    """Two elastic-joint arms rigidly holding one object (planar), the object's pose and arm
+    0's internal wrench the outputs, by 004's load-position law (eq. 27-33) and its internal
+    force law (eq. 39-44), the internal force computed from the spring torques by the model
+    (no wrist sensor)."""
+    holds_object = True
+    summary = ("elastic-joint arms holding one object by 004's passivity-based law (eq. 27-33 "
+               "on the load's pose, the internal force law of eq. 39-44 without force sensors)")
+    unused = {k: v for k, v in FlexiblePassivity.unused.items() if k != "period"}
+
+    def build(self, system, model, warn=None):
+        import importlib  # (the spec stays light: CasADi when a controller is built)
+
+        return importlib.import_module(f"mac.laws.{self.name}.chain").build(system, model, warn)
+
+    def internal_outputs(self, system) -> int:
+        return 3
+
+    def internal_command(self, system):
+        import numpy as np  # not at import (mac.laws.protocol)
+
+        iw = system.controller.options.internal_wrench
+        full = np.asarray(iw[system.arms[0].name], dtype=float) if system.arms[0].name in iw else np.zeros(6)
+        return full[[0, 1, 5]]
+
+    def output_names(self, system) -> list[str]:
+        return ["object x", "object y", "object yaw"] + [f"{system.arms[0].name} internal {n}"
+                                                          for n in ("fx", "fy", "mz")]
+
+    def conditioning(self, system, model, q) -> float:
+        from ..closed_chain import LAW as chain  # the same blocks: arm 0's columns, each arm's Jacobian
+
+        return chain.conditioning(system, model, q)
+
+
 LAW = FlexiblePassivity()
+LAW_CHAIN = FlexiblePassivityChain()
+LAWS = (LAW, LAW_CHAIN)
