@@ -92,9 +92,11 @@ class FlexiblePassivity(Law):
                 _gain("k_m", "The diagonal of K_m, the motors' damping on s_m (004 eq. 29), per "
                       "joint, link side.", "N m s/rad", "nq", 20.0, default_text="2 zeta sqrt(K Jr) per "
                       "joint, zeta = 0.7 (Jr = G^2 Jm)"),
-                _gain("k_f", "The diagonal of K_f, the integral gain on the internal force error e_f "
-                      "of 004 eq. 44 (tau_f = f_d + K_f int e_f dt), per internal force row; arms "
-                      "holding an object only.", "1/s", "k", 5.0, default=DEFAULTS["k_f"]))),
+                Key("k_f", "numbers", "The diagonal of K_f, the integral gain on the internal force "
+                    "error e_f of 004 eq. 44 (tau_f = f_d + K_f int e_f dt; positive semi-definite: 0 "
+                    "leaves tau_f = f_d), per internal force row (fx, fy, mz); arms holding an object "
+                    "only.", unit="1/s", sizes=(3,), scalar=True, range=Range(0, 1e6), example=5.0,
+                    default=DEFAULTS["k_f"]))),
     )
 
     def read_options(self, rd, extra, context):
