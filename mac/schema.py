@@ -407,7 +407,8 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             "rate). Assumes uniform ticks; off for a controller evaluated continuously.",
             default=False, applies_to=_laws.takes("hold_compensation"), example=True),
         Key("period", "number", "The tick period the integrals (controller.lq.integral, "
-            "force_integral; the sliding laws' force integral and adaptation) accumulate over "
+            "force_integral; the sliding laws' force integral and adaptation; flexible_passivity's "
+            "internal force integral, with a held object) accumulate over "
             "(one call of the step per period).",
             unit="s", range=Range(0, 1.0, lo_open=True),
             default=0.001, applies_to=_laws.takes("period"), example=0.002),

@@ -3,6 +3,8 @@ harness (LawHarness.metrics): each metric against its definition computed here f
 records, and every registered law's list."""
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -14,14 +16,14 @@ EXTRA = {"task_space": (), "motor_voltage": ("current",), "flexible_joint": ("de
          "hybrid": ("force",), "closed_chain": ("internal", "drift"),
          "flexible_closed_chain": ("internal", "drift", "deflection"), "leader_follower": ("relative", "force"),
          "variable_structure": ("force", "phi"), "adaptive_sliding_mode": ("force", "phi"),
-         "flexible_passivity": ("deflection",)}
+         "flexible_passivity": ("deflection",), ("flexible_passivity", True): ("internal_error", "deflection")}
 
 
 @pytest.mark.parametrize("law", REGISTRY, ids=lambda law: f"{law.name}{'+contact' if law.contact else ''}")
 def test_every_law_measures_its_own(law):
     keys = tuple(m.key for m in harness_of(law).metrics())
     base = tuple(m.key for m in BASE_METRICS)
-    assert keys[:len(base)] == base and keys[len(base):] == EXTRA[law.name]
+    assert keys[:len(base)] == base and keys[len(base):] == EXTRA.get((law.name, law.holds_object), EXTRA[law.name])
 
 
 def _run(rng, k=50, **extra) -> SimResult:
@@ -55,6 +57,12 @@ def test_the_metrics_are_their_definitions():
     f = np.c_[np.hypot(w[:, 0], w[:, 1]), np.hypot(w[:, 3], w[:, 4])]
     assert _metric("closed_chain", "internal").value(r) == pytest.approx(np.abs(f - f[0]).max(), rel=1e-15)
     assert _metric("closed_chain", "drift").value(r) == r.drift.max()
+    # 004's law holding an object: e = [x, y, yaw, fx, fy, mz], the largest |(fx, fy)| error
+    e6 = rng.normal(size=(k, 6))
+    r = dataclasses.replace(_run(rng), e=e6)
+    held = next(law for law in REGISTRY if law.name == "flexible_passivity" and law.holds_object)
+    m = next(m for m in harness_of(held).metrics() if m.key == "internal_error")
+    assert m.value(r) == np.hypot(e6[:, 3], e6[:, 4]).max()
     phi = rng.normal(size=(k, 1)) * 1e-9
     r = _run(rng, phi=phi, force_rows=np.array([2]))
     assert _metric("variable_structure", "phi").value(r) == np.abs(phi).max()

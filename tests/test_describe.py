@@ -452,40 +452,55 @@ def test_a_surface_laws_gains_are_read_with_its_surface(tmp_path):
     assert info.value.key == "controller.lq" and "not used by controller.formulation variable_structure" in info.value.expected
 
 
-def test_a_formulation_can_have_laws_with_and_without_an_object(monkeypatch, tmp_path):
+def test_a_formulation_can_have_laws_with_and_without_an_object(tmp_path):
     """A law is chosen by its formulation, actuation, contact and whether the arms hold an
     object (mac.laws.law_of): a formulation may have a free-arm law and a held-object law
-    (004's passivity law for one arm and for a chain). Registered here as a stand-in, the
-    held-object variant of flexible_passivity lets that formulation take an object, and the
-    system's law is the variant; without it, describe refuses the object as before."""
+    (004's passivity law for free arms and for a chain: mac.laws.flexible_passivity's LAWS).
+    The system's law is the variant that matches its object; what the held-object variant
+    cannot do (one flexible UR5 holding an object in 3-D) it refuses, naming the key."""
     import yaml
     from mac import laws
-    from mac.laws.flexible_passivity import FlexiblePassivity
 
-    class Held(FlexiblePassivity):
-        holds_object = True
-
+    assert laws.formulations(holds_object=True)[-1] == "flexible_passivity"
+    held = mac.load_system(EXAMPLES / "two_planar3_flexible_passivity.yaml")
+    assert held.object is not None and laws.law_of(held).holds_object
+    assert laws.law_of(held) is laws.formulation("flexible_passivity", holds_object=True)
+    doc = yaml.safe_load((EXAMPLES / "two_planar3_flexible_passivity.yaml").read_text())
+    for k in ("object", "simulate"):
+        doc.pop(k)
+    doc["controller"].pop("internal_wrench")
+    p = tmp_path / "free.yaml"
+    p.write_text(yaml.safe_dump(doc))
+    assert laws.law_of(mac.load_system(p)) is laws.formulation("flexible_passivity", holds_object=False)
     doc = yaml.safe_load((EXAMPLES / "ur5_flexible_passivity.yaml").read_text())
     doc["object"] = {"mass": 1.0, "com": [0, 0, 0], "inertia": [0.01, 0.01, 0.01, 0, 0, 0],
                      "grasps": {doc["arms"][0]["name"]: {"xyz": [0, 0, 0.05]}}}
-    doc.pop("simulate", None)
-    p = tmp_path / "held.yaml"
     p.write_text(yaml.safe_dump(doc))
     with pytest.raises(DescribeError) as info:
         mac.load_system(p)
-    assert info.value.key == "object" and "this file uses flexible_passivity" in info.value.expected
-    held = Held()
-    monkeypatch.setattr(laws, "REGISTRY", laws.REGISTRY + (held,))
-    assert laws.formulations(holds_object=True)[-1] == "flexible_passivity"
-    s = mac.load_system(p)
-    assert s.object is not None and laws.law_of(s) is held
-    doc.pop("object")
+    assert info.value.key == "task.orientation" and "expected planar" in info.value.expected
+
+
+def test_the_passivity_law_takes_the_period_with_a_held_object_only(tmp_path):
+    """controller.period is the tick of the held-object variant's internal force integral (004
+    eq. 44); the free-arm law integrates nothing and refuses it with its reason."""
+    import yaml
+    doc = yaml.safe_load((EXAMPLES / "ur5_flexible_passivity.yaml").read_text())
+    doc["controller"]["period"] = 0.002
+    p = tmp_path / "s.yaml"
     p.write_text(yaml.safe_dump(doc))
-    assert laws.law_of(mac.load_system(p)) is laws.formulation("flexible_passivity", holds_object=False)
+    with pytest.raises(DescribeError) as info:
+        mac.load_system(p)
+    assert info.value.key == "controller.period" and "integrates nothing" in info.value.expected
+    assert "not used by controller.formulation flexible_passivity" in info.value.expected
+    doc = yaml.safe_load((EXAMPLES / "two_planar3_flexible_passivity.yaml").read_text())
+    doc["controller"]["period"] = 0.002
+    p.write_text(yaml.safe_dump(doc))
+    assert mac.load_system(p).controller.options.period == 0.002
+    assert mac.load_system(EXAMPLES / "two_planar3_flexible_passivity.yaml").controller.options.period == 0.001
 
 
 @pytest.mark.parametrize("form, example, key, value, why", [
-    ("flexible_passivity", "ur5_flexible_passivity.yaml", "period", 0.002, "integrates nothing"),
     ("flexible_passivity", "ur5_flexible_passivity.yaml", "null_damping", 1.0, "not redundant"),
     ("flexible_passivity", "ur5_flexible_passivity.yaml", "hold_compensation", False, "extrapolate"),
     ("flexible_passivity", "ur5_flexible_passivity.yaml", "poles", {"omega_n": 5}, "controller.passivity"),
@@ -522,4 +537,5 @@ def test_closed_chain_takes_the_period_of_its_integral(tmp_path):
         p.write_text(yaml.safe_dump(doc))
         s = mac.load_system(p)
         assert s.controller.options.period == period and (s.digest == base.digest) == same
-    assert "closed_chain" in schema.key("controller.period").formulations
+    fs = schema.key("controller.period").formulations  # () when every formulation takes it
+    assert fs == () or "closed_chain" in fs

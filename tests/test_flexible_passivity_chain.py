@@ -61,7 +61,7 @@ class ChainReference:
         g = system.controller.options.passivity
         self.lam, self.ko, self.km, self.kf = (np.asarray(g[k], float) for k in ("lambda", "k_o", "k_m", "k_f"))
         o = system.object
-        self.m, self.com, self.Izz = o.mass, np.asarray(o.com, float), float(np.asarray(o.inertia)[2])
+        self.m, self.com, self.Izz = o.mass, np.asarray(o.com, float), float(np.asarray(o.inertia, float).reshape(3, 3)[2, 2]) if np.size(o.inertia) == 9 else float(np.asarray(o.inertia)[2])
         self.grav = np.asarray(system.gravity, float)
         self.grasp0 = o.grasps[system.arms[0].name]
 
@@ -151,6 +151,19 @@ def _flow(plant, s, h, steps=4):
     return s
 
 
+def _plant_state(plant, R, x):
+    """The plant's state at x = [q, qd, theta, theta_d]: the chain closed from arm 0, the object's
+    free-flyer velocity (local axes) its twist nu from arm 0's tip."""
+    n = 6
+    c, _ = plant.initial(x[:n], np.zeros(n))
+    k = R.kin(x)
+    Rz = k["R"]
+    v_o = np.array([k["nu"][0], k["nu"][1], 0.0])
+    w = np.array([0.0, 0.0, k["nu"][2]])
+    v = np.concatenate([x[n:2 * n], Rz.T @ v_o, Rz.T @ w])
+    return np.concatenate([c, v, x[2 * n:]])
+
+
 def lyapunov(R, plant, reference, t, x, xi, h=4e-4):
     """V and the errors at time t, state x, the law's integral state xi (004 eq. 44: phi = f_d +
     K_f xi, phi' = f_d' + K_f e_f): tau_d' by centered differences along the plant's flow at
@@ -160,7 +173,7 @@ def lyapunov(R, plant, reference, t, x, xi, h=4e-4):
     rows = lambda tt: np.array([np.asarray(r, float) for r in reference(tt)[:3]])
     ref = rows(t)
     f_d, f_d1 = ref[0][3:], ref[1][3:]
-    s0 = plant.initial_state(None, None, x0=x)
+    s0 = _plant_state(plant, R, x)
     e_f = f_d - plant.internal_output(s0)
     phi = f_d + R.kf * xi
     tau, qr1, s_o, e, k = R.tau_d(x, ref[:, :3], phi)

@@ -65,6 +65,9 @@ def _base(path: str) -> dict:
                          {"name": "right", "dh": "planar3", "base": {"xyz": [1, 0, 0]}}],
                 "object": {"mass": 1.0, "inertia": [0.1, 0.1, 0.1],
                            "grasps": {"left": None, "right": None}}}
+    if path == "controller.passivity.k_f":  # 004's law holding an object: its example's chain
+        import yaml
+        return yaml.safe_load((ROOT / "examples" / "two_planar3_flexible_passivity.yaml").read_text())
     if path.startswith("controller.passivity"):  # 004's passivity law: a flexible planar arm
         return {"name": "demo", "task": {"orientation": "planar"},
                 "controller": {"formulation": "flexible_passivity"},
@@ -221,7 +224,7 @@ def test_the_validator_reads_its_key_lists_from_the_schema():
     assert describe._CONTROLLER_KEYS == schema.key("controller").names
     free, lf = ("task_space", "leader_follower"), ("leader_follower",)
     sliding = ("variable_structure", "adaptive_sliding_mode")
-    holding = ("closed_chain",) + sliding
+    holding = ("closed_chain",) + sliding + ("flexible_passivity",)  # (004's law: a held-object variant)
     designed = ("task_space", "closed_chain", "leader_follower")  # poles, LQ: not the direct laws'
     # the formulations this test knows: a law added later checks its own keys (its tests), and
     # its formulation is left out here, so adding it touches no other law's test
@@ -233,7 +236,8 @@ def test_the_validator_reads_its_key_lists_from_the_schema():
                                           "internal_wrench": holding,
                                           "hold_compensation": designed + sliding,
                                           "force_integral": ("task_space",),
-                                          "period": designed + sliding,
+                                          # (period: every formulation takes it, flexible_passivity
+                                          # with a held object; so it is no formulation's only)
                                           "null_damping": designed + sliding,
                                           "leader": lf, "offset": lf, "coordinator": lf,
                                           "sliding": sliding, "adaptation": ("adaptive_sliding_mode",),
@@ -350,10 +354,12 @@ def test_the_formulations_are_the_law_registrys():
              "flexible_passivity"}
     assert known <= set(laws.formulations())
     mine = lambda fs: tuple(f for f in fs if f in known)
+    # (a formulation has the attributes when one of its laws has them all: flexible_passivity has
+    # a free-arm law and a held-object law)
     where = lambda **a: tuple(f for f in laws.formulations() if f in known
-                              and all(getattr(laws.formulation(f), k) == v for k, v in a.items()))
+                              and any(all(getattr(law, k) == v for k, v in a.items()) for law in laws.laws_of(f)))
     assert mine(schema.HOLDING) == where(holds_object=True) == ("closed_chain", "variable_structure",
-                                                                "adaptive_sliding_mode")
+                                                                "adaptive_sliding_mode", "flexible_passivity")
     assert mine(schema.CONSTRAINED) == where(on_surface=True) == ("variable_structure", "adaptive_sliding_mode")
     assert mine(laws.formulations(holds_object=False)) == where(holds_object=False) == (
         "task_space", "leader_follower", "flexible_passivity")
