@@ -18,6 +18,7 @@ examples/two_planar3_flexible_passivity.yaml:
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 
 import numpy as np
@@ -194,6 +195,103 @@ def lyapunov(R, plant, reference, t, x, xi, h=4e-4):
     return dict(V=V, err=err, terms=terms, s_o=s_o, s_m=s_m, z=z, e=e, e_f=e_f)
 
 
+def reference_u(R, plant, x, ref, xi, h=4e-4):
+    """u of 004 eq. 29, 39-44 at x, the references `ref` (6, 5) (pose rows x_d to its fourth
+    derivative, force rows f_d, f_d', f_d'') and the integral state xi, written out with
+    :class:`ChainReference`: tau_d', tau_d'' and qdot_r' by centered first and second differences
+    of step h and h / 2 along the plant's flow (q, qd there; the references and phi by their
+    Taylor series; phi' = f_d' + K_f e_f, phi'' = f_d'' + K_f e_f' with F_I the plant's internal
+    force and F_I' its centered difference), Richardson-extrapolated; returns u and the
+    differences' error estimate on u."""
+    s0 = _plant_state(plant, R, x)
+    f_d, f_d1, f_d2 = ref[3:, 0], ref[3:, 1], ref[3:, 2]
+    F = lambda hh: plant.internal_output(_flow(plant, s0, hh))
+    dF = lambda hh: (F(hh) - F(-hh)) / (2 * hh)
+    F1 = (4 * dF(h / 2) - dF(h)) / 3
+    e_f, e_f1 = f_d - plant.internal_output(s0), f_d1 - F1
+    phi = np.array([f_d + R.kf * xi, f_d1 + R.kf * e_f, f_d2 + R.kf * e_f1])
+    pose = ref[:3].T                                          # rows: x_d, x_d', ...
+    flows = {}
+
+    def at(hh):
+        if hh not in flows:
+            xs = x if hh == 0 else plant.state(_flow(plant, s0, hh))
+            X = np.array([sum(pose[k + i] * hh ** i / math.factorial(i) for i in range(5 - k)) for k in range(3)])
+            tau, qr1, *_ = R.tau_d(xs, X, phi[0] + hh * phi[1] + hh ** 2 / 2 * phi[2])
+            flows[hh] = (tau, qr1)
+        return flows[hh]
+
+    def diffs(hh):
+        (tp, qp), (t0, _), (tm, qm) = at(hh), at(0.0), at(-hh)
+        return (tp - tm) / (2 * hh), (tp - 2 * t0 + tm) / hh ** 2, (qp - qm) / (2 * hh)
+
+    a, b = diffs(h), diffs(h / 2)
+    t1, t2, q2 = ((4 * bb - aa) / 3 for aa, bb in zip(a, b))
+    tau, qr1 = at(0.0)
+    n = 6
+    q, th, thd = x[:n], x[2 * n:3 * n], x[3 * n:]
+    s_m = thd - (qr1 + t1 / R.K)
+    z = q - th + tau / R.K
+    u = R.Jr * (q2 + t2 / R.K) + R.K * (th - q) - R.km * s_m + R.K * z
+    err = R.Jr * (np.abs(b[1] - a[1]) / R.K + np.abs(b[2] - a[2])) + R.km * np.abs(b[0] - a[0]) / R.K
+    return u, err
+
+
+def _random_states(system, R, n=6, seed=2):
+    """Closed-chain states near the example's start: the object moved up to 5 cm / 0.05 rad,
+    joint rates from a random object twist, the springs holding a random internal wrench plus
+    deflections up to 1 mrad, motor rates up to 0.5 rad/s off the links'; random references."""
+    from mac.laws.flexible_closed_chain.law import holding_torques
+    from mac.model import closure
+
+    rng = np.random.default_rng(seed)
+    model = mac.build_model(system)
+    sim = system.simulation
+    out = []
+    for _ in range(n):
+        y = np.asarray(sim.object_pose, float) + rng.uniform(-0.05, 0.05, 3)
+        q = closure(system, y, sim.q0, model=model)
+        k = R.kin(np.concatenate([q, np.zeros(18)]))
+        nu = rng.uniform(-0.3, 0.3, 3)
+        qd = np.concatenate([a["V"] @ nu for a in k["arms"]])
+        hold = holding_torques(system, model, q, np.array([50.0, 0, 0]) + rng.uniform(-10, 10, 3))
+        th = q + hold / R.K + rng.uniform(-1e-3, 1e-3, 6)
+        thd = qd + rng.uniform(-0.5, 0.5, 6)
+        ref = np.zeros((6, 5))
+        ref[:3, 0] = y + rng.uniform(-0.02, 0.02, 3)
+        ref[:3, 1:] = rng.uniform(-0.3, 0.3, (3, 4))
+        ref[3:, 0] = np.array([50.0, 0, 0]) + rng.uniform(-10, 10, 3)
+        ref[3:, 1:3] = rng.uniform(-5, 5, (3, 2))
+        out.append((np.concatenate([q, qd, th, thd]), ref, rng.uniform(-0.1, 0.1, 3)))
+    return out
+
+
+@pytest.mark.exactness("flexible_passivity")
+def test_the_c_step_holding_an_object_is_004s_law_written_out_with_pinocchio(chain):
+    """The compiled step of the example (its default K_f = 10 1/s) against :func:`reference_u` at
+    random chain states: tolerance 10 times the differences' estimated truncation plus
+    round-off, 1e-12 of |u| and of the spring torques per unit of the chain's conditioning."""
+    from mac.harness.plants import make_plant
+
+    system, ctrl = chain
+    assert (ctrl.nx, ctrl.nmeas, ctrl.ns, ctrl.relative_degree) == (24, 0, 3, (4, 4, 4, 2, 2, 2))
+    R = ChainReference(system)
+    plant = make_plant(system)
+    worst = 0.0
+    for x, ref, xi in _random_states(system, R):
+        k = R.kin(x)
+        cond = max(np.linalg.cond(a["PJ"]) for a in k["arms"]) * np.linalg.cond(k["D"])
+        ctrl.reset()
+        ctrl.state = xi
+        u = ctrl.step_x(0.0, x, ref)
+        assert ctrl.last_status == 0
+        r, err = reference_u(R, plant, x, ref, xi)
+        tol = 10 * err + 1e-12 * cond * (np.abs(r) + np.abs(R.K * (x[12:18] - x[:6])) + 1.0)
+        assert np.all(np.abs(u - r) <= tol), (u - r, tol)
+        worst = max(worst, float(np.max(np.abs(u - r))))
+    assert worst < 1e-3  # N m, of torques of hundreds
+
+
 @pytest.fixture(scope="module")
 def chain(tmp_path_factory):
     system = mac.load_system(EXAMPLE)
@@ -261,7 +359,6 @@ def kf0(tmp_path_factory):
 
 
 @pytest.mark.slow
-@pytest.mark.exactness("flexible_passivity")
 def test_v_of_the_proof_decreases_and_e_em_ef_converge_on_the_exact_plant(kf0):
     system, ctrl = kf0
     dt, T, every = 2e-4, 1.5, 0.025
@@ -288,10 +385,31 @@ def test_v_of_the_proof_decreases_and_e_em_ef_converge_on_the_exact_plant(kf0):
     assert np.abs(np.asarray(r1.e)[-1, 3:]).max() < 1e-3 * np.abs(F_OFF).max()
 
 
-def _errors(r):
+def _errors(r, until=None):
+    """max |(x, y)| load error, max |yaw| error, max |(fx, fy)| and |mz| internal force error."""
     e = np.asarray(r.e)
+    if until is not None:
+        e = e[np.asarray(r.t) <= until + 1e-12]
     return (float(np.linalg.norm(e[:, :2], axis=1).max()), float(np.abs(e[:, 2]).max()),
             float(np.linalg.norm(e[:, 3:5], axis=1).max()), float(np.abs(e[:, 5]).max()))
+
+
+def static_offset(R, x, p):
+    """The load's error at rest on a plant whose masses are 1 + p times the model's (doc, "Numbers"):
+    the plant holds (1 + p) G*, the law V' tau_d - V' K z with, at rest, s_o = Lambda e, s_m = V
+    Lambda e + K^-1 tau_d' and K z = K_m s_m, where tau_d' = (A1 Lambda + J' G^+ K_o) a sees the
+    acceleration a = D*^-1 p G* that the model computes from the springs' torques:
+    e = -p ((K_o + V' K_m V) Lambda)^-1 (I + V' K_m K^-1 (A1 Lambda + J' G^+ K_o) D*^-1) G*,
+    first order in p; at the plant's state x (its configuration at rest)."""
+    k = R.kin(x)
+    V = np.vstack([a["V"] for a in k["arms"]])
+    Kt = np.diag(R.ko) + V.T @ np.diag(R.km) @ V
+    G = V.T @ (np.concatenate([a["g"] for a in k["arms"]]) + R._to_joints(k, k["bo_g"]))
+    dist = lambda W: np.vstack([a["PJ"].T @ a["PX"] @ k["GGi"] @ W for a in k["arms"]])   # J' G^+ W
+    A1 = np.vstack([a["M"] @ a["V"] for a in k["arms"]]) + dist(k["Mo"])
+    corr = V.T @ np.diag(R.km / R.K) @ (A1 @ np.diag(R.lam) + dist(np.diag(R.ko))) @ np.linalg.inv(k["D"])
+    slow = min(np.linalg.eigvals(np.linalg.solve(k["D"], Kt)).real.min(), R.lam.min())
+    return -p * np.linalg.solve(Kt @ np.diag(R.lam), G + corr @ G), slow
 
 
 @pytest.fixture(scope="module")
@@ -301,23 +419,36 @@ def exact_law(tmp_path_factory):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("p", [0.05, -0.05])
-def test_on_a_plant_5_percent_off_004s_law_stays_small_beside_the_exact_linearization(chain, exact_law, p):
+def test_on_plants_5_percent_off_004s_law_keeps_its_static_offset_beside_the_exact_linearization(chain, exact_law):
     from mac.harness.simulate import run_scenario
 
     system, ctrl = chain
-    r = run_scenario(ctrl, system, perturbation=p)        # 1 kHz, the example's run
-    assert np.all(np.isfinite(r.e)) and np.all(r.status == 0)
+    R = ChainReference(system)
+    T = 4.0                                               # the example's move, then 2.5 s at rest
+    run = _with(system, duration=T)
     ex_system, ex_ctrl = exact_law
-    rx = run_scenario(ex_ctrl, ex_system, perturbation=p)  # its example's 10 kHz
-    assert np.all(np.isfinite(rx.e))
-    mine, theirs = _errors(r), _errors(rx)
-    # 004's load error within the static offset of the gravity it misses: e = p ((K_o + V' K_m
-    # V) Lambda)^-1 G* (the doc's derivation) at the largest |G*| of the path is below 1 cm;
-    # every one of its errors below the exact linearization's on the same plant
-    move = np.abs(system.simulation.move)
-    assert mine[0] < 0.01 and mine[1] < 0.01 * move[2]
-    assert all(a < b for a, b in zip(mine, theirs)), (mine, theirs)
+    out = {}
+    for p in (0.05, -0.05):
+        r = run_scenario(ctrl, run, perturbation=p)       # 1 kHz
+        assert np.all(np.isfinite(r.e)) and np.all(r.status == 0)
+        rx = run_scenario(ex_ctrl, ex_system, perturbation=p)  # its example's 10 kHz, 2 s
+        assert np.all(np.isfinite(rx.e))
+        mine, theirs = _errors(r, until=2.0), _errors(rx)
+        # every one of 004's errors below the exact linearization's on the same plant
+        assert all(a < b for a, b in zip(mine, theirs)), (p, mine, theirs)
+        t, e = np.asarray(r.t), np.asarray(r.e)[:, :3]
+        pred, slow = static_offset(R, np.asarray(r.x)[-1], p)
+        # what is left of the transient at T: e - e_inf ~ B exp(-slow t), from its change over
+        # the last 0.5 s
+        half = np.searchsorted(t, T - 0.5)
+        transient = np.abs(e[-1] - e[half]) / np.expm1(slow * 0.5)
+        out[p] = (e[-1], pred, transient)
+    # the offset is first order in p: what the formula leaves is the second-order part, whose
+    # size the even part of the two runs gives, (e(p) + e(-p)) / 2
+    even = np.abs(out[0.05][0] + out[-0.05][0]) / 2
+    for p, (e_end, pred, transient) in out.items():
+        assert np.all(np.abs(e_end - pred) <= even + transient + 1e-12), (p, e_end, pred, even, transient)
+        assert np.abs(pred[1]) > 3e-3  # m: the offset is millimetres (4.1 mm in y)
 
 
 # ----------------------------------------------------------------------------- bad input
