@@ -12,7 +12,7 @@ V = 1/2 s_q' M s_q + 1/2 s_m' Jr s_m + 1/2 z' K z decreases as -s_o' K_o s_o - s
 (docs/laws/flexible_passivity.md has the derivation).
 
 With an ``object`` the arms hold it (the closed chain, :class:`FlexiblePassivityChain`, its
-feedback in :mod:`.chain`): e is the load's pose error, tau_d the joint torques of 004 eq. 39-40
+feedback :func:`.law.build_chain`): e is the load's pose error, tau_d the joint torques of 004 eq. 39-40
 (the load's rigid passivity force distributed by G^+, plus J' tau_f in the grasp's null space)
 and tau_f = f_d + K_f int e_f dt (eq. 44), e_f computed from the spring torques by the model.
 """
@@ -119,7 +119,7 @@ class FlexiblePassivityChain(FlexiblePassivity):
     def build(self, system, model, warn=None):
         import importlib  # (the spec stays light: CasADi when a controller is built)
 
-        return importlib.import_module(f"mac.laws.{self.name}.chain").build(system, model, warn)
+        return importlib.import_module(f"mac.laws.{self.name}.law").build_chain(system, model, warn)
 
     def internal_outputs(self, system) -> int:
         return 3
