@@ -265,7 +265,8 @@ def test_arm_names_may_be_header_names(tmp_path):
 def test_closed_chain_options_in_task_space_are_refused(tmp_path, capfd, extra, key):
     p = write(tmp_path, doc(extra))
     one_line(*cli(capfd, "verify", p), p, key,
-             "applies to controller.formulation closed_chain or variable_structure or adaptive_sliding_mode only")
+             "applies to controller.formulation closed_chain or variable_structure or adaptive_sliding_mode or "
+             "flexible_passivity only")
 
 
 def test_null_damping_in_a_closed_chain_is_read_and_the_default_keeps_the_digest():
