@@ -48,7 +48,8 @@ def _system(doc: dict, name: str = "lf"):
      "did you mean 'horizon'?"),
     (lambda d: d["arms"].pop(), "arms", "exactly two arms"),
     (lambda d: d["controller"].update(formulation="task_space"), "controller.leader", "leader_follower only"),
-    (lambda d: d["controller"].update(internal_wrench="free"), "controller.internal_wrench", "closed_chain or variable_structure or adaptive_sliding_mode only"),
+    (lambda d: d["controller"].update(internal_wrench="free"), "controller.internal_wrench", "closed_chain or variable_structure or adaptive_sliding_mode or "
+     "flexible_passivity only"),
 ])
 def test_bad_leader_follower_keys_are_refused_by_name(change, key, words):
     doc = _doc()
