@@ -33,7 +33,7 @@ __all__ = ["FlexiblePassivity", "FlexiblePassivityChain", "LAW", "LAWS", "LAW_CH
 #: the gains' defaults (docs/laws/flexible_passivity.md, "Gains"): Lambda (1/s); K_o on the
 #: position rows (N s/m) and on the angle rows (N m s/rad); K_m per joint is 2 zeta sqrt(K Jr)
 #: with this zeta, the motor loop Jr s_m' = -K_m s_m + K z damped at 0.7
-DEFAULTS = {"lambda": 10.0, "k_o": (100.0, 3.0), "zeta_m": 0.7, "k_f": 10.0}
+DEFAULTS = {"lambda": 10.0, "k_o": (100.0, 1.0), "zeta_m": 0.7, "k_f": 10.0}
 #: (k_f, 1/s: the held-object variant's integral gain on the internal force error, 004 eq. 44)
 
 
@@ -78,6 +78,9 @@ class FlexiblePassivity(Law):
               "period": "its tick integrates nothing", "null_damping": "its arms are not redundant: "
               "as many joints as outputs", "hold_compensation": "the direct law's tick does not "
               "extrapolate its input"}
+    # the formulation of free elastic-joint arms whose file names none: the exact linearization
+    # (task_space) diverges at 1 % model error, this law holds +-10 % (docs/laws/flexible_joint.md)
+    default = True
     keys = (
         Key("passivity", "mapping", "The gains of 004's passivity-based law (Proposition 1): "
             "s_o = e' + lambda e, tau_d = M qdd_r + C qdot_r + g - J' K_o s_o, u = Jr thetadd_r "
@@ -87,7 +90,7 @@ class FlexiblePassivity(Law):
                 _gain("lambda", "Lambda of s_o = e' + Lambda e (004 eq. 28), per output.", "1/s", "ny",
                       8.0, default=DEFAULTS["lambda"]),
                 _gain("k_o", "The diagonal of K_o, the load's damping on s_o (004 eq. 30), per output.",
-                      "N s/m, N m s/rad", "ny", 200.0, default_text="100 on position rows (N s/m), 3 on "
+                      "N s/m, N m s/rad", "ny", 200.0, default_text="100 on position rows (N s/m), 1 on "
                       "angle rows (N m s/rad)"),
                 _gain("k_m", "The diagonal of K_m, the motors' damping on s_m (004 eq. 29), per "
                       "joint, link side.", "N m s/rad", "nq", 20.0, default_text="2 zeta sqrt(K Jr) per "
