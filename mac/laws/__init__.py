@@ -90,7 +90,9 @@ def default_formulation(actuation: str, keys=()) -> str | None:
     for that actuation, unless `keys` hold one it does not take (None: the schema's default)."""
     for law in REGISTRY:
         if law.default and law.actuation == actuation and not law.holds_object and not law.contact:
-            return None if any(k in unused(law.formulation) for k in keys) else law.formulation
+            # (the keys this law does not take: its formulation's held-object variant may take
+            # some, e.g. flexible_passivity's period, which free arms still cannot use)
+            return None if any(k in law.unused for k in keys) else law.formulation
     return None
 
 
