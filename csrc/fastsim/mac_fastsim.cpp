@@ -15,10 +15,15 @@
 // the internal wrench as ClosedChainPlant.drift / internal_wrench do.  Plant 4: the flexible
 // closed chain (FlexibleClosedChainPlant): plant 3's links driven by the springs, the rotors'
 // states, arm 0's internal wrench (from the constraint forces) among the outputs.
+// Plant 0 with a contact section: mac.harness.plants.ContactPlant, the penalty planes at the
+// tips (fixed, or held by another arm's tip) and the wrist sensors, whose wrench the
+// controller reads as meas.  Every plant: the readings of simulate.measurement
+// (mac.harness.loop.readings: noise drawn ahead in NumPy, quantization, a delay of ticks).
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/constrained-dynamics.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
 #include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/multibody.hpp>
 
@@ -83,6 +88,7 @@ struct Arm {
   casadi_fn generated = nullptr;  // the generated aba, or Pinocchio's templates (nullptr)
   casadi_fn generated_tool = nullptr;  // the generated tool pose and velocity (mac_plantgen), or nullptr
   VectorXd pi;                 // its inputs: the links' dynamic parameters (10 per link)
+  pinocchio::Data::Matrix6x J;  // the contact plant's tip Jacobian (Pinocchio's templates)
 
   explicit Arm(Reader& r) {
     using namespace pinocchio;
@@ -343,6 +349,34 @@ struct Loop {
 
   Friction friction;  // the free arms' (a chain's is its own)
   std::unique_ptr<Chain> chain;
+
+  // ContactPlant (mac/harness/plants/contact.py): the planes, the sensors and, per
+  // evaluation, every arm's tip and every plane's force.  The model's numbers come from the
+  // Python plant (_contact_config); the equations are ContactPlant's, written again here
+  // operation for operation because they run at every RK4 stage (the same kinematics as
+  // Pinocchio's Python bindings: forwardKinematics, getFrameVelocity, computeFrameJacobian).
+  struct Plane {
+    bool on = false;
+    double k = 0.0, b = 0.0;
+    Vector3d point = Vector3d::Zero(), normal = Vector3d::Zero();
+    int holder = -1, axis = -1;  // the arm holding the plane (-1: fixed); the force row's axis
+  };
+  struct Tip {
+    Vector3d p, v, w;
+    Matrix3d R;
+    Eigen::MatrixXd J;  // (6, nv) [linear; angular], world axes
+  };
+  struct Force {
+    Vector3d f = Vector3d::Zero(), n = Vector3d::Zero(), nd = Vector3d::Zero();
+    double d = 0.0, dd = 0.0;
+  };
+  bool contact = false;
+  std::vector<Plane> planes;
+  std::vector<Tip> tips;
+  std::vector<Force> forces;
+  std::vector<std::pair<int, pinocchio::FrameIndex>> sensors;  // (arm, frame)
+  VectorXd bias;
+  int nmeas = 0;
   int nd = 0;  // ds/dt's size (the tangent space)
   std::vector<double> dxv, zero, dsm, dxm, sp, sm;
 
@@ -378,11 +412,129 @@ struct Loop {
     if (kind == 1) { vec(G); vec(kt); vec(ke); vec(R); vec(L); vec(Br); }
     if (kind == 2) { vec(K); vec(Jr); }
     friction.read(r, nq);
+    if (kind == 0) read_contact(r);
     ns = 2 * nq + (kind == 1 && electrical ? nq : 0) + (kind == 2 ? 2 * nq : 0);
     nx = (kind == 1 && !electrical) ? 2 * nq : ns;
     nd = ns;
     tau.resize(nq);
     acc.resize(nq);
+  }
+
+  // _contact_config: 0, or 1, per arm (0, or 1, k, b, point, normal, holder, axis), the
+  // sensors (count, per sensor: arm, parent joint, placement), their bias (6 per sensor)
+  void read_contact(Reader& r) {
+    contact = r.integer() != 0;
+    if (!contact) return;
+    planes.resize(arms.size());
+    for (auto& pl : planes) {
+      pl.on = r.integer() != 0;
+      if (!pl.on) continue;
+      pl.k = r.next();
+      pl.b = r.next();
+      pl.point = r.v3();
+      pl.normal = r.v3();
+      pl.holder = r.integer();
+      pl.axis = r.integer();
+    }
+    const int ns_ = r.integer();
+    for (int j = 0; j < ns_; ++j) {
+      const int a = r.integer(), parent = r.integer();
+      const SE3 P = r.se3();
+      Arm& arm = arms[(size_t)a];
+      sensors.emplace_back(a, arm.model.addFrame(pinocchio::Frame("mac_sensor", (pinocchio::JointIndex)parent, P,
+                                                                   pinocchio::OP_FRAME)));
+      arm.data = pinocchio::Data(arm.model);
+    }
+    nmeas = 6 * ns_;
+    bias.resize(nmeas);
+    for (int i = 0; i < nmeas; ++i) bias[i] = r.next();
+    tips.resize(arms.size());
+    forces.resize(arms.size());
+    for (size_t a = 0; a < arms.size(); ++a) arms[a].J = pinocchio::Data::Matrix6x::Zero(6, arms[a].nv);
+  }
+
+  // ContactPlant._tip: arm a's tip pose, twist and Jacobian (world) at the stacked q, v
+  void tip(size_t a, const double* q, const double* v) {
+    Arm& arm = arms[a];
+    arm.set(q + start[a], v + start[a]);
+    pinocchio::forwardKinematics(arm.model, arm.data, arm.pq, arm.qd);
+    pinocchio::updateFramePlacements(arm.model, arm.data);
+    const SE3 M = arm.world * arm.data.oMf[arm.frame];
+    const pinocchio::Motion tw = pinocchio::getFrameVelocity(arm.model, arm.data, arm.frame, pinocchio::LOCAL_WORLD_ALIGNED);
+    arm.J.setZero();
+    pinocchio::computeFrameJacobian(arm.model, arm.data, arm.pq, arm.frame, pinocchio::LOCAL_WORLD_ALIGNED, arm.J);
+    const Matrix3d& Rw = arm.world.rotation();
+    Tip& T = tips[a];
+    T.p = M.translation();
+    T.R = M.rotation();
+    T.v = Rw * tw.linear();
+    T.w = Rw * tw.angular();
+    T.J.resize(6, arm.nv);
+    T.J.topRows(3) = Rw * arm.J.topRows(3);
+    T.J.bottomRows(3) = Rw * arm.J.bottomRows(3);
+  }
+
+  // ContactPlant._plane and contact_force for every plane at (q, v): forces[a]
+  void contacts(const double* q, const double* v) {
+    for (size_t a = 0; a < arms.size(); ++a) tip(a, q, v);
+    for (size_t a = 0; a < arms.size(); ++a) {
+      const Plane& pl = planes[a];
+      if (!pl.on) continue;
+      Vector3d P = pl.point, n = pl.normal, Pd = Vector3d::Zero(), nd = Vector3d::Zero();
+      if (pl.holder >= 0) {
+        const Tip& h = tips[(size_t)pl.holder];
+        const Vector3d rr = h.R * pl.point, nw = h.R * pl.normal;
+        P = h.p + rr;
+        n = nw;
+        Pd = h.v + h.w.cross(rr);
+        nd = h.w.cross(nw);
+      }
+      const Tip& t = tips[a];
+      Force& F = forces[a];
+      F.d = (P - t.p).dot(n);
+      F.dd = (Pd - t.v).dot(n) + (P - t.p).dot(nd);
+      const double fn = F.d > 0 ? std::max(0.0, pl.k * F.d + pl.b * F.dd) : 0.0;
+      F.f = fn * n;
+      F.n = n;
+      F.nd = nd;
+    }
+  }
+
+  // ContactPlant.acceleration's torques: u + J' f on the touching arms, minus the reactions
+  // on the arms holding their planes (at the contact point)
+  void contact_torques(const double* q, const double* v, const double* u, double* out) {
+    contacts(q, v);
+    for (int i = 0; i < nq; ++i) out[i] = u[i];
+    for (size_t a = 0; a < arms.size(); ++a) {
+      if (!planes[a].on) continue;
+      const Vector3d& f = forces[a].f;
+      Eigen::Map<VectorXd> ta(out + start[a], arms[a].nv);
+      ta += tips[a].J.topRows(3).transpose() * f;
+      const int h = planes[a].holder;
+      if (h >= 0) {
+        const Tip& th = tips[(size_t)h];
+        Eigen::Map<VectorXd> tb(out + start[(size_t)h], arms[(size_t)h].nv);
+        tb -= th.J.topRows(3).transpose() * f + th.J.bottomRows(3).transpose() * (tips[a].p - th.p).cross(f);
+      }
+    }
+  }
+
+  // ContactPlant.wrench (+ bias with `with_bias`: ContactPlant.sensor without noise)
+  void wrench(const double* s, double* out, bool with_bias) {
+    contacts(s, s + nq);
+    for (size_t j = 0; j < sensors.size(); ++j) {
+      const size_t a = (size_t)sensors[j].first;
+      for (int i = 0; i < 6; ++i) out[6 * j + i] = 0.0;
+      if (planes[a].on) {
+        Arm& arm = arms[a];
+        const Vector3d ps = (arm.world * pinocchio::updateFramePlacement(arm.model, arm.data, sensors[j].second)).translation();
+        const Vector3d& f = forces[a].f;
+        const Vector3d m = (tips[a].p - ps).cross(f);
+        for (int i = 0; i < 3; ++i) { out[6 * j + i] = f[i]; out[6 * j + 3 + i] = m[i]; }
+      }
+      if (with_bias)
+        for (int i = 0; i < 6; ++i) out[6 * j + i] += bias[6 * j + i];
+    }
   }
 
   void links(const double* q, const double* v, const double* t, double* out) {
@@ -408,7 +560,10 @@ struct Loop {
     const double* q = s;
     const double* qd = s + nq;
     for (int i = 0; i < nq; ++i) ds[i] = qd[i];
-    if (kind == 0) {
+    if (kind == 0 && contact) {
+      contact_torques(q, qd, u, tau.data());
+      links(q, qd, tau.data(), ds + nq);
+    } else if (kind == 0) {
       links(q, qd, u, ds + nq);
     } else if (kind == 1) {
       const double* cur = s + 2 * nq;
@@ -493,13 +648,25 @@ struct Loop {
     }
     int n = 0;
     for (size_t a = 0; a < arms.size(); ++a) n += arms[a].measure(s + start[a], s + nq + start[a], orientation, y + n, yd + n);
+    if (contact) {  // ContactPlant.measure: the force rows n_c k d and their rate
+      contacts(s, s + nq);
+      const int per = n / (int)arms.size();
+      for (size_t a = 0; a < arms.size(); ++a) {
+        const Plane& pl = planes[a];
+        if (!pl.on || pl.axis < 0) continue;
+        const Force& F = forces[a];
+        const int c = pl.axis;
+        y[(int)a * per + c] = F.n[c] * pl.k * F.d;
+        yd[(int)a * per + c] = pl.k * (F.nd[c] * F.d + F.n[c] * F.dd);
+      }
+    }
     return n;
   }
 };
 
 }  // namespace
 
-extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) { return 5; }
+extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) { return 6; }
 
 // One closed-loop run.  cfg: the plant (see Loop); s0 (ns); steps, dt, sub (ticks per
 // control period; 0: the controller at every RK4 stage); ref0 ((steps + 1) x nref: at
@@ -507,11 +674,17 @@ extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) 
 // records (K = #{k < steps: k % sub == 0} + 1): S (K x ns), U (K x nu), Y, YD (K x ny),
 // status (K); closed chains also drift (K) and internal (K x ni).  gen: per free arm two
 // functions of mac_plantgen, its aba and its tool kinematics (nullptr: Pinocchio's
-// templates); nullptr for none.  Returns 0, or -1 with the message in err.
+// templates); nullptr for none.  nmeas: the sensors' values the controller reads (the
+// contact plant's; 0: none), W (K x nmeas) their true wrench per record.  The readings
+// (simulate.measurement, mac.harness.loop.readings; quant nullptr: the exact state): quant
+// (nx) each entry's quantizer step (0: none), noise (nnoise x nx, one row per reading, or
+// nullptr) added before quantizing, delay the ticks between a reading and its use.  Returns
+// 0, or -1 with the message in err.
 extern "C" __attribute__((visibility("default"))) int mac_fastsim_run(
     const double* cfg, long ncfg, void* work, void* init_p, void* step_p, int nu, int ny, int nref,
     const double* s0, long steps, double dt, long sub, const double* ref0, const double* refh,
     const double* ref1, double* S, double* U, double* Y, double* YD, int* status, double* drift, double* internal, int ni,
+    int nmeas, double* W, const double* quant, const double* noise, long nnoise, int delay,
     void* const* gen, char* err, int nerr) {
   try {
     Reader r{cfg, cfg + ncfg};
@@ -528,12 +701,33 @@ extern "C" __attribute__((visibility("default"))) int mac_fastsim_run(
     const int nd = loop.nd;
     if (loop.chain && ni != loop.chain->nrows()) throw std::runtime_error("fastsim: ni");
     std::vector<double> s(s0, s0 + ns), st(ns), k1(nd), k2(nd), k3(nd), k4(nd), dx(nd), u(nu, 0.0), uc(nu), x(nx);
-    std::vector<double> y(ny), yd(ny);
+    if (nmeas != loop.nmeas) throw std::runtime_error("fastsim: nmeas");
+    if (delay < 0) throw std::runtime_error("fastsim: delay");
+    std::vector<double> meas((size_t)nmeas), past(quant ? (size_t)(delay + 1) * (size_t)nx : 0);
+    long nread = 0;
+    // mac.harness.loop.readings: x + noise, the quantized entries rounded to the nearest
+    // multiple of their step (half to even, as np.round), then the reading `delay` calls
+    // back (the first, while fewer are behind it); the same operations, so the same numbers
+    auto read = [&](const double* xs) -> const double* {
+      if (noise && nread >= nnoise) throw std::runtime_error("fastsim: more readings than noise rows");
+      double* slot = past.data() + (size_t)(nread % (delay + 1)) * (size_t)nx;
+      for (int i = 0; i < nx; ++i) {
+        double v = xs[i];
+        if (noise) v = v + noise[(size_t)nread * (size_t)nx + (size_t)i];
+        if (quant[i] > 0) v = std::nearbyint(v / quant[i]) * quant[i];
+        slot[i] = v;
+      }
+      const long use = std::max(0L, nread - (long)delay);
+      ++nread;
+      return past.data() + (size_t)(use % (delay + 1)) * (size_t)nx;
+    };
     int last = 0;
     init(work);
     auto control = [&](double t, const double* s_, const double* ref, double* out) {
       loop.state(s_, x.data());
-      last = step_x(work, t, x.data(), ref, nullptr, out);
+      const double* xr = quant ? read(x.data()) : x.data();
+      if (nmeas) loop.wrench(s_, meas.data(), true);
+      last = step_x(work, t, xr, ref, nmeas ? meas.data() : nullptr, out);
     };
     long rec = 0;
     auto record = [&](double t, const double* s_, const double* u_) {
@@ -542,6 +736,7 @@ extern "C" __attribute__((visibility("default"))) int mac_fastsim_run(
       std::memcpy(U + rec * nu, u_, sizeof(double) * nu);
       if (loop.measure(s_, Y + rec * ny, YD + rec * ny) != ny) throw std::runtime_error("fastsim: ny");
       status[rec] = last;
+      if (nmeas) loop.wrench(s_, W + rec * nmeas, false);
       if (loop.chain) {  // simulate's record order: drift_state, then internal_state
         drift[rec] = loop.chain->drift(s_);
         loop.chain->internal(s_, s_ + loop.chain->nc, loop.link_torque(s_, u_), internal + rec * ni);

@@ -28,8 +28,17 @@ and ``pinocchio::integrate`` in C++, the drift and internal-wrench records compu
 the plant's methods do); the flexible closed chain
 (:class:`mac.harness.plants.FlexibleClosedChainPlant`: the same with the springs' torques, the
 rotors' states and arm 0's internal wrench among the outputs, its rate by the plant's central
-differences).  Not done: float controllers and controllers reading sensor values:
-:func:`simulate_fast` runs :func:`simulate` for them (``fallback`` says why).
+differences); the arms touching planes (:class:`mac.harness.plants.ContactPlant`: its planes,
+fixed or held by another arm's tip, and its wrist sensors handed over as numbers, the penalty
+force, J' f and the sensors' wrench, which the controller reads as meas, computed in C++ on
+Pinocchio's kinematics as the plant's methods do; without the sensors' noise).  Every plant:
+the readings of ``simulate.measurement`` (:func:`mac.harness.loop.readings`: its model read
+by :func:`mac.harness.loop.reading_model`, the noise drawn ahead in NumPy from its seed by
+:func:`mac.harness.loop.reading_noise`, the same numbers as the Python loop's, quantized and
+delayed in C++).  Not done: float controllers, the squeezed box
+(:class:`mac.harness.plants.BoxPlant`), the object on a surface
+(:class:`mac.harness.plants.SurfacePlant`) and the sensors' noise: :func:`simulate_fast` runs
+:func:`simulate` for them (``fallback`` says why).
 """
 from __future__ import annotations
 
@@ -57,11 +66,13 @@ from ..design import QuinticMove, RestToRest
 from ..files import CSRC
 from ..errors import MissingPrerequisite
 from ..laws import actuation, law_of
-from ..model import output_layout
+from ..model import force_layout, output_layout
+from ..schema import FORCE_AXES
 from .cppbuild import REPORTER, cache_root, cached_build, cached_path, reference_command, run_reported
-from .plants import (FRICTION_EPS, ClosedChainPlant, FlexibleClosedChainPlant, FlexiblePlant, MotorPlant, Plant,
-                     apply_params, friction_params, make_plant, stiffness_params)
-from .loop import SimResult, leader_rows, output_names, simulate, tick_schedule, wrap_angles
+from .plants import (FRICTION_EPS, ClosedChainPlant, ContactPlant, FlexibleClosedChainPlant, FlexiblePlant, MotorPlant,
+                     Plant, apply_params, friction_params, make_plant, stiffness_params)
+from .loop import (SimResult, _revolute, leader_rows, output_names, reading_model, reading_noise, simulate,
+                   tick_schedule, wrap_angles)
 
 _CHAINS = (ClosedChainPlant, FlexibleClosedChainPlant)
 
@@ -342,15 +353,15 @@ def fallback_reason(controller, system, plant=None) -> str | None:
         return f"the closed chain's {type(plant).__name__} is not in the compiled loop yet"
     if system.object is not None and system.object.hinges:
         return "the compiled loop has no hinge grasps (their 5-D constraints) yet"
-    if type(plant) not in (Plant, MotorPlant, FlexiblePlant, *_CHAINS):
+    if type(plant) not in (Plant, MotorPlant, FlexiblePlant, ContactPlant, *_CHAINS):
         return f"no compiled loop for {type(plant).__name__}"
     meta = json.loads((Path(controller.outdir) / "controller.json").read_text())
     if meta.get("real") != "double":
         return "the compiled loop calls double controllers only"
-    if meta.get("nmeas"):
-        return "the controller reads sensor values (meas)"
-    if system.simulation is not None and system.simulation.measurement is not None:
-        return "simulate.measurement: the Python loop models the readings"
+    if meta.get("nmeas") and type(plant) is not ContactPlant:
+        return "the controller reads sensor values (meas) of a plant other than ContactPlant's"
+    if type(plant) is ContactPlant and np.any(plant.sensor_noise > 0):
+        return "the sensors' noise (sensor_noise): the Python loop draws it"
     return None
 
 
@@ -387,7 +398,32 @@ def _plant_config(plant, system, inertias: bool = True) -> np.ndarray:
             out += list(np.asarray(v, float))
     if kind == 2:
         out += list(plant.K) + list(plant.Jr)
-    return np.ascontiguousarray(out + _friction_config(plant), dtype=float)
+    out += _friction_config(plant)
+    if kind == 0:
+        out += _contact_config(plant, system)
+    return np.ascontiguousarray(out, dtype=float)
+
+
+def _contact_config(plant, system) -> list:
+    """A torque-driven plant's planes and sensors for the C++ Loop: 0 (none: :class:`Plant`),
+    or :class:`ContactPlant`'s numbers as it holds them -- 1, per arm 0 (no plane) or 1, k, b,
+    point, unit normal, the holding arm (-1: fixed), the axis of its force row (-1: none); the
+    sensors (count, per sensor its arm, its frame's parent joint and placement); their bias."""
+    if not isinstance(plant, ContactPlant):
+        return [0]
+    out = [1]
+    for a, ct in zip(system.arms, plant.contacts):
+        if ct is None:
+            out.append(0)
+            continue
+        k, b, point, n, h = ct
+        ax = system.task.force_axis(a.name)
+        out += [1, k, b, *point, *n, -1 if h is None else h, -1 if ax is None else FORCE_AXES.index(ax)]
+    out.append(len(plant.sensor_frames))
+    for i, fid in zip(plant.sensor_arms, plant.sensor_frames):
+        f = plant.arms[i].model.frames[fid]
+        out += [i, f.parentJoint, *_se3(f.placement)]
+    return out + list(np.asarray(plant.sensor_bias, float))
 
 
 def _zeros(I: pin.Inertia) -> np.ndarray:
@@ -474,8 +510,9 @@ def simulate_fast(controller, system, reference, q0, qd0=None, *, duration: floa
                   fallback: bool = True, dynamics: str = "generated", torque_scale: float = 1.0) -> SimResult:
     """:func:`mac.harness.simulate.simulate` (same arguments, same :class:`SimResult`) with the
     loop in C++: one call per run.  Cases the compiled loop does not cover
-    (:func:`fallback_reason`: float controllers, sensor-reading controllers) run the Python
-    loop, or raise NotImplementedError with ``fallback=False``.
+    (:func:`fallback_reason`: float controllers, the box and surface plants) run the Python
+    loop, or raise NotImplementedError with ``fallback=False``.  The readings are the
+    system's ``simulate.measurement``, as the Python loop's of that system.
 
     `dynamics` picks the free arms' forward dynamics and tool kinematics: ``"generated"``
     (default) Pinocchio's aba and forward kinematics unrolled for the arm's structure
@@ -501,18 +538,25 @@ class CompiledLoop:
     reference, the tick schedule, the loop's C++), made once and run on many plants: each
     :meth:`run` builds only the plant (its perturbation or params) and calls the C++ loop.
 
+    `measurement`: what the controller reads each tick (:class:`mac.describe.Measurement`, or
+    None: the exact state); by default the system's ``simulate.measurement``.
+
     Raises NotImplementedError where :func:`fallback_reason` names a case the compiled loop
-    does not cover.
+    does not cover (and for readings without a rate, which :func:`simulate` refuses).
     """
 
     def __init__(self, controller, system, reference, q0, qd0=None, *, duration: float = 2.0, dt: float = 1e-3,
-                 rate: float | None = 1000.0, x0=None, dynamics: str = "generated") -> None:
+                 rate: float | None = 1000.0, x0=None, dynamics: str = "generated", measurement="system") -> None:
         if dynamics not in ("generated", "pinocchio"):
             raise ValueError(f"dynamics: expected 'generated' or 'pinocchio', got {dynamics!r}")
         nominal = make_plant(system)
         why = fallback_reason(controller, system, nominal)
         if why is not None:
             raise NotImplementedError(why)
+        if measurement == "system":  # simulate_fast's and the campaign's: the file's simulate.measurement
+            measurement = None if system.simulation is None else system.simulation.measurement
+        if measurement is not None and rate is None:  # simulate says why (ValueError)
+            raise NotImplementedError("simulate.measurement needs a sampled controller (a rate)")
         self.controller, self.system, self.dynamics = controller, system, dynamics
         outdir = Path(controller.outdir)
         meta = json.loads((outdir / "controller.json").read_text())
@@ -541,6 +585,15 @@ class CompiledLoop:
             self.refh = self.ref1 = np.zeros((1, nref))
         R0 = self.ref0[self.need].reshape(len(self.t), ny, rmax + 1)
         self._yd, self._ydd = R0[:, :, 0].copy(), R0[:, :, 1].copy()
+        # simulate.measurement: loop.readings' model (reading_model) as numbers, the noise of
+        # every tick's reading drawn ahead from its seed (reading_noise: the same numbers)
+        self.measurement = measurement
+        self._quant = self._noise = None
+        if measurement is not None:
+            sd, quantized, step = reading_model(measurement, nominal.state_names, _revolute(system, nominal.nq))
+            self._quant = np.ascontiguousarray(np.where(quantized, step, 0.0) if step else np.zeros(nx))
+            self._noise = reading_noise(measurement, sd, len(ticks))
+        self._nmeas = nominal.nmeas if type(nominal) is ContactPlant else 0
         self._fs = _load(_build_programs(dynamics))
         ctl = _load(_controller_library(outdir, name))
         ws = getattr(ctl, f"{name}_work_size")
@@ -553,12 +606,15 @@ class CompiledLoop:
                         ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_void_p, ctypes.c_long, ctypes.c_double,
                         ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
                         ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
-                        ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int]
+                        ctypes.c_void_p, ctypes.c_int, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p,
+                        ctypes.c_void_p, ctypes.c_long, ctypes.c_int, ctypes.c_void_p, ctypes.c_char_p,
+                        ctypes.c_int]
         self._run = run
         joints = [(a, jt) for a in system.arms for jt in a.joints]
         self._jnames = tuple(jt.name if len(system.arms) == 1 else f"{a.name} {jt.name}" for a, jt in joints)
         self._revolute = np.array([jt.kind == "revolute" for _, jt in joints])
         self._mask, self._positions = output_layout(system)
+        self._frows = force_layout(system)
         self._names = tuple(output_names(system))
         # leader/follower: the plant measures both arms (ny_meas), the references are the
         # leader's; e is the leader's and rel the follower's relative error (simulate's)
@@ -570,6 +626,9 @@ class CompiledLoop:
             self._rel_positions = (np.asarray(self._positions[int(fo[0] > 0)]) % len(la))[None, :]
             self._mask, self._positions = self._mask[la], np.asarray(self._positions[int(la[0] > 0)])[None, :]
             self._names = tuple(np.array(self._names)[la])
+            self._frows = np.asarray(self._frows) % len(la)
+            # simulate's: a follower's force row is its force error against the constant target
+            self._solo = np.isin(np.arange(len(la)), self._frows)
         self._actuation = actuation(system)
         # the plant of the runs without a perturbation, rebuilt by resetting its inertias and
         # friction rather than from the URDF (make_plant: 1 ms, a campaign's sample 30 ms)
@@ -648,6 +707,8 @@ class CompiledLoop:
         chain = type(plant) in _CHAINS
         ni = ((3 if plant.planar else 6) * len(plant.cmodels)) if chain else 0
         drift, internal = np.zeros(K), np.zeros((K, ni))
+        W = np.zeros((K, self._nmeas))
+        noise = self._noise
         err = ctypes.create_string_buffer(512)
         D = lambda a: a.ctypes.data_as(ctypes.c_void_p)
         t_loop = time.perf_counter()
@@ -655,17 +716,19 @@ class CompiledLoop:
                        ctypes.cast(self._init, ctypes.c_void_p), ctypes.cast(self._step, ctypes.c_void_p), nu,
                        self.ny_meas,
                        nref, D(s0), steps, self.dt, 0 if self.rate is None else sub, D(self.ref0), D(self.refh),
-                       D(self.ref1), D(S), D(U), D(Y), D(YD), D(status), D(drift), D(internal), ni, gen, err,
-                       len(err))
+                       D(self.ref1), D(S), D(U), D(Y), D(YD), D(status), D(drift), D(internal), ni,
+                       self._nmeas, D(W), None if self._quant is None else D(self._quant),
+                       None if noise is None else D(noise), 0 if noise is None else len(noise),
+                       0 if self.measurement is None else int(self.measurement.delay), gen, err, len(err))
         t_loop = time.perf_counter() - t_loop
         if rc != 0:
             raise RuntimeError(err.value.decode(errors="replace"))
-        res = self._result(plant, S, U, Y, YD, status, drift, internal, t_loop)
+        res = self._result(plant, S, U, Y, YD, status, drift, internal, t_loop, W)
         if torque_scale != 1.0:
             res.tau = torque_scale * U
         return res
 
-    def _result(self, plant, S, U, Y, YD, status, drift, internal, t_loop) -> SimResult:
+    def _result(self, plant, S, U, Y, YD, status, drift, internal, t_loop, W) -> SimResult:
         """The records, as simulate's plant methods compute them (the same numpy operations)."""
         chain = type(plant) in _CHAINS
         n = plant.nq
@@ -677,8 +740,9 @@ class CompiledLoop:
         if self._lf is not None:
             la, fo = self._lf
             d = self.system.controller.options.offset
-            extra = {"rel": wrap_angles(Y[:, fo] - Y[:, la] - d, self._mask), "rel_rate": YD[:, fo] - YD[:, la],
-                     "rel_positions": self._rel_positions}
+            solo = self._solo
+            extra = {"rel": wrap_angles(Y[:, fo] - np.where(solo, 0, Y[:, la]) - d, self._mask),
+                     "rel_rate": YD[:, fo] - np.where(solo, 0, YD[:, la]), "rel_positions": self._rel_positions}
             Y, YD = Y[:, la], YD[:, la]
         if isinstance(plant, MotorPlant):
             cur = ext.copy() if plant.electrical else (U - plant.ke * plant.G * qd) / plant.R
@@ -691,13 +755,16 @@ class CompiledLoop:
             extra = {"theta": ext[:, :n], "theta_d": ext[:, n:]}
         elif chain:
             tau, x = U, np.hstack([q, qd])
+        elif self._nmeas:  # ContactPlant: the sensors' true wrench
+            tau, x = U, S
+            extra["wrench"] = W
         else:  # the records share S and U (views, not copies: a campaign runs thousands)
             tau, x = U, S
         res = SimResult(t=self.t.copy(), q=q, qd=qd, tau=tau, e=wrap_angles(Y - yd, self._mask),
                         ed=YD - ydd, status=status.astype(int), drift=drift, internal=internal, y=Y, yd=yd.copy(),
                         x=x, u=U, position_rows=self._positions, angles=self._mask, names=self._names,
                         joint_names=self._jnames, revolute=self._revolute.copy(), actuation=self._actuation,
-                        state_names=tuple(plant.state_names), **extra)
+                        state_names=tuple(plant.state_names), force_rows=self._frows, **extra)
         res.loop_seconds = t_loop  # the C++ call alone (benchmarks/closed_loop_speed.py)
         return res
 

@@ -28,8 +28,8 @@ from ..laws import law_of
 from ..model import force_layout, output_layout
 from .plants import make_plant
 
-__all__ = ["DIVERGED_FLOOR", "Reference", "SimResult", "leader_rows", "output_names", "reading_words", "readings",
-           "simulate", "tick_schedule", "wrap_angles"]
+__all__ = ["DIVERGED_FLOOR", "Reference", "SimResult", "leader_rows", "output_names", "reading_model",
+           "reading_noise", "reading_words", "readings", "simulate", "tick_schedule", "wrap_angles"]
 
 #: t -> (y_d, y_d', ..., y_d^(k)), each (ny,), k >= the controller's largest relative degree
 Reference = Callable[[float], Sequence[np.ndarray]]
@@ -510,11 +510,7 @@ def readings(measurement: "Measurement", names: Sequence[str], revolute: np.ndar
     """
     import collections
 
-    group = [n.split("[")[0] for n in names]
-    joint = np.array([int(n[n.index("[") + 1:-1]) for n in names])
-    sd = np.array([float(measurement.noise.get(g, 0.0)) for g in group])
-    quantized = np.array([g in ("q", "theta") for g in group]) & revolute[joint]
-    step = 2 * np.pi / measurement.encoder if measurement.encoder else 0.0
+    sd, quantized, step = reading_model(measurement, names, revolute)
     rng = np.random.default_rng(measurement.seed)
     past: collections.deque = collections.deque(maxlen=measurement.delay + 1)
 
@@ -528,6 +524,30 @@ def readings(measurement: "Measurement", names: Sequence[str], revolute: np.ndar
         return past[0]
 
     return read
+
+
+def reading_model(measurement: "Measurement", names: Sequence[str],
+                  revolute: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """:func:`readings`' numbers, the one place the reading model is read from the options
+    (the compiled loop, :class:`mac.harness.fastsim.CompiledLoop`, takes them too): per entry
+    of x (`names`) the noise's standard deviation (nx,), whether it is quantized (nx,) bool
+    (the revolute joints' q and theta), and the quantizer's step 2 pi / encoder (0: none)."""
+    group = [n.split("[")[0] for n in names]
+    joint = np.array([int(n[n.index("[") + 1:-1]) for n in names])
+    sd = np.array([float(measurement.noise.get(g, 0.0)) for g in group])
+    quantized = np.array([g in ("q", "theta") for g in group]) & revolute[joint]
+    step = 2 * np.pi / measurement.encoder if measurement.encoder else 0.0
+    return sd, quantized, step
+
+
+def reading_noise(measurement: "Measurement", sd: np.ndarray, ticks: int) -> np.ndarray | None:
+    """The noise :func:`readings` adds, drawn ahead for `ticks` readings (ticks, nx): the same
+    generator, seed and order of draws (one standard normal per entry of x, tick after tick),
+    so the same numbers; None without noise (then :func:`readings` draws none)."""
+    if not sd.any():
+        return None
+    rng = np.random.default_rng(measurement.seed)
+    return np.ascontiguousarray(sd * rng.standard_normal((ticks, sd.size)))
 
 
 def reading_words(measurement: "Measurement | None") -> str:

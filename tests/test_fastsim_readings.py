@@ -1,0 +1,164 @@
+"""The compiled closed loop (mac.harness.fastsim.CompiledLoop) with what the Python loop alone
+modelled before: the readings of ``simulate.measurement`` (noise, encoder quantization, a
+delay of whole ticks) and the contact plant (ContactPlant: the penalty planes at the tips,
+fixed or held by another arm, and the wrist sensors the controller reads as meas).
+
+Why the two loops agree to round-off (_same's N eps): the readings are the same numbers --
+the noise is drawn ahead from the same generator and seed in the same order
+(loop.reading_noise; checked exactly below), the quantizer is the same operation (round half
+to even of x / step, times step) and the delay the same index -- so each tick's reading
+differs between the loops only by the states' round-off, which moves a quantized reading
+only where a state lies within round-off (1e-16) of a rounding boundary of a step of 1e-5:
+a chance of about 1e-11 a reading.  The contact plant is ContactPlant's equations in C++ on
+Pinocchio's kinematics, RK4 on the same equations; its force row n k d is k times a position
+(k = 20000 N/m), so its round-off is k times the position's: its tolerance is scaled by k.
+Builds the C++ loop on first use (a few minutes, cached)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+
+import mac
+from mac.describe import Measurement
+from mac.harness.fastsim import CompiledLoop, fallback_reason, simulate_fast
+from mac.harness.loop import reading_model, reading_noise, readings
+from mac.harness.plants import make_plant, nominal_params
+from mac.harness.simulate import scenario_reference, simulate
+
+from conftest import EXAMPLES
+from test_fastsim import _case, _same
+
+MEAS = {"noise": {"q": 1.0e-5, "qd": 1.0e-3}, "encoder": 524288, "delay": 2, "seed": 4}
+
+
+def _ur5(tmp_path, measurement: dict | None):
+    doc = yaml.safe_load((EXAMPLES / "ur5.yaml").read_text())
+    doc["controller"]["lq"] = None  # the law without LQ's state: each tick's u a function of its reading
+    doc["simulate"] = {"q0": [0.3, -1.2, 1.5, -1.4, -1.57, 0.2], "duration": 0.3, "move": [0.05, 0, 0, 0, 0, 0.1],
+                       "move_time": [0, 0.3]}
+    if measurement:
+        doc["simulate"]["measurement"] = measurement
+    p = tmp_path / f"ur5_{len(list(tmp_path.iterdir()))}.yaml"
+    p.write_text(yaml.safe_dump(doc))
+    return mac.load_system(p)
+
+
+@pytest.fixture(scope="module")
+def ur5_ctrl(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("fr")
+    return mac.compile(_ur5(tmp, None), tmp / "out", log=lambda m: None), tmp
+
+
+def _run_both(ctrl, system, **kw):
+    sim = system.simulation
+    ref = scenario_reference(system, sim.q0, max(ctrl.relative_degree))
+    a = simulate(ctrl, system, ref, sim.q0, duration=sim.duration, measurement=sim.measurement, **kw)
+    b = simulate_fast(ctrl, system, ref, sim.q0, duration=sim.duration, fallback=False, **kw)
+    return a, b
+
+
+def test_the_drawn_ahead_noise_is_the_python_loops():
+    """reading_noise's rows are exactly what readings adds tick after tick (one generator, one
+    seed, one standard normal per entry of x in order): the two loops read the same noise."""
+    names = ["q[0]", "q[1]", "qd[0]", "qd[1]"]
+    m = Measurement(noise={"q": 1e-4, "qd": 2e-3}, seed=7)
+    rev = np.array([True, True])
+    read = readings(m, names, rev)
+    got = np.array([read(np.zeros(4)) for _ in range(50)])
+    sd, quantized, step = reading_model(m, names, rev)
+    np.testing.assert_array_equal(reading_noise(m, sd, 50), got)
+    assert reading_noise(Measurement(encoder=4096), sd * 0, 50) is None and step == 0.0
+    np.testing.assert_array_equal(quantized, [True, True, False, False])  # the revolute q
+
+
+def test_readings_compiled_equal_the_python_loop(ur5_ctrl):
+    """Noise, quantization and a delay of two ticks, and each alone: the compiled loop's records
+    equal the Python loop's to N eps (module docstring), under a parameter error."""
+    ctrl, tmp = ur5_ctrl
+    for meas in (MEAS, {"encoder": 65536}, {"delay": 3}, {"noise": {"q": 1e-4}, "seed": 1}):
+        system = _ur5(tmp, meas)
+        assert fallback_reason(ctrl, system) is None
+        a, b = _run_both(ctrl, system, perturbation=0.2)
+        _same(a, b)
+    # the readings do reach the loop: without them the records differ by far more than round-off
+    plain = _run_both(ctrl, _ur5(tmp, None), perturbation=0.2)[1]
+    assert np.abs(plain.u - b.u).max() > 1e-6
+
+
+def test_the_compiled_loop_reads_the_delayed_quantized_state(ur5_ctrl):
+    """The definition applied to the compiled loop's own records: with encoders and a delay of
+    d ticks, tick k's u is the (stateless) law at tick k on the true state of tick k - d (the
+    first for k < d) rounded to the counts."""
+    ctrl, tmp = ur5_ctrl
+    d, counts = 3, 65536
+    system = _ur5(tmp, {"encoder": counts, "delay": d})
+    sim = system.simulation
+    ref = scenario_reference(system, sim.q0, max(ctrl.relative_degree))
+    r = CompiledLoop(ctrl, system, ref, sim.q0, duration=sim.duration).run(perturbation=0.2)
+    assert ctrl.ns == 0
+    step = 2 * np.pi / counts
+    seen = r.x.copy()
+    seen[:, :6] = step * np.round(r.x[:, :6] / step)
+    ctrl.reset()
+    for k in range(len(r.t) - 1):  # the last record holds the last tick's u
+        rows = ref(r.t[k])
+        want = ctrl.step_x(r.t[k], seen[max(0, k - d)], np.array(rows[:3]).T)
+        np.testing.assert_allclose(r.u[k], want, rtol=1e-13, atol=1e-12)
+    np.testing.assert_array_equal(r.u[-1], r.u[-2])
+
+
+def test_a_campaign_with_readings_runs_compiled(ur5_ctrl):
+    from mac import campaign as C
+
+    _, tmp = ur5_ctrl
+    res = C.run_campaign(_ur5(tmp, MEAS), 2, 0.1, 5, workers=1, duration=0.2)
+    assert all(s.metrics[c]["loop"] == "compiled" for s in res.samples for c in C.CONTROLLERS)
+    assert res.loop.startswith("compiled")
+
+
+# ----------------------------------------------------------------------------- contact plants
+
+def _force_tol(a, k: float) -> float:
+    """The force rows' bound: N eps of k times the largest tip coordinate (module docstring)."""
+    return (len(a.t) - 1) * np.finfo(float).eps * k * max(1.0, float(np.abs(a.y).max()))
+
+
+@pytest.mark.parametrize("name", ["ur5_hybrid", "two_ur5_lf_push"])
+def test_the_contact_plant_compiled_equals_the_python_loop(example_controller, name):
+    """Hybrid force control on the table (a fixed plane) and the leader/follower push (the
+    plane held by the leader's tip, its reaction on the leader): records, the sensors' wrench
+    and the force rows equal to N eps (the force rows to k N eps), under a parameter error."""
+    system, ctrl, q0, ref = _case(example_controller, name)
+    plant = make_plant(system)
+    assert fallback_reason(ctrl, system, plant) is None
+    kw = dict(duration=0.4, dt=1e-3, rate=1000.0, params=_heavier(system))
+    a, b = simulate(ctrl, system, ref, q0, **kw), simulate_fast(ctrl, system, ref, q0, fallback=False, **kw)
+    k = max(c[0] for c in plant.contacts if c is not None)
+    fr = np.asarray(a.force_rows)
+    np.testing.assert_array_equal(fr, b.force_rows)
+    assert fr.size and np.abs(a.wrench).max() > 1.0  # in contact: newtons on the sensor
+    tol = _force_tol(a, k)
+    for f in ("e", "ed", "y", "rel", "rel_rate"):  # the force rows: k times a position's round-off
+        A, B = getattr(a, f), getattr(b, f)
+        if A is None:
+            continue
+        assert np.abs(A[:, fr] - B[:, fr]).max() <= tol, (f, np.abs(A[:, fr] - B[:, fr]).max())
+        A[:, fr] = B[:, fr] = 0.0
+    _same(a, b)
+    assert np.abs(a.wrench - b.wrench).max() <= tol, np.abs(a.wrench - b.wrench).max()
+
+
+def _heavier(system):
+    p = nominal_params(system)
+    a = system.arms[-1].name
+    p[a] = {"mass": 1.1 * p[a]["mass"]}
+    return p
+
+
+def test_the_contact_plant_runs_compiled_in_campaigns():
+    from mac import campaign as C
+
+    system = mac.load_system(EXAMPLES / "ur5_hybrid.yaml")
+    res = C.run_campaign(system, 2, 0.1, 3, workers=1, duration=0.3)
+    assert all(s.metrics[c]["loop"] == "compiled" for s in res.samples for c in C.CONTROLLERS)
