@@ -162,3 +162,56 @@ def test_the_contact_plant_runs_compiled_in_campaigns():
     system = mac.load_system(EXAMPLES / "ur5_hybrid.yaml")
     res = C.run_campaign(system, 2, 0.1, 3, workers=1, duration=0.3)
     assert all(s.metrics[c]["loop"] == "compiled" for s in res.samples for c in C.CONTROLLERS)
+
+
+# ----------------------------------------------------------------------------- the object on a surface
+
+def _kkt_condition(system, q0) -> float:
+    """cond of SurfacePlant's KKT matrix at the start over its kept singular values (those
+    above rcond 1e-11 of the largest, as its least squares keeps them)."""
+    import pinocchio as pin
+
+    plant = make_plant(system)
+    s = plant.initial_state(q0, np.zeros(len(q0)))
+    x, v = s[:plant._nc], s[plant._nc:]
+    M = pin.crba(plant.model, plant.data, x)
+    M = np.triu(M) + np.triu(M, 1).T
+    pin.constraintDynamics(plant.model, plant.data, x, v, np.zeros(plant._nv), plant.cmodels, plant.cdatas,
+                           plant.prox)
+    J = pin.getConstraintsJacobian(plant.model, plant.data, plant.cmodels, plant.cdatas)
+    J = np.vstack([J, np.zeros((1, plant._nv))])
+    J[-1, plant.nth:plant.nth + 6] = 1.0  # the surface row's scale (J_s: a unit gradient)
+    k = J.shape[0]
+    sv = np.linalg.svd(np.block([[M, -J.T], [J, np.zeros((k, k))]]), compute_uv=False)
+    return float(sv[0] / sv[sv > 1e-11 * sv[0]][-1])
+
+
+@pytest.mark.parametrize("name", ["two_planar3_circle", "two_planar3_circle_adaptive"])
+def test_the_surface_plant_compiled_equals_the_python_loop(example_controller, name):
+    """The object on the ring (002's variable structure, 003's adaptive sliding mode): the KKT
+    system solved by LAPACK's SVD (numpy) and by Eigen's JacobiSVD, both in least squares with
+    rcond 1e-11, differ by round-off amplified by the matrix's condition; so the records agree
+    to N eps x cond (its kept singular values), the law's state, the normal force, Phi, r, r',
+    the drift and internal wrench included."""
+    from mac.harness.simulate import harness_of
+
+    system = mac.load_system(EXAMPLES / f"{name}.yaml")
+    ctrl = example_controller(name)
+    sim = system.simulation
+    q0 = harness_of(system).start_joints(system, sim)
+    ref = scenario_reference(system, q0, max(ctrl.relative_degree))
+    assert fallback_reason(ctrl, system) is None
+    kw = dict(duration=0.3, dt=sim.dt, rate=sim.rate, params=_heavier(system))
+    a, b = simulate(ctrl, system, ref, q0, **kw), simulate_fast(ctrl, system, ref, q0, fallback=False, **kw)
+    cond = _kkt_condition(system, q0)
+    tol = (len(a.t) - 1) * np.finfo(float).eps * cond
+    _same(a, b, tol)
+    for f in ("normal_force", "phi", "r", "r_dot", "state", "drift", "internal"):
+        A, B = getattr(a, f), getattr(b, f)
+        if A is None:
+            assert B is None, f
+            continue
+        assert A.shape == B.shape, (f, A.shape, B.shape)
+        assert np.abs(A - B).max() <= tol * max(1.0, float(np.abs(A).max())), (f, np.abs(A - B).max(), tol)
+    np.testing.assert_array_equal(a.force_rows, b.force_rows)
+    assert np.abs(a.normal_force).max() > 10.0  # pressing on the ring: newtons

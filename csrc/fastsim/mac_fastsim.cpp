@@ -19,7 +19,13 @@
 // tips (fixed, or held by another arm's tip) and the wrist sensors, whose wrench the
 // controller reads as meas.  Every plant: the readings of simulate.measurement
 // (mac.harness.loop.readings: noise drawn ahead in NumPy, quantization, a delay of ticks).
+// Plant 5: the object on a surface (SurfacePlant): plant 3's chain with the surface's row in a
+// KKT system solved in least squares as SurfacePlant.solve does, the surface's kinematics
+// CasADi's C of the plant's own function (mac.harness.fastsim._surface_library), the normal
+// force the controller reads as meas.
 #include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/algorithm/constrained-dynamics.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
 #include <pinocchio/algorithm/frames.hpp>
@@ -52,6 +58,8 @@ using mac_fastsim::read_links;
 typedef int (*step_x_fn)(void*, double, const double*, const double*, const double*, double*);
 // a function of mac_plantgen.cpp (an arm's aba or tool kinematics), CasADi's calling convention
 typedef int (*casadi_fn)(const double**, double**, long long*, double*, int);
+// the surface's kinematics (mac.emit._casadi_source: casadi_int is int)
+typedef int (*surface_fn)(const double**, double**, int*, double*, int);
 
 // the joints' friction b qd + fc tanh(qd / eps) (mac.harness.plants.joint_friction),
 // subtracted from the torque on the links; off unless the configuration gives it
@@ -195,6 +203,16 @@ struct Chain {
   VectorXd K, Jr, spring;  // flexible (FlexibleClosedChainPlant): springs and rotors
   bool flex = false;
   Friction friction;
+  // SurfacePlant: the surface's row beside the grasps (kind 5)
+  bool surface = false;
+  surface_fn kin = nullptr;
+  int nr = 0;               // r = [Phi; r_p]'s size
+  double skp = 0.0, skd = 0.0;
+  std::vector<double> kw;   // its work
+  VectorXd r, rdot, lam_kkt;  // the last solve's r, r', the grasps' multipliers
+  double fn = 0.0;          // and its normal force -lambda_s
+  Eigen::MatrixXd Jg, J, M, KKT;
+  VectorXd rhs, b;
 
   explicit Chain(Reader& r) {
     using namespace pinocchio;
@@ -245,6 +263,23 @@ struct Chain {
     return spring.data();
   }
 
+  // SurfacePlant's numbers: r's size, the surface's Baumgarte gains, its function's work size
+  void read_surface(Reader& r_) {
+    surface = true;
+    nr = r_.integer();
+    skp = r_.next();
+    skd = r_.next();
+    kw.assign((size_t)r_.integer(), 0.0);
+    r.resize(nr);
+    rdot.resize(nr);
+    const int ng = 6 * (int)cms.size();
+    Jg = Eigen::MatrixXd::Zero(ng, nv);
+    J = Eigen::MatrixXd::Zero(ng + 1, nv);
+    KKT = Eigen::MatrixXd::Zero(nv + ng + 1, nv + ng + 1);
+    rhs.resize(ng + 1);
+    b.resize(nv + ng + 1);
+  }
+
   // the constrained accelerations (nv) at (x, v) for the arms' torques t (nth)
   void accel(const double* x, const double* vv, const double* t, double* out) {
     for (int i = 0; i < nc; ++i) c[i] = x[i];
@@ -253,7 +288,48 @@ struct Chain {
     for (int i = 0; i < nth; ++i) tau[i] = tl[i];
     for (int i = nth; i < nv; ++i) tau[i] = 0.0;
     pinocchio::constraintDynamics(model, data, c, v, tau, cms, cds, prox);
+    if (surface) { solve_surface(out); return; }
     for (int i = 0; i < nv; ++i) out[i] = data.ddq[i];
+  }
+
+  // SurfacePlant.solve after the grasps' constraintDynamics (data at c, v, tau): its KKT system
+  //   [M -J'; J 0] [a; lambda] = [tau - nle; J_g a_g; -gamma - Kp Phi - Kd Phi']
+  // in least squares with rcond 1e-11 (numpy's lstsq: the singular values below 1e-11 of
+  // the largest dropped; Eigen's SVD with that threshold), operation for operation
+  void solve_surface(double* out) {
+    const int ng = 6 * (int)cms.size();
+    const VectorXd a_g = data.ddq;
+    Jg.setZero();
+    pinocchio::getConstraintsJacobian(model, data, cms, cds, Jg);
+    const Eigen::Quaterniond qo(c[nth + 6], c[nth + 3], c[nth + 4], c[nth + 5]);
+    const Matrix3d Ro = qo.matrix();
+    double p[3] = {c[nth], c[nth + 1], c[nth + 2]}, Rv[9], Vl[6], Js[6], gamma = 0.0;
+    for (int j = 0; j < 3; ++j)
+      for (int i = 0; i < 3; ++i) Rv[3 * j + i] = Ro(i, j);  // column-major, as R.ravel(order="F")
+    for (int i = 0; i < 6; ++i) Vl[i] = v[nth + i];
+    const double* arg[3] = {p, Rv, Vl};
+    double* res[4] = {r.data(), rdot.data(), Js, &gamma};
+    kin(arg, res, nullptr, kw.data(), 0);
+    J.setZero();
+    J.topRows(ng) = Jg;
+    for (int i = 0; i < 6; ++i) J(ng, nth + i) = Js[i];
+    rhs.head(ng) = Jg * a_g;
+    rhs[ng] = -gamma - skp * r[0] - skd * rdot[0];
+    M = pinocchio::crba(model, data, c);
+    M.triangularView<Eigen::StrictlyLower>() = M.transpose().triangularView<Eigen::StrictlyLower>();
+    const VectorXd nle = pinocchio::nonLinearEffects(model, data, c, v);
+    KKT.setZero();
+    KKT.topLeftCorner(nv, nv) = M;
+    KKT.topRightCorner(nv, ng + 1) = -J.transpose();
+    KKT.bottomLeftCorner(ng + 1, nv) = J;
+    b.head(nv) = tau - nle;
+    b.tail(ng + 1) = rhs;
+    Eigen::JacobiSVD<Eigen::MatrixXd> svd(KKT, Eigen::ComputeThinU | Eigen::ComputeThinV);
+    svd.setThreshold(1e-11);
+    const VectorXd sol = svd.solve(b);
+    for (int i = 0; i < nv; ++i) out[i] = sol[i];
+    lam_kkt = sol.segment(nv, ng);
+    fn = -sol[nv + ng];
   }
 
   // configuration x "+" dx (nv) by pinocchio::integrate
@@ -316,7 +392,8 @@ struct Chain {
     const int* rows = planar ? rows3 : rows6;
     VectorXd lam(6 * na);
     for (int i = 0; i < na; ++i) {
-      const Eigen::Matrix<double, 6, 1> l = data.lambda_c.segment<6>(6 * i);
+      const Eigen::Matrix<double, 6, 1> l = surface ? Eigen::Matrix<double, 6, 1>(lam_kkt.segment<6>(6 * i))
+                                                    : Eigen::Matrix<double, 6, 1>(data.lambda_c.segment<6>(6 * i));
       const Matrix3d R = (data.oMi[tipj[i]] * tip[i]).rotation();
       lam.segment<3>(6 * i) = -(R * l.head<3>());
       lam.segment<3>(6 * i + 3) = -(R * l.tail<3>());
@@ -385,11 +462,12 @@ struct Loop {
     kind = r.integer();
     electrical = r.integer();
     orientation = r.integer();
-    if (kind == 3 || kind == 4) {
+    if (kind == 3 || kind == 4 || kind == 5) {
       chain.reset(new Chain(r));
       nq = chain->nth;
       const int e = kind == 4 ? 2 * nq : 0;
       if (kind == 4) chain->read_flexible(r);
+      if (kind == 5) chain->read_surface(r);
       ns = chain->nc + chain->nv + e;
       nd = 2 * chain->nv + e;
       nx = 2 * nq + e;
@@ -544,10 +622,10 @@ struct Loop {
 
   // ds/dt (mac.harness.plants: Plant, MotorPlant, FlexiblePlant .derivative)
   void derivative(const double* s, const double* u, double* ds) {
-    if (kind == 3 || kind == 4) {
+    if (kind == 3 || kind == 4 || kind == 5) {
       const int nc = chain->nc, nv = chain->nv;
       for (int i = 0; i < nv; ++i) ds[i] = s[nc + i];
-      if (kind == 3) { chain->accel(s, s + nc, u, ds + nv); return; }
+      if (kind == 3 || kind == 5) { chain->accel(s, s + nc, u, ds + nv); return; }
       const double* spring = chain->springs(s);
       chain->accel(s, s + nc, spring, ds + nv);
       const double* thd = s + nc + nv + nq;
@@ -629,6 +707,25 @@ struct Loop {
     for (int i = 0; i < nx - 2 * nq; ++i) x[2 * nq + i] = s[chain->nc + chain->nv + i];
   }
 
+  // SurfacePlant's record under the tick's torque u (simulate's constrained rows): y = [r_p,
+  // f_n], y' = [r_p', 0]; P = [f_n, r, r']
+  int surface_measure(const double* s, const double* u, double* y, double* yd, double* P) {
+    chain->accel(s, s + chain->nc, u, dxm.data());
+    const int k = chain->nr;
+    for (int i = 1; i < k; ++i) { y[i - 1] = chain->r[i]; yd[i - 1] = chain->rdot[i]; }
+    y[k - 1] = chain->fn;
+    yd[k - 1] = 0.0;
+    P[0] = chain->fn;
+    for (int i = 0; i < k; ++i) { P[1 + i] = chain->r[i]; P[1 + k + i] = chain->rdot[i]; }
+    return k;
+  }
+
+  // SurfacePlant.normal_force_state: f_n at s under u
+  double normal_force(const double* s, const double* u) {
+    chain->accel(s, s + chain->nc, u, dxm.data());
+    return chain->fn;
+  }
+
   int measure(const double* s, double* y, double* yd) {
     if (kind == 3) return chain->measure(s, s + chain->nc, y, yd);
     if (kind == 4) {  // FlexibleClosedChainPlant.measure_state: the rate by central differences
@@ -666,7 +763,7 @@ struct Loop {
 
 }  // namespace
 
-extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) { return 6; }
+extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) { return 7; }
 
 // One closed-loop run.  cfg: the plant (see Loop); s0 (ns); steps, dt, sub (ticks per
 // control period; 0: the controller at every RK4 stage); ref0 ((steps + 1) x nref: at
@@ -674,8 +771,11 @@ extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) 
 // records (K = #{k < steps: k % sub == 0} + 1): S (K x ns), U (K x nu), Y, YD (K x ny),
 // status (K); closed chains also drift (K) and internal (K x ni).  gen: per free arm two
 // functions of mac_plantgen, its aba and its tool kinematics (nullptr: Pinocchio's
-// templates); nullptr for none.  nmeas: the sensors' values the controller reads (the
-// contact plant's; 0: none), W (K x nmeas) their true wrench per record.  The readings
+// templates); nullptr for none; the surface chain (kind 5): gen[0] its surface kinematics.
+// nmeas: the sensors' values the controller reads (the contact plant's; 0: none); W (K x nw)
+// the plant's own records: the contact plant's true wrench (nw = nmeas), the surface
+// plant's [f_n, r, r'] (nw = 1 + 2 k); LS (K x nls) the law's persistent state after each
+// recorded tick (the first nls reals of work, as Controller.state reads them).  The readings
 // (simulate.measurement, mac.harness.loop.readings; quant nullptr: the exact state): quant
 // (nx) each entry's quantizer step (0: none), noise (nnoise x nx, one row per reading, or
 // nullptr) added before quantizing, delay the ticks between a reading and its use.  Returns
@@ -684,12 +784,20 @@ extern "C" __attribute__((visibility("default"))) int mac_fastsim_run(
     const double* cfg, long ncfg, void* work, void* init_p, void* step_p, int nu, int ny, int nref,
     const double* s0, long steps, double dt, long sub, const double* ref0, const double* refh,
     const double* ref1, double* S, double* U, double* Y, double* YD, int* status, double* drift, double* internal, int ni,
-    int nmeas, double* W, const double* quant, const double* noise, long nnoise, int delay,
-    void* const* gen, char* err, int nerr) {
+    int nmeas, int nw, double* W, int nls, double* LS, const double* quant, const double* noise, long nnoise,
+    int delay, void* const* gen, char* err, int nerr) {
   try {
     Reader r{cfg, cfg + ncfg};
     Loop loop(r);
-    if (gen)
+    const bool on_surface = loop.kind == 5;
+    if (on_surface) {
+      if (!gen || !gen[0]) throw std::runtime_error("fastsim: the surface's kinematics");
+      loop.chain->kin = (surface_fn)gen[0];
+      if (nw != 1 + 2 * loop.chain->nr || ny != loop.chain->nr) throw std::runtime_error("fastsim: the surface's records");
+    } else if (nw != nmeas) {
+      throw std::runtime_error("fastsim: nw");
+    }
+    if (gen && !on_surface)
       for (size_t a = 0; a < loop.arms.size(); ++a) {
         loop.arms[a].generated = (casadi_fn)gen[2 * a];
         loop.arms[a].generated_tool = (casadi_fn)gen[2 * a + 1];
@@ -723,9 +831,28 @@ extern "C" __attribute__((visibility("default"))) int mac_fastsim_run(
     };
     int last = 0;
     init(work);
+    double* law = (double*)work;  // the law's persistent state: the first nls reals of work
+    // an object on a surface (simulate's control): meas = [f_n] at the state under the torque
+    // that acts (the last call's); the first call's from a call that reads f_nd(0), the law's
+    // state kept
+    std::vector<double> acting(nu), kept((size_t)nls);
+    bool first = true;
     auto control = [&](double t, const double* s_, const double* ref, double* out) {
       loop.state(s_, x.data());
       const double* xr = quant ? read(x.data()) : x.data();
+      if (on_surface) {
+        if (first) {
+          std::copy(law, law + nls, kept.begin());
+          const double fd = ref[(ny - 1) * (nref / ny)];  // ref[-1, 0]: f_nd(t)
+          step_x(work, t, xr, ref, &fd, acting.data());
+          std::copy(kept.begin(), kept.end(), law);
+          first = false;
+        }
+        const double fn = loop.normal_force(s_, acting.data());
+        last = step_x(work, t, xr, ref, &fn, out);
+        std::copy(out, out + nu, acting.begin());
+        return;
+      }
       if (nmeas) loop.wrench(s_, meas.data(), true);
       last = step_x(work, t, xr, ref, nmeas ? meas.data() : nullptr, out);
     };
@@ -734,9 +861,11 @@ extern "C" __attribute__((visibility("default"))) int mac_fastsim_run(
       (void)t;
       std::memcpy(S + rec * ns, s_, sizeof(double) * ns);
       std::memcpy(U + rec * nu, u_, sizeof(double) * nu);
-      if (loop.measure(s_, Y + rec * ny, YD + rec * ny) != ny) throw std::runtime_error("fastsim: ny");
+      if (on_surface) loop.surface_measure(s_, u_, Y + rec * ny, YD + rec * ny, W + rec * nw);
+      else if (loop.measure(s_, Y + rec * ny, YD + rec * ny) != ny) throw std::runtime_error("fastsim: ny");
       status[rec] = last;
       if (nmeas) loop.wrench(s_, W + rec * nmeas, false);
+      if (nls) std::memcpy(LS + rec * nls, law, sizeof(double) * (size_t)nls);
       if (loop.chain) {  // simulate's record order: drift_state, then internal_state
         drift[rec] = loop.chain->drift(s_);
         loop.chain->internal(s_, s_ + loop.chain->nc, loop.link_torque(s_, u_), internal + rec * ni);

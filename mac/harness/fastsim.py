@@ -70,11 +70,11 @@ from ..model import force_layout, output_layout
 from ..schema import FORCE_AXES
 from .cppbuild import REPORTER, cache_root, cached_build, cached_path, reference_command, run_reported
 from .plants import (FRICTION_EPS, ClosedChainPlant, ContactPlant, FlexibleClosedChainPlant, FlexiblePlant, MotorPlant,
-                     Plant, apply_params, friction_params, make_plant, stiffness_params)
+                     Plant, SurfacePlant, apply_params, friction_params, make_plant, stiffness_params)
 from .loop import (SimResult, _revolute, leader_rows, output_names, reading_model, reading_noise, simulate,
                    tick_schedule, wrap_angles)
 
-_CHAINS = (ClosedChainPlant, FlexibleClosedChainPlant)
+_CHAINS = (ClosedChainPlant, FlexibleClosedChainPlant, SurfacePlant)
 
 __all__ = ["FASTSIM_SOURCE", "PLANTGEN_SOURCE", "CompiledLoop", "build_in_background", "choose_loop",
            "dynamics_library", "fallback_reason", "fastsim_library", "plantgen_program", "programs_built",
@@ -358,8 +358,8 @@ def fallback_reason(controller, system, plant=None) -> str | None:
     meta = json.loads((Path(controller.outdir) / "controller.json").read_text())
     if meta.get("real") != "double":
         return "the compiled loop calls double controllers only"
-    if meta.get("nmeas") and type(plant) is not ContactPlant:
-        return "the controller reads sensor values (meas) of a plant other than ContactPlant's"
+    if meta.get("nmeas") and type(plant) not in (ContactPlant, SurfacePlant):
+        return "the controller reads sensor values (meas) of a plant other than ContactPlant's or SurfacePlant's"
     if type(plant) is ContactPlant and np.any(plant.sensor_noise > 0):
         return "the sensors' noise (sensor_noise): the Python loop draws it"
     return None
@@ -447,7 +447,8 @@ def _chain_config(plant, orient) -> np.ndarray:
     (joints, placements, Baumgarte gains) and proximal settings, as ClosedChainPlant built them."""
     m = plant.model
     flex = type(plant) is FlexibleClosedChainPlant
-    out = [0, 4 if flex else 3, 0, orient, m.njoints - 1]
+    surface = type(plant) is SurfacePlant
+    out = [0, 4 if flex else 5 if surface else 3, 0, orient, m.njoints - 1]
     for j in range(1, m.njoints):
         jm = m.joints[j]
         code = _JOINT_CODES.get(jm.shortname())
@@ -467,7 +468,44 @@ def _chain_config(plant, orient) -> np.ndarray:
     out += [pr.absolute_accuracy, pr.relative_accuracy, pr.mu, pr.max_iter]
     if flex:
         out += list(np.asarray(plant.K, float)) + list(np.asarray(plant.Jr, float))
+    if surface:  # r's size, the surface row's Baumgarte gains, its kinematics' work
+        out += [plant._kin.size1_out(0), *plant.baumgarte, _surface_function(plant).sz_w()]
     return np.ascontiguousarray(out + _friction_config(plant), dtype=float)
+
+
+def _surface_function(plant) -> casadi.Function:
+    """SurfacePlant's own kinematics (p, R, V) -> (r, r', J_s, gamma) with dense outputs (J_s
+    a 1 x 6 row), for CasADi's C: the plant's function, not a copy of its equations."""
+    p, R, V = casadi.SX.sym("p", 3), casadi.SX.sym("R", 9), casadi.SX.sym("V", 6)
+    return casadi.Function("mac_surface", [p, R, V], [casadi.densify(o) for o in plant._kin(p, R, V)])
+
+
+def _surface_library(plant) -> Path:
+    """:func:`_surface_function` as C (mac.emit's CasADi source, warning-free under -Wall
+    -Wextra -Wpedantic -Werror) compiled into a library, cached by its source in
+    ``cache_root()/surface-<hash>/``; exports ``mac_surface``."""
+    from ..emit import _casadi_source
+
+    tmp = Path(tempfile.mkdtemp())
+    try:
+        _casadi_source([_surface_function(plant)], "mac_surface", "double", tmp,
+                       "/* SurfacePlant's surface kinematics (mac.harness.fastsim._surface_library) */\n")
+        src = (tmp / "mac_surface.c").read_bytes()
+        key = hashlib.sha256(src + " ".join(map(str, compiler_command())).encode()).hexdigest()[:16]
+        if key in _BUILT:
+            return _BUILT[key]
+        folder = cache_root() / f"surface-{key}"
+        out = folder / "mac_surface.so"
+        if not out.is_file():
+            folder.mkdir(parents=True, exist_ok=True)
+            run_compiler([*compiler_command(), *CFLAGS, "-fPIC", "-shared", "-o", "mac_surface.so", "mac_surface.c",
+                          "-lm"], tmp)
+            os.replace(tmp / "mac_surface.c", folder / "mac_surface.c")  # kept beside it, to read
+            os.replace(tmp / "mac_surface.so", out)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    _BUILT[key] = out
+    return out
 
 
 def _sample(reference, times: np.ndarray, rmax: int, ny: int) -> np.ndarray:
@@ -594,6 +632,12 @@ class CompiledLoop:
             self._quant = np.ascontiguousarray(np.where(quantized, step, 0.0) if step else np.zeros(nx))
             self._noise = reading_noise(measurement, sd, len(ticks))
         self._nmeas = nominal.nmeas if type(nominal) is ContactPlant else 0
+        self._nls = int(getattr(controller, "ns", 0) or 0)  # a direct law's persistent state, recorded
+        self._surface = type(nominal) is SurfacePlant
+        self._nw = self._nmeas
+        if self._surface:  # its records [f_n, r, r'] and its kinematics' C
+            self._nw = 1 + 2 * nominal._kin.size1_out(0)
+            self._surface_lib = _load(_surface_library(nominal))
         self._fs = _load(_build_programs(dynamics))
         ctl = _load(_controller_library(outdir, name))
         ws = getattr(ctl, f"{name}_work_size")
@@ -606,15 +650,20 @@ class CompiledLoop:
                         ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_void_p, ctypes.c_long, ctypes.c_double,
                         ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
                         ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
-                        ctypes.c_void_p, ctypes.c_int, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p,
-                        ctypes.c_void_p, ctypes.c_long, ctypes.c_int, ctypes.c_void_p, ctypes.c_char_p,
-                        ctypes.c_int]
+                        ctypes.c_void_p, ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_void_p, ctypes.c_int,
+                        ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long, ctypes.c_int,
+                        ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int]
         self._run = run
         joints = [(a, jt) for a in system.arms for jt in a.joints]
         self._jnames = tuple(jt.name if len(system.arms) == 1 else f"{a.name} {jt.name}" for a, jt in joints)
         self._revolute = np.array([jt.kind == "revolute" for _, jt in joints])
         self._mask, self._positions = output_layout(system)
         self._frows = force_layout(system)
+        if law_of(system).on_surface:  # simulate's: the motion coordinates (an angle where it is one), then f_n
+            coords = system.object.constraint.coordinates
+            k = len(coords) + 1
+            self._mask = np.array([c.strip() in ("yaw", "pitch", "roll") for c in coords] + [False])
+            self._positions, self._frows = np.flatnonzero(~self._mask[:-1])[None, :], np.array([k - 1])
         self._names = tuple(output_names(system))
         # leader/follower: the plant measures both arms (ny_meas), the references are the
         # leader's; e is the leader's and rel the follower's relative error (simulate's)
@@ -642,7 +691,7 @@ class CompiledLoop:
         """make_plant(system, perturbation, params), the nominal plant reset and reused when
         there is no perturbation (the same numbers: its inertias are the nominal ones with
         `params` applied, as make_plant applies them)."""
-        if perturbation:
+        if perturbation or self._surface:  # (SurfacePlant sets its true object from params: built anew)
             return make_plant(self.system, perturbation, params)
         plant = self._plant
         for name, (model, ids) in self._slots.items():
@@ -707,7 +756,9 @@ class CompiledLoop:
         chain = type(plant) in _CHAINS
         ni = ((3 if plant.planar else 6) * len(plant.cmodels)) if chain else 0
         drift, internal = np.zeros(K), np.zeros((K, ni))
-        W = np.zeros((K, self._nmeas))
+        W, LS = np.zeros((K, self._nw)), np.zeros((K, self._nls))
+        if self._surface:
+            gen = (ctypes.c_void_p * 1)(ctypes.cast(self._surface_lib.mac_surface, ctypes.c_void_p))
         noise = self._noise
         err = ctypes.create_string_buffer(512)
         D = lambda a: a.ctypes.data_as(ctypes.c_void_p)
@@ -717,18 +768,18 @@ class CompiledLoop:
                        self.ny_meas,
                        nref, D(s0), steps, self.dt, 0 if self.rate is None else sub, D(self.ref0), D(self.refh),
                        D(self.ref1), D(S), D(U), D(Y), D(YD), D(status), D(drift), D(internal), ni,
-                       self._nmeas, D(W), None if self._quant is None else D(self._quant),
+                       self._nmeas, self._nw, D(W), self._nls, D(LS), None if self._quant is None else D(self._quant),
                        None if noise is None else D(noise), 0 if noise is None else len(noise),
                        0 if self.measurement is None else int(self.measurement.delay), gen, err, len(err))
         t_loop = time.perf_counter() - t_loop
         if rc != 0:
             raise RuntimeError(err.value.decode(errors="replace"))
-        res = self._result(plant, S, U, Y, YD, status, drift, internal, t_loop, W)
+        res = self._result(plant, S, U, Y, YD, status, drift, internal, t_loop, W, LS)
         if torque_scale != 1.0:
             res.tau = torque_scale * U
         return res
 
-    def _result(self, plant, S, U, Y, YD, status, drift, internal, t_loop, W) -> SimResult:
+    def _result(self, plant, S, U, Y, YD, status, drift, internal, t_loop, W, LS) -> SimResult:
         """The records, as simulate's plant methods compute them (the same numpy operations)."""
         chain = type(plant) in _CHAINS
         n = plant.nq
@@ -755,6 +806,9 @@ class CompiledLoop:
             extra = {"theta": ext[:, :n], "theta_d": ext[:, n:]}
         elif chain:
             tau, x = U, np.hstack([q, qd])
+            if self._surface:  # SurfacePlant.extras
+                k = (W.shape[1] - 1) // 2
+                extra = {"normal_force": W[:, :1], "phi": W[:, 1:2], "r": W[:, 1:1 + k], "r_dot": W[:, 1 + k:]}
         elif self._nmeas:  # ContactPlant: the sensors' true wrench
             tau, x = U, S
             extra["wrench"] = W
@@ -764,7 +818,8 @@ class CompiledLoop:
                         ed=YD - ydd, status=status.astype(int), drift=drift, internal=internal, y=Y, yd=yd.copy(),
                         x=x, u=U, position_rows=self._positions, angles=self._mask, names=self._names,
                         joint_names=self._jnames, revolute=self._revolute.copy(), actuation=self._actuation,
-                        state_names=tuple(plant.state_names), force_rows=self._frows, **extra)
+                        state_names=tuple(plant.state_names), force_rows=self._frows,
+                        **({"state": LS} if self._nls else {}), **extra)
         res.loop_seconds = t_loop  # the C++ call alone (benchmarks/closed_loop_speed.py)
         return res
 
