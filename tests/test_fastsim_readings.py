@@ -215,3 +215,12 @@ def test_the_surface_plant_compiled_equals_the_python_loop(example_controller, n
         assert np.abs(A - B).max() <= tol * max(1.0, float(np.abs(A).max())), (f, np.abs(A - B).max(), tol)
     np.testing.assert_array_equal(a.force_rows, b.force_rows)
     assert np.abs(a.normal_force).max() > 10.0  # pressing on the ring: newtons
+
+
+def test_the_surface_plant_runs_compiled_in_campaigns():
+    from mac import campaign as C
+
+    system = mac.load_system(EXAMPLES / "two_planar3_circle.yaml")
+    res = C.run_campaign(system, 2, 0.1, 3, workers=1, duration=0.3)
+    assert all(s.metrics[c]["loop"] == "compiled" for s in res.samples for c in C.CONTROLLERS)
+    assert all(s.metrics[c]["error"] is None for s in res.samples for c in C.CONTROLLERS)

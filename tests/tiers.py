@@ -21,6 +21,7 @@ from __future__ import annotations
 SLOW_MODULES = {
     "test_firmware.py": "the Cortex-M4F cross builds, QEMU and the sanitizer fuzz",
     "test_fastsim.py": "the compiled closed loop (a C++ build of minutes on a cold cache)",
+    "test_fastsim_readings.py": "the compiled closed loop's readings, contact and surface plants (its C++ build)",
     "test_campaign.py": "campaigns run the compiled loop",
     "test_reference.py": "the Pinocchio C++ reference of mac bench",
 }

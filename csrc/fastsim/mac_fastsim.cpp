@@ -213,6 +213,7 @@ struct Chain {
   double fn = 0.0;          // and its normal force -lambda_s
   Eigen::MatrixXd Jg, J, M, KKT;
   VectorXd rhs, b;
+  Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> cod;
 
   explicit Chain(Reader& r) {
     using namespace pinocchio;
@@ -294,8 +295,12 @@ struct Chain {
 
   // SurfacePlant.solve after the grasps' constraintDynamics (data at c, v, tau): its KKT system
   //   [M -J'; J 0] [a; lambda] = [tau - nle; J_g a_g; -gamma - Kp Phi - Kd Phi']
-  // in least squares with rcond 1e-11 (numpy's lstsq: the singular values below 1e-11 of
-  // the largest dropped; Eigen's SVD with that threshold), operation for operation
+  // in least squares, its minimum-norm solution with the directions below 1e-11 of the largest
+  // dropped (numpy's lstsq with rcond 1e-11 there, by an SVD; here a complete orthogonal
+  // decomposition, QR with column pivoting, with that threshold on its pivots: the same
+  // solution, a in full and the dependent grasp rows' multipliers the minimum-norm ones, in a
+  // tenth of a 25 x 25 SVD's time; the dropped directions are exact dependencies, at round-off
+  // against the kept ones' 1e-3 of the largest, so both drop the same)
   void solve_surface(double* out) {
     const int ng = 6 * (int)cms.size();
     const VectorXd a_g = data.ddq;
@@ -324,9 +329,9 @@ struct Chain {
     KKT.bottomLeftCorner(ng + 1, nv) = J;
     b.head(nv) = tau - nle;
     b.tail(ng + 1) = rhs;
-    Eigen::JacobiSVD<Eigen::MatrixXd> svd(KKT, Eigen::ComputeThinU | Eigen::ComputeThinV);
-    svd.setThreshold(1e-11);
-    const VectorXd sol = svd.solve(b);
+    cod.setThreshold(1e-11);
+    cod.compute(KKT);
+    const VectorXd sol = cod.solve(b);
     for (int i = 0; i < nv; ++i) out[i] = sol[i];
     lam_kkt = sol.segment(nv, ng);
     fn = -sol[nv + ng];

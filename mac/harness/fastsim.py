@@ -31,14 +31,18 @@ rotors' states and arm 0's internal wrench among the outputs, its rate by the pl
 differences); the arms touching planes (:class:`mac.harness.plants.ContactPlant`: its planes,
 fixed or held by another arm's tip, and its wrist sensors handed over as numbers, the penalty
 force, J' f and the sensors' wrench, which the controller reads as meas, computed in C++ on
-Pinocchio's kinematics as the plant's methods do; without the sensors' noise).  Every plant:
+Pinocchio's kinematics as the plant's methods do; without the sensors' noise); the object on a surface
+(:class:`mac.harness.plants.SurfacePlant`: the closed chain's grasps beside the surface's row in
+the KKT system solved in least squares as :meth:`SurfacePlant.solve` does, the surface's
+kinematics CasADi's C of the plant's own function (:func:`_surface_library`), the normal force
+the controller reads as meas under the acting torque as simulate's loop reads it).  Every plant:
 the readings of ``simulate.measurement`` (:func:`mac.harness.loop.readings`: its model read
 by :func:`mac.harness.loop.reading_model`, the noise drawn ahead in NumPy from its seed by
 :func:`mac.harness.loop.reading_noise`, the same numbers as the Python loop's, quantized and
-delayed in C++).  Not done: float controllers, the squeezed box
-(:class:`mac.harness.plants.BoxPlant`), the object on a surface
-(:class:`mac.harness.plants.SurfacePlant`) and the sensors' noise: :func:`simulate_fast` runs
-:func:`simulate` for them (``fallback`` says why).
+delayed in C++).  A direct law's persistent state (``SimResult.state``) is recorded.  Not
+done: float controllers, the squeezed box (:class:`mac.harness.plants.BoxPlant`), hinge
+grasps and the sensors' noise: :func:`simulate_fast` runs :func:`simulate` for them
+(``fallback`` says why).
 """
 from __future__ import annotations
 
@@ -72,7 +76,7 @@ from .cppbuild import REPORTER, cache_root, cached_build, cached_path, reference
 from .plants import (FRICTION_EPS, ClosedChainPlant, ContactPlant, FlexibleClosedChainPlant, FlexiblePlant, MotorPlant,
                      Plant, SurfacePlant, apply_params, friction_params, make_plant, stiffness_params)
 from .loop import (SimResult, _revolute, leader_rows, output_names, reading_model, reading_noise, simulate,
-                   tick_schedule, wrap_angles)
+                   surface_layout, tick_schedule, wrap_angles)
 
 _CHAINS = (ClosedChainPlant, FlexibleClosedChainPlant, SurfacePlant)
 
@@ -548,7 +552,7 @@ def simulate_fast(controller, system, reference, q0, qd0=None, *, duration: floa
                   fallback: bool = True, dynamics: str = "generated", torque_scale: float = 1.0) -> SimResult:
     """:func:`mac.harness.simulate.simulate` (same arguments, same :class:`SimResult`) with the
     loop in C++: one call per run.  Cases the compiled loop does not cover
-    (:func:`fallback_reason`: float controllers, the box and surface plants) run the Python
+    (:func:`fallback_reason`: float controllers, the box plant, hinges) run the Python
     loop, or raise NotImplementedError with ``fallback=False``.  The readings are the
     system's ``simulate.measurement``, as the Python loop's of that system.
 
@@ -659,11 +663,8 @@ class CompiledLoop:
         self._revolute = np.array([jt.kind == "revolute" for _, jt in joints])
         self._mask, self._positions = output_layout(system)
         self._frows = force_layout(system)
-        if law_of(system).on_surface:  # simulate's: the motion coordinates (an angle where it is one), then f_n
-            coords = system.object.constraint.coordinates
-            k = len(coords) + 1
-            self._mask = np.array([c.strip() in ("yaw", "pitch", "roll") for c in coords] + [False])
-            self._positions, self._frows = np.flatnonzero(~self._mask[:-1])[None, :], np.array([k - 1])
+        if law_of(system).on_surface:  # y = [r_p..., f_n]
+            self._mask, self._positions, self._frows = surface_layout(system)
         self._names = tuple(output_names(system))
         # leader/follower: the plant measures both arms (ny_meas), the references are the
         # leader's; e is the leader's and rel the follower's relative error (simulate's)

@@ -29,7 +29,8 @@ from ..model import force_layout, output_layout
 from .plants import make_plant
 
 __all__ = ["DIVERGED_FLOOR", "Reference", "SimResult", "leader_rows", "output_names", "reading_model",
-           "reading_noise", "reading_words", "readings", "simulate", "tick_schedule", "wrap_angles"]
+           "reading_noise", "reading_words", "readings", "simulate", "surface_layout", "tick_schedule",
+           "wrap_angles"]
 
 #: t -> (y_d, y_d', ..., y_d^(k)), each (ny,), k >= the controller's largest relative degree
 Reference = Callable[[float], Sequence[np.ndarray]]
@@ -358,11 +359,8 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
     mask, positions = output_layout(system)
     lf = leader_rows(system)
     frows = force_layout(system)
-    if constrained:  # the motion coordinates (an angle where it is one of the pose's), then f_n
-        coords = system.object.constraint.coordinates
-        k = len(coords) + 1
-        mask = np.array([c.strip() in ("yaw", "pitch", "roll") for c in coords] + [False])
-        positions, frows = np.flatnonzero(~mask[:-1])[None, :], np.array([k - 1])
+    if constrained:
+        mask, positions, frows = surface_layout(system)
     if lf is not None:  # the references and errors are the leader's; e_rel the follower's
         follower_positions = np.asarray(positions[1 - int(lf[0][0] > 0)]) % len(lf[0])
         mask, positions, frows = mask[lf[0]], np.asarray(positions[int(lf[0][0] > 0)])[None, :], \
@@ -481,6 +479,15 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
                      actuation=act, state_names=tuple(plant.state_names), force_rows=frows,
                      **({} if lf is None else {"rel_positions": follower_positions[None, :]}),
                      **{k: np.array(v) for k, v in extra.items()})
+
+
+def surface_layout(system: System) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """An object on a surface: the outputs' angle mask, position rows (1, p) and force row of
+    y = [r_p..., f_n] -- the motion coordinates (an angle where it is one of the pose's), then
+    f_n (the compiled loop's too)."""
+    coords = system.object.constraint.coordinates
+    mask = np.array([c.strip() in ("yaw", "pitch", "roll") for c in coords] + [False])
+    return mask, np.flatnonzero(~mask[:-1])[None, :], np.array([len(coords)])
 
 
 def _revolute(system: System, nq: int) -> np.ndarray:
