@@ -1,6 +1,6 @@
 """``simulate.measurement`` on the sensor values (issue 26: noise on wrenches): white noise of
-``noise.wrench`` (N) on forces and ``noise.moment`` (N m) on moments, delayed with the state,
-from a generator of its own; checked against the definition (sample statistics against
+``noise.wrench`` (N) on forces and ``noise.moment`` (N m) on moments, read at the tick (not
+delayed), from a generator of its own; checked against the definition (sample statistics against
 the chi-square and normal bounds of the draws' count)."""
 from __future__ import annotations
 
@@ -32,10 +32,10 @@ def test_an_object_on_a_surface_reads_f_n_with_the_force_noise():
     assert abs(got.std(ddof=1) / 0.5 - 1) < 5 / np.sqrt(2 * 20000)
 
 
-def test_the_sensors_are_as_late_as_the_state():
+def test_the_sensors_are_read_at_the_tick():
+    # the delay is the joint readings' (the drive's bus); a sensor value is the tick's own
     read = sensor_readings(Measurement(delay=2))
-    out = [read(np.array([float(k)] * 6))[0] for k in range(6)]
-    assert out == [0.0, 0.0, 0.0, 1.0, 2.0, 3.0]  # the first calls return the first reading
+    assert [read(np.array([float(k)] * 6))[0] for k in range(4)] == [0.0, 1.0, 2.0, 3.0]
 
 
 def test_the_state_noise_is_the_same_with_or_without_sensor_noise():

@@ -28,8 +28,21 @@ and ``pinocchio::integrate`` in C++, the drift and internal-wrench records compu
 the plant's methods do); the flexible closed chain
 (:class:`mac.harness.plants.FlexibleClosedChainPlant`: the same with the springs' torques, the
 rotors' states and arm 0's internal wrench among the outputs, its rate by the plant's central
-differences).  Not done: float controllers and controllers reading sensor values:
-:func:`simulate_fast` runs :func:`simulate` for them (``fallback`` says why).
+differences); the arms touching planes (:class:`mac.harness.plants.ContactPlant`: its planes,
+fixed or held by another arm's tip, and its wrist sensors handed over as numbers, the penalty
+force, J' f and the sensors' wrench, which the controller reads as meas, computed in C++ on
+Pinocchio's kinematics as the plant's methods do; without the sensors' noise); the object on a surface
+(:class:`mac.harness.plants.SurfacePlant`: the closed chain's grasps beside the surface's row in
+the KKT system solved in least squares as :meth:`SurfacePlant.solve` does, the surface's
+kinematics CasADi's C of the plant's own function (:func:`_surface_library`), the normal force
+the controller reads as meas under the acting torque as simulate's loop reads it).  Every plant:
+the readings of ``simulate.measurement`` (:func:`mac.harness.loop.readings`: its model read
+by :func:`mac.harness.loop.reading_model`, the noise drawn ahead in NumPy from its seed by
+:func:`mac.harness.loop.reading_noise`, the same numbers as the Python loop's, quantized and
+delayed in C++).  A direct law's persistent state (``SimResult.state``) is recorded.  Not
+done: float controllers, the squeezed box (:class:`mac.harness.plants.BoxPlant`), hinge
+grasps and the sensors' noise: :func:`simulate_fast` runs :func:`simulate` for them
+(``fallback`` says why).
 """
 from __future__ import annotations
 
@@ -57,13 +70,16 @@ from ..design import QuinticMove, RestToRest
 from ..files import CSRC
 from ..errors import MissingPrerequisite
 from ..laws import actuation, law_of
-from ..model import output_layout
+from ..model import force_layout, output_layout
+from ..schema import FORCE_AXES
 from .cppbuild import REPORTER, cache_root, cached_build, cached_path, reference_command, run_reported
-from .plants import (FRICTION_EPS, MOTOR_FIELDS, ClosedChainPlant, FlexibleClosedChainPlant, FlexiblePlant,
-                     MotorPlant, Plant, apply_params, friction_params, make_plant, motor_params, stiffness_params)
-from .loop import SimResult, leader_rows, output_names, simulate, tick_schedule, wrap_angles
+from .plants import (FRICTION_EPS, MOTOR_FIELDS, ClosedChainPlant, ContactPlant, FlexibleClosedChainPlant,
+                     FlexiblePlant, MotorPlant, Plant, SurfacePlant, apply_params, friction_params, make_plant,
+                     motor_params, stiffness_params)
+from .loop import (SimResult, _revolute, leader_rows, output_names, reading_model, reading_noise, simulate,
+                   surface_layout, tick_schedule, wrap_angles)
 
-_CHAINS = (ClosedChainPlant, FlexibleClosedChainPlant)
+_CHAINS = (ClosedChainPlant, FlexibleClosedChainPlant, SurfacePlant)
 
 __all__ = ["FASTSIM_SOURCE", "PLANTGEN_SOURCE", "CompiledLoop", "build_in_background", "choose_loop",
            "dynamics_library", "fallback_reason", "fastsim_library", "plantgen_program", "programs_built",
@@ -342,15 +358,19 @@ def fallback_reason(controller, system, plant=None) -> str | None:
         return f"the closed chain's {type(plant).__name__} is not in the compiled loop yet"
     if system.object is not None and system.object.hinges:
         return "the compiled loop has no hinge grasps (their 5-D constraints) yet"
-    if type(plant) not in (Plant, MotorPlant, FlexiblePlant, *_CHAINS):
+    if type(plant) not in (Plant, MotorPlant, FlexiblePlant, ContactPlant, *_CHAINS):
         return f"no compiled loop for {type(plant).__name__}"
     meta = json.loads((Path(controller.outdir) / "controller.json").read_text())
     if meta.get("real") != "double":
         return "the compiled loop calls double controllers only"
-    if meta.get("nmeas"):
-        return "the controller reads sensor values (meas)"
-    if system.simulation is not None and system.simulation.measurement is not None:
-        return "simulate.measurement: the Python loop models the readings"
+    if meta.get("nmeas") and type(plant) not in (ContactPlant, SurfacePlant):
+        return "the controller reads sensor values (meas) of a plant other than ContactPlant's or SurfacePlant's"
+    if type(plant) is ContactPlant and np.any(plant.sensor_noise > 0):
+        return "the sensors' noise (sensor_noise): the Python loop draws it"
+    ms = None if system.simulation is None else system.simulation.measurement
+    if ms is not None and meta.get("nmeas") and {"wrench", "moment"} & set(ms.noise):
+        # (loop.sensor_readings: the sensor values' noise, the Python loop's alone)
+        return "simulate.measurement's noise on the sensor values: the Python loop draws it"
     return None
 
 
@@ -387,7 +407,32 @@ def _plant_config(plant, system, inertias: bool = True) -> np.ndarray:
             out += list(np.asarray(v, float))
     if kind == 2:
         out += list(plant.K) + list(plant.Jr)
-    return np.ascontiguousarray(out + _friction_config(plant), dtype=float)
+    out += _friction_config(plant)
+    if kind == 0:
+        out += _contact_config(plant, system)
+    return np.ascontiguousarray(out, dtype=float)
+
+
+def _contact_config(plant, system) -> list:
+    """A torque-driven plant's planes and sensors for the C++ Loop: 0 (none: :class:`Plant`),
+    or :class:`ContactPlant`'s numbers as it holds them -- 1, per arm 0 (no plane) or 1, k, b,
+    point, unit normal, the holding arm (-1: fixed), the axis of its force row (-1: none); the
+    sensors (count, per sensor its arm, its frame's parent joint and placement); their bias."""
+    if not isinstance(plant, ContactPlant):
+        return [0]
+    out = [1]
+    for a, ct in zip(system.arms, plant.contacts):
+        if ct is None:
+            out.append(0)
+            continue
+        k, b, point, n, h = ct
+        ax = system.task.force_axis(a.name)
+        out += [1, k, b, *point, *n, -1 if h is None else h, -1 if ax is None else FORCE_AXES.index(ax)]
+    out.append(len(plant.sensor_frames))
+    for i, fid in zip(plant.sensor_arms, plant.sensor_frames):
+        f = plant.arms[i].model.frames[fid]
+        out += [i, f.parentJoint, *_se3(f.placement)]
+    return out + list(np.asarray(plant.sensor_bias, float))
 
 
 def _zeros(I: pin.Inertia) -> np.ndarray:
@@ -411,7 +456,8 @@ def _chain_config(plant, orient) -> np.ndarray:
     (joints, placements, Baumgarte gains) and proximal settings, as ClosedChainPlant built them."""
     m = plant.model
     flex = type(plant) is FlexibleClosedChainPlant
-    out = [0, 4 if flex else 3, 0, orient, m.njoints - 1]
+    surface = type(plant) is SurfacePlant
+    out = [0, 4 if flex else 5 if surface else 3, 0, orient, m.njoints - 1]
     for j in range(1, m.njoints):
         jm = m.joints[j]
         code = _JOINT_CODES.get(jm.shortname())
@@ -431,7 +477,44 @@ def _chain_config(plant, orient) -> np.ndarray:
     out += [pr.absolute_accuracy, pr.relative_accuracy, pr.mu, pr.max_iter]
     if flex:
         out += list(np.asarray(plant.K, float)) + list(np.asarray(plant.Jr, float))
+    if surface:  # r's size, the surface row's Baumgarte gains, its kinematics' work
+        out += [plant._kin.size1_out(0), *plant.baumgarte, _surface_function(plant).sz_w()]
     return np.ascontiguousarray(out + _friction_config(plant), dtype=float)
+
+
+def _surface_function(plant) -> casadi.Function:
+    """SurfacePlant's own kinematics (p, R, V) -> (r, r', J_s, gamma) with dense outputs (J_s
+    a 1 x 6 row), for CasADi's C: the plant's function, not a copy of its equations."""
+    p, R, V = casadi.SX.sym("p", 3), casadi.SX.sym("R", 9), casadi.SX.sym("V", 6)
+    return casadi.Function("mac_surface", [p, R, V], [casadi.densify(o) for o in plant._kin(p, R, V)])
+
+
+def _surface_library(plant) -> Path:
+    """:func:`_surface_function` as C (mac.emit's CasADi source, warning-free under -Wall
+    -Wextra -Wpedantic -Werror) compiled into a library, cached by its source in
+    ``cache_root()/surface-<hash>/``; exports ``mac_surface``."""
+    from ..emit import _casadi_source
+
+    tmp = Path(tempfile.mkdtemp())
+    try:
+        _casadi_source([_surface_function(plant)], "mac_surface", "double", tmp,
+                       "/* SurfacePlant's surface kinematics (mac.harness.fastsim._surface_library) */\n")
+        src = (tmp / "mac_surface.c").read_bytes()
+        key = hashlib.sha256(src + " ".join(map(str, compiler_command())).encode()).hexdigest()[:16]
+        if key in _BUILT:
+            return _BUILT[key]
+        folder = cache_root() / f"surface-{key}"
+        out = folder / "mac_surface.so"
+        if not out.is_file():
+            folder.mkdir(parents=True, exist_ok=True)
+            run_compiler([*compiler_command(), *CFLAGS, "-fPIC", "-shared", "-o", "mac_surface.so", "mac_surface.c",
+                          "-lm"], tmp)
+            os.replace(tmp / "mac_surface.c", folder / "mac_surface.c")  # kept beside it, to read
+            os.replace(tmp / "mac_surface.so", out)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    _BUILT[key] = out
+    return out
 
 
 def _sample(reference, times: np.ndarray, rmax: int, ny: int) -> np.ndarray:
@@ -474,8 +557,9 @@ def simulate_fast(controller, system, reference, q0, qd0=None, *, duration: floa
                   fallback: bool = True, dynamics: str = "generated", torque_scale: float = 1.0) -> SimResult:
     """:func:`mac.harness.simulate.simulate` (same arguments, same :class:`SimResult`) with the
     loop in C++: one call per run.  Cases the compiled loop does not cover
-    (:func:`fallback_reason`: float controllers, sensor-reading controllers) run the Python
-    loop, or raise NotImplementedError with ``fallback=False``.
+    (:func:`fallback_reason`: float controllers, the box plant, hinges) run the Python
+    loop, or raise NotImplementedError with ``fallback=False``.  The readings are the
+    system's ``simulate.measurement``, as the Python loop's of that system.
 
     `dynamics` picks the free arms' forward dynamics and tool kinematics: ``"generated"``
     (default) Pinocchio's aba and forward kinematics unrolled for the arm's structure
@@ -501,18 +585,25 @@ class CompiledLoop:
     reference, the tick schedule, the loop's C++), made once and run on many plants: each
     :meth:`run` builds only the plant (its perturbation or params) and calls the C++ loop.
 
+    `measurement`: what the controller reads each tick (:class:`mac.describe.Measurement`, or
+    None: the exact state); by default the system's ``simulate.measurement``.
+
     Raises NotImplementedError where :func:`fallback_reason` names a case the compiled loop
-    does not cover.
+    does not cover (and for readings without a rate, which :func:`simulate` refuses).
     """
 
     def __init__(self, controller, system, reference, q0, qd0=None, *, duration: float = 2.0, dt: float = 1e-3,
-                 rate: float | None = 1000.0, x0=None, dynamics: str = "generated") -> None:
+                 rate: float | None = 1000.0, x0=None, dynamics: str = "generated", measurement="system") -> None:
         if dynamics not in ("generated", "pinocchio"):
             raise ValueError(f"dynamics: expected 'generated' or 'pinocchio', got {dynamics!r}")
         nominal = make_plant(system)
         why = fallback_reason(controller, system, nominal)
         if why is not None:
             raise NotImplementedError(why)
+        if measurement == "system":  # simulate_fast's and the campaign's: the file's simulate.measurement
+            measurement = None if system.simulation is None else system.simulation.measurement
+        if measurement is not None and rate is None:  # simulate says why (ValueError)
+            raise NotImplementedError("simulate.measurement needs a sampled controller (a rate)")
         self.controller, self.system, self.dynamics = controller, system, dynamics
         outdir = Path(controller.outdir)
         meta = json.loads((outdir / "controller.json").read_text())
@@ -541,6 +632,21 @@ class CompiledLoop:
             self.refh = self.ref1 = np.zeros((1, nref))
         R0 = self.ref0[self.need].reshape(len(self.t), ny, rmax + 1)
         self._yd, self._ydd = R0[:, :, 0].copy(), R0[:, :, 1].copy()
+        # simulate.measurement: loop.readings' model (reading_model) as numbers, the noise of
+        # every tick's reading drawn ahead from its seed (reading_noise: the same numbers)
+        self.measurement = measurement
+        self._quant = self._noise = None
+        if measurement is not None:
+            sd, quantized, step = reading_model(measurement, nominal.state_names, _revolute(system, nominal.nq))
+            self._quant = np.ascontiguousarray(np.where(quantized, step, 0.0) if step else np.zeros(nx))
+            self._noise = reading_noise(measurement, sd, len(ticks))
+        self._nmeas = nominal.nmeas if type(nominal) is ContactPlant else 0
+        self._nls = int(getattr(controller, "ns", 0) or 0)  # a direct law's persistent state, recorded
+        self._surface = type(nominal) is SurfacePlant
+        self._nw = self._nmeas
+        if self._surface:  # its records [f_n, r, r'] and its kinematics' C
+            self._nw = 1 + 2 * nominal._kin.size1_out(0)
+            self._surface_lib = _load(_surface_library(nominal))
         self._fs = _load(_build_programs(dynamics))
         ctl = _load(_controller_library(outdir, name))
         ws = getattr(ctl, f"{name}_work_size")
@@ -553,12 +659,17 @@ class CompiledLoop:
                         ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_void_p, ctypes.c_long, ctypes.c_double,
                         ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
                         ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
-                        ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int]
+                        ctypes.c_void_p, ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_void_p, ctypes.c_int,
+                        ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long, ctypes.c_int,
+                        ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int]
         self._run = run
         joints = [(a, jt) for a in system.arms for jt in a.joints]
         self._jnames = tuple(jt.name if len(system.arms) == 1 else f"{a.name} {jt.name}" for a, jt in joints)
         self._revolute = np.array([jt.kind == "revolute" for _, jt in joints])
         self._mask, self._positions = output_layout(system)
+        self._frows = force_layout(system)
+        if law_of(system).on_surface:  # y = [r_p..., f_n]
+            self._mask, self._positions, self._frows = surface_layout(system)
         self._names = tuple(output_names(system))
         # leader/follower: the plant measures both arms (ny_meas), the references are the
         # leader's; e is the leader's and rel the follower's relative error (simulate's)
@@ -570,6 +681,9 @@ class CompiledLoop:
             self._rel_positions = (np.asarray(self._positions[int(fo[0] > 0)]) % len(la))[None, :]
             self._mask, self._positions = self._mask[la], np.asarray(self._positions[int(la[0] > 0)])[None, :]
             self._names = tuple(np.array(self._names)[la])
+            self._frows = np.asarray(self._frows) % len(la)
+            # simulate's: a follower's force row is its force error against the constant target
+            self._solo = np.isin(np.arange(len(la)), self._frows)
         self._actuation = actuation(system)
         # the plant of the runs without a perturbation, rebuilt by resetting its inertias and
         # friction rather than from the URDF (make_plant: 1 ms, a campaign's sample 30 ms)
@@ -586,7 +700,7 @@ class CompiledLoop:
         """make_plant(system, perturbation, params), the nominal plant reset and reused when
         there is no perturbation (the same numbers: its inertias are the nominal ones with
         `params` applied, as make_plant applies them)."""
-        if perturbation:
+        if perturbation or self._surface:  # (SurfacePlant sets its true object from params: built anew)
             return make_plant(self.system, perturbation, params)
         plant = self._plant
         for name, (model, ids) in self._slots.items():
@@ -653,6 +767,10 @@ class CompiledLoop:
         chain = type(plant) in _CHAINS
         ni = ((3 if plant.planar else 6) * len(plant.cmodels)) if chain else 0
         drift, internal = np.zeros(K), np.zeros((K, ni))
+        W, LS = np.zeros((K, self._nw)), np.zeros((K, self._nls))
+        if self._surface:
+            gen = (ctypes.c_void_p * 1)(ctypes.cast(self._surface_lib.mac_surface, ctypes.c_void_p))
+        noise = self._noise
         err = ctypes.create_string_buffer(512)
         D = lambda a: a.ctypes.data_as(ctypes.c_void_p)
         t_loop = time.perf_counter()
@@ -660,17 +778,19 @@ class CompiledLoop:
                        ctypes.cast(self._init, ctypes.c_void_p), ctypes.cast(self._step, ctypes.c_void_p), nu,
                        self.ny_meas,
                        nref, D(s0), steps, self.dt, 0 if self.rate is None else sub, D(self.ref0), D(self.refh),
-                       D(self.ref1), D(S), D(U), D(Y), D(YD), D(status), D(drift), D(internal), ni, gen, err,
-                       len(err))
+                       D(self.ref1), D(S), D(U), D(Y), D(YD), D(status), D(drift), D(internal), ni,
+                       self._nmeas, self._nw, D(W), self._nls, D(LS), None if self._quant is None else D(self._quant),
+                       None if noise is None else D(noise), 0 if noise is None else len(noise),
+                       0 if self.measurement is None else int(self.measurement.delay), gen, err, len(err))
         t_loop = time.perf_counter() - t_loop
         if rc != 0:
             raise RuntimeError(err.value.decode(errors="replace"))
-        res = self._result(plant, S, U, Y, YD, status, drift, internal, t_loop)
+        res = self._result(plant, S, U, Y, YD, status, drift, internal, t_loop, W, LS)
         if torque_scale != 1.0:
             res.tau = torque_scale * U
         return res
 
-    def _result(self, plant, S, U, Y, YD, status, drift, internal, t_loop) -> SimResult:
+    def _result(self, plant, S, U, Y, YD, status, drift, internal, t_loop, W, LS) -> SimResult:
         """The records, as simulate's plant methods compute them (the same numpy operations)."""
         chain = type(plant) in _CHAINS
         n = plant.nq
@@ -682,8 +802,9 @@ class CompiledLoop:
         if self._lf is not None:
             la, fo = self._lf
             d = self.system.controller.options.offset
-            extra = {"rel": wrap_angles(Y[:, fo] - Y[:, la] - d, self._mask), "rel_rate": YD[:, fo] - YD[:, la],
-                     "rel_positions": self._rel_positions}
+            solo = self._solo
+            extra = {"rel": wrap_angles(Y[:, fo] - np.where(solo, 0, Y[:, la]) - d, self._mask),
+                     "rel_rate": YD[:, fo] - np.where(solo, 0, YD[:, la]), "rel_positions": self._rel_positions}
             Y, YD = Y[:, la], YD[:, la]
         if isinstance(plant, MotorPlant):
             cur = ext.copy() if plant.electrical else (U - plant.ke * plant.G * qd) / plant.R
@@ -696,13 +817,20 @@ class CompiledLoop:
             extra = {"theta": ext[:, :n], "theta_d": ext[:, n:]}
         elif chain:
             tau, x = U, np.hstack([q, qd])
+            if self._surface:  # SurfacePlant.extras
+                k = (W.shape[1] - 1) // 2
+                extra = {"normal_force": W[:, :1], "phi": W[:, 1:2], "r": W[:, 1:1 + k], "r_dot": W[:, 1 + k:]}
+        elif self._nmeas:  # ContactPlant: the sensors' true wrench
+            tau, x = U, S
+            extra["wrench"] = W
         else:  # the records share S and U (views, not copies: a campaign runs thousands)
             tau, x = U, S
         res = SimResult(t=self.t.copy(), q=q, qd=qd, tau=tau, e=wrap_angles(Y - yd, self._mask),
                         ed=YD - ydd, status=status.astype(int), drift=drift, internal=internal, y=Y, yd=yd.copy(),
                         x=x, u=U, position_rows=self._positions, angles=self._mask, names=self._names,
                         joint_names=self._jnames, revolute=self._revolute.copy(), actuation=self._actuation,
-                        state_names=tuple(plant.state_names), **extra)
+                        state_names=tuple(plant.state_names), force_rows=self._frows,
+                        **({"state": LS} if self._nls else {}), **extra)
         res.loop_seconds = t_loop  # the C++ call alone (benchmarks/closed_loop_speed.py)
         return res
 

@@ -28,8 +28,9 @@ from ..laws import law_of
 from ..model import force_layout, output_layout
 from .plants import make_plant
 
-__all__ = ["DIVERGED_FLOOR", "Reference", "SimResult", "leader_rows", "output_names", "reading_words", "readings",
-           "simulate", "tick_schedule", "wrap_angles"]
+__all__ = ["DIVERGED_FLOOR", "Reference", "SimResult", "leader_rows", "output_names", "reading_model",
+           "reading_noise", "reading_words", "readings", "simulate", "surface_layout", "tick_schedule",
+           "wrap_angles"]
 
 #: t -> (y_d, y_d', ..., y_d^(k)), each (ny,), k >= the controller's largest relative degree
 Reference = Callable[[float], Sequence[np.ndarray]]
@@ -363,11 +364,8 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
     mask, positions = output_layout(system)
     lf = leader_rows(system)
     frows = force_layout(system)
-    if constrained:  # the motion coordinates (an angle where it is one of the pose's), then f_n
-        coords = system.object.constraint.coordinates
-        k = len(coords) + 1
-        mask = np.array([c.strip() in ("yaw", "pitch", "roll") for c in coords] + [False])
-        positions, frows = np.flatnonzero(~mask[:-1])[None, :], np.array([k - 1])
+    if constrained:
+        mask, positions, frows = surface_layout(system)
     if lf is not None:  # the references and errors are the leader's; e_rel the follower's
         follower_positions = np.asarray(positions[1 - int(lf[0][0] > 0)]) % len(lf[0])
         mask, positions, frows = mask[lf[0]], np.asarray(positions[int(lf[0][0] > 0)])[None, :], \
@@ -489,6 +487,15 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
                      **{k: np.array(v) for k, v in extra.items()})
 
 
+def surface_layout(system: System) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """An object on a surface: the outputs' angle mask, position rows (1, p) and force row of
+    y = [r_p..., f_n] -- the motion coordinates (an angle where it is one of the pose's), then
+    f_n (the compiled loop's too)."""
+    coords = system.object.constraint.coordinates
+    mask = np.array([c.strip() in ("yaw", "pitch", "roll") for c in coords] + [False])
+    return mask, np.flatnonzero(~mask[:-1])[None, :], np.array([len(coords)])
+
+
 def _revolute(system: System, nq: int) -> np.ndarray:
     """(nq,) bool: the revolute joints, in the plant's order (every arm's joints in file order)."""
     out = np.array([jt.kind == "revolute" for a in system.arms for jt in a.joints], dtype=bool)
@@ -516,11 +523,7 @@ def readings(measurement: "Measurement", names: Sequence[str], revolute: np.ndar
     """
     import collections
 
-    group = [n.split("[")[0] for n in names]
-    joint = np.array([int(n[n.index("[") + 1:-1]) for n in names])
-    sd = np.array([float(measurement.noise.get(g, 0.0)) for g in group])
-    quantized = np.array([g in ("q", "theta") for g in group]) & revolute[joint]
-    step = 2 * np.pi / measurement.encoder if measurement.encoder else 0.0
+    sd, quantized, step = reading_model(measurement, names, revolute)
     rng = np.random.default_rng(measurement.seed)
     past: collections.deque = collections.deque(maxlen=measurement.delay + 1)
 
@@ -541,22 +544,43 @@ def sensor_readings(measurement: "Measurement", moments: bool = True) -> Callabl
     values plus white noise, ``measurement.noise["wrench"]`` (N) on forces and ``["moment"]``
     (N m) on moments (`moments`: the values are sensors' [fx, fy, fz, mx, my, mz] each; else
     forces alone, an object's f_n), from a generator of its own (the state's noise is the
-    same with or without it), delayed by ``delay`` calls as the state is (:func:`readings`)."""
-    import collections
-
+    same with or without it).  They are read at the tick, not delayed: ``delay`` is the
+    joint readings' (the drive's bus, :func:`readings`), a force sensor has its own."""
     f, m_ = (float(measurement.noise.get(k, 0.0)) for k in ("wrench", "moment"))
     rng = np.random.default_rng([measurement.seed, 1])
-    past: collections.deque = collections.deque(maxlen=measurement.delay + 1)
 
     def read(m: np.ndarray) -> np.ndarray:
         y = np.array(m, dtype=float)
         if f or m_:
             sd = np.tile([f, f, f, m_, m_, m_], y.size // 6) if moments else np.full(y.size, f)
             y = y + sd * rng.standard_normal(y.size)
-        past.append(y)
-        return past[0]
+        return y
 
     return read
+
+
+def reading_model(measurement: "Measurement", names: Sequence[str],
+                  revolute: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """:func:`readings`' numbers, the one place the reading model is read from the options
+    (the compiled loop, :class:`mac.harness.fastsim.CompiledLoop`, takes them too): per entry
+    of x (`names`) the noise's standard deviation (nx,), whether it is quantized (nx,) bool
+    (the revolute joints' q and theta), and the quantizer's step 2 pi / encoder (0: none)."""
+    group = [n.split("[")[0] for n in names]
+    joint = np.array([int(n[n.index("[") + 1:-1]) for n in names])
+    sd = np.array([float(measurement.noise.get(g, 0.0)) for g in group])
+    quantized = np.array([g in ("q", "theta") for g in group]) & revolute[joint]
+    step = 2 * np.pi / measurement.encoder if measurement.encoder else 0.0
+    return sd, quantized, step
+
+
+def reading_noise(measurement: "Measurement", sd: np.ndarray, ticks: int) -> np.ndarray | None:
+    """The noise :func:`readings` adds, drawn ahead for `ticks` readings (ticks, nx): the same
+    generator, seed and order of draws (one standard normal per entry of x, tick after tick),
+    so the same numbers; None without noise (then :func:`readings` draws none)."""
+    if not sd.any():
+        return None
+    rng = np.random.default_rng(measurement.seed)
+    return np.ascontiguousarray(sd * rng.standard_normal((ticks, sd.size)))
 
 
 def reading_words(measurement: "Measurement | None") -> str:
