@@ -35,6 +35,8 @@ FAMILIES = {
     "rigid": "ur5.yaml",
     "voltage, exact law": "puma560_voltage.yaml",
     "voltage, designed for the hold": "puma560_voltage_1khz.yaml",
+    "voltage, designed for the hold, third pole at 500 rad/s": ("puma560_voltage_1khz.yaml",
+                                                              {"poles": [-10.0, -10.0, -500.0]}),
     "flexible, exact linearization": "ur5_flexible.yaml",
     "flexible, 004's law (the default)": "ur5_flexible_passivity.yaml",
     "hybrid force/position": "ur5_hybrid.yaml",
@@ -44,7 +46,8 @@ FAMILIES = {
     "variable structure (002)": "two_planar3_circle.yaml",
     "adaptive sliding mode (003)": "two_planar3_circle_adaptive.yaml",
 }
-SHORT = {"rigid": "rigid", "voltage, exact law": "voltage", "voltage, designed for the hold": "voltage-sampled", "flexible, exact linearization": "flexible-exact",
+SHORT = {"rigid": "rigid", "voltage, exact law": "voltage", "voltage, designed for the hold": "voltage-sampled",
+         "voltage, designed for the hold, third pole at 500 rad/s": "voltage-fast-pole", "flexible, exact linearization": "flexible-exact",
          "flexible, 004's law (the default)": "flexible-004", "hybrid force/position": "hybrid",
          "leader/follower": "leader-follower", "closed chain": "chain", "flexible closed chain": "flexible-chain",
          "variable structure (002)": "vs", "adaptive sliding mode (003)": "adaptive"}
@@ -64,11 +67,14 @@ def readings(system) -> dict:
     return {"noise": {g: NOISE[g] for g in groups}, "encoder": ENCODER, "delay": DELAY, "seed": 0}
 
 
-def family_file(example: str, folder: Path, with_readings: bool, rate: float | None) -> Path:
-    """A copy of `example` in `folder` whose ``simulate:`` block has the readings and `rate`
-    (Hz; None: the example's own)."""
+def family_file(example, folder: Path, with_readings: bool, rate: float | None, tag: str) -> Path:
+    """A copy of `example` (a file name, or (file name, controller keys to set)) in `folder`,
+    named `tag`, whose ``simulate:`` block has the readings and `rate` (Hz; None: the
+    example's own)."""
+    example, controller = (example, {}) if isinstance(example, str) else example
     src = ROOT / "examples" / example
     doc = yaml.safe_load(src.read_text())
+    doc["controller"] = {**(doc.get("controller") or {}), **controller}
     for key in ("urdf", "mjcf"):  # relative robot files stay where the example's are
         for arm in doc.get("arms", []):
             if isinstance(arm.get(key), str) and not arm[key].startswith(("package://", "/")):
@@ -83,18 +89,18 @@ def family_file(example: str, folder: Path, with_readings: bool, rate: float | N
     if with_readings:
         doc["simulate"]["measurement"] = readings(mac.load_system(src))
     folder.mkdir(parents=True, exist_ok=True)
-    out = folder / example
+    out = folder / f"{tag}.yaml"
     out.write_text(yaml.safe_dump(doc, sort_keys=False))
     return out
 
 
 def row(name: str, path: Path, samples: int, error: float, viscous: float, coulomb: float,
-        stiffness: float, seed: int) -> dict:
+        stiffness: float, motor: float, seed: int) -> dict:
     system = mac.load_system(path)
-    elastic = actuation(system) == "flexible"
+    elastic, driven = actuation(system) == "flexible", actuation(system) == "voltage"
     t0 = time.perf_counter()
     res = run_campaign(system, samples, error, seed, viscous=viscous, coulomb=coulomb,
-                       stiffness=stiffness if elastic else 0.0)
+                       stiffness=stiffness if elastic else 0.0, motor=motor if driven else 0.0)
     own = [m for m in harness_of(system).metrics() if m.key not in {b.key for b in BASE_METRICS}]
     p = res.percentiles
     cell = lambda c, key, q: None if p[c][key] is None else p[c][key][q]
@@ -108,7 +114,8 @@ def row(name: str, path: Path, samples: int, error: float, viscous: float, coulo
                  "p99": cell("lq", m.key, 99), "max": cell("lq", m.key, 100)} for m in own],
         "command": (f"mac campaign {path} --samples {samples} --param-error {error:g} --seed {seed} "
                     f"--viscous {viscous:g} --coulomb {coulomb:g}"
-                    + (f" --stiffness-error {stiffness:g}" if elastic and stiffness else "")),
+                    + (f" --stiffness-error {stiffness:g}" if elastic and stiffness else "")
+                    + (f" --motor-error {motor:g}" if driven and motor else "")),
     }
 
 
@@ -138,6 +145,7 @@ def main(argv=None) -> int:
     ap.add_argument("--viscous", type=float, default=0.5, help="viscous friction up to (N m s/rad)")
     ap.add_argument("--coulomb", type=float, default=0.5, help="Coulomb friction up to (N m)")
     ap.add_argument("--stiffness", type=float, default=0.2, help="springs' relative error S (elastic joints)")
+    ap.add_argument("--motor", type=float, default=0.1, help="motor constants' relative error (voltage input)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--families", nargs="+", choices=list(SHORT.values()), default=list(SHORT.values()))
     ap.add_argument("--no-readings", action="store_true", help="the plant's exact state, no noise/encoder/delay")
@@ -150,8 +158,10 @@ def main(argv=None) -> int:
     for name, example in FAMILIES.items():
         if SHORT[name] not in args.families:
             continue
-        path = family_file(example, Path(args.files), not args.no_readings, args.rate or None)
-        r = row(name, path, args.samples, args.error, args.viscous, args.coulomb, args.stiffness, args.seed)
+        path = family_file(example, Path(args.files), not args.no_readings, args.rate or None, SHORT[name])
+        r = row(name, path, args.samples, args.error, args.viscous, args.coulomb, args.stiffness, args.motor,
+                args.seed)
+        r["example"] = example if isinstance(example, str) else f"{example[0]} + {example[1]}"
         rows.append(r)
         print(f"{name}: {r['elapsed']:.0f} s, loop {r['loop']}; {r['command']}", flush=True)
     text = table(rows)
