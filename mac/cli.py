@@ -140,12 +140,24 @@ def _closed_loop_system(system, file, command: str):
 
 def _period_warning(system, rate: float | None) -> str | None:
     """Why the integrals of controller.lq.integral / force_integral would sum at another rate
-    than this run ticks (controller.period is not 1 / rate), or None."""
+    than this run ticks, or the sampled voltage law (controller.sampled) is discretized over
+    another tick (controller.period is not 1 / rate), or None."""
     c = system.controller
     period = getattr(c.options, "period", None)
     integral = bool((c.lq or {}).get("integral")) or bool(getattr(c.options, "force_integral", False))
-    if not integral or period is None or rate is None or math.isclose(period * rate, 1.0, rel_tol=1e-9):
+    sampled = bool(getattr(c.options, "sampled", False))
+    if not (integral or sampled) or period is None:
         return None
+    if rate is None:
+        return ("controller.sampled: the law is discretized over controller.period "
+                f"({period:g} s) and this run calls it at every integration stage (rate 0): it is not "
+                "the exact continuous law there (set a rate of 1 / controller.period)") if sampled else None
+    if math.isclose(period * rate, 1.0, rel_tol=1e-9):
+        return None
+    if not integral:
+        return (f"controller.period is {period:g} s, this run ticks every {1 / rate:g} s ({rate:g} Hz): the "
+                f"sampled law (controller.sampled) is discretized over another tick than it is held for "
+                f"(set controller.period: {1 / rate:g})")
     return (f"controller.period is {period:g} s, this run ticks every {1 / rate:g} s ({rate:g} Hz): the "
             f"integrals sum {period * rate:g} times too fast, which moves the channels' poles "
             f"(set controller.period: {1 / rate:g})")
@@ -352,7 +364,7 @@ def _campaign(args: argparse.Namespace) -> int:
         if args.rerun is not None:
             r = rerun(system, args.rerun, args.param_error, args.seed, distribution=args.distribution,
                       duration=args.duration, viscous=args.viscous, coulomb=args.coulomb,
-                      stiffness=args.stiffness_error, outdir=args.outdir)
+                      stiffness=args.stiffness_error, motor=args.motor_error, outdir=args.outdir)
             print(f"sample {r.index} (parameter error +-{args.param_error:g}, {args.distribution}, "
                   f"seed {args.seed}):")
             for c, word in (("lq", "with LQ"), ("nolq", "without LQ")):
@@ -360,8 +372,8 @@ def _campaign(args: argparse.Namespace) -> int:
                 cells = [f"{x.label} {'-' if m[x.key] is None else f'{x.scale * m[x.key]:.6g}'} {x.unit}"
                          for x in harness_of(system).metrics()]
                 print(f"  {word}: " + ", ".join(cells) + f", status {m['status']}"
-                      + (f", error: {m['error']}" if m["error"] else "")
-                      + (f", diverged: {m['diverged']}" if m.get("diverged") else ""))
+                      + (f", {m['error']}" if m["error"] and m["error"].startswith("diverged: ") else
+                         f", error: {m['error']}" if m["error"] else ""))
             print("  relative errors drawn: " + json.dumps(
                 {k: {kk: [round(x, 6) for x in __import__('numpy').ravel(vv)] for kk, vv in v.items()}
                  for k, v in r.errors.items()}))
@@ -372,12 +384,12 @@ def _campaign(args: argparse.Namespace) -> int:
         res = run_campaign(system, args.samples, args.param_error, args.seed,
                            distribution=args.distribution, workers=args.workers,
                            scheduler=args.scheduler, duration=args.duration, viscous=args.viscous,
-                           stiffness=args.stiffness_error,
+                           stiffness=args.stiffness_error, motor=args.motor_error,
                            coulomb=args.coulomb, outdir=args.outdir, progress=not args.quiet)
     except CampaignError as exc:
         raise fail(exc.option, exc.message) from None
     where = f"Dask scheduler {res.scheduler}" if res.scheduler else f"{res.workers} worker(s)"
-    runs = 2 * len(res.samples)
+    runs = (1 if res.one else 2) * len(res.samples)
     print(res.table())
     print(f"{runs} closed loops in {res.elapsed:.1f} s on {where} ({runs / res.elapsed:.3g} loops/s); "
           f"loop: {res.loop}")
@@ -385,7 +397,8 @@ def _campaign(args: argparse.Namespace) -> int:
              + (f" --duration {args.duration:g}" if args.duration else "")
              + (f" --viscous {args.viscous:g}" if args.viscous else "")
              + (f" --coulomb {args.coulomb:g}" if args.coulomb else "")
-             + (f" --stiffness-error {args.stiffness_error:g}" if args.stiffness_error else ""))
+             + (f" --stiffness-error {args.stiffness_error:g}" if args.stiffness_error else "")
+             + (f" --motor-error {args.motor_error:g}" if args.motor_error else ""))
     worst = max((w for w in res.worst if w.metric == "position"), key=lambda w: w.value, default=None)
     if worst is not None:
         print(f"rerun one sample: mac campaign {file} --rerun {worst.index}{again}")
@@ -557,6 +570,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--duration", type=float, help="simulated time per run, s (default the run's)")
     p.add_argument("--stiffness-error", type=float, default=0.0, metavar="S",
                    help="elastic joints: every spring K x (1 + d), d drawn within +-S per joint (0)")
+    p.add_argument("--motor-error", type=float, default=0.0, metavar="E",
+                   help="voltage-driven arms: every motor's kt, ke, R, L x (1 + d), d drawn within +-E per joint (0)")
     p.add_argument("--viscous", type=float, default=0.0, metavar="B",
                    help="joint viscous friction the controller does not model, drawn per joint in [0, B] N m s/rad (0)")
     p.add_argument("--coulomb", type=float, default=0.0, metavar="F",

@@ -360,7 +360,11 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
         Key("formulation", "choice", "task_space: every arm's tip on its own; closed_chain: "
             "the arms hold one object (needs object); leader_follower: two arms, the leader "
             "tracks the references, the follower the leader's measured output plus an offset "
-            "(001, eq. 24-31).", choices=FORMULATIONS, default="task_space", example="task_space"),
+            "(001, eq. 24-31). Not given: task_space, except for free arms with elastic joints "
+            "(joint_stiffness), which get flexible_passivity (004's law: the exact linearization "
+            "diverges at 1 % model error) unless the block sets a key that law does not take (poles, lq, "
+            "period, null_damping, hold_compensation, sampled).", choices=FORMULATIONS,
+            default="task_space", example="task_space"),
         Key("input", "choice", "What drives the joints: torque (joint torques, or the flexible "
             "joints' link-side motor torques) or voltage (armature voltages of the arms' motors, "
             "which then need the electrical keys; task_space only).",
@@ -407,8 +411,9 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             "rate). Assumes uniform ticks; off for a controller evaluated continuously.",
             default=False, applies_to=_laws.takes("hold_compensation"), example=True),
         Key("period", "number", "The tick period the integrals (controller.lq.integral, "
-            "force_integral; the sliding laws' force integral and adaptation) accumulate over "
-            "(one call of the step per period).",
+            "force_integral; the sliding laws' force integral and adaptation; flexible_passivity's "
+            "internal force integral, with a held object) accumulate over, and controller.sampled's "
+            "law is discretized over (one call of the step per period).",
             unit="s", range=Range(0, 1.0, lo_open=True),
             default=0.001, applies_to=_laws.takes("period"), example=0.002),
         Key("null_damping", "number", "A redundant arm's null-space damping: H = "
@@ -489,7 +494,12 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                                 ("qd", "joint rate", "rad/s or m/s", 10.0, 1e-3),
                                 ("i", "armature current (controller.input voltage)", "A", 100.0, 0.01),
                                 ("theta", "motor position, link side (flexible joints)", "rad", 1.0, 1e-5),
-                                ("theta_d", "motor rate, link side (flexible joints)", "rad/s", 10.0, 1e-3)))),
+                                ("theta_d", "motor rate, link side (flexible joints)", "rad/s", 10.0, 1e-3),
+                                ("wrench", "sensed force: each force/torque sensor's force components "
+                                 "(sensors) and the normal force f_n (an object on a surface); delayed "
+                                 "with the state", "N", 1e4, 0.1),
+                                ("moment", "sensed moment: each force/torque sensor's moment components "
+                                 "(sensors); delayed with the state", "N m", 1e3, 0.005)))),
                     Key("encoder", "number", "Encoder counts per revolution, link side: every "
                         "revolute joint's position (and its motor's, flexible joints) is read as "
                         "the nearest multiple of 2 pi / encoder; 0: not quantized. Prismatic "

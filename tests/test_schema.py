@@ -65,6 +65,9 @@ def _base(path: str) -> dict:
                          {"name": "right", "dh": "planar3", "base": {"xyz": [1, 0, 0]}}],
                 "object": {"mass": 1.0, "inertia": [0.1, 0.1, 0.1],
                            "grasps": {"left": None, "right": None}}}
+    if path == "controller.passivity.k_f":  # 004's law holding an object: its example's chain
+        import yaml
+        return yaml.safe_load((ROOT / "examples" / "two_planar3_flexible_passivity.yaml").read_text())
     if path.startswith("controller.passivity"):  # 004's passivity law: a flexible planar arm
         return {"name": "demo", "task": {"orientation": "planar"},
                 "controller": {"formulation": "flexible_passivity"},
@@ -80,7 +83,8 @@ def _base(path: str) -> dict:
         return {"name": "demo", "arms": [{"name": "arm", "urdf": UR5, "tip": "tool0"}]}
     doc = {"name": "demo", "task": {"orientation": "planar"},
            "arms": [{"name": "arm", "dh": [dict(_ROW) for _ in range(3)]}]}
-    if path.split(".")[0].split("[")[0] in ("environment", "sensors") or path.startswith("task.force"):
+    if path.split(".")[0].split("[")[0] in ("environment", "sensors") or path.startswith("task.force") or \
+            path in ("simulate.measurement.noise.wrench", "simulate.measurement.noise.moment"):  # (a sensor's readings)
         # a force output: the plane the tip touches and the wrist sensor it needs
         doc["task"]["force"] = {"arm": ["y"]}
         doc["environment"] = copy.deepcopy(schema.key("environment").example)
@@ -94,9 +98,12 @@ def _base(path: str) -> dict:
         doc["arms"][0]["payload"] = {"mass": 1.0}
     if path == "arms[].armature":  # needs Jm and G in every row
         doc["arms"][0]["dh"] = "puma560"
-    if path.startswith("arms[].motors[]") or path in ("arms[].joint_stiffness", "controller.input"):
+    if path.startswith("arms[].motors[]") or path in ("arms[].joint_stiffness", "controller.input",
+                                                       "controller.sampled"):
         # one motor per joint, with every key a flexible joint or input: voltage needs
         doc["arms"][0]["motors"] = [dict(_MOTOR) for _ in range(3)]
+    if path == "controller.sampled":  # the voltage law's (or the flexible joints')
+        doc["controller"] = {"input": "voltage"}
     if path in ("simulate.measurement.noise.theta", "simulate.measurement.noise.theta_d",
                 "simulate.plant.joint_stiffness"):
         doc["arms"][0].update(motors=[dict(_MOTOR) for _ in range(3)], joint_stiffness=1e3)  # the motors' readings
@@ -221,7 +228,7 @@ def test_the_validator_reads_its_key_lists_from_the_schema():
     assert describe._CONTROLLER_KEYS == schema.key("controller").names
     free, lf = ("task_space", "leader_follower"), ("leader_follower",)
     sliding = ("variable_structure", "adaptive_sliding_mode")
-    holding = ("closed_chain",) + sliding
+    holding = ("closed_chain",) + sliding + ("flexible_passivity",)  # (004's law: a held-object variant)
     designed = ("task_space", "closed_chain", "leader_follower")  # poles, LQ: not the direct laws'
     # the formulations this test knows: a law added later checks its own keys (its tests), and
     # its formulation is left out here, so adding it touches no other law's test
@@ -233,7 +240,9 @@ def test_the_validator_reads_its_key_lists_from_the_schema():
                                           "internal_wrench": holding,
                                           "hold_compensation": designed + sliding,
                                           "force_integral": ("task_space",),
-                                          "period": designed + sliding,
+                                          "sampled": ("task_space",),
+                                          # (period: every formulation takes it, flexible_passivity
+                                          # with a held object; so it is no formulation's only)
                                           "null_damping": designed + sliding,
                                           "leader": lf, "offset": lf, "coordinator": lf,
                                           "sliding": sliding, "adaptation": ("adaptive_sliding_mode",),
@@ -350,10 +359,12 @@ def test_the_formulations_are_the_law_registrys():
              "flexible_passivity"}
     assert known <= set(laws.formulations())
     mine = lambda fs: tuple(f for f in fs if f in known)
+    # (a formulation has the attributes when one of its laws has them all: flexible_passivity has
+    # a free-arm law and a held-object law)
     where = lambda **a: tuple(f for f in laws.formulations() if f in known
-                              and all(getattr(laws.formulation(f), k) == v for k, v in a.items()))
+                              and any(all(getattr(law, k) == v for k, v in a.items()) for law in laws.laws_of(f)))
     assert mine(schema.HOLDING) == where(holds_object=True) == ("closed_chain", "variable_structure",
-                                                                "adaptive_sliding_mode")
+                                                                "adaptive_sliding_mode", "flexible_passivity")
     assert mine(schema.CONSTRAINED) == where(on_surface=True) == ("variable_structure", "adaptive_sliding_mode")
     assert mine(laws.formulations(holds_object=False)) == where(holds_object=False) == (
         "task_space", "leader_follower", "flexible_passivity")

@@ -108,7 +108,10 @@ def system_from_dict(doc: Any, path: Path) -> System:
             raise rd.fail(f"arms[{i}].name", f"expected a unique arm name; '{a.name}' is repeated")
         seen.add(a.name)
 
-    controller, options = _controller(rd, _opt(doc.get("controller")))
+    # free elastic-joint arms that name no formulation get the default of their actuation
+    free = doc.get("object") is None and not doc.get("sensors") and not (_opt(task_node) or {}).get("force")
+    elastic = any(a.joint_stiffness is not None for a in arms)
+    controller, options = _controller(rd, _opt(doc.get("controller")), "flexible" if free and elastic else None)
     _check_actuation(rd, arms, arms_node, controller)
     cg = rd.block(_opt(doc.get("codegen")), "codegen", S("codegen"))
     codegen = Codegen(rd.choice(S("codegen.real").get(cg), "codegen.real", S("codegen.real").choices))
@@ -152,6 +155,10 @@ def system_from_dict(doc: Any, path: Path) -> System:
     # description (and digest) as leaving it out
     if options.get("singular_threshold") == SINGULAR_THRESHOLD[codegen.real]:
         del options["singular_threshold"]
+    if "sampled" in options and controller.input != "voltage" and \
+            not any(a.joint_stiffness is not None for a in arms):
+        raise rd.fail("controller.sampled", "applies to controller.input voltage or to arms with "
+                      "joint_stiffness only (the motors' dynamics, discretized over the tick); remove the key")
     # the law reads its own keys (controller.leader, controller.sliding, ...): mac.laws.<law>.keys
     context = OptionsContext(arms=arms, object=obj, task=task, controller=controller,
                              node=_opt(doc.get("controller")) or {})
@@ -181,11 +188,15 @@ def system_from_dict(doc: Any, path: Path) -> System:
         _check_surface_pose(rd, obj, sim.object_pose, sim)
     if sim is not None and sim.measurement is not None:
         flexible = any(a.joint_stiffness is not None for a in arms)
-        has = {"i": controller.input == "voltage" and not flexible, "theta": flexible, "theta_d": flexible}
+        has = {"i": controller.input == "voltage" and not flexible, "theta": flexible, "theta_d": flexible,
+               "wrench": bool(sensors) or law.on_surface, "moment": bool(sensors)}
+        needs = {"i": "armature currents: controller.input voltage", "wrench": "sensed forces: sensors, or an "
+                 "object on a surface", "moment": "sensed moments: sensors", "theta": "motor states: arms with "
+                 "joint_stiffness"}
         for n in sim.measurement.noise:
             if not has.get(n, True):
                 raise rd.fail(f"simulate.measurement.noise.{n}", "expected no such noise: the plant has no "
-                              f"{n} reading ({'armature currents: controller.input voltage' if n == 'i' else 'motor states: arms with joint_stiffness'})")
+                              f"{n} reading ({needs.get(n, needs['theta'])})")
     if sim is not None and sim.plant_stiffness != 0 and not any(a.joint_stiffness is not None for a in arms):
         raise rd.fail("simulate.plant.joint_stiffness", "expected 0 here: the arms have no joint_stiffness "
                       f"(rigid joints); got {_num(sim.plant_stiffness)}")

@@ -29,8 +29,8 @@ from ..model import force_layout, output_layout
 from .plants import make_plant
 
 __all__ = ["DIVERGED_FLOOR", "Reference", "SimResult", "leader_rows", "output_names", "reading_model",
-           "reading_noise", "reading_words", "readings", "simulate", "surface_layout", "tick_schedule",
-           "wrap_angles"]
+           "reading_noise", "reading_words", "readings", "sensor_reading_noise", "sensor_readings", "sensor_sd",
+           "simulate", "surface_layout", "tick_schedule", "wrap_angles"]
 
 #: t -> (y_d, y_d', ..., y_d^(k)), each (ny,), k >= the controller's largest relative degree
 Reference = Callable[[float], Sequence[np.ndarray]]
@@ -179,6 +179,11 @@ class SimResult:
         """Leader/follower: the largest Euclidean position part of e_rel = y_b - y_a - d over
         the run (or in the :attr:`window`), m (None for the other laws)."""
         return None if self.rel is None else self._max_norm(self._in_window(self.rel), self.rel_positions)
+
+    def final_relative_error(self) -> float | None:
+        """Leader/follower: the Euclidean position part of e_rel at the last sample, m (None for
+        the other laws): what a wrong model leaves once the start's offset has decayed."""
+        return None if self.rel is None else self._max_norm(self.rel[-1:], self.rel_positions)
 
     def max_relative_velocity_error(self) -> float | None:
         """Leader/follower: the largest Euclidean linear-velocity part of e_rel', m/s."""
@@ -371,6 +376,7 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
         raise ValueError("simulate.measurement: expected a sampled controller (a rate): the readings are "
                          "taken once per tick")
     read = readings(measurement, plant.state_names, _revolute(system, plant.nq)) if measurement else None
+    sense = sensor_readings(measurement, moments=not constrained) if measurement else (lambda m: m)
     q0 = np.array(q0, dtype=float)
     s = plant.initial_state(q0, np.zeros(len(q0)) if qd0 is None else np.array(qd0, dtype=float), x0)
     controller.reset()
@@ -397,10 +403,10 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
                 st = controller.state
                 u_acting = controller.step_x(t, x, ref, ref[-1, :1])
                 controller.state = st
-            u_acting = controller.step_x(t, x, ref, [plant.normal_force_state(s_, u_acting)])
+            u_acting = controller.step_x(t, x, ref, sense(np.array([plant.normal_force_state(s_, u_acting)])))
             return u_acting
         if nmeas:
-            return controller.step_x(t, x, ref, plant.sensor(s_))
+            return controller.step_x(t, x, ref, sense(plant.sensor(s_)))
         return controller.step_x(t, x, ref)
 
     keys = ("t", "q", "qd", "tau", "e", "ed", "status", "drift", "internal", "y", "yd", "x", "u")
@@ -557,12 +563,56 @@ def reading_noise(measurement: "Measurement", sd: np.ndarray, ticks: int) -> np.
     return np.ascontiguousarray(sd * rng.standard_normal((ticks, sd.size)))
 
 
+def sensor_readings(measurement: "Measurement", moments: bool = True) -> Callable[[np.ndarray], np.ndarray]:
+    """What a drive reads of the sensor values, tick by tick (``simulate.measurement``): the
+    values plus white noise, ``measurement.noise["wrench"]`` (N) on forces and ``["moment"]``
+    (N m) on moments (`moments`: the values are sensors' [fx, fy, fz, mx, my, mz] each; else
+    forces alone, an object's f_n), from a generator of its own (the state's noise is the
+    same with or without it), delayed by ``delay`` calls as the state is (:func:`readings`)."""
+    import collections
+
+    f, m_ = (float(measurement.noise.get(k, 0.0)) for k in ("wrench", "moment"))
+    rng = np.random.default_rng(_SENSOR_SEED(measurement))
+    past: collections.deque = collections.deque(maxlen=measurement.delay + 1)
+
+    def read(m: np.ndarray) -> np.ndarray:
+        y = np.array(m, dtype=float)
+        if f or m_:
+            y = y + sensor_sd(measurement, y.size, moments) * rng.standard_normal(y.size)
+        past.append(y)
+        return past[0]
+
+    return read
+
+
+def _SENSOR_SEED(measurement: "Measurement") -> list:
+    """The sensor values' generator's seed (its own: the state's noise the same with or without it)."""
+    return [measurement.seed, 1]
+
+
+def sensor_sd(measurement: "Measurement", n: int, moments: bool = True) -> np.ndarray:
+    """:func:`sensor_readings`' noise per value (n,): ``noise["wrench"]`` on forces and
+    ``["moment"]`` on moments (`moments`: the values are sensors' [f, m] each; else forces alone)."""
+    f, m_ = (float(measurement.noise.get(k, 0.0)) for k in ("wrench", "moment"))
+    return np.tile([f, f, f, m_, m_, m_], n // 6) if moments else np.full(n, f)
+
+
+def sensor_reading_noise(measurement: "Measurement", n: int, moments: bool, ticks: int) -> np.ndarray | None:
+    """The noise :func:`sensor_readings` adds to `n` values, drawn ahead for `ticks` readings
+    (ticks, n): its generator and order, so the same numbers; None without (none drawn)."""
+    sd = sensor_sd(measurement, n, moments)
+    if not sd.any():
+        return None
+    rng = np.random.default_rng(_SENSOR_SEED(measurement))
+    return np.ascontiguousarray(sd * rng.standard_normal((ticks, n)))
+
+
 def reading_words(measurement: "Measurement | None") -> str:
     """``, readings with noise q 1e-05 rad, qd 0.001 rad/s, encoders of 524288 counts/rev, 1 tick
     late`` for the run's header ('' without ``simulate.measurement``)."""
     if measurement is None:
         return ""
-    units = {"q": "rad", "qd": "rad/s", "i": "A", "theta": "rad", "theta_d": "rad/s"}
+    units = {"q": "rad", "qd": "rad/s", "i": "A", "theta": "rad", "theta_d": "rad/s", "wrench": "N", "moment": "N m"}
     parts = []
     if measurement.noise:
         parts.append("noise " + ", ".join(f"{n} {v:g} {units[n]}" for n, v in measurement.noise.items()))

@@ -58,11 +58,18 @@ class TaskSpaceOptions(LawOptions):
     force_integral : bool
         Integral action on the force outputs (``mac.laws.hybrid``).
     period : float
-        The tick period the integrals use (``force_integral``, ``controller.lq.integral``), s.
+        The tick period the integrals use (``force_integral``, ``controller.lq.integral``), s;
+        with ``sampled`` the tick the law is discretized over.
+    sampled : bool
+        The law designed for the zero-order hold over ``period``: the held input takes each
+        motor's current (voltage input, ``mac.laws.motor_voltage.law``) or its rate (flexible
+        joints, ``mac.laws.flexible_joint.law``) exactly to the continuous law's end-of-tick
+        value (docs/laws/motor_voltage.md and flexible_joint.md, "Sampled data").
     """
     null_damping: float = NULL_DAMPING
     force_integral: bool = field(default=False, metadata={"digest": "omit default"})
     period: float = field(default=0.001, metadata={"digest": "omit default"})
+    sampled: bool = field(default=False, metadata={"digest": "omit default"})
 
 
 @dataclass(frozen=True)
