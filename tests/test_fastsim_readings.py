@@ -224,3 +224,65 @@ def test_the_surface_plant_runs_compiled_in_campaigns():
     res = C.run_campaign(system, 2, 0.1, 3, workers=1, duration=0.3)
     assert all(s.metrics[c]["loop"] == "compiled" for s in res.samples for c in C.CONTROLLERS)
     assert all(s.metrics[c]["error"] is None for s in res.samples for c in C.CONTROLLERS)
+
+
+# ----------------------------------------------------------------------------- the sensor values' readings
+
+def test_the_drawn_ahead_sensor_noise_is_the_python_loops():
+    """sensor_reading_noise's rows are exactly what sensor_readings adds (its own generator),
+    forces and moments of each sensor with their own standard deviations."""
+    from mac.harness.loop import sensor_reading_noise, sensor_readings
+
+    m = Measurement(noise={"wrench": 0.5, "moment": 0.02}, seed=3)
+    read = sensor_readings(m, moments=True)
+    got = np.array([read(np.zeros(6)) for _ in range(40)])
+    np.testing.assert_array_equal(sensor_reading_noise(m, 6, True, 40), got)
+    read = sensor_readings(m, moments=False)
+    np.testing.assert_array_equal(sensor_reading_noise(m, 1, False, 40), np.array([read(np.zeros(1)) for _ in range(40)]))
+    assert sensor_reading_noise(Measurement(noise={"q": 1e-5}), 6, True, 40) is None
+
+
+def _with_measurement(name: str, measurement: dict, tmp_path):
+    doc = yaml.safe_load((EXAMPLES / f"{name}.yaml").read_text())
+    doc["simulate"]["measurement"] = measurement
+    p = tmp_path / f"{name}.yaml"
+    p.write_text(yaml.safe_dump(doc))
+    return mac.load_system(p)
+
+
+@pytest.mark.parametrize("name, meas", [
+    ("ur5_hybrid", {"noise": {"q": 1e-5, "qd": 1e-3, "wrench": 0.5, "moment": 0.05}, "encoder": 524288, "delay": 2,
+                    "seed": 2}),
+    ("two_planar3_circle", {"noise": {"q": 1e-5, "wrench": 0.5}, "delay": 1, "seed": 1})])
+def test_the_sensor_values_readings_compiled_equal_the_python_loop(example_controller, tmp_path, name, meas):
+    """The sensors' wrench (the contact plant) and f_n (the surface plant) read with noise and
+    delayed with the state, as the Python loop reads them: the records equal to the tolerances
+    above (the noise the same numbers, drawn ahead)."""
+    from mac.harness.simulate import harness_of
+
+    system = _with_measurement(name, meas, tmp_path)
+    ctrl = example_controller(name)
+    sim = system.simulation
+    q0 = harness_of(system).start_joints(system, sim)
+    ref = scenario_reference(system, q0, max(ctrl.relative_degree))
+    assert fallback_reason(ctrl, system) is None
+    kw = dict(duration=0.3, dt=sim.dt, rate=sim.rate)
+    a = simulate(ctrl, system, ref, q0, measurement=sim.measurement, **kw)
+    b = simulate_fast(ctrl, system, ref, q0, fallback=False, **kw)
+    plain = simulate_fast(ctrl, mac.load_system(EXAMPLES / f"{name}.yaml"), ref, q0, fallback=False, **kw)
+    assert np.abs(plain.u - b.u).max() > 1e-3  # the readings reach the loop
+    if name == "ur5_hybrid":
+        fr = np.asarray(a.force_rows)
+        tol = _force_tol(a, 20000.0)
+        for f in ("e", "ed", "y"):
+            A, B = getattr(a, f), getattr(b, f)
+            assert np.abs(A[:, fr] - B[:, fr]).max() <= tol
+            A[:, fr] = B[:, fr] = 0.0
+        # the law reads the sensors' forces, k times a position's round-off, through J' (levers
+        # under 1 m): its torques carry the same bound (measured 2.2e-12 N m against 1e-9)
+        for f in ("u", "tau"):
+            assert np.abs(getattr(a, f) - getattr(b, f)).max() <= tol, (f, np.abs(getattr(a, f) - getattr(b, f)).max())
+        b.u, b.tau = a.u, a.tau
+        _same(a, b)
+    else:
+        _same(a, b, (len(a.t) - 1) * np.finfo(float).eps * _kkt_condition(system, q0))

@@ -768,7 +768,7 @@ struct Loop {
 
 }  // namespace
 
-extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) { return 7; }
+extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) { return 8; }
 
 // One closed-loop run.  cfg: the plant (see Loop); s0 (ns); steps, dt, sub (ticks per
 // control period; 0: the controller at every RK4 stage); ref0 ((steps + 1) x nref: at
@@ -783,14 +783,16 @@ extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) 
 // recorded tick (the first nls reals of work, as Controller.state reads them).  The readings
 // (simulate.measurement, mac.harness.loop.readings; quant nullptr: the exact state): quant
 // (nx) each entry's quantizer step (0: none), noise (nnoise x nx, one row per reading, or
-// nullptr) added before quantizing, delay the ticks between a reading and its use.  Returns
+// nullptr) added before quantizing, delay the ticks between a reading and its use; the
+// sensor values the controller reads (mac.harness.loop.sensor_readings): mnoise (nmnoise x
+// their count, or nullptr) added, delayed as the state.  Returns
 // 0, or -1 with the message in err.
 extern "C" __attribute__((visibility("default"))) int mac_fastsim_run(
     const double* cfg, long ncfg, void* work, void* init_p, void* step_p, int nu, int ny, int nref,
     const double* s0, long steps, double dt, long sub, const double* ref0, const double* refh,
     const double* ref1, double* S, double* U, double* Y, double* YD, int* status, double* drift, double* internal, int ni,
     int nmeas, int nw, double* W, int nls, double* LS, const double* quant, const double* noise, long nnoise,
-    int delay, void* const* gen, char* err, int nerr) {
+    const double* mnoise, long nmnoise, int delay, void* const* gen, char* err, int nerr) {
   try {
     Reader r{cfg, cfg + ncfg};
     Loop loop(r);
@@ -834,6 +836,19 @@ extern "C" __attribute__((visibility("default"))) int mac_fastsim_run(
       ++nread;
       return past.data() + (size_t)(use % (delay + 1)) * (size_t)nx;
     };
+    // mac.harness.loop.sensor_readings: the sensor values + noise, `delay` calls back
+    const int nsv = on_surface ? 1 : nmeas;
+    std::vector<double> mpast(quant ? (size_t)(delay + 1) * (size_t)std::max(nsv, 1) : 0);
+    long nsense = 0;
+    auto sense = [&](const double* m) -> const double* {
+      if (!quant) return m;
+      if (mnoise && nsense >= nmnoise) throw std::runtime_error("fastsim: more sensor readings than noise rows");
+      double* slot = mpast.data() + (size_t)(nsense % (delay + 1)) * (size_t)nsv;
+      for (int i = 0; i < nsv; ++i) slot[i] = mnoise ? m[i] + mnoise[(size_t)nsense * (size_t)nsv + (size_t)i] : m[i];
+      const long use = std::max(0L, nsense - (long)delay);
+      ++nsense;
+      return mpast.data() + (size_t)(use % (delay + 1)) * (size_t)nsv;
+    };
     int last = 0;
     init(work);
     double* law = (double*)work;  // the law's persistent state: the first nls reals of work
@@ -854,12 +869,12 @@ extern "C" __attribute__((visibility("default"))) int mac_fastsim_run(
           first = false;
         }
         const double fn = loop.normal_force(s_, acting.data());
-        last = step_x(work, t, xr, ref, &fn, out);
+        last = step_x(work, t, xr, ref, sense(&fn), out);
         std::copy(out, out + nu, acting.begin());
         return;
       }
       if (nmeas) loop.wrench(s_, meas.data(), true);
-      last = step_x(work, t, xr, ref, nmeas ? meas.data() : nullptr, out);
+      last = step_x(work, t, xr, ref, nmeas ? sense(meas.data()) : nullptr, out);
     };
     long rec = 0;
     auto record = [&](double t, const double* s_, const double* u_) {

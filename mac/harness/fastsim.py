@@ -76,8 +76,8 @@ from .cppbuild import REPORTER, cache_root, cached_build, cached_path, reference
 from .plants import (FRICTION_EPS, MOTOR_FIELDS, ClosedChainPlant, ContactPlant, FlexibleClosedChainPlant,
                      FlexiblePlant, MotorPlant, Plant, SurfacePlant, apply_params, friction_params, make_plant,
                      motor_params, stiffness_params)
-from .loop import (SimResult, _revolute, leader_rows, output_names, reading_model, reading_noise, simulate,
-                   surface_layout, tick_schedule, wrap_angles)
+from .loop import (SimResult, _revolute, leader_rows, output_names, reading_model, reading_noise,
+                   sensor_reading_noise, simulate, surface_layout, tick_schedule, wrap_angles)
 
 _CHAINS = (ClosedChainPlant, FlexibleClosedChainPlant, SurfacePlant)
 
@@ -367,10 +367,6 @@ def fallback_reason(controller, system, plant=None) -> str | None:
         return "the controller reads sensor values (meas) of a plant other than ContactPlant's or SurfacePlant's"
     if type(plant) is ContactPlant and np.any(plant.sensor_noise > 0):
         return "the sensors' noise (sensor_noise): the Python loop draws it"
-    ms = None if system.simulation is None else system.simulation.measurement
-    if ms is not None and meta.get("nmeas") and {"wrench", "moment"} & set(ms.noise):
-        # (loop.sensor_readings: the sensor values' noise, the Python loop's alone)
-        return "simulate.measurement's noise on the sensor values: the Python loop draws it"
     return None
 
 
@@ -641,6 +637,11 @@ class CompiledLoop:
             self._quant = np.ascontiguousarray(np.where(quantized, step, 0.0) if step else np.zeros(nx))
             self._noise = reading_noise(measurement, sd, len(ticks))
         self._nmeas = nominal.nmeas if type(nominal) is ContactPlant else 0
+        # the sensor values' readings (loop.sensor_readings): the contact plant's wrench, or f_n
+        self._mnoise = None
+        nsv = 1 if type(nominal) is SurfacePlant else self._nmeas
+        if measurement is not None and nsv:
+            self._mnoise = sensor_reading_noise(measurement, nsv, type(nominal) is not SurfacePlant, len(ticks))
         self._nls = int(getattr(controller, "ns", 0) or 0)  # a direct law's persistent state, recorded
         self._surface = type(nominal) is SurfacePlant
         self._nw = self._nmeas
@@ -660,8 +661,8 @@ class CompiledLoop:
                         ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
                         ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
                         ctypes.c_void_p, ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_void_p, ctypes.c_int,
-                        ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long, ctypes.c_int,
-                        ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int]
+                        ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long, ctypes.c_void_p,
+                        ctypes.c_long, ctypes.c_int, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int]
         self._run = run
         joints = [(a, jt) for a in system.arms for jt in a.joints]
         self._jnames = tuple(jt.name if len(system.arms) == 1 else f"{a.name} {jt.name}" for a, jt in joints)
@@ -781,6 +782,8 @@ class CompiledLoop:
                        D(self.ref1), D(S), D(U), D(Y), D(YD), D(status), D(drift), D(internal), ni,
                        self._nmeas, self._nw, D(W), self._nls, D(LS), None if self._quant is None else D(self._quant),
                        None if noise is None else D(noise), 0 if noise is None else len(noise),
+                       None if self._mnoise is None else D(self._mnoise),
+                       0 if self._mnoise is None else len(self._mnoise),
                        0 if self.measurement is None else int(self.measurement.delay), gen, err, len(err))
         t_loop = time.perf_counter() - t_loop
         if rc != 0:

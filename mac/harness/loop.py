@@ -29,8 +29,8 @@ from ..model import force_layout, output_layout
 from .plants import make_plant
 
 __all__ = ["DIVERGED_FLOOR", "Reference", "SimResult", "leader_rows", "output_names", "reading_model",
-           "reading_noise", "reading_words", "readings", "simulate", "surface_layout", "tick_schedule",
-           "wrap_angles"]
+           "reading_noise", "reading_words", "readings", "sensor_reading_noise", "sensor_readings", "sensor_sd",
+           "simulate", "surface_layout", "tick_schedule", "wrap_angles"]
 
 #: t -> (y_d, y_d', ..., y_d^(k)), each (ny,), k >= the controller's largest relative degree
 Reference = Callable[[float], Sequence[np.ndarray]]
@@ -539,26 +539,6 @@ def readings(measurement: "Measurement", names: Sequence[str], revolute: np.ndar
     return read
 
 
-def sensor_readings(measurement: "Measurement", moments: bool = True) -> Callable[[np.ndarray], np.ndarray]:
-    """What a drive reads of the sensor values, tick by tick (``simulate.measurement``): the
-    values plus white noise, ``measurement.noise["wrench"]`` (N) on forces and ``["moment"]``
-    (N m) on moments (`moments`: the values are sensors' [fx, fy, fz, mx, my, mz] each; else
-    forces alone, an object's f_n), from a generator of its own (the state's noise is the
-    same with or without it).  They are read at the tick, not delayed: ``delay`` is the
-    joint readings' (the drive's bus, :func:`readings`), a force sensor has its own."""
-    f, m_ = (float(measurement.noise.get(k, 0.0)) for k in ("wrench", "moment"))
-    rng = np.random.default_rng([measurement.seed, 1])
-
-    def read(m: np.ndarray) -> np.ndarray:
-        y = np.array(m, dtype=float)
-        if f or m_:
-            sd = np.tile([f, f, f, m_, m_, m_], y.size // 6) if moments else np.full(y.size, f)
-            y = y + sd * rng.standard_normal(y.size)
-        return y
-
-    return read
-
-
 def reading_model(measurement: "Measurement", names: Sequence[str],
                   revolute: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     """:func:`readings`' numbers, the one place the reading model is read from the options
@@ -581,6 +561,50 @@ def reading_noise(measurement: "Measurement", sd: np.ndarray, ticks: int) -> np.
         return None
     rng = np.random.default_rng(measurement.seed)
     return np.ascontiguousarray(sd * rng.standard_normal((ticks, sd.size)))
+
+
+def sensor_readings(measurement: "Measurement", moments: bool = True) -> Callable[[np.ndarray], np.ndarray]:
+    """What a drive reads of the sensor values, tick by tick (``simulate.measurement``): the
+    values plus white noise, ``measurement.noise["wrench"]`` (N) on forces and ``["moment"]``
+    (N m) on moments (`moments`: the values are sensors' [fx, fy, fz, mx, my, mz] each; else
+    forces alone, an object's f_n), from a generator of its own (the state's noise is the
+    same with or without it), delayed by ``delay`` calls as the state is (:func:`readings`)."""
+    import collections
+
+    noisy = any(measurement.noise.get(k, 0.0) for k in ("wrench", "moment"))
+    rng = np.random.default_rng(_sensor_seed(measurement))
+    past: collections.deque = collections.deque(maxlen=measurement.delay + 1)
+
+    def read(m: np.ndarray) -> np.ndarray:
+        y = np.array(m, dtype=float)
+        if noisy:
+            y = y + sensor_sd(measurement, y.size, moments) * rng.standard_normal(y.size)
+        past.append(y)
+        return past[0]
+
+    return read
+
+
+def _sensor_seed(measurement: "Measurement") -> list:
+    """The sensor values' generator's seed (its own: the state's noise the same with or without it)."""
+    return [measurement.seed, 1]
+
+
+def sensor_sd(measurement: "Measurement", n: int, moments: bool = True) -> np.ndarray:
+    """:func:`sensor_readings`' noise per value (n,): ``noise["wrench"]`` on forces and
+    ``["moment"]`` on moments (`moments`: the values are sensors' [f, m] each; else forces alone)."""
+    f, m_ = (float(measurement.noise.get(k, 0.0)) for k in ("wrench", "moment"))
+    return np.tile([f, f, f, m_, m_, m_], n // 6) if moments else np.full(n, f)
+
+
+def sensor_reading_noise(measurement: "Measurement", n: int, moments: bool, ticks: int) -> np.ndarray | None:
+    """The noise :func:`sensor_readings` adds to `n` values, drawn ahead for `ticks` readings
+    (ticks, n): its generator and order, so the same numbers; None without (none drawn)."""
+    sd = sensor_sd(measurement, n, moments)
+    if not sd.any():
+        return None
+    rng = np.random.default_rng(_sensor_seed(measurement))
+    return np.ascontiguousarray(sd * rng.standard_normal((ticks, n)))
 
 
 def reading_words(measurement: "Measurement | None") -> str:
