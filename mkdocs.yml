@@ -44,5 +44,6 @@ nav:
   - Firmware: firmware.md
   - Verification: verification.md
   - Robustness campaigns: campaigns.md
+  - Robustness of every law: robustness.md
   - Architecture: architecture.md
   - Sources: sources.md

@@ -40,16 +40,20 @@ FAMILIES = {
     "flexible, exact linearization": "ur5_flexible.yaml",
     "flexible, 004's law (the default)": "ur5_flexible_passivity.yaml",
     "hybrid force/position": "ur5_hybrid.yaml",
+    "hybrid force/position, force integral": ("ur5_hybrid.yaml", {"force_integral": True}),
     "leader/follower": "two_ur5_leader_follower.yaml",
     "closed chain": "two_planar3.yaml",
-    "flexible closed chain": "two_planar3_flexible.yaml",
+    "flexible closed chain, exact linearization": "two_planar3_flexible.yaml",
+    "flexible closed chain, 004's law": "two_planar3_flexible_passivity.yaml",
     "variable structure (002)": "two_planar3_circle.yaml",
     "adaptive sliding mode (003)": "two_planar3_circle_adaptive.yaml",
 }
 SHORT = {"rigid": "rigid", "voltage, exact law": "voltage", "voltage, designed for the hold": "voltage-sampled",
          "voltage, designed for the hold, third pole at 500 rad/s": "voltage-fast-pole", "flexible, exact linearization": "flexible-exact",
          "flexible, 004's law (the default)": "flexible-004", "hybrid force/position": "hybrid",
-         "leader/follower": "leader-follower", "closed chain": "chain", "flexible closed chain": "flexible-chain",
+         "hybrid force/position, force integral": "hybrid-integral",
+         "leader/follower": "leader-follower", "closed chain": "chain",
+         "flexible closed chain, exact linearization": "flexible-chain", "flexible closed chain, 004's law": "flexible-chain-004",
          "variable structure (002)": "vs", "adaptive sliding mode (003)": "adaptive"}
 
 #: a drive's readings: 19-bit encoders on the joints and motors (2 pi / 2^19 = 12 urad), white
@@ -129,7 +133,8 @@ def table(rows: list[dict]) -> str:
     for r in rows:
         pos, lq = r["position"], "lq"
         val = lambda m, k: "-" if m[k] is None else f"{m['scale'] * m[k]:.3g}"
-        own = "; ".join(f"{m['label']} {val(m, 'p99')} / {val(m, 'max')} {m['unit']}" for m in r["own"]) or "-"
+        own = "; ".join(f"{m['label'].replace('|', chr(92) + '|')} {val(m, 'p99')} / {val(m, 'max')} {m['unit']}"
+                        for m in r["own"]) or "-"  # (a label's |x| would end the cell)
         nolq = "(no LQ)" if r["one_controller"] else _mm(pos["nolq"][100])
         lost = f"{r['lost'][lq]} of {r['samples']}" + ("" if r["one_controller"] else f" ({r['lost']['nolq']} without LQ)")
         rate = "continuous" if r["rate"] is None else f"{r['rate'] / 1e3:g} kHz"
