@@ -31,7 +31,8 @@ def _late(name: str, **controller):
 
 def _run(system, tmp_path, tag):
     ctrl = mac.compile(system, tmp_path / tag, log=lambda m: None)
-    return run_scenario(ctrl, system)
+    # the compiled loop reads as the Python loop does (tests/test_fastsim_readings.py)
+    return run_scenario(ctrl, system, fast=True)
 
 
 @pytest.fixture(scope="module")
