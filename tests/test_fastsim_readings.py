@@ -28,20 +28,14 @@ from mac.harness.simulate import scenario_reference, simulate
 
 from conftest import EXAMPLES
 from test_fastsim import _case, _same
+from test_measurement import _ur5 as _ur5_file
 
 MEAS = {"noise": {"q": 1.0e-5, "qd": 1.0e-3}, "encoder": 524288, "delay": 2, "seed": 4}
 
 
 def _ur5(tmp_path, measurement: dict | None):
-    doc = yaml.safe_load((EXAMPLES / "ur5.yaml").read_text())
-    doc["controller"]["lq"] = None  # the law without LQ's state: each tick's u a function of its reading
-    doc["simulate"] = {"q0": [0.3, -1.2, 1.5, -1.4, -1.57, 0.2], "duration": 0.3, "move": [0.05, 0, 0, 0, 0, 0.1],
-                       "move_time": [0, 0.3]}
-    if measurement:
-        doc["simulate"]["measurement"] = measurement
-    p = tmp_path / f"ur5_{len(list(tmp_path.iterdir()))}.yaml"
-    p.write_text(yaml.safe_dump(doc))
-    return mac.load_system(p)
+    # the law without LQ's state: each tick's u a function of its reading
+    return _ur5_file(tmp_path, measurement, lq=False, duration=0.3)
 
 
 @pytest.fixture(scope="module")

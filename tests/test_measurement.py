@@ -74,12 +74,14 @@ class _Spy:
         return self._ctrl.step_x(t, x, ref, *meas)
 
 
-def _ur5(tmp_path, measurement: dict | None, lq: bool = True):
+def _ur5(tmp_path, measurement: dict | None, lq: bool = True, duration: float = 0.5):
+    """The UR5 example with its readings `measurement`, a conditioned start and a move over
+    `duration` s, written into `tmp_path` and loaded (tests/test_fastsim_readings.py's too)."""
     doc = yaml.safe_load((EXAMPLES / "ur5.yaml").read_text())
     if not lq:
         doc["controller"]["lq"] = None
-    doc["simulate"] = {"q0": [0.3, -1.2, 1.5, -1.4, -1.57, 0.2], "duration": 0.5, "move": [0.05, 0, 0, 0, 0, 0.1],
-                       "move_time": [0, 0.5]}
+    doc["simulate"] = {"q0": [0.3, -1.2, 1.5, -1.4, -1.57, 0.2], "duration": duration,
+                       "move": [0.05, 0, 0, 0, 0, 0.1], "move_time": [0, duration]}
     if measurement:
         doc["simulate"]["measurement"] = measurement
     p = tmp_path / f"ur5_{len(list(tmp_path.iterdir()))}.yaml"
