@@ -40,17 +40,17 @@ task:
   orientation: none
 controller:
   formulation: task_space
-  poles: {zeta: 1.0, omega_n: 19.7}          # omega_n fitted on the 0 % column
-  lq: {q: 1.6e+6, q_rate: 1.8, r: 1.0, horizon: null}   # q, q_rate fitted on the 0 % column
+  poles: {zeta: 1.0, omega_n: 24.9}          # omega_n from the position error per parameter error
+  lq: {q: 3.2e+6, q_rate: 1.4e+4, r: 1.0, horizon: null}   # q, q_rate fitted on the 0 % column
 codegen:
   real: double
 simulate:
   q0: [0, 45*deg, 180*deg]
   offset: [0.01, 0, 0]
   move: [-0.44625315, 0.74635315, 0]
-  move_time: [10.0, 16.0]
-  duration: 16.0
-  window: [10.0, 16.0]
+  move_time: [10.0, 13.2]
+  duration: 13.2
+  window: [10.0, 13.2]
   dt: 0.001
-  rate: 83.33333333333333                    # 1 / (12 dt), fitted on the 0 % column
-  table: [0, -0.05, 0.05, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3]
+  rate: 166.66666666666666                   # 1 / (6 dt), fitted on the 0 % column
+  table: [0, 0.05, -0.05, 0.1, -0.1, 0.2, -0.2, 0.3, -0.3]

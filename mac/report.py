@@ -610,7 +610,7 @@ def _paper_section(ctx: _Context) -> str:
     from .build import Controller
     from .compiler import compile_stages
     from .harness.fastsim import choose_loop
-    from .harness.paper import CELLS, TABLE1, band, cells, is_paper_system, table1_row
+    from .harness.paper import CELLS, PLUS_P, TABLE1, band, cells, is_paper_system, table1_row
     from .harness.simulate import status_summary
 
     s = ctx.system
@@ -643,7 +643,7 @@ def _paper_section(ctx: _Context) -> str:
     for p in errors:
         mine = cells(runs[True][p], runs[False][p])
         pr = table1_row(p)
-        row = [f"{p:+.0%}"]
+        row = [f"{p:+.0%}" + (f" ({PLUS_P * p + 0.0:+.0%})" if pr else "")]
         for (k, _, _), m in zip(CELLS, mine):
             row += [f(m), f(pr[k]), f"{m / pr[k]:.2f}"] if pr else [f(m), "-", "-"]
         rows.append(row)
@@ -655,7 +655,7 @@ def _paper_section(ctx: _Context) -> str:
     fig = _figure(11, 3.6)
     order = np.argsort(errors)
     es = np.array(errors)[order] * 100
-    paper_e = np.array(TABLE1["errors"]) * 100
+    paper_e = np.array(TABLE1["errors"]) * 100 * PLUS_P  # the paper's column p is the plant's PLUS_P p
     po = np.argsort(paper_e)
     for ax, (kind, unit, key_lq, key_no) in zip(
             fig.subplots(1, 2), (("position", "mm", "position_with_lq_mm", "position_without_lq_mm"),
@@ -671,12 +671,15 @@ def _paper_section(ctx: _Context) -> str:
         ax.legend(fontsize=8)
     fig.suptitle("Table 1 of paper 001 beside mac")
     predicted = any(table1_row(p) is not None and p != 0 for p in errors)
-    note = (f"ratio = mac / paper. The 0 % column is where the file's unknowns (gains, LQ weights, "
-            f"control rate) were fitted (benchmarks/paper_tables.py); every other column is a "
-            f"prediction, each cell within a factor {band(runs[True], runs[False]):.3g} of the paper's."
+    note = (f"ratio = mac / paper. The file's unknowns were fitted (benchmarks/paper_tables.py) on the 0 % "
+            f"column (control rate, LQ weights) and on two relations the paper prints (the trajectory time "
+            f"on its velocity / position ratio, omega_n on its position error per parameter error at "
+            f"+-30 %, docs/verification.md); the cells are not fitted one by one, each of the nonzero "
+            f"columns within a factor {band(runs[True], runs[False]):.3g} of the paper's."
             if predicted else "ratio = mac / paper.")
     return (_p("Table 1 of paper 001 (Bejczy & Tarn, Robot control as a system control problem): one "
-               "PUMA 560 along a planned trajectory, plant masses and inertias x (1 + error), max errors "
+               "PUMA 560 along a planned trajectory, plant masses and inertias x (1 + error) (in brackets the "
+               f"paper's column beside it, {PLUS_P:+.0f} x error: the sign reading of docs/verification.md), max errors "
                "along the trajectory with and without the optimal error-correcting (LQ) loop; mac's "
                f"columns are {2 * len(errors)} closed-loop runs of this file's simulate: block "
                f"({sim.duration:g} s at {sim.rate:.4g} Hz"

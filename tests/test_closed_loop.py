@@ -68,9 +68,9 @@ def test_table1_of_seed_001(tmp_path):
         w = (full.t >= lo) & (full.t <= hi)
         # the exact feedforward leaves RK4's error in the plant's coordinates, which halving dt
         # divides by 16 (Richardson: 16/15 of the change), and round-off R = N eps max|q| |J_i|_1
-        # per output (as in the test above, N = 16000 steps, J from Pinocchio along the window),
-        # for both runs: 16/15 |e - e_half| + (1 + 16/15) R + 16/15 R_half; measured 2.8e-12
-        # (LQ) and 8.1e-13 m, RK4's (1.7e-13 and 5.0e-14 at 0.5 ms), bounds 7.7e-11 and 7.5e-11
+        # per output (as in the test above, N = 13200 steps, J from Pinocchio along the window),
+        # for both runs: 16/15 |e - e_half| + (1 + 16/15) R + 16/15 R_half; measured 1.5e-11
+        # (LQ) and 4.6e-12 m, RK4's (8.8e-13 and 2.9e-13 at 0.5 ms), bounds 7.6e-11 and 6.6e-11
         rich = 16 / 15 * np.linalg.norm(full.e[w] - half.e[::2][w], axis=1).max()
         pin = PinocchioSystem(s)
         rows = max(np.abs(pin.output_jacobian_and_drift(q, 0 * q)[0]).sum(axis=1).max() for q in full.q[w][::500])
@@ -88,9 +88,9 @@ def test_table1_of_seed_001(tmp_path):
     # the drift grows linearly over the period, so this bounds it).  Through the error channel
     # (LQ on: s^2 + 2 zeta wn s + wn^2 closed by the LQ gain, as mac.design builds it) that is
     # at most the step times the L1 norm of the channel's impulse response (1 / wn^2 without
-    # LQ, zeta = 1), per output.  Measured 7.8e-6 m (LQ) and 2.76e-5 m against 1.85e-5 and
-    # 6.1e-5: 0.42 and 0.45 of them (the average lag is half the period).  And the hold's error
-    # is more than the continuous loop's (the bounds above, RK4 and round-off, 7.7e-11 m)
+    # LQ, zeta = 1), per output.  Measured 5.0e-6 m (LQ) and 1.68e-5 m against 1.34e-5 and
+    # 3.97e-5: 0.37 and 0.42 of them (the average lag is half the period).  And the hold's error
+    # is more than the continuous loop's (the bounds above, RK4 and round-off, 7.6e-11 m)
     from scipy.linalg import expm
 
     from mac.design import design_channel

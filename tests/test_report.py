@@ -401,11 +401,15 @@ def test_paper_table_beside_mac(tmp_path):
     (table,) = page.tables["paper"]
     assert len(table) == 1 + 9
     # error | per cell: mac, paper, mac / paper
-    assert table[1][0] == "+0%" and table[1][2] == "0.008" and table[1][5] == "0.027"
+    assert table[1][0] == "+0% (+0%)" and table[1][2] == "0.008" and table[1][5] == "0.027"
+    # the plant's +5 % run beside the paper's -5 % column (mac.harness.paper.PLUS_P = -1)
+    assert table[2][0] == "+5% (-5%)" and table[2][8] == "0.099"
     assert float(table[1][3]) == pytest.approx(float(table[1][1]) / 0.008, abs=0.006)
     ratios = np.array([[float(v) for v in row[3::3]] for row in table[1:]])
-    assert np.all((ratios < 1.7) & (ratios > 1 / 1.7)), ratios  # as tests/test_paper.py's band
-    assert "every other column is a prediction, each cell within a factor 1.69" in out.read_text()
+    # as tests/test_paper.py's bands: the 0 % column within ZERO_BAND 1.7, the others within 1.5
+    assert np.all((ratios[0] < 1.7) & (ratios[0] > 1 / 1.7)), ratios
+    assert np.all((ratios[1:] < 1.5) & (ratios[1:] > 1 / 1.5)), ratios
+    assert "each of the nonzero columns within a factor 1.13" in out.read_text()
     check_images(page)
     assert "us (median of batches" in out.read_text()
     assert r.ok

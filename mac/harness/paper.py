@@ -32,7 +32,9 @@ from .simulate import SimResult, run_scenario
 if TYPE_CHECKING:
     from ..describe import System
 
-__all__ = ["TABLE1", "TABLE2", "CELLS", "CELLS2", "Calibration", "band", "band2", "calibrate_table1",
+__all__ = ["TABLE1", "TABLE2", "CELLS", "CELLS2", "PLUS_P", "Calibration", "band", "band2", "calibrate_table1",
+           "fit_move_time", "fit_omega_n", "paper_velocity_position_ratio", "velocity_position_ratio",
+           "with_move_time", "run_reading",
            "calibrate_table2", "cells", "cells2", "is_paper_system", "is_table2_system", "ratios", "ratios2",
            "run_table1", "run_table2", "table1_row", "table2_column", "table2_lines", "table_lines",
            "with_coordinator", "with_design"]
@@ -46,10 +48,22 @@ TABLE1 = {
 }
 
 
-def table1_row(error: float) -> dict | None:
-    """The paper's numbers for a parameter error (None when the paper has no such column)."""
+#: The kept reading of the sign of Table 1's columns (docs/verification.md, "Readings"): the
+#: paper's "+p" column is the plant whose masses and inertias are x (1 + PLUS_P p), i.e. the
+#: nominal model in the law p above the "real" arm.  With -1 the paper's -p velocity cells are
+#: the larger ones, as mac's +p plant runs' are (the 0 % column's own error adds to the
+#: parameter error's on one side and subtracts on the other); +1 (the plant p above the model)
+#: gives the opposite asymmetry.  Position cells are symmetric in the sign either way.
+PLUS_P = -1.0
+
+
+def table1_row(error: float, plus_p: float | None = None) -> dict | None:
+    """The paper's numbers beside mac's run of plant parameter error `error` (masses and
+    inertias x (1 + error)): the paper's column ``plus_p * error`` (None when the paper has no
+    such column); `plus_p` None: :data:`PLUS_P`."""
+    col = (PLUS_P if plus_p is None else plus_p) * error
     for i, e in enumerate(TABLE1["errors"]):
-        if abs(e - error) < 1e-9:
+        if abs(e - col) < 1e-9:
             return {k: v[i] for k, v in TABLE1.items() if k != "errors"}
     return None
 
@@ -209,6 +223,7 @@ def _misfit(mine: Sequence[float], paper: Sequence[float]) -> float:
 def calibrate_table1(system: "System", workdir: str | Path, *,
                      omegas: Sequence[float] = (10.0, 12.5, 15.0, 17.5, 20.0, 22.5, 25.0, 30.0),
                      periods: Sequence[int] = tuple(range(1, 21)),
+                     omega_n: float | None = None, lq_ratio: bool = False,
                      print_: Callable[[str], None] | None = None) -> Calibration:
     """Fit Table 1's unknown gains and rate on its 0 % column (the exact plant) only.
 
@@ -219,10 +234,12 @@ def calibrate_table1(system: "System", workdir: str | Path, *,
        by the file) and the control rate 1 / (k dt), k in `periods` (the zero-order hold is
        what leaves an error on the exact plant: its torque is up to one period old); a grid
        over `omegas` x `periods`, then omega_n refined by a bounded scalar search at the best
-       rate;
+       rate (`omega_n` given: that value kept, the rate alone fitted);
     2. with LQ (0.008 mm, 0.024 mm/s), omega_n and the rate fixed: the LQ weights q and
        q_rate (Q = diag(q, q_rate), r as the file's; 001 eq. 14 leaves Q free), Nelder-Mead
-       on (log10 q, log10(1 + q_rate)).
+       on (log10 q, log10(1 + q_rate)); with `lq_ratio`, on the column's relations LQ / no LQ
+       instead (0.008 / 0.027 in position, 0.024 / 0.053 in velocity: what the LQ loop removes,
+       whatever the level the no-LQ cells reached in stage 1).
 
     The nonzero columns are not read.
 
@@ -236,6 +253,10 @@ def calibrate_table1(system: "System", workdir: str | Path, *,
         rad/s, the grid of stage 1.
     periods : sequence of int
         Control periods in RK4 steps (rate = 1 / (k dt)).
+    omega_n : float or None
+        rad/s: keep this omega_n (set elsewhere, e.g. :func:`fit_omega_n`) and fit the rate only.
+    lq_ratio : bool
+        Stage 2 on the ratios LQ / no LQ of the 0 % column rather than on its LQ cells.
     print_ : callable or None
         Receives one line per evaluation.
 
@@ -276,26 +297,164 @@ def calibrate_table1(system: "System", workdir: str | Path, *,
 
     # stage 1: omega_n and the rate, on the no-LQ cells
     best = (math.inf, None, None)
-    for w in omegas:
+    for w in (omegas if omega_n is None else (float(omega_n),)):
         for k in periods:
             m = _misfit(zero(w, k), paper[[1, 3]])
             if m < best[0]:
                 best = (m, w, k)
     _, w0, k0 = best
-    lo, hi = min(omegas), max(omegas)
-    res = minimize_scalar(lambda lw: _misfit(zero(math.exp(lw), k0), paper[[1, 3]]),
-                          bounds=(math.log(max(lo, 0.8 * w0)), math.log(min(hi, 1.25 * w0))),
-                          method="bounded", options={"xatol": 1e-3})
-    w_fit = float(f"{math.exp(res.x):.3g}")
+    if omega_n is None:
+        lo, hi = min(omegas), max(omegas)
+        res = minimize_scalar(lambda lw: _misfit(zero(math.exp(lw), k0), paper[[1, 3]]),
+                              bounds=(math.log(max(lo, 0.8 * w0)), math.log(min(hi, 1.25 * w0))),
+                              method="bounded", options={"xatol": 1e-3})
+        w_fit = float(f"{math.exp(res.x):.3g}")
+    else:
+        w_fit = float(omega_n)
     # stage 2: the LQ weights, on the LQ cells
     lqw = lambda x: (10.0 ** x[0], max(10.0 ** x[1] - 1.0, 0.0))
-    res2 = minimize(lambda x: _misfit(zero(w_fit, k0, *lqw(x)), paper[[0, 2]]), x0=np.array([6.0, 3.0]),
+    if lq_ratio:
+        base = zero(w_fit, k0)
+        target, scale = paper[[0, 2]] / paper[[1, 3]], base
+    else:
+        target, scale = paper[[0, 2]], np.ones(2)
+    res2 = minimize(lambda x: _misfit(zero(w_fit, k0, *lqw(x)) / scale, target), x0=np.array([6.0, 3.0]),
                     method="Nelder-Mead", options={"xatol": 0.02, "fatol": 1e-4, "maxfev": 40})
     q_fit, qr_fit = (float(f"{v:.2g}") for v in lqw(res2.x))
     with_cells = zero(w_fit, k0, q_fit, qr_fit)
     without_cells = zero(w_fit, k0)
     zero_col = np.array([with_cells[0], without_cells[0], with_cells[1], without_cells[1]])
     return Calibration(omega_n=w_fit, rate=1.0 / (k0 * dt), q=q_fit, q_rate=qr_fit, zero=zero_col, log=log)
+
+
+#: the columns the velocity / position relation is read on: the largest errors, where the 0 %
+#: column's own error (which adds on one sign's side and subtracts on the other's) weighs least
+RATIO_COLUMNS = (-0.30, 0.30)
+
+
+def paper_velocity_position_ratio() -> float:
+    """1/s: Table 1's velocity cells over its position cells at +-30 %, both controllers
+    ((0.54 + 0.53 + 1.81 + 1.82) / (1.37 + 1.37 + 4.64 + 4.65) = 0.391).
+
+    For errors linear in the parameter error (a disturbance p d(t) through the error channel,
+    quasi-static e = p d / a0) the ratio is |d'| / |d|: the trajectory's, not the gains'."""
+    i = [TABLE1["errors"].index(p) for p in RATIO_COLUMNS]
+    vel = sum(TABLE1[k][j] for k in ("velocity_with_lq_mm_s", "velocity_without_lq_mm_s") for j in i)
+    pos = sum(TABLE1[k][j] for k in ("position_with_lq_mm", "position_without_lq_mm") for j in i)
+    return vel / pos
+
+
+def velocity_position_ratio(with_lq: dict, without: dict) -> float:
+    """1/s: mac's :func:`paper_velocity_position_ratio` (runs keyed by plant error, both signs
+    of :data:`RATIO_COLUMNS`)."""
+    c = [cells(with_lq[p], without[p]) for p in RATIO_COLUMNS]
+    return float(sum(x[2] + x[3] for x in c) / sum(x[0] + x[1] for x in c))
+
+
+def with_move_time(system: "System", seconds: float) -> "System":
+    """`system` with its move lasting `seconds`: ``move_time`` (t0, t0 + seconds), the run and
+    the ``window`` ending with it (the hold before t0 kept)."""
+    sim = system.simulation
+    t0 = sim.move_time[0]
+    t1 = t0 + float(seconds)
+    w = (sim.window[0], t1) if sim.window else None
+    return dataclasses.replace(system, simulation=dataclasses.replace(
+        sim, move_time=(t0, t1), duration=t1, window=w))
+
+
+def fit_move_time(system: "System", workdir: str | Path, *, rtol: float = 0.01,
+                  print_: Callable[[str], None] | None = None) -> float:
+    """Table 1's trajectory time (blank in the scan) from the relation the paper prints: mac's
+    velocity / position ratio at +-30 % (:func:`velocity_position_ratio`) equal to the paper's
+    (:func:`paper_velocity_position_ratio`), the file's gains, path and everything else kept.
+
+    The ratio falls about as 1 / T (|d'| / |d| of a disturbance that follows the move), so a
+    secant on (log T, log ratio) from the file's T; 2 significant digits.
+
+    Returns
+    -------
+    float
+        s, the move's duration.
+    """
+    # mac.compiler loads python-control and matplotlib (~0.6 s): only for a fit
+    from ..compiler import compile as compile_system
+
+    workdir = Path(workdir)
+    say = print_ or (lambda m: None)
+    ctrl = {on: compile_system(s, workdir / ("lq" if on else "nolq"), log=lambda m: None)
+            for on, s in ((True, system), (False, with_design(system, lq=False)))}
+    target = paper_velocity_position_ratio()
+
+    def ratio(T: float) -> float:
+        runs = {on: {p: run_scenario(ctrl[on], with_move_time(s, T), p, fast=True) for p in RATIO_COLUMNS}
+                for on, s in ((True, system), (False, with_design(system, lq=False)))}
+        r = velocity_position_ratio(runs[True], runs[False])
+        say(f"move time {T:.4g} s: velocity / position {r:.4g} /s (paper {target:.4g} /s)")
+        return r
+
+    T0 = system.simulation.move_time[1] - system.simulation.move_time[0]
+    pts = [(math.log(T0), math.log(ratio(T0)))]
+    T1 = T0 * math.exp(pts[0][1] - math.log(target))  # ratio ~ 1 / T
+    pts.append((math.log(T1), math.log(ratio(T1))))
+    for _ in range(6):
+        (x0, y0), (x1, y1) = pts[-2], pts[-1]
+        if abs(y1 - math.log(target)) < rtol or y1 == y0:
+            break
+        x2 = x1 + (math.log(target) - y1) * (x1 - x0) / (y1 - y0)
+        pts.append((x2, math.log(ratio(math.exp(x2)))))
+    return float(f"{math.exp(pts[-1][0]):.2g}")
+
+
+def fit_omega_n(system: "System", workdir: str | Path, *, rtol: float = 0.002,
+                print_: Callable[[str], None] | None = None) -> float:
+    """omega_n from the relation the paper prints between its position errors and the parameter
+    error: the max position error without LQ is linear in it, p |J M^-1 g| / omega_n^2 (the
+    gravity the nominal law leaves uncancelled, held by the loop's stiffness; the trajectory's
+    acceleration adds to J M^-1 g), so omega_n is where mac's slope at +-30 % equals the
+    paper's (4.64 and 4.65 mm).  One number for the row, not a cell each: the other no-LQ
+    position cells, all velocity and all LQ cells stay predictions of it.
+
+    Fixed-point iteration omega <- omega sqrt(mac / paper) (geometric mean of the two cells),
+    the file's rate and trajectory; 3 significant digits.
+    """
+    # mac.compiler loads python-control and matplotlib (~0.6 s): only for a fit
+    from ..compiler import compile as compile_system
+
+    workdir = Path(workdir)
+    say = print_ or (lambda m: None)
+    w = system.controller.omega_n
+    paper = np.array([TABLE1["position_without_lq_mm"][TABLE1["errors"].index(p)] for p in RATIO_COLUMNS])
+    for i in range(8):
+        s = with_design(system, omega_n=w, lq=False)
+        ctrl = compile_system(s, workdir / f"w{i}", log=lambda m: None)
+        mine = np.array([1e3 * run_scenario(ctrl, s, PLUS_P * p, fast=True).max_position_error()
+                         for p in RATIO_COLUMNS])
+        r = float(np.exp(np.mean(np.log(mine / paper))))
+        say(f"omega_n {w:.5g} rad/s: no-LQ position at +-30 % {mine[0]:.4g}, {mine[1]:.4g} mm "
+            f"(paper {paper[0]:.3g}, {paper[1]:.3g}), mac / paper {r:.4f}")
+        if abs(r - 1) < rtol:
+            break
+        w *= math.sqrt(r)
+    return float(f"{w:.3g}")
+
+
+def run_reading(system: "System", outdir: str | Path, plant_of: Callable[[float], float], *,
+                fast: bool = True) -> dict:
+    """One reading of Table 1 side by side with the paper: for every column p of the paper, mac's
+    run of plant error ``plant_of(p)`` (masses and inertias x (1 + plant_of(p))).
+
+    Returns
+    -------
+    dict of float to (cells, ratios)
+        By the paper's column: mac's four cells (:data:`CELLS` order, mm and mm/s) and mac / paper.
+    """
+    plant = {p: plant_of(p) for p in TABLE1["errors"]}
+    with_lq, without = run_table1(system, outdir, sorted(set(plant.values())), fast=fast)
+    out = {}
+    for i, p in enumerate(TABLE1["errors"]):
+        mine = cells(with_lq[plant[p]], without[plant[p]])
+        out[p] = (mine, mine / np.array([TABLE1[k][i] for k, _, _ in CELLS]))
+    return out
 
 
 # ----------------------------------------------------------------------------- Table 2
@@ -482,9 +641,10 @@ def table_lines(with_lq: dict, without: dict, paper: bool) -> list[str]:
     if paper:
         head = " | ".join(f"{lab + ' (' + unit + ')':^22}" for _, lab, unit in CELLS)
         lines = ["max errors along the trajectory; paper = Table 1 of paper 001 (one PUMA 560); "
-                 "ratio = mac / paper",
-                 f"{'error':>7} | {head}".rstrip(),
-                 f"{'':>7} | " + " | ".join(f"{'mac':>8} {'paper':>6} {'ratio':>6}" for _ in CELLS)]
+                 "ratio = mac / paper; error = the plant's masses and inertias x (1 + error), beside "
+                 f"the paper's column {PLUS_P:+.0f} x error (mac.harness.paper.PLUS_P)",
+                 f"{'error':>7} {'paper':>5} | {head}".rstrip(),
+                 f"{'':>13} | " + " | ".join(f"{'mac':>8} {'paper':>6} {'ratio':>6}" for _ in CELLS)]
         for p, a in with_lq.items():
             mine = cells(a, without[p])
             pr = table1_row(p)
@@ -494,7 +654,8 @@ def table_lines(with_lq: dict, without: dict, paper: bool) -> list[str]:
                     parts.append(f"{f(m)} {'-':>6} {'-':>6}")
                 else:
                     parts.append(f"{f(m)} {pr[k]:6.3g} {m / pr[k]:6.2f}")
-            lines.append(f"{p:+7.0%} | " + " | ".join(parts))
+            col = f"{PLUS_P * p + 0.0:+.0%}" if pr is not None else "-"
+            lines.append(f"{p:+7.0%} {col:>5} | " + " | ".join(parts))
         if any(table1_row(p) is not None and p != 0 for p in with_lq):
             lines.append(f"predicted columns (all but 0 %): every cell within a factor "
                          f"{band(with_lq, without):.3g} of the paper's")
