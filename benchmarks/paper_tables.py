@@ -13,7 +13,7 @@ Table 1's fit (a few minutes on 2 cores) has three stages: the trajectory time f
 velocity / position ratio the paper prints (:func:`mac.harness.paper.fit_move_time`), omega_n
 from its position error per parameter error at +-30 % without LQ
 (:func:`mac.harness.paper.fit_omega_n`), then the control rate on the 0 % column without LQ and
-the LQ weights q, q_rate on the 0 % column with LQ (:func:`mac.harness.paper.calibrate_table1`
+the LQ weights q, q_rate on the 0 % column's LQ / no-LQ ratios (:func:`mac.harness.paper.calibrate_table1`
 with omega_n fixed).  It prints the values to write into the system file; ``--no-fit`` runs the
 file's values as they are (what ``mac simulate examples/puma560_table1.yaml --table`` prints).
 ``--readings`` prints Table 1 under every reading tried (:data:`READINGS`, their fitted values
@@ -98,7 +98,7 @@ def main() -> None:
             system = with_move_time(system, T)
             w = fit_omega_n(system, Path(tmp) / "omega", print_=say)
             print(f"omega_n from the position error per parameter error at +-30 %: {w:g} rad/s\n")
-            cal = calibrate_table1(system, Path(tmp) / "fit", omega_n=w, print_=say)
+            cal = calibrate_table1(system, Path(tmp) / "fit", omega_n=w, lq_ratio=True, print_=say)
             print(f"\nfitted ({time.perf_counter() - t:.0f} s): move time {T:g} s, omega_n = {cal.omega_n:g} rad/s "
                   f"(zeta {c.zeta:g}); on the 0 % column: rate = {cal.rate:g} Hz (dt {sim.dt:g} s), LQ q = {cal.q:g}, "
                   f"q_rate = {cal.q_rate:g} (r {c.lq['r']:g})")

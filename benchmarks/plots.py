@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 #: family -> the example that shows it
 FAMILIES = {
-    "task_space": "puma560_table1",           # 001's Table 1 run: the 10-16 s window, the start offset clipped
+    "task_space": "puma560_table1",           # 001's Table 1 run: the 10-13.2 s window, the start offset clipped
     "closed_chain": "two_puma560",            # the object's pose, the internal wrench
     "voltage": "puma560_voltage",             # motor currents and armature voltages (default run)
     "flexible": "ur5_flexible",               # spring deflections in mrad (default run)

@@ -227,8 +227,10 @@ def test_table_has_paper_columns_only_for_the_paper_system(tmp_path, capsys):
     assert f"controllers in {tmp_path / 'p'} (with LQ) and {tmp_path / 'p_nolq'} (without)" in out
     assert (tmp_path / "p_nolq" / "c").is_dir()
     row = next(l for l in out.splitlines() if l.startswith("   +10%"))
-    assert row.split()[3] == "0.46"  # the paper's position error with LQ at +10 %, mm
-    mac_mm, paper_mm, ratio = (float(v) for v in row.split()[2:5])
+    # the plant's +10 % beside the paper's -10 % column (mac.harness.paper.PLUS_P = -1), whose
+    # position error with LQ is 0.46 mm
+    assert row.split()[1:3] == ["-10%", "|"] and row.split()[4] == "0.46"
+    mac_mm, paper_mm, ratio = (float(v) for v in row.split()[3:6])
     # the ratio of the unrounded numbers to two decimals (0.005), mac's to three significant
     # digits (half a unit of its third, over the paper's): 0.0061 here
     half = 0.5 * 10.0 ** (np.floor(np.log10(mac_mm)) - 2)
