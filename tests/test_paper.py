@@ -199,6 +199,17 @@ def test_table_lines_print_mac_paper_and_ratio():
     assert table1_row(0.1)["velocity_with_lq_mm_s"] == 0.19
 
 
+def test_the_velocity_position_relation_and_the_move_time():
+    """The relation the trajectory time is fitted on, from the paper's printed cells at +-30 %
+    (written out here), and a move time replacing the move, the run and the window's end."""
+    from mac.harness.paper import with_move_time
+
+    assert paper_velocity_position_ratio() == pytest.approx((0.54 + 0.53 + 1.81 + 1.82) / (1.37 + 1.37 + 4.64 + 4.65),
+                                                            rel=1e-15)
+    s = with_move_time(mac.load_system(TABLE_FILE), 6.0)
+    assert (s.simulation.move_time, s.simulation.duration, s.simulation.window) == ((10.0, 16.0), 16.0, (10.0, 16.0))
+
+
 #: every predicted cell (the nonzero columns) within this factor of the paper's (the bound issue
 #: 27 sets; measured 1.13: Table 1 in docs/verification.md)
 BAND = 1.5

@@ -8,12 +8,14 @@ table is rough: the column order of the signs follows the header as printed
 "o1.6ol .1 .65" is 4.64, 4.65 (consistent with the errors growing linearly with the
 parameter error, as every other column does).
 
-The paper leaves the trajectory, the gains, the LQ weights, the initial offset and the
-controller's rate unstated.  :func:`calibrate_table1` fits the unknowns that shape the exact
-model's errors -- the poles' omega_n and the control rate (on the 0 % column without LQ),
-then the LQ weights q and q_rate (on the 0 % column with LQ) -- and nothing else; every
-other column is then a prediction (:func:`run_table1`).  The assumptions are listed in
-``examples/puma560_table1.yaml`` and docs/verification.md.
+The paper leaves the trajectory, the gains, the LQ weights, the initial offset, the
+controller's rate and the sign of its columns unstated.  The kept reading (D of
+docs/verification.md) fits them on no cell of their own: the trajectory time on the velocity
+/ position ratio the paper prints (:func:`fit_move_time`), omega_n on its position error per
+parameter error (:func:`fit_omega_n`, the +-30 % no-LQ pair), the control rate and the LQ
+weights on the 0 % column (:func:`calibrate_table1`), the sign by :data:`PLUS_P`; every other
+cell is a prediction (:func:`run_table1`; :func:`run_reading` runs another reading).  The
+assumptions are listed in ``examples/puma560_table1.yaml`` and docs/verification.md.
 """
 from __future__ import annotations
 
