@@ -11,9 +11,10 @@ import yaml
 
 import mac
 from mac.errors import DescribeError
-from mac.harness.paper import (CELLS, CELLS2, PLUS_P, TABLE1, TABLE2, band, band2, is_paper_system,
-                               is_table2_system, paper_velocity_position_ratio, ratios, ratios2, run_table1,
-                               run_table2, table1_row, table2_lines, table_lines, velocity_position_ratio)
+from mac.harness.paper import (CELLS, CELLS2, PLUS_P, RATIO_COLUMNS, TABLE1, TABLE2, band, band2,
+                               is_paper_system, is_table2_system, paper_velocity_position_ratio, ratios, ratios2,
+                               run_table1, run_table2, table1_row, table2_lines, table_lines,
+                               velocity_position_ratio)
 
 from conftest import EXAMPLES
 
@@ -267,6 +268,42 @@ def test_table1_of_seed_001_every_cell(tmp_path):
         assert abs(with_lq[p].max_position_error() / with_lq[-p].max_position_error() - 1) < 0.01
     statuses = np.concatenate([x.status for d in (with_lq, without) for x in d.values()])
     assert not statuses.any()
+
+
+@pytest.mark.slow
+def test_table1_readings_rejected_against_the_papers_relations(tmp_path):
+    """The readings of docs/verification.md the file does not keep, each against a relation of
+    the paper's printed cells: Table 2's 6 s trajectory (A, B) misses its velocity / position
+    ratio, the exact "model = plant x (1 + p)" (F) its sign symmetry of the position cells."""
+    from mac.harness.paper import with_move_time
+
+    system = mac.load_system(TABLE_FILE)
+    T = system.simulation.move_time[1] - system.simulation.move_time[0]
+    # A, B: the file's path and gains at 6 s.  The disturbance follows the path, d(t) = D(s(t / T)),
+    # so |d'| / |d| goes as 1 / T for its gravity part (|J M^-1 g| 9.5 m/s^2); the commanded
+    # acceleration (5.77 L / T^2, 0.6 m/s^2 at 3.2 s: 6 % of it) scales otherwise, hence 10 %
+    # about the paper's ratio x 3.2 / 6 (the file's T was fitted on that ratio, to 1.6 %):
+    # measured 0.2062 against 0.208, where the paper prints 0.391
+    six = with_move_time(system, 6.0)
+    a, b = run_table1(six, tmp_path / "six", RATIO_COLUMNS)
+    r6 = velocity_position_ratio(a, b)
+    assert abs(r6 / (paper_velocity_position_ratio() * T / 6.0) - 1) < 0.10, r6
+    assert r6 < 0.6 * paper_velocity_position_ratio()
+    # F: the paper's column p is the plant nominal / (1 + p), an effective error p' = 1 / (1 + p) - 1.
+    # A plant x (1 + p') under the nominal law has the error channel (1 + p') e'' + a1 e' + a0 e
+    # = p' d(t), d the same disturbance for both signs (the states differ by millimetres), so the
+    # two no-LQ errors are p' times one response, apart from the p' e'' term (|d''| / (a0 |d|),
+    # 2e-4 here) and the hold's own error e0 (the 0 % run's, added on each side): the paper's
+    # -30 % cell over its +30 % cell is (1 / 0.7 - 1) / (1 - 1 / 1.3) = 1.857 to within
+    # e0 / e(-30 %) + e0 / e(+30 %) + 1e-3 (measured 1.854, 0.15 % off, slack 0.8 %), where the paper
+    # prints 4.64 / 4.65
+    minus, plus = 1 / 0.7 - 1, 1 / 1.3 - 1
+    _, b = run_table1(system, tmp_path / "f", (minus, plus, 0.0))
+    e = {p: b[p].max_position_error() for p in (minus, plus, 0.0)}
+    slack = e[0.0] / e[minus] + e[0.0] / e[plus] + 1e-3
+    assert abs((e[minus] / e[plus]) / ((1 / 0.7 - 1) / (1 - 1 / 1.3)) - 1) < slack, (e, slack)
+    paper = TABLE1["position_without_lq_mm"]
+    assert abs(paper[TABLE1["errors"].index(-0.3)] / paper[TABLE1["errors"].index(0.3)] - 1) < 0.01
 
 
 # ----------------------------------------------------------------------------- Table 2

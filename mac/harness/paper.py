@@ -35,7 +35,7 @@ if TYPE_CHECKING:
     from ..describe import System
 
 __all__ = ["TABLE1", "TABLE2", "CELLS", "CELLS2", "PLUS_P", "Calibration", "band", "band2", "calibrate_table1",
-           "fit_move_time", "fit_omega_n", "paper_velocity_position_ratio", "velocity_position_ratio",
+           "RATIO_COLUMNS", "fit_move_time", "fit_omega_n", "paper_velocity_position_ratio", "velocity_position_ratio",
            "with_move_time", "run_reading",
            "calibrate_table2", "cells", "cells2", "is_paper_system", "is_table2_system", "ratios", "ratios2",
            "run_table1", "run_table2", "table1_row", "table2_column", "table2_lines", "table_lines",
