@@ -63,6 +63,8 @@ MAX_JOINTS = 64           # per arm
 MAX_STEPS = 10_000_000    # simulate.duration / simulate.dt
 PERTURBATION = (-1.0, 10.0)  # plant parameters x (1 + p): p > -1 keeps masses positive
 MAX_TABLE = 100           # simulate.table entries
+MAX_VIA = 50              # simulate.plan.via points
+MAX_RATE_LIMIT = 1e6      # simulate.plan.limits: |v|, |a|, |j| per output (m/s^k, rad/s^k)
 MAX_ENCODER = 2 ** 32     # simulate.measurement.encoder: counts per revolution
 MAX_DELAY = 10            # simulate.measurement.delay: ticks
 TORQUE_SCALE = 10.0       # simulate.torque_scale: (0, 10]
@@ -454,6 +456,45 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             Key("move_time", "numbers", "[t0, tf] of the move, 0 <= t0 < tf.", unit="s",
                 sizes=(2,), range=_LENGTH, message_unit="", default=[0.0, 1.0],
                 example=[0, 0.5]),
+            Key("plan", "mapping", "How the move is planned (001, eq. 35-38): the orientation's "
+                "path, via points, and the move's duration from velocity, acceleration and jerk "
+                "limits. Absent: every output (each ZYX angle too) moves along the rest-to-rest "
+                "polynomial over move_time.", nullable=True, children=(
+                    Key("orientation", "choice", "euler: each ZYX angle (a planar yaw) moves as a "
+                        "coordinate of its own; shortest: every frame turns from its start to its "
+                        "goal orientation about one fixed axis, the angle following the position's "
+                        "time-scaling (001, eq. 38), through the via points' orientations (each "
+                        "within a half turn of the start); a planar yaw by the wrapped difference.",
+                        choices=("euler", "shortest"), default="euler", example="shortest"),
+                    Key("via", "list", "Via points the move passes through with continuous "
+                        "velocity and acceleration, each an output displacement from the start "
+                        "like move; passed at equal fractions of the move (the interpolating "
+                        "spline of the time-scaling's degree, at rest at both ends).",
+                        count=(0, MAX_VIA), default=[], example=[[0.02, 0.01, 0.05]],
+                        items=Key("[]", "numbers", "A via point: displacement from the start "
+                                  "(output coordinates).", unit="m, rad", sizes=("ny",),
+                                  range=_LENGTH, message_unit="")),
+                    Key("limits", "mapping", "Per-output limits the move's duration is chosen "
+                        "from: the smallest duration T whose peaks of |y_d'|, |y_d''| and "
+                        "|y_d'''| are within them (the move then ends at start + T).",
+                        nullable=True, children=tuple(
+                            Key(n, "numbers", f"Largest |{d}| of every output.", unit=u,
+                                sizes=("ny",), range=Range(0, MAX_RATE_LIMIT, lo_open=True),
+                                default_text="none", example=ex)
+                            for n, d, u, ex in (
+                                ("velocity", "y_d'", "m/s, rad/s", [0.5, 0.5, 1.0]),
+                                ("acceleration", "y_d''", "m/s^2, rad/s^2", [2.0, 2.0, 4.0]),
+                                ("jerk", "y_d'''", "m/s^3, rad/s^3", [20.0, 20.0, 40.0])))),
+                    Key("start", "number", "With limits: the start of the move (its end follows "
+                        "from the limits; move_time is then not given).", unit="s",
+                        range=Range(0, 1e4), default=0.0, when=("limits", None), example=0.2))),
+            Key("reference", "string", "A CSV file of the reference instead of offset, move and "
+                "plan: a path relative to the system file; rows t, y_1..y_ny (the reference's "
+                "outputs in output order) and optionally their rates, then accelerations "
+                "(1 + ny, 1 + 2 ny or 1 + 3 ny columns); times strictly increasing, at least 4 "
+                "rows; '#' lines and a first header row are skipped. Without rates mac "
+                "differentiates an interpolating spline; outside the file's times the reference "
+                "holds the first or last row at rest.", example="planar3_reference.csv"),
             Key("perturbation", "number", "Plant parameter error: masses and inertias x "
                 "(1 + perturbation).", range=Range(*PERTURBATION, lo_open=True), default=0.0,
                 example=0.1),

@@ -352,6 +352,28 @@ class Measurement:
 
 
 @dataclass(frozen=True)
+class Plan:
+    """``simulate.plan``: how the move is planned (:mod:`mac.planning`; 001, eq. 35-38).
+
+    Attributes
+    ----------
+    orientation : str
+        'euler' (each angle a coordinate) or 'shortest' (one fixed axis per frame, eq. 38).
+    via : ndarray (m, ny)
+        Via points, displacements from the start (m, rad); m may be 0.
+    limits : dict or None
+        'velocity', 'acceleration', 'jerk' -> ndarray (ny,) (m/s^k, rad/s^k), those given;
+        None: the move lasts move_time.
+    start : float
+        With limits: the move's start, s.
+    """
+    orientation: str = "euler"
+    via: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    limits: "dict[str, np.ndarray] | None" = None
+    start: float = 0.0
+
+
+@dataclass(frozen=True)
 class Simulation:
     """The ``simulate:`` block: the closed-loop run of ``mac simulate``.
 
@@ -387,6 +409,14 @@ class Simulation:
     measurement : Measurement or None
         ``simulate.measurement``: noise, quantization and delay of the readings (None: the
         controller reads the plant's exact state).
+    plan : Plan or None
+        ``simulate.plan``: orientation path, via points, limits (None: the straight
+        rest-to-rest move over move_time).
+    reference : (ndarray (N,), ndarray (N, m + 1, ny)) or None
+        ``simulate.reference``: the file's times (s) and outputs with m given derivatives
+        (:func:`mac.planning.read_reference_csv`); None: offset, move and plan.
+    reference_file : str or None
+        The file's path as resolved (for messages).
     """
     q0: np.ndarray
     qd0: np.ndarray
@@ -404,6 +434,9 @@ class Simulation:
     plant_object: "tuple[float, np.ndarray] | None" = None
     plant_stiffness: float = 0.0
     measurement: Measurement | None = None
+    plan: Plan | None = None
+    reference: "tuple[np.ndarray, np.ndarray] | None" = None
+    reference_file: str | None = None
 
 
 @dataclass(frozen=True)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -10,14 +11,16 @@ from .. import laws as _laws
 from .. import schema as _schema
 from ..schema import MAX_STEPS, PERTURBATION
 from .text import _num, _opt, _show
-from .data import GraspedObject, Measurement, Simulation
+from .data import GraspedObject, Measurement, Plan, Simulation
 from .reader import _Reader
 
 
-def _simulation(rd: _Reader, node: Any, nq: int, ny: int, pairs: bool = False) -> Simulation:
+def _simulation(rd: _Reader, node: Any, nq: int, ny: int, pairs: bool = False,
+                base: Path | None = None) -> Simulation:
     """The ``simulate:`` block; `pairs`: two arms compared (:attr:`mac.laws.protocol.Law.pairs`),
     whose ``table`` columns are the leader's and the follower's errors [a, b] (a number p:
-    [p, p]; default: Table 2 of 001's)."""
+    [p, p]; default: Table 2 of 001's); `base`: the folder ``simulate.reference`` is relative
+    to (the system file's)."""
     k = "simulate"
     spec = _schema.key(k)
     S = spec.child
@@ -29,6 +32,7 @@ def _simulation(rd: _Reader, node: Any, nq: int, ny: int, pairs: bool = False) -
     qd0 = vec("qd0")
     rate = S("rate").get(node)
     mt = vec("move_time")
+    mt_given = mt is not None
     if mt is not None and not 0 <= mt[0] < mt[1]:
         raise rd.fail(f"{k}.move_time", f"expected [t0, tf] with 0 <= t0 < tf; got {list(mt)}")
     table = node.get("table")
@@ -86,6 +90,10 @@ def _simulation(rd: _Reader, node: Any, nq: int, ny: int, pairs: bool = False) -
     plant_stiffness = check_perturbation(rd.number(ks.get(pn), f"{k}.plant.joint_stiffness"),
                                          lambda m: rd.fail(f"{k}.plant.joint_stiffness", m))
     measurement = _measurement(rd, node.get("measurement"), rate, S("measurement"))
+    plan = _plan(rd, node.get("plan"), ny, S("plan"), explicit_time=mt_given)
+    reference = reference_file = None
+    if node.get("reference") is not None:
+        reference, reference_file = _reference(rd, node, ny, base)
     return Simulation(
         q0=np.zeros(nq) if q0 is None else q0, qd0=np.zeros(nq) if qd0 is None else qd0,
         duration=duration, dt=dt, rate=rate,
@@ -93,7 +101,65 @@ def _simulation(rd: _Reader, node: Any, nq: int, ny: int, pairs: bool = False) -
         move_time=(float(mt[0]), float(mt[1])), perturbation=perturbation, table=table,
         window=None if window is None else (float(window[0]), float(window[1])),
         torque_scale=float(torque_scale), plant_object=plant_object, plant_stiffness=plant_stiffness,
-        measurement=measurement)
+        measurement=measurement, plan=plan, reference=reference, reference_file=reference_file)
+
+
+def _plan(rd: _Reader, node: Any, ny: int, spec, explicit_time: bool) -> Plan | None:
+    """``simulate.plan``: None when absent."""
+    k = "simulate.plan"
+    if node is None:
+        return None
+    node = rd.block(node, k, spec)
+    orientation = spec.child("orientation").get(node)
+    if orientation not in spec.child("orientation").choices:
+        raise rd.fail(f"{k}.orientation", f"expected one of {', '.join(spec.child('orientation').choices)}; "
+                      f"got {_show(orientation)}")
+    via = node.get("via")
+    vs = spec.child("via")
+    if via is None:
+        via = []
+    if not isinstance(via, list):
+        raise rd.fail(f"{k}.via", f"expected a list of via points, each {ny} numbers; got {_show(via)}")
+    if len(via) > vs.count[1]:
+        raise rd.fail(f"{k}.via", f"expected at most {vs.count[1]} via points; got {len(via)}")
+    pts = [rd.values(v, f"{k}.via[{i}]", vs.items, [ny]) for i, v in enumerate(via)]
+    limits = None
+    ls = spec.child("limits")
+    ln = rd.block(_opt(node.get("limits")), f"{k}.limits", ls)
+    if node.get("limits") is not None:
+        limits = {n: rd.values(ln[n], f"{k}.limits.{n}", ls.child(n), [ny]) for n in ls.names if n in ln}
+        if not limits:
+            raise rd.fail(f"{k}.limits", f"expected at least one of {', '.join(ls.names)}; got none")
+        if explicit_time:
+            raise rd.fail("simulate.move_time", "expected no move_time with simulate.plan.limits (the limits "
+                          "set the move's duration; its start is simulate.plan.start)")
+    if "start" in node and limits is None:
+        raise rd.fail(f"{k}.start", "applies with simulate.plan.limits only (else move_time gives the start)")
+    start = rd.value(spec.child("start").get(node), f"{k}.start", spec.child("start"))
+    return Plan(orientation=orientation, via=np.array(pts, float).reshape(len(pts), ny), limits=limits,
+                start=float(start))
+
+
+def _reference(rd: _Reader, node: Any, ny: int, base: Path | None):
+    """``simulate.reference``: the CSV file's times and outputs; refused beside the keys it replaces."""
+    from ..planning import CsvError, read_reference_csv  # (numpy only)
+
+    k = "simulate.reference"
+    v = node["reference"]
+    if not isinstance(v, str) or not v.strip():
+        raise rd.fail(k, f"expected a CSV file's path (relative to the system file); got {_show(v)}")
+    for other in ("offset", "move", "move_time", "plan"):
+        if node.get(other) is not None:
+            raise rd.fail(k, f"expected either a reference file or simulate.{other} (the file gives the "
+                          "whole reference); got both")
+    p = Path(v)
+    if not p.is_absolute():
+        p = (base if base is not None else Path(rd.file).parent) / p
+    try:
+        data = read_reference_csv(p, ny)
+    except CsvError as exc:
+        raise rd.fail(k, str(exc)) from None
+    return data, str(p)
 
 
 def _measurement(rd: _Reader, node: Any, rate: float | None, spec) -> Measurement | None:

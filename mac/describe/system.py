@@ -177,7 +177,7 @@ def system_from_dict(doc: Any, path: Path) -> System:
     ny = {"zyx": 6, "none": 3, "planar": 3}[task.orientation]
     # a closed chain's object and a leader's outputs (the follower's target follows from them)
     ny *= 1 if law.holds_object or law.pairs else len(arms)
-    sim = (_simulation(rd, doc["simulate"], nq, ny, pairs=law.pairs)
+    sim = (_simulation(rd, doc["simulate"], nq, ny, pairs=law.pairs, base=path.parent)
            if doc.get("simulate") is not None else None)
     if law.on_surface:
         if sim is None or sim.object_pose is None:

@@ -28,12 +28,24 @@ __all__ = ["RK4_SPRING_LIMIT", "check_contact_stiffness", "tick_schedule", "Clos
 def scenario_reference(system: System, q0: np.ndarray, order: int = 2) -> Reference:
     """The reference of the ``simulate:`` block: y(q0) + offset, then the rest-to-rest move;
     the quintic of :class:`mac.design.QuinticMove` for relative degree `order` <= 2 (001 eq.
-    36-38), :class:`mac.design.RestToRest` of that order above (y_d^(order) continuous)."""
+    36-38), :class:`mac.design.RestToRest` of that order above (y_d^(order) continuous).
+    With ``simulate.plan``: :func:`planned_reference`; with ``simulate.reference``: the file's
+    (:class:`mac.planning.TabulatedReference`)."""
     # mac.design loads python-control and matplotlib (~0.6 s): only when a run's reference is built
     from ..design import QuinticMove, RestToRest
 
     sim = system.simulation
     law = law_of(system)
+    k = law.internal_outputs(system)
+    if sim is not None and sim.reference is not None:
+        from ..planning import TabulatedReference
+
+        times, data = sim.reference
+        if k:  # commanded internal wrenches held at their command, at rest
+            held = np.zeros((data.shape[0], data.shape[1], k))
+            held[:, 0, :] = law.internal_command(system)
+            data = np.concatenate([data, held], axis=2)
+        return TabulatedReference(times, data, order=order)
     y0 = harness_of(law).start_output(system, np.asarray(q0, dtype=float))
     lf = law.reference_rows(system)
     if lf is not None:  # the leader's outputs drive the references
@@ -41,13 +53,43 @@ def scenario_reference(system: System, q0: np.ndarray, order: int = 2) -> Refere
     if sim is not None and sim.offset is not None:
         y0 = y0 + sim.offset
     move = sim.move if sim is not None and sim.move is not None else np.zeros_like(y0)
-    k = law.internal_outputs(system)
+    if sim is not None and sim.plan is not None:
+        return planned_reference(system, y0, move, order)
     if k:  # commanded internal wrenches (a flexible chain's): held at their command
         y0, move = np.r_[y0, law.internal_command(system)], np.r_[move, np.zeros(k)]
     t0, tf = sim.move_time if sim is not None else (0.0, 1.0)
     if order <= 2:
         return QuinticMove(y0, y0 + move, t0, tf)
     return RestToRest(y0, y0 + move, t0, tf, order=order)
+
+
+def planned_reference(system: System, y0: np.ndarray, move: np.ndarray, order: int = 2):
+    """The move of ``simulate.plan`` (:class:`mac.planning.PlannedMove`): from `y0` (the
+    reference's start, offset included) through the via points to y0 + `move`, the orientation
+    along the shortest rotation when asked (001, eq. 38), lasting move_time or, with limits, the
+    smallest duration meeting them (:func:`mac.planning.minimum_duration`)."""
+    from ..planning import PlannedMove, angle_groups, minimum_duration
+
+    sim, law = system.simulation, law_of(system)
+    plan = sim.plan
+    angles = output_layout(system)[0]
+    lf = law.reference_rows(system)
+    angles = angles[lf[0]] if lf is not None else angles[:y0.size]
+    rot, yaws = angle_groups(angles, system.task.orientation)
+    pts = np.vstack([y0, y0 + plan.via, y0 + move]) if plan.via.size else np.vstack([y0, y0 + move])
+    k = law.internal_outputs(system)
+    if k:  # commanded internal wrenches (a flexible chain's): held at their command
+        pts = np.hstack([pts, np.tile(law.internal_command(system), (pts.shape[0], 1))])
+    shortest = plan.orientation == "shortest"
+    t0, tf = sim.move_time
+    T = tf - t0
+    if plan.limits is not None:
+        t0 = plan.start
+        lim = {n: (np.r_[v, np.full(k, np.inf)] if k else v) for n, v in plan.limits.items()}
+        T = minimum_duration(PlannedMove(pts, t0, 1.0, order, rot, yaws, shortest), **lim)
+        if not T > 0:  # nothing moves: any duration is the same hold
+            T = 1.0
+    return PlannedMove(pts, t0, T, order, rot, yaws, shortest)
 
 
 def run_scenario(controller, system: System, perturbation: float | None = None, *,

@@ -1,0 +1,347 @@
+"""The planner (mac/planning.py; 001, eq. 35-38): orientation along the shortest rotation
+against scipy.spatial.transform's Slerp, via points against the rest-to-rest polynomial they
+lie on, the final time from the limits against the quintic's closed form, and the CSV
+reference file with every refusal."""
+from __future__ import annotations
+
+import copy
+import dataclasses
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation, Slerp
+
+import mac
+from mac.describe import DescribeError, system_from_dict
+from mac.planning import PlannedMove, TabulatedReference, minimum_duration, read_reference_csv
+
+from conftest import EXAMPLES, ROOT
+
+EPS = np.finfo(float).eps
+
+
+def _s(u):
+    """The quintic of 001 eq. 36, written out: s(u) = 10 u^3 - 15 u^4 + 6 u^5 on [0, 1]."""
+    u = np.clip(u, 0.0, 1.0)
+    return 10 * u ** 3 - 15 * u ** 4 + 6 * u ** 5
+
+
+def _wrap(a):
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def _stencil(f, t, h):
+    """Five-point central differences f'(t), f''(t) (truncation h^4 f^(5) / 30 and
+    h^4 f^(6) / 90)."""
+    fm2, fm1, f0, fp1, fp2 = (f(t + k * h) for k in (-2, -1, 0, 1, 2))
+    d1 = (fm2 - 8 * fm1 + 8 * fp1 - fp2) / (12 * h)
+    d2 = (-fm2 + 16 * fm1 - 30 * f0 + 16 * fp1 - fp2) / (12 * h * h)
+    return d1, d2
+
+
+# ----------------------------------------------------------------------------- orientation
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_shortest_rotation_is_scipys_slerp_with_the_quintic(seed):
+    """ZYX angles of the planned orientation = scipy's Slerp from R0 to R1 at s(u) (the
+    rotation about one fixed axis, eq. 38), read back as intrinsic ZYX angles; position
+    the straight quintic; rates and accelerations the five-point differences of scipy's
+    angles."""
+    rng = np.random.default_rng(seed)
+    y0 = np.r_[rng.uniform(-0.5, 0.5, 3), rng.uniform(-2.5, 2.5), rng.uniform(-1.2, 1.2), rng.uniform(-2.5, 2.5)]
+    y1 = np.r_[rng.uniform(-0.5, 0.5, 3), rng.uniform(-2.5, 2.5), rng.uniform(-1.2, 1.2), rng.uniform(-2.5, 2.5)]
+    t0, T = 0.3, 1.7
+    move = PlannedMove(np.array([y0, y1]), t0, T, order=2, rotations=[np.arange(3, 6)], shortest=True)
+    R = Rotation.from_euler("ZYX", np.array([y0[3:], y1[3:]]))
+    slerp = Slerp([0.0, 1.0], R)
+    # the shortest rotation: its angle below pi
+    assert (R[0].inv() * R[1]).magnitude() <= np.pi
+
+    def scipy_angles(t):
+        return slerp([_s((t - t0) / T)]).as_euler("ZYX")[0]
+
+    h = 1e-3
+    for t in np.linspace(t0 + 0.01, t0 + T - 0.01, 13):
+        y, yd, ydd = move(t)
+        np.testing.assert_allclose(y[:3], y0[:3] + _s((t - t0) / T) * (y1[:3] - y0[:3]), atol=1e-15)
+        # both from one rotation matrix to within a few eps (atan2 of products of unit entries)
+        np.testing.assert_allclose(_wrap(y[3:] - scipy_angles(t)), 0.0, atol=1e-12)
+        # unwrap scipy's angles to the planner's before differencing (atan2's branch cut)
+        f = lambda tt: y[3:] + _wrap(scipy_angles(tt) - y[3:])
+        d1, d2 = _stencil(f, t, h)
+        e1, e2 = _stencil(f, t, h / 2)
+        # truncation: fourth order in h, so 16/15 |d(h) - d(h/2)| estimates it (Richardson;
+        # near ZYX's gimbal lock the angles' high derivatives are large); round-off: 1e-12
+        # (the angles' agreement) x 18 / (12 h) and x 64 / (12 h^2) at h / 2: 3e-9 and 2.2e-5
+        np.testing.assert_allclose(yd[3:], d1, rtol=0, atol=2 * 16 / 15 * np.abs(d1 - e1).max() + 3e-9)
+        np.testing.assert_allclose(ydd[3:], d2, rtol=0, atol=2 * 16 / 15 * np.abs(d2 - e2).max() + 2.2e-5)
+    # at rest, at the start and goal orientation, before and after
+    for t, y in ((0.0, y0), (t0, y0), (t0 + T, y1), (5.0, y1)):
+        a, b, c = move(t)
+        np.testing.assert_allclose(_wrap(a - y), 0.0, atol=1e-12)
+        assert not b.any() and not c.any()
+
+
+def test_the_axis_is_fixed_and_the_angle_follows_the_position():
+    """R0^T R(t) = exp(s(u) theta k) for one axis k: scipy's rotation vector of R0^T R(t)
+    divided by that of R0^T R1 is s(u) on every component (eq. 38)."""
+    y0 = np.array([0, 0, 0, 0.4, -0.3, 2.8])
+    y1 = np.array([0, 0, 0, -2.9, 0.5, -2.7])   # yaw and roll cross the +-pi cut: shortest is not Euler's
+    move = PlannedMove(np.array([y0, y1]), 0.0, 1.0, rotations=[np.arange(3, 6)], shortest=True)
+    R0 = Rotation.from_euler("ZYX", y0[3:])
+    full = (R0.inv() * Rotation.from_euler("ZYX", y1[3:])).as_rotvec()
+    for u in (0.1, 0.35, 0.5, 0.8):
+        part = (R0.inv() * Rotation.from_euler("ZYX", move(u)[0][3:])).as_rotvec()
+        np.testing.assert_allclose(part, _s(u) * full, atol=1e-12)
+
+
+def test_euler_is_the_straight_move_and_a_planar_yaw_takes_the_short_way():
+    """orientation euler: every angle a coordinate (mac's quintic before the planner, to a
+    few ulps); shortest for a planar yaw: +3.5 rad is -2.78 rad the other way."""
+    from mac.design import QuinticMove
+
+    y0, y1 = np.array([1.0, 0.2, 0.1]), np.array([1.1, 0.3, 3.6])
+    quintic = QuinticMove(y0, y1, 0.0, 1.0)
+    euler = PlannedMove(np.array([y0, y1]), 0.0, 1.0, yaws=[2], shortest=False)
+    for t in np.linspace(0, 1, 11):
+        for a, b in zip(quintic(t), euler(t)):
+            # nested vs factored polynomial evaluation, and 1/T^k applied to the coefficients or after:
+            # a few ulps of the largest term (|y''| ~ 20 here)
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-14 * max(1.0, np.abs(a).max()))
+    short = PlannedMove(np.array([y0, y1]), 0.0, 1.0, yaws=[2], shortest=True)
+    assert short(1.0)[0][2] == pytest.approx(3.6 - 2 * np.pi, abs=1e-15)
+    assert short(0.5)[0][2] == pytest.approx(0.1 + 0.5 * (3.5 - 2 * np.pi), abs=1e-15)
+
+
+# ----------------------------------------------------------------------------- via points
+
+def test_via_points_on_the_quintic_give_the_quintic():
+    """Via points placed where the rest-to-rest quintic passes at u = i / (m + 1): the
+    degree-5 spline at rest at both ends through them is that polynomial itself (it is in the
+    spline space and meets every condition; the interpolant is unique)."""
+    y0, y1 = np.array([0.1, -0.2, 0.3]), np.array([0.4, 0.2, -0.1])
+    via = [y0 + _s(u) * (y1 - y0) for u in (0.25, 0.5, 0.75)]
+    move = PlannedMove(np.array([y0, *via, y1]), 0.5, 2.0)
+    T = 2.0
+    for t in np.linspace(0.5, 2.5, 17):
+        u = (t - 0.5) / T
+        y, yd, ydd = move(t)
+        np.testing.assert_allclose(y, y0 + _s(u) * (y1 - y0), atol=1e-14)
+        np.testing.assert_allclose(yd, 30 * u ** 2 * (1 - u) ** 2 / T * (y1 - y0), atol=1e-13)
+        np.testing.assert_allclose(ydd, 60 * u * (1 - u) * (1 - 2 * u) / T ** 2 * (y1 - y0), atol=1e-12)
+
+
+def test_via_points_are_passed_with_continuous_rates_and_accelerations(rng):
+    """Through arbitrary via points (shortest rotation, a ZYX frame): each point reached at
+    its fraction of the move, y, y', y'' continuous there (left and right limits 1e-9 s apart
+    agree to 1e-9 times the next derivative's size), and at rest at both ends."""
+    y0 = np.r_[0.3, 0.1, 0.4, 0.2, -0.1, 0.3]
+    pts = [y0 + np.r_[rng.uniform(-0.1, 0.1, 3), rng.uniform(-0.6, 0.6, 3)] for _ in range(4)]
+    move = PlannedMove(np.array([y0, *pts]), 0.0, 3.0, rotations=[np.arange(3, 6)], shortest=True)
+    for i, p in enumerate(pts[:-1], start=1):
+        t = 3.0 * i / 4
+        y = move(t)[0]
+        np.testing.assert_allclose(y[:3], p[:3], atol=1e-14)
+        np.testing.assert_allclose(Rotation.from_euler("ZYX", y[3:]).as_matrix(),
+                                   Rotation.from_euler("ZYX", p[3:]).as_matrix(), atol=1e-12)
+        left, right = move.at(t - 1e-9), move.at(t + 1e-9)
+        # |y^(k+1)| <= 100 here: the jump a continuous y^(k) shows over 2e-9 s is below 2e-7
+        np.testing.assert_allclose(left, right, atol=2e-7)
+    for t in (0.0, 3.0):
+        a = move.at(t)
+        assert not a[1:].any()
+    # continuous into the rest: |y'(t)| <= t^2 / 2 max|y'''|, |y''(t)| <= t max|y'''| after the
+    # start (y' = y'' = 0 there), with max|y'''| < 1e3 for this move
+    a = move.at(1e-6)
+    assert np.abs(a[1]).max() < 1e3 * 1e-12 / 2 and np.abs(a[2]).max() < 1e3 * 1e-6
+
+
+# ----------------------------------------------------------------------------- limits
+
+def test_the_quintics_duration_is_its_closed_form():
+    """Straight leg: T = max(15/8 D / v, (10 / sqrt(3) D / a)^(1/2), (60 D / j)^(1/3)) over the
+    outputs (the quintic's peaks: s' = 15/8 at u = 1/2, |s''| = 10 / sqrt(3) at
+    u = 1/2 -+ sqrt(3) / 6, |s'''| = 60 at the ends)."""
+    y0, y1 = np.zeros(3), np.array([0.3, -0.1, 1.2])
+    D = np.abs(y1 - y0)
+    move = PlannedMove(np.array([y0, y1]), 0.0, 1.0)
+    for v, a, j in (([0.2, 1, 1], [10, 10, 10], [1e3] * 3), ([5, 5, 5], [0.3, 1, 1], [1e3] * 3),
+                    ([5, 5, 5], [10, 10, 10], [0.5, 0.5, 0.5])):
+        v, a, j = (np.array(x, float) for x in (v, a, j))
+        expect = max((15 / 8 * D / v).max(), np.sqrt(10 / np.sqrt(3) * D / a).max(), np.cbrt(60 * D / j).max())
+        assert minimum_duration(move, v, a, j) == pytest.approx(expect, rel=1e-13)
+    assert minimum_duration(move, velocity=[1, 1, 1]) == pytest.approx(15 / 8 * 1.2, rel=1e-14)
+
+
+def test_a_planned_duration_meets_its_limits_and_one_of_them_is_tight():
+    """Via points and a shortest rotation: at the chosen T the reference's peaks, sampled
+    every 1 ms (and the jerk as differences of y''), are within every limit and one reaches
+    it (sampling misses a peak by at most h^2 / 8 |f''|: relative 1e-5 here)."""
+    y0 = np.r_[0.3, 0.1, 0.4, 0.2, -0.1, 0.3]
+    pts = np.array([y0, y0 + [0.05, 0, 0, 0.2, 0, 0.1], y0 + [0.1, 0.1, -0.05, 0.6, -0.3, 0.4]])
+    lim = dict(velocity=np.r_[0.2, 0.2, 0.2, 1.0, 1.0, 1.0], acceleration=np.r_[1.0, 1, 1, 4, 4, 4],
+               jerk=np.r_[10.0, 10, 10, 40, 40, 40])
+    rot = [np.arange(3, 6)]
+    T = minimum_duration(PlannedMove(pts, 0.0, 1.0, 2, rot, (), True), **lim)
+    move = PlannedMove(pts, 0.0, T, 2, rot, (), True)
+    ts = np.arange(0.0, T, 1e-3)
+    A = np.array([move.at(t) for t in ts])
+    v, a = np.abs(A[:, 1]).max(axis=0), np.abs(A[:, 2]).max(axis=0)
+    j = np.abs(np.diff(A[:, 2], axis=0) / 1e-3).max(axis=0)
+    ratios = np.r_[v / lim["velocity"], a / lim["acceleration"], j / lim["jerk"]]
+    assert ratios.max() <= 1 + 1e-6, ratios
+    assert ratios.max() >= 1 - 1e-4, ratios
+
+
+# ----------------------------------------------------------------------------- CSV reference
+
+def _planar(sim: dict) -> dict:
+    return {"name": "demo", "task": {"orientation": "planar"},
+            "arms": [{"name": "arm", "dh": "planar3"}], "simulate": sim}
+
+
+def _load(doc, folder):
+    return system_from_dict(copy.deepcopy(doc), folder / "system.yaml")
+
+
+def test_a_csv_of_positions_is_a_spline_that_reproduces_a_cubic(tmp_path):
+    """Positions only: the not-a-knot cubic spline reproduces a cubic exactly, so its rates and
+    accelerations are the cubic's derivatives written out; before and after, at rest."""
+    t = np.linspace(0.0, 2.0, 9)
+    f = lambda t: np.c_[1 + 0.1 * t ** 3, 0.2 - 0.3 * t ** 2 + 0.05 * t ** 3, 0.5 * t]
+    (tmp_path / "ref.csv").write_text("t,x,y,yaw\n" + "\n".join(",".join(repr(float(v)) for v in [ti, *row])
+                                                                 for ti, row in zip(t, f(t))) + "\n")
+    system = _load(_planar({"reference": "ref.csv"}), tmp_path)
+    times, data = system.simulation.reference
+    ref = TabulatedReference(times, data)
+    for tt in (0.1, 0.77, 1.5, 1.99):
+        y, yd, ydd = ref(tt)
+        np.testing.assert_allclose(y, f(np.array([tt]))[0], atol=1e-14)
+        np.testing.assert_allclose(yd, [0.3 * tt ** 2, -0.6 * tt + 0.15 * tt ** 2, 0.5], atol=1e-13)
+        np.testing.assert_allclose(ydd, [0.6 * tt, -0.6 + 0.3 * tt, 0.0], atol=1e-12)
+    y, yd, ydd = ref(3.0)
+    np.testing.assert_allclose(y, f(np.array([2.0]))[0], atol=1e-14)
+    assert not yd.any() and not ydd.any()
+
+
+def test_a_csv_with_rates_and_accelerations_matches_them_at_every_row(tmp_path):
+    """1 + 3 ny columns: the Hermite pieces (scipy's BPoly.from_derivatives) take each row's
+    value, rate and acceleration exactly."""
+    t = np.linspace(0.0, 1.0, 6)
+    Y = np.c_[np.sin(t), np.cos(t), t]
+    Yd = np.c_[np.cos(t), -np.sin(t), np.ones_like(t)]
+    Ydd = np.c_[-np.sin(t), -np.cos(t), np.zeros_like(t)]
+    rows = np.c_[t, Y, Yd, Ydd]
+    (tmp_path / "ref.csv").write_text("\n".join(",".join(repr(float(v)) for v in r) for r in rows))
+    times, data = read_reference_csv(tmp_path / "ref.csv", 3)
+    ref = TabulatedReference(times, data)
+    for i in range(1, 5):
+        y, yd, ydd = ref(t[i])
+        np.testing.assert_allclose(np.r_[y, yd, ydd], np.r_[Y[i], Yd[i], Ydd[i]], atol=1e-13)
+    # between the rows: the quintic Hermite piece of sin is within h^6 / (6! 2^6) of it (h = 0.2)
+    np.testing.assert_allclose(ref(0.5)[0][0], np.sin(0.5), atol=0.2 ** 6 / (720 * 64) * 1.01)
+
+
+@pytest.mark.parametrize("text, where, expected", [
+    (None, "no such file", "expected a reference file"),
+    ("0,1,2\n1,1,2\n2,1,2\n3,1,2\n", "row 1", "expected 4 (t and the 3 outputs), 7 (with their rates) or 10"),
+    ("0,1,2,3\n1,1,2,3\n2,1,2\n3,1,2,3\n", "row 3", "expected 4 columns, as the first data row; got 3"),
+    ("0,1,2,3\n1,1,x,3\n2,1,2,3\n3,1,2,3\n", "row 2, column 3", "expected a number; got 'x'"),
+    ("0,1,2,3\n1,1,2,3\n1,1,2,3\n3,1,2,3\n", "row 3, column 1", "strictly increasing"),
+    ("0,1,2,3\n1,1,2,3\n2,nan,2,3\n3,1,2,3\n", "row 3, column 2", "expected a finite number; got nan"),
+    ("t,x,y,yaw\n0,1,2,3\n1,1,2,3\n", "row 3", "expected at least 4 data rows"),
+], ids=["missing", "columns", "ragged", "non-numeric", "time", "nan", "few-rows"])
+def test_every_bad_reference_file_is_one_line_naming_the_file_row_and_column(tmp_path, text, where, expected):
+    if text is not None:
+        (tmp_path / "ref.csv").write_text(text)
+    with pytest.raises(DescribeError) as err:
+        _load(_planar({"reference": "ref.csv"}), tmp_path)
+    msg = str(err.value)
+    assert err.value.key == "simulate.reference"
+    assert str(tmp_path / "ref.csv") in msg and where in msg and expected in msg, msg
+    assert "\n" not in msg
+
+
+@pytest.mark.parametrize("sim, key, expected", [
+    ({"reference": "ref.csv", "move": [0.1, 0, 0]}, "simulate.reference", "either a reference file or simulate.move"),
+    ({"reference": 3}, "simulate.reference", "expected a CSV file's path"),
+    ({"plan": {"via": [[0.1, 0]]}}, "simulate.plan.via[0]", "3"),
+    ({"plan": {"via": 1}}, "simulate.plan.via", "expected a list of via points"),
+    ({"plan": {"limits": {}}}, "simulate.plan.limits", "expected at least one of velocity"),
+    ({"plan": {"limits": {"velocity": [1, 1, 0]}}}, "simulate.plan.limits.velocity[2]", "(0, 1e6]"),
+    ({"plan": {"limits": {"velocity": [1, 1, 1]}}, "move_time": [0, 1]}, "simulate.move_time",
+     "expected no move_time with simulate.plan.limits"),
+    ({"plan": {"start": 0.5}}, "simulate.plan.start", "applies with simulate.plan.limits only"),
+    ({"plan": {"orientation": "slerp"}}, "simulate.plan.orientation", "euler, shortest"),
+], ids=["with-move", "not-a-path", "via-size", "via-type", "no-limit", "zero-limit", "move-time",
+        "start", "choice"])
+def test_bad_plan_keys_are_refused(tmp_path, sim, key, expected):
+    (tmp_path / "ref.csv").write_text("0,1,2,3\n1,1,2,3\n2,1,2,3\n3,1,2,3\n")
+    with pytest.raises(DescribeError) as err:
+        _load(_planar(sim), tmp_path)
+    assert err.value.key == key and expected in err.value.expected, err.value
+
+
+def test_the_cli_refuses_a_bad_reference_file_in_one_line(tmp_path):
+    (tmp_path / "ref.csv").write_text("0,1,2,3\n1,1,2,3\n0.5,1,2,3\n3,1,2,3\n")
+    (tmp_path / "s.yaml").write_text("name: demo\ntask: {orientation: planar}\narms: [{name: arm, dh: planar3}]\n"
+                                     "simulate: {reference: ref.csv}\n")
+    r = subprocess.run([sys.executable, "-m", "mac", "simulate", str(tmp_path / "s.yaml"), "-o", str(tmp_path / "o")],
+                       capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "ref.csv: row 3, column 1" in lines[0] and "Traceback" not in r.stderr, r.stderr
+
+
+# ----------------------------------------------------------------------------- closed loop
+
+@pytest.mark.slow
+def test_the_planned_example_is_tracked_exactly_by_the_exact_law(tmp_path):
+    """examples/ur5_planned.yaml (shortest rotation, two via points, limits) with the
+    controller at every RK4 stage on the exact plant: the law's feedforward y_d'' must be the
+    second derivative of y_d for the error to stay at the integrator's level, so a wrong ZYX
+    rate or acceleration of the planner would show here (an error d in y_d'' leaves
+    d / omega_n^2 = 1e-2 d).  The integrator's error converges at least first order in dt
+    (fourth order away from the move's ends; the jerk's jump at an end between two steps
+    lowers it: the straight quintic ending between ticks halves with dt too: 1.9e-10,
+    8.8e-11, 3.6e-11 m at 1, 0.5, 0.25 ms), so |e(dt)| <= 2 |e(dt) - e(dt/2)| (Richardson with
+    p >= 1), plus round-off N eps max|q| |J|_1 per step as in tests/test_closed_loop.py
+    (N = 3000, |J|_1 < 3).  Measured 6.5e-10 against 7.1e-10."""
+    from mac.harness.simulate import run_scenario
+
+    system = mac.load_system(EXAMPLES / "ur5_planned.yaml")
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    cont = lambda dt: dataclasses.replace(system, simulation=dataclasses.replace(system.simulation, rate=None, dt=dt))
+    full, half = (run_scenario(ctrl, cont(dt), 0.0, fast=True) for dt in (1e-3, 5e-4))
+    rich = 2 * np.abs(full.e - half.e[::2]).max()
+    bound = rich + 3 * len(full.t) * EPS * np.abs(full.q).max() * 3
+    assert np.abs(full.e).max() < bound, (np.abs(full.e).max(), bound)
+    assert set(full.status.tolist()) == {0}
+    # the 1 kHz run of the example: the zero-order hold's error, bounded as in
+    # tests/test_closed_loop.py::test_table1_of_seed_001: within a hold the output's
+    # acceleration drifts from the continuous law's by at most the next tick's step
+    # J M^-1 (tau_k+1 - tau_k) (Pinocchio's J, M along the run), and the error channel (with
+    # its LQ gain) passes at most that step times the L1 norm of its impulse response
+    from scipy.linalg import expm
+
+    from mac.design import design_channel
+    from mac.harness.reference import PinocchioSystem
+
+    r = run_scenario(ctrl, system, 0.0, fast=True)
+    assert set(r.status.tolist()) == {0}
+    c = system.controller
+    ch = design_channel(2, c.zeta, c.omega_n, c.lq)
+    A = ch.A_cl - np.outer([0.0, 1.0], np.asarray(ch.lq_gain)[0])
+    h = 1e-3
+    E, x, L1 = expm(A * h), np.array([0.0, 1.0]), 0.0
+    for _ in range(int(20 / (c.omega_n * h))):  # 20 time constants: the tail is e^-20 of it
+        L1 += abs(x[0]) * h
+        x = E @ x
+    pin = PinocchioSystem(system)
+    dtau = np.diff(r.tau, axis=0)
+    ticks = np.nonzero(np.abs(dtau).max(axis=1) > 0)[0]
+    step = np.max([np.abs(pin.output_jacobian_and_drift(r.q[k], 0 * r.q[k])[0]
+                          @ np.linalg.solve(pin.mass_matrix(r.q[k]), dtau[k])) for k in ticks], axis=0)
+    assert r.max_position_error() < np.linalg.norm(step[:3] * L1), (r.max_position_error(), step[:3] * L1)
