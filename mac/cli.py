@@ -177,8 +177,8 @@ def _simulate(args: argparse.Namespace) -> int:
     from .harness.plots import panels
     from .laws import law_of
     from .model import build_model
-    from .harness.simulate import (NoDefaultError, check_contact_stiffness, choose_default, report, run_scenario,
-                                   status_summary)
+    from .harness.simulate import (NoDefaultError, check_contact_stiffness, choose_default, reference_summary,
+                                   report, run_scenario, status_summary)
 
     file = args.system
     if args.perturbation is not None:
@@ -288,6 +288,9 @@ def _simulate(args: argparse.Namespace) -> int:
         motors += lh.plant_note(system) + reading_words(sim.measurement)
         print(f"simulated {r.t[-1]:g} s ({mode}, RK4 dt {1e3 * sim.dt:g} ms, plant masses and "
               f"inertias x {1 + p:g}{motors}):")
+        line = reference_summary(system, r.q[0], max(getattr(ctrl, "relative_degree", None) or (2,)))
+        if line is not None:  # (a planned or tabulated reference only: other runs print as before)
+            print(line)
         print("\n".join(report(r, system)))
         print(loop_line(ctrl))
         if args.plot:

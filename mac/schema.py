@@ -451,9 +451,10 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                 unit="m, rad", sizes=("ny",), range=_LENGTH, message_unit="",
                 default_text="zeros", example=[0.01, 0, 0]),
             Key("move", "numbers", "The reference's quintic straight-line move over "
-                "move_time.", unit="m, rad", sizes=("ny",), range=_LENGTH, message_unit="",
+                "move_time (with plan: the goal, after its via points).", unit="m, rad", sizes=("ny",), range=_LENGTH, message_unit="",
                 default_text="zeros", example=[0.05, 0, 0.1]),
-            Key("move_time", "numbers", "[t0, tf] of the move, 0 <= t0 < tf.", unit="s",
+            Key("move_time", "numbers", "[t0, tf] of the move, 0 <= t0 < tf (not with "
+                "plan.limits, which set the duration).", unit="s",
                 sizes=(2,), range=_LENGTH, message_unit="", default=[0.0, 1.0],
                 example=[0, 0.5]),
             Key("plan", "mapping", "How the move is planned (001, eq. 35-38): the orientation's "

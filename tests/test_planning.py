@@ -345,3 +345,36 @@ def test_the_planned_example_is_tracked_exactly_by_the_exact_law(tmp_path):
     step = np.max([np.abs(pin.output_jacobian_and_drift(r.q[k], 0 * r.q[k])[0]
                           @ np.linalg.solve(pin.mass_matrix(r.q[k]), dtau[k])) for k in ticks], axis=0)
     assert r.max_position_error() < np.linalg.norm(step[:3] * L1), (r.max_position_error(), step[:3] * L1)
+
+
+@pytest.mark.slow
+def test_a_reference_file_is_tracked_exactly_by_the_exact_law(tmp_path):
+    """examples/planar3_reference.csv (positions only: mac's cubic spline and its derivatives)
+    on a planar3 arm started at the file's first pose, the controller at every RK4 stage on the
+    exact plant: the spline's y_d'' is the second derivative of its y_d, so the error stays at
+    the integrator's level, bounded as in the test above by 2 |e(dt) - e(dt/2)| (at least first
+    order in dt: y_d''' jumps at every row) plus round-off N eps max|q| |J|_1 (N = 2000,
+    |J|_1 < 5 for links of 1 m)."""
+    from mac.harness.simulate import run_scenario
+
+    doc = {"name": "demo", "task": {"orientation": "planar"}, "arms": [{"name": "arm", "dh": "planar3"}],
+           "simulate": {"reference": "planar3_reference.csv", "q0": [0.3, 0.5, 0.3], "duration": 2.0, "rate": None}}
+    system = system_from_dict(copy.deepcopy(doc), EXAMPLES / "demo.yaml")
+    np.testing.assert_allclose(mac.build_model(system).output(np.array([0.3, 0.5, 0.3])),
+                               system.simulation.reference[1][0, 0], atol=1e-8)  # (the file's 8 digits)
+    # the spline's rate at the first row is not zero (the not-a-knot cubic's end): the arm
+    # starts with it, qd0 = J(q0)^-1 y_d'(0), so that no initial rate error is left
+    from mac.harness.simulate import scenario_reference
+
+    q0 = np.array([0.3, 0.5, 0.3])
+    yd0 = scenario_reference(system, q0)(0.0)[1]
+    qd0 = np.linalg.solve(mac.build_model(system).output_jacobian(q0), yd0)
+    system = dataclasses.replace(system, simulation=dataclasses.replace(system.simulation, qd0=qd0))
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    with_dt = lambda dt: dataclasses.replace(system, simulation=dataclasses.replace(system.simulation, dt=dt))
+    full, half = (run_scenario(ctrl, with_dt(dt), 0.0, fast=True) for dt in (1e-3, 5e-4))
+    # the start's offset: the file's 8 digits (5e-9) decaying through the channel
+    e0 = np.abs(full.e[0]).max()
+    bound = 2 * np.abs(full.e - half.e[::2]).max() + 2000 * EPS * np.abs(full.q).max() * 5 + e0
+    assert np.abs(full.e).max() <= bound, (np.abs(full.e).max(), bound)
+    assert set(full.status.tolist()) == {0}

@@ -19,7 +19,7 @@ from .plants import (ClosedChainPlant, FlexibleClosedChainPlant, FlexiblePlant, 
                      make_plant, nominal_params)
 from .plots import plot as _plot
 
-__all__ = ["RK4_SPRING_LIMIT", "check_contact_stiffness", "tick_schedule", "ClosedChainPlant", "DefaultChoice", "FlexibleClosedChainPlant", "FlexiblePlant", "leader_rows",
+__all__ = ["RK4_SPRING_LIMIT", "planned_reference", "reference_summary", "scenario_reference", "check_contact_stiffness", "tick_schedule", "ClosedChainPlant", "DefaultChoice", "FlexibleClosedChainPlant", "FlexiblePlant", "leader_rows",
            "MotorPlant", "Plant", "SimResult", "choose_default", "conditioning",
            "default_simulation", "make_plant", "nominal_params", "output_names", "plot", "report", "simulate",
            "status_summary", "with_stiffness", "wrap_angles"]
@@ -90,6 +90,27 @@ def planned_reference(system: System, y0: np.ndarray, move: np.ndarray, order: i
         if not T > 0:  # nothing moves: any duration is the same hold
             T = 1.0
     return PlannedMove(pts, t0, T, order, rot, yaws, shortest)
+
+
+def reference_summary(system: System, q0: np.ndarray, order: int = 2) -> str | None:
+    """One line on a planned or tabulated reference for ``mac simulate`` (None for the plain
+    move): the move's times (with limits: the duration they give), via points and orientation
+    path; the file, its rows and columns."""
+    sim = system.simulation
+    if sim is None or (sim.plan is None and sim.reference is None):
+        return None
+    if sim.reference is not None:
+        t, d = sim.reference
+        given = ("positions; mac's spline differentiated", "positions and rates", "positions, rates and accelerations")
+        return (f"  reference: {sim.reference_file}, {len(t)} rows over {t[0]:g}-{t[-1]:g} s "
+                f"({given[d.shape[1] - 1]})")
+    ref = scenario_reference(system, q0, order)
+    plan = sim.plan
+    how = (f"the smallest duration within simulate.plan.limits ({', '.join(plan.limits)}): {ref.T:.4g} s"
+           if plan.limits is not None else "simulate.move_time")
+    path = "the shortest rotation (001, eq. 38)" if plan.orientation == "shortest" else "each angle on its own"
+    return (f"  reference: planned move {ref.t0:g}-{ref.t1:.4g} s ({how}), {len(plan.via)} via point"
+            f"{'' if len(plan.via) == 1 else 's'}, orientation along {path}")
 
 
 def run_scenario(controller, system: System, perturbation: float | None = None, *,
