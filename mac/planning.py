@@ -258,6 +258,16 @@ class PlannedMove:
         """(ny, r + 1): the layout of the runtime's reference ``ref``."""
         return self.at(t).T.copy()
 
+    def sample(self, times: np.ndarray) -> np.ndarray:
+        """(N, ny, r + 1): :meth:`rows` at every time of `times` (N,), vectorized (the
+        compiled loop's table of the reference)."""
+        t = np.asarray(times, float)
+        u = np.clip((t - self.t0) / self.T, 0.0, 1.0)
+        out = self.path(u, K=self._K)[:, :self.order + 1]
+        out[~((t > self.t0) & (t < self.t1)), 1:] = 0.0
+        out *= (self.T ** -np.arange(self.order + 1))[None, :, None]
+        return np.ascontiguousarray(out.transpose(0, 2, 1))
+
     def __call__(self, t: float) -> tuple[np.ndarray, ...]:
         """(y_d, y_d', ..., y_d^(r)) at time t, each (ny,)."""
         return tuple(self.at(t))
@@ -353,7 +363,17 @@ class TabulatedReference:
         return out
 
     def rows(self, t: float) -> np.ndarray:
+        """(ny, r + 1): the layout of the runtime's reference ``ref``."""
         return self.at(t).T.copy()
+
+    def sample(self, times: np.ndarray) -> np.ndarray:
+        """(N, ny, r + 1): :meth:`rows` at every time of `times` (N,), vectorized."""
+        t = np.asarray(times, float)
+        t0, t1 = float(self.times[0]), float(self.times[-1])
+        tc = np.clip(t, t0, t1)
+        out = np.stack([np.asarray(self._ev(tc, k), float).reshape(t.size, -1) for k in range(self.order + 1)], axis=2)
+        out[(t < t0) | (t > t1), :, 1:] = 0.0
+        return np.ascontiguousarray(out)
 
     def __call__(self, t: float) -> tuple[np.ndarray, ...]:
         return tuple(self.at(t))

@@ -158,6 +158,20 @@ def test_via_points_are_passed_with_continuous_rates_and_accelerations(rng):
     assert np.abs(a[1]).max() < 1e3 * 1e-12 / 2 and np.abs(a[2]).max() < 1e3 * 1e-6
 
 
+def test_the_compiled_loops_table_is_the_references_rows(rng):
+    """PlannedMove.sample and TabulatedReference.sample (the compiled loop's vectorized table)
+    equal rows(t) at every time, before, at and after the move's ends, for r = 2 and 3."""
+    y0 = np.r_[0.3, 0.1, 0.4, 0.2, -0.1, 0.3]
+    pts = np.array([y0, y0 + [0.05, 0, 0, 0.2, 0, 0.1], y0 + [0.1, 0.1, -0.05, 0.6, -0.3, 0.4]])
+    t = np.r_[0.0, 0.1, rng.uniform(0, 2.5, 50), 2.1, 3.0]
+    tab = np.linspace(0.1, 2.1, 9)
+    data = np.stack([np.c_[np.sin(tab), tab ** 2]], axis=1)
+    for order in (2, 3):
+        for ref in (PlannedMove(pts, 0.1, 2.0, order, [np.arange(3, 6)], (), True),
+                    TabulatedReference(tab, data, order)):
+            np.testing.assert_allclose(ref.sample(t), np.array([ref.rows(x) for x in t]), rtol=0, atol=1e-13)
+
+
 # ----------------------------------------------------------------------------- limits
 
 def test_the_quintics_duration_is_its_closed_form():

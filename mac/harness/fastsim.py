@@ -11,7 +11,8 @@ Pinocchio models are handed over per run joint by joint as the Python plant
 (:func:`mac.harness.plants.make_plant`) has built them, so ``perturbation`` and ``params``
 apply unchanged and the plant stays Pinocchio's (``aba``), independent of the controller's
 model.  The reference is sampled in Python at every time the loop reads it (vectorized for
-:class:`mac.design.QuinticMove` and :class:`mac.design.RestToRest`), once per
+:class:`mac.design.QuinticMove`, :class:`mac.design.RestToRest`,
+:class:`mac.planning.PlannedMove` and :class:`mac.planning.TabulatedReference`), once per
 :class:`CompiledLoop`.
 
 The free arms' forward dynamics and tool kinematics are by default Pinocchio's templates
@@ -539,6 +540,10 @@ def _sample(reference, times: np.ndarray, rmax: int, ny: int) -> np.ndarray:
         out = S[:, :, None] * dy[None, None, :]
         out[:, 0] += reference.start
         return np.ascontiguousarray(out[:, :rmax + 1].transpose(0, 2, 1))
+    from ..planning import PlannedMove, TabulatedReference  # (numpy only)
+
+    if isinstance(reference, (PlannedMove, TabulatedReference)) and rmax <= reference.order:
+        return reference.sample(t)[:, :, :rmax + 1]
     out = np.empty((len(t), ny, rmax + 1))
     for i, tt in enumerate(t):
         rows = reference(float(tt))
