@@ -34,7 +34,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("model", (r"mac\.model", r"mac\.regressor")),
     ("linearize", (r"mac\.linearize",)),
     ("laws", (r"mac\.laws\.(base|jets|constrained)", r"mac\.laws\.[a-z_]+\.law")),
-    ("design", (r"mac\.design",)),
+    ("design", (r"mac\.design", r"mac\.planning")),
     ("emit", (r"mac\.emit",)),
     ("build", (r"mac\.build", r"mac\.compiler")),
     ("harness", (r"mac\.harness(\..+)?", r"mac\.laws\.[a-z_]+\.harness")),

@@ -1,6 +1,6 @@
 """Task planning beyond the straight rest-to-rest line (001, eq. 35-38): orientation along the
 shortest rotation, via points, the final time from velocity / acceleration / jerk limits, and
-a reference read from a CSV file.
+the reference of a CSV file (read by :mod:`mac.describe.reference_file`).
 
 Every planned move is a path in the normalized time ``u = (t - t0) / T`` in [0, 1] (at rest
 before and after), so its k-th time derivative is its k-th u-derivative over T^k; that is what
@@ -24,17 +24,20 @@ makes the smallest T meeting the limits a closed expression of the path's peaks 
 """
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable
 
+import casadi as ca
 import numpy as np
 from numpy.polynomial import polynomial as _P
+from scipy.interpolate import BPoly, make_interp_spline
 
-__all__ = ["PlannedMove", "TabulatedReference", "angle_groups", "minimum_duration", "read_reference_csv",
-           "rotation_log", "zyx_matrix", "CsvError", "PEAK_SAMPLES"]
+from .design import rest_to_rest_coefficients
+from .model import euler_zyx
+
+__all__ = ["PlannedMove", "TabulatedReference", "angle_groups", "minimum_duration", "rotation_log",
+           "zyx_matrix", "PEAK_SAMPLES"]
 
 #: samples of u in [0, 1] the peaks of a path that is not one polynomial are taken over (the
 #: largest |f| of a smooth f sampled with step h is below the true one by at most
@@ -98,10 +101,6 @@ def _zyx_jet(K: int) -> Callable:
     differentiated K times at tau = 0)."""
     if K in _ZYX_JETS:
         return _ZYX_JETS[K]
-    import casadi as ca
-
-    from .model import euler_zyx
-
     tau = ca.SX.sym("tau")
     R0 = ca.SX.sym("R0", 3, 3)
     jet = ca.SX.sym("jet", 3, K + 1)
@@ -167,8 +166,6 @@ class PlannedMove:
     shortest: bool = False
 
     def __post_init__(self):
-        from .design import rest_to_rest_coefficients
-
         P = np.atleast_2d(np.asarray(self.points, float)).copy()
         if P.ndim != 2 or P.shape[0] < 2:
             raise ValueError(f"PlannedMove: expected points of shape (m + 2, ny); got {P.shape}")
@@ -203,8 +200,6 @@ class PlannedMove:
             object.__setattr__(self, "_coef", tuple(coefs))
             object.__setattr__(self, "_spline", None)
         else:
-            from scipy.interpolate import make_interp_spline
-
             u = np.linspace(0.0, 1.0, P.shape[0])
             rest = [(j, np.zeros(P.shape[1])) for j in range(1, rs + 1)]
             spl = make_interp_spline(u, C, k=2 * rs + 1, bc_type=(rest, rest))
@@ -309,11 +304,7 @@ def minimum_duration(move: PlannedMove, velocity=None, acceleration=None, jerk=N
     return T
 
 
-# ----------------------------------------------------------------------------- CSV reference
-
-class CsvError(ValueError):
-    """A bad reference file: the message names the file, the row and column, and what was expected."""
-
+# ----------------------------------------------------------------------------- tabulated reference
 
 @dataclass(frozen=True)
 class TabulatedReference:
@@ -338,8 +329,6 @@ class TabulatedReference:
     order: int = 2
 
     def __post_init__(self):
-        from scipy.interpolate import BPoly, make_interp_spline
-
         t, D = np.asarray(self.times, float), np.asarray(self.data, float)
         m = D.shape[1] - 1
         if m == 0:
@@ -377,71 +366,3 @@ class TabulatedReference:
 
     def __call__(self, t: float) -> tuple[np.ndarray, ...]:
         return tuple(self.at(t))
-
-
-def read_reference_csv(path: str | Path, ny: int, *, most_rows: int = 10 ** 6) -> tuple[np.ndarray, np.ndarray]:
-    """Read a reference file: comma-separated rows ``t, y_1..y_ny[, y_1'..y_ny'[, y_1''..]]``.
-
-    Lines that are empty or start with '#' are skipped; the first other line is a header when
-    its first cell is not a number.  Times strictly increase; every value is finite.
-
-    Returns
-    -------
-    times : ndarray (N,), s
-    data : ndarray (N, m + 1, ny): block k the outputs' k-th derivatives (m = 0, 1 or 2)
-
-    Raises
-    ------
-    CsvError
-        One line naming the file, the row (1-based line number) and column (1-based), and what
-        was expected.
-    """
-    p = Path(path)
-    name = str(path)
-    allowed = [ny * (m + 1) + 1 for m in range(3)]
-    want = (f"{allowed[0]} (t and the {ny} outputs), {allowed[1]} (with their rates) or "
-            f"{allowed[2]} (and accelerations) columns")
-    try:
-        text = p.read_text()
-    except FileNotFoundError:
-        raise CsvError(f"{name}: expected a reference file (comma-separated t and outputs); no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CsvError(f"{name}: expected a readable text file; {getattr(exc, 'strerror', None) or exc}") from None
-    rows, cols, header_done = [], None, False
-    for ln, cells in enumerate(csv.reader(text.splitlines()), start=1):
-        if not cells or not "".join(cells).strip() or cells[0].lstrip().startswith("#"):
-            continue
-        cells = [c.strip() for c in cells]
-        if not header_done:
-            header_done = True
-            try:
-                float(cells[0])
-            except ValueError:
-                continue  # a header row
-        if cols is None:
-            if len(cells) not in allowed:
-                raise CsvError(f"{name}: row {ln}: expected {want}; got {len(cells)}")
-            cols = len(cells)
-        elif len(cells) != cols:
-            raise CsvError(f"{name}: row {ln}: expected {cols} columns, as the first data row; got {len(cells)}")
-        vals = []
-        for c, cell in enumerate(cells, start=1):
-            try:
-                v = float(cell)
-            except ValueError:
-                raise CsvError(f"{name}: row {ln}, column {c}: expected a number; got {cell[:40]!r}") from None
-            if not math.isfinite(v):
-                raise CsvError(f"{name}: row {ln}, column {c}: expected a finite number; got {cell[:40]}")
-            vals.append(v)
-        if rows and not vals[0] > rows[-1][1][0]:
-            raise CsvError(f"{name}: row {ln}, column 1: expected a time after the previous row's "
-                           f"{rows[-1][1][0]:g} s (strictly increasing); got {vals[0]:g}")
-        rows.append((ln, vals))
-        if len(rows) > most_rows:
-            raise CsvError(f"{name}: row {ln}: expected at most {most_rows} rows")
-    if len(rows) < 4:
-        raise CsvError(f"{name}: row {rows[-1][0] if rows else 1}: expected at least 4 data rows "
-                       f"(t and the outputs); got {len(rows)}")
-    A = np.array([v for _, v in rows])
-    m = (A.shape[1] - 1) // ny - 1
-    return A[:, 0], A[:, 1:].reshape(len(rows), m + 1, ny)

@@ -15,7 +15,8 @@ from scipy.spatial.transform import Rotation, Slerp
 
 import mac
 from mac.describe import DescribeError, system_from_dict
-from mac.planning import PlannedMove, TabulatedReference, minimum_duration, read_reference_csv
+from mac.describe.reference_file import read_reference_csv
+from mac.planning import PlannedMove, TabulatedReference, minimum_duration
 
 from conftest import EXAMPLES, ROOT
 

@@ -13,6 +13,7 @@ from ..schema import MAX_STEPS, PERTURBATION
 from .text import _num, _opt, _show
 from .data import GraspedObject, Measurement, Plan, Simulation
 from .reader import _Reader
+from .reference_file import CsvError, read_reference_csv
 
 
 def _simulation(rd: _Reader, node: Any, nq: int, ny: int, pairs: bool = False,
@@ -142,8 +143,6 @@ def _plan(rd: _Reader, node: Any, ny: int, spec, explicit_time: bool) -> Plan | 
 
 def _reference(rd: _Reader, node: Any, ny: int, base: Path | None):
     """``simulate.reference``: the CSV file's times and outputs; refused beside the keys it replaces."""
-    from ..planning import CsvError, read_reference_csv  # (numpy only)
-
     k = "simulate.reference"
     v = node["reference"]
     if not isinstance(v, str) or not v.strip():

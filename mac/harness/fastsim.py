@@ -68,6 +68,7 @@ from numpy.polynomial import polynomial
 
 from ..build import CFLAGS, MissingTool, compiler_command, run_compiler
 from ..design import QuinticMove, RestToRest
+from ..planning import PlannedMove, TabulatedReference
 from ..files import CSRC
 from ..errors import MissingPrerequisite
 from ..laws import actuation, law_of
@@ -540,8 +541,6 @@ def _sample(reference, times: np.ndarray, rmax: int, ny: int) -> np.ndarray:
         out = S[:, :, None] * dy[None, None, :]
         out[:, 0] += reference.start
         return np.ascontiguousarray(out[:, :rmax + 1].transpose(0, 2, 1))
-    from ..planning import PlannedMove, TabulatedReference  # (numpy only)
-
     if isinstance(reference, (PlannedMove, TabulatedReference)) and rmax <= reference.order:
         return reference.sample(t)[:, :, :rmax + 1]
     out = np.empty((len(t), ny, rmax + 1))

@@ -38,7 +38,7 @@ def scenario_reference(system: System, q0: np.ndarray, order: int = 2) -> Refere
     law = law_of(system)
     k = law.internal_outputs(system)
     if sim is not None and sim.reference is not None:
-        from ..planning import TabulatedReference
+        from ..planning import TabulatedReference  # (as mac.design: loaded when a run's reference is built)
 
         times, data = sim.reference
         if k:  # commanded internal wrenches held at their command, at rest
@@ -68,7 +68,7 @@ def planned_reference(system: System, y0: np.ndarray, move: np.ndarray, order: i
     reference's start, offset included) through the via points to y0 + `move`, the orientation
     along the shortest rotation when asked (001, eq. 38), lasting move_time or, with limits, the
     smallest duration meeting them (:func:`mac.planning.minimum_duration`)."""
-    from ..planning import PlannedMove, angle_groups, minimum_duration
+    from ..planning import PlannedMove, angle_groups, minimum_duration  # (as mac.design above)
 
     sim, law = system.simulation, law_of(system)
     plan = sim.plan
