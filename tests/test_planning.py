@@ -299,6 +299,18 @@ def test_bad_plan_keys_are_refused(tmp_path, sim, key, expected):
     assert err.value.key == key and expected in err.value.expected, err.value
 
 
+def test_a_folder_or_fifo_is_refused_unread(tmp_path):
+    """Not a regular file: refused from its stat (a FIFO would block a read)."""
+    import os
+
+    (tmp_path / "ref.csv").mkdir()
+    with pytest.raises(DescribeError, match="ref.csv: expected a regular file .*; it is a folder"):
+        _load(_planar({"reference": "ref.csv"}), tmp_path)
+    os.mkfifo(tmp_path / "fifo.csv")
+    with pytest.raises(DescribeError, match="fifo.csv: expected a regular file .*; it is a device, FIFO or socket"):
+        _load(_planar({"reference": "fifo.csv"}), tmp_path)
+
+
 def test_the_cli_refuses_a_bad_reference_file_in_one_line(tmp_path):
     (tmp_path / "ref.csv").write_text("0,1,2,3\n1,1,2,3\n0.5,1,2,3\n3,1,2,3\n")
     (tmp_path / "s.yaml").write_text("name: demo\ntask: {orientation: planar}\narms: [{name: arm, dh: planar3}]\n"

@@ -4,18 +4,25 @@ from __future__ import annotations
 
 import csv
 import math
+import stat
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["CsvError", "read_reference_csv"]
+__all__ = ["CsvError", "read_reference_csv", "MAX_BYTES", "MAX_ROWS"]
+
+#: the largest reference file read (a 1 kHz table of 12 outputs with rates and accelerations
+#: over an hour is about 40 MiB)
+MAX_BYTES = 64 << 20
+#: the most data rows
+MAX_ROWS = 10 ** 6
 
 
 class CsvError(ValueError):
     """A bad reference file: the message names the file, the row and column, and what was expected."""
 
 
-def read_reference_csv(path: str | Path, ny: int, *, most_rows: int = 10 ** 6) -> tuple[np.ndarray, np.ndarray]:
+def read_reference_csv(path: str | Path, ny: int, *, most_rows: int = MAX_ROWS) -> tuple[np.ndarray, np.ndarray]:
     """Read a reference file: comma-separated rows ``t, y_1..y_ny[, y_1'..y_ny'[, y_1''..]]``.
 
     Lines that are empty or start with '#' are skipped; the first other line is a header when
@@ -38,6 +45,12 @@ def read_reference_csv(path: str | Path, ny: int, *, most_rows: int = 10 ** 6) -
     want = (f"{allowed[0]} (t and the {ny} outputs), {allowed[1]} (with their rates) or "
             f"{allowed[2]} (and accelerations) columns")
     try:
+        st = p.stat()
+        if not stat.S_ISREG(st.st_mode):  # a FIFO or device is refused unread (it could block)
+            raise CsvError(f"{name}: expected a regular file (comma-separated t and outputs); it is a "
+                           f"{'folder' if stat.S_ISDIR(st.st_mode) else 'device, FIFO or socket'}")
+        if st.st_size > MAX_BYTES:
+            raise CsvError(f"{name}: expected a file of at most {MAX_BYTES >> 20} MiB; it has {st.st_size} bytes")
         text = p.read_text()
     except FileNotFoundError:
         raise CsvError(f"{name}: expected a reference file (comma-separated t and outputs); no such file") from None
