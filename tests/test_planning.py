@@ -190,6 +190,21 @@ def test_the_quintics_duration_is_its_closed_form():
     assert minimum_duration(move, velocity=[1, 1, 1]) == pytest.approx(15 / 8 * 1.2, rel=1e-14)
 
 
+def test_the_peaks_of_the_degree_7_leg_are_its_polynomials():
+    """r = 3 (motor-voltage outputs): s = 35 u^4 - 84 u^5 + 70 u^6 - 20 u^7 written out and
+    differentiated by hand, sampled at 10^6 + 1 points (a smooth peak is missed by at most
+    h^2 / 8 |f''| = 1e-12 relative to |f''| ~ 1e3 here); s' peaks at 35/16 at u = 1/2."""
+    u = np.linspace(0.0, 1.0, 10 ** 6 + 1)
+    d1 = 140 * u ** 3 * (1 - u) ** 3
+    d2 = 420 * u ** 2 * (1 - u) ** 2 * (1 - 2 * u)
+    d3 = 840 * u * (1 - u) * (1 - 5 * u + 5 * u ** 2)
+    D = np.array([0.3, 1.2])
+    P = PlannedMove(np.array([[0.0, 0.0], D]), 0.0, 1.0, order=3).peaks()
+    assert P[0] == pytest.approx(35 / 16 * D, rel=1e-14)
+    for row, d in zip(P, (d1, d2, d3)):
+        np.testing.assert_allclose(row, np.abs(d).max() * D, rtol=1e-9)
+
+
 def test_a_planned_duration_meets_its_limits_and_one_of_them_is_tight():
     """Via points and a shortest rotation: at the chosen T the reference's peaks, sampled
     every 1 ms (and the jerk as differences of y''), are within every limit and one reaches
@@ -371,6 +386,7 @@ def test_the_planned_example_is_tracked_exactly_by_the_exact_law(tmp_path):
     ticks = np.nonzero(np.abs(dtau).max(axis=1) > 0)[0]
     step = np.max([np.abs(pin.output_jacobian_and_drift(r.q[k], 0 * r.q[k])[0]
                           @ np.linalg.solve(pin.mass_matrix(r.q[k]), dtau[k])) for k in ticks], axis=0)
+    # measured 9.8e-6 m against 5.4e-5 m
     assert r.max_position_error() < np.linalg.norm(step[:3] * L1), (r.max_position_error(), step[:3] * L1)
 
 
