@@ -326,6 +326,19 @@ def test_a_folder_or_fifo_is_refused_unread(tmp_path):
         _load(_planar({"reference": "fifo.csv"}), tmp_path)
 
 
+def test_shortest_is_refused_on_a_surface():
+    """The sliding laws' outputs are surface coordinates and f_n (002, 003): no rotation to plan."""
+    import yaml
+
+    doc = yaml.safe_load((EXAMPLES / "two_planar3_circle.yaml").read_text())
+    doc["simulate"]["plan"] = {"orientation": "shortest"}
+    with pytest.raises(DescribeError) as err:
+        system_from_dict(doc, EXAMPLES / "two_planar3_circle.yaml")
+    assert err.value.key == "simulate.plan.orientation" and "surface's coordinates" in err.value.expected
+    doc["simulate"]["plan"] = {"orientation": "euler", "via": [[0.2, 0.1, 5]]}
+    assert system_from_dict(doc, EXAMPLES / "two_planar3_circle.yaml").simulation.plan.via.shape == (1, 3)
+
+
 def test_the_cli_refuses_a_bad_reference_file_in_one_line(tmp_path):
     (tmp_path / "ref.csv").write_text("0,1,2,3\n1,1,2,3\n0.5,1,2,3\n3,1,2,3\n")
     (tmp_path / "s.yaml").write_text("name: demo\ntask: {orientation: planar}\narms: [{name: arm, dh: planar3}]\n"

@@ -179,6 +179,10 @@ def system_from_dict(doc: Any, path: Path) -> System:
     ny *= 1 if law.holds_object or law.pairs else len(arms)
     sim = (_simulation(rd, doc["simulate"], nq, ny, pairs=law.pairs, base=path.parent)
            if doc.get("simulate") is not None else None)
+    if law.on_surface and sim is not None and sim.plan is not None and sim.plan.orientation == "shortest":
+        raise rd.fail("simulate.plan.orientation", f"expected euler with controller.formulation "
+                      f"{controller.formulation}: its outputs are the surface's coordinates and f_n, not a "
+                      "pose with a rotation to plan; got shortest")
     if law.on_surface:
         if sim is None or sim.object_pose is None:
             raise rd.fail("simulate.object_pose", f"required by controller.formulation "
