@@ -18,7 +18,7 @@ makes the smallest T meeting the limits a closed expression of the path's peaks 
 * **Time-scaling.**  Without via points the coordinates follow ``c0 + s(u) (c1 - c0)`` with
   s the rest-to-rest polynomial of degree 2r + 1 (:func:`mac.design.rest_to_rest_coefficients`,
   the quintic of 001 eq. 36 for r = 2).  With via points, the interpolating B-spline of the
-  same degree through the points at equal fractions of the move, with derivatives 1..r zero
+  same degree through the points at equal (or given) fractions of the move, with derivatives 1..r zero
   at both ends (scipy's ``make_interp_spline``): y, y', ..., y^(2r) continuous, at rest at the
   ends; with no via points it is that same polynomial.
 """
@@ -156,6 +156,9 @@ class PlannedMove:
         Planar yaws.
     shortest : bool
         Orientation along the shortest rotation (True) or each angle as a coordinate.
+    fractions : sequence of float
+        Where in the move (u in (0, 1), increasing) each via point is passed; empty: at equal
+        fractions i / (m + 1).
     """
     points: np.ndarray
     t0: float
@@ -164,6 +167,7 @@ class PlannedMove:
     rotations: tuple = ()
     yaws: tuple = ()
     shortest: bool = False
+    fractions: tuple = ()
 
     def __post_init__(self):
         P = np.atleast_2d(np.asarray(self.points, float)).copy()
@@ -200,7 +204,11 @@ class PlannedMove:
             object.__setattr__(self, "_coef", tuple(coefs))
             object.__setattr__(self, "_spline", None)
         else:
-            u = np.linspace(0.0, 1.0, P.shape[0])
+            u = (np.r_[0.0, np.asarray(self.fractions, float), 1.0] if len(self.fractions)
+                 else np.linspace(0.0, 1.0, P.shape[0]))
+            if u.size != P.shape[0] or not np.all(np.diff(u) > 0):
+                raise ValueError(f"PlannedMove: expected {P.shape[0] - 2} increasing fractions in (0, 1); "
+                                 f"got {list(self.fractions)}")
             rest = [(j, np.zeros(P.shape[1])) for j in range(1, rs + 1)]
             spl = make_interp_spline(u, C, k=2 * rs + 1, bc_type=(rest, rest))
             object.__setattr__(self, "_spline", spl)

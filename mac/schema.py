@@ -469,12 +469,17 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                         choices=("euler", "shortest"), default="euler", example="shortest"),
                     Key("via", "list", "Via points the move passes through with continuous "
                         "velocity and acceleration, each an output displacement from the start "
-                        "like move; passed at equal fractions of the move (the interpolating "
-                        "spline of the time-scaling's degree, at rest at both ends).",
+                        "like move; passed at equal fractions of the move, or at via_fractions (the "
+                        "interpolating spline of the time-scaling's degree, at rest at both ends).",
                         count=(0, MAX_VIA), default=[], example=[[0.02, 0.01, 0.05]],
                         items=Key("[]", "numbers", "A via point: displacement from the start "
                                   "(output coordinates).", unit="m, rad", sizes=("ny",),
                                   range=_LENGTH, message_unit="")),
+                    Key("via_fractions", "numbers", "Where each via point is passed: fractions "
+                        "of the move's duration, increasing, in (0, 1), one per via point.",
+                        range=Range(0, 1, lo_open=True, hi_open=True), sizes=("via",),
+                        default_text="equal fractions, i / (m + 1) for m via points",
+                        when=("via", None), example=[0.4]),
                     Key("limits", "mapping", "Per-output limits the move's duration is chosen "
                         "from: the smallest duration T whose peaks of |y_d'|, |y_d''| and "
                         "|y_d'''| are within them (the move then ends at start + T).",

@@ -134,6 +134,16 @@ def test_via_points_on_the_quintic_give_the_quintic():
         np.testing.assert_allclose(ydd, 60 * u * (1 - u) * (1 - 2 * u) / T ** 2 * (y1 - y0), atol=1e-12)
 
 
+def test_via_points_at_given_fractions_on_the_quintic_give_the_quintic():
+    """As above with the via points at uneven fractions (0.1, 0.3, 0.85) of the move."""
+    y0, y1 = np.array([0.1, -0.2, 0.3]), np.array([0.4, 0.2, -0.1])
+    us = (0.1, 0.3, 0.85)
+    move = PlannedMove(np.array([y0, *[y0 + _s(u) * (y1 - y0) for u in us], y1]), 0.0, 1.0, fractions=us)
+    for u in np.linspace(0, 1, 23):
+        np.testing.assert_allclose(move(u)[0], y0 + _s(u) * (y1 - y0), atol=1e-14)
+        np.testing.assert_allclose(move(u)[1], 30 * u ** 2 * (1 - u) ** 2 * (y1 - y0), atol=1e-12)
+
+
 def test_via_points_are_passed_with_continuous_rates_and_accelerations(rng):
     """Through arbitrary via points (shortest rotation, a ZYX frame): each point reached at
     its fraction of the move, y, y', y'' continuous there (left and right limits 1e-9 s apart
@@ -305,8 +315,12 @@ def test_every_bad_reference_file_is_one_line_naming_the_file_row_and_column(tmp
      "expected no move_time with simulate.plan.limits"),
     ({"plan": {"start": 0.5}}, "simulate.plan.start", "applies with simulate.plan.limits only"),
     ({"plan": {"orientation": "slerp"}}, "simulate.plan.orientation", "euler, shortest"),
+    ({"plan": {"via_fractions": [0.5]}}, "simulate.plan.via_fractions", "applies with simulate.plan.via only"),
+    ({"plan": {"via": [[0, 0, 0], [0, 0, 0]], "via_fractions": [0.5]}}, "simulate.plan.via_fractions", "list of 2"),
+    ({"plan": {"via": [[0, 0, 0], [0, 0, 0]], "via_fractions": [0.6, 0.5]}}, "simulate.plan.via_fractions",
+     "increasing; got [0.6, 0.5]"),
 ], ids=["with-move", "not-a-path", "via-size", "via-type", "no-limit", "zero-limit", "move-time",
-        "start", "choice"])
+        "start", "choice", "fractions-alone", "fractions-count", "fractions-order"])
 def test_bad_plan_keys_are_refused(tmp_path, sim, key, expected):
     (tmp_path / "ref.csv").write_text("0,1,2,3\n1,1,2,3\n2,1,2,3\n3,1,2,3\n")
     with pytest.raises(DescribeError) as err:

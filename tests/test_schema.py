@@ -107,6 +107,8 @@ def _base(path: str) -> dict:
     if path in ("simulate.measurement.noise.theta", "simulate.measurement.noise.theta_d",
                 "simulate.plant.joint_stiffness"):
         doc["arms"][0].update(motors=[dict(_MOTOR) for _ in range(3)], joint_stiffness=1e3)  # the motors' readings
+    if path == "simulate.plan.via_fractions":  # (one per via point)
+        doc["simulate"] = {"plan": {"via": [[0.01, 0.0, 0.0]]}}
     if path == "simulate.plan.start":  # (with limits only: the move's end follows from them)
         doc["simulate"] = {"plan": {"limits": {"velocity": [1.0, 1.0, 1.0]}}}
     if path == "simulate.measurement.noise.i":

@@ -366,11 +366,14 @@ class Plan:
         None: the move lasts move_time.
     start : float
         With limits: the move's start, s.
+    fractions : tuple of float
+        ``via_fractions``: where each via point is passed, u in (0, 1); empty: equal fractions.
     """
     orientation: str = "euler"
     via: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     limits: "dict[str, np.ndarray] | None" = None
     start: float = 0.0
+    fractions: tuple = ()
 
 
 @dataclass(frozen=True)

@@ -124,6 +124,15 @@ def _plan(rd: _Reader, node: Any, ny: int, spec, explicit_time: bool) -> Plan | 
     if len(via) > vs.count[1]:
         raise rd.fail(f"{k}.via", f"expected at most {vs.count[1]} via points; got {len(via)}")
     pts = [rd.values(v, f"{k}.via[{i}]", vs.items, [ny]) for i, v in enumerate(via)]
+    fractions = ()
+    if node.get("via_fractions") is not None:
+        key, fs = f"{k}.via_fractions", spec.child("via_fractions")
+        if not pts:
+            raise rd.fail(key, "applies with simulate.plan.via only (a fraction per via point)")
+        f = rd.values(node["via_fractions"], key, fs, [len(pts)])
+        if not (np.all(f < 1) and np.all(np.diff(f) > 0)):
+            raise rd.fail(key, f"expected fractions of the move in (0, 1), increasing; got [{', '.join(_num(float(v)) for v in f)}]")
+        fractions = tuple(float(v) for v in f)
     limits = None
     ls = spec.child("limits")
     ln = rd.block(_opt(node.get("limits")), f"{k}.limits", ls)
@@ -138,7 +147,7 @@ def _plan(rd: _Reader, node: Any, ny: int, spec, explicit_time: bool) -> Plan | 
         raise rd.fail(f"{k}.start", "applies with simulate.plan.limits only (else move_time gives the start)")
     start = rd.value(spec.child("start").get(node), f"{k}.start", spec.child("start"))
     return Plan(orientation=orientation, via=np.array(pts, float).reshape(len(pts), ny), limits=limits,
-                start=float(start))
+                start=float(start), fractions=fractions)
 
 
 def _reference(rd: _Reader, node: Any, ny: int, base: Path | None):

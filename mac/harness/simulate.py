@@ -86,10 +86,10 @@ def planned_reference(system: System, y0: np.ndarray, move: np.ndarray, order: i
     if plan.limits is not None:
         t0 = plan.start
         lim = {n: (np.r_[v, np.full(k, np.inf)] if k else v) for n, v in plan.limits.items()}
-        T = minimum_duration(PlannedMove(pts, t0, 1.0, order, rot, yaws, shortest), **lim)
+        T = minimum_duration(PlannedMove(pts, t0, 1.0, order, rot, yaws, shortest, plan.fractions), **lim)
         if not T > 0:  # nothing moves: any duration is the same hold
             T = 1.0
-    return PlannedMove(pts, t0, T, order, rot, yaws, shortest)
+    return PlannedMove(pts, t0, T, order, rot, yaws, shortest, plan.fractions)
 
 
 def reference_summary(system: System, q0: np.ndarray, order: int = 2) -> str | None:
