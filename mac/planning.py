@@ -18,8 +18,8 @@ makes the smallest T meeting the limits a closed expression of the path's peaks 
 * **Time-scaling.**  Without via points the coordinates follow ``c0 + s(u) (c1 - c0)`` with
   s the rest-to-rest polynomial of degree 2r + 1 (:func:`mac.design.rest_to_rest_coefficients`,
   the quintic of 001 eq. 36 for r = 2).  With via points, the interpolating B-spline of the
-  same degree through the points at equal (or given) fractions of the move, with derivatives 1..r zero
-  at both ends (scipy's ``make_interp_spline``): y, y', ..., y^(2r) continuous, at rest at the
+  same degree through the points at equal (or given) fractions of the move, with derivatives
+  1..r zero at both ends (scipy's ``make_interp_spline``): y, y', ..., y^(2r) continuous, at rest at the
   ends; with no via points it is that same polynomial.
 """
 from __future__ import annotations
@@ -368,7 +368,8 @@ class TabulatedReference:
         t = np.asarray(times, float)
         t0, t1 = float(self.times[0]), float(self.times[-1])
         tc = np.clip(t, t0, t1)
-        out = np.stack([np.asarray(self._ev(tc, k), float).reshape(t.size, -1) for k in range(self.order + 1)], axis=2)
+        out = np.stack([np.asarray(self._ev(tc, k), float).reshape(t.size, -1)
+                        for k in range(self.order + 1)], axis=2)
         out[(t < t0) | (t > t1), :, 1:] = 0.0
         return np.ascontiguousarray(out)
 

@@ -131,7 +131,8 @@ def _plan(rd: _Reader, node: Any, ny: int, spec, explicit_time: bool) -> Plan | 
             raise rd.fail(key, "applies with simulate.plan.via only (a fraction per via point)")
         f = rd.values(node["via_fractions"], key, fs, [len(pts)])
         if not (np.all(f < 1) and np.all(np.diff(f) > 0)):
-            raise rd.fail(key, f"expected fractions of the move in (0, 1), increasing; got [{', '.join(_num(float(v)) for v in f)}]")
+            got = ", ".join(_num(float(v)) for v in f)
+            raise rd.fail(key, f"expected fractions of the move in (0, 1), increasing; got [{got}]")
         fractions = tuple(float(v) for v in f)
     limits = None
     ls = spec.child("limits")
