@@ -39,6 +39,11 @@ def pytest_collection_modifyitems(config, items):
     from tiers import is_slow
 
     for item in items:
+        # the test's name is exported in PYTEST_CURRENT_TEST: past Linux's 128 KiB per string
+        # every exec of the test fails with E2BIG (a long string parameter needs an id=)
+        if len(item.nodeid) > 4096:
+            raise pytest.UsageError(f"{item.nodeid[:200]}...: a test name of {len(item.nodeid)} "
+                                    "characters; give its long parameter an id")
         if is_slow(item.nodeid):
             item.add_marker(pytest.mark.slow)
 

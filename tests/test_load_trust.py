@@ -167,13 +167,15 @@ def test_edited_controller_json_is_one_line_naming_the_key(out, case):
     assert words in line, line
 
 
+# explicit ids: a pytest before 9.2 names a test by its whole string parameter, and the
+# 200 kB name in PYTEST_CURRENT_TEST (over Linux's 128 KiB per string) fails every exec
 @pytest.mark.parametrize("text, words", [
-    ("[" * 100_000 + "]" * 100_000, "nested deeper than 16 levels"),
-    ('{"a": ' * 5000 + "1" + "}" * 5000, "nested deeper than 16 levels"),
-    ("{not json", "not JSON"),
-    ("[1, 2]", "expected a JSON object"),
-    ("", "not JSON"),
-    ('{"name": "\udc80"}', "is not UTF-8"),
+    pytest.param("[" * 100_000 + "]" * 100_000, "nested deeper than 16 levels", id="deep-list"),
+    pytest.param('{"a": ' * 5000 + "1" + "}" * 5000, "nested deeper than 16 levels", id="deep-object"),
+    pytest.param("{not json", "not JSON", id="not-json"),
+    pytest.param("[1, 2]", "expected a JSON object", id="list"),
+    pytest.param("", "not JSON", id="empty"),
+    pytest.param('{"name": "\udc80"}', "is not UTF-8", id="surrogate"),
 ])
 def test_malformed_controller_json(out, text, words):
     (out / "controller.json").write_text(text, errors="surrogateescape")
