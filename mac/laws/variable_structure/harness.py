@@ -27,7 +27,7 @@ from ...harness.plants import surface_coordinates
 from ...harness.plots import PARAMETER_NAMES, SurfaceInfo, coordinate_unit, surface_figure
 from ...harness.simulate import scenario_reference, simulate
 
-__all__ = ["HARNESS", "SurfaceHarness", "SurfaceRun", "closed_chain_twin", "compare", "estimates", "figure", "plant_note", "plot",
+__all__ = ["HARNESS", "SurfaceHarness", "VariableStructureHarness", "SurfaceRun", "closed_chain_twin", "compare", "estimates", "figure", "plant_note", "plot",
            "pose_reference", "summary_lines", "surface_run", "switching"]
 
 
@@ -296,4 +296,16 @@ class SurfaceHarness(LawHarness):
         return np.r_[surface_coordinates(system, system.simulation.object_pose)[1:], 0.0]
 
 
-HARNESS = SurfaceHarness
+class VariableStructureHarness(SurfaceHarness):
+    """002's harness: the surface laws', and the reaching-time bound of 002 eq. 26-28 in the
+    run's report (003, which subclasses :class:`SurfaceHarness`, has no such bound)."""
+
+    def report_lines(self, system, result) -> list[str]:
+        from .reaching import reaching_lines, start_bound
+
+        model = build_model(system)
+        bound = start_bound(system, model, formulation(system).build(system, model))
+        return [] if bound is None else reaching_lines(bound)
+
+
+HARNESS = VariableStructureHarness

@@ -60,10 +60,22 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     T = (ca.mtimes(cc.D, nud_eq) + chain_coriolis(cc, nu_eq) + chain_gravity(cc)
          + cm.J_phi.T * surf.f_n - ca.mtimes(cm.J_r.T, reach))  # (eq. 34)
     tau = generalized_torque(system, model, surf, T)             # (eq. 37)
-    return DirectLaw(
+    law = DirectLaw(
         x=surf.x, ref=surf.ref, meas=surf.meas, state=integ, u=tau, state_next=sigma,
         z=output_z(surf), relative_degree=(2,) * (k - 1) + (0,), state0=np.zeros(1),
         state_doc="the force error's integral int(f_n - f_nd) dt (N s)",
         meas_doc="f_n, the measured normal force the object exerts on the surface (N, along +grad Phi)",
         output_doc=output_doc(system), cond=conditioning(system, model, surf),
         diagnostics={"s": s, "e": ca.vertcat(surf.e_p, surf.e_f), "r": surf.r, "T": T})
+    if H is not None and warn is not None:
+        # (002 eq. 26-28) the reaching time at the start: finite only with epsilon > 0 in every
+        # channel (mac's switching gain is epsilon + bounds: epsilon is the margin over delta_T)
+        from .reaching import error_lines, reaching_lines, start_bound
+
+        bound = start_bound(system, model, law, cm)
+        if bound is not None and np.isinf(bound.t_max):
+            warn("controller.sliding.epsilon: " + reaching_lines(bound)[0].strip()
+                 + ": the switching gain epsilon + bounds does not exceed the bound delta_T in every channel")
+        if bound is not None and len(bound.uncovered()):
+            warn("controller.sliding.bounds: " + error_lines(bound)[0].strip())
+    return law
