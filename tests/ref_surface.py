@@ -12,7 +12,7 @@ def sliding_terms(system, numbers, x, ref, f_n, integral) -> dict:
     in the paper's order (f_n first), with the model's matrices at x (`numbers`:
     asm_reference.Reference(system).numbers)."""
     o = system.controller.options
-    g = {k: np.r_[v[-1], v[:-1]] for k, v in o.sliding.items()}  # (f_n, r_p...) first
+    g = {k: np.r_[v[-1], v[:-1]] for k, v in o.sliding.items() if k != "bounds_state"}  # (f_n, r_p...) first
     n = len(x) // 2
     D, E, G, B, rho, Jr, Jrd, nu, Jth, dE = numbers(x[:n], x[n:])
     rho, nu = rho.ravel(), nu.ravel()
@@ -27,15 +27,18 @@ def sliding_terms(system, numbers, x, ref, f_n, integral) -> dict:
     nu_eq = np.linalg.solve(Jr, rd_eq)
     nud_eq = np.linalg.solve(Jr, rdd_eq - Jrd @ nu_eq)
     return dict(g=g, D=D, G=G.ravel(), B=B, Jr=Jr, Jth=Jth, dE=dE, nu=nu, s=s, sigma=sigma,
-                nu_eq=nu_eq, nud_eq=nud_eq)
+                nu_eq=nu_eq, nud_eq=nud_eq, rd_eq=rd_eq, rdd_eq=rdd_eq, rho=rho)
 
 
-def reference_torque(system, numbers, x, ref, f_n, integral):
-    """002 Theorem 2 (eq. 34, 37) in numpy on :func:`sliding_terms`: (tau, T, B, sigma)."""
+def reference_torque(system, numbers, x, ref, f_n, integral, bounds=None):
+    """002 Theorem 2 (eq. 34, 37) in numpy on :func:`sliding_terms`: (tau, T, B, sigma).
+    `bounds`: delta_T (paper order) as a function of :func:`sliding_terms`' dict (002 eq. 25's
+    delta_T of the state), default the constant ``controller.sliding.bounds``."""
     k = sliding_terms(system, numbers, x, ref, f_n, integral)
     g, Jr, s = k["g"], k["Jr"], k["s"]
     C_nu_eq = 0.5 * k["dE"] @ (k["Jth"] @ k["nu_eq"])
-    reach = g["R"] * s + (g["epsilon"] + g["bounds"]) * np.clip(s / g["boundary"], -1, 1)
+    dT = g["bounds"] if bounds is None else bounds(k)
+    reach = g["R"] * s + (g["epsilon"] + dT) * np.clip(s / g["boundary"], -1, 1)
     T = k["D"] @ k["nud_eq"] + C_nu_eq + k["G"] + Jr[0] * f_n - Jr.T @ reach
     W = np.asarray(system.controller.options.load_weights, float)
     B = k["B"]

@@ -37,7 +37,9 @@ class VariableStructure(Law):
                     "(variable_structure).", sizes=("ny",), scalar=True,
                     range=Range(0, 1e6, lo_open=True), default=0.005, example=0.005),
                 Key("bounds", "numbers", "delta T of 002 eq. 25: bounds of the modelling errors "
-                    "in each channel's generalized force (variable_structure).", unit="N, N m",
+                    "in each channel's generalized force, each a number or an expression of the "
+                    "state: object.constraint's pose names and v_eq, a_eq, the 1-norms of r_eq' and "
+                    "r_eq'' (clipped below at 0; variable_structure).", unit="N, N m",
                     sizes=("ny",), scalar=True, range=Range(0, MAX_FORCE), default=0.0,
                     example=[50, 10, 50]))),
     )

@@ -20,11 +20,47 @@ if TYPE_CHECKING:
     from ...describe.system import OptionsContext
     from ..protocol import Law
 
-__all__ = ["MIN_BOUNDARY", "read_sliding"]
+__all__ = ["BOUND_NAMES", "MIN_BOUNDARY", "bound_names", "read_sliding", "state_bounds"]
 
 #: The thinnest boundary layer of the sliding laws (controller.sliding.boundary,
 #: controller.adaptation.boundary).
 MIN_BOUNDARY = 1e-9
+
+#: The names a state-dependent bound (controller.sliding.bounds, 002 eq. 25) may use besides the
+#: pose names of object.constraint: the 1-norms of the equivalent motion's rate and acceleration
+#: in r = [Phi; r_p] (|r_eq'|_1, |r_eq''|_1), the factors eq. 25 multiplies delta H, delta C by.
+BOUND_NAMES = ("v_eq", "a_eq")
+
+
+def bound_names(orientation: str) -> tuple[str, ...]:
+    """The names of a state-dependent bound: the constraint's pose names, then BOUND_NAMES."""
+    pose = ("x", "y", "yaw") if orientation == "planar" else ("x", "y", "z", "yaw", "pitch", "roll")
+    return pose + BOUND_NAMES
+
+
+def state_bounds(rd: "_Reader", v: list, given: Any, context: "OptionsContext") -> tuple[list, "tuple | None"]:
+    """``controller.sliding.bounds`` with entries that may be expressions of the state (002 eq.
+    25's delta_T(r, r', t)): (the list with each such entry 0, for the numeric checks; the
+    expressions per output, "" where a number, or None where every entry is a number).  A
+    string without free names stays a number (a constant expression such as '2*pi')."""
+    from ...describe.expressions import parse_expression
+
+    names = bound_names(context.task.orientation)
+    out, exprs = [], []
+    for i, e in enumerate(v):
+        if isinstance(e, str):
+            key = "controller.sliding.bounds" + (f"[{i}]" if isinstance(given, list) else "")
+            try:
+                sym = parse_expression(e, names)
+            except ValueError as exc:
+                raise rd.fail(key, f"expected a number or an expression in {', '.join(names)}: {exc}") from None
+            if sym.free_symbols:
+                out.append(0.0)
+                exprs.append(e)
+                continue
+        out.append(e)
+        exprs.append("")
+    return out, (tuple(exprs) if any(exprs) else None)
 
 
 def read_sliding(law: "Law", rd: "_Reader", extra: dict[str, Any], context: "OptionsContext",
@@ -45,6 +81,10 @@ def read_sliding(law: "Law", rd: "_Reader", extra: dict[str, Any], context: "Opt
         v = node.get(key, per_output(ks, ny))
         if isinstance(v, (int, float, str)) and not isinstance(v, bool):
             v = [v] * ny
+        if key == "bounds" and isinstance(v, list):
+            v, exprs = state_bounds(rd, v, node.get(key), context)
+            if exprs is not None:
+                sliding["bounds_state"] = exprs
         sliding[key] = rd.values(v, f"controller.sliding.{key}", ks, (ny,))
         if key == "boundary" and np.any(sliding[key] < MIN_BOUNDARY):
             i = int(np.argmax(sliding[key] < MIN_BOUNDARY))

@@ -37,16 +37,12 @@ __all__ = ["build"]
 def build(system: System, model: Model, warn: Callable[[str], None] | None = None) -> DirectLaw:
     """The law of 002 Theorem 2 in the measured joint state (see the module)."""
     opts = system.controller.options
-    g = {key: paper_order(v) for key, v in opts.sliding.items()}
+    sliding = dict(opts.sliding)
+    exprs = sliding.pop("bounds_state", None)  # delta_T(state) per output (keys.state_bounds), or None
+    g = {key: paper_order(v) for key, v in sliding.items()}
     surf = surface_errors(system, model)
     cc, cm, k = model.closed_chain, surf.cm, surf.k
     H = start_inertia(system, model, cm)
-    if H is not None:
-        # (002 eq. 16-17 at the tick: the force error times 1 - K1 m_n per tick, m_n the
-        # chain's mass along the normal, the Schur complement of H's motion block)
-        m_n = 1.0 / np.linalg.inv(H)[0, 0]
-        check_tick(system, H, (g["R"] + (g["epsilon"] + g["bounds"]) / g["boundary"])[1:],
-                   1.0 - float(g["lambda"][0]) * m_n, "controller.sliding.R", "controller.sliding.lambda", warn)
     lam_p, K1 = ca.DM(g["lambda"][1:]), float(g["lambda"][0])
     integ = ca.SX.sym("int_ef", 1)
     sigma = integ + opts.period * surf.e_f                       # int(f_n - f_nd) dt
@@ -56,7 +52,13 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     # (two solves with J_r: cheaper in the generated step than forming J_r^-1 for a 6-D chain)
     nu_eq = ca.solve(cm.J_r, rd_eq)                              # (eq. 35)
     nud_eq = ca.solve(cm.J_r, rdd_eq - ca.mtimes(cm.J_r_dot, nu_eq))
-    reach = ca.DM(g["R"]) * s + ca.DM(g["epsilon"] + g["bounds"]) * sat(s / ca.DM(g["boundary"]))
+    if exprs is None:
+        delta_T = ca.SX(ca.DM(g["bounds"]))
+        gain = ca.DM(g["epsilon"] + g["bounds"])
+    else:
+        delta_T = state_bound(system, cc, (exprs[-1], *exprs[:-1]), g["bounds"], rd_eq, rdd_eq)
+        gain = ca.DM(g["epsilon"]) + delta_T
+    reach = ca.DM(g["R"]) * s + gain * sat(s / ca.DM(g["boundary"]))
     T = (ca.mtimes(cc.D, nud_eq) + chain_coriolis(cc, nu_eq) + chain_gravity(cc)
          + cm.J_phi.T * surf.f_n - ca.mtimes(cm.J_r.T, reach))  # (eq. 34)
     tau = generalized_torque(system, model, surf, T)             # (eq. 37)
@@ -66,7 +68,15 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
         state_doc="the force error's integral int(f_n - f_nd) dt (N s)",
         meas_doc="f_n, the measured normal force the object exerts on the surface (N, along +grad Phi)",
         output_doc=output_doc(system), cond=conditioning(system, model, surf),
-        diagnostics={"s": s, "e": ca.vertcat(surf.e_p, surf.e_f), "r": surf.r, "T": T})
+        diagnostics={"s": s, "e": ca.vertcat(surf.e_p, surf.e_f), "r": surf.r, "T": T, "delta_T": delta_T})
+    if H is not None:
+        # (002 eq. 16-17 at the tick: the force error times 1 - K1 m_n per tick, m_n the
+        # chain's mass along the normal, the Schur complement of H's motion block; a state
+        # bound delta_T(x) at its start value)
+        m_n = 1.0 / np.linalg.inv(H)[0, 0]
+        bounds0 = g["bounds"] if exprs is None else start_value(system, model, law, "delta_T")
+        check_tick(system, H, (g["R"] + (g["epsilon"] + bounds0) / g["boundary"])[1:],
+                   1.0 - float(g["lambda"][0]) * m_n, "controller.sliding.R", "controller.sliding.lambda", warn)
     if H is not None and warn is not None:
         # (002 eq. 26-28) the reaching time at the start: finite only with epsilon > 0 in every
         # channel (mac's switching gain is epsilon + bounds: epsilon is the margin over delta_T)
@@ -79,3 +89,30 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
         if bound is not None and len(bound.uncovered()):
             warn("controller.sliding.bounds: " + error_lines(bound)[0].strip())
     return law
+
+
+def state_bound(system: System, cc, exprs, numbers, rd_eq, rdd_eq) -> ca.SX:
+    """delta_T of 002 eq. 25 per channel (paper order, N and N m): `numbers` where `exprs` is
+    "", else the expression of ``controller.sliding.bounds`` (:func:`.keys.state_bounds`) in the
+    measured pose (object.constraint's names) and v_eq = |r_eq'|_1, a_eq = |r_eq''|_1, clipped
+    below at 0 (a bound)."""
+    from ...describe.expressions import parse_expression
+    from ...model import _pose_values, sympy_to_casadi
+    from .keys import bound_names
+
+    c = system.object.constraint
+    vals = dict(_pose_values(c, cc.R_o, cc.p_o))
+    vals["v_eq"] = ca.sum1(ca.fabs(rd_eq))
+    vals["a_eq"] = ca.sum1(ca.fabs(rdd_eq))
+    names = bound_names(system.task.orientation)
+    out = [ca.fmax(0, sympy_to_casadi(parse_expression(e, names), vals)) if e else ca.SX(float(v))
+           for e, v in zip(exprs, numbers)]
+    return ca.vertcat(*out)
+
+
+def start_value(system: System, model: Model, law: DirectLaw, name: str) -> np.ndarray:
+    """A diagnostic of `law` at the start (:func:`.reaching.start_inputs`)."""
+    from .reaching import start_inputs
+
+    F = ca.Function("d0", [law.x, law.ref, law.meas, law.state], [law.diagnostics[name]])
+    return np.array(F(*start_inputs(system, model)[:4])).ravel()

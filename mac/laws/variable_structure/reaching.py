@@ -124,25 +124,36 @@ def start_bound(system, model, law, cm=None) -> "ReachingBound | None":
     start pose (`cm`: the law's :class:`mac.model.ConstrainedModel`, derived if None)."""
     import casadi as ca
 
-    from ...harness.simulate import scenario_reference  # the run's reference (mac.design, loaded by compile)
-    from ...model import closure, constrained_model
+    from ...model import constrained_model
     from ..constrained import paper_order, start_inertia
 
     sim = system.simulation
     if sim is None or sim.object_pose is None:
         return None
     H = start_inertia(system, model, constrained_model(system, model) if cm is None else cm)
+    x0, ref, meas, state, q0, rows = start_inputs(system, model)
+    F = ca.Function("s0", [law.x, law.ref, law.meas, law.state], [law.diagnostics["s"], law.diagnostics["delta_T"]])
+    s0, bounds0 = (np.array(v).ravel() for v in F(x0, ref, meas, state))
+    g = system.controller.options.sliding
+    b = reaching_bound(paper_order(g["R"]), paper_order(g["epsilon"]), H, s0, paper_order(g["boundary"]))
+    error = start_error(system, model, cm, q0, rows)
+    return dataclasses.replace(b, error=error, bounds=bounds0,
+                               names=("f_n", *system.object.constraint.coordinates))
+
+
+def start_inputs(system, model):
+    """The law's inputs at the start: (x0, ref0, meas0, state0, q0, reference rows at t = 0):
+    ``simulate.object_pose`` closed, the arms at rest, the reference at t = 0, the force
+    reading its reference and the integral 0."""
+    from ...harness.simulate import scenario_reference  # the run's reference (mac.design, loaded by compile)
+    from ...model import closure
+
+    sim = system.simulation
     q0 = closure(system, sim.object_pose, sim.q0, model=model)
     rows = scenario_reference(system, q0)(0.0)
     ref = np.array([np.asarray(r, float) for r in rows[:3]]).T.ravel()
     f_nd = float(np.asarray(rows[0], float)[-1])
-    F = ca.Function("s0", [law.x, law.ref, law.meas, law.state], [law.diagnostics["s"]])
-    s0 = np.array(F(np.r_[q0, np.zeros_like(q0)], ref, [f_nd], np.zeros(law.state.numel()))).ravel()
-    g = system.controller.options.sliding
-    b = reaching_bound(paper_order(g["R"]), paper_order(g["epsilon"]), H, s0, paper_order(g["boundary"]))
-    error = start_error(system, model, cm, q0, rows)
-    return dataclasses.replace(b, error=error, bounds=paper_order(g["bounds"]),
-                               names=("f_n", *system.object.constraint.coordinates))
+    return np.r_[q0, np.zeros_like(q0)], ref, np.array([f_nd]), np.zeros(1), q0, rows
 
 
 def start_error(system, model, cm, q0, rows) -> "np.ndarray | None":
