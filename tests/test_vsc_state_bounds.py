@@ -102,3 +102,29 @@ def test_bad_state_bounds_are_refused_by_key(tmp_path, capfd, bounds, key, words
     err = capfd.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1, err
     assert f"{p}: {key}:" in err and words in err, err
+
+
+def test_the_compile_checks_use_the_bounds_start_value(tmp_path, capfd):
+    """The start (0, 1) of 002's ring: a bound 150 + 100 |y| on f_n is 250 N there, above the
+    plant object's 20 g = 196 N along the normal (tests/test_vsc_reaching.py), so the compile
+    does not warn at controller.sliding.bounds; 1e4 |y| on the arc makes the reaching law's
+    linear-zone gain R + (epsilon + delta_T) / boundary = 1000 + 10001 / 0.005 = 2e6 N s/m,
+    which the 1 ms tick cannot close on the chain's inertia (test_variable_structure's tick
+    check): refused at controller.sliding.R."""
+    from mac.cli import main
+
+    system = mac.load_system(_system(tmp_path, [0, 0, "150 + 100*abs(y)"]))
+    msgs = []
+    mac.compile(system, tmp_path / "a", build=False, log=msgs.append)
+    assert not [m for m in msgs if "sliding.bounds" in m], msgs
+    from mac.laws import formulation
+    from mac.laws.variable_structure.reaching import start_bound
+
+    model = mac.build_model(system)
+    b = start_bound(system, model, formulation(system).build(system, model))
+    assert np.allclose(b.bounds, [250, 0, 0], rtol=1e-12) and not len(b.uncovered())
+
+    p = _system(tmp_path, ["1e4*abs(y)", 0, 0])
+    code = main(["compile", str(p), "-o", str(tmp_path / "b")])
+    err = capfd.readouterr().err.strip()
+    assert code == 2 and f"{p}: controller.sliding.R:" in err, err
