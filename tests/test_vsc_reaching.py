@@ -23,7 +23,8 @@ def _system(tmp_path, epsilon=50.0, boundary=0.02, perfect=True, **sim):
     """002's ring with a start error (OFFSET), no move, and a thin reaching law; `perfect`: the
     plant's object the model's (no modelling error, so that eq. 32 holds with bounds = 0)."""
     doc = yaml.safe_load(CIRCLE.read_text())
-    doc["simulate"].update(offset=OFFSET, move=[0, 0, 0], duration=0.6, **sim)
+    doc["simulate"].update(offset=OFFSET, move=[0, 0, 0], duration=0.6)
+    doc["simulate"].update(sim)
     doc["simulate"].pop("window")
     if perfect:
         doc["simulate"].pop("plant")
@@ -120,7 +121,12 @@ def test_epsilon_0_warns_of_no_finite_reaching_time(tmp_path):
     msgs = []
     mac.compile(system, tmp_path / "out", build=False, log=msgs.append)
     warn = [m for m in msgs if m.startswith("warning: controller.sliding.epsilon")]
-    assert len(warn) == 1 and "no finite-time bound" in warn[0], msgs
+    assert len(warn) == 1 and "no finite reaching time" in warn[0] and "0 at f_n, " in warn[0], msgs
+    # s0 = 0 (no start error) warns all the same: a disturbance can take s out of its layer
+    system = _system(tmp_path, epsilon=0.0, offset=[0, 0, 20])
+    msgs = []
+    mac.compile(system, tmp_path / "out2", build=False, log=msgs.append)
+    assert len([m for m in msgs if m.startswith("warning: controller.sliding.epsilon")]) == 1, msgs
 
 
 def test_the_plant_objects_error_beyond_bounds_warns(tmp_path):

@@ -80,12 +80,14 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     if H is not None and warn is not None:
         # (002 eq. 26-28) the reaching time at the start: finite only with epsilon > 0 in every
         # channel (mac's switching gain is epsilon + bounds: epsilon is the margin over delta_T)
-        from .reaching import error_lines, reaching_lines, start_bound
+        from .reaching import error_lines, start_bound
 
         bound = start_bound(system, model, law, cm)
-        if bound is not None and np.isinf(bound.t_max):
-            warn("controller.sliding.epsilon: " + reaching_lines(bound)[0].strip()
-                 + ": the switching gain epsilon + bounds does not exceed the bound delta_T in every channel")
+        zero = [n for n, e in zip(("f_n", *system.object.constraint.coordinates), g["epsilon"]) if e <= 0]
+        if bound is not None and zero:
+            warn(f"controller.sliding.epsilon: 0 at {', '.join(zero)}: the switching gain epsilon + bounds "
+                 "does not exceed the bound delta_T there, and 002 eq. 26 gives no finite reaching time "
+                 f"(R alone: |s| decays as exp(-{0.5 * bound.c3:.3g} t) at least)")
         if bound is not None and len(bound.uncovered()):
             warn("controller.sliding.bounds: " + error_lines(bound)[0].strip())
     return law
