@@ -158,3 +158,104 @@ def test_the_closed_loop_converges_with_wrong_object_and_links(setup):
     # (the projection's upper end: one rounding of bounds |alpha_i(0)| in C)
     assert np.all(beta <= system.controller.options.adaptation["bounds"] * law.state0[:-1] * (1 + 2 * np.finfo(float).eps))
     assert np.all(r.status == 0)
+
+
+# ----------------------------------------------------------------------------- 003 in space
+SPACE = ROOT / "examples" / "two_puma560_slide_adaptive.yaml"
+
+
+@pytest.fixture(scope="module")
+def space(tmp_path_factory):
+    system = mac.load_system(SPACE)
+    model = mac.build_model(system)
+    ctrl = mac.compile(system, tmp_path_factory.mktemp("asm6") / "out", log=lambda m: None)
+    return system, model, ctrl
+
+
+def _space_states(system, model, reference, n, seed):
+    """Random spatial states near the start (12 joints: the box's 6-D twist closes them through
+    arm 0), references near the state, f_n readings."""
+    rng = np.random.default_rng(seed)
+    q = closure(system, system.simulation.object_pose, system.simulation.q0, model=model)
+    out = []
+    for i in range(n):
+        x = np.r_[q + 0.02 * rng.standard_normal(12), 0.5 * rng.standard_normal(12)]
+        kin = reference.kinematics(x[:12], x[12:])
+        r, J_r, _ = reference.coordinates(kin)
+        ref = 0.1 * rng.standard_normal((6, 3))
+        ref[:5, 0] += r[1:]
+        if i % 2:  # within 1e-3 of the state: sigma in the boundary layer's linear zone
+            ref[:5, :2] = np.c_[r[1:], (J_r @ kin["nu"])[1:]] + 1e-3 * rng.standard_normal((5, 2))
+        ref[5, 0] = 15.0
+        out.append((x, ref, [15 + 5 * rng.standard_normal()]))
+    return out
+
+
+def test_the_references_regressor_is_its_dynamics_in_space():
+    """The spatial reference's own check (no compile): its Y1 (Pinocchio's regressors of the 12
+    links and the box, the polarized rates' term) times alpha is its D a + E (Pinocchio's crba
+    and nle) at v = nu, at random states whose joint rates close the chain; and its table
+    coordinates' J_r' is the central difference of J_r along the motion."""
+    from asm_reference import Reference
+
+    system = mac.load_system(SPACE)
+    reference = Reference(system)
+    assert len(reference.alpha) == 130  # 10 per link of two 6-joint arms, 10 for the box
+    q0 = closure(system, system.simulation.object_pose, system.simulation.q0)
+    rng = np.random.default_rng(3)
+    eps = np.finfo(float).eps
+    for _ in range(4):
+        q, nu = q0 + 0.02 * rng.standard_normal(12), 0.5 * rng.standard_normal(6)
+        kin = reference.kinematics(q, np.zeros(12))
+        qd = np.concatenate([np.linalg.solve(a["PJ"], a["PX"] @ nu) for a in kin["arms"]])
+        kin = reference.kinematics(q, qd)
+        # nu back through arm 0's Jacobian: 4 n eps cond(J) |nu| (n = 6 terms per row)
+        kappa = max(np.linalg.cond(a["PJ"]) for a in kin["arms"])
+        assert np.abs(kin["nu"] - nu).max() <= 24 * eps * kappa * np.abs(nu).max()
+        a = rng.standard_normal(6)
+        D, E = reference.D_E(q, qd, kin)[:2]
+        W = reference.Y1(q, qd, a, kin["nu"], kin) @ reference.alpha
+        # two routes of tens of products each (12 links and the box) on terms of |D| |a| + |E|:
+        # a few ulp of it, 16 eps as in the plane
+        assert np.abs(W - (D @ a + E)).max() < 16 * eps * (np.abs(D) @ np.abs(a) + np.abs(E)).max()
+        # J_r' against the central difference of J_r along theta' (step h: error h^2 |J_r'''| /
+        # 6 ~ 1e-10 at h = 1e-5, rounding eps |J_r| / h ~ 2e-11)
+        h = 1e-5
+        Jp = reference.coordinates(reference.kinematics(q + h * qd, qd))[1]
+        Jm = reference.coordinates(reference.kinematics(q - h * qd, qd))[1]
+        assert np.abs((Jp - Jm) / (2 * h) - reference.coordinates(kin)[2]).max() < 1e-8
+
+
+@pytest.mark.slow
+def test_the_compiled_step_is_003_in_space(space):
+    """Two PUMA 560 and the box: at random states the C step and its state update equal 003's
+    law (eq. 35-43) written out in numpy with Pinocchio and the table's coordinates by hand
+    (tests/asm_reference.py), 130 estimates each moving by period x gamma |sigma_i| within its
+    projection."""
+    from asm_reference import Reference
+
+    system, model, ctrl = space
+    reference = Reference(system)
+    eps = np.finfo(float).eps
+    a_ref = np.abs(reference.alpha)
+    body = np.repeat(a_ref.reshape(-1, 10).max(axis=1), 10)
+    ctrl.reset()
+    alpha0 = np.asarray(ctrl.state)[:-1]
+    assert ctrl.ns == 131 and np.all(np.abs(a_ref - alpha0) <= 4 * eps * body)  # as in the plane
+    state = ctrl.state
+    ad, period = system.controller.options.adaptation, system.controller.options.period
+    worst = worst_state = 0.0
+    for x, ref, meas in _space_states(system, model, reference, 12, seed=4):
+        u = ctrl.step_x(0.0, x, ref, meas)
+        assert ctrl.last_status == 0
+        tick = reference.tick(x, ref, meas, state)
+        # round-off as in the plane (test above): < 8 eps kappa scale; kappa is 7e2 here (the
+        # PUMA's wrists), and the bound holds with room (measured 0.014 of it)
+        worst = max(worst, np.abs(u - tick.tau).max() / (eps * tick.kappa * tick.scale))
+        bound = eps * np.r_[np.abs(state[:-1]) + period * ad["gamma"] * (np.abs(tick.sigma) + 8 * tick.kappa * tick.sigma_mag),
+                            np.abs(state[-1]) + period * (abs(meas[0]) + abs(ref[-1, 0]))]
+        worst_state = max(worst_state, (np.abs(ctrl.state - tick.state_next) / (bound + 1e-300)).max())
+        state = ctrl.state
+    assert worst < 8 and worst_state < 2, (worst, worst_state)
+    beta = state[:-1]
+    assert np.all(beta >= 0) and np.all(beta <= ad["bounds"] * alpha0 * (1 + 2 * eps)) and np.any(beta > alpha0)

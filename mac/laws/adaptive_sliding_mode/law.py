@@ -9,6 +9,7 @@ Y1 = Y(theta, theta', nu_r', nu_r) (:func:`mac.regressor.closed_chain_regressor`
 nu_r' = J_r^-1 ([0; r_r''] - J_r' nu_r), eq. 37) gives the law
 
     T = Y1 phi + K - K_d L s + J_phi' (f_nd - K_lambda (f_n - f_nd))        (eq. 39, 42)
+    K_d = J_r' diag(R) J_r,  so  K_d L s = J_r' [0; R_p s]
     phi_i = -beta_i sat(sigma_i / epsilon),  sigma = Y1' L s               (eq. 40, remark 4)
     beta_i' = gamma |sigma_i|, beta_i in [0, bounds |alpha_i(0)|]          (eq. 41, projected)
 
@@ -50,7 +51,9 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     if H is not None:
         # K_d's share of the sliding motion (the adaptive term's linear zone depends on the
         # state), and the force loop e(k+1) = -K_lambda e(k) - K_I T int(e): its roots
-        z = np.roots([1.0, K_lam + float(ad["force_integral"]) * opts.period - 1.0, -K_lam])
+        K_IT = float(ad["force_integral"]) * opts.period
+        # without the integral (003's law) its root z = 1 is the unused sum's, not the loop's
+        z = np.roots([1.0, K_lam + K_IT - 1.0, -K_lam]) if K_IT > 0 else np.array([-K_lam])
         check_tick(system, H, g["R"][1:], float(np.abs(z).max()), "controller.sliding.R",
                    "controller.sliding.lambda", warn)
     s1 = surf.ed_p + lam * surf.e_p                                     # (003, eq. 38)
@@ -71,7 +74,11 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     integ = ca.SX.sym("int_ef", 1)
     int_next = integ + opts.period * surf.e_f
     f_c = surf.f_nd - K_lam * surf.e_f - float(ad["force_integral"]) * int_next
-    T0 = ca.mtimes(Y1, phi) + known - ca.DM(g["R"]) * Ls                # (eq. 39) less the force term
+    # K_d of eq. 39 acts on the twist L s; mac's K_d = J_r' diag(R) J_r (positive definite, R
+    # given per output) makes K_d L s = J_r' [0; R_p s] (J_r L = [0; I], eq. 29-30): one gain
+    # per motion coordinate, the sliding motion check_tick closes, and f_n's entry of R unused
+    Kds = ca.mtimes(cm.J_r.T, ca.vertcat(0, ca.DM(g["R"][1:]) * s1))
+    T0 = ca.mtimes(Y1, phi) + known - Kds                               # (eq. 39) less the force term
     # the force term J_phi' c moves nothing on the surface (L' J_phi' = 0, Property 3.2); c is
     # chosen so that the model's contact force under T equals f_c: the normal share of the
     # switching term Y1 phi, which 003 leaves in its force error (eq. 50), is cancelled
