@@ -2,7 +2,9 @@
 simulation (section 4) in both coordinate choices, the variable-structure law against mac's
 exact-linearization closed chain on the same wrong object (40 kg true, 20 kg in the model),
 002's robust term, and 003's adaptive sliding mode with wrong object and links; the largest
-motion and force errors after the start (t >= 0.1 s), and the figures.
+motion and force errors after the start (t >= 0.1 s), and the figures; then 003 in space (two
+PUMA 560 sliding a box, examples/two_puma560_slide_adaptive.yaml) on the exact and +-10 %
+links, on the compiled loop.
 
     python benchmarks/surface.py [--figures docs]
 """
@@ -82,6 +84,7 @@ def main(argv=None) -> None:
             print(f"    internal force error (arm 1: fx, fy N, mz N m) {ie[0]:.2f} {ie[1]:.2f} {ie[2]:.2f}; "
                   f"object mass estimate {beta[0, -10]:.1f} -> {beta[-1, -10]:.2f} kg; estimates within "
                   f"[0, 3 |alpha(0)|]: {bool(np.all(beta >= 0) and np.all(beta <= 3 * beta[0] + 1e-9))}")
+        space(tmp)
         if args.figures:
             out = Path(args.figures)
             out.mkdir(parents=True, exist_ok=True)
@@ -94,6 +97,28 @@ def main(argv=None) -> None:
                          "003: adaptive sliding mode, object 40 kg (model 20), links +20 %")
             _plot_estimates(r, out / "asm_003_estimates.png")
             print(f"wrote the figures into {out}")
+
+
+def space(tmp: Path) -> None:
+    """003 in space: the box 6 kg (the model's 4 kg), every link's masses and inertias x 1, 1.1
+    and 0.9 (--perturbation), on the compiled loop; errors over simulate.window."""
+    from mac.laws.adaptive_sliding_mode.harness import estimate_excursion
+
+    system = mac.load_system(ROOT / "examples" / "two_puma560_slide_adaptive.yaml")
+    ctrl = mac.compile(system, tmp / "asm_space", log=lambda m: None)
+    w0, w1 = system.simulation.window
+    print(f"003 in space, two PUMA 560, box 6 kg (model 4), max over {w0:g}-{w1:g} s:")
+    for p in (0.0, 0.1, -0.1):
+        r = run_scenario(ctrl, system, perturbation=p, fast=True)
+        m = (r.t >= w0) & (r.t <= w1)
+        e = np.abs(r.e[m])
+        beta = r.state[:, :-1]
+        live = beta[0] > 0
+        print(f"  links x {1 + p:.1f}: x, y {1e3 * e[:, :2].max():.3f} mm, angles {1e3 * e[:, 2:5].max():.3f} mrad, "
+              f"f_n {e[:, 5].max():.2e} N (final {abs(r.e[-1, 5]):.1e}), |Phi| {np.abs(r.phi).max():.1e}, "
+              f"estimates: largest excursion {100 * estimate_excursion(r):.0f} %, "
+              f"{int(np.sum(np.isclose(beta[-1], 3 * beta[0]) & live))} of {int(live.sum())} at the bound, "
+              f"box mass {beta[0, -10]:.2f} -> {beta[-1, -10]:.3f} kg")
 
 
 def _plot_estimates(r, path) -> None:

@@ -259,3 +259,120 @@ def test_the_compiled_step_is_003_in_space(space):
     assert worst < 8 and worst_state < 2, (worst, worst_state)
     beta = state[:-1]
     assert np.all(beta >= 0) and np.all(beta <= ad["bounds"] * alpha0 * (1 + 2 * eps)) and np.any(beta > alpha0)
+
+
+def _plant_parameters(system, reference, error):
+    """The plant's alpha: every link's 10 parameters x (1 + error) (scaled_params: masses and
+    inertias, centres of mass kept) and the box of simulate.plant.object."""
+    import pinocchio as pin
+
+    obj, (mass, inertia) = system.object, system.simulation.plant_object
+    alpha = reference.alpha.copy()
+    alpha[:-10] *= 1 + error
+    alpha[-10:] = pin.Inertia(obj.mass if mass is None else mass, np.asarray(obj.com, float),
+                              np.asarray(obj.inertia if inertia is None else inertia, float)).toDynamicParameters()
+    return alpha
+
+
+def _rest(system, reference, alpha_p, q, e, beta):
+    """003's law at rest on the plant (the reference still, theta' = 0), in numpy: the rest
+    error e* of the motion coordinates and the force mismatch d.
+
+    At rest nu_r = -L Lambda e, nu_r' = 0, so Y1 = Y_G(q), the gravity regressor, and the plant
+    holds T = G_p + J_phi' f_n with G_p = Y_G alpha_p.  L' kills the force term (L' J_phi' = 0,
+    Property 3.2) and L' K_d L s = R_p s, so the motion rows read L' Y_G phi - R_p s = L' G_p
+    with phi = -beta sat(Y_G' L s / epsilon): in the boundary layer's linear zone
+    s* = -(L' Y_G diag(beta / epsilon) Y_G' L + diag(R_p))^-1 L' G_p, e* = s* / Lambda.
+    d = [J_r^-T (T - G_p)]_0 - f_c: what the plant's normal force exceeds the commanded f_c by
+    (the normal row of the same balance, T the law's at f_n = f_nd and no integral)."""
+    o = system.controller.options
+    R_p, lam = np.asarray(o.sliding["R"][:-1]), np.asarray(o.sliding["lambda"][:-1])
+    eps_b = o.adaptation["boundary"]
+    n = len(q)
+    kin = reference.kinematics(q, np.zeros(n))
+    r, J_r, _ = reference.coordinates(kin)
+    L = np.linalg.inv(J_r)[:, 1:]
+    Y_G = reference.E_regressor(q, np.zeros(n), kin)
+    A = L.T @ Y_G @ np.diag(beta / eps_b) @ Y_G.T @ L + np.diag(R_p)
+    s = -np.linalg.solve(A, L.T @ Y_G @ alpha_p)
+    linear = np.abs(Y_G.T @ L @ s).max() < eps_b
+    ref = np.zeros((len(r), 3))
+    ref[:-1, 0], ref[-1, 0] = r[1:] - e, 15.0
+    T = reference.tick(np.r_[q, np.zeros(n)], ref, [15.0], np.r_[beta, 0.0]).T
+    d = np.linalg.solve(J_r.T, T - Y_G @ alpha_p)[0] - 15.0
+    return s / lam, linear, d
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("error", [0.1, -0.1])
+def test_the_closed_loop_in_space_with_wrong_box_and_links(space, error):
+    """On the Pinocchio surface plant with the box 6 kg (the model's 4 kg) and every link's
+    masses and inertias x (1 +- 10 %), along the move (f_nd 10 -> 15 N, 5 cm in x and y, 0.2 rad
+    of yaw) and 0.5 s at rest: every tick applies the law, the box stays on the table, the
+    estimates stay in their projection, the rest error is 003's law at rest written out in
+    numpy (:func:`_rest`), and the force's error is within what the integral leaves."""
+    from asm_reference import Reference
+    from mac.harness.plants import scaled_params
+    from mac.harness.simulate import run_scenario
+    from mac.laws.adaptive_sliding_mode.harness import estimate_excursion
+    from mac.laws.constrained import start_inertia
+    from mac.model import constrained_model
+
+    system, model, ctrl = space
+    reference = Reference(system)
+    alpha_p = _plant_parameters(system, reference, error)
+    r = run_scenario(ctrl, system, params=scaled_params(system, {a.name: error for a in system.arms}))
+    assert np.all(r.status == 0)
+    # the plant holds Phi = 0 by Baumgarte stabilization, as for 002's box on this table
+    # (tests/test_variable_structure.py): its drift stays at the integrator's round-off
+    assert np.abs(r.phi).max() < 1e-9
+    o = system.controller.options
+    beta = r.state[:, :-1]
+    assert np.all(np.isfinite(r.state)) and np.all(beta >= 0)
+    # (the projection's upper end: one rounding of bounds |alpha_i(0)| in C, and the start's
+    # own 4 eps against the reference's alpha, test above)
+    assert np.all(beta <= o.adaptation["bounds"] * np.abs(reference.alpha) * (1 + 8 * np.finfo(float).eps))
+    assert estimate_excursion(r) > 0  # they adapt
+    # at rest (the move ends at 1.5 s): the law's rest error e*(q, beta), which moves slowly as
+    # beta grows (beta' = gamma |sigma| > 0 off s = 0); the loop follows it through the sliding
+    # motion (time constant at most max H_ii / R_i, K_d alone: the adaptive term only adds gain)
+    # and e' = -Lambda e + s (1 / Lambda): a lag of (1 / Lambda + max H_ii / R_i) |de*/dt| at most
+    H = start_inertia(system, model, constrained_model(system, model))
+    R_p, lam = np.asarray(o.sliding["R"][:-1]), np.asarray(o.sliding["lambda"][:-1])
+    tau_max = 1 / lam.min() + (np.diag(H)[1:] / R_p).max()
+    i1, i0 = len(r.t) - 1, int(np.searchsorted(r.t, r.t[-1] - 0.1))
+    want1, lin1, d1 = _rest(system, reference, alpha_p, r.q[i1], r.e[i1, :-1], beta[i1])
+    want0, lin0, d0 = _rest(system, reference, alpha_p, r.q[i0], r.e[i0, :-1], beta[i0])
+    assert lin1 and lin0
+    rate = np.abs(want1 - want0) / (r.t[i1] - r.t[i0])
+    assert np.all(np.abs(r.e[i1, :-1] - want1) <= tau_max * rate + 1e-9), (r.e[i1, :-1], want1, tau_max * rate)
+    # the force: with K_I the loop e(k+1) = -K_lambda e(k) - K_I int e + d(k) leaves |d'| / K_I
+    # of a mismatch d that drifts at d'; d (tens of N: the box's 2 kg and the links' error) is
+    # the plant's normal balance against the commanded force
+    d_rate = abs(d1 - d0) / (r.t[i1] - r.t[i0])
+    assert abs(r.e[i1, -1]) <= d_rate / o.adaptation["force_integral"], (r.e[i1, -1], d_rate)
+
+
+@pytest.mark.parametrize("K_lambda, refused", [(0.5, False), (1.2, True)])
+def test_003s_force_law_without_the_integral_is_checked_by_its_own_root(tmp_path, K_lambda, refused):
+    """adaptation.force_integral: 0 is 003's eq. 42 alone: the force error then moves by
+    -K_lambda per tick (the measured force lags one), so the tick closes it for K_lambda < 1
+    and refuses it beyond (naming |K_lambda|); the unused integral's own root z = 1 is not the
+    loop's (it was refused as one before)."""
+    import yaml
+
+    from mac.errors import DescribeError
+
+    doc = yaml.safe_load(EXAMPLE.read_text())
+    doc["controller"]["adaptation"]["force_integral"] = 0
+    doc["controller"]["sliding"]["lambda"][-1] = K_lambda
+    path = tmp_path / "ki0.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    system = mac.load_system(path)
+    model = mac.build_model(system)
+    if refused:
+        with pytest.raises(DescribeError, match=r"controller\.sliding\.lambda.*multiplied by 1\.2 per tick"):
+            adaptive_sliding_mode.build(system, model)
+    else:
+        law = adaptive_sliding_mode.build(system, model)
+        assert law.state0[-1] == 0.0

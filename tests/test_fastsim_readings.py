@@ -180,7 +180,7 @@ def _kkt_condition(system, q0) -> float:
     return float(sv[0] / sv[sv > 1e-11 * sv[0]][-1])
 
 
-@pytest.mark.parametrize("name", ["two_planar3_circle", "two_planar3_circle_adaptive"])
+@pytest.mark.parametrize("name", ["two_planar3_circle", "two_planar3_circle_adaptive", "two_puma560_slide_adaptive"])
 def test_the_surface_plant_compiled_equals_the_python_loop(example_controller, name):
     """The object on the ring (002's variable structure, 003's adaptive sliding mode): the KKT
     system solved by LAPACK's SVD (numpy) and by Eigen's JacobiSVD, both in least squares with
