@@ -93,6 +93,9 @@ def fuzz_clean(system, tmp_path: Path, singular=None) -> subprocess.CompletedPro
     # estimates as persistent state (checked finite after every tick), random (unclosed) joint
     # states where J_r can be singular
     *CONSTRAINED_LAWS, *[pytest.param(f"{e}:float", None, marks=pytest.mark.slow) for e, _ in CONSTRAINED_LAWS],
+    # 003 in space: 130 estimates (two PUMA 560 and the box); not on the chip (its law is 2.4x
+    # the slide's instructions)
+    ("two_puma560_slide_adaptive", None), pytest.param("two_puma560_slide_adaptive:float", None, marks=pytest.mark.slow),
 ])
 def test_fuzz_under_sanitizers(tmp_path, example, singular):
     system = system_of(example)
