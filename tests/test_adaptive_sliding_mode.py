@@ -376,3 +376,46 @@ def test_003s_force_law_without_the_integral_is_checked_by_its_own_root(tmp_path
     else:
         law = adaptive_sliding_mode.build(system, model)
         assert law.state0[-1] == 0.0
+
+
+@pytest.mark.parametrize("boundary, start, edge", [(0.2, None, None), (0.05, 1.98, 5.86)])
+def test_a_boundary_layer_the_tick_cannot_close_is_warned(tmp_path, boundary, start, edge):
+    """In space with the planar example's boundary 0.05 the adaptive term's linear-zone gain at
+    rest, L' Y_G diag(beta / epsilon) Y_G' L beside K_d, moves the sliding motion by more than 2
+    per tick once beta nears its projection's bound (and f_n oscillates at the tick in the
+    closed loop); the example's 0.2 stays below.  The factors are those of the same matrices
+    written out in numpy with Pinocchio (tests/asm_reference.py), to the 3 digits printed."""
+    import yaml
+
+    from asm_reference import Reference
+    from mac.laws.constrained import start_inertia
+    from mac.model import constrained_model
+
+    doc = yaml.safe_load(SPACE.read_text())
+    doc["controller"]["adaptation"]["boundary"] = boundary
+    path = tmp_path / "b.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    system = mac.load_system(path)
+    model = mac.build_model(system)
+    warned = []
+    adaptive_sliding_mode.build(system, model, warn=warned.append)
+    # the numpy factors: Y_G the reference's gravity regressor, L = J_r^-1 [0; I] at the start
+    reference = Reference(system)
+    q = closure(system, system.simulation.object_pose, system.simulation.q0, model=model)
+    kin = reference.kinematics(q, np.zeros(12))
+    L = np.linalg.inv(reference.coordinates(kin)[1])[:, 1:]
+    YL = reference.E_regressor(q, np.zeros(12), kin).T @ L
+    H = start_inertia(system, model, constrained_model(system, model))[1:, 1:]
+    o = system.controller.options
+    a0 = np.abs(reference.alpha)
+
+    def per_tick(beta):
+        G = np.diag(o.sliding["R"][:-1]) + YL.T @ np.diag(beta / boundary) @ YL
+        return np.linalg.eigvals(o.period * np.linalg.solve(H, G)).real.max()
+
+    if start is None:
+        assert warned == [] and per_tick(3 * a0) < 2
+    else:
+        assert round(per_tick(a0), 2) == start and round(per_tick(3 * a0), 2) == edge
+        assert len(warned) == 1 and warned[0].startswith("controller.adaptation.boundary:")
+        assert f"moves {start:.3g} of s per tick" in warned[0] and f"{edge:.3g} at the projection's bound" in warned[0]

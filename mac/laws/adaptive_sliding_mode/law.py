@@ -64,10 +64,13 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     nu_r = ca.mtimes(L, rr_d)
     nud_r = ca.mtimes(J_inv, ca.vertcat(0, rr_dd) - ca.mtimes(cm.J_r_dot, nu_r))
     th, thd = cc.theta, cc.theta_d
-    Y1, known = closed_chain_split(system, model)(th, thd, nud_r, nu_r)  # (eq. 37)
+    split = closed_chain_split(system, model)
+    Y1, known = split(th, thd, nud_r, nu_r)                            # (eq. 37)
     Ls = ca.mtimes(L, s1)
     sigma = ca.mtimes(Y1.T, Ls)
     alpha0 = np.abs(closed_chain_parameters(system))
+    if H is not None and warn is not None:
+        _warn_linear_zone(system, model, cm, split, H, g["R"][1:], alpha0, warn)
     beta = ca.SX.sym("beta", len(alpha0))
     phi = -beta * sat(sigma / float(ad["boundary"]))                    # (eq. 40, sat for sgn)
     # (eq. 42), with mac's optional integral term (adaptation.force_integral; 0: 003's)
@@ -99,3 +102,47 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
         meas_doc="f_n, the measured normal force the object exerts on the surface (N, along +grad Phi)",
         output_doc=output_doc(system), cond=conditioning(system, model, surf, [cc.D]),
         diagnostics={"s": s1, "e": ca.vertcat(surf.e_p, surf.e_f), "r": surf.r, "T": T, "sigma": sigma})
+
+
+def _warn_linear_zone(system: System, model: Model, cm, split, H: np.ndarray, R_p: np.ndarray,
+                      alpha0: np.ndarray, warn: Callable[[str], None]) -> None:
+    """Warn where the adaptive term's gain in its boundary layer's linear zone is more than the
+    tick closes at the start pose.
+
+    At rest (nu_r' = 0, nu_r = L r_r'), Y1 is the gravity regressor Y_G and phi = -beta sigma /
+    epsilon in the linear zone, so the sliding motion in r_p is H_pp s' = -(diag(R_p) +
+    L' Y_G diag(beta / epsilon) Y_G' L) s; sampled at controller.period it is closed while
+    dt H_pp^-1 G has eigenvalues below 2 (:func:`check_tick`'s argument).  beta grows within
+    [alpha(0), bounds alpha(0)] (eq. 41): the warning takes the bound's end.  Only a warning:
+    outside the linear zone sat() bounds the term, so the loop may still hold (the planar
+    example does), but in space f_n then oscillates at the tick (issue 27).
+
+    Parameters
+    ----------
+    H : (k, k)      the chain's inertia in r = [Phi; r_p] at the start (kg, kg m^2)
+    R_p : (k - 1,)  K_d's gains per motion coordinate
+    alpha0 : (P,)   the estimates' start |alpha(0)|
+    """
+    from ...model import closure
+
+    o = system.controller.options
+    ad, sim = o.adaptation, system.simulation
+    q0 = closure(system, sim.object_pose, sim.q0, model=model)
+    zero = np.zeros(len(q0))
+    k = int(cm.J_r.shape[0])
+    Y_G = np.array(split(q0, zero, np.zeros(k), np.zeros(k))[0])
+    J_r = np.array(ca.Function("jr", [model.closed_chain.theta], [cm.J_r])(q0))
+    L = np.linalg.inv(J_r)[:, 1:]
+    YL = Y_G.T @ L
+
+    def per_tick(beta):
+        G = np.diag(R_p) + YL.T @ np.diag(beta / float(ad["boundary"])) @ YL
+        return float(np.linalg.eigvals(o.period * np.linalg.solve(H[1:, 1:], G)).real.max())
+
+    start, edge = per_tick(alpha0), per_tick(float(ad["bounds"]) * alpha0)
+    if edge >= 2:
+        warn(f"controller.adaptation.boundary: in its linear zone the adaptive term (beta |Y1|^2 / "
+             f"boundary, with K_d) moves {start:.3g} of s per tick at simulate.object_pose with the "
+             f"estimates at their start, {edge:.3g} at the projection's bound: the sampled sliding motion "
+             "is unstable from 2 while sigma stays in the boundary layer (f_n may oscillate at the tick); "
+             "a thicker boundary closes it")
