@@ -261,6 +261,14 @@ def test_the_compiled_step_is_003_in_space(space):
     assert np.all(beta >= 0) and np.all(beta <= ad["bounds"] * alpha0 * (1 + 2 * eps)) and np.any(beta > alpha0)
 
 
+def _inertia_in_r(reference, q):
+    """H = J_r^-T D J_r^-1 (k, k), the chain's inertia in r = [Phi; r_p] at rest at q (002 eq.
+    18), from the reference's Pinocchio D and hand-written J_r."""
+    kin = reference.kinematics(q, np.zeros(len(q)))
+    J_inv = np.linalg.inv(reference.coordinates(kin)[1])
+    return J_inv.T @ reference.D_E(q, np.zeros(len(q)), kin)[0] @ J_inv
+
+
 def _plant_parameters(system, reference, error):
     """The plant's alpha: every link's 10 parameters x (1 + error) (scaled_params: masses and
     inertias, centres of mass kept) and the box of simulate.plant.object."""
@@ -315,8 +323,6 @@ def test_the_closed_loop_in_space_with_wrong_box_and_links(space, error):
     from mac.harness.plants import scaled_params
     from mac.harness.simulate import run_scenario
     from mac.laws.adaptive_sliding_mode.harness import estimate_excursion
-    from mac.laws.constrained import start_inertia
-    from mac.model import constrained_model
 
     system, model, ctrl = space
     reference = Reference(system)
@@ -337,7 +343,7 @@ def test_the_closed_loop_in_space_with_wrong_box_and_links(space, error):
     # beta grows (beta' = gamma |sigma| > 0 off s = 0); the loop follows it through the sliding
     # motion (time constant at most max H_ii / R_i, K_d alone: the adaptive term only adds gain)
     # and e' = -Lambda e + s (1 / Lambda): a lag of (1 / Lambda + max H_ii / R_i) |de*/dt| at most
-    H = start_inertia(system, model, constrained_model(system, model))
+    H = _inertia_in_r(reference, closure(system, system.simulation.object_pose, system.simulation.q0, model=model))
     R_p, lam = np.asarray(o.sliding["R"][:-1]), np.asarray(o.sliding["lambda"][:-1])
     tau_max = 1 / lam.min() + (np.diag(H)[1:] / R_p).max()
     i1, i0 = len(r.t) - 1, int(np.searchsorted(r.t, r.t[-1] - 0.1))
@@ -384,12 +390,11 @@ def test_a_boundary_layer_the_tick_cannot_close_is_warned(tmp_path, boundary, st
     rest, L' Y_G diag(beta / epsilon) Y_G' L beside K_d, moves the sliding motion by more than 2
     per tick once beta nears its projection's bound (and f_n oscillates at the tick in the
     closed loop); the example's 0.2 stays below.  The factors are those of the same matrices
-    written out in numpy with Pinocchio (tests/asm_reference.py), to the 3 digits printed."""
+    written out in numpy with Pinocchio (tests/asm_reference.py: Y_G, J_r and D for H), to the
+    3 digits printed."""
     import yaml
 
     from asm_reference import Reference
-    from mac.laws.constrained import start_inertia
-    from mac.model import constrained_model
 
     doc = yaml.safe_load(SPACE.read_text())
     doc["controller"]["adaptation"]["boundary"] = boundary
@@ -405,7 +410,7 @@ def test_a_boundary_layer_the_tick_cannot_close_is_warned(tmp_path, boundary, st
     kin = reference.kinematics(q, np.zeros(12))
     L = np.linalg.inv(reference.coordinates(kin)[1])[:, 1:]
     YL = reference.E_regressor(q, np.zeros(12), kin).T @ L
-    H = start_inertia(system, model, constrained_model(system, model))[1:, 1:]
+    H = _inertia_in_r(reference, q)[1:, 1:]
     o = system.controller.options
     a0 = np.abs(reference.alpha)
 
