@@ -12,8 +12,9 @@ Two examples, their surfaces written out below by hand:
   Hessians (:func:`surface_coordinates`);
 - examples/two_puma560_slide_adaptive.yaml (space, nu = [v_o; w], the object origin's velocity
   and the angular velocity, world axes): the table Phi = -(c_z + h) at the contact point
-  c = p + R point, coordinates r_p = [c_x, c_y, yaw, pitch, roll] (ZYX, R = Rz Ry Rx), with
-  their rates through the ZYX rate matrix (:func:`table_coordinates`).
+  c = p + R point, or any plane linear in c (a tilted table in the tests), coordinates
+  r_p = [c_x, c_y, yaw, pitch, roll] (ZYX, R = Rz Ry Rx), with their rates through the ZYX
+  rate matrix (:func:`table_coordinates`).
 
 003 writes its law for six-DOF arms and a spatial object (eq. 24-43); nothing in it is planar:
 the planar case keeps the rows x, y, w_z of every twist and wrench (``PLANE``).
@@ -73,15 +74,16 @@ def zyx_rate(e):
     return E, dEa, dEb
 
 
-def table_coordinates(p, R, w, point, height):
-    """r = [Phi; c_x, c_y, yaw, pitch, roll] of a table z = -height under the contact point
-    c = p + R point (Phi = -(c_z + height): f_n > 0 presses down), J_r = dr/dnu (6, 6) for
-    nu = [v_o; w] (world axes, origin velocity) and its time derivative J_r' at the angular
-    velocity w (rad/s).
+def table_coordinates(p, R, w, point, grad, offset):
+    """r = [Phi; c_x, c_y, yaw, pitch, roll] of a plane Phi = grad . c + offset under the
+    contact point c = p + R point (the table z = -h: grad = [0, 0, -1], offset = -h, so f_n > 0
+    presses down), J_r = dr/dnu (6, 6) for nu = [v_o; w] (world axes, origin velocity) and its
+    time derivative J_r' at the angular velocity w (rad/s).
 
     c' = v_o + w x a = [I, -[a]x] nu with a = R point, so d/dt [I, -[a]x] = [0, -[w x a]x];
     the angles' rates are E^-1 w, d/dt E^-1 = -E^-1 E' E^-1 with E' from the angles' rates.
     """
+    grad = np.asarray(grad, float)
     a = R @ np.asarray(point, float)
     c = p + a
     e = zyx_angles(R)
@@ -93,10 +95,23 @@ def table_coordinates(p, R, w, point, height):
     dc_dot = np.hstack([np.zeros((3, 3)), -skew(np.cross(w, a))])
     ang = np.hstack([np.zeros((3, 3)), Ei])
     ang_dot = np.hstack([np.zeros((3, 3)), Ei_dot])
-    r = np.r_[-(c[2] + height), c[0], c[1], e]
-    J_r = np.vstack([-dc[2], dc[0], dc[1], ang])
-    J_r_dot = np.vstack([-dc_dot[2], dc_dot[0], dc_dot[1], ang_dot])
+    r = np.r_[grad @ c + offset, c[0], c[1], e]
+    J_r = np.vstack([grad @ dc, dc[0], dc[1], ang])
+    J_r_dot = np.vstack([grad @ dc_dot, dc_dot[0], dc_dot[1], ang_dot])
     return r, J_r, J_r_dot
+
+
+def plane_of(surface: str):
+    """(grad, offset) of a surface expression linear in the contact point's x, y, z alone
+    (sympy's own reading of the text, not mac's parser); None otherwise."""
+    import sympy
+
+    x, y, z = sympy.symbols("x y z")
+    expr = sympy.expand(sympy.sympify(surface))
+    if not expr.free_symbols <= {x, y, z} or sympy.Poly(expr, x, y, z).total_degree() > 1:
+        return None
+    grad = [float(expr.coeff(v)) for v in (x, y, z)]
+    return np.array(grad), float(expr.subs({x: 0, y: 0, z: 0}))
 
 
 @dataclass
@@ -136,10 +151,10 @@ class Reference:
         if self.planar:
             ok = (c.surface.replace(" ", "") == "sqrt(x**2+y**2)-1" and len(c.coordinates) == 2)
         else:
-            # the table of two_puma560_slide_adaptive.yaml: -(z + height), x, y and the angles
-            ok = (c.surface.replace(" ", "").startswith("-(z+") and tuple(c.coordinates) == ("x", "y", "yaw", "pitch", "roll"))
-            if ok:
-                self.height = float(c.surface.replace(" ", "")[4:-1])
+            # a plane in the contact point (two_puma560_slide_adaptive.yaml's table, or a tilted
+            # one), coordinates x, y and the angles
+            self.plane = plane_of(c.surface)
+            ok = self.plane is not None and tuple(c.coordinates) == ("x", "y", "yaw", "pitch", "roll")
         if not ok:
             raise ValueError(f"asm_reference: no hand-written coordinates for the surface {c.surface!r}, {c.coordinates}")
         self.point = np.asarray(c.point, float)
@@ -149,7 +164,7 @@ class Reference:
         if self.planar:
             r, J_r, H = surface_coordinates(kin["p"], kin["yaw"])
             return r, J_r, np.stack([H[i] @ kin["nu"] for i in range(3)])  # (planar: pose' = nu)
-        return table_coordinates(kin["p"], kin["R"], kin["w"], self.point, self.height)
+        return table_coordinates(kin["p"], kin["R"], kin["w"], self.point, *self.plane)
 
     # ------------------------------------------------------------------ the closed chain
     def kinematics(self, q, qd):

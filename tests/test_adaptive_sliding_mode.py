@@ -164,12 +164,31 @@ def test_the_closed_loop_converges_with_wrong_object_and_links(setup):
 SPACE = ROOT / "examples" / "two_puma560_slide_adaptive.yaml"
 
 
+#: the box on a tilted table through the same start contact point (grad Phi has x, y and z
+#: parts, so J_phi mixes the twist's rows): the law's step in space beyond an axis-aligned plane
+TILTED = "-(z + 0.25 + 0.2 * (x - 0.55) + 0.1 * y)"
+
+
 @pytest.fixture(scope="module")
 def space(tmp_path_factory):
     system = mac.load_system(SPACE)
     model = mac.build_model(system)
     ctrl = mac.compile(system, tmp_path_factory.mktemp("asm6") / "out", log=lambda m: None)
     return system, model, ctrl
+
+
+@pytest.fixture(scope="module")
+def tilted(tmp_path_factory):
+    import yaml
+
+    doc = yaml.safe_load(SPACE.read_text())
+    doc["name"] = "two_puma_tilted_adaptive"
+    doc["object"]["constraint"]["surface"] = TILTED
+    out = tmp_path_factory.mktemp("asm6t")
+    (out / "tilted.yaml").write_text(yaml.safe_dump(doc))
+    system = mac.load_system(out / "tilted.yaml")
+    model = mac.build_model(system)
+    return system, model, mac.compile(system, out / "out", log=lambda m: None)
 
 
 def _space_states(system, model, reference, n, seed):
@@ -191,14 +210,22 @@ def _space_states(system, model, reference, n, seed):
     return out
 
 
-def test_the_references_regressor_is_its_dynamics_in_space():
+@pytest.mark.parametrize("surface", [None, TILTED])
+def test_the_references_regressor_is_its_dynamics_in_space(tmp_path, surface):
     """The spatial reference's own check (no compile): its Y1 (Pinocchio's regressors of the 12
     links and the box, the polarized rates' term) times alpha is its D a + E (Pinocchio's crba
-    and nle) at v = nu, at random states whose joint rates close the chain; and its table
-    coordinates' J_r' is the central difference of J_r along the motion."""
+    and nle) at v = nu, at random states whose joint rates close the chain; and its plane
+    coordinates' J_r' (the table's, a tilted one's) is the central difference of J_r along the
+    motion."""
+    import yaml
+
     from asm_reference import Reference
 
-    system = mac.load_system(SPACE)
+    doc = yaml.safe_load(SPACE.read_text())
+    if surface is not None:
+        doc["object"]["constraint"]["surface"] = surface
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump(doc))
+    system = mac.load_system(tmp_path / "s.yaml")
     reference = Reference(system)
     assert len(reference.alpha) == 130  # 10 per link of two 6-joint arms, 10 for the box
     q0 = closure(system, system.simulation.object_pose, system.simulation.q0)
@@ -227,14 +254,15 @@ def test_the_references_regressor_is_its_dynamics_in_space():
 
 
 @pytest.mark.slow
-def test_the_compiled_step_is_003_in_space(space):
-    """Two PUMA 560 and the box: at random states the C step and its state update equal 003's
-    law (eq. 35-43) written out in numpy with Pinocchio and the table's coordinates by hand
-    (tests/asm_reference.py), 130 estimates each moving by period x gamma |sigma_i| within its
-    projection."""
+@pytest.mark.parametrize("which", ["space", "tilted"])
+def test_the_compiled_step_is_003_in_space(request, which):
+    """Two PUMA 560 and the box, on the example's table and on a tilted one: at random states
+    the C step and its state update equal 003's law (eq. 35-43) written out in numpy with
+    Pinocchio and the plane's coordinates by hand (tests/asm_reference.py), 130 estimates each
+    moving by period x gamma |sigma_i| within its projection."""
     from asm_reference import Reference
 
-    system, model, ctrl = space
+    system, model, ctrl = request.getfixturevalue(which)
     reference = Reference(system)
     eps = np.finfo(float).eps
     a_ref = np.abs(reference.alpha)
