@@ -158,3 +158,297 @@ def test_the_closed_loop_converges_with_wrong_object_and_links(setup):
     # (the projection's upper end: one rounding of bounds |alpha_i(0)| in C)
     assert np.all(beta <= system.controller.options.adaptation["bounds"] * law.state0[:-1] * (1 + 2 * np.finfo(float).eps))
     assert np.all(r.status == 0)
+
+
+# ----------------------------------------------------------------------------- 003 in space
+SPACE = ROOT / "examples" / "two_puma560_slide_adaptive.yaml"
+
+
+#: the box on a tilted table through the same start contact point (grad Phi has x, y and z
+#: parts, so J_phi mixes the twist's rows): the law's step in space beyond an axis-aligned plane
+TILTED = "-(z + 0.25 + 0.2 * (x - 0.55) + 0.1 * y)"
+
+
+@pytest.fixture(scope="module")
+def space(tmp_path_factory):
+    system = mac.load_system(SPACE)
+    model = mac.build_model(system)
+    ctrl = mac.compile(system, tmp_path_factory.mktemp("asm6") / "out", log=lambda m: None)
+    return system, model, ctrl
+
+
+@pytest.fixture(scope="module")
+def tilted(tmp_path_factory):
+    import yaml
+
+    doc = yaml.safe_load(SPACE.read_text())
+    doc["name"] = "two_puma_tilted_adaptive"
+    doc["object"]["constraint"]["surface"] = TILTED
+    out = tmp_path_factory.mktemp("asm6t")
+    (out / "tilted.yaml").write_text(yaml.safe_dump(doc))
+    system = mac.load_system(out / "tilted.yaml")
+    model = mac.build_model(system)
+    return system, model, mac.compile(system, out / "out", log=lambda m: None)
+
+
+def _space_states(system, model, reference, n, seed):
+    """Random spatial states near the start (12 joints: the box's 6-D twist closes them through
+    arm 0), references near the state, f_n readings."""
+    rng = np.random.default_rng(seed)
+    q = closure(system, system.simulation.object_pose, system.simulation.q0, model=model)
+    out = []
+    for i in range(n):
+        x = np.r_[q + 0.02 * rng.standard_normal(12), 0.5 * rng.standard_normal(12)]
+        kin = reference.kinematics(x[:12], x[12:])
+        r, J_r, _ = reference.coordinates(kin)
+        ref = 0.1 * rng.standard_normal((6, 3))
+        ref[:5, 0] += r[1:]
+        if i % 2:  # within 1e-3 of the state: sigma in the boundary layer's linear zone
+            ref[:5, :2] = np.c_[r[1:], (J_r @ kin["nu"])[1:]] + 1e-3 * rng.standard_normal((5, 2))
+        ref[5, 0] = 15.0
+        out.append((x, ref, [15 + 5 * rng.standard_normal()]))
+    return out
+
+
+@pytest.mark.parametrize("surface", [None, TILTED])
+def test_the_references_regressor_is_its_dynamics_in_space(tmp_path, surface):
+    """The spatial reference's own check (no compile): its Y1 (Pinocchio's regressors of the 12
+    links and the box, the polarized rates' term) times alpha is its D a + E (Pinocchio's crba
+    and nle) at v = nu, at random states whose joint rates close the chain; and its plane
+    coordinates' J_r' (the table's, a tilted one's) is the central difference of J_r along the
+    motion."""
+    import yaml
+
+    from asm_reference import Reference
+
+    doc = yaml.safe_load(SPACE.read_text())
+    if surface is not None:
+        doc["object"]["constraint"]["surface"] = surface
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump(doc))
+    system = mac.load_system(tmp_path / "s.yaml")
+    reference = Reference(system)
+    assert len(reference.alpha) == 130  # 10 per link of two 6-joint arms, 10 for the box
+    q0 = closure(system, system.simulation.object_pose, system.simulation.q0)
+    rng = np.random.default_rng(3)
+    eps = np.finfo(float).eps
+    for _ in range(4):
+        q, nu = q0 + 0.02 * rng.standard_normal(12), 0.5 * rng.standard_normal(6)
+        kin = reference.kinematics(q, np.zeros(12))
+        qd = np.concatenate([np.linalg.solve(a["PJ"], a["PX"] @ nu) for a in kin["arms"]])
+        kin = reference.kinematics(q, qd)
+        # nu back through arm 0's Jacobian: 4 n eps cond(J) |nu| (n = 6 terms per row)
+        kappa = max(np.linalg.cond(a["PJ"]) for a in kin["arms"])
+        assert np.abs(kin["nu"] - nu).max() <= 24 * eps * kappa * np.abs(nu).max()
+        a = rng.standard_normal(6)
+        D, E = reference.D_E(q, qd, kin)[:2]
+        W = reference.Y1(q, qd, a, kin["nu"], kin) @ reference.alpha
+        # two routes of tens of products each (12 links and the box) on terms of |D| |a| + |E|:
+        # a few ulp of it, 16 eps as in the plane
+        assert np.abs(W - (D @ a + E)).max() < 16 * eps * (np.abs(D) @ np.abs(a) + np.abs(E)).max()
+        # J_r' against the central difference of J_r along theta' (step h: error h^2 |J_r'''| /
+        # 6 ~ 1e-10 at h = 1e-5, rounding eps |J_r| / h ~ 2e-11)
+        h = 1e-5
+        Jp = reference.coordinates(reference.kinematics(q + h * qd, qd))[1]
+        Jm = reference.coordinates(reference.kinematics(q - h * qd, qd))[1]
+        assert np.abs((Jp - Jm) / (2 * h) - reference.coordinates(kin)[2]).max() < 1e-8
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("which", ["space", "tilted"])
+def test_the_compiled_step_is_003_in_space(request, which):
+    """Two PUMA 560 and the box, on the example's table and on a tilted one: at random states
+    the C step and its state update equal 003's law (eq. 35-43) written out in numpy with
+    Pinocchio and the plane's coordinates by hand (tests/asm_reference.py), 130 estimates each
+    moving by period x gamma |sigma_i| within its projection."""
+    from asm_reference import Reference
+
+    system, model, ctrl = request.getfixturevalue(which)
+    reference = Reference(system)
+    eps = np.finfo(float).eps
+    a_ref = np.abs(reference.alpha)
+    body = np.repeat(a_ref.reshape(-1, 10).max(axis=1), 10)
+    ctrl.reset()
+    alpha0 = np.asarray(ctrl.state)[:-1]
+    assert ctrl.ns == 131 and np.all(np.abs(a_ref - alpha0) <= 4 * eps * body)  # as in the plane
+    state = ctrl.state
+    ad, period = system.controller.options.adaptation, system.controller.options.period
+    worst = worst_state = 0.0
+    for x, ref, meas in _space_states(system, model, reference, 12, seed=4):
+        u = ctrl.step_x(0.0, x, ref, meas)
+        assert ctrl.last_status == 0
+        tick = reference.tick(x, ref, meas, state)
+        # round-off as in the plane (test above): < 8 eps kappa scale; kappa is 7e2 here (the
+        # PUMA's wrists), and the bound holds with room (measured 0.014 of it)
+        worst = max(worst, np.abs(u - tick.tau).max() / (eps * tick.kappa * tick.scale))
+        bound = eps * np.r_[np.abs(state[:-1]) + period * ad["gamma"] * (np.abs(tick.sigma) + 8 * tick.kappa * tick.sigma_mag),
+                            np.abs(state[-1]) + period * (abs(meas[0]) + abs(ref[-1, 0]))]
+        worst_state = max(worst_state, (np.abs(ctrl.state - tick.state_next) / (bound + 1e-300)).max())
+        state = ctrl.state
+    assert worst < 8 and worst_state < 2, (worst, worst_state)
+    beta = state[:-1]
+    assert np.all(beta >= 0) and np.all(beta <= ad["bounds"] * alpha0 * (1 + 2 * eps)) and np.any(beta > alpha0)
+
+
+def _inertia_in_r(reference, q):
+    """H = J_r^-T D J_r^-1 (k, k), the chain's inertia in r = [Phi; r_p] at rest at q (002 eq.
+    18), from the reference's Pinocchio D and hand-written J_r."""
+    kin = reference.kinematics(q, np.zeros(len(q)))
+    J_inv = np.linalg.inv(reference.coordinates(kin)[1])
+    return J_inv.T @ reference.D_E(q, np.zeros(len(q)), kin)[0] @ J_inv
+
+
+def _plant_parameters(system, reference, error):
+    """The plant's alpha: every link's 10 parameters x (1 + error) (scaled_params: masses and
+    inertias, centres of mass kept) and the box of simulate.plant.object."""
+    import pinocchio as pin
+
+    obj, (mass, inertia) = system.object, system.simulation.plant_object
+    alpha = reference.alpha.copy()
+    alpha[:-10] *= 1 + error
+    alpha[-10:] = pin.Inertia(obj.mass if mass is None else mass, np.asarray(obj.com, float),
+                              np.asarray(obj.inertia if inertia is None else inertia, float)).toDynamicParameters()
+    return alpha
+
+
+def _rest(system, reference, alpha_p, q, e, beta):
+    """003's law at rest on the plant (the reference still, theta' = 0), in numpy: the rest
+    error e* of the motion coordinates and the force mismatch d.
+
+    At rest nu_r = -L Lambda e, nu_r' = 0, so Y1 = Y_G(q), the gravity regressor, and the plant
+    holds T = G_p + J_phi' f_n with G_p = Y_G alpha_p.  L' kills the force term (L' J_phi' = 0,
+    Property 3.2) and L' K_d L s = R_p s, so the motion rows read L' Y_G phi - R_p s = L' G_p
+    with phi = -beta sat(Y_G' L s / epsilon): in the boundary layer's linear zone
+    s* = -(L' Y_G diag(beta / epsilon) Y_G' L + diag(R_p))^-1 L' G_p, e* = s* / Lambda.
+    d = [J_r^-T (T - G_p)]_0 - f_c: what the plant's normal force exceeds the commanded f_c by
+    (the normal row of the same balance, T the law's at f_n = f_nd and no integral)."""
+    o = system.controller.options
+    R_p, lam = np.asarray(o.sliding["R"][:-1]), np.asarray(o.sliding["lambda"][:-1])
+    eps_b = o.adaptation["boundary"]
+    n = len(q)
+    kin = reference.kinematics(q, np.zeros(n))
+    r, J_r, _ = reference.coordinates(kin)
+    L = np.linalg.inv(J_r)[:, 1:]
+    Y_G = reference.E_regressor(q, np.zeros(n), kin)
+    A = L.T @ Y_G @ np.diag(beta / eps_b) @ Y_G.T @ L + np.diag(R_p)
+    s = -np.linalg.solve(A, L.T @ Y_G @ alpha_p)
+    linear = np.abs(Y_G.T @ L @ s).max() < eps_b
+    ref = np.zeros((len(r), 3))
+    ref[:-1, 0], ref[-1, 0] = r[1:] - e, 15.0
+    T = reference.tick(np.r_[q, np.zeros(n)], ref, [15.0], np.r_[beta, 0.0]).T
+    d = np.linalg.solve(J_r.T, T - Y_G @ alpha_p)[0] - 15.0
+    return s / lam, linear, d
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("error", [0.1, -0.1])
+def test_the_closed_loop_in_space_with_wrong_box_and_links(space, error):
+    """On the Pinocchio surface plant with the box 6 kg (the model's 4 kg) and every link's
+    masses and inertias x (1 +- 10 %), along the move (f_nd 10 -> 15 N, 5 cm in x and y, 0.2 rad
+    of yaw) and 0.5 s at rest: every tick applies the law, the box stays on the table, the
+    estimates stay in their projection, the rest error is 003's law at rest written out in
+    numpy (:func:`_rest`), and the force's error is within what the integral leaves."""
+    from asm_reference import Reference
+    from mac.harness.plants import scaled_params
+    from mac.harness.simulate import run_scenario
+    from mac.laws.adaptive_sliding_mode.harness import estimate_excursion
+
+    system, model, ctrl = space
+    reference = Reference(system)
+    alpha_p = _plant_parameters(system, reference, error)
+    r = run_scenario(ctrl, system, params=scaled_params(system, {a.name: error for a in system.arms}))
+    assert np.all(r.status == 0)
+    # the plant holds Phi = 0 by Baumgarte stabilization, as for 002's box on this table
+    # (tests/test_variable_structure.py): its drift stays at the integrator's round-off
+    assert np.abs(r.phi).max() < 1e-9
+    o = system.controller.options
+    beta = r.state[:, :-1]
+    assert np.all(np.isfinite(r.state)) and np.all(beta >= 0)
+    # (the projection's upper end: one rounding of bounds |alpha_i(0)| in C, and the start's
+    # own 4 eps against the reference's alpha, test above)
+    assert np.all(beta <= o.adaptation["bounds"] * np.abs(reference.alpha) * (1 + 8 * np.finfo(float).eps))
+    assert estimate_excursion(r) > 0  # they adapt
+    # at rest (the move ends at 1.5 s): the law's rest error e*(q, beta), which moves slowly as
+    # beta grows (beta' = gamma |sigma| > 0 off s = 0); the loop follows it through the sliding
+    # motion (time constant at most max H_ii / R_i, K_d alone: the adaptive term only adds gain)
+    # and e' = -Lambda e + s (1 / Lambda): a lag of (1 / Lambda + max H_ii / R_i) |de*/dt| at most
+    H = _inertia_in_r(reference, closure(system, system.simulation.object_pose, system.simulation.q0, model=model))
+    R_p, lam = np.asarray(o.sliding["R"][:-1]), np.asarray(o.sliding["lambda"][:-1])
+    tau_max = 1 / lam.min() + (np.diag(H)[1:] / R_p).max()
+    i1, i0 = len(r.t) - 1, int(np.searchsorted(r.t, r.t[-1] - 0.1))
+    want1, lin1, d1 = _rest(system, reference, alpha_p, r.q[i1], r.e[i1, :-1], beta[i1])
+    want0, lin0, d0 = _rest(system, reference, alpha_p, r.q[i0], r.e[i0, :-1], beta[i0])
+    assert lin1 and lin0
+    rate = np.abs(want1 - want0) / (r.t[i1] - r.t[i0])
+    assert np.all(np.abs(r.e[i1, :-1] - want1) <= tau_max * rate + 1e-9), (r.e[i1, :-1], want1, tau_max * rate)
+    # the force: with K_I the loop e(k+1) = -K_lambda e(k) - K_I int e + d(k) leaves |d'| / K_I
+    # of a mismatch d that drifts at d'; d (tens of N: the box's 2 kg and the links' error) is
+    # the plant's normal balance against the commanded force
+    d_rate = abs(d1 - d0) / (r.t[i1] - r.t[i0])
+    assert abs(r.e[i1, -1]) <= d_rate / o.adaptation["force_integral"], (r.e[i1, -1], d_rate)
+
+
+@pytest.mark.parametrize("K_lambda, refused", [(0.5, False), (1.2, True)])
+def test_003s_force_law_without_the_integral_is_checked_by_its_own_root(tmp_path, K_lambda, refused):
+    """adaptation.force_integral: 0 is 003's eq. 42 alone: the force error then moves by
+    -K_lambda per tick (the measured force lags one), so the tick closes it for K_lambda < 1
+    and refuses it beyond (naming |K_lambda|); the unused integral's own root z = 1 is not the
+    loop's (it was refused as one before)."""
+    import yaml
+
+    from mac.errors import DescribeError
+
+    doc = yaml.safe_load(EXAMPLE.read_text())
+    doc["controller"]["adaptation"]["force_integral"] = 0
+    doc["controller"]["sliding"]["lambda"][-1] = K_lambda
+    path = tmp_path / "ki0.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    system = mac.load_system(path)
+    model = mac.build_model(system)
+    if refused:
+        with pytest.raises(DescribeError, match=r"controller\.sliding\.lambda.*multiplied by 1\.2 per tick"):
+            adaptive_sliding_mode.build(system, model)
+    else:
+        law = adaptive_sliding_mode.build(system, model)
+        assert law.state0[-1] == 0.0
+
+
+@pytest.mark.parametrize("boundary, start, edge", [(0.2, None, None), (0.05, 1.98, 5.86)])
+def test_a_boundary_layer_the_tick_cannot_close_is_warned(tmp_path, boundary, start, edge):
+    """In space with the planar example's boundary 0.05 the adaptive term's linear-zone gain at
+    rest, L' Y_G diag(beta / epsilon) Y_G' L beside K_d, moves the sliding motion by more than 2
+    per tick once beta nears its projection's bound (and f_n oscillates at the tick in the
+    closed loop); the example's 0.2 stays below.  The factors are those of the same matrices
+    written out in numpy with Pinocchio (tests/asm_reference.py: Y_G, J_r and D for H), to the
+    3 digits printed."""
+    import yaml
+
+    from asm_reference import Reference
+
+    doc = yaml.safe_load(SPACE.read_text())
+    doc["controller"]["adaptation"]["boundary"] = boundary
+    path = tmp_path / "b.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    system = mac.load_system(path)
+    model = mac.build_model(system)
+    warned = []
+    adaptive_sliding_mode.build(system, model, warn=warned.append)
+    # the numpy factors: Y_G the reference's gravity regressor, L = J_r^-1 [0; I] at the start
+    reference = Reference(system)
+    q = closure(system, system.simulation.object_pose, system.simulation.q0, model=model)
+    kin = reference.kinematics(q, np.zeros(12))
+    L = np.linalg.inv(reference.coordinates(kin)[1])[:, 1:]
+    YL = reference.E_regressor(q, np.zeros(12), kin).T @ L
+    H = _inertia_in_r(reference, q)[1:, 1:]
+    o = system.controller.options
+    a0 = np.abs(reference.alpha)
+
+    def per_tick(beta):
+        G = np.diag(o.sliding["R"][:-1]) + YL.T @ np.diag(beta / boundary) @ YL
+        return np.linalg.eigvals(o.period * np.linalg.solve(H, G)).real.max()
+
+    if start is None:
+        assert warned == [] and per_tick(3 * a0) < 2
+    else:
+        assert round(per_tick(a0), 2) == start and round(per_tick(3 * a0), 2) == edge
+        assert len(warned) == 1 and warned[0].startswith("controller.adaptation.boundary:")
+        assert f"moves {start:.3g} of s per tick" in warned[0] and f"{edge:.3g} at the projection's bound" in warned[0]
