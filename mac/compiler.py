@@ -158,6 +158,11 @@ def compile_stages(system_or_path, outdir, *, log, build: bool = True, target: s
     coordinator = None if direct or law.follow is None or co is None else (
         design_channel(2, lq=co, poles=system.channel_poles(2), lq_grid="log") if c.poles
         else design_channel(2, c.zeta, c.omega_n, co, lq_grid="log"))
+    # follower: plan: loop 3, the follower's own LQ corrector (001 Fig. 3), its own table
+    cor = getattr(c.options, "corrector", None)
+    corrector = None if direct or law.follow is None or cor is None else (
+        design_channel(2, lq=cor, poles=system.channel_poles(2), lq_grid="log") if c.poles
+        else design_channel(2, c.zeta, c.omega_n, cor, lq_grid="log"))
     lap("design")
     created = _make_parents(dest)
     try:
@@ -173,7 +178,7 @@ def compile_stages(system_or_path, outdir, *, log, build: bool = True, target: s
                                   else c.options.singular_threshold)
                 res = (emit_direct(system, model, law, tmp / "c", singular_threshold=threshold) if direct else
                        emit_c(system, model, law, channels, tmp / "c", coordinator=coordinator,
-                              singular_threshold=threshold))
+                              corrector=corrector, singular_threshold=threshold))
                 lap("emit")
                 if build:
                     build_shared(tmp / "c", tmp / "lib", system.name)

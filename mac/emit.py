@@ -476,7 +476,7 @@ def _model_functions(model: Model, name: str, q: ca.SX, qd: ca.SX) -> list[ca.Fu
 
 def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign] | ChannelDesign",
            outdir: Path, *, singular_threshold: float = 1e-6, dls_damping: float = 1e-4,
-           coordinator: ChannelDesign | None = None, runtime: Sequence[Path] | None = None) -> EmitResult:
+           coordinator: ChannelDesign | None = None, corrector: ChannelDesign | None = None, runtime: Sequence[Path] | None = None) -> EmitResult:
     """Write the C sources of the controller into `outdir` (which must exist and be empty).
 
     Parameters
@@ -495,6 +495,9 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
     coordinator : ChannelDesign or None
         Leader/follower (``law.follow``): the follower channels' design, whose LQ table is the
         optimal coordinator's (001, eq. 30-31; the PD gains are the leader's).
+    corrector : ChannelDesign or None
+        Leader/follower with ``law.follow_plan``: the follower's own LQ corrector (loop 3 of
+        001 Fig. 3), its table on the follower's tracking error.
     runtime : sequence of Path or None
         The parts of the C runtime (:func:`runtime_source`); None: those the system's law gives
         for `law` (:meth:`mac.laws.protocol.Law.runtime`).
@@ -618,6 +621,10 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
         co_n, co_warp = len(co_rows), float(co.lq_warp) if coordinator is not None else 0.0
         co_t = float(co.lq_times[-1]) if co_n > 1 else 0.0
         ref_row = np.where(law.follow == -1, np.cumsum(law.follow == -1) - 1, -1)
+        plan = bool(law.follow_plan)
+        c3_rows = np.atleast_2d(corrector.lq_gain) if corrector is not None else np.zeros((1, 2))
+        c3_n, c3_warp = len(c3_rows), float(corrector.lq_warp) if corrector is not None else 0.0
+        c3_t = float(corrector.lq_times[-1]) if c3_n > 1 else 0.0
     nx = 2 * nq + nxe  # the measured state x = [q, qd[, xe]]
     state_names = law.state_names or [f"q[{i}]" for i in range(nq)] + [f"qd[{i}]" for i in range(nq)]
     if len(state_names) != nx:
@@ -773,6 +780,10 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
               f"#define MAC_CO_TW {_c_number(co_warp, real)}\n"
               f"#define MAC_CO_INVL {_c_number(1 / np.log1p(co_t / co_warp) if co_warp > 0 else 0.0, real)}\n"
               if lf else "")
+           + (f"#define MAC_C3_ON {1 if corrector is not None else 0}\n#define MAC_C3_N {c3_n}\n"
+              f"#define MAC_C3_T {_c_number(c3_t, real)}\n#define MAC_C3_TW {_c_number(c3_warp, real)}\n"
+              f"#define MAC_C3_INVL {_c_number(1 / np.log1p(c3_t / c3_warp) if c3_warp > 0 else 0.0, real)}\n"
+              if lf and plan else "")
            + (f"#define MAC_WRENCH {name}_wrench\n" if nmeas else "")
            + 
            f"#define MAC_RUNIFORM {degrees[0] if len(degrees) == 1 and not integral else 0}\n"
@@ -810,6 +821,9 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
               + _c_array("mac_follow", law.follow, real, "int") + _c_array("mac_ref_row", ref_row, real, "int")
               + _c_array("mac_offset", law.offset, real) + _c_array("mac_co_k", co_rows.ravel(), real)
               if lf else "")
+           + ("/* follower: plan, loop 3 of 001 Fig. 3: the follower's own LQ corrector R^-1 b' P(t)\n"
+              " * on [e_b, e_b'], rows in time (zeros: off) */\n" + _c_array("mac_c3_k", c3_rows.ravel(), real)
+              if lf and plan else "")
            + "/* outputs that are angles (errors wrapped to (-pi, pi]) */\n"
            + _c_array("mac_angle", angle, real, "unsigned char")
            + "/* first column of every decoupling block of A, and NW */\n"

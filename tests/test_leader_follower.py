@@ -47,6 +47,13 @@ def _system(doc: dict, name: str = "lf"):
     (lambda d: d["controller"].update(coordinator={"q": 1, "r": 1, "horizn": 2}), "controller.coordinator.horizn",
      "did you mean 'horizon'?"),
     (lambda d: d["arms"].pop(), "arms", "exactly two arms"),
+    (lambda d: d["controller"].update(follower="desired"), "controller.follower", "one of measured, plan"),
+    (lambda d: d["controller"].update(corrector={"q": 10, "r": 0.01}), "controller.corrector",
+     "expected follower: plan"),
+    (lambda d: d["controller"].update(follower="plan", corrector=False), "controller.corrector",
+     "expected a mapping"),
+    (lambda d: d["controller"].update(follower="plan", corrector={"q": 1, "r": 1, "qq": 2}),
+     "controller.corrector.qq", "expected one of"),
     (lambda d: d["controller"].update(formulation="task_space"), "controller.leader", "leader_follower only"),
     (lambda d: d["controller"].update(internal_wrench="free"), "controller.internal_wrench", "closed_chain or variable_structure or adaptive_sliding_mode or "
      "flexible_passivity only"),
@@ -265,6 +272,131 @@ def test_the_coordinator_cuts_the_relative_error_under_parameter_errors(tmp_path
     assert out["with"][0] < out["without"][0] and out["with"][1] < out["without"][1], out
 
 
+# ----------------------------------------------------------------------------- follower: plan
+
+#: the loop combinations of 001 Fig. 3 on the follower: (coordinator = loop 1, corrector = loop 3)
+LOOPS = {"1": ({"q": 1000, "r": 0.01, "horizon": None}, None),
+         "3": (None, {"q": 400, "r": 0.01, "horizon": None}),
+         "1+3": ({"q": 1000, "r": 0.01, "horizon": None}, {"q": 400, "r": 0.01, "horizon": None}),
+         "none": (None, None)}
+
+
+@pytest.fixture(scope="module")
+def plan_finite(tmp_path_factory):
+    """follower: plan with loops 1 and 3 on finite horizons (all three tables different)."""
+    doc = _doc(follower="plan", lq={"q": 100, "r": 0.01, "horizon": 3.0},
+               coordinator={"q": 400, "r": 0.01, "horizon": 2.0}, corrector={"q": 900, "r": 0.02, "horizon": 1.5})
+    system = _system(doc, "lf_plan_finite")
+    return system, mac.compile(system, tmp_path_factory.mktemp("lfp") / "out", log=lambda m: None)
+
+
+def test_the_plan_followers_step_is_fig_3s_law(plan_finite):
+    """follower: plan (001 Fig. 3): v_a as measured mode's, and the follower's
+    v_b = y_d'' - k e_b - K_3(t) e_b - K_co(t) e_rel with its own error e_b = z_b - [y_d + d, y_d']
+    (the leader's references) and e_rel = z_b - z_a - d, written out here from feedback_x."""
+    system, ctrl = plan_finite
+    c = system.controller
+    lq = design_channel(2, c.zeta, c.omega_n, c.lq, lq_grid="log")
+    co = design_channel(2, c.zeta, c.omega_n, c.options.coordinator, lq_grid="log")
+    c3 = design_channel(2, c.zeta, c.omega_n, c.options.corrector, lq_grid="log")
+    la, fo = leader_rows(system)
+    d = np.c_[c.options.offset, np.zeros(6)]
+    angle = np.array([0, 0, 0, 1, 1, 1], bool)
+    rng = np.random.default_rng(5)
+    q0 = np.array(system.simulation.q0)
+    worst = 0.0
+    for t in (0.0, 0.4, 1.2, 1.9, 2.7, 4.0):
+        x = np.r_[q0 + rng.uniform(-0.2, 0.2, 12), rng.uniform(-1, 1, 12)]
+        ref = rng.uniform(-1, 1, (6, 3))
+        alpha, beta, z = ctrl.feedback_x(x)
+        Z = z.reshape(12, 2)
+        e_a = Z[la] - ref[:, :2]
+        e_a[:, 0] = wrap_angles(e_a[:, 0], angle)
+        v_a = ref[:, 2] - e_a @ lq.k - e_a @ lq.gain_at(t)
+        e_b = Z[fo] - ref[:, :2] - d
+        e_b[:, 0] = wrap_angles(e_b[:, 0], angle)
+        e_r = Z[fo] - Z[la] - d
+        e_r[:, 0] = wrap_angles(e_r[:, 0], angle)
+        v_b = ref[:, 2] - e_b @ c3.k - e_b @ c3.gain_at(t) - e_r @ co.gain_at(t)
+        v = np.zeros(12)
+        v[la], v[fo] = v_a, v_b
+        u = ctrl.step_x(t, x, ref)
+        assert ctrl.last_status == 0
+        expected = alpha + beta @ v
+        worst = max(worst, np.abs(u - expected).max() / np.abs(expected).max())
+    # the same double-precision sums in another order: round-off of the largest terms
+    assert worst < 1e-10, worst
+
+
+def _plan_matrix(k, L, Kc, K3):
+    """[e_rel, e_rel', e_a, e_a']' = A [...] of one channel, follower: plan (001 Fig. 3): the
+    leader e_a'' = -(k + L) [e_a, e_a'] (PD and its LQ L); the follower's own error e_b = e_rel + e_a
+    obeys e_b'' = -(k + K3) [e_b, e_b'] - Kc [e_rel, e_rel'], so
+    e_rel'' = -(k + K3 + Kc) [e_rel, e_rel'] + (L - K3) [e_a, e_a']."""
+    A = np.zeros((4, 4))
+    A[0, 1] = A[2, 3] = 1.0
+    A[1, :2] = -(k + K3 + Kc)
+    A[1, 2:] = L - K3
+    A[3, 2:] = -(k + L)
+    return A
+
+
+@pytest.mark.exactness("leader_follower")
+@pytest.mark.parametrize("loops", sorted(LOOPS))
+def test_plan_followers_relative_error_follows_the_closed_form(tmp_path, loops):
+    """follower: plan on the exact plant, the controller at every RK4 stage, each loop
+    combination of Fig. 3 (1, 3, 1 + 3, none): the leader starts 1 cm / 0.02 rad off its
+    quintic, the follower about 1 cm off its target, and per channel the relative error is the
+    first entry of e^{At} [e_rel, e_rel', e_a, e_a'](0) with A of :func:`_plan_matrix` (the
+    leader's error, which the follower does not see, drives it unless K3 = L)."""
+    co, c3 = LOOPS[loops]
+    system = _system(_doc(follower="plan", coordinator=co, corrector=c3), f"lf_plan_{loops.replace('+', '_')}")
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    r, delta = _exact_run(system, ctrl)
+    c = system.controller
+    lq = design_channel(2, c.zeta, c.omega_n, c.lq)
+    k = lq.k
+    gain = lambda block: np.zeros(2) if block is None else design_channel(2, c.zeta, c.omega_n, block).lq_gain[0]
+    A = _plan_matrix(k, lq.lq_gain[0], gain(co), gain(c3))
+    dt = r.t[1] - r.t[0]
+    x0 = np.c_[r.rel[0], r.rel_rate[0], r.e[0], r.ed[0]]
+    assert np.abs(r.rel[0, :3]).max() > 5e-3 and np.abs(r.e[0] + delta).max() < 1e-12
+    closed = np.stack([[(expm(A * t) @ x)[0] for t in r.t] for x in x0], axis=1)
+    rk4 = np.stack([rk4_response(A, x, dt, r.t) for x in x0], axis=1)
+    scale = np.abs(x0[:, [0, 2]]).max()
+    err = np.abs(r.rel - closed).max() / scale
+    rk4_err = np.abs(rk4 - closed).max() / scale
+    # as measured mode's test: the run is RK4's integration of the designed response (its
+    # distance from e^{At} x0 is RK4's own error, computed), plus round-off and what RK4 does
+    # to the plant's coordinates beyond the error's (1e-9 of the start's error, not derived)
+    assert err < rk4_err + 1e-9, (err, rk4_err)
+    if loops == "none":  # the follower's PD alone leaves the leader's LQ share in e_rel
+        assert np.abs(r.rel).max() > 0.5 * scale
+    assert set(r.status.tolist()) == {0}
+
+
+def test_the_plan_followers_finite_tables_follow_their_riccati_response(plan_finite):
+    """follower: plan with the three finite-horizon tables: the 4-state channel integrated here
+    from the design's tables (k + L(t) on the leader, k + K3(t) + Kc(t) and L(t) - K3(t) on
+    e_rel, :func:`_plan_matrix` at every t)."""
+    system, ctrl = plan_finite
+    r, _ = _exact_run(system, ctrl, duration=2.5)
+    c = system.controller
+    lq = design_channel(2, c.zeta, c.omega_n, c.lq, lq_grid="log")
+    co = design_channel(2, c.zeta, c.omega_n, c.options.coordinator, lq_grid="log")
+    c3 = design_channel(2, c.zeta, c.omega_n, c.options.corrector, lq_grid="log")
+    f = lambda t, s: _plan_matrix(lq.k, lq.gain_at(t), co.gain_at(t), c3.gain_at(t)) @ s
+    scale = max(np.abs(r.rel[0]).max(), np.abs(r.e[0]).max())
+    worst = 0.0
+    for i in range(6):
+        x0 = [r.rel[0, i], r.rel_rate[0, i], r.e[0, i], r.ed[0, i]]
+        sol = solve_ivp(f, (0, r.t[-1]), x0, t_eval=r.t, rtol=1e-11, atol=1e-14, max_step=2e-3)
+        worst = max(worst, np.abs(sol.y[0] - r.rel[:, i]).max() / scale)
+    # the tables' interpolation is the same in both (gain_at is the runtime's); left: RK4 at
+    # 0.5 ms against solve_ivp's 1e-11 (the measured-mode test's bound)
+    assert worst < 1e-6, worst
+
+
 # ----------------------------------------------------------------------------- loop 2
 
 PUSH = EXAMPLES / "two_ur5_lf_push.yaml"
@@ -302,6 +434,38 @@ def test_coordinator_with_force_feedback_follows_its_designed_response(tmp_path)
     resp = np.array([expm(A * t)[0, 0] for t in r.t])
     f = r.force_errors()[:, 0]
     assert abs(f[0] + 3.0) < 1e-2 and abs(r.rel[0, 0] - 0.005) < 1e-6  # q0 to 6 digits
+    assert np.abs(f - f[0] * resp).max() / 3.0 < 1e-6, np.abs(f - f[0] * resp).max()
+    assert np.abs(r.rel[:, 0] - r.rel[0, 0] * resp).max() / 0.005 < 1e-6
+    assert r.max_position_error() < 1e-6 and set(r.status.tolist()) == {0}
+
+
+@pytest.mark.parametrize("loops", ["1+2", "3+2"])
+def test_plan_follower_with_force_feedback_follows_its_designed_response(tmp_path, loops):
+    """follower: plan with loop 2 (001 Fig. 3's two named combinations: the optimal
+    coordinator with force feedback, 1 + 2, and the follower's optimal error corrector with
+    force feedback, 3 + 2) on the exact contact plant: started 3 N and 5 mm off, the force error
+    follows e'' = -(k + K) [e, e'] with loop 3's gains K where it is on, loop 1's otherwise, and
+    the relative x error, the leader being on its plan (e_a = 0), e_rel'' = -(k + K3 + Kc) [e, e']."""
+    doc = yaml.safe_load(PUSH.read_text())
+    doc["controller"]["offset"][0] = -0.005
+    doc["controller"]["offset"][1] = -12.0
+    doc["controller"]["follower"] = "plan"
+    weights = {"q": 1000, "r": 0.01, "horizon": None}
+    if loops == "3+2":
+        doc["controller"]["coordinator"] = None
+        doc["controller"]["corrector"] = {"q": 400, "r": 0.01, "horizon": None}
+    system = _system(doc, "push_plan")
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    from mac.harness.simulate import scenario_reference
+    q0 = np.array(system.simulation.q0)
+    r = simulate(ctrl, system, scenario_reference(system, q0), q0, duration=1.0, dt=5e-4, rate=None)
+    c = system.controller
+    K = design_channel(2, c.zeta, c.omega_n, weights if loops == "1+2" else c.options.corrector)
+    A = K.A_cl - np.outer([0.0, 1.0], K.lq_gain[0])
+    resp = np.array([expm(A * t)[0, 0] for t in r.t])
+    f = r.force_errors()[:, 0]
+    assert abs(f[0] + 3.0) < 1e-2 and abs(r.rel[0, 0] - 0.005) < 1e-6  # q0 to 6 digits
+    # the measured-mode test's bounds: RK4 at 0.5 ms on the slowest pole and round-off
     assert np.abs(f - f[0] * resp).max() / 3.0 < 1e-6, np.abs(f - f[0] * resp).max()
     assert np.abs(r.rel[:, 0] - r.rel[0, 0] * resp).max() / 0.005 < 1e-6
     assert r.max_position_error() < 1e-6 and set(r.status.tolist()) == {0}

@@ -95,6 +95,11 @@ class ControlLaw:
         output it follows: target y_leader + offset, rate y_leader', acceleration the leader's v.
     offset : ndarray (NV,) or None
         The constant d of each follower channel (0 on the leader's).
+    follow_plan : bool
+        Leader/follower with ``follower: plan`` (001 Fig. 3): a follower channel's target is
+        the leader channel's reference row plus the offset (its rate and acceleration the
+        reference's), with the coordinator on the measured relative error and the corrector
+        (loop 3) on the follower's own error.
     """
     q: ca.SX
     qd: ca.SX
@@ -126,6 +131,7 @@ class ControlLaw:
     integral_rows: list = field(default_factory=list)
     follow: np.ndarray | None = None
     offset: np.ndarray | None = None
+    follow_plan: bool = False
 
     @property
     def nv(self) -> int:

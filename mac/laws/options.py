@@ -110,11 +110,20 @@ class LeaderFollowerOptions(TaskSpaceOptions):
         The constant d (output coordinates, m and rad): e_rel = y_follower - y_leader - d.
     coordinator : mapping or None
         ``{q, r, horizon}`` of the optimal coordinator on [e_rel, e_rel'] (001, eq. 30-31);
-        None: the follower's PD alone.
+        None: the follower's PD alone (loop 1 of 001 Fig. 3 off).
+    follower : str
+        ``measured``: the follower's target is the leader's measured output plus d; ``plan``:
+        the leader's desired output (the references) plus d (001 Fig. 3).
+    corrector : mapping or None
+        ``{q, r, horizon}`` of the follower's own LQ corrector on its tracking error (loop 3 of
+        001 Fig. 3; ``plan`` only); None: none.
     """
     leader: str = ""
     offset: np.ndarray = field(default_factory=_no_offset)
     coordinator: Mapping | None = None
+    # (new keys: their defaults leave the digests of files without them unchanged)
+    follower: str = field(default="measured", metadata={"digest": "omit default"})
+    corrector: Mapping | None = field(default=None, metadata={"digest": "omit default"})
 
 
 @dataclass(frozen=True)

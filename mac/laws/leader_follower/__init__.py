@@ -33,10 +33,30 @@ class LeaderFollower(Law):
                          "null: the follower's PD alone.", nullable=True,
                          children=_lq_keys("[e_rel, e_rel']", "Finite horizon of the Riccati table "
                                            "(P(T) = 0)", 6.0))),
+        Key("follower", "choice", "What the follower's own target is (001 Fig. 3): measured: the "
+            "leader's measured output plus the offset (its rate the leader's, its acceleration the "
+            "leader's v); plan: the leader's desired output (the references) plus the offset, with "
+            "its derivatives, the coordinator acting on the measured relative error.",
+            choices=("measured", "plan"), default="measured", example="plan"),
+        _lq_defaults(Key("corrector", "mapping", "Loop 3 of 001 Fig. 3: the follower's own optimal "
+                         "error corrector, an LQ loop dv = -R^-1 b' P(t) [e_b, e_b'] per channel on its "
+                         "tracking error e_b = y_follower - y_leader,desired - d (eq. 14-16 as the "
+                         "leader's lq); null: none. Needs follower: plan.", nullable=True,
+                         children=_lq_keys("[e_b, e_b']", "Finite horizon of the Riccati table "
+                                           "(P(T) = 0)", 6.0))),
     )
     summary = ("two arms: the leader tracks the references, the follower the leader's measured "
                "output plus an offset (001, eq. 24-31)")
     runtime_parts = ("runtime.inc",)  # the channel hand-off of the leader's output to the follower
+
+    def runtime(self, built):
+        # follower: plan has its own channel part (the leader's references, loops 1 and 3);
+        # measured keeps runtime.inc, so its controllers' C is unchanged
+        parts = super().runtime(built)
+        if not getattr(built, "follow_plan", False):
+            return parts
+        own = parts[2].parent
+        return tuple(own / "runtime_plan.inc" if p == own / "runtime.inc" else p for p in parts)
 
     def reference_rows(self, system) -> tuple[np.ndarray, np.ndarray]:
         # both arms' tips in file order, k rows each

@@ -51,6 +51,19 @@ def read_pair(rd: "_Reader", extra: dict[str, Any], context: "OptionsContext") -
                           "'coordinator: null' to switch the coordinator off")
         co = _lq_block(rd, extra["coordinator"], "controller.coordinator")
     extra["coordinator"] = co
+    # 001 Fig. 3: the follower on the leader's measured output or on its plan; loop 3
+    fol = extra.get("follower")
+    extra["follower"] = "measured" if fol is None else rd.choice(fol, "controller.follower", ("measured", "plan"))
+    cor = extra.get("corrector")
+    if cor is False:
+        raise rd.fail("controller.corrector", "expected a mapping {q, r, horizon}; write "
+                      "'corrector: null' (or leave it out) to switch loop 3 off")
+    cor = None if cor is None else _lq_block(rd, cor, "controller.corrector")
+    if cor is not None and extra["follower"] != "plan":
+        raise rd.fail("controller.corrector", "expected follower: plan with a corrector (loop 3): a "
+                      "measured follower's tracking error is the relative error, which the coordinator "
+                      "(loop 1) acts on; set controller.follower: plan or remove the corrector")
+    extra["corrector"] = cor
     if controller.lq is not None and controller.lq.get("integral"):
         raise rd.fail("controller.lq.integral", "not for leader_follower (its follower channels, "
                       "which the coordinator's relative error drives, are of degree 2: no integral "

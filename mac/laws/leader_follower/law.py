@@ -58,4 +58,5 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     contact = bool(system.task.force or system.sensors)
     law = (hybrid if contact else task_space).build(system, model, warn)
     law.follow, law.offset = channels(system)
+    law.follow_plan = system.controller.options.follower == "plan"  # 001 Fig. 3
     return law
