@@ -73,9 +73,12 @@ def _base(path: str) -> dict:
                 "controller": {"formulation": "flexible_passivity"},
                 "arms": [{"name": "arm", "dh": [dict(_ROW) for _ in range(3)], "joint_stiffness": 1e3,
                           "motors": [{"gear": 50, "rotor_inertia": 1e-4} for _ in range(3)]}]}
-    if path in ("controller.leader", "controller.offset") or path.startswith("controller.coordinator"):
+    if path in ("controller.leader", "controller.offset", "controller.follower") or \
+            path.startswith(("controller.coordinator", "controller.corrector")):
+        # (a corrector, loop 3, needs the plan follower)
+        plan = {"follower": "plan"} if path.startswith("controller.corrector") else {}
         return {"name": "demo", "task": {"orientation": "planar"},
-                "controller": {"formulation": "leader_follower", "leader": "left"},
+                "controller": {"formulation": "leader_follower", "leader": "left", **plan},
                 "arms": [{"name": "left", "dh": "planar3", "base": {"xyz": [-1, 0, 0]}},
                          {"name": "right", "dh": "planar3", "base": {"xyz": [1, 0, 0]}}]}
     if path in ("arms[].tip", "arms[].root", "arms[].urdf"):
@@ -245,6 +248,7 @@ def test_the_validator_reads_its_key_lists_from_the_schema():
                                           # with a held object; so it is no formulation's only)
                                           "null_damping": designed + sliding,
                                           "leader": lf, "offset": lf, "coordinator": lf,
+                                          "follower": lf, "corrector": lf,
                                           "sliding": sliding, "adaptation": ("adaptive_sliding_mode",),
                                           "passivity": ("flexible_passivity",)}
 
@@ -388,7 +392,7 @@ def test_a_law_declares_its_own_keys():
     from mac import laws
 
     lf = laws.leader_follower.LAW
-    assert [k.name for k in lf.keys] == ["leader", "offset", "coordinator"]
+    assert [k.name for k in lf.keys] == ["leader", "offset", "coordinator", "follower", "corrector"]
     for k in lf.keys:  # declared without applies_to: it is the formulations of the laws that have it
         got = schema.key(f"controller.{k.name}")
         assert (got.meaning, got.kind, got.children) == (k.meaning, k.kind, k.children)
