@@ -4,10 +4,15 @@ the paper with mac / paper per cell.
 
     python benchmarks/paper_tables.py [--system examples/puma560_table1.yaml] [--no-fit] [--lowered-torque]
     python benchmarks/paper_tables.py --table 2 [--system examples/two_puma560_table2.yaml] [--no-fit]
+    python benchmarks/paper_tables.py --table 2 --readings    (measured and plan side by side, no fit)
 
 Table 2 (:func:`mac.harness.paper.calibrate_table2`, about 40 controllers) keeps Table 1's
 fit in its file (poles, rate, the leader's LQ weights) and fits the coordinator's q, q_rate on
-the 0/0 column with the coordinator alone.
+the 0/0 column with the coordinator alone (the file's plan reading needs no fit: its
+coordinator has the leader's LQ weights; the fit is how the measured reading's were found).
+``--readings`` runs the file under both readings of 001 Fig. 3
+(:data:`mac.harness.paper.READINGS2`: follower measured / plan) and prints every cell beside
+the paper for each.
 
 The fit (:func:`mac.harness.paper.calibrate_table1`, a few minutes on 2 cores: about 60
 controllers compiled) sets the poles' omega_n and the control rate on the 0 % column without
@@ -23,8 +28,9 @@ import time
 from pathlib import Path
 
 import mac
-from mac.harness.paper import (band, band2, calibrate_table1, calibrate_table2, run_table1, run_table2,
-                               table2_lines, table_lines, with_coordinator, with_design)
+from mac.harness.paper import (READINGS2, band, band2, calibrate_table1, calibrate_table2, readings2_lines,
+                               run_table1, run_table2, table2_lines, table_lines, with_coordinator, with_design,
+                               with_reading)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -34,6 +40,8 @@ def main() -> None:
     ap.add_argument("--table", type=int, choices=(1, 2), default=1, help="which table of 001")
     ap.add_argument("--system", default=None, help="the table's system file (default: its example)")
     ap.add_argument("--no-fit", action="store_true", help="run the file's gains and rate as they are")
+    ap.add_argument("--readings", action="store_true",
+                    help="Table 2: both readings of 001 Fig. 3 (follower measured / plan) side by side")
     ap.add_argument("--quiet", action="store_true", help="do not print every evaluation of the fit")
     ap.add_argument("--lowered-torque", action="store_true",
                     help="also print the table with each column's actuators at (1 - |error|) x the "
@@ -68,6 +76,11 @@ def main() -> None:
 
 def table2(args) -> None:
     system = mac.load_system(args.system or ROOT / "examples" / "two_puma560_table2.yaml")
+    if args.readings:
+        with tempfile.TemporaryDirectory() as tmp:
+            runs = {n: run_table2(with_reading(system, n), Path(tmp) / n) for n in READINGS2}
+        print("\n".join(readings2_lines(runs)))
+        return
     co = system.controller.options.coordinator
     with tempfile.TemporaryDirectory() as tmp:
         t = time.perf_counter()

@@ -614,6 +614,9 @@ def _paper_section(ctx: _Context) -> str:
     from .harness.simulate import status_summary
 
     s = ctx.system
+    from .harness.paper import is_table2_system
+    if is_table2_system(s):  # two PUMA 560 in leader/follower mode: Table 2 (its own section)
+        return _paper2_section(ctx)
     if not is_paper_system(s):
         return _p("No published table applies to this system: Table 1 of paper 001 (Bejczy & Tarn) "
                   "is one PUMA 560 (the built-in puma560 DH table, task_space, orientation zyx), "
@@ -686,6 +689,68 @@ def _paper_section(ctx: _Context) -> str:
                      rows)
             + (_p(note, "note") if note else "")
             + ctx.img(fig, "max errors against the parameter error, mac and paper 001"))
+
+
+def _paper2_section(ctx: _Context) -> str:
+    """Table 2 of 001 (two PUMA 560, leader/follower) beside mac's relative errors, with and
+    without the optimal coordinator, per [leader, follower] column of ``simulate.table``."""
+    # NumPy and the harness: not loaded by import mac.report
+    import numpy as np
+    from .harness.paper import CELLS2, band2, cells2, run_table2, table2_column
+    from .harness.simulate import status_summary
+
+    s, _ = _sim_system(ctx)
+    sim, o = s.simulation, s.controller.options
+    t = time.perf_counter()
+    with_co, without = run_table2(s, ctx.outdir.with_name(ctx.outdir.name + "_table2"))
+    wall = time.perf_counter() - t
+    f = lambda x: f"{x:.3g}"
+    rows = []
+    for pair, r in with_co.items():
+        mine, col = cells2(r, without[pair]), table2_column(pair)
+        row = [f"{pair[0]:+.0%} / {pair[1]:+.0%}"]
+        for (k, _, _), m in zip(CELLS2, mine):
+            row += [f(m), f(col[k]), f"{m / col[k]:.2f}"] if col else [f(m), "-", "-"]
+        rows.append(row)
+    status = np.concatenate([x.status for d in (with_co, without) for x in d.values()])
+    text, degraded = status_summary(status)
+    ctx.verdicts.append(f"paper table 2: {2 * len(with_co)} runs of {sim.duration:g} s; status {text}")
+    ctx.ok &= not degraded
+    # figure: max relative position / velocity error per column, mac and the paper
+    fig = _figure(11, 3.6)
+    labels = [f"{a:+.0%}/{b:+.0%}" for a, b in with_co]
+    x = np.arange(len(labels))
+    for ax, (kind, unit, i) in zip(fig.subplots(1, 2), (("position", "mm", 0), ("velocity", "mm/s", 2))):
+        mine = np.array([cells2(with_co[p], without[p]) for p in with_co])
+        paper = np.array([[np.nan] * 4 if table2_column(p) is None else
+                          [table2_column(p)[k] for k, _, _ in CELLS2] for p in with_co])
+        ax.semilogy(x, mine[:, i], "o-", color="C0", label="mac, coordinator")
+        ax.semilogy(x, mine[:, i + 1], "s-", color="C1", label="mac, none")
+        ax.semilogy(x, paper[:, i], "o--", color="C0", mfc="none", label="paper, coordinator")
+        ax.semilogy(x, paper[:, i + 1], "s--", color="C1", mfc="none", label="paper, none")
+        ax.set_xticks(x, labels)
+        ax.set_xlabel("plant parameter error, leader / follower")
+        ax.set_ylabel(f"max relative {kind} error ({unit})")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("Table 2 of paper 001 beside mac")
+    predicted = any(table2_column(p) is not None and any(p) for p in with_co)
+    note = (f"ratio = mac / paper; every column but 0/0 is a prediction, each cell within a factor "
+            f"{band2(with_co, without):.3g} of the paper's (the file's header lists its assumptions)."
+            if predicted else "ratio = mac / paper.")
+    reading = ("the leader's desired output plus the offset (follower: plan, 001 Fig. 3)" if o.follower == "plan"
+               else "the leader's measured output plus the offset (follower: measured)")
+    return (_p("Table 2 of paper 001 (Bejczy & Tarn): two PUMA 560 in leader/follower mode, plant masses "
+               "and inertias of the leader / follower x (1 + error), max relative errors y_b - y_a - d "
+               "along the trajectory with and without the optimal coordinator; the follower tracks "
+               f"{reading}. mac's columns are {2 * len(with_co)} closed-loop runs of this file's simulate: "
+               f"block ({sim.duration:g} s at {sim.rate:.4g} Hz"
+               + (f", errors over {sim.window[0]:g}-{sim.window[1]:g} s" if sim.window else "")
+               + f", {wall:.1f} s of wall time).")
+            + _table(["leader / follower"] + [h for _, lab, unit in CELLS2
+                                              for h in (f"{lab} ({unit})", "paper", "ratio")], rows)
+            + _p(note, "note")
+            + ctx.img(fig, "max relative errors per column, mac and paper 001"))
 
 
 # ----------------------------------------------------------------------------- 5. campaign

@@ -13,6 +13,7 @@ import mac
 from mac.errors import DescribeError
 from mac.harness.paper import (CELLS, CELLS2, TABLE1, TABLE2, band, band2, is_paper_system, is_table2_system,
                                ratios, ratios2, run_table1, run_table2, table2_lines, table_lines)
+from mac.harness.paper import READINGS2, with_reading
 
 from conftest import EXAMPLES
 
@@ -257,6 +258,10 @@ def test_table2_example_is_the_paper_system_and_keeps_table1s_design():
     for k in ("rate", "window", "move_time", "duration", "dt", "offset", "move"):
         assert np.array_equal(np.asarray(getattr(t2.simulation, k)), np.asarray(getattr(t1.simulation, k))), k
     assert np.array_equal(t2.simulation.q0[:3], t1.simulation.q0)
+    # the reading kept (001 Fig. 3): the follower on the leader's plan, the coordinator with the
+    # leader's LQ weights, nothing fitted on Table 2 (mac.harness.paper.READINGS2["plan"])
+    o = t2.controller.options
+    assert o.follower == "plan" and o.coordinator == t1.controller.lq == READINGS2["plan"][1]
 
 
 @pytest.mark.parametrize("table, message", [
@@ -302,31 +307,23 @@ def test_table2_lines_print_mac_paper_and_ratio():
     assert np.allclose(ratios2(with_co, without)[(0.0, 0.0)], 1.0)
 
 
-#: Table 2, measured (docs/verification.md): the same-sign columns (+10/+10, +30/+30) within SAME_BAND
-#: of the paper (1.66), every predicted cell within BAND2 (4.33: the opposite-sign columns'
-#: coordinated position), the calibrated 0/0 cells with the coordinator within ZERO_BAND2 (1.64)
-SAME_BAND = 1.7
-BAND2 = 4.5
-ZERO_BAND2 = 1.7
+#: Table 2 under the reading kept (follower: plan, examples/two_puma560_table2.yaml): the
+#: issue's target, every predicted cell within BAND2 of the paper's printed number ...
+BAND2 = 1.5
+#: ... but the same-sign columns' relative position without the coordinator, e_b - e_a with e_b
+#: the follower's PD-only error (Table 1's "without" position cell in kind, which mac
+#: reproduces 1.60-1.61x the paper's: docs/verification.md, one omega_n the 0 % column sets and
+#: the other columns contradict) less the leader's LQ error: bounded by Table 1's band there
+SAME_NONE_BAND2 = 1.61
+#: the measured reading (mac.harness.paper.READINGS2["measured"], the reading not kept): the
+#: same-sign columns within 1.7, every predicted cell within 4.5 (the opposite-sign columns'
+#: coordinated position, 4.33), its fitted 0/0 cells within 1.7
+MEASURED_SAME_BAND, MEASURED_BAND2, MEASURED_ZERO_BAND2 = 1.7, 4.5, 1.7
 
 
-@pytest.mark.slow
-def test_table2_of_seed_001_every_cell(tmp_path):
-    """The 10 runs of examples/two_puma560_table2.yaml (the coordinator fitted on the 0/0
-    column by benchmarks/paper_tables.py --table 2): every cell of Table 2 beside the paper's,
-    and the paper's shape: the coordinator cuts every relative error, the errors grow with
-    the parameter errors, opposite errors err more than equal ones."""
-    system = mac.load_system(TABLE2_FILE)
-    with_co, without = run_table2(system, tmp_path / "t")
-    r = ratios2(with_co, without)
-    assert set(r) == set(TABLE2["errors"])
-    lines = table2_lines(with_co, without, True)
-    print("\n".join(lines))
-    zero = r[(0.0, 0.0)][[0, 2]]  # the fitted cells
-    assert np.all(np.maximum(zero, 1 / zero) <= ZERO_BAND2), lines
-    for pair in ((0.1, 0.1), (0.3, 0.3)):
-        assert np.all(np.maximum(r[pair], 1 / r[pair]) <= SAME_BAND), (pair, lines)
-    assert band2(with_co, without) <= BAND2, lines
+def _table2_shape(with_co, without):
+    """The paper's shape: the coordinator cuts every relative error, the errors grow with the
+    parameter errors, opposite errors err more than equal ones; status 0 on every tick."""
     for pair, a in with_co.items():
         assert a.max_relative_error() < without[pair].max_relative_error()
         assert a.max_relative_velocity_error() < without[pair].max_relative_velocity_error()
@@ -334,3 +331,60 @@ def test_table2_of_seed_001_every_cell(tmp_path):
     assert pos[(0.0, 0.0)] < pos[(0.1, 0.1)] < pos[(0.3, 0.3)] and pos[(0.1, 0.1)] < pos[(-0.1, 0.1)] < pos[(-0.2, 0.2)]
     statuses = np.concatenate([x.status for d in (with_co, without) for x in d.values()])
     assert not statuses.any()
+
+
+@pytest.mark.slow
+def test_table2_of_seed_001_every_cell(tmp_path):
+    """The 10 runs of examples/two_puma560_table2.yaml (follower: plan, 001 Fig. 3; nothing
+    fitted on Table 2): every cell beside the paper's printed number, and the ratio of the
+    opposite-sign to the same-sign relative error without the coordinator against the paper's
+    (2.2 / 1.2 = 1.83) and against the closed form: with each arm's quasi-static gravity error
+    w / k (001 Table 1's reading), the follower's PD-only one less the leader's cut by its LQ
+    loop, rho = k1 / (k1 + K1), the two arms' errors alike: (1 + rho) / (1 - rho)."""
+    from mac.design import design_channel
+
+    system = mac.load_system(TABLE2_FILE)
+    with_co, without = run_table2(system, tmp_path / "t")
+    r = ratios2(with_co, without)
+    assert set(r) == set(TABLE2["errors"])
+    lines = table2_lines(with_co, without, True)
+    print("\n".join(lines))
+    for pair in TABLE2["errors"]:
+        if pair == (0.0, 0.0):
+            continue
+        band_i = np.maximum(r[pair], 1 / r[pair])
+        if pair[0] == pair[1]:  # [position coord., position none, velocity coord., velocity none]
+            assert band_i[1] <= SAME_NONE_BAND2, (pair, lines)
+            band_i = band_i[[0, 2, 3]]
+        assert np.all(band_i <= BAND2), (pair, lines)
+    c = system.controller
+    ch = design_channel(2, c.zeta, c.omega_n, c.lq)
+    rho = ch.k[0] / (ch.k[0] + ch.lq_gain[0][0])
+    closed = (1 + rho) / (1 - rho)
+    paper = TABLE2["position_without_mm"][2] / TABLE2["position_without_mm"][1]
+    ratio = without[(-0.1, 0.1)].max_relative_error() / without[(0.1, 0.1)].max_relative_error()
+    # the closed form against the paper: within 1 % (1.82 against 1.83); mac's run against the
+    # closed form: the arms' gravity errors differ (the follower faces the leader), 5 %
+    assert abs(closed / paper - 1) < 0.01, (closed, paper)
+    assert abs(ratio / closed - 1) < 0.05, (ratio, closed)
+    _table2_shape(with_co, without)
+
+
+@pytest.mark.slow
+def test_table2_under_the_measured_reading(tmp_path):
+    """The reading not kept, side by side (follower: measured, the coordinator fitted on the
+    0/0 column): the same-sign columns near the paper, the opposite-sign ones 2.2-4.3x off and
+    their ratio to the same-sign ones far from the paper's 1.83 (the arms' gravity errors
+    cancel in y_b - y_a when alike)."""
+    system = with_reading(mac.load_system(TABLE2_FILE), "measured")
+    with_co, without = run_table2(system, tmp_path / "t")
+    r = ratios2(with_co, without)
+    print("\n".join(table2_lines(with_co, without, True)))
+    zero = r[(0.0, 0.0)][[0, 2]]  # the fitted cells
+    assert np.all(np.maximum(zero, 1 / zero) <= MEASURED_ZERO_BAND2)
+    for pair in ((0.1, 0.1), (0.3, 0.3)):
+        assert np.all(np.maximum(r[pair], 1 / r[pair]) <= MEASURED_SAME_BAND), pair
+    assert band2(with_co, without) <= MEASURED_BAND2
+    ratio = without[(-0.1, 0.1)].max_relative_error() / without[(0.1, 0.1)].max_relative_error()
+    assert ratio > 2 * TABLE2["position_without_mm"][2] / TABLE2["position_without_mm"][1], ratio
+    _table2_shape(with_co, without)

@@ -21,7 +21,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable, Sequence
+from typing import TYPE_CHECKING, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -35,7 +35,7 @@ if TYPE_CHECKING:
 __all__ = ["TABLE1", "TABLE2", "CELLS", "CELLS2", "Calibration", "band", "band2", "calibrate_table1",
            "calibrate_table2", "cells", "cells2", "is_paper_system", "is_table2_system", "ratios", "ratios2",
            "run_table1", "run_table2", "table1_row", "table2_column", "table2_lines", "table_lines",
-           "with_coordinator", "with_design"]
+           "with_coordinator", "with_design", "READINGS2", "with_reading", "readings2_lines"]
 
 TABLE1 = {
     "errors": (0.0, -0.05, 0.05, -0.10, 0.10, -0.20, 0.20, -0.30, 0.30),
@@ -359,6 +359,53 @@ def with_coordinator(system: "System", *, q: float | None = None, q_rate: float 
         co.update({k: float(v) for k, v in (("q", q), ("q_rate", q_rate)) if v is not None})
     c = dataclasses.replace(system.controller, options=dataclasses.replace(o, coordinator=co))
     return dataclasses.replace(system, controller=c)
+
+
+#: The two readings of 001 Fig. 3 for Table 2 (controller.follower, controller.coordinator):
+#: measured, the follower on the leader's measured output, the coordinator fitted on the 0/0
+#: column (calibrate_table2); plan, the follower on the leader's plan (desired output plus d),
+#: the coordinator with the leader's LQ weights (Table 1's fit), nothing fitted on Table 2
+#: (examples/two_puma560_table2.yaml, the reading kept)
+READINGS2 = {"measured": ("measured", {"q": 2.0e5, "q_rate": 26.0, "r": 1.0, "horizon": None}),
+             "plan": ("plan", {"q": 1.6e6, "q_rate": 1.8, "r": 1.0, "horizon": None})}
+
+
+def with_reading(system: "System", reading: str) -> "System":
+    """`system` (leader_follower) under one reading of :data:`READINGS2`: its follower key and
+    its coordinator's weights replaced."""
+    follower, co = READINGS2[reading]
+    o = dataclasses.replace(system.controller.options, follower=follower, coordinator=dict(co))
+    return dataclasses.replace(system, controller=dataclasses.replace(system.controller, options=o))
+
+
+def readings2_lines(runs: "Mapping[str, tuple[dict, dict]]") -> list[str]:
+    """Table 2 of 001 beside mac under several readings, cell by cell: the paper's number, and
+    per reading mac's and the ratio mac / paper; `runs` maps a reading's name to its
+    :func:`run_table2` (with, without)."""
+    names = list(runs)
+    lines = ["Table 2 of paper 001 under " + " and ".join(names) + " readings (controller.follower); "
+             "ratio = mac / paper",
+             f"{'a / b':>11} | {'cell':<22} | {'paper':>6} | " + " | ".join(f"{n:>9} {'ratio':>6}" for n in names)]
+    first = runs[names[0]][0]
+    for pair in first:
+        col = table2_column(pair)
+        if col is None:
+            continue
+        mine = {n: cells2(runs[n][0][pair], runs[n][1][pair]) for n in names}
+        for i, (k, lab, unit) in enumerate(CELLS2):
+            lines.append(f"{f'{pair[0]:+.0%} / {pair[1]:+.0%}':>11} | {lab + ' (' + unit + ')':<22} | "
+                         f"{col[k]:6.3g} | " + " | ".join(f"{mine[n][i]:9.3g} {mine[n][i] / col[k]:6.2f}"
+                                                         for n in names))
+    for n in names:
+        lines.append(f"{n}: every predicted cell (all but 0/0) within a factor {band2(*runs[n]):.3g} of the paper's; "
+                     f"opposite / same sign, position without the coordinator: "
+                     f"{_opposite_same(runs[n][1]):.2f} (paper {TABLE2['position_without_mm'][2] / TABLE2['position_without_mm'][1]:.2f})")
+    return lines
+
+
+def _opposite_same(without: dict) -> float:
+    """The -10/+10 column's relative position error over the +10/+10 one's (no coordinator)."""
+    return without[(-0.1, 0.1)].max_relative_error() / without[(0.1, 0.1)].max_relative_error()
 
 
 def run_table2(system: "System", outdir: str | Path, columns: Sequence[Sequence[float]] | None = None, *,
