@@ -24,8 +24,10 @@ Sections (:data:`SECTIONS`, in order; each has an ``<h2 id=KEY>``):
     spring deflections where the law has them, torques, status events shaded).
 ``paper``
     Table 1 of paper 001 beside mac's numbers for the paper's PUMA 560
-    (:func:`mac.harness.paper.is_paper_system` and a ``simulate.table``), with a figure; for
-    any other system a line saying that no published table applies.
+    (:func:`mac.harness.paper.is_paper_system` and a ``simulate.table``), with a figure;
+    Table 2 beside mac's relative errors for its two PUMA 560 in leader/follower mode
+    (:func:`mac.harness.paper.is_table2_system`); for any other system a line saying that no
+    published table applies.
 ``campaign``
     The robustness campaign (:func:`mac.campaign.run_campaign`, or a result saved with
     ``CampaignResult.to_json``): histograms, the percentile table, the worst cases; without

@@ -409,3 +409,29 @@ def test_paper_table_beside_mac(tmp_path):
     check_images(page)
     assert "us (median of batches" in out.read_text()
     assert r.ok
+
+
+@pytest.mark.slow
+def test_paper_table2_beside_mac(tmp_path):
+    """The paper's two PUMA 560 (examples/two_puma560_table2.yaml): Table 2 of 001 beside mac's
+    10 runs, the paper's printed numbers in their cells, with its figure."""
+    from mac.harness.paper import TABLE2
+
+    out = tmp_path / "r.html"
+    r = build_report(EXAMPLES / "two_puma560_table2.yaml", out, sections=["paper"])
+    page = parse(out)
+    (table,) = page.tables["paper"]
+    assert len(table) == 1 + 5
+    # leader / follower | per cell (coordinated / none position, velocity): mac, paper, mac / paper
+    assert table[1][0] == "+0% / +0%" and table[3][0] == "-10% / +10%"
+    for row, pair in zip(table[1:], TABLE2["errors"]):
+        paper = [TABLE2[k][TABLE2["errors"].index(pair)] for k in ("position_with_mm", "position_without_mm",
+                                                                   "velocity_with_mm_s", "velocity_without_mm_s")]
+        assert [float(v) for v in row[2::3]] == pytest.approx(paper)
+        # the ratio column is mac / paper of its row, to the printed 3 digits
+        for mac_v, p, ratio in zip(row[1::3], row[2::3], row[3::3]):
+            assert float(ratio) == pytest.approx(float(mac_v) / float(p), rel=0.01, abs=0.006)
+    html = out.read_text()
+    assert "Table 2 of paper 001" in html and "follower: plan" in html
+    check_images(page)
+    assert r.ok
