@@ -341,7 +341,6 @@ def _plan_matrix(k, L, Kc, K3):
     return A
 
 
-@pytest.mark.exactness("leader_follower")
 @pytest.mark.parametrize("loops", sorted(LOOPS))
 def test_plan_followers_relative_error_follows_the_closed_form(tmp_path, loops):
     """follower: plan on the exact plant, the controller at every RK4 stage, each loop
