@@ -80,6 +80,20 @@ def test_leader_follower_equals_the_python_loop(example_controller):
     assert a.rel.shape == (401, 6) and a.max_relative_error() == b.max_relative_error() > 1e-3
 
 
+def test_plan_follower_equals_the_python_loop(example_controller):
+    """follower: plan (examples/two_puma560_table2.yaml, 001 Fig. 3): the compiled loop gives
+    the Python loop's records, the leader 1 cm off its reference and the arms' masses apart."""
+    from mac.harness.plants import scaled_params
+    system, ctrl, q0, ref = _case(example_controller, "two_puma560_table2")
+    assert system.controller.options.follower == "plan"
+    kw = dict(duration=0.4, dt=1e-3, rate=system.simulation.rate, params=scaled_params(system, {"a": -0.1, "b": 0.1}))
+    a, b = simulate(ctrl, system, ref, q0, **kw), simulate_fast(ctrl, system, ref, q0, fallback=False, **kw)
+    # N eps of _same with N the run's 400 RK4 steps (at 83.3 Hz it records one sample a tick, 35 with the start,
+    # so its default N would count the ticks, not the steps that carry the roundings)
+    _same(a, b, 400 * np.finfo(float).eps)
+    assert a.rel.shape == (35, 3) and a.max_relative_error() == b.max_relative_error() > 1e-4
+
+
 def test_params_in_the_compiled_loop(example_controller):
     system, ctrl, q0, ref = _case(example_controller, "ur5")
     nom = nominal_params(system)
