@@ -91,7 +91,9 @@ def test_plan_follower_equals_the_python_loop(example_controller):
     # N eps of _same with N the run's 400 RK4 steps (at 83.3 Hz it records one sample a tick, 35 with the start,
     # so its default N would count the ticks, not the steps that carry the roundings)
     _same(a, b, 400 * np.finfo(float).eps)
-    assert a.rel.shape == (35, 3) and a.max_relative_error() == b.max_relative_error() > 1e-4
+    # (the file's window starts at 10 s: the relative error itself; both arms start 1 cm off
+    # the plan and converge at their own rates, the leader's with LQ: 2.7 mm apart at most)
+    assert a.rel.shape == (35, 3) and np.abs(a.rel).max() > 1e-3
 
 
 def test_params_in_the_compiled_loop(example_controller):
