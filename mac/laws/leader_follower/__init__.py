@@ -38,12 +38,12 @@ class LeaderFollower(Law):
             "leader's v); plan: the leader's desired output (the references) plus the offset, with "
             "its derivatives, the coordinator acting on the measured relative error.",
             choices=("measured", "plan"), default="measured", example="plan"),
-        _lq_defaults(Key("corrector", "mapping", "Loop 3 of 001 Fig. 3: the follower's own optimal "
-                         "error corrector, an LQ loop dv = -R^-1 b' P(t) [e_b, e_b'] per channel on its "
-                         "tracking error e_b = y_follower - y_leader,desired - d (eq. 14-16 as the "
-                         "leader's lq); null: none. Needs follower: plan.", nullable=True,
-                         children=_lq_keys("[e_b, e_b']", "Finite horizon of the Riccati table "
-                                           "(P(T) = 0)", 6.0))),
+        Key("corrector", "mapping", "Loop 3 of 001 Fig. 3: the follower's own optimal "
+            "error corrector, an LQ loop dv = -R^-1 b' P(t) [e_b, e_b'] per channel on its "
+            "tracking error e_b = y_follower - y_leader,desired - d (eq. 14-16 as the "
+            "leader's lq); null: none. Needs follower: plan.", nullable=True, default=None,
+            default_text="null (no loop 3)",
+            children=_lq_keys("[e_b, e_b']", "Finite horizon of the Riccati table (P(T) = 0)", 6.0)),
     )
     summary = ("two arms: the leader tracks the references, the follower the leader's measured "
                "output plus an offset (001, eq. 24-31)")

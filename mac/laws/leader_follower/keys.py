@@ -29,7 +29,7 @@ def read_pair(rd: "_Reader", extra: dict[str, Any], context: "OptionsContext") -
     arms, task, controller = context.arms, context.task, context.controller
     if len(arms) != 2:
         raise rd.fail("arms", f"controller.formulation leader_follower needs exactly two arms (a leader "
-                      f"and a follower); got {len(arms)}")
+                      f"and a follower; several followers of one leader are not supported); got {len(arms)}")
     names = [a.name for a in arms]
     if extra.get("leader") is None:
         raise rd.fail("controller.leader", f"leader_follower needs the leader arm's name (one of "
