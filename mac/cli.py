@@ -226,7 +226,7 @@ def _simulate(args: argparse.Namespace) -> int:
     if args.table and law.pairs:
         # Table 2 of 001: per (leader, follower) column, with and without the coordinator
         o = system.controller.options
-        follower = next(a.name for a in system.arms if a.name != o.leader)
+        follower = ", ".join(a.name for a in system.arms if a.name != o.leader)
         res, outs = [], []
         for on in (True, False):
             sys_i = system if on else with_coordinator(system, on=False)
@@ -236,7 +236,9 @@ def _simulate(args: argparse.Namespace) -> int:
             ctrl = Controller(out)
             res.append({})
             for a, b in sim.table:
-                r = run_scenario(ctrl, sys_i, 0.0, fast=fast, params=scaled_params(sys_i, {o.leader: a, follower: b}))
+                # (b: every follower's)
+                r = run_scenario(ctrl, sys_i, 0.0, fast=fast, params=scaled_params(
+                    sys_i, {o.leader: a, **{f.name: b for f in system.arms if f.name != o.leader}}))
                 res[-1][(a, b)] = r
                 runs.append(r.status)
                 results.append(r)

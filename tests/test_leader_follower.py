@@ -46,7 +46,7 @@ def _system(doc: dict, name: str = "lf"):
     (lambda d: d["controller"].update(coordinator={"q": 1e8, "r": 1e-6}), "controller.coordinator", "q / r"),
     (lambda d: d["controller"].update(coordinator={"q": 1, "r": 1, "horizn": 2}), "controller.coordinator.horizn",
      "did you mean 'horizon'?"),
-    (lambda d: d["arms"].pop(), "arms", "exactly two arms"),
+    (lambda d: d["arms"].pop(), "arms", "two arms or more"),
     (lambda d: d["controller"].update(follower="desired"), "controller.follower", "one of measured, plan"),
     (lambda d: d["controller"].update(corrector={"q": 10, "r": 0.01}), "controller.corrector",
      "expected follower: plan"),
@@ -468,3 +468,92 @@ def test_plan_follower_with_force_feedback_follows_its_designed_response(tmp_pat
     assert np.abs(f - f[0] * resp).max() / 3.0 < 1e-6, np.abs(f - f[0] * resp).max()
     assert np.abs(r.rel[:, 0] - r.rel[0, 0] * resp).max() / 0.005 < 1e-6
     assert r.max_position_error() < 1e-6 and set(r.status.tolist()) == {0}
+
+
+# ----------------------------------------------------------------------------- several followers
+
+def _three(follower: str, name: str):
+    """The example with a third UR5 0.8 m beyond the right one: two followers of the left arm,
+    each with its own offset (file order: right's, then third's)."""
+    doc = _doc(follower=follower, offset=[0, -0.8, 0, 0, 0, 0, 0, -1.6, 0, 0, 0, 0])
+    third = copy.deepcopy(doc["arms"][1])
+    third["name"], third["base"] = "third", {"xyz": [0, -1.2, 0]}
+    doc["arms"].append(third)
+    doc["simulate"]["q0"] = doc["simulate"]["q0"] + [0.29, -1.19, 1.52, -0.79, 1.21, 0.38]
+    return _system(doc, name)
+
+
+def test_one_offset_serves_every_follower_and_bad_lengths_are_refused():
+    doc = _doc()
+    third = copy.deepcopy(doc["arms"][1])
+    third["name"], third["base"] = "third", {"xyz": [0, -1.2, 0]}
+    doc["arms"].append(third)
+    doc["simulate"]["q0"] = doc["simulate"]["q0"] + [0.29, -1.19, 1.52, -0.79, 1.21, 0.38]
+    s = _system(doc, "lf3_one")
+    assert np.array_equal(s.controller.options.offset, np.tile([0, -0.8, 0, 0, 0, 0], 2))
+    doc["controller"]["offset"] = [0, 1, 0, 0, 0, 0, 0, 1]
+    with pytest.raises(DescribeError) as err:
+        _system(doc, "lf3_bad")
+    assert err.value.key == "controller.offset" and "6 or 12" in err.value.expected, err.value
+    doc["arms"] = doc["arms"][:1]
+    with pytest.raises(DescribeError) as err:
+        _system(doc, "lf1")
+    assert err.value.key == "arms" and "two arms or more" in err.value.expected
+
+
+@pytest.mark.parametrize("follower", ["measured", "plan"])
+def test_two_followers_of_one_leader_follow_their_closed_forms(tmp_path, follower):
+    """Three UR5, the left one leading, the right and the third following with their own
+    offsets (001 Fig. 3 for each follower), on the exact plant: the step is the law written out
+    here for both followers, and every follower's relative error follows its own closed form,
+    measured e^{A_co t} e_rel(0) (eq. 29-31), plan the 4-state channel of :func:`_plan_matrix`."""
+    system = _three(follower, f"lf3_{follower}")
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    c = system.controller
+    assert (ctrl.ny, ctrl.nv, ctrl.leader) == (6, 18, "left")
+    lq = design_channel(2, c.zeta, c.omega_n, c.lq)
+    co = design_channel(2, c.zeta, c.omega_n, c.options.coordinator)
+    d = np.array([0, -0.8, 0, 0, 0, 0, 0, -1.6, 0, 0, 0, 0]).reshape(2, 6)
+    # the step: x random, the references random
+    rng = np.random.default_rng(11)
+    q0 = np.array(system.simulation.q0)
+    x = np.r_[q0 + rng.uniform(-0.1, 0.1, 18), rng.uniform(-1, 1, 18)]
+    ref = rng.uniform(-1, 1, (6, 3))
+    alpha, beta, z = ctrl.feedback_x(x)
+    Z = z.reshape(18, 2)
+    angle = np.array([0, 0, 0, 1, 1, 1], bool)
+    e_a = Z[:6] - ref[:, :2]
+    e_a[:, 0] = wrap_angles(e_a[:, 0], angle)
+    v = np.zeros(18)
+    v[:6] = ref[:, 2] - e_a @ lq.k - e_a @ lq.lq_gain[0]
+    for j in range(2):
+        rows = slice(6 * (j + 1), 6 * (j + 2))
+        e_r = Z[rows] - Z[:6] - np.c_[d[j], np.zeros(6)]
+        e_r[:, 0] = wrap_angles(e_r[:, 0], angle)
+        if follower == "measured":
+            v[rows] = v[:6] - e_r @ co.k - e_r @ co.lq_gain[0]
+        else:
+            e_b = Z[rows] - ref[:, :2] - np.c_[d[j], np.zeros(6)]
+            e_b[:, 0] = wrap_angles(e_b[:, 0], angle)
+            v[rows] = ref[:, 2] - e_b @ co.k - e_r @ co.lq_gain[0]
+    u = ctrl.step_x(1.0, x, ref)
+    expected = alpha + beta @ v
+    assert np.abs(u - expected).max() / np.abs(expected).max() < 1e-10  # round-off, as above
+    # the closed loop
+    r, delta = _exact_run(system, ctrl)
+    assert r.rel.shape[1] == 12 and r.rel_positions.tolist() == [[0, 1, 2], [6, 7, 8]]
+    dt = r.t[1] - r.t[0]
+    if follower == "measured":
+        A = co.A_cl - np.outer([0.0, 1.0], co.lq_gain[0])
+        x0 = np.c_[r.rel[0], r.rel_rate[0]]
+    else:
+        A = _plan_matrix(lq.k, lq.lq_gain[0], co.lq_gain[0], np.zeros(2))
+        x0 = np.c_[r.rel[0], r.rel_rate[0], np.tile(r.e[0], 2), np.tile(r.ed[0], 2)]
+    closed = np.stack([[(expm(A * t) @ s)[0] for t in r.t] for s in x0], axis=1)
+    rk4 = np.stack([rk4_response(A, s, dt, r.t) for s in x0], axis=1)
+    scale = max(np.abs(r.rel[0]).max(), np.abs(r.e[0]).max())
+    assert np.abs(r.rel[0, 6:9]).max() > 5e-3  # the third arm starts off its target too
+    # as the two-arm tests: RK4's own error of the designed response, plus 1e-9 (not derived)
+    err, rk4_err = np.abs(r.rel - closed).max() / scale, np.abs(rk4 - closed).max() / scale
+    assert err < rk4_err + 1e-9, (err, rk4_err)
+    assert set(r.status.tolist()) == {0}

@@ -76,7 +76,7 @@ from .cppbuild import REPORTER, cache_root, cached_build, cached_path, reference
 from .plants import (FRICTION_EPS, MOTOR_FIELDS, ClosedChainPlant, ContactPlant, FlexibleClosedChainPlant,
                      FlexiblePlant, MotorPlant, Plant, SurfacePlant, apply_params, friction_params, make_plant,
                      motor_params, stiffness_params)
-from .loop import (SimResult, _revolute, leader_rows, output_names, reading_model, reading_noise,
+from .loop import (SimResult, _revolute, follower_layout, leader_rows, output_names, reading_model, reading_noise,
                    sensor_reading_noise, simulate, surface_layout, tick_schedule, wrap_angles)
 
 _CHAINS = (ClosedChainPlant, FlexibleClosedChainPlant, SurfacePlant)
@@ -677,14 +677,15 @@ class CompiledLoop:
         self._lf = leader_rows(system)
         self.ny_meas = ny
         if self._lf is not None:
-            la, fo = self._lf
-            self.ny_meas = 2 * len(la)
-            self._rel_positions = (np.asarray(self._positions[int(fo[0] > 0)]) % len(la))[None, :]
-            self._mask, self._positions = self._mask[la], np.asarray(self._positions[int(la[0] > 0)])[None, :]
-            self._names = tuple(np.array(self._names)[la])
-            self._frows = np.asarray(self._frows) % len(la)
+            lay = self._lay = follower_layout(system, self._positions, self._frows)
+            self.ny_meas = len(lay.la) + len(lay.fo)
+            self._rel_positions = lay.rel_positions
+            self._mask, self._positions = self._mask[lay.la], lay.leader_positions
+            self._rel_mask = np.tile(self._mask, len(lay.fo) // len(lay.la))
+            self._names = tuple(np.array(self._names)[lay.la])
+            self._frows = np.asarray([] if lay.rel_frows is None else lay.rel_frows, dtype=int)
             # simulate's: a follower's force row is its force error against the constant target
-            self._solo = np.isin(np.arange(len(la)), self._frows)
+            self._solo = lay.solo
         self._actuation = actuation(system)
         # the plant of the runs without a perturbation, rebuilt by resetting its inertias and
         # friction rather than from the URDF (make_plant: 1 ms, a campaign's sample 30 ms)
@@ -803,11 +804,11 @@ class CompiledLoop:
         yd, ydd = self._yd, self._ydd
         extra = {}
         if self._lf is not None:
-            la, fo = self._lf
+            la, fo, lr = self._lay.la, self._lay.fo, self._lay.la_rep
             d = self.system.controller.options.offset
             solo = self._solo
-            extra = {"rel": wrap_angles(Y[:, fo] - np.where(solo, 0, Y[:, la]) - d, self._mask),
-                     "rel_rate": YD[:, fo] - np.where(solo, 0, YD[:, la]), "rel_positions": self._rel_positions}
+            extra = {"rel": wrap_angles(Y[:, fo] - np.where(solo, 0, Y[:, lr]) - d, self._rel_mask),
+                     "rel_rate": YD[:, fo] - np.where(solo, 0, YD[:, lr]), "rel_positions": self._rel_positions}
             Y, YD = Y[:, la], YD[:, la]
         if isinstance(plant, MotorPlant):
             cur = ext.copy() if plant.electrical else (U - plant.ke * plant.G * qd) / plant.R

@@ -366,12 +366,12 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
     frows = force_layout(system)
     if constrained:
         mask, positions, frows = surface_layout(system)
-    if lf is not None:  # the references and errors are the leader's; e_rel the follower's
-        follower_positions = np.asarray(positions[1 - int(lf[0][0] > 0)]) % len(lf[0])
-        mask, positions, frows = mask[lf[0]], np.asarray(positions[int(lf[0][0] > 0)])[None, :], \
-            (None if frows is None else np.asarray(frows) % len(lf[0]))
+    if lf is not None:  # the references and errors are the leader's; e_rel the followers'
+        lay = follower_layout(system, positions, frows)
+        follower_positions = lay.rel_positions
+        mask, positions, frows = mask[lay.la], lay.leader_positions, lay.rel_frows
         # a follower's force row: its force error against the constant target (loop 2)
-        solo = np.zeros(len(lf[0]), bool) if frows is None else np.isin(np.arange(len(lf[0])), frows)
+        solo, rel_mask = lay.solo, np.tile(mask, len(lay.fo) // len(lay.la))
     if measurement is not None and rate is None:
         raise ValueError("simulate.measurement: expected a sampled controller (a rate): the readings are "
                          "taken once per tick")
@@ -422,10 +422,10 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
         else:
             y, ydot = plant.measure_state(s_)
         if lf is not None:
-            la, fo = lf
+            la, fo, lr = lay.la, lay.fo, lay.la_rep
             d = system.controller.options.offset
-            extra.setdefault("rel", []).append(wrap_angles(y[fo] - np.where(solo, 0, y[la]) - d, mask))
-            extra.setdefault("rel_rate", []).append(ydot[fo] - np.where(solo, 0, ydot[la]))
+            extra.setdefault("rel", []).append(wrap_angles(y[fo] - np.where(solo, 0, y[lr]) - d, rel_mask))
+            extra.setdefault("rel_rate", []).append(ydot[fo] - np.where(solo, 0, ydot[lr]))
             y, ydot = y[la], ydot[la]
         th, thd = plant.links(s_)
         rows["t"].append(t)
@@ -483,7 +483,7 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
                      angles=mask, names=tuple(names if lf is None else np.array(names)[lf[0]]), joint_names=jnames,
                      revolute=np.array([jt.kind == "revolute" for _, jt in joints]),
                      actuation=act, state_names=tuple(plant.state_names), force_rows=frows,
-                     **({} if lf is None else {"rel_positions": follower_positions[None, :]}),
+                     **({} if lf is None else {"rel_positions": follower_positions}),
                      **{k: np.array(v) for k, v in extra.items()})
 
 
@@ -621,6 +621,53 @@ def reading_words(measurement: "Measurement | None") -> str:
     if measurement.delay:
         parts.append(f"{measurement.delay} tick{'s' if measurement.delay > 1 else ''} late")
     return ", readings with " + ", ".join(parts)
+
+
+@dataclass(frozen=True)
+class FollowerLayout:
+    """Leader/follower: where e_rel = y_follower - y_leader - d (001, eq. 28) of every follower
+    comes from in the plant's stacked y, and what indexes it.
+
+    Attributes
+    ----------
+    la : (k,) int
+        The leader's rows (its error e, the references).
+    fo : (nf k,) int
+        The followers' rows, each follower's k in file order: e_rel's columns.
+    la_rep : (nf k,) int
+        The leader's row each column of e_rel is relative to (la tiled).
+    rel_positions : (nf, 3|2) int
+        The position columns of e_rel, one row per follower.
+    solo : (nf k,) bool
+        The followers' force outputs: their error is against the constant target (loop 2).
+    rel_frows : (nf_force,) int or None
+        Those columns' indices in e_rel (``SimResult.force_rows``).
+    leader_positions : (1, 3|2) int
+        The leader's position rows, as every law's ``position_rows``.
+    """
+    la: np.ndarray
+    fo: np.ndarray
+    la_rep: np.ndarray
+    rel_positions: np.ndarray
+    solo: np.ndarray
+    rel_frows: np.ndarray | None
+    leader_positions: np.ndarray
+
+
+def follower_layout(system: System, positions, frows) -> FollowerLayout | None:
+    """:class:`FollowerLayout` of `system` from :func:`output_layout`'s `positions` (per arm,
+    rows of the stacked y) and :func:`force_layout`'s `frows`; None for the other laws."""
+    lf = leader_rows(system)
+    if lf is None:
+        return None
+    la, fo = (np.asarray(x) for x in lf)
+    k = len(la)
+    nf = len(fo) // k
+    rel_positions = np.array([np.asarray(positions[int(fo[j * k]) // k]) % k + j * k for j in range(nf)])
+    solo = np.zeros(len(fo), bool) if frows is None else np.isin(fo, frows)
+    return FollowerLayout(la, fo, np.tile(la, nf), rel_positions, solo,
+                          None if frows is None else np.flatnonzero(solo),
+                          np.asarray(positions[int(la[0]) // k])[None, :])
 
 
 def leader_rows(system: System) -> tuple[np.ndarray, np.ndarray] | None:

@@ -425,13 +425,13 @@ def run_table2(system: "System", outdir: str | Path, columns: Sequence[Sequence[
     columns = tuple(tuple(c) for c in (system.simulation.table if columns is None else columns))
     quiet = log or (lambda m: None)
     o = system.controller.options
-    follower = next(a.name for a in system.arms if a.name != o.leader)
+    followers = [a.name for a in system.arms if a.name != o.leader]  # b: every follower's
     out = []
     for on in (True, False):
         s = system if on else with_coordinator(system, on=False)
         ctrl = compile_system(s, outdir if on else outdir.with_name(outdir.name + "_nocoord"), log=quiet)
         out.append({(a, b): run_scenario(ctrl, s, 0.0, fast=fast,
-                                         params=scaled_params(s, {o.leader: a, follower: b}))
+                                         params=scaled_params(s, {o.leader: a, **{f: b for f in followers}}))
                     for a, b in columns})
     return out[0], out[1]
 

@@ -422,19 +422,23 @@ def plot(result, path=None, title: str = "", *, dpi: int = 100):
         rp = _flat(r.rel_positions)
         leader = names[0].split(" ")[0] if " " in names[0] else "leader"
         _, owner, _ = _joints(r)
-        follower = next((o for o in dict.fromkeys(owner) if o and o != leader), "follower")
-        rn = [_short(n) for n in names]
+        followers = [o for o in dict.fromkeys(owner) if o and o != leader] or ["follower"]
+        follower = followers[0] if len(followers) == 1 else "follower"
+        nf = r.rel.shape[1] // len(names)  # several followers: their columns k apart, named
+        rn = ([_short(n) for n in names] if nf == 1 else
+              [f"{f} {_short(n)}" for f in (followers if len(followers) == nf else map(str, range(nf))) for n in names])
         rel = f"e_rel = y_{follower} - y_{leader} - d, what the coordinator regulates"
         columns[0][-1:] = [Panel("relative position error (mm)", _each(r.rel, rp, rn, 1e3), clip=True, note=rel),
                            Panel("relative velocity error (mm/s)", _each(r.rel_rate, rp, rn, 1e3), clip=True,
                                  note="e_rel'")]
         if ang.size:
-            columns[1][-1:] = [Panel("relative angle error (mrad)", _each(r.rel, ang, rn, 1e3), clip=True,
+            ra = np.concatenate([ang + j * len(names) for j in range(nf)])
+            columns[1][-1:] = [Panel("relative angle error (mrad)", _each(r.rel, ra, rn, 1e3), clip=True,
                                      note=rel.split(",")[0] + ", wrapped"),
-                               Panel("relative angle rate error (mrad/s)", _each(r.rel_rate, ang, rn, 1e3),
+                               Panel("relative angle rate error (mrad/s)", _each(r.rel_rate, ra, rn, 1e3),
                                      clip=True, note="e_rel'")]
         if frows.size:
-            fn = [f"{follower} f{_short(n)}" for n in names]
+            fn = [f"{follower} f{_short(n)}" for n in names] * nf
             columns.append([Panel(f"{follower} force error (N)", _each(r.rel, frows, fn), clip=True,
                                   note="f - f_d: the follower's force loop"),
                             Panel(f"{follower} force rate (N/s)", _each(r.rel_rate, frows, fn), clip=True,

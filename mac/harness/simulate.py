@@ -439,13 +439,15 @@ def report(result: SimResult, system: System) -> list[str]:
                      f"max {what} rate error {1e3 * r.max_orientation_rate_error():.3g} mrad/s")
     if r.rel is not None:
         o = system.controller.options
-        follower = next(a.name for a in system.arms if a.name != o.leader)
+        follower = ", ".join(a.name for a in system.arms if a.name != o.leader)
         line = (f"  {follower} following {o.leader}: max relative position error "
                 f"{1e3 * r.max_relative_error():.3g} mm, max relative velocity error "
                 f"{1e3 * r.max_relative_velocity_error():.3g} mm/s")
         ang = r.angle_rows()
         if ang:
-            line += f", max relative angle error {1e3 * np.max(np.linalg.norm(r.rel[:, ang[0]], axis=1)):.3g} mrad"
+            k = r.e.shape[1]  # every follower's angle columns of e_rel, k apart
+            worst = max(np.max(np.linalg.norm(r.rel[:, ang[0] + j], axis=1)) for j in range(0, r.rel.shape[1], k))
+            line += f", max relative angle error {1e3 * worst:.3g} mrad"
         lines.append(line + (" (no coordinator)" if o.coordinator is None else ""))
     if r.max_force_error() is not None:
         what = ("f_n, the object's push on the surface" if r.normal_force is not None

@@ -21,11 +21,12 @@ class LeaderFollower(Law):
     pairs = True
     tables = ("001 Table 2",)
     keys = (
-        Key("leader", "identifier", "The leader arm: it tracks the references; the other arm "
-            "(the follower) tracks the leader's measured output plus the offset; required there.",
+        Key("leader", "identifier", "The leader arm: it tracks the references; every other arm "
+            "(a follower) tracks the leader's output plus its offset; required there.",
             example="left"),
         Key("offset", "numbers", "The constant d of the follower's target, componentwise in "
-            "the output's coordinates: e_rel = y_follower - y_leader - d (001, eq. 28).",
+            "the output's coordinates: e_rel = y_follower - y_leader - d (001, eq. 28); with several "
+            "followers one d for all, or each follower's d in file order (k numbers each).",
             unit="m, rad", sizes=("ny",), range=Range(hi=MAX_LENGTH), message_unit="",
             default_text="zeros", example=[2, 0, 0]),
         _lq_defaults(Key("coordinator", "mapping", "The optimal coordinator on the relative error "
@@ -62,9 +63,11 @@ class LeaderFollower(Law):
         # both arms' tips in file order, k rows each
         import numpy as np  # not at import (mac.laws.protocol)
 
+        # (the followers' rows, each arm's k in file order; y_follower - y_leader tiles the leader's)
         k = {"zyx": 6, "none": 3, "planar": 3}[system.task.orientation]
         la = [a.name for a in system.arms].index(system.controller.options.leader)
-        return np.arange(la * k, (la + 1) * k), np.arange((1 - la) * k, (2 - la) * k)
+        fo = [i for i in range(len(system.arms)) if i != la]
+        return np.arange(la * k, (la + 1) * k), np.concatenate([np.arange(i * k, (i + 1) * k) for i in fo])
 
     def read_options(self, rd, extra, context):
         # controller.leader, offset, coordinator (.keys)

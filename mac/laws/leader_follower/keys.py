@@ -23,13 +23,14 @@ __all__ = ["check_follower_contact", "read_pair"]
 
 
 def read_pair(rd: "_Reader", extra: dict[str, Any], context: "OptionsContext") -> None:
-    """Two arms, the leader named by ``controller.leader``; the offset d (one entry per output
-    of one arm) and the coordinator's weights (001, eq. 28-31)."""
+    """Two arms or more, the leader named by ``controller.leader`` and every other arm its
+    follower; the offset d (one entry per output of one arm, for every follower, or each
+    follower's in file order: stored (k * followers,)) and the coordinator's weights (001, eq. 28-31)."""
     S = _schema.key
     arms, task, controller = context.arms, context.task, context.controller
-    if len(arms) != 2:
-        raise rd.fail("arms", f"controller.formulation leader_follower needs exactly two arms (a leader "
-                      f"and a follower; several followers of one leader are not supported); got {len(arms)}")
+    if len(arms) < 2:
+        raise rd.fail("arms", f"controller.formulation leader_follower needs two arms or more (a leader "
+                      f"and its followers); got {len(arms)}")
     names = [a.name for a in arms]
     if extra.get("leader") is None:
         raise rd.fail("controller.leader", f"leader_follower needs the leader arm's name (one of "
@@ -40,7 +41,11 @@ def read_pair(rd: "_Reader", extra: dict[str, Any], context: "OptionsContext") -
     extra["leader"] = lead
     k = {"zyx": 6, "none": 3, "planar": 3}[task.orientation]
     off = extra.get("offset")
-    extra["offset"] = np.zeros(k) if off is None else rd.values(off, "controller.offset", S("controller.offset"), (k,))
+    # one d for every follower, or each follower's, in file order (as simulate.q0 lists joints)
+    nf = len(arms) - 1
+    d = np.zeros(k) if off is None else rd.values(off, "controller.offset", S("controller.offset"),
+                                                  tuple(dict.fromkeys((k, k * nf))))
+    extra["offset"] = np.tile(d, nf) if len(d) == k else d
     co: Any = {"q": S("controller.coordinator.q").default, "r": S("controller.coordinator.r").default,
                "horizon": None}
     if "coordinator" in extra and extra["coordinator"] is None:

@@ -42,10 +42,12 @@ def channels(system: System) -> tuple[np.ndarray, np.ndarray]:
     la = names.index(o.leader)
     follow = np.full(k * len(names), -1, dtype=int)
     offset = np.zeros(k * len(names))
+    j = 0  # the follower's index: its block of the offset (k * followers,)
     for i, name in enumerate(names):
         if i != la:
             follow[i * k:(i + 1) * k] = np.arange(la * k, (la + 1) * k)
-            offset[i * k:(i + 1) * k] = o.offset
+            offset[i * k:(i + 1) * k] = o.offset[j * k:(j + 1) * k]
+            j += 1
             ax = system.task.force_axis(name)
             if ax is not None:
                 follow[i * k + FORCE_AXES.index(ax)] = -2
