@@ -96,6 +96,22 @@ def test_plan_follower_equals_the_python_loop(example_controller):
     assert a.rel.shape == (35, 3) and np.abs(a.rel).max() > 1e-3
 
 
+def test_two_followers_equal_the_python_loop(tmp_path):
+    """Three UR5, two followers of one leader (tests/test_leader_follower._three): the compiled
+    loop records the three arms and derives both followers' e_rel as the Python loop does."""
+    from test_leader_follower import _three  # (tests/ is on the path, as for conftest)
+    system = _three("plan", "lf3_fast")
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    q0 = np.array(system.simulation.q0)
+    p = nominal_params(system)
+    p["third"] = {"mass": 1.2 * p["third"]["mass"]}
+    kw = dict(duration=0.4, dt=1e-3, rate=1000.0, params=p)
+    ref = scenario_reference(system, q0, 2)
+    a, b = simulate(ctrl, system, ref, q0, **kw), simulate_fast(ctrl, system, ref, q0, fallback=False, **kw)
+    _same(a, b)
+    assert a.rel.shape == (401, 12) and a.rel_positions.tolist() == b.rel_positions.tolist() == [[0, 1, 2], [6, 7, 8]]
+
+
 def test_params_in_the_compiled_loop(example_controller):
     system, ctrl, q0, ref = _case(example_controller, "ur5")
     nom = nominal_params(system)

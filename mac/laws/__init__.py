@@ -14,8 +14,8 @@ law is a new package and one line of :data:`PACKAGES` (docs/architecture.md, "Ad
 ``hybrid``                 the same with ``task.force`` or wrist ``sensors`` (001, eq. 17-19)
 ``closed_chain``           m arms holding one object, the object pose the output
 ``flexible_closed_chain``  the same, elastic joints, with an internal wrench output (004)
-``leader_follower``        two arms: the leader tracks the references, the follower the
-                           leader's measured output plus an offset (001, eq. 24-31)
+``leader_follower``        two arms or more: the leader tracks the references, each follower
+                           the leader's measured output or plan plus its offset (001, Fig. 3)
 ``variable_structure``     m arms holding one object that slides on a rigid surface (002)
 ``adaptive_sliding_mode``  the same by adaptive sliding mode (003, eq. 35-43)
 =========================  ================================================================

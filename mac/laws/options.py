@@ -99,15 +99,16 @@ class ClosedChainOptions(LawOptions):
 
 @dataclass(frozen=True)
 class LeaderFollowerOptions(TaskSpaceOptions):
-    """``formulation: leader_follower``: two arms, each linearized and decoupled on its own
+    """``formulation: leader_follower``: two arms or more, each linearized and decoupled on its own
     (001, "coordinated control of distinguished arms", eq. 24-31).
 
     Attributes
     ----------
     leader : str
         The arm that tracks the references (robot "a").
-    offset : ndarray (k,)
-        The constant d (output coordinates, m and rad): e_rel = y_follower - y_leader - d.
+    offset : ndarray (k * followers,)
+        The constant d of each follower, in file order (output coordinates, m and rad):
+        e_rel = y_follower - y_leader - d.
     coordinator : mapping or None
         ``{q, r, horizon}`` of the optimal coordinator on [e_rel, e_rel'] (001, eq. 30-31);
         None: the follower's PD alone (loop 1 of 001 Fig. 3 off).

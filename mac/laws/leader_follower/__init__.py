@@ -13,8 +13,9 @@ if TYPE_CHECKING:
 
 
 class LeaderFollower(Law):
-    """Two arms: the leader tracks the references, the follower the leader's measured output
-    plus an offset; with measured contact wrenches too (the follower's force outputs)."""
+    """Two arms or more: the leader tracks the references, every other arm (a follower) the
+    leader's measured output or its plan plus its offset (001 Fig. 3); with measured contact
+    wrenches too (a follower's force outputs)."""
     name = "leader_follower"
     formulation = "leader_follower"
     options = LeaderFollowerOptions
@@ -46,8 +47,8 @@ class LeaderFollower(Law):
             default_text="null (no loop 3)",
             children=_lq_keys("[e_b, e_b']", "Finite horizon of the Riccati table (P(T) = 0)", 6.0)),
     )
-    summary = ("two arms: the leader tracks the references, the follower the leader's measured "
-               "output plus an offset (001, eq. 24-31)")
+    summary = ("two arms or more: the leader tracks the references, each follower the leader's "
+               "measured output or plan plus its offset (001, eq. 24-31, Fig. 3)")
     runtime_parts = ("runtime.inc",)  # the channel hand-off of the leader's output to the follower
 
     def runtime(self, built):
