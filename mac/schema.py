@@ -358,9 +358,9 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                 default_text="max_force x 1 m", example=500.0)))),
     Key("controller", "mapping", "The controller's design.", nullable=True, children=(
         Key("formulation", "choice", "task_space: every arm's tip on its own; closed_chain: "
-            "the arms hold one object (needs object); leader_follower: two arms, the leader "
-            "tracks the references, the follower the leader's measured output plus an offset "
-            "(001, eq. 24-31). Not given: task_space, except for free arms with elastic joints "
+            "the arms hold one object (needs object); leader_follower: two arms or more, the leader "
+            "tracks the references, each follower the leader's measured output or plan plus its "
+            "offset (001, eq. 24-31, Fig. 3). Not given: task_space, except for free arms with elastic joints "
             "(joint_stiffness), which get flexible_passivity (004's law: the exact linearization "
             "diverges at 1 % model error) unless the block sets a key that law does not take (poles, lq, "
             "period, null_damping, hold_compensation, sampled).", choices=FORMULATIONS,
