@@ -88,6 +88,8 @@ def fuzz_clean(system, tmp_path: Path, singular=None) -> subprocess.CompletedPro
     # step_x and feedback_x of the laws without step (random currents, motor angles and rates
     # in [-5, 5]); the float builds in the slow tier
     *[(e, SINGULAR_Q[e]) for e in STATE_SPACE_LAWS],
+    # the plan follower (001 Fig. 3, runtime_plan.inc): the leader's references feed the follower
+    ("two_puma560_table2", None),
     *[pytest.param(f"{e}:float", SINGULAR_Q[e], marks=pytest.mark.slow) for e in STATE_SPACE_LAWS],
     # the direct laws of an object on a surface (issue 15): 002's force integral and 003's 71
     # estimates as persistent state (checked finite after every tick), random (unclosed) joint
