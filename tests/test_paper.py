@@ -385,8 +385,9 @@ def test_table2_lines_print_mac_paper_and_ratio():
 BAND2 = 1.5
 #: ... but the same-sign columns' relative position without the coordinator, e_b - e_a with e_b
 #: the follower's PD-only error (Table 1's "without" position cell in kind, which mac
-#: reproduces 1.60-1.61x the paper's: docs/verification.md, one omega_n the 0 % column sets and
-#: the other columns contradict) less the leader's LQ error: bounded by Table 1's band there
+#: reproduces 1.60-1.61x the paper's under Table 1's reading A, the design Table 2's file keeps:
+#: docs/verification.md, one omega_n its 0 % column sets and its other columns contradict) less
+#: the leader's LQ error: bounded by reading A's band there
 SAME_NONE_BAND2 = 1.61
 #: the measured reading (mac.harness.paper.READINGS2["measured"], the reading not kept): the
 #: same-sign columns within 1.7, every predicted cell within 4.5 (the opposite-sign columns'

@@ -525,7 +525,7 @@ def with_coordinator(system: "System", *, q: float | None = None, q_rate: float 
 #: The two readings of 001 Fig. 3 for Table 2 (controller.follower, controller.coordinator):
 #: measured, the follower on the leader's measured output, the coordinator fitted on the 0/0
 #: column (calibrate_table2); plan, the follower on the leader's plan (desired output plus d),
-#: the coordinator with the leader's LQ weights (Table 1's fit), nothing fitted on Table 2
+#: the coordinator with the leader's LQ weights (Table 1's reading A fit), nothing fitted on Table 2
 #: (examples/two_puma560_table2.yaml, the reading kept)
 READINGS2 = {"measured": ("measured", {"q": 2.0e5, "q_rate": 26.0, "r": 1.0, "horizon": None}),
              "plan": ("plan", {"q": 1.6e6, "q_rate": 1.8, "r": 1.0, "horizon": None})}
