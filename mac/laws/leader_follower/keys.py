@@ -23,13 +23,14 @@ __all__ = ["check_follower_contact", "read_pair"]
 
 
 def read_pair(rd: "_Reader", extra: dict[str, Any], context: "OptionsContext") -> None:
-    """Two arms, the leader named by ``controller.leader``; the offset d (one entry per output
-    of one arm) and the coordinator's weights (001, eq. 28-31)."""
+    """Two arms or more, the leader named by ``controller.leader`` and every other arm its
+    follower; the offset d (one entry per output of one arm, for every follower, or each
+    follower's in file order: stored (k * followers,)) and the coordinator's weights (001, eq. 28-31)."""
     S = _schema.key
     arms, task, controller = context.arms, context.task, context.controller
-    if len(arms) != 2:
-        raise rd.fail("arms", f"controller.formulation leader_follower needs exactly two arms (a leader "
-                      f"and a follower); got {len(arms)}")
+    if len(arms) < 2:
+        raise rd.fail("arms", f"controller.formulation leader_follower needs two arms or more (a leader "
+                      f"and its followers); got {len(arms)}")
     names = [a.name for a in arms]
     if extra.get("leader") is None:
         raise rd.fail("controller.leader", f"leader_follower needs the leader arm's name (one of "
@@ -40,7 +41,11 @@ def read_pair(rd: "_Reader", extra: dict[str, Any], context: "OptionsContext") -
     extra["leader"] = lead
     k = {"zyx": 6, "none": 3, "planar": 3}[task.orientation]
     off = extra.get("offset")
-    extra["offset"] = np.zeros(k) if off is None else rd.values(off, "controller.offset", S("controller.offset"), (k,))
+    # one d for every follower, or each follower's, in file order (as simulate.q0 lists joints)
+    nf = len(arms) - 1
+    d = np.zeros(k) if off is None else rd.values(off, "controller.offset", S("controller.offset"),
+                                                  tuple(dict.fromkeys((k, k * nf))))
+    extra["offset"] = np.tile(d, nf) if len(d) == k else d
     co: Any = {"q": S("controller.coordinator.q").default, "r": S("controller.coordinator.r").default,
                "horizon": None}
     if "coordinator" in extra and extra["coordinator"] is None:
@@ -51,6 +56,19 @@ def read_pair(rd: "_Reader", extra: dict[str, Any], context: "OptionsContext") -
                           "'coordinator: null' to switch the coordinator off")
         co = _lq_block(rd, extra["coordinator"], "controller.coordinator")
     extra["coordinator"] = co
+    # 001 Fig. 3: the follower on the leader's measured output or on its plan; loop 3
+    fol = extra.get("follower")
+    extra["follower"] = "measured" if fol is None else rd.choice(fol, "controller.follower", ("measured", "plan"))
+    cor = extra.get("corrector")
+    if cor is False:
+        raise rd.fail("controller.corrector", "expected a mapping {q, r, horizon}; write "
+                      "'corrector: null' (or leave it out) to switch loop 3 off")
+    cor = None if cor is None else _lq_block(rd, cor, "controller.corrector")
+    if cor is not None and extra["follower"] != "plan":
+        raise rd.fail("controller.corrector", "expected follower: plan with a corrector (loop 3): a "
+                      "measured follower's tracking error is the relative error, which the coordinator "
+                      "(loop 1) acts on; set controller.follower: plan or remove the corrector")
+    extra["corrector"] = cor
     if controller.lq is not None and controller.lq.get("integral"):
         raise rd.fail("controller.lq.integral", "not for leader_follower (its follower channels, "
                       "which the coordinator's relative error drives, are of degree 2: no integral "
