@@ -201,3 +201,27 @@ def hold_bounds_arms(system, plant, r, every: int = 5) -> np.ndarray:
             beta = output_gain(plant, r.x[k][:n], r.x[k][n:2 * n], r.tau[k])
         d[k] = beta @ dtau[k]
     return l1_norm(error_system(system)) * np.abs(d).max(axis=0), d
+
+
+def task_hold_bound(system, r, ticks, h: float = 1e-3) -> np.ndarray:
+    """Per output, the zero-order hold's tracking error bound of a one-arm task-space run `r`
+    (held for `h` s): within a hold the output's acceleration drifts from the continuous
+    law's by at most the step the next tick applies, J M^-1 (tau_{k+1} - tau_k) (Pinocchio's
+    J and M along the run, over the indices `ticks`), and the error channel (with its LQ gain,
+    as ``system``'s controller designs it) passes at most that step times the L1 norm of its
+    impulse response, summed here over 20 time constants (the tail is e^-20 of it)."""
+    from mac.design import design_channel
+    from mac.harness.reference import PinocchioSystem
+
+    c = system.controller
+    ch = design_channel(2, c.zeta, c.omega_n, c.lq)
+    A = ch.A_cl if c.lq is None else ch.A_cl - np.outer([0.0, 1.0], np.asarray(ch.lq_gain)[0])
+    E, x, L1 = expm(A * h), np.array([0.0, 1.0]), 0.0
+    for _ in range(int(20 / (c.omega_n * h))):
+        L1 += abs(x[0]) * h
+        x = E @ x
+    pin = PinocchioSystem(system)
+    dtau = np.diff(r.tau, axis=0)
+    step = np.max([np.abs(pin.output_jacobian_and_drift(r.q[k], 0 * r.q[k])[0]
+                          @ np.linalg.solve(pin.mass_matrix(r.q[k]), dtau[k])) for k in ticks], axis=0)
+    return step * L1

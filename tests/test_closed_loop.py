@@ -91,25 +91,11 @@ def test_table1_of_seed_001(tmp_path):
     # LQ, zeta = 1), per output.  Measured 5.0e-6 m (LQ) and 1.68e-5 m against 1.34e-5 and
     # 3.97e-5: 0.37 and 0.42 of them (the average lag is half the period).  And the hold's error
     # is more than the continuous loop's (the bounds above, RK4 and round-off, 7.6e-11 m)
-    from scipy.linalg import expm
+    from ref_zoh import task_hold_bound
 
-    from mac.design import design_channel
-
-    c = system.controller
     for r, s, floor in zip(runs[0.0], (system, no_lq), continuous):
-        ch = design_channel(2, c.zeta, c.omega_n, s.controller.lq)
-        A = ch.A_cl if s.controller.lq is None else ch.A_cl - np.outer([0.0, 1.0], np.asarray(ch.lq_gain)[0])
-        h = 1e-3
-        E, x, L1 = expm(A * h), np.array([0.0, 1.0]), 0.0
-        for _ in range(int(20 / (c.omega_n * h))):   # 20 time constants: the tail is e^-20 of it
-            L1 += abs(x[0]) * h
-            x = E @ x
-        pin = PinocchioSystem(s)
-        dtau = np.diff(r.tau, axis=0)
-        ticks = [k for k in np.nonzero(np.abs(dtau).max(axis=1) > 0)[0] if lo - 1.0 <= r.t[k] <= hi]
-        step = np.max([np.abs(pin.output_jacobian_and_drift(r.q[k], 0 * r.q[k])[0]
-                              @ np.linalg.solve(pin.mass_matrix(r.q[k]), dtau[k])) for k in ticks], axis=0)
-        hold = np.linalg.norm(step * L1)
+        ticks = [k for k in np.nonzero(np.abs(np.diff(r.tau, axis=0)).max(axis=1) > 0)[0] if lo - 1.0 <= r.t[k] <= hi]
+        hold = np.linalg.norm(task_hold_bound(s, r, ticks))
         assert floor < r.max_position_error() < hold, (floor, r.max_position_error(), hold)
     assert pos[0.0][0] < pos[0.0][1]  # the LQ loop cuts the hold's error too
     for p in (0.1, 0.3):

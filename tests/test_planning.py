@@ -393,28 +393,13 @@ def test_the_planned_example_is_tracked_exactly_by_the_exact_law(tmp_path):
     # acceleration drifts from the continuous law's by at most the next tick's step
     # J M^-1 (tau_k+1 - tau_k) (Pinocchio's J, M along the run), and the error channel (with
     # its LQ gain) passes at most that step times the L1 norm of its impulse response
-    from scipy.linalg import expm
-
-    from mac.design import design_channel
-    from mac.harness.reference import PinocchioSystem
+    from ref_zoh import task_hold_bound
 
     r = run_scenario(ctrl, system, 0.0, fast=True)
     assert set(r.status.tolist()) == {0}
-    c = system.controller
-    ch = design_channel(2, c.zeta, c.omega_n, c.lq)
-    A = ch.A_cl - np.outer([0.0, 1.0], np.asarray(ch.lq_gain)[0])
-    h = 1e-3
-    E, x, L1 = expm(A * h), np.array([0.0, 1.0]), 0.0
-    for _ in range(int(20 / (c.omega_n * h))):  # 20 time constants: the tail is e^-20 of it
-        L1 += abs(x[0]) * h
-        x = E @ x
-    pin = PinocchioSystem(system)
-    dtau = np.diff(r.tau, axis=0)
-    ticks = np.nonzero(np.abs(dtau).max(axis=1) > 0)[0]
-    step = np.max([np.abs(pin.output_jacobian_and_drift(r.q[k], 0 * r.q[k])[0]
-                          @ np.linalg.solve(pin.mass_matrix(r.q[k]), dtau[k])) for k in ticks], axis=0)
+    hold = task_hold_bound(system, r, np.nonzero(np.abs(np.diff(r.tau, axis=0)).max(axis=1) > 0)[0])
     # measured 9.8e-6 m against 5.4e-5 m
-    assert r.max_position_error() < np.linalg.norm(step[:3] * L1), (r.max_position_error(), step[:3] * L1)
+    assert r.max_position_error() < np.linalg.norm(hold[:3]), (r.max_position_error(), hold[:3])
 
 
 @pytest.mark.slow
