@@ -33,7 +33,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("describe", (r"mac\.describe(\..+)?", r"mac\.laws\.[a-z_]+\.keys")),
     ("model", (r"mac\.model", r"mac\.regressor")),
     ("linearize", (r"mac\.linearize",)),
-    ("laws", (r"mac\.laws\.(base|jets|constrained)", r"mac\.laws\.[a-z_]+\.law")),
+    ("laws", (r"mac\.laws\.(base|jets|constrained)", r"mac\.laws\.[a-z_]+\.(law|reaching)")),
     ("design", (r"mac\.design", r"mac\.planning")),
     ("emit", (r"mac\.emit",)),
     ("build", (r"mac\.build", r"mac\.compiler")),

@@ -759,16 +759,7 @@ def closure(system: System, object_pose, q0=None, *, model: "Model | None" = Non
     """
     from scipy.spatial.transform import Rotation  # SciPy (~0.3 s): only to solve a closure, not by import mac.model
 
-    T = np.asarray(object_pose, dtype=float)
-    if T.shape != (4, 4):
-        v = np.zeros(6)
-        if T.size == 3:
-            v[[0, 1, 3]] = T
-        else:
-            v[:] = T
-        T = np.eye(4)
-        T[:3, :3] = Rotation.from_euler("ZYX", v[3:]).as_matrix()
-        T[:3, 3] = v[:3]
+    T = _object_transform(object_pose)
     model = model or build_model(system)
     q = np.full(system.nq, 0.3) if q0 is None else np.array(q0, dtype=float)
     planar = system.task.orientation == "planar"
@@ -888,6 +879,35 @@ class ConstrainedModel:
     J_r_dot: ca.SX
     J_phi: ca.SX
 
+
+
+def _object_transform(object_pose) -> np.ndarray:
+    """(4, 4) object frame from a transform, [x, y, z, yaw, pitch, roll] (ZYX) or planar
+    [x, y, yaw] (m, rad), as :func:`mac.model.closure` reads it."""
+    T = np.asarray(object_pose, dtype=float)
+    if T.shape == (4, 4):
+        return T
+    e = np.zeros(6)
+    if T.size == 3:
+        e[[0, 1, 3]] = T.ravel()
+    elif T.size == 6:
+        e[:] = T.ravel()
+    else:
+        raise ValueError(f"object pose: expected [x, y, yaw], [x, y, z, yaw, pitch, roll] or a (4, 4) "
+                         f"transform; got {T.size} values")
+    from scipy.spatial.transform import Rotation  # SciPy (~0.3 s): only for a pose, not by import mac.model
+
+    out = np.eye(4)
+    out[:3, :3] = Rotation.from_euler("ZYX", e[3:]).as_matrix()
+    out[:3, 3] = e[:3]
+    return out
+
+
+def surface_coordinates(system: System, object_pose) -> np.ndarray:
+    """r = [Phi; r_p] (k,) of ``object.constraint`` at an object pose (see
+    :func:`_object_transform` for the forms of `object_pose`; 002 eq. 12)."""
+    T = _object_transform(object_pose)
+    return np.asarray(surface_function(system)(T[:3, 3], T[:3, :3].ravel(order="F")), float).ravel()
 
 def constrained_model(system: System, model: "Model") -> ConstrainedModel:
     """The surface's coordinates and their derivatives along the closed chain (see the class)."""

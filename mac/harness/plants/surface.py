@@ -14,9 +14,8 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 import pinocchio as pin
-from scipy.spatial.transform import Rotation
 
-from ...model import _skew, surface_function
+from ...model import _object_transform, _skew, surface_coordinates, surface_function
 from .closed_chain import ClosedChainPlant
 from .params import joint_friction
 
@@ -26,33 +25,6 @@ if TYPE_CHECKING:
 
 #: the largest |Phi| (m, or the surface expression's unit) a start pose may have
 SURFACE_TOLERANCE = 1e-9
-
-
-def _object_transform(object_pose) -> np.ndarray:
-    """(4, 4) object frame from a transform, [x, y, z, yaw, pitch, roll] (ZYX) or planar
-    [x, y, yaw] (m, rad), as :func:`mac.model.closure` reads it."""
-    T = np.asarray(object_pose, dtype=float)
-    if T.shape == (4, 4):
-        return T
-    e = np.zeros(6)
-    if T.size == 3:
-        e[[0, 1, 3]] = T.ravel()
-    elif T.size == 6:
-        e[:] = T.ravel()
-    else:
-        raise ValueError(f"object pose: expected [x, y, yaw], [x, y, z, yaw, pitch, roll] or a (4, 4) "
-                         f"transform; got {T.size} values")
-    out = np.eye(4)
-    out[:3, :3] = Rotation.from_euler("ZYX", e[3:]).as_matrix()
-    out[:3, 3] = e[:3]
-    return out
-
-
-def surface_coordinates(system: System, object_pose) -> np.ndarray:
-    """r = [Phi; r_p] (k,) of ``object.constraint`` at an object pose (see
-    :func:`_object_transform` for the forms of `object_pose`; 002 eq. 12)."""
-    T = _object_transform(object_pose)
-    return np.asarray(surface_function(system)(T[:3, 3], T[:3, :3].ravel(order="F")), float).ravel()
 
 
 def surface_value(system: System, object_pose) -> float:

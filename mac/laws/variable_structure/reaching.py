@@ -145,15 +145,32 @@ def start_inputs(system, model):
     """The law's inputs at the start: (x0, ref0, meas0, state0, q0, reference rows at t = 0):
     ``simulate.object_pose`` closed, the arms at rest, the reference at t = 0, the force
     reading its reference and the integral 0."""
-    from ...harness.simulate import scenario_reference  # the run's reference (mac.design, loaded by compile)
     from ...model import closure
 
     sim = system.simulation
     q0 = closure(system, sim.object_pose, sim.q0, model=model)
-    rows = scenario_reference(system, q0)(0.0)
+    rows = start_reference(system)
     ref = np.array([np.asarray(r, float) for r in rows[:3]]).T.ravel()
     f_nd = float(np.asarray(rows[0], float)[-1])
     return np.r_[q0, np.zeros_like(q0)], ref, np.array([f_nd]), np.zeros(1), q0, rows
+
+
+def start_reference(system) -> list[np.ndarray]:
+    """The reference at t = 0 (y, y', y''), each (k,) in the run's order [r_p, f_n], as
+    ``simulate`` builds it (mac.harness.simulate.scenario_reference), here below the harness:
+    every move of ``simulate`` (the quintic, a planned move) starts at rest at the start pose
+    plus ``offset`` (move_time and plan start at t >= 0); a reference file gives its first
+    row (its rates where the file has them, else at rest)."""
+    from ...model import surface_coordinates
+
+    sim = system.simulation
+    if sim.reference is not None:
+        times, data = sim.reference
+        return [data[0, j] if j < data.shape[1] else np.zeros(data.shape[2]) for j in range(3)]
+    y0 = np.r_[surface_coordinates(system, sim.object_pose)[1:], 0.0]  # f_n: its offset is the force's start
+    if sim.offset is not None:
+        y0 = y0 + sim.offset
+    return [y0, np.zeros_like(y0), np.zeros_like(y0)]
 
 
 def start_error(system, model, cm, q0, rows) -> "np.ndarray | None":
