@@ -178,7 +178,7 @@ def _simulate(args: argparse.Namespace) -> int:
     from .laws import law_of
     from .model import build_model
     from .harness.simulate import (NoDefaultError, check_contact_stiffness, choose_default, reference_summary,
-                                   report, run_scenario, status_summary)
+                                   report, status_summary)
 
     file = args.system
     if args.perturbation is not None:
@@ -237,7 +237,7 @@ def _simulate(args: argparse.Namespace) -> int:
             res.append({})
             for a, b in sim.table:
                 # (b: every follower's)
-                r = run_scenario(ctrl, sys_i, 0.0, fast=fast, params=scaled_params(
+                r = _scenario(file, ctrl, sys_i, 0.0, fast, params=scaled_params(
                     sys_i, {o.leader: a, **{f.name: b for f in system.arms if f.name != o.leader}}))
                 res[-1][(a, b)] = r
                 runs.append(r.status)
@@ -314,14 +314,18 @@ def _simulate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _scenario(file: str, ctrl, system: System, perturbation: float, fast: bool = False):
+def _scenario(file: str, ctrl, system: System, perturbation: float, fast: bool = False, params=None):
     """:func:`mac.harness.simulate.run_scenario` (``fast``: the compiled loop where it covers
-    the system); an object pose the arms cannot reach is bad input (the closure IK of the
-    closed chain), not a bug."""
-    from .harness.simulate import run_scenario  # the harness: CasADi and Pinocchio, not loaded by mac --help
+    the system; ``params``: the plant's link parameters); an object pose the arms cannot reach
+    is bad input (the closure IK of the closed chain), not a bug, and so is a run shorter than
+    its planned move (:func:`mac.harness.simulate.check_planned_end`)."""
+    # the harness: CasADi and Pinocchio, not loaded by mac --help
+    from .harness.simulate import PlannedEndError, run_scenario
 
     try:
-        return run_scenario(ctrl, system, perturbation=perturbation, fast=fast)
+        return run_scenario(ctrl, system, perturbation=perturbation, fast=fast, params=params)
+    except PlannedEndError as exc:
+        raise DescribeError(file, exc.key, exc.why) from None
     except ValueError as exc:
         if str(exc).startswith("closure:"):
             raise DescribeError(file, "simulate.object_pose", f"expected a pose every arm can "

@@ -528,7 +528,7 @@ def _scenario(ctx: _Context, ctrl, system, perturbation: float, *, fast: bool = 
     same loop compiled (:func:`mac.harness.fastsim.simulate_fast`, one call per run, equal to
     the Python loop to round-off) where it is importable and covers the system (free arms)."""
     # the harness's simulate (CasADi, Pinocchio): loaded by the sections, not by import mac.report
-    from .harness.simulate import run_scenario, scenario_reference
+    from .harness.simulate import PlannedEndError, check_planned_end, run_scenario, scenario_reference
 
     try:
         law = law_of(system)
@@ -541,12 +541,17 @@ def _scenario(ctx: _Context, ctrl, system, perturbation: float, *, fast: bool = 
                 sim = system.simulation
                 order = max(getattr(ctrl, "relative_degree", None) or (2,))
                 extra = {} if sim.torque_scale == 1.0 else {"torque_scale": sim.torque_scale}
-                r = simulate_fast(ctrl, system, scenario_reference(system, sim.q0, order), sim.q0,
+                ref = scenario_reference(system, sim.q0, order)
+                check_planned_end(system, ref)  # (as run_scenario refuses)
+                r = simulate_fast(ctrl, system, ref, sim.q0,
                                   sim.qd0, duration=sim.duration, dt=sim.dt, rate=sim.rate,
                                   perturbation=perturbation, **extra)
                 r.window = sim.window  # the interval of the max errors, as run_scenario's
                 return r
         return run_scenario(ctrl, system, perturbation=perturbation)
+    except PlannedEndError as exc:  # (at --duration when that replaced the file's)
+        key = exc.key if ctx.options.get("duration") is None else "--duration"
+        raise DescribeError(ctx.options["file"], key, exc.why) from None
     except ValueError as exc:
         if str(exc).startswith("closure:"):
             raise DescribeError(ctx.options["file"], "simulate.object_pose",

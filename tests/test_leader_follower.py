@@ -470,6 +470,60 @@ def test_plan_follower_with_force_feedback_follows_its_designed_response(tmp_pat
     assert r.max_position_error() < 1e-6 and set(r.status.tolist()) == {0}
 
 
+def _push_three(follower: str, name: str):
+    """examples/two_ur5_lf_push.yaml with a third UR5 0.8 m beyond the right one in the same
+    joint angles, pressing on a fixed wall (normal -y, stiffness 10 kN/m, 1.5 mm into it: 15 N)
+    behind its tool: two followers with force feedback (loop 2), one on the face of the box the
+    leader holds (the two arms one decoupling block), one on the world.  Their own offsets:
+    right 5 mm behind its start and 12 N (3 N off), third 4 mm ahead and 10 N (5 N off)."""
+    doc = yaml.safe_load(PUSH.read_text())
+    doc["controller"]["follower"] = follower
+    doc["controller"]["offset"] = [-0.005, -12.0, 0, 0, 0, -np.pi, 0.004, -10.0, 0, 0, 0, -np.pi]
+    third = copy.deepcopy(doc["arms"][1])
+    third["name"] = "third"
+    third["base"] = {"xyz": [0, -1.4, 0], "rpy": [0, 0, np.pi / 2]}
+    doc["arms"].append(third)
+    doc["simulate"]["q0"] = doc["simulate"]["q0"] + doc["simulate"]["q0"][6:]
+    # the third tool's position from Pinocchio: the wall 1.5 mm behind it, along -y
+    bare = copy.deepcopy(doc)
+    bare["controller"]["offset"] = bare["controller"]["offset"][:6]
+    tip = PinocchioSystem(_system(bare, f"{name}_bare")).arms[2].tip_pose(np.array(doc["simulate"]["q0"][12:]))
+    doc["task"]["force"]["third"] = ["y"]
+    doc["environment"].append({"arm": "third", "surface": {"point": (tip[:3, 3] - [0, 0.0015, 0]).tolist(),
+                                                           "normal": [0, -1, 0]},
+                               "stiffness": 10000, "damping": 30})
+    doc["sensors"].append({"arm": "third", "frame": "tool0"})
+    return _system(doc, name)
+
+
+@pytest.mark.parametrize("follower", ["measured", "plan"])
+def test_two_followers_with_force_feedback_follow_their_designed_response(tmp_path, follower):
+    """001 Fig. 3 loops 1 and 2 for two followers of one leader on the exact contact plant, the
+    controller at every RK4 stage: each follower's force error and relative x error follow the
+    coordinator's closed form e^{A t} e(0) from their own start (3 N and 5 mm, 5 N and 4 mm),
+    as the one-follower test above (with follower: plan the leader is on its plan, e_a = 0, so
+    the closed form is the same: loop 1's gains, no loop 3)."""
+    system = _push_three(follower, f"push3_{follower}")
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    from mac.harness.simulate import scenario_reference
+    q0 = np.array(system.simulation.q0)
+    r = simulate(ctrl, system, scenario_reference(system, q0), q0, duration=1.0, dt=5e-4, rate=None)
+    c = system.controller
+    co = design_channel(2, c.zeta, c.omega_n, c.options.coordinator)
+    A = co.A_cl - np.outer([0.0, 1.0], co.lq_gain[0])
+    resp = np.array([expm(A * t)[0, 0] for t in r.t])
+    f = r.force_errors()
+    assert f.shape[1] == 2 and r.rel.shape[1] == 12
+    # q0 to 6 digits (the closure's), the wall placed from the same q0
+    np.testing.assert_allclose(f[0], [-3.0, -5.0], atol=1e-2)
+    np.testing.assert_allclose(r.rel[0, [0, 6]], [0.005, -0.004], atol=1e-6)
+    # the one-follower test's bounds: RK4 at 0.5 ms on the slowest pole and round-off
+    for j, (f0, x0) in enumerate(((3.0, 0.005), (5.0, 0.004))):
+        assert np.abs(f[:, j] - f[0, j] * resp).max() / f0 < 1e-6, (j, np.abs(f[:, j] - f[0, j] * resp).max())
+        assert np.abs(r.rel[:, 6 * j] - r.rel[0, 6 * j] * resp).max() / x0 < 1e-6, j
+    assert r.max_position_error() < 1e-6 and set(r.status.tolist()) == {0}
+
+
 # ----------------------------------------------------------------------------- several followers
 
 def _three(follower: str, name: str):

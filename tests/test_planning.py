@@ -353,6 +353,117 @@ def test_shortest_is_refused_on_a_surface():
     assert system_from_dict(doc, EXAMPLES / "two_planar3_circle.yaml").simulation.plan.via.shape == (1, 3)
 
 
+# ----------------------------------------------------------------------------- a run shorter than its plan
+
+#: a planar3 arm moving 0.1 m along x with a velocity limit of 0.1 m/s from 0.5 s: the
+#: quintic's peak rate is 15/8 D / T (s'(1/2) = 15/8), so T = 15/8 * 0.1 / 0.1 = 1.875 s and
+#: the move ends at 2.375 s
+_LIMITED = {"q0": [0.3, 0.5, 0.3], "move": [0.1, 0.0, 0.0],
+            "plan": {"limits": {"velocity": [0.1, 1.0, 1.0]}, "start": 0.5}}
+_LIMITED_END = 0.5 + 15 / 8 * 0.1 / 0.1
+
+
+@pytest.mark.parametrize("duration, refused", [(2.0, True), (2.374, True), (_LIMITED_END, False), (3.0, False)])
+def test_a_run_shorter_than_its_planned_move_is_refused(tmp_path, duration, refused):
+    """With simulate.plan.limits the move's end is computed: a simulate.duration before it is
+    refused at that key, naming the end (2.375 s, the closed form above)."""
+    from mac.harness.simulate import PlannedEndError, check_planned_end, scenario_reference
+
+    system = _load(_planar({**_LIMITED, "duration": duration}), tmp_path)
+    ref = scenario_reference(system, system.simulation.q0)
+    assert ref.t1 == pytest.approx(_LIMITED_END, rel=1e-13)
+    if not refused:
+        check_planned_end(system, ref)
+        return
+    with pytest.raises(PlannedEndError) as err:
+        check_planned_end(system, ref)
+    assert err.value.key == "simulate.duration"
+    assert err.value.why == (f"expected a run that lasts the planned move, at least 2.375 s (it starts at "
+                             f"simulate.plan.start = 0.5 s and lasts 1.875 s, the smallest duration within "
+                             f"simulate.plan.limits); got {duration:g} s")
+
+
+def test_a_plan_that_moves_nothing_and_a_given_move_time_are_not_refused(tmp_path):
+    """Decided: a plan whose points are all equal holds for any duration, and move_time past
+    the duration (the file's own end, never refused) stays allowed."""
+    from mac.harness.simulate import check_planned_end, scenario_reference
+
+    still = _load(_planar({**_LIMITED, "move": [0.0, 0.0, 0.0], "duration": 0.5}), tmp_path)
+    check_planned_end(still, scenario_reference(still, still.simulation.q0))
+    given = _load(_planar({"q0": [0.3, 0.5, 0.3], "move": [0.1, 0, 0], "move_time": [0.5, 3.0],
+                           "plan": {"via": [[0.05, 0.01, 0.0]]}, "duration": 1.0}), tmp_path)
+    ref = scenario_reference(given, given.simulation.q0)
+    assert (ref.t0, ref.t1) == (0.5, 3.0)
+    check_planned_end(given, ref)
+
+
+def test_the_cli_refuses_a_run_shorter_than_its_planned_move_in_one_line(tmp_path):
+    """mac simulate: exit 2, one stderr line naming the file, simulate.duration and the end."""
+    import yaml
+
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump(_planar({**_LIMITED, "duration": 2.0})))
+    r = subprocess.run([sys.executable, "-m", "mac", "simulate", str(tmp_path / "s.yaml"), "-o", str(tmp_path / "o")],
+                       capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    assert lines[0].startswith(f"mac: error: {tmp_path / 's.yaml'}: simulate.duration: expected a run that "
+                               "lasts the planned move, at least 2.375 s"), lines[0]
+
+
+# ----------------------------------------------------------------------------- via points on a surface
+
+def _circle(surface: str, sim: dict) -> dict:
+    import yaml
+
+    doc = yaml.safe_load((EXAMPLES / "two_planar3_circle.yaml").read_text())
+    doc["object"]["constraint"]["surface"] = surface
+    doc["simulate"].update(sim)
+    return doc
+
+
+#: flat (y = 1 to within 1e-9) up to x = 0.6, complex past it: on y = 1 the ring's first
+#: coordinate -sqrt(x^2 + y^2) atan2(y, x) grows from -pi/2 by 0.369 at x = 0.6 (0.312 at x =
+#: 0.45, 0.460 at x = 1)
+_EDGE = "y - 1 + 1e-9*(sqrt(0.6 - x) - sqrt(0.6))"
+
+
+def test_the_surface_is_checked_at_the_via_points_of_the_plan():
+    """The describe-time check along the reference follows the plan's via points: a via point
+    0.46 along the first coordinate takes the object to x = 1, past the surface's edge, and is
+    refused, though the move itself (f_n only) stays at the start; 0.3 (x = 0.43) loads."""
+    path = EXAMPLES / "two_planar3_circle.yaml"
+    system_from_dict(_circle(_EDGE, {"move": [0, 0, 10]}), path)
+    system_from_dict(_circle(_EDGE, {"move": [0, 0, 10], "plan": {"via": [[0.3, 0, 0]]}}), path)
+    with pytest.raises(DescribeError) as err:
+        system_from_dict(_circle(_EDGE, {"move": [0, 0, 10], "plan": {"via": [[0.46, 0, 0]]}}), path)
+    assert err.value.key == "object.constraint.surface"
+    assert "along simulate.offset, simulate.plan.via and simulate.move" in err.value.expected
+    # (numpy's sqrt of a negative is NaN): met at the first sample past the edge
+    assert "its value is not finite at x = 0.6" in err.value.expected, err.value.expected
+
+
+@pytest.mark.parametrize("fractions", [(), (0.2, 0.7)])
+def test_the_surface_checks_path_is_the_planned_moves(fractions):
+    """mac.describe's samples of the planned path (built there without mac.planning's imports)
+    are PlannedMove's positions at the same u, and pass every via point."""
+    from mac.describe.objects import _planned_displacements
+
+    via = np.array([[0.2, -0.1], [0.05, 0.3]])
+    move = np.array([0.4, 0.1])
+    samples = _planned_displacements(via, move, fractions)
+    u = np.array([a for a, _ in samples])
+    knots = np.r_[0.0, np.asarray(fractions or (1 / 3, 2 / 3), float), 1.0]
+    at = [int(np.argmin(np.abs(u - k))) for k in knots]
+    np.testing.assert_allclose(u[at], knots, rtol=0, atol=1e-15)
+    assert len(u) == 3 * 20 + 1  # 20 steps per leg, the via points among them
+    planned = PlannedMove(np.vstack([np.zeros(2), via, move]), 0.0, 1.0, order=2, fractions=fractions)
+    # one scipy spline evaluated twice: a few ulps
+    np.testing.assert_allclose(np.array([d for _, d in samples]), planned.path(u)[:, 0], rtol=0, atol=1e-14)
+    for j, p in zip(at, np.vstack([np.zeros(2), via, move])):
+        np.testing.assert_allclose(samples[j][1], p, rtol=0, atol=1e-14)
+
+
 def test_the_cli_refuses_a_bad_reference_file_in_one_line(tmp_path):
     (tmp_path / "ref.csv").write_text("0,1,2,3\n1,1,2,3\n0.5,1,2,3\n3,1,2,3\n")
     (tmp_path / "s.yaml").write_text("name: demo\ntask: {orientation: planar}\narms: [{name: arm, dh: planar3}]\n"

@@ -99,6 +99,8 @@ SLOW = {
     "test_leader_follower.py::test_the_plan_followers_finite_tables_follow_their_riccati_response": 8.0,
     "test_leader_follower.py::test_plan_follower_with_force_feedback_follows_its_designed_response": 15.0,
     "test_leader_follower.py::test_two_followers_of_one_leader_follow_their_closed_forms": 20.0,
+    "test_leader_follower.py::test_two_followers_with_force_feedback_follow_their_designed_response": 20.6,
+    "test_planning.py::test_the_cli_refuses_a_run_shorter_than_its_planned_move_in_one_line": 5.0,
     "test_output_folder.py::test_compile_waits_for_the_lock_holder_and_leaves_no_lock_file": 4.3,
     "test_output_folder.py::test_concurrent_compiles_into_one_folder_both_finish_with_one_complete_output": 6.2,
     "test_output_folder.py::test_killed_compile_leaves_temporaries_that_the_next_compile_removes": 3.4,

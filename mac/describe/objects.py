@@ -182,8 +182,10 @@ def _check_surface_pose(rd: _Reader, obj: GraspedObject, pose: np.ndarray, sim: 
     SURFACE_MAX_VALUE: a domain error (sqrt of a negative, log of 0), a pole (tan at pi/2, x/0)
     or an overflow a few cm away is refused at its key, not met by the controller.  With
     `sim`, the same holds at 20 poses along ``simulate.offset`` + ``simulate.move`` (the
-    reference's motion coordinates, solved on the surface by Newton from the start): a surface
-    that overflows where the move takes the object ((x**64)**64 past |x| = 1.2) is refused."""
+    reference's motion coordinates, solved on the surface by Newton from the start), and with
+    ``simulate.plan.via`` at 20 poses per leg of the planned path through the via points
+    (:func:`_planned_displacements`): a surface that overflows where the reference takes the
+    object ((x**64)**64 past |x| = 1.2) is refused."""
     c = obj.constraint
     phi, coords, syms = c.expressions()
     p = np.asarray(pose, dtype=float)
@@ -250,13 +252,22 @@ def _check_surface_pose(rd: _Reader, obj: GraspedObject, pose: np.ndarray, sim: 
     if sim is None or (sim.move is None and sim.offset is None):
         return
     # along the reference: [Phi; r_p] = [0; r_p0 + offset + s move], s in (0, 1], by Newton
+    # (with via points: r_p0 + offset + the planned path's displacement)
     delta0 = np.zeros(k - 1) if sim.offset is None else np.asarray(sim.offset, float)[:k - 1]
     delta1 = np.zeros(k - 1) if sim.move is None else np.asarray(sim.move, float)[:k - 1]
+    via = None if sim.plan is None or not sim.plan.via.size else np.asarray(sim.plan.via, float)[:, :k - 1]
+    if via is None:  # the straight move: the quintic's path lies on the line offset + s move
+        samples = [(f"along simulate.offset and simulate.move (at {frac:.0%} of the move, where the "
+                    "reference takes the object)", frac * delta1) for frac in np.linspace(0.0, 1.0, 21)]
+    else:
+        samples = [(f"along simulate.offset, simulate.plan.via and simulate.move (at {u:.0%} of the "
+                    "planned move, where the reference takes the object)", d)
+                   for u, d in _planned_displacements(via, delta1, sim.plan.fractions)]
     r0 = v[:, 0, 0]
     y = start.copy()
     value_and_grad = [fs[:1 + k] for fs in funcs]
-    for frac in np.linspace(0.0, 1.0, 21):
-        target = r0 + np.r_[0.0, delta0 + frac * delta1]
+    for where, disp in samples:
+        target = r0 + np.r_[0.0, delta0 + disp]
         for _ in range(30):
             vg = np.array([_surface_values(fs, y[None, :])[:, 0].real for fs in value_and_grad])
             if not np.all(np.isfinite(vg)):
@@ -268,11 +279,40 @@ def _check_surface_pose(rd: _Reader, obj: GraspedObject, pose: np.ndarray, sim: 
             y = y + step
             if np.abs(step).max() < 1e-12 * max(1.0, np.abs(y).max()):
                 break
-        where = (f"along simulate.offset and simulate.move (at {frac:.0%} of the move, where the "
-                 "reference takes the object)")
         check(y[None, :], where)  # a point Newton could not reach is checked where it stopped
         if not np.all(np.isfinite(y)):
             return
+
+
+def _planned_displacements(via: np.ndarray, move: np.ndarray, fractions: Sequence[float],
+                           per_leg: int = 20) -> list[tuple[float, np.ndarray]]:
+    """Where the planned move of ``simulate.plan.via`` takes the motion coordinates: (u, the
+    displacement from the start (n,)) at `per_leg` steps of every leg and at every via point.
+
+    The path is :class:`mac.planning.PlannedMove`'s for the sliding laws' outputs (relative
+    degree 2: the quintic B-spline through the start, the via points at `fractions` (empty:
+    equal ones) and the goal, at rest at both ends), built here with the same scipy call
+    rather than through mac.planning, whose import loads CasADi and python-control at
+    describe time; tests/test_planning.py checks the two agree.
+
+    Parameters
+    ----------
+    via : ndarray (m, n)
+        Via points' displacements from the start (m >= 1).
+    move : ndarray (n,)
+        The goal's displacement.
+    fractions : sequence of float
+        Where each via point is passed, u in (0, 1), or empty.
+    """
+    from scipy.interpolate import make_interp_spline  # (only for a plan with via points)
+
+    m = via.shape[0]
+    knots = np.r_[0.0, np.asarray(fractions, float), 1.0] if len(fractions) else np.linspace(0.0, 1.0, m + 2)
+    pts = np.vstack([np.zeros(via.shape[1]), via, move])
+    rest = [(j, np.zeros(via.shape[1])) for j in (1, 2)]
+    spline = make_interp_spline(knots, pts, k=5, bc_type=(rest, rest))
+    u = np.unique(np.r_[knots, np.concatenate([np.linspace(a, b, per_leg + 1) for a, b in zip(knots, knots[1:])])])
+    return [(float(ui), np.asarray(spline(ui), float)) for ui in u]
 
 
 def _hinge_arms(rd: _Reader, arms: list[Arm], obj: GraspedObject, task_node: Mapping) -> list[Arm]:

@@ -5,6 +5,7 @@ every stage -- is :mod:`mac.harness.loop`, re-exported here."""
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
@@ -19,7 +20,7 @@ from .plants import (ClosedChainPlant, FlexibleClosedChainPlant, FlexiblePlant, 
                      make_plant, nominal_params)
 from .plots import plot as _plot
 
-__all__ = ["RK4_SPRING_LIMIT", "planned_reference", "reference_summary", "scenario_reference", "check_contact_stiffness", "tick_schedule", "ClosedChainPlant", "DefaultChoice", "FlexibleClosedChainPlant", "FlexiblePlant", "leader_rows",
+__all__ = ["RK4_SPRING_LIMIT", "PlannedEndError", "check_planned_end", "planned_reference", "reference_summary", "scenario_reference", "check_contact_stiffness", "tick_schedule", "ClosedChainPlant", "DefaultChoice", "FlexibleClosedChainPlant", "FlexiblePlant", "leader_rows",
            "MotorPlant", "Plant", "SimResult", "choose_default", "conditioning",
            "default_simulation", "make_plant", "nominal_params", "output_names", "plot", "report", "simulate",
            "status_summary", "with_stiffness", "wrap_angles"]
@@ -92,6 +93,45 @@ def planned_reference(system: System, y0: np.ndarray, move: np.ndarray, order: i
     return PlannedMove(pts, t0, T, order, rot, yaws, shortest, plan.fractions)
 
 
+class PlannedEndError(ValueError):
+    """A run shorter than the move ``simulate.plan.limits`` plans (:func:`check_planned_end`):
+    bad input at `key` (``simulate.duration``), `why` the one-line reason."""
+
+    def __init__(self, key: str, why: str):
+        super().__init__(f"{key}: {why}")
+        self.key, self.why = key, why
+
+
+def check_planned_end(system: System, reference, fail: Callable[[str, str], Exception] = PlannedEndError) -> None:
+    """Refuse (``fail("simulate.duration", why)``) a run that ends before the move of
+    ``simulate.plan.limits`` does.  Its end is computed (``plan.start`` + the smallest duration
+    within the limits, :func:`planned_reference`), not written in the file, so a shorter run
+    would cut the move the limits were chosen for without a word; ``simulate.move_time`` past
+    the duration stays the file's own choice (mac never refused it: a run may stop mid-move).
+    A plan that moves nothing (its points all equal) holds for any duration.
+
+    Parameters
+    ----------
+    system : System
+    reference : Reference
+        The run's reference (:func:`scenario_reference`); only a
+        :class:`mac.planning.PlannedMove` is checked.
+    fail : callable (key, why) -> Exception
+    """
+    sim = system.simulation
+    if sim is None or sim.plan is None or sim.plan.limits is None or not hasattr(reference, "t1"):
+        return
+    if not np.ptp(np.asarray(reference.points, dtype=float), axis=0).max() > 0:
+        return
+    # (a few ulps over: the end's own round-off, 1e-9 s)
+    if reference.t1 - sim.duration > 1e-9 * max(1.0, sim.duration):
+        # shown rounded up to 1 us (its round-off first dropped), so that the duration it names passes
+        end = math.ceil(round(reference.t1 * 1e6, 3)) / 1e6
+        raise fail("simulate.duration", f"expected a run that lasts the planned move, at least {end:g} s (it "
+                   f"starts at simulate.plan.start = {reference.t0:g} s and lasts {reference.T:.6g} s, the "
+                   f"smallest duration within simulate.plan.limits); got {sim.duration:g} s")
+
+
 def reference_summary(system: System, q0: np.ndarray, order: int = 2) -> str | None:
     """One line on a planned or tabulated reference for ``mac simulate`` (None for the plain
     move): the move's times (with limits: the duration they give), via points and orientation
@@ -143,7 +183,9 @@ def run_scenario(controller, system: System, perturbation: float | None = None, 
         extra["params"] = params
     if sim.measurement is not None and not fast:  # (the compiled loop hands it to this loop)
         extra["measurement"] = sim.measurement
-    r = run(controller, system, scenario_reference(system, q0, order), q0, qd0,
+    ref = scenario_reference(system, q0, order)
+    check_planned_end(system, ref)
+    r = run(controller, system, ref, q0, qd0,
             duration=sim.duration, dt=sim.dt, rate=sim.rate, perturbation=p, x0=x0, **extra)
     r.window = sim.window
     return r
