@@ -126,10 +126,10 @@ def check_planned_end(system: System, reference, fail: Callable[[str, str], Exce
     # (a few ulps over: the end's own round-off, 1e-9 s)
     if reference.t1 - sim.duration > 1e-9 * max(1.0, sim.duration):
         # shown rounded up to 1 us (its round-off first dropped), so that the duration it names passes
-        end = math.ceil(round(reference.t1 * 1e6, 3)) / 1e6
-        raise fail("simulate.duration", f"expected a run that lasts the planned move, at least {end:g} s (it "
+        end = f"{math.ceil(round(reference.t1 * 1e6, 3)) / 1e6:.6f}".rstrip("0").rstrip(".")
+        raise fail("simulate.duration", f"expected a run that lasts the planned move, at least {end} s (it "
                    f"starts at simulate.plan.start = {reference.t0:g} s and lasts {reference.T:.6g} s, the "
-                   f"smallest duration within simulate.plan.limits); got {sim.duration:g} s")
+                   f"smallest duration within simulate.plan.limits); got {sim.duration:.10g} s")
 
 
 def reference_summary(system: System, q0: np.ndarray, order: int = 2) -> str | None:
