@@ -611,3 +611,22 @@ def test_two_followers_of_one_leader_follow_their_closed_forms(tmp_path, followe
     err, rk4_err = np.abs(r.rel - closed).max() / scale, np.abs(rk4 - closed).max() / scale
     assert err < rk4_err + 1e-9, (err, rk4_err)
     assert set(r.status.tolist()) == {0}
+
+
+def test_the_three_arm_examples_offsets_are_its_tips_relative_poses():
+    """examples/three_ur5_leader_follower.yaml: with every arm at the leader's joints (the IK
+    solution of the layout, the same for all three by symmetry) each follower's tip is at the
+    leader's plus its offset (e_rel = 0, angles wrapped), from Pinocchio's forward kinematics;
+    the tips at radius 0.2 m around [0, 0, 0.35], pointing down.  The 6 digits of q0 (5e-7
+    rad per joint) move a tip by at most 6 columns of |J| <= 0.95 m (the UR5's reach) or 1
+    (an angular column): 3e-6 m and rad."""
+    system = mac.load_system(EXAMPLES / "three_ur5_leader_follower.yaml")
+    q = np.tile(np.array(system.simulation.q0)[:6], 3)
+    y = PinocchioSystem(system).output(q).reshape(3, 6)
+    d = system.controller.options.offset.reshape(2, 6)
+    angle = np.array([0, 0, 0, 1, 1, 1], bool)
+    for j in (1, 2):
+        np.testing.assert_allclose(wrap_angles(y[j] - y[0] - d[j - 1], angle), 0.0, atol=3e-6)
+    np.testing.assert_allclose(np.hypot(y[:, 0], y[:, 1]), 0.2, atol=3e-6)
+    np.testing.assert_allclose(y[:, 2], 0.35, atol=3e-6)
+    np.testing.assert_allclose(np.abs(wrap_angles(y[:, 3:] - [0, 0, np.pi], angle[3:]))[:, 1:], 0.0, atol=3e-6)
