@@ -406,14 +406,32 @@ class ArmModel:
     G: ca.SX
 
 
-def build_arm_model(arm: Arm, gravity: np.ndarray, orientation: str) -> ArmModel:
-    """Symbolic kinematics and dynamics of one arm (see :class:`ArmModel`)."""
+def in_task_frame(frame: np.ndarray, R, p, J, drift, twist):
+    """The tip's kinematics expressed in a task frame fixed in the world (``task.frame``, 000
+    sec. 4): R_t' R, R_t' (p - o_t), and the Jacobian, drift and twist with both halves
+    rotated by R_t' (the frame does not move, so no drift of its own)."""
+    Rt, o = ca.DM(np.asarray(frame)[:3, :3]), ca.DM(np.asarray(frame)[:3, 3])
+    Rtt = Rt.T
+    E = ca.diagcat(Rtt, Rtt)
+    return (ca.mtimes(Rtt, R), ca.mtimes(Rtt, p - o), ca.mtimes(E, J), ca.mtimes(E, drift),
+            ca.mtimes(E, twist))
+
+
+def build_arm_model(arm: Arm, gravity: np.ndarray, orientation: str,
+                    frame: np.ndarray | None = None) -> ArmModel:
+    """Symbolic kinematics and dynamics of one arm (see :class:`ArmModel`); the output y in
+    the task frame `frame` (4, 4) where given (``task.frame``), else in the world.  ``pose``,
+    ``J``, ``J_drift`` and ``twist`` stay in the world."""
     n = arm.nq
     q = ca.SX.sym(f"{arm.name}_q", n)
     qd = ca.SX.sym(f"{arm.name}_qd", n)
     R, p, J, drift, twist = tip_kinematics(arm, q, qd)
     pose = ca.vertcat(ca.horzcat(R, p), ca.DM([[0, 0, 0, 1]]))
-    y, Jy, Jy_drift, ydot = output_kinematics(R, p, J, drift, qd, orientation, twist)
+    if frame is None:
+        y, Jy, Jy_drift, ydot = output_kinematics(R, p, J, drift, qd, orientation, twist)
+    else:
+        Rf, pf, Jf, df, tf = in_task_frame(frame, R, p, J, drift, twist)
+        y, Jy, Jy_drift, ydot = output_kinematics(Rf, pf, Jf, df, qd, orientation, tf)
     zero = ca.DM.zeros(n)
     return ArmModel(arm=arm, q=q, qd=qd, pose=pose, y=y, Jy=Jy, Jy_drift=Jy_drift, ydot=ydot,
                     J=J, J_drift=drift, twist=twist, M=crba(arm, q),
@@ -436,7 +454,7 @@ class Model:
 
     def __init__(self, system: System) -> None:
         self.system = system
-        self.arms = [build_arm_model(a, system.gravity, system.task.orientation)
+        self.arms = [build_arm_model(a, system.gravity, system.task.orientation, system.task.frame)
                      for a in system.arms]
         q = ca.vertcat(*[a.q for a in self.arms])
         qd = ca.vertcat(*[a.qd for a in self.arms])

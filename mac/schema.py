@@ -42,7 +42,9 @@ MAX_ANGLE = 1e3           # rad
 MAX_GRAVITY = 100.0       # m/s^2, |g|
 MAX_MOTOR = 1e6           # |Jm|, |G|, |B|, |Tc|
 MAX_STIFFNESS = 1e9       # N m/rad (N/m): joint stiffness, contact stiffness and damping
-FORCE_AXES = ("x", "y", "z")  # task.force: the world axes a force output may take
+FORCE_AXES = ("x", "y", "z")  # task.force: the (task frame's) axes a force output may take
+MOMENT_AXES = ("mx", "my", "mz")  # task.force: moments about the task frame's axes
+WRENCH_AXES = FORCE_AXES + MOMENT_AXES
 CONTACT_THRESHOLD = 1.0   # N: environment[].contact_threshold's default
 MAX_POLES = 16            # explicit poles of one channel (its relative degree)
 OMEGA_N = (1e-3, 1e3)     # rad/s; design.py's Riccati solve is checked (and fast) on this box
@@ -298,15 +300,24 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             "ZYX Euler angles yaw, pitch, roll; none = position; planar = x, y, yaw.",
             choices=("zyx", "none", "planar"), default="zyx", example="planar"),
         Key("force", "mapping", "Components of the arms' outputs that are contact forces, N, "
-            "instead of pose components (001 eq. 18's selection W_p, W_F): a list of at most one "
-            "world axis x, y or z for every arm, or a mapping arm -> [axis] for some. The force "
+            "instead of pose components (000 eq. 20-25, 001 eq. 18's selection W_p, W_F): a list of "
+            "axes for every arm, or a mapping arm -> [axis] for some; x, y, z are forces along the "
+            "axes of task.frame (the world's without it), mx, my, mz moments about them. A force "
             "takes the place of the position of its axis (force: [z] with zyx gives x, y, fz, "
-            "yaw, pitch, roll) and is the environment's spring force n_axis k d (needs that "
+            "yaw, pitch, roll) and is the environment's spring force (e_axis . n) k d (needs that "
             "arm's environment and sensor; task_space, torque input). A point contact on a "
-            "plane exerts no moment, so mx, my, mz are refused.", count=(0, 1), default=[],
-            example=["y"], items=Key("[]", "choice", "A force axis.", choices=FORCE_AXES),
-            values=Key("<arm>", "list", "That arm's force axis (one).", count=(1, 1),
-                       items=Key("[]", "choice", "A force axis.", choices=FORCE_AXES))),)),
+            "plane exerts one normal force and no moment, so one force axis per arm and no "
+            "moments.", count=(0, 6), default=[],
+            example=["y"], items=Key("[]", "choice", "A force or moment axis.", choices=WRENCH_AXES),
+            values=Key("<arm>", "list", "That arm's force axes.", count=(1, 6),
+                       items=Key("[]", "choice", "A force or moment axis.", choices=WRENCH_AXES))),
+        _placement("frame", "The task frame, fixed in the world: its origin (xyz) and axes (rpy) "
+                   "in world coordinates. The arms' outputs are then expressed in it: the tip's "
+                   "position relative to its origin along its axes, the ZYX angles of the tip's "
+                   "rotation relative to it, task.force's axes its axes (000 sec. 4's task frame). "
+                   "For the hybrid outputs (task.force or sensors) of task_space with orientation "
+                   "zyx or none. Default: the world frame.",
+                   example={"xyz": [0.5, 0.1, 0.4], "rpy": [0.1, 0, 0]}),)),
     Key("environment", "list", "The contact model the controller assumes, one entry per arm "
         "that touches something: a plane, unilateral (it pushes, never pulls), frictionless; "
         "the contact point is the arm's tip frame origin. The force is n max(0, k d + b d') "

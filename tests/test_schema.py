@@ -65,6 +65,12 @@ def _base(path: str) -> dict:
                          {"name": "right", "dh": "planar3", "base": {"xyz": [1, 0, 0]}}],
                 "object": {"mass": 1.0, "inertia": [0.1, 0.1, 0.1],
                            "grasps": {"left": None, "right": None}}}
+    if path.startswith("task.frame"):  # a task frame: the hybrid outputs of a spatial arm
+        pytest.importorskip("pinocchio")
+        import yaml
+        doc = yaml.safe_load((ROOT / "examples" / "ur5_hybrid.yaml").read_text())
+        doc.pop("simulate")
+        return doc
     if path == "controller.passivity.k_f":  # 004's law holding an object: its example's chain
         import yaml
         return yaml.safe_load((ROOT / "examples" / "two_planar3_flexible_passivity.yaml").read_text())

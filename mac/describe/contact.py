@@ -21,32 +21,59 @@ if TYPE_CHECKING:
 
 
 def _force_axes(rd: _Reader, node: Any, arms: list[str]) -> tuple[tuple[str, str], ...]:
-    """``task.force``: [axis] for every arm, or {arm: [axis]}; one world axis x, y, z per arm
-    (one plane per arm, one normal force).  Returns (arm, axis) pairs in arm order."""
+    """``task.force``: [axis, ...] for every arm, or {arm: [axis, ...]}; distinct axes of the
+    task frame, forces x, y, z and moments mx, my, mz (000 eq. 20-25's W_F).  What the arm's
+    contact can exert is checked here too: a point on a plane exerts one normal force and no
+    moment, so one force axis per arm.  Returns (arm, axis) pairs in arm order, each arm's
+    axes in file order."""
     if node is None:
         return ()
-    axes = _schema.FORCE_AXES
+    axes, forces = _schema.WRENCH_AXES, _schema.FORCE_AXES
 
-    def one(v: Any, key: str) -> str | None:
-        if not isinstance(v, list) or len(v) > 1:
-            raise rd.fail(key, f"expected a list of at most one axis ({', '.join(axes)}): one plane per "
-                               f"arm exerts one normal force; got {_show(v)}")
+    def some(v: Any, key: str) -> tuple[str, ...]:
+        if not isinstance(v, list) or len(v) > len(axes):
+            raise rd.fail(key, f"expected a list of distinct axes ({', '.join(axes)}); got {_show(v)}")
         for i, a in enumerate(v):
-            if a in ("mx", "my", "mz"):
-                raise rd.fail(f"{key}[{i}]", f"'{a}': a point contact on a plane exerts no moment at the "
-                              f"contact point; expected a force axis ({', '.join(axes)})")
             rd.choice(a, f"{key}[{i}]", axes)
-        return v[0] if v else None
+            if a in v[:i]:
+                raise rd.fail(f"{key}[{i}]", f"'{a}' is listed twice; expected distinct axes")
+            if a not in forces:
+                raise rd.fail(f"{key}[{i}]", f"'{a}': a point contact on a plane exerts no moment at the "
+                              f"contact point; expected a force axis ({', '.join(forces)})")
+        if len(v) > 1:
+            raise rd.fail(key, f"expected at most one axis per arm ({', '.join(forces)}): one plane exerts "
+                               f"one normal force, whose components along {' and '.join(v)} are proportional; "
+                               f"got {_show(v)}")
+        return tuple(v)
 
     if isinstance(node, Mapping):
         for k in node:
             if k not in arms:
                 raise rd.fail(f"task.force.{k}", f"expected the name of an arm ({', '.join(arms)})")
-        picked = {a: one(node[a], f"task.force.{a}") for a in arms if a in node}
+        picked = {a: some(node[a], f"task.force.{a}") for a in arms if a in node}
     else:
-        ax = one(node, "task.force")
+        ax = some(node, "task.force")
         picked = {a: ax for a in arms}
-    return tuple((a, picked[a]) for a in arms if picked.get(a) is not None)
+    return tuple((a, x) for a in arms for x in picked.get(a, ()))
+
+
+def _task_frame(rd: _Reader, node: Any, task: Task, has_contact: bool, law: Any) -> np.ndarray | None:
+    """``task.frame``: the task frame (4, 4) fixed in the world, or None (the world frame).  For
+    the free arms' hybrid outputs (task.force or sensors) in zyx or none; a leader/follower pair,
+    a held object or a planar output keep the world frame."""
+    if node is None:
+        return None
+    frame = rd.placement(node, "task.frame")
+    if not has_contact:
+        raise rd.fail("task.frame", "applies to hybrid outputs only (task.force or sensors, "
+                                    "controller.formulation task_space); remove the key")
+    if law.pairs or law.holds_object:
+        raise rd.fail("task.frame", "applies to free arms' hybrid outputs (task_space with task.force or "
+                                    "sensors), not to a leader/follower pair or a held object; remove the key")
+    if task.orientation == "planar":
+        raise rd.fail("task.frame", "expected task.orientation zyx or none: a planar output is the "
+                                    "world's x, y, yaw")
+    return frame
 
 
 def _items(rd: _Reader, node: Any, key: str) -> list:
@@ -160,8 +187,10 @@ def _check_contact(rd: _Reader, task: Task, env: tuple[Contact, ...], sensors: t
             raise rd.fail("sensors", f"missing a sensor on arm '{arm}': its force output "
                                      f"({axis}) is measured")
         # a plane on another arm turns with it: its normal is checked by the engine's rank test
-        if ct.held_by is None and abs(ct.normal[c]) < 0.1:
+        nc = float(task.axis(c) @ ct.normal)
+        if ct.held_by is None and abs(nc) < 0.1:
             j = env.index(ct)
+            along = f"the force axis {axis}" + ("" if task.frame is None else " of task.frame")
             raise rd.fail(f"environment[{j}].surface.normal", f"expected a normal with a component "
-                          f"along the force axis {axis} (|n_{axis}| >= 0.1, the unit normal's); got "
-                          f"{_num(float(ct.normal[c]))}: the force {axis} = n_{axis} k d cannot be steered")
+                          f"along {along} (|n_{axis}| >= 0.1, the unit normal's); got "
+                          f"{_num(nc)}: the force {axis} = n_{axis} k d cannot be steered")

@@ -254,14 +254,25 @@ class SurfaceConstraint:
 class Task:
     """Task output: ``orientation`` is 'zyx' (position + ZYX Euler angles), 'none'
     (position only) or 'planar' (x, y and the rotation about z, for planar arms); ``force``
-    the (arm, world axis) pairs whose position component is a contact force instead
-    (``task.force``, 001 eq. 18)."""
+    the (arm, axis) pairs whose pose component is a contact force (x, y, z) or moment (mx, my,
+    mz) instead (``task.force``, 001 eq. 18, 000 eq. 20-25); ``frame`` the task frame (4, 4),
+    fixed in the world, in which the outputs and the force axes are expressed (``task.frame``;
+    None: the world frame)."""
     orientation: str = _schema.key("task.orientation").default
     force: tuple[tuple[str, str], ...] = field(default=(), metadata=_DIGEST_OMITS_DEFAULT)
+    frame: np.ndarray | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
 
     def force_axis(self, arm: str) -> str | None:
-        """The world axis of `arm`'s force output (``task.force``), or None."""
-        return next((ax for a, ax in self.force if a == arm), None)
+        """The axis (x, y or z of the task frame) of `arm`'s force output (``task.force``), or None."""
+        return next((ax for a, ax in self.force if a == arm and ax in _schema.FORCE_AXES), None)
+
+    def wrench_axes(self, arm: str) -> tuple[str, ...]:
+        """Every force and moment axis of `arm` in ``task.force``, in file order."""
+        return tuple(ax for a, ax in self.force if a == arm)
+
+    def axis(self, c: int) -> np.ndarray:
+        """The task frame's unit axis c (0, 1, 2) in world coordinates (3,)."""
+        return np.eye(3)[:, c] if self.frame is None else np.asarray(self.frame)[:3, c]
 
 
 @dataclass(frozen=True)

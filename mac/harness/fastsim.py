@@ -358,6 +358,8 @@ def fallback_reason(controller, system, plant=None) -> str | None:
     law = law_of(system)
     if law.holds_object and not law.on_surface and type(plant) not in _CHAINS:
         return f"the closed chain's {type(plant).__name__} is not in the compiled loop yet"
+    if system.task.frame is not None:
+        return "the compiled loop has no task frame (task.frame) yet"
     if system.object is not None and system.object.hinges:
         return "the compiled loop has no hinge grasps (their 5-D constraints) yet"
     if type(plant) not in (Plant, MotorPlant, FlexiblePlant, ContactPlant, *_CHAINS):

@@ -183,9 +183,14 @@ class MujocoPlant:
         plant's), from MuJoCo's kinematics."""
         o = self.system.task.orientation
         ys, yds = [], []
+        F = self.system.task.frame
         for i, (a, (p, R, tw)) in enumerate(zip(self.system.arms, self.tips())):
             ax = self.system.task.force_axis(a.name)
             c = None if ax is None else FORCE_AXES.index(ax)
+            pw, tww = p, tw
+            if F is not None:  # the pose in task.frame: F^-1 T, the twist rotated by R_F'
+                Rt = np.asarray(F)[:3, :3]
+                p, R, tw = Rt.T @ (p - np.asarray(F)[:3, 3]), Rt.T @ R, np.r_[Rt.T @ tw[:3], Rt.T @ tw[3:]]
             e = Rotation.from_matrix(R).as_euler("ZYX")
             y = {"zyx": np.r_[p, e], "none": p.copy(), "planar": np.r_[p[:2], e[0]]}[o]
             if o == "none":
@@ -195,8 +200,9 @@ class MujocoPlant:
                 yd = np.r_[tw[:2], er[0]] if o == "planar" else np.r_[tw[:3], er]
             if c is not None:
                 ct = self.system.contact(a.name)
-                g = self.stiffness[i] * ct.normal[c]
-                y[c], yd[c] = g * float((ct.point - p) @ ct.normal), -g * float(ct.normal @ tw[:3])
+                nc = ct.normal[c] if F is None else float(self.system.task.axis(c) @ ct.normal)
+                g = self.stiffness[i] * nc
+                y[c], yd[c] = g * float((ct.point - pw) @ ct.normal), -g * float(ct.normal @ tww[:3])
             ys.append(y), yds.append(yd)
         return np.concatenate(ys), np.concatenate(yds)
 

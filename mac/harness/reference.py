@@ -199,7 +199,22 @@ class PinocchioSystem:
             T = self._object(q)[1]
             e = Rotation.from_matrix(T[:3, :3]).as_euler("ZYX")
             return np.array([T[0, 3], T[1, 3], e[0]]) if o == "planar" else np.concatenate([T[:3, 3], e])
+        if self.system.task.frame is not None:
+            return np.concatenate(self._stack(lambda a, x: self._framed(a, x)[0], q))
         return np.concatenate(self._stack(lambda a, x: a.output(x, o), q))
+
+    def _framed(self, a: "PinocchioArm", q, qd=None):
+        """The pose output of arm `a` in ``task.frame`` (F^-1 T), and with qd its Jacobian and
+        drift (the world-aligned ones rotated by R_F')."""
+        o, F = self.system.task.orientation, np.asarray(self.system.task.frame)
+        T = np.linalg.solve(F, a.tip_pose(q))
+        e = Rotation.from_matrix(T[:3, :3]).as_euler("ZYX")
+        y = T[:3, 3].copy() if o == "none" else np.concatenate([T[:3, 3], e])
+        if qd is None:
+            return y, None
+        J, drift = a.jacobian(q, qd)
+        E = block_diag(F[:3, :3].T, F[:3, :3].T)
+        return y, pose_rates(T[:3, :3], E @ J, E @ drift, qd, o)
 
     def output_jacobian_and_drift(self, q, qd):
         o = self.system.task.orientation
@@ -217,5 +232,8 @@ class PinocchioSystem:
             full = np.zeros((Jy.shape[0], q.size))
             full[:, s] = Jy
             return full, dy
-        parts = self._stack(lambda a, x, xd: a.output_jacobian_and_drift(x, xd, o), q, qd)
+        if self.system.task.frame is not None:
+            parts = self._stack(lambda a, x, xd: self._framed(a, x, xd)[1], q, qd)
+        else:
+            parts = self._stack(lambda a, x, xd: a.output_jacobian_and_drift(x, xd, o), q, qd)
         return block_diag(*[p[0] for p in parts]), np.concatenate([p[1] for p in parts])

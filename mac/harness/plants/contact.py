@@ -172,7 +172,7 @@ class ContactPlant(Plant):
         return out
 
     def measure(self, x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The task output, the force rows ``n_c k d`` (N) with the plant's k and its rate: the
+        """The task output (in ``task.frame`` where given), the force rows ``n_c k d`` (N) with the plant's k and its rate: the
         spring force while the tip is in the surface (d > 0), k times the (negative) height
         above it otherwise, the quantity the force channel tracks (:mod:`mac.laws.hybrid`)."""
         y, yd = super().measure(x, v)
@@ -184,6 +184,9 @@ class ContactPlant(Plant):
             c, k = FORCE_AXES.index(ax), self.contacts[i][0]
             _, n, _, nd = self._plane(i, x, v)
             d, dd = self.contact_force(i, x, v)[4:]
-            y[i * per + c] = n[c] * k * d
-            yd[i * per + c] = k * (nd[c] * d + n[c] * dd)
+            # the normal's component along the force axis: the task frame's axis c (task.frame)
+            e = self.system.task.axis(c)
+            nc, ndc = (n[c], nd[c]) if self.system.task.frame is None else (e @ n, e @ nd)
+            y[i * per + c] = nc * k * d
+            yd[i * per + c] = k * (ndc * d + nc * dd)
         return y, yd

@@ -113,18 +113,22 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
             c, ct = FORCE_AXES.index(ax), system.contact(am.arm.name)
             k = ct.stiffness
             si = system.sensors.index(system.sensor(am.arm.name))
+            # n_c: the normal's component along the force axis, the task frame's axis c
+            # (000 sec. 4; the world's without task.frame)
+            e_c = system.task.axis(c)
             if ct.held_by is None:
                 d, dd, dd0 = contact_geometry(ct, am.pose[:3, 3], am.twist[:3], am.J_drift[:3])
-                g = k * float(ct.normal[c])
+                nc = float(ct.normal[c]) if system.task.frame is None else float(e_c @ ct.normal)
+                g = k * nc
                 # y_c = n_c k d(q): relative degree 2, A row -n_c k n' J_v (001, eq. 18)
                 y[c], Jy[c, :], dr[c], yd[c] = g * d, -g * ca.mtimes(ca.DM(ct.normal).T, am.J[:3, :]), g * dd0, g * dd
-                n, nc = ca.DM(ct.normal), float(ct.normal[c])
+                n = ca.DM(ct.normal)
             else:
                 # a face of what another arm holds: d and n move with it, so the row has both
                 # arms' columns (the arms are linearized as one system, 000 sec. 4)
                 P, n = surface(model, ct)
                 d = ca.dot(P - am.pose[:3, 3], n)
-                nc = n[c]
+                nc = n[c] if system.task.frame is None else ca.dot(ca.DM(e_c), n)
                 yc = k * nc * d
                 Jrow = ca.jacobian(yc, s.q)
                 ycd = ca.mtimes(Jrow, s.qd)
@@ -136,7 +140,7 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
             # the measured spring force while in contact, else the model's distance times k
             force_z[row0 + c] = nc * ca.if_else(touching, fn - ct.damping * dd, k * ca.fmin(d, 0))
             flags.append(touching)
-            scale[row0 + c] = 1.0 / (k * (float(ct.normal[c]) if ct.held_by is None else 1.0))
+            scale[row0 + c] = 1.0 / (k * (nc if ct.held_by is None else 1.0))
         ys.append(y), Jys.append(Jy), drs.append(dr), yds.append(yd)
         row0 += int(y.numel())
     y_h, Jy_h, dr_h, yd_h = ca.vertcat(*ys), ca.diagcat(*Jys), ca.vertcat(*drs), ca.vertcat(*yds)
@@ -193,7 +197,8 @@ def _output_doc(system: System) -> str:
         per.append(", ".join(ns))
     same = all(p == per[0] for p in per)
     return ("per arm in file order: " + per[0] if same else
-            "; ".join(f"{a.name}: {p}" for a, p in zip(system.arms, per))) + "; m and rad otherwise"
+            "; ".join(f"{a.name}: {p}" for a, p in zip(system.arms, per))) + "; m and rad otherwise" + \
+        ("" if system.task.frame is None else "; positions, angles and force axes in task.frame")
 
 
 def _meas_doc(system: System) -> str:
