@@ -36,7 +36,8 @@ from .schema import FORCE_AXES
 __all__ = ["ArmModel", "ClosedChainModel", "ConstrainedModel", "Model", "build_model", "chain_coriolis",
            "chain_gravity", "closed_chain_model",
            "closure", "constrained_model", "pose_transform", "self_motion", "sympy_to_casadi", "surface_function",
-           "euler_rate_map", "output_kinematics", "euler_zyx", "force_layout", "joint_bounds", "output_layout", "pose_output"]
+           "euler_rate_map", "output_kinematics", "euler_zyx", "force_layout", "joint_bounds", "moment_layout",
+           "output_layout", "pose_output"]
 
 
 # ----------------------------------------------------------------------------- spatial algebra
@@ -354,12 +355,23 @@ def output_layout(system: System) -> tuple[np.ndarray, np.ndarray]:
     angles = np.zeros(per * arms + internal_outputs(system), dtype=bool)
     for i in range(arms):
         angles[i * per + npos:(i + 1) * per] = True
+    angles[moment_layout(system)] = False  # a face's moment takes an angle's place (N m, no wrap)
     names = [a.name for a in system.arms]
     force = (lambda i: None) if system.object is not None else (lambda i: system.task.force_axis(names[i]))
     rows = [[i * per + j for j in range(npos) if "xyz"[j] != force(i)] for i in range(arms)]
     # a list of index arrays where the arms differ (a force output on some arms only)
     positions = np.array(rows, dtype=int) if len({len(r) for r in rows}) == 1 else [np.array(r) for r in rows]
     return angles, positions
+
+
+def moment_layout(system: System) -> np.ndarray:
+    """Indices in y of the moment outputs (``task.force``'s mx, my, mz, a face contact's; each
+    in the place of the ZYX angle about its axis: mz yaw, my pitch, mx roll), in arm order."""
+    if system.object is not None or system.task.orientation != "zyx":
+        return np.zeros(0, dtype=int)
+    row = {"mz": 3, "my": 4, "mx": 5}
+    return np.array(sorted(i * 6 + row[ax] for i, a in enumerate(system.arms)
+                           for ax in system.task.wrench_axes(a.name) if ax in row), dtype=int)
 
 
 def force_layout(system: System) -> np.ndarray:

@@ -305,9 +305,10 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             "axes of task.frame (the world's without it), mx, my, mz moments about them. A force "
             "takes the place of the position of its axis (force: [z] with zyx gives x, y, fz, "
             "yaw, pitch, roll) and is the environment's spring force (e_axis . n) k d (needs that "
-            "arm's environment and sensor; task_space, torque input). A point contact on a "
-            "plane exerts one normal force and no moment, so one force axis per arm and no "
-            "moments.", count=(0, 6), default=[],
+            "arm's environment and sensor; task_space, torque input). A moment takes the place "
+            "of an angle (mz of yaw, my of pitch, mx of roll; zyx only) and is the face's moment "
+            "e_axis . m(q) (environment[].face). A plane exerts one normal force, so one force "
+            "axis per arm; a point contact exerts no moment.", count=(0, 6), default=[],
             example=["y"], items=Key("[]", "choice", "A force or moment axis.", choices=WRENCH_AXES),
             values=Key("<arm>", "list", "That arm's force axes.", count=(1, 6),
                        items=Key("[]", "choice", "A force or moment axis.", choices=WRENCH_AXES))),
@@ -347,7 +348,19 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                 "counts as in contact: the force channel then tracks the measured force; "
                 "below it, the model's distance to the surface (approach, status NO_CONTACT). "
                 "Above the sensor's noise.", unit="N", range=Range(0, MAX_FORCE, lo_open=True),
-                default=CONTACT_THRESHOLD, example=0.5)))),
+                default=CONTACT_THRESHOLD, example=0.5),
+            Key("face", "mapping", "A flat tool face pressed on the plane (a compliant face "
+                "contact): a rectangle with sides a, b (size) along the tip frame's x and y, "
+                "centred at its origin, its outward normal the tip frame's z (flush with the plane "
+                "when z = -n). The plane acts on it as springs spread evenly over the face (k / (a b) "
+                "per unit area): the normal force n k d of the face's centre as for a point, and "
+                "the tilt's moment about it, k b^2 / 12 and k a^2 / 12 per radian about the face's "
+                "x and y for small tilts, which task.force's mx, my, mz can take. The damper acts "
+                "along the normal only; the model holds while the whole face is in the surface.",
+                nullable=True, example={"size": [0.05, 0.04]}, children=(
+                    Key("size", "numbers", "The face's sides a, b along the tip frame's x and y.",
+                        unit="m", sizes=(2,), range=Range(0, 1.0, lo_open=True), required=True,
+                        example=[0.05, 0.04]),))))),
     Key("sensors", "list", "Wrist force-torque sensors, one per arm at most. The step's meas "
         "holds, per sensor in file order, [fx, fy, fz, mx, my, mz]: the wrench the environment "
         "exerts on the arm, at the sensor frame's origin, world axes (N, N m).",

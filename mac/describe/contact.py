@@ -37,13 +37,11 @@ def _force_axes(rd: _Reader, node: Any, arms: list[str]) -> tuple[tuple[str, str
             rd.choice(a, f"{key}[{i}]", axes)
             if a in v[:i]:
                 raise rd.fail(f"{key}[{i}]", f"'{a}' is listed twice; expected distinct axes")
-            if a not in forces:
-                raise rd.fail(f"{key}[{i}]", f"'{a}': a point contact on a plane exerts no moment at the "
-                              f"contact point; expected a force axis ({', '.join(forces)})")
-        if len(v) > 1:
-            raise rd.fail(key, f"expected at most one axis per arm ({', '.join(forces)}): one plane exerts "
-                               f"one normal force, whose components along {' and '.join(v)} are proportional; "
-                               f"got {_show(v)}")
+        fs = [a for a in v if a in forces]
+        if len(fs) > 1:
+            raise rd.fail(key, f"expected at most one force axis per arm ({', '.join(forces)}): one plane "
+                               f"exerts one normal force, whose components along {' and '.join(fs)} are "
+                               f"proportional; got {_show(v)}")
         return tuple(v)
 
     if isinstance(node, Mapping):
@@ -65,11 +63,11 @@ def _task_frame(rd: _Reader, node: Any, task: Task, has_contact: bool, law: Any)
         return None
     frame = rd.placement(node, "task.frame")
     if not has_contact:
-        raise rd.fail("task.frame", "applies to hybrid outputs only (task.force or sensors, "
-                                    "controller.formulation task_space); remove the key")
+        raise rd.fail("task.frame", "applies to hybrid outputs only (task.force or sensors); "
+                                    "remove the key")
     if law.pairs or law.holds_object:
-        raise rd.fail("task.frame", "applies to free arms' hybrid outputs (task_space with task.force or "
-                                    "sensors), not to a leader/follower pair or a held object; remove the key")
+        raise rd.fail("task.frame", "applies to free arms' hybrid outputs (task.force or sensors), not to a "
+                                    "leader/follower pair or a held object; remove the key")
     if task.orientation == "planar":
         raise rd.fail("task.frame", "expected task.orientation zyx or none: a planar output is the "
                                     "world's x, y, yaw")
@@ -115,8 +113,16 @@ def _environment(rd: _Reader, node: Any, arms: list[Arm]) -> tuple[Contact, ...]
         if held_by is not None and (held_by not in [a.name for a in arms] or held_by == arm):
             raise rd.fail(f"{k}.surface.held_by", f"expected the name of another arm (the one holding the "
                           f"surface); got {_show(held_by)}")
+        face = None
+        if e.get("face") is not None:
+            fb = rd.block(e["face"], f"{k}.face", S("environment[].face"))
+            face = tuple(float(v) for v in rd.values(fb["size"], f"{k}.face.size", S("environment[].face.size")))
+            if held_by is not None:
+                raise rd.fail(f"{k}.face", "expected a fixed plane: a face on a surface another arm holds "
+                                           "is not modelled; remove face or surface.held_by")
         out.append(Contact(arm=arm, point=point, normal=normal / length, stiffness=num("stiffness"),
-                           damping=num("damping"), contact_threshold=num("contact_threshold"), held_by=held_by))
+                           damping=num("damping"), contact_threshold=num("contact_threshold"), held_by=held_by,
+                           face=face))
     return tuple(out)
 
 
@@ -174,9 +180,21 @@ def _check_contact(rd: _Reader, task: Task, env: tuple[Contact, ...], sensors: t
     if act != "torque":
         raise rd.fail(where, f"contact is modelled for torque-driven rigid arms; this file's arms are "
                              f"{act}-driven (controller.input torque, no joint_stiffness)")
+    every = all(task.wrench_axes(b.name) for b in arms)
     for arm, axis in task.force:
-        c = _schema.FORCE_AXES.index(axis)
-        where = "task.force" + ("" if all(task.force_axis(b.name) for b in arms) else f".{arm}")
+        where = "task.force" + ("" if every else f".{arm}")
+        if axis in _schema.MOMENT_AXES:
+            at = f"{where}[{task.wrench_axes(arm).index(axis)}]"
+            ct = next((e for e in env if e.arm == arm), None)
+            if ct is not None and ct.face is None:
+                j = env.index(ct)
+                raise rd.fail(at, f"'{axis}': a point contact on a plane exerts no moment at the contact "
+                                  f"point; expected a force axis ({', '.join(_schema.FORCE_AXES)}), or a face "
+                                  f"contact (environment[{j}].face)")
+            if task.orientation != "zyx":
+                raise rd.fail(at, f"'{axis}' takes the place of a ZYX angle; expected task.orientation zyx, "
+                                  f"got {task.orientation}")
+        c = _schema.WRENCH_AXES.index(axis) % 3
         if task.orientation == "planar" and axis == "z":
             raise rd.fail(where, "expected x or y: the planar output is x, y, yaw")
         ct = next((e for e in env if e.arm == arm), None)
@@ -188,7 +206,7 @@ def _check_contact(rd: _Reader, task: Task, env: tuple[Contact, ...], sensors: t
                                      f"({axis}) is measured")
         # a plane on another arm turns with it: its normal is checked by the engine's rank test
         nc = float(task.axis(c) @ ct.normal)
-        if ct.held_by is None and abs(nc) < 0.1:
+        if axis in _schema.FORCE_AXES and ct.held_by is None and abs(nc) < 0.1:
             j = env.index(ct)
             along = f"the force axis {axis}" + ("" if task.frame is None else " of task.frame")
             raise rd.fail(f"environment[{j}].surface.normal", f"expected a normal with a component "

@@ -291,6 +291,10 @@ class Contact:
     held_by : str or None
         The plane is a face of what arm `held_by` holds: point and normal are in that arm's tip
         frame, and the contact's reaction acts on it.
+    face : (a, b) or None
+        A flat tool face (m) along the tip frame's x and y (``environment[].face.size``): the
+        plane then exerts the tilt's moment too (a face contact), else nothing but the force
+        at the tip origin (a point contact).
     """
     arm: str
     point: np.ndarray
@@ -299,6 +303,14 @@ class Contact:
     damping: float
     contact_threshold: float
     held_by: str | None = None
+    face: tuple[float, float] | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
+
+    @property
+    def rotational_stiffness(self) -> tuple[float, float]:
+        """k_rx, k_ry (N m/rad): the face's tilt stiffness about its x and y, k b^2 / 12 and
+        k a^2 / 12 (springs k / (a b) per unit area over the a x b face, ``environment[].face``)."""
+        a, b = self.face
+        return self.stiffness * b * b / 12.0, self.stiffness * a * a / 12.0
 
 
 @dataclass(frozen=True)

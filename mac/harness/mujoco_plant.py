@@ -95,6 +95,9 @@ class MujocoPlant:
 
         self.mj, self.system = mujoco, system
         for c in system.environment:
+            if c.face is not None:
+                raise ValueError(f"environment: arm '{c.arm}' has a face contact; the MuJoCo plant has "
+                                 "point contacts only (use mac.harness.plants.ContactPlant)")
             if c.held_by is not None:
                 raise ValueError(f"environment: arm '{c.arm}' touches a surface held by arm '{c.held_by}'; the MuJoCo "
                                  "plant has fixed planes only (use mac.harness.plants.ContactPlant)")

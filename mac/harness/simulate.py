@@ -13,7 +13,7 @@ import numpy as np
 from ..describe import Simulation, System
 from ..laws import actuation, law_of
 from .lawharness import harness_of
-from ..model import build_model, closure, euler_zyx, output_layout
+from ..model import build_model, closure, euler_zyx, moment_layout, output_layout
 from .loop import Reference, SimResult, _peak, leader_rows, output_names, simulate, tick_schedule, wrap_angles
 from .plants import (ClosedChainPlant, FlexibleClosedChainPlant, FlexiblePlant, MotorPlant, Plant,
                      make_plant, nominal_params)
@@ -526,6 +526,10 @@ def report(result: SimResult, system: System) -> list[str]:
                            for j, sn in enumerate(system.sensors) if system.task.force_axis(sn.arm)])
             lines.append(f"  contact force {fn.min():.3g} to {fn.max():.3g} N, in contact "
                          f"{100 * np.mean(fn > 0):.3g} % of the samples")
+    mrows = moment_layout(system)
+    if mrows.size and r.rel is None:
+        lines.append(f"  max moment error {np.abs(r.e[:, mrows]).max():.3g} N m, final moment error "
+                     f"{np.abs(r.e[-1, mrows]).max():.3g} N m (the face's moment rows e . m)")
     rev = r.revolute if r.revolute is not None else np.ones(r.tau.shape[1], bool)
     jname = lambda k: r.joint_names[k] if r.joint_names else f"joint {k + 1}"
     unit = lambda k: "N m" if rev[k] else "N"

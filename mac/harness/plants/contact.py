@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from ...schema import FORCE_AXES
+from ...schema import FORCE_AXES, MOMENT_AXES
 from .rigid import Plant
 
 if TYPE_CHECKING:
@@ -75,6 +75,10 @@ class ContactPlant(Plant):
             self.contacts.append((float(o.get("stiffness", ct.stiffness)), float(o.get("damping", ct.damping)),
                                   np.asarray(o.get("point", ct.point), float), n / np.linalg.norm(n),
                                   None if ct.held_by is None else names.index(ct.held_by)))
+        # per arm the face's tilt stiffness (k_rx, k_ry), N m/rad, with the plant's k, or None
+        self.faces = [None if (ct := system.contact(a.name)) is None or ct.face is None else
+                      (c[0] * ct.face[1] ** 2 / 12.0, c[0] * ct.face[0] ** 2 / 12.0)
+                      for a, c in zip(system.arms, self.contacts)]
         self.sensor_arms = [names.index(sn.arm) for sn in system.sensors]
         self.sensor_frames = []
         for sn in system.sensors:
@@ -127,6 +131,28 @@ class ContactPlant(Plant):
         f = fn * n + (self._tangential(i, p, v, n) if d > 0 else 0.0)
         return f, k * max(d, 0.0), p, J, d, dd
 
+    def face_moment(self, i: int, q: np.ndarray, qd: np.ndarray, *, always: bool = False):
+        """Arm i's face moment on the arm (world, about the tip origin, N m) and its rate: the
+        plane's springs over the tilted face, ``R m_tip(u)``, u = -R' n (see
+        :func:`mac.laws.hybrid.law.face_moment`), while the face's centre is in the surface
+        (`always`: whatever d, the quantity the moment rows track).  None without a face."""
+        kr = self.faces[i] if i < len(self.faces) else None
+        if kr is None:
+            return None
+        krx, kry = kr
+        _, n, _, _ = self._plane(i, q, qd)
+        p, R, v, w, _ = self._tip(i, q, qd)
+        P = self.contacts[i][2]
+        if not always and float((P - p) @ n) <= 0:
+            return np.zeros(3), np.zeros(3)
+        u = -(R.T @ n)
+        ud = R.T @ np.cross(w, n)  # (R' = -R' [w]x: u' = R' (w x n), the plane fixed)
+        mt = np.array([-krx * u[2] * u[1], kry * u[2] * u[0], (krx - kry) * u[0] * u[1]])
+        mtd = np.array([-krx * (ud[2] * u[1] + u[2] * ud[1]), kry * (ud[2] * u[0] + u[2] * ud[0]),
+                        (krx - kry) * (ud[0] * u[1] + u[0] * ud[1])])
+        m = R @ mt
+        return m, np.cross(w, m) + R @ mtd
+
     def _tangential(self, i: int, p: np.ndarray, v: np.ndarray, n: np.ndarray):
         """The tangential force on arm i's tip in contact: none on the law's frictionless planes."""
         return 0.0
@@ -141,6 +167,9 @@ class ContactPlant(Plant):
                 continue
             f, _, p, J, _, _ = c
             tau[sl] += J[:3].T @ f  # (001, eq. 17): the environment's wrench on the arm
+            fm = self.face_moment(i, q, qd)
+            if fm is not None:
+                tau[sl] += J[3:].T @ fm[0]
             h = self.contacts[i][4]
             if h is not None:
                 ph, _, _, _, Jh = self._tip(h, q, qd)
@@ -158,6 +187,9 @@ class ContactPlant(Plant):
             p_s = a.world.act(pin.updateFramePlacement(a.model, a.data, fid).translation)
             out[6 * j:6 * j + 3] = c[0]
             out[6 * j + 3:6 * j + 6] = np.cross(c[2] - p_s, c[0])
+            fm = self.face_moment(i, q, qd)
+            if fm is not None:
+                out[6 * j + 3:6 * j + 6] += fm[0]
         return out
 
     def wrench_state(self, s: np.ndarray) -> np.ndarray:
@@ -181,7 +213,7 @@ class ContactPlant(Plant):
             ax = self.system.task.force_axis(a.name)
             if ax is None:
                 continue
-            c, k = FORCE_AXES.index(ax), self.contacts[i][0]
+            c, k = FORCE_AXES.index(ax), self.contacts[i][0]  # (a face: the normal force as a point's)
             _, n, _, nd = self._plane(i, x, v)
             d, dd = self.contact_force(i, x, v)[4:]
             # the normal's component along the force axis: the task frame's axis c (task.frame)
@@ -189,4 +221,13 @@ class ContactPlant(Plant):
             nc, ndc = (n[c], nd[c]) if self.system.task.frame is None else (e @ n, e @ nd)
             y[i * per + c] = nc * k * d
             yd[i * per + c] = k * (ndc * d + nc * dd)
+        for i, a in enumerate(self.system.arms):
+            for ax in self.system.task.wrench_axes(a.name):
+                if ax not in MOMENT_AXES:
+                    continue
+                # a moment row: e . m of the face, whatever d (the quantity the law tracks)
+                m, md = self.face_moment(i, x, v, always=True)
+                e = self.system.task.axis(MOMENT_AXES.index(ax))
+                row = i * per + {"mz": 3, "my": 4, "mx": 5}[ax]
+                y[row], yd[row] = e @ m, e @ md
         return y, yd

@@ -30,11 +30,31 @@ import numpy as np
 from ...describe import Contact, System
 from ...linearize import linearize, mechanical_system
 from ...model import Model
-from ...schema import FORCE_AXES
+from ...schema import FORCE_AXES, MOMENT_AXES
 from ..base import ControlLaw, sample_states
 from ..task_space.law import input_map
 
-__all__ = ["build", "contact_geometry", "model_wrench", "sensor_offset", "surface"]
+__all__ = ["build", "contact_geometry", "face_moment", "model_wrench", "sensor_offset", "surface"]
+
+#: the row of y = [x, y, z, yaw, pitch, roll] a moment axis takes: mz yaw, my pitch, mx roll
+MOMENT_ROW = {"mz": 3, "my": 4, "mx": 5}
+
+
+def face_moment(R, n, kr):
+    """The moment (world axes, about the tip origin, N m) a plane of springs exerts on a flat
+    face tilted on it (``environment[].face``), SX or ndarray (3,).
+
+    With u = -R' n the plane's inward normal in tip coordinates ((0, 0, 1) when flush), springs
+    k / (a b) per unit area over the a x b face give, integrated over it,
+    ``m_tip = [-k_rx u_z u_y, k_ry u_z u_x, (k_rx - k_ry) u_x u_y]``, k_rx = k b^2 / 12 and
+    k_ry = k a^2 / 12 (the face's second moments of area over its area, times k), and
+    ``m = R m_tip`` (exact while the whole face is in the surface)."""
+    krx, kry = kr
+    if isinstance(R, ca.SX):
+        u = -ca.mtimes(R.T, n)
+        return ca.mtimes(R, ca.vertcat(-krx * u[2] * u[1], kry * u[2] * u[0], (krx - kry) * u[0] * u[1]))
+    u = -(np.asarray(R).T @ np.asarray(n))
+    return np.asarray(R) @ np.array([-krx * u[2] * u[1], kry * u[2] * u[0], (krx - kry) * u[0] * u[1]])
 
 
 def sensor_offset(system: System, arm: str) -> np.ndarray:
@@ -96,7 +116,10 @@ def model_wrench(system: System, model: Model):
         d = ca.dot(P - p, n)
         dd = ca.jtimes(d, s.q, s.qd)  # the relative rate (a plane on another arm moves)
         f = ca.if_else(d > 0, ca.fmax(0, ct.stiffness * d + ct.damping * dd), 0) * n
-        out.append(ca.vertcat(f, ca.cross(p - _sensor_origin(system, am), f)))
+        m = ca.cross(p - _sensor_origin(system, am), f)
+        if ct.face is not None:  # the face's tilt moment, while its centre is in the surface
+            m = m + ca.if_else(d > 0, 1, 0) * face_moment(am.pose[:3, :3], n, ct.rotational_stiffness)
+        out.append(ca.vertcat(f, m))
     return ca.vertcat(*out)
 
 
@@ -104,7 +127,7 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     """Linearize the arms' mixed pose/force outputs; the feedback in (q, qd) and meas."""
     s = model.sym
     meas = ca.SX.sym("meas", 6 * len(system.sensors))
-    ys, Jys, drs, yds, force_z, flags, coupled, scale = [], [], [], [], {}, [], {}, {}
+    ys, Jys, drs, yds, force_z, flags, coupled, scale, own = [], [], [], [], {}, [], {}, {}, {}
     row0 = 0
     for am in model.arms:
         y, Jy, dr, yd = [ca.SX(e) for e in (am.y, am.Jy, am.Jy_drift, am.ydot)]
@@ -141,10 +164,31 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
             force_z[row0 + c] = nc * ca.if_else(touching, fn - ct.damping * dd, k * ca.fmin(d, 0))
             flags.append(touching)
             scale[row0 + c] = 1.0 / (k * (nc if ct.held_by is None else 1.0))
+        for ax in system.task.wrench_axes(am.arm.name):
+            if ax not in MOMENT_AXES:
+                continue
+            # a moment row: e . m(q) of the face contact, relative degree 2 like the pose
+            # (000 eq. 21's W_F row), in the place of the angle about its axis
+            j, ct = MOMENT_ROW[ax], system.contact(am.arm.name)
+            si = system.sensors.index(system.sensor(am.arm.name))
+            e = ca.DM(system.task.axis(MOMENT_AXES.index(ax)))
+            n = ca.DM(ct.normal)
+            ym = ca.dot(e, face_moment(am.pose[:3, :3], n, ct.rotational_stiffness))
+            Jrow = ca.jacobian(ym, s.q)
+            ymd = ca.mtimes(Jrow, s.qd)
+            own[row0 + j] = (ym, Jrow, ymd, ca.jtimes(ymd, s.q, s.qd))
+            y[j] = ym
+            f_s, m_s = meas[6 * si:6 * si + 3], meas[6 * si + 3:6 * si + 6]
+            m_tip = m_s - ca.cross(am.pose[:3, 3] - _sensor_origin(system, am), f_s)  # the sensor's moment at the tip
+            touching = ca.dot(n, f_s) > ct.contact_threshold
+            # the measured moment while in contact (the face has no rotational damper), else the model's
+            force_z[row0 + j] = ca.if_else(touching, ca.dot(e, m_tip), ym)
+            flags.append(touching)
+            scale[row0 + j] = 1.0 / max(ct.rotational_stiffness)
         ys.append(y), Jys.append(Jy), drs.append(dr), yds.append(yd)
         row0 += int(y.numel())
     y_h, Jy_h, dr_h, yd_h = ca.vertcat(*ys), ca.diagcat(*Jys), ca.vertcat(*drs), ca.vertcat(*yds)
-    for row, (yc, Jrow, ycd, ycdd) in coupled.items():
+    for row, (yc, Jrow, ycd, ycdd) in {**coupled, **own}.items():
         y_h[row], Jy_h[row, :], yd_h[row], dr_h[row] = yc, Jrow, ycd, ycdd
     H = None
     if model.ny < model.nq:
@@ -194,6 +238,9 @@ def _output_doc(system: System) -> str:
         ax = system.task.force_axis(a.name)
         if ax is not None:
             ns[FORCE_AXES.index(ax)] = f"f{ax} (N, the contact's spring force)"
+        for m in system.task.wrench_axes(a.name):
+            if m in MOMENT_ROW:
+                ns[MOMENT_ROW[m]] = f"{m} (N m, the face's moment)"
         per.append(", ".join(ns))
     same = all(p == per[0] for p in per)
     return ("per arm in file order: " + per[0] if same else
