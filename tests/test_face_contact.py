@@ -144,3 +144,44 @@ def test_force_moment_and_pose_errors_follow_the_designed_response(built):
     assert np.all(off < bound), (off, bound)
     assert set(r.status.tolist()) == {0}
     assert r.wrench[:, :3].dot(s.contact("arm").normal).min() > 1.0
+
+
+def test_the_controllers_contact_model_is_the_plants_face(built):
+    """A NaN sensor value makes the step read the controller's contact model (force and the
+    face's tilt moment, :func:`mac.laws.hybrid.law.model_wrench`, in C) at that state: with the
+    face tilted by a few mrad its torque equals the one for the Pinocchio plant's own reading
+    (:class:`ContactPlant`'s moment, checked against the springs' integral above), to the
+    round-off of the step (1e-10 N m on torques of about 10 N m); and the sensor reads the
+    tilt's moment (about k_r times the tilt, 1e-2 N m here), so the check sees it."""
+    s, ctrl = built
+    plant = make_plant(s)
+    q = _q0() + np.array([0.0, 0.0, 0.0, 2e-3, -3e-3, 1e-3])
+    qd = np.array([0.01, -0.02, 0.03, 0.0, 0.01, -0.01])
+    x = np.r_[q, qd]
+    y0 = plant.measure(q, qd)[0]
+    ref = np.c_[y0 + 0.01, np.zeros(6), np.zeros(6)]
+    w = plant.wrench(q, qd)
+    assert np.abs(w[3:]).max() > 5e-3                    # the face's moment is there
+    good = ctrl.step_x(0.0, x, ref, w)
+    assert ctrl.last_status == 0
+    bad = w.copy()
+    bad[4] = np.nan
+    u = ctrl.step_x(0.0, x, ref, bad)
+    assert ctrl.last_status == 2
+    assert np.allclose(u, good, rtol=1e-10, atol=1e-10)
+
+
+def test_the_mujoco_plant_and_the_compiled_loop_say_they_have_no_face_yet(built):
+    """The face contact is the Pinocchio ContactPlant's only: the MuJoCo plant refuses it by
+    name and the compiled loop names why it falls back to the Python loop."""
+    pytest.importorskip("mujoco")
+    from mac.harness.fastsim import fallback_reason
+    from mac.harness.mujoco_plant import MujocoPlant
+    s, ctrl = built
+    with pytest.raises(ValueError, match="face contact"):
+        MujocoPlant(s)
+    assert "task frame" in fallback_reason(ctrl, s)
+    doc = _doc()
+    doc.pop("task")
+    doc["task"] = {"orientation": "zyx", "force": ["z"]}
+    assert "face contact" in fallback_reason(ctrl, _system(doc))
