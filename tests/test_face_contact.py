@@ -185,3 +185,15 @@ def test_the_mujoco_plant_and_the_compiled_loop_say_they_have_no_face_yet(built)
     doc.pop("task")
     doc["task"] = {"orientation": "zyx", "force": ["z"]}
     assert "face contact" in fallback_reason(ctrl, _system(doc))
+
+
+def test_a_moment_of_a_leader_follower_pair_is_refused():
+    """The pair's law reads force axes only: a moment there is refused by name, not ignored."""
+    doc = yaml.safe_load((EXAMPLES / "two_ur5_lf_push.yaml").read_text())
+    doc.pop("simulate", None)
+    e = doc["environment"][0]
+    e["surface"], e["face"] = {"point": [0, 0, 0.5], "normal": [0, 1, 0]}, {"size": [0.05, 0.05]}
+    doc["task"]["force"] = {"right": ["y", "mx"]}
+    with pytest.raises(DescribeError) as err:
+        _system(doc, "lf")
+    assert err.value.key == "task.force.right[1]" and "pairs its arms" in err.value.expected, err.value

@@ -194,6 +194,9 @@ def _check_contact(rd: _Reader, task: Task, env: tuple[Contact, ...], sensors: t
             if task.orientation != "zyx":
                 raise rd.fail(at, f"'{axis}' takes the place of a ZYX angle; expected task.orientation zyx, "
                                   f"got {task.orientation}")
+            if _laws.formulation(controller.formulation).pairs:
+                raise rd.fail(at, f"'{axis}': moment outputs are the free arms' hybrid law's (a face contact); "
+                                  f"controller.formulation {controller.formulation} pairs its arms")
         c = _schema.WRENCH_AXES.index(axis) % 3
         if task.orientation == "planar" and axis == "z":
             raise rd.fail(where, "expected x or y: the planar output is x, y, yaw")
