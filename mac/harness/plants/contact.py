@@ -76,7 +76,7 @@ class ContactPlant(Plant):
                                   np.asarray(o.get("point", ct.point), float), n / np.linalg.norm(n),
                                   None if ct.held_by is None else names.index(ct.held_by)))
         # per arm the face's tilt stiffness (k_rx, k_ry), N m/rad, with the plant's k, or None
-        self.faces = [None if (ct := system.contact(a.name)) is None or ct.face is None else
+        self._face_kr = [None if (ct := system.contact(a.name)) is None or ct.face is None else
                       (c[0] * ct.face[1] ** 2 / 12.0, c[0] * ct.face[0] ** 2 / 12.0)
                       for a, c in zip(system.arms, self.contacts)]
         self.sensor_arms = [names.index(sn.arm) for sn in system.sensors]
@@ -136,7 +136,7 @@ class ContactPlant(Plant):
         plane's springs over the tilted face, ``R m_tip(u)``, u = -R' n (see
         :func:`mac.laws.hybrid.law.face_moment`), while the face's centre is in the surface
         (`always`: whatever d, the quantity the moment rows track).  None without a face."""
-        kr = self.faces[i] if i < len(self.faces) else None
+        kr = self._face_kr[i] if i < len(self._face_kr) else None
         if kr is None:
             return None
         krx, kry = kr
