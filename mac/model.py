@@ -36,7 +36,8 @@ from .schema import FORCE_AXES
 __all__ = ["ArmModel", "ClosedChainModel", "ConstrainedModel", "Model", "build_model", "chain_coriolis",
            "chain_gravity", "closed_chain_model",
            "closure", "constrained_model", "pose_transform", "self_motion", "sympy_to_casadi", "surface_function",
-           "euler_rate_map", "output_kinematics", "euler_zyx", "force_layout", "joint_bounds", "output_layout", "pose_output"]
+           "euler_rate_map", "output_kinematics", "euler_zyx", "force_layout", "joint_bounds", "moment_layout",
+           "output_layout", "pose_output"]
 
 
 # ----------------------------------------------------------------------------- spatial algebra
@@ -354,12 +355,23 @@ def output_layout(system: System) -> tuple[np.ndarray, np.ndarray]:
     angles = np.zeros(per * arms + internal_outputs(system), dtype=bool)
     for i in range(arms):
         angles[i * per + npos:(i + 1) * per] = True
+    angles[moment_layout(system)] = False  # a face's moment takes an angle's place (N m, no wrap)
     names = [a.name for a in system.arms]
     force = (lambda i: None) if system.object is not None else (lambda i: system.task.force_axis(names[i]))
     rows = [[i * per + j for j in range(npos) if "xyz"[j] != force(i)] for i in range(arms)]
     # a list of index arrays where the arms differ (a force output on some arms only)
     positions = np.array(rows, dtype=int) if len({len(r) for r in rows}) == 1 else [np.array(r) for r in rows]
     return angles, positions
+
+
+def moment_layout(system: System) -> np.ndarray:
+    """Indices in y of the moment outputs (``task.force``'s mx, my, mz, a face contact's; each
+    in the place of the ZYX angle about its axis: mz yaw, my pitch, mx roll), in arm order."""
+    if system.object is not None or system.task.orientation != "zyx":
+        return np.zeros(0, dtype=int)
+    row = {"mz": 3, "my": 4, "mx": 5}
+    return np.array(sorted(i * 6 + row[ax] for i, a in enumerate(system.arms)
+                           for ax in system.task.wrench_axes(a.name) if ax in row), dtype=int)
 
 
 def force_layout(system: System) -> np.ndarray:
@@ -406,14 +418,32 @@ class ArmModel:
     G: ca.SX
 
 
-def build_arm_model(arm: Arm, gravity: np.ndarray, orientation: str) -> ArmModel:
-    """Symbolic kinematics and dynamics of one arm (see :class:`ArmModel`)."""
+def in_task_frame(frame: np.ndarray, R, p, J, drift, twist):
+    """The tip's kinematics expressed in a task frame fixed in the world (``task.frame``, 000
+    sec. 4): R_t' R, R_t' (p - o_t), and the Jacobian, drift and twist with both halves
+    rotated by R_t' (the frame does not move, so no drift of its own)."""
+    Rt, o = ca.DM(np.asarray(frame)[:3, :3]), ca.DM(np.asarray(frame)[:3, 3])
+    Rtt = Rt.T
+    E = ca.diagcat(Rtt, Rtt)
+    return (ca.mtimes(Rtt, R), ca.mtimes(Rtt, p - o), ca.mtimes(E, J), ca.mtimes(E, drift),
+            ca.mtimes(E, twist))
+
+
+def build_arm_model(arm: Arm, gravity: np.ndarray, orientation: str,
+                    frame: np.ndarray | None = None) -> ArmModel:
+    """Symbolic kinematics and dynamics of one arm (see :class:`ArmModel`); the output y in
+    the task frame `frame` (4, 4) where given (``task.frame``), else in the world.  ``pose``,
+    ``J``, ``J_drift`` and ``twist`` stay in the world."""
     n = arm.nq
     q = ca.SX.sym(f"{arm.name}_q", n)
     qd = ca.SX.sym(f"{arm.name}_qd", n)
     R, p, J, drift, twist = tip_kinematics(arm, q, qd)
     pose = ca.vertcat(ca.horzcat(R, p), ca.DM([[0, 0, 0, 1]]))
-    y, Jy, Jy_drift, ydot = output_kinematics(R, p, J, drift, qd, orientation, twist)
+    if frame is None:
+        y, Jy, Jy_drift, ydot = output_kinematics(R, p, J, drift, qd, orientation, twist)
+    else:
+        Rf, pf, Jf, df, tf = in_task_frame(frame, R, p, J, drift, twist)
+        y, Jy, Jy_drift, ydot = output_kinematics(Rf, pf, Jf, df, qd, orientation, tf)
     zero = ca.DM.zeros(n)
     return ArmModel(arm=arm, q=q, qd=qd, pose=pose, y=y, Jy=Jy, Jy_drift=Jy_drift, ydot=ydot,
                     J=J, J_drift=drift, twist=twist, M=crba(arm, q),
@@ -436,7 +466,7 @@ class Model:
 
     def __init__(self, system: System) -> None:
         self.system = system
-        self.arms = [build_arm_model(a, system.gravity, system.task.orientation)
+        self.arms = [build_arm_model(a, system.gravity, system.task.orientation, system.task.frame)
                      for a in system.arms]
         q = ca.vertcat(*[a.q for a in self.arms])
         qd = ca.vertcat(*[a.qd for a in self.arms])

@@ -42,7 +42,9 @@ MAX_ANGLE = 1e3           # rad
 MAX_GRAVITY = 100.0       # m/s^2, |g|
 MAX_MOTOR = 1e6           # |Jm|, |G|, |B|, |Tc|
 MAX_STIFFNESS = 1e9       # N m/rad (N/m): joint stiffness, contact stiffness and damping
-FORCE_AXES = ("x", "y", "z")  # task.force: the world axes a force output may take
+FORCE_AXES = ("x", "y", "z")  # task.force: the (task frame's) axes a force output may take
+MOMENT_AXES = ("mx", "my", "mz")  # task.force: moments about the task frame's axes
+WRENCH_AXES = FORCE_AXES + MOMENT_AXES
 CONTACT_THRESHOLD = 1.0   # N: environment[].contact_threshold's default
 MAX_POLES = 16            # explicit poles of one channel (its relative degree)
 OMEGA_N = (1e-3, 1e3)     # rad/s; design.py's Riccati solve is checked (and fast) on this box
@@ -298,15 +300,25 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             "ZYX Euler angles yaw, pitch, roll; none = position; planar = x, y, yaw.",
             choices=("zyx", "none", "planar"), default="zyx", example="planar"),
         Key("force", "mapping", "Components of the arms' outputs that are contact forces, N, "
-            "instead of pose components (001 eq. 18's selection W_p, W_F): a list of at most one "
-            "world axis x, y or z for every arm, or a mapping arm -> [axis] for some. The force "
+            "instead of pose components (000 eq. 20-25, 001 eq. 18's selection W_p, W_F): a list of "
+            "axes for every arm, or a mapping arm -> [axis] for some; x, y, z are forces along the "
+            "axes of task.frame (the world's without it), mx, my, mz moments about them. A force "
             "takes the place of the position of its axis (force: [z] with zyx gives x, y, fz, "
-            "yaw, pitch, roll) and is the environment's spring force n_axis k d (needs that "
-            "arm's environment and sensor; task_space, torque input). A point contact on a "
-            "plane exerts no moment, so mx, my, mz are refused.", count=(0, 1), default=[],
-            example=["y"], items=Key("[]", "choice", "A force axis.", choices=FORCE_AXES),
-            values=Key("<arm>", "list", "That arm's force axis (one).", count=(1, 1),
-                       items=Key("[]", "choice", "A force axis.", choices=FORCE_AXES))),)),
+            "yaw, pitch, roll) and is the environment's spring force (e_axis . n) k d (needs that "
+            "arm's environment and sensor; task_space, torque input). A moment takes the place "
+            "of an angle (mz of yaw, my of pitch, mx of roll; zyx only) and is the face's moment "
+            "e_axis . m(q) (environment[].face). A plane exerts one normal force, so one force "
+            "axis per arm; a point contact exerts no moment.", count=(0, 6), default=[],
+            example=["y"], items=Key("[]", "choice", "A force or moment axis.", choices=WRENCH_AXES),
+            values=Key("<arm>", "list", "That arm's force axes.", count=(1, 6),
+                       items=Key("[]", "choice", "A force or moment axis.", choices=WRENCH_AXES))),
+        _placement("frame", "The task frame, fixed in the world: its origin (xyz) and axes (rpy) "
+                   "in world coordinates. The arms' outputs are then expressed in it: the tip's "
+                   "position relative to its origin along its axes, the ZYX angles of the tip's "
+                   "rotation relative to it, task.force's axes its axes (000 sec. 4's task frame). "
+                   "For the hybrid outputs (task.force or sensors) of task_space with orientation "
+                   "zyx or none. Default: the world frame.",
+                   example={"xyz": [0.5, 0.1, 0.4], "rpy": [0.1, 0, 0]}),)),
     Key("environment", "list", "The contact model the controller assumes, one entry per arm "
         "that touches something: a plane, unilateral (it pushes, never pulls), frictionless; "
         "the contact point is the arm's tip frame origin. The force is n max(0, k d + b d') "
@@ -336,7 +348,19 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                 "counts as in contact: the force channel then tracks the measured force; "
                 "below it, the model's distance to the surface (approach, status NO_CONTACT). "
                 "Above the sensor's noise.", unit="N", range=Range(0, MAX_FORCE, lo_open=True),
-                default=CONTACT_THRESHOLD, example=0.5)))),
+                default=CONTACT_THRESHOLD, example=0.5),
+            Key("face", "mapping", "A flat tool face pressed on the plane (a compliant face "
+                "contact): a rectangle with sides a, b (size) along the tip frame's x and y, "
+                "centred at its origin, its outward normal the tip frame's z (flush with the plane "
+                "when z = -n). The plane acts on it as springs spread evenly over the face (k / (a b) "
+                "per unit area): the normal force n k d of the face's centre as for a point, and "
+                "the tilt's moment about it, k b^2 / 12 and k a^2 / 12 per radian about the face's "
+                "x and y for small tilts, which task.force's mx, my, mz can take. The damper acts "
+                "along the normal only; the model holds while the whole face is in the surface.",
+                nullable=True, example={"size": [0.05, 0.04]}, children=(
+                    Key("size", "numbers", "The face's sides a, b along the tip frame's x and y.",
+                        unit="m", sizes=(2,), range=Range(0, 1.0, lo_open=True), required=True,
+                        example=[0.05, 0.04]),))))),
     Key("sensors", "list", "Wrist force-torque sensors, one per arm at most. The step's meas "
         "holds, per sensor in file order, [fx, fy, fz, mx, my, mz]: the wrench the environment "
         "exerts on the arm, at the sensor frame's origin, world axes (N, N m).",
