@@ -100,7 +100,7 @@ def hold_disturbance(plant, states, every: int = 1) -> np.ndarray:
 
 def error_system(system):
     """A of the designed error channel [e, e']' = A [e, e'] (PD poles and the steady-state LQ
-    gain, as tests/test_hybrid.py's _closed_loop), from mac.design's channel."""
+    gain, used by the tests of the hybrid law, the task frame and the face), from mac.design's channel."""
     from mac.design import design_channel
 
     c = system.controller
@@ -210,13 +210,10 @@ def task_hold_bound(system, r, ticks, h: float = 1e-3) -> np.ndarray:
     J and M along the run, over the indices `ticks`), and the error channel (with its LQ gain,
     as ``system``'s controller designs it) passes at most that step times the L1 norm of its
     impulse response, summed here over 20 time constants (the tail is e^-20 of it)."""
-    from mac.design import design_channel
     from mac.harness.reference import PinocchioSystem
 
     c = system.controller
-    ch = design_channel(2, c.zeta, c.omega_n, c.lq)
-    A = ch.A_cl if c.lq is None else ch.A_cl - np.outer([0.0, 1.0], np.asarray(ch.lq_gain)[0])
-    E, x, L1 = expm(A * h), np.array([0.0, 1.0]), 0.0
+    E, x, L1 = expm(error_system(system) * h), np.array([0.0, 1.0]), 0.0
     for _ in range(int(20 / (c.omega_n * h))):
         L1 += abs(x[0]) * h
         x = E @ x

@@ -13,11 +13,12 @@ import yaml
 
 import mac
 from mac.describe import DescribeError, system_from_dict
-from mac.design import QuinticMove, design_channel
+from mac.design import QuinticMove
 from mac.harness.plants import make_plant
 from mac.harness.simulate import simulate
 
 from conftest import EXAMPLES
+from ref_zoh import error_system
 from rk4_order import rk4_response
 
 pytest.importorskip("pinocchio")
@@ -107,12 +108,6 @@ def test_bad_face_keys_are_refused_by_name(change, key, words):
     assert "\n" not in str(err.value)
 
 
-def _closed_loop(system):
-    c = system.controller
-    ch = design_channel(2, c.zeta, c.omega_n, c.lq)
-    return ch.A_cl - np.outer([0.0, 1.0], ch.lq_gain[0])
-
-
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
     doc = _doc()
@@ -137,7 +132,7 @@ def test_force_moment_and_pose_errors_follow_the_designed_response(built):
     delta = np.array([0.01, -0.008, 3.0, 0.02, 0.05, -0.05])     # m, N, rad, N m
     yd = y0 + delta
     r = simulate(ctrl, s, QuinticMove(yd, yd, 0, 1), q0, duration=1.0, dt=1e-3, rate=None)
-    rk4 = np.array([rk4_response(_closed_loop(s), [-d, 0.0], 1e-3, r.t) for d in delta]).T
+    rk4 = np.array([rk4_response(error_system(s), [-d, 0.0], 1e-3, r.t) for d in delta]).T
     off = np.abs(r.e - rk4).max(axis=0) / np.abs(delta)
     scale = np.array([np.pi, np.pi, K, np.pi, np.pi * KR, np.pi * KR])
     bound = 1000 * np.finfo(float).eps * scale / np.abs(delta)

@@ -18,7 +18,7 @@ from mac.harness.plants import ContactPlant, make_plant
 from mac.harness.simulate import simulate
 
 from conftest import EXAMPLES
-from ref_zoh import hold_bounds_arms
+from ref_zoh import error_system, hold_bounds_arms
 from rk4_order import rk4_response
 
 UR5_DOWN = np.array([0, -1.57, 1.57, -1.57, -1.57, 0])          # tool0 pointing down
@@ -51,16 +51,9 @@ def _surface_at(doc: dict, q0, depth: float, normal=(0, 0, 1)) -> dict:
     return doc
 
 
-def _closed_loop(system):
-    """A of the designed channel [e, e']' = A [e, e'], e'' + k2 e' + k1 e = -K_lq [e, e']."""
-    c = system.controller
-    ch = design_channel(2, c.zeta, c.omega_n, c.lq)
-    return ch.A_cl - np.outer([0.0, 1.0], ch.lq_gain[0])
-
-
 def _lq_response(system, e0, t):
     """e(t) of the designed channel e'' + k2 e' + k1 e = -K_lq [e, e'] from [e0, 0]."""
-    A = _closed_loop(system)
+    A = error_system(system)
     return np.array([(expm(A * tk) @ np.array([e0, 0.0]))[0] for tk in t])
 
 
@@ -164,7 +157,7 @@ def test_errors_follow_the_designed_response_in_contact(built, case, lq):
     # the designed response as RK4 at 1 ms integrates it (the law linearizes exactly at every
     # stage): its distance from e^{At} e0 is the integrator's error, computed, not guessed
     # (9.7e-11 of e0 with the double pole at -10/s, 4.9e-9 with LQ's -101/s)
-    rk4 = np.array([rk4_response(_closed_loop(s), [-d, 0.0], 1e-3, r.t) for d in delta]).T
+    rk4 = np.array([rk4_response(error_system(s), [-d, 0.0], 1e-3, r.t) for d in delta]).T
     # what is left is round-off: at most one rounding (eps) per step of states up to pi (rad,
     # m) over N = 1000 steps, N eps pi / |e0| for the pose; the force reads k d, so N eps k
     # (1 m) / |e0| (k = 1e4 N/m); measured 2.6e-11 / 1.1e-10 of the force (bound 7.4e-10),
@@ -465,7 +458,7 @@ def test_worker_and_coworker_follow_the_designed_response(built):
     # of e0); off it, round-off: N eps pi / |e0| for the pose, N eps k (1 m) / |e0| for the
     # force row (k = 2e4 N/m), N = 1000 (bounds 1.4e-10 to 1.4e-11 and 2.2e-9); measured at
     # most 4e-12 (pose) and 2.3e-10 (force)
-    rk4 = np.array([rk4_response(_closed_loop(s), [-d, 0.0], 1e-3, r.t) for d in delta]).T
+    rk4 = np.array([rk4_response(error_system(s), [-d, 0.0], 1e-3, r.t) for d in delta]).T
     off = np.abs(r.e - rk4).max(axis=0) / np.abs(delta)
     bound = 1000 * np.finfo(float).eps * np.where(np.arange(12) == 7, 2e4, np.pi) / np.abs(delta)
     assert np.all(off < bound), (off, bound)

@@ -14,11 +14,12 @@ from scipy.spatial.transform import Rotation
 
 import mac
 from mac.describe import DescribeError, system_from_dict
-from mac.design import QuinticMove, design_channel
+from mac.design import QuinticMove
 from mac.harness.plants import make_plant
 from mac.harness.simulate import simulate
 
 from conftest import EXAMPLES
+from ref_zoh import error_system
 from rk4_order import rk4_response
 
 pin = pytest.importorskip("pinocchio")
@@ -165,13 +166,6 @@ def test_an_identity_frame_is_the_world():
 
 # ----------------------------------------------------------------------------- the law
 
-def _closed_loop(system):
-    """A of the designed channel [e, e']' = A [e, e'], e'' + k2 e' + k1 e = -K_lq [e, e']."""
-    c = system.controller
-    ch = design_channel(2, c.zeta, c.omega_n, c.lq)
-    return ch.A_cl - np.outer([0.0, 1.0], ch.lq_gain[0])
-
-
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
     doc = _doc()
@@ -197,7 +191,7 @@ def test_errors_in_the_frame_follow_the_designed_response(built):
     delta = np.array([0.01, -0.008, 3.0, 0.02, -0.015, 0.01])  # m, N, rad
     yd = y0 + delta
     r = simulate(ctrl, s, QuinticMove(yd, yd, 0, 1), q0, duration=1.0, dt=1e-3, rate=None)
-    rk4 = np.array([rk4_response(_closed_loop(s), [-d, 0.0], 1e-3, r.t) for d in delta]).T
+    rk4 = np.array([rk4_response(error_system(s), [-d, 0.0], 1e-3, r.t) for d in delta]).T
     off = np.abs(r.e - rk4).max(axis=0) / np.abs(delta)
     bound = 1000 * np.finfo(float).eps * np.where(np.arange(6) == 2, K, np.pi) / np.abs(delta)
     assert np.all(off < bound), (off, bound)
@@ -210,7 +204,7 @@ def test_errors_in_the_frame_follow_the_designed_response(built):
     from mac.harness.reference import PinocchioArm
     F = s.task.frame
     p = PinocchioArm(s.arms[0], s.gravity).tip_pose(r.q[-1])[:3, 3]
-    e_end = expm(_closed_loop(s) * r.t[-1]) @ np.array([1.0, 0.0])
+    e_end = expm(error_system(s) * r.t[-1]) @ np.array([1.0, 0.0])
     want = yd[:2] - delta[:2] * e_end[0]
     # (RK4's global error is 1e-10 of the 1 cm offsets, so 1e-8 m holds with room)
     assert np.abs((F[:3, :3].T @ (p - F[:3, 3]))[:2] - want).max() < 1e-8
