@@ -329,12 +329,23 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             Key("arm", "identifier", "The arm that touches the surface.", required=True,
                 example="arm"),
             Key("surface", "mapping", "A plane: a point on it and its normal (out of the "
-                "surface, into free space; normalized).", required=True, children=(
-                    Key("point", "numbers", "A point of the plane, world.", unit="m",
-                        sizes=(3,), range=_LENGTH, required=True, example=[0, 1.6, 0]),
+                "surface, into free space; normalized); or a curved surface: expression.",
+                required=True, children=(
+                    Key("point", "numbers", "A point of the plane, world (with normal; not with "
+                        "expression).", unit="m", sizes=(3,), range=_LENGTH, example=[0, 1.6, 0]),
                     Key("normal", "numbers", "The plane's normal, world, pointing into free "
-                        "space (not zero).", sizes=(3,), range=Range(hi=1e6), required=True,
+                        "space (not zero; with point).", sizes=(3,), range=Range(hi=1e6),
                         example=[0, 1, 0]),
+                    Key("expression", "string", "A curved surface instead of point and normal: "
+                        "Phi(x, y, z), an expression (the parser of object.constraint.surface) in "
+                        "the tip frame origin's world position, Phi = 0 on the surface, Phi > 0 in "
+                        "free space. The contact is the plane's at first order: the penetration "
+                        "d = -Phi / |grad Phi| and the normal n = grad Phi / |grad Phi|, both at "
+                        "the tip (exact for a distance such as sqrt(x**2 + y**2 + z**2) - R); the "
+                        "force is n max(0, k d + b d') while d > 0, and task.force's axis takes "
+                        "the normal force k d (N) in the place of its position row. grad Phi must "
+                        "not vanish at simulate.q0's tip. Not with held_by or face.",
+                        example="sqrt((x - 0.5)**2 + (z - 0.1)**2) - 0.3"),
                     Key("held_by", "identifier", "The plane is a face of what this other arm holds: "
                         "point and normal are in that arm's tip frame, the plane moves with it, "
                         "and the contact's reaction acts on it (001's worker / co-worker).",

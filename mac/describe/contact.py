@@ -11,7 +11,8 @@ import numpy as np
 from .. import schema as _schema
 from .. import laws as _laws
 from ..laws import actuation as _actuation
-from .text import _num, _show
+from .expressions import parse_expression
+from .text import _clip, _num, _show
 from .data import _clean, Arm, Contact, Controller, Sensor, Task
 from .reader import _Reader
 from .urdf import _frame_id, urdf_chain_model
@@ -103,13 +104,27 @@ def _environment(rd: _Reader, node: Any, arms: list[Arm]) -> tuple[Contact, ...]
         e = rd.block(e, k, S("environment[]"))
         arm = _arm_ref(rd, e, k, arms, seen)
         surf = rd.block(e["surface"], f"{k}.surface", S("environment[].surface"))
-        point = rd.values(surf["point"], f"{k}.surface.point", S("environment[].surface.point"))
-        normal = rd.values(surf["normal"], f"{k}.surface.normal", S("environment[].surface.normal"))
-        length = float(np.linalg.norm(normal))
+        expression = _curved(rd, surf, f"{k}.surface")
+        if expression is None:
+            for key in ("point", "normal"):
+                if key not in surf:
+                    raise rd.fail(f"{k}.surface.{key}", "missing: a plane needs point and normal "
+                                  "(or a curved surface: expression)")
+            point = rd.values(surf["point"], f"{k}.surface.point", S("environment[].surface.point"))
+            normal = rd.values(surf["normal"], f"{k}.surface.normal", S("environment[].surface.normal"))
+        else:  # the normal and penetration come from Phi at the tip: (nan, nan, nan) here
+            point = normal = np.full(3, np.nan)
+        length = float(np.linalg.norm(normal)) if expression is None else 1.0
         if not length > 1e-9:
             raise rd.fail(f"{k}.surface.normal", "expected a non-zero normal (out of the surface)")
         num = lambda key: rd.value(S(f"environment[].{key}").get(e), f"{k}.{key}", S(f"environment[].{key}"))
         held_by = surf.get("held_by")
+        if expression is not None and held_by is not None:
+            raise rd.fail(f"{k}.surface.held_by", "expected a fixed surface with expression: a curved "
+                          "surface another arm holds is not modelled; remove held_by or expression")
+        if expression is not None and e.get("face") is not None:
+            raise rd.fail(f"{k}.face", "expected a plane (point, normal): a flat face on a curved "
+                          "surface is not modelled; remove face or surface.expression")
         if held_by is not None and (held_by not in [a.name for a in arms] or held_by == arm):
             raise rd.fail(f"{k}.surface.held_by", f"expected the name of another arm (the one holding the "
                           f"surface); got {_show(held_by)}")
@@ -122,8 +137,96 @@ def _environment(rd: _Reader, node: Any, arms: list[Arm]) -> tuple[Contact, ...]
                                            "is not modelled; remove face or surface.held_by")
         out.append(Contact(arm=arm, point=point, normal=normal / length, stiffness=num("stiffness"),
                            damping=num("damping"), contact_threshold=num("contact_threshold"), held_by=held_by,
-                           face=face))
+                           face=face, expression=expression))
     return tuple(out)
+
+
+#: the names a curved surface's Phi may use: the tip frame origin's world position
+CURVED_NAMES = ("x", "y", "z")
+
+
+def _curved(rd: _Reader, surf: Mapping, key: str) -> str | None:
+    """``environment[].surface.expression``: Phi(x, y, z) parsed by the system file's parser
+    (:func:`mac.describe.parse_expression`, as ``object.constraint.surface``), or None for a
+    plane.  Refused: with point or normal, not a string, not an expression in x, y, z, a constant."""
+    if surf.get("expression") is None:
+        return None
+    text = surf["expression"]
+    k = f"{key}.expression"
+    extra = [n for n in ("point", "normal") if n in surf]
+    if extra:
+        raise rd.fail(k, f"expected either expression or point and normal; got expression and "
+                         f"{' and '.join(extra)}")
+    if not isinstance(text, str):
+        raise rd.fail(k, f"expected an expression Phi(x, y, z) (a string); got {_show(text)}")
+    try:
+        phi = parse_expression(text, CURVED_NAMES)
+    except ValueError as exc:
+        raise rd.fail(k, f"expected an expression in x, y, z: {exc}") from None
+    if not phi.free_symbols:
+        raise rd.fail(k, f"expected an expression of the tip's position (x, y, z); '{_clip(text, 40)}' "
+                         "is a constant")
+    return text
+
+
+def tip_position(arm: Arm, q: np.ndarray) -> np.ndarray:
+    """The tip frame origin of `arm` at q, world (3,), m: the chain's placements and joint
+    motions multiplied out (numpy; the describe stage has no kinematics library)."""
+    T = np.eye(4)
+    for jt, qi in zip(arm.joints, np.asarray(q, float)):
+        axis = np.asarray(jt.axis, float) / np.linalg.norm(jt.axis)
+        M = np.eye(4)
+        if jt.kind == "revolute":
+            K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+            M[:3, :3] = np.eye(3) + np.sin(qi) * K + (1 - np.cos(qi)) * K @ K  # Rodrigues
+        else:
+            M[:3, 3] = qi * axis
+        T = T @ np.asarray(jt.placement, float) @ M
+    return (T @ np.asarray(arm.tip, float))[:3, 3]
+
+
+def check_curved_start(rd: _Reader, task: Task, env: tuple[Contact, ...], arms: list[Arm], q0: np.ndarray) -> None:
+    """A curved surface at the start (simulate.q0, zeros without it): Phi and grad Phi real and
+    finite at the tip, grad Phi not zero there (the normal n = grad Phi / |grad Phi| and the
+    penetration -Phi / |grad Phi| are defined), and the force axis's component of n at least
+    0.1 (the force k d steerable beside the other position rows, as a plane's normal)."""
+    import sympy as sp
+
+    q0 = np.asarray(q0, float)
+    start = 0
+    for a in arms:
+        q = q0[start:start + a.nq]
+        start += a.nq
+        ct = next((c for c in env if c.arm == a.name), None)
+        if ct is None or ct.expression is None:
+            continue
+        j = env.index(ct)
+        key = f"environment[{j}].surface.expression"
+        p = tip_position(a, q)
+        syms = [sp.Symbol(n, real=True) for n in CURVED_NAMES]
+        phi = parse_expression(ct.expression, CURVED_NAMES)
+        at = dict(zip(syms, p))
+        try:
+            vals = [complex(sp.N(e.subs(at))) for e in [phi, *[sp.diff(phi, s) for s in syms]]]
+        except (TypeError, ValueError):
+            vals = [complex(np.nan)]
+        where = f"at the start tip ({', '.join(f'{n} = {v:.4g}' for n, v in zip(CURVED_NAMES, p))})"
+        if not all(np.isfinite(v.real) and abs(v.imag) <= 1e-12 * max(1.0, abs(v.real)) for v in vals):
+            raise rd.fail(key, f"expected Phi and grad Phi real and finite {where}; "
+                               f"'{_clip(ct.expression, 40)}' is not")
+        g = np.array([v.real for v in vals[1:]])
+        if not np.linalg.norm(g) > 1e-9:
+            raise rd.fail(key, f"expected grad Phi not zero {where} (its direction is the contact "
+                               f"normal); '{_clip(ct.expression, 40)}' has grad Phi = {_show(g.tolist())}")
+        n = g / np.linalg.norm(g)
+        for arm, axis in task.force:
+            if arm != a.name or axis not in _schema.FORCE_AXES:
+                continue
+            nc = float(task.axis(_schema.FORCE_AXES.index(axis)) @ n)
+            if abs(nc) < 0.1:
+                raise rd.fail(key, f"expected a normal with a component along the force axis {axis} "
+                                   f"(|n_{axis}| >= 0.1) {where}; got {_num(nc)}: the normal force "
+                                   "k d cannot be steered beside the other positions")
 
 
 def _sensors(rd: _Reader, node: Any, arms: list[Arm], arm_nodes: list, base_dir: Path) -> tuple[Sensor, ...]:
@@ -208,6 +311,12 @@ def _check_contact(rd: _Reader, task: Task, env: tuple[Contact, ...], sensors: t
             raise rd.fail("sensors", f"missing a sensor on arm '{arm}': its force output "
                                      f"({axis}) is measured")
         # a plane on another arm turns with it: its normal is checked by the engine's rank test
+        if ct.expression is not None:
+            if _laws.formulation(controller.formulation).pairs:
+                raise rd.fail(f"environment[{env.index(ct)}].surface.expression", "a curved surface is "
+                              f"modelled for the free arms' hybrid law; controller.formulation "
+                              f"{controller.formulation} pairs its arms (use a plane: point, normal)")
+            continue  # its normal varies: checked at the start tip (check_curved_start)
         nc = float(task.axis(c) @ ct.normal)
         if axis in _schema.FORCE_AXES and ct.held_by is None and abs(nc) < 0.1:
             j = env.index(ct)

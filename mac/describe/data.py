@@ -291,6 +291,10 @@ class Contact:
     held_by : str or None
         The plane is a face of what arm `held_by` holds: point and normal are in that arm's tip
         frame, and the contact's reaction acts on it.
+    expression : str or None
+        A curved surface instead of the plane (``environment[].surface.expression``): Phi(x, y,
+        z) of the tip's world position, Phi > 0 in free space; point and normal are then NaN
+        (the penetration -Phi / |grad Phi| and normal grad Phi / |grad Phi| are the tip's).
     face : (a, b) or None
         A flat tool face (m) along the tip frame's x and y (``environment[].face.size``): the
         plane then exerts the tilt's moment too (a face contact), else nothing but the force
@@ -304,6 +308,7 @@ class Contact:
     contact_threshold: float
     held_by: str | None = None
     face: tuple[float, float] | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
+    expression: str | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
 
     @property
     def rotational_stiffness(self) -> tuple[float, float]:

@@ -17,7 +17,7 @@ from .data import _digest, Arm, Codegen, Contact, Controller, GraspedObject, Sen
 from .reader import _Reader, load_yaml
 from .robots import _arm, _check_actuation
 from .objects import _check_surface_pose, _constraint, _hinge_arms, _object
-from .contact import _check_contact, _environment, _force_axes, _sensors, _task_frame
+from .contact import _check_contact, check_curved_start, _environment, _force_axes, _sensors, _task_frame
 from .simulation import _check_plant_object, _simulation
 from .controller import _controller, _torque_limits
 
@@ -182,6 +182,8 @@ def system_from_dict(doc: Any, path: Path) -> System:
     ny *= 1 if law.holds_object or law.pairs else len(arms)
     sim = (_simulation(rd, doc["simulate"], nq, ny, pairs=law.pairs, base=path.parent)
            if doc.get("simulate") is not None else None)
+    if any(c.expression is not None for c in environment):
+        check_curved_start(rd, task, environment, arms, sim.q0 if sim is not None else np.zeros(nq))
     if law.on_surface and sim is not None and sim.plan is not None and sim.plan.orientation == "shortest":
         raise rd.fail("simulate.plan.orientation", f"expected euler with controller.formulation "
                       f"{controller.formulation}: its outputs are the surface's coordinates and f_n, not a "

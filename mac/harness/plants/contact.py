@@ -33,6 +33,36 @@ def contact_overrides(system: System, environment, keys: tuple[str, ...]) -> dic
     return out
 
 
+class CurvedSurface:
+    """A curved surface Phi(x, y, z) = 0 (``environment[].surface.expression``), Phi > 0 in
+    free space, in numpy: at a point p the first-order penetration d = -Phi / |grad Phi|, the
+    unit normal n = grad Phi / |grad Phi| and the gradient of d,
+    ``grad d = -n + Phi H grad Phi / |grad Phi|^3`` (H Phi's Hessian), so that d' = grad d . v.
+    Phi, grad Phi and H are SymPy's derivatives of the system file's expression, lambdified."""
+
+    def __init__(self, expression: str) -> None:
+        import sympy as sp
+
+        from ...describe.contact import CURVED_NAMES
+        from ...describe.expressions import parse_expression
+
+        syms = [sp.Symbol(n, real=True) for n in CURVED_NAMES]
+        phi = parse_expression(expression, CURVED_NAMES)
+        grad = [sp.diff(phi, v) for v in syms]
+        hess = [[sp.diff(g, v) for v in syms] for g in grad]
+        self.expression = expression
+        self._f = sp.lambdify([syms], [phi, grad, hess], modules="numpy")
+
+    def __call__(self, p: np.ndarray, v: np.ndarray | None = None):
+        """(d (m), n (3,), d' (m/s; 0 without v), grad d (3,)) at the point p (3,) moving at v."""
+        phi, g, H = self._f(np.asarray(p, float))
+        phi, g, H = float(phi), np.asarray(g, float).reshape(3), np.asarray(H, float).reshape(3, 3)
+        ng = float(np.linalg.norm(g))
+        n = g / ng
+        grad_d = -n + phi * (H @ g) / ng ** 3
+        return -phi / ng, n, (0.0 if v is None else float(grad_d @ np.asarray(v, float))), grad_d
+
+
 class ContactPlant(Plant):
     """Free, torque-driven arms touching the planes of ``environment:``, with wrist sensors.
 
@@ -71,10 +101,16 @@ class ContactPlant(Plant):
                 self.contacts.append(None)
                 continue
             o = overrides.get(a.name, {})
+            if ct.expression is not None and ({"point", "normal"} & set(o)):
+                raise ValueError(f"environment[{a.name!r}]: point and normal apply to a plane; arm "
+                                 f"{a.name!r} touches a curved surface (expected stiffness, damping)")
             n = np.asarray(o.get("normal", ct.normal), float)
             self.contacts.append((float(o.get("stiffness", ct.stiffness)), float(o.get("damping", ct.damping)),
                                   np.asarray(o.get("point", ct.point), float), n / np.linalg.norm(n),
                                   None if ct.held_by is None else names.index(ct.held_by)))
+        # per arm the curved surface (environment[].surface.expression) or None
+        self._curved = [None if (ct := system.contact(a.name)) is None or ct.expression is None else
+                        CurvedSurface(ct.expression) for a in system.arms]
         # per arm the face's tilt stiffness (k_rx, k_ry), N m/rad, with the plant's k, or None
         self._face_kr = [None if (ct := system.contact(a.name)) is None or ct.face is None else
                       (c[0] * ct.face[1] ** 2 / 12.0, c[0] * ct.face[0] ** 2 / 12.0)
@@ -123,10 +159,13 @@ class ContactPlant(Plant):
         if ct is None:
             return None
         k, b = ct[0], ct[1]
-        P, n, Pd, nd = self._plane(i, q, qd)
         p, _, v, _, J = self._tip(i, q, qd)
-        d = float((P - p) @ n)
-        dd = float((Pd - v) @ n + (P - p) @ nd)
+        if self._curved[i] is not None:  # n and d from Phi at the tip (CurvedSurface)
+            d, n, dd, _ = self._curved[i](p, v)
+        else:
+            P, n, Pd, nd = self._plane(i, q, qd)
+            d = float((P - p) @ n)
+            dd = float((Pd - v) @ n + (P - p) @ nd)
         fn = max(0.0, k * d + b * dd) if d > 0 else 0.0
         f = fn * n + (self._tangential(i, p, v, n) if d > 0 else 0.0)
         return f, k * max(d, 0.0), p, J, d, dd
@@ -214,8 +253,11 @@ class ContactPlant(Plant):
             if ax is None:
                 continue
             c, k = FORCE_AXES.index(ax), self.contacts[i][0]  # (a face: the normal force as a point's)
-            _, n, _, nd = self._plane(i, x, v)
             d, dd = self.contact_force(i, x, v)[4:]
+            if self._curved[i] is not None:  # a curved surface's row: the normal force k d
+                y[i * per + c], yd[i * per + c] = k * d, k * dd
+                continue
+            _, n, _, nd = self._plane(i, x, v)
             # the normal's component along the force axis: the task frame's axis c (task.frame)
             e = self.system.task.axis(c)
             nc, ndc = (n[c], nd[c]) if self.system.task.frame is None else (e @ n, e @ nd)

@@ -34,7 +34,7 @@ from ...schema import FORCE_AXES, MOMENT_AXES
 from ..base import ControlLaw, sample_states
 from ..task_space.law import input_map
 
-__all__ = ["build", "contact_geometry", "face_moment", "model_wrench", "sensor_offset", "surface"]
+__all__ = ["build", "contact_geometry", "curved_contact", "face_moment", "model_wrench", "sensor_offset", "surface"]
 
 #: the row of y = [x, y, z, yaw, pitch, roll] a moment axis takes: mz yaw, my pitch, mx roll
 MOMENT_ROW = {"mz": 3, "my": 4, "mx": 5}
@@ -68,6 +68,25 @@ def contact_geometry(ct: Contact, p, v, a0):
     qdd = 0 (SX or ndarray), from the tip position p, velocity v and classical acceleration a0."""
     n = ca.DM(ct.normal)
     return ca.dot(ca.DM(ct.point) - p, n), -ca.dot(n, v), -ca.dot(n, a0)
+
+
+def curved_contact(ct: Contact, p):
+    """Penetration and unit normal of a curved surface (``environment[].surface.expression``)
+    at the tip position p (SX (3,)): d = -Phi / |grad Phi| and n = grad Phi / |grad Phi|,
+    Phi's first-order distance and its normal at the tip (a plane's (point - p) . n and n
+    when Phi is a plane's n . (p - point); exact where Phi is a distance).  The plant
+    (:class:`mac.harness.plants.ContactPlant`) evaluates the same two from the same Phi."""
+    from ...describe.contact import CURVED_NAMES
+    from ...describe.expressions import parse_expression
+    from ...model import sympy_to_casadi
+
+    P = ca.SX.sym("p", 3)
+    phi = sympy_to_casadi(parse_expression(ct.expression, CURVED_NAMES), dict(zip(CURVED_NAMES, ca.vertsplit(P))))
+    g = ca.gradient(phi, P)
+    ng = ca.norm_2(g)
+    f = ca.Function("curved", [P], [-phi / ng, g / ng])
+    d, n = f(p)
+    return d, n
 
 
 def surface(model: Model, ct: Contact):
@@ -111,9 +130,12 @@ def model_wrench(system: System, model: Model):
         if ct is None:
             out.append(ca.SX.zeros(6))
             continue
-        P, n = surface(model, ct)
         p = am.pose[:3, 3]
-        d = ca.dot(P - p, n)
+        if ct.expression is None:
+            P, n = surface(model, ct)
+            d = ca.dot(P - p, n)
+        else:
+            d, n = curved_contact(ct, p)
         dd = ca.jtimes(d, s.q, s.qd)  # the relative rate (a plane on another arm moves)
         f = ca.if_else(d > 0, ca.fmax(0, ct.stiffness * d + ct.damping * dd), 0) * n
         m = ca.cross(p - _sensor_origin(system, am), f)
@@ -139,7 +161,20 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
             # n_c: the normal's component along the force axis, the task frame's axis c
             # (000 sec. 4; the world's without task.frame)
             e_c = system.task.axis(c)
-            if ct.held_by is None:
+            if ct.expression is not None:
+                # a curved surface: the row is the normal force k d(q), d = -Phi / |grad Phi|
+                # at the tip, whatever axis it replaces (the normal turns along the surface;
+                # its component n_c would scale the force by the path), relative degree 2
+                # like the pose (001, eq. 18)
+                d, n = curved_contact(ct, am.pose[:3, 3])
+                nc = 1.0
+                yc = k * d
+                Jrow = ca.jacobian(yc, s.q)
+                ycd = ca.mtimes(Jrow, s.qd)
+                own[row0 + c] = (yc, Jrow, ycd, ca.jtimes(ycd, s.q, s.qd))
+                y[c] = yc
+                dd = ycd / k
+            elif ct.held_by is None:
                 d, dd, dd0 = contact_geometry(ct, am.pose[:3, 3], am.twist[:3], am.J_drift[:3])
                 nc = float(ct.normal[c]) if system.task.frame is None else float(e_c @ ct.normal)
                 g = k * nc
@@ -163,7 +198,7 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
             # the measured spring force while in contact, else the model's distance times k
             force_z[row0 + c] = nc * ca.if_else(touching, fn - ct.damping * dd, k * ca.fmin(d, 0))
             flags.append(touching)
-            scale[row0 + c] = 1.0 / (k * (nc if ct.held_by is None else 1.0))
+            scale[row0 + c] = 1.0 / (k * (nc if ct.held_by is None else 1.0))  # (nc = 1: curved)
         for ax in system.task.wrench_axes(am.arm.name):
             if ax not in MOMENT_AXES:
                 continue
@@ -237,7 +272,9 @@ def _output_doc(system: System) -> str:
         ns = list(names)
         ax = system.task.force_axis(a.name)
         if ax is not None:
-            ns[FORCE_AXES.index(ax)] = f"f{ax} (N, the contact's spring force)"
+            ct = system.contact(a.name)
+            ns[FORCE_AXES.index(ax)] = (f"f{ax} (N, the contact's spring force)" if ct is None or ct.expression is None
+                                        else "f_n (N, the curved surface's normal spring force k d)")
         for m in system.task.wrench_axes(a.name):
             if m in MOMENT_ROW:
                 ns[MOMENT_ROW[m]] = f"{m} (N m, the face's moment)"
