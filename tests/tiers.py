@@ -74,6 +74,8 @@ SLOW = {
     "test_controller.py::test_c_model_functions_equal_casadi": 3.3,
     "test_controller.py::test_cli_compile_and_simulate": 9.2,
     "test_controller.py::test_independent_arms_are_decoupled_block_by_block": 4.1,
+    "test_curved_contact.py::test_errors_on_the_ellipsoid_follow_the_designed_response": 9.5,
+    "test_curved_contact.py::test_the_panda_on_the_sphere_on_mujoco_and_pinocchio": 13.5,
     "test_describe.py::test_cli_exit_codes": 3.6,
     "test_hybrid.py::test_a_ur5_slides_10_cm_pressing_15_n_with_a_wrong_stiffness": 14.6,
     "test_hybrid.py::test_force_integral_follows_its_designed_response": 13.3,

@@ -16,6 +16,12 @@ inertance of 0.1 % of the tip's effective mass), reads A once with the sphere in
 the environment's k and b.  The sphere of radius rho sits at the tip origin and its plane is
 moved back by rho along the normal, so the penetration is the law's d = (point - p_tip) . n.
 Frictionless (``condim = 1``), as the law's model.
+
+A curved surface (``environment[].surface.expression``) has no MuJoCo geometry (MuJoCo
+collides primitives and meshes, not an expression): its force ``n max(0, k d + b d')``, with
+d, n, d' from Phi at MuJoCo's tip position and velocity, is applied each step as
+``xfrc_applied`` on the arm's sensor body (:meth:`MujocoPlant.apply_contact`), so that the
+arm's dynamics and the sensor reading stay MuJoCo's; the force is held over the step.
 """
 from __future__ import annotations
 
@@ -29,6 +35,7 @@ from ..model import force_layout, output_layout
 from ..schema import FORCE_AXES
 from .loop import SimResult, output_names, tick_schedule, wrap_angles
 from .plants import contact_overrides
+from .plants.contact import CurvedSurface
 from .reference import euler_zyx_rate_matrix
 
 __all__ = ["MujocoPlant", "simulate_mujoco", "IMPEDANCE", "SPHERE"]
@@ -67,6 +74,8 @@ def _arm_xml(system: System, i: int) -> str:
     S = np.asarray(sn.placement if sn is not None else a.tip, float)
     tip = np.linalg.solve(S, np.asarray(a.tip, float))  # the tip in the sensor frame
     ct = system.contact(a.name)
+    if ct is not None and ct.expression is not None:
+        ct = None  # a curved surface: no geometry, its force is applied on the sensor body
     sphere = (f'<geom name="a{i}sphere" type="sphere" size="{SPHERE!r}" pos="{_f(tip[:3, 3])}" condim="1" '
               f'contype="{1 << i}" conaffinity="0" solimp="{IMPEDANCE!r} {IMPEDANCE!r} 0.001 0.5 2"/>'
               if ct is not None else "")
@@ -106,12 +115,15 @@ class MujocoPlant:
             f'<geom name="plane{i}" type="plane" size="0 0 1" pos="{_f(np.asarray(c.point) - SPHERE * c.normal)}" '
             f'zaxis="{_f(c.normal)}" condim="1" contype="0" conaffinity="{1 << i}" '
             f'solimp="{IMPEDANCE!r} {IMPEDANCE!r} 0.001 0.5 2"/>'
-            for i, a in enumerate(system.arms) if (c := system.contact(a.name)) is not None)
+            for i, a in enumerate(system.arms) if (c := system.contact(a.name)) is not None and c.expression is None)
         sensors = "".join(f'<force name="f{i}" site="a{i}ft"/><torque name="m{i}" site="a{i}ft"/>'
                           for i, a in enumerate(system.arms) if system.sensor(a.name) is not None)
         xml = (f'<mujoco model="{system.name}"><compiler angle="radian" autolimits="false"/>'
                f'<option timestep="{dt!r}" integrator="RK4" gravity="{_f(system.gravity)}"/>'
                f"<worldbody>{planes}{arms}</worldbody><sensor>{sensors}</sensor></mujoco>")
+        # per arm its curved surface (environment[].surface.expression) or None
+        self.curved = [None if (c := system.contact(a.name)) is None or c.expression is None else
+                       CurvedSurface(c.expression) for a in system.arms]
         self.model = mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
         self.nq = self.model.nv
@@ -121,7 +133,7 @@ class MujocoPlant:
     def _calibrate(self, environment) -> None:
         """solref of every contact pair for the environment's k, b (see the module docstring)."""
         mj, m, d = self.mj, self.model, self.data
-        self.stiffness = {}
+        self.stiffness, self.damping = {}, {}
         overrides = contact_overrides(self.system, environment, ("stiffness", "damping"))
         for i, a in enumerate(self.system.arms):
             ct = self.system.contact(a.name)
@@ -130,6 +142,9 @@ class MujocoPlant:
             o = overrides.get(a.name, {})
             k, b = float(o.get("stiffness", ct.stiffness)), float(o.get("damping", ct.damping))
             self.stiffness[i] = k
+            if self.curved[i] is not None:  # no MuJoCo contact: apply_contact's force
+                self.damping[i] = b
+                continue
             gp, gs = mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, f"plane{i}"), mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, f"a{i}sphere")
             # A of the row, with the plane moved into the sphere at qpos0 (A is frozen there)
             saved = m.geom_pos[gp].copy()
@@ -147,6 +162,26 @@ class MujocoPlant:
             for g in (gp, gs):
                 m.geom_solref[g] = [-k * s, -b * s]
         mj.mj_resetData(m, d)
+
+    def apply_contact(self) -> None:
+        """The curved surfaces' forces at the present state, as ``xfrc_applied`` on each arm's
+        sensor body: ``f = n max(0, k d + b d')`` while d > 0 at the tip site's origin, with d,
+        n and d' from Phi (:class:`mac.harness.plants.CurvedSurface`) at MuJoCo's tip position
+        and velocity (after ``mj_forward``), the torque of f about the body's centre of mass
+        (where MuJoCo applies xfrc_applied).  MuJoCo holds it over the step (RK4's four stages
+        see the same force): a zero-order hold of the contact at dt, so take dt small."""
+        if not any(c is not None for c in self.curved):
+            return
+        mj, m, d = self.mj, self.model, self.data
+        mj.mj_forward(m, d)
+        for i, ((p, _, tw), cs) in enumerate(zip(self.tips(), self.curved)):
+            if cs is None:
+                continue
+            dist, n, rate, _ = cs(p, tw[:3])
+            fn = max(0.0, self.stiffness[i] * dist + self.damping[i] * rate) if dist > 0 else 0.0
+            f = fn * n
+            bid = mj.mj_name2id(m, mj.mjtObj.mjOBJ_BODY, f"a{i}sensor")
+            d.xfrc_applied[bid] = np.r_[f, np.cross(p - d.xipos[bid], f)]
 
     def reset(self, q0, qd0) -> None:
         self.mj.mj_resetData(self.model, self.data)
@@ -201,7 +236,10 @@ class MujocoPlant:
             else:
                 er = np.linalg.solve(euler_zyx_rate_matrix(e), tw[3:])
                 yd = np.r_[tw[:2], er[0]] if o == "planar" else np.r_[tw[:3], er]
-            if c is not None:
+            if c is not None and self.curved[i] is not None:  # the normal force k d, its rate k d'
+                dist, _, rate, _ = self.curved[i](pw, tww[:3])
+                y[c], yd[c] = self.stiffness[i] * dist, self.stiffness[i] * rate
+            elif c is not None:
                 ct = self.system.contact(a.name)
                 nc = ct.normal[c] if F is None else float(self.system.task.axis(c) @ ct.normal)
                 g = self.stiffness[i] * nc
@@ -227,6 +265,7 @@ def simulate_mujoco(controller, system: System, reference, q0: Sequence[float], 
     u = None
     for k in range(steps + 1):
         t = k * dt
+        plant.apply_contact()  # a curved surface's force at this state (none for planes)
         if k % sub == 0:
             plant.mj.mj_forward(plant.model, plant.data)  # sensors at this state
             ref_rows = reference(t)
