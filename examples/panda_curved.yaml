@@ -3,13 +3,14 @@
 # 0.208928), Phi = |p - c| - R (environment[].surface.expression). The output is x, y, f_n,
 # yaw, pitch, roll of panda_hand: f_n = k d is the normal force, d = -Phi / |grad Phi| the
 # penetration along the sphere's normal at the hand, measured by a wrist sensor at the hand.
-# The hand starts 0.5 mm into the sphere 3.7 cm before its top, and slides 8 cm along x and
-# 4 cm along y across the top (z follows the surface: 2.3 mm up, then down) holding 10 N and
-# its orientation. A sphere's Phi is a distance, so d and n are exact here.
-# Measured (python -m mac simulate examples/panda_curved.yaml; the MuJoCo run with
-# mac.harness.mujoco_plant.simulate_mujoco, see docs/laws/hybrid.md "Curved surfaces"):
-#   Pinocchio plant: max |force error| 4.4e-05 N, max |position error| 1.1e-08 m
-#   MuJoCo plant (dt 0.2 ms, the force applied on the hand): 4.6e-05 N, 1.1e-08 m
+# The hand starts 0.5 mm into the sphere 3.7 cm before its top (10 N) and slides 8 cm along x
+# and 4 cm along y across the top (z follows the surface) holding 10 N and its orientation.
+# A sphere's Phi is a distance, so d and n are exact here.
+# Measured (Pinocchio: mac simulate examples/panda_curved.yaml; MuJoCo:
+# mac.harness.mujoco_plant.simulate_mujoco on the same controller, docs/laws/hybrid.md
+# "Curved surfaces"), 1 kHz controller, 3 s:
+#   Pinocchio contact plant (RK4 1 ms): max |force error| 0.0060 N, max position error 5.4 um
+#   MuJoCo, the force applied on the hand (RK4 1 ms): 0.017 N, 3.6 um; (0.2 ms): 0.0082 N, 5.0 um
 name: panda_curved
 gravity: [0, 0, -9.81]
 arms:

@@ -305,7 +305,8 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             "axes of task.frame (the world's without it), mx, my, mz moments about them. A force "
             "takes the place of the position of its axis (force: [z] with zyx gives x, y, fz, "
             "yaw, pitch, roll) and is the environment's spring force (e_axis . n) k d (needs that "
-            "arm's environment and sensor; task_space, torque input). A moment takes the place "
+            "arm's environment and sensor; task_space, torque input; on a curved surface, "
+            "environment[].surface.expression, the normal force k d). A moment takes the place "
             "of an angle (mz of yaw, my of pitch, mx of roll; zyx only) and is the face's moment "
             "e_axis . m(q) (environment[].face). A plane exerts one normal force, so one force "
             "axis per arm; a point contact exerts no moment.", count=(0, 6), default=[],
@@ -322,7 +323,8 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
     Key("environment", "list", "The contact model the controller assumes, one entry per arm "
         "that touches something: a plane, unilateral (it pushes, never pulls), frictionless; "
         "the contact point is the arm's tip frame origin. The force is n max(0, k d + b d') "
-        "while d > 0, d = (point - p_tip) . n.", count=(0, MAX_ARMS), default=[],
+        "while d > 0, d = (point - p_tip) . n (a curved surface: d = -Phi / |grad Phi|, "
+        "n = grad Phi / |grad Phi| at the tip).", count=(0, MAX_ARMS), default=[],
         example=[{"arm": "arm", "surface": {"point": [0, 1.6, 0], "normal": [0, 1, 0]},
                   "stiffness": 2e4, "damping": 30}],
         items=Key("[]", "mapping", "One arm's contact.", children=(

@@ -71,6 +71,12 @@ def _base(path: str) -> dict:
         doc = yaml.safe_load((ROOT / "examples" / "ur5_hybrid.yaml").read_text())
         doc.pop("simulate")
         return doc
+    if path == "environment[].surface.expression":  # a curved surface (no point, normal): its example's Panda
+        pytest.importorskip("pinocchio")
+        import yaml
+        doc = yaml.safe_load((ROOT / "examples" / "panda_curved.yaml").read_text())
+        doc.pop("simulate")
+        return doc
     if path == "controller.passivity.k_f":  # 004's law holding an object: its example's chain
         import yaml
         return yaml.safe_load((ROOT / "examples" / "two_planar3_flexible_passivity.yaml").read_text())

@@ -556,7 +556,9 @@ def report(result: SimResult, system: System) -> list[str]:
         lines.append(line + (" (no coordinator)" if o.coordinator is None else ""))
     if r.max_force_error() is not None:
         what = ("f_n, the object's push on the surface" if r.normal_force is not None
-                else "the force rows: n k d, spring force in contact")
+                else "the force rows: n k d, spring force in contact" + (
+                    "; k d, the normal force, on a curved surface"
+                    if any(c.expression is not None for c in system.environment) else ""))
         lines.append(f"  max force error {r.max_force_error():.3g} N, final force error "
                      f"{np.abs(r.force_errors()[-1]).max():.3g} N ({what})")
         if r.phi is not None:
