@@ -296,3 +296,13 @@ def test_the_panda_on_the_sphere_on_mujoco_and_pinocchio(tmp_path):
     assert 0.4 < gaps[1] / gaps[0] < 0.6, gaps
     assert pin_.max_force_error() < 0.05 and pin_.max_position_error() < 1e-5
     assert pin_.wrench[:, 2].min() > 9.0       # in contact and pressing all along
+
+
+def test_a_leader_follower_pair_on_a_curved_surface_is_refused():
+    """The curved contact is the free arms' hybrid law's: a leader/follower pair keeps planes."""
+    doc = yaml.safe_load((EXAMPLES / "two_ur5_lf_push.yaml").read_text())
+    doc["environment"][0]["surface"] = {"expression": "0.1 - y"}
+    with pytest.raises(DescribeError) as exc:
+        _system(doc, "lf_curved")
+    msg = str(exc.value)
+    assert ": environment[0].surface.expression: " in msg and "free arms' hybrid law" in msg, msg
