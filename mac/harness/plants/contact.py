@@ -3,6 +3,8 @@
 Unilateral, frictionless penalty contact ``f = n max(0, k d + b d')`` at each arm's tip, the
 environment's wrench on the arm ``M qdd + C qd + g = tau - tau_f + J' f`` (001, eq. 17), and
 the wrist sensors' readings ``[f, (p_tip - p_s) x f]`` with a bias and white noise when asked.
+A curved surface (``environment[].surface.expression``) takes d = -Phi / |grad Phi| and
+n = grad Phi / |grad Phi| at the tip (:class:`CurvedSurface`) in the place of the plane's.
 """
 from __future__ import annotations
 
@@ -79,7 +81,8 @@ class ContactPlant(Plant):
         As :class:`Plant`.
     environment : mapping or None
         The plant's actual contact per arm, ``{arm: {"stiffness", "damping", "point",
-        "normal"}}`` (absent keys: the file's), so that the controller's model can be wrong.
+        "normal"}}`` (absent keys: the file's), so that the controller's model can be wrong; on a
+        curved surface stiffness and damping only (ValueError for point or normal).
     sensor_noise : float or (nmeas,)
         Standard deviation of the white noise on every sensor value (N, N m), drawn per reading
         (one number: every value's).

@@ -19,6 +19,10 @@ rate is the model's ``n_c k d'``.  With the measured force in the proportional t
 stiffness error moves the channel's poles (by sqrt(k_true / k)) but leaves no steady-state
 force error; a wrong arm model or a sensor bias does, amplified by the stiff contact, which
 ``controller.force_integral`` removes (docs/laws/hybrid.md, "Integral action").
+
+On a curved surface (``environment[].surface.expression``, :func:`curved_contact`) d and n are
+Phi's at the tip, d = -Phi / |grad Phi| and n = grad Phi / |grad Phi|, and the force row is the
+normal force ``k d(q)`` (docs/laws/hybrid.md, "Curved surfaces").
 """
 from __future__ import annotations
 
