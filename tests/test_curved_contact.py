@@ -306,3 +306,15 @@ def test_a_leader_follower_pair_on_a_curved_surface_is_refused():
         _system(doc, "lf_curved")
     msg = str(exc.value)
     assert ": environment[0].surface.expression: " in msg and "free arms' hybrid law" in msg, msg
+
+
+def test_a_surface_not_real_where_the_tip_can_be_is_refused_at_compile(tmp_path):
+    """A cap z = zc + sqrt(R^2 - (x - a)^2 - y^2) is real only above its disc: the compile's
+    random joint states take the tip beyond it, where the force row is NaN; refused at the key
+    (not by the engine's rank test), the sphere's distance form being the one to write."""
+    doc = _doc()
+    doc["environment"][0]["surface"] = {"expression": "z - 0.208928 - sqrt(0.09 - (x - 0.5)**2 - y**2)"}
+    with pytest.raises(DescribeError) as exc:
+        mac.compile(_system(doc, "cap"), tmp_path / "cap", log=lambda m: None)
+    msg = str(exc.value)
+    assert ": environment[0].surface.expression: " in msg and "real and finite" in msg and "\n" not in msg, msg

@@ -229,6 +229,7 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     y_h, Jy_h, dr_h, yd_h = ca.vertcat(*ys), ca.diagcat(*Jys), ca.vertcat(*drs), ca.vertcat(*yds)
     for row, (yc, Jrow, ycd, ycdd) in {**coupled, **own}.items():
         y_h[row], Jy_h[row, :], yd_h[row], dr_h[row] = yc, Jrow, ycd, ycdd
+    _check_curved(system, model, own)
     H = None
     if model.ny < model.nq:
         H = -float(system.controller.options.null_damping) * s.qd
@@ -265,6 +266,32 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
                       contact=ca.vertcat(*flags) if flags else None, coupled=bool(coupled),
                       integral_rows=sorted(force_z) if system.controller.options.force_integral else [],
                       output_doc=_output_doc(system), meas_doc=_meas_doc(system))
+
+
+def _check_curved(system: System, model: Model, rows: dict) -> None:
+    """A curved surface's force row, its rate and drift real and finite at the compile-time
+    sample states (the engine's rank test evaluates them there): else a one-line DescribeError
+    at ``environment[i].surface.expression`` (a cap written sqrt(R**2 - x**2 - y**2) is not
+    real where the tip leaves it; a sphere's distance sqrt(x**2 + y**2 + z**2) - R is)."""
+    from ...errors import DescribeError
+
+    s = model.sym
+    row0 = 0
+    for am in model.arms:
+        ax, ct = system.task.force_axis(am.arm.name), system.contact(am.arm.name)
+        if ax is not None and ct is not None and ct.expression is not None:
+            f = ca.Function("row", [s.q, s.qd], list(rows[row0 + FORCE_AXES.index(ax)]))
+            for x in sample_states(system):
+                vals = [np.asarray(v, float) for v in f(x[:model.nq], x[model.nq:])]
+                if not all(np.isfinite(v).all() for v in vals):
+                    j = system.environment.index(ct)
+                    q = ", ".join(f"{v:.3g}" for v in x[:model.nq])
+                    raise DescribeError(system.path or "<memory>", f"environment[{j}].surface.expression",
+                                        f"expected Phi real and finite with its first three derivatives wherever "
+                                        f"the tip can be (checked at random joint states within the limits); "
+                                        f"'{ct.expression[:40]}' is not at q = [{q}] (write a distance, e.g. "
+                                        "sqrt(x**2 + y**2 + z**2) - R, not a cap z - sqrt(R**2 - x**2 - y**2))")
+        row0 += int(ca.SX(am.y).numel())
 
 
 def _output_doc(system: System) -> str:
