@@ -429,11 +429,27 @@ def in_task_frame(frame: np.ndarray, R, p, J, drift, twist):
             ca.mtimes(E, twist))
 
 
+def on_tool(frame: np.ndarray, R, p, J, drift, twist):
+    """The world kinematics of a task frame carried by the tip (``task.frame.fixed_to: tool``, 000
+    sec. 4): frame (4, 4) in the tip frame, R R_f, p + r with r = R o_f, and the point's
+    Jacobian, drift and twist: v_f = v + w x r, so J_v - [r]x J_w; a_f = a + w' x r + w x (w x r)
+    at qdd = 0 (the rigid body's acceleration field); the angular rows are the tip's."""
+    Rf, of = ca.DM(np.asarray(frame)[:3, :3]), ca.DM(np.asarray(frame)[:3, 3])
+    r = ca.mtimes(R, of)
+    rx = ca.skew(r)
+    w = twist[3:]
+    Jf = ca.vertcat(J[:3, :] - ca.mtimes(rx, J[3:, :]), J[3:, :])
+    df = ca.vertcat(drift[:3] + ca.cross(drift[3:], r) + ca.cross(w, ca.cross(w, r)), drift[3:])
+    tf = ca.vertcat(twist[:3] + ca.cross(w, r), w)
+    return ca.mtimes(R, Rf), p + r, Jf, df, tf
+
+
 def build_arm_model(arm: Arm, gravity: np.ndarray, orientation: str,
-                    frame: np.ndarray | None = None) -> ArmModel:
+                    frame: np.ndarray | None = None, frame_on: str = "world") -> ArmModel:
     """Symbolic kinematics and dynamics of one arm (see :class:`ArmModel`); the output y in
-    the task frame `frame` (4, 4) where given (``task.frame``), else in the world.  ``pose``,
-    ``J``, ``J_drift`` and ``twist`` stay in the world."""
+    the task frame `frame` (4, 4) where given (``task.frame``), else in the world; with
+    `frame_on` 'tool' the world pose of that frame carried by the tip (``task.frame.fixed_to``).
+    ``pose``, ``J``, ``J_drift`` and ``twist`` stay the tip's, in the world."""
     n = arm.nq
     q = ca.SX.sym(f"{arm.name}_q", n)
     qd = ca.SX.sym(f"{arm.name}_qd", n)
@@ -441,6 +457,9 @@ def build_arm_model(arm: Arm, gravity: np.ndarray, orientation: str,
     pose = ca.vertcat(ca.horzcat(R, p), ca.DM([[0, 0, 0, 1]]))
     if frame is None:
         y, Jy, Jy_drift, ydot = output_kinematics(R, p, J, drift, qd, orientation, twist)
+    elif frame_on == "tool":
+        Rf, pf, Jf, df, tf = on_tool(frame, R, p, J, drift, twist)
+        y, Jy, Jy_drift, ydot = output_kinematics(Rf, pf, Jf, df, qd, orientation, tf)
     else:
         Rf, pf, Jf, df, tf = in_task_frame(frame, R, p, J, drift, twist)
         y, Jy, Jy_drift, ydot = output_kinematics(Rf, pf, Jf, df, qd, orientation, tf)
@@ -466,8 +485,8 @@ class Model:
 
     def __init__(self, system: System) -> None:
         self.system = system
-        self.arms = [build_arm_model(a, system.gravity, system.task.orientation, system.task.frame)
-                     for a in system.arms]
+        self.arms = [build_arm_model(a, system.gravity, system.task.orientation, system.task.frame,
+                                     system.task.frame_on) for a in system.arms]
         q = ca.vertcat(*[a.q for a in self.arms])
         qd = ca.vertcat(*[a.qd for a in self.arms])
         self.sym = SimpleNamespace(

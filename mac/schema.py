@@ -107,6 +107,26 @@ def _placement(name: str, meaning: str, example: Any = None) -> Key:
                        default=[0, 0, 0], example=[0, 0, "pi/2"])))
 
 
+def _task_frame_key() -> Key:
+    """task.frame: a placement, and what it is fixed to (task.frame.fixed_to)."""
+    p = _placement("frame", "The task frame (000 sec. 4): its origin (xyz) and axes (rpy), in "
+                   "world coordinates (fixed_to: world) or in the arm's tip frame (fixed_to: tool). Fixed in "
+                   "the world, the arms' outputs are expressed in it: the tip's position relative "
+                   "to its origin along its axes, the ZYX angles of the tip's rotation relative to "
+                   "it, task.force's axes its axes. On the tool, each arm's pose rows are the world "
+                   "pose of the frame carried by its tip (its origin's world position, the ZYX "
+                   "angles of its world rotation), and task.force's axes are the frame's axes as the "
+                   "tool turns (e_axis(q) = R_tip(q) R_frame e_axis). For the hybrid outputs "
+                   "(task.force or sensors) of task_space with orientation zyx or none. Default: "
+                   "the world frame.", example={"xyz": [0.5, 0.1, 0.4], "rpy": [0.1, 0, 0]})
+    return dataclasses.replace(p, children=p.children + (
+        Key("fixed_to", "choice", "What the frame is fixed to: world (xyz, rpy in the world), tool (in "
+            "each arm's tip frame, moving with it), object (a held object's frame: refused, the "
+            "hybrid law's arms hold no object whose pose the model knows; a payload is rigid on "
+            "the tip, so fixed_to: tool is a frame on it).", choices=("world", "tool", "object"),
+            default="world", example="tool"),))
+
+
 def _grasp() -> Key:
     """object.grasps.<arm>: a placement, and optionally the passive hinge of the grasp."""
     p = _placement("<arm>", "The arm's tip frame in the object frame.")
@@ -312,13 +332,18 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             example=["y"], items=Key("[]", "choice", "A force or moment axis.", choices=WRENCH_AXES),
             values=Key("<arm>", "list", "That arm's force axes.", count=(1, 6),
                        items=Key("[]", "choice", "A force or moment axis.", choices=WRENCH_AXES))),
-        _placement("frame", "The task frame, fixed in the world: its origin (xyz) and axes (rpy) "
-                   "in world coordinates. The arms' outputs are then expressed in it: the tip's "
-                   "position relative to its origin along its axes, the ZYX angles of the tip's "
-                   "rotation relative to it, task.force's axes its axes (000 sec. 4's task frame). "
-                   "For the hybrid outputs (task.force or sensors) of task_space with orientation "
-                   "zyx or none. Default: the world frame.",
-                   example={"xyz": [0.5, 0.1, 0.4], "rpy": [0.1, 0, 0]}),)),
+        _task_frame_key(),
+        Key("weights", "mapping", "000 eq. 21's (001 eq. 18's) weights beyond task.force's 0/1 "
+            "selection, diagonal: per axis of task.force, [W_p, W_F], and that row of every arm "
+            "listing the axis becomes y = W_p p + W_F F, p the pose component the axis takes the "
+            "place of (its position, or for mz, my, mx the ZYX yaw, pitch, roll) and F the "
+            "contact's force (e_axis . n) k d or the face's moment e_axis . m along it (the "
+            "row's unit: W_p's times m or rad, W_F's times N or N m). An axis of task.force "
+            "without an entry is [0, 1] (the force itself). W_F must not be 0 (that row is the "
+            "pose: leave the axis out of task.force). Free arms' hybrid law only.",
+            default={}, example={"z": [1.0, 0.0005]},
+            values=Key("<axis>", "numbers", "[W_p, W_F] of that axis's row.", sizes=(2,),
+                       range=Range(-1e6, 1e6), example=[1.0, 0.0005])),)),
     Key("environment", "list", "The contact model the controller assumes, one entry per arm "
         "that touches something: a plane, unilateral (it pushes, never pulls), frictionless; "
         "the contact point is the arm's tip frame origin. The force is n max(0, k d + b d') "

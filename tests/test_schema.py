@@ -65,11 +65,13 @@ def _base(path: str) -> dict:
                          {"name": "right", "dh": "planar3", "base": {"xyz": [1, 0, 0]}}],
                 "object": {"mass": 1.0, "inertia": [0.1, 0.1, 0.1],
                            "grasps": {"left": None, "right": None}}}
-    if path.startswith("task.frame"):  # a task frame: the hybrid outputs of a spatial arm
+    if path.startswith(("task.frame", "task.weights")):  # a task frame, weights: a spatial arm's hybrid outputs
         pytest.importorskip("pinocchio")
         import yaml
         doc = yaml.safe_load((ROOT / "examples" / "ur5_hybrid.yaml").read_text())
         doc.pop("simulate")
+        if path.startswith("task.weights."):  # (an axis of task.force to weigh)
+            doc["task"]["weights"] = {"z": [1.0, 0.0005]}
         return doc
     if path == "controller.passivity.k_f":  # 004's law holding an object: its example's chain
         import yaml

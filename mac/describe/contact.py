@@ -55,13 +55,24 @@ def _force_axes(rd: _Reader, node: Any, arms: list[str]) -> tuple[tuple[str, str
     return tuple((a, x) for a in arms for x in picked.get(a, ()))
 
 
-def _task_frame(rd: _Reader, node: Any, task: Task, has_contact: bool, law: Any) -> np.ndarray | None:
-    """``task.frame``: the task frame (4, 4) fixed in the world, or None (the world frame).  For
-    the free arms' hybrid outputs (task.force or sensors) in zyx or none; a leader/follower pair,
-    a held object or a planar output keep the world frame."""
+def _task_frame(rd: _Reader, node: Any, task: Task, has_contact: bool, law: Any) -> tuple[np.ndarray | None, str]:
+    """``task.frame``: the task frame (4, 4) and what it is fixed to (``fixed_to``: 'world', 'tool'),
+    or (None, 'world') (the world frame).  For the free arms' hybrid outputs (task.force or
+    sensors) in zyx or none; a leader/follower pair, a held object or a planar output keep the
+    world frame.  ``fixed_to: object`` is refused: the hybrid law's arms hold no object whose pose
+    the model knows (an ``object`` block is the closed-chain laws', which have no force
+    outputs; a payload is rigid on the tip, where ``fixed_to: tool`` puts the frame)."""
     if node is None:
-        return None
-    frame = rd.placement(node, "task.frame")
+        return None, "world"
+    spec = _schema.key("task.frame")
+    node = rd.block(node, "task.frame", spec)
+    on = rd.choice(spec.child("fixed_to").get(node), "task.frame.fixed_to", spec.child("fixed_to").choices)
+    if on == "object":
+        raise rd.fail("task.frame.fixed_to", "expected world or tool: 'object' needs a held object whose pose "
+                                       "the model knows, and the hybrid law's arms hold none (an object "
+                                       "block is the closed-chain laws', without force outputs; a payload "
+                                       "is rigid on the tip: use fixed_to: tool)")
+    frame = rd.placement({k: v for k, v in node.items() if k != "fixed_to"}, "task.frame")
     if not has_contact:
         raise rd.fail("task.frame", "applies to hybrid outputs only (task.force or sensors); "
                                     "remove the key")
@@ -71,7 +82,38 @@ def _task_frame(rd: _Reader, node: Any, task: Task, has_contact: bool, law: Any)
     if task.orientation == "planar":
         raise rd.fail("task.frame", "expected task.orientation zyx or none: a planar output is the "
                                     "world's x, y, yaw")
-    return frame
+    return frame, on
+
+
+def _task_weights(rd: _Reader, node: Any, task: Task, law: Any) -> tuple[tuple[str, float, float], ...]:
+    """``task.weights``: {axis: [W_p, W_F]} for axes of task.force (000 eq. 21, diagonal), in
+    the order of WRENCH_AXES; () where absent.  W_F = 0 is refused (that row is the pose)."""
+    if node is None or (isinstance(node, Mapping) and not node):
+        return ()
+    spec = _schema.key("task.weights")
+    if not isinstance(node, Mapping):
+        raise rd.fail("task.weights", f"expected a mapping axis -> [W_p, W_F]; got {_show(node)}")
+    if not task.force:
+        raise rd.fail("task.weights", "applies to the rows task.force makes wrench rows; "
+                                      "this file has no task.force (remove the key)")
+    if law.pairs:
+        raise rd.fail("task.weights", "applies to the free arms' hybrid law; a leader/follower pair "
+                                      "reads its force axes only (remove the key)")
+    listed = {ax for _, ax in task.force}
+    out = {}
+    for ax, v in node.items():
+        key = f"task.weights.{ax}"
+        if ax not in _schema.WRENCH_AXES:
+            raise rd.fail(key, f"expected an axis of task.force ({', '.join(_schema.WRENCH_AXES)}); got {_show(ax)}")
+        if ax not in listed:
+            raise rd.fail(key, f"expected an axis of task.force ({', '.join(sorted(listed))}): '{ax}' is "
+                               "not a wrench row (add it to task.force, or remove the entry)")
+        wp, wf = (float(x) for x in rd.values(v, key, spec.values))
+        if wf == 0:
+            raise rd.fail(key, "expected W_F != 0: a row with W_F = 0 is the pose alone (leave the axis "
+                               f"out of task.force); got [{_num(wp)}, 0]")
+        out[ax] = (wp, wf)
+    return tuple((ax, *out[ax]) for ax in _schema.WRENCH_AXES if ax in out)
 
 
 def _items(rd: _Reader, node: Any, key: str) -> list:
@@ -208,10 +250,22 @@ def _check_contact(rd: _Reader, task: Task, env: tuple[Contact, ...], sensors: t
             raise rd.fail("sensors", f"missing a sensor on arm '{arm}': its force output "
                                      f"({axis}) is measured")
         # a plane on another arm turns with it: its normal is checked by the engine's rank test
+        # a frame on the tool turns with it: its axis's normal component is the engine's rank test's
         nc = float(task.axis(c) @ ct.normal)
-        if axis in _schema.FORCE_AXES and ct.held_by is None and abs(nc) < 0.1:
+        if axis in _schema.FORCE_AXES and ct.held_by is None and not task.on_tool and abs(nc) < 0.1:
             j = env.index(ct)
             along = f"the force axis {axis}" + ("" if task.frame is None else " of task.frame")
             raise rd.fail(f"environment[{j}].surface.normal", f"expected a normal with a component "
                           f"along {along} (|n_{axis}| >= 0.1, the unit normal's); got "
                           f"{_num(nc)}: the force {axis} = n_{axis} k d cannot be steered")
+        wp, wf = task.weight(axis)
+        if axis in _schema.FORCE_AXES and ct.held_by is None and not task.on_tool and wp != 0:
+            # y = W_p e.(p - o) + W_F n_c k (point - p).n moves along e by W_p - W_F k n_c^2 per
+            # metre (its gradient in p, W_p e - W_F n_c k n, along e): zero, and the position
+            # block of the decoupling matrix is singular (000 eq. 22's lambda)
+            along, size = wp - wf * ct.stiffness * nc ** 2, abs(wp) + abs(wf) * ct.stiffness * nc ** 2
+            if abs(along) < 0.1 * size:
+                raise rd.fail(f"task.weights.{axis}", f"the row W_p {axis} + W_F f{axis} barely moves along "
+                              f"{axis}: W_p - W_F k n_{axis}^2 = {_num(float(f'{along:.4g}'))}; expected "
+                              f"|W_p - W_F k n_{axis}^2| >= 0.1 (|W_p| + |W_F| k n_{axis}^2) (the position "
+                              "and the spring force cancel, the decoupling matrix is singular)")

@@ -257,10 +257,24 @@ class Task:
     the (arm, axis) pairs whose pose component is a contact force (x, y, z) or moment (mx, my,
     mz) instead (``task.force``, 001 eq. 18, 000 eq. 20-25); ``frame`` the task frame (4, 4),
     fixed in the world, in which the outputs and the force axes are expressed (``task.frame``;
-    None: the world frame)."""
+    None: the world frame), or with ``frame_on`` 'tool' fixed in each arm's tip frame
+    (``task.frame.fixed_to``); ``weights`` the (axis, W_p, W_F) of 000 eq. 21's diagonal weights
+    beyond the selection (``task.weights``; an axis of ``force`` without one is (0, 1))."""
     orientation: str = _schema.key("task.orientation").default
     force: tuple[tuple[str, str], ...] = field(default=(), metadata=_DIGEST_OMITS_DEFAULT)
     frame: np.ndarray | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
+    frame_on: str = field(default="world", metadata=_DIGEST_OMITS_DEFAULT)
+    weights: tuple[tuple[str, float, float], ...] = field(default=(), metadata=_DIGEST_OMITS_DEFAULT)
+
+    @property
+    def on_tool(self) -> bool:
+        """The task frame is carried by each arm's tip (``task.frame.fixed_to: tool``)."""
+        return self.frame is not None and self.frame_on == "tool"
+
+    def weight(self, axis: str) -> tuple[float, float]:
+        """(W_p, W_F) of a task.force axis's row (000 eq. 21): (0, 1), the force alone, unless
+        ``task.weights`` gives it."""
+        return next(((wp, wf) for a, wp, wf in self.weights if a == axis), (0.0, 1.0))
 
     def force_axis(self, arm: str) -> str | None:
         """The axis (x, y or z of the task frame) of `arm`'s force output (``task.force``), or None."""
@@ -271,8 +285,20 @@ class Task:
         return tuple(ax for a, ax in self.force if a == arm)
 
     def axis(self, c: int) -> np.ndarray:
-        """The task frame's unit axis c (0, 1, 2) in world coordinates (3,)."""
+        """The task frame's unit axis c (0, 1, 2) in world coordinates (3,) for a frame fixed
+        in the world; in the tip frame for one on the tool (:meth:`axis_at` turns it)."""
         return np.eye(3)[:, c] if self.frame is None else np.asarray(self.frame)[:3, c]
+
+    def axis_at(self, c: int, R_tip: Any) -> Any:
+        """The task frame's axis c in world coordinates with the tip's world rotation `R_tip`
+        (3, 3), SX or ndarray: R_tip R_frame e_c on the tool (it turns with the tip), else
+        :meth:`axis` (a constant)."""
+        if not self.on_tool:
+            return self.axis(c)
+        if isinstance(R_tip, np.ndarray):
+            return R_tip @ self.axis(c)
+        import casadi as ca  # only for a symbolic rotation (the model's)
+        return ca.mtimes(R_tip, ca.DM(self.axis(c)))
 
 
 @dataclass(frozen=True)

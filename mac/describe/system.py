@@ -17,7 +17,7 @@ from .data import _digest, Arm, Codegen, Contact, Controller, GraspedObject, Sen
 from .reader import _Reader, load_yaml
 from .robots import _arm, _check_actuation
 from .objects import _check_surface_pose, _constraint, _hinge_arms, _object
-from .contact import _check_contact, _environment, _force_axes, _sensors, _task_frame
+from .contact import _check_contact, _environment, _force_axes, _sensors, _task_frame, _task_weights
 from .simulation import _check_plant_object, _simulation
 from .controller import _controller, _torque_limits
 
@@ -167,9 +167,12 @@ def system_from_dict(doc: Any, path: Path) -> System:
     task = dataclasses.replace(task, force=_force_axes(rd, task_node.get("force"), [a.name for a in arms]))
     environment = _environment(rd, doc.get("environment"), arms)
     sensors = _sensors(rd, doc.get("sensors"), arms, arms_node, path.parent)
-    frame = _task_frame(rd, task_node.get("frame"), task, bool(task.force or sensors), law)
+    frame, on = _task_frame(rd, task_node.get("frame"), task, bool(task.force or sensors), law)
     if frame is not None:
-        task = dataclasses.replace(task, frame=frame)
+        task = dataclasses.replace(task, frame=frame, frame_on=on)
+    weights = _task_weights(rd, task_node.get("weights"), task, law)
+    if weights:
+        task = dataclasses.replace(task, weights=weights)
     context = dataclasses.replace(context, task=task, controller=controller, environment=environment,
                                   sensors=sensors)
     _check_contact(rd, task, environment, sensors, arms, controller, context)

@@ -94,6 +94,9 @@ class MujocoPlant:
         import mujoco  # MuJoCo (~0.1 s), an optional dependency: only for a MuJoCo plant
 
         self.mj, self.system = mujoco, system
+        if system.task.on_tool:
+            raise ValueError("task.frame.fixed_to: tool: the MuJoCo plant reads outputs in a frame fixed in the "
+                             "world only (use mac.harness.plants.ContactPlant)")
         for c in system.environment:
             if c.face is not None:
                 raise ValueError(f"environment: arm '{c.arm}' has a face contact; the MuJoCo plant has "
@@ -205,7 +208,9 @@ class MujocoPlant:
                 ct = self.system.contact(a.name)
                 nc = ct.normal[c] if F is None else float(self.system.task.axis(c) @ ct.normal)
                 g = self.stiffness[i] * nc
-                y[c], yd[c] = g * float((ct.point - pw) @ ct.normal), -g * float(ct.normal @ tww[:3])
+                wp, wf = self.system.task.weight(ax)  # 000 eq. 21: W_p p_c + W_F F_c
+                y[c] = wp * y[c] + wf * g * float((ct.point - pw) @ ct.normal)
+                yd[c] = wp * yd[c] - wf * g * float(ct.normal @ tww[:3])
             ys.append(y), yds.append(yd)
         return np.concatenate(ys), np.concatenate(yds)
 

@@ -205,14 +205,24 @@ class PinocchioSystem:
 
     def _framed(self, a: "PinocchioArm", q, qd=None):
         """The pose output of arm `a` in ``task.frame`` (F^-1 T), and with qd its Jacobian and
-        drift (the world-aligned ones rotated by R_F')."""
+        drift (the world-aligned ones rotated by R_F'); on the tool the world pose T F and the
+        rigid body's Jacobian and drift at F's origin."""
         o, F = self.system.task.orientation, np.asarray(self.system.task.frame)
-        T = np.linalg.solve(F, a.tip_pose(q))
+        tool = self.system.task.on_tool
+        # on the tool: the world pose T F of the frame the tip carries (task.frame.fixed_to: tool)
+        T = a.tip_pose(q) @ F if tool else np.linalg.solve(F, a.tip_pose(q))
         e = Rotation.from_matrix(T[:3, :3]).as_euler("ZYX")
         y = T[:3, 3].copy() if o == "none" else np.concatenate([T[:3, 3], e])
         if qd is None:
             return y, None
         J, drift = a.jacobian(q, qd)
+        if tool:  # the frame's origin: v + w x r, a + w' x r + w x (w x r), r = R_tip o_F
+            r = T[:3, 3] - a.tip_pose(q)[:3, 3]
+            rx = np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+            w = J[3:] @ np.asarray(qd, float)
+            Jo = np.vstack([J[:3] - rx @ J[3:], J[3:]])
+            do = np.concatenate([drift[:3] - rx @ drift[3:] + np.cross(w, np.cross(w, r)), drift[3:]])
+            return y, pose_rates(T[:3, :3], Jo, do, qd, o)
         E = block_diag(F[:3, :3].T, F[:3, :3].T)
         return y, pose_rates(T[:3, :3], E @ J, E @ drift, qd, o)
 

@@ -209,25 +209,39 @@ class ContactPlant(Plant):
         above it otherwise, the quantity the force channel tracks (:mod:`mac.laws.hybrid`)."""
         y, yd = super().measure(x, v)
         per = len(y) // len(self.system.arms)
+        task = self.system.task
+
+        def axis(i: int, c: int):
+            """Task axis c in the world and its rate: constant, or R_tip R_F e_c turning with
+            the tip at the plant's w on a tool frame (task.frame.fixed_to: tool)."""
+            if not task.on_tool:
+                return task.axis(c), np.zeros(3)
+            _, R, _, w, _ = self._tip(i, x, v)
+            e = R @ task.axis(c)
+            return e, np.cross(w, e)
+
         for i, a in enumerate(self.system.arms):
-            ax = self.system.task.force_axis(a.name)
+            ax = task.force_axis(a.name)
             if ax is None:
                 continue
             c, k = FORCE_AXES.index(ax), self.contacts[i][0]  # (a face: the normal force as a point's)
             _, n, _, nd = self._plane(i, x, v)
             d, dd = self.contact_force(i, x, v)[4:]
             # the normal's component along the force axis: the task frame's axis c (task.frame)
-            e = self.system.task.axis(c)
-            nc, ndc = (n[c], nd[c]) if self.system.task.frame is None else (e @ n, e @ nd)
-            y[i * per + c] = nc * k * d
-            yd[i * per + c] = k * (ndc * d + nc * dd)
+            e, ed = axis(i, c)
+            nc, ndc = (n[c], nd[c]) if task.frame is None else (e @ n, ed @ n + e @ nd)
+            wp, wf = task.weight(ax)  # 000 eq. 21: W_p p_c + W_F F_c
+            row = i * per + c
+            y[row] = wp * y[row] + wf * nc * k * d
+            yd[row] = wp * yd[row] + wf * k * (ndc * d + nc * dd)
         for i, a in enumerate(self.system.arms):
-            for ax in self.system.task.wrench_axes(a.name):
+            for ax in task.wrench_axes(a.name):
                 if ax not in MOMENT_AXES:
                     continue
                 # a moment row: e . m of the face, whatever d (the quantity the law tracks)
                 m, md = self.face_moment(i, x, v, always=True)
-                e = self.system.task.axis(MOMENT_AXES.index(ax))
+                e, ed = axis(i, MOMENT_AXES.index(ax))
+                wp, wf = task.weight(ax)
                 row = i * per + {"mz": 3, "my": 4, "mx": 5}[ax]
-                y[row], yd[row] = e @ m, e @ md
+                y[row], yd[row] = wp * y[row] + wf * (e @ m), wp * yd[row] + wf * (ed @ m + e @ md)
         return y, yd

@@ -139,7 +139,32 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
             # n_c: the normal's component along the force axis, the task frame's axis c
             # (000 sec. 4; the world's without task.frame)
             e_c = system.task.axis(c)
-            if ct.held_by is None:
+            wp, wf = system.task.weight(ax)
+            plain = (wp, wf) == (0.0, 1.0) and not system.task.on_tool
+            if not plain:
+                # 000 eq. 21's row W_p p_c + W_F F_c, F_c = (e_c . n) k d with e_c(q) turning with
+                # the tip on a tool frame: a smooth function of q, relative degree 2 like the
+                # pose, differentiated by CasADi (in every arm's q where the plane is held)
+                P, n = surface(model, ct)
+                d = ca.dot(P - am.pose[:3, 3], n)
+                e = system.task.axis_at(c, am.pose[:3, :3])
+                nc = ca.dot(e if isinstance(e, ca.SX) else ca.DM(e), n)
+                yc = wp * y[c] + wf * k * nc * d
+                Jrow = ca.jacobian(yc, s.q)
+                ycd = ca.mtimes(Jrow, s.qd)
+                (coupled if ct.held_by is not None else own)[row0 + c] = (yc, Jrow, ycd, ca.jtimes(ycd, s.q, s.qd))
+                dd = ca.jtimes(d, s.q, s.qd)
+                fn = ca.dot(n, meas[6 * si:6 * si + 3])
+                touching = fn > ct.contact_threshold
+                # the pose share from the model, the force share measured in contact (as below)
+                force_z[row0 + c] = wp * y[c] + wf * nc * ca.if_else(touching, fn - ct.damping * dd,
+                                                                    k * ca.fmin(d, 0))
+                y[c] = yc
+                flags.append(touching)
+                # |n_c| <= 1 as the tool turns; a fixed plane's is a constant
+                nc0 = 1.0 if (system.task.on_tool or ct.held_by is not None) else abs(float(e_c @ ct.normal))
+                scale[row0 + c] = 1.0 / (abs(wp) + abs(wf) * k * nc0)
+            elif ct.held_by is None:
                 d, dd, dd0 = contact_geometry(ct, am.pose[:3, 3], am.twist[:3], am.J_drift[:3])
                 nc = float(ct.normal[c]) if system.task.frame is None else float(e_c @ ct.normal)
                 g = k * nc
@@ -158,12 +183,13 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
                 coupled[row0 + c] = (yc, Jrow, ycd, ca.jtimes(ycd, s.q, s.qd))
                 y[c] = yc
                 dd = ca.jtimes(d, s.q, s.qd)
-            fn = ca.dot(n, meas[6 * si:6 * si + 3])
-            touching = fn > ct.contact_threshold
-            # the measured spring force while in contact, else the model's distance times k
-            force_z[row0 + c] = nc * ca.if_else(touching, fn - ct.damping * dd, k * ca.fmin(d, 0))
-            flags.append(touching)
-            scale[row0 + c] = 1.0 / (k * (nc if ct.held_by is None else 1.0))
+            if plain:
+                fn = ca.dot(n, meas[6 * si:6 * si + 3])
+                touching = fn > ct.contact_threshold
+                # the measured spring force while in contact, else the model's distance times k
+                force_z[row0 + c] = nc * ca.if_else(touching, fn - ct.damping * dd, k * ca.fmin(d, 0))
+                flags.append(touching)
+                scale[row0 + c] = 1.0 / (k * (nc if ct.held_by is None else 1.0))
         for ax in system.task.wrench_axes(am.arm.name):
             if ax not in MOMENT_AXES:
                 continue
@@ -171,9 +197,14 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
             # (000 eq. 21's W_F row), in the place of the angle about its axis
             j, ct = MOMENT_ROW[ax], system.contact(am.arm.name)
             si = system.sensors.index(system.sensor(am.arm.name))
-            e = ca.DM(system.task.axis(MOMENT_AXES.index(ax)))
+            wp, wf = system.task.weight(ax)
+            plain = (wp, wf) == (0.0, 1.0)
+            e = system.task.axis_at(MOMENT_AXES.index(ax), am.pose[:3, :3])  # turns with a tool frame
+            e = e if isinstance(e, ca.SX) else ca.DM(e)
             n = ca.DM(ct.normal)
-            ym = ca.dot(e, face_moment(am.pose[:3, :3], n, ct.rotational_stiffness))
+            ym_f = ca.dot(e, face_moment(am.pose[:3, :3], n, ct.rotational_stiffness))
+            yp = y[j]  # the angle the moment takes the place of (000 eq. 21's W_p share)
+            ym = ym_f if plain else wp * yp + wf * ym_f
             Jrow = ca.jacobian(ym, s.q)
             ymd = ca.mtimes(Jrow, s.qd)
             own[row0 + j] = (ym, Jrow, ymd, ca.jtimes(ymd, s.q, s.qd))
@@ -182,9 +213,13 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
             m_tip = m_s - ca.cross(am.pose[:3, 3] - _sensor_origin(system, am), f_s)  # the sensor's moment at the tip
             touching = ca.dot(n, f_s) > ct.contact_threshold
             # the measured moment while in contact (the face has no rotational damper), else the model's
-            force_z[row0 + j] = ca.if_else(touching, ca.dot(e, m_tip), ym)
+            if plain:
+                force_z[row0 + j] = ca.if_else(touching, ca.dot(e, m_tip), ym)
+                scale[row0 + j] = 1.0 / max(ct.rotational_stiffness)
+            else:
+                force_z[row0 + j] = wp * yp + wf * ca.if_else(touching, ca.dot(e, m_tip), ym_f)
+                scale[row0 + j] = 1.0 / (abs(wp) + abs(wf) * max(ct.rotational_stiffness))
             flags.append(touching)
-            scale[row0 + j] = 1.0 / max(ct.rotational_stiffness)
         ys.append(y), Jys.append(Jy), drs.append(dr), yds.append(yd)
         row0 += int(y.numel())
     y_h, Jy_h, dr_h, yd_h = ca.vertcat(*ys), ca.diagcat(*Jys), ca.vertcat(*drs), ca.vertcat(*yds)
@@ -233,19 +268,26 @@ def _output_doc(system: System) -> str:
     names = {"zyx": ["x", "y", "z", "yaw", "pitch", "roll"], "none": ["x", "y", "z"],
              "planar": ["x", "y", "yaw"]}[o]
     per = []
+    w = dict((x, (p, f)) for x, p, f in system.task.weights)
     for a in system.arms:
         ns = list(names)
         ax = system.task.force_axis(a.name)
         if ax is not None:
-            ns[FORCE_AXES.index(ax)] = f"f{ax} (N, the contact's spring force)"
+            c = FORCE_AXES.index(ax)
+            ns[c] = (f"f{ax} (N, the contact's spring force)" if ax not in w else
+                     f"{w[ax][0]:.6g} {ns[c]} + {w[ax][1]:.6g} f{ax} (task.weights)")
         for m in system.task.wrench_axes(a.name):
             if m in MOMENT_ROW:
-                ns[MOMENT_ROW[m]] = f"{m} (N m, the face's moment)"
+                j = MOMENT_ROW[m]
+                ns[j] = (f"{m} (N m, the face's moment)" if m not in w else
+                         f"{w[m][0]:.6g} {ns[j]} + {w[m][1]:.6g} {m} (task.weights)")
         per.append(", ".join(ns))
     same = all(p == per[0] for p in per)
     return ("per arm in file order: " + per[0] if same else
             "; ".join(f"{a.name}: {p}" for a, p in zip(system.arms, per))) + "; m and rad otherwise" + \
-        ("" if system.task.frame is None else "; positions, angles and force axes in task.frame")
+        ("" if system.task.frame is None else
+         "; the world pose of task.frame on the tool, force and moment axes the tool frame's" if system.task.on_tool
+         else "; positions, angles and force axes in task.frame")
 
 
 def _meas_doc(system: System) -> str:
