@@ -7,8 +7,10 @@
 # tool0, and the ZYX yaw, pitch, roll of F's world rotation. The move slides 10 cm along y,
 # raises fz from about 10 N to 15 N and tilts the tool 0.2 rad (pitch): the normal force is
 # then fz / cos(tilt), 15.3 N at the end.
-#   mac simulate examples/ur5_tool_frame.yaml (Python loop, 1 kHz, Pinocchio contact plant):
-#   max position error MAXPOS mm, max ZYX angle error MAXANG mrad, max force error MAXF N
+# mac simulate examples/ur5_tool_frame.yaml (Python loop, 1 kHz, Pinocchio contact plant):
+#   max position error 0.00216 mm, max ZYX angle error 0.00581 mrad, max force error 0.0674 N
+#   (final 0.0226 N), contact force 10.3 to 15.6 N, status 0 on all 3001 ticks. The MuJoCo
+#   plant and the compiled loop have no tool frame yet (the former refuses it by name).
 name: ur5_tool_frame
 gravity: [0, 0, -9.81]
 arms:

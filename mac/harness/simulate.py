@@ -557,6 +557,8 @@ def report(result: SimResult, system: System) -> list[str]:
     if r.max_force_error() is not None:
         what = ("f_n, the object's push on the surface" if r.normal_force is not None
                 else "the force rows: n k d, spring force in contact")
+        if system.task.weights:  # 000 eq. 21's mixed rows: neither N nor m
+            what += "; a row of task.weights is W_p p + W_F F, in its own unit, not N"
         lines.append(f"  max force error {r.max_force_error():.3g} N, final force error "
                      f"{np.abs(r.force_errors()[-1]).max():.3g} N ({what})")
         if r.phi is not None:
