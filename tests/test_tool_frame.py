@@ -309,3 +309,82 @@ def test_a_weighted_row_on_an_offset_tool_frame_follows_the_designed_response(bu
     assert np.all(off < bound), (off, bound)
     assert set(r.status.tolist()) == {0}
     assert r.wrench[:, :3].dot(s.contact("arm").normal).min() > 1.0  # in contact all along
+
+
+# ----------------------------------------------------------------------------- a face on the tool
+
+FACE_TASK = {"frame": {"fixed_to": "tool", "rpy": [float(np.pi), 0, 0]}, "weights": {"mx": [1.0, 0.1]}}
+
+
+def _numpy_face_output(s, arm, q: np.ndarray) -> np.ndarray:
+    """y = [x, y, fz, yaw, my, mx] of examples/ur5_face.yaml with its frame on the tool and mx
+    weighted, written out from Pinocchio's tip placement T: the world pose of T F, fz = (e_z .
+    n) k d, and the face's moment of the Winkler bed (docs/laws/hybrid.md, "Face contact"),
+    m = R m_t(u), u = -R' n, m_t = [-k_rx u_z u_y, k_ry u_z u_x, (k_rx - k_ry) u_x u_y] with
+    k_rx = k b^2 / 12, k_ry = k a^2 / 12, along the tool's axes e_c = R R_F e_c; the mx row
+    1.0 roll + 0.1 e_x . m (task.weights)."""
+    T = arm.tip_pose(q)
+    R, F = T[:3, :3], s.task.frame
+    TF = T @ F
+    y = np.concatenate([TF[:3, 3], Rotation.from_matrix(TF[:3, :3]).as_euler("ZYX")])
+    ct = s.contact("arm")
+    n, k = ct.normal, ct.stiffness
+    (a, b) = ct.face
+    krx, kry = k * b ** 2 / 12, k * a ** 2 / 12
+    u = -(R.T @ n)
+    m = R @ np.array([-krx * u[2] * u[1], kry * u[2] * u[0], (krx - kry) * u[0] * u[1]])
+    e = (R @ F[:3, :3])
+    y[2] = (e[:, 2] @ n) * k * (ct.point - T[:3, 3]) @ n
+    y[4] = e[:, 1] @ m
+    y[5] = 1.0 * y[5] + 0.1 * (e[:, 0] @ m)
+    return y
+
+
+def test_a_faces_moment_rows_on_the_tool_are_pinocchios():
+    """The face example's frame carried by the tool, its mx row weighted: the law's output and
+    Jacobian against :func:`_numpy_face_output` (tolerances as for the force rows above, the
+    moment rows' scale |W_p| + |W_F| k_r pi, k_r = 4.17 N m/rad)."""
+    from mac.harness.reference import PinocchioArm
+    doc = _doc("ur5_face")
+    q0 = np.array(yaml.safe_load((EXAMPLES / "ur5_face.yaml").read_text())["simulate"]["q0"])
+    s = _system(_with(doc, **FACE_TASK), "face_tool")
+    lin = control_law(s, mac.build_model(s)).linearization
+    arm = PinocchioArm(s.arms[0], s.gravity)
+    kr = K * 0.05 ** 2 / 12
+    scale = np.array([1.0, 1.0, K, 1.0, kr * np.pi, 1.0 + 0.1 * kr * np.pi])
+    rng = np.random.default_rng(5)
+    for q in [q0] + [q0 + rng.uniform(-0.2, 0.2, 6) for _ in range(2)]:
+        qd = rng.uniform(-0.5, 0.5, 6)
+        x = np.concatenate([q, qd])
+        y = lin("T", x).ravel()[0::2]
+        y_np = _numpy_face_output(s, arm, q)
+        assert np.all(np.abs(_diff(y, y_np)) < 1e-12 * scale), _diff(y, y_np)
+        h = 1e-6
+        J = np.column_stack([_diff(_numpy_face_output(s, arm, q + h * e), _numpy_face_output(s, arm, q - h * e))
+                             / (2 * h) for e in np.eye(6)])
+        assert np.all(np.abs(lin("A", x) - J) < 1e-8 * scale[:, None]), np.abs(lin("A", x) - J).max(axis=1)
+        yp, _ = make_plant(s).measure(q, qd)
+        assert np.all(np.abs(_diff(yp, y_np)) < 1e-12 * scale)
+
+
+@pytest.mark.exactness("hybrid")
+def test_a_faces_weighted_moment_on_the_tool_follows_the_designed_response(tmp_path):
+    """The face example with its frame on the tool and mx weighted (1.0 roll + 0.1 mx): x, y,
+    fz, yaw, my and the mixed row follow the designed response from their offsets to round-off,
+    N eps s / |e0| (s = pi for the pose, k (1 m) for fz, pi k_r for my, 1 + 0.1 pi k_r for the
+    mixed row), the controller at every RK4 stage on the contact plant's face."""
+    doc = _with(_doc("ur5_face"), **FACE_TASK)
+    doc["controller"]["lq"] = None
+    s = _system(doc, "face_tool_nolq")
+    ctrl = mac.compile(s, tmp_path, log=lambda m: None)
+    q0 = np.array(yaml.safe_load((EXAMPLES / "ur5_face.yaml").read_text())["simulate"]["q0"])
+    y0 = make_plant(s).measure(q0, np.zeros(6))[0]
+    delta = np.array([0.01, -0.008, 3.0, 0.02, 0.05, -0.01])   # m, N, rad, N m, rad + 0.1 N m
+    yd = y0 + delta
+    r = simulate(ctrl, s, QuinticMove(yd, yd, 0, 1), q0, duration=1.0, dt=1e-3, rate=None)
+    rk4 = np.array([rk4_response(error_system(s), [-d, 0.0], 1e-3, r.t) for d in delta]).T
+    kr = K * 0.05 ** 2 / 12
+    off = np.abs(r.e - rk4).max(axis=0) / np.abs(delta)
+    bound = 1000 * EPS * np.array([np.pi, np.pi, K, np.pi, np.pi * kr, 1 + 0.1 * np.pi * kr]) / np.abs(delta)
+    assert np.all(off < bound), (off, bound)
+    assert set(r.status.tolist()) == {0}
