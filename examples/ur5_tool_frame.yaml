@@ -9,8 +9,10 @@
 # then fz / cos(tilt), 15.3 N at the end.
 # mac simulate examples/ur5_tool_frame.yaml (Python loop, 1 kHz, Pinocchio contact plant):
 #   max position error 0.00216 mm, max ZYX angle error 0.00581 mrad, max force error 0.0674 N
-#   (final 0.0226 N), contact force 10.3 to 15.6 N, status 0 on all 3001 ticks. The MuJoCo
-#   plant and the compiled loop have no tool frame yet (the former refuses it by name).
+#   (final 0.0226 N), contact force 10.3 to 15.6 N, status 0 on all 3001 ticks. On the
+#   MuJoCo plant (mac.harness.mujoco_plant.simulate_mujoco, the same reference): max position
+#   error 0.00216 mm, max ZYX angle error 0.0058 mrad, max force error 0.067 N, status 0.
+#   The compiled loop has no task frame yet (mac simulate takes the Python loop).
 name: ur5_tool_frame
 gravity: [0, 0, -9.81]
 arms:

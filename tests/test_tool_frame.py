@@ -216,23 +216,30 @@ def test_a_world_frames_weighted_row_is_pinocchios():
     assert np.all(np.abs(lin("A", x) - J) < 1e-8 * scale[:, None])
 
 
-def test_the_mujoco_plant_refuses_a_tool_frame_and_reads_a_weighted_row():
-    """MuJoCo's arm on the tilted table with weights: its y, y' against the contact plant's on
-    Pinocchio (1e-10 times the row's scale: a few hundred roundings of values up to 1 m, as in
-    tests/test_task_frame.py); a tool frame is refused by name."""
+@pytest.mark.parametrize("name, task", [
+    ("ur5_tool_frame", {}), ("ur5_tool_frame", {"frame": OFFSET, "weights": WEIGHTS}),
+    ("ur5_task_frame", {"weights": WEIGHTS}),
+], ids=["tool", "offset-weighted", "world-weighted"])
+def test_mujocos_output_on_the_tool_and_weighted_is_pinocchios(name, task):
+    """MuJoCo's arm (rebuilt from the description) read as the law defines y: its y and y'
+    (the frame's world pose on the tool, the force row W_p p_z + W_F (e_z . n) k d with the
+    plant's k) against the contact plant's on Pinocchio at the same state.  Both are forward
+    kinematics of the same chain in double precision, a few hundred roundings of values up to
+    1 m (1e-13), so 1e-10 times the row's scale (|W_p| + |W_F| k for the force row), as in
+    tests/test_task_frame.py."""
     pytest.importorskip("mujoco")
     from mac.harness.mujoco_plant import MujocoPlant
-    with pytest.raises(ValueError, match="task.frame.fixed_to: tool"):
-        MujocoPlant(_system(_doc()), 1e-3)
-    s = _system(_with(_doc("ur5_task_frame"), weights=WEIGHTS))
+    s = _system(_with(_doc(name), **task))
     rng = np.random.default_rng(7)
     q, qd = UR5_DOWN + rng.uniform(-1e-3, 1e-3, 6), rng.uniform(-0.2, 0.2, 6)
     mj = MujocoPlant(s, 1e-3)
     mj.reset(q, qd)
     y_mj, yd_mj = mj.output()
+    assert mj.stiffness[0] == K  # both plants take the file's table
     y, yd = make_plant(s).measure(q, qd)
-    scale = np.array([1.0, 1.0, 1.0 + 5e-4 * K, 1.0, 1.0, 1.0])
-    assert np.all(np.abs(y_mj - y) < 1e-10 * scale), y_mj - y
+    wp, wf = s.task.weight("z")
+    scale = np.array([1.0, 1.0, abs(wp) + abs(wf) * K, 1.0, 1.0, 1.0])
+    assert np.all(np.abs(_diff(y_mj, y)) < 1e-10 * scale), y_mj - y
     assert np.all(np.abs(yd_mj - yd) < 1e-10 * scale), yd_mj - yd
 
 

@@ -94,9 +94,6 @@ class MujocoPlant:
         import mujoco  # MuJoCo (~0.1 s), an optional dependency: only for a MuJoCo plant
 
         self.mj, self.system = mujoco, system
-        if system.task.on_tool:
-            raise ValueError("task.frame.fixed_to: tool: the MuJoCo plant reads outputs in a frame fixed in the "
-                             "world only (use mac.harness.plants.ContactPlant)")
         for c in system.environment:
             if c.face is not None:
                 raise ValueError(f"environment: arm '{c.arm}' has a face contact; the MuJoCo plant has "
@@ -193,8 +190,12 @@ class MujocoPlant:
         for i, (a, (p, R, tw)) in enumerate(zip(self.system.arms, self.tips())):
             ax = self.system.task.force_axis(a.name)
             c = None if ax is None else FORCE_AXES.index(ax)
-            pw, tww = p, tw
-            if F is not None:  # the pose in task.frame: F^-1 T, the twist rotated by R_F'
+            pw, Rw, tww = p, R, tw
+            tool = self.system.task.on_tool
+            if tool:  # the world pose T F of the frame the tip carries, its origin's twist
+                r = R @ np.asarray(F)[:3, 3]
+                p, R, tw = p + r, R @ np.asarray(F)[:3, :3], np.r_[tw[:3] + np.cross(tw[3:], r), tw[3:]]
+            elif F is not None:  # the pose in task.frame: F^-1 T, the twist rotated by R_F'
                 Rt = np.asarray(F)[:3, :3]
                 p, R, tw = Rt.T @ (p - np.asarray(F)[:3, 3]), Rt.T @ R, np.r_[Rt.T @ tw[:3], Rt.T @ tw[3:]]
             e = Rotation.from_matrix(R).as_euler("ZYX")
@@ -206,11 +207,14 @@ class MujocoPlant:
                 yd = np.r_[tw[:2], er[0]] if o == "planar" else np.r_[tw[:3], er]
             if c is not None:
                 ct = self.system.contact(a.name)
-                nc = ct.normal[c] if F is None else float(self.system.task.axis(c) @ ct.normal)
-                g = self.stiffness[i] * nc
+                k, n = self.stiffness[i], ct.normal
+                # the force axis: the frame's, turning with the tip on the tool (e' = w x e)
+                e = self.system.task.axis_at(c, Rw) if F is not None else np.eye(3)[:, c]
+                nc, ndc = float(e @ n), (float(np.cross(tww[3:], e) @ n) if tool else 0.0)
+                d, dd = float((ct.point - pw) @ n), -float(n @ tww[:3])
                 wp, wf = self.system.task.weight(ax)  # 000 eq. 21: W_p p_c + W_F F_c
-                y[c] = wp * y[c] + wf * g * float((ct.point - pw) @ ct.normal)
-                yd[c] = wp * yd[c] - wf * g * float(ct.normal @ tww[:3])
+                y[c] = wp * y[c] + wf * k * nc * d
+                yd[c] = wp * yd[c] + wf * k * (ndc * d + nc * dd)
             ys.append(y), yds.append(yd)
         return np.concatenate(ys), np.concatenate(yds)
 
