@@ -19,6 +19,12 @@ rate is the model's ``n_c k d'``.  With the measured force in the proportional t
 stiffness error moves the channel's poles (by sqrt(k_true / k)) but leaves no steady-state
 force error; a wrong arm model or a sensor bias does, amplified by the stiff contact, which
 ``controller.force_integral`` removes (docs/laws/hybrid.md, "Integral action").
+
+Beyond the selection, ``task.weights`` makes a row 000 eq. 21's ``W_p p_c + W_F F_c``
+(diagonal), and ``task.frame.fixed_to: tool`` turns the force and moment axes with the tip,
+``e_c(q) = R_tip R_F e_c``; both rows stay smooth in q (relative degree 2) and are
+differentiated by CasADi, their first coordinate the pose share plus W_F times the measured
+wrench (docs/laws/hybrid.md, "Tool frame", "Weights").
 """
 from __future__ import annotations
 
