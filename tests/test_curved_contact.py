@@ -95,6 +95,11 @@ def _set(**surface):
     (_set(expression="sqrt(x - 5)"), "environment[0].surface.expression", "real and finite"),
     # a wall x = 0.46: its normal has no z part, the force along z cannot be steered
     (_set(expression="0.47 - x"), "environment[0].surface.expression", "|n_z| >= 0.1"),
+    # the row is the normal force k d: 000 eq. 21's weights and a turning axis are the plane's
+    (lambda d: d["task"].update(weights={"z": [0.0, 2.0]}), "environment[0].surface.expression",
+     "neither task.weights nor task.frame.fixed_to: tool"),
+    (lambda d: d["task"].update(frame={"fixed_to": "tool"}), "environment[0].surface.expression",
+     "neither task.weights nor task.frame.fixed_to: tool"),
 ])
 def test_bad_curved_surfaces_are_refused_by_name(change, key, words):
     doc = _doc()
