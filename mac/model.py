@@ -875,14 +875,15 @@ def pose_transform(y: ca.SX) -> tuple[ca.SX, ca.SX]:
 
 
 def surface_function(system: System) -> ca.Function:
-    """``rho(p_o, R_o) -> [Phi; r_p]`` (k,): the constraint and the motion coordinates of the
+    """``rho(p_o, R_o) -> [Phi; r_p]`` (k,): the constraints Phi_1 ... Phi_nc (``object.constraint.
+    surfaces``; one with ``surface``) and the motion coordinates of the
     object at origin position p_o (3,) and rotation R_o (3, 3, column-major 9), for plants and
     checks that hold the object pose themselves (002 eq. 10-12)."""
     c = system.object.constraint
-    phi, coords, _ = c.expressions()
+    phis, coords, _ = c.all_expressions()
     p, Rv = ca.SX.sym("p", 3), ca.SX.sym("R", 9)
     vals = _pose_values(c, ca.reshape(Rv, 3, 3), p)
-    rho = ca.vertcat(*[sympy_to_casadi(e, vals) for e in [phi, *coords]])
+    rho = ca.vertcat(*[sympy_to_casadi(e, vals) for e in [*phis, *coords]])
     return ca.Function("rho", [p, Rv], [rho], ["p", "R"], ["rho"])
 
 
@@ -901,7 +902,8 @@ class ConstrainedModel:
     J_r : SX (k, k)      dr/dnu: r' = J_r nu (002's J_c in the twist, eq. 13-14)
     r_drift : SX (k,)    r'' = J_r nu' + r_drift (the closed chain's joint accelerations at nu' = 0)
     J_r_dot : SX (k, k)  d/dt J_r along the measured rates
-    J_phi : SX (1, k)    dPhi/dnu: the surface's normal in generalized forces (F_c = J_phi' f_n)
+    J_phi : SX (nc, k)   dPhi/dnu: the surfaces' normals in generalized forces (F_c = J_phi' f_n),
+                         the first nc rows of J_r (nc the constraints, 1 with ``surface``)
     """
     rho: ca.SX
     J_r: ca.SX
@@ -946,9 +948,9 @@ def constrained_model(system: System, model: "Model") -> ConstrainedModel:
         raise ValueError("a constrained object needs a non-redundant closed chain")
     th, thd = cc.theta, cc.theta_d
     c = system.object.constraint
-    phi, coords, _ = c.expressions()
+    phis, coords, _ = c.all_expressions()
     vals = _pose_values(c, cc.R_o, cc.p_o)
-    rho = ca.vertcat(*[sympy_to_casadi(e, vals) for e in [phi, *coords]])
+    rho = ca.vertcat(*[sympy_to_casadi(e, vals) for e in [*phis, *coords]])
     drho = ca.jacobian(rho, th)                                  # (k, nq)
     Jth = ca.vertcat(*cc.J_theta)                                # theta' = J_theta nu
     J_r = ca.mtimes(drho, Jth)                                   # (002, eq. 13-14)
@@ -957,4 +959,4 @@ def constrained_model(system: System, model: "Model") -> ConstrainedModel:
     r_drift = ca.mtimes(drho, ca.vertcat(*cc.dd0)) + ca.jtimes(rdot, th, thd)
     k = int(rho.numel())
     J_r_dot = ca.reshape(ca.jtimes(ca.vec(J_r), th, thd), k, k)
-    return ConstrainedModel(rho=rho, J_r=J_r, r_drift=r_drift, J_r_dot=J_r_dot, J_phi=J_r[0, :])
+    return ConstrainedModel(rho=rho, J_r=J_r, r_drift=r_drift, J_r_dot=J_r_dot, J_phi=J_r[:c.k, :])

@@ -277,8 +277,17 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                 "f_n the object exerts along +grad Phi; required there.",
                 applies_to=CONSTRAINED, children=(
                     Key("surface", "string", "Phi, an expression in x, y, z, yaw, pitch, roll "
-                        "(planar: x, y, yaw); Phi = 0 on the surface, grad Phi not zero there.",
-                        required=True, example="sqrt(x**2 + y**2) - 1"),
+                        "(planar: x, y, yaw); Phi = 0 on the surface, grad Phi not zero there. "
+                        "Required unless surfaces is given (one of the two).",
+                        example="sqrt(x**2 + y**2) - 1"),
+                    Key("surfaces", "list", "k > 1 simultaneous constraints Phi_1 = ... = Phi_k = 0 "
+                        "in place of surface (002 eq. 10-12 with Phi in R^k: an object along an edge, "
+                        "in a corner): expressions as surface's, their gradients independent at "
+                        "simulate.object_pose, each with a position part. The outputs are then the "
+                        "ny - k motion coordinates, then the k normal forces f_n1 ... f_nk (each along "
+                        "+grad Phi_i); variable_structure only.",
+                        count=(1, 5), example=["z", "y - 0.5"],
+                        items=Key("[]", "string", "A constraint expression Phi_i.", example="z")),
                     Key("point", "numbers", "The contact point in the object frame.", unit="m",
                         sizes=(3,), range=_LENGTH, default=[0, 0, 0], example=[0, 0.1, 0]),
                     Key("max_force", "number", "The plausible range of the measured normal force "
@@ -290,8 +299,9 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                         range=Range(0, MAX_FORCE, lo_open=True), default_text="10 m g", example=5000.0),
                     Key("coordinates", "list", "The motion coordinates r_p on the surface, "
                         "expressions in the same names (002: curvilinear, -sqrt(x**2 + y**2) * "
-                        "atan2(y, x) and yaw, or world, x and yaw): ny - 1 of them (2 planar, 5 "
-                        "zyx), independent of Phi and of each other on the surface.",
+                        "atan2(y, x) and yaw, or world, x and yaw): ny - k of them (k the number of "
+                        "constraints: with one surface 2 planar, 5 zyx), independent of Phi and of "
+                        "each other on the surface.",
                         required=True, count=(1, 5), example=["atan2(y, x)", "yaw"],
                         items=Key("[]", "string", "A coordinate expression.",
                                   example="atan2(y, x)")))))),

@@ -228,26 +228,45 @@ class SurfaceConstraint:
     ----------
     surface : str
         Phi, an expression in :attr:`names` (the contact point's world position and the
-        object's angles).
+        object's angles); with several constraints the first, Phi_1.
     point : ndarray (3,)
         The contact point in the object frame, m.
     coordinates : tuple of str
-        The motion coordinates r_p on the surface (ny - 1 expressions in the same names).
+        The motion coordinates r_p on the surface (ny - k expressions in the same names).
     names : tuple of str
         ``x, y, yaw`` (planar) or ``x, y, z, yaw, pitch, roll``.
+    more_surfaces : tuple of str
+        Phi_2 ... Phi_k of ``object.constraint.surfaces`` (k > 1 simultaneous constraints,
+        002 eq. 10-12 with Phi in R^k: an object along an edge or in a corner); () for one.
     """
     surface: str
     point: np.ndarray
     coordinates: tuple[str, ...]
     names: tuple[str, ...]
     max_force: float | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
+    more_surfaces: tuple[str, ...] = field(default=(), metadata=_DIGEST_OMITS_DEFAULT)
+
+    @property
+    def surfaces(self) -> tuple[str, ...]:
+        """Phi_1 ... Phi_k, the k constraints the object is held on."""
+        return (self.surface, *self.more_surfaces)
+
+    @property
+    def k(self) -> int:
+        """The number of constraints k (and of normal forces f_n1 ... f_nk)."""
+        return 1 + len(self.more_surfaces)
 
     def expressions(self) -> "tuple[sp.Expr, list[sp.Expr], list[sp.Symbol]]":
-        """Phi, the coordinates and the symbols, as SymPy expressions."""
-        phi = parse_expression(self.surface, self.names)
+        """Phi (the first constraint), the coordinates and the symbols, as SymPy expressions."""
+        phis, coords, syms = self.all_expressions()
+        return phis[0], coords, syms
+
+    def all_expressions(self) -> "tuple[list[sp.Expr], list[sp.Expr], list[sp.Symbol]]":
+        """Phi_1 ... Phi_k, the coordinates and the symbols, as SymPy expressions."""
+        phis = [parse_expression(e, self.names) for e in self.surfaces]
         coords = [parse_expression(c, self.names) for c in self.coordinates]
         syms = [sp.Symbol(n, real=True) for n in self.names]
-        return phi, coords, syms
+        return phis, coords, syms
 
 
 @dataclass(frozen=True)

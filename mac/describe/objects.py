@@ -97,17 +97,32 @@ def _constraint(rd: _Reader, node: Any, task: Task, ny: int) -> SurfaceConstrain
             raise rd.fail(key, f"expected an expression of the pose ({allowed}); '{_clip(v, 40)}' is a constant")
         return v
 
-    surface = expr(node["surface"], f"{k}.surface")
+    # one constraint (surface) or k of them (surfaces, 002 eq. 10 with Phi in R^k): one key or the other
+    if ("surface" in node) == ("surfaces" in node):
+        raise rd.fail(k, "expected one of surface (one constraint Phi) or surfaces (a list of k "
+                      f"constraints Phi_1 ... Phi_k); got {'both' if 'surface' in node else 'neither'}")
+    if "surface" in node:
+        surfaces = (expr(node["surface"], f"{k}.surface"),)
+    else:
+        given = node["surfaces"]
+        # at least one motion coordinate is left: k <= ny - 1
+        if not isinstance(given, list) or not 1 <= len(given) <= ny - 1:
+            raise rd.fail(f"{k}.surfaces", f"expected a list of 1 to {ny - 1} expressions (k constraints "
+                          f"leave ny - k of the object's {ny} pose coordinates to move in, at least one); "
+                          f"got {_show(given)}")
+        surfaces = tuple(expr(e, f"{k}.surfaces[{i}]") for i, e in enumerate(given))
+    nk = len(surfaces)
     point = rd.values(S(f"{k}.point").get(node), f"{k}.point", S(f"{k}.point"))
     coords = node["coordinates"]
-    if not isinstance(coords, list) or len(coords) != ny - 1:
-        raise rd.fail(f"{k}.coordinates", f"expected a list of {ny - 1} expressions (the object's "
-                      f"{ny} pose coordinates less the one Phi = 0 takes); got {_show(coords)}")
+    if not isinstance(coords, list) or len(coords) != ny - nk:
+        took = "the one Phi = 0 takes" if nk == 1 else f"the {nk} its constraints take"
+        raise rd.fail(f"{k}.coordinates", f"expected a list of {ny - nk} expressions (the object's "
+                      f"{ny} pose coordinates less {took}); got {_show(coords)}")
     coordinates = tuple(expr(c, f"{k}.coordinates[{i}]") for i, c in enumerate(coords))
     max_force = None if "max_force" not in node else rd.value(node["max_force"], f"{k}.max_force",
                                                               S(f"{k}.max_force"))
-    return SurfaceConstraint(surface=surface, point=point, coordinates=coordinates, names=names,
-                             max_force=max_force)
+    return SurfaceConstraint(surface=surfaces[0], point=point, coordinates=coordinates, names=names,
+                             max_force=max_force, more_surfaces=surfaces[1:])
 
 
 #: The neighbourhood of the start where ``object.constraint``'s expressions are checked: the
@@ -187,7 +202,8 @@ def _check_surface_pose(rd: _Reader, obj: GraspedObject, pose: np.ndarray, sim: 
     (:func:`_planned_displacements`): a surface that overflows where the reference takes the
     object ((x**64)**64 past |x| = 1.2) is refused."""
     c = obj.constraint
-    phi, coords, syms = c.expressions()
+    phis, coords, syms = c.all_expressions()
+    nc = len(phis)  # the constraints, k of 002 eq. 10
     p = np.asarray(pose, dtype=float)
     ang = [p[2], 0.0, 0.0] if len(p) == 3 else list(p[3:])
     R = _rot("z", ang[0]) @ _rot("y", ang[1]) @ _rot("x", ang[2])
@@ -196,7 +212,9 @@ def _check_surface_pose(rd: _Reader, obj: GraspedObject, pose: np.ndarray, sim: 
     vals = dict(zip(c.names, [pc[0], pc[1], ang[0]] if len(p) == 3 else [*pc, *ang]))
     start = np.array([vals[sym.name] for sym in syms])
     k = len(syms)
-    rows = [(phi, "object.constraint.surface", c.surface)] + [
+    skeys = (["object.constraint.surface"] if not c.more_surfaces
+             else [f"object.constraint.surfaces[{i}]" for i in range(nc)])
+    rows = [(e, key, t) for e, key, t in zip(phis, skeys, c.surfaces)] + [
         (e, f"object.constraint.coordinates[{i}]", t) for i, (e, t) in enumerate(zip(coords, c.coordinates))]
     funcs = []
     for e, _, _ in rows:
@@ -233,16 +251,27 @@ def _check_surface_pose(rd: _Reader, obj: GraspedObject, pose: np.ndarray, sim: 
 
     v = check(_surface_points([sym.name for sym in syms], start), reach)
     J0 = v[:, 1:1 + k, 0]
-    v0 = v[0, 0, 0]
-    if not abs(v0) < 1e-9:
-        raise rd.fail("simulate.object_pose", f"expected a pose on the surface {c.surface} = 0 "
-                      f"(|Phi| < 1e-9: the object starts in contact); got Phi = {v0:.3g}")
-    npos = np.linalg.norm([J0[0, i] for i, sym in enumerate(syms) if sym.name in ("x", "y", "z")])
-    if not npos > 1e-9 * max(1.0, np.linalg.norm(J0[0])):
-        raise rd.fail("object.constraint.surface", "expected a surface of the contact point's position: at "
-                      f"simulate.object_pose grad Phi has no x, y{', z' if k == 6 else ''} part "
-                      f"('{_clip(c.surface, 40)}' there depends on the angles alone), so its normal force "
-                      "would be a moment")
+    for j in range(nc):
+        v0 = v[j, 0, 0]
+        if not abs(v0) < 1e-9:
+            phi = "Phi" if nc == 1 else f"Phi_{j + 1}"
+            raise rd.fail("simulate.object_pose", f"expected a pose on the surface {c.surfaces[j]} = 0 "
+                          f"(|{phi}| < 1e-9: the object starts in contact); got {phi} = {v0:.3g}")
+        npos = np.linalg.norm([J0[j, i] for i, sym in enumerate(syms) if sym.name in ("x", "y", "z")])
+        if not npos > 1e-9 * max(1.0, np.linalg.norm(J0[j])):
+            raise rd.fail(skeys[j], "expected a surface of the contact point's position: at "
+                          f"simulate.object_pose grad Phi has no x, y{', z' if k == 6 else ''} part "
+                          f"('{_clip(c.surfaces[j], 40)}' there depends on the angles alone), so its normal "
+                          "force would be a moment")
+    if nc > 1:
+        # (002 eq. 10-11) k independent constraints: grad Phi_1 ... grad Phi_k of rank k, else
+        # the normal forces are not determined (two equal walls) and J_r is singular
+        svc = np.linalg.svd(J0[:nc], compute_uv=False)
+        if not svc[-1] > 1e-9 * max(svc[0], 1.0):
+            raise rd.fail("object.constraint.surfaces", "expected independent constraints: at "
+                          f"simulate.object_pose the gradients of {', '.join(c.surfaces)} are dependent "
+                          f"(rank {int(np.sum(svc > 1e-9 * max(svc[0], 1.0)))} of {nc}), so their normal "
+                          "forces are not determined")
     # the Jacobian in the pose names (the contact point moves with the pose's position)
     sv = np.linalg.svd(J0, compute_uv=False)
     if not sv[-1] > 1e-9 * max(sv[0], 1.0):
@@ -253,9 +282,10 @@ def _check_surface_pose(rd: _Reader, obj: GraspedObject, pose: np.ndarray, sim: 
         return
     # along the reference: [Phi; r_p] = [0; r_p0 + offset + s move], s in (0, 1], by Newton
     # (with via points: r_p0 + offset + the planned path's displacement)
-    delta0 = np.zeros(k - 1) if sim.offset is None else np.asarray(sim.offset, float)[:k - 1]
-    delta1 = np.zeros(k - 1) if sim.move is None else np.asarray(sim.move, float)[:k - 1]
-    via = None if sim.plan is None or not sim.plan.via.size else np.asarray(sim.plan.via, float)[:, :k - 1]
+    nm = k - nc  # the motion coordinates (then the k normal forces in offset, move, via)
+    delta0 = np.zeros(nm) if sim.offset is None else np.asarray(sim.offset, float)[:nm]
+    delta1 = np.zeros(nm) if sim.move is None else np.asarray(sim.move, float)[:nm]
+    via = None if sim.plan is None or not sim.plan.via.size else np.asarray(sim.plan.via, float)[:, :nm]
     if via is None:  # the straight move: the quintic's path lies on the line offset + s move
         samples = [(f"along simulate.offset and simulate.move (at {frac:.0%} of the move, where the "
                     "reference takes the object)", frac * delta1) for frac in np.linspace(0.0, 1.0, 21)]
@@ -267,7 +297,7 @@ def _check_surface_pose(rd: _Reader, obj: GraspedObject, pose: np.ndarray, sim: 
     y = start.copy()
     value_and_grad = [fs[:1 + k] for fs in funcs]
     for where, disp in samples:
-        target = r0 + np.r_[0.0, delta0 + disp]
+        target = r0 + np.r_[np.zeros(nc), delta0 + disp]
         for _ in range(30):
             vg = np.array([_surface_values(fs, y[None, :])[:, 0].real for fs in value_and_grad])
             if not np.all(np.isfinite(vg)):

@@ -360,6 +360,8 @@ def fallback_reason(controller, system, plant=None) -> str | None:
         return f"the closed chain's {type(plant).__name__} is not in the compiled loop yet"
     if system.task.frame is not None:
         return "the compiled loop has no task frame (task.frame) yet"
+    if system.object is not None and system.object.constraint is not None and system.object.constraint.k > 1:
+        return "the compiled loop has one surface row; k > 1 constraints (object.constraint.surfaces) not yet"
     if any(c.face is not None for c in system.environment):
         return "the compiled loop has no face contact (environment[].face) yet"
     if system.object is not None and system.object.hinges:

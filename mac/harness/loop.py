@@ -346,6 +346,7 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
     # an object on a surface (002, 003): y = [r_p..., f_n], meas = [f_n] read at the state under
     # the torque that acts (the last tick's: the reading just before the new torque acts)
     constrained = law.on_surface
+    nc = system.object.constraint.k if constrained else 0  # the constraints: k normal forces
     contact = {"environment": environment, "sensor_noise": sensor_noise, "sensor_bias": sensor_bias,
                "seed": seed, "box": box}
     plant = make_plant(system, perturbation, params, contact if environment or np.any(sensor_noise)
@@ -401,9 +402,9 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
                 # the first reading: the plant's force under the torque of a tick that reads
                 # f_nd(0) (the arms already holding the object), the law's state kept
                 st = controller.state
-                u_acting = controller.step_x(t, x, ref, ref[-1, :1])
+                u_acting = controller.step_x(t, x, ref, ref[-nc:, 0])
                 controller.state = st
-            u_acting = controller.step_x(t, x, ref, sense(np.array([plant.normal_force_state(s_, u_acting)])))
+            u_acting = controller.step_x(t, x, ref, sense(np.atleast_1d(plant.normal_forces_state(s_, u_acting))))
             return u_acting
         if nmeas:
             return controller.step_x(t, x, ref, sense(plant.sensor(s_)))
@@ -418,7 +419,7 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
         yd, ydd = r[0], r[1]
         if constrained:
             ex = plant.extras(s_, u_)
-            y, ydot = np.r_[ex["r"][1:], ex["normal_force"]], np.r_[ex["r_dot"][1:], 0.0]
+            y, ydot = np.r_[ex["r"][nc:], ex["normal_force"]], np.r_[ex["r_dot"][nc:], np.zeros(nc)]
         else:
             y, ydot = plant.measure_state(s_)
         if lf is not None:
@@ -491,9 +492,10 @@ def surface_layout(system: System) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """An object on a surface: the outputs' angle mask, position rows (1, p) and force row of
     y = [r_p..., f_n] -- the motion coordinates (an angle where it is one of the pose's), then
     f_n (the compiled loop's too)."""
-    coords = system.object.constraint.coordinates
-    mask = np.array([c.strip() in ("yaw", "pitch", "roll") for c in coords] + [False])
-    return mask, np.flatnonzero(~mask[:-1])[None, :], np.array([len(coords)])
+    c = system.object.constraint
+    coords, nc = c.coordinates, c.k
+    mask = np.array([e.strip() in ("yaw", "pitch", "roll") for e in coords] + [False] * nc)
+    return mask, np.flatnonzero(~mask[:-nc])[None, :], len(coords) + np.arange(nc)
 
 
 def _revolute(system: System, nq: int) -> np.ndarray:

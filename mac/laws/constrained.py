@@ -3,8 +3,10 @@ r = [Phi; r_p] along the closed chain, the errors against the references, and th
 a generalized force.
 
 Outputs are ``y = [r_p..., f_n]`` (the motion coordinates on the surface, then the normal
-force, relative degrees 2, ..., 2, 0); the papers order r as ``[r_f; r_p]`` (002 eq. 12), so
-the gains given per output are permuted into that order here (:func:`paper_order`).
+force, relative degrees 2, ..., 2, 0); with k > 1 constraints (``object.constraint.surfaces``,
+002 eq. 10 with Phi in R^k) ``y = [r_p..., f_n1, ..., f_nk]``, relative degrees 0 for each
+force.  The papers order r as ``[r_f; r_p]`` (002 eq. 12), so the gains given per output are
+permuted into that order here (:func:`paper_order`).
 """
 from __future__ import annotations
 
@@ -22,10 +24,11 @@ __all__ = ["Surface", "check_tick", "conditioning", "rcond", "generalized_torque
            "sat", "start_inertia", "surface_errors"]
 
 
-def paper_order(values: np.ndarray) -> np.ndarray:
-    """Per-output values (r_p..., f_n) in the papers' order (f_n first, then r_p)."""
+def paper_order(values: np.ndarray, nc: int = 1) -> np.ndarray:
+    """Per-output values (r_p..., f_n1 ... f_nc) in the papers' order (the `nc` forces first,
+    then r_p)."""
     v = np.asarray(values, dtype=float)
-    return np.concatenate([v[-1:], v[:-1]])
+    return np.concatenate([v[-nc:], v[:-nc]])
 
 
 def sat(x):
@@ -39,12 +42,12 @@ class Surface:
 
     Attributes
     ----------
-    x, ref, meas : SX (2 nq,), (k (RMAX + 1),), (1,)
+    x, ref, meas : SX (2 nq,), (k (RMAX + 1),), (nc,)
     nu : SX (k,)               the object twist
-    r, rd : SX (k,)            r = [Phi; r_p] and r' = J_r nu
-    e_p, ed_p : SX (k - 1,)    r_p - r_pd and its rate
-    rd_pd, rdd_pd : SX (k - 1,)  the reference's rate and acceleration
-    f_n, f_nd, e_f : SX        the measured normal force, its reference, f_n - f_nd (N)
+    r, rd : SX (k,)            r = [Phi_1..Phi_nc; r_p] and r' = J_r nu
+    e_p, ed_p : SX (k - nc,)   r_p - r_pd and its rate
+    rd_pd, rdd_pd : SX (k - nc,)  the reference's rate and acceleration
+    f_n, f_nd, e_f : SX (nc,)  the measured normal forces, their references, f_n - f_nd (N)
     cm : ConstrainedModel
     """
     x: ca.SX
@@ -66,23 +69,29 @@ class Surface:
     def k(self) -> int:
         return int(self.r.numel())
 
+    @property
+    def nc(self) -> int:
+        """The constraints (and normal forces): 1 with ``object.constraint.surface``."""
+        return int(self.f_n.numel())
+
 
 def surface_errors(system: System, model: Model, rmax: int = 2) -> Surface:
     """The symbols of one tick and the errors of 002 eq. 22 / 003 eq. 35."""
     cc = model.closed_chain
     cm = constrained_model(system, model)
     k = int(cm.rho.numel())
+    nc = int(cm.J_phi.shape[0])  # the constraints: r = [Phi_1..Phi_nc; r_p] (002 eq. 12)
+    m = k - nc
     x = ca.vertcat(cc.theta, cc.theta_d)
     ref = ca.SX.sym("ref", k * (rmax + 1))
     R = ca.reshape(ref, rmax + 1, k).T  # row-major rows -> (k, rmax + 1)
-    meas = ca.SX.sym("meas", 1)
+    meas = ca.SX.sym("meas", nc)
     nu = cc.nu_
     r, rd = cm.rho, ca.mtimes(cm.J_r, cc.nu_)
-    e_p, ed_p = r[1:] - R[:k - 1, 0], rd[1:] - R[:k - 1, 1]
-    f_nd = R[k - 1, 0]
-    return Surface(x=x, ref=ref, meas=meas, nu=nu, r=r, rd=rd, e_p=e_p, ed_p=ed_p, rd_pd=R[:k - 1, 1],
-                   rdd_pd=R[:k - 1, 2],
-                   f_n=meas[0], f_nd=f_nd, e_f=meas[0] - f_nd, cm=cm)
+    e_p, ed_p = r[nc:] - R[:m, 0], rd[nc:] - R[:m, 1]
+    f_nd = R[m:, 0]
+    return Surface(x=x, ref=ref, meas=meas, nu=nu, r=r, rd=rd, e_p=e_p, ed_p=ed_p, rd_pd=R[:m, 1],
+                   rdd_pd=R[:m, 2], f_n=meas, f_nd=f_nd, e_f=meas - f_nd, cm=cm)
 
 
 def generalized_torque(system: System, model: Model, surf: Surface, T: ca.SX) -> ca.SX:
@@ -97,7 +106,7 @@ def generalized_torque(system: System, model: Model, surf: Surface, T: ca.SX) ->
     cc = model.closed_chain
     if system.controller.options.internal_wrench == "free":
         return minimum_energy_torque(cc, system, T)
-    Fc = surf.cm.J_phi.T * surf.f_n
+    Fc = ca.mtimes(surf.cm.J_phi.T, surf.f_n)
     w = ca.solve(cc.D, T - cc.E - Fc)
     return closed_chain_torque(cc, system, w, object_wrench=Fc)
 
@@ -105,12 +114,16 @@ def generalized_torque(system: System, model: Model, surf: Surface, T: ca.SX) ->
 def output_z(surf: Surface) -> ca.SX:
     """z = [r_p1, r_p1', r_p2, r_p2', ...]: each motion coordinate and its rate (f_n has
     relative degree 0 and no entry)."""
-    return ca.vertcat(*[ca.vertcat(surf.r[1 + i], surf.rd[1 + i]) for i in range(surf.k - 1)])
+    nc = surf.nc
+    return ca.vertcat(*[ca.vertcat(surf.r[nc + i], surf.rd[nc + i]) for i in range(surf.k - nc)])
 
 
 def output_doc(system: System) -> str:
     c = system.object.constraint
-    return "r_p = " + ", ".join(c.coordinates) + " (m, rad), then f_n (N, along +grad Phi)"
+    if c.k == 1:
+        return "r_p = " + ", ".join(c.coordinates) + " (m, rad), then f_n (N, along +grad Phi)"
+    return ("r_p = " + ", ".join(c.coordinates) + " (m, rad), then f_n1 ... f_n" + str(c.k)
+            + " (N, each along +grad Phi_i of " + ", ".join(c.surfaces) + ")")
 
 
 def rcond(A: ca.SX) -> ca.SX:
@@ -169,14 +182,15 @@ def check_tick(system: System, H: np.ndarray, motion_gain: np.ndarray, force_fac
     error is multiplied by `force_factor` per tick (the measured force lags one tick), closed
     while |factor| < 1.  DescribeError at the key otherwise; `warn` where a loop oscillates."""
     dt = float(system.controller.options.period)
-    lam = np.linalg.eigvals(dt * np.linalg.solve(H[1:, 1:], np.diag(motion_gain))).real
+    nc = len(H) - len(motion_gain)  # the constraints' rows of H come first (r = [Phi; r_p])
+    lam = np.linalg.eigvals(dt * np.linalg.solve(H[nc:, nc:], np.diag(motion_gain))).real
     where = system.path or "<memory>"
     if lam.max() >= 2:
         raise DescribeError(where, motion_key, f"expected gains the {1e3 * dt:g} ms tick can close, about "
                             f"{1 / lam.max():.2g} x these at most: at simulate.object_pose the sliding motion "
                             f"s' = -H^-1 G s moves {lam.max():.3g} of s per tick, unstable from 2 (G = R + "
                             "(epsilon + bounds) / boundary; H the chain's inertia in r_p, diagonal "
-                            f"{', '.join(f'{v:.3g}' for v in np.diag(H)[1:])})")
+                            f"{', '.join(f'{v:.3g}' for v in np.diag(H)[nc:])})")
     if force_factor is not None and not abs(force_factor) < 1:
         raise DescribeError(where, force_key, "expected a force gain the tick can close: at "
                             f"simulate.object_pose the force error is multiplied by {force_factor:.3g} per "

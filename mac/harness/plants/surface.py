@@ -65,8 +65,10 @@ def _surface_kinematics(system: System):
     """CasADi Function ``(p, R, V) -> (r, r_dot, J_s, gamma)`` of the free flyer's pose (origin
     p (3,), rotation R (9,) column-major) and local twist V = [v; w] (6,) (Pinocchio's free
     flyer: v = R' p', [w]x = R' R'): r = [Phi; r_p] (k,) (:func:`mac.model.surface_function`),
-    r' (k,), and for Phi alone its row J_s = dPhi'/dV (1, 6) and drift gamma, so that
-    ``Phi'' = J_s V' + gamma`` (002, eq. 10-11: the constraint differentiated twice)."""
+    r' (k,), and for Phi alone its row J_s = dPhi'/dV (nc, 6) and drift gamma (nc,), so that
+    ``Phi'' = J_s V' + gamma`` (002, eq. 10-11: the constraint differentiated twice; nc rows with
+    ``object.constraint.surfaces``)."""
+    nc = system.object.constraint.k
     rho = surface_function(system)
     p, Rv, V = ca.SX.sym("p", 3), ca.SX.sym("R", 9), ca.SX.sym("V", 6)
     R = ca.reshape(Rv, 3, 3)
@@ -75,7 +77,7 @@ def _surface_kinematics(system: System):
     zdot = ca.vertcat(ca.mtimes(R, V[:3]), ca.vec(ca.mtimes(R, _skew(V[3:]))))
     r = rho(p, Rv)
     rdot = ca.jtimes(r, z, zdot)                  # dr/dt = dr/dp R v + dr/dR : R [w]x
-    phid = rdot[0]
+    phid = rdot[:nc]
     J_s = ca.jacobian(phid, V)                    # Phi' = J_s V (linear in V)
     gamma = ca.jtimes(phid, z, zdot)              # Phi'' at V' = 0
     return ca.Function("surface_kinematics", [p, Rv, V], [r, rdot, J_s, gamma],
@@ -92,14 +94,20 @@ class SurfaceSolution:
                                local [v'; w'])
     lambda_c : ndarray (6 m,)  the grasps' multipliers, Pinocchio's layout and sign
     normal_force : float       f_n, N: the force the object exerts on the surface along
-                               +grad Phi (the surface's reaction is -f_n grad Phi)
-    phi, phi_dot : float       the surface function and its rate
+                               +grad Phi (the surface's reaction is -f_n grad Phi); with k > 1
+                               constraints the first one's
+    phi, phi_dot : float       the surface function and its rate (the first constraint's)
+    normal_forces : ndarray (nc,)  f_n1 ... f_nk, each along +grad Phi_i (N)
+    phis, phi_dots : ndarray (nc,) every constraint's Phi_i and Phi_i'
     """
     a: np.ndarray
     lambda_c: np.ndarray
     normal_force: float
     phi: float
     phi_dot: float
+    normal_forces: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    phis: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    phi_dots: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
 
 
 class SurfacePlant(ClosedChainPlant):
@@ -162,6 +170,7 @@ class SurfacePlant(ClosedChainPlant):
             params["object"] = {**given, **params.get("object", {})}
         super().__init__(system, perturbation, baumgarte, params)
         self._kin = _surface_kinematics(system)
+        self.nconstraints = system.object.constraint.k  # k of 002 eq. 10: Phi in R^k
 
     def _object_state(self, x: np.ndarray, v: np.ndarray):
         n = self.nth
@@ -169,9 +178,11 @@ class SurfacePlant(ClosedChainPlant):
         return T.translation, T.rotation.ravel(order="F"), np.asarray(v[n:n + 6], dtype=float)
 
     def surface(self, x: np.ndarray) -> float:
-        """Phi at configuration `x` (the drift off the surface; 0 on it)."""
+        """Phi at configuration `x` (the drift off the surface; 0 on it); with k > 1
+        constraints the largest |Phi_i|."""
         p, R, _ = self._object_state(x, np.zeros(self._nv))
-        return float(self._kin(p, R, np.zeros(6))[0][0])
+        phi = np.asarray(self._kin(p, R, np.zeros(6))[0], float).ravel()[:self.nconstraints]
+        return float(phi[0]) if len(phi) == 1 else float(np.abs(phi).max())
 
     def coordinates(self, x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """r = [Phi; r_p] (k,) and r' (k,) of the plant's object (002, eq. 12-14)."""
@@ -194,11 +205,13 @@ class SurfacePlant(ClosedChainPlant):
         rhs_g = J_g @ a_g
         p, R, V = self._object_state(x, v)
         r, rdot, J_s, gamma = self._kin(p, R, V)
-        phi, phid = float(r[0]), float(rdot[0])
+        nc = self.nconstraints
+        phi, phid = np.asarray(r, float).ravel()[:nc], np.asarray(rdot, float).ravel()[:nc]
         kp, kd = self.baumgarte
-        J = np.vstack([J_g, np.zeros((1, self._nv))])
-        J[-1, self.nth:self.nth + 6] = np.asarray(J_s, float).ravel()
-        rhs = np.concatenate([rhs_g, [-float(gamma) - kp * phi - kd * phid]])   # Phi'' = -Kp Phi - Kd Phi'
+        J = np.vstack([J_g, np.zeros((nc, self._nv))])
+        J[-nc:, self.nth:self.nth + 6] = np.asarray(J_s, float).reshape(nc, 6)
+        gam = np.asarray(gamma, float).ravel()
+        rhs = np.concatenate([rhs_g, -gam - kp * phi - kd * phid])   # Phi'' = -Kp Phi - Kd Phi'
         M = pin.crba(model, data, x)
         M = np.triu(M) + np.triu(M, 1).T
         nle = pin.nonLinearEffects(model, data, x, v)
@@ -209,7 +222,9 @@ class SurfacePlant(ClosedChainPlant):
         K = np.block([[M, -J.T], [J, np.zeros((k, k))]])
         sol = np.linalg.lstsq(K, np.concatenate([full - nle, rhs]), rcond=1e-11)[0]
         a, lam = sol[:n], sol[n:]                # M a + nle = tau + J' lambda
-        return SurfaceSolution(a=a, lambda_c=lam[:-1], normal_force=-float(lam[-1]), phi=phi, phi_dot=phid)
+        f = -lam[-nc:]
+        return SurfaceSolution(a=a, lambda_c=lam[:-nc], normal_force=float(f[0]), phi=float(phi[0]),
+                               phi_dot=float(phid[0]), normal_forces=f, phis=phi, phi_dots=phid)
 
     def acceleration(self, x: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """The plant's accelerations (nv,) under joint torques `tau` (:meth:`solve`)."""
@@ -218,6 +233,11 @@ class SurfacePlant(ClosedChainPlant):
     def normal_force(self, x: np.ndarray, v: np.ndarray, tau: np.ndarray) -> float:
         """f_n, N: the force the object exerts on the surface along +grad Phi (002, eq. 11)."""
         return self.solve(x, v, tau).normal_force
+
+    def normal_forces(self, x: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """f_n1 ... f_nk (nc,), N: the force the object exerts on each constraint along +grad
+        Phi_i (002, eq. 11 with Phi in R^k)."""
+        return self.solve(x, v, tau).normal_forces
 
     def contact_wrenches(self, x: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Wrench each arm exerts on the object at its tip, world axes [f; m], stacked (6 m),
@@ -246,13 +266,20 @@ class SurfacePlant(ClosedChainPlant):
         c, v, _ = self._split(s)
         return self.normal_force(c, v, self.joint_torque(s, u))
 
+    def normal_forces_state(self, s: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """:meth:`normal_forces` at the general interface's state (the controller's meas)."""
+        c, v, _ = self._split(s)
+        return self.normal_forces(c, v, self.joint_torque(s, u))
+
     def surface_state(self, s: np.ndarray) -> float:
         return self.surface(self._split(s)[0])
 
     def extras(self, s: np.ndarray, u: np.ndarray) -> dict[str, np.ndarray]:
-        """Recorded per tick: ``normal_force`` f_n (N), ``phi`` (the drift off the surface)
-        and ``r``, ``r_dot``: the plant object's r = [Phi; r_p] and its rate."""
+        """Recorded per tick: ``normal_force`` f_n (N; (nc,) with k > 1 constraints), ``phi``
+        (the drift off the surface, (nc,)) and ``r``, ``r_dot``: the plant object's r = [Phi;
+        r_p] and its rate."""
         c, v, _ = self._split(s)
         r, rd = self.coordinates(c, v)
-        return {"normal_force": np.array([self.normal_force(c, v, self.joint_torque(s, u))]),
-                "phi": np.array([r[0]]), "r": r, "r_dot": rd}
+        nc = self.nconstraints
+        return {"normal_force": np.atleast_1d(self.normal_forces(c, v, self.joint_torque(s, u))),
+                "phi": np.array(r[:nc]), "r": r, "r_dot": rd}

@@ -35,6 +35,10 @@ class AdaptiveSlidingMode(VariableStructure):
         ``controller.adaptation`` (003 eq. 40-41)."""
         from .keys import read_adaptation, refuse_boundary_layer  # describe's reader: when a file is read
 
+        if context.object.constraint.k > 1:  # (003's force control and its Property 3.2 are for one surface)
+            raise rd.fail("object.constraint.surfaces", "expected one constraint for formulation "
+                          "adaptive_sliding_mode (003's law has one normal force); k > 1 constraints are "
+                          "variable_structure's, or give surface")
         read_sliding(self, rd, extra, context, check=refuse_boundary_layer)
         read_adaptation(rd, extra)
 

@@ -55,7 +55,8 @@ class VariableStructure(Law):
         return "an object on a surface has no default run: give simulate.object_pose, a pose on the surface"
 
     def plant_sensors(self, plant) -> int:
-        return 1  # f_n, read at the state under the torque that acts
+        # f_n (f_n1 ... f_nk with k constraints), read at the state under the torque that acts
+        return int(getattr(plant, "nconstraints", 1))
 
     def read_options(self, rd, extra, context):
         # the held object's chain as closed_chain reads it (controller.sliding is read_surface's)

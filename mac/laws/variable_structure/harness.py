@@ -119,13 +119,15 @@ class SurfaceRun:
 def surface_run(result, reference, system: System, name: str | None = None, s=None) -> SurfaceRun:
     """A :class:`SurfaceRun` of a simulation on the surface plant (its recorded ``r`` and
     ``normal_force``) against `reference` (the sliding law's rows)."""
-    k = len(system.object.constraint.coordinates) + 1
+    c = system.object.constraint
+    m, nc = len(c.coordinates), c.k
     name = name or system.controller.formulation
     rows = [reference(t) for t in result.t]
-    r_pd = np.array([np.asarray(r[0], float)[:k - 1] for r in rows])
-    f_nd = np.array([float(np.asarray(r[0], float)[k - 1]) for r in rows])
-    return SurfaceRun(name=name, t=result.t, r_p=result.r[:, 1:], r_pd=r_pd, f_n=result.normal_force[:, 0],
-                      f_nd=f_nd, tau=result.tau, q=result.q, phi=result.phi[:, 0], s=s)
+    r_pd = np.array([np.asarray(r[0], float)[:m] for r in rows])
+    f_nd = np.array([np.asarray(r[0], float)[m:] for r in rows])
+    one = (lambda a: a[:, 0]) if nc == 1 else (lambda a: a)  # (K,) with one constraint, else (K, nc)
+    return SurfaceRun(name=name, t=result.t, r_p=result.r[:, nc:], r_pd=r_pd, f_n=one(result.normal_force),
+                      f_nd=one(f_nd), tau=result.tau, q=result.q, phi=one(result.phi), s=s)
 
 
 def compare(system: System, workdir: str | Path, *, log=lambda m: None) -> tuple[SurfaceRun, SurfaceRun]:
@@ -157,10 +159,10 @@ def switching(system: System, result, reference) -> np.ndarray:
     names = list(law.diagnostics)
     i = 2 + names.index("s")
     out, state = [], law.state0.copy()
-    for t, x, f in zip(result.t, result.x, result.normal_force[:, 0]):
+    for t, x, f in zip(result.t, result.x, result.normal_force):
         rows = reference(t)
         ref = np.array([np.asarray(r, float) for r in rows[:3]]).T
-        res = F(x, ref.ravel(), [f], state)
+        res = F(x, ref.ravel(), f, state)
         out.append(np.array(res[i]).ravel())
         state = np.array(res[1]).ravel()
     return np.array(out)
@@ -293,7 +295,8 @@ class SurfaceHarness(LawHarness):
 
     def start_output(self, system, q0) -> np.ndarray:
         # the motion coordinates of the start pose, and f_n = 0 (its offset is the force's start)
-        return np.r_[surface_coordinates(system, system.simulation.object_pose)[1:], 0.0]
+        nc = system.object.constraint.k  # (k constraints: k normal forces, each from 0)
+        return np.r_[surface_coordinates(system, system.simulation.object_pose)[nc:], np.zeros(nc)]
 
 
 class VariableStructureHarness(SurfaceHarness):

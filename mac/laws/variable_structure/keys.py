@@ -71,6 +71,7 @@ def read_sliding(law: "Law", rd: "_Reader", extra: dict[str, Any], context: "Opt
     the internal wrench defaults to 'free' (002 eq. 37)."""
     S = _schema.key
     ny = 3 if context.task.orientation == "planar" else 6  # the object's pose coordinates
+    nc = context.object.constraint.k if context.object is not None and context.object.constraint else 1
     extra.setdefault("internal_wrench", "free")
     node = rd.block(_opt(extra.get("sliding")), "controller.sliding", S("controller.sliding"))
     if check is not None:
@@ -78,7 +79,7 @@ def read_sliding(law: "Law", rd: "_Reader", extra: dict[str, Any], context: "Opt
     sliding = {}
     for key in ("lambda", "R", "epsilon", "boundary", "bounds"):
         ks = S(f"controller.sliding.{key}")
-        v = node.get(key, per_output(ks, ny))
+        v = node.get(key, per_output(ks, ny, nc))
         if isinstance(v, (int, float, str)) and not isinstance(v, bool):
             v = [v] * ny
         if key == "bounds" and isinstance(v, list):
@@ -95,8 +96,9 @@ def read_sliding(law: "Law", rd: "_Reader", extra: dict[str, Any], context: "Opt
     context.controller = dataclasses.replace(context.controller, lq=None)
 
 
-def per_output(key: "_schema.Key", ny: int) -> Any:
-    """The default of a sliding gain for `ny` outputs: a number for every output, or a
-    (motion, force) pair of the schema (the motion coordinates' value, then f_n's)."""
+def per_output(key: "_schema.Key", ny: int, nc: int = 1) -> Any:
+    """The default of a sliding gain for `ny` outputs, `nc` of them normal forces: a number for
+    every output, or a (motion, force) pair of the schema (the motion coordinates' value, then
+    f_n1 ... f_nc's)."""
     d = key.default
-    return [float(d[0])] * (ny - 1) + [float(d[1])] if isinstance(d, (list, tuple)) else d
+    return [float(d[0])] * (ny - nc) + [float(d[1])] * nc if isinstance(d, (list, tuple)) else d

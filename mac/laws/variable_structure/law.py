@@ -39,13 +39,14 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     opts = system.controller.options
     sliding = dict(opts.sliding)
     exprs = sliding.pop("bounds_state", None)  # delta_T(state) per output (keys.state_bounds), or None
-    g = {key: paper_order(v) for key, v in sliding.items()}
+    nc = system.object.constraint.k  # the constraints: r = [Phi_1..Phi_nc; r_p] (002 eq. 10-12)
+    g = {key: paper_order(v, nc) for key, v in sliding.items()}
     surf = surface_errors(system, model)
     cc, cm, k = model.closed_chain, surf.cm, surf.k
     H = start_inertia(system, model, cm)
-    lam_p, K1 = ca.DM(g["lambda"][1:]), float(g["lambda"][0])
-    integ = ca.SX.sym("int_ef", 1)
-    sigma = integ + opts.period * surf.e_f                       # int(f_n - f_nd) dt
+    lam_p, K1 = ca.DM(g["lambda"][nc:]), ca.DM(g["lambda"][:nc])
+    integ = ca.SX.sym("int_ef", nc)
+    sigma = integ + opts.period * surf.e_f                       # int(f_n - f_nd) dt, per constraint
     s = ca.vertcat(K1 * sigma, surf.ed_p + lam_p * surf.e_p)     # (002, eq. 22)
     rd_eq = ca.vertcat(-K1 * sigma, surf.rd_pd - lam_p * surf.e_p)  # (eq. 25)
     rdd_eq = ca.vertcat(-K1 * surf.e_f, surf.rdd_pd - lam_p * surf.ed_p)
@@ -56,34 +57,40 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
         delta_T = ca.SX(ca.DM(g["bounds"]))
         gain = ca.DM(g["epsilon"] + g["bounds"])
     else:
-        delta_T = state_bound(system, cc, (exprs[-1], *exprs[:-1]), g["bounds"], rd_eq, rdd_eq)
+        delta_T = state_bound(system, cc, (*exprs[-nc:], *exprs[:-nc]), g["bounds"], rd_eq, rdd_eq)
         gain = ca.DM(g["epsilon"]) + delta_T
     reach = ca.DM(g["R"]) * s + gain * sat(s / ca.DM(g["boundary"]))
     T = (ca.mtimes(cc.D, nud_eq) + chain_coriolis(cc, nu_eq) + chain_gravity(cc)
-         + cm.J_phi.T * surf.f_n - ca.mtimes(cm.J_r.T, reach))  # (eq. 34)
+         + ca.mtimes(cm.J_phi.T, surf.f_n) - ca.mtimes(cm.J_r.T, reach))  # (eq. 34)
     tau = generalized_torque(system, model, surf, T)             # (eq. 37)
     law = DirectLaw(
         x=surf.x, ref=surf.ref, meas=surf.meas, state=integ, u=tau, state_next=sigma,
-        z=output_z(surf), relative_degree=(2,) * (k - 1) + (0,), state0=np.zeros(1),
-        state_doc="the force error's integral int(f_n - f_nd) dt (N s)",
-        meas_doc="f_n, the measured normal force the object exerts on the surface (N, along +grad Phi)",
+        z=output_z(surf), relative_degree=(2,) * (k - nc) + (0,) * nc, state0=np.zeros(nc),
+        state_doc=("the force error's integral int(f_n - f_nd) dt (N s)" if nc == 1 else
+                   f"the force errors' integrals int(f_ni - f_ndi) dt, i = 1..{nc} (N s)"),
+        meas_doc=("f_n, the measured normal force the object exerts on the surface (N, along +grad Phi)"
+                  if nc == 1 else f"f_n1 ... f_n{nc}, the measured normal forces the object exerts on "
+                  "its constraints (N, each along +grad Phi_i)"),
         output_doc=output_doc(system), cond=conditioning(system, model, surf),
         diagnostics={"s": s, "e": ca.vertcat(surf.e_p, surf.e_f), "r": surf.r, "T": T, "delta_T": delta_T})
     if H is not None:
         # (002 eq. 16-17 at the tick: the force error times 1 - K1 m_n per tick, m_n the
-        # chain's mass along the normal, the Schur complement of H's motion block; a state
-        # bound delta_T(x) at its start value)
-        m_n = 1.0 / np.linalg.inv(H)[0, 0]
+        # chain's mass along the normal, the Schur complement of H's motion block; with k
+        # constraints the matrix I - K1 M_n, M_n = ((H^-1)_ff)^-1, its largest |eigenvalue|;
+        # a state bound delta_T(x) at its start value)
+        M_n = np.linalg.inv(np.linalg.inv(H)[:nc, :nc])
+        factor = np.linalg.eigvals(np.eye(nc) - np.diag(g["lambda"][:nc]) @ M_n)
+        factor = float(factor[np.argmax(np.abs(factor))].real) if nc > 1 else float(factor[0].real)
         bounds0 = g["bounds"] if exprs is None else start_value(system, model, law, "delta_T")
-        check_tick(system, H, (g["R"] + (g["epsilon"] + bounds0) / g["boundary"])[1:],
-                   1.0 - float(g["lambda"][0]) * m_n, "controller.sliding.R", "controller.sliding.lambda", warn)
+        check_tick(system, H, (g["R"] + (g["epsilon"] + bounds0) / g["boundary"])[nc:],
+                   factor, "controller.sliding.R", "controller.sliding.lambda", warn)
     if H is not None and warn is not None:
         # (002 eq. 26-28) the reaching time at the start: finite only with epsilon > 0 in every
         # channel (mac's switching gain is epsilon + bounds: epsilon is the margin over delta_T)
-        from .reaching import error_lines, start_bound
+        from .reaching import channel_names, error_lines, start_bound
 
         bound = start_bound(system, model, law, cm)
-        zero = [n for n, e in zip(("f_n", *system.object.constraint.coordinates), g["epsilon"]) if e <= 0]
+        zero = [n for n, e in zip(channel_names(system), g["epsilon"]) if e <= 0]
         if bound is not None and zero:
             warn(f"controller.sliding.epsilon: 0 at {', '.join(zero)}: the switching gain epsilon + bounds "
                  "does not exceed the bound delta_T there, and 002 eq. 26 gives no finite reaching time "

@@ -135,10 +135,17 @@ def start_bound(system, model, law, cm=None) -> "ReachingBound | None":
     F = ca.Function("s0", [law.x, law.ref, law.meas, law.state], [law.diagnostics["s"], law.diagnostics["delta_T"]])
     s0, bounds0 = (np.array(v).ravel() for v in F(x0, ref, meas, state))
     g = system.controller.options.sliding
-    b = reaching_bound(paper_order(g["R"]), paper_order(g["epsilon"]), H, s0, paper_order(g["boundary"]))
+    nc = system.object.constraint.k
+    b = reaching_bound(paper_order(g["R"], nc), paper_order(g["epsilon"], nc), H, s0, paper_order(g["boundary"], nc))
     error = start_error(system, model, cm, q0, rows)
-    return dataclasses.replace(b, error=error, bounds=bounds0,
-                               names=("f_n", *system.object.constraint.coordinates))
+    return dataclasses.replace(b, error=error, bounds=bounds0, names=channel_names(system))
+
+
+def channel_names(system) -> tuple[str, ...]:
+    """The channels in the paper's order: f_n (f_n1 ... f_nk with k constraints), then r_p."""
+    c = system.object.constraint
+    forces = ("f_n",) if c.k == 1 else tuple(f"f_n{i + 1}" for i in range(c.k))
+    return (*forces, *c.coordinates)
 
 
 def start_inputs(system, model):
@@ -151,8 +158,9 @@ def start_inputs(system, model):
     q0 = closure(system, sim.object_pose, sim.q0, model=model)
     rows = start_reference(system)
     ref = np.array([np.asarray(r, float) for r in rows[:3]]).T.ravel()
-    f_nd = float(np.asarray(rows[0], float)[-1])
-    return np.r_[q0, np.zeros_like(q0)], ref, np.array([f_nd]), np.zeros(1), q0, rows
+    nc = system.object.constraint.k
+    f_nd = np.asarray(rows[0], float)[-nc:]
+    return np.r_[q0, np.zeros_like(q0)], ref, f_nd, np.zeros(nc), q0, rows
 
 
 def start_reference(system) -> list[np.ndarray]:
@@ -167,7 +175,8 @@ def start_reference(system) -> list[np.ndarray]:
     if sim.reference is not None:
         times, data = sim.reference
         return [data[0, j] if j < data.shape[1] else np.zeros(data.shape[2]) for j in range(3)]
-    y0 = np.r_[surface_coordinates(system, sim.object_pose)[1:], 0.0]  # f_n: its offset is the force's start
+    nc = system.object.constraint.k
+    y0 = np.r_[surface_coordinates(system, sim.object_pose)[nc:], np.zeros(nc)]  # f_n: its offset is the force's start
     if sim.offset is not None:
         y0 = y0 + sim.offset
     return [y0, np.zeros_like(y0), np.zeros_like(y0)]
@@ -197,9 +206,10 @@ def start_error(system, model, cm, q0, rows) -> "np.ndarray | None":
     ft = ca.Function("dTt", [true.theta], [true.D, chain_gravity(true)])
     D, G, J = (np.array(v) for v in f(q0))
     Dt, Gt = (np.array(v) for v in ft(q0))
-    lam = paper_order(system.controller.options.sliding["lambda"])
+    nc = system.object.constraint.k
+    lam = paper_order(system.controller.options.sliding["lambda"], nc)
     y, yd, ydd = (np.asarray(r, float) for r in rows[:3])
-    rdd_eq = np.r_[0.0, ydd[:-1] + lam[1:] * yd[:-1]]
+    rdd_eq = np.r_[np.zeros(nc), ydd[:-nc] + lam[nc:] * yd[:-nc]]
     nud_eq = np.linalg.solve(J, rdd_eq)
     dT = np.linalg.solve(J.T, (Dt - D) @ nud_eq + (Gt - G).ravel())
     # round-off: each of G, Gt, D nu_eq' is a sum of terms rounded to eps relative (a ~10-term
