@@ -286,8 +286,8 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                         "simulate.object_pose, each with a position part. The outputs are then the "
                         "ny - k motion coordinates, then the k normal forces f_n1 ... f_nk (each along "
                         "+grad Phi_i); variable_structure only.",
-                        count=(1, 5), example=["z", "y - 0.5"],
-                        items=Key("[]", "string", "A constraint expression Phi_i.", example="z")),
+                        count=(1, 5), example=["1 - y", "-x"],
+                        items=Key("[]", "string", "A constraint expression Phi_i.", example="1 - y")),
                     Key("point", "numbers", "The contact point in the object frame.", unit="m",
                         sizes=(3,), range=_LENGTH, default=[0, 0, 0], example=[0, 0.1, 0]),
                     Key("max_force", "number", "The plausible range of the measured normal force "

@@ -175,7 +175,15 @@ def test_every_documented_key_is_accepted(path, key):
     value = copy.deepcopy(key.example)
     if path == "object.constraint.coordinates[]":  # the list needs all ny - 1 of them
         path, value = "object.constraint.coordinates", [value, "yaw"]
-    doc, _ = _set(_doc_for(path, key), path, value)
+    doc = _doc_for(path, key)
+    if path.startswith("object.constraint.surfaces"):  # in place of surface; k of them take k coordinates
+        c = doc["object"]["constraint"]
+        c.pop("surface")
+        c["surfaces"] = []
+        doc["controller"]["formulation"] = "variable_structure"  # (the adaptive law takes one surface)
+        if path == "object.constraint.surfaces":
+            c["coordinates"] = ["yaw"]
+    doc, _ = _set(doc, path, value)
     _load(doc)
 
 

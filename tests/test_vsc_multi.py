@@ -1,0 +1,301 @@
+"""002 with two constraints (issue 27; 002 eq. 10-12 with Phi in R^k): the object of
+examples/two_planar3_corner.yaml held in a corner, on a floor Phi_1 = 1 - y and against a wall
+Phi_2 = -x, its yaw the one motion coordinate, f_n1 and f_n2 its normal forces.
+
+References, none of them mac's model or law: the closed chain's D, E, G, B, J_theta, dE/dtheta'
+from Pinocchio (tests/asm_reference.py, the same arms and object as two_planar3_circle.yaml), the
+corner's coordinates r = [1 - y, -x, yaw] written out below (the contact point is the object
+origin and the planar twist is the pose's rate, so J_r is a constant permutation with signs and
+J_r' = 0), and 002's law (eq. 22, 25, 34-37) written out in numpy with k = 2 force channels.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+import yaml
+
+import mac
+from mac.model import closure
+
+ROOT = Path(__file__).resolve().parents[1]
+CORNER = ROOT / "examples" / "two_planar3_corner.yaml"
+CIRCLE = ROOT / "examples" / "two_planar3_circle.yaml"
+EPS = np.finfo(float).eps
+
+#: r = [Phi_1, Phi_2, yaw] = [1 - y, -x, yaw] in nu = [v_x, v_y, w_z]: dr/dnu, by hand
+J_R = np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+
+
+@pytest.fixture(scope="module")
+def corner():
+    return mac.load_system(CORNER)
+
+
+@pytest.fixture(scope="module")
+def model(corner):
+    return mac.build_model(corner)
+
+
+@pytest.fixture(scope="module")
+def numbers():
+    """Pinocchio's closed chain (asm_reference.Reference of the circle example: the same arms,
+    grasps and object as the corner's; its own surface rows are not used here)."""
+    from asm_reference import Reference
+
+    return Reference(mac.load_system(CIRCLE)).numbers
+
+
+@pytest.fixture(scope="module")
+def compiled(corner, tmp_path_factory):
+    return mac.compile(corner, tmp_path_factory.mktemp("corner") / "out")
+
+
+def _states(system, model, n, seed=0):
+    """Closed states in the corner (the object origin at (0, 1), yaw random), turning about it
+    (nu = [0, 0, w]: Phi_1' = Phi_2' = 0), with random references, readings and integrals."""
+    rng = np.random.default_rng(seed)
+    q0 = closure(system, system.simulation.object_pose, system.simulation.q0, model=model)
+    cc = model.closed_chain
+    Jf = ca.Function("J", [cc.theta], [ca.vertcat(*cc.J_theta)])
+    out = []
+    for _ in range(n):
+        yaw = 0.15 * rng.standard_normal()
+        q = closure(system, np.array([0.0, 1.0, yaw]), q0, model=model)
+        nu = np.array([0.0, 0.0, rng.standard_normal()])
+        x = np.r_[q, np.asarray(Jf(q)) @ nu]
+        ref = np.zeros((3, 3))        # rows yaw, f_n1, f_n2; columns y_d, y_d', y_d''
+        ref[0] = yaw + 0.05 * rng.standard_normal(), rng.standard_normal(), rng.standard_normal()
+        ref[1:, 0] = 20 + 5 * rng.standard_normal(2)
+        f_meas = ref[1:, 0] + 2 * rng.standard_normal(2)
+        out.append((x, ref, f_meas, 0.1 * rng.standard_normal(2)))
+    return out
+
+
+def _law(system, numbers, x, ref, f, integral) -> dict:
+    """002's law (eq. 22, 25, 34-37) with k = 2 constraints, in numpy: r = [Phi_1, Phi_2, yaw],
+    s = [K1 sigma_1, K1 sigma_2, e' + lambda e], the gains per output (yaw, f_n1, f_n2) put in
+    the paper's order (f_n1, f_n2, yaw)."""
+    o = system.controller.options
+    g = {k: np.r_[np.asarray(v, float)[1:], np.asarray(v, float)[:1]] for k, v in o.sliding.items()
+         if k != "bounds_state"}
+    n = len(x) // 2
+    D, E, G, B, _, _, _, nu, Jth, dE = numbers(x[:n], x[n:])
+    nu = nu.ravel()
+    e_p = _yaw(numbers, x) - ref[0, 0]
+    ed_p = (J_R @ nu)[2] - ref[0, 1]
+    e_f = f - ref[1:, 0]
+    sigma = integral + o.period * e_f
+    K1, lam = g["lambda"][:2], g["lambda"][2]
+    s = np.r_[K1 * sigma, ed_p + lam * e_p]
+    rd_eq = np.r_[-K1 * sigma, ref[0, 1] - lam * e_p]
+    rdd_eq = np.r_[-K1 * e_f, ref[0, 2] - lam * ed_p]
+    nu_eq = np.linalg.solve(J_R, rd_eq)
+    nud_eq = np.linalg.solve(J_R, rdd_eq)             # J_r' = 0
+    reach = g["R"] * s + (g["epsilon"] + g["bounds"]) * np.clip(s / g["boundary"], -1, 1)
+    C_nu_eq = 0.5 * dE @ (Jth @ nu_eq)
+    T = D @ nud_eq + C_nu_eq + G.ravel() + J_R[:2].T @ f - J_R.T @ reach   # (002, eq. 34)
+    W = np.ones(B.shape[1]) if o.load_weights is None else np.asarray(o.load_weights, float)
+    Wi = np.diag(1 / W)
+    tau = Wi @ B.T @ np.linalg.solve(B @ Wi @ B.T, T)                        # (eq. 37)
+    scale = (np.abs(D) @ np.abs(nud_eq) + 0.5 * np.abs(dE) @ np.abs(Jth @ nu_eq) + np.abs(G.ravel())
+             + np.abs(J_R[:2].T) @ np.abs(f) + np.abs(J_R.T) @ (np.abs(g["R"] * s) + g["epsilon"] + g["bounds"])).max()
+    kappa = max(np.linalg.cond(D), np.linalg.cond(B @ Wi @ B.T))
+    return dict(tau=tau, T=T, B=B, D=D, dE=dE, Jth=Jth, nu=nu, nu_eq=nu_eq, nud_eq=nud_eq, s=s, sigma=sigma,
+                reach=reach, scale=scale, kappa=kappa, E=E.ravel())
+
+
+def _yaw(numbers, x) -> float:
+    """The object's yaw from Pinocchio's arm-0 kinematics (asm_reference.Reference.kinematics)."""
+    ref = numbers.__self__  # (numbers: a bound method of asm_reference.Reference)
+    n = len(x) // 2
+    return float(ref.kinematics(x[:n], x[n:])["yaw"])
+
+
+def _plant_state(plant, model, x):
+    """The surface plant's configuration and velocity at the controller's x = [q, qd] (as
+    tests/test_variable_structure.py: the object from arm 0, its local twist from nu)."""
+    n = model.nq
+    c, _ = plant.initial(x[:n], np.zeros(n))
+    cc = model.closed_chain
+    nu = np.asarray(ca.Function("nu", [cc.theta, cc.theta_d], [cc.nu_])(x[:n], x[n:])).ravel()
+    T = plant.object_pose(c)
+    v = np.concatenate([x[n:], T.rotation.T @ np.array([nu[0], nu[1], 0.0]), T.rotation.T @ np.array([0, 0, nu[2]])])
+    return c, v
+
+
+def test_the_corner_is_read_as_two_constraints(corner, model, compiled):
+    """surfaces gives k = 2: outputs yaw, f_n1, f_n2 (relative degrees 2, 0, 0), two force
+    readings and two force integrals; the coordinates r = [1 - y, -x, yaw] at the start."""
+    c = corner.object.constraint
+    assert c.k == 2 and c.surfaces == ("1 - y", "-x") and c.coordinates == ("yaw",)
+    assert compiled.relative_degree == (2, 0, 0) and compiled.nmeas == 2
+    assert np.array_equal(compiled.state, [0.0, 0.0])
+    from mac.model import surface_coordinates
+
+    np.testing.assert_allclose(surface_coordinates(corner, [0.0, 1.0, 0.3]), [0.0, 0.0, 0.3], atol=1e-15)
+    np.testing.assert_allclose(surface_coordinates(corner, [0.2, 0.5, -0.1]), [0.5, -0.2, -0.1], atol=1e-15)
+
+
+def test_the_plant_solves_the_corner_constraints(corner, model, numbers):
+    """The surface plant's KKT with the grasps and two surface rows (Pinocchio) against the
+    reduced constrained dynamics solved in numpy from Pinocchio's closed chain and the corner's
+    J_phi by hand: [D J_phi'; J_phi 0] [nu'; f] = [B tau - E; 0] (002 eq. 10-14, Phi'' = J_phi
+    nu' as J_r' = 0), at closed states turning in the corner under random torques."""
+    from mac.harness.plants import SurfacePlant
+
+    plant = SurfacePlant(corner, plant_object=False)
+    assert plant.nconstraints == 2
+    rng = np.random.default_rng(7)
+    worst = 0.0
+    for x, *_ in _states(corner, model, 6, seed=2):
+        n = len(x) // 2
+        D, E, _, B, *_ = numbers(x[:n], x[n:])
+        tau = np.linalg.lstsq(B, E.ravel(), rcond=None)[0] + 20 * rng.standard_normal(n)
+        Jp = J_R[:2]
+        K = np.block([[D, Jp.T], [Jp, np.zeros((2, 2))]])
+        rhs = np.r_[B @ tau - E.ravel(), 0.0, 0.0]
+        want = np.linalg.solve(K, rhs)
+        c, v = _plant_state(plant, model, x)
+        sol = plant.solve(c, v, tau)
+        got = np.r_[plant.object_acceleration(c, v, sol.a), sol.normal_forces]
+        assert np.abs(sol.phis).max() < 1e-12 and sol.normal_forces.shape == (2,)
+        # the two solves of one system: each side's matrix and right-hand side are sums rounded
+        # to eps (16 eps of their magnitudes, a ~10-term sum x 2), through K^-1; the plant's
+        # Baumgarte term -Kp Phi - Kd Phi' (its constraint rows) enters through K^-1 too
+        Ki = np.linalg.inv(K)
+        kp, kd = plant.baumgarte
+        drift = np.r_[np.zeros(3), kp * np.abs(sol.phis) + kd * np.abs(sol.phi_dots)]
+        size = np.abs(K) @ np.abs(want) + np.r_[np.abs(B) @ np.abs(tau) + np.abs(E.ravel()), 0.0, 0.0]
+        bound = (np.abs(Ki) @ (16 * EPS * size + drift)).max()
+        worst = max(worst, np.abs(got - want).max() / bound)
+    assert worst < 1, worst  # measured 0.70 of the bound
+
+
+def test_holding_in_the_corner_balances_the_two_normal_forces(corner, model, numbers):
+    """At rest, the model's holding torque for f = (25, 8) N (B tau = E + J_phi' f, 002 eq. 11
+    at nu' = 0): the plant stays still, reads both forces, and the arms' forces on the object
+    are its weight plus f_1 grad Phi_1 + f_2 grad Phi_2 = (-f_2, -f_1) in the plane (statics)."""
+    from mac.harness.plants import SurfacePlant
+
+    plant = SurfacePlant(corner, plant_object=False)
+    q = closure(corner, corner.simulation.object_pose, corner.simulation.q0, model=model)
+    D, E, _, B, *_ = numbers(q, np.zeros_like(q))
+    f = np.array([25.0, 8.0])
+    tau = np.linalg.lstsq(B, E.ravel() + J_R[:2].T @ f, rcond=None)[0]
+    c, v = plant.initial(q, np.zeros_like(q))
+    sol = plant.solve(c, v, tau)
+    # round-off of the holding torque's sums (|E| ~ 1e3 N m) through the KKT: 1e-9 N, m/s^2
+    assert np.abs(sol.a).max() < 1e-9
+    np.testing.assert_allclose(sol.normal_forces, f, rtol=0, atol=1e-9)
+    w = plant.contact_wrenches(c, v, tau).reshape(-1, 6)
+    m = corner.object.mass
+    np.testing.assert_allclose(w[:, :3].sum(axis=0), -m * np.asarray(corner.gravity) + np.array([-f[1], -f[0], 0]),
+                               atol=1e-8)
+
+
+@pytest.mark.exactness("variable_structure")
+def test_the_compiled_step_is_002_with_two_constraints(corner, model, numbers, compiled):
+    """The C step at random corner states equals 002's eq. 22-37 with two force channels written
+    out in numpy, and both force integrals advance by period x (f_ni - f_ndi)."""
+    worst = 0.0
+    for x, ref, f, integral in _states(corner, model, 12):
+        compiled.state = list(integral)
+        u = compiled.step_x(0.0, x, ref, f)
+        assert compiled.last_status == 0
+        k = _law(corner, numbers, x, ref, f, integral)
+        # as tests/test_variable_structure.py: T's terms sum to `scale`, each rounded to eps (a
+        # ~10-term sum: < 8 eps scale), through solves of condition kappa
+        worst = max(worst, np.abs(u - k["tau"]).max() / (EPS * k["kappa"] * k["scale"]))
+        bound = 2 * EPS * (np.abs(integral) + np.abs(k["sigma"]))
+        assert np.all(np.abs(compiled.state - k["sigma"]) <= bound)
+    assert worst < 8, worst  # measured 0.93 eps kappa scale
+
+
+def test_the_closed_loop_obeys_002_eq_31_in_the_corner(corner, model, numbers, compiled):
+    """With the exact object, the plant under the C torque satisfies 002's closed-loop equation
+    (eq. 31-32) with both constraints: D (nu' - nu_eq') + C(nu) (nu - nu_eq) = J_phi' (f_meas -
+    f_n) - J_r' (R s + eps sat(s / Delta)), the plant's nu' and (f_n1, f_n2)."""
+    from mac.harness.plants import SurfacePlant
+
+    plant = SurfacePlant(corner, plant_object=False)
+    worst = 0.0
+    for x, ref, f, integral in _states(corner, model, 8, seed=4):
+        compiled.state = list(integral)
+        u = compiled.step_x(0.0, x, ref, f)
+        c, v = _plant_state(plant, model, x)
+        sol = plant.solve(c, v, u)
+        nud = plant.object_acceleration(c, v, sol.a)
+        k = _law(corner, numbers, x, ref, f, integral)
+        lhs = k["D"] @ (nud - k["nud_eq"]) + 0.5 * k["dE"] @ (k["Jth"] @ (k["nu"] - k["nu_eq"]))
+        rhs = J_R[:2].T @ (f - sol.normal_forces) - J_R.T @ k["reach"]
+        # round-off of the terms (their magnitudes `scale`, 16 eps each) through solves of
+        # condition max(cond D, kappa), and the plant's Baumgarte term through D J_r^-1 (as
+        # tests/test_variable_structure.py)
+        kp, kd = plant.baumgarte
+        scale = (np.abs(k["D"]) @ (np.abs(nud) + np.abs(k["nud_eq"])) + 0.5 * np.abs(k["dE"]) @ np.abs(
+            k["Jth"] @ (k["nu"] - k["nu_eq"])) + np.abs(J_R[:2].T) @ (np.abs(f) + np.abs(sol.normal_forces))
+            + np.abs(J_R.T) @ np.abs(k["reach"])).max()
+        baum = (np.abs(k["D"] @ np.linalg.inv(J_R)[:, :2]) @ (kp * np.abs(sol.phis) + kd * np.abs(sol.phi_dots))).max()
+        bound = 16 * EPS * max(np.linalg.cond(k["D"]), k["kappa"]) * scale + baum
+        worst = max(worst, np.abs(lhs - rhs).max() / bound)
+    assert worst < 1, worst  # measured 0.58 of the bound
+
+
+def _refused(tmp_path, capfd, edit, key, words):
+    from mac.cli import main
+
+    doc = yaml.safe_load(CORNER.read_text())
+    edit(doc)
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(doc))
+    code = main(["compile", str(p), "-o", str(tmp_path / "out")])
+    err = capfd.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1, err
+    assert f"{p}: {key}:" in err and words in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def _c(d):
+    return d["object"]["constraint"]
+
+
+@pytest.mark.parametrize("edit, key, words", [
+    (lambda d: _c(d).update(surface="1 - y"), "object.constraint", "got both"),
+    (lambda d: _c(d).pop("surfaces"), "object.constraint", "got neither"),
+    (lambda d: _c(d).update(surfaces=["1 - y", "-x", "yaw - x"]), "object.constraint.surfaces",
+     "a list of 1 to 2 expressions"),
+    (lambda d: _c(d).update(surfaces=[]), "object.constraint.surfaces", "a list of 1 to 2 expressions"),
+    (lambda d: _c(d).update(coordinates=["yaw", "x"]), "object.constraint.coordinates",
+     "a list of 1 expressions (the object's 3 pose coordinates less the 2 its constraints take)"),
+    (lambda d: _c(d).update(surfaces=["1 - y", "2 - 2*y"]), "object.constraint.surfaces",
+     "dependent (rank 1 of 2)"),
+    (lambda d: _c(d).update(surfaces=["1 - y", "yaw"]), "object.constraint.surfaces[1]",
+     "grad Phi has no x, y part"),
+    (lambda d: _c(d).update(surfaces=["1 - y", "x - 0.1"]), "simulate.object_pose", "Phi_2 = -0.1"),
+    (lambda d: _c(d).update(surfaces=["1 - y", "q"]), "object.constraint.surfaces[1]", "unknown name 'q'"),
+    (lambda d: _c(d).update(surfaces=["1 - y", "-x"], coordinates=["x"]), "object.constraint.coordinates",
+     "independent of Phi"),
+    (lambda d: d["controller"].update(formulation="adaptive_sliding_mode", sliding={"lambda": [20, 0.01, 0.01]}),
+     "object.constraint.surfaces", "one constraint for formulation adaptive_sliding_mode"),
+])
+def test_bad_constraints_are_refused_by_key(tmp_path, capfd, edit, key, words):
+    """Both or neither of surface and surfaces, too many or no constraints, the coordinates'
+    count wrong, dependent gradients, a constraint without a position part, a start off the
+    second constraint, the adaptive law with two: one line naming the file and key, exit 2."""
+    _refused(tmp_path, capfd, edit, key, words)
+
+
+def test_one_surface_in_surfaces_is_the_surface_key(tmp_path):
+    """surfaces: [Phi] is surface: Phi (the same law, the same C)."""
+    doc = yaml.safe_load((ROOT / "examples" / "two_planar3_circle.yaml").read_text())
+    a = mac.load_system(CIRCLE)
+    doc["object"]["constraint"]["surfaces"] = [doc["object"]["constraint"].pop("surface")]
+    p = tmp_path / "one.yaml"
+    p.write_text(yaml.safe_dump(doc))
+    b = mac.load_system(p)
+    ca_, cb = a.object.constraint, b.object.constraint
+    assert cb.surfaces == ca_.surfaces and cb.k == 1 and cb.more_surfaces == () and cb.coordinates == ca_.coordinates
+    assert mac.build_model(b).ny == mac.build_model(a).ny
