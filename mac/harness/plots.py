@@ -585,19 +585,23 @@ def surface_figure(result, info: SurfaceInfo | None = None, path=None, title: st
     """
     r = result
     k = r.y.shape[1]
+    # the normal forces: the last nf outputs (f_n; f_n1 ... f_nk with k constraints)
+    nf = k - len(info.expressions) if info is not None else max(1, len(np.atleast_1d(r.force_rows))
+                                                                 if r.force_rows is not None else 1)
+    m = k - nf
     fr = k - 1
     mask = r.angles if r.angles is not None and len(r.angles) == k else np.zeros(k, bool)
     if info is None:
-        info = SurfaceInfo(expressions=[f"r_p{i + 1}" for i in range(k - 1)],
-                           units=["rad" if mask[i] else None for i in range(k - 1)], phi="")
-    cn = [f"r_p{i + 1}" for i in range(k - 1)]
+        info = SurfaceInfo(expressions=[f"r_p{i + 1}" for i in range(m)],
+                           units=["rad" if mask[i] else None for i in range(m)], phi="")
+    cn = [f"r_p{i + 1}" for i in range(m)]
     legend = [f"{n} = {e}" if e != n else n for n, e in zip(cn, info.expressions)]
     s = info.s
     sf = s is not None and s.shape[1] == k  # 002: s = [s_f; s_p]
-    s_p = None if s is None else (s[:, 1:] if sf else s)
+    s_p = None if s is None else (s[:, nf:] if sf else s)
     columns = []
     for unit in dict.fromkeys(info.units):
-        idx = [i for i in range(k - 1) if info.units[i] == unit]
+        idx = [i for i in range(m) if info.units[i] == unit]
         scale, fine = _FINE.get(unit, (1.0, _group_label(unit)))
         col = [Panel(f"r_p, r_pd ({_group_label(unit)})",
                      [Line(r.y[:, i], legend[i], "-", f"C{j}") for j, i in enumerate(idx)]
@@ -610,20 +614,30 @@ def surface_figure(result, info: SurfaceInfo | None = None, path=None, title: st
                                                  for j, i in enumerate(idx)],
                              clip=True, note="sliding variable s_p = e_p' + \u039b e_p"))
         columns.append(col)
-    col = [Panel("f_n, f_nd (N)", [Line(r.y[:, fr], "f_n (plant)", "-", "C3"), Line(r.yd[:, fr], "f_nd", "--", "C3")],
-                 clip=True, note="normal force on the surface"),
-           Panel("force error (N)", [Line(r.e[:, fr], "f_n - f_nd", "-", "C3")], clip=True, note="f_n - f_nd")]
+    if nf == 1:
+        col = [Panel("f_n, f_nd (N)", [Line(r.y[:, fr], "f_n (plant)", "-", "C3"),
+                                       Line(r.yd[:, fr], "f_nd", "--", "C3")],
+                     clip=True, note="normal force on the surface"),
+               Panel("force error (N)", [Line(r.e[:, fr], "f_n - f_nd", "-", "C3")], clip=True, note="f_n - f_nd")]
+    else:  # one line per constraint's normal force
+        fn = [f"f_n{j + 1}" for j in range(nf)]
+        col = [Panel("f_n, f_nd (N)", [Line(r.y[:, m + j], f"{fn[j]} (plant)", "-", f"C{3 + j}") for j in range(nf)]
+                     + [Line(r.yd[:, m + j], f"{fn[j]}d", "--", f"C{3 + j}") for j in range(nf)],
+                     clip=True, note="normal forces on the constraints"),
+               Panel("force error (N)", [Line(r.e[:, m + j], f"{fn[j]} - {fn[j]}d", "-", f"C{3 + j}")
+                                         for j in range(nf)], clip=True, note="f_n - f_nd")]
     if sf:
         scale, fine = _FINE.get(info.phi_unit, (1.0, _group_label(info.phi_unit)))
-        col.append(Panel(f"s_f ({fine}/s)", [Line(scale * s[:, 0], "s_f", "-", "C3")], clip=True,
+        col.append(Panel(f"s_f ({fine}/s)", [Line(scale * s[:, j], "s_f" if nf == 1 else f"s_f{j + 1}", "-",
+                                                  f"C{3 + j}") for j in range(nf)], clip=True,
                          note="s_f = K1 \u222b(f_n - f_nd) dt (002 eq. 22)"))
-    elif r.state is not None and r.state.ndim == 2 and r.state.shape[1] > 1:
+    elif r.state is not None and r.state.ndim == 2 and r.state.shape[1] > nf:
         # 003: the state's last entry, the force error's integral (the K_I term)
         col.append(Panel("force error integral (N s)", [Line(r.state[:, -1], "int", "-", "C3")], clip=True,
                          note="\u222b(f_n - f_nd) dt: the K_I term"))
     columns.append(col)
     rows = []
-    if r.state is not None and r.state.ndim == 2 and r.state.shape[1] > 1:  # 003's estimates
+    if r.state is not None and r.state.ndim == 2 and r.state.shape[1] > nf:  # 003's estimates (002: nf integrals)
         rows.append(_estimate_row(r, info.estimates))
     rows.append(_torque_row(r))
     notes = "; ".join(([f"the surface Phi = {info.phi} = 0"] if info.phi else [])

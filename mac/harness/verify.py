@@ -138,9 +138,10 @@ def surface_model_function(system: System, model: Model):
     the model side of :func:`surface_dynamics` (mac.model.constrained_model)."""
     cc = model.closed_chain
     cm = constrained_model(system, model)
+    nc = system.object.constraint.k  # (k constraints: J_phi's nc rows, their drifts and values)
     return ca.Function("surface_model", [cc.theta, cc.theta_d],
-                       [cc.D, cc.E, cc.B, cm.J_phi, cm.r_drift[0], ca.vertcat(*cc.J_theta),
-                        ca.vertcat(*cc.dd0), cm.rho[0]])
+                       [cc.D, cc.E, cc.B, cm.J_phi, cm.r_drift[:nc], ca.vertcat(*cc.J_theta),
+                        ca.vertcat(*cc.dd0), cm.rho[:nc]])
 
 
 def surface_dynamics(fn, theta: np.ndarray, theta_d: np.ndarray, tau: np.ndarray
@@ -167,26 +168,40 @@ def surface_dynamics(fn, theta: np.ndarray, theta_d: np.ndarray, tau: np.ndarray
     -------
     nu_dot : ndarray (k,)
         Object acceleration [v_o'; w'] at its origin, world axes (planar: x, y, w_z), m/s^2, rad/s^2.
-    f_n : float
-        N, the force the object exerts on the surface along +grad Phi.
+    f_n : float or ndarray (nc,)
+        N, the force the object exerts on the surface along +grad Phi (with k > 1 constraints
+        the k forces, each along +grad Phi_i: J_phi has k rows).
     theta_dd : ndarray (nq,)
         Joint accelerations J_theta nu' + dd0.
     """
     D, E, B, Jp, drift, Jth, dd0, _ = (np.asarray(v, float) for v in fn(theta, theta_d))
-    k = D.shape[0]
-    K = np.block([[D, Jp.T], [Jp, np.zeros((1, 1))]])
+    k, nc = D.shape[0], Jp.shape[0]
+    K = np.block([[D, Jp.T], [Jp, np.zeros((nc, nc))]])
     sol = np.linalg.solve(K, np.concatenate([B @ np.asarray(tau, float) - E.ravel(), -drift.ravel()]))
     nu_dot = sol[:k]
-    return nu_dot, float(sol[k]), Jth @ nu_dot + dd0.ravel()
+    return nu_dot, (float(sol[k]) if nc == 1 else sol[k:]), Jth @ nu_dot + dd0.ravel()
 
 
 def project_to_surface(system: System, pose, iterations: int = 30, tol: float = 1e-14) -> np.ndarray:
     """The pose vector `pose` (planar [x, y, yaw] or [x, y, z, yaw, pitch, roll], m, rad) moved
     onto Phi = 0 by Newton steps along grad Phi in the pose coordinates,
-    y <- y - Phi grad / |grad|^2.  ValueError when it does not reach |Phi| < `tol`."""
+    y <- y - Phi grad / |grad|^2 (k > 1 constraints: the minimum-norm step, y <- y - G^+ Phi
+    with G the (k, ny) Jacobian).  ValueError when it does not reach |Phi| < `tol`."""
     y = np.array(pose, dtype=float).ravel()
     ys = ca.SX.sym("y", y.size)
     p, R = pose_transform(ys)
+    nc = system.object.constraint.k
+    if nc > 1:
+        phis = surface_function(system)(p, ca.vec(R))[:nc]
+        f = ca.Function("phi_jac", [ys], [phis, ca.jacobian(phis, ys)])
+        for _ in range(iterations):
+            v, G = (np.asarray(a, float) for a in f(y))
+            v = v.ravel()
+            if np.abs(v).max() < tol:
+                return y
+            y = y - np.linalg.lstsq(G, v, rcond=None)[0]
+        raise ValueError(f"project_to_surface: max |Phi_i| = {np.abs(v).max():.3g} after {iterations} Newton "
+                         f"steps from {pose}")
     phi = surface_function(system)(p, ca.vec(R))[0]
     f = ca.Function("phi_grad", [ys], [phi, ca.gradient(phi, ys)])
     for _ in range(iterations):
@@ -248,18 +263,29 @@ def surface_samples(model: Model, n: int = 20, seed: int = 0, *, spread: tuple[f
         Jth = np.asarray(fn(theta, np.zeros_like(theta))[5], float)
         if np.linalg.cond(Jth) > 1e6:  # near an arm's singularity
             continue
-        jp = np.asarray(fn(theta, np.zeros_like(theta))[3], float).ravel()
-        nu = rng.uniform(-speed, speed, jp.size)
-        nu -= jp * (jp @ nu) / (jp @ jp)          # tangent to the surface: J_phi nu = 0
+        Jp = np.asarray(fn(theta, np.zeros_like(theta))[3], float)
+        nc = Jp.shape[0]
+        jp = Jp.ravel() if nc == 1 else Jp
+        nu = rng.uniform(-speed, speed, Jp.shape[1])
+        if nc == 1:
+            nu -= jp * (jp @ nu) / (jp @ jp)          # tangent to the surface: J_phi nu = 0
+        else:  # tangent to every constraint: nu less its part in J_phi's row space
+            nu -= Jp.T @ np.linalg.solve(Jp @ Jp.T, Jp @ nu)
         theta_d = Jth @ nu
         D, E, B, _, drift, _, _, _ = (np.asarray(v, float) for v in fn(theta, theta_d))
         # the torques of a random motion: nu'* on the surface (J_phi nu'* = -r_drift[0]), f_n* of
         # either sign, |f_n*| in [0.2, 2] x the gravity scale |E|max (away from 0, so that its
         # relative error means something), and a random internal loading in the null space of B
-        acc = rng.uniform(-accel, accel, jp.size)
-        acc -= jp * (jp @ acc + drift.item()) / (jp @ jp)
-        f_target = rng.choice([-1.0, 1.0]) * rng.uniform(0.2, 2.0) * max(np.abs(E).max(), 1.0)
-        tau = np.linalg.lstsq(B, D @ acc + E.ravel() + jp * f_target, rcond=None)[0]
+        acc = rng.uniform(-accel, accel, Jp.shape[1])
+        scale = max(np.abs(E).max(), 1.0)
+        if nc == 1:
+            acc -= jp * (jp @ acc + drift.item()) / (jp @ jp)
+            f_target = rng.choice([-1.0, 1.0]) * rng.uniform(0.2, 2.0) * scale
+            tau = np.linalg.lstsq(B, D @ acc + E.ravel() + jp * f_target, rcond=None)[0]
+        else:
+            acc -= Jp.T @ np.linalg.solve(Jp @ Jp.T, Jp @ acc + drift.ravel())
+            f_target = rng.choice([-1.0, 1.0], nc) * rng.uniform(0.2, 2.0, nc) * scale
+            tau = np.linalg.lstsq(B, D @ acc + E.ravel() + Jp.T @ f_target, rcond=None)[0]
         Nb = np.linalg.svd(B)[2][B.shape[0]:].T
         if Nb.size:
             tau = tau + Nb @ rng.uniform(-1, 1, Nb.shape[1]) * np.abs(tau).max() / np.sqrt(Nb.shape[1])
@@ -273,10 +299,10 @@ def surface_samples(model: Model, n: int = 20, seed: int = 0, *, spread: tuple[f
         made += 1
         yield {"theta": theta, "theta_d": theta_d, "tau": tau,
                "nu_dot_model": nu_dot, "nu_dot_plant": plant.object_acceleration(x, v, sol.a),
-               "f_n_model": f_n, "f_n_plant": sol.normal_force,
+               "f_n_model": f_n, "f_n_plant": sol.normal_force if nc == 1 else sol.normal_forces,
                "theta_dd_model": thdd[plant._act], "theta_dd_plant": sol.a[:nth],
                "nu_dot_target": acc, "f_n_target": f_target,
-               "phi": sol.phi, "drift": plant.drift(x)}
+               "phi": sol.phi if nc == 1 else float(np.abs(sol.phis).max()), "drift": plant.drift(x)}
 
 
 def _twist_rows(plant) -> list[int]:

@@ -180,7 +180,8 @@ def figure(system: System, result, path=None, title: str = "", *, perturbation: 
     c = system.object.constraint
     ref = scenario_reference(system, result.q[0])
     info = SurfaceInfo(expressions=list(c.coordinates), units=[coordinate_unit(e) for e in c.coordinates],
-                       phi=c.surface, phi_unit=coordinate_unit(c.surface), s=switching(system, result, ref))
+                       phi=c.surface if c.k == 1 else " = 0, ".join(c.surfaces),
+                       phi_unit=coordinate_unit(c.surface), s=switching(system, result, ref))
     if getattr(system.controller.options, "adaptation", None) is not None:  # 003's estimates (its law alone adapts)
         info.estimates = estimates(system, perturbation)
     return surface_figure(result, info, path, title=title, dpi=dpi)
