@@ -892,8 +892,8 @@ def emit_direct(system: System, model: Model, law, outdir: Path, *, singular_thr
     nx, rmax, nz = int(law.x.numel()), law.rmax, int(law.z.numel())
     nref = ny * (rmax + 1)
     cse = lambda es: ca.cse([ca.densify(e) for e in es])
-    f_law = ca.Function(f"{name}_law", [law.x, law.ref, law.meas, law.state],
-                        cse([law.u, law.state_next, law.cond]), ["x", "ref", "meas", "state"],
+    f_law = ca.Function(f"{name}_law", law.inputs(),
+                        cse([law.u, law.state_next, law.cond]), law.input_names(),
                         ["u", "state_next", "cond"])
     f_z = ca.Function(f"{name}_z", [law.x], cse([law.z]), ["x"], ["z"])
     control_fns = [f_law, f_z]
@@ -958,7 +958,10 @@ def emit_direct(system: System, model: Model, law, outdir: Path, *, singular_thr
              " * row-major) and meas (NMEAS) at time t (s); advances the persistent state by one\n"
              " * controller.period.  Returns the status bits; u is always finite (held where it\n"
              " * cannot be computed).  u must not overlap the inputs. */\n"
-             f"int {name}_step_x({name}_work *w, {R} t, const {R} *x, const {R} *ref,\n"
+             + ("/* This law depends on t: its surface moves, Phi(p, t) = 0 (object.constraint), and t\n"
+                " * is the surface's time, the clock of ref (t = 0 where the surface is at its start). */\n"
+                if law.t is not None else "")
+             + f"int {name}_step_x({name}_work *w, {R} t, const {R} *x, const {R} *ref,\n"
              f"                   const {R} *meas, {R} *u);\n"
              "/* z (NZ) at x; alpha (NU) and beta (NU x NV) are zero: status NOT_AFFINE. */\n"
              f"int {name}_feedback_x({name}_work *w, const {R} *x, {R} *alpha, {R} *beta, {R} *z);\n"

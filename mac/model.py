@@ -874,16 +874,22 @@ def pose_transform(y: ca.SX) -> tuple[ca.SX, ca.SX]:
     return p, ca.mtimes([Rz, Ry, Rx])
 
 
-def surface_function(system: System) -> ca.Function:
+def surface_function(system: System, with_time: bool = False) -> ca.Function:
     """``rho(p_o, R_o) -> [Phi; r_p]`` (k,): the constraints Phi_1 ... Phi_nc (``object.constraint.
     surfaces``; one with ``surface``) and the motion coordinates of the
     object at origin position p_o (3,) and rotation R_o (3, 3, column-major 9), for plants and
-    checks that hold the object pose themselves (002 eq. 10-12)."""
+    checks that hold the object pose themselves (002 eq. 10-12).  A surface that moves
+    (``object.constraint.timed``) is taken at t = 0, or, `with_time`, the Function takes the
+    time t (s) as a third input ``rho(p_o, R_o, t)``."""
     c = system.object.constraint
     phis, coords, _ = c.all_expressions()
     p, Rv = ca.SX.sym("p", 3), ca.SX.sym("R", 9)
     vals = _pose_values(c, ca.reshape(Rv, 3, 3), p)
+    t = ca.SX.sym("t")
+    vals["t"] = t if with_time else ca.SX(0.0)  # a surface that moves: Phi(p, t), else at t = 0
     rho = ca.vertcat(*[sympy_to_casadi(e, vals) for e in [*phis, *coords]])
+    if with_time:
+        return ca.Function("rho", [p, Rv, t], [rho], ["p", "R", "t"], ["rho"])
     return ca.Function("rho", [p, Rv], [rho], ["p", "R"], ["rho"])
 
 
@@ -904,12 +910,19 @@ class ConstrainedModel:
     J_r_dot : SX (k, k)  d/dt J_r along the measured rates
     J_phi : SX (nc, k)   dPhi/dnu: the surfaces' normals in generalized forces (F_c = J_phi' f_n),
                          the first nc rows of J_r (nc the constraints, 1 with ``surface``)
+    t : SX (1,) or None  the time (s) a moving surface Phi(p, t) depends on; None: it does not
+    r_t, r_t_dot : SX (k,) or None  dr/dt at fixed joints and its total rate along theta' and t:
+                         r' = J_r nu + r_t, r'' = J_r nu' + J_r' nu + r_t_dot (J_r' then holds
+                         dJ_r/dt too; r_drift the time terms too)
     """
     rho: ca.SX
     J_r: ca.SX
     r_drift: ca.SX
     J_r_dot: ca.SX
     J_phi: ca.SX
+    t: ca.SX | None = None
+    r_t: ca.SX | None = None
+    r_t_dot: ca.SX | None = None
 
 
 
@@ -950,13 +963,25 @@ def constrained_model(system: System, model: "Model") -> ConstrainedModel:
     c = system.object.constraint
     phis, coords, _ = c.all_expressions()
     vals = _pose_values(c, cc.R_o, cc.p_o)
+    t = ca.SX.sym("t") if c.timed else None
+    if t is not None:
+        vals["t"] = t  # a surface that moves, Phi(p, t) (002 eq. 10)
     rho = ca.vertcat(*[sympy_to_casadi(e, vals) for e in [*phis, *coords]])
     drho = ca.jacobian(rho, th)                                  # (k, nq)
     Jth = ca.vertcat(*cc.J_theta)                                # theta' = J_theta nu
     J_r = ca.mtimes(drho, Jth)                                   # (002, eq. 13-14)
     rdot = ca.mtimes(drho, thd)
-    # r'' = drho theta'' + (d drho / dt) theta', theta'' = J_theta nu' + dd0
-    r_drift = ca.mtimes(drho, ca.vertcat(*cc.dd0)) + ca.jtimes(rdot, th, thd)
     k = int(rho.numel())
-    J_r_dot = ca.reshape(ca.jtimes(ca.vec(J_r), th, thd), k, k)
-    return ConstrainedModel(rho=rho, J_r=J_r, r_drift=r_drift, J_r_dot=J_r_dot, J_phi=J_r[:c.k, :])
+    if t is None:
+        # r'' = drho theta'' + (d drho / dt) theta', theta'' = J_theta nu' + dd0
+        r_drift = ca.mtimes(drho, ca.vertcat(*cc.dd0)) + ca.jtimes(rdot, th, thd)
+        J_r_dot = ca.reshape(ca.jtimes(ca.vec(J_r), th, thd), k, k)
+        return ConstrainedModel(rho=rho, J_r=J_r, r_drift=r_drift, J_r_dot=J_r_dot, J_phi=J_r[:c.k, :])
+    # a moving surface: r' = J_r nu + r_t, its rates along theta' and t
+    r_t = ca.jacobian(rho, t)
+    r_t_dot = ca.jtimes(r_t, th, thd) + ca.jacobian(r_t, t)
+    rdot = rdot + r_t
+    r_drift = ca.mtimes(drho, ca.vertcat(*cc.dd0)) + ca.jtimes(rdot, th, thd) + ca.jacobian(rdot, t)
+    J_r_dot = ca.reshape(ca.jtimes(ca.vec(J_r), th, thd) + ca.jacobian(ca.vec(J_r), t), k, k)
+    return ConstrainedModel(rho=rho, J_r=J_r, r_drift=r_drift, J_r_dot=J_r_dot, J_phi=J_r[:c.k, :],
+                            t=t, r_t=r_t, r_t_dot=r_t_dot)

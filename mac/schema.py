@@ -277,12 +277,14 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                 "f_n the object exerts along +grad Phi; required there.",
                 applies_to=CONSTRAINED, children=(
                     Key("surface", "string", "Phi, an expression in x, y, z, yaw, pitch, roll "
-                        "(planar: x, y, yaw); Phi = 0 on the surface, grad Phi not zero there. "
-                        "Required unless surfaces is given (one of the two).",
+                        "(planar: x, y, yaw); Phi = 0 on the surface, grad Phi not zero there. It may "
+                        "hold the time t (s): a surface that moves, Phi(p, t) = 0 (002 eq. 10), at rest "
+                        "at t = 0 where the run starts; the law then reads the tick's t "
+                        "(variable_structure only). Required unless surfaces is given (one of the two).",
                         example="sqrt(x**2 + y**2) - 1"),
                     Key("surfaces", "list", "k > 1 simultaneous constraints Phi_1 = ... = Phi_k = 0 "
                         "in place of surface (002 eq. 10-12 with Phi in R^k: an object along an edge, "
-                        "in a corner): expressions as surface's, their gradients independent at "
+                        "in a corner): expressions as surface's (t allowed), their gradients independent at "
                         "simulate.object_pose, each with a position part. The outputs are then the "
                         "ny - k motion coordinates, then the k normal forces f_n1 ... f_nk (each along "
                         "+grad Phi_i); variable_structure only.",

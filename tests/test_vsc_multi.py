@@ -245,9 +245,15 @@ def test_the_closed_loop_obeys_002_eq_31_in_the_corner(corner, model, numbers, c
 
 
 def _refused(tmp_path, capfd, edit, key, words):
+    _refused_file(CORNER, tmp_path, capfd, edit, key, words)
+
+
+def _refused_file(path, tmp_path, capfd, edit, key, words):
+    """`path` edited by `edit` is refused by ``mac compile``: exit 2, one line naming the file
+    and `key` with `words`, nothing written."""
     from mac.cli import main
 
-    doc = yaml.safe_load(CORNER.read_text())
+    doc = yaml.safe_load(path.read_text())
     edit(doc)
     p = tmp_path / "s.yaml"
     p.write_text(yaml.safe_dump(doc))

@@ -228,7 +228,8 @@ class SurfaceConstraint:
     ----------
     surface : str
         Phi, an expression in :attr:`names` (the contact point's world position and the
-        object's angles); with several constraints the first, Phi_1.
+        object's angles) and the time t (s; a surface that moves, :attr:`timed`); with several
+        constraints the first, Phi_1.
     point : ndarray (3,)
         The contact point in the object frame, m.
     coordinates : tuple of str
@@ -256,14 +257,21 @@ class SurfaceConstraint:
         """The number of constraints k (and of normal forces f_n1 ... f_nk)."""
         return 1 + len(self.more_surfaces)
 
+    @property
+    def timed(self) -> bool:
+        """A constraint moves with time: t appears in a Phi_i (Phi(p, t) = 0, 002 eq. 10)."""
+        t = sp.Symbol("t", real=True)
+        return any(t in parse_expression(e, (*self.names, "t")).free_symbols for e in self.surfaces)
+
     def expressions(self) -> "tuple[sp.Expr, list[sp.Expr], list[sp.Symbol]]":
         """Phi (the first constraint), the coordinates and the symbols, as SymPy expressions."""
         phis, coords, syms = self.all_expressions()
         return phis[0], coords, syms
 
     def all_expressions(self) -> "tuple[list[sp.Expr], list[sp.Expr], list[sp.Symbol]]":
-        """Phi_1 ... Phi_k, the coordinates and the symbols, as SymPy expressions."""
-        phis = [parse_expression(e, self.names) for e in self.surfaces]
+        """Phi_1 ... Phi_k, the coordinates and the symbols, as SymPy expressions (a Phi_i may
+        hold the time t, the symbol ``Symbol("t", real=True)``, not among the symbols)."""
+        phis = [parse_expression(e, (*self.names, "t")) for e in self.surfaces]
         coords = [parse_expression(c, self.names) for c in self.coordinates]
         syms = [sp.Symbol(n, real=True) for n in self.names]
         return phis, coords, syms

@@ -86,15 +86,19 @@ def _constraint(rd: _Reader, node: Any, task: Task, ny: int) -> SurfaceConstrain
     names = ("x", "y", "yaw") if task.orientation == "planar" else ("x", "y", "z", "yaw", "pitch", "roll")
     allowed = ", ".join(names)
 
-    def expr(v: Any, key: str) -> str:
+    def expr(v: Any, key: str, timed: bool = False) -> str:
+        # a constraint may move with time (Phi(p, t), 002 eq. 10): t is allowed in Phi, not in r_p
+        ok = (*names, "t") if timed else names
+        words = f"{allowed} (and the time t, s)" if timed else allowed
         if not isinstance(v, str):
-            raise rd.fail(key, f"expected an expression in {allowed} (a string); got {_show(v)}")
+            raise rd.fail(key, f"expected an expression in {words} (a string); got {_show(v)}")
         try:
-            e = parse_expression(v, names)
+            e = parse_expression(v, ok)
         except ValueError as exc:
-            raise rd.fail(key, f"expected an expression in {allowed}: {exc}") from None
-        if not e.free_symbols:
-            raise rd.fail(key, f"expected an expression of the pose ({allowed}); '{_clip(v, 40)}' is a constant")
+            raise rd.fail(key, f"expected an expression in {words}: {exc}") from None
+        if not e.free_symbols - {sp.Symbol("t", real=True)}:
+            raise rd.fail(key, f"expected an expression of the pose ({allowed}); '{_clip(v, 40)}' is "
+                          + ("a function of time alone" if e.free_symbols else "a constant"))
         return v
 
     # one constraint (surface) or k of them (surfaces, 002 eq. 10 with Phi in R^k): one key or the other
@@ -102,7 +106,7 @@ def _constraint(rd: _Reader, node: Any, task: Task, ny: int) -> SurfaceConstrain
         raise rd.fail(k, "expected one of surface (one constraint Phi) or surfaces (a list of k "
                       f"constraints Phi_1 ... Phi_k); got {'both' if 'surface' in node else 'neither'}")
     if "surface" in node:
-        surfaces = (expr(node["surface"], f"{k}.surface"),)
+        surfaces = (expr(node["surface"], f"{k}.surface", True),)
     else:
         given = node["surfaces"]
         # at least one motion coordinate is left: k <= ny - 1
@@ -110,7 +114,7 @@ def _constraint(rd: _Reader, node: Any, task: Task, ny: int) -> SurfaceConstrain
             raise rd.fail(f"{k}.surfaces", f"expected a list of 1 to {ny - 1} expressions (k constraints "
                           f"leave ny - k of the object's {ny} pose coordinates to move in, at least one); "
                           f"got {_show(given)}")
-        surfaces = tuple(expr(e, f"{k}.surfaces[{i}]") for i, e in enumerate(given))
+        surfaces = tuple(expr(e, f"{k}.surfaces[{i}]", True) for i, e in enumerate(given))
     nk = len(surfaces)
     point = rd.values(S(f"{k}.point").get(node), f"{k}.point", S(f"{k}.point"))
     coords = node["coordinates"]
@@ -203,6 +207,19 @@ def _check_surface_pose(rd: _Reader, obj: GraspedObject, pose: np.ndarray, sim: 
     object ((x**64)**64 past |x| = 1.2) is refused."""
     c = obj.constraint
     phis, coords, syms = c.all_expressions()
+    # a surface that moves (Phi(p, t)) is checked where it is at the start, t = 0, and must be
+    # at rest there: a run starts at rest, on a surface that does not move away from it
+    tsym = sp.Symbol("t", real=True)
+    p0 = np.asarray(pose, dtype=float)
+    for j, e in enumerate(phis):
+        if tsym in e.free_symbols:
+            key = "object.constraint.surface" if not c.more_surfaces else f"object.constraint.surfaces[{j}]"
+            rate = _start_rate(e, tsym, syms, c, p0)
+            if not abs(rate) < 1e-9:
+                raise rd.fail(key, f"expected a surface at rest at t = 0 (the run starts at rest on it); "
+                              f"'{_clip(c.surfaces[j], 40)}' moves at dPhi/dt = {rate:.3g} there (write it with "
+                              "a zero rate at t = 0, e.g. 1 - cos(t) for sin(t))")
+    phis = [e.subs(tsym, 0) for e in phis]
     nc = len(phis)  # the constraints, k of 002 eq. 10
     p = np.asarray(pose, dtype=float)
     ang = [p[2], 0.0, 0.0] if len(p) == 3 else list(p[3:])
@@ -312,6 +329,18 @@ def _check_surface_pose(rd: _Reader, obj: GraspedObject, pose: np.ndarray, sim: 
         check(y[None, :], where)  # a point Newton could not reach is checked where it stopped
         if not np.all(np.isfinite(y)):
             return
+
+
+def _start_rate(e: sp.Expr, t: sp.Symbol, syms, c: SurfaceConstraint, pose: np.ndarray) -> float:
+    """dPhi/dt of a moving surface at t = 0 and the start pose (its pose names' values there)."""
+    ang = [pose[2], 0.0, 0.0] if len(pose) == 3 else list(pose[3:])
+    R = _rot("z", ang[0]) @ _rot("y", ang[1]) @ _rot("x", ang[2])
+    pos = np.r_[pose[:2], 0.0] if len(pose) == 3 else pose[:3]
+    pc = pos + R @ c.point
+    vals = dict(zip(c.names, [pc[0], pc[1], ang[0]] if len(pose) == 3 else [*pc, *ang]))
+    sub = {s: vals[s.name] for s in syms}
+    sub[t] = 0.0
+    return float(sp.diff(e, t).subs(sub))
 
 
 def _planned_displacements(via: np.ndarray, move: np.ndarray, fractions: Sequence[float],

@@ -362,6 +362,8 @@ def fallback_reason(controller, system, plant=None) -> str | None:
         return "the compiled loop has no task frame (task.frame) yet"
     if system.object is not None and system.object.constraint is not None and system.object.constraint.k > 1:
         return "the compiled loop has one surface row; k > 1 constraints (object.constraint.surfaces) not yet"
+    if system.object is not None and system.object.constraint is not None and system.object.constraint.timed:
+        return "the compiled loop has no moving surface (t in object.constraint) yet"
     if any(c.face is not None for c in system.environment):
         return "the compiled loop has no face contact (environment[].face) yet"
     if system.object is not None and system.object.hinges:

@@ -347,6 +347,9 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
     # the torque that acts (the last tick's: the reading just before the new torque acts)
     constrained = law.on_surface
     nc = system.object.constraint.k if constrained else 0  # the constraints: k normal forces
+    # a moving surface Phi(p, t): the plant is told the time before each evaluation
+    at = (lambda t_: setattr(plant, "time", float(t_))) if constrained and system.object.constraint.timed \
+        else (lambda t_: None)
     contact = {"environment": environment, "sensor_noise": sensor_noise, "sensor_bias": sensor_bias,
                "seed": seed, "box": box}
     plant = make_plant(system, perturbation, params, contact if environment or np.any(sensor_noise)
@@ -394,6 +397,7 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
 
     def control(t, s_):
         nonlocal u_acting
+        at(t)
         rows = refs(t)
         ref = np.array([np.asarray(r, dtype=float) for r in rows[:rmax + 1]]).T   # (ny, rmax + 1)
         x = plant.state(s_) if read is None else read(plant.state(s_))  # one reading per tick
@@ -415,6 +419,7 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
     extra: dict[str, list] = {}
 
     def record(t, s_, u_):
+        at(t)
         r = refs(t)
         yd, ydd = r[0], r[1]
         if constrained:
@@ -459,7 +464,7 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
         if rate is None:
             f = lambda tt, s_: plant.derivative(s_, control(tt, s_))
         else:
-            f = lambda tt, s_: plant.derivative(s_, u)
+            f = lambda tt, s_: (at(tt), plant.derivative(s_, u))[1]
         # classical RK4 on the full state; the derivative is in the tangent space and the
         # plant's advance moves the configuration (a Lie-group step for the object's free flyer)
         adv = plant.advance

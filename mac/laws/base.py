@@ -224,6 +224,9 @@ class DirectLaw:
         Names of x's entries (default ``q[i]``, ``qd[i]``: x = [q, qd]).
     x_doc : str or None
         What x is, with units, for the generated header (default: x = [q, qd]).
+    t : SX (1,) or None
+        The time (s) the law depends on (002 with a moving surface Phi(p, t)): the generated
+        law takes it as a fifth input, the tick's t of ``step_x``; None: the law has no t.
     """
     x: ca.SX
     ref: ca.SX
@@ -241,6 +244,22 @@ class DirectLaw:
     diagnostics: dict = field(default_factory=dict)
     state_names: list[str] | None = None
     x_doc: str | None = None
+    t: ca.SX | None = None
+
+    def __post_init__(self) -> None:
+        if self.t is not None:  # the tick hands the law its time (csrc/mac_direct_time.inc)
+            self.runtime_parts = ("mac_direct_time.inc",)
+
+    def inputs(self) -> list:
+        """The law's inputs: x, ref, meas, state, and t where the law depends on the time."""
+        return [self.x, self.ref, self.meas, self.state] + ([] if self.t is None else [self.t])
+
+    def input_names(self) -> list[str]:
+        return ["x", "ref", "meas", "state"] + ([] if self.t is None else ["t"])
+
+    def start_time(self) -> list:
+        """t = 0 as the law's last input, or nothing for a law without time."""
+        return [] if self.t is None else [0.0]
 
     @property
     def ny(self) -> int:
@@ -269,6 +288,6 @@ class DirectLaw:
     def function(self) -> ca.Function:
         """``law(x, ref, meas, state) -> (u, state_next, *diagnostics)`` as a CasADi Function."""
         names = list(self.diagnostics)
-        return ca.Function("law", [self.x, self.ref, self.meas, self.state],
+        return ca.Function("law", self.inputs(),
                            [self.u, self.state_next, *[self.diagnostics[k] for k in names]],
-                           ["x", "ref", "meas", "state"], ["u", "state_next", *names])
+                           self.input_names(), ["u", "state_next", *names])

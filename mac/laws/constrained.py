@@ -88,6 +88,8 @@ def surface_errors(system: System, model: Model, rmax: int = 2) -> Surface:
     meas = ca.SX.sym("meas", nc)
     nu = cc.nu_
     r, rd = cm.rho, ca.mtimes(cm.J_r, cc.nu_)
+    if cm.r_t is not None:  # a moving surface: r' = J_r nu + dr/dt
+        rd = rd + cm.r_t
     e_p, ed_p = r[nc:] - R[:m, 0], rd[nc:] - R[:m, 1]
     f_nd = R[m:, 0]
     return Surface(x=x, ref=ref, meas=meas, nu=nu, r=r, rd=rd, e_p=e_p, ed_p=ed_p, rd_pd=R[:m, 1],

@@ -68,13 +68,24 @@ def _surface_kinematics(system: System):
     r' (k,), and for Phi alone its row J_s = dPhi'/dV (nc, 6) and drift gamma (nc,), so that
     ``Phi'' = J_s V' + gamma`` (002, eq. 10-11: the constraint differentiated twice; nc rows with
     ``object.constraint.surfaces``)."""
-    nc = system.object.constraint.k
-    rho = surface_function(system)
+    c = system.object.constraint
+    nc = c.k
+    rho = surface_function(system, with_time=c.timed)
     p, Rv, V = ca.SX.sym("p", 3), ca.SX.sym("R", 9), ca.SX.sym("V", 6)
     R = ca.reshape(Rv, 3, 3)
     z = ca.vertcat(p, Rv)
     # p' = R v, R' = R [w]x: the pose's rate from the local twist
     zdot = ca.vertcat(ca.mtimes(R, V[:3]), ca.vec(ca.mtimes(R, _skew(V[3:]))))
+    if c.timed:
+        # a moving surface Phi(p, t): the partial rates in t join the pose's
+        t = ca.SX.sym("t")
+        r = rho(p, Rv, t)
+        rdot = ca.jtimes(r, z, zdot) + ca.jacobian(r, t)
+        phid = rdot[:nc]
+        J_s = ca.jacobian(phid, V)
+        gamma = ca.jtimes(phid, z, zdot) + ca.jacobian(phid, t)
+        return ca.Function("surface_kinematics", [p, Rv, V, t], [r, rdot, J_s, gamma],
+                           ["p", "R", "V", "t"], ["r", "r_dot", "J_s", "gamma"])
     r = rho(p, Rv)
     rdot = ca.jtimes(r, z, zdot)                  # dr/dt = dr/dp R v + dr/dR : R [w]x
     phid = rdot[:nc]
@@ -171,6 +182,12 @@ class SurfacePlant(ClosedChainPlant):
         super().__init__(system, perturbation, baumgarte, params)
         self._kin = _surface_kinematics(system)
         self.nconstraints = system.object.constraint.k  # k of 002 eq. 10: Phi in R^k
+        self.timed = system.object.constraint.timed
+        #: the time (s) a moving surface Phi(p, t) is at; the loop sets it before each evaluation
+        self.time = 0.0
+
+    def _kinematics(self, p, R, V):
+        return self._kin(p, R, V, self.time) if self.timed else self._kin(p, R, V)
 
     def _object_state(self, x: np.ndarray, v: np.ndarray):
         n = self.nth
@@ -181,12 +198,12 @@ class SurfacePlant(ClosedChainPlant):
         """Phi at configuration `x` (the drift off the surface; 0 on it); with k > 1
         constraints the largest |Phi_i|."""
         p, R, _ = self._object_state(x, np.zeros(self._nv))
-        phi = np.asarray(self._kin(p, R, np.zeros(6))[0], float).ravel()[:self.nconstraints]
+        phi = np.asarray(self._kinematics(p, R, np.zeros(6))[0], float).ravel()[:self.nconstraints]
         return float(phi[0]) if len(phi) == 1 else float(np.abs(phi).max())
 
     def coordinates(self, x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """r = [Phi; r_p] (k,) and r' (k,) of the plant's object (002, eq. 12-14)."""
-        r, rdot, _, _ = self._kin(*self._object_state(x, v))
+        r, rdot, _, _ = self._kinematics(*self._object_state(x, v))
         return np.asarray(r, float).ravel(), np.asarray(rdot, float).ravel()
 
     def solve(self, x: np.ndarray, v: np.ndarray, tau: np.ndarray) -> SurfaceSolution:
@@ -204,7 +221,7 @@ class SurfacePlant(ClosedChainPlant):
         J_g = pin.getConstraintsJacobian(model, data, self.cmodels, self.cdatas)
         rhs_g = J_g @ a_g
         p, R, V = self._object_state(x, v)
-        r, rdot, J_s, gamma = self._kin(p, R, V)
+        r, rdot, J_s, gamma = self._kinematics(p, R, V)
         nc = self.nconstraints
         phi, phid = np.asarray(r, float).ravel()[:nc], np.asarray(rdot, float).ravel()[:nc]
         kp, kd = self.baumgarte
@@ -258,6 +275,13 @@ class SurfacePlant(ClosedChainPlant):
         """The parent's closed configuration, refused off the surface (:func:`check_on_surface`)."""
         x, v = super().initial(theta, theta_d)
         T = self.object_pose(x)
+        if self.timed:  # a moving surface: where it is at the plant's time
+            phi = self.surface(x)
+            if not abs(phi) < SURFACE_TOLERANCE:
+                raise ValueError(f"simulate.object_pose (the object pose of the start joints q0): expected an "
+                                 f"object pose on the surface {self.system.object.constraint.surface} = 0 at "
+                                 f"t = {self.time:g} s (|Phi| < {SURFACE_TOLERANCE:g}); got Phi = {phi:.6g}")
+            return x, v
         check_on_surface(self.system, T.homogeneous, "simulate.object_pose (the object pose of the start joints q0)")
         return x, v
 

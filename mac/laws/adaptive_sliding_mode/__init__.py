@@ -39,6 +39,9 @@ class AdaptiveSlidingMode(VariableStructure):
             raise rd.fail("object.constraint.surfaces", "expected one constraint for formulation "
                           "adaptive_sliding_mode (003's law has one normal force); k > 1 constraints are "
                           "variable_structure's, or give surface")
+        if context.object.constraint.timed:  # (its law has no time input: a surface at rest)
+            raise rd.fail("object.constraint.surface", "expected a surface at rest (no t) for formulation "
+                          "adaptive_sliding_mode; a moving surface Phi(p, t) is variable_structure's")
         read_sliding(self, rd, extra, context, check=refuse_boundary_layer)
         read_adaptation(rd, extra)
 

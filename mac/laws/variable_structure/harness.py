@@ -162,7 +162,7 @@ def switching(system: System, result, reference) -> np.ndarray:
     for t, x, f in zip(result.t, result.x, result.normal_force):
         rows = reference(t)
         ref = np.array([np.asarray(r, float) for r in rows[:3]]).T
-        res = F(x, ref.ravel(), f, state)
+        res = F(x, ref.ravel(), f, state, *([t] if law.t is not None else []))
         out.append(np.array(res[i]).ravel())
         state = np.array(res[1]).ravel()
     return np.array(out)
@@ -177,11 +177,15 @@ def figure(system: System, result, path=None, title: str = "", *, perturbation: 
     beside the plant's true values, each arm's torques.  `perturbation`: the plant's link
     error the run had (default ``simulate.perturbation``; the estimates' true values).
     `path` None: the figure is only built (returned either way)."""
+    import sympy as sp  # (a moving surface's unit, taken at t = 0)
+
     c = system.object.constraint
     ref = scenario_reference(system, result.q[0])
     info = SurfaceInfo(expressions=list(c.coordinates), units=[coordinate_unit(e) for e in c.coordinates],
                        phi=c.surface if c.k == 1 else " = 0, ".join(c.surfaces),
-                       phi_unit=coordinate_unit(c.surface), s=switching(system, result, ref))
+                       phi_unit=coordinate_unit(c.all_expressions()[0][0].subs(sp.Symbol("t", real=True), 0) if c.timed
+                                                 else c.surface),
+                       s=switching(system, result, ref))
     if getattr(system.controller.options, "adaptation", None) is not None:  # 003's estimates (its law alone adapts)
         info.estimates = estimates(system, perturbation)
     return surface_figure(result, info, path, title=title, dpi=dpi)

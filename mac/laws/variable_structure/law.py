@@ -51,8 +51,14 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     rd_eq = ca.vertcat(-K1 * sigma, surf.rd_pd - lam_p * surf.e_p)  # (eq. 25)
     rdd_eq = ca.vertcat(-K1 * surf.e_f, surf.rdd_pd - lam_p * surf.ed_p)
     # (two solves with J_r: cheaper in the generated step than forming J_r^-1 for a 6-D chain)
-    nu_eq = ca.solve(cm.J_r, rd_eq)                              # (eq. 35)
-    nud_eq = ca.solve(cm.J_r, rdd_eq - ca.mtimes(cm.J_r_dot, nu_eq))
+    if cm.t is None:
+        nu_eq = ca.solve(cm.J_r, rd_eq)                          # (eq. 35)
+        nud_eq = ca.solve(cm.J_r, rdd_eq - ca.mtimes(cm.J_r_dot, nu_eq))
+    else:
+        # a moving surface Phi(p, t): r' = J_r nu + r_t, r'' = J_r nu' + J_r' nu + r_t' (eq. 35
+        # with the surface's own motion taken out)
+        nu_eq = ca.solve(cm.J_r, rd_eq - cm.r_t)
+        nud_eq = ca.solve(cm.J_r, rdd_eq - ca.mtimes(cm.J_r_dot, nu_eq) - cm.r_t_dot)
     if exprs is None:
         delta_T = ca.SX(ca.DM(g["bounds"]))
         gain = ca.DM(g["epsilon"] + g["bounds"])
@@ -71,7 +77,7 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
         meas_doc=("f_n, the measured normal force the object exerts on the surface (N, along +grad Phi)"
                   if nc == 1 else f"f_n1 ... f_n{nc}, the measured normal forces the object exerts on "
                   "its constraints (N, each along +grad Phi_i)"),
-        output_doc=output_doc(system), cond=conditioning(system, model, surf),
+        output_doc=output_doc(system), cond=conditioning(system, model, surf), t=cm.t,
         diagnostics={"s": s, "e": ca.vertcat(surf.e_p, surf.e_f), "r": surf.r, "T": T, "delta_T": delta_T})
     if H is not None:
         # (002 eq. 16-17 at the tick: the force error times 1 - K1 m_n per tick, m_n the
@@ -123,5 +129,5 @@ def start_value(system: System, model: Model, law: DirectLaw, name: str) -> np.n
     """A diagnostic of `law` at the start (:func:`.reaching.start_inputs`)."""
     from .reaching import start_inputs
 
-    F = ca.Function("d0", [law.x, law.ref, law.meas, law.state], [law.diagnostics[name]])
-    return np.array(F(*start_inputs(system, model)[:4])).ravel()
+    F = ca.Function("d0", law.inputs(), [law.diagnostics[name]])
+    return np.array(F(*start_inputs(system, model)[:4], *law.start_time())).ravel()

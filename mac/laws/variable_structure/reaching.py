@@ -132,8 +132,8 @@ def start_bound(system, model, law, cm=None) -> "ReachingBound | None":
         return None
     H = start_inertia(system, model, constrained_model(system, model) if cm is None else cm)
     x0, ref, meas, state, q0, rows = start_inputs(system, model)
-    F = ca.Function("s0", [law.x, law.ref, law.meas, law.state], [law.diagnostics["s"], law.diagnostics["delta_T"]])
-    s0, bounds0 = (np.array(v).ravel() for v in F(x0, ref, meas, state))
+    F = ca.Function("s0", law.inputs(), [law.diagnostics["s"], law.diagnostics["delta_T"]])
+    s0, bounds0 = (np.array(v).ravel() for v in F(x0, ref, meas, state, *law.start_time()))
     g = system.controller.options.sliding
     nc = system.object.constraint.k
     b = reaching_bound(paper_order(g["R"], nc), paper_order(g["epsilon"], nc), H, s0, paper_order(g["boundary"], nc))
