@@ -125,7 +125,6 @@ def test_the_floor_moves_with_time(floor, compiled):
         np.testing.assert_allclose(r, [0.0, 0.03, 0.0], atol=4 * EPS)
 
 
-@pytest.mark.exactness("variable_structure")
 def test_the_compiled_step_follows_the_moving_floor(floor, model, numbers, compiled):
     """The C step at random times and states equals 002's law with the floor's motion taken out
     (numpy above): the step's t reaches the law."""
@@ -179,6 +178,7 @@ def test_the_plant_follows_the_moving_floor(floor, model, numbers):
     assert worst < 1, worst  # measured 0.73 of the bound
 
 
+@pytest.mark.slow
 def test_a_run_stays_on_the_moving_floor(floor, tmp_path):
     """0.4 s of the closed loop from rest, the floor rising 1.4 mm: the plant's object stays on
     the moving floor (Phi = h(t) - y), every tick at status 0."""

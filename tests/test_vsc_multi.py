@@ -196,7 +196,6 @@ def test_holding_in_the_corner_balances_the_two_normal_forces(corner, model, num
                                atol=1e-8)
 
 
-@pytest.mark.exactness("variable_structure")
 def test_the_compiled_step_is_002_with_two_constraints(corner, model, numbers, compiled):
     """The C step at random corner states equals 002's eq. 22-37 with two force channels written
     out in numpy, and both force integrals advance by period x (f_ni - f_ndi)."""
