@@ -294,13 +294,20 @@ def test_bad_constraints_are_refused_by_key(tmp_path, capfd, edit, key, words):
 
 
 def test_one_surface_in_surfaces_is_the_surface_key(tmp_path):
-    """surfaces: [Phi] is surface: Phi (the same law, the same C)."""
-    doc = yaml.safe_load((ROOT / "examples" / "two_planar3_circle.yaml").read_text())
-    a = mac.load_system(CIRCLE)
+    """surfaces: [Phi] is surface: Phi: the same constraint and the same generated C, byte for
+    byte (the digest included)."""
+    from mac.compiler import compile_stages
+
+    doc = yaml.safe_load(CIRCLE.read_text())
     doc["object"]["constraint"]["surfaces"] = [doc["object"]["constraint"].pop("surface")]
-    p = tmp_path / "one.yaml"
+    (tmp_path / "src").mkdir()
+    p = tmp_path / "src" / CIRCLE.name  # (the banner names the file)
     p.write_text(yaml.safe_dump(doc))
-    b = mac.load_system(p)
-    ca_, cb = a.object.constraint, b.object.constraint
-    assert cb.surfaces == ca_.surfaces and cb.k == 1 and cb.more_surfaces == () and cb.coordinates == ca_.coordinates
-    assert mac.build_model(b).ny == mac.build_model(a).ny
+    a, b = mac.load_system(CIRCLE).object.constraint, mac.load_system(p).object.constraint
+    assert b.surfaces == a.surfaces and b.k == 1 and b.more_surfaces == () and b.coordinates == a.coordinates
+    for src, out in ((CIRCLE, tmp_path / "a"), (p, tmp_path / "b")):
+        compile_stages(src, out, log=lambda m: None, build=False)
+    files = sorted(f.relative_to(tmp_path / "a") for f in (tmp_path / "a").rglob("*") if f.is_file())
+    assert files and files == sorted(f.relative_to(tmp_path / "b") for f in (tmp_path / "b").rglob("*") if f.is_file())
+    for f in files:
+        assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes(), f

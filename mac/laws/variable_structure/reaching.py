@@ -210,6 +210,9 @@ def start_error(system, model, cm, q0, rows) -> "np.ndarray | None":
     lam = paper_order(system.controller.options.sliding["lambda"], nc)
     y, yd, ydd = (np.asarray(r, float) for r in rows[:3])
     rdd_eq = np.r_[np.zeros(nc), ydd[:-nc] + lam[nc:] * yd[:-nc]]
+    if cm.t is not None:  # a moving surface: its own acceleration r_t' at rest, t = 0, taken out
+        rtd = ca.Function("rtd", [cc.theta, cc.theta_d, cm.t], [cm.r_t_dot])(q0, np.zeros_like(q0), 0.0)
+        rdd_eq = rdd_eq - np.asarray(rtd, float).ravel()
     nud_eq = np.linalg.solve(J, rdd_eq)
     dT = np.linalg.solve(J.T, (Dt - D) @ nud_eq + (Gt - G).ravel())
     # round-off: each of G, Gt, D nu_eq' is a sum of terms rounded to eps relative (a ~10-term
