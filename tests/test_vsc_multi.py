@@ -311,3 +311,35 @@ def test_one_surface_in_surfaces_is_the_surface_key(tmp_path):
     assert files and files == sorted(f.relative_to(tmp_path / "b") for f in (tmp_path / "b").rglob("*") if f.is_file())
     for f in files:
         assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes(), f
+
+
+def test_two_puma560_hold_a_box_on_an_edge():
+    """In space (examples/two_puma560_edge.yaml: the table top z = -0.25 and a wall y = 0): at
+    rest, the model's holding torque for f = (12, 7) N (B tau = E + J_phi' f, 002 eq. 11 at
+    nu' = 0, J_phi with two rows): the Pinocchio plant stays still and reads both forces, the
+    arms' forces on the box are its weight plus f_1 grad Phi_1 + f_2 grad Phi_2 = (0, -f_2,
+    -f_1) (statics), and mac verify's reduced model agrees with the plant."""
+    from mac.harness.plants import SurfacePlant
+    from mac.harness.verify import surface_model_function, verify_surface
+
+    system = mac.load_system(ROOT / "examples" / "two_puma560_edge.yaml")
+    assert system.object.constraint.k == 2 and len(system.object.constraint.coordinates) == 4
+    model = mac.build_model(system)
+    theta = closure(system, system.simulation.object_pose, system.simulation.q0, model=model)
+    _, E, B, Jp, *_ = (np.asarray(v, float) for v in surface_model_function(system, model)(theta, np.zeros_like(theta)))
+    assert Jp.shape == (2, 6)
+    f = np.array([12.0, 7.0])
+    tau = np.linalg.lstsq(B, E.ravel() + Jp.T @ f, rcond=None)[0]
+    plant = SurfacePlant(system, plant_object=False)
+    x, v = plant.initial(theta, np.zeros_like(theta))
+    sol = plant.solve(x, v, tau)
+    # round-off of the holding torque's sums (|E| ~ 1e2 N m) through the KKT (cond ~ 1e5 for a
+    # PUMA 560's wrist, as tests/test_surface_plant.py's sphere): 1e-8
+    assert np.abs(sol.a).max() < 1e-8
+    np.testing.assert_allclose(sol.normal_forces, f, rtol=1e-9)
+    w = plant.contact_wrenches(x, v, tau).reshape(-1, 6)
+    np.testing.assert_allclose(w[:, :3].sum(axis=0), -system.object.mass * np.asarray(system.gravity)
+                               + np.array([0.0, -f[1], -f[0]]), atol=1e-8)
+    rep = verify_surface(model, n=5, seed=1)
+    for k in ("surface nu'", "surface f_n", "surface theta''"):  # (as the sphere's in test_surface_plant)
+        assert rep.rel_err[k] < 1e-8, (k, rep.rel_err[k])
