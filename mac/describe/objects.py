@@ -86,28 +86,47 @@ def _constraint(rd: _Reader, node: Any, task: Task, ny: int) -> SurfaceConstrain
     names = ("x", "y", "yaw") if task.orientation == "planar" else ("x", "y", "z", "yaw", "pitch", "roll")
     allowed = ", ".join(names)
 
-    def expr(v: Any, key: str) -> str:
+    def expr(v: Any, key: str, timed: bool = False) -> str:
+        # a constraint may move with time (Phi(p, t), 002 eq. 10): t is allowed in Phi, not in r_p
+        ok = (*names, "t") if timed else names
+        words = f"{allowed} (and the time t, s)" if timed else allowed
         if not isinstance(v, str):
-            raise rd.fail(key, f"expected an expression in {allowed} (a string); got {_show(v)}")
+            raise rd.fail(key, f"expected an expression in {words} (a string); got {_show(v)}")
         try:
-            e = parse_expression(v, names)
+            e = parse_expression(v, ok)
         except ValueError as exc:
-            raise rd.fail(key, f"expected an expression in {allowed}: {exc}") from None
-        if not e.free_symbols:
-            raise rd.fail(key, f"expected an expression of the pose ({allowed}); '{_clip(v, 40)}' is a constant")
+            raise rd.fail(key, f"expected an expression in {words}: {exc}") from None
+        if not e.free_symbols - {sp.Symbol("t", real=True)}:
+            raise rd.fail(key, f"expected an expression of the pose ({allowed}); '{_clip(v, 40)}' is "
+                          + ("a function of time alone" if e.free_symbols else "a constant"))
         return v
 
-    surface = expr(node["surface"], f"{k}.surface")
+    # one constraint (surface) or k of them (surfaces, 002 eq. 10 with Phi in R^k): one key or the other
+    if ("surface" in node) == ("surfaces" in node):
+        raise rd.fail(k, "expected one of surface (one constraint Phi) or surfaces (a list of k "
+                      f"constraints Phi_1 ... Phi_k); got {'both' if 'surface' in node else 'neither'}")
+    if "surface" in node:
+        surfaces = (expr(node["surface"], f"{k}.surface", True),)
+    else:
+        given = node["surfaces"]
+        # at least one motion coordinate is left: k <= ny - 1
+        if not isinstance(given, list) or not 1 <= len(given) <= ny - 1:
+            raise rd.fail(f"{k}.surfaces", f"expected a list of 1 to {ny - 1} expressions (k constraints "
+                          f"leave ny - k of the object's {ny} pose coordinates to move in, at least one); "
+                          f"got {_show(given)}")
+        surfaces = tuple(expr(e, f"{k}.surfaces[{i}]", True) for i, e in enumerate(given))
+    nk = len(surfaces)
     point = rd.values(S(f"{k}.point").get(node), f"{k}.point", S(f"{k}.point"))
     coords = node["coordinates"]
-    if not isinstance(coords, list) or len(coords) != ny - 1:
-        raise rd.fail(f"{k}.coordinates", f"expected a list of {ny - 1} expressions (the object's "
-                      f"{ny} pose coordinates less the one Phi = 0 takes); got {_show(coords)}")
+    if not isinstance(coords, list) or len(coords) != ny - nk:
+        took = "the one Phi = 0 takes" if nk == 1 else f"the {nk} its constraints take"
+        raise rd.fail(f"{k}.coordinates", f"expected a list of {ny - nk} expressions (the object's "
+                      f"{ny} pose coordinates less {took}); got {_show(coords)}")
     coordinates = tuple(expr(c, f"{k}.coordinates[{i}]") for i, c in enumerate(coords))
     max_force = None if "max_force" not in node else rd.value(node["max_force"], f"{k}.max_force",
                                                               S(f"{k}.max_force"))
-    return SurfaceConstraint(surface=surface, point=point, coordinates=coordinates, names=names,
-                             max_force=max_force)
+    return SurfaceConstraint(surface=surfaces[0], point=point, coordinates=coordinates, names=names,
+                             max_force=max_force, more_surfaces=surfaces[1:])
 
 
 #: The neighbourhood of the start where ``object.constraint``'s expressions are checked: the
@@ -187,7 +206,21 @@ def _check_surface_pose(rd: _Reader, obj: GraspedObject, pose: np.ndarray, sim: 
     (:func:`_planned_displacements`): a surface that overflows where the reference takes the
     object ((x**64)**64 past |x| = 1.2) is refused."""
     c = obj.constraint
-    phi, coords, syms = c.expressions()
+    phis, coords, syms = c.all_expressions()
+    # a surface that moves (Phi(p, t)) is checked where it is at the start, t = 0, and must be
+    # at rest there: a run starts at rest, on a surface that does not move away from it
+    tsym = sp.Symbol("t", real=True)
+    p0 = np.asarray(pose, dtype=float)
+    for j, e in enumerate(phis):
+        if tsym in e.free_symbols:
+            key = "object.constraint.surface" if not c.more_surfaces else f"object.constraint.surfaces[{j}]"
+            rate = _start_rate(e, tsym, syms, c, p0)
+            if not abs(rate) < 1e-9:
+                raise rd.fail(key, f"expected a surface at rest at t = 0 (the run starts at rest on it); "
+                              f"'{_clip(c.surfaces[j], 40)}' moves at dPhi/dt = {rate:.3g} there (write it with "
+                              "a zero rate at t = 0, e.g. 1 - cos(t) for sin(t))")
+    phis = [e.subs(tsym, 0) for e in phis]
+    nc = len(phis)  # the constraints, k of 002 eq. 10
     p = np.asarray(pose, dtype=float)
     ang = [p[2], 0.0, 0.0] if len(p) == 3 else list(p[3:])
     R = _rot("z", ang[0]) @ _rot("y", ang[1]) @ _rot("x", ang[2])
@@ -196,7 +229,9 @@ def _check_surface_pose(rd: _Reader, obj: GraspedObject, pose: np.ndarray, sim: 
     vals = dict(zip(c.names, [pc[0], pc[1], ang[0]] if len(p) == 3 else [*pc, *ang]))
     start = np.array([vals[sym.name] for sym in syms])
     k = len(syms)
-    rows = [(phi, "object.constraint.surface", c.surface)] + [
+    skeys = (["object.constraint.surface"] if not c.more_surfaces
+             else [f"object.constraint.surfaces[{i}]" for i in range(nc)])
+    rows = [(e, key, t) for e, key, t in zip(phis, skeys, c.surfaces)] + [
         (e, f"object.constraint.coordinates[{i}]", t) for i, (e, t) in enumerate(zip(coords, c.coordinates))]
     funcs = []
     for e, _, _ in rows:
@@ -233,16 +268,27 @@ def _check_surface_pose(rd: _Reader, obj: GraspedObject, pose: np.ndarray, sim: 
 
     v = check(_surface_points([sym.name for sym in syms], start), reach)
     J0 = v[:, 1:1 + k, 0]
-    v0 = v[0, 0, 0]
-    if not abs(v0) < 1e-9:
-        raise rd.fail("simulate.object_pose", f"expected a pose on the surface {c.surface} = 0 "
-                      f"(|Phi| < 1e-9: the object starts in contact); got Phi = {v0:.3g}")
-    npos = np.linalg.norm([J0[0, i] for i, sym in enumerate(syms) if sym.name in ("x", "y", "z")])
-    if not npos > 1e-9 * max(1.0, np.linalg.norm(J0[0])):
-        raise rd.fail("object.constraint.surface", "expected a surface of the contact point's position: at "
-                      f"simulate.object_pose grad Phi has no x, y{', z' if k == 6 else ''} part "
-                      f"('{_clip(c.surface, 40)}' there depends on the angles alone), so its normal force "
-                      "would be a moment")
+    for j in range(nc):
+        v0 = v[j, 0, 0]
+        if not abs(v0) < 1e-9:
+            phi = "Phi" if nc == 1 else f"Phi_{j + 1}"
+            raise rd.fail("simulate.object_pose", f"expected a pose on the surface {c.surfaces[j]} = 0 "
+                          f"(|{phi}| < 1e-9: the object starts in contact); got {phi} = {v0:.3g}")
+        npos = np.linalg.norm([J0[j, i] for i, sym in enumerate(syms) if sym.name in ("x", "y", "z")])
+        if not npos > 1e-9 * max(1.0, np.linalg.norm(J0[j])):
+            raise rd.fail(skeys[j], "expected a surface of the contact point's position: at "
+                          f"simulate.object_pose grad Phi has no x, y{', z' if k == 6 else ''} part "
+                          f"('{_clip(c.surfaces[j], 40)}' there depends on the angles alone), so its normal "
+                          "force would be a moment")
+    if nc > 1:
+        # (002 eq. 10-11) k independent constraints: grad Phi_1 ... grad Phi_k of rank k, else
+        # the normal forces are not determined (two equal walls) and J_r is singular
+        svc = np.linalg.svd(J0[:nc], compute_uv=False)
+        if not svc[-1] > 1e-9 * max(svc[0], 1.0):
+            raise rd.fail("object.constraint.surfaces", "expected independent constraints: at "
+                          f"simulate.object_pose the gradients of {', '.join(c.surfaces)} are dependent "
+                          f"(rank {int(np.sum(svc > 1e-9 * max(svc[0], 1.0)))} of {nc}), so their normal "
+                          "forces are not determined")
     # the Jacobian in the pose names (the contact point moves with the pose's position)
     sv = np.linalg.svd(J0, compute_uv=False)
     if not sv[-1] > 1e-9 * max(sv[0], 1.0):
@@ -253,9 +299,10 @@ def _check_surface_pose(rd: _Reader, obj: GraspedObject, pose: np.ndarray, sim: 
         return
     # along the reference: [Phi; r_p] = [0; r_p0 + offset + s move], s in (0, 1], by Newton
     # (with via points: r_p0 + offset + the planned path's displacement)
-    delta0 = np.zeros(k - 1) if sim.offset is None else np.asarray(sim.offset, float)[:k - 1]
-    delta1 = np.zeros(k - 1) if sim.move is None else np.asarray(sim.move, float)[:k - 1]
-    via = None if sim.plan is None or not sim.plan.via.size else np.asarray(sim.plan.via, float)[:, :k - 1]
+    nm = k - nc  # the motion coordinates (then the k normal forces in offset, move, via)
+    delta0 = np.zeros(nm) if sim.offset is None else np.asarray(sim.offset, float)[:nm]
+    delta1 = np.zeros(nm) if sim.move is None else np.asarray(sim.move, float)[:nm]
+    via = None if sim.plan is None or not sim.plan.via.size else np.asarray(sim.plan.via, float)[:, :nm]
     if via is None:  # the straight move: the quintic's path lies on the line offset + s move
         samples = [(f"along simulate.offset and simulate.move (at {frac:.0%} of the move, where the "
                     "reference takes the object)", frac * delta1) for frac in np.linspace(0.0, 1.0, 21)]
@@ -267,7 +314,7 @@ def _check_surface_pose(rd: _Reader, obj: GraspedObject, pose: np.ndarray, sim: 
     y = start.copy()
     value_and_grad = [fs[:1 + k] for fs in funcs]
     for where, disp in samples:
-        target = r0 + np.r_[0.0, delta0 + disp]
+        target = r0 + np.r_[np.zeros(nc), delta0 + disp]
         for _ in range(30):
             vg = np.array([_surface_values(fs, y[None, :])[:, 0].real for fs in value_and_grad])
             if not np.all(np.isfinite(vg)):
@@ -282,6 +329,18 @@ def _check_surface_pose(rd: _Reader, obj: GraspedObject, pose: np.ndarray, sim: 
         check(y[None, :], where)  # a point Newton could not reach is checked where it stopped
         if not np.all(np.isfinite(y)):
             return
+
+
+def _start_rate(e: sp.Expr, t: sp.Symbol, syms, c: SurfaceConstraint, pose: np.ndarray) -> float:
+    """dPhi/dt of a moving surface at t = 0 and the start pose (its pose names' values there)."""
+    ang = [pose[2], 0.0, 0.0] if len(pose) == 3 else list(pose[3:])
+    R = _rot("z", ang[0]) @ _rot("y", ang[1]) @ _rot("x", ang[2])
+    pos = np.r_[pose[:2], 0.0] if len(pose) == 3 else pose[:3]
+    pc = pos + R @ c.point
+    vals = dict(zip(c.names, [pc[0], pc[1], ang[0]] if len(pose) == 3 else [*pc, *ang]))
+    sub = {s: vals[s.name] for s in syms}
+    sub[t] = 0.0
+    return float(sp.diff(e, t).subs(sub))
 
 
 def _planned_displacements(via: np.ndarray, move: np.ndarray, fractions: Sequence[float],

@@ -65,17 +65,30 @@ def _surface_kinematics(system: System):
     """CasADi Function ``(p, R, V) -> (r, r_dot, J_s, gamma)`` of the free flyer's pose (origin
     p (3,), rotation R (9,) column-major) and local twist V = [v; w] (6,) (Pinocchio's free
     flyer: v = R' p', [w]x = R' R'): r = [Phi; r_p] (k,) (:func:`mac.model.surface_function`),
-    r' (k,), and for Phi alone its row J_s = dPhi'/dV (1, 6) and drift gamma, so that
-    ``Phi'' = J_s V' + gamma`` (002, eq. 10-11: the constraint differentiated twice)."""
-    rho = surface_function(system)
+    r' (k,), and for Phi alone its row J_s = dPhi'/dV (nc, 6) and drift gamma (nc,), so that
+    ``Phi'' = J_s V' + gamma`` (002, eq. 10-11: the constraint differentiated twice; nc rows with
+    ``object.constraint.surfaces``)."""
+    c = system.object.constraint
+    nc = c.k
+    rho = surface_function(system, with_time=c.timed)
     p, Rv, V = ca.SX.sym("p", 3), ca.SX.sym("R", 9), ca.SX.sym("V", 6)
     R = ca.reshape(Rv, 3, 3)
     z = ca.vertcat(p, Rv)
     # p' = R v, R' = R [w]x: the pose's rate from the local twist
     zdot = ca.vertcat(ca.mtimes(R, V[:3]), ca.vec(ca.mtimes(R, _skew(V[3:]))))
+    if c.timed:
+        # a moving surface Phi(p, t): the partial rates in t join the pose's
+        t = ca.SX.sym("t")
+        r = rho(p, Rv, t)
+        rdot = ca.jtimes(r, z, zdot) + ca.jacobian(r, t)
+        phid = rdot[:nc]
+        J_s = ca.jacobian(phid, V)
+        gamma = ca.jtimes(phid, z, zdot) + ca.jacobian(phid, t)
+        return ca.Function("surface_kinematics", [p, Rv, V, t], [r, rdot, J_s, gamma],
+                           ["p", "R", "V", "t"], ["r", "r_dot", "J_s", "gamma"])
     r = rho(p, Rv)
     rdot = ca.jtimes(r, z, zdot)                  # dr/dt = dr/dp R v + dr/dR : R [w]x
-    phid = rdot[0]
+    phid = rdot[:nc]
     J_s = ca.jacobian(phid, V)                    # Phi' = J_s V (linear in V)
     gamma = ca.jtimes(phid, z, zdot)              # Phi'' at V' = 0
     return ca.Function("surface_kinematics", [p, Rv, V], [r, rdot, J_s, gamma],
@@ -92,14 +105,20 @@ class SurfaceSolution:
                                local [v'; w'])
     lambda_c : ndarray (6 m,)  the grasps' multipliers, Pinocchio's layout and sign
     normal_force : float       f_n, N: the force the object exerts on the surface along
-                               +grad Phi (the surface's reaction is -f_n grad Phi)
-    phi, phi_dot : float       the surface function and its rate
+                               +grad Phi (the surface's reaction is -f_n grad Phi); with k > 1
+                               constraints the first one's
+    phi, phi_dot : float       the surface function and its rate (the first constraint's)
+    normal_forces : ndarray (nc,)  f_n1 ... f_nk, each along +grad Phi_i (N)
+    phis, phi_dots : ndarray (nc,) every constraint's Phi_i and Phi_i'
     """
     a: np.ndarray
     lambda_c: np.ndarray
     normal_force: float
     phi: float
     phi_dot: float
+    normal_forces: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    phis: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    phi_dots: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
 
 
 class SurfacePlant(ClosedChainPlant):
@@ -162,6 +181,13 @@ class SurfacePlant(ClosedChainPlant):
             params["object"] = {**given, **params.get("object", {})}
         super().__init__(system, perturbation, baumgarte, params)
         self._kin = _surface_kinematics(system)
+        self.nconstraints = system.object.constraint.k  # k of 002 eq. 10: Phi in R^k
+        self.timed = system.object.constraint.timed
+        #: the time (s) a moving surface Phi(p, t) is at; the loop sets it before each evaluation
+        self.time = 0.0
+
+    def _kinematics(self, p, R, V):
+        return self._kin(p, R, V, self.time) if self.timed else self._kin(p, R, V)
 
     def _object_state(self, x: np.ndarray, v: np.ndarray):
         n = self.nth
@@ -169,13 +195,15 @@ class SurfacePlant(ClosedChainPlant):
         return T.translation, T.rotation.ravel(order="F"), np.asarray(v[n:n + 6], dtype=float)
 
     def surface(self, x: np.ndarray) -> float:
-        """Phi at configuration `x` (the drift off the surface; 0 on it)."""
+        """Phi at configuration `x` (the drift off the surface; 0 on it); with k > 1
+        constraints the largest |Phi_i|."""
         p, R, _ = self._object_state(x, np.zeros(self._nv))
-        return float(self._kin(p, R, np.zeros(6))[0][0])
+        phi = np.asarray(self._kinematics(p, R, np.zeros(6))[0], float).ravel()[:self.nconstraints]
+        return float(phi[0]) if len(phi) == 1 else float(np.abs(phi).max())
 
     def coordinates(self, x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """r = [Phi; r_p] (k,) and r' (k,) of the plant's object (002, eq. 12-14)."""
-        r, rdot, _, _ = self._kin(*self._object_state(x, v))
+        r, rdot, _, _ = self._kinematics(*self._object_state(x, v))
         return np.asarray(r, float).ravel(), np.asarray(rdot, float).ravel()
 
     def solve(self, x: np.ndarray, v: np.ndarray, tau: np.ndarray) -> SurfaceSolution:
@@ -193,12 +221,14 @@ class SurfacePlant(ClosedChainPlant):
         J_g = pin.getConstraintsJacobian(model, data, self.cmodels, self.cdatas)
         rhs_g = J_g @ a_g
         p, R, V = self._object_state(x, v)
-        r, rdot, J_s, gamma = self._kin(p, R, V)
-        phi, phid = float(r[0]), float(rdot[0])
+        r, rdot, J_s, gamma = self._kinematics(p, R, V)
+        nc = self.nconstraints
+        phi, phid = np.asarray(r, float).ravel()[:nc], np.asarray(rdot, float).ravel()[:nc]
         kp, kd = self.baumgarte
-        J = np.vstack([J_g, np.zeros((1, self._nv))])
-        J[-1, self.nth:self.nth + 6] = np.asarray(J_s, float).ravel()
-        rhs = np.concatenate([rhs_g, [-float(gamma) - kp * phi - kd * phid]])   # Phi'' = -Kp Phi - Kd Phi'
+        J = np.vstack([J_g, np.zeros((nc, self._nv))])
+        J[-nc:, self.nth:self.nth + 6] = np.asarray(J_s, float).reshape(nc, 6)
+        gam = np.asarray(gamma, float).ravel()
+        rhs = np.concatenate([rhs_g, -gam - kp * phi - kd * phid])   # Phi'' = -Kp Phi - Kd Phi'
         M = pin.crba(model, data, x)
         M = np.triu(M) + np.triu(M, 1).T
         nle = pin.nonLinearEffects(model, data, x, v)
@@ -209,7 +239,9 @@ class SurfacePlant(ClosedChainPlant):
         K = np.block([[M, -J.T], [J, np.zeros((k, k))]])
         sol = np.linalg.lstsq(K, np.concatenate([full - nle, rhs]), rcond=1e-11)[0]
         a, lam = sol[:n], sol[n:]                # M a + nle = tau + J' lambda
-        return SurfaceSolution(a=a, lambda_c=lam[:-1], normal_force=-float(lam[-1]), phi=phi, phi_dot=phid)
+        f = -lam[-nc:]
+        return SurfaceSolution(a=a, lambda_c=lam[:-nc], normal_force=float(f[0]), phi=float(phi[0]),
+                               phi_dot=float(phid[0]), normal_forces=f, phis=phi, phi_dots=phid)
 
     def acceleration(self, x: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """The plant's accelerations (nv,) under joint torques `tau` (:meth:`solve`)."""
@@ -218,6 +250,11 @@ class SurfacePlant(ClosedChainPlant):
     def normal_force(self, x: np.ndarray, v: np.ndarray, tau: np.ndarray) -> float:
         """f_n, N: the force the object exerts on the surface along +grad Phi (002, eq. 11)."""
         return self.solve(x, v, tau).normal_force
+
+    def normal_forces(self, x: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """f_n1 ... f_nk (nc,), N: the force the object exerts on each constraint along +grad
+        Phi_i (002, eq. 11 with Phi in R^k)."""
+        return self.solve(x, v, tau).normal_forces
 
     def contact_wrenches(self, x: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Wrench each arm exerts on the object at its tip, world axes [f; m], stacked (6 m),
@@ -238,6 +275,13 @@ class SurfacePlant(ClosedChainPlant):
         """The parent's closed configuration, refused off the surface (:func:`check_on_surface`)."""
         x, v = super().initial(theta, theta_d)
         T = self.object_pose(x)
+        if self.timed:  # a moving surface: where it is at the plant's time
+            phi = self.surface(x)
+            if not abs(phi) < SURFACE_TOLERANCE:
+                raise ValueError(f"simulate.object_pose (the object pose of the start joints q0): expected an "
+                                 f"object pose on the surface {self.system.object.constraint.surface} = 0 at "
+                                 f"t = {self.time:g} s (|Phi| < {SURFACE_TOLERANCE:g}); got Phi = {phi:.6g}")
+            return x, v
         check_on_surface(self.system, T.homogeneous, "simulate.object_pose (the object pose of the start joints q0)")
         return x, v
 
@@ -246,13 +290,20 @@ class SurfacePlant(ClosedChainPlant):
         c, v, _ = self._split(s)
         return self.normal_force(c, v, self.joint_torque(s, u))
 
+    def normal_forces_state(self, s: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """:meth:`normal_forces` at the general interface's state (the controller's meas)."""
+        c, v, _ = self._split(s)
+        return self.normal_forces(c, v, self.joint_torque(s, u))
+
     def surface_state(self, s: np.ndarray) -> float:
         return self.surface(self._split(s)[0])
 
     def extras(self, s: np.ndarray, u: np.ndarray) -> dict[str, np.ndarray]:
-        """Recorded per tick: ``normal_force`` f_n (N), ``phi`` (the drift off the surface)
-        and ``r``, ``r_dot``: the plant object's r = [Phi; r_p] and its rate."""
+        """Recorded per tick: ``normal_force`` f_n (N; (nc,) with k > 1 constraints), ``phi``
+        (the drift off the surface, (nc,)) and ``r``, ``r_dot``: the plant object's r = [Phi;
+        r_p] and its rate."""
         c, v, _ = self._split(s)
         r, rd = self.coordinates(c, v)
-        return {"normal_force": np.array([self.normal_force(c, v, self.joint_torque(s, u))]),
-                "phi": np.array([r[0]]), "r": r, "r_dot": rd}
+        nc = self.nconstraints
+        return {"normal_force": np.atleast_1d(self.normal_forces(c, v, self.joint_torque(s, u))),
+                "phi": np.array(r[:nc]), "r": r, "r_dot": rd}

@@ -35,6 +35,13 @@ class AdaptiveSlidingMode(VariableStructure):
         ``controller.adaptation`` (003 eq. 40-41)."""
         from .keys import read_adaptation, refuse_boundary_layer  # describe's reader: when a file is read
 
+        if context.object.constraint.k > 1:  # (003's force control and its Property 3.2 are for one surface)
+            raise rd.fail("object.constraint.surfaces", "expected one constraint for formulation "
+                          "adaptive_sliding_mode (003's law has one normal force); k > 1 constraints are "
+                          "variable_structure's, or give surface")
+        if context.object.constraint.timed:  # (its law has no time input: a surface at rest)
+            raise rd.fail("object.constraint.surface", "expected a surface at rest (no t) for formulation "
+                          "adaptive_sliding_mode; a moving surface Phi(p, t) is variable_structure's")
         read_sliding(self, rd, extra, context, check=refuse_boundary_layer)
         read_adaptation(rd, extra)
 

@@ -119,13 +119,15 @@ class SurfaceRun:
 def surface_run(result, reference, system: System, name: str | None = None, s=None) -> SurfaceRun:
     """A :class:`SurfaceRun` of a simulation on the surface plant (its recorded ``r`` and
     ``normal_force``) against `reference` (the sliding law's rows)."""
-    k = len(system.object.constraint.coordinates) + 1
+    c = system.object.constraint
+    m, nc = len(c.coordinates), c.k
     name = name or system.controller.formulation
     rows = [reference(t) for t in result.t]
-    r_pd = np.array([np.asarray(r[0], float)[:k - 1] for r in rows])
-    f_nd = np.array([float(np.asarray(r[0], float)[k - 1]) for r in rows])
-    return SurfaceRun(name=name, t=result.t, r_p=result.r[:, 1:], r_pd=r_pd, f_n=result.normal_force[:, 0],
-                      f_nd=f_nd, tau=result.tau, q=result.q, phi=result.phi[:, 0], s=s)
+    r_pd = np.array([np.asarray(r[0], float)[:m] for r in rows])
+    f_nd = np.array([np.asarray(r[0], float)[m:] for r in rows])
+    one = (lambda a: a[:, 0]) if nc == 1 else (lambda a: a)  # (K,) with one constraint, else (K, nc)
+    return SurfaceRun(name=name, t=result.t, r_p=result.r[:, nc:], r_pd=r_pd, f_n=one(result.normal_force),
+                      f_nd=one(f_nd), tau=result.tau, q=result.q, phi=one(result.phi), s=s)
 
 
 def compare(system: System, workdir: str | Path, *, log=lambda m: None) -> tuple[SurfaceRun, SurfaceRun]:
@@ -157,10 +159,10 @@ def switching(system: System, result, reference) -> np.ndarray:
     names = list(law.diagnostics)
     i = 2 + names.index("s")
     out, state = [], law.state0.copy()
-    for t, x, f in zip(result.t, result.x, result.normal_force[:, 0]):
+    for t, x, f in zip(result.t, result.x, result.normal_force):
         rows = reference(t)
         ref = np.array([np.asarray(r, float) for r in rows[:3]]).T
-        res = F(x, ref.ravel(), [f], state)
+        res = F(x, ref.ravel(), f, state, *([t] if law.t is not None else []))
         out.append(np.array(res[i]).ravel())
         state = np.array(res[1]).ravel()
     return np.array(out)
@@ -175,10 +177,15 @@ def figure(system: System, result, path=None, title: str = "", *, perturbation: 
     beside the plant's true values, each arm's torques.  `perturbation`: the plant's link
     error the run had (default ``simulate.perturbation``; the estimates' true values).
     `path` None: the figure is only built (returned either way)."""
+    import sympy as sp  # (a moving surface's unit, taken at t = 0)
+
     c = system.object.constraint
     ref = scenario_reference(system, result.q[0])
     info = SurfaceInfo(expressions=list(c.coordinates), units=[coordinate_unit(e) for e in c.coordinates],
-                       phi=c.surface, phi_unit=coordinate_unit(c.surface), s=switching(system, result, ref))
+                       phi=c.surface if c.k == 1 else " = 0, ".join(c.surfaces),
+                       phi_unit=coordinate_unit(c.all_expressions()[0][0].subs(sp.Symbol("t", real=True), 0) if c.timed
+                                                 else c.surface),
+                       s=switching(system, result, ref))
     if getattr(system.controller.options, "adaptation", None) is not None:  # 003's estimates (its law alone adapts)
         info.estimates = estimates(system, perturbation)
     return surface_figure(result, info, path, title=title, dpi=dpi)
@@ -293,7 +300,8 @@ class SurfaceHarness(LawHarness):
 
     def start_output(self, system, q0) -> np.ndarray:
         # the motion coordinates of the start pose, and f_n = 0 (its offset is the force's start)
-        return np.r_[surface_coordinates(system, system.simulation.object_pose)[1:], 0.0]
+        nc = system.object.constraint.k  # (k constraints: k normal forces, each from 0)
+        return np.r_[surface_coordinates(system, system.simulation.object_pose)[nc:], np.zeros(nc)]
 
 
 class VariableStructureHarness(SurfaceHarness):
