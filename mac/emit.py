@@ -521,7 +521,13 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
     status_text = dict(STATUS_DOC, **(STATUS_DOC_CONTACT if nmeas else {}))
     # each sensor's plausible range, per value: 3 forces (N), 3 moments (N m)
     meas_max = [v for sn in system.sensors for f, m in [plausible_wrench(system, sn)] for v in (f,) * 3 + (m,) * 3]
-    if nmeas and len(meas_max) != nmeas:
+    meas_groups = getattr(law, "meas_groups", None)  # the law's own grouping and ranges, where it has one
+    if meas_groups is not None:
+        meas_max = list(law.meas_max)
+        if sum(meas_groups) != nmeas or len(meas_max) != nmeas:
+            raise ValueError(f"expected meas_groups and meas_max of {nmeas} values; got {meas_groups}, "
+                             f"{len(meas_max)}")
+    elif nmeas and len(meas_max) != nmeas:
         raise ValueError(f"expected 6 sensor values per sensor; got {nmeas} for {len(system.sensors)} sensors")
     has_null = law.H is not None
     naux = 0 if law.aux is None else int(law.aux.numel())
@@ -775,6 +781,7 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
               f"#define MAC_LQ_INVL {_c_number(1 / np.log1p(lq_t / warp), real)}\n" if warp > 0 and lq_n > 1 else "")
            + f"#define MAC_RMAX {rmax}\n#define MAC_RSUM {rsum}\n#define MAC_NX {nx}\n#define MAC_NXE {nxe}\n"
            f"#define MAC_NMEAS {nmeas}\n#define MAC_NFORCE {nforce}\n#define MAC_NYR {nyp}\n"
+           + (f"#define MAC_NMEAS_GROUPS {len(meas_groups)}\n" if meas_groups is not None else "") +
            f"#define MAC_LF {1 if lf else 0}\n"
            + (f"#define MAC_CO_N {co_n}\n#define MAC_CO_T {_c_number(co_t, real)}\n"
               f"#define MAC_CO_TW {_c_number(co_warp, real)}\n"
@@ -831,6 +838,10 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
            + ("/* torque limits (N m / N) */\n" + _c_array("mac_tau_max", tau_max, real) if limits else "")
            + ("/* per sensor value: its plausible range |meas| <= mac_meas_max (sensors[].max_force N,\n"
               " * max_moment N m) */\n" + _c_array("mac_meas_max", meas_max, real) if nmeas else "")
+           + ("/* the sensor values' groups (each replaced as a whole where one value is bad): the\n"
+              " * first value of each, and MAC_NMEAS */\n"
+              + _c_array("mac_meas_start", np.cumsum([0, *meas_groups]), real, "int")
+              if meas_groups is not None else "")
            + ("/* the scale of every row of A and b as lin gives them (1 / (n_c k) for a force\n"
               " * output: its row in m, like the positions'; the runtime scales v alike) */\n"
               + _c_array("mac_row_scale", law.row_scale, real) if law.row_scale is not None else "")

@@ -349,6 +349,16 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                 "below it, the model's distance to the surface (approach, status NO_CONTACT). "
                 "Above the sensor's noise.", unit="N", range=Range(0, MAX_FORCE, lo_open=True),
                 default=CONTACT_THRESHOLD, example=0.5),
+            Key("force_from", "choice", "Where the controller's measured wrench of this contact "
+                "comes from: sensor, a wrist force-torque sensor (sensors[]); joint_torques, no "
+                "wrist sensor: each joint's torque due to the contact, tau_s = J' F (the joint "
+                "torque sensors' reading less the arm's own dynamics), from which the runtime "
+                "estimates the wrench at the tip origin, F = (J J')^-1 J tau_s (001 eq. 17-19; J "
+                "the 6 x n tip Jacobian, world axes; for n > 6 the pseudo-inverse's transpose J^+', "
+                "for n = 6 J'^-1 tau_s). The step's meas then holds, after the sensors' wrenches, "
+                "tau_s of each such arm (environment order, n values, N m or N); a free arm of 6 "
+                "or more joints without a sensors[] entry.", choices=("sensor", "joint_torques"),
+                default="sensor", example="joint_torques"),
             Key("face", "mapping", "A flat tool face pressed on the plane (a compliant face "
                 "contact): a rectangle with sides a, b (size) along the tip frame's x and y, "
                 "centred at its origin, its outward normal the tip frame's z (flush with the plane "
@@ -571,7 +581,10 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                                  "(sensors) and the normal force f_n (an object on a surface); delayed "
                                  "with the state", "N", 1e4, 0.1),
                                 ("moment", "sensed moment: each force/torque sensor's moment components "
-                                 "(sensors); delayed with the state", "N m", 1e3, 0.005)))),
+                                 "(sensors); delayed with the state", "N m", 1e3, 0.005),
+                                ("joint_torque", "joint torque due to the contact, tau_s "
+                                 "(environment[].force_from joint_torques); delayed with the state",
+                                 "N m or N", 1e3, 0.01)))),
                     Key("encoder", "number", "Encoder counts per revolution, link side: every "
                         "revolute joint's position (and its motor's, flexible joints) is read as "
                         "the nearest multiple of 2 pi / encoder; 0: not quantized. Prismatic "

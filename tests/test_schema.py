@@ -71,6 +71,13 @@ def _base(path: str) -> dict:
         doc = yaml.safe_load((ROOT / "examples" / "ur5_hybrid.yaml").read_text())
         doc.pop("simulate")
         return doc
+    if path in ("environment[].force_from", "simulate.measurement.noise.joint_torque"):
+        # the wrench from joint torques: a 6-joint arm without a wrist sensor (its example)
+        pytest.importorskip("pinocchio")
+        import yaml
+        doc = yaml.safe_load((ROOT / "examples" / "ur5_hybrid_joint_torques.yaml").read_text())
+        doc["simulate"] = {"rate": 1000.0}  # (noise needs a sampled controller)
+        return doc
     if path == "controller.passivity.k_f":  # 004's law holding an object: its example's chain
         import yaml
         return yaml.safe_load((ROOT / "examples" / "two_planar3_flexible_passivity.yaml").read_text())

@@ -120,9 +120,11 @@ def _environment(rd: _Reader, node: Any, arms: list[Arm]) -> tuple[Contact, ...]
             if held_by is not None:
                 raise rd.fail(f"{k}.face", "expected a fixed plane: a face on a surface another arm holds "
                                            "is not modelled; remove face or surface.held_by")
+        force_from = rd.choice(S("environment[].force_from").get(e), f"{k}.force_from",
+                               S("environment[].force_from").choices)
         out.append(Contact(arm=arm, point=point, normal=normal / length, stiffness=num("stiffness"),
                            damping=num("damping"), contact_threshold=num("contact_threshold"), held_by=held_by,
-                           face=face))
+                           face=face, force_from=force_from))
     return tuple(out)
 
 
@@ -180,6 +182,7 @@ def _check_contact(rd: _Reader, task: Task, env: tuple[Contact, ...], sensors: t
     if act != "torque":
         raise rd.fail(where, f"contact is modelled for torque-driven rigid arms; this file's arms are "
                              f"{act}-driven (controller.input torque, no joint_stiffness)")
+    _check_joint_torques(rd, env, sensors, arms, controller)
     every = all(task.wrench_axes(b.name) for b in arms)
     for arm, axis in task.force:
         where = "task.force" + ("" if every else f".{arm}")
@@ -204,9 +207,10 @@ def _check_contact(rd: _Reader, task: Task, env: tuple[Contact, ...], sensors: t
         if ct is None:
             raise rd.fail("environment", f"missing an entry for arm '{arm}': task.force makes its "
                                          f"{axis} output a contact force, which needs the surface it touches")
-        if next((e for e in sensors if e.arm == arm), None) is None:
+        if next((e for e in sensors if e.arm == arm), None) is None and not ct.joint_torques:
             raise rd.fail("sensors", f"missing a sensor on arm '{arm}': its force output "
-                                     f"({axis}) is measured")
+                                     f"({axis}) is measured (or environment[{env.index(ct)}].force_from: "
+                                     f"joint_torques)")
         # a plane on another arm turns with it: its normal is checked by the engine's rank test
         nc = float(task.axis(c) @ ct.normal)
         if axis in _schema.FORCE_AXES and ct.held_by is None and abs(nc) < 0.1:
@@ -215,3 +219,34 @@ def _check_contact(rd: _Reader, task: Task, env: tuple[Contact, ...], sensors: t
             raise rd.fail(f"environment[{j}].surface.normal", f"expected a normal with a component "
                           f"along {along} (|n_{axis}| >= 0.1, the unit normal's); got "
                           f"{_num(nc)}: the force {axis} = n_{axis} k d cannot be steered")
+
+
+def _check_joint_torques(rd: _Reader, env: tuple[Contact, ...], sensors: tuple[Sensor, ...],
+                         arms: list[Arm], controller: Controller) -> None:
+    """``environment[].force_from: joint_torques``: the wrench estimated from the joint torques
+    the contact causes, F = (J J')^-1 J tau_s (001 eq. 17-19), needs J (6 x n) of full row rank,
+    so an arm of at least 6 joints; instead of a wrist sensor, not beside one; the free arms'
+    hybrid law (a leader/follower pair reads its follower's sensor); and joint torques that carry
+    this contact alone (not the reaction of a surface the arm holds for another arm)."""
+    by_name = {a.name: a for a in arms}
+    for j, ct in enumerate(env):
+        if not ct.joint_torques:
+            continue
+        key = f"environment[{j}].force_from"
+        if _laws.formulation(controller.formulation).pairs:
+            raise rd.fail(key, f"joint_torques is the free arms' hybrid law's; controller.formulation "
+                               f"{controller.formulation} pairs its arms (expected sensor)")
+        nq = by_name[ct.arm].nq
+        if nq < 6:
+            raise rd.fail(key, f"joint_torques needs an arm of 6 or more joints (the 6 x n tip Jacobian "
+                               f"of full row rank, F = (J J')^-1 J tau_s); arm '{ct.arm}' has {nq} "
+                               f"(expected sensor and a sensors[] entry)")
+        s = next((i for i, sn in enumerate(sensors) if sn.arm == ct.arm), None)
+        if s is not None:
+            raise rd.fail(key, f"joint_torques estimates the wrench instead of a wrist sensor; arm "
+                               f"'{ct.arm}' also has sensors[{s}] (expected one of them: remove "
+                               f"sensors[{s}] or force_from)")
+        h = next((i for i, c in enumerate(env) if c.held_by == ct.arm), None)
+        if h is not None:
+            raise rd.fail(key, f"arm '{ct.arm}' holds the surface of environment[{h}] (held_by), whose "
+                               f"reaction its joint torques carry too (expected sensor)")

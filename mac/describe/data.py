@@ -295,6 +295,9 @@ class Contact:
         A flat tool face (m) along the tip frame's x and y (``environment[].face.size``): the
         plane then exerts the tilt's moment too (a face contact), else nothing but the force
         at the tip origin (a point contact).
+    force_from : str
+        'sensor' (a wrist sensor, ``sensors[]``) or 'joint_torques': the measured wrench is
+        estimated from the joint torques the contact causes, F = (J J')^-1 J tau_s.
     """
     arm: str
     point: np.ndarray
@@ -304,6 +307,13 @@ class Contact:
     contact_threshold: float
     held_by: str | None = None
     face: tuple[float, float] | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
+    force_from: str = field(default="sensor", metadata=_DIGEST_OMITS_DEFAULT)
+
+    @property
+    def joint_torques(self) -> bool:
+        """The measured wrench is estimated from the arm's joint torques (``force_from:
+        joint_torques``, 001 eq. 17-19) instead of read by a wrist sensor."""
+        return self.force_from == "joint_torques"
 
     @property
     def rotational_stiffness(self) -> tuple[float, float]:

@@ -167,7 +167,8 @@ def system_from_dict(doc: Any, path: Path) -> System:
     task = dataclasses.replace(task, force=_force_axes(rd, task_node.get("force"), [a.name for a in arms]))
     environment = _environment(rd, doc.get("environment"), arms)
     sensors = _sensors(rd, doc.get("sensors"), arms, arms_node, path.parent)
-    frame = _task_frame(rd, task_node.get("frame"), task, bool(task.force or sensors), law)
+    frame = _task_frame(rd, task_node.get("frame"), task,
+                        bool(task.force or sensors or any(c.joint_torques for c in environment)), law)
     if frame is not None:
         task = dataclasses.replace(task, frame=frame)
     context = dataclasses.replace(context, task=task, controller=controller, environment=environment,
@@ -196,9 +197,11 @@ def system_from_dict(doc: Any, path: Path) -> System:
     if sim is not None and sim.measurement is not None:
         flexible = any(a.joint_stiffness is not None for a in arms)
         has = {"i": controller.input == "voltage" and not flexible, "theta": flexible, "theta_d": flexible,
-               "wrench": bool(sensors) or law.on_surface, "moment": bool(sensors)}
+               "wrench": bool(sensors) or law.on_surface, "moment": bool(sensors),
+               "joint_torque": any(c.joint_torques for c in environment)}
         needs = {"i": "armature currents: controller.input voltage", "wrench": "sensed forces: sensors, or an "
-                 "object on a surface", "moment": "sensed moments: sensors", "theta": "motor states: arms with "
+                 "object on a surface", "moment": "sensed moments: sensors", "joint_torque": "joint torques: environment[].force_from "
+                 "joint_torques", "theta": "motor states: arms with "
                  "joint_stiffness"}
         for n in sim.measurement.noise:
             if not has.get(n, True):

@@ -362,6 +362,8 @@ def fallback_reason(controller, system, plant=None) -> str | None:
         return "the compiled loop has no task frame (task.frame) yet"
     if any(c.face is not None for c in system.environment):
         return "the compiled loop has no face contact (environment[].face) yet"
+    if any(c.joint_torques for c in system.environment):
+        return "the compiled loop has no joint-torque sensing (environment[].force_from joint_torques) yet"
     if system.object is not None and system.object.hinges:
         return "the compiled loop has no hinge grasps (their 5-D constraints) yet"
     if type(plant) not in (Plant, MotorPlant, FlexiblePlant, ContactPlant, *_CHAINS):

@@ -112,6 +112,10 @@ class SimResult:
         bias), per sensor [f, m] at its origin, world axes (N, N m).  The force rows of y are
         n_c k d with the plant's k: the spring force in contact, k times the (negative) height
         above the surface off it -- what the force channel tracks.
+    contact_wrench : (K, 6 a) or None
+        The a arms whose controller reads joint torques (``environment[].force_from:
+        joint_torques``; their ``wrench`` columns are tau_s = J' F): each one's true contact wrench
+        F at its tip origin, world axes, [f, m] (N, N m), environment order.
     normal_force, phi : (K, 1) or None
         An object on a surface (:class:`~mac.harness.plants.SurfacePlant`): the plant's f_n (N,
         the object's push along +grad Phi) and Phi (the drift off the surface).
@@ -149,6 +153,7 @@ class SimResult:
     theta: np.ndarray | None = None
     theta_d: np.ndarray | None = None
     wrench: np.ndarray | None = None
+    contact_wrench: np.ndarray | None = None
     force_rows: np.ndarray | None = None
     box: np.ndarray | None = None
     rel: np.ndarray | None = None
@@ -376,7 +381,8 @@ def simulate(controller, system: System, reference: Reference, q0: Sequence[floa
         raise ValueError("simulate.measurement: expected a sampled controller (a rate): the readings are "
                          "taken once per tick")
     read = readings(measurement, plant.state_names, _revolute(system, plant.nq)) if measurement else None
-    sense = sensor_readings(measurement, moments=not constrained) if measurement else (lambda m: m)
+    sense = (sensor_readings(measurement, moments=not constrained, torques=int(getattr(plant, "ntorque", 0)))
+             if measurement else (lambda m: m))
     q0 = np.array(q0, dtype=float)
     s = plant.initial_state(q0, np.zeros(len(q0)) if qd0 is None else np.array(qd0, dtype=float), x0)
     controller.reset()
@@ -563,22 +569,25 @@ def reading_noise(measurement: "Measurement", sd: np.ndarray, ticks: int) -> np.
     return np.ascontiguousarray(sd * rng.standard_normal((ticks, sd.size)))
 
 
-def sensor_readings(measurement: "Measurement", moments: bool = True) -> Callable[[np.ndarray], np.ndarray]:
+def sensor_readings(measurement: "Measurement", moments: bool = True,
+                    torques: int = 0) -> Callable[[np.ndarray], np.ndarray]:
     """What a drive reads of the sensor values, tick by tick (``simulate.measurement``): the
     values plus white noise, ``measurement.noise["wrench"]`` (N) on forces and ``["moment"]``
     (N m) on moments (`moments`: the values are sensors' [fx, fy, fz, mx, my, mz] each; else
     forces alone, an object's f_n), from a generator of its own (the state's noise is the
-    same with or without it), delayed by ``delay`` calls as the state is (:func:`readings`)."""
+    same with or without it), delayed by ``delay`` calls as the state is (:func:`readings`).
+    The last `torques` values are joint torques (``environment[].force_from: joint_torques``),
+    with ``["joint_torque"]`` (N m)."""
     import collections
 
-    noisy = any(measurement.noise.get(k, 0.0) for k in ("wrench", "moment"))
+    noisy = any(measurement.noise.get(k, 0.0) for k in ("wrench", "moment", "joint_torque"))
     rng = np.random.default_rng(_sensor_seed(measurement))
     past: collections.deque = collections.deque(maxlen=measurement.delay + 1)
 
     def read(m: np.ndarray) -> np.ndarray:
         y = np.array(m, dtype=float)
         if noisy:
-            y = y + sensor_sd(measurement, y.size, moments) * rng.standard_normal(y.size)
+            y = y + sensor_sd(measurement, y.size, moments, torques) * rng.standard_normal(y.size)
         past.append(y)
         return past[0]
 
@@ -590,11 +599,13 @@ def _sensor_seed(measurement: "Measurement") -> list:
     return [measurement.seed, 1]
 
 
-def sensor_sd(measurement: "Measurement", n: int, moments: bool = True) -> np.ndarray:
+def sensor_sd(measurement: "Measurement", n: int, moments: bool = True, torques: int = 0) -> np.ndarray:
     """:func:`sensor_readings`' noise per value (n,): ``noise["wrench"]`` on forces and
-    ``["moment"]`` on moments (`moments`: the values are sensors' [f, m] each; else forces alone)."""
-    f, m_ = (float(measurement.noise.get(k, 0.0)) for k in ("wrench", "moment"))
-    return np.tile([f, f, f, m_, m_, m_], n // 6) if moments else np.full(n, f)
+    ``["moment"]`` on moments (`moments`: the values are sensors' [f, m] each; else forces alone),
+    ``["joint_torque"]`` on the last `torques` values (joint torques)."""
+    f, m_, t = (float(measurement.noise.get(k, 0.0)) for k in ("wrench", "moment", "joint_torque"))
+    head = np.tile([f, f, f, m_, m_, m_], (n - torques) // 6) if moments else np.full(n - torques, f)
+    return np.concatenate([head, np.full(torques, t)])
 
 
 def sensor_reading_noise(measurement: "Measurement", n: int, moments: bool, ticks: int) -> np.ndarray | None:

@@ -564,8 +564,12 @@ def report(result: SimResult, system: System) -> list[str]:
         if r.wrench is not None:
             # each force output's arm: the size of its sensor's force (along the plane's normal:
             # the contact is frictionless on the law's planes)
-            fn = np.array([np.linalg.norm(r.wrench[:, 6 * j:6 * j + 3], axis=1)
-                           for j, sn in enumerate(system.sensors) if system.task.force_axis(sn.arm)])
+            fn = [np.linalg.norm(r.wrench[:, 6 * j:6 * j + 3], axis=1)
+                  for j, sn in enumerate(system.sensors) if system.task.force_axis(sn.arm)]
+            # (an arm read through its joint torques: its true contact force, contact_wrench)
+            jt = [c.arm for c in system.environment if c.joint_torques]
+            fn = np.array(fn + [np.linalg.norm(r.contact_wrench[:, 6 * j:6 * j + 3], axis=1)
+                                for j, arm in enumerate(jt) if system.task.force_axis(arm)])
             lines.append(f"  contact force {fn.min():.3g} to {fn.max():.3g} N, in contact "
                          f"{100 * np.mean(fn > 0):.3g} % of the samples")
     mrows = moment_layout(system)

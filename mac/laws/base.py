@@ -76,6 +76,11 @@ class ControlLaw:
         NO_CONTACT where one is 0).
     meas_doc : str or None
         What meas holds, for the generated header.
+    meas_groups, meas_max : tuple or None
+        The sizes of meas's groups, each replaced as a whole by ``wrench``'s where a value is
+        non-finite or implausible, and each value's plausible range |v| <= meas_max; None: 6
+        per wrist sensor, the ranges of ``sensors[]`` (``csrc/mac_meas.inc``), else
+        ``csrc/mac_meas_groups.inc`` reads them.
     integral_rows : list of int
         Outputs with integral action, in order (``controller.force_integral``: the force
         outputs; ``controller.lq.integral``: every output, :meth:`mac.laws.protocol.Law.build`):
@@ -126,6 +131,8 @@ class ControlLaw:
     wrench: ca.SX | None = None
     contact: ca.SX | None = None
     meas_doc: str | None = None
+    meas_groups: tuple[int, ...] | None = None
+    meas_max: tuple[float, ...] | None = None
     row_scale: np.ndarray | None = None
     coupled: bool = False
     integral_rows: list = field(default_factory=list)
@@ -158,7 +165,8 @@ class ControlLaw:
     def runtime_parts(self) -> tuple[str, ...]:
         """The shared parts of the C runtime (files of csrc/) that fill the tick's slots for
         what this law has: a state beyond (q, qd), sensor values, contact flags, force integrals."""
-        return ((("mac_xe.inc",) if self.nxe else ()) + (("mac_meas.inc",) if self.nmeas else ())
+        return ((("mac_xe.inc",) if self.nxe else ()) + ((("mac_meas.inc",) if self.meas_groups is None else ("mac_meas_groups.inc",))
+                                                     if self.nmeas else ())
                 + (("mac_contact.inc",) if self.contact is not None and int(self.contact.numel()) else ())
                 + (("mac_force_integral.inc",) if self.integral_rows else ()))
 

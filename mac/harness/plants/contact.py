@@ -2,7 +2,9 @@
 
 Unilateral, frictionless penalty contact ``f = n max(0, k d + b d')`` at each arm's tip, the
 environment's wrench on the arm ``M qdd + C qd + g = tau - tau_f + J' f`` (001, eq. 17), and
-the wrist sensors' readings ``[f, (p_tip - p_s) x f]`` with a bias and white noise when asked.
+the wrist sensors' readings ``[f, (p_tip - p_s) x f]`` with a bias and white noise when asked,
+and an arm's joint torques due to its contact, ``tau_s = J' F``, where it has no wrist sensor
+(``environment[].force_from: joint_torques``).
 """
 from __future__ import annotations
 
@@ -41,7 +43,9 @@ class ContactPlant(Plant):
     frictionless: contact is made and lost during a run); ``M qdd + C qd + g = tau - tau_f +
     J' f`` (Pinocchio's ``aba`` with the joint torques of f from its frame Jacobian).  A
     sensor reads ``[f, (p_tip - p_s) x f]`` at its frame's origin, world axes, plus a bias and
-    white noise when asked.
+    white noise when asked; after the sensors, each arm with ``force_from: joint_torques`` reads
+    its joint torques due to the contact, ``tau_s = J' F`` (F at the tip origin, with the face's
+    moment), with the same bias and noise per value (N m).
 
     Parameters
     ----------
@@ -87,7 +91,11 @@ class ContactPlant(Plant):
             self.sensor_frames.append(pa.model.addFrame(pin.Frame(
                 "mac_sensor", joint, pin.SE3(sn.placement), pin.FrameType.OP_FRAME)))
             pa.data = pa.model.createData()
-        self.nmeas = 6 * len(system.sensors)
+        # arms without a wrist sensor whose controller reads tau_s = J' F instead
+        # (environment[].force_from: joint_torques), after the sensors, in environment order
+        self.torque_arms = [names.index(c.arm) for c in system.environment if c.joint_torques]
+        self.ntorque = sum(self.arms[i].model.nv for i in self.torque_arms)
+        self.nmeas = 6 * len(system.sensors) + self.ntorque
         self.sensor_noise = np.broadcast_to(np.asarray(sensor_noise, float), (self.nmeas,)).copy()
         self.sensor_bias = np.zeros(self.nmeas) if sensor_bias is None else np.asarray(sensor_bias, float)
         if self.sensor_bias.shape != (self.nmeas,):
@@ -190,7 +198,39 @@ class ContactPlant(Plant):
             fm = self.face_moment(i, q, qd)
             if fm is not None:
                 out[6 * j + 3:6 * j + 6] += fm[0]
+        at = 6 * len(self.sensor_arms)
+        for i in self.torque_arms:
+            n = self.slices[i].stop - self.slices[i].start
+            out[at:at + n] = self.contact_torque(i, q, qd)
+            at += n
         return out
+
+    def contact_wrench(self, i: int, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """The contact's wrench on arm i at its tip origin, world axes (6,) [f, m] (N, N m):
+        the plane's force and, with a face, its tilt moment (zero off the surface)."""
+        c = self.contact_force(i, q, qd)
+        if c is None:
+            return np.zeros(6)
+        fm = self.face_moment(i, q, qd)
+        return np.concatenate([c[0], np.zeros(3) if fm is None else fm[0]])
+
+    def extras(self, s: np.ndarray, u: np.ndarray) -> dict[str, np.ndarray]:
+        """Recorded per tick with joint-torque arms: ``contact_wrench``, each such arm's true
+        contact wrench at its tip origin (6 per arm, environment order), what the controller
+        estimates from tau_s; nothing more otherwise."""
+        if not self.torque_arms:
+            return super().extras(s, u)
+        q, qd = self.links(s)
+        return {"contact_wrench": np.concatenate([self.contact_wrench(i, q, qd) for i in self.torque_arms])}
+
+    def contact_torque(self, i: int, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """What arm i's joint torque sensors read of its contact (n,): tau_s = J' F, F the
+        :meth:`contact_wrench` and J the tip's frame Jacobian (world axes), the same joint
+        torques :meth:`acceleration` applies (001 eq. 17; ``force_from: joint_torques``)."""
+        c = self.contact_force(i, q, qd)
+        if c is None:
+            return np.zeros(self.slices[i].stop - self.slices[i].start)
+        return c[3].T @ self.contact_wrench(i, q, qd)
 
     def wrench_state(self, s: np.ndarray) -> np.ndarray:
         """:meth:`wrench` at the plant state s."""

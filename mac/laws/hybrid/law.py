@@ -27,14 +27,15 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from ...describe import Contact, System
+from ...describe import Contact, Sensor, System, plausible_wrench
 from ...linearize import linearize, mechanical_system
 from ...model import Model
 from ...schema import FORCE_AXES, MOMENT_AXES
 from ..base import ControlLaw, sample_states
 from ..task_space.law import input_map
 
-__all__ = ["build", "contact_geometry", "face_moment", "model_wrench", "sensor_offset", "surface"]
+__all__ = ["build", "contact_geometry", "face_moment", "joint_torque_arms", "meas_layout", "model_wrench",
+           "sensor_offset", "surface", "wrench_from_joint_torques"]
 
 #: the row of y = [x, y, z, yaw, pitch, roll] a moment axis takes: mz yaw, my pitch, mx roll
 MOMENT_ROW = {"mz": 3, "my": 4, "mx": 5}
@@ -99,15 +100,68 @@ def _sensor_origin(system: System, arm_model):
     return p + ca.mtimes(R, ca.DM(sensor_offset(system, arm_model.arm.name)[:3, 3]))
 
 
-def model_wrench(system: System, model: Model):
-    """The wrench every sensor would read under the controller's contact model, SX (NMEAS,)
-    in (q, qd): ``n max(0, k d + b d')`` while d > 0, at the sensor origin (the contact at
-    the tip origin), zero for a sensor's arm without an environment.  The fallback of a
-    non-finite measurement and the meas of ``feedback_x``."""
-    s, out = model.sym, []
+def joint_torque_arms(system: System) -> list[str]:
+    """The arms whose wrench is estimated from joint torques (``environment[].force_from:
+    joint_torques``), in environment order: their tau_s follow the sensors' wrenches in meas."""
+    return [c.arm for c in system.environment if c.joint_torques]
+
+
+def meas_layout(system: System) -> dict[str, tuple[int, int]]:
+    """Where each arm's measurement is in meas: ``{arm: (start, size)}``, the wrist sensors'
+    wrenches first (6 each, file order), then each joint-torque arm's tau_s (its nq values,
+    environment order)."""
+    out, at = {}, 0
     for sn in system.sensors:
-        am = _arm_model(model, sn.arm)
-        ct = system.contact(sn.arm)
+        out[sn.arm], at = (at, 6), at + 6
+    nq = {a.name: a.nq for a in system.arms}
+    for arm in joint_torque_arms(system):
+        out[arm], at = (at, nq[arm]), at + nq[arm]
+    return out
+
+
+def wrench_from_joint_torques(J, tau_s):
+    """The contact wrench at the tip origin (world axes, [f, m], N and N m) from the joint
+    torques it causes, tau_s = J' F (001 eq. 17): F = (J J')^-1 J tau_s (the force estimate of
+    001 from joint torque sensing), SX or ndarray (6,).
+
+    J is the tip's (6, n) Jacobian [J_v; J_w], world axes, of full row rank (n >= 6).  For
+    n = 6 this is J'^-1 tau_s, solved as such (J' rather than J J', whose condition number is
+    squared); for a redundant arm, n > 6, it is the pseudo-inverse's transpose J^+' tau_s, the
+    least-squares wrench, exact when tau_s is J' F (tau_s in J's row space)."""
+    if isinstance(J, (ca.SX, ca.MX, ca.DM)):
+        if J.shape[1] == 6:
+            return ca.solve(J.T, tau_s)
+        return ca.solve(ca.mtimes(J, J.T), ca.mtimes(J, tau_s))
+    J, tau_s = np.asarray(J, float), np.asarray(tau_s, float)
+    if J.shape[1] == 6:
+        return np.linalg.solve(J.T, tau_s)
+    return np.linalg.solve(J @ J.T, J @ tau_s)
+
+
+def measured_wrenches(system: System, model: Model, meas) -> dict[str, tuple]:
+    """Per measured arm, the wrench on it the law uses, SX (6,) [f, m] world axes, and the point
+    it is taken about (SX (3,)): a wrist sensor's reading at its frame's origin, or the estimate
+    from the joint torques, F = (J J')^-1 J tau_s at the tip origin (:func:`wrench_from_joint_torques`)."""
+    out = {}
+    for arm, (i0, n) in meas_layout(system).items():
+        am = _arm_model(model, arm)
+        if system.sensor(arm) is not None:
+            out[arm] = (meas[i0:i0 + 6], _sensor_origin(system, am))
+        else:
+            out[arm] = (wrench_from_joint_torques(ca.SX(am.J), meas[i0:i0 + n]), am.pose[:3, 3])
+    return out
+
+
+def model_wrench(system: System, model: Model):
+    """What every sensor would read under the controller's contact model, SX (NMEAS,) in
+    (q, qd): the wrench ``n max(0, k d + b d')`` while d > 0, at the sensor origin (the contact
+    at the tip origin), zero for a sensor's arm without an environment; for a joint-torque arm
+    (``force_from: joint_torques``) the joint torques of that wrench at the tip, J' F.  The
+    fallback of a non-finite measurement and the meas of ``feedback_x``."""
+    s, out = model.sym, []
+    for arm in meas_layout(system):
+        am = _arm_model(model, arm)
+        ct = system.contact(arm)
         if ct is None:
             out.append(ca.SX.zeros(6))
             continue
@@ -116,17 +170,22 @@ def model_wrench(system: System, model: Model):
         d = ca.dot(P - p, n)
         dd = ca.jtimes(d, s.q, s.qd)  # the relative rate (a plane on another arm moves)
         f = ca.if_else(d > 0, ca.fmax(0, ct.stiffness * d + ct.damping * dd), 0) * n
-        m = ca.cross(p - _sensor_origin(system, am), f)
+        sensor = system.sensor(arm) is not None
+        m = ca.cross(p - _sensor_origin(system, am), f) if sensor else ca.SX.zeros(3)
         if ct.face is not None:  # the face's tilt moment, while its centre is in the surface
             m = m + ca.if_else(d > 0, 1, 0) * face_moment(am.pose[:3, :3], n, ct.rotational_stiffness)
-        out.append(ca.vertcat(f, m))
+        # a joint-torque arm reads tau_s = J' F of the wrench at its tip origin (001 eq. 17)
+        out.append(ca.vertcat(f, m) if sensor else ca.mtimes(ca.SX(am.J).T, ca.vertcat(f, m)))
     return ca.vertcat(*out)
 
 
 def build(system: System, model: Model, warn: Callable[[str], None] | None = None) -> ControlLaw:
     """Linearize the arms' mixed pose/force outputs; the feedback in (q, qd) and meas."""
     s = model.sym
-    meas = ca.SX.sym("meas", 6 * len(system.sensors))
+    layout = meas_layout(system)
+    meas = ca.SX.sym("meas", sum(n for _, n in layout.values()))
+    # each measured arm's wrench: a wrist sensor's, or estimated from tau_s (001 eq. 17-19)
+    measured = measured_wrenches(system, model, meas)
     ys, Jys, drs, yds, force_z, flags, coupled, scale, own = [], [], [], [], {}, [], {}, {}, {}
     row0 = 0
     for am in model.arms:
@@ -135,7 +194,7 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
         if ax is not None:
             c, ct = FORCE_AXES.index(ax), system.contact(am.arm.name)
             k = ct.stiffness
-            si = system.sensors.index(system.sensor(am.arm.name))
+            W_meas = measured[am.arm.name][0]
             # n_c: the normal's component along the force axis, the task frame's axis c
             # (000 sec. 4; the world's without task.frame)
             e_c = system.task.axis(c)
@@ -158,7 +217,7 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
                 coupled[row0 + c] = (yc, Jrow, ycd, ca.jtimes(ycd, s.q, s.qd))
                 y[c] = yc
                 dd = ca.jtimes(d, s.q, s.qd)
-            fn = ca.dot(n, meas[6 * si:6 * si + 3])
+            fn = ca.dot(n, W_meas[:3])
             touching = fn > ct.contact_threshold
             # the measured spring force while in contact, else the model's distance times k
             force_z[row0 + c] = nc * ca.if_else(touching, fn - ct.damping * dd, k * ca.fmin(d, 0))
@@ -170,7 +229,7 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
             # a moment row: e . m(q) of the face contact, relative degree 2 like the pose
             # (000 eq. 21's W_F row), in the place of the angle about its axis
             j, ct = MOMENT_ROW[ax], system.contact(am.arm.name)
-            si = system.sensors.index(system.sensor(am.arm.name))
+            W_meas, origin = measured[am.arm.name]
             e = ca.DM(system.task.axis(MOMENT_AXES.index(ax)))
             n = ca.DM(ct.normal)
             ym = ca.dot(e, face_moment(am.pose[:3, :3], n, ct.rotational_stiffness))
@@ -178,8 +237,8 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
             ymd = ca.mtimes(Jrow, s.qd)
             own[row0 + j] = (ym, Jrow, ymd, ca.jtimes(ymd, s.q, s.qd))
             y[j] = ym
-            f_s, m_s = meas[6 * si:6 * si + 3], meas[6 * si + 3:6 * si + 6]
-            m_tip = m_s - ca.cross(am.pose[:3, 3] - _sensor_origin(system, am), f_s)  # the sensor's moment at the tip
+            f_s, m_s = W_meas[:3], W_meas[3:]
+            m_tip = m_s - ca.cross(am.pose[:3, 3] - origin, f_s)  # the sensor's moment at the tip
             touching = ca.dot(n, f_s) > ct.contact_threshold
             # the measured moment while in contact (the face has no rotational damper), else the model's
             force_z[row0 + j] = ca.if_else(touching, ca.dot(e, m_tip), ym)
@@ -204,14 +263,16 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     # sensor's wrench on its own arm, and its reaction on the arm holding the surface
     ext = [ca.SX.zeros(a.arm.nq) for a in model.arms]
     names = [a.arm.name for a in model.arms]
-    for si, sn in enumerate(system.sensors):
-        am = _arm_model(model, sn.arm)
-        W, origin = meas[6 * si:6 * si + 6], _sensor_origin(system, am)
-        ext[names.index(sn.arm)] += _wrench_torque(am, W, origin)
-        ct = system.contact(sn.arm)
+    for arm, (W, origin) in measured.items():
+        am = _arm_model(model, arm)
+        # (a joint-torque arm: J' F_hat = J' J'^-1 tau_s, tau_s itself for n = 6, its part in
+        # J's row space for n > 6)
+        ext[names.index(arm)] += _wrench_torque(am, W, origin)
+        ct = system.contact(arm)
         if ct is not None and ct.held_by is not None:
             ext[names.index(ct.held_by)] -= _wrench_torque(_arm_model(model, ct.held_by), W, origin)
     U, w, cs = input_map(system, model)
+    groups, limits = _meas_limits(system)
     ext_sym = ca.SX.sym("ext", model.nq)
     # force rows in penetration units (the positions' scale) for the decoupling solve
     rows = np.ones(int(lin.A.shape[0]))
@@ -225,7 +286,8 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
                       meas=meas, wrench=model_wrench(system, model),
                       contact=ca.vertcat(*flags) if flags else None, coupled=bool(coupled),
                       integral_rows=sorted(force_z) if system.controller.options.force_integral else [],
-                      output_doc=_output_doc(system), meas_doc=_meas_doc(system))
+                      output_doc=_output_doc(system), meas_doc=_meas_doc(system),
+                      meas_groups=groups, meas_max=limits)
 
 
 def _output_doc(system: System) -> str:
@@ -250,5 +312,31 @@ def _output_doc(system: System) -> str:
 
 def _meas_doc(system: System) -> str:
     who = ", ".join(f"{s.arm} at {s.frame}" for s in system.sensors)
+    jt = joint_torque_arms(system)
+    tail = "" if not jt else (
+        f"; then per joint-torque arm ({', '.join(jt)}): tau_s, each joint's torque due to the contact, "
+        "J' F (N m, N)")
+    if not system.sensors:
+        return tail[len("; then "):]
     return (f"per sensor ({who}): [fx, fy, fz, mx, my, mz], the wrench the environment exerts on "
-            "the arm at the sensor frame's origin, world axes (N, N m)")
+            "the arm at the sensor frame's origin, world axes (N, N m)") + tail
+
+
+def _meas_limits(system: System) -> tuple[tuple[int, ...], tuple[float, ...]] | tuple[None, None]:
+    """With joint-torque arms: the sizes of meas's groups (6 per sensor, nq per joint-torque arm:
+    the runtime replaces a group by the model's as a whole) and each value's plausible range;
+    a joint torque's is the arm's plausible force times 1 m (``sensors[].max_moment``'s default,
+    a reach of at most 1 m), N m.  (None, None) without: the emitter's 6 per sensor."""
+    jt = joint_torque_arms(system)
+    if not jt:
+        return None, None
+    groups, limits = [], []
+    for arm, (_, n) in meas_layout(system).items():
+        sn = system.sensor(arm)
+        if sn is not None:
+            f, m = plausible_wrench(system, sn)
+            limits += [f] * 3 + [m] * 3
+        else:
+            limits += [plausible_wrench(system, Sensor(arm=arm, frame="tip", placement=np.eye(4)))[1]] * n
+        groups.append(n)
+    return tuple(groups), tuple(float(v) for v in limits)
