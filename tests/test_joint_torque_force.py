@@ -310,3 +310,46 @@ def test_the_closed_loop_with_joint_torques_is_the_wrist_sensors(built, arm):
     bound = np.full(6, N * EPS * np.pi)
     bound[2] = N * EPS * k * 1.0 + (1 + k / (m_eff * k1)) * dF
     assert np.all(off <= bound), (off, bound)
+
+
+# ----------------------------------------------------------------------------- MuJoCo
+
+@pytest.mark.slow
+def test_the_estimate_on_mujoco_is_mujocos_contact_force(tmp_path):
+    """examples/ur5_hybrid_joint_torques.yaml on MuJoCo's arm and soft contact: the controller
+    reads MuJoCo's constraint torques on the joints (qfrc_constraint, J_c' f_c), and its
+    estimate equals MuJoCo's own contact force at the tip (mj_contactForce moved to the tip
+    origin) to the round-off bound of _estimate_bound (kappa(J) from Pinocchio at each sample)."""
+    pytest.importorskip("mujoco")
+    from mac.harness.mujoco_plant import simulate_mujoco
+    from mac.harness.simulate import scenario_reference
+    from mac.laws.hybrid.law import measured_wrenches
+
+    s = mac.load_system(EXAMPLES / "ur5_hybrid_joint_torques.yaml")
+    ctrl = mac.compile(s, tmp_path, log=lambda m: None)
+    q0 = s.simulation.q0
+    r = simulate_mujoco(ctrl, s, scenario_reference(s, q0), q0, duration=1.0)
+    assert set(r.status.tolist()) == {0} and r.contact_wrench[:, 2].min() > 9.0
+    model = mac.build_model(s)
+    meas = ca.SX.sym("meas", 6)
+    f = ca.Function("F_hat", [model.sym.q, meas], [measured_wrenches(s, model, meas)["arm"][0]])
+    est = np.array([np.asarray(f(q, m)).ravel() for q, m in zip(r.q, r.wrench)])
+    off = np.linalg.norm(est - r.contact_wrench, axis=1)
+    assert np.all(off <= _estimate_bound(make_plant(s), r, 1)), off.max()
+
+
+# ----------------------------------------------------------------------------- noise
+
+def test_joint_torque_readings_carry_their_own_noise():
+    """simulate.measurement.noise.joint_torque on the tau_s values behind a sensor's wrench:
+    per value the sample standard deviation over N readings is the key's within 5 of its own
+    standard errors (sd / sqrt(2 N) for Gaussian noise), the wrench's wrench/moment noise on
+    the first six."""
+    from mac.describe import Measurement
+    from mac.harness.loop import sensor_readings
+    m = Measurement(noise={"wrench": 0.1, "moment": 0.01, "joint_torque": 0.02}, seed=3)
+    read = sensor_readings(m, moments=True, torques=7)
+    N = 20000
+    x = np.array([read(np.zeros(13)) for _ in range(N)])
+    sd = np.r_[[0.1] * 3, [0.01] * 3, [0.02] * 7]
+    assert np.all(np.abs(x.std(axis=0) - sd) < 5 * sd / np.sqrt(2 * N)), x.std(axis=0)

@@ -107,6 +107,9 @@ class MujocoPlant:
             f'zaxis="{_f(c.normal)}" condim="1" contype="0" conaffinity="{1 << i}" '
             f'solimp="{IMPEDANCE!r} {IMPEDANCE!r} 0.001 0.5 2"/>'
             for i, a in enumerate(system.arms) if (c := system.contact(a.name)) is not None)
+        # the joint-torque arms (force_from: joint_torques), in environment order as meas has them
+        self._jt = [next(i for i, a in enumerate(system.arms) if a.name == c.arm)
+                    for c in system.environment if c.joint_torques]
         sensors = "".join(f'<force name="f{i}" site="a{i}ft"/><torque name="m{i}" site="a{i}ft"/>'
                           for i, a in enumerate(system.arms) if system.sensor(a.name) is not None)
         xml = (f'<mujoco model="{system.name}"><compiler angle="radian" autolimits="false"/>'
@@ -115,7 +118,9 @@ class MujocoPlant:
         self.model = mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
         self.nq = self.model.nv
-        self.nmeas = 6 * len(system.sensors)
+        at = np.cumsum([0] + [a.nq for a in system.arms])
+        self._dofs = [slice(int(at[i]), int(at[i + 1])) for i in range(len(system.arms))]
+        self.nmeas = 6 * len(system.sensors) + sum(system.arms[i].nq for i in self._jt)
         self._calibrate(environment or {})
 
     def _calibrate(self, environment) -> None:
@@ -168,6 +173,30 @@ class MujocoPlant:
             sid = mj.mj_name2id(self.model, mj.mjtObj.mjOBJ_SITE, f"a{i}ft")
             R = d.site_xmat[sid].reshape(3, 3)
             out += [-R @ d.sensor(f"f{i}").data, -R @ d.sensor(f"m{i}").data]
+        # then each joint-torque arm's tau_s: the contact's joint torques, MuJoCo's constraint
+        # force on the arm's joints (its only constraint: the joints are unlimited), J_efc' f_efc
+        out += [d.qfrc_constraint[self._dofs[i]].copy() for i in self._jt]
+        return np.concatenate(out) if out else np.zeros(0)
+
+    def contact_wrench(self) -> np.ndarray:
+        """Each joint-torque arm's contact wrench at its tip origin, world axes, [f, m] (6 per
+        arm, environment order): MuJoCo's contact forces on its sphere (``mj_contactForce``, in
+        the contact frame, whose normal points from geom1 to geom2), moved to the tip origin --
+        the wrench its controller estimates from :meth:`sensors`' joint torques."""
+        mj, m, d, out = self.mj, self.model, self.data, []
+        tips = self.tips()
+        for i in self._jt:
+            gs = mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, f"a{i}sphere")
+            W, r6 = np.zeros(6), np.zeros(6)
+            for c in range(d.ncon):
+                con = d.contact[c]
+                if gs not in (con.geom1, con.geom2):
+                    continue
+                mj.mj_contactForce(m, d, c, r6)
+                f = con.frame.reshape(3, 3).T @ r6[:3] * (1.0 if con.geom2 == gs else -1.0)  # on the sphere
+                W[:3] += f
+                W[3:] += np.cross(con.pos - tips[i][0], f)
+            out.append(W)
         return np.concatenate(out) if out else np.zeros(0)
 
     def tips(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
@@ -224,6 +253,8 @@ def simulate_mujoco(controller, system: System, reference, q0: Sequence[float], 
     controller.reset()
     mask, positions = output_layout(system)
     rows = {k: [] for k in ("t", "q", "qd", "tau", "e", "ed", "status", "y", "yd", "x", "u", "wrench")}
+    if plant._jt:
+        rows["contact_wrench"] = []
     u = None
     for k in range(steps + 1):
         t = k * dt
@@ -238,6 +269,8 @@ def simulate_mujoco(controller, system: System, reference, q0: Sequence[float], 
                            ("x", x), ("y", y), ("yd", ref[:, 0]), ("e", wrap_angles(y - ref[:, 0], mask)),
                            ("ed", ydot - ref[:, 1]), ("status", controller.last_status), ("wrench", meas)):
                 rows[key].append(np.array(v, dtype=float) if key not in ("t", "status") else v)
+            if plant._jt:
+                rows["contact_wrench"].append(plant.contact_wrench())
         if k == steps:
             break
         plant.data.qfrc_applied[:] = u
