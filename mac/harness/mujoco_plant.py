@@ -6,7 +6,9 @@ against :class:`mac.harness.plants.ContactPlant`, which has the same model.  Her
 a MuJoCo model built from the same description (bodies, hinges or slides, inertias,
 armature, gravity: no Pinocchio anywhere), the contact is MuJoCo's constraint solver on a
 small sphere at the tip frame's origin against a plane, and the sensor is MuJoCo's own
-``force``/``torque`` pair at a site of the sensor frame.
+``force``/``torque`` pair at a site of the sensor frame.  An arm without a wrist sensor whose
+controller estimates the wrench from joint torques (``environment[].force_from: joint_torques``)
+reads MuJoCo's constraint torques on its joints, ``qfrc_constraint`` (J_c' f_c of the contact).
 
 Soft contact calibration (MuJoCo's "Solver parameters" reference: with ``solref = (-s0,
 -s1)`` and constant impedance d, a contact row gives ``f = K pen + B pen' + M pen''`` while

@@ -165,8 +165,8 @@ class ControlLaw:
     def runtime_parts(self) -> tuple[str, ...]:
         """The shared parts of the C runtime (files of csrc/) that fill the tick's slots for
         what this law has: a state beyond (q, qd), sensor values, contact flags, force integrals."""
-        return ((("mac_xe.inc",) if self.nxe else ()) + ((("mac_meas.inc",) if self.meas_groups is None else ("mac_meas_groups.inc",))
-                                                     if self.nmeas else ())
+        meas = "mac_meas.inc" if self.meas_groups is None else "mac_meas_groups.inc"
+        return ((("mac_xe.inc",) if self.nxe else ()) + ((meas,) if self.nmeas else ())
                 + (("mac_contact.inc",) if self.contact is not None and int(self.contact.numel()) else ())
                 + (("mac_force_integral.inc",) if self.integral_rows else ()))
 
