@@ -353,3 +353,13 @@ def test_joint_torque_readings_carry_their_own_noise():
     x = np.array([read(np.zeros(13)) for _ in range(N)])
     sd = np.r_[[0.1] * 3, [0.01] * 3, [0.02] * 7]
     assert np.all(np.abs(x.std(axis=0) - sd) < 5 * sd / np.sqrt(2 * N)), x.std(axis=0)
+
+
+@pytest.mark.slow
+def test_the_grouped_sensor_reader_fuzzed_under_sanitizers(tmp_path):
+    """csrc/mac_meas_groups.inc under random, extreme and non-finite states, references and
+    meas (csrc/mac_fuzz.c with ASan and UBSan; the Panda's seven tau_s, one group): the torque
+    and every status stay as the rigid laws' checks demand."""
+    from test_firmware import fuzz_clean
+
+    fuzz_clean(_system(_doc("panda", "joint_torques")[0]), tmp_path)
