@@ -363,3 +363,47 @@ def test_the_grouped_sensor_reader_fuzzed_under_sanitizers(tmp_path):
     from test_firmware import fuzz_clean
 
     fuzz_clean(_system(_doc("panda", "joint_torques")[0]), tmp_path)
+
+
+@pytest.mark.slow
+def test_a_face_in_a_task_frame_from_joint_torques_is_the_wrist_sensors(tmp_path):
+    """examples/ur5_face.yaml (a 5 x 5 cm face on a table tilted 0.2 rad, outputs x, y, fz, yaw,
+    my, mx in the table's frame) with its wrist sensor at tool0 and with the wrench from joint
+    torques instead: over 1 s at 1 kHz the six errors agree to round-off, the moments too.
+
+    Bound as in the point contact's test, per row: N eps pi for the pose, N eps k (1 m) + (1 +
+    k / (m_eff k1)) dF for the force and N eps k_r pi + (1 + k_r / (I_eff k1)) dF for a moment,
+    m_eff and I_eff the tip's mass along the normal and inertia about the moment's axis (from
+    Pinocchio's M and J at q0): dF enters the moment's coordinate once, and through J' dF acts
+    on the face, whose tilt springs k_r turn it into a moment."""
+    from mac.harness.simulate import scenario_reference
+    doc = yaml.safe_load((EXAMPLES / "ur5_face.yaml").read_text())
+    runs = {}
+    for ff in ("sensor", "joint_torques"):
+        d = copy.deepcopy(doc)
+        d["name"] = f"face_{ff}"
+        if ff == "joint_torques":
+            d.pop("sensors")
+            d["environment"][0]["force_from"] = "joint_torques"
+        s = system_from_dict(d, EXAMPLES / f"{d['name']}.yaml")
+        ctrl = mac.compile(s, tmp_path / ff, log=lambda m: None)
+        q0 = s.simulation.q0
+        runs[ff] = (s, simulate(ctrl, s, scenario_reference(s, q0), q0, duration=1.0, dt=1e-3, rate=1000.0))
+    (s, rj), (_, rs) = runs["joint_torques"], runs["sensor"]
+    assert set(rj.status.tolist()) == set(rs.status.tolist()) == {0}
+    plant = make_plant(s)
+    a = plant.arms[0]
+    M = pin.crba(a.model, a.data, a.pin_q(q0))
+    J = _jacobian(plant, q0)
+    ct = s.contact("arm")
+    eff = lambda row: 1.0 / (row @ np.linalg.solve(M, row))
+    k, kr, k1 = ct.stiffness, max(ct.rotational_stiffness), 10.0 ** 2
+    dF = _estimate_bound(plant, rj, 1).max()
+    N = rj.t.size
+    bound = np.full(6, N * EPS * np.pi)                       # x, y, yaw: the pose
+    bound[2] = N * EPS * k + (1 + k / (eff(ct.normal @ J[:3]) * k1)) * dF
+    R_F = np.asarray(s.task.frame)[:3, :3]
+    for row, axis in ((4, 1), (5, 0)):                          # my about F's y, mx about F's x
+        bound[row] = N * EPS * kr * np.pi + (1 + kr / (eff(R_F[:, axis] @ J[3:]) * k1)) * dF
+    off = np.abs(rj.e - rs.e).max(axis=0)
+    assert np.all(off <= bound), (off, bound)
