@@ -19,6 +19,10 @@ rate is the model's ``n_c k d'``.  With the measured force in the proportional t
 stiffness error moves the channel's poles (by sqrt(k_true / k)) but leaves no steady-state
 force error; a wrong arm model or a sensor bias does, amplified by the stiff contact, which
 ``controller.force_integral`` removes (docs/laws/hybrid.md, "Integral action").
+
+Without a wrist sensor (``environment[].force_from: joint_torques``) the measured wrench is
+estimated from the joint torques the contact causes, ``F = (J J')^-1 J tau_s`` at the tip
+origin (001, after eq. 17; :func:`wrench_from_joint_torques`), and used as a tip sensor's.
 """
 from __future__ import annotations
 
@@ -34,8 +38,8 @@ from ...schema import FORCE_AXES, MOMENT_AXES
 from ..base import ControlLaw, sample_states
 from ..task_space.law import input_map
 
-__all__ = ["build", "contact_geometry", "face_moment", "joint_torque_arms", "meas_layout", "model_wrench",
-           "sensor_offset", "surface", "wrench_from_joint_torques"]
+__all__ = ["build", "contact_geometry", "face_moment", "joint_torque_arms", "meas_layout", "measured_wrenches",
+           "model_wrench", "sensor_offset", "surface", "wrench_from_joint_torques"]
 
 #: the row of y = [x, y, z, yaw, pitch, roll] a moment axis takes: mz yaw, my pitch, mx roll
 MOMENT_ROW = {"mz": 3, "my": 4, "mx": 5}
