@@ -107,6 +107,26 @@ def _placement(name: str, meaning: str, example: Any = None) -> Key:
                        default=[0, 0, 0], example=[0, 0, "pi/2"])))
 
 
+def _task_frame_key() -> Key:
+    """task.frame: a placement, and what it is fixed to (task.frame.fixed_to)."""
+    p = _placement("frame", "The task frame (000 sec. 4): its origin (xyz) and axes (rpy), in "
+                   "world coordinates (fixed_to: world) or in the arm's tip frame (fixed_to: tool). Fixed in "
+                   "the world, the arms' outputs are expressed in it: the tip's position relative "
+                   "to its origin along its axes, the ZYX angles of the tip's rotation relative to "
+                   "it, task.force's axes its axes. On the tool, each arm's pose rows are the world "
+                   "pose of the frame carried by its tip (its origin's world position, the ZYX "
+                   "angles of its world rotation), and task.force's axes are the frame's axes as the "
+                   "tool turns (e_axis(q) = R_tip(q) R_frame e_axis). For the hybrid outputs "
+                   "(task.force or sensors) of task_space with orientation zyx or none. Default: "
+                   "the world frame.", example={"xyz": [0.5, 0.1, 0.4], "rpy": [0.1, 0, 0]})
+    return dataclasses.replace(p, children=p.children + (
+        Key("fixed_to", "choice", "What the frame is fixed to: world (xyz, rpy in the world), tool (in "
+            "each arm's tip frame, moving with it), object (a held object's frame: refused, the "
+            "hybrid law's arms hold no object whose pose the model knows; a payload is rigid on "
+            "the tip, so fixed_to: tool is a frame on it).", choices=("world", "tool", "object"),
+            default="world", example="tool"),))
+
+
 def _grasp() -> Key:
     """object.grasps.<arm>: a placement, and optionally the passive hinge of the grasp."""
     p = _placement("<arm>", "The arm's tip frame in the object frame.")
@@ -305,36 +325,54 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             "axes of task.frame (the world's without it), mx, my, mz moments about them. A force "
             "takes the place of the position of its axis (force: [z] with zyx gives x, y, fz, "
             "yaw, pitch, roll) and is the environment's spring force (e_axis . n) k d (needs that "
-            "arm's environment and sensor; task_space, torque input). A moment takes the place "
+            "arm's environment and sensor; task_space, torque input; on a curved surface, "
+            "environment[].surface.expression, the normal force k d). A moment takes the place "
             "of an angle (mz of yaw, my of pitch, mx of roll; zyx only) and is the face's moment "
             "e_axis . m(q) (environment[].face). A plane exerts one normal force, so one force "
             "axis per arm; a point contact exerts no moment.", count=(0, 6), default=[],
             example=["y"], items=Key("[]", "choice", "A force or moment axis.", choices=WRENCH_AXES),
             values=Key("<arm>", "list", "That arm's force axes.", count=(1, 6),
                        items=Key("[]", "choice", "A force or moment axis.", choices=WRENCH_AXES))),
-        _placement("frame", "The task frame, fixed in the world: its origin (xyz) and axes (rpy) "
-                   "in world coordinates. The arms' outputs are then expressed in it: the tip's "
-                   "position relative to its origin along its axes, the ZYX angles of the tip's "
-                   "rotation relative to it, task.force's axes its axes (000 sec. 4's task frame). "
-                   "For the hybrid outputs (task.force or sensors) of task_space with orientation "
-                   "zyx or none. Default: the world frame.",
-                   example={"xyz": [0.5, 0.1, 0.4], "rpy": [0.1, 0, 0]}),)),
+        _task_frame_key(),
+        Key("weights", "mapping", "000 eq. 21's (001 eq. 18's) weights beyond task.force's 0/1 "
+            "selection, diagonal: per axis of task.force, [W_p, W_F], and that row of every arm "
+            "listing the axis becomes y = W_p p + W_F F, p the pose component the axis takes the "
+            "place of (its position, or for mz, my, mx the ZYX yaw, pitch, roll) and F the "
+            "contact's force (e_axis . n) k d or the face's moment e_axis . m along it (the "
+            "row's unit: W_p's times m or rad, W_F's times N or N m). An axis of task.force "
+            "without an entry is [0, 1] (the force itself). W_F must not be 0 (that row is the "
+            "pose: leave the axis out of task.force). Free arms' hybrid law only.",
+            default={}, example={"z": [1.0, 0.0005]},
+            values=Key("<axis>", "numbers", "[W_p, W_F] of that axis's row.", sizes=(2,),
+                       range=Range(-1e6, 1e6), example=[1.0, 0.0005])),)),
     Key("environment", "list", "The contact model the controller assumes, one entry per arm "
         "that touches something: a plane, unilateral (it pushes, never pulls), frictionless; "
         "the contact point is the arm's tip frame origin. The force is n max(0, k d + b d') "
-        "while d > 0, d = (point - p_tip) . n.", count=(0, MAX_ARMS), default=[],
+        "while d > 0, d = (point - p_tip) . n (a curved surface: d = -Phi / |grad Phi|, "
+        "n = grad Phi / |grad Phi| at the tip).", count=(0, MAX_ARMS), default=[],
         example=[{"arm": "arm", "surface": {"point": [0, 1.6, 0], "normal": [0, 1, 0]},
                   "stiffness": 2e4, "damping": 30}],
         items=Key("[]", "mapping", "One arm's contact.", children=(
             Key("arm", "identifier", "The arm that touches the surface.", required=True,
                 example="arm"),
             Key("surface", "mapping", "A plane: a point on it and its normal (out of the "
-                "surface, into free space; normalized).", required=True, children=(
-                    Key("point", "numbers", "A point of the plane, world.", unit="m",
-                        sizes=(3,), range=_LENGTH, required=True, example=[0, 1.6, 0]),
+                "surface, into free space; normalized); or a curved surface: expression.",
+                required=True, children=(
+                    Key("point", "numbers", "A point of the plane, world (with normal; not with "
+                        "expression).", unit="m", sizes=(3,), range=_LENGTH, example=[0, 1.6, 0]),
                     Key("normal", "numbers", "The plane's normal, world, pointing into free "
-                        "space (not zero).", sizes=(3,), range=Range(hi=1e6), required=True,
+                        "space (not zero; with point).", sizes=(3,), range=Range(hi=1e6),
                         example=[0, 1, 0]),
+                    Key("expression", "string", "A curved surface instead of point and normal: "
+                        "Phi(x, y, z), an expression (the parser of object.constraint.surface) in "
+                        "the tip frame origin's world position, Phi = 0 on the surface, Phi > 0 in "
+                        "free space. The contact is the plane's at first order: the penetration "
+                        "d = -Phi / |grad Phi| and the normal n = grad Phi / |grad Phi|, both at "
+                        "the tip (exact for a distance such as sqrt(x**2 + y**2 + z**2) - R); the "
+                        "force is n max(0, k d + b d') while d > 0, and task.force's axis takes "
+                        "the normal force k d (N) in the place of its position row. grad Phi must "
+                        "not vanish at simulate.q0's tip. Not with held_by or face.",
+                        example="sqrt((x - 0.5)**2 + (z - 0.1)**2) - 0.3"),
                     Key("held_by", "identifier", "The plane is a face of what this other arm holds: "
                         "point and normal are in that arm's tip frame, the plane moves with it, "
                         "and the contact's reaction acts on it (001's worker / co-worker).",
