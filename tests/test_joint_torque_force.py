@@ -407,3 +407,39 @@ def test_a_face_in_a_task_frame_from_joint_torques_is_the_wrist_sensors(tmp_path
         bound[row] = N * EPS * kr * np.pi + (1 + kr / (eff(R_F[:, axis] @ J[3:]) * k1)) * dF
     off = np.abs(rj.e - rs.e).max(axis=0)
     assert np.all(off <= bound), (off, bound)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("example, power", [("ur5_tool_frame", 1), ("panda_curved", 2)])
+def test_a_tool_frame_and_a_curved_surface_from_joint_torques_are_the_wrist_sensors(tmp_path, example, power):
+    """The tool frame (pressing along the tool's turning axis) and the Panda on a sphere (7
+    joints: J^+' tau_s) with the wrench from joint torques against their wrist sensors: over 1 s
+    at 1 kHz the six errors agree to round-off.  Bound as above, with the tip's smallest
+    effective mass over all directions, 1 / lambda_max(J_v M^-1 J_v') (the normal turns on the
+    sphere and with the tool), so k / (m_min k1) bounds the amplification of J' dF."""
+    from mac.harness.simulate import scenario_reference
+    doc = yaml.safe_load((EXAMPLES / f"{example}.yaml").read_text())
+    runs = {}
+    for ff in ("sensor", "joint_torques"):
+        d = copy.deepcopy(doc)
+        d["name"] = f"{example}_{ff}"
+        if ff == "joint_torques":
+            d.pop("sensors")
+            d["environment"][0]["force_from"] = "joint_torques"
+        s = system_from_dict(d, EXAMPLES / f"{d['name']}.yaml")
+        ctrl = mac.compile(s, tmp_path / ff, log=lambda m: None)
+        q0 = s.simulation.q0
+        runs[ff] = (s, simulate(ctrl, s, scenario_reference(s, q0), q0, duration=1.0, dt=1e-3, rate=1000.0))
+    (s, rj), (_, rs) = runs["joint_torques"], runs["sensor"]
+    assert set(rj.status.tolist()) == set(rs.status.tolist()) == {0}
+    plant = make_plant(s)
+    a = plant.arms[0]
+    Jv = _jacobian(plant, q0)[:3]
+    m_min = 1.0 / np.linalg.eigvalsh(Jv @ np.linalg.solve(pin.crba(a.model, a.data, a.pin_q(q0)), Jv.T)).max()
+    k, k1 = s.contact("arm").stiffness, 10.0 ** 2
+    dF = _estimate_bound(plant, rj, power).max()
+    N = rj.t.size
+    bound = np.full(6, N * EPS * np.pi)
+    bound[2] = N * EPS * k + (1 + k / (m_min * k1)) * dF
+    off = np.abs(rj.e - rs.e).max(axis=0)
+    assert np.all(off <= bound), (off, bound)
