@@ -4,15 +4,15 @@ the paper with mac / paper per cell.
 
     python benchmarks/paper_tables.py [--system examples/puma560_table1.yaml] [--no-fit] [--lowered-torque]
     python benchmarks/paper_tables.py --table 2 [--system examples/two_puma560_table2.yaml] [--no-fit]
-    python benchmarks/paper_tables.py --table 2 --readings    (measured and plan side by side, no fit)
+    python benchmarks/paper_tables.py --table 2 --readings    (every reading side by side, no fit)
 
-Table 2 (:func:`mac.harness.paper.calibrate_table2`, about 40 controllers) keeps Table 1's
-fit in its file (poles, rate, the leader's LQ weights) and fits the coordinator's q, q_rate on
-the 0/0 column with the coordinator alone (the file's plan reading needs no fit: its
-coordinator has the leader's LQ weights; the fit is how the measured reading's were found).
-``--readings`` runs the file under both readings of 001 Fig. 3
-(:data:`mac.harness.paper.READINGS2`: follower measured / plan) and prints every cell beside
-the paper for each.
+Table 2's file keeps Table 1's kept design (reading D: poles, rate, LQ weights, the sign of the
+columns) and needs no fit (reading plan-D-back: its coordinator has the leader's LQ weights).
+Without ``--no-fit``, :func:`mac.harness.paper.calibrate_table2` (about 40 controllers) fits the
+coordinator's q, q_rate on the 0/0 column with the coordinator alone: how the measured
+reading's were found.  ``--readings`` runs the file under every reading of
+:data:`mac.harness.paper.READINGS2` (follower measured / plan, Table 1's reading A or D design,
+one 6 s move or Table 1's path out and back) and prints every cell beside the paper for each.
 
 Table 1's fit (a few minutes on 2 cores) has three stages: the trajectory time from the
 velocity / position ratio the paper prints (:func:`mac.harness.paper.fit_move_time`), omega_n
@@ -84,7 +84,7 @@ def main() -> None:
     ap.add_argument("--quiet", action="store_true", help="do not print every evaluation of the fit")
     ap.add_argument("--readings", action="store_true",
                     help="the table under every reading tried, side by side, then stop (Table 1: "
-                         "READINGS; Table 2: READINGS2, follower measured / plan)")
+                         "READINGS; Table 2: READINGS2)")
     ap.add_argument("--lowered-torque", action="store_true",
                     help="also print the table with each column's actuators at (1 - |error|) x the "
                          "commanded torque (the other reading of 001's lowered available torque)")

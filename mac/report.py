@@ -706,7 +706,7 @@ def _paper2_section(ctx: _Context) -> str:
     without the optimal coordinator, per [leader, follower] column of ``simulate.table``."""
     # NumPy and the harness: not loaded by import mac.report
     import numpy as np
-    from .harness.paper import CELLS2, band2, cells2, run_table2, table2_column
+    from .harness.paper import CELLS2, PLUS_P, band2, cells2, run_table2, table2_column
     from .harness.simulate import status_summary
 
     s, _ = _sim_system(ctx)
@@ -716,9 +716,11 @@ def _paper2_section(ctx: _Context) -> str:
     wall = time.perf_counter() - t
     f = lambda x: f"{x:.3g}"
     rows = []
+    pct = lambda a, b: f"{a + 0.0:+.0%} / {b + 0.0:+.0%}"
     for pair, r in with_co.items():
         mine, col = cells2(r, without[pair]), table2_column(pair)
-        row = [f"{pair[0]:+.0%} / {pair[1]:+.0%}"]
+        # the plant's errors, and the paper's column they are set beside (PLUS_P x them)
+        row = [pct(*pair), pct(PLUS_P * pair[0], PLUS_P * pair[1]) if col else "-"]
         for (k, _, _), m in zip(CELLS2, mine):
             row += [f(m), f(col[k]), f"{m / col[k]:.2f}"] if col else [f(m), "-", "-"]
         rows.append(row)
@@ -728,7 +730,7 @@ def _paper2_section(ctx: _Context) -> str:
     ctx.ok &= not degraded
     # figure: max relative position / velocity error per column, mac and the paper
     fig = _figure(11, 3.6)
-    labels = [f"{a:+.0%}/{b:+.0%}" for a, b in with_co]
+    labels = [f"{a:+.0%}/{b:+.0%}" for a, b in with_co]  # the plant's
     x = np.arange(len(labels))
     for ax, (kind, unit, i) in zip(fig.subplots(1, 2), (("position", "mm", 0), ("velocity", "mm/s", 2))):
         mine = np.array([cells2(with_co[p], without[p]) for p in with_co])
@@ -751,13 +753,14 @@ def _paper2_section(ctx: _Context) -> str:
     reading = ("the leader's desired output plus the offset (follower: plan, 001 Fig. 3)" if o.follower == "plan"
                else "the leader's measured output plus the offset (follower: measured)")
     return (_p("Table 2 of paper 001 (Bejczy & Tarn): two PUMA 560 in leader/follower mode, plant masses "
-               "and inertias of the leader / follower x (1 + error), max relative errors y_b - y_a - d "
+               "and inertias of the leader / follower x (1 + error), beside the paper's column "
+               f"{PLUS_P:+.0f} x error (Table 1's sign, mac.harness.paper.PLUS_P), max relative errors y_b - y_a - d "
                "along the trajectory with and without the optimal coordinator; the follower tracks "
                f"{reading}. mac's columns are {2 * len(with_co)} closed-loop runs of this file's simulate: "
                f"block ({sim.duration:g} s at {sim.rate:.4g} Hz"
                + (f", errors over {sim.window[0]:g}-{sim.window[1]:g} s" if sim.window else "")
                + f", {wall:.1f} s of wall time).")
-            + _table(["leader / follower"] + [h for _, lab, unit in CELLS2
+            + _table(["leader / follower", "paper's column"] + [h for _, lab, unit in CELLS2
                                               for h in (f"{lab} ({unit})", "paper", "ratio")], rows)
             + _p(note, "note")
             + ctx.img(fig, "max relative errors per column, mac and paper 001"))

@@ -310,31 +310,52 @@ def test_table1_readings_rejected_against_the_papers_relations(tmp_path):
 # ----------------------------------------------------------------------------- Table 2
 
 def test_table2_example_is_the_paper_system_and_keeps_table1s_design():
-    """Table 2's file: two puma560_3dof in leader/follower mode with Table 1's fitted poles,
-    rate, LQ weights, trajectory and window (only the coordinator is fitted on Table 2)."""
+    """Table 2's file: two puma560_3dof in leader/follower mode with Table 1's kept design
+    (reading D: poles, rate, LQ weights, the sign of the columns), Table 1's path and offset out
+    and back in Table 2's printed 6 s; the reading kept of mac.harness.paper.READINGS2."""
+    from mac.harness.paper import KEPT2, TABLE2_TIME, table2_plant_columns
+
     t1, t2 = mac.load_system(TABLE_FILE), mac.load_system(TABLE2_FILE)
     assert is_table2_system(t2) and not is_table2_system(t1) and not is_paper_system(t2)
-    assert t2.simulation.table == TABLE2["errors"]
-    # Table 2's file keeps Table 1's reading A (docs/verification.md: T 6 s, the gains fitted on
-    # the 0 % column), which Table 1's file has since left for reading D
-    t1 = _reading_a(t1)
+    # the paper's columns as plant errors under Table 1's sign: (-a, -b)
+    assert t2.simulation.table == table2_plant_columns(PLUS_P) == tuple(
+        (-a + 0.0, -b + 0.0) for a, b in TABLE2["errors"])
     assert (t2.controller.omega_n, t2.controller.zeta, t2.controller.lq) == (t1.controller.omega_n,
                                                                            t1.controller.zeta, t1.controller.lq)
-    for k in ("rate", "window", "move_time", "duration", "dt", "offset", "move"):
+    for k in ("rate", "dt", "offset"):
         assert np.array_equal(np.asarray(getattr(t2.simulation, k)), np.asarray(getattr(t1.simulation, k))), k
     assert np.array_equal(t2.simulation.q0[:3], t1.simulation.q0)
+    # Table 1's path out (to a via point at half time) and back, 6 s in all after the same hold
+    sim = t2.simulation
+    assert np.array_equal(sim.plan.via, t1.simulation.move.reshape(1, -1)) and sim.plan.fractions == (0.5,)
+    assert not np.any(sim.move) and sim.move_time == (t1.simulation.move_time[0], t1.simulation.move_time[0] + TABLE2_TIME)
+    assert sim.window == sim.move_time
     # the reading kept (001 Fig. 3): the follower on the leader's plan, the coordinator with the
-    # leader's LQ weights, nothing fitted on Table 2 (mac.harness.paper.READINGS2["plan"])
+    # leader's LQ weights, nothing fitted on Table 2; with_reading rebuilds the file from it
     o = t2.controller.options
-    assert o.follower == "plan" and o.coordinator == t1.controller.lq == READINGS2["plan"][1]
+    assert o.follower == "plan" and o.coordinator == t1.controller.lq
+    r = with_reading(t2, KEPT2)
+    assert r.controller == t2.controller
+    for k in ("move", "move_time", "window", "duration", "rate", "table"):
+        assert np.array_equal(np.asarray(getattr(r.simulation, k)), np.asarray(getattr(sim, k))), k
+    assert np.array_equal(r.simulation.plan.via, sim.plan.via) and r.simulation.plan.fractions == sim.plan.fractions
 
 
-def _reading_a(system):
-    """Table 1's system under reading A (benchmarks/paper_tables.py READINGS): T 6 s, omega_n
-    19.7 rad/s, 83.3 Hz, q 1.6e6, q_rate 1.8."""
-    from mac.harness.paper import with_design, with_move_time
-
-    return with_design(with_move_time(system, 6.0), omega_n=19.7, rate=1000 / 12, q=1.6e6, q_rate=1.8)
+def test_table2_readings_rebuild_each_design():
+    """Every reading of READINGS2 from the kept file: its poles, rate, LQ, coordinator, follower,
+    sign and trajectory (one 6 s move along Table 1's path, or out and back)."""
+    t1, t2 = mac.load_system(TABLE_FILE), mac.load_system(TABLE2_FILE)
+    for name, rd in READINGS2.items():
+        s = with_reading(t2, name)
+        c, sim = s.controller, s.simulation
+        assert (c.omega_n, sim.rate, c.lq["q"], c.lq["q_rate"]) == (rd.omega_n, rd.rate, *rd.lq), name
+        assert c.options.follower == rd.follower and c.options.coordinator == rd.coordinator
+        assert sim.table == tuple((rd.plus_p * a + 0.0, rd.plus_p * b + 0.0) for a, b in TABLE2["errors"])
+        assert sim.move_time == (10.0, 16.0) and sim.window == (10.0, 16.0) and sim.duration == 16.0
+        if rd.there_and_back:
+            assert np.array_equal(sim.plan.via[0], t1.simulation.move) and not np.any(sim.move)
+        else:
+            assert sim.plan is None and np.array_equal(sim.move, t1.simulation.move)
 
 
 @pytest.mark.parametrize("table, message", [
@@ -370,38 +391,36 @@ def test_table2_lines_print_mac_paper_and_ratio():
         def max_relative_velocity_error(self):
             return self.vel
 
-    with_co = {(0.0, 0.0): R(8e-6, 45e-6), (-0.1, 0.1): R(1.52e-3, 0.2e-3)}
-    without = {(0.0, 0.0): R(23e-6, 137e-6), (-0.1, 0.1): R(2.2e-3, 0.61e-3)}
+    # keys: plant errors; the paper's column is PLUS_P (-1) x them: plant +10/-10 is its -10/+10
+    with_co = {(0.0, 0.0): R(8e-6, 45e-6), (0.1, -0.1): R(1.52e-3, 0.2e-3)}
+    without = {(0.0, 0.0): R(23e-6, 137e-6), (0.1, -0.1): R(2.2e-3, 0.61e-3)}
     lines = table2_lines(with_co, without, True)
     assert "Table 2 of paper 001" in lines[0]
     row = lines[4].split()
-    assert row[:7] == ["-10%", "/", "+10%", "|", "1.52", "0.76", "2.00"], row
+    assert row[:11] == ["+10%", "/", "-10%", "-10%", "/", "+10%", "|", "1.52", "0.76", "2.00", "|"], row
     assert band2(with_co, without) == pytest.approx(2.0)
     assert np.allclose(ratios2(with_co, without)[(0.0, 0.0)], 1.0)
+    # the other sign: the same runs beside the paper's +10/-10, which it does not have
+    assert (0.1, -0.1) not in ratios2(with_co, without, plus_p=1.0)
 
 
-#: Table 2 under the reading kept (follower: plan, examples/two_puma560_table2.yaml): the
-#: issue's target, every predicted cell within BAND2 of the paper's printed number ...
+#: Table 2 under the reading kept (plan-D-back, examples/two_puma560_table2.yaml): the issue's
+#: requirement (27), every predicted cell (all but 0/0) within BAND2 of the paper's printed number
 BAND2 = 1.5
-#: ... but the same-sign columns' relative position without the coordinator, e_b - e_a with e_b
-#: the follower's PD-only error (Table 1's "without" position cell in kind, which mac
-#: reproduces 1.60-1.61x the paper's under Table 1's reading A, the design Table 2's file keeps:
-#: docs/verification.md, one omega_n its 0 % column sets and its other columns contradict) less
-#: the leader's LQ error: bounded by reading A's band there
-SAME_NONE_BAND2 = 1.61
 #: the measured reading (mac.harness.paper.READINGS2["measured"], the reading not kept): the
 #: same-sign columns within 1.7, every predicted cell within 4.5 (the opposite-sign columns'
 #: coordinated position, 4.33), its fitted 0/0 cells within 1.7
 MEASURED_SAME_BAND, MEASURED_BAND2, MEASURED_ZERO_BAND2 = 1.7, 4.5, 1.7
 
 
-def _table2_shape(with_co, without):
+def _table2_shape(with_co, without, s=PLUS_P):
     """The paper's shape: the coordinator cuts every relative error, the errors grow with the
-    parameter errors, opposite errors err more than equal ones; status 0 on every tick."""
+    parameter errors, opposite errors err more than equal ones; status 0 on every tick (runs
+    keyed by plant errors, `s` x them the paper's column)."""
     for pair, a in with_co.items():
         assert a.max_relative_error() < without[pair].max_relative_error()
         assert a.max_relative_velocity_error() < without[pair].max_relative_velocity_error()
-    pos = {p: without[p].max_relative_error() for p in without}
+    pos = {tuple(s * x + 0.0 for x in p): without[p].max_relative_error() for p in without}  # the paper's columns
     assert pos[(0.0, 0.0)] < pos[(0.1, 0.1)] < pos[(0.3, 0.3)] and pos[(0.1, 0.1)] < pos[(-0.1, 0.1)] < pos[(-0.2, 0.2)]
     statuses = np.concatenate([x.status for d in (with_co, without) for x in d.values()])
     assert not statuses.any()
@@ -409,37 +428,35 @@ def _table2_shape(with_co, without):
 
 @pytest.mark.slow
 def test_table2_of_seed_001_every_cell(tmp_path):
-    """The 10 runs of examples/two_puma560_table2.yaml (follower: plan, 001 Fig. 3; nothing
-    fitted on Table 2): every cell beside the paper's printed number, and the ratio of the
-    opposite-sign to the same-sign relative error without the coordinator against the paper's
-    (2.2 / 1.2 = 1.83) and against the closed form: with each arm's quasi-static gravity error
-    w / k (001 Table 1's reading), the follower's PD-only one less the leader's cut by its LQ
-    loop, rho = k1 / (k1 + K1), the two arms' errors alike: (1 + rho) / (1 - rho)."""
+    """The 10 runs of examples/two_puma560_table2.yaml (plan-D-back: follower on the leader's
+    plan, Table 1's reading D design, Table 1's path out and back in 6 s; nothing fitted on
+    Table 2): every predicted cell within 1.5x of the paper's printed number, and the ratio of
+    the opposite-sign to the same-sign relative error without the coordinator against the
+    closed form: with each arm's quasi-static gravity error w / k (001 Table 1's reading), the
+    follower's PD-only one less the leader's cut by its LQ loop, rho = k1 / (k1 + K1), the two
+    arms' errors alike: (1 + rho) / (1 - rho)."""
     from mac.design import design_channel
 
     system = mac.load_system(TABLE2_FILE)
     with_co, without = run_table2(system, tmp_path / "t")
     r = ratios2(with_co, without)
-    assert set(r) == set(TABLE2["errors"])
+    assert set(r) == set(system.simulation.table)
+    assert {tuple(PLUS_P * x + 0.0 for x in p) for p in r} == set(TABLE2["errors"])
     lines = table2_lines(with_co, without, True)
     print("\n".join(lines))
-    for pair in TABLE2["errors"]:
-        if pair == (0.0, 0.0):
-            continue
-        band_i = np.maximum(r[pair], 1 / r[pair])
-        if pair[0] == pair[1]:  # [position coord., position none, velocity coord., velocity none]
-            assert band_i[1] <= SAME_NONE_BAND2, (pair, lines)
-            band_i = band_i[[0, 2, 3]]
-        assert np.all(band_i <= BAND2), (pair, lines)
+    for pair in r:
+        if any(pair):  # 0/0 not matched (reported, docs/verification.md)
+            assert np.all(np.maximum(r[pair], 1 / r[pair]) <= BAND2), (pair, lines)
     c = system.controller
     ch = design_channel(2, c.zeta, c.omega_n, c.lq)
     rho = ch.k[0] / (ch.k[0] + ch.lq_gain[0][0])
     closed = (1 + rho) / (1 - rho)
     paper = TABLE2["position_without_mm"][2] / TABLE2["position_without_mm"][1]
-    ratio = without[(-0.1, 0.1)].max_relative_error() / without[(0.1, 0.1)].max_relative_error()
-    # the closed form against the paper: within 1 % (1.82 against 1.83); mac's run against the
-    # closed form: the arms' gravity errors differ (the follower faces the leader), 5 %
-    assert abs(closed / paper - 1) < 0.01, (closed, paper)
+    ratio = without[(0.1, -0.1)].max_relative_error() / without[(-0.1, -0.1)].max_relative_error()
+    # the closed form (1.97) beside the paper's 1.83: a prediction, within the band of the cells;
+    # mac's run against the closed form: the arms' gravity errors differ (the follower faces the
+    # leader), 5 %
+    assert max(closed / paper, paper / closed) <= BAND2, (closed, paper)
     assert abs(ratio / closed - 1) < 0.05, (ratio, closed)
     _table2_shape(with_co, without)
 
@@ -451,14 +468,14 @@ def test_table2_under_the_measured_reading(tmp_path):
     their ratio to the same-sign ones far from the paper's 1.83 (the arms' gravity errors
     cancel in y_b - y_a when alike)."""
     system = with_reading(mac.load_system(TABLE2_FILE), "measured")
+    assert READINGS2["measured"].plus_p == 1.0  # its runs are keyed by the paper's columns
     with_co, without = run_table2(system, tmp_path / "t")
-    r = ratios2(with_co, without)
-    print("\n".join(table2_lines(with_co, without, True)))
+    r = ratios2(with_co, without, plus_p=1.0)
     zero = r[(0.0, 0.0)][[0, 2]]  # the fitted cells
     assert np.all(np.maximum(zero, 1 / zero) <= MEASURED_ZERO_BAND2)
     for pair in ((0.1, 0.1), (0.3, 0.3)):
         assert np.all(np.maximum(r[pair], 1 / r[pair]) <= MEASURED_SAME_BAND), pair
-    assert band2(with_co, without) <= MEASURED_BAND2
+    assert band2(with_co, without, plus_p=1.0) <= MEASURED_BAND2
     ratio = without[(-0.1, 0.1)].max_relative_error() / without[(0.1, 0.1)].max_relative_error()
     assert ratio > 2 * TABLE2["position_without_mm"][2] / TABLE2["position_without_mm"][1], ratio
-    _table2_shape(with_co, without)
+    _table2_shape(with_co, without, 1.0)

@@ -426,14 +426,15 @@ def test_paper_table2_beside_mac(tmp_path):
     page = parse(out)
     (table,) = page.tables["paper"]
     assert len(table) == 1 + 5
-    # leader / follower | per cell (coordinated / none position, velocity): mac, paper, mac / paper
-    assert table[1][0] == "+0% / +0%" and table[3][0] == "-10% / +10%"
+    # leader / follower (the plant's errors) | the paper's column, PLUS_P = -1 x them | per cell
+    # (coordinated / none position, velocity): mac, paper, mac / paper
+    assert table[1][:2] == ["+0% / +0%", "+0% / +0%"] and table[3][:2] == ["+10% / -10%", "-10% / +10%"]
     for row, pair in zip(table[1:], TABLE2["errors"]):
         paper = [TABLE2[k][TABLE2["errors"].index(pair)] for k in ("position_with_mm", "position_without_mm",
                                                                    "velocity_with_mm_s", "velocity_without_mm_s")]
-        assert [float(v) for v in row[2::3]] == pytest.approx(paper)
+        assert [float(v) for v in row[3::3]] == pytest.approx(paper)
         # the ratio column is mac / paper of its row, to the printed 3 digits
-        for mac_v, p, ratio in zip(row[1::3], row[2::3], row[3::3]):
+        for mac_v, p, ratio in zip(row[2::3], row[3::3], row[4::3]):
             assert float(ratio) == pytest.approx(float(mac_v) / float(p), rel=0.01, abs=0.006)
     html = out.read_text()
     assert "Table 2 of paper 001" in html and "follower: plan" in html

@@ -39,7 +39,8 @@ __all__ = ["TABLE1", "TABLE2", "CELLS", "CELLS2", "PLUS_P", "Calibration", "band
            "with_move_time", "run_reading",
            "calibrate_table2", "cells", "cells2", "is_paper_system", "is_table2_system", "ratios", "ratios2",
            "run_table1", "run_table2", "table1_row", "table2_column", "table2_lines", "table_lines",
-           "with_coordinator", "with_design", "READINGS2", "with_reading", "readings2_lines"]
+           "with_coordinator", "with_design", "READINGS2", "KEPT2", "Reading2", "TABLE2_TIME", "one_way",
+           "there_and_back", "table2_plant_columns", "with_reading", "readings2_lines"]
 
 TABLE1 = {
     "errors": (0.0, -0.05, 0.05, -0.10, 0.10, -0.20, 0.20, -0.30, 0.30),
@@ -463,6 +464,7 @@ def run_reading(system: "System", outdir: str | Path, plant_of: Callable[[float]
 
 #: Table 2 of 001: two PUMA 560 in leader/follower mode, (a, b) parameter errors per column,
 #: max relative errors with and without the optimal coordinator; total trajectory time 6 s
+TABLE2_TIME = 6.0  # s, Table 2's "total trajectory time" (printed for every column)
 TABLE2 = {
     "errors": ((0.0, 0.0), (0.10, 0.10), (-0.10, 0.10), (-0.20, 0.20), (0.30, 0.30)),
     "position_with_mm": (0.008, 0.42, 0.76, 1.52, 1.25),
@@ -476,12 +478,23 @@ CELLS2 = (("position_with_mm", "position coord.", "mm"), ("position_without_mm",
           ("velocity_with_mm_s", "velocity coord.", "mm/s"), ("velocity_without_mm_s", "velocity none", "mm/s"))
 
 
-def table2_column(pair: Sequence[float]) -> dict | None:
-    """The paper's Table 2 numbers for the (a, b) errors `pair` (None: no such column)."""
+def table2_column(pair: Sequence[float], plus_p: float | None = None) -> dict | None:
+    """The paper's Table 2 numbers beside mac's run of plant errors `pair` (the leader's and the
+    follower's masses and inertias x (1 + a), (1 + b)): the paper's column ``plus_p * pair``
+    (None: no such column); `plus_p` None: :data:`PLUS_P`, Table 1's sign carried over."""
+    s = PLUS_P if plus_p is None else plus_p
+    col = (s * pair[0], s * pair[1])
     for i, e in enumerate(TABLE2["errors"]):
-        if abs(e[0] - pair[0]) < 1e-9 and abs(e[1] - pair[1]) < 1e-9:
+        if abs(e[0] - col[0]) < 1e-9 and abs(e[1] - col[1]) < 1e-9:
             return {k: v[i] for k, v in TABLE2.items() if k != "errors"}
     return None
+
+
+def table2_plant_columns(plus_p: float | None = None) -> tuple:
+    """The plant errors (a, b) of Table 2's columns in the paper's order (``simulate.table`` of
+    examples/two_puma560_table2.yaml): the paper's column over `plus_p` (None: :data:`PLUS_P`)."""
+    s = PLUS_P if plus_p is None else plus_p
+    return tuple((s * a + 0.0, s * b + 0.0) for a, b in TABLE2["errors"])
 
 
 def is_table2_system(system: "System") -> bool:
@@ -499,14 +512,15 @@ def cells2(with_co: "SimResult", without: "SimResult") -> np.ndarray:
                      1e3 * with_co.max_relative_velocity_error(), 1e3 * without.max_relative_velocity_error()])
 
 
-def ratios2(with_co: dict, without: dict) -> dict:
-    """mac / paper per cell: {(a, b): (4,) in :data:`CELLS2` order} for the paper's columns."""
-    return _ratios(with_co, without, table2_column, cells2, CELLS2)
+def ratios2(with_co: dict, without: dict, plus_p: float | None = None) -> dict:
+    """mac / paper per cell: {(a, b) plant errors: (4,) in :data:`CELLS2` order} for the
+    paper's columns (:func:`table2_column`, `plus_p` its sign)."""
+    return _ratios(with_co, without, lambda pair: table2_column(pair, plus_p), cells2, CELLS2)
 
 
-def band2(with_co: dict, without: dict, *, nonzero: bool = True) -> float:
+def band2(with_co: dict, without: dict, *, nonzero: bool = True, plus_p: float | None = None) -> float:
     """max over the cells of max(ratio, 1 / ratio) (`nonzero`: the predicted columns, all but 0/0)."""
-    return _band(ratios2(with_co, without), nonzero)
+    return _band(ratios2(with_co, without, plus_p), nonzero)
 
 
 def with_coordinator(system: "System", *, q: float | None = None, q_rate: float | None = None,
@@ -522,51 +536,130 @@ def with_coordinator(system: "System", *, q: float | None = None, q_rate: float 
     return dataclasses.replace(system, controller=c)
 
 
-#: The two readings of 001 Fig. 3 for Table 2 (controller.follower, controller.coordinator):
-#: measured, the follower on the leader's measured output, the coordinator fitted on the 0/0
-#: column (calibrate_table2); plan, the follower on the leader's plan (desired output plus d),
-#: the coordinator with the leader's LQ weights (Table 1's reading A fit), nothing fitted on Table 2
-#: (examples/two_puma560_table2.yaml, the reading kept)
-READINGS2 = {"measured": ("measured", {"q": 2.0e5, "q_rate": 26.0, "r": 1.0, "horizon": None}),
-             "plan": ("plan", {"q": 1.6e6, "q_rate": 1.8, "r": 1.0, "horizon": None})}
+@dataclass(frozen=True)
+class Reading2:
+    """One reading of Table 2 (:data:`READINGS2`): how 001 Fig. 3 and the unprinted setup are read.
+
+    Attributes
+    ----------
+    what : str
+        The reading in one line.
+    follower : str
+        ``controller.follower``: 'plan' (the leader's desired output plus d) or 'measured'.
+    coordinator : dict
+        ``controller.coordinator``: q, q_rate, r, horizon (001 eq. 30-31).
+    omega_n : float
+        rad/s, both arms' poles (zeta as the file's).
+    rate : float
+        Hz, the control rate.
+    lq : tuple of float
+        (q, q_rate) of both arms' ``controller.lq`` (r as the file's).
+    plus_p : float
+        The sign of the columns: the paper's column p is the plant x (1 + plus_p p) (:data:`PLUS_P`).
+    there_and_back : bool
+        Table 2's 6 s "total trajectory time" read as Table 1's path out and back (3 s a leg,
+        ``simulate.plan.via`` at half time) rather than one 6 s move along it.
+    """
+    what: str
+    follower: str
+    coordinator: dict
+    omega_n: float
+    rate: float
+    lq: tuple
+    plus_p: float
+    there_and_back: bool
+
+
+_LQ_A, _LQ_D = (1.6e6, 1.8), (3.2e6, 1.4e4)  # Table 1's readings A and D (benchmarks/paper_tables.py)
+_co = lambda q: {"q": q[0], "q_rate": q[1], "r": 1.0, "horizon": None}
+
+#: Table 2's readings, side by side (benchmarks/paper_tables.py --table 2 --readings).  None is
+#: fitted on a nonzero column; "plan-D-back" is examples/two_puma560_table2.yaml (kept).
+READINGS2 = {
+    "measured": Reading2("follower on the leader's measured output; Table 1's reading A design (one 6 s "
+                         "move, omega_n 19.7, 83.3 Hz, LQ 1.6e6 / 1.8), coordinator fitted on the 0/0 column "
+                         "(calibrate_table2); plant x (1 + p)",
+                         "measured", _co((2.0e5, 26.0)), 19.7, 1000 / 12, _LQ_A, 1.0, False),
+    "plan-A": Reading2("follower on the leader's plan (001 Fig. 3); Table 1's reading A design, coordinator "
+                       "= the leader's LQ weights; plant x (1 + p)",
+                       "plan", _co(_LQ_A), 19.7, 1000 / 12, _LQ_A, 1.0, False),
+    "plan-D": Reading2("as plan-A with Table 1's reading D design (omega_n 24.9, 166.7 Hz, LQ 3.2e6 / 1.4e4, "
+                       "plant x (1 - p)); one 6 s move",
+                       "plan", _co(_LQ_D), 24.9, 1000 / 6, _LQ_D, -1.0, False),
+    "plan-D-back": Reading2("as plan-D; the 6 s total: Table 1's path out and back, 3 s a leg (kept)",
+                            "plan", _co(_LQ_D), 24.9, 1000 / 6, _LQ_D, -1.0, True),
+}
+#: the reading examples/two_puma560_table2.yaml keeps
+KEPT2 = "plan-D-back"
+
+
+def one_way(system: "System", seconds: float) -> "System":
+    """`system` moving once along its path (the leg of a there-and-back plan) in `seconds`."""
+    sim = system.simulation
+    leg = sim.plan.via[0] if sim.plan is not None and sim.plan.via.size else sim.move
+    return with_move_time(dataclasses.replace(system, simulation=dataclasses.replace(
+        sim, move=np.array(leg, float), plan=None)), seconds)
+
+
+def there_and_back(system: "System", seconds: float) -> "System":
+    """`system` moving along its path and back in `seconds` in all: the path's end a via point at
+    half time (``simulate.plan.via``, the planner's spline: rest at both ends, 001 eq. 36-37 per
+    leg in kind) and the goal the start."""
+    from ..describe.data import Plan
+
+    s = one_way(system, seconds)
+    sim = s.simulation
+    plan = Plan(orientation="euler", via=np.array(sim.move, float).reshape(1, -1), fractions=(0.5,))
+    return dataclasses.replace(s, simulation=dataclasses.replace(sim, plan=plan, move=np.zeros_like(sim.move)))
 
 
 def with_reading(system: "System", reading: str) -> "System":
-    """`system` (leader_follower) under one reading of :data:`READINGS2`: its follower key and
-    its coordinator's weights replaced."""
-    follower, co = READINGS2[reading]
-    o = dataclasses.replace(system.controller.options, follower=follower, coordinator=dict(co))
-    return dataclasses.replace(system, controller=dataclasses.replace(system.controller, options=o))
+    """`system` (Table 2's, leader_follower) under one reading of :data:`READINGS2`: follower,
+    coordinator, poles, rate, LQ weights, trajectory (6 s in all, Table 2's) and ``simulate.table``
+    (the paper's columns as plant errors, its sign)."""
+    r = READINGS2[reading]
+    s = with_design(system, omega_n=r.omega_n, rate=r.rate, q=r.lq[0], q_rate=r.lq[1])
+    s = (there_and_back if r.there_and_back else one_way)(s, TABLE2_TIME)
+    o = dataclasses.replace(s.controller.options, follower=r.follower, coordinator=dict(r.coordinator))
+    return dataclasses.replace(s, controller=dataclasses.replace(s.controller, options=o),
+                               simulation=dataclasses.replace(s.simulation, table=table2_plant_columns(r.plus_p)))
 
 
 def readings2_lines(runs: "Mapping[str, tuple[dict, dict]]") -> list[str]:
     """Table 2 of 001 beside mac under several readings, cell by cell: the paper's number, and
-    per reading mac's and the ratio mac / paper; `runs` maps a reading's name to its
-    :func:`run_table2` (with, without)."""
+    per reading mac's and the ratio mac / paper; `runs` maps a reading's name (:data:`READINGS2`)
+    to its :func:`run_table2` (with, without) on :func:`with_reading`'s system."""
     names = list(runs)
-    lines = ["Table 2 of paper 001 under " + " and ".join(names) + " readings (controller.follower); "
+    w = max(9, *(len(n) for n in names))
+    lines = ["Table 2 of paper 001 under the readings " + ", ".join(names) + " (mac.harness.paper.READINGS2); "
              "ratio = mac / paper",
-             f"{'a / b':>11} | {'cell':<22} | {'paper':>6} | " + " | ".join(f"{n:>9} {'ratio':>6}" for n in names)]
-    first = runs[names[0]][0]
-    for pair in first:
-        col = table2_column(pair)
-        if col is None:
-            continue
-        mine = {n: cells2(runs[n][0][pair], runs[n][1][pair]) for n in names}
+             f"{'a / b':>11} | {'cell':<22} | {'paper':>6} | " + " | ".join(f"{n:>{w}} {'ratio':>6}" for n in names)]
+    for col_i, pair in enumerate(TABLE2["errors"]):
+        col = {k: v[col_i] for k, v in TABLE2.items() if k != "errors"}
+        mine = {}
+        for n in names:
+            s = READINGS2[n].plus_p
+            plant = (s * pair[0] + 0.0, s * pair[1] + 0.0)
+            mine[n] = cells2(runs[n][0][plant], runs[n][1][plant])
         for i, (k, lab, unit) in enumerate(CELLS2):
             lines.append(f"{f'{pair[0]:+.0%} / {pair[1]:+.0%}':>11} | {lab + ' (' + unit + ')':<22} | "
-                         f"{col[k]:6.3g} | " + " | ".join(f"{mine[n][i]:9.3g} {mine[n][i] / col[k]:6.2f}"
+                         f"{col[k]:6.3g} | " + " | ".join(f"{mine[n][i]:{w}.3g} {mine[n][i] / col[k]:6.2f}"
                                                          for n in names))
     for n in names:
-        lines.append(f"{n}: every predicted cell (all but 0/0) within a factor {band2(*runs[n]):.3g} of the paper's; "
-                     f"opposite / same sign, position without the coordinator: "
-                     f"{_opposite_same(runs[n][1]):.2f} (paper {TABLE2['position_without_mm'][2] / TABLE2['position_without_mm'][1]:.2f})")
+        s = READINGS2[n].plus_p
+        lines.append(f"{n}: {READINGS2[n].what}: every predicted cell (all but 0/0) within a factor "
+                     f"{band2(*runs[n], plus_p=s):.3g} of the paper's; opposite / same sign, position without "
+                     f"the coordinator: {_opposite_same(runs[n][1], s):.2f} (paper "
+                     f"{TABLE2['position_without_mm'][2] / TABLE2['position_without_mm'][1]:.2f})")
     return lines
 
 
-def _opposite_same(without: dict) -> float:
-    """The -10/+10 column's relative position error over the +10/+10 one's (no coordinator)."""
-    return without[(-0.1, 0.1)].max_relative_error() / without[(0.1, 0.1)].max_relative_error()
+def _opposite_same(without: dict, plus_p: float | None = None) -> float:
+    """The paper's -10/+10 column's relative position error over its +10/+10 one's (no
+    coordinator; runs keyed by plant errors, `plus_p` their sign)."""
+    s = PLUS_P if plus_p is None else plus_p
+    return (without[(-0.1 * s + 0.0, 0.1 * s + 0.0)].max_relative_error()
+            / without[(0.1 * s + 0.0, 0.1 * s + 0.0)].max_relative_error())
 
 
 def run_table2(system: "System", outdir: str | Path, columns: Sequence[Sequence[float]] | None = None, *,
@@ -645,24 +738,31 @@ def calibrate_table2(system: "System", workdir: str | Path, *,
 
 
 def table2_lines(with_co: dict, without: dict, paper: bool) -> list[str]:
-    """The ``mac simulate --table`` table of a leader/follower system: per (a, b) column the
-    relative errors with and without the coordinator; beside Table 2 of 001 with the ratio
-    mac / paper per cell for the paper's system (:func:`is_table2_system`)."""
+    """The ``mac simulate --table`` table of a leader/follower system: per (a, b) column of plant
+    errors the relative errors with and without the coordinator; beside Table 2 of 001 (its
+    column :data:`PLUS_P` x (a, b), :func:`table2_column`) with the ratio mac / paper per cell for
+    the paper's system (:func:`is_table2_system`)."""
     f = lambda x: f"{x:8.3g}"
+    pct = lambda pair: f"{pair[0] + 0.0:+.0%} / {pair[1] + 0.0:+.0%}"
     head = " | ".join(f"{lab + ' (' + unit + ')':^{22 if paper else 8}}" for _, lab, unit in CELLS2)
     lines = [("max relative errors y_b - y_a - d along the trajectory, with and without the coordinator; "
-              "paper = Table 2 of paper 001 (two PUMA 560); ratio = mac / paper") if paper else
+              "paper = Table 2 of paper 001 (two PUMA 560); ratio = mac / paper; a / b = the plant's masses "
+              "and inertias x (1 + a), (1 + b), beside the paper's column "
+              f"{PLUS_P:+.0f} x (a, b) (mac.harness.paper.PLUS_P)") if paper else
              ("no paper numbers for this system (Table 2 of paper 001 is two puma560_3dof arms, "
               "leader_follower, orientation none); mac's own columns, max relative errors along the trajectory"),
-             f"{'a / b':>11} | {head}".rstrip()]
+             f"{'a / b':>11} {'paper':>11} | {head}".rstrip() if paper else f"{'a / b':>11} | {head}".rstrip()]
     if paper:
-        lines.append(f"{'':>11} | " + " | ".join(f"{'mac':>8} {'paper':>6} {'ratio':>6}" for _ in CELLS2))
+        lines.append(f"{'':>23} | " + " | ".join(f"{'mac':>8} {'paper':>6} {'ratio':>6}" for _ in CELLS2))
     for pair, r in with_co.items():
         mine = cells2(r, without[pair])
         col = table2_column(pair) if paper else None
         parts = [f"{f(m)} {col[k]:6.3g} {m / col[k]:6.2f}" if col else
                  (f"{f(m)} {'-':>6} {'-':>6}" if paper else f(m)) for (k, _, _), m in zip(CELLS2, mine)]
-        lines.append(f"{f'{pair[0]:+.0%} / {pair[1]:+.0%}':>11} | " + " | ".join(parts))
+        label = f"{pct(pair):>11}"
+        if paper:
+            label += f" {pct((PLUS_P * pair[0], PLUS_P * pair[1])) if col else '-':>11}"
+        lines.append(f"{label} | " + " | ".join(parts))
     if paper and any(table2_column(p) is not None and any(p) for p in with_co):
         lines.append(f"predicted columns (all but 0/0): every cell within a factor "
                      f"{band2(with_co, without):.3g} of the paper's")
