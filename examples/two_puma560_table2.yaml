@@ -44,8 +44,9 @@
 # * a column's errors scale every link mass and inertia of that arm's plant (its hand load
 #   too) by (1 + error); the available torque is not lowered (Table 1's reading).
 # * the readings not kept (docs/verification.md): plan-A (Table 1's former reading A design,
-#   one 6 s move, plant x (1 + p): 1.53x), plan-D (one 6 s move: 2.04x), measured (the
-#   follower on the leader's measured output, the coordinator fitted on the 0/0 column: 4.33x).
+#   one 6 s move, plant x (1 + p): 1.53x), plan-A-back (the same out and back: 2.25x), plan-D
+#   (one 6 s move: 2.04x), measured (the follower on the leader's measured output, the
+#   coordinator fitted on the 0/0 column: 4.33x).
 name: puma560_t2
 gravity: [0, 0, -9.81]
 arms:

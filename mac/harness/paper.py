@@ -583,6 +583,8 @@ READINGS2 = {
     "plan-A": Reading2("follower on the leader's plan (001 Fig. 3); Table 1's reading A design, coordinator "
                        "= the leader's LQ weights; plant x (1 + p)",
                        "plan", _co(_LQ_A), 19.7, 1000 / 12, _LQ_A, 1.0, False),
+    "plan-A-back": Reading2("as plan-A; the 6 s total: Table 1's path out and back, 3 s a leg",
+                            "plan", _co(_LQ_A), 19.7, 1000 / 12, _LQ_A, 1.0, True),
     "plan-D": Reading2("as plan-A with Table 1's reading D design (omega_n 24.9, 166.7 Hz, LQ 3.2e6 / 1.4e4, "
                        "plant x (1 - p)); one 6 s move",
                        "plan", _co(_LQ_D), 24.9, 1000 / 6, _LQ_D, -1.0, False),
