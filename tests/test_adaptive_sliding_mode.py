@@ -387,6 +387,56 @@ def test_the_closed_loop_in_space_with_wrong_box_and_links(space, error):
     assert abs(r.e[i1, -1]) <= d_rate / o.adaptation["force_integral"], (r.e[i1, -1], d_rate)
 
 
+def _zyx(yaw: float, pitch: float, roll: float) -> np.ndarray:
+    """Rz(yaw) Ry(pitch) Rx(roll), written out (the box's ZYX angles to its rotation)."""
+    cz, sz, cy, sy, cx, sx = np.cos(yaw), np.sin(yaw), np.cos(pitch), np.sin(pitch), np.cos(roll), np.sin(roll)
+    return (np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]]) @ np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+            @ np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]]))
+
+
+@pytest.mark.slow
+def test_the_internal_wrench_in_space_is_003s_command_on_the_exact_plant(space):
+    """003's third output in space (eq. 54-55): each arm's internal wrench, 6-D (force and
+    moment, world axes at its tip: the part of the contact wrenches in the grasp matrix's null
+    space), is the commanded F_I (controller.internal_wrench, the box's axes) turned by the box's
+    rotation, on the exact plant (the box as the model's, the links exact), along the move.
+
+    003 measures no contact wrench: F_I is open loop, realized when the law's model is the
+    plant. The law's one inexact input on the exact plant is the surface force f_n it reads,
+    one tick old; a change delta of the surface force is carried by the grasps, whose wrenches
+    move by at most |delta| in force and |delta| x the grasp's lever (|r| <= 0.3 m from the
+    box's bottom) in moment; so the internal part by at most as much.  At the first tick the
+    reading is the plant's own force: round-off (1e-9 N against 20 N)."""
+    import dataclasses
+
+    from mac.harness.simulate import run_scenario
+
+    system, model, ctrl = space
+    exact = dataclasses.replace(system, simulation=dataclasses.replace(
+        system.simulation, plant_object=None, duration=1.0))
+    r = run_scenario(ctrl, exact)
+    assert np.all(r.status == 0)
+    cmd = system.controller.options.internal_wrench
+    assert r.internal.shape == (len(r.t), 12)  # 6 per arm: force and moment
+    f_n = r.normal_force[:, 0]
+    delta = np.abs(np.diff(f_n)).max()  # the largest change of f_n over one tick, N
+    assert delta > 0
+    for i, a in enumerate(system.arms):
+        f = np.asarray(cmd[a.name], float)
+        want = np.array([np.r_[_zyx(*e) @ f[:3], _zyx(*e) @ f[3:]] for e in r.r[:, 3:6]])
+        err = np.abs(r.internal[:, 6 * i:6 * i + 6] - want)
+        assert err[0].max() < 1e-9, (a.name, err[0])
+        # (the last record pairs the end state with the torque of the tick before it: it lags
+        # by the command's own turn over one tick, |F_I| yaw' dt; left out)
+        along = err[:-1]
+        assert np.linalg.norm(along[:, :3], axis=1).max() <= delta, (a.name, along[:, :3].max(0), delta)
+        assert np.linalg.norm(along[:, 3:], axis=1).max() <= 0.3 * delta, (a.name, along[:, 3:].max(0), delta)
+        print(a.name, "internal wrench error: force", np.linalg.norm(along[:, :3], axis=1).max(), "N, moment",
+              np.linalg.norm(along[:, 3:], axis=1).max(), "N m; max |delta f_n| per tick", delta, "N")
+        # the command is held in the box's axes while the box turns (0.2 rad of yaw by 1 s)
+        assert abs(r.r[-1, 3]) > 0.1
+
+
 @pytest.mark.parametrize("K_lambda, refused", [(0.5, False), (1.2, True)])
 def test_003s_force_law_without_the_integral_is_checked_by_its_own_root(tmp_path, K_lambda, refused):
     """adaptation.force_integral: 0 is 003's eq. 42 alone: the force error then moves by
