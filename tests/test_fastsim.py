@@ -88,12 +88,13 @@ def test_plan_follower_equals_the_python_loop(example_controller):
     assert system.controller.options.follower == "plan"
     kw = dict(duration=0.4, dt=1e-3, rate=system.simulation.rate, params=scaled_params(system, {"a": -0.1, "b": 0.1}))
     a, b = simulate(ctrl, system, ref, q0, **kw), simulate_fast(ctrl, system, ref, q0, fallback=False, **kw)
-    # N eps of _same with N the run's 400 RK4 steps (at 83.3 Hz it records one sample a tick, 35 with the start,
+    # N eps of _same with N the run's 400 RK4 steps (at 166.7 Hz it records one sample a tick, 68 with the start,
     # so its default N would count the ticks, not the steps that carry the roundings)
     _same(a, b, 400 * np.finfo(float).eps)
     # (the file's window starts at 10 s: the relative error itself; both arms start 1 cm off
-    # the plan and converge at their own rates, the leader's with LQ: 2.7 mm apart at most)
-    assert a.rel.shape == (35, 3) and np.abs(a.rel).max() > 1e-3
+    # the plan and converge at their own rates, the leader's with LQ: apart by a sizeable part
+    # of the 1 cm (0.7 mm at most with Table 1's reading D gains), not round-off)
+    assert a.rel.shape == (68, 3) and np.abs(a.rel).max() > 1e-4
 
 
 def test_two_followers_equal_the_python_loop(tmp_path):
