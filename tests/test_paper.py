@@ -15,7 +15,7 @@ from mac.harness.paper import (CELLS, CELLS2, PLUS_P, RATIO_COLUMNS, TABLE1, TAB
                                is_paper_system, is_table2_system, paper_velocity_position_ratio, ratios, ratios2,
                                run_table1, run_table2, table1_row, table2_lines, table_lines,
                                velocity_position_ratio)
-from mac.harness.paper import READINGS2, with_reading
+from mac.harness.paper import READINGS2, cells2, with_reading
 
 from conftest import EXAMPLES
 
@@ -459,6 +459,49 @@ def test_table2_of_seed_001_every_cell(tmp_path):
     assert max(closed / paper, paper / closed) <= BAND2, (closed, paper)
     assert abs(ratio / closed - 1) < 0.05, (ratio, closed)
     _table2_shape(with_co, without)
+
+
+@pytest.mark.slow
+def test_table2_one_move_is_rejected_by_the_velocity_cells(tmp_path):
+    """plan-D beside the kept plan-D-back (the same design; Table 2's 6 s as one move along
+    Table 1's path instead of out and back): the same position cells, and every velocity cell
+    scaled by the ratio of the two trajectories' peak path speeds, so its same-sign velocity
+    cells fall outside 1.5x of the paper's.
+
+    Quasi-static (Table 1's reading), each relative error is p d(t) / a0 with d following the
+    path, d(t) = D(c(t)): its max is the path's and its rate's max scales with the path's speed.
+    The speeds written out here: one rest-to-rest quintic over T, 1.875 / T peak (001 eq. 36-37),
+    against the quintic spline through the far end at T / 2 with rest at both ends (its peak from
+    scipy, 3.466 / T); 1.875 / 3.466 = 0.541.  Each cell also carries the 0/0 column's own error
+    (the hold's and the start's, not scaled so): the slack per cell is e0 / e of both runs."""
+    from scipy.interpolate import make_interp_spline
+
+    from mac.harness.paper import KEPT2
+
+    t2 = mac.load_system(TABLE2_FILE)
+    runs = {n: run_table2(with_reading(t2, n), tmp_path / n) for n in ("plan-D", KEPT2)}
+    u = np.linspace(0.0, 1.0, 200001)
+    rest = [(1, 0.0), (2, 0.0)]
+    spline = make_interp_spline([0.0, 0.5, 1.0], [0.0, 1.0, 0.0], k=5, bc_type=(rest, rest))
+    speed = 1.875 / np.abs(spline(u, 1)).max()
+    assert abs(speed - 0.541) < 1e-3
+    assert abs(np.abs(spline(u, 2)).max() - 80 / 3) < 1e-6
+    cells_of = lambda n: {p: cells2(runs[n][0][p], runs[n][1][p]) for p in runs[n][0]}
+    one, back = cells_of("plan-D"), cells_of(KEPT2)
+    zero = (0.0, 0.0)
+    for p in one:
+        if not any(p):
+            continue
+        # position: the same path, the same max (the acceleration's share: the spline's peak
+        # 26.7 L / T^2 = 0.78 m/s^2 against |J M^-1 g| 9.5 m/s^2, 8.2 %, plus the 0/0 column's)
+        slack_p = 0.082 + one[zero][:2] / one[p][:2] + back[zero][:2] / back[p][:2]
+        assert np.all(np.abs(one[p][:2] / back[p][:2] - 1) <= slack_p), (p, one[p], back[p])
+        slack_v = one[zero][2:] / one[p][2:] + back[zero][2:] / back[p][2:]
+        assert np.all(np.abs(one[p][2:] / back[p][2:] / speed - 1) <= slack_v), (p, one[p], back[p], speed)
+    r = ratios2(*runs["plan-D"])
+    same_sign_velocity = np.array([r[p][2:] for p in r if any(p) and p[0] == p[1]])
+    assert same_sign_velocity.min() < 1 / BAND2, same_sign_velocity  # the reason it is not kept
+    assert band2(*runs[KEPT2]) <= BAND2
 
 
 @pytest.mark.slow
