@@ -166,15 +166,131 @@ def test_the_controllers_contact_model_is_the_plants_face(built):
     assert np.allclose(u, good, rtol=1e-10, atol=1e-10)
 
 
-def test_the_mujoco_plant_and_the_compiled_loop_say_they_have_no_face_yet(built):
-    """The face contact is the Pinocchio ContactPlant's only: the MuJoCo plant refuses it by
-    name and the compiled loop names why it falls back to the Python loop."""
-    pytest.importorskip("mujoco")
-    from mac.harness.fastsim import fallback_reason
-    from mac.harness.mujoco_plant import MujocoPlant
+def _mass_matrix_inverse(plant, q, qd):
+    """M(q)^-1 (n, n) of a plant, from its own forward dynamics (affine in tau)."""
+    a0 = plant.acceleration(q, qd, np.zeros(len(q)))
+    return np.array([plant.acceleration(q, qd, e) - a0 for e in np.eye(len(q))]).T
+
+
+@pytest.mark.parametrize("moving", [False, True])
+def test_mujocos_face_is_the_springs_at_fixed_poses(moving):
+    """MuJoCo's face (four spheres at the 2 x 2 Gauss points, each its own pair on the plane,
+    MuJoCo's contact solver) against the springs: at rest (`moving` False) the reference is
+    the Pinocchio ContactPlant's wrench (force n k d, the tilt's moment R m_t(u)); moving, a
+    numpy writing of four spring-dampers k / 4, b / 4 at the Gauss points (MuJoCo's dampers
+    also resist the tilt's rate, a rotational damper the model has not: the plant's wrench
+    is then off by about b a^2 / 12 times the tilt rate, checked to be seen).  Face a x b =
+    5 x 4 cm (k_rx != k_ry), tilts below 1 mrad, the whole face in the surface.
+
+    Tolerance, from MuJoCo's soft contact: each row gives f = K pen + B pen' + pen'' / R
+    (pen'' the row's acceleration J_j qacc: MuJoCo's constraint acceleration leaves out J_j' qd),
+    R = (1 - d) / d A, d = 0.001), so the torques applied here are those under which the
+    reference wrench leaves the arm unaccelerated (h = tau + J' w_ref, qacc = 0): the exact
+    solution of MuJoCo's problem is then the reference itself, and what is left is the Newton
+    solver's stop (mjOption.tolerance 1e-8, relative) and round-off: 1e-8 |f| in the force, 1e-8 |f| |rho|
+    (|rho| < 3 cm, the points' lever) in the moment."""
+    mujoco = pytest.importorskip("mujoco")
+    from mac.harness.mujoco_plant import MujocoPlant, face_points
+    doc = _doc()
+    a, b = 0.05, 0.04
+    doc["environment"][0]["face"] = {"size": [a, b]}
+    s = _system(doc)
+    ct = s.contact("arm")
+    P, n, k, c = ct.point, ct.normal, ct.stiffness, ct.damping
+    plant, mj = make_plant(s), MujocoPlant(s)
+    rng = np.random.default_rng(5)
+    for dq in [np.zeros(6)] + [rng.uniform(-3e-4, 3e-4, 6) for _ in range(3)]:
+        q = _q0() + dq
+        p, R, _, _, J = plant._tip(0, q, np.zeros(6))
+        qd = np.linalg.solve(J, np.r_[1e-3 * rng.standard_normal(3), 2e-3 * rng.standard_normal(3)]) \
+            if moving else np.zeros(6)
+        p, R, v, w, J = plant._tip(0, q, qd)
+        # the reference wrench on the arm at the tip origin (world): the four spring-dampers
+        f, m = np.zeros(3), np.zeros(3)
+        for r in face_points((a, b)):
+            rho = R @ r
+            delta = (P - (p + rho)) @ n
+            ddelta = -(v + np.cross(w, rho)) @ n
+            assert delta > 0
+            fj = (k / 4 * delta + c / 4 * ddelta) * n
+            f, m = f + fj, m + np.cross(rho, fj)
+        if not moving:
+            want = plant.wrench(q, qd)   # the Pinocchio plant's face (tool0 is the sensor and the tip)
+            assert np.abs(want - np.r_[f, m]).max() < 1e-12 * max(KR, 1.0)
+        else:  # the model's wrench differs by the dampers' moment, which MuJoCo must show
+            assert np.abs(plant.wrench(q, qd)[3:] - m).max() > 1e-7
+        Minv = _mass_matrix_inverse(plant, q, qd)
+        w_plant = plant.wrench(q, qd)
+        # plant.acceleration(q, qd, tau) = Minv (tau + J' w_plant - h): tau for qdd = 0 under w_ref
+        tau = -np.linalg.solve(Minv, plant.acceleration(q, qd, np.zeros(6))) - J.T @ (np.r_[f, m] - w_plant)
+        mj.reset(q, qd)
+        mj.data.qfrc_applied[:] = tau
+        mujoco.mj_forward(mj.model, mj.data)
+        assert mj.data.ncon == 4
+        got = mj.sensors()
+        assert np.abs(got[:3] - f).max() < 1e-8 * np.linalg.norm(f), (got[:3] - f)
+        assert np.abs(got[3:] - m).max() < 1e-8 * np.linalg.norm(f) * 0.03, (got[3:] - m)
+
+
+def test_the_face_on_mujoco_closed_loop(built):
+    """The first second of the example (no LQ) on MuJoCo's arm, face and sensor against the
+    Pinocchio ContactPlant: status 0, and every output within a bound from MuJoCo's contact
+    model.  At t = 0 the harness reads MuJoCo's sensor before any torque is applied, so the
+    row's inertance (pen'' / R, the arm falling) makes that one reading off by W0 (about
+    0.1 N), and the law's J_s' F_meas passes it to the joints for one tick: an impulse W0 dt
+    giving y' a step Jy M^-1 J' W0 dt, from which each decoupled channel (s^2 + 2 wn s + wn^2,
+    critically damped) peaks at |y'_0| / (wn e).  Added to that: afterwards the rows'
+    inertance sum_j pen_j'' / R_j (pen'' bounded by the Pinocchio run's d'') and the
+    dampers' moment (b a^2 / 12 times the run's tilt rate), a persistent wrench whose effect
+    on a channel is at most |Jy M^-1 J' delta| / wn^2 (the integral of t e^(-wn t)) plus,
+    in a force or moment row, its own size (the reading's error, tracked); and round-off,
+    N eps of each row's scale (N = 1000 steps).  Jy is the Pinocchio plant's output Jacobian
+    (central differences of its measure, 1e-7 rad: error 1e-7 relative, below the margin)."""
+    mujoco = pytest.importorskip("mujoco")
+    from mac.harness.mujoco_plant import IMPEDANCE, MujocoPlant, simulate_mujoco
+    from mac.harness.simulate import scenario_reference
     s, ctrl = built
-    with pytest.raises(ValueError, match="face contact"):
-        MujocoPlant(s)
+    s0 = mac.load_system(EXAMPLES / "ur5_face.yaml")
+    q0, ref = _q0(), scenario_reference(s0, _q0())
+    dt, wn, T = 1e-3, 10.0, 1.0
+    mj = simulate_mujoco(ctrl, s, ref, q0, duration=T, dt=dt)
+    pn = simulate(ctrl, s, ref, q0, duration=T, dt=dt, rate=1000.0)
+    assert set(mj.status.tolist()) == {0}
+    plant = make_plant(s)
+    zero = np.zeros(6)
+    h = 1e-7
+    Jy = np.array([(plant.measure(q0 + h * e, zero)[0] - plant.measure(q0 - h * e, zero)[0]) / (2 * h)
+                   for e in np.eye(6)]).T
+    J = plant._tip(0, q0, zero)[4]
+    G = Jy @ _mass_matrix_inverse(plant, q0, zero) @ J.T   # y'' per unit wrench at the tip
+    W0 = mj.wrench[0] - pn.wrench[0]
+    pulse = np.abs(G @ W0) * dt / (wn * np.e)
+    # the persistent remainder: MuJoCo's rows' 1 / R (from its calibrated solref: R = (1 - d) / d
+    # A, solref0 = -(k / 4) (1 - d) A) times the Pinocchio run's largest d''; the dampers' moment
+    ct = s.contact("arm")
+    diag_a = -mj_solref0(MujocoPlant(s)) / (ct.stiffness / 4 * (1 - IMPEDANCE))
+    inertance = 4 * IMPEDANCE / ((1 - IMPEDANCE) * diag_a)
+    d2 = np.abs(np.diff(pn.y[:, 2], 2)).max() / dt ** 2 / ct.stiffness
+    tilt_rate = np.abs(np.diff(pn.y[:, 4:], axis=0)).max() / dt / KR
+    delta = np.r_[inertance * d2 * ct.normal, ct.damping * A * A / 12 * tilt_rate * np.ones(3)]
+    rest = np.abs(G) @ np.abs(delta) / wn ** 2 + np.r_[0, 0, np.abs(delta[:3]).sum(), 0, delta[3:5]]
+    scale = np.array([np.pi, np.pi, ct.stiffness, np.pi, np.pi * KR, np.pi * KR])
+    bound = pulse + rest + 1000 * np.finfo(float).eps * scale
+    diff = np.abs(mj.y - pn.y).max(axis=0)
+    assert np.all(diff < bound), (diff, bound)
+    assert pulse[2] > 1e-3 and pulse[4] > 1e-6   # (the bound is not vacuous: MuJoCo's start is seen)
+
+
+def mj_solref0(plant) -> float:
+    """The first pair's solref[0] of a MuJoCo face (all four are calibrated alike)."""
+    return float(plant.model.pair_solref[0][0])
+
+
+def test_the_compiled_loop_says_it_has_no_face_yet(built):
+    """The face contact is not in the compiled loop: it names why it falls back to the Python
+    loop."""
+    from mac.harness.fastsim import fallback_reason
+    s, ctrl = built
     assert "task frame" in fallback_reason(ctrl, s)
     doc = _doc()
     doc.pop("task")

@@ -75,6 +75,7 @@ SLOW = {
     "test_controller.py::test_cli_compile_and_simulate": 9.2,
     "test_controller.py::test_independent_arms_are_decoupled_block_by_block": 4.1,
     "test_describe.py::test_cli_exit_codes": 3.6,
+    "test_face_contact.py::test_the_face_on_mujoco_closed_loop": 5.7,
     "test_hybrid.py::test_a_ur5_slides_10_cm_pressing_15_n_with_a_wrong_stiffness": 14.6,
     "test_hybrid.py::test_force_integral_follows_its_designed_response": 13.3,
     "test_hybrid.py::test_force_integral_fuzzed_under_sanitizers": 5.0,

@@ -16,6 +16,18 @@ inertance of 0.1 % of the tip's effective mass), reads A once with the sphere in
 the environment's k and b.  The sphere of radius rho sits at the tip origin and its plane is
 moved back by rho along the normal, so the penetration is the law's d = (point - p_tip) . n.
 Frictionless (``condim = 1``), as the law's model.
+
+A face contact (``environment[].face``, a x b) is four such spheres on the face, at its 2 x 2
+Gauss-Legendre points ``(+-a / (2 sqrt 3), +-b / (2 sqrt 3), 0)`` of the tip frame, each
+with its own contact pair on the plane (``<pair>``, calibrated as above to k / 4 and b / 4),
+so that MuJoCo's contact solver, not mac's formula, makes the face's force and moment.  The
+quadrature is exact for the Winkler bed's integrand (degree 2 in the face's coordinates):
+while all four spheres are in the surface their springs sum to ``n k d`` of the centre and
+to the tilt moment ``R m_t(u)`` of :func:`mac.laws.hybrid.law.face_moment` (k_rx = k b^2 / 12,
+k_ry = k a^2 / 12).  What MuJoCo adds: each row's inertance (above), the dampers' moment
+(b / 4 at each point: a rotational damper b a^2 / 12, b b^2 / 12 the model does not have)
+and each sphere's own unilateral clipping (a point that lifts off pulls nothing, where the
+model's springs would hold the whole face).
 """
 from __future__ import annotations
 
@@ -26,12 +38,12 @@ from scipy.spatial.transform import Rotation
 
 from ..describe import System
 from ..model import force_layout, output_layout
-from ..schema import FORCE_AXES
+from ..schema import FORCE_AXES, MOMENT_AXES
 from .loop import SimResult, output_names, tick_schedule, wrap_angles
-from .plants import contact_overrides
+from .plants import contact_overrides, face_moment_and_rate
 from .reference import euler_zyx_rate_matrix
 
-__all__ = ["MujocoPlant", "simulate_mujoco", "IMPEDANCE", "SPHERE"]
+__all__ = ["MujocoPlant", "simulate_mujoco", "face_points", "IMPEDANCE", "SPHERE"]
 
 #: the contact's constant impedance d (solimp = d, d, ...): small, so that the row is a
 #: spring-damper with little added inertance
@@ -42,6 +54,14 @@ SPHERE = 0.002
 
 def _f(x) -> str:
     return " ".join(repr(float(v)) for v in np.ravel(x))
+
+
+def face_points(size) -> np.ndarray:
+    """The 2 x 2 Gauss-Legendre points of an a x b face in the tip frame (4, 3), m: the centres of
+    the MuJoCo face's spheres, each carrying a quarter of the face (weights 1 on [-1, 1]^2)."""
+    a, b = (float(v) for v in size)
+    g = np.array([-1.0, 1.0]) / np.sqrt(3.0)
+    return np.array([[x * a / 2, y * b / 2, 0.0] for x in g for y in g])
 
 
 def _pose(T: np.ndarray) -> str:
@@ -68,8 +88,11 @@ def _arm_xml(system: System, i: int) -> str:
     tip = np.linalg.solve(S, np.asarray(a.tip, float))  # the tip in the sensor frame
     ct = system.contact(a.name)
     sphere = (f'<geom name="a{i}sphere" type="sphere" size="{SPHERE!r}" pos="{_f(tip[:3, 3])}" condim="1" '
-              f'contype="{1 << i}" conaffinity="0" solimp="{IMPEDANCE!r} {IMPEDANCE!r} 0.001 0.5 2"/>'
-              if ct is not None else "")
+              f'contype="{1 << i}" conaffinity="0" density="0" solimp="{IMPEDANCE!r} {IMPEDANCE!r} 0.001 0.5 2"/>'
+              if ct is not None and ct.face is None else "")
+    if ct is not None and ct.face is not None:  # the face's spheres: they collide through their pairs only
+        sphere = "".join(f'<geom name="a{i}face{j}" type="sphere" size="{SPHERE!r}" pos="{_f(tip[:3, :3] @ r + tip[:3, 3])}" '
+                         'condim="1" contype="0" conaffinity="0" density="0"/>' for j, r in enumerate(face_points(ct.face)))
     inner = (f'<body name="a{i}sensor" {_pose(S)}><site name="a{i}ft"/>{sphere}'
              f'<site name="a{i}tip" {_pose(tip)}/>'
              "</body>")
@@ -95,9 +118,6 @@ class MujocoPlant:
 
         self.mj, self.system = mujoco, system
         for c in system.environment:
-            if c.face is not None:
-                raise ValueError(f"environment: arm '{c.arm}' has a face contact; the MuJoCo plant has "
-                                 "point contacts only (use mac.harness.plants.ContactPlant)")
             if c.held_by is not None:
                 raise ValueError(f"environment: arm '{c.arm}' touches a surface held by arm '{c.held_by}'; the MuJoCo "
                                  "plant has fixed planes only (use mac.harness.plants.ContactPlant)")
@@ -107,11 +127,16 @@ class MujocoPlant:
             f'zaxis="{_f(c.normal)}" condim="1" contype="0" conaffinity="{1 << i}" '
             f'solimp="{IMPEDANCE!r} {IMPEDANCE!r} 0.001 0.5 2"/>'
             for i, a in enumerate(system.arms) if (c := system.contact(a.name)) is not None)
+        solimp = f'{IMPEDANCE!r} {IMPEDANCE!r} 0.001 0.5 2'
+        pairs = "".join(f'<pair name="a{i}pair{j}" geom1="plane{i}" geom2="a{i}face{j}" condim="1" solimp="{solimp}"/>'
+                        for i, a in enumerate(system.arms)
+                        if (c := system.contact(a.name)) is not None and c.face is not None for j in range(4))
         sensors = "".join(f'<force name="f{i}" site="a{i}ft"/><torque name="m{i}" site="a{i}ft"/>'
                           for i, a in enumerate(system.arms) if system.sensor(a.name) is not None)
         xml = (f'<mujoco model="{system.name}"><compiler angle="radian" autolimits="false"/>'
                f'<option timestep="{dt!r}" integrator="RK4" gravity="{_f(system.gravity)}"/>'
-               f"<worldbody>{planes}{arms}</worldbody><sensor>{sensors}</sensor></mujoco>")
+               f"<worldbody>{planes}{arms}</worldbody>{f'<contact>{pairs}</contact>' if pairs else ''}"
+               f"<sensor>{sensors}</sensor></mujoco>")
         self.model = mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
         self.nq = self.model.nv
@@ -119,9 +144,11 @@ class MujocoPlant:
         self._calibrate(environment or {})
 
     def _calibrate(self, environment) -> None:
-        """solref of every contact pair for the environment's k, b (see the module docstring)."""
+        """solref of every contact pair for the environment's k, b (see the module docstring):
+        a point's sphere takes k and b, each of a face's four spheres k / 4 and b / 4 (its
+        explicit pair's solref)."""
         mj, m, d = self.mj, self.model, self.data
-        self.stiffness = {}
+        self.stiffness, self.face_kr = {}, {}
         overrides = contact_overrides(self.system, environment, ("stiffness", "damping"))
         for i, a in enumerate(self.system.arms):
             ct = self.system.contact(a.name)
@@ -130,22 +157,33 @@ class MujocoPlant:
             o = overrides.get(a.name, {})
             k, b = float(o.get("stiffness", ct.stiffness)), float(o.get("damping", ct.damping))
             self.stiffness[i] = k
-            gp, gs = mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, f"plane{i}"), mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, f"a{i}sphere")
-            # A of the row, with the plane moved into the sphere at qpos0 (A is frozen there)
+            gp = mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, f"plane{i}")
+            if ct.face is None:
+                spheres, share = [(mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, f"a{i}sphere"), None)], 1.0
+            else:  # a quarter of the face per Gauss point (weights 1 of 4 on [-1, 1]^2)
+                spheres = [(mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, f"a{i}face{j}"),
+                            mj.mj_name2id(m, mj.mjtObj.mjOBJ_PAIR, f"a{i}pair{j}")) for j in range(4)]
+                share = 0.25
+                self.face_kr[i] = (k * ct.face[1] ** 2 / 12.0, k * ct.face[0] ** 2 / 12.0)
             saved = m.geom_pos[gp].copy()
-            mj.mj_resetData(m, d)
-            mj.mj_forward(m, d)
-            centre = d.geom_xpos[gs]
-            m.geom_pos[gp] = centre + 0.5 * SPHERE * np.asarray(ct.normal)
-            mj.mj_forward(m, d)
-            rows = [r for r in range(d.nefc) if d.efc_id[r] < d.ncon and gs in d.contact[d.efc_id[r]].geom]
-            if not rows:
-                raise RuntimeError(f"MuJoCo made no contact row for arm '{a.name}' while calibrating")
-            A = float(d.efc_diagA[rows[0]])
-            m.geom_pos[gp] = saved
-            s = (1 - IMPEDANCE) * A
-            for g in (gp, gs):
-                m.geom_solref[g] = [-k * s, -b * s]
+            for gs, pair in spheres:
+                # A of the row, with the plane moved into the sphere at qpos0 (A is frozen there)
+                mj.mj_resetData(m, d)
+                mj.mj_forward(m, d)
+                centre = d.geom_xpos[gs].copy()
+                m.geom_pos[gp] = centre + 0.5 * SPHERE * np.asarray(ct.normal)
+                mj.mj_forward(m, d)
+                rows = [r for r in range(d.nefc) if d.efc_id[r] < d.ncon and gs in d.contact[d.efc_id[r]].geom]
+                if not rows:
+                    raise RuntimeError(f"MuJoCo made no contact row for arm '{a.name}' while calibrating")
+                A = float(d.efc_diagA[rows[0]])
+                m.geom_pos[gp] = saved
+                ref = [-share * k * (1 - IMPEDANCE) * A, -share * b * (1 - IMPEDANCE) * A]
+                if pair is None:
+                    for g in (gp, gs):
+                        m.geom_solref[g] = ref
+                else:
+                    m.pair_solref[pair] = ref
         mj.mj_resetData(m, d)
 
     def reset(self, q0, qd0) -> None:
@@ -183,14 +221,15 @@ class MujocoPlant:
 
     def output(self) -> tuple[np.ndarray, np.ndarray]:
         """y and y' as the law defines them (the force rows n_c k d and n_c k d', k the
-        plant's), from MuJoCo's kinematics."""
+        plant's; a face's moment rows e . m and e . m' of its spring model with the plant's k,
+        whatever d, as :meth:`ContactPlant.measure`), from MuJoCo's kinematics."""
         o = self.system.task.orientation
         ys, yds = [], []
         F = self.system.task.frame
         for i, (a, (p, R, tw)) in enumerate(zip(self.system.arms, self.tips())):
             ax = self.system.task.force_axis(a.name)
             c = None if ax is None else FORCE_AXES.index(ax)
-            pw, tww = p, tw
+            pw, Rw, tww = p, R, tw
             if F is not None:  # the pose in task.frame: F^-1 T, the twist rotated by R_F'
                 Rt = np.asarray(F)[:3, :3]
                 p, R, tw = Rt.T @ (p - np.asarray(F)[:3, 3]), Rt.T @ R, np.r_[Rt.T @ tw[:3], Rt.T @ tw[3:]]
@@ -206,6 +245,13 @@ class MujocoPlant:
                 nc = ct.normal[c] if F is None else float(self.system.task.axis(c) @ ct.normal)
                 g = self.stiffness[i] * nc
                 y[c], yd[c] = g * float((ct.point - pw) @ ct.normal), -g * float(ct.normal @ tww[:3])
+            for ax in self.system.task.wrench_axes(a.name):
+                if ax in MOMENT_AXES:  # a moment row: e . m of the face's model, whatever d
+                    ct = self.system.contact(a.name)
+                    m, md = face_moment_and_rate(Rw, tww[3:], np.asarray(ct.normal, float), self.face_kr[i])
+                    e = self.system.task.axis(MOMENT_AXES.index(ax))
+                    row = {"mz": 3, "my": 4, "mx": 5}[ax]
+                    y[row], yd[row] = e @ m, e @ md
             ys.append(y), yds.append(yd)
         return np.concatenate(ys), np.concatenate(yds)
 

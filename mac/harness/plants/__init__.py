@@ -63,7 +63,7 @@ from __future__ import annotations
 # every name of the former single module, its private ones too (mac.harness and the tests import them)
 from .box import BoxPlant
 from .closed_chain import HINGE_POINT, ClosedChainPlant
-from .contact import ContactPlant, contact_overrides
+from .contact import ContactPlant, contact_overrides, face_moment_and_rate
 from .factory import make_plant, nominal_params, scaled_params
 from .flexible import FlexiblePlant, _rotor, _stiffness
 from .flexible_closed_chain import FlexibleClosedChainPlant

@@ -33,6 +33,32 @@ def contact_overrides(system: System, environment, keys: tuple[str, ...]) -> dic
     return out
 
 
+def face_moment_and_rate(R: np.ndarray, w: np.ndarray, n: np.ndarray, kr) -> tuple[np.ndarray, np.ndarray]:
+    """A flat face's tilt moment on the arm and its rate, world axes, about the tip origin (N m,
+    N m/s), a fixed plane: ``m = R m_t(u)``, u = -R' n, ``m_t = [-k_rx u_z u_y, k_ry u_z u_x,
+    (k_rx - k_ry) u_x u_y]`` (:func:`mac.laws.hybrid.law.face_moment`).
+
+    Parameters
+    ----------
+    R : (3, 3)
+        The tip's rotation, world.
+    w : (3,)
+        Its angular velocity, world, rad/s.
+    n : (3,)
+        The plane's unit normal, world.
+    kr : (k_rx, k_ry)
+        The face's tilt stiffnesses, N m/rad.
+    """
+    krx, kry = kr
+    u = -(R.T @ n)
+    ud = R.T @ np.cross(w, n)  # (R' = -R' [w]x: u' = R' (w x n), the plane fixed)
+    mt = np.array([-krx * u[2] * u[1], kry * u[2] * u[0], (krx - kry) * u[0] * u[1]])
+    mtd = np.array([-krx * (ud[2] * u[1] + u[2] * ud[1]), kry * (ud[2] * u[0] + u[2] * ud[0]),
+                    (krx - kry) * (ud[0] * u[1] + u[0] * ud[1])])
+    m = R @ mt
+    return m, np.cross(w, m) + R @ mtd
+
+
 class ContactPlant(Plant):
     """Free, torque-driven arms touching the planes of ``environment:``, with wrist sensors.
 
@@ -139,19 +165,12 @@ class ContactPlant(Plant):
         kr = self._face_kr[i] if i < len(self._face_kr) else None
         if kr is None:
             return None
-        krx, kry = kr
         _, n, _, _ = self._plane(i, q, qd)
         p, R, v, w, _ = self._tip(i, q, qd)
         P = self.contacts[i][2]
         if not always and float((P - p) @ n) <= 0:
             return np.zeros(3), np.zeros(3)
-        u = -(R.T @ n)
-        ud = R.T @ np.cross(w, n)  # (R' = -R' [w]x: u' = R' (w x n), the plane fixed)
-        mt = np.array([-krx * u[2] * u[1], kry * u[2] * u[0], (krx - kry) * u[0] * u[1]])
-        mtd = np.array([-krx * (ud[2] * u[1] + u[2] * ud[1]), kry * (ud[2] * u[0] + u[2] * ud[0]),
-                        (krx - kry) * (ud[0] * u[1] + u[0] * ud[1])])
-        m = R @ mt
-        return m, np.cross(w, m) + R @ mtd
+        return face_moment_and_rate(R, w, n, kr)
 
     def _tangential(self, i: int, p: np.ndarray, v: np.ndarray, n: np.ndarray):
         """The tangential force on arm i's tip in contact: none on the law's frictionless planes."""
