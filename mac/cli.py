@@ -210,6 +210,21 @@ def _simulate(args: argparse.Namespace) -> int:
         system = dataclasses.replace(system, simulation=sim)
     law.check_simulation(system, sim, fail)
     check_contact_stiffness(system, sim, lambda key, why: DescribeError(file, key, why))
+    mujoco = args.plant == "mujoco"
+    if mujoco:  # MuJoCo's plant (mac.harness.mujoco_plant): one run of the simulate: block
+        from .harness.mujoco_plant import unsupported
+        if args.table:
+            raise DescribeError(file, "--table", "--plant pinocchio (the tables perturb the links: "
+                                                 "the MuJoCo plant has the description's)")
+        if args.perturbation:
+            raise DescribeError(file, "--perturbation", "0 with --plant mujoco (the MuJoCo plant's "
+                                                        "links are the description's)")
+        if args.loop == "compiled":
+            raise DescribeError(file, "--loop", "auto or python with --plant mujoco (the compiled loop "
+                                                "is on Pinocchio)")
+        why = unsupported(system)
+        if why is not None:
+            raise DescribeError(file, why[0], f"{why[1]} with --plant mujoco")
     warn = _period_warning(system, sim.rate)
     if warn:
         print(f"warning: {warn}")
@@ -217,9 +232,11 @@ def _simulate(args: argparse.Namespace) -> int:
         print(dataclasses.replace(choice, simulation=sim).describe(system))
     mode = "continuous control" if sim.rate is None else f"{sim.rate:g} Hz"
     runs, results = [], []  # every run's status, for the verdict, and the runs
-    fast, not_fast = choose_loop("python" if args.python_loop else args.loop)
+    fast, not_fast = choose_loop("python" if args.python_loop or mujoco else args.loop)
 
     def loop_line(ctrl) -> str:
+        if mujoco:
+            return "loop: Python on MuJoCo (mac.harness.mujoco_plant: MuJoCo's arms, contact solver and sensors)"
         why = not_fast if not fast else fallback_reason(ctrl, system)
         return ("loop: compiled (C++ on Pinocchio, mac.harness.fastsim)" if why is None
                 else f"loop: Python (mac.harness.simulate; {why})")
@@ -281,15 +298,19 @@ def _simulate(args: argparse.Namespace) -> int:
         print(f"controller in {out} (C in {out}/c, library in {out}/lib)")
         ctrl = Controller(out)
         p = args.perturbation if args.perturbation is not None else sim.perturbation
-        r = _scenario(file, ctrl, system, p, fast)
+        if mujoco:
+            from .harness.mujoco_plant import run_scenario_mujoco
+            r = run_scenario_mujoco(ctrl, system)
+        else:
+            r = _scenario(file, ctrl, system, p, fast)
         runs.append(r.status)
         results.append(r)
         motors = {"voltage": ", DC motors (voltage input; motor constants exact)",
                   "flexible": ", flexible joints (springs and rotors exact)"}.get(r.actuation, "")
         lh = harness_of(system)
         motors += lh.plant_note(system) + reading_words(sim.measurement)
-        print(f"simulated {r.t[-1]:g} s ({mode}, RK4 dt {1e3 * sim.dt:g} ms, plant masses and "
-              f"inertias x {1 + p:g}{motors}):")
+        print(f"simulated {r.t[-1]:g} s ({mode}, RK4 dt {1e3 * sim.dt:g} ms, " +
+              ("MuJoCo's plant" if mujoco else f"plant masses and inertias x {1 + p:g}") + f"{motors}):")
         line = reference_summary(system, r.q[0], max(getattr(ctrl, "relative_degree", None) or (2,)))
         if line is not None:  # (a planned or tabulated reference only: other runs print as before)
             print(line)
@@ -548,6 +569,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                    "compiled one once it is built, else the Python one while it is built in the "
                    "background (MAC_BACKGROUND_BUILD=0: not)")
     p.add_argument("--python-loop", action="store_true", help="the same as --loop python")
+    p.add_argument("--plant", choices=("pinocchio", "mujoco"), default="pinocchio",
+                   help="the plant: pinocchio (default; the law's plant in mac.harness.plants) or mujoco "
+                        "(mac.harness.mujoco_plant: the arms rebuilt in MuJoCo, its soft contact on the "
+                        "planes and faces, its sensors; torque-driven free arms, one run, Python loop)")
     p.set_defaults(run=_simulate)
     p = sub.add_parser("bench", help="per-tick time of <name>_step in C beside the Pinocchio reference")
     p.add_argument("system", nargs="+", help="system file(s) (YAML)")

@@ -308,3 +308,23 @@ def test_a_moment_of_a_leader_follower_pair_is_refused():
     with pytest.raises(DescribeError) as err:
         _system(doc, "lf")
     assert err.value.key == "task.force.right[1]" and "pairs its arms" in err.value.expected, err.value
+
+
+@pytest.mark.parametrize("name, extra, key", [
+    ("ur5_face.yaml", ["--table"], "--table"),
+    ("ur5_face.yaml", ["--perturbation", "0.1"], "--perturbation"),
+    ("ur5_face.yaml", ["--loop", "compiled"], "--loop"),
+    ("two_ur5_coworker.yaml", [], "environment[0].surface.held_by"),
+    ("ur5_voltage.yaml", [], "controller.formulation"),
+    ("two_ur5.yaml", [], "object"),
+])
+def test_mac_simulate_plant_mujoco_refuses_what_it_cannot_run(name, extra, key, tmp_path, capsys):
+    """`mac simulate --plant mujoco` refuses, in one line naming the key and before compiling
+    anything, what the MuJoCo plant does not have (exit 2)."""
+    pytest.importorskip("mujoco")
+    from mac.cli import main
+    rc = main(["simulate", str(EXAMPLES / name), "--plant", "mujoco", "-o", str(tmp_path / "o"), *extra])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2, err
+    assert key in err and "\n" not in err and name in err, err
+    assert not (tmp_path / "o").exists()

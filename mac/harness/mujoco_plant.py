@@ -43,7 +43,8 @@ from .loop import SimResult, output_names, tick_schedule, wrap_angles
 from .plants import contact_overrides, face_moment_and_rate
 from .reference import euler_zyx_rate_matrix
 
-__all__ = ["MujocoPlant", "simulate_mujoco", "face_points", "IMPEDANCE", "SPHERE"]
+__all__ = ["MujocoPlant", "simulate_mujoco", "run_scenario_mujoco", "unsupported", "face_points", "IMPEDANCE",
+           "SPHERE"]
 
 #: the contact's constant impedance d (solimp = d, d, ...): small, so that the row is a
 #: spring-damper with little added inertance
@@ -294,3 +295,50 @@ def simulate_mujoco(controller, system: System, reference, q0: Sequence[float], 
                      names=tuple(output_names(system)), joint_names=tuple(jt.name for _, jt in joints),
                      revolute=np.array([jt.kind == "revolute" for _, jt in joints]), actuation="torque",
                      state_names=tuple(controller.state_names), force_rows=force_layout(system))
+
+
+def unsupported(system: System) -> tuple[str, str] | None:
+    """Why :class:`MujocoPlant` cannot run `system`'s ``simulate:`` block, as (key, expected),
+    or None: it has torque-driven free arms on fixed planes, without the Pinocchio plant's
+    link errors, reading model, actuator gain or continuous control."""
+    from ..laws import actuation, formulation
+
+    if formulation(system).holds_object:
+        return "object", "free arms (the MuJoCo plant has no held object or closed chain)"
+    if actuation(system) != "torque":
+        return "controller.formulation", "a torque-driven law (the MuJoCo plant has no motors or elastic joints)"
+    for i, c in enumerate(system.environment):
+        if c.held_by is not None:
+            return f"environment[{i}].surface.held_by", "a fixed plane (the MuJoCo plant has no moving surface)"
+    sim = system.simulation
+    if sim is not None:
+        if sim.perturbation:
+            return "simulate.perturbation", "0 (the MuJoCo plant's links are the description's)"
+        if sim.measurement is not None:
+            return "simulate.measurement", "none (the MuJoCo plant reads the state exactly)"
+        if sim.torque_scale != 1.0:
+            return "simulate.torque_scale", "1 (the MuJoCo plant's actuators are exact)"
+        if sim.rate is None:
+            return "simulate.rate", "a control rate in Hz (the MuJoCo plant steps with the controller held)"
+    return None
+
+
+def run_scenario_mujoco(controller, system: System) -> SimResult:
+    """The ``simulate:`` block of `system` on :class:`MujocoPlant` (``mac simulate --plant
+    mujoco``): its start, reference, duration, step (MuJoCo's RK4 dt) and rate, as
+    :func:`mac.harness.simulate.run_scenario` runs it on Pinocchio; the block must pass
+    :func:`unsupported` (ValueError otherwise)."""
+    from .lawharness import harness_of
+    from .simulate import check_planned_end, scenario_reference
+    from ..laws import law_of
+
+    why = unsupported(system)
+    if why is not None:
+        raise ValueError(f"{why[0]}: expected {why[1]}")
+    sim = system.simulation
+    q0 = harness_of(law_of(system)).start_joints(system, sim)
+    ref = scenario_reference(system, q0, max(getattr(controller, "relative_degree", None) or (2,)))
+    check_planned_end(system, ref)
+    r = simulate_mujoco(controller, system, ref, q0, sim.qd0, duration=sim.duration, dt=sim.dt, rate=sim.rate)
+    r.window = sim.window
+    return r
