@@ -5,6 +5,11 @@
 # 5 cm, starts flush with the table and 0.5 mm into it (about 10 N). The output is x, y (the
 # tip's place on the table), fz (the force along the normal), yaw (about the normal), my, mx
 # (the table's moments on the face about the frame's y and x, N m), all in the task frame.
+# Measured (`mac simulate examples/ur5_face.yaml`, 3 s at 1 kHz), max errors on Pinocchio's
+# ContactPlant: force 0.123 N, moment 3.29e-05 N m, position 0.00236 mm; on MuJoCo
+# (`--plant mujoco`: the face as four spheres at its Gauss points, MuJoCo's contact solver and
+# sensor): force 0.123 N, moment 3.29e-05 N m, position 0.00236 mm, the two runs within
+# 5.0e-3 N, 1.4e-6 N m and 2.8e-8 m of each other sample by sample (docs/laws/hybrid.md).
 name: ur5_face
 gravity: [0, 0, -9.81]
 arms:

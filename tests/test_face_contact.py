@@ -1,8 +1,10 @@
 """``environment[].face``: a flat tool face on a plane (a compliant face contact) and the moment
 outputs mx, my, mz of ``task.force`` in a task frame (000 sec. 4, eq. 20-25),
 examples/ur5_face.yaml (a UR5 holding both tilt moments at 0 on a table tilted 0.2 rad): the
-plant's moment against the springs integrated over the face, the refusals, and the law's
-exactness on its contact plant (compiles C)."""
+plant's moment against the springs integrated over the face, the refusals, the law's
+exactness on its contact plant (compiles C), MuJoCo's face (four spheres at the Gauss points,
+MuJoCo's own contact solver) against it at fixed poses and in the closed loop, and
+``mac simulate --plant mujoco``'s refusals."""
 from __future__ import annotations
 
 import copy
@@ -286,16 +288,12 @@ def mj_solref0(plant) -> float:
     return float(plant.model.pair_solref[0][0])
 
 
-def test_the_compiled_loop_says_it_has_no_face_yet(built):
-    """The face contact is not in the compiled loop: it names why it falls back to the Python
-    loop."""
+def test_the_compiled_loop_takes_the_face_and_the_frame(built):
+    """The compiled loop has the face and the task frame (their equality with the Python loop:
+    tests/test_fastsim_readings.py): no reason to fall back."""
     from mac.harness.fastsim import fallback_reason
     s, ctrl = built
-    assert "task frame" in fallback_reason(ctrl, s)
-    doc = _doc()
-    doc.pop("task")
-    doc["task"] = {"orientation": "zyx", "force": ["z"]}
-    assert "face contact" in fallback_reason(ctrl, _system(doc))
+    assert fallback_reason(ctrl, s) is None
 
 
 def test_a_moment_of_a_leader_follower_pair_is_refused():

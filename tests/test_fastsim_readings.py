@@ -118,11 +118,16 @@ def _force_tol(a, k: float) -> float:
     return (len(a.t) - 1) * np.finfo(float).eps * k * max(1.0, float(np.abs(a.y).max()))
 
 
-@pytest.mark.parametrize("name", ["ur5_hybrid", "two_ur5_lf_push"])
+@pytest.mark.parametrize("name", ["ur5_hybrid", "two_ur5_lf_push", "ur5_task_frame", "ur5_face"])
 def test_the_contact_plant_compiled_equals_the_python_loop(example_controller, name):
-    """Hybrid force control on the table (a fixed plane) and the leader/follower push (the
-    plane held by the leader's tip, its reaction on the leader): records, the sensors' wrench
-    and the force rows equal to N eps (the force rows to k N eps), under a parameter error."""
+    """Hybrid force control on the table (a fixed plane), the leader/follower push (the
+    plane held by the leader's tip, its reaction on the leader), the pose and force in a task
+    frame on a tilted table (ur5_task_frame) and a face's tilt moments there (ur5_face: its
+    moment on the arm, on the sensor and in the moment rows): records, the sensors' wrench and
+    the force rows equal to N eps (the force rows to k N eps, the moment rows, k_r times an
+    angle, to k_r N eps; the torques, which carry J_s' F_meas, to N eps of themselves plus k
+    N eps (1 m) through a lever of at most 1 m: the sensor's force is k times a position's
+    round-off), under a parameter error."""
     system, ctrl, q0, ref = _case(example_controller, name)
     plant = make_plant(system)
     assert fallback_reason(ctrl, system, plant) is None
@@ -132,13 +137,29 @@ def test_the_contact_plant_compiled_equals_the_python_loop(example_controller, n
     fr = np.asarray(a.force_rows)
     np.testing.assert_array_equal(fr, b.force_rows)
     assert fr.size and np.abs(a.wrench).max() > 1.0  # in contact: newtons on the sensor
+    per = a.y.shape[1] // len(system.arms)
+    mr = [i * per + {"mz": 3, "my": 4, "mx": 5}[ax] for i, arm in enumerate(system.arms)
+          for ax in system.task.wrench_axes(arm.name) if ax.startswith("m")]
+    kr = max([max(r) for r in plant._face_kr if r is not None], default=0.0)
+    if name == "ur5_face":
+        assert len(mr) == 2 and np.abs(a.y[:, mr]).max() > 1e-6   # the moments are there to compare
     tol = _force_tol(a, k)
+    tol_m = (len(a.t) - 1) * np.finfo(float).eps * kr * max(1.0, float(np.abs(a.y).max()))
     for f in ("e", "ed", "y", "rel", "rel_rate"):  # the force rows: k times a position's round-off
         A, B = getattr(a, f), getattr(b, f)
         if A is None:
             continue
         assert np.abs(A[:, fr] - B[:, fr]).max() <= tol, (f, np.abs(A[:, fr] - B[:, fr]).max())
         A[:, fr] = B[:, fr] = 0.0
+        if mr:
+            assert np.abs(A[:, mr] - B[:, mr]).max() <= tol_m, (f, np.abs(A[:, mr] - B[:, mr]).max())
+            A[:, mr] = B[:, mr] = 0.0
+    n_eps = (len(a.t) - 1) * np.finfo(float).eps
+    tol_u = n_eps * (max(1.0, float(np.abs(a.tau).max())) + k * 1.0 * 1.0)
+    for f in ("tau", "u"):
+        assert np.abs(getattr(a, f) - getattr(b, f)).max() <= tol_u, (f, np.abs(getattr(a, f) - getattr(b, f)).max())
+    for r in (a, b):  # (tau and u may be one array)
+        r.tau, r.u = np.zeros_like(r.tau), np.zeros_like(r.u)
     _same(a, b)
     assert np.abs(a.wrench - b.wrench).max() <= tol, np.abs(a.wrench - b.wrench).max()
 

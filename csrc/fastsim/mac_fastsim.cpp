@@ -16,8 +16,9 @@
 // closed chain (FlexibleClosedChainPlant): plant 3's links driven by the springs, the rotors'
 // states, arm 0's internal wrench (from the constraint forces) among the outputs.
 // Plant 0 with a contact section: mac.harness.plants.ContactPlant, the penalty planes at the
-// tips (fixed, or held by another arm's tip) and the wrist sensors, whose wrench the
-// controller reads as meas.  Every plant: the readings of simulate.measurement
+// tips (fixed, or held by another arm's tip), a fixed plane's face contact (its tilt moment),
+// the wrist sensors, whose wrench the controller reads as meas, and the pose output in
+// task.frame.  Every plant: the readings of simulate.measurement
 // (mac.harness.loop.readings: noise drawn ahead in NumPy, quantization, a delay of ticks).
 // Plant 5: the object on a surface (SurfacePlant): plant 3's chain with the surface's row in a
 // KKT system solved in least squares as SurfacePlant.solve does, the surface's kinematics
@@ -97,6 +98,9 @@ struct Arm {
   casadi_fn generated_tool = nullptr;  // the generated tool pose and velocity (mac_plantgen), or nullptr
   VectorXd pi;                 // its inputs: the links' dynamic parameters (10 per link)
   pinocchio::Data::Matrix6x J;  // the contact plant's tip Jacobian (Pinocchio's templates)
+  bool framed = false;          // task.frame: the pose output in F (F^-1 T), the twist by R_F'
+  Matrix3d RF = Matrix3d::Identity();
+  Vector3d oF = Vector3d::Zero();
 
   explicit Arm(Reader& r) {
     using namespace pinocchio;
@@ -166,6 +170,12 @@ struct Arm {
       w = world.rotation() * m.angular();
       p = T.translation();
       R = T.rotation();
+    }
+    if (framed) {  // PinocchioSystem._framed: F^-1 T, the world-aligned twist rotated by R_F'
+      p = RF.transpose() * (p - oF);
+      R = RF.transpose() * R;
+      vl = RF.transpose() * vl;
+      w = RF.transpose() * w;
     }
     if (orientation == 0) {
       for (int i = 0; i < 3; ++i) { y[i] = p[i]; yd[i] = vl[i]; }
@@ -442,6 +452,10 @@ struct Loop {
     double k = 0.0, b = 0.0;
     Vector3d point = Vector3d::Zero(), normal = Vector3d::Zero();
     int holder = -1, axis = -1;  // the arm holding the plane (-1: fixed); the force row's axis
+    Vector3d e = Vector3d::Zero();  // that axis in the world (task.frame's column, or the world's)
+    bool face = false;              // a face contact (environment[].face): its tilt stiffnesses
+    double krx = 0.0, kry = 0.0;
+    std::vector<std::pair<int, Vector3d>> moments;  // its moment rows: (row in the arm's y, axis e)
   };
   struct Tip {
     Vector3d p, v, w;
@@ -451,6 +465,7 @@ struct Loop {
   struct Force {
     Vector3d f = Vector3d::Zero(), n = Vector3d::Zero(), nd = Vector3d::Zero();
     double d = 0.0, dd = 0.0;
+    Vector3d m = Vector3d::Zero(), md = Vector3d::Zero();  // a face's moment and rate, whatever d
   };
   bool contact = false;
   std::vector<Plane> planes;
@@ -503,8 +518,10 @@ struct Loop {
     acc.resize(nq);
   }
 
-  // _contact_config: 0, or 1, per arm (0, or 1, k, b, point, normal, holder, axis), the
-  // sensors (count, per sensor: arm, parent joint, placement), their bias (6 per sensor)
+  // _contact_config: 0, or 1, per arm (0, or 1, k, b, point, normal, holder, axis, its axis
+  // vector, face: 0, or 1, k_rx, k_ry, the moment rows' count, per row: its index, axis), the
+  // sensors (count, per sensor: arm, parent joint, placement), their bias (6 per sensor), the
+  // task frame (0, or 1 and F)
   void read_contact(Reader& r) {
     contact = r.integer() != 0;
     if (!contact) return;
@@ -518,6 +535,16 @@ struct Loop {
       pl.normal = r.v3();
       pl.holder = r.integer();
       pl.axis = r.integer();
+      pl.e = r.v3();
+      pl.face = r.integer() != 0;
+      if (!pl.face) continue;
+      pl.krx = r.next();
+      pl.kry = r.next();
+      const int nm = r.integer();
+      for (int j = 0; j < nm; ++j) {
+        const int row = r.integer();
+        pl.moments.emplace_back(row, r.v3());
+      }
     }
     const int ns_ = r.integer();
     for (int j = 0; j < ns_; ++j) {
@@ -531,6 +558,10 @@ struct Loop {
     nmeas = 6 * ns_;
     bias.resize(nmeas);
     for (int i = 0; i < nmeas; ++i) bias[i] = r.next();
+    if (r.integer() != 0) {  // task.frame
+      const SE3 F = r.se3();
+      for (auto& arm : arms) { arm.framed = true; arm.RF = F.rotation(); arm.oF = F.translation(); }
+    }
     tips.resize(arms.size());
     forces.resize(arms.size());
     for (size_t a = 0; a < arms.size(); ++a) arms[a].J = pinocchio::Data::Matrix6x::Zero(6, arms[a].nv);
@@ -580,7 +611,21 @@ struct Loop {
       F.f = fn * n;
       F.n = n;
       F.nd = nd;
+      if (pl.face) {  // plants.contact.face_moment_and_rate: R m_t(u), u = -R' n, and its rate
+        const Vector3d u = -(t.R.transpose() * n);
+        const Vector3d ud = t.R.transpose() * t.w.cross(n);
+        const Vector3d mt(-pl.krx * u[2] * u[1], pl.kry * u[2] * u[0], (pl.krx - pl.kry) * u[0] * u[1]);
+        const Vector3d mtd(-pl.krx * (ud[2] * u[1] + u[2] * ud[1]), pl.kry * (ud[2] * u[0] + u[2] * ud[0]),
+                           (pl.krx - pl.kry) * (ud[0] * u[1] + u[0] * ud[1]));
+        F.m = t.R * mt;
+        F.md = t.w.cross(F.m) + t.R * mtd;
+      }
     }
+  }
+
+  // the face's moment on arm a while its centre is in the surface (ContactPlant.face_moment)
+  Vector3d face_moment(size_t a) const {
+    return planes[a].face && forces[a].d > 0 ? forces[a].m : Vector3d::Zero();
   }
 
   // ContactPlant.acceleration's torques: u + J' f on the touching arms, minus the reactions
@@ -593,6 +638,7 @@ struct Loop {
       const Vector3d& f = forces[a].f;
       Eigen::Map<VectorXd> ta(out + start[a], arms[a].nv);
       ta += tips[a].J.topRows(3).transpose() * f;
+      if (planes[a].face) ta += tips[a].J.bottomRows(3).transpose() * face_moment(a);
       const int h = planes[a].holder;
       if (h >= 0) {
         const Tip& th = tips[(size_t)h];
@@ -612,7 +658,7 @@ struct Loop {
         Arm& arm = arms[a];
         const Vector3d ps = (arm.world * pinocchio::updateFramePlacement(arm.model, arm.data, sensors[j].second)).translation();
         const Vector3d& f = forces[a].f;
-        const Vector3d m = (tips[a].p - ps).cross(f);
+        const Vector3d m = (tips[a].p - ps).cross(f) + face_moment(a);
         for (int i = 0; i < 3; ++i) { out[6 * j + i] = f[i]; out[6 * j + 3 + i] = m[i]; }
       }
       if (with_bias)
@@ -755,11 +801,17 @@ struct Loop {
       const int per = n / (int)arms.size();
       for (size_t a = 0; a < arms.size(); ++a) {
         const Plane& pl = planes[a];
-        if (!pl.on || pl.axis < 0) continue;
+        if (!pl.on) continue;
         const Force& F = forces[a];
-        const int c = pl.axis;
-        y[(int)a * per + c] = F.n[c] * pl.k * F.d;
-        yd[(int)a * per + c] = pl.k * (F.nd[c] * F.d + F.n[c] * F.dd);
+        for (const auto& mr : pl.moments) {  // a moment row: e . m of the face, whatever d
+          y[(int)a * per + mr.first] = mr.second.dot(F.m);
+          yd[(int)a * per + mr.first] = mr.second.dot(F.md);
+        }
+        if (pl.axis < 0) continue;
+        const int c = pl.axis;  // the normal's component along the force axis e (task.frame's)
+        const double nc = pl.e.dot(F.n), ndc = pl.e.dot(F.nd);
+        y[(int)a * per + c] = nc * pl.k * F.d;
+        yd[(int)a * per + c] = pl.k * (ndc * F.d + nc * F.dd);
       }
     }
     return n;
@@ -768,7 +820,7 @@ struct Loop {
 
 }  // namespace
 
-extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) { return 8; }
+extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) { return 9; }
 
 // One closed-loop run.  cfg: the plant (see Loop); s0 (ns); steps, dt, sub (ticks per
 // control period; 0: the controller at every RK4 stage); ref0 ((steps + 1) x nref: at

@@ -30,9 +30,11 @@ the plant's methods do); the flexible closed chain
 (:class:`mac.harness.plants.FlexibleClosedChainPlant`: the same with the springs' torques, the
 rotors' states and arm 0's internal wrench among the outputs, its rate by the plant's central
 differences); the arms touching planes (:class:`mac.harness.plants.ContactPlant`: its planes,
-fixed or held by another arm's tip, and its wrist sensors handed over as numbers, the penalty
-force, J' f and the sensors' wrench, which the controller reads as meas, computed in C++ on
-Pinocchio's kinematics as the plant's methods do; without the sensors' noise); the object on a surface
+fixed or held by another arm's tip, a fixed plane's face contact (its tilt stiffnesses and
+moment rows), the task frame and its wrist sensors handed over as numbers, the penalty force,
+the face's moment, J' f and the sensors' wrench, which the controller reads as meas, and the
+pose in the task frame computed in C++ on Pinocchio's kinematics as the plant's methods do;
+without the sensors' noise); the object on a surface
 (:class:`mac.harness.plants.SurfacePlant`: the closed chain's grasps beside the surface's row in
 the KKT system solved in least squares as :meth:`SurfacePlant.solve` does, the surface's
 kinematics CasADi's C of the plant's own function (:func:`_surface_library`), the normal force
@@ -73,7 +75,7 @@ from ..files import CSRC
 from ..errors import MissingPrerequisite
 from ..laws import actuation, law_of
 from ..model import force_layout, output_layout
-from ..schema import FORCE_AXES
+from ..schema import FORCE_AXES, MOMENT_AXES
 from .cppbuild import REPORTER, cache_root, cached_build, cached_path, reference_command, run_reported
 from .plants import (FRICTION_EPS, MOTOR_FIELDS, ClosedChainPlant, ContactPlant, FlexibleClosedChainPlant,
                      FlexiblePlant, MotorPlant, Plant, SurfacePlant, apply_params, friction_params, make_plant,
@@ -358,10 +360,6 @@ def fallback_reason(controller, system, plant=None) -> str | None:
     law = law_of(system)
     if law.holds_object and not law.on_surface and type(plant) not in _CHAINS:
         return f"the closed chain's {type(plant).__name__} is not in the compiled loop yet"
-    if system.task.frame is not None:
-        return "the compiled loop has no task frame (task.frame) yet"
-    if any(c.face is not None for c in system.environment):
-        return "the compiled loop has no face contact (environment[].face) yet"
     if system.object is not None and system.object.hinges:
         return "the compiled loop has no hinge grasps (their 5-D constraints) yet"
     if type(plant) not in (Plant, MotorPlant, FlexiblePlant, ContactPlant, *_CHAINS):
@@ -418,23 +416,40 @@ def _plant_config(plant, system, inertias: bool = True) -> np.ndarray:
 def _contact_config(plant, system) -> list:
     """A torque-driven plant's planes and sensors for the C++ Loop: 0 (none: :class:`Plant`),
     or :class:`ContactPlant`'s numbers as it holds them -- 1, per arm 0 (no plane) or 1, k, b,
-    point, unit normal, the holding arm (-1: fixed), the axis of its force row (-1: none); the
-    sensors (count, per sensor its arm, its frame's parent joint and placement); their bias."""
+    point, unit normal, the holding arm (-1: fixed), the axis of its force row (-1: none) and
+    that axis in the world (``task.axis``; zeros without), the face (0, or 1, its tilt
+    stiffnesses k_rx, k_ry, the count of its moment rows and per row its index in the arm's y
+    and its axis in the world); the sensors (count, per sensor its arm, its frame's parent
+    joint and placement); their bias; the task frame (0, or 1 and ``task.frame``'s rotation
+    and origin)."""
     if not isinstance(plant, ContactPlant):
         return [0]
     out = [1]
-    for a, ct in zip(system.arms, plant.contacts):
+    task = system.task
+    for i, (a, ct) in enumerate(zip(system.arms, plant.contacts)):
         if ct is None:
             out.append(0)
             continue
         k, b, point, n, h = ct
-        ax = system.task.force_axis(a.name)
-        out += [1, k, b, *point, *n, -1 if h is None else h, -1 if ax is None else FORCE_AXES.index(ax)]
+        ax = task.force_axis(a.name)
+        c = -1 if ax is None else FORCE_AXES.index(ax)
+        out += [1, k, b, *point, *n, -1 if h is None else h, c, *(np.zeros(3) if c < 0 else task.axis(c))]
+        kr = plant._face_kr[i]
+        if kr is None:
+            out.append(0)
+            continue
+        rows = [({"mz": 3, "my": 4, "mx": 5}[m], task.axis(MOMENT_AXES.index(m)))
+                for m in task.wrench_axes(a.name) if m in MOMENT_AXES]
+        out += [1, *kr, len(rows)]
+        for row, e in rows:
+            out += [row, *e]
     out.append(len(plant.sensor_frames))
     for i, fid in zip(plant.sensor_arms, plant.sensor_frames):
         f = plant.arms[i].model.frames[fid]
         out += [i, f.parentJoint, *_se3(f.placement)]
-    return out + list(np.asarray(plant.sensor_bias, float))
+    out += list(np.asarray(plant.sensor_bias, float))
+    F = task.frame
+    return out + ([0] if F is None else [1, *np.asarray(F, float)[:3, :3].ravel(), *np.asarray(F, float)[:3, 3]])
 
 
 def _zeros(I: pin.Inertia) -> np.ndarray:
