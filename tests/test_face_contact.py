@@ -326,3 +326,27 @@ def test_mac_simulate_plant_mujoco_refuses_what_it_cannot_run(name, extra, key, 
     assert rc == 2, err
     assert key in err and "\n" not in err and name in err, err
     assert not (tmp_path / "o").exists()
+
+
+def test_mac_simulate_plant_mujoco_runs_the_face(tmp_path, capsys):
+    """`mac simulate --plant mujoco` on the example cut to its first 0.3 s: exit 0, the run
+    on MuJoCo's plant said in the report, and its errors those of :func:`simulate_mujoco` on
+    the same block (the CLI adds nothing to the run: equal to the printed digits)."""
+    pytest.importorskip("mujoco")
+    from mac.cli import main
+    from mac.harness.mujoco_plant import simulate_mujoco
+    from mac.harness.simulate import scenario_reference
+    doc = yaml.safe_load((EXAMPLES / "ur5_face.yaml").read_text())
+    doc["simulate"]["duration"] = 0.3
+    doc["simulate"]["move_time"] = [0.1, 0.25]
+    path = tmp_path / "ur5_face.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    rc = main(["simulate", str(path), "--plant", "mujoco", "-o", str(tmp_path / "out")])
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert "MuJoCo's plant" in out and "loop: Python on MuJoCo" in out
+    s = mac.load_system(path)
+    ctrl = mac.load(tmp_path / "out")
+    r = simulate_mujoco(ctrl, s, scenario_reference(s, _q0()), _q0(), duration=0.3)
+    assert f"max force error {r.max_force_error():.3g} N" in out, out
+    assert f"max position error {1e3 * r.max_position_error():.3g} mm" in out, out
