@@ -365,6 +365,26 @@ def test_the_grouped_sensor_reader_fuzzed_under_sanitizers(tmp_path):
     fuzz_clean(_system(_doc("panda", "joint_torques")[0]), tmp_path)
 
 
+def _sensor_and_joint_torque_runs(example: str, tmp_path):
+    """`example` compiled twice, with its wrist sensor and with the wrench from joint torques
+    (the sensor removed, ``force_from: joint_torques``), each run 1 s at 1 kHz on the contact
+    plant: (the joint-torque system, its SimResult, the sensor's SimResult)."""
+    from mac.harness.simulate import scenario_reference
+    doc = yaml.safe_load((EXAMPLES / f"{example}.yaml").read_text())
+    runs = {}
+    for ff in ("sensor", "joint_torques"):
+        d = copy.deepcopy(doc)
+        d["name"] = f"{example}_{ff}"
+        if ff == "joint_torques":
+            d.pop("sensors")
+            d["environment"][0]["force_from"] = "joint_torques"
+        s = system_from_dict(d, EXAMPLES / f"{d['name']}.yaml")
+        ctrl = mac.compile(s, tmp_path / ff, log=lambda m: None)
+        q0 = s.simulation.q0
+        runs[ff] = (s, simulate(ctrl, s, scenario_reference(s, q0), q0, duration=1.0, dt=1e-3, rate=1000.0))
+    return runs["joint_torques"][0], runs["joint_torques"][1], runs["sensor"][1]
+
+
 @pytest.mark.slow
 def test_a_face_in_a_task_frame_from_joint_torques_is_the_wrist_sensors(tmp_path):
     """examples/ur5_face.yaml (a 5 x 5 cm face on a table tilted 0.2 rad, outputs x, y, fz, yaw,
@@ -376,20 +396,8 @@ def test_a_face_in_a_task_frame_from_joint_torques_is_the_wrist_sensors(tmp_path
     m_eff and I_eff the tip's mass along the normal and inertia about the moment's axis (from
     Pinocchio's M and J at q0): dF enters the moment's coordinate once, and through J' dF acts
     on the face, whose tilt springs k_r turn it into a moment."""
-    from mac.harness.simulate import scenario_reference
-    doc = yaml.safe_load((EXAMPLES / "ur5_face.yaml").read_text())
-    runs = {}
-    for ff in ("sensor", "joint_torques"):
-        d = copy.deepcopy(doc)
-        d["name"] = f"face_{ff}"
-        if ff == "joint_torques":
-            d.pop("sensors")
-            d["environment"][0]["force_from"] = "joint_torques"
-        s = system_from_dict(d, EXAMPLES / f"{d['name']}.yaml")
-        ctrl = mac.compile(s, tmp_path / ff, log=lambda m: None)
-        q0 = s.simulation.q0
-        runs[ff] = (s, simulate(ctrl, s, scenario_reference(s, q0), q0, duration=1.0, dt=1e-3, rate=1000.0))
-    (s, rj), (_, rs) = runs["joint_torques"], runs["sensor"]
+    s, rj, rs = _sensor_and_joint_torque_runs("ur5_face", tmp_path)
+    q0 = s.simulation.q0
     assert set(rj.status.tolist()) == set(rs.status.tolist()) == {0}
     plant = make_plant(s)
     a = plant.arms[0]
@@ -417,20 +425,8 @@ def test_a_tool_frame_and_a_curved_surface_from_joint_torques_are_the_wrist_sens
     at 1 kHz the six errors agree to round-off.  Bound as above, with the tip's smallest
     effective mass over all directions, 1 / lambda_max(J_v M^-1 J_v') (the normal turns on the
     sphere and with the tool), so k / (m_min k1) bounds the amplification of J' dF."""
-    from mac.harness.simulate import scenario_reference
-    doc = yaml.safe_load((EXAMPLES / f"{example}.yaml").read_text())
-    runs = {}
-    for ff in ("sensor", "joint_torques"):
-        d = copy.deepcopy(doc)
-        d["name"] = f"{example}_{ff}"
-        if ff == "joint_torques":
-            d.pop("sensors")
-            d["environment"][0]["force_from"] = "joint_torques"
-        s = system_from_dict(d, EXAMPLES / f"{d['name']}.yaml")
-        ctrl = mac.compile(s, tmp_path / ff, log=lambda m: None)
-        q0 = s.simulation.q0
-        runs[ff] = (s, simulate(ctrl, s, scenario_reference(s, q0), q0, duration=1.0, dt=1e-3, rate=1000.0))
-    (s, rj), (_, rs) = runs["joint_torques"], runs["sensor"]
+    s, rj, rs = _sensor_and_joint_torque_runs(example, tmp_path)
+    q0 = s.simulation.q0
     assert set(rj.status.tolist()) == set(rs.status.tolist()) == {0}
     plant = make_plant(s)
     a = plant.arms[0]

@@ -19,6 +19,7 @@ import yaml
 
 import mac
 from mac.model import closure
+from test_variable_structure import _refused as _refused_vs
 
 ROOT = Path(__file__).resolve().parents[1]
 CORNER = ROOT / "examples" / "two_planar3_corner.yaml"
@@ -248,19 +249,9 @@ def _refused(tmp_path, capfd, edit, key, words):
 
 
 def _refused_file(path, tmp_path, capfd, edit, key, words):
-    """`path` edited by `edit` is refused by ``mac compile``: exit 2, one line naming the file
-    and `key` with `words`, nothing written."""
-    from mac.cli import main
-
-    doc = yaml.safe_load(path.read_text())
-    edit(doc)
-    p = tmp_path / "s.yaml"
-    p.write_text(yaml.safe_dump(doc))
-    code = main(["compile", str(p), "-o", str(tmp_path / "out")])
-    err = capfd.readouterr().err.strip()
-    assert code == 2 and len(err.splitlines()) == 1, err
-    assert f"{p}: {key}:" in err and words in err, err
-    assert not (tmp_path / "out").exists()
+    """`path` edited by `edit` is refused by ``mac compile`` (test_variable_structure's check:
+    exit 2, one line naming the file and `key` with `words`, nothing written)."""
+    _refused_vs(tmp_path, capfd, path, edit, key, words)
 
 
 def _c(d):
