@@ -57,7 +57,7 @@ class Compiled:
     law: ControlLaw
     channels: dict[int, ChannelDesign]
     timings: dict[str, float] = field(default_factory=dict)
-    coordinator: ChannelDesign | None = None  # leader_follower: the follower channels' design
+    tables: dict[str, ChannelDesign | None] = field(default_factory=dict)  # the law's LQ tables by name
 
     @property
     def channel(self) -> ChannelDesign:
@@ -148,21 +148,16 @@ def compile_stages(system_or_path, outdir, *, log, build: bool = True, target: s
     # controller.lq.integral)
     # (a finite horizon: the gain table on the log-warped grid, dense near T; 60-130 rows)
     # (a direct law, 002 / 003, has its own gains: no channel design)
+    def design(r: int, lq) -> ChannelDesign:
+        return (design_channel(r, lq=lq, poles=system.channel_poles(r), lq_grid="log") if c.poles
+                else design_channel(r, c.zeta, c.omega_n, lq, lq_grid="log"))
+
     channels = {} if direct else {
-        r: design_channel(r, lq=c.lq, poles=system.channel_poles(r), lq_grid="log") if c.poles
-        else design_channel(r, c.zeta, c.omega_n, c.lq, lq_grid="log")
+        r: design(r, c.lq)
         for r in sorted(set(law.linearization.r) | {int(law.linearization.r[i]) + 1 for i in law.integral_rows})}
-    # leader/follower: the follower's channels, the same PD and the coordinator's LQ table
-    # (001, eq. 30-31; its own horizon, or none)
-    co = getattr(c.options, "coordinator", None)
-    coordinator = None if direct or law.follow is None or co is None else (
-        design_channel(2, lq=co, poles=system.channel_poles(2), lq_grid="log") if c.poles
-        else design_channel(2, c.zeta, c.omega_n, co, lq_grid="log"))
-    # follower: plan: loop 3, the follower's own LQ corrector (001 Fig. 3), its own table
-    cor = getattr(c.options, "corrector", None)
-    corrector = None if direct or law.follow is None or cor is None else (
-        design_channel(2, lq=cor, poles=system.channel_poles(2), lq_grid="log") if c.poles
-        else design_channel(2, c.zeta, c.omega_n, cor, lq_grid="log"))
+    # the law's own LQ tables beside the channels' (leader/follower: the coordinator, 001
+    # eq. 30-31, and loop 3 of Fig. 3), each its own problem and horizon; None: off
+    tables = [] if direct else [(t, None if t.lq is None else design(t.r, t.lq)) for t in law.lq_tables]
     lap("design")
     created = _make_parents(dest)
     try:
@@ -177,8 +172,8 @@ def compile_stages(system_or_path, outdir, *, log, build: bool = True, target: s
                 threshold = float(SINGULAR_THRESHOLD[system.codegen.real] if c.options.singular_threshold is None
                                   else c.options.singular_threshold)
                 res = (emit_direct(system, model, law, tmp / "c", singular_threshold=threshold) if direct else
-                       emit_c(system, model, law, channels, tmp / "c", coordinator=coordinator,
-                              corrector=corrector, singular_threshold=threshold))
+                       emit_c(system, model, law, channels, tmp / "c", tables=tables,
+                              singular_threshold=threshold))
                 lap("emit")
                 if build:
                     build_shared(tmp / "c", tmp / "lib", system.name)
@@ -202,7 +197,7 @@ def compile_stages(system_or_path, outdir, *, log, build: bool = True, target: s
     log(f"{system.name}: " + ", ".join(f"{k} {1e3 * v:.0f} ms" for k, v in timings.items())
         + "; SX instructions " + ", ".join(f"{k} {res.meta['instructions'][k]}"
                                           for k in ("lin", "u", "law") if k in res.meta["instructions"]))
-    return Compiled(system, model, law, channels, timings, coordinator)
+    return Compiled(system, model, law, channels, timings, {t.name: d for t, d in tables})
 
 
 # ----------------------------------------------------------------------------- the output folder

@@ -43,6 +43,7 @@ from . import __version__
 from .describe import System, plausible_normal_force, plausible_wrench
 from .design import ChannelDesign
 from .laws import formulation
+from .laws.base import LQTable
 from .model import Model, output_layout
 
 from .files import CSRC
@@ -474,9 +475,42 @@ def _model_functions(model: Model, name: str, q: ca.SX, qd: ca.SX) -> list[ca.Fu
     return out
 
 
+def _lq_table_source(tables: "Sequence[tuple[LQTable, ChannelDesign | None]]", rsum: int,
+                     real: str) -> tuple[str, str]:
+    """The #defines and the arrays of a law's own LQ tables (:class:`mac.laws.base.LQTable`).
+
+    Each table ``NAME`` has ``MAC_NAME_N`` rows of gains R^-1 b' P(t) (001, eq. 15-16) on the
+    log-warped grid of its horizon ``MAC_NAME_T`` (warp ``MAC_NAME_TW``, ``MAC_NAME_INVL`` =
+    1 / log1p(T / TW); 0 without a warp), read by ``mac_table_gain`` like ``mac_lq_k``; one
+    row of zeros when off (``MAC_NAME_ON`` 0 with ``switch``).
+
+    Returns
+    -------
+    defines, arrays : str
+        C text for the config header.
+    """
+    defines, arrays = "", ""
+    for t, d in tables:
+        N = t.name.upper()
+        rows = np.atleast_2d(d.lq_gain) if d is not None else np.zeros((1, t.r))
+        if rows.shape[1] != rsum:
+            raise ValueError(f"LQ table {t.name} has rows of {rows.shape[1]} gains; the runtime reads "
+                             f"MAC_RSUM = {rsum}")
+        n, warp = len(rows), float(d.lq_warp) if d is not None else 0.0
+        T = float(d.lq_times[-1]) if n > 1 else 0.0
+        defines += ((f"#define MAC_{N}_ON {1 if d is not None else 0}\n" if t.switch else "")
+                    + f"#define MAC_{N}_N {n}\n#define MAC_{N}_T {_c_number(T, real)}\n"
+                    f"#define MAC_{N}_TW {_c_number(warp, real)}\n"
+                    f"#define MAC_{N}_INVL {_c_number(1 / np.log1p(T / warp) if warp > 0 else 0.0, real)}\n")
+        arrays += ((f"/* {t.doc.replace(chr(10), chr(10) + ' * ')} */\n" if t.doc else "")
+                   + _c_array(f"mac_{t.name.lower()}_k", rows.ravel(), real))
+    return defines, arrays
+
+
 def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign] | ChannelDesign",
            outdir: Path, *, singular_threshold: float = 1e-6, dls_damping: float = 1e-4,
-           coordinator: ChannelDesign | None = None, corrector: ChannelDesign | None = None, runtime: Sequence[Path] | None = None) -> EmitResult:
+           tables: "Sequence[tuple[LQTable, ChannelDesign | None]]" = (),
+           runtime: Sequence[Path] | None = None) -> EmitResult:
     """Write the C sources of the controller into `outdir` (which must exist and be empty).
 
     Parameters
@@ -492,12 +526,10 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
         squares.
     dls_damping : float
         lambda^2 of the damped least squares, relative to the mean diagonal of A W^-1 A'.
-    coordinator : ChannelDesign or None
-        Leader/follower (``law.follow``): the follower channels' design, whose LQ table is the
-        optimal coordinator's (001, eq. 30-31; the PD gains are the leader's).
-    corrector : ChannelDesign or None
-        Leader/follower with ``law.follow_plan``: the follower's own LQ corrector (loop 3 of
-        001 Fig. 3), its table on the follower's tracking error.
+    tables : sequence of (LQTable, ChannelDesign or None)
+        The law's own LQ tables (``law.lq_tables``) with their designs (None: off, one row of
+        zeros), in order: their #defines after ``MAC_LF``, their arrays after the channels'
+        (:func:`_lq_table_source`).
     runtime : sequence of Path or None
         The parts of the C runtime (:func:`runtime_source`); None: those the system's law gives
         for `law` (:meth:`mac.laws.protocol.Law.runtime`).
@@ -613,18 +645,11 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
     gains = np.concatenate([channels[r].k for r in degrees])
     lq_rows = np.concatenate([np.atleast_2d(channels[r].lq_gain) for r in degrees], axis=1)
     lq_t = channels[degrees[0]].lq_times[-1] if lq_n > 1 else 0.0
-    if lf:  # the coordinator's table: its own grid (horizon), on the follower's channels
-        co = coordinator if coordinator is not None else channels[2]
-        if degrees != [2] or co.r != 2:
+    if lf:
+        if degrees != [2]:
             raise ValueError("leader_follower needs relative degree 2 on every channel")
-        co_rows = np.atleast_2d(co.lq_gain) if coordinator is not None else np.zeros((1, 2))
-        co_n, co_warp = len(co_rows), float(co.lq_warp) if coordinator is not None else 0.0
-        co_t = float(co.lq_times[-1]) if co_n > 1 else 0.0
         ref_row = np.where(law.follow == -1, np.cumsum(law.follow == -1) - 1, -1)
-        plan = bool(law.follow_plan)
-        c3_rows = np.atleast_2d(corrector.lq_gain) if corrector is not None else np.zeros((1, 2))
-        c3_n, c3_warp = len(c3_rows), float(corrector.lq_warp) if corrector is not None else 0.0
-        c3_t = float(corrector.lq_times[-1]) if c3_n > 1 else 0.0
+    table_defines, table_arrays = _lq_table_source(tables, rsum, real)
     nx = 2 * nq + nxe  # the measured state x = [q, qd[, xe]]
     state_names = law.state_names or [f"q[{i}]" for i in range(nq)] + [f"qd[{i}]" for i in range(nq)]
     if len(state_names) != nx:
@@ -776,14 +801,7 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
            + f"#define MAC_RMAX {rmax}\n#define MAC_RSUM {rsum}\n#define MAC_NX {nx}\n#define MAC_NXE {nxe}\n"
            f"#define MAC_NMEAS {nmeas}\n#define MAC_NFORCE {nforce}\n#define MAC_NYR {nyp}\n"
            f"#define MAC_LF {1 if lf else 0}\n"
-           + (f"#define MAC_CO_N {co_n}\n#define MAC_CO_T {_c_number(co_t, real)}\n"
-              f"#define MAC_CO_TW {_c_number(co_warp, real)}\n"
-              f"#define MAC_CO_INVL {_c_number(1 / np.log1p(co_t / co_warp) if co_warp > 0 else 0.0, real)}\n"
-              if lf else "")
-           + (f"#define MAC_C3_ON {1 if corrector is not None else 0}\n#define MAC_C3_N {c3_n}\n"
-              f"#define MAC_C3_T {_c_number(c3_t, real)}\n#define MAC_C3_TW {_c_number(c3_warp, real)}\n"
-              f"#define MAC_C3_INVL {_c_number(1 / np.log1p(c3_t / c3_warp) if c3_warp > 0 else 0.0, real)}\n"
-              if lf and plan else "")
+           + table_defines
            + (f"#define MAC_WRENCH {name}_wrench\n" if nmeas else "")
            + 
            f"#define MAC_RUNIFORM {degrees[0] if len(degrees) == 1 and not integral else 0}\n"
@@ -819,11 +837,9 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
               " * else the leader channel it follows, with the offset d; the\n"
               " * optimal coordinator's gains R^-1 b' P(t) on [e_rel, e_rel'], rows in time */\n"
               + _c_array("mac_follow", law.follow, real, "int") + _c_array("mac_ref_row", ref_row, real, "int")
-              + _c_array("mac_offset", law.offset, real) + _c_array("mac_co_k", co_rows.ravel(), real)
+              + _c_array("mac_offset", law.offset, real)
               if lf else "")
-           + ("/* follower: plan, loop 3 of 001 Fig. 3: the follower's own LQ corrector R^-1 b' P(t)\n"
-              " * on [e_b, e_b'], rows in time (zeros: off) */\n" + _c_array("mac_c3_k", c3_rows.ravel(), real)
-              if lf and plan else "")
+           + table_arrays
            + "/* outputs that are angles (errors wrapped to (-pi, pi]) */\n"
            + _c_array("mac_angle", angle, real, "unsigned char")
            + "/* first column of every decoupling block of A, and NW */\n"

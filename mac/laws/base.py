@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any, Mapping
 
 import casadi as ca
 import numpy as np
@@ -10,7 +11,7 @@ from ..describe import System
 from ..linearize import Linearization
 from ..model import joint_bounds
 
-__all__ = ["Blocks", "ControlLaw", "DirectLaw", "sample_states"]
+__all__ = ["Blocks", "ControlLaw", "DirectLaw", "LQTable", "sample_states"]
 
 
 def sample_states(system: System, n: int = 24, seed: int = 0) -> list[np.ndarray]:
@@ -18,6 +19,36 @@ def sample_states(system: System, n: int = 24, seed: int = 0) -> list[np.ndarray
     rng = np.random.default_rng(seed)
     lo, hi = joint_bounds(system)
     return [np.concatenate([rng.uniform(lo, hi), rng.uniform(-1, 1, len(lo))]) for _ in range(n)]
+
+
+@dataclass(frozen=True)
+class LQTable:
+    """An LQ gain table a law adds beside its channels' (a loop of its own on the PD-closed
+    chain of `r` integrators, e.g. 001's optimal coordinator, eq. 30-31): the compiler designs
+    it like the channels (:func:`mac.design.design_channel` with the system's poles and ``lq``
+    as the problem: A, B of the PD-closed chain, Q = diag(q, q_rate, ..), R = r, the horizon),
+    the emitter writes its C table, which the law's runtime part reads.
+
+    Attributes
+    ----------
+    name : str
+        Its C prefix: ``MAC_<NAME>_N``, ``_T``, ``_TW``, ``_INVL`` (rows, horizon in s, log-grid
+        warp in s, 1 / log1p(T / TW)) and the array ``mac_<name>_k`` (N x r gains, rows in time).
+    lq : mapping or None
+        ``{q, r, horizon[, q_rate]}`` as ``controller.lq``; None: off (one row of zeros).
+    r : int
+        The relative degree of the channels it acts on (the gain row's width).
+    switch : bool
+        Also ``MAC_<NAME>_ON`` (1 with a design, 0 off), for a runtime that skips it when off.
+    doc : str
+        The C comment before its array (lines joined by newlines; empty: none, the comment
+        before it describes it).
+    """
+    name: str
+    lq: Mapping[str, Any] | None
+    r: int = 2
+    switch: bool = False
+    doc: str = ""
 
 
 @dataclass
@@ -100,6 +131,9 @@ class ControlLaw:
         the leader channel's reference row plus the offset (its rate and acceleration the
         reference's), with the coordinator on the measured relative error and the corrector
         (loop 3) on the follower's own error.
+    lq_tables : list of LQTable
+        The law's LQ tables beside the channels' (designed by the compiler, emitted in order
+        after the channels' arrays; the leader/follower's coordinator and corrector).
     """
     q: ca.SX
     qd: ca.SX
@@ -132,6 +166,7 @@ class ControlLaw:
     follow: np.ndarray | None = None
     offset: np.ndarray | None = None
     follow_plan: bool = False
+    lq_tables: list[LQTable] = field(default_factory=list)
 
     @property
     def nv(self) -> int:

@@ -27,9 +27,9 @@ from ...model import Model
 from ...schema import FORCE_AXES
 from ..hybrid import law as hybrid
 from ..task_space import law as task_space
-from ..base import ControlLaw
+from ..base import ControlLaw, LQTable
 
-__all__ = ["build", "channels"]
+__all__ = ["build", "channels", "lq_tables"]
 
 
 def channels(system: System) -> tuple[np.ndarray, np.ndarray]:
@@ -54,6 +54,19 @@ def channels(system: System) -> tuple[np.ndarray, np.ndarray]:
     return follow, offset
 
 
+def lq_tables(system: System, plan: bool) -> list[LQTable]:
+    """The follower channels' LQ tables: the optimal coordinator on [e_rel, e_rel'] (loop 1,
+    001 eq. 30-31; zeros without one), and with ``follower: plan`` (`plan`) loop 3 of Fig. 3,
+    the follower's own corrector on [e_b, e_b'] (``MAC_C3_ON`` 0 and zeros without one)."""
+    o = system.controller.options
+    co = LQTable("CO", o.coordinator)  # described by the follower block's comment before it
+    if not plan:
+        return [co]
+    return [co, LQTable("C3", o.corrector, switch=True,
+                        doc="follower: plan, loop 3 of 001 Fig. 3: the follower's own LQ corrector R^-1 b' P(t)\n"
+                            "on [e_b, e_b'], rows in time (zeros: off)")]
+
+
 def build(system: System, model: Model, warn: Callable[[str], None] | None = None) -> ControlLaw:
     """Both arms' task-space laws (the hybrid law with a follower's force output or sensor;
     one decoupling block each unless a surface couples them) and the follower's channels."""
@@ -61,4 +74,5 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     law = (hybrid if contact else task_space).build(system, model, warn)
     law.follow, law.offset = channels(system)
     law.follow_plan = system.controller.options.follower == "plan"  # 001 Fig. 3
+    law.lq_tables = lq_tables(system, law.follow_plan)
     return law
