@@ -9,13 +9,20 @@
  * csrc/mac_linearizing.inc (mac.laws.protocol.Law.runtime). */
 
 /*@ tick_locals */
-  mac_real Kc[MAC_RSUM], K3[MAC_RSUM], rr[MAC_RMAX + 1];
+  mac_real Kc[MAC_RSUM], rr[MAC_RMAX + 1];
+#if MAC_C3_ON
+  mac_real K3[MAC_RSUM];
+#else
+  const mac_real K3[MAC_RSUM] = {0}; /* loop 3 off: no gain, no table to read each tick */
+#endif
 
 /*@ tick_channels */
   /* follower: plan: every channel's reference from ref (the follower's: its leader channel's
    * row plus the offset); loop 1 on e_rel, loop 3 on e_b (001 Fig. 3, eq. 28-31) */
   mac_table_gain(t, mac_co_k, MAC_CO_N, (mac_real)MAC_CO_T, (mac_real)MAC_CO_TW, (mac_real)MAC_CO_INVL, Kc);
+#if MAC_C3_ON
   mac_table_gain(t, mac_c3_k, MAC_C3_N, (mac_real)MAC_C3_T, (mac_real)MAC_C3_TW, (mac_real)MAC_C3_INVL, K3);
+#endif
 #define MAC_REF(j) rr[j]
 
 /*@ channel_reference */
