@@ -79,6 +79,10 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
                   "its constraints (N, each along +grad Phi_i)"),
         output_doc=output_doc(system), cond=conditioning(system, model, surf), t=cm.t,
         diagnostics={"s": s, "e": ca.vertcat(surf.e_p, surf.e_f), "r": surf.r, "T": T, "delta_T": delta_T})
+    # the start's inputs (simulate.object_pose closed: an inverse-kinematics solve), once for
+    # the tick check's state bound and the reaching bound below
+    start = (_start_inputs(system, model) if H is not None and (exprs is not None or warn is not None)
+             else None)
     if H is not None:
         # (002 eq. 16-17 at the tick: the force error times 1 - K1 m_n per tick, m_n the
         # chain's mass along the normal, the Schur complement of H's motion block; with k
@@ -87,7 +91,7 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
         M_n = np.linalg.inv(np.linalg.inv(H)[:nc, :nc])
         factor = np.linalg.eigvals(np.eye(nc) - np.diag(g["lambda"][:nc]) @ M_n)
         factor = float(factor[np.argmax(np.abs(factor))].real) if nc > 1 else float(factor[0].real)
-        bounds0 = g["bounds"] if exprs is None else start_value(system, model, law, "delta_T")
+        bounds0 = g["bounds"] if exprs is None else start_value(system, model, law, "delta_T", start)
         check_tick(system, H, (g["R"] + (g["epsilon"] + bounds0) / g["boundary"])[nc:],
                    factor, "controller.sliding.R", "controller.sliding.lambda", warn)
     if H is not None and warn is not None:
@@ -95,7 +99,7 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
         # channel (mac's switching gain is epsilon + bounds: epsilon is the margin over delta_T)
         from .reaching import channel_names, error_lines, start_bound
 
-        bound = start_bound(system, model, law, cm)
+        bound = start_bound(system, model, law, cm, start)
         zero = [n for n, e in zip(channel_names(system), g["epsilon"]) if e <= 0]
         if bound is not None and zero:
             warn(f"controller.sliding.epsilon: 0 at {', '.join(zero)}: the switching gain epsilon + bounds "
@@ -125,9 +129,17 @@ def state_bound(system: System, cc, exprs, numbers, rd_eq, rdd_eq) -> ca.SX:
     return ca.vertcat(*out)
 
 
-def start_value(system: System, model: Model, law: DirectLaw, name: str) -> np.ndarray:
-    """A diagnostic of `law` at the start (:func:`.reaching.start_inputs`)."""
+def _start_inputs(system: System, model: Model) -> tuple | None:
+    from .reaching import start_inputs
+
+    sim = system.simulation
+    return None if sim is None or sim.object_pose is None else start_inputs(system, model)
+
+
+def start_value(system: System, model: Model, law: DirectLaw, name: str, start: tuple | None = None) -> np.ndarray:
+    """A diagnostic of `law` at the start (`start`: :func:`.reaching.start_inputs`, computed
+    if None)."""
     from .reaching import start_inputs
 
     F = ca.Function("d0", law.inputs(), [law.diagnostics[name]])
-    return np.array(F(*start_inputs(system, model)[:4], *law.start_time())).ravel()
+    return np.array(F(*(start_inputs(system, model) if start is None else start)[:4], *law.start_time())).ravel()

@@ -118,10 +118,11 @@ def reaching_bound(R, epsilon, H, s0, boundary=None) -> ReachingBound:
                          boundary=None if boundary is None else np.asarray(boundary, dtype=float))
 
 
-def start_bound(system, model, law, cm=None) -> "ReachingBound | None":
+def start_bound(system, model, law, cm=None, start=None) -> "ReachingBound | None":
     """:func:`reaching_bound` of a built ``variable_structure`` law (its ``s`` diagnostic) at
     ``simulate.object_pose``, the arms at rest and the reference at t = 0; None without a
-    start pose (`cm`: the law's :class:`mac.model.ConstrainedModel`, derived if None)."""
+    start pose (`cm`: the law's :class:`mac.model.ConstrainedModel`, derived if None; `start`:
+    :func:`start_inputs`, solved if None)."""
     import casadi as ca
 
     from ...model import constrained_model
@@ -131,7 +132,7 @@ def start_bound(system, model, law, cm=None) -> "ReachingBound | None":
     if sim is None or sim.object_pose is None:
         return None
     H = start_inertia(system, model, constrained_model(system, model) if cm is None else cm)
-    x0, ref, meas, state, q0, rows = start_inputs(system, model)
+    x0, ref, meas, state, q0, rows = start_inputs(system, model) if start is None else start
     F = ca.Function("s0", law.inputs(), [law.diagnostics["s"], law.diagnostics["delta_T"]])
     s0, bounds0 = (np.array(v).ravel() for v in F(x0, ref, meas, state, *law.start_time()))
     g = system.controller.options.sliding
