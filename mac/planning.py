@@ -32,53 +32,17 @@ import casadi as ca
 import numpy as np
 from numpy.polynomial import polynomial as _P
 from scipy.interpolate import BPoly, make_interp_spline
+from scipy.spatial.transform import Rotation  # (loaded with scipy.interpolate already)
 
 from .design import rest_to_rest_coefficients
 from .model import euler_zyx
 
-__all__ = ["PlannedMove", "TabulatedReference", "angle_groups", "minimum_duration", "rotation_log",
-           "zyx_matrix", "PEAK_SAMPLES"]
+__all__ = ["PlannedMove", "TabulatedReference", "angle_groups", "minimum_duration", "PEAK_SAMPLES"]
 
 #: samples of u in [0, 1] the peaks of a path that is not one polynomial are taken over (the
 #: largest |f| of a smooth f sampled with step h is below the true one by at most
 #: h^2 / 8 max|f''|: relative 1e-9 for these paths)
 PEAK_SAMPLES = 20001
-
-
-def zyx_matrix(e: np.ndarray) -> np.ndarray:
-    """R = Rz(a) Ry(b) Rx(c) of ZYX angles e = (a, b, c) (rad), the inverse of
-    :func:`mac.model.euler_zyx`."""
-    a, b, c = (float(v) for v in e)
-    ca, sa, cb, sb, cc, sc = math.cos(a), math.sin(a), math.cos(b), math.sin(b), math.cos(c), math.sin(c)
-    return np.array([[ca * cb, ca * sb * sc - sa * cc, ca * sb * cc + sa * sc],
-                     [sa * cb, sa * sb * sc + ca * cc, sa * sb * cc - ca * sc],
-                     [-sb, cb * sc, cb * cc]])
-
-
-def rotation_log(R: np.ndarray) -> np.ndarray:
-    """The rotation vector phi (3,) of R, |phi| <= pi: R = exp([phi]) (through the unit
-    quaternion of R, Shepperd's choice of the largest component, w >= 0)."""
-    R = np.asarray(R, float)
-    tr = np.trace(R)
-    d = np.array([tr, R[0, 0], R[1, 1], R[2, 2]])
-    i = int(np.argmax(d))
-    if i == 0:
-        w = 0.5 * math.sqrt(1 + tr)
-        v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / (4 * w)
-    else:
-        j, k = (i % 3), ((i + 1) % 3)
-        ii = i - 1
-        v = np.zeros(3)
-        v[ii] = 0.5 * math.sqrt(1 + 2 * R[ii, ii] - tr)
-        w = (R[k, j] - R[j, k]) / (4 * v[ii])
-        v[j] = (R[j, ii] + R[ii, j]) / (4 * v[ii])
-        v[k] = (R[k, ii] + R[ii, k]) / (4 * v[ii])
-        if w < 0:
-            w, v = -w, -v
-    n = float(np.linalg.norm(v))
-    if n < 1e-300:
-        return np.zeros(3)
-    return 2 * math.atan2(n, w) * v / n
 
 
 def angle_groups(angles: np.ndarray, orientation: str) -> tuple[list[np.ndarray], list[int]]:
@@ -179,10 +143,11 @@ class PlannedMove:
         C = P.copy()
         R0s = []
         for g in rot:  # rotation vectors of R0^T R_i (001, eq. 38: one fixed axis without vias)
-            R0 = zyx_matrix(P[0, g])
-            R0s.append(R0)
-            for i in range(P.shape[0]):
-                C[i, g] = rotation_log(R0.T @ zyx_matrix(P[i, g]))
+            # (ZYX: intrinsic z-y'-x'', R = Rz Ry Rx, the inverse of mac.model.euler_zyx; the
+            # rotation vector with |phi| <= pi)
+            R0 = Rotation.from_euler("ZYX", P[0, g])
+            R0s.append(R0.as_matrix())
+            C[:, g] = (R0.inv() * Rotation.from_euler("ZYX", P[:, g])).as_rotvec()
         if self.shortest:
             for j in self.yaws:  # each leg by the wrapped difference
                 for i in range(1, P.shape[0]):

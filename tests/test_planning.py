@@ -1,7 +1,7 @@
 """The planner (mac/planning.py; 001, eq. 35-38): orientation along the shortest rotation
-against scipy.spatial.transform's Slerp, via points against the rest-to-rest polynomial they
-lie on, the final time from the limits against the quintic's closed form, and the CSV
-reference file with every refusal."""
+against the quaternion slerp written out here (mac uses scipy's Rotation), via points against
+the rest-to-rest polynomial they lie on, the final time from the limits against the quintic's
+closed form, and the CSV reference file with every refusal."""
 from __future__ import annotations
 
 import copy
@@ -11,7 +11,6 @@ import sys
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation, Slerp
 
 import mac
 from mac.describe import DescribeError, system_from_dict
@@ -33,6 +32,60 @@ def _wrap(a):
     return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
 
 
+# ----------------------------------------------------------------------------- unit quaternions
+# [w, x, y, z], the reference of the orientation tests, written out independently of scipy
+# (which mac.planning uses): q of Rz(a) Ry(b) Rx(c) = qz(a) qy(b) qx(c), the Hamilton product,
+# the matrix of q, the log (rotation vector, |phi| <= pi) and exp, slerp q0 exp(s log(q0* q1))
+
+def _qmul(p, q):
+    w1, x1, y1, z1 = p
+    w2, x2, y2, z2 = q
+    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+
+
+def _qconj(q):
+    return np.array([q[0], -q[1], -q[2], -q[3]])
+
+
+def _q_zyx(e):
+    """The unit quaternion of intrinsic ZYX angles e = (yaw, pitch, roll): Rz Ry Rx."""
+    a, b, c = (float(v) / 2 for v in e)
+    qz, qy, qx = (np.array([np.cos(a), 0, 0, np.sin(a)]), np.array([np.cos(b), 0, np.sin(b), 0]),
+                  np.array([np.cos(c), np.sin(c), 0, 0]))
+    return _qmul(qz, _qmul(qy, qx))
+
+
+def _qmatrix(q):
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def _qzyx_angles(q):
+    """ZYX angles of q: yaw atan2(R10, R00), pitch atan2(-R20, |(R21, R22)|), roll atan2(R21, R22)."""
+    R = _qmatrix(q)
+    return np.array([np.arctan2(R[1, 0], R[0, 0]), np.arctan2(-R[2, 0], np.hypot(R[2, 1], R[2, 2])),
+                     np.arctan2(R[2, 1], R[2, 2])])
+
+
+def _qlog(q):
+    """The rotation vector phi of q (|phi| <= pi: q and -q are one rotation, w >= 0 taken)."""
+    q = q if q[0] >= 0 else -q
+    n = np.linalg.norm(q[1:])
+    return np.zeros(3) if n == 0 else 2 * np.arctan2(n, q[0]) * q[1:] / n
+
+
+def _qexp(phi):
+    th = np.linalg.norm(phi)
+    return np.r_[1.0, 0, 0, 0] if th == 0 else np.r_[np.cos(th / 2), np.sin(th / 2) * phi / th]
+
+
+def _slerp(q0, q1, s):
+    return _qmul(q0, _qexp(s * _qlog(_qmul(_qconj(q0), q1))))
+
+
 def _stencil(f, t, h):
     """Five-point central differences f'(t), f''(t) (truncation h^4 f^(5) / 30 and
     h^4 f^(6) / 90)."""
@@ -45,32 +98,31 @@ def _stencil(f, t, h):
 # ----------------------------------------------------------------------------- orientation
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_shortest_rotation_is_scipys_slerp_with_the_quintic(seed):
-    """ZYX angles of the planned orientation = scipy's Slerp from R0 to R1 at s(u) (the
-    rotation about one fixed axis, eq. 38), read back as intrinsic ZYX angles; position
-    the straight quintic; rates and accelerations the five-point differences of scipy's
-    angles."""
+def test_shortest_rotation_is_the_slerp_with_the_quintic(seed):
+    """ZYX angles of the planned orientation = the quaternion slerp from R0 to R1 at s(u) (the
+    rotation about one fixed axis, eq. 38, :func:`_slerp`), read back as intrinsic ZYX angles;
+    position the straight quintic; rates and accelerations the five-point differences of the
+    slerp's angles."""
     rng = np.random.default_rng(seed)
     y0 = np.r_[rng.uniform(-0.5, 0.5, 3), rng.uniform(-2.5, 2.5), rng.uniform(-1.2, 1.2), rng.uniform(-2.5, 2.5)]
     y1 = np.r_[rng.uniform(-0.5, 0.5, 3), rng.uniform(-2.5, 2.5), rng.uniform(-1.2, 1.2), rng.uniform(-2.5, 2.5)]
     t0, T = 0.3, 1.7
     move = PlannedMove(np.array([y0, y1]), t0, T, order=2, rotations=[np.arange(3, 6)], shortest=True)
-    R = Rotation.from_euler("ZYX", np.array([y0[3:], y1[3:]]))
-    slerp = Slerp([0.0, 1.0], R)
+    q0, q1 = _q_zyx(y0[3:]), _q_zyx(y1[3:])
     # the shortest rotation: its angle below pi
-    assert (R[0].inv() * R[1]).magnitude() <= np.pi
+    assert np.linalg.norm(_qlog(_qmul(_qconj(q0), q1))) <= np.pi
 
-    def scipy_angles(t):
-        return slerp([_s((t - t0) / T)]).as_euler("ZYX")[0]
+    def slerp_angles(t):
+        return _qzyx_angles(_slerp(q0, q1, _s((t - t0) / T)))
 
     h = 1e-3
     for t in np.linspace(t0 + 0.01, t0 + T - 0.01, 13):
         y, yd, ydd = move(t)
         np.testing.assert_allclose(y[:3], y0[:3] + _s((t - t0) / T) * (y1[:3] - y0[:3]), atol=1e-15)
         # both from one rotation matrix to within a few eps (atan2 of products of unit entries)
-        np.testing.assert_allclose(_wrap(y[3:] - scipy_angles(t)), 0.0, atol=1e-12)
-        # unwrap scipy's angles to the planner's before differencing (atan2's branch cut)
-        f = lambda tt: y[3:] + _wrap(scipy_angles(tt) - y[3:])
+        np.testing.assert_allclose(_wrap(y[3:] - slerp_angles(t)), 0.0, atol=1e-12)
+        # unwrap the slerp's angles to the planner's before differencing (atan2's branch cut)
+        f = lambda tt: y[3:] + _wrap(slerp_angles(tt) - y[3:])
         d1, d2 = _stencil(f, t, h)
         e1, e2 = _stencil(f, t, h / 2)
         # truncation: fourth order in h, so 16/15 |d(h) - d(h/2)| estimates it (Richardson;
@@ -86,15 +138,15 @@ def test_shortest_rotation_is_scipys_slerp_with_the_quintic(seed):
 
 
 def test_the_axis_is_fixed_and_the_angle_follows_the_position():
-    """R0^T R(t) = exp(s(u) theta k) for one axis k: scipy's rotation vector of R0^T R(t)
+    """R0^T R(t) = exp(s(u) theta k) for one axis k: the rotation vector of R0^T R(t) (:func:`_qlog`)
     divided by that of R0^T R1 is s(u) on every component (eq. 38)."""
     y0 = np.array([0, 0, 0, 0.4, -0.3, 2.8])
     y1 = np.array([0, 0, 0, -2.9, 0.5, -2.7])   # yaw and roll cross the +-pi cut: shortest is not Euler's
     move = PlannedMove(np.array([y0, y1]), 0.0, 1.0, rotations=[np.arange(3, 6)], shortest=True)
-    R0 = Rotation.from_euler("ZYX", y0[3:])
-    full = (R0.inv() * Rotation.from_euler("ZYX", y1[3:])).as_rotvec()
+    q0 = _qconj(_q_zyx(y0[3:]))
+    full = _qlog(_qmul(q0, _q_zyx(y1[3:])))
     for u in (0.1, 0.35, 0.5, 0.8):
-        part = (R0.inv() * Rotation.from_euler("ZYX", move(u)[0][3:])).as_rotvec()
+        part = _qlog(_qmul(q0, _q_zyx(move(u)[0][3:])))
         np.testing.assert_allclose(part, _s(u) * full, atol=1e-12)
 
 
@@ -155,8 +207,7 @@ def test_via_points_are_passed_with_continuous_rates_and_accelerations(rng):
         t = 3.0 * i / 4
         y = move(t)[0]
         np.testing.assert_allclose(y[:3], p[:3], atol=1e-14)
-        np.testing.assert_allclose(Rotation.from_euler("ZYX", y[3:]).as_matrix(),
-                                   Rotation.from_euler("ZYX", p[3:]).as_matrix(), atol=1e-12)
+        np.testing.assert_allclose(_qmatrix(_q_zyx(y[3:])), _qmatrix(_q_zyx(p[3:])), atol=1e-12)
         left, right = move.at(t - 1e-9), move.at(t + 1e-9)
         # |y^(k+1)| <= 100 here: the jump a continuous y^(k) shows over 2e-9 s is below 2e-7
         np.testing.assert_allclose(left, right, atol=2e-7)
