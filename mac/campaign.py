@@ -73,7 +73,8 @@ from .errors import MissingPrerequisite
 from .files import write_atomic
 from .harness.lawharness import BASE_METRICS, Metric, harness_of
 from .harness.plants import MOTOR_FIELDS, nominal_params as plant_nominal
-from .harness.simulate import DEGRADED, default_simulation, scenario_reference, simulate, with_stiffness
+from .harness.simulate import (DEGRADED, PlannedEndError, check_planned_end, default_simulation, scenario_reference,
+                               simulate, with_stiffness)
 from .laws import actuation, law_of
 from .model import build_model
 
@@ -697,6 +698,27 @@ def prepare(system: "System", *, duration: float | None = None) -> "System":
     return dataclasses.replace(system, simulation=sim)
 
 
+def _check_run_length(system: "System", pack: bytes, duration: float | None) -> None:
+    """Refuse a run that ends before its planned move, as ``mac simulate`` does
+    (:func:`mac.harness.simulate.check_planned_end`): the reference of the run (`system`
+    prepared), its order the compiled controller's relative degrees (``controller.json`` of
+    `pack`), as every sample builds it.
+
+    Raises
+    ------
+    CampaignError
+        At ``--duration`` when it set the run's length, else at ``simulate.duration``.
+    """
+    with tarfile.open(fileobj=io.BytesIO(pack)) as tar:
+        meta = json.load(tar.extractfile("controller.json"))
+    order = max(meta["relative_degree"] or (2,))
+    q0 = harness_of(system).start_joints(system, system.simulation)
+    try:
+        check_planned_end(system, scenario_reference(system, q0, order))
+    except PlannedEndError as exc:
+        raise CampaignError("simulate.duration" if duration is None else "--duration", exc.why) from None
+
+
 #: packed controllers compiled in this process, by a digest of the system without its run
 _COMPILED: dict[str, dict] = {}
 
@@ -810,6 +832,7 @@ def run_campaign(system: "System", samples: int, param_error: float, seed: int =
             probe_scheduler(scheduler)  # before compiling: an address that is no scheduler fails now
     system = prepare(system, duration=duration)
     systems, packs = _compile_both(system, outdir, log)
+    _check_run_length(system, packs["lq"], duration)
     job = _Job(systems, packs, float(param_error), int(seed), distribution, float(viscous), float(coulomb),
                float(stiffness), float(motor))
     n = int(samples)
@@ -957,5 +980,6 @@ def rerun(system: "System", index: int, param_error: float, seed: int = 0, *,
     _check_motor(motor, system)
     system = prepare(system, duration=duration)
     systems, packs = _compile_both(system, outdir, log)
+    _check_run_length(system, packs["lq"], duration)
     return _sample(_Job(systems, packs, float(param_error), int(seed), distribution, float(viscous), float(coulomb),
                         float(stiffness), float(motor)), int(index))

@@ -514,7 +514,7 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
                 "output coordinates); required there.", unit="m, rad", sizes=("ny",),
                 range=_LENGTH, message_unit="", example=[0, 1.5, 0]),
             Key("duration", "number", "Simulated time (at most 1e7 steps of dt); with plan.limits, at "
-                "least the planned move's end (mac simulate refuses a shorter run).", unit="s",
+                "least the planned move's end (mac simulate, report and campaign refuse a shorter run).", unit="s",
                 range=Range(0, 1e4, lo_open=True), default=2.0, example=1.0),
             Key("dt", "number", "RK4 integration step.", unit="s", range=Range(1e-6, 1.0),
                 default=1e-3, example=5e-4),

@@ -304,3 +304,52 @@ def test_a_diverged_or_failed_run_is_counted_not_an_inf_percentile():
     assert res.failed == [1, 2]
     assert "2 of 3 samples with LQ diverged or failed, left out of the percentiles (first: sample 1, diverged:" in res.table()
     assert res.to_dict()["lost"]["nolq"][0] == {"index": 1, "why": "diverged: the position error reached 5e+03 mm"}
+
+
+# ----------------------------------------------------------------------------- a run shorter than its plan
+
+#: a planar3 arm moving 0.1 m along x with a velocity limit of 0.1 m/s from 0.5 s: the
+#: quintic's peak rate is 15/8 D / T (s'(1/2) = 15/8), so T = 15/8 * 0.1 / 0.1 = 1.875 s and
+#: the move ends at 2.375 s (as tests/test_planning.py's)
+PLANNED_END = 0.5 + 15 / 8 * 0.1 / 0.1
+
+
+def _planned(tmp_path, duration: float):
+    import yaml
+
+    doc = {"name": "planned", "task": {"orientation": "planar"}, "arms": [{"name": "arm", "dh": "planar3"}],
+           "simulate": {"q0": [0.3, 0.5, 0.3], "move": [0.1, 0.0, 0.0], "duration": duration,
+                        "plan": {"limits": {"velocity": [0.1, 1.0, 1.0]}, "start": 0.5}}}
+    (tmp_path / "planned.yaml").write_text(yaml.safe_dump(doc))
+    return tmp_path / "planned.yaml"
+
+
+@pytest.mark.parametrize("file_duration, argv, key", [(3.0, ["--duration", "2"], "--duration"),
+                                                      (2.0, [], "simulate.duration")])
+def test_cli_refuses_a_run_shorter_than_its_planned_move(tmp_path, capsys, file_duration, argv, key):
+    """As mac simulate does: --duration (or the file's simulate.duration) before the planned
+    move's end (2.375 s, the closed form above) is one line naming the file, the option or key
+    and that end, exit 2; no sample runs."""
+    path = _planned(tmp_path, file_duration)
+    assert main(["campaign", str(path), "--samples", "2", "--param-error", "0.1", "--workers", "1",
+                 "--quiet", *argv]) == 2
+    captured = capsys.readouterr()
+    err = captured.err.strip()
+    assert "\n" not in err and "Traceback" not in err, err
+    assert err.startswith(f"mac: error: {path}: {key}: expected a run that lasts the planned move, at least "
+                          "2.375 s (it starts at simulate.plan.start = 0.5 s and lasts 1.875 s"), err
+    assert "closed loops" not in captured.out
+
+
+def test_a_run_as_long_as_its_planned_move_is_not_refused(tmp_path):
+    """--duration at the move's end (2.375 s) passes the check; 2.374 s does not."""
+    system = load_system(_planned(tmp_path, 3.0))
+    for duration, refused in ((PLANNED_END, False), (2.374, True)):
+        prepared = C.prepare(system, duration=duration)
+        _, packs = C._compile_both(prepared, None, lambda m: None)  # (compiled once, then cached)
+        if refused:
+            with pytest.raises(C.CampaignError) as err:
+                C._check_run_length(prepared, packs["lq"], duration)
+            assert err.value.option == "--duration" and "at least 2.375 s" in err.value.message
+        else:
+            C._check_run_length(prepared, packs["lq"], duration)
