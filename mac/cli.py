@@ -248,7 +248,7 @@ def _simulate(args: argparse.Namespace) -> int:
               f"x (1 + a) / (1 + b){extra}\n")
         print("\n".join(table2_lines(res[0], res[1], is_table2_system(system))))
         status = np.concatenate(runs)
-        print(f"status over the {len(runs)} runs: {status_summary(status)[0]}")
+        print(f"status over the {len(runs)} runs: {status_summary(status, law.status_words)[0]}")
         print(loop_line(ctrl))
     elif args.table:
         rows = []
@@ -273,7 +273,7 @@ def _simulate(args: argparse.Namespace) -> int:
         without = {p: r for on, p, r in rows if not on}
         print("\n".join(table_lines(with_lq, without, is_paper_system(system))))
         status = np.concatenate(runs)
-        print(f"status over the {len(runs)} runs: {status_summary(status)[0]}")
+        print(f"status over the {len(runs)} runs: {status_summary(status, law.status_words)[0]}")
         print(loop_line(ctrl))
     else:
         out = _outdir(args, system)

@@ -583,7 +583,7 @@ def _simulate_section(ctx: _Context) -> str:
     motors += lh.plant_note(s)
     head = (f"simulated {r.t[-1]:g} s ({mode}, RK4 dt {1e3 * sim.dt:g} ms, plant masses and inertias "
             f"x {1 + p:g}{motors}) in {wall:.1f} s of wall time:")
-    text, degraded = status_summary(r.status, lh.law_words)
+    text, degraded = status_summary(r.status, lh.law.status_words)
     ctx.verdicts.append("closed loop: " + ("left the exact law on some ticks: " if degraded else "") + text)
     ctx.ok &= not degraded
     # the figures of mac simulate --plot (mac.harness.plots: one layout per law family)

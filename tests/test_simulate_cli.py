@@ -162,6 +162,34 @@ def test_status_summary_words_and_verdict():
         "0 on all 3 ticks (the exact linearizing law: no damping, no hold, no clipping)", False)
 
 
+def test_every_law_names_itself_in_the_status_line():
+    """The status line's words are the law's own (Law.status_words): 004's passivity-based law
+    and the sliding-mode laws are not called exact linearizing laws."""
+    from mac.laws import REGISTRY
+
+    words = {law.name: law.status_words for law in REGISTRY}
+    assert words["flexible_passivity"] == "004's passivity-based law"
+    assert words["variable_structure"] == words["adaptive_sliding_mode"] == "the sliding-mode law"
+    assert all(w == "the exact linearizing law" for n, w in words.items()
+               if n not in ("flexible_passivity", "variable_structure", "adaptive_sliding_mode"))
+
+
+def test_the_table_runs_status_line_names_the_law(tmp_path, capsys):
+    """mac simulate --table on 004's law (its two-arm chain, two runs of 2 ms): the status line
+    over the runs names 004's passivity-based law, as the single run's does."""
+    import yaml
+
+    doc = yaml.safe_load((EXAMPLES / "two_planar3_flexible_passivity.yaml").read_text())
+    doc["simulate"].update(duration=0.002, table=[0.0])
+    path = tmp_path / "fp.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    assert main(["simulate", str(path), "--table", "--python-loop", "-o", str(tmp_path / "o")]) == 0
+    out = capsys.readouterr().out
+    line = next(x for x in out.splitlines() if x.startswith("status over the 2 runs: "))
+    assert line.startswith("status over the 2 runs: 0 on all ") and line.endswith(
+        " ticks (004's passivity-based law: no damping, no hold, no clipping)"), line
+
+
 def test_plot_panels_names_and_status_spans(tmp_path):
     system = mac.load_system(_file(tmp_path, UR5_SINGULAR))
     ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)

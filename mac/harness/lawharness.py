@@ -94,8 +94,6 @@ class LawHarness:
         The law this harness serves (its attributes: ``holds_object``, ``on_surface``, ...).
     """
 
-    #: what the status lines call the law
-    law_words = "the exact linearizing law"
     #: the paper's figures the run's figure reproduces ("" for none)
     figure_source = ""
 

@@ -601,7 +601,7 @@ def report(result: SimResult, system: System) -> list[str]:
                      "K (theta - q) on the links")
     lh = harness_of(system)
     lines += lh.report_lines(system, r)
-    text, _ = status_summary(r.status, lh.law_words)
+    text, _ = status_summary(r.status, lh.law.status_words)
     lines.append(f"  status: {text}")
     return lines
 

@@ -90,6 +90,9 @@ class Law:
         ``null_damping``, ``hold_compensation``) this law does not take, each with why.  A key
         that no law of a formulation takes does not apply to it (:func:`mac.laws.takes`: the
         key table, the JSON Schema), and describe refuses it with that reason.
+    status_words : str
+        What the status lines call it: a run without a status bit applied it on every tick
+        (:func:`mac.harness.simulate.status_summary`).
     default : bool
         Its formulation is what a file that names none gets for arms of its actuation (free
         arms, no contact), unless the file's controller block sets a key of :attr:`unused`
@@ -107,6 +110,7 @@ class Law:
     tables: tuple[str, ...] = ()
     keys: tuple = ()
     unused: dict[str, str] = {}
+    status_words: str = "the exact linearizing law"
     default: bool = False
 
     def __repr__(self) -> str:

@@ -71,6 +71,7 @@ class FlexiblePassivity(Law):
     formulation = "flexible_passivity"
     actuation = "flexible"
     options = PassivityOptions
+    status_words = "004's passivity-based law"
     summary = ("elastic-joint arms, each tip pose an output, by 004's passivity-based law "
                "(Proposition 1: no exact linearization, V' = -s_o' K_o s_o - s_m' K_m s_m)")
     runtime_parts = ("runtime.inc",)  # the direct tick without sensor values (csrc/mac_direct.inc's slots)

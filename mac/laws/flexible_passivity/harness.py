@@ -30,8 +30,6 @@ INTERNAL_ERROR_METRIC = Metric("internal_error", "max internal force error", "N"
 
 
 class PassivityHarness(LawHarness):
-    law_words = "004's passivity-based law"
-
     def metrics(self) -> tuple[Metric, ...]:
         if self.law.holds_object:
             return BASE_METRICS + (INTERNAL_ERROR_METRIC, DEFLECTION_METRIC)

@@ -17,6 +17,7 @@ class VariableStructure(Law):
     holds_object = True
     on_surface = True
     summary = "m arms holding one object on a rigid surface, by variable-structure control (002)"
+    status_words = "the sliding-mode law"  # (003's too: adaptive_sliding_mode inherits it)
     unused = {"poles": "its gains are controller.sliding", "lq": "its gains are controller.sliding"}
     keys = (
         Key("sliding", "mapping", "The sliding-mode design, one entry per output in output "

@@ -283,7 +283,6 @@ def _surface_drift(r) -> float | None:
 
 
 class SurfaceHarness(LawHarness):
-    law_words = "the sliding-mode law"
     figure_source = "002's Figs. 3-10"
 
     def metrics(self) -> tuple[Metric, ...]:
