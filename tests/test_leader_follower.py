@@ -110,6 +110,46 @@ def finite(tmp_path_factory):
     return system, mac.compile(system, tmp_path_factory.mktemp("lf") / "out", log=lambda m: None)
 
 
+#: which of one arm's outputs (x, y, z, yaw, pitch, roll) are angles (errors wrapped)
+ANGLE = np.array([0, 0, 0, 1, 1, 1], bool)
+
+
+def _wrapped(e):
+    """[e, e'] per output (6, 2) with the angles' e wrapped to (-pi, pi]."""
+    e = np.array(e, dtype=float)
+    e[:, 0] = wrap_angles(e[:, 0], ANGLE)
+    return e
+
+
+def _step_error(system, ctrl, times, seed: int, v_follower) -> float:
+    """The largest difference of the C step from alpha + beta v (relative to |alpha + beta v|)
+    at random states (q0 + U(-0.2, 0.2) rad, rates U(-1, 1) rad/s) and references U(-1, 1),
+    one per t of `times`: v the leader's v_a = y_d'' - k e_a - K_lq(t) e_a (001 eq. 14-16,
+    e_a = z_a - [y_d, y_d']) and the follower's ``v_follower(t, Z, ref, v_a)``, Z (12, 2) the
+    measured [y, y'] of feedback_x, alpha and beta feedback_x's; every step with status 0."""
+    c = system.controller
+    lq = design_channel(2, c.zeta, c.omega_n, c.lq, lq_grid="log")
+    la, fo = leader_rows(system)
+    rng = np.random.default_rng(seed)
+    q0 = np.array(system.simulation.q0)
+    worst = 0.0
+    for t in times:
+        x = np.r_[q0 + rng.uniform(-0.2, 0.2, 12), rng.uniform(-1, 1, 12)]
+        ref = rng.uniform(-1, 1, (6, 3))
+        alpha, beta, z = ctrl.feedback_x(x)
+        assert beta.shape == (12, 12)
+        Z = z.reshape(12, 2)
+        e_a = _wrapped(Z[la] - ref[:, :2])
+        v_a = ref[:, 2] - e_a @ lq.k - e_a @ lq.gain_at(t)
+        v = np.zeros(12)
+        v[la], v[fo] = v_a, v_follower(t, Z, ref, v_a)
+        u = ctrl.step_x(t, x, ref)
+        assert ctrl.last_status == 0
+        expected = alpha + beta @ v
+        worst = max(worst, np.abs(u - expected).max() / np.abs(expected).max())
+    return worst
+
+
 def test_the_step_is_the_law_of_eq_28_to_31(finite):
     """step_x = alpha + beta v with the leader's v_a = y_d'' - k e_a - K_lq(t) e_a and the
     follower's v_b = v_a - k e_rel - K_co(t) e_rel, e_rel = z_b - z_a - d (angles wrapped):
@@ -117,32 +157,16 @@ def test_the_step_is_the_law_of_eq_28_to_31(finite):
     system, ctrl = finite
     c = system.controller
     assert (ctrl.ny, ctrl.nv, ctrl.nref, ctrl.nz, ctrl.leader) == (6, 12, 18, 24, "left")
-    lq = design_channel(2, c.zeta, c.omega_n, c.lq, lq_grid="log")
     co = design_channel(2, c.zeta, c.omega_n, c.options.coordinator, lq_grid="log")
     la, fo = leader_rows(system)
-    d = c.options.offset
-    angle = np.array([0, 0, 0, 1, 1, 1], bool)
-    rng = np.random.default_rng(3)
-    q0 = np.array(system.simulation.q0)
-    worst = 0.0
-    for t in (0.0, 0.7, 1.9, 2.5, 4.0):
-        x = np.r_[q0 + rng.uniform(-0.2, 0.2, 12), rng.uniform(-1, 1, 12)]
-        ref = rng.uniform(-1, 1, (6, 3))
-        alpha, beta, z = ctrl.feedback_x(x)
-        assert beta.shape == (12, 12)
-        Z = z.reshape(12, 2)
-        e_a = Z[la] - ref[:, :2]
-        e_a[:, 0] = wrap_angles(e_a[:, 0], angle)
-        v_a = ref[:, 2] - e_a @ lq.k - e_a @ lq.gain_at(t)
-        e_r = Z[fo] - Z[la] - np.c_[d, np.zeros(6)]
-        e_r[:, 0] = wrap_angles(e_r[:, 0], angle)
-        v_b = v_a - e_r @ co.k - e_r @ co.gain_at(t)
-        v = np.zeros(12)
-        v[la], v[fo] = v_a, v_b
-        u = ctrl.step_x(t, x, ref)
-        assert ctrl.last_status == 0
-        expected = alpha + beta @ v
-        worst = max(worst, np.abs(u - expected).max() / np.abs(expected).max())
+    d = np.c_[c.options.offset, np.zeros(6)]
+
+    def v_b(t, Z, ref, v_a):
+        e_r = _wrapped(Z[fo] - Z[la] - d)
+        return v_a - e_r @ co.k - e_r @ co.gain_at(t)
+
+    # the same double-precision sums in another order: round-off of the largest terms
+    worst = _step_error(system, ctrl, (0.0, 0.7, 1.9, 2.5, 4.0), 3, v_b)
     assert worst < 1e-10, worst
 
 
@@ -296,35 +320,18 @@ def test_the_plan_followers_step_is_fig_3s_law(plan_finite):
     (the leader's references) and e_rel = z_b - z_a - d, written out here from feedback_x."""
     system, ctrl = plan_finite
     c = system.controller
-    lq = design_channel(2, c.zeta, c.omega_n, c.lq, lq_grid="log")
     co = design_channel(2, c.zeta, c.omega_n, c.options.coordinator, lq_grid="log")
     c3 = design_channel(2, c.zeta, c.omega_n, c.options.corrector, lq_grid="log")
     la, fo = leader_rows(system)
     d = np.c_[c.options.offset, np.zeros(6)]
-    angle = np.array([0, 0, 0, 1, 1, 1], bool)
-    rng = np.random.default_rng(5)
-    q0 = np.array(system.simulation.q0)
-    worst = 0.0
-    for t in (0.0, 0.4, 1.2, 1.9, 2.7, 4.0):
-        x = np.r_[q0 + rng.uniform(-0.2, 0.2, 12), rng.uniform(-1, 1, 12)]
-        ref = rng.uniform(-1, 1, (6, 3))
-        alpha, beta, z = ctrl.feedback_x(x)
-        Z = z.reshape(12, 2)
-        e_a = Z[la] - ref[:, :2]
-        e_a[:, 0] = wrap_angles(e_a[:, 0], angle)
-        v_a = ref[:, 2] - e_a @ lq.k - e_a @ lq.gain_at(t)
-        e_b = Z[fo] - ref[:, :2] - d
-        e_b[:, 0] = wrap_angles(e_b[:, 0], angle)
-        e_r = Z[fo] - Z[la] - d
-        e_r[:, 0] = wrap_angles(e_r[:, 0], angle)
-        v_b = ref[:, 2] - e_b @ c3.k - e_b @ c3.gain_at(t) - e_r @ co.gain_at(t)
-        v = np.zeros(12)
-        v[la], v[fo] = v_a, v_b
-        u = ctrl.step_x(t, x, ref)
-        assert ctrl.last_status == 0
-        expected = alpha + beta @ v
-        worst = max(worst, np.abs(u - expected).max() / np.abs(expected).max())
+
+    def v_b(t, Z, ref, v_a):
+        e_b = _wrapped(Z[fo] - ref[:, :2] - d)
+        e_r = _wrapped(Z[fo] - Z[la] - d)
+        return ref[:, 2] - e_b @ c3.k - e_b @ c3.gain_at(t) - e_r @ co.gain_at(t)
+
     # the same double-precision sums in another order: round-off of the largest terms
+    worst = _step_error(system, ctrl, (0.0, 0.4, 1.2, 1.9, 2.7, 4.0), 5, v_b)
     assert worst < 1e-10, worst
 
 
@@ -414,6 +421,32 @@ def test_force_feedback_is_at_the_followers_hand(change, key, words):
     assert words in err.value.expected, err.value
 
 
+def _contact_response(system, tmp_path, lq):
+    """`system` compiled and run 1 s on the exact contact plant (RK4 at 0.5 ms, the controller
+    at every stage), and the designed response e(t) / e(0) = [e^{A t}]_00 of the channel
+    e'' = -(k + K_lq) [e, e'] with the LQ weights `lq` (its PD the file's, K_lq steady)."""
+    from mac.harness.simulate import scenario_reference
+
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    q0 = np.array(system.simulation.q0)
+    r = simulate(ctrl, system, scenario_reference(system, q0), q0, duration=1.0, dt=5e-4, rate=None)
+    c = system.controller
+    K = design_channel(2, c.zeta, c.omega_n, lq)
+    A = K.A_cl - np.outer([0.0, 1.0], K.lq_gain[0])
+    return r, np.array([expm(A * t)[0, 0] for t in r.t])
+
+
+def _assert_one_follower_follows(r, resp):
+    """The follower started 3 N and 5 mm off (f(0) = -3 N, e_rel,x(0) = 5 mm, q0 to 6 digits):
+    its force error and relative x error are e(0) resp(t) within 1e-6 of the start (RK4 at
+    0.5 ms on the slowest pole and round-off), the leader on its quintic, status 0 throughout."""
+    f = r.force_errors()[:, 0]
+    assert abs(f[0] + 3.0) < 1e-2 and abs(r.rel[0, 0] - 0.005) < 1e-6
+    assert np.abs(f - f[0] * resp).max() / 3.0 < 1e-6, np.abs(f - f[0] * resp).max()
+    assert np.abs(r.rel[:, 0] - r.rel[0, 0] * resp).max() / 0.005 < 1e-6
+    assert r.max_position_error() < 1e-6 and set(r.status.tolist()) == {0}
+
+
 def test_coordinator_with_force_feedback_follows_its_designed_response(tmp_path):
     """001 Fig. 3 loops 1 and 2 on the exact contact plant, the controller at every RK4 stage:
     the follower pushes on the face of the box the leader holds; started 3 N and 5 mm off its
@@ -423,19 +456,7 @@ def test_coordinator_with_force_feedback_follows_its_designed_response(tmp_path)
     doc["controller"]["offset"][0] = -0.005      # the follower's target 5 mm behind its start
     doc["controller"]["offset"][1] = -12.0       # 12 N instead of the 15 N it starts with
     system = _system(doc, "push")
-    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
-    from mac.harness.simulate import scenario_reference
-    q0 = np.array(system.simulation.q0)
-    r = simulate(ctrl, system, scenario_reference(system, q0), q0, duration=1.0, dt=5e-4, rate=None)
-    c = system.controller
-    co = design_channel(2, c.zeta, c.omega_n, c.options.coordinator)
-    A = co.A_cl - np.outer([0.0, 1.0], co.lq_gain[0])
-    resp = np.array([expm(A * t)[0, 0] for t in r.t])
-    f = r.force_errors()[:, 0]
-    assert abs(f[0] + 3.0) < 1e-2 and abs(r.rel[0, 0] - 0.005) < 1e-6  # q0 to 6 digits
-    assert np.abs(f - f[0] * resp).max() / 3.0 < 1e-6, np.abs(f - f[0] * resp).max()
-    assert np.abs(r.rel[:, 0] - r.rel[0, 0] * resp).max() / 0.005 < 1e-6
-    assert r.max_position_error() < 1e-6 and set(r.status.tolist()) == {0}
+    _assert_one_follower_follows(*_contact_response(system, tmp_path, system.controller.options.coordinator))
 
 
 @pytest.mark.parametrize("loops", ["1+2", "3+2"])
@@ -454,20 +475,8 @@ def test_plan_follower_with_force_feedback_follows_its_designed_response(tmp_pat
         doc["controller"]["coordinator"] = None
         doc["controller"]["corrector"] = {"q": 400, "r": 0.01, "horizon": None}
     system = _system(doc, "push_plan")
-    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
-    from mac.harness.simulate import scenario_reference
-    q0 = np.array(system.simulation.q0)
-    r = simulate(ctrl, system, scenario_reference(system, q0), q0, duration=1.0, dt=5e-4, rate=None)
-    c = system.controller
-    K = design_channel(2, c.zeta, c.omega_n, weights if loops == "1+2" else c.options.corrector)
-    A = K.A_cl - np.outer([0.0, 1.0], K.lq_gain[0])
-    resp = np.array([expm(A * t)[0, 0] for t in r.t])
-    f = r.force_errors()[:, 0]
-    assert abs(f[0] + 3.0) < 1e-2 and abs(r.rel[0, 0] - 0.005) < 1e-6  # q0 to 6 digits
-    # the measured-mode test's bounds: RK4 at 0.5 ms on the slowest pole and round-off
-    assert np.abs(f - f[0] * resp).max() / 3.0 < 1e-6, np.abs(f - f[0] * resp).max()
-    assert np.abs(r.rel[:, 0] - r.rel[0, 0] * resp).max() / 0.005 < 1e-6
-    assert r.max_position_error() < 1e-6 and set(r.status.tolist()) == {0}
+    _assert_one_follower_follows(*_contact_response(
+        system, tmp_path, weights if loops == "1+2" else system.controller.options.corrector))
 
 
 def _push_three(follower: str, name: str):
@@ -504,14 +513,7 @@ def test_two_followers_with_force_feedback_follow_their_designed_response(tmp_pa
     as the one-follower test above (with follower: plan the leader is on its plan, e_a = 0, so
     the closed form is the same: loop 1's gains, no loop 3)."""
     system = _push_three(follower, f"push3_{follower}")
-    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
-    from mac.harness.simulate import scenario_reference
-    q0 = np.array(system.simulation.q0)
-    r = simulate(ctrl, system, scenario_reference(system, q0), q0, duration=1.0, dt=5e-4, rate=None)
-    c = system.controller
-    co = design_channel(2, c.zeta, c.omega_n, c.options.coordinator)
-    A = co.A_cl - np.outer([0.0, 1.0], co.lq_gain[0])
-    resp = np.array([expm(A * t)[0, 0] for t in r.t])
+    r, resp = _contact_response(system, tmp_path, system.controller.options.coordinator)
     f = r.force_errors()
     assert f.shape[1] == 2 and r.rel.shape[1] == 12
     # q0 to 6 digits (the closure's), the wall placed from the same q0
