@@ -124,6 +124,7 @@ SLOW = {
     "test_stiffness_error.py::test_both_loops_run_the_plants_springs": 17.2,  # (and the compiled loop's build)
     "test_simulate_cli.py::test_damped_ticks_fail_the_run_unless_allowed": 3.1,
     "test_simulate_cli.py::test_table_has_paper_columns_only_for_the_paper_system": 4.7,
+    "test_simulate_cli.py::test_the_table_runs_status_line_names_the_law": 22.2,  # (two compiles of 004's chain)
 }
 
 
