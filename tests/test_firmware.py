@@ -523,3 +523,57 @@ def test_cortex_m4f_constrained_laws(tmp_path, example, rng, record_property):
         worst = max(worst, np.abs(u - host).max() / bound)
     print(f"{example}: chip against host float, at most {worst:.3f} of the round-off bound")
     assert worst < 1, worst
+
+
+#: hand-written Thumb-2 functions whose instruction counts follow from the ISA alone:
+#: mac_probe_loop(n) runs movs, then n times (adds, cmp, bne), then bx lr: 3 n + 2;
+#: mac_probe_call: push, bl, the leaf's movs and bx lr, pop {pc}: 5 whatever the argument;
+#: mac_probe_it(a): cmp, it eq, moveq (issued, skipped or not), vdiv.f32, bx lr: 5
+PROBE_C = r"""
+#include <stdio.h>
+unsigned mac_probe_loop(unsigned n);
+unsigned mac_probe_call(unsigned n);
+unsigned mac_probe_it(unsigned a);
+__asm(".syntax unified\n .thumb\n .text\n"
+      ".global mac_probe_loop\n .thumb_func\n .type mac_probe_loop, %function\n"
+      "mac_probe_loop:\n movs r1, #0\n 1: adds r1, r1, #1\n cmp r1, r0\n bne 1b\n bx lr\n"
+      " .size mac_probe_loop, .-mac_probe_loop\n"
+      ".thumb_func\n .type mac_probe_leaf, %function\n mac_probe_leaf:\n movs r0, #7\n bx lr\n"
+      " .size mac_probe_leaf, .-mac_probe_leaf\n"
+      ".global mac_probe_call\n .thumb_func\n .type mac_probe_call, %function\n"
+      "mac_probe_call:\n push {lr}\n bl mac_probe_leaf\n pop {pc}\n"
+      " .size mac_probe_call, .-mac_probe_call\n"
+      ".global mac_probe_it\n .thumb_func\n .type mac_probe_it, %function\n"
+      "mac_probe_it:\n cmp r0, #0\n it eq\n moveq r0, #1\n vdiv.f32 s0, s0, s1\n bx lr\n"
+      " .size mac_probe_it, .-mac_probe_it\n");
+static const unsigned ns[] = {1, 2, 10, 1000, 12345};
+int main(void) {
+  unsigned k, s = 0;
+  for (k = 0; k < 5; ++k) s += mac_probe_loop(ns[k]);
+  for (k = 0; k < 3; ++k) s += mac_probe_call(k);
+  for (k = 0; k < 2; ++k) s += mac_probe_it(k);
+  printf("%u\ndone\n", s);
+  return 0;
+}
+"""
+
+
+@needs_arm
+def test_instruction_count_of_known_functions(tmp_path):
+    """mac.harness.firmware.count_calls (the tick count of `mac compile --target cortex-m4f`)
+    counts, per call, exactly the instructions the Thumb-2 ISA says hand-written functions
+    execute on the emulated Cortex-M4F: a loop of n iterations, a call through a leaf, an IT
+    block whose conditional move is skipped or not (it is issued either way)."""
+    from mac.build import CROSS_CC, run_compiler, target_cflags
+    from mac.harness.firmware import count_calls
+
+    fw = CSRC / "firmware"
+    (tmp_path / "probe.c").write_text(PROBE_C)
+    elf = tmp_path / "probe.elf"
+    run_compiler([CROSS_CC, *target_cflags("cortex-m4f"), "--specs=rdimon.specs", "-nostartfiles", "-T",
+                  fw / "mps2.ld", "-Wl,--gc-sections", fw / "startup.c", tmp_path / "probe.c", "-o", elf, "-lm"],
+                 tmp_path)
+    ns = np.array([1, 2, 10, 1000, 12345])
+    np.testing.assert_array_equal(count_calls(elf, "mac_probe_loop"), 3 * ns + 2)
+    np.testing.assert_array_equal(count_calls(elf, "mac_probe_call"), [5, 5, 5])
+    np.testing.assert_array_equal(count_calls(elf, "mac_probe_it"), [5, 5])

@@ -1,5 +1,7 @@
 /* Firmware main for the emulated board: runs <name>_step (or step_x) on the stored states of states.h
- * (written by the test harness) and prints status and torques through semihosting. */
+ * (written by the test harness) and prints status and torques through semihosting; with
+ * -DMAC_TICK_COUNT the status only (mac.harness.firmware.count_calls traces every instruction,
+ * and printf of a float costs thousands). */
 #include <stdio.h>
 #include "../mac_driver.h"
 #include "states.h"
@@ -19,9 +21,14 @@ int main(void) {
 #else
     s = FN(step)(&w, mac_t[k], mac_q[k], mac_qd[k], mac_yd[k], mac_ydd[k], mac_yddd[k], tau);
 #endif
+#ifdef MAC_TICK_COUNT
+    (void)i;
+    printf("%d\n", s);
+#else
     printf("%d", s);
     for (i = 0; i < NU_; ++i) printf(" %.9g", (double)tau[i]);
     printf("\n");
+#endif
   }
   printf("done\n");
   return 0;

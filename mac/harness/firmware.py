@@ -3,11 +3,14 @@
 The image is the controller (``<name>_control.c``, ``<name>_runtime.c``), the startup and
 linker script of ``csrc/firmware/``, and a main that feeds stored states to ``<name>_step``
 and prints the torques through semihosting.  Used by the tests to compare the chip's
-torques with the host build's.
+torques with the host build's, and by ``mac compile --target cortex-m4f`` and
+benchmarks/target_tick.py to count the instructions of one tick on the emulated chip
+(:func:`tick_instructions`).
 """
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 from pathlib import Path
 
@@ -16,7 +19,13 @@ import numpy as np
 from ..build import CROSS_CC, driver_defines, run_compiler, target_cflags
 from ..files import CSRC
 
-__all__ = ["build_image", "run_image", "write_states", "write_states_x"]
+__all__ = ["build_image", "run_image", "write_states", "write_states_x", "count_calls", "tick_states",
+           "tick_instructions", "tick_budget", "have_qemu", "CLOCK_HZ", "HEADROOM"]
+
+#: the Cortex-M4F clock the tick time is quoted at (an STM32F4's 168 MHz) and the share of each
+#: control period the tick may take (50 % headroom)
+CLOCK_HZ = 168e6
+HEADROOM = 0.5
 
 QEMU = ["qemu-system-arm", "-M", "mps2-an386", "-nographic", "-semihosting-config",
         "enable=on,target=native", "-kernel"]
@@ -65,15 +74,17 @@ def write_states_x(path: Path, real: str, t, x, ref, meas=None) -> None:
                     + (arr("mac_meas", meas) if meas is not None else ""))
 
 
-def build_image(outdir: Path, work: Path, target: str = "cortex-m4f") -> Path:
-    """Link the firmware image ``work/firmware.elf`` (states.h must be in `work`)."""
+def build_image(outdir: Path, work: Path, target: str = "cortex-m4f", defines: tuple[str, ...] = ()) -> Path:
+    """Link the firmware image ``work/firmware.elf`` (states.h must be in `work`); `defines`
+    go to the compiler (``-DMAC_TICK_COUNT``: main prints the status only, so that an
+    instruction trace holds little beyond the ticks)."""
     outdir, work = Path(outdir), Path(work)
     name = json.loads((outdir / "controller.json").read_text())["name"]
     fw = CSRC / "firmware"
     cdir = (outdir / "c").resolve()
     srcs = [fw / "startup.c", fw / "main.c", cdir / f"{name}_control.c", cdir / f"{name}_runtime.c"]
     elf = work / "firmware.elf"
-    run_compiler([CROSS_CC, *target_cflags(target), *driver_defines(name), "-I", cdir, "-I", work.resolve(),
+    run_compiler([CROSS_CC, *target_cflags(target), *driver_defines(name), *defines, "-I", cdir, "-I", work.resolve(),
                   "--specs=rdimon.specs", "-nostartfiles", "-T", fw / "mps2.ld",
                   "-Wl,--gc-sections", *srcs, "-o", elf.resolve(), "-lm"], work)
     return elf
@@ -86,3 +97,147 @@ def run_image(elf: Path, timeout: float = 120.0) -> list[tuple[int, np.ndarray]]
     if not lines or lines[-1] != "done":
         raise RuntimeError(f"firmware did not finish: {r.stdout[-500:]}{r.stderr[-500:]}")
     return [(int(l.split()[0]), np.array([float(v) for v in l.split()[1:]])) for l in lines[:-1]]
+
+
+def _symbols(elf: Path) -> dict[str, tuple[int, int]]:
+    """(address, size) of each function of `elf` (``arm-none-eabi-nm -S``; the Thumb bit cleared)."""
+    out = subprocess.run(["arm-none-eabi-nm", "-S", str(elf)], capture_output=True, text=True, check=True).stdout
+    syms = {}
+    for line in out.splitlines():
+        f = line.split()
+        if len(f) == 4 and f[2] in "tT":
+            syms[f[3]] = (int(f[0], 16) & ~1, int(f[1], 16))
+    return syms
+
+
+def count_calls(elf: Path, function: str, caller: str = "main", timeout: float = 300.0,
+                log: Path | None = None) -> np.ndarray:
+    """The instructions executed by each call of `function` from `caller` in the image `elf`
+    on the emulated Cortex-M4F.
+
+    QEMU runs the image with one instruction per translation block (``-singlestep``) and
+    logs every block it executes (``-d exec,nochain``: no chaining of blocks, so that every
+    execution is logged): one log line per executed instruction, deterministic (no timer, no
+    host time).  A call counts from the first instruction of `function` up to the return into
+    `caller`: `function`'s own instructions and all it calls (libm included), its ``bx lr``
+    or ``pop {pc}`` too; not the caller's argument set-up and ``bl``.  A skipped instruction
+    of an IT block counts (the M4 issues it).
+
+    Parameters
+    ----------
+    elf : Path
+        An image of :func:`build_image` (or any image linked with csrc/firmware/).
+    function, caller : str
+        Function names of the image; `caller` must call `function` directly.
+    log : Path, optional
+        Where QEMU writes its trace (deleted afterwards); default beside `elf`.
+
+    Returns
+    -------
+    numpy.ndarray, shape (ncalls,), int
+        Instructions per call, in call order.
+    """
+    elf = Path(elf)
+    syms = _symbols(elf)
+    for f in (function, caller):
+        if f not in syms:
+            raise RuntimeError(f"{elf}: no function {f}")
+    entry = syms[function][0]
+    lo, size = syms[caller]
+    log = Path(log) if log is not None else elf.with_suffix(".trace")
+    try:
+        r = subprocess.run([*QEMU[:-1], "-singlestep", "-d", "exec,nochain", "-D", str(log), "-kernel", str(elf)],
+                           capture_output=True, text=True, timeout=timeout)
+        if not r.stdout.strip().endswith("done"):
+            raise RuntimeError(f"firmware did not finish: {r.stdout[-500:]}{r.stderr[-500:]}")
+        counts, n = [], -1  # n < 0: outside a call
+        with open(log) as fh:
+            for line in fh:
+                # "Trace 0: 0x... [flags/pc/cs_base/cflags] symbol": the pc is the second field
+                b = line.find("[")
+                if b < 0:
+                    continue
+                pc = int(line[b + 1:].split("/", 2)[1], 16)
+                if n < 0:
+                    if pc == entry:
+                        n = 1
+                elif lo <= pc < lo + size:
+                    counts.append(n)
+                    n = -1
+                else:
+                    n += 1
+    finally:
+        log.unlink(missing_ok=True)
+    return np.array(counts, dtype=np.int64)
+
+
+def tick_states(ctrl, system, n: int = 32):
+    """`n` states of a closed-loop run for counting a tick: the samples, evenly spaced, of
+    :func:`mac.harness.simulate.run_scenario` of `ctrl` on the system's plant (its
+    ``simulate:`` block, else the default move), with their reference rows and, for a law
+    that reads sensors, the readings of the run.
+
+    Returns
+    -------
+    t : numpy.ndarray, shape (n,), s
+    x : numpy.ndarray, shape (n, nx)
+    refs : numpy.ndarray, shape (n, ny, rmax + 1)
+    meas : numpy.ndarray, shape (n, nmeas), or None
+    """
+    from .simulate import run_scenario, scenario_reference
+
+    res = run_scenario(ctrl, system)
+    pick = np.linspace(0, len(res.t) - 1, n).round().astype(int)
+    rmax = max(ctrl.relative_degree)
+    ref = scenario_reference(system, res.q[0], rmax)
+    refs = np.array([np.array([np.asarray(r, float) for r in ref(res.t[k])[:rmax + 1]]).T for k in pick])
+    meas = None
+    if res.normal_force is not None:
+        meas = np.asarray(res.normal_force, float).reshape(len(res.t), -1)[pick]
+    elif system.sensors:
+        meas = np.asarray(res.wrench, float)[pick]
+    return np.asarray(res.t, float)[pick], np.asarray(res.x, float)[pick], refs, meas
+
+
+def tick_instructions(outdir: Path, work: Path, t, x, refs, meas=None) -> np.ndarray:
+    """Instructions per call of ``<name>_step_x`` of the controller in `outdir` (compiled
+    ``codegen.real: float`` or double; the image is -O2 as ``mac compile --target``) at each
+    stored state, the states fed in order (each tick's persistent state carried on), on the
+    emulated Cortex-M4F (:func:`count_calls`).  `work`: an empty folder for the image.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,), int
+    """
+    outdir, work = Path(outdir), Path(work)
+    meta = json.loads((outdir / "controller.json").read_text())
+    work.mkdir(parents=True, exist_ok=True)
+    real = "float" if "typedef float" in (outdir / "c" / f"{meta['name']}.h").read_text() else "double"
+    write_states_x(work / "states.h", real, t, x, refs, meas)
+    elf = build_image(outdir, work, defines=("-DMAC_TICK_COUNT",))
+    counts = count_calls(elf, f"{meta['name']}_step_x")
+    if len(counts) != len(t):
+        raise RuntimeError(f"{elf}: {len(counts)} calls of {meta['name']}_step_x counted, {len(t)} states stored")
+    return counts
+
+
+def tick_budget(counts, clock: float = CLOCK_HZ, headroom: float = HEADROOM) -> dict:
+    """What a tick of `counts` instructions means at `clock` Hz: with one instruction per
+    cycle (the M4's best case: a lower bound of the cycles) the tick time of the mean and the
+    largest count, and the largest control rate whose period the largest tick fills to
+    ``1 - headroom``.
+
+    Returns
+    -------
+    dict
+        ``mean``, ``max`` (instructions), ``t_mean``, ``t_max`` (s), ``rate`` (Hz).
+    """
+    counts = np.asarray(counts)
+    mean, mx = float(counts.mean()), int(counts.max())
+    return {"mean": mean, "max": mx, "t_mean": mean / clock, "t_max": mx / clock,
+            "rate": (1.0 - headroom) * clock / mx}
+
+
+def have_qemu() -> bool:
+    """Whether qemu-system-arm is on PATH."""
+    return shutil.which(QEMU[0]) is not None
