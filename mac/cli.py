@@ -63,6 +63,9 @@ def _compile(args: argparse.Namespace) -> int:
               f"controller flash {r['flash']} B (.text + .rodata of {system.name}_control.o and "
               f"{system.name}_runtime.o), RAM {r['ram']} B (.data + .bss + the {r['work']} B work "
               f"struct); {system.name}_model.o (checks only) {r['model_flash']} B; objects in {out}/{args.target}")
+        from .harness.firmware import tick_summary  # NumPy, the closed-loop harness
+
+        print(tick_summary(system, out))
     return 0
 
 
@@ -528,7 +531,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("system", help="system file (YAML)")
     p.add_argument("-o", "--outdir", help="output folder (default mac-out/NAME)")
     p.add_argument("--target", choices=["cortex-m4f"],
-                   help="also cross-compile OUTDIR/c and report flash and RAM (needs arm-none-eabi-gcc)")
+                   help="also cross-compile OUTDIR/c and report flash and RAM (needs arm-none-eabi-gcc), and "
+                        "the instructions of one tick on the emulated chip (needs qemu-system-arm)")
     p.set_defaults(run=_compile)
     p = sub.add_parser("verify", help="compare the symbolic model with Pinocchio at random states")
     p.add_argument("system", help="system file (YAML)")

@@ -577,3 +577,39 @@ def test_instruction_count_of_known_functions(tmp_path):
     np.testing.assert_array_equal(count_calls(elf, "mac_probe_loop"), 3 * ns + 2)
     np.testing.assert_array_equal(count_calls(elf, "mac_probe_call"), [5, 5, 5])
     np.testing.assert_array_equal(count_calls(elf, "mac_probe_it"), [5, 5])
+
+
+@needs_arm
+def test_compile_target_prints_the_tick(tmp_path, capsys):
+    """`mac compile --target cortex-m4f` prints the instructions of one tick on the emulated
+    chip, mean and max, and what they mean at 168 MHz: the numbers it prints obey the
+    budget's definitions written out here (1 instruction per cycle; the tick may fill half the
+    period); the count is of the order of the controller's code, which a tick runs about once
+    (straight-line generated code: 14 kB of flash, 3,600 to 7,200 Thumb-2 instructions of 4
+    or 2 bytes, plus libm's sinf/cosf), so between 2,000 and 10,000; VDIV/VSQRT a few dozen."""
+    import re
+
+    from mac.cli import main
+
+    assert main(["compile", str(EXAMPLES / "puma560_float.yaml"), "-o", str(tmp_path / "out"),
+                 "--target", "cortex-m4f"]) == 0
+    out = capsys.readouterr().out
+    m = re.search(r"puma560f_step_x executes ([\d,]+) instructions mean, ([\d,]+) max \((\d+) of them VDIV/VSQRT\)\n"
+                  r"  at 168 MHz: at least ([\d.]+) us a tick \(mean ([\d.]+) us\) and a control rate of at most "
+                  r"([\d.]+) kHz with 50 % headroom", out)
+    assert m, out
+    mean, mx, long = (int(m.group(i).replace(",", "")) for i in (1, 2, 3))
+    t_max, t_mean, rate = (float(m.group(i)) for i in (4, 5, 6))
+    assert 2000 < mean <= mx < 10000 and 0 < long < 100
+    assert abs(t_max - mx / 168.0) <= 0.05 and abs(t_mean - mean / 168.0) <= 0.05 + 0.5 / 168  # printed to 0.1 us
+    assert abs(rate - 0.5 * 168e3 / mx) <= 0.05  # kHz, printed to 0.1
+    assert "an instruction count, not a cycle count" in out
+
+
+def test_tick_summary_without_qemu(monkeypatch):
+    """Without qemu-system-arm the tick line says so (and compiles nothing)."""
+    from mac.harness import firmware
+
+    monkeypatch.setattr(firmware, "have_qemu", lambda: False)
+    assert firmware.tick_summary(None, Path("/nonexistent")) == (
+        "tick: qemu-system-arm not found, no instruction count (apt-get install qemu-system-arm)")

@@ -20,7 +20,7 @@ from ..build import CROSS_CC, driver_defines, run_compiler, target_cflags
 from ..files import CSRC
 
 __all__ = ["build_image", "run_image", "write_states", "write_states_x", "count_calls", "tick_states",
-           "tick_instructions", "tick_budget", "have_qemu", "CLOCK_HZ", "HEADROOM"]
+           "tick_instructions", "tick_budget", "tick_summary", "long_instructions", "have_qemu", "CLOCK_HZ", "HEADROOM"]
 
 #: the Cortex-M4F clock the tick time is quoted at (an STM32F4's 168 MHz) and the share of each
 #: control period the tick may take (50 % headroom)
@@ -110,8 +110,21 @@ def _symbols(elf: Path) -> dict[str, tuple[int, int]]:
     return syms
 
 
+def long_instructions(elf: Path) -> set[int]:
+    """Addresses of the instructions of `elf` that take 14 cycles on the Cortex-M4F (VDIV.F32
+    and VSQRT.F32; Cortex-M4 TRM, table 7-1), from ``arm-none-eabi-objdump -d``."""
+    out = subprocess.run(["arm-none-eabi-objdump", "-d", str(elf)], capture_output=True, text=True, check=True).stdout
+    pcs = set()
+    for line in out.splitlines():
+        f = line.split("\t")
+        # "    1a2:\tee80 0a20 \tvdiv.f32\ts0, s0, s1"
+        if len(f) >= 3 and f[0].strip().endswith(":") and f[2].strip().split(".")[0] in ("vdiv", "vsqrt"):
+            pcs.add(int(f[0].strip()[:-1], 16))
+    return pcs
+
+
 def count_calls(elf: Path, function: str, caller: str = "main", timeout: float = 300.0,
-                log: Path | None = None) -> np.ndarray:
+                log: Path | None = None, marked: set[int] | None = None):
     """The instructions executed by each call of `function` from `caller` in the image `elf`
     on the emulated Cortex-M4F.
 
@@ -132,12 +145,17 @@ def count_calls(elf: Path, function: str, caller: str = "main", timeout: float =
     log : Path, optional
         Where QEMU writes its trace (deleted afterwards); default beside `elf`.
 
+    marked : set of int, optional
+        Addresses (e.g. :func:`long_instructions`) whose executions are counted apart too.
+
     Returns
     -------
     numpy.ndarray, shape (ncalls,), int
-        Instructions per call, in call order.
+        Instructions per call, in call order; with `marked` also the executions of the marked
+        instructions per call, shape (ncalls,).
     """
     elf = Path(elf)
+    marks = marked or set()
     syms = _symbols(elf)
     for f in (function, caller):
         if f not in syms:
@@ -150,7 +168,7 @@ def count_calls(elf: Path, function: str, caller: str = "main", timeout: float =
                            capture_output=True, text=True, timeout=timeout)
         if not r.stdout.strip().endswith("done"):
             raise RuntimeError(f"firmware did not finish: {r.stdout[-500:]}{r.stderr[-500:]}")
-        counts, n = [], -1  # n < 0: outside a call
+        counts, hits, n, m = [], [], -1, 0  # n < 0: outside a call
         with open(log) as fh:
             for line in fh:
                 # "Trace 0: 0x... [flags/pc/cs_base/cflags] symbol": the pc is the second field
@@ -160,15 +178,18 @@ def count_calls(elf: Path, function: str, caller: str = "main", timeout: float =
                 pc = int(line[b + 1:].split("/", 2)[1], 16)
                 if n < 0:
                     if pc == entry:
-                        n = 1
+                        n, m = 1, 0
                 elif lo <= pc < lo + size:
                     counts.append(n)
+                    hits.append(m)
                     n = -1
                 else:
                     n += 1
+                    m += pc in marks
     finally:
         log.unlink(missing_ok=True)
-    return np.array(counts, dtype=np.int64)
+    counts = np.array(counts, dtype=np.int64)
+    return counts if marked is None else (counts, np.array(hits, dtype=np.int64))
 
 
 def tick_states(ctrl, system, n: int = 32):
@@ -199,7 +220,7 @@ def tick_states(ctrl, system, n: int = 32):
     return np.asarray(res.t, float)[pick], np.asarray(res.x, float)[pick], refs, meas
 
 
-def tick_instructions(outdir: Path, work: Path, t, x, refs, meas=None) -> np.ndarray:
+def tick_instructions(outdir: Path, work: Path, t, x, refs, meas=None) -> tuple[np.ndarray, np.ndarray]:
     """Instructions per call of ``<name>_step_x`` of the controller in `outdir` (compiled
     ``codegen.real: float`` or double; the image is -O2 as ``mac compile --target``) at each
     stored state, the states fed in order (each tick's persistent state carried on), on the
@@ -207,7 +228,10 @@ def tick_instructions(outdir: Path, work: Path, t, x, refs, meas=None) -> np.nda
 
     Returns
     -------
-    numpy.ndarray, shape (n,), int
+    counts : numpy.ndarray, shape (n,), int
+        Instructions per tick.
+    long : numpy.ndarray, shape (n,), int
+        Of them VDIV.F32 and VSQRT.F32 (14 cycles each, :func:`long_instructions`).
     """
     outdir, work = Path(outdir), Path(work)
     meta = json.loads((outdir / "controller.json").read_text())
@@ -215,27 +239,67 @@ def tick_instructions(outdir: Path, work: Path, t, x, refs, meas=None) -> np.nda
     real = "float" if "typedef float" in (outdir / "c" / f"{meta['name']}.h").read_text() else "double"
     write_states_x(work / "states.h", real, t, x, refs, meas)
     elf = build_image(outdir, work, defines=("-DMAC_TICK_COUNT",))
-    counts = count_calls(elf, f"{meta['name']}_step_x")
+    counts, long = count_calls(elf, f"{meta['name']}_step_x", marked=long_instructions(elf))
     if len(counts) != len(t):
         raise RuntimeError(f"{elf}: {len(counts)} calls of {meta['name']}_step_x counted, {len(t)} states stored")
-    return counts
+    return counts, long
 
 
-def tick_budget(counts, clock: float = CLOCK_HZ, headroom: float = HEADROOM) -> dict:
-    """What a tick of `counts` instructions means at `clock` Hz: with one instruction per
-    cycle (the M4's best case: a lower bound of the cycles) the tick time of the mean and the
-    largest count, and the largest control rate whose period the largest tick fills to
-    ``1 - headroom``.
+def tick_budget(counts, long=None, clock: float = CLOCK_HZ, headroom: float = HEADROOM) -> dict:
+    """What ticks of `counts` instructions mean at `clock` Hz: with one instruction per
+    cycle (the M4's best case, so a lower bound of the cycles) the tick time of the mean and
+    the largest count, and the largest control rate whose period the largest tick fills to
+    ``1 - headroom``.  With `long` (the VDIV/VSQRT of each tick) also ``cycles_max``, the
+    largest of counts + 13 long: still a lower bound (14 cycles each, the rest 1).
 
     Returns
     -------
     dict
-        ``mean``, ``max`` (instructions), ``t_mean``, ``t_max`` (s), ``rate`` (Hz).
+        ``mean``, ``max`` (instructions), ``t_mean``, ``t_max`` (s), ``rate`` (Hz), and with
+        `long` ``long_max`` and ``cycles_max``.
     """
     counts = np.asarray(counts)
     mean, mx = float(counts.mean()), int(counts.max())
-    return {"mean": mean, "max": mx, "t_mean": mean / clock, "t_max": mx / clock,
-            "rate": (1.0 - headroom) * clock / mx}
+    r = {"mean": mean, "max": mx, "t_mean": mean / clock, "t_max": mx / clock, "rate": (1.0 - headroom) * clock / mx}
+    if long is not None:
+        long = np.asarray(long)
+        r["long_max"] = int(long.max())
+        r["cycles_max"] = int((counts + 13 * long).max())
+    return r
+
+
+def tick_summary(system, outdir: Path, n: int = 32) -> str:
+    """The lines ``mac compile --target cortex-m4f`` prints about the tick of the controller in
+    `outdir` (`system` compiled): the instructions of ``<name>_step_x`` per tick on the
+    emulated chip over `n` states of a closed-loop run (:func:`tick_states`), mean and max;
+    the tick time at :data:`CLOCK_HZ` and the largest control rate with 50 % headroom; or why
+    there is no count (no qemu-system-arm; no default closed-loop run)."""
+    import tempfile
+
+    from ..build import load
+    from .simulate import NoDefaultError
+
+    if not have_qemu():
+        return "tick: qemu-system-arm not found, no instruction count (apt-get install qemu-system-arm)"
+    ctrl = load(outdir)
+    try:
+        states = tick_states(ctrl, system, n)
+    except NoDefaultError as e:
+        return f"tick: no closed-loop run to take states from ({e}): no instruction count"
+    with tempfile.TemporaryDirectory(prefix="mac-tick-") as work:
+        counts, long = tick_instructions(outdir, Path(work), *states)
+    b = tick_budget(counts, long)
+    mhz = CLOCK_HZ / 1e6
+    real = "float" if "typedef float" in (Path(outdir) / "c" / f"{ctrl.name}.h").read_text() else "double"
+    soft = "" if real == "float" else " (a double build: software doubles on the single-precision FPU)"
+    return (f"tick on the emulated Cortex-M4F (QEMU mps2-an386, -O2, {len(counts)} states of a closed-loop run)"
+            f"{soft}: {ctrl.name}_step_x executes {b['mean']:,.0f} instructions mean, {b['max']:,} max "
+            f"({b['long_max']} of them VDIV/VSQRT)\n"
+            f"  at {mhz:.0f} MHz: at least {b['t_max'] * 1e6:.1f} us a tick (mean {b['t_mean'] * 1e6:.1f} us) "
+            f"and a control rate of at most {b['rate'] / 1e3:.1f} kHz with {HEADROOM * 100:.0f} % headroom\n"
+            f"  (an instruction count, not a cycle count: 1 instruction per cycle is the M4's best case; "
+            f"VDIV/VSQRT take 14 cycles (at least {b['cycles_max']:,} cycles), loads 2, taken branches 2-4, "
+            f"and flash wait states at {mhz:.0f} MHz add more where the flash accelerator misses)")
 
 
 def have_qemu() -> bool:
