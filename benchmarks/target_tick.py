@@ -1,13 +1,14 @@
 """Instructions of one tick of every example law's float build on the emulated Cortex-M4F,
 and what fits at 168 MHz (issue 28's table in docs/firmware.md).
 
-    python benchmarks/target_tick.py [--states 32] [EXAMPLE ...]
+    python benchmarks/target_tick.py [--states 32] [EXAMPLE ...] [--also EXAMPLE ...]
 
 Per law one example (the float example where there is one, else a float copy of the law's
 example in ``PICK``, ``codegen.real: float``; every law of examples/ is covered): the
 instructions ``<name>_step_x`` executes per tick on QEMU's mps2-an386 (-O2, as
 ``mac compile --target cortex-m4f``; mac.harness.firmware.count_calls, one trace line per
-instruction), mean and max over states of a closed-loop run, the VDIV/VSQRT among them, the
+instruction), mean and max over states of a closed-loop run, the VDIV/VSQRT among them (14
+cycles each: "cycles, at least" is the largest of instructions + 13 x VDIV/VSQRT), the
 tick time at 168 MHz with one instruction per cycle (a lower bound: an instruction count, not
 a cycle count) and the largest control rate with 50 % headroom.  Needs arm-none-eabi-gcc and
 qemu-system-arm.
@@ -52,12 +53,14 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--states", type=int, default=32, help="states of the closed-loop run per law (32)")
     ap.add_argument("examples", nargs="*", help="examples/ names (default: one per law)")
+    ap.add_argument("--also", nargs="*", default=[], help="examples/ names to add to the default rows")
     args = ap.parse_args()
     rows = [(law_of(mac.load_system(ROOT / "examples" / f"{e}.yaml")).name, e) for e in args.examples] or law_examples()
+    rows += [(law_of(mac.load_system(ROOT / "examples" / f"{e}.yaml")).name, e) for e in args.also]
     mhz = CLOCK_HZ / 1e6
-    print(f"| law | example (float) | flash | instructions / tick, mean | max | of them VDIV/VSQRT | "
+    print(f"| law | example (float) | flash | instructions / tick, mean | max | of them VDIV/VSQRT | cycles, at least | "
           f"tick at {mhz:.0f} MHz, 1 instr./cycle | largest rate, {HEADROOM * 100:.0f} % headroom |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory(prefix="mac-tick-") as tmp:
         for law, ex in rows:
             t0 = time.perf_counter()
@@ -68,7 +71,7 @@ def main() -> int:
             flash = cross_compile(out, "cortex-m4f")["flash"]
             counts, long = tick_instructions(out, Path(tmp) / f"{ex}-fw", *tick_states(ctrl, system, args.states))
             b = tick_budget(counts, long)
-            print(f"| {law} | {ex} | {flash:,} B | {b['mean']:,.0f} | {b['max']:,} | {b['long_max']} | "
+            print(f"| {law} | {ex} | {flash:,} B | {b['mean']:,.0f} | {b['max']:,} | {b['long_max']} | {b['cycles_max']:,} | "
                   f"{b['t_max'] * 1e6:.1f} us | {b['rate'] / 1e3:.1f} kHz |", flush=True)
             print(f"  ({ex}: {time.perf_counter() - t0:.0f} s)", file=sys.stderr, flush=True)
     return 0
