@@ -10,6 +10,7 @@ benchmarks/target_tick.py to count the instructions of one tick on the emulated 
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -123,12 +124,23 @@ def long_instructions(elf: Path) -> set[int]:
     return pcs
 
 
+def _one_insn_per_block() -> list[str]:
+    """QEMU's option for one instruction per translation block: ``-singlestep`` up to 8.0,
+    ``-accel tcg,one-insn-per-tb=on`` from 8.1 (which deprecated the former)."""
+    out = subprocess.run([QEMU[0], "--version"], capture_output=True, text=True).stdout
+    m = re.search(r"version (\d+)\.(\d+)", out)
+    if m and (int(m.group(1)), int(m.group(2))) >= (8, 1):
+        return ["-accel", "tcg,one-insn-per-tb=on"]
+    return ["-singlestep"]
+
+
 def count_calls(elf: Path, function: str, caller: str = "main", timeout: float = 300.0,
                 log: Path | None = None, marked: set[int] | None = None):
     """The instructions executed by each call of `function` from `caller` in the image `elf`
     on the emulated Cortex-M4F.
 
-    QEMU runs the image with one instruction per translation block (``-singlestep``) and
+    QEMU runs the image with one instruction per translation block (``-singlestep``; from
+    QEMU 8.1 ``-accel tcg,one-insn-per-tb=on``) and
     logs every block it executes (``-d exec,nochain``: no chaining of blocks, so that every
     execution is logged): one log line per executed instruction, deterministic (no timer, no
     host time).  A call counts from the first instruction of `function` up to the return into
@@ -164,7 +176,7 @@ def count_calls(elf: Path, function: str, caller: str = "main", timeout: float =
     lo, size = syms[caller]
     log = Path(log) if log is not None else elf.with_suffix(".trace")
     try:
-        r = subprocess.run([*QEMU[:-1], "-singlestep", "-d", "exec,nochain", "-D", str(log), "-kernel", str(elf)],
+        r = subprocess.run([*QEMU[:-1], *_one_insn_per_block(), "-d", "exec,nochain", "-D", str(log), "-kernel", str(elf)],
                            capture_output=True, text=True, timeout=timeout)
         if not r.stdout.strip().endswith("done"):
             raise RuntimeError(f"firmware did not finish: {r.stdout[-500:]}{r.stderr[-500:]}")
