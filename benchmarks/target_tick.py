@@ -58,7 +58,8 @@ def main() -> int:
     rows = [(law_of(mac.load_system(ROOT / "examples" / f"{e}.yaml")).name, e) for e in args.examples] or law_examples()
     rows += [(law_of(mac.load_system(ROOT / "examples" / f"{e}.yaml")).name, e) for e in args.also]
     mhz = CLOCK_HZ / 1e6
-    print(f"| law | example (float) | flash | instructions / tick, mean | max | of them VDIV/VSQRT | cycles, at least | "
+    print("| law | example (float) | flash | instructions / tick, mean | max | of them VDIV/VSQRT | "
+          "cycles, at least | "
           f"tick at {mhz:.0f} MHz, 1 instr./cycle | largest rate, {HEADROOM * 100:.0f} % headroom |")
     print("|---|---|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory(prefix="mac-tick-") as tmp:
@@ -71,7 +72,8 @@ def main() -> int:
             flash = cross_compile(out, "cortex-m4f")["flash"]
             counts, long = tick_instructions(out, Path(tmp) / f"{ex}-fw", *tick_states(ctrl, system, args.states))
             b = tick_budget(counts, long)
-            print(f"| {law} | {ex} | {flash:,} B | {b['mean']:,.0f} | {b['max']:,} | {b['long_max']} | {b['cycles_max']:,} | "
+            print(f"| {law} | {ex} | {flash:,} B | {b['mean']:,.0f} | {b['max']:,} | {b['long_max']} | "
+                  f"{b['cycles_max']:,} | "
                   f"{b['t_max'] * 1e6:.1f} us | {b['rate'] / 1e3:.1f} kHz |", flush=True)
             print(f"  ({ex}: {time.perf_counter() - t0:.0f} s)", file=sys.stderr, flush=True)
     return 0

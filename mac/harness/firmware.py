@@ -176,7 +176,8 @@ def count_calls(elf: Path, function: str, caller: str = "main", timeout: float =
     lo, size = syms[caller]
     log = Path(log) if log is not None else elf.with_suffix(".trace")
     try:
-        r = subprocess.run([*QEMU[:-1], *_one_insn_per_block(), "-d", "exec,nochain", "-D", str(log), "-kernel", str(elf)],
+        trace = [*_one_insn_per_block(), "-d", "exec,nochain", "-D", str(log)]
+        r = subprocess.run([*QEMU[:-1], *trace, "-kernel", str(elf)],
                            capture_output=True, text=True, timeout=timeout)
         if not r.stdout.strip().endswith("done"):
             raise RuntimeError(f"firmware did not finish: {r.stdout[-500:]}{r.stderr[-500:]}")
