@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import sys
 
 import numpy as np
 import pytest
@@ -630,3 +631,47 @@ def test_the_three_arm_examples_offsets_are_its_tips_relative_poses():
     np.testing.assert_allclose(np.hypot(y[:, 0], y[:, 1]), 0.2, atol=3e-6)
     np.testing.assert_allclose(y[:, 2], 0.35, atol=3e-6)
     np.testing.assert_allclose(np.abs(wrap_angles(y[:, 3:] - [0, 0, np.pi], angle[3:]))[:, 1:], 0.0, atol=3e-6)
+
+
+# ----------------------------------------------------------------------------- the loops' table
+
+def _modes_script():
+    """benchmarks/leader_follower.py (benchmarks/ is not a package)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("lf_bench", EXAMPLES.parent / "benchmarks" / "leader_follower.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod  # (its dataclass looks its module up there)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.slow
+def test_the_modes_table_is_a_direct_simulation_of_the_law(tmp_path, capsys):
+    """``benchmarks/leader_follower.py --modes`` on one row (the UR5 pair, plan follower, loops
+    1 + 3, leader -10 % / follower +10 %, 0.6 s) prints the numbers of mac.harness.simulate's
+    run of the same system written here from the example: the follower on the plan, the
+    example's coordinator, a corrector with the leader's LQ weights, both arms in the
+    leader's joints (on target), 1 kHz."""
+    _modes_script().main(["--modes", "--systems", "pair", "--followers", "plan", "--loops", "1+3",
+                          "--errors=-0.1,0.1", "--duration", "0.6"])
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert len(lines) == 3 and lines[0].startswith("link masses and inertias: leader -10%, followers +10%")
+    cells = [c.strip() for c in lines[2].split("|")]
+    assert cells[:3] == ["two UR5", "plan", "1+3"], cells
+    doc = _doc(follower="plan", corrector={"q": 1000, "r": 0.01, "horizon": None})
+    system = _system(doc, "lf_modes")
+    ctrl = mac.compile(system, tmp_path / "direct", log=lambda m: None)
+    from mac.harness.simulate import scenario_reference
+    q0 = np.tile(np.array(system.simulation.q0)[:6], 2)
+    r = simulate(ctrl, system, scenario_reference(system, q0), q0, duration=0.6, dt=1e-3, rate=1000.0,
+                 params=scaled_params(system, {"left": -0.1, "right": 0.1}))
+    # the same C step on the same plant from the same start: the same floating-point operations,
+    # so the printed 3 digits are equal (the table cannot drift from the law)
+    want = [f"{1e3 * r.max_relative_error():.3g}", f"{1e3 * r.max_relative_velocity_error():.3g}",
+            f"{1e3 * r.max_position_error():.3g}", "-", f"0 on all {len(r.t)} ticks"]
+    assert cells[3:] == want, (cells, want)
+    assert set(r.status.tolist()) == {0} and len(r.t) == 601
+    # and they are the parameter errors' (not round-off): the leader's own 10 % error moves it
+    # by mm within 0.6 s; the relative error is of the same order (loop 3 has the leader's gains)
+    assert 1e-4 < r.max_position_error() < 1e-2 and 1e-5 < r.max_relative_error() < 1e-2
