@@ -3,7 +3,12 @@
 # on the table top z = -0.25 m (Phi_1 = -(z + 0.25), f_n1 > 0 pressing down) and against a
 # wall y = 0 (Phi_2 = -y, f_n2 > 0 pressing toward -y): the box slides along the edge where they
 # meet.  Motion coordinates: x and the box's three angles (ny - k = 6 - 2).  The controller's
-# box is 4 kg, the plant's 6 kg.  Gains as two_puma560_slide.yaml's, K1 = 0.01 per force.
+# box is 4 kg, the plant's 6 kg.  Gains as two_puma560_slide.yaml's, K1 = 0.01 per force, but
+# epsilon 0.02 on the angles (G = R + epsilon / boundary = 24): against the table and the wall
+# the box's turning inertia in r_p is smaller, and 0.05 (G = 30) made the sliding motion
+# oscillate at the 1 ms tick (1.17 of s per tick, mac's warning at controller.sliding.R).
+# mac simulate: max position error 0.0332 mm, max ZYX angle error 0.0702 mrad, max force
+# error 0.0335 N, status 0 on all 2001 ticks.
 name: two_puma_edge
 gravity: [0, 0, -9.81]
 arms:
@@ -31,7 +36,7 @@ controller:
   sliding:
     lambda: [20, 20, 20, 20, 0.01, 0.01]
     R: [300, 20, 20, 20, 3000, 3000]
-    epsilon: [1, 0.05, 0.05, 0.05, 1, 1]
+    epsilon: [1, 0.02, 0.02, 0.02, 1, 1]
     boundary: 0.005
 simulate:
   object_pose: [0.55, 0, -0.15, 0, 0, 0]
