@@ -441,6 +441,7 @@ def _meta_schema(meta: dict) -> dict:
     }
     optional = {
         "law": (lambda v: v == "direct", "absent (a feedback-linearizing law) or 'direct' (a sliding-mode law)"),
+        "optimize": (lambda v: v == "size", "absent (codegen.optimize speed) or 'size'"),
         "nv": (size, "an integer from 0 to 1000000 (leader_follower only)"),
         "leader": (lambda v: isinstance(v, str), "an arm name (leader_follower only)"),
         "ns": (size, "an integer from 0 to 1000000 (a direct law's state size)"),
@@ -1105,7 +1106,7 @@ def check_cross_toolchain(target: str = "cortex-m4f") -> None:
                                     "apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi")
 
 
-def cross_compile(outdir: str | os.PathLike, target: str = "cortex-m4f", opt: str = "-O2") -> dict:
+def cross_compile(outdir: str | os.PathLike, target: str = "cortex-m4f", opt: str | None = None) -> dict:
     """Compile ``OUTDIR/c/`` for a microcontroller and measure the controller's footprint.
 
     Objects go to ``OUTDIR/<target>/``, written under the folder's :func:`output_lock` into a
@@ -1113,11 +1114,18 @@ def cross_compile(outdir: str | os.PathLike, target: str = "cortex-m4f", opt: st
     ``OUTDIR/<target>/``).  The controller is ``<name>_control.o`` and ``<name>_runtime.o``;
     ``<name>_model.o`` (model functions for checks) is reported apart.
 
+    `opt` (None: the folder's ``codegen.optimize``, -O2 for speed, -Os for size) is the
+    optimization flag.
+
     Returns
     -------
     dict
         ``flash`` (.text + .rodata, bytes), ``ram`` (.data + .bss + the work struct), ``work``
-        (sizeof the work struct), ``model_flash``, per-object section sizes and the flags.
+        (sizeof the work struct), ``model_flash``, per-object section sizes and the flags;
+        ``optimize`` (speed or size) and ``flash_linked``: .text + .rodata of the two objects
+        after a relocatable ``--gc-sections`` link that keeps every global function of
+        ``<name>_runtime.o`` (the API of ``<name>.h``), what a firmware link with
+        ``--gc-sections`` keeps of them (CasADi's unused query functions drop out).
 
     Raises
     ------
@@ -1147,6 +1155,8 @@ def _cross_objects(outdir: Path, obj_dir: Path, target: str, opt: str) -> dict:
     """The cross compile of :func:`cross_compile`, objects into `obj_dir`."""
     meta = json.loads((outdir / "controller.json").read_text())
     name = meta["name"]
+    optimize = meta.get("optimize", "speed")  # controller.json names it only for size builds
+    opt = opt or {"speed": "-O2", "size": "-Os"}[optimize]
     flags = [*target_cflags(target, opt), "-ffunction-sections", "-fdata-sections"]
     cdir = outdir / "c"
     sizes = {}
@@ -1166,7 +1176,19 @@ def _cross_objects(outdir: Path, obj_dir: Path, target: str, opt: str) -> dict:
     nm = subprocess.run(["arm-none-eabi-nm", "-S", str(obj_dir / "work_size.o")], capture_output=True, text=True, check=True).stdout
     work = int(nm.split()[1], 16)
     ctrl = [sizes[f"{name}_control"], sizes[f"{name}_runtime"]]
-    return {"target": target, "flags": flags, "work": work,
+    objs = [obj_dir / f"{name}_control.o", obj_dir / f"{name}_runtime.o"]
+    api = subprocess.run(["arm-none-eabi-nm", "-g", "--defined-only", str(objs[1])], capture_output=True,
+                         text=True, check=True).stdout
+    roots = [f"-u{line.split()[2]}" for line in api.splitlines() if len(line.split()) == 3
+             and line.split()[1] == "T"]
+    linked = obj_dir / "controller_gc.o"
+    # a relocatable link: no startup or libraries, only what the API reaches (-u roots)
+    run_compiler([CROSS_CC, *TARGETS[target], "-nostdlib", "-r", "-Wl,--gc-sections", *roots,
+                  *(o.resolve() for o in objs), "-o", linked.resolve()], cdir)
+    out = subprocess.run(["arm-none-eabi-size", "-A", str(linked)], capture_output=True, text=True, check=True).stdout
+    flash_linked = sum(int(m.group(2)) for line in out.splitlines()
+                       if (m := re.match(r"^\.(text|rodata)\S*\s+(\d+)", line)))
+    return {"target": target, "flags": flags, "work": work, "optimize": optimize, "flash_linked": flash_linked,
             "flash": sum(s["text"] + s["rodata"] for s in ctrl),
             "ram": sum(s["data"] + s["bss"] for s in ctrl) + work,
             "model_flash": sizes[f"{name}_model"]["text"] + sizes[f"{name}_model"]["rodata"],

@@ -59,9 +59,12 @@ def _compile(args: argparse.Namespace) -> int:
     if args.target:
         t0 = time.perf_counter()
         r = cross_compile(out, args.target)
-        print(f"{args.target} ({' '.join(r['flags'][:4])}, {time.perf_counter() - t0:.1f} s): "
+        opt = next(f for f in r["flags"] if f.startswith("-O"))
+        print(f"{args.target} ({' '.join(r['flags'][:4])} {opt}, codegen.optimize {r['optimize']}, "
+              f"{time.perf_counter() - t0:.1f} s): "
               f"controller flash {r['flash']} B (.text + .rodata of {system.name}_control.o and "
-              f"{system.name}_runtime.o), RAM {r['ram']} B (.data + .bss + the {r['work']} B work "
+              f"{system.name}_runtime.o; {r['flash_linked']} B after a --gc-sections link), RAM {r['ram']} B "
+              f"(.data + .bss + the {r['work']} B work "
               f"struct); {system.name}_model.o (checks only) {r['model_flash']} B; objects in {out}/{args.target}")
     return 0
 

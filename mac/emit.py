@@ -200,6 +200,106 @@ def _casadi_source(functions: list[ca.Function], stem: str, real: str, outdir: P
 _LU_SWITCH_MAX = 12
 
 
+def lu_kernels_rolled(n: int, growth: bool = True) -> str:
+    """The kernels of :func:`lu_kernels` as loops (``codegen.optimize: size``): the same
+    algorithm, pivot choice and operation order term by term (every sum starts at 0 and adds
+    its terms left to right, as the unrolled expressions do; 0 + t == t exactly), so the two
+    forms give the same factors, solutions and estimate; a few hundred bytes of code instead of
+    a few kilobytes (6 x 6: about 0.6 kB against 4.5 kB on a Cortex-M4F)."""
+    L = [f"/* LU of the {n} x {n} decoupling system, rolled (codegen.optimize: size) by",
+         " * mac.emit.lu_kernels_rolled: the algorithm of mac.emit.lu_kernels, as loops */",
+         f"#define MAC_LU_N {n}",
+         "#define MAC_LU_A(i, j) a[(j) * MAC_LU_N + (i)]",
+         "static mac_real mac_lu(mac_real *a, int *piv) {",
+         "  mac_real umax = 0, umin = 0, best, r, v, t;",
+         "  int i, j, k, p;",
+         "  for (k = 0; k < MAC_LU_N; ++k) {",
+         "    p = k;",
+         "    best = mac_abs(MAC_LU_A(k, k));",
+         "    for (i = k + 1; i < MAC_LU_N; ++i) {",
+         "      v = mac_abs(MAC_LU_A(i, k));",
+         "      if (v > best) { best = v; p = i; }",
+         "    }",
+         "    piv[k] = p;",
+         "    if (p != k) {",
+         "      for (j = 0; j < MAC_LU_N; ++j) { t = MAC_LU_A(k, j); MAC_LU_A(k, j) = MAC_LU_A(p, j); MAC_LU_A(p, j) = t; }",
+         "    }",
+         "    /* a zero (or NaN) pivot: its reciprocal goes on the diagonal too (inf or NaN), so a",
+         "     * solve with these factors gives non-finite values that the runtime's checks catch */",
+         "    if (!(best > 0)) {",
+         "      MAC_LU_A(k, k) = 1 / MAC_LU_A(k, k);",
+         "      for (j = k + 1; j < MAC_LU_N; ++j) piv[j] = j;",
+         "      return 0;",
+         "    }",
+         "    if (k == 0) {",
+         "      umax = umin = best;",
+         "    } else {",
+         "      if (best > umax) umax = best;",
+         "      if (best < umin) umin = best;",
+         "    }",
+         "    r = 1 / MAC_LU_A(k, k);",
+         "    MAC_LU_A(k, k) = r;",
+         "    for (i = k + 1; i < MAC_LU_N; ++i) MAC_LU_A(i, k) *= r;",
+         "    for (j = k + 1; j < MAC_LU_N; ++j)",
+         "      for (i = k + 1; i < MAC_LU_N; ++i) MAC_LU_A(i, j) -= MAC_LU_A(i, k) * MAC_LU_A(k, j);",
+         "  }",
+         "  return umin / umax;",
+         "}",
+         "",
+         "/* solve with the factors of mac_lu: x <- A^-1 x */",
+         "static void mac_lu_solve(const mac_real *a, const int *piv, mac_real *x) {",
+         "  mac_real t;",
+         "  int i, j;",
+         "  for (i = 0; i < MAC_LU_N - 1; ++i) {",
+         "    if (piv[i] != i) { t = x[i]; x[i] = x[piv[i]]; x[piv[i]] = t; }",
+         "  }",
+         "  for (i = 1; i < MAC_LU_N; ++i) {",
+         "    t = x[i];",
+         "    for (j = 0; j < i; ++j) t -= MAC_LU_A(i, j) * x[j];",
+         "    x[i] = t;",
+         "  }",
+         "  for (i = MAC_LU_N - 1; i >= 0; --i) {",
+         "    t = x[i];",
+         "    for (j = i + 1; j < MAC_LU_N; ++j) t -= MAC_LU_A(i, j) * x[j];",
+         "    x[i] = t * MAC_LU_A(i, i);",
+         "  }",
+         "}",
+         ""]
+    if growth:
+        L += ["/* LINPACK's conditioning estimate from the factors of mac_lu (dgeco; see",
+              " * mac.emit.lu_kernels), as loops: max(|v|^2 / |e|^2, |z|^2 / |v|^2) */",
+              "static mac_real mac_lu_growth(const mac_real *a) {",
+              "  mac_real x[MAC_LU_N], s, n1, n2, g;",
+              "  int i, j;",
+              "  for (i = 0; i < MAC_LU_N; ++i) {",
+              "    s = 0;",
+              "    for (j = 0; j < i; ++j) s += MAC_LU_A(j, i) * x[j];",
+              "    x[i] = ((s > 0 ? (mac_real)-1 : (mac_real)1) - s) * MAC_LU_A(i, i);",
+              "  }",
+              "  for (i = MAC_LU_N - 2; i >= 0; --i) {",
+              "    s = 0;",
+              "    for (j = i + 1; j < MAC_LU_N; ++j) s += MAC_LU_A(j, i) * x[j];",
+              "    x[i] -= s;",
+              "  }",
+              "  n1 = 0;",
+              "  for (i = 0; i < MAC_LU_N; ++i) n1 += x[i] * x[i];",
+              "  for (i = 1; i < MAC_LU_N; ++i) {",
+              "    s = 0;",
+              "    for (j = 0; j < i; ++j) s += MAC_LU_A(i, j) * x[j];",
+              "    x[i] -= s;",
+              "  }",
+              "  for (i = MAC_LU_N - 1; i >= 0; --i) {",
+              "    s = x[i];",
+              "    for (j = i + 1; j < MAC_LU_N; ++j) s -= MAC_LU_A(i, j) * x[j];",
+              "    x[i] = s * MAC_LU_A(i, i);",
+              "  }",
+              "  n2 = 0;",
+              "  for (i = 0; i < MAC_LU_N; ++i) n2 += x[i] * x[i];",
+              f"  g = n2 / n1;\n  n1 *= (mac_real){1 / n!r};\n  return !(g <= n1) ? g : n1; /* NaN: NaN */\n}}\n"]
+    L += ["#undef MAC_LU_A", "#undef MAC_LU_N", ""]
+    return "\n".join(L)
+
+
 def lu_kernels(n: int, growth: bool = True) -> str:
     """C of ``mac_lu``, ``mac_lu_solve`` and (with `growth`) ``mac_lu_growth``, the
     conditioning estimate's lower bound of |M^-1|^2, for the n x n decoupling system, unrolled.
@@ -864,12 +964,14 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
               + _c_array("mac_row_scale", law.row_scale, real) if law.row_scale is not None else "")
            + f"\n#endif /* {guard}_CONFIG */\n")
     (outdir / f"{name}_config.h").write_text(head + cfg)
-    (outdir / f"{name}_lu.h").write_text(head + lu_kernels(nyb, growth=not inverse or bool(nblk)))
+    kernels = lu_kernels_rolled if system.codegen.optimize == "size" else lu_kernels
+    (outdir / f"{name}_lu.h").write_text(head + kernels(nyb, growth=not inverse or bool(nblk)))
     _write_runtime(outdir, head, formulation(system).runtime(law) if runtime is None else runtime, fields)
     _build_files(outdir, name, head)
 
     meta = {
         "mac_version": __version__, "name": name, "digest": system.digest, "real": real,
+        **({"optimize": "size"} if system.codegen.optimize == "size" else {}),
         "source": system.path.name if system.path else None,
         "nq": nq, "ny": nyp, "nu": nu, "nw": nw, "nz": nz, "relative_degree": rel[:nyp] if lf else rel,
         "nx": nx, "nref": nyp * (rmax + 1), **({"nv": ny, "leader": system.controller.options.leader} if lf else {}), "nmeas": nmeas, "state_names": state_names, "hold_compensation": predict,
@@ -1027,6 +1129,7 @@ def emit_direct(system: System, model: Model, law, outdir: Path, *, singular_thr
     _build_files(outdir, name, head)
     meta = {
         "mac_version": __version__, "name": name, "digest": system.digest, "real": real,
+        **({"optimize": "size"} if system.codegen.optimize == "size" else {}),
         "source": system.path.name if system.path else None, "law": "direct",
         "nq": nq, "ny": ny, "nu": nu, "nw": ny, "nz": nz, "relative_degree": list(rel), "nx": nx,
         "nref": nref, "nmeas": nmeas, "ns": ns, "state0": [float(v) for v in law.state0],

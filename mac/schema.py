@@ -511,7 +511,13 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
     )),
     Key("codegen", "mapping", "Code generation.", nullable=True, children=(
         Key("real", "choice", "The C real type of the controller.", choices=("double", "float"),
-            default="double", example="float"),)),
+            default="double", example="float"),
+        Key("optimize", "choice", "What the generated C and its firmware build favour: speed (the "
+            "unrolled LU, -O2) or size (the LU, its solve and the conditioning estimate as loops in "
+            "the same operation order, -Os, and mac compile --target's flash measured after a "
+            "--gc-sections link that keeps every function of <name>.h); the same torques to "
+            "round-off, every status check kept.", choices=("speed", "size"), default="speed",
+            example="size"),)),
     Key("simulate", "mapping", "The closed-loop run of mac simulate (without it: a "
         "conditioned default start and move).", nullable=True, children=(
             Key("q0", "numbers", "Initial joint positions (closed chain: the closure IK's "

@@ -535,8 +535,10 @@ class Simulation:
 
 @dataclass(frozen=True)
 class Codegen:
-    """Code generation options: ``real`` is 'double' or 'float'."""
+    """Code generation options: ``real`` is 'double' or 'float'; ``optimize`` 'speed' or
+    'size' (in the digest only when not the default, so that existing files keep theirs)."""
     real: str = _schema.key("codegen.real").default
+    optimize: str = field(default=_schema.key("codegen.optimize").default, metadata=_DIGEST_OMITS_DEFAULT)
 
 
 @dataclass(frozen=True)
