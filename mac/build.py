@@ -57,7 +57,7 @@ from .errors import BuildError, DescribeError
 from .files import CSRC
 
 __all__ = ["BuildError", "CFLAGS", "build_shared", "check_cross_toolchain", "compiler_command", "Controller",
-           "driver_defines", "load", "LoadError", "MissingTool", "OutputError", "output_lock", "target_cflags"]
+           "driver_defines", "load", "optimize_flag", "LoadError", "MissingTool", "OutputError", "output_lock", "target_cflags"]
 
 CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
 
@@ -65,6 +65,12 @@ CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
 def target_cflags(target: str, opt: str = "-O2") -> list[str]:
     """The firmware flags (CFLAGS) for a cross target of TARGETS, at optimization `opt`."""
     return [*TARGETS[target], *(f for f in CFLAGS if not f.startswith("-O")), opt]
+
+
+def optimize_flag(meta: dict) -> str:
+    """The cross build's optimization flag for a folder's controller.json: -O2, or -Os where
+    it names ``optimize: size`` (codegen.optimize; speed folders do not name it)."""
+    return {"speed": "-O2", "size": "-Os"}[meta.get("optimize", "speed")]
 
 
 def driver_defines(name: str) -> list[str]:
@@ -1156,7 +1162,7 @@ def _cross_objects(outdir: Path, obj_dir: Path, target: str, opt: str) -> dict:
     meta = json.loads((outdir / "controller.json").read_text())
     name = meta["name"]
     optimize = meta.get("optimize", "speed")  # controller.json names it only for size builds
-    opt = opt or {"speed": "-O2", "size": "-Os"}[optimize]
+    opt = opt or optimize_flag(meta)
     flags = [*target_cflags(target, opt), "-ffunction-sections", "-fdata-sections"]
     cdir = outdir / "c"
     sizes = {}

@@ -49,7 +49,7 @@ from .model import Model, output_layout
 
 from .files import CSRC
 
-__all__ = ["EmitResult", "emit_c", "emit_direct", "CSRC", "banner", "lu_kernels", "runtime_source"]
+__all__ = ["EmitResult", "emit_c", "emit_direct", "CSRC", "banner", "lu_kernels", "lu_kernels_rolled", "runtime_source"]
 
 STATUS = {"OK": 0, "SINGULAR": 1, "NONFINITE_INPUT": 2, "SATURATED": 4, "BAD_ARGUMENT": 8, "HELD": 16,
           "NONFINITE_INTERNAL": 32, "IMPLAUSIBLE_INPUT": 256}
@@ -205,7 +205,8 @@ def lu_kernels_rolled(n: int, growth: bool = True) -> str:
     algorithm, pivot choice and operation order term by term (every sum starts at 0 and adds
     its terms left to right, as the unrolled expressions do; 0 + t == t exactly), so the two
     forms give the same factors, solutions and estimate; a few hundred bytes of code instead of
-    a few kilobytes (6 x 6: about 0.6 kB against 4.5 kB on a Cortex-M4F)."""
+    a few kilobytes (6 x 6 float on a Cortex-M4F: mac_lu and mac_lu_solve 506 B at -Os, 3,888 B
+    unrolled at -O2)."""
     L = [f"/* LU of the {n} x {n} decoupling system, rolled (codegen.optimize: size) by",
          " * mac.emit.lu_kernels_rolled: the algorithm of mac.emit.lu_kernels, as loops */",
          f"#define MAC_LU_N {n}",

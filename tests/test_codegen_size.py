@@ -177,6 +177,7 @@ def test_a_bad_optimize_value_exits_2_with_one_line(tmp_path):
     assert "Traceback" not in r.stderr
 
 
+@pytest.mark.slow  # the fast tier cross-compiles nothing (tests/tiers.py)
 @needs_arm
 def test_size_first_cortex_m4f_build_is_warning_free_and_meets_issue_28(tmp_path):
     """The size build cross-compiles under -Wall -Wextra -Wpedantic -Werror at -Os (a warning
@@ -193,3 +194,39 @@ def test_size_first_cortex_m4f_build_is_warning_free_and_meets_issue_28(tmp_path
     s = cross_compile(tmp_path / "speed", "cortex-m4f")
     assert s["optimize"] == "speed" and "-O2" in s["flags"]
     assert s["flash"] > r["flash"] and s["ram"] == r["ram"]
+
+
+@pytest.mark.slow  # QEMU (tests/tiers.py: the fast tier runs no emulator)
+@pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None or shutil.which("qemu-system-arm") is None,
+                    reason="apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm")
+def test_size_first_image_on_the_emulated_chip_gives_the_hosts_torques(tmp_path):
+    """The -Os image (build_image follows the folder's codegen.optimize) on the emulated
+    Cortex-M4F: the host speed build's status and torques, within test_firmware's derived float
+    bound 4 eps_f kappa max(1, |tau|) (two single-precision evaluations, x86 SSE against the
+    M4F's FPU and newlib's libm, amplified by the condition number of the solve for w)."""
+    from mac.harness.firmware import build_image, run_image, write_states
+    from test_firmware import _float_solve_condition
+
+    mac.compile(_size_copy(tmp_path, "puma560_float.yaml"), tmp_path / "size", log=lambda m: None, build=False)
+    speed = mac.compile(EXAMPLES / "puma560_float.yaml", tmp_path / "speed", log=lambda m: None)
+    model = mac.build_model(mac.load_system(EXAMPLES / "puma560_float.yaml"))
+    rng = np.random.default_rng(5)
+    n = 20
+    q, qd = rng.uniform(-2, 2, (n, 6)), rng.uniform(-1, 1, (n, 6))
+    q[-1] = [0.1, 0.7, 2.9, 0.2, 0.0, 1.4]  # a stretched wrist: singular status on the chip too
+    yd = np.array([speed.output(x) + 0.01 for x in q])
+    ydd, yddd = rng.normal(0, 0.1, (n, 6)), rng.normal(0, 1, (n, 6))
+    t = np.arange(n) * 1e-3
+    work = tmp_path / "fw"
+    work.mkdir()
+    write_states(work / "states.h", "float", t, q, qd, yd, ydd, yddd)
+    elf = build_image(tmp_path / "size", work)
+    res = run_image(elf, timeout=120)
+    assert len(res) == n
+    speed.reset()
+    for k, (status, tau) in enumerate(res):
+        host = speed.step(t[k], q[k], qd[k], yd[k], ydd[k], yddd[k])
+        assert status == speed.last_status
+        kappa = _float_solve_condition(model.output_jacobian(q[k]), 1e-3)
+        assert np.abs(tau - host).max() <= 4 * 2.0 ** -24 * kappa * max(1.0, np.abs(host).max()), (k, kappa)
+    assert res[-1][0] & speed.status_codes["SINGULAR"]

@@ -70,6 +70,8 @@ SLOW = {
     "test_closed_chain.py::test_three_arms_track_a_quintic": 6.8,
     "test_closed_loop_actuated.py::test_explicit_poles_response": 5.0,
     "test_closed_loop_actuated.py::test_rest_to_rest_tracking_with_lq": 4.1,
+    "test_codegen_size.py::test_a_bad_optimize_value_exits_2_with_one_line": 4.5,
+    "test_codegen_size.py::test_size_build_gives_the_speed_builds_torques": 7.4,
     "test_conditioning.py::test_no_trusted_torque_below_a_tenth_of_the_threshold": 8.0,
     "test_controller.py::test_c_model_functions_equal_casadi": 3.3,
     "test_controller.py::test_cli_compile_and_simulate": 9.2,

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..build import CROSS_CC, driver_defines, run_compiler, target_cflags
+from ..build import CROSS_CC, driver_defines, optimize_flag, run_compiler, target_cflags
 from ..files import CSRC
 
 __all__ = ["build_image", "run_image", "write_states", "write_states_x"]
@@ -68,12 +68,13 @@ def write_states_x(path: Path, real: str, t, x, ref, meas=None) -> None:
 def build_image(outdir: Path, work: Path, target: str = "cortex-m4f") -> Path:
     """Link the firmware image ``work/firmware.elf`` (states.h must be in `work`)."""
     outdir, work = Path(outdir), Path(work)
-    name = json.loads((outdir / "controller.json").read_text())["name"]
+    meta = json.loads((outdir / "controller.json").read_text())
+    name = meta["name"]
     fw = CSRC / "firmware"
     cdir = (outdir / "c").resolve()
     srcs = [fw / "startup.c", fw / "main.c", cdir / f"{name}_control.c", cdir / f"{name}_runtime.c"]
     elf = work / "firmware.elf"
-    run_compiler([CROSS_CC, *target_cflags(target), *driver_defines(name), "-I", cdir, "-I", work.resolve(),
+    run_compiler([CROSS_CC, *target_cflags(target, optimize_flag(meta)), *driver_defines(name), "-I", cdir, "-I", work.resolve(),
                   "--specs=rdimon.specs", "-nostartfiles", "-T", fw / "mps2.ld",
                   "-Wl,--gc-sections", *srcs, "-o", elf.resolve(), "-lm"], work)
     return elf
