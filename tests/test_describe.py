@@ -118,6 +118,7 @@ BAD = [
     (lambda t: {"name": "x", "gravity": [0, 0, "down"], "arms": [_arm()]}, "gravity[2]", "unknown name 'down'"),
     (lambda t: {"name": "x", "arms": [_arm()], "task": {"orientation": "xyz"}}, "task.orientation", "expected one of zyx, none, planar"),
     (lambda t: {"name": "x", "arms": [_arm()], "codegen": {"real": "half"}}, "codegen.real", "expected one of double, float"),
+    (lambda t: {"name": "x", "arms": [_arm()], "codegen": {"optimize": "tiny"}}, "codegen.optimize", "expected one of speed, size; got 'tiny'"),
     (lambda t: {"name": "x", "arms": [_arm()], "controller": {"poles": {"zeta": 1, "omega": 5}}}, "controller.poles.omega", "did you mean 'omega_n'"),
     (lambda t: {"name": "x", "arms": [_arm()], "controller": {"poles": {"omega_n": -5}}}, "controller.poles.omega_n", "expected a number in [0.001, 1000] rad/s; got -5"),
     (lambda t: {"name": "x", "arms": [_arm()], "controller": {"formulation": "closed_chain"}}, "object", "needs an 'object' block"),
