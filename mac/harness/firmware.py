@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..build import CROSS_CC, driver_defines, run_compiler, target_cflags
+from ..build import CROSS_CC, driver_defines, optimize_flag, run_compiler, target_cflags
 from ..files import CSRC
 
 __all__ = ["build_image", "run_image", "write_states", "write_states_x", "count_calls", "tick_states",
@@ -80,12 +80,14 @@ def build_image(outdir: Path, work: Path, target: str = "cortex-m4f", defines: t
     go to the compiler (``-DMAC_TICK_COUNT``: main prints the status only, so that an
     instruction trace holds little beyond the ticks)."""
     outdir, work = Path(outdir), Path(work)
-    name = json.loads((outdir / "controller.json").read_text())["name"]
+    meta = json.loads((outdir / "controller.json").read_text())
+    name = meta["name"]
     fw = CSRC / "firmware"
     cdir = (outdir / "c").resolve()
     srcs = [fw / "startup.c", fw / "main.c", cdir / f"{name}_control.c", cdir / f"{name}_runtime.c"]
     elf = work / "firmware.elf"
-    run_compiler([CROSS_CC, *target_cflags(target), *driver_defines(name), *defines, "-I", cdir, "-I", work.resolve(),
+    run_compiler([CROSS_CC, *target_cflags(target, optimize_flag(meta)), *driver_defines(name), *defines,
+                  "-I", cdir, "-I", work.resolve(),
                   "--specs=rdimon.specs", "-nostartfiles", "-T", fw / "mps2.ld",
                   "-Wl,--gc-sections", *srcs, "-o", elf.resolve(), "-lm"], work)
     return elf
@@ -235,7 +237,8 @@ def tick_states(ctrl, system, n: int = 32):
 
 def tick_instructions(outdir: Path, work: Path, t, x, refs, meas=None) -> tuple[np.ndarray, np.ndarray]:
     """Instructions per call of ``<name>_step_x`` of the controller in `outdir` (compiled
-    ``codegen.real: float`` or double; the image is -O2 as ``mac compile --target``) at each
+    ``codegen.real: float`` or double; the image is -O2, or -Os for ``codegen.optimize: size``,
+    as ``mac compile --target``) at each
     stored state, the states fed in order (each tick's persistent state carried on), on the
     emulated Cortex-M4F (:func:`count_calls`).  `work`: an empty folder for the image.
 
@@ -305,7 +308,8 @@ def tick_summary(system, outdir: Path, n: int = 32) -> str:
     mhz = CLOCK_HZ / 1e6
     real = "float" if "typedef float" in (Path(outdir) / "c" / f"{ctrl.name}.h").read_text() else "double"
     soft = "" if real == "float" else " (a double build: software doubles on the single-precision FPU)"
-    return (f"tick on the emulated Cortex-M4F (QEMU mps2-an386, -O2, {len(counts)} states of a closed-loop run)"
+    opt = optimize_flag(json.loads((Path(outdir) / "controller.json").read_text()))
+    return (f"tick on the emulated Cortex-M4F (QEMU mps2-an386, {opt}, {len(counts)} states of a closed-loop run)"
             f"{soft}: {ctrl.name}_step_x executes {b['mean']:,.0f} instructions mean, {b['max']:,} max "
             f"({b['long_max']} of them VDIV/VSQRT)\n"
             f"  at {mhz:.0f} MHz: at least {b['t_max'] * 1e6:.1f} us a tick (mean {b['t_mean'] * 1e6:.1f} us) "
