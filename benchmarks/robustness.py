@@ -47,6 +47,17 @@ FAMILIES = {
     "flexible closed chain, 004's law": "two_planar3_flexible_passivity.yaml",
     "variable structure (002)": "two_planar3_circle.yaml",
     "adaptive sliding mode (003)": "two_planar3_circle_adaptive.yaml",
+    # issue 27's forms (measured with fewer samples: docs/robustness.md says how many)
+    "hybrid, tool-carried task frame and task.weights": "ur5_tool_frame.yaml",
+    "hybrid, face contact": "ur5_face.yaml",
+    "hybrid, curved surface": "panda_curved.yaml",
+    "hybrid, force from joint torques": "ur5_hybrid_joint_torques.yaml",
+    "variable structure (002), two constraints (corner)": "two_planar3_corner.yaml",
+    "variable structure (002), two constraints (edge, in space)": "two_puma560_edge.yaml",
+    "variable structure (002), moving surface": "two_planar3_moving_floor.yaml",
+    "adaptive sliding mode (003), in space": "two_puma560_slide_adaptive.yaml",
+    "plan follower (Table 2)": "two_puma560_table2.yaml",
+    "leader/follower, three arms": "three_ur5_leader_follower.yaml",
 }
 SHORT = {"rigid": "rigid", "voltage, exact law": "voltage", "voltage, designed for the hold": "voltage-sampled",
          "voltage, designed for the hold, third pole at 500 rad/s": "voltage-fast-pole", "flexible, exact linearization": "flexible-exact",
@@ -54,7 +65,13 @@ SHORT = {"rigid": "rigid", "voltage, exact law": "voltage", "voltage, designed f
          "hybrid force/position, force integral": "hybrid-integral",
          "leader/follower": "leader-follower", "closed chain": "chain",
          "flexible closed chain, exact linearization": "flexible-chain", "flexible closed chain, 004's law": "flexible-chain-004",
-         "variable structure (002)": "vs", "adaptive sliding mode (003)": "adaptive"}
+         "variable structure (002)": "vs", "adaptive sliding mode (003)": "adaptive",
+         "hybrid, tool-carried task frame and task.weights": "tool-frame", "hybrid, face contact": "face",
+         "hybrid, curved surface": "curved", "hybrid, force from joint torques": "joint-torques",
+         "variable structure (002), two constraints (corner)": "vs-corner",
+         "variable structure (002), two constraints (edge, in space)": "vs-edge",
+         "variable structure (002), moving surface": "vs-moving", "adaptive sliding mode (003), in space": "adaptive-space",
+         "plan follower (Table 2)": "plan-follower", "leader/follower, three arms": "three-arms"}
 
 #: a drive's readings: 19-bit encoders on the joints and motors (2 pi / 2^19 = 12 urad), white
 #: noise of about one count on positions, 1 mrad/s on rates (a filtered encoder difference at

@@ -4,9 +4,9 @@ exact-linearization closed chain on the same wrong object (40 kg true, 20 kg in 
 002's robust term, and 003's adaptive sliding mode with wrong object and links; the largest
 motion and force errors after the start (t >= 0.1 s), and the figures; then 003 in space (two
 PUMA 560 sliding a box, examples/two_puma560_slide_adaptive.yaml) on the exact and +-10 %
-links, on the compiled loop.
+links, on the compiled loop, with its internal-wrench error (003 eq. 54-55's F_I, open loop).
 
-    python benchmarks/surface.py [--figures docs]
+    python benchmarks/surface.py [--figures docs] [--space]
 """
 from __future__ import annotations
 
@@ -43,7 +43,12 @@ def line(name: str, run, after: float = 0.1) -> str:
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--figures", default=None, help="folder for the PNG figures (default: none)")
+    ap.add_argument("--space", action="store_true", help="only the last block: 003 in space")
     args = ap.parse_args(argv)
+    if args.space:
+        with tempfile.TemporaryDirectory() as tmp:
+            space(Path(tmp))
+        return
     ex = ROOT / "examples"
     curv = mac.load_system(ex / "two_planar3_circle.yaml")
     world = mac.load_system(ex / "two_planar3_circle_world.yaml")
@@ -101,8 +106,10 @@ def main(argv=None) -> None:
 
 def space(tmp: Path) -> None:
     """003 in space: the box 6 kg (the model's 4 kg), every link's masses and inertias x 1, 1.1
-    and 0.9 (--perturbation), on the compiled loop; errors over simulate.window."""
+    and 0.9 (--perturbation), on the compiled loop; errors over simulate.window, and each arm's
+    internal-wrench error over t >= 0.1 s (after the start's force transient)."""
     from mac.laws.adaptive_sliding_mode.harness import estimate_excursion
+    from mac.planning import zyx_matrix
 
     system = mac.load_system(ROOT / "examples" / "two_puma560_slide_adaptive.yaml")
     ctrl = mac.compile(system, tmp / "asm_space", log=lambda m: None)
@@ -119,6 +126,17 @@ def space(tmp: Path) -> None:
               f"estimates: largest excursion {100 * estimate_excursion(r):.0f} %, "
               f"{int(np.sum(np.isclose(beta[-1], 3 * beta[0]) & live))} of {int(live.sum())} at the bound, "
               f"box mass {beta[0, -10]:.2f} -> {beta[-1, -10]:.3f} kg")
+        # 003 eq. 55's F_I is commanded in the box's axes: the plant's internal wrench
+        # (SimResult.internal, world axes at each tip) against it turned by the box's ZYX angles
+        late = r.t >= 0.1
+        R = np.array([zyx_matrix(e) for e in r.r[:, 3:6]])
+        for i, a in enumerate(system.arms):
+            f = np.asarray(system.controller.options.internal_wrench[a.name], float)
+            want = np.concatenate([R @ f[:3], R @ f[3:]], axis=1)
+            err = np.abs(r.internal[:, 6 * i:6 * i + 6] - want)[late].max(axis=0)
+            print(f"    {a.name} internal wrench error, max over t >= 0.1 s: force (x, y, z) "
+                  + ", ".join(f"{v:.2g}" for v in err[:3]) + " N, moment (x, y, z) "
+                  + ", ".join(f"{v:.2g}" for v in err[3:]) + f" N m (|F_I| {np.linalg.norm(f[:3]):g} N)")
 
 
 def _plot_estimates(r, path) -> None:
