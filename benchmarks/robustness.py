@@ -50,6 +50,7 @@ FAMILIES = {
     # issue 27's forms (measured with fewer samples: docs/robustness.md says how many)
     "hybrid, tool-carried task frame and task.weights": "ur5_tool_frame.yaml",
     "hybrid, face contact": "ur5_face.yaml",
+    "hybrid, face contact, force integral": ("ur5_face.yaml", {"force_integral": True}),
     "hybrid, curved surface": "panda_curved.yaml",
     "hybrid, force from joint torques": "ur5_hybrid_joint_torques.yaml",
     "variable structure (002), two constraints (corner)": "two_planar3_corner.yaml",
@@ -67,6 +68,7 @@ SHORT = {"rigid": "rigid", "voltage, exact law": "voltage", "voltage, designed f
          "flexible closed chain, exact linearization": "flexible-chain", "flexible closed chain, 004's law": "flexible-chain-004",
          "variable structure (002)": "vs", "adaptive sliding mode (003)": "adaptive",
          "hybrid, tool-carried task frame and task.weights": "tool-frame", "hybrid, face contact": "face",
+         "hybrid, face contact, force integral": "face-integral",
          "hybrid, curved surface": "curved", "hybrid, force from joint torques": "joint-torques",
          "variable structure (002), two constraints (corner)": "vs-corner",
          "variable structure (002), two constraints (edge, in space)": "vs-edge",
