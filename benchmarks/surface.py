@@ -109,7 +109,7 @@ def space(tmp: Path) -> None:
     and 0.9 (--perturbation), on the compiled loop; errors over simulate.window, and each arm's
     internal-wrench error over t >= 0.1 s (after the start's force transient)."""
     from mac.laws.adaptive_sliding_mode.harness import estimate_excursion
-    from mac.planning import zyx_matrix
+    from scipy.spatial.transform import Rotation
 
     system = mac.load_system(ROOT / "examples" / "two_puma560_slide_adaptive.yaml")
     ctrl = mac.compile(system, tmp / "asm_space", log=lambda m: None)
@@ -129,7 +129,7 @@ def space(tmp: Path) -> None:
         # 003 eq. 55's F_I is commanded in the box's axes: the plant's internal wrench
         # (SimResult.internal, world axes at each tip) against it turned by the box's ZYX angles
         late = r.t >= 0.1
-        R = np.array([zyx_matrix(e) for e in r.r[:, 3:6]])
+        R = Rotation.from_euler("ZYX", r.r[:, 3:6]).as_matrix()  # (n, 3, 3), yaw, pitch, roll
         for i, a in enumerate(system.arms):
             f = np.asarray(system.controller.options.internal_wrench[a.name], float)
             want = np.concatenate([R @ f[:3], R @ f[3:]], axis=1)
