@@ -306,7 +306,11 @@ def _simulate(args: argparse.Namespace) -> int:
         p = args.perturbation if args.perturbation is not None else sim.perturbation
         if mujoco:
             from .harness.mujoco_plant import run_scenario_mujoco
-            r = run_scenario_mujoco(ctrl, system)
+            from .harness.simulate import PlannedEndError
+            try:
+                r = run_scenario_mujoco(ctrl, system)
+            except PlannedEndError as exc:  # a run shorter than its planned move: bad input
+                raise DescribeError(file, exc.key, exc.why) from None
         else:
             r = _scenario(file, ctrl, system, p, fast)
         runs.append(r.status)

@@ -323,3 +323,23 @@ def test_a_surface_not_real_where_the_tip_can_be_is_refused_at_compile(tmp_path)
         mac.compile(_system(doc, "cap"), tmp_path / "cap", log=lambda m: None)
     msg = str(exc.value)
     assert ": environment[0].surface.expression: " in msg and "real and finite" in msg and "\n" not in msg, msg
+
+
+def test_mujoco_refuses_joint_torques_on_a_curved_surface(tmp_path, capsys):
+    """`mac simulate --plant mujoco` of the Panda on its sphere with the wrench from joint
+    torques: MuJoCo's plant applies a curved surface's force outside its constraints, so its
+    constraint torques would not carry it; refused at the key in one line, exit 2, nothing
+    written."""
+    pytest.importorskip("mujoco")
+    from mac.cli import main
+
+    doc = yaml.safe_load((EXAMPLES / "panda_curved.yaml").read_text())
+    doc.pop("sensors")
+    doc["environment"][0]["force_from"] = "joint_torques"
+    p = tmp_path / "cjt.yaml"
+    p.write_text(yaml.safe_dump(doc))
+    rc = main(["simulate", str(p), "--plant", "mujoco", "-o", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "\n" not in err, err
+    assert f"{p}: environment[0].force_from: sensor on a curved surface" in err, err
+    assert not (tmp_path / "o").exists()

@@ -315,17 +315,25 @@ def test_the_closed_loop_with_joint_torques_is_the_wrist_sensors(built, arm):
 # ----------------------------------------------------------------------------- MuJoCo
 
 @pytest.mark.slow
-def test_the_estimate_on_mujoco_is_mujocos_contact_force(tmp_path):
-    """examples/ur5_hybrid_joint_torques.yaml on MuJoCo's arm and soft contact: the controller
-    reads MuJoCo's constraint torques on the joints (qfrc_constraint, J_c' f_c), and its
-    estimate equals MuJoCo's own contact force at the tip (mj_contactForce moved to the tip
-    origin) to the round-off bound of _estimate_bound (kappa(J) from Pinocchio at each sample)."""
+@pytest.mark.parametrize("example", ["ur5_hybrid_joint_torques", "ur5_face"])
+def test_the_estimate_on_mujoco_is_mujocos_contact_force(tmp_path, example):
+    """examples/ur5_hybrid_joint_torques.yaml, and ur5_face.yaml with its sensor replaced by
+    joint torques (the face's four spheres: force and tilt moments), on MuJoCo's arm and soft
+    contact: the controller reads MuJoCo's constraint torques on the joints (qfrc_constraint,
+    J_c' f_c), and its estimate equals MuJoCo's own contact wrench at the tip (mj_contactForce
+    of every sphere moved to the tip origin) to the round-off bound of _estimate_bound (kappa(J)
+    from Pinocchio at each sample)."""
     pytest.importorskip("mujoco")
     from mac.harness.mujoco_plant import simulate_mujoco
     from mac.harness.simulate import scenario_reference
     from mac.laws.hybrid.law import measured_wrenches
 
-    s = mac.load_system(EXAMPLES / "ur5_hybrid_joint_torques.yaml")
+    doc = yaml.safe_load((EXAMPLES / f"{example}.yaml").read_text())
+    if "sensors" in doc:
+        doc.pop("sensors")
+        doc["environment"][0]["force_from"] = "joint_torques"
+    doc["name"] = f"{example}_jt"
+    s = system_from_dict(doc, EXAMPLES / f"{doc['name']}.yaml")
     ctrl = mac.compile(s, tmp_path, log=lambda m: None)
     q0 = s.simulation.q0
     r = simulate_mujoco(ctrl, s, scenario_reference(s, q0), q0, duration=1.0)

@@ -408,9 +408,9 @@ def test_table2_lines_print_mac_paper_and_ratio():
 #: requirement (27), every predicted cell (all but 0/0) within BAND2 of the paper's printed number
 BAND2 = 1.5
 #: the measured reading (mac.harness.paper.READINGS2["measured"], the reading not kept): the
-#: same-sign columns within 1.7, every predicted cell within 4.5 (the opposite-sign columns'
-#: coordinated position, 4.33), its fitted 0/0 cells within 1.7
-MEASURED_SAME_BAND, MEASURED_BAND2, MEASURED_ZERO_BAND2 = 1.7, 4.5, 1.7
+#: same-sign columns within 1.7, its fitted 0/0 cells within 1.7; its opposite-sign columns miss
+#: the issue's BAND2 (4.33x), which with the sign ratio below is why it is not kept
+MEASURED_SAME_BAND, MEASURED_ZERO_BAND2 = 1.7, 1.7
 
 
 def _table2_shape(with_co, without, s=PLUS_P):
@@ -518,7 +518,7 @@ def test_table2_under_the_measured_reading(tmp_path):
     assert np.all(np.maximum(zero, 1 / zero) <= MEASURED_ZERO_BAND2)
     for pair in ((0.1, 0.1), (0.3, 0.3)):
         assert np.all(np.maximum(r[pair], 1 / r[pair]) <= MEASURED_SAME_BAND), pair
-    assert band2(with_co, without, plus_p=1.0) <= MEASURED_BAND2
+    assert band2(with_co, without, plus_p=1.0) > BAND2  # rejected by the issue's bound
     ratio = without[(-0.1, 0.1)].max_relative_error() / without[(0.1, 0.1)].max_relative_error()
     assert ratio > 2 * TABLE2["position_without_mm"][2] / TABLE2["position_without_mm"][1], ratio
     _table2_shape(with_co, without, 1.0)

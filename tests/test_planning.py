@@ -448,13 +448,17 @@ def test_a_plan_that_moves_nothing_and_a_given_move_time_are_not_refused(tmp_pat
     check_planned_end(given, ref)
 
 
-def test_the_cli_refuses_a_run_shorter_than_its_planned_move_in_one_line(tmp_path):
-    """mac simulate: exit 2, one stderr line naming the file, simulate.duration and the end."""
+@pytest.mark.parametrize("plant", ["pinocchio", "mujoco"])
+def test_the_cli_refuses_a_run_shorter_than_its_planned_move_in_one_line(tmp_path, plant):
+    """mac simulate, on either plant: exit 2, one stderr line naming the file, simulate.duration
+    and the end."""
     import yaml
 
-    (tmp_path / "s.yaml").write_text(yaml.safe_dump(_planar({**_LIMITED, "duration": 2.0})))
-    r = subprocess.run([sys.executable, "-m", "mac", "simulate", str(tmp_path / "s.yaml"), "-o", str(tmp_path / "o")],
-                       capture_output=True, text=True, cwd=ROOT, timeout=300)
+    if plant == "mujoco":
+        pytest.importorskip("mujoco")
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump(_planar({**_LIMITED, "duration": 2.0, "rate": 1000.0})))
+    r = subprocess.run([sys.executable, "-m", "mac", "simulate", str(tmp_path / "s.yaml"), "-o", str(tmp_path / "o"),
+                        "--plant", plant], capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert r.returncode == 2, r.stderr
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr

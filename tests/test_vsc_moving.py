@@ -209,8 +209,22 @@ def test_a_run_stays_on_the_moving_floor(floor, tmp_path):
      "a function of time alone"),
     (lambda d: d["controller"].update(formulation="adaptive_sliding_mode"), "object.constraint.surface",
      "a surface at rest (no t) for formulation adaptive_sliding_mode"),
+    # a floor that tilts with time: grad Phi = (0.01 (1 - cos t), -1) turns
+    (lambda d: d["object"]["constraint"].update(surface="1 + 0.01*(1 - cos(t))*x - y"), "object.constraint.surface",
+     "grad Phi of '1 + 0.01*(1 - cos(t))*x - y' depends on t (along x)"),
 ])
 def test_bad_moving_surfaces_are_refused_by_key(tmp_path, capfd, edit, key, words):
     """t in a coordinate, a floor moving at the start, a Phi of t alone, the adaptive law with a
     moving surface: one line naming the file and key, exit 2."""
     _refused_file(FLOOR, tmp_path, capfd, edit, key, words)
+
+
+def test_mac_verify_checks_a_moving_surface_at_t_0():
+    """``mac verify`` on the moving floor: the reduced model (its surface at t = 0, where the run
+    starts at rest) against the plant's KKT at 20 states on the surface, to the verify
+    tolerance (1e-9 relative); before, building its Function failed on the free t."""
+    from mac.harness.verify import verify_surface
+
+    rep = verify_surface(mac.build_model(mac.load_system(FLOOR)), n=10)
+    for k in ("surface nu'", "surface f_n", "surface theta''"):  # (as the sphere's in test_surface_plant)
+        assert rep.rel_err[k] < 1e-8, (k, rep.rel_err[k])

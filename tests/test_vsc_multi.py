@@ -334,3 +334,24 @@ def test_two_puma560_hold_a_box_on_an_edge():
     rep = verify_surface(model, n=5, seed=1)
     for k in ("surface nu'", "surface f_n", "surface theta''"):  # (as the sphere's in test_surface_plant)
         assert rep.rel_err[k] < 1e-8, (k, rep.rel_err[k])
+
+
+def test_a_start_off_the_second_surface_is_refused(corner):
+    """check_on_surface takes every Phi_i: the corner's start pose moved 1 mm along x leaves the
+    floor 1 - y = 0 alone and the wall -x = 0 by 1e-3 (before, only Phi_1 was checked)."""
+    from mac.harness.plants.surface import check_on_surface
+
+    pose = np.asarray(corner.simulation.object_pose, float)
+    assert abs(check_on_surface(corner, pose)) < 1e-12
+    moved = pose + np.array([1e-3, 0.0, 0.0])
+    with pytest.raises(ValueError, match=r"got Phi = -0\.001"):
+        check_on_surface(corner, moved)
+
+
+def test_the_pose_reference_refuses_two_constraints(corner):
+    """The comparison's pose reference solves [Phi = 0; r_p] of one static surface: with the
+    corner's two it would read f_n1 as a motion coordinate, so it refuses."""
+    from mac.laws.variable_structure.harness import pose_reference
+
+    with pytest.raises(ValueError, match="one static surface"):
+        pose_reference(corner, lambda t: None, corner.simulation.object_pose)

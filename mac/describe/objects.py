@@ -219,6 +219,13 @@ def _check_surface_pose(rd: _Reader, obj: GraspedObject, pose: np.ndarray, sim: 
                 raise rd.fail(key, f"expected a surface at rest at t = 0 (the run starts at rest on it); "
                               f"'{_clip(c.surfaces[j], 40)}' moves at dPhi/dt = {rate:.3g} there (write it with "
                               "a zero rate at t = 0, e.g. 1 - cos(t) for sin(t))")
+            # the start and tick checks take the chain's inertia in r at theta alone (J_r of
+            # the pose): a surface that turns with time (grad Phi depending on t) has none
+            turning = [s.name for s in syms if tsym in sp.diff(e, s).free_symbols]
+            if turning:
+                raise rd.fail(key, f"expected a surface that translates with time, Phi = f(pose) + g(t); "
+                              f"grad Phi of '{_clip(c.surfaces[j], 40)}' depends on t (along "
+                              f"{', '.join(turning)}): a turning surface is not modelled")
     phis = [e.subs(tsym, 0) for e in phis]
     nc = len(phis)  # the constraints, k of 002 eq. 10
     p = np.asarray(pose, dtype=float)

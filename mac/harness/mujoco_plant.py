@@ -267,11 +267,15 @@ class MujocoPlant:
         mj, m, d, out = self.mj, self.model, self.data, []
         tips = self.tips()
         for i in self._jt:
-            gs = mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, f"a{i}sphere")
+            # the point's sphere, or a face's four (a{i}face0..3), summed about the tip origin
+            names = [f"a{i}sphere"] if self.system.contact(self.system.arms[i].name).face is None else \
+                [f"a{i}face{j}" for j in range(4)]
+            spheres = {mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, n) for n in names}
             W, r6 = np.zeros(6), np.zeros(6)
             for c in range(d.ncon):
                 con = d.contact[c]
-                if gs not in (con.geom1, con.geom2):
+                gs = con.geom2 if con.geom2 in spheres else con.geom1
+                if gs not in spheres:
                     continue
                 mj.mj_contactForce(m, d, c, r6)
                 f = con.frame.reshape(3, 3).T @ r6[:3] * (1.0 if con.geom2 == gs else -1.0)  # on the sphere
@@ -402,6 +406,9 @@ def unsupported(system: System) -> tuple[str, str] | None:
     for i, c in enumerate(system.environment):
         if c.held_by is not None:
             return f"environment[{i}].surface.held_by", "a fixed plane (the MuJoCo plant has no moving surface)"
+        if c.expression is not None and c.joint_torques:
+            return (f"environment[{i}].force_from", "sensor on a curved surface (the MuJoCo plant applies its "
+                    "force outside its constraints, so the joints' constraint torques do not carry it)")
     sim = system.simulation
     if sim is not None:
         if sim.perturbation:

@@ -139,9 +139,10 @@ def surface_model_function(system: System, model: Model):
     cc = model.closed_chain
     cm = constrained_model(system, model)
     nc = system.object.constraint.k  # (k constraints: J_phi's nc rows, their drifts and values)
-    return ca.Function("surface_model", [cc.theta, cc.theta_d],
-                       [cc.D, cc.E, cc.B, cm.J_phi, cm.r_drift[:nc], ca.vertcat(*cc.J_theta),
-                        ca.vertcat(*cc.dd0), cm.rho[:nc]])
+    out = [cc.D, cc.E, cc.B, cm.J_phi, cm.r_drift[:nc], ca.vertcat(*cc.J_theta), ca.vertcat(*cc.dd0), cm.rho[:nc]]
+    if cm.t is not None:  # a surface that moves: checked where it is at the start, t = 0
+        out = [ca.substitute(e, cm.t, ca.SX(0.0)) for e in out]
+    return ca.Function("surface_model", [cc.theta, cc.theta_d], out)
 
 
 def surface_dynamics(fn, theta: np.ndarray, theta_d: np.ndarray, tau: np.ndarray

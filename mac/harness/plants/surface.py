@@ -28,8 +28,10 @@ SURFACE_TOLERANCE = 1e-9
 
 
 def surface_value(system: System, object_pose) -> float:
-    """Phi of ``object.constraint`` at an object pose: 0 on the surface."""
-    return float(surface_coordinates(system, object_pose)[0])
+    """Phi of ``object.constraint`` at an object pose: 0 on the surface; with k > 1
+    constraints the Phi_i of largest magnitude (every one is 0 on the surfaces)."""
+    phi = np.asarray(surface_coordinates(system, object_pose), float).ravel()[:system.object.constraint.k]
+    return float(phi[np.argmax(np.abs(phi))])
 
 
 def check_on_surface(system: System, object_pose, where: str = "simulate.object_pose") -> float:
@@ -55,7 +57,7 @@ def check_on_surface(system: System, object_pose, where: str = "simulate.object_
         raise ValueError("check_on_surface: the system has no object.constraint")
     phi = surface_value(system, object_pose)
     if not abs(phi) < SURFACE_TOLERANCE:
-        raise ValueError(f"{where}: expected an object pose on the surface {c.surface} = 0 "
+        raise ValueError(f"{where}: expected an object pose on the surface {' = 0, '.join(c.surfaces)} = 0 "
                          f"(|Phi| < {SURFACE_TOLERANCE:g}); got Phi = {phi:.6g} at "
                          f"{np.array2string(np.asarray(object_pose, float).ravel(), precision=6)}")
     return phi

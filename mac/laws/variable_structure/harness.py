@@ -54,9 +54,15 @@ class pose_reference:
         t -> (y_d, y_d', y_d''), each (k,) (motion coordinates, then f_n).
     pose0 : (k,)
         The start pose (planar [x, y, yaw]; ZYX [x, y, z, yaw, pitch, roll]).
+
+    One static surface only (k = 1, no t): ValueError otherwise.
     """
 
     def __init__(self, system: System, reference, pose0) -> None:
+        c = system.object.constraint
+        if c.k > 1 or c.timed:  # the target below is [Phi = 0; r_p] of one static surface
+            raise ValueError(f"the pose reference takes one static surface (object.constraint.surface, no t); "
+                             f"got {c.k} constraint(s){', one moving' if c.timed else ''}")
         k = len(pose0)
         y, yd = ca.SX.sym("y", k), ca.SX.sym("yd", k)
         p, R = pose_transform(y)
