@@ -57,7 +57,8 @@ from .errors import BuildError, DescribeError
 from .files import CSRC
 
 __all__ = ["BuildError", "CFLAGS", "build_shared", "check_cross_toolchain", "compiler_command", "Controller",
-           "driver_defines", "load", "optimize_flag", "LoadError", "MissingTool", "OutputError", "output_lock", "target_cflags"]
+           "driver_defines", "load", "optimize_flag", "LoadError", "MissingTool", "OutputError", "output_lock", "Plan",
+           "PlanError", "target_cflags"]
 
 CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
 
@@ -1066,6 +1067,104 @@ class Controller:
     def tip_pose(self, q, arm: str | int = 0) -> np.ndarray:
         i = self.arms.index(arm) if isinstance(arm, str) else arm
         return self._call_model("tip_pose", q)[i]
+
+    # ------------------------------------------------------------------ the reference generator
+    @property
+    def has_planner(self) -> bool:
+        """The library holds the C reference generator (``codegen.planner``: ``<name>_plan``)."""
+        return getattr(self._lib, f"{self.name}_plan", None) is not None
+
+    def plan(self, y0, goal, via=None, *, t0: float = 0.0, duration: float = 1.0, fractions=None,
+             orientation: str = "euler") -> "Plan":
+        """A planned move of the C reference generator (``<name>_plan``; docs/c-api.md).
+
+        Parameters
+        ----------
+        y0, goal : array_like (ny,)
+            Start and goal outputs (absolute; m, rad, N).
+        via : array_like (m, ny) or None
+            Via points, absolute (m <= ``codegen.planner``).
+        t0, duration : float
+            Start and length of the move, s (duration > 0).
+        fractions : array_like (m,) or None
+            Where each via point is passed (increasing in (0, 1)); None: equal fractions.
+        orientation : {'euler', 'shortest'}
+
+        Raises
+        ------
+        PlanError
+            A nonzero status (``.status``: the bits of ``status_codes``).
+        """
+        if not self.has_planner:
+            raise LoadError(self.outdir, "codegen.planner", "a controller compiled with codegen.planner "
+                                                            "(this one has no <name>_plan)")
+        return Plan(self, y0, goal, via, t0, duration, fractions, orientation)
+
+
+class PlanError(ValueError):
+    """A nonzero status of the C reference generator; ``status`` holds its bits."""
+
+    def __init__(self, call: str, status: int) -> None:
+        super().__init__(f"{call} returned status {status}")
+        self.status = status
+
+
+class Plan:
+    """One move of the C reference generator (``<name>_plan_t``, owned here), from
+    :meth:`Controller.plan`.  ``ref(t)`` is ``<name>_ref``: (ny, r + 1), the rows of
+    ``step_x``'s ``ref``; ``duration(...)`` ``<name>_plan_duration``; ``retime(t0, T)``."""
+
+    def __init__(self, ctrl: Controller, y0, goal, via, t0: float, duration: float, fractions, orientation: str):
+        self._c, name, lib = ctrl, ctrl.name, ctrl._lib
+        R, P = ctrl._real, ctypes.POINTER(ctrl._real)
+        self._rows = (ctrl.ny, ctrl.nref // ctrl.ny)
+        lib[f"{name}_plan_size"].restype = ctypes.c_size_t
+        self._buf = ctypes.create_string_buffer(int(lib[f"{name}_plan_size"]()))
+        self._fn = {}
+        for fname, args in (("plan", [P, P, ctypes.c_int, P, P, ctypes.c_int, R, R]),
+                            ("plan_duration", [P, P, P, P]), ("plan_retime", [R, R]), ("ref", [R, P])):
+            f = lib[f"{name}_{fname}"]
+            f.argtypes, f.restype = [ctypes.c_void_p, *args], ctypes.c_int
+            self._fn[fname] = f
+        orient = {"euler": 0, "shortest": 1}
+        if orientation not in orient:
+            raise ValueError(f"orientation: expected 'euler' or 'shortest'; got {orientation!r}")
+        # (arrays of any length go to C as they are: the C checks what it is given)
+        arr = lambda x: None if x is None else np.ascontiguousarray(np.asarray(x, dtype=ctrl._np).reshape(-1))
+        self._keep = [arr(y0), arr(via), arr(goal), arr(fractions)]
+        for a, n in ((self._keep[0], ctrl.ny), (self._keep[2], ctrl.ny)):
+            if a.size != n:
+                raise ValueError(f"expected {n} outputs, got {a.size}")
+        n_via = 0 if via is None else int(np.asarray(via).reshape(-1, ctrl.ny).shape[0])
+        if fractions is not None and self._keep[3].size != n_via:
+            raise ValueError(f"expected {n_via} fractions, got {self._keep[3].size}")
+        ptr = lambda a: None if a is None else ctrl._ptr(a)
+        self._check("plan", self._fn["plan"](self._buf, ptr(self._keep[0]), ptr(self._keep[1]), n_via,
+                                             ptr(self._keep[2]), ptr(self._keep[3]), orient[orientation],
+                                             t0, duration))
+
+    @staticmethod
+    def _check(call: str, status: int) -> None:
+        if status:
+            raise PlanError(call, status)
+
+    def ref(self, t: float) -> np.ndarray:
+        """(ny, r + 1) at time t (s): row i = y_i, y_i', ..., y_i^(r)."""
+        out = np.zeros(self._rows[0] * self._rows[1], dtype=self._c._np)
+        self._check("ref", self._fn["ref"](self._buf, t, self._c._ptr(out)))
+        return out.reshape(self._rows).astype(float)
+
+    def duration(self, velocity=None, acceleration=None, jerk=None) -> float:
+        """The smallest duration (s) within the limits (ny values each, or None)."""
+        lim = [None if v is None else self._c._arr(v, self._rows[0]) for v in (velocity, acceleration, jerk)]
+        T = self._c._real(0)
+        self._check("plan_duration", self._fn["plan_duration"](
+            self._buf, *[None if v is None else self._c._ptr(v) for v in lim], ctypes.byref(T)))
+        return float(T.value)
+
+    def retime(self, t0: float, duration: float) -> None:
+        """Set the move's start and duration (s)."""
+        self._check("plan_retime", self._fn["plan_retime"](self._buf, t0, duration))
 
 
 _ABI_INTS = frozenset({"nq", "ny", "nu", "nw", "nz", "nx", "nref", "nmeas", "work", "nv"})

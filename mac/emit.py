@@ -503,12 +503,14 @@ def _output_units(system: System) -> str:
     return f"{who}: {per}"
 
 
-def _build_files(outdir: Path, name: str, head: str) -> None:
+def _build_files(outdir: Path, name: str, head: str, extra: Sequence[str] = ()) -> None:
     """``CMakeLists.txt`` and ``<name>.mk``, so that ``OUTDIR/c/`` drops into a CMake or make
     firmware tree: a static library named after the controller, from the controller's two
-    sources (``<name>_model.c``, the checks' model functions, only when asked for)."""
+    sources and `extra` (the planner's, :func:`emit_planner`; ``<name>_model.c``, the checks'
+    model functions, only when asked for)."""
     NAME = name.upper()
-    srcs = f"{name}_control.c {name}_runtime.c"
+    srcs = " ".join([f"{name}_control.c", f"{name}_runtime.c", *extra])
+    deps = ["mac_runtime.inc"] + (["mac_plan.inc"] if extra else [])
     cm = head.replace("/*", "#").replace(" * ", "# ").replace(" */", "")
     (outdir / "CMakeLists.txt").write_text(
         cm + "# add_subdirectory(<this folder>) and target_link_libraries(app PRIVATE "
@@ -535,10 +537,176 @@ def _build_files(outdir: Path, name: str, head: str) -> None:
         f"{NAME}_CFLAGS := -I$({NAME}_DIR) -std=c99\n"
         f"{NAME}_OBJS := $(patsubst $({NAME}_DIR)/%.c,$({NAME}_BUILD)/%.o,$({NAME}_SRCS))\n"
         f"{NAME}_LIB := $({NAME}_BUILD)/lib{name}.a\n\n"
-        f"$({NAME}_BUILD)/%.o: $({NAME}_DIR)/%.c $(wildcard $({NAME}_DIR)/*.h) $({NAME}_DIR)/mac_runtime.inc\n"
+        f"$({NAME}_BUILD)/%.o: $({NAME}_DIR)/%.c $(wildcard $({NAME}_DIR)/*.h) "
+        + " ".join(f"$({NAME}_DIR)/{d}" for d in deps) + "\n"
         f"\t@mkdir -p $(@D)\n\t$(CC) $(CFLAGS) $({NAME}_CFLAGS) -c $< -o $@\n\n"
         f"$({NAME}_LIB): $({NAME}_OBJS)\n\t$(AR) rcs $@ $^\n\n"
         f".DEFAULT_GOAL := $({NAME}_GOAL)\n")
+
+
+def planner_tables(rs: int) -> dict[str, np.ndarray]:
+    """The constant tables of the C planner (csrc/mac_plan.inc) for splines of degree
+    D = 2 rs + 1, exact in rational arithmetic.
+
+    On a segment of length h in u, with s = (u - u_i) / h, the polynomial
+    ``p(s) = sum_j c_j s^j`` whose m-th s-derivatives at s = 0 and 1 are the scaled data
+    ``a_m = y^(m)(u_i) h^m`` and ``b_m = y^(m)(u_i+1) h^m`` (m = 0..rs) is ``c = herm [a; b]``
+    (the Hermite interpolant of degree D).
+
+    Returns
+    -------
+    dict
+        ``herm`` (D + 1, 2 rs + 2); ``e0``, ``e1`` (rs, 2 rs + 2): the s-derivatives
+        k = rs + 1..2 rs of p at s = 0 and at s = 1 as maps of [a; b] (the continuity equations
+        at a via point); ``falling`` (D + 1, D + 1): j! / (j - k)! (zero for k > j), the
+        k-th derivative's factor of s^j.
+    """
+    import sympy  # (exact inverse; loaded when a planner is emitted)
+
+    D, n = 2 * rs + 1, 2 * rs + 2
+    fall = [[sympy.ff(j, k) if k <= j else 0 for k in range(D + 1)] for j in range(D + 1)]
+    # rows: p^(m)(0) = m! c_m, then p^(m)(1) = sum_j j! / (j - m)! c_j
+    M = sympy.Matrix(n, D + 1, lambda r, j: (fall[j][r] if j == r else 0) if r <= rs else fall[j][r - rs - 1])
+    H = M.inv()
+
+    def ends(at_one: bool) -> "sympy.Matrix":
+        return sympy.Matrix(rs, D + 1, lambda i, j: fall[j][rs + 1 + i] if at_one or j == rs + 1 + i else 0) * H
+
+    f = lambda m: np.array(m.tolist(), dtype=float)
+    return {"herm": f(H), "e0": f(ends(False)), "e1": f(ends(True)), "falling": np.array(fall, dtype=float)}
+
+
+def emit_planner(system: System, outdir: Path, ny: int, rmax: int, head: str) -> list[str]:
+    """With ``codegen.planner``: the reference generator ``<name>_plan.c`` / ``.h`` (and the
+    CasADi function of the ZYX frames' angles, ``<name>_plan_jet.c``) beside the controller:
+    mac.planning's planned move (001, eq. 35-38) in C, for at most ``codegen.planner`` via
+    points, writing ``ref`` in the layout of ``<name>_step_x`` (NY rows of RMAX + 1).
+
+    Parameters
+    ----------
+    system : System
+    outdir : Path
+        The controller's C folder.
+    ny, rmax : int
+        The references' outputs (the public NY) and the derivatives each row holds.
+    head : str
+        The files' banner.
+
+    Returns
+    -------
+    list of str
+        The sources written (empty without ``codegen.planner``).
+    """
+    max_via = system.codegen.planner
+    if max_via is None:
+        return []
+    from .laws import law_of
+    from .planning import PEAK_SAMPLES, PlannedMove, angle_groups, zyx_jet  # (scipy: only for a planner)
+
+    name, real = system.name, system.codegen.real
+    NAME, R = name.upper(), f"{name}_real"
+    rs, K = max(rmax, 2), max(rmax, 3)
+    D = 2 * rs + 1
+    # the outputs that are angles, as mac.harness.simulate.planned_reference finds them
+    angles = output_layout(system)[0]
+    lf = law_of(system).reference_rows(system)
+    angles = np.r_[angles[lf[0]] if lf is not None else angles, np.zeros(ny)][:ny]
+    rot, yaws = angle_groups(angles, system.task.orientation)
+    nrot, nyaw = len(rot), len(yaws)
+    ncol, nu = ny + 3 * nrot, rs * max_via
+    tab = planner_tables(rs)
+    # a straight leg's peaks of the time-scaling's first three derivatives (exact: mac.planning's)
+    peak = PlannedMove(np.array([[0.0], [1.0]]), 0.0, 1.0, rmax).peaks()[:, 0]
+    srcs = [f"{name}_plan.c"]
+    jet_sz = {"sz_arg": 1, "sz_res": 1, "sz_iw": 0, "sz_w": 0}
+    if nrot:
+        R0, jet = ca.SX.sym("R0", 3, 3), ca.SX.sym("jet", 3, K + 1)
+        f = ca.Function(f"{name}_plan_zyx", [R0, jet], [zyx_jet(K)(R0, jet)], ["R0", "jet"], ["e"])
+        _casadi_source([f], f"{name}_plan_jet", real, outdir, head, every_io=True)
+        jet_sz = {k: int(getattr(f, k)()) for k in jet_sz}
+        srcs.append(f"{name}_plan_jet.c")
+    (outdir / "mac_plan.inc").write_text((CSRC / "mac_plan.inc").read_text())
+    h = (f"#ifndef {NAME}_PLAN_H\n#define {NAME}_PLAN_H\n\n#include <stddef.h>\n#include \"{name}.h\"\n\n"
+         "#ifdef __cplusplus\nextern \"C\" {\n#endif\n\n"
+         "/* The reference generator (codegen.planner): mac.planning's planned move in C (001,\n"
+         " * eq. 35-38), a rest-to-rest move from y0 through at most PLAN_MAX_VIA via points to\n"
+         " * the goal, every output's path of degree 2 max(RMAX, 2) + 1 with its first\n"
+         " * max(RMAX, 2) derivatives zero at both ends and continuous through every via point;\n"
+         " * with PLAN_SHORTEST every ZYX frame turns along the shortest rotation (eq. 38) and a\n"
+         " * planar yaw by the wrapped difference.  docs/c-api.md, \"The reference generator\". */\n"
+         f"#define {NAME}_PLAN_MAX_VIA {max_via}  /* codegen.planner */\n"
+         f"#define {NAME}_PLAN_EULER 0  /* every output (each ZYX angle too) as a coordinate */\n"
+         f"#define {NAME}_PLAN_SHORTEST 1  /* ZYX frames along the shortest rotation, yaws wrapped */\n\n"
+         "/* Caller-owned, fixed size, no malloc; written by plan and retime, read by ref and\n"
+         " * plan_duration (which may run concurrently on one plan; plan and retime must not). */\n"
+         "typedef struct {\n"
+         f"  {R} coef[{(max_via + 1) * ncol * (D + 1)}];  /* per segment, per column: s^0 .. s^{D} */\n"
+         f"  {R} knot[{max_via + 2}];  /* u of the start, the via points and the goal */\n"
+         f"  {R} val[{(max_via + 2) * ncol}];  /* the points' coordinates */\n"
+         f"  {R} der[{(max_via + 2) * rs * ncol}];  /* their u-derivatives 1..{rs} */\n"
+         f"  {R} lu[{max(nu * nu, 1)}];  /* scratch of plan: the via points' linear system */\n"
+         f"  {R} rhs[{max(nu * ncol, 1)}];\n"
+         f"  int piv[{max(nu, 1)}];\n"
+         f"  {R} R0[{max(9 * nrot, 1)}];  /* every ZYX frame's start orientation (column-major) */\n"
+         f"  {R} t0, T;  /* start (s) and duration (s) of the move */\n"
+         "  int nseg, shortest, valid;\n"
+         f"}} {name}_plan_t;\n\n"
+         f"/* sizeof({name}_plan_t). */\n"
+         f"size_t {name}_plan_size(void);\n"
+         "/* Plan the move: y0 and goal NY outputs (absolute, the units of y), via n_via x NY\n"
+         " * (row-major, absolute, 0 <= n_via <= PLAN_MAX_VIA; NULL when 0), fractions n_via\n"
+         " * increasing values in (0, 1) where each via point is passed (NULL: at equal\n"
+         " * fractions i / (n_via + 1)), orientation PLAN_EULER or PLAN_SHORTEST, t0 the start\n"
+         " * and duration (> 0) the length of the move (s).  Returns 0, or BAD_ARGUMENT (a null\n"
+         " * pointer, n_via out of range, fractions not increasing in (0, 1), duration <= 0, an\n"
+         " * unknown orientation), NONFINITE_INPUT (NaN or inf in the input) or\n"
+         " * NONFINITE_INTERNAL; on a nonzero status p is invalid (ref refuses it). */\n"
+         f"int {name}_plan({name}_plan_t *p, const {R} *y0, const {R} *via, int n_via, const {R} *goal,\n"
+         f"               const {R} *fractions, int orientation, {R} t0, {R} duration);\n"
+         "/* The smallest duration (s) within per-output limits of |y'|, |y''|, |y'''| (NY values\n"
+         " * each, > 0, inf: none; a NULL array: no such limit), for the path of p (its duration\n"
+         " * is not used): the straight leg's exact peaks, else the peaks over 20 001 samples of\n"
+         " * the path (mac.planning.minimum_duration; not for a control tick).  0 when nothing\n"
+         " * moves.  Then plan_retime(p, t0, duration) or plan again. */\n"
+         f"int {name}_plan_duration(const {name}_plan_t *p, const {R} *velocity, const {R} *acceleration,\n"
+         f"                         const {R} *jerk, {R} *duration);\n"
+         "/* Set the start t0 and duration (> 0) of a planned move (its path unchanged). */\n"
+         f"int {name}_plan_retime({name}_plan_t *p, {R} t0, {R} duration);\n"
+         "/* The reference at time t (s): ref NREF values, row i = y_i, y_i', ..., y_i^(RMAX) (the\n"
+         f" * layout {name}_step_x reads); before t0 and after t0 + duration the start or the goal\n"
+         " * at rest.  Returns 0, BAD_ARGUMENT (null pointer, a plan that failed),\n"
+         " * NONFINITE_INPUT (t) or NONFINITE_INTERNAL (a ZYX frame at pitch +-90 deg); ref is\n"
+         " * written only on 0. */\n"
+         f"int {name}_ref(const {name}_plan_t *p, {R} t, {R} *ref);\n\n"
+         "#ifdef __cplusplus\n}\n#endif\n\n"
+         f"#endif /* {NAME}_PLAN_H */\n")
+    (outdir / f"{name}_plan.h").write_text(head + h)
+    cfg = (f"#include \"{name}_plan.h\"\n" + (f"#include \"{name}_plan_jet.h\"\n" if nrot else "") + "\n"
+           f"#define mac_real {R}\n#define MAC_PLAN_FN(x) {name}_##x\n#define MAC_PLAN_T {name}_plan_t\n"
+           f"#define MAC_PLAN_REAL_IS_FLOAT {1 if real == 'float' else 0}\n"
+           f"#define MAC_PLAN_NY {ny}\n#define MAC_PLAN_R {rmax}\n#define MAC_PLAN_RS {rs}\n"
+           f"#define MAC_PLAN_K {K}  /* the path's derivatives: the reference's and the jerk's */\n"
+           f"#define MAC_PLAN_D {D}\n#define MAC_PLAN_MAX_VIA {max_via}\n"
+           f"#define MAC_PLAN_NROT {nrot}\n#define MAC_PLAN_NYAW {nyaw}\n"
+           f"#define MAC_PLAN_PEAK_SAMPLES {PEAK_SAMPLES}\n"
+           + "".join(f"#define MAC_PLAN_{k} {NAME}_{k}\n" for k in ("BAD_ARGUMENT", "NONFINITE_INPUT", "NONFINITE_INTERNAL"))
+           + "".join(f"#define MAC_PLAN_{k} {NAME}_PLAN_{k}\n" for k in ("EULER", "SHORTEST"))
+           + ((f"#define MAC_PLAN_ZYX {name}_plan_zyx\n"
+               + "".join(f"#define MAC_PLAN_ZYX_{k.upper()} {v}\n" for k, v in jet_sz.items())
+               + "/* the outputs (yaw, pitch, roll) of every ZYX frame */\n"
+               + _c_array("mac_plan_rot", np.concatenate(rot), real, "int")) if nrot else "")
+           + ("/* the planar yaws */\n" + _c_array("mac_plan_yaw", yaws, real, "int") if nyaw else "")
+           + f"/* the Hermite map of degree {D}: c = herm [a; b] (mac.emit.planner_tables) */\n"
+           + _c_array("mac_plan_herm", tab["herm"].ravel(), real)
+           + f"/* the s-derivatives {rs + 1}..{2 * rs} at s = 0 and s = 1 of that polynomial */\n"
+           + _c_array("mac_plan_e0", tab["e0"].ravel(), real) + _c_array("mac_plan_e1", tab["e1"].ravel(), real)
+           + "/* j! / (j - k)!: the k-th derivative's factor of s^j */\n"
+           + _c_array("mac_plan_falling", tab["falling"].ravel(), real)
+           + f"/* max |s^(k)| of the rest-to-rest polynomial of degree {D}, k = 1, 2, 3 (001, eq. 36) */\n"
+           + _c_array("mac_plan_peak", peak, real)
+           + "\n#include \"mac_plan.inc\"\n")
+    (outdir / f"{name}_plan.c").write_text(head + cfg)
+    return srcs
 
 
 def _sizes(fs: Sequence[ca.Function]) -> dict[str, int]:
@@ -968,7 +1136,7 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
     kernels = lu_kernels_rolled if system.codegen.optimize == "size" else lu_kernels
     (outdir / f"{name}_lu.h").write_text(head + kernels(nyb, growth=not inverse or bool(nblk)))
     _write_runtime(outdir, head, formulation(system).runtime(law) if runtime is None else runtime, fields)
-    _build_files(outdir, name, head)
+    _build_files(outdir, name, head, emit_planner(system, outdir, nyp, rmax, head))
 
     meta = {
         "mac_version": __version__, "name": name, "digest": system.digest, "real": real,
@@ -1127,7 +1295,7 @@ def emit_direct(system: System, model: Model, law, outdir: Path, *, singular_thr
            + f"\n#endif /* {guard}_CONFIG */\n")
     (outdir / f"{name}_config.h").write_text(head + cfg)
     _write_runtime(outdir, head, formulation(system).runtime(law) if runtime is None else runtime, fields)
-    _build_files(outdir, name, head)
+    _build_files(outdir, name, head, emit_planner(system, outdir, ny, rmax, head))
     meta = {
         "mac_version": __version__, "name": name, "digest": system.digest, "real": real,
         **({"optimize": "size"} if system.codegen.optimize == "size" else {}),

@@ -37,7 +37,7 @@ from scipy.spatial.transform import Rotation  # (loaded with scipy.interpolate a
 from .design import rest_to_rest_coefficients
 from .model import euler_zyx
 
-__all__ = ["PlannedMove", "TabulatedReference", "angle_groups", "minimum_duration", "PEAK_SAMPLES"]
+__all__ = ["PlannedMove", "TabulatedReference", "angle_groups", "minimum_duration", "zyx_jet", "PEAK_SAMPLES"]
 
 #: samples of u in [0, 1] the peaks of a path that is not one polynomial are taken over (the
 #: largest |f| of a smooth f sampled with step h is below the true one by at most
@@ -59,7 +59,7 @@ def angle_groups(angles: np.ndarray, orientation: str) -> tuple[list[np.ndarray]
 _ZYX_JETS: dict[int, Callable] = {}
 
 
-def _zyx_jet(K: int) -> Callable:
+def zyx_jet(K: int) -> Callable:
     """CasADi function (R0 (3, 3), jet (3, K + 1)) -> (3, K + 1): the u-derivatives 0..K of
     e(u) = zyx(R0 exp([phi(u)])) from those of phi (the Taylor polynomial of phi in tau,
     differentiated K times at tau = 0)."""
@@ -201,7 +201,7 @@ class PlannedMove:
             jets = np.stack([self._spline(u, nu=k) for k in range(K + 1)], axis=1)
             raw = self._raw(u)
         if self.rotations:
-            f = _zyx_jet(K) if u.size == 1 else _zyx_jet(K).map(u.size)
+            f = zyx_jet(K) if u.size == 1 else zyx_jet(K).map(u.size)
             for g, R0 in zip(self.rotations, self._R0):
                 # (3, N (K + 1)) in column blocks of K + 1 per sample
                 jet = np.transpose(jets[:, :, g], (2, 0, 1)).reshape(3, -1)

@@ -517,7 +517,13 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             "the same operation order, -Os, and mac compile --target's flash measured after a "
             "--gc-sections link that keeps every function of <name>.h); the same torques to "
             "round-off, every status check kept.", choices=("speed", "size"), default="speed",
-            example="size"),)),
+            example="size"),
+        Key("planner", "number", "Also emit the reference generator <name>_plan.c / .h: the "
+            "rest-to-rest and via-point planner of simulate.plan (001, eq. 35-38: the shortest "
+            "rotation, via points, the duration from limits) in the firmware, for at most this "
+            "many via points (<NAME>_PLAN_MAX_VIA, a whole number; 0: rest-to-rest moves only; "
+            "docs/c-api.md). Null: no planner.", range=Range(0, MAX_VIA), nullable=True,
+            default=None, example=8),)),
     Key("simulate", "mapping", "The closed-loop run of mac simulate (without it: a "
         "conditioned default start and move).", nullable=True, children=(
             Key("q0", "numbers", "Initial joint positions (closed chain: the closure IK's "

@@ -115,8 +115,15 @@ def system_from_dict(doc: Any, path: Path) -> System:
     controller, options = _controller(rd, _opt(doc.get("controller")), "flexible" if free and elastic else None)
     _check_actuation(rd, arms, arms_node, controller)
     cg = rd.block(_opt(doc.get("codegen")), "codegen", S("codegen"))
+    planner = S("codegen.planner").get(cg)
+    if planner is not None:
+        planner = rd.value(planner, "codegen.planner", S("codegen.planner"))
+        if planner != int(planner):
+            raise rd.fail("codegen.planner", f"expected a whole number of via points; got {planner:g}")
+        planner = int(planner)
     codegen = Codegen(rd.choice(S("codegen.real").get(cg), "codegen.real", S("codegen.real").choices),
-                      rd.choice(S("codegen.optimize").get(cg), "codegen.optimize", S("codegen.optimize").choices))
+                      rd.choice(S("codegen.optimize").get(cg), "codegen.optimize", S("codegen.optimize").choices),
+                      planner)
     obj = _object(rd, doc["object"], [a.name for a in arms]) if doc.get("object") is not None else None
     # the law's attributes (mac.laws.protocol.Law), never its name: what it holds, what it reads
     law = _laws.formulation(controller.formulation, holds_object=obj is not None)
