@@ -1,6 +1,8 @@
 # One UR5 along a planned move (001, eq. 35-38): the tool turns about one fixed axis (the
 # shortest rotation, eq. 38) through two via points, with continuous velocity and acceleration,
 # and the move lasts the shortest time within per-output velocity, acceleration and jerk limits.
+# codegen.planner also emits the same planner in C (<name>_plan, <name>_ref: docs/c-api.md), for
+# firmware handed the via points instead of a whole trajectory.
 name: ur5_planned
 gravity: [0, 0, -9.81]
 arms:
@@ -13,6 +15,8 @@ controller:
   formulation: task_space
   poles: {zeta: 1.0, omega_n: 10.0}
   lq: {q: 100.0, r: 0.01, horizon: null}
+codegen:
+  planner: 4                                         # at most 4 via points (UR5_PLANNED_PLAN_MAX_VIA)
 simulate:
   q0: [0, -1.57, 1.57, -1.57, -1.57, 0]
   move: [0.10, 0.10, -0.05, 0.6, -0.3, 0.4]          # m, m, m, rad (yaw, pitch, roll)
