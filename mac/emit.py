@@ -675,8 +675,8 @@ def emit_planner(system: System, outdir: Path, ny: int, rmax: int, head: str) ->
          "/* The reference at time t (s): ref NREF values, row i = y_i, y_i', ..., y_i^(RMAX) (the\n"
          f" * layout {name}_step_x reads); before t0 and after t0 + duration the start or the goal\n"
          " * at rest.  Returns 0, BAD_ARGUMENT (null pointer, a plan that failed),\n"
-         " * NONFINITE_INPUT (t) or NONFINITE_INTERNAL (a ZYX frame at pitch +-90 deg); ref is\n"
-         " * written only on 0. */\n"
+         " * NONFINITE_INPUT (t) or NONFINITE_INTERNAL (a value that overflowed); ref is written\n"
+         " * only on 0. */\n"
          f"int {name}_ref(const {name}_plan_t *p, {R} t, {R} *ref);\n\n"
          "#ifdef __cplusplus\n}\n#endif\n\n"
          f"#endif /* {NAME}_PLAN_H */\n")

@@ -564,7 +564,7 @@ def _simulate_section(ctx: _Context) -> str:
     from .build import Controller
     from .harness.lawharness import harness_of
     from .harness.plots import CLIP_NOTE, panels as axes
-    from .harness.simulate import report, status_summary
+    from .harness.simulate import reference_summary, report, status_summary
 
     s, note = _sim_system(ctx)
     sim = s.simulation
@@ -583,6 +583,9 @@ def _simulate_section(ctx: _Context) -> str:
     motors += lh.plant_note(s)
     head = (f"simulated {r.t[-1]:g} s ({mode}, RK4 dt {1e3 * sim.dt:g} ms, plant masses and inertias "
             f"x {1 + p:g}{motors}) in {wall:.1f} s of wall time:")
+    line = reference_summary(s, r.q[0], max(getattr(ctrl, "relative_degree", None) or (2,)))
+    if line is not None:  # a planned move or a reference file, named as mac simulate names it
+        head += "\n" + line
     text, degraded = status_summary(r.status, lh.law.status_words)
     ctx.verdicts.append("closed loop: " + ("left the exact law on some ticks: " if degraded else "") + text)
     ctx.ok &= not degraded

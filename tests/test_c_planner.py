@@ -166,8 +166,9 @@ def _raw(ctrl):
 
 def test_bad_input_returns_its_status_and_writes_nothing(planar):
     """Null pointers, too many via points, a duration <= 0, fractions out of order or outside
-    (0, 1), an unknown orientation: BAD_ARGUMENT; NaN or inf anywhere: NONFINITE_INPUT; a
-    failed plan is refused by ref, and ref writes nothing but on 0."""
+    (0, 1), an unknown orientation: BAD_ARGUMENT; NaN or inf anywhere: NONFINITE_INPUT; a path
+    that overflows: NONFINITE_INTERNAL; a failed plan is refused by ref, and ref writes nothing
+    but on 0."""
     system, ctrl = planar
     plan, ref, buf = _raw(ctrl)
     P = ctypes.POINTER(ctypes.c_double)
@@ -203,6 +204,9 @@ def test_bad_input_returns_its_status_and_writes_nothing(planar):
     out = arr(*([7.0] * 9))
     assert ref(buf, math.nan, out) == NONFINITE_INPUT and list(out) == [7.0] * 9
     assert ref(None, 0.5, out) == BAD_ARGUMENT and ref(buf, 0.5, ctypes.cast(None, P)) == BAD_ARGUMENT
+    # finite input whose path overflows: NONFINITE_INTERNAL, and the plan is refused after
+    assert call(ok(y0=arr(1e308, 1.4, 0.3), goal=arr(-1e308, 1.7, -0.2))) == NONFINITE_INTERNAL
+    assert ref(buf, 0.5, out) == BAD_ARGUMENT and list(out) == [7.0] * 9
     # the Python side: the same statuses as PlanError
     with pytest.raises(PlanError) as e:
         ctrl.plan([2.0, 1.4, 0.3], [1.6, 1.7, -0.2], duration=0.0)
@@ -241,8 +245,7 @@ def test_the_c_plan_of_the_planned_example_equals_the_python_plan(example_contro
     """examples/ur5_planned.yaml's move (two via points, the shortest rotation of the ZYX tool
     frame, the duration from the limits) from the C planner, at 2001 times: the reference
     mac simulate tracks (mac.harness.simulate.scenario_reference), to round-off; so are the
-    Euler path, the move without via points, and given fractions; at pitch 90 deg ref returns
-    NONFINITE_INTERNAL and writes nothing."""
+    Euler path, the move without via points, and given fractions."""
     from mac.harness.simulate import scenario_reference
 
     system = mac.load_system(EXAMPLES / "ur5_planned.yaml")
@@ -263,12 +266,6 @@ def test_the_c_plan_of_the_planned_example_equals_the_python_plan(example_contro
             plan = ctrl.plan(P[0], P[-1], via, t0=0.3, duration=1.7, fractions=fractions or None, orientation=orientation)
             tol = _round_off(move, times, _collocation_cond(len(pts), 2, fractions))
             _assert_within(np.array([plan.ref(t) for t in times]) - move.sample(times), tol)
-    y0 = P[0].copy()
-    y0[4] = np.pi / 2  # pitch at the ZYX singularity: the angles' rates are not finite
-    plan = ctrl.plan(y0, P[-1], orientation="shortest")
-    with pytest.raises(PlanError) as e:
-        plan.ref(0.0)
-    assert e.value.status == NONFINITE_INTERNAL
 
 
 class _CReference:

@@ -599,3 +599,52 @@ def test_a_reference_file_is_tracked_exactly_by_the_exact_law(tmp_path):
     bound = 2 * np.abs(full.e - half.e[::2]).max() + 2000 * EPS * np.abs(full.q).max() * 5 + e0
     assert np.abs(full.e).max() <= bound, (np.abs(full.e).max(), bound)
     assert set(full.status.tolist()) == {0}
+
+
+def _quintic_csv(tmp_path, system, q0, move, tf):
+    """The analytic reference of `system` (its simulate.move over [0, tf]: mac.design's
+    QuinticMove, 001 eq. 36) written as a reference file: rows every 50 ms of t, y, y', y''
+    (17 digits), and the file's system.  A quintic Hermite segment (BPoly.from_derivatives on
+    values, rates and accelerations) reproduces a quintic exactly, so the file's reference is
+    the analytic one up to round-off."""
+    from mac.harness.simulate import scenario_reference
+
+    analytic = scenario_reference(system, q0)
+    times = np.linspace(0.0, tf, int(round(tf / 0.05)) + 1)
+    rows = [np.r_[t, np.concatenate(analytic(t))] for t in times]
+    (tmp_path / "quintic.csv").write_text("t,x,y,yaw,xd,yd,yawd,xdd,ydd,yawdd\n"
+                                          + "".join(",".join(repr(float(v)) for v in r) + "\n" for r in rows))
+    return analytic
+
+
+@pytest.mark.slow
+def test_a_reference_file_gives_the_closed_loop_of_the_same_reference_given_analytically(tmp_path):
+    """A planar3 arm along simulate.move (the analytic quintic) and along the same quintic read
+    from a CSV file (t, y, y', y'' every 50 ms), the controller at every RK4 stage on the exact
+    plant: the law is exact, so in both runs the output error obeys the same homogeneous
+    channel and the outputs differ by the references' difference d (at most max |d|, plus the
+    channel's response to d at the start, at most 2 max |d| for zeta = 1) and the integrator's
+    round-off N eps max|q| |J|_1 (N = 2000, |J|_1 < 5 for links of 1 m).  The file's
+    reference itself is the quintic to round-off (a quintic Hermite segment reproduces it)."""
+    from mac.harness.simulate import run_scenario, scenario_reference
+
+    q0 = [0.3, 0.5, 0.3]
+    doc = {"name": "demo", "task": {"orientation": "planar"}, "arms": [{"name": "arm", "dh": "planar3"}],
+           "simulate": {"q0": q0, "move": [-0.2, 0.1, 0.3], "move_time": [0.0, 1.5], "duration": 2.0, "rate": None}}
+    analytic_system = system_from_dict(copy.deepcopy(doc), tmp_path / "a.yaml")
+    analytic = _quintic_csv(tmp_path, analytic_system, np.array(q0), [-0.2, 0.1, 0.3], 1.5)
+    for k in ("move", "move_time"):
+        del doc["simulate"][k]
+    doc["simulate"]["reference"] = "quintic.csv"
+    file_system = system_from_dict(copy.deepcopy(doc), tmp_path / "f.yaml")
+    tab = scenario_reference(file_system, np.array(q0))
+    assert type(tab).__name__ == "TabulatedReference" and type(analytic).__name__ == "QuinticMove"
+    ctrl = mac.compile(analytic_system, tmp_path / "out", log=lambda m: None)
+    runs = [run_scenario(ctrl, s, 0.0) for s in (analytic_system, file_system)]
+    d = np.array([np.abs(tab.rows(t) - np.column_stack(analytic(t))).max(axis=0) for t in runs[0].t]).max(axis=0)
+    # the Bernstein form's round-off: a few eps of the values (1.6 .. 2.2 m, rad), over the
+    # 50 ms segments for the rates (/ 0.05) and accelerations (/ 0.05^2)
+    assert np.all(d <= 16 * EPS * 2.5 * np.array([1.0, 1 / 0.05, 1 / 0.05 ** 2])), d
+    bound = 3 * d[0] + 2000 * EPS * np.abs(runs[0].q).max() * 5
+    assert np.abs(runs[0].y - runs[1].y).max() <= bound, (np.abs(runs[0].y - runs[1].y).max(), bound)
+    assert set(runs[1].status.tolist()) == {0}
