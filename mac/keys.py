@@ -121,7 +121,8 @@ class Key:
         The ``controller.formulation`` (or formulations) the key belongs to; the validator
         refuses it in the others.
     when : tuple (sibling, value) or None
-        The key is allowed only when the sibling key has `value` (None: when it is present).
+        The key is allowed only when the sibling key has `value` (None: when it is present; a
+        tuple of siblings with None: when one of them is).
     children : tuple of Key
         The keys of a mapping, in the order of the validator's messages.
     items : Key or None
@@ -151,7 +152,7 @@ class Key:
     required: bool = False
     nullable: bool = False
     applies_to: str | tuple[str, ...] | None = None
-    when: tuple[str, str | None] | None = None
+    when: tuple[str | tuple[str, ...], str | None] | None = None
     children: tuple["Key", ...] = ()
     items: "Key | None" = None
     values: "Key | None" = None
@@ -275,6 +276,7 @@ class Key:
             parts.append(f"controller.formulation {' or '.join(self.formulations)} only")
         if self.when:
             sib, val = self.when
+            sib = " or ".join(sib) if isinstance(sib, tuple) else sib
             parts.append(f"only with {sib}" if val is None else f"only when {sib} is {val}")
         return "; ".join(parts)
 

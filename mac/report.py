@@ -391,8 +391,9 @@ def _system_section(ctx: _Context) -> str:
     for a in s.arms:
         parts.append(f"<h3>arm {_e(a.name)}</h3>")
         items = [("source", a.source)]
-        if a.urdf is not None:
-            items += [("URDF", a.urdf), ("tip", a.urdf_tip), ("root", a.urdf_root or "(the URDF's root)")]
+        if a.file is not None:
+            what = a.file_format.upper()
+            items += [(what, a.file), ("tip", a.urdf_tip), ("root", a.urdf_root or f"(the {what}'s root)")]
         items += [("base", _pose(a.base)), ("tool", _pose(a.tool))]
         if a.motors is not None:
             items.append(("motors", a.motors.source))

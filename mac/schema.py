@@ -207,13 +207,14 @@ _MOTOR = Key("[]", "mapping", "One joint's motor and gear, motor side. Only the 
 ))
 
 
-_ARM = Key("[]", "mapping", "One arm: a DH table (dh) or a URDF chain (urdf, tip, root).",
+_ARM = Key("[]", "mapping", "One arm: a DH table (dh), a URDF chain (urdf, tip, root) or an "
+           "MJCF chain (mjcf, tip, root).",
            example={"name": "arm", "dh": "planar3"}, children=(
     Key("name", "identifier", "The arm's name (C identifier, unique among the arms): names its "
         "joints, outputs and grasp.", required=True, example="left"),
     Key("dh", "dh", "The arm's DH table: a built-in table's name ("
         + ", ".join(builtin_tables()) + "), a list of standard-DH rows, or a mapping "
-        "{convention, links}. Exactly one of dh and urdf.", choices=tuple(builtin_tables()),
+        "{convention, links}. Exactly one of dh, urdf and mjcf.", choices=tuple(builtin_tables()),
         count=(1, MAX_JOINTS), example="puma560", items=_ROW, children=(
             Key("name", "any", "The table's name (informational)."),
             Key("source", "any", "Where the table's numbers come from (informational)."),
@@ -224,17 +225,24 @@ _ARM = Key("[]", "mapping", "One arm: a DH table (dh) or a URDF chain (urdf, tip
     Key("urdf", "string", "A URDF file: a path relative to the system file or a "
         "package://PKG/... URI (installed example-robot-data, then ROS_PACKAGE_PATH). Masses, "
         "inertias, joint limits, effort limits and armature come from the file. Exactly one of "
-        "dh and urdf.",
+        "dh, urdf and mjcf.",
         example="package://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf"),
-    Key("tip", "string", "The URDF frame (link, or joint) whose pose is the arm's output; "
-        "required for a URDF arm.", when=("urdf", None), example="tool0"),
-    Key("root", "string", "The URDF frame the chain starts at; joints off the root -> tip chain "
-        "are held at zero.", default_text="the URDF's root link", when=("urdf", None),
-        example="base_link"),
-    _placement("base", "World pose of the arm's root frame (DH frame 0, or the URDF root)."),
-    _placement("tool", "Tip frame in the last link frame (a URDF arm: in the tip frame)."),
+    Key("mjcf", "string", "A MuJoCo MJCF file (MuJoCo Menagerie style): a path relative to the "
+        "system file (or package://PKG/... as urdf). Read by Pinocchio, checked by MuJoCo's "
+        "compiler; masses and inertias (an explicit <inertial> per body), joint ranges, "
+        "actuatorfrcrange and armature come from the file; no joint damping, frictionloss or "
+        "stiffness on the chain. mac simulate --plant mujoco loads this file. Exactly one of dh, "
+        "urdf and mjcf.", example="mjcf/ur5-style.xml"),
+    Key("tip", "string", "The file's frame whose pose is the arm's output (a URDF link or "
+        "joint; an MJCF body, joint or site); required for a URDF or MJCF arm.",
+        when=(("urdf", "mjcf"), None), example="tool0"),
+    Key("root", "string", "The file's frame (a URDF link, an MJCF body) the chain starts at; "
+        "joints off the root -> tip chain are held at zero.", default_text="the file's root",
+        when=(("urdf", "mjcf"), None), example="base_link"),
+    _placement("base", "World pose of the arm's root frame (DH frame 0, or the URDF or MJCF root)."),
+    _placement("tool", "Tip frame in the last link frame (a URDF or MJCF arm: in the tip frame)."),
     Key("armature", "bool", "true adds the reflected rotor inertia G^2 Jm of the DH table to M "
-        "(needs Jm and G in every row); a URDF arm takes its armature from the URDF. Not with "
+        "(needs Jm and G in every row); a URDF or MJCF arm takes its armature from its file. Not with "
         "motors or joint_stiffness (their rotor inertia is the motors' Jm).",
         default=False, example=True),
     Key("motors", "motors", "The joints' motors and gears (controller.input voltage, flexible "
@@ -924,9 +932,13 @@ def _mapping_json(k: Key) -> dict:
     elif k.values is not None:
         s["additionalProperties"] = _key_json(k.values)
     conds = []
-    needs = {c.name: [c.when[0]] for c in k.children if c.when and c.when[1] is None}
+    needs = {c.name: [c.when[0]] for c in k.children if c.when and c.when[1] is None and isinstance(c.when[0], str)}
     if needs:
         s["dependentRequired"] = needs
+    for c in k.children:  # a key that needs one of several siblings
+        if c.when and c.when[1] is None and isinstance(c.when[0], tuple):
+            conds.append({"if": {"required": [c.name]},
+                          "then": {"anyOf": [{"required": [sib]} for sib in c.when[0]]}})
     for c in k.children:
         if c.when and c.when[1] is not None:
             sib, val = c.when
@@ -936,7 +948,7 @@ def _mapping_json(k: Key) -> dict:
                 cond["required"] = [sib]
             conds.append({"if": cond, "else": {"not": {"required": [c.name]}}})
     if k is _ARM:  # exactly one source of the chain
-        conds.append({"oneOf": [{"required": ["dh"]}, {"required": ["urdf"]}]})
+        conds.append({"oneOf": [{"required": ["dh"]}, {"required": ["urdf"]}, {"required": ["mjcf"]}]})
     if conds:
         s["allOf"] = conds
     return s

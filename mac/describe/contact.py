@@ -287,16 +287,16 @@ def _sensors(rd: _Reader, node: Any, arms: list[Arm], arm_nodes: list, base_dir:
             raise rd.fail(f"{k}.frame", f"expected 'tip' or a frame name; got {_show(frame)}")
         if frame == "tip":
             placement = arm.tip
-        elif arm.urdf is None:
+        elif arm.file is None:
             raise rd.fail(f"{k}.frame", f"expected 'tip': arm '{name}' is a DH arm, whose only named "
                                         f"frame is its tip; got '{frame}'")
         else:
-            model, _, _ = urdf_chain_model(arm.urdf, arm.urdf_tip, arm.urdf_root,
-                                           lambda key, msg: rd.fail(f"{k}.frame", msg))
+            model, _, _ = urdf_chain_model(arm.file, arm.urdf_tip, arm.urdf_root,
+                                           lambda key, msg: rd.fail(f"{k}.frame", msg), arm.file_format)
             fid = _frame_id(model, frame)
             if fid is None:
                 near = difflib.get_close_matches(frame, sorted({f.name for f in model.frames}), n=3)
-                raise rd.fail(f"{k}.frame", f"frame '{frame}' is not in {arm.urdf.name}'s chain"
+                raise rd.fail(f"{k}.frame", f"frame '{frame}' is not in {arm.file.name}'s chain"
                               + (f" (close: {', '.join(near)})" if near else ""))
             f = model.frames[fid]
             if f.parentJoint != model.njoints - 1:

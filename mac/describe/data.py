@@ -162,9 +162,11 @@ class Arm:
     base, tool : ndarray, shape (4, 4)
         As written in the file.
     source : str
-        ``dh:<table>`` / ``dh:inline`` / ``urdf:<path>``.
-    urdf : Path or None
+        ``dh:<table>`` / ``dh:inline`` / ``urdf:<path>`` / ``mjcf:<path>``.
+    urdf, mjcf : Path or None
+        The arm's URDF or MJCF file (at most one).
     urdf_tip, urdf_root : str or None
+        The tip and root frames of either file.
     motors : Motors or None
         ``arms[].motors`` (voltage input, flexible joints).
     joint_stiffness : ndarray (n,) or None
@@ -186,10 +188,23 @@ class Arm:
     motors: Motors | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
     joint_stiffness: np.ndarray | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
     payload: tuple | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
+    # issue 29's: absent, the digests of DH and URDF arms are as they were
+    mjcf: Path | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
 
     @property
     def nq(self) -> int:
         return len(self.joints)
+
+    @property
+    def file(self) -> Path | None:
+        """The URDF or MJCF file the chain was read from (None for a DH arm)."""
+        return self.urdf if self.urdf is not None else self.mjcf
+
+    @property
+    def file_format(self) -> str | None:
+        """``"urdf"``, ``"mjcf"`` or None (a DH arm): the `fmt` of
+        :func:`mac.describe.urdf_chain_model`."""
+        return "urdf" if self.urdf is not None else "mjcf" if self.mjcf is not None else None
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,7 @@ from ..schema import MAX_INERTIA
 from .text import _clip, _join, _num, _show
 from .data import _clean, _rot, Arm, Controller, homogeneous, Joint, Motors
 from .reader import _Reader
-from .urdf import _urdf_joints
+from .urdf import FORMATS, _urdf_joints
 
 
 DATA = Path(__file__).parent.parent / "data"
@@ -138,8 +138,13 @@ def _dh_joints(rd: _Reader, conv: str, links: list, key: str, trusted: bool,
 def _arm(rd: _Reader, node: Any, key: str, base_dir: Path) -> Arm:
     node = rd.block(node, key, _schema.key("arms[]"))
     name = rd.identifier(node["name"], _join(key, "name"))
-    if ("dh" in node) == ("urdf" in node):
-        raise rd.fail(key, "expected exactly one of 'dh' (a DH table) or 'urdf' (a URDF file)")
+    given = [k for k in ("dh", "urdf", "mjcf") if k in node]
+    if len(given) > 1:  # named at the second: the key that should not be there
+        raise rd.fail(_join(key, given[1]), f"expected one of 'dh', 'urdf' or 'mjcf'; the arm "
+                                            f"already has '{given[0]}'")
+    if not given:
+        raise rd.fail(key, "expected exactly one of 'dh' (a DH table), 'urdf' (a URDF file) or "
+                           "'mjcf' (a MuJoCo MJCF file)")
     base = rd.placement(node.get("base"), _join(key, "base"))
     tool = rd.placement(node.get("tool"), _join(key, "tool"))
     armature = _schema.key("arms[].armature").get(node)
@@ -148,7 +153,7 @@ def _arm(rd: _Reader, node: Any, key: str, base_dir: Path) -> Arm:
     if "dh" in node:
         for k in ("tip", "root"):
             if k in node:
-                raise rd.fail(_join(key, k), "only a URDF arm has tip/root frames; a DH arm's "
+                raise rd.fail(_join(key, k), "only a URDF or MJCF arm has tip/root frames; a DH arm's "
                                              "tip is its last link frame (move it with 'tool')")
         dh = node["dh"]
         if isinstance(dh, str):
@@ -172,14 +177,16 @@ def _arm(rd: _Reader, node: Any, key: str, base_dir: Path) -> Arm:
         arm = Arm(name=name, joints=tuple(joints), tip=_clean(last @ tool), base=base, tool=tool,
                   source=source)
     else:
+        fmt = given[0]
+        what = FORMATS[fmt][0]
         if "tip" not in node:
-            raise rd.fail(_join(key, "tip"), "missing required key (the URDF frame whose pose is the output)")
+            raise rd.fail(_join(key, "tip"), f"missing required key (the {what} frame whose pose is the output)")
         if armature:
-            raise rd.fail(_join(key, "armature"), "a URDF arm takes its armature from the URDF")
-        joints, tip, upath = _urdf_joints(rd, node, key, base_dir, base, tool)
+            raise rd.fail(_join(key, "armature"), f"a {what} arm takes its armature from the {what} file")
+        joints, tip, upath = _urdf_joints(rd, node, key, base_dir, base, tool, fmt)
         arm = Arm(name=name, joints=tuple(joints), tip=tip, base=base, tool=tool,
-                  source=f"urdf:{node['urdf']}", urdf=upath, urdf_tip=node["tip"],
-                  urdf_root=node.get("root"))
+                  source=f"{fmt}:{node[fmt]}", urdf_tip=node["tip"], urdf_root=node.get("root"),
+                  **{fmt: upath})
     return _actuators(rd, node, key, _payload(rd, node.get("payload"), _join(key, "payload"), arm))
 
 
@@ -244,11 +251,12 @@ def _actuators(rd: _Reader, node: Mapping, key: str, arm: Arm) -> Arm:
         raise rd.fail(_join(key, "armature"), "expected armature: false with motors or "
                       "joint_stiffness: their rotor inertia is the motors' rotor_inertia (G^2 Jm "
                       "would be counted twice)")
-    if arm.urdf is not None and (motors or stiffness is not None) and any(j.armature for j in arm.joints):
+    if arm.file is not None and (motors or stiffness is not None) and any(j.armature for j in arm.joints):
+        what = FORMATS[arm.file_format][0]
         raise rd.fail(_join(key, "motors" if motors else "joint_stiffness"),
-                      f"the URDF gives the joints an armature ({', '.join(_num(j.armature) for j in arm.joints)}"
-                      " kg m^2) and the motors' rotor_inertia would count it twice; expected a "
-                      "URDF without armature")
+                      f"the {what} gives the joints an armature ({', '.join(_num(j.armature) for j in arm.joints)}"
+                      f" kg m^2) and the motors' rotor_inertia would count it twice; expected a "
+                      f"{what} without armature")
     return dataclasses.replace(arm, motors=motors, joint_stiffness=stiffness)
 
 

@@ -1,4 +1,8 @@
-"""URDF arms: resolving ``package://`` references, parsing the root -> tip chain with Pinocchio."""
+"""URDF arms: resolving ``package://`` references, parsing the root -> tip chain with Pinocchio.
+
+The chain's reading is shared with MJCF arms (:mod:`mac.describe.mjcf`): Pinocchio parses
+either format into one model, reduced to the root -> tip chain here; `fmt` ("urdf" or
+"mjcf") names the key in messages and picks the parser and the format's own checks."""
 from __future__ import annotations
 
 import contextlib
@@ -102,11 +106,16 @@ def _pin_joint_kind(jm) -> tuple[str, np.ndarray] | None:
     return None
 
 
-_URDF_MODELS: dict = {}  # (file, mtime, size, tip, root) -> a parsed chain (copied out)
+_CHAIN_MODELS: dict = {}  # (format, file, mtime, size, tip, root) -> a parsed chain (copied out)
+
+#: per format: what it calls its file and its supported joints, for messages
+FORMATS = {"urdf": ("URDF", "revolute, continuous, prismatic (and fixed, merged into the parent)"),
+           "mjcf": ("MJCF", "hinge, slide (and bodies without joints, merged into the parent)")}
 
 
-def urdf_chain_model(path: Path, tip: str, root: str | None, fail) -> tuple[Any, int, Any]:
-    """Parse a URDF with Pinocchio and keep only the root -> tip chain.
+def urdf_chain_model(path: Path, tip: str, root: str | None, fail, fmt: str = "urdf") -> tuple[Any, int, Any]:
+    """Parse a URDF (or, with `fmt` "mjcf", an MJCF file) with Pinocchio and keep only the
+    root -> tip chain.
 
     A chain parsed before from the same file (path, size and modification time unchanged)
     is copied from memory: plants are built once per closed loop, thousands of times in a
@@ -116,9 +125,12 @@ def urdf_chain_model(path: Path, tip: str, root: str | None, fail) -> tuple[Any,
     ----------
     path : Path
     tip, root : str
-        Frame names (links or joints); `root` None means the URDF's root.
+        Frame names (links or joints; an MJCF file's bodies, joints or sites); `root` None
+        means the file's root.
     fail : callable
         ``fail(key, message)`` -> exception to raise.
+    fmt : {"urdf", "mjcf"}
+        The file's format: Pinocchio's ``buildModelFromUrdf`` or ``buildModelFromMJCF``.
 
     Returns
     -------
@@ -133,31 +145,32 @@ def urdf_chain_model(path: Path, tip: str, root: str | None, fail) -> tuple[Any,
     import pinocchio as pin
     try:
         st = os.stat(path)
-        key = (str(Path(path).resolve()), st.st_mtime_ns, st.st_size, tip, root)
+        key = (fmt, str(Path(path).resolve()), st.st_mtime_ns, st.st_size, tip, root)
     except OSError:
         key = None
-    if key is not None and key in _URDF_MODELS:
-        model, tip_id, root_M = _URDF_MODELS[key]
+    if key is not None and key in _CHAIN_MODELS:
+        model, tip_id, root_M = _CHAIN_MODELS[key]
         return pin.Model(model), tip_id, pin.SE3(root_M)
-    out = _parse_urdf_chain(path, tip, root, fail)
+    out = _parse_chain(path, tip, root, fail, fmt)
     if key is not None:
-        if len(_URDF_MODELS) >= 32:
-            _URDF_MODELS.clear()
-        _URDF_MODELS[key] = (pin.Model(out[0]), out[1], pin.SE3(out[2]))
+        if len(_CHAIN_MODELS) >= 32:
+            _CHAIN_MODELS.clear()
+        _CHAIN_MODELS[key] = (pin.Model(out[0]), out[1], pin.SE3(out[2]))
     return out
 
 
-def _parse_urdf_chain(path: Path, tip: str, root: str | None, fail) -> tuple[Any, int, Any]:
+def _parse_chain(path: Path, tip: str, root: str | None, fail, fmt: str) -> tuple[Any, int, Any]:
     import pinocchio as pin
     captured: list[str] = []
+    build = pin.buildModelFromUrdf if fmt == "urdf" else pin.buildModelFromMJCF
     try:
         with _stderr_captured(captured):  # urdfdom prints its errors on fd 2 itself
-            full = pin.buildModelFromUrdf(str(path))
+            full = build(str(path))
     except Exception as exc:  # Pinocchio raises plain RuntimeError/ValueError
         said = "; ".join(ln.strip() for ln in "".join(captured).splitlines()
                          if ln.strip() and not ln.strip().startswith("at line "))
-        raise fail("urdf", f"Pinocchio could not parse {path.name}: "
-                           f"{_clip(said or str(exc), 200)}") from None
+        raise fail(fmt, f"Pinocchio could not parse {path.name}: "
+                        f"{_clip(said or str(exc), 200)}") from None
     ids = {}
     names = sorted({f.name for f in full.frames})
     for key, frame in (("tip", tip), ("root", root)):
@@ -187,11 +200,14 @@ def _parse_urdf_chain(path: Path, tip: str, root: str | None, fail) -> tuple[Any
         raise fail("tip", f"no moving joint between root '{root or full.names[0]}' and tip '{tip}'")
     for j in chain:
         if _pin_joint_kind(full.joints[j]) is None:
-            raise fail("urdf", f"joint '{full.names[j]}' of {path.name} is of type "
-                               f"{full.joints[j].shortname()}; supported: revolute, continuous, "
-                               "prismatic (and fixed, merged into the parent)")
+            raise fail(fmt, f"joint '{full.names[j]}' of {path.name} is of type "
+                            f"{full.joints[j].shortname()}; supported: {FORMATS[fmt][1]}")
     on_chain = {full.names[j] for j in chain}
-    for follower, leader in _urdf_mimics(path).items():
+    if fmt == "mjcf":  # what Pinocchio's model does not say, from MuJoCo's own reading
+        from .mjcf import check_mjcf
+
+        check_mjcf(path, full, chain, fail)
+    for follower, leader in (_urdf_mimics(path) if fmt == "urdf" else {}).items():
         # Pinocchio reads a mimic joint as an independent one; mac does not model the coupling
         if follower in on_chain or leader in on_chain:
             what = ("is on the root -> tip chain" if follower in on_chain else
@@ -271,7 +287,8 @@ def _frame_ancestors(model: Any, fid: int) -> set[int]:
     return out
 
 
-#: The largest URDF read (bytes): Pinocchio and the mimic-joint scan parse a file whole.
+#: The largest URDF or MJCF file read (bytes): Pinocchio and the mimic-joint scan parse a
+#: file whole.
 MAX_URDF_BYTES = 16 << 20
 
 
@@ -288,14 +305,17 @@ def _urdf_mimics(path: Path) -> dict[str, str]:
 
 
 def _urdf_joints(rd: _Reader, node: Mapping, key: str, base_dir: Path, base: np.ndarray,
-                 tool: np.ndarray) -> tuple[list[Joint], np.ndarray, Path]:
+                 tool: np.ndarray, fmt: str = "urdf") -> tuple[list[Joint], np.ndarray, Path]:
+    """The joints of ``arms[].urdf`` (or, `fmt` "mjcf", ``arms[].mjcf``), the tip frame in the
+    last joint frame (the tool included) and the file's path."""
+    what = FORMATS[fmt][0]
     try:
-        path = resolve_urdf(str(node["urdf"]), base_dir)
+        path = resolve_urdf(str(node[fmt]), base_dir)
         size = path.stat().st_size
     except (FileNotFoundError, ValueError, OSError, RuntimeError) as exc:
-        raise rd.fail(_join(key, "urdf"), f"expected an existing URDF file; {_clip(str(exc), 300)}") from None
+        raise rd.fail(_join(key, fmt), f"expected an existing {what} file; {_clip(str(exc), 300)}") from None
     if size > MAX_URDF_BYTES:
-        raise rd.fail(_join(key, "urdf"), f"expected a URDF file of at most {MAX_URDF_BYTES} bytes "
+        raise rd.fail(_join(key, fmt), f"expected a {what} file of at most {MAX_URDF_BYTES} bytes "
                       f"(the largest of example-robot-data has 0.2 MB); {path.name} has {size} bytes")
     tip, root = node.get("tip"), node.get("root")
     if not isinstance(tip, str):
@@ -303,15 +323,15 @@ def _urdf_joints(rd: _Reader, node: Mapping, key: str, base_dir: Path, base: np.
     if root is not None and not isinstance(root, str):
         raise rd.fail(_join(key, "root"), f"expected a frame name; got {_show(root)}")
     model, tip_id, root_M = urdf_chain_model(
-        path, tip, root, lambda k, msg: rd.fail(_join(key, k), msg))
+        path, tip, root, lambda k, msg: rd.fail(_join(key, k), msg), fmt)
     to_root = base @ np.linalg.inv(root_M.homogeneous)
     joints = []
     for j in range(1, model.njoints):
         if model.parents[j] != j - 1:
-            raise rd.fail(_join(key, "urdf"), "the root -> tip chain is not serial")
+            raise rd.fail(_join(key, fmt), "the root -> tip chain is not serial")
         kind, axis = _pin_joint_kind(model.joints[j])
         inertia = model.inertias[j]
-        jk = _join(key, f"urdf<{model.names[j]}>")
+        jk = _join(key, f"{fmt}<{model.names[j]}>")
         if not np.isfinite(axis).all() or np.linalg.norm(axis) < 1e-9:
             raise rd.fail(jk, f"expected a non-zero axis for joint '{model.names[j]}'; got "
                               f"{_num(axis[0])} {_num(axis[1])} {_num(axis[2])}")

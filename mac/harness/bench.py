@@ -12,7 +12,7 @@ Pinocchio's C++ algorithms on the headers and libraries of the ``pin`` wheel, bu
 same flags on first use and cached (:func:`reference_binary`); both are run in the same
 invocation on the same states, so the ratio compares like with like on this machine.  A DH
 arm is handed to the reference as a URDF written from its chain (:func:`write_urdf`), a URDF
-arm as its own file.  ``valgrind --tool=callgrind`` counts the instructions of one tick when
+or MJCF arm as Pinocchio's parse of its own file.  ``valgrind --tool=callgrind`` counts the instructions of one tick when
 valgrind is installed (repeatable, unlike times).
 """
 from __future__ import annotations
@@ -151,11 +151,11 @@ _JOINTS = {"JointModelRX": ("R", (1, 0, 0)), "JointModelRY": ("R", (0, 1, 0)), "
 
 
 def _arm_lines(arm: Arm, gravity, folder: Path) -> list[str]:
-    """One arm for the reference: Pinocchio's parse of its URDF reduced to the chain (a DH
+    """One arm for the reference: Pinocchio's parse of its URDF or MJCF reduced to the chain (a DH
     arm: of the URDF :func:`write_urdf` writes), joint by joint, the tool frame and the
     world <- universe transform (:class:`mac.harness.reference.PinocchioArm`)."""
     armature = [j.armature for j in arm.joints]
-    if arm.urdf is None:  # joint 1's placement holds the base, the tip the tool
+    if arm.file is None:  # joint 1's placement holds the base, the tip the tool
         path = folder / f"{arm.name}.urdf"
         arm = dataclasses.replace(arm, urdf=path, urdf_tip=write_urdf(arm, path), urdf_root=None,
                                   base=np.eye(4), tool=np.eye(4))

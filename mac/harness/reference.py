@@ -62,16 +62,17 @@ class PinocchioArm:
 
     def __init__(self, arm: Arm, gravity: np.ndarray) -> None:
         self.arm = arm
-        if arm.urdf is not None:
+        if arm.file is not None:
             def fail(key, msg):
-                return ValueError(f"{arm.urdf}: {key}: {msg}")
-            self.model, self.tip, root = urdf_chain_model(arm.urdf, arm.urdf_tip, arm.urdf_root, fail)
+                return ValueError(f"{arm.file}: {key}: {msg}")
+            self.model, self.tip, root = urdf_chain_model(arm.file, arm.urdf_tip, arm.urdf_root, fail,
+                                                          arm.file_format)
             if arm.payload is not None:  # (the DH chain has it in its last joint's body already)
                 m, c, I = arm.payload
                 last = self.model.njoints - 1
                 self.model.inertias[last] = self.model.inertias[last] + pin.SE3(arm.tip).act(
                     pin.Inertia(float(m), np.asarray(c, float), np.asarray(I, float)))
-            # world <- URDF universe: base * root^-1; Pinocchio's gravity lives in its universe
+            # world <- the file's universe: base * root^-1; Pinocchio's gravity lives in its universe
             self.world = pin.SE3(arm.base) * root.inverse()
             self.tool = pin.SE3(arm.tool)
         else:

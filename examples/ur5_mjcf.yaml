@@ -1,0 +1,17 @@
+# One UR5 read from a MuJoCo MJCF file (examples/mjcf/ur5-style.xml, Menagerie style), the
+# pose of its tool0 site as the output.  The same arm as examples/ur5.yaml (the file was made
+# from that URDF), here the user's MuJoCo model: mac verify checks mac's model against
+# Pinocchio's parse of the file, tests/test_mjcf.py against MuJoCo's own inverse dynamics, and
+# `mac simulate --plant mujoco` runs the loop on MuJoCo loading this very file.
+name: ur5_mjcf
+gravity: [0, 0, -9.81]
+arms:
+  - name: arm
+    mjcf: mjcf/ur5-style.xml
+    tip: tool0
+task:
+  orientation: zyx
+controller:
+  formulation: task_space
+  poles: {zeta: 1.0, omega_n: 10.0}
+  lq: {q: 100.0, r: 0.01, horizon: null}
