@@ -15,3 +15,10 @@ controller:
   formulation: task_space
   poles: {zeta: 1.0, omega_n: 10.0}
   lq: {q: 100.0, r: 0.01, horizon: null}
+simulate:
+  q0: [0, -1.5707963267948966, 1.5707963267948966, -1.5707963267948966, -1.5707963267948966, 0]   # the file's "home" key
+  duration: 3.0
+  move: [0.1, 0.05, -0.05, 0.2, 0, 0]   # 10 cm, 5 cm, -5 cm and 0.2 rad of yaw of tool0, 0.5-2.5 s
+  move_time: [0.5, 2.5]
+  dt: 0.001
+  rate: 1000

@@ -167,8 +167,10 @@ def _parse_chain(path: Path, tip: str, root: str | None, fail, fmt: str) -> tupl
         with _stderr_captured(captured):  # urdfdom prints its errors on fd 2 itself
             full = build(str(path))
     except Exception as exc:  # Pinocchio raises plain RuntimeError/ValueError
-        said = "; ".join(ln.strip() for ln in "".join(captured).splitlines()
-                         if ln.strip() and not ln.strip().startswith("at line "))
+        # urdfdom's lines on fd 2, or Pinocchio's exception: its message, without the C++
+        # function and line (``In ...``, ``at line: ...``, ``message:``) that come with it
+        said = "; ".join(ln.strip() for ln in ("".join(captured) or str(exc)).splitlines()
+                         if ln.strip() and not ln.strip().startswith(("at line", "In ", "message:")))
         raise fail(fmt, f"Pinocchio could not parse {path.name}: "
                         f"{_clip(said or str(exc), 200)}") from None
     ids = {}

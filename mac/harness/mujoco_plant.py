@@ -42,9 +42,10 @@ from __future__ import annotations
 from typing import Sequence
 
 import numpy as np
+import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
-from ..describe import System
+from ..describe import System, urdf_chain_model
 from ..model import force_layout, output_layout
 from ..schema import FORCE_AXES, MOMENT_AXES
 from .loop import SimResult, output_names, tick_schedule, wrap_angles
@@ -81,8 +82,12 @@ def _pose(T: np.ndarray) -> str:
 
 def _arm_xml(system: System, i: int) -> str:
     """The bodies of arm i: one per joint (its frame the joint frame), the sensor frame as a
-    massless child of the last, holding the F/T site and the contact sphere at the tip."""
+    massless child of the last, holding the F/T site and the contact sphere at the tip.  An
+    MJCF arm is a frame (``a{i}mount``, the file's world in the plant's) its file is attached
+    to (:func:`_attach_mjcf`), the sensor body added there."""
     a = system.arms[i]
+    if a.mjcf is not None:
+        return f'<frame name="a{i}mount"/>'
     open_, close = [], []
     for j, jt in enumerate(a.joints):
         inertia = np.asarray(jt.inertia, float)
@@ -93,6 +98,13 @@ def _arm_xml(system: System, i: int) -> str:
                      f'limited="false" damping="0"/>'
                      f'<inertial pos="{_f(jt.com)}" mass="{max(float(jt.mass), 1e-9)!r}" fullinertia="{_f(full)}"/>')
         close.append("</body>")
+    return "".join(open_) + _sensor_xml(system, i) + "".join(close)
+
+
+def _sensor_xml(system: System, i: int, last: np.ndarray | None = None) -> str:
+    """Arm i's sensor body, placed in the last joint frame (or, `last` given, in the body
+    whose frame is `last` in the last joint frame)."""
+    a = system.arms[i]
     sn = system.sensor(a.name)
     S = np.asarray(sn.placement if sn is not None else a.tip, float)
     tip = np.linalg.solve(S, np.asarray(a.tip, float))  # the tip in the sensor frame
@@ -105,10 +117,56 @@ def _arm_xml(system: System, i: int) -> str:
     if ct is not None and ct.face is not None:  # the face's spheres: they collide through their pairs only
         sphere = "".join(f'<geom name="a{i}face{j}" type="sphere" size="{SPHERE!r}" pos="{_f(tip[:3, :3] @ r + tip[:3, 3])}" '
                          'condim="1" contype="0" conaffinity="0" density="0"/>' for j, r in enumerate(face_points(ct.face)))
-    inner = (f'<body name="a{i}sensor" {_pose(S)}><site name="a{i}ft"/>{sphere}'
-             f'<site name="a{i}tip" {_pose(tip)}/>'
-             "</body>")
-    return "".join(open_) + inner + "".join(close)
+    at = S if last is None else np.linalg.solve(last, S)
+    return (f'<body name="a{i}sensor" {_pose(at)}><site name="a{i}ft"/>{sphere}'
+            f'<site name="a{i}tip" {_pose(tip)}/>'
+            "</body>")
+
+
+def _attach_mjcf(mujoco, spec, system: System, i: int) -> list[str]:
+    """Attach MJCF arm i's own file to the plant's `spec` at its frame ``a{i}mount`` (the
+    file's world at base * root^-1 of the plant's world, as :class:`PinocchioArm` places it),
+    as MuJoCo reads it: its bodies, inertias, joints and armature.  Left out: its actuators
+    (the controller's torques are applied as generalized forces), sensors, keyframes,
+    tendons, equalities and contact pairs; its geoms do not collide (the environment is
+    mac's, touched at the tip's spheres, as for any arm); the joints off the root -> tip chain
+    are removed (their bodies welded at q = 0, as mac's reduced model holds them); the chain's
+    joints are unlimited, as every arm's in this plant.  Returns the chain's joint names in
+    the compiled model, root first."""
+    a = system.arms[i]
+
+    def fail(key, msg):
+        return ValueError(f"{a.mjcf}: {key}: {msg}")
+
+    model, _, root_M = urdf_chain_model(a.mjcf, a.urdf_tip, a.urdf_root, fail, "mjcf")
+    chain = [model.names[j] for j in range(1, model.njoints)]
+    child = mujoco.MjSpec.from_file(str(a.mjcf))
+    for group in (child.actuators, child.sensors, child.keys, child.tendons, child.equalities, child.pairs):
+        for el in list(group):
+            child.delete(el)
+    for j in list(child.joints):
+        if j.name in chain:
+            j.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+        else:
+            child.delete(j)
+    for g in child.geoms:
+        g.contype, g.conaffinity = 0, 0
+    last = child.joint(chain[-1]).parent.name  # the body of the last joint
+    frame = spec.frame(f"a{i}mount")
+    T = np.asarray(a.base, float) @ np.linalg.inv(root_M.homogeneous)
+    q = Rotation.from_matrix(T[:3, :3]).as_quat()
+    frame.pos, frame.quat = T[:3, 3], [q[3], q[0], q[1], q[2]]
+    for k in ("timestep", "integrator", "gravity"):  # the plant's, not the file's (attach keeps the plant's)
+        setattr(child.option, k, getattr(spec.option, k))
+    prefix = f"a{i}/"
+    spec.attach(child, prefix=prefix, frame=frame)
+    body = model.frames[model.getFrameId(last, pin.FrameType.BODY)].placement.homogeneous
+    sensor = mujoco.MjSpec.from_string(f"<mujoco><worldbody>{_sensor_xml(system, i, body)}</worldbody></mujoco>")
+    spec.body(prefix + last).add_frame().attach_body(sensor.body(f"a{i}sensor"), "mac:", "")
+    for el in (*spec.bodies, *spec.sites, *spec.geoms):  # the sensor's names, as for any arm
+        if el.name.startswith("mac:"):
+            el.name = el.name[len("mac:"):]
+    return [prefix + n for n in chain]
 
 
 class MujocoPlant:
@@ -160,7 +218,15 @@ class MujocoPlant:
         # per arm its curved surface (environment[].surface.expression) or None
         self.curved = [None if (c := system.contact(a.name)) is None or c.expression is None else
                        CurvedSurface(c.expression) for a in system.arms]
-        self.model = mujoco.MjModel.from_xml_string(xml)
+        spec = mujoco.MjSpec.from_string(xml)
+        chains = {i: _attach_mjcf(mujoco, spec, system, i) for i, a in enumerate(system.arms) if a.mjcf is not None}
+        self.model = spec.compile()
+        for i, names in chains.items():  # the dofs in the system's order, arm by arm
+            at = sum(a.nq for a in system.arms[:i])
+            got = [mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_JOINT, int(self.model.dof_jntid[at + k]))
+                   for k in range(len(names))]
+            if got != names:
+                raise RuntimeError(f"arm '{system.arms[i].name}': MuJoCo ordered its joints {got}, expected {names}")
         self.data = mujoco.MjData(self.model)
         self.nq = self.model.nv
         at = np.cumsum([0] + [a.nq for a in system.arms])
