@@ -613,3 +613,42 @@ def test_tick_summary_without_qemu(monkeypatch):
     monkeypatch.setattr(firmware, "have_qemu", lambda: False)
     assert firmware.tick_summary(None, Path("/nonexistent")) == (
         "tick: qemu-system-arm not found, no instruction count (apt-get install qemu-system-arm)")
+
+
+@needs_arm
+def test_example_firmware_ticks_in_the_timer_interrupt(tmp_path):
+    """The example firmware (csrc/firmware/example_tick.c): SysTick at 1 kHz, its handler
+    reading the feedback struct a simulated driver fills and calling puma560f_step_x.  On the
+    emulated Cortex-M4F (QEMU's instruction counter: 8 ns of virtual time per instruction)
+
+    * every tick answers its own sample (none stale, none missed) and its torques and status
+      are the host float build's (reference: the host library on the same states, in the same
+      order), within the float bound of the rigid test, 4 eps_f kappa max|tau|;
+    * the worst tick it prints, in SysTick counts of the 25 MHz core clock, is QEMU's own count
+      of the instructions between its two reads of the counter (40 ns per count / 8 ns per
+      instruction = 5 instructions per count): at least the longest step_x and at most the
+      longest whole handler (mac.harness.firmware.count_calls, the instruction trace), give or
+      take the one count the counter's granularity loses."""
+    from mac.harness.firmware import count_calls, run_example, tick_states
+
+    out = tmp_path / "out"
+    system = mac.load_system(EXAMPLES / "puma560_float.yaml")
+    ctrl = mac.compile(system, out, log=lambda m: None)
+    t, x, refs, _ = tick_states(ctrl, system, 20)
+    work = tmp_path / "fw"
+    work.mkdir()
+    res, worst = run_example(out, work, t, x, refs)
+    assert len(res) == len(t) and worst["ticks"] == len(t) and worst["stale"] == 0, worst
+    assert worst["period"] == 25_000 and worst["rate"] == 1000
+    ctrl.reset()
+    for k, (status, tau) in enumerate(res):
+        host = ctrl.step_x(t[k], x[k], refs[k])
+        assert status == ctrl.last_status == 0
+        kappa = 1.0 / ctrl.conditioning
+        assert np.abs(tau - host).max() <= 4 * 2.0 ** -24 * kappa * max(1.0, np.abs(host).max()), (k, tau, host)
+    elf = work / "firmware.elf"
+    step = count_calls(elf, f"{system.name}_step_x", caller="SysTick_Handler")
+    handler = count_calls(elf, "SysTick_Handler")
+    assert len(step) == len(t) and len(handler) >= len(t)
+    assert 5 * (worst["counts"] + 1) >= step.max() and 5 * (worst["counts"] - 1) <= handler.max(), \
+        (worst, step.max(), handler.max())

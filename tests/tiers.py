@@ -73,6 +73,7 @@ SLOW = {
     "test_codegen_size.py::test_a_bad_optimize_value_exits_2_with_one_line": 4.5,
     "test_codegen_size.py::test_size_build_gives_the_speed_builds_torques": 7.4,
     "test_conditioning.py::test_no_trusted_torque_below_a_tenth_of_the_threshold": 8.0,
+    "test_mjcf.py::test_the_closed_loop_on_mujoco_loading_the_file_is_the_pinocchio_loop": 23.2,
     "test_controller.py::test_c_model_functions_equal_casadi": 3.3,
     "test_controller.py::test_cli_compile_and_simulate": 9.2,
     "test_controller.py::test_independent_arms_are_decoupled_block_by_block": 4.1,

@@ -16,6 +16,9 @@ void _fini(void) {}
 
 void Reset_Handler(void);
 void Default_Handler(void);
+/* the timer interrupt of the example firmware (example_tick.c); an image without one takes
+ * Default_Handler (CMSIS's weak-alias convention) */
+void SysTick_Handler(void) __attribute__((weak, alias("Default_Handler")));
 
 void Default_Handler(void) {
   for (;;) {
@@ -31,7 +34,7 @@ struct mac_vector_table {
 __attribute__((section(".isr_vector"), used)) static const struct mac_vector_table vectors = {
     &_estack,
     {Reset_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler, 0, 0, 0,
-     0, Default_Handler, Default_Handler, 0, Default_Handler, Default_Handler}};
+     0, Default_Handler, Default_Handler, 0, Default_Handler, SysTick_Handler}};
 
 void Reset_Handler(void) {
   uint32_t *src = &_sidata, *dst = &_sdata;

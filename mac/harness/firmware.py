@@ -20,7 +20,7 @@ import numpy as np
 from ..build import CROSS_CC, driver_defines, optimize_flag, run_compiler, target_cflags
 from ..files import CSRC
 
-__all__ = ["build_image", "run_image", "write_states", "write_states_x", "count_calls", "tick_states",
+__all__ = ["build_image", "run_image", "run_example", "ICOUNT", "write_states", "write_states_x", "count_calls", "tick_states",
            "tick_instructions", "tick_budget", "tick_summary", "long_instructions", "have_qemu", "CLOCK_HZ", "HEADROOM"]
 
 #: the Cortex-M4F clock the tick time is quoted at (an STM32F4's 168 MHz) and the share of each
@@ -75,16 +75,18 @@ def write_states_x(path: Path, real: str, t, x, ref, meas=None) -> None:
                     + (arr("mac_meas", meas) if meas is not None else ""))
 
 
-def build_image(outdir: Path, work: Path, target: str = "cortex-m4f", defines: tuple[str, ...] = ()) -> Path:
+def build_image(outdir: Path, work: Path, target: str = "cortex-m4f", defines: tuple[str, ...] = (),
+                main: str = "main.c") -> Path:
     """Link the firmware image ``work/firmware.elf`` (states.h must be in `work`); `defines`
     go to the compiler (``-DMAC_TICK_COUNT``: main prints the status only, so that an
-    instruction trace holds little beyond the ticks)."""
+    instruction trace holds little beyond the ticks); `main` is the file of csrc/firmware/
+    holding main() (``example_tick.c``: :func:`run_example`)."""
     outdir, work = Path(outdir), Path(work)
     meta = json.loads((outdir / "controller.json").read_text())
     name = meta["name"]
     fw = CSRC / "firmware"
     cdir = (outdir / "c").resolve()
-    srcs = [fw / "startup.c", fw / "main.c", cdir / f"{name}_control.c", cdir / f"{name}_runtime.c"]
+    srcs = [fw / "startup.c", fw / main, cdir / f"{name}_control.c", cdir / f"{name}_runtime.c"]
     elf = work / "firmware.elf"
     run_compiler([CROSS_CC, *target_cflags(target, optimize_flag(meta)), *driver_defines(name), *defines,
                   "-I", cdir, "-I", work.resolve(),
@@ -100,6 +102,52 @@ def run_image(elf: Path, timeout: float = 120.0) -> list[tuple[int, np.ndarray]]
     if not lines or lines[-1] != "done":
         raise RuntimeError(f"firmware did not finish: {r.stdout[-500:]}{r.stderr[-500:]}")
     return [(int(l.split()[0]), np.array([float(v) for v in l.split()[1:]])) for l in lines[:-1]]
+
+
+#: QEMU's instruction counter for the example firmware: each instruction 2^3 = 8 ns of the
+#: virtual clock (deterministic time, the SysTick's 25 MHz count every 5 instructions), and
+#: the clock warped over WFI's sleep (no host time in the run)
+ICOUNT = ["-icount", "shift=3,sleep=off"]
+
+
+def run_example(outdir: Path, work: Path, t, x, refs, rate: float = 1000.0,
+                timeout: float = 300.0) -> tuple[list[tuple[int, np.ndarray]], dict]:
+    """Build and run the example firmware (``csrc/firmware/example_tick.c``: SysTick at `rate`
+    Hz calling ``<name>_step_x`` on the feedback struct a simulated driver fills from the
+    stored states) on the emulated Cortex-M4F.
+
+    Parameters
+    ----------
+    outdir : Path
+        A compiled controller (no sensors: ``meas`` is not stored).
+    work : Path
+        An empty folder for states.h and the image.
+    t : array (n,), s; x : array (n, nx); refs : array (n, ny, rmax + 1)
+        The driver's samples, one per tick.
+    rate : float
+        The control rate, Hz (a divisor of the 25 MHz core clock).
+
+    Returns
+    -------
+    ticks : list of (int, ndarray (nu,))
+        The command struct after each tick: status and torques.
+    worst : dict
+        The last line: ``counts`` (the worst tick in SysTick counts), ``period`` (counts per
+        period), ``core_hz``, ``rate``, ``ticks``, ``stale``.
+    """
+    outdir, work = Path(outdir), Path(work)
+    meta = json.loads((outdir / "controller.json").read_text())
+    real = "float" if "typedef float" in (outdir / "c" / f"{meta['name']}.h").read_text() else "double"
+    write_states_x(work / "states.h", real, t, x, refs)
+    elf = build_image(outdir, work, defines=(f"-DMAC_RATE_HZ={int(rate)}u",), main="example_tick.c")
+    r = subprocess.run([*QEMU[:-1], *ICOUNT, "-kernel", str(elf)], capture_output=True, text=True, timeout=timeout)
+    lines = r.stdout.strip().splitlines()
+    m = re.match(r"worst tick (\d+) SysTick counts of (\d+) per period \((\d+) Hz core clock, (\d+) Hz rate\), "
+                 r"(\d+) ticks, (\d+) stale$", lines[-2] if len(lines) > 1 else "")
+    if not lines or lines[-1] != "done" or m is None:
+        raise RuntimeError(f"example firmware did not finish: {r.stdout[-500:]}{r.stderr[-500:]}")
+    worst = dict(zip(("counts", "period", "core_hz", "rate", "ticks", "stale"), map(int, m.groups())))
+    return [(int(l.split()[0]), np.array([float(v) for v in l.split()[1:]])) for l in lines[:-2]], worst
 
 
 def _symbols(elf: Path) -> dict[str, tuple[int, int]]:
@@ -188,9 +236,10 @@ def count_calls(elf: Path, function: str, caller: str = "main", timeout: float =
             for line in fh:
                 # "Trace 0: 0x... [flags/pc/cs_base/cflags] symbol": the pc is the second field
                 b = line.find("[")
-                if b < 0:
+                fields = line[b + 1:].split("/", 2) if b >= 0 else ()
+                if len(fields) < 2:  # not a block's line (an interrupt's, say)
                     continue
-                pc = int(line[b + 1:].split("/", 2)[1], 16)
+                pc = int(fields[1], 16)
                 if n < 0:
                     if pc == entry:
                         n, m = 1, 0
