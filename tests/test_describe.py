@@ -113,7 +113,7 @@ BAD = [
     (lambda t: {"name": "x", "arms": [_arm(name="left-arm")]}, "arms[0].name", "expected a C identifier"),
     (lambda t: {"name": "x", "arms": [_arm(), _arm()]}, "arms[1].name", "unique arm name"),
     (lambda t: {"name": "x", "arms": []}, "arms", "non-empty list"),
-    (lambda t: {"name": "x", "arms": [{"name": "a", "dh": "puma560", "urdf": UR5}]}, "arms[0]", "exactly one of 'dh'"),
+    (lambda t: {"name": "x", "arms": [{"name": "a", "dh": "puma560", "urdf": UR5}]}, "arms[0].urdf", "expected one of 'dh', 'urdf' or 'mjcf'; the arm already has 'dh'"),
     (lambda t: {"name": "x", "arms": [_arm(base={"xyz": [0, 0]})]}, "arms[0].base.xyz", "list of 3 numbers"),
     (lambda t: {"name": "x", "gravity": [0, 0, "down"], "arms": [_arm()]}, "gravity[2]", "unknown name 'down'"),
     (lambda t: {"name": "x", "arms": [_arm()], "task": {"orientation": "xyz"}}, "task.orientation", "expected one of zyx, none, planar"),
