@@ -3,6 +3,17 @@
 # from that URDF), here the user's MuJoCo model: mac verify checks mac's model against
 # Pinocchio's parse of the file, tests/test_mjcf.py against MuJoCo's own inverse dynamics, and
 # `mac simulate --plant mujoco` runs the loop on MuJoCo loading this very file.
+#
+# Measured (2-core machine shared with other builds, load average 17-38; one run each):
+#   mac verify examples/ur5_mjcf.yaml: ok, every quantity within 2.6e-13 relative of Pinocchio
+#     (output_drift; the rest 2e-14), 16.8 s wall (describe 552 ms on its first read: MuJoCo's
+#     import and compile)
+#   mac simulate examples/ur5_mjcf.yaml --plant mujoco: status 0 on all 3001 ticks, max position
+#     error 0.0073 mm, max ZYX angle error 0.00128 mrad, max |tau| 27.8 N m, 22.6 s wall; the
+#     Pinocchio plant's run (without --plant) prints the same numbers, its states within 9e-16
+#     of MuJoCo's (tests/test_mjcf.py)
+#   mac bench examples/ur5_mjcf.yaml examples/ur5.yaml: not measured (its Pinocchio reference's
+#     C++ build had not finished after 45 min under that load)
 name: ur5_mjcf
 gravity: [0, 0, -9.81]
 arms:
