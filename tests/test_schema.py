@@ -102,6 +102,9 @@ def _base(path: str) -> dict:
                 "controller": {"formulation": "leader_follower", "leader": "left", **plan},
                 "arms": [{"name": "left", "dh": "planar3", "base": {"xyz": [-1, 0, 0]}},
                          {"name": "right", "dh": "planar3", "base": {"xyz": [1, 0, 0]}}]}
+    if path == "arms[].mjcf":  # (its example, relative to examples/schema_test.yaml)
+        pytest.importorskip("mujoco")
+        return {"name": "demo", "arms": [{"name": "arm", "mjcf": "mjcf/ur5-style.xml", "tip": "tool0"}]}
     if path in ("arms[].tip", "arms[].root", "arms[].urdf"):
         pytest.importorskip("pinocchio")
         return {"name": "demo", "arms": [{"name": "arm", "urdf": UR5, "tip": "tool0"}]}
