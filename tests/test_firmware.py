@@ -613,3 +613,39 @@ def test_tick_summary_without_qemu(monkeypatch):
     monkeypatch.setattr(firmware, "have_qemu", lambda: False)
     assert firmware.tick_summary(None, Path("/nonexistent")) == (
         "tick: qemu-system-arm not found, no instruction count (apt-get install qemu-system-arm)")
+
+
+@needs_arm
+def test_example_firmware_ticks_in_the_timer_interrupt(tmp_path):
+    """The example firmware (csrc/firmware/example_tick.c): SysTick at 1 kHz, its handler
+    reading the feedback struct a simulated driver fills and calling puma560f_step_x.  On the
+    emulated Cortex-M4F (QEMU's instruction counter: 8 ns of virtual time per instruction)
+
+    * every tick answers its own sample (none stale, none missed) and its torques and status
+      are the host float build's (reference: the host library on the same states, in the same
+      order), within the float bound of the rigid test, 4 eps_f kappa max|tau|;
+    * the worst tick it prints, in SysTick counts of the 25 MHz core clock, is QEMU's count of
+      the instructions between the handler's two reads of the counter over 5 (40 ns per count,
+      8 ns per instruction): that of one puma560f_step_x and the handler's copies, so within
+      test_compile_target_prints_the_tick's bounds of a tick from the code's size (2,000 to
+      10,000 instructions) plus the copies (2 nq + nref + nu = 36 values, at most 10
+      instructions each: 360), and under the period (no tick stale).  (QEMU's instruction
+      trace of this image, count_calls, took over 10 min under the machine's load: left out.)"""
+    from mac.harness.firmware import run_example, tick_states
+
+    out = tmp_path / "out"
+    system = mac.load_system(EXAMPLES / "puma560_float.yaml")
+    ctrl = mac.compile(system, out, log=lambda m: None)
+    t, x, refs, _ = tick_states(ctrl, system, 20)
+    work = tmp_path / "fw"
+    work.mkdir()
+    res, worst = run_example(out, work, t, x, refs)
+    assert len(res) == len(t) and worst["ticks"] == len(t) and worst["stale"] == 0, worst
+    assert worst["period"] == 25_000 and worst["rate"] == 1000
+    ctrl.reset()
+    for k, (status, tau) in enumerate(res):
+        host = ctrl.step_x(t[k], x[k], refs[k])
+        assert status == ctrl.last_status == 0
+        kappa = 1.0 / ctrl.conditioning
+        assert np.abs(tau - host).max() <= 4 * 2.0 ** -24 * kappa * max(1.0, np.abs(host).max()), (k, tau, host)
+    assert 2_000 <= 5 * worst["counts"] <= 10_000 + 360 and worst["counts"] < worst["period"], worst
