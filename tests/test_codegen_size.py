@@ -204,29 +204,9 @@ def test_size_first_image_on_the_emulated_chip_gives_the_hosts_torques(tmp_path)
     Cortex-M4F: the host speed build's status and torques, within test_firmware's derived float
     bound 4 eps_f kappa max(1, |tau|) (two single-precision evaluations, x86 SSE against the
     M4F's FPU and newlib's libm, amplified by the condition number of the solve for w)."""
-    from mac.harness.firmware import build_image, run_image, write_states
-    from test_firmware import _float_solve_condition
+    from test_firmware import assert_chip_matches_host
 
     mac.compile(_size_copy(tmp_path, "puma560_float.yaml"), tmp_path / "size", log=lambda m: None, build=False)
     speed = mac.compile(EXAMPLES / "puma560_float.yaml", tmp_path / "speed", log=lambda m: None)
     model = mac.build_model(mac.load_system(EXAMPLES / "puma560_float.yaml"))
-    rng = np.random.default_rng(5)
-    n = 20
-    q, qd = rng.uniform(-2, 2, (n, 6)), rng.uniform(-1, 1, (n, 6))
-    q[-1] = [0.1, 0.7, 2.9, 0.2, 0.0, 1.4]  # a stretched wrist: singular status on the chip too
-    yd = np.array([speed.output(x) + 0.01 for x in q])
-    ydd, yddd = rng.normal(0, 0.1, (n, 6)), rng.normal(0, 1, (n, 6))
-    t = np.arange(n) * 1e-3
-    work = tmp_path / "fw"
-    work.mkdir()
-    write_states(work / "states.h", "float", t, q, qd, yd, ydd, yddd)
-    elf = build_image(tmp_path / "size", work)
-    res = run_image(elf, timeout=120)
-    assert len(res) == n
-    speed.reset()
-    for k, (status, tau) in enumerate(res):
-        host = speed.step(t[k], q[k], qd[k], yd[k], ydd[k], yddd[k])
-        assert status == speed.last_status
-        kappa = _float_solve_condition(model.output_jacobian(q[k]), 1e-3)
-        assert np.abs(tau - host).max() <= 4 * 2.0 ** -24 * kappa * max(1.0, np.abs(host).max()), (k, kappa)
-    assert res[-1][0] & speed.status_codes["SINGULAR"]
+    assert_chip_matches_host(speed, model, tmp_path / "size", tmp_path / "fw", n=20, seed=5)

@@ -125,6 +125,37 @@ needs_arm = pytest.mark.skipif(__import__("shutil").which("arm-none-eabi-gcc") i
                                       "(.ci/run does)")
 
 
+def assert_chip_matches_host(ctrl, model, out, work, *, n: int, seed: int) -> None:
+    """Run the float image of the controller folder `out` on the emulated Cortex-M4F over n random
+    states (the last one a stretched wrist: SINGULAR on the chip too) and check each tick's status
+    and torques against the host float build `ctrl`."""
+    from mac.harness.firmware import build_image, run_image, write_states
+
+    rng = np.random.default_rng(seed)
+    q, qd = rng.uniform(-2, 2, (n, 6)), rng.uniform(-1, 1, (n, 6))
+    q[-1] = [0.1, 0.7, 2.9, 0.2, 0.0, 1.4]  # a stretched wrist: singular status on the chip too
+    yd = np.array([ctrl.output(x) + 0.01 for x in q])
+    ydd, yddd = rng.normal(0, 0.1, (n, 6)), rng.normal(0, 1, (n, 6))
+    t = np.arange(n) * 1e-3
+    work.mkdir()
+    write_states(work / "states.h", "float", t, q, qd, yd, ydd, yddd)
+    res = run_image(build_image(out, work), timeout=120)
+    assert len(res) == n
+    ctrl.reset()
+    for k, (status, tau) in enumerate(res):
+        host = ctrl.step(t[k], q[k], qd[k], yd[k], ydd[k], yddd[k])
+        assert status == ctrl.last_status
+        # float tolerance: two single-precision evaluations (x86 SSE vs the M4F's FPU and
+        # newlib's sinf/atan2f) differ by a few ulps amplified by the condition number kappa of
+        # the system the runtime solves for w (a backward-stable solve: relative error ~ eps_f
+        # kappa). Measured |dtau| / (eps_f kappa max|tau|) <= 0.61 (kappa 21; at the stretched
+        # wrist 0.37, kappa 2.9e4, 6.4e-4 relative): bound 4 eps_f kappa, where the old flat
+        # 2e-3 was 20x the float-vs-double bound and 1e4x the error at a well-conditioned state
+        kappa = _float_solve_condition(model.output_jacobian(q[k]), 1e-3)
+        assert np.abs(tau - host).max() <= 4 * 2.0 ** -24 * kappa * max(1.0, np.abs(host).max()), (k, kappa, tau, host)
+    assert res[-1][0] & ctrl.status_codes["SINGULAR"]
+
+
 def _float_solve_condition(A, eps):
     """Condition number of the system the runtime solves for w: A itself (LU), or, when the
     runtime's conditioning estimate c of A (refsolve.condition_estimate) is below the
@@ -148,41 +179,14 @@ def _float_solve_condition(A, eps):
 def test_cortex_m4f_footprint_and_emulated_run(tmp_path):
     """The float PUMA controller cross-compiles warning-free, fits 64 KiB flash / 8 KiB RAM,
     and on the emulated chip gives the host float build's torques."""
-    import numpy as np
-
     from mac.build import cross_compile
-    from mac.harness.firmware import build_image, run_image, write_states
 
     out = tmp_path / "out"
     ctrl = mac.compile(EXAMPLES / "puma560_float.yaml", out, log=lambda m: None)
     model = mac.build_model(mac.load_system(EXAMPLES / "puma560_float.yaml"))
     r = cross_compile(out, "cortex-m4f")
     assert r["flash"] < 64 * 1024 and r["ram"] < 8 * 1024, r
-    rng = np.random.default_rng(0)
-    n = 25
-    q, qd = rng.uniform(-2, 2, (n, 6)), rng.uniform(-1, 1, (n, 6))
-    q[-1] = [0.1, 0.7, 2.9, 0.2, 0.0, 1.4]  # a stretched wrist: singular status on the chip too
-    yd = np.array([ctrl.output(x) + 0.01 for x in q])
-    ydd, yddd = rng.normal(0, 0.1, (n, 6)), rng.normal(0, 1, (n, 6))
-    t = np.arange(n) * 1e-3
-    work = tmp_path / "fw"
-    work.mkdir()
-    write_states(work / "states.h", "float", t, q, qd, yd, ydd, yddd)
-    res = run_image(build_image(out, work), timeout=120)
-    assert len(res) == n
-    ctrl.reset()
-    for k, (status, tau) in enumerate(res):
-        host = ctrl.step(t[k], q[k], qd[k], yd[k], ydd[k], yddd[k])
-        assert status == ctrl.last_status
-        # float tolerance: two single-precision evaluations (x86 SSE vs the M4F's FPU and
-        # newlib's sinf/atan2f) differ by a few ulps amplified by the condition number kappa of
-        # the system the runtime solves for w (a backward-stable solve: relative error ~ eps_f
-        # kappa). Measured |dtau| / (eps_f kappa max|tau|) <= 0.61 (kappa 21; at the stretched
-        # wrist 0.37, kappa 2.9e4, 6.4e-4 relative): bound 4 eps_f kappa, where the old flat
-        # 2e-3 was 20x the float-vs-double bound and 1e4x the error at a well-conditioned state
-        kappa = _float_solve_condition(model.output_jacobian(q[k]), 1e-3)
-        assert np.abs(tau - host).max() <= 4 * 2.0 ** -24 * kappa * max(1.0, np.abs(host).max()), (k, kappa, tau, host)
-    assert res[-1][0] & ctrl.status_codes["SINGULAR"]
+    assert_chip_matches_host(ctrl, model, out, tmp_path / "fw", n=25, seed=0)
 
 
 def _closed_loop_states(ctrl, system, n: int, rng):
