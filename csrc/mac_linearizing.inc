@@ -90,17 +90,23 @@ static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd, cons
   return !ok;
 }
 
-/* G = A A' (NYB x NYB) of the NYB x nw matrix A; returns its trace. */
+/* G = A A' (NYB x NYB) of the NYB x nw matrix A; returns its trace.  G is symmetric: each
+ * entry below the diagonal is summed once and mirrored (the same sum, term by term, as its
+ * mirror's: the products commute exactly).  A redundant block's width has the unrolled
+ * kernel of mac.emit.gram_kernel (the same sums). */
 static mac_real mac_gram(const mac_real *A, int nw, mac_real *G) {
   int i, j, k;
   mac_real tr = 0;
-  for (i = 0; i < MAC_NYB; ++i)
-    for (j = 0; j < MAC_NYB; ++j) {
+#ifdef MAC_LU_GRAM
+  if (mac_lu_gram(A, nw, G, &tr)) return tr;
+#endif
+  for (j = 0; j < MAC_NYB; ++j)
+    for (i = j; i < MAC_NYB; ++i) {
       mac_real s = 0;
       for (k = 0; k < nw; ++k) s += A[MAC_IDX(i, k, MAC_NYB)] * A[MAC_IDX(j, k, MAC_NYB)];
-      G[MAC_IDX(i, j, MAC_NYB)] = s;
-      if (i == j) tr += s;
+      G[MAC_IDX(i, j, MAC_NYB)] = G[MAC_IDX(j, i, MAC_NYB)] = s;
     }
+  for (i = 0; i < MAC_NYB; ++i) tr += G[MAC_IDX(i, i, MAC_NYB)];
   return tr;
 }
 

@@ -301,6 +301,30 @@ def lu_kernels_rolled(n: int, growth: bool = True) -> str:
     return "\n".join(L)
 
 
+def gram_kernel(n: int, widths: Sequence[int]) -> str:
+    """C of ``mac_lu_gram(A, nw, G, &trace)``: G = A A' (n x n) of an n x nw column-major
+    block, unrolled for each width of `widths` (a redundant block's joints), returning 1 where
+    it computed G, 0 for any other width (the runtime's loop, ``mac_gram``, then does).  Each
+    entry below the diagonal is one dot product over k = 0 .. nw - 1, in the loop's order, and
+    mirrored: the same numbers as the loop, in about half its instructions (7 joints)."""
+    if not widths:
+        return ""
+    L = ["/* G = A A' of the redundant decoupling blocks, unrolled by mac.emit.gram_kernel (see there) */",
+         "#define MAC_LU_GRAM 1",
+         "static int mac_lu_gram(const mac_real *A, int nw, mac_real *G, mac_real *trace) {",
+         "  switch (nw) {"]
+    for nw in sorted(set(widths)):
+        L.append(f"  case {nw}:")
+        for j in range(n):
+            for i in range(j, n):
+                dot = " + ".join(f"A[{k * n + i}] * A[{k * n + j}]" for k in range(nw))
+                L.append(f"    G[{j * n + i}] = " + (f"G[{i * n + j}] = " if i != j else "") + f"{dot};")
+        L.append("    *trace = " + " + ".join(f"G[{i * n + i}]" for i in range(n)) + ";")
+        L.append("    return 1;")
+    L.append("  default:\n    return 0;\n  }\n}\n")
+    return "\n".join(L)
+
+
 def lu_kernels(n: int, growth: bool = True) -> str:
     """C of ``mac_lu``, ``mac_lu_solve`` and (with `growth`) ``mac_lu_growth``, the
     conditioning estimate's lower bound of |M^-1|^2, for the n x n decoupling system, unrolled.
@@ -1134,7 +1158,10 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
            + f"\n#endif /* {guard}_CONFIG */\n")
     (outdir / f"{name}_config.h").write_text(head + cfg)
     kernels = lu_kernels_rolled if system.codegen.optimize == "size" else lu_kernels
-    (outdir / f"{name}_lu.h").write_text(head + kernels(nyb, growth=not inverse or bool(nblk)))
+    # the redundant blocks' A A', formed every tick, unrolled for their widths
+    wide = [] if system.codegen.optimize == "size" else [int(b - a) for a, b in zip(cols, cols[1:]) if b - a > nyb]
+    (outdir / f"{name}_lu.h").write_text(head + kernels(nyb, growth=not inverse or bool(nblk))
+                                         + ("\n" + gram_kernel(nyb, wide) if wide else ""))
     _write_runtime(outdir, head, formulation(system).runtime(law) if runtime is None else runtime, fields)
     _build_files(outdir, name, head, emit_planner(system, outdir, nyp, rmax, head))
 

@@ -48,10 +48,22 @@ def _skew(v):
 
 
 def _axis_rotation(axis: np.ndarray, c, s):
-    """Rodrigues' formula R = I + s K + (1 - c) K^2 for a constant unit axis."""
-    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    K2 = K @ K
-    return ca.DM(np.eye(3)) + s * ca.DM(K) + (1 - c) * ca.DM(K2)
+    """Rodrigues' formula R = c I + s K + (1 - c) a a' for a constant unit axis a, SX (3, 3).
+
+    Written entry by entry so that the constants fold: the entries of a coordinate axis
+    are c, +-s, 0 and 1, where I + s K + (1 - c) K^2 left 1 - (1 - c) for c (two operations
+    per joint in every generated function, and a rounding)."""
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]], dtype=float)
+    aa = np.outer(axis, axis)
+    R = ca.SX.zeros(3, 3)
+    for i in range(3):
+        for j in range(3):
+            if i == j:
+                # c + (1 - c) a_i^2: c on a perpendicular axis, 1 on the axis itself
+                R[i, j] = c if aa[i, i] == 0 else 1 if aa[i, i] == 1 else aa[i, i] + (1 - aa[i, i]) * c
+            else:
+                R[i, j] = s * K[i, j] + (0 if aa[i, j] == 0 else (1 - c) * aa[i, j])
+    return R
 
 
 def _joint_transform(joint: Joint, q, cs=None):

@@ -34,21 +34,29 @@
 
 /* 1 when every x[i] is finite.  Read from the bit pattern (exponent all ones = NaN or
  * inf), not from x - x == 0 or isfinite: -ffast-math / -Ofast let the compiler assume that
- * no NaN exists and fold those tests to true.  No early exit, so that the loop vectorizes. */
+ * no NaN exists and fold those tests to true.  The exponent bits plus one in the lowest
+ * exponent bit carry into the sign bit exactly when they are all ones, so an OR of the sums
+ * has its sign bit set when any value is not finite: three integer operations a value, no
+ * compare and no early exit, so that the loop vectorizes (SSE2 has no 64-bit compare). */
 static int mac_finite(const mac_real *x, int n) {
-  int i, ok = 1;
-  for (i = 0; i < n; ++i) {
+  int i;
 #if MAC_REAL_IS_FLOAT
+  uint32_t bad = 0;
+  for (i = 0; i < n; ++i) {
     union { float f; uint32_t u; } v;
     v.f = x[i];
-    ok &= (v.u & 0x7f800000u) != 0x7f800000u;
+    bad |= (v.u & 0x7f800000u) + 0x00800000u;
+  }
+  return !(bad >> 31);
 #else
+  uint64_t bad = 0;
+  for (i = 0; i < n; ++i) {
     union { double f; uint64_t u; } v;
     v.f = x[i];
-    ok &= (v.u & 0x7ff0000000000000u) != 0x7ff0000000000000u;
-#endif
+    bad |= (v.u & 0x7ff0000000000000u) + 0x0010000000000000u;
   }
-  return ok;
+  return !(bad >> 63);
+#endif
 }
 /* mac runtime: the tick of an exactly linearizing law (every mac.laws.base.ControlLaw).
  *
@@ -149,17 +157,23 @@ static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd, cons
   return !ok;
 }
 
-/* G = A A' (NYB x NYB) of the NYB x nw matrix A; returns its trace. */
+/* G = A A' (NYB x NYB) of the NYB x nw matrix A; returns its trace.  G is symmetric: each
+ * entry below the diagonal is summed once and mirrored (the same sum, term by term, as its
+ * mirror's: the products commute exactly).  A redundant block's width has the unrolled
+ * kernel of mac.emit.gram_kernel (the same sums). */
 static mac_real mac_gram(const mac_real *A, int nw, mac_real *G) {
   int i, j, k;
   mac_real tr = 0;
-  for (i = 0; i < MAC_NYB; ++i)
-    for (j = 0; j < MAC_NYB; ++j) {
+#ifdef MAC_LU_GRAM
+  if (mac_lu_gram(A, nw, G, &tr)) return tr;
+#endif
+  for (j = 0; j < MAC_NYB; ++j)
+    for (i = j; i < MAC_NYB; ++i) {
       mac_real s = 0;
       for (k = 0; k < nw; ++k) s += A[MAC_IDX(i, k, MAC_NYB)] * A[MAC_IDX(j, k, MAC_NYB)];
-      G[MAC_IDX(i, j, MAC_NYB)] = s;
-      if (i == j) tr += s;
+      G[MAC_IDX(i, j, MAC_NYB)] = G[MAC_IDX(j, i, MAC_NYB)] = s;
     }
+  for (i = 0; i < MAC_NYB; ++i) tr += G[MAC_IDX(i, i, MAC_NYB)];
   return tr;
 }
 

@@ -34,21 +34,29 @@
 
 /* 1 when every x[i] is finite.  Read from the bit pattern (exponent all ones = NaN or
  * inf), not from x - x == 0 or isfinite: -ffast-math / -Ofast let the compiler assume that
- * no NaN exists and fold those tests to true.  No early exit, so that the loop vectorizes. */
+ * no NaN exists and fold those tests to true.  The exponent bits plus one in the lowest
+ * exponent bit carry into the sign bit exactly when they are all ones, so an OR of the sums
+ * has its sign bit set when any value is not finite: three integer operations a value, no
+ * compare and no early exit, so that the loop vectorizes (SSE2 has no 64-bit compare). */
 static int mac_finite(const mac_real *x, int n) {
-  int i, ok = 1;
-  for (i = 0; i < n; ++i) {
+  int i;
 #if MAC_REAL_IS_FLOAT
+  uint32_t bad = 0;
+  for (i = 0; i < n; ++i) {
     union { float f; uint32_t u; } v;
     v.f = x[i];
-    ok &= (v.u & 0x7f800000u) != 0x7f800000u;
+    bad |= (v.u & 0x7f800000u) + 0x00800000u;
+  }
+  return !(bad >> 31);
 #else
+  uint64_t bad = 0;
+  for (i = 0; i < n; ++i) {
     union { double f; uint64_t u; } v;
     v.f = x[i];
-    ok &= (v.u & 0x7ff0000000000000u) != 0x7ff0000000000000u;
-#endif
+    bad |= (v.u & 0x7ff0000000000000u) + 0x0010000000000000u;
   }
-  return ok;
+  return !(bad >> 63);
+#endif
 }
 /* mac runtime of a direct law: a controller that is not an exact linearization (seed 002's
  * variable structure, 003's adaptive sliding mode; mac.laws.base.DirectLaw).
