@@ -368,21 +368,31 @@ def test_singular_decoupling_matrix_falls_back_to_damped_least_squares(tmp_path,
 
 
 def test_singular_output_map_in_float_never_gives_nan(tmp_path):
-    """At the ZYX gimbal lock the float build's Euler rates divide by cos(pitch) = 0: the runtime
-    reports a non-finite value inside (finite inputs), holds the last torque and writes no NaN
-    (step and feedback)."""
+    """At the ZYX gimbal lock the float build's rotation entries are the float cosine of the
+    float angle, cos(fl(pi/2)) = -4.4e-8 (not 0: the joint rotations carry c itself, not
+    1 - (1 - c), which rounds to 0 in float), so the Euler rates' 1 / cos(pitch) is finite and
+    the decoupling matrix's conditioning about 4e-8, far below the float threshold 1e-3: a
+    fresh damped torque with SINGULAR, as in double.  Finite inputs that overflow inside
+    (joint rates of 1e20 rad/s: their squares pass float's 3.4e38) report NONFINITE_INTERNAL,
+    hold the last torque and write no NaN (step and feedback)."""
     import numpy as np
 
     ctrl = mac.compile(EXAMPLES / "puma560_float.yaml", tmp_path / "out", log=lambda m: None)
-    q_ok, q_lock = np.array([0.1, 0.7, 2.9, 0.2, 0.6, 1.4]), np.array([0, 0, 0, 0, np.pi / 2, 0])
-    good = ctrl.step(0.0, q_ok, np.zeros(6), ctrl.output(q_ok), np.zeros(6), np.zeros(6))
-    tau = ctrl.step(0.001, q_lock, np.full(6, 0.1), ctrl.output(q_ok), np.zeros(6), np.zeros(6))
     codes = ctrl.status_codes
+    q_ok, q_lock = np.array([0.1, 0.7, 2.9, 0.2, 0.6, 1.4]), np.array([0, 0, 0, 0, np.pi / 2, 0])
+    assert abs(float(np.cos(np.float32(np.pi / 2)))) < 1e-7 < 1e-3
+    good = ctrl.step(0.0, q_ok, np.zeros(6), ctrl.output(q_ok), np.zeros(6), np.zeros(6))
+    assert ctrl.last_status == codes["OK"]
+    tau = ctrl.step(0.001, q_lock, np.full(6, 0.1), ctrl.output(q_ok), np.zeros(6), np.zeros(6))
+    assert ctrl.last_status == codes["SINGULAR"]
+    assert np.all(np.isfinite(tau)) and not np.array_equal(tau, good)
+    huge = np.full(6, 1e20)
+    held = ctrl.step(0.002, q_ok, huge, ctrl.output(q_ok), np.zeros(6), np.zeros(6))
     assert ctrl.last_status == codes["NONFINITE_INTERNAL"] | codes["HELD"]
-    np.testing.assert_array_equal(tau, good)
-    for f in (ctrl.alpha, ctrl.beta, ctrl.transform):
-        assert np.all(np.isfinite(f(q_lock, np.full(6, 0.1))))
-    assert ctrl.last_status == codes["NONFINITE_INTERNAL"]
+    np.testing.assert_array_equal(held, tau)
+    for f in (ctrl.alpha, ctrl.beta):
+        assert np.all(np.isfinite(f(q_ok, huge)))
+        assert ctrl.last_status == codes["NONFINITE_INTERNAL"]
 
 
 _LU_DRIVER = """

@@ -18,6 +18,7 @@ from mac.regressor import (arm_dynamics, arm_regressor, body_parameters, closed_
                            object_parameters)
 
 from conftest import ERD, EXAMPLES
+from roundoff import U, dot_bound, running_error
 
 UR5 = f"{ERD}/ur_description/urdf/ur5_robot.urdf"
 ARMS = {  # (arm entry, orientation, gravity)
@@ -106,8 +107,10 @@ def test_arm_regressor_is_pinocchios_joint_torque_regressor(system_file, rng, na
 def test_regressor_times_nominal_parameters_is_macs_rnea(system_file, rng, name):
     """Y @ body_parameters + armature qdd = mac's rnea = M qdd + C qd + G of the model, and
     arm_dynamics at the nominal parameters is rnea; at other parameters arm_dynamics is
-    still Y @ p + armature qdd (linear, exact), each to its round-off.  Measured: below 5e-16
-    relative, at most 0.25 of the bounds (_dot_roundoff; M qdd + b 0.20 of its own)."""
+    still Y @ p + armature qdd (linear, exact), each to its round-off: the running error
+    bounds of the evaluations themselves (tests/roundoff.py), since an entry of Y can be the
+    small difference of large intermediates (the last link's, where gravity and the joint
+    accelerations cancel) and a bound from |Y| |p| alone misses its round-off."""
     system = _arm_system(system_file, name)
     arm = system.arms[0]
     model = mac.build_model(system)
@@ -115,20 +118,28 @@ def test_regressor_times_nominal_parameters_is_macs_rnea(system_file, rng, name)
     p0 = body_parameters(arm)
     armature = np.array([j.armature for j in arm.joints])
     for q, qd, qdd in _states(system, rng, 5):
-        Ym = np.array(Y(q, qd, qdd))
-        t = np.array(tau(q, qd, qdd)).ravel()
+        (Ym,), (eY,) = running_error(Y, q, qd, qdd)
+        (t,), (et,) = running_error(tau, q, qd, qdd)
+        t, et = t.ravel(), et.ravel()
         n = arm.nq
-        tol = _dot_roundoff(Ym, p0, n) + 2 * EPS * np.abs(armature * qdd)
-        _close(Ym @ p0 + armature * qdd, t, tol)
+
+        def with_armature(p):
+            """Y p + armature qdd and its bound: the dot product's, one product and one sum."""
+            yp = Ym @ p + armature * qdd
+            return yp, dot_bound(Ym, eY, p) + U * (np.abs(armature * qdd) + np.abs(yp))
+
+        yp, eyp = with_armature(p0)
+        _close(yp, t, eyp + et)
         # M qdd + b: the product's n terms and the recursions' 6 n roundings on either side
         M, b = model.mass_matrix(q), model.bias(q, qd)
         tol = (n + 12 * n) * EPS * (np.abs(M) @ np.abs(qdd) + np.abs(b))
         _close(M @ qdd + b, t, tol)
-        tol = _dot_roundoff(Ym, p0, n) + 2 * EPS * np.abs(armature * qdd)
-        _close(np.array(tau_p(q, qd, qdd, p0)).ravel(), t, tol)
+        (tp,), (etp,) = running_error(tau_p, q, qd, qdd, p0)
+        _close(tp.ravel(), t, etp.ravel() + et)
         p = p0 * rng.uniform(0.5, 2.0, p0.size) + rng.normal(0, 0.1, p0.size)
-        tol = _dot_roundoff(Ym, p, n) + 2 * EPS * np.abs(armature * qdd)
-        _close(np.array(tau_p(q, qd, qdd, p)).ravel(), Ym @ p + armature * qdd, tol)
+        (tp,), (etp,) = running_error(tau_p, q, qd, qdd, p)
+        yp, eyp = with_armature(p)
+        _close(tp.ravel(), yp, etp.ravel() + eyp)
 
 
 def test_arm_regressor_of_numeric_states_is_constant(system_file, rng):

@@ -141,7 +141,7 @@ static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd, cons
   res[k++] = &w->cond; /* the conditioning estimate of A */
   (void)k;
   if (MAC_LIN(arg, res, MAC_CIW(w), MAC_CW(w), 0) != 0) return 1;
-  /* finite inputs can still meet a singular output map (the ZYX angles at pitch +-90 deg) */
+  /* finite inputs can still overflow inside, or meet an output map that divides by an exact 0 */
   ok = mac_finite(w->A, MAC_NA) & mac_finite(w->b, MAC_NY) & mac_finite(w->z, MAC_NZ);
 #if MAC_NAUX
   ok &= mac_finite(w->aux, MAC_NAUX);
@@ -448,7 +448,7 @@ static int mac_tick(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *
   for (j = 0; j <= MAC_RMAX; ++j) ok &= mac_finite(ref[j], MAC_NYR);
   if (!ok) return mac_hold(w, tau, MAC_STATUS_NONFINITE_INPUT | MAC_STATUS_HELD);
   (void)meas;
-  /* finite inputs, non-finite linearization: a singular output map (ZYX at pitch +-90 deg);
+  /* finite inputs, non-finite linearization: an overflow inside, or an exact 0 divisor;
    * the sensors' bits stay with it */
   if (mac_eval_lin(w, q, qd, xe) != 0) return mac_hold(w, tau, status | MAC_STATUS_NONFINITE_INTERNAL | MAC_STATUS_HELD);
   mac_lq_gain(t, K);
