@@ -454,6 +454,10 @@ def _meta_schema(meta: dict) -> dict:
         "ns": (size, "an integer from 0 to 1000000 (a direct law's state size)"),
         "state0": (_list_of(_is_number, meta.get("ns") if size(meta.get("ns")) else None),
                    "a list of ns numbers (a direct law's initial state)"),
+        "np": (size, "an integer from 0 to 1000000 (codegen.runtime_parameters)"),
+        "param_names": (_list_of(lambda x: isinstance(x, str), meta.get("np") if size(meta.get("np")) else None),
+                        "a list of np strings (the runtime parameters' names)"),
+        "param_default": (_list_of(_is_number, meta.get("np") if size(meta.get("np")) else None), "a list of np numbers (their file values)"),
     }
     return {k: (c, w, True) for k, (c, w) in schema.items()} | {k: (c, w, False) for k, (c, w) in optional.items()}
 
@@ -700,6 +704,12 @@ class Controller:
         #: not alpha + beta v; its persistent state is ``state`` (ns values)
         self.direct = m.get("law") == "direct"
         self.ns: int = int(self.abi.get("ns", 0))
+        #: the runtime parameters' count (codegen.runtime_parameters; 0: none) and names, in order
+        self.np: int = int(self.abi.get("np", 0))
+        self.param_names: list[str] = list(m.get("param_names", []))
+        if len(self.param_names) != self.np:
+            raise LoadError(self.outdir, "param_names", "controller.json's parameter names do not fit the "
+                                                        "library's np; recompile")
         self._real = ctypes.c_float if self.abi["real"] == "float" else ctypes.c_double
         self._np = np.float32 if self.abi["real"] == "float" else np.float64
         # the hot calls go through the extension; its Work object owns this controller's
@@ -717,7 +727,8 @@ class Controller:
         for fname, args, res in (("init", [], None), ("conditioning", [], self._real),
                                  ("step", [self._real, R, R, R, R, R, R], ctypes.c_int),
                                  ("step_x", [self._real, R, R, R, R], ctypes.c_int),
-                                 ("feedback_x", [R, R, R, R], ctypes.c_int)):
+                                 ("feedback_x", [R, R, R, R], ctypes.c_int),
+                                 ("set_params", [R], ctypes.c_int), ("get_params", [R], ctypes.c_int)):
             f = getattr(self._lib, f"{self.name}_{fname}", None)
             if f is not None:
                 f.argtypes, f.restype = [ctypes.c_void_p, *args], res
@@ -838,6 +849,9 @@ class Controller:
             if m.get(jkey) != abi[key]:
                 raise _meta_error(self.outdir, jkey, f"controller.json says {m.get(jkey)!r}, the library "
                                                      f"{where} says {abi[key]!r}; recompile the folder")
+        if abi.get("np") != m.get("np"):  # runtime parameters only: both or neither
+            raise _meta_error(self.outdir, "np", f"controller.json says {m.get('np')!r}, the library "
+                                                 f"{where} says {abi.get('np')!r}; recompile the folder")
         if abi.get("nv") != m.get("nv"):  # leader_follower only: both or neither
             raise _meta_error(self.outdir, "nv", f"controller.json says {m.get('nv')!r}, the library "
                                                  f"{where} says {abi.get('nv')!r}; recompile the folder")
@@ -893,7 +907,11 @@ class Controller:
         # CasADi's compressed pattern: [nrow, ncol, 1] when dense, else [nrow, ncol, colind..., row...]
         dense = lambda sp: sp[2] == 1 or sp[2 + sp[1]] == sp[0] * sp[1]
         ins = [sp_in(i) for i in range(n_in())]
-        if len(ins) > 2 or any(sp[0] * sp[1] != self.nq or not dense(sp) for sp in ins):
+        # (q[, qd]) of nq, and last the np runtime parameters where there are any
+        sizes = [sp[0] * sp[1] for sp in ins]
+        if self.np and (not sizes or sizes.pop() != self.np):
+            raise LoadError(self.outdir, f"model_functions.{fname}", f"its last input is not the np = {self.np} parameters")
+        if len(sizes) > 2 or any(n != self.nq for n in sizes) or not all(dense(sp) for sp in ins):
             raise LoadError(self.outdir, f"model_functions.{fname}", f"inputs are not (q[, qd]) of nq = {self.nq}")
         outs = [sp_out(i) for i in range(n_out())]
         if not all(dense(sp) for sp in outs):
@@ -914,7 +932,7 @@ class Controller:
     def _call_model(self, key: str, *args) -> list[np.ndarray]:
         f, info, iw, w = self._model[key]
         R = ctypes.POINTER(self._real)
-        ins = [self._arr(a, n) for a, n in zip(args, [self.nq, self.nq])]
+        ins = [self._arr(a, n) for a, n in zip(args, [self.nq, self.nq])] + ([self.params] if self.np else [])
         outs = [np.zeros(int(np.prod(s)), dtype=self._np) for s in info["out_shapes"]]
         arg = (R * max(info["sz_arg"], 1))(*[self._ptr(a) for a in ins])
         res = (R * max(info["sz_res"], 1))(*[self._ptr(o) for o in outs])
@@ -940,8 +958,42 @@ class Controller:
 
     def reset(self) -> None:
         """Re-initialize the work struct (drops the held torque; a direct law's persistent
-        state back to its initial value, ``<name>_reset``)."""
+        state back to its initial value, ``<name>_reset``); the runtime parameters stay."""
+        keep = self.params if self.np and hasattr(self, "_params_set") else None
         self._x.reset()
+        if keep is not None:
+            self.params = keep
+
+    @property
+    def params(self) -> np.ndarray:
+        """The runtime parameters in use (``codegen.runtime_parameters``; (np,), in the order of
+        ``param_names``; a copy): the file's values until set.  Assigning (np,) values calls
+        ``<name>_set_params``: the model follows them from the next step.
+
+        Raises
+        ------
+        ValueError
+            On assignment: the wrong number of values, or a set the library refused (a non-finite
+            value, a negative mass, an inertia that is no rigid body's; docs/c-api.md), which
+            changed nothing.
+        """
+        out = np.zeros(self.np, dtype=self._np)
+        if self.np:
+            getattr(self._lib, f"{self.name}_get_params")(self._x.address, self._ptr(out))
+        return out.astype(float)
+
+    @params.setter
+    def params(self, value) -> None:
+        if not self.np:
+            raise ValueError(f"{self.name} has no runtime parameters (codegen.runtime_parameters)")
+        p = self._arr(value, self.np)
+        status = getattr(self._lib, f"{self.name}_set_params")(self._x.address, self._ptr(p))
+        if status:
+            bits = [k for k, v in self.status_codes.items() if v and status & v]
+            raise ValueError(f"{self.name}_set_params refused the parameters ({', '.join(bits)}): "
+                             "expected finite values, masses >= 0 and inertias of rigid bodies "
+                             "(positive semidefinite, I1 + I2 >= I3); nothing changed")
+        self._params_set = True
 
     @property
     def state(self) -> np.ndarray:
@@ -1167,7 +1219,7 @@ class Plan:
         self._check("plan_retime", self._fn["plan_retime"](self._buf, t0, duration))
 
 
-_ABI_INTS = frozenset({"nq", "ny", "nu", "nw", "nz", "nx", "nref", "nmeas", "work", "nv"})
+_ABI_INTS = frozenset({"nq", "ny", "nu", "nw", "nz", "nx", "nref", "nmeas", "work", "nv", "np"})
 
 
 def parse_abi(text: str) -> dict:

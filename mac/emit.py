@@ -65,6 +65,13 @@ STATUS_DOC = {
     "IMPLAUSIBLE_INPUT": "a sensor reading was finite but outside its plausible range (sensors[]."
                          "max_force, max_moment): read as a non-finite one, kept out of every integral",
 }
+# what changes with runtime parameters (codegen.runtime_parameters): <name>_set_params' refusals
+STATUS_DOC_PARAMS = {
+    "NONFINITE_INPUT": "an input was NaN or inf (the torque is held: HELD); set_params: a "
+                       "parameter was (nothing changed)",
+    "IMPLAUSIBLE_INPUT": "set_params: a parameter was finite but outside its range (a payload's "
+                         "mass, centre of mass or inertia; docs/c-api.md): nothing changed",
+}
 # what changes where the step reads sensors (meas)
 STATUS_DOC_CONTACT = {
     "NONFINITE_INPUT": "an input was NaN or inf: x or ref (the torque is held: HELD), or a sensor's "
@@ -733,7 +740,10 @@ def _work_struct(fields: Sequence[tuple[str, str, int, str]], real: str, R: str)
 
 
 def _model_functions(model: Model, name: str, q: ca.SX, qd: ca.SX) -> list[ca.Function]:
-    """The model functions of ``<name>_model.c`` (checks from Python; firmware leaves them out)."""
+    """The model functions of ``<name>_model.c`` (checks from Python; firmware leaves them out);
+    with runtime parameters each takes them as its last input p."""
+    if model.params.n:
+        return _param_model_functions(model, name, q, qd)
     out = []
     for k in ("mass_matrix", "bias", "gravity", "output", "output_jacobian", "output_drift"):
         f = model.functions[k]
@@ -743,6 +753,52 @@ def _model_functions(model: Model, name: str, q: ca.SX, qd: ca.SX) -> list[ca.Fu
              for a in model.arms]
     out.append(ca.Function(f"{name}_tip_pose", [q], poses))
     return out
+
+
+def _param_model_functions(model: Model, name: str, q: ca.SX, qd: ca.SX) -> list[ca.Function]:
+    """:func:`_model_functions` of a model with runtime parameters: the symbolic parts, p last."""
+    s, p = model.sym, model.params.sym
+    out = [ca.Function(f"{name}_{k}", ([q] if k in ("mass_matrix", "gravity", "output", "output_jacobian")
+                                       else [q, qd]) + [p], [ca.densify(e)])
+           for k, e in (("mass_matrix", s.M), ("bias", s.bias), ("gravity", s.G), ("output", s.y),
+                        ("output_jacobian", s.Jy), ("output_drift", s.Jy_drift))]
+    poses = [ca.densify(a.pose) for a in model.arms]
+    return out + [ca.Function(f"{name}_tip_pose", [q, p], poses)]
+
+
+def _params_source(model: Model, name: str, real: str) -> tuple[str, str]:
+    """The header's and the config's text of the runtime parameters (codegen.runtime_parameters):
+    ``<NAME>_NP``, the names table and the entry points; ``MAC_NP``, the defaults and the ranges
+    the runtime part ``csrc/mac_params.inc`` checks.  Empty strings without parameters."""
+    rp = model.params
+    if not rp.n:
+        return "", ""
+    NAME, R = name.upper(), f"{name}_real"
+    listed = "".join(f" *   {i:2d} {n}\n" for i, n in enumerate(rp.names))
+    header = (f"\n/* Runtime parameters (codegen.runtime_parameters): {NAME}_NP values, in this order; each\n"
+              " * arm's payload is mass (kg), com[0..2] (m, tip frame), inertia[0..5] = xx, xy, xz, yy,\n"
+              " * yz, zz about the com (kg m^2, tip-frame axes).  init sets the file's values.\n"
+              f"{listed} */\n"
+              f"#define {NAME}_NP {rp.n}\n"
+              f"/* The name of parameter i (as listed above); NULL outside 0 .. {NAME}_NP - 1. */\n"
+              f"const char *{name}_param_name(int i);\n"
+              "/* Set all NP parameters at once, for the next tick: OK, or BAD_ARGUMENT (a null pointer),\n"
+              " * NONFINITE_INPUT or IMPLAUSIBLE_INPUT (mass < 0, an inertia not positive semidefinite or\n"
+              " * breaking the triangle inequality, a value past the file's ranges; docs/c-api.md), and\n"
+              " * then nothing changed. */\n"
+              f"int {name}_set_params({name}_work *w, const {R} *p);\n"
+              "/* The NP parameters in use into p: OK, or BAD_ARGUMENT. */\n"
+              f"int {name}_get_params(const {name}_work *w, {R} *p);\n")
+    from .schema import MAX_INERTIA, MAX_LENGTH, MAX_MASS  # the payload keys' ranges (mac.schema)
+    config = (f"#define MAC_NP {rp.n}\n#define MAC_PARAM_MAX_MASS {_c_number(MAX_MASS, real)}\n"
+              f"#define MAC_PARAM_MAX_LENGTH {_c_number(MAX_LENGTH, real)}\n"
+              f"#define MAC_PARAM_MAX_INERTIA {_c_number(MAX_INERTIA, real)}\n"
+              f"#define MAC_PARAM_RTOL {_c_number(1e-9 if real == 'double' else 1e-5, real)}\n"
+              "/* the runtime parameters' values in the file (codegen.runtime_parameters) */\n"
+              + _c_array("mac_param_default", rp.default, real)
+              + "static const char *const mac_param_names[MAC_NP] = {\n"
+              + "".join(f"  \"{n}\",\n" for n in rp.names) + "};\n")
+    return header, config
 
 
 def _lq_table_source(tables: "Sequence[tuple[LQTable, ChannelDesign | None]]", rsum: int,
@@ -875,6 +931,9 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
     law_cond = law.solve_cond is not None
     if law_cond:
         outs, names = outs + [law.solve_cond], names + ["lcond"]
+    if model.params.n:  # runtime parameters: the last input of lin and u (csrc/mac_params.inc)
+        lin_in, lin_names = lin_in + [model.params.sym], lin_names + ["p"]
+        ins, in_names = ins + [model.params.sym], in_names + ["p"]
     f_lin = ca.Function(f"{name}_lin", lin_in, ca.cse([ca.densify(e) for e in outs]), lin_names, names)
     f_u = ca.Function(f"{name}_u", ins, ca.cse([ca.densify(law.U)]), in_names, ["tau"])
     control_fns = [f_lin, f_u]
@@ -965,11 +1024,15 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
         fields.append(("mac_real", "lcond", 1, "conditioning of the systems lin and u solve in closed form"))
     fields += [("mac_real", "tau_last", nu, "the last good torque (held on a failed tick)"),
                ("mac_real", "cond", 1, "conditioning estimate of the last decoupling solve")]
+    if model.params.n:
+        fields.append(("mac_real", "prm", model.params.n, "the runtime parameters (set_params)"))
+        status_text.update(STATUS_DOC_PARAMS)
+    params_h, params_cfg = _params_source(model, name, real)
     R = f"{name}_real"
     struct, work_bytes = _work_struct(fields, real, R)
     abi = (f"mac {__version__}; name {name}; digest {system.digest}; real {real}; nq {nq}; ny {nyp}; "
            f"nu {nu}; nw {nw}; nz {nz}; nx {nx}; nref {nyp * (rmax + 1)}; nmeas {nmeas}; work {work_bytes}"
-           + (f"; nv {ny}" if lf else ""))
+           + (f"; nv {ny}" if lf else "") + (f"; np {model.params.n}" if model.params.n else ""))
     status_doc = "".join(f"#define {NAME}_{k} {v}  /* {status_text[k]} */\n" for k, v in status.items())
     guard = f"MAC_{name}_{hashlib.sha256(name.encode()).hexdigest()[:8]}_H"  # case-exact: pumA vs PUMA
     upper = (f"#ifndef {guard}\n#define {guard}\n\n#include <stddef.h>\n\n"
@@ -1055,7 +1118,7 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
              + ("/* The same at x = [q, qd] (the laws whose state is (q, qd)). */\n"
                 f"int {name}_feedback({name}_work *w, const {R} *q, const {R} *qd,\n"
                 f"                     {R} *alpha, {R} *beta, {R} *z);\n" if not nxe else "")
-             + "\n"
+             + params_h + "\n"
              "#ifdef __cplusplus\n}\n#endif\n\n"
              f"#endif /* {guard} */\n")
     (outdir / f"{name}.h").write_text(head + upper)
@@ -1093,6 +1156,7 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
            f"#define MAC_NDB {ndb}\n#define MAC_NYB {nyb}\n#define MAC_NA {na}\n"
            f"#define MAC_ROW_SCALE {0 if law.row_scale is None else 1}\n"
            f"#define MAC_U {name}_u\n"
+           + params_cfg +
            f"#define MAC_LU_KERNELS \"{name}_lu.h\"\n\n"
            f"/* pole placement of every relative degree's channel ({', '.join(map(str, degrees))}): the\n"
            " * coefficients of (s^2 + 2 zeta omega_n s + omega_n^2)(s + omega_n)^(r - 2) on\n"
@@ -1135,13 +1199,16 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
     (outdir / f"{name}_config.h").write_text(head + cfg)
     kernels = lu_kernels_rolled if system.codegen.optimize == "size" else lu_kernels
     (outdir / f"{name}_lu.h").write_text(head + kernels(nyb, growth=not inverse or bool(nblk)))
-    _write_runtime(outdir, head, formulation(system).runtime(law) if runtime is None else runtime, fields)
+    parts = tuple(formulation(system).runtime(law) if runtime is None else runtime)
+    _write_runtime(outdir, head, parts + ((CSRC / "mac_params.inc",) if model.params.n else ()), fields)
     _build_files(outdir, name, head, emit_planner(system, outdir, nyp, rmax, head))
 
     meta = {
         "mac_version": __version__, "name": name, "digest": system.digest, "real": real,
         **({"optimize": "size"} if system.codegen.optimize == "size" else {}),
         "source": system.path.name if system.path else None,
+        **({"np": model.params.n, "param_names": model.params.names,
+            "param_default": [float(v) for v in model.params.default]} if model.params.n else {}),
         "nq": nq, "ny": nyp, "nu": nu, "nw": nw, "nz": nz, "relative_degree": rel[:nyp] if lf else rel,
         "nx": nx, "nref": nyp * (rmax + 1), **({"nv": ny, "leader": system.controller.options.leader} if lf else {}), "nmeas": nmeas, "state_names": state_names, "hold_compensation": predict,
         "arms": [a.name for a in system.arms], "status": status,

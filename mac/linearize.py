@@ -25,10 +25,13 @@ nothing about robots; :func:`mechanical_system` builds both forms.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import TYPE_CHECKING, Callable, Sequence
 
 import casadi as ca
 import numpy as np
+
+if TYPE_CHECKING:
+    from .model import RuntimeParameters
 
 __all__ = ["AffineSystem", "Linearization", "LinearizationError", "lie_derivative",
            "linearize", "mechanical_system"]
@@ -79,6 +82,9 @@ class AffineSystem:
         The engine's f, g are the physical system (input u) and N, d only the closed form's
         preliminary feedback ``u = N w + d``: its A, b are checked as ``A_u N`` and
         ``b_u + A_u d`` of the engine's (Isidori 1995, sec. 5.1).
+    params : mac.model.RuntimeParameters or None
+        Runtime parameters that N and d hold (an arm's payload in M and the bias): the checks
+        take them at the file's values; f, g, h and the closed form must not depend on them.
     """
     x: ca.SX
     f: ca.SX
@@ -92,6 +98,7 @@ class AffineSystem:
     names: Sequence[str] = field(default_factory=list)
     closed_x: ca.SX | None = None
     raw: bool = False
+    params: "RuntimeParameters | None" = None
 
     @property
     def n(self) -> int:
@@ -164,6 +171,8 @@ def _checked_closed_form(sys: AffineSystem, derived: tuple[ca.SX, ca.SX, ca.SX],
     m = sys.m
     N = ca.SX(sys.N) if sys.N is not None else ca.SX.eye(m)
     d = ca.SX(sys.d) if sys.d is not None else ca.SX.zeros(m)
+    if sys.params is not None:  # the check at the file's values of the runtime parameters
+        N, d = sys.params.fixed(N), sys.params.fixed(d)
     fc = ca.Function("closed_form", [xc], [*closed, N, d])
     compared, n = dict.fromkeys("TAb", 0), 0
     for s in samples:

@@ -29,7 +29,7 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from .describe import Arm, Joint, System
+from .describe import Arm, Joint, System, payload_entries
 from .laws import internal_outputs
 from .schema import FORCE_AXES
 
@@ -96,6 +96,53 @@ def _body_inertia(joint: Joint):
     return joint.mass, ca.DM(joint.mass * c), ca.DM(Io)
 
 
+def payload_symbols(arm: Arm) -> ca.SX | None:
+    """The SX (10,) of `arm`'s runtime payload (``codegen.runtime_parameters``
+    ``arms.<arm>.payload``; entries :data:`mac.describe.PAYLOAD_ENTRIES`), None when its payload
+    is a constant.  :func:`runtime_payload` creates them; they are kept on the Arm, so that
+    every expression the stages build of this arm (the model, the law's input map) has the
+    same symbols."""
+    return getattr(arm, "_payload_sx", None)
+
+
+def runtime_payload(arm: Arm) -> ca.SX:
+    """Make `arm`'s payload a runtime parameter: its symbols (:func:`payload_symbols`), created
+    on the first call."""
+    p = payload_symbols(arm)
+    if p is None:
+        p = ca.SX.sym(f"{arm.name}_payload", 10)
+        object.__setattr__(arm, "_payload_sx", p)  # a cache on the frozen Arm, not a field of it
+    return p
+
+
+def _tip_inertia(arm: Arm, p: ca.SX):
+    """Spatial inertia (m, h, Io) of a payload p (10,) (mass, com, inertia xx, xy, xz, yy, yz,
+    zz in the tip frame) in the last joint's frame: m, m c, I_c + m (|c|^2 1 - c c') with c
+    the centre of mass there (the parallel-axis theorem, as mac.describe.fold_inertia)."""
+    R, t = ca.DM(arm.tip[:3, :3]), ca.DM(arm.tip[:3, 3])
+    m = p[0]
+    c = ca.mtimes(R, p[1:4]) + t
+    Ic = ca.vertcat(ca.horzcat(p[4], p[5], p[6]), ca.horzcat(p[5], p[7], p[8]), ca.horzcat(p[6], p[8], p[9]))
+    Io = ca.mtimes([R, Ic, R.T]) + m * (ca.dot(c, c) * ca.DM.eye(3) - ca.mtimes(c, c.T))
+    return m, m * c, Io
+
+
+def _link_inertia(arm: Arm, i: int):
+    """Spatial inertia (m, h, Io) of body i; the last body's with a runtime payload is the bare
+    link's (the file's payload taken off its folded body) plus the payload's symbols (spatial
+    inertias about one origin add)."""
+    m, h, Io = _body_inertia(arm.joints[i])
+    p = payload_symbols(arm)
+    if p is None or i != arm.nq - 1:
+        return m, h, Io
+    if arm.payload is not None:
+        values = payload_entries(arm)[0]
+        mp, hp, Iop = (ca.DM(ca.evalf(ca.substitute(e, p, ca.DM(values)))) for e in _tip_inertia(arm, p))
+        m, h, Io = float(m - mp), h - hp, Io - Iop
+    mp, hp, Iop = _tip_inertia(arm, p)
+    return m + mp, h + hp, Io + Iop
+
+
 def _param_inertia(p):
     """Spatial inertia (m, h = m c, Io) from the 10 standard parameters `p` of one body, in
     Pinocchio's order [m, m c_x, m c_y, m c_z, Ixx, Ixy, Iyy, Ixz, Iyz, Izz] (Io about the
@@ -137,7 +184,7 @@ def rnea(arm: Arm, q, qd, qdd, gravity: np.ndarray, cs=None, params=None):
         # a_i = X a_p + S qdd + v_i x (S qd)
         aw = aw + Sw * qdd[i] + ca.cross(w, vjw)
         av = av + Sv * qdd[i] + ca.cross(w, vjv) + ca.cross(v, vjw)
-        m, h, Io = _body_inertia(j) if params is None else _param_inertia(params[10 * i:10 * i + 10])
+        m, h, Io = _link_inertia(arm, i) if params is None else _param_inertia(params[10 * i:10 * i + 10])
         nI, fI = _inertia_apply(m, h, Io, aw, av)
         nv, fv = _inertia_apply(m, h, Io, w, v)
         # f_i = I a + v x* (I v)
@@ -159,7 +206,7 @@ def crba(arm: Arm, q):
     """Composite-rigid-body algorithm: M(q), SX (n, n), plus the armature on the diagonal."""
     n = arm.nq
     X = [_joint_transform(j, q[i]) for i, j in enumerate(arm.joints)]
-    comp = [list(_body_inertia(j)) for j in arm.joints]
+    comp = [list(_link_inertia(arm, i)) for i in range(n)]
     for i in reversed(range(1, n)):
         E, r = X[i]
         m, h, Io = _inertia_to_parent(E, r, *comp[i])
@@ -476,7 +523,9 @@ class Model:
     stacks every arm's output, or is the object pose for a closed chain (``closed_chain``
     then holds the :class:`ClosedChainModel`).  The symbolic parts are ``sym.q, sym.qd, sym.M, sym.bias,
     sym.G, sym.y, sym.Jy, sym.Jy_drift`` (SX) and ``arms`` (list of :class:`ArmModel`);
-    ``functions`` holds the CasADi functions behind the numeric methods.
+    ``functions`` holds the CasADi functions behind the numeric methods.  ``params`` are the
+    runtime parameters (:class:`RuntimeParameters`): the symbolic parts hold their symbols, the
+    numeric methods take them at the file's values.
 
     Parameters
     ----------
@@ -485,6 +534,7 @@ class Model:
 
     def __init__(self, system: System) -> None:
         self.system = system
+        self.params = runtime_parameters(system)
         self.arms = [build_arm_model(a, system.gravity, system.task.orientation, system.task.frame,
                                      system.task.frame_on) for a in system.arms]
         q = ca.vertcat(*[a.q for a in self.arms])
@@ -497,10 +547,12 @@ class Model:
             Jy_drift=ca.vertcat(*[a.Jy_drift for a in self.arms]),
             ydot=ca.vertcat(*[a.ydot for a in self.arms]))
         s = self.sym
+        # the numeric model is the file's: runtime parameters at their defaults
+        fixed = self.params.fixed
         self.functions: dict[str, ca.Function] = {
-            "mass_matrix": ca.Function("mass_matrix", [q], [s.M]),
-            "bias": ca.Function("bias", [q, qd], [s.bias]),
-            "gravity": ca.Function("gravity", [q], [s.G]),
+            "mass_matrix": ca.Function("mass_matrix", [q], [fixed(s.M)]),
+            "bias": ca.Function("bias", [q, qd], [fixed(s.bias)]),
+            "gravity": ca.Function("gravity", [q], [fixed(s.G)]),
             "output": ca.Function("output", [q], [s.y]),
             "output_jacobian": ca.Function("output_jacobian", [q], [s.Jy]),
             "output_drift": ca.Function("output_drift", [q, qd], [s.Jy_drift]),
@@ -583,6 +635,48 @@ class Model:
     def instruction_counts(self) -> dict[str, int]:
         """SX instruction count of every CasADi function (a size measure of the graph)."""
         return {k: int(f.n_instructions()) for k, f in self.functions.items()}
+
+
+@dataclass
+class RuntimeParameters:
+    """The parameters a controller takes at run time (``codegen.runtime_parameters``).
+
+    Attributes
+    ----------
+    sym : SX (np, 1)
+        Their symbols, in the order of `names` (each arm's payload: :func:`payload_symbols`).
+    default : ndarray (np,)
+        The file's values.
+    names : list of str
+        One per entry: ``arms.<arm>.payload.mass``, ... (:data:`mac.describe.PAYLOAD_ENTRIES`).
+    """
+    sym: ca.SX
+    default: np.ndarray
+    names: list[str]
+
+    @property
+    def n(self) -> int:
+        """Number of entries (0: none)."""
+        return len(self.names)
+
+    def fixed(self, expr: ca.SX) -> ca.SX:
+        """`expr` with the parameters at their defaults (itself without parameters)."""
+        return ca.substitute(expr, self.sym, ca.DM(self.default)) if self.n else expr
+
+
+def runtime_parameters(system: System) -> RuntimeParameters:
+    """The runtime parameters of `system` (see :class:`RuntimeParameters`); makes the listed
+    arms' payloads symbolic (:func:`runtime_payload`) for every model built of them."""
+    paths = set(system.codegen.runtime_parameters)
+    syms, values, names = [], [], []
+    for a in system.arms:
+        if f"arms.{a.name}.payload" in paths:
+            v, n = payload_entries(a)
+            syms.append(runtime_payload(a))
+            values.append(v)
+            names += n
+    return RuntimeParameters(ca.vertcat(*syms) if syms else ca.SX(0, 1),
+                             np.concatenate(values) if values else np.zeros(0), names)
 
 
 def build_model(system: System) -> Model:

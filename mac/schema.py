@@ -65,6 +65,7 @@ MAX_JOINTS = 64           # per arm
 MAX_STEPS = 10_000_000    # simulate.duration / simulate.dt
 PERTURBATION = (-1.0, 10.0)  # plant parameters x (1 + p): p > -1 keeps masses positive
 MAX_TABLE = 100           # simulate.table entries
+MAX_RUNTIME_PARAMETERS = 8  # codegen.runtime_parameters' paths
 MAX_VIA = 50              # simulate.plan.via points
 MAX_RATE_LIMIT = 1e6      # simulate.plan.limits: |v|, |a|, |j| per output (m/s^k, rad/s^k)
 MAX_ENCODER = 2 ** 32     # simulate.measurement.encoder: counts per revolution
@@ -531,7 +532,16 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             "rotation, via points, the duration from limits) in the firmware, for at most this "
             "many via points (<NAME>_PLAN_MAX_VIA, a whole number; 0: rest-to-rest moves only; "
             "docs/c-api.md). Null: no planner.", range=Range(0, MAX_VIA), nullable=True,
-            default=None, example=8),)),
+            default=None, example=8),
+        Key("runtime_parameters", "list", "Parameters the generated code takes at run time "
+            "instead of as constants, each a key path as mac explain prints it with the arm's "
+            "name: arms.<arm>.payload (the arm's payload, 10 entries: mass, com[0..2], "
+            "inertia[0..5] = xx, xy, xz, yy, yz, zz about the centre of mass, tip-frame axes; "
+            "the file's payload, or none, is the default). <name>_set_params sets them, checked "
+            "(docs/c-api.md); the model follows them; the gains do not depend on them. Exact "
+            "linearizing laws only.", count=(0, MAX_RUNTIME_PARAMETERS), default=[],
+            example=["arms.arm.payload"],
+            items=Key("[]", "string", "A key path, as mac explain prints it with the arm's name.")),)),
     Key("simulate", "mapping", "The closed-loop run of mac simulate (without it: a "
         "conditioned default start and move).", nullable=True, children=(
             Key("q0", "numbers", "Initial joint positions (closed chain: the closure IK's "

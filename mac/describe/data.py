@@ -551,12 +551,15 @@ class Simulation:
 @dataclass(frozen=True)
 class Codegen:
     """Code generation options: ``real`` is 'double' or 'float'; ``optimize`` 'speed' or
-    'size'; ``planner`` the C planner's most via points or None (the last two in the digest
-    only when not the default, so that existing files keep theirs)."""
+    'size'; ``planner`` the C planner's most via points or None; ``runtime_parameters`` the
+    key paths taken at run time (the last three in the digest only when not the default, so
+    that existing files keep theirs)."""
     real: str = _schema.key("codegen.real").default
     optimize: str = field(default=_schema.key("codegen.optimize").default, metadata=_DIGEST_OMITS_DEFAULT)
     #: the C reference generator's most via points (codegen.planner); None: none emitted
     planner: int | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
+    #: codegen.runtime_parameters: the key paths the generated code takes at run time
+    runtime_parameters: tuple[str, ...] = field(default=(), metadata=_DIGEST_OMITS_DEFAULT)
 
 
 @dataclass(frozen=True)

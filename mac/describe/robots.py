@@ -355,3 +355,46 @@ def _check_actuation(rd: _Reader, arms: list[Arm], arm_nodes: list, controller: 
             if getattr(a.motors, c) is None:
                 where = f"arms[{i}].motors" + ("[0]" if isinstance(arm_nodes[i]["motors"], list) else "")
                 raise rd.fail(_join(where, c), f"missing: {why} the motors' {c} (every joint's)")
+
+
+#: The entries of one arm's runtime payload (codegen.runtime_parameters ``arms.<arm>.payload``),
+#: in order: the mass (kg), the centre of mass in the tip frame (m) and the inertia about it,
+#: tip-frame axes (kg m^2), its six entries xx, xy, xz, yy, yz, zz.
+PAYLOAD_ENTRIES = ("mass", "com[0]", "com[1]", "com[2]", "inertia[0]", "inertia[1]", "inertia[2]",
+                   "inertia[3]", "inertia[4]", "inertia[5]")
+#: Why a key path is not (yet) a runtime parameter, by its form.
+_NOT_RUNTIME = {"object.mass": "the held object's inertia is a constant of the closed-chain model",
+                "object.inertia": "the held object's inertia is a constant of the closed-chain model",
+                "controller.poles": "the pole gains and the LQ tables are designed at compile time"}
+
+
+def payload_entries(arm: Arm) -> tuple[np.ndarray, list[str]]:
+    """The default values (10,) and names of arm `arm`'s runtime payload (:data:`PAYLOAD_ENTRIES`):
+    the file's payload, or none (a mass of 0)."""
+    mass, com, inertia = arm.payload if arm.payload is not None else (0.0, np.zeros(3), np.zeros((3, 3)))
+    I = np.asarray(inertia, dtype=float)
+    values = np.array([mass, *np.asarray(com, dtype=float), I[0, 0], I[0, 1], I[0, 2], I[1, 1], I[1, 2], I[2, 2]])
+    return values, [f"arms.{arm.name}.payload.{e}" for e in PAYLOAD_ENTRIES]
+
+
+def _runtime_parameters(rd: _Reader, node: Any, arms: list[Arm]) -> tuple[str, ...]:
+    """``codegen.runtime_parameters``: distinct key paths of the accepted forms (``arms.<arm>.payload``)."""
+    key = "codegen.runtime_parameters"
+    most = _schema.key(key).count[1]
+    if not isinstance(node, list) or len(node) > most:
+        raise rd.fail(key, f"expected a list of at most {most} key paths; got {_show(node)}")
+    accepted = [f"arms.{a.name}.payload" for a in arms]
+    out: list[str] = []
+    for i, path in enumerate(node):
+        k = f"{key}[{i}]"
+        if not isinstance(path, str):
+            raise rd.fail(k, f"expected a key path ({', '.join(accepted)}); got {_show(path)}")
+        if path in out:
+            raise rd.fail(k, f"'{_clip(path, 40)}' is listed twice")
+        if path not in accepted:
+            why = _NOT_RUNTIME.get(path)
+            raise rd.fail(k, (f"'{path}' is not a runtime parameter ({why})" if why else
+                              f"unknown runtime parameter '{_clip(path, 40)}'")
+                          + f"; accepted: {', '.join(accepted)}")
+        out.append(path)
+    return tuple(out)

@@ -15,7 +15,7 @@ from ..schema import SINGULAR_THRESHOLD
 from .text import _num, _opt, _show
 from .data import _digest, Arm, Codegen, Contact, Controller, GraspedObject, Sensor, System, Task
 from .reader import _Reader, load_yaml
-from .robots import _arm, _check_actuation
+from .robots import _arm, _check_actuation, _runtime_parameters
 from .objects import _check_surface_pose, _constraint, _hinge_arms, _object
 from .contact import (_check_contact, check_curved_start, _environment, _force_axes, _sensors, _task_frame,
                       _task_weights)
@@ -123,7 +123,7 @@ def system_from_dict(doc: Any, path: Path) -> System:
         planner = int(planner)
     codegen = Codegen(rd.choice(S("codegen.real").get(cg), "codegen.real", S("codegen.real").choices),
                       rd.choice(S("codegen.optimize").get(cg), "codegen.optimize", S("codegen.optimize").choices),
-                      planner)
+                      planner, _runtime_parameters(rd, S("codegen.runtime_parameters").get(cg), arms))
     obj = _object(rd, doc["object"], [a.name for a in arms]) if doc.get("object") is not None else None
     # the law's attributes (mac.laws.protocol.Law), never its name: what it holds, what it reads
     law = _laws.formulation(controller.formulation, holds_object=obj is not None)
@@ -238,6 +238,12 @@ def system_from_dict(doc: Any, path: Path) -> System:
         raise rd.fail("simulate.torque_scale", "expected 1 here: an actuator gain is simulated for "
                       f"torque-driven free arms ({free}, input torque, rigid joints, no "
                       f"environment); got {_num(sim.torque_scale)}")
-    return System(name=name, gravity=gravity, arms=tuple(arms), object=obj, task=task,
-                  controller=controller, codegen=codegen, path=path, digest=digest, simulation=sim,
-                  environment=environment, sensors=sensors)
+    system = System(name=name, gravity=gravity, arms=tuple(arms), object=obj, task=task,
+                    controller=controller, codegen=codegen, path=path, digest=digest, simulation=sim,
+                    environment=environment, sensors=sensors)
+    if codegen.runtime_parameters and not _laws.law_of(system).runtime_parameters:
+        takes = [f"{x.name}" for x in _laws.REGISTRY if x.runtime_parameters]
+        raise rd.fail("codegen.runtime_parameters", f"the {_laws.law_of(system).name} law takes no runtime "
+                      f"parameters (its model's inertias are constants of its code); expected none, or the "
+                      f"law {' or '.join(takes)}")
+    return system

@@ -112,6 +112,9 @@ class Law:
     unused: dict[str, str] = {}
     status_words: str = "the exact linearizing law"
     default: bool = False
+    #: the law takes codegen.runtime_parameters (its linearization and input map are built with
+    #: the model's parameter symbols, :class:`mac.model.RuntimeParameters`)
+    runtime_parameters: bool = False
 
     def __repr__(self) -> str:
         return f"<law {self.name}: {self.formulation}/{self.actuation}{' with contact' if self.contact else ''}>"

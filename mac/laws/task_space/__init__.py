@@ -14,6 +14,7 @@ class TaskSpace(Law):
     options = TaskSpaceOptions
     summary = "one or several independent arms, each tip pose an output"
     tables = ("001 Table 1",)
+    runtime_parameters = True
     keys = (
         Key("force_integral", "bool", "Integral action on every force output: v = f_d'' - k0 "
             "int(e) - k1 e - k2 e' with the channel polynomial (s^2 + 2 zeta omega_n s + "

@@ -39,7 +39,8 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     if model.ny < model.nq:
         # redundant arm: damp the self-motion, H = -k qd in joint accelerations
         H = -float(system.controller.options.null_damping) * s.qd
-    aff = mechanical_system(s.q, s.qd, s.M, s.bias, s.y, Jy=s.Jy, Jy_drift=s.Jy_drift, ydot=s.ydot, null=H)
+    aff = mechanical_system(s.q, s.qd, s.M, s.bias, s.y, Jy=s.Jy, Jy_drift=s.Jy_drift, ydot=s.ydot, null=H,
+                            params=model.params if model.params.n else None)
     lin = linearize(aff, sample_states(system), warn=warn)
     U, w, cs = input_map(system, model)
     return ControlLaw(s.q, s.qd, lin.A, lin.b, lin.T, lin, U=U, w=w, H=H,

@@ -1,0 +1,58 @@
+/* mac runtime part: runtime parameters (codegen.runtime_parameters).  The MAC_NP values live
+ * in the work struct (w->prm): lin and u take them as their last input, so the model follows
+ * them on the next tick (001 notes the feedback is updated algebraically when the load
+ * changes).  Each arm's payload is 10 entries: mass (kg), centre of mass (3, m, tip frame) and
+ * inertia about it (xx, xy, xz, yy, yz, zz; kg m^2, tip-frame axes).  <name>_init sets the
+ * file's values; <name>_set_params checks a whole set and copies it, or changes nothing.
+ * Appended after the law's parts by mac.emit (its inputs come last). */
+
+/*@ lin_args */
+  arg[a++] = w->prm;
+
+/*@ output_args */
+  arg[k++] = w->prm;
+
+/*@ init */
+  for (i = 0; i < MAC_NP; ++i) w->prm[i] = mac_param_default[i];
+
+/*@ functions */
+/* 1 when the 10 entries p of a payload describe a rigid body: 0 <= mass <= MAC_PARAM_MAX_MASS,
+ * |com| <= MAC_PARAM_MAX_LENGTH per axis, an inertia positive semidefinite (its diagonal, its
+ * principal 2 x 2 minors and its determinant >= 0, to a round-off of MAC_PARAM_RTOL of its
+ * trace) with moments at most MAC_PARAM_MAX_INERTIA that satisfy the triangle inequality
+ * (xx + yy >= zz: 2 int z^2 dm >= 0, in every frame, for every pair) */
+static int mac_payload_ok(const mac_real *p) {
+  const mac_real xx = p[4], xy = p[5], xz = p[6], yy = p[7], yz = p[8], zz = p[9];
+  const mac_real e = (mac_real)MAC_PARAM_RTOL * (xx + yy + zz);
+  mac_real det;
+  int i;
+  if (!(p[0] >= 0 && p[0] <= (mac_real)MAC_PARAM_MAX_MASS)) return 0;
+  for (i = 1; i < 4; ++i)
+    if (!(mac_abs(p[i]) <= (mac_real)MAC_PARAM_MAX_LENGTH)) return 0;
+  if (!(xx >= 0 && yy >= 0 && zz >= 0)) return 0;
+  if (!(xx <= (mac_real)MAC_PARAM_MAX_INERTIA && yy <= (mac_real)MAC_PARAM_MAX_INERTIA &&
+        zz <= (mac_real)MAC_PARAM_MAX_INERTIA)) return 0;
+  if (xx + yy < zz - e || yy + zz < xx - e || zz + xx < yy - e) return 0;
+  if (xx * yy - xy * xy < -e * e || yy * zz - yz * yz < -e * e || xx * zz - xz * xz < -e * e) return 0;
+  det = xx * (yy * zz - yz * yz) - xy * (xy * zz - yz * xz) + xz * (xy * yz - yy * xz);
+  return det >= -e * e * e;
+}
+
+int MAC_FN(set_params)(MAC_WORK *w, const mac_real *p) {
+  int i;
+  if (!w || !p) return MAC_STATUS_BAD_ARGUMENT;
+  if (!mac_finite(p, MAC_NP)) return MAC_STATUS_NONFINITE_INPUT;
+  for (i = 0; i < MAC_NP; i += 10)
+    if (!mac_payload_ok(p + i)) return MAC_STATUS_IMPLAUSIBLE_INPUT;
+  for (i = 0; i < MAC_NP; ++i) w->prm[i] = p[i]; /* the whole set, after every check */
+  return MAC_STATUS_OK;
+}
+
+int MAC_FN(get_params)(const MAC_WORK *w, mac_real *p) {
+  int i;
+  if (!w || !p) return MAC_STATUS_BAD_ARGUMENT;
+  for (i = 0; i < MAC_NP; ++i) p[i] = w->prm[i];
+  return MAC_STATUS_OK;
+}
+
+const char *MAC_FN(param_name)(int i) { return i >= 0 && i < MAC_NP ? mac_param_names[i] : 0; }
