@@ -97,6 +97,8 @@ class Law:
         Its formulation is what a file that names none gets for arms of its actuation (free
         arms, no contact), unless the file's controller block sets a key of :attr:`unused`
         (then the schema's default): :func:`mac.laws.default_formulation`.
+    runtime_parameters : bool
+        It takes ``codegen.runtime_parameters`` (describe refuses them for a law that does not).
     """
     name: str = ""
     formulation: str = ""

@@ -8,6 +8,7 @@ from ..task_space import TaskSpace
 class FlexibleJoint(TaskSpace):
     """The task-space law of flexible-joint arms (relative degree 4)."""
     name = "flexible_joint"
+    runtime_parameters = False  # its model is built of constants (only task_space's takes them)
     actuation = "flexible"
     summary = "task_space with joint_stiffness: elastic joints, motor torques in"
 

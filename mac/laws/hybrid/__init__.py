@@ -8,6 +8,7 @@ from ..task_space import TaskSpace
 class Hybrid(TaskSpace):
     """The task-space law with measured contact wrenches."""
     name = "hybrid"
+    runtime_parameters = False  # its model is built of constants (only task_space's takes them)
     contact = True
     summary = "task_space with task.force or sensors: mixed pose/force outputs"
 

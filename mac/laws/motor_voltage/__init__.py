@@ -9,6 +9,7 @@ from ..task_space import TaskSpace
 class MotorVoltage(TaskSpace):
     """The task-space law of voltage-driven arms (relative degree 3)."""
     name = "motor_voltage"
+    runtime_parameters = False  # its model is built of constants (only task_space's takes them)
     actuation = "voltage"
     summary = "task_space with controller.input voltage: DC motors, armature voltages in"
     # controller.sampled: this law's and flexible_joint's (one key of formulation task_space;
