@@ -105,11 +105,14 @@ def closed_loop(duration: float, tmp: Path) -> None:
           f"status bits over the run: {int(np.bitwise_or.reduce(res.status))}")
 
 
-def tick_cost(rounds: int, iterations: int) -> None:
+def tick_cost(rounds: int, iterations: int, tmp: Path) -> None:
     from mac.harness.bench import bench
 
     runtime = mac.load_system(EXAMPLE)
-    constant = dataclasses.replace(runtime, codegen=dataclasses.replace(runtime.codegen, runtime_parameters=()))
+    doc = yaml.safe_load(EXAMPLE.read_text())
+    del doc["codegen"]  # the same file, its payload a constant
+    (tmp / "constant.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
+    constant = mac.load_system(tmp / "constant.yaml")
     ratios = []
     for i in range(rounds):
         c = bench(constant, iterations=iterations, anchor=False, rounds=1, log=print)
@@ -130,7 +133,7 @@ def main() -> None:
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         closed_loop(args.duration, Path(tmp))
-    tick_cost(args.rounds, args.iterations)
+        tick_cost(args.rounds, args.iterations, Path(tmp))
 
 
 if __name__ == "__main__":

@@ -97,18 +97,13 @@ def _body_inertia(joint: Joint):
 
 
 def payload_symbols(arm: Arm) -> ca.SX | None:
-    """The SX (10,) of `arm`'s runtime payload (``codegen.runtime_parameters``
-    ``arms.<arm>.payload``; entries :data:`mac.describe.PAYLOAD_ENTRIES`), None when its payload
-    is a constant.  :func:`runtime_payload` creates them; they are kept on the Arm, so that
-    every expression the stages build of this arm (the model, the law's input map) has the
-    same symbols."""
-    return getattr(arm, "_payload_sx", None)
-
-
-def runtime_payload(arm: Arm) -> ca.SX:
-    """Make `arm`'s payload a runtime parameter: its symbols (:func:`payload_symbols`), created
-    on the first call."""
-    p = payload_symbols(arm)
+    """The SX (10,) of `arm`'s runtime payload (``arm.runtime_payload``: codegen.runtime_parameters
+    lists ``arms.<arm>.payload``; entries :data:`mac.describe.PAYLOAD_ENTRIES`), None when its
+    payload is a constant.  Created on the first call and kept on the Arm, so that every
+    expression the stages build of this arm (the model, the law's input map) has the same ones."""
+    if not arm.runtime_payload:
+        return None
+    p = getattr(arm, "_payload_sx", None)
     if p is None:
         p = ca.SX.sym(f"{arm.name}_payload", 10)
         object.__setattr__(arm, "_payload_sx", p)  # a cache on the frozen Arm, not a field of it
@@ -665,14 +660,13 @@ class RuntimeParameters:
 
 
 def runtime_parameters(system: System) -> RuntimeParameters:
-    """The runtime parameters of `system` (see :class:`RuntimeParameters`); makes the listed
-    arms' payloads symbolic (:func:`runtime_payload`) for every model built of them."""
-    paths = set(system.codegen.runtime_parameters)
+    """The runtime parameters of `system` (see :class:`RuntimeParameters`): the payloads of its
+    arms with ``runtime_payload``, in arm order."""
     syms, values, names = [], [], []
     for a in system.arms:
-        if f"arms.{a.name}.payload" in paths:
+        if a.runtime_payload:
             v, n = payload_entries(a)
-            syms.append(runtime_payload(a))
+            syms.append(payload_symbols(a))
             values.append(v)
             names += n
     return RuntimeParameters(ca.vertcat(*syms) if syms else ca.SX(0, 1),

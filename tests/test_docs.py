@@ -105,7 +105,7 @@ def test_python_block_runs(body, workdir):
 
 
 def _example(name: str) -> str:
-    return {"puma560": "puma560", "ur5": "ur5", "ur5_planned": "ur5_planned"}[name]
+    return {"puma560": "puma560", "ur5": "ur5", "ur5_planned": "ur5_planned", "ur5_rp": "ur5_runtime_payload"}[name]
 
 
 @pytest.mark.parametrize("body", _params("c"))

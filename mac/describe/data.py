@@ -174,6 +174,8 @@ class Arm:
     payload : (float, ndarray (3,), ndarray (3, 3)) or None
         ``arms[].payload``: mass (kg), centre of mass and inertia about it in the tip frame;
         already folded into the last joint's body (``joints[-1]``).
+    runtime_payload : bool
+        The payload is a runtime parameter (``codegen.runtime_parameters``).
     """
     name: str
     joints: tuple[Joint, ...]
@@ -190,6 +192,9 @@ class Arm:
     payload: tuple | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
     # issue 29's: absent, the digests of DH and URDF arms are as they were
     mjcf: Path | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
+    #: codegen.runtime_parameters lists arms.<name>.payload: the model takes the payload as
+    #: runtime parameters (mac.model.payload_symbols), the file's ``payload`` their defaults
+    runtime_payload: bool = field(default=False, metadata=_DIGEST_OMITS_DEFAULT)
 
     @property
     def nq(self) -> int:
