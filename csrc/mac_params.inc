@@ -55,4 +55,11 @@ int MAC_FN(get_params)(const MAC_WORK *w, mac_real *p) {
   return MAC_STATUS_OK;
 }
 
-const char *MAC_FN(param_name)(int i) { return i >= 0 && i < MAC_NP ? mac_param_names[i] : 0; }
+/* MAC_PARAM_NAME_CASES: one "case i: return name;" per parameter (a switch, not a table of
+ * pointers: no relocated data in a shared library) */
+const char *MAC_FN(param_name)(int i) {
+  switch (i) {
+    MAC_PARAM_NAME_CASES
+    default: return 0;
+  }
+}

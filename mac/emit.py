@@ -796,8 +796,8 @@ def _params_source(model: Model, name: str, real: str) -> tuple[str, str]:
               f"#define MAC_PARAM_RTOL {_c_number(1e-9 if real == 'double' else 1e-5, real)}\n"
               "/* the runtime parameters' values in the file (codegen.runtime_parameters) */\n"
               + _c_array("mac_param_default", rp.default, real)
-              + "static const char *const mac_param_names[MAC_NP] = {\n"
-              + "".join(f"  \"{n}\",\n" for n in rp.names) + "};\n")
+              + "#define MAC_PARAM_NAME_CASES \\\n"
+              + " \\\n".join(f"  case {i}: return \"{n}\";" for i, n in enumerate(rp.names)) + "\n")
     return header, config
 
 

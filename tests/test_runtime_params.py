@@ -6,8 +6,7 @@ payload in the file; the runtime's checks against the rigid-body conditions writ
 """
 from __future__ import annotations
 
-import subprocess
-import sys
+import ctypes
 
 import numpy as np
 import pinocchio as pin
@@ -65,6 +64,9 @@ def test_names_defaults_and_header(example_controller):
     assert "int ur5_rp_set_params(ur5_rp_work *w, const ur5_rp_real *p);" in header
     for i, n in enumerate(ctrl.param_names):
         assert f" *   {i:2d} {n}\n" in header
+    name = ctrl._lib.ur5_rp_param_name
+    name.restype, name.argtypes = ctypes.c_char_p, [ctypes.c_int]
+    assert [name(i) for i in range(-1, 11)] == [None, *(n.encode() for n in ctrl.param_names), None]
 
 
 def test_model_follows_a_set_payload_as_pinocchio(example_controller, rng):
@@ -144,15 +146,17 @@ def test_set_4kg_equals_compiled_4kg(tmp_path, rng):
     (["object.mass"], "'object.mass' is not a runtime parameter (the held object's inertia is a constant"),
     (["arms.arm.payload", "arms.arm.payload"], "codegen.runtime_parameters[1]: 'arms.arm.payload' is listed twice"),
 ])
-def test_bad_path_is_one_line_exit_2(tmp_path, paths, expected):
+def test_bad_path_is_one_line_exit_2(tmp_path, capsys, paths, expected):
+    """mac compile (its main, in process): one line naming the file, the key and the accepted
+    paths on stderr, exit 2, no output folder."""
+    from mac.cli import main
+
     doc = yaml.safe_load((EXAMPLES / f"{EXAMPLE}.yaml").read_text())
     doc["codegen"]["runtime_parameters"] = paths
     path = write_system(tmp_path, doc)
     out = tmp_path / "out"
-    r = subprocess.run([sys.executable, "-m", "mac", "compile", str(path), "-o", str(out)],
-                       capture_output=True, text=True)
-    assert r.returncode == 2
-    lines = r.stderr.strip().splitlines()
+    assert main(["compile", str(path), "-o", str(out)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"mac: error: {path}: codegen.runtime_parameters")
     assert expected in lines[0]
     assert not out.exists()

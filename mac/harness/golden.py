@@ -27,7 +27,7 @@ GOLDEN = ROOT / "generated"
 EXAMPLES = ("puma560", "ur5", "puma560_voltage", "puma560_voltage_1khz", "ur5_flexible", "ur5_flexible_1khz", "puma560_float", "ur5_hybrid",
             "two_planar3", "two_planar3_flexible", "two_ur5_leader_follower", "two_ur5_lf_push",
             "two_planar3_circle", "two_planar3_circle_adaptive", "two_planar3_corner", "two_planar3_moving_floor",
-            "two_planar3_flexible_passivity")
+            "two_planar3_flexible_passivity", "ur5_runtime_payload")
 
 __all__ = ["regenerate", "differences", "same_text", "LITERAL_RTOL"]
 
