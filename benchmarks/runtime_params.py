@@ -4,7 +4,7 @@
 
 Closed loop: examples/ur5_runtime_payload.yaml's controller, compiled with the 2 kg payload of
 the file, drives a Pinocchio UR5 carrying 4 kg (com and inertia as below), the C step at every
-RK4 stage (dt = 1 ms, no hold: the only error left is the model's), the LQ loop off, on a
+RK4 stage (dt = 1 ms, no hold: the only error left is the model's), its LQ loop off, on a
 smooth reference y_d(t) = y(q0) + a sin(2 pi t / 2 s).  Until t = T/2 the controller's model
 is 2 kg short (a tracking error); at T/2 the script sets the plant's payload through
 ``ctrl.params`` (``<name>_set_params``) and from there the error is the designed linear
@@ -15,13 +15,13 @@ largest error over the last 0.5 s.
 
 Tick: ``mac.harness.bench`` (the C step timed in a loop, median of 7 batches, and callgrind's
 instructions per tick) of the same file compiled with the payload as a constant and as a
-runtime parameter, alternating `rounds` times; printed per round and the ratio.
+runtime parameter (with the poles), alternating `rounds` times; printed per round and the
+ratio of the medians, and the instructions (deterministic, beside the load of the machine).
 """
 from __future__ import annotations
 
 import argparse
 import copy
-import dataclasses
 import sys
 import tempfile
 from pathlib import Path
@@ -77,10 +77,10 @@ def closed_loop(duration: float, tmp: Path) -> None:
     del plant_doc["codegen"]
     (tmp / "plant.yaml").write_text(yaml.safe_dump(plant_doc, sort_keys=False))
     plant = mac.load_system(tmp / "plant.yaml")
-    # the LQ loop off: the designed error is then e'' + 2 zeta wn e' + wn^2 e = 0 (001, eq. 9-10),
-    # (e0 + (e0' + wn e0) s) exp(-wn s) with zeta = 1, s the time since the set
+    # the example's LQ loop is off: the designed error is e'' + 2 zeta wn e' + wn^2 e = 0 (001,
+    # eq. 9-10), (e0 + (e0' + wn e0) s) exp(-wn s) with zeta = 1, s the time since the set
     system = mac.load_system(EXAMPLE)
-    system = dataclasses.replace(system, controller=dataclasses.replace(system.controller, lq=None))
+    assert system.controller.lq is None and system.controller.zeta == 1.0
     wn = system.controller.omega_n
     ctrl = mac.compile(system, tmp / "rt", log=lambda m: None)
     y0 = PinocchioSystem(plant).output(Q0)
@@ -96,7 +96,7 @@ def closed_loop(duration: float, tmp: Path) -> None:
     dev = np.abs(res.e[i0:] - designed)
     last = res.t >= duration - 0.5
     e = np.abs(res.e)
-    print(f"plant 4 kg, controller compiled with 2 kg, LQ off, set_params at t = {run.set_at:.3f} s")
+    print(f"plant 4 kg, controller compiled with 2 kg, set_params at t = {run.set_at:.3f} s")
     print(f"before the set, t in [{half - 0.5:g}, {half:g}) s: max |e| position {e[before][:, pos].max():.3e} m, "
           f"angle {e[before][:, ang].max():.3e} rad (the 2 kg model's error)")
     print(f"after the set: max |e - designed| position {dev[:, pos].max():.3e} m, angle {dev[:, ang].max():.3e} rad "
@@ -110,7 +110,7 @@ def tick_cost(rounds: int, iterations: int, tmp: Path) -> None:
 
     runtime = mac.load_system(EXAMPLE)
     doc = yaml.safe_load(EXAMPLE.read_text())
-    del doc["codegen"]  # the same file, its payload a constant
+    del doc["codegen"]  # the same file, its payload and poles constants
     (tmp / "constant.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
     constant = mac.load_system(tmp / "constant.yaml")
     ratios = []

@@ -2,8 +2,11 @@
  * in the work struct (w->prm): lin and u take them as their last input, so the model follows
  * them on the next tick (001 notes the feedback is updated algebraically when the load
  * changes).  Each arm's payload is 10 entries: mass (kg), centre of mass (3, m, tip frame) and
- * inertia about it (xx, xy, xz, yy, yz, zz; kg m^2, tip-frame axes).  <name>_init sets the
- * file's values; <name>_set_params checks a whole set and copies it, or changes nothing.
+ * inertia about it (xx, xy, xz, yy, yz, zz; kg m^2, tip-frame axes); the payloads come first
+ * (MAC_NPAYLOAD entries).  With MAC_POLES_AT, p[MAC_POLES_AT] and the next are controller.poles'
+ * zeta and omega_n, and the pole gains are w->kg (mac_k names them in the tick), recomputed by
+ * <name>_set_params.  <name>_init sets the file's values; <name>_set_params checks a whole set
+ * and copies it, or changes nothing.
  * Appended after the law's parts by mac.emit (its inputs come last). */
 
 /*@ lin_args */
@@ -14,6 +17,9 @@
 
 /*@ init */
   for (i = 0; i < MAC_NP; ++i) w->prm[i] = mac_param_default[i];
+#ifdef MAC_POLES_AT
+  for (i = 0; i < MAC_RSUM; ++i) w->kg[i] = mac_k_file[i];
+#endif
 
 /*@ functions */
 /* 1 when the 10 entries p of a payload describe a rigid body: 0 <= mass <= MAC_PARAM_MAX_MASS,
@@ -38,12 +44,50 @@ static int mac_payload_ok(const mac_real *p) {
   return det >= -e * e * e;
 }
 
+#ifdef MAC_POLES_AT
+/* The pole gains of every channel degree mac_deg[d] (columns in that order, as mac_k): the
+ * coefficients c_0 .. c_{r-1} of (s^2 + 2 zeta wn s + wn^2)(s + wn)^(r - 2), or s + wn for
+ * r = 1, on [e, e', ..., e^(r - 1)] (001, eq. 9-10; mac.design.design_channel) */
+static void mac_pole_gains(mac_real zeta, mac_real wn, mac_real *k) {
+  int d, i, j, col = 0;
+  mac_real c[MAC_RSUM + 2];
+  for (d = 0; d < MAC_NDEG; ++d) {
+    const int r = mac_deg[d];
+    if (r == 1) {
+      k[col++] = wn;
+      continue;
+    }
+    c[0] = wn * wn;
+    c[1] = 2 * zeta * wn;
+    c[2] = 1;
+    for (i = 2; i < r; ++i) { /* times (s + wn): degree i -> i + 1 */
+      c[i + 1] = c[i];
+      for (j = i; j > 0; --j) c[j] = c[j - 1] + wn * c[j];
+      c[0] *= wn;
+    }
+    for (j = 0; j < r; ++j) k[col++] = c[j];
+  }
+}
+#endif
+
 int MAC_FN(set_params)(MAC_WORK *w, const mac_real *p) {
   int i;
+#ifdef MAC_POLES_AT
+  mac_real kg[MAC_RSUM];
+#endif
   if (!w || !p) return MAC_STATUS_BAD_ARGUMENT;
   if (!mac_finite(p, MAC_NP)) return MAC_STATUS_NONFINITE_INPUT;
-  for (i = 0; i < MAC_NP; i += 10)
+  for (i = 0; i < MAC_NPAYLOAD; i += 10)
     if (!mac_payload_ok(p + i)) return MAC_STATUS_IMPLAUSIBLE_INPUT;
+#ifdef MAC_POLES_AT
+  /* zeta in (0, MAC_ZETA_MAX], omega_n in [MAC_OMEGA_MIN, MAC_OMEGA_MAX] (the schema's ranges) */
+  if (!(p[MAC_POLES_AT] > 0 && p[MAC_POLES_AT] <= (mac_real)MAC_ZETA_MAX &&
+        p[MAC_POLES_AT + 1] >= (mac_real)MAC_OMEGA_MIN && p[MAC_POLES_AT + 1] <= (mac_real)MAC_OMEGA_MAX))
+    return MAC_STATUS_IMPLAUSIBLE_INPUT;
+  mac_pole_gains(p[MAC_POLES_AT], p[MAC_POLES_AT + 1], kg);
+  if (!mac_finite(kg, MAC_RSUM)) return MAC_STATUS_IMPLAUSIBLE_INPUT;
+  for (i = 0; i < MAC_RSUM; ++i) w->kg[i] = kg[i];
+#endif
   for (i = 0; i < MAC_NP; ++i) w->prm[i] = p[i]; /* the whole set, after every check */
   return MAC_STATUS_OK;
 }

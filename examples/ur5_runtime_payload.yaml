@@ -1,7 +1,9 @@
-# One UR5 (example-robot-data) whose payload is a runtime parameter: compiled with the 2 kg
-# it holds in the file, set to another load at run time (<name>_set_params, ctrl.params)
-# without recompiling; the model (M, C qd + G) follows it on the next tick (001's "updated
-# algebraically when the load changes"). benchmarks/runtime_params.py runs it carrying 4 kg.
+# One UR5 (example-robot-data) whose payload and poles are runtime parameters: compiled with
+# the 2 kg it holds in the file, set to another load at run time (<name>_set_params,
+# ctrl.params) without recompiling; the model (M, C qd + G) follows it on the next tick (001's
+# "updated algebraically when the load changes"), and a retuned zeta, omega_n the pole gains
+# (the LQ loop off: its tables would be designed from the poles at compile time).
+# benchmarks/runtime_params.py runs it carrying 4 kg.
 name: ur5_rp
 gravity: [0, 0, -9.81]
 arms:
@@ -14,6 +16,6 @@ task:
 controller:
   formulation: task_space
   poles: {zeta: 1.0, omega_n: 10.0}
-  lq: {q: 100.0, r: 0.01, horizon: null}
+  lq: null
 codegen:
-  runtime_parameters: [arms.arm.payload]
+  runtime_parameters: [arms.arm.payload, controller.poles]

@@ -46,6 +46,7 @@ from .design import ChannelDesign
 from .laws import formulation
 from .laws.base import LQTable
 from .model import Model, output_layout
+from .schema import MAX_INERTIA, MAX_LENGTH, MAX_MASS, MAX_ZETA, OMEGA_N
 
 from .files import CSRC
 
@@ -766,10 +767,11 @@ def _param_model_functions(model: Model, name: str, q: ca.SX, qd: ca.SX) -> list
     return out + [ca.Function(f"{name}_tip_pose", [q, p], poses)]
 
 
-def _params_source(model: Model, name: str, real: str) -> tuple[str, str]:
+def _params_source(model: Model, name: str, real: str, degrees: Sequence[int]) -> tuple[str, str]:
     """The header's and the config's text of the runtime parameters (codegen.runtime_parameters):
     ``<NAME>_NP``, the names table and the entry points; ``MAC_NP``, the defaults and the ranges
-    the runtime part ``csrc/mac_params.inc`` checks.  Empty strings without parameters."""
+    the runtime part ``csrc/mac_params.inc`` checks, and with runtime poles the channel degrees
+    `degrees` whose gains it recomputes.  Empty strings without parameters."""
     rp = model.params
     if not rp.n:
         return "", ""
@@ -789,15 +791,22 @@ def _params_source(model: Model, name: str, real: str) -> tuple[str, str]:
               f"int {name}_set_params({name}_work *w, const {R} *p);\n"
               "/* The NP parameters in use into p: OK, or BAD_ARGUMENT. */\n"
               f"int {name}_get_params(const {name}_work *w, {R} *p);\n")
-    from .schema import MAX_INERTIA, MAX_LENGTH, MAX_MASS  # the payload keys' ranges (mac.schema)
-    config = (f"#define MAC_NP {rp.n}\n#define MAC_PARAM_MAX_MASS {_c_number(MAX_MASS, real)}\n"
+    npayload = rp.n if rp.poles_at is None else rp.poles_at
+    poles = "" if rp.poles_at is None else (
+        f"#define MAC_POLES_AT {rp.poles_at}\n#define MAC_ZETA_MAX {_c_number(MAX_ZETA, real)}\n"
+        f"#define MAC_OMEGA_MIN {_c_number(OMEGA_N[0], real)}\n#define MAC_OMEGA_MAX {_c_number(OMEGA_N[1], real)}\n"
+        f"#define MAC_NDEG {len(degrees)}\n/* the channels' relative degrees, in the gain columns' order */\n"
+        + _c_array("mac_deg", list(degrees), real, "int"))
+    config = (f"#define MAC_NP {rp.n}\n#define MAC_NPAYLOAD {npayload}\n"
+              f"#define MAC_PARAM_MAX_MASS {_c_number(MAX_MASS, real)}\n"
               f"#define MAC_PARAM_MAX_LENGTH {_c_number(MAX_LENGTH, real)}\n"
               f"#define MAC_PARAM_MAX_INERTIA {_c_number(MAX_INERTIA, real)}\n"
               f"#define MAC_PARAM_RTOL {_c_number(1e-9 if real == 'double' else 1e-5, real)}\n"
               "/* the runtime parameters' values in the file (codegen.runtime_parameters) */\n"
               + _c_array("mac_param_default", rp.default, real)
               + "#define MAC_PARAM_NAME_CASES \\\n"
-              + " \\\n".join(f"  case {i}: return \"{n}\";" for i, n in enumerate(rp.names)) + "\n")
+              + " \\\n".join(f"  case {i}: return \"{n}\";" for i, n in enumerate(rp.names)) + "\n"
+              + poles)
     return header, config
 
 
@@ -1026,8 +1035,10 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
                ("mac_real", "cond", 1, "conditioning estimate of the last decoupling solve")]
     if model.params.n:
         fields.append(("mac_real", "prm", model.params.n, "the runtime parameters (set_params)"))
+        if model.params.poles_at is not None:
+            fields.append(("mac_real", "kg", rsum, "the pole gains of the runtime controller.poles"))
         status_text.update(STATUS_DOC_PARAMS)
-    params_h, params_cfg = _params_source(model, name, real)
+    params_h, params_cfg = _params_source(model, name, real, degrees)
     R = f"{name}_real"
     struct, work_bytes = _work_struct(fields, real, R)
     abi = (f"mac {__version__}; name {name}; digest {system.digest}; real {real}; nq {nq}; ny {nyp}; "
@@ -1161,7 +1172,10 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
            f"/* pole placement of every relative degree's channel ({', '.join(map(str, degrees))}): the\n"
            " * coefficients of (s^2 + 2 zeta omega_n s + omega_n^2)(s + omega_n)^(r - 2) on\n"
            " * [e, e', ..., e^(r - 1)] (001, eq. 9-10) */\n"
-           + _c_array("mac_k", gains, real)
+           + (_c_array("mac_k", gains, real) if model.params.poles_at is None else
+              _c_array("mac_k_file", gains, real)
+              + "/* controller.poles at run time: the tick's pole gains are the work struct's, the file's\n"
+                " * until set (csrc/mac_params.inc) */\n#define mac_k (w->kg)\n")
            + "/* LQ correction gain R^-1 b' P(t) on the same columns (001, eq. 15-16), rows in time */\n"
            + _c_array("mac_lq_k", lq_rows.ravel(), real)
            + "/* per output: its relative degree, its first entry in z, its first gain column (read\n"

@@ -29,7 +29,7 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from .describe import Arm, Joint, System, payload_entries
+from .describe import POLE_ENTRIES, Arm, Joint, System, payload_entries
 from .laws import internal_outputs
 from .schema import FORCE_AXES
 
@@ -643,11 +643,16 @@ class RuntimeParameters:
     default : ndarray (np,)
         The file's values.
     names : list of str
-        One per entry: ``arms.<arm>.payload.mass``, ... (:data:`mac.describe.PAYLOAD_ENTRIES`).
+        One per entry: ``arms.<arm>.payload.mass``, ... (:data:`mac.describe.PAYLOAD_ENTRIES`),
+        then ``controller.poles.zeta``, ``controller.poles.omega_n``.
+    poles_at : int or None
+        Where zeta and omega_n are in the vector (``controller.poles``: the runtime recomputes
+        the pole gains from them); None: the gains are constants.
     """
     sym: ca.SX
     default: np.ndarray
     names: list[str]
+    poles_at: int | None = None
 
     @property
     def n(self) -> int:
@@ -669,8 +674,15 @@ def runtime_parameters(system: System) -> RuntimeParameters:
             syms.append(payload_symbols(a))
             values.append(v)
             names += n
+    poles_at = None
+    if "controller.poles" in system.codegen.runtime_parameters:
+        # no expression holds them: the runtime's pole gains (csrc/mac_params.inc) read them
+        poles_at = len(names)
+        syms.append(ca.SX.sym("poles", len(POLE_ENTRIES)))
+        values.append(np.array([system.controller.zeta, system.controller.omega_n], dtype=float))
+        names += [f"controller.poles.{e}" for e in POLE_ENTRIES]
     return RuntimeParameters(ca.vertcat(*syms) if syms else ca.SX(0, 1),
-                             np.concatenate(values) if values else np.zeros(0), names)
+                             np.concatenate(values) if values else np.zeros(0), names, poles_at)
 
 
 def build_model(system: System) -> Model:

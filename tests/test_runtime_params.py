@@ -54,19 +54,22 @@ def random_payload(rng):
 
 def test_names_defaults_and_header(example_controller):
     ctrl = example_controller(EXAMPLE)
-    assert ctrl.np == 10
-    assert ctrl.param_names == [f"arms.arm.payload.{n}" for n in NAMES]
-    doc = yaml.safe_load((EXAMPLES / f"{EXAMPLE}.yaml").read_text())["arms"][0]["payload"]
-    Ixx, Iyy, Izz = doc["inertia"]
-    np.testing.assert_array_equal(ctrl.params, payload_vector(doc["mass"], doc["com"], np.diag([Ixx, Iyy, Izz])))
+    assert ctrl.np == 12
+    assert ctrl.param_names == [f"arms.arm.payload.{n}" for n in NAMES] + ["controller.poles.zeta",
+                                                                           "controller.poles.omega_n"]
+    doc = yaml.safe_load((EXAMPLES / f"{EXAMPLE}.yaml").read_text())
+    load, poles = doc["arms"][0]["payload"], doc["controller"]["poles"]
+    Ixx, Iyy, Izz = load["inertia"]
+    np.testing.assert_array_equal(ctrl.params, np.r_[payload_vector(load["mass"], load["com"], np.diag([Ixx, Iyy, Izz])),
+                                                     poles["zeta"], poles["omega_n"]])
     header = (ctrl.outdir / "c" / "ur5_rp.h").read_text()
-    assert "#define UR5_RP_NP 10" in header
+    assert "#define UR5_RP_NP 12" in header
     assert "int ur5_rp_set_params(ur5_rp_work *w, const ur5_rp_real *p);" in header
     for i, n in enumerate(ctrl.param_names):
         assert f" *   {i:2d} {n}\n" in header
     name = ctrl._lib.ur5_rp_param_name
     name.restype, name.argtypes = ctypes.c_char_p, [ctypes.c_int]
-    assert [name(i) for i in range(-1, 11)] == [None, *(n.encode() for n in ctrl.param_names), None]
+    assert [name(i) for i in range(-1, 13)] == [None, *(n.encode() for n in ctrl.param_names), None]
 
 
 def test_model_follows_a_set_payload_as_pinocchio(example_controller, rng):
@@ -75,7 +78,7 @@ def test_model_follows_a_set_payload_as_pinocchio(example_controller, rng):
     ctrl = example_controller(EXAMPLE)
     for _ in range(3):
         m, c, I = random_payload(rng)
-        ctrl.params = payload_vector(m, c, I)
+        ctrl.params = np.r_[payload_vector(m, c, I), ctrl.params[10:]]
         model = pinocchio_ur5(m, c, I)
         data = model.createData()
         for _ in range(4):
@@ -93,15 +96,34 @@ def test_model_follows_a_set_payload_as_pinocchio(example_controller, rng):
             np.testing.assert_allclose(ctrl.alpha(q, qd), alpha_ref, rtol=0, atol=1e-9 * np.abs(alpha_ref).max())
 
 
+def test_set_poles_give_the_pole_placement_of_001(example_controller):
+    """v = yd'' - wn^2 e - 2 zeta wn e' (001, eq. 9-10) with the set zeta, omega_n, read back
+    from the step's torque as v = beta^-1 (tau - alpha)."""
+    ctrl = example_controller(EXAMPLE)
+    q, qd = np.array([0.3, -1.2, 1.4, -1.6, -1.5, 0.2]), np.array([0.1, -0.2, 0.15, 0.05, -0.1, 0.2])
+    y, yd1 = ctrl.output(q), ctrl.output_jacobian(q) @ qd
+    yd = y + np.array([0.01, -0.02, 0.015, 0.02, -0.01, 0.03])
+    ydot_d, yddot_d = np.array([0.05, 0, -0.02, 0.1, 0, 0.03]), np.array([0.2, -0.1, 0, 0.3, 0.1, 0])
+    e, ed = y - yd, yd1 - ydot_d
+    for zeta, wn in ((1.0, 10.0), (0.7, 25.0), (3.0, 0.5)):
+        ctrl.params = np.r_[ctrl.params[:10], zeta, wn]
+        tau = ctrl.step(0.0, q, qd, yd, ydot_d, yddot_d)
+        assert ctrl.last_status == 0
+        v = np.linalg.solve(ctrl.beta(q, qd), tau - ctrl.alpha(q, qd))
+        expected = yddot_d - wn ** 2 * e - 2 * zeta * wn * ed
+        np.testing.assert_allclose(v, expected, rtol=0, atol=1e-10 * (1 + wn ** 2))
+
+
 def test_refused_sets_change_nothing(example_controller):
     """NaN, a negative mass, an indefinite inertia, one breaking the triangle inequality: the
     library refuses the whole set (ValueError naming its status), the parameters stay."""
     ctrl = example_controller(EXAMPLE)
-    good = payload_vector(3.0, [0, 0, 0.1], np.diag([0.01, 0.02, 0.025]))
+    good = np.r_[payload_vector(3.0, [0, 0, 0.1], np.diag([0.01, 0.02, 0.025])), 0.8, 15.0]
     ctrl.params = good
     q, qd = np.full(6, 0.3), np.full(6, 0.1)
     tau = ctrl.alpha(q, qd)
-    bad = {"nan": (1, np.nan), "mass": (0, -0.1), "indefinite": (5, 0.5), "triangle": (9, 0.05)}
+    bad = {"nan": (1, np.nan), "mass": (0, -0.1), "indefinite": (5, 0.5), "triangle": (9, 0.05),
+           "zeta": (10, 0.0), "omega_n": (11, 2e3)}
     for what, (i, v) in bad.items():
         p = good.copy()
         p[i] = v
@@ -110,25 +132,26 @@ def test_refused_sets_change_nothing(example_controller):
             ctrl.params = p
         np.testing.assert_array_equal(ctrl.params, good)
         np.testing.assert_array_equal(ctrl.alpha(q, qd), tau)
-    with pytest.raises(ValueError, match="expected 10 values"):
-        ctrl.params = good[:9]
+    with pytest.raises(ValueError, match="expected 12 values"):
+        ctrl.params = good[:11]
     ctrl.reset()  # the held torque drops, the parameters stay
     np.testing.assert_array_equal(ctrl.params, good)
 
 
 @pytest.mark.slow
 def test_set_4kg_equals_compiled_4kg(tmp_path, rng):
-    """A controller compiled with 2 kg and set to 4 kg (and a new com and inertia) gives the
-    step's torque, alpha and beta of one compiled with that payload in the file."""
+    """A controller compiled with 2 kg and set to 4 kg (and a new com and inertia) and to new
+    poles gives the step's torque, alpha and beta of one compiled with them in the file."""
     doc = yaml.safe_load((EXAMPLES / f"{EXAMPLE}.yaml").read_text())
     load = {"mass": 4.0, "com": [0.01, -0.02, 0.08], "inertia": [0.012, 0.015, 0.009, 0.001, 0.0, -0.002]}
     runtime = mac.compile(mac.load_system(EXAMPLES / f"{EXAMPLE}.yaml"), tmp_path / "rt", log=lambda m: None)
     doc["arms"][0]["payload"] = load
+    doc["controller"]["poles"] = {"zeta": 0.8, "omega_n": 15.0}
     del doc["codegen"]
     fixed = mac.compile(mac.load_system(write_system(tmp_path, doc)), tmp_path / "fixed", log=lambda m: None)
     Ixx, Iyy, Izz, Ixy, Ixz, Iyz = load["inertia"]
     I = np.array([[Ixx, Ixy, Ixz], [Ixy, Iyy, Iyz], [Ixz, Iyz, Izz]])
-    runtime.params = payload_vector(load["mass"], load["com"], I)
+    runtime.params = np.r_[payload_vector(load["mass"], load["com"], I), 0.8, 15.0]
     assert fixed.np == 0
     for _ in range(8):
         q, qd = rng.uniform(-2, 2, 6), rng.uniform(-1, 1, 6)
@@ -160,6 +183,19 @@ def test_bad_path_is_one_line_exit_2(tmp_path, capsys, paths, expected):
     assert len(lines) == 1 and lines[0].startswith(f"mac: error: {path}: codegen.runtime_parameters")
     assert expected in lines[0]
     assert not out.exists()
+
+
+@pytest.mark.parametrize("controller, expected", [
+    ({"lq": {"q": 100.0, "r": 0.01}}, "the LQ tables are designed from the poles at compile time; expected controller.lq: null with runtime poles"),
+    ({"poles": [-8, -12]}, "an explicit list of poles; expected controller.poles {zeta, omega_n}"),
+])
+def test_runtime_poles_need_zeta_omega_n_and_no_lq(tmp_path, controller, expected):
+    doc = yaml.safe_load((EXAMPLES / f"{EXAMPLE}.yaml").read_text())
+    doc["controller"].update(controller)
+    with pytest.raises(mac.describe.DescribeError) as err:
+        mac.load_system(write_system(tmp_path, doc))
+    assert str(err.value).endswith(f"codegen.runtime_parameters[1]: 'controller.poles' is not a runtime parameter "
+                                   f"({expected}); accepted: arms.arm.payload")
 
 
 def test_a_law_without_runtime_parameters_refuses_them(tmp_path):

@@ -362,10 +362,23 @@ def _check_actuation(rd: _Reader, arms: list[Arm], arm_nodes: list, controller: 
 #: tip-frame axes (kg m^2), its six entries xx, xy, xz, yy, yz, zz.
 PAYLOAD_ENTRIES = ("mass", "com[0]", "com[1]", "com[2]", "inertia[0]", "inertia[1]", "inertia[2]",
                    "inertia[3]", "inertia[4]", "inertia[5]")
+#: The entries of ``controller.poles`` as a runtime parameter, after the payloads.
+POLE_ENTRIES = ("zeta", "omega_n")
 #: Why a key path is not (yet) a runtime parameter, by its form.
 _NOT_RUNTIME = {"object.mass": "the held object's inertia is a constant of the closed-chain model",
-                "object.inertia": "the held object's inertia is a constant of the closed-chain model",
-                "controller.poles": "the pole gains and the LQ tables are designed at compile time"}
+                "object.inertia": "the held object's inertia is a constant of the closed-chain model"}
+
+
+def _poles_refusal(controller: Controller) -> str | None:
+    """Why ``controller.poles`` cannot be a runtime parameter of `controller` (None: it can)."""
+    if controller.poles is not None:
+        return "an explicit list of poles; expected controller.poles {zeta, omega_n}"
+    if controller.lq is not None:
+        return ("the LQ tables are designed from the poles at compile time; expected controller.lq: "
+                "null with runtime poles")
+    if getattr(controller.options, "sampled", False):
+        return "controller.sampled's gains are discretized at compile time"
+    return None
 
 
 def payload_entries(arm: Arm) -> tuple[np.ndarray, list[str]]:
@@ -377,13 +390,16 @@ def payload_entries(arm: Arm) -> tuple[np.ndarray, list[str]]:
     return values, [f"arms.{arm.name}.payload.{e}" for e in PAYLOAD_ENTRIES]
 
 
-def _runtime_parameters(rd: _Reader, node: Any, arms: list[Arm]) -> tuple[str, ...]:
-    """``codegen.runtime_parameters``: distinct key paths of the accepted forms (``arms.<arm>.payload``)."""
+def _runtime_parameters(rd: _Reader, node: Any, arms: list[Arm], controller: Controller) -> tuple[str, ...]:
+    """``codegen.runtime_parameters``: distinct key paths of the accepted forms (``arms.<arm>.payload``,
+    ``controller.poles`` in the form {zeta, omega_n} with the LQ loop off)."""
     key = "codegen.runtime_parameters"
     most = _schema.key(key).count[1]
     if not isinstance(node, list) or len(node) > most:
         raise rd.fail(key, f"expected a list of at most {most} key paths; got {_show(node)}")
-    accepted = [f"arms.{a.name}.payload" for a in arms]
+    poles = _poles_refusal(controller)
+    accepted = [f"arms.{a.name}.payload" for a in arms] + ([] if poles else ["controller.poles"])
+    why_not = {**_NOT_RUNTIME, **({"controller.poles": poles} if poles else {})}
     out: list[str] = []
     for i, path in enumerate(node):
         k = f"{key}[{i}]"
@@ -392,7 +408,7 @@ def _runtime_parameters(rd: _Reader, node: Any, arms: list[Arm]) -> tuple[str, .
         if path in out:
             raise rd.fail(k, f"'{_clip(path, 40)}' is listed twice")
         if path not in accepted:
-            why = _NOT_RUNTIME.get(path)
+            why = why_not.get(path)
             raise rd.fail(k, (f"'{path}' is not a runtime parameter ({why})" if why else
                               f"unknown runtime parameter '{_clip(path, 40)}'")
                           + f"; accepted: {', '.join(accepted)}")
