@@ -541,7 +541,7 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             "after the payloads; the form {zeta, omega_n} with controller.lq null). "
             "<name>_set_params sets them, checked (docs/c-api.md); the model and the pole gains "
             "follow them. The task_space law only.", count=(0, MAX_RUNTIME_PARAMETERS), default=[],
-            example=["arms.arm.payload", "controller.poles"],
+            example=["arms.arm.payload"],
             items=Key("[]", "string", "A key path, as mac explain prints it with the arm's name.")),)),
     Key("simulate", "mapping", "The closed-loop run of mac simulate (without it: a "
         "conditioned default start and move).", nullable=True, children=(
