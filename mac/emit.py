@@ -22,7 +22,8 @@
   the law's tick (``csrc/mac_linearizing.inc``, or ``csrc/mac_direct.inc`` for a direct law) and
   the parts that fill the tick's slots, the law's own (``mac/laws/<law>/runtime.inc``) and the
   shared ones its flags select (``csrc/mac_xe.inc``, ``mac_meas.inc`` or ``mac_meas_groups.inc``,
-  ``mac_contact.inc``, ``mac_force_integral.inc``): a controller holds only the runtime its law
+  ``mac_contact.inc``, ``mac_force_integral.inc``), then ``csrc/mac_params.inc`` with runtime
+  parameters (``codegen.runtime_parameters``): a controller holds only the runtime its law
   uses.
 
 Every file starts with a comment naming the source file, the hash of the normalized
