@@ -50,14 +50,15 @@ def payload_vector(p: dict) -> np.ndarray:
 
 
 class SetAt:
-    """`ctrl` that takes the parameters `p` at time `t_set` (its first step at or after it)."""
+    """`ctrl` that takes the first len(p) parameters from `p` (the payload) at time `t_set` (its
+    first step at or after it); the others (the poles) stay."""
 
     def __init__(self, ctrl, t_set: float, p: np.ndarray) -> None:
         self._c, self._t, self._p, self.set_at = ctrl, t_set, p, None
 
     def step_x(self, t, x, ref, meas=None, out=None):
         if self.set_at is None and t >= self._t:
-            self._c.params = self._p
+            self._c.params = np.r_[self._p, self._c.params[len(self._p):]]
             self.set_at = float(t)
         return self._c.step_x(t, x, ref, meas, out)
 
