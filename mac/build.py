@@ -974,8 +974,8 @@ class Controller:
         ------
         ValueError
             On assignment: the wrong number of values, or a set the library refused (a non-finite
-            value, a negative mass, an inertia that is no rigid body's; docs/c-api.md), which
-            changed nothing.
+            value, a negative mass, an inertia that is no rigid body's, a zeta or omega_n out of
+            range; docs/c-api.md), which changed nothing.
         """
         out = np.zeros(self.np, dtype=self._np)
         if self.np:
@@ -991,8 +991,9 @@ class Controller:
         if status:
             bits = [k for k, v in self.status_codes.items() if v and status & v]
             raise ValueError(f"{self.name}_set_params refused the parameters ({', '.join(bits)}): "
-                             "expected finite values, masses >= 0 and inertias of rigid bodies "
-                             "(positive semidefinite, I1 + I2 >= I3); nothing changed")
+                             "expected finite values, masses >= 0, inertias of rigid bodies "
+                             "(positive semidefinite, I1 + I2 >= I3) and the poles' zeta, omega_n "
+                             "in their ranges (docs/c-api.md); nothing changed")
         self._params_set = True
 
     @property

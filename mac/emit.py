@@ -787,8 +787,8 @@ def _params_source(model: Model, name: str, real: str, degrees: Sequence[int]) -
               f"const char *{name}_param_name(int i);\n"
               "/* Set all NP parameters at once, for the next tick: OK, or BAD_ARGUMENT (a null pointer),\n"
               " * NONFINITE_INPUT or IMPLAUSIBLE_INPUT (mass < 0, an inertia not positive semidefinite or\n"
-              " * breaking the triangle inequality, a value past the file's ranges; docs/c-api.md), and\n"
-              " * then nothing changed. */\n"
+              " * breaking the triangle inequality, a value past the file's ranges, such as zeta and\n"
+              " * omega_n's; docs/c-api.md), and then nothing changed. */\n"
               f"int {name}_set_params({name}_work *w, const {R} *p);\n"
               "/* The NP parameters in use into p: OK, or BAD_ARGUMENT. */\n"
               f"int {name}_get_params(const {name}_work *w, {R} *p);\n")
