@@ -97,6 +97,8 @@ class Law:
         Its formulation is what a file that names none gets for arms of its actuation (free
         arms, no contact), unless the file's controller block sets a key of :attr:`unused`
         (then the schema's default): :func:`mac.laws.default_formulation`.
+    runtime_parameters : bool
+        It takes ``codegen.runtime_parameters`` (describe refuses them for a law that does not).
     """
     name: str = ""
     formulation: str = ""
@@ -112,6 +114,9 @@ class Law:
     unused: dict[str, str] = {}
     status_words: str = "the exact linearizing law"
     default: bool = False
+    #: the law takes codegen.runtime_parameters (its linearization and input map are built with
+    #: the model's parameter symbols, :class:`mac.model.RuntimeParameters`)
+    runtime_parameters: bool = False
 
     def __repr__(self) -> str:
         return f"<law {self.name}: {self.formulation}/{self.actuation}{' with contact' if self.contact else ''}>"
