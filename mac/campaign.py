@@ -27,7 +27,11 @@ child of ``SeedSequence(S).spawn``, whatever the number of samples, workers or t
   distribution on [-S, S], drawn after the friction;
 * DC motors' constants, when asked for (``motor`` = E_m > 0, voltage-driven arms): every
   joint's kt, ke, R and L x (1 + d), each d of the same distribution on [-E_m, E_m], drawn
-  after the springs.
+  after the springs;
+* the joints' friction that the law compensates, when asked for (``friction_error`` = E_f > 0,
+  arms with ``arms[].friction``): every joint's b and fc x (1 + d), two draws of the same
+  distribution on [-E_f, E_f], drawn after the motors: the plant's friction, of which the
+  controller knows the file's.  Not with ``viscous`` / ``coulomb``, which draw it anew.
 
 Each relative error d is, with ``E = param_error`` in [0, 1):
 
@@ -72,7 +76,7 @@ from .build import Controller
 from .errors import MissingPrerequisite
 from .files import write_atomic
 from .harness.lawharness import BASE_METRICS, Metric, harness_of
-from .harness.plants import MOTOR_FIELDS, nominal_params as plant_nominal
+from .harness.plants import FRICTION_FIELDS, MOTOR_FIELDS, nominal_params as plant_nominal
 from .harness.simulate import (DEGRADED, PlannedEndError, check_planned_end, default_simulation, scenario_reference,
                                simulate, with_stiffness)
 from .laws import actuation, law_of
@@ -144,7 +148,8 @@ def _fractions(rng: np.random.Generator, shape, distribution: str) -> np.ndarray
 
 def draw_params(system: "System", param_error: float, seed: int, index: int,
                 distribution: str = "uniform", nominal: dict | None = None, *,
-                viscous: float = 0.0, coulomb: float = 0.0, stiffness: float = 0.0, motor: float = 0.0
+                viscous: float = 0.0, coulomb: float = 0.0, stiffness: float = 0.0, motor: float = 0.0,
+                friction_error: float = 0.0
                 ) -> tuple[dict[str, dict[str, np.ndarray]], dict[str, dict[str, np.ndarray]]]:
     """Sample `index`'s plant parameters (module docstring).
 
@@ -158,7 +163,9 @@ def draw_params(system: "System", param_error: float, seed: int, index: int,
         and ``"coulomb"`` (n,) per arm: the fractions of `viscous` / `coulomb` drawn (params
         has the coefficients, N m s/rad and N m); with `stiffness` ``"joint_stiffness"`` (n,)
         per arm: d_K (params has K (1 + d_K), N m/rad); with `motor` ``"torque_constant"``,
-        ``"back_emf"``, ``"resistance"``, ``"inductance"`` (n,) per arm: their d.
+        ``"back_emf"``, ``"resistance"``, ``"inductance"`` (n,) per arm: their d; with
+        `friction_error` ``"viscous"`` and ``"coulomb"`` (n,) per arm: their d (params has the
+        file's b, fc x (1 + d)).
     """
     _check(param_error, distribution)
     _check_friction(viscous, coulomb)
@@ -193,6 +200,13 @@ def draw_params(system: "System", param_error: float, seed: int, index: int,
                 d = _errors(rng, (a.nq,), motor, distribution)
                 v = np.broadcast_to(np.asarray(getattr(a.motors, f), dtype=float), (a.nq,))
                 params[a.name][f], errors[a.name][f] = v * (1 + d), d
+    if friction_error > 0:  # after the motors: campaigns without it draw what they drew before
+        for a in system.arms:
+            if a.friction is None:
+                continue
+            for f, nominal_f in zip(FRICTION_FIELDS, a.friction):
+                d = _errors(rng, (a.nq,), friction_error, distribution)
+                params[a.name][f], errors[a.name][f] = np.asarray(nominal_f, float) * (1 + d), d
     return params, errors
 
 
@@ -202,6 +216,20 @@ def _check_motor(motor: float, system: "System | None" = None) -> None:
     if motor and system is not None and actuation(system) != "voltage":
         raise CampaignError("--motor-error", "expected voltage-driven arms (controller.input: voltage: the "
                             "motor constants it draws); these arms are driven by torque")
+
+
+def _check_friction_error(friction_error: float, viscous: float, coulomb: float,
+                          system: "System | None" = None) -> None:
+    if isinstance(friction_error, bool) or not isinstance(friction_error, (int, float)) or not (
+            math.isfinite(friction_error) and 0 <= friction_error < 1):
+        raise CampaignError("--friction-error", f"expected a relative error in [0, 1) (0.5 = +-50 %); "
+                                                f"got {friction_error!r}")
+    if friction_error and (viscous or coulomb):
+        raise CampaignError("--friction-error", "expected it without --viscous and --coulomb, which draw "
+                            "the joints' friction anew instead of around the file's")
+    if friction_error and system is not None and all(a.friction is None for a in system.arms):
+        raise CampaignError("--friction-error", "expected arms with arms[].friction (the friction the law "
+                            "compensates, which it draws around); these joints have none")
 
 
 def _check_stiffness(stiffness: float) -> None:
@@ -380,6 +408,7 @@ class _Job:
     coulomb: float = 0.0
     stiffness: float = 0.0   # the springs' largest relative error (draw_params)
     motor: float = 0.0       # the motor constants' largest relative error (draw_params)
+    friction_error: float = 0.0  # the compensated friction's largest relative error (draw_params)
     key: str = ""            # a digest of the above, to cache the loaded state per process
 
     @property
@@ -393,7 +422,7 @@ class _Job:
             for c in CONTROLLERS:
                 h.update(self.packs[c])
             h.update(repr((self.param_error, self.seed, self.distribution, self.viscous, self.coulomb,
-                           self.stiffness, self.motor)).encode())
+                           self.stiffness, self.motor, self.friction_error)).encode())
             self.key = h.hexdigest()[:16]
 
 
@@ -439,7 +468,7 @@ def _sample(job: _Job, index: int) -> SampleResult:
     ctrls, scs, loops, nominal = _state(job)
     params, errors = draw_params(job.systems["lq"], job.param_error, job.seed, index,
                                  job.distribution, nominal, viscous=job.viscous, coulomb=job.coulomb,
-                                 stiffness=job.stiffness, motor=job.motor)
+                                 stiffness=job.stiffness, motor=job.motor, friction_error=job.friction_error)
     law_metrics = harness_of(job.systems["lq"]).metrics()
     metrics = {}
     for c in CONTROLLERS:
@@ -518,6 +547,7 @@ class CampaignResult:
     coulomb: float = 0.0
     stiffness: float = 0.0
     motor: float = 0.0
+    friction_error: float = 0.0
     metrics: tuple = BASE_METRICS
     one: bool = False
     percentiles: dict = field(init=False)
@@ -608,6 +638,8 @@ class CampaignResult:
             words.append(f"springs x (1 +- {self.stiffness:g})")
         if self.motor:
             words.append(f"motor constants x (1 +- {self.motor:g})")
+        if self.friction_error:
+            words.append(f"the compensated friction x (1 +- {self.friction_error:g})")
         return (", " + " and ".join(words) + " per joint") if words else ""
 
     def to_dict(self) -> dict:
@@ -621,7 +653,7 @@ class CampaignResult:
                          + (f"per joint: viscous friction in [0, {self.viscous:g}] N m s/rad, Coulomb in "
                             f"[0, {self.coulomb:g}] N m" if self.viscous or self.coulomb else "no friction"),
                 "viscous": self.viscous, "coulomb": self.coulomb, "stiffness_error": self.stiffness,
-                "motor_error": self.motor,
+                "motor_error": self.motor, "friction_error": self.friction_error,
                 "duration": self.duration, "dt": self.dt, "rate": self.rate, "loop": self.loop,
                 "workers": self.workers, "scheduler": self.scheduler, "elapsed": self.elapsed,
                 "one_controller": self.one,
@@ -764,6 +796,7 @@ def run_campaign(system: "System", samples: int, param_error: float, seed: int =
                  distribution: str = "uniform", workers: int | None = None,
                  scheduler: str | Any | None = None, duration: float | None = None,
                  viscous: float = 0.0, coulomb: float = 0.0, stiffness: float = 0.0, motor: float = 0.0,
+                 friction_error: float = 0.0,
                  outdir: str | os.PathLike | None = None, progress: bool = False,
                  chunk: int | None = None, log: Callable[[str], None] = lambda s: None
                  ) -> CampaignResult:
@@ -797,6 +830,9 @@ def run_campaign(system: "System", samples: int, param_error: float, seed: int =
     motor : float
         E_m in [0, 1): the DC motors' kt, ke, R, L x (1 + d), d within +-E_m per joint
         (voltage-driven arms); 0: the model's.
+    friction_error : float
+        E_f in [0, 1): the plant's joint friction is the file's (``arms[].friction``, which the
+        law compensates) with b, fc x (1 + d), d within +-E_f per joint; 0: the file's.
     outdir : path or None
         Where to compile the two controllers (``outdir`` and ``outdir_nolq``; default a
         temporary folder); a system without an LQ corrector compiles one, ``outdir``.
@@ -816,6 +852,7 @@ def run_campaign(system: "System", samples: int, param_error: float, seed: int =
         raise CampaignError("--stiffness-error", "expected arms with joint_stiffness (the springs it draws); "
                             "these joints are rigid")
     _check_motor(motor, system)
+    _check_friction_error(friction_error, viscous, coulomb, system)
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or not 1 <= samples <= 10_000_000:
         raise CampaignError("--samples", f"expected a whole number in [1, 10000000]; got {samples!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= 2 ** 32 - 1:
@@ -834,7 +871,7 @@ def run_campaign(system: "System", samples: int, param_error: float, seed: int =
     systems, packs = _compile_both(system, outdir, log)
     _check_run_length(system, packs["lq"], duration)
     job = _Job(systems, packs, float(param_error), int(seed), distribution, float(viscous), float(coulomb),
-               float(stiffness), float(motor))
+               float(stiffness), float(motor), float(friction_error))
     n = int(samples)
     bar = _Progress(n, progress)
     t0 = time.perf_counter()
@@ -858,7 +895,8 @@ def run_campaign(system: "System", samples: int, param_error: float, seed: int =
                           sim.duration, sim.dt, sim.rate, loop=loop_name(results), workers=nw,
                           scheduler=None if scheduler is None else str(getattr(scheduler, "scheduler", scheduler)),
                           elapsed=elapsed, viscous=float(viscous), coulomb=float(coulomb),
-                          stiffness=float(stiffness), motor=float(motor), metrics=harness_of(system).metrics(), one=job.one)
+                          stiffness=float(stiffness), motor=float(motor), friction_error=float(friction_error),
+                          metrics=harness_of(system).metrics(), one=job.one)
 
 
 def _chunks(n: int, nw: int, chunk: int | None) -> list[range]:
@@ -966,11 +1004,11 @@ def _on_dask(job: _Job, n: int, scheduler, chunk: int | None, bar: _Progress) ->
 
 def rerun(system: "System", index: int, param_error: float, seed: int = 0, *,
           distribution: str = "uniform", duration: float | None = None, viscous: float = 0.0,
-          coulomb: float = 0.0, stiffness: float = 0.0, motor: float = 0.0,
+          coulomb: float = 0.0, stiffness: float = 0.0, motor: float = 0.0, friction_error: float = 0.0,
           outdir: str | os.PathLike | None = None,
           log: Callable[[str], None] = lambda s: None) -> SampleResult:
     """Sample `index` of the campaign (`param_error`, `seed`, `distribution`, `duration`,
-    `viscous`, `coulomb`, `stiffness`, `motor`) again, alone: the same parameters and, on the same
+    `viscous`, `coulomb`, `stiffness`, `motor`, `friction_error`) again, alone: the same parameters and, on the same
     machine, the same metrics exactly."""
     if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or index < 0:
         raise CampaignError("--rerun", f"expected a sample index >= 0; got {index!r}")
@@ -978,8 +1016,9 @@ def rerun(system: "System", index: int, param_error: float, seed: int = 0, *,
     _check_friction(viscous, coulomb)
     _check_stiffness(stiffness)
     _check_motor(motor, system)
+    _check_friction_error(friction_error, viscous, coulomb, system)
     system = prepare(system, duration=duration)
     systems, packs = _compile_both(system, outdir, log)
     _check_run_length(system, packs["lq"], duration)
     return _sample(_Job(systems, packs, float(param_error), int(seed), distribution, float(viscous), float(coulomb),
-                        float(stiffness), float(motor)), int(index))
+                        float(stiffness), float(motor), float(friction_error)), int(index))

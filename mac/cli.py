@@ -404,7 +404,8 @@ def _campaign(args: argparse.Namespace) -> int:
         if args.rerun is not None:
             r = rerun(system, args.rerun, args.param_error, args.seed, distribution=args.distribution,
                       duration=args.duration, viscous=args.viscous, coulomb=args.coulomb,
-                      stiffness=args.stiffness_error, motor=args.motor_error, outdir=args.outdir)
+                      stiffness=args.stiffness_error, motor=args.motor_error,
+                      friction_error=args.friction_error, outdir=args.outdir)
             print(f"sample {r.index} (parameter error +-{args.param_error:g}, {args.distribution}, "
                   f"seed {args.seed}):")
             for c, word in (("lq", "with LQ"), ("nolq", "without LQ")):
@@ -425,6 +426,7 @@ def _campaign(args: argparse.Namespace) -> int:
                            distribution=args.distribution, workers=args.workers,
                            scheduler=args.scheduler, duration=args.duration, viscous=args.viscous,
                            stiffness=args.stiffness_error, motor=args.motor_error,
+                           friction_error=args.friction_error,
                            coulomb=args.coulomb, outdir=args.outdir, progress=not args.quiet)
     except CampaignError as exc:
         raise fail(exc.option, exc.message) from None
@@ -438,7 +440,8 @@ def _campaign(args: argparse.Namespace) -> int:
              + (f" --viscous {args.viscous:g}" if args.viscous else "")
              + (f" --coulomb {args.coulomb:g}" if args.coulomb else "")
              + (f" --stiffness-error {args.stiffness_error:g}" if args.stiffness_error else "")
-             + (f" --motor-error {args.motor_error:g}" if args.motor_error else ""))
+             + (f" --motor-error {args.motor_error:g}" if args.motor_error else "")
+             + (f" --friction-error {args.friction_error:g}" if args.friction_error else ""))
     worst = max((w for w in res.worst if w.metric == "position"), key=lambda w: w.value, default=None)
     if worst is not None:
         print(f"rerun one sample: mac campaign {file} --rerun {worst.index}{again}")
@@ -617,6 +620,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="elastic joints: every spring K x (1 + d), d drawn within +-S per joint (0)")
     p.add_argument("--motor-error", type=float, default=0.0, metavar="E",
                    help="voltage-driven arms: every motor's kt, ke, R, L x (1 + d), d drawn within +-E per joint (0)")
+    p.add_argument("--friction-error", type=float, default=0.0, metavar="E",
+                   help="arms with arms[].friction (compensated by the law): the plant's b, fc x (1 + d), "
+                        "d drawn within +-E per joint (0)")
     p.add_argument("--viscous", type=float, default=0.0, metavar="B",
                    help="joint viscous friction the controller does not model, drawn per joint in [0, B] N m s/rad (0)")
     p.add_argument("--coulomb", type=float, default=0.0, metavar="F",

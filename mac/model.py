@@ -30,6 +30,7 @@ import numpy as np
 import sympy as sp
 
 from .describe import Arm, Joint, System
+from .describe.data import FRICTION_SMOOTHING
 from .laws import internal_outputs
 from .schema import FORCE_AXES
 
@@ -123,9 +124,16 @@ def _subspace(joint: Joint):
     return (a, z) if joint.kind == "revolute" else (z, a)
 
 
+def joint_friction(arm: Arm, i: int, qd_i):
+    """Joint i's friction torque b qd + fc tanh(qd / eps) (``arms[].friction``; N m, N), eps
+    = FRICTION_SMOOTHING: the plants' smoothed Coulomb friction, so the law cancels it exactly."""
+    b, fc = (float(f[i]) for f in arm.friction)
+    return b * qd_i + fc * ca.tanh(qd_i / FRICTION_SMOOTHING)
+
+
 def rnea(arm: Arm, q, qd, qdd, gravity: np.ndarray, cs=None, params=None):
     """Recursive Newton-Euler: tau = M(q) qdd + C(q, qd) qd + G(q) (SX, shape (n, 1)),
-    the armature included.  `cs` (2n,) = [cos q; sin q] if known.  `params` (10 n,), SX or
+    the armature and the joints' friction (``arms[].friction``, :func:`joint_friction`) included.  `cs` (2n,) = [cos q; sin q] if known.  `params` (10 n,), SX or
     numbers, replaces the links' inertial parameters (Pinocchio's order per link, see
     :func:`_param_inertia`; the armature stays the arm's); None (default) uses the arm's own.
 
@@ -159,6 +167,8 @@ def rnea(arm: Arm, q, qd, qdd, gravity: np.ndarray, cs=None, params=None):
         Sw, Sv = _subspace(arm.joints[i])
         nf, ff = forces[i]
         tau[i] = ca.mtimes(Sw.T, nf) + ca.mtimes(Sv.T, ff) + arm.joints[i].armature * qdd[i]
+        if arm.friction is not None:  # the joints' own friction, which the torque must also overcome
+            tau[i] += joint_friction(arm, i, qd[i])
         if i > 0:
             E, r = X[i]
             pn, pf = _force_to_parent(E, r, nf, ff)

@@ -268,6 +268,18 @@ _ARM = Key("[]", "mapping", "One arm: a DH table (dh), a URDF chain (urdf, tip, 
         unit="N m/rad (N/m)", sizes=("nq/arm",), scalar=True,
         range=Range(0, MAX_STIFFNESS, lo_open=True), message_unit="N m/rad", nullable=True,
         example=1e4),
+    Key("friction", "mapping", "The joints' friction, which the law compensates (its torque adds "
+        "b qd + fc tanh(qd / 0.05 rad/s), the smoothing the plants use): rigid torque-driven arms "
+        "under a law whose torque comes from the arm's Newton-Euler recursion ("
+        + ", ".join(_laws.formulations(joint_friction=True)) + "). The plants apply it too, unless "
+        "a campaign draws its own.",
+        nullable=True, example={"viscous": 0.5, "coulomb": [1.0, 1.0, 0.5, 0.1, 0.1, 0.1]}, children=(
+            Key("viscous", "numbers", "Viscous friction b, one number for every joint or one per joint.",
+                unit="N m s/rad (N s/m)", sizes=("nq/arm",), scalar=True, range=Range(0, MAX_MOTOR),
+                default=0, example=0.5),
+            Key("coulomb", "numbers", "Coulomb friction fc, one number for every joint or one per joint.",
+                unit="N m (N)", sizes=("nq/arm",), scalar=True, range=Range(0, MAX_MOTOR),
+                default=0, example=1.0))),
 ))
 
 

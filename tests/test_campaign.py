@@ -107,6 +107,28 @@ def test_friction_draws(ur5, distribution):
     assert abs(many.mean() - mean) < 0.03  # 1800 draws: the standard error is about 0.007
 
 
+def test_friction_error_draws_around_the_files_friction():
+    """--friction-error E: every joint's b and fc are the file's x (1 + d), d within +-E, drawn
+    after everything else (the links' draws stay the campaign's without it); refused with
+    --viscous / --coulomb and on arms without arms[].friction."""
+    system = load_system(EXAMPLES / "ur5_friction.yaml")
+    b0, f0 = system.arms[0].friction
+    plain, e_plain = C.draw_params(system, 0.3, 5, 2)
+    p, e = C.draw_params(system, 0.3, 5, 2, friction_error=0.5)
+    for k in ("mass", "com", "inertia"):
+        assert np.array_equal(p["arm"][k], plain["arm"][k])
+    for k, nominal in (("viscous", b0), ("coulomb", f0)):
+        d = e["arm"][k]
+        assert d.shape == (6,) and np.all(np.abs(d) <= 0.5) and len(set(d)) == 6
+        assert np.array_equal(p["arm"][k], nominal * (1 + d))
+    with pytest.raises(C.CampaignError, match="without --viscous and --coulomb"):
+        C.run_campaign(system, 1, 0.0, friction_error=0.2, viscous=1.0)
+    with pytest.raises(C.CampaignError, match="expected arms with arms"):
+        C.run_campaign(load_system(EXAMPLES / "ur5.yaml"), 1, 0.0, friction_error=0.2)
+    with pytest.raises(C.CampaignError, match=r"relative error in \[0, 1\)"):
+        C.run_campaign(system, 1, 0.0, friction_error=1.5)
+
+
 def test_unmodelled_friction_costs_tracking(ur5):
     """The same samples with joint friction the controller does not model: the error grows at
     every percentile without the LQ corrector, and the corrector still helps."""

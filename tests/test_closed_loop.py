@@ -15,7 +15,9 @@ from conftest import EXAMPLES
 from rk4_order import rk4_response
 
 CASES = [("puma560", [0.0, np.pi / 4, np.pi, 0.0, np.pi / 4, np.pi / 2]),
-         ("ur5", [0.3, -1.2, 1.5, -0.8, 1.2, 0.4])]
+         ("ur5", [0.3, -1.2, 1.5, -0.8, 1.2, 0.4]),
+         # the law cancels the joints' friction (arms[].friction) at every stage as it does M and h
+         ("ur5_friction", [0.3, -1.2, 1.5, -0.8, 1.2, 0.4])]
 
 
 @pytest.mark.parametrize("ex, q0", CASES)

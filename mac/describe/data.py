@@ -111,6 +111,10 @@ class Joint:
 
 
 _DIGEST_OMITS_DEFAULT = {"digest": "omit default"}
+#: the rate over which a joint's Coulomb friction changes sign, rad/s (m/s): fc tanh(qd / eps),
+#: in the law's compensation (``arms[].friction``) and in every plant, whose fixed-step RK4
+#: needs it smooth (its slope fc / (eps I) on a light link; docs/robustness.md)
+FRICTION_SMOOTHING = 0.05
 """Field metadata: :func:`_digest` leaves the field out while it holds its default (fields added
 after descriptions were digested, so that an unchanged file keeps its digest)."""
 
@@ -174,6 +178,9 @@ class Arm:
     payload : (float, ndarray (3,), ndarray (3, 3)) or None
         ``arms[].payload``: mass (kg), centre of mass and inertia about it in the tip frame;
         already folded into the last joint's body (``joints[-1]``).
+    friction : (ndarray (n,), ndarray (n,)) or None
+        ``arms[].friction``: the joints' viscous b (N m s/rad, N s/m) and Coulomb fc (N m, N)
+        friction, ``b qd + fc tanh(qd / FRICTION_SMOOTHING)``, which the law compensates.
     """
     name: str
     joints: tuple[Joint, ...]
@@ -190,6 +197,7 @@ class Arm:
     payload: tuple | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
     # issue 29's: absent, the digests of DH and URDF arms are as they were
     mjcf: Path | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
+    friction: tuple | None = field(default=None, metadata=_DIGEST_OMITS_DEFAULT)
 
     @property
     def nq(self) -> int:

@@ -187,7 +187,8 @@ def _arm(rd: _Reader, node: Any, key: str, base_dir: Path) -> Arm:
         arm = Arm(name=name, joints=tuple(joints), tip=tip, base=base, tool=tool,
                   source=f"{fmt}:{node[fmt]}", urdf_tip=node["tip"], urdf_root=node.get("root"),
                   **{fmt: upath})
-    return _actuators(rd, node, key, _payload(rd, node.get("payload"), _join(key, "payload"), arm))
+    arm = _payload(rd, node.get("payload"), _join(key, "payload"), arm)
+    return _friction(rd, node.get("friction"), _join(key, "friction"), _actuators(rd, node, key, arm))
 
 
 def fold_inertia(m1: float, c1: np.ndarray, I1: np.ndarray, m2: float, c2: np.ndarray,
@@ -214,6 +215,25 @@ def _payload(rd: _Reader, node: Any, key: str, arm: Arm) -> Arm:
     m, c, I = fold_inertia(last.mass, last.com, last.inertia, mass, R @ com + p, R @ inertia @ R.T)
     joints = arm.joints[:-1] + (Joint(**{**last.__dict__, "mass": m, "com": c, "inertia": _clean(I)}),)
     return dataclasses.replace(arm, joints=joints, payload=(mass, com, inertia))
+
+
+def _friction(rd: _Reader, node: Any, key: str, arm: Arm) -> Arm:
+    """``arms[].friction``: per joint viscous b and Coulomb fc (a number for every joint or a
+    list); which laws compensate it is checked once the controller block is read."""
+    if node is None:
+        return arm
+    S = _schema.key
+    node = rd.block(node, key, S("arms[].friction"))
+    out = []
+    for field_ in ("viscous", "coulomb"):
+        spec, k = S(f"arms[].friction.{field_}"), _join(key, field_)
+        v = spec.get(node)
+        out.append(rd.values(v, k, spec, (arm.nq,)) if isinstance(v, list) else np.full(arm.nq, rd.value(v, k, spec)))
+    if arm.motors is not None or arm.joint_stiffness is not None:
+        raise rd.fail(key, "expected no friction with motors or joint_stiffness: the voltage and "
+                      "flexible-joint laws' models carry the motors' own viscous friction B; a "
+                      "link-side friction is for rigid torque-driven arms")
+    return dataclasses.replace(arm, friction=tuple(out))
 
 
 _MOTORS = "arms[].motors"
@@ -344,6 +364,11 @@ def _check_actuation(rd: _Reader, arms: list[Arm], arm_nodes: list, controller: 
         raise rd.fail(where, f"the {act} law exists for controller.formulation "
                       f"{' and '.join(has) or 'none'} only; this file uses {form} "
                       f"(expected {' or '.join(has + [alt])})")
+    rubbed = [i for i, a in enumerate(arms) if a.friction is not None]
+    if rubbed and not any(law.joint_friction for law in _laws.laws_of(form) if law.actuation == act):
+        raise rd.fail(f"arms[{rubbed[0]}].friction", f"controller.formulation {form} does not compensate "
+                      f"joint friction; expected one of {', '.join(_laws.formulations(joint_friction=True))}, "
+                      "or no friction key")
     if act == "torque":
         return
     why = "controller.input voltage needs" if act == "voltage" else "flexible joints (joint_stiffness) need"

@@ -469,6 +469,10 @@ def unsupported(system: System) -> tuple[str, str] | None:
         return "object", "free arms (the MuJoCo plant has no held object or closed chain)"
     if actuation(system) != "torque":
         return "controller.formulation", "a torque-driven law (the MuJoCo plant has no motors or elastic joints)"
+    for i, a in enumerate(system.arms):
+        if a.friction is not None:
+            return (f"arms[{i}].friction", "no joint friction (MuJoCo's joint friction is a dry-friction "
+                    "constraint, not the smoothed b qd + fc tanh(qd / eps) the law compensates)")
     for i, c in enumerate(system.environment):
         if c.held_by is not None:
             return f"environment[{i}].surface.held_by", "a fixed plane (the MuJoCo plant has no moving surface)"

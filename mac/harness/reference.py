@@ -14,6 +14,7 @@ from scipy.linalg import block_diag
 from scipy.spatial.transform import Rotation
 
 from ..describe import Arm, System, urdf_chain_model
+from ..describe.data import FRICTION_SMOOTHING
 from ..laws import formulation
 
 __all__ = ["PinocchioArm", "PinocchioSystem", "add_chain", "build_pin_model", "euler_zyx_rate_matrix", "pose_rates"]
@@ -102,7 +103,14 @@ class PinocchioArm:
         return np.triu(M) + np.triu(M, 1).T
 
     def bias(self, q, qd):
-        return pin.nonLinearEffects(self.model, self.data, self.pin_q(q), np.asarray(qd, float)).copy()
+        """Pinocchio's C(q, qd) qd + G(q), plus the joints' friction b qd + fc tanh(qd / eps)
+        written out here (``arms[].friction``; eps the plants' smoothing)."""
+        qd = np.asarray(qd, float)
+        out = pin.nonLinearEffects(self.model, self.data, self.pin_q(q), qd).copy()
+        if self.arm.friction is not None:
+            b, fc = self.arm.friction
+            out += b * qd + fc * np.tanh(qd / FRICTION_SMOOTHING)
+        return out
 
     def gravity(self, q):
         return pin.computeGeneralizedGravity(self.model, self.data, self.pin_q(q)).copy()

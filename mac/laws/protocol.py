@@ -97,6 +97,10 @@ class Law:
         Its formulation is what a file that names none gets for arms of its actuation (free
         arms, no contact), unless the file's controller block sets a key of :attr:`unused`
         (then the schema's default): :func:`mac.laws.default_formulation`.
+    joint_friction : bool
+        It compensates the arms' joint friction (``arms[].friction``): its model and torque
+        come from :func:`mac.model.rnea` and the arm's bias, which carry it; describe refuses
+        the key for a law without it.
     """
     name: str = ""
     formulation: str = ""
@@ -112,6 +116,7 @@ class Law:
     unused: dict[str, str] = {}
     status_words: str = "the exact linearizing law"
     default: bool = False
+    joint_friction: bool = False
 
     def __repr__(self) -> str:
         return f"<law {self.name}: {self.formulation}/{self.actuation}{' with contact' if self.contact else ''}>"

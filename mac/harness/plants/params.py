@@ -6,16 +6,18 @@ applies them by :func:`apply_params` after the perturbation.  Joint friction the
 not model, ``tau_f = b qd + fc tanh(qd / FRICTION_EPS)`` per joint (viscous b, N m s/rad; Coulomb
 fc, N m, smoothed over ``FRICTION_EPS`` = 0.05 rad/s so that the fixed-step RK4 stays stable: its
 slope fc / (eps I) on a joint of inertia I must stay well below 2.8 / dt), opposes the torque on
-the links in every plant; none unless ``params`` gives ``viscous`` / ``coulomb``.
+the links in every plant: the arms' own (``arms[].friction``, which the law compensates) unless
+``params`` gives ``viscous`` / ``coulomb`` for the arm (a campaign's draw), none without either.
 """
 from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
 
+from ...describe.data import FRICTION_SMOOTHING
 
-#: the rate over which the Coulomb friction's sign is smoothed (tanh), rad/s (m/s)
-FRICTION_EPS = 0.05
+#: the rate over which the Coulomb friction's sign is smoothed (tanh), rad/s (m/s): the law's
+FRICTION_EPS = FRICTION_SMOOTHING
 #: the friction fields of ``params`` (per arm, one value per joint, >= 0)
 FRICTION_FIELDS = ("viscous", "coulomb")
 #: the elastic joints' actual stiffness in ``params`` (per arm, one value per joint, > 0, N m/rad
@@ -90,12 +92,19 @@ def apply_params(params, slots: dict) -> None:
 
 
 def friction_params(params, arms) -> tuple[np.ndarray, np.ndarray] | None:
-    """(viscous, coulomb) stacked over `arms` (the system's) from `params`, or None when
-    `params` gives no friction."""
-    if not params or not any(k in params.get(a.name, {}) for a in arms for k in FRICTION_FIELDS):
+    """(viscous, coulomb) stacked over `arms` (the system's): per arm, `params`' where it gives
+    them, else the arm's own ``arms[].friction``, else zeros; None when neither gives any."""
+    params = params or {}
+    if not any(k in params.get(a.name, {}) for a in arms for k in FRICTION_FIELDS) \
+            and all(a.friction is None for a in arms):
         return None
-    viscous, coulomb = (np.concatenate([np.asarray(params.get(a.name, {}).get(k, np.zeros(a.nq)), float)
-                                        for a in arms]) for k in FRICTION_FIELDS)
+
+    def field(a, i, k):
+        if k in params.get(a.name, {}):
+            return np.asarray(params[a.name][k], float)
+        return np.array(a.friction[i], float) if a.friction is not None else np.zeros(a.nq)
+
+    viscous, coulomb = (np.concatenate([field(a, i, k) for a in arms]) for i, k in enumerate(FRICTION_FIELDS))
     return viscous, coulomb
 
 

@@ -11,6 +11,7 @@ class ClosedChain(Law):
     name = "closed_chain"
     formulation = "closed_chain"
     options = ClosedChainOptions
+    joint_friction = True  # its torques are mac.model.rnea's, which carries arms[].friction
     holds_object = True
     summary = "m arms holding one object, the object pose the output"
     runtime_parts = ("runtime.inc",)  # A^-1 in closed form, the per-arm block systems

@@ -14,6 +14,7 @@ class FlexibleClosedChain(ClosedChain):
     """The closed chain of flexible-joint arms; arm 0's internal contact wrench follows the
     object pose as outputs (k rows)."""
     name = "flexible_closed_chain"
+    joint_friction = False  # its model has no link-side friction: arms[].friction is refused
     actuation = "flexible"
     runtime_parts = ("runtime.inc",)  # the conditioning of the systems lin and u solve in closed form
     summary = "closed_chain with joint_stiffness: the object pose and an internal wrench"

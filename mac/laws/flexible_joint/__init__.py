@@ -8,6 +8,7 @@ from ..task_space import TaskSpace
 class FlexibleJoint(TaskSpace):
     """The task-space law of flexible-joint arms (relative degree 4)."""
     name = "flexible_joint"
+    joint_friction = False  # its model has no link-side friction: arms[].friction is refused
     actuation = "flexible"
     summary = "task_space with joint_stiffness: elastic joints, motor torques in"
 

@@ -9,6 +9,7 @@ from ..task_space import TaskSpace
 class MotorVoltage(TaskSpace):
     """The task-space law of voltage-driven arms (relative degree 3)."""
     name = "motor_voltage"
+    joint_friction = False  # its model has no link-side friction: arms[].friction is refused
     actuation = "voltage"
     summary = "task_space with controller.input voltage: DC motors, armature voltages in"
     # controller.sampled: this law's and flexible_joint's (one key of formulation task_space;

@@ -12,6 +12,7 @@ class TaskSpace(Law):
     name = "task_space"
     formulation = "task_space"
     options = TaskSpaceOptions
+    joint_friction = True  # its torques are mac.model.rnea's, which carries arms[].friction
     summary = "one or several independent arms, each tip pose an output"
     tables = ("001 Table 1",)
     keys = (
