@@ -273,7 +273,7 @@ _ARM = Key("[]", "mapping", "One arm: a DH table (dh), a URDF chain (urdf, tip, 
         "under a law whose torque comes from the arm's Newton-Euler recursion ("
         + ", ".join(_laws.formulations(joint_friction=True)) + "). The plants apply it too, unless "
         "a campaign draws its own.",
-        nullable=True, example={"viscous": 0.5, "coulomb": [1.0, 1.0, 0.5, 0.1, 0.1, 0.1]}, children=(
+        nullable=True, example={"viscous": 0.5, "coulomb": 1.0}, children=(
             Key("viscous", "numbers", "Viscous friction b, one number for every joint or one per joint.",
                 unit="N m s/rad (N s/m)", sizes=("nq/arm",), scalar=True, range=Range(0, MAX_MOTOR),
                 default=0, example=0.5),
