@@ -648,3 +648,26 @@ def test_a_reference_file_gives_the_closed_loop_of_the_same_reference_given_anal
     bound = 3 * d[0] + 2000 * EPS * np.abs(runs[0].q).max() * 5
     assert np.abs(runs[0].y - runs[1].y).max() <= bound, (np.abs(runs[0].y - runs[1].y).max(), bound)
     assert set(runs[1].status.tolist()) == {0}
+
+
+@pytest.mark.slow
+def test_a_campaign_runs_the_reference_file(tmp_path):
+    """``mac campaign`` on a system whose simulate.reference is a CSV file: with exact plants
+    (param_error 0) every sample's max position error is the one run_scenario measures on the
+    same file (the same closed loop, bit for bit), and the file's reference, not a default
+    move, is what it tracks: the error stays at the zero-order hold's level (below 1 mm for a
+    move of 0.3 m) while a 5 % link error grows it."""
+    from mac import campaign as C
+    from mac.harness.simulate import run_scenario
+
+    doc = {"name": "demo", "task": {"orientation": "planar"}, "arms": [{"name": "arm", "dh": "planar3"}],
+           "simulate": {"reference": "planar3_reference.csv", "q0": [0.3, 0.5, 0.3], "duration": 1.0}}
+    system = system_from_dict(copy.deepcopy(doc), EXAMPLES / "demo.yaml")
+    exact = C.run_campaign(system, 2, 0.0, workers=1, outdir=tmp_path / "c")
+    ctrl = mac.Controller(tmp_path / "c")
+    direct = run_scenario(ctrl, system, 0.0, fast=True).max_position_error()
+    for s in exact.samples:
+        assert s.metrics["lq"]["position"] == direct
+    assert direct < 1e-3
+    off = C.run_campaign(system, 2, 0.05, workers=1, outdir=tmp_path / "d")
+    assert min(s.metrics["nolq"]["position"] for s in off.samples) > direct

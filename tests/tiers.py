@@ -58,6 +58,8 @@ EXACTNESS = _exactness()
 #: test functions (all their parameters) in the slow tier: measured seconds (the slowest case)
 SLOW = {
     "test_adaptive_sliding_mode.py::test_the_estimates_start_at_the_models_parameters_and_reset_restores_them": 5.5,
+    "test_friction.py::test_compiled_torque_adds_exactly_the_friction": 8.5,
+    "test_friction.py::test_a_law_that_does_not_know_the_friction_leaves_the_designed_response": 3.6,
     "test_c_integration.py::test_bench_times_a_law_without_step": 11.5,
     "test_c_integration.py::test_cmake_builds_the_static_libraries": 3.7,
     "test_c_integration.py::test_cpp_caller_links_against_the_c_objects": 3.8,
