@@ -74,9 +74,11 @@ def test_compiled_torque_adds_exactly_the_friction(tmp_path, rng):
 
 def test_a_law_that_does_not_know_the_friction_leaves_the_designed_response(tmp_path):
     """The frictionless law on the plant with the file's friction, controller at every RK4
-    stage (test_closed_loop's set-up): the error leaves e0 (1 + wn t) exp(-wn t) by far more
-    than the compensated law's round-off bound there, the friction's constant force over the
-    channel's stiffness wn^2 (fc / (M wn^2): about 1e-3 of a metre or radian)."""
+    stage (test_closed_loop's set-up): y'' = v - J M^-1 f exactly, so each channel's error
+    leaves e0 (1 + wn t) exp(-wn t) by the response of e'' + 2 wn e' + wn^2 e = d(t),
+    d = -(J M^-1 f)_i along the run; the critically damped channel's impulse response is
+    positive with integral 1 / wn^2, so |off_i| <= max |d_i| / wn^2 (measured: 0.72-0.84 of it, 0.031 at most);
+    and it is far above the compensated law's round-off bound (1e-12)."""
     base = mac.load_system(EXAMPLES / "ur5.yaml")
     system = dataclasses.replace(base, controller=dataclasses.replace(base.controller, lq=None))
     ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
@@ -96,7 +98,12 @@ def test_a_law_that_does_not_know_the_friction_leaves_the_designed_response(tmp_
     J, _ = PinocchioSystem(system).output_jacobian_and_drift(q0, zero)
     bound = 1000 * EPS * np.abs(r.q).max() * np.abs(J).sum(axis=1)  # test_closed_loop's
     assert off.max() > 1e6 * bound.max()
-    assert 1e-5 < off.max() < 0.05
+    ref = PinocchioSystem(system)
+    d = np.array([np.abs(ref.output_jacobian_and_drift(q, qd)[0]
+                         @ np.linalg.solve(ref.mass_matrix(q), b * qd + fc * np.tanh(qd / SMOOTHING)))
+                  for q, qd in zip(r.q, r.qd)]).max(axis=0)
+    # (RK4's own error, 1e-10 of delta in test_closed_loop, is far below the margin)
+    assert np.all(off <= d / wn ** 2 + 1e-9), (off, d / wn ** 2)
 
 
 def test_friction_key_refusals(tmp_path, capfd):
