@@ -61,16 +61,21 @@ def test_closure_places_every_tip_on_its_grasp():
         np.testing.assert_allclose(model.tip_pose(q, a.name), T_o @ system.object.grasps[a.name], atol=1e-12)
 
 
-@pytest.mark.parametrize("example, delta", [
-    ("two_puma560.yaml", [0.02, -0.015, 0.01, 0.03, -0.02, 0.025]),
-    ("two_planar3.yaml", [0.02, -0.015, 0.03]),
-    ("three_ur5.yaml", [0.02, -0.015, 0.01, 0.03, -0.02, 0.025]),
+@pytest.mark.parametrize("example, delta, friction", [
+    ("two_puma560.yaml", [0.02, -0.015, 0.01, 0.03, -0.02, 0.025], None),
+    ("two_planar3.yaml", [0.02, -0.015, 0.03], None),
+    # every joint with viscous and Coulomb friction (arms[].friction), in the law and the plant
+    ("two_planar3.yaml", [0.02, -0.015, 0.03], ([0.3, 0.2, 0.1], [0.5, 0.3, 0.2])),
+    ("three_ur5.yaml", [0.02, -0.015, 0.01, 0.03, -0.02, 0.025], None),
 ])
 @pytest.mark.exactness("closed_chain")
-def test_object_error_follows_the_designed_linear_response(tmp_path, example, delta):
+def test_object_error_follows_the_designed_linear_response(tmp_path, example, delta, friction):
     """Exact plant (arms + free-floating object + 6-D constraints), LQ off, controller at every
     RK4 stage: the object pose error is e0 (1 + wn t) exp(-wn t); the chain stays closed."""
     system = _no_lq(mac.load_system(EXAMPLES / example))
+    if friction is not None:
+        system = dataclasses.replace(system, arms=tuple(
+            dataclasses.replace(a, friction=tuple(np.array(f, float) for f in friction)) for a in system.arms))
     ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
     sim = system.simulation
     q0 = mac.closure(system, sim.object_pose, sim.q0)
