@@ -124,6 +124,30 @@ def test_the_c_plan_of_a_planar_arm_equals_the_python_plan(planar, orientation, 
         assert np.abs(np.diff(yaw)).max() < 0.05 and abs(yaw[-1] - yaw[0] - (2 * np.pi - 6.0)) < 1e-12
 
 
+@pytest.mark.slow
+def test_the_c_plan_at_relative_degree_3_equals_the_python_plan(tmp_path):
+    """A voltage-driven planar arm (relative degree 3: the reference carries y_d to its third
+    derivative and the time-scaling has degree 7): the C plan through two via points, at given
+    fractions and at equal ones, at 801 times, against mac.planning's move of order 3 to the
+    same round-off."""
+    doc = copy.deepcopy(PLANAR)
+    doc["name"] = "p3volt"
+    doc["arms"][0]["motors"] = {"gear": 50, "rotor_inertia": 1e-4, "torque_constant": 0.1,
+                                "back_emf": 0.1, "resistance": 1.0, "inductance": 1e-3}
+    doc["controller"] = {"input": "voltage", "lq": None}
+    system = system_from_dict(doc, EXAMPLES / "p3volt.yaml")
+    ctrl = mac.compile(system, tmp_path / "out", log=lambda m: None)
+    assert ctrl.relative_degree == (3, 3, 3) and ctrl.has_planner
+    pts = np.array([[2.0, 1.4, 0.3], [2.1, 1.2, 0.1], [1.8, 1.5, -0.2], [1.9, 1.3, 0.4]])
+    times = np.linspace(0.0, 1.8, 801)
+    for fractions in (None, (0.3, 0.7)):
+        plan = ctrl.plan(pts[0], pts[-1], pts[1:-1], t0=0.25, duration=1.3, fractions=fractions)
+        move = PlannedMove(pts, 0.25, 1.3, 3, (), (2,), False, fractions or ())
+        got = np.array([plan.ref(t) for t in times])
+        assert got.shape == (801, 3, 4)
+        _assert_within(got - move.sample(times), _round_off(move, times, _collocation_cond(4, 3, fractions or ())))
+
+
 def test_the_c_duration_equals_the_python_duration_from_limits(planar):
     """<name>_plan_duration against mac.planning.minimum_duration: a straight leg (exact peaks:
     the quintic's closed form 15/8 D / v, (10 / sqrt(3) D / a)^(1/2), (60 D / j)^(1/3)) and a
