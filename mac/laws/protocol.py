@@ -99,6 +99,10 @@ class Law:
         (then the schema's default): :func:`mac.laws.default_formulation`.
     runtime_parameters : bool
         It takes ``codegen.runtime_parameters`` (describe refuses them for a law that does not).
+    joint_friction : bool
+        It compensates the arms' joint friction (``arms[].friction``): its model and torque
+        come from :func:`mac.model.rnea` and the arm's bias, which carry it; describe refuses
+        the key for a law without it.
     """
     name: str = ""
     formulation: str = ""
@@ -117,6 +121,7 @@ class Law:
     #: the law takes codegen.runtime_parameters (its linearization and input map are built with
     #: the model's parameter symbols, :class:`mac.model.RuntimeParameters`)
     runtime_parameters: bool = False
+    joint_friction: bool = False
 
     def __repr__(self) -> str:
         return f"<law {self.name}: {self.formulation}/{self.actuation}{' with contact' if self.contact else ''}>"
