@@ -1023,9 +1023,7 @@ def emit_direct(system: System, model: Model, law, outdir: Path, *, singular_thr
     nx, rmax, nz = int(law.x.numel()), law.rmax, int(law.z.numel())
     nref = ny * (rmax + 1)
     cse = lambda es: ca.cse([ca.densify(e) for e in es])
-    f_law = ca.Function(f"{name}_law", law.inputs(),
-                        cse([law.u, law.state_next, law.cond]), law.input_names(),
-                        ["u", "state_next", "cond"])
+    f_law = law.law_function(f"{name}_law")  # its solves numeric where it lists them (issue 28)
     f_z = ca.Function(f"{name}_z", [law.x], cse([law.z]), ["x"], ["z"])
     control_fns = [f_law, f_z]
     q, qd = law.x[:nq], law.x[nq:2 * nq]  # x = [q, qd, ...] (a flexible arm's [q, qd, theta, theta_d])

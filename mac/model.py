@@ -21,9 +21,11 @@ Spatial vectors are kept as pairs of 3-vectors (angular, linear); a spatial iner
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from contextlib import contextmanager
+from contextvars import ContextVar
+from dataclasses import dataclass, field
 from types import SimpleNamespace
-from typing import Sequence
+from typing import Callable, Iterator, Sequence
 
 import casadi as ca
 import numpy as np
@@ -34,10 +36,64 @@ from .laws import internal_outputs
 from .schema import FORCE_AXES
 
 __all__ = ["ArmModel", "ClosedChainModel", "ConstrainedModel", "Model", "build_model", "chain_coriolis",
+           "chain_inertia_times",
            "chain_gravity", "closed_chain_model",
-           "closure", "constrained_model", "pose_transform", "self_motion", "sympy_to_casadi", "surface_function",
+           "closure", "constrained_model", "inverse", "numeric_solves", "solve", "Solve", "pose_transform", "self_motion", "sympy_to_casadi", "surface_function",
            "euler_rate_map", "output_kinematics", "euler_zyx", "force_layout", "joint_bounds", "moment_layout",
            "output_layout", "pose_output"]
+
+
+# ----------------------------------------------------------------------------- solves
+
+@dataclass
+class Solve:
+    """A system a law solves, left to the run time (:func:`numeric_solves`).
+
+    Attributes
+    ----------
+    A : SX (n, n)    the matrix, in the law's inputs
+    inv : SX (n, n)  its symbolic inverse, dense; every use of the solve goes through it
+    """
+    A: ca.SX
+    inv: ca.SX
+
+
+_SOLVES: ContextVar[list[Solve] | None] = ContextVar("mac_solves", default=None)
+
+
+@contextmanager
+def numeric_solves() -> Iterator[list[Solve]]:
+    """Within it :func:`solve` and :func:`inverse` form each matrix's inverse once (one per
+    matrix object) and multiply by it, and list the matrices: the list it yields.  An emitter
+    then cuts the law's expression graph at the inverses and solves the listed systems
+    numerically at run time (:meth:`mac.laws.base.DirectLaw.law_function`; issue 28), in
+    place of thousands of instructions of symbolic elimination.  Outside it both are
+    ``ca.solve``, as they always were."""
+    token = _SOLVES.set([])
+    try:
+        yield _SOLVES.get()
+    finally:
+        _SOLVES.reset(token)
+
+
+def inverse(A: ca.SX) -> ca.SX:
+    """A^-1 (SX (n, n)); recorded within :func:`numeric_solves`."""
+    rec = _SOLVES.get()
+    n = int(A.shape[0])
+    if rec is None:
+        return ca.solve(A, ca.SX.eye(n))
+    for r in rec:
+        if r.A.shape == A.shape and ca.is_equal(r.A, A, 0):
+            return r.inv
+    rec.append(Solve(A, ca.densify(ca.solve(A, ca.SX.eye(n)))))
+    return rec[-1].inv
+
+
+def solve(A: ca.SX, B: ca.SX) -> ca.SX:
+    """A^-1 B: ``ca.solve``, or within :func:`numeric_solves` the recorded inverse times B."""
+    if _SOLVES.get() is None:
+        return ca.solve(A, B)
+    return ca.mtimes(inverse(A), B)
 
 
 # ----------------------------------------------------------------------------- spatial algebra
@@ -659,6 +715,8 @@ class ClosedChainModel:
     hinge_axes: list | None = None
     dd0: list | None = None
     p_o: ca.SX | None = None
+    #: expressions the laws build from the model once and share (by name)
+    shared: dict = field(default_factory=dict, repr=False)
 
     @property
     def redundant(self) -> bool:
@@ -717,7 +775,7 @@ def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
             # with the null-space term instead)
             J_theta = D = E = B_cols = dd0s = None
         else:
-            sol = ca.solve(PJ, ca.horzcat(PX, acc0))  # J_theta = (P J)^-1 P X P' (002, eq. 6)
+            sol = solve(PJ, ca.horzcat(PX, acc0))  # J_theta = (P J)^-1 P X P' (002, eq. 6)
             Jth, dd0 = sol[:, :-1], sol[:, -1]
             D = D + ca.mtimes([Jth.T, pa["M"], Jth])                      # (000, eq. 5)
             E = E + ca.mtimes(Jth.T, ca.mtimes(pa["M"], dd0) + pa["bias"])
@@ -942,6 +1000,12 @@ class ConstrainedModel:
     t: ca.SX | None = None
     r_t: ca.SX | None = None
     r_t_dot: ca.SX | None = None
+    rate_times: Callable[[ca.SX], ca.SX] | None = field(default=None, repr=False)
+
+    def J_r_dot_times(self, v: ca.SX) -> ca.SX:
+        """J_r' v (k,) for a vector v (k,) without forming J_r' (its directional derivatives:
+        a fraction of the instructions of the matrix, issue 28)."""
+        return ca.mtimes(self.J_r_dot, v) if self.rate_times is None else self.rate_times(v)
 
 
 
@@ -991,16 +1055,46 @@ def constrained_model(system: System, model: "Model") -> ConstrainedModel:
     J_r = ca.mtimes(drho, Jth)                                   # (002, eq. 13-14)
     rdot = ca.mtimes(drho, thd)
     k = int(rho.numel())
+    # d/dt J_r = (d drho / dt) J_theta + drho J_theta', J_theta_i' = (P J_i)^-1 ((P X_i)' - (P J_i)'
+    # J_theta_i): the inverse's rate in closed form, not differentiated through the solve (so
+    # that the solve stays one, numeric_solves)
+    rate = lambda e: ca.reshape(ca.jtimes(ca.vec(e), th, thd), *e.shape)
+    Jth_d = ca.vertcat(*[solve(PJ, rate(PX) - ca.mtimes(rate(PJ), J))
+                         for PJ, PX, J in zip(cc.P_J, cc.PX, cc.J_theta)])
+    J_r_dot = ca.mtimes(rate(drho), Jth) + ca.mtimes(drho, Jth_d)
+
+    def rate_times(v: ca.SX) -> ca.SX:  # J_r' v, each matrix's rate times its vector
+        u = ca.mtimes(Jth, v)
+        Ju_d = ca.vertcat(*[solve(PJ, _rate_times(PX, th, thd, v) - _rate_times(PJ, th, thd, ca.mtimes(J, v)))
+                            for PJ, PX, J in zip(cc.P_J, cc.PX, cc.J_theta)])
+        out = _rate_times(drho, th, thd, u) + ca.mtimes(drho, Ju_d)
+        return out if t is None else out + ca.mtimes(ca.reshape(ca.jacobian(ca.vec(J_r), t), k, k), v)
     if t is None:
         # r'' = drho theta'' + (d drho / dt) theta', theta'' = J_theta nu' + dd0
         r_drift = ca.mtimes(drho, ca.vertcat(*cc.dd0)) + ca.jtimes(rdot, th, thd)
-        J_r_dot = ca.reshape(ca.jtimes(ca.vec(J_r), th, thd), k, k)
-        return ConstrainedModel(rho=rho, J_r=J_r, r_drift=r_drift, J_r_dot=J_r_dot, J_phi=J_r[:c.k, :])
+        return ConstrainedModel(rho=rho, J_r=J_r, r_drift=r_drift, J_r_dot=J_r_dot, J_phi=J_r[:c.k, :],
+                                rate_times=rate_times)
     # a moving surface: r' = J_r nu + r_t, its rates along theta' and t
     r_t = ca.jacobian(rho, t)
     r_t_dot = ca.jtimes(r_t, th, thd) + ca.jacobian(r_t, t)
     rdot = rdot + r_t
     r_drift = ca.mtimes(drho, ca.vertcat(*cc.dd0)) + ca.jtimes(rdot, th, thd) + ca.jacobian(rdot, t)
-    J_r_dot = ca.reshape(ca.jtimes(ca.vec(J_r), th, thd) + ca.jacobian(ca.vec(J_r), t), k, k)
+    J_r_dot = J_r_dot + ca.reshape(ca.jacobian(ca.vec(J_r), t), k, k)
     return ConstrainedModel(rho=rho, J_r=J_r, r_drift=r_drift, J_r_dot=J_r_dot, J_phi=J_r[:c.k, :],
-                            t=t, r_t=r_t, r_t_dot=r_t_dot)
+                            t=t, r_t=r_t, r_t_dot=r_t_dot, rate_times=rate_times)
+
+
+def _rate_times(M: ca.SX, q: ca.SX, qd: ca.SX, v: ca.SX) -> ca.SX:
+    """(dM/dt) v along q' = qd, v held (M an SX matrix in q; v any vector expression): one
+    directional derivative of M v' at a stand-in symbol for v."""
+    s = ca.SX.sym("v", int(v.numel()))
+    return ca.substitute(ca.jtimes(ca.mtimes(M, s), q, qd), s, v)
+
+
+def chain_inertia_times(cc: ClosedChainModel, a: ca.SX) -> ca.SX:
+    """D a (k,) without forming D: sum_i J_theta_i' (M_i (J_theta_i a)) + Mo a (000, eq. 5),
+    products of a matrix and a vector only (issue 28)."""
+    out = ca.mtimes(cc.Mo, a)
+    for J, M in zip(cc.J_theta, cc.M_arm):
+        out = out + ca.mtimes(J.T, ca.mtimes(M, ca.mtimes(J, a)))
+    return out

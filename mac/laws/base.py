@@ -11,7 +11,7 @@ from ..describe import System
 from ..linearize import Linearization
 from ..model import joint_bounds
 
-__all__ = ["Blocks", "ControlLaw", "DirectLaw", "LQTable", "sample_states"]
+__all__ = ["Blocks", "ControlLaw", "DirectLaw", "LQTable", "cut_at", "sample_states"]
 
 
 def sample_states(system: System, n: int = 24, seed: int = 0) -> list[np.ndarray]:
@@ -270,6 +270,10 @@ class DirectLaw:
     t : SX (1,) or None
         The time (s) the law depends on (002 with a moving surface Phi(p, t)): the generated
         law takes it as a fifth input, the tick's t of ``step_x``; None: the law has no t.
+    solves : list of mac.model.Solve
+        The systems the law solves, each through one symbolic inverse
+        (:func:`mac.model.numeric_solves`): :meth:`law_function` can solve them numerically
+        at run time instead (issue 28).
     """
     x: ca.SX
     ref: ca.SX
@@ -288,6 +292,7 @@ class DirectLaw:
     state_names: list[str] | None = None
     x_doc: str | None = None
     t: ca.SX | None = None
+    solves: list = field(default_factory=list)
 
     def __post_init__(self) -> None:
         if self.t is not None:  # the tick hands the law its time (csrc/mac_direct_time.inc)
@@ -328,9 +333,109 @@ class DirectLaw:
     runtime_base = "mac_direct.inc"
     runtime_parts = ()  # (a class attribute, not a field)
 
+    #: the smallest system solved numerically (:meth:`law_function`): a 3 x 3 system's symbolic
+    #: inverse is smaller than the QR code (two planar arms: 15.0 kB symbolic, 19.1 kB
+    #: numeric on a Cortex-M4F at -Os), a 6 x 6 one's is not (two PUMA 560: 119.5, 105.3 kB)
+    NUMERIC_MIN = 6
+
+    def law_function(self, name: str, numeric: bool | None = None) -> ca.Function:
+        """``name(x, ref, meas, state[, t]) -> (u, state_next, cond)``, the function emitted.
+
+        With `numeric` (None: where the largest system has :attr:`NUMERIC_MIN` rows or more)
+        and :attr:`solves`, the expression graph is cut at each solve's
+        symbolic inverse: the systems are formed by SX functions (one per level of
+        dependence: the load distribution's B W^-1 B' needs the arms' J_theta first) and
+        inverted numerically in the generated code (CasADi's Householder QR, ``casadi_qr``:
+        loops of a fixed size, work in the caller's struct; a singular system gives
+        non-finite values, which the runtime holds with NONFINITE_INTERNAL, as the symbolic
+        elimination's division by zero did); the rest is one SX function of the inputs and
+        the inverses.  Checked against the symbolic function at sample inputs."""
+        ins, names = self.inputs(), self.input_names()
+        outs = [ca.densify(e) for e in (self.u, self.state_next, self.cond)]
+        symbolic = ca.Function(name, ins, ca.cse(outs), names, ["u", "state_next", "cond"])
+        if numeric is None:
+            numeric = max((int(r.A.shape[0]) for r in self.solves), default=0) >= self.NUMERIC_MIN
+        if not numeric or not self.solves:
+            return symbolic
+        # the law's own solves: those in its inputs (the build's checks at the start pose solve
+        # in other symbols too)
+        known = {e.element_hash() for v in ins for e in ca.symvar(v)}
+        solves = [r for r in self.solves if all(e.element_hash() in known for e in ca.symvar(r.A))]
+        Z = [ca.SX.sym(f"inv{j}", *r.A.shape) for j, r in enumerate(solves)]
+        # one node per distinct expression first: ca.substitute (chain_gravity's theta' = 0)
+        # copies the graph, inverses included
+        es = ca.cse(outs + [ca.densify(r.A) for r in solves] + [r.inv for r in solves])
+        cut = cut_at(ins, es[:len(outs) + len(solves)], es[len(outs) + len(solves):], Z)
+        outs_c, A_c = cut[:len(outs)], cut[len(outs):]
+        used = [any(ca.depends_on(e, Z[j]) for e in outs_c + A_c) for j in range(len(Z))]
+        level = []
+        for j, A in enumerate(A_c):  # A_j depends on inverses made before it only
+            deps = [level[i] for i in range(j) if used[i] and ca.depends_on(A, Z[i])]
+            level.append(1 + max(deps, default=-1))
+        X = [ca.MX.sym(n, e.sparsity()) for n, e in zip(names, ins)]
+        inv: dict[int, ca.MX] = {}
+        for lv in range(max((level[j] for j in range(len(Z)) if used[j]), default=-1) + 1):
+            js = [j for j in range(len(Z)) if used[j] and level[j] == lv]
+            done = sorted(inv)
+            F = ca.Function(f"{name}_sys{lv}", ins + [Z[i] for i in done], ca.cse([A_c[j] for j in js]))
+            for j, A in zip(js, F.call(X + [inv[i] for i in done])):
+                inv[j] = ca.solve(A, ca.MX.eye(int(A.shape[0])), "qr")
+        done = sorted(inv)
+        F = ca.Function(f"{name}_out", ins + [Z[i] for i in done], ca.cse(outs_c))
+        law = ca.Function(name, X, F.call(X + [inv[i] for i in done]), names, ["u", "state_next", "cond"])
+        _check_cut(symbolic, law)
+        return law
+
     def function(self) -> ca.Function:
         """``law(x, ref, meas, state) -> (u, state_next, *diagnostics)`` as a CasADi Function."""
         names = list(self.diagnostics)
         return ca.Function("law", self.inputs(),
                            [self.u, self.state_next, *[self.diagnostics[k] for k in names]],
                            self.input_names(), ["u", "state_next", *names])
+
+
+def cut_at(inputs: list[ca.SX], outputs: list[ca.SX], nodes: list[ca.SX], syms: list[ca.SX]) -> list[ca.SX]:
+    """`outputs` (dense SX in `inputs`) with the expression nodes of each ``nodes[j]`` (dense)
+    replaced by the entries of ``syms[j]`` (symbols of its shape): the graph is replayed
+    instruction by instruction (CasADi's SX algorithm, one work slot per instruction), and an
+    instruction that computes an entry of a node yields the symbol instead.  SX has no
+    substitution of non-symbolic expressions (MX's ``graph_substitute``)."""
+    n_out = len(outputs)
+    F = ca.Function("cut", inputs, list(outputs) + [ca.densify(n) for n in nodes], {"live_variables": False})
+    at: dict[int, ca.SX] = {}  # work slot -> the symbol that replaces it
+    for k in range(F.n_instructions()):
+        if F.instruction_id(k) == ca.OP_OUTPUT and F.instruction_output(k)[0] >= n_out:
+            o, nz = F.instruction_output(k)
+            at[F.instruction_input(k)[0]] = ca.vec(syms[o - n_out])[nz]
+    work: list = [None] * F.sz_w()
+    res = [[ca.SX(0)] * int(e.numel()) for e in outputs]
+    for k in range(F.n_instructions()):
+        op, a, o = F.instruction_id(k), F.instruction_input(k), F.instruction_output(k)
+        if op == ca.OP_INPUT:
+            work[o[0]] = inputs[a[0]].nz[a[1]]
+        elif op == ca.OP_CONST:
+            work[o[0]] = ca.SX(F.instruction_constant(k))
+        elif op == ca.OP_OUTPUT:
+            if o[0] < n_out:
+                res[o[0]][o[1]] = work[a[0]]
+        elif o[0] in at:
+            work[o[0]] = at[o[0]]
+        elif len(a) == 1:
+            work[o[0]] = ca.SX.unary(op, work[a[0]])
+        else:
+            work[o[0]] = ca.SX.binary(op, work[a[0]], work[a[1]])
+    return [ca.reshape(ca.vertcat(*r), *e.shape) for r, e in zip(res, outputs)]
+
+
+def _check_cut(symbolic: ca.Function, numeric: ca.Function, n: int = 4, seed: int = 5) -> None:
+    """The numeric-solve law against the symbolic one at random inputs (relative 1e-7 where
+    both are finite and the symbolic one is well scaled): a cut that lost a term fails here."""
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        args = [rng.uniform(-1, 1, symbolic.size_in(i)) for i in range(symbolic.n_in())]
+        for a, b in zip(symbolic.call(args), numeric.call(args)):
+            a, b = np.array(a, float).ravel(), np.array(b, float).ravel()
+            ok = np.isfinite(a) & np.isfinite(b)
+            if ok.any() and not np.allclose(a[ok], b[ok], rtol=1e-7, atol=1e-7 * max(1.0, np.abs(a[ok]).max())):
+                raise AssertionError(f"{numeric.name()}: the numeric solves differ from the symbolic "
+                                     f"law by {np.abs(a[ok] - b[ok]).max():.3g}")

@@ -10,18 +10,39 @@ permuted into that order here (:func:`paper_order`).
 """
 from __future__ import annotations
 
+import copy
+import functools
 from dataclasses import dataclass
+from typing import Callable
 
 import casadi as ca
 import numpy as np
 
 from ..describe import System
 from ..errors import DescribeError
-from ..model import ConstrainedModel, Model, closure, constrained_model
-from .closed_chain.law import closed_chain_torque, minimum_energy_torque
+from ..model import (ConstrainedModel, Model, closed_chain_model, closure, constrained_model, inverse,
+                     numeric_solves, solve)
+from .closed_chain.law import closed_chain_torque, grasp_gram, load_distribution, minimum_energy_torque
 
-__all__ = ["Surface", "check_tick", "conditioning", "rcond", "generalized_torque", "output_doc", "output_z", "paper_order",
+__all__ = ["Surface", "numeric_chain", "check_tick", "conditioning", "rcond", "generalized_torque", "output_doc", "output_z", "paper_order",
            "sat", "start_inertia", "surface_errors"]
+
+
+def numeric_chain(build: Callable) -> Callable:
+    """A direct law's ``build(system, model, warn)`` whose solves the runtime does (issue 28):
+    the closed chain's model is made again within :func:`mac.model.numeric_solves`, so that
+    each arm's J_theta, J_r's, the load distribution's and the law's own solves go through one
+    recorded inverse each, and the law returned lists them (``DirectLaw.solves``; the SX is the
+    same law, each solve an inverse times its right-hand side)."""
+    @functools.wraps(build)
+    def wrapped(system: System, model: Model, warn=None):
+        with numeric_solves() as solves:
+            m = copy.copy(model)
+            m.closed_chain = closed_chain_model(system, model)
+            law = build(system, m, warn)
+        law.solves = list(solves)
+        return law
+    return wrapped
 
 
 def paper_order(values: np.ndarray, nc: int = 1) -> np.ndarray:
@@ -109,7 +130,7 @@ def generalized_torque(system: System, model: Model, surf: Surface, T: ca.SX) ->
     if system.controller.options.internal_wrench == "free":
         return minimum_energy_torque(cc, system, T)
     Fc = ca.mtimes(surf.cm.J_phi.T, surf.f_n)
-    w = ca.solve(cc.D, T - cc.E - Fc)
+    w = solve(cc.D, T - cc.E - Fc)
     return closed_chain_torque(cc, system, w, object_wrench=Fc)
 
 
@@ -133,9 +154,9 @@ def rcond(A: ca.SX) -> ca.SX:
     1 / (|A|_F |A^-1|_F): between sigma_min / (n sigma_max) and sigma_min / sigma_max
     (kappa_2 <= kappa_F <= n kappa_2), 0 where A is singular.  The exact laws' runtime
     estimate (mac_runtime.inc) is the same idea, s / |A|_F with s <= sigma_min; here
-    s = 1 / |A^-1|_F, from the inverse the law's solve forms anyway."""
-    n = int(A.shape[0])
-    return 1 / (ca.norm_fro(A) * ca.norm_fro(ca.solve(A, ca.SX.eye(n))))
+    s = 1 / |A^-1|_F, from the inverse the law's solve forms anyway (the same one within
+    :func:`mac.model.numeric_solves`)."""
+    return 1 / (ca.norm_fro(A) * ca.norm_fro(inverse(A)))
 
 
 def conditioning(system: System, model: Model, surf: "Surface", extra=()) -> ca.SX:
@@ -151,10 +172,9 @@ def conditioning(system: System, model: Model, surf: "Surface", extra=()) -> ca.
     mats = [*cc.P_J, surf.cm.J_r]
     o = system.controller.options
     if o.internal_wrench == "free":
-        W = np.ones(cc.B.shape[1]) if o.load_weights is None else np.asarray(o.load_weights, dtype=float)
-        mats.append(ca.mtimes([cc.B, ca.DM(np.diag(1.0 / W)), cc.B.T]))
+        mats.append(load_distribution(cc, system)[1])
     else:
-        mats += [cc.D, ca.mtimes(cc.G, cc.G.T)]
+        mats += [cc.D, grasp_gram(cc)]
     mats += list(extra)
     c = rcond(mats[0])
     for A in mats[1:]:

@@ -30,15 +30,16 @@ import casadi as ca
 import numpy as np
 
 from ...describe import System
-from ...model import Model
+from ...model import Model, inverse, solve
 from ...regressor import closed_chain_parameters, closed_chain_split
 from ..base import DirectLaw
-from ..constrained import (check_tick, conditioning, generalized_torque, output_doc, output_z, paper_order, sat,
+from ..constrained import (check_tick, numeric_chain, conditioning, generalized_torque, output_doc, output_z, paper_order, sat,
                           start_inertia, surface_errors)
 
 __all__ = ["build"]
 
 
+@numeric_chain
 def build(system: System, model: Model, warn: Callable[[str], None] | None = None) -> DirectLaw:
     """The law of 003 eq. 38-42 in the measured joint state (see the module)."""
     opts = system.controller.options
@@ -59,10 +60,10 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     s1 = surf.ed_p + lam * surf.e_p                                     # (003, eq. 38)
     rr_d = surf.rd_pd - lam * surf.e_p                                  # (eq. 36)
     rr_dd = surf.rdd_pd - lam * surf.ed_p
-    J_inv = ca.solve(cm.J_r, ca.SX.eye(k))  # one factorization for L and nu_r'
+    J_inv = inverse(cm.J_r)  # one factorization for L and nu_r'
     L = J_inv[:, 1:]                                                    # (eq. 29-30)
     nu_r = ca.mtimes(L, rr_d)
-    nud_r = ca.mtimes(J_inv, ca.vertcat(0, rr_dd) - ca.mtimes(cm.J_r_dot, nu_r))
+    nud_r = ca.mtimes(J_inv, ca.vertcat(0, rr_dd) - cm.J_r_dot_times(nu_r))
     th, thd = cc.theta, cc.theta_d
     split = closed_chain_split(system, model)
     Y1, known = split(th, thd, nud_r, nu_r)                            # (eq. 37)
@@ -85,7 +86,7 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     # the force term J_phi' c moves nothing on the surface (L' J_phi' = 0, Property 3.2); c is
     # chosen so that the model's contact force under T equals f_c: the normal share of the
     # switching term Y1 phi, which 003 leaves in its force error (eq. 50), is cancelled
-    Dinv_J = ca.solve(cc.D, cm.J_phi.T)
+    Dinv_J = solve(cc.D, cm.J_phi.T)
     f_model = (ca.mtimes(Dinv_J.T, T0 - cc.E) + cm.r_drift[0]) / ca.mtimes(cm.J_phi, Dinv_J)
     T = T0 + cm.J_phi.T * (f_c - f_model)
     tau = generalized_torque(system, model, surf, T)

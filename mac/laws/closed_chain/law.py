@@ -16,11 +16,11 @@ import numpy as np
 from ...describe import System
 from ...linearize import AffineSystem, LinearizationError, linearize
 from ...model import (ClosedChainModel, Model, euler_rate_map, euler_rates_from_omega, output_kinematics, zyx_sin_cos,
-                     rnea)
+                     rnea, solve)
 from ..base import Blocks, ControlLaw, sample_states
 
-__all__ = ["build", "closed_chain_torque", "closed_chain_torque_from_blocks", "grasp_inverse",
-           "internal_wrench_command", "minimum_energy_torque", "object_output"]
+__all__ = ["build", "closed_chain_torque", "closed_chain_torque_from_blocks", "grasp_gram", "grasp_inverse",
+           "internal_wrench_command", "load_distribution", "minimum_energy_torque", "object_output"]
 
 
 def _object_samples(system: System, n: int = 16, seed: int = 0) -> list[np.ndarray]:
@@ -169,14 +169,24 @@ def _checked_object_output(system: System, model: Model, derived) -> tuple[ca.SX
     return T, A, b, A_inv, cond
 
 
+def load_distribution(cc: ClosedChainModel, system: System) -> tuple[ca.SX, ca.SX]:
+    """W^-1 B' (nu, k) and B W^-1 B' (k, k) of the minimum weighted-energy distribution (002,
+    eq. 36-37), W = ``controller.load_weights``; built once per chain model (the law's solve and
+    its conditioning estimate use the same matrix, :func:`mac.model.numeric_solves`)."""
+    if "load" not in cc.shared:
+        opts = system.controller.options
+        W = np.ones(cc.B.shape[1]) if opts.load_weights is None else np.asarray(opts.load_weights, dtype=float)
+        Winv = ca.DM(np.diag(1.0 / W))  # no weights given: W = I, the minimum-norm distribution
+        BW = ca.mtimes(Winv, cc.B.T)
+        cc.shared["load"] = (BW, ca.mtimes(cc.B, BW))
+    return cc.shared["load"]
+
+
 def minimum_energy_torque(cc: ClosedChainModel, system: System, F: ca.SX) -> ca.SX:
     """The joint torques of least weighted energy whose generalized force is F:
     ``tau = W^-1 B' (B W^-1 B')^-1 F`` (002, eq. 36-37), W = ``controller.load_weights``."""
-    opts = system.controller.options
-    W = np.ones(cc.B.shape[1]) if opts.load_weights is None else np.asarray(opts.load_weights, dtype=float)
-    Winv = ca.DM(np.diag(1.0 / W))  # no weights given: W = I, the minimum-norm distribution
-    BW = ca.mtimes(Winv, cc.B.T)
-    return ca.mtimes(BW, ca.solve(ca.mtimes(cc.B, BW), F))
+    BW, BWB = load_distribution(cc, system)
+    return ca.mtimes(BW, solve(BWB, F))
 
 
 def closed_chain_torque(cc: ClosedChainModel, system: System, w: ca.SX, object_wrench: ca.SX | None = None) -> ca.SX:
@@ -204,13 +214,13 @@ def closed_chain_torque(cc: ClosedChainModel, system: System, w: ca.SX, object_w
     k = len(cc.rows)
     bo = cc.bo if object_wrench is None else cc.bo + object_wrench
     if cc.hinge_axes is None:
-        Gp = ca.mtimes(cc.G.T, ca.solve(ca.mtimes(cc.G, cc.G.T), ca.mtimes(cc.Mo, w) + bo))
+        Gp = ca.mtimes(cc.G.T, solve(grasp_gram(cc), ca.mtimes(cc.Mo, w) + bo))
     else:
         # hinge grasps transmit no moment about their axes: lambda_i = Q_i PX_i mu with
         # (sum PX_i' Q_i PX_i) mu = Mo w + bo, the minimum-norm wrenches in that subspace
         Qs = hinge_projectors(cc)
         GQ = sum((ca.mtimes([X.T, Q, X]) for X, Q in zip(cc.PX, Qs)), ca.SX.zeros(k, k))
-        mu = ca.solve(GQ, ca.mtimes(cc.Mo, w) + bo)
+        mu = solve(GQ, ca.mtimes(cc.Mo, w) + bo)
         Gp = ca.vertcat(*[ca.mtimes([Q, X, mu]) for X, Q in zip(cc.PX, Qs)])
     taus = []
     for i, lam_cmd in enumerate(internal_wrench_command(cc, system)):
@@ -224,9 +234,16 @@ def closed_chain_torque(cc: ClosedChainModel, system: System, w: ca.SX, object_w
             r = ca.mtimes(cc.PX[i], w) + cc.acc0[i] - ca.mtimes(J, h)
             tdd = ca.mtimes(J.T, ca.solve(ca.mtimes(J, J.T), r)) + h
         else:
-            tdd = ca.solve(cc.P_J[i], ca.mtimes(cc.PX[i], w) + cc.acc0[i])
+            tdd = solve(cc.P_J[i], ca.mtimes(cc.PX[i], w) + cc.acc0[i])
         taus.append(ca.mtimes(cc.M_arm[i], tdd) + cc.nle_arm[i] + ca.mtimes(cc.P_J[i].T, lam))
     return ca.vertcat(*taus)
+
+
+def grasp_gram(cc: ClosedChainModel) -> ca.SX:
+    """G G' (k, k) of the grasp matrix, built once per chain model (as :func:`load_distribution`)."""
+    if "grasp" not in cc.shared:
+        cc.shared["grasp"] = ca.mtimes(cc.G, cc.G.T)
+    return cc.shared["grasp"]
 
 
 def _arm_slice(system: System, i: int) -> slice:

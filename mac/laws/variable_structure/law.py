@@ -26,14 +26,15 @@ import casadi as ca
 import numpy as np
 
 from ...describe import System
-from ...model import Model, chain_coriolis, chain_gravity
+from ...model import Model, chain_coriolis, chain_gravity, chain_inertia_times, solve
 from ..base import DirectLaw
-from ..constrained import (check_tick, conditioning, generalized_torque, output_doc, output_z, paper_order, sat,
+from ..constrained import (check_tick, numeric_chain, conditioning, generalized_torque, output_doc, output_z, paper_order, sat,
                           start_inertia, surface_errors)
 
 __all__ = ["build"]
 
 
+@numeric_chain
 def build(system: System, model: Model, warn: Callable[[str], None] | None = None) -> DirectLaw:
     """The law of 002 Theorem 2 in the measured joint state (see the module)."""
     opts = system.controller.options
@@ -52,13 +53,13 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     rdd_eq = ca.vertcat(-K1 * surf.e_f, surf.rdd_pd - lam_p * surf.ed_p)
     # (two solves with J_r: cheaper in the generated step than forming J_r^-1 for a 6-D chain)
     if cm.t is None:
-        nu_eq = ca.solve(cm.J_r, rd_eq)                          # (eq. 35)
-        nud_eq = ca.solve(cm.J_r, rdd_eq - ca.mtimes(cm.J_r_dot, nu_eq))
+        nu_eq = solve(cm.J_r, rd_eq)                          # (eq. 35)
+        nud_eq = solve(cm.J_r, rdd_eq - cm.J_r_dot_times(nu_eq))
     else:
         # a moving surface Phi(p, t): r' = J_r nu + r_t, r'' = J_r nu' + J_r' nu + r_t' (eq. 35
         # with the surface's own motion taken out)
-        nu_eq = ca.solve(cm.J_r, rd_eq - cm.r_t)
-        nud_eq = ca.solve(cm.J_r, rdd_eq - ca.mtimes(cm.J_r_dot, nu_eq) - cm.r_t_dot)
+        nu_eq = solve(cm.J_r, rd_eq - cm.r_t)
+        nud_eq = solve(cm.J_r, rdd_eq - cm.J_r_dot_times(nu_eq) - cm.r_t_dot)
     if exprs is None:
         delta_T = ca.SX(ca.DM(g["bounds"]))
         gain = ca.DM(g["epsilon"] + g["bounds"])
@@ -66,7 +67,7 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
         delta_T = state_bound(system, cc, (*exprs[-nc:], *exprs[:-nc]), g["bounds"], rd_eq, rdd_eq)
         gain = ca.DM(g["epsilon"]) + delta_T
     reach = ca.DM(g["R"]) * s + gain * sat(s / ca.DM(g["boundary"]))
-    T = (ca.mtimes(cc.D, nud_eq) + chain_coriolis(cc, nu_eq) + chain_gravity(cc)
+    T = (chain_inertia_times(cc, nud_eq) + chain_coriolis(cc, nu_eq) + chain_gravity(cc)
          + ca.mtimes(cm.J_phi.T, surf.f_n) - ca.mtimes(cm.J_r.T, reach))  # (eq. 34)
     tau = generalized_torque(system, model, surf, T)             # (eq. 37)
     law = DirectLaw(
