@@ -1023,7 +1023,9 @@ def emit_direct(system: System, model: Model, law, outdir: Path, *, singular_thr
     nx, rmax, nz = int(law.x.numel()), law.rmax, int(law.z.numel())
     nref = ny * (rmax + 1)
     cse = lambda es: ca.cse([ca.densify(e) for e in es])
-    f_law = law.law_function(f"{name}_law")  # its solves numeric where it lists them (issue 28)
+    # the size-first build solves 6 x 6 systems numerically (issue 28: two PUMA 560 89 kB of
+    # flash at -Os instead of 120 kB, but 59,026 callgrind instructions a tick instead of 30,180)
+    f_law = law.law_function(f"{name}_law", numeric=None if system.codegen.optimize == "size" else False)
     f_z = ca.Function(f"{name}_z", [law.x], cse([law.z]), ["x"], ["z"])
     control_fns = [f_law, f_z]
     q, qd = law.x[:nq], law.x[nq:2 * nq]  # x = [q, qd, ...] (a flexible arm's [q, qd, theta, theta_d])
