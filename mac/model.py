@@ -38,7 +38,7 @@ from .schema import FORCE_AXES
 __all__ = ["ArmModel", "ClosedChainModel", "ConstrainedModel", "Model", "build_model", "chain_coriolis",
            "chain_inertia_times",
            "chain_gravity", "closed_chain_model",
-           "closure", "constrained_model", "inverse", "numeric_solves", "solve", "Solve", "pose_transform", "self_motion", "sympy_to_casadi", "surface_function",
+           "closure", "constrained_model", "inverse", "numeric_solves", "product", "Product", "solve", "Solve", "pose_transform", "self_motion", "sympy_to_casadi", "surface_function",
            "euler_rate_map", "output_kinematics", "euler_zyx", "force_layout", "joint_bounds", "moment_layout",
            "output_layout", "pose_output"]
 
@@ -58,13 +58,30 @@ class Solve:
     inv: ca.SX
 
 
-_SOLVES: ContextVar[list[Solve] | None] = ContextVar("mac_solves", default=None)
+@dataclass
+class Product:
+    """A matrix product a law forms, left to the run time (:func:`numeric_solves`): the
+    generated code multiplies in a loop (``casadi_mtimes``) instead of k n m unrolled
+    instructions.
+
+    Attributes
+    ----------
+    L, R : SX (n, k), (k, m)  the factors, in the law's inputs (``L`` may be a recorded inverse)
+    X : SX (n, m)             L R, dense; every use of the product goes through it
+    """
+    L: ca.SX
+    R: ca.SX
+    X: ca.SX
+
+
+_SOLVES: ContextVar[list[Solve | Product] | None] = ContextVar("mac_solves", default=None)
 
 
 @contextmanager
-def numeric_solves() -> Iterator[list[Solve]]:
+def numeric_solves() -> Iterator[list[Solve | Product]]:
     """Within it :func:`solve` and :func:`inverse` form each matrix's inverse once (one per
-    matrix object) and multiply by it, and list the matrices: the list it yields.  An emitter
+    matrix object) and multiply by it, and list the matrices and the products (:func:`product`)
+    in the order made: the list it yields.  An emitter
     then cuts the law's expression graph at the inverses and solves the listed systems
     numerically at run time (:meth:`mac.laws.base.DirectLaw.law_function`; issue 28), in
     place of thousands of instructions of symbolic elimination.  Outside it both are
@@ -83,7 +100,7 @@ def inverse(A: ca.SX) -> ca.SX:
     if rec is None:
         return ca.solve(A, ca.SX.eye(n))
     for r in rec:
-        if r.A.shape == A.shape and ca.is_equal(r.A, A, 0):
+        if isinstance(r, Solve) and r.A.shape == A.shape and ca.is_equal(r.A, A, 0):
             return r.inv
     rec.append(Solve(A, ca.densify(ca.solve(A, ca.SX.eye(n)))))
     return rec[-1].inv
@@ -93,7 +110,16 @@ def solve(A: ca.SX, B: ca.SX) -> ca.SX:
     """A^-1 B: ``ca.solve``, or within :func:`numeric_solves` the recorded inverse times B."""
     if _SOLVES.get() is None:
         return ca.solve(A, B)
-    return ca.mtimes(inverse(A), B)
+    return product(inverse(A), B)
+
+
+def product(L: ca.SX, R: ca.SX) -> ca.SX:
+    """L R (SX (n, k) times (k, m)); recorded within :func:`numeric_solves` (:class:`Product`)."""
+    rec = _SOLVES.get()
+    if rec is None:
+        return ca.mtimes(L, R)
+    rec.append(Product(L, R, ca.densify(ca.mtimes(L, R))))
+    return rec[-1].X
 
 
 # ----------------------------------------------------------------------------- spatial algebra
@@ -777,7 +803,7 @@ def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
         else:
             sol = solve(PJ, ca.horzcat(PX, acc0))  # J_theta = (P J)^-1 P X P' (002, eq. 6)
             Jth, dd0 = sol[:, :-1], sol[:, -1]
-            D = D + ca.mtimes([Jth.T, pa["M"], Jth])                      # (000, eq. 5)
+            D = D + product(product(Jth.T, pa["M"]), Jth)                 # (000, eq. 5)
             E = E + ca.mtimes(Jth.T, ca.mtimes(pa["M"], dd0) + pa["bias"])
             J_theta.append(Jth)
             B_cols.append(Jth.T)
@@ -1052,7 +1078,7 @@ def constrained_model(system: System, model: "Model") -> ConstrainedModel:
     rho = ca.vertcat(*[sympy_to_casadi(e, vals) for e in [*phis, *coords]])
     drho = ca.jacobian(rho, th)                                  # (k, nq)
     Jth = ca.vertcat(*cc.J_theta)                                # theta' = J_theta nu
-    J_r = ca.mtimes(drho, Jth)                                   # (002, eq. 13-14)
+    J_r = product(drho, Jth)                                     # (002, eq. 13-14)
     rdot = ca.mtimes(drho, thd)
     k = int(rho.numel())
     # d/dt J_r = (d drho / dt) J_theta + drho J_theta', J_theta_i' = (P J_i)^-1 ((P X_i)' - (P J_i)'

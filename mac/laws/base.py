@@ -342,47 +342,30 @@ class DirectLaw:
         """``name(x, ref, meas, state[, t]) -> (u, state_next, cond)``, the function emitted.
 
         With `numeric` (None: where the largest system has :attr:`NUMERIC_MIN` rows or more)
-        and :attr:`solves`, the expression graph is cut at each solve's
-        symbolic inverse: the systems are formed by SX functions (one per level of
-        dependence: the load distribution's B W^-1 B' needs the arms' J_theta first) and
-        inverted numerically in the generated code (CasADi's Householder QR, ``casadi_qr``:
-        loops of a fixed size, work in the caller's struct; a singular system gives
-        non-finite values, which the runtime holds with NONFINITE_INTERNAL, as the symbolic
-        elimination's division by zero did); the rest is one SX function of the inputs and
-        the inverses.  Checked against the symbolic function at sample inputs."""
+        and :attr:`solves`, the expression graph is cut at each recorded inverse and product
+        (:class:`mac.model.Solve`, :class:`mac.model.Product`): the inverses are formed
+        numerically in the generated code (CasADi's Householder QR, ``casadi_qr``: loops of
+        a fixed size, work in the caller's struct; a singular system gives non-finite values,
+        which the runtime holds with NONFINITE_INTERNAL, as the symbolic elimination's
+        division by zero did) and the products by loops (``casadi_mtimes``); the rest is SX
+        in stages, each computed once (:func:`staged`).  Checked against the symbolic
+        function at sample inputs."""
+        from ..model import Solve
+
         ins, names = self.inputs(), self.input_names()
         outs = [ca.densify(e) for e in (self.u, self.state_next, self.cond)]
         symbolic = ca.Function(name, ins, ca.cse(outs), names, ["u", "state_next", "cond"])
         if numeric is None:
-            numeric = max((int(r.A.shape[0]) for r in self.solves), default=0) >= self.NUMERIC_MIN
+            numeric = max((int(r.A.shape[0]) for r in self.solves if isinstance(r, Solve)),
+                          default=0) >= self.NUMERIC_MIN
         if not numeric or not self.solves:
             return symbolic
-        # the law's own solves: those in its inputs (the build's checks at the start pose solve
-        # in other symbols too)
+        # the law's own operations: those in its inputs (the build's checks at the start pose
+        # solve in other symbols too)
         known = {e.element_hash() for v in ins for e in ca.symvar(v)}
-        solves = [r for r in self.solves if all(e.element_hash() in known for e in ca.symvar(r.A))]
-        Z = [ca.SX.sym(f"inv{j}", *r.A.shape) for j, r in enumerate(solves)]
-        # one node per distinct expression first: ca.substitute (chain_gravity's theta' = 0)
-        # copies the graph, inverses included
-        es = ca.cse(outs + [ca.densify(r.A) for r in solves] + [r.inv for r in solves])
-        cut = cut_at(ins, es[:len(outs) + len(solves)], es[len(outs) + len(solves):], Z)
-        outs_c, A_c = cut[:len(outs)], cut[len(outs):]
-        used = [any(ca.depends_on(e, Z[j]) for e in outs_c + A_c) for j in range(len(Z))]
-        level = []
-        for j, A in enumerate(A_c):  # A_j depends on inverses made before it only
-            deps = [level[i] for i in range(j) if used[i] and ca.depends_on(A, Z[i])]
-            level.append(1 + max(deps, default=-1))
-        X = [ca.MX.sym(n, e.sparsity()) for n, e in zip(names, ins)]
-        inv: dict[int, ca.MX] = {}
-        for lv in range(max((level[j] for j in range(len(Z)) if used[j]), default=-1) + 1):
-            js = [j for j in range(len(Z)) if used[j] and level[j] == lv]
-            done = sorted(inv)
-            F = ca.Function(f"{name}_sys{lv}", ins + [Z[i] for i in done], ca.cse([A_c[j] for j in js]))
-            for j, A in zip(js, F.call(X + [inv[i] for i in done])):
-                inv[j] = ca.solve(A, ca.MX.eye(int(A.shape[0])), "qr")
-        done = sorted(inv)
-        F = ca.Function(f"{name}_out", ins + [Z[i] for i in done], ca.cse(outs_c))
-        law = ca.Function(name, X, F.call(X + [inv[i] for i in done]), names, ["u", "state_next", "cond"])
+        ops = [r for r in self.solves
+               if all(e.element_hash() in known for a in _operands(r) for e in ca.symvar(a))]
+        law = staged(name, ins, names, outs, ops, ["u", "state_next", "cond"])
         _check_cut(symbolic, law)
         return law
 
@@ -394,6 +377,135 @@ class DirectLaw:
                            self.input_names(), ["u", "state_next", *names])
 
 
+def _operands(op) -> list[ca.SX]:
+    """The SX operands of a recorded :class:`mac.model.Solve` (A) or :class:`mac.model.Product` (L, R)."""
+    return [op.A] if hasattr(op, "A") else [op.L, op.R]
+
+
+def _worth_a_loop(L: ca.SX, R: ca.SX) -> bool:
+    """Whether L R costs more SX instructions unrolled (its constant entries kept: a product
+    with identity or zero blocks is cheap) than twice the entries its operands and result
+    take to hand to a loop and back, and is not a matrix-vector product.  The factor and the
+    vector rule are measured: two PUMA 560 sliding, float, -Os, 73,318 B with every recorded
+    product in a loop, 71,050 B with the factor 2 (the J_theta products stay unrolled), 70,724 B
+    with the vectors too (issue 28)."""
+    def held(M: ca.SX) -> ca.SX:
+        M = ca.densify(M)
+        out = ca.SX.sym("m", *M.shape)
+        return ca.SX(ca.reshape(ca.vertcat(*[M.nz[i] if M.nz[i].is_constant() else out.nz[i]
+                                           for i in range(M.nnz())]), *M.shape))
+    Lh, Rh = held(L), held(R)
+    n = ca.Function("p", [v for v in (ca.symvar(Lh) + ca.symvar(Rh))], [ca.densify(ca.mtimes(Lh, Rh))]).n_instructions()
+    if R.shape[1] == 1:  # a matrix times a vector: its loop's call and copies cost as much
+        return False
+    return n > 2 * int(L.numel() + R.numel() + L.shape[0] * R.shape[1])
+
+
+def staged(name: str, ins: list[ca.SX], names: list[str], outs: list[ca.SX], ops: list,
+           out_names: list[str]) -> ca.Function:
+    """``name(ins) -> outs`` (MX; inputs `names`, outputs `out_names`; `outs` dense SX) with each of `ops` (:class:`mac.model.Solve`,
+    :class:`mac.model.Product`, in the order made) done at run time: the inverse by
+    ``casadi_qr``, the product by ``casadi_mtimes``.  The SX between them is split in stages
+    (stage s: what needs the operations of stage s - 1 and before), every instruction in the
+    first stage whose inputs it has; a stage hands the values later ones use forward (one
+    vector), so nothing is computed twice."""
+    ops = [op for op in ops if hasattr(op, "inv") or _worth_a_loop(op.L, op.R)]
+    res = [op.inv if hasattr(op, "inv") else op.X for op in ops]
+    while True:  # an operation whose operands come out of itself or a later one stays SX
+        Z = [ca.SX.sym(f"r{j}", *r.shape) for j, r in enumerate(res)]
+        args = [ca.densify(a) for op in ops for a in _operands(op)]
+        es = ca.cse(outs + args + [ca.densify(r) for r in res])
+        cut = cut_at(ins, es[:len(outs) + len(args)], es[len(outs) + len(args):], Z)
+        outs_c, k, args_c = cut[:len(outs)], 0, []
+        for op in ops:
+            n = len(_operands(op))
+            args_c.append(cut[len(outs) + k:len(outs) + k + n])
+            k += n
+        bad = [j for j, a in enumerate(args_c) if any(ca.depends_on(e, z) for e in a for z in Z[j:])]
+        if not bad:
+            break
+        ops, res = [o for j, o in enumerate(ops) if j != bad[0]], [r for j, r in enumerate(res) if j != bad[0]]
+    # the operations the outputs need, and the stage each one's result is there (its level + 1)
+    used = [False] * len(ops)
+    for j in reversed(range(len(ops))):
+        used[j] = any(ca.depends_on(e, Z[j]) for e in outs_c) or any(
+            used[i] and ca.depends_on(e, Z[j]) for i in range(j + 1, len(ops)) for e in args_c[i])
+    level: dict[int, int] = {}
+    for j in range(len(ops)):
+        if used[j]:
+            level[j] = max((level[i] + 1 for i in level if any(ca.depends_on(e, Z[i]) for e in args_c[j])),
+                           default=0)
+    js = sorted(level)
+    last = max((level[j] + 1 for j in js), default=0)
+    Zu = [Z[j] for j in js]
+    flat = outs_c + [a for j in js for a in args_c[j]]
+    at_stage = [last] * len(outs_c) + [level[j] for j in js for _ in args_c[j]]
+    G = ca.Function("g", ins + Zu, flat, {"live_variables": False})
+    n_in = len(ins)
+    stage: dict[int, int] = {}   # work slot -> the stage that computes it (ins and constants: any)
+    value: dict[int, ca.SX] = {}  # work slot -> its SX within its stage
+    carry: dict[int, ca.SX] = {}  # work slot -> the symbol a later stage reads it by
+    carried: list[list[int]] = [[] for _ in range(last + 1)]
+    computed: set[int] = set()  # slots an operation computes (not an input, not a constant)
+    out_entries: list[list[ca.SX]] = [[ca.SX(0)] * int(e.numel()) for e in flat]
+
+    def read(a: int, s: int) -> ca.SX:
+        if a not in computed or stage[a] == s:
+            return value[a]
+        if a not in carry:
+            carry[a] = ca.SX.sym(f"c{a}")
+            carried[stage[a]].append(a)
+        return carry[a]
+
+    for k in range(G.n_instructions()):
+        op, a, o = G.instruction_id(k), G.instruction_input(k), G.instruction_output(k)
+        if op == ca.OP_INPUT:
+            value[o[0]] = (ins[a[0]] if a[0] < n_in else Zu[a[0] - n_in]).nz[a[1]]
+            if a[0] >= n_in:
+                stage[o[0]] = level[js[a[0] - n_in]] + 1
+        elif op == ca.OP_CONST:
+            value[o[0]] = ca.SX(G.instruction_constant(k))
+        elif op == ca.OP_OUTPUT:
+            out_entries[o[0]][o[1]] = read(a[0], at_stage[o[0]])
+        else:
+            s = max((stage[i] for i in a if i in stage), default=0)
+            stage[o[0]] = s
+            computed.add(o[0])
+            x = [read(i, s) for i in a]
+            value[o[0]] = ca.SX.unary(op, x[0]) if len(a) == 1 else ca.SX.binary(op, x[0], x[1])
+    entries = [ca.reshape(ca.vertcat(*r), *e.shape) for r, e in zip(out_entries, flat)]
+    X = [ca.MX.sym(n, e.sparsity()) for n, e in zip(names, ins)]
+    Zmx: dict[int, ca.MX] = {}
+    carries: list[ca.MX] = []
+    k = len(outs_c)
+    sl = {}
+    for j in js:
+        sl[j] = (k, k + len(args_c[j]))
+        k += len(args_c[j])
+    for s in range(last + 1):
+        avail = [j for j in js if level[j] + 1 <= s]
+        mine = [j for j in js if level[j] == s]
+        # an operand that is a result itself is passed on in MX, not copied through the stage
+        direct = {(j, m): i for j in mine for m, e in enumerate(args_c[j]) for i in avail
+                  if e.shape == Z[i].shape and ca.is_equal(e, Z[i])}
+        fo = [ca.vertcat(*[value[a] for a in carried[s]]) if carried[s] else ca.SX(0, 1)]
+        fo += [entries[sl[j][0] + m] for j in mine for m in range(len(args_c[j])) if (j, m) not in direct]
+        if s == last:
+            fo += entries[:len(outs_c)]
+        handed = [ca.vertcat(*[carry[a] for a in carried[t]]) if carried[t] else ca.SX(0, 1) for t in range(s)]
+        F = ca.Function(f"{name}_s{s}", ins + [Z[i] for i in avail] + handed, fo)
+        r = F.call(X + [Zmx[i] for i in avail] + carries)
+        carries.append(r[0])
+        r = iter(r[1:])
+        for j in mine:
+            a = [Zmx[direct[(j, m)]] if (j, m) in direct else next(r) for m in range(len(args_c[j]))]
+            Zmx[j] = (ca.solve(a[0], ca.MX.eye(int(a[0].shape[0])), "qr") if len(a) == 1
+                      else ca.mtimes(a[0], a[1]))
+        if s == last:
+            final = list(r)
+    return ca.Function(name, X, final, names, out_names)
+
+
 def cut_at(inputs: list[ca.SX], outputs: list[ca.SX], nodes: list[ca.SX], syms: list[ca.SX]) -> list[ca.SX]:
     """`outputs` (dense SX in `inputs`) with the expression nodes of each ``nodes[j]`` (dense)
     replaced by the entries of ``syms[j]`` (symbols of its shape): the graph is replayed
@@ -403,10 +515,15 @@ def cut_at(inputs: list[ca.SX], outputs: list[ca.SX], nodes: list[ca.SX], syms: 
     n_out = len(outputs)
     F = ca.Function("cut", inputs, list(outputs) + [ca.densify(n) for n in nodes], {"live_variables": False})
     at: dict[int, ca.SX] = {}  # work slot -> the symbol that replaces it
+    made = {F.instruction_output(k)[0] for k in range(F.n_instructions())
+            if F.instruction_id(k) not in (ca.OP_INPUT, ca.OP_CONST, ca.OP_OUTPUT)}
     for k in range(F.n_instructions()):
         if F.instruction_id(k) == ca.OP_OUTPUT and F.instruction_output(k)[0] >= n_out:
             o, nz = F.instruction_output(k)
-            at[F.instruction_input(k)[0]] = ca.vec(syms[o - n_out])[nz]
+            # an entry that is an input, a constant or an earlier node's entry (a product with
+            # an identity column is the inverse's) keeps what it was
+            if F.instruction_input(k)[0] in made:
+                at.setdefault(F.instruction_input(k)[0], ca.vec(syms[o - n_out])[nz])
     work: list = [None] * F.sz_w()
     res = [[ca.SX(0)] * int(e.numel()) for e in outputs]
     for k in range(F.n_instructions()):

@@ -16,7 +16,7 @@ import numpy as np
 from ...describe import System
 from ...linearize import AffineSystem, LinearizationError, linearize
 from ...model import (ClosedChainModel, Model, euler_rate_map, euler_rates_from_omega, output_kinematics, zyx_sin_cos,
-                     rnea, solve)
+                     product, rnea, solve)
 from ..base import Blocks, ControlLaw, sample_states
 
 __all__ = ["build", "closed_chain_torque", "closed_chain_torque_from_blocks", "grasp_gram", "grasp_inverse",
@@ -178,7 +178,7 @@ def load_distribution(cc: ClosedChainModel, system: System) -> tuple[ca.SX, ca.S
         W = np.ones(cc.B.shape[1]) if opts.load_weights is None else np.asarray(opts.load_weights, dtype=float)
         Winv = ca.DM(np.diag(1.0 / W))  # no weights given: W = I, the minimum-norm distribution
         BW = ca.mtimes(Winv, cc.B.T)
-        cc.shared["load"] = (BW, ca.mtimes(cc.B, BW))
+        cc.shared["load"] = (BW, product(cc.B, BW))
     return cc.shared["load"]
 
 
