@@ -8,6 +8,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 import pytest
 import yaml
@@ -210,3 +211,64 @@ def test_size_first_image_on_the_emulated_chip_gives_the_hosts_torques(tmp_path)
     speed = mac.compile(EXAMPLES / "puma560_float.yaml", tmp_path / "speed", log=lambda m: None)
     model = mac.build_model(mac.load_system(EXAMPLES / "puma560_float.yaml"))
     assert_chip_matches_host(speed, model, tmp_path / "size", tmp_path / "fw", n=20, seed=5)
+
+
+def _system_in(x):
+    """A (6, 6), B (6, 6) of x (3,) written once for CasADi and NumPy: A's first row is x0 e_1'
+    (singular at x0 = 0), its others a diagonally dominant block with x in them."""
+    lib = ca if isinstance(x, ca.SX) else np
+    rows = [[x[0], 0, 0, 0, 0, 0]]
+    for i in range(1, 6):
+        rows.append([lib.sin(x[1] * i), *[(4.0 + i if j == i else 0.3 * x[2] * (j - i)) for j in range(1, 6)]])
+    B = [[lib.cos(x[0] + i - j) + x[1] * x[2] * (i == j) for j in range(6)] for i in range(6)]
+    if lib is ca:
+        return ca.vertcat(*[ca.horzcat(*r) for r in rows]), ca.vertcat(*[ca.horzcat(*r) for r in B])
+    return np.array(rows, float), np.array(B, float)
+
+
+def test_staged_solves_and_products_equal_numpys_and_a_singular_system_is_not_finite(tmp_path):
+    """mac.laws.base.staged on a solve and a product (recorded by mac.model.numeric_solves):
+    its values are NumPy's (LAPACK's solve, within 100 eps kappa of the 6 x 6 system), the
+    generated C does them in casadi_qr and casadi_mtimes, and where the system is singular
+    the direct laws' conditioning 1 / (|A|_F |A^-1|_F) (mac.laws.constrained.rcond, from the
+    same inverse) reads below the default singular threshold 1e-6, or the values are not
+    finite: either gives a status (SINGULAR, or NONFINITE_INTERNAL with the torque held)."""
+    from mac.laws.base import staged
+    from mac.laws.constrained import rcond
+    from mac.model import numeric_solves, product, solve
+
+    x = ca.SX.sym("x", 3)
+    A, B = _system_in(x)
+    with numeric_solves() as ops:
+        Y = solve(A, B)
+        out = ca.densify(product(B.T, Y) + ca.sin(Y))
+        c = rcond(A)
+    f = staged("f", [x], ["x"], [out, c], list(ops), ["y", "c"])
+    cg = ca.CodeGenerator("staged.c")
+    cg.add(f)
+    cg.generate(str(tmp_path) + "/")
+    src = (tmp_path / "staged.c").read_text()
+    assert "casadi_qr" in src and "casadi_mtimes" in src
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        xv = rng.uniform(0.5, 1.5, 3)
+        An, Bn = _system_in(xv)
+        Yn = np.linalg.solve(An, Bn)
+        ref = Bn.T @ Yn + np.sin(Yn)
+        got = np.array(f(xv)[0])
+        bound = 100 * np.finfo(float).eps * np.linalg.cond(An) * (np.abs(Bn.T) @ np.abs(Yn) + 1).max()
+        assert np.abs(got - ref).max() <= bound
+    # the generated C at the singular system (CasADi's own evaluator refuses it)
+    subprocess.run([*compiler_command(), "-shared", "-fPIC", "-O1", "-o", str(tmp_path / "staged.so"),
+                    str(tmp_path / "staged.c")], check=True)
+    lib = ctypes.CDLL(str(tmp_path / "staged.so"))
+    sz = [ctypes.c_longlong(0) for _ in range(4)]
+    lib.f_work(*[ctypes.byref(v) for v in sz])
+    xs, y, cv = (ctypes.c_double * 3)(0.0, 1.0, 1.0), (ctypes.c_double * 36)(), (ctypes.c_double * 1)()
+    arg = (ctypes.c_void_p * max(1, sz[0].value))(ctypes.cast(xs, ctypes.c_void_p).value)
+    res = (ctypes.c_void_p * max(2, sz[1].value))(ctypes.cast(y, ctypes.c_void_p).value,
+                                                  ctypes.cast(cv, ctypes.c_void_p).value)
+    iw, w = (ctypes.c_longlong * max(1, sz[2].value))(), (ctypes.c_double * max(1, sz[3].value))()
+    assert lib.f(arg, res, iw, w, 0) == 0
+    values = np.r_[y[:], cv[0]]
+    assert not np.all(np.isfinite(values)) or cv[0] < 1e-6

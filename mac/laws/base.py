@@ -345,9 +345,10 @@ class DirectLaw:
         and :attr:`solves`, the expression graph is cut at each recorded inverse and product
         (:class:`mac.model.Solve`, :class:`mac.model.Product`): the inverses are formed
         numerically in the generated code (CasADi's Householder QR, ``casadi_qr``: loops of
-        a fixed size, work in the caller's struct; a singular system gives non-finite values,
-        which the runtime holds with NONFINITE_INTERNAL, as the symbolic elimination's
-        division by zero did) and the products by loops (``casadi_mtimes``); the rest is SX
+        a fixed size, work in the caller's struct; a singular system gives huge or non-finite
+        values: the law's cond, the rcond of the same inverses, reads below the singular
+        threshold (status SINGULAR), a non-finite value is held with NONFINITE_INTERNAL, as
+        with the symbolic elimination) and the products by loops (``casadi_mtimes``); the rest is SX
         in stages, each computed once (:func:`staged`).  Checked against the symbolic
         function at sample inputs."""
         from ..model import Solve
