@@ -334,8 +334,9 @@ class DirectLaw:
     runtime_parts = ()  # (a class attribute, not a field)
 
     #: the smallest system solved numerically (:meth:`law_function`): a 3 x 3 system's symbolic
-    #: inverse is smaller than the QR code (two planar arms: 15.0 kB symbolic, 19.1 kB
-    #: numeric on a Cortex-M4F at -Os), a 6 x 6 one's is not (two PUMA 560: 119.5, 105.3 kB)
+    #: inverse is smaller than the QR code and the stages (two planar arms, float, Cortex-M4F,
+    #: -Os: 13,313 B symbolic, 17,135 B numeric), a 6 x 6 one's is not (two PUMA 560: 86,688 B
+    #: symbolic, 70,724 B numeric; docs/firmware.md)
     NUMERIC_MIN = 6
 
     def law_function(self, name: str, numeric: bool | None = None) -> ca.Function:
