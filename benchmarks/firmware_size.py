@@ -72,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
                     rows[name][opt] = {"error": f"{type(e).__name__}: {str(e).splitlines()[0][:100]}"}
             print(_row(name, rows[name]), flush=True)
     print()
-    print("| example (float) | speed flash | speed linked | size flash | size linked | RAM | issue 28 target |")
+    print("| example (float) | speed flash | speed linked | size flash | size linked | RAM (speed / size) | issue 28 target |")
     print("|---|---|---|---|---|---|---|")
     for name in names:
         print(_row(name, rows[name]))
@@ -93,9 +93,10 @@ def _row(name: str, r: dict) -> str:
         tgt = f"<= {fl:,} B" + (f", RAM <= {ram} B" if ram else "") + ": "
         ok = got <= fl and (ram is None or r["size"]["ram"] <= ram)
         tgt += "met" if ok else f"missed by {got - fl:,} B"
-    ram = r["size"].get("ram", r["speed"].get("ram"))
+    rams = [r[o].get("ram") for o in ("speed", "size")]  # the size build's staged laws use more
+    ram = " / ".join(f"{v:,} B" for v in dict.fromkeys(v for v in rams if v is not None)) or "-"
     return (f"| {name} | {f('speed', 'flash')} | {f('speed', 'flash_linked')} | {f('size', 'flash')} | "
-            f"{f('size', 'flash_linked')} | {f'{ram:,} B' if ram is not None else '-'} | {tgt or err} |")
+            f"{f('size', 'flash_linked')} | {ram} | {tgt or err} |")
 
 
 if __name__ == "__main__":

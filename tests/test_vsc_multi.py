@@ -54,6 +54,24 @@ def compiled(corner, tmp_path_factory):
     return mac.compile(corner, tmp_path_factory.mktemp("corner") / "out")
 
 
+@pytest.fixture(scope="module")
+def compiled_numeric(tmp_path_factory):
+    """The corner's size-first build with its 3 x 3 systems solved at run time (the law's
+    threshold DirectLaw.NUMERIC_MIN lowered to 3, as two PUMA 560's 6 x 6 ones are by default):
+    the QR inverses, the looped products and the SX in stages of mac.laws.base.staged."""
+    from mac.laws.base import DirectLaw
+
+    d = tmp_path_factory.mktemp("corner_size")
+    doc = yaml.safe_load(CORNER.read_text())
+    doc.setdefault("codegen", {})["optimize"] = "size"
+    (d / CORNER.name).write_text(yaml.safe_dump(doc, sort_keys=False))
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(DirectLaw, "NUMERIC_MIN", 3)
+        compiled = mac.compile(d / CORNER.name, d / "out", log=lambda m: None)
+    assert "casadi_qr" in (d / "out" / "c" / "two_planar_corner_control.c").read_text()
+    return compiled
+
+
 def _states(system, model, n, seed=0):
     """Closed states in the corner (the object origin at (0, 1), yaw random), turning about it
     (nu = [0, 0, w]: Phi_1' = Phi_2' = 0), with random references, readings and integrals."""
@@ -197,9 +215,13 @@ def test_holding_in_the_corner_balances_the_two_normal_forces(corner, model, num
                                atol=1e-8)
 
 
-def test_the_compiled_step_is_002_with_two_constraints(corner, model, numbers, compiled):
+@pytest.mark.parametrize("build", ["compiled", "compiled_numeric"])
+def test_the_compiled_step_is_002_with_two_constraints(corner, model, numbers, build, request):
     """The C step at random corner states equals 002's eq. 22-37 with two force channels written
-    out in numpy, and both force integrals advance by period x (f_ni - f_ndi)."""
+    out in numpy, and both force integrals advance by period x (f_ni - f_ndi): the speed build
+    and the size-first one whose solves are numeric (casadi_qr in its C; each inverse's
+    round-off is eps times its condition, within kappa's for these systems: measured 0.86)."""
+    compiled = request.getfixturevalue(build)
     worst = 0.0
     for x, ref, f, integral in _states(corner, model, 12):
         compiled.state = list(integral)
@@ -356,34 +378,3 @@ def test_the_pose_reference_refuses_two_constraints(corner):
     with pytest.raises(ValueError, match="one static surface"):
         pose_reference(corner, lambda t: None, corner.simulation.object_pose)
 
-
-@pytest.fixture(scope="module")
-def compiled_numeric(tmp_path_factory):
-    """The corner's size-first build with its 3 x 3 systems solved at run time (the law's
-    threshold DirectLaw.NUMERIC_MIN lowered to 3, as two PUMA 560's 6 x 6 ones are by default):
-    the QR inverses, the looped products and the SX in stages of mac.laws.base.staged."""
-    from mac.laws.base import DirectLaw
-
-    d = tmp_path_factory.mktemp("corner_size")
-    doc = yaml.safe_load(CORNER.read_text())
-    doc.setdefault("codegen", {})["optimize"] = "size"
-    (d / CORNER.name).write_text(yaml.safe_dump(doc, sort_keys=False))
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(DirectLaw, "NUMERIC_MIN", 3)
-        return mac.compile(d / CORNER.name, d / "out", log=lambda m: None), d / "out"
-
-
-def test_the_size_first_step_with_run_time_solves_is_002_too(corner, model, numbers, compiled_numeric):
-    """The size-first step whose solves are numeric (casadi_qr in its C) at the corner states
-    equals 002's law in numpy within the bound of the symbolic build's test above (each
-    inverse's round-off is eps times its condition, within kappa's for these systems)."""
-    compiled, out = compiled_numeric
-    assert "casadi_qr" in (out / "c" / "two_planar_corner_control.c").read_text()
-    worst = 0.0
-    for x, ref, f, integral in _states(corner, model, 12):
-        compiled.state = list(integral)
-        u = compiled.step_x(0.0, x, ref, f)
-        assert compiled.last_status == 0
-        k = _law(corner, numbers, x, ref, f, integral)
-        worst = max(worst, np.abs(u - k["tau"]).max() / (EPS * k["kappa"] * k["scale"]))
-    assert worst < 8, worst
