@@ -42,7 +42,9 @@ def measure(example: str, optimize: str, work: Path) -> dict:
     d = work / f"{example}.{optimize}"
     d.mkdir()
     for extra in EXAMPLES.iterdir():  # files the examples name relative to themselves
-        if extra.suffix not in (".yaml", ".yml") and extra.is_file():
+        if extra.is_dir():  # examples/mjcf/ of the MJCF arms
+            shutil.copytree(extra, d / extra.name)
+        elif extra.suffix not in (".yaml", ".yml"):
             shutil.copy(extra, d / extra.name)
     src = d / f"{example}.yaml"
     src.write_text(yaml.safe_dump(doc, sort_keys=False))
