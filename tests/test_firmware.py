@@ -44,11 +44,14 @@ SINGULAR_Q = {"puma560_voltage": Q_PUMA_WRIST, "ur5_flexible": Q_UR5_WRIST, "two
 
 
 def system_of(example: str):
-    """The system of examples/<example>.yaml; ``<example>:float`` is its single-precision build."""
-    name, _, real = example.partition(":")
+    """The system of examples/<example>.yaml; ``<example>:float`` is its single-precision build,
+    ``<example>:size`` its size-first one (``codegen.optimize``), ``<example>:float:size`` both."""
+    name, *flags = example.split(":")
     system = mac.load_system(EXAMPLES / f"{name}.yaml")
-    if real:
-        system = dataclasses.replace(system, codegen=dataclasses.replace(system.codegen, real=real))
+    if "float" in flags:
+        system = dataclasses.replace(system, codegen=dataclasses.replace(system.codegen, real="float"))
+    if "size" in flags:
+        system = dataclasses.replace(system, codegen=dataclasses.replace(system.codegen, optimize="size"))
     return system
 
 
@@ -95,6 +98,8 @@ def fuzz_clean(system, tmp_path: Path, singular=None) -> subprocess.CompletedPro
     # estimates as persistent state (checked finite after every tick), random (unclosed) joint
     # states where J_r can be singular
     *CONSTRAINED_LAWS, *[pytest.param(f"{e}:float", None, marks=pytest.mark.slow) for e, _ in CONSTRAINED_LAWS],
+    # the size-first build's run-time solves and stages (mac.laws.base.staged), float as on a chip
+    pytest.param("two_puma560_slide:float:size", None, marks=pytest.mark.slow),
     # 003 in space: 130 estimates (two PUMA 560 and the box); not on the chip (its law is 2.4x
     # the slide's instructions)
     ("two_puma560_slide_adaptive", None), pytest.param("two_puma560_slide_adaptive:float", None, marks=pytest.mark.slow),
