@@ -9,7 +9,7 @@ import numpy as np
 
 from ..describe import System
 from ..linearize import Linearization
-from ..model import joint_bounds
+from ..model import Solve, joint_bounds
 
 __all__ = ["Blocks", "ControlLaw", "DirectLaw", "LQTable", "cut_at", "sample_states"]
 
@@ -352,8 +352,6 @@ class DirectLaw:
         with the symbolic elimination) and the products by loops (``casadi_mtimes``); the rest is SX
         in stages, each computed once (:func:`staged`).  Checked against the symbolic
         function at sample inputs."""
-        from ..model import Solve
-
         ins, names = self.inputs(), self.input_names()
         outs = [ca.densify(e) for e in (self.u, self.state_next, self.cond)]
         symbolic = ca.Function(name, ins, ca.cse(outs), names, ["u", "state_next", "cond"])
