@@ -38,7 +38,8 @@ from .schema import FORCE_AXES
 __all__ = ["ArmModel", "ClosedChainModel", "ConstrainedModel", "Model", "build_model", "chain_coriolis",
            "chain_inertia_times",
            "chain_gravity", "closed_chain_model",
-           "closure", "constrained_model", "inverse", "numeric_solves", "product", "Product", "solve", "Solve", "pose_transform", "self_motion", "sympy_to_casadi", "surface_function",
+           "closure", "constrained_model", "inverse", "numeric_solves", "product", "Product", "solve", "Solve",
+           "pose_transform", "self_motion", "sympy_to_casadi", "surface_function",
            "euler_rate_map", "output_kinematics", "euler_zyx", "force_layout", "joint_bounds", "moment_layout",
            "output_layout", "pose_output"]
 

@@ -270,10 +270,10 @@ class DirectLaw:
     t : SX (1,) or None
         The time (s) the law depends on (002 with a moving surface Phi(p, t)): the generated
         law takes it as a fifth input, the tick's t of ``step_x``; None: the law has no t.
-    solves : list of mac.model.Solve
-        The systems the law solves, each through one symbolic inverse
-        (:func:`mac.model.numeric_solves`): :meth:`law_function` can solve them numerically
-        at run time instead (issue 28).
+    solves : list of mac.model.Solve and mac.model.Product
+        The systems the law solves, each through one symbolic inverse, and the matrix
+        products it forms (:func:`mac.model.numeric_solves`): :meth:`law_function` can do
+        them at run time instead (issue 28).
     """
     x: ca.SX
     ref: ca.SX
@@ -349,9 +349,9 @@ class DirectLaw:
         a fixed size, work in the caller's struct; a singular system gives huge or non-finite
         values: the law's cond, the rcond of the same inverses, reads below the singular
         threshold (status SINGULAR), a non-finite value is held with NONFINITE_INTERNAL, as
-        with the symbolic elimination) and the products by loops (``casadi_mtimes``); the rest is SX
-        in stages, each computed once (:func:`staged`).  Checked against the symbolic
-        function at sample inputs."""
+        with the symbolic elimination) and the products by loops (``casadi_mtimes``); the
+        rest is SX in stages, each computed once (:func:`staged`).  Checked against the
+        symbolic function at sample inputs."""
         ins, names = self.inputs(), self.input_names()
         outs = [ca.densify(e) for e in (self.u, self.state_next, self.cond)]
         symbolic = ca.Function(name, ins, ca.cse(outs), names, ["u", "state_next", "cond"])
@@ -394,17 +394,18 @@ def _worth_a_loop(L: ca.SX, R: ca.SX) -> bool:
         out = ca.SX.sym("m", *M.shape)
         return ca.SX(ca.reshape(ca.vertcat(*[M.nz[i] if M.nz[i].is_constant() else out.nz[i]
                                            for i in range(M.nnz())]), *M.shape))
-    Lh, Rh = held(L), held(R)
-    n = ca.Function("p", [v for v in (ca.symvar(Lh) + ca.symvar(Rh))], [ca.densify(ca.mtimes(Lh, Rh))]).n_instructions()
     if R.shape[1] == 1:  # a matrix times a vector: its loop's call and copies cost as much
         return False
+    Lh, Rh = held(L), held(R)
+    n = ca.Function("p", ca.symvar(Lh) + ca.symvar(Rh), [ca.densify(ca.mtimes(Lh, Rh))]).n_instructions()
     return n > 2 * int(L.numel() + R.numel() + L.shape[0] * R.shape[1])
 
 
 def staged(name: str, ins: list[ca.SX], names: list[str], outs: list[ca.SX], ops: list,
            out_names: list[str]) -> ca.Function:
-    """``name(ins) -> outs`` (MX; inputs `names`, outputs `out_names`; `outs` dense SX) with each of `ops` (:class:`mac.model.Solve`,
-    :class:`mac.model.Product`, in the order made) done at run time: the inverse by
+    """``name(ins) -> outs`` (MX; inputs `names`, outputs `out_names`; `outs` dense SX) with
+    each of `ops` (:class:`mac.model.Solve`, :class:`mac.model.Product`, in the order made)
+    done at run time: the inverse by
     ``casadi_qr``, the product by ``casadi_mtimes``.  The SX between them is split in stages
     (stage s: what needs the operations of stage s - 1 and before), every instruction in the
     first stage whose inputs it has; a stage hands the values later ones use forward (one
@@ -553,6 +554,7 @@ def _check_cut(symbolic: ca.Function, numeric: ca.Function, n: int = 4, seed: in
         for a, b in zip(symbolic.call(args), numeric.call(args)):
             a, b = np.array(a, float).ravel(), np.array(b, float).ravel()
             ok = np.isfinite(a) & np.isfinite(b)
-            if ok.any() and not np.allclose(a[ok], b[ok], rtol=1e-7, atol=1e-7 * max(1.0, np.abs(a[ok]).max())):
+            tol = 1e-7 * max(1.0, np.abs(a[ok]).max()) if ok.any() else 0.0
+            if ok.any() and not np.allclose(a[ok], b[ok], rtol=1e-7, atol=tol):
                 raise AssertionError(f"{numeric.name()}: the numeric solves differ from the symbolic "
                                      f"law by {np.abs(a[ok] - b[ok]).max():.3g}")
