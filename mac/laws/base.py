@@ -9,9 +9,9 @@ import numpy as np
 
 from ..describe import System
 from ..linearize import Linearization
-from ..model import joint_bounds
+from ..model import Solve, joint_bounds
 
-__all__ = ["Blocks", "ControlLaw", "DirectLaw", "LQTable", "sample_states"]
+__all__ = ["Blocks", "ControlLaw", "DirectLaw", "LQTable", "cut_at", "sample_states"]
 
 
 def sample_states(system: System, n: int = 24, seed: int = 0) -> list[np.ndarray]:
@@ -270,6 +270,10 @@ class DirectLaw:
     t : SX (1,) or None
         The time (s) the law depends on (002 with a moving surface Phi(p, t)): the generated
         law takes it as a fifth input, the tick's t of ``step_x``; None: the law has no t.
+    solves : list of mac.model.Solve and mac.model.Product
+        The systems the law solves, each through one symbolic inverse, and the matrix
+        products it forms (:func:`mac.model.numeric_solves`): :meth:`law_function` can do
+        them at run time instead (issue 28).
     """
     x: ca.SX
     ref: ca.SX
@@ -288,6 +292,7 @@ class DirectLaw:
     state_names: list[str] | None = None
     x_doc: str | None = None
     t: ca.SX | None = None
+    solves: list = field(default_factory=list)
 
     def __post_init__(self) -> None:
         if self.t is not None:  # the tick hands the law its time (csrc/mac_direct_time.inc)
@@ -328,9 +333,228 @@ class DirectLaw:
     runtime_base = "mac_direct.inc"
     runtime_parts = ()  # (a class attribute, not a field)
 
+    #: the smallest system solved numerically (:meth:`law_function`): a 3 x 3 system's symbolic
+    #: inverse is smaller than the QR code and the stages (two planar arms, float, Cortex-M4F,
+    #: -Os: 13,313 B symbolic, 17,135 B numeric), a 6 x 6 one's is not (two PUMA 560: 86,688 B
+    #: symbolic, 70,724 B numeric; docs/firmware.md)
+    NUMERIC_MIN = 6
+
+    def law_function(self, name: str, numeric: bool | None = None) -> ca.Function:
+        """``name(x, ref, meas, state[, t]) -> (u, state_next, cond)``, the function emitted.
+
+        With `numeric` (None: where the largest system has :attr:`NUMERIC_MIN` rows or more)
+        and :attr:`solves`, the expression graph is cut at each recorded inverse and product
+        (:class:`mac.model.Solve`, :class:`mac.model.Product`): the inverses are formed
+        numerically in the generated code (CasADi's Householder QR, ``casadi_qr``: loops of
+        a fixed size, work in the caller's struct; a singular system gives huge or non-finite
+        values: the law's cond, the rcond of the same inverses, reads below the singular
+        threshold (status SINGULAR), a non-finite value is held with NONFINITE_INTERNAL, as
+        with the symbolic elimination) and the products by loops (``casadi_mtimes``); the
+        rest is SX in stages, each computed once (:func:`staged`).  Checked against the
+        symbolic function at sample inputs."""
+        ins, names = self.inputs(), self.input_names()
+        outs = [ca.densify(e) for e in (self.u, self.state_next, self.cond)]
+        symbolic = ca.Function(name, ins, ca.cse(outs), names, ["u", "state_next", "cond"])
+        if numeric is None:
+            numeric = max((int(r.A.shape[0]) for r in self.solves if isinstance(r, Solve)),
+                          default=0) >= self.NUMERIC_MIN
+        if not numeric or not self.solves:
+            return symbolic
+        # the law's own operations: those in its inputs (the build's checks at the start pose
+        # solve in other symbols too)
+        known = {e.element_hash() for v in ins for e in ca.symvar(v)}
+        ops = [r for r in self.solves
+               if all(e.element_hash() in known for a in _operands(r) for e in ca.symvar(a))]
+        law = staged(name, ins, names, outs, ops, ["u", "state_next", "cond"])
+        _check_cut(symbolic, law)
+        return law
+
     def function(self) -> ca.Function:
         """``law(x, ref, meas, state) -> (u, state_next, *diagnostics)`` as a CasADi Function."""
         names = list(self.diagnostics)
         return ca.Function("law", self.inputs(),
                            [self.u, self.state_next, *[self.diagnostics[k] for k in names]],
                            self.input_names(), ["u", "state_next", *names])
+
+
+def _operands(op) -> list[ca.SX]:
+    """The SX operands of a recorded :class:`mac.model.Solve` (A) or :class:`mac.model.Product` (L, R)."""
+    return [op.A] if hasattr(op, "A") else [op.L, op.R]
+
+
+def _worth_a_loop(L: ca.SX, R: ca.SX) -> bool:
+    """Whether L R costs more SX instructions unrolled (its constant entries kept: a product
+    with identity or zero blocks is cheap) than twice the entries its operands and result
+    take to hand to a loop and back, and is not a matrix-vector product.  The factor and the
+    vector rule are measured: two PUMA 560 sliding, float, -Os, 73,318 B with every recorded
+    product in a loop, 71,050 B with the factor 2 (the J_theta products stay unrolled), 70,724 B
+    with the vectors too (issue 28)."""
+    def held(M: ca.SX) -> ca.SX:
+        M = ca.densify(M)
+        out = ca.SX.sym("m", *M.shape)
+        return ca.SX(ca.reshape(ca.vertcat(*[M.nz[i] if M.nz[i].is_constant() else out.nz[i]
+                                           for i in range(M.nnz())]), *M.shape))
+    if R.shape[1] == 1:  # a matrix times a vector: its loop's call and copies cost as much
+        return False
+    Lh, Rh = held(L), held(R)
+    n = ca.Function("p", ca.symvar(Lh) + ca.symvar(Rh), [ca.densify(ca.mtimes(Lh, Rh))]).n_instructions()
+    return n > 2 * int(L.numel() + R.numel() + L.shape[0] * R.shape[1])
+
+
+def staged(name: str, ins: list[ca.SX], names: list[str], outs: list[ca.SX], ops: list,
+           out_names: list[str]) -> ca.Function:
+    """``name(ins) -> outs`` (MX; inputs `names`, outputs `out_names`; `outs` dense SX) with
+    each of `ops` (:class:`mac.model.Solve`, :class:`mac.model.Product`, in the order made)
+    done at run time: the inverse by
+    ``casadi_qr``, the product by ``casadi_mtimes``.  The SX between them is split in stages
+    (stage s: what needs the operations of stage s - 1 and before), every instruction in the
+    first stage whose inputs it has; a stage hands the values later ones use forward (one
+    vector), so nothing is computed twice."""
+    ops = [op for op in ops if hasattr(op, "inv") or _worth_a_loop(op.L, op.R)]
+    res = [op.inv if hasattr(op, "inv") else op.X for op in ops]
+    while True:  # an operation whose operands come out of itself or a later one stays SX
+        Z = [ca.SX.sym(f"r{j}", *r.shape) for j, r in enumerate(res)]
+        args = [ca.densify(a) for op in ops for a in _operands(op)]
+        es = ca.cse(outs + args + [ca.densify(r) for r in res])
+        cut = cut_at(ins, es[:len(outs) + len(args)], es[len(outs) + len(args):], Z)
+        outs_c, k, args_c = cut[:len(outs)], 0, []
+        for op in ops:
+            n = len(_operands(op))
+            args_c.append(cut[len(outs) + k:len(outs) + k + n])
+            k += n
+        bad = [j for j, a in enumerate(args_c) if any(ca.depends_on(e, z) for e in a for z in Z[j:])]
+        if not bad:
+            break
+        ops, res = [o for j, o in enumerate(ops) if j != bad[0]], [r for j, r in enumerate(res) if j != bad[0]]
+    # the operations the outputs need, and the stage each one's result is there (its level + 1)
+    used = [False] * len(ops)
+    for j in reversed(range(len(ops))):
+        used[j] = any(ca.depends_on(e, Z[j]) for e in outs_c) or any(
+            used[i] and ca.depends_on(e, Z[j]) for i in range(j + 1, len(ops)) for e in args_c[i])
+    level: dict[int, int] = {}
+    for j in range(len(ops)):
+        if used[j]:
+            level[j] = max((level[i] + 1 for i in level if any(ca.depends_on(e, Z[i]) for e in args_c[j])),
+                           default=0)
+    js = sorted(level)
+    last = max((level[j] + 1 for j in js), default=0)
+    Zu = [Z[j] for j in js]
+    flat = outs_c + [a for j in js for a in args_c[j]]
+    at_stage = [last] * len(outs_c) + [level[j] for j in js for _ in args_c[j]]
+    G = ca.Function("g", ins + Zu, flat, {"live_variables": False})
+    n_in = len(ins)
+    stage: dict[int, int] = {}   # work slot -> the stage that computes it (ins and constants: any)
+    value: dict[int, ca.SX] = {}  # work slot -> its SX within its stage
+    carry: dict[int, ca.SX] = {}  # work slot -> the symbol a later stage reads it by
+    carried: list[list[int]] = [[] for _ in range(last + 1)]
+    computed: set[int] = set()  # slots an operation computes (not an input, not a constant)
+    out_entries: list[list[ca.SX]] = [[ca.SX(0)] * int(e.numel()) for e in flat]
+
+    def read(a: int, s: int) -> ca.SX:
+        if a not in computed or stage[a] == s:
+            return value[a]
+        if a not in carry:
+            carry[a] = ca.SX.sym(f"c{a}")
+            carried[stage[a]].append(a)
+        return carry[a]
+
+    for k in range(G.n_instructions()):
+        op, a, o = G.instruction_id(k), G.instruction_input(k), G.instruction_output(k)
+        if op == ca.OP_INPUT:
+            value[o[0]] = (ins[a[0]] if a[0] < n_in else Zu[a[0] - n_in]).nz[a[1]]
+            if a[0] >= n_in:
+                stage[o[0]] = level[js[a[0] - n_in]] + 1
+        elif op == ca.OP_CONST:
+            value[o[0]] = ca.SX(G.instruction_constant(k))
+        elif op == ca.OP_OUTPUT:
+            out_entries[o[0]][o[1]] = read(a[0], at_stage[o[0]])
+        else:
+            s = max((stage[i] for i in a if i in stage), default=0)
+            stage[o[0]] = s
+            computed.add(o[0])
+            x = [read(i, s) for i in a]
+            value[o[0]] = ca.SX.unary(op, x[0]) if len(a) == 1 else ca.SX.binary(op, x[0], x[1])
+    entries = [ca.reshape(ca.vertcat(*r), *e.shape) for r, e in zip(out_entries, flat)]
+    X = [ca.MX.sym(n, e.sparsity()) for n, e in zip(names, ins)]
+    Zmx: dict[int, ca.MX] = {}
+    carries: list[ca.MX] = []
+    k = len(outs_c)
+    sl = {}
+    for j in js:
+        sl[j] = (k, k + len(args_c[j]))
+        k += len(args_c[j])
+    for s in range(last + 1):
+        avail = [j for j in js if level[j] + 1 <= s]
+        mine = [j for j in js if level[j] == s]
+        # an operand that is a result itself is passed on in MX, not copied through the stage
+        direct = {(j, m): i for j in mine for m, e in enumerate(args_c[j]) for i in avail
+                  if e.shape == Z[i].shape and ca.is_equal(e, Z[i])}
+        fo = [ca.vertcat(*[value[a] for a in carried[s]]) if carried[s] else ca.SX(0, 1)]
+        fo += [entries[sl[j][0] + m] for j in mine for m in range(len(args_c[j])) if (j, m) not in direct]
+        if s == last:
+            fo += entries[:len(outs_c)]
+        handed = [ca.vertcat(*[carry[a] for a in carried[t]]) if carried[t] else ca.SX(0, 1) for t in range(s)]
+        F = ca.Function(f"{name}_s{s}", ins + [Z[i] for i in avail] + handed, fo)
+        r = F.call(X + [Zmx[i] for i in avail] + carries)
+        carries.append(r[0])
+        r = iter(r[1:])
+        for j in mine:
+            a = [Zmx[direct[(j, m)]] if (j, m) in direct else next(r) for m in range(len(args_c[j]))]
+            Zmx[j] = (ca.solve(a[0], ca.MX.eye(int(a[0].shape[0])), "qr") if len(a) == 1
+                      else ca.mtimes(a[0], a[1]))
+        if s == last:
+            final = list(r)
+    return ca.Function(name, X, final, names, out_names)
+
+
+def cut_at(inputs: list[ca.SX], outputs: list[ca.SX], nodes: list[ca.SX], syms: list[ca.SX]) -> list[ca.SX]:
+    """`outputs` (dense SX in `inputs`) with the expression nodes of each ``nodes[j]`` (dense)
+    replaced by the entries of ``syms[j]`` (symbols of its shape): the graph is replayed
+    instruction by instruction (CasADi's SX algorithm, one work slot per instruction), and an
+    instruction that computes an entry of a node yields the symbol instead.  SX has no
+    substitution of non-symbolic expressions (MX's ``graph_substitute``)."""
+    n_out = len(outputs)
+    F = ca.Function("cut", inputs, list(outputs) + [ca.densify(n) for n in nodes], {"live_variables": False})
+    at: dict[int, ca.SX] = {}  # work slot -> the symbol that replaces it
+    made = {F.instruction_output(k)[0] for k in range(F.n_instructions())
+            if F.instruction_id(k) not in (ca.OP_INPUT, ca.OP_CONST, ca.OP_OUTPUT)}
+    for k in range(F.n_instructions()):
+        if F.instruction_id(k) == ca.OP_OUTPUT and F.instruction_output(k)[0] >= n_out:
+            o, nz = F.instruction_output(k)
+            # an entry that is an input, a constant or an earlier node's entry (a product with
+            # an identity column is the inverse's) keeps what it was
+            if F.instruction_input(k)[0] in made:
+                at.setdefault(F.instruction_input(k)[0], ca.vec(syms[o - n_out])[nz])
+    work: list = [None] * F.sz_w()
+    res = [[ca.SX(0)] * int(e.numel()) for e in outputs]
+    for k in range(F.n_instructions()):
+        op, a, o = F.instruction_id(k), F.instruction_input(k), F.instruction_output(k)
+        if op == ca.OP_INPUT:
+            work[o[0]] = inputs[a[0]].nz[a[1]]
+        elif op == ca.OP_CONST:
+            work[o[0]] = ca.SX(F.instruction_constant(k))
+        elif op == ca.OP_OUTPUT:
+            if o[0] < n_out:
+                res[o[0]][o[1]] = work[a[0]]
+        elif o[0] in at:
+            work[o[0]] = at[o[0]]
+        elif len(a) == 1:
+            work[o[0]] = ca.SX.unary(op, work[a[0]])
+        else:
+            work[o[0]] = ca.SX.binary(op, work[a[0]], work[a[1]])
+    return [ca.reshape(ca.vertcat(*r), *e.shape) for r, e in zip(res, outputs)]
+
+
+def _check_cut(symbolic: ca.Function, numeric: ca.Function, n: int = 4, seed: int = 5) -> None:
+    """The numeric-solve law against the symbolic one at random inputs (relative 1e-7 where
+    both are finite and the symbolic one is well scaled): a cut that lost a term fails here."""
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        args = [rng.uniform(-1, 1, symbolic.size_in(i)) for i in range(symbolic.n_in())]
+        for a, b in zip(symbolic.call(args), numeric.call(args)):
+            a, b = np.array(a, float).ravel(), np.array(b, float).ravel()
+            ok = np.isfinite(a) & np.isfinite(b)
+            tol = 1e-7 * max(1.0, np.abs(a[ok]).max()) if ok.any() else 0.0
+            if ok.any() and not np.allclose(a[ok], b[ok], rtol=1e-7, atol=tol):
+                raise AssertionError(f"{numeric.name()}: the numeric solves differ from the symbolic "
+                                     f"law by {np.abs(a[ok] - b[ok]).max():.3g}")
