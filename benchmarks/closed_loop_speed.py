@@ -4,8 +4,9 @@
     python benchmarks/closed_loop_speed.py [--duration 6] [SYSTEM ...]
     python benchmarks/closed_loop_speed.py --instructions [SYSTEM]
 
-Prints per system the Python loop's time and, for the compiled loop with the free arms'
-dynamics generated (the default) and through Pinocchio's templates (``dynamics="pinocchio"``):
+Prints per system the Python loop's time and, for the compiled loop with the plant's
+dynamics generated (the default: the free arms' aba, the closed chains' constrained step) and
+through Pinocchio's templates (``dynamics="pinocchio"``: aba, ``constraintDynamics``):
 its total (plant set-up, the C++ call, the records; the reference is sampled once by
 ``CompiledLoop``) and the C++ call alone (median of 5 runs after one warm-up; the first call
 builds the C++ loop, the generated dynamics and the controller's library once), and the
@@ -18,7 +19,8 @@ change.
 Measured on this 2-core virtual machine (its speed varies by about 30 % from minute to
 minute; the closing note of issue 12 has the run these numbers come from):
 
-    see docs/install.md, "The free arms' dynamics, generated"
+    see docs/install.md, "The free arms' dynamics, generated" and "The closed chains' step,
+    generated"
 """
 from __future__ import annotations
 
@@ -40,7 +42,9 @@ from mac.harness.simulate import run_scenario, scenario_reference, simulate
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 CASES = [("ur5", [0.3, -1.2, 1.5, -0.8, 1.2, 0.4], 1e-3), ("puma560_voltage", [0.0, np.pi / 4, np.pi, 0.0, np.pi / 4, np.pi / 2], 1e-4),
-         ("ur5_flexible", [0.3, -1.2, 1.5, -0.8, 1.2, 0.4], 1e-4), ("two_ur5", None, 1e-3)]
+         ("ur5_flexible", [0.3, -1.2, 1.5, -0.8, 1.2, 0.4], 1e-4), ("two_ur5", None, 1e-3),
+         ("three_ur5", None, 1e-3), ("two_panda", None, 1e-3), ("two_puma560", None, 1e-3),
+         ("two_planar3_flexible", None, 1e-4)]
 DYNAMICS = ("generated", "pinocchio")
 
 
@@ -84,8 +88,6 @@ def timings(args) -> None:
                          f"({py / np.median(tot):.0f}x), max |dq| {np.abs(a.q - b.q).max():.1e}, "
                          f"status equal {np.array_equal(a.status, b.status)}"
                          + (f", max |d internal| {np.abs(a.internal - b.internal).max():.1e}" if a.internal.size else ""))
-                if a.internal.size:  # a closed chain: no generated dynamics, one line
-                    break
             print(line)
 
 

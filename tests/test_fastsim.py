@@ -172,6 +172,61 @@ def test_rigid_closed_chains_equal_the_python_loop(example_controller, name, rat
         assert np.abs(A - B).max() <= tol * max(1.0, float(np.abs(A).max())), (k, np.abs(A - B).max())
 
 
+def _kkt_reference(plant, x, v, tau):
+    """pinocchio.constraintDynamics (Python) at (x, v, tau) run to convergence (no stopping
+    tolerance; the plant's own settings stop at a residual of 1e-12) and its KKT matrix
+    [M J'; J 0] from pinocchio.crba and getConstraintsJacobian: (a, lambda_c, cond(K))."""
+    m = plant.model
+    d = m.createData()
+    cds = pin.StdVec_RigidConstraintData()
+    for cm in plant.cmodels:
+        cds.append(cm.createData())
+    pin.initConstraintDynamics(m, d, plant.cmodels, cds)
+    a = pin.constraintDynamics(m, d, x, v, np.r_[tau, np.zeros(m.nv - len(tau))], plant.cmodels, cds,
+                               pin.ProximalSettings(0.0, 0.0, 1e-12, 200)).copy()
+    lam = d.lambda_c.copy()
+    J = pin.getConstraintsJacobian(m, d, plant.cmodels, cds)
+    M = np.triu(pin.crba(m, d, x))
+    M = M + np.triu(M, 1).T
+    K = np.block([[M, J.T], [J, np.zeros((len(J), len(J)))]])
+    return a, lam, np.linalg.cond(K)
+
+
+@pytest.mark.parametrize("name", ["two_ur5", "three_ur5", "two_panda", "two_puma560", "two_planar3"])
+def test_generated_chain_step_equals_constraint_dynamics(example_controller, name):
+    """The compiled loop's generated constrained step (mac_plantgen's crba, nle, grasp
+    Jacobian and drift on casadi::SX, the KKT system solved by Cholesky in C++) beside
+    pinocchio.constraintDynamics from Python, at random states off the closure (the Baumgarte
+    terms act) of a drawn plant (its inertias are the code's inputs, not its constants), and
+    beside the loop's own constraintDynamics path.  A backward-stable solve of the KKT system K
+    x = b is exact to n eps |K| |x|, so x = [a; lambda] to n eps cond(K) max|x| (n = nv + m)."""
+    from mac.campaign import draw_params
+    from mac.harness.fastsim import chain_acceleration
+    from mac.harness.plants import make_plant
+
+    system, ctrl, q0, ref = _case(example_controller, name)
+    params, _ = draw_params(system, 0.3, 1, 4)
+    plant = make_plant(system, params=params)
+    m = plant.model
+    rng = np.random.default_rng(5)
+    worst = 0.0
+    for _ in range(20):
+        x = pin.randomConfiguration(m, -np.pi * np.ones(m.nq), np.pi * np.ones(m.nq))
+        v, tau = rng.uniform(-1, 1, m.nv), rng.uniform(-50, 50, plant.nth)
+        a_ref, lam_ref, cond = _kkt_reference(plant, x, v, tau)
+        a, lam, solved = chain_acceleration(plant, system, x, v, tau)
+        assert solved
+        bound = (m.nv + len(lam)) * np.finfo(float).eps * cond * max(np.abs(a_ref).max(), np.abs(lam_ref).max())
+        err = max(np.abs(a - a_ref).max(), np.abs(lam - lam_ref).max())
+        worst = max(worst, err / bound)
+        # the loop's constraintDynamics path (the plant's proximal settings) beside the same
+        a_cd, lam_cd, solved_cd = chain_acceleration(plant, system, x, v, tau, dynamics="pinocchio")
+        assert not solved_cd
+        err_cd = max(np.abs(a_cd - a_ref).max(), np.abs(lam_cd - lam_ref).max())
+        assert max(np.abs(a - a_cd).max(), np.abs(lam - lam_cd).max()) <= bound + err_cd
+    assert worst < 1, worst
+
+
 def test_flexible_closed_chain_equals_the_python_loop(example_controller):
     """The springs, the rotors and arm 0's internal wrench among the outputs (its rate by the
     plant's central differences, h = 1e-6: round-off of the wrench divided by 2h)."""

@@ -12,9 +12,12 @@
 // (ClosedChainPlant): one model of every arm and the object's free flyer, a CONTACT_6D
 // RigidConstraintModel per grasp with the plant's Baumgarte gains, constraintDynamics with its
 // proximal settings, the configuration moved by pinocchio::integrate; records the drift and
-// the internal wrench as ClosedChainPlant.drift / internal_wrench do.  Plant 4: the flexible
-// closed chain (FlexibleClosedChainPlant): plant 3's links driven by the springs, the rotors'
-// states, arm 0's internal wrench (from the constraint forces) among the outputs.
+// the internal wrench as ClosedChainPlant.drift / internal_wrench do.  By default its
+// accelerations are a generated step instead (mac_plantgen's PREFIX_chain: crba, nle, the
+// grasps' Jacobian and drift on the plant's inertias, the KKT system solved here by Cholesky,
+// Chain::generated_accel), constraintDynamics where that step does not apply.  Plant 4: the
+// flexible closed chain (FlexibleClosedChainPlant): plant 3's links driven by the springs,
+// the rotors' states, arm 0's internal wrench (from the constraint forces) among the outputs.
 // Plant 0 with a contact section: mac.harness.plants.ContactPlant, the penalty planes at the
 // tips (fixed, or held by another arm's tip), a fixed plane's face contact (its tilt moment),
 // the wrist sensors, whose wrench the controller reads as meas, and the pose output in
@@ -224,27 +227,27 @@ struct Chain {
   Eigen::MatrixXd Jg, J, M, KKT;
   VectorXd rhs, b;
   Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> cod;
+  // the generated step (plants 3, 4; nullptr: constraintDynamics): its inputs pi (the links'
+  // and the object's dynamic parameters, 10 per joint), outputs and the solve's work
+  casadi_fn generated = nullptr;
+  VectorXd pi, gnle, gdrift, gverr, grel, grhs, gz;
+  Eigen::MatrixXd gM, gJ, gY, gS;
+  Eigen::LLT<Eigen::MatrixXd> llt, schur;
+  VectorXd lam_c;  // the grasps' multipliers of the last accel (Pinocchio's lambda_c)
+  bool solved_generated = false;  // whether the generated step solved the last accel
 
   explicit Chain(Reader& r) {
     using namespace pinocchio;
     read_links(r, model);
     nc = model.nq;
     nv = model.nv;
-    nth = r.integer();
-    planar = r.integer();
-    const int ncon = r.integer();
-    for (int i = 0; i < ncon; ++i) {
-      const int j1 = r.integer();
-      const SE3 P1 = r.se3();
-      const int j2 = r.integer();
-      const SE3 P2 = r.se3();
-      const double kp = r.next(), kd = r.next();
-      RigidConstraintModel cm(CONTACT_6D, model, (JointIndex)j1, P1, (JointIndex)j2, P2, LOCAL);
-      cm.setBaumgarteCorrectorParameters(BaumgarteCorrectorParametersTpl<double>(kp, kd));
+    for (const mac_fastsim::Grasp& g : mac_fastsim::read_grasps(r, nth, planar)) {
+      RigidConstraintModel cm(CONTACT_6D, model, (JointIndex)g.j1, g.P1, (JointIndex)g.j2, g.P2, LOCAL);
+      cm.setBaumgarteCorrectorParameters(BaumgarteCorrectorParametersTpl<double>(g.kp, g.kd));
       cms.push_back(cm);
-      tipj.push_back(j1);
-      tip.push_back(P1);
-      grasp.push_back(P2);
+      tipj.push_back(g.j1);
+      tip.push_back(g.P1);
+      grasp.push_back(g.P2);
     }
     const double aa = r.next(), ra = r.next(), mu = r.next();
     const int it = r.integer();
@@ -256,6 +259,54 @@ struct Chain {
     v.resize(nv);
     tau = VectorXd::Zero(nv);
     dv.resize(nv);
+    pi.resize(10 * (model.njoints - 1));
+    for (JointIndex j = 1; j < (JointIndex)model.njoints; ++j) pi.segment<10>(10 * (j - 1)) = model.inertias[j].toDynamicParameters();
+    const int m = 6 * (int)cms.size();
+    gM.resize(nv, nv);
+    gnle.resize(nv);
+    gJ.resize(m, nv);
+    gdrift.resize(m);
+    gverr.resize(m);
+    grel.resize(12 * (int)cms.size());
+    grhs.resize(m);
+    lam_c.resize(m);
+  }
+
+  // the generated step (mac_plantgen's PREFIX_chain: M, nle, J and the grasps' drift terms,
+  // the same algorithms on this model's inertias pi) and the KKT system solved here as
+  // constraintDynamics poses it: M a = tau - nle + J' lambda, J a = drift - Kp e - Kd e'
+  // with e = -log6(c1Mc2) (its Baumgarte correction, rhs); by the Schur complement on M's
+  // Cholesky factor L: S = (L^-1 J')' (L^-1 J'), S lambda = rhs - J M^-1 (tau - nle).  Its
+  // exact solution is the proximal iterations' limit (mu 1e-12: equal to round-off); false
+  // where a Cholesky factor fails (a singular grasp Jacobian: S not positive definite), and
+  // the caller runs constraintDynamics.
+  bool generated_accel(double* out) {
+    const double* arg[3] = {c.data(), v.data(), pi.data()};
+    double* res[6] = {gM.data(), gnle.data(), gJ.data(), gdrift.data(), gverr.data(), grel.data()};
+    generated(arg, res, nullptr, nullptr, 0);
+    for (size_t k = 0; k < cms.size(); ++k) {
+      Matrix3d R;
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) R(i, j) = grel[12 * (int)k + 3 * i + j];
+      const SE3 c1Mc2(R, Vector3d(grel[12 * (int)k + 9], grel[12 * (int)k + 10], grel[12 * (int)k + 11]));
+      const pinocchio::BaumgarteCorrectorParametersTpl<double>& b = cms[k].m_baumgarte_parameters;
+      const Eigen::Matrix<double, 6, 1> e = -pinocchio::log6(c1Mc2).toVector();
+      grhs.segment<6>(6 * (int)k) = gdrift.segment<6>(6 * (int)k) - b.Kp * e - b.Kd * gverr.segment<6>(6 * (int)k);
+    }
+    llt.compute(gM);
+    if (llt.info() != Eigen::Success) return false;
+    gY = gJ.transpose();
+    llt.matrixL().solveInPlace(gY);               // L^-1 J'
+    gz = tau - gnle;
+    llt.matrixL().solveInPlace(gz);               // L^-1 (tau - nle)
+    gS.noalias() = gY.transpose() * gY;
+    schur.compute(gS);
+    if (schur.info() != Eigen::Success) return false;
+    lam_c = schur.solve(grhs - gY.transpose() * gz);
+    gz.noalias() += gY * lam_c;
+    llt.matrixU().solveInPlace(gz);               // a = L^-T (z + L^-1 J' lambda)
+    for (int i = 0; i < nv; ++i) out[i] = gz[i];
+    return true;
   }
 
   void read_flexible(Reader& r) {
@@ -298,8 +349,11 @@ struct Chain {
     const double* tl = friction.apply(t, vv);
     for (int i = 0; i < nth; ++i) tau[i] = tl[i];
     for (int i = nth; i < nv; ++i) tau[i] = 0.0;
+    solved_generated = generated && !surface && generated_accel(out);
+    if (solved_generated) return;
     pinocchio::constraintDynamics(model, data, c, v, tau, cms, cds, prox);
     if (surface) { solve_surface(out); return; }
+    lam_c = data.lambda_c;
     for (int i = 0; i < nv; ++i) out[i] = data.ddq[i];
   }
 
@@ -402,18 +456,18 @@ struct Chain {
   // ClosedChainPlant.internal_wrench: (I - G^+ G) lambda on the kept rows
   void internal(const double* x, const double* vv, const double* t, double* out) {
     accel(x, vv, t, dv.data());
+    pinocchio::forwardKinematics(model, data, c);  // the tips' poses (the generated step leaves data)
     const int na = (int)cms.size(), nr = planar ? 3 : 6;
     const int rows6[6] = {0, 1, 2, 3, 4, 5}, rows3[3] = {0, 1, 5};
     const int* rows = planar ? rows3 : rows6;
     VectorXd lam(6 * na);
     for (int i = 0; i < na; ++i) {
       const Eigen::Matrix<double, 6, 1> l = surface ? Eigen::Matrix<double, 6, 1>(lam_kkt.segment<6>(6 * i))
-                                                    : Eigen::Matrix<double, 6, 1>(data.lambda_c.segment<6>(6 * i));
+                                                    : Eigen::Matrix<double, 6, 1>(lam_c.segment<6>(6 * i));
       const Matrix3d R = (data.oMi[tipj[i]] * tip[i]).rotation();
       lam.segment<3>(6 * i) = -(R * l.head<3>());
       lam.segment<3>(6 * i + 3) = -(R * l.tail<3>());
     }
-    pinocchio::forwardKinematics(model, data, c);
     const Vector3d po(x[nth], x[nth + 1], x[nth + 2]);
     Eigen::MatrixXd G(nr, nr * na);
     VectorXd lr(nr * na);
@@ -820,7 +874,30 @@ struct Loop {
 
 }  // namespace
 
-extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) { return 9; }
+extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) { return 10; }
+
+// A closed chain's constrained accelerations at one state (the loop's Chain::accel, for the
+// tests): cfg a rigid chain's (kind 3), x (nq), v (nv), tau (the arms' nth torques); gen its
+// generated step (mac_plantgen's PREFIX_chain) or nullptr (constraintDynamics).  Writes a (nv)
+// and Pinocchio's lambda_c (6 per grasp); returns 1 when the generated step solved it, 0
+// when constraintDynamics did, or -1 with the message in err.
+extern "C" __attribute__((visibility("default"))) int mac_fastsim_chain_accel(
+    const double* cfg, long ncfg, void* gen, const double* x, const double* v, const double* tau, double* a,
+    double* lambda, char* err, int nerr) {
+  try {
+    Reader r{cfg, cfg + ncfg};
+    Loop loop(r);
+    if (loop.kind != 3) throw std::runtime_error("fastsim: mac_fastsim_chain_accel takes a rigid closed chain");
+    Chain& ch = *loop.chain;
+    ch.generated = (casadi_fn)gen;
+    ch.accel(x, v, tau, a);
+    for (int i = 0; i < ch.lam_c.size(); ++i) lambda[i] = ch.lam_c[i];
+    return ch.generated && ch.solved_generated ? 1 : 0;
+  } catch (const std::exception& e) {
+    std::snprintf(err, (size_t)nerr, "%s", e.what());
+    return -1;
+  }
+}
 
 // One closed-loop run.  cfg: the plant (see Loop); s0 (ns); steps, dt, sub (ticks per
 // control period; 0: the controller at every RK4 stage); ref0 ((steps + 1) x nref: at
@@ -828,7 +905,9 @@ extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) 
 // records (K = #{k < steps: k % sub == 0} + 1): S (K x ns), U (K x nu), Y, YD (K x ny),
 // status (K); closed chains also drift (K) and internal (K x ni).  gen: per free arm two
 // functions of mac_plantgen, its aba and its tool kinematics (nullptr: Pinocchio's
-// templates); nullptr for none; the surface chain (kind 5): gen[0] its surface kinematics.
+// templates); nullptr for none; a closed chain (kinds 3, 4): gen[0] its generated step
+// (mac_plantgen's PREFIX_chain; nullptr: constraintDynamics); the surface chain (kind 5):
+// gen[0] its surface kinematics.
 // nmeas: the sensors' values the controller reads (the contact plant's; 0: none); W (K x nw)
 // the plant's own records: the contact plant's true wrench (nw = nmeas), the surface
 // plant's [f_n, r, r'] (nw = 1 + 2 k); LS (K x nls) the law's persistent state after each
@@ -856,6 +935,7 @@ extern "C" __attribute__((visibility("default"))) int mac_fastsim_run(
     } else if (nw != nmeas) {
       throw std::runtime_error("fastsim: nw");
     }
+    if (gen && loop.chain && !on_surface) loop.chain->generated = (casadi_fn)gen[0];  // its generated step
     if (gen && !on_surface)
       for (size_t a = 0; a < loop.arms.size(); ++a) {
         loop.arms[a].generated = (casadi_fn)gen[2 * a];

@@ -16,10 +16,24 @@
 //     pose in the world and its velocity in world axes (forwardKinematics,
 //     updateFramePlacements, getFrameVelocity LOCAL_WORLD_ALIGNED, then the arm's base
 //     placement), the loop's Arm::measure.
+//
+// For a rigid or flexible closed chain (plants 3, 4: the arms and the object's free flyer as one
+// model, mac.harness.plants.ClosedChainPlant) one function, the terms of the KKT system that
+// pinocchio::constraintDynamics solves, with the same algorithms on the same model (the loop
+// solves it, Chain::accel; the Baumgarte gains and the solve stay out of the generated code):
+//   PREFIX_chain(q[nq], v[nv], pi[10 njoints]) -> M (nv x nv, crba, both triangles),
+//     nle (nv, nonLinearEffects), J (m x nv, getConstraintsJacobian of the CONTACT_6D LOCAL
+//     grasps), drift (m: constraintDynamics' -a1 + a2, the grasps' relative acceleration at
+//     zero ddq, in frame c1), verr (m: the velocity error v1 - c1Mc2 v2), c1Mc2 (12 per grasp:
+//     R row-major, p), m = 6 grasps; matrices column-major.
 #include <pinocchio/autodiff/casadi.hpp>
 #include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/constrained-dynamics.hpp>
+#include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody.hpp>
 
 #include "plant_model.hpp"
@@ -29,6 +43,92 @@
 #include <fstream>
 #include <iterator>
 #include <vector>
+
+namespace {
+
+using SX = casadi::SX;
+typedef pinocchio::ModelTpl<SX> ModelSX;
+
+// `model` on casadi::SX with its links' inertias the symbols pi (10 per joint, Pinocchio's
+// toDynamicParameters order); a parameter that is zero in the configuration is a structural
+// zero (a centre of mass on an axis, a diagonal inertia): a constant, so CasADi drops the terms
+// it multiplies
+ModelSX symbolic(const pinocchio::Model& model, const SX& pi) {
+  ModelSX ms = model.cast<SX>();
+  for (int j = 1; j < model.njoints; ++j) {
+    const Eigen::Matrix<double, 10, 1> given = model.inertias[j].toDynamicParameters();
+    Eigen::Matrix<SX, 10, 1> p;
+    for (int k = 0; k < 10; ++k) p[k] = given[k] == 0.0 ? SX(0.0) : pi(10 * (j - 1) + k);
+    ms.inertias[j] = pinocchio::InertiaTpl<SX>::FromDynamicParameters(p);
+  }
+  return ms;
+}
+
+// Plants 3, 4: the chain's KKT terms (the header's PREFIX_chain)
+::casadi::Function chain_function(mac_fastsim::Reader& r, const std::string& name) {
+  using namespace pinocchio;
+  Model model;
+  mac_fastsim::read_links(r, model);
+  int nth = 0, planar = 0;
+  const std::vector<mac_fastsim::Grasp> grasps = mac_fastsim::read_grasps(r, nth, planar);
+  const int nq = model.nq, nv = model.nv, nj = model.njoints - 1, m = 6 * (int)grasps.size();
+  const SX q = SX::sym("q", nq), v = SX::sym("v", nv), pi = SX::sym("pi", 10 * nj);
+  ModelSX ms = symbolic(model, pi);
+  Eigen::Matrix<SX, Eigen::Dynamic, 1> qe(nq), ve(nv), ze(nv);
+  for (int i = 0; i < nq; ++i) qe[i] = q(i);
+  for (int i = 0; i < nv; ++i) { ve[i] = v(i); ze[i] = SX(0.0); }
+  DataTpl<SX> ds(ms);
+  crba(ms, ds, qe, Convention::WORLD);  // the upper triangle (armature included)
+  SX M = SX::zeros(nv, nv), nle = SX::zeros(nv, 1);
+  for (int i = 0; i < nv; ++i)
+    for (int j = i; j < nv; ++j) M(i, j) = M(j, i) = ds.M(i, j);
+  nonLinearEffects(ms, ds, qe, ve);
+  for (int i = 0; i < nv; ++i) nle(i) = ds.nle[i];
+  // the grasps as constraintDynamics sees them: calc (oMc1, oMc2, c1Mc2), then the Jacobian on
+  // computeJointJacobians' data.J
+  std::vector<RigidConstraintModelTpl<SX>> cms;
+  std::vector<RigidConstraintDataTpl<SX>> cds;
+  for (const auto& g : grasps) {
+    cms.push_back(RigidConstraintModel(CONTACT_6D, model, (JointIndex)g.j1, g.P1, (JointIndex)g.j2, g.P2, LOCAL)
+                      .cast<SX>());
+    cds.push_back(cms.back().createData());
+  }
+  computeJointJacobians(ms, ds, qe);
+  Eigen::Matrix<SX, Eigen::Dynamic, Eigen::Dynamic> Je = Eigen::Matrix<SX, Eigen::Dynamic, Eigen::Dynamic>::Zero(m, nv);
+  for (size_t k = 0; k < cms.size(); ++k) cms[k].calc(ms, ds, cds[k]);
+  getConstraintsJacobian(ms, ds, cms, cds, Je);
+  SX J = SX::zeros(m, nv), drift = SX::zeros(m, 1), verr = SX::zeros(m, 1), rel = SX::zeros(12 * (int)cms.size(), 1);
+  for (int i = 0; i < m; ++i)
+    for (int j = 0; j < nv; ++j) J(i, j) = Je(i, j);
+  // the velocities and the accelerations at zero ddq in the world (constraintDynamics' ov, oa:
+  // the same spatial quantities as forwardKinematics' local ones moved by oMi)
+  forwardKinematics(ms, ds, qe, ve, ze);
+  for (size_t k = 0; k < cms.size(); ++k) {
+    const auto& cm = cms[k];
+    const auto& cd = cds[k];
+    const MotionTpl<SX> ov1 = ds.oMi[cm.joint1_id].act(ds.v[cm.joint1_id]);
+    const MotionTpl<SX> oa1 = ds.oMi[cm.joint1_id].act(ds.a[cm.joint1_id]);
+    const MotionTpl<SX> ov2 = ds.oMi[cm.joint2_id].act(ds.v[cm.joint2_id]);
+    const MotionTpl<SX> oa2 = ds.oMi[cm.joint2_id].act(ds.a[cm.joint2_id]);
+    // constraintDynamics, CONTACT_6D in LOCAL: the velocity error and the drift -a1 + a2
+    const MotionTpl<SX> vc1 = cd.oMc1.actInv(ov1), vc2 = cd.oMc2.actInv(ov2);
+    const MotionTpl<SX> vc2_in_1 = cd.c1Mc2.act(vc2);
+    const MotionTpl<SX> ve_ = vc1 - vc2_in_1;
+    const MotionTpl<SX> a1 = cd.oMc1.actInv(oa1) + ve_.cross(vc2_in_1);
+    const MotionTpl<SX> a2 = cd.oMc1.actInv(oa2);
+    const Eigen::Matrix<SX, 6, 1> d = (a2 - a1).toVector(), e = ve_.toVector();
+    for (int i = 0; i < 6; ++i) { drift(6 * (int)k + i) = d[i]; verr(6 * (int)k + i) = e[i]; }
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) rel(12 * (int)k + 3 * i + j) = cd.c1Mc2.rotation()(i, j);
+      rel(12 * (int)k + 9 + i) = cd.c1Mc2.translation()[i];
+    }
+  }
+  (void)planar;
+  (void)nth;
+  return ::casadi::Function(name, {q, v, pi}, {M, nle, J, drift, verr, rel}, ::casadi::Dict{{"cse", true}});
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   if (argc != 4) {
@@ -44,10 +144,14 @@ int main(int argc, char** argv) {
     const int narms = r.integer(), kind = r.integer();
     r.integer();  // electrical
     r.integer();  // orientation
-    if (kind > 2) throw std::runtime_error("mac_plantgen: free arms only (plants 0-2)");
-    using SX = casadi::SX;
+    if (kind > 4) throw std::runtime_error("mac_plantgen: free arms and closed chains only (plants 0-4)");
     const std::string prefix = argv[3];
     casadi::CodeGenerator gen(argv[2], casadi::Dict{{"with_header", false}});
+    if (kind >= 3) {
+      gen.add(chain_function(r, prefix + "_chain"));
+      gen.generate();
+      return 0;
+    }
     for (int a = 0; a < narms; ++a) {
       pinocchio::Model model;
       mac_fastsim::read_links(r, model);
@@ -55,18 +159,9 @@ int main(int argc, char** argv) {
       const pinocchio::SE3 F = r.se3(), world = r.se3();
       const pinocchio::FrameIndex frame =
           model.addFrame(pinocchio::Frame("mac_tool", (pinocchio::JointIndex)fparent, F, pinocchio::OP_FRAME));
-      typedef pinocchio::ModelTpl<SX> ModelSX;
-      ModelSX ms = model.cast<SX>();
       const int nv = model.nv, nj = model.njoints - 1;
       const SX q = SX::sym("q", nv), v = SX::sym("v", nv), tau = SX::sym("tau", nv), pi = SX::sym("pi", 10 * nj);
-      for (int j = 1; j <= nj; ++j) {
-        // a parameter that is zero in the configuration is a structural zero (a centre of mass
-        // on an axis, a diagonal inertia): a constant, so CasADi drops the terms it multiplies
-        const Eigen::Matrix<double, 10, 1> given = model.inertias[j].toDynamicParameters();
-        Eigen::Matrix<SX, 10, 1> p;
-        for (int k = 0; k < 10; ++k) p[k] = given[k] == 0.0 ? SX(0.0) : pi(10 * (j - 1) + k);
-        ms.inertias[j] = pinocchio::InertiaTpl<SX>::FromDynamicParameters(p);
-      }
+      ModelSX ms = symbolic(model, pi);
       // the configuration as the loop's Arm::set builds it: cos, sin of an unbounded angle
       Eigen::Matrix<SX, Eigen::Dynamic, 1> pq(model.nq), ve(nv), te(nv);
       for (int j = 1; j <= nj; ++j) {

@@ -7,6 +7,7 @@
 
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace mac_fastsim {
 
@@ -66,6 +67,32 @@ inline void read_links(Reader& r, pinocchio::Model& model) {
   for (int i = 0; i < model.nv; ++i) arm[i] = r.next();
   model.armature = arm;
   model.gravity = Motion(r.v3(), Eigen::Vector3d::Zero());
+}
+
+// A closed chain's grasp (mac.harness.fastsim._chain_config): a CONTACT_6D constraint in LOCAL
+// between joint j1 at placement P1 (the arm's tip) and joint j2 at P2 (the object's grasp),
+// with its Baumgarte gains.
+struct Grasp {
+  int j1 = 0, j2 = 0;
+  pinocchio::SE3 P1, P2;
+  double kp = 0.0, kd = 0.0;
+};
+
+// After read_links: the arms' joint count, planar (0/1), the grasps' count, per grasp j1, P1,
+// j2, P2, kp, kd.
+inline std::vector<Grasp> read_grasps(Reader& r, int& nth, int& planar) {
+  nth = r.integer();
+  planar = r.integer();
+  std::vector<Grasp> out((size_t)r.integer());
+  for (Grasp& g : out) {
+    g.j1 = r.integer();
+    g.P1 = r.se3();
+    g.j2 = r.integer();
+    g.P2 = r.se3();
+    g.kp = r.next();
+    g.kd = r.next();
+  }
+  return out;
 }
 
 }  // namespace mac_fastsim

@@ -19,7 +19,13 @@ The free arms' forward dynamics and tool kinematics are by default Pinocchio's t
 evaluated on ``casadi::SX`` and written out as C (:func:`dynamics_library`,
 ``csrc/fastsim/mac_plantgen.cpp``): the same algorithm, unrolled for the arm (on the UR5 about
 1,900 instructions an ``aba`` against 11,000 through the templates, callgrind);
-``dynamics="pinocchio"`` calls the templates.
+``dynamics="pinocchio"`` calls the templates.  The rigid and flexible closed chains' constrained
+accelerations are by default a generated step too: ``mac_plantgen`` writes the terms of the
+KKT system of ``pinocchio::constraintDynamics`` (crba, nonLinearEffects, the grasps'
+constraint Jacobian and drift, on the chain's inertias as inputs) and the loop solves it by
+Cholesky (:func:`chain_step` in NumPy; :func:`chain_acceleration` calls the loop's);
+``constraintDynamics`` runs for the object on a surface, where a factor fails, and with
+``dynamics="pinocchio"``.
 
 Done: free arms (one or several), rigid torque-driven, DC motors (voltage input, L > 0 or
 L = 0), flexible joints; the rigid closed chain (:class:`mac.harness.plants.ClosedChainPlant`:
@@ -85,8 +91,8 @@ from .loop import (SimResult, _revolute, follower_layout, leader_rows, output_na
 
 _CHAINS = (ClosedChainPlant, FlexibleClosedChainPlant, SurfacePlant)
 
-__all__ = ["FASTSIM_SOURCE", "PLANTGEN_SOURCE", "CompiledLoop", "build_in_background", "choose_loop",
-           "dynamics_library", "fallback_reason", "fastsim_library", "plantgen_program", "programs_built",
+__all__ = ["FASTSIM_SOURCE", "PLANTGEN_SOURCE", "CompiledLoop", "build_in_background", "chain_acceleration",
+           "chain_step", "choose_loop", "dynamics_library", "fallback_reason", "fastsim_library", "plantgen_program", "programs_built",
            "simulate_fast"]
 
 FASTSIM_SOURCE = CSRC / "fastsim" / "mac_fastsim.cpp"
@@ -254,48 +260,153 @@ def _main(argv=None) -> int:
 
 
 def dynamics_library(plant, system, *, note=None) -> Path | None:
-    """The free arms' forward dynamics as C: ``mac_plantgen``'s Pinocchio aba per arm on this
-    plant's joint structure (placements, axes, armature, gravity; the links' inertias are
-    inputs, those of their dynamic parameters that are zero here constant zeros), compiled
-    with ``-O3 -march=native`` and cached per structure and zero pattern in
+    """The plant's dynamics as C, by ``mac_plantgen``: for free arms Pinocchio's aba and tool
+    kinematics per arm on this plant's joint structure (placements, axes, armature, gravity;
+    the links' inertias are inputs, those of their dynamic parameters that are zero here
+    constant zeros); for a rigid or flexible closed chain the terms of the KKT system of its
+    ``constraintDynamics`` (crba, nonLinearEffects, the grasps' constraint Jacobian, their
+    drift and velocity errors and relative placements, on the chain's model with its links'
+    and the object's inertias as inputs), which the loop solves (``Chain::generated_accel``).
+    Compiled with ``-O3 -march=native`` and cached per structure and zero pattern in
     ``cache_root()/plant-<hash>/``, so every sample of a campaign shares it (the campaign's
-    draws scale each nonzero parameter and keep each zero).  None for the closed chains (their
-    constraintDynamics iterates: Pinocchio's templates run them)."""
-    if type(plant) in _CHAINS:
+    draws scale each nonzero parameter and keep each zero); the key covers ``mac_plantgen``'s
+    build (its source) and the layout of the functions the loop calls.  None for the object on
+    a surface (:class:`SurfacePlant`: its least-squares KKT system runs Pinocchio's templates)."""
+    if type(plant) is SurfacePlant:
         return None
+    chain = type(plant) in _CHAINS
     gen = plantgen_program(note=note)
-    h = hashlib.sha256(b"aba and tool 3: structure, zero flags of the dynamic parameters\0")
+    # the layout of the generated functions (mac_fastsim.cpp's calls): a change of it is a new key
+    h = hashlib.sha256(b"chain 1: M, nle, J, drift, verr, c1Mc2\0" if chain else
+                       b"aba and tool 3: structure, zero flags of the dynamic parameters\0")
     h.update(_plant_config(plant, system, inertias=False).tobytes())
     h.update(gen.parent.name.encode())
     key = h.hexdigest()[:16]
     if key in _BUILT:
         return _BUILT[key]
     folder = cache_root() / f"plant-{key}"
-    out = folder / "aba.so"
+    stem = "chain" if chain else "aba"
+    out = folder / f"{stem}.so"
     if not out.is_file():
         say = note or REPORTER[0]
         folder.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(dir=folder))
         t0 = time.monotonic()
-        what = f"building the plant's dynamics ({', '.join(a.name for a in system.arms)}: Pinocchio's aba as C)"
-        say(f"mac: {what}: once per arm structure; cached in {folder}")
+        what = (f"building the plant's dynamics ({', '.join(a.name for a in system.arms)}: Pinocchio's "
+                + ("constrained-dynamics terms as C)" if chain else "aba as C)"))
+        say(f"mac: {what}: once per {'chain' if chain else 'arm'} structure; cached in {folder}")
         try:
             (tmp / "cfg.bin").write_bytes(_plant_config(plant, system).tobytes())
-            r = subprocess.run([str(gen), "cfg.bin", "aba.c", "mac_plant"], cwd=tmp, capture_output=True, text=True)
+            r = subprocess.run([str(gen), "cfg.bin", f"{stem}.c", "mac_plant"], cwd=tmp, capture_output=True,
+                               text=True)
             if r.returncode != 0:
                 raise RuntimeError((r.stderr or r.stdout).strip()[-1500:])
-            cmd = [*compiler_command(), "-O3", "-march=native", "-fPIC", "-shared", "-o", "aba.so", "aba.c", "-lm"]
+            cmd = [*compiler_command(), "-O3", "-march=native", "-fPIC", "-shared", "-o", f"{stem}.so", f"{stem}.c",
+                   "-lm"]
             r = run_reported(cmd, what, cwd=tmp, note=note)
             if r.returncode != 0:
                 run_compiler(cmd, tmp)  # again, for its BuildError (command, folder, stderr)
-            _check_generated(tmp / "aba.so", plant)
-            os.replace(tmp / "aba.c", folder / "aba.c")  # kept beside it, to read
-            os.replace(tmp / "aba.so", out)
+            (_check_chain if chain else _check_generated)(tmp / f"{stem}.so", plant)
+            os.replace(tmp / f"{stem}.c", folder / f"{stem}.c")  # kept beside it, to read
+            os.replace(tmp / f"{stem}.so", out)
             say(f"mac: built the plant's dynamics in {time.monotonic() - t0:.0f} s")
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
     _BUILT[key] = out
     return out
+
+
+def _casadi_call(fn, ins, sizes) -> list[np.ndarray]:
+    """A function of mac_plantgen's C (CasADi's calling convention, no work) on the float64
+    arrays `ins`; its outputs of `sizes` reals each."""
+    P = ctypes.POINTER(ctypes.c_double)
+    outs = [np.zeros(n) for n in sizes]
+    fn((P * len(ins))(*[np.ascontiguousarray(x, float).ctypes.data_as(P) for x in ins]),
+       (P * len(outs))(*[o.ctypes.data_as(P) for o in outs]), None, None, 0)
+    return outs
+
+
+def chain_terms(lib: Path, plant, x: np.ndarray, v: np.ndarray) -> dict:
+    """The generated chain step's terms at (x, v) on `plant`'s inertias: M (nv, nv), nle (nv),
+    J (m, nv), drift, verr (m) and c1Mc2 (a pin.SE3 per grasp), as the loop reads them."""
+    m, nv, k = plant.model, plant._nv, len(plant.cmodels)
+    pi = np.concatenate([m.inertias[j].toDynamicParameters() for j in range(1, m.njoints)])
+    fn = getattr(_load(lib), "mac_plant_chain")
+    M, nle, J, drift, verr, rel = _casadi_call(fn, (x, v, pi), (nv * nv, nv, 6 * k * nv, 6 * k, 6 * k, 12 * k))
+    return {"M": M.reshape(nv, nv, order="F"), "nle": nle, "J": J.reshape(6 * k, nv, order="F"), "drift": drift,
+            "verr": verr, "c1Mc2": [pin.SE3(r[:9].reshape(3, 3), r[9:]) for r in rel.reshape(k, 12)]}
+
+
+def chain_step(lib: Path, plant, x: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The loop's generated constrained step (``Chain::generated_accel``) written out in NumPy:
+    (the accelerations (nv), Pinocchio's lambda_c (m)) for the arms' torques `tau` (nth),
+    without friction.  The KKT system of ``pinocchio::constraintDynamics``, solved exactly:
+
+        M a = tau - nle + J' lambda,    J a = drift - Kp e - Kd verr,   e = -log6(c1Mc2)
+    """
+    t = chain_terms(lib, plant, x, v)
+    rhs = np.concatenate([d - cm.m_baumgarte_parameters.Kp * (-pin.log6(T).vector)
+                          - cm.m_baumgarte_parameters.Kd * e
+                          for d, e, T, cm in zip(t["drift"].reshape(-1, 6), t["verr"].reshape(-1, 6), t["c1Mc2"],
+                                                 plant.cmodels)])
+    nv, M, J = plant._nv, t["M"], t["J"]
+    b = np.concatenate([np.asarray(tau, float), np.zeros(nv - len(tau))]) - t["nle"]
+    K = np.block([[M, -J.T], [J, np.zeros((len(rhs), len(rhs)))]])
+    sol = np.linalg.solve(K, np.concatenate([b, rhs]))
+    return sol[:nv], sol[nv:]
+
+
+def chain_acceleration(plant, system, x: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                       dynamics: str = "generated") -> tuple[np.ndarray, np.ndarray, bool]:
+    """The compiled loop's constrained accelerations of the rigid closed chain `plant` at one
+    state (``Chain::accel`` in ``mac_fastsim.cpp``): (a (nv), Pinocchio's lambda_c (6 per
+    grasp), whether the generated step solved it) for the arms' torques `tau` (nth, N m);
+    ``dynamics="pinocchio"`` runs ``pinocchio::constraintDynamics`` there."""
+    fs = _load(fastsim_library())
+    gen = None
+    if dynamics == "generated":
+        gen = ctypes.cast(getattr(_load(dynamics_library(plant, system)), "mac_plant_chain"), ctypes.c_void_p)
+    cfg = _plant_config(plant, system)
+    a, lam = np.zeros(plant._nv), np.zeros(6 * len(plant.cmodels))
+    err = ctypes.create_string_buffer(512)
+    D = lambda z: np.ascontiguousarray(z, float).ctypes.data_as(ctypes.c_void_p)
+    fn = fs.mac_fastsim_chain_accel
+    fn.restype = ctypes.c_int
+    fn.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
+                   ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int]
+    x, v, tau = (np.ascontiguousarray(z, float) for z in (x, v, tau))
+    rc = fn(D(cfg), len(cfg), gen, D(x), D(v), D(tau), a.ctypes.data_as(ctypes.c_void_p),
+            lam.ctypes.data_as(ctypes.c_void_p), err, len(err))
+    if rc < 0:
+        raise RuntimeError(err.value.decode(errors="replace"))
+    return a, lam, rc == 1
+
+
+def _check_chain(lib: Path, plant, tol: float = 1e-8) -> None:
+    """The generated chain step against ``pinocchio.constraintDynamics`` (accelerations and
+    multipliers), ``crba`` and ``getConstraintsJacobian`` on `plant` at a few random states
+    (a build that disagrees is not cached: RuntimeError)."""
+    rng = np.random.default_rng(0)
+    m, d = plant.model, plant.model.createData()
+    cds = pin.StdVec_RigidConstraintData()
+    for cm in plant.cmodels:
+        cds.append(cm.createData())
+    pin.initConstraintDynamics(m, d, plant.cmodels, cds)
+    for _ in range(3):
+        x = pin.randomConfiguration(m, -np.ones(m.nq), np.ones(m.nq))
+        v, tau = rng.uniform(-1, 1, m.nv), rng.uniform(-20, 20, plant.nth)
+        a, lam = chain_step(lib, plant, x, v, tau)
+        want = pin.constraintDynamics(m, d, x, v, np.r_[tau, np.zeros(m.nv - plant.nth)], plant.cmodels, cds,
+                                      pin.ProximalSettings(1e-14, 1e-14, 1e-12, 50)).copy()
+        J = pin.getConstraintsJacobian(m, d, plant.cmodels, cds)
+        t = chain_terms(lib, plant, x, v)
+        M = pin.crba(m, d, x)
+        M = np.triu(M) + np.triu(M, 1).T
+        for what, got, ref in (("accelerations", a, want), ("multipliers", lam, d.lambda_c), ("mass matrix", t["M"], M),
+                               ("constraint Jacobian", t["J"], J)):
+            if not np.all(np.abs(got - ref) <= tol * max(1.0, float(np.abs(ref).max()))):
+                raise RuntimeError(f"the generated chain step's {what} differ from Pinocchio's by "
+                                   f"{np.abs(got - ref).max():.3g}: not used")
 
 
 def _check_generated(lib: Path, plant, tol: float = 1e-9) -> None:
@@ -390,7 +501,7 @@ def _plant_config(plant, system, inertias: bool = True) -> np.ndarray:
     each link's mass, lever and inertia, which of its ten dynamic parameters are zero."""
     orient = {"none": 0, "planar": 1}.get(system.task.orientation, 2)
     if type(plant) in _CHAINS:
-        return _chain_config(plant, orient)
+        return _chain_config(plant, orient, inertias)
     kind = 1 if isinstance(plant, MotorPlant) else 2 if isinstance(plant, FlexiblePlant) else 0
     out = [len(plant.arms), kind, int(getattr(plant, "electrical", False)), orient]
     for a in plant.arms:
@@ -478,9 +589,11 @@ def _se3(M) -> list:
     return [*M.rotation.ravel(), *M.translation]
 
 
-def _chain_config(plant, orient) -> np.ndarray:
+def _chain_config(plant, orient, inertias: bool = True) -> np.ndarray:
     """The closed chain for the C++ Chain: its model joint by joint, its constraint models
-    (joints, placements, Baumgarte gains) and proximal settings, as ClosedChainPlant built them."""
+    (joints, placements, Baumgarte gains) and proximal settings, as ClosedChainPlant built them.
+    With ``inertias=False``, the structure of its generated step (:func:`dynamics_library`'s
+    key): the links' zero flags in place of their inertias, the grasps without their gains."""
     m = plant.model
     flex = type(plant) is FlexibleClosedChainPlant
     surface = type(plant) is SurfacePlant
@@ -492,14 +605,18 @@ def _chain_config(plant, orient) -> np.ndarray:
             raise ValueError(f"fastsim: closed-chain joint type {jm.shortname()}")
         axis = np.asarray(jm.extract().axis, float) if code in (3, 11) else np.zeros(3)
         I = m.inertias[j]
-        out += [code, m.parents[j], *axis, *_se3(m.jointPlacements[j]), I.mass, *I.lever, *np.ravel(I.inertia)]
+        out += [code, m.parents[j], *axis, *_se3(m.jointPlacements[j])]
+        out += [I.mass, *I.lever, *np.ravel(I.inertia)] if inertias else list(_zeros(I))
     out += list(np.asarray(m.armature, float)) + list(m.gravity.linear)
     out += [plant.nth, int(plant.planar), len(plant.cmodels)]
     for cm in plant.cmodels:
         if cm.type != pin.ContactType.CONTACT_6D or cm.reference_frame != pin.ReferenceFrame.LOCAL:
             raise ValueError("fastsim: the closed chain's constraints must be CONTACT_6D, LOCAL")
         b = cm.m_baumgarte_parameters
-        out += [cm.joint1_id, *_se3(cm.joint1_placement), cm.joint2_id, *_se3(cm.joint2_placement), b.Kp, b.Kd]
+        out += [cm.joint1_id, *_se3(cm.joint1_placement), cm.joint2_id, *_se3(cm.joint2_placement)]
+        out += [b.Kp, b.Kd] if inertias else []
+    if not inertias:  # the structure: the model and the grasps alone
+        return np.ascontiguousarray(out, dtype=float)
     pr = plant.prox
     out += [pr.absolute_accuracy, pr.relative_accuracy, pr.mu, pr.max_iter]
     if flex:
@@ -595,8 +712,11 @@ def simulate_fast(controller, system, reference, q0, qd0=None, *, duration: floa
     (:func:`dynamics_library`; the UR5's aba in about 1,900 instructions against 11,000
     through Pinocchio's templates, equal to them to round-off, 5e-16 relative), ``"pinocchio"`` Pinocchio's
     templates (``pinocchio::aba``, ``forwardKinematics``) as the Python plant calls them.
-    The closed chains always run Pinocchio's constraintDynamics.  Many runs of one set-up
-    (a campaign): :class:`CompiledLoop`."""
+    For the rigid and flexible closed chains ``"generated"`` is the terms of
+    ``constraintDynamics``' KKT system generated the same way and solved by Cholesky in the
+    loop (equal to it to round-off), ``"pinocchio"`` ``pinocchio::constraintDynamics``; the
+    object on a surface always runs the latter.  Many runs of one set-up (a campaign):
+    :class:`CompiledLoop`."""
     try:
         loop = CompiledLoop(controller, system, reference, q0, qd0, duration=duration, dt=dt, rate=rate, x0=x0,
                             dynamics=dynamics)
@@ -750,13 +870,13 @@ class CompiledLoop:
         return plant
 
     def _generated(self, plant):
-        """The generated aba and tool kinematics per arm for `plant` (None: Pinocchio's templates)."""
-        if self.dynamics != "generated":
+        """The generated aba and tool kinematics per arm for `plant`, or a closed chain's
+        generated step (None: Pinocchio's templates, constraintDynamics)."""
+        if self.dynamics != "generated" or type(plant) is SurfacePlant:
             return None
-        if type(plant) in _CHAINS:
-            return None
-        pattern = b"".join(_zeros(arm.model.inertias[j]).tobytes()
-                           for arm in plant.arms for j in range(1, arm.model.njoints))
+        chain = type(plant) in _CHAINS
+        models = [plant.model] if chain else [arm.model for arm in plant.arms]
+        pattern = b"".join(_zeros(m.inertias[j]).tobytes() for m in models for j in range(1, m.njoints))
         gen = self._libs.get(pattern)  # the structure is this loop's: the zero pattern picks the build
         if gen is None:
             try:
@@ -768,6 +888,8 @@ class CompiledLoop:
                 self.dynamics = "pinocchio"
                 return None
         lib = _load(gen)
+        if chain:
+            return (ctypes.c_void_p * 1)(ctypes.cast(lib.mac_plant_chain, ctypes.c_void_p))
         return (ctypes.c_void_p * (2 * len(plant.arms)))(
             *[ctypes.cast(getattr(lib, f"mac_plant_{what}{a}"), ctypes.c_void_p)
               for a in range(len(plant.arms)) for what in ("aba", "tool")])
