@@ -92,8 +92,8 @@ from .loop import (SimResult, _revolute, follower_layout, leader_rows, output_na
 _CHAINS = (ClosedChainPlant, FlexibleClosedChainPlant, SurfacePlant)
 
 __all__ = ["FASTSIM_SOURCE", "PLANTGEN_SOURCE", "CompiledLoop", "build_in_background", "chain_acceleration",
-           "chain_step", "choose_loop", "dynamics_library", "fallback_reason", "fastsim_library", "plantgen_program", "programs_built",
-           "simulate_fast"]
+           "chain_step", "choose_loop", "dynamics_library", "fallback_reason", "fastsim_library", "plantgen_program",
+           "programs_built", "simulate_fast"]
 
 FASTSIM_SOURCE = CSRC / "fastsim" / "mac_fastsim.cpp"
 PLANTGEN_SOURCE = CSRC / "fastsim" / "mac_plantgen.cpp"
@@ -320,8 +320,9 @@ def _casadi_call(fn, ins, sizes) -> list[np.ndarray]:
     """A function of mac_plantgen's C (CasADi's calling convention, no work) on the float64
     arrays `ins`; its outputs of `sizes` reals each."""
     P = ctypes.POINTER(ctypes.c_double)
+    ins = [np.ascontiguousarray(x, float) for x in ins]  # held until the call returns
     outs = [np.zeros(n) for n in sizes]
-    fn((P * len(ins))(*[np.ascontiguousarray(x, float).ctypes.data_as(P) for x in ins]),
+    fn((P * len(ins))(*[x.ctypes.data_as(P) for x in ins]),
        (P * len(outs))(*[o.ctypes.data_as(P) for o in outs]), None, None, 0)
     return outs
 
