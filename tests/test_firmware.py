@@ -125,6 +125,37 @@ needs_arm = pytest.mark.skipif(__import__("shutil").which("arm-none-eabi-gcc") i
                                       "(.ci/run does)")
 
 
+def assert_chip_matches_host(ctrl, model, out, work, *, n: int, seed: int) -> None:
+    """Run the float image of the controller folder `out` on the emulated Cortex-M4F over n random
+    states (the last one a stretched wrist: SINGULAR on the chip too) and check each tick's status
+    and torques against the host float build `ctrl`."""
+    from mac.harness.firmware import build_image, run_image, write_states
+
+    rng = np.random.default_rng(seed)
+    q, qd = rng.uniform(-2, 2, (n, 6)), rng.uniform(-1, 1, (n, 6))
+    q[-1] = [0.1, 0.7, 2.9, 0.2, 0.0, 1.4]  # a stretched wrist: singular status on the chip too
+    yd = np.array([ctrl.output(x) + 0.01 for x in q])
+    ydd, yddd = rng.normal(0, 0.1, (n, 6)), rng.normal(0, 1, (n, 6))
+    t = np.arange(n) * 1e-3
+    work.mkdir()
+    write_states(work / "states.h", "float", t, q, qd, yd, ydd, yddd)
+    res = run_image(build_image(out, work), timeout=120)
+    assert len(res) == n
+    ctrl.reset()
+    for k, (status, tau) in enumerate(res):
+        host = ctrl.step(t[k], q[k], qd[k], yd[k], ydd[k], yddd[k])
+        assert status == ctrl.last_status
+        # float tolerance: two single-precision evaluations (x86 SSE vs the M4F's FPU and
+        # newlib's sinf/atan2f) differ by a few ulps amplified by the condition number kappa of
+        # the system the runtime solves for w (a backward-stable solve: relative error ~ eps_f
+        # kappa). Measured |dtau| / (eps_f kappa max|tau|) <= 0.61 (kappa 21; at the stretched
+        # wrist 0.37, kappa 2.9e4, 6.4e-4 relative): bound 4 eps_f kappa, where the old flat
+        # 2e-3 was 20x the float-vs-double bound and 1e4x the error at a well-conditioned state
+        kappa = _float_solve_condition(model.output_jacobian(q[k]), 1e-3)
+        assert np.abs(tau - host).max() <= 4 * 2.0 ** -24 * kappa * max(1.0, np.abs(host).max()), (k, kappa, tau, host)
+    assert res[-1][0] & ctrl.status_codes["SINGULAR"]
+
+
 def _float_solve_condition(A, eps):
     """Condition number of the system the runtime solves for w: A itself (LU), or, when the
     runtime's conditioning estimate c of A (refsolve.condition_estimate) is below the
@@ -148,41 +179,14 @@ def _float_solve_condition(A, eps):
 def test_cortex_m4f_footprint_and_emulated_run(tmp_path):
     """The float PUMA controller cross-compiles warning-free, fits 64 KiB flash / 8 KiB RAM,
     and on the emulated chip gives the host float build's torques."""
-    import numpy as np
-
     from mac.build import cross_compile
-    from mac.harness.firmware import build_image, run_image, write_states
 
     out = tmp_path / "out"
     ctrl = mac.compile(EXAMPLES / "puma560_float.yaml", out, log=lambda m: None)
     model = mac.build_model(mac.load_system(EXAMPLES / "puma560_float.yaml"))
     r = cross_compile(out, "cortex-m4f")
     assert r["flash"] < 64 * 1024 and r["ram"] < 8 * 1024, r
-    rng = np.random.default_rng(0)
-    n = 25
-    q, qd = rng.uniform(-2, 2, (n, 6)), rng.uniform(-1, 1, (n, 6))
-    q[-1] = [0.1, 0.7, 2.9, 0.2, 0.0, 1.4]  # a stretched wrist: singular status on the chip too
-    yd = np.array([ctrl.output(x) + 0.01 for x in q])
-    ydd, yddd = rng.normal(0, 0.1, (n, 6)), rng.normal(0, 1, (n, 6))
-    t = np.arange(n) * 1e-3
-    work = tmp_path / "fw"
-    work.mkdir()
-    write_states(work / "states.h", "float", t, q, qd, yd, ydd, yddd)
-    res = run_image(build_image(out, work), timeout=120)
-    assert len(res) == n
-    ctrl.reset()
-    for k, (status, tau) in enumerate(res):
-        host = ctrl.step(t[k], q[k], qd[k], yd[k], ydd[k], yddd[k])
-        assert status == ctrl.last_status
-        # float tolerance: two single-precision evaluations (x86 SSE vs the M4F's FPU and
-        # newlib's sinf/atan2f) differ by a few ulps amplified by the condition number kappa of
-        # the system the runtime solves for w (a backward-stable solve: relative error ~ eps_f
-        # kappa). Measured |dtau| / (eps_f kappa max|tau|) <= 0.61 (kappa 21; at the stretched
-        # wrist 0.37, kappa 2.9e4, 6.4e-4 relative): bound 4 eps_f kappa, where the old flat
-        # 2e-3 was 20x the float-vs-double bound and 1e4x the error at a well-conditioned state
-        kappa = _float_solve_condition(model.output_jacobian(q[k]), 1e-3)
-        assert np.abs(tau - host).max() <= 4 * 2.0 ** -24 * kappa * max(1.0, np.abs(host).max()), (k, kappa, tau, host)
-    assert res[-1][0] & ctrl.status_codes["SINGULAR"]
+    assert_chip_matches_host(ctrl, model, out, tmp_path / "fw", n=25, seed=0)
 
 
 def _closed_loop_states(ctrl, system, n: int, rng):
@@ -613,3 +617,39 @@ def test_tick_summary_without_qemu(monkeypatch):
     monkeypatch.setattr(firmware, "have_qemu", lambda: False)
     assert firmware.tick_summary(None, Path("/nonexistent")) == (
         "tick: qemu-system-arm not found, no instruction count (apt-get install qemu-system-arm)")
+
+
+@needs_arm
+def test_example_firmware_ticks_in_the_timer_interrupt(tmp_path):
+    """The example firmware (csrc/firmware/example_tick.c): SysTick at 1 kHz, its handler
+    reading the feedback struct a simulated driver fills and calling puma560f_step_x.  On the
+    emulated Cortex-M4F (QEMU's instruction counter: 8 ns of virtual time per instruction)
+
+    * every tick answers its own sample (none stale, none missed) and its torques and status
+      are the host float build's (reference: the host library on the same states, in the same
+      order), within the float bound of the rigid test, 4 eps_f kappa max|tau|;
+    * the worst tick it prints, in SysTick counts of the 25 MHz core clock, is QEMU's count of
+      the instructions between the handler's two reads of the counter over 5 (40 ns per count,
+      8 ns per instruction): that of one puma560f_step_x and the handler's copies, so within
+      test_compile_target_prints_the_tick's bounds of a tick from the code's size (2,000 to
+      10,000 instructions) plus the copies (2 nq + nref + nu = 36 values, at most 10
+      instructions each: 360), and under the period (no tick stale).  (QEMU's instruction
+      trace of this image, count_calls, took over 10 min under the machine's load: left out.)"""
+    from mac.harness.firmware import run_example, tick_states
+
+    out = tmp_path / "out"
+    system = mac.load_system(EXAMPLES / "puma560_float.yaml")
+    ctrl = mac.compile(system, out, log=lambda m: None)
+    t, x, refs, _ = tick_states(ctrl, system, 20)
+    work = tmp_path / "fw"
+    work.mkdir()
+    res, worst = run_example(out, work, t, x, refs)
+    assert len(res) == len(t) and worst["ticks"] == len(t) and worst["stale"] == 0, worst
+    assert worst["period"] == 25_000 and worst["rate"] == 1000
+    ctrl.reset()
+    for k, (status, tau) in enumerate(res):
+        host = ctrl.step_x(t[k], x[k], refs[k])
+        assert status == ctrl.last_status == 0
+        kappa = 1.0 / ctrl.conditioning
+        assert np.abs(tau - host).max() <= 4 * 2.0 ** -24 * kappa * max(1.0, np.abs(host).max()), (k, tau, host)
+    assert 2_000 <= 5 * worst["counts"] <= 10_000 + 360 and worst["counts"] < worst["period"], worst
