@@ -192,14 +192,17 @@ def _kkt_reference(plant, x, v, tau):
     return a, lam, np.linalg.cond(K)
 
 
-@pytest.mark.parametrize("name", ["two_ur5", "three_ur5", "two_panda", "two_puma560", "two_planar3"])
+@pytest.mark.parametrize("name", ["two_ur5", "three_ur5", "two_panda", "two_puma560"])
 def test_generated_chain_step_equals_constraint_dynamics(example_controller, name):
     """The compiled loop's generated constrained step (mac_plantgen's crba, nle, grasp
-    Jacobian and drift on casadi::SX, the KKT system solved by Cholesky in C++) beside
-    pinocchio.constraintDynamics from Python, at random states off the closure (the Baumgarte
-    terms act) of a drawn plant (its inertias are the code's inputs, not its constants), and
-    beside the loop's own constraintDynamics path.  A backward-stable solve of the KKT system K
-    x = b is exact to n eps |K| |x|, so x = [a; lambda] to n eps cond(K) max|x| (n = nv + m)."""
+    Jacobian and drift on casadi::SX, the KKT system solved in C++ by Pinocchio's sparse
+    Cholesky of M and the Schur complement) beside pinocchio.constraintDynamics from Python,
+    at random states off the closure (the Baumgarte terms act) of a drawn plant (its inertias
+    are the code's inputs, not its constants), and beside the loop's own constraintDynamics
+    path.  Each of them solves K x = b, K = [M J'; J 0], x = [a; lambda], from K and b formed
+    to n eps of themselves (sums of at most n = nv + m terms) by a backward-stable solve: to
+    first order within cond(K) (|dK| / |K| + |db| / |b|) |x| <= 2 n eps cond(K) |x|_2 of the
+    exact x (2-norms), so two of them within twice that of each other."""
     from mac.campaign import draw_params
     from mac.harness.fastsim import chain_acceleration
     from mac.harness.plants import make_plant
@@ -216,15 +219,41 @@ def test_generated_chain_step_equals_constraint_dynamics(example_controller, nam
         a_ref, lam_ref, cond = _kkt_reference(plant, x, v, tau)
         a, lam, solved = chain_acceleration(plant, system, x, v, tau)
         assert solved
-        bound = (m.nv + len(lam)) * np.finfo(float).eps * cond * max(np.abs(a_ref).max(), np.abs(lam_ref).max())
+        bound = 4 * (m.nv + len(lam)) * np.finfo(float).eps * cond * np.linalg.norm(np.r_[a_ref, lam_ref])
         err = max(np.abs(a - a_ref).max(), np.abs(lam - lam_ref).max())
         worst = max(worst, err / bound)
         # the loop's constraintDynamics path (the plant's proximal settings) beside the same
         a_cd, lam_cd, solved_cd = chain_acceleration(plant, system, x, v, tau, dynamics="pinocchio")
         assert not solved_cd
-        err_cd = max(np.abs(a_cd - a_ref).max(), np.abs(lam_cd - lam_ref).max())
-        assert max(np.abs(a - a_cd).max(), np.abs(lam - lam_cd).max()) <= bound + err_cd
+        worst = max(worst, max(np.abs(a - a_cd).max(), np.abs(lam - lam_cd).max()) / bound)
     assert worst < 1, worst
+
+
+def test_planar_chain_keeps_constraint_dynamics(example_controller):
+    """A planar chain's 6-D grasps repeat the object's out-of-plane rows (J of rank 9 of 12 on
+    two_planar3, pinocchio.getConstraintsJacobian: the Schur complement is singular), so the
+    generated step is not built there and the loop runs constraintDynamics (its records equal
+    to the Python loop's: test_rigid_closed_chains_equal_the_python_loop)."""
+    from mac.harness.fastsim import chain_acceleration, dynamics_library
+    from mac.harness.plants import make_plant
+
+    system, ctrl, q0, ref = _case(example_controller, "two_planar3")
+    plant = make_plant(system)
+    assert dynamics_library(plant, system) is None
+    m = plant.model
+    d = m.createData()
+    cds = pin.StdVec_RigidConstraintData()
+    for cm in plant.cmodels:
+        cds.append(cm.createData())
+    pin.initConstraintDynamics(m, d, plant.cmodels, cds)
+    rng = np.random.default_rng(6)
+    for _ in range(3):
+        x = pin.randomConfiguration(m, -np.pi * np.ones(m.nq), np.pi * np.ones(m.nq))
+        v, tau = rng.uniform(-1, 1, m.nv), rng.uniform(-20, 20, plant.nth)
+        assert not chain_acceleration(plant, system, x, v, tau)[2]
+        pin.constraintDynamics(m, d, x, v, np.r_[tau, np.zeros(m.nv - len(tau))], plant.cmodels, cds, plant.prox)
+        J = pin.getConstraintsJacobian(m, d, plant.cmodels, cds)
+        assert J.shape == (12, 12) and np.linalg.matrix_rank(J) == 9
 
 
 def test_flexible_closed_chain_equals_the_python_loop(example_controller):

@@ -28,6 +28,7 @@
 // CasADi's C of the plant's own function (mac.harness.fastsim._surface_library), the normal
 // force the controller reads as meas.
 #include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/cholesky.hpp>
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/algorithm/constrained-dynamics.hpp>
@@ -230,9 +231,12 @@ struct Chain {
   // the generated step (plants 3, 4; nullptr: constraintDynamics): its inputs pi (the links'
   // and the object's dynamic parameters, 10 per joint), outputs and the solve's work
   casadi_fn generated = nullptr;
-  VectorXd pi, gnle, gdrift, gverr, grel, grhs, gz;
-  Eigen::MatrixXd gM, gJ, gY, gS;
-  Eigen::LLT<Eigen::MatrixXd> llt, schur;
+  VectorXd pi, gnle, gdrift, gverr, grel, grhs, gz, gr;
+  Eigen::MatrixXd gM, gJ, gY, gYd, gS;
+  Eigen::LLT<Eigen::MatrixXd> schur;
+  // the tree's subtrees off the universe (each arm, the object): M and its factor U are block
+  // diagonal on their velocity ranges (start, size)
+  std::vector<std::pair<int, int>> blocks;
   VectorXd lam_c;  // the grasps' multipliers of the last accel (Pinocchio's lambda_c)
   bool solved_generated = false;  // whether the generated step solved the last accel
 
@@ -269,17 +273,35 @@ struct Chain {
     gverr.resize(m);
     grel.resize(12 * (int)cms.size());
     grhs.resize(m);
-    lam_c.resize(m);
+    gr.resize(m);
+    gz.resize(nv);
+    gY.resize(nv, m);
+    gYd.resize(nv, m);
+    gS.resize(m, m);
+    schur = Eigen::LLT<Eigen::MatrixXd>(m);
+    lam_c = VectorXd::Zero(m);
+    int covered = 0;
+    for (JointIndex j = 1; j < (JointIndex)model.njoints; ++j)
+      if (model.parents[j] == 0) {
+        blocks.emplace_back(model.idx_vs[j], data.nvSubtree[j]);
+        covered += data.nvSubtree[j];
+      }
+    if (covered != nv) blocks.assign(1, std::make_pair(0, nv));  // not a partition: M dense
   }
 
   // the generated step (mac_plantgen's PREFIX_chain: M, nle, J and the grasps' drift terms,
   // the same algorithms on this model's inertias pi) and the KKT system solved here as
   // constraintDynamics poses it: M a = tau - nle + J' lambda, J a = drift - Kp e - Kd e'
-  // with e = -log6(c1Mc2) (its Baumgarte correction, rhs); by the Schur complement on M's
-  // Cholesky factor L: S = (L^-1 J')' (L^-1 J'), S lambda = rhs - J M^-1 (tau - nle).  Its
-  // exact solution is the proximal iterations' limit (mu 1e-12: equal to round-off); false
-  // where a Cholesky factor fails (a singular grasp Jacobian: S not positive definite), and
-  // the caller runs constraintDynamics.
+  // with e = -log6(c1Mc2) (its Baumgarte correction, rhs).  M = U D U' by Pinocchio's
+  // cholesky::decompose (the tree's sparsity: no fill-in between the arms and the object), then
+  // the Schur complement S = Y' D^-1 Y, Y = U^-1 J', by Eigen's LLT:
+  //   S lambda = rhs - Y' D^-1 U^-1 (tau - nle),   a = U^-T D^-1 U^-1 (tau - nle + J' lambda).
+  // U^-1 J' block by block (U's blocks unit upper triangular: Eigen's triangular solve on the
+  // subtrees' ranges, a third of the dense solve on two arms and the object).  Its exact
+  // solution is the proximal iterations' limit (mu 1e-12: equal to round-off).  false where
+  // M or S is not numerically positive definite (a pivot of S below 1e-12 of its largest
+  // diagonal entry: dependent grasp rows), and the caller runs constraintDynamics, whose
+  // proximal iterations take dependent rows.
   bool generated_accel(double* out) {
     const double* arg[3] = {c.data(), v.data(), pi.data()};
     double* res[6] = {gM.data(), gnle.data(), gJ.data(), gdrift.data(), gverr.data(), grel.data()};
@@ -289,22 +311,32 @@ struct Chain {
       for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j) R(i, j) = grel[12 * (int)k + 3 * i + j];
       const SE3 c1Mc2(R, Vector3d(grel[12 * (int)k + 9], grel[12 * (int)k + 10], grel[12 * (int)k + 11]));
-      const pinocchio::BaumgarteCorrectorParametersTpl<double>& b = cms[k].m_baumgarte_parameters;
+      const pinocchio::BaumgarteCorrectorParametersTpl<double>& bg = cms[k].m_baumgarte_parameters;
       const Eigen::Matrix<double, 6, 1> e = -pinocchio::log6(c1Mc2).toVector();
-      grhs.segment<6>(6 * (int)k) = gdrift.segment<6>(6 * (int)k) - b.Kp * e - b.Kd * gverr.segment<6>(6 * (int)k);
+      grhs.segment<6>(6 * (int)k) = gdrift.segment<6>(6 * (int)k) - bg.Kp * e - bg.Kd * gverr.segment<6>(6 * (int)k);
     }
-    llt.compute(gM);
-    if (llt.info() != Eigen::Success) return false;
+    data.M.triangularView<Eigen::Upper>() = gM.triangularView<Eigen::Upper>();
+    pinocchio::cholesky::decompose(model, data);  // M = U D U'
+    if (!(data.D.minCoeff() > 0.0)) return false;
     gY = gJ.transpose();
-    llt.matrixL().solveInPlace(gY);               // L^-1 J'
+    for (const auto& bk : blocks)  // Y = U^-1 J'
+      data.U.block(bk.first, bk.first, bk.second, bk.second).triangularView<Eigen::UnitUpper>().solveInPlace(
+          gY.middleRows(bk.first, bk.second));
     gz = tau - gnle;
-    llt.matrixL().solveInPlace(gz);               // L^-1 (tau - nle)
-    gS.noalias() = gY.transpose() * gY;
+    pinocchio::cholesky::Uiv(model, data, gz);  // U^-1 (tau - nle)
+    gYd.noalias() = data.Dinv.asDiagonal() * gY;
+    gS.noalias() = gY.transpose() * gYd;  // S = J M^-1 J' = Y' D^-1 Y
     schur.compute(gS);
     if (schur.info() != Eigen::Success) return false;
-    lam_c = schur.solve(grhs - gY.transpose() * gz);
+    const double pivot = schur.matrixLLT().diagonal().minCoeff();
+    if (!(pivot * pivot > 1e-12 * gS.diagonal().maxCoeff())) return false;
+    gr = grhs;
+    gr.noalias() -= gYd.transpose() * gz;  // rhs - J M^-1 (tau - nle)
+    lam_c = schur.solve(gr);
     gz.noalias() += gY * lam_c;
-    llt.matrixU().solveInPlace(gz);               // a = L^-T (z + L^-1 J' lambda)
+    gz = data.Dinv.asDiagonal() * gz;
+    pinocchio::cholesky::Utiv(model, data, gz);  // a = U^-T D^-1 U^-1 (tau - nle + J' lambda)
+    if (!gz.allFinite()) return false;
     for (int i = 0; i < nv; ++i) out[i] = gz[i];
     return true;
   }

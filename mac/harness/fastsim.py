@@ -23,8 +23,10 @@ evaluated on ``casadi::SX`` and written out as C (:func:`dynamics_library`,
 accelerations are by default a generated step too: ``mac_plantgen`` writes the terms of the
 KKT system of ``pinocchio::constraintDynamics`` (crba, nonLinearEffects, the grasps'
 constraint Jacobian and drift, on the chain's inertias as inputs) and the loop solves it by
-Cholesky (:func:`chain_step` in NumPy; :func:`chain_acceleration` calls the loop's);
-``constraintDynamics`` runs for the object on a surface, where a factor fails, and with
+Pinocchio's sparse ``cholesky::decompose`` of M and Eigen's LLT of the Schur complement
+(:func:`chain_step` in NumPy; :func:`chain_acceleration` calls the loop's);
+``constraintDynamics`` runs for the object on a surface and a planar chain
+(:func:`_generated_step`), where a factor is not positive definite, and with
 ``dynamics="pinocchio"``.
 
 Done: free arms (one or several), rigid torque-driven, DC motors (voltage input, L > 0 or
@@ -271,10 +273,10 @@ def dynamics_library(plant, system, *, note=None) -> Path | None:
     ``cache_root()/plant-<hash>/``, so every sample of a campaign shares it (the campaign's
     draws scale each nonzero parameter and keep each zero); the key covers ``mac_plantgen``'s
     build (its source) and the layout of the functions the loop calls.  None for the object on
-    a surface (:class:`SurfacePlant`: its least-squares KKT system runs Pinocchio's templates)."""
-    if type(plant) is SurfacePlant:
-        return None
+    a surface and a planar chain (:func:`_generated_step`: constraintDynamics runs them)."""
     chain = type(plant) in _CHAINS
+    if chain and not _generated_step(plant):
+        return None
     gen = plantgen_program(note=note)
     # the layout of the generated functions (mac_fastsim.cpp's calls): a change of it is a new key
     h = hashlib.sha256(b"chain 1: M, nle, J, drift, verr, c1Mc2\0" if chain else
@@ -314,6 +316,14 @@ def dynamics_library(plant, system, *, note=None) -> Path | None:
             shutil.rmtree(tmp, ignore_errors=True)
     _BUILT[key] = out
     return out
+
+
+def _generated_step(plant) -> bool:
+    """Whether a closed chain's constrained accelerations take the generated step: the rigid
+    and flexible chains in space.  Not the object on a surface (its least-squares KKT system)
+    nor a planar chain: its 6-D grasps repeat the object's three out-of-plane rows, so their
+    Schur complement is singular, and constraintDynamics' proximal iterations take them."""
+    return type(plant) in (ClosedChainPlant, FlexibleClosedChainPlant) and not plant.planar
 
 
 def _casadi_call(fn, ins, sizes) -> list[np.ndarray]:
@@ -365,7 +375,7 @@ def chain_acceleration(plant, system, x: np.ndarray, v: np.ndarray, tau: np.ndar
     ``dynamics="pinocchio"`` runs ``pinocchio::constraintDynamics`` there."""
     fs = _load(fastsim_library())
     gen = None
-    if dynamics == "generated":
+    if dynamics == "generated" and _generated_step(plant):
         gen = ctypes.cast(getattr(_load(dynamics_library(plant, system)), "mac_plant_chain"), ctypes.c_void_p)
     cfg = _plant_config(plant, system)
     a, lam = np.zeros(plant._nv), np.zeros(6 * len(plant.cmodels))
@@ -716,7 +726,7 @@ def simulate_fast(controller, system, reference, q0, qd0=None, *, duration: floa
     For the rigid and flexible closed chains ``"generated"`` is the terms of
     ``constraintDynamics``' KKT system generated the same way and solved by Cholesky in the
     loop (equal to it to round-off), ``"pinocchio"`` ``pinocchio::constraintDynamics``; the
-    object on a surface always runs the latter.  Many runs of one set-up (a campaign):
+    object on a surface and the planar chains always run the latter.  Many runs of one set-up (a campaign):
     :class:`CompiledLoop`."""
     try:
         loop = CompiledLoop(controller, system, reference, q0, qd0, duration=duration, dt=dt, rate=rate, x0=x0,
@@ -873,9 +883,9 @@ class CompiledLoop:
     def _generated(self, plant):
         """The generated aba and tool kinematics per arm for `plant`, or a closed chain's
         generated step (None: Pinocchio's templates, constraintDynamics)."""
-        if self.dynamics != "generated" or type(plant) is SurfacePlant:
-            return None
         chain = type(plant) in _CHAINS
+        if self.dynamics != "generated" or (chain and not _generated_step(plant)):
+            return None
         models = [plant.model] if chain else [arm.model for arm in plant.arms]
         pattern = b"".join(_zeros(m.inertias[j]).tobytes() for m in models for j in range(1, m.njoints))
         gen = self._libs.get(pattern)  # the structure is this loop's: the zero pattern picks the build
