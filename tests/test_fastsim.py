@@ -172,16 +172,23 @@ def test_rigid_closed_chains_equal_the_python_loop(example_controller, name, rat
         assert np.abs(A - B).max() <= tol * max(1.0, float(np.abs(A).max())), (k, np.abs(A - B).max())
 
 
+def _constraint_data(plant):
+    """pinocchio's Data and the RigidConstraintData of `plant`'s grasps, initialized for
+    constraintDynamics."""
+    d = plant.model.createData()
+    cds = pin.StdVec_RigidConstraintData()
+    for cm in plant.cmodels:
+        cds.append(cm.createData())
+    pin.initConstraintDynamics(plant.model, d, plant.cmodels, cds)
+    return d, cds
+
+
 def _kkt_reference(plant, x, v, tau):
     """pinocchio.constraintDynamics (Python) at (x, v, tau) run to convergence (no stopping
     tolerance; the plant's own settings stop at a residual of 1e-12) and its KKT matrix
     [M J'; J 0] from pinocchio.crba and getConstraintsJacobian: (a, lambda_c, cond(K))."""
     m = plant.model
-    d = m.createData()
-    cds = pin.StdVec_RigidConstraintData()
-    for cm in plant.cmodels:
-        cds.append(cm.createData())
-    pin.initConstraintDynamics(m, d, plant.cmodels, cds)
+    d, cds = _constraint_data(plant)
     a = pin.constraintDynamics(m, d, x, v, np.r_[tau, np.zeros(m.nv - len(tau))], plant.cmodels, cds,
                                pin.ProximalSettings(0.0, 0.0, 1e-12, 200)).copy()
     lam = d.lambda_c.copy()
@@ -241,11 +248,7 @@ def test_planar_chain_keeps_constraint_dynamics(example_controller):
     plant = make_plant(system)
     assert dynamics_library(plant, system) is None
     m = plant.model
-    d = m.createData()
-    cds = pin.StdVec_RigidConstraintData()
-    for cm in plant.cmodels:
-        cds.append(cm.createData())
-    pin.initConstraintDynamics(m, d, plant.cmodels, cds)
+    d, cds = _constraint_data(plant)
     rng = np.random.default_rng(6)
     for _ in range(3):
         x = pin.randomConfiguration(m, -np.pi * np.ones(m.nq), np.pi * np.ones(m.nq))
