@@ -172,6 +172,93 @@ def test_rigid_closed_chains_equal_the_python_loop(example_controller, name, rat
         assert np.abs(A - B).max() <= tol * max(1.0, float(np.abs(A).max())), (k, np.abs(A - B).max())
 
 
+def _constraint_data(plant):
+    """pinocchio's Data and the RigidConstraintData of `plant`'s grasps, initialized for
+    constraintDynamics."""
+    d = plant.model.createData()
+    cds = pin.StdVec_RigidConstraintData()
+    for cm in plant.cmodels:
+        cds.append(cm.createData())
+    pin.initConstraintDynamics(plant.model, d, plant.cmodels, cds)
+    return d, cds
+
+
+def _kkt_reference(plant, x, v, tau):
+    """pinocchio.constraintDynamics (Python) at (x, v, tau) run to convergence (no stopping
+    tolerance; the plant's own settings stop at a residual of 1e-12) and its KKT matrix
+    [M J'; J 0] from pinocchio.crba and getConstraintsJacobian: (a, lambda_c, cond(K))."""
+    m = plant.model
+    d, cds = _constraint_data(plant)
+    a = pin.constraintDynamics(m, d, x, v, np.r_[tau, np.zeros(m.nv - len(tau))], plant.cmodels, cds,
+                               pin.ProximalSettings(0.0, 0.0, 1e-12, 200)).copy()
+    lam = d.lambda_c.copy()
+    J = pin.getConstraintsJacobian(m, d, plant.cmodels, cds)
+    M = np.triu(pin.crba(m, d, x))
+    M = M + np.triu(M, 1).T
+    K = np.block([[M, J.T], [J, np.zeros((len(J), len(J)))]])
+    return a, lam, np.linalg.cond(K)
+
+
+@pytest.mark.parametrize("name", ["two_ur5", "three_ur5", "two_panda", "two_puma560"])
+def test_generated_chain_step_equals_constraint_dynamics(example_controller, name):
+    """The compiled loop's generated constrained step (mac_plantgen's crba, nle, grasp
+    Jacobian and drift on casadi::SX, the KKT system solved in C++ by Pinocchio's sparse
+    Cholesky of M and the Schur complement) beside pinocchio.constraintDynamics from Python,
+    at random states off the closure (the Baumgarte terms act) of a drawn plant (its inertias
+    are the code's inputs, not its constants), and beside the loop's own constraintDynamics
+    path.  Each of them solves K x = b, K = [M J'; J 0], x = [a; lambda], from K and b formed
+    to n eps of themselves (sums of at most n = nv + m terms) by a backward-stable solve: to
+    first order within cond(K) (|dK| / |K| + |db| / |b|) |x| <= 2 n eps cond(K) |x|_2 of the
+    exact x (2-norms), so two of them within twice that of each other."""
+    from mac.campaign import draw_params
+    from mac.harness.fastsim import chain_acceleration
+    from mac.harness.plants import make_plant
+
+    system, ctrl, q0, ref = _case(example_controller, name)
+    params, _ = draw_params(system, 0.3, 1, 4)
+    plant = make_plant(system, params=params)
+    m = plant.model
+    rng = np.random.default_rng(5)
+    worst = 0.0
+    for _ in range(20):
+        x = pin.randomConfiguration(m, -np.pi * np.ones(m.nq), np.pi * np.ones(m.nq))
+        v, tau = rng.uniform(-1, 1, m.nv), rng.uniform(-50, 50, plant.nth)
+        a_ref, lam_ref, cond = _kkt_reference(plant, x, v, tau)
+        a, lam, solved = chain_acceleration(plant, system, x, v, tau)
+        assert solved
+        bound = 4 * (m.nv + len(lam)) * np.finfo(float).eps * cond * np.linalg.norm(np.r_[a_ref, lam_ref])
+        err = max(np.abs(a - a_ref).max(), np.abs(lam - lam_ref).max())
+        worst = max(worst, err / bound)
+        # the loop's constraintDynamics path (the plant's proximal settings) beside the same
+        a_cd, lam_cd, solved_cd = chain_acceleration(plant, system, x, v, tau, dynamics="pinocchio")
+        assert not solved_cd
+        worst = max(worst, max(np.abs(a - a_cd).max(), np.abs(lam - lam_cd).max()) / bound)
+    assert worst < 1, worst
+
+
+def test_planar_chain_keeps_constraint_dynamics(example_controller):
+    """A planar chain's 6-D grasps repeat the object's out-of-plane rows (J of rank 9 of 12 on
+    two_planar3, pinocchio.getConstraintsJacobian: the Schur complement is singular), so the
+    generated step is not built there and the loop runs constraintDynamics (its records equal
+    to the Python loop's: test_rigid_closed_chains_equal_the_python_loop)."""
+    from mac.harness.fastsim import chain_acceleration, dynamics_library
+    from mac.harness.plants import make_plant
+
+    system, ctrl, q0, ref = _case(example_controller, "two_planar3")
+    plant = make_plant(system)
+    assert dynamics_library(plant, system) is None
+    m = plant.model
+    d, cds = _constraint_data(plant)
+    rng = np.random.default_rng(6)
+    for _ in range(3):
+        x = pin.randomConfiguration(m, -np.pi * np.ones(m.nq), np.pi * np.ones(m.nq))
+        v, tau = rng.uniform(-1, 1, m.nv), rng.uniform(-20, 20, plant.nth)
+        assert not chain_acceleration(plant, system, x, v, tau)[2]
+        pin.constraintDynamics(m, d, x, v, np.r_[tau, np.zeros(m.nv - len(tau))], plant.cmodels, cds, plant.prox)
+        J = pin.getConstraintsJacobian(m, d, plant.cmodels, cds)
+        assert J.shape == (12, 12) and np.linalg.matrix_rank(J) == 9
+
+
 def test_flexible_closed_chain_equals_the_python_loop(example_controller):
     """The springs, the rotors and arm 0's internal wrench among the outputs (its rate by the
     plant's central differences, h = 1e-6: round-off of the wrench divided by 2h)."""
