@@ -866,13 +866,26 @@ def _chunks(n: int, nw: int, chunk: int | None) -> list[range]:
     return [range(a, min(a + size, n)) for a in range(0, n, size)]
 
 
+#: the pool worker's job, given once when the worker starts (:func:`_on_pool`)
+_POOL_JOB: list = []
+
+
+def _start_worker(job: _Job) -> None:
+    _POOL_JOB[:] = [job]
+
+
+def _pool_chunk(indices: Sequence[int]) -> list[SampleResult]:
+    return _chunk(_POOL_JOB[0], indices)
+
+
 def _on_pool(job: _Job, n: int, nw: int, chunk: int | None, bar: _Progress) -> list[SampleResult]:
     # fork where there is one: the workers inherit the imported modules (spawn costs each
-    # worker seconds of imports); the results do not depend on the start method
+    # worker seconds of imports); the results do not depend on the start method.  The job (its
+    # packed controllers, megabytes) goes to each worker once, not with every task
     ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else None)
     out: list[SampleResult] = []
-    with ProcessPoolExecutor(max_workers=nw, mp_context=ctx) as pool:
-        futures = [pool.submit(_chunk, job, list(r)) for r in _chunks(n, nw, chunk)]
+    with ProcessPoolExecutor(max_workers=nw, mp_context=ctx, initializer=_start_worker, initargs=(job,)) as pool:
+        futures = [pool.submit(_pool_chunk, list(r)) for r in _chunks(n, nw, chunk)]
         for f in as_completed(futures):
             got = f.result()
             out.extend(got)
