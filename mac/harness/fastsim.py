@@ -431,7 +431,8 @@ def _contact_config(plant, system) -> list:
     or :class:`ContactPlant`'s numbers as it holds them -- 1, per arm 0 (no plane) or 1, k, b,
     point, unit normal, the holding arm (-1: fixed), the axis of its force row (-1: none) and
     that axis (``task.axis``: in the world, or in the tip frame on the tool; zeros without) and
-    its weights W_p, W_F (``task.weight``), the face (0, or 1, its tilt stiffnesses k_rx, k_ry,
+    its weights W_p, W_F (``task.weight``), whether it is curved (its Phi's C is handed over
+    beside the generated dynamics: :func:`_curved_library`), the face (0, or 1, its tilt stiffnesses k_rx, k_ry,
     the count of its moment rows and per row its index in the arm's y, its axis and weights);
     the sensors (count, per sensor its arm, its frame's parent joint and placement); the arms
     reading joint torques (count, their indices); the bias of every value; the task frame (0,
@@ -448,7 +449,7 @@ def _contact_config(plant, system) -> list:
         ax = task.force_axis(a.name)
         c = -1 if ax is None else FORCE_AXES.index(ax)
         out += [1, k, b, *point, *n, -1 if h is None else h, c, *(np.zeros(3) if c < 0 else task.axis(c)),
-                *(task.weight(ax) if c >= 0 else (0.0, 1.0))]
+                *(task.weight(ax) if c >= 0 else (0.0, 1.0)), int(plant._curved[i] is not None)]
         kr = plant._face_kr[i]
         if kr is None:
             out.append(0)
