@@ -881,7 +881,7 @@ def _pool_chunk(indices: Sequence[int]) -> list[SampleResult]:
 def _on_pool(job: _Job, n: int, nw: int, chunk: int | None, bar: _Progress) -> list[SampleResult]:
     # fork where there is one: the workers inherit the imported modules (spawn costs each
     # worker seconds of imports); the results do not depend on the start method.  The job (its
-    # packed controllers, megabytes) goes to each worker once, not with every task
+    # packed controllers) goes to each worker once, not with every task
     ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else None)
     out: list[SampleResult] = []
     with ProcessPoolExecutor(max_workers=nw, mp_context=ctx, initializer=_start_worker, initargs=(job,)) as pool:
