@@ -391,8 +391,9 @@ def _system_section(ctx: _Context) -> str:
     for a in s.arms:
         parts.append(f"<h3>arm {_e(a.name)}</h3>")
         items = [("source", a.source)]
-        if a.urdf is not None:
-            items += [("URDF", a.urdf), ("tip", a.urdf_tip), ("root", a.urdf_root or "(the URDF's root)")]
+        if a.file is not None:
+            what = a.file_format.upper()
+            items += [(what, a.file), ("tip", a.urdf_tip), ("root", a.urdf_root or f"(the {what}'s root)")]
         items += [("base", _pose(a.base)), ("tool", _pose(a.tool))]
         if a.motors is not None:
             items.append(("motors", a.motors.source))
@@ -564,7 +565,7 @@ def _simulate_section(ctx: _Context) -> str:
     from .build import Controller
     from .harness.lawharness import harness_of
     from .harness.plots import CLIP_NOTE, panels as axes
-    from .harness.simulate import report, status_summary
+    from .harness.simulate import reference_summary, report, status_summary
 
     s, note = _sim_system(ctx)
     sim = s.simulation
@@ -583,6 +584,9 @@ def _simulate_section(ctx: _Context) -> str:
     motors += lh.plant_note(s)
     head = (f"simulated {r.t[-1]:g} s ({mode}, RK4 dt {1e3 * sim.dt:g} ms, plant masses and inertias "
             f"x {1 + p:g}{motors}) in {wall:.1f} s of wall time:")
+    line = reference_summary(s, r.q[0], max(getattr(ctrl, "relative_degree", None) or (2,)))
+    if line is not None:  # a planned move or a reference file, named as mac simulate names it
+        head += "\n" + line
     text, degraded = status_summary(r.status, lh.law.status_words)
     ctx.verdicts.append("closed loop: " + ("left the exact law on some ticks: " if degraded else "") + text)
     ctx.ok &= not degraded
