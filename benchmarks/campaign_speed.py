@@ -3,6 +3,7 @@
 
     python benchmarks/campaign_speed.py [--samples 100] [--workers 2] [--duration 6] [EXAMPLE ...]
     python benchmarks/campaign_speed.py --instructions [--samples 20] [EXAMPLE ...]
+    python benchmarks/campaign_speed.py --before [...]
 
 Each example (default: the free arms ur5 and puma560, the closed chain two_ur5 and the
 contact plant ur5_hybrid) runs ``run_campaign(system, N, 0.3, duration=6)`` (every sample two
@@ -14,6 +15,9 @@ machine's load average before and after (other users of the cores slow every fig
 ``--instructions`` counts instead the user-space instructions of one loop (``perf stat -e
 instructions:u`` of two one-worker campaigns of N and 2N samples, their difference over N
 samples' loops: the compiles and imports cancel), which the machine's load does not change.
+``--before`` compiles the controller's library of the compiled loop with the firmware's
+flags (``mac.build.CFLAGS``, -O2) instead of ``mac.harness.fastsim.LOOP_CFLAGS`` (-O3
+-march=native), the loop before issue 28.
 """
 from __future__ import annotations
 
@@ -26,7 +30,9 @@ import time
 from pathlib import Path
 
 import mac
+from mac.build import CFLAGS
 from mac.campaign import run_campaign
+from mac.harness import fastsim
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ("ur5", "puma560", "two_ur5", "ur5_hybrid")
@@ -46,12 +52,12 @@ def throughput(name: str, samples: int, workers: int, duration: float) -> tuple[
     return rate, (1 if r.one else 2) * SAMPLES_10K / rate
 
 
-def instructions(name: str, samples: int, duration: float) -> float:
+def instructions(name: str, samples: int, duration: float, before: bool) -> float:
     """User-space instructions of one closed loop (perf stat, see the module docstring)."""
     counts = []
     for n in (samples, 2 * samples):
         cmd = ["perf", "stat", "-x,", "-e", "instructions:u", sys.executable, __file__, "--one", name,
-               "--samples", str(n), "--duration", str(duration)]
+               "--samples", str(n), "--duration", str(duration), *(["--before"] if before else [])]
         err = subprocess.run(cmd, capture_output=True, text=True, check=True).stderr
         m = re.search(r"^(\d+),,instructions", err, re.M)
         if not m:
@@ -69,15 +75,18 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--duration", type=float, default=6.0)
     ap.add_argument("--instructions", action="store_true", help="count instructions per loop (perf stat)")
+    ap.add_argument("--before", action="store_true", help="the controller's library at the firmware's -O2")
     ap.add_argument("--one", help=argparse.SUPPRESS)  # one one-worker campaign (what --instructions counts)
     args = ap.parse_args()
+    if args.before:
+        fastsim.LOOP_CFLAGS = list(CFLAGS)
     if args.one:
         run_campaign(mac.load_system(ROOT / "examples" / f"{args.one}.yaml"), args.samples, 0.3,
                      duration=args.duration, workers=1)
         return
     for name in args.examples:
         if args.instructions:
-            n = instructions(name, args.samples, args.duration)
+            n = instructions(name, args.samples, args.duration, args.before)
             print(f"{name:12s} {n / 1e6:8.1f} M instructions a closed loop of {args.duration:g} s", flush=True)
             continue
         before = _load()

@@ -12,7 +12,7 @@
 #   (final 0.0226 N), contact force 10.3 to 15.6 N, status 0 on all 3001 ticks. On the
 #   MuJoCo plant (mac.harness.mujoco_plant.simulate_mujoco, the same reference): max position
 #   error 0.00216 mm, max ZYX angle error 0.0058 mrad, max force error 0.067 N, status 0.
-#   The compiled loop has no tool frame yet (mac simulate takes the Python loop).
+#   The compiled loop runs the tool frame too (mac simulate takes it).
 name: ur5_tool_frame
 gravity: [0, 0, -9.81]
 arms:

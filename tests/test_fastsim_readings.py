@@ -118,12 +118,16 @@ def _force_tol(a, k: float) -> float:
     return (len(a.t) - 1) * np.finfo(float).eps * k * max(1.0, float(np.abs(a.y).max()))
 
 
-@pytest.mark.parametrize("name", ["ur5_hybrid", "two_ur5_lf_push", "ur5_task_frame", "ur5_face"])
+@pytest.mark.parametrize("name", ["ur5_hybrid", "two_ur5_lf_push", "ur5_task_frame", "ur5_face", "ur5_tool_frame",
+                                  "ur5_hybrid_joint_torques", "panda_curved"])
 def test_the_contact_plant_compiled_equals_the_python_loop(example_controller, name):
     """Hybrid force control on the table (a fixed plane), the leader/follower push (the
     plane held by the leader's tip, its reaction on the leader), the pose and force in a task
-    frame on a tilted table (ur5_task_frame) and a face's tilt moments there (ur5_face: its
-    moment on the arm, on the sensor and in the moment rows): records, the sensors' wrench and
+    frame on a tilted table (ur5_task_frame), a face's tilt moments there (ur5_face: its
+    moment on the arm, on the sensor and in the moment rows), a task frame carried by the tool
+    (ur5_tool_frame: its axes turn with the tip), the force from joint torques J' F
+    (ur5_hybrid_joint_torques: the values the law reads and the true contact wrench recorded)
+    and a curved surface (panda_curved: d and n from Phi's C): records, the sensors' wrench and
     the force rows equal to N eps (the force rows to k N eps, the moment rows, k_r times an
     angle, to k_r N eps; the torques, which carry J_s' F_meas, to N eps of themselves plus k
     N eps (1 m) through a lever of at most 1 m: the sensor's force is k times a position's
@@ -162,6 +166,11 @@ def test_the_contact_plant_compiled_equals_the_python_loop(example_controller, n
         r.tau, r.u = np.zeros_like(r.tau), np.zeros_like(r.u)
     _same(a, b)
     assert np.abs(a.wrench - b.wrench).max() <= tol, np.abs(a.wrench - b.wrench).max()
+    if a.contact_wrench is not None:  # force_from: joint_torques records the true contact wrench
+        assert np.abs(a.contact_wrench).max() > 1.0
+        assert np.abs(a.contact_wrench - b.contact_wrench).max() <= tol
+    else:
+        assert b.contact_wrench is None
 
 
 def _heavier(system):

@@ -17,8 +17,9 @@
 // states, arm 0's internal wrench (from the constraint forces) among the outputs.
 // Plant 0 with a contact section: mac.harness.plants.ContactPlant, the penalty planes at the
 // tips (fixed, or held by another arm's tip), a fixed plane's face contact (its tilt moment),
-// the wrist sensors, whose wrench the controller reads as meas, and the pose output in
-// task.frame.  Every plant: the readings of simulate.measurement
+// a curved surface (Phi's C), the wrist sensors and the arms reading joint torques J' F, whose
+// values the controller reads as meas, and the pose output in task.frame (fixed in the world
+// or carried by the tool) with task.weights' rows.  Every plant: the readings of simulate.measurement
 // (mac.harness.loop.readings: noise drawn ahead in NumPy, quantization, a delay of ticks).
 // Plant 5: the object on a surface (SurfacePlant): plant 3's chain with the surface's row in a
 // KKT system solved in least squares as SurfacePlant.solve does, the surface's kinematics
@@ -61,6 +62,9 @@ typedef int (*step_x_fn)(void*, double, const double*, const double*, const doub
 typedef int (*casadi_fn)(const double**, double**, long long*, double*, int);
 // the surface's kinematics (mac.emit._casadi_source: casadi_int is int)
 typedef int (*surface_fn)(const double**, double**, int*, double*, int);
+// a curved contact surface (mac.harness.fastsim._curved_library): p (3) -> [Phi, grad Phi (3),
+// its Hessian (9, row-major)]
+typedef void (*curved_fn)(const double*, double*);
 
 // the joints' friction b qd + fc tanh(qd / eps) (mac.harness.plants.joint_friction),
 // subtracted from the torque on the links; off unless the configuration gives it
@@ -99,6 +103,7 @@ struct Arm {
   VectorXd pi;                 // its inputs: the links' dynamic parameters (10 per link)
   pinocchio::Data::Matrix6x J;  // the contact plant's tip Jacobian (Pinocchio's templates)
   bool framed = false;          // task.frame: the pose output in F (F^-1 T), the twist by R_F'
+  bool on_tool = false;         // task.frame.fixed_to: tool: the pose of T F, the twist at F's origin
   Matrix3d RF = Matrix3d::Identity();
   Vector3d oF = Vector3d::Zero();
 
@@ -171,7 +176,12 @@ struct Arm {
       p = T.translation();
       R = T.rotation();
     }
-    if (framed) {  // PinocchioSystem._framed: F^-1 T, the world-aligned twist rotated by R_F'
+    if (framed && on_tool) {  // PinocchioSystem._framed on the tool: T F, v + w x r at r = R o_F
+      const Vector3d rr = R * oF;
+      p += rr;
+      vl += w.cross(rr);
+      R = R * RF;
+    } else if (framed) {  // PinocchioSystem._framed: F^-1 T, the world-aligned twist rotated by R_F'
       p = RF.transpose() * (p - oF);
       R = RF.transpose() * R;
       vl = RF.transpose() * vl;
@@ -452,10 +462,19 @@ struct Loop {
     double k = 0.0, b = 0.0;
     Vector3d point = Vector3d::Zero(), normal = Vector3d::Zero();
     int holder = -1, axis = -1;  // the arm holding the plane (-1: fixed); the force row's axis
-    Vector3d e = Vector3d::Zero();  // that axis in the world (task.frame's column, or the world's)
+    Vector3d e = Vector3d::Zero();  // that axis in the world (task.frame's column, or the world's;
+                                    // on the tool: in the tip frame, turned by R_tip per evaluation)
+    double wp = 0.0, wf = 1.0;      // the row's weights W_p, W_F (task.weights, 000 eq. 21)
+    bool curved = false;            // environment[].surface.expression: Phi's C (set by the run)
+    curved_fn phi = nullptr;
     bool face = false;              // a face contact (environment[].face): its tilt stiffnesses
     double krx = 0.0, kry = 0.0;
-    std::vector<std::pair<int, Vector3d>> moments;  // its moment rows: (row in the arm's y, axis e)
+    struct Moment {                 // a moment row: its index in the arm's y, axis e, W_p, W_F
+      int row;
+      Vector3d e;
+      double wp, wf;
+    };
+    std::vector<Moment> moments;
   };
   struct Tip {
     Vector3d p, v, w;
@@ -472,8 +491,13 @@ struct Loop {
   std::vector<Tip> tips;
   std::vector<Force> forces;
   std::vector<std::pair<int, pinocchio::FrameIndex>> sensors;  // (arm, frame)
+  std::vector<int> torque_arms;  // environment[].force_from: joint_torques: the arms reading J' F
   VectorXd bias;
   int nmeas = 0;
+  bool on_tool = false;  // task.frame.fixed_to: tool (the force and moment rows' axes turn with the tip)
+  // contacts()'s last (q, v): the tick's control, records and RK4 stage 1 evaluate one state
+  std::vector<double> cq, cv;
+  bool cached = false;
   int nd = 0;  // ds/dt's size (the tangent space)
   std::vector<double> dxv, zero, dsm, dxm, sp, sm;
 
@@ -536,14 +560,21 @@ struct Loop {
       pl.holder = r.integer();
       pl.axis = r.integer();
       pl.e = r.v3();
+      pl.wp = r.next();
+      pl.wf = r.next();
+      pl.curved = r.integer() != 0;
       pl.face = r.integer() != 0;
       if (!pl.face) continue;
       pl.krx = r.next();
       pl.kry = r.next();
       const int nm = r.integer();
       for (int j = 0; j < nm; ++j) {
-        const int row = r.integer();
-        pl.moments.emplace_back(row, r.v3());
+        Plane::Moment m;
+        m.row = r.integer();
+        m.e = r.v3();
+        m.wp = r.next();
+        m.wf = r.next();
+        pl.moments.push_back(m);
       }
     }
     const int ns_ = r.integer();
@@ -556,12 +587,26 @@ struct Loop {
       arm.data = pinocchio::Data(arm.model);
     }
     nmeas = 6 * ns_;
+    const int nt = r.integer();
+    for (int j = 0; j < nt; ++j) {
+      torque_arms.push_back(r.integer());
+      nmeas += arms[(size_t)torque_arms.back()].nv;
+    }
     bias.resize(nmeas);
     for (int i = 0; i < nmeas; ++i) bias[i] = r.next();
-    if (r.integer() != 0) {  // task.frame
+    const int framed = r.integer();  // task.frame: 0 none, 1 fixed in the world, 2 on the tool
+    if (framed != 0) {
       const SE3 F = r.se3();
-      for (auto& arm : arms) { arm.framed = true; arm.RF = F.rotation(); arm.oF = F.translation(); }
+      on_tool = framed == 2;
+      for (auto& arm : arms) {
+        arm.framed = true;
+        arm.on_tool = on_tool;
+        arm.RF = F.rotation();
+        arm.oF = F.translation();
+      }
     }
+    cq.assign((size_t)nq, 0.0);
+    cv.assign((size_t)nq, 0.0);
     tips.resize(arms.size());
     forces.resize(arms.size());
     for (size_t a = 0; a < arms.size(); ++a) arms[a].J = pinocchio::Data::Matrix6x::Zero(6, arms[a].nv);
@@ -588,8 +633,14 @@ struct Loop {
     T.J.bottomRows(3) = Rw * arm.J.bottomRows(3);
   }
 
-  // ContactPlant._plane and contact_force for every plane at (q, v): forces[a]
+  // ContactPlant._plane and contact_force for every plane at (q, v): forces[a] (kept while
+  // (q, v) is the last call's: the control, the records and RK4's first stage of a tick share it)
   void contacts(const double* q, const double* v) {
+    const size_t bytes = sizeof(double) * (size_t)nq;
+    if (cached && std::memcmp(cq.data(), q, bytes) == 0 && std::memcmp(cv.data(), v, bytes) == 0) return;
+    std::memcpy(cq.data(), q, bytes);
+    std::memcpy(cv.data(), v, bytes);
+    cached = true;
     for (size_t a = 0; a < arms.size(); ++a) tip(a, q, v);
     for (size_t a = 0; a < arms.size(); ++a) {
       const Plane& pl = planes[a];
@@ -605,8 +656,20 @@ struct Loop {
       }
       const Tip& t = tips[a];
       Force& F = forces[a];
-      F.d = (P - t.p).dot(n);
-      F.dd = (Pd - t.v).dot(n) + (P - t.p).dot(nd);
+      if (pl.curved) {  // CurvedSurface: d = -Phi / |g|, n = g / |g|, d' = grad d . v (a fixed surface)
+        double out[13];
+        pl.phi(t.p.data(), out);
+        const Vector3d g(out[1], out[2], out[3]);
+        const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> H(out + 4);
+        const double ng = g.norm();
+        n = g / ng;
+        const Vector3d grad_d = -n + out[0] * (H * g) / (ng * ng * ng);
+        F.d = -out[0] / ng;
+        F.dd = grad_d.dot(t.v);
+      } else {
+        F.d = (P - t.p).dot(n);
+        F.dd = (Pd - t.v).dot(n) + (P - t.p).dot(nd);
+      }
       const double fn = F.d > 0 ? std::max(0.0, pl.k * F.d + pl.b * F.dd) : 0.0;
       F.f = fn * n;
       F.n = n;
@@ -648,7 +711,17 @@ struct Loop {
     }
   }
 
-  // ContactPlant.wrench (+ bias with `with_bias`: ContactPlant.sensor without noise)
+  // arm a's contact wrench at its tip origin, world axes (ContactPlant.contact_wrench): [f, m]
+  Eigen::Matrix<double, 6, 1> contact_wrench(size_t a) const {
+    Eigen::Matrix<double, 6, 1> F = Eigen::Matrix<double, 6, 1>::Zero();
+    if (!planes[a].on) return F;
+    F.head<3>() = forces[a].f;
+    F.tail<3>() = face_moment(a);
+    return F;
+  }
+
+  // ContactPlant.wrench (+ bias with `with_bias`: ContactPlant.sensor without noise): the
+  // sensors' [f, m], then the joint-torque arms' tau_s = J' F (ContactPlant.contact_torque)
   void wrench(const double* s, double* out, bool with_bias) {
     contacts(s, s + nq);
     for (size_t j = 0; j < sensors.size(); ++j) {
@@ -661,8 +734,23 @@ struct Loop {
         const Vector3d m = (tips[a].p - ps).cross(f) + face_moment(a);
         for (int i = 0; i < 3; ++i) { out[6 * j + i] = f[i]; out[6 * j + 3 + i] = m[i]; }
       }
-      if (with_bias)
-        for (int i = 0; i < 6; ++i) out[6 * j + i] += bias[6 * j + i];
+    }
+    int at = 6 * (int)sensors.size();
+    for (const int a : torque_arms) {
+      const VectorXd ts = tips[(size_t)a].J.transpose() * contact_wrench((size_t)a);
+      for (int i = 0; i < ts.size(); ++i) out[at + i] = ts[i];
+      at += (int)ts.size();
+    }
+    if (with_bias)
+      for (int i = 0; i < nmeas; ++i) out[i] += bias[i];
+  }
+
+  // the joint-torque arms' true contact wrenches (6 each, ContactPlant.extras' contact_wrench)
+  void contact_wrenches(const double* s, double* out) {
+    contacts(s, s + nq);
+    for (size_t j = 0; j < torque_arms.size(); ++j) {
+      const Eigen::Matrix<double, 6, 1> F = contact_wrench((size_t)torque_arms[j]);
+      for (int i = 0; i < 6; ++i) out[6 * j + i] = F[i];
     }
   }
 
@@ -803,15 +891,33 @@ struct Loop {
         const Plane& pl = planes[a];
         if (!pl.on) continue;
         const Force& F = forces[a];
-        for (const auto& mr : pl.moments) {  // a moment row: e . m of the face, whatever d
-          y[(int)a * per + mr.first] = mr.second.dot(F.m);
-          yd[(int)a * per + mr.first] = mr.second.dot(F.md);
+        const Tip& T = tips[a];
+        // a task axis in the world and its rate: constant, or R_tip e turning at w on the tool
+        auto axis = [&](const Vector3d& e0, Vector3d& e, Vector3d& ed) {
+          if (on_tool) { e = T.R * e0; ed = T.w.cross(e); }
+          else { e = e0; ed.setZero(); }
+        };
+        Vector3d e, ed;
+        for (const auto& mr : pl.moments) {  // a moment row: W_p y + W_F e . m of the face, whatever d
+          axis(mr.e, e, ed);
+          double& yr = y[(int)a * per + mr.row];
+          double& ydr = yd[(int)a * per + mr.row];
+          yr = mr.wp * yr + mr.wf * e.dot(F.m);
+          ydr = mr.wp * ydr + mr.wf * (ed.dot(F.m) + e.dot(F.md));
         }
         if (pl.axis < 0) continue;
         const int c = pl.axis;  // the normal's component along the force axis e (task.frame's)
-        const double nc = pl.e.dot(F.n), ndc = pl.e.dot(F.nd);
-        y[(int)a * per + c] = nc * pl.k * F.d;
-        yd[(int)a * per + c] = pl.k * (ndc * F.d + nc * F.dd);
+        if (pl.curved) {  // a curved surface's row: the normal force k d
+          y[(int)a * per + c] = pl.k * F.d;
+          yd[(int)a * per + c] = pl.k * F.dd;
+          continue;
+        }
+        axis(pl.e, e, ed);
+        const double nc = e.dot(F.n), ndc = ed.dot(F.n) + e.dot(F.nd);
+        double& yr = y[(int)a * per + c];
+        double& ydr = yd[(int)a * per + c];
+        yr = pl.wp * yr + pl.wf * nc * pl.k * F.d;  // (000 eq. 21: W_p p_c + W_F F_c)
+        ydr = pl.wp * ydr + pl.wf * pl.k * (ndc * F.d + nc * F.dd);
       }
     }
     return n;
@@ -820,7 +926,7 @@ struct Loop {
 
 }  // namespace
 
-extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) { return 9; }
+extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) { return 10; }
 
 // One closed-loop run.  cfg: the plant (see Loop); s0 (ns); steps, dt, sub (ticks per
 // control period; 0: the controller at every RK4 stage); ref0 ((steps + 1) x nref: at
@@ -828,9 +934,11 @@ extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) 
 // records (K = #{k < steps: k % sub == 0} + 1): S (K x ns), U (K x nu), Y, YD (K x ny),
 // status (K); closed chains also drift (K) and internal (K x ni).  gen: per free arm two
 // functions of mac_plantgen, its aba and its tool kinematics (nullptr: Pinocchio's
-// templates); nullptr for none; the surface chain (kind 5): gen[0] its surface kinematics.
+// templates), then per arm its curved surface's Phi (nullptr: none); nullptr for none; the
+// surface chain (kind 5): gen[0] its surface kinematics.
 // nmeas: the sensors' values the controller reads (the contact plant's; 0: none); W (K x nw)
-// the plant's own records: the contact plant's true wrench (nw = nmeas), the surface
+// the plant's own records: the contact plant's true wrench and, per joint-torque arm, its
+// true contact wrench (nw = nmeas + 6 per such arm), the surface
 // plant's [f_n, r, r'] (nw = 1 + 2 k); LS (K x nls) the law's persistent state after each
 // recorded tick (the first nls reals of work, as Controller.state reads them).  The readings
 // (simulate.measurement, mac.harness.loop.readings; quant nullptr: the exact state): quant
@@ -853,7 +961,7 @@ extern "C" __attribute__((visibility("default"))) int mac_fastsim_run(
       if (!gen || !gen[0]) throw std::runtime_error("fastsim: the surface's kinematics");
       loop.chain->kin = (surface_fn)gen[0];
       if (nw != 1 + 2 * loop.chain->nr || ny != loop.chain->nr) throw std::runtime_error("fastsim: the surface's records");
-    } else if (nw != nmeas) {
+    } else if (nw != nmeas + 6 * (int)loop.torque_arms.size()) {
       throw std::runtime_error("fastsim: nw");
     }
     if (gen && !on_surface)
@@ -861,6 +969,11 @@ extern "C" __attribute__((visibility("default"))) int mac_fastsim_run(
         loop.arms[a].generated = (casadi_fn)gen[2 * a];
         loop.arms[a].generated_tool = (casadi_fn)gen[2 * a + 1];
       }
+    for (size_t a = 0; a < loop.planes.size(); ++a) {  // gen: after the arms' pairs, one per arm
+      if (!loop.planes[a].on || !loop.planes[a].curved) continue;
+      if (!gen || !gen[2 * loop.arms.size() + a]) throw std::runtime_error("fastsim: a curved surface's C");
+      loop.planes[a].phi = (curved_fn)gen[2 * loop.arms.size() + a];
+    }
     init_fn init = (init_fn)init_p;
     step_x_fn step_x = (step_x_fn)step_p;
     const int ns = loop.ns, nx = loop.nx;
@@ -936,7 +1049,8 @@ extern "C" __attribute__((visibility("default"))) int mac_fastsim_run(
       if (on_surface) loop.surface_measure(s_, u_, Y + rec * ny, YD + rec * ny, W + rec * nw);
       else if (loop.measure(s_, Y + rec * ny, YD + rec * ny) != ny) throw std::runtime_error("fastsim: ny");
       status[rec] = last;
-      if (nmeas) loop.wrench(s_, W + rec * nmeas, false);
+      if (nmeas) loop.wrench(s_, W + rec * nw, false);
+      if (!loop.torque_arms.empty()) loop.contact_wrenches(s_, W + rec * nw + nmeas);
       if (nls) std::memcpy(LS + rec * nls, law, sizeof(double) * (size_t)nls);
       if (loop.chain) {  // simulate's record order: drift_state, then internal_state
         drift[rec] = loop.chain->drift(s_);

@@ -327,10 +327,17 @@ def _check_generated(lib: Path, plant, tol: float = 1e-9) -> None:
                                        f"{np.abs(got - ref).max():.3g}: not used")
 
 
+#: the controller's library in the compiled loop: the firmware's flags (CFLAGS: C99, so no
+#: contraction into fused multiply-adds, the Python extension's arithmetic) at -O3 for this
+#: machine's instruction set (the loop calls it once a tick: a third of a free arm's run)
+LOOP_CFLAGS = [*CFLAGS, "-O3", "-march=native"]
+
+
 def _controller_library(outdir: Path, name: str) -> Path:
-    """The controller's C (OUTDIR/c/*.c) as a shared library of its own, cached in OUTDIR/lib."""
+    """The controller's C (OUTDIR/c/*.c) as a shared library of its own (:data:`LOOP_CFLAGS`),
+    cached in OUTDIR/lib."""
     cdir = outdir / "c"
-    h = hashlib.sha256()
+    h = hashlib.sha256(" ".join(LOOP_CFLAGS).encode())
     for p in sorted(cdir.iterdir()):
         h.update(p.name.encode() + b"\0" + p.read_bytes())
     libdir = outdir / "lib"
@@ -339,7 +346,7 @@ def _controller_library(outdir: Path, name: str) -> Path:
     if not out.exists():
         tmp = libdir / f".{out.name}.{os.getpid()}.tmp"
         try:
-            run_compiler([*compiler_command(), *CFLAGS, "-fPIC", "-shared", "-o", tmp.resolve(),
+            run_compiler([*compiler_command(), *LOOP_CFLAGS, "-fPIC", "-shared", "-o", tmp.resolve(),
                           *[s.resolve() for s in sorted(cdir.glob("*.c"))], "-lm"], cdir)
             os.replace(tmp, out)
         finally:
@@ -360,16 +367,12 @@ def fallback_reason(controller, system, plant=None) -> str | None:
     law = law_of(system)
     if law.holds_object and not law.on_surface and type(plant) not in _CHAINS:
         return f"the closed chain's {type(plant).__name__} is not in the compiled loop yet"
-    if system.task.on_tool or system.task.weights:
-        return "the compiled loop has no tool frame (task.frame.fixed_to: tool) or task.weights rows yet"
+    if system.task.frame is not None and type(plant) is not ContactPlant:
+        return "the compiled loop takes task.frame on the contact plant (environment:) only"
     if system.object is not None and system.object.constraint is not None and system.object.constraint.k > 1:
         return "the compiled loop has one surface row; k > 1 constraints (object.constraint.surfaces) not yet"
     if system.object is not None and system.object.constraint is not None and system.object.constraint.timed:
         return "the compiled loop has no moving surface (t in object.constraint) yet"
-    if any(c.expression is not None for c in system.environment):
-        return "the compiled loop has no curved surface (environment[].surface.expression) yet"
-    if any(c.joint_torques for c in system.environment):
-        return "the compiled loop has no joint-torque sensing (environment[].force_from joint_torques) yet"
     if system.object is not None and system.object.hinges:
         return "the compiled loop has no hinge grasps (their 5-D constraints) yet"
     if type(plant) not in (Plant, MotorPlant, FlexiblePlant, ContactPlant, *_CHAINS):
@@ -427,11 +430,13 @@ def _contact_config(plant, system) -> list:
     """A torque-driven plant's planes and sensors for the C++ Loop: 0 (none: :class:`Plant`),
     or :class:`ContactPlant`'s numbers as it holds them -- 1, per arm 0 (no plane) or 1, k, b,
     point, unit normal, the holding arm (-1: fixed), the axis of its force row (-1: none) and
-    that axis in the world (``task.axis``; zeros without), the face (0, or 1, its tilt
-    stiffnesses k_rx, k_ry, the count of its moment rows and per row its index in the arm's y
-    and its axis in the world); the sensors (count, per sensor its arm, its frame's parent
-    joint and placement); their bias; the task frame (0, or 1 and ``task.frame``'s rotation
-    and origin)."""
+    that axis (``task.axis``: in the world, or in the tip frame on the tool; zeros without) and
+    its weights W_p, W_F (``task.weight``), whether it is curved (its Phi's C is handed over
+    beside the generated dynamics: :func:`_curved_library`), the face (0, or 1, its tilt stiffnesses k_rx, k_ry,
+    the count of its moment rows and per row its index in the arm's y, its axis and weights);
+    the sensors (count, per sensor its arm, its frame's parent joint and placement); the arms
+    reading joint torques (count, their indices); the bias of every value; the task frame (0,
+    or 1 fixed in the world, 2 on the tool, and ``task.frame``'s rotation and origin)."""
     if not isinstance(plant, ContactPlant):
         return [0]
     out = [1]
@@ -443,23 +448,27 @@ def _contact_config(plant, system) -> list:
         k, b, point, n, h = ct
         ax = task.force_axis(a.name)
         c = -1 if ax is None else FORCE_AXES.index(ax)
-        out += [1, k, b, *point, *n, -1 if h is None else h, c, *(np.zeros(3) if c < 0 else task.axis(c))]
+        out += [1, k, b, *point, *n, -1 if h is None else h, c, *(np.zeros(3) if c < 0 else task.axis(c)),
+                *(task.weight(ax) if c >= 0 else (0.0, 1.0)), int(plant._curved[i] is not None)]
         kr = plant._face_kr[i]
         if kr is None:
             out.append(0)
             continue
-        rows = [({"mz": 3, "my": 4, "mx": 5}[m], task.axis(MOMENT_AXES.index(m)))
+        rows = [({"mz": 3, "my": 4, "mx": 5}[m], task.axis(MOMENT_AXES.index(m)), task.weight(m))
                 for m in task.wrench_axes(a.name) if m in MOMENT_AXES]
         out += [1, *kr, len(rows)]
-        for row, e in rows:
-            out += [row, *e]
+        for row, e, w in rows:
+            out += [row, *e, *w]
     out.append(len(plant.sensor_frames))
     for i, fid in zip(plant.sensor_arms, plant.sensor_frames):
         f = plant.arms[i].model.frames[fid]
         out += [i, f.parentJoint, *_se3(f.placement)]
+    out += [len(plant.torque_arms), *plant.torque_arms]
     out += list(np.asarray(plant.sensor_bias, float))
     F = task.frame
-    return out + ([0] if F is None else [1, *np.asarray(F, float)[:3, :3].ravel(), *np.asarray(F, float)[:3, 3]])
+    if F is None:
+        return out + [0]
+    return out + [2 if task.on_tool else 1, *np.asarray(F, float)[:3, :3].ravel(), *np.asarray(F, float)[:3, 3]]
 
 
 def _zeros(I: pin.Inertia) -> np.ndarray:
@@ -526,22 +535,61 @@ def _surface_library(plant) -> Path:
     try:
         _casadi_source([_surface_function(plant)], "mac_surface", "double", tmp,
                        "/* SurfacePlant's surface kinematics (mac.harness.fastsim._surface_library) */\n")
-        src = (tmp / "mac_surface.c").read_bytes()
-        key = hashlib.sha256(src + " ".join(map(str, compiler_command())).encode()).hexdigest()[:16]
-        if key in _BUILT:
-            return _BUILT[key]
-        folder = cache_root() / f"surface-{key}"
-        out = folder / "mac_surface.so"
-        if not out.is_file():
-            folder.mkdir(parents=True, exist_ok=True)
-            run_compiler([*compiler_command(), *CFLAGS, "-fPIC", "-shared", "-o", "mac_surface.so", "mac_surface.c",
-                          "-lm"], tmp)
-            os.replace(tmp / "mac_surface.c", folder / "mac_surface.c")  # kept beside it, to read
-            os.replace(tmp / "mac_surface.so", out)
+        return _c_library("surface", "mac_surface", (tmp / "mac_surface.c").read_text())
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _c_library(kind: str, name: str, source: str) -> Path:
+    """C `source` compiled (CFLAGS: warning-free under -Wall -Wextra -Wpedantic -Werror) into
+    ``cache_root()/<kind>-<hash of the source and compiler>/<name>.so``, once; the source kept
+    beside it, to read."""
+    key = hashlib.sha256(source.encode() + " ".join(map(str, compiler_command())).encode()).hexdigest()[:16]
+    if key in _BUILT:
+        return _BUILT[key]
+    folder = cache_root() / f"{kind}-{key}"
+    out = folder / f"{name}.so"
+    if not out.is_file():
+        folder.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(dir=folder))
+        try:
+            (tmp / f"{name}.c").write_text(source)
+            run_compiler([*compiler_command(), *CFLAGS, "-fPIC", "-shared", "-o", f"{name}.so", f"{name}.c", "-lm"], tmp)
+            os.replace(tmp / f"{name}.c", folder / f"{name}.c")
+            os.replace(tmp / f"{name}.so", out)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
     _BUILT[key] = out
     return out
+
+
+def _curved_library(expression: str) -> Path:
+    """A curved contact surface's Phi(x, y, z) (``environment[].surface.expression``), its
+    gradient and Hessian as C, ``void mac_curved(const double p[3], double out[13])`` (out =
+    [Phi, grad Phi, H row-major]): SymPy's derivatives of the expression the plant's
+    :class:`mac.harness.plants.CurvedSurface` lambdifies, printed by SymPy's C printer after
+    its common-subexpression elimination, compiled by :func:`_c_library`."""
+    import sympy as sp
+
+    from ..describe.contact import CURVED_NAMES
+    from ..describe.expressions import parse_expression
+
+    syms = [sp.Symbol(n, real=True) for n in CURVED_NAMES]
+    phi = parse_expression(expression, CURVED_NAMES)
+    grad = [sp.diff(phi, v) for v in syms]
+    exprs = [phi, *grad, *[sp.diff(g, v) for g in grad for v in syms]]
+    subs, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("t"))
+    body = [f"    const double {v} = p[{i}];" for i, v in enumerate(CURVED_NAMES)]
+    body += [f"    const double {t} = {sp.ccode(e, standard='c99')};" for t, e in subs]
+    body += [f"    out[{i}] = {sp.ccode(e, standard='c99')};" for i, e in enumerate(reduced)]
+    source = "\n".join([
+        f"/* environment[].surface.expression {expression!r}: Phi, grad Phi, Hessian (mac.harness.fastsim) */",
+        "#include <math.h>", "#ifndef M_PI", "#define M_PI 3.14159265358979323846", "#endif",
+        "#ifndef M_E", "#define M_E 2.71828182845904523536", "#endif",
+        "void mac_curved(const double *p, double *out);",
+        "void mac_curved(const double *p, double *out) {", *body,
+        *[f"    (void){v};" for v in CURVED_NAMES], "}", ""])
+    return _c_library("curved", "mac_curved", source)
 
 
 def _sample(reference, times: np.ndarray, rmax: int, ny: int) -> np.ndarray:
@@ -674,10 +722,18 @@ class CompiledLoop:
         self._mnoise = None
         nsv = 1 if type(nominal) is SurfacePlant else self._nmeas
         if measurement is not None and nsv:
-            self._mnoise = sensor_reading_noise(measurement, nsv, type(nominal) is not SurfacePlant, len(ticks))
+            self._mnoise = sensor_reading_noise(measurement, nsv, type(nominal) is not SurfacePlant, len(ticks),
+                                                int(getattr(nominal, "ntorque", 0)))
         self._nls = int(getattr(controller, "ns", 0) or 0)  # a direct law's persistent state, recorded
         self._surface = type(nominal) is SurfacePlant
-        self._nw = self._nmeas
+        # the contact plant's records: the true sensor values, then per joint-torque arm its
+        # true contact wrench (ContactPlant.extras' contact_wrench)
+        self._ncw = 6 * len(nominal.torque_arms) if type(nominal) is ContactPlant else 0
+        self._nw = self._nmeas + self._ncw
+        # per arm its curved surface's Phi as C (environment[].surface.expression), or None
+        self._curved = [None if c is None or c.expression is None else _load(_curved_library(c.expression))
+                        for c in (map(system.contact, (a.name for a in system.arms)) if type(nominal) is ContactPlant
+                                  else ())]
         if self._surface:  # its records [f_n, r, r'] and its kinematics' C
             self._nw = 1 + 2 * nominal._kin.size1_out(0)
             self._surface_lib = _load(_surface_library(nominal))
@@ -795,6 +851,11 @@ class CompiledLoop:
         s0 = np.ascontiguousarray(plant.initial_state(self.q0, self.qd0, self.x0), float)
         cfg = _plant_config(plant, system)
         gen = self._generated(plant)
+        if any(c is not None for c in self._curved):  # gen: the arms' pairs (or nulls), then per arm Phi's C
+            na = len(plant.arms)
+            gen = (ctypes.c_void_p * (3 * na))(*(list(gen) if gen is not None else [None] * (2 * na)),
+                                              *[None if c is None else ctypes.cast(c.mac_curved, ctypes.c_void_p)
+                                                for c in self._curved])
         K, ns = len(self.t), len(s0)
         S, U = np.zeros((K, ns)), np.zeros((K, nu))
         Y, YD = np.zeros((K, self.ny_meas)), np.zeros((K, self.ny_meas))
@@ -857,9 +918,11 @@ class CompiledLoop:
             if self._surface:  # SurfacePlant.extras
                 k = (W.shape[1] - 1) // 2
                 extra = {"normal_force": W[:, :1], "phi": W[:, 1:2], "r": W[:, 1:1 + k], "r_dot": W[:, 1 + k:]}
-        elif self._nmeas:  # ContactPlant: the sensors' true wrench
+        elif self._nmeas:  # ContactPlant: the sensors' true wrench (and the joint-torque arms' contact wrench)
             tau, x = U, S
-            extra["wrench"] = W
+            extra["wrench"] = W[:, :self._nmeas] if self._ncw else W
+            if self._ncw:
+                extra["contact_wrench"] = W[:, self._nmeas:]
         else:  # the records share S and U (views, not copies: a campaign runs thousands)
             tau, x = U, S
         res = SimResult(t=self.t.copy(), q=q, qd=qd, tau=tau, e=wrap_angles(Y - yd, self._mask),

@@ -615,10 +615,12 @@ def sensor_sd(measurement: "Measurement", n: int, moments: bool = True, torques:
     return np.concatenate([head, np.full(torques, t)])
 
 
-def sensor_reading_noise(measurement: "Measurement", n: int, moments: bool, ticks: int) -> np.ndarray | None:
-    """The noise :func:`sensor_readings` adds to `n` values, drawn ahead for `ticks` readings
-    (ticks, n): its generator and order, so the same numbers; None without (none drawn)."""
-    sd = sensor_sd(measurement, n, moments)
+def sensor_reading_noise(measurement: "Measurement", n: int, moments: bool, ticks: int,
+                         torques: int = 0) -> np.ndarray | None:
+    """The noise :func:`sensor_readings` adds to `n` values (the last `torques` joint torques),
+    drawn ahead for `ticks` readings (ticks, n): its generator and order, so the same numbers;
+    None without (none drawn)."""
+    sd = sensor_sd(measurement, n, moments, torques)
     if not sd.any():
         return None
     rng = np.random.default_rng(_sensor_seed(measurement))
