@@ -76,7 +76,8 @@ from ..errors import MissingPrerequisite
 from ..laws import actuation, law_of
 from ..model import force_layout, output_layout
 from ..schema import FORCE_AXES, MOMENT_AXES
-from .cppbuild import REPORTER, cache_root, cached_build, cached_path, reference_command, run_reported
+from .cppbuild import (REPORTER, _compiler_key, cache_root, cached_build, cached_path, reference_command,
+                       run_reported)
 from .plants import (FRICTION_EPS, MOTOR_FIELDS, ClosedChainPlant, ContactPlant, FlexibleClosedChainPlant,
                      FlexiblePlant, MotorPlant, Plant, SurfacePlant, apply_params, friction_params, make_plant,
                      motor_params, stiffness_params)
@@ -335,9 +336,12 @@ LOOP_CFLAGS = [*CFLAGS, "-O3", "-march=native"]
 
 def _controller_library(outdir: Path, name: str) -> Path:
     """The controller's C (OUTDIR/c/*.c) as a shared library of its own (:data:`LOOP_CFLAGS`),
-    cached in OUTDIR/lib."""
+    cached in OUTDIR/lib under a key of the sources and of the compiler with what
+    ``-march=native`` means on this machine (:func:`mac.harness.cppbuild._compiler_key`), so an
+    OUTDIR copied to another CPU builds its own library instead of loading this one's."""
     cdir = outdir / "c"
-    h = hashlib.sha256(" ".join(LOOP_CFLAGS).encode())
+    cmd = [*compiler_command(), *LOOP_CFLAGS]
+    h = hashlib.sha256(_compiler_key(cmd).encode())
     for p in sorted(cdir.iterdir()):
         h.update(p.name.encode() + b"\0" + p.read_bytes())
     libdir = outdir / "lib"
@@ -346,7 +350,7 @@ def _controller_library(outdir: Path, name: str) -> Path:
     if not out.exists():
         tmp = libdir / f".{out.name}.{os.getpid()}.tmp"
         try:
-            run_compiler([*compiler_command(), *LOOP_CFLAGS, "-fPIC", "-shared", "-o", tmp.resolve(),
+            run_compiler([*cmd, "-fPIC", "-shared", "-o", tmp.resolve(),
                           *[s.resolve() for s in sorted(cdir.glob("*.c"))], "-lm"], cdir)
             os.replace(tmp, out)
         finally:
