@@ -573,10 +573,10 @@ def _curved_library(expression: str) -> Path:
     [Phi, grad Phi, H row-major]): SymPy's derivatives of the expression the plant's
     :class:`mac.harness.plants.CurvedSurface` lambdifies, printed by SymPy's C printer after
     its common-subexpression elimination, compiled by :func:`_c_library`."""
-    import sympy as sp
+    import sympy as sp  # SymPy's import (about a second): only for a curved surface
 
-    from ..describe.contact import CURVED_NAMES
-    from ..describe.expressions import parse_expression
+    from ..describe.contact import CURVED_NAMES  # with SymPy: only for a curved surface
+    from ..describe.expressions import parse_expression  # the same
 
     syms = [sp.Symbol(n, real=True) for n in CURVED_NAMES]
     phi = parse_expression(expression, CURVED_NAMES)
