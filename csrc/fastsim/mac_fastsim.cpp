@@ -242,13 +242,22 @@ struct Chain {
   // and the object's dynamic parameters, 10 per joint), outputs and the solve's work
   casadi_fn generated = nullptr;
   VectorXd pi, gnle, gdrift, gverr, grel, grhs, gz, gr;
-  Eigen::MatrixXd gM, gJ, gY, gYd, gS;
-  Eigen::LLT<Eigen::MatrixXd> schur;
-  // the tree's subtrees off the universe (each arm, the object): M and its factor U are block
-  // diagonal on their velocity ranges (start, size)
-  std::vector<std::pair<int, int>> blocks;
+  Eigen::MatrixXd gM, gJ;
+  // the solve's dense work, allocated once (small loops: Eigen's blocked products and
+  // triangular solves cost more in dispatch than in arithmetic at these sizes): Y (nv x m,
+  // row-major: J's column-major storage), a row of D^-1 Y, S's lower triangle and its factor L
+  std::vector<double> gYr, gyd, gSl, gL;
   VectorXd lam_c;  // the grasps' multipliers of the last accel (Pinocchio's lambda_c)
   bool solved_generated = false;  // whether the generated step solved the last accel
+  // the last accel's inputs (x, v, the torques after friction) and accelerations: a tick's
+  // record (internal wrench) and its RK4 first stage solve the same state under the same torque
+  std::vector<double> last_in, last_out;
+  bool has_last = false;
+  VectorXd dint;  // integrate's result
+  // internal's work (nrows, nrows x nrows: G, its Gram matrix and LU)
+  VectorXd ilam, ilr, igl, igs, itmp, ires;
+  Eigen::MatrixXd iG, iGGt;
+  Eigen::PartialPivLU<Eigen::MatrixXd> ilu;
 
   explicit Chain(Reader& r) {
     using namespace pinocchio;
@@ -285,18 +294,24 @@ struct Chain {
     grhs.resize(m);
     gr.resize(m);
     gz.resize(nv);
-    gY.resize(nv, m);
-    gYd.resize(nv, m);
-    gS.resize(m, m);
-    schur = Eigen::LLT<Eigen::MatrixXd>(m);
+    gYr.assign((size_t)nv * (size_t)m, 0.0);
+    gyd.assign((size_t)m, 0.0);
+    gSl.assign((size_t)m * (size_t)m, 0.0);
+    gL.assign((size_t)m * (size_t)m, 0.0);
     lam_c = VectorXd::Zero(m);
-    int covered = 0;
-    for (JointIndex j = 1; j < (JointIndex)model.njoints; ++j)
-      if (model.parents[j] == 0) {
-        blocks.emplace_back(model.idx_vs[j], data.nvSubtree[j]);
-        covered += data.nvSubtree[j];
-      }
-    if (covered != nv) blocks.assign(1, std::make_pair(0, nv));  // not a partition: M dense
+    last_in.assign((size_t)(nc + nv + nth), 0.0);
+    last_out.assign((size_t)nv, 0.0);
+    dint.resize(nc);
+    const int na = (int)cms.size(), nr = planar ? 3 : 6;
+    ilam.resize(6 * na);
+    ilr.resize(nr * na);
+    igl.resize(nr);
+    igs.resize(nr);
+    itmp.resize(nr * na);
+    ires.resize(nr * na);
+    iG.resize(nr, nr * na);
+    iGGt.resize(nr, nr);
+    ilu = Eigen::PartialPivLU<Eigen::MatrixXd>(nr);
   }
 
   // the generated step (mac_plantgen's PREFIX_chain: M, nle, J and the grasps' drift terms,
@@ -304,10 +319,10 @@ struct Chain {
   // constraintDynamics poses it: M a = tau - nle + J' lambda, J a = drift - Kp e - Kd e'
   // with e = -log6(c1Mc2) (its Baumgarte correction, rhs).  M = U D U' by Pinocchio's
   // cholesky::decompose (the tree's sparsity: no fill-in between the arms and the object), then
-  // the Schur complement S = Y' D^-1 Y, Y = U^-1 J', by Eigen's LLT:
+  // the Schur complement S = Y' D^-1 Y, Y = U^-1 J', by a Cholesky factor L L':
   //   S lambda = rhs - Y' D^-1 U^-1 (tau - nle),   a = U^-T D^-1 U^-1 (tau - nle + J' lambda).
-  // U^-1 J' block by block (U's blocks unit upper triangular: Eigen's triangular solve on the
-  // subtrees' ranges, a third of the dense solve on two arms and the object).  Its exact
+  // U^-1 J' on U's sparsity (a row's subtree only, as Pinocchio's Uiv), all in preallocated
+  // storage: nothing is allocated per call.  Its exact
   // solution is the proximal iterations' limit (mu 1e-12: equal to round-off).  false where
   // M or S is not numerically positive definite (a pivot of S below 1e-12 of its largest
   // diagonal entry: dependent grasp rows), and the caller runs constraintDynamics, whose
@@ -328,23 +343,80 @@ struct Chain {
     data.M.triangularView<Eigen::Upper>() = gM.triangularView<Eigen::Upper>();
     pinocchio::cholesky::decompose(model, data);  // M = U D U'
     if (!(data.D.minCoeff() > 0.0)) return false;
-    gY = gJ.transpose();
-    for (const auto& bk : blocks)  // Y = U^-1 J'
-      data.U.block(bk.first, bk.first, bk.second, bk.second).triangularView<Eigen::UnitUpper>().solveInPlace(
-          gY.middleRows(bk.first, bk.second));
+    const int m = (int)grhs.size();
+    const double* U = data.U.data();  // column-major nv x nv, unit upper
+    const double* Dinv = data.Dinv.data();
+    const std::vector<int>& nvt = data.nvSubtree_fromRow;
+    double* Y = gYr.data();
+    std::memcpy(Y, gJ.data(), sizeof(double) * (size_t)nv * (size_t)m);  // Y = J' (row-major)
+    // Y = U^-1 J', row by row from the last (Pinocchio's Uiv on every column at once): row k
+    // less U(k, j) Y_j over k's subtree's rows j
+    for (int k = nv - 2; k >= 0; --k) {
+      double* yk = Y + (size_t)k * (size_t)m;
+      for (int j = k + 1; j < k + nvt[(size_t)k]; ++j) {
+        const double u = U[k + (size_t)j * (size_t)nv];
+        const double* yj = Y + (size_t)j * (size_t)m;
+        for (int a = 0; a < m; ++a) yk[a] -= u * yj[a];
+      }
+    }
     gz = tau - gnle;
     pinocchio::cholesky::Uiv(model, data, gz);  // U^-1 (tau - nle)
-    gYd.noalias() = data.Dinv.asDiagonal() * gY;
-    gS.noalias() = gY.transpose() * gYd;  // S = J M^-1 J' = Y' D^-1 Y
-    schur.compute(gS);
-    if (schur.info() != Eigen::Success) return false;
-    const double pivot = schur.matrixLLT().diagonal().minCoeff();
-    if (!(pivot * pivot > 1e-12 * gS.diagonal().maxCoeff())) return false;
+    // S = Y' D^-1 Y (its lower triangle) and r = rhs - Y' D^-1 U^-1 (tau - nle), row by row
+    double* S = gSl.data();
+    double* yd = gyd.data();
+    std::fill(gSl.begin(), gSl.end(), 0.0);
     gr = grhs;
-    gr.noalias() -= gYd.transpose() * gz;  // rhs - J M^-1 (tau - nle)
-    lam_c = schur.solve(gr);
-    gz.noalias() += gY * lam_c;
-    gz = data.Dinv.asDiagonal() * gz;
+    for (int i = 0; i < nv; ++i) {
+      const double* yi = Y + (size_t)i * (size_t)m;
+      const double wz = Dinv[i] * gz[i];
+      for (int a = 0; a < m; ++a) {
+        yd[a] = Dinv[i] * yi[a];
+        gr[a] -= yi[a] * wz;
+      }
+      for (int a = 0; a < m; ++a) {
+        double* sa = S + (size_t)a * (size_t)m;
+        const double ya = yd[a];
+        for (int b = 0; b <= a; ++b) sa[b] += ya * yi[b];
+      }
+    }
+    // S = L L' (Cholesky, lower); false at a pivot that is not positive or below 1e-12 of S's
+    // largest diagonal entry (squared), as Eigen's LLT and the guard before it
+    double* L = gL.data();
+    double smax = 0.0, pmin = 0.0;
+    for (int j = 0; j < m; ++j) {
+      const double* lj = L + (size_t)j * (size_t)m;
+      double d = S[(size_t)j * (size_t)m + j];
+      smax = j == 0 ? d : std::max(smax, d);
+      for (int k = 0; k < j; ++k) d -= lj[k] * lj[k];
+      if (!(d > 0.0)) return false;
+      const double ljj = std::sqrt(d);
+      pmin = j == 0 ? ljj : std::min(pmin, ljj);
+      L[(size_t)j * (size_t)m + j] = ljj;
+      for (int i = j + 1; i < m; ++i) {
+        double* li = L + (size_t)i * (size_t)m;
+        double e = S[(size_t)i * (size_t)m + j];
+        for (int k = 0; k < j; ++k) e -= li[k] * lj[k];
+        li[j] = e / ljj;
+      }
+    }
+    if (!(pmin * pmin > 1e-12 * smax)) return false;
+    for (int i = 0; i < m; ++i) {  // lambda = L'^-1 L^-1 r
+      const double* li = L + (size_t)i * (size_t)m;
+      double e = gr[i];
+      for (int k = 0; k < i; ++k) e -= li[k] * lam_c[k];
+      lam_c[i] = e / li[i];
+    }
+    for (int i = m - 1; i >= 0; --i) {
+      double e = lam_c[i];
+      for (int k = i + 1; k < m; ++k) e -= L[(size_t)k * (size_t)m + i] * lam_c[k];
+      lam_c[i] = e / L[(size_t)i * (size_t)m + i];
+    }
+    for (int i = 0; i < nv; ++i) {  // D^-1 (U^-1 (tau - nle) + Y lambda)
+      const double* yi = Y + (size_t)i * (size_t)m;
+      double e = gz[i];
+      for (int a = 0; a < m; ++a) e += yi[a] * lam_c[a];
+      gz[i] = Dinv[i] * e;
+    }
     pinocchio::cholesky::Utiv(model, data, gz);  // a = U^-T D^-1 U^-1 (tau - nle + J' lambda)
     if (!gz.allFinite()) return false;
     for (int i = 0; i < nv; ++i) out[i] = gz[i];
@@ -391,6 +463,25 @@ struct Chain {
     const double* tl = friction.apply(t, vv);
     for (int i = 0; i < nth; ++i) tau[i] = tl[i];
     for (int i = nth; i < nv; ++i) tau[i] = 0.0;
+    // the same inputs as the last call: its results (every one of them kept: out, lam_c,
+    // lam_kkt, fn, r, r'), bit for bit what solving again gives
+    double* in = last_in.data();
+    if (has_last && std::memcmp(in, x, sizeof(double) * (size_t)nc) == 0 &&
+        std::memcmp(in + nc, vv, sizeof(double) * (size_t)nv) == 0 &&
+        std::memcmp(in + nc + nv, tl, sizeof(double) * (size_t)nth) == 0) {
+      std::memcpy(out, last_out.data(), sizeof(double) * (size_t)nv);
+      return;
+    }
+    solve(out);
+    std::memcpy(in, x, sizeof(double) * (size_t)nc);
+    std::memcpy(in + nc, vv, sizeof(double) * (size_t)nv);
+    std::memcpy(in + nc + nv, tl, sizeof(double) * (size_t)nth);
+    std::memcpy(last_out.data(), out, sizeof(double) * (size_t)nv);
+    has_last = true;
+  }
+
+  // accel's solve at c, v, tau
+  void solve(double* out) {
     solved_generated = generated && !surface && generated_accel(out);
     if (solved_generated) return;
     pinocchio::constraintDynamics(model, data, c, v, tau, cms, cds, prox);
@@ -447,8 +538,8 @@ struct Chain {
   void integrate(const double* x, const double* dx, double* out) {
     for (int i = 0; i < nc; ++i) c[i] = x[i];
     for (int i = 0; i < nv; ++i) dv[i] = dx[i];
-    const VectorXd r = pinocchio::integrate(model, c, dv);
-    for (int i = 0; i < nc; ++i) out[i] = r[i];
+    pinocchio::integrate(model, c, dv, dint);
+    for (int i = 0; i < nc; ++i) out[i] = dint[i];
   }
 
   SE3 object(const double* x) const {
@@ -502,7 +593,7 @@ struct Chain {
     const int na = (int)cms.size(), nr = planar ? 3 : 6;
     const int rows6[6] = {0, 1, 2, 3, 4, 5}, rows3[3] = {0, 1, 5};
     const int* rows = planar ? rows3 : rows6;
-    VectorXd lam(6 * na);
+    VectorXd& lam = ilam;
     for (int i = 0; i < na; ++i) {
       const Eigen::Matrix<double, 6, 1> l = surface ? Eigen::Matrix<double, 6, 1>(lam_kkt.segment<6>(6 * i))
                                                     : Eigen::Matrix<double, 6, 1>(lam_c.segment<6>(6 * i));
@@ -511,8 +602,8 @@ struct Chain {
       lam.segment<3>(6 * i + 3) = -(R * l.tail<3>());
     }
     const Vector3d po(x[nth], x[nth + 1], x[nth + 2]);
-    Eigen::MatrixXd G(nr, nr * na);
-    VectorXd lr(nr * na);
+    Eigen::MatrixXd& G = iG;
+    VectorXd& lr = ilr;
     for (int i = 0; i < na; ++i) {
       const Vector3d rr = (data.oMi[tipj[i]] * tip[i]).translation() - po;
       Eigen::Matrix<double, 6, 6> Xt = Eigen::Matrix<double, 6, 6>::Identity();
@@ -522,9 +613,13 @@ struct Chain {
         for (int b = 0; b < nr; ++b) G(a, nr * i + b) = Xt(rows[a], rows[b]);
       }
     }
-    const Eigen::MatrixXd GGt = G * G.transpose();
-    const VectorXd res = lr - G.transpose() * GGt.partialPivLu().solve(G * lr);
-    for (int i = 0; i < nr * na; ++i) out[i] = res[i];
+    iGGt.noalias() = G * G.transpose();
+    ilu.compute(iGGt);
+    igl.noalias() = G * lr;
+    igs = ilu.solve(igl);
+    itmp.noalias() = G.transpose() * igs;
+    ires = lr - itmp;
+    for (int i = 0; i < nr * na; ++i) out[i] = ires[i];
   }
 };
 
@@ -1012,7 +1107,7 @@ struct Loop {
 
 }  // namespace
 
-extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) { return 11; }
+extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) { return 12; }
 
 // A closed chain's constrained accelerations at one state (the loop's Chain::accel, for the
 // tests): cfg a rigid chain's (kind 3), x (nq), v (nv), tau (the arms' nth torques); gen its
