@@ -245,8 +245,8 @@ struct Chain {
   Eigen::MatrixXd gM, gJ;
   // the solve's dense work, allocated once (small loops: Eigen's blocked products and
   // triangular solves cost more in dispatch than in arithmetic at these sizes): Y (nv x m,
-  // row-major: J's column-major storage), a row of D^-1 Y, S's lower triangle and its factor L
-  std::vector<double> gYr, gyd, gSl, gL;
+  // row-major: J's column-major storage), S and its Cholesky factor L (lower)
+  std::vector<double> gYr, gSl, gL;
   VectorXd lam_c;  // the grasps' multipliers of the last accel (Pinocchio's lambda_c)
   bool solved_generated = false;  // whether the generated step solved the last accel
   // the last accel's inputs (x, v, the torques after friction) and accelerations: a tick's
@@ -295,7 +295,6 @@ struct Chain {
     gr.resize(m);
     gz.resize(nv);
     gYr.assign((size_t)nv * (size_t)m, 0.0);
-    gyd.assign((size_t)m, 0.0);
     gSl.assign((size_t)m * (size_t)m, 0.0);
     gL.assign((size_t)m * (size_t)m, 0.0);
     lam_c = VectorXd::Zero(m);
@@ -361,22 +360,23 @@ struct Chain {
     }
     gz = tau - gnle;
     pinocchio::cholesky::Uiv(model, data, gz);  // U^-1 (tau - nle)
-    // S = Y' D^-1 Y (its lower triangle) and r = rhs - Y' D^-1 U^-1 (tau - nle), row by row
+    // S = Y' D^-1 Y and r = rhs - Y' D^-1 U^-1 (tau - nle), row by row over each row's
+    // nonzero columns (an arm's rows reach only its own grasp's): the terms left out are exact
+    // zeros; whole rows of S, not its triangle, for loops of one length
     double* S = gSl.data();
-    double* yd = gyd.data();
     std::fill(gSl.begin(), gSl.end(), 0.0);
     gr = grhs;
     for (int i = 0; i < nv; ++i) {
       const double* yi = Y + (size_t)i * (size_t)m;
-      const double wz = Dinv[i] * gz[i];
-      for (int a = 0; a < m; ++a) {
-        yd[a] = Dinv[i] * yi[a];
-        gr[a] -= yi[a] * wz;
-      }
-      for (int a = 0; a < m; ++a) {
+      int lo = 0, hi = m;
+      while (lo < hi && yi[lo] == 0.0) ++lo;
+      while (hi > lo && yi[hi - 1] == 0.0) --hi;
+      const double di = Dinv[i], wz = di * gz[i];
+      for (int a = lo; a < hi; ++a) gr[a] -= yi[a] * wz;
+      for (int a = lo; a < hi; ++a) {
         double* sa = S + (size_t)a * (size_t)m;
-        const double ya = yd[a];
-        for (int b = 0; b <= a; ++b) sa[b] += ya * yi[b];
+        const double ya = di * yi[a];
+        for (int b = lo; b < hi; ++b) sa[b] += ya * yi[b];
       }
     }
     // S = L L' (Cholesky, lower); false at a pivot that is not positive or below 1e-12 of S's
