@@ -23,7 +23,7 @@ evaluated on ``casadi::SX`` and written out as C (:func:`dynamics_library`,
 accelerations are by default a generated step too: ``mac_plantgen`` writes the terms of the
 KKT system of ``pinocchio::constraintDynamics`` (crba, nonLinearEffects, the grasps'
 constraint Jacobian and drift, on the chain's inertias as inputs) and the loop solves it by
-Pinocchio's sparse ``cholesky::decompose`` of M and Eigen's LLT of the Schur complement
+Pinocchio's sparse ``cholesky::decompose`` of M and a Cholesky factor of the Schur complement
 (:func:`chain_step` in NumPy; :func:`chain_acceleration` calls the loop's);
 ``constraintDynamics`` runs for the object on a surface and a planar chain
 (:func:`_generated_step`), where a factor is not positive definite, and with
