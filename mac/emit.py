@@ -51,7 +51,8 @@ from .schema import MAX_INERTIA, MAX_LENGTH, MAX_MASS, MAX_ZETA, OMEGA_N
 
 from .files import CSRC
 
-__all__ = ["EmitResult", "emit_c", "emit_direct", "CSRC", "banner", "lu_kernels", "lu_kernels_rolled", "runtime_source"]
+__all__ = ["EmitResult", "emit_c", "emit_direct", "CSRC", "banner", "ldl_kernel", "lu_kernels",
+           "lu_kernels_rolled", "runtime_source"]
 
 STATUS = {"OK": 0, "SINGULAR": 1, "NONFINITE_INPUT": 2, "SATURATED": 4, "BAD_ARGUMENT": 8, "HELD": 16,
           "NONFINITE_INTERNAL": 32, "IMPLAUSIBLE_INPUT": 256}
@@ -307,6 +308,75 @@ def lu_kernels_rolled(n: int, growth: bool = True) -> str:
               "  for (i = 0; i < MAC_LU_N; ++i) n2 += x[i] * x[i];",
               f"  g = n2 / n1;\n  n1 *= (mac_real){1 / n!r};\n  return !(g <= n1) ? g : n1; /* NaN: NaN */\n}}\n"]
     L += ["#undef MAC_LU_A", "#undef MAC_LU_N", ""]
+    return "\n".join(L)
+
+
+def ldl_kernel(n: int, rolled: bool = False) -> str:
+    """C of ``mac_ldl(a, piv)``: G = L D L' of an n x n symmetric positive (semi)definite G
+    (a redundant block's A A', or a damped system's A A' + l^2 I), without pivoting, in the
+    layout of ``mac_lu``'s factors, so that ``mac_lu_solve`` and ``mac_lu_growth`` take them
+    as they are: unit L below the diagonal, 1 / d_k on it, U = D L' above it, ``piv`` the
+    identity.  It is the LU of G without row swaps (stable without pivoting for a positive
+    definite matrix: Golub & Van Loan, sec. 4.2), with each Schur update done on the lower
+    triangle only and copied to row k when column k is final: 35 updates instead of the
+    LU's 55 at n = 6, and no pivot search or swap.
+
+    The C function returns 1, or 0 at the first pivot d_k that is not positive (NaN
+    included; in exact arithmetic d_k >= lambda_min(G) >= 0): the caller reads that as
+    singular to working precision, as ``mac_lu``'s zero pivot, and the factors are left
+    unfinished.
+
+    Parameters
+    ----------
+    n : int
+        The system's size (the decoupling block's NYB).
+    rolled : bool
+        The same operations in the same order as loops (``codegen.optimize: size``), so
+        both forms give bitwise equal factors.
+
+    Returns
+    -------
+    str
+        C99 source of the static function, for ``<name>_lu.h``.
+    """
+    def a(i: int, j: int) -> str:
+        return f"a[{j * n + i}]"
+
+    L = [f"/* LDL' of the {n} x {n} positive definite decoupling system in mac_lu's layout, by mac.emit.ldl_kernel",
+         " * (see there): 1, or 0 at a pivot that is not positive */",
+         "static int mac_ldl(mac_real *a, int *piv) {"]
+    if rolled:
+        L += [f"#define MAC_LDL_A(i, j) a[(j) * {n} + (i)]",
+              "  mac_real r;",
+              "  int i, j, k;",
+              f"  for (k = 0; k < {n}; ++k) piv[k] = k;",
+              f"  for (k = 0; k < {n}; ++k) {{",
+              "    if (!(MAC_LDL_A(k, k) > 0)) return 0;",
+              "    r = 1 / MAC_LDL_A(k, k);",
+              "    MAC_LDL_A(k, k) = r;",
+              f"    for (i = k + 1; i < {n}; ++i) {{",
+              "      MAC_LDL_A(k, i) = MAC_LDL_A(i, k); /* U = D L' */",
+              "      MAC_LDL_A(i, k) *= r;",
+              "    }",
+              f"    for (j = k + 1; j < {n}; ++j)",
+              f"      for (i = j; i < {n}; ++i) MAC_LDL_A(i, j) -= MAC_LDL_A(i, k) * MAC_LDL_A(k, j);",
+              "  }",
+              "#undef MAC_LDL_A",
+              "  return 1;",
+              "}",
+              ""]
+        return "\n".join(L)
+    L += ["  mac_real r;",
+          "  " + " ".join(f"piv[{k}] = {k};" for k in range(n))]
+    for k in range(n):
+        L.append(f"  /* column {k} */")
+        L.append(f"  if (!({a(k, k)} > 0)) return 0;")
+        L.append(f"  r = 1 / {a(k, k)};")
+        L.append(f"  {a(k, k)} = r;")
+        L.extend(f"  {a(k, i)} = {a(i, k)};" for i in range(k + 1, n))
+        L.extend(f"  {a(i, k)} *= r;" for i in range(k + 1, n))
+        L.extend(f"  {a(i, j)} -= {a(i, k)} * {a(k, j)};" for j in range(k + 1, n) for i in range(j, n))
+    L.append("  return 1;\n}\n")
     return "\n".join(L)
 
 
@@ -948,7 +1018,10 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
     A_blocks = ca.vertcat(*[ca.vec(ca.SX(law.A)[bi * nyb:(bi + 1) * nyb, int(cols[bi]):int(cols[bi + 1])])
                             for bi in range(len(cols) - 1)])
     ndb, na = len(cols) - 1, int(A_blocks.numel())
-    outs = [A_blocks, law.b, law.z] + ([law.H] if has_null else []) + ([law.aux_val] if naux else [])
+    # with a null-space term lin gives b + A H (000, eq. 12: w = A^+ (v - b - A H) + H), A H in
+    # the law's closed form where it has one
+    b_lin = law.b + (law.AH if law.AH is not None else ca.mtimes(law.A, law.H)) if has_null else law.b
+    outs = [A_blocks, b_lin, law.z] + ([law.H] if has_null else []) + ([law.aux_val] if naux else [])
     names = ["A", "b", "z"] + (["H"] if has_null else []) + (["aux"] if naux else [])
     ins, in_names = xin + [law.w] + ([law.aux] if naux else []), xnames + ["w"] + (["aux"] if naux else [])
     if blk is not None:
@@ -1224,6 +1297,11 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
            + _c_array("mac_angle", angle, real, "unsigned char")
            + "/* first column of every decoupling block of A, and NW */\n"
            + _c_array("mac_db_col", cols, real, "int")
+           + ("/* per block system K_j: 1 where it is symmetric positive definite by construction (a\n"
+              " * redundant arm's J J'), factored by LDL' instead of LU */\n"
+              + _c_array("mac_kspd", [int(bool(v)) for v in blk.spd], real, "int")
+              + "#define MAC_KSPD(j) (mac_kspd[j])\n"
+              if nblk and any(blk.spd) else "#define MAC_KSPD(j) 0 /* every block system by LU */\n" if nblk else "")
            + ("/* torque limits (N m / N) */\n" + _c_array("mac_tau_max", tau_max, real) if limits else "")
            + ("/* per sensor value: its plausible range |meas| <= mac_meas_max (sensors[].max_force N,\n"
               " * max_moment N m) */\n" + _c_array("mac_meas_max", meas_max, real) if nmeas else "")
@@ -1239,7 +1317,10 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
     kernels = lu_kernels_rolled if system.codegen.optimize == "size" else lu_kernels
     # the redundant blocks' A A', formed every tick, unrolled for their widths
     wide = [] if system.codegen.optimize == "size" else [int(b - a) for a, b in zip(cols, cols[1:]) if b - a > nyb]
+    if nblk and system.codegen.optimize != "size":
+        wide.append(nyb)  # a damped block system's K K' (its arm near a singularity)
     (outdir / f"{name}_lu.h").write_text(head + kernels(nyb, growth=not inverse or bool(nblk))
+                                         + "\n" + ldl_kernel(nyb, rolled=system.codegen.optimize == "size")
                                          + ("\n" + gram_kernel(nyb, wide) if wide else ""))
     parts = tuple(formulation(system).runtime(law) if runtime is None else runtime)
     _write_runtime(outdir, head, parts + ((CSRC / "mac_params.inc",) if model.params.n else ()), fields)

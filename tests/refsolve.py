@@ -9,14 +9,25 @@ def condition_estimate(A):
     LAPACK's LU (scipy, the same pivots as the runtime's): s / |A|_F with 1 / s^2 =
     max(|v|^2 / n, |z|^2 / |v|^2), LINPACK's start v = L^-T U^-T e (e_i = +-1 signed against
     the sum so far) and z = U^-1 L^-1 v; M = A, or A A' for a redundant A (then s = sqrt of
-    M's)."""
+    M's), whose factors are the runtime's LDL' without pivoting (NumPy's Cholesky factor C:
+    L = C diag(C)^-1, U = D L', D = diag(C)^2); 0 where M is not positive definite."""
     from scipy.linalg import lu_factor, solve_triangular
 
     A = np.asarray(A, float)
     n = A.shape[0]
-    M = A if A.shape[1] == n else A @ A.T
-    lu = lu_factor(M, check_finite=False)[0]
-    U, L = np.triu(lu), np.tril(lu, -1) + np.eye(n)
+    if A.shape[1] == n:
+        M = A
+        lu = lu_factor(M, check_finite=False)[0]
+        U, L = np.triu(lu), np.tril(lu, -1) + np.eye(n)
+    else:
+        M = A @ A.T
+        try:
+            C = np.linalg.cholesky(M)
+        except np.linalg.LinAlgError:
+            return 0.0
+        c = np.diag(C)
+        L = C / c[None, :]
+        U = (c ** 2)[:, None] * L.T
     w = np.zeros(n)
     for i in range(n):
         s = U[:i, i] @ w[:i]

@@ -73,6 +73,11 @@ class ControlLaw:
         The symbol of the generalized acceleration in U.
     H : SX (NW,) or None
         Null-space term of a redundant A: w = A^+ (v - b) + (I - A^+ A) H (000, eq. 12).
+    AH : SX (NY,) or None
+        A H in a cheaper closed form where the law has one (a redundant arm's damping
+        H = -c qd: A H = -c ydot, which lin computes for z anyway); None: A H as a product.
+        lin gives b + A H in place of b, so that the runtime's w = A^+ (v - b - A H) + H
+        needs no product of its own.
     aux, aux_val : SX or None
         Symbols in U for values the linearization computes once (cos and sin of q; for a
         closed chain also each arm's commanded internal contact wrench), and those values.
@@ -170,6 +175,7 @@ class ControlLaw:
     row_scale: np.ndarray | None = None
     coupled: bool = False
     integral_rows: list = field(default_factory=list)
+    AH: ca.SX | None = None
     follow: np.ndarray | None = None
     offset: np.ndarray | None = None
     follow_plan: bool = False
@@ -217,6 +223,10 @@ class Blocks:
         Their values in (q, qd), computed by lin.
     x, K_sym, P_sym : SX (NBLK k,), (NBLK k k,), (NBLK k k,)
         The symbols of the solutions and of the (column-major, stacked) matrices in U.
+    spd : tuple of bool
+        Per block, True where K_j is symmetric positive (semi)definite by construction (a
+        redundant arm's J J'): the runtime factors it by LDL' without pivoting, about half
+        the LU's operations; empty: every block by LU.
     """
     K: list
     P: list
@@ -224,6 +234,7 @@ class Blocks:
     x: ca.SX
     K_sym: ca.SX
     P_sym: ca.SX
+    spd: tuple = ()
 
     @property
     def k(self) -> int:

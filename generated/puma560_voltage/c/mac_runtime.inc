@@ -104,17 +104,42 @@ static mac_real mac_wrap(mac_real a) {
 
 static mac_real mac_abs(mac_real x) { return x < 0 ? -x : x; }
 
+/* 1 when the sum of x[0..n-1] is finite, for the generated functions' results (the tick's
+ * inputs and torques keep mac_finite's exact test).  A NaN or inf term makes the sum NaN or
+ * inf whatever the others are (inf + finite = inf, inf - inf = NaN), so no non-finite value
+ * passes; a false alarm needs finite values within a factor of about n of the largest
+ * finite (1.8e308 / n double, 3.4e38 / n float) whose sum overflows, and reads as a
+ * non-finite result: the tick holds the last torque, never gives a non-finite one.  One
+ * addition a value (four sums, so that they pipeline), against mac_finite's three integer
+ * operations; the sum's bits are read as mac_finite reads them, so -ffast-math (which may
+ * reorder the sum, not drop it) keeps the test. */
+static int mac_finite_sum(const mac_real *x, int n) {
+  mac_real s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+  int i;
+  for (i = 0; i + 4 <= n; i += 4) {
+    s0 += x[i];
+    s1 += x[i + 1];
+    s2 += x[i + 2];
+    s3 += x[i + 3];
+  }
+  for (; i < n; ++i) s0 += x[i];
+  s0 = (s0 + s1) + (s2 + s3);
+  return mac_finite(&s0, 1);
+}
+
 /* mac_lu(a, piv) (0 on a zero pivot), mac_lu_solve(a, piv, x) and mac_lu_growth(a) (the
  * conditioning estimate's |M^-1|^2 lower bound) for the NYB x NYB decoupling blocks:
- * emitted unrolled for their size (mac.emit.lu_kernels) */
+ * emitted unrolled for their size (mac.emit.lu_kernels); mac_ldl(a, piv), the
+ * positive definite systems' factorization in the same layout (mac.emit.ldl_kernel) */
 #include MAC_LU_KERNELS
 
 
 /* Evaluate the generated linearization at x = (q, qd[, xe]) and the sensor values w->meas:
- * A, b, z = T(x) [, H] [, aux: values the input map reuses, such as cos/sin of q and the
- * measured wrench's joint torques] [, the closed chain's block systems K, P, c] [, the force
- * outputs' contact flags].  xe: the state beyond (q, qd) (MAC_NXE values; unused when there
- * is none).  Returns 1 when anything came out non-finite. */
+ * A, b (b + A H with a null-space term H), z = T(x) [, H] [, aux: values the input map
+ * reuses, such as cos/sin of q and the measured wrench's joint torques] [, the closed
+ * chain's block systems K, P, c] [, the force outputs' contact flags].  xe: the state beyond
+ * (q, qd) (MAC_NXE values; unused when there is none).  Returns 1 when anything came out
+ * non-finite. */
 static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd, const mac_real *xe) {
   const mac_real *arg[MAC_LIN_SZ_ARG];
   mac_real *res[MAC_LIN_SZ_RES];
@@ -135,12 +160,12 @@ static int mac_eval_lin(MAC_WORK *w, const mac_real *q, const mac_real *qd, cons
   (void)k;
   if (MAC_LIN(arg, res, MAC_CIW(w), MAC_CW(w), 0) != 0) return 1;
   /* finite inputs can still overflow inside, or meet an output map that divides by an exact 0 */
-  ok = mac_finite(w->A, MAC_NA) & mac_finite(w->b, MAC_NY) & mac_finite(w->z, MAC_NZ);
+  ok = mac_finite_sum(w->A, MAC_NA) & mac_finite_sum(w->b, MAC_NY) & mac_finite_sum(w->z, MAC_NZ);
 #if MAC_NAUX
-  ok &= mac_finite(w->aux, MAC_NAUX);
+  ok &= mac_finite_sum(w->aux, MAC_NAUX);
 #endif
 #if MAC_HAS_NULL
-  ok &= mac_finite(w->H, MAC_NW);
+  ok &= mac_finite_sum(w->H, MAC_NW);
 #endif
   return !ok;
 }
@@ -176,12 +201,29 @@ static void mac_damp_system(const mac_real *A, int nw, mac_real c, mac_real *G, 
   if (!(r > 0)) r = 0; /* NaN estimate: full damping */
   lam2 = (mac_real)MAC_DLS_DAMPING * (tr / MAC_NYB + (mac_real)1e-30) * (1 - r * r);
   for (i = 0; i < MAC_NYB; ++i) G[MAC_IDX(i, i, MAC_NYB)] += lam2;
+  /* A A' + l^2 I is positive definite: LDL' without pivoting.  Where round-off leaves a
+   * pivot <= 0 (l^2 -> 0 at the threshold, float), or G is not finite, the LU with partial
+   * pivoting factors it as before: its zero or NaN pivots make the solve non-finite, which the
+   * tick's checks catch. */
+  if (mac_ldl(G, piv)) return;
+  (void)mac_gram(A, nw, G);
+  for (i = 0; i < MAC_NYB; ++i) G[MAC_IDX(i, i, MAC_NYB)] += lam2;
   (void)mac_lu(G, piv);
 }
 
 /* Factor the system of the NYB x nw matrix A into G, piv: the LU of G = A A' (= A when
  * square; the minimum-norm inverse A^+ = A' (A A')^-1 otherwise, 000 eq. 12), damped when
- * its conditioning estimate *cond is below the threshold.  Returns 1 when damped.
+ * its conditioning estimate *cond is below the threshold.  Returns 1 when damped.  spd: A is
+ * square and symmetric positive (semi)definite by construction (a closed chain's J J'
+ * block), factored by LDL' as a redundant A's G is.
+ *
+ * A redundant A's G is positive semidefinite: it is factored by LDL' (mac_ldl, no pivoting,
+ * about half the LU's operations).  A pivot d_k <= 0 (or NaN) reads as an estimate of 0, as
+ * the LU's zero pivot does: in exact arithmetic d_k >= lambda_min(G) >= 0, so only round-off
+ * larger than lambda_min(G) gives one, where sigma_min(A) / sigma_max(A) is of the order of
+ * sqrt(macheps) (1e-8 double, 3e-4 float), below the thresholds' defaults (1e-6, 1e-3).  A
+ * tiny positive pivot needs no test of its own: (G^-1)_kk >= 1 / d_k, and the estimate below
+ * sees it as it sees the LU's small pivots.
  *
  * *cond = s / |A|_F estimates sigma_min(A) / sigma_max(A): s >= sigma_min is
  * 1 / sqrt(mac_lu_growth) (square A; the square root of G's for a redundant A,
@@ -191,7 +233,7 @@ static void mac_damp_system(const mac_real *A, int nw, mac_real c, mac_real *G, 
  * three arms, up to 2.5 above on random matrices).  It replaces the ratio of LU pivots,
  * which read up to 4,000x above the true value (a PUMA 560 at its wrist: 2.6e-6 against
  * 2.1e-7). */
-static int mac_factor_system(const mac_real *A, int nw, mac_real *G, int *piv, mac_real *cond) {
+static int mac_factor_system(const mac_real *A, int nw, int spd, mac_real *G, int *piv, mac_real *cond) {
   int i;
   mac_real fro2 = 0, inv2;
   if (nw == MAC_NYB) {
@@ -199,11 +241,13 @@ static int mac_factor_system(const mac_real *A, int nw, mac_real *G, int *piv, m
       G[i] = A[i];
       fro2 += A[i] * A[i];
     }
+    /* a zero pivot (LDL': not positive): singular to working precision */
+    inv2 = (spd ? mac_ldl(G, piv) : mac_lu(G, piv) > 0) ? mac_lu_growth(G) : 0;
   } else {
     fro2 = mac_gram(A, nw, G); /* trace(A A') = |A|_F^2 */
+    inv2 = mac_ldl(G, piv) ? mac_lu_growth(G) : 0;
   }
-  /* a zero pivot: singular to working precision; an overflowing growth gives 0 too */
-  inv2 = mac_lu(G, piv) > 0 ? mac_lu_growth(G) : 0;
+  /* an overflowing growth gives 0 too */
   *cond = !(inv2 > 0) ? 0 : nw == MAC_NYB ? MAC_SQRT(1 / (fro2 * inv2)) : MAC_SQRT(1 / (fro2 * MAC_SQRT(inv2)));
   if (*cond >= (mac_real)MAC_SINGULAR_THRESHOLD) return 0;
   mac_damp_system(A, nw, *cond, G, piv);
@@ -242,7 +286,7 @@ static int mac_factor(MAC_WORK *w) {
   int singular = 0, b;
   for (b = 0; b < MAC_NDB; ++b) {
     mac_real c;
-    w->dsingular[b] = mac_factor_system(MAC_DB_A(w, b), MAC_DB_NW(b), w->G + b * MAC_NYB * MAC_NYB,
+    w->dsingular[b] = mac_factor_system(MAC_DB_A(w, b), MAC_DB_NW(b), 0, w->G + b * MAC_NYB * MAC_NYB,
                                         w->piv + b * MAC_NYB, &c);
     if (b == 0 || c < w->cond) w->cond = c;
     singular |= w->dsingular[b];
@@ -258,22 +302,17 @@ static void mac_apply_inverse(MAC_WORK *w, const mac_real *x, mac_real *wv) {
                      w->dsingular[b], x + b * MAC_NYB, wv + mac_db_col[b]);
 }
 
-/* wv = A^+ x + (I - A^+ A) H, the null-space term of a redundant A (000, eq. 12), with one
- * solve: A^+ is linear (also when damped), so this is A^+ (x - A H) + H.  Without a
- * null-space term wv = A^+ x.  x is overwritten. */
-static void mac_solve_with_null(MAC_WORK *w, mac_real *x, mac_real *wv) {
+/* wv = A^+ (v - b) + (I - A^+ A) H, the null-space term of a redundant A (000, eq. 12), with
+ * one solve: A^+ is linear (also when damped), so this is A^+ (v - b - A H) + H; lin's b is
+ * b + A H already (mac.emit; A H in the law's closed form, mac.laws.base.ControlLaw.AH), so
+ * x = v - b - A H comes in.  Without a null-space term wv = A^+ x. */
+static void mac_solve_with_null(MAC_WORK *w, const mac_real *x, mac_real *wv) {
+  mac_apply_inverse(w, x, wv);
 #if MAC_HAS_NULL
-  int i, k, b;
-  for (b = 0; b < MAC_NDB; ++b)
-    for (i = 0; i < MAC_NYB; ++i) {
-      mac_real s = 0;
-      for (k = 0; k < MAC_DB_NW(b); ++k) s += MAC_DB_A(w, b)[MAC_IDX(i, k, MAC_NYB)] * w->H[mac_db_col[b] + k];
-      x[b * MAC_NYB + i] -= s;
-    }
-  mac_apply_inverse(w, x, wv);
-  for (k = 0; k < MAC_NW; ++k) wv[k] += w->H[k];
-#else
-  mac_apply_inverse(w, x, wv);
+  {
+    int k;
+    for (k = 0; k < MAC_NW; ++k) wv[k] += w->H[k];
+  }
 #endif
 }
 

@@ -85,5 +85,6 @@ static const unsigned char mac_angle[3] = {
 static const int mac_db_col[2] = {
   0, 3
 };
+#define MAC_KSPD(j) 0 /* every block system by LU */
 
 #endif /* MAC_two_planar_78662c58_H_CONFIG */

@@ -110,3 +110,51 @@ static mac_real mac_lu_growth(const mac_real *a) {
   n1 *= (mac_real)0.3333333333333333;
   return !(g <= n1) ? g : n1; /* NaN: NaN */
 }
+
+/* LDL' of the 3 x 3 positive definite decoupling system in mac_lu's layout, by mac.emit.ldl_kernel
+ * (see there): 1, or 0 at a pivot that is not positive */
+static int mac_ldl(mac_real *a, int *piv) {
+  mac_real r;
+  piv[0] = 0; piv[1] = 1; piv[2] = 2;
+  /* column 0 */
+  if (!(a[0] > 0)) return 0;
+  r = 1 / a[0];
+  a[0] = r;
+  a[3] = a[1];
+  a[6] = a[2];
+  a[1] *= r;
+  a[2] *= r;
+  a[4] -= a[1] * a[3];
+  a[5] -= a[2] * a[3];
+  a[8] -= a[2] * a[6];
+  /* column 1 */
+  if (!(a[4] > 0)) return 0;
+  r = 1 / a[4];
+  a[4] = r;
+  a[7] = a[5];
+  a[5] *= r;
+  a[8] -= a[5] * a[7];
+  /* column 2 */
+  if (!(a[8] > 0)) return 0;
+  r = 1 / a[8];
+  a[8] = r;
+  return 1;
+}
+
+/* G = A A' of the redundant decoupling blocks, unrolled by mac.emit.gram_kernel (see there) */
+#define MAC_LU_GRAM 1
+static int mac_lu_gram(const mac_real *A, int nw, mac_real *G, mac_real *trace) {
+  switch (nw) {
+  case 3:
+    G[0] = A[0] * A[0] + A[3] * A[3] + A[6] * A[6];
+    G[1] = G[3] = A[1] * A[0] + A[4] * A[3] + A[7] * A[6];
+    G[2] = G[6] = A[2] * A[0] + A[5] * A[3] + A[8] * A[6];
+    G[4] = A[1] * A[1] + A[4] * A[4] + A[7] * A[7];
+    G[5] = G[7] = A[2] * A[1] + A[5] * A[4] + A[8] * A[7];
+    G[8] = A[2] * A[2] + A[5] * A[5] + A[8] * A[8];
+    *trace = G[0] + G[4] + G[8];
+    return 1;
+  default:
+    return 0;
+  }
+}

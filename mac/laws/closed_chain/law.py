@@ -119,8 +119,9 @@ def _redundant(system: System, model: Model, lin, T, A, b, A_inv, A_cond, w) -> 
         else:
             K.append(ca.mtimes(J, J.T))
             c.append(a0 - ca.mtimes(J, h))
+    # J_i J_i' is symmetric positive definite (J_i of full row rank): LDL' in the runtime
     blocks = Blocks(K, P, c, x=ca.SX.sym("x", m * k), K_sym=ca.SX.sym("K", m * k * k),
-                    P_sym=ca.SX.sym("P", m * k * k))
+                    P_sym=ca.SX.sym("P", m * k * k), spd=tuple(h is not None for h in H))
     lam = ca.vertcat(*internal_wrench_command(cc, system))
     # aux = [cos q; sin q; internal wrench commands (m k); (G_S G_S')^-1; Mo; bo; J_i of every
     # redundant arm (k x n_i, column-major); the world axis of every hinge grasp (3)]

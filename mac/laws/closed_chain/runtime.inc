@@ -4,8 +4,9 @@
  * multiplies by A^-1 and factors A only below the singular threshold, damped as any
  * ill-conditioned A.  With the internal-wrench law (MAC_NBLK > 0) lin also gives each arm's
  * system K_j x_j = P_j w + c_j (its joint accelerations and the grasp's share of the object
- * wrench, 000 eq. 12), solved by LU between the decoupling solve and the input map u.  Fills
- * slots of csrc/mac_linearizing.inc (mac.laws.protocol.Law.runtime). */
+ * wrench, 000 eq. 12), solved by LU (by LDL' where K_j = J J', MAC_KSPD) between the
+ * decoupling solve and the input map u.  Fills slots of csrc/mac_linearizing.inc
+ * (mac.laws.protocol.Law.runtime). */
 
 /*@ lin_results */
 #if MAC_NBLK
@@ -17,10 +18,10 @@
   res[k++] = &w->cond; /* the conditioning estimate of A */
 
 /*@ lin_finite */
-  ok &= mac_finite(w->Ainv, MAC_NY * MAC_NW) & mac_finite(&w->cond, 1);
+  ok &= mac_finite_sum(w->Ainv, MAC_NY * MAC_NW) & mac_finite(&w->cond, 1);
 #if MAC_NBLK
-  ok &= mac_finite(w->K, MAC_NBLK * MAC_NY * MAC_NY) & mac_finite(w->P, MAC_NBLK * MAC_NY * MAC_NY) &
-        mac_finite(w->c, MAC_NBLK * MAC_NY);
+  ok &= mac_finite_sum(w->K, MAC_NBLK * MAC_NY * MAC_NY) & mac_finite_sum(w->P, MAC_NBLK * MAC_NY * MAC_NY) &
+        mac_finite_sum(w->c, MAC_NBLK * MAC_NY);
 #endif
 
 /*@ factor_system_begin */
@@ -43,8 +44,8 @@
     int j;
     mac_real c;
     for (j = 0; j < MAC_NBLK; ++j) {
-      w->ksingular[j] = mac_factor_system(w->K + j * MAC_NY * MAC_NY, MAC_NY, w->KF + j * MAC_NY * MAC_NY,
-                                          w->kpiv + j * MAC_NY, &c);
+      w->ksingular[j] = mac_factor_system(w->K + j * MAC_NY * MAC_NY, MAC_NY, MAC_KSPD(j),
+                                          w->KF + j * MAC_NY * MAC_NY, w->kpiv + j * MAC_NY, &c);
       if (!(c >= w->cond)) w->cond = c; /* the worst system solved this tick (NaN: NaN) */
       singular |= w->ksingular[j];
     }

@@ -35,15 +35,17 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
                             f"{model.ny} outputs for {model.nq} joints ("
                             + ", ".join(f"arm '{a.name}' has {a.nq}" for a in short)
                             + f"): the outputs cannot be decoupled; {advice}")
-    H = None
+    H = AH = None
     if model.ny < model.nq:
-        # redundant arm: damp the self-motion, H = -k qd in joint accelerations
+        # redundant arm: damp the self-motion, H = -k qd in joint accelerations, and
+        # A H = Jy (-k qd) = -k ydot, the rates lin computes for z (000, eq. 12)
         H = -float(system.controller.options.null_damping) * s.qd
+        AH = -float(system.controller.options.null_damping) * s.ydot
     aff = mechanical_system(s.q, s.qd, s.M, s.bias, s.y, Jy=s.Jy, Jy_drift=s.Jy_drift, ydot=s.ydot, null=H,
                             params=model.params if model.params.n else None)
     lin = linearize(aff, sample_states(system), warn=warn)
     U, w, cs = input_map(system, model)
-    return ControlLaw(s.q, s.qd, lin.A, lin.b, lin.T, lin, U=U, w=w, H=H,
+    return ControlLaw(s.q, s.qd, lin.A, lin.b, lin.T, lin, U=U, w=w, H=H, AH=AH,
                       aux=cs, aux_val=ca.vertcat(ca.cos(s.q), ca.sin(s.q)))
 
 
