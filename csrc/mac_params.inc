@@ -3,10 +3,12 @@
  * them on the next tick (001 notes the feedback is updated algebraically when the load
  * changes).  Each arm's payload is 10 entries: mass (kg), centre of mass (3, m, tip frame) and
  * inertia about it (xx, xy, xz, yy, yz, zz; kg m^2, tip-frame axes); the payloads come first
- * (MAC_NPAYLOAD entries).  With MAC_POLES_AT, p[MAC_POLES_AT] and the next are controller.poles'
- * zeta and omega_n, and the pole gains are w->kg (mac_k names them in the tick), recomputed by
- * <name>_set_params.  <name>_init sets the file's values; <name>_set_params checks a whole set
- * and copies it, or changes nothing.
+ * (MAC_NPAYLOAD entries), then the held object's mass (at MAC_OBJECT_MASS_AT) and inertia about
+ * its centre of mass (6 entries at MAC_OBJECT_INERTIA_AT, the same order, object-frame axes).
+ * With MAC_POLES_AT, p[MAC_POLES_AT] and the next are controller.poles' zeta and omega_n, and
+ * the pole gains are w->kg (mac_k names them in the tick), recomputed by <name>_set_params.
+ * <name>_init sets the file's values; <name>_set_params checks a whole set and copies it, or
+ * changes nothing.
  * Appended after the law's parts by mac.emit (its inputs come last). */
 
 /*@ lin_args */
@@ -22,27 +24,39 @@
 #endif
 
 /*@ functions */
-/* 1 when the 10 entries p of a payload describe a rigid body: 0 <= mass <= MAC_PARAM_MAX_MASS,
- * |com| <= MAC_PARAM_MAX_LENGTH per axis, an inertia positive semidefinite (its diagonal, its
- * principal 2 x 2 minors and its determinant >= 0, to a round-off of MAC_PARAM_RTOL of its
- * trace) with moments at most MAC_PARAM_MAX_INERTIA that satisfy the triangle inequality
- * (xx + yy >= zz: 2 int z^2 dm >= 0, in every frame, for every pair) */
-static int mac_payload_ok(const mac_real *p) {
-  const mac_real xx = p[4], xy = p[5], xz = p[6], yy = p[7], yz = p[8], zz = p[9];
+#if MAC_NPAYLOAD > 0 || defined(MAC_OBJECT_INERTIA_AT)
+/* 1 when the 6 entries I (xx, xy, xz, yy, yz, zz) are a rigid body's inertia about its centre
+ * of mass: positive semidefinite (its diagonal, its principal 2 x 2 minors and its determinant
+ * >= 0, to a round-off of MAC_PARAM_RTOL of its trace) with moments at most
+ * MAC_PARAM_MAX_INERTIA that satisfy the triangle inequality (xx + yy >= zz: 2 int z^2 dm >= 0,
+ * in every frame, for every pair) unless MAC_PARAM_PHYSICAL is 0 (a planar task, where only the
+ * moment about the plane's normal acts and files leave the others as placeholders, as the
+ * system file's own check) */
+static int mac_inertia_ok(const mac_real *I) {
+  const mac_real xx = I[0], xy = I[1], xz = I[2], yy = I[3], yz = I[4], zz = I[5];
   const mac_real e = (mac_real)MAC_PARAM_RTOL * (xx + yy + zz);
   mac_real det;
-  int i;
-  if (!(p[0] >= 0 && p[0] <= (mac_real)MAC_PARAM_MAX_MASS)) return 0;
-  for (i = 1; i < 4; ++i)
-    if (!(mac_abs(p[i]) <= (mac_real)MAC_PARAM_MAX_LENGTH)) return 0;
   if (!(xx >= 0 && yy >= 0 && zz >= 0)) return 0;
   if (!(xx <= (mac_real)MAC_PARAM_MAX_INERTIA && yy <= (mac_real)MAC_PARAM_MAX_INERTIA &&
         zz <= (mac_real)MAC_PARAM_MAX_INERTIA)) return 0;
-  if (xx + yy < zz - e || yy + zz < xx - e || zz + xx < yy - e) return 0;
+  if (MAC_PARAM_PHYSICAL && (xx + yy < zz - e || yy + zz < xx - e || zz + xx < yy - e)) return 0;
   if (xx * yy - xy * xy < -e * e || yy * zz - yz * yz < -e * e || xx * zz - xz * xz < -e * e) return 0;
   det = xx * (yy * zz - yz * yz) - xy * (xy * zz - yz * xz) + xz * (xy * yz - yy * xz);
   return det >= -e * e * e;
 }
+#endif
+
+#if MAC_NPAYLOAD > 0
+/* 1 when the 10 entries p of a payload describe a rigid body: 0 <= mass <= MAC_PARAM_MAX_MASS,
+ * |com| <= MAC_PARAM_MAX_LENGTH per axis, an inertia about it that mac_inertia_ok accepts */
+static int mac_payload_ok(const mac_real *p) {
+  int i;
+  if (!(p[0] >= 0 && p[0] <= (mac_real)MAC_PARAM_MAX_MASS)) return 0;
+  for (i = 1; i < 4; ++i)
+    if (!(mac_abs(p[i]) <= (mac_real)MAC_PARAM_MAX_LENGTH)) return 0;
+  return mac_inertia_ok(p + 4);
+}
+#endif
 
 #ifdef MAC_POLES_AT
 /* The pole gains of every channel degree mac_deg[d] (columns in that order, as mac_k): the
@@ -77,8 +91,18 @@ int MAC_FN(set_params)(MAC_WORK *w, const mac_real *p) {
 #endif
   if (!w || !p) return MAC_STATUS_BAD_ARGUMENT;
   if (!mac_finite(p, MAC_NP)) return MAC_STATUS_NONFINITE_INPUT;
+#if MAC_NPAYLOAD > 0
   for (i = 0; i < MAC_NPAYLOAD; i += 10)
     if (!mac_payload_ok(p + i)) return MAC_STATUS_IMPLAUSIBLE_INPUT;
+#endif
+#ifdef MAC_OBJECT_MASS_AT
+  /* the held object's mass in (0, MAC_PARAM_MAX_MASS] (the schema's object.mass) */
+  if (!(p[MAC_OBJECT_MASS_AT] > 0 && p[MAC_OBJECT_MASS_AT] <= (mac_real)MAC_PARAM_MAX_MASS))
+    return MAC_STATUS_IMPLAUSIBLE_INPUT;
+#endif
+#ifdef MAC_OBJECT_INERTIA_AT
+  if (!mac_inertia_ok(p + MAC_OBJECT_INERTIA_AT)) return MAC_STATUS_IMPLAUSIBLE_INPUT;
+#endif
 #ifdef MAC_POLES_AT
   /* zeta in (0, MAC_ZETA_MAX], omega_n in [MAC_OMEGA_MIN, MAC_OMEGA_MAX] (the schema's ranges) */
   if (!(p[MAC_POLES_AT] > 0 && p[MAC_POLES_AT] <= (mac_real)MAC_ZETA_MAX &&

@@ -804,28 +804,34 @@ def _params_source(model: Model, name: str, real: str, degrees: Sequence[int]) -
     listed = "".join(f" *   {i:2d} {n}\n" for i, n in enumerate(rp.names))
     header = (f"\n/* Runtime parameters (codegen.runtime_parameters): {NAME}_NP values, in this order; each\n"
               " * arm's payload is mass (kg), com[0..2] (m, tip frame), inertia[0..5] = xx, xy, xz, yy,\n"
-              " * yz, zz about the com (kg m^2, tip-frame axes).  init sets the file's values.\n"
+              " * yz, zz about the com (kg m^2, tip-frame axes); the held object's mass (kg) and inertia\n"
+              " * [0..5] (the same order, about its com, object-frame axes).  init sets the file's values.\n"
               f"{listed} */\n"
               f"#define {NAME}_NP {rp.n}\n"
               f"/* The name of parameter i (as listed above); NULL outside 0 .. {NAME}_NP - 1. */\n"
               f"const char *{name}_param_name(int i);\n"
               "/* Set all NP parameters at once, for the next tick: OK, or BAD_ARGUMENT (a null pointer),\n"
-              " * NONFINITE_INPUT or IMPLAUSIBLE_INPUT (mass < 0, an inertia not positive semidefinite or\n"
-              " * breaking the triangle inequality, a value past the file's ranges, such as zeta and\n"
-              " * omega_n's; docs/c-api.md), and then nothing changed. */\n"
+              " * NONFINITE_INPUT or IMPLAUSIBLE_INPUT (a payload's mass < 0, an object's <= 0, an inertia\n"
+              " * not positive semidefinite or breaking the triangle inequality, a value past the file's\n"
+              " * ranges, such as zeta and omega_n's; docs/c-api.md), and then nothing changed. */\n"
               f"int {name}_set_params({name}_work *w, const {R} *p);\n"
               "/* The NP parameters in use into p: OK, or BAD_ARGUMENT. */\n"
               f"int {name}_get_params(const {name}_work *w, {R} *p);\n")
-    npayload = rp.n if rp.poles_at is None else rp.poles_at
+    npayload = sum(n.endswith(".payload.mass") for n in rp.names) * 10  # the payloads come first
+    at = {n: i for i, n in enumerate(rp.names)}
+    held = "".join(f"#define {d} {at[n]}\n" for d, n in (("MAC_OBJECT_MASS_AT", "object.mass"),
+                                                          ("MAC_OBJECT_INERTIA_AT", "object.inertia[0]")) if n in at)
     poles = "" if rp.poles_at is None else (
         f"#define MAC_POLES_AT {rp.poles_at}\n#define MAC_ZETA_MAX {_c_number(MAX_ZETA, real)}\n"
         f"#define MAC_OMEGA_MIN {_c_number(OMEGA_N[0], real)}\n#define MAC_OMEGA_MAX {_c_number(OMEGA_N[1], real)}\n"
         f"#define MAC_NDEG {len(degrees)}\n/* the channels' relative degrees, in the gain columns' order */\n"
         + _c_array("mac_deg", list(degrees), real, "int"))
-    config = (f"#define MAC_NP {rp.n}\n#define MAC_NPAYLOAD {npayload}\n"
+    config = (f"#define MAC_NP {rp.n}\n#define MAC_NPAYLOAD {npayload}\n" + held +
               f"#define MAC_PARAM_MAX_MASS {_c_number(MAX_MASS, real)}\n"
               f"#define MAC_PARAM_MAX_LENGTH {_c_number(MAX_LENGTH, real)}\n"
               f"#define MAC_PARAM_MAX_INERTIA {_c_number(MAX_INERTIA, real)}\n"
+              "/* 0: a planar task's inertias skip the triangle inequality (the file's check) */\n"
+              f"#define MAC_PARAM_PHYSICAL {int(model.system.task.orientation != 'planar')}\n"
               f"#define MAC_PARAM_RTOL {_c_number(1e-9 if real == 'double' else 1e-5, real)}\n"
               "/* the runtime parameters' values in the file (codegen.runtime_parameters) */\n"
               + _c_array("mac_param_default", rp.default, real)

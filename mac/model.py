@@ -31,7 +31,7 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from .describe import POLE_ENTRIES, Arm, Joint, System, payload_entries
+from .describe import OBJECT_ENTRIES, POLE_ENTRIES, Arm, Joint, System, object_entries, payload_entries
 from .describe.data import FRICTION_SMOOTHING
 from .laws import internal_outputs
 from .schema import FORCE_AXES
@@ -39,7 +39,7 @@ from .schema import FORCE_AXES
 __all__ = ["ArmModel", "ClosedChainModel", "ConstrainedModel", "Model", "build_model", "chain_coriolis",
            "chain_inertia_times",
            "chain_gravity", "closed_chain_model",
-           "closure", "constrained_model", "inverse", "numeric_solves", "product", "Product", "solve", "Solve",
+           "closure", "constrained_model", "inverse", "numeric_solves", "object_symbols", "product", "Product", "solve", "Solve",
            "pose_transform", "self_motion", "sympy_to_casadi", "surface_function",
            "euler_rate_map", "output_kinematics", "euler_zyx", "force_layout", "joint_bounds", "moment_layout",
            "output_layout", "pose_output"]
@@ -206,6 +206,28 @@ def payload_symbols(arm: Arm) -> ca.SX | None:
     return p
 
 
+def object_symbols(system: System) -> tuple[ca.SX | None, ca.SX | None]:
+    """The SX of the held object's runtime mass (1,) and inertia (6,: xx, xy, xz, yy, yz, zz
+    about the centre of mass, object-frame axes) when ``codegen.runtime_parameters`` lists
+    ``object.mass`` / ``object.inertia``, else None; kept on the object like
+    :func:`payload_symbols`, so the closed-chain model and the parameter vector share them."""
+    obj, listed = system.object, system.codegen.runtime_parameters
+    if obj is None:
+        return None, None
+    want = tuple(k in listed for k in OBJECT_ENTRIES)
+    kept = getattr(obj, "_runtime_sx", None)
+    if kept is None or kept[0] != want:
+        kept = (want, tuple(ca.SX.sym(k.replace(".", "_"), len(n)) if on else None
+                            for (k, n), on in zip(OBJECT_ENTRIES.items(), want)))
+        object.__setattr__(obj, "_runtime_sx", kept)  # a cache on the frozen object, not a field of it
+    return kept[1]
+
+
+def _symmetric(e) -> ca.SX:
+    """The symmetric 3 x 3 of the six entries xx, xy, xz, yy, yz, zz."""
+    return ca.vertcat(ca.horzcat(e[0], e[1], e[2]), ca.horzcat(e[1], e[3], e[4]), ca.horzcat(e[2], e[4], e[5]))
+
+
 def _tip_inertia(arm: Arm, p: ca.SX):
     """Spatial inertia (m, h, Io) of a payload p (10,) (mass, com, inertia xx, xy, xz, yy, yz,
     zz in the tip frame) in the last joint's frame: m, m c, I_c + m (|c|^2 1 - c c') with c
@@ -213,7 +235,7 @@ def _tip_inertia(arm: Arm, p: ca.SX):
     R, t = ca.DM(arm.tip[:3, :3]), ca.DM(arm.tip[:3, 3])
     m = p[0]
     c = ca.mtimes(R, p[1:4]) + t
-    Ic = ca.vertcat(ca.horzcat(p[4], p[5], p[6]), ca.horzcat(p[5], p[7], p[8]), ca.horzcat(p[6], p[8], p[9]))
+    Ic = _symmetric(p[4:10])
     Io = ca.mtimes([R, Ic, R.T]) + m * (ca.dot(c, c) * ca.DM.eye(3) - ca.mtimes(c, c.T))
     return m, m * c, Io
 
@@ -749,6 +771,7 @@ class RuntimeParameters:
         The file's values.
     names : list of str
         One per entry: ``arms.<arm>.payload.mass``, ... (:data:`mac.describe.PAYLOAD_ENTRIES`),
+        then ``object.mass``, ``object.inertia[0..5]`` (:data:`mac.describe.OBJECT_ENTRIES`),
         then ``controller.poles.zeta``, ``controller.poles.omega_n``.
     poles_at : int or None
         Where zeta and omega_n are in the vector (``controller.poles``: the runtime recomputes
@@ -771,7 +794,8 @@ class RuntimeParameters:
 
 def runtime_parameters(system: System) -> RuntimeParameters:
     """The runtime parameters of `system` (see :class:`RuntimeParameters`): the payloads of its
-    arms with ``runtime_payload``, in arm order."""
+    arms with ``runtime_payload``, in arm order, then the held object's mass and inertia
+    (:data:`mac.describe.OBJECT_ENTRIES`), then the poles."""
     syms, values, names = [], [], []
     for a in system.arms:
         if a.runtime_payload:
@@ -779,6 +803,13 @@ def runtime_parameters(system: System) -> RuntimeParameters:
             syms.append(payload_symbols(a))
             values.append(v)
             names += n
+    for sym, (k, n) in zip(object_symbols(system), OBJECT_ENTRIES.items()):
+        if sym is not None:
+            values_all, names_all = object_entries(system.object)
+            at = names_all.index(n[0])
+            syms.append(sym)
+            values.append(values_all[at:at + len(n)])
+            names += list(n)
     poles_at = None
     if "controller.poles" in system.codegen.runtime_parameters:
         # no expression holds them: the runtime's pole gains (csrc/mac_params.inc) read them
@@ -897,9 +928,10 @@ def closed_chain_model(system: System, model: Model) -> ClosedChainModel:
     V_o = ca.vertcat(V0[:3] + ca.cross(w, p_o - T0[:3, 3]), w)
     nu_ = ca.mtimes(P, V_o)
     # object spatial inertia at its origin, world axes, and its bias (Newton-Euler)
-    m = obj.mass
+    m_rt, I_rt = object_symbols(system)  # codegen.runtime_parameters: object.mass, object.inertia
+    m = obj.mass if m_rt is None else m_rt
     rc = ca.mtimes(R_o, ca.DM(obj.com))
-    Ic = ca.mtimes([R_o, ca.DM(obj.inertia), R_o.T])
+    Ic = ca.mtimes([R_o, ca.DM(obj.inertia) if I_rt is None else _symmetric(I_rt), R_o.T])
     S = _skew(rc)
     Mo6 = ca.vertcat(ca.horzcat(m * ca.DM.eye(3), -m * S), ca.horzcat(m * S, Ic - m * ca.mtimes(S, S)))
     g = ca.DM(system.gravity)

@@ -1,8 +1,11 @@
-"""codegen.runtime_parameters (issue 29): an arm's payload as an input of the generated code.
+"""codegen.runtime_parameters (issue 29): an arm's payload, a held object's mass and inertia and
+the poles as inputs of the generated code.
 
 References: Pinocchio's crba / nonLinearEffects on its own parse of the UR5 URDF with the payload
 added as a ``pin.Inertia`` at the tip (not mac's model), and a controller compiled with that
-payload in the file; the runtime's checks against the rigid-body conditions written out here.
+payload in the file; for a closed chain, Pinocchio's constrained plant carrying the set object
+(the designed response, 001 eq. 9-10, written out here) and a controller compiled with it; the
+runtime's checks against the rigid-body conditions written out here.
 """
 from __future__ import annotations
 
@@ -15,6 +18,7 @@ import yaml
 
 import mac
 from mac.describe import urdf_chain_model
+from mac.harness.simulate import simulate
 
 from conftest import EXAMPLES, write_system
 
@@ -166,7 +170,7 @@ def test_set_4kg_equals_compiled_4kg(tmp_path, rng):
 
 @pytest.mark.parametrize("paths, expected", [
     (["arms.other.payload"], "unknown runtime parameter 'arms.other.payload'; accepted: arms.arm.payload"),
-    (["object.mass"], "'object.mass' is not a runtime parameter (the held object's inertia is a constant"),
+    (["object.mass"], "'object.mass' is not a runtime parameter (the arms hold no object); accepted: arms.arm.payload"),
     (["arms.arm.payload", "arms.arm.payload"], "codegen.runtime_parameters[1]: 'arms.arm.payload' is listed twice"),
 ])
 def test_bad_path_is_one_line_exit_2(tmp_path, capsys, paths, expected):
@@ -204,3 +208,149 @@ def test_a_law_without_runtime_parameters_refuses_them(tmp_path):
     with pytest.raises(mac.describe.DescribeError,
                        match=r"codegen\.runtime_parameters: the motor_voltage law takes no runtime parameters"):
         mac.load_system(write_system(tmp_path, doc))
+
+
+# ----------------------------------------------------------------------------- a held object
+
+CHAIN = "two_planar3"
+#: what the planar pair carries in the tests below: a heavier object (the file's: 40 kg, Izz 4)
+#: and a payload on arm2's tip (none in the file), and retuned poles
+CARRIED_OBJECT = {"mass": 55.0, "inertia": [1.0, 1.0, 5.5, 0, 0, 0]}
+CARRIED_PAYLOAD = {"mass": 2.0, "com": [0.05, 0.01, 0.0], "inertia": [0.01, 0.02, 0.03]}
+CARRIED_POLES = {"zeta": 0.8, "omega_n": 14.0}
+
+
+def chain_doc(runtime: bool) -> dict:
+    """examples/two_planar3.yaml, LQ off; with `runtime` its object, arm2's payload and the
+    poles as runtime parameters (the file's values), else what the pair carries as constants."""
+    doc = yaml.safe_load((EXAMPLES / f"{CHAIN}.yaml").read_text())
+    doc["controller"]["lq"] = None
+    if runtime:
+        doc["codegen"] = {"runtime_parameters": ["object.mass", "object.inertia", "arms.arm2.payload",
+                                                 "controller.poles"]}
+    else:
+        doc["object"].update(CARRIED_OBJECT)
+        doc["arms"][1]["payload"] = CARRIED_PAYLOAD
+        doc["controller"]["poles"] = CARRIED_POLES
+    return doc
+
+
+def carried_params() -> np.ndarray:
+    """The runtime vector of what the pair carries: arm2's payload (10), the object's mass and
+    inertia (xx, xy, xz, yy, yz, zz), zeta and omega_n (docs/system-file.md's order)."""
+    Ixx, Iyy, Izz = CARRIED_PAYLOAD["inertia"]
+    I = np.diag(CARRIED_OBJECT["inertia"][:3])
+    return np.r_[payload_vector(CARRIED_PAYLOAD["mass"], CARRIED_PAYLOAD["com"], np.diag([Ixx, Iyy, Izz])),
+                 CARRIED_OBJECT["mass"], I[0, 0], I[0, 1], I[0, 2], I[1, 1], I[1, 2], I[2, 2],
+                 CARRIED_POLES["zeta"], CARRIED_POLES["omega_n"]]
+
+
+@pytest.fixture(scope="module")
+def chain_pair(tmp_path_factory):
+    """(runtime controller, constant controller, the carried system): the planar pair compiled
+    with its object, payload and poles as runtime parameters and as what it carries."""
+    tmp = tmp_path_factory.mktemp("chain_rp")
+    runtime = mac.compile(mac.load_system(write_system(tmp, chain_doc(True), "rt.yaml")), tmp / "rt", log=lambda m: None)
+    carried = mac.load_system(write_system(tmp, chain_doc(False), "carried.yaml"))
+    fixed = mac.compile(carried, tmp / "fixed", log=lambda m: None)
+    return runtime, fixed, carried
+
+
+def test_chain_names_defaults_and_refusals(chain_pair):
+    """The object's entries after the payloads, before the poles, at the file's values; a mass
+    of 0 or less, an indefinite inertia or a NaN are refused and change nothing; a planar
+    task's inertia may break the triangle inequality (the file's own check skips it there)."""
+    runtime, _, _ = chain_pair
+    assert runtime.param_names == ([f"arms.arm2.payload.{n}" for n in NAMES] + ["object.mass"]
+                                   + [f"object.inertia[{i}]" for i in range(6)]
+                                   + ["controller.poles.zeta", "controller.poles.omega_n"])
+    doc = yaml.safe_load((EXAMPLES / f"{CHAIN}.yaml").read_text())
+    Ixx, Iyy, Izz = doc["object"]["inertia"][:3]
+    assert Ixx + Iyy < Izz  # the example's placeholders
+    np.testing.assert_array_equal(runtime.params[10:17], [doc["object"]["mass"], Ixx, 0, 0, Iyy, 0, Izz])
+    good = carried_params()
+    runtime.params = good
+    for i, v, status in ((10, 0.0, "IMPLAUSIBLE_INPUT"), (10, -1.0, "IMPLAUSIBLE_INPUT"),
+                         (12, 2.0, "IMPLAUSIBLE_INPUT"),  # xy^2 > xx yy: indefinite
+                         (16, -0.1, "IMPLAUSIBLE_INPUT"), (13, np.nan, "NONFINITE_INPUT")):
+        p = good.copy()
+        p[i] = v
+        with pytest.raises(ValueError, match=status):
+            runtime.params = p
+        np.testing.assert_array_equal(runtime.params, good)
+
+
+def test_chain_set_equals_compiled(chain_pair, rng):
+    """Set to what the pair carries, the runtime controller's torque equals that of the one
+    compiled with it (to round-off); at the file's values it differs (the set matters)."""
+    runtime, fixed, carried = chain_pair
+    sim = carried.simulation
+    q0 = mac.closure(carried, sim.object_pose, sim.q0)
+    runtime.params = np.r_[runtime.params[:10], 40.0, 1.0, 0, 0, 1.0, 0, 4.0, 1.0, 10.0]  # the file's
+    runtime.reset()
+    args = [(q0 + rng.normal(0, 0.02, 6), rng.normal(0, 0.3, 6), sim.object_pose + rng.normal(0, 0.01, 3),
+             rng.normal(0, 0.1, 3), rng.normal(0, 0.5, 3)) for _ in range(6)]
+    before = [runtime.step(0.0, *a) for a in args]
+    runtime.params = carried_params()
+    for a, b in zip(args, before):
+        t_fixed, t_rt = fixed.step(0.0, *a), runtime.step(0.0, *a)
+        assert fixed.last_status == runtime.last_status == 0
+        scale = np.abs(t_fixed).max()
+        np.testing.assert_allclose(t_rt, t_fixed, rtol=0, atol=1e-12 * scale)
+        assert np.abs(b - t_fixed).max() > 1e-3 * scale
+
+
+@pytest.mark.exactness("closed_chain")
+def test_chain_set_object_tracks_as_designed(chain_pair):
+    """Pinocchio's constrained plant carrying the heavier object and arm2's payload: the runtime
+    controller set to them moves the object as designed, e'' + 2 zeta' wn' e' + wn'^2 e = 0 with
+    the set zeta', omega_n' (as RK4 integrates it), to the closure residual's level
+    (tests/test_closed_chain.py's bound); left at the file's object it does not."""
+    from rk4_order import rk4_response
+
+    runtime, _, carried = chain_pair
+    sim = carried.simulation
+    q0 = mac.closure(carried, sim.object_pose, sim.q0)
+    delta = np.array([0.02, -0.015, 0.03])
+    yd, z = sim.object_pose + delta, np.zeros(3)
+    zeta, wn = CARRIED_POLES["zeta"], CARRIED_POLES["omega_n"]
+    A = np.array([[0.0, 1.0], [-wn ** 2, -2 * zeta * wn]])  # e'' + 2 zeta wn e' + wn^2 e = 0 (001, eq. 9-10)
+    runtime.params = carried_params()
+    runtime.reset()
+    r = simulate(runtime, carried, lambda t: (yd, z, z), q0, duration=1.0, dt=1e-3, rate=None)
+    rk4 = np.array([rk4_response(A, [-d, 0.0], 1e-3, r.t) for d in delta]).T
+    off = np.abs(r.e - rk4).max(axis=0)
+    assert np.all(off < 1000 * np.finfo(float).eps * np.pi + 2 * r.drift.max()), (off, r.drift.max())
+    assert set(r.status.tolist()) == {0}
+    runtime.params = np.r_[runtime.params[:10], 40.0, 1.0, 0, 0, 1.0, 0, 4.0, zeta, wn]  # the file's object
+    runtime.reset()
+    wrong = simulate(runtime, carried, lambda t: (yd, z, z), q0, duration=1.0, dt=1e-3, rate=None)
+    assert np.abs(wrong.e - rk4).max() > 1e3 * off.max()
+
+
+@pytest.mark.slow
+def test_two_ur5_set_object_equals_compiled(tmp_path, rng):
+    """examples/two_ur5_runtime_object.yaml (spatial, LQ on), set to a 5 kg box with another
+    inertia and a 1.5 kg tool on the left flange, gives the torque of the file compiled with
+    them."""
+    doc = yaml.safe_load((EXAMPLES / "two_ur5_runtime_object.yaml").read_text())
+    runtime = mac.compile(mac.load_system(EXAMPLES / "two_ur5_runtime_object.yaml"), tmp_path / "rt", log=lambda m: None)
+    box = {"mass": 5.0, "inertia": [0.05, 0.04, 0.06, 0.002, -0.001, 0.003]}  # Ixx Iyy Izz Ixy Ixz Iyz
+    tool = {"mass": 1.5, "com": [0.0, 0.01, 0.04], "inertia": [0.003, 0.002, 0.002]}
+    doc["object"].update(box)
+    doc["arms"][0]["payload"] = tool
+    del doc["codegen"]
+    carried = mac.load_system(write_system(tmp_path, doc))
+    fixed = mac.compile(carried, tmp_path / "fixed", log=lambda m: None)
+    assert runtime.param_names[:11] == [f"arms.left.payload.{n}" for n in NAMES] + ["object.mass"]
+    xx, yy, zz, xy, xz, yz = box["inertia"]
+    runtime.params = np.r_[payload_vector(tool["mass"], tool["com"], np.diag(tool["inertia"])),
+                           box["mass"], xx, xy, xz, yy, yz, zz]
+    sim = carried.simulation
+    q0 = mac.closure(carried, sim.object_pose, sim.q0)
+    for _ in range(6):
+        a = (q0 + rng.normal(0, 0.01, 12), rng.normal(0, 0.3, 12), sim.object_pose + rng.normal(0, 0.01, 6),
+             rng.normal(0, 0.1, 6), rng.normal(0, 0.5, 6))
+        t_fixed, t_rt = fixed.step(0.0, *a), runtime.step(0.0, *a)
+        assert fixed.last_status == runtime.last_status == 0
+        np.testing.assert_allclose(t_rt, t_fixed, rtol=0, atol=1e-11 * np.abs(t_fixed).max())

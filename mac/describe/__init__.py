@@ -46,7 +46,8 @@ from .data import (Arm, Codegen, Contact, Controller, GraspedObject, Joint, Meas
 from .reader import (MAX_FILE_BYTES, MAX_YAML_DEPTH, MAX_YAML_NODES, _Reader, check_inertia, load_yaml,
                      read_text_file)
 from .urdf import MAX_URDF_BYTES, _frame_id, resolve_urdf, urdf_chain_model
-from .robots import DATA, MIN_JOINT_STIFFNESS, MIN_MOTOR, NEEDS, builtin_tables, fold_inertia, payload_entries, PAYLOAD_ENTRIES, POLE_ENTRIES
+from .robots import (DATA, MIN_JOINT_STIFFNESS, MIN_MOTOR, NEEDS, builtin_tables, fold_inertia, object_entries,
+                     payload_entries, OBJECT_ENTRIES, PAYLOAD_ENTRIES, POLE_ENTRIES)
 from .objects import SURFACE_MAX_VALUE, SURFACE_REACH, hinge_wrench_basis, hinged_arm, mobility
 from .simulation import PLANT_OBJECT_FACTOR, check_perturbation, check_rate
 from .controller import _CONTROLLER_KEYS, _FORMULATION_ONLY
@@ -55,6 +56,6 @@ from .system import _ARM_KEYS, _TOP_KEYS, FORMULATIONS, OptionsContext, load_sys
 __all__ = [
     "DescribeError", "Placement", "Joint", "Motors", "Arm", "GraspedObject", "Task", "Contact", "Sensor",
     "Controller", "Measurement",
-    "Simulation", "Codegen", "System", "load_system", "builtin_tables", "payload_entries", "PAYLOAD_ENTRIES", "POLE_ENTRIES", "parse_expression", "resolve_urdf",
+    "Simulation", "Codegen", "System", "load_system", "builtin_tables", "object_entries", "payload_entries", "OBJECT_ENTRIES", "PAYLOAD_ENTRIES", "POLE_ENTRIES", "parse_expression", "resolve_urdf",
     "urdf_chain_model",
 ]

@@ -389,9 +389,11 @@ PAYLOAD_ENTRIES = ("mass", "com[0]", "com[1]", "com[2]", "inertia[0]", "inertia[
                    "inertia[3]", "inertia[4]", "inertia[5]")
 #: The entries of ``controller.poles`` as a runtime parameter, after the payloads.
 POLE_ENTRIES = ("zeta", "omega_n")
-#: Why a key path is not (yet) a runtime parameter, by its form.
-_NOT_RUNTIME = {"object.mass": "the held object's inertia is a constant of the closed-chain model",
-                "object.inertia": "the held object's inertia is a constant of the closed-chain model"}
+#: The held object's runtime parameters (``object.mass``, ``object.inertia``) and their
+#: entries' names: its mass (kg), and its inertia about the centre of mass, object-frame axes
+#: (kg m^2; xx, xy, xz, yy, yz, zz), after the payloads, in this order.
+OBJECT_ENTRIES = {"object.mass": ("object.mass",),
+                  "object.inertia": tuple(f"object.inertia[{i}]" for i in range(6))}
 
 
 def _poles_refusal(controller: Controller) -> str | None:
@@ -415,16 +417,28 @@ def payload_entries(arm: Arm) -> tuple[np.ndarray, list[str]]:
     return values, [f"arms.{arm.name}.payload.{e}" for e in PAYLOAD_ENTRIES]
 
 
-def _runtime_parameters(rd: _Reader, node: Any, arms: list[Arm], controller: Controller) -> tuple[str, ...]:
+def object_entries(obj) -> tuple[np.ndarray, list[str]]:
+    """The default values and names of the held object `obj`'s runtime parameters, every form of
+    :data:`OBJECT_ENTRIES` (a System's ``codegen.runtime_parameters`` picks among them)."""
+    I = np.asarray(obj.inertia, dtype=float)
+    return (np.array([obj.mass, I[0, 0], I[0, 1], I[0, 2], I[1, 1], I[1, 2], I[2, 2]]),
+            [n for names in OBJECT_ENTRIES.values() for n in names])
+
+
+def _runtime_parameters(rd: _Reader, node: Any, arms: list[Arm], controller: Controller,
+                        holds_object: bool = False) -> tuple[str, ...]:
     """``codegen.runtime_parameters``: distinct key paths of the accepted forms (``arms.<arm>.payload``,
-    ``controller.poles`` in the form {zeta, omega_n} with the LQ loop off)."""
+    ``object.mass`` and ``object.inertia`` when the arms hold an object, ``controller.poles`` in
+    the form {zeta, omega_n} with the LQ loop off)."""
     key = "codegen.runtime_parameters"
     most = _schema.key(key).count[1]
     if not isinstance(node, list) or len(node) > most:
         raise rd.fail(key, f"expected a list of at most {most} key paths; got {_show(node)}")
     poles = _poles_refusal(controller)
-    accepted = [f"arms.{a.name}.payload" for a in arms] + ([] if poles else ["controller.poles"])
-    why_not = {**_NOT_RUNTIME, **({"controller.poles": poles} if poles else {})}
+    accepted = ([f"arms.{a.name}.payload" for a in arms] + (list(OBJECT_ENTRIES) if holds_object else [])
+                + ([] if poles else ["controller.poles"]))
+    why_not = {**({} if holds_object else dict.fromkeys(OBJECT_ENTRIES, "the arms hold no object")),
+               **({"controller.poles": poles} if poles else {})}
     out: list[str] = []
     for i, path in enumerate(node):
         k = f"{key}[{i}]"

@@ -123,7 +123,8 @@ def system_from_dict(doc: Any, path: Path) -> System:
         planner = int(planner)
     codegen = Codegen(rd.choice(S("codegen.real").get(cg), "codegen.real", S("codegen.real").choices),
                       rd.choice(S("codegen.optimize").get(cg), "codegen.optimize", S("codegen.optimize").choices),
-                      planner, _runtime_parameters(rd, S("codegen.runtime_parameters").get(cg), arms, controller))
+                      planner, _runtime_parameters(rd, S("codegen.runtime_parameters").get(cg), arms, controller,
+                                                   holds_object=doc.get("object") is not None))
     arms = [dataclasses.replace(a, runtime_payload=True) if f"arms.{a.name}.payload" in codegen.runtime_parameters
             else a for a in arms]
     obj = _object(rd, doc["object"], [a.name for a in arms]) if doc.get("object") is not None else None

@@ -15,6 +15,7 @@ class ClosedChain(Law):
     holds_object = True
     summary = "m arms holding one object, the object pose the output"
     runtime_parts = ("runtime.inc",)  # A^-1 in closed form, the per-arm block systems
+    runtime_parameters = True  # payloads, object.mass and object.inertia enter rnea and Mo, bo as symbols
 
     def output_names(self, system) -> list[str]:
         k = self.internal_outputs(system)
