@@ -22,6 +22,9 @@
 #ifdef MAC_POLES_AT
   for (i = 0; i < MAC_RSUM; ++i) w->kg[i] = mac_k_file[i];
 #endif
+#ifdef MAC_LQ_RUNTIME
+  for (i = 0; i < MAC_RSUM; ++i) w->lqk[i] = mac_lq_k[i]; /* the file's steady gain (one row) */
+#endif
 
 /*@ functions */
 #if MAC_NPAYLOAD > 0 || defined(MAC_OBJECT_INERTIA_AT)
@@ -84,10 +87,41 @@ static void mac_pole_gains(mac_real zeta, mac_real wn, mac_real *k) {
 }
 #endif
 
+#ifdef MAC_LQ_RUNTIME
+/* The steady LQ gains K of every channel degree mac_deg[d] (1 or 2) with pole gains k (as
+ * mac_k): K = R^-1 b' P, P the stabilizing solution of A'P + PA - P b R^-1 b'P + Q = 0 for
+ * A the channel's closed loop e^(r) = -sum k_j e^(j), b = e_r, Q = diag(q, q_rate), R = r
+ * (001, eq. 16; mac.design's control.lqr).  In closed form: the closed loop A - bK has the
+ * stable roots of a(s) a(-s) + (q - q_rate s^2) / R (Chang-Letov), a(s) = s^2 + k1 s + k0,
+ * which are those of s^2 + c1 s + c0 with c0 = sqrt(k0^2 + q / R), c1 = sqrt(k1^2 - 2 k0 +
+ * 2 c0 + q_rate / R); K = [c0 - k0, c1 - k1], written without the differences' cancellation
+ * (each a quotient of positive terms).  r = 1: K = sqrt(k^2 + q / R) - k likewise. */
+static void mac_lq_steady(const mac_real *k, mac_real *K) {
+  const mac_real qr = (mac_real)MAC_LQ_QW / (mac_real)MAC_LQ_RW;
+  const mac_real qd = (mac_real)MAC_LQ_QRATE / (mac_real)MAC_LQ_RW;
+  int d, col = 0;
+  for (d = 0; d < MAC_NDEG; ++d) {
+    if (mac_deg[d] == 1) {
+      K[col] = qr / (MAC_SQRT(k[col] * k[col] + qr) + k[col]);
+      col += 1;
+    } else {
+      const mac_real k0 = k[col], k1 = k[col + 1];
+      const mac_real d0 = qr / (MAC_SQRT(k0 * k0 + qr) + k0);
+      K[col] = d0;
+      K[col + 1] = (2 * d0 + qd) / (MAC_SQRT(k1 * k1 + 2 * d0 + qd) + k1);
+      col += 2;
+    }
+  }
+}
+#endif
+
 int MAC_FN(set_params)(MAC_WORK *w, const mac_real *p) {
   int i;
 #ifdef MAC_POLES_AT
   mac_real kg[MAC_RSUM];
+#endif
+#ifdef MAC_LQ_RUNTIME
+  mac_real lqk[MAC_RSUM];
 #endif
   if (!w || !p) return MAC_STATUS_BAD_ARGUMENT;
   if (!mac_finite(p, MAC_NP)) return MAC_STATUS_NONFINITE_INPUT;
@@ -110,6 +144,11 @@ int MAC_FN(set_params)(MAC_WORK *w, const mac_real *p) {
     return MAC_STATUS_IMPLAUSIBLE_INPUT;
   mac_pole_gains(p[MAC_POLES_AT], p[MAC_POLES_AT + 1], kg);
   if (!mac_finite(kg, MAC_RSUM)) return MAC_STATUS_IMPLAUSIBLE_INPUT;
+#ifdef MAC_LQ_RUNTIME
+  mac_lq_steady(kg, lqk);
+  if (!mac_finite(lqk, MAC_RSUM)) return MAC_STATUS_IMPLAUSIBLE_INPUT;
+  for (i = 0; i < MAC_RSUM; ++i) w->lqk[i] = lqk[i];
+#endif
   for (i = 0; i < MAC_RSUM; ++i) w->kg[i] = kg[i];
 #endif
   for (i = 0; i < MAC_NP; ++i) w->prm[i] = p[i]; /* the whole set, after every check */

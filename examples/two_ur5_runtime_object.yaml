@@ -2,8 +2,9 @@
 # (codegen.runtime_parameters): compiled with the 3 kg box of the file, set to another box at
 # run time (<name>_set_params, ctrl.params) without recompiling; the object's dynamics (Mo, bo)
 # and the load distribution follow on the next tick.  The left arm's payload (a tool between
-# its flange and the grasp; none in the file) is a runtime parameter too.  The LQ loop stays
-# on: its tables depend on the poles, not on the inertias.
+# its flange and the grasp; none in the file) and the poles are runtime parameters too: the
+# steady LQ loop stays on, its gain solved again for the set poles (a closed form of the
+# Riccati equation; a finite horizon's table would be integrated at compile time).
 # Kutzbach-Grubler: 6 (1 - 2) + 12 = 6.
 name: two_ur5_ro
 gravity: [0, 0, -9.81]
@@ -36,4 +37,4 @@ simulate:
   move: [0.05, 0.05, 0.1, 0.2, 0.1, -0.1]
   move_time: [0, 1.5]
 codegen:
-  runtime_parameters: [object.mass, object.inertia, arms.left.payload]
+  runtime_parameters: [object.mass, object.inertia, arms.left.payload, controller.poles]

@@ -36,7 +36,7 @@ import hashlib
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import casadi as ca
 import numpy as np
@@ -792,11 +792,14 @@ def _param_model_functions(model: Model, name: str, q: ca.SX, qd: ca.SX) -> list
     return out + [ca.Function(f"{name}_tip_pose", [q, p], poses)]
 
 
-def _params_source(model: Model, name: str, real: str, degrees: Sequence[int]) -> tuple[str, str]:
+def _params_source(model: Model, name: str, real: str, degrees: Sequence[int],
+                   lq: Mapping | None = None) -> tuple[str, str]:
     """The header's and the config's text of the runtime parameters (codegen.runtime_parameters):
     ``<NAME>_NP``, the names table and the entry points; ``MAC_NP``, the defaults and the ranges
     the runtime part ``csrc/mac_params.inc`` checks, and with runtime poles the channel degrees
-    `degrees` whose gains it recomputes.  Empty strings without parameters."""
+    `degrees` whose gains it recomputes, and with the steady LQ loop `lq` on (controller.lq,
+    horizon null) its weights, whose gain it solves again (``MAC_LQ_RUNTIME``).  Empty strings
+    without parameters."""
     rp = model.params
     if not rp.n:
         return "", ""
@@ -826,6 +829,14 @@ def _params_source(model: Model, name: str, real: str, degrees: Sequence[int]) -
         f"#define MAC_OMEGA_MIN {_c_number(OMEGA_N[0], real)}\n#define MAC_OMEGA_MAX {_c_number(OMEGA_N[1], real)}\n"
         f"#define MAC_NDEG {len(degrees)}\n/* the channels' relative degrees, in the gain columns' order */\n"
         + _c_array("mac_deg", list(degrees), real, "int"))
+    if rp.poles_at is not None and lq is not None:
+        if lq.get("horizon") is not None or max(degrees) > 2:  # mac.describe refuses them
+            raise ValueError("runtime poles with the LQ loop need its steady state (horizon null) on "
+                             "channels of relative degree 1 or 2")
+        poles += ("/* controller.lq's weights: set_params solves the steady LQ gain of the set poles */\n"
+                  f"#define MAC_LQ_RUNTIME 1\n#define MAC_LQ_QW {_c_number(float(lq['q']), real)}\n"
+                  f"#define MAC_LQ_QRATE {_c_number(float(lq.get('q_rate', lq['q'])), real)}\n"
+                  f"#define MAC_LQ_RW {_c_number(float(lq['r']), real)}\n")
     config = (f"#define MAC_NP {rp.n}\n#define MAC_NPAYLOAD {npayload}\n" + held +
               f"#define MAC_PARAM_MAX_MASS {_c_number(MAX_MASS, real)}\n"
               f"#define MAC_PARAM_MAX_LENGTH {_c_number(MAX_LENGTH, real)}\n"
@@ -1068,8 +1079,10 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
         fields.append(("mac_real", "prm", model.params.n, "the runtime parameters (set_params)"))
         if model.params.poles_at is not None:
             fields.append(("mac_real", "kg", rsum, "the pole gains of the runtime controller.poles"))
+            if system.controller.lq is not None:
+                fields.append(("mac_real", "lqk", rsum, "the steady LQ gains of the runtime poles"))
         status_text.update(STATUS_DOC_PARAMS)
-    params_h, params_cfg = _params_source(model, name, real, degrees)
+    params_h, params_cfg = _params_source(model, name, real, degrees, system.controller.lq)
     R = f"{name}_real"
     struct, work_bytes = _work_struct(fields, real, R)
     abi = (f"mac {__version__}; name {name}; digest {system.digest}; real {real}; nq {nq}; ny {nyp}; "

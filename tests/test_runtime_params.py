@@ -118,6 +118,36 @@ def test_set_poles_give_the_pole_placement_of_001(example_controller):
         np.testing.assert_allclose(v, expected, rtol=0, atol=1e-10 * (1 + wn ** 2))
 
 
+@pytest.mark.parametrize("q_rate", [None, 4.0])
+def test_set_poles_with_the_steady_lq_loop(tmp_path, q_rate):
+    """With the steady LQ loop on (controller.lq, horizon null), set poles give v = yd'' -
+    (k + K) [e; e'] with k the pole gains of 001 eq. 9-10 and K = R^-1 b' P the steady LQ gain
+    of that channel (001, eq. 16), P from python-control's ``lqr`` (not mac's closed form),
+    read back from the step's torque as v = beta^-1 (tau - alpha)."""
+    import control
+
+    doc = yaml.safe_load((EXAMPLES / f"{EXAMPLE}.yaml").read_text())
+    lq = {"q": 100.0, "r": 0.01, "horizon": None, **({"q_rate": q_rate} if q_rate else {})}
+    doc["controller"]["lq"] = lq
+    ctrl = mac.compile(mac.load_system(write_system(tmp_path, doc)), tmp_path / "out", log=lambda m: None)
+    q, qd = np.array([0.3, -1.2, 1.4, -1.6, -1.5, 0.2]), np.array([0.1, -0.2, 0.15, 0.05, -0.1, 0.2])
+    y, yd1 = ctrl.output(q), ctrl.output_jacobian(q) @ qd
+    yd = y + np.array([0.01, -0.02, 0.015, 0.02, -0.01, 0.03])
+    ydot_d, yddot_d = np.array([0.05, 0, -0.02, 0.1, 0, 0.03]), np.array([0.2, -0.1, 0, 0.3, 0.1, 0])
+    e, ed = y - yd, yd1 - ydot_d
+    Q = np.diag([lq["q"], q_rate or lq["q"]])
+    for zeta, wn in ((1.0, 10.0), (0.7, 25.0), (3.0, 0.5), (0.05, 400.0)):
+        if (zeta, wn) != (1.0, 10.0):  # the first: the file's poles, before any set
+            ctrl.params = np.r_[ctrl.params[:10], zeta, wn]
+        k = np.array([wn ** 2, 2 * zeta * wn])
+        K = np.asarray(control.lqr(np.array([[0.0, 1.0], -k]), np.array([[0.0], [1.0]]), Q, [[lq["r"]]])[0]).ravel()
+        tau = ctrl.step(0.0, q, qd, yd, ydot_d, yddot_d)
+        assert ctrl.last_status == 0
+        v = np.linalg.solve(ctrl.beta(q, qd), tau - ctrl.alpha(q, qd))
+        expected = yddot_d - (k[0] + K[0]) * e - (k[1] + K[1]) * ed
+        np.testing.assert_allclose(v, expected, rtol=0, atol=1e-9 * (1 + np.abs(k + K).max()) * np.abs(e).max())
+
+
 def test_refused_sets_change_nothing(example_controller):
     """NaN, a negative mass, an indefinite inertia, one breaking the triangle inequality: the
     library refuses the whole set (ValueError naming its status), the parameters stay."""
@@ -190,7 +220,12 @@ def test_bad_path_is_one_line_exit_2(tmp_path, capsys, paths, expected):
 
 
 @pytest.mark.parametrize("controller, expected", [
-    ({"lq": {"q": 100.0, "r": 0.01}}, "the LQ tables are designed from the poles at compile time; expected controller.lq: null with runtime poles"),
+    ({"lq": {"q": 100.0, "r": 0.01, "horizon": 2.0}},
+     "the finite-horizon LQ table is integrated from the poles at compile time; expected controller.lq.horizon: "
+     "null (the steady-state gain, solved again at run time) or controller.lq: null with runtime poles"),
+    ({"lq": {"q": 100.0, "r": 0.01, "integral": True}},
+     "controller.lq.integral's third-order channels take their LQ gain from a compile-time Riccati solve; "
+     "expected no integral with runtime poles"),
     ({"poles": [-8, -12]}, "an explicit list of poles; expected controller.poles {zeta, omega_n}"),
 ])
 def test_runtime_poles_need_zeta_omega_n_and_no_lq(tmp_path, controller, expected):
@@ -330,22 +365,23 @@ def test_chain_set_object_tracks_as_designed(chain_pair):
 
 @pytest.mark.slow
 def test_two_ur5_set_object_equals_compiled(tmp_path, rng):
-    """examples/two_ur5_runtime_object.yaml (spatial, LQ on), set to a 5 kg box with another
-    inertia and a 1.5 kg tool on the left flange, gives the torque of the file compiled with
-    them."""
+    """examples/two_ur5_runtime_object.yaml (spatial, the steady LQ loop on), set to a 5 kg box
+    with another inertia, a 1.5 kg tool on the left flange and new poles, gives the torque of
+    the file compiled with them (its LQ gain from python-control's lqr at compile time)."""
     doc = yaml.safe_load((EXAMPLES / "two_ur5_runtime_object.yaml").read_text())
     runtime = mac.compile(mac.load_system(EXAMPLES / "two_ur5_runtime_object.yaml"), tmp_path / "rt", log=lambda m: None)
     box = {"mass": 5.0, "inertia": [0.05, 0.04, 0.06, 0.002, -0.001, 0.003]}  # Ixx Iyy Izz Ixy Ixz Iyz
     tool = {"mass": 1.5, "com": [0.0, 0.01, 0.04], "inertia": [0.003, 0.002, 0.002]}
     doc["object"].update(box)
     doc["arms"][0]["payload"] = tool
+    doc["controller"]["poles"] = {"zeta": 0.8, "omega_n": 12.0}
     del doc["codegen"]
     carried = mac.load_system(write_system(tmp_path, doc))
     fixed = mac.compile(carried, tmp_path / "fixed", log=lambda m: None)
     assert runtime.param_names[:11] == [f"arms.left.payload.{n}" for n in NAMES] + ["object.mass"]
     xx, yy, zz, xy, xz, yz = box["inertia"]
     runtime.params = np.r_[payload_vector(tool["mass"], tool["com"], np.diag(tool["inertia"])),
-                           box["mass"], xx, xy, xz, yy, yz, zz]
+                           box["mass"], xx, xy, xz, yy, yz, zz, 0.8, 12.0]
     sim = carried.simulation
     q0 = mac.closure(carried, sim.object_pose, sim.q0)
     for _ in range(6):

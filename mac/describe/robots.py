@@ -400,9 +400,14 @@ def _poles_refusal(controller: Controller) -> str | None:
     """Why ``controller.poles`` cannot be a runtime parameter of `controller` (None: it can)."""
     if controller.poles is not None:
         return "an explicit list of poles; expected controller.poles {zeta, omega_n}"
-    if controller.lq is not None:
-        return ("the LQ tables are designed from the poles at compile time; expected controller.lq: "
-                "null with runtime poles")
+    lq = controller.lq
+    if lq is not None and lq.get("horizon") is not None:
+        return ("the finite-horizon LQ table is integrated from the poles at compile time; expected "
+                "controller.lq.horizon: null (the steady-state gain, solved again at run time) or "
+                "controller.lq: null with runtime poles")
+    if lq is not None and lq.get("integral"):
+        return ("controller.lq.integral's third-order channels take their LQ gain from a compile-time "
+                "Riccati solve; expected no integral with runtime poles")
     if getattr(controller.options, "sampled", False):
         return "controller.sampled's gains are discretized at compile time"
     return None
