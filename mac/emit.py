@@ -807,15 +807,17 @@ def _params_source(model: Model, name: str, real: str, degrees: Sequence[int],
     listed = "".join(f" *   {i:2d} {n}\n" for i, n in enumerate(rp.names))
     header = (f"\n/* Runtime parameters (codegen.runtime_parameters): {NAME}_NP values, in this order; each\n"
               " * arm's payload is mass (kg), com[0..2] (m, tip frame), inertia[0..5] = xx, xy, xz, yy,\n"
-              " * yz, zz about the com (kg m^2, tip-frame axes); the held object's mass (kg) and inertia\n"
-              " * [0..5] (the same order, about its com, object-frame axes).  init sets the file's values.\n"
+              + (" * yz, zz about the com (kg m^2, tip-frame axes); the held object's mass (kg) and inertia\n"
+                 " * [0..5] (the same order, about its com, object-frame axes).  init sets the file's values.\n"
+                 if any(n.startswith("object.") for n in rp.names) else
+                 " * yz, zz about the com (kg m^2, tip-frame axes).  init sets the file's values.\n") +
               f"{listed} */\n"
               f"#define {NAME}_NP {rp.n}\n"
               f"/* The name of parameter i (as listed above); NULL outside 0 .. {NAME}_NP - 1. */\n"
               f"const char *{name}_param_name(int i);\n"
               "/* Set all NP parameters at once, for the next tick: OK, or BAD_ARGUMENT (a null pointer),\n"
-              " * NONFINITE_INPUT or IMPLAUSIBLE_INPUT (a payload's mass < 0, an object's <= 0, an inertia\n"
-              " * not positive semidefinite or breaking the triangle inequality, a value past the file's\n"
+              " * NONFINITE_INPUT or IMPLAUSIBLE_INPUT (a mass < 0, an object's <= 0, an inertia not\n"
+              " * positive semidefinite or breaking the triangle inequality, a value past the file's\n"
               " * ranges, such as zeta and omega_n's; docs/c-api.md), and then nothing changed. */\n"
               f"int {name}_set_params({name}_work *w, const {R} *p);\n"
               "/* The NP parameters in use into p: OK, or BAD_ARGUMENT. */\n"

@@ -549,10 +549,12 @@ ROOT = Key("", "mapping", "A mac system file.", children=(
             "instead of as constants, each a key path as mac explain prints it with the arm's "
             "name: arms.<arm>.payload (the arm's payload, 10 entries: mass, com[0..2], "
             "inertia[0..5] = xx, xy, xz, yy, yz, zz about the centre of mass, tip-frame axes; "
-            "the file's payload, or none, is the default) and controller.poles (zeta, omega_n, "
-            "after the payloads; the form {zeta, omega_n} with controller.lq null). "
-            "<name>_set_params sets them, checked (docs/c-api.md); the model and the pole gains "
-            "follow them. The task_space law only.", count=(0, MAX_RUNTIME_PARAMETERS), default=[],
+            "the file's payload, or none, is the default), object.mass and object.inertia (a held "
+            "object's mass, and its inertia about the centre of mass in the same order, object-frame "
+            "axes; after the payloads) and controller.poles (zeta, omega_n, last; the form {zeta, "
+            "omega_n}, with controller.lq null or steady: horizon null, no integral). "
+            "<name>_set_params sets them, checked (docs/c-api.md); the model, the pole gains and "
+            "the steady LQ gain follow them. The task_space and closed_chain laws.", count=(0, MAX_RUNTIME_PARAMETERS), default=[],
             example=["arms.arm.payload"],
             items=Key("[]", "string", "A key path, as mac explain prints it with the arm's name.")),)),
     Key("simulate", "mapping", "The closed-loop run of mac simulate (without it: a "

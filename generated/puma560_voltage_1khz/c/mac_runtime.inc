@@ -298,6 +298,7 @@ static void mac_output(MAC_WORK *w, const mac_real *q, const mac_real *qd, const
   MAC_U(arg, res, MAC_CIW(w), MAC_CW(w), 0);
 }
 
+#ifndef MAC_LQ_RUNTIME /* runtime poles: the tick reads the steady gain of csrc/mac_params.inc */
 /* K (MAC_RSUM): the gains of a table of n rows (tab, MAC_RSUM columns) at time t, over
  * [0, T]: uniform in t (tw = 0) or in the warped time 1 - log1p((T - t) / tw) invl, dense near
  * the horizon T where the gain changes fastest (mac.design, lq_grid 'log'); linear
@@ -335,6 +336,7 @@ static void mac_lq_gain(mac_real t, mac_real *K) {
   mac_table_gain(t, mac_lq_k, MAC_LQ_N, (mac_real)MAC_LQ_T, 0, 0, K);
 #endif
 }
+#endif
 
 void MAC_FN(init)(MAC_WORK *w) {
   int i;
@@ -397,7 +399,11 @@ static int mac_tick(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *
   /* finite inputs, non-finite linearization: an overflow inside, or an exact 0 divisor;
    * the sensors' bits stay with it */
   if (mac_eval_lin(w, q, qd, xe) != 0) return mac_hold(w, tau, status | MAC_STATUS_NONFINITE_INTERNAL | MAC_STATUS_HELD);
+#ifdef MAC_LQ_RUNTIME /* the steady gain of the runtime poles (csrc/mac_params.inc) */
+  for (j = 0; j < MAC_RSUM; ++j) K[j] = w->lqk[j];
+#else
   mac_lq_gain(t, K);
+#endif
 #define MAC_REF(j) ref[j][i]
   for (i = 0; i < MAC_NY; ++i) {
 #if MAC_RUNIFORM /* one relative degree for every output: the loops unroll */

@@ -300,6 +300,7 @@ static void mac_output(MAC_WORK *w, const mac_real *q, const mac_real *qd, const
   MAC_U(arg, res, MAC_CIW(w), MAC_CW(w), 0);
 }
 
+#ifndef MAC_LQ_RUNTIME /* runtime poles: the tick reads the steady gain of csrc/mac_params.inc */
 /* K (MAC_RSUM): the gains of a table of n rows (tab, MAC_RSUM columns) at time t, over
  * [0, T]: uniform in t (tw = 0) or in the warped time 1 - log1p((T - t) / tw) invl, dense near
  * the horizon T where the gain changes fastest (mac.design, lq_grid 'log'); linear
@@ -337,6 +338,7 @@ static void mac_lq_gain(mac_real t, mac_real *K) {
   mac_table_gain(t, mac_lq_k, MAC_LQ_N, (mac_real)MAC_LQ_T, 0, 0, K);
 #endif
 }
+#endif
 
 void MAC_FN(init)(MAC_WORK *w) {
   int i;
@@ -425,7 +427,11 @@ static int mac_tick(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *
   if (mac_eval_lin(w, q, qd, xe) != 0) return mac_hold(w, tau, status | MAC_STATUS_NONFINITE_INTERNAL | MAC_STATUS_HELD);
   for (i = 0; i < MAC_NFORCE; ++i)
     if (!(w->contact[i] > (mac_real)0.5)) status |= MAC_STATUS_NO_CONTACT;
+#ifdef MAC_LQ_RUNTIME /* the steady gain of the runtime poles (csrc/mac_params.inc) */
+  for (j = 0; j < MAC_RSUM; ++j) K[j] = w->lqk[j];
+#else
   mac_lq_gain(t, K);
+#endif
 #define MAC_REF(j) ref[j][i]
   for (i = 0; i < MAC_NY; ++i) {
 #if MAC_RUNIFORM /* one relative degree for every output: the loops unroll */

@@ -300,6 +300,7 @@ static void mac_output(MAC_WORK *w, const mac_real *q, const mac_real *qd, const
   MAC_U(arg, res, MAC_CIW(w), MAC_CW(w), 0);
 }
 
+#ifndef MAC_LQ_RUNTIME /* runtime poles: the tick reads the steady gain of csrc/mac_params.inc */
 /* K (MAC_RSUM): the gains of a table of n rows (tab, MAC_RSUM columns) at time t, over
  * [0, T]: uniform in t (tw = 0) or in the warped time 1 - log1p((T - t) / tw) invl, dense near
  * the horizon T where the gain changes fastest (mac.design, lq_grid 'log'); linear
@@ -337,6 +338,7 @@ static void mac_lq_gain(mac_real t, mac_real *K) {
   mac_table_gain(t, mac_lq_k, MAC_LQ_N, (mac_real)MAC_LQ_T, 0, 0, K);
 #endif
 }
+#endif
 
 void MAC_FN(init)(MAC_WORK *w) {
   int i;
@@ -346,33 +348,48 @@ void MAC_FN(init)(MAC_WORK *w) {
 #ifdef MAC_POLES_AT
   for (i = 0; i < MAC_RSUM; ++i) w->kg[i] = mac_k_file[i];
 #endif
+#ifdef MAC_LQ_RUNTIME
+  for (i = 0; i < MAC_RSUM; ++i) w->lqk[i] = mac_lq_k[i]; /* the file's steady gain (one row) */
+#endif
   w->cond = 1;
 #if MAC_HOLD_PREDICT
   w->u_valid = 0;
 #endif
 }
 
-/* 1 when the 10 entries p of a payload describe a rigid body: 0 <= mass <= MAC_PARAM_MAX_MASS,
- * |com| <= MAC_PARAM_MAX_LENGTH per axis, an inertia positive semidefinite (its diagonal, its
- * principal 2 x 2 minors and its determinant >= 0, to a round-off of MAC_PARAM_RTOL of its
- * trace) with moments at most MAC_PARAM_MAX_INERTIA that satisfy the triangle inequality
- * (xx + yy >= zz: 2 int z^2 dm >= 0, in every frame, for every pair) */
-static int mac_payload_ok(const mac_real *p) {
-  const mac_real xx = p[4], xy = p[5], xz = p[6], yy = p[7], yz = p[8], zz = p[9];
+#if MAC_NPAYLOAD > 0 || defined(MAC_OBJECT_INERTIA_AT)
+/* 1 when the 6 entries I (xx, xy, xz, yy, yz, zz) are a rigid body's inertia about its centre
+ * of mass: positive semidefinite (its diagonal, its principal 2 x 2 minors and its determinant
+ * >= 0, to a round-off of MAC_PARAM_RTOL of its trace) with moments at most
+ * MAC_PARAM_MAX_INERTIA that satisfy the triangle inequality (xx + yy >= zz: 2 int z^2 dm >= 0,
+ * in every frame, for every pair) unless MAC_PARAM_PHYSICAL is 0 (a planar task, where only the
+ * moment about the plane's normal acts and files leave the others as placeholders, as the
+ * system file's own check) */
+static int mac_inertia_ok(const mac_real *I) {
+  const mac_real xx = I[0], xy = I[1], xz = I[2], yy = I[3], yz = I[4], zz = I[5];
   const mac_real e = (mac_real)MAC_PARAM_RTOL * (xx + yy + zz);
   mac_real det;
-  int i;
-  if (!(p[0] >= 0 && p[0] <= (mac_real)MAC_PARAM_MAX_MASS)) return 0;
-  for (i = 1; i < 4; ++i)
-    if (!(mac_abs(p[i]) <= (mac_real)MAC_PARAM_MAX_LENGTH)) return 0;
   if (!(xx >= 0 && yy >= 0 && zz >= 0)) return 0;
   if (!(xx <= (mac_real)MAC_PARAM_MAX_INERTIA && yy <= (mac_real)MAC_PARAM_MAX_INERTIA &&
         zz <= (mac_real)MAC_PARAM_MAX_INERTIA)) return 0;
-  if (xx + yy < zz - e || yy + zz < xx - e || zz + xx < yy - e) return 0;
+  if (MAC_PARAM_PHYSICAL && (xx + yy < zz - e || yy + zz < xx - e || zz + xx < yy - e)) return 0;
   if (xx * yy - xy * xy < -e * e || yy * zz - yz * yz < -e * e || xx * zz - xz * xz < -e * e) return 0;
   det = xx * (yy * zz - yz * yz) - xy * (xy * zz - yz * xz) + xz * (xy * yz - yy * xz);
   return det >= -e * e * e;
 }
+#endif
+
+#if MAC_NPAYLOAD > 0
+/* 1 when the 10 entries p of a payload describe a rigid body: 0 <= mass <= MAC_PARAM_MAX_MASS,
+ * |com| <= MAC_PARAM_MAX_LENGTH per axis, an inertia about it that mac_inertia_ok accepts */
+static int mac_payload_ok(const mac_real *p) {
+  int i;
+  if (!(p[0] >= 0 && p[0] <= (mac_real)MAC_PARAM_MAX_MASS)) return 0;
+  for (i = 1; i < 4; ++i)
+    if (!(mac_abs(p[i]) <= (mac_real)MAC_PARAM_MAX_LENGTH)) return 0;
+  return mac_inertia_ok(p + 4);
+}
+#endif
 
 #ifdef MAC_POLES_AT
 /* The pole gains of every channel degree mac_deg[d] (columns in that order, as mac_k): the
@@ -400,15 +417,56 @@ static void mac_pole_gains(mac_real zeta, mac_real wn, mac_real *k) {
 }
 #endif
 
+#ifdef MAC_LQ_RUNTIME
+/* The steady LQ gains K of every channel degree mac_deg[d] (1 or 2) with pole gains k (as
+ * mac_k): K = R^-1 b' P, P the stabilizing solution of A'P + PA - P b R^-1 b'P + Q = 0 for
+ * A the channel's closed loop e^(r) = -sum k_j e^(j), b = e_r, Q = diag(q, q_rate), R = r
+ * (001, eq. 16; mac.design's control.lqr).  In closed form: the closed loop A - bK has the
+ * stable roots of a(s) a(-s) + (q - q_rate s^2) / R (Chang-Letov), a(s) = s^2 + k1 s + k0,
+ * which are those of s^2 + c1 s + c0 with c0 = sqrt(k0^2 + q / R), c1 = sqrt(k1^2 - 2 k0 +
+ * 2 c0 + q_rate / R); K = [c0 - k0, c1 - k1], written without the differences' cancellation
+ * (each a quotient of positive terms).  r = 1: K = sqrt(k^2 + q / R) - k likewise. */
+static void mac_lq_steady(const mac_real *k, mac_real *K) {
+  const mac_real qr = (mac_real)MAC_LQ_QW / (mac_real)MAC_LQ_RW;
+  const mac_real qd = (mac_real)MAC_LQ_QRATE / (mac_real)MAC_LQ_RW;
+  int d, col = 0;
+  for (d = 0; d < MAC_NDEG; ++d) {
+    if (mac_deg[d] == 1) {
+      K[col] = qr / (MAC_SQRT(k[col] * k[col] + qr) + k[col]);
+      col += 1;
+    } else {
+      const mac_real k0 = k[col], k1 = k[col + 1];
+      const mac_real d0 = qr / (MAC_SQRT(k0 * k0 + qr) + k0);
+      K[col] = d0;
+      K[col + 1] = (2 * d0 + qd) / (MAC_SQRT(k1 * k1 + 2 * d0 + qd) + k1);
+      col += 2;
+    }
+  }
+}
+#endif
+
 int MAC_FN(set_params)(MAC_WORK *w, const mac_real *p) {
   int i;
 #ifdef MAC_POLES_AT
   mac_real kg[MAC_RSUM];
 #endif
+#ifdef MAC_LQ_RUNTIME
+  mac_real lqk[MAC_RSUM];
+#endif
   if (!w || !p) return MAC_STATUS_BAD_ARGUMENT;
   if (!mac_finite(p, MAC_NP)) return MAC_STATUS_NONFINITE_INPUT;
+#if MAC_NPAYLOAD > 0
   for (i = 0; i < MAC_NPAYLOAD; i += 10)
     if (!mac_payload_ok(p + i)) return MAC_STATUS_IMPLAUSIBLE_INPUT;
+#endif
+#ifdef MAC_OBJECT_MASS_AT
+  /* the held object's mass in (0, MAC_PARAM_MAX_MASS] (the schema's object.mass) */
+  if (!(p[MAC_OBJECT_MASS_AT] > 0 && p[MAC_OBJECT_MASS_AT] <= (mac_real)MAC_PARAM_MAX_MASS))
+    return MAC_STATUS_IMPLAUSIBLE_INPUT;
+#endif
+#ifdef MAC_OBJECT_INERTIA_AT
+  if (!mac_inertia_ok(p + MAC_OBJECT_INERTIA_AT)) return MAC_STATUS_IMPLAUSIBLE_INPUT;
+#endif
 #ifdef MAC_POLES_AT
   /* zeta in (0, MAC_ZETA_MAX], omega_n in [MAC_OMEGA_MIN, MAC_OMEGA_MAX] (the schema's ranges) */
   if (!(p[MAC_POLES_AT] > 0 && p[MAC_POLES_AT] <= (mac_real)MAC_ZETA_MAX &&
@@ -416,6 +474,11 @@ int MAC_FN(set_params)(MAC_WORK *w, const mac_real *p) {
     return MAC_STATUS_IMPLAUSIBLE_INPUT;
   mac_pole_gains(p[MAC_POLES_AT], p[MAC_POLES_AT + 1], kg);
   if (!mac_finite(kg, MAC_RSUM)) return MAC_STATUS_IMPLAUSIBLE_INPUT;
+#ifdef MAC_LQ_RUNTIME
+  mac_lq_steady(kg, lqk);
+  if (!mac_finite(lqk, MAC_RSUM)) return MAC_STATUS_IMPLAUSIBLE_INPUT;
+  for (i = 0; i < MAC_RSUM; ++i) w->lqk[i] = lqk[i];
+#endif
   for (i = 0; i < MAC_RSUM; ++i) w->kg[i] = kg[i];
 #endif
   for (i = 0; i < MAC_NP; ++i) w->prm[i] = p[i]; /* the whole set, after every check */
@@ -487,7 +550,11 @@ static int mac_tick(MAC_WORK *w, mac_real t, const mac_real *q, const mac_real *
   /* finite inputs, non-finite linearization: an overflow inside, or an exact 0 divisor;
    * the sensors' bits stay with it */
   if (mac_eval_lin(w, q, qd, xe) != 0) return mac_hold(w, tau, status | MAC_STATUS_NONFINITE_INTERNAL | MAC_STATUS_HELD);
+#ifdef MAC_LQ_RUNTIME /* the steady gain of the runtime poles (csrc/mac_params.inc) */
+  for (j = 0; j < MAC_RSUM; ++j) K[j] = w->lqk[j];
+#else
   mac_lq_gain(t, K);
+#endif
 #define MAC_REF(j) ref[j][i]
   for (i = 0; i < MAC_NY; ++i) {
 #if MAC_RUNIFORM /* one relative degree for every output: the loops unroll */

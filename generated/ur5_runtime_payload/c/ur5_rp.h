@@ -119,9 +119,9 @@ int ur5_rp_feedback(ur5_rp_work *w, const ur5_rp_real *q, const ur5_rp_real *qd,
 /* The name of parameter i (as listed above); NULL outside 0 .. UR5_RP_NP - 1. */
 const char *ur5_rp_param_name(int i);
 /* Set all NP parameters at once, for the next tick: OK, or BAD_ARGUMENT (a null pointer),
- * NONFINITE_INPUT or IMPLAUSIBLE_INPUT (mass < 0, an inertia not positive semidefinite or
- * breaking the triangle inequality, a value past the file's ranges, such as zeta and
- * omega_n's; docs/c-api.md), and then nothing changed. */
+ * NONFINITE_INPUT or IMPLAUSIBLE_INPUT (a mass < 0, an object's <= 0, an inertia not
+ * positive semidefinite or breaking the triangle inequality, a value past the file's
+ * ranges, such as zeta and omega_n's; docs/c-api.md), and then nothing changed. */
 int ur5_rp_set_params(ur5_rp_work *w, const ur5_rp_real *p);
 /* The NP parameters in use into p: OK, or BAD_ARGUMENT. */
 int ur5_rp_get_params(const ur5_rp_work *w, ur5_rp_real *p);

@@ -59,6 +59,8 @@
 #define MAC_PARAM_MAX_MASS 1000000.0
 #define MAC_PARAM_MAX_LENGTH 1000.0
 #define MAC_PARAM_MAX_INERTIA 1000000.0
+/* 0: a planar task's inertias skip the triangle inequality (the file's check) */
+#define MAC_PARAM_PHYSICAL 1
 #define MAC_PARAM_RTOL 1e-09
 /* the runtime parameters' values in the file (codegen.runtime_parameters) */
 static const mac_real mac_param_default[12] = {
