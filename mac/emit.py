@@ -36,7 +36,7 @@ import hashlib
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import casadi as ca
 import numpy as np
@@ -862,11 +862,14 @@ def _param_model_functions(model: Model, name: str, q: ca.SX, qd: ca.SX) -> list
     return out + [ca.Function(f"{name}_tip_pose", [q, p], poses)]
 
 
-def _params_source(model: Model, name: str, real: str, degrees: Sequence[int]) -> tuple[str, str]:
+def _params_source(model: Model, name: str, real: str, degrees: Sequence[int],
+                   lq: Mapping | None = None) -> tuple[str, str]:
     """The header's and the config's text of the runtime parameters (codegen.runtime_parameters):
     ``<NAME>_NP``, the names table and the entry points; ``MAC_NP``, the defaults and the ranges
     the runtime part ``csrc/mac_params.inc`` checks, and with runtime poles the channel degrees
-    `degrees` whose gains it recomputes.  Empty strings without parameters."""
+    `degrees` whose gains it recomputes, and with the steady LQ loop `lq` on (controller.lq,
+    horizon null) its weights, whose gain it solves again (``MAC_LQ_RUNTIME``).  Empty strings
+    without parameters."""
     rp = model.params
     if not rp.n:
         return "", ""
@@ -874,28 +877,44 @@ def _params_source(model: Model, name: str, real: str, degrees: Sequence[int]) -
     listed = "".join(f" *   {i:2d} {n}\n" for i, n in enumerate(rp.names))
     header = (f"\n/* Runtime parameters (codegen.runtime_parameters): {NAME}_NP values, in this order; each\n"
               " * arm's payload is mass (kg), com[0..2] (m, tip frame), inertia[0..5] = xx, xy, xz, yy,\n"
-              " * yz, zz about the com (kg m^2, tip-frame axes).  init sets the file's values.\n"
+              + (" * yz, zz about the com (kg m^2, tip-frame axes); the held object's mass (kg) and inertia\n"
+                 " * [0..5] (the same order, about its com, object-frame axes).  init sets the file's values.\n"
+                 if any(n.startswith("object.") for n in rp.names) else
+                 " * yz, zz about the com (kg m^2, tip-frame axes).  init sets the file's values.\n") +
               f"{listed} */\n"
               f"#define {NAME}_NP {rp.n}\n"
               f"/* The name of parameter i (as listed above); NULL outside 0 .. {NAME}_NP - 1. */\n"
               f"const char *{name}_param_name(int i);\n"
               "/* Set all NP parameters at once, for the next tick: OK, or BAD_ARGUMENT (a null pointer),\n"
-              " * NONFINITE_INPUT or IMPLAUSIBLE_INPUT (mass < 0, an inertia not positive semidefinite or\n"
-              " * breaking the triangle inequality, a value past the file's ranges, such as zeta and\n"
-              " * omega_n's; docs/c-api.md), and then nothing changed. */\n"
+              " * NONFINITE_INPUT or IMPLAUSIBLE_INPUT (a mass < 0, an object's <= 0, an inertia not\n"
+              " * positive semidefinite or breaking the triangle inequality, a value past the file's\n"
+              " * ranges, such as zeta and omega_n's; docs/c-api.md), and then nothing changed. */\n"
               f"int {name}_set_params({name}_work *w, const {R} *p);\n"
               "/* The NP parameters in use into p: OK, or BAD_ARGUMENT. */\n"
               f"int {name}_get_params(const {name}_work *w, {R} *p);\n")
-    npayload = rp.n if rp.poles_at is None else rp.poles_at
+    npayload = sum(n.endswith(".payload.mass") for n in rp.names) * 10  # the payloads come first
+    at = {n: i for i, n in enumerate(rp.names)}
+    held = "".join(f"#define {d} {at[n]}\n" for d, n in (("MAC_OBJECT_MASS_AT", "object.mass"),
+                                                          ("MAC_OBJECT_INERTIA_AT", "object.inertia[0]")) if n in at)
     poles = "" if rp.poles_at is None else (
         f"#define MAC_POLES_AT {rp.poles_at}\n#define MAC_ZETA_MAX {_c_number(MAX_ZETA, real)}\n"
         f"#define MAC_OMEGA_MIN {_c_number(OMEGA_N[0], real)}\n#define MAC_OMEGA_MAX {_c_number(OMEGA_N[1], real)}\n"
         f"#define MAC_NDEG {len(degrees)}\n/* the channels' relative degrees, in the gain columns' order */\n"
         + _c_array("mac_deg", list(degrees), real, "int"))
-    config = (f"#define MAC_NP {rp.n}\n#define MAC_NPAYLOAD {npayload}\n"
+    if rp.poles_at is not None and lq is not None:
+        if lq.get("horizon") is not None or max(degrees) > 2:  # mac.describe refuses them
+            raise ValueError("runtime poles with the LQ loop need its steady state (horizon null) on "
+                             "channels of relative degree 1 or 2")
+        poles += ("/* controller.lq's weights: set_params solves the steady LQ gain of the set poles */\n"
+                  f"#define MAC_LQ_RUNTIME 1\n#define MAC_LQ_QW {_c_number(float(lq['q']), real)}\n"
+                  f"#define MAC_LQ_QRATE {_c_number(float(lq.get('q_rate', lq['q'])), real)}\n"
+                  f"#define MAC_LQ_RW {_c_number(float(lq['r']), real)}\n")
+    config = (f"#define MAC_NP {rp.n}\n#define MAC_NPAYLOAD {npayload}\n" + held +
               f"#define MAC_PARAM_MAX_MASS {_c_number(MAX_MASS, real)}\n"
               f"#define MAC_PARAM_MAX_LENGTH {_c_number(MAX_LENGTH, real)}\n"
               f"#define MAC_PARAM_MAX_INERTIA {_c_number(MAX_INERTIA, real)}\n"
+              "/* 0: a planar task's inertias skip the triangle inequality (the file's check) */\n"
+              f"#define MAC_PARAM_PHYSICAL {int(model.system.task.orientation != 'planar')}\n"
               f"#define MAC_PARAM_RTOL {_c_number(1e-9 if real == 'double' else 1e-5, real)}\n"
               "/* the runtime parameters' values in the file (codegen.runtime_parameters) */\n"
               + _c_array("mac_param_default", rp.default, real)
@@ -1135,8 +1154,10 @@ def emit_c(system: System, model: Model, law, channels: "dict[int, ChannelDesign
         fields.append(("mac_real", "prm", model.params.n, "the runtime parameters (set_params)"))
         if model.params.poles_at is not None:
             fields.append(("mac_real", "kg", rsum, "the pole gains of the runtime controller.poles"))
+            if system.controller.lq is not None:
+                fields.append(("mac_real", "lqk", rsum, "the steady LQ gains of the runtime poles"))
         status_text.update(STATUS_DOC_PARAMS)
-    params_h, params_cfg = _params_source(model, name, real, degrees)
+    params_h, params_cfg = _params_source(model, name, real, degrees, system.controller.lq)
     R = f"{name}_real"
     struct, work_bytes = _work_struct(fields, real, R)
     abi = (f"mac {__version__}; name {name}; digest {system.digest}; real {real}; nq {nq}; ny {nyp}; "
