@@ -12,8 +12,10 @@
 #     error 0.0073 mm, max ZYX angle error 0.00128 mrad, max |tau| 27.8 N m, 22.6 s wall; the
 #     Pinocchio plant's run (without --plant) prints the same numbers, its states within 9e-16
 #     of MuJoCo's (tests/test_mjcf.py)
-#   mac bench examples/ur5_mjcf.yaml examples/ur5.yaml: not measured (its Pinocchio reference's
-#     C++ build had not finished after 45 min under that load)
+#   mac bench examples/ur5_mjcf.yaml (another day, load average about 6: a test run and two
+#     builds beside it): 2.874 us/tick, 5,299 instructions/tick (callgrind), the Pinocchio
+#     reference of the same file 19.588 us/tick, ratio 6.82x (rounds 6.74-7.08x); examples/ur5.yaml
+#     (the URDF) 5,307 instructions at that commit
 name: ur5_mjcf
 gravity: [0, 0, -9.81]
 arms:
