@@ -434,7 +434,7 @@ def _runtime_parameters(rd: _Reader, node: Any, arms: list[Arm], controller: Con
                         holds_object: bool = False) -> tuple[str, ...]:
     """``codegen.runtime_parameters``: distinct key paths of the accepted forms (``arms.<arm>.payload``,
     ``object.mass`` and ``object.inertia`` when the arms hold an object, ``controller.poles`` in
-    the form {zeta, omega_n} with the LQ loop off)."""
+    the form {zeta, omega_n} with the LQ loop off or steady)."""
     key = "codegen.runtime_parameters"
     most = _schema.key(key).count[1]
     if not isinstance(node, list) or len(node) > most:
