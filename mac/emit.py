@@ -892,7 +892,7 @@ def _params_source(model: Model, name: str, real: str, degrees: Sequence[int],
               f"int {name}_set_params({name}_work *w, const {R} *p);\n"
               "/* The NP parameters in use into p: OK, or BAD_ARGUMENT. */\n"
               f"int {name}_get_params(const {name}_work *w, {R} *p);\n")
-    npayload = sum(n.endswith(".payload.mass") for n in rp.names) * 10  # the payloads come first
+    npayload = 10 * sum(a.runtime_payload for a in model.system.arms)  # the payloads come first
     at = {n: i for i, n in enumerate(rp.names)}
     held = "".join(f"#define {d} {at[n]}\n" for d, n in (("MAC_OBJECT_MASS_AT", "object.mass"),
                                                           ("MAC_OBJECT_INERTIA_AT", "object.inertia[0]")) if n in at)

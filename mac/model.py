@@ -805,10 +805,8 @@ def runtime_parameters(system: System) -> RuntimeParameters:
             names += n
     for sym, (k, n) in zip(object_symbols(system), OBJECT_ENTRIES.items()):
         if sym is not None:
-            values_all, names_all = object_entries(system.object)
-            at = names_all.index(n[0])
             syms.append(sym)
-            values.append(values_all[at:at + len(n)])
+            values.append(object_entries(system.object)[k])
             names += list(n)
     poles_at = None
     if "controller.poles" in system.codegen.runtime_parameters:

@@ -422,12 +422,12 @@ def payload_entries(arm: Arm) -> tuple[np.ndarray, list[str]]:
     return values, [f"arms.{arm.name}.payload.{e}" for e in PAYLOAD_ENTRIES]
 
 
-def object_entries(obj) -> tuple[np.ndarray, list[str]]:
-    """The default values and names of the held object `obj`'s runtime parameters, every form of
-    :data:`OBJECT_ENTRIES` (a System's ``codegen.runtime_parameters`` picks among them)."""
+def object_entries(obj) -> dict[str, np.ndarray]:
+    """The default values of the held object `obj`'s runtime parameters, by key path of
+    :data:`OBJECT_ENTRIES` (its entries' order): the mass (1,) and the inertia (6,)."""
     I = np.asarray(obj.inertia, dtype=float)
-    return (np.array([obj.mass, I[0, 0], I[0, 1], I[0, 2], I[1, 1], I[1, 2], I[2, 2]]),
-            [n for names in OBJECT_ENTRIES.values() for n in names])
+    return {"object.mass": np.array([obj.mass]),
+            "object.inertia": np.array([I[0, 0], I[0, 1], I[0, 2], I[1, 1], I[1, 2], I[2, 2]])}
 
 
 def _runtime_parameters(rd: _Reader, node: Any, arms: list[Arm], controller: Controller,
