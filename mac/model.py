@@ -1163,28 +1163,28 @@ class ConstrainedModel:
     rho : SX (k,)        r = [Phi; r_p] at the measured joints
     J_r : SX (k, k)      dr/dnu: r' = J_r nu (002's J_c in the twist, eq. 13-14)
     r_drift : SX (k,)    r'' = J_r nu' + r_drift (the closed chain's joint accelerations at nu' = 0)
-    J_r_dot : SX (k, k)  d/dt J_r along the measured rates
     J_phi : SX (nc, k)   dPhi/dnu: the surfaces' normals in generalized forces (F_c = J_phi' f_n),
                          the first nc rows of J_r (nc the constraints, 1 with ``surface``)
     t : SX (1,) or None  the time (s) a moving surface Phi(p, t) depends on; None: it does not
     r_t, r_t_dot : SX (k,) or None  dr/dt at fixed joints and its total rate along theta' and t:
                          r' = J_r nu + r_t, r'' = J_r nu' + J_r' nu + r_t_dot (J_r' then holds
                          dJ_r/dt too; r_drift the time terms too)
+    rate_times : callable    v (k,) -> J_r' v, what :meth:`J_r_dot_times` gives
     """
     rho: ca.SX
     J_r: ca.SX
     r_drift: ca.SX
-    J_r_dot: ca.SX
     J_phi: ca.SX
+    rate_times: Callable[[ca.SX], ca.SX] = field(repr=False)
     t: ca.SX | None = None
     r_t: ca.SX | None = None
     r_t_dot: ca.SX | None = None
-    rate_times: Callable[[ca.SX], ca.SX] | None = field(default=None, repr=False)
 
     def J_r_dot_times(self, v: ca.SX) -> ca.SX:
-        """J_r' v (k,) for a vector v (k,) without forming J_r' (its directional derivatives:
-        a fraction of the instructions of the matrix, issue 28)."""
-        return ca.mtimes(self.J_r_dot, v) if self.rate_times is None else self.rate_times(v)
+        """J_r' v (k,), d/dt J_r along the measured rates (and t) times a vector v (k,),
+        without forming J_r' (its directional derivatives: a fraction of the instructions of
+        the matrix, issue 28)."""
+        return self.rate_times(v)
 
 
 
@@ -1234,15 +1234,10 @@ def constrained_model(system: System, model: "Model") -> ConstrainedModel:
     J_r = product(drho, Jth)                                     # (002, eq. 13-14)
     rdot = ca.mtimes(drho, thd)
     k = int(rho.numel())
-    # d/dt J_r = (d drho / dt) J_theta + drho J_theta', J_theta_i' = (P J_i)^-1 ((P X_i)' - (P J_i)'
-    # J_theta_i): the inverse's rate in closed form, not differentiated through the solve (so
-    # that the solve stays one, numeric_solves)
-    rate = lambda e: ca.reshape(ca.jtimes(ca.vec(e), th, thd), *e.shape)
-    Jth_d = ca.vertcat(*[solve(PJ, rate(PX) - ca.mtimes(rate(PJ), J))
-                         for PJ, PX, J in zip(cc.P_J, cc.PX, cc.J_theta)])
-    J_r_dot = ca.mtimes(rate(drho), Jth) + ca.mtimes(drho, Jth_d)
-
-    def rate_times(v: ca.SX) -> ca.SX:  # J_r' v, each matrix's rate times its vector
+    # J_r' v = (d drho / dt) J_theta v + drho J_theta' v, J_theta_i' v = (P J_i)^-1 ((P X_i)' v -
+    # (P J_i)' J_theta_i v): the inverse's rate in closed form, not differentiated through the
+    # solve (so that the solve stays one, numeric_solves), each matrix's rate times its vector
+    def rate_times(v: ca.SX) -> ca.SX:
         u = ca.mtimes(Jth, v)
         Ju_d = ca.vertcat(*[solve(PJ, _rate_times(PX, th, thd, v) - _rate_times(PJ, th, thd, ca.mtimes(J, v)))
                             for PJ, PX, J in zip(cc.P_J, cc.PX, cc.J_theta)])
@@ -1251,16 +1246,14 @@ def constrained_model(system: System, model: "Model") -> ConstrainedModel:
     if t is None:
         # r'' = drho theta'' + (d drho / dt) theta', theta'' = J_theta nu' + dd0
         r_drift = ca.mtimes(drho, ca.vertcat(*cc.dd0)) + ca.jtimes(rdot, th, thd)
-        return ConstrainedModel(rho=rho, J_r=J_r, r_drift=r_drift, J_r_dot=J_r_dot, J_phi=J_r[:c.k, :],
-                                rate_times=rate_times)
+        return ConstrainedModel(rho=rho, J_r=J_r, r_drift=r_drift, J_phi=J_r[:c.k, :], rate_times=rate_times)
     # a moving surface: r' = J_r nu + r_t, its rates along theta' and t
     r_t = ca.jacobian(rho, t)
     r_t_dot = ca.jtimes(r_t, th, thd) + ca.jacobian(r_t, t)
     rdot = rdot + r_t
     r_drift = ca.mtimes(drho, ca.vertcat(*cc.dd0)) + ca.jtimes(rdot, th, thd) + ca.jacobian(rdot, t)
-    J_r_dot = J_r_dot + ca.reshape(ca.jacobian(ca.vec(J_r), t), k, k)
-    return ConstrainedModel(rho=rho, J_r=J_r, r_drift=r_drift, J_r_dot=J_r_dot, J_phi=J_r[:c.k, :],
-                            t=t, r_t=r_t, r_t_dot=r_t_dot, rate_times=rate_times)
+    return ConstrainedModel(rho=rho, J_r=J_r, r_drift=r_drift, J_phi=J_r[:c.k, :], rate_times=rate_times,
+                            t=t, r_t=r_t, r_t_dot=r_t_dot)
 
 
 def _rate_times(M: ca.SX, q: ca.SX, qd: ca.SX, v: ca.SX) -> ca.SX:

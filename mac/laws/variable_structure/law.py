@@ -51,7 +51,8 @@ def build(system: System, model: Model, warn: Callable[[str], None] | None = Non
     s = ca.vertcat(K1 * sigma, surf.ed_p + lam_p * surf.e_p)     # (002, eq. 22)
     rd_eq = ca.vertcat(-K1 * sigma, surf.rd_pd - lam_p * surf.e_p)  # (eq. 25)
     rdd_eq = ca.vertcat(-K1 * surf.e_f, surf.rdd_pd - lam_p * surf.ed_p)
-    # (two solves with J_r: cheaper in the generated step than forming J_r^-1 for a 6-D chain)
+    # (two solves with J_r, mac.model.solve: symbolic, or the one recorded inverse of J_r within
+    # numeric_solves)
     if cm.t is None:
         nu_eq = solve(cm.J_r, rd_eq)                          # (eq. 35)
         nud_eq = solve(cm.J_r, rdd_eq - cm.J_r_dot_times(nu_eq))
