@@ -877,10 +877,10 @@ def _params_source(model: Model, name: str, real: str, degrees: Sequence[int],
     listed = "".join(f" *   {i:2d} {n}\n" for i, n in enumerate(rp.names))
     header = (f"\n/* Runtime parameters (codegen.runtime_parameters): {NAME}_NP values, in this order; each\n"
               " * arm's payload is mass (kg), com[0..2] (m, tip frame), inertia[0..5] = xx, xy, xz, yy,\n"
-              + (" * yz, zz about the com (kg m^2, tip-frame axes); the held object's mass (kg) and inertia\n"
-                 " * [0..5] (the same order, about its com, object-frame axes).  init sets the file's values.\n"
-                 if any(n.startswith("object.") for n in rp.names) else
-                 " * yz, zz about the com (kg m^2, tip-frame axes).  init sets the file's values.\n") +
+              " * yz, zz about the com (kg m^2, tip-frame axes)"
+              + ("; the held object's mass (kg) and inertia\n * [0..5] (the same order, about its com, "
+                 "object-frame axes)" if any(n.startswith("object.") for n in rp.names) else "")
+              + ".  init sets the file's values.\n" +
               f"{listed} */\n"
               f"#define {NAME}_NP {rp.n}\n"
               f"/* The name of parameter i (as listed above); NULL outside 0 .. {NAME}_NP - 1. */\n"
@@ -902,9 +902,9 @@ def _params_source(model: Model, name: str, real: str, degrees: Sequence[int],
         f"#define MAC_NDEG {len(degrees)}\n/* the channels' relative degrees, in the gain columns' order */\n"
         + _c_array("mac_deg", list(degrees), real, "int"))
     if rp.poles_at is not None and lq is not None:
-        if lq.get("horizon") is not None or max(degrees) > 2:  # mac.describe refuses them
+        if lq.get("horizon") is not None or list(degrees) != [2]:  # mac.describe refuses them
             raise ValueError("runtime poles with the LQ loop need its steady state (horizon null) on "
-                             "channels of relative degree 1 or 2")
+                             "channels of relative degree 2")
         poles += ("/* controller.lq's weights: set_params solves the steady LQ gain of the set poles */\n"
                   f"#define MAC_LQ_RUNTIME 1\n#define MAC_LQ_QW {_c_number(float(lq['q']), real)}\n"
                   f"#define MAC_LQ_QRATE {_c_number(float(lq.get('q_rate', lq['q'])), real)}\n"

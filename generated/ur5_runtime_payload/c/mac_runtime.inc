@@ -457,30 +457,21 @@ static void mac_pole_gains(mac_real zeta, mac_real wn, mac_real *k) {
 #endif
 
 #ifdef MAC_LQ_RUNTIME
-/* The steady LQ gains K of every channel degree mac_deg[d] (1 or 2) with pole gains k (as
- * mac_k): K = R^-1 b' P, P the stabilizing solution of A'P + PA - P b R^-1 b'P + Q = 0 for
- * A the channel's closed loop e^(r) = -sum k_j e^(j), b = e_r, Q = diag(q, q_rate), R = r
- * (001, eq. 16; mac.design's control.lqr).  In closed form: the closed loop A - bK has the
- * stable roots of a(s) a(-s) + (q - q_rate s^2) / R (Chang-Letov), a(s) = s^2 + k1 s + k0,
- * which are those of s^2 + c1 s + c0 with c0 = sqrt(k0^2 + q / R), c1 = sqrt(k1^2 - 2 k0 +
- * 2 c0 + q_rate / R); K = [c0 - k0, c1 - k1], written without the differences' cancellation
- * (each a quotient of positive terms).  r = 1: K = sqrt(k^2 + q / R) - k likewise. */
+/* The steady LQ gain K of the channels (all of relative degree 2: mac.emit allows no other
+ * with runtime poles and the LQ loop) with pole gains k = [k0, k1] (as mac_k): K = R^-1 b' P,
+ * P the stabilizing solution of A'P + PA - P b R^-1 b'P + Q = 0 for A the channel's closed
+ * loop e'' = -k0 e - k1 e', b = e_2, Q = diag(q, q_rate), R = r (001, eq. 16; mac.design's
+ * control.lqr).  In closed form: the closed loop A - bK has the stable roots of
+ * a(s) a(-s) + (q - q_rate s^2) / R (Chang-Letov), a(s) = s^2 + k1 s + k0, which are those of
+ * s^2 + c1 s + c0 with c0 = sqrt(k0^2 + q / R), c1 = sqrt(k1^2 - 2 k0 + 2 c0 + q_rate / R);
+ * K = [c0 - k0, c1 - k1], written without the differences' cancellation (each a quotient of
+ * positive terms). */
 static void mac_lq_steady(const mac_real *k, mac_real *K) {
   const mac_real qr = (mac_real)MAC_LQ_QW / (mac_real)MAC_LQ_RW;
   const mac_real qd = (mac_real)MAC_LQ_QRATE / (mac_real)MAC_LQ_RW;
-  int d, col = 0;
-  for (d = 0; d < MAC_NDEG; ++d) {
-    if (mac_deg[d] == 1) {
-      K[col] = qr / (MAC_SQRT(k[col] * k[col] + qr) + k[col]);
-      col += 1;
-    } else {
-      const mac_real k0 = k[col], k1 = k[col + 1];
-      const mac_real d0 = qr / (MAC_SQRT(k0 * k0 + qr) + k0);
-      K[col] = d0;
-      K[col + 1] = (2 * d0 + qd) / (MAC_SQRT(k1 * k1 + 2 * d0 + qd) + k1);
-      col += 2;
-    }
-  }
+  const mac_real d0 = qr / (MAC_SQRT(k[0] * k[0] + qr) + k[0]);
+  K[0] = d0;
+  K[1] = (2 * d0 + qd) / (MAC_SQRT(k[1] * k[1] + 2 * d0 + qd) + k[1]);
 }
 #endif
 
