@@ -47,9 +47,9 @@ def throughput(name: str, samples: int, workers: int, duration: float) -> tuple[
     """(loops/s, the projected seconds of 10,000 samples) of one campaign of `samples`."""
     system = mac.load_system(ROOT / "examples" / f"{name}.yaml")
     r = run_campaign(system, samples, 0.3, duration=duration, workers=workers)
-    loops = (1 if r.one else 2) * samples
-    rate = loops / r.elapsed
-    return rate, (1 if r.one else 2) * SAMPLES_10K / rate
+    per_sample = 1 if r.one else 2  # with and without LQ, or one law
+    rate = per_sample * samples / r.elapsed
+    return rate, per_sample * SAMPLES_10K / rate
 
 
 def instructions(name: str, samples: int, duration: float, before: bool) -> float:

@@ -210,9 +210,14 @@ def draw_params(system: "System", param_error: float, seed: int, index: int,
     return params, errors
 
 
+def _check_relative(option: str, value: float, example: str) -> None:
+    """A relative error option: a number in [0, 1) (`example` shows one, e.g. '0.1 = +-10 %')."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and 0 <= value < 1):
+        raise CampaignError(option, f"expected a relative error in [0, 1) ({example}); got {value!r}")
+
+
 def _check_motor(motor: float, system: "System | None" = None) -> None:
-    if isinstance(motor, bool) or not isinstance(motor, (int, float)) or not (math.isfinite(motor) and 0 <= motor < 1):
-        raise CampaignError("--motor-error", f"expected a relative error in [0, 1) (0.1 = +-10 %); got {motor!r}")
+    _check_relative("--motor-error", motor, "0.1 = +-10 %")
     if motor and system is not None and actuation(system) != "voltage":
         raise CampaignError("--motor-error", "expected voltage-driven arms (controller.input: voltage: the "
                             "motor constants it draws); these arms are driven by torque")
@@ -220,10 +225,7 @@ def _check_motor(motor: float, system: "System | None" = None) -> None:
 
 def _check_friction_error(friction_error: float, viscous: float, coulomb: float,
                           system: "System | None" = None) -> None:
-    if isinstance(friction_error, bool) or not isinstance(friction_error, (int, float)) or not (
-            math.isfinite(friction_error) and 0 <= friction_error < 1):
-        raise CampaignError("--friction-error", f"expected a relative error in [0, 1) (0.5 = +-50 %); "
-                                                f"got {friction_error!r}")
+    _check_relative("--friction-error", friction_error, "0.5 = +-50 %")
     if friction_error and (viscous or coulomb):
         raise CampaignError("--friction-error", "expected it without --viscous and --coulomb, which draw "
                             "the joints' friction anew instead of around the file's")
@@ -233,10 +235,7 @@ def _check_friction_error(friction_error: float, viscous: float, coulomb: float,
 
 
 def _check_stiffness(stiffness: float) -> None:
-    if isinstance(stiffness, bool) or not isinstance(stiffness, (int, float)) or not (
-            math.isfinite(stiffness) and 0 <= stiffness < 1):
-        raise CampaignError("--stiffness-error", f"expected a relative error in [0, 1) (0.2 = +-20 %); "
-                                                 f"got {stiffness!r}")
+    _check_relative("--stiffness-error", stiffness, "0.2 = +-20 %")
 
 
 def _check_friction(viscous: float, coulomb: float) -> None:

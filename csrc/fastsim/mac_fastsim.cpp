@@ -917,10 +917,10 @@ struct Loop {
       }
     }
     int at = 6 * (int)sensors.size();
-    for (const int a : torque_arms) {
-      const VectorXd ts = tips[(size_t)a].J.transpose() * contact_wrench((size_t)a);
-      for (int i = 0; i < ts.size(); ++i) out[at + i] = ts[i];
-      at += (int)ts.size();
+    for (const int a : torque_arms) {  // J' F into out itself: no temporary each tick
+      const Eigen::Index n = tips[(size_t)a].J.cols();
+      Eigen::Map<VectorXd>(out + at, n).noalias() = tips[(size_t)a].J.transpose() * contact_wrench((size_t)a);
+      at += (int)n;
     }
     if (with_bias)
       for (int i = 0; i < nmeas; ++i) out[i] += bias[i];
@@ -1107,7 +1107,7 @@ struct Loop {
 
 }  // namespace
 
-extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) { return 12; }
+extern "C" __attribute__((visibility("default"))) int mac_fastsim_version(void) { return 13; }
 
 // A closed chain's constrained accelerations at one state (the loop's Chain::accel, for the
 // tests): cfg a rigid chain's (kind 3), x (nq), v (nv), tau (the arms' nth torques); gen its
@@ -1125,7 +1125,7 @@ extern "C" __attribute__((visibility("default"))) int mac_fastsim_chain_accel(
     ch.generated = (casadi_fn)gen;
     ch.accel(x, v, tau, a);
     for (int i = 0; i < ch.lam_c.size(); ++i) lambda[i] = ch.lam_c[i];
-    return ch.generated && ch.solved_generated ? 1 : 0;
+    return ch.solved_generated ? 1 : 0;  // solved_generated implies generated
   } catch (const std::exception& e) {
     std::snprintf(err, (size_t)nerr, "%s", e.what());
     return -1;

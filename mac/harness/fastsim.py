@@ -327,6 +327,12 @@ def _generated_step(plant) -> bool:
     return type(plant) in (ClosedChainPlant, FlexibleClosedChainPlant) and not plant.planar
 
 
+def _dynamic_params(model) -> np.ndarray:
+    """The plant's inertias as the generated dynamics take them: Pinocchio's 10 dynamic
+    parameters of every body, in joint order ((10 (njoints - 1),))."""
+    return np.concatenate([model.inertias[j].toDynamicParameters() for j in range(1, model.njoints)])
+
+
 def _casadi_call(fn, ins, sizes) -> list[np.ndarray]:
     """A function of mac_plantgen's C (CasADi's calling convention, no work) on the float64
     arrays `ins`; its outputs of `sizes` reals each."""
@@ -342,7 +348,7 @@ def chain_terms(lib: Path, plant, x: np.ndarray, v: np.ndarray) -> dict:
     """The generated chain step's terms at (x, v) on `plant`'s inertias: M (nv, nv), nle (nv),
     J (m, nv), drift, verr (m) and c1Mc2 (a pin.SE3 per grasp), as the loop reads them."""
     m, nv, k = plant.model, plant._nv, len(plant.cmodels)
-    pi = np.concatenate([m.inertias[j].toDynamicParameters() for j in range(1, m.njoints)])
+    pi = _dynamic_params(m)
     fn = getattr(_load(lib), "mac_plant_chain")
     M, nle, J, drift, verr, rel = _casadi_call(fn, (x, v, pi), (nv * nv, nv, 6 * k * nv, 6 * k, 6 * k, 12 * k))
     return {"M": M.reshape(nv, nv, order="F"), "nle": nle, "J": J.reshape(6 * k, nv, order="F"), "drift": drift,
@@ -426,13 +432,11 @@ def _check_generated(lib: Path, plant, tol: float = 1e-9) -> None:
     placement and velocity on `plant` at a few random states (a build that disagrees is not
     cached: RuntimeError)."""
     dll = ctypes.CDLL(str(lib))
-    P = ctypes.POINTER(ctypes.c_double)
-    call = lambda fn, ins, n: (fn((P * len(ins))(*[x.ctypes.data_as(P) for x in ins]),
-                                  (P * 1)((out := np.zeros(n)).ctypes.data_as(P)), None, None, 0), out)[1]
+    call = lambda fn, ins, n: _casadi_call(fn, ins, (n,))[0]
     rng = np.random.default_rng(0)
     for a, arm in enumerate(plant.arms):
         m, d = arm.model, arm.data
-        pi = np.concatenate([m.inertias[j].toDynamicParameters() for j in range(1, m.njoints)])
+        pi = _dynamic_params(m)
         for _ in range(3):
             q, v, tau = rng.uniform(-2, 2, m.nv), rng.uniform(-2, 2, m.nv), rng.uniform(-20, 20, m.nv)
             pq = arm.pin_q(q)
@@ -674,9 +678,9 @@ def _surface_library(plant) -> Path:
 
 def _c_library(kind: str, name: str, source: str) -> Path:
     """C `source` compiled (CFLAGS: warning-free under -Wall -Wextra -Wpedantic -Werror) into
-    ``cache_root()/<kind>-<hash of the source and compiler>/<name>.so``, once; the source kept
-    beside it, to read."""
-    key = hashlib.sha256(source.encode() + " ".join(map(str, compiler_command())).encode()).hexdigest()[:16]
+    ``cache_root()/<kind>-<hash of the source, compiler and flags>/<name>.so``, once; the source
+    kept beside it, to read."""
+    key = hashlib.sha256(source.encode() + " ".join(map(str, [*compiler_command(), *CFLAGS])).encode()).hexdigest()[:16]
     if key in _BUILT:
         return _BUILT[key]
     folder = cache_root() / f"{kind}-{key}"
@@ -704,12 +708,10 @@ def _curved_library(expression: str) -> Path:
     import sympy as sp  # SymPy's import (about a second): only for a curved surface
 
     from ..describe.contact import CURVED_NAMES  # with SymPy: only for a curved surface
-    from ..describe.expressions import parse_expression  # the same
+    from .plants.contact import curved_derivatives
 
-    syms = [sp.Symbol(n, real=True) for n in CURVED_NAMES]
-    phi = parse_expression(expression, CURVED_NAMES)
-    grad = [sp.diff(phi, v) for v in syms]
-    exprs = [phi, *grad, *[sp.diff(g, v) for g in grad for v in syms]]
+    _, phi, grad, hess = curved_derivatives(expression)
+    exprs = [phi, *grad, *[h for row in hess for h in row]]
     subs, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("t"))
     body = [f"    const double {v} = p[{i}];" for i, v in enumerate(CURVED_NAMES)]
     body += [f"    const double {t} = {sp.ccode(e, standard='c99')};" for t, e in subs]
@@ -1057,7 +1059,7 @@ class CompiledLoop:
                 extra = {"normal_force": W[:, :1], "phi": W[:, 1:2], "r": W[:, 1:1 + k], "r_dot": W[:, 1 + k:]}
         elif self._nmeas:  # ContactPlant: the sensors' true wrench (and the joint-torque arms' contact wrench)
             tau, x = U, S
-            extra["wrench"] = W[:, :self._nmeas] if self._ncw else W
+            extra["wrench"] = W[:, :self._nmeas]
             if self._ncw:
                 extra["contact_wrench"] = W[:, self._nmeas:]
         else:  # the records share S and U (views, not copies: a campaign runs thousands)

@@ -37,6 +37,21 @@ def contact_overrides(system: System, environment, keys: tuple[str, ...]) -> dic
     return out
 
 
+def curved_derivatives(expression: str) -> tuple[list, object, list, list]:
+    """SymPy's (x, y, z symbols, Phi, grad Phi (3,), Hessian (3 x 3 rows)) of a curved surface's
+    ``environment[].surface.expression``: what :class:`CurvedSurface` lambdifies and the
+    compiled loop prints as C (:func:`mac.harness.fastsim._curved_library`)."""
+    import sympy as sp  # SymPy's import (about a second): only for a curved surface
+
+    from ...describe.contact import CURVED_NAMES
+    from ...describe.expressions import parse_expression
+
+    syms = [sp.Symbol(n, real=True) for n in CURVED_NAMES]
+    phi = parse_expression(expression, CURVED_NAMES)
+    grad = [sp.diff(phi, v) for v in syms]
+    return syms, phi, grad, [[sp.diff(g, v) for v in syms] for g in grad]
+
+
 class CurvedSurface:
     """A curved surface Phi(x, y, z) = 0 (``environment[].surface.expression``), Phi > 0 in
     free space, in numpy: at a point p the first-order penetration d = -Phi / |grad Phi|, the
@@ -47,13 +62,7 @@ class CurvedSurface:
     def __init__(self, expression: str) -> None:
         import sympy as sp
 
-        from ...describe.contact import CURVED_NAMES
-        from ...describe.expressions import parse_expression
-
-        syms = [sp.Symbol(n, real=True) for n in CURVED_NAMES]
-        phi = parse_expression(expression, CURVED_NAMES)
-        grad = [sp.diff(phi, v) for v in syms]
-        hess = [[sp.diff(g, v) for v in syms] for g in grad]
+        syms, phi, grad, hess = curved_derivatives(expression)
         self.expression = expression
         self._f = sp.lambdify([syms], [phi, grad, hess], modules="numpy")
 
