@@ -385,7 +385,6 @@ def test_singular_output_map_in_float_never_gives_nan(tmp_path):
     ctrl = mac.compile(EXAMPLES / "puma560_float.yaml", tmp_path / "out", log=lambda m: None)
     codes = ctrl.status_codes
     q_ok, q_lock = np.array([0.1, 0.7, 2.9, 0.2, 0.6, 1.4]), np.array([0, 0, 0, 0, np.pi / 2, 0])
-    assert abs(float(np.cos(np.float32(np.pi / 2)))) < 1e-7 < 1e-3
     good = ctrl.step(0.0, q_ok, np.zeros(6), ctrl.output(q_ok), np.zeros(6), np.zeros(6))
     assert ctrl.last_status == codes["OK"]
     tau = ctrl.step(0.001, q_lock, np.full(6, 0.1), ctrl.output(q_ok), np.zeros(6), np.zeros(6))

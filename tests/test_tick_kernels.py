@@ -215,4 +215,6 @@ def test_axis_rotation_against_scipy(axis):
     if np.count_nonzero(axis) == 1:  # a coordinate axis: entries c, +-s, 0 and an exact 1
         k = int(np.flatnonzero(axis)[0])
         R = np.array(f(0.37))
-        assert R[k, k] == 1.0 and R[(k + 1) % 3, (k + 1) % 3] == np.cos(0.37)
+        # the entry is CasADi's own cos, not 1 - (1 - c) (CasADi's libm, not NumPy's: they may
+        # differ in the last bit)
+        assert R[k, k] == 1.0 and R[(k + 1) % 3, (k + 1) % 3] == float(ca.cos(0.37))
